@@ -1,0 +1,47 @@
+"""The `uktool` command line: a click group whose commands live in uktool.commands."""
+
+from __future__ import annotations
+
+import importlib
+import pkgutil
+import sys
+
+import click
+
+from uktool import __version__, commands
+from uktool.errors import UkError
+
+
+# Build the command group from every module in uktool.commands that defines `command`.
+def _build_group() -> click.Group:
+    group = click.Group(
+        name="uktool",
+        help="Plan constrained motion, compile it, and run it on a differential-drive robot.",
+    )
+    group = click.version_option(__version__, prog_name="uktool")(group)
+    for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda m: m.name):
+        module = importlib.import_module(f"{commands.__name__}.{info.name}")
+        cmd = getattr(module, "command", None)
+        if isinstance(cmd, click.Command):
+            group.add_command(cmd)
+    return group
+
+
+cli = _build_group()
+
+
+# Run the CLI, turning uktool's own errors into one line on stderr and an exit status.
+def main(argv: list[str] | None = None) -> None:
+    try:
+        cli.main(args=argv, prog_name="uktool", standalone_mode=False)
+    except UkError as exc:
+        click.echo(f"uktool: {exc}", err=True)
+        sys.exit(exc.exit_code)
+    except click.exceptions.Abort:
+        click.echo("uktool: aborted", err=True)
+        sys.exit(130)
+    except click.ClickException as exc:
+        exc.show()
+        sys.exit(exc.exit_code)
+    except click.exceptions.Exit as exc:
+        sys.exit(exc.exit_code)

@@ -1,0 +1,33 @@
+"""Error types that the command line turns into one clear line and an exit status."""
+
+from __future__ import annotations
+
+
+class UkError(Exception):
+    """Base of every error uktool reports to a user (exit status 1 unless stated)."""
+
+    exit_code = 1
+
+
+class InputError(UkError):
+    """Bad input from a file: names the file, the field path and the value (exit status 2)."""
+
+    exit_code = 2
+
+    def __init__(self, source: str, field: str, problem: str):
+        self.source = source
+        self.field = field
+        self.problem = problem
+        super().__init__(f"{source}: {field}: {problem}" if field else f"{source}: {problem}")
+
+
+class UsageError(UkError):
+    """A command-line argument that cannot be used (exit status 2)."""
+
+    exit_code = 2
+
+
+class DeviceError(UkError):
+    """The device refused, faulted or could not be reached (exit status 3)."""
+
+    exit_code = 3
