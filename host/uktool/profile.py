@@ -1,4 +1,4 @@
-"""The planner's output: a sampled, typed wheel-rate profile (the boundary between plan and compile).
+"""The planner's output: a sampled, typed wheel-rate profile (the plan → compile boundary).
 
 Conventions: SI units; `left` and `right` are the robot's physical wheels seen from above with the
 robot facing forward; a positive wheel rate drives the robot forward. Every array has one entry per
@@ -39,7 +39,7 @@ class Profile:
 
     model: str  # "paper" or "diff_drive"
     t: np.ndarray  # sample times, s, shape (N,)
-    coords: tuple[str, ...]  # names of the generalized coordinates, e.g. ("x","y","phi","thR","thL")
+    coords: tuple[str, ...]  # names of the generalized coordinates
     q: np.ndarray  # generalized coordinates, shape (N, n)
     qd: np.ndarray  # their rates, shape (N, n)
     left: WheelProfile

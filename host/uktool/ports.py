@@ -1,0 +1,70 @@
+"""Find the robot's serial port: explicit, from $UKTOOL_PORT, or the one attached board."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+from uktool.errors import DeviceError
+
+# USB vendor/product ids of the boards and USB-serial bridges an Arduino robot uses.
+KNOWN_USB_IDS: dict[tuple[int, int], str] = {
+    (0x2341, 0x0043): "Arduino Uno",
+    (0x2341, 0x0001): "Arduino Uno (old)",
+    (0x2341, 0x0010): "Arduino Mega 2560",
+    (0x2341, 0x0042): "Arduino Mega 2560 R3",
+    (0x2A03, 0x0043): "Arduino Uno (arduino.org)",
+    (0x2A03, 0x0042): "Arduino Mega 2560 (arduino.org)",
+    (0x1A86, 0x7523): "CH340 USB-serial (Nano/Uno clone)",
+    (0x1A86, 0x5523): "CH341 USB-serial",
+    (0x0403, 0x6001): "FTDI FT232R (Nano, older boards)",
+    (0x10C4, 0xEA60): "CP210x USB-serial",
+}
+
+
+@dataclass(frozen=True)
+class PortInfo:
+    """One serial port that looks like a robot: its device path and what it appears to be."""
+
+    device: str
+    vid: int | None
+    pid: int | None
+    description: str
+    known: bool
+
+    def label(self) -> str:
+        """A one-line description such as '/dev/ttyACM0 (Arduino Uno, 2341:0043)'."""
+        ids = f"{self.vid:04x}:{self.pid:04x}" if self.vid is not None else "no USB id"
+        return f"{self.device} ({self.description}, {ids})"
+
+
+# Describe every serial port pyserial can see, marking the ones with a known board USB id.
+def list_ports() -> list[PortInfo]:
+    from serial.tools import list_ports as lp
+
+    found = []
+    for p in sorted(lp.comports(), key=lambda p: p.device):
+        key = (p.vid, p.pid) if p.vid is not None else None
+        name = KNOWN_USB_IDS.get(key) if key else None
+        found.append(PortInfo(p.device, p.vid, p.pid, name or p.description or "serial port",
+                              name is not None))
+    return found
+
+
+# Choose the port to open: the explicit one, else $UKTOOL_PORT, else the single known board.
+def resolve_port(port: str | None, candidates: list[PortInfo] | None = None) -> str:
+    if port:
+        return port
+    env = os.environ.get("UKTOOL_PORT")
+    if env:
+        return env
+    ports = list_ports() if candidates is None else candidates
+    boards = [p for p in ports if p.known]
+    if len(boards) == 1:
+        return boards[0].device
+    seen = ", ".join(p.label() for p in ports) or "no serial ports at all"
+    if not boards:
+        raise DeviceError(f"no Arduino-like board found (seen: {seen}); "
+                          "plug one in or pass --port (emu:// for the emulator)")
+    raise DeviceError(f"several boards found: {', '.join(p.label() for p in boards)}; "
+                      "choose one with --port or UKTOOL_PORT")

@@ -1,0 +1,153 @@
+"""Run logs: the telemetry of one run as CSV, with a header that traces it to what produced it.
+
+Format (docs/run-log.md): lines starting with `# ` hold `key: <JSON value>` pairs (mission,
+table_crc32, firmware, params, robot geometry, control period); then one CSV header row and one row
+per TELEMETRY frame with the raw integer fields as the device sent them.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from uktool.errors import InputError
+
+# Columns of a run log, in order: the TELEMETRY fields plus the host's receive time.
+COLUMNS: tuple[str, ...] = (
+    "host_time_s", "tick", "state", "flags",
+    "left_ref_counts", "left_meas_counts", "left_ref_rate_q16", "left_meas_rate_q16", "left_pwm",
+    "right_ref_counts", "right_meas_counts", "right_ref_rate_q16", "right_meas_rate_q16",
+    "right_pwm",
+)
+FORMAT = "uktool-run-log/1"
+
+
+@dataclass(frozen=True)
+class RunHeader:
+    """What produced a run: mission, table, firmware, parameters, and the units of the columns."""
+
+    period_us: int
+    counts_per_rev: int
+    wheel_radius_m: float
+    track_width_m: float
+    table_crc32: int
+    mission: str | None = None
+    firmware: str | None = None
+    port: str | None = None
+    started_utc: str | None = None
+    params: dict[str, int] = field(default_factory=dict)
+    laps: int = 1
+    outcome: str | None = None  # "completed", "stopped", "fault: ..." once the run has ended
+
+
+@dataclass(frozen=True)
+class RunLog:
+    """A parsed run log: its header and one integer column per COLUMNS name (host_time_s float)."""
+
+    header: RunHeader
+    columns: dict[str, list]
+
+    def __len__(self) -> int:
+        return len(self.columns["tick"])
+
+
+# Open a run log for writing: the header lines and the CSV column row; returns a row writer.
+class RunLogWriter:
+    """Writes a run log row by row (flushed per row, so a crash keeps what was measured)."""
+
+    def __init__(self, path: str | Path, header: RunHeader):
+        self.path = Path(path)
+        self._file = open(self.path, "w", newline="")  # noqa: SIM115 - closed in close()
+        self._file.write(f"# format: {json.dumps(FORMAT)}\n")
+        for key, value in asdict(header).items():
+            if key != "outcome":
+                self._file.write(f"# {key}: {json.dumps(value, sort_keys=True)}\n")
+        self._csv = csv.writer(self._file)
+        self._csv.writerow(COLUMNS)
+
+    # Append one telemetry row (a mapping with every COLUMNS key).
+    def write(self, row: dict) -> None:
+        self._csv.writerow([_fmt(row[c]) for c in COLUMNS])
+        self._file.flush()
+
+    # Record how the run ended as a trailing header line, and close the file.
+    def close(self, outcome: str | None = None) -> None:
+        if outcome is not None:
+            self._file.write(f"# outcome: {json.dumps(outcome)}\n")
+        self._file.flush()
+        os.fsync(self._file.fileno())
+        self._file.close()
+
+    def __enter__(self) -> RunLogWriter:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if not self._file.closed:
+            self.close()
+
+
+# Format one cell: integers as integers, times with microsecond resolution.
+def _fmt(value) -> str:
+    return f"{value:.6f}" if isinstance(value, float) else str(int(value))
+
+
+# Read a run log, raising InputError naming the file, the line and the problem.
+def read_runlog(path: str | Path) -> RunLog:
+    path = Path(path)
+    name = path.name
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise InputError(name, "", f"cannot read run log: {exc.strerror}") from None
+    meta: dict = {}
+    rows: list[str] = []
+    for lineno, line in enumerate(text.splitlines(), 1):
+        if line.startswith("# "):
+            key, sep, value = line[2:].partition(": ")
+            if not sep:
+                raise InputError(name, f"line {lineno}", f"header line without ': ', got {line!r}")
+            try:
+                meta[key] = json.loads(value)
+            except json.JSONDecodeError:
+                raise InputError(name, f"line {lineno}", f"header {key} is not JSON, got {value!r}"
+                                 ) from None
+        elif line.strip():
+            rows.append(line)
+    if meta.get("format") != FORMAT:
+        raise InputError(name, "format", f"not a uktool run log (want {FORMAT}), "
+                         f"got {meta.get('format')!r}")
+    return RunLog(_header_from(name, meta), _columns_from(name, rows))
+
+
+# Build the typed header from the parsed `# key: value` lines.
+def _header_from(name: str, meta: dict) -> RunHeader:
+    known = set(RunHeader.__dataclass_fields__)
+    args = {k: v for k, v in meta.items() if k in known}
+    missing = [k for k in ("period_us", "counts_per_rev", "wheel_radius_m", "track_width_m",
+                           "table_crc32") if k not in args]
+    if missing:
+        raise InputError(name, missing[0], "missing from the run log header")
+    return RunHeader(**args)
+
+
+# Parse the CSV part into columns, checking the column row and every cell.
+def _columns_from(name: str, rows: list[str]) -> dict[str, list]:
+    if not rows:
+        raise InputError(name, "columns", "the run log has no column row")
+    reader = csv.reader(rows)
+    head = tuple(next(reader))
+    if head != COLUMNS:
+        raise InputError(name, "columns", f"expected {','.join(COLUMNS)}, got {','.join(head)}")
+    cols: dict[str, list] = {c: [] for c in COLUMNS}
+    for i, cells in enumerate(reader, 2):
+        if len(cells) != len(COLUMNS):
+            raise InputError(name, f"row {i}", f"{len(cells)} cells, expected {len(COLUMNS)}")
+        for c, cell in zip(COLUMNS, cells, strict=True):
+            try:
+                cols[c].append(float(cell) if c == "host_time_s" else int(cell))
+            except ValueError:
+                raise InputError(name, f"row {i}.{c}", f"not a number, got {cell!r}") from None
+    return cols
