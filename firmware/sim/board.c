@@ -1,0 +1,233 @@
+/* The robot around the MCU: see board.h. */
+#include "board.h"
+
+#include <simavr/avr_extint.h>
+#include <simavr/avr_ioport.h>
+#include <simavr/sim_cycle_timers.h>
+#include <string.h>
+
+/* ATmega328P data-space addresses. */
+enum {
+    REG_PORTB = 0x25, REG_DDRB = 0x24, REG_PORTD = 0x2B, REG_DDRD = 0x2A,
+    REG_TCCR1A = 0x80, REG_TCCR1B = 0x81, REG_ICR1L = 0x86, REG_OCR1AL = 0x88,
+};
+
+static const uk_plant_params *g_params;
+static uk_plant_state g_plant;
+static double g_duty[2];
+static int64_t g_pin_count[2];
+static avr_cycle_count_t g_edge_spacing_cycles = 1;
+static avr_irq_t *g_encoder_irq[4];
+static FILE *g_truth;
+static uint32_t g_truth_period_steps, g_steps_since_truth;
+static uk_tick_stats g_tick;
+static avr_cycle_count_t g_rise_cycle;
+static int g_scope_high;
+
+/* 16-bit register at a data address (low byte first). */
+static uint16_t reg16(const avr_t *avr, uint16_t addr)
+{
+    return (uint16_t)(avr->data[addr] | (avr->data[addr + 1] << 8));
+}
+
+/* Output level of a pin: its PORT bit when configured as output, else low. */
+static int out_level(const avr_t *avr, uint16_t port, uint16_t ddr, int bit)
+{
+    return (avr->data[ddr] >> bit) & (avr->data[port] >> bit) & 1;
+}
+
+/* Timer1 TOP for a waveform mode, with whether it is a fast (single-slope) mode; 0 = not PWM. */
+static uint16_t timer1_top(const avr_t *avr, int wgm, int *fast)
+{
+    static const uint16_t fixed[16] = {0, 0xFF, 0x1FF, 0x3FF, 0, 0xFF, 0x1FF, 0x3FF};
+    *fast = (wgm >= 5 && wgm <= 7) || wgm == 14 || wgm == 15;
+    if (wgm == 8 || wgm == 10 || wgm == 14)
+        return reg16(avr, REG_ICR1L);
+    if (wgm == 9 || wgm == 11 || wgm == 15)
+        return reg16(avr, REG_OCR1AL);
+    return fixed[wgm];
+}
+
+/* Duty of OC1A/OC1B from WGM and COM bits, OCR1x, TOP, and the PORT bit when disconnected. */
+double uk_board_pwm_duty(const avr_t *avr, int channel)
+{
+    uint8_t a = avr->data[REG_TCCR1A], b = avr->data[REG_TCCR1B];
+    int bit = channel == 0 ? 1 : 2;
+    if (!((avr->data[REG_DDRB] >> bit) & 1))
+        return 0.0;
+    int com = channel == 0 ? (a >> 6) & 3 : (a >> 4) & 3;
+    int wgm = (a & 3) | ((b >> 1) & 0x0C);
+    int fast = 0;
+    uint16_t top = timer1_top(avr, wgm, &fast);
+    int toggle_mode = channel == 0 && com == 1 && (wgm == 9 || wgm == 11 || wgm == 15);
+    if (com == 0 || (com == 1 && !toggle_mode) || top == 0)
+        return (avr->data[REG_PORTB] >> bit) & 1;
+    if ((b & 7) == 0)
+        return 0.0; /* timer stopped with the pin connected: level undefined, treat as off */
+    if (toggle_mode)
+        return 0.5;
+    uint16_t ocr = reg16(avr, (uint16_t)(REG_OCR1AL + 2 * channel));
+    double high;
+    if (fast)
+        high = ocr >= top ? 1.0 : (ocr + 1.0) / (top + 1.0);
+    else
+        high = ocr >= top ? 1.0 : (double)ocr / top;
+    return com == 3 ? 1.0 - high : high;
+}
+
+/* Signed motor duty: PWM duty with the sign from IN1/IN2 (IN1 high = forward). */
+double uk_board_motor_duty(const avr_t *avr, int wheel)
+{
+    int in1, in2;
+    if (wheel == UK_LEFT) {
+        in1 = out_level(avr, REG_PORTB, REG_DDRB, 0);
+        in2 = out_level(avr, REG_PORTD, REG_DDRD, 7);
+    } else {
+        in1 = out_level(avr, REG_PORTB, REG_DDRB, 3);
+        in2 = out_level(avr, REG_PORTB, REG_DDRB, 4);
+    }
+    double duty = uk_board_pwm_duty(avr, wheel);
+    if (in1 && !in2)
+        return duty;
+    if (!in1 && in2)
+        return -duty;
+    return 0.0;
+}
+
+/* Drive PD2..PD5 from the displayed counts: phase 0..3 = (A,B) 00, 10, 11, 01. */
+static void drive_encoder_pins(avr_t *avr)
+{
+    uint8_t value = 0;
+    for (int w = 0; w < 2; w++) {
+        int phase = (int)(g_pin_count[w] & 3);
+        int a = phase == 1 || phase == 2, b = phase >= 2;
+        value |= (uint8_t)((a << (2 + w)) | (b << (4 + w)));
+    }
+    avr_ioport_external_t ext = {.name = 'D', .mask = 0x3C, .value = value};
+    avr_ioctl(avr, AVR_IOCTL_IOPORT_SET_EXTERNAL('D'), &ext);
+    for (int i = 0; i < 4; i++)
+        avr_raise_irq(g_encoder_irq[i], (value >> (2 + i)) & 1);
+}
+
+/* Move each wheel's pins one count toward the plant's count; repeat while behind. */
+static avr_cycle_count_t edge_timer(avr_t *avr, avr_cycle_count_t when, void *param)
+{
+    (void)param;
+    int behind = 0;
+    for (int w = 0; w < 2; w++) {
+        int64_t target = uk_plant_counts(g_params, &g_plant, w);
+        if (target != g_pin_count[w])
+            g_pin_count[w] += target > g_pin_count[w] ? 1 : -1;
+        behind |= target != g_pin_count[w];
+    }
+    drive_encoder_pins(avr);
+    return behind ? when + g_edge_spacing_cycles : 0;
+}
+
+/* Spread the edges owed after a plant step evenly over the next step. */
+static void schedule_edges(avr_t *avr, avr_cycle_count_t step_cycles)
+{
+    int64_t most = 0;
+    for (int w = 0; w < 2; w++) {
+        int64_t d = uk_plant_counts(g_params, &g_plant, w) - g_pin_count[w];
+        if (d < 0) d = -d;
+        if (d > most) most = d;
+    }
+    if (most == 0 || avr_cycle_timer_status(avr, edge_timer, NULL))
+        return;
+    g_edge_spacing_cycles = step_cycles / (avr_cycle_count_t)most;
+    if (g_edge_spacing_cycles == 0)
+        g_edge_spacing_cycles = 1;
+    avr_cycle_timer_register(avr, 1, edge_timer, NULL);
+}
+
+/* One ground-truth CSV row. */
+void uk_board_log_truth(const avr_t *avr)
+{
+    if (!g_truth)
+        return;
+    fprintf(g_truth, "%.6f,%llu,%.6f,%.6f,%.9g,%.9g,%.12g,%.12g,%lld,%lld,%lld,%lld,%.9g,%.9g,%.9g\n",
+            g_plant.t_s, (unsigned long long)avr->cycle, g_duty[0], g_duty[1],
+            g_plant.wheel[0].rate_radps, g_plant.wheel[1].rate_radps,
+            g_plant.wheel[0].angle_rad, g_plant.wheel[1].angle_rad,
+            (long long)uk_plant_counts(g_params, &g_plant, 0),
+            (long long)uk_plant_counts(g_params, &g_plant, 1),
+            (long long)g_pin_count[0], (long long)g_pin_count[1],
+            g_plant.x_m, g_plant.y_m, g_plant.heading_rad);
+}
+
+/* Plant timer: sample the drive, step the plant, owe encoder edges, log truth. */
+static avr_cycle_count_t plant_timer(avr_t *avr, avr_cycle_count_t when, void *param)
+{
+    (void)param;
+    avr_cycle_count_t step_cycles = avr_usec_to_cycles(avr, (uint32_t)(UK_PLANT_STEP_S * 1e6));
+    g_duty[0] = uk_board_motor_duty(avr, UK_LEFT);
+    g_duty[1] = uk_board_motor_duty(avr, UK_RIGHT);
+    uk_plant_step(g_params, &g_plant, g_duty);
+    schedule_edges(avr, step_cycles);
+    if (g_truth && ++g_steps_since_truth >= g_truth_period_steps) {
+        g_steps_since_truth = 0;
+        uk_board_log_truth(avr);
+    }
+    return when + step_cycles;
+}
+
+/* Scope pin PC0 changed: time the high phase. */
+static void on_scope(avr_irq_t *irq, uint32_t value, void *param)
+{
+    (void)irq;
+    avr_t *avr = (avr_t *)param;
+    if (value && !g_scope_high) {
+        g_rise_cycle = avr->cycle;
+        if (g_tick.count == 0)
+            g_tick.first_rise_cycle = avr->cycle;
+    } else if (!value && g_scope_high) {
+        uint64_t high = avr->cycle - g_rise_cycle;
+        g_tick.count++;
+        g_tick.total_high_cycles += high;
+        if (high > g_tick.max_cycles) g_tick.max_cycles = high;
+        if (g_tick.count == 1 || high < g_tick.min_cycles) g_tick.min_cycles = high;
+        g_tick.last_fall_cycle = avr->cycle;
+    }
+    g_scope_high = value != 0;
+}
+
+/* Attach to the MCU. */
+void uk_board_init(avr_t *avr, const uk_plant_params *params, FILE *truth, uint32_t truth_period_steps)
+{
+    g_params = params;
+    uk_plant_reset(&g_plant);
+    g_truth = truth;
+    g_truth_period_steps = truth_period_steps ? truth_period_steps : 1;
+    for (int i = 0; i < 4; i++)
+        g_encoder_irq[i] = avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('D'), 2 + i);
+    avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('C'), 0), on_scope, avr);
+    if (g_truth)
+        fprintf(g_truth, "t_s,cycle,duty_left,duty_right,rate_left_radps,rate_right_radps,"
+                         "angle_left_rad,angle_right_rad,counts_left,counts_right,"
+                         "pin_counts_left,pin_counts_right,x_m,y_m,heading_rad\n");
+}
+
+/* Arm timers and pins; the plant keeps its state across an MCU reset (the wheels do). */
+void uk_board_arm(avr_t *avr)
+{
+    avr_extint_set_strict_lvl_trig(avr, 0, 0);
+    avr_extint_set_strict_lvl_trig(avr, 1, 0);
+    g_scope_high = 0;
+    drive_encoder_pins(avr);
+    avr_cycle_timer_cancel(avr, plant_timer, NULL);
+    avr_cycle_timer_cancel(avr, edge_timer, NULL);
+    avr_cycle_timer_register_usec(avr, (uint32_t)(UK_PLANT_STEP_S * 1e6), plant_timer, NULL);
+}
+
+/* Plant state so far. */
+const uk_plant_state *uk_board_plant(void)
+{
+    return &g_plant;
+}
+
+/* Tick figures so far. */
+uk_tick_stats uk_board_tick_stats(void)
+{
+    return g_tick;
+}

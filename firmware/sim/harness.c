@@ -1,0 +1,344 @@
+/* uk_sim: the simavr virtual robot. Loads an ATmega328P ELF, runs it at 16 MHz with a plant model
+ * of the motors and encoders on its pins, bridges UART0 to TCP or a pty, keeps the EEPROM in a
+ * file, measures the control tick on PC0 and logs the plant's ground truth.
+ * usage: see usage() below and docs/emulators.md. */
+#define _GNU_SOURCE
+#include <errno.h>
+#include <signal.h>
+#include <simavr/avr_eeprom.h>
+#include <simavr/sim_avr.h>
+#include <simavr/sim_elf.h>
+#include <simavr/sim_time.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "board.h"
+#include "plant.h"
+#include "uart_bridge.h"
+
+#define UK_F_CPU 16000000u
+#define UK_EEPROM_BYTES 1024
+#define UK_REG_EECR 0x3F
+#define UK_EEPE_MASK 0x02
+#define UK_EEMPE_MASK 0x04
+
+/* Command-line options. */
+typedef struct options {
+    const char *elf, *eeprom_path, *truth_path, *stats_path;
+    int use_pty, tcp_port, realtime;
+    double truth_rate_hz, report_every_s;
+    uint64_t stop_at_cycle, stop_after_eeprom_writes;
+    uk_plant_params plant;
+} options;
+
+static volatile sig_atomic_t g_signal;
+static avr_t *g_avr;
+static options g_opt;
+static int g_need_rearm;
+static void (*g_core_reset)(avr_t *);
+static uint64_t g_eeprom_writes;
+static const char *g_stop_reason = "signal";
+static int g_stop_now;
+static struct timespec g_wall_start;
+
+/* Print usage and exit 2. */
+static void usage(const char *why)
+{
+    fprintf(stderr,
+            "uk_sim: %s\n"
+            "usage: uk_sim FIRMWARE.elf [--port N | --pty] [--eeprom FILE] [--realtime]\n"
+            "  [--truth FILE] [--truth-rate HZ] [--stats FILE] [--report-every SIM_S]\n"
+            "  [--stop-at-cycle N] [--duration SIM_S] [--stop-after-eeprom-writes K]\n"
+            "  plant: [--wheel-radius M] [--track-width M] [--counts-per-rev N] [--gain RADPS]\n"
+            "  [--tau S] [--deadband DUTY] [--friction RADPS] [--mismatch-left F]\n"
+            "  [--mismatch-right F] [--block-left-at S] [--block-right-at S]\n", why);
+    exit(2);
+}
+
+/* Parse a non-negative number option or exit with its name. */
+static double number_arg(const char *name, const char *text)
+{
+    char *end = NULL;
+    double v = strtod(text, &end);
+    if (end == text || *end || v < 0) {
+        fprintf(stderr, "uk_sim: option --%s: expected a number >= 0, got '%s'\n", name, text);
+        exit(2);
+    }
+    return v;
+}
+
+/* Fill g_opt from argv. */
+static void parse_options(int argc, char **argv)
+{
+    uk_plant_default_params(&g_opt.plant);
+    g_opt.truth_rate_hz = 100.0;
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        if (strncmp(a, "--", 2) != 0) {
+            if (g_opt.elf) usage("more than one firmware file given");
+            g_opt.elf = a;
+            continue;
+        }
+        const char *name = a + 2;
+        if (!strcmp(name, "pty")) { g_opt.use_pty = 1; continue; }
+        if (!strcmp(name, "realtime")) { g_opt.realtime = 1; continue; }
+        if (i + 1 >= argc) usage("option needs a value");
+        const char *v = argv[++i];
+        if (!strcmp(name, "port")) g_opt.tcp_port = (int)number_arg(name, v);
+        else if (!strcmp(name, "eeprom")) g_opt.eeprom_path = v;
+        else if (!strcmp(name, "truth")) g_opt.truth_path = v;
+        else if (!strcmp(name, "stats")) g_opt.stats_path = v;
+        else if (!strcmp(name, "truth-rate")) g_opt.truth_rate_hz = number_arg(name, v);
+        else if (!strcmp(name, "report-every")) g_opt.report_every_s = number_arg(name, v);
+        else if (!strcmp(name, "stop-at-cycle")) g_opt.stop_at_cycle = (uint64_t)number_arg(name, v);
+        else if (!strcmp(name, "duration"))
+            g_opt.stop_at_cycle = (uint64_t)(number_arg(name, v) * UK_F_CPU);
+        else if (!strcmp(name, "stop-after-eeprom-writes"))
+            g_opt.stop_after_eeprom_writes = (uint64_t)number_arg(name, v);
+        else if (uk_plant_set_param(&g_opt.plant, name, v) != 0) {
+            fprintf(stderr, "uk_sim: option --%s: unknown option or bad value '%s'\n", name, v);
+            exit(2);
+        }
+    }
+    if (!g_opt.elf) usage("no firmware file given");
+    if (g_opt.truth_rate_hz <= 0 || g_opt.truth_rate_hz > 1.0 / UK_PLANT_STEP_S)
+        usage("--truth-rate must be in (0, 10000] Hz");
+}
+
+/* SIGTERM/SIGINT: ask the main loop to stop. */
+static void on_signal(int sig)
+{
+    g_signal = sig;
+}
+
+/* Seconds of wall time since start. */
+static double wall_s(void)
+{
+    struct timespec now;
+    clock_gettime(CLOCK_MONOTONIC, &now);
+    return (double)(now.tv_sec - g_wall_start.tv_sec) + 1e-9 * (double)(now.tv_nsec - g_wall_start.tv_nsec);
+}
+
+/* Idle firmware (SLEEP) costs no wall time: simulated time jumps to the next event. */
+static void no_sleep(avr_t *avr, avr_cycle_count_t how_long)
+{
+    (void)avr; (void)how_long;
+}
+
+/* Real-time pacing: every 1 ms simulated, sleep until the wall clock catches up. */
+static avr_cycle_count_t pace_timer(avr_t *avr, avr_cycle_count_t when, void *param)
+{
+    (void)param;
+    double ahead_s = (double)avr->cycle / UK_F_CPU - wall_s();
+    if (ahead_s > 0) {
+        struct timespec ts = {(time_t)ahead_s, (long)((ahead_s - (double)(time_t)ahead_s) * 1e9)};
+        nanosleep(&ts, NULL);
+    }
+    return when + avr_usec_to_cycles(avr, 1000);
+}
+
+/* Write the stats (JSON) file and/or a summary line on stderr. */
+static void report(int to_stderr)
+{
+    uk_tick_stats t = uk_board_tick_stats();
+    uk_uart_stats u = uk_uart_get_stats();
+    double sim_s = (double)g_avr->cycle / UK_F_CPU, wall = wall_s();
+    double mean = t.count ? (double)t.total_high_cycles / (double)t.count : 0.0;
+    double span = (double)(t.last_fall_cycle - t.first_rise_cycle);
+    double share = t.count > 1 && span > 0 ? (double)t.total_high_cycles / span : 0.0;
+    double ratio = wall > 0 ? sim_s / wall : 0.0;
+    if (to_stderr)
+        fprintf(stderr, "uk_sim: sim %.3f s, %.2fx real time; tick count %llu mean %.1f max %llu "
+                        "cycles, cpu %.4f; eeprom writes %llu; uart in %llu out %llu dropped %llu\n",
+                sim_s, ratio, (unsigned long long)t.count, mean, (unsigned long long)t.max_cycles,
+                share, (unsigned long long)g_eeprom_writes, (unsigned long long)u.to_mcu_bytes,
+                (unsigned long long)u.from_mcu_bytes, (unsigned long long)u.dropped_bytes);
+    if (!g_opt.stats_path)
+        return;
+    char tmp[4096];
+    snprintf(tmp, sizeof(tmp), "%s.tmp", g_opt.stats_path);
+    FILE *f = fopen(tmp, "w");
+    if (!f)
+        return;
+    fprintf(f, "{\"sim_time_s\": %.6f, \"cycles\": %llu, \"wall_time_s\": %.6f, \"realtime_ratio\": %.4f,\n"
+               " \"tick\": {\"count\": %llu, \"mean_cycles\": %.3f, \"max_cycles\": %llu, "
+               "\"min_cycles\": %llu, \"cpu_share\": %.6f},\n"
+               " \"eeprom_writes\": %llu, \"stop_reason\": \"%s\",\n"
+               " \"uart\": {\"to_mcu_bytes\": %llu, \"from_mcu_bytes\": %llu, \"dropped_bytes\": %llu, "
+               "\"connections\": %u}}\n",
+            sim_s, (unsigned long long)g_avr->cycle, wall, ratio, (unsigned long long)t.count, mean,
+            (unsigned long long)t.max_cycles, (unsigned long long)t.min_cycles, share,
+            (unsigned long long)g_eeprom_writes, g_stop_reason, (unsigned long long)u.to_mcu_bytes,
+            (unsigned long long)u.from_mcu_bytes, (unsigned long long)u.dropped_bytes, u.connections);
+    fclose(f);
+    rename(tmp, g_opt.stats_path);
+}
+
+/* Periodic report every --report-every simulated seconds. */
+static avr_cycle_count_t report_timer(avr_t *avr, avr_cycle_count_t when, void *param)
+{
+    (void)avr; (void)param;
+    report(1);
+    return when + (avr_cycle_count_t)(g_opt.report_every_s * UK_F_CPU);
+}
+
+/* Load the EEPROM file into the MCU (missing file: keep the ELF's EEPROM or erased 0xFF). */
+static int load_eeprom(void)
+{
+    uint8_t image[UK_EEPROM_BYTES], check[UK_EEPROM_BYTES];
+    FILE *f = fopen(g_opt.eeprom_path, "rb");
+    if (!f)
+        return errno == ENOENT ? 0 : -1;
+    size_t n = fread(image, 1, sizeof(image), f);
+    fclose(f);
+    if (n != sizeof(image)) {
+        fprintf(stderr, "uk_sim: %s: expected %d bytes of EEPROM, found %zu\n",
+                g_opt.eeprom_path, UK_EEPROM_BYTES, n);
+        return -1;
+    }
+    avr_eeprom_desc_t d = {.ee = image, .offset = 0, .size = sizeof(image)};
+    avr_ioctl(g_avr, AVR_IOCTL_EEPROM_SET, &d); /* returns -1 even on success: check the data */
+    avr_eeprom_desc_t g = {.ee = check, .offset = 0, .size = sizeof(check)};
+    avr_ioctl(g_avr, AVR_IOCTL_EEPROM_GET, &g);
+    if (memcmp(g.ee, image, sizeof(image)) != 0) {
+        fprintf(stderr, "uk_sim: %s: EEPROM image did not load\n", g_opt.eeprom_path);
+        return -1;
+    }
+    return 0;
+}
+
+/* Save the MCU's EEPROM to the file (written to a temporary file, then renamed). */
+static int save_eeprom(void)
+{
+    uint8_t image[UK_EEPROM_BYTES];
+    memset(image, 0xFF, sizeof(image));
+    avr_eeprom_desc_t d = {.ee = image, .offset = 0, .size = sizeof(image)};
+    avr_ioctl(g_avr, AVR_IOCTL_EEPROM_GET, &d);
+    char tmp[4096];
+    snprintf(tmp, sizeof(tmp), "%s.tmp", g_opt.eeprom_path);
+    FILE *f = fopen(tmp, "wb");
+    if (!f || fwrite(d.ee, 1, sizeof(image), f) != sizeof(image) || fclose(f) != 0) {
+        fprintf(stderr, "uk_sim: cannot write %s: %s\n", tmp, strerror(errno));
+        return -1;
+    }
+    return rename(tmp, g_opt.eeprom_path);
+}
+
+/* A write to EECR with EEMPE and EEPE set commits one EEPROM byte. */
+static void on_eecr(avr_irq_t *irq, uint32_t value, void *param)
+{
+    (void)irq; (void)param;
+    if ((value & (UK_EEPE_MASK | UK_EEMPE_MASK)) != (UK_EEPE_MASK | UK_EEMPE_MASK))
+        return;
+    g_eeprom_writes++;
+    if (g_opt.stop_after_eeprom_writes && g_eeprom_writes >= g_opt.stop_after_eeprom_writes) {
+        g_stop_reason = "eeprom-writes";
+        g_stop_now = 1;
+    }
+}
+
+/* Every MCU reset drops cycle timers and external pin levels: re-arm after it completes. */
+static void on_core_reset(avr_t *avr)
+{
+    if (g_core_reset)
+        g_core_reset(avr);
+    g_need_rearm = 1;
+}
+
+/* Arm every timer and external input of the harness. */
+static void arm(void)
+{
+    uk_board_arm(g_avr);
+    uk_uart_arm(g_avr);
+    if (g_opt.realtime)
+        avr_cycle_timer_register_usec(g_avr, 1000, pace_timer, NULL);
+    if (g_opt.report_every_s > 0)
+        avr_cycle_timer_register(g_avr, (avr_cycle_count_t)(g_opt.report_every_s * UK_F_CPU),
+                                 report_timer, NULL);
+    g_need_rearm = 0;
+}
+
+/* Create the MCU and load the firmware. */
+static int make_mcu(void)
+{
+    static elf_firmware_t fw;
+    if (elf_read_firmware(g_opt.elf, &fw) != 0) {
+        fprintf(stderr, "uk_sim: %s: cannot read the firmware ELF\n", g_opt.elf);
+        return -1;
+    }
+    g_avr = avr_make_mcu_by_name("atmega328p");
+    if (!g_avr || avr_init(g_avr) != 0)
+        return -1;
+    avr_load_firmware(g_avr, &fw);
+    g_avr->frequency = UK_F_CPU;
+    g_avr->sleep = no_sleep;
+    g_core_reset = g_avr->reset;
+    g_avr->reset = on_core_reset;
+    avr_irq_register_notify(avr_iomem_getirq(g_avr, UK_REG_EECR, NULL, AVR_IOMEM_IRQ_ALL), on_eecr, NULL);
+    return 0;
+}
+
+/* Run until a signal, a stop condition, or the firmware ends. */
+static int run(void)
+{
+    for (;;) {
+        int state = avr_run(g_avr);
+        if (state == cpu_Done || state == cpu_Crashed) {
+            g_stop_reason = state == cpu_Done ? "firmware-done" : "crashed";
+            return state == cpu_Crashed ? 1 : 0;
+        }
+        if (g_need_rearm)
+            arm();
+        if (g_signal || g_stop_now)
+            return 0;
+        if (g_opt.stop_at_cycle && g_avr->cycle >= g_opt.stop_at_cycle) {
+            g_stop_reason = "cycle";
+            return 0;
+        }
+    }
+}
+
+/* Set everything up, announce the port on stdout, run, save and report. */
+int main(int argc, char **argv)
+{
+    parse_options(argc, argv);
+    int url_fd = dup(STDOUT_FILENO);
+    dup2(STDERR_FILENO, STDOUT_FILENO); /* libsimavr's own prints go to stderr */
+    FILE *truth = NULL;
+    if (g_opt.truth_path && !(truth = fopen(g_opt.truth_path, "w"))) {
+        fprintf(stderr, "uk_sim: cannot write %s: %s\n", g_opt.truth_path, strerror(errno));
+        return 2;
+    }
+    if (make_mcu() != 0 || (g_opt.eeprom_path && load_eeprom() != 0))
+        return 2;
+    uint32_t truth_steps = (uint32_t)(1.0 / (UK_PLANT_STEP_S * g_opt.truth_rate_hz) + 0.5);
+    uk_board_init(g_avr, &g_opt.plant, truth, truth_steps);
+    char url[512];
+    if (uk_uart_open(g_avr, g_opt.use_pty, g_opt.tcp_port, url, sizeof(url)) != 0)
+        return 2;
+    struct sigaction sa;
+    memset(&sa, 0, sizeof(sa));
+    sa.sa_handler = on_signal;
+    sigaction(SIGTERM, &sa, NULL);
+    sigaction(SIGINT, &sa, NULL);
+    signal(SIGPIPE, SIG_IGN);
+    arm();
+    clock_gettime(CLOCK_MONOTONIC, &g_wall_start);
+    dprintf(url_fd, "%s\n", url);
+    close(url_fd);
+    int rc = run();
+    if (rc)
+        fprintf(stderr, "uk_sim: firmware crashed at pc 0x%04x, cycle %llu\n", (unsigned)g_avr->pc,
+                (unsigned long long)g_avr->cycle);
+    uk_uart_close();
+    uk_board_log_truth(g_avr);
+    if (truth)
+        fclose(truth);
+    if (g_opt.eeprom_path && save_eeprom() != 0)
+        rc = 1;
+    report(1);
+    return rc;
+}

@@ -1,0 +1,229 @@
+/* UART0 bridge: see uart_bridge.h. Single-threaded: every socket operation is non-blocking and
+ * happens in a cycle timer every UK_UART_POLL_US of simulated time. */
+#define _GNU_SOURCE
+#include "uart_bridge.h"
+
+#include <arpa/inet.h>
+#include <errno.h>
+#include <fcntl.h>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
+#include <pty.h>
+#include <simavr/avr_uart.h>
+#include <stdio.h>
+#include <string.h>
+#include <sys/socket.h>
+#include <termios.h>
+#include <unistd.h>
+
+#define UK_UART_POLL_US 100
+#define UK_TO_MCU_CAP 4096
+#define UK_FROM_MCU_CAP 65536
+#define UK_UCSR0B 0xC1
+#define UK_RXEN0_MASK 0x10
+
+static avr_t *g_avr;
+static avr_irq_t *g_input_irq;
+static int g_listen_fd = -1, g_client_fd = -1, g_pty_master = -1, g_pty_slave = -1;
+static int g_xoff;
+static uint8_t g_to_mcu[UK_TO_MCU_CAP];
+static size_t g_to_mcu_len, g_to_mcu_pos;
+static uint8_t g_from_mcu[UK_FROM_MCU_CAP];
+static size_t g_from_mcu_len;
+static uk_uart_stats g_stats;
+
+/* Firmware wrote a byte: queue it for the client (or count it lost when nobody listens). */
+static void on_output(avr_irq_t *irq, uint32_t value, void *param)
+{
+    (void)irq; (void)param;
+    if (g_client_fd < 0 || g_from_mcu_len >= UK_FROM_MCU_CAP) {
+        g_stats.dropped_bytes++;
+        return;
+    }
+    g_from_mcu[g_from_mcu_len++] = (uint8_t)value;
+}
+
+/* The MCU's receive FIFO became full. */
+static void on_xoff(avr_irq_t *irq, uint32_t value, void *param)
+{
+    (void)irq; (void)param;
+    g_xoff = value != 0;
+}
+
+/* The MCU's receive FIFO has room again. */
+static void on_xon(avr_irq_t *irq, uint32_t value, void *param)
+{
+    (void)irq; (void)param;
+    if (value)
+        g_xoff = 0;
+}
+
+/* Make a descriptor non-blocking. */
+static void set_nonblocking(int fd)
+{
+    fcntl(fd, F_SETFL, fcntl(fd, F_GETFL) | O_NONBLOCK);
+}
+
+/* Drop the current TCP client. */
+static void drop_client(void)
+{
+    if (g_client_fd >= 0 && g_client_fd != g_pty_master)
+        close(g_client_fd);
+    g_client_fd = g_pty_master >= 0 ? g_pty_master : -1;
+    g_to_mcu_len = g_to_mcu_pos = 0;
+    g_from_mcu_len = 0;
+}
+
+/* Accept a waiting TCP client when none is connected. */
+static void accept_client(void)
+{
+    if (g_listen_fd < 0 || g_client_fd >= 0)
+        return;
+    int fd = accept(g_listen_fd, NULL, NULL);
+    if (fd < 0)
+        return;
+    int one = 1;
+    setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof(one));
+    set_nonblocking(fd);
+    g_client_fd = fd;
+    g_stats.connections++;
+}
+
+/* Send what the firmware produced; keep the rest when the client is slow. */
+static void flush_to_client(void)
+{
+    if (g_client_fd < 0 || g_from_mcu_len == 0)
+        return;
+    ssize_t n = write(g_client_fd, g_from_mcu, g_from_mcu_len);
+    if (n > 0) {
+        memmove(g_from_mcu, g_from_mcu + n, g_from_mcu_len - (size_t)n);
+        g_from_mcu_len -= (size_t)n;
+        g_stats.from_mcu_bytes += (uint64_t)n;
+    } else if (n < 0 && errno != EAGAIN && errno != EINTR && g_pty_master < 0) {
+        drop_client();
+    }
+}
+
+/* Read from the client when our buffer to the MCU is empty. */
+static void read_from_client(void)
+{
+    if (g_client_fd < 0 || g_to_mcu_pos < g_to_mcu_len)
+        return;
+    ssize_t n = read(g_client_fd, g_to_mcu, sizeof(g_to_mcu));
+    if (n > 0) {
+        g_to_mcu_len = (size_t)n;
+        g_to_mcu_pos = 0;
+    } else if (n == 0 || (errno != EAGAIN && errno != EINTR && errno != EIO)) {
+        if (g_pty_master < 0)
+            drop_client();
+    }
+}
+
+/* Hand bytes to the UART while its receiver is on and its FIFO is not full. */
+static void push_to_mcu(void)
+{
+    while (g_to_mcu_pos < g_to_mcu_len && !g_xoff
+           && (g_avr->data[UK_UCSR0B] & UK_RXEN0_MASK)) {
+        avr_raise_irq(g_input_irq, g_to_mcu[g_to_mcu_pos++]);
+        g_stats.to_mcu_bytes++;
+    }
+}
+
+/* Poll timer: one non-blocking round of accept, write, read and push. */
+static avr_cycle_count_t poll_timer(avr_t *avr, avr_cycle_count_t when, void *param)
+{
+    (void)param;
+    accept_client();
+    flush_to_client();
+    read_from_client();
+    push_to_mcu();
+    return when + avr_usec_to_cycles(avr, UK_UART_POLL_US);
+}
+
+/* Open a TCP listener on 127.0.0.1. */
+static int open_tcp(int port, char *url, size_t n)
+{
+    g_listen_fd = socket(AF_INET, SOCK_STREAM, 0);
+    int one = 1;
+    setsockopt(g_listen_fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof(one));
+    struct sockaddr_in addr;
+    memset(&addr, 0, sizeof(addr));
+    addr.sin_family = AF_INET;
+    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    addr.sin_port = htons((uint16_t)port);
+    if (bind(g_listen_fd, (struct sockaddr *)&addr, sizeof(addr)) != 0
+        || listen(g_listen_fd, 1) != 0) {
+        fprintf(stderr, "uk_sim: cannot listen on 127.0.0.1:%d: %s\n", port, strerror(errno));
+        return -1;
+    }
+    socklen_t len = sizeof(addr);
+    getsockname(g_listen_fd, (struct sockaddr *)&addr, &len);
+    set_nonblocking(g_listen_fd);
+    snprintf(url, n, "socket://127.0.0.1:%d", ntohs(addr.sin_port));
+    return 0;
+}
+
+/* Open a raw pty; we keep the slave open so the master never reports a hang-up. */
+static int open_pty(char *url, size_t n)
+{
+    char name[256];
+    if (openpty(&g_pty_master, &g_pty_slave, name, NULL, NULL) != 0) {
+        fprintf(stderr, "uk_sim: openpty failed: %s\n", strerror(errno));
+        return -1;
+    }
+    struct termios tio;
+    tcgetattr(g_pty_slave, &tio);
+    cfmakeraw(&tio);
+    tcsetattr(g_pty_slave, TCSANOW, &tio);
+    set_nonblocking(g_pty_master);
+    g_client_fd = g_pty_master;
+    snprintf(url, n, "%s", name);
+    return 0;
+}
+
+/* Hook the UART's IRQs and open the transport. */
+int uk_uart_open(avr_t *avr, int use_pty, int tcp_port, char *url, size_t n)
+{
+    g_avr = avr;
+    uint32_t flags = 0;
+    avr_ioctl(avr, AVR_IOCTL_UART_GET_FLAGS('0'), &flags);
+    flags &= ~(uint32_t)(AVR_UART_FLAG_STDIO | AVR_UART_FLAG_POLL_SLEEP);
+    avr_ioctl(avr, AVR_IOCTL_UART_SET_FLAGS('0'), &flags);
+    g_input_irq = avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_INPUT);
+    avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUTPUT),
+                            on_output, NULL);
+    avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUT_XOFF),
+                            on_xoff, NULL);
+    avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUT_XON),
+                            on_xon, NULL);
+    return use_pty ? open_pty(url, n) : open_tcp(tcp_port, url, n);
+}
+
+/* (Re)start the poll timer. */
+void uk_uart_arm(avr_t *avr)
+{
+    g_xoff = 0;
+    avr_cycle_timer_cancel(avr, poll_timer, NULL);
+    avr_cycle_timer_register_usec(avr, UK_UART_POLL_US, poll_timer, NULL);
+}
+
+/* Flush and close. */
+void uk_uart_close(void)
+{
+    flush_to_client();
+    if (g_client_fd >= 0 && g_client_fd != g_pty_master)
+        close(g_client_fd);
+    if (g_listen_fd >= 0)
+        close(g_listen_fd);
+    if (g_pty_master >= 0)
+        close(g_pty_master);
+    if (g_pty_slave >= 0)
+        close(g_pty_slave);
+    g_client_fd = g_listen_fd = g_pty_master = g_pty_slave = -1;
+}
+
+/* Counters so far. */
+uk_uart_stats uk_uart_get_stats(void)
+{
+    return g_stats;
+}
