@@ -1,0 +1,410 @@
+// GENERATED from protocol/uktool-protocol.yaml by uktool.protocol.codegen; do not edit.
+// Schema hash 0xB64CA1D0. See protocol/spec.md.
+#ifndef UK_PROTOCOL_H
+#define UK_PROTOCOL_H
+
+#include <stdint.h>
+
+// Define UK_PROGMEM as PROGMEM before including this header to keep tables in flash.
+#ifndef UK_PROGMEM
+#define UK_PROGMEM
+#endif
+
+namespace uk {
+namespace proto {
+
+constexpr uint8_t PROTOCOL_VERSION = 1;
+constexpr uint32_t SCHEMA_HASH = 0xB64CA1D0u;
+constexpr uint32_t BAUD = 115200u;
+// Largest frame on the wire (delimiter included) and body (type, seq, payload, CRC).
+constexpr uint8_t MAX_FRAME_BYTES = 64;
+constexpr uint8_t MAX_BODY_BYTES = 62;
+constexpr uint8_t HEADER_BYTES = 2;
+constexpr uint8_t CRC_BYTES = 2;
+constexpr uint8_t MAX_PAYLOAD_BYTES = 58;
+constexpr uint8_t DELIMITER = 0;
+constexpr uint8_t OFF_TYPE = 0;  // body byte offsets
+constexpr uint8_t OFF_SEQ = 1;
+constexpr uint8_t OFF_PAYLOAD = 2;
+// CRC-16/MCRF4XX (avr-libc _crc_ccitt_update) and CRC-32/ISO-HDLC (zlib).
+constexpr uint16_t CRC16_INIT = 0xFFFF;
+constexpr uint16_t CRC16_POLY_REFLECTED = 0x8408;
+constexpr uint16_t CRC16_CHECK = 0x6F91;
+constexpr uint32_t CRC32_POLY_REFLECTED = 0xEDB88320u;
+constexpr uint32_t CRC32_CHECK = 0xCBF43926u;
+
+constexpr uint8_t LINK_MAX_WINDOW_FRAMES = 8;
+constexpr uint8_t LINK_RTO_MIN_MS = 25;
+constexpr uint16_t LINK_RTO_MAX_MS = 5000;
+constexpr uint8_t LINK_RETRIES = 5;
+constexpr uint16_t LINK_BOOT_WAIT_MS = 2000;
+
+constexpr int32_t PWM_FULL_SCALE = 1024;  // PWM command units for 100 % duty; telemetry pwm and PWM parameters use it
+constexpr int32_t GAIN_FRAC_BITS = 16;  // Controller gains are Q16.16: real gain = value / 65536
+constexpr int32_t RATE_FRAC_BITS = 16;  // Wheel rates on the wire are Q16.16 counts per control tick
+
+// Device state machine
+enum class State : uint8_t {
+    IDLE = 0,  // motors off, no valid table stored
+    RECEIVING = 1,  // an upload is being staged into the spare EEPROM slot; motors off
+    READY = 2,  // motors off, a valid table is stored and may be run
+    RUNNING = 3,  // the executor replays the table and the controller drives the motors
+    STOPPING = 4,  // controlled ramp of both wheel references to zero (STOP, end of table)
+    FAULT = 5,  // motors off and latched until CLEAR_FAULT; fault bits say why
+};
+constexpr uint8_t STATE_COUNT = 6;
+
+// Result codes carried by NAK (OK is never sent in a NAK; an ACK means OK)
+enum class Error : uint8_t {
+    OK = 0,  // success
+    BAD_LENGTH = 1,  // payload length does not match the message layout
+    UNKNOWN_MESSAGE = 2,  // message type is not a request this device knows
+    SEQ_GAP = 3,  // link: seq is ahead of the expected one; resend from next_seq (does not consume a seq)
+    NO_SESSION = 4,  // no HELLO received since reset; only HELLO, PING, STATUS_GET, STOP and ESTOP are served
+    SCHEMA_MISMATCH = 5,  // the host's HELLO carried another protocol version or schema hash
+    ILLEGAL_STATE = 6,  // the message is not legal in the current state
+    NO_TABLE = 7,  // RUN without a valid stored table
+    FAULT_ACTIVE = 8,  // refused while in FAULT; send CLEAR_FAULT first
+    TOO_LARGE = 9,  // UPLOAD_BEGIN total_len is 0 or above the table capacity
+    OVERFLOW = 10,  // UPLOAD_DATA would go beyond the total_len given in UPLOAD_BEGIN
+    LENGTH_MISMATCH = 11,  // UPLOAD_COMMIT before total_len bytes were received
+    CRC_MISMATCH = 12,  // CRC-32 of the staged bytes differs from UPLOAD_BEGIN's crc32
+    TABLE_INVALID = 13,  // the staged table's header is malformed (magic, version, sizes)
+    PERIOD_MISMATCH = 14,  // the table was compiled for another control period than the device's
+    TABLE_MISMATCH = 15,  // RUN's table_crc32 is not the stored table's CRC-32
+    BAD_PARAM_ID = 16,  // no parameter with this id
+    OUT_OF_RANGE = 17,  // parameter value outside [min, max]
+    STORAGE_ERROR = 18,  // EEPROM read-back differs from what was written
+};
+constexpr uint8_t ERROR_COUNT = 19;
+
+// Codes of asynchronous EVENT messages
+enum class Event : uint8_t {
+    BOOT = 0,  // the device (re)started; detail = MCU reset cause register (MCUSR on AVR)
+    FAULT_RAISED = 1,  // a fault bit was set and the device entered FAULT; detail = the new bits
+    RUN_STARTED = 2,  // RUN accepted; detail = table CRC-32 (as i32)
+    TABLE_DONE = 3,  // the executor reached the end of the table; detail = ticks run
+    STOPPED = 4,  // a STOP ramp (or the end-of-table ramp) finished, motors off; detail = ticks run
+    FAULT_CLEARED = 5,  // CLEAR_FAULT accepted; detail = the bits that were cleared
+};
+constexpr uint8_t EVENT_COUNT = 6;
+
+// Board identifiers reported by INFO
+enum class Board : uint8_t {
+    UNKNOWN = 0,  // not identified
+    UNO = 1,  // Arduino Uno (ATmega328P)
+    NANO = 2,  // Arduino Nano (ATmega328P)
+    MEGA2560 = 3,  // Arduino Mega 2560 (ATmega2560)
+    SIMAVR = 4,  // the AVR firmware running in the simavr virtual robot
+    NATIVE = 5,  // the portable firmware core built for the host
+    EMULATOR = 6,  // the Python simulated device (emu://)
+};
+constexpr uint8_t BOARD_COUNT = 7;
+
+// Message type ids (body byte 0).
+enum class MsgType : uint8_t {
+    HELLO = 0x01,  // request
+    PING = 0x02,  // request
+    STATUS_GET = 0x03,  // request
+    UPLOAD_BEGIN = 0x10,  // request
+    UPLOAD_DATA = 0x11,  // request
+    UPLOAD_COMMIT = 0x12,  // request
+    UPLOAD_ABORT = 0x13,  // request
+    RUN = 0x20,  // request
+    STOP = 0x21,  // request
+    ESTOP = 0x22,  // request
+    CLEAR_FAULT = 0x23,  // request
+    PARAM_GET = 0x30,  // request
+    PARAM_SET = 0x31,  // request
+    PARAM_DEFAULTS = 0x32,  // request
+    ACK = 0x40,  // reply
+    NAK = 0x41,  // reply
+    INFO = 0x42,  // reply
+    STATUS = 0x43,  // reply
+    PARAM_VALUE = 0x44,  // reply
+    TELEMETRY = 0x80,  // async
+    EVENT = 0x81,  // async
+};
+
+// Fault bits (STATUS.fault_bits, EVENT.fault_bits); any set bit latches FAULT
+namespace fault_bit {
+constexpr uint16_t ESTOP = uint16_t(1u << 0);  // ESTOP received
+constexpr uint16_t STALL_LEFT = uint16_t(1u << 1);  // left |pwm| >= stall_pwm with no encoder count for stall_time_ms
+constexpr uint16_t STALL_RIGHT = uint16_t(1u << 2);  // right wheel stall, as above
+constexpr uint16_t LINK_TIMEOUT = uint16_t(1u << 3);  // no valid frame from the host for link_timeout_ms while RUNNING or STOPPING
+constexpr uint16_t TICK_OVERRUN = uint16_t(1u << 4);  // a control tick did not finish before the next one was due
+constexpr uint16_t WATCHDOG_RESET = uint16_t(1u << 5);  // the last reset was caused by the hardware watchdog
+constexpr uint16_t TABLE_CORRUPT = uint16_t(1u << 6);  // the stored table failed its CRC-32 at boot and was discarded
+constexpr uint16_t PARAMS_CORRUPT = uint16_t(1u << 7);  // stored parameters failed their check at boot; defaults loaded
+}
+
+// TELEMETRY.flags
+namespace telemetry_bit {
+constexpr uint8_t SAT_LEFT = uint8_t(1u << 0);  // left PWM was clamped to pwm_limit this tick
+constexpr uint8_t SAT_RIGHT = uint8_t(1u << 1);  // right PWM was clamped this tick
+constexpr uint8_t TABLE_END = uint8_t(1u << 2);  // the executor is past the last segment (references ramp to zero)
+constexpr uint8_t TX_DROPPED = uint8_t(1u << 3);  // at least one earlier TELEMETRY was skipped because the TX buffer was full
+}
+
+// Message layouts: offsets are from the first payload byte (after type and seq).
+namespace msg {
+// HELLO (request): Open a session: resets the device's expected seq to this frame's seq + 1 (accepted with any seq). Read-only.
+namespace hello {
+constexpr uint8_t ID = 0x01;
+constexpr uint8_t LEN_MIN = 5;
+constexpr uint8_t LEN_MAX = 5;
+constexpr uint8_t OFF_PROTOCOL_VERSION = 0;  // u8
+constexpr uint8_t OFF_SCHEMA_HASH = 1;  // u32
+}
+// PING (request): Liveness and round-trip check; also refreshes the link timeout. Read-only.
+namespace ping {
+constexpr uint8_t ID = 0x02;
+constexpr uint8_t LEN_MIN = 0;
+constexpr uint8_t LEN_MAX = 0;
+}
+// STATUS_GET (request): Ask for the device state. Read-only.
+namespace status_get {
+constexpr uint8_t ID = 0x03;
+constexpr uint8_t LEN_MIN = 0;
+constexpr uint8_t LEN_MAX = 0;
+}
+// UPLOAD_BEGIN (request): Start staging a table of total_len bytes into the spare slot; the stored table stays valid until COMMIT.
+namespace upload_begin {
+constexpr uint8_t ID = 0x10;
+constexpr uint8_t LEN_MIN = 6;
+constexpr uint8_t LEN_MAX = 6;
+constexpr uint8_t OFF_TOTAL_LEN = 0;  // u16 bytes
+constexpr uint8_t OFF_CRC32 = 2;  // u32
+}
+// UPLOAD_DATA (request): Next chunk of the table; its offset is the number of bytes accepted since UPLOAD_BEGIN (in-order link delivery). ACKed only once stored.
+namespace upload_data {
+constexpr uint8_t ID = 0x11;
+constexpr uint8_t LEN_MIN = 1;
+constexpr uint8_t LEN_MAX = 58;
+constexpr uint8_t OFF_DATA = 0;  // bytes [1..58]
+}
+// UPLOAD_COMMIT (request): Verify length, CRC-32 and table header of the staged bytes and make them the stored table atomically.
+namespace upload_commit {
+constexpr uint8_t ID = 0x12;
+constexpr uint8_t LEN_MIN = 0;
+constexpr uint8_t LEN_MAX = 0;
+}
+// UPLOAD_ABORT (request): Discard the staged bytes; the previously stored table (if any) stays.
+namespace upload_abort {
+constexpr uint8_t ID = 0x13;
+constexpr uint8_t LEN_MIN = 0;
+constexpr uint8_t LEN_MAX = 0;
+}
+// RUN (request): Start replaying the stored table from tick 0; refused unless table_crc32 names the stored table.
+namespace run {
+constexpr uint8_t ID = 0x20;
+constexpr uint8_t LEN_MIN = 4;
+constexpr uint8_t LEN_MAX = 4;
+constexpr uint8_t OFF_TABLE_CRC32 = 0;  // u32
+}
+// STOP (request): Controlled stop: ramp both wheel references to zero at stop_ramp, then motors off. Always accepted.
+namespace stop {
+constexpr uint8_t ID = 0x21;
+constexpr uint8_t LEN_MIN = 0;
+constexpr uint8_t LEN_MAX = 0;
+}
+// ESTOP (request): Emergency stop: motors off at once, FAULT with ESTOP. Acted on before any seq check, in every state.
+namespace estop {
+constexpr uint8_t ID = 0x22;
+constexpr uint8_t LEN_MIN = 0;
+constexpr uint8_t LEN_MAX = 0;
+}
+// CLEAR_FAULT (request): Leave FAULT (to READY if a valid table is stored, else IDLE) and clear the fault bits.
+namespace clear_fault {
+constexpr uint8_t ID = 0x23;
+constexpr uint8_t LEN_MIN = 0;
+constexpr uint8_t LEN_MAX = 0;
+}
+// PARAM_GET (request): Read one parameter. Read-only.
+namespace param_get {
+constexpr uint8_t ID = 0x30;
+constexpr uint8_t LEN_MIN = 1;
+constexpr uint8_t LEN_MAX = 1;
+constexpr uint8_t OFF_PARAM_ID = 0;  // u8
+}
+// PARAM_SET (request): Write one parameter to RAM and EEPROM; the reply echoes the stored value.
+namespace param_set {
+constexpr uint8_t ID = 0x31;
+constexpr uint8_t LEN_MIN = 5;
+constexpr uint8_t LEN_MAX = 5;
+constexpr uint8_t OFF_PARAM_ID = 0;  // u8
+constexpr uint8_t OFF_VALUE = 1;  // i32
+}
+// PARAM_DEFAULTS (request): Restore every parameter to its default (RAM and EEPROM).
+namespace param_defaults {
+constexpr uint8_t ID = 0x32;
+constexpr uint8_t LEN_MIN = 0;
+constexpr uint8_t LEN_MAX = 0;
+}
+// ACK (reply): The request with this seq (and every earlier one) was executed successfully.
+namespace ack {
+constexpr uint8_t ID = 0x40;
+constexpr uint8_t LEN_MIN = 0;
+constexpr uint8_t LEN_MAX = 0;
+}
+// NAK (reply): The request with this seq was refused (error), or for SEQ_GAP: frames from next_seq on must be resent.
+namespace nak {
+constexpr uint8_t ID = 0x41;
+constexpr uint8_t LEN_MIN = 2;
+constexpr uint8_t LEN_MAX = 2;
+constexpr uint8_t OFF_ERROR = 0;  // u8
+constexpr uint8_t OFF_NEXT_SEQ = 1;  // u8
+}
+// INFO (reply): Answer to HELLO. Its layout is frozen for every protocol version so a mismatch can always be reported.
+namespace info {
+constexpr uint8_t ID = 0x42;
+constexpr uint8_t LEN_MIN = 30;
+constexpr uint8_t LEN_MAX = 30;
+constexpr uint8_t OFF_PROTOCOL_VERSION = 0;  // u8
+constexpr uint8_t OFF_SCHEMA_HASH = 1;  // u32
+constexpr uint8_t OFF_FW_MAJOR = 5;  // u8
+constexpr uint8_t OFF_FW_MINOR = 6;  // u8
+constexpr uint8_t OFF_FW_PATCH = 7;  // u8
+constexpr uint8_t OFF_BUILD_ID = 8;  // u32
+constexpr uint8_t OFF_BOARD = 12;  // u8
+constexpr uint8_t OFF_MCU_SIGNATURE = 13;  // u32
+constexpr uint8_t OFF_CONTROL_PERIOD_US = 17;  // u32 us
+constexpr uint8_t OFF_TABLE_CAPACITY_BYTES = 21;  // u16 bytes
+constexpr uint8_t OFF_RX_WINDOW_BYTES = 23;  // u16 bytes
+constexpr uint8_t OFF_MAX_FRAME_BYTES = 25;  // u8 bytes
+constexpr uint8_t OFF_ACK_DELAY_MAX_MS = 26;  // u16 ms
+constexpr uint8_t OFF_PARAM_COUNT = 28;  // u8
+constexpr uint8_t OFF_SESSION_OK = 29;  // u8
+}
+// STATUS (reply): Answer to STATUS_GET.
+namespace status {
+constexpr uint8_t ID = 0x43;
+constexpr uint8_t LEN_MIN = 25;
+constexpr uint8_t LEN_MAX = 25;
+constexpr uint8_t OFF_STATE = 0;  // u8
+constexpr uint8_t OFF_FAULT_BITS = 1;  // u16
+constexpr uint8_t OFF_TABLE_LEN = 3;  // u16 bytes
+constexpr uint8_t OFF_TABLE_CRC32 = 5;  // u32
+constexpr uint8_t OFF_RUN_TICK = 9;  // u32 ticks
+constexpr uint8_t OFF_UPTIME_MS = 13;  // u32 ms
+constexpr uint8_t OFF_RX_BAD_CRC = 17;  // u16
+constexpr uint8_t OFF_RX_BAD_FRAME = 19;  // u16
+constexpr uint8_t OFF_RX_OVERFLOW = 21;  // u16
+constexpr uint8_t OFF_SEQ_GAPS = 23;  // u16
+}
+// PARAM_VALUE (reply): Answer to PARAM_GET and PARAM_SET.
+namespace param_value {
+constexpr uint8_t ID = 0x44;
+constexpr uint8_t LEN_MIN = 5;
+constexpr uint8_t LEN_MAX = 5;
+constexpr uint8_t OFF_PARAM_ID = 0;  // u8
+constexpr uint8_t OFF_VALUE = 1;  // i32
+}
+// TELEMETRY (async): Sent every telemetry_divider ticks while RUNNING or STOPPING, and once on the tick that ends the run.
+namespace telemetry {
+constexpr uint8_t ID = 0x80;
+constexpr uint8_t LEN_MIN = 42;
+constexpr uint8_t LEN_MAX = 42;
+constexpr uint8_t OFF_TICK = 0;  // u32 ticks
+constexpr uint8_t OFF_STATE = 4;  // u8
+constexpr uint8_t OFF_FLAGS = 5;  // u8
+constexpr uint8_t OFF_LEFT_REF_COUNTS = 6;  // i32 counts
+constexpr uint8_t OFF_LEFT_MEAS_COUNTS = 10;  // i32 counts
+constexpr uint8_t OFF_LEFT_REF_RATE_Q16 = 14;  // i32 counts/tick Q16.16
+constexpr uint8_t OFF_LEFT_MEAS_RATE_Q16 = 18;  // i32 counts/tick Q16.16
+constexpr uint8_t OFF_LEFT_PWM = 22;  // i16 PWM_FULL_SCALE
+constexpr uint8_t OFF_RIGHT_REF_COUNTS = 24;  // i32 counts
+constexpr uint8_t OFF_RIGHT_MEAS_COUNTS = 28;  // i32 counts
+constexpr uint8_t OFF_RIGHT_REF_RATE_Q16 = 32;  // i32 counts/tick Q16.16
+constexpr uint8_t OFF_RIGHT_MEAS_RATE_Q16 = 36;  // i32 counts/tick Q16.16
+constexpr uint8_t OFF_RIGHT_PWM = 40;  // i16 PWM_FULL_SCALE
+}
+// EVENT (async): Something happened (see event codes); faults are also latched in STATUS, so a lost EVENT is never lost information.
+namespace event {
+constexpr uint8_t ID = 0x81;
+constexpr uint8_t LEN_MIN = 12;
+constexpr uint8_t LEN_MAX = 12;
+constexpr uint8_t OFF_CODE = 0;  // u8
+constexpr uint8_t OFF_STATE = 1;  // u8
+constexpr uint8_t OFF_FAULT_BITS = 2;  // u16
+constexpr uint8_t OFF_TICK = 4;  // u32 ticks
+constexpr uint8_t OFF_DETAIL = 8;  // i32
+}
+}  // namespace msg
+
+// Parameters: ids, and plain arrays indexed 0..PARAM_COUNT-1 in id order.
+constexpr uint8_t PARAM_COUNT = 15;
+namespace param {
+constexpr uint8_t KP = 1;  // i32 PWM per (count/tick)
+constexpr uint8_t KI = 2;  // i32 PWM per count
+constexpr uint8_t KX = 3;  // i32 PWM per count
+constexpr uint8_t FF_LEFT = 4;  // i32 PWM per (count/tick)
+constexpr uint8_t FF_RIGHT = 5;  // i32 PWM per (count/tick)
+constexpr uint8_t DEADBAND_LEFT = 6;  // u16 PWM
+constexpr uint8_t DEADBAND_RIGHT = 7;  // u16 PWM
+constexpr uint8_t PWM_LIMIT = 8;  // u16 PWM
+constexpr uint8_t STOP_RAMP = 9;  // u32 counts/tick per tick
+constexpr uint8_t STALL_PWM = 10;  // u16 PWM
+constexpr uint8_t STALL_TIME_MS = 11;  // u16 ms
+constexpr uint8_t LINK_TIMEOUT_MS = 12;  // u16 ms
+constexpr uint8_t COUNTS_PER_REV = 13;  // u16 counts
+constexpr uint8_t TELEMETRY_DIVIDER = 14;  // u8 ticks
+constexpr uint8_t POLARITY = 15;  // u8 bits
+}
+// Storage type codes used in PARAM_TYPE.
+enum class ParamType : uint8_t { U8 = 0, I8 = 1, U16 = 2, I16 = 3, U32 = 4, I32 = 5 };
+const uint8_t PARAM_ID[PARAM_COUNT] UK_PROGMEM = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15};
+const uint8_t PARAM_TYPE[PARAM_COUNT] UK_PROGMEM = {5, 5, 5, 5, 5, 2, 2, 2, 4, 2, 2, 2, 2, 0, 0};
+const int32_t PARAM_MIN[PARAM_COUNT] UK_PROGMEM = {0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0};
+const int32_t PARAM_MAX[PARAM_COUNT] UK_PROGMEM = {16777216, 4194304, 4194304, 67108864, 67108864, 1024, 1024, 1024, 16777216, 1024, 10000, 60000, 65535, 255, 15};
+const int32_t PARAM_DEFAULT[PARAM_COUNT] UK_PROGMEM = {524288, 32768, 131072, 1966080, 1966080, 80, 80, 1024, 32768, 700, 500, 0, 1440, 1, 0};
+
+// Request legality: OUTCOME_OK executes, OUTCOME_NOOP acks without effect, other values are the Error to NAK with. Columns: IDLE, RECEIVING, READY, RUNNING, STOPPING, FAULT.
+constexpr uint8_t OUTCOME_OK = 0;
+constexpr uint8_t OUTCOME_NOOP = 0xFE;
+constexpr uint8_t REQUEST_COUNT = 14;
+const uint8_t REQUEST_TYPES[REQUEST_COUNT] UK_PROGMEM = {0x01, 0x02, 0x03, 0x10, 0x11, 0x12, 0x13, 0x20, 0x21, 0x22, 0x23, 0x30, 0x31, 0x32};
+const uint8_t LEGALITY[REQUEST_COUNT][STATE_COUNT] UK_PROGMEM = {
+    {0, 0, 0, 0, 0, 0},  // HELLO
+    {0, 0, 0, 0, 0, 0},  // PING
+    {0, 0, 0, 0, 0, 0},  // STATUS_GET
+    {0, 0, 0, 6, 6, 8},  // UPLOAD_BEGIN
+    {6, 0, 6, 6, 6, 8},  // UPLOAD_DATA
+    {6, 0, 6, 6, 6, 8},  // UPLOAD_COMMIT
+    {254, 0, 254, 254, 254, 254},  // UPLOAD_ABORT
+    {7, 6, 0, 6, 6, 8},  // RUN
+    {254, 254, 254, 0, 254, 254},  // STOP
+    {0, 0, 0, 0, 0, 0},  // ESTOP
+    {254, 254, 254, 254, 254, 0},  // CLEAR_FAULT
+    {0, 0, 0, 0, 0, 0},  // PARAM_GET
+    {0, 6, 0, 6, 6, 0},  // PARAM_SET
+    {0, 6, 0, 6, 6, 0},  // PARAM_DEFAULTS
+};
+
+// Little-endian field access on payload bytes (no alignment or packing assumed).
+inline uint16_t get_u16(const uint8_t* p) {
+    return uint16_t(p[0] | (uint16_t(p[1]) << 8));
+}
+inline uint32_t get_u32(const uint8_t* p) {
+    return uint32_t(p[0]) | (uint32_t(p[1]) << 8) | (uint32_t(p[2]) << 16) |
+           (uint32_t(p[3]) << 24);
+}
+inline int16_t get_i16(const uint8_t* p) { return int16_t(get_u16(p)); }
+inline int32_t get_i32(const uint8_t* p) { return int32_t(get_u32(p)); }
+inline void put_u16(uint8_t* p, uint16_t v) {
+    p[0] = uint8_t(v);
+    p[1] = uint8_t(v >> 8);
+}
+inline void put_u32(uint8_t* p, uint32_t v) {
+    p[0] = uint8_t(v);
+    p[1] = uint8_t(v >> 8);
+    p[2] = uint8_t(v >> 16);
+    p[3] = uint8_t(v >> 24);
+}
+inline void put_i16(uint8_t* p, int16_t v) { put_u16(p, uint16_t(v)); }
+inline void put_i32(uint8_t* p, int32_t v) { put_u32(p, uint32_t(v)); }
+
+}  // namespace proto
+}  // namespace uk
+
+#endif  // UK_PROTOCOL_H

@@ -1,0 +1,284 @@
+"""Generate firmware/include/uk_protocol.h and host/uktool/protocol/generated.py.
+
+Both come from protocol/uktool-protocol.yaml:
+
+    python -m uktool.protocol.codegen           # write both files
+    python -m uktool.protocol.codegen --check   # exit 1 if either file is stale
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from pprint import pformat
+
+from uktool.protocol.definition import Definition, EnumDef, default_path, load
+
+CPP_TYPES = {"u8": "uint8_t", "i8": "int8_t", "u16": "uint16_t", "i16": "int16_t",
+             "u32": "uint32_t", "i32": "int32_t"}
+PARAM_TYPE_CODES = {"u8": 0, "i8": 1, "u16": 2, "i16": 3, "u32": 4, "i32": 5}
+PY_ENUM_NAMES = {"error": "ErrorCode", "event": "EventCode", "fault": "Fault",
+                 "telemetry": "TelemetryFlag"}
+OUTCOME_NOOP = 0xFE
+BANNER = "GENERATED from protocol/uktool-protocol.yaml by uktool.protocol.codegen; do not edit."
+
+
+# Repository paths of the generated files.
+def output_paths() -> tuple[Path, Path]:
+    """(C++ header, Python module) paths in the source tree."""
+    root = default_path().parents[1]
+    return (root / "firmware" / "include" / "uk_protocol.h",
+            root / "host" / "uktool" / "protocol" / "generated.py")
+
+
+# protocol/spec.md, whose GENERATED sections come from the definition.
+def spec_path() -> Path:
+    """Path of the prose specification."""
+    return default_path().parent / "spec.md"
+
+
+# CamelCase name of an enum for the C++ side.
+def _camel(name: str) -> str:
+    return "".join(part.capitalize() for part in name.split("_"))
+
+
+# Smallest unsigned C++ type that holds n.
+def _uint_for(n: int) -> str:
+    return "uint8_t" if n <= 0xFF else "uint16_t" if n <= 0xFFFF else "uint32_t"
+
+
+# C++ literal for an int32 value (INT32_MIN cannot be written directly).
+def _i32(v: int) -> str:
+    return "(-2147483647 - 1)" if v == -0x80000000 else str(v)
+
+
+# The C++ enum class for one definition enum.
+def _cpp_enum(e: EnumDef) -> list[str]:
+    out = [f"// {e.doc}", f"enum class {_camel(e.name)} : {CPP_TYPES[e.type]} {{"]
+    out += [f"    {n} = {v},  // {doc}" for n, v, doc in e.values]
+    out += ["};", f"constexpr uint8_t {e.name.upper()}_COUNT = {len(e.values)};", ""]
+    return out
+
+
+# Bit masks of one flag set, in their own namespace.
+def _cpp_flags(f: EnumDef) -> list[str]:
+    t = CPP_TYPES[f.type]
+    out = [f"// {f.doc}", f"namespace {f.name}_bit {{"]
+    out += [f"constexpr {t} {n} = {t}(1u << {b});  // {doc}" for n, b, doc in f.values]
+    return [*out, "}", ""]
+
+
+# Offsets and lengths of every message, one namespace per message.
+def _cpp_layouts(d: Definition) -> list[str]:
+    out = ["// Message layouts: offsets are from the first payload byte (after type and seq)."]
+    out.append("namespace msg {")
+    for m in d.messages:
+        out.append(f"// {m.name} ({m.kind.lower()}): {m.doc}")
+        out.append(f"namespace {m.name.lower()} {{")
+        out.append(f"constexpr uint8_t ID = 0x{m.id:02X};")
+        out.append(f"constexpr uint8_t LEN_MIN = {m.min_len};")
+        out.append(f"constexpr uint8_t LEN_MAX = {m.max_len};")
+        for f in m.fields:
+            out.append(f"constexpr uint8_t OFF_{f.name.upper()} = {f.offset};  // {f.type}"
+                       + (f" [{f.min_len}..{f.size}]" if f.type == "bytes" else "")
+                       + (f" {f.unit}" if f.unit else ""))
+        out.append("}")
+    return [*out, "}  // namespace msg", ""]
+
+
+# Parameter ids and the min/max/default table as plain const arrays.
+def _cpp_params(d: Definition) -> list[str]:
+    n = len(d.params)
+    out = ["// Parameters: ids, and plain arrays indexed 0..PARAM_COUNT-1 in id order.",
+           f"constexpr uint8_t PARAM_COUNT = {n};", "namespace param {"]
+    out += [f"constexpr uint8_t {p.name.upper()} = {p.id};  // {p.type} {p.unit}" for p in d.params]
+    out += ["}", "// Storage type codes used in PARAM_TYPE."]
+    out += ["enum class ParamType : uint8_t { "
+            + ", ".join(f"{k.upper()} = {v}" for k, v in PARAM_TYPE_CODES.items()) + " };"]
+    arrays = (("uint8_t", "PARAM_ID", [str(p.id) for p in d.params]),
+              ("uint8_t", "PARAM_TYPE", [str(PARAM_TYPE_CODES[p.type]) for p in d.params]),
+              ("int32_t", "PARAM_MIN", [_i32(p.min) for p in d.params]),
+              ("int32_t", "PARAM_MAX", [_i32(p.max) for p in d.params]),
+              ("int32_t", "PARAM_DEFAULT", [_i32(p.default) for p in d.params]))
+    for t, name, vals in arrays:
+        out.append(f"const {t} {name}[PARAM_COUNT] UK_PROGMEM = {{{', '.join(vals)}}};")
+    return [*out, ""]
+
+
+# The request x state table and its lookup function.
+def _cpp_legality(d: Definition) -> list[str]:
+    states = [v[0] for v in d.enum("state").values]
+    errors = {n: v for n, v, _ in d.enum("error").values}
+    reqs = [m for m in d.messages if m.kind == "REQUEST"]
+    out = [f"// Request legality: OUTCOME_OK executes, OUTCOME_NOOP acks without effect, other "
+           f"values are the Error to NAK with. Columns: {', '.join(states)}.",
+           "constexpr uint8_t OUTCOME_OK = 0;",
+           f"constexpr uint8_t OUTCOME_NOOP = 0x{OUTCOME_NOOP:02X};",
+           f"constexpr uint8_t REQUEST_COUNT = {len(reqs)};",
+           "const uint8_t REQUEST_TYPES[REQUEST_COUNT] UK_PROGMEM = {"
+           + ", ".join(f"0x{m.id:02X}" for m in reqs) + "};",
+           "const uint8_t LEGALITY[REQUEST_COUNT][STATE_COUNT] UK_PROGMEM = {"]
+    for m in reqs:
+        cells = [0 if c == "ok" else OUTCOME_NOOP if c == "noop" else errors[c]
+                 for c in d.legality[m.name]]
+        out.append("    {" + ", ".join(f"{c}" for c in cells) + f"}},  // {m.name}")
+    return [*out, "};", ""]
+
+
+# Little-endian helpers the firmware can use on payload bytes.
+def _cpp_helpers() -> list[str]:
+    return [
+        "// Little-endian field access on payload bytes (no alignment or packing assumed).",
+        "inline uint16_t get_u16(const uint8_t* p) {",
+        "    return uint16_t(p[0] | (uint16_t(p[1]) << 8));",
+        "}",
+        "inline uint32_t get_u32(const uint8_t* p) {",
+        "    return uint32_t(p[0]) | (uint32_t(p[1]) << 8) | (uint32_t(p[2]) << 16) |",
+        "           (uint32_t(p[3]) << 24);",
+        "}",
+        "inline int16_t get_i16(const uint8_t* p) { return int16_t(get_u16(p)); }",
+        "inline int32_t get_i32(const uint8_t* p) { return int32_t(get_u32(p)); }",
+        "inline void put_u16(uint8_t* p, uint16_t v) {",
+        "    p[0] = uint8_t(v);",
+        "    p[1] = uint8_t(v >> 8);",
+        "}",
+        "inline void put_u32(uint8_t* p, uint32_t v) {",
+        "    p[0] = uint8_t(v);",
+        "    p[1] = uint8_t(v >> 8);",
+        "    p[2] = uint8_t(v >> 16);",
+        "    p[3] = uint8_t(v >> 24);",
+        "}",
+        "inline void put_i16(uint8_t* p, int16_t v) { put_u16(p, uint16_t(v)); }",
+        "inline void put_i32(uint8_t* p, int32_t v) { put_u32(p, uint32_t(v)); }",
+        "",
+    ]
+
+
+# Render the whole C++ header.
+def render_cpp(d: Definition) -> str:
+    """The text of firmware/include/uk_protocol.h."""
+    p, lk = d.protocol, d.link
+    out = [f"// {BANNER}", f"// Schema hash 0x{d.schema_hash:08X}. See protocol/spec.md.",
+           "#ifndef UK_PROTOCOL_H", "#define UK_PROTOCOL_H", "", "#include <stdint.h>", "",
+           "// Define UK_PROGMEM as PROGMEM before including this header to keep tables in flash.",
+           "#ifndef UK_PROGMEM", "#define UK_PROGMEM", "#endif", "",
+           "namespace uk {", "namespace proto {", "",
+           f"constexpr uint8_t PROTOCOL_VERSION = {p['version']};",
+           f"constexpr uint32_t SCHEMA_HASH = 0x{d.schema_hash:08X}u;",
+           f"constexpr uint32_t BAUD = {p['baud']}u;",
+           "// Largest frame on the wire (delimiter included) and body (type, seq, payload, CRC).",
+           f"constexpr uint8_t MAX_FRAME_BYTES = {p['max_frame_bytes']};",
+           f"constexpr uint8_t MAX_BODY_BYTES = {p['max_body_bytes']};",
+           f"constexpr uint8_t HEADER_BYTES = {p['header_bytes']};",
+           f"constexpr uint8_t CRC_BYTES = {p['crc_bytes']};",
+           f"constexpr uint8_t MAX_PAYLOAD_BYTES = {p['max_payload_bytes']};",
+           f"constexpr uint8_t DELIMITER = {p['delimiter']};",
+           "constexpr uint8_t OFF_TYPE = 0;  // body byte offsets",
+           "constexpr uint8_t OFF_SEQ = 1;",
+           "constexpr uint8_t OFF_PAYLOAD = 2;",
+           "// CRC-16/MCRF4XX (avr-libc _crc_ccitt_update) and CRC-32/ISO-HDLC (zlib).",
+           f"constexpr uint16_t CRC16_INIT = 0x{p['crc16']['init']:04X};",
+           f"constexpr uint16_t CRC16_POLY_REFLECTED = 0x{p['crc16']['poly_reflected']:04X};",
+           f"constexpr uint16_t CRC16_CHECK = 0x{p['crc16']['check']:04X};",
+           f"constexpr uint32_t CRC32_POLY_REFLECTED = 0x{p['crc32']['poly_reflected']:08X}u;",
+           f"constexpr uint32_t CRC32_CHECK = 0x{p['crc32']['check']:08X}u;", ""]
+    for key in ("max_window_frames", "rto_min_ms", "rto_max_ms", "retries", "boot_wait_ms"):
+        out.append(f"constexpr {_uint_for(int(lk[key]))} LINK_{key.upper()} = {lk[key]};")
+    out.append("")
+    for name, value, doc in d.constants:
+        out.append(f"constexpr int32_t {name} = {value};  // {doc}")
+    out.append("")
+    for e in d.enums:
+        if e.name == "msg_kind":
+            continue
+        out += _cpp_enum(e)
+    out.append("// Message type ids (body byte 0).")
+    out.append("enum class MsgType : uint8_t {")
+    out += [f"    {m.name} = 0x{m.id:02X},  // {m.kind.lower()}" for m in d.messages]
+    out += ["};", ""]
+    for f in d.flags:
+        out += _cpp_flags(f)
+    out += _cpp_layouts(d) + _cpp_params(d) + _cpp_legality(d) + _cpp_helpers()
+    out += ["}  // namespace proto", "}  // namespace uk", "", "#endif  // UK_PROTOCOL_H", ""]
+    return "\n".join(out)
+
+
+# Python source for one IntEnum / IntFlag class.
+def _py_enum(e: EnumDef, flag: bool) -> list[str]:
+    cls = PY_ENUM_NAMES.get(e.name, _camel(e.name))
+    base = "IntFlag" if flag else "IntEnum"
+    out = ["", "", f"class {cls}({base}):", f'    """{e.doc}."""', ""]
+    for n, v, _doc in e.values:
+        out.append(f"    {n} = {1 << v if flag else v}")
+    return out
+
+
+# Render the whole Python module.
+def render_py(d: Definition) -> str:
+    """The text of host/uktool/protocol/generated.py."""
+    out = [f'"""{BANNER}"""', "", "from __future__ import annotations", "",
+           "from enum import IntEnum, IntFlag", "",
+           f"PROTOCOL_VERSION = {d.protocol['version']}",
+           f"SCHEMA_HASH = 0x{d.schema_hash:08X}",
+           f"PROTOCOL = {pformat(d.protocol, width=90, sort_dicts=False)}",
+           f"LINK = {pformat(d.link, width=90, sort_dicts=False)}"]
+    out += [f"{name} = {value}" for name, value, _ in d.constants]
+    for e in d.enums:
+        out += _py_enum(e, flag=False)
+    out += ["", "", "class MsgType(IntEnum):", '    """Message type ids (body byte 0)."""', ""]
+    out += [f"    {m.name} = 0x{m.id:02X}" for m in d.messages]
+    for f in d.flags:
+        out += _py_enum(f, flag=True)
+    out += ["", "", "# name -> (id, kind, reply, min_len, max_len, fields);",
+            "# field = (name, type, offset, size, min_len, enum, flags)", "MESSAGES = {"]
+    for m in d.messages:
+        fields = tuple((f.name, f.type, f.offset, f.size, f.min_len, f.enum, f.flags)
+                       for f in m.fields)
+        out.append(f"    {m.name!r}: (0x{m.id:02X}, {m.kind!r}, {m.reply!r}, {m.min_len}, "
+                   f"{m.max_len}, (")
+        out += [f"        {fd!r}," for fd in fields]
+        out.append("    )),")
+    out += ["}", "", "# (id, name, type, unit, min, max, default, format)", "PARAMS = ("]
+    out += [f"    {(p.id, p.name, p.type, p.unit, p.min, p.max, p.default, p.format)!r},"
+            for p in d.params]
+    out += [")", "", "# request name -> outcome per State value: 'ok', 'noop' or an ErrorCode name",
+            "LEGALITY = {"]
+    for k, v in d.legality.items():
+        out.append(f"    {k!r}: (")
+        out.append("        " + ", ".join(repr(c) for c in v) + ",")
+        out.append("    ),")
+    out += ["}", ""]
+    return "\n".join(out)
+
+
+# Write (or with check=True, compare) the generated files; returns the stale paths.
+def generate(check: bool = False) -> list[Path]:
+    """Regenerate every output; in check mode only report which ones differ."""
+    from uktool.protocol.specgen import render_spec
+
+    d = load()
+    spec = spec_path().read_text(encoding="utf-8")
+    outputs = ((*output_paths(), spec_path()), (render_cpp(d), render_py(d), render_spec(d, spec)))
+    stale = []
+    for path, text in zip(*outputs, strict=True):
+        current = path.read_text(encoding="utf-8") if path.exists() else None
+        if current != text:
+            stale.append(path)
+            if not check:
+                path.write_text(text, encoding="utf-8")
+    return stale
+
+
+# Command-line entry: `python -m uktool.protocol.codegen [--check]`.
+def main(argv: list[str] | None = None) -> int:
+    """Write the generated files, or check them with --check (exit 1 when stale)."""
+    args = sys.argv[1:] if argv is None else argv
+    check = "--check" in args
+    stale = generate(check=check)
+    for path in stale:
+        print(f"{'stale' if check else 'wrote'}: {path}")
+    return 1 if (check and stale) else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

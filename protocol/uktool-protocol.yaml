@@ -1,0 +1,350 @@
+# The uktool wire contract: the one machine-readable definition.
+#
+# Everything the host and the firmware must agree on lives here. `python -m uktool.protocol.codegen`
+# turns it into firmware/include/uk_protocol.h and host/uktool/protocol/generated.py; a test fails
+# when either is stale. protocol/spec.md explains it in prose.
+#
+# Schema hash: CRC-32 (IEEE 802.3, as zlib.crc32) of the canonical form of this file = the parsed
+# document with every `doc` key removed, serialised as JSON with sorted keys, no spaces, ASCII only.
+# Editing a `doc` text does not change the hash; changing anything the wire depends on does.
+#
+# Field types: u8 u16 u32 i8 i16 i32 (little-endian, two's complement) and `bytes` (variable length,
+# only as the last field, up to `max` bytes). Offsets are counted from the first payload byte.
+
+protocol:
+  name: uktool
+  version: 1
+  baud: 115200
+  byte_format: 8N1
+  max_frame_bytes: 64          # on the wire, including the 0x00 delimiter
+  max_body_bytes: 62           # header + payload + CRC before COBS (COBS adds 1 byte up to 254)
+  header_bytes: 2              # type, seq
+  crc_bytes: 2
+  max_payload_bytes: 58
+  delimiter: 0
+  crc16: {name: CRC-16/MCRF4XX, poly_reflected: 0x8408, init: 0xFFFF, xorout: 0x0000, check: 0x6F91}
+  crc32: {name: CRC-32/ISO-HDLC, poly_reflected: 0xEDB88320, init: 0xFFFFFFFF, xorout: 0xFFFFFFFF, check: 0xCBF43926}
+
+link:
+  seq_modulo: 256
+  max_window_frames: 8         # the host never has more than this many requests unacknowledged
+  rto_min_ms: 25
+  rto_max_ms: 5000
+  retries: 5                   # retransmissions of one request before the host gives up
+  boot_wait_ms: 2000           # wait after opening a port that resets the board (DTR)
+  hello_retry_ms: 250          # HELLO retry interval during the handshake
+  hello_attempts: 12           # HELLO attempts before the handshake fails (after boot_wait_ms)
+
+constants:
+  - {name: PWM_FULL_SCALE, value: 1024, doc: "PWM command units for 100 % duty; telemetry pwm and PWM parameters use it"}
+  - {name: GAIN_FRAC_BITS, value: 16, doc: "Controller gains are Q16.16: real gain = value / 65536"}
+  - {name: RATE_FRAC_BITS, value: 16, doc: "Wheel rates on the wire are Q16.16 counts per control tick"}
+
+enums:
+  msg_kind:
+    type: u8
+    doc: "How a message travels (not on the wire; used by generators and tables)"
+    values:
+      - {name: REQUEST, value: 0, doc: "host to device, sequenced, answered by exactly one reply"}
+      - {name: REPLY, value: 1, doc: "device to host, carries the seq of the request it answers"}
+      - {name: ASYNC, value: 2, doc: "device to host, unsolicited, carries the device's async counter"}
+  state:
+    type: u8
+    doc: "Device state machine"
+    values:
+      - {name: IDLE, value: 0, doc: "motors off, no valid table stored"}
+      - {name: RECEIVING, value: 1, doc: "an upload is being staged into the spare EEPROM slot; motors off"}
+      - {name: READY, value: 2, doc: "motors off, a valid table is stored and may be run"}
+      - {name: RUNNING, value: 3, doc: "the executor replays the table and the controller drives the motors"}
+      - {name: STOPPING, value: 4, doc: "controlled ramp of both wheel references to zero (STOP, end of table)"}
+      - {name: FAULT, value: 5, doc: "motors off and latched until CLEAR_FAULT; fault bits say why"}
+  error:
+    type: u8
+    doc: "Result codes carried by NAK (OK is never sent in a NAK; an ACK means OK)"
+    values:
+      - {name: OK, value: 0, doc: "success"}
+      - {name: BAD_LENGTH, value: 1, doc: "payload length does not match the message layout"}
+      - {name: UNKNOWN_MESSAGE, value: 2, doc: "message type is not a request this device knows"}
+      - {name: SEQ_GAP, value: 3, doc: "link: seq is ahead of the expected one; resend from next_seq (does not consume a seq)"}
+      - {name: NO_SESSION, value: 4, doc: "no HELLO received since reset; only HELLO, PING, STATUS_GET, STOP and ESTOP are served"}
+      - {name: SCHEMA_MISMATCH, value: 5, doc: "the host's HELLO carried another protocol version or schema hash"}
+      - {name: ILLEGAL_STATE, value: 6, doc: "the message is not legal in the current state"}
+      - {name: NO_TABLE, value: 7, doc: "RUN without a valid stored table"}
+      - {name: FAULT_ACTIVE, value: 8, doc: "refused while in FAULT; send CLEAR_FAULT first"}
+      - {name: TOO_LARGE, value: 9, doc: "UPLOAD_BEGIN total_len is 0 or above the table capacity"}
+      - {name: OVERFLOW, value: 10, doc: "UPLOAD_DATA would go beyond the total_len given in UPLOAD_BEGIN"}
+      - {name: LENGTH_MISMATCH, value: 11, doc: "UPLOAD_COMMIT before total_len bytes were received"}
+      - {name: CRC_MISMATCH, value: 12, doc: "CRC-32 of the staged bytes differs from UPLOAD_BEGIN's crc32"}
+      - {name: TABLE_INVALID, value: 13, doc: "the staged table's header is malformed (magic, version, sizes)"}
+      - {name: PERIOD_MISMATCH, value: 14, doc: "the table was compiled for another control period than the device's"}
+      - {name: TABLE_MISMATCH, value: 15, doc: "RUN's table_crc32 is not the stored table's CRC-32"}
+      - {name: BAD_PARAM_ID, value: 16, doc: "no parameter with this id"}
+      - {name: OUT_OF_RANGE, value: 17, doc: "parameter value outside [min, max]"}
+      - {name: STORAGE_ERROR, value: 18, doc: "EEPROM read-back differs from what was written"}
+  event:
+    type: u8
+    doc: "Codes of asynchronous EVENT messages"
+    values:
+      - {name: BOOT, value: 0, doc: "the device (re)started; detail = MCU reset cause register (MCUSR on AVR)"}
+      - {name: FAULT_RAISED, value: 1, doc: "a fault bit was set and the device entered FAULT; detail = the new bits"}
+      - {name: RUN_STARTED, value: 2, doc: "RUN accepted; detail = table CRC-32 (as i32)"}
+      - {name: TABLE_DONE, value: 3, doc: "the executor reached the end of the table; detail = ticks run"}
+      - {name: STOPPED, value: 4, doc: "a STOP ramp (or the end-of-table ramp) finished, motors off; detail = ticks run"}
+      - {name: FAULT_CLEARED, value: 5, doc: "CLEAR_FAULT accepted; detail = the bits that were cleared"}
+  board:
+    type: u8
+    doc: "Board identifiers reported by INFO"
+    values:
+      - {name: UNKNOWN, value: 0, doc: "not identified"}
+      - {name: UNO, value: 1, doc: "Arduino Uno (ATmega328P)"}
+      - {name: NANO, value: 2, doc: "Arduino Nano (ATmega328P)"}
+      - {name: MEGA2560, value: 3, doc: "Arduino Mega 2560 (ATmega2560)"}
+      - {name: SIMAVR, value: 4, doc: "the AVR firmware running in the simavr virtual robot"}
+      - {name: NATIVE, value: 5, doc: "the portable firmware core built for the host"}
+      - {name: EMULATOR, value: 6, doc: "the Python simulated device (emu://)"}
+
+flags:
+  fault:
+    type: u16
+    doc: "Fault bits (STATUS.fault_bits, EVENT.fault_bits); any set bit latches FAULT"
+    bits:
+      - {name: ESTOP, bit: 0, doc: "ESTOP received"}
+      - {name: STALL_LEFT, bit: 1, doc: "left |pwm| >= stall_pwm with no encoder count for stall_time_ms"}
+      - {name: STALL_RIGHT, bit: 2, doc: "right wheel stall, as above"}
+      - {name: LINK_TIMEOUT, bit: 3, doc: "no valid frame from the host for link_timeout_ms while RUNNING or STOPPING"}
+      - {name: TICK_OVERRUN, bit: 4, doc: "a control tick did not finish before the next one was due"}
+      - {name: WATCHDOG_RESET, bit: 5, doc: "the last reset was caused by the hardware watchdog"}
+      - {name: TABLE_CORRUPT, bit: 6, doc: "the stored table failed its CRC-32 at boot and was discarded"}
+      - {name: PARAMS_CORRUPT, bit: 7, doc: "stored parameters failed their check at boot; defaults loaded"}
+  telemetry:
+    type: u8
+    doc: "TELEMETRY.flags"
+    bits:
+      - {name: SAT_LEFT, bit: 0, doc: "left PWM was clamped to pwm_limit this tick"}
+      - {name: SAT_RIGHT, bit: 1, doc: "right PWM was clamped this tick"}
+      - {name: TABLE_END, bit: 2, doc: "the executor is past the last segment (references ramp to zero)"}
+      - {name: TX_DROPPED, bit: 3, doc: "at least one earlier TELEMETRY was skipped because the TX buffer was full"}
+
+messages:
+  # ---- requests (host -> device) ----
+  - name: HELLO
+    id: 0x01
+    kind: REQUEST
+    reply: INFO
+    doc: "Open a session: resets the device's expected seq to this frame's seq + 1 (accepted with any seq). Read-only."
+    fields:
+      - {name: protocol_version, type: u8, doc: "the host's protocol.version"}
+      - {name: schema_hash, type: u32, doc: "the host's schema hash"}
+  - name: PING
+    id: 0x02
+    kind: REQUEST
+    reply: ACK
+    doc: "Liveness and round-trip check; also refreshes the link timeout. Read-only."
+    fields: []
+  - name: STATUS_GET
+    id: 0x03
+    kind: REQUEST
+    reply: STATUS
+    doc: "Ask for the device state. Read-only."
+    fields: []
+  - name: UPLOAD_BEGIN
+    id: 0x10
+    kind: REQUEST
+    reply: ACK
+    doc: "Start staging a table of total_len bytes into the spare slot; the stored table stays valid until COMMIT."
+    fields:
+      - {name: total_len, type: u16, unit: bytes, doc: "table length, 1 .. INFO.table_capacity_bytes"}
+      - {name: crc32, type: u32, doc: "CRC-32 of the whole table, checked at UPLOAD_COMMIT"}
+  - name: UPLOAD_DATA
+    id: 0x11
+    kind: REQUEST
+    reply: ACK
+    doc: "Next chunk of the table; its offset is the number of bytes accepted since UPLOAD_BEGIN (in-order link delivery). ACKed only once stored."
+    fields:
+      - {name: data, type: bytes, min: 1, max: 58, doc: "1..58 table bytes"}
+  - name: UPLOAD_COMMIT
+    id: 0x12
+    kind: REQUEST
+    reply: ACK
+    doc: "Verify length, CRC-32 and table header of the staged bytes and make them the stored table atomically."
+    fields: []
+  - name: UPLOAD_ABORT
+    id: 0x13
+    kind: REQUEST
+    reply: ACK
+    doc: "Discard the staged bytes; the previously stored table (if any) stays."
+    fields: []
+  - name: RUN
+    id: 0x20
+    kind: REQUEST
+    reply: ACK
+    doc: "Start replaying the stored table from tick 0; refused unless table_crc32 names the stored table."
+    fields:
+      - {name: table_crc32, type: u32, doc: "CRC-32 of the table the host means to run (STATUS.table_crc32)"}
+  - name: STOP
+    id: 0x21
+    kind: REQUEST
+    reply: ACK
+    doc: "Controlled stop: ramp both wheel references to zero at stop_ramp, then motors off. Always accepted."
+    fields: []
+  - name: ESTOP
+    id: 0x22
+    kind: REQUEST
+    reply: ACK
+    doc: "Emergency stop: motors off at once, FAULT with ESTOP. Acted on before any seq check, in every state."
+    fields: []
+  - name: CLEAR_FAULT
+    id: 0x23
+    kind: REQUEST
+    reply: ACK
+    doc: "Leave FAULT (to READY if a valid table is stored, else IDLE) and clear the fault bits."
+    fields: []
+  - name: PARAM_GET
+    id: 0x30
+    kind: REQUEST
+    reply: PARAM_VALUE
+    doc: "Read one parameter. Read-only."
+    fields:
+      - {name: param_id, type: u8, doc: "parameter id (see params)"}
+  - name: PARAM_SET
+    id: 0x31
+    kind: REQUEST
+    reply: PARAM_VALUE
+    doc: "Write one parameter to RAM and EEPROM; the reply echoes the stored value."
+    fields:
+      - {name: param_id, type: u8, doc: "parameter id"}
+      - {name: value, type: i32, doc: "new value in the parameter's own units, within [min, max]"}
+  - name: PARAM_DEFAULTS
+    id: 0x32
+    kind: REQUEST
+    reply: ACK
+    doc: "Restore every parameter to its default (RAM and EEPROM)."
+    fields: []
+  # ---- replies (device -> host) ----
+  - name: ACK
+    id: 0x40
+    kind: REPLY
+    doc: "The request with this seq (and every earlier one) was executed successfully."
+    fields: []
+  - name: NAK
+    id: 0x41
+    kind: REPLY
+    doc: "The request with this seq was refused (error), or for SEQ_GAP: frames from next_seq on must be resent."
+    fields:
+      - {name: error, type: u8, enum: error, doc: "why"}
+      - {name: next_seq, type: u8, doc: "the seq the device expects next"}
+  - name: INFO
+    id: 0x42
+    kind: REPLY
+    doc: "Answer to HELLO. Its layout is frozen for every protocol version so a mismatch can always be reported."
+    fields:
+      - {name: protocol_version, type: u8, doc: "the device's protocol.version"}
+      - {name: schema_hash, type: u32, doc: "the device's schema hash"}
+      - {name: fw_major, type: u8, doc: "firmware version, major"}
+      - {name: fw_minor, type: u8, doc: "firmware version, minor"}
+      - {name: fw_patch, type: u8, doc: "firmware version, patch"}
+      - {name: build_id, type: u32, doc: "build identifier (e.g. first 8 hex digits of the source commit)"}
+      - {name: board, type: u8, enum: board, doc: "board id"}
+      - {name: mcu_signature, type: u32, doc: "MCU signature bytes as 0x00SSSSSS (ATmega328P 0x1E950F, ATmega2560 0x1E9801; 0 if none)"}
+      - {name: control_period_us, type: u32, unit: us, doc: "control tick period"}
+      - {name: table_capacity_bytes, type: u16, unit: bytes, doc: "largest table UPLOAD_BEGIN accepts"}
+      - {name: rx_window_bytes, type: u16, unit: bytes, doc: "receive ring size: the host keeps at most this many wire bytes of unacknowledged requests in flight"}
+      - {name: max_frame_bytes, type: u8, unit: bytes, doc: "largest frame on the wire, delimiter included"}
+      - {name: ack_delay_max_ms, type: u16, unit: ms, doc: "longest time from the arrival of a request to its reply (EEPROM writes included)"}
+      - {name: param_count, type: u8, doc: "number of parameters"}
+      - {name: session_ok, type: u8, doc: "1 if the host's protocol version and schema hash match, else 0"}
+  - name: STATUS
+    id: 0x43
+    kind: REPLY
+    doc: "Answer to STATUS_GET."
+    fields:
+      - {name: state, type: u8, enum: state, doc: "current state"}
+      - {name: fault_bits, type: u16, flags: fault, doc: "latched fault bits"}
+      - {name: table_len, type: u16, unit: bytes, doc: "length of the stored table, 0 if none"}
+      - {name: table_crc32, type: u32, doc: "CRC-32 of the stored table, 0 if none"}
+      - {name: run_tick, type: u32, unit: ticks, doc: "ticks since the last RUN (kept after it ends)"}
+      - {name: uptime_ms, type: u32, unit: ms, doc: "time since reset"}
+      - {name: rx_bad_crc, type: u16, doc: "frames dropped for a wrong CRC (saturating)"}
+      - {name: rx_bad_frame, type: u16, doc: "frames dropped for bad COBS, too short or too long (saturating)"}
+      - {name: rx_overflow, type: u16, doc: "bytes lost because the receive ring was full (saturating)"}
+      - {name: seq_gaps, type: u16, doc: "SEQ_GAP NAKs sent (saturating)"}
+  - name: PARAM_VALUE
+    id: 0x44
+    kind: REPLY
+    doc: "Answer to PARAM_GET and PARAM_SET."
+    fields:
+      - {name: param_id, type: u8, doc: "parameter id"}
+      - {name: value, type: i32, doc: "current value"}
+  # ---- asynchronous (device -> host) ----
+  - name: TELEMETRY
+    id: 0x80
+    kind: ASYNC
+    doc: "Sent every telemetry_divider ticks while RUNNING or STOPPING, and once on the tick that ends the run."
+    fields:
+      - {name: tick, type: u32, unit: ticks, doc: "ticks since RUN"}
+      - {name: state, type: u8, enum: state, doc: "current state"}
+      - {name: flags, type: u8, flags: telemetry, doc: "telemetry flags"}
+      - {name: left_ref_counts, type: i32, unit: counts, doc: "left reference position (integer part of the executor accumulator)"}
+      - {name: left_meas_counts, type: i32, unit: counts, doc: "left encoder position since RUN"}
+      - {name: left_ref_rate_q16, type: i32, unit: counts/tick Q16.16, doc: "left reference rate"}
+      - {name: left_meas_rate_q16, type: i32, unit: counts/tick Q16.16, doc: "left measured rate as used by the controller"}
+      - {name: left_pwm, type: i16, unit: PWM_FULL_SCALE, doc: "left command, signed, -pwm_limit..pwm_limit"}
+      - {name: right_ref_counts, type: i32, unit: counts, doc: "right reference position"}
+      - {name: right_meas_counts, type: i32, unit: counts, doc: "right encoder position since RUN"}
+      - {name: right_ref_rate_q16, type: i32, unit: counts/tick Q16.16, doc: "right reference rate"}
+      - {name: right_meas_rate_q16, type: i32, unit: counts/tick Q16.16, doc: "right measured rate"}
+      - {name: right_pwm, type: i16, unit: PWM_FULL_SCALE, doc: "right command"}
+  - name: EVENT
+    id: 0x81
+    kind: ASYNC
+    doc: "Something happened (see event codes); faults are also latched in STATUS, so a lost EVENT is never lost information."
+    fields:
+      - {name: code, type: u8, enum: event, doc: "event code"}
+      - {name: state, type: u8, enum: state, doc: "state after the event"}
+      - {name: fault_bits, type: u16, flags: fault, doc: "latched fault bits after the event"}
+      - {name: tick, type: u32, unit: ticks, doc: "ticks since RUN (0 outside a run)"}
+      - {name: detail, type: i32, doc: "event-specific value"}
+
+# What each request does in each state: `ok` = executed (ACK or its reply), `noop` = acknowledged
+# without effect, or the error it is NAKed with. Rules that come before this table: ESTOP always acts;
+# before the first HELLO only HELLO, PING, STATUS_GET, STOP and ESTOP are served (NO_SESSION);
+# after a HELLO with a mismatching schema the same five are served (SCHEMA_MISMATCH).
+legality:
+  #               IDLE             RECEIVING         READY            RUNNING          STOPPING         FAULT
+  HELLO:          [ok,             ok,               ok,              ok,              ok,              ok]
+  PING:           [ok,             ok,               ok,              ok,              ok,              ok]
+  STATUS_GET:     [ok,             ok,               ok,              ok,              ok,              ok]
+  UPLOAD_BEGIN:   [ok,             ok,               ok,              ILLEGAL_STATE,   ILLEGAL_STATE,   FAULT_ACTIVE]
+  UPLOAD_DATA:    [ILLEGAL_STATE,  ok,               ILLEGAL_STATE,   ILLEGAL_STATE,   ILLEGAL_STATE,   FAULT_ACTIVE]
+  UPLOAD_COMMIT:  [ILLEGAL_STATE,  ok,               ILLEGAL_STATE,   ILLEGAL_STATE,   ILLEGAL_STATE,   FAULT_ACTIVE]
+  UPLOAD_ABORT:   [noop,           ok,               noop,            noop,            noop,            noop]
+  RUN:            [NO_TABLE,       ILLEGAL_STATE,    ok,              ILLEGAL_STATE,   ILLEGAL_STATE,   FAULT_ACTIVE]
+  STOP:           [noop,           noop,             noop,            ok,              noop,            noop]
+  ESTOP:          [ok,             ok,               ok,              ok,              ok,              ok]
+  CLEAR_FAULT:    [noop,           noop,             noop,            noop,            noop,            ok]
+  PARAM_GET:      [ok,             ok,               ok,              ok,              ok,              ok]
+  PARAM_SET:      [ok,             ILLEGAL_STATE,    ok,              ILLEGAL_STATE,   ILLEGAL_STATE,   ok]
+  PARAM_DEFAULTS: [ok,             ILLEGAL_STATE,    ok,              ILLEGAL_STATE,   ILLEGAL_STATE,   ok]
+
+# Device parameters. Every value travels as i32 in PARAM_GET/SET; `type` is the storage type.
+# Gains are Q16.16 (value / 65536). Rates are in encoder counts per control tick; PWM in units of
+# PWM_FULL_SCALE (1024 = 100 % duty). The velocity controller, per wheel, per tick:
+#   e_rate = ref_rate - meas_rate; e_pos = ref_counts - meas_counts; I += e_rate (anti-windup: held
+#   while the output is saturated in the same direction)
+#   pwm = ff * ref_rate + sign(ref_rate) * deadband + kp * e_rate + ki * I + kx * e_pos, clamped to pwm_limit
+params:
+  - {id: 1, name: kp, type: i32, format: Q16.16, unit: "PWM per (count/tick)", min: 0, max: 16777216, default: 524288, doc: "proportional gain on the wheel rate error (default 8.0)"}
+  - {id: 2, name: ki, type: i32, format: Q16.16, unit: "PWM per count", min: 0, max: 4194304, default: 32768, doc: "integral gain on the accumulated rate error (default 0.5)"}
+  - {id: 3, name: kx, type: i32, format: Q16.16, unit: "PWM per count", min: 0, max: 4194304, default: 131072, doc: "gain on the position error, reference minus measured counts (default 2.0)"}
+  - {id: 4, name: ff_left, type: i32, format: Q16.16, unit: "PWM per (count/tick)", min: 0, max: 67108864, default: 1966080, doc: "left feed-forward gain: PWM per unit of reference rate (default 30.0)"}
+  - {id: 5, name: ff_right, type: i32, format: Q16.16, unit: "PWM per (count/tick)", min: 0, max: 67108864, default: 1966080, doc: "right feed-forward gain (default 30.0)"}
+  - {id: 6, name: deadband_left, type: u16, unit: PWM, min: 0, max: 1024, default: 80, doc: "left dead-band compensation added in the direction of the reference rate"}
+  - {id: 7, name: deadband_right, type: u16, unit: PWM, min: 0, max: 1024, default: 80, doc: "right dead-band compensation"}
+  - {id: 8, name: pwm_limit, type: u16, unit: PWM, min: 0, max: 1024, default: 1024, doc: "largest |pwm| the controller may command"}
+  - {id: 9, name: stop_ramp, type: u32, format: Q16.16, unit: "counts/tick per tick", min: 1, max: 16777216, default: 32768, doc: "STOP ramp: reference rate decrease per tick (default 0.5)"}
+  - {id: 10, name: stall_pwm, type: u16, unit: PWM, min: 0, max: 1024, default: 700, doc: "|pwm| at or above which a wheel without counts is stalling"}
+  - {id: 11, name: stall_time_ms, type: u16, unit: ms, min: 0, max: 10000, default: 500, doc: "stall duration that raises STALL_LEFT/RIGHT (0 = stall detection off)"}
+  - {id: 12, name: link_timeout_ms, type: u16, unit: ms, min: 0, max: 60000, default: 0, doc: "while RUNNING or STOPPING, fault LINK_TIMEOUT after this long without a valid frame from the host (0 = off)"}
+  - {id: 13, name: counts_per_rev, type: u16, unit: counts, min: 1, max: 65535, default: 1440, doc: "encoder counts per wheel revolution (quadrature edges counted); a table compiled for another value is refused (TABLE_INVALID)"}
+  - {id: 14, name: telemetry_divider, type: u8, unit: ticks, min: 0, max: 255, default: 1, doc: "send TELEMETRY every N ticks while running (0 = never)"}
+  - {id: 15, name: polarity, type: u8, unit: bits, min: 0, max: 15, default: 0, doc: "wiring fixes: bit0 invert left encoder, bit1 invert right encoder, bit2 invert left motor, bit3 invert right motor"}

@@ -1,0 +1,121 @@
+"""The generated header and Python module are fresh, consistent and compile."""
+
+from __future__ import annotations
+
+import copy
+import shutil
+import subprocess
+import zlib
+
+import pytest
+import yaml
+
+from uktool.errors import InputError
+from uktool.protocol import codegen, definition, generated
+
+
+@pytest.fixture(scope="module")
+def doc():
+    return yaml.safe_load(definition.default_path().read_text(encoding="utf-8"))
+
+
+def test_generated_files_are_fresh():
+    stale = codegen.generate(check=True)
+    assert stale == [], f"run `python -m uktool.protocol.codegen`; stale: {stale}"
+
+
+def test_schema_hash_is_crc32_of_doc_free_canonical_json(doc):
+    d = definition.build(doc)
+    assert d.schema_hash == generated.SCHEMA_HASH
+    edited = copy.deepcopy(doc)
+    edited["messages"][0]["doc"] = "reworded"
+    assert definition.schema_hash_of(edited) == d.schema_hash
+    edited["messages"][0]["fields"][0]["type"] = "u16"
+    assert definition.schema_hash_of(edited) != d.schema_hash
+    assert zlib.crc32(b"123456789") == doc["protocol"]["crc32"]["check"]
+
+
+def test_every_payload_fits_one_frame(doc):
+    d = definition.build(doc)
+    p = d.protocol
+    assert p["header_bytes"] + p["max_payload_bytes"] + p["crc_bytes"] == p["max_body_bytes"]
+    # COBS adds one byte per started 254-byte block; plus the delimiter.
+    assert p["max_body_bytes"] + 1 + 1 == p["max_frame_bytes"] <= 64
+    for m in d.messages:
+        assert m.max_len <= p["max_payload_bytes"], m.name
+        assert generated.MESSAGES[m.name][4] == m.max_len
+
+
+def test_layouts_are_contiguous_and_ids_unique():
+    ids = [v[0] for v in generated.MESSAGES.values()]
+    assert len(ids) == len(set(ids))
+    for name, (_id, _kind, _reply, _lo, hi, fields) in generated.MESSAGES.items():
+        offset = 0
+        for _fname, _ftype, foff, size, *_ in fields:
+            assert foff == offset, name
+            offset += size
+        assert offset == hi, name
+
+
+def test_every_request_has_a_legality_row_per_state():
+    states = len(generated.State)
+    for name, (_id, kind, reply, *_rest) in generated.MESSAGES.items():
+        if kind == "REQUEST":
+            assert len(generated.LEGALITY[name]) == states
+            assert reply in generated.MESSAGES
+    # Safety messages are never refused by state.
+    assert set(generated.LEGALITY["ESTOP"]) == {"ok"}
+    assert "ILLEGAL_STATE" not in generated.LEGALITY["STOP"]
+
+
+def test_params_defaults_inside_ranges():
+    for pid, name, _t, _u, lo, hi, default, _fmt in generated.PARAMS:
+        assert lo <= default <= hi, name
+        assert 0 < pid < 256
+
+
+@pytest.mark.parametrize(
+    ("path", "value", "field"),
+    [
+        (("messages", 0, "kind"), "SIDEWAYS", "messages[0].kind"),
+        (("messages", 0, "fields", 0, "type"), "f32", "messages[0].fields[0].type"),
+        (("params", 0, "default"), -5, "params.kp"),
+        (("legality", "RUN"), ["ok"], "legality.RUN"),
+    ],
+)
+def test_bad_definition_names_the_field(doc, path, value, field):
+    bad = copy.deepcopy(doc)
+    node = bad
+    for key in path[:-1]:
+        node = node[key]
+    node[path[-1]] = value
+    with pytest.raises(InputError) as info:
+        definition.build(bad, "proto.yaml")
+    assert info.value.field == field
+    assert str(info.value).startswith("proto.yaml: ")
+
+
+def test_payload_over_a_frame_is_refused(doc):
+    bad = copy.deepcopy(doc)
+    bad["messages"][0]["fields"].append({"name": "blob", "type": "bytes", "max": 60})
+    with pytest.raises(InputError, match="over 58"):
+        definition.build(bad, "proto.yaml")
+
+
+@pytest.mark.parametrize("compiler", ["g++", "avr-g++"])
+def test_header_compiles_as_cxx11(tmp_path, compiler):
+    if shutil.which(compiler) is None:
+        pytest.skip(f"{compiler} not installed")
+    header, _ = codegen.output_paths()
+    src = tmp_path / "t.cpp"
+    src.write_text(
+        f'#include "{header}"\n'
+        "static_assert(uk::proto::MAX_FRAME_BYTES == 64, \"frame\");\n"
+        "static_assert(uk::proto::msg::telemetry::LEN_MAX <= 58, \"t\");\n"
+        "int main() { return uk::proto::LEGALITY[0][0] + uk::proto::PARAM_DEFAULT[0] * 0; }\n"
+    )
+    flags = ["-std=c++11", "-Wall", "-Wextra", "-Werror", "-fsyntax-only"]
+    if compiler == "avr-g++":
+        flags.append("-mmcu=atmega328p")
+    res = subprocess.run([compiler, *flags, str(src)], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
