@@ -1,0 +1,206 @@
+"""Profile → trajectory table: targets in counts, shift search, greedy fit, self-check, refusals."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from uktool.errors import InputError
+from uktool.profile import Profile
+from uktool.trajectory.executor import replay, wheel_states
+from uktool.trajectory.fit import FitSpec, fit_wheel
+from uktool.trajectory.format import MAX_SHIFT, Table, TableHeader, encode_table
+
+SIDES = ("left", "right")
+MAX_RATE_COUNTS_PER_TICK = 16384.0
+RANGE_LIMIT_Q32 = 2**46
+TRAVEL_LIMIT_COUNTS = 1.0  # the guarantee: |position - plan| <= 1 count at every tick
+FIT_POS_COUNTS = 0.5  # what the fit aims for at segment ends, leaving margin under the guarantee
+FIT_POS_MID_COUNTS = 0.95  # ... and at every tick inside a segment
+DEFAULT_TOLERANCE_MPS = 0.001
+
+
+@dataclass(frozen=True)
+class CompileOptions:
+    """What to compile for: control period, surface-speed tolerance and an optional capacity."""
+
+    period_us: int = 10_000
+    tolerance_mps: float = DEFAULT_TOLERANCE_MPS
+    capacity_bytes: int | None = None
+    source: str = "profile"  # names the input in error messages
+
+
+@dataclass(frozen=True)
+class CompileResult:
+    """A checked table, its bytes and the figures of its replay against the plan."""
+
+    table: Table
+    data: bytes
+    max_rate_error_mmps: float
+    travel_error_counts: dict[str, float]  # max |position - plan| over the run, per wheel
+    final_travel_error_counts: dict[str, float]  # |position - plan| after the last tick
+
+    @property
+    def size_bytes(self) -> int:
+        """Size of the .ukt file."""
+        return len(self.data)
+
+
+@dataclass(frozen=True)
+class Scale:
+    """Conversion between the profile's SI units and counts/ticks for one robot and period."""
+
+    counts_per_rev: int
+    wheel_radius_m: float
+    period_s: float
+
+    @property
+    def counts_per_m(self) -> float:
+        """Encoder counts per metre of wheel surface travel."""
+        return self.counts_per_rev / (2 * math.pi * self.wheel_radius_m)
+
+    # A surface speed in m/s as counts per tick.
+    def mps_to_counts_per_tick(self, speed_mps: float) -> float:
+        return speed_mps * self.counts_per_m * self.period_s
+
+
+# Planned travel in counts at every tick boundary (p[0] = 0), one array per wheel.
+def plan_targets(profile: Profile, period_s: float) -> tuple[int, dict[str, np.ndarray]]:
+    ticks = max(1, round(profile.duration_s / period_s))
+    t_ticks = profile.t[0] + np.arange(ticks + 1) * period_s
+    counts_per_rad = profile.counts_per_rev / (2 * math.pi)
+    targets = {}
+    for side in SIDES:
+        rate = np.asarray(profile.wheel(side).rate_radps, dtype=np.float64)
+        travel = np.concatenate(([0.0], np.cumsum(np.diff(profile.t) * (rate[1:] + rate[:-1]) / 2)))
+        targets[side] = np.interp(t_ticks, profile.t, travel) * counts_per_rad
+    return ticks, targets
+
+
+# Refuse a profile the robot cannot follow or the format cannot hold (InputError, nothing written).
+def check_feasible(profile: Profile, scale: Scale, source: str) -> None:
+    for v in profile.violations:
+        unit = "m/s" if v.quantity == "speed" else "m/s^2"
+        raise InputError(source, f"{v.wheel}.{v.quantity}",
+                         f"infeasible profile: {v.wheel} wheel {v.quantity} {v.value:.4g} {unit} "
+                         f"at t = {v.t_s:.3f} s exceeds the robot's limit {v.limit:.4g} {unit}")
+    for side in SIDES:
+        speed = np.asarray(profile.wheel(side).speed_mps, dtype=np.float64)
+        if not np.all(np.isfinite(speed)):
+            k = int(np.flatnonzero(~np.isfinite(speed))[0])
+            raise InputError(source, f"{side}.speed",
+                             f"not a number at t = {profile.t[k]:.3f} s")
+        k = int(np.argmax(np.abs(speed)))
+        rate = scale.mps_to_counts_per_tick(abs(speed[k]))
+        if rate > MAX_RATE_COUNTS_PER_TICK:
+            raise InputError(source, f"{side}.speed",
+                             f"{speed[k]:.4g} m/s at t = {profile.t[k]:.3f} s is {rate:.0f} counts "
+                             f"per tick, over the format's limit of 16384")
+
+
+# Compile a profile into a checked table; raises InputError on refusal.
+def compile_profile(profile: Profile, options: CompileOptions) -> CompileResult:
+    period_s = options.period_us * 1e-6
+    scale = Scale(profile.counts_per_rev, profile.wheel_radius_m, period_s)
+    check_feasible(profile, scale, options.source)
+    if not options.tolerance_mps > 0:
+        raise InputError(options.source, "tolerance",
+                         f"must be > 0 mm/s, got {options.tolerance_mps * 1000:g}")
+    ticks, targets = plan_targets(profile, period_s)
+    result = _compile_targets(profile, options, scale, ticks, targets, options.tolerance_mps)
+    cap = options.capacity_bytes
+    if cap is not None and result.size_bytes > cap:
+        hint = _fitting_tolerance(profile, options, scale, ticks, targets, cap)
+        raise InputError(options.source, "table",
+                         f"{result.size_bytes} bytes at {options.tolerance_mps * 1000:g} mm/s is "
+                         f"over the capacity of {cap} bytes; {hint}")
+    return result
+
+
+# Fit both wheels at one tolerance, trying a few payload scales, and self-check the best table.
+def _compile_targets(profile: Profile, options: CompileOptions, scale: Scale, ticks: int,
+                     targets: dict[str, np.ndarray], tolerance_mps: float) -> CompileResult:
+    tol_rate = scale.mps_to_counts_per_tick(tolerance_mps)
+    # margin for the executor's floor to Q16 and the float arithmetic of the fit
+    fit_rate = tol_rate * 0.995 - 2.0**-15
+    if fit_rate <= 0:
+        raise InputError(options.source, "tolerance",
+                         f"{tolerance_mps * 1000:g} mm/s is below the table's rate resolution")
+    best = None
+    for slope_shift, curve_shift in _shift_candidates(fit_rate):
+        spec = FitSpec(fit_rate, FIT_POS_COUNTS, FIT_POS_MID_COUNTS, slope_shift, curve_shift)
+        header = TableHeader(options.period_us, profile.counts_per_rev,
+                             round(profile.wheel_radius_m * 1e6),
+                             round(profile.track_width_m * 1e6), ticks, slope_shift, curve_shift)
+        table = Table(header, tuple(fit_wheel(targets["left"], spec)),
+                      tuple(fit_wheel(targets["right"], spec)))
+        data = encode_table(table)
+        if best is None or len(data) < len(best[1]):
+            best = (table, data)
+    table, data = best
+    return self_check(table, data, targets, tol_rate, scale, options.source)
+
+
+# Payload scales to try: the slope quantum a little under the rate tolerance, the curve finer.
+def _shift_candidates(tol_rate: float) -> list[tuple[int, int]]:
+    base = math.floor(math.log2(tol_rate * 2**32))
+    pairs = ((6, 14), (6, 16), (8, 14), (6, 12))  # measured best on smooth and constant profiles
+    return sorted({(_clamp_shift(base - ds), _clamp_shift(base - dc)) for ds, dc in pairs})
+
+
+# A shift within the header's range.
+def _clamp_shift(shift: int) -> int:
+    return min(max(shift, 0), MAX_SHIFT)
+
+
+# Replay with the reference executor and measure against the plan; refuse a table that fails.
+def self_check(table: Table, data: bytes, targets: dict[str, np.ndarray], tol_rate: float,
+               scale: Scale, source: str) -> CompileResult:
+    out = replay(table)
+    h = table.header
+    worst_rate = 0.0
+    travel, final = {}, {}
+    for side in SIDES:
+        p = targets[side]
+        rate = np.asarray(out[side]["rate_q16"], dtype=np.float64) / 65536
+        pos = np.asarray(out[side]["position_q16"], dtype=np.float64) / 65536
+        worst_rate = max(worst_rate, float(np.max(np.abs(rate - np.diff(p)))))
+        err = np.abs(pos - p[1:])
+        travel[side], final[side] = float(np.max(err)), float(err[-1])
+        for st in wheel_states(table.wheel(side), h.slope_shift, h.curve_shift):
+            if max(abs(st[1]), abs(st[2]), abs(st[3])) >= RANGE_LIMIT_Q32:
+                raise InputError(source, side, "compiled table leaves the executor's range")
+    mmps = worst_rate / scale.mps_to_counts_per_tick(1.0) * 1000
+    if worst_rate > tol_rate or max(travel.values()) > TRAVEL_LIMIT_COUNTS:
+        raise InputError(source, "table",
+                         f"self-check failed: rate error {mmps:.4f} mm/s, travel error "
+                         f"{max(travel.values()):.3f} counts")
+    return CompileResult(table, data, mmps, travel, final)
+
+
+# Hint for an over-capacity table: the smallest tolerance (found by bisection) that fits.
+def _fitting_tolerance(profile: Profile, options: CompileOptions, scale: Scale, ticks: int,
+                       targets: dict[str, np.ndarray], cap: int) -> str:
+    lo, hi = options.tolerance_mps, options.tolerance_mps
+    size = None
+    for _ in range(12):
+        hi *= 2
+        size = _compile_targets(profile, options, scale, ticks, targets, hi).size_bytes
+        if size <= cap:
+            break
+    else:
+        return f"no tolerance up to {hi * 1000:g} mm/s fits: shorten the mission"
+    for _ in range(8):
+        mid = math.sqrt(lo * hi)
+        mid_size = _compile_targets(profile, options, scale, ticks, targets, mid).size_bytes
+        if mid_size <= cap:
+            hi, size = mid, mid_size
+        else:
+            lo = mid
+    mmps = math.ceil(hi * 1e5) / 100
+    rounded = _compile_targets(profile, options, scale, ticks, targets, mmps / 1000).size_bytes
+    if rounded <= cap:
+        return f"--tolerance {mmps:g} (mm/s) would fit ({rounded} bytes)"
+    return f"--tolerance {hi * 1000:.4g} (mm/s) would fit ({size} bytes)"

@@ -1,0 +1,115 @@
+"""The reference executor: replays a table tick by tick with the firmware's integer arithmetic.
+
+This is the normative code of protocol/trajectory.md §4. Every value is a Python int reduced to
+a signed 64-bit two's complement after each addition, exactly as the C++ int64_t arithmetic.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+from uktool.trajectory.format import CURVE, SLOPE, SLOPE_CURVE, Segment, Table
+
+_MASK64 = 2**64 - 1
+
+
+# Reduce an integer to the value a signed 64-bit register holds after wrap-around.
+def wrap64(value: int) -> int:
+    value &= _MASK64
+    return value - 2**64 if value >> 63 else value
+
+
+# Reduce an integer to a signed 32-bit value (the `(int32)` cast of the spec).
+def wrap32(value: int) -> int:
+    value &= 0xFFFFFFFF
+    return value - 2**32 if value >> 31 else value
+
+
+@dataclass
+class WheelExecutor:
+    """One wheel's executor state: P, R, D, J (Q32), the segment cursor and ticks remaining."""
+
+    segments: tuple[Segment, ...]
+    slope_shift: int
+    curve_shift: int
+    p: int = 0
+    r: int = 0
+    d: int = 0
+    j: int = 0
+    index: int = 0
+    remaining: int = 0
+
+    # Enter the next segment: set D and/or J as its kind says.
+    def _enter(self) -> None:
+        seg = self.segments[self.index]
+        self.index += 1
+        if seg.kind in (SLOPE, SLOPE_CURVE):
+            self.d = wrap64(seg.slope << self.slope_shift)
+        if seg.kind in (CURVE, SLOPE_CURVE):
+            self.j = wrap64(seg.curve << self.curve_shift)
+        else:
+            self.j = 0
+        self.remaining = seg.ticks
+
+    # Run one tick and return its outputs (rate_q16, position_q16).
+    def step(self) -> tuple[int, int]:
+        if self.remaining == 0:
+            self._enter()
+        self.d = wrap64(self.d + self.j)
+        self.r = wrap64(self.r + self.d)
+        self.p = wrap64(self.p + self.r)
+        self.remaining -= 1
+        return self.outputs()
+
+    # The outputs of the current state: rate in Q16 counts/tick, position in Q16 counts.
+    def outputs(self) -> tuple[int, int]:
+        return wrap32(self.r >> 16), self.p >> 16
+
+
+@dataclass
+class TableExecutor:
+    """Both wheels of one table and the tick counter; after the last tick it outputs rate 0."""
+
+    table: Table
+    tick: int = 0
+
+    def __post_init__(self) -> None:
+        h = self.table.header
+        self.wheels = (
+            WheelExecutor(self.table.left, h.slope_shift, h.curve_shift),
+            WheelExecutor(self.table.right, h.slope_shift, h.curve_shift),
+        )
+
+    @property
+    def finished(self) -> bool:
+        """True once every tick of the table has run."""
+        return self.tick >= self.table.header.total_ticks
+
+    # Run one tick; returns ((left rate_q16, left position_q16), (right ...)).
+    def step(self) -> tuple[tuple[int, int], tuple[int, int]]:
+        if self.finished:
+            left, right = (w.outputs() for w in self.wheels)
+            return (0, left[1]), (0, right[1])
+        self.tick += 1
+        return self.wheels[0].step(), self.wheels[1].step()
+
+
+# Replay a whole table: per wheel, the list of rate_q16 and position_q16 outputs of every tick.
+def replay(table: Table) -> dict[str, dict[str, list[int]]]:
+    ex = TableExecutor(table)
+    out = {side: {"rate_q16": [], "position_q16": []} for side in ("left", "right")}
+    while not ex.finished:
+        for side, (rate, pos) in zip(("left", "right"), ex.step(), strict=True):
+            out[side]["rate_q16"].append(rate)
+            out[side]["position_q16"].append(pos)
+    return out
+
+
+# Iterate over the Q32 state (P, R, D, J) of one wheel after every tick (used by range checks).
+def wheel_states(segments: tuple[Segment, ...], slope_shift: int,
+                 curve_shift: int) -> Iterator[tuple[int, int, int, int]]:
+    w = WheelExecutor(segments, slope_shift, curve_shift)
+    for _ in range(sum(s.ticks for s in segments)):
+        w.step()
+        yield w.p, w.r, w.d, w.j

@@ -1,0 +1,215 @@
+"""Greedy fitting of one wheel's planned travel with SLOPE / CURVE / KEEP / SLOPE_CURVE segments.
+
+Works in counts and ticks. `p[k]` is the planned travel at the end of tick k-1 (p[0] = 0), so
+tick k should move `rates[k] = p[k+1] - p[k]` counts. Each segment is the longest one (per byte)
+that keeps the executor's rate within `tol_rate` of the plan and its position within `tol_pos_mid`
+at every tick and within `tol_pos` at the segment's last tick. The state between segments is the
+exact integer state of the executor, so no rounding accumulates from one segment to the next.
+
+Every candidate is a segment with a known starting slope D and one unknown integer payload x
+(the slope of SLOPE, the curve of CURVE / SLOPE_CURVE); each tick i of the segment bounds x to an
+interval, and the segment may last as long as the running intersection holds an integer.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from uktool.trajectory.format import CURVE, KEEP, SLOPE, SLOPE_CURVE, Segment, segment_size
+
+Q32 = float(2**32)
+_FIRST_WINDOW = 256
+_CHORD_HORIZONS = (8, 16, 32)  # ticks over which SLOPE_CURVE guesses a starting slope by a chord
+_LSQ_HORIZONS = (48, 64, 96, 128, 192, 256, 384, 512, 1024)  # ... and by least squares
+
+
+@dataclass
+class WheelState:
+    """Exact Q32 executor state between segments (P, R, D) and the ticks done so far."""
+
+    p: int = 0
+    r: int = 0
+    d: int = 0
+    tick: int = 0
+
+    # Advance over one segment with starting slope d and constant J (closed form, exact).
+    def advance(self, n: int, d: int, j: int) -> None:
+        t2, t3 = n * (n + 1) // 2, n * (n + 1) * (n + 2) // 6
+        self.p += n * self.r + d * t2 + j * t3
+        self.r += n * d + j * t2
+        self.d = d + n * j
+        self.tick += n
+
+
+@dataclass(frozen=True)
+class FitSpec:
+    """Tolerances (counts/tick, counts) and payload scales (the header's shifts)."""
+
+    tol_rate: float  # |rate - plan| at every tick, counts/tick
+    tol_pos: float  # |position - plan| at the end of every segment, counts
+    tol_pos_mid: float  # |position - plan| at every tick, counts
+    slope_shift: int
+    curve_shift: int
+
+
+@dataclass(frozen=True)
+class _Poly:
+    """Powers of the tick index i = 1..N inside a segment: i, i(i+1)/2, i(i+1)(i+2)/6."""
+
+    i: np.ndarray
+    t2: np.ndarray
+    t3: np.ndarray
+
+    @staticmethod
+    def make(n: int) -> _Poly:
+        """Tables for segments of up to n ticks."""
+        i = np.arange(1, n + 1, dtype=np.float64)
+        t2 = i * (i + 1) / 2
+        return _Poly(i, t2, t2 * (i + 2) / 3)
+
+
+# Fit one wheel: the list of segments whose replay follows `p` within the spec's tolerances.
+def fit_wheel(p: np.ndarray, spec: FitSpec) -> list[Segment]:
+    rates = np.diff(p)
+    poly = _Poly.make(len(rates))
+    st = WheelState()
+    segments: list[Segment] = []
+    while st.tick < len(rates):
+        seg = _best_segment(st, p, rates, spec, poly)
+        segments.append(seg)
+        d = seg.slope << spec.slope_shift if seg.kind in (SLOPE, SLOPE_CURVE) else st.d
+        j = seg.curve << spec.curve_shift if seg.kind in (CURVE, SLOPE_CURVE) else 0
+        st.advance(seg.ticks, d, j)
+    return segments
+
+
+# The candidate segment from `st` with the most ticks per byte.
+def _best_segment(st: WheelState, p: np.ndarray, rates: np.ndarray, spec: FitSpec,
+                  poly: _Poly) -> Segment:
+    kinds = [KEEP, SLOPE, CURVE]
+    slopes = [st.d, 0, st.d]
+    for guess in _slope_guesses(st, rates, poly):
+        kinds.append(SLOPE_CURVE)
+        slopes.append(round(guess * Q32 / 2.0**spec.slope_shift) << spec.slope_shift)
+    n, value = _longest(np.array(kinds), slopes, st, p, rates, spec, poly)
+    best, best_score = None, -1.0
+    for kind, d, ticks, x in zip(kinds, slopes, n, value, strict=True):
+        if ticks == 0:
+            continue
+        seg = _make(kind, int(ticks), int(x), d >> spec.slope_shift)
+        score = ticks / segment_size(kind, seg.ticks, seg.slope, seg.curve)
+        if score > best_score:
+            best, best_score = seg, score
+    if best is None:
+        raise ArithmeticError(f"no segment fits at tick {st.tick}")
+    return best
+
+
+# Starting slopes (counts/tick²) worth trying: chords and least-squares quadratics of the plan.
+def _slope_guesses(st: WheelState, rates: np.ndarray, poly: _Poly) -> list[float]:
+    r0 = st.r / Q32
+    left = len(rates) - st.tick
+    guesses = []
+    for horizon in _CHORD_HORIZONS:
+        m = min(horizon, left)
+        guesses.append((rates[st.tick + m - 1] - r0) / m)
+    for horizon in _LSQ_HORIZONS:
+        m = min(horizon, left)
+        if m < 8:
+            break
+        want = rates[st.tick : st.tick + m] - r0
+        i, t2 = poly.i[:m], poly.t2[:m]
+        a11, a12, a22 = i @ i, i @ t2, t2 @ t2
+        b1, b2 = i @ want, t2 @ want
+        guesses.append((b1 * a22 - b2 * a12) / (a11 * a22 - a12 * a12))
+        if m == left:
+            break
+    return guesses
+
+
+# Build a segment of a kind from its searched payload (and the fixed slope of SLOPE_CURVE).
+def _make(kind: int, n: int, x: int, slope: int) -> Segment:
+    if kind == SLOPE:
+        return Segment(SLOPE, n, slope=x)
+    if kind == CURVE:
+        return Segment(CURVE, n, curve=x)
+    if kind == SLOPE_CURVE:
+        return Segment(SLOPE_CURVE, n, slope=slope, curve=x)
+    return Segment(KEEP, n)
+
+
+# Longest feasible duration of every candidate and its payload, growing the look-ahead window.
+def _longest(kinds: np.ndarray, slopes: list[int], st: WheelState, p: np.ndarray,
+             rates: np.ndarray, spec: FitSpec, poly: _Poly) -> tuple[np.ndarray, np.ndarray]:
+    left = len(rates) - st.tick
+    window = min(left, _FIRST_WINDOW)
+    todo = np.arange(len(kinds))
+    n = np.zeros(len(kinds), dtype=np.int64)
+    value = np.zeros(len(kinds), dtype=object)
+    while todo.size:
+        dn, dv, reach = _longest_in(kinds[todo], [slopes[k] for k in todo], st, p, rates, spec,
+                                    poly, window)
+        n[todo], value[todo] = dn, dv
+        if window == left:
+            break
+        todo = todo[reach == window]
+        window = min(left, window * 4)
+    return n, value
+
+
+# The same within the next `window` ticks; also returns how far the in-segment bounds hold.
+def _longest_in(kinds: np.ndarray, slopes: list[int], st: WheelState, p: np.ndarray,
+                rates: np.ndarray, spec: FitSpec, poly: _Poly,
+                window: int) -> tuple[np.ndarray, list[int], np.ndarray]:
+    i, t2, t3 = poly.i[:window], poly.t2[:window], poly.t3[:window]
+    k = st.tick
+    d0 = np.array([d / Q32 for d in slopes])[:, None]
+    slope_kind = (kinds == SLOPE)[:, None]
+    base_r = rates[k : k + window] - st.r / Q32
+    base_p = (p[k + 1 : k + 1 + window] - st.p / Q32) - i * (st.r / Q32)
+    # errors with the unknown payload at 0, and what one unit of the payload changes
+    want_r = np.where(slope_kind, base_r, base_r - i * d0)
+    want_p = np.where(slope_kind, base_p, base_p - t2 * d0)
+    q_slope, q_curve = 2.0**spec.slope_shift / Q32, 2.0**spec.curve_shift / Q32
+    coef_r = np.where(slope_kind, i * q_slope, t2 * q_curve)
+    coef_p = np.where(slope_kind, t2 * q_slope, t3 * q_curve)
+    keep = (kinds == KEEP)[:, None]
+    coef_r, coef_p = np.where(keep, np.inf, coef_r), np.where(keep, np.inf, coef_p)
+    lo = np.maximum((want_r - spec.tol_rate) / coef_r, (want_p - spec.tol_pos_mid) / coef_p)
+    hi = np.minimum((want_r + spec.tol_rate) / coef_r, (want_p + spec.tol_pos_mid) / coef_p)
+    if keep.any():  # KEEP has no payload: feasible where the bounds hold with x = 0
+        ok_keep = (np.abs(want_r) <= spec.tol_rate) & (np.abs(want_p) <= spec.tol_pos_mid)
+        lo = np.where(keep, np.where(ok_keep, 0.0, 1.0), lo)
+        hi = np.where(keep, 0.0, hi)
+    lo = np.maximum.accumulate(lo, axis=1)
+    hi = np.minimum.accumulate(hi, axis=1)
+    ok = np.ceil(lo) <= np.floor(hi)
+    reach = np.where(ok.all(axis=1), window, np.argmin(ok, axis=1))
+    end_lo = np.ceil(np.maximum(lo, np.where(keep, 0.0, (want_p - spec.tol_pos) / coef_p)))
+    end_hi = np.floor(np.minimum(hi, np.where(keep, 0.0, (want_p + spec.tol_pos) / coef_p)))
+    keep_end = np.abs(want_p) <= spec.tol_pos
+    end_ok = (end_lo <= end_hi) & np.where(keep, keep_end, True)
+    end_ok &= np.arange(window)[None, :] < reach[:, None]
+    n = np.where(end_ok.any(axis=1), window - np.argmax(end_ok[:, ::-1], axis=1), 0)
+    rows = np.arange(len(kinds))
+    c = np.maximum(n - 1, 0)
+    values = _pick(end_lo[rows, c], end_hi[rows, c], want_r[rows, c], coef_r[rows, c],
+                   want_p[rows, c], coef_p[rows, c], spec)
+    values = [0 if m == 0 or kind == KEEP else int(v)
+              for m, kind, v in zip(n, kinds, values, strict=True)]
+    return n, values, reach
+
+
+# Per candidate, the payload in [lo, hi] leaving the smallest normalised error at the end.
+def _pick(lo: np.ndarray, hi: np.ndarray, want_r: np.ndarray, coef_r: np.ndarray,
+          want_p: np.ndarray, coef_p: np.ndarray, spec: FitSpec) -> np.ndarray:
+    with np.errstate(invalid="ignore"):
+        ideal_r, ideal_p = want_r / coef_r, want_p / coef_p
+        options = np.stack((lo, hi, (lo + hi) / 2, ideal_r, ideal_p, (ideal_r + ideal_p) / 2))
+        options = np.clip(np.round(np.nan_to_num(options)), lo, hi)
+        cost = np.maximum(np.abs(want_r - options * coef_r) / spec.tol_rate,
+                          np.abs(want_p - options * coef_p) / spec.tol_pos)
+    cost = np.nan_to_num(cost, nan=np.inf)
+    return options[np.argmin(cost, axis=0), np.arange(options.shape[1])]
