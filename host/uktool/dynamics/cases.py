@@ -1,0 +1,170 @@
+"""Model set-ups: parameters, initial state, time-varying inputs and wheel kinematics per model.
+
+A `Case` couples a generated model module with one mission's numbers; the planner integrates it
+and post-processes the samples with the vectorised functions it provides.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from uktool.dynamics.fundamental import constrained_acceleration_diag
+from uktool.dynamics.speed import SpeedLaw
+
+
+@dataclass
+class Case:
+    """One model instance ready to integrate: y = [q, q'] and f(t, y) = [q', q'']."""
+
+    model: str
+    module: Any  # the generated module (COORDS, CONSTRAINTS, mass_diag, constraint_rows, ...)
+    params: tuple[float, ...]
+    y0: np.ndarray
+    zeta: float
+    omega: float
+    rcond: float
+    law: SpeedLaw | None = None
+    path: Any = None
+    lap_index: int | None = None  # coordinate whose advance by lap_span is one lap
+    lap_span: float | None = None
+
+    @property
+    def n(self) -> int:
+        """Number of generalized coordinates."""
+        return self.module.N
+
+    # Inputs u at one time and state (path derivatives at s, then v, v', v'').
+    def inputs(self, t: float, q: list[float]) -> tuple[float, ...]:
+        if self.path is None:
+            return ()
+        return (*self.path.derivs(q[5]), *self.law.at(t))
+
+    # Inputs for many samples, shape (N, len(INPUTS)).
+    def inputs_v(self, t: np.ndarray, q: np.ndarray) -> np.ndarray:
+        if self.path is None:
+            return np.zeros((len(t), 0))
+        v = np.array([self.law.at(float(x)) for x in t])
+        return np.hstack([self.path.derivs_v(q[:, 5]), v])
+
+    # A and b at one state.
+    def constraints(self, t: float, q: list[float], qd: list[float]):
+        u = self.inputs(t, q)
+        flat = self.module.constraint_rows(q, qd, u, self.params, self.zeta, self.omega)
+        n, p = self.module.N, self.module.P
+        return np.array(flat[: n * p]).reshape(p, n), np.array(flat[n * p:]), u
+
+    # Right-hand side of the first-order system.
+    def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
+        n = self.module.N
+        vals = y.tolist()
+        q, qd = vals[:n], vals[n:]
+        a_mat, b_vec, u = self.constraints(t, q, qd)
+        mass = np.array(self.module.mass_diag(q, qd, u, self.params))
+        force = np.array(self.module.forces(q, qd, u, self.params), dtype=float)
+        qdd = constrained_acceleration_diag(mass, force, a_mat, b_vec, self.rcond)
+        return np.concatenate([y[n:], qdd])
+
+    # M diagonal, Q, A and b for many samples (stacked arrays).
+    def terms_v(self, t: np.ndarray, q: np.ndarray, qd: np.ndarray):
+        mod, u = self.module, self.inputs_v(t, q)
+        mass = np.stack(mod.mass_diag_v(q, qd, u, self.params), axis=-1)
+        force = np.stack(mod.forces_v(q, qd, u, self.params), axis=-1)
+        flat = np.stack(mod.constraint_rows_v(q, qd, u, self.params, self.zeta, self.omega), -1)
+        a_mat = flat[:, : mod.N * mod.P].reshape(-1, mod.P, mod.N)
+        return mass, force, a_mat, flat[:, mod.N * mod.P:], u
+
+
+# The paper model: q = [r1, θ1, r2, θ2] about the circle's centre.
+def paper_case(module, mission) -> Case:
+    rb, st, sv = mission.robot, mission.initial_state, mission.solver
+    params = (*rb.masses_kg, *rb.inertias_kgm2, mission.path.radius_m, rb.track_width_m)
+    return Case("paper", module, params, np.array(st.q + st.qd), sv.baumgarte_zeta,
+                sv.baumgarte_omega_radps, sv.pinv_rcond, lap_index=1,
+                lap_span=math.copysign(2 * math.pi, st.qd[1]))
+
+
+# The diff_drive model on a path: starts on the path, heading along it, at the law's speed.
+def diff_drive_case(module, mission, path, law: SpeedLaw) -> Case:
+    rb, sv = mission.robot, mission.solver
+    params = (rb.mass_kg, rb.inertia_kgm2, rb.wheel_inertia_kgm2, rb.wheel_radius_m,
+              rb.track_width_m, rb.mass_kg)
+    d = path.derivs(0.0)
+    px, px1, px2, py, py1, py2 = d[0], d[1], d[2], d[5], d[6], d[7]
+    v0 = law.at(0.0)[0]
+    sd = v0 / math.hypot(px1, py1)
+    phid = (px1 * py2 - py1 * px2) / (px1**2 + py1**2) * sd
+    half = rb.track_width_m / 2
+    y0 = np.array([px, py, math.atan2(py1, px1), 0.0, 0.0, 0.0,
+                   px1 * sd, py1 * sd, phid, (v0 + half * phid) / rb.wheel_radius_m,
+                   (v0 - half * phid) / rb.wheel_radius_m, sd])
+    return Case("diff_drive", module, params, y0, sv.baumgarte_zeta, sv.baumgarte_omega_radps,
+                sv.pinv_rcond, law=law, path=path, lap_index=5 if path.closed else None,
+                lap_span=path.span if path.closed else None)
+
+
+# Accelerations q'' at every sample (batched fundamental equation).
+def accelerations(case: Case, t, q, qd) -> np.ndarray:
+    mass, force, a_mat, b_vec, _ = case.terms_v(t, q, qd)
+    return constrained_acceleration_diag(mass, force, a_mat, b_vec, case.rcond)
+
+
+@dataclass(frozen=True)
+class WheelKinematics:
+    """Per-wheel forward speed, acceleration, torque (or None) and contact path, left and right."""
+
+    speed: dict[str, np.ndarray]
+    accel: dict[str, np.ndarray]
+    torque: dict[str, np.ndarray | None]
+    paths: dict[str, np.ndarray]
+
+
+# Wheel motion of the paper model; `wheel1` names the physical wheel that is wheel 1.
+def paper_wheels(q, qd, qdd, centre, wheel1: str) -> WheelKinematics:
+    pos, vel, acc = [], [], []
+    for i in (0, 2):
+        r, th, rd, thd, rdd, thdd = q[:, i], q[:, i + 1], qd[:, i], qd[:, i + 1], qdd[:, i], qdd[
+            :, i + 1]
+        er = np.stack([np.cos(th), np.sin(th)], -1)
+        et = np.stack([-np.sin(th), np.cos(th)], -1)
+        pos.append(np.asarray(centre) + r[:, None] * er)
+        vel.append(rd[:, None] * er + (r * thd)[:, None] * et)
+        acc.append((rdd - r * thd**2)[:, None] * er + (r * thdd + 2 * rd * thd)[:, None] * et)
+    right, left = (0, 1) if wheel1 == "right" else (1, 0)
+    axle = pos[left] - pos[right]
+    dist = np.linalg.norm(axle, axis=1)[:, None]
+    u = axle / dist
+    du_raw = vel[left] - vel[right]
+    du = (du_raw - u * np.sum(u * du_raw, axis=1, keepdims=True)) / dist
+    fwd = np.stack([u[:, 1], -u[:, 0]], -1)
+    dfwd = np.stack([du[:, 1], -du[:, 0]], -1)
+    names = {right: "right", left: "left"}
+    speed = {names[k]: np.sum(vel[k] * fwd, 1) for k in (0, 1)}
+    accel = {names[k]: np.sum(acc[k] * fwd + vel[k] * dfwd, 1) for k in (0, 1)}
+    return WheelKinematics(speed, accel, {"left": None, "right": None},
+                           {names[k]: pos[k] for k in (0, 1)})
+
+
+# Wheel motion and drive torques of the diff_drive model.
+def diff_drive_wheels(case: Case, t, q, qd, qdd) -> WheelKinematics:
+    r, ell = case.params[3], case.params[4]
+    speed = {"right": r * qd[:, 3], "left": r * qd[:, 4]}
+    accel = {"right": r * qdd[:, 3], "left": r * qdd[:, 4]}
+    torque = drive_torques(case, t, q, qd, qdd)
+    side = np.stack([np.sin(q[:, 2]), -np.cos(q[:, 2])], -1) * (ell / 2)
+    mid = q[:, :2]
+    return WheelKinematics(speed, accel, torque, {"right": mid + side, "left": mid - side})
+
+
+# Split M q'' − Q into ground reactions (no-slip rows of A) and the two wheel torques.
+def drive_torques(case: Case, t, q, qd, qdd) -> dict[str, np.ndarray]:
+    mass, force, a_mat, _, _ = case.terms_v(t, q, qd)
+    need = (mass * qdd - force)[:, :5]
+    basis = np.zeros((len(t), 5, 5))
+    basis[:, :, :3] = np.swapaxes(a_mat[:, :3, :5], 1, 2)  # lateral, roll_right, roll_left
+    basis[:, 3, 3] = basis[:, 4, 4] = 1.0  # torques act on θR and θL
+    sol = np.linalg.solve(basis, need[..., None])[..., 0]
+    return {"right": sol[:, 3], "left": sol[:, 4]}

@@ -1,0 +1,189 @@
+"""Parametric plane paths p(s) with derivatives up to the fourth with respect to s.
+
+Every path gives `derivs(s)` → (px, px', …, px'''', py, py', …, py'''') for one s (plain floats,
+for the integrator) and `derivs_v(s)` → array (N, 10) for many. Closed paths repeat with
+period `span`; open paths run over s ∈ [0, span].
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+HALF_PI = math.pi / 2
+
+
+# Rotate the derivative pairs (dx_k, dy_k) by angle rho and add the centre to order 0.
+def _place(dx, dy, cx, cy, rho, lib):
+    c, s = math.cos(rho), math.sin(rho)
+    xs = [c * a - s * b for a, b in zip(dx, dy, strict=True)]
+    ys = [s * a + c * b for a, b in zip(dx, dy, strict=True)]
+    xs[0] = xs[0] + cx
+    ys[0] = ys[0] + cy
+    return xs + ys
+
+
+@dataclass(frozen=True)
+class Conic:
+    """Ellipse (circle when a = b): c + Rot(ρ)·(a cos u, b sin u), u = u0 + σ s, period 2π."""
+
+    a: float
+    b: float
+    cx: float = 0.0
+    cy: float = 0.0
+    rho: float = 0.0
+    u0: float = 0.0
+    sigma: float = 1.0  # +1 counter-clockwise, −1 clockwise
+    closed: bool = True
+    span: float = 2 * math.pi
+
+    # Derivatives at one s.
+    def derivs(self, s: float) -> list[float]:
+        u, sg = self.u0 + self.sigma * s, self.sigma
+        dx = [sg**k * self.a * math.cos(u + k * HALF_PI) for k in range(5)]
+        dy = [sg**k * self.b * math.sin(u + k * HALF_PI) for k in range(5)]
+        return _place(dx, dy, self.cx, self.cy, self.rho, math)
+
+    # Derivatives at many s, shape (N, 10).
+    def derivs_v(self, s: np.ndarray) -> np.ndarray:
+        u, sg = self.u0 + self.sigma * np.asarray(s, float), self.sigma
+        dx = [sg**k * self.a * np.cos(u + k * HALF_PI) for k in range(5)]
+        dy = [sg**k * self.b * np.sin(u + k * HALF_PI) for k in range(5)]
+        return np.stack(_place(dx, dy, self.cx, self.cy, self.rho, np), axis=-1)
+
+
+@dataclass(frozen=True)
+class Gerono:
+    """Gerono figure-eight c + Rot(ρ)·(a sin u, b sin 2u), u = u0 + σ s, period 2π."""
+
+    a: float
+    b: float
+    cx: float = 0.0
+    cy: float = 0.0
+    rho: float = 0.0
+    u0: float = 0.0
+    sigma: float = 1.0
+    closed: bool = True
+    span: float = 2 * math.pi
+
+    # Derivatives at one s.
+    def derivs(self, s: float) -> list[float]:
+        u, sg = self.u0 + self.sigma * s, self.sigma
+        dx = [sg**k * self.a * math.sin(u + k * HALF_PI) for k in range(5)]
+        dy = [(2 * sg) ** k * self.b * math.sin(2 * u + k * HALF_PI) for k in range(5)]
+        return _place(dx, dy, self.cx, self.cy, self.rho, math)
+
+    # Derivatives at many s, shape (N, 10).
+    def derivs_v(self, s: np.ndarray) -> np.ndarray:
+        u, sg = self.u0 + self.sigma * np.asarray(s, float), self.sigma
+        dx = [sg**k * self.a * np.sin(u + k * HALF_PI) for k in range(5)]
+        dy = [(2 * sg) ** k * self.b * np.sin(2 * u + k * HALF_PI) for k in range(5)]
+        return np.stack(_place(dx, dy, self.cx, self.cy, self.rho, np), axis=-1)
+
+
+@dataclass(frozen=True)
+class Line:
+    """Straight line from (x0, y0) along heading ρ; s is the distance in metres."""
+
+    x0: float
+    y0: float
+    rho: float
+    span: float  # length, m
+    closed: bool = False
+
+    # Derivatives at one s.
+    def derivs(self, s: float) -> list[float]:
+        c, n = math.cos(self.rho), math.sin(self.rho)
+        return [self.x0 + c * s, c, 0.0, 0.0, 0.0, self.y0 + n * s, n, 0.0, 0.0, 0.0]
+
+    # Derivatives at many s, shape (N, 10).
+    def derivs_v(self, s: np.ndarray) -> np.ndarray:
+        s = np.asarray(s, float)
+        out = np.zeros((len(s), 10))
+        c, n = math.cos(self.rho), math.sin(self.rho)
+        out[:, 0], out[:, 1], out[:, 5], out[:, 6] = self.x0 + c * s, c, self.y0 + n * s, n
+        return out
+
+
+# Second derivatives of a cubic spline through values y at knots t (natural or periodic).
+def _spline_moments(t: np.ndarray, y: np.ndarray, periodic: bool) -> np.ndarray:
+    n = len(t)
+    h = np.diff(t)
+    mat = np.zeros((n, n))
+    rhs = np.zeros(n)
+    for i in range(1, n - 1):
+        mat[i, i - 1], mat[i, i], mat[i, i + 1] = h[i - 1], 2 * (h[i - 1] + h[i]), h[i]
+        rhs[i] = 6 * ((y[i + 1] - y[i]) / h[i] - (y[i] - y[i - 1]) / h[i - 1])
+    if periodic:  # knot n-1 equals knot 0: tie moment and slope across the seam
+        mat[0, 0], mat[0, n - 1] = 1.0, -1.0
+        mat[n - 1, 0], mat[n - 1, 1] = 2 * h[0], h[0]
+        mat[n - 1, n - 2], mat[n - 1, n - 1] = h[-1], 2 * h[-1]
+        rhs[n - 1] = 6 * ((y[1] - y[0]) / h[0] - (y[-1] - y[-2]) / h[-1])
+    else:
+        mat[0, 0] = mat[n - 1, n - 1] = 1.0
+    return np.linalg.solve(mat, rhs)
+
+
+@dataclass(frozen=True)
+class Spline:
+    """Cubic spline through waypoints, parameterised by chord length s (m); closed = periodic."""
+
+    knots: tuple[float, ...]
+    coeffs: tuple[tuple[tuple[float, float, float, float], ...], ...]  # [axis][segment] c0..c3
+    closed: bool
+    span: float
+
+    # Build the spline through the points (for a closed spline the first point is appended).
+    @classmethod
+    def through(cls, points: list[tuple[float, float]], closed: bool) -> Spline:
+        pts = np.asarray(points, float)
+        if closed:
+            pts = np.vstack([pts, pts[:1]])
+        t = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
+        h = np.diff(t)
+        axes = []
+        for y in pts.T:
+            m = _spline_moments(t, y, closed)
+            c1 = (y[1:] - y[:-1]) / h - h * (2 * m[:-1] + m[1:]) / 6
+            axes.append(tuple(zip(y[:-1], c1, m[:-1] / 2, (m[1:] - m[:-1]) / (6 * h),
+                                  strict=True)))
+        return cls(tuple(t.tolist()), tuple(axes), closed, float(t[-1]))
+
+    # Segment index and local offset for a parameter value.
+    def _locate(self, s: float) -> tuple[int, float]:
+        if self.closed:
+            s = s % self.span
+        k = min(max(bisect.bisect_right(self.knots, s) - 1, 0), len(self.knots) - 2)
+        return k, s - self.knots[k]
+
+    # Derivatives at one s.
+    def derivs(self, s: float) -> list[float]:
+        k, d = self._locate(s)
+        out = []
+        for axis in self.coeffs:
+            c0, c1, c2, c3 = axis[k]
+            out += [c0 + d * (c1 + d * (c2 + d * c3)), c1 + d * (2 * c2 + 3 * d * c3),
+                    2 * c2 + 6 * c3 * d, 6 * c3, 0.0]
+        return out
+
+    # Derivatives at many s, shape (N, 10).
+    def derivs_v(self, s: np.ndarray) -> np.ndarray:
+        return np.array([self.derivs(float(v)) for v in np.atleast_1d(s)])
+
+
+# Length of a path over s ∈ [0, span] (composite Simpson on |p'(s)|).
+def path_length(path, pieces: int = 4096) -> float:
+    s = np.linspace(0.0, path.span, 2 * pieces + 1)
+    d = path.derivs_v(s)
+    speed = np.hypot(d[:, 1], d[:, 6])
+    h = path.span / (2 * pieces)
+    return float(h / 3 * (speed[0] + speed[-1] + 4 * speed[1:-1:2].sum() + 2 * speed[2:-1:2].sum()))
+
+
+# Smallest |p'(s)| over the path (a zero means a cusp the robot cannot follow).
+def min_param_speed(path, samples: int = 4001) -> float:
+    d = path.derivs_v(np.linspace(0.0, path.span, samples))
+    return float(np.hypot(d[:, 1], d[:, 6]).min())

@@ -1,0 +1,428 @@
+"""Mission files (YAML) → a validated, typed, frozen `Mission`.
+
+Every problem is raised as InputError(file, field.path, "problem, got value"); the format is
+documented field by field in docs/mission-format.md.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from uktool.errors import InputError
+
+MODELS = ("paper", "diff_drive")
+PATH_KINDS = ("circle", "ellipse", "figure_eight", "line", "waypoints")
+CLOSED_KINDS = ("circle", "ellipse", "figure_eight")
+
+
+@dataclass(frozen=True)
+class Robot:
+    """The robot: model, geometry, encoder, limits and mass properties."""
+
+    model: str
+    track_width_m: float  # wheel spacing; the constraint distance l in the paper model
+    wheel_radius_m: float
+    counts_per_rev: int
+    max_wheel_speed_mps: float
+    max_wheel_accel_mps2: float
+    masses_kg: tuple[float, float] = (1.25, 1.25)  # paper: m1, m2
+    inertias_kgm2: tuple[float, float] = (0.3125, 0.3125)  # paper: I1, I2
+    wheel1: str = "right"  # paper: the physical wheel that is wheel 1
+    mass_kg: float = 1.0  # diff_drive: whole robot
+    inertia_kgm2: float = 0.01  # diff_drive: yaw inertia about the axle midpoint
+    wheel_inertia_kgm2: float = 2e-5  # diff_drive: each wheel about its axle
+
+
+@dataclass(frozen=True)
+class PathSpec:
+    """The path: its kind and the numbers that place it (unused ones keep their defaults)."""
+
+    kind: str
+    radius_m: float = 0.0  # circle
+    semi_axes_m: tuple[float, float] = (0.0, 0.0)  # ellipse (a along the rotated x axis, b)
+    half_width_m: float = 0.0  # figure_eight: x extent from the centre
+    half_height_m: float = 0.0  # figure_eight: y amplitude (a Gerono curve has half_width/2)
+    centre_m: tuple[float, float] = (0.0, 0.0)
+    rotation_rad: float = 0.0
+    direction: str = "ccw"
+    start_angle_rad: float = 0.0
+    start_m: tuple[float, float] = (0.0, 0.0)  # line
+    heading_rad: float = 0.0  # line
+    length_m: float = 0.0  # line
+    points_m: tuple[tuple[float, float], ...] = ()  # waypoints
+    closed: bool = False  # waypoints (circle, ellipse and figure_eight are always closed)
+
+    @property
+    def is_closed(self) -> bool:
+        """True for paths that repeat (a lap is one period)."""
+        return self.kind in CLOSED_KINDS or (self.kind == "waypoints" and self.closed)
+
+
+@dataclass(frozen=True)
+class Speed:
+    """Speed law along the path (diff_drive)."""
+
+    law: str  # "constant" or "trapezoid"
+    speed_mps: float | None  # None: solved from duration and laps
+    accel_mps2: float | None = None  # trapezoid ramp rate
+    stop_at_end: bool = True  # trapezoid: ramp down to rest at the end
+
+
+@dataclass(frozen=True)
+class InitialState:
+    """Initial coordinates and rates (paper model: r1, θ1, r2, θ2 in m and rad)."""
+
+    q: tuple[float, ...]
+    qd: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class Solver:
+    """Integrator tolerances, pseudo-inverse cutoff and Baumgarte gains."""
+
+    rtol: float = 1e-11
+    atol: float = 1e-12
+    pinv_rcond: float = 1e-9
+    baumgarte_omega_radps: float = 2.0
+    baumgarte_zeta: float = 1.0
+    max_step_s: float = 10.0
+
+
+@dataclass(frozen=True)
+class Control:
+    """The device's control loop (used by the trajectory compiler)."""
+
+    rate_hz: float = 100.0
+
+
+@dataclass(frozen=True)
+class Table:
+    """Trajectory-table compilation settings."""
+
+    tolerance_mps: float = 0.001
+
+
+@dataclass(frozen=True)
+class Mission:
+    """A whole validated mission."""
+
+    source: str
+    name: str
+    robot: Robot
+    path: PathSpec
+    speed: Speed | None
+    initial_state: InitialState | None
+    duration_s: float | None
+    laps: float | None
+    sample_rate_hz: float
+    solver: Solver
+    control: Control
+    table: Table
+    controller: dict[str, float] = field(default_factory=dict)
+
+
+class _Section:
+    """A mapping being read: remembers the file and the field path for error messages."""
+
+    def __init__(self, source: str, prefix: str, data: Any):
+        self.source, self.prefix = source, prefix
+        if not isinstance(data, dict):
+            self.fail("", f"must be a mapping, got {_show(data)}")
+        self.data, self.used = data, set()
+
+    # Raise an InputError for a key of this section.
+    def fail(self, key: str, problem: str):
+        name = ".".join(p for p in (self.prefix, key) if p) or "(top level)"
+        raise InputError(self.source, name, problem)
+
+    # The raw value of a key (marked as used), or `default` when absent.
+    def raw(self, key: str, default: Any = None, required: bool = False) -> Any:
+        self.used.add(key)
+        if key not in self.data or self.data[key] is None:
+            if required:
+                self.fail(key, "is required")
+            return default
+        return self.data[key]
+
+    # A real number with bounds; unit is for the message.
+    def number(self, key, default=None, unit="", gt=None, ge=None, le=None, required=False):
+        value = self.raw(key, default, required)
+        if value is None:
+            return None
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            self.fail(key, f"must be a number{_unit(unit)}, got {_show(value)}")
+        value = float(value)
+        if not math.isfinite(value):
+            self.fail(key, f"must be finite, got {value}")
+        if gt is not None and not value > gt:
+            self.fail(key, f"must be > {gt:g}{_unit(unit)}, got {value:g}")
+        if ge is not None and not value >= ge:
+            self.fail(key, f"must be >= {ge:g}{_unit(unit)}, got {value:g}")
+        if le is not None and not value <= le:
+            self.fail(key, f"must be <= {le:g}{_unit(unit)}, got {value:g}")
+        return value
+
+    # A positive integer.
+    def integer(self, key, default, minimum=1):
+        value = self.raw(key, default)
+        if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+            self.fail(key, f"must be an integer >= {minimum}, got {_show(value)}")
+        return value
+
+    # One of a fixed set of words.
+    def choice(self, key, options, default=None):
+        value = self.raw(key, default, required=default is None)
+        if value not in options:
+            self.fail(key, f"must be one of {', '.join(options)}, got {_show(value)}")
+        return value
+
+    # A true/false flag.
+    def flag(self, key, default):
+        value = self.raw(key, default)
+        if not isinstance(value, bool):
+            self.fail(key, f"must be true or false, got {_show(value)}")
+        return value
+
+    # A list of `length` numbers (any length when length is None).
+    def vector(self, key, default=None, length=None, unit="", required=False):
+        value = self.raw(key, default, required)
+        if value is None:
+            return None
+        ok = isinstance(value, list | tuple) and (length is None or len(value) == length)
+        if not ok or any(isinstance(v, bool) or not isinstance(v, int | float) for v in value):
+            what = f"a list of {length} numbers" if length else "a list of numbers"
+            self.fail(key, f"must be {what}{_unit(unit)}, got {_show(value)}")
+        if not all(math.isfinite(v) for v in value):
+            self.fail(key, f"must be finite, got {_show(value)}")
+        return tuple(float(v) for v in value)
+
+    # A nested section.
+    def section(self, key, required=False) -> _Section:
+        value = self.raw(key, {} if not required else None, required)
+        return _Section(self.source, ".".join(p for p in (self.prefix, key) if p), value)
+
+    # Reject keys that were never read.
+    def finish(self) -> None:
+        for key in self.data:
+            if key not in self.used:
+                self.fail(str(key), f"unknown field (value {_show(self.data[key])})")
+
+
+# A value as it appears in messages.
+def _show(value: Any) -> str:
+    return "nothing" if value is None else repr(value) if isinstance(value, str) else str(value)
+
+
+# " m" style suffix for messages.
+def _unit(unit: str) -> str:
+    return f" {unit}" if unit else ""
+
+
+# Read the `robot` section.
+def _robot(sec: _Section) -> Robot:
+    model = sec.choice("model", MODELS)
+    common = dict(
+        model=model,
+        track_width_m=sec.number("track_width", unit="m", gt=0, required=True),
+        wheel_radius_m=sec.number("wheel_radius", 0.0325, unit="m", gt=0),
+        counts_per_rev=sec.integer("counts_per_rev", 1440),
+        max_wheel_speed_mps=sec.number("max_wheel_speed", 0.5, unit="m/s", gt=0),
+        max_wheel_accel_mps2=sec.number("max_wheel_accel", 1.0, unit="m/s^2", gt=0),
+    )
+    if model == "paper":
+        masses = sec.vector("masses", (1.25, 1.25), 2, "kg")
+        inertias = sec.vector("inertias", (0.3125, 0.3125), 2, "kg·m²")
+        if min(masses) <= 0:
+            sec.fail("masses", f"must be > 0 kg, got {list(masses)}")
+        if min(inertias) < 0:
+            sec.fail("inertias", f"must be >= 0 kg·m², got {list(inertias)}")
+        robot = Robot(**common, masses_kg=masses, inertias_kgm2=inertias,
+                      wheel1=sec.choice("wheel1", ("right", "left"), "right"))
+    else:
+        robot = Robot(**common, mass_kg=sec.number("mass", 1.0, unit="kg", gt=0),
+                      inertia_kgm2=sec.number("inertia", 0.01, unit="kg·m²", gt=0),
+                      wheel_inertia_kgm2=sec.number("wheel_inertia", 2e-5, unit="kg·m²", gt=0))
+    sec.finish()
+    return robot
+
+
+# Read the `path` section.
+def _path(sec: _Section) -> PathSpec:
+    kind = sec.choice("kind", PATH_KINDS)
+    placed = {}
+    if kind in CLOSED_KINDS:
+        placed = dict(centre_m=sec.vector("centre", (0.0, 0.0), 2, "m"),
+                      direction=sec.choice("direction", ("ccw", "cw"), "ccw"))
+    if kind in ("ellipse", "figure_eight"):
+        placed["rotation_rad"] = sec.number("rotation", 0.0, unit="rad")
+    if kind in ("circle", "ellipse"):
+        placed["start_angle_rad"] = sec.number("start_angle", 0.0, unit="rad")
+    if kind == "circle":
+        spec = PathSpec(kind, radius_m=sec.number("radius", unit="m", gt=0, required=True),
+                        **placed)
+    elif kind == "ellipse":
+        axes = sec.vector("semi_axes", length=2, unit="m", required=True)
+        if min(axes) <= 0:
+            sec.fail("semi_axes", f"must be > 0 m, got {list(axes)}")
+        spec = PathSpec(kind, semi_axes_m=axes, **placed)
+    elif kind == "figure_eight":
+        half_w = sec.number("half_width", unit="m", gt=0, required=True)
+        spec = PathSpec(kind, half_width_m=half_w,
+                        half_height_m=sec.number("half_height", half_w / 2, unit="m", gt=0),
+                        **placed)
+    elif kind == "line":
+        spec = PathSpec(kind, start_m=sec.vector("start", (0.0, 0.0), 2, "m"),
+                        heading_rad=sec.number("heading", 0.0, unit="rad"),
+                        length_m=sec.number("length", unit="m", gt=0, required=True))
+    else:
+        spec = _waypoints(sec)
+    sec.finish()
+    return spec
+
+
+# Read the waypoints of a `waypoints` path.
+def _waypoints(sec: _Section) -> PathSpec:
+    raw = sec.raw("points", required=True)
+    if not isinstance(raw, list) or len(raw) < 3:
+        sec.fail("points", f"must be a list of at least 3 [x, y] points in m, got {_show(raw)}")
+    points = []
+    for i, p in enumerate(raw):
+        ok = isinstance(p, list) and len(p) == 2
+        if not ok or any(isinstance(v, bool) or not isinstance(v, int | float) for v in p):
+            sec.fail(f"points[{i}]", f"must be [x, y] in m, got {_show(p)}")
+        points.append((float(p[0]), float(p[1])))
+    for i in range(1, len(points)):
+        if math.dist(points[i], points[i - 1]) < 1e-6:
+            sec.fail(f"points[{i}]", f"repeats the previous point, got {list(points[i])}")
+    closed = sec.flag("closed", False)
+    if closed and math.dist(points[0], points[-1]) < 1e-6:
+        sec.fail("points", "a closed path must not repeat its first point at the end")
+    return PathSpec("waypoints", points_m=tuple(points), closed=closed)
+
+
+# Read the `speed` section.
+def _speed(sec: _Section, solved: bool) -> Speed:
+    law = sec.choice("law", ("constant", "trapezoid"))
+    speed = sec.number("speed", unit="m/s", gt=0, required=not solved)
+    if solved and speed is not None:
+        sec.fail("speed", f"must be left out when both duration and laps are given, got {speed:g}")
+    accel = None
+    if law == "trapezoid":
+        accel = sec.number("accel", unit="m/s^2", gt=0, required=True)
+    stop = sec.flag("stop_at_end", True) if law == "trapezoid" else True
+    sec.finish()
+    return Speed(law, speed, accel, stop)
+
+
+# Read the paper model's `initial_state` section.
+def _initial(sec: _Section) -> InitialState:
+    q = sec.vector("q", length=4, unit="(m, rad, m, rad)", required=True)
+    qd = sec.vector("qd", length=4, unit="(m/s, rad/s, m/s, rad/s)", required=True)
+    if q[0] <= 0 or q[2] <= 0:
+        sec.fail("q", f"radii r1 and r2 must be > 0 m, got {list(q)}")
+    sec.finish()
+    return InitialState(q, qd)
+
+
+# Read the optional `controller` mapping (device parameters, validated by the device later).
+def _controller(sec: _Section) -> dict[str, float]:
+    out = {}
+    for key in list(sec.data):
+        out[str(key)] = sec.number(str(key))
+    return out
+
+
+# Parse and validate a mission already loaded from YAML.
+def parse_mission(data: Any, source: str) -> Mission:
+    top = _Section(source, "", data)
+    robot = _robot(top.section("robot", required=True))
+    path = _path(top.section("path", required=True))
+    duration = top.number("duration", unit="s", gt=0)
+    laps = top.number("laps", gt=0)
+    if duration is None and laps is None:
+        top.fail("duration", "is required (or give laps)")
+    if laps is not None and not path.is_closed and laps != 1:
+        top.fail("laps", f"an open path is run once (laps: 1), got {laps:g}")
+    speed = initial = None
+    if robot.model == "paper":
+        if path.kind != "circle":
+            top.fail("path.kind", f"the paper model follows only a circle, got {path.kind!r}")
+        if "speed" in top.data:
+            top.fail("speed", "the paper model takes its motion from initial_state")
+        initial = _initial(top.section("initial_state", required=True))
+        if laps is not None and initial.qd[1] == 0:
+            top.fail("initial_state.qd", "theta1 rate must be non-zero to count laps, got 0")
+        if duration is not None and laps is not None:
+            top.fail("laps", "give duration or laps for the paper model, not both")
+    else:
+        if "initial_state" in top.data:
+            top.fail("initial_state", "is only used by the paper model (diff_drive starts on "
+                                      "the path)")
+        speed = _speed(top.section("speed", required=True),
+                       solved=duration is not None and laps is not None)
+    mission = Mission(
+        source=source,
+        name=str(top.raw("name", Path(source).stem)),
+        robot=robot, path=path, speed=speed, initial_state=initial,
+        duration_s=duration, laps=laps,
+        sample_rate_hz=top.number("sample_rate", 100.0, unit="Hz", gt=0, le=100000),
+        solver=_solver(top.section("solver")),
+        control=_control(top.section("control")),
+        table=_table(top.section("table")),
+        controller=_controller(top.section("controller")),
+    )
+    top.finish()
+    return mission
+
+
+# Read the `solver` section.
+def _solver(sec: _Section) -> Solver:
+    d = Solver()
+    out = Solver(
+        rtol=sec.number("rtol", d.rtol, gt=0, le=0.1),
+        atol=sec.number("atol", d.atol, gt=0, le=0.1),
+        pinv_rcond=sec.number("pinv_rcond", d.pinv_rcond, gt=0, le=0.1),
+        baumgarte_omega_radps=sec.number("baumgarte_omega", d.baumgarte_omega_radps,
+                                         unit="rad/s", ge=0),
+        baumgarte_zeta=sec.number("baumgarte_zeta", d.baumgarte_zeta, ge=0),
+        max_step_s=sec.number("max_step", d.max_step_s, unit="s", gt=0),
+    )
+    sec.finish()
+    return out
+
+
+# Read the `control` section.
+def _control(sec: _Section) -> Control:
+    out = Control(rate_hz=sec.number("rate", 100.0, unit="Hz", gt=0, le=10000))
+    sec.finish()
+    return out
+
+
+# Read the `table` section.
+def _table(sec: _Section) -> Table:
+    out = Table(tolerance_mps=sec.number("tolerance", 0.001, unit="m/s", gt=0))
+    sec.finish()
+    return out
+
+
+# Load and validate a mission file.
+def load_mission(path: str | Path) -> Mission:
+    import yaml
+
+    path = Path(path)
+    source = path.name
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise InputError(source, "", f"cannot read the file ({exc.strerror})") from None
+    try:
+        data = yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}: " if mark else ""
+        problem = getattr(exc, "problem", None) or "invalid YAML"
+        raise InputError(source, "", f"{where}{problem}") from None
+    return parse_mission(data, source)

@@ -1,0 +1,221 @@
+"""Plan a mission: integrate the Udwadia–Kalaba equations of motion and sample a `Profile`."""
+
+from __future__ import annotations
+
+import itertools
+import math
+from pathlib import Path
+
+import numpy as np
+
+from uktool.dynamics import cases, paths, speed
+from uktool.dynamics.integrate import dop853
+from uktool.errors import InputError
+from uktool.mission import Mission, PathSpec
+from uktool.profile import Profile, Violation, WheelProfile
+
+
+# The path object for a mission's path section.
+def build_path(spec: PathSpec):
+    sigma = 1.0 if spec.direction == "ccw" else -1.0
+    cx, cy = spec.centre_m
+    if spec.kind == "circle":
+        return paths.Conic(spec.radius_m, spec.radius_m, cx, cy, 0.0, spec.start_angle_rad, sigma)
+    if spec.kind == "ellipse":
+        a, b = spec.semi_axes_m
+        return paths.Conic(a, b, cx, cy, spec.rotation_rad, spec.start_angle_rad, sigma)
+    if spec.kind == "figure_eight":
+        return paths.Gerono(spec.half_width_m, spec.half_height_m, cx, cy, spec.rotation_rad, 0.0,
+                            sigma)
+    if spec.kind == "line":
+        return paths.Line(*spec.start_m, spec.heading_rad, spec.length_m)
+    return paths.Spline.through(list(spec.points_m), spec.closed)
+
+
+# The speed law of a diff_drive mission (duration, laps and speed resolved against each other).
+def build_speed_law(mission: Mission, path) -> speed.SpeedLaw:
+    sp, src = mission.speed, mission.source
+    accel = sp.accel_mps2 if sp.law == "trapezoid" else None
+    length = paths.path_length(path)
+    duration, cruise = mission.duration_s, sp.speed_mps
+    if mission.laps is not None and duration is not None:
+        cruise = speed.speed_for(mission.laps * length, duration, accel, sp.stop_at_end)
+        if cruise is None:
+            raise InputError(src, "duration", f"too short to cover {mission.laps:g} laps of "
+                             f"{length:.4g} m at speed.accel {accel:g} m/s^2, got {duration:g}")
+    elif duration is None:
+        duration = speed.duration_for(mission.laps * length, cruise, accel, sp.stop_at_end)
+    law = (speed.constant(cruise, duration) if accel is None
+           else speed.trapezoid(cruise, accel, duration, sp.stop_at_end))
+    if not path.closed and law.distance(duration) > length * (1 + 1e-9):
+        raise InputError(src, "duration", f"runs {law.distance(duration):.4g} m, past the end "
+                         f"of the {length:.4g} m path, got {duration:g}")
+    return law
+
+
+# Set up the model instance for a mission.
+def build_case(mission: Mission) -> tuple[cases.Case, float]:
+    if mission.robot.model == "paper":
+        from uktool.dynamics.generated import paper as module
+
+        st = mission.initial_state
+        duration = mission.duration_s or mission.laps * 2 * math.pi / abs(st.qd[1])
+        return cases.paper_case(module, mission), duration
+    from uktool.dynamics.generated import diff_drive as module
+
+    path = build_path(mission.path)
+    if paths.min_param_speed(path) < 1e-9:
+        raise InputError(mission.source, "path", "has a cusp (zero tangent), the robot cannot "
+                         "follow it")
+    law = build_speed_law(mission, path)
+    return cases.diff_drive_case(module, mission, path, law), law.duration_s
+
+
+# Integrate a case from 0 to `duration`, restarting at the speed law's breakpoints.
+def integrate_case(case: cases.Case, duration: float, rtol: float, atol: float, max_step: float):
+    cuts = case.law.breakpoints() if case.law is not None else [0.0, duration]
+    cuts = [c for c in cuts if c < duration] + [duration]
+    pieces, y = [], case.y0
+    for t0, t1 in itertools.pairwise(cuts):
+        if t1 - t0 <= 0:
+            continue
+        sol = dop853(case.rhs, t0, y, t1, rtol, atol, max_step)
+        pieces.append(sol)
+        y = sol.y_end
+    return pieces
+
+
+# States at the sample times from the piecewise solutions.
+def sample(pieces, times: np.ndarray) -> np.ndarray:
+    out = np.empty((len(times), len(pieces[0].y_end)))
+    for i, sol in enumerate(pieces):
+        lo = sol.t_start[0]
+        last = i == len(pieces) - 1
+        mask = (times >= lo) & ((times <= sol.t_end) if last else (times < sol.t_end))
+        if mask.any():
+            out[mask] = sol(times[mask])
+    return out
+
+
+# Time of the first full lap, or None.
+def lap_time(case: cases.Case, pieces) -> float | None:
+    if case.lap_index is None:
+        return None
+    target = case.y0[case.lap_index] + case.lap_span
+    for sol in pieces:
+        hit = sol.first_crossing(case.lap_index, target)
+        if hit is not None:
+            return hit
+    return None
+
+
+# Limits each wheel breaks, one Violation per wheel and quantity.
+def find_violations(t, wheels: dict[str, WheelProfile], robot) -> tuple[Violation, ...]:
+    found = []
+    for side in ("left", "right"):
+        for qty, values, limit in (("speed", wheels[side].speed_mps, robot.max_wheel_speed_mps),
+                                   ("accel", wheels[side].accel_mps2, robot.max_wheel_accel_mps2)):
+            over = np.abs(values) > limit
+            if over.any():
+                worst = int(np.argmax(np.abs(values)))
+                found.append(Violation(side, qty, float(t[np.argmax(over)]),
+                                       float(values[worst]), limit))
+    return tuple(found)
+
+
+# Plan a mission: the sampled UK solution as a Profile.
+def plan(mission: Mission) -> Profile:
+    case, duration = build_case(mission)
+    sv = mission.solver
+    try:
+        pieces = integrate_case(case, duration, sv.rtol, sv.atol, sv.max_step_s)
+    except FloatingPointError as exc:
+        raise InputError(mission.source, "solver", f"integration failed: {exc}") from None
+    count = math.floor(duration * mission.sample_rate_hz + 1e-9) + 1
+    t = np.arange(count) / mission.sample_rate_hz
+    y = sample(pieces, t)
+    n = case.n
+    q, qd = y[:, :n], y[:, n:]
+    qdd = cases.accelerations(case, t, q, qd)
+    mod, u = case.module, case.inputs_v(t, q)
+    res = np.stack(mod.residuals_v(q, qd, u, case.params), axis=-1)
+    energy = mod.kinetic_energy_v(q, qd, u, case.params)[0]
+    rb = mission.robot
+    if case.model == "paper":
+        kin = cases.paper_wheels(q, qd, qdd, mission.path.centre_m, rb.wheel1)
+    else:
+        kin = cases.diff_drive_wheels(case, t, q, qd, qdd)
+    wheels = {side: WheelProfile(kin.speed[side], kin.speed[side] / rb.wheel_radius_m,
+                                 kin.accel[side], kin.torque[side]) for side in ("left", "right")}
+    p = mod.P
+    return Profile(
+        model=case.model, t=t, coords=tuple(mod.COORDS), q=q, qd=qd,
+        left=wheels["left"], right=wheels["right"],
+        residual_names=tuple(mod.CONSTRAINTS), residual_pos=res[:, :p], residual_vel=res[:, p:],
+        kinetic_energy_j=np.array(energy, dtype=float),
+        wheel_radius_m=rb.wheel_radius_m, track_width_m=rb.track_width_m,
+        counts_per_rev=rb.counts_per_rev, lap_time_s=lap_time(case, pieces),
+        wheel_paths_m=kin.paths, violations=find_violations(t, wheels, rb),
+    )
+
+
+# The numbers `uktool plan` reports (also its --json object).
+def summarize(profile: Profile) -> dict:
+    wheels = {}
+    for side in ("left", "right"):
+        w = profile.wheel(side)
+        wheels[side] = {"speed_min_mps": float(w.speed_mps.min()),
+                        "speed_max_mps": float(w.speed_mps.max()),
+                        "rate_max_radps": float(np.abs(w.rate_radps).max()),
+                        "accel_max_mps2": float(np.abs(w.accel_mps2).max())}
+        if w.torque_nm is not None:
+            wheels[side]["torque_max_nm"] = float(np.abs(w.torque_nm).max())
+    pos = profile.residual_pos[:, ~np.isnan(profile.residual_pos).all(axis=0)]
+    return {
+        "model": profile.model,
+        "duration_s": profile.duration_s,
+        "lap_time_s": profile.lap_time_s,
+        "samples": len(profile.t),
+        "sample_rate_hz": profile.sample_rate_hz,
+        "wheels": wheels,
+        "residual_max": {"position": float(np.abs(pos).max()) if pos.size else 0.0,
+                         "velocity": float(np.abs(profile.residual_vel).max())},
+        "feasible": profile.feasible,
+        "violations": [{"wheel": v.wheel, "quantity": v.quantity, "t_s": v.t_s,
+                        "value": v.value, "limit": v.limit} for v in profile.violations],
+    }
+
+
+# Column names of the profile CSV, in order.
+def csv_columns(profile: Profile) -> list[str]:
+    cols = ["t_s", *profile.coords, *(f"{c}_rate" for c in profile.coords)]
+    for side in ("left", "right"):
+        cols += [f"{side}_speed_mps", f"{side}_rate_radps", f"{side}_accel_mps2"]
+        if profile.wheel(side).torque_nm is not None:
+            cols.append(f"{side}_torque_nm")
+    cols += [f"phi_{n}" for n in profile.residual_names]
+    cols += [f"phi_rate_{n}" for n in profile.residual_names]
+    cols += ["kinetic_energy_j", "left_x_m", "left_y_m", "right_x_m", "right_y_m"]
+    return cols
+
+
+# Write the sampled profile as CSV (one comment line of metadata, a header, one row per sample).
+def write_csv(profile: Profile, path: str | Path) -> Path:
+    parts = [profile.t[:, None], profile.q, profile.qd]
+    for side in ("left", "right"):
+        w = profile.wheel(side)
+        parts += [w.speed_mps[:, None], w.rate_radps[:, None], w.accel_mps2[:, None]]
+        if w.torque_nm is not None:
+            parts.append(w.torque_nm[:, None])
+    parts += [profile.residual_pos, profile.residual_vel, profile.kinetic_energy_j[:, None],
+              profile.wheel_paths_m["left"], profile.wheel_paths_m["right"]]
+    lap = "none" if profile.lap_time_s is None else repr(profile.lap_time_s)
+    meta = (f"# uktool profile model={profile.model} wheel_radius_m={profile.wheel_radius_m!r} "
+            f"track_width_m={profile.track_width_m!r} counts_per_rev={profile.counts_per_rev} "
+            f"lap_time_s={lap} feasible={str(profile.feasible).lower()}")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", encoding="utf-8") as out:
+        out.write(meta + "\n" + ",".join(csv_columns(profile)) + "\n")
+        np.savetxt(out, np.hstack(parts), delimiter=",", fmt="%.12g")
+    return path
