@@ -146,7 +146,7 @@ void uk_board_log_truth(const avr_t *avr)
 {
     if (!g_truth)
         return;
-    fprintf(g_truth, "%.6f,%llu,%.6f,%.6f,%.9g,%.9g,%.12g,%.12g,%lld,%lld,%lld,%lld,%.9g,%.9g,%.9g\n",
+    fprintf(g_truth, "%.6f,%llu,%.9g,%.9g,%.9g,%.9g,%.12g,%.12g,%lld,%lld,%lld,%lld,%.9g,%.9g,%.9g\n",
             g_plant.t_s, (unsigned long long)avr->cycle, g_duty[0], g_duty[1],
             g_plant.wheel[0].rate_radps, g_plant.wheel[1].rate_radps,
             g_plant.wheel[0].angle_rad, g_plant.wheel[1].angle_rad,
@@ -179,15 +179,16 @@ static void on_scope(avr_irq_t *irq, uint32_t value, void *param)
     avr_t *avr = (avr_t *)param;
     if (value && !g_scope_high) {
         g_rise_cycle = avr->cycle;
-        if (g_tick.count == 0)
-            g_tick.first_rise_cycle = avr->cycle;
     } else if (!value && g_scope_high) {
         uint64_t high = avr->cycle - g_rise_cycle;
         g_tick.count++;
         g_tick.total_high_cycles += high;
         if (high > g_tick.max_cycles) g_tick.max_cycles = high;
         if (g_tick.count == 1 || high < g_tick.min_cycles) g_tick.min_cycles = high;
-        g_tick.last_fall_cycle = avr->cycle;
+        if (g_tick.count == 1)
+            g_tick.first_rise_cycle = g_rise_cycle;
+        g_tick.last_rise_cycle = g_rise_cycle;
+        g_tick.last_high_cycles = high;
     }
     g_scope_high = value != 0;
 }

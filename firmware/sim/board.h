@@ -18,7 +18,8 @@ typedef struct uk_tick_stats {
     uint64_t max_cycles;
     uint64_t min_cycles;
     uint64_t first_rise_cycle;
-    uint64_t last_fall_cycle;
+    uint64_t last_rise_cycle;
+    uint64_t last_high_cycles;
 } uk_tick_stats;
 
 /* Signed duty (-1..1) of one motor decoded from the registers and pins (0 = left, 1 = right). */

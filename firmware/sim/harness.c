@@ -147,8 +147,10 @@ static void report(int to_stderr)
     uk_uart_stats u = uk_uart_get_stats();
     double sim_s = (double)g_avr->cycle / UK_F_CPU, wall = wall_s();
     double mean = t.count ? (double)t.total_high_cycles / (double)t.count : 0.0;
-    double span = (double)(t.last_fall_cycle - t.first_rise_cycle);
-    double share = t.count > 1 && span > 0 ? (double)t.total_high_cycles / span : 0.0;
+    /* CPU share over whole tick periods: highs of all but the last tick over first..last rise */
+    double span = (double)(t.last_rise_cycle - t.first_rise_cycle);
+    double share = t.count > 1 && span > 0
+        ? (double)(t.total_high_cycles - t.last_high_cycles) / span : 0.0;
     double ratio = wall > 0 ? sim_s / wall : 0.0;
     if (to_stderr)
         fprintf(stderr, "uk_sim: sim %.3f s, %.2fx real time; tick count %llu mean %.1f max %llu "
@@ -165,7 +167,7 @@ static void report(int to_stderr)
         return;
     fprintf(f, "{\"sim_time_s\": %.6f, \"cycles\": %llu, \"wall_time_s\": %.6f, \"realtime_ratio\": %.4f,\n"
                " \"tick\": {\"count\": %llu, \"mean_cycles\": %.3f, \"max_cycles\": %llu, "
-               "\"min_cycles\": %llu, \"cpu_share\": %.6f},\n"
+               "\"min_cycles\": %llu, \"cpu_share\": %.9g},\n"
                " \"eeprom_writes\": %llu, \"stop_reason\": \"%s\",\n"
                " \"uart\": {\"to_mcu_bytes\": %llu, \"from_mcu_bytes\": %llu, \"dropped_bytes\": %llu, "
                "\"connections\": %u}}\n",

@@ -11,7 +11,8 @@
  *   ticks        reply the tick count
  *   busy N       tick work: _delay_loop_2(N), 4 N cycles
  *   ew A V / er A / ewn A N V   EEPROM write byte, read byte (reply value), write V to N bytes
- *   echo         from now on echo every byte back */
+ *   echo         from now on echo every byte back
+ * At boot the busy count is read from EEPROM bytes 0..1 (little endian) unless erased (0xFFFF). */
 #include <avr/eeprom.h>
 #include <avr/interrupt.h>
 #include <avr/io.h>
@@ -255,6 +256,9 @@ static void setup(void)
     TCCR1A = _BV(WGM11);
     TCCR1B = _BV(WGM13) | _BV(WGM12) | _BV(CS10);
     ICR1 = top_counts - 1;
+    uint16_t stored = eeprom_read_word((const uint16_t *)0);
+    if (stored != 0xFFFFu)
+        busy_iterations = stored;
     TCCR2A = _BV(WGM21);
     OCR2A = 155;
     TCCR2B = _BV(CS22) | _BV(CS21) | _BV(CS20);

@@ -1,0 +1,211 @@
+"""Start, talk to and stop the simavr virtual robot (firmware/sim/build/uk_sim).
+
+    with AvrRobot(elf, plant=PlantParams(), truth_path=tmp / "truth.csv") as robot:
+        port = serial.serial_for_url(robot.url)      # socket://127.0.0.1:PORT or a pty path
+        ...
+    truth = robot.truth()                            # plant ground truth, after stop
+    stats = robot.stats()                            # tick cycles, speed, UART counters
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import shutil
+import signal
+import subprocess
+import tempfile
+import threading
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from uktool.emulator.plant import PlantParams
+from uktool.errors import DeviceError, UsageError
+
+REPO_ROOT = Path(__file__).resolve().parents[3]
+SIM_DIR = REPO_ROOT / "firmware" / "sim"
+HARNESS = SIM_DIR / "build" / "uk_sim"
+TEST_FIRMWARE = SIM_DIR / "build" / "testfw.elf"
+PLANT_DRIVER = SIM_DIR / "build" / "plant_driver"
+
+
+def tools_missing() -> str | None:
+    """Why the harness cannot be built here (a missing tool), or None when it can."""
+    for tool in ("make", "gcc", "avr-gcc", "pkg-config"):
+        if shutil.which(tool) is None:
+            return f"{tool} not found"
+    if subprocess.run(["pkg-config", "--exists", "simavr"], check=False).returncode != 0:
+        return "libsimavr-dev not installed (pkg-config simavr)"
+    return None
+
+
+def build() -> None:
+    """Build the harness, the plant driver and the test firmware (make -C firmware/sim)."""
+    result = subprocess.run(
+        ["make", "-s", "-C", str(SIM_DIR)], capture_output=True, text=True, check=False
+    )
+    if result.returncode != 0:
+        raise DeviceError(f"make -C {SIM_DIR} failed:\n{result.stderr.strip()}")
+
+
+@dataclass(frozen=True)
+class Truth:
+    """The plant's ground truth as columns (one entry per logged row), units in the names."""
+
+    columns: dict[str, list[float]]
+
+    def __getitem__(self, name: str) -> list[float]:
+        """One column by its CSV header name, e.g. "angle_left_rad"."""
+        return self.columns[name]
+
+    def last(self) -> dict[str, float]:
+        """The last row (the state when the harness stopped)."""
+        return {k: v[-1] for k, v in self.columns.items()}
+
+
+def read_truth(path: Path) -> Truth:
+    """Read a ground-truth CSV written by uk_sim --truth."""
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    header, body = rows[0], rows[1:]
+    return Truth({name: [float(r[i]) for r in body] for i, name in enumerate(header)})
+
+
+@dataclass
+class AvrRobot:
+    """The firmware ELF running on simavr with the plant on its pins, as a context manager."""
+
+    elf: Path
+    plant: PlantParams = field(default_factory=PlantParams)
+    eeprom_path: Path | None = None
+    truth_path: Path | None = None
+    truth_rate_hz: float = 100.0
+    pty: bool = False
+    tcp_port: int = 0
+    realtime: bool = False
+    stop_at_cycle: int | None = None
+    duration_s: float | None = None
+    stop_after_eeprom_writes: int | None = None
+    extra_args: tuple[str, ...] = ()
+    url: str = ""
+    _proc: subprocess.Popen[str] | None = None
+    _stderr: list[str] = field(default_factory=list)
+    _workdir: Path | None = None
+
+    def command(self) -> list[str]:
+        """The uk_sim command line for these settings."""
+        args = [str(HARNESS), str(self.elf), *self.plant.harness_args()]
+        args += ["--pty"] if self.pty else ["--port", str(self.tcp_port)]
+        args += ["--stats", str(self.stats_path)]
+        if self.eeprom_path is not None:
+            args += ["--eeprom", str(self.eeprom_path)]
+        if self.truth_path is not None:
+            args += ["--truth", str(self.truth_path), "--truth-rate", repr(self.truth_rate_hz)]
+        if self.realtime:
+            args.append("--realtime")
+        if self.stop_at_cycle is not None:
+            args += ["--stop-at-cycle", str(self.stop_at_cycle)]
+        if self.duration_s is not None:
+            args += ["--duration", repr(self.duration_s)]
+        if self.stop_after_eeprom_writes is not None:
+            args += ["--stop-after-eeprom-writes", str(self.stop_after_eeprom_writes)]
+        return args + list(self.extra_args)
+
+    @property
+    def stats_path(self) -> Path:
+        """Where uk_sim writes its JSON stats."""
+        if self._workdir is None:
+            self._workdir = Path(tempfile.mkdtemp(prefix="uk_sim_"))
+        return self._workdir / "stats.json"
+
+    def start(self, timeout_s: float = 10.0) -> str:
+        """Build if needed, start uk_sim and return the port URL it announces."""
+        if not Path(self.elf).is_file():
+            raise UsageError(f"firmware ELF not found: {self.elf}")
+        build()
+        self._proc = subprocess.Popen(
+            self.command(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        )
+        threading.Thread(target=self._drain_stderr, daemon=True).start()
+        line = self._read_url_line(timeout_s)
+        if not line:
+            self._proc.wait(timeout=timeout_s)
+            raise DeviceError(f"uk_sim did not start: {self.stderr.strip()}")
+        self.url = line
+        return line
+
+    def _read_url_line(self, timeout_s: float) -> str:
+        """First stdout line of the harness, or "" on timeout/exit."""
+        assert self._proc is not None and self._proc.stdout is not None
+        out: list[str] = []
+        reader = threading.Thread(target=lambda: out.append(self._proc.stdout.readline()))
+        reader.daemon = True
+        reader.start()
+        reader.join(timeout_s)
+        return out[0].strip() if out else ""
+
+    def _drain_stderr(self) -> None:
+        """Collect the harness's stderr so its pipe never fills."""
+        assert self._proc is not None and self._proc.stderr is not None
+        for line in self._proc.stderr:
+            self._stderr.append(line)
+
+    @property
+    def stderr(self) -> str:
+        """Everything the harness printed on stderr so far."""
+        return "".join(self._stderr)
+
+    @property
+    def running(self) -> bool:
+        """True while the harness process is alive."""
+        return self._proc is not None and self._proc.poll() is None
+
+    def wait(self, timeout_s: float) -> int:
+        """Wait for the harness to stop by itself (a stop option); returns its exit status."""
+        assert self._proc is not None
+        return self._proc.wait(timeout=timeout_s)
+
+    def stop(self, timeout_s: float = 10.0) -> int:
+        """SIGTERM, wait for the clean exit (EEPROM saved, stats written); returns the status."""
+        if self._proc is None:
+            return 0
+        if self._proc.poll() is None:
+            self._proc.send_signal(signal.SIGTERM)
+            try:
+                self._proc.wait(timeout=timeout_s)
+            except subprocess.TimeoutExpired:
+                self._proc.kill()
+                self._proc.wait()
+                raise DeviceError(f"uk_sim did not exit within {timeout_s} s of SIGTERM") from None
+        if self._proc.stdout is not None:
+            self._proc.stdout.close()
+        return self._proc.returncode
+
+    def truth(self) -> Truth:
+        """The ground-truth log (complete after stop)."""
+        if self.truth_path is None:
+            raise UsageError("AvrRobot was started without truth_path")
+        return read_truth(self.truth_path)
+
+    def stats(self) -> dict:
+        """The harness's last stats report: tick cycles, speed, UART and EEPROM counters."""
+        return json.loads(self.stats_path.read_text())
+
+    def __enter__(self) -> AvrRobot:
+        """Start the harness."""
+        self.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        """Stop the harness."""
+        self.stop()
+
+
+def default_firmware() -> Path | None:
+    """The real firmware's Uno ELF when it has been built (make -C firmware uno), else None."""
+    env = os.environ.get("UKTOOL_AVR_ELF")
+    if env:
+        return Path(env)
+    found = sorted((REPO_ROOT / "firmware" / "build" / "uno").glob("*.elf"))
+    return found[0] if found else None

@@ -1,0 +1,77 @@
+"""The firmware's per-wheel velocity controller (firmware/src/core/controller.cpp), bit for bit.
+
+Integer PI on the rate error with feed-forward, dead-band compensation, a position-error term,
+output clamp and conditional-integration anti-windup; every intermediate is the int32 value the
+C++ computes (see protocol/spec.md §7 and firmware/README.md, "Controller arithmetic").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+Q16_OPERAND_LIMIT = 0x3FFFFFFF  # |value| accepted by mul_q16_q16 (2^30 - 1)
+
+
+# Clamp v to [-limit, limit] (fixed.h clamp_sym).
+def clamp_sym(v: int, limit: int) -> int:
+    return limit if v > limit else (-limit if v < -limit else v)
+
+
+# floor(gain * value / 2^32): a Q16.16 gain times a Q16.16 quantity, in PWM units (fixed.h).
+def mul_q16_q16(gain: int, value: int) -> int:
+    return (gain * value) >> 32
+
+
+# Reinterpret the low 32 bits of an integer as int32 (a C cast).
+def as_i32(v: int) -> int:
+    v &= 0xFFFFFFFF
+    return v - (1 << 32) if v & 0x80000000 else v
+
+
+@dataclass(frozen=True)
+class Gains:
+    """One wheel's gains and limits, in the units of the protocol's params (Q16.16, PWM)."""
+
+    kp_q16: int
+    ki_q16: int
+    kx_q16: int
+    ff_q16: int
+    deadband_pwm: int
+    pwm_limit: int
+
+
+@dataclass
+class WheelController:
+    """Integrator and saturation memory of one wheel; reset() at RUN gives a bumpless start."""
+
+    integral_q16: int = 0
+    sat_dir: int = 0  # +1 / -1 when the previous tick saturated high / low
+
+    # Zero the integrator and the saturation memory.
+    def reset(self) -> None:
+        self.integral_q16 = 0
+        self.sat_dir = 0
+
+    # One control tick: returns (pwm, saturated).
+    def step(self, g: Gains, ref_rate_q16: int, ref_pos_q16_low: int, meas_counts: int,
+             meas_rate_q16: int) -> tuple[int, bool]:
+        ref = clamp_sym(ref_rate_q16, Q16_OPERAND_LIMIT)
+        e_rate = clamp_sym(ref - clamp_sym(meas_rate_q16, Q16_OPERAND_LIMIT), Q16_OPERAND_LIMIT)
+        meas_pos_q16 = (meas_counts << 16) & 0xFFFFFFFF
+        e_pos = clamp_sym(as_i32((ref_pos_q16_low - meas_pos_q16) & 0xFFFFFFFF),
+                          Q16_OPERAND_LIMIT)
+        hold = (self.sat_dir > 0 and e_rate > 0) or (self.sat_dir < 0 and e_rate < 0)
+        if not hold:
+            self.integral_q16 = clamp_sym(self.integral_q16 + e_rate, Q16_OPERAND_LIMIT)
+        u = mul_q16_q16(g.ff_q16, ref)
+        if ref > 0:
+            u += g.deadband_pwm
+        elif ref < 0:
+            u -= g.deadband_pwm
+        u += mul_q16_q16(g.kp_q16, e_rate)
+        u += mul_q16_q16(g.ki_q16, self.integral_q16)
+        u += mul_q16_q16(g.kx_q16, e_pos)
+        u = as_i32(u)
+        limit = g.pwm_limit
+        self.sat_dir = 1 if u > limit else (-1 if u < -limit else 0)
+        return clamp_sym(u, limit), self.sat_dir != 0
