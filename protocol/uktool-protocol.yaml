@@ -8,6 +8,9 @@
 # document with every `doc` key removed, serialised as JSON with sorted keys, no spaces, ASCII only.
 # Editing a `doc` text does not change the hash; changing anything the wire depends on does.
 #
+# Messages: `read_only: true` requests change nothing and are executed again when duplicated;
+# `sessionless: true` requests are served before a matching HELLO (without sequence checks).
+#
 # Field types: u8 u16 u32 i8 i16 i32 (little-endian, two's complement) and `bytes` (variable length,
 # only as the last field, up to `max` bytes). Offsets are counted from the first payload byte.
 
@@ -128,24 +131,30 @@ flags:
 messages:
   # ---- requests (host -> device) ----
   - name: HELLO
+    sessionless: true
+    read_only: true
     id: 0x01
     kind: REQUEST
     reply: INFO
-    doc: "Open a session: resets the device's expected seq to this frame's seq + 1 (accepted with any seq). Read-only."
+    doc: "Open a session: resets the device's expected seq to this frame's seq + 1 (accepted with any seq)."
     fields:
       - {name: protocol_version, type: u8, doc: "the host's protocol.version"}
       - {name: schema_hash, type: u32, doc: "the host's schema hash"}
   - name: PING
+    sessionless: true
+    read_only: true
     id: 0x02
     kind: REQUEST
     reply: ACK
-    doc: "Liveness and round-trip check; also refreshes the link timeout. Read-only."
+    doc: "Liveness and round-trip check; also refreshes the link timeout."
     fields: []
   - name: STATUS_GET
+    sessionless: true
+    read_only: true
     id: 0x03
     kind: REQUEST
     reply: STATUS
-    doc: "Ask for the device state. Read-only."
+    doc: "Ask for the device state."
     fields: []
   - name: UPLOAD_BEGIN
     id: 0x10
@@ -182,12 +191,14 @@ messages:
     fields:
       - {name: table_crc32, type: u32, doc: "CRC-32 of the table the host means to run (STATUS.table_crc32)"}
   - name: STOP
+    sessionless: true
     id: 0x21
     kind: REQUEST
     reply: ACK
     doc: "Controlled stop: ramp both wheel references to zero at stop_ramp, then motors off. Always accepted."
     fields: []
   - name: ESTOP
+    sessionless: true
     id: 0x22
     kind: REQUEST
     reply: ACK
@@ -200,10 +211,11 @@ messages:
     doc: "Leave FAULT (to READY if a valid table is stored, else IDLE) and clear the fault bits."
     fields: []
   - name: PARAM_GET
+    read_only: true
     id: 0x30
     kind: REQUEST
     reply: PARAM_VALUE
-    doc: "Read one parameter. Read-only."
+    doc: "Read one parameter."
     fields:
       - {name: param_id, type: u8, doc: "parameter id (see params)"}
   - name: PARAM_SET

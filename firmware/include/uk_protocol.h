@@ -1,5 +1,5 @@
 // GENERATED from protocol/uktool-protocol.yaml by uktool.protocol.codegen; do not edit.
-// Schema hash 0xB64CA1D0. See protocol/spec.md.
+// Schema hash 0x8700C1B2. See protocol/spec.md.
 #ifndef UK_PROTOCOL_H
 #define UK_PROTOCOL_H
 
@@ -14,7 +14,7 @@ namespace uk {
 namespace proto {
 
 constexpr uint8_t PROTOCOL_VERSION = 1;
-constexpr uint32_t SCHEMA_HASH = 0xB64CA1D0u;
+constexpr uint32_t SCHEMA_HASH = 0x8700C1B2u;
 constexpr uint32_t BAUD = 115200u;
 // Largest frame on the wire (delimiter included) and body (type, seq, payload, CRC).
 constexpr uint8_t MAX_FRAME_BYTES = 64;
@@ -148,31 +148,39 @@ constexpr uint8_t TX_DROPPED = uint8_t(1u << 3);  // at least one earlier TELEME
 
 // Message layouts: offsets are from the first payload byte (after type and seq).
 namespace msg {
-// HELLO (request): Open a session: resets the device's expected seq to this frame's seq + 1 (accepted with any seq). Read-only.
+// HELLO (request): Open a session: resets the device's expected seq to this frame's seq + 1 (accepted with any seq).
 namespace hello {
 constexpr uint8_t ID = 0x01;
 constexpr uint8_t LEN_MIN = 5;
 constexpr uint8_t LEN_MAX = 5;
+constexpr bool READ_ONLY = true;
+constexpr bool SESSIONLESS = true;
 constexpr uint8_t OFF_PROTOCOL_VERSION = 0;  // u8
 constexpr uint8_t OFF_SCHEMA_HASH = 1;  // u32
 }
-// PING (request): Liveness and round-trip check; also refreshes the link timeout. Read-only.
+// PING (request): Liveness and round-trip check; also refreshes the link timeout.
 namespace ping {
 constexpr uint8_t ID = 0x02;
 constexpr uint8_t LEN_MIN = 0;
 constexpr uint8_t LEN_MAX = 0;
+constexpr bool READ_ONLY = true;
+constexpr bool SESSIONLESS = true;
 }
-// STATUS_GET (request): Ask for the device state. Read-only.
+// STATUS_GET (request): Ask for the device state.
 namespace status_get {
 constexpr uint8_t ID = 0x03;
 constexpr uint8_t LEN_MIN = 0;
 constexpr uint8_t LEN_MAX = 0;
+constexpr bool READ_ONLY = true;
+constexpr bool SESSIONLESS = true;
 }
 // UPLOAD_BEGIN (request): Start staging a table of total_len bytes into the spare slot; the stored table stays valid until COMMIT.
 namespace upload_begin {
 constexpr uint8_t ID = 0x10;
 constexpr uint8_t LEN_MIN = 6;
 constexpr uint8_t LEN_MAX = 6;
+constexpr bool READ_ONLY = false;
+constexpr bool SESSIONLESS = false;
 constexpr uint8_t OFF_TOTAL_LEN = 0;  // u16 bytes
 constexpr uint8_t OFF_CRC32 = 2;  // u32
 }
@@ -181,6 +189,8 @@ namespace upload_data {
 constexpr uint8_t ID = 0x11;
 constexpr uint8_t LEN_MIN = 1;
 constexpr uint8_t LEN_MAX = 58;
+constexpr bool READ_ONLY = false;
+constexpr bool SESSIONLESS = false;
 constexpr uint8_t OFF_DATA = 0;  // bytes [1..58]
 }
 // UPLOAD_COMMIT (request): Verify length, CRC-32 and table header of the staged bytes and make them the stored table atomically.
@@ -188,18 +198,24 @@ namespace upload_commit {
 constexpr uint8_t ID = 0x12;
 constexpr uint8_t LEN_MIN = 0;
 constexpr uint8_t LEN_MAX = 0;
+constexpr bool READ_ONLY = false;
+constexpr bool SESSIONLESS = false;
 }
 // UPLOAD_ABORT (request): Discard the staged bytes; the previously stored table (if any) stays.
 namespace upload_abort {
 constexpr uint8_t ID = 0x13;
 constexpr uint8_t LEN_MIN = 0;
 constexpr uint8_t LEN_MAX = 0;
+constexpr bool READ_ONLY = false;
+constexpr bool SESSIONLESS = false;
 }
 // RUN (request): Start replaying the stored table from tick 0; refused unless table_crc32 names the stored table.
 namespace run {
 constexpr uint8_t ID = 0x20;
 constexpr uint8_t LEN_MIN = 4;
 constexpr uint8_t LEN_MAX = 4;
+constexpr bool READ_ONLY = false;
+constexpr bool SESSIONLESS = false;
 constexpr uint8_t OFF_TABLE_CRC32 = 0;  // u32
 }
 // STOP (request): Controlled stop: ramp both wheel references to zero at stop_ramp, then motors off. Always accepted.
@@ -207,24 +223,32 @@ namespace stop {
 constexpr uint8_t ID = 0x21;
 constexpr uint8_t LEN_MIN = 0;
 constexpr uint8_t LEN_MAX = 0;
+constexpr bool READ_ONLY = false;
+constexpr bool SESSIONLESS = true;
 }
 // ESTOP (request): Emergency stop: motors off at once, FAULT with ESTOP. Acted on before any seq check, in every state.
 namespace estop {
 constexpr uint8_t ID = 0x22;
 constexpr uint8_t LEN_MIN = 0;
 constexpr uint8_t LEN_MAX = 0;
+constexpr bool READ_ONLY = false;
+constexpr bool SESSIONLESS = true;
 }
 // CLEAR_FAULT (request): Leave FAULT (to READY if a valid table is stored, else IDLE) and clear the fault bits.
 namespace clear_fault {
 constexpr uint8_t ID = 0x23;
 constexpr uint8_t LEN_MIN = 0;
 constexpr uint8_t LEN_MAX = 0;
+constexpr bool READ_ONLY = false;
+constexpr bool SESSIONLESS = false;
 }
-// PARAM_GET (request): Read one parameter. Read-only.
+// PARAM_GET (request): Read one parameter.
 namespace param_get {
 constexpr uint8_t ID = 0x30;
 constexpr uint8_t LEN_MIN = 1;
 constexpr uint8_t LEN_MAX = 1;
+constexpr bool READ_ONLY = true;
+constexpr bool SESSIONLESS = false;
 constexpr uint8_t OFF_PARAM_ID = 0;  // u8
 }
 // PARAM_SET (request): Write one parameter to RAM and EEPROM; the reply echoes the stored value.
@@ -232,6 +256,8 @@ namespace param_set {
 constexpr uint8_t ID = 0x31;
 constexpr uint8_t LEN_MIN = 5;
 constexpr uint8_t LEN_MAX = 5;
+constexpr bool READ_ONLY = false;
+constexpr bool SESSIONLESS = false;
 constexpr uint8_t OFF_PARAM_ID = 0;  // u8
 constexpr uint8_t OFF_VALUE = 1;  // i32
 }
@@ -240,6 +266,8 @@ namespace param_defaults {
 constexpr uint8_t ID = 0x32;
 constexpr uint8_t LEN_MIN = 0;
 constexpr uint8_t LEN_MAX = 0;
+constexpr bool READ_ONLY = false;
+constexpr bool SESSIONLESS = false;
 }
 // ACK (reply): The request with this seq (and every earlier one) was executed successfully.
 namespace ack {

@@ -49,7 +49,7 @@ def test_every_payload_fits_one_frame(doc):
 def test_layouts_are_contiguous_and_ids_unique():
     ids = [v[0] for v in generated.MESSAGES.values()]
     assert len(ids) == len(set(ids))
-    for name, (_id, _kind, _reply, _lo, hi, fields) in generated.MESSAGES.items():
+    for name, (_id, _kind, _reply, _lo, hi, fields, _ro, _sl) in generated.MESSAGES.items():
         offset = 0
         for _fname, _ftype, foff, size, *_ in fields:
             assert foff == offset, name
@@ -66,6 +66,10 @@ def test_every_request_has_a_legality_row_per_state():
     # Safety messages are never refused by state.
     assert set(generated.LEGALITY["ESTOP"]) == {"ok"}
     assert "ILLEGAL_STATE" not in generated.LEGALITY["STOP"]
+    sessionless = {n for n, v in generated.MESSAGES.items() if v[7]}
+    assert sessionless == {"HELLO", "PING", "STATUS_GET", "STOP", "ESTOP"}
+    read_only = {n for n, v in generated.MESSAGES.items() if v[6]}
+    assert read_only == {"HELLO", "PING", "STATUS_GET", "PARAM_GET"}
 
 
 def test_params_defaults_inside_ranges():

@@ -9,6 +9,7 @@ Both come from protocol/uktool-protocol.yaml:
 from __future__ import annotations
 
 import sys
+import textwrap
 from pathlib import Path
 from pprint import pformat
 
@@ -78,6 +79,9 @@ def _cpp_layouts(d: Definition) -> list[str]:
         out.append(f"constexpr uint8_t ID = 0x{m.id:02X};")
         out.append(f"constexpr uint8_t LEN_MIN = {m.min_len};")
         out.append(f"constexpr uint8_t LEN_MAX = {m.max_len};")
+        if m.kind == "REQUEST":
+            out.append(f"constexpr bool READ_ONLY = {str(m.read_only).lower()};")
+            out.append(f"constexpr bool SESSIONLESS = {str(m.sessionless).lower()};")
         for f in m.fields:
             out.append(f"constexpr uint8_t OFF_{f.name.upper()} = {f.offset};  // {f.type}"
                        + (f" [{f.min_len}..{f.size}]" if f.type == "bytes" else "")
@@ -213,11 +217,29 @@ def _py_enum(e: EnumDef, flag: bool) -> list[str]:
     return out
 
 
+# A frozen dataclass per message, and the type id -> class map.
+def _py_classes(d: Definition) -> list[str]:
+    out: list[str] = []
+    for m in d.messages:
+        doc = textwrap.fill(f"{m.name}: {m.doc}", width=92, subsequent_indent="    ")
+        out += ["", "", "@dataclass(frozen=True)", f"class {_camel(m.name.lower())}:",
+                f'    """{doc}"""', "",
+                f"    TYPE: ClassVar[int] = 0x{m.id:02X}",
+                f"    NAME: ClassVar[str] = {m.name!r}",
+                f"    KIND: ClassVar[str] = {m.kind!r}"]
+        for f in m.fields:
+            out.append(f"    {f.name}: {'bytes' if f.type == 'bytes' else 'int'}")
+    out += ["", "", "MESSAGE_CLASSES: dict[int, type] = {"]
+    out += [f"    0x{m.id:02X}: {_camel(m.name.lower())}," for m in d.messages]
+    return [*out, "}"]
+
+
 # Render the whole Python module.
 def render_py(d: Definition) -> str:
     """The text of host/uktool/protocol/generated.py."""
     out = [f'"""{BANNER}"""', "", "from __future__ import annotations", "",
-           "from enum import IntEnum, IntFlag", "",
+           "from dataclasses import dataclass", "from enum import IntEnum, IntFlag",
+           "from typing import ClassVar", "",
            f"PROTOCOL_VERSION = {d.protocol['version']}",
            f"SCHEMA_HASH = 0x{d.schema_hash:08X}",
            f"PROTOCOL = {pformat(d.protocol, width=90, sort_dicts=False)}",
@@ -229,16 +251,19 @@ def render_py(d: Definition) -> str:
     out += [f"    {m.name} = 0x{m.id:02X}" for m in d.messages]
     for f in d.flags:
         out += _py_enum(f, flag=True)
-    out += ["", "", "# name -> (id, kind, reply, min_len, max_len, fields);",
-            "# field = (name, type, offset, size, min_len, enum, flags)", "MESSAGES = {"]
+    out += ["", "", "# name -> (id, kind, reply, min_len, max_len, fields, read_only,",
+            "#         sessionless); field = (name, type, offset, size, min_len, enum, flags)",
+            "MESSAGES = {"]
     for m in d.messages:
         fields = tuple((f.name, f.type, f.offset, f.size, f.min_len, f.enum, f.flags)
                        for f in m.fields)
         out.append(f"    {m.name!r}: (0x{m.id:02X}, {m.kind!r}, {m.reply!r}, {m.min_len}, "
                    f"{m.max_len}, (")
         out += [f"        {fd!r}," for fd in fields]
-        out.append("    )),")
-    out += ["}", "", "# (id, name, type, unit, min, max, default, format)", "PARAMS = ("]
+        out.append(f"    ), {m.read_only!r}, {m.sessionless!r}),")
+    out += ["}"]
+    out += _py_classes(d)
+    out += ["", "# (id, name, type, unit, min, max, default, format)", "PARAMS = ("]
     out += [f"    {(p.id, p.name, p.type, p.unit, p.min, p.max, p.default, p.format)!r},"
             for p in d.params]
     out += [")", "", "# request name -> outcome per State value: 'ok', 'noop' or an ErrorCode name",

@@ -59,6 +59,8 @@ class MessageDef:
     min_len: int  # smallest legal payload length
     max_len: int  # largest legal payload length
     doc: str = ""
+    read_only: bool = False  # changes nothing; executed again when duplicated
+    sessionless: bool = False  # served before a matching HELLO
 
 
 @dataclass(frozen=True)
@@ -160,7 +162,8 @@ def _message(src: str, i: int, raw: dict[str, Any], max_payload: int) -> Message
     variable = bool(fields) and fields[-1].type == "bytes"
     min_len = offset - fields[-1].size + fields[-1].min_len if variable else offset
     return MessageDef(name, mid, kind, raw.get("reply"), tuple(fields), min_len, offset,
-                      str(raw.get("doc", "")))
+                      str(raw.get("doc", "")), bool(raw.get("read_only", False)),
+                      bool(raw.get("sessionless", False)))
 
 
 # Read a named enum or flag set.

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from enum import IntEnum, IntFlag
+from typing import ClassVar
 
 PROTOCOL_VERSION = 1
-SCHEMA_HASH = 0xB64CA1D0
+SCHEMA_HASH = 0x8700C1B2
 PROTOCOL = {'name': 'uktool',
  'version': 1,
  'baud': 115200,
@@ -153,52 +155,52 @@ class TelemetryFlag(IntFlag):
     TX_DROPPED = 8
 
 
-# name -> (id, kind, reply, min_len, max_len, fields);
-# field = (name, type, offset, size, min_len, enum, flags)
+# name -> (id, kind, reply, min_len, max_len, fields, read_only,
+#         sessionless); field = (name, type, offset, size, min_len, enum, flags)
 MESSAGES = {
     'HELLO': (0x01, 'REQUEST', 'INFO', 5, 5, (
         ('protocol_version', 'u8', 0, 1, 0, None, None),
         ('schema_hash', 'u32', 1, 4, 0, None, None),
-    )),
+    ), True, True),
     'PING': (0x02, 'REQUEST', 'ACK', 0, 0, (
-    )),
+    ), True, True),
     'STATUS_GET': (0x03, 'REQUEST', 'STATUS', 0, 0, (
-    )),
+    ), True, True),
     'UPLOAD_BEGIN': (0x10, 'REQUEST', 'ACK', 6, 6, (
         ('total_len', 'u16', 0, 2, 0, None, None),
         ('crc32', 'u32', 2, 4, 0, None, None),
-    )),
+    ), False, False),
     'UPLOAD_DATA': (0x11, 'REQUEST', 'ACK', 1, 58, (
         ('data', 'bytes', 0, 58, 1, None, None),
-    )),
+    ), False, False),
     'UPLOAD_COMMIT': (0x12, 'REQUEST', 'ACK', 0, 0, (
-    )),
+    ), False, False),
     'UPLOAD_ABORT': (0x13, 'REQUEST', 'ACK', 0, 0, (
-    )),
+    ), False, False),
     'RUN': (0x20, 'REQUEST', 'ACK', 4, 4, (
         ('table_crc32', 'u32', 0, 4, 0, None, None),
-    )),
+    ), False, False),
     'STOP': (0x21, 'REQUEST', 'ACK', 0, 0, (
-    )),
+    ), False, True),
     'ESTOP': (0x22, 'REQUEST', 'ACK', 0, 0, (
-    )),
+    ), False, True),
     'CLEAR_FAULT': (0x23, 'REQUEST', 'ACK', 0, 0, (
-    )),
+    ), False, False),
     'PARAM_GET': (0x30, 'REQUEST', 'PARAM_VALUE', 1, 1, (
         ('param_id', 'u8', 0, 1, 0, None, None),
-    )),
+    ), True, False),
     'PARAM_SET': (0x31, 'REQUEST', 'PARAM_VALUE', 5, 5, (
         ('param_id', 'u8', 0, 1, 0, None, None),
         ('value', 'i32', 1, 4, 0, None, None),
-    )),
+    ), False, False),
     'PARAM_DEFAULTS': (0x32, 'REQUEST', 'ACK', 0, 0, (
-    )),
+    ), False, False),
     'ACK': (0x40, 'REPLY', None, 0, 0, (
-    )),
+    ), False, False),
     'NAK': (0x41, 'REPLY', None, 2, 2, (
         ('error', 'u8', 0, 1, 0, 'error', None),
         ('next_seq', 'u8', 1, 1, 0, None, None),
-    )),
+    ), False, False),
     'INFO': (0x42, 'REPLY', None, 30, 30, (
         ('protocol_version', 'u8', 0, 1, 0, None, None),
         ('schema_hash', 'u32', 1, 4, 0, None, None),
@@ -215,7 +217,7 @@ MESSAGES = {
         ('ack_delay_max_ms', 'u16', 26, 2, 0, None, None),
         ('param_count', 'u8', 28, 1, 0, None, None),
         ('session_ok', 'u8', 29, 1, 0, None, None),
-    )),
+    ), False, False),
     'STATUS': (0x43, 'REPLY', None, 25, 25, (
         ('state', 'u8', 0, 1, 0, 'state', None),
         ('fault_bits', 'u16', 1, 2, 0, None, 'fault'),
@@ -227,11 +229,11 @@ MESSAGES = {
         ('rx_bad_frame', 'u16', 19, 2, 0, None, None),
         ('rx_overflow', 'u16', 21, 2, 0, None, None),
         ('seq_gaps', 'u16', 23, 2, 0, None, None),
-    )),
+    ), False, False),
     'PARAM_VALUE': (0x44, 'REPLY', None, 5, 5, (
         ('param_id', 'u8', 0, 1, 0, None, None),
         ('value', 'i32', 1, 4, 0, None, None),
-    )),
+    ), False, False),
     'TELEMETRY': (0x80, 'ASYNC', None, 42, 42, (
         ('tick', 'u32', 0, 4, 0, None, None),
         ('state', 'u8', 4, 1, 0, 'state', None),
@@ -246,14 +248,296 @@ MESSAGES = {
         ('right_ref_rate_q16', 'i32', 32, 4, 0, None, None),
         ('right_meas_rate_q16', 'i32', 36, 4, 0, None, None),
         ('right_pwm', 'i16', 40, 2, 0, None, None),
-    )),
+    ), False, False),
     'EVENT': (0x81, 'ASYNC', None, 12, 12, (
         ('code', 'u8', 0, 1, 0, 'event', None),
         ('state', 'u8', 1, 1, 0, 'state', None),
         ('fault_bits', 'u16', 2, 2, 0, None, 'fault'),
         ('tick', 'u32', 4, 4, 0, None, None),
         ('detail', 'i32', 8, 4, 0, None, None),
-    )),
+    ), False, False),
+}
+
+
+@dataclass(frozen=True)
+class Hello:
+    """HELLO: Open a session: resets the device's expected seq to this frame's seq + 1 (accepted
+    with any seq)."""
+
+    TYPE: ClassVar[int] = 0x01
+    NAME: ClassVar[str] = 'HELLO'
+    KIND: ClassVar[str] = 'REQUEST'
+    protocol_version: int
+    schema_hash: int
+
+
+@dataclass(frozen=True)
+class Ping:
+    """PING: Liveness and round-trip check; also refreshes the link timeout."""
+
+    TYPE: ClassVar[int] = 0x02
+    NAME: ClassVar[str] = 'PING'
+    KIND: ClassVar[str] = 'REQUEST'
+
+
+@dataclass(frozen=True)
+class StatusGet:
+    """STATUS_GET: Ask for the device state."""
+
+    TYPE: ClassVar[int] = 0x03
+    NAME: ClassVar[str] = 'STATUS_GET'
+    KIND: ClassVar[str] = 'REQUEST'
+
+
+@dataclass(frozen=True)
+class UploadBegin:
+    """UPLOAD_BEGIN: Start staging a table of total_len bytes into the spare slot; the stored table
+    stays valid until COMMIT."""
+
+    TYPE: ClassVar[int] = 0x10
+    NAME: ClassVar[str] = 'UPLOAD_BEGIN'
+    KIND: ClassVar[str] = 'REQUEST'
+    total_len: int
+    crc32: int
+
+
+@dataclass(frozen=True)
+class UploadData:
+    """UPLOAD_DATA: Next chunk of the table; its offset is the number of bytes accepted since
+    UPLOAD_BEGIN (in-order link delivery). ACKed only once stored."""
+
+    TYPE: ClassVar[int] = 0x11
+    NAME: ClassVar[str] = 'UPLOAD_DATA'
+    KIND: ClassVar[str] = 'REQUEST'
+    data: bytes
+
+
+@dataclass(frozen=True)
+class UploadCommit:
+    """UPLOAD_COMMIT: Verify length, CRC-32 and table header of the staged bytes and make them the
+    stored table atomically."""
+
+    TYPE: ClassVar[int] = 0x12
+    NAME: ClassVar[str] = 'UPLOAD_COMMIT'
+    KIND: ClassVar[str] = 'REQUEST'
+
+
+@dataclass(frozen=True)
+class UploadAbort:
+    """UPLOAD_ABORT: Discard the staged bytes; the previously stored table (if any) stays."""
+
+    TYPE: ClassVar[int] = 0x13
+    NAME: ClassVar[str] = 'UPLOAD_ABORT'
+    KIND: ClassVar[str] = 'REQUEST'
+
+
+@dataclass(frozen=True)
+class Run:
+    """RUN: Start replaying the stored table from tick 0; refused unless table_crc32 names the
+    stored table."""
+
+    TYPE: ClassVar[int] = 0x20
+    NAME: ClassVar[str] = 'RUN'
+    KIND: ClassVar[str] = 'REQUEST'
+    table_crc32: int
+
+
+@dataclass(frozen=True)
+class Stop:
+    """STOP: Controlled stop: ramp both wheel references to zero at stop_ramp, then motors off.
+    Always accepted."""
+
+    TYPE: ClassVar[int] = 0x21
+    NAME: ClassVar[str] = 'STOP'
+    KIND: ClassVar[str] = 'REQUEST'
+
+
+@dataclass(frozen=True)
+class Estop:
+    """ESTOP: Emergency stop: motors off at once, FAULT with ESTOP. Acted on before any seq check,
+    in every state."""
+
+    TYPE: ClassVar[int] = 0x22
+    NAME: ClassVar[str] = 'ESTOP'
+    KIND: ClassVar[str] = 'REQUEST'
+
+
+@dataclass(frozen=True)
+class ClearFault:
+    """CLEAR_FAULT: Leave FAULT (to READY if a valid table is stored, else IDLE) and clear the
+    fault bits."""
+
+    TYPE: ClassVar[int] = 0x23
+    NAME: ClassVar[str] = 'CLEAR_FAULT'
+    KIND: ClassVar[str] = 'REQUEST'
+
+
+@dataclass(frozen=True)
+class ParamGet:
+    """PARAM_GET: Read one parameter."""
+
+    TYPE: ClassVar[int] = 0x30
+    NAME: ClassVar[str] = 'PARAM_GET'
+    KIND: ClassVar[str] = 'REQUEST'
+    param_id: int
+
+
+@dataclass(frozen=True)
+class ParamSet:
+    """PARAM_SET: Write one parameter to RAM and EEPROM; the reply echoes the stored value."""
+
+    TYPE: ClassVar[int] = 0x31
+    NAME: ClassVar[str] = 'PARAM_SET'
+    KIND: ClassVar[str] = 'REQUEST'
+    param_id: int
+    value: int
+
+
+@dataclass(frozen=True)
+class ParamDefaults:
+    """PARAM_DEFAULTS: Restore every parameter to its default (RAM and EEPROM)."""
+
+    TYPE: ClassVar[int] = 0x32
+    NAME: ClassVar[str] = 'PARAM_DEFAULTS'
+    KIND: ClassVar[str] = 'REQUEST'
+
+
+@dataclass(frozen=True)
+class Ack:
+    """ACK: The request with this seq (and every earlier one) was executed successfully."""
+
+    TYPE: ClassVar[int] = 0x40
+    NAME: ClassVar[str] = 'ACK'
+    KIND: ClassVar[str] = 'REPLY'
+
+
+@dataclass(frozen=True)
+class Nak:
+    """NAK: The request with this seq was refused (error), or for SEQ_GAP: frames from next_seq on
+    must be resent."""
+
+    TYPE: ClassVar[int] = 0x41
+    NAME: ClassVar[str] = 'NAK'
+    KIND: ClassVar[str] = 'REPLY'
+    error: int
+    next_seq: int
+
+
+@dataclass(frozen=True)
+class Info:
+    """INFO: Answer to HELLO. Its layout is frozen for every protocol version so a mismatch can
+    always be reported."""
+
+    TYPE: ClassVar[int] = 0x42
+    NAME: ClassVar[str] = 'INFO'
+    KIND: ClassVar[str] = 'REPLY'
+    protocol_version: int
+    schema_hash: int
+    fw_major: int
+    fw_minor: int
+    fw_patch: int
+    build_id: int
+    board: int
+    mcu_signature: int
+    control_period_us: int
+    table_capacity_bytes: int
+    rx_window_bytes: int
+    max_frame_bytes: int
+    ack_delay_max_ms: int
+    param_count: int
+    session_ok: int
+
+
+@dataclass(frozen=True)
+class Status:
+    """STATUS: Answer to STATUS_GET."""
+
+    TYPE: ClassVar[int] = 0x43
+    NAME: ClassVar[str] = 'STATUS'
+    KIND: ClassVar[str] = 'REPLY'
+    state: int
+    fault_bits: int
+    table_len: int
+    table_crc32: int
+    run_tick: int
+    uptime_ms: int
+    rx_bad_crc: int
+    rx_bad_frame: int
+    rx_overflow: int
+    seq_gaps: int
+
+
+@dataclass(frozen=True)
+class ParamValue:
+    """PARAM_VALUE: Answer to PARAM_GET and PARAM_SET."""
+
+    TYPE: ClassVar[int] = 0x44
+    NAME: ClassVar[str] = 'PARAM_VALUE'
+    KIND: ClassVar[str] = 'REPLY'
+    param_id: int
+    value: int
+
+
+@dataclass(frozen=True)
+class Telemetry:
+    """TELEMETRY: Sent every telemetry_divider ticks while RUNNING or STOPPING, and once on the
+    tick that ends the run."""
+
+    TYPE: ClassVar[int] = 0x80
+    NAME: ClassVar[str] = 'TELEMETRY'
+    KIND: ClassVar[str] = 'ASYNC'
+    tick: int
+    state: int
+    flags: int
+    left_ref_counts: int
+    left_meas_counts: int
+    left_ref_rate_q16: int
+    left_meas_rate_q16: int
+    left_pwm: int
+    right_ref_counts: int
+    right_meas_counts: int
+    right_ref_rate_q16: int
+    right_meas_rate_q16: int
+    right_pwm: int
+
+
+@dataclass(frozen=True)
+class Event:
+    """EVENT: Something happened (see event codes); faults are also latched in STATUS, so a lost
+    EVENT is never lost information."""
+
+    TYPE: ClassVar[int] = 0x81
+    NAME: ClassVar[str] = 'EVENT'
+    KIND: ClassVar[str] = 'ASYNC'
+    code: int
+    state: int
+    fault_bits: int
+    tick: int
+    detail: int
+
+
+MESSAGE_CLASSES: dict[int, type] = {
+    0x01: Hello,
+    0x02: Ping,
+    0x03: StatusGet,
+    0x10: UploadBegin,
+    0x11: UploadData,
+    0x12: UploadCommit,
+    0x13: UploadAbort,
+    0x20: Run,
+    0x21: Stop,
+    0x22: Estop,
+    0x23: ClearFault,
+    0x30: ParamGet,
+    0x31: ParamSet,
+    0x32: ParamDefaults,
+    0x40: Ack,
+    0x41: Nak,
+    0x42: Info,
+    0x43: Status,
+    0x44: ParamValue,
+    0x80: Telemetry,
+    0x81: Event,
 }
 
 # (id, name, type, unit, min, max, default, format)

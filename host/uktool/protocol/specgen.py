@@ -23,6 +23,8 @@ def _message(m: MessageDef) -> list[str]:
     wire = (f"{wire_len(m.min_len)}" if m.min_len == m.max_len
             else f"{wire_len(m.min_len)}–{wire_len(m.max_len)}")
     reply = f"; reply {m.reply}" if m.reply else ""
+    reply += "; read-only" if m.read_only else ""
+    reply += "; served without a session" if m.sessionless else ""
     out = [f"### {m.name} (0x{m.id:02X})", "",
            f"{KIND_TEXT[m.kind]}{reply}; payload {lens} bytes, {wire} on the wire. {m.doc}", ""]
     if not m.fields:
