@@ -23,6 +23,7 @@ static uint32_t g_truth_period_steps, g_steps_since_truth;
 static uk_tick_stats g_tick;
 static avr_cycle_count_t g_rise_cycle;
 static int g_scope_high;
+static int g_require_stby;
 
 /* 16-bit register at a data address (low byte first). */
 static uint16_t reg16(const avr_t *avr, uint16_t addr)
@@ -79,6 +80,8 @@ double uk_board_pwm_duty(const avr_t *avr, int channel)
 double uk_board_motor_duty(const avr_t *avr, int wheel)
 {
     int in1, in2;
+    if (g_require_stby && !out_level(avr, REG_PORTD, REG_DDRD, 6))
+        return 0.0;
     if (wheel == UK_LEFT) {
         in1 = out_level(avr, REG_PORTB, REG_DDRB, 0);
         in2 = out_level(avr, REG_PORTD, REG_DDRD, 7);
@@ -94,13 +97,14 @@ double uk_board_motor_duty(const avr_t *avr, int wheel)
     return 0.0;
 }
 
-/* Drive PD2..PD5 from the displayed counts: phase 0..3 = (A,B) 00, 10, 11, 01. */
+/* Drive PD2..PD5 from the displayed counts: phase 0..3 = (A,B) 00, 01, 11, 10 (B leads A when
+ * the wheel turns forward, the order the firmware's decoder counts up). */
 static void drive_encoder_pins(avr_t *avr)
 {
     uint8_t value = 0;
     for (int w = 0; w < 2; w++) {
         int phase = (int)(g_pin_count[w] & 3);
-        int a = phase == 1 || phase == 2, b = phase >= 2;
+        int a = phase >= 2, b = phase == 1 || phase == 2;
         value |= (uint8_t)((a << (2 + w)) | (b << (4 + w)));
     }
     avr_ioport_external_t ext = {.name = 'D', .mask = 0x3C, .value = value};
@@ -194,8 +198,10 @@ static void on_scope(avr_irq_t *irq, uint32_t value, void *param)
 }
 
 /* Attach to the MCU. */
-void uk_board_init(avr_t *avr, const uk_plant_params *params, FILE *truth, uint32_t truth_period_steps)
+void uk_board_init(avr_t *avr, const uk_plant_params *params, FILE *truth,
+                   uint32_t truth_period_steps, int require_stby)
 {
+    g_require_stby = require_stby;
     g_params = params;
     uk_plant_reset(&g_plant);
     g_truth = truth;

@@ -28,8 +28,10 @@ double uk_board_motor_duty(const avr_t *avr, int wheel);
 /* Signed duty (-1..1) of a Timer1 channel before the direction pins (0 = OC1A, 1 = OC1B). */
 double uk_board_pwm_duty(const avr_t *avr, int channel);
 
-/* Attach to the MCU: plant parameters, optional truth log (NULL = none) every truth_period_steps. */
-void uk_board_init(avr_t *avr, const uk_plant_params *params, FILE *truth, uint32_t truth_period_steps);
+/* Attach to the MCU: plant parameters, optional truth log (NULL = none) every truth_period_steps,
+ * require_stby: a TB6612FNG driver, whose outputs are off unless STBY (PD6) is driven high. */
+void uk_board_init(avr_t *avr, const uk_plant_params *params, FILE *truth,
+                   uint32_t truth_period_steps, int require_stby);
 
 /* Arm the plant timer and drive the encoder pins (at start and after every MCU reset). */
 void uk_board_arm(avr_t *avr);

@@ -28,7 +28,7 @@
 /* Command-line options. */
 typedef struct options {
     const char *elf, *eeprom_path, *truth_path, *stats_path;
-    int use_pty, tcp_port, realtime;
+    int use_pty, tcp_port, realtime, tb6612;
     double truth_rate_hz, report_every_s;
     uint64_t stop_at_cycle, stop_after_eeprom_writes;
     uk_plant_params plant;
@@ -50,6 +50,7 @@ static void usage(const char *why)
     fprintf(stderr,
             "uk_sim: %s\n"
             "usage: uk_sim FIRMWARE.elf [--port N | --pty] [--eeprom FILE] [--realtime]\n"
+            "  [--driver l298n|tb6612]\n"
             "  [--truth FILE] [--truth-rate HZ] [--stats FILE] [--report-every SIM_S]\n"
             "  [--stop-at-cycle N] [--duration SIM_S] [--stop-after-eeprom-writes K]\n"
             "  plant: [--wheel-radius M] [--track-width M] [--counts-per-rev N] [--gain RADPS]\n"
@@ -90,6 +91,10 @@ static void parse_options(int argc, char **argv)
         if (!strcmp(name, "port")) g_opt.tcp_port = (int)number_arg(name, v);
         else if (!strcmp(name, "eeprom")) g_opt.eeprom_path = v;
         else if (!strcmp(name, "truth")) g_opt.truth_path = v;
+        else if (!strcmp(name, "driver")) {
+            if (strcmp(v, "l298n") && strcmp(v, "tb6612")) usage("--driver must be l298n or tb6612");
+            g_opt.tb6612 = !strcmp(v, "tb6612");
+        }
         else if (!strcmp(name, "stats")) g_opt.stats_path = v;
         else if (!strcmp(name, "truth-rate")) g_opt.truth_rate_hz = number_arg(name, v);
         else if (!strcmp(name, "report-every")) g_opt.report_every_s = number_arg(name, v);
@@ -317,7 +322,7 @@ int main(int argc, char **argv)
     if (make_mcu() != 0 || (g_opt.eeprom_path && load_eeprom() != 0))
         return 2;
     uint32_t truth_steps = (uint32_t)(1.0 / (UK_PLANT_STEP_S * g_opt.truth_rate_hz) + 0.5);
-    uk_board_init(g_avr, &g_opt.plant, truth, truth_steps);
+    uk_board_init(g_avr, &g_opt.plant, truth, truth_steps, g_opt.tb6612);
     char url[512];
     if (uk_uart_open(g_avr, g_opt.use_pty, g_opt.tcp_port, url, sizeof(url)) != 0)
         return 2;

@@ -224,6 +224,17 @@ def test_blocked_wheel_never_turns(tmp_path):
     assert r.truth().last()["angle_left_rad"] == 0.0
 
 
+def test_tb6612_outputs_follow_stby(tmp_path):
+    with robot(tmp_path, driver="tb6612", truth_rate_hz=1000) as r, connect(r.url) as port:
+        assert ask(port, "pwm 400 -400") == "ok"  # the test firmware holds STBY high
+        time.sleep(0.05)
+        assert ask(port, "stby 0") == "ok"
+        time.sleep(0.05)
+        r.stop()
+    got = plateaus(r.truth())
+    assert got == [(0.0, 0.0), (0.5, -0.5), (0.0, 0.0)]
+
+
 def test_pty_transport(tmp_path):
     with robot(tmp_path, pty=True, truth_path=None) as r:
         assert os.path.exists(r.url) and r.url.startswith("/dev/")

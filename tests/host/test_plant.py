@@ -125,9 +125,9 @@ def test_counts_quantise_the_angle_with_sign():
     assert counts(P, s, 1) == -1
 
 
-def test_quadrature_phases_are_gray_code_with_a_leading():
+def test_quadrature_phases_are_gray_code_with_b_leading():
     seq = [quadrature_phase(n) for n in range(-2, 6)]
-    assert seq[2:6] == [(0, 0), (1, 0), (1, 1), (0, 1)]
+    assert seq[2:6] == [(0, 0), (0, 1), (1, 1), (1, 0)]
     for a, b in itertools.pairwise(seq):
         assert sum(x != y for x, y in zip(a, b, strict=True)) == 1  # one pin changes per count
 

@@ -11,6 +11,7 @@
  *   ticks        reply the tick count
  *   busy N       tick work: _delay_loop_2(N), 4 N cycles
  *   ew A V / er A / ewn A N V   EEPROM write byte, read byte (reply value), write V to N bytes
+ *   stby B       drive STBY (PD6) high (1) or low (0)
  *   echo         from now on echo every byte back
  * At boot the busy count is read from EEPROM bytes 0..1 (little endian) unless erased (0xFFFF). */
 #include <avr/eeprom.h>
@@ -29,15 +30,15 @@ static volatile uint16_t busy_iterations = 1;
 static uint16_t top_counts = 800;
 static uint8_t last_phase[2];
 
-/* x4 decode: delta[(old << 2) | new] for phases A|B<<1 (0,1,3,2 is forward). */
+/* x4 decode: delta[(old << 2) | new] for states A<<1|B; forward is (A,B) 00, 01, 11, 10. */
 static const int8_t quad_delta[16] = {0, 1, -1, 0, -1, 0, 0, 1, 1, 0, 0, -1, 0, -1, 1, 0};
 
-/* Phase (A | B << 1) of one wheel from a PIND sample. */
+/* State (A << 1 | B) of one wheel from a PIND sample. */
 static uint8_t phase_of(uint8_t pind, uint8_t wheel)
 {
     uint8_t a = (pind >> (2 + wheel)) & 1u;
     uint8_t b = (pind >> (4 + wheel)) & 1u;
-    return (uint8_t)(a | (b << 1));
+    return (uint8_t)((a << 1) | b);
 }
 
 /* Encoder edges on PD2..PD5. */
@@ -236,6 +237,11 @@ static void run_line(const char *line)
         put_int(eeprom_read_byte((const uint8_t *)(uint16_t)parse_int(&r)));
         put_byte('\n');
         return;
+    } else if (is_cmd(line, "stby", &r)) {
+        if (parse_int(&r))
+            PORTD |= _BV(PD6);
+        else
+            PORTD &= (uint8_t)~_BV(PD6);
     } else if (is_cmd(line, "echo", &r)) {
         put_str("ok\n");
         echo_forever();

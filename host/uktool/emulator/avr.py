@@ -84,6 +84,7 @@ class AvrRobot:
     pty: bool = False
     tcp_port: int = 0
     realtime: bool = False
+    driver: str = "l298n"  # "tb6612": motors off unless STBY (PD6) is high
     stop_at_cycle: int | None = None
     duration_s: float | None = None
     stop_after_eeprom_writes: int | None = None
@@ -97,7 +98,7 @@ class AvrRobot:
         """The uk_sim command line for these settings."""
         args = [str(HARNESS), str(self.elf), *self.plant.harness_args()]
         args += ["--pty"] if self.pty else ["--port", str(self.tcp_port)]
-        args += ["--stats", str(self.stats_path)]
+        args += ["--stats", str(self.stats_path), "--driver", self.driver]
         if self.eeprom_path is not None:
             args += ["--eeprom", str(self.eeprom_path)]
         if self.truth_path is not None:

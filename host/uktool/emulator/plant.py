@@ -206,6 +206,9 @@ def counts(params: PlantParams, state: PlantState, wheel: int) -> int:
 
 
 def quadrature_phase(count: int) -> tuple[int, int]:
-    """Levels (A, B) of the encoder pins for a count: phases 0..3 are 00, 10, 11, 01."""
+    """Levels (A, B) of the encoder pins for a count: phases 0..3 are 00, 01, 11, 10.
+
+    Counting up (forward), channel B leads channel A, the order the firmware's x4 decoder counts
+    up for."""
     phase = count & 3
-    return int(phase in (1, 2)), int(phase >= 2)
+    return int(phase >= 2), int(phase in (1, 2))
