@@ -235,6 +235,34 @@ def test_tb6612_outputs_follow_stby(tmp_path):
     assert got == [(0.0, 0.0), (0.5, -0.5), (0.0, 0.0)]
 
 
+def test_harness_rearms_after_a_watchdog_reset(tmp_path):
+    with robot(tmp_path) as r, connect(r.url) as port:
+        assert ask(port, "reset") == "ok"
+        time.sleep(0.1)
+        ticks_after_reset = int(ask(port, "ticks"))  # the UART bridge was re-armed
+        assert ask(port, "pwm 600 -600") == "ok"
+        time.sleep(0.3)
+        assert ask(port, "pwm 0 0") == "ok"
+        time.sleep(0.3)
+        fw = tuple(int(v) for v in ask(port, "cnt").split())
+        r.stop()
+    plant = rest_counts(r.truth())[-1]
+    assert abs(fw[0] - plant[0]) <= 1 and abs(fw[1] - plant[1]) <= 1  # encoder pins re-armed
+    assert plant[0] > 1000
+    stats = r.stats()
+    assert ticks_after_reset < stats["tick"]["count"]  # ticks restarted from 0 in the firmware
+    assert stats["tick"]["count"] == pytest.approx(stats["sim_time_s"] * F_CPU / TICK_PERIOD_CYCLES,
+                                                   abs=3)
+
+
+def test_realtime_pacing_holds_the_wall_clock(tmp_path):
+    r = robot(tmp_path, realtime=True, duration_s=0.5, truth_path=None)
+    r.start()
+    r.wait(timeout_s=10)
+    r.stop()
+    assert r.stats()["realtime_ratio"] == pytest.approx(1.0, abs=0.02)  # paced every 1 ms
+
+
 def test_pty_transport(tmp_path):
     with robot(tmp_path, pty=True, truth_path=None) as r:
         assert os.path.exists(r.url) and r.url.startswith("/dev/")

@@ -12,11 +12,13 @@
  *   busy N       tick work: _delay_loop_2(N), 4 N cycles
  *   ew A V / er A / ewn A N V   EEPROM write byte, read byte (reply value), write V to N bytes
  *   stby B       drive STBY (PD6) high (1) or low (0)
+ *   reset        reply "ok", then let the watchdog reset the MCU
  *   echo         from now on echo every byte back
  * At boot the busy count is read from EEPROM bytes 0..1 (little endian) unless erased (0xFFFF). */
 #include <avr/eeprom.h>
 #include <avr/interrupt.h>
 #include <avr/io.h>
+#include <avr/wdt.h>
 #include <stdint.h>
 #include <util/delay_basic.h>
 
@@ -242,6 +244,13 @@ static void run_line(const char *line)
             PORTD |= _BV(PD6);
         else
             PORTD &= (uint8_t)~_BV(PD6);
+    } else if (is_cmd(line, "reset", &r)) {
+        put_str("ok\n");
+        while (tx_head != tx_tail) {
+        }
+        wdt_enable(WDTO_15MS);
+        for (;;) {
+        }
     } else if (is_cmd(line, "echo", &r)) {
         put_str("ok\n");
         echo_forever();
@@ -284,6 +293,8 @@ static void setup(void)
 /* Read lines and run them. */
 int main(void)
 {
+    MCUSR = 0;
+    wdt_disable();
     setup();
     char line[40];
     uint8_t n = 0;

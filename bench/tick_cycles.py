@@ -1,0 +1,68 @@
+"""Control-tick cycles of a firmware ELF on the simulated ATmega328P, and the simulator's speed.
+
+    .venv/bin/python bench/tick_cycles.py [--elf firmware/build/uno/firmware.elf] [--seconds 10]
+
+Runs the ELF on the simavr virtual robot for a stretch of simulated time and prints the cycles the
+scope pin PC0 was high per tick (mean, max), the share of the CPU the tick takes and the ratio of
+simulated to wall-clock time. Requirement for the real firmware: max <= 2,000 cycles per tick.
+Without --elf it uses the real firmware when built (make -C firmware uno), else the harness test
+firmware (whose tick is a known busy loop). The firmware idles (no table running) unless the run
+is driven over the port by another tool.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+from pathlib import Path
+
+REQUIREMENT_MAX_CYCLES = 2000
+
+
+# Parse the command line.
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--elf", type=Path, default=None, help="firmware ELF (ATmega328P)")
+    parser.add_argument("--seconds", type=float, default=10.0, help="simulated seconds to run")
+    parser.add_argument("--realtime", action="store_true", help="pace to the wall clock")
+    return parser.parse_args(argv)
+
+
+# Run the ELF on the harness and print the figures.
+def main(argv: list[str] | None = None) -> int:
+    from uktool.emulator import avr
+
+    args = parse_args(argv)
+    why = avr.tools_missing()
+    if why:
+        print(f"tick_cycles: cannot build the harness: {why}", file=sys.stderr)
+        return 1
+    avr.build()
+    elf = args.elf or avr.default_firmware() or avr.TEST_FIRMWARE
+    with tempfile.TemporaryDirectory() as tmp:
+        robot = avr.AvrRobot(
+            elf, eeprom_path=Path(tmp) / "eeprom.bin", duration_s=args.seconds,
+            realtime=args.realtime,
+        )
+        robot.start()
+        robot.wait(timeout_s=max(60.0, 5 * args.seconds))
+        robot.stop()
+        stats = robot.stats()
+    tick = stats["tick"]
+    print(f"firmware:        {elf}")
+    print(f"simulated:       {stats['sim_time_s']:.3f} s in {stats['wall_time_s']:.3f} s wall "
+          f"({stats['realtime_ratio']:.2f}x real time)")
+    if tick["count"] == 0:
+        print("ticks:           none seen on the scope pin PC0")
+        return 0
+    verdict = "within" if tick["max_cycles"] <= REQUIREMENT_MAX_CYCLES else "OVER"
+    print(f"ticks:           {tick['count']} ({tick['count'] / stats['sim_time_s']:.2f} Hz)")
+    print(f"cycles per tick: mean {tick['mean_cycles']:.1f}, max {tick['max_cycles']}, "
+          f"min {tick['min_cycles']} ({verdict} the {REQUIREMENT_MAX_CYCLES}-cycle budget)")
+    print(f"CPU share:       {100 * tick['cpu_share']:.3f} %")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
