@@ -153,7 +153,7 @@ class _Section:
         if value is None:
             return None
         if isinstance(value, bool) or not isinstance(value, int | float):
-            self.fail(key, f"must be a number{_unit(unit)}, got {_show(value)}")
+            self.fail(key, f"must be a number{' in ' + unit if unit else ''}, got {_show(value)}")
         value = float(value)
         if not math.isfinite(value):
             self.fail(key, f"must be finite, got {value}")

@@ -105,7 +105,7 @@ def lap_time(case: cases.Case, pieces) -> float | None:
     for sol in pieces:
         hit = sol.first_crossing(case.lap_index, target)
         if hit is not None:
-            return hit
+            return float(hit)
     return None
 
 
