@@ -34,6 +34,7 @@ OPTION_HELP: dict[str, str] = {
     "counts_per_rev": "encoder counts per wheel revolution (x4 quadrature edges)",
     "block": "left, right or both: that wheel is blocked (stall), from block_at on",
     "block_at": "simulated time in s since power-up at which the blocked wheel stops (default 0)",
+    "eeprom_ms": "time to write one EEPROM byte, ms (default 3.3 as on an ATmega; 0 = instant)",
     "plant_step": "tick (default): one exact plant step per control tick; fine: 100 µs steps",
 }
 
@@ -53,6 +54,7 @@ class EmuOptions:
     baud: int = 115200
     plant: PlantParams = field(default_factory=PlantParams)
     plant_step: str = "tick"
+    eeprom_ms: float = 3.3
 
 
 # Parse a number option, raising InputError naming the source, the option and the value.
@@ -117,6 +119,11 @@ def options_from_pairs(pairs: list[tuple[str, str]], name: str = "default",
             block_at = _number(source, key, text)
             if block_at < 0:
                 raise InputError(source, key, f"expected a time >= 0 s, got {text!r}")
+        elif key == "eeprom_ms":
+            ms = _number(source, key, text)
+            if not 0.0 <= ms <= 100.0:
+                raise InputError(source, key, f"expected 0..100 ms, got {text!r}")
+            opts = replace(opts, eeprom_ms=ms)
         elif key == "plant_step":
             if text not in ("tick", "fine"):
                 raise InputError(source, key, f"expected tick or fine, got {text!r}")

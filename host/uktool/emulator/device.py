@@ -1,0 +1,593 @@
+"""The Python simulated device: the firmware's behaviour (protocol/spec.md) in simulated time.
+
+`SimDevice` is a pure simulation with a clock in microseconds that only moves when its owner
+calls `run_until(t_us)`. Bytes from the host go onto a 115200-baud line (`host_write`), arrive one
+character time apart, pass a receive ring of the board's size (bytes lost when it is full are
+counted, as the real ring would), are deframed and dispatched in order. Replies and async messages
+go out on the other line through a TX buffer of the board's size; `host_read` returns what has
+reached the host. Control ticks run at the board's period and drive the plant (drive.py).
+
+Storage timing follows the firmware's EEPROM writer: each byte written costs `eeprom_ms`
+(3.3 ms on an ATmega, the default), and a request that writes EEPROM is answered when its bytes
+are stored, so a slow EEPROM slows the host's window down exactly as on the robot.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+import struct
+import zlib
+from collections import deque
+from dataclasses import dataclass
+from pathlib import Path
+
+from uktool import __version__
+from uktool.emulator import plant as pm
+from uktool.emulator import state as st
+from uktool.emulator.controller import Gains, as_i32
+from uktool.emulator.drive import Run, TickResult, advance_plant, duty_of
+from uktool.emulator.options import EmuOptions
+from uktool.emulator.wire import Line
+from uktool.protocol import codec
+from uktool.protocol import generated as g
+from uktool.protocol.crc import crc16
+from uktool.trajectory.format import TableError, decode_table
+
+E, S, M = g.ErrorCode, g.State, g.MsgType
+PARAMS = {p[0]: p for p in g.PARAMS}  # id -> (id, name, type, unit, min, max, default, format)
+PARAM_ID = {p[1]: p[0] for p in g.PARAMS}
+PARAM_RANGES = {p[1]: (p[4], p[5]) for p in g.PARAMS}
+READ_ONLY = {M.HELLO, M.PING, M.STATUS_GET, M.PARAM_GET}
+SESSIONLESS = {M.HELLO, M.PING, M.STATUS_GET, M.STOP, M.ESTOP}
+REQUESTS = {lay.name: mid for mid, lay in codec.LAYOUTS.items() if lay.kind == "REQUEST"}
+EE_DATA_ADDR = 96  # firmware/src/core/store.h: params block and two slot records come first
+EE_RECORD_BYTES = 12
+PARAMS_BLOCK_BYTES = 4 + 4 * len(g.PARAMS) + 2
+CRC_US_PER_BYTE = 8.0  # bitwise CRC-32 on a 16 MHz AVR, ~8 ms per KB (spec §5)
+HISTORY = 8
+
+
+@dataclass(frozen=True)
+class BoardSpec:
+    """What a board offers the protocol: EEPROM, receive ring, TX buffer, control period."""
+
+    name: str
+    eeprom_bytes: int
+    rx_ring_bytes: int = 256
+    tx_buffer_bytes: int = 64
+    control_period_us: int = 10_000
+
+
+BOARD_SPECS = {
+    "uno": BoardSpec("uno", 1024),
+    "nano": BoardSpec("nano", 1024),
+    "mega": BoardSpec("mega", 4096),
+}
+
+
+class SimDevice:
+    """A robot in simulated time: wire, ring, link layer, state machine, run and plant."""
+
+    def __init__(self, opts: EmuOptions, state_path: Path | None):
+        self.opts = opts
+        self.board = BOARD_SPECS[opts.board]
+        self.state_path = state_path
+        rng = random.Random(opts.seed)
+        self.to_device = Line(opts.baud, opts.noise, rng)
+        self.to_host = Line(opts.baud, opts.noise, rng)
+        self.eeprom_us = opts.eeprom_ms * 1000.0
+        self.now_us = 0.0
+        self.plant_state = pm.PlantState()
+        self.duty = (0.0, 0.0)
+        self.boot()
+
+    # ---- boot and storage ---------------------------------------------------------------------
+
+    # Power-up or reset: read the EEPROM (state file), motors off, no session, EVENT BOOT.
+    def boot(self) -> None:
+        loaded = st.load_state(self.state_path, PARAM_RANGES)
+        self.stored = loaded.state.table
+        self.fault_bits = 0
+        if self.stored is not None and not self._table_ok(self.stored):
+            self.stored, self.fault_bits = None, g.Fault.TABLE_CORRUPT
+        if loaded.table_corrupt:
+            self.fault_bits |= g.Fault.TABLE_CORRUPT
+        self.params = {p[1]: p[6] for p in g.PARAMS}
+        if loaded.params_corrupt:
+            self.fault_bits |= g.Fault.PARAMS_CORRUPT
+        else:
+            self.params.update(loaded.state.params)
+        self.state = S.READY if self.stored else S.IDLE
+        self.boot_us = self.now_us
+        self.next_tick_us = self.now_us + self.board.control_period_us
+        self.deframer = codec.Deframer()
+        self.ring: deque[int] = deque()
+        self.rx_overflow = self.seq_gaps = 0
+        self.busy_until = self.now_us
+        self.replies: deque[tuple[float, bytes]] = deque()
+        self.last_reply_us = self.now_us
+        self.ee_free_us = self.now_us
+        self.session = "none"  # none | mismatch | ok
+        self.next_seq = 0
+        self.history: list[tuple[int, int] | None] = [None] * HISTORY  # (seq, error code)
+        self.gap_nak_for: int | None = None
+        self.async_seq = 0
+        self.staging: bytearray | None = None
+        self.upload_total = self.upload_crc = 0
+        self.run: Run | None = None
+        self.run_pending = False
+        self.run_tick = 0
+        self.tx_dropped = False
+        self.last_rx_us = self.now_us
+        self.counts_prev = self._counts()
+        self._set_duty((0, 0))
+        self._send_async(codec.BY_NAME["EVENT"].cls(
+            code=g.EventCode.BOOT, state=self.state, fault_bits=self.fault_bits, tick=0,
+            detail=1))
+
+    # A stored table must decode, and its period and resolution must match the device.
+    def _table_ok(self, table: bytes) -> bool:
+        return self._table_error(table) == E.OK
+
+    # The commit checks of firmware Store::finish_verify on a complete staged table.
+    def _table_error(self, data: bytes) -> int:
+        if len(data) < 40:
+            return E.TABLE_INVALID
+        try:
+            table = decode_table(data, "staged table")
+        except TableError:
+            return E.TABLE_INVALID
+        if table.header.counts_per_rev != self.params["counts_per_rev"]:
+            return E.TABLE_INVALID
+        if table.header.period_us != self.board.control_period_us:
+            return E.PERIOD_MISMATCH
+        return E.OK
+
+    # Write the EEPROM image (table and parameters) to the state file.
+    def _persist(self) -> None:
+        st.save_state(self.state_path, st.StoredState(self.stored, dict(self.params)))
+
+    # Queue `n` EEPROM byte writes at `t`; returns the time the last one is done.
+    def _eeprom_write(self, n: int, t: float) -> float:
+        self.ee_free_us = max(self.ee_free_us, t) + n * self.eeprom_us
+        return self.ee_free_us
+
+    # Largest table UPLOAD_BEGIN accepts now: the data region minus the stored table.
+    def capacity(self) -> int:
+        return self.board.eeprom_bytes - EE_DATA_ADDR - (len(self.stored) if self.stored else 0)
+
+    # Longest request-to-reply time: a full parameter block or a 58-byte chunk of EEPROM writes.
+    def ack_delay_max_ms(self) -> int:
+        worst_us = max(PARAMS_BLOCK_BYTES, codec.MAX_PAYLOAD_BYTES + EE_RECORD_BYTES) \
+            * self.eeprom_us + 1024 * CRC_US_PER_BYTE
+        return math.ceil(worst_us / 1000.0) + 10
+
+    # ---- simulated time -----------------------------------------------------------------------
+
+    # Put host bytes on the line at the current simulated time.
+    def host_write(self, data: bytes) -> None:
+        self.to_device.send(data, self.now_us)
+
+    # Bytes that have reached the host by the current simulated time.
+    def host_read(self) -> bytes:
+        return self.to_host.deliver(self.now_us)
+
+    # Time the next byte reaches the host, if one is on the way.
+    def next_output_us(self) -> float | None:
+        return self.to_host.next_time()
+
+    # Run every event up to and including simulated time `t_us`.
+    def run_until(self, t_us: float) -> None:
+        while True:
+            t_rx = self.to_device.next_time()
+            t_main = self.busy_until if self.ring else math.inf
+            t_reply = self.replies[0][0] if self.replies else math.inf
+            t_next = min(t_rx if t_rx is not None else math.inf, t_main, t_reply,
+                         self.next_tick_us)
+            if t_next > t_us:
+                break
+            self.now_us = t_next
+            if t_reply == t_next:
+                self.to_host.send(self.replies.popleft()[1], t_next)
+            elif t_rx == t_next:
+                self._rx_byte(self.to_device.pop()[1])
+            elif t_main == t_next:
+                self._main_loop()
+            else:
+                self._tick()
+                self.next_tick_us += self.board.control_period_us
+        self.now_us = max(self.now_us, t_us)
+
+    # A byte arrives: into the receive ring (or lost when it is full), then the main loop runs.
+    def _rx_byte(self, byte: int) -> None:
+        if len(self.ring) >= self.board.rx_ring_bytes:
+            self.rx_overflow = min(self.rx_overflow + 1, 0xFFFF)
+            return
+        self.ring.append(byte)
+        if self.busy_until <= self.now_us:
+            self._main_loop()
+
+    # The main loop: parse ring bytes and dispatch frames until it empties or a request blocks.
+    def _main_loop(self) -> None:
+        while self.ring and self.busy_until <= self.now_us:
+            for frame in self.deframer.feed(bytes((self.ring.popleft(),))):
+                self.last_rx_us = self.now_us
+                self._on_frame(frame)
+
+    # ---- replies and async messages -----------------------------------------------------------
+
+    # Queue a reply to go out at `t` (never before an earlier reply: replies stay in order).
+    def _reply(self, msg: object, seq: int, t: float | None = None) -> None:
+        at = max(self.now_us if t is None else t, self.last_reply_us)
+        self.last_reply_us = at
+        wire = codec.encode(msg, seq)
+        if at <= self.now_us and not self.replies:
+            self.to_host.send(wire, self.now_us)
+        else:
+            self.replies.append((at, wire))
+
+    # Send an async message now with the next async counter.
+    def _send_async(self, msg: object) -> None:
+        self.to_host.send(codec.encode(msg, self.async_seq), self.now_us)
+        self.async_seq = (self.async_seq + 1) & 0xFF
+
+    # ACK, NAK or the message `name` built from fields.
+    def _ack(self, seq: int, t: float | None = None) -> None:
+        self._reply(codec.BY_NAME["ACK"].cls(), seq, t)
+
+    def _nak(self, seq: int, error: int) -> None:
+        """Refuse a request with `error`, telling the host the seq expected next."""
+        self._reply(codec.BY_NAME["NAK"].cls(error=int(error), next_seq=self.next_seq), seq)
+
+    # An EVENT with the current state and fault bits.
+    def _event(self, code: int, detail: int = 0) -> None:
+        tick = self.run_tick if self.state in (S.RUNNING, S.STOPPING) else 0
+        self._send_async(codec.BY_NAME["EVENT"].cls(
+            code=int(code), state=int(self.state), fault_bits=int(self.fault_bits), tick=tick,
+            detail=as_i32(detail)))
+
+    # ---- link layer ---------------------------------------------------------------------------
+
+    # A valid frame from the host: ESTOP first, then session and sequence rules (spec §4).
+    def _on_frame(self, frame: codec.Frame) -> None:
+        if frame.type == M.ESTOP:
+            self._estop()
+        if frame.type == M.HELLO:
+            self._hello(frame)
+            return
+        if self.session != "ok":
+            if frame.type in SESSIONLESS:
+                self._execute(frame)
+            else:
+                self._reply(codec.BY_NAME["NAK"].cls(
+                    error=E.NO_SESSION if self.session == "none" else E.SCHEMA_MISMATCH,
+                    next_seq=self.next_seq), frame.seq)
+            return
+        d = (frame.seq - self.next_seq) & 0xFF
+        if d == 0:
+            code = self._execute(frame)
+            self.history[frame.seq % HISTORY] = (frame.seq, code)
+            self.next_seq = (self.next_seq + 1) & 0xFF
+        elif d >= 256 - HISTORY and self._remembered(frame.seq) is not None:
+            self._duplicate(frame)
+        elif self.gap_nak_for != self.next_seq:
+            self.gap_nak_for = self.next_seq
+            self.seq_gaps = min(self.seq_gaps + 1, 0xFFFF)
+            self._nak(frame.seq, E.SEQ_GAP)
+
+    # The remembered result code of a recent seq, or None.
+    def _remembered(self, seq: int) -> int | None:
+        entry = self.history[seq % HISTORY]
+        return entry[1] if entry is not None and entry[0] == seq else None
+
+    # A retransmission: read-only requests run again, others repeat their remembered outcome.
+    def _duplicate(self, frame: codec.Frame) -> None:
+        if frame.type in READ_ONLY:
+            self._execute(frame)
+            return
+        code = self._remembered(frame.seq)
+        if code:
+            self._nak(frame.seq, code)
+        elif frame.type == M.PARAM_SET and PARAMS.get(frame.payload[0]) is not None:
+            pid = frame.payload[0]
+            self._reply(codec.BY_NAME["PARAM_VALUE"].cls(
+                param_id=pid, value=self.params[PARAMS[pid][1]]), frame.seq)
+        else:
+            self._ack(frame.seq)
+
+    # HELLO: accepted with any seq, resynchronises, answers INFO.
+    def _hello(self, frame: codec.Frame) -> None:
+        self.next_seq = (frame.seq + 1) & 0xFF
+        self.history = [None] * HISTORY
+        self.gap_nak_for = None
+        ok = False
+        if len(frame.payload) == codec.BY_NAME["HELLO"].max_len:
+            version, schema = struct.unpack("<BI", frame.payload)
+            ok = version == g.PROTOCOL_VERSION and schema == g.SCHEMA_HASH
+        self.session = "ok" if ok else "mismatch"
+        major, minor, patch = (int(x) for x in ([*__version__.split("."), "0", "0"])[:3])
+        self._reply(codec.BY_NAME["INFO"].cls(
+            protocol_version=g.PROTOCOL_VERSION, schema_hash=g.SCHEMA_HASH, fw_major=major,
+            fw_minor=minor, fw_patch=patch, build_id=0, board=g.Board.EMULATOR, mcu_signature=0,
+            control_period_us=self.board.control_period_us,
+            table_capacity_bytes=min(self.capacity(), 0xFFFF),
+            rx_window_bytes=self.board.rx_ring_bytes, max_frame_bytes=codec.MAX_FRAME_BYTES,
+            ack_delay_max_ms=self.ack_delay_max_ms(), param_count=len(g.PARAMS),
+            session_ok=int(ok)), frame.seq)
+
+    # ---- dispatcher ---------------------------------------------------------------------------
+
+    # Execute one new request: legality, length, then the handler. Returns the result code.
+    def _execute(self, frame: codec.Frame) -> int:
+        lay = codec.LAYOUTS.get(frame.type)
+        if lay is None or lay.kind != "REQUEST":
+            self._nak(frame.seq, E.UNKNOWN_MESSAGE)
+            return E.UNKNOWN_MESSAGE
+        outcome = g.LEGALITY[lay.name][self.state]
+        if outcome not in ("ok", "noop"):
+            return self._refuse(frame, lay.name, E[outcome])
+        if not lay.min_len <= len(frame.payload) <= lay.max_len:
+            return self._refuse(frame, lay.name, E.BAD_LENGTH)
+        if outcome == "noop":
+            self._ack(frame.seq)
+            return E.OK
+        msg = codec.decode_payload(frame)
+        code = getattr(self, "_do_" + lay.name.lower())(frame.seq, msg)
+        if code != E.OK:
+            return self._refuse(frame, lay.name, code)
+        return E.OK
+
+    # NAK a request; an error on an upload message also discards the staged bytes.
+    def _refuse(self, frame: codec.Frame, name: str, code: int) -> int:
+        if name.startswith("UPLOAD_") and self.state == S.RECEIVING:
+            self._end_upload()
+        self._nak(frame.seq, code)
+        return int(code)
+
+    # Leave RECEIVING: back to READY with a stored table, else IDLE.
+    def _end_upload(self) -> None:
+        self.staging = None
+        if self.state == S.RECEIVING:
+            self.state = S.READY if self.stored else S.IDLE
+
+    def _do_ping(self, seq: int, msg: object) -> int:
+        """PING: an ACK (the frame itself already refreshed the link timer)."""
+        self._ack(seq)
+        return E.OK
+
+    def _do_status_get(self, seq: int, msg: object) -> int:
+        """STATUS_GET: the state, faults, stored table and counters."""
+        stats = self.deframer.stats
+        self._reply(codec.BY_NAME["STATUS"].cls(
+            state=int(self.state), fault_bits=int(self.fault_bits),
+            table_len=len(self.stored) if self.stored else 0,
+            table_crc32=zlib.crc32(self.stored[:-4]) if self.stored else 0,
+            run_tick=self.run_tick & 0xFFFFFFFF,
+            uptime_ms=int((self.now_us - self.boot_us) // 1000) & 0xFFFFFFFF,
+            rx_bad_crc=min(stats.bad_crc, 0xFFFF), rx_bad_frame=min(stats.bad_frame, 0xFFFF),
+            rx_overflow=self.rx_overflow, seq_gaps=self.seq_gaps), seq)
+        return E.OK
+
+    def _do_upload_begin(self, seq: int, msg: object) -> int:
+        """UPLOAD_BEGIN: check the size, invalidate the spare slot record, start staging."""
+        if self.state == S.RECEIVING:
+            self._end_upload()
+        if msg.total_len == 0 or msg.total_len > self.capacity():
+            return E.TOO_LARGE
+        self.staging = bytearray()
+        self.upload_total, self.upload_crc = msg.total_len, msg.crc32
+        self.state = S.RECEIVING
+        self._ack(seq, self._eeprom_write(1, self.now_us))
+        return E.OK
+
+    def _do_upload_data(self, seq: int, msg: object) -> int:
+        """UPLOAD_DATA: append the chunk; answered once its bytes are written to EEPROM."""
+        if len(self.staging) + len(msg.data) > self.upload_total:
+            return E.OVERFLOW
+        self.staging += msg.data
+        self._ack(seq, self._eeprom_write(len(msg.data), self.now_us))
+        return E.OK
+
+    def _do_upload_commit(self, seq: int, msg: object) -> int:
+        """UPLOAD_COMMIT: length, CRC-32 and header checks, then the slot switch."""
+        if len(self.staging) != self.upload_total:
+            return E.LENGTH_MISMATCH
+        data = bytes(self.staging)
+        if zlib.crc32(data[:-4]) != self.upload_crc:
+            return E.CRC_MISMATCH
+        code = self._table_error(data)
+        if code != E.OK:
+            return code
+        verified = max(self.ee_free_us, self.now_us) + len(data) * CRC_US_PER_BYTE
+        done = self._eeprom_write(EE_RECORD_BYTES, verified)
+        self.stored, self.staging = data, None
+        self.state = S.READY
+        self._persist()
+        self._ack(seq, done)
+        return E.OK
+
+    def _do_upload_abort(self, seq: int, msg: object) -> int:
+        """UPLOAD_ABORT: drop the staged bytes; the stored table stays."""
+        self._end_upload()
+        self._ack(seq)
+        return E.OK
+
+    def _do_run(self, seq: int, msg: object) -> int:
+        """RUN: the named table must be the stored one; the executor starts on the next tick."""
+        if msg.table_crc32 != zlib.crc32(self.stored[:-4]):
+            return E.TABLE_MISMATCH
+        self.run = Run(decode_table(self.stored, "stored table"), self._counts())
+        self.run_pending = True
+        self.run_tick = 0
+        self.state = S.RUNNING
+        self.last_rx_us = self.now_us
+        self._ack(seq)
+        self._event(g.EventCode.RUN_STARTED, msg.table_crc32)
+        return E.OK
+
+    def _do_stop(self, seq: int, msg: object) -> int:
+        """STOP while RUNNING: ramp to zero from the next tick."""
+        self.state = S.STOPPING
+        self.run.start_stop()
+        self._ack(seq)
+        return E.OK
+
+    def _do_estop(self, seq: int, msg: object) -> int:
+        """ESTOP: already acted on in _on_frame; acknowledge it."""
+        self._ack(seq)
+        return E.OK
+
+    def _do_clear_fault(self, seq: int, msg: object) -> int:
+        """CLEAR_FAULT: clear every fault bit and leave FAULT."""
+        cleared = self.fault_bits
+        self.fault_bits = 0
+        self.state = S.READY if self.stored else S.IDLE
+        self._ack(seq)
+        self._event(g.EventCode.FAULT_CLEARED, cleared)
+        return E.OK
+
+    def _do_param_get(self, seq: int, msg: object) -> int:
+        """PARAM_GET: the current value."""
+        if msg.param_id not in PARAMS:
+            return E.BAD_PARAM_ID
+        self._reply(codec.BY_NAME["PARAM_VALUE"].cls(
+            param_id=msg.param_id, value=self.params[PARAMS[msg.param_id][1]]), seq)
+        return E.OK
+
+    def _do_param_set(self, seq: int, msg: object) -> int:
+        """PARAM_SET: range check, store in RAM and EEPROM, echo the stored value."""
+        p = PARAMS.get(msg.param_id)
+        if p is None:
+            return E.BAD_PARAM_ID
+        if not p[4] <= msg.value <= p[5]:
+            return E.OUT_OF_RANGE
+        done = self._save_params({**self.params, p[1]: msg.value})
+        self._reply(codec.BY_NAME["PARAM_VALUE"].cls(param_id=p[0], value=msg.value), seq, done)
+        return E.OK
+
+    def _do_param_defaults(self, seq: int, msg: object) -> int:
+        """PARAM_DEFAULTS: every parameter back to its default."""
+        done = self._save_params({p[1]: p[6] for p in g.PARAMS})
+        self._ack(seq, done)
+        return E.OK
+
+    # Store new parameter values; EEPROM cost = the bytes of the parameter block that change.
+    def _save_params(self, new: dict[str, int]) -> float:
+        changed = sum(a != b for a, b in zip(_params_block(self.params), _params_block(new),
+                                             strict=True))
+        self.params = new
+        self._persist()
+        return self._eeprom_write(changed, self.now_us)
+
+    # ---- motors, ticks, faults ----------------------------------------------------------------
+
+    # Encoder counts of both wheels as the firmware reads them (polarity bits 0 and 1 invert).
+    def _counts(self) -> tuple[int, int]:
+        pol = self.params["polarity"]
+        c = [pm.counts(self.opts.plant, self.plant_state, i) for i in (0, 1)]
+        return (-c[0] if pol & 1 else c[0]), (-c[1] if pol & 2 else c[1])
+
+    # Bring the plant up to the current time with the PWM it has been driven with.
+    def _advance_plant(self) -> None:
+        self.plant_state = advance_plant(self.opts.plant, self.plant_state, self.duty,
+                                         self.now_us / 1e6, self.opts.plant_step == "fine")
+
+    # Set both PWM commands now (polarity bits 2 and 3 invert the motors).
+    def _set_duty(self, pwm: tuple[int, int]) -> None:
+        self._advance_plant()
+        pol = self.params["polarity"]
+        self.pwm = pwm
+        self.duty = (duty_of(pwm[0], bool(pol & 4)), duty_of(pwm[1], bool(pol & 8)))
+
+    # ESTOP: motors off in the handler, fault bit, FAULT, EVENT.
+    def _estop(self) -> None:
+        self._set_duty((0, 0))
+        self._fault(g.Fault.ESTOP)
+
+    # Latch fault bits, motors off, FAULT, and say so when a bit is new.
+    def _fault(self, bits: int) -> None:
+        self._set_duty((0, 0))
+        if self.state == S.RECEIVING:
+            self.staging = None
+        new = bits & ~self.fault_bits
+        self.fault_bits |= bits
+        self.state = S.FAULT
+        self.run = None
+        if new:
+            self._event(g.EventCode.FAULT_RAISED, new)
+
+    # One control tick: encoders, run step, PWM, safety, telemetry.
+    def _tick(self) -> None:
+        self._advance_plant()
+        counts = self._counts()
+        if self.state in (S.RUNNING, S.STOPPING) and self.run is not None:
+            self._run_tick(counts)
+        self.counts_prev = counts
+
+    # The run part of a tick.
+    def _run_tick(self, counts: tuple[int, int]) -> None:
+        run = self.run
+        if self.run_pending:
+            self.run_pending = False
+            run.counts0 = run.prev_counts = counts
+        p = self.params
+        res = run.step(counts, self._gains(), p["stop_ramp"], p["stall_pwm"],
+                       p["stall_time_ms"] * 1000, self.board.control_period_us)
+        k = run.tick - 1
+        self.run_tick = run.tick
+        if res.table_done:
+            self.state = S.STOPPING
+            self._event(g.EventCode.TABLE_DONE, k)
+        timeout_us = p["link_timeout_ms"] * 1000
+        if timeout_us and self.now_us - self.last_rx_us >= timeout_us:
+            self._fault(g.Fault.LINK_TIMEOUT)
+        elif res.stalled[0] or res.stalled[1]:
+            self._fault(g.Fault.STALL_LEFT * res.stalled[0] | g.Fault.STALL_RIGHT * res.stalled[1])
+        elif res.stopped:
+            self._set_duty((0, 0))
+            self.state = S.READY if self.stored else S.IDLE
+            self.run = None
+            self._telemetry(k, res, run.past_end)
+            self._event(g.EventCode.STOPPED, run.tick)
+            return
+        else:
+            self._set_duty(res.pwm)
+        if self.state == S.FAULT:
+            return
+        div = p["telemetry_divider"]
+        if div and k % div == 0:
+            self._telemetry(k, res, run.past_end)
+
+    # Gains of both wheels from the parameters.
+    def _gains(self) -> tuple[Gains, Gains]:
+        p = self.params
+        return tuple(Gains(p["kp"], p["ki"], p["kx"], p[f"ff_{s}"], p[f"deadband_{s}"],
+                           p["pwm_limit"]) for s in ("left", "right"))
+
+    # Send a TELEMETRY frame if the TX buffer can take all of it, else note the drop.
+    def _telemetry(self, k: int, res: TickResult, past_end: bool) -> None:
+        flags = (g.TelemetryFlag.SAT_LEFT * res.saturated[0]
+                 | g.TelemetryFlag.SAT_RIGHT * res.saturated[1]
+                 | g.TelemetryFlag.TABLE_END * past_end
+                 | g.TelemetryFlag.TX_DROPPED * self.tx_dropped)
+        msg = codec.BY_NAME["TELEMETRY"].cls(
+            tick=k & 0xFFFFFFFF, state=int(self.state), flags=int(flags),
+            left_ref_counts=res.ref_counts[0], left_meas_counts=res.meas_counts[0],
+            left_ref_rate_q16=res.ref_rate_q16[0], left_meas_rate_q16=res.meas_rate_q16[0],
+            left_pwm=self.pwm[0], right_ref_counts=res.ref_counts[1],
+            right_meas_counts=res.meas_counts[1], right_ref_rate_q16=res.ref_rate_q16[1],
+            right_meas_rate_q16=res.meas_rate_q16[1], right_pwm=self.pwm[1])
+        wire = codec.encode(msg, self.async_seq)
+        if self.to_host.pending(self.now_us) + len(wire) > self.board.tx_buffer_bytes:
+            self.tx_dropped = True
+            return
+        self.tx_dropped = False
+        self._send_async(msg)
+
+
+# The firmware's parameter block bytes: 'U' 'P' version count, values as i32 LE, CRC-16.
+def _params_block(params: dict[str, int]) -> bytes:
+    body = bytes((ord("U"), ord("P"), 1, len(g.PARAMS)))
+    body += b"".join(struct.pack("<i", params[p[1]]) for p in g.PARAMS)
+    return body + struct.pack("<H", crc16(body))
