@@ -80,7 +80,10 @@ def test_pwm_duty_and_direction_decoded_exactly(tmp_path):
             want.append((left / top, right / top))
             time.sleep(0.05)
         assert r.stop() == 0
-    got = [p for p in plateaus(r.truth()) if p != (0.0, 0.0)]
+    truth = r.truth()
+    spacing = [b - a for a, b in zip(truth["t_s"][:-2], truth["t_s"][1:-1], strict=True)]
+    assert min(spacing) == pytest.approx(0.001, abs=1e-6) == max(spacing)  # --truth-rate 1000
+    got = [p for p in plateaus(truth) if p != (0.0, 0.0)]
     assert len(got) == len(want)
     flat = [d for pair in got for d in pair]
     assert flat == pytest.approx([d for pair in want for d in pair], abs=1e-9)
@@ -158,6 +161,15 @@ def test_sigterm_exits_zero_promptly_and_reports(tmp_path):
     r.stop()
     assert r.stats()["stop_reason"] == "signal"
     assert "uk_sim: sim" in r.stderr and "tick count" in r.stderr
+
+
+def test_periodic_report_lines(tmp_path):
+    r = robot(tmp_path, duration_s=2.0, truth_path=None, extra_args=("--report-every", "0.5"))
+    r.start()
+    assert r.wait(timeout_s=10) == 0
+    r.stop()
+    lines = [ln for ln in r.stderr.splitlines() if ln.startswith("uk_sim: sim ")]
+    assert len(lines) == 4 + 1  # at 0.5, 1.0, 1.5, 2.0 s and at exit
 
 
 def busy_eeprom(path: Path, iterations: int) -> Path:

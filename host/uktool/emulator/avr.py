@@ -10,6 +10,7 @@
 from __future__ import annotations
 
 import csv
+import fcntl
 import json
 import os
 import shutil
@@ -41,10 +42,15 @@ def tools_missing() -> str | None:
 
 
 def build() -> None:
-    """Build the harness, the plant driver and the test firmware (make -C firmware/sim)."""
-    result = subprocess.run(
-        ["make", "-s", "-C", str(SIM_DIR)], capture_output=True, text=True, check=False
-    )
+    """Build the harness, the plant driver and the test firmware (make -C firmware/sim).
+
+    A lock file serialises concurrent builds (parallel test workers)."""
+    (SIM_DIR / "build").mkdir(exist_ok=True)
+    with open(SIM_DIR / "build" / ".lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        result = subprocess.run(
+            ["make", "-s", "-C", str(SIM_DIR)], capture_output=True, text=True, check=False
+        )
     if result.returncode != 0:
         raise DeviceError(f"make -C {SIM_DIR} failed:\n{result.stderr.strip()}")
 
@@ -93,6 +99,7 @@ class AvrRobot:
     _proc: subprocess.Popen[str] | None = None
     _stderr: list[str] = field(default_factory=list)
     _workdir: Path | None = None
+    _stderr_thread: threading.Thread | None = None
 
     def command(self) -> list[str]:
         """The uk_sim command line for these settings."""
@@ -128,7 +135,8 @@ class AvrRobot:
         self._proc = subprocess.Popen(
             self.command(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
         )
-        threading.Thread(target=self._drain_stderr, daemon=True).start()
+        self._stderr_thread = threading.Thread(target=self._drain_stderr, daemon=True)
+        self._stderr_thread.start()
         line = self._read_url_line(timeout_s)
         if not line:
             self._proc.wait(timeout=timeout_s)
@@ -165,7 +173,10 @@ class AvrRobot:
     def wait(self, timeout_s: float) -> int:
         """Wait for the harness to stop by itself (a stop option); returns its exit status."""
         assert self._proc is not None
-        return self._proc.wait(timeout=timeout_s)
+        rc = self._proc.wait(timeout=timeout_s)
+        if self._stderr_thread is not None:
+            self._stderr_thread.join(timeout=timeout_s)
+        return rc
 
     def stop(self, timeout_s: float = 10.0) -> int:
         """SIGTERM, wait for the clean exit (EEPROM saved, stats written); returns the status."""
@@ -179,6 +190,8 @@ class AvrRobot:
                 self._proc.kill()
                 self._proc.wait()
                 raise DeviceError(f"uk_sim did not exit within {timeout_s} s of SIGTERM") from None
+        if self._stderr_thread is not None:
+            self._stderr_thread.join(timeout=timeout_s)
         if self._proc.stdout is not None:
             self._proc.stdout.close()
         return self._proc.returncode
