@@ -88,7 +88,7 @@ class Solver:
     pinv_rcond: float = 1e-9
     baumgarte_omega_radps: float = 2.0
     baumgarte_zeta: float = 1.0
-    max_step_s: float = 10.0
+    max_step_s: float = 2.0
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,127 @@
+"""`uktool plan` and `uktool demo` through the real click group: output, files, errors."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import yaml
+from conftest import EXAMPLES, ROOT
+
+from uktool.cli import main
+
+
+# Run the CLI in-process; returns (exit status, stdout, stderr).
+def run(capsys, *args):
+    try:
+        main(list(args))
+        code = 0
+    except SystemExit as exc:
+        code = exc.code
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_plan_json_has_the_documented_fields(capsys):
+    code, out, _ = run(capsys, "plan", str(EXAMPLES / "circle.yaml"), "--json")
+    assert code == 0
+    data = json.loads(out)
+    assert data["duration_s"] == pytest.approx(26.0)
+    assert data["lap_time_s"] == pytest.approx(2 * math.pi / 0.25, abs=1e-6)
+    assert data["samples"] == 2601 and data["feasible"] is True
+    right, left = data["wheels"]["right"], data["wheels"]["left"]
+    assert right["speed_min_mps"] == pytest.approx(0.125, abs=1e-9)
+    assert left["speed_max_mps"] == pytest.approx(0.075, abs=1e-9)
+    assert right["rate_max_radps"] == pytest.approx(0.125 / 0.0325, rel=1e-8)
+    assert data["residual_max"]["position"] <= 1e-9
+    assert set(data["residual_max"]) == {"position", "velocity"}
+
+
+def test_plan_open_path_has_no_lap(capsys, tmp_path):
+    data = yaml.safe_load((EXAMPLES / "diff-circle.yaml").read_text())
+    data["path"] = {"kind": "line", "length": 0.5}
+    data["laps"] = 1
+    mission = tmp_path / "line.yaml"
+    mission.write_text(yaml.safe_dump(data))
+    code, out, _ = run(capsys, "plan", str(mission), "--json")
+    assert code == 0 and json.loads(out)["lap_time_s"] is None
+
+
+def test_plan_text_summary(capsys):
+    code, out, _ = run(capsys, "plan", str(EXAMPLES / "circle.yaml"))
+    assert code == 0
+    assert "lap time: 25.132741 s" in out
+    assert "right wheel: speed 0.125000 .. 0.125000 m/s" in out
+    assert "feasible: yes" in out
+
+
+def test_plan_writes_csv_with_documented_header(capsys, tmp_path):
+    csv = tmp_path / "profile.csv"
+    code, _, _ = run(capsys, "plan", str(EXAMPLES / "circle.yaml"), "-o", str(csv), "--json")
+    assert code == 0
+    lines = csv.read_text().splitlines()
+    assert lines[0].startswith("# uktool profile model=paper wheel_radius_m=0.0325")
+    header = lines[1].split(",")
+    assert header[:5] == ["t_s", "r1", "th1", "r2", "th2"]
+    for col in ("left_speed_mps", "right_rate_radps", "phi_circle", "phi_rate_spacing",
+                "kinetic_energy_j", "right_x_m"):
+        assert col in header
+    table = np.loadtxt(csv, delimiter=",", skiprows=2)
+    assert table.shape == (2601, len(header))
+    assert np.allclose(table[:, header.index("right_speed_mps")], 0.125, atol=1e-9)
+
+
+def test_plan_writes_three_plots(capsys, tmp_path):
+    code, out, _ = run(capsys, "plan", str(EXAMPLES / "diff-circle.yaml"), "--plot",
+                       str(tmp_path / "plots"), "--json")
+    assert code == 0
+    files = json.loads(out)["files"]
+    assert sorted(p.rsplit("/", 1)[1] for p in files) == [
+        "constraint_errors.png", "wheel_paths.png", "wheel_speeds.png"]
+    for p in files:
+        with open(p, "rb") as fh:
+            assert fh.read(8) == b"\x89PNG\r\n\x1a\n"
+
+
+def test_bad_mission_is_one_line_exit_2(capsys, tmp_path):
+    data = yaml.safe_load((EXAMPLES / "circle.yaml").read_text())
+    data["robot"]["track_width"] = -0.2
+    bad = tmp_path / "circle.yaml"
+    bad.write_text(yaml.safe_dump(data))
+    code, out, err = run(capsys, "plan", str(bad))
+    assert code == 2 and out == ""
+    assert err == "uktool: circle.yaml: robot.track_width: must be > 0 m, got -0.2\n"
+
+
+def test_missing_mission_file(capsys, tmp_path):
+    code, _, err = run(capsys, "plan", str(tmp_path / "gone.yaml"))
+    assert code == 2 and err.startswith("uktool: gone.yaml: cannot read the file")
+    assert len(err.splitlines()) == 1
+
+
+def test_demo_writes_plots_and_csv(capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(ROOT)
+    code, out, _ = run(capsys, "demo", "--out", str(tmp_path / "demo"))
+    assert code == 0 and "lap time: 25.132741 s" in out
+    names = sorted(p.name for p in (tmp_path / "demo").iterdir())
+    assert names == ["constraint_errors.png", "profile.csv", "wheel_paths.png", "wheel_speeds.png"]
+
+
+def test_demo_without_mission_explains(capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    code, _, err = run(capsys, "demo")
+    assert code == 2
+    assert "examples/circle.yaml not found" in err and len(err.splitlines()) == 1
+
+
+def test_commands_import_light():
+    code = ("import sys, uktool.commands.plan, uktool.commands.demo, uktool.mission, "
+            "uktool.planner; heavy = {'scipy', 'sympy', 'matplotlib'} & set(sys.modules); "
+            "assert not heavy, heavy")
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=60)
+    code = "import sys, uktool.commands.plan; assert 'numpy' not in sys.modules"
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=60)
