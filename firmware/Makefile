@@ -1,0 +1,152 @@
+# uktool firmware: AVR images (uno, nano, mega), native unit tests, fuzzers, simulator harness.
+#
+#   make            build firmware/build/<board>/firmware.{elf,hex} for every board, check budgets
+#   make test       native core + unit tests with g++ -Werror, ASan and UBSan
+#   make fuzz FUZZ_SECONDS=N   libFuzzer targets (clang-14), N seconds in total
+#   make sim        the simavr virtual robot (firmware/sim/, built against build/uno/firmware.elf)
+#   make clean
+#
+# The AVR build compiles exactly what the Arduino IDE compiles for this sketch folder: firmware.ino,
+# everything under src/ and the Arduino core from Debian's arduino-core-avr.
+
+BOARDS        := uno nano mega
+BUILD         := build
+ARDUINO_AVR   ?= /usr/share/arduino/hardware/arduino/avr
+CORE_DIR      := $(ARDUINO_AVR)/cores/arduino
+PYTHON        ?= python3
+FUZZ_SECONDS  ?= 30
+VECTORS       ?= ../protocol/vectors
+
+# Per-board settings: MCU, Arduino variant, board define, flash and static RAM budgets (bytes).
+MCU_uno      := atmega328p
+VARIANT_uno  := standard
+BOARD_uno    := AVR_UNO
+FLASH_uno    := 16384
+RAM_uno      := 1228
+MCU_nano     := atmega328p
+VARIANT_nano := eightanaloginputs
+BOARD_nano   := AVR_NANO
+FLASH_nano   := 16384
+RAM_nano     := 1228
+MCU_mega     := atmega2560
+VARIANT_mega := mega
+BOARD_mega   := AVR_MEGA2560
+FLASH_mega   := 32768
+RAM_mega     := 4096
+
+AVR_CC  := avr-gcc
+AVR_CXX := avr-g++
+AVR_AR  := avr-gcc-ar
+OBJCOPY := avr-objcopy
+
+AVR_COMMON  := -Os -g -flto -mcall-prologues -ffunction-sections -fdata-sections -DF_CPU=16000000L \
+               -DARDUINO=10807 -DARDUINO_ARCH_AVR -MMD -MP
+AVR_CFLAGS  := -std=gnu11 $(AVR_COMMON)
+AVR_CXXFLAGS:= -std=gnu++11 -fno-exceptions -fno-threadsafe-statics -fno-rtti $(AVR_COMMON)
+AVR_WARN    := -Wall -Wextra -Werror
+AVR_LDFLAGS := -Os -g -flto -mcall-prologues -fuse-linker-plugin -Wl,--gc-sections
+
+SRC_CPP := $(shell find src -name '*.cpp' | sort)
+CORE_SRC := $(CORE_DIR)/main.cpp $(CORE_DIR)/wiring.c $(CORE_DIR)/hooks.c $(CORE_DIR)/abi.cpp
+
+.PHONY: all test fuzz sim clean $(BOARDS)
+all: $(BOARDS)
+
+# ---------------------------------------------------------------------------------------------
+# AVR images: one template instantiated per board.
+define board_rules
+$(1): $(BUILD)/$(1)/firmware.hex
+	@$(PYTHON) tools/check_elf.py $(BUILD)/$(1)/firmware.elf --board $(1) \
+	    --flash-max $(FLASH_$(1)) --ram-max $(RAM_$(1))
+
+$(1)_FLAGS := -mmcu=$(MCU_$(1)) -DARDUINO_$(BOARD_$(1)) -I$(CORE_DIR) -I$(ARDUINO_AVR)/variants/$(VARIANT_$(1)) -Isrc -Iinclude
+$(1)_OBJ   := $(patsubst src/%.cpp,$(BUILD)/$(1)/src/%.o,$(SRC_CPP)) $(BUILD)/$(1)/firmware.ino.o
+$(1)_CORE  := $(patsubst $(CORE_DIR)/%,$(BUILD)/$(1)/core/%.o,$(CORE_SRC))
+
+$(BUILD)/$(1)/src/%.o: src/%.cpp Makefile
+	@mkdir -p $$(@D)
+	@$(AVR_CXX) $(AVR_CXXFLAGS) $(AVR_WARN) $$($(1)_FLAGS) -c $$< -o $$@
+
+# The IDE turns the .ino into C++ by prepending Arduino.h; do the same.
+$(BUILD)/$(1)/firmware.ino.cpp: firmware.ino
+	@mkdir -p $$(@D)
+	@{ echo '#include <Arduino.h>'; echo '#line 1 "firmware.ino"'; cat $$<; } > $$@
+
+$(BUILD)/$(1)/firmware.ino.o: $(BUILD)/$(1)/firmware.ino.cpp
+	@$(AVR_CXX) $(AVR_CXXFLAGS) $(AVR_WARN) -I. $$($(1)_FLAGS) -c $$< -o $$@
+
+$(BUILD)/$(1)/core/%.cpp.o: $(CORE_DIR)/%.cpp
+	@mkdir -p $$(@D)
+	@$(AVR_CXX) $(AVR_CXXFLAGS) -w $$($(1)_FLAGS) -c $$< -o $$@
+
+$(BUILD)/$(1)/core/%.c.o: $(CORE_DIR)/%.c
+	@mkdir -p $$(@D)
+	@$(AVR_CC) $(AVR_CFLAGS) -w $$($(1)_FLAGS) -c $$< -o $$@
+
+$(BUILD)/$(1)/core.a: $$($(1)_CORE)
+	@rm -f $$@
+	@$(AVR_AR) rcs $$@ $$^
+
+$(BUILD)/$(1)/firmware.elf: $$($(1)_OBJ) $(BUILD)/$(1)/core.a
+	@$(AVR_CXX) -mmcu=$(MCU_$(1)) $(AVR_LDFLAGS) -o $$@ $$($(1)_OBJ) $(BUILD)/$(1)/core.a -lm
+
+$(BUILD)/$(1)/firmware.hex: $(BUILD)/$(1)/firmware.elf
+	@$(OBJCOPY) -O ihex -R .eeprom $$< $$@
+
+-include $$($(1)_OBJ:.o=.d) $$($(1)_CORE:.o=.d)
+endef
+$(foreach b,$(BOARDS),$(eval $(call board_rules,$(b))))
+
+# ---------------------------------------------------------------------------------------------
+# Native unit tests: the portable core and the native HAL under ASan and UBSan.
+NATIVE_CXX   ?= g++
+NATIVE_FLAGS := -std=c++11 -Wall -Wextra -Werror -g -O1 -fsanitize=address,undefined \
+                -fno-sanitize-recover=all -fno-omit-frame-pointer -Isrc -Iinclude -I$(BUILD)/gen -MMD -MP
+NATIVE_SRC   := $(filter-out src/hal/avr/%,$(SRC_CPP))
+TEST_SRC     := $(sort $(wildcard tests/*.cpp))
+NATIVE_OBJ   := $(patsubst %.cpp,$(BUILD)/native/%.o,$(NATIVE_SRC) $(TEST_SRC))
+GEN_VECTORS  := $(BUILD)/gen/golden_vectors.inc
+VECTOR_FILES := $(shell find $(VECTORS) -name '*.json' 2>/dev/null | sort)
+
+$(GEN_VECTORS): tools/gen_vectors.py $(VECTOR_FILES)
+	@mkdir -p $(@D)
+	@$(PYTHON) tools/gen_vectors.py $(VECTORS) $@
+
+$(BUILD)/native/%.o: %.cpp | $(GEN_VECTORS)
+	@mkdir -p $(@D)
+	@$(NATIVE_CXX) $(NATIVE_FLAGS) -c $< -o $@
+
+$(BUILD)/native/unit_tests: $(NATIVE_OBJ)
+	@$(NATIVE_CXX) $(NATIVE_FLAGS) -o $@ $^
+
+test: $(BUILD)/native/unit_tests
+	@./$(BUILD)/native/unit_tests
+
+-include $(NATIVE_OBJ:.o=.d)
+
+# ---------------------------------------------------------------------------------------------
+# libFuzzer targets (frame parser + dispatcher, table loader), seeded from protocol/vectors.
+FUZZ_CXX     ?= clang++-14
+FUZZ_FLAGS   := -std=c++11 -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
+                -Isrc -Iinclude
+FUZZ_TARGETS := frames table
+FUZZ_CORE    := $(filter-out src/hal/avr/%,$(SRC_CPP))
+
+$(BUILD)/fuzz/fuzz_%: fuzz/fuzz_%.cpp $(FUZZ_CORE) $(wildcard src/*/*.h src/*.h src/hal/*/*.h)
+	@mkdir -p $(@D)
+	@$(FUZZ_CXX) $(FUZZ_FLAGS) -o $@ $< $(FUZZ_CORE)
+
+$(BUILD)/fuzz/seeds.stamp: tools/gen_seeds.py $(VECTOR_FILES)
+	@mkdir -p $(@D)
+	@$(PYTHON) tools/gen_seeds.py $(VECTORS) $(BUILD)/fuzz
+	@touch $@
+
+fuzz: $(addprefix $(BUILD)/fuzz/fuzz_,$(FUZZ_TARGETS)) $(BUILD)/fuzz/seeds.stamp
+	@$(PYTHON) tools/run_fuzz.py --build $(BUILD)/fuzz --seconds $(FUZZ_SECONDS) $(FUZZ_TARGETS)
+
+# ---------------------------------------------------------------------------------------------
+sim: uno
+	@if [ -f sim/Makefile ]; then $(MAKE) -C sim; else echo "firmware: no sim/Makefile yet"; fi
+
+clean:
+	rm -rf $(BUILD)

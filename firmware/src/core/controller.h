@@ -1,0 +1,52 @@
+// Per-wheel velocity controller: integer PI on the rate error with feed-forward, dead-band
+// compensation, a position-error term, output clamp and conditional-integration anti-windup.
+// The arithmetic is specified in firmware/README.md ("Controller arithmetic") so that the Python
+// emulator reproduces it bit for bit.
+#ifndef UK_CONTROLLER_H
+#define UK_CONTROLLER_H
+
+#include <stdint.h>
+
+namespace uk {
+
+// Gains and limits of one wheel (units of protocol/uktool-protocol.yaml `params`).
+struct ControllerGains {
+    int32_t kp_q16;        // PWM per (count/tick), Q16.16
+    int32_t ki_q16;        // PWM per count, Q16.16
+    int32_t kx_q16;        // PWM per count, Q16.16
+    int32_t ff_q16;        // PWM per (count/tick), Q16.16
+    int16_t deadband_pwm;  // PWM_FULL_SCALE units
+    int16_t pwm_limit;     // PWM_FULL_SCALE units
+};
+
+// Inputs of one tick for one wheel.
+struct ControllerInput {
+    int32_t ref_rate_q16;      // reference counts for this tick, Q16.16
+    uint32_t ref_pos_q16;      // reference position at the end of this tick, Q16 (low 32 bits)
+    int32_t meas_counts;       // encoder position since RUN, counts
+    int32_t meas_rate_q16;     // counts measured during this tick, Q16.16
+};
+
+// What the controller did this tick.
+struct ControllerOutput {
+    int16_t pwm;     // command, -pwm_limit..pwm_limit
+    bool saturated;  // the unclamped command exceeded pwm_limit
+};
+
+class WheelController {
+public:
+    // Bumpless start: zero integrator and saturation memory (called at RUN).
+    void reset();
+    // One control tick.
+    ControllerOutput step(const ControllerGains& g, const ControllerInput& in);
+    // The integrator (sum of rate errors, Q16.16 counts), for tests and telemetry.
+    int32_t integral_q16() const { return integral_q16_; }
+
+private:
+    int32_t integral_q16_;
+    int8_t sat_dir_;  // +1 / -1 when the previous tick saturated high / low, else 0
+};
+
+}  // namespace uk
+
+#endif  // UK_CONTROLLER_H

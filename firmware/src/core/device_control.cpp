@@ -1,0 +1,274 @@
+// Device boot, main-loop pass, control tick, safety and telemetry.
+#include "../board_config.h"
+#include "../hal/hal.h"
+#include "device.h"
+#include "fixed.h"
+#include "proto.h"
+
+namespace uk {
+namespace {
+
+using proto::MsgType;
+using proto::State;
+namespace msg = proto::msg;
+
+const uint16_t TICK_MS = static_cast<uint16_t>(CONTROL_PERIOD_US / 1000u);  // compile-time
+const uint8_t MCUSR_WATCHDOG = 0x08;                                          // WDRF
+
+// Numeric value of a state or event.
+inline uint8_t v(State s) { return static_cast<uint8_t>(s); }
+inline uint8_t v(proto::Event e) { return static_cast<uint8_t>(e); }
+
+// Move a Q16 rate towards zero by `step` (STOP ramp), never past zero.
+inline int32_t ramp_to_zero(int32_t rate, int32_t step) {
+    if (rate > 0) return rate > step ? rate - step : 0;
+    if (rate < 0) return rate < -step ? rate + step : 0;
+    return 0;
+}
+
+// Bits 32..63 of a 64-bit pattern as int32: the integer counts of a 2^-32 count position.
+inline int32_t counts_of(uint64_t p) { return static_cast<int32_t>(static_cast<uint32_t>(p >> 32)); }
+
+// Bits 16..47 of a 64-bit pattern: the low 32 bits of a Q16 position.
+inline uint32_t q16_of(uint64_t p) {
+    return (static_cast<uint32_t>(p) >> 16) | (static_cast<uint32_t>(p >> 32) << 16);
+}
+
+}  // namespace
+
+// See device.h.
+void Device::boot(const Identity& id) {
+    id_ = id;
+    parser_.reset();
+    session_ = 0;
+    next_seq_ = 0;
+    gap_nak_sent_ = false;
+    for (uint8_t i = 0; i < 8; ++i) results_[i].type = 0xFF;
+    pending_ = P_NONE;
+    remember_ = false;
+    reply_len_ = 0;
+    async_seq_ = 0;
+    event_count_ = 0;
+    faults_ = 0;
+    uptime_ms_ = 0;
+    since_frame_ms_ = 0;
+    rx_bad_crc_ = rx_bad_frame_ = seq_gaps_ = 0;
+    run_tick_ = 0;
+    for (uint8_t w = 0; w < 2; ++w) {
+        pwm_[w] = 0;
+        ref_rate_q16_[w] = 0;
+        meas_counts_[w] = 0;
+        meas_rate_q16_[w] = 0;
+        ref_pos_[w] = 0;
+        stall_ms_[w] = 0;
+        ctl_[w].reset();
+    }
+    motors_off();
+    int32_t stored[PARAMS_MAX];
+    if (!store_.params_load(stored, Params::count()) || !params_.assign(stored)) {
+        params_.set_defaults();
+        faults_ |= proto::fault_bit::PARAMS_CORRUPT;
+    }
+    if (!store_.boot()) faults_ |= proto::fault_bit::TABLE_CORRUPT;
+    const uint8_t cause = hal::reset_cause();
+    if (cause & MCUSR_WATCHDOG) faults_ |= proto::fault_bit::WATCHDOG_RESET;
+    state_ = idle_state();
+    queue_event(v(proto::Event::BOOT), cause);
+}
+
+// See device.h.
+void Device::loop_once() {
+    hal::watchdog_kick();
+    store_.poll();
+    uint8_t missed = 0;
+    if (hal::take_tick(&missed)) control_tick(missed);
+    service_pending();
+    service_rx();
+    flush_events();
+}
+
+// Write one wheel's command: PWM_FULL_SCALE units -> timer counts (x 25/32 = 800/1024), polarity.
+void Device::drive(uint8_t wheel, int16_t pwm) {
+    pwm_[wheel] = pwm;
+    const uint8_t invert_bit = wheel ? 0x08 : 0x04;
+    const bool invert = (params_.get(proto::param::POLARITY) & invert_bit) != 0;
+    const uint16_t mag = static_cast<uint16_t>(pwm < 0 ? -pwm : pwm);
+    const int16_t duty = static_cast<int16_t>((static_cast<uint32_t>(mag) * 25u) >> 5);
+    hal::motor_write(wheel, (pwm < 0) != invert ? static_cast<int16_t>(-duty) : duty);
+}
+
+// Both motors off and the driver in standby.
+void Device::motors_off() {
+    pwm_[0] = pwm_[1] = 0;
+    hal::driver_enable(false);
+    hal::led(false);
+}
+
+// Latch fault bits: motors off, FAULT, EVENT FAULT_RAISED with the new bits.
+void Device::raise_fault(uint16_t bits) {
+    const uint16_t fresh = static_cast<uint16_t>(bits & ~faults_);
+    faults_ |= bits;
+    motors_off();
+    if (state_ == v(State::RECEIVING)) store_.upload_abort();
+    state_ = v(State::FAULT);
+    if (fresh) queue_event(v(proto::Event::FAULT_RAISED), fresh);
+}
+
+// ESTOP: motors off at once, in every state.
+void Device::estop() { raise_fault(proto::fault_bit::ESTOP); }
+
+// Queue an EVENT (state and faults are taken when it is sent); drops it if the queue is full.
+void Device::queue_event(uint8_t code, int32_t detail) {
+    if (event_count_ == 4) return;
+    events_[event_count_].code = code;
+    events_[event_count_].detail = detail;
+    ++event_count_;
+}
+
+// Send queued EVENTs while the TX ring has room for a whole frame.
+void Device::flush_events() {
+    while (event_count_ != 0 && hal::serial_tx_free() >= FRAME_MAX_WIRE) {
+        uint8_t p[msg::event::LEN_MAX];
+        p[msg::event::OFF_CODE] = events_[0].code;
+        p[msg::event::OFF_STATE] = state_;
+        store_u16(p + msg::event::OFF_FAULT_BITS, faults_);
+        store_u32(p + msg::event::OFF_TICK, run_tick_);
+        store_u32(p + msg::event::OFF_DETAIL, static_cast<uint32_t>(events_[0].detail));
+        uint8_t wire[FRAME_MAX_WIRE];
+        const uint8_t n = encode_frame(static_cast<uint8_t>(MsgType::EVENT), async_seq_++, p, sizeof p, wire);
+        for (uint8_t i = 0; i < n; ++i) hal::serial_write(wire[i]);
+        for (uint8_t i = 1; i < event_count_; ++i) events_[i - 1] = events_[i];
+        --event_count_;
+    }
+}
+
+// TELEMETRY of this tick, skipped (and flagged in the next one) when the TX ring is too full.
+void Device::send_telemetry(uint8_t flags) {
+    uint8_t p[msg::telemetry::LEN_MAX];
+    if (telemetry_dropped_) flags |= proto::telemetry_bit::TX_DROPPED;
+    store_u32(p + msg::telemetry::OFF_TICK, run_tick_);
+    p[msg::telemetry::OFF_STATE] = state_;
+    p[msg::telemetry::OFF_FLAGS] = flags;
+    const uint8_t base[2] = {msg::telemetry::OFF_LEFT_REF_COUNTS, msg::telemetry::OFF_RIGHT_REF_COUNTS};
+    for (uint8_t w = 0; w < 2; ++w) {
+        uint8_t* q = p + base[w];
+        store_u32(q + 0, static_cast<uint32_t>(counts_of(ref_pos_[w])));
+        store_u32(q + 4, static_cast<uint32_t>(meas_counts_[w]));
+        store_u32(q + 8, static_cast<uint32_t>(ref_rate_q16_[w]));
+        store_u32(q + 12, static_cast<uint32_t>(meas_rate_q16_[w]));
+        store_u16(q + 16, static_cast<uint16_t>(pwm_[w]));
+    }
+    uint8_t wire[FRAME_MAX_WIRE];
+    const uint8_t n = encode_frame(static_cast<uint8_t>(MsgType::TELEMETRY), async_seq_, p, sizeof p, wire);
+    if (hal::serial_tx_free() < static_cast<uint16_t>(n + reply_len_)) {
+        telemetry_dropped_ = true;
+        return;
+    }
+    ++async_seq_;
+    telemetry_dropped_ = false;
+    for (uint8_t i = 0; i < n; ++i) hal::serial_write(wire[i]);
+}
+
+// The run is over (STOP ramp or end-of-table ramp reached zero): motors off, READY, EVENT.
+void Device::end_run() {
+    motors_off();
+    state_ = idle_state();
+    queue_event(v(proto::Event::STOPPED), static_cast<int32_t>(run_tick_));
+}
+
+// Controller, motor command and stall check of one wheel; returns its stall fault bit or 0.
+uint16_t Device::control_wheel(uint8_t w, int32_t delta) {
+    meas_counts_[w] = static_cast<int32_t>(static_cast<uint32_t>(meas_counts_[w]) + static_cast<uint32_t>(delta));
+    meas_rate_q16_[w] = static_cast<int32_t>(static_cast<uint32_t>(delta) << 16);
+    ControllerInput in;
+    in.ref_rate_q16 = ref_rate_q16_[w];
+    in.ref_pos_q16 = q16_of(ref_pos_[w]);
+    in.meas_counts = meas_counts_[w];
+    in.meas_rate_q16 = meas_rate_q16_[w];
+    const ControllerOutput out = ctl_[w].step(params_.gains(w), in);
+    if (out.saturated) sat_flags_ |= static_cast<uint8_t>(1u << w);
+    drive(w, out.pwm);
+    const int16_t mag = out.pwm < 0 ? static_cast<int16_t>(-out.pwm) : out.pwm;
+    const int32_t stall_time = params_.get(proto::param::STALL_TIME_MS);
+    if (stall_time != 0 && out.pwm != 0 && mag >= params_.get(proto::param::STALL_PWM) && delta == 0) {
+        stall_ms_[w] = static_cast<uint16_t>(stall_ms_[w] + TICK_MS);
+        if (stall_ms_[w] >= stall_time) return w ? proto::fault_bit::STALL_RIGHT : proto::fault_bit::STALL_LEFT;
+    } else {
+        stall_ms_[w] = 0;
+    }
+    return 0;
+}
+
+// One control tick: measure, advance the executor or the STOP ramp, control, check safety.
+void Device::control_tick(uint8_t missed) {
+    hal::scope_pin(true);
+    uptime_ms_ += static_cast<uint32_t>(TICK_MS) * (1u + missed);
+    int32_t counts[2];
+    hal::tick_counts(counts);
+    const int32_t polarity = params_.get(proto::param::POLARITY);
+    int32_t delta[2];
+    for (uint8_t w = 0; w < 2; ++w) {
+        const uint32_t raw = static_cast<uint32_t>(counts[w]) - static_cast<uint32_t>(counts_prev_[w]);
+        counts_prev_[w] = counts[w];
+        delta[w] = (polarity & (1 << w)) ? -static_cast<int32_t>(raw) : static_cast<int32_t>(raw);
+    }
+    const bool running = state_ == v(State::RUNNING);
+    const bool stopping = state_ == v(State::STOPPING);
+    if (!running && !stopping) {
+        hal::scope_pin(false);
+        return;
+    }
+    if (missed) {
+        raise_fault(proto::fault_bit::TICK_OVERRUN);
+        hal::scope_pin(false);
+        return;
+    }
+    ++run_tick_;
+    bool ramp_done = false;
+    if (running) {
+        Setpoint sp[2];
+        exec_.step(sp);
+        for (uint8_t w = 0; w < 2; ++w) {
+            ref_rate_q16_[w] = sp[w].rate_q16;
+            ref_pos_[w] = exec_.raw_position(w);
+        }
+    } else {
+        const int32_t step = params_.get(proto::param::STOP_RAMP);
+        for (uint8_t w = 0; w < 2; ++w) {
+            ref_rate_q16_[w] = ramp_to_zero(ref_rate_q16_[w], step);
+            ref_pos_[w] += static_cast<uint64_t>(static_cast<int64_t>(ref_rate_q16_[w])) << 16;
+        }
+        ramp_done = ref_rate_q16_[0] == 0 && ref_rate_q16_[1] == 0;
+    }
+    sat_flags_ = 0;
+    uint16_t stall_bits = 0;
+    for (uint8_t w = 0; w < 2; ++w) stall_bits |= control_wheel(w, delta[w]);
+    const int32_t link_timeout = params_.get(proto::param::LINK_TIMEOUT_MS);
+    if (link_timeout != 0) {
+        if (since_frame_ms_ < 0xFFFF - TICK_MS) since_frame_ms_ = static_cast<uint16_t>(since_frame_ms_ + TICK_MS);
+        if (since_frame_ms_ >= link_timeout) stall_bits |= proto::fault_bit::LINK_TIMEOUT;
+    }
+    const bool table_done_now = running && exec_.finished();
+    if (table_done_now) table_end_ = true;
+    const bool run_ends = ramp_done || stall_bits != 0;
+    uint8_t flags = sat_flags_;
+    if (table_end_) flags |= proto::telemetry_bit::TABLE_END;
+    const uint8_t divider = static_cast<uint8_t>(params_.get(proto::param::TELEMETRY_DIVIDER));
+    bool send = run_ends;
+    if (divider != 0 && --telemetry_countdown_ == 0) {
+        telemetry_countdown_ = divider;
+        send = true;
+    }
+    if (stall_bits) {
+        raise_fault(stall_bits);
+    } else if (table_done_now) {
+        queue_event(v(proto::Event::TABLE_DONE), static_cast<int32_t>(run_tick_));
+        state_ = v(State::STOPPING);
+    } else if (ramp_done) {
+        end_run();
+    }
+    if (send) send_telemetry(flags);
+    hal::scope_pin(false);
+}
+
+}  // namespace uk

@@ -1,0 +1,54 @@
+// Non-blocking EEPROM writer: queued runs of bytes drained one byte per poll while the EEPROM is
+// ready, so the main loop (and the serial link) keeps flowing during ~3.3 ms byte writes.
+#ifndef UK_EEPROM_WRITER_H
+#define UK_EEPROM_WRITER_H
+
+#include <stdint.h>
+
+#ifndef UK_WRITE_RING_BYTES
+#define UK_WRITE_RING_BYTES 128
+#endif
+
+namespace uk {
+
+class EepromWriter {
+public:
+    static const uint16_t RING_BYTES = UK_WRITE_RING_BYTES;
+    static const uint8_t MAX_RUNS = 4;
+    static_assert((RING_BYTES & (RING_BYTES - 1)) == 0, "ring size: a power of two");
+
+    // Forget everything queued (a write already started completes on its own).
+    void clear();
+    // Queue `len` bytes for addresses addr..addr+len-1; false (nothing queued) if they do not fit.
+    bool enqueue(uint16_t addr, const uint8_t* data, uint16_t len);
+    // Free bytes in the ring.
+    uint16_t free_bytes() const { return static_cast<uint16_t>(RING_BYTES - used_); }
+    // True while bytes are queued or the last write has not been verified yet.
+    bool busy() const { return used_ != 0 || verify_pending_; }
+    // Verify the previous byte and start the next write when the EEPROM is ready.
+    void poll();
+    // Bytes whose read-back differed from what was written since the last clear().
+    uint16_t errors() const { return errors_; }
+    // Forget the read-back error count.
+    void reset_errors() { errors_ = 0; }
+
+private:
+    struct Run {
+        uint16_t addr;
+        uint16_t len;
+    };
+    uint8_t ring_[RING_BYTES];
+    Run runs_[MAX_RUNS];
+    uint16_t head_;  // index of the next byte to write
+    uint16_t used_;  // bytes queued
+    uint8_t run_head_;
+    uint8_t run_count_;
+    bool verify_pending_;
+    uint8_t last_value_;
+    uint16_t last_addr_;
+    uint16_t errors_;
+};
+
+}  // namespace uk
+
+#endif  // UK_EEPROM_WRITER_H

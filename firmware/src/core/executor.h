@@ -1,0 +1,60 @@
+// Table executor (protocol/trajectory.md section 4): replays a validated table one control tick at
+// a time with 64-bit integer additions only, bit-exact with uktool.trajectory's reference executor.
+#ifndef UK_EXECUTOR_H
+#define UK_EXECUTOR_H
+
+#include <stdint.h>
+
+#include "fixed.h"
+#include "table.h"
+
+namespace uk {
+
+// One wheel's executor state. Values are two's complement bit patterns held in uint64_t so that
+// additions wrap modulo 2^64 without undefined behaviour.
+struct WheelExecutor {
+    uint64_t p;          // position setpoint, 2^-32 count
+    uint64_t r;          // rate setpoint, 2^-32 count per tick
+    uint64_t d;          // change of r per tick
+    uint64_t j;          // change of d per tick
+    uint32_t remaining;  // ticks left in the current segment
+    uint16_t pos;        // read position in the table
+    uint16_t end;        // end of this wheel's stream
+};
+
+// The executor's output for one wheel and one tick.
+struct Setpoint {
+    int32_t rate_q16;       // Q16.16 counts per tick: the velocity reference of this tick
+    uint32_t position_q16;  // low 32 bits of the Q16 position setpoint at the end of this tick
+};
+
+class Executor {
+public:
+    // Start a run of a validated table: all state zero, tick counter 0.
+    void start(const ByteSource& table, const TableHeader& header);
+    // Advance one tick and write both wheels' setpoints; after the end, rate 0 and position held.
+    void step(Setpoint out[2]);
+    // Ticks executed so far (saturates at total_ticks).
+    uint32_t tick() const { return tick_; }
+    // True once total_ticks ticks have been executed.
+    bool finished() const { return tick_ >= total_ticks_; }
+    // Full 64-bit position setpoint >> 16 of a wheel (for tests and telemetry).
+    int64_t position_q16_full(uint8_t wheel) const;
+    // Raw position accumulator P of a wheel (2^-32 count, two's complement bits).
+    uint64_t raw_position(uint8_t wheel) const { return wheel_[wheel & 1u].p; }
+
+private:
+    UK_NOINLINE void enter_segment(WheelExecutor& w);
+    UK_NOINLINE void advance(WheelExecutor& w);
+
+    WheelExecutor wheel_[2];
+    ByteSource src_;
+    uint32_t total_ticks_;
+    uint32_t tick_;
+    uint8_t slope_shift_;
+    uint8_t curve_shift_;
+};
+
+}  // namespace uk
+
+#endif  // UK_EXECUTOR_H

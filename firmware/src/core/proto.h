@@ -1,0 +1,26 @@
+// The generated wire definition (firmware/include/uk_protocol.h) with its tables placed in flash
+// on AVR, plus readers for those tables that work on both AVR and native builds.
+#ifndef UK_PROTO_H
+#define UK_PROTO_H
+
+#include <stdint.h>
+
+#if defined(__AVR__)
+#include <avr/pgmspace.h>
+#define UK_PROGMEM PROGMEM
+#define UK_READ_U8(p) pgm_read_byte(p)
+#define UK_READ_I32(p) static_cast<int32_t>(pgm_read_dword(p))
+// The ATmega2560's port G input register macro PING would rewrite MsgType::PING; the portable
+// core never touches port G, so drop the macro in every file that includes this header.
+#ifdef PING
+#undef PING
+#endif
+#else
+#define UK_PROGMEM
+#define UK_READ_U8(p) (*(p))
+#define UK_READ_I32(p) (*(p))
+#endif
+
+#include "uk_protocol.h"
+
+#endif  // UK_PROTO_H

@@ -1,0 +1,246 @@
+// Trajectory store and parameter block (layout and commit rule: see store.h).
+#include "store.h"
+
+#include "../hal/hal.h"
+#include "crc.h"
+#include "proto.h"
+
+namespace uk {
+namespace {
+
+const uint8_t BUSY = 0xFF;
+const uint8_t PARAMS_MAGIC0 = 'U';
+const uint8_t PARAMS_MAGIC1 = 'P';
+const uint8_t PARAMS_VERSION = 1;
+
+// Error code as the byte carried by NAK.
+inline uint8_t err(proto::Error e) { return static_cast<uint8_t>(e); }
+
+// ByteSource read function over EEPROM; ctx holds the base address.
+uint8_t eeprom_source_read(const void* ctx, uint16_t offset) {
+    const uint16_t base = static_cast<uint16_t>(reinterpret_cast<uintptr_t>(ctx));
+    return hal::eeprom_read(static_cast<uint16_t>(base + offset));
+}
+
+// A ByteSource over `len` EEPROM bytes from `addr`.
+ByteSource eeprom_source(uint16_t addr, uint16_t len) {
+    ByteSource s;
+    s.read = eeprom_source_read;
+    s.ctx = reinterpret_cast<const void*>(static_cast<uintptr_t>(addr));
+    s.size = len;
+    return s;
+}
+
+// CRC-16 of EEPROM bytes [addr, addr + len).
+uint16_t eeprom_crc16(uint16_t addr, uint16_t len) {
+    uint16_t crc = CRC16_INIT;
+    for (uint16_t i = 0; i < len; ++i) crc = crc16_update(crc, hal::eeprom_read(addr + i));
+    return crc;
+}
+
+// Where a slot's table starts for a given length (slot 0 bottom-anchored, slot 1 top-anchored).
+uint16_t slot_address(uint8_t slot, uint16_t len) {
+    return slot == 0 ? EE_DATA_ADDR : static_cast<uint16_t>(UK_EEPROM_BYTES - len);
+}
+
+// True when generation a is newer than b (serial-number arithmetic on 8 bits).
+bool newer(uint8_t a, uint8_t b) { return static_cast<int8_t>(static_cast<uint8_t>(a - b)) > 0; }
+
+}  // namespace
+
+// Read and check one slot record (magic, CRC-16, address and length in range).
+bool Store::read_record(uint8_t slot, uint16_t* addr, uint16_t* len, uint32_t* crc,
+                        uint8_t* gen) const {
+    const ByteSource rec = eeprom_source(EE_RECORD_ADDR[slot], EE_RECORD_BYTES);
+    if (rec.at(0) != EE_RECORD_MAGIC) return false;
+    if (eeprom_crc16(EE_RECORD_ADDR[slot], 10) != read_u16(rec, 10)) return false;
+    *gen = rec.at(1);
+    *addr = read_u16(rec, 2);
+    *len = read_u16(rec, 4);
+    *crc = read_u32(rec, 6);
+    if (*len < TABLE_OVERHEAD_BYTES || *len > EE_DATA_BYTES) return false;
+    return *addr == slot_address(slot, *len);
+}
+
+// See store.h.
+bool Store::boot() {
+    writer_.clear();
+    staging_ = false;
+    commit_ = COMMIT_NONE;
+    active_ = 2;
+    bool record_ok[2];
+    bool table_ok[2];
+    for (uint8_t s = 0; s < 2; ++s) {
+        record_ok[s] = read_record(s, &addr_[s], &len_[s], &crc_[s], &gen_[s]);
+        table_ok[s] = false;
+        if (record_ok[s]) {
+            TableHeader h;
+            const ByteSource src = eeprom_source(addr_[s], len_[s]);
+            table_ok[s] = validate_table(src, &h) == TABLE_OK &&
+                          read_u32(src, static_cast<uint16_t>(len_[s] - 4u)) == crc_[s];
+        }
+    }
+    // The newest record with a CRC-valid header decides; if its table is bad, fall back.
+    uint8_t newest = 2;
+    if (record_ok[0] && record_ok[1]) {
+        newest = newer(gen_[1], gen_[0]) ? 1 : 0;
+    } else if (record_ok[0] || record_ok[1]) {
+        newest = record_ok[0] ? 0 : 1;
+    }
+    if (newest == 2) return true;
+    if (table_ok[newest]) {
+        active_ = newest;
+        return true;
+    }
+    const uint8_t other = static_cast<uint8_t>(1u - newest);
+    if (table_ok[other]) active_ = other;
+    return false;
+}
+
+// See store.h.
+ByteSource Store::table_source() const {
+    return eeprom_source(active_ < 2 ? addr_[active_] : EE_DATA_ADDR, table_len());
+}
+
+// See store.h.
+uint8_t Store::upload_begin(uint16_t total_len, uint32_t crc32) {
+    if (total_len == 0 || total_len > capacity()) return err(proto::Error::TOO_LARGE);
+    const uint8_t spare = active_ == 0 ? 1 : 0;
+    const uint8_t invalid = 0;
+    if (!writer_.enqueue(EE_RECORD_ADDR[spare], &invalid, 1)) return BUSY;
+    writer_.reset_errors();
+    spare_ = spare;
+    addr_[spare] = slot_address(spare, total_len);
+    len_[spare] = 0;
+    total_ = total_len;
+    received_ = 0;
+    expect_crc_ = crc32;
+    crc_reg_ = CRC32_INIT;
+    staging_ = true;
+    commit_ = COMMIT_NONE;
+    return 0;
+}
+
+// See store.h.
+uint8_t Store::upload_data(const uint8_t* data, uint8_t len) {
+    if (static_cast<uint32_t>(received_) + len > total_) return err(proto::Error::OVERFLOW);
+    if (!writer_.enqueue(static_cast<uint16_t>(addr_[spare_] + received_), data, len)) return BUSY;
+    // Fold the chunk into the running CRC-32 of everything but the table's own trailing CRC.
+    const uint16_t crc_end = total_ > 4u ? static_cast<uint16_t>(total_ - 4u) : 0;
+    for (uint8_t i = 0; i < len; ++i) {
+        if (static_cast<uint16_t>(received_ + i) < crc_end) crc_reg_ = crc32_update(crc_reg_, data[i]);
+    }
+    received_ = static_cast<uint16_t>(received_ + len);
+    return 0;
+}
+
+// See store.h.
+uint8_t Store::upload_commit(const TableRequirements& req) {
+    if (received_ != total_) return err(proto::Error::LENGTH_MISMATCH);
+    req_ = req;
+    commit_ = COMMIT_DRAINING;
+    commit_error_ = 0;
+    return 0;
+}
+
+// See store.h.
+void Store::upload_abort() {
+    staging_ = false;
+    commit_ = COMMIT_NONE;
+}
+
+// All staged bytes are in EEPROM: check them and queue the slot record (or fail the commit).
+void Store::finish_verify() {
+    const uint16_t addr = addr_[spare_];
+    const ByteSource src = eeprom_source(addr, total_);
+    uint8_t e = 0;
+    TableHeader h;
+    if (writer_.errors() != 0) {
+        e = err(proto::Error::STORAGE_ERROR);
+    } else if (crc32_final(crc_reg_) != expect_crc_) {
+        e = err(proto::Error::CRC_MISMATCH);
+    } else if (total_ < TABLE_OVERHEAD_BYTES || validate_table(src, &h, false) != TABLE_OK ||
+               read_u32(src, static_cast<uint16_t>(total_ - 4u)) != expect_crc_ ||
+               h.counts_per_rev != req_.counts_per_rev) {
+        e = err(proto::Error::TABLE_INVALID);
+    } else if (h.period_us != req_.period_us) {
+        e = err(proto::Error::PERIOD_MISMATCH);
+    }
+    if (e != 0) {
+        commit_ = COMMIT_FAILED;
+        commit_error_ = e;
+        staging_ = false;
+        return;
+    }
+    uint8_t rec[EE_RECORD_BYTES];
+    rec[0] = EE_RECORD_MAGIC;
+    rec[1] = active_ < 2 ? static_cast<uint8_t>(gen_[active_] + 1u) : 1;
+    rec[2] = static_cast<uint8_t>(addr);
+    rec[3] = static_cast<uint8_t>(addr >> 8);
+    rec[4] = static_cast<uint8_t>(total_);
+    rec[5] = static_cast<uint8_t>(total_ >> 8);
+    for (uint8_t i = 0; i < 4; ++i) rec[6 + i] = static_cast<uint8_t>(expect_crc_ >> (8u * i));
+    const uint16_t c = crc16(rec, 10);
+    rec[10] = static_cast<uint8_t>(c);
+    rec[11] = static_cast<uint8_t>(c >> 8);
+    gen_[spare_] = rec[1];
+    // Fields first (the record's magic is still 0 from upload_begin), then the magic byte alone:
+    // that single byte write is the switch. The ring is empty here, so both runs fit.
+    writer_.enqueue(static_cast<uint16_t>(EE_RECORD_ADDR[spare_] + 1u), rec + 1, EE_RECORD_BYTES - 1u);
+    writer_.enqueue(EE_RECORD_ADDR[spare_], rec, 1);
+    commit_ = COMMIT_RECORD;
+}
+
+// See store.h.
+void Store::poll() {
+    writer_.poll();
+    if (commit_ == COMMIT_DRAINING && !writer_.busy()) {
+        finish_verify();
+    } else if (commit_ == COMMIT_RECORD && !writer_.busy()) {
+        if (writer_.errors() != 0) {
+            commit_ = COMMIT_FAILED;
+            commit_error_ = err(proto::Error::STORAGE_ERROR);
+        } else {
+            len_[spare_] = total_;
+            crc_[spare_] = expect_crc_;
+            active_ = spare_;
+            commit_ = COMMIT_DONE;
+        }
+        staging_ = false;
+    }
+}
+
+// See store.h.
+bool Store::params_load(int32_t* values, uint8_t count) const {
+    const ByteSource blk = eeprom_source(EE_PARAMS_ADDR, EE_PARAMS_BYTES);
+    if (blk.at(0) != PARAMS_MAGIC0 || blk.at(1) != PARAMS_MAGIC1) return false;
+    if (blk.at(2) != PARAMS_VERSION || blk.at(3) != count) return false;
+    const uint16_t body = static_cast<uint16_t>(4u + 4u * count);
+    if (body + 2u > EE_PARAMS_BYTES) return false;
+    if (eeprom_crc16(EE_PARAMS_ADDR, body) != read_u16(blk, body)) return false;
+    for (uint8_t i = 0; i < count; ++i) {
+        values[i] = static_cast<int32_t>(read_u32(blk, static_cast<uint16_t>(4u + 4u * i)));
+    }
+    return true;
+}
+
+// See store.h.
+bool Store::params_save(const int32_t* values, uint8_t count) {
+    uint8_t blk[EE_PARAMS_BYTES];
+    const uint16_t body = static_cast<uint16_t>(4u + 4u * count);
+    if (body + 2u > EE_PARAMS_BYTES) return false;
+    blk[0] = PARAMS_MAGIC0;
+    blk[1] = PARAMS_MAGIC1;
+    blk[2] = PARAMS_VERSION;
+    blk[3] = count;
+    for (uint8_t i = 0; i < count; ++i) {
+        const uint32_t v = static_cast<uint32_t>(values[i]);
+        for (uint8_t b = 0; b < 4; ++b) blk[4u + 4u * i + b] = static_cast<uint8_t>(v >> (8u * b));
+    }
+    const uint16_t c = crc16(blk, body);
+    blk[body] = static_cast<uint8_t>(c);
+    blk[body + 1u] = static_cast<uint8_t>(c >> 8);
+    return writer_.enqueue(EE_PARAMS_ADDR, blk, static_cast<uint16_t>(body + 2u));
+}
+
+}  // namespace uk

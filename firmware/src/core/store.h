@@ -1,0 +1,108 @@
+// Trajectory store: two table slots in EEPROM with an atomic commit, staging while an upload
+// streams, validation at boot; and the parameter block with its CRC.
+//
+// EEPROM layout (E = UK_EEPROM_BYTES):
+//   [0, 72)    parameter block: 'U' 'P' version count, count x i32 LE, CRC-16 of all before it
+//   [72, 84)   slot record A (table anchored at the bottom of the data region)
+//   [84, 96)   slot record B (table anchored at the top of the data region)
+//   [96, E)    data region shared by the two slots
+// Slot record: 0x5A, generation u8, address u16, length u16, crc32 u32, CRC-16 of bytes 0..9.
+// The newest valid record (serial-number order of generation) names the stored table. An upload
+// goes into the other slot (whose record is invalidated first); COMMIT writes that slot's record
+// last, with its magic byte written after all the others: the switch is a single byte write, and a
+// power loss at any byte leaves either the old or the new table valid.
+#ifndef UK_STORE_H
+#define UK_STORE_H
+
+#include <stdint.h>
+
+#include "../board_config.h"
+#include "eeprom_writer.h"
+#include "table.h"
+
+namespace uk {
+
+static const uint16_t EE_PARAMS_ADDR = 0;
+static const uint16_t EE_PARAMS_BYTES = 72;
+static const uint16_t EE_RECORD_ADDR[2] = {72, 84};
+static const uint16_t EE_RECORD_BYTES = 12;
+static const uint16_t EE_DATA_ADDR = 96;
+static const uint16_t EE_DATA_BYTES = UK_EEPROM_BYTES - EE_DATA_ADDR;
+static const uint8_t EE_RECORD_MAGIC = 0x5A;
+
+// Where the commit of a staged upload stands.
+enum CommitState : uint8_t { COMMIT_NONE = 0, COMMIT_DRAINING, COMMIT_RECORD, COMMIT_DONE, COMMIT_FAILED };
+
+// Table checks the device adds to the format's own (period and encoder resolution must match).
+struct TableRequirements {
+    uint32_t period_us;
+    uint16_t counts_per_rev;
+};
+
+class Store {
+public:
+    // Read both slot records and keep the newest one whose table validates (CRC and format).
+    // Returns false when a record was present but its table failed (TABLE_CORRUPT).
+    bool boot();
+    // The stored table: length 0 when there is none.
+    uint16_t table_len() const { return active_ < 2 ? len_[active_] : 0; }
+    uint32_t table_crc32() const { return active_ < 2 ? crc_[active_] : 0; }
+    // Byte source over the stored table (EEPROM reads).
+    ByteSource table_source() const;
+    // Largest table an upload may have now (data region minus the stored table).
+    uint16_t capacity() const { return static_cast<uint16_t>(EE_DATA_BYTES - table_len()); }
+
+    // Upload: stage `total_len` bytes with CRC-32 `crc32` into the spare slot. Returns a
+    // proto::Error value (0 = OK).
+    uint8_t upload_begin(uint16_t total_len, uint32_t crc32);
+    // Append the next chunk; 0 = OK, OVERFLOW, or 0xFF = no room in the write ring yet (retry).
+    uint8_t upload_data(const uint8_t* data, uint8_t len);
+    // Bytes received since upload_begin.
+    uint16_t upload_received() const { return received_; }
+    // True while the chunk of `len` bytes cannot be queued yet.
+    bool upload_would_block(uint8_t len) const { return len > writer_.free_bytes(); }
+    // Ask for the commit; progress with poll(), result with commit_state()/commit_error().
+    uint8_t upload_commit(const TableRequirements& req);
+    CommitState commit_state() const { return commit_; }
+    uint8_t commit_error() const { return commit_error_; }
+    // Drop the staged upload (the stored table stays).
+    void upload_abort();
+    // True while an upload is staged or committing.
+    bool uploading() const { return staging_; }
+
+    // Parameters: load count values (false = absent or corrupt) / queue a save of all of them.
+    bool params_load(int32_t* values, uint8_t count) const;
+    bool params_save(const int32_t* values, uint8_t count);
+
+    // Drive the EEPROM writer and the commit state machine; call every main-loop pass.
+    void poll();
+    // EEPROM bytes whose read-back failed since the last reset_write_errors()/upload_begin().
+    uint16_t write_errors() const { return writer_.errors(); }
+    void reset_write_errors() { writer_.reset_errors(); }
+    // True while EEPROM writes are queued or in progress.
+    bool busy() const { return writer_.busy(); }
+
+private:
+    bool read_record(uint8_t slot, uint16_t* addr, uint16_t* len, uint32_t* crc, uint8_t* gen) const;
+    void finish_verify();
+
+    EepromWriter writer_;
+    TableRequirements req_;
+    uint16_t addr_[2];
+    uint16_t len_[2];
+    uint32_t crc_[2];
+    uint8_t gen_[2];
+    uint8_t active_;  // 0, 1, or 2 = none
+    uint8_t spare_;
+    bool staging_;
+    CommitState commit_;
+    uint8_t commit_error_;
+    uint16_t total_;
+    uint16_t received_;
+    uint32_t expect_crc_;
+    uint32_t crc_reg_;  // running CRC-32 of the staged bytes [0, total - 4)
+};
+
+}  // namespace uk
+
+#endif  // UK_STORE_H

@@ -1,0 +1,60 @@
+// The hardware interface the portable core needs. Implemented by hal/avr (ATmega328P, ATmega2560)
+// and hal/native (simulated time, EEPROM and serial for unit tests and fuzzers).
+#ifndef UK_HAL_H
+#define UK_HAL_H
+
+#include <stdint.h>
+
+namespace uk {
+namespace hal {
+
+// Wheel indices: 0 = left, 1 = right (docs/architecture.md).
+static const uint8_t LEFT = 0;
+static const uint8_t RIGHT = 1;
+
+// Configure pins, timers, serial, encoders and the watchdog; motors are off on return.
+void init();
+
+// True once per control tick (set by the tick interrupt, cleared by the call). `missed` gets the
+// number of ticks that elapsed unserved since the previous call (0 normally).
+bool take_tick(uint8_t* missed);
+
+// Encoder counts latched at the instant of the latest control tick (32-bit, wrapping).
+void tick_counts(int32_t out_counts[2]);
+
+// Drive one wheel: duty in [-PWM_TOP, PWM_TOP], sign = direction (positive = forward);
+// 0 sets both direction pins low and the PWM output low.
+void motor_write(uint8_t wheel, int16_t duty);
+
+// Enable or disable the motor driver (TB6612FNG STBY; on an L298N it only zeroes the outputs).
+void driver_enable(bool on);
+
+// Serial: next received byte or -1; queue a byte for sending (false when the TX ring is full);
+// free space in the TX ring; count of received bytes dropped because the RX ring was full.
+int16_t serial_read();
+bool serial_write(uint8_t byte);
+uint16_t serial_tx_free();
+uint16_t serial_rx_overruns();
+
+// EEPROM: read a byte (only while eeprom_ready()); start writing a byte (returns at once, the
+// write completes in ~3.3 ms on an ATmega328P; call only when eeprom_ready()).
+bool eeprom_ready();
+uint8_t eeprom_read(uint16_t addr);
+void eeprom_write(uint16_t addr, uint8_t value);
+
+// Watchdog: prove the main loop is alive.
+void watchdog_kick();
+
+// Scope pin (PC0 / A0 on the Uno): high for the duration of each control tick's work.
+void scope_pin(bool high);
+
+// Status LED (D13).
+void led(bool on);
+
+// Reset cause bits as the MCU reports them (MCUSR: 1 power-on, 2 external, 4 brown-out, 8 watchdog).
+uint8_t reset_cause();
+
+}  // namespace hal
+}  // namespace uk
+
+#endif  // UK_HAL_H
