@@ -27,7 +27,7 @@ MAX_BODY_BYTES: int = generated.PROTOCOL["max_body_bytes"]
 MAX_PAYLOAD_BYTES: int = generated.PROTOCOL["max_payload_bytes"]
 MIN_BODY_BYTES = 4  # type, seq, crc16
 _STRUCT_CODES = {"u8": "B", "i8": "b", "u16": "H", "i16": "h", "u32": "I", "i32": "i"}
-_RANGES = {"u8": (0, 0xFF), "i8": (-0x80, 0x7F), "u16": (0, 0xFFFF), "i16": (-0x8000, 0x7FFF),
+FIELD_RANGES = {"u8": (0, 0xFF), "i8": (-0x80, 0x7F), "u16": (0, 0xFFFF), "i16": (-0x8000, 0x7FFF),
            "u32": (0, 0xFFFFFFFF), "i32": (-0x80000000, 0x7FFFFFFF)}
 
 
@@ -110,7 +110,7 @@ def encode_payload(msg: Any) -> bytes:
     values = []
     for name, ftype in zip(lay.scalar_names, lay.scalar_types, strict=True):
         v = getattr(msg, name)
-        lo, hi = _RANGES[ftype]
+        lo, hi = FIELD_RANGES[ftype]
         if not isinstance(v, int) or not lo <= v <= hi:
             raise FieldValueError(f"{lay.name}.{name}: {v!r} does not fit {ftype} ({lo}..{hi})")
         values.append(v)

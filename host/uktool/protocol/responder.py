@@ -1,0 +1,137 @@
+"""The device side of the link rules (protocol/spec.md §4), for emulators and tests.
+
+A Responder takes the bytes a host sends and returns the bytes the device answers with. It owns
+the session, sequence classification (new / duplicate / gap), the memory of the last 8 results and
+the SEQ_GAP rule; what a new request *does* is up to the handler it is given, which returns the
+reply message (ACK, NAK with an error, INFO, STATUS, PARAM_VALUE).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from typing import Any
+
+from uktool.protocol import generated as g
+from uktool.protocol.codec import LAYOUTS, Deframer, Frame, decode_payload, encode
+from uktool.protocol.errors import CodecError, PayloadLengthError
+
+RESULT_MEMORY = 8  # results remembered for duplicates (spec: the last 8 requests)
+Handler = Callable[[Any], Any]
+
+
+@dataclass
+class ResponderStats:
+    """Counters a device reports in STATUS (saturating on the device, plain ints here)."""
+
+    seq_gaps: int = 0
+    duplicates: int = 0
+    executed: int = 0
+
+
+class Responder:
+    """Device-side link layer: turns request frames into handler calls and reply frames."""
+
+    def __init__(self, handler: Handler, *, protocol_version: int = g.PROTOCOL_VERSION,
+                 schema_hash: int = g.SCHEMA_HASH) -> None:
+        self.handler = handler
+        self.protocol_version = protocol_version
+        self.schema_hash = schema_hash
+        self.deframer = Deframer()
+        self.session: bool | None = None  # None: no HELLO yet; False: last HELLO mismatched
+        self.next_seq = 0
+        self._results: list[tuple[int, int] | None] = [None] * RESULT_MEMORY
+        self._gap_reported: int | None = None
+        self._async_seq = 0
+        self.stats = ResponderStats()
+        self.last_request: Any = None  # the last request decoded (for timing models)
+
+    # Bytes from the host -> bytes to send back.
+    def feed(self, data: bytes) -> bytes:
+        """Process received bytes and return the reply frames they cause."""
+        return b"".join(self.on_frame(f) for f in self.deframer.feed(data))
+
+    # Wire bytes of an async message (TELEMETRY, EVENT) with the next async counter.
+    def async_frame(self, msg: Any) -> bytes:
+        """Encode an unsolicited message; its seq is the device's async counter."""
+        wire = encode(msg, self._async_seq)
+        self._async_seq = (self._async_seq + 1) & 0xFF
+        return wire
+
+    # One valid frame -> its reply bytes (possibly none).
+    def on_frame(self, frame: Frame) -> bytes:
+        """Apply the session, sequence and duplicate rules to one CRC-valid frame."""
+        self.last_request = None
+        lay = LAYOUTS.get(frame.type)
+        if lay is None or lay.kind != "REQUEST":
+            return self._sequenced(frame, None, g.ErrorCode.UNKNOWN_MESSAGE)
+        try:
+            msg = decode_payload(frame)
+        except PayloadLengthError:
+            return self._sequenced(frame, None, g.ErrorCode.BAD_LENGTH)
+        except CodecError:
+            return self._sequenced(frame, None, g.ErrorCode.UNKNOWN_MESSAGE)
+        self.last_request = msg
+        estop_reply = self.handler(msg) if isinstance(msg, g.Estop) else None  # acts at once
+        if isinstance(msg, g.Hello):
+            return self._hello(frame.seq, msg)
+        if not self.session:
+            if lay.sessionless:
+                reply = estop_reply if isinstance(msg, g.Estop) else self.handler(msg)
+                return encode(reply, frame.seq)
+            err = g.ErrorCode.NO_SESSION if self.session is None else g.ErrorCode.SCHEMA_MISMATCH
+            return encode(g.Nak(err, self.next_seq), frame.seq)
+        if isinstance(msg, g.Estop):
+            return self._sequenced(frame, msg, None, done=estop_reply)
+        return self._sequenced(frame, msg, None)
+
+    # HELLO: resynchronise and answer with INFO (session_ok filled in here).
+    def _hello(self, seq: int, msg: Any) -> bytes:
+        ok = (msg.protocol_version == self.protocol_version and msg.schema_hash == self.schema_hash)
+        self.session = ok
+        self.next_seq = (seq + 1) & 0xFF
+        self._results = [None] * RESULT_MEMORY
+        self._gap_reported = None
+        info = self.handler(msg)
+        return encode(replace(info, session_ok=int(ok)), seq)
+
+    # Classify by seq and execute, repeat or NAK.
+    def _sequenced(self, frame: Frame, msg: Any, error: int | None, done: Any = None) -> bytes:
+        d = (frame.seq - self.next_seq) & 0xFF
+        if d == 0:
+            reply = self._execute(msg, error, done)
+            code = reply.error if isinstance(reply, g.Nak) else 0
+            self._results[frame.seq % RESULT_MEMORY] = (frame.seq, code)
+            self.next_seq = (self.next_seq + 1) & 0xFF
+            self._gap_reported = None
+            return encode(reply, frame.seq)
+        if d >= 0x100 - RESULT_MEMORY:
+            self.stats.duplicates += 1
+            return encode(self._repeat(frame.seq, msg, error), frame.seq)
+        if self._gap_reported == self.next_seq:
+            return b""
+        self._gap_reported = self.next_seq
+        self.stats.seq_gaps += 1
+        return encode(g.Nak(g.ErrorCode.SEQ_GAP, self.next_seq), frame.seq)
+
+    # Execute a new request (or report the decode error it carried).
+    def _execute(self, msg: Any, error: int | None, done: Any) -> Any:
+        if error is not None:
+            return g.Nak(error, (self.next_seq + 1) & 0xFF)
+        self.stats.executed += 1
+        reply = done if done is not None else self.handler(msg)
+        if isinstance(reply, g.Nak):
+            reply = replace(reply, next_seq=(self.next_seq + 1) & 0xFF)
+        return reply
+
+    # The reply to a duplicate: read-only requests run again, others repeat their outcome.
+    def _repeat(self, seq: int, msg: Any, error: int | None) -> Any:
+        if msg is not None and LAYOUTS[msg.TYPE].read_only:
+            return self.handler(msg)
+        entry = self._results[seq % RESULT_MEMORY]
+        code = entry[1] if entry is not None and entry[0] == seq else 0
+        if error is not None or code:
+            return g.Nak(error if error is not None else code, self.next_seq)
+        if isinstance(msg, g.ParamSet):
+            return self.handler(g.ParamGet(msg.param_id))
+        return g.Ack()
