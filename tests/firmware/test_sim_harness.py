@@ -15,6 +15,7 @@ import serial
 
 from uktool.emulator import avr
 from uktool.emulator.plant import PlantParams
+from uktool.errors import DeviceError
 
 pytestmark = pytest.mark.avr
 
@@ -273,6 +274,28 @@ def test_realtime_pacing_holds_the_wall_clock(tmp_path):
     r.wait(timeout_s=10)
     r.stop()
     assert r.stats()["realtime_ratio"] == pytest.approx(1.0, abs=0.02)  # paced every 1 ms
+
+
+def test_a_second_client_can_connect_after_the_first_leaves(tmp_path):
+    with robot(tmp_path, truth_path=None) as r:
+        for _ in range(2):
+            with connect(r.url) as port:
+                assert ask(port, "cnt") == "0 0"
+    assert r.stats()["uart"]["connections"] == 2
+
+
+def test_bad_eeprom_file_is_a_one_line_error(tmp_path):
+    ee = tmp_path / "short.bin"
+    ee.write_bytes(b"\x00" * 10)
+    with pytest.raises(DeviceError, match=r"short.bin: expected 1024 bytes of EEPROM, found 10"):
+        robot(tmp_path, eeprom_path=ee).start()
+
+
+def test_bad_plant_option_exits_2_naming_it(tmp_path):
+    r = robot(tmp_path, truth_path=None, extra_args=("--tau", "-1"))
+    with pytest.raises(DeviceError, match=r"option --tau: unknown option or bad value '-1'"):
+        r.start()
+    assert r.stop() == 2
 
 
 def test_pty_transport(tmp_path):

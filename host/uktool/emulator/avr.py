@@ -18,6 +18,7 @@ import signal
 import subprocess
 import tempfile
 import threading
+import weakref
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -125,6 +126,7 @@ class AvrRobot:
         """Where uk_sim writes its JSON stats."""
         if self._workdir is None:
             self._workdir = Path(tempfile.mkdtemp(prefix="uk_sim_"))
+            weakref.finalize(self, shutil.rmtree, self._workdir, True)
         return self._workdir / "stats.json"
 
     def start(self, timeout_s: float = 10.0) -> str:
@@ -139,8 +141,10 @@ class AvrRobot:
         self._stderr_thread.start()
         line = self._read_url_line(timeout_s)
         if not line:
-            self._proc.wait(timeout=timeout_s)
-            raise DeviceError(f"uk_sim did not start: {self.stderr.strip()}")
+            self.stop(timeout_s)
+            own = [ln for ln in self.stderr.splitlines() if ln.startswith("uk_sim: ")]
+            why = own[0].removeprefix("uk_sim: ") if own else self.stderr.strip()
+            raise DeviceError(f"uk_sim did not start: {why}")
         self.url = line
         return line
 
