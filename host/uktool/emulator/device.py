@@ -32,20 +32,18 @@ from uktool.emulator.wire import Line
 from uktool.protocol import codec
 from uktool.protocol import generated as g
 from uktool.protocol.crc import crc16
+from uktool.protocol.responder import Responder
 from uktool.trajectory.format import TableError, decode_table
 
-E, S, M = g.ErrorCode, g.State, g.MsgType
+E, S = g.ErrorCode, g.State
 PARAMS = {p[0]: p for p in g.PARAMS}  # id -> (id, name, type, unit, min, max, default, format)
 PARAM_ID = {p[1]: p[0] for p in g.PARAMS}
 PARAM_RANGES = {p[1]: (p[4], p[5]) for p in g.PARAMS}
-READ_ONLY = {M.HELLO, M.PING, M.STATUS_GET, M.PARAM_GET}
-SESSIONLESS = {M.HELLO, M.PING, M.STATUS_GET, M.STOP, M.ESTOP}
-REQUESTS = {lay.name: mid for mid, lay in codec.LAYOUTS.items() if lay.kind == "REQUEST"}
 EE_DATA_ADDR = 96  # firmware/src/core/store.h: params block and two slot records come first
 EE_RECORD_BYTES = 12
 PARAMS_BLOCK_BYTES = 4 + 4 * len(g.PARAMS) + 2
 CRC_US_PER_BYTE = 8.0  # bitwise CRC-32 on a 16 MHz AVR, ~8 ms per KB (spec §5)
-HISTORY = 8
+TELEMETRY_WIRE_BYTES = codec.BY_NAME["TELEMETRY"].max_len + 6  # COBS, delimiter, seq, type, CRC
 
 
 @dataclass(frozen=True)
@@ -101,18 +99,15 @@ class SimDevice:
         self.state = S.READY if self.stored else S.IDLE
         self.boot_us = self.now_us
         self.next_tick_us = self.now_us + self.board.control_period_us
-        self.deframer = codec.Deframer()
+        self.responder = Responder(self._handle)
         self.ring: deque[int] = deque()
-        self.rx_overflow = self.seq_gaps = 0
+        self.rx_overflow = 0
         self.busy_until = self.now_us
         self.replies: deque[tuple[float, bytes]] = deque()
         self.last_reply_us = self.now_us
         self.ee_free_us = self.now_us
-        self.session = "none"  # none | mismatch | ok
-        self.next_seq = 0
-        self.history: list[tuple[int, int] | None] = [None] * HISTORY  # (seq, error code)
-        self.gap_nak_for: int | None = None
-        self.async_seq = 0
+        self._reply_at = self.now_us
+        self._later: list[tuple[int, int]] = []  # events to send after the current reply
         self.staging: bytearray | None = None
         self.upload_total = self.upload_crc = 0
         self.run: Run | None = None
@@ -122,9 +117,7 @@ class SimDevice:
         self.last_rx_us = self.now_us
         self.counts_prev = self._counts()
         self._set_duty((0, 0))
-        self._send_async(codec.BY_NAME["EVENT"].cls(
-            code=g.EventCode.BOOT, state=self.state, fault_bits=self.fault_bits, tick=0,
-            detail=1))
+        self._event(g.EventCode.BOOT, 1)  # detail: MCUSR with PORF, a power-on reset
 
     # A stored table must decode, and its period and resolution must match the device.
     def _table_ok(self, table: bytes) -> bool:
@@ -177,6 +170,12 @@ class SimDevice:
     def next_output_us(self) -> float | None:
         return self.to_host.next_time()
 
+    # True when nothing will happen until the host sends something (no run, nothing pending).
+    def quiescent(self) -> bool:
+        return (self.state not in (S.RUNNING, S.STOPPING) and not self.replies and not self.ring
+                and self.to_device.next_time() is None and self.to_host.pending(self.now_us) == 0
+                and self.ee_free_us <= self.now_us)
+
     # Run every event up to and including simulated time `t_us`.
     def run_until(self, t_us: float) -> None:
         while True:
@@ -211,17 +210,15 @@ class SimDevice:
     # The main loop: parse ring bytes and dispatch frames until it empties or a request blocks.
     def _main_loop(self) -> None:
         while self.ring and self.busy_until <= self.now_us:
-            for frame in self.deframer.feed(bytes((self.ring.popleft(),))):
-                self.last_rx_us = self.now_us
+            for frame in self.responder.deframer.feed(bytes((self.ring.popleft(),))):
                 self._on_frame(frame)
 
     # ---- replies and async messages -----------------------------------------------------------
 
-    # Queue a reply to go out at `t` (never before an earlier reply: replies stay in order).
-    def _reply(self, msg: object, seq: int, t: float | None = None) -> None:
-        at = max(self.now_us if t is None else t, self.last_reply_us)
+    # Queue reply bytes to go out at `at` (never before an earlier reply: replies stay in order).
+    def _queue_reply(self, wire: bytes, at: float) -> None:
+        at = max(at, self.last_reply_us)
         self.last_reply_us = at
-        wire = codec.encode(msg, seq)
         if at <= self.now_us and not self.replies:
             self.to_host.send(wire, self.now_us)
         else:
@@ -229,121 +226,57 @@ class SimDevice:
 
     # Send an async message now with the next async counter.
     def _send_async(self, msg: object) -> None:
-        self.to_host.send(codec.encode(msg, self.async_seq), self.now_us)
-        self.async_seq = (self.async_seq + 1) & 0xFF
-
-    # ACK, NAK or the message `name` built from fields.
-    def _ack(self, seq: int, t: float | None = None) -> None:
-        self._reply(codec.BY_NAME["ACK"].cls(), seq, t)
-
-    def _nak(self, seq: int, error: int) -> None:
-        """Refuse a request with `error`, telling the host the seq expected next."""
-        self._reply(codec.BY_NAME["NAK"].cls(error=int(error), next_seq=self.next_seq), seq)
+        self.to_host.send(self.responder.async_frame(msg), self.now_us)
 
     # An EVENT with the current state and fault bits.
     def _event(self, code: int, detail: int = 0) -> None:
         tick = self.run_tick if self.state in (S.RUNNING, S.STOPPING) else 0
-        self._send_async(codec.BY_NAME["EVENT"].cls(
-            code=int(code), state=int(self.state), fault_bits=int(self.fault_bits), tick=tick,
-            detail=as_i32(detail)))
+        self._send_async(g.Event(code=int(code), state=int(self.state),
+                                 fault_bits=int(self.fault_bits), tick=tick,
+                                 detail=as_i32(detail)))
 
-    # ---- link layer ---------------------------------------------------------------------------
+    # ---- dispatcher (the link rules of spec §4 are uktool.protocol.responder's) ----------------
 
-    # A valid frame from the host: ESTOP first, then session and sequence rules (spec §4).
+    # One valid frame: the responder applies session and sequence rules and calls _handle.
     def _on_frame(self, frame: codec.Frame) -> None:
-        if frame.type == M.ESTOP:
+        self.last_rx_us = self.now_us
+        self._reply_at = self.now_us
+        wire = self.responder.on_frame(frame)
+        if wire:
+            self._queue_reply(wire, self._reply_at)
+        for code, detail in self._later:
+            self._event(code, detail)
+        self._later.clear()
+
+    # Execute one request in the current state; returns its reply message.
+    def _handle(self, msg: object) -> object:
+        name = msg.NAME
+        if isinstance(msg, g.Estop):
             self._estop()
-        if frame.type == M.HELLO:
-            self._hello(frame)
-            return
-        if self.session != "ok":
-            if frame.type in SESSIONLESS:
-                self._execute(frame)
-            else:
-                self._reply(codec.BY_NAME["NAK"].cls(
-                    error=E.NO_SESSION if self.session == "none" else E.SCHEMA_MISMATCH,
-                    next_seq=self.next_seq), frame.seq)
-            return
-        d = (frame.seq - self.next_seq) & 0xFF
-        if d == 0:
-            code = self._execute(frame)
-            self.history[frame.seq % HISTORY] = (frame.seq, code)
-            self.next_seq = (self.next_seq + 1) & 0xFF
-        elif d >= 256 - HISTORY and self._remembered(frame.seq) is not None:
-            self._duplicate(frame)
-        elif self.gap_nak_for != self.next_seq:
-            self.gap_nak_for = self.next_seq
-            self.seq_gaps = min(self.seq_gaps + 1, 0xFFFF)
-            self._nak(frame.seq, E.SEQ_GAP)
+            return g.Ack()
+        if isinstance(msg, g.Hello):
+            return self._info()
+        outcome = g.LEGALITY[name][self.state]
+        if outcome == "noop":
+            return g.Ack()
+        reply = (getattr(self, "_do_" + name.lower())(msg) if outcome == "ok"
+                 else g.Nak(E[outcome], 0))
+        if isinstance(reply, int):
+            reply = g.Nak(reply, 0)
+        if isinstance(reply, g.Nak) and name.startswith("UPLOAD_"):
+            self._end_upload()
+        return reply
 
-    # The remembered result code of a recent seq, or None.
-    def _remembered(self, seq: int) -> int | None:
-        entry = self.history[seq % HISTORY]
-        return entry[1] if entry is not None and entry[0] == seq else None
-
-    # A retransmission: read-only requests run again, others repeat their remembered outcome.
-    def _duplicate(self, frame: codec.Frame) -> None:
-        if frame.type in READ_ONLY:
-            self._execute(frame)
-            return
-        code = self._remembered(frame.seq)
-        if code:
-            self._nak(frame.seq, code)
-        elif frame.type == M.PARAM_SET and PARAMS.get(frame.payload[0]) is not None:
-            pid = frame.payload[0]
-            self._reply(codec.BY_NAME["PARAM_VALUE"].cls(
-                param_id=pid, value=self.params[PARAMS[pid][1]]), frame.seq)
-        else:
-            self._ack(frame.seq)
-
-    # HELLO: accepted with any seq, resynchronises, answers INFO.
-    def _hello(self, frame: codec.Frame) -> None:
-        self.next_seq = (frame.seq + 1) & 0xFF
-        self.history = [None] * HISTORY
-        self.gap_nak_for = None
-        ok = False
-        if len(frame.payload) == codec.BY_NAME["HELLO"].max_len:
-            version, schema = struct.unpack("<BI", frame.payload)
-            ok = version == g.PROTOCOL_VERSION and schema == g.SCHEMA_HASH
-        self.session = "ok" if ok else "mismatch"
+    # INFO for HELLO (the responder fills in session_ok; HELLO does not abort an upload).
+    def _info(self) -> object:
         major, minor, patch = (int(x) for x in ([*__version__.split("."), "0", "0"])[:3])
-        self._reply(codec.BY_NAME["INFO"].cls(
+        return g.Info(
             protocol_version=g.PROTOCOL_VERSION, schema_hash=g.SCHEMA_HASH, fw_major=major,
             fw_minor=minor, fw_patch=patch, build_id=0, board=g.Board.EMULATOR, mcu_signature=0,
             control_period_us=self.board.control_period_us,
             table_capacity_bytes=min(self.capacity(), 0xFFFF),
             rx_window_bytes=self.board.rx_ring_bytes, max_frame_bytes=codec.MAX_FRAME_BYTES,
-            ack_delay_max_ms=self.ack_delay_max_ms(), param_count=len(g.PARAMS),
-            session_ok=int(ok)), frame.seq)
-
-    # ---- dispatcher ---------------------------------------------------------------------------
-
-    # Execute one new request: legality, length, then the handler. Returns the result code.
-    def _execute(self, frame: codec.Frame) -> int:
-        lay = codec.LAYOUTS.get(frame.type)
-        if lay is None or lay.kind != "REQUEST":
-            self._nak(frame.seq, E.UNKNOWN_MESSAGE)
-            return E.UNKNOWN_MESSAGE
-        outcome = g.LEGALITY[lay.name][self.state]
-        if outcome not in ("ok", "noop"):
-            return self._refuse(frame, lay.name, E[outcome])
-        if not lay.min_len <= len(frame.payload) <= lay.max_len:
-            return self._refuse(frame, lay.name, E.BAD_LENGTH)
-        if outcome == "noop":
-            self._ack(frame.seq)
-            return E.OK
-        msg = codec.decode_payload(frame)
-        code = getattr(self, "_do_" + lay.name.lower())(frame.seq, msg)
-        if code != E.OK:
-            return self._refuse(frame, lay.name, code)
-        return E.OK
-
-    # NAK a request; an error on an upload message also discards the staged bytes.
-    def _refuse(self, frame: codec.Frame, name: str, code: int) -> int:
-        if name.startswith("UPLOAD_") and self.state == S.RECEIVING:
-            self._end_upload()
-        self._nak(frame.seq, code)
-        return int(code)
+            ack_delay_max_ms=self.ack_delay_max_ms(), param_count=len(g.PARAMS), session_ok=0)
 
     # Leave RECEIVING: back to READY with a stored table, else IDLE.
     def _end_upload(self) -> None:
@@ -351,45 +284,46 @@ class SimDevice:
         if self.state == S.RECEIVING:
             self.state = S.READY if self.stored else S.IDLE
 
-    def _do_ping(self, seq: int, msg: object) -> int:
-        """PING: an ACK (the frame itself already refreshed the link timer)."""
-        self._ack(seq)
-        return E.OK
+    # Answer the current request once `n` EEPROM bytes (queued from `start`) are written.
+    def _after_writes(self, n: int, start: float | None = None) -> None:
+        self._reply_at = self._eeprom_write(n, self.now_us if start is None else start)
 
-    def _do_status_get(self, seq: int, msg: object) -> int:
+    def _do_ping(self, msg: g.Ping) -> object:
+        """PING: an ACK (the frame itself already refreshed the link timer)."""
+        return g.Ack()
+
+    def _do_status_get(self, msg: g.StatusGet) -> object:
         """STATUS_GET: the state, faults, stored table and counters."""
-        stats = self.deframer.stats
-        self._reply(codec.BY_NAME["STATUS"].cls(
+        stats = self.responder.deframer.stats
+        return g.Status(
             state=int(self.state), fault_bits=int(self.fault_bits),
             table_len=len(self.stored) if self.stored else 0,
             table_crc32=zlib.crc32(self.stored[:-4]) if self.stored else 0,
             run_tick=self.run_tick & 0xFFFFFFFF,
             uptime_ms=int((self.now_us - self.boot_us) // 1000) & 0xFFFFFFFF,
             rx_bad_crc=min(stats.bad_crc, 0xFFFF), rx_bad_frame=min(stats.bad_frame, 0xFFFF),
-            rx_overflow=self.rx_overflow, seq_gaps=self.seq_gaps), seq)
-        return E.OK
+            rx_overflow=self.rx_overflow, seq_gaps=min(self.responder.stats.seq_gaps, 0xFFFF))
 
-    def _do_upload_begin(self, seq: int, msg: object) -> int:
+    def _do_upload_begin(self, msg: g.UploadBegin) -> object:
         """UPLOAD_BEGIN: check the size, invalidate the spare slot record, start staging."""
-        if self.state == S.RECEIVING:
-            self._end_upload()
+        self._end_upload()
         if msg.total_len == 0 or msg.total_len > self.capacity():
             return E.TOO_LARGE
         self.staging = bytearray()
         self.upload_total, self.upload_crc = msg.total_len, msg.crc32
         self.state = S.RECEIVING
-        self._ack(seq, self._eeprom_write(1, self.now_us))
-        return E.OK
+        self._after_writes(1)
+        return g.Ack()
 
-    def _do_upload_data(self, seq: int, msg: object) -> int:
+    def _do_upload_data(self, msg: g.UploadData) -> object:
         """UPLOAD_DATA: append the chunk; answered once its bytes are written to EEPROM."""
         if len(self.staging) + len(msg.data) > self.upload_total:
             return E.OVERFLOW
         self.staging += msg.data
-        self._ack(seq, self._eeprom_write(len(msg.data), self.now_us))
-        return E.OK
+        self._after_writes(len(msg.data))
+        return g.Ack()
 
-    def _do_upload_commit(self, seq: int, msg: object) -> int:
+    def _do_upload_commit(self, msg: g.UploadCommit) -> object:
         """UPLOAD_COMMIT: length, CRC-32 and header checks, then the slot switch."""
         if len(self.staging) != self.upload_total:
             return E.LENGTH_MISMATCH
@@ -400,20 +334,18 @@ class SimDevice:
         if code != E.OK:
             return code
         verified = max(self.ee_free_us, self.now_us) + len(data) * CRC_US_PER_BYTE
-        done = self._eeprom_write(EE_RECORD_BYTES, verified)
+        self._after_writes(EE_RECORD_BYTES, verified)
         self.stored, self.staging = data, None
         self.state = S.READY
         self._persist()
-        self._ack(seq, done)
-        return E.OK
+        return g.Ack()
 
-    def _do_upload_abort(self, seq: int, msg: object) -> int:
+    def _do_upload_abort(self, msg: g.UploadAbort) -> object:
         """UPLOAD_ABORT: drop the staged bytes; the stored table stays."""
         self._end_upload()
-        self._ack(seq)
-        return E.OK
+        return g.Ack()
 
-    def _do_run(self, seq: int, msg: object) -> int:
+    def _do_run(self, msg: g.Run) -> object:
         """RUN: the named table must be the stored one; the executor starts on the next tick."""
         if msg.table_crc32 != zlib.crc32(self.stored[:-4]):
             return E.TABLE_MISMATCH
@@ -422,63 +354,51 @@ class SimDevice:
         self.run_tick = 0
         self.state = S.RUNNING
         self.last_rx_us = self.now_us
-        self._ack(seq)
-        self._event(g.EventCode.RUN_STARTED, msg.table_crc32)
-        return E.OK
+        self._later.append((g.EventCode.RUN_STARTED, msg.table_crc32))
+        return g.Ack()
 
-    def _do_stop(self, seq: int, msg: object) -> int:
+    def _do_stop(self, msg: g.Stop) -> object:
         """STOP while RUNNING: ramp to zero from the next tick."""
         self.state = S.STOPPING
         self.run.start_stop()
-        self._ack(seq)
-        return E.OK
+        return g.Ack()
 
-    def _do_estop(self, seq: int, msg: object) -> int:
-        """ESTOP: already acted on in _on_frame; acknowledge it."""
-        self._ack(seq)
-        return E.OK
-
-    def _do_clear_fault(self, seq: int, msg: object) -> int:
+    def _do_clear_fault(self, msg: g.ClearFault) -> object:
         """CLEAR_FAULT: clear every fault bit and leave FAULT."""
         cleared = self.fault_bits
         self.fault_bits = 0
         self.state = S.READY if self.stored else S.IDLE
-        self._ack(seq)
-        self._event(g.EventCode.FAULT_CLEARED, cleared)
-        return E.OK
+        self._later.append((g.EventCode.FAULT_CLEARED, cleared))
+        return g.Ack()
 
-    def _do_param_get(self, seq: int, msg: object) -> int:
+    def _do_param_get(self, msg: g.ParamGet) -> object:
         """PARAM_GET: the current value."""
         if msg.param_id not in PARAMS:
             return E.BAD_PARAM_ID
-        self._reply(codec.BY_NAME["PARAM_VALUE"].cls(
-            param_id=msg.param_id, value=self.params[PARAMS[msg.param_id][1]]), seq)
-        return E.OK
+        return g.ParamValue(param_id=msg.param_id, value=self.params[PARAMS[msg.param_id][1]])
 
-    def _do_param_set(self, seq: int, msg: object) -> int:
+    def _do_param_set(self, msg: g.ParamSet) -> object:
         """PARAM_SET: range check, store in RAM and EEPROM, echo the stored value."""
         p = PARAMS.get(msg.param_id)
         if p is None:
             return E.BAD_PARAM_ID
         if not p[4] <= msg.value <= p[5]:
             return E.OUT_OF_RANGE
-        done = self._save_params({**self.params, p[1]: msg.value})
-        self._reply(codec.BY_NAME["PARAM_VALUE"].cls(param_id=p[0], value=msg.value), seq, done)
-        return E.OK
+        self._save_params({**self.params, p[1]: msg.value})
+        return g.ParamValue(param_id=p[0], value=msg.value)
 
-    def _do_param_defaults(self, seq: int, msg: object) -> int:
+    def _do_param_defaults(self, msg: g.ParamDefaults) -> object:
         """PARAM_DEFAULTS: every parameter back to its default."""
-        done = self._save_params({p[1]: p[6] for p in g.PARAMS})
-        self._ack(seq, done)
-        return E.OK
+        self._save_params({p[1]: p[6] for p in g.PARAMS})
+        return g.Ack()
 
     # Store new parameter values; EEPROM cost = the bytes of the parameter block that change.
-    def _save_params(self, new: dict[str, int]) -> float:
+    def _save_params(self, new: dict[str, int]) -> None:
         changed = sum(a != b for a, b in zip(_params_block(self.params), _params_block(new),
                                              strict=True))
         self.params = new
         self._persist()
-        return self._eeprom_write(changed, self.now_us)
+        self._after_writes(changed)
 
     # ---- motors, ticks, faults ----------------------------------------------------------------
 
@@ -571,15 +491,14 @@ class SimDevice:
                  | g.TelemetryFlag.SAT_RIGHT * res.saturated[1]
                  | g.TelemetryFlag.TABLE_END * past_end
                  | g.TelemetryFlag.TX_DROPPED * self.tx_dropped)
-        msg = codec.BY_NAME["TELEMETRY"].cls(
+        msg = g.Telemetry(
             tick=k & 0xFFFFFFFF, state=int(self.state), flags=int(flags),
             left_ref_counts=res.ref_counts[0], left_meas_counts=res.meas_counts[0],
             left_ref_rate_q16=res.ref_rate_q16[0], left_meas_rate_q16=res.meas_rate_q16[0],
             left_pwm=self.pwm[0], right_ref_counts=res.ref_counts[1],
             right_meas_counts=res.meas_counts[1], right_ref_rate_q16=res.ref_rate_q16[1],
             right_meas_rate_q16=res.meas_rate_q16[1], right_pwm=self.pwm[1])
-        wire = codec.encode(msg, self.async_seq)
-        if self.to_host.pending(self.now_us) + len(wire) > self.board.tx_buffer_bytes:
+        if self.to_host.pending(self.now_us) + TELEMETRY_WIRE_BYTES > self.board.tx_buffer_bytes:
             self.tx_dropped = True
             return
         self.tx_dropped = False

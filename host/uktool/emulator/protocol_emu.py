@@ -9,10 +9,13 @@ option:
   person watching `uktool run --port emu://` sees the robot move at its real pace and the host's
   wall-clock timeouts mean what they mean on a robot.
 - `realtime=0`: simulated time never runs slower than the wall clock, and jumps ahead whenever the
-  host waits in `read()`: the device runs until the bytes asked for have arrived, so a 26 s run
-  takes as long as the host needs to digest its telemetry. When nothing arrives within the
-  read's timeout (in simulated time), the read also waits that timeout on the wall clock before
-  returning empty, so a link layer's retransmission timers keep working.
+  host waits in `read()`: the device runs until the bytes asked for have arrived (or the read's
+  timeout has passed in simulated time), so a 26 s run takes as long as the host needs to digest
+  its telemetry. A read that times out while the device is quiescent (not running, nothing in
+  flight, no reply or EEPROM write pending) also waits its timeout on the wall clock, so a link
+  layer's retransmission timers keep working. While the device is busy its simulated timers
+  (link timeout, stall) run ahead of the host's wall-clock ones: test host keep-alive with
+  `realtime=1`.
 """
 
 from __future__ import annotations
@@ -138,7 +141,9 @@ class Serial(SerialBase):
                 wait = min(wait, left)
             time.sleep(max(wait, 0.0002))
 
-    # realtime=0: run the device ahead until the bytes arrive; an empty timeout waits for real.
+    # realtime=0: run the device ahead until the bytes arrive. A read that times out while the
+    # device is quiescent also waits its timeout on the wall clock (nothing could have happened
+    # sooner on a robot either), so the host's retransmission timers stay meaningful.
     def _wait_fast(self, size: int) -> None:
         while True:
             chunk_s = _IDLE_CHUNK_S if self.timeout is None else self.timeout
@@ -148,15 +153,17 @@ class Serial(SerialBase):
                 while len(self._buf) < size and self.device.now_us < deadline:
                     nxt = self.device.next_output_us()
                     step = self.device.now_us + self.device.board.control_period_us
-                    self.device.run_until(min(deadline, step if nxt is None else max(nxt, 0.0)))
+                    self.device.run_until(min(deadline, step if nxt is None else nxt))
                     self._buf += self.device.host_read()
                 if len(self._buf) >= size:
                     self._wall_last = time.monotonic()
                     return
-            time.sleep(max(0.0, chunk_s - (time.monotonic() - started)))
+                idle = self.device.quiescent()
+            if idle:
+                time.sleep(max(0.0, chunk_s - (time.monotonic() - started)))
             with self._lock:
                 self._wall_last = time.monotonic()  # the simulated clock already covered this
-                if self.timeout is not None or len(self._buf) >= size:
+                if self.timeout is not None:
                     return
 
     # Send bytes to the device; they arrive at the line rate in simulated time.
