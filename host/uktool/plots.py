@@ -48,7 +48,7 @@ def _residuals(ax, profile: Profile) -> None:
     ax.set(xlabel="time (s)", ylabel="constraint error (SI units)",
            title="Errors in satisfying the constraints")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize="small", ncol=2)
+    ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
 
 
 # Write the three figures as PNG files in out_dir; returns their paths.
@@ -63,7 +63,7 @@ def write_plots(profile: Profile, out_dir: str | Path) -> list[Path]:
     written = []
     for name, draw in (("wheel_speeds", _speeds), ("wheel_paths", _paths),
                        ("constraint_errors", _residuals)):
-        fig, ax = plt.subplots(figsize=(8, 5), dpi=100)
+        fig, ax = plt.subplots(figsize=(10 if draw is _residuals else 8, 5), dpi=100)
         draw(ax, profile)
         fig.suptitle(f"{profile.model} model", fontsize="small")
         fig.tight_layout()
