@@ -40,6 +40,9 @@ static void on_output(avr_irq_t *irq, uint32_t value, void *param)
         g_stats.dropped_bytes++;
         return;
     }
+    if (!g_stats.from_mcu_first_cycle)
+        g_stats.from_mcu_first_cycle = g_avr->cycle;
+    g_stats.from_mcu_last_cycle = g_avr->cycle;
     g_from_mcu[g_from_mcu_len++] = (uint8_t)value;
 }
 
@@ -50,12 +53,25 @@ static void on_xoff(avr_irq_t *irq, uint32_t value, void *param)
     g_xoff = value != 0;
 }
 
-/* The MCU's receive FIFO has room again. */
+static void push_to_mcu(void);
+
+/* Push right after the UART's own callback returns (not from inside it). */
+static avr_cycle_count_t push_timer(avr_t *avr, avr_cycle_count_t when, void *param)
+{
+    (void)avr; (void)when; (void)param;
+    push_to_mcu();
+    return 0;
+}
+
+/* The MCU's receive FIFO has room again: refill it on the next cycle. */
 static void on_xon(avr_irq_t *irq, uint32_t value, void *param)
 {
     (void)irq; (void)param;
-    if (value)
-        g_xoff = 0;
+    if (!value)
+        return;
+    g_xoff = 0;
+    if (g_to_mcu_pos < g_to_mcu_len)
+        avr_cycle_timer_register(g_avr, 1, push_timer, NULL);
 }
 
 /* Make a descriptor non-blocking. */
@@ -125,6 +141,9 @@ static void push_to_mcu(void)
     while (g_to_mcu_pos < g_to_mcu_len && !g_xoff
            && (g_avr->data[UK_UCSR0B] & UK_RXEN0_MASK)) {
         avr_raise_irq(g_input_irq, g_to_mcu[g_to_mcu_pos++]);
+        if (!g_stats.to_mcu_bytes)
+            g_stats.to_mcu_first_cycle = g_avr->cycle;
+        g_stats.to_mcu_last_cycle = g_avr->cycle;
         g_stats.to_mcu_bytes++;
     }
 }

@@ -14,6 +14,8 @@ typedef struct uk_uart_stats {
     uint64_t from_mcu_bytes;   /* firmware -> host (delivered to a client) */
     uint64_t dropped_bytes;    /* firmware -> host with no client, or host not reading */
     uint32_t connections;
+    uint64_t to_mcu_first_cycle, to_mcu_last_cycle;     /* when the first/last byte was handed in */
+    uint64_t from_mcu_first_cycle, from_mcu_last_cycle; /* when the firmware wrote the first/last */
 } uk_uart_stats;
 
 /* Open the TCP listener (port 0 picks one) or a pty; writes the URL/path to url (size n).

@@ -135,7 +135,12 @@ def test_uart_burst_of_20_kb_echoed_without_loss(tmp_path):
         back = port.read(len(data))
         assert r.stop() == 0
     assert len(back) == len(data) and back == data
-    assert r.stats()["uart"]["dropped_bytes"] == 0
+    uart = r.stats()["uart"]
+    assert uart["dropped_bytes"] == 0
+    # the bridge keeps the line full: simavr paces 11 bits per byte, (UBRR + 1) * 8 cycles per bit
+    ceiling = F_CPU / (11 * (16 + 1) * 8)
+    span = uart["to_mcu_last_cycle"] - uart["to_mcu_first_cycle"]
+    assert (uart["to_mcu_bytes"] - 1) * F_CPU / span == pytest.approx(ceiling, rel=0.005)
 
 
 def test_eeprom_persists_across_a_restart(tmp_path):
