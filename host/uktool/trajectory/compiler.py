@@ -18,7 +18,8 @@ MAX_RATE_COUNTS_PER_TICK = 16384.0
 RANGE_LIMIT_Q32 = 2**46
 TRAVEL_LIMIT_COUNTS = 1.0  # the guarantee: |position - plan| <= 1 count at every tick
 FIT_POS_COUNTS = 0.5  # what the fit aims for at segment ends, leaving margin under the guarantee
-FIT_POS_MID_COUNTS = 0.95  # ... and at every tick inside a segment
+FIT_POS_MID_COUNTS = 0.99  # ... and at every tick inside a segment
+FIT_RATE_END = 0.5  # share of the rate tolerance allowed at segment ends
 DEFAULT_TOLERANCE_MPS = 0.001
 
 
@@ -64,6 +65,17 @@ class Scale:
     # A surface speed in m/s as counts per tick.
     def mps_to_counts_per_tick(self, speed_mps: float) -> float:
         return speed_mps * self.counts_per_m * self.period_s
+
+
+# The control period in whole microseconds for a tick rate; refuses rates the format cannot hold.
+def period_us_for(rate_hz: float, source: str) -> int:
+    if not 1.0 <= rate_hz <= 10_000.0:
+        raise InputError(source, "control.rate", f"must be 1..10000 Hz, got {rate_hz:g}")
+    period_us = round(1e6 / rate_hz)
+    if abs(period_us * rate_hz - 1e6) > 1e-6 * 1e6:
+        raise InputError(source, "control.rate",
+                         f"{rate_hz:g} Hz is not a whole number of microseconds per tick")
+    return period_us
 
 
 # Planned travel in counts at every tick boundary (p[0] = 0), one array per wheel.
@@ -130,7 +142,8 @@ def _compile_targets(profile: Profile, options: CompileOptions, scale: Scale, ti
                          f"{tolerance_mps * 1000:g} mm/s is below the table's rate resolution")
     best = None
     for slope_shift, curve_shift in _shift_candidates(fit_rate):
-        spec = FitSpec(fit_rate, FIT_POS_COUNTS, FIT_POS_MID_COUNTS, slope_shift, curve_shift)
+        spec = FitSpec(fit_rate, FIT_POS_COUNTS, FIT_POS_MID_COUNTS, fit_rate * FIT_RATE_END,
+                       slope_shift, curve_shift)
         header = TableHeader(options.period_us, profile.counts_per_rev,
                              round(profile.wheel_radius_m * 1e6),
                              round(profile.track_width_m * 1e6), ticks, slope_shift, curve_shift)

@@ -50,6 +50,7 @@ class FitSpec:
     tol_rate: float  # |rate - plan| at every tick, counts/tick
     tol_pos: float  # |position - plan| at the end of every segment, counts
     tol_pos_mid: float  # |position - plan| at every tick, counts
+    tol_rate_end: float  # |rate - plan| at the end of every segment, counts/tick
     slope_shift: int
     curve_shift: int
 
@@ -79,32 +80,46 @@ def fit_wheel(p: np.ndarray, spec: FitSpec) -> list[Segment]:
     while st.tick < len(rates):
         seg = _best_segment(st, p, rates, spec, poly)
         segments.append(seg)
-        d = seg.slope << spec.slope_shift if seg.kind in (SLOPE, SLOPE_CURVE) else st.d
-        j = seg.curve << spec.curve_shift if seg.kind in (CURVE, SLOPE_CURVE) else 0
-        st.advance(seg.ticks, d, j)
+        st = _after(st, seg, spec)
     return segments
 
 
 # The candidate segment from `st` with the most ticks per byte.
 def _best_segment(st: WheelState, p: np.ndarray, rates: np.ndarray, spec: FitSpec,
                   poly: _Poly) -> Segment:
+    ranked = _candidates(st, p, rates, spec, poly)
+    if not ranked:
+        raise ArithmeticError(f"no segment fits at tick {st.tick}")
+    return ranked[0][1]
+
+
+# The executor state after `seg` starting from `st`.
+def _after(st: WheelState, seg: Segment, spec: FitSpec) -> WheelState:
+    out = WheelState(st.p, st.r, st.d, st.tick)
+    d = seg.slope << spec.slope_shift if seg.kind in (SLOPE, SLOPE_CURVE) else st.d
+    j = seg.curve << spec.curve_shift if seg.kind in (CURVE, SLOPE_CURVE) else 0
+    out.advance(seg.ticks, d, j)
+    return out
+
+
+# Every candidate segment from `st` as (ticks per byte, segment, bytes), best first.
+def _candidates(st: WheelState, p: np.ndarray, rates: np.ndarray, spec: FitSpec,
+                poly: _Poly) -> list[tuple[float, Segment, int]]:
     kinds = [KEEP, SLOPE, CURVE]
     slopes = [st.d, 0, st.d]
     for guess in _slope_guesses(st, rates, poly):
         kinds.append(SLOPE_CURVE)
         slopes.append(round(guess * Q32 / 2.0**spec.slope_shift) << spec.slope_shift)
     n, value = _longest(np.array(kinds), slopes, st, p, rates, spec, poly)
-    best, best_score = None, -1.0
+    out = []
     for kind, d, ticks, x in zip(kinds, slopes, n, value, strict=True):
         if ticks == 0:
             continue
         seg = _make(kind, int(ticks), int(x), d >> spec.slope_shift)
-        score = ticks / segment_size(kind, seg.ticks, seg.slope, seg.curve)
-        if score > best_score:
-            best, best_score = seg, score
-    if best is None:
-        raise ArithmeticError(f"no segment fits at tick {st.tick}")
-    return best
+        size = segment_size(kind, seg.ticks, seg.slope, seg.curve)
+        out.append((ticks / size, seg, size))
+    out.sort(key=lambda c: -c[0])
+    return out
 
 
 # Starting slopes (counts/tick²) worth trying: chords and least-squares quadratics of the plan.
@@ -187,9 +202,13 @@ def _longest_in(kinds: np.ndarray, slopes: list[int], st: WheelState, p: np.ndar
     hi = np.minimum.accumulate(hi, axis=1)
     ok = np.ceil(lo) <= np.floor(hi)
     reach = np.where(ok.all(axis=1), window, np.argmin(ok, axis=1))
-    end_lo = np.ceil(np.maximum(lo, np.where(keep, 0.0, (want_p - spec.tol_pos) / coef_p)))
-    end_hi = np.floor(np.minimum(hi, np.where(keep, 0.0, (want_p + spec.tol_pos) / coef_p)))
-    keep_end = np.abs(want_p) <= spec.tol_pos
+    # at the last tick the position and rate must also be within the (tighter) end bounds
+    end_lo, end_hi = lo, hi
+    for want, coef, tol in ((want_p, coef_p, spec.tol_pos), (want_r, coef_r, spec.tol_rate_end)):
+        end_lo = np.maximum(end_lo, np.where(keep, 0.0, (want - tol) / coef))
+        end_hi = np.minimum(end_hi, np.where(keep, 0.0, (want + tol) / coef))
+    end_lo, end_hi = np.ceil(end_lo), np.floor(end_hi)
+    keep_end = (np.abs(want_p) <= spec.tol_pos) & (np.abs(want_r) <= spec.tol_rate_end)
     end_ok = (end_lo <= end_hi) & np.where(keep, keep_end, True)
     end_ok &= np.arange(window)[None, :] < reach[:, None]
     n = np.where(end_ok.any(axis=1), window - np.argmax(end_ok[:, ::-1], axis=1), 0)

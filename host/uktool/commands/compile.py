@@ -1,0 +1,42 @@
+"""`uktool compile MISSION.yaml -o out.ukt`: plan a mission and compile it into a checked table."""
+
+from __future__ import annotations
+
+import json
+
+import click
+
+
+@click.command("compile")
+@click.argument("mission", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False),
+              help="The .ukt table to write (atomically, only when every check passes).")
+@click.option("--tolerance", "tolerance_mmps", type=click.FloatRange(min=0, min_open=True),
+              help="Wheel surface-speed tolerance in mm/s (default: the mission's "
+                   "table.tolerance, 1 mm/s).")
+@click.option("--capacity", "capacity_bytes", type=click.IntRange(min=40),
+              help="Refuse a table larger than this many bytes (the device's capacity).")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object instead of text.")
+def command(mission: str, output: str, tolerance_mmps: float | None, capacity_bytes: int | None,
+            as_json: bool) -> None:
+    """Plan MISSION, compile its wheel rates into a trajectory table and write it to OUTPUT."""
+    from uktool.mission import load_mission
+    from uktool.planner import plan
+    from uktool.trajectory.compiler import CompileOptions, compile_profile, period_us_for
+    from uktool.trajectory.files import write_atomic
+    from uktool.trajectory.summary import compile_summary, format_summary
+
+    m = load_mission(mission)
+    tolerance_mps = tolerance_mmps / 1000 if tolerance_mmps else m.table.tolerance_mps
+    options = CompileOptions(period_us=period_us_for(m.control.rate_hz, m.source),
+                             tolerance_mps=tolerance_mps, capacity_bytes=capacity_bytes,
+                             source=m.source)
+    result = compile_profile(plan(m), options)
+    path = write_atomic(output, result.data)
+    summary = compile_summary(result, tolerance_mps)
+    summary["output"] = str(path)
+    if as_json:
+        click.echo(json.dumps(summary))
+        return
+    click.echo(format_summary(summary))
+    click.echo(f"wrote {path}")

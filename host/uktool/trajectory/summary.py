@@ -1,0 +1,105 @@
+"""Figures of a table for people and for `--json`: sizes, segments, duration, errors, CRC."""
+
+from __future__ import annotations
+
+import math
+import zlib
+
+from uktool.trajectory.compiler import CompileResult
+from uktool.trajectory.executor import replay
+from uktool.trajectory.format import Table
+
+RAW_BYTES_PER_TICK = 8  # a naive table: two 32-bit rates per tick
+
+
+# Fields every summary shares: size, segment counts, duration, CRC, header.
+def table_fields(table: Table, data: bytes) -> dict:
+    h = table.header
+    return {
+        "size_bytes": len(data),
+        "segments": len(table.left) + len(table.right),
+        "segments_per_wheel": {"left": len(table.left), "right": len(table.right)},
+        "duration_s": h.total_ticks * h.period_us * 1e-6,
+        "total_ticks": h.total_ticks,
+        "crc32": zlib.crc32(data[:-4]),
+        "crc32_hex": f"0x{zlib.crc32(data[:-4]):08x}",
+        "header": {
+            "format_version": 1, "period_us": h.period_us, "counts_per_rev": h.counts_per_rev,
+            "wheel_radius_um": h.wheel_radius_um, "track_width_um": h.track_width_um,
+            "total_ticks": h.total_ticks, "slope_shift": h.slope_shift,
+            "curve_shift": h.curve_shift,
+        },
+        "raw_100hz_equivalent_bytes": math.ceil(h.total_ticks * h.period_us / 10_000)
+        * RAW_BYTES_PER_TICK,
+    }
+
+
+# Summary of a compile: the table's fields plus its replay errors against the plan.
+def compile_summary(result: CompileResult, tolerance_mps: float) -> dict:
+    out = table_fields(result.table, result.data)
+    out.update({
+        "tolerance_mmps": tolerance_mps * 1000,
+        "max_rate_error_mmps": result.max_rate_error_mmps,
+        "travel_error_counts": result.travel_error_counts,
+        "final_travel_error_counts": result.final_travel_error_counts,
+    })
+    return out
+
+
+# Summary of a table file alone: what the replay does, in counts and SI units.
+def inspect_summary(table: Table, data: bytes) -> dict:
+    out = table_fields(table, data)
+    h = table.header
+    counts_to_m = 2 * math.pi * h.wheel_radius_um * 1e-6 / h.counts_per_rev
+    per_tick_to_mps = counts_to_m / (h.period_us * 1e-6)
+    run = replay(table)
+    out["crc_ok"] = True
+    out["max_rate_error_mmps"] = None  # no plan to compare with
+    out["travel_error_counts"] = {"left": None, "right": None}
+    out["wheels"] = {}
+    for side in ("left", "right"):
+        rates = run[side]["rate_q16"]
+        out["wheels"][side] = {
+            "travel_counts": run[side]["position_q16"][-1] / 65536,
+            "travel_m": run[side]["position_q16"][-1] / 65536 * counts_to_m,
+            "speed_min_mps": min(rates) / 65536 * per_tick_to_mps,
+            "speed_max_mps": max(rates) / 65536 * per_tick_to_mps,
+        }
+    out["segment_list"] = {side: [s.as_json() for s in table.wheel(side)]
+                           for side in ("left", "right")}
+    return out
+
+
+# Human-readable lines of a summary (compile or inspect).
+def format_summary(s: dict) -> str:
+    h = s["header"]
+    lines = [
+        f"{s['size_bytes']} bytes, {s['segments']} segments (left {s['segments_per_wheel']['left']}"
+        f", right {s['segments_per_wheel']['right']}), crc32 {s['crc32_hex']}",
+        f"{s['duration_s']:.3f} s = {s['total_ticks']} ticks of {h['period_us']} us, "
+        f"{h['counts_per_rev']} counts/rev, wheel radius {h['wheel_radius_um'] / 1000:g} mm, "
+        f"track {h['track_width_um'] / 1000:g} mm",
+        f"raw 100 Hz table of two 32-bit rates: {s['raw_100hz_equivalent_bytes']} bytes "
+        f"({s['raw_100hz_equivalent_bytes'] / s['size_bytes']:.0f}x larger)",
+    ]
+    if s.get("max_rate_error_mmps") is not None:
+        t = s["travel_error_counts"]
+        lines.append(f"replay vs plan: rate error <= {s['max_rate_error_mmps']:.4f} mm/s "
+                     f"(tolerance {s['tolerance_mmps']:g}), travel error <= "
+                     f"{t['left']:.3f} / {t['right']:.3f} counts (left / right)")
+    for side, w in s.get("wheels", {}).items():
+        lines.append(f"{side:>5} wheel: {w['travel_m']:.4f} m, speed {w['speed_min_mps']:.4f} .. "
+                     f"{w['speed_max_mps']:.4f} m/s")
+    return "\n".join(lines)
+
+
+# One line per segment (for `uktool inspect --segments`).
+def format_segments(s: dict) -> str:
+    lines = []
+    for side in ("left", "right"):
+        for n, seg in enumerate(s["segment_list"][side]):
+            args = " ".join(f"{k}={seg[k]}" for k in ("slope", "curve") if k in seg)
+            lines.append(f"{side:>5} {n:4d} {seg['kind']:<11} {seg['ticks']:6d} ticks {args}")
+    return "\n".join(lines)
+
+
