@@ -26,6 +26,12 @@ def _place(dx, dy, cx, cy, rho, lib):
     return xs + ys
 
 
+# k-th derivatives (k = 0..4) of cos and sin at u: cos(u + kπ/2) and sin(u + kπ/2).
+def _trig_derivs(u: float) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    c, s = math.cos(u), math.sin(u)
+    return (c, -s, -c, s, c), (s, c, -s, -c, s)
+
+
 @dataclass(frozen=True)
 class Conic:
     """Ellipse (circle when a = b): c + Rot(ρ)·(a cos u, b sin u), u = u0 + σ s, period 2π."""
@@ -43,8 +49,9 @@ class Conic:
     # Derivatives at one s.
     def derivs(self, s: float) -> list[float]:
         u, sg = self.u0 + self.sigma * s, self.sigma
-        dx = [sg**k * self.a * math.cos(u + k * HALF_PI) for k in range(5)]
-        dy = [sg**k * self.b * math.sin(u + k * HALF_PI) for k in range(5)]
+        cos_k, sin_k = _trig_derivs(u)
+        dx = [sg**k * self.a * cos_k[k] for k in range(5)]
+        dy = [sg**k * self.b * sin_k[k] for k in range(5)]
         return _place(dx, dy, self.cx, self.cy, self.rho, math)
 
     # Derivatives at many s, shape (N, 10).
@@ -72,8 +79,9 @@ class Gerono:
     # Derivatives at one s.
     def derivs(self, s: float) -> list[float]:
         u, sg = self.u0 + self.sigma * s, self.sigma
-        dx = [sg**k * self.a * math.sin(u + k * HALF_PI) for k in range(5)]
-        dy = [(2 * sg) ** k * self.b * math.sin(2 * u + k * HALF_PI) for k in range(5)]
+        sin_k, sin2_k = _trig_derivs(u)[1], _trig_derivs(2 * u)[1]
+        dx = [sg**k * self.a * sin_k[k] for k in range(5)]
+        dy = [(2 * sg) ** k * self.b * sin2_k[k] for k in range(5)]
         return _place(dx, dy, self.cx, self.cy, self.rho, math)
 
     # Derivatives at many s, shape (N, 10).
@@ -171,7 +179,21 @@ class Spline:
 
     # Derivatives at many s, shape (N, 10).
     def derivs_v(self, s: np.ndarray) -> np.ndarray:
-        return np.array([self.derivs(float(v)) for v in np.atleast_1d(s)])
+        s = np.atleast_1d(np.asarray(s, float))
+        if self.closed:
+            s = np.mod(s, self.span)
+        knots = np.asarray(self.knots)
+        k = np.clip(np.searchsorted(knots, s, side="right") - 1, 0, len(knots) - 2)
+        d = s - knots[k]
+        out = np.zeros((len(s), 10))
+        for axis, coeffs in enumerate(self.coeffs):
+            c0, c1, c2, c3 = np.asarray(coeffs).T[:, k]
+            col = 5 * axis
+            out[:, col] = c0 + d * (c1 + d * (c2 + d * c3))
+            out[:, col + 1] = c1 + d * (2 * c2 + 3 * d * c3)
+            out[:, col + 2] = 2 * c2 + 6 * c3 * d
+            out[:, col + 3] = 6 * c3
+        return out
 
 
 # Length of a path over s ∈ [0, span] (composite Simpson on |p'(s)|).
