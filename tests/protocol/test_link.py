@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import random
 import threading
 
@@ -9,9 +10,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from uktool.errors import DeviceError
 from uktool.protocol import generated as g
+from uktool.protocol.codec import upload_requests
 from uktool.protocol.crc import crc32
-from uktool.protocol.link import Link, LinkTimeout, NakError, base_rto_s
+from uktool.protocol.link import Link, LinkTimeout, NakError, base_rto_s, check_compatible
 from uktool.protocol.pipe import pipe_pair
 from uktool.protocol.responder import Responder
 from uktool.protocol.simline import SimLine, corrupt
@@ -68,12 +71,6 @@ class MiniDevice:
         if name == "ESTOP":
             self.state = g.State.FAULT
         return g.Ack()
-
-
-def upload_requests(table: bytes, chunk: int = CHUNK) -> list:
-    """UPLOAD_BEGIN, the data chunks in order, UPLOAD_COMMIT."""
-    data = [g.UploadData(table[i:i + chunk]) for i in range(0, len(table), chunk)]
-    return [g.UploadBegin(len(table), crc32(table)), *data, g.UploadCommit()]
 
 
 def make(dev=None, *, bits=10, service=None, to_device=None, to_host=None, ring=256):
@@ -313,3 +310,20 @@ def test_stop_and_wait_would_miss_the_requirement():
     assert all(p.error is None for p in pend)
     assert eff < 0.85
     assert eff == pytest.approx(1024 / (1150 + 20 * 6), abs=0.01)  # one 6-byte ACK per request
+
+
+def test_upload_requests_split_the_table_in_order():
+    table = table_bytes(200)
+    reqs = upload_requests(table)
+    assert reqs[0] == g.UploadBegin(200, crc32(table)) and reqs[-1] == g.UploadCommit()
+    assert [len(r.data) for r in reqs[1:-1]] == [58, 58, 58, 26]
+    assert b"".join(r.data for r in reqs[1:-1]) == table
+    assert len(upload_requests(table, max_frame_bytes=32)[1].data) == 26
+
+
+def test_incompatible_device_is_refused_naming_both_sides():
+    info = g.Info(1, 0x1A2B3C4D, 0, 1, 0, 0, 1, 0x1E950F, 10000, 480, 256, 64, 250, 15, 0)
+    with pytest.raises(DeviceError, match=rf"/dev/ttyACM0 speaks protocol 1 schema 0x1A2B3C4D; "
+                       rf"this uktool speaks protocol 1 schema 0x{g.SCHEMA_HASH:08X}"):
+        check_compatible(info, "/dev/ttyACM0")
+    check_compatible(dataclasses.replace(info, schema_hash=g.SCHEMA_HASH))  # no error

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from uktool.protocol import codec
 from uktool.protocol import generated as g
-from uktool.protocol.responder import Responder
+from uktool.protocol.responder import Responder, legality
 
 E = g.ErrorCode
 HELLO = g.Hello(g.PROTOCOL_VERSION, g.SCHEMA_HASH)
@@ -112,3 +112,11 @@ def test_bad_crc_frames_are_dropped_silently():
     wire[3] ^= 0x04
     assert resp.feed(bytes(wire)) == b""
     assert resp.deframer.stats.bad_crc == 1 and resp.next_seq == 1
+
+
+def test_legality_lookup_follows_the_definition():
+    assert legality("RUN", g.State.READY) == "ok"
+    assert legality("RUN", g.State.IDLE) == E.NO_TABLE
+    assert legality("UPLOAD_DATA", g.State.FAULT) == E.FAULT_ACTIVE
+    assert legality("STOP", g.State.IDLE) == "noop"
+    assert all(legality("ESTOP", s) == "ok" for s in g.State)

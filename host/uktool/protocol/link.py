@@ -359,3 +359,14 @@ class Link:
         self._send(p)
         self._backoff = min(self._backoff * 2, LINK["rto_max_ms"] / 1000.0 / self.rto_s)
         self._timer_start = now
+
+
+# Refuse a device built from another definition, naming both sides' values.
+def check_compatible(info: Any, where: str = "device") -> None:
+    """Raise DeviceError unless INFO's protocol version and schema hash are this host's."""
+    if info.protocol_version == g.PROTOCOL_VERSION and info.schema_hash == g.SCHEMA_HASH:
+        return
+    raise DeviceError(
+        f"{where} speaks protocol {info.protocol_version} schema 0x{info.schema_hash:08X}; "
+        f"this uktool speaks protocol {g.PROTOCOL_VERSION} schema 0x{g.SCHEMA_HASH:08X}: "
+        "flash the matching firmware or install the matching uktool")

@@ -135,3 +135,10 @@ class Responder:
         if isinstance(msg, g.ParamSet):
             return self.handler(g.ParamGet(msg.param_id))
         return g.Ack()
+
+
+# What the state table says about a request in a state: "ok", "noop" or the ErrorCode to NAK.
+def legality(request_name: str, state: int) -> str | g.ErrorCode:
+    """Outcome of `request_name` in `state` per the definition's legality table."""
+    cell = g.LEGALITY[request_name][int(state)]
+    return cell if cell in ("ok", "noop") else g.ErrorCode[cell]
