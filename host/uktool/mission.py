@@ -16,6 +16,7 @@ from uktool.errors import InputError
 MODELS = ("paper", "diff_drive")
 PATH_KINDS = ("circle", "ellipse", "figure_eight", "line", "waypoints")
 CLOSED_KINDS = ("circle", "ellipse", "figure_eight")
+SOLVER_METHODS = ("dop853", "scipy-DOP853", "scipy-RK45", "scipy-Radau", "scipy-LSODA")
 
 
 @dataclass(frozen=True)
@@ -83,6 +84,7 @@ class InitialState:
 class Solver:
     """Integrator tolerances, pseudo-inverse cutoff and Baumgarte gains."""
 
+    method: str = "dop853"  # built-in DOP853, or "scipy-<solve_ivp method>"
     rtol: float = 1e-11
     atol: float = 1e-12
     pinv_rcond: float = 1e-9
@@ -382,6 +384,7 @@ def parse_mission(data: Any, source: str) -> Mission:
 def _solver(sec: _Section) -> Solver:
     d = Solver()
     out = Solver(
+        method=sec.choice("method", SOLVER_METHODS, d.method),
         rtol=sec.number("rtol", d.rtol, gt=0, le=0.1),
         atol=sec.number("atol", d.atol, gt=0, le=0.1),
         pinv_rcond=sec.number("pinv_rcond", d.pinv_rcond, gt=0, le=0.1),

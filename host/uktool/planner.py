@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from uktool.dynamics import cases, paths, speed
-from uktool.dynamics.integrate import dop853
+from uktool.dynamics.integrate import dop853, scipy_solve
 from uktool.errors import InputError
 from uktool.mission import Mission, PathSpec
 from uktool.profile import Profile, Violation, WheelProfile
@@ -72,14 +72,18 @@ def build_case(mission: Mission) -> tuple[cases.Case, float]:
 
 
 # Integrate a case from 0 to `duration`, restarting at the speed law's breakpoints.
-def integrate_case(case: cases.Case, duration: float, rtol: float, atol: float, max_step: float):
+def integrate_case(case: cases.Case, duration: float, rtol: float, atol: float, max_step: float,
+                   method: str = "dop853"):
     cuts = case.law.breakpoints() if case.law is not None else [0.0, duration]
     cuts = [c for c in cuts if c < duration] + [duration]
     pieces, y = [], case.y0
     for t0, t1 in itertools.pairwise(cuts):
         if t1 - t0 <= 0:
             continue
-        sol = dop853(case.rhs, t0, y, t1, rtol, atol, max_step)
+        if method == "dop853":
+            sol = dop853(case.rhs, t0, y, t1, rtol, atol, max_step)
+        else:
+            sol = scipy_solve(case.rhs, t0, y, t1, rtol, atol, method.split("-", 1)[1], max_step)
         pieces.append(sol)
         y = sol.y_end
     return pieces
@@ -128,7 +132,7 @@ def plan(mission: Mission) -> Profile:
     case, duration = build_case(mission)
     sv = mission.solver
     try:
-        pieces = integrate_case(case, duration, sv.rtol, sv.atol, sv.max_step_s)
+        pieces = integrate_case(case, duration, sv.rtol, sv.atol, sv.max_step_s, sv.method)
     except FloatingPointError as exc:
         raise InputError(mission.source, "solver", f"integration failed: {exc}") from None
     count = math.floor(duration * mission.sample_rate_hz + 1e-9) + 1

@@ -123,7 +123,15 @@ def test_own_dop853_agrees_with_scipy_solve_ivp():
     ours = dop853(case.rhs, 0.0, case.y0, 10.0, 1e-11, 1e-12)
     ref = scipy_solve(case.rhs, 0.0, case.y0, 10.0, 1e-11, 1e-12)
     times = np.linspace(0, 10, 101)
-    assert np.abs(ours(times) - ref.sol(times).T).max() <= 1e-9
+    assert np.abs(ours(times) - ref(times)).max() <= 1e-9
+
+
+def test_plan_with_scipy_solve_ivp_gives_the_same_profile():
+    kw = {"initial_state__q": [0.52, 0.25, 0.28, 0.3], "duration": 8.0}
+    ours = plan(mission_with("circle", **kw))
+    ref = plan(mission_with("circle", solver={"method": "scipy-DOP853"}, **kw))
+    assert np.abs(ours.q - ref.q).max() <= 1e-9
+    assert np.abs(ours.right.speed_mps - ref.right.speed_mps).max() <= 1e-9
 
 
 def test_limits_are_reported_as_violations():

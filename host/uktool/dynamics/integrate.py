@@ -3,7 +3,7 @@
 It is the same method, error norm and step control as scipy's solve_ivp(method="DOP853"); it
 exists because importing scipy.integrate alone takes longer (~0.65 s) than a whole plan may.
 The Butcher tableau is read from scipy's installed coefficient table without importing
-scipy.integrate; `method="scipy:<NAME>"` in `integrate` runs solve_ivp itself for comparison.
+scipy.integrate; `scipy_solve` runs solve_ivp itself (mission `solver.method: scipy-<NAME>`).
 """
 
 from __future__ import annotations
@@ -50,29 +50,8 @@ def tableau() -> Tableau:
                    mod.N_STAGES_EXTENDED)
 
 
-@dataclass
-class Solution:
-    """Accepted steps of one integration and their dense-output polynomials."""
-
-    t_start: np.ndarray  # (steps,) start time of each step
-    h: np.ndarray  # (steps,) step size
-    y_start: np.ndarray  # (steps, n) state at the start of each step
-    poly: np.ndarray  # (steps, 7, n) dense-output coefficients
-    t_end: float
-    y_end: np.ndarray
-    n_fev: int
-
-    # State at the given times (inside [t_start[0], t_end]), one row per time.
-    def __call__(self, times: np.ndarray) -> np.ndarray:
-        times = np.atleast_1d(np.asarray(times, dtype=float))
-        k = np.clip(np.searchsorted(self.t_start, times, side="right") - 1, 0, len(self.h) - 1)
-        x = ((times - self.t_start[k]) / self.h[k])[:, None]
-        out = np.zeros((len(times), self.y_start.shape[1]))
-        coeffs = self.poly[k]
-        for i in range(coeffs.shape[1] - 1, -1, -1):
-            out += coeffs[:, i, :]
-            out *= x if (coeffs.shape[1] - 1 - i) % 2 == 0 else (1.0 - x)
-        return out + self.y_start[k]
+class _Crossings:
+    """Event location on a dense output (needs t_start, h, y_start, y_end and __call__)."""
 
     # First time component `index` reaches `target`, or None (bisection on the dense output).
     def first_crossing(self, index: int, target: float) -> float | None:
@@ -94,6 +73,30 @@ class Solution:
                 break
         return 0.5 * (lo + hi)
 
+
+@dataclass
+class Solution(_Crossings):
+    """Accepted steps of one integration and their dense-output polynomials."""
+
+    t_start: np.ndarray  # (steps,) start time of each step
+    h: np.ndarray  # (steps,) step size
+    y_start: np.ndarray  # (steps, n) state at the start of each step
+    poly: np.ndarray  # (steps, 7, n) dense-output coefficients
+    t_end: float
+    y_end: np.ndarray
+    n_fev: int
+
+    # State at the given times (inside [t_start[0], t_end]), one row per time.
+    def __call__(self, times: np.ndarray) -> np.ndarray:
+        times = np.atleast_1d(np.asarray(times, dtype=float))
+        k = np.clip(np.searchsorted(self.t_start, times, side="right") - 1, 0, len(self.h) - 1)
+        x = ((times - self.t_start[k]) / self.h[k])[:, None]
+        out = np.zeros((len(times), self.y_start.shape[1]))
+        coeffs = self.poly[k]
+        for i in range(coeffs.shape[1] - 1, -1, -1):
+            out += coeffs[:, i, :]
+            out *= x if (coeffs.shape[1] - 1 - i) % 2 == 0 else (1.0 - x)
+        return out + self.y_start[k]
 
 # RMS norm used by the error control.
 def _rms(x: np.ndarray) -> float:
@@ -182,11 +185,27 @@ def dop853(fun: Callable, t0: float, y0: np.ndarray, t_end: float, rtol: float, 
                     calls[0])
 
 
-# Integrate with scipy's solve_ivp (for comparison); returns a callable like Solution.
-def scipy_solve(fun, t0, y0, t_end, rtol, atol, method="DOP853"):
+class ScipySolution(_Crossings):
+    """A solve_ivp result with the same interface as Solution."""
+
+    def __init__(self, sol):
+        self.sol = sol
+        self.t_start, self.h = sol.t[:-1], np.diff(sol.t)
+        self.y_start, self.y_end = sol.y[:, :-1].T, sol.y[:, -1]
+        self.t_end, self.n_fev = float(sol.t[-1]), sol.nfev
+
+    # State at the given times, one row per time.
+    def __call__(self, times: np.ndarray) -> np.ndarray:
+        return self.sol.sol(np.atleast_1d(np.asarray(times, dtype=float))).T
+
+
+# Integrate with scipy's solve_ivp (method "DOP853", "RK45", "Radau", ...) for comparison.
+def scipy_solve(fun, t0, y0, t_end, rtol, atol, method="DOP853",
+                max_step: float = math.inf) -> ScipySolution:
     from scipy.integrate import solve_ivp
 
-    sol = solve_ivp(fun, (t0, t_end), y0, method=method, rtol=rtol, atol=atol, dense_output=True)
+    sol = solve_ivp(fun, (t0, t_end), y0, method=method, rtol=rtol, atol=atol,
+                    max_step=max_step, dense_output=True)
     if not sol.success:
         raise FloatingPointError(sol.message)
-    return sol
+    return ScipySolution(sol)
