@@ -128,7 +128,8 @@ static avr_cycle_count_t edge_timer(avr_t *avr, avr_cycle_count_t when, void *pa
     return behind ? when + g_edge_spacing_cycles : 0;
 }
 
-/* Spread the edges owed after a plant step evenly over the next step. */
+/* Spread the edges owed after a plant step evenly over the next step (the spacing is updated
+ * every step, so a wheel that speeds up never falls more than one step behind). */
 static void schedule_edges(avr_t *avr, avr_cycle_count_t step_cycles)
 {
     int64_t most = 0;
@@ -137,12 +138,13 @@ static void schedule_edges(avr_t *avr, avr_cycle_count_t step_cycles)
         if (d < 0) d = -d;
         if (d > most) most = d;
     }
-    if (most == 0 || avr_cycle_timer_status(avr, edge_timer, NULL))
+    if (most == 0)
         return;
     g_edge_spacing_cycles = step_cycles / (avr_cycle_count_t)most;
     if (g_edge_spacing_cycles == 0)
         g_edge_spacing_cycles = 1;
-    avr_cycle_timer_register(avr, 1, edge_timer, NULL);
+    if (!avr_cycle_timer_status(avr, edge_timer, NULL))
+        avr_cycle_timer_register(avr, 1, edge_timer, NULL);
 }
 
 /* One ground-truth CSV row. */

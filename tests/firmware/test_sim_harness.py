@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import random
 import signal
@@ -125,6 +126,24 @@ def test_encoder_counts_match_the_plant_within_one_count_both_ways(tmp_path):
     assert second[0] < first[0] - 1000 and second[1] > first[1] + 1000
     for fw, plant in zip(replies, rests, strict=True):
         assert abs(fw[0] - plant[0]) <= 1 and abs(fw[1] - plant[1]) <= 1, (replies, rests)
+
+
+def test_encoder_pins_never_lag_more_than_one_step_at_high_edge_rates(tmp_path):
+    plant = replace(PlantParams(), counts_per_rev=12_000)  # ~ 3.6 edges per 100 µs step at speed
+    with robot(tmp_path, plant=plant, truth_rate_hz=1000) as r, connect(r.url) as port:
+        assert ask(port, "pwm 200 -800") == "ok"  # slow start on the left, fast on the right
+        time.sleep(0.1)
+        assert ask(port, "pwm 800 -800") == "ok"
+        time.sleep(0.1)
+        r.stop()
+    t = r.truth()
+    edges_per_step = [abs(w) * plant.counts_per_rev / (2 * math.pi) * 1e-4
+                      for w in t["rate_right_radps"]]
+    assert max(edges_per_step) > 3
+    for side in ("left", "right"):
+        pairs = zip(t[f"counts_{side}"], t[f"pin_counts_{side}"], strict=True)
+        lag = [abs(a - b) for a, b in pairs]
+        assert max(lag) <= max(edges_per_step) + 1
 
 
 def test_uart_burst_of_20_kb_echoed_without_loss(tmp_path):
