@@ -409,6 +409,37 @@ const uint8_t LEGALITY[REQUEST_COUNT][STATE_COUNT] UK_PROGMEM = {
     {0, 6, 0, 6, 6, 0},  // PARAM_DEFAULTS
 };
 
+// Index of a request type in REQUEST_TYPES and LEGALITY (REQUEST_COUNT if none).
+inline uint8_t request_index(uint8_t type) {
+    switch (type) {
+    case 0x01: return 0;  // HELLO
+    case 0x02: return 1;  // PING
+    case 0x03: return 2;  // STATUS_GET
+    case 0x10: return 3;  // UPLOAD_BEGIN
+    case 0x11: return 4;  // UPLOAD_DATA
+    case 0x12: return 5;  // UPLOAD_COMMIT
+    case 0x13: return 6;  // UPLOAD_ABORT
+    case 0x20: return 7;  // RUN
+    case 0x21: return 8;  // STOP
+    case 0x22: return 9;  // ESTOP
+    case 0x23: return 10;  // CLEAR_FAULT
+    case 0x30: return 11;  // PARAM_GET
+    case 0x31: return 12;  // PARAM_SET
+    case 0x32: return 13;  // PARAM_DEFAULTS
+    default: return REQUEST_COUNT;
+    }
+}
+
+// True if the request type changes nothing (executed again when duplicated).
+inline bool is_read_only(uint8_t type) {
+    return type == 0x01 || type == 0x02 || type == 0x03 || type == 0x30;
+}
+
+// True if the request type is served before a matching HELLO.
+inline bool is_sessionless(uint8_t type) {
+    return type == 0x01 || type == 0x02 || type == 0x03 || type == 0x21 || type == 0x22;
+}
+
 // Little-endian field access on payload bytes (no alignment or packing assumed).
 inline uint16_t get_u16(const uint8_t* p) {
     return uint16_t(p[0] | (uint16_t(p[1]) << 8));

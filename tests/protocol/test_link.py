@@ -327,3 +327,37 @@ def test_incompatible_device_is_refused_naming_both_sides():
                        rf"this uktool speaks protocol 1 schema 0x{g.SCHEMA_HASH:08X}"):
         check_compatible(info, "/dev/ttyACM0")
     check_compatible(dataclasses.replace(info, schema_hash=g.SCHEMA_HASH))  # no error
+
+
+def test_over_pyserial_socket_url():
+    import socket
+
+    import serial
+
+    server = socket.create_server(("127.0.0.1", 0))
+    port = server.getsockname()[1]
+    dev = MiniDevice()
+    resp = Responder(dev)
+
+    def serve():
+        conn, _ = server.accept()
+        with conn:
+            while data := conn.recv(256):
+                out = resp.feed(data)
+                if out:
+                    conn.sendall(out)
+
+    t = threading.Thread(target=serve, daemon=True)
+    t.start()
+    port_obj = serial.serial_for_url(f"socket://127.0.0.1:{port}", timeout=0.01)
+    try:
+        link = Link(port_obj, where=f"socket://127.0.0.1:{port}")
+        info = link.hello(g.Hello(g.PROTOCOL_VERSION, g.SCHEMA_HASH))
+        check_compatible(info)
+        table = table_bytes(480)
+        pend = link.pipeline(upload_requests(table), timeout_s=10)
+        assert all(p.error is None for p in pend) and dev.table == table
+    finally:
+        port_obj.close()
+        t.join(2)
+        server.close()

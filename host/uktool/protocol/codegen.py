@@ -126,7 +126,18 @@ def _cpp_legality(d: Definition) -> list[str]:
         cells = [0 if c == "ok" else OUTCOME_NOOP if c == "noop" else errors[c]
                  for c in d.legality[m.name]]
         out.append("    {" + ", ".join(f"{c}" for c in cells) + f"}},  // {m.name}")
-    return [*out, "};", ""]
+    out += ["};", "",
+            "// Index of a request type in REQUEST_TYPES and LEGALITY (REQUEST_COUNT if none).",
+            "inline uint8_t request_index(uint8_t type) {", "    switch (type) {"]
+    out += [f"    case 0x{m.id:02X}: return {i};  // {m.name}" for i, m in enumerate(reqs)]
+    out += ["    default: return REQUEST_COUNT;", "    }", "}", ""]
+    for flag, label in (("read_only", "changes nothing (executed again when duplicated)"),
+                        ("sessionless", "is served before a matching HELLO")):
+        names = [m for m in reqs if getattr(m, flag)]
+        out += [f"// True if the request type {label}.",
+                f"inline bool is_{flag}(uint8_t type) {{",
+                "    return " + " || ".join(f"type == 0x{m.id:02X}" for m in names) + ";", "}", ""]
+    return out
 
 
 # Little-endian helpers the firmware can use on payload bytes.
