@@ -147,6 +147,8 @@ def test_params_from_robot_section_and_bad_values():
     assert (p.counts_per_rev, p.time_constant_s) == (2000, 0.02)
     with pytest.raises(InputError, match=r"m.yaml: time_constant_s: must be > 0 s, got -1"):
         PlantParams.from_robot(Robot(), source="m.yaml", time_constant_s=-1.0)
+    with pytest.raises(InputError, match=r"m.yaml: tau: unknown plant option"):
+        PlantParams.from_robot(Robot(), source="m.yaml", tau=0.1)
 
 
 def test_single_step_matches_the_closed_form_lag():

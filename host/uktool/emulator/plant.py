@@ -15,7 +15,7 @@ advanced per step with the midpoint heading: ds = r (Δθl + Δθr)/2, Δφ = r 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from typing import Protocol
 
 from uktool.errors import InputError
@@ -60,6 +60,10 @@ class PlantParams:
             counts_per_rev=int(robot.counts_per_rev),
             gain_radps_per_duty=gain,
         )
+        known = {f.name for f in fields(cls)}
+        for name in options:
+            if name not in known:
+                raise InputError(source, name, f"unknown plant option (known: {sorted(known)})")
         params = replace(params, **options)  # type: ignore[arg-type]
         params.validate(source)
         return params
