@@ -42,6 +42,7 @@ PARAM_RANGES = {p[1]: (p[4], p[5]) for p in g.PARAMS}
 EE_DATA_ADDR = 96  # firmware/src/core/store.h: params block and two slot records come first
 EE_RECORD_BYTES = 12
 PARAMS_BLOCK_BYTES = 4 + 4 * len(g.PARAMS) + 2
+WRITE_RING_BYTES = 128  # firmware EepromWriter ring: a chunk that does not fit waits
 CRC_US_PER_BYTE = 8.0  # bitwise CRC-32 on a 16 MHz AVR, ~8 ms per KB (spec §5)
 TELEMETRY_WIRE_BYTES = codec.BY_NAME["TELEMETRY"].max_len + 6  # COBS, delimiter, seq, type, CRC
 
@@ -103,6 +104,7 @@ class SimDevice:
         self.ring: deque[int] = deque()
         self.rx_overflow = 0
         self.busy_until = self.now_us
+        self.held: codec.Frame | None = None  # a chunk waiting for room in the write ring
         self.replies: deque[tuple[float, bytes]] = deque()
         self.last_reply_us = self.now_us
         self.ee_free_us = self.now_us
@@ -119,9 +121,13 @@ class SimDevice:
         self._set_duty((0, 0))
         self._event(g.EventCode.BOOT, 1)  # detail: MCUSR with PORF, a power-on reset
 
-    # A stored table must decode, and its period and resolution must match the device.
+    # At boot the firmware checks a stored table's format and CRC-32 (store.cpp Store::boot).
     def _table_ok(self, table: bytes) -> bool:
-        return self._table_error(table) == E.OK
+        try:
+            decode_table(table, "stored table")
+        except TableError:
+            return False
+        return True
 
     # The commit checks of firmware Store::finish_verify on a complete staged table.
     def _table_error(self, data: bytes) -> int:
@@ -180,7 +186,7 @@ class SimDevice:
     def run_until(self, t_us: float) -> None:
         while True:
             t_rx = self.to_device.next_time()
-            t_main = self.busy_until if self.ring else math.inf
+            t_main = self.busy_until if (self.ring or self.held) else math.inf
             t_reply = self.replies[0][0] if self.replies else math.inf
             t_next = min(t_rx if t_rx is not None else math.inf, t_main, t_reply,
                          self.next_tick_us)
@@ -209,6 +215,9 @@ class SimDevice:
 
     # The main loop: parse ring bytes and dispatch frames until it empties or a request blocks.
     def _main_loop(self) -> None:
+        if self.held is not None and self.busy_until <= self.now_us:
+            frame, self.held = self.held, None
+            self._on_frame(frame)
         while self.ring and self.busy_until <= self.now_us:
             for frame in self.responder.deframer.feed(bytes((self.ring.popleft(),))):
                 self._on_frame(frame)
@@ -240,6 +249,11 @@ class SimDevice:
     # One valid frame: the responder applies session and sequence rules and calls _handle.
     def _on_frame(self, frame: codec.Frame) -> None:
         self.last_rx_us = self.now_us
+        if frame.type == g.MsgType.UPLOAD_DATA and self.state == S.RECEIVING:
+            room_at = self.ee_free_us - (WRITE_RING_BYTES - len(frame.payload)) * self.eeprom_us
+            if room_at > self.now_us:  # the main loop waits; later bytes pile up in the ring
+                self.held, self.busy_until = frame, room_at
+                return
         self._reply_at = self.now_us
         wire = self.responder.on_frame(frame)
         if wire:
@@ -458,26 +472,27 @@ class SimDevice:
         self.run_tick = run.tick
         if res.table_done:
             self.state = S.STOPPING
-            self._event(g.EventCode.TABLE_DONE, k)
         timeout_us = p["link_timeout_ms"] * 1000
         if timeout_us and self.now_us - self.last_rx_us >= timeout_us:
             self._fault(g.Fault.LINK_TIMEOUT)
-        elif res.stalled[0] or res.stalled[1]:
+            return
+        if res.stalled[0] or res.stalled[1]:
             self._fault(g.Fault.STALL_LEFT * res.stalled[0] | g.Fault.STALL_RIGHT * res.stalled[1])
-        elif res.stopped:
+            return
+        if res.stopped:  # motors off; the last TELEMETRY goes out before the events
             self._set_duty((0, 0))
             self.state = S.READY if self.stored else S.IDLE
             self.run = None
             self._telemetry(k, res, run.past_end)
-            self._event(g.EventCode.STOPPED, run.tick)
-            return
         else:
             self._set_duty(res.pwm)
-        if self.state == S.FAULT:
-            return
-        div = p["telemetry_divider"]
-        if div and k % div == 0:
-            self._telemetry(k, res, run.past_end)
+            div = p["telemetry_divider"]
+            if div and k % div == 0:
+                self._telemetry(k, res, run.past_end)
+        if res.table_done:
+            self._event(g.EventCode.TABLE_DONE, k)
+        if res.stopped:
+            self._event(g.EventCode.STOPPED, run.tick)
 
     # Gains of both wheels from the parameters.
     def _gains(self) -> tuple[Gains, Gains]:
