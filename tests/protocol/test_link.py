@@ -361,3 +361,12 @@ def test_over_pyserial_socket_url():
         port_obj.close()
         t.join(2)
         server.close()
+
+
+def test_hello_adopts_the_device_window_and_reply_time():
+    dev = MiniDevice(ring=192, ack_delay_ms=300)
+    line = SimLine(Responder(dev), ring_bytes=192)
+    link = Link(line, clock=line.clock, window_bytes=64, ack_delay_max_ms=0)
+    link.hello(g.Hello(g.PROTOCOL_VERSION, g.SCHEMA_HASH))
+    assert link.window_bytes == 192
+    assert link.rto_s == pytest.approx(base_rto_s(300)) and link.rto_s > 0.3

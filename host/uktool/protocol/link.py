@@ -174,7 +174,7 @@ class Link:
     # HELLO with retries at a fixed interval; resynchronises the sequence numbers.
     def hello(self, msg: Any, *, attempts: int = LINK["hello_attempts"],
               interval_s: float = LINK["hello_retry_ms"] / 1000.0) -> Any:
-        """Open a session: returns INFO, or raises LinkTimeout after `attempts` tries."""
+        """Open a session: returns INFO (whose window and reply time the link adopts)."""
         for p in (*self._queue, *self._inflight):
             p.cancelled = True
         self._queue.clear()
@@ -197,6 +197,9 @@ class Link:
             waited = self.clock() - start
             raise LinkTimeout(f"{self.where}: no answer to HELLO after {waited:.1f} s "
                               f"({attempts} attempts)")
+        if isinstance(p.reply, g.Info):  # adopt the device's window and reply time
+            self.configure(window_bytes=p.reply.rx_window_bytes,
+                           ack_delay_max_ms=p.reply.ack_delay_max_ms)
         return p.reply
 
     # Run the link until `until()` is true.

@@ -192,4 +192,4 @@ def corrupt(wire: bytes) -> bytes:
             except CodecError:
                 return bytes(b)
             b[i] ^= 0x10
-    return bytes(b[:-1]) + b"\x00"
+    raise ValueError(f"cannot corrupt frame {wire.hex()}")
