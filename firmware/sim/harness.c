@@ -43,6 +43,8 @@ static uint64_t g_eeprom_writes;
 static const char *g_stop_reason = "signal";
 static int g_stop_now;
 static struct timespec g_wall_start;
+static uint8_t g_eeprom_shadow[UK_EEPROM_BYTES]; /* last image read from the MCU */
+static int g_mcu_terminated;
 
 /* Print usage and exit 2. */
 static void usage(const char *why)
@@ -195,6 +197,8 @@ static avr_cycle_count_t report_timer(avr_t *avr, avr_cycle_count_t when, void *
     return when + (avr_cycle_count_t)(g_opt.report_every_s * UK_F_CPU);
 }
 
+static void read_eeprom(void);
+
 /* Load the EEPROM file into the MCU (missing file: keep the ELF's EEPROM or erased 0xFF). */
 static int load_eeprom(void)
 {
@@ -220,17 +224,25 @@ static int load_eeprom(void)
     return 0;
 }
 
-/* Save the MCU's EEPROM to the file (written to a temporary file, then renamed). */
+/* Refresh the shadow copy of the EEPROM from the MCU. */
+static void read_eeprom(void)
+{
+    avr_eeprom_desc_t d = {.ee = g_eeprom_shadow, .offset = 0, .size = UK_EEPROM_BYTES};
+    avr_ioctl(g_avr, AVR_IOCTL_EEPROM_GET, &d); /* -1 even on success */
+    if (d.ee != g_eeprom_shadow)
+        memcpy(g_eeprom_shadow, d.ee, UK_EEPROM_BYTES);
+}
+
+/* Save the EEPROM to the file (a temporary file, then renamed). After the firmware ended with
+ * SLEEP and interrupts off, simavr has already freed the MCU: the shadow copy is saved then. */
 static int save_eeprom(void)
 {
-    uint8_t image[UK_EEPROM_BYTES];
-    memset(image, 0xFF, sizeof(image));
-    avr_eeprom_desc_t d = {.ee = image, .offset = 0, .size = sizeof(image)};
-    avr_ioctl(g_avr, AVR_IOCTL_EEPROM_GET, &d);
+    if (!g_mcu_terminated)
+        read_eeprom();
     char tmp[4096];
     snprintf(tmp, sizeof(tmp), "%s.tmp", g_opt.eeprom_path);
     FILE *f = fopen(tmp, "wb");
-    if (!f || fwrite(d.ee, 1, sizeof(image), f) != sizeof(image) || fclose(f) != 0) {
+    if (!f || fwrite(g_eeprom_shadow, 1, UK_EEPROM_BYTES, f) != UK_EEPROM_BYTES || fclose(f) != 0) {
         fprintf(stderr, "uk_sim: cannot write %s: %s\n", tmp, strerror(errno));
         return -1;
     }
@@ -244,6 +256,7 @@ static void on_eecr(avr_irq_t *irq, uint32_t value, void *param)
     if ((value & (UK_EEPE_MASK | UK_EEMPE_MASK)) != (UK_EEPE_MASK | UK_EEMPE_MASK))
         return;
     g_eeprom_writes++;
+    read_eeprom();
     if (g_opt.stop_after_eeprom_writes && g_eeprom_writes >= g_opt.stop_after_eeprom_writes) {
         g_stop_reason = "eeprom-writes";
         g_stop_now = 1;
@@ -297,6 +310,7 @@ static int run(void)
     for (;;) {
         int state = avr_run(g_avr);
         if (state == cpu_Done || state == cpu_Crashed) {
+            g_mcu_terminated = state == cpu_Done; /* simavr called avr_terminate itself */
             g_stop_reason = state == cpu_Done ? "firmware-done" : "crashed";
             return state == cpu_Crashed ? 1 : 0;
         }
@@ -324,6 +338,7 @@ int main(int argc, char **argv)
     }
     if (make_mcu() != 0 || (g_opt.eeprom_path && load_eeprom() != 0))
         return 2;
+    read_eeprom();
     uint32_t truth_steps = (uint32_t)(1.0 / (UK_PLANT_STEP_S * g_opt.truth_rate_hz) + 0.5);
     uk_board_init(g_avr, &g_opt.plant, truth, truth_steps, g_opt.tb6612);
     char url[512];
@@ -350,5 +365,7 @@ int main(int argc, char **argv)
     if (g_opt.eeprom_path && save_eeprom() != 0)
         rc = 1;
     report(1);
+    if (!g_mcu_terminated)
+        avr_terminate(g_avr);
     return rc;
 }

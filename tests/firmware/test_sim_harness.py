@@ -175,6 +175,16 @@ def test_eeprom_persists_across_a_restart(tmp_path):
         assert (ask(port, "er 10"), ask(port, "er 1023"), ask(port, "er 11")) == ("123", "7", "255")
 
 
+def test_eeprom_saved_when_the_firmware_halts(tmp_path):
+    ee = tmp_path / "eeprom.bin"
+    with robot(tmp_path, eeprom_path=ee) as r, connect(r.url) as port:
+        assert ask(port, "ew 5 99") == "ok"
+        assert ask(port, "halt") == "ok"
+        assert r.wait(timeout_s=5) == 0
+    assert r.stats()["stop_reason"] == "firmware-done"
+    assert ee.read_bytes()[5] == 99
+
+
 def test_sigterm_exits_zero_promptly_and_reports(tmp_path):
     r = robot(tmp_path)
     r.start()

@@ -13,6 +13,7 @@
  *   ew A V / er A / ewn A N V   EEPROM write byte, read byte (reply value), write V to N bytes
  *   stby B       drive STBY (PD6) high (1) or low (0)
  *   reset        reply "ok", then let the watchdog reset the MCU
+ *   halt         reply "ok", then sleep with interrupts off (simavr ends the run)
  *   echo         from now on echo every byte back
  * At boot the busy count is read from EEPROM bytes 0..1 (little endian) unless erased (0xFFFF). */
 #include <avr/eeprom.h>
@@ -251,6 +252,14 @@ static void run_line(const char *line)
         wdt_enable(WDTO_15MS);
         for (;;) {
         }
+    } else if (is_cmd(line, "halt", &r)) {
+        put_str("ok\n");
+        while (tx_head != tx_tail) {
+        }
+        _delay_loop_2(0); /* let the last byte leave the shift register */
+        cli();
+        SMCR = _BV(SE);
+        __asm__ __volatile__("sleep");
     } else if (is_cmd(line, "echo", &r)) {
         put_str("ok\n");
         echo_forever();
