@@ -187,3 +187,43 @@ def test_state_file_refused_when_foreign_and_corruption_reported(tmp_path):
     state.write_text(json.dumps(doc))
     st = session(open_emu(state))[0].request(g.StatusGet())
     assert (st.state, st.table_len, st.fault_bits) == (g.State.IDLE, 0, g.Fault.TABLE_CORRUPT)
+
+
+@pytest.mark.parametrize("where", [["--tcp", "0"], ["--pty"]])
+def test_uktool_emulate_serves_the_device(tmp_path, where):
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    import serial
+
+    from uktool.protocol.link import Link
+
+    env = {**os.environ, "UKTOOL_EMU_STATE": str(tmp_path / "served.json")}
+    cmd = [sys.executable, "-m", "uktool", "emulate", *where, "--mismatch", "0.2"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=env)
+    try:
+        url = proc.stdout.readline().strip()
+        assert url.startswith("socket://127.0.0.1:" if where[0] == "--tcp" else "/dev/")
+        port = serial.serial_for_url(url, timeout=0.05)
+        link = Link(port)
+        info = link.hello(g.Hello(g.PROTOCOL_VERSION, g.SCHEMA_HASH))
+        assert info.board == g.Board.EMULATOR and info.session_ok == 1
+        assert link.request(g.StatusGet()).state == g.State.IDLE
+        port.close()
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=10) == 0
+
+
+def test_uktool_emulate_bad_option_is_one_line(tmp_path):
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-m", "uktool", "emulate", "-o", "tau=-1"],
+                         capture_output=True, text=True, timeout=30)
+    assert out.returncode == 2
+    assert out.stderr.strip().splitlines() == [
+        "uktool: uktool emulate: tau: must be > 0 s, got -1.0"]

@@ -139,7 +139,11 @@ def options_from_pairs(pairs: list[tuple[str, str]], name: str = "default",
     plant["block_at_s"] = (block_at if block in ("left", "both") else None,
                            block_at if block in ("right", "both") else None)
     params = replace(opts.plant, **plant)  # type: ignore[arg-type]
-    params.validate(source)
+    try:
+        params.validate(source)
+    except InputError as exc:  # name the option the user wrote, not the plant's field
+        option = next((k for k, v in _PLANT_FIELDS.items() if v == exc.field), exc.field)
+        raise InputError(source, option, exc.problem) from None
     return replace(opts, plant=params)
 
 
