@@ -109,7 +109,7 @@ enums:
 flags:
   fault:
     type: u16
-    doc: "Fault bits (STATUS.fault_bits, EVENT.fault_bits); any set bit latches FAULT"
+    doc: "Fault bits (STATUS.fault_bits, EVENT.fault_bits); run-time bits (0-4) latch FAULT, boot-time bits (5-7) only report"
     bits:
       - {name: ESTOP, bit: 0, doc: "ESTOP received"}
       - {name: STALL_LEFT, bit: 1, doc: "left |pwm| >= stall_pwm with no encoder count for stall_time_ms"}

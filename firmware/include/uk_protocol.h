@@ -126,7 +126,7 @@ enum class MsgType : uint8_t {
     EVENT = 0x81,  // async
 };
 
-// Fault bits (STATUS.fault_bits, EVENT.fault_bits); any set bit latches FAULT
+// Fault bits (STATUS.fault_bits, EVENT.fault_bits); run-time bits (0-4) latch FAULT, boot-time bits (5-7) only report
 namespace fault_bit {
 constexpr uint16_t ESTOP = uint16_t(1u << 0);  // ESTOP received
 constexpr uint16_t STALL_LEFT = uint16_t(1u << 1);  // left |pwm| >= stall_pwm with no encoder count for stall_time_ms

@@ -370,3 +370,17 @@ def test_hello_adopts_the_device_window_and_reply_time():
     link.hello(g.Hello(g.PROTOCOL_VERSION, g.SCHEMA_HASH))
     assert link.window_bytes == 192
     assert link.rto_s == pytest.approx(base_rto_s(300)) and link.rto_s > 0.3
+
+
+def test_lost_request_and_lost_gap_nak_cost_one_timeout():
+    # to_device 1 = UPLOAD_BEGIN (lost); to_host 1 = the SEQ_GAP NAK it causes (lost too).
+    dev, line, link = make(to_device=lambda i, w: None if i == 1 else w,
+                           to_host=lambda i, w: None if i == 1 else w)
+    table = table_bytes(1024)
+    start = line.clock()
+    pend = link.pipeline(upload_requests(table))
+    elapsed = line.clock() - start
+    assert all(p.error is None for p in pend) and dev.table == table
+    assert link.stats.timeouts == 1 and link.stats.go_backs == 0
+    assert elapsed < link.rto_s + 2 * 1156 * line.byte_s
+    assert len(data_executions(dev)) == 18

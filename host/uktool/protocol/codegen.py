@@ -222,7 +222,8 @@ def render_cpp(d: Definition) -> str:
 def _py_enum(e: EnumDef, flag: bool) -> list[str]:
     cls = PY_ENUM_NAMES.get(e.name, _camel(e.name))
     base = "IntFlag" if flag else "IntEnum"
-    out = ["", "", f"class {cls}({base}):", f'    """{e.doc}."""', ""]
+    doc = textwrap.fill(f"{e.doc}.", width=92, subsequent_indent="    ")
+    out = ["", "", f"class {cls}({base}):", f'    """{doc}"""', ""]
     for n, v, _doc in e.values:
         out.append(f"    {n} = {1 << v if flag else v}")
     return out

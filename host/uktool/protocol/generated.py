@@ -134,7 +134,8 @@ class MsgType(IntEnum):
 
 
 class Fault(IntFlag):
-    """Fault bits (STATUS.fault_bits, EVENT.fault_bits); any set bit latches FAULT."""
+    """Fault bits (STATUS.fault_bits, EVENT.fault_bits); run-time bits (0-4) latch FAULT, boot-time
+    bits (5-7) only report."""
 
     ESTOP = 1
     STALL_LEFT = 2

@@ -321,6 +321,11 @@ class Link:
         p = self._inflight.popleft()
         p.reply, p.done = msg, True
         self._progress()
+        # A request resent on timeout may have been lost together with its SEQ_GAP NAK: then the
+        # device dropped what was sent after it. Resend those (duplicates are harmless).
+        for q in self._inflight:
+            if q.sent_at < p.sent_at:
+                self._send(q)
         if isinstance(msg, g.Nak) and self._stop_on_error:
             for q in self._queue:
                 q.cancelled = True
