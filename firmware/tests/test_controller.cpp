@@ -1,0 +1,198 @@
+// Controller tests: the fixed-point multiply against exact 64-bit arithmetic, and closed-loop step
+// responses on a first-order DC motor model (overshoot, settling, saturation without windup).
+#include <stdlib.h>
+
+#include "check.h"
+#include "core/controller.h"
+#include "core/fixed.h"
+
+using namespace uk;
+
+namespace {
+
+// Exact floor(g * v / 2^32) with 64-bit arithmetic (the reference the firmware must match).
+int32_t mul_ref(int32_t g, int32_t v) {
+    const long long p = static_cast<long long>(g) * v;
+    return static_cast<int32_t>(p >= 0 ? p >> 32 : -((-p + 0xFFFFFFFFLL) >> 32));
+}
+
+// A first-order motor: wheel rate (counts/tick) approaches gain * (|pwm| - dead band) with time
+// constant tau ticks; sub-count travel accumulates so encoder counts are quantised as on hardware.
+struct Motor {
+    double rate = 0;      // counts per tick
+    double position = 0;  // counts (continuous)
+    double gain;          // counts/tick per PWM unit above the dead band
+    double deadband;      // PWM units
+    double tau_ticks;
+    // Advance one tick under a PWM command; returns the integer encoder count.
+    long step(int pwm) {
+        const double mag = abs(pwm) > deadband ? abs(pwm) - deadband : 0;
+        const double target = (pwm >= 0 ? 1 : -1) * gain * mag;
+        rate += (target - rate) / tau_ticks;
+        position += rate;
+        return static_cast<long>(position >= 0 ? position : position - 1);
+    }
+};
+
+// Gains for the test motor (static gain K = 1/30 count/tick per PWM, tau = 8 ticks). With exact
+// feed-forward the position error x obeys tau x'' + (1 + K kp) x' + K (ki + kx) x = 0; a rate
+// overshoot is what pays back the travel lost while the motor lags, and its size is about the
+// ratio of the two real poles. kp = 30, ki + kx = 0.75 put them 18x apart (about 5.6 %).
+ControllerGains default_gains() {
+    ControllerGains g;
+    g.kp_q16 = 30 << 16;
+    g.ki_q16 = 1 << 14;
+    g.kx_q16 = 1 << 15;
+    g.ff_q16 = 30 << 16;  // matches gain 1/30 below
+    g.deadband_pwm = 80;
+    g.pwm_limit = 1024;
+    return g;
+}
+
+// Run a constant-rate reference for `ticks`; report the largest measured rate (smoothed over 5
+// ticks) and the mean rate over the last 50 ticks.
+struct StepResult {
+    double peak_rate;
+    double final_rate;
+    double final_pos_error;
+    int saturated_ticks;
+};
+
+StepResult run_step(const ControllerGains& g, Motor m, double ref_rate, int ticks) {
+    WheelController c;
+    c.reset();
+    const int32_t ref_q16 = static_cast<int32_t>(ref_rate * 65536.0);
+    uint64_t ref_pos = 0;  // Q16
+    long prev = 0;
+    double window[5] = {0, 0, 0, 0, 0};
+    StepResult r = {0, 0, 0, 0};
+    double tail = 0;
+    int pwm = 0;
+    for (int k = 0; k < ticks; ++k) {
+        const long counts = m.step(pwm);
+        const long delta = counts - prev;
+        prev = counts;
+        ref_pos += static_cast<uint64_t>(static_cast<int64_t>(ref_q16));
+        ControllerInput in;
+        in.ref_rate_q16 = ref_q16;
+        in.ref_pos_q16 = static_cast<uint32_t>(ref_pos);
+        in.meas_counts = static_cast<int32_t>(counts);
+        in.meas_rate_q16 = static_cast<int32_t>(delta * 65536);
+        const ControllerOutput out = c.step(g, in);
+        pwm = out.pwm;
+        if (out.saturated) ++r.saturated_ticks;
+        window[k % 5] = static_cast<double>(delta);
+        const double avg = (window[0] + window[1] + window[2] + window[3] + window[4]) / 5.0;
+        if (k >= 5 && avg > r.peak_rate) r.peak_rate = avg;
+        if (k >= ticks - 50) tail += static_cast<double>(delta) / 50.0;
+        r.final_pos_error = static_cast<double>(ref_pos) / 65536.0 - static_cast<double>(counts);
+    }
+    r.final_rate = tail;
+    return r;
+}
+
+}  // namespace
+
+TEST(mul_q16_q16_is_exact_floor) {
+    srand(7);
+    const int32_t edges[] = {0, 1, -1, 65535, 65536, -65536, -65537, Q16_OPERAND_LIMIT, -Q16_OPERAND_LIMIT};
+    const int32_t gains[] = {0, 1, 65535, 65536, 67108864, 16777216, 131071};
+    for (int32_t g : gains) {
+        for (int32_t v : edges) CHECK_EQ(mul_q16_q16(g, v), mul_ref(g, v));
+    }
+    for (int i = 0; i < 200000; ++i) {
+        const int32_t g = static_cast<int32_t>(((static_cast<uint32_t>(rand()) << 16) ^ rand()) % 67108865u);
+        int32_t v = static_cast<int32_t>((static_cast<uint32_t>(rand()) << 17) ^ (static_cast<uint32_t>(rand()) << 2) ^ static_cast<uint32_t>(rand()));
+        v = clamp_sym(v, Q16_OPERAND_LIMIT);
+        if (mul_q16_q16(g, v) != mul_ref(g, v)) {
+            CHECK_EQ(mul_q16_q16(g, v), mul_ref(g, v));
+            break;
+        }
+    }
+    CHECK(true);
+}
+
+TEST(step_response_settles_without_overshoot) {
+    // Motor: 1/30 count/tick per PWM unit, dead band 80, tau 8 ticks (80 ms at 100 Hz).
+    Motor m;
+    m.gain = 1.0 / 30.0;
+    m.deadband = 80;
+    m.tau_ticks = 8;
+    const double ref = 10.0;  // counts per tick
+    StepResult r = run_step(default_gains(), m, ref, 400);
+    CHECK(r.peak_rate <= ref * 1.10);
+    CHECK(r.final_rate > ref - 0.05 && r.final_rate < ref + 0.05);
+    CHECK(r.final_pos_error > -1.5 && r.final_pos_error < 1.5);
+}
+
+TEST(step_response_with_gain_mismatch_tracks) {
+    // The motor is 20 % weaker than the feed-forward assumes: feedback must make up the rest.
+    Motor m;
+    m.gain = 0.8 / 30.0;
+    m.deadband = 100;
+    m.tau_ticks = 10;
+    StepResult r = run_step(default_gains(), m, 8.0, 1500);
+    CHECK(r.peak_rate <= 8.0 * 1.10);
+    CHECK(r.final_rate > 7.95 && r.final_rate < 8.05);
+    // The integral and position terms both integrate the rate error, so a constant shortfall of
+    // the feed-forward (here 100 + 8 x 30 / 0.8 - (80 + 8 x 30) = 80 PWM) is held by a constant
+    // position error of 80 / (ki + kx) = 80 / 0.75 = 106.7 counts: bounded, not drifting.
+    CHECK(r.final_pos_error > 106.7 - 2.0 && r.final_pos_error < 106.7 + 2.0);
+}
+
+TEST(saturation_recovers_without_windup) {
+    // Reference beyond what the motor can do for 200 ticks, then a reachable one: with
+    // conditional integration the integrator stays bounded and the rate settles quickly.
+    Motor m;
+    m.gain = 1.0 / 30.0;
+    m.deadband = 80;
+    m.tau_ticks = 8;
+    ControllerGains g = default_gains();
+    g.kx_q16 = 0;  // the position term is meant to catch up after saturation; test the PI alone
+    WheelController c;
+    c.reset();
+    int pwm = 0;
+    long prev = 0;
+    int32_t max_integral = 0;
+    int recovery_tick = -1;
+    for (int k = 0; k < 600; ++k) {
+        const double ref = k < 200 ? 60.0 : 10.0;  // 60 counts/tick needs PWM 1880 > 1024
+        const long counts = m.step(pwm);
+        const long delta = counts - prev;
+        prev = counts;
+        ControllerInput in;
+        in.ref_rate_q16 = static_cast<int32_t>(ref * 65536);
+        in.ref_pos_q16 = 0;
+        in.meas_counts = 0;
+        in.meas_rate_q16 = static_cast<int32_t>(delta * 65536);
+        const ControllerOutput out = c.step(g, in);
+        pwm = out.pwm;
+        if (k < 200) {
+            const int32_t i = c.integral_q16() < 0 ? -c.integral_q16() : c.integral_q16();
+            if (i > max_integral) max_integral = i;
+        }
+        if (k >= 200 && recovery_tick < 0 && m.rate < 10.5) recovery_tick = k - 200;
+    }
+    // Held while saturated: only the first tick (before any saturation was seen) integrates; a
+    // plain integrator would have reached 200 x ~28 counts/tick.
+    CHECK(max_integral <= 60 * 65536);
+    // Back within 5 % of the new reference in well under a second (100 ticks).
+    CHECK(recovery_tick >= 0 && recovery_tick < 30);
+    CHECK(m.rate > 9.5 && m.rate < 10.5);
+}
+
+TEST(output_is_clamped_and_signed) {
+    ControllerGains g = default_gains();
+    g.pwm_limit = 500;
+    WheelController c;
+    c.reset();
+    ControllerInput in = {static_cast<int32_t>(-40 * 65536), 0, 0, 0};
+    ControllerOutput out = c.step(g, in);
+    CHECK_EQ(out.pwm, -500);
+    CHECK(out.saturated);
+    in.ref_rate_q16 = 0;
+    c.reset();
+    out = c.step(g, in);
+    CHECK_EQ(out.pwm, 0);
+    CHECK(!out.saturated);
+}

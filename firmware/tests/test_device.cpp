@@ -1,0 +1,419 @@
+// Device tests through the native HAL: handshake and sessions, sequence rules (new, duplicate,
+// gap), pipelined uploads, RUN to the end of the table on a simulated motor, STOP ramp, ESTOP,
+// stall, link timeout, tick overrun, parameters and their persistence.
+#include <math.h>
+#include <string.h>
+
+#include <vector>
+
+#include "check.h"
+#include "core/device.h"
+#include "core/fixed.h"
+#include "core/proto.h"
+#include "hal/hal.h"
+#include "hal/native/hal_native.h"
+#include "table_builder.h"
+
+using namespace uk;
+using proto::MsgType;
+
+namespace {
+
+struct Reply {
+    uint8_t type;
+    uint8_t seq;
+    std::vector<uint8_t> payload;
+};
+
+// A host talking to a Device over the native HAL, with a crude motor model on the encoders.
+struct Bench {
+    Device dev;
+    FrameParser rx;
+    std::vector<Reply> got;
+    uint8_t seq = 0;
+    double pos[2] = {0, 0};
+    double rate[2] = {0, 0};
+    bool plant = true;
+
+    // Power-on: fresh volatile state (EEPROM kept unless `erase`), boot the device.
+    void boot(bool erase) {
+        if (erase) {
+            native::reset_all();
+        } else {
+            native::reset_volatile();
+        }
+        hal::init();
+        Identity id = {static_cast<uint8_t>(proto::Board::NATIVE), 0, 0x1234, 256};
+        dev.boot(id);
+        rx.reset();
+        got.clear();
+        pump(3);
+    }
+    // Run the main loop and collect whatever the device sent.
+    void pump(int passes) {
+        for (int i = 0; i < passes; ++i) {
+            dev.loop_once();
+            uint8_t buf[256];
+            const size_t n = native::tx_take(buf, sizeof buf);
+            for (size_t k = 0; k < n; ++k) {
+                if (rx.push(buf[k]) == FRAME_OK) {
+                    got.push_back(Reply{rx.type(), rx.seq(),
+                                        std::vector<uint8_t>(rx.payload(), rx.payload() + rx.payload_len())});
+                }
+            }
+        }
+    }
+    // One control tick with the motor model: rate follows (|pwm| - 60) / 30 counts/tick, tau 5 ticks.
+    void tick(int n = 1) {
+        for (int i = 0; i < n; ++i) {
+            for (uint8_t w = 0; w < 2; ++w) {
+                const double pwm = native::motor(w) * 1024.0 / 800.0;
+                const double mag = fabs(pwm) > 60 ? fabs(pwm) - 60 : 0;
+                const double target = plant ? (pwm >= 0 ? 1 : -1) * mag / 30.0 : 0;
+                rate[w] += (target - rate[w]) / 5.0;
+                pos[w] += rate[w];
+                native::set_counts(w, static_cast<int32_t>(floor(pos[w])));
+            }
+            native::tick();
+            pump(2);
+        }
+    }
+    // Send one frame with an explicit seq.
+    void send_seq(MsgType t, uint8_t s, const std::vector<uint8_t>& payload = {}) {
+        uint8_t wire[FRAME_MAX_WIRE];
+        const uint8_t n = encode_frame(static_cast<uint8_t>(t), s, payload.data(),
+                                       static_cast<uint8_t>(payload.size()), wire);
+        native::rx_push(wire, n);
+    }
+    // Send the next request in sequence.
+    void send(MsgType t, const std::vector<uint8_t>& payload = {}) { send_seq(t, seq++, payload); }
+    // Send, pump, and return the reply (type 0 if none).
+    Reply ask(MsgType t, const std::vector<uint8_t>& payload = {}) {
+        const size_t before = got.size();
+        const uint8_t s = seq;
+        send(t, payload);
+        for (int pass = 0; pass < 2000; ++pass) {
+            pump(1);
+            for (size_t i = before; i < got.size(); ++i) {
+                if (got[i].type < 0x80 && got[i].seq == s) return got[i];
+            }
+        }
+        return Reply{0, 0, std::vector<uint8_t>(64, 0)};
+    }
+    // HELLO with the right version and hash; returns INFO.
+    Reply hello() {
+        std::vector<uint8_t> p(5);
+        p[0] = proto::PROTOCOL_VERSION;
+        store_u32(&p[1], proto::SCHEMA_HASH);
+        return ask(MsgType::HELLO, p);
+    }
+    // Events of a given code received so far.
+    int events(proto::Event code) const {
+        int n = 0;
+        for (const Reply& r : got) n += r.type == 0x81 && r.payload[0] == static_cast<uint8_t>(code);
+        return n;
+    }
+    // Upload a table pipelined (BEGIN, all DATA, COMMIT back to back); true if every reply is ACK.
+    bool upload(const std::vector<uint8_t>& t) {
+        const size_t before = got.size();
+        const uint8_t first = seq;
+        std::vector<uint8_t> b(6);
+        store_u16(&b[0], static_cast<uint16_t>(t.size()));
+        const size_t n = t.size();
+        store_u32(&b[2], static_cast<uint32_t>(t[n - 4]) | (t[n - 3] << 8) | (t[n - 2] << 16) |
+                             (static_cast<uint32_t>(t[n - 1]) << 24));
+        send(MsgType::UPLOAD_BEGIN, b);
+        for (size_t off = 0; off < n; off += 58) {
+            const size_t len = n - off < 58 ? n - off : 58;
+            send(MsgType::UPLOAD_DATA, std::vector<uint8_t>(t.begin() + off, t.begin() + off + len));
+        }
+        send(MsgType::UPLOAD_COMMIT);
+        int acks = 0;
+        for (int pass = 0; pass < 200000 && acks < static_cast<uint8_t>(seq - first); ++pass) {
+            const size_t seen = got.size();
+            pump(1);
+            for (size_t i = seen; i < got.size(); ++i) {
+                if (got[i].type == 0x41) return false;
+                if (got[i].type == 0x40) ++acks;
+            }
+        }
+        (void)before;
+        return acks == static_cast<uint8_t>(seq - first);
+    }
+    uint8_t state() { return dev.state(); }
+};
+
+uint32_t crc_field(const std::vector<uint8_t>& t) {
+    const size_t n = t.size();
+    return static_cast<uint32_t>(t[n - 4]) | (t[n - 3] << 8) | (t[n - 2] << 16) |
+           (static_cast<uint32_t>(t[n - 1]) << 24);
+}
+
+std::vector<uint8_t> crc_payload(uint32_t crc) {
+    std::vector<uint8_t> p(4);
+    store_u32(&p[0], crc);
+    return p;
+}
+
+// 2 counts/tick on both wheels for `ticks`, from rest (a one-tick step), ending at rate 0.
+std::vector<uint8_t> cruise_table(uint32_t ticks) {
+    const int64_t two = 2LL << 32;
+    return test::build_table({{0, 1, two, 0}, {0, ticks - 2, 0, 0}, {0, 1, -two, 0}},
+                             {{0, 1, two, 0}, {0, ticks - 2, 0, 0}, {0, 1, -two, 0}}, ticks);
+}
+
+uint8_t err(proto::Error e) { return static_cast<uint8_t>(e); }
+
+}  // namespace
+
+TEST(device_boot_motors_off_and_boot_event) {
+    Bench b;
+    b.boot(true);
+    CHECK_EQ(b.state(), static_cast<uint8_t>(proto::State::IDLE));
+    CHECK_EQ(native::motor(0), 0);
+    CHECK(!native::driver_enabled());
+    CHECK_EQ(b.events(proto::Event::BOOT), 1);
+    CHECK(b.dev.fault_bits() & proto::fault_bit::PARAMS_CORRUPT);  // blank EEPROM: defaults
+}
+
+TEST(device_sessions_and_handshake) {
+    Bench b;
+    b.boot(true);
+    Reply r = b.ask(MsgType::UPLOAD_BEGIN, {10, 0, 0, 0, 0, 0});
+    CHECK_EQ(r.type, 0x41);
+    CHECK_EQ(r.payload[0], err(proto::Error::NO_SESSION));
+    CHECK_EQ(b.ask(MsgType::PING).type, 0x40);
+    CHECK_EQ(b.ask(MsgType::STATUS_GET).type, 0x43);
+    std::vector<uint8_t> bad(5, 0);
+    bad[0] = proto::PROTOCOL_VERSION;
+    r = b.ask(MsgType::HELLO, bad);
+    CHECK_EQ(r.type, 0x42);
+    CHECK_EQ(r.payload[proto::msg::info::OFF_SESSION_OK], 0);
+    r = b.ask(MsgType::PARAM_GET, {1});
+    CHECK_EQ(r.type, 0x41);
+    CHECK_EQ(r.payload[0], err(proto::Error::SCHEMA_MISMATCH));
+    r = b.hello();
+    CHECK_EQ(r.type, 0x42);
+    CHECK_EQ(r.payload.size(), proto::msg::info::LEN_MAX);
+    CHECK_EQ(r.payload[proto::msg::info::OFF_SESSION_OK], 1);
+    CHECK_EQ(proto::get_u32(&r.payload[proto::msg::info::OFF_SCHEMA_HASH]), proto::SCHEMA_HASH);
+    CHECK_EQ(proto::get_u32(&r.payload[proto::msg::info::OFF_CONTROL_PERIOD_US]), 10000);
+    CHECK_EQ(proto::get_u16(&r.payload[proto::msg::info::OFF_TABLE_CAPACITY_BYTES]), EE_DATA_BYTES);
+    CHECK_EQ(proto::get_u16(&r.payload[proto::msg::info::OFF_RX_WINDOW_BYTES]), 256);
+    CHECK_EQ(r.payload[proto::msg::info::OFF_PARAM_COUNT], 15);
+    CHECK_EQ(b.ask(MsgType::PARAM_GET, {1}).type, 0x44);
+}
+
+TEST(device_sequence_rules) {
+    Bench b;
+    b.boot(true);
+    b.seq = 250;
+    b.hello();  // next_seq = 251
+    CHECK_EQ(b.ask(MsgType::PING).type, 0x40);  // 251
+    // A gap: seq 254 while 252 is expected -> one SEQ_GAP NAK naming 252, then silence.
+    b.send_seq(MsgType::PING, 254);
+    b.send_seq(MsgType::PING, 255);
+    b.pump(4);
+    int gaps = 0;
+    for (const Reply& r : b.got) gaps += r.type == 0x41 && r.payload[0] == err(proto::Error::SEQ_GAP) && r.payload[1] == 252;
+    CHECK_EQ(gaps, 1);
+    // In-order requests across the wrap 255 -> 0.
+    for (int i = 0; i < 6; ++i) CHECK_EQ(b.ask(MsgType::PING).type, 0x40);
+    CHECK_EQ(b.seq, 2);
+    // A duplicate PARAM_SET is answered with the current value, not executed again.
+    std::vector<uint8_t> set(5);
+    set[0] = proto::param::TELEMETRY_DIVIDER;
+    store_u32(&set[1], 5);
+    Reply r = b.ask(MsgType::PARAM_SET, set);
+    CHECK_EQ(r.type, 0x44);
+    CHECK_EQ(proto::get_u32(&r.payload[1]), 5);
+    const size_t before = b.got.size();
+    b.send_seq(MsgType::PARAM_SET, static_cast<uint8_t>(b.seq - 1), set);
+    b.pump(100);
+    CHECK(b.got.size() == before + 1 && b.got.back().type == 0x44 && b.got.back().seq == static_cast<uint8_t>(b.seq - 1));
+    // An error NAK is remembered and repeated for its duplicate.
+    r = b.ask(MsgType::PARAM_GET, {99});
+    CHECK_EQ(r.payload[0], err(proto::Error::BAD_PARAM_ID));
+    r = b.ask(MsgType::UPLOAD_COMMIT);
+    CHECK_EQ(r.payload[0], err(proto::Error::ILLEGAL_STATE));
+    b.send_seq(MsgType::UPLOAD_COMMIT, static_cast<uint8_t>(b.seq - 1));
+    b.pump(4);
+    CHECK(b.got.back().type == 0x41 && b.got.back().payload[0] == err(proto::Error::ILLEGAL_STATE));
+    // Unknown type and bad length.
+    CHECK_EQ(b.ask(static_cast<MsgType>(0x3E)).payload[0], err(proto::Error::UNKNOWN_MESSAGE));
+    CHECK_EQ(b.ask(MsgType::PARAM_GET, {1, 2}).payload[0], err(proto::Error::BAD_LENGTH));
+}
+
+TEST(device_pipelined_upload_status_and_refusals) {
+    Bench b;
+    b.boot(true);
+    b.hello();
+    const std::vector<uint8_t> t = cruise_table(100);
+    CHECK(b.upload(t));
+    CHECK_EQ(b.state(), static_cast<uint8_t>(proto::State::READY));
+    Reply s = b.ask(MsgType::STATUS_GET);
+    CHECK_EQ(proto::get_u16(&s.payload[proto::msg::status::OFF_TABLE_LEN]), t.size());
+    CHECK_EQ(proto::get_u32(&s.payload[proto::msg::status::OFF_TABLE_CRC32]), crc_field(t));
+    // A refused UPLOAD_BEGIN (too large) leaves READY and the old table.
+    Reply r = b.ask(MsgType::UPLOAD_BEGIN, {0xFF, 0x7F, 0, 0, 0, 0});
+    CHECK_EQ(r.payload[0], err(proto::Error::TOO_LARGE));
+    CHECK_EQ(b.state(), static_cast<uint8_t>(proto::State::READY));
+    // Data beyond total_len: OVERFLOW, the staged bytes are dropped.
+    CHECK_EQ(b.ask(MsgType::UPLOAD_BEGIN, {2, 0, 0, 0, 0, 0}).type, 0x40);
+    CHECK_EQ(b.state(), static_cast<uint8_t>(proto::State::RECEIVING));
+    CHECK_EQ(b.ask(MsgType::UPLOAD_DATA, {1, 2, 3}).payload[0], err(proto::Error::OVERFLOW));
+    CHECK_EQ(b.state(), static_cast<uint8_t>(proto::State::READY));
+    CHECK_EQ(b.dev.store().table_crc32(), crc_field(t));
+    // Slow EEPROM (every byte busy for 30 polls): the pipelined upload still completes.
+    native::set_eeprom_busy_polls(30);
+    const std::vector<uint8_t> t2 = cruise_table(300);
+    CHECK(b.upload(t2));
+    native::set_eeprom_busy_polls(0);
+    CHECK_EQ(b.dev.store().table_crc32(), crc_field(t2));
+}
+
+TEST(device_run_to_end_of_table_tracks_the_reference) {
+    Bench b;
+    b.boot(true);
+    b.hello();
+    const std::vector<uint8_t> t = cruise_table(200);
+    CHECK(b.upload(t));
+    CHECK_EQ(b.ask(MsgType::RUN, crc_payload(crc_field(t) ^ 1)).payload[0], err(proto::Error::TABLE_MISMATCH));
+    CHECK_EQ(b.ask(MsgType::RUN, crc_payload(crc_field(t))).type, 0x40);
+    CHECK_EQ(b.state(), static_cast<uint8_t>(proto::State::RUNNING));
+    CHECK_EQ(b.events(proto::Event::RUN_STARTED), 1);
+    b.tick(199);
+    CHECK_EQ(b.state(), static_cast<uint8_t>(proto::State::RUNNING));
+    b.tick(3);
+    CHECK_EQ(b.events(proto::Event::TABLE_DONE), 1);
+    CHECK_EQ(b.events(proto::Event::STOPPED), 1);
+    CHECK_EQ(b.state(), static_cast<uint8_t>(proto::State::READY));
+    CHECK_EQ(native::motor(0), 0);
+    CHECK_EQ(native::motor(1), 0);
+    // Telemetry: one per tick, the reference travel is 2 x 199 = 398 counts, the wheels within 3.
+    int telemetry = 0;
+    int32_t last_ref = 0, last_meas = 0, error_150 = 0;
+    for (const Reply& r : b.got) {
+        if (r.type != 0x80) continue;
+        ++telemetry;
+        last_ref = proto::get_i32(&r.payload[proto::msg::telemetry::OFF_LEFT_REF_COUNTS]);
+        last_meas = proto::get_i32(&r.payload[proto::msg::telemetry::OFF_LEFT_MEAS_COUNTS]);
+        if (proto::get_u32(&r.payload[proto::msg::telemetry::OFF_TICK]) == 150) error_150 = last_ref - last_meas;
+    }
+    CHECK(telemetry >= 200);
+    CHECK_EQ(last_ref, 398);
+    // The bench motor's dead band is 60 PWM, the compensation 80: the 20 PWM surplus is balanced by
+    // a steady position lead of 20 / (ki + kx) = 20 / 2.5 = 8 counts (+-1 count of quantisation).
+    CHECK(error_150 >= -9 && error_150 <= -7);
+    // At the end the wheel is 8 counts ahead and still coasting down (at most rate x tau = 10).
+    CHECK(last_meas >= 398 + 7 && last_meas <= 398 + 8 + 10);
+    CHECK_EQ(proto::get_u32(&b.ask(MsgType::STATUS_GET).payload[proto::msg::status::OFF_RUN_TICK]), b.dev.run_tick());
+}
+
+TEST(device_stop_ramps_down_and_estop_is_immediate) {
+    Bench b;
+    b.boot(true);
+    b.hello();
+    const std::vector<uint8_t> t = cruise_table(1000);
+    CHECK(b.upload(t));
+    b.ask(MsgType::RUN, crc_payload(crc_field(t)));
+    b.tick(50);
+    CHECK(native::motor(0) > 0);
+    CHECK_EQ(b.ask(MsgType::STOP).type, 0x40);
+    CHECK_EQ(b.state(), static_cast<uint8_t>(proto::State::STOPPING));
+    // stop_ramp 0.5 count/tick per tick from 2 counts/tick: four ticks to zero.
+    b.tick(4);
+    CHECK_EQ(b.state(), static_cast<uint8_t>(proto::State::READY));
+    CHECK_EQ(b.events(proto::Event::STOPPED), 1);
+    CHECK_EQ(native::motor(0), 0);
+    // ESTOP while running: motors off in the same loop pass, before any tick.
+    b.ask(MsgType::RUN, crc_payload(crc_field(t)));
+    b.tick(20);
+    CHECK(native::motor(1) != 0);
+    b.send(MsgType::ESTOP);
+    b.pump(1);
+    CHECK_EQ(native::motor(0), 0);
+    CHECK_EQ(native::motor(1), 0);
+    CHECK_EQ(b.state(), static_cast<uint8_t>(proto::State::FAULT));
+    CHECK(b.dev.fault_bits() & proto::fault_bit::ESTOP);
+    CHECK_EQ(b.events(proto::Event::FAULT_RAISED), 1);
+    CHECK_EQ(b.ask(MsgType::RUN, crc_payload(crc_field(t))).payload[0], err(proto::Error::FAULT_ACTIVE));
+    CHECK_EQ(b.ask(MsgType::CLEAR_FAULT).type, 0x40);
+    CHECK_EQ(b.state(), static_cast<uint8_t>(proto::State::READY));
+    CHECK_EQ(b.dev.fault_bits(), 0);
+    // ESTOP before any HELLO is honoured too.
+    b.boot(false);
+    b.send_seq(MsgType::ESTOP, 77);
+    b.pump(2);
+    CHECK_EQ(b.state(), static_cast<uint8_t>(proto::State::FAULT));
+}
+
+TEST(device_stall_link_timeout_and_overrun_faults) {
+    Bench b;
+    b.boot(true);
+    b.hello();
+    const std::vector<uint8_t> t = cruise_table(1000);
+    CHECK(b.upload(t));
+    // Stall: the wheels do not turn; PWM climbs past stall_pwm and stays there for 500 ms.
+    b.plant = false;
+    b.ask(MsgType::RUN, crc_payload(crc_field(t)));
+    int ticks = 0, first_high = -1;
+    while (b.state() == static_cast<uint8_t>(proto::State::RUNNING) && ticks < 1000) {
+        b.tick();
+        ++ticks;
+        if (first_high < 0 && b.dev.pwm(0) >= 700) first_high = ticks;
+    }
+    CHECK_EQ(b.state(), static_cast<uint8_t>(proto::State::FAULT));
+    CHECK(b.dev.fault_bits() & (proto::fault_bit::STALL_LEFT | proto::fault_bit::STALL_RIGHT));
+    // stall_time_ms 500 = 50 ticks at or above stall_pwm 700 without a count.
+    CHECK(first_high > 0);
+    CHECK_EQ(ticks - first_high, 49);
+    CHECK_EQ(native::motor(0), 0);
+    b.ask(MsgType::CLEAR_FAULT);
+    b.plant = true;
+    // Link timeout 100 ms: no frames during the run -> fault after 10 ticks.
+    std::vector<uint8_t> set(5);
+    set[0] = proto::param::LINK_TIMEOUT_MS;
+    store_u32(&set[1], 100);
+    CHECK_EQ(b.ask(MsgType::PARAM_SET, set).type, 0x44);
+    b.ask(MsgType::RUN, crc_payload(crc_field(t)));
+    b.tick(9);
+    CHECK_EQ(b.state(), static_cast<uint8_t>(proto::State::RUNNING));
+    b.tick(1);
+    CHECK_EQ(b.state(), static_cast<uint8_t>(proto::State::FAULT));
+    CHECK(b.dev.fault_bits() & proto::fault_bit::LINK_TIMEOUT);
+    b.ask(MsgType::CLEAR_FAULT);
+    // PINGs keep it alive.
+    b.ask(MsgType::RUN, crc_payload(crc_field(t)));
+    for (int i = 0; i < 30; ++i) {
+        b.tick(3);
+        b.ask(MsgType::PING);
+    }
+    CHECK_EQ(b.state(), static_cast<uint8_t>(proto::State::RUNNING));
+    // Two ticks due at once while running: TICK_OVERRUN.
+    native::tick(2);
+    b.pump(2);
+    CHECK_EQ(b.state(), static_cast<uint8_t>(proto::State::FAULT));
+    CHECK(b.dev.fault_bits() & proto::fault_bit::TICK_OVERRUN);
+}
+
+TEST(device_params_persist_and_are_checked) {
+    Bench b;
+    b.boot(true);
+    b.hello();
+    std::vector<uint8_t> set(5);
+    set[0] = proto::param::KP;
+    store_u32(&set[1], 3 << 16);
+    CHECK_EQ(proto::get_u32(&b.ask(MsgType::PARAM_SET, set).payload[1]), 3u << 16);
+    store_u32(&set[1], 0x7FFFFFFF);
+    CHECK_EQ(b.ask(MsgType::PARAM_SET, set).payload[0], err(proto::Error::OUT_OF_RANGE));
+    set[0] = 0;
+    CHECK_EQ(b.ask(MsgType::PARAM_SET, set).payload[0], err(proto::Error::BAD_PARAM_ID));
+    for (uint8_t i = 0; i < proto::PARAM_COUNT; ++i) CHECK_EQ(proto::PARAM_ID[i], i + 1);
+    b.boot(false);
+    CHECK(!(b.dev.fault_bits() & proto::fault_bit::PARAMS_CORRUPT));
+    CHECK_EQ(b.dev.params().get(proto::param::KP), 3 << 16);
+    b.hello();
+    CHECK_EQ(b.ask(MsgType::PARAM_DEFAULTS).type, 0x40);
+    CHECK_EQ(b.dev.params().get(proto::param::KP), proto::PARAM_DEFAULT[0]);
+}

@@ -1,0 +1,246 @@
+// Store tests: upload and commit into the spare slot, slot alternation, refusals, and a power cut
+// at every EEPROM byte of an upload and commit (clean and torn) leaving the old or the new table.
+#include <string.h>
+
+#include <vector>
+
+#include "check.h"
+#include "core/proto.h"
+#include "core/store.h"
+#include "hal/native/hal_native.h"
+#include "table_builder.h"
+
+using namespace uk;
+
+namespace {
+
+const TableRequirements REQ = {10000, 1440};
+
+// A valid table whose size grows with `segments` (distinct content per `seed`).
+std::vector<uint8_t> table_of(int segments, int seed) {
+    std::vector<test::Seg> left, right;
+    for (int i = 0; i < segments; ++i) left.push_back(test::Seg{0, 5, (seed + 1) * 1000 + i, 0});
+    right.push_back(test::Seg{2, static_cast<uint32_t>(5 * segments), 0, 0});
+    return test::build_table(left, right, static_cast<uint32_t>(5 * segments));
+}
+
+uint32_t crc_field(const std::vector<uint8_t>& t) {
+    const size_t n = t.size();
+    return static_cast<uint32_t>(t[n - 4]) | (static_cast<uint32_t>(t[n - 3]) << 8) |
+           (static_cast<uint32_t>(t[n - 2]) << 16) | (static_cast<uint32_t>(t[n - 1]) << 24);
+}
+
+// Drive the store until its writer is idle (bounded).
+void drain(Store& s) {
+    for (int i = 0; i < 200000 && s.busy(); ++i) s.poll();
+}
+
+// Upload and commit a whole table; returns the commit result (0 = OK).
+uint8_t upload(Store& s, const std::vector<uint8_t>& t, size_t chunk = 58) {
+    uint8_t code = s.upload_begin(static_cast<uint16_t>(t.size()), crc_field(t));
+    if (code != 0) return code;
+    for (size_t off = 0; off < t.size(); off += chunk) {
+        const uint8_t n = static_cast<uint8_t>(t.size() - off < chunk ? t.size() - off : chunk);
+        for (int tries = 0; (code = s.upload_data(&t[off], n)) == 0xFF && tries < 100000; ++tries) s.poll();
+        if (code != 0) return code;
+        drain(s);
+    }
+    code = s.upload_commit(REQ);
+    if (code != 0) return code;
+    for (int i = 0; i < 200000 && s.commit_state() != COMMIT_DONE && s.commit_state() != COMMIT_FAILED; ++i) {
+        s.poll();
+    }
+    return s.commit_state() == COMMIT_DONE ? 0 : s.commit_error();
+}
+
+// After a reboot the store holds exactly `a` or `b` (or nothing when a is empty), validly.
+bool holds_one_of(const std::vector<uint8_t>& a, const std::vector<uint8_t>& b, bool* got_b) {
+    Store s;
+    s.boot();
+    if (s.table_len() == 0) {
+        *got_b = false;
+        return a.empty();
+    }
+    const ByteSource src = s.table_source();
+    TableHeader h;
+    if (validate_table(src, &h) != TABLE_OK) return false;
+    std::vector<uint8_t> bytes(s.table_len());
+    for (uint16_t i = 0; i < s.table_len(); ++i) bytes[i] = src.at(i);
+    *got_b = bytes == b;
+    return bytes == a || bytes == b;
+}
+
+}  // namespace
+
+TEST(store_commits_and_alternates_slots) {
+    native::reset_all();
+    Store s;
+    CHECK(s.boot());
+    CHECK_EQ(s.table_len(), 0);
+    CHECK_EQ(s.capacity(), EE_DATA_BYTES);
+    const std::vector<uint8_t> a = table_of(20, 1), b = table_of(30, 2), c = table_of(10, 3);
+    CHECK_EQ(upload(s, a), 0);
+    CHECK_EQ(s.table_len(), a.size());
+    CHECK_EQ(s.table_crc32(), crc_field(a));
+    CHECK_EQ(s.capacity(), EE_DATA_BYTES - a.size());
+    CHECK_EQ(upload(s, b), 0);
+    CHECK_EQ(s.table_crc32(), crc_field(b));
+    CHECK_EQ(upload(s, c), 0);
+    Store again;
+    CHECK(again.boot());
+    CHECK_EQ(again.table_crc32(), crc_field(c));
+    CHECK_EQ(again.table_len(), c.size());
+}
+
+TEST(store_refusals_keep_the_old_table) {
+    native::reset_all();
+    Store s;
+    s.boot();
+    const std::vector<uint8_t> a = table_of(10, 1);
+    CHECK_EQ(upload(s, a), 0);
+    CHECK_EQ(s.upload_begin(0, 0), static_cast<uint8_t>(proto::Error::TOO_LARGE));
+    CHECK_EQ(s.upload_begin(static_cast<uint16_t>(s.capacity() + 1), 0), static_cast<uint8_t>(proto::Error::TOO_LARGE));
+    std::vector<uint8_t> bad = table_of(12, 2);
+    const uint32_t right_crc = crc_field(bad);
+    bad[40] ^= 0x01;  // payload corrupted in transit; the host's CRC no longer matches
+    CHECK_EQ(s.upload_begin(static_cast<uint16_t>(bad.size()), right_crc), 0);
+    CHECK_EQ(s.upload_data(bad.data(), 58), 0);
+    drain(s);
+    CHECK_EQ(s.upload_commit(REQ), static_cast<uint8_t>(proto::Error::LENGTH_MISMATCH));
+    s.upload_abort();
+    std::vector<uint8_t> t = table_of(12, 2);
+    t[40] ^= 1;
+    // Upload with the CRC of the original bytes: CRC_MISMATCH.
+    const std::vector<uint8_t> orig = table_of(12, 2);
+    {
+        uint8_t code = s.upload_begin(static_cast<uint16_t>(t.size()), crc_field(orig));
+        CHECK_EQ(code, 0);
+        for (size_t off = 0; off < t.size(); off += 58) {
+            const uint8_t n = static_cast<uint8_t>(t.size() - off < 58 ? t.size() - off : 58);
+            CHECK_EQ(s.upload_data(&t[off], n), 0);
+            drain(s);
+        }
+        CHECK_EQ(s.upload_data(t.data(), 1), static_cast<uint8_t>(proto::Error::OVERFLOW));
+        CHECK_EQ(s.upload_commit(REQ), 0);
+        for (int i = 0; i < 1000 && s.commit_state() == COMMIT_DRAINING; ++i) s.poll();
+        CHECK_EQ(s.commit_state(), COMMIT_FAILED);
+        CHECK_EQ(s.commit_error(), static_cast<uint8_t>(proto::Error::CRC_MISMATCH));
+    }
+    // A table for another control period or encoder: PERIOD_MISMATCH / TABLE_INVALID.
+    const std::vector<uint8_t> p5 = test::build_table({{2, 5, 0, 0}}, {{2, 5, 0, 0}}, 5, 0, 0, 5000, 1440);
+    CHECK_EQ(upload(s, p5), static_cast<uint8_t>(proto::Error::PERIOD_MISMATCH));
+    const std::vector<uint8_t> c2 = test::build_table({{2, 5, 0, 0}}, {{2, 5, 0, 0}}, 5, 0, 0, 10000, 20);
+    CHECK_EQ(upload(s, c2), static_cast<uint8_t>(proto::Error::TABLE_INVALID));
+    // Not a table at all but with a matching CRC of its first bytes: TABLE_INVALID.
+    std::vector<uint8_t> junk(50, 0x42);
+    const uint32_t jc = crc32(junk.data(), 46);
+    for (int i = 0; i < 4; ++i) junk[46 + i] = static_cast<uint8_t>(jc >> (8 * i));
+    CHECK_EQ(upload(s, junk), static_cast<uint8_t>(proto::Error::TABLE_INVALID));
+    Store again;
+    again.boot();
+    CHECK_EQ(again.table_crc32(), crc_field(a));
+}
+
+TEST(store_power_cut_at_every_byte_keeps_old_or_new) {
+    const std::vector<uint8_t> old_t = table_of(25, 1), new_t = table_of(40, 2);
+    // Reference run without a cut: count the writes of the new upload and commit.
+    native::reset_all();
+    {
+        Store s;
+        s.boot();
+        CHECK_EQ(upload(s, old_t), 0);
+    }
+    std::vector<uint8_t> image(native::eeprom(), native::eeprom() + native::eeprom_size());
+    const uint32_t before = native::eeprom_writes();
+    {
+        Store s;
+        s.boot();
+        CHECK_EQ(upload(s, new_t), 0);
+    }
+    const int32_t total = static_cast<int32_t>(native::eeprom_writes() - before);
+    CHECK(total > static_cast<int32_t>(new_t.size() / 2));
+    int old_seen = 0, new_seen = 0, invalid = 0;
+    for (int torn = 0; torn < 2; ++torn) {
+        for (int32_t k = 0; k <= total; ++k) {
+            native::reset_volatile();
+            memcpy(native::eeprom(), image.data(), image.size());
+            native::set_power_cut_after(k, torn != 0);
+            {
+                Store s;
+                s.boot();
+                upload(s, new_t);
+            }
+            native::set_power_cut_after(-1, false);
+            bool got_new = false;
+            if (!holds_one_of(old_t, new_t, &got_new)) ++invalid;
+            if (got_new) {
+                ++new_seen;
+            } else {
+                ++old_seen;
+            }
+            if (k == total) CHECK(got_new);
+            if (k < total - 1) CHECK(!got_new);  // the switch is the very last byte written
+        }
+    }
+    CHECK_EQ(invalid, 0);
+    CHECK(old_seen > 0 && new_seen > 0);
+    printf("firmware unit tests: power cut at %d EEPROM writes x 2 (clean, torn): old %d, new %d, invalid %d\n",
+           total + 1, old_seen, new_seen, invalid);
+}
+
+TEST(store_power_cut_on_first_upload_leaves_nothing_or_new) {
+    const std::vector<uint8_t> t = table_of(15, 4);
+    native::reset_all();
+    const uint32_t before = native::eeprom_writes();
+    {
+        Store s;
+        s.boot();
+        CHECK_EQ(upload(s, t), 0);
+    }
+    const int32_t total = static_cast<int32_t>(native::eeprom_writes() - before);
+    int invalid = 0;
+    for (int32_t k = 0; k < total; ++k) {
+        native::reset_all();
+        native::set_power_cut_after(k, true);
+        {
+            Store s;
+            s.boot();
+            upload(s, t);
+        }
+        native::set_power_cut_after(-1, false);
+        bool got_new = false;
+        if (!holds_one_of(std::vector<uint8_t>(), t, &got_new)) ++invalid;
+    }
+    CHECK_EQ(invalid, 0);
+}
+
+TEST(store_writes_flow_while_eeprom_is_slow) {
+    // 40 polls per byte stand in for the 3.3 ms write: upload_data reports "busy" instead of
+    // blocking, and every byte still lands.
+    native::reset_all();
+    native::set_eeprom_busy_polls(40);
+    Store s;
+    s.boot();
+    const std::vector<uint8_t> t = table_of(60, 5);
+    CHECK_EQ(upload(s, t), 0);
+    native::set_eeprom_busy_polls(0);
+    Store again;
+    again.boot();
+    CHECK_EQ(again.table_crc32(), crc_field(t));
+}
+
+TEST(params_round_trip_and_corruption) {
+    native::reset_all();
+    Store s;
+    s.boot();
+    int32_t v[15];
+    CHECK(!s.params_load(v, 15));  // blank EEPROM
+    int32_t w[15];
+    for (int i = 0; i < 15; ++i) w[i] = i * 1000 - 7;
+    CHECK(s.params_save(w, 15));
+    drain(s);
+    CHECK(s.params_load(v, 15));
+    CHECK(memcmp(v, w, sizeof v) == 0);
+    native::eeprom()[10] ^= 0x10;
+    CHECK(!s.params_load(v, 15));
+}
