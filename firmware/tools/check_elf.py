@@ -45,8 +45,9 @@ def check(elf: str, board: str, flash_max: int, ram_max: int) -> list[str]:
     flash = sizes.get(".text", 0) + sizes.get(".data", 0)
     ram = sizes.get(".data", 0) + sizes.get(".bss", 0) + sizes.get(".noinit", 0)
     eeprom = sizes.get(".eeprom", 0)
-    print(f"firmware {board:5s}: flash {flash:6d} / {flash_max} B ({100 * flash / flash_max:4.1f} %), "
-          f"RAM {ram:5d} / {ram_max} B ({100 * ram / ram_max:4.1f} %), EEPROM data {eeprom} B")
+    print(f"firmware {board:5s}: flash {flash:6d} / {flash_max} B "
+          f"({100 * flash / flash_max:4.1f} %), RAM {ram:5d} / {ram_max} B "
+          f"({100 * ram / ram_max:4.1f} %), EEPROM data {eeprom} B")
     problems = []
     if flash > flash_max:
         problems.append(f"flash {flash} B exceeds the budget of {flash_max} B")

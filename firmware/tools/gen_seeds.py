@@ -57,16 +57,21 @@ def session(version: int, schema: int, table: bytes) -> bytes:
     return bytes(out)
 
 
+# A JSON file's content, or {} when it does not exist.
+def load(path: Path) -> dict:
+    return json.loads(path.read_text()) if path.exists() else {}
+
+
 # Write the corpora.
 def main() -> int:
     vectors, build = Path(sys.argv[1]), Path(sys.argv[2])
     frames_dir, table_dir = build / "seeds_frames", build / "seeds_table"
     for d in (frames_dir, table_dir):
         d.mkdir(parents=True, exist_ok=True)
-    fdoc = json.loads((vectors / "frames.json").read_text()) if (vectors / "frames.json").exists() else {}
+    fdoc = load(vectors / "frames.json")
     for i, f in enumerate(fdoc.get("frames", [])):
         (frames_dir / f"frame_{i:03d}").write_bytes(bytes.fromhex(f["wire_hex"]))
-    bdoc = json.loads((vectors / "bad_frames.json").read_text()) if (vectors / "bad_frames.json").exists() else {}
+    bdoc = load(vectors / "bad_frames.json")
     for i, c in enumerate(bdoc.get("cases", [])):
         (frames_dir / f"bad_{i:03d}").write_bytes(bytes.fromhex(c["stream_hex"]))
     version = int(fdoc.get("protocol_version", 1))

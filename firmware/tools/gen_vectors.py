@@ -76,13 +76,15 @@ def wheel_arrays(prefix: str, table: dict, side: str) -> tuple[list[str], str]:
     else:
         ticks = table.get("ticks", {}).get(side, {"rate_q16": [], "position_q16": []})
         rates, positions = ticks["rate_q16"], ticks["position_q16"]
-    out.append(f"static const int32_t {prefix}_{side}_R[] = {{{', '.join(map(str, rates)) or '0'}}};")
+    rate_list = ", ".join(map(str, rates)) or "0"
+    out.append(f"static const int32_t {prefix}_{side}_R[] = {{{rate_list}}};")
     out.append(f"static const int64_t {prefix}_{side}_P[] = "
                f"{{{', '.join(f'{p}LL' for p in positions) or '0'}}};")
     segs = table.get("segments", {}).get(side, [])
     cells = [f"{{{KINDS[s['kind']]}, {s['ticks']}u, {s.get('slope', 0)}LL, {s.get('curve', 0)}LL}}"
              for s in segs]
-    out.append(f"static const GoldenSegment {prefix}_{side}_S[] = {{{', '.join(cells) or '{0, 0, 0, 0}'}}};")
+    seg_list = ", ".join(cells) or "{0, 0, 0, 0}"
+    out.append(f"static const GoldenSegment {prefix}_{side}_S[] = {{{seg_list}}};")
     after = table.get("after_end", {}).get(side, {"rate_q16": 0, "position_q16": 0})
     ref = (f"{{{prefix}_{side}_R, {prefix}_{side}_P, {len(rates)}, {prefix}_{side}_S, {len(segs)}, "
            f"{after['rate_q16']}, {after['position_q16']}LL}}")
@@ -103,15 +105,18 @@ def tables(paths: list[Path]) -> list[str]:
             steps = [c["tick"] for c in t["checkpoints"]]
         else:
             steps = list(range(len(t.get("ticks", {}).get("left", {}).get("rate_q16", []))))
-        out.append(f"static const uint32_t GT{i}_K[] = {{{', '.join(f'{k}u' for k in steps) or '0'}}};")
+        step_list = ", ".join(f"{k}u" for k in steps) or "0"
+        out.append(f"static const uint32_t GT{i}_K[] = {{{step_list}}};")
         hdr = t.get("header", {})
         hvals = ", ".join(f"{int(hdr.get(k, 0))}u" for k in HEADER_FIELDS)
         err = t.get("expect_error", "")
         rows.append(f"    {{{c_str(t['name'])}, GT{i}_B, {len(data)}, {c_str(err)}, "
-                    f"{int(t.get('crc32', 0))}u, {{{hvals}}}, GT{i}_K, {len(steps)}, {lref}, {rref}}},")
+                    f"{int(t.get('crc32', 0))}u, {{{hvals}}}, GT{i}_K, {len(steps)}, "
+                    f"{lref}, {rref}}},")
     out.append("static const GoldenTable GOLDEN_TABLES[] = {")
-    out += rows or ['    {"", nullptr, 0, "", 0, {0}, nullptr, 0, {nullptr, nullptr, 0, nullptr, 0, 0, 0}, '
-                    '{nullptr, nullptr, 0, nullptr, 0, 0, 0}},']
+    empty_wheel = "{nullptr, nullptr, 0, nullptr, 0, 0, 0}"
+    empty = f'    {{"", nullptr, 0, "", 0, {{0}}, nullptr, 0, {empty_wheel}, {empty_wheel}}},'
+    out += rows or [empty]
     out.append("};")
     out.append(f"static const size_t GOLDEN_TABLE_COUNT = {len(rows)};")
     return out
