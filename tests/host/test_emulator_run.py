@@ -52,13 +52,16 @@ def test_telemetry_rate_and_end_of_table(tmp_path, divider):
     tel = _telemetry(msgs)
     ticks = [t.tick for t in tel]
     total = 2 * 50 + 100 + 1
-    # every `divider`-th tick while running, plus one on the tick that ends the run
-    assert ticks[:-1] == list(range(0, total + 1, divider))[: len(ticks) - 1]
-    assert ticks[-1] == total and tel[-1].state == g.State.READY
+    # ticks count from 1; every `divider`-th one is sent, and the tick that ends the run (the
+    # end-of-table ramp, immediate because the table ends at rate 0, one tick after the last)
+    assert ticks[:-1] == list(range(1, total + 2, divider))[: len(ticks) - 1]
+    assert ticks[-1] == total + 1 and tel[-1].state == g.State.READY
     assert (tel[-1].left_pwm, tel[-1].right_pwm) == (0, 0)
     assert tel[-1].flags & g.TelemetryFlag.TABLE_END
-    codes = [m.code for m in msgs if isinstance(m, g.Event)]
-    assert codes == [EV.BOOT, EV.RUN_STARTED, EV.TABLE_DONE, EV.STOPPED]
+    events = [m for m in msgs if isinstance(m, g.Event)]
+    assert [e.code for e in events] == [EV.BOOT, EV.RUN_STARTED, EV.TABLE_DONE, EV.STOPPED]
+    assert (events[2].tick, events[2].state) == (total, g.State.STOPPING)
+    assert (events[3].detail, events[3].state) == (total + 1, g.State.READY)
     assert port.device.duty == (0.0, 0.0)
     assert link.request(g.StatusGet()).state == g.State.READY
 
@@ -74,8 +77,8 @@ def test_stop_with_a_steep_ramp_zeroes_pwm_on_the_next_tick(tmp_path):
     tel = _telemetry(until_event(link, EV.STOPPED))
     first_tick = run_arrival // PERIOD_US + 1  # ticks fire at multiples of the period
 
-    def tick_time(k):
-        return (first_tick + k) * PERIOD_US
+    def tick_time(k):  # run ticks count from 1
+        return (first_tick + k - 1) * PERIOD_US
 
     zero = min(t.tick for t in tel if tick_time(t.tick) > stop_arrival)
     moving = [t for t in tel if tick_time(t.tick) <= stop_arrival]
@@ -123,7 +126,9 @@ def test_link_timeout_stops_within_timeout_plus_one_tick(tmp_path):
     t_last = port.sim_time_us  # the RUN frame was the last one the device received
     msgs = until_event(link, EV.FAULT_RAISED)
     t_fault = port.device.plant_state.t_s * 1e6
-    assert 150_000 <= t_fault - t_last <= 150_000 + PERIOD_US + 1
+    # the firmware counts whole ticks since the frame (since_frame_ms_ += 10 per tick), so the
+    # fault comes on the tick where 150 ms of ticks have passed: within one tick of the timeout
+    assert 150_000 - PERIOD_US < t_fault - t_last <= 150_000 + PERIOD_US
     assert msgs[-1].detail == g.Fault.LINK_TIMEOUT and port.device.duty == (0.0, 0.0)
 
 

@@ -26,7 +26,7 @@ from uktool import __version__
 from uktool.emulator import plant as pm
 from uktool.emulator import state as st
 from uktool.emulator.controller import Gains, as_i32
-from uktool.emulator.drive import Run, TickResult, advance_plant, duty_of
+from uktool.emulator.drive import Run, advance_plant, duty_of
 from uktool.emulator.options import EmuOptions
 from uktool.emulator.wire import Line
 from uktool.protocol import codec
@@ -42,7 +42,8 @@ PARAM_RANGES = {p[1]: (p[4], p[5]) for p in g.PARAMS}
 EE_DATA_ADDR = 96  # firmware/src/core/store.h: params block and two slot records come first
 EE_RECORD_BYTES = 12
 PARAMS_BLOCK_BYTES = 4 + 4 * len(g.PARAMS) + 2
-WRITE_RING_BYTES = 128  # firmware EepromWriter ring: a chunk that does not fit waits
+EVENT_QUEUE = 4  # firmware Device::events_: EVENTs beyond four waiting ones are dropped
+ACK_DELAY_MAX_MS = 300  # firmware device_link.cpp, for 3.3 ms EEPROM bytes; scaled with eeprom_ms
 CRC_US_PER_BYTE = 8.0  # bitwise CRC-32 on a 16 MHz AVR, ~8 ms per KB (spec §5)
 TELEMETRY_WIRE_BYTES = codec.BY_NAME["TELEMETRY"].max_len + 6  # COBS, delimiter, seq, type, CRC
 
@@ -53,8 +54,9 @@ class BoardSpec:
 
     name: str
     eeprom_bytes: int
-    rx_ring_bytes: int = 256
-    tx_buffer_bytes: int = 64
+    rx_window_bytes: int = 256  # INFO.rx_window_bytes (firmware app.cpp UK_RX_WINDOW_BYTES)
+    rx_ring_bytes: int = 255  # a 256-byte head/tail ring holds 255 (hal_avr UK_SERIAL_RX_BYTES)
+    tx_ring_bytes: int = 127  # 128-byte TX ring, 127 usable (UK_SERIAL_TX_BYTES)
     control_period_us: int = 10_000
 
 
@@ -103,8 +105,8 @@ class SimDevice:
         self.responder = Responder(self._handle)
         self.ring: deque[int] = deque()
         self.rx_overflow = 0
-        self.busy_until = self.now_us
-        self.held: codec.Frame | None = None  # a chunk waiting for room in the write ring
+        self.busy_until = self.now_us  # the main loop waits on a request until then
+        self.events: deque[tuple[int, int]] = deque()  # (code, detail) waiting for TX room
         self.replies: deque[tuple[float, bytes]] = deque()
         self.last_reply_us = self.now_us
         self.ee_free_us = self.now_us
@@ -113,13 +115,13 @@ class SimDevice:
         self.staging: bytearray | None = None
         self.upload_total = self.upload_crc = 0
         self.run: Run | None = None
-        self.run_pending = False
         self.run_tick = 0
         self.tx_dropped = False
         self.last_rx_us = self.now_us
         self.counts_prev = self._counts()
         self._set_duty((0, 0))
-        self._event(g.EventCode.BOOT, 1)  # detail: MCUSR with PORF, a power-on reset
+        self._queue_event(g.EventCode.BOOT, 1)  # detail: MCUSR with PORF, a power-on reset
+        self._flush_events()
 
     # At boot the firmware checks a stored table's format and CRC-32 (store.cpp Store::boot).
     def _table_ok(self, table: bytes) -> bool:
@@ -156,11 +158,9 @@ class SimDevice:
     def capacity(self) -> int:
         return self.board.eeprom_bytes - EE_DATA_ADDR - (len(self.stored) if self.stored else 0)
 
-    # Longest request-to-reply time: a full parameter block or a 58-byte chunk of EEPROM writes.
+    # Longest request-to-reply time the firmware promises, scaled to this EEPROM's byte time.
     def ack_delay_max_ms(self) -> int:
-        worst_us = max(PARAMS_BLOCK_BYTES, codec.MAX_PAYLOAD_BYTES + EE_RECORD_BYTES) \
-            * self.eeprom_us + 1024 * CRC_US_PER_BYTE
-        return math.ceil(worst_us / 1000.0) + 10
+        return max(20, math.ceil(ACK_DELAY_MAX_MS * self.opts.eeprom_ms / 3.3))
 
     # ---- simulated time -----------------------------------------------------------------------
 
@@ -179,6 +179,7 @@ class SimDevice:
     # True when nothing will happen until the host sends something (no run, nothing pending).
     def quiescent(self) -> bool:
         return (self.state not in (S.RUNNING, S.STOPPING) and not self.replies and not self.ring
+                and not self.events
                 and self.to_device.next_time() is None and self.to_host.pending(self.now_us) == 0
                 and self.ee_free_us <= self.now_us)
 
@@ -186,9 +187,10 @@ class SimDevice:
     def run_until(self, t_us: float) -> None:
         while True:
             t_rx = self.to_device.next_time()
-            t_main = self.busy_until if (self.ring or self.held) else math.inf
+            t_main = self.busy_until if self.ring else math.inf
             t_reply = self.replies[0][0] if self.replies else math.inf
-            t_next = min(t_rx if t_rx is not None else math.inf, t_main, t_reply,
+            t_event = self._event_room_us() if self.events else math.inf
+            t_next = min(t_rx if t_rx is not None else math.inf, t_main, t_reply, t_event,
                          self.next_tick_us)
             if t_next > t_us:
                 break
@@ -199,6 +201,8 @@ class SimDevice:
                 self._rx_byte(self.to_device.pop()[1])
             elif t_main == t_next:
                 self._main_loop()
+            elif t_event == t_next:
+                self._flush_events()
             else:
                 self._tick()
                 self.next_tick_us += self.board.control_period_us
@@ -215,19 +219,19 @@ class SimDevice:
 
     # The main loop: parse ring bytes and dispatch frames until it empties or a request blocks.
     def _main_loop(self) -> None:
-        if self.held is not None and self.busy_until <= self.now_us:
-            frame, self.held = self.held, None
-            self._on_frame(frame)
         while self.ring and self.busy_until <= self.now_us:
             for frame in self.responder.deframer.feed(bytes((self.ring.popleft(),))):
                 self._on_frame(frame)
 
     # ---- replies and async messages -----------------------------------------------------------
 
-    # Queue reply bytes to go out at `at` (never before an earlier reply: replies stay in order).
+    # Queue reply bytes for `at` (after earlier replies, and once the TX ring has room for all
+    # of them); the main loop serves nothing else until then.
     def _queue_reply(self, wire: bytes, at: float) -> None:
-        at = max(at, self.last_reply_us)
+        room = self.to_host.time_when_pending_at_most(self.board.tx_ring_bytes - len(wire))
+        at = max(at, self.last_reply_us, room)
         self.last_reply_us = at
+        self.busy_until = max(self.busy_until, at)
         if at <= self.now_us and not self.replies:
             self.to_host.send(wire, self.now_us)
         else:
@@ -237,30 +241,39 @@ class SimDevice:
     def _send_async(self, msg: object) -> None:
         self.to_host.send(self.responder.async_frame(msg), self.now_us)
 
-    # An EVENT with the current state and fault bits.
-    def _event(self, code: int, detail: int = 0) -> None:
-        tick = self.run_tick if self.state in (S.RUNNING, S.STOPPING) else 0
-        self._send_async(g.Event(code=int(code), state=int(self.state),
-                                 fault_bits=int(self.fault_bits), tick=tick,
-                                 detail=as_i32(detail)))
+    # Queue an EVENT (state, faults and tick are taken when it is sent); a full queue drops it.
+    def _queue_event(self, code: int, detail: int = 0) -> None:
+        if len(self.events) < EVENT_QUEUE:
+            self.events.append((int(code), as_i32(detail)))
+
+    # When the TX ring will have room for a whole frame (the firmware's rule for EVENTs).
+    def _event_room_us(self) -> float:
+        return max(self.now_us, self.to_host.time_when_pending_at_most(
+            self.board.tx_ring_bytes - codec.MAX_FRAME_BYTES))
+
+    # Send queued EVENTs while the TX ring has room for a whole frame.
+    def _flush_events(self) -> None:
+        while self.events and self._event_room_us() <= self.now_us:
+            code, detail = self.events.popleft()
+            self._send_async(g.Event(code=code, state=int(self.state),
+                                     fault_bits=int(self.fault_bits),
+                                     tick=self.run_tick & 0xFFFFFFFF, detail=detail))
 
     # ---- dispatcher (the link rules of spec §4 are uktool.protocol.responder's) ----------------
 
     # One valid frame: the responder applies session and sequence rules and calls _handle.
     def _on_frame(self, frame: codec.Frame) -> None:
         self.last_rx_us = self.now_us
-        if frame.type == g.MsgType.UPLOAD_DATA and self.state == S.RECEIVING:
-            room_at = self.ee_free_us - (WRITE_RING_BYTES - len(frame.payload)) * self.eeprom_us
-            if room_at > self.now_us:  # the main loop waits; later bytes pile up in the ring
-                self.held, self.busy_until = frame, room_at
-                return
+        if self.run is not None:
+            self.run.since_frame_ms = 0
         self._reply_at = self.now_us
         wire = self.responder.on_frame(frame)
         if wire:
             self._queue_reply(wire, self._reply_at)
         for code, detail in self._later:
-            self._event(code, detail)
+            self._queue_event(code, detail)
         self._later.clear()
+        self._flush_events()
 
     # Execute one request in the current state; returns its reply message.
     def _handle(self, msg: object) -> object:
@@ -289,7 +302,7 @@ class SimDevice:
             fw_minor=minor, fw_patch=patch, build_id=0, board=g.Board.EMULATOR, mcu_signature=0,
             control_period_us=self.board.control_period_us,
             table_capacity_bytes=min(self.capacity(), 0xFFFF),
-            rx_window_bytes=self.board.rx_ring_bytes, max_frame_bytes=codec.MAX_FRAME_BYTES,
+            rx_window_bytes=self.board.rx_window_bytes, max_frame_bytes=codec.MAX_FRAME_BYTES,
             ack_delay_max_ms=self.ack_delay_max_ms(), param_count=len(g.PARAMS), session_ok=0)
 
     # Leave RECEIVING: back to READY with a stored table, else IDLE.
@@ -360,21 +373,24 @@ class SimDevice:
         return g.Ack()
 
     def _do_run(self, msg: g.Run) -> object:
-        """RUN: the named table must be the stored one; the executor starts on the next tick."""
+        """RUN: the named table must be the stored one and still fit the device's parameters."""
         if msg.table_crc32 != zlib.crc32(self.stored[:-4]):
             return E.TABLE_MISMATCH
-        self.run = Run(decode_table(self.stored, "stored table"), self._counts())
-        self.run_pending = True
+        code = self._table_error(self.stored)
+        if code != E.OK:
+            return code
+        self.run = Run(decode_table(self.stored, "stored table"))
+        self._advance_plant()
+        self.counts_prev = self._counts()
         self.run_tick = 0
         self.state = S.RUNNING
-        self.last_rx_us = self.now_us
+        self.tx_dropped = False
         self._later.append((g.EventCode.RUN_STARTED, msg.table_crc32))
         return g.Ack()
 
     def _do_stop(self, msg: g.Stop) -> object:
         """STOP while RUNNING: ramp to zero from the next tick."""
         self.state = S.STOPPING
-        self.run.start_stop()
         return g.Ack()
 
     def _do_clear_fault(self, msg: g.ClearFault) -> object:
@@ -447,52 +463,37 @@ class SimDevice:
         new = bits & ~self.fault_bits
         self.fault_bits |= bits
         self.state = S.FAULT
-        self.run = None
         if new:
-            self._event(g.EventCode.FAULT_RAISED, new)
+            self._queue_event(g.EventCode.FAULT_RAISED, new)
 
-    # One control tick: encoders, run step, PWM, safety, telemetry.
+    # One control tick: encoder deltas, and the run part when RUNNING or STOPPING.
     def _tick(self) -> None:
         self._advance_plant()
         counts = self._counts()
-        if self.state in (S.RUNNING, S.STOPPING) and self.run is not None:
-            self._run_tick(counts)
+        delta = (counts[0] - self.counts_prev[0], counts[1] - self.counts_prev[1])
         self.counts_prev = counts
+        if self.state in (S.RUNNING, S.STOPPING) and self.run is not None:
+            self._run_tick(delta)
+        self._flush_events()  # the end of the firmware's main-loop pass
 
-    # The run part of a tick.
-    def _run_tick(self, counts: tuple[int, int]) -> None:
+    # The run part of a tick (Device::control_tick after the measurement).
+    def _run_tick(self, delta: tuple[int, int]) -> None:
         run = self.run
-        if self.run_pending:
-            self.run_pending = False
-            run.counts0 = run.prev_counts = counts
-        p = self.params
-        res = run.step(counts, self._gains(), p["stop_ramp"], p["stall_pwm"],
-                       p["stall_time_ms"] * 1000, self.board.control_period_us)
-        k = run.tick - 1
+        res = run.step(delta, self.state == S.RUNNING, self._gains(), self.params,
+                       self.board.control_period_us // 1000)
         self.run_tick = run.tick
-        if res.table_done:
+        self._set_duty(res.pwm)
+        if res.fault_bits:
+            self._fault(res.fault_bits)
+        elif res.table_done:
+            self._queue_event(g.EventCode.TABLE_DONE, run.tick)
             self.state = S.STOPPING
-        timeout_us = p["link_timeout_ms"] * 1000
-        if timeout_us and self.now_us - self.last_rx_us >= timeout_us:
-            self._fault(g.Fault.LINK_TIMEOUT)
-            return
-        if res.stalled[0] or res.stalled[1]:
-            self._fault(g.Fault.STALL_LEFT * res.stalled[0] | g.Fault.STALL_RIGHT * res.stalled[1])
-            return
-        if res.stopped:  # motors off; the last TELEMETRY goes out before the events
+        elif res.ramp_done:
             self._set_duty((0, 0))
             self.state = S.READY if self.stored else S.IDLE
-            self.run = None
-            self._telemetry(k, res, run.past_end)
-        else:
-            self._set_duty(res.pwm)
-            div = p["telemetry_divider"]
-            if div and k % div == 0:
-                self._telemetry(k, res, run.past_end)
-        if res.table_done:
-            self._event(g.EventCode.TABLE_DONE, k)
-        if res.stopped:
-            self._event(g.EventCode.STOPPED, run.tick)
+            self._queue_event(g.EventCode.STOPPED, run.tick)
+        if res.send:
+            self._telemetry(res.flags)
 
     # Gains of both wheels from the parameters.
     def _gains(self) -> tuple[Gains, Gains]:
@@ -500,24 +501,25 @@ class SimDevice:
         return tuple(Gains(p["kp"], p["ki"], p["kx"], p[f"ff_{s}"], p[f"deadband_{s}"],
                            p["pwm_limit"]) for s in ("left", "right"))
 
-    # Send a TELEMETRY frame if the TX buffer can take all of it, else note the drop.
-    def _telemetry(self, k: int, res: TickResult, past_end: bool) -> None:
-        flags = (g.TelemetryFlag.SAT_LEFT * res.saturated[0]
-                 | g.TelemetryFlag.SAT_RIGHT * res.saturated[1]
-                 | g.TelemetryFlag.TABLE_END * past_end
-                 | g.TelemetryFlag.TX_DROPPED * self.tx_dropped)
-        msg = g.Telemetry(
-            tick=k & 0xFFFFFFFF, state=int(self.state), flags=int(flags),
-            left_ref_counts=res.ref_counts[0], left_meas_counts=res.meas_counts[0],
-            left_ref_rate_q16=res.ref_rate_q16[0], left_meas_rate_q16=res.meas_rate_q16[0],
-            left_pwm=self.pwm[0], right_ref_counts=res.ref_counts[1],
-            right_meas_counts=res.meas_counts[1], right_ref_rate_q16=res.ref_rate_q16[1],
-            right_meas_rate_q16=res.meas_rate_q16[1], right_pwm=self.pwm[1])
-        if self.to_host.pending(self.now_us) + TELEMETRY_WIRE_BYTES > self.board.tx_buffer_bytes:
+    # TELEMETRY of this tick, skipped (and flagged in the next one) when the TX ring is too full.
+    def _telemetry(self, flags: int) -> None:
+        run = self.run
+        if self.tx_dropped:
+            flags |= g.TelemetryFlag.TX_DROPPED
+        fields = {"tick": run.tick & 0xFFFFFFFF, "state": int(self.state), "flags": int(flags)}
+        for w, side in enumerate(("left", "right")):
+            fields.update({f"{side}_ref_counts": run.ref_counts(w),
+                           f"{side}_meas_counts": run.meas_counts[w],
+                           f"{side}_ref_rate_q16": run.ref_rate_q16[w],
+                           f"{side}_meas_rate_q16": run.meas_rate_q16[w],
+                           f"{side}_pwm": self.pwm[w]})
+        pending_reply = sum(len(w) for _, w in self.replies)
+        free = self.board.tx_ring_bytes - self.to_host.pending(self.now_us)
+        if free < TELEMETRY_WIRE_BYTES + pending_reply:
             self.tx_dropped = True
             return
         self.tx_dropped = False
-        self._send_async(msg)
+        self._send_async(g.Telemetry(**fields))
 
 
 # The firmware's parameter block bytes: 'U' 'P' version count, values as i32 LE, CRC-16.

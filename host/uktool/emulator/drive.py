@@ -1,8 +1,8 @@
-"""What the firmware's control tick does during a run, in simulated time, with the plant attached.
+"""What the firmware's control tick does during a run (firmware/src/core/device_control.cpp).
 
-Per tick: read both encoders, step the reference executor (or the STOP ramp), run the bit-exact
-controller, set the PWM, check stall and the outputs for telemetry. The plant integrates between
-ticks with the PWM held, as the motor driver holds it.
+Per tick: the encoder deltas of the last period, the reference executor (or the STOP ramp), the
+bit-exact controller, the PWM command, stall and link-timeout checks, the telemetry decision. The
+plant integrates between ticks with the PWM held, as the motor driver holds it.
 """
 
 from __future__ import annotations
@@ -12,9 +12,11 @@ from dataclasses import dataclass, field
 
 from uktool.emulator import plant as pm
 from uktool.emulator.controller import Gains, WheelController, as_i32
-from uktool.protocol.generated import PWM_FULL_SCALE
-from uktool.trajectory.executor import TableExecutor
+from uktool.protocol.generated import Fault, TelemetryFlag
+from uktool.trajectory.executor import TableExecutor, wrap32, wrap64
 from uktool.trajectory.format import Table
+
+PWM_TIMER_TOP = 800  # firmware/src/board_config.h PWM_TOP: Timer1 counts per PWM period
 
 
 # Advance the plant from its time to `t_s` with `duty` held: one exact step (or 100 µs steps).
@@ -51,105 +53,109 @@ def _block_inside(params: pm.PlantParams, t0: float, t1: float) -> bool:
 
 @dataclass
 class TickResult:
-    """What one control tick of a run produced (for telemetry and the state machine)."""
+    """What one control tick of a run produced (firmware Device::control_tick)."""
 
-    ref_counts: tuple[int, int]
-    meas_counts: tuple[int, int]
-    ref_rate_q16: tuple[int, int]
-    meas_rate_q16: tuple[int, int]
     pwm: tuple[int, int]
-    saturated: tuple[bool, bool]
-    table_done: bool = False  # the executor passed its last tick on this tick
-    stopped: bool = False  # the ramp reached zero: motors off, run over
-    stalled: tuple[bool, bool] = (False, False)
+    flags: int  # TELEMETRY flags SAT_LEFT | SAT_RIGHT | TABLE_END
+    fault_bits: int = 0  # stall and link-timeout bits raised on this tick
+    table_done: bool = False  # the executor ran the table's last tick on this tick
+    ramp_done: bool = False  # the STOP (or end-of-table) ramp reached zero: the run is over
+    send: bool = False  # TELEMETRY goes out for this tick
+
+
+# Move a Q16 rate towards zero by `step`, never past zero (the STOP ramp).
+def ramp_to_zero(rate: int, step: int) -> int:
+    if rate > 0:
+        return rate - step if rate > step else 0
+    if rate < 0:
+        return rate + step if rate < -step else 0
+    return 0
 
 
 @dataclass
 class Run:
-    """One run of a stored table: executor, STOP ramp, controllers and stall timers."""
+    """One run of a stored table, with the firmware's per-run state and tick arithmetic."""
 
     table: Table
-    counts0: tuple[int, int]
     executor: TableExecutor = field(init=False)
     controllers: tuple[WheelController, WheelController] = field(init=False)
-    tick: int = 0  # ticks executed since RUN
-    stopping: bool = False
-    past_end: bool = False
-    ramp_rate_q16: list[int] = field(default_factory=lambda: [0, 0])
-    ramp_pos_q16: list[int] = field(default_factory=lambda: [0, 0])
-    prev_counts: tuple[int, int] = (0, 0)
-    stall_us: list[int] = field(default_factory=lambda: [0, 0])
-    last_pwm: tuple[int, int] = (0, 0)
+    tick: int = 0  # run_tick: ticks since RUN, incremented first thing in a running tick
+    ref_rate_q16: list[int] = field(default_factory=lambda: [0, 0])
+    ref_pos_q32: list[int] = field(default_factory=lambda: [0, 0])  # 2^-32 count, int64
+    meas_counts: list[int] = field(default_factory=lambda: [0, 0])
+    meas_rate_q16: list[int] = field(default_factory=lambda: [0, 0])
+    pwm: list[int] = field(default_factory=lambda: [0, 0])
+    stall_ms: list[int] = field(default_factory=lambda: [0, 0])
+    since_frame_ms: int = 0
+    countdown: int = 1  # telemetry_countdown_: the first running tick sends
+    table_end: bool = False
 
     def __post_init__(self) -> None:
         self.executor = TableExecutor(self.table)
         self.controllers = (WheelController(), WheelController())
-        self.prev_counts = self.counts0
 
-    # Begin the controlled stop: ramp both references from their current rates.
-    def start_stop(self) -> None:
-        self.stopping = True
+    # The integer counts of a Q32 position (bits 32..63 as int32) for telemetry.
+    def ref_counts(self, w: int) -> int:
+        return as_i32(self.ref_pos_q32[w] >> 32)
 
-    # References of this tick, per wheel: (rate_q16, position_q16) from the executor or the ramp.
-    def _references(self, stop_ramp_q16: int) -> tuple[list[tuple[int, int]], bool]:
-        done_now = False
-        if not self.stopping:
-            if self.executor.finished:
-                done_now = True
-                self.past_end = True
-                self.stopping = True
-            else:
-                out = self.executor.step()
-                for i in (0, 1):
-                    self.ramp_rate_q16[i], self.ramp_pos_q16[i] = out[i]
-                return [out[0], out[1]], False
-        refs = []
-        for i in (0, 1):
-            r = self.ramp_rate_q16[i]
-            r = 0 if abs(r) <= stop_ramp_q16 else r - stop_ramp_q16 * (1 if r > 0 else -1)
-            self.ramp_rate_q16[i] = r
-            self.ramp_pos_q16[i] += r
-            refs.append((r, self.ramp_pos_q16[i]))
-        return refs, done_now
-
-    # One control tick with the encoder counts read at its start; returns what it did.
-    def step(self, counts: tuple[int, int], gains: tuple[Gains, Gains], stop_ramp_q16: int,
-             stall_pwm: int, stall_time_us: int, period_us: int) -> TickResult:
-        meas = tuple(as_i32(counts[i] - self.counts0[i]) for i in (0, 1))
-        meas_rate = tuple(as_i32((counts[i] - self.prev_counts[i]) << 16) for i in (0, 1))
-        stalled = self._stall(counts, stall_pwm, stall_time_us, period_us)
-        self.prev_counts = counts
-        refs, done_now = self._references(stop_ramp_q16)
+    # One running or stopping tick with the encoder deltas of the last period.
+    def step(self, delta: tuple[int, int], running: bool, gains: tuple[Gains, Gains],
+             params: dict[str, int], tick_ms: int) -> TickResult:
         self.tick += 1
-        ref_counts = tuple(as_i32(refs[i][1] >> 16) for i in (0, 1))
-        if self.stopping and refs[0][0] == 0 and refs[1][0] == 0:
-            self.last_pwm = (0, 0)
-            return TickResult(ref_counts, meas, (0, 0), meas_rate, (0, 0), (False, False),
-                              table_done=done_now, stopped=True, stalled=stalled)
-        pwm, sat = [0, 0], [False, False]
-        for i in (0, 1):
-            pwm[i], sat[i] = self.controllers[i].step(gains[i], refs[i][0],
-                                                      refs[i][1] & 0xFFFFFFFF, meas[i],
-                                                      meas_rate[i])
-        self.last_pwm = (pwm[0], pwm[1])
-        return TickResult(ref_counts, meas, (refs[0][0], refs[1][0]), meas_rate,
-                          self.last_pwm, (sat[0], sat[1]), table_done=done_now, stalled=stalled)
+        ramp_done = False
+        if running:
+            self.executor.step()
+            for w in (0, 1):
+                wheel = self.executor.wheels[w]
+                self.ref_rate_q16[w] = wrap32(wheel.r >> 16)
+                self.ref_pos_q32[w] = wheel.p
+        else:
+            for w in (0, 1):
+                self.ref_rate_q16[w] = ramp_to_zero(self.ref_rate_q16[w], params["stop_ramp"])
+                self.ref_pos_q32[w] = wrap64(self.ref_pos_q32[w] + (self.ref_rate_q16[w] << 16))
+            ramp_done = self.ref_rate_q16 == [0, 0]
+        flags, bits = 0, 0
+        for w in (0, 1):
+            sat, stalled = self._control_wheel(w, delta[w], gains[w], params, tick_ms)
+            flags |= sat << w
+            bits |= stalled << (1 + w)  # STALL_LEFT = bit 1, STALL_RIGHT = bit 2
+        if params["link_timeout_ms"]:
+            if self.since_frame_ms < 0xFFFF - tick_ms:
+                self.since_frame_ms += tick_ms
+            if self.since_frame_ms >= params["link_timeout_ms"]:
+                bits |= Fault.LINK_TIMEOUT
+        done_now = running and self.executor.finished
+        self.table_end |= done_now
+        send = ramp_done or bits != 0
+        divider = params["telemetry_divider"]
+        if divider:
+            self.countdown = (self.countdown - 1) & 0xFF
+            if self.countdown == 0:
+                self.countdown, send = divider, True
+        flags |= TelemetryFlag.TABLE_END * self.table_end
+        return TickResult((self.pwm[0], self.pwm[1]), int(flags), int(bits), done_now, ramp_done,
+                          send)
 
-    # Stall timers: |pwm| at or above stall_pwm on the previous tick and no count since.
-    def _stall(self, counts: tuple[int, int], stall_pwm: int, stall_time_us: int,
-               period_us: int) -> tuple[bool, bool]:
-        out = [False, False]
-        for i in (0, 1):
-            if stall_time_us and abs(self.last_pwm[i]) >= stall_pwm and \
-                    counts[i] == self.prev_counts[i]:
-                self.stall_us[i] += period_us
-                out[i] = self.stall_us[i] >= stall_time_us
-            else:
-                self.stall_us[i] = 0
-        return out[0], out[1]
+    # Controller and stall check of one wheel (Device::control_wheel): (saturated, stalled).
+    def _control_wheel(self, w: int, delta: int, g: Gains, params: dict[str, int],
+                       tick_ms: int) -> tuple[bool, bool]:
+        self.meas_counts[w] = as_i32(self.meas_counts[w] + delta)
+        self.meas_rate_q16[w] = as_i32(delta << 16)
+        pwm, sat = self.controllers[w].step(g, self.ref_rate_q16[w],
+                                            (self.ref_pos_q32[w] >> 16) & 0xFFFFFFFF,
+                                            self.meas_counts[w], self.meas_rate_q16[w])
+        self.pwm[w] = pwm
+        stall_time = params["stall_time_ms"]
+        if stall_time and pwm != 0 and abs(pwm) >= params["stall_pwm"] and delta == 0:
+            self.stall_ms[w] = (self.stall_ms[w] + tick_ms) & 0xFFFF
+            return sat, self.stall_ms[w] >= stall_time
+        self.stall_ms[w] = 0
+        return sat, False
 
 
-# Signed duty (-1..1) the driver applies for a PWM command in PWM_FULL_SCALE units.
+# Signed duty (-1..1) for a PWM command: the firmware's timer compare value (|pwm| * 25) >> 5
+# out of TOP = 800, negative when the command is (polarity bit `inverted` flips it).
 def duty_of(pwm: int, inverted: bool) -> float:
-    duty = pwm / PWM_FULL_SCALE
-    return -duty if inverted else duty
+    counts = (abs(pwm) * 25) >> 5
+    duty = counts / PWM_TIMER_TOP
+    return -duty if (pwm < 0) != inverted else duty
