@@ -163,7 +163,7 @@ messages:
     doc: "Start staging a table of total_len bytes into the spare slot; the stored table stays valid until COMMIT."
     fields:
       - {name: total_len, type: u16, unit: bytes, doc: "table length, 1 .. INFO.table_capacity_bytes"}
-      - {name: crc32, type: u32, doc: "CRC-32 of the whole table, checked at UPLOAD_COMMIT"}
+      - {name: crc32, type: u32, doc: "the table's CRC-32 (over all bytes but its last four, which hold it: trajectory.md §1), checked at UPLOAD_COMMIT"}
   - name: UPLOAD_DATA
     id: 0x11
     kind: REQUEST

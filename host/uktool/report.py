@@ -6,7 +6,7 @@ Pure functions over arrays; `build_report` is the one entry point used by `uktoo
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -175,6 +175,9 @@ def wheel_report(log: RunLog, profile: Profile, side: str, t_s: np.ndarray) -> W
 # Compare a run log with the profile it was planned from.
 def build_report(log: RunLog, profile: Profile) -> Report:
     h = log.header
+    if not (h.wheel_radius_m > 0 and h.track_width_m > 0):  # logged without a mission
+        h = replace(h, wheel_radius_m=profile.wheel_radius_m, track_width_m=profile.track_width_m)
+        log = RunLog(h, log.columns)
     if len(log) == 0:
         from uktool.errors import InputError
         raise InputError("run log", "rows", "no telemetry rows to report on")

@@ -241,7 +241,7 @@ class Deframer:
 # The requests of one upload: UPLOAD_BEGIN, the data chunks in order, UPLOAD_COMMIT.
 def upload_requests(table: bytes, max_frame_bytes: int = MAX_FRAME_BYTES) -> list[Any]:
     """Messages that upload `table` in chunks that fit frames of `max_frame_bytes` (INFO)."""
-    from uktool.protocol.crc import crc32
+    from uktool.protocol.crc import table_crc32
 
     chunk = min(MAX_PAYLOAD_BYTES, max_frame_bytes - (MAX_FRAME_BYTES - MAX_PAYLOAD_BYTES))
     if chunk < 1:
@@ -249,4 +249,4 @@ def upload_requests(table: bytes, max_frame_bytes: int = MAX_FRAME_BYTES) -> lis
     if not 0 < len(table) <= 0xFFFF:
         raise FieldValueError(f"table of {len(table)} bytes: must be 1..65535")
     data = [generated.UploadData(bytes(table[i:i + chunk])) for i in range(0, len(table), chunk)]
-    return [generated.UploadBegin(len(table), crc32(table)), *data, generated.UploadCommit()]
+    return [generated.UploadBegin(len(table), table_crc32(table)), *data, generated.UploadCommit()]

@@ -31,3 +31,10 @@ def crc16(data: bytes, crc: int = 0xFFFF) -> int:
 def crc32(data: bytes, crc: int = 0) -> int:
     """CRC-32 as zlib computes it: check value 0xCBF43926 for b"123456789"."""
     return zlib.crc32(data, crc) & 0xFFFFFFFF
+
+
+# The CRC-32 that names a trajectory table: over every byte but the last four, which hold it
+# (protocol/trajectory.md §1). UPLOAD_BEGIN, STATUS and RUN all carry this value.
+def table_crc32(table: bytes) -> int:
+    """CRC-32 of table[:-4], i.e. the value stored in the table's own last four bytes."""
+    return crc32(table[:-4])

@@ -161,12 +161,21 @@ class Link:
         return p.reply
 
     # Send many requests back to back inside the window; stop sending at the first error NAK.
-    def pipeline(self, msgs: Iterable[Any], timeout_s: float | None = None) -> list[Pending]:
-        """Pipelined requests (e.g. an upload); returns their Pending records in order."""
+    def pipeline(self, msgs: Iterable[Any], timeout_s: float | None = None,
+                 on_progress: Callable[[list[Pending]], None] | None = None) -> list[Pending]:
+        """Pipelined requests (e.g. an upload); returns their Pending records in order.
+
+        `on_progress(pendings)` is called after every poll round (for progress bars)."""
         self._stop_on_error = True
         try:
             pendings = [self.submit(m) for m in msgs]
-            self.pump(lambda: all(p.done or p.cancelled for p in pendings), timeout_s)
+
+            def finished() -> bool:
+                if on_progress is not None:
+                    on_progress(pendings)
+                return all(p.done or p.cancelled for p in pendings)
+
+            self.pump(finished, timeout_s)
         finally:
             self._stop_on_error = False
         return pendings

@@ -1,0 +1,10 @@
+"""Options shared by the commands that talk to a device."""
+
+from __future__ import annotations
+
+import click
+
+port_option = click.option(
+    "--port", "-p", envvar="UKTOOL_PORT", default=None,
+    help="Serial port, pyserial URL (socket://HOST:PORT) or emu:// for the Python emulator; "
+         "default: $UKTOOL_PORT, else the one attached Arduino-like board.")

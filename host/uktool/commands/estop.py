@@ -1,0 +1,21 @@
+"""`uktool estop`: emergency stop, motors off at once, device latched in FAULT."""
+
+from __future__ import annotations
+
+import click
+
+from uktool.commands._device_opts import port_option
+
+
+@click.command("estop")
+@port_option
+@click.option("--clear", is_flag=True, help="Clear the latched fault instead (after an ESTOP).")
+def command(port: str | None, clear: bool) -> None:
+    """Cut both motors immediately (or, with --clear, leave FAULT)."""
+    from uktool.protocol import generated as g
+    from uktool.protocol.device import Device
+    from uktool.workflow import fault_names
+
+    with Device.open(port) as dev:
+        st = dev.clear_fault() if clear else dev.estop()
+    click.echo(f"{dev.port}: state {g.State(st.state).name}, faults {fault_names(st.fault_bits)}")

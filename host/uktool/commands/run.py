@@ -1,0 +1,85 @@
+"""`uktool run`: start the stored table, show live tracking, log telemetry, stop on Ctrl-C."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import click
+
+from uktool.commands._device_opts import port_option
+
+
+@click.command("run")
+@port_option
+@click.option("--log", "log_path", type=click.Path(dir_okay=False, path_type=Path),
+              help="Write every telemetry frame to this CSV run log.")
+@click.option("--mission", "mission_path", type=click.Path(dir_okay=False, path_type=Path),
+              help="The mission the table came from (recorded in the log with its geometry).")
+@click.option("--json", "as_json", is_flag=True, help="Print a JSON summary at the end.")
+def command(port: str | None, log_path: Path | None, mission_path: Path | None,
+            as_json: bool) -> None:
+    """Run the table stored on the device until it ends; Ctrl-C stops the robot safely."""
+    from uktool.errors import DeviceError
+    from uktool.protocol.device import Device
+    from uktool.workflow import fault_names, prepare_table, run_header, run_table
+
+    geometry = prepare_table(mission_path) if mission_path else None
+    with Device.open(port) as dev:
+        st = dev.status()
+        if st.table_len == 0:
+            raise DeviceError(f"{dev.port} holds no table: run `uktool upload MISSION.yaml` first")
+        if geometry is not None and geometry.crc32 != st.table_crc32:
+            raise DeviceError(f"{dev.port} holds table 0x{st.table_crc32:08x}, not the one "
+                              f"{mission_path} compiles to (0x{geometry.crc32:08x}): upload it")
+        header = run_header(dev, st.table_crc32, geometry,
+                            str(mission_path) if mission_path else None)
+        live = None if as_json else _LiveLine(header)
+        result = run_table(dev, header, log_path, on_row=live)
+    if live:
+        live.finish()
+    summary = {"outcome": result.outcome, "telemetry_rows": result.rows,
+               "seconds": round(result.seconds, 3), "log": str(log_path) if log_path else None}
+    if as_json:
+        click.echo(json.dumps(summary))
+    else:
+        click.echo(f"run {result.outcome}: {result.rows} telemetry frames in "
+                   f"{result.seconds:.1f} s" + (f", log {log_path}" if log_path else ""))
+    if result.fault_bits:
+        raise DeviceError(f"device fault: {fault_names(result.fault_bits)}")
+
+
+class _LiveLine:
+    """Redraws one status line: time, reference vs measured wheel speed, PWM."""
+
+    def __init__(self, header):
+        import math
+
+        self.period_s = header.period_us * 1e-6
+        scale = 2 * math.pi * header.wheel_radius_m / header.counts_per_rev
+        self.mps = scale / self.period_s / 65536.0 if header.wheel_radius_m else None
+        self.last_tick = -10**9
+
+    # Show a row at most 10 times per second of robot time.
+    def __call__(self, row: dict) -> None:
+        if row["tick"] - self.last_tick < 0.1 / self.period_s:
+            return
+        self.last_tick = row["tick"]
+        parts = [f"t={(row['tick'] + 1) * self.period_s:6.2f}s"]
+        for side in ("left", "right"):
+            ref, meas = row[f"{side}_ref_rate_q16"], row[f"{side}_meas_rate_q16"]
+            if self.mps:
+                parts.append(f"{side} {ref * self.mps:+.3f}/{meas * self.mps:+.3f} m/s")
+            else:
+                parts.append(f"{side} {ref / 65536:+.2f}/{meas / 65536:+.2f} c/tick")
+            parts.append(f"pwm {100 * row[f'{side}_pwm'] / 1024:+5.1f}%")
+        line = "  ".join(parts)
+        if sys.stderr.isatty():
+            sys.stderr.write("\r" + line)
+            sys.stderr.flush()
+
+    # End the live line.
+    def finish(self) -> None:
+        if sys.stderr.isatty():
+            sys.stderr.write("\n")

@@ -1,0 +1,39 @@
+"""`uktool status`: what the device is, what it holds and what state it is in."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict
+
+import click
+
+from uktool.commands._device_opts import port_option
+
+
+@click.command("status")
+@port_option
+@click.option("--json", "as_json", is_flag=True, help="Print INFO and STATUS as one JSON object.")
+def command(port: str | None, as_json: bool) -> None:
+    """Show the device's firmware, capacities, state, stored table and link counters."""
+    from uktool.protocol import generated as g
+    from uktool.protocol.device import Device
+    from uktool.workflow import fault_names
+
+    with Device.open(port) as dev:
+        info, st = dev.info, dev.status()
+    if as_json:
+        out = {"port": dev.port, "info": asdict(info), "status": asdict(st),
+               "state": g.State(st.state).name, "faults": fault_names(st.fault_bits),
+               "board": g.Board(info.board).name}
+        click.echo(json.dumps(out))
+        return
+    click.echo(f"{dev.port}: {g.Board(info.board).name} firmware "
+               f"{info.fw_major}.{info.fw_minor}.{info.fw_patch} (build {info.build_id:08x}), "
+               f"protocol {info.protocol_version}, schema 0x{info.schema_hash:08X}")
+    click.echo(f"  control period {info.control_period_us} µs, table capacity "
+               f"{info.table_capacity_bytes} B, receive window {info.rx_window_bytes} B")
+    table = (f"{st.table_len} B, CRC 0x{st.table_crc32:08x}" if st.table_len else "none")
+    click.echo(f"  state {g.State(st.state).name}, faults {fault_names(st.fault_bits)}, "
+               f"table {table}, last run {st.run_tick} ticks, uptime {st.uptime_ms / 1000:.1f} s")
+    click.echo(f"  link: {st.rx_bad_crc} bad CRC, {st.rx_bad_frame} bad frames, "
+               f"{st.rx_overflow} overflow bytes, {st.seq_gaps} sequence gaps")

@@ -1,0 +1,19 @@
+"""`uktool stop`: controlled stop (ramp to zero), waiting until the motors are off."""
+
+from __future__ import annotations
+
+import click
+
+from uktool.commands._device_opts import port_option
+
+
+@click.command("stop")
+@port_option
+def command(port: str | None) -> None:
+    """Ramp both wheels to zero and wait until the device reports the motors off."""
+    from uktool.protocol import generated as g
+    from uktool.protocol.device import Device
+
+    with Device.open(port) as dev:
+        st = dev.stop(wait=True)
+    click.echo(f"{dev.port}: stopped, state {g.State(st.state).name}")

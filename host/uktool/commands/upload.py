@@ -1,0 +1,75 @@
+"""`uktool upload MISSION.yaml|TABLE.ukt`: plan, compile, upload, verify and commit a table."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+import click
+
+from uktool.commands._device_opts import port_option
+
+
+@click.command("upload")
+@click.argument("source", type=click.Path(dir_okay=False))
+@port_option
+@click.option("--force", is_flag=True, help="Upload even if the device already holds this table.")
+@click.option("--tolerance", "tolerance_mmps", type=click.FloatRange(min=0, min_open=True),
+              help="Compile with this wheel-speed tolerance in mm/s (missions only).")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
+def command(source: str, port: str | None, force: bool, tolerance_mmps: float | None,
+            as_json: bool) -> None:
+    """Upload a mission (planned and compiled first) or a .ukt table to the device."""
+    from uktool.protocol.device import Device
+    from uktool.workflow import apply_params, check_fits, prepare_table
+
+    prepared = prepare_table(source, tolerance_mmps)  # every input check before any I/O
+    with Device.open(port) as dev:
+        check_fits(prepared, dev, tolerance_mmps)
+        bar = None if as_json else _ProgressBar(len(prepared.data))
+        result = dev.upload(prepared.data, force=force, progress=bar)
+        changed = apply_params(dev, prepared.device_params)
+    if bar:
+        bar.finish()
+    out = {"port": dev.port, "size_bytes": result.size_bytes, "crc32": f"0x{result.crc32:08x}",
+           "skipped": result.skipped, "seconds": round(result.seconds, 4),
+           "bytes_per_s": round(result.bytes_per_s, 1), "retransmits": result.retransmits,
+           "params_set": changed}
+    if as_json:
+        click.echo(json.dumps(out))
+    elif result.skipped:
+        click.echo(f"{dev.port} already holds this table ({result.size_bytes} bytes, CRC "
+                   f"{out['crc32']}): nothing sent (use --force to upload anyway)")
+    else:
+        click.echo(f"uploaded {result.size_bytes} bytes to {dev.port} in {result.seconds:.2f} s "
+                   f"({result.bytes_per_s:.0f} B/s), verified and committed, CRC {out['crc32']}")
+    for name, value in changed.items():
+        if not as_json:
+            click.echo(f"set {name} = {value}")
+
+
+class _ProgressBar:
+    """A one-line progress bar with bytes/s on stderr."""
+
+    def __init__(self, total: int):
+        import time
+
+        self.total, self.start, self.clock = total, time.monotonic(), time.monotonic
+        self.shown = False
+
+    # Redraw the bar for `done` of `total` bytes acknowledged.
+    def __call__(self, done: int, total: int) -> None:
+        if not sys.stderr.isatty() and done not in (0, total):
+            return
+        width = 30
+        filled = width * done // max(total, 1)
+        rate = done / max(self.clock() - self.start, 1e-6)
+        sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} B "
+                         f"{rate:6.0f} B/s")
+        sys.stderr.flush()
+        self.shown = True
+
+    # End the bar's line.
+    def finish(self) -> None:
+        if self.shown:
+            sys.stderr.write("\n")

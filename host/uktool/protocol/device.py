@@ -1,0 +1,243 @@
+"""The host's handle on one robot: open a port, handshake, upload, run, stop, parameters, telemetry.
+
+I/O lives here and in link.py only; everything a command needs from a device goes through Device.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from typing import Any
+
+from uktool.errors import DeviceError
+from uktool.protocol import generated as g
+from uktool.protocol.codec import upload_requests
+from uktool.protocol.crc import table_crc32
+from uktool.protocol.link import Link, LinkError, NakError, Pending, check_compatible
+
+BAUD = g.PROTOCOL["baud"]
+BOOT_WAIT_S = g.LINK["boot_wait_ms"] / 1000.0
+# name -> (id, name, type, unit, min, max, default, format), as in the protocol definition
+PARAMS_BY_NAME = {p[1]: p for p in g.PARAMS}
+PARAMS_BY_ID = {p[0]: p for p in g.PARAMS}
+
+
+@dataclass(frozen=True)
+class UploadResult:
+    """What an upload did: bytes sent (0 when skipped), wall time, and the stored table's CRC."""
+
+    size_bytes: int
+    crc32: int
+    seconds: float
+    skipped: bool
+    retransmits: int = 0
+
+    @property
+    def bytes_per_s(self) -> float:
+        """Table bytes per second of wall time (0 for a skipped upload)."""
+        return self.size_bytes / self.seconds if self.seconds > 0 and not self.skipped else 0.0
+
+
+# True for ports whose opening pulses DTR and resets an Uno/Nano (real serial devices).
+def resets_on_open(port: str) -> bool:
+    return "://" not in port
+
+
+# Open a pyserial port (path or URL, emu:// included) with the protocol's line settings.
+def open_stream(port: str, baud: int = BAUD) -> Any:
+    import serial
+
+    from uktool.emulator.urlhandler import register
+
+    register()
+    try:
+        return serial.serial_for_url(port, baudrate=baud, timeout=0.002, write_timeout=2.0)
+    except (serial.SerialException, ValueError) as exc:
+        raise DeviceError(f"cannot open {port}: {exc}") from None
+
+
+class Device:
+    """A session with one device: every method is a complete, checked exchange."""
+
+    def __init__(self, stream: Any, port: str, *, link: Link | None = None):
+        self.stream = stream
+        self.port = port
+        self.link = link or Link(stream, where=port)
+        self.info: g.Info | None = None
+
+    # Open `port` (or find the board), wait out a DTR reset, handshake and check the schema.
+    @classmethod
+    def open(cls, port: str | None = None, *, baud: int = BAUD,
+             boot_wait_s: float | None = None) -> Device:
+        from uktool.ports import resolve_port
+
+        port = resolve_port(port)
+        stream = open_stream(port, baud)
+        dev = cls(stream, port)
+        try:
+            wait = BOOT_WAIT_S if boot_wait_s is None and resets_on_open(port) else boot_wait_s
+            if wait:
+                time.sleep(wait)
+                stream.reset_input_buffer()
+            dev.hello()
+        except BaseException:
+            dev.close()
+            raise
+        return dev
+
+    # HELLO: learn the device's limits and refuse a device built from another definition.
+    def hello(self) -> g.Info:
+        try:
+            info = self.link.hello(g.Hello(g.PROTOCOL_VERSION, g.SCHEMA_HASH))
+        except LinkError as exc:
+            raise DeviceError(f"no answer to HELLO on {self.port} ({exc}); is the firmware "
+                              f"flashed and the baud rate {BAUD}?") from None
+        check_compatible(info, where=self.port)
+        self.info = info
+        return info
+
+    # Close the port (the device keeps whatever it was doing; callers stop it first).
+    def close(self) -> None:
+        with contextlib.suppress(Exception):  # a broken port must not mask the real error
+            self.stream.close()
+
+    def __enter__(self) -> Device:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # One request and its reply, refusals raised as DeviceError naming the port.
+    def request(self, msg: Any, timeout_s: float | None = 10.0) -> Any:
+        return self.link.request(msg, timeout_s=timeout_s)
+
+    # The device's state, stored table and counters.
+    def status(self) -> g.Status:
+        return self.request(g.StatusGet())
+
+    # Upload a table: skip when the device already holds it (unless forced), else stream it
+    # through the window, then check the device's STATUS names exactly this table.
+    def upload(self, table: bytes, *, force: bool = False,
+               progress: Callable[[int, int], None] | None = None) -> UploadResult:
+        crc = table_crc32(table)
+        before = self.status()
+        if not force and before.table_crc32 == crc and before.table_len == len(table):
+            return UploadResult(len(table), crc, 0.0, True)
+        self._check_capacity(len(table))
+        msgs = upload_requests(table, self.info.max_frame_bytes if self.info else 64)
+        sizes = [len(m.data) if isinstance(m, g.UploadData) else 0 for m in msgs]
+        retrans0 = self.link.stats.retransmits
+        start = time.monotonic()
+        report = _progress_reporter(sizes, len(table), progress)
+        pendings = self.link.pipeline(msgs, timeout_s=60.0 + len(table) * 0.01,
+                                      on_progress=report)
+        seconds = time.monotonic() - start
+        _raise_first_refusal(pendings, self.port)
+        after = self.status()
+        if after.table_crc32 != crc or after.table_len != len(table):
+            raise DeviceError(f"{self.port}: upload not verified: device holds "
+                              f"{after.table_len} bytes CRC 0x{after.table_crc32:08X}, "
+                              f"sent {len(table)} bytes CRC 0x{crc:08X}")
+        return UploadResult(len(table), crc, seconds, False,
+                            self.link.stats.retransmits - retrans0)
+
+    # Refuse before sending anything when the table cannot fit the device.
+    def _check_capacity(self, size: int) -> None:
+        cap = self.info.table_capacity_bytes if self.info else None
+        if cap is not None and size > cap:
+            raise DeviceError(f"{self.port}: table of {size} bytes does not fit the device's "
+                              f"capacity of {cap} bytes; compile with a looser --tolerance")
+
+    # Start the stored table; `table_crc32` must name it (STATUS.table_crc32 if None).
+    def run(self, table_crc32: int | None = None) -> int:
+        crc = self.status().table_crc32 if table_crc32 is None else table_crc32
+        self.request(g.Run(crc))
+        return crc
+
+    # Controlled stop; with `wait`, return once the device reports the motors off.
+    def stop(self, wait: bool = True, timeout_s: float = 10.0) -> g.Status:
+        self.request(g.Stop())
+        deadline = time.monotonic() + timeout_s
+        while True:
+            st = self.status()
+            if not wait or st.state not in (g.State.RUNNING, g.State.STOPPING):
+                return st
+            if time.monotonic() > deadline:
+                raise DeviceError(f"{self.port}: still {g.State(st.state).name} "
+                                  f"{timeout_s:.0f} s after STOP")
+            self.link.poll(0.02)
+
+    # Emergency stop: motors off at once, device latched in FAULT.
+    def estop(self) -> g.Status:
+        self.request(g.Estop())
+        return self.status()
+
+    # Leave FAULT.
+    def clear_fault(self) -> g.Status:
+        self.request(g.ClearFault())
+        return self.status()
+
+    # Read one parameter by name (raw integer in the parameter's own format).
+    def param_get(self, name: str) -> int:
+        return self.request(g.ParamGet(param_spec(name)[0])).value
+
+    # Write one parameter by name, checked against the definition's range first.
+    def param_set(self, name: str, value: int) -> int:
+        spec = param_spec(name)
+        if not spec[4] <= value <= spec[5]:
+            raise DeviceError(f"parameter {name}: must be in [{spec[4]}, {spec[5]}], got {value}")
+        return self.request(g.ParamSet(spec[0], int(value))).value
+
+    # Every parameter the device has, by name.
+    def params(self) -> dict[str, int]:
+        return {p[1]: self.request(g.ParamGet(p[0])).value for p in g.PARAMS}
+
+    # Async messages (TELEMETRY, EVENT) as they arrive; PING every `keepalive_s` if set.
+    def messages(self, *, keepalive_s: float | None = None, poll_s: float = 0.01
+                 ) -> Iterator[Any]:
+        last_ping = time.monotonic()
+        while True:
+            self.link.poll(poll_s)
+            for _seq, msg in self.link.take_async():
+                yield msg
+            if keepalive_s and time.monotonic() - last_ping >= keepalive_s:
+                if self.link.idle:
+                    self.link.submit(g.Ping())
+                last_ping = time.monotonic()
+
+
+# The parameter definition for `name`, or a DeviceError listing the known names.
+def param_spec(name: str) -> tuple:
+    try:
+        return PARAMS_BY_NAME[name]
+    except KeyError:
+        raise DeviceError(f"unknown parameter {name!r}; known: {', '.join(PARAMS_BY_NAME)}"
+                          ) from None
+
+
+# Turn pipeline progress into (bytes acknowledged, total) callbacks.
+def _progress_reporter(sizes: list[int], total: int,
+                       progress: Callable[[int, int], None] | None
+                       ) -> Callable[[list[Pending]], None] | None:
+    if progress is None:
+        return None
+    last = [-1]
+
+    def report(pendings: list[Pending]) -> None:
+        done = sum(s for s, p in zip(sizes, pendings, strict=True) if p.done and p.error is None)
+        if done != last[0]:
+            last[0] = done
+            progress(done, total)
+
+    return report
+
+
+# Raise the first refusal of a pipelined exchange (later ones follow from it).
+def _raise_first_refusal(pendings: list[Pending], where: str) -> None:
+    for p in pendings:
+        if p.error is not None:
+            raise NakError(p.msg, p.error, where)
+        if p.cancelled:
+            raise DeviceError(f"{where}: {p.msg.NAME} was not sent (an earlier request failed)")
