@@ -16,10 +16,12 @@ from uktool.trajectory.format import MAX_SHIFT, Table, TableHeader, encode_table
 SIDES = ("left", "right")
 MAX_RATE_COUNTS_PER_TICK = 16384.0
 RANGE_LIMIT_Q32 = 2**46
-TRAVEL_LIMIT_COUNTS = 1.0  # the guarantee: |position - plan| <= 1 count at every tick
+TRAVEL_LIMIT_COUNTS = 1.0  # the guarantee: |position - plan| <= 1 count at every segment end
 FIT_POS_COUNTS = 0.5  # what the fit aims for at segment ends, leaving margin under the guarantee
-FIT_POS_MID_COUNTS = 0.99  # ... and at every tick inside a segment
-FIT_RATE_END = 0.5  # share of the rate tolerance allowed at segment ends
+FIT_WINDOW_MARGIN = 0.99  # share of the travel window the fit uses inside segments
+FIT_RATE_END = 0.5  # share of the rate tolerance allowed at segment ends ...
+FIT_RATE_END_COUNTS = FIT_POS_COUNTS / 32  # ... and at most this (counts/tick): no fast drift after
+SHIFT_PAIRS = ((6, 14), (6, 16), (8, 14), (6, 12))  # (slope, curve) below the base; measured best
 DEFAULT_TOLERANCE_MPS = 0.001
 
 
@@ -30,6 +32,7 @@ class CompileOptions:
     period_us: int = 10_000
     tolerance_mps: float = DEFAULT_TOLERANCE_MPS
     capacity_bytes: int | None = None
+    travel_window_counts: float = 1.0  # largest |position - plan| allowed inside a segment
     source: str = "profile"  # names the input in error messages
 
 
@@ -40,7 +43,8 @@ class CompileResult:
     table: Table
     data: bytes
     max_rate_error_mmps: float
-    travel_error_counts: dict[str, float]  # max |position - plan| over the run, per wheel
+    travel_error_counts: dict[str, float]  # max |position - plan| over every tick, per wheel
+    segment_end_travel_error_counts: dict[str, float]  # the same at segment ends only (<= 1)
     final_travel_error_counts: dict[str, float]  # |position - plan| after the last tick
 
     @property
@@ -141,8 +145,9 @@ def _compile_targets(profile: Profile, options: CompileOptions, scale: Scale, ti
         raise InputError(options.source, "tolerance",
                          f"{tolerance_mps * 1000:g} mm/s is below the table's rate resolution")
     best = None
-    for slope_shift, curve_shift in _shift_candidates(fit_rate):
-        spec = FitSpec(fit_rate, FIT_POS_COUNTS, FIT_POS_MID_COUNTS, fit_rate * FIT_RATE_END,
+    for slope_shift, curve_shift in _shift_candidates(min(fit_rate, FIT_POS_COUNTS / 32)):
+        spec = FitSpec(fit_rate, FIT_POS_COUNTS, options.travel_window_counts * FIT_WINDOW_MARGIN,
+                       min(fit_rate * FIT_RATE_END, FIT_RATE_END_COUNTS),
                        slope_shift, curve_shift)
         header = TableHeader(options.period_us, profile.counts_per_rev,
                              round(profile.wheel_radius_m * 1e6),
@@ -153,14 +158,13 @@ def _compile_targets(profile: Profile, options: CompileOptions, scale: Scale, ti
         if best is None or len(data) < len(best[1]):
             best = (table, data)
     table, data = best
-    return self_check(table, data, targets, tol_rate, scale, options.source)
+    return self_check(table, data, targets, tol_rate, scale, options)
 
 
 # Payload scales to try: the slope quantum a little under the rate tolerance, the curve finer.
 def _shift_candidates(tol_rate: float) -> list[tuple[int, int]]:
     base = math.floor(math.log2(tol_rate * 2**32))
-    pairs = ((6, 14), (6, 16), (8, 14), (6, 12))  # measured best on smooth and constant profiles
-    return sorted({(_clamp_shift(base - ds), _clamp_shift(base - dc)) for ds, dc in pairs})
+    return sorted({(_clamp_shift(base - ds), _clamp_shift(base - dc)) for ds, dc in SHIFT_PAIRS})
 
 
 # A shift within the header's range.
@@ -170,27 +174,32 @@ def _clamp_shift(shift: int) -> int:
 
 # Replay with the reference executor and measure against the plan; refuse a table that fails.
 def self_check(table: Table, data: bytes, targets: dict[str, np.ndarray], tol_rate: float,
-               scale: Scale, source: str) -> CompileResult:
+               scale: Scale, options: CompileOptions) -> CompileResult:
     out = replay(table)
     h = table.header
     worst_rate = 0.0
-    travel, final = {}, {}
+    every, ends, final = {}, {}, {}
     for side in SIDES:
         p = targets[side]
         rate = np.asarray(out[side]["rate_q16"], dtype=np.float64) / 65536
         pos = np.asarray(out[side]["position_q16"], dtype=np.float64) / 65536
         worst_rate = max(worst_rate, float(np.max(np.abs(rate - np.diff(p)))))
         err = np.abs(pos - p[1:])
-        travel[side], final[side] = float(np.max(err)), float(err[-1])
+        last_ticks = np.cumsum([seg.ticks for seg in table.wheel(side)]) - 1
+        every[side], ends[side], final[side] = (float(np.max(err)), float(np.max(err[last_ticks])),
+                                                float(err[-1]))
         for st in wheel_states(table.wheel(side), h.slope_shift, h.curve_shift):
             if max(abs(st[1]), abs(st[2]), abs(st[3])) >= RANGE_LIMIT_Q32:
-                raise InputError(source, side, "compiled table leaves the executor's range")
+                raise InputError(options.source, side, "compiled table leaves the executor's range")
     mmps = worst_rate / scale.mps_to_counts_per_tick(1.0) * 1000
-    if worst_rate > tol_rate or max(travel.values()) > TRAVEL_LIMIT_COUNTS:
-        raise InputError(source, "table",
+    window = max(options.travel_window_counts, TRAVEL_LIMIT_COUNTS)
+    if (worst_rate > tol_rate or max(ends.values()) > TRAVEL_LIMIT_COUNTS
+            or max(every.values()) > window):
+        raise InputError(options.source, "table",
                          f"self-check failed: rate error {mmps:.4f} mm/s, travel error "
-                         f"{max(travel.values()):.3f} counts")
-    return CompileResult(table, data, mmps, travel, final)
+                         f"{max(every.values()):.3f} counts ({max(ends.values()):.3f} at "
+                         f"segment ends)")
+    return CompileResult(table, data, mmps, every, ends, final)
 
 
 # Hint for an over-capacity table: the smallest tolerance (found by bisection) that fits.
@@ -198,13 +207,15 @@ def _fitting_tolerance(profile: Profile, options: CompileOptions, scale: Scale, 
                        targets: dict[str, np.ndarray], cap: int) -> str:
     lo, hi = options.tolerance_mps, options.tolerance_mps
     size = None
-    for _ in range(12):
+    for _ in range(6):
         hi *= 2
         size = _compile_targets(profile, options, scale, ticks, targets, hi).size_bytes
         if size <= cap:
             break
     else:
-        return f"no tolerance up to {hi * 1000:g} mm/s fits: shorten the mission"
+        return (f"no tolerance up to {hi * 1000:g} mm/s fits (the travel bound of "
+                f"{options.travel_window_counts:g} counts dominates): allow a larger "
+                f"--travel-window or shorten the mission")
     for _ in range(8):
         mid = math.sqrt(lo * hi)
         mid_size = _compile_targets(profile, options, scale, ticks, targets, mid).size_bytes

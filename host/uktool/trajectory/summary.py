@@ -41,6 +41,7 @@ def compile_summary(result: CompileResult, tolerance_mps: float) -> dict:
         "tolerance_mmps": tolerance_mps * 1000,
         "max_rate_error_mmps": result.max_rate_error_mmps,
         "travel_error_counts": result.travel_error_counts,
+        "segment_end_travel_error_counts": result.segment_end_travel_error_counts,
         "final_travel_error_counts": result.final_travel_error_counts,
     })
     return out
