@@ -176,6 +176,10 @@ class SimDevice:
     def next_output_us(self) -> float | None:
         return self.to_host.next_time()
 
+    # Time the last byte now on its way reaches the host (the end of the current burst), or None.
+    def burst_end_us(self) -> float | None:
+        return self.to_host.last_time()
+
     # True when nothing will happen until the host sends something (no run, nothing pending).
     def quiescent(self) -> bool:
         return (self.state not in (S.RUNNING, S.STOPPING) and not self.replies and not self.ring

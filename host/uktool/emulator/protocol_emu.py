@@ -151,9 +151,11 @@ class Serial(SerialBase):
             with self._lock:
                 deadline = self.device.now_us + chunk_s * 1e6
                 while len(self._buf) < size and self.device.now_us < deadline:
-                    nxt = self.device.next_output_us()
+                    # run to the end of the burst on the line (the host gets whole frames, as
+                    # from a USB-serial adapter), or one control tick when the line is quiet
+                    end = self.device.burst_end_us()
                     step = self.device.now_us + self.device.board.control_period_us
-                    self.device.run_until(min(deadline, step if nxt is None else nxt))
+                    self.device.run_until(min(deadline, step if end is None else end))
                     self._buf += self.device.host_read()
                 if len(self._buf) >= size:
                     self._wall_last = time.monotonic()

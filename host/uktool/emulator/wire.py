@@ -40,6 +40,10 @@ class Line:
     def next_time(self) -> float | None:
         return self._queue[0][0] if self._queue else None
 
+    # Arrival time of the last byte in flight, or None.
+    def last_time(self) -> float | None:
+        return self._queue[-1][0] if self._queue else None
+
     # Remove and return the next byte in flight with its arrival time.
     def pop(self) -> tuple[float, int]:
         return self._queue.popleft()
