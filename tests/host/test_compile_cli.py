@@ -1,0 +1,123 @@
+"""`uktool compile` and `uktool inspect` through the real click group: JSON, files, refusals."""
+
+from __future__ import annotations
+
+import json
+import zlib
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from conftest import EXAMPLES
+from uktool.cli import main
+
+KEYS = ("size_bytes", "segments", "duration_s", "max_rate_error_mmps", "travel_error_counts",
+        "crc32")
+
+
+# Run the CLI in-process; returns (exit status, stdout, stderr).
+def run(capsys, *args):
+    try:
+        main([str(a) for a in args])
+        code = 0
+    except SystemExit as exc:
+        code = exc.code
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_compile_and_inspect_the_paper_circle(capsys, tmp_path):
+    out_file = tmp_path / "circle.ukt"
+    code, out, err = run(capsys, "compile", EXAMPLES / "circle.yaml", "-o", out_file, "--json")
+    assert code == 0, err
+    comp = json.loads(out)
+    assert all(k in comp for k in KEYS)
+    data = out_file.read_bytes()
+    assert comp["size_bytes"] == len(data) <= 64
+    assert comp["crc32"] == zlib.crc32(data[:-4]) == int.from_bytes(data[-4:], "little")
+    assert comp["duration_s"] == pytest.approx(26.0)
+    assert comp["max_rate_error_mmps"] <= 1.0
+    assert max(comp["travel_error_counts"].values()) <= 1.0
+    code, out, err = run(capsys, "inspect", out_file, "--json")
+    assert code == 0, err
+    ins = json.loads(out)
+    assert all(k in ins for k in KEYS)
+    for key in ("size_bytes", "segments", "duration_s", "crc32", "header"):
+        assert ins[key] == comp[key]
+    # the replayed wheel speeds are the paper's 0.075 and 0.125 m/s
+    assert ins["wheels"]["left"]["speed_max_mps"] == pytest.approx(0.075, abs=1e-4)
+    assert ins["wheels"]["right"]["speed_min_mps"] == pytest.approx(0.125, abs=1e-4)
+    assert ins["wheels"]["right"]["travel_m"] == pytest.approx(0.125 * 26, abs=1e-4)
+
+
+def test_text_output_and_segment_listing(capsys, tmp_path):
+    out_file = tmp_path / "c.ukt"
+    code, out, _ = run(capsys, "compile", EXAMPLES / "circle.yaml", "-o", out_file)
+    assert code == 0 and "bytes" in out and f"wrote {out_file}" in out
+    code, out, _ = run(capsys, "inspect", out_file, "--segments")
+    assert code == 0 and "crc32: ok" in out and "SLOPE" in out
+
+
+def test_the_60s_figure_eight_example_fits_one_kilobyte(capsys, tmp_path):
+    out_file = tmp_path / "f8.ukt"
+    code, out, err = run(capsys, "compile", EXAMPLES / "figure-eight.yaml", "-o", out_file,
+                         "--json")
+    assert code == 0, err
+    comp = json.loads(out)
+    assert comp["size_bytes"] <= 1024 and comp["duration_s"] == pytest.approx(60.0)
+    assert max(comp["travel_error_counts"].values()) <= 1.0
+    assert comp["max_rate_error_mmps"] <= 1.0
+
+
+def test_over_capacity_writes_nothing_and_explains(capsys, tmp_path):
+    out_file = tmp_path / "c.ukt"
+    code, out, err = run(capsys, "compile", EXAMPLES / "circle.yaml", "-o", out_file,
+                         "--capacity", "45")
+    assert code == 2 and not out_file.exists() and out == ""
+    assert err.startswith("uktool: circle.yaml: table: ") and "capacity of 45 bytes" in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_a_bad_tolerance_is_a_usage_error(capsys, tmp_path):
+    code, _, err = run(capsys, "compile", EXAMPLES / "circle.yaml", "-o", tmp_path / "x.ukt",
+                       "--tolerance", "0")
+    assert code == 2 and "tolerance" in err and not (tmp_path / "x.ukt").exists()
+
+
+def test_inspect_refuses_missing_and_corrupt_files_in_one_line(capsys, tmp_path):
+    code, _, err = run(capsys, "inspect", tmp_path / "nope.ukt")
+    assert code == 2 and err.startswith("uktool: ") and "nope.ukt" in err
+    bad = tmp_path / "bad.ukt"
+    run(capsys, "compile", EXAMPLES / "circle.yaml", "-o", bad)
+    data = bytearray(bad.read_bytes())
+    data[40] ^= 0xFF
+    bad.write_bytes(bytes(data))
+    code, out, err = run(capsys, "inspect", bad)
+    assert code == 2 and out == "" and err == f"uktool: {bad}: crc: " + err.split(": crc: ")[1]
+    assert len(err.strip().splitlines()) == 1
+
+
+# A valid table to mutate: the vector with the most segment kinds.
+CURVES = bytes.fromhex(json.loads((EXAMPLES.parent / "protocol" / "vectors" / "tables" /
+                                   "curves.json").read_text())["hex"])
+
+
+@settings(max_examples=80, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.binary(max_size=120), st.lists(st.tuples(st.integers(0, len(CURVES) - 1),
+                                                   st.integers(0, 255)), max_size=4),
+       st.integers(1, len(CURVES)), st.booleans())
+def test_inspect_never_shows_a_traceback(capsys, tmp_path, blob, edits, cut, use_blob):
+    data = bytearray(CURVES)
+    for pos, value in edits:
+        data[pos] = value
+    data[-4:] = zlib.crc32(bytes(data[:-4])).to_bytes(4, "little")
+    path = tmp_path / "fuzz.ukt"
+    path.write_bytes(blob if use_blob else bytes(data[:cut]))
+    code, out, err = run(capsys, "inspect", path, "--json")
+    if code == 0:
+        assert json.loads(out)["crc_ok"] is True
+    else:
+        assert code == 2 and err.startswith("uktool: ") and "Traceback" not in err
+        assert len(err.strip().splitlines()) == 1
