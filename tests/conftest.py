@@ -1,0 +1,74 @@
+"""Targets shared by the protocol and end-to-end suites: the Python emulator and the firmware
+on simavr. A test asks for `robot_factory` and is run once per target."""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+TARGETS = ("python", "avr")
+
+
+@dataclass
+class Robot:
+    """A running emulated robot: the port URL to give uktool, and (avr) the harness."""
+
+    target: str
+    url: str
+    harness: object | None = None
+
+
+# Skip (with the reason) when the avr target cannot run here; CI installs everything.
+def avr_unavailable() -> str | None:
+    from uktool.emulator.avr import default_firmware, tools_missing
+
+    missing = tools_missing()
+    if missing:
+        return missing
+    if default_firmware() is None:
+        return "firmware ELF not built (make -C firmware uno)"
+    return None
+
+
+@contextlib.contextmanager
+def start_robot(target: str, workdir: Path, *, mismatch: float = 0.0, name: str = "t",
+                **plant: float) -> Iterator[Robot]:
+    """Power up one emulated robot with the given plant options; power it down afterwards."""
+    if target == "python":
+        opts = {"realtime": 0, "mismatch": mismatch, "state": workdir / f"emu-{name}.json",
+                **plant}
+        query = "&".join(f"{k}={v}" for k, v in opts.items())
+        yield Robot(target, f"emu://{name}?{query}")
+        return
+    from uktool.emulator.avr import AvrRobot, build, default_firmware
+    from uktool.emulator.plant import PlantParams
+
+    reason = avr_unavailable()
+    if reason:
+        pytest.skip(f"avr target: {reason}")
+    build()
+    params = PlantParams(**plant).with_mismatch(mismatch) if mismatch else PlantParams(**plant)
+    with AvrRobot(elf=default_firmware(), plant=params,
+                  eeprom_path=workdir / f"eeprom-{name}.bin") as harness:
+        yield Robot(target, harness.url, harness)
+
+
+@pytest.fixture(params=TARGETS)
+def target(request) -> str:
+    """The name of the target the test runs against."""
+    return request.param
+
+
+@pytest.fixture
+def robot_factory(target, tmp_path):
+    """Start robots of the current target: `with robot_factory(mismatch=0.2) as robot: ...`."""
+
+    def factory(**kwargs):
+        return start_robot(target, tmp_path, **kwargs)
+
+    return factory
