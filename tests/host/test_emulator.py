@@ -58,6 +58,8 @@ def test_no_session_before_hello(state):
 def test_upload_commit_status_and_persistence(state):
     table = trapezoid()
     link, _ = session(open_emu(state))
+    # a new board's EEPROM is blank: defaults, and PARAMS_CORRUPT latched (firmware store.cpp)
+    assert link.request(g.StatusGet()).fault_bits == g.Fault.PARAMS_CORRUPT
     assert all(isinstance(r, g.Ack) for r in upload(link, table))
     st = link.request(g.StatusGet())
     assert (st.state, st.table_len, st.table_crc32) == (g.State.READY, len(table), table_crc(table))
@@ -112,7 +114,7 @@ def test_size_and_order_refusals(state):
 
 
 def test_sequence_wrap_duplicates_and_gaps(state):
-    port = open_emu(state)
+    port = open_emu(state, eeprom_ms=0)
     port.timeout = 0.05
     de = codec.Deframer()
 
@@ -182,6 +184,7 @@ def test_state_file_refused_when_foreign_and_corruption_reported(tmp_path):
     state = tmp_path / "emu.json"
     link, _ = session(open_emu(state))
     upload(link, trapezoid())
+    link.request(g.ParamDefaults())  # a blank EEPROM has no valid parameter block until then
     doc = json.loads(state.read_text())
     doc["table_hex"] = doc["table_hex"][:-2] + "00"
     state.write_text(json.dumps(doc))

@@ -113,7 +113,8 @@ def test_estop_cuts_the_motors_at_once(tmp_path):
     assert port.device.duty == (0.0, 0.0)
     assert port.device.plant_state.t_s * 1e6 <= t_sent + 6 * CHAR_US + PERIOD_US
     st_ = link.request(g.StatusGet())
-    assert (st_.state, st_.fault_bits) == (g.State.FAULT, g.Fault.ESTOP)
+    boot_bits = g.Fault.PARAMS_CORRUPT  # latched at boot from the blank EEPROM
+    assert (st_.state, st_.fault_bits & ~boot_bits) == (g.State.FAULT, g.Fault.ESTOP)
     assert [m for m in msgs if isinstance(m, g.Event)][-1].detail == g.Fault.ESTOP
     link.request(g.ClearFault())
     assert link.request(g.StatusGet()).state == g.State.READY

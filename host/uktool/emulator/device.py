@@ -95,10 +95,12 @@ class SimDevice:
         if loaded.table_corrupt:
             self.fault_bits |= g.Fault.TABLE_CORRUPT
         self.params = {p[1]: p[6] for p in g.PARAMS}
-        if loaded.params_corrupt:
-            self.fault_bits |= g.Fault.PARAMS_CORRUPT
+        self.params_saved: dict[str, int] | None = None  # the EEPROM's parameter block
+        if loaded.params_corrupt or set(loaded.state.params) != set(self.params):
+            self.fault_bits |= g.Fault.PARAMS_CORRUPT  # blank or damaged: defaults (store.cpp)
         else:
             self.params.update(loaded.state.params)
+            self.params_saved = dict(self.params)
         self.state = S.READY if self.stored else S.IDLE
         self.boot_us = self.now_us
         self.next_tick_us = self.now_us + self.board.control_period_us
@@ -147,7 +149,7 @@ class SimDevice:
 
     # Write the EEPROM image (table and parameters) to the state file.
     def _persist(self) -> None:
-        st.save_state(self.state_path, st.StoredState(self.stored, dict(self.params)))
+        st.save_state(self.state_path, st.StoredState(self.stored, dict(self.params_saved or {})))
 
     # Queue `n` EEPROM byte writes at `t`; returns the time the last one is done.
     def _eeprom_write(self, n: int, t: float) -> float:
@@ -428,19 +430,21 @@ class SimDevice:
 
     # Store new parameter values; EEPROM cost = the bytes of the parameter block that change.
     def _save_params(self, new: dict[str, int]) -> None:
-        changed = sum(a != b for a, b in zip(_params_block(self.params), _params_block(new),
+        old = _params_block(self.params_saved) if self.params_saved else b"\xff" * len(
+            _params_block(new))
+        changed = sum(a != b for a, b in zip(old, _params_block(new),
                                              strict=True))
         self.params = new
+        self.params_saved = dict(new)
         self._persist()
         self._after_writes(changed)
 
     # ---- motors, ticks, faults ----------------------------------------------------------------
 
-    # Encoder counts of both wheels as the firmware reads them (polarity bits 0 and 1 invert).
+    # Raw encoder counts of both wheels, latched at a tick (hal::tick_counts).
     def _counts(self) -> tuple[int, int]:
-        pol = self.params["polarity"]
-        c = [pm.counts(self.opts.plant, self.plant_state, i) for i in (0, 1)]
-        return (-c[0] if pol & 1 else c[0]), (-c[1] if pol & 2 else c[1])
+        return (pm.counts(self.opts.plant, self.plant_state, 0),
+                pm.counts(self.opts.plant, self.plant_state, 1))
 
     # Bring the plant up to the current time with the PWM it has been driven with.
     def _advance_plant(self) -> None:
@@ -474,7 +478,9 @@ class SimDevice:
     def _tick(self) -> None:
         self._advance_plant()
         counts = self._counts()
-        delta = (counts[0] - self.counts_prev[0], counts[1] - self.counts_prev[1])
+        pol = self.params["polarity"]  # bits 0 and 1 invert the encoders' direction
+        delta = tuple(as_i32(-(counts[w] - self.counts_prev[w]) if pol & (1 << w)
+                             else counts[w] - self.counts_prev[w]) for w in (0, 1))
         self.counts_prev = counts
         if self.state in (S.RUNNING, S.STOPPING) and self.run is not None:
             self._run_tick(delta)
