@@ -230,3 +230,40 @@ def test_uktool_emulate_bad_option_is_one_line(tmp_path):
     assert out.returncode == 2
     assert out.stderr.strip().splitlines() == [
         "uktool: uktool emulate: tau: must be > 0 s, got -1.0"]
+
+
+def test_realtime_paces_simulated_time_to_the_wall_clock(state):
+    import time
+
+    import serial
+
+    port = serial.serial_for_url(f"emu://rt?state={state}&eeprom_ms=0")
+    link, _ = session(port)
+    upload(link, trapezoid())
+    link.request(g.Run(table_crc(trapezoid())))
+    start_wall, start_sim = time.monotonic(), port.sim_time_us
+    link.poll(0.4)
+    wall, sim = time.monotonic() - start_wall, (port.sim_time_us - start_sim) / 1e6
+    ticks = [m.tick for _, m in link.take_async() if isinstance(m, g.Telemetry)]
+    assert abs(sim - wall) < 0.05  # the robot moved exactly as long as we watched
+    assert abs(len(ticks) - 100 * wall) <= 5  # 100 Hz telemetry at divider 1
+
+
+def test_upload_survives_a_noisy_line(state):
+    table = trapezoid(hold=500)
+    port = open_emu(state, eeprom_ms=0, noise=0.01, seed=3)  # 1 byte in 100 has a flipped bit
+    link, _ = session(port)
+    for _ in range(5):  # an upload refused because a chunk was garbled is simply redone
+        replies = upload(link, table)
+        if all(isinstance(r, g.Ack) for r in replies):
+            break
+    for _ in range(20):
+        assert link.request(g.Ping()) == g.Ack()
+    st = link.request(g.StatusGet())
+    assert st.table_crc32 == table_crc(table)
+    assert st.rx_bad_crc + st.rx_bad_frame > 0 and link.stats.retransmits > 0  # noise was real
+
+
+def test_mega_board_capacity(state):
+    _, info = session(open_emu(state, board="mega"))
+    assert info.table_capacity_bytes == 4096 - 96
