@@ -137,7 +137,8 @@ def compile_profile(profile: Profile, options: CompileOptions) -> CompileResult:
 
 # Fit both wheels at one tolerance, trying a few payload scales, and self-check the best table.
 def _compile_targets(profile: Profile, options: CompileOptions, scale: Scale, ticks: int,
-                     targets: dict[str, np.ndarray], tolerance_mps: float) -> CompileResult:
+                     targets: dict[str, np.ndarray], tolerance_mps: float,
+                     pairs: tuple[tuple[int, int], ...] = SHIFT_PAIRS) -> CompileResult:
     tol_rate = scale.mps_to_counts_per_tick(tolerance_mps)
     # margin for the executor's floor to Q16 and the float arithmetic of the fit
     fit_rate = tol_rate * 0.995 - 2.0**-15
@@ -145,7 +146,7 @@ def _compile_targets(profile: Profile, options: CompileOptions, scale: Scale, ti
         raise InputError(options.source, "tolerance",
                          f"{tolerance_mps * 1000:g} mm/s is below the table's rate resolution")
     best = None
-    for slope_shift, curve_shift in _shift_candidates(min(fit_rate, FIT_POS_COUNTS / 32)):
+    for slope_shift, curve_shift in _shift_candidates(min(fit_rate, FIT_POS_COUNTS / 32), pairs):
         spec = FitSpec(fit_rate, FIT_POS_COUNTS, options.travel_window_counts * FIT_WINDOW_MARGIN,
                        min(fit_rate * FIT_RATE_END, FIT_RATE_END_COUNTS),
                        slope_shift, curve_shift)
@@ -162,9 +163,9 @@ def _compile_targets(profile: Profile, options: CompileOptions, scale: Scale, ti
 
 
 # Payload scales to try: the slope quantum a little under the rate tolerance, the curve finer.
-def _shift_candidates(tol_rate: float) -> list[tuple[int, int]]:
+def _shift_candidates(tol_rate: float, pairs: tuple[tuple[int, int], ...]) -> list[tuple[int, int]]:
     base = math.floor(math.log2(tol_rate * 2**32))
-    return sorted({(_clamp_shift(base - ds), _clamp_shift(base - dc)) for ds, dc in SHIFT_PAIRS})
+    return sorted({(_clamp_shift(base - ds), _clamp_shift(base - dc)) for ds, dc in pairs})
 
 
 # A shift within the header's range.
@@ -203,13 +204,18 @@ def self_check(table: Table, data: bytes, targets: dict[str, np.ndarray], tol_ra
 
 
 # Hint for an over-capacity table: the smallest tolerance (found by bisection) that fits.
+# The search fits with one pair of scales (fast); the hint is then checked with all of them.
 def _fitting_tolerance(profile: Profile, options: CompileOptions, scale: Scale, ticks: int,
                        targets: dict[str, np.ndarray], cap: int) -> str:
+    def size_at(tolerance_mps: float) -> int:
+        return _compile_targets(profile, options, scale, ticks, targets, tolerance_mps,
+                                SHIFT_PAIRS[:1]).size_bytes
+
     lo, hi = options.tolerance_mps, options.tolerance_mps
     size = None
     for _ in range(6):
         hi *= 2
-        size = _compile_targets(profile, options, scale, ticks, targets, hi).size_bytes
+        size = size_at(hi)
         if size <= cap:
             break
     else:
@@ -218,7 +224,7 @@ def _fitting_tolerance(profile: Profile, options: CompileOptions, scale: Scale, 
                 f"--travel-window or shorten the mission")
     for _ in range(8):
         mid = math.sqrt(lo * hi)
-        mid_size = _compile_targets(profile, options, scale, ticks, targets, mid).size_bytes
+        mid_size = size_at(mid)
         if mid_size <= cap:
             hi, size = mid, mid_size
         else:
