@@ -136,3 +136,15 @@ def test_an_impossible_capacity_says_so():
     prof = synthetic.figure_eight(30.0, wheel_radius_m=RADIUS, counts_per_rev=CPR)
     with pytest.raises(InputError, match=r"no tolerance up to .* fits .*--travel-window"):
         compile_profile(prof, CompileOptions(capacity_bytes=60))
+
+
+def test_a_profile_shorter_than_a_tick_is_refused():
+    prof = synthetic.constant(0.1, 0.1, 0.005)
+    with pytest.raises(InputError, match="less than one control tick"):
+        compile_profile(prof, CompileOptions(source="short.yaml"))
+
+
+def test_standing_still_is_one_keep_segment_per_wheel():
+    res = compile_profile(synthetic.constant(0.0, 0.0, 5.0), CompileOptions())
+    assert res.size_bytes == 44 and len(res.table.left) == len(res.table.right) == 1
+    assert max(res.travel_error_counts.values()) == 0.0

@@ -11,7 +11,7 @@ from uktool.errors import InputError
 from uktool.profile import Profile
 from uktool.trajectory.executor import replay, wheel_states
 from uktool.trajectory.fit import FitSpec, fit_wheel
-from uktool.trajectory.format import MAX_SHIFT, Table, TableHeader, encode_table
+from uktool.trajectory.format import MAX_SHIFT, Table, TableHeader, encode_table, segment_size
 
 SIDES = ("left", "right")
 MAX_RATE_COUNTS_PER_TICK = 16384.0
@@ -124,6 +124,10 @@ def compile_profile(profile: Profile, options: CompileOptions) -> CompileResult:
     if not options.tolerance_mps > 0:
         raise InputError(options.source, "tolerance",
                          f"must be > 0 mm/s, got {options.tolerance_mps * 1000:g}")
+    if len(profile.t) < 2 or profile.duration_s < period_s:
+        raise InputError(options.source, "duration",
+                         f"the profile lasts {profile.duration_s:g} s, less than one control tick "
+                         f"({options.period_us} us)")
     ticks, targets = plan_targets(profile, period_s)
     result = _compile_targets(profile, options, scale, ticks, targets, options.tolerance_mps)
     cap = options.capacity_bytes
@@ -155,11 +159,23 @@ def _compile_targets(profile: Profile, options: CompileOptions, scale: Scale, ti
                              round(profile.track_width_m * 1e6), ticks, slope_shift, curve_shift)
         table = Table(header, tuple(fit_wheel(targets["left"], spec)),
                       tuple(fit_wheel(targets["right"], spec)))
+        _check_format_limits(table, options.source)
         data = encode_table(table)
         if best is None or len(data) < len(best[1]):
             best = (table, data)
     table, data = best
     return self_check(table, data, targets, tol_rate, scale, options)
+
+
+# Refuse a table whose segment counts or stream lengths do not fit the header's u16 fields.
+def _check_format_limits(table: Table, source: str) -> None:
+    for side in SIDES:
+        segs = table.wheel(side)
+        size = sum(segment_size(s.kind, s.ticks, s.slope, s.curve) for s in segs)
+        if len(segs) > 0xFFFF or size > 0xFFFF:
+            raise InputError(source, "table",
+                             f"the {side} wheel needs {len(segs)} segments ({size} bytes), over "
+                             f"the format's 65535: loosen the tolerance or shorten the mission")
 
 
 # Payload scales to try: the slope quantum a little under the rate tolerance, the curve finer.
