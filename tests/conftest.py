@@ -37,11 +37,14 @@ def avr_unavailable() -> str | None:
 
 @contextlib.contextmanager
 def start_robot(target: str, workdir: Path, *, mismatch: float = 0.0, name: str = "t",
-                **plant: float) -> Iterator[Robot]:
-    """Power up one emulated robot with the given plant options; power it down afterwards."""
+                realtime: int = 0, **plant: float) -> Iterator[Robot]:
+    """Power up one emulated robot with the given plant options; power it down afterwards.
+
+    `realtime=1` paces the Python emulator to the wall clock (simavr runs faster than real time
+    either way, which is what wall-clock host timers need)."""
     if target == "python":
-        opts = {"realtime": 0, "mismatch": mismatch, "state": workdir / f"emu-{name}.json",
-                **plant}
+        opts = {"realtime": realtime, "mismatch": mismatch,
+                "state": workdir / f"emu-{name}.json", **plant}
         query = "&".join(f"{k}={v}" for k, v in opts.items())
         yield Robot(target, f"emu://{name}?{query}")
         return

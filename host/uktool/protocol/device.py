@@ -143,10 +143,11 @@ class Device:
         return UploadResult(len(table), crc, seconds, False,
                             self.link.stats.retransmits - retrans0)
 
-    # Refuse before sending anything when the table cannot fit the device.
+    # Refuse before sending anything when the table cannot fit the device. The capacity is the
+    # free EEPROM beside the stored table (both must coexist until commit), so ask afresh.
     def _check_capacity(self, size: int) -> None:
-        cap = self.info.table_capacity_bytes if self.info else None
-        if cap is not None and size > cap:
+        cap = self.hello().table_capacity_bytes
+        if size > cap:
             raise DeviceError(f"{self.port}: table of {size} bytes does not fit the device's "
                               f"capacity of {cap} bytes; compile with a looser --tolerance")
 
