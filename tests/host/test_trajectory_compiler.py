@@ -132,9 +132,22 @@ def test_over_capacity_suggests_a_tolerance_that_fits():
     assert compile_profile(prof, CompileOptions(tolerance_mps=hint / 1000)).size_bytes <= cap
 
 
-def test_an_impossible_capacity_says_so():
+def test_when_no_tolerance_helps_the_hint_names_a_travel_window_that_fits():
     prof = synthetic.figure_eight(30.0, wheel_radius_m=RADIUS, counts_per_rev=CPR)
-    with pytest.raises(InputError, match=r"no tolerance up to .* fits .*--travel-window"):
+    strict = compile_profile(prof, CompileOptions()).size_bytes
+    wide = compile_profile(prof, CompileOptions(travel_window_counts=5.0)).size_bytes
+    with pytest.raises(InputError) as err:
+        compile_profile(prof, CompileOptions(capacity_bytes=(strict + wide) // 2))
+    msg = str(err.value)
+    assert "no tolerance up to" in msg and "--travel-window" in msg
+    window = float(msg.split("--travel-window ")[1].split()[0])
+    fitted = compile_profile(prof, CompileOptions(travel_window_counts=window))
+    assert fitted.size_bytes <= (strict + wide) // 2
+
+
+def test_an_impossible_capacity_says_so():
+    prof = synthetic.figure_eight(10.0, wheel_radius_m=RADIUS, counts_per_rev=CPR)
+    with pytest.raises(InputError, match="nor a travel window of 10 counts fits"):
         compile_profile(prof, CompileOptions(capacity_bytes=60))
 
 

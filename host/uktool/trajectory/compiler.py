@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -21,6 +21,7 @@ FIT_POS_COUNTS = 0.5  # what the fit aims for at segment ends, leaving margin un
 FIT_WINDOW_MARGIN = 0.99  # share of the travel window the fit uses inside segments
 FIT_RATE_END = 0.5  # share of the rate tolerance allowed at segment ends ...
 FIT_RATE_END_COUNTS = FIT_POS_COUNTS / 32  # ... and at most this (counts/tick): no fast drift after
+TRY_WINDOWS_COUNTS = (2.0, 3.0, 5.0, 10.0)  # travel windows the capacity hint may suggest
 SHIFT_PAIRS = ((6, 14), (6, 16), (8, 14), (6, 12))  # (slope, curve) below the base; measured best
 DEFAULT_TOLERANCE_MPS = 0.001
 
@@ -219,6 +220,22 @@ def self_check(table: Table, data: bytes, targets: dict[str, np.ndarray], tol_ra
     return CompileResult(table, data, mmps, every, ends, final)
 
 
+# Hint when no tolerance helps: the smallest travel window that fits at the asked tolerance.
+def _fitting_window(profile: Profile, options: CompileOptions, scale: Scale, ticks: int,
+                    targets: dict[str, np.ndarray], cap: int, tried_mps: float) -> str:
+    for window in TRY_WINDOWS_COUNTS:
+        if window <= options.travel_window_counts:
+            continue
+        wider = replace(options, travel_window_counts=window)
+        size = _compile_targets(profile, wider, scale, ticks, targets,
+                                options.tolerance_mps).size_bytes
+        if size <= cap:
+            return (f"no tolerance up to {tried_mps * 1000:g} mm/s fits, but --travel-window "
+                    f"{window:g} (counts) would ({size} bytes)")
+    return (f"neither a tolerance up to {tried_mps * 1000:g} mm/s nor a travel window of "
+            f"{TRY_WINDOWS_COUNTS[-1]:g} counts fits: shorten the mission")
+
+
 # Hint for an over-capacity table: the smallest tolerance (found by bisection) that fits.
 # The search fits with one pair of scales (fast); the hint is then checked with all of them.
 def _fitting_tolerance(profile: Profile, options: CompileOptions, scale: Scale, ticks: int,
@@ -235,9 +252,7 @@ def _fitting_tolerance(profile: Profile, options: CompileOptions, scale: Scale, 
         if size <= cap:
             break
     else:
-        return (f"no tolerance up to {hi * 1000:g} mm/s fits (the travel bound of "
-                f"{options.travel_window_counts:g} counts dominates): allow a larger "
-                f"--travel-window or shorten the mission")
+        return _fitting_window(profile, options, scale, ticks, targets, cap, hi)
     for _ in range(8):
         mid = math.sqrt(lo * hi)
         mid_size = size_at(mid)
