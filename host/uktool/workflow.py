@@ -49,19 +49,25 @@ def prepare_table(path: str | Path, tolerance_mmps: float | None = None,
         return PreparedTable(data, str(path), None, h.period_us, h.counts_per_rev,
                              h.wheel_radius_um * 1e-6, h.track_width_um * 1e-6, {})
     from uktool.mission import load_mission
+
+    return prepare_mission(load_mission(path), str(path), None, tolerance_mmps, capacity_bytes)
+
+
+# Compile a loaded mission (planning it unless its profile is given) into a table to upload.
+def prepare_mission(m, path: str, profile=None, tolerance_mmps: float | None = None,
+                    capacity_bytes: int | None = None) -> PreparedTable:
     from uktool.planner import plan
     from uktool.trajectory.compiler import CompileOptions, compile_profile, period_us_for
 
-    m = load_mission(path)
     params = device_params(m.controller, m.source)
     tolerance_mps = tolerance_mmps / 1000 if tolerance_mmps else m.table.tolerance_mps
     period_us = period_us_for(m.control.rate_hz, m.source)
     options = CompileOptions(period_us=period_us, tolerance_mps=tolerance_mps,
                              capacity_bytes=capacity_bytes, source=m.source)
-    result = compile_profile(plan(m), options)
+    result = compile_profile(profile if profile is not None else plan(m), options)
     r = m.robot
     params.setdefault("counts_per_rev", r.counts_per_rev)
-    return PreparedTable(result.data, str(path), m, period_us, r.counts_per_rev,
+    return PreparedTable(result.data, path, m, period_us, r.counts_per_rev,
                          r.wheel_radius_m, r.track_width_m, params)
 
 
@@ -188,3 +194,27 @@ def run_header(dev: Device, table_crc32: int, geometry: PreparedTable | None,
                      mission=mission, firmware=fw, port=dev.port,
                      started_utc=dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
                      params=params, laps=laps)
+
+
+# Upload a planned mission to `port`, run it to the end with a log, and report it against the
+# plan: the whole field workflow in one call (used by `uktool demo`).
+def fly(m, mission_path: str, profile, port: str, out_dir: Path,
+        echo: Callable[[str], None] = print):
+    from uktool.report import build_report
+    from uktool.report_plots import write_report_plots
+    from uktool.runlog import read_runlog
+
+    prepared = prepare_mission(m, mission_path, profile)
+    log_path = out_dir / "run.csv"
+    with Device.open(port) as dev:
+        check_fits(prepared, dev, None)
+        up = dev.upload(prepared.data)
+        apply_params(dev, prepared.device_params)
+        echo(f"table: {len(prepared.data)} bytes, CRC 0x{up.crc32:08x}"
+             + (" (already on the device)" if up.skipped else f", uploaded in {up.seconds:.2f} s"))
+        header = run_header(dev, up.crc32, prepared, mission_path)
+        outcome = run_table(dev, header, log_path)
+    echo(f"run {outcome.outcome}: {outcome.rows} telemetry frames")
+    log = read_runlog(log_path)
+    report = build_report(log, profile)
+    return report, [log_path, *write_report_plots(report, log, out_dir)]

@@ -1,4 +1,4 @@
-"""`uktool demo`: plan the built-in example mission and write its plots and profile."""
+"""`uktool demo`: the main job on the built-in emulated robot: plan, upload, run, report."""
 
 from __future__ import annotations
 
@@ -12,10 +12,14 @@ import click
               type=click.Path(dir_okay=False), help="Mission to run (relative to the current "
               "directory).")
 @click.option("--out", "out_dir", default="out/demo", show_default=True,
-              type=click.Path(file_okay=False), help="Directory for the plots and the CSV.")
-def command(mission: str, out_dir: str) -> None:
-    """Plan the paper's circle case and write its plots and profile CSV."""
+              type=click.Path(file_okay=False), help="Directory for plots, profile and run log.")
+@click.option("--port", default="emu://demo?realtime=0&mismatch=0.2", show_default=True,
+              help="Robot to run on; the default is the Python emulator with a 20 % motor gain "
+                   "mismatch, faster than real time.")
+def command(mission: str, out_dir: str, port: str) -> None:
+    """Plan the paper's circle, upload it to the emulated robot, run it and report the run."""
     from uktool.commands.plan import format_summary
+    from uktool.commands.report import format_report
     from uktool.errors import UsageError
 
     if not Path(mission).is_file():
@@ -24,11 +28,18 @@ def command(mission: str, out_dir: str) -> None:
     from uktool.mission import load_mission
     from uktool.planner import plan, summarize, write_csv
     from uktool.plots import write_plots
+    from uktool.workflow import fly
 
-    profile = plan(load_mission(mission))
+    m = load_mission(mission)
+    profile = plan(m)
+    click.echo("== plan ==")
     click.echo(format_summary(summarize(profile)))
     out = Path(out_dir)
     files = [write_csv(profile, out / "profile.csv"), *write_plots(profile, out)]
-    click.echo(f"wrote {len(files)} files to {out}/:")
-    for f in files:
+    click.echo(f"\n== upload and run on {port} ==")
+    report, run_files = fly(m, mission, profile, port, out, echo=click.echo)
+    click.echo("\n== report ==")
+    click.echo(format_report(report.to_json()))
+    click.echo(f"\nwrote {len(files) + len(run_files)} files to {out}/:")
+    for f in files + run_files:
         click.echo(f"  {f}")
