@@ -19,24 +19,11 @@ from uktool.protocol.codec import Deframer, decode_payload, encode, encode_frame
 from uktool.protocol.device import PARAMS_BY_NAME, Device, open_stream
 from uktool.protocol.link import Link, NakError
 from uktool.trajectory.format import Segment, Table, TableHeader, encode_table
+from uktool.trajectory.standstill import table_of_size
 
 E = g.ErrorCode
 KEEP, SLOPE = 2, 0
 PERIOD_US = 10_000
-
-
-# A valid table of exactly `size` bytes (>= 44): per wheel a SLOPE then one-tick KEEPs. A stream
-# of n segments is n + 1 bytes (SLOPE with a one-byte payload) or n + 2 (a two-byte payload).
-def table_of_size(size: int) -> bytes:
-    streams = size - 40
-    n = (streams - 2) // 2
-    right_slope = 64 if streams % 2 else 0  # zigzag(64) = 128 takes two bytes
-    left = (Segment(SLOPE, 1, 0), *[Segment(KEEP, 1)] * (n - 1))
-    right = (Segment(SLOPE, 1, right_slope), *[Segment(KEEP, 1)] * (n - 1))
-    header = TableHeader(PERIOD_US, 1440, 32_500, 200_000, n, 0, 0)
-    data = encode_table(Table(header, left, right))
-    assert len(data) == size
-    return data
 
 
 # A short table (`ticks` long) in which both wheels run at a constant rate, then stop.
@@ -150,7 +137,7 @@ def test_upload_refusals_leave_the_stored_table(dev):
 
 
 def test_uploads_small_maximal_and_too_large(dev):
-    for size in (44, 45, 300, None):  # None: the largest the device can take beside the stored
+    for size in (42, 43, 300, None):  # None: the largest the device can take beside the stored
         size = size or dev.hello().table_capacity_bytes
         table = table_of_size(size)
         result = dev.upload(table, force=True)
