@@ -119,8 +119,18 @@ $(BUILD)/native/%.o: %.cpp | $(GEN_VECTORS)
 $(BUILD)/native/unit_tests: $(NATIVE_OBJ)
 	@$(NATIVE_CXX) $(NATIVE_FLAGS) -o $@ $^
 
-test: $(BUILD)/native/unit_tests
+test: $(BUILD)/native/unit_tests $(BUILD)/avr_check/mul_check.elf
 	@./$(BUILD)/native/unit_tests
+	@if command -v simavr >/dev/null; then \
+	    timeout 60 simavr -m atmega328p -f 16000000 $(BUILD)/avr_check/mul_check.elf 2>&1 \
+	    | grep -q "MUL OK" && echo "firmware AVR multiply check: OK on simavr" \
+	    || { echo "firmware AVR multiply check: FAILED" >&2; exit 1; }; fi
+
+# The hand-written AVR multiplies of src/core/fixed.h against avr-gcc's, run on simavr.
+$(BUILD)/avr_check/mul_check.elf: tests/avr/mul_check.cpp src/core/fixed.cpp src/core/fixed.h
+	@mkdir -p $(@D)
+	@$(AVR_CXX) -std=gnu++11 -Os -mmcu=atmega328p -DF_CPU=16000000L -fno-exceptions -Isrc -Iinclude \
+	    -o $@ tests/avr/mul_check.cpp src/core/fixed.cpp
 
 -include $(NATIVE_OBJ:.o=.d)
 

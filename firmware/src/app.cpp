@@ -13,7 +13,7 @@
 #define UK_BUILD_ID 0
 #endif
 #ifndef UK_RX_WINDOW_BYTES
-#define UK_RX_WINDOW_BYTES 256
+#define UK_RX_WINDOW_BYTES 192  // the AVR HAL's receive ring (hal_avr.cpp)
 #endif
 
 namespace uk {

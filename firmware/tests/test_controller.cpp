@@ -10,10 +10,11 @@ using namespace uk;
 
 namespace {
 
-// Exact floor(g * v / 2^32) with 64-bit arithmetic (the reference the firmware must match).
-int32_t mul_ref(int32_t g, int32_t v) {
+// Exact floor(g * v / 2^s) with 64-bit arithmetic (the reference the firmware must match).
+int32_t mul_ref(int32_t g, int32_t v, int s = 32) {
     const long long p = static_cast<long long>(g) * v;
-    return static_cast<int32_t>(p >= 0 ? p >> 32 : -((-p + 0xFFFFFFFFLL) >> 32));
+    const long long d = 1LL << s;
+    return static_cast<int32_t>(p >= 0 ? p / d : -((-p + d - 1) / d));
 }
 
 // A first-order motor: wheel rate (counts/tick) approaches gain * (|pwm| - dead band) with time
@@ -109,7 +110,27 @@ TEST(mul_q16_q16_is_exact_floor) {
             break;
         }
     }
-    CHECK(true);
+    for (int i = 0; i < 200000; ++i) {
+        const int32_t g = static_cast<int32_t>(((static_cast<uint32_t>(rand()) << 16) ^ rand()) % 67108865u);
+        const int16_t v = static_cast<int16_t>(rand());
+        if (mul_q16_q8(g, v) != mul_ref(g, v, 24)) {
+            CHECK_EQ(mul_q16_q8(g, v), mul_ref(g, v, 24));
+            break;
+        }
+    }
+    CHECK_EQ(mul_q16_q8(67108864, -32768), mul_ref(67108864, -32768, 24));
+    for (int i = 0; i < 100000; ++i) {
+        const int32_t g = static_cast<int32_t>(((static_cast<uint32_t>(rand()) << 16) ^ rand()) % 67108865u);
+        const int16_t v = static_cast<int16_t>(rand());
+        if (mul_q16_q4(g, v) != mul_ref(g, v, 20)) {
+            CHECK_EQ(mul_q16_q4(g, v), mul_ref(g, v, 20));
+            break;
+        }
+    }
+    CHECK_EQ(q4_sat(-4097), -2);
+    CHECK_EQ(q8_sat(-1), -1);
+    CHECK_EQ(q8_sat(0x7FFFFFFF), 32767);
+    CHECK_EQ(q8_sat(-0x7FFFFFFF), -32768);
 }
 
 TEST(step_response_settles_without_overshoot) {
@@ -174,8 +195,9 @@ TEST(saturation_recovers_without_windup) {
         if (k >= 200 && recovery_tick < 0 && m.rate < 10.5) recovery_tick = k - 200;
     }
     // Held while saturated: only the first tick (before any saturation was seen) integrates; a
-    // plain integrator would have reached 200 x ~28 counts/tick.
+    // plain integrator would have run into its bound (INTEGRAL_LIMIT_Q16, 2048 counts).
     CHECK(max_integral <= 60 * 65536);
+    CHECK(max_integral < INTEGRAL_LIMIT_Q16);
     // Back within 5 % of the new reference in well under a second (100 ticks).
     CHECK(recovery_tick >= 0 && recovery_tick < 30);
     CHECK(m.rate > 9.5 && m.rate < 10.5);

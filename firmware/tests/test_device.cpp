@@ -43,7 +43,7 @@ struct Bench {
             native::reset_volatile();
         }
         hal::init();
-        Identity id = {static_cast<uint8_t>(proto::Board::NATIVE), 0, 0x1234, 256};
+        Identity id = {static_cast<uint8_t>(proto::Board::NATIVE), 0, 0x1234, 192};
         dev.boot(id);
         rx.reset();
         got.clear();
@@ -199,7 +199,7 @@ TEST(device_sessions_and_handshake) {
     CHECK_EQ(proto::get_u32(&r.payload[proto::msg::info::OFF_SCHEMA_HASH]), proto::SCHEMA_HASH);
     CHECK_EQ(proto::get_u32(&r.payload[proto::msg::info::OFF_CONTROL_PERIOD_US]), 10000);
     CHECK_EQ(proto::get_u16(&r.payload[proto::msg::info::OFF_TABLE_CAPACITY_BYTES]), EE_DATA_BYTES);
-    CHECK_EQ(proto::get_u16(&r.payload[proto::msg::info::OFF_RX_WINDOW_BYTES]), 256);
+    CHECK_EQ(proto::get_u16(&r.payload[proto::msg::info::OFF_RX_WINDOW_BYTES]), 192);
     CHECK_EQ(r.payload[proto::msg::info::OFF_PARAM_COUNT], 15);
     CHECK_EQ(b.ask(MsgType::PARAM_GET, {1}).type, 0x44);
 }

@@ -71,6 +71,8 @@ TEST(golden_tables_replay_bit_exact) {
         CHECK_EQ(read_u32(src, static_cast<uint16_t>(g.size - 4)), g.crc32);
         check_segments(g, g.left, 0, h);
         check_segments(g, g.right, 1, h);
+        // Replay twice: decoding segments inside the tick, and ahead of it with prefetch().
+        for (int mode = 0; mode < 2; ++mode) {
         Executor e;
         e.start(src, h);
         const GoldenWheel* wheels[2] = {&g.left, &g.right};
@@ -78,6 +80,7 @@ TEST(golden_tables_replay_bit_exact) {
         size_t next = 0;
         for (uint32_t k = 0; k < h.total_ticks; ++k) {
             Setpoint sp[2];
+            if (mode == 1) e.prefetch();
             e.step(sp);
             if (next < g.check_count && g.check_ticks[next] == k) {
                 for (uint8_t w = 0; w < 2; ++w) {
@@ -96,6 +99,7 @@ TEST(golden_tables_replay_bit_exact) {
         for (uint8_t w = 0; w < 2; ++w) {
             CHECK_EQ(after[w].rate_q16, wheels[w]->after_rate_q16);
             CHECK_EQ(e.position_q16_full(w), wheels[w]->after_position_q16);
+        }
         }
         ++replayed;
     }

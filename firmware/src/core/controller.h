@@ -9,6 +9,9 @@
 
 namespace uk {
 
+// The integrator's bound: 32767/16 counts in Q16, the largest value its Q4 view (q4_sat) holds.
+static const int32_t INTEGRAL_LIMIT_Q16 = 0x7FFF000;
+
 // Gains and limits of one wheel (units of protocol/uktool-protocol.yaml `params`).
 struct ControllerGains {
     int32_t kp_q16;        // PWM per (count/tick), Q16.16

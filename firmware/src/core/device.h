@@ -124,11 +124,13 @@ private:
     int32_t meas_counts_[2];
     int32_t meas_rate_q16_[2];
     int32_t ref_rate_q16_[2];
-    uint64_t ref_pos_[2];  // reference position, 2^-32 count (bit pattern)
+    U64 ref_pos_[2];  // reference position, 2^-32 count (two's complement halves)
     int16_t pwm_[2];
     uint16_t stall_ms_[2];
     uint8_t telemetry_countdown_;
     bool telemetry_dropped_;
+    bool telemetry_due_;
+    uint8_t telemetry_flags_;
     bool table_end_;
     uint8_t sat_flags_;
 };

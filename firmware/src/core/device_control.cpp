@@ -26,13 +26,8 @@ inline int32_t ramp_to_zero(int32_t rate, int32_t step) {
     return 0;
 }
 
-// Bits 32..63 of a 64-bit pattern as int32: the integer counts of a 2^-32 count position.
-inline int32_t counts_of(uint64_t p) { return static_cast<int32_t>(static_cast<uint32_t>(p >> 32)); }
-
-// Bits 16..47 of a 64-bit pattern: the low 32 bits of a Q16 position.
-inline uint32_t q16_of(uint64_t p) {
-    return (static_cast<uint32_t>(p) >> 16) | (static_cast<uint32_t>(p >> 32) << 16);
-}
+// Bits 32..63 as int32: the integer counts of a 2^-32 count position.
+inline int32_t counts_of(const U64& p) { return static_cast<int32_t>(p.hi); }
 
 }  // namespace
 
@@ -54,12 +49,13 @@ void Device::boot(const Identity& id) {
     since_frame_ms_ = 0;
     rx_bad_crc_ = rx_bad_frame_ = seq_gaps_ = 0;
     run_tick_ = 0;
+    telemetry_due_ = false;
     for (uint8_t w = 0; w < 2; ++w) {
         pwm_[w] = 0;
         ref_rate_q16_[w] = 0;
         meas_counts_[w] = 0;
         meas_rate_q16_[w] = 0;
-        ref_pos_[w] = 0;
+        ref_pos_[w] = U64{0, 0};
         stall_ms_[w] = 0;
         ctl_[w].reset();
     }
@@ -82,6 +78,11 @@ void Device::loop_once() {
     store_.poll();
     uint8_t missed = 0;
     if (hal::take_tick(&missed)) control_tick(missed);
+    if (telemetry_due_) {
+        telemetry_due_ = false;
+        send_telemetry(telemetry_flags_);
+    }
+    if (state_ == static_cast<uint8_t>(State::RUNNING)) exec_.prefetch();
     service_pending();
     service_rx();
     flush_events();
@@ -182,7 +183,7 @@ uint16_t Device::control_wheel(uint8_t w, int32_t delta) {
     meas_rate_q16_[w] = static_cast<int32_t>(static_cast<uint32_t>(delta) << 16);
     ControllerInput in;
     in.ref_rate_q16 = ref_rate_q16_[w];
-    in.ref_pos_q16 = q16_of(ref_pos_[w]);
+    in.ref_pos_q16 = mid32(ref_pos_[w]);
     in.meas_counts = meas_counts_[w];
     in.meas_rate_q16 = meas_rate_q16_[w];
     const ControllerOutput out = ctl_[w].step(params_.gains(w), in);
@@ -236,7 +237,7 @@ void Device::control_tick(uint8_t missed) {
         const int32_t step = params_.get(proto::param::STOP_RAMP);
         for (uint8_t w = 0; w < 2; ++w) {
             ref_rate_q16_[w] = ramp_to_zero(ref_rate_q16_[w], step);
-            ref_pos_[w] += static_cast<uint64_t>(static_cast<int64_t>(ref_rate_q16_[w])) << 16;
+            add64(ref_pos_[w], from_q16(ref_rate_q16_[w]));
         }
         ramp_done = ref_rate_q16_[0] == 0 && ref_rate_q16_[1] == 0;
     }
@@ -267,7 +268,11 @@ void Device::control_tick(uint8_t missed) {
     } else if (ramp_done) {
         end_run();
     }
-    if (send) send_telemetry(flags);
+    // Formatting and queueing TELEMETRY is I/O, done by loop_once() right after the tick.
+    if (send) {
+        telemetry_flags_ = flags;
+        telemetry_due_ = true;
+    }
     hal::scope_pin(false);
 }
 

@@ -336,6 +336,7 @@ bool Device::run_start(const uint8_t* payload) {
         return false;
     }
     exec_.start(src, h);
+    exec_.prefetch();
     int32_t counts[2];
     hal::tick_counts(counts);
     for (uint8_t w = 0; w < 2; ++w) {
@@ -344,7 +345,7 @@ bool Device::run_start(const uint8_t* payload) {
         meas_counts_[w] = 0;
         meas_rate_q16_[w] = 0;
         ref_rate_q16_[w] = 0;
-        ref_pos_[w] = 0;
+        ref_pos_[w] = U64{0, 0};
         pwm_[w] = 0;
         stall_ms_[w] = 0;
     }

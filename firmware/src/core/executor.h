@@ -10,16 +10,22 @@
 
 namespace uk {
 
-// One wheel's executor state. Values are two's complement bit patterns held in uint64_t so that
-// additions wrap modulo 2^64 without undefined behaviour.
+// One wheel's executor state: 64-bit two's complement values in 32-bit halves (fixed.h), so
+// additions wrap modulo 2^64 without undefined behaviour or slow 64-bit library calls on AVR.
 struct WheelExecutor {
-    uint64_t p;          // position setpoint, 2^-32 count
-    uint64_t r;          // rate setpoint, 2^-32 count per tick
-    uint64_t d;          // change of r per tick
-    uint64_t j;          // change of d per tick
+    U64 p;               // position setpoint, 2^-32 count
+    U64 r;               // rate setpoint, 2^-32 count per tick
+    U64 d;               // change of r per tick
+    U64 j;               // change of d per tick
     uint32_t remaining;  // ticks left in the current segment
     uint16_t pos;        // read position in the table
     uint16_t end;        // end of this wheel's stream
+    // The next segment, decoded ahead of time by prefetch() so the tick only copies it.
+    U64 next_d;
+    U64 next_j;
+    uint32_t next_n;
+    uint8_t next_kind;
+    bool next_ready;
 };
 
 // The executor's output for one wheel and one tick.
@@ -34,6 +40,9 @@ public:
     void start(const ByteSource& table, const TableHeader& header);
     // Advance one tick and write both wheels' setpoints; after the end, rate 0 and position held.
     void step(Setpoint out[2]);
+    // Decode each wheel's next segment if not done yet (call between ticks: keeps varint decoding
+    // and EEPROM reads out of the control tick).
+    void prefetch();
     // Ticks executed so far (saturates at total_ticks).
     uint32_t tick() const { return tick_; }
     // True once total_ticks ticks have been executed.
@@ -41,10 +50,10 @@ public:
     // Full 64-bit position setpoint >> 16 of a wheel (for tests and telemetry).
     int64_t position_q16_full(uint8_t wheel) const;
     // Raw position accumulator P of a wheel (2^-32 count, two's complement bits).
-    uint64_t raw_position(uint8_t wheel) const { return wheel_[wheel & 1u].p; }
+    U64 raw_position(uint8_t wheel) const { return wheel_[wheel & 1u].p; }
 
 private:
-    UK_NOINLINE void enter_segment(WheelExecutor& w);
+    UK_NOINLINE void decode_next(WheelExecutor& w);
     UK_NOINLINE void advance(WheelExecutor& w);
 
     WheelExecutor wheel_[2];

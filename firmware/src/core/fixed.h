@@ -11,20 +11,139 @@
 #define UK_NOINLINE
 #endif
 
+// Force inlining where a call would cost more than the work (the control tick's 64-bit adds).
+#if defined(__GNUC__)
+#define UK_ALWAYS_INLINE inline __attribute__((always_inline))
+#else
+#define UK_ALWAYS_INLINE inline
+#endif
+
 namespace uk {
+
+// A 64-bit two's complement quantity held as two 32-bit halves: the executor's accumulators.
+// avr-gcc turns uint64_t shifts into slow bit-at-a-time library loops; these helpers keep every
+// operation of the control tick in 32-bit pieces (an add with carry, byte-aligned extraction).
+struct U64 {
+    uint32_t lo;
+    uint32_t hi;
+};
+
+// a += b (mod 2^64).
+UK_ALWAYS_INLINE void add64(U64& a, const U64& b) {
+    const uint32_t lo = a.lo + b.lo;
+    a.hi = a.hi + b.hi + (lo < a.lo ? 1u : 0u);
+    a.lo = lo;
+}
+
+// Bits 16..47: the low 32 bits of the value shifted right by 16 (Q32 -> Q16).
+inline uint32_t mid32(const U64& a) { return (a.lo >> 16) | (a.hi << 16); }
+
+// A sign-extended 32-bit value shifted left by 16 (Q16 -> Q32).
+inline U64 from_q16(int32_t v) {
+    U64 r;
+    r.lo = static_cast<uint32_t>(v) << 16;
+    r.hi = static_cast<uint32_t>(v < 0 ? (static_cast<uint32_t>(v) >> 16) | 0xFFFF0000u
+                                       : static_cast<uint32_t>(v) >> 16);
+    return r;
+}
+
+// Shift left by 0..63 bits.
+U64 shl64(U64 v, uint8_t s);
+
+// Zigzag decode (trajectory.md svarint): (u >> 1) XOR -(u & 1).
+inline U64 zigzag64(U64 u) {
+    const uint32_t neg = 0u - (u.lo & 1u);
+    U64 r;
+    r.lo = ((u.lo >> 1) | (u.hi << 31)) ^ neg;
+    r.hi = (u.hi >> 1) ^ neg;
+    return r;
+}
 
 // Limit of |value| accepted by mul_q16_q16: 2^30 - 1 (16,383.99 counts or counts per tick in Q16).
 static const int32_t Q16_OPERAND_LIMIT = 0x3FFFFFFF;
 
 // Clamp a value to [-limit, limit].
-inline int32_t clamp_sym(int32_t v, int32_t limit) {
+UK_ALWAYS_INLINE int32_t clamp_sym(int32_t v, int32_t limit) {
     return v > limit ? limit : (v < -limit ? -limit : v);
 }
+
+// 16 x 16 -> 32 bit products. On AVR they are four hardware MULs each, written out because
+// avr-gcc, once these are inlined, folds the 16-bit operands back into their 32-bit sources and
+// calls the 32 x 32 __mulsi3 (three times slower); elsewhere plain C.
+#if defined(__AVR__)
+// unsigned a x signed b (the partial products of a signed b need MULSU, operands in r16..r23).
+UK_ALWAYS_INLINE int32_t mul_us(uint16_t a, int16_t b) {
+    int32_t out;
+    uint8_t zero;
+    asm("clr %[z]\n\t"
+        "mul %A[a], %A[b]\n\t"
+        "movw %A[o], r0\n\t"
+        "mulsu %B[b], %B[a]\n\t"
+        "movw %C[o], r0\n\t"
+        "mul %B[a], %A[b]\n\t"
+        "add %B[o], r0\n\t"
+        "adc %C[o], r1\n\t"
+        "adc %D[o], %[z]\n\t"
+        "mulsu %B[b], %A[a]\n\t"
+        "sbc %D[o], %[z]\n\t"
+        "add %B[o], r0\n\t"
+        "adc %C[o], r1\n\t"
+        "adc %D[o], %[z]\n\t"
+        "clr r1"
+        : [o] "=&r"(out), [z] "=&r"(zero)
+        : [a] "a"(a), [b] "a"(b));
+    return out;
+}
+// unsigned a x unsigned b.
+UK_ALWAYS_INLINE uint32_t mul_uu(uint16_t a, uint16_t b) {
+    uint32_t out;
+    uint8_t zero;
+    asm("clr %[z]\n\t"
+        "mul %A[a], %A[b]\n\t"
+        "movw %A[o], r0\n\t"
+        "mul %B[a], %B[b]\n\t"
+        "movw %C[o], r0\n\t"
+        "mul %B[a], %A[b]\n\t"
+        "add %B[o], r0\n\t"
+        "adc %C[o], r1\n\t"
+        "adc %D[o], %[z]\n\t"
+        "mul %A[a], %B[b]\n\t"
+        "add %B[o], r0\n\t"
+        "adc %C[o], r1\n\t"
+        "adc %D[o], %[z]\n\t"
+        "clr r1"
+        : [o] "=&r"(out), [z] "=&r"(zero)
+        : [a] "r"(a), [b] "r"(b));
+    return out;
+}
+#else
+// unsigned a x signed b.
+UK_ALWAYS_INLINE int32_t mul_us(uint16_t a, int16_t b) {
+    return static_cast<int32_t>(a) * static_cast<int32_t>(b);
+}
+// unsigned a x unsigned b.
+UK_ALWAYS_INLINE uint32_t mul_uu(uint16_t a, uint16_t b) { return static_cast<uint32_t>(a) * b; }
+#endif
+
+// Q16 -> Q8 or Q4 with saturation to int16: floor(v / 2^drop) clamped to [-32768, 32767].
+UK_ALWAYS_INLINE int16_t sat16_shift(int32_t v, uint8_t drop) {
+    const int32_t q = v >> drop;  // arithmetic shift (floor), as gcc and Python do
+    return static_cast<int16_t>(q > 32767 ? 32767 : (q < -32768 ? -32768 : q));
+}
+UK_ALWAYS_INLINE int16_t q8_sat(int32_t v) { return sat16_shift(v, 8); }
+UK_ALWAYS_INLINE int16_t q4_sat(int32_t v) { return sat16_shift(v, 12); }
 
 // floor(gain * value / 2^32) for 0 <= gain < 2^27 (a Q16.16 gain) and |value| <= 2^30 - 1 (a Q16.16
 // quantity): the exact result of the 64-bit product shifted right by 32 (Python: (g * v) >> 32),
 // computed from four 16 x 16 -> 32 bit products.
 int32_t mul_q16_q16(int32_t gain, int32_t value);
+
+// floor(gain * v / 2^(16 + frac_bits)) for 0 <= gain < 2^27 (a Q16.16 gain) and an int16 operand
+// with frac_bits fraction bits (8: Q8, 4: Q4): the exact product shifted right (Python:
+// (g * v) >> (16 + frac_bits)), from two 16 x 16 products.
+int32_t mul_q16_short(int32_t gain, int16_t v, uint8_t frac_bits);
+UK_ALWAYS_INLINE int32_t mul_q16_q8(int32_t gain, int16_t v8) { return mul_q16_short(gain, v8, 8); }
+UK_ALWAYS_INLINE int32_t mul_q16_q4(int32_t gain, int16_t v4) { return mul_q16_short(gain, v4, 4); }
 
 // Little-endian stores kept out of line (each inline copy costs flash on AVR).
 UK_NOINLINE void store_u16(uint8_t* p, uint16_t v);

@@ -27,22 +27,24 @@ bool header_in_range(const TableHeader& h) {
 TableCheck check_stream(const ByteSource& src, const TableHeader& h, uint8_t wheel) {
     uint16_t pos = h.stream_offset(wheel);
     const uint16_t end = static_cast<uint16_t>(pos + h.stream_bytes[wheel]);
-    uint64_t total = 0;
+    U64 total = {0, 0};
     for (uint16_t i = 0; i < h.segments[wheel]; ++i) {
-        uint64_t head;
+        U64 head;
         if (!read_uvarint(src, &pos, end, &head)) return TABLE_VARINT;
-        const uint64_t n = head >> 2;
-        if (n == 0 || n > 0xFFFFFFFFull) return TABLE_DURATION;
-        const uint8_t kind = static_cast<uint8_t>(head & 3u);
+        // n = head >> 2 must be 1 .. 2^32 - 1, i.e. fit 32 bits.
+        if ((head.hi >> 2) != 0) return TABLE_DURATION;
+        const U64 n = {(head.lo >> 2) | (head.hi << 30), 0};
+        if (n.lo == 0) return TABLE_DURATION;
+        const uint8_t kind = static_cast<uint8_t>(head.lo & 3u);
         const uint8_t payloads = kind == SEG_KEEP ? 0 : (kind == SEG_SLOPE_CURVE ? 2 : 1);
         for (uint8_t p = 0; p < payloads; ++p) {
-            uint64_t ignored;
+            U64 ignored;
             if (!read_uvarint(src, &pos, end, &ignored)) return TABLE_VARINT;
         }
-        total += n;  // at most 65535 * (2^32 - 1): no overflow
+        add64(total, n);  // at most 65535 * (2^32 - 1): no overflow
     }
     if (pos != end) return TABLE_STREAM_LENGTH;
-    if (total != h.total_ticks) return TABLE_DURATION;
+    if (total.hi != 0 || total.lo != h.total_ticks) return TABLE_DURATION;
     return TABLE_OK;
 }
 
@@ -87,14 +89,21 @@ void parse_header(const ByteSource& src, TableHeader* h) {
 }
 
 // See table.h.
-bool read_uvarint(const ByteSource& src, uint16_t* pos, uint16_t end, uint64_t* out) {
-    uint64_t value = 0;
+bool read_uvarint(const ByteSource& src, uint16_t* pos, uint16_t end, U64* out) {
+    U64 value = {0, 0};
     uint16_t p = *pos;
-    for (uint8_t i = 0; i < 10; ++i) {
+    uint8_t shift = 0;  // 7 * i
+    for (uint8_t i = 0; i < 10; ++i, shift = static_cast<uint8_t>(shift + 7u)) {
         if (p >= end) return false;
         const uint8_t byte = src.at(p++);
         if (i == 9 && byte > 1) return false;  // would exceed 2^64 - 1 (or run past 10 bytes)
-        value |= static_cast<uint64_t>(byte & 0x7Fu) << (7u * i);
+        const uint32_t bits = byte & 0x7Fu;
+        if (shift < 32) {
+            value.lo |= bits << shift;
+            if (shift > 25) value.hi |= bits >> (32u - shift);
+        } else {
+            value.hi |= bits << (shift - 32u);
+        }
         if ((byte & 0x80u) == 0) {
             *pos = p;
             *out = value;

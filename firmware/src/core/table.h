@@ -5,6 +5,8 @@
 
 #include <stdint.h>
 
+#include "fixed.h"
+
 namespace uk {
 
 // A read-only byte array the table code reads through: RAM, or an EEPROM slot.
@@ -68,10 +70,8 @@ uint32_t read_u32(const ByteSource& src, uint16_t offset);
 void parse_header(const ByteSource& src, TableHeader* out);
 
 // Read one uvarint at *pos, never past `end`; false on the `varint` error of section 8.
-bool read_uvarint(const ByteSource& src, uint16_t* pos, uint16_t end, uint64_t* out);
-
-// Zigzag-decode a svarint's payload (two's complement bits in a uint64_t).
-inline uint64_t zigzag_decode(uint64_t u) { return (u >> 1) ^ (0u - (u & 1u)); }
+// The value is returned in 32-bit halves (see fixed.h).
+bool read_uvarint(const ByteSource& src, uint16_t* pos, uint16_t end, U64* out);
 
 // Validate a whole table as trajectory.md section 8 says; fills *out when it gets that far.
 // check_crc = false skips step 5 (for a caller that already folded the CRC as bytes arrived).

@@ -21,7 +21,7 @@
 #endif
 
 #ifndef UK_SERIAL_RX_BYTES
-#define UK_SERIAL_RX_BYTES 256
+#define UK_SERIAL_RX_BYTES 192
 #endif
 #ifndef UK_SERIAL_TX_BYTES
 #define UK_SERIAL_TX_BYTES 128
@@ -31,7 +31,6 @@ namespace uk {
 namespace hal {
 namespace {
 
-static_assert((UK_SERIAL_RX_BYTES & (UK_SERIAL_RX_BYTES - 1)) == 0, "RX ring: power of two");
 static_assert((UK_SERIAL_TX_BYTES & (UK_SERIAL_TX_BYTES - 1)) == 0, "TX ring: power of two");
 static_assert(UK_SERIAL_RX_BYTES <= 256 && UK_SERIAL_TX_BYTES <= 256, "8-bit ring indices");
 
@@ -226,7 +225,7 @@ int16_t serial_read() {
     const uint8_t tail = rx_tail;
     if (tail == rx_head) return -1;
     const uint8_t byte = rx_buf[tail];
-    rx_tail = static_cast<uint8_t>((tail + 1u) & (UK_SERIAL_RX_BYTES - 1u));
+    rx_tail = static_cast<uint8_t>(tail + 1u == UK_SERIAL_RX_BYTES ? 0 : tail + 1u);
     return byte;
 }
 
@@ -323,7 +322,7 @@ ISR(USART_RX_vect_NAME) {
     const uint8_t status = UCSR0A;
     const uint8_t byte = UDR0;
     const uint8_t head = rx_head;
-    const uint8_t next = static_cast<uint8_t>((head + 1u) & (UK_SERIAL_RX_BYTES - 1u));
+    const uint8_t next = static_cast<uint8_t>(head + 1u == UK_SERIAL_RX_BYTES ? 0 : head + 1u);
     if (next == rx_tail || (status & (1u << DOR0))) {
         rx_overruns = static_cast<uint16_t>(rx_overruns + 1u);
         if (next == rx_tail) return;
