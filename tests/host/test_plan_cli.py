@@ -4,14 +4,15 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import subprocess
 import sys
 
 import numpy as np
 import pytest
 import yaml
-from conftest import EXAMPLES, ROOT
 
+from conftest import EXAMPLES, ROOT
 from uktool.cli import main
 
 
@@ -103,12 +104,17 @@ def test_missing_mission_file(capsys, tmp_path):
     assert len(err.splitlines()) == 1
 
 
-def test_demo_writes_plots_and_csv(capsys, tmp_path, monkeypatch):
+def test_demo_plans_uploads_runs_and_reports(capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(ROOT)
-    code, out, _ = run(capsys, "demo", "--out", str(tmp_path / "demo"))
+    port = f"emu://demo?realtime=0&mismatch=0.2&state={tmp_path}/emu.json"
+    code, out, _ = run(capsys, "demo", "--out", str(tmp_path / "demo"), "--port", port)
     assert code == 0 and "lap time: 25.132741 s" in out
+    assert "run completed" in out
+    lap = re.search(r"lap time: [\d.]+ s measured, [\d.]+ s planned \(([-+][\d.]+) %\)", out)
+    assert lap and abs(float(lap.group(1))) <= 0.5  # closed loop despite a 20 % gain mismatch
     names = sorted(p.name for p in (tmp_path / "demo").iterdir())
-    assert names == ["constraint_errors.png", "profile.csv", "wheel_paths.png", "wheel_speeds.png"]
+    assert names == ["constraint_errors.png", "profile.csv", "run-path.png",
+                     "run-wheel-rates.png", "run.csv", "wheel_paths.png", "wheel_speeds.png"]
 
 
 def test_demo_without_mission_explains(capsys, tmp_path, monkeypatch):
