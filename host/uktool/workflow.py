@@ -11,10 +11,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from uktool.errors import DeviceError, InputError
+from uktool.errors import DeviceError
 from uktool.protocol import generated as g
 from uktool.protocol.crc import table_crc32
-from uktool.protocol.device import PARAMS_BY_NAME, Device
+from uktool.protocol.device import Device
 from uktool.runlog import RunHeader, RunLogWriter
 
 
@@ -73,19 +73,9 @@ def prepare_mission(m, path: str, profile=None, tolerance_mmps: float | None = N
 
 # Mission `controller:` values (real units) as raw device parameter values, range-checked.
 def device_params(controller: dict[str, float], source: str) -> dict[str, int]:
-    out: dict[str, int] = {}
-    for name, value in controller.items():
-        spec = PARAMS_BY_NAME.get(name)
-        if spec is None:
-            raise InputError(source, f"controller.{name}",
-                             f"unknown device parameter (known: {', '.join(PARAMS_BY_NAME)})")
-        raw = round(value * 65536) if spec[7] == "Q16.16" else round(value)
-        if not spec[4] <= raw <= spec[5]:
-            lo, hi = (spec[4] / 65536, spec[5] / 65536) if spec[7] else (spec[4], spec[5])
-            raise InputError(source, f"controller.{name}",
-                             f"must be in [{lo:g}, {hi:g}] {spec[3]}, got {value:g}")
-        out[name] = raw
-    return out
+    from uktool.params import controller_to_raw
+
+    return controller_to_raw(controller, source)
 
 
 # Check a prepared table against what the device says it can take, before sending anything.
