@@ -1,0 +1,195 @@
+"""Flash the firmware onto a board: build the HEX with make, write and verify it with avrdude.
+
+The plan (`flash_plan`) is a pure function of the board, port and HEX; running it is the only I/O.
+avrdude's own output is parsed into one clear error (`diagnose`), never shown as a traceback.
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+from dataclasses import dataclass
+from pathlib import Path
+
+from uktool.errors import DeviceError, UkError, UsageError
+
+FIRMWARE_DIR = Path(__file__).resolve().parents[2] / "firmware"
+
+
+@dataclass(frozen=True)
+class BoardSpec:
+    """How one kind of board is built and flashed through its bootloader."""
+
+    name: str  # what the user types after --board
+    build: str  # the firmware Makefile target (build/<build>/firmware.hex)
+    part: str  # avrdude -p
+    programmer: str  # avrdude -c: the bootloader's protocol
+    baud: int  # the bootloader's baud rate
+    no_erase: bool  # avrdude -D: the bootloader cannot chip-erase (the Mega's stk500v2)
+    description: str
+
+
+BOARDS: dict[str, BoardSpec] = {
+    "uno": BoardSpec("uno", "uno", "atmega328p", "arduino", 115200, False,
+                     "Arduino Uno (optiboot, 115200 baud)"),
+    "nano": BoardSpec("nano", "nano", "atmega328p", "arduino", 115200, False,
+                      "Arduino Nano, new bootloader (optiboot, 115200 baud)"),
+    "nano-old": BoardSpec("nano-old", "nano", "atmega328p", "arduino", 57600, False,
+                          "Arduino Nano, old bootloader (ATmegaBOOT, 57600 baud)"),
+    "mega": BoardSpec("mega", "mega", "atmega2560", "wiring", 115200, True,
+                      "Arduino Mega 2560 (stk500v2 bootloader, 115200 baud)"),
+}
+
+# USB ids that say which board it is; a bare USB-serial bridge (CH340, FTDI) does not.
+BOARD_BY_USB_ID: dict[tuple[int, int], str] = {
+    (0x2341, 0x0043): "uno", (0x2341, 0x0001): "uno", (0x2A03, 0x0043): "uno",
+    (0x2341, 0x0010): "mega", (0x2341, 0x0042): "mega", (0x2A03, 0x0042): "mega",
+}
+
+
+@dataclass(frozen=True)
+class FlashPlan:
+    """What `uktool flash` will run: an optional build, then one avrdude command."""
+
+    board: BoardSpec
+    port: str
+    hex_path: Path
+    build_cmd: tuple[str, ...] | None  # None when a --hex was given
+    avrdude_cmd: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class FlashResult:
+    """What avrdude reported after a successful write."""
+
+    bytes_written: int | None
+    bytes_verified: int | None
+    output: str
+
+
+# The board named on the command line, or a UsageError listing the known ones.
+def board_spec(name: str) -> BoardSpec:
+    try:
+        return BOARDS[name]
+    except KeyError:
+        raise UsageError(f"--board: unknown board {name!r}; known: {', '.join(BOARDS)}") from None
+
+
+# Which board a serial port is, from its USB id; None when the id does not say.
+def board_from_port(port: str, ports=None) -> str | None:
+    from uktool.ports import list_ports
+
+    for p in ports if ports is not None else list_ports():
+        if p.device == port and p.vid is not None:
+            return BOARD_BY_USB_ID.get((p.vid, p.pid))
+    return None
+
+
+# The avrdude command that writes and verifies `hex_path` through the board's bootloader.
+def avrdude_command(board: BoardSpec, port: str, hex_path: Path) -> tuple[str, ...]:
+    cmd = ["avrdude", "-p", board.part, "-c", board.programmer, "-P", port,
+           "-b", str(board.baud)]
+    if board.no_erase:
+        cmd.append("-D")
+    cmd += ["-U", f"flash:w:{hex_path}:i"]  # avrdude reads the flash back and verifies by default
+    return tuple(cmd)
+
+
+# Put together the build and flash commands for one board and port (no I/O).
+def flash_plan(board: BoardSpec, port: str, hex_path: Path | None,
+               firmware_dir: Path | None = None) -> FlashPlan:
+    if "://" in port:
+        raise UsageError(f"--port {port}: flash needs a serial device such as /dev/ttyACM0 or "
+                         "COM3; emulators (emu://, socket://) run the firmware without flashing")
+    if hex_path is not None:
+        return FlashPlan(board, port, hex_path, None, avrdude_command(board, port, hex_path))
+    firmware_dir = FIRMWARE_DIR if firmware_dir is None else firmware_dir
+    built = firmware_dir / "build" / board.build / "firmware.hex"
+    build = ("make", "-s", "-C", str(firmware_dir), board.build)
+    return FlashPlan(board, port, built, build, avrdude_command(board, port, built))
+
+
+# Build the firmware HEX (make is incremental); a clear error when the AVR toolchain is missing.
+def build_firmware(plan: FlashPlan, echo=print) -> None:
+    if plan.build_cmd is None:
+        if not plan.hex_path.is_file():
+            raise UsageError(f"--hex {plan.hex_path}: no such file")
+        return
+    missing = [t for t in ("make", "avr-gcc") if shutil.which(t) is None]
+    if missing:
+        if plan.hex_path.is_file():
+            echo(f"warning: {missing[0]} not found; flashing the existing build {plan.hex_path}")
+            return
+        raise UkError(f"{missing[0]} not found: install the AVR toolchain (Debian: apt-get "
+                      "install gcc-avr avr-libc arduino-core-avr make) or pass --hex FILE")
+    proc = subprocess.run(plan.build_cmd, capture_output=True, text=True, check=False)
+    if proc.returncode != 0 or not plan.hex_path.is_file():
+        detail = _last_lines(proc.stderr or proc.stdout, 3) or f"no {plan.hex_path}"
+        raise UkError(f"firmware build failed ({' '.join(plan.build_cmd)}): {detail}")
+
+
+# Run avrdude; its failure becomes one DeviceError saying what went wrong and what to do.
+def run_avrdude(plan: FlashPlan) -> FlashResult:
+    if shutil.which("avrdude") is None:
+        raise UkError("avrdude not found: install it (Debian/Ubuntu: apt-get install avrdude; "
+                      "macOS: brew install avrdude; Windows: it ships with the Arduino IDE)")
+    try:
+        proc = subprocess.run(plan.avrdude_cmd, capture_output=True, text=True, check=False,
+                              timeout=180)
+    except subprocess.TimeoutExpired:
+        raise DeviceError(f"avrdude on {plan.port} did not finish in 180 s; unplug the board, "
+                          "plug it in again and retry") from None
+    output = proc.stdout + proc.stderr
+    if proc.returncode != 0:
+        raise DeviceError(diagnose(output, plan))
+    return FlashResult(_bytes(output, r"(\d+) bytes of flash written"),
+                       _bytes(output, r"(\d+) bytes of flash verified"), output)
+
+
+# Turn avrdude's output after a failure into one line: the cause and the fix.
+def diagnose(output: str, plan: FlashPlan) -> str:
+    port, board = plan.port, plan.board
+    low = output.lower()
+    if "no such file or directory" in low and "port" in low:
+        return f"{port}: no such port; is the board plugged in? (`uktool ports` lists them)"
+    if "permission denied" in low:
+        return (f"{port}: permission denied; add yourself to the dialout group "
+                "(sudo usermod -aG dialout $USER, then log in again) or add a udev rule")
+    if "resource busy" in low:
+        return (f"{port} is busy: another program has it open (a serial monitor, `uktool "
+                "monitor`, ModemManager); close it and retry")
+    if "invalid device signature" in low:
+        found = re.search(r"device signature = (0x[0-9a-f]+)", low)
+        return (f"{port}: the chip is not an {board.part} (signature "
+                f"{found.group(1) if found else 'unknown'}); pick the right --board "
+                f"(known: {', '.join(BOARDS)})")
+    if "verification" in low and ("error" in low or "mismatch" in low):
+        return (f"{port}: flash written but verification failed; check the USB cable and the "
+                "board's power, then flash again")
+    if any(s in low for s in ("not in sync", "not responding", "timeout communicating")):
+        return f"{port}: the {board.description} bootloader did not answer; " + _sync_hint(board)
+    last = _last_lines("\n".join(ln for ln in output.splitlines() if "error" in ln.lower()), 1)
+    return f"avrdude failed on {port}: {last or _last_lines(output, 1) or 'no output'}"
+
+
+# What to try when the bootloader does not answer, for this board.
+def _sync_hint(board: BoardSpec) -> str:
+    if board.name == "nano":
+        return "an older Nano (or clone) needs --board nano-old (57600 baud)"
+    if board.name == "nano-old":
+        return "a Nano with the new bootloader needs --board nano (115200 baud)"
+    return ("check --port and --board, close any program using the port, and press the board's "
+            "reset button just as avrdude starts if auto-reset does not work")
+
+
+# The number in the first match of `pattern` (avrdude's byte counts), or None.
+def _bytes(output: str, pattern: str) -> int | None:
+    found = re.search(pattern, output)
+    return int(found.group(1)) if found else None
+
+
+# The last `n` non-empty lines of a text, joined by ' / '.
+def _last_lines(text: str, n: int) -> str:
+    lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
+    return " / ".join(lines[-n:])

@@ -1,0 +1,236 @@
+"""`uktool flash` against a fake avrdude (and a fake make) on PATH that record their arguments.
+
+The fake avrdude parses the Intel HEX it is given, so the byte count uktool reports is the file's;
+its failure modes print the messages avrdude 7.1 prints for them."""
+
+from __future__ import annotations
+
+import json
+import os
+import stat
+import sys
+from pathlib import Path
+
+import pytest
+
+import uktool.flash
+from uktool.cli import main
+
+FAKE_AVRDUDE = r'''
+import json, os, sys
+args = sys.argv[1:]
+with open(os.environ["FAKE_LOG"], "a") as f:
+    f.write(json.dumps(["avrdude", *args]) + "\n")
+mode = os.environ.get("FAKE_MODE", "ok")
+port = args[args.index("-P") + 1]
+msgs = {
+    "busy": f'avrdude OS error: cannot open port {port}: Device or resource busy\n',
+    "denied": f'avrdude OS error: cannot open port {port}: Permission denied\n',
+    "nosync": "".join(f"avrdude warning: attempt {i} of 10: not in sync: resp=0x00\n"
+                      for i in range(1, 11)),
+    "stk500v2": "avrdude error: stk500v2_getsync(): timeout communicating with programmer\n",
+    "signature": "avrdude: Device signature = 0x1e9801\navrdude error: Yikes!  Invalid device "
+                 "signature.\n",
+    "verify": "avrdude error: verification mismatch\n",
+    "odd": "avrdude error: something nobody expected\n",
+}
+if mode != "ok":
+    sys.stderr.write(msgs[mode] + "\navrdude done.  Thank you.\n")
+    sys.exit(1)
+spec = args[args.index("-U") + 1]
+path = spec[len("flash:w:"):-2]
+size = 0
+for line in open(path):
+    line = line.strip()
+    if line.startswith(":") and line[7:9] == "00":
+        size += int(line[1:3], 16)
+sys.stderr.write(f"avrdude: writing {size} bytes flash ...\navrdude: {size} bytes of flash "
+                 f"written\navrdude: verifying flash memory ...\navrdude: {size} bytes of flash "
+                 "verified\n\navrdude done.  Thank you.\n")
+'''
+
+FAKE_MAKE = r'''
+import json, os, sys, shutil
+args = sys.argv[1:]
+with open(os.environ["FAKE_LOG"], "a") as f:
+    f.write(json.dumps(["make", *args]) + "\n")
+if os.environ.get("FAKE_MAKE_FAIL"):
+    sys.stderr.write("src/app.cpp:1:1: error: expected declaration\n")
+    sys.exit(2)
+fw, board = args[args.index("-C") + 1], args[-1]
+out = os.path.join(fw, "build", board)
+os.makedirs(out, exist_ok=True)
+shutil.copy(os.environ["FAKE_HEX"], os.path.join(out, "firmware.hex"))
+'''
+
+# Two data records of 16 and 4 bytes and the end record: 20 bytes of flash.
+HEX = (":100000000C94BF000C94EB000C94EB000C94EB00F0\n"
+       ":040010000C94EB0011\n"
+       ":00000001FF\n")
+
+
+def _script(path: Path, body: str) -> None:
+    path.write_text(f"#!{sys.executable}\n{body}")
+    path.chmod(path.stat().st_mode | stat.S_IXUSR)
+
+
+@pytest.fixture
+def fake(tmp_path, monkeypatch):
+    """A PATH holding only fake avrdude, make and avr-gcc; returns a reader of their calls."""
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir()
+    _script(bin_dir / "avrdude", FAKE_AVRDUDE)
+    _script(bin_dir / "make", FAKE_MAKE)
+    _script(bin_dir / "avr-gcc", "")
+    (tmp_path / "src.hex").write_text(HEX)
+    log = tmp_path / "calls.jsonl"
+    monkeypatch.setenv("PATH", str(bin_dir))
+    monkeypatch.setenv("FAKE_LOG", str(log))
+    monkeypatch.setenv("FAKE_HEX", str(tmp_path / "src.hex"))
+    monkeypatch.delenv("UKTOOL_PORT", raising=False)
+    monkeypatch.setattr(uktool.flash, "FIRMWARE_DIR", tmp_path / "firmware")
+
+    def calls() -> list[list[str]]:
+        return [json.loads(x) for x in log.read_text().splitlines()] if log.exists() else []
+
+    calls.bin_dir = bin_dir
+    calls.tmp = tmp_path
+    return calls
+
+
+# Run `uktool ARGS` in-process: (exit status, stdout, stderr).
+def run(capsys, *args: str) -> tuple[int, str, str]:
+    try:
+        main(list(args))
+        code = 0
+    except SystemExit as exc:
+        code = int(exc.code or 0)
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+# The value after `flag` in a recorded command line.
+def opt(cmd: list[str], flag: str) -> str:
+    return cmd[cmd.index(flag) + 1]
+
+
+@pytest.mark.parametrize("board, part, programmer, baud, erase_off", [
+    ("uno", "atmega328p", "arduino", "115200", False),
+    ("nano", "atmega328p", "arduino", "115200", False),
+    ("nano-old", "atmega328p", "arduino", "57600", False),
+    ("mega", "atmega2560", "wiring", "115200", True),
+])
+def test_builds_then_flashes_with_each_boards_bootloader(fake, capsys, board, part, programmer,
+                                                         baud, erase_off):
+    code, out, err = run(capsys, "flash", "--board", board, "--port", "/dev/ttyUSB7")
+    assert code == 0, err
+    make, avrdude = fake()
+    build = "nano" if board == "nano-old" else board
+    assert make == ["make", "-s", "-C", str(fake.tmp / "firmware"), build]
+    assert opt(avrdude, "-p") == part and opt(avrdude, "-c") == programmer
+    assert opt(avrdude, "-b") == baud and opt(avrdude, "-P") == "/dev/ttyUSB7"
+    assert ("-D" in avrdude) is erase_off
+    assert "-V" not in avrdude  # avrdude verifies unless told not to
+    hex_file = fake.tmp / "firmware" / "build" / build / "firmware.hex"
+    assert opt(avrdude, "-U") == f"flash:w:{hex_file}:i"
+    assert "flashed and verified 20 bytes on /dev/ttyUSB7" in out
+
+
+def test_given_hex_is_flashed_without_building(fake, capsys):
+    code, _, _ = run(capsys, "flash", "--board", "uno", "-p", "/dev/ttyACM0",
+                       "--hex", str(fake.tmp / "src.hex"))
+    assert code == 0
+    (avrdude,) = fake()
+    assert opt(avrdude, "-U") == f"flash:w:{fake.tmp / 'src.hex'}:i"
+
+
+def test_dry_run_prints_the_commands_and_runs_nothing(fake, capsys):
+    code, out, _ = run(capsys, "flash", "--board", "mega", "-p", "/dev/ttyACM1", "--dry-run")
+    assert code == 0 and fake() == []
+    make_line, avrdude_line = out.strip().splitlines()
+    assert make_line.startswith("make -s -C ") and make_line.endswith(" mega")
+    assert avrdude_line.startswith("avrdude -p atmega2560 -c wiring -P /dev/ttyACM1 -b 115200 -D")
+
+
+def test_board_is_told_by_the_usb_id(fake, capsys, monkeypatch):
+    from uktool.ports import PortInfo
+
+    ports = [PortInfo("/dev/ttyACM0", 0x2341, 0x0042, "Arduino Mega 2560 R3", True)]
+    monkeypatch.setattr("uktool.ports.list_ports", lambda: ports)
+    code, _, err = run(capsys, "flash")
+    assert code == 0, err
+    assert opt(fake()[-1], "-c") == "wiring" and opt(fake()[-1], "-P") == "/dev/ttyACM0"
+    ports[0] = PortInfo("/dev/ttyUSB0", 0x1A86, 0x7523, "CH340 USB-serial", True)
+    code, _, err = run(capsys, "flash")
+    assert code == 2 and "cannot tell which board is on /dev/ttyUSB0" in err
+    assert "Traceback" not in err
+
+
+@pytest.mark.parametrize("mode, board, expected", [
+    ("busy", "uno", "/dev/ttyUSB7 is busy: another program has it open"),
+    ("denied", "uno", "permission denied; add yourself to the dialout group"),
+    ("nosync", "nano", "bootloader did not answer; an older Nano (or clone) needs --board "
+                       "nano-old (57600 baud)"),
+    ("nosync", "nano-old", "needs --board nano (115200 baud)"),
+    ("stk500v2", "mega", "Arduino Mega 2560 (stk500v2 bootloader, 115200 baud) bootloader did "
+                         "not answer"),
+    ("signature", "uno", "the chip is not an atmega328p (signature 0x1e9801)"),
+    ("verify", "uno", "verification failed"),
+    ("odd", "uno", "avrdude failed on /dev/ttyUSB7: avrdude error: something nobody expected"),
+])
+def test_avrdude_failures_become_one_clear_line(fake, capsys, monkeypatch, mode, board, expected):
+    monkeypatch.setenv("FAKE_MODE", mode)
+    code, _, err = run(capsys, "flash", "--board", board, "--port", "/dev/ttyUSB7")
+    assert code == 3
+    assert expected in err
+    assert len(err.strip().splitlines()) == 1 and err.startswith("uktool: ")
+
+
+def test_missing_avrdude_is_named(fake, capsys):
+    os.remove(fake.bin_dir / "avrdude")
+    code, _, err = run(capsys, "flash", "--board", "uno", "--port", "/dev/ttyUSB0")
+    assert code == 1 and "avrdude not found: install it" in err
+
+
+def test_missing_toolchain_is_named_unless_a_build_exists(fake, capsys):
+    os.remove(fake.bin_dir / "avr-gcc")
+    code, _, err = run(capsys, "flash", "--board", "uno", "--port", "/dev/ttyUSB0")
+    assert code == 1 and "avr-gcc not found: install the AVR toolchain" in err
+    assert fake() == []
+    built = fake.tmp / "firmware" / "build" / "uno"
+    built.mkdir(parents=True)
+    (built / "firmware.hex").write_text(HEX)
+    code, _, err = run(capsys, "flash", "--board", "uno", "--port", "/dev/ttyUSB0")
+    assert code == 0 and "flashing the existing build" in err
+    assert [c[0] for c in fake()] == ["avrdude"]
+
+
+def test_build_failure_is_reported_with_the_compiler_line(fake, capsys, monkeypatch):
+    monkeypatch.setenv("FAKE_MAKE_FAIL", "1")
+    code, _, err = run(capsys, "flash", "--board", "nano", "--port", "/dev/ttyUSB0")
+    assert code == 1 and "firmware build failed" in err and "expected declaration" in err
+    assert [c[0] for c in fake()] == ["make"]
+
+
+@pytest.mark.parametrize("args, expected", [
+    (["--port", "emu://"], "flash needs a serial device"),
+    (["--port", "socket://127.0.0.1:5000"], "flash needs a serial device"),
+    (["--port", "/dev/ttyUSB0", "--hex", "nowhere.hex"], "--hex nowhere.hex: no such file"),
+])
+def test_bad_arguments_are_refused_before_anything_runs(fake, capsys, args, expected):
+    code, _, err = run(capsys, "flash", "--board", "uno", *args)
+    assert code == 2 and expected in err
+    assert fake() == []
+
+
+def test_real_avrdude_on_a_missing_port_is_diagnosed(tmp_path, capsys, monkeypatch):
+    import shutil
+
+    if shutil.which("avrdude") is None:
+        pytest.skip("avrdude not installed (Debian: apt-get install avrdude)")
+    (tmp_path / "fw.hex").write_text(HEX)
+    monkeypatch.delenv("UKTOOL_PORT", raising=False)
+    code, _, err = run(capsys, "flash", "--board", "uno", "--port", str(tmp_path / "ttyNONE"),
+                       "--hex", str(tmp_path / "fw.hex"))
+    assert code == 3
+    assert f"{tmp_path / 'ttyNONE'}: no such port; is the board plugged in?" in err
