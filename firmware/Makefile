@@ -4,6 +4,7 @@
 #   make test       native core + unit tests with g++ -Werror, ASan and UBSan
 #   make fuzz FUZZ_SECONDS=N   libFuzzer targets (clang-14), N seconds in total
 #   make sim        the simavr virtual robot (firmware/sim/, built against build/uno/firmware.elf)
+#   make bench      control-tick cycles of the core on a simulated ATmega328P (simavr)
 #   make clean
 #
 # The AVR build compiles exactly what the Arduino IDE compiles for this sketch folder: firmware.ino,
@@ -49,7 +50,7 @@ AVR_LDFLAGS := -Os -g -flto -mcall-prologues -fuse-linker-plugin -Wl,--gc-sectio
 SRC_CPP := $(shell find src -name '*.cpp' | sort)
 CORE_SRC := $(CORE_DIR)/main.cpp $(CORE_DIR)/wiring.c $(CORE_DIR)/hooks.c $(CORE_DIR)/abi.cpp
 
-.PHONY: all test fuzz sim clean $(BOARDS)
+.PHONY: all test fuzz sim bench clean $(BOARDS)
 all: $(BOARDS)
 
 # ---------------------------------------------------------------------------------------------
@@ -153,6 +154,18 @@ $(BUILD)/fuzz/seeds.stamp: tools/gen_seeds.py $(VECTOR_FILES)
 
 fuzz: $(addprefix $(BUILD)/fuzz/fuzz_,$(FUZZ_TARGETS)) $(BUILD)/fuzz/seeds.stamp
 	@$(PYTHON) tools/run_fuzz.py --build $(BUILD)/fuzz --seconds $(FUZZ_SECONDS) $(FUZZ_TARGETS)
+
+# ---------------------------------------------------------------------------------------------
+# Control-tick cycles of the real core on the ATmega328P (simavr), RAM-only HAL: prints a figure.
+$(BUILD)/avr_check/device_bench.elf: tests/avr/device_bench.cpp $(filter src/core/%,$(SRC_CPP)) \
+        $(wildcard src/core/*.h src/*.h include/*.h)
+	@mkdir -p $(@D)
+	@$(AVR_CXX) $(AVR_CXXFLAGS) -mmcu=atmega328p -DUK_EEPROM_BYTES=512 -Isrc -Iinclude \
+	    -Wl,--gc-sections -o $@ tests/avr/device_bench.cpp $(filter src/core/%,$(SRC_CPP))
+
+bench: $(BUILD)/avr_check/device_bench.elf
+	@timeout 60 simavr -m atmega328p -f 16000000 $< 2>&1 | grep -a "tick cycles" | tr -d '\033' \
+	    | sed 's/\[[0-9;]*m//g; s/\.\.$$//'
 
 # ---------------------------------------------------------------------------------------------
 sim: uno

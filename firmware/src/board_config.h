@@ -40,7 +40,9 @@ static const uint16_t WATCHDOG_MS = 250;
 #if defined(__AVR_ATmega2560__)
 // ---- Arduino Mega 2560 -----------------------------------------------------------------------
 #define UK_BOARD_NAME "mega2560"
+#ifndef UK_EEPROM_BYTES
 #define UK_EEPROM_BYTES 4096
+#endif
 // Encoders on A8..A11 = PK0..PK3 (pin-change group 2, PCINT16..19).
 #define UK_ENC_PIN PINK
 #define UK_ENC_DDR DDRK
@@ -89,7 +91,9 @@ static const uint16_t WATCHDOG_MS = 250;
 #else
 #define UK_BOARD_NAME "uno"
 #endif
-#define UK_EEPROM_BYTES 1024
+#ifndef UK_EEPROM_BYTES
+#define UK_EEPROM_BYTES 1024  // override only for tests (tests/avr/device_bench.cpp)
+#endif
 // Encoders on D2..D5 = PD2..PD5 (pin-change group 2, PCINT18..21).
 #define UK_ENC_PIN PIND
 #define UK_ENC_DDR DDRD

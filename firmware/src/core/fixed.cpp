@@ -18,10 +18,10 @@ int32_t mul_q16_q16(int32_t gain, int32_t value) {
 
 // See fixed.h. g v = gh v 2^16 + gl v and, for n <= 16,
 // floor((a 2^16 + b) / 2^(16 + n)) = floor((a + floor(b / 2^16)) / 2^n).
-int32_t mul_q16_short(int32_t gain, int16_t v, uint8_t frac_bits) {
+int32_t mul_q16_short(int32_t gain, int16_t v) {
     const uint16_t gh = static_cast<uint16_t>(static_cast<uint32_t>(gain) >> 16);
     const uint16_t gl = static_cast<uint16_t>(gain);
-    return (mul_us(gh, v) + (mul_us(gl, v) >> 16)) >> frac_bits;
+    return mul_us(gh, v) + (mul_us(gl, v) >> 16);
 }
 
 // See fixed.h.

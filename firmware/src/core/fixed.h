@@ -141,9 +141,10 @@ int32_t mul_q16_q16(int32_t gain, int32_t value);
 // floor(gain * v / 2^(16 + frac_bits)) for 0 <= gain < 2^27 (a Q16.16 gain) and an int16 operand
 // with frac_bits fraction bits (8: Q8, 4: Q4): the exact product shifted right (Python:
 // (g * v) >> (16 + frac_bits)), from two 16 x 16 products.
-int32_t mul_q16_short(int32_t gain, int16_t v, uint8_t frac_bits);
-UK_ALWAYS_INLINE int32_t mul_q16_q8(int32_t gain, int16_t v8) { return mul_q16_short(gain, v8, 8); }
-UK_ALWAYS_INLINE int32_t mul_q16_q4(int32_t gain, int16_t v4) { return mul_q16_short(gain, v4, 4); }
+// Both return the unshifted sum gh v + floor(gl v / 2^16); the callers shift by a constant.
+int32_t mul_q16_short(int32_t gain, int16_t v);
+UK_ALWAYS_INLINE int32_t mul_q16_q8(int32_t gain, int16_t v8) { return mul_q16_short(gain, v8) >> 8; }
+UK_ALWAYS_INLINE int32_t mul_q16_q4(int32_t gain, int16_t v4) { return mul_q16_short(gain, v4) >> 4; }
 
 // Little-endian stores kept out of line (each inline copy costs flash on AVR).
 UK_NOINLINE void store_u16(uint8_t* p, uint16_t v);

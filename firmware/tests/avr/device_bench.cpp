@@ -1,0 +1,123 @@
+// Cycle count of the whole control tick on the ATmega328P, run on simavr: the real core (Device,
+// store, executor, controller) over a minimal HAL with RAM EEPROM and a RAM serial queue; Timer1
+// at the CPU clock times the span the scope pin would be high. Output on the UART:
+//   "tick cycles: mean M max X over N ticks"
+#include <avr/interrupt.h>
+#include <avr/io.h>
+#include <avr/sleep.h>
+#include <stdio.h>
+
+#include "core/device.h"
+#include "core/frame.h"
+#include "core/proto.h"
+#include "board_config.h"
+#include "hal/hal.h"
+
+namespace {
+
+uint8_t ee[UK_EEPROM_BYTES];  // built with -DUK_EEPROM_BYTES=512 to fit the RAM
+uint8_t rx[112];
+uint16_t rx_len, rx_pos;
+bool tick_due;
+int32_t counts[2];
+uint16_t t_start;
+uint32_t t_sum, t_n;
+uint16_t t_max;
+uk::Device dev;
+
+// The compiled circle of protocol/vectors/tables/circle_compiled.json.
+const uint8_t TABLE[54] = {85, 75, 84, 66, 1, 36, 18, 12, 16, 39, 0, 0, 160, 5, 0, 0, 244, 126, 0,
+                           0, 64, 13, 3, 0, 40, 10, 0, 0, 2, 0, 2, 0, 7, 0, 7, 0, 4, 248, 201, 10,
+                           156, 81, 0, 4, 202, 208, 17, 156, 81, 0, 46, 193, 119, 241};
+
+// Append one request frame to the receive queue.
+void queue(uint8_t type, uint8_t seq, const uint8_t* p, uint8_t n) {
+    uint8_t wire[uk::FRAME_MAX_WIRE];
+    const uint8_t len = uk::encode_frame(type, seq, p, n, wire);
+    for (uint8_t i = 0; i < len; ++i) rx[rx_len++] = wire[i];
+}
+
+int put(char c, FILE*) {
+    while (!(UCSR0A & (1u << UDRE0))) {
+    }
+    UDR0 = static_cast<uint8_t>(c);
+    return 0;
+}
+FILE out_file;
+
+}  // namespace
+
+namespace uk {
+namespace hal {
+void init() {}
+bool take_tick(uint8_t* missed) {
+    *missed = 0;
+    const bool t = tick_due;
+    tick_due = false;
+    return t;
+}
+void tick_counts(int32_t out[2]) {
+    out[0] = counts[0];
+    out[1] = counts[1];
+}
+void motor_write(uint8_t, int16_t) {}
+void driver_enable(bool) {}
+int16_t serial_read() { return rx_pos < rx_len ? rx[rx_pos++] : -1; }
+bool serial_write(uint8_t) { return true; }
+uint16_t serial_tx_free() { return 1000; }
+uint16_t serial_rx_overruns() { return 0; }
+bool eeprom_ready() { return true; }
+uint8_t eeprom_read(uint16_t a) { return ee[a % UK_EEPROM_BYTES]; }
+void eeprom_write(uint16_t a, uint8_t v) { ee[a % UK_EEPROM_BYTES] = v; }
+void watchdog_kick() {}
+void scope_pin(bool high) {
+    const uint16_t now = TCNT1;
+    if (high) {
+        t_start = now;
+    } else {
+        const uint16_t d = static_cast<uint16_t>(now - t_start);
+        if (dev.state() == static_cast<uint8_t>(proto::State::RUNNING)) {
+            t_sum += d;
+            ++t_n;
+            if (d > t_max) t_max = d;
+        }
+    }
+}
+void led(bool) {}
+uint8_t reset_cause() { return 1; }
+}  // namespace hal
+}  // namespace uk
+
+// Boot, upload and run the circle, time 300 running ticks, print the figures.
+int main() {
+    UCSR0B = static_cast<uint8_t>(1u << TXEN0);
+    fdev_setup_stream(&out_file, put, nullptr, _FDEV_SETUP_WRITE);
+    stdout = &out_file;
+    TCCR1A = 0;
+    TCCR1B = static_cast<uint8_t>(1u << CS10);
+    for (uint16_t i = 0; i < sizeof ee; ++i) ee[i] = 0xFF;
+    uk::Identity id = {1, 0, 0, 192};
+    dev.boot(id);
+    uint8_t hello[5] = {uk::proto::PROTOCOL_VERSION, 0, 0, 0, 0};
+    uk::store_u32(hello + 1, uk::proto::SCHEMA_HASH);
+    queue(0x01, 0, hello, 5);
+    uint8_t begin[6] = {54, 0, 0, 0, 0, 0};
+    for (uint8_t i = 0; i < 4; ++i) begin[2 + i] = TABLE[50 + i];
+    queue(0x10, 1, begin, 6);
+    queue(0x11, 2, TABLE, 54);
+    queue(0x12, 3, nullptr, 0);
+    queue(0x20, 4, TABLE + 50, 4);
+    for (uint16_t i = 0; i < 2000; ++i) dev.loop_once();
+    for (uint16_t k = 0; k < 300; ++k) {
+        counts[0] += 5;
+        counts[1] += 9;
+        tick_due = true;
+        for (uint8_t i = 0; i < 4; ++i) dev.loop_once();
+    }
+    printf("tick cycles: mean %lu max %u over %lu ticks (state %u)\r\n",
+           static_cast<unsigned long>(t_n ? t_sum / t_n : 0), t_max, static_cast<unsigned long>(t_n),
+           dev.state());
+    cli();
+    sleep_mode();
+    return 0;
+}
