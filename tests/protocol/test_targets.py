@@ -6,6 +6,7 @@ numbers come from protocol/spec.md and protocol/uktool-protocol.yaml."""
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import math
 import time
@@ -44,6 +45,18 @@ def raw_exchange(stream, wire: bytes, want: int = 1, timeout_s: float = 3.0) -> 
             if g.MsgType(frame.type).value < 0x80:
                 replies.append((frame.seq, decode_payload(frame)))
     return replies
+
+
+@contextlib.contextmanager
+def raw_session(robot, schema_hash: int = g.SCHEMA_HASH):
+    """A port with a HELLO done: (stream, the seq the device expects next, INFO, link)."""
+    stream = open_stream(robot.url)
+    try:
+        link = Link(stream)
+        info = link.hello(g.Hello(g.PROTOCOL_VERSION, schema_hash))
+        yield stream, link._next_seq, info, link
+    finally:
+        stream.close()
 
 
 @pytest.fixture
@@ -169,12 +182,8 @@ def test_sequence_wrap(dev):
 
 
 def test_duplicate_upload_chunk_is_not_applied_twice(robot):
-    stream = open_stream(robot.url)
-    try:
-        link = Link(stream)
-        link.hello(g.Hello(g.PROTOCOL_VERSION, g.SCHEMA_HASH))
+    with raw_session(robot) as (stream, seq, _info, _link):
         table = constant_table(40)
-        seq = link._next_seq
         half = len(table) // 2
         frames = [encode(g.UploadBegin(len(table), zlib.crc32(table[:-4])), seq),
                   encode(g.UploadData(table[:half]), seq + 1),
@@ -186,31 +195,19 @@ def test_duplicate_upload_chunk_is_not_applied_twice(robot):
         assert [s for s, _r in replies] == [seq, seq + 1, seq + 1, seq + 2, seq + 3]
         st = raw_exchange(stream, encode(g.StatusGet(), seq + 4))[0][1]
         assert (st.table_len, st.table_crc32) == (len(table), zlib.crc32(table[:-4]))
-    finally:
-        stream.close()
 
 
 def test_sequence_gap_is_naked_once_with_the_expected_seq(robot):
-    stream = open_stream(robot.url)
-    try:
-        link = Link(stream)
-        link.hello(g.Hello(g.PROTOCOL_VERSION, g.SCHEMA_HASH))
-        seq = link._next_seq
+    with raw_session(robot) as (stream, seq, _info, _link):
         replies = raw_exchange(stream, encode(g.Ping(), seq + 5) + encode(g.Ping(), seq + 6)
                                + encode(g.Ping(), seq), want=2)
         (_s1, nak), (s2, ack) = replies
         assert isinstance(nak, g.Nak) and nak.error == E.SEQ_GAP and nak.next_seq == seq & 0xFF
         assert isinstance(ack, g.Ack) and s2 == seq & 0xFF
-    finally:
-        stream.close()
 
 
 def test_garbage_and_truncated_frames_between_valid_ones(robot):
-    stream = open_stream(robot.url)
-    try:
-        link = Link(stream)
-        link.hello(g.Hello(g.PROTOCOL_VERSION, g.SCHEMA_HASH))
-        seq = link._next_seq
+    with raw_session(robot) as (stream, seq, _info, _link):
         before = raw_exchange(stream, encode(g.StatusGet(), seq))[0][1]
         ping = encode(g.Ping(), seq + 1)
         bad_crc = bytearray(encode(g.Ping(), seq + 1))
@@ -224,34 +221,21 @@ def test_garbage_and_truncated_frames_between_valid_ones(robot):
         after = raw_exchange(stream, encode(g.StatusGet(), seq + 2))[0][1]
         assert after.rx_bad_crc >= before.rx_bad_crc + 1
         assert after.rx_bad_frame >= before.rx_bad_frame + 2
-    finally:
-        stream.close()
 
 
 def test_bad_length_and_unknown_message(robot):
-    stream = open_stream(robot.url)
-    try:
-        link = Link(stream)
-        link.hello(g.Hello(g.PROTOCOL_VERSION, g.SCHEMA_HASH))
-        seq = link._next_seq
+    with raw_session(robot) as (stream, seq, _info, _link):
         r1 = raw_exchange(stream, encode_frame(g.MsgType.PING, seq, b"\x01\x02\x03"))[0][1]
         r2 = raw_exchange(stream, encode_frame(0x3F, seq + 1, b""))[0][1]
         assert (r1.error, r2.error) == (E.BAD_LENGTH, E.UNKNOWN_MESSAGE)
-    finally:
-        stream.close()
 
 
 def test_schema_mismatch_is_refused_by_both_sides(robot):
-    stream = open_stream(robot.url)
-    try:
-        link = Link(stream)
-        info = link.hello(g.Hello(g.PROTOCOL_VERSION, g.SCHEMA_HASH ^ 1))
+    with raw_session(robot, g.SCHEMA_HASH ^ 1) as (_stream, _seq, info, link):
         assert info.session_ok == 0
         reply = link.request(g.UploadBegin(100, 0), check=False)
         assert isinstance(reply, g.Nak) and reply.error == E.SCHEMA_MISMATCH
         assert isinstance(link.request(g.StatusGet()), g.Status)  # still served
-    finally:
-        stream.close()
 
 
 # Run `table` and collect telemetry and events until the device reports STOPPED or a fault.
