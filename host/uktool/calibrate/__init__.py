@@ -1,0 +1,13 @@
+"""`uktool calibrate`: identify each wheel's motor from purpose-built runs and suggest gains.
+
+    model.py     the first-order motor model in the controller's units, simulated per tick
+    fit.py       pure fitting: steady levels, sweep line, step time constant, full model fit
+    experiment.py the PWM sequences that are run and their trajectory tables
+    direction.py encoder and motor direction from a one-wheel-at-a-time run
+    gains.py     PI gains (and kx) from the identified model, with the rule stated
+    profile.py   the robot profile YAML that missions include
+    session.py   device I/O: back up, configure, run, collect telemetry, restore
+    procedure.py the steps in order, as `uktool calibrate` runs them
+
+Everything but session.py and procedure.py is pure and tested with numbers alone.
+"""
