@@ -113,7 +113,9 @@ class RunOutcome:
     seconds: float = 0.0
 
 
-# Run the stored table, logging every TELEMETRY row; Ctrl-C sends STOP and waits for it.
+# Run the stored table `header.laps` times back to back (one RUN per lap), logging every
+# TELEMETRY row with its lap number; a lap that does not complete ends the run. Ctrl-C sends STOP
+# and waits for the motors to be off.
 def run_table(dev: Device, header: RunHeader, log_path: Path | None,
               on_row: Callable[[dict], None] | None = None,
               on_event: Callable[[g.Event], None] | None = None) -> RunOutcome:
@@ -123,8 +125,12 @@ def run_table(dev: Device, header: RunHeader, log_path: Path | None,
     start = time.monotonic()
     result = RunOutcome("stopped", 0)
     try:
-        dev.run(header.table_crc32)
-        result = _collect(dev, start, keepalive, writer, on_row, on_event)
+        for lap in range(1, max(header.laps, 1) + 1):
+            dev.run(header.table_crc32)
+            done = _collect(dev, start, keepalive, writer, on_row, on_event, lap)
+            result = RunOutcome(done.outcome, result.rows + done.rows, done.fault_bits)
+            if done.outcome != "completed":
+                break
     except KeyboardInterrupt:
         st = dev.stop(wait=True)
         result = RunOutcome("stopped by user", result.rows, st.fault_bits)
@@ -135,14 +141,14 @@ def run_table(dev: Device, header: RunHeader, log_path: Path | None,
     return result
 
 
-# Read telemetry and events until the run ends (STOPPED) or faults.
+# Read telemetry and events until this lap's run ends (STOPPED) or faults.
 def _collect(dev: Device, start: float, keepalive: float | None, writer: RunLogWriter | None,
              on_row: Callable[[dict], None] | None,
-             on_event: Callable[[g.Event], None] | None) -> RunOutcome:
+             on_event: Callable[[g.Event], None] | None, lap: int = 1) -> RunOutcome:
     rows = 0
     for msg in dev.messages(keepalive_s=keepalive):
         if isinstance(msg, g.Telemetry):
-            row = telemetry_row(msg, time.monotonic() - start)
+            row = telemetry_row(msg, time.monotonic() - start, lap)
             rows += 1
             if writer:
                 writer.write(row)
@@ -159,10 +165,10 @@ def _collect(dev: Device, start: float, keepalive: float | None, writer: RunLogW
 
 
 # One run-log row from a TELEMETRY message.
-def telemetry_row(msg: g.Telemetry, host_time_s: float) -> dict:
+def telemetry_row(msg: g.Telemetry, host_time_s: float, lap: int = 1) -> dict:
     from dataclasses import asdict
 
-    return {"host_time_s": host_time_s, **asdict(msg)}
+    return {"host_time_s": host_time_s, "lap": lap, **asdict(msg)}
 
 
 # Names of the set fault bits, e.g. "ESTOP|STALL_LEFT".
@@ -170,9 +176,15 @@ def fault_names(bits: int) -> str:
     return "|".join(f.name for f in g.Fault if bits & f) or "none"
 
 
-# The run-log header for a run of `prepared` (or of whatever the device holds).
+# The run-log header for a run of `prepared` (or of whatever the device holds): everything needed
+# to trace a report back to the mission file, the table, the firmware, the parameters and the host.
 def run_header(dev: Device, table_crc32: int, geometry: PreparedTable | None,
                mission: str | None, laps: int = 1) -> RunHeader:
+    import hashlib
+    import platform
+
+    from uktool import __version__
+
     info = dev.info
     fw = (f"{info.fw_major}.{info.fw_minor}.{info.fw_patch} build {info.build_id:08x} "
           f"board {g.Board(info.board).name}") if info else None
@@ -180,10 +192,14 @@ def run_header(dev: Device, table_crc32: int, geometry: PreparedTable | None,
     period = info.control_period_us if info else 10_000
     radius, track = ((geometry.wheel_radius_m, geometry.track_width_m) if geometry
                      else (0.0, 0.0))
+    sha = None
+    if mission and Path(mission).is_file():
+        sha = hashlib.sha256(Path(mission).read_bytes()).hexdigest()
     return RunHeader(period, params["counts_per_rev"], radius, track, table_crc32,
                      mission=mission, firmware=fw, port=dev.port,
                      started_utc=dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
-                     params=params, laps=laps)
+                     params=params, laps=laps, table_bytes=dev.status().table_len,
+                     mission_sha256=sha, uktool_version=__version__, host=platform.node())
 
 
 # Upload a planned mission to `port`, run it to the end with a log, and report it against the

@@ -12,30 +12,42 @@ import click
 @click.argument("run_log", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--mission", "-m", "mission_path", required=True,
               type=click.Path(dir_okay=False, path_type=Path), help="The mission that was run.")
+@click.option("--out", "-o", "out_dir", type=click.Path(file_okay=False, path_type=Path),
+              help="Write the field-trial report (report.html, self-contained) and its PNG "
+                   "figures into this directory.")
 @click.option("--json", "as_json", is_flag=True, help="Print the numbers as one JSON object.")
 @click.option("--plot", "plot_dir", type=click.Path(file_okay=False, path_type=Path),
-              help="Write figures (paths, wheel rates, errors) into this directory.")
-def command(run_log: Path, mission_path: Path, as_json: bool, plot_dir: Path | None) -> None:
+              help="Write the PNG figures (paths, wheel rates, errors, PWM) into this directory.")
+def command(run_log: Path, mission_path: Path, out_dir: Path | None, as_json: bool,
+            plot_dir: Path | None) -> None:
     """Lap time, wheel travel, path and rate tracking errors of a run against its plan."""
     from uktool.mission import load_mission
     from uktool.planner import plan
-    from uktool.report import build_report
+    from uktool.report_html import build_field_report, field_json
     from uktool.runlog import read_runlog
 
     log = read_runlog(run_log)
-    report = build_report(log, plan(load_mission(mission_path)))
+    mission = load_mission(mission_path)
+    fr = build_field_report(log, plan(mission), str(mission_path),
+                            getattr(mission, "name", None) or mission_path.stem)
+    if out_dir is not None:
+        from uktool.report_html import write_field_report
+
+        for p in write_field_report(fr, out_dir):
+            click.echo(f"wrote {p}", err=as_json)
     if plot_dir is not None:
         from uktool.report_plots import write_report_plots
 
-        for p in write_report_plots(report, log, plot_dir):
+        for p in write_report_plots(fr.laps[0], log, plot_dir, fr.profile, fr.laps):
             click.echo(f"wrote {p}", err=as_json)
+    numbers = field_json(fr)
     if as_json:
-        click.echo(json.dumps(report.to_json(), indent=2))
+        click.echo(json.dumps(numbers, indent=2))
     else:
-        click.echo(format_report(report.to_json()))
+        click.echo(format_report(numbers))
 
 
-# A short human summary of the report numbers.
+# A short human summary of the report numbers (the laps after the first on one line each).
 def format_report(r: dict) -> str:
     def pct(v: float | None) -> str:
         return "n/a" if v is None else f"{v:+.2f} %"
@@ -55,4 +67,8 @@ def format_report(r: dict) -> str:
                      f"{1000 * r['rate_error_rms_mps'][side]:.1f} mm/s")
     lines.append(f"path error: max {1000 * r['path_error_max_m']:.1f} mm, "
                  f"rms {1000 * r['path_error_rms_m']:.1f} mm")
+    for lap in r.get("laps", [])[1:]:
+        lines.append(f"lap {lap['lap']}: {sec(lap['lap_time_s'])} "
+                     f"({pct(lap['lap_time_error_pct'])}), path error max "
+                     f"{1000 * lap['path_error_max_m']:.1f} mm")
     return "\n".join(lines)

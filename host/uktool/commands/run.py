@@ -1,4 +1,5 @@
-"""`uktool run`: start the stored table, show live tracking, log telemetry, stop on Ctrl-C."""
+"""`uktool run`: count down, run the stored table (N laps), show live tracking, log telemetry,
+stop on Ctrl-C."""
 
 from __future__ import annotations
 
@@ -17,12 +18,17 @@ from uktool.commands._device_opts import port_option
               help="Write every telemetry frame to this CSV run log.")
 @click.option("--mission", "mission_path", type=click.Path(dir_okay=False, path_type=Path),
               help="The mission the table came from (recorded in the log with its geometry).")
+@click.option("--laps", type=click.IntRange(min=1), default=1, show_default=True,
+              help="Run the stored table this many times back to back (one RUN per lap).")
+@click.option("--countdown", "countdown_s", type=click.FloatRange(min=0),
+              help="Seconds to count down before the robot moves (Ctrl-C cancels, nothing is "
+                   "sent); default 3 on a serial port, 0 on emulators and sockets.")
 @click.option("--json", "as_json", is_flag=True, help="Print a JSON summary at the end.")
-def command(port: str | None, log_path: Path | None, mission_path: Path | None,
-            as_json: bool) -> None:
+def command(port: str | None, log_path: Path | None, mission_path: Path | None, laps: int,
+            countdown_s: float | None, as_json: bool) -> None:
     """Run the table stored on the device until it ends; Ctrl-C stops the robot safely."""
     from uktool.errors import DeviceError
-    from uktool.protocol.device import Device
+    from uktool.protocol.device import Device, resets_on_open
     from uktool.workflow import fault_names, prepare_table, run_header, run_table
 
     geometry = prepare_table(mission_path) if mission_path else None
@@ -34,20 +40,40 @@ def command(port: str | None, log_path: Path | None, mission_path: Path | None,
             raise DeviceError(f"{dev.port} holds table 0x{st.table_crc32:08x}, not the one "
                               f"{mission_path} compiles to (0x{geometry.crc32:08x}): upload it")
         header = run_header(dev, st.table_crc32, geometry,
-                            str(mission_path) if mission_path else None)
+                            str(mission_path) if mission_path else None, laps)
+        wait = countdown_s if countdown_s is not None else 3.0 if resets_on_open(dev.port) else 0
+        countdown(wait)
         live = None if as_json else _LiveLine(header)
         result = run_table(dev, header, log_path, on_row=live)
     if live:
         live.finish()
-    summary = {"outcome": result.outcome, "telemetry_rows": result.rows,
+    summary = {"outcome": result.outcome, "laps": laps, "telemetry_rows": result.rows,
                "seconds": round(result.seconds, 3), "log": str(log_path) if log_path else None}
     if as_json:
         click.echo(json.dumps(summary))
     else:
-        click.echo(f"run {result.outcome}: {result.rows} telemetry frames in "
-                   f"{result.seconds:.1f} s" + (f", log {log_path}" if log_path else ""))
+        click.echo(f"run {result.outcome}: {laps} lap{'s' * (laps > 1)}, {result.rows} telemetry "
+                   f"frames in {result.seconds:.1f} s" + (f", log {log_path}" if log_path else ""))
     if result.fault_bits:
         raise DeviceError(f"device fault: {fault_names(result.fault_bits)}")
+
+
+# Count down on stderr before the robot moves; Ctrl-C here cancels with nothing sent.
+def countdown(seconds: float) -> None:
+    import math
+    import time
+
+    end = time.monotonic() + seconds
+    try:
+        while (left := end - time.monotonic()) > 1e-3:
+            whole = math.ceil(left - 1e-3)
+            click.echo(f"\rstarting in {whole} s (Ctrl-C cancels) ", err=True, nl=False)
+            time.sleep(left - (whole - 1))  # until the shown number is due to change
+    except KeyboardInterrupt:
+        click.echo("\ncountdown cancelled: nothing was sent to the robot", err=True)
+        raise click.exceptions.Abort() from None
+    if seconds > 0:
+        click.echo("\rgo                               ", err=True)
 
 
 class _LiveLine:
@@ -66,7 +92,7 @@ class _LiveLine:
         if row["tick"] - self.last_tick < 0.1 / self.period_s:
             return
         self.last_tick = row["tick"]
-        parts = [f"t={(row['tick'] + 1) * self.period_s:6.2f}s"]
+        parts = [f"lap {row.get('lap', 1)} t={(row['tick'] + 1) * self.period_s:6.2f}s"]
         for side in ("left", "right"):
             ref, meas = row[f"{side}_ref_rate_q16"], row[f"{side}_meas_rate_q16"]
             if self.mps:
