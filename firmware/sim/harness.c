@@ -30,11 +30,13 @@ typedef struct options {
     const char *elf, *eeprom_path, *truth_path, *stats_path;
     int use_pty, tcp_port, realtime, tb6612;
     double truth_rate_hz, report_every_s;
-    uint64_t stop_at_cycle, stop_after_eeprom_writes;
+    uint64_t stop_at_cycle, stop_after_eeprom_writes, reset_after_eeprom_writes;
     uk_plant_params plant;
 } options;
 
 static volatile sig_atomic_t g_signal;
+static volatile sig_atomic_t g_reset_request; /* SIGUSR1: reset the MCU as its RESET pin would */
+static uint64_t g_resets;
 static avr_t *g_avr;
 static options g_opt;
 static int g_need_rearm;
@@ -55,6 +57,7 @@ static void usage(const char *why)
             "  [--driver l298n|tb6612]\n"
             "  [--truth FILE] [--truth-rate HZ] [--stats FILE] [--report-every SIM_S]\n"
             "  [--stop-at-cycle N] [--duration SIM_S] [--stop-after-eeprom-writes K]\n"
+            "  [--reset-after-eeprom-writes K]   (SIGUSR1 also resets the MCU)\n"
             "  plant: [--wheel-radius M] [--track-width M] [--counts-per-rev N] [--gain RADPS]\n"
             "  [--tau S] [--deadband DUTY] [--friction RADPS] [--mismatch-left F]\n"
             "  [--mismatch-right F] [--block-left-at S] [--block-right-at S]\n", why);
@@ -105,6 +108,8 @@ static void parse_options(int argc, char **argv)
             g_opt.stop_at_cycle = (uint64_t)(number_arg(name, v) * UK_F_CPU);
         else if (!strcmp(name, "stop-after-eeprom-writes"))
             g_opt.stop_after_eeprom_writes = (uint64_t)number_arg(name, v);
+        else if (!strcmp(name, "reset-after-eeprom-writes"))
+            g_opt.reset_after_eeprom_writes = (uint64_t)number_arg(name, v);
         else if (uk_plant_set_param(&g_opt.plant, name, v) != 0) {
             fprintf(stderr, "uk_sim: option --%s: unknown option or bad value '%s'\n", name, v);
             exit(2);
@@ -119,6 +124,13 @@ static void parse_options(int argc, char **argv)
 static void on_signal(int sig)
 {
     g_signal = sig;
+}
+
+/* SIGUSR1: ask the main loop to reset the MCU (an external reset: the plant and EEPROM stay). */
+static void on_reset_signal(int sig)
+{
+    (void)sig;
+    g_reset_request = 1;
 }
 
 /* Seconds of wall time since start. */
@@ -175,13 +187,14 @@ static void report(int to_stderr)
     fprintf(f, "{\"sim_time_s\": %.6f, \"cycles\": %llu, \"wall_time_s\": %.6f, \"realtime_ratio\": %.4f,\n"
                " \"tick\": {\"count\": %llu, \"mean_cycles\": %.3f, \"max_cycles\": %llu, "
                "\"min_cycles\": %llu, \"cpu_share\": %.9g},\n"
-               " \"eeprom_writes\": %llu, \"stop_reason\": \"%s\",\n"
+               " \"eeprom_writes\": %llu, \"resets\": %llu, \"stop_reason\": \"%s\",\n"
                " \"uart\": {\"to_mcu_bytes\": %llu, \"from_mcu_bytes\": %llu, \"dropped_bytes\": %llu, "
                "\"connections\": %u,\n  \"to_mcu_first_cycle\": %llu, \"to_mcu_last_cycle\": %llu, "
                "\"from_mcu_first_cycle\": %llu, \"from_mcu_last_cycle\": %llu}}\n",
             sim_s, (unsigned long long)g_avr->cycle, wall, ratio, (unsigned long long)t.count, mean,
             (unsigned long long)t.max_cycles, (unsigned long long)t.min_cycles, share,
-            (unsigned long long)g_eeprom_writes, g_stop_reason, (unsigned long long)u.to_mcu_bytes,
+            (unsigned long long)g_eeprom_writes, (unsigned long long)g_resets, g_stop_reason,
+            (unsigned long long)u.to_mcu_bytes,
             (unsigned long long)u.from_mcu_bytes, (unsigned long long)u.dropped_bytes, u.connections,
             (unsigned long long)u.to_mcu_first_cycle, (unsigned long long)u.to_mcu_last_cycle,
             (unsigned long long)u.from_mcu_first_cycle, (unsigned long long)u.from_mcu_last_cycle);
@@ -261,6 +274,8 @@ static void on_eecr(avr_irq_t *irq, uint32_t value, void *param)
         g_stop_reason = "eeprom-writes";
         g_stop_now = 1;
     }
+    if (g_opt.reset_after_eeprom_writes && g_eeprom_writes == g_opt.reset_after_eeprom_writes)
+        g_reset_request = 1;
 }
 
 /* Every MCU reset drops cycle timers and external pin levels: re-arm after it completes. */
@@ -314,6 +329,11 @@ static int run(void)
             g_stop_reason = state == cpu_Done ? "firmware-done" : "crashed";
             return state == cpu_Crashed ? 1 : 0;
         }
+        if (g_reset_request) {
+            g_reset_request = 0;
+            g_resets++;
+            avr_reset(g_avr); /* drops cycle timers and pin levels: on_core_reset re-arms */
+        }
         if (g_need_rearm)
             arm();
         if (g_signal || g_stop_now)
@@ -349,6 +369,8 @@ int main(int argc, char **argv)
     sa.sa_handler = on_signal;
     sigaction(SIGTERM, &sa, NULL);
     sigaction(SIGINT, &sa, NULL);
+    sa.sa_handler = on_reset_signal;
+    sigaction(SIGUSR1, &sa, NULL);
     signal(SIGPIPE, SIG_IGN);
     arm();
     clock_gettime(CLOCK_MONOTONIC, &g_wall_start);

@@ -95,6 +95,7 @@ class AvrRobot:
     stop_at_cycle: int | None = None
     duration_s: float | None = None
     stop_after_eeprom_writes: int | None = None
+    reset_after_eeprom_writes: int | None = None
     extra_args: tuple[str, ...] = ()
     url: str = ""
     _proc: subprocess.Popen[str] | None = None
@@ -119,6 +120,8 @@ class AvrRobot:
             args += ["--duration", repr(self.duration_s)]
         if self.stop_after_eeprom_writes is not None:
             args += ["--stop-after-eeprom-writes", str(self.stop_after_eeprom_writes)]
+        if self.reset_after_eeprom_writes is not None:
+            args += ["--reset-after-eeprom-writes", str(self.reset_after_eeprom_writes)]
         return args + list(self.extra_args)
 
     @property
@@ -199,6 +202,11 @@ class AvrRobot:
         if self._proc.stdout is not None:
             self._proc.stdout.close()
         return self._proc.returncode
+
+    def reset(self) -> None:
+        """Reset the MCU now (SIGUSR1: as its RESET pin would; plant and EEPROM are kept)."""
+        assert self._proc is not None
+        self._proc.send_signal(signal.SIGUSR1)
 
     def truth(self) -> Truth:
         """The ground-truth log (complete after stop)."""

@@ -191,6 +191,15 @@ class Serial(SerialBase):
         if left > 0:
             time.sleep(left)
 
+    # Reset the simulated MCU now, as its RESET pin would: the robot reboots from its state file
+    # (staged upload bytes and the session are lost, motors off, EVENT BOOT); bytes already on
+    # the line still arrive.
+    def reset_device(self) -> None:
+        self._check_open()
+        with self._lock:
+            self._sync()
+            self.device.boot()
+
     # Drop what has been received and not read.
     def reset_input_buffer(self) -> None:
         self._check_open()

@@ -24,6 +24,11 @@ PARAMS_BY_NAME = {p[1]: p for p in g.PARAMS}
 PARAMS_BY_ID = {p[0]: p for p in g.PARAMS}
 
 
+class DeviceReset(DeviceError):
+    """The device restarted (EVENT BOOT, or NO_SESSION for a session it had): the exchange in
+    progress is lost; the next request on the same Device opens a new session first."""
+
+
 @dataclass(frozen=True)
 class UploadResult:
     """What an upload did: bytes sent (0 when skipped), wall time, and the stored table's CRC."""
@@ -50,8 +55,10 @@ def open_stream(port: str, baud: int = BAUD) -> Any:
     import serial
 
     from uktool.emulator.urlhandler import register
+    from uktool.faulty import register as register_faulty
 
     register()
+    register_faulty()
     try:
         return serial.serial_for_url(port, baudrate=baud, timeout=0.002, write_timeout=2.0)
     except (serial.SerialException, ValueError) as exc:
@@ -66,6 +73,8 @@ class Device:
         self.port = port
         self.link = link or Link(stream, where=port)
         self.info: g.Info | None = None
+        self._restarts_known = (0, 0)  # the link's (boots, NO_SESSION) counts at the last HELLO
+        self._reconnect = False  # a restart was reported: HELLO before the next request
 
     # Open `port` (or find the board), wait out a DTR reset, handshake and check the schema.
     @classmethod
@@ -96,7 +105,28 @@ class Device:
                               f"flashed and the baud rate {BAUD}?") from None
         check_compatible(info, where=self.port)
         self.info = info
+        self._restarts_known = self._restart_counts()
+        self._reconnect = False
         return info
+
+    # The link's evidence of device restarts: EVENT BOOT frames and NO_SESSION refusals.
+    def _restart_counts(self) -> tuple[int, int]:
+        return (self.link.boots_seen, self.link.no_session_naks)
+
+    # True when the device restarted since the last HELLO.
+    def restarted(self) -> bool:
+        """Whether an EVENT BOOT or a NO_SESSION refusal arrived since the session opened."""
+        return self._restart_counts() != self._restarts_known
+
+    # The one-line error for a restart noticed during `what`; later requests reconnect first.
+    def _reset_error(self, what: str, consequence: str | Callable[[], str] = "") -> DeviceReset:
+        boots = self.link.boots_seen - self._restarts_known[0]
+        evidence = "EVENT BOOT received" if boots else "it answered NO_SESSION"
+        if callable(consequence):
+            consequence = consequence()
+        self._reconnect = True
+        return DeviceReset(f"{self.port}: the device restarted during {what} ({evidence}); "
+                           f"its session was lost{consequence}; the next command reconnects")
 
     # Close the port (the device keeps whatever it was doing; callers stop it first).
     def close(self) -> None:
@@ -109,9 +139,20 @@ class Device:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-    # One request and its reply, refusals raised as DeviceError naming the port.
+    # One request and its reply, refusals raised as DeviceError naming the port. A restart of the
+    # device is reported once (DeviceReset); the request after that opens a new session first.
     def request(self, msg: Any, timeout_s: float | None = 10.0) -> Any:
-        return self.link.request(msg, timeout_s=timeout_s)
+        if self._reconnect:
+            self.hello()
+        try:
+            reply = self.link.request(msg, timeout_s=timeout_s)
+        except NakError as exc:
+            if exc.error == g.ErrorCode.NO_SESSION or self.restarted():
+                raise self._reset_error(msg.NAME) from None
+            raise
+        if self.restarted() and msg.NAME not in ("HELLO", "STATUS_GET", "PING"):
+            raise self._reset_error(msg.NAME)
+        return reply
 
     # The device's state, stored table and counters.
     def status(self) -> g.Status:
@@ -131,10 +172,17 @@ class Device:
         retrans0 = self.link.stats.retransmits
         start = time.monotonic()
         report = _progress_reporter(sizes, len(table), progress)
-        pendings = self.link.pipeline(msgs, timeout_s=60.0 + len(table) * 0.01,
-                                      on_progress=report)
-        seconds = time.monotonic() - start
-        _raise_first_refusal(pendings, self.port)
+        try:
+            pendings = self.link.pipeline(msgs, timeout_s=60.0 + len(table) * 0.01,
+                                          on_progress=report)
+            seconds = time.monotonic() - start
+            _raise_first_refusal(pendings, self.port)
+        except LinkError:
+            if self.restarted():
+                raise self._reset_error("the upload", lambda: self._kept_table(before)) from None
+            raise
+        if self.restarted():
+            raise self._reset_error("the upload", lambda: self._kept_table(before))
         after = self.status()
         if after.table_crc32 != crc or after.table_len != len(table):
             raise DeviceError(f"{self.port}: upload not verified: device holds "
@@ -142,6 +190,20 @@ class Device:
                               f"sent {len(table)} bytes CRC 0x{crc:08X}")
         return UploadResult(len(table), crc, seconds, False,
                             self.link.stats.retransmits - retrans0)
+
+    # After a restart during an upload: reconnect and say which table the device kept.
+    def _kept_table(self, before: g.Status) -> str:
+        try:
+            self.hello()
+            held = self.status()
+        except DeviceError:
+            return ""
+        self._reconnect = True  # report once, reconnect again for the next command
+        if (held.table_len, held.table_crc32) == (before.table_len, before.table_crc32):
+            return (f"; the upload was not committed, the device keeps its previous table "
+                    f"({held.table_len} bytes, CRC 0x{held.table_crc32:08X})")
+        return (f"; the device now holds {held.table_len} bytes, CRC 0x{held.table_crc32:08X}"
+                if held.table_len else "; the device holds no table")
 
     # Refuse before sending anything when the table cannot fit the device. The capacity is the
     # free EEPROM beside the stored table (both must coexist until commit), so ask afresh.
@@ -203,6 +265,8 @@ class Device:
             self.link.poll(poll_s)
             for _seq, msg in self.link.take_async():
                 yield msg
+            if self.restarted() and not self._reconnect:
+                raise self._reset_error("the run", " and its motors are off (reset state)")
             if keepalive_s and time.monotonic() - last_ping >= keepalive_s:
                 if self.link.idle:
                     self.link.submit(g.Ping())

@@ -117,6 +117,8 @@ class Link:
         self._stalls = 0
         self._async_expected: int | None = None
         self._stop_on_error = False
+        self.boots_seen = 0  # EVENT BOOT received: the device restarted
+        self.no_session_naks = 0  # NAK NO_SESSION received: the device lost the session
 
     # Adopt the device's limits (from INFO).
     def configure(self, *, window_bytes: int, ack_delay_max_ms: float,
@@ -304,6 +306,9 @@ class Link:
             self.stats.undecodable += 1
 
     def _on_async(self, seq: int, msg: Any) -> None:
+        if isinstance(msg, g.Event) and msg.code == g.EventCode.BOOT:
+            self.boots_seen += 1
+            self._async_expected = None  # a restarted device counts its async frames from 0
         if self._async_expected is not None:
             self.stats.async_lost += (seq - self._async_expected) & 0xFF
         self._async_expected = (seq + 1) & 0xFF
@@ -317,12 +322,16 @@ class Link:
         return next((i for i, p in enumerate(self._inflight) if p.seq == seq), None)
 
     def _on_reply(self, seq: int, msg: Any) -> None:
+        if isinstance(msg, g.Nak) and msg.error == g.ErrorCode.NO_SESSION:
+            self.no_session_naks += 1
         if isinstance(msg, g.Nak) and msg.error == g.ErrorCode.SEQ_GAP:
             self._go_back(msg.next_seq)
             return
         i = self._index(seq)
-        if i is None or not (isinstance(msg, g.Nak) or
-                             LAYOUTS[self._inflight[i].msg.TYPE].reply == msg.NAME):
+        # A HELLO is only ever answered by INFO: a NAK with its seq is a late reply to a request
+        # of the session before (recovering after a failure or a device restart).
+        if i is None or not ((isinstance(msg, g.Nak) and self._inflight[i].msg.NAME != "HELLO")
+                             or LAYOUTS[self._inflight[i].msg.TYPE].reply == msg.NAME):
             self.stats.stale_replies += 1
             return
         for _ in range(i):  # cumulative: everything before it was executed too
