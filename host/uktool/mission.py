@@ -411,21 +411,85 @@ def _table(sec: _Section) -> Table:
     return out
 
 
-# Load and validate a mission file.
-def load_mission(path: str | Path) -> Mission:
+# Read a YAML file; errors name the file (and the line of a syntax error).
+def _read_yaml(path: Path, source: str) -> Any:
     import yaml
 
-    path = Path(path)
-    source = path.name
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise InputError(source, "", f"cannot read the file ({exc.strerror})") from None
     try:
-        data = yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
+        return yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}: " if mark else ""
         problem = getattr(exc, "problem", None) or "invalid YAML"
         raise InputError(source, "", f"{where}{problem}") from None
+
+
+PROFILE_SECTIONS = ("robot", "controller")  # what an include contributes
+PROFILE_KEYS = (*PROFILE_SECTIONS, "calibration")  # what a robot profile may hold
+PROFILE_ROBOT_KEYS = ("track_width", "wheel_radius", "counts_per_rev", "max_wheel_speed",
+                      "max_wheel_accel", "masses", "inertias", "wheel1", "mass", "inertia",
+                      "wheel_inertia")
+
+
+# One included robot profile (a `uktool calibrate --out` file): its robot and controller maps.
+def _read_profile(path: Path, source: str) -> dict[str, dict]:
+    from uktool.params import controller_to_raw
+
+    data = _read_yaml(path, source)
+    if not isinstance(data, dict):
+        raise InputError(source, "", f"a robot profile must be a mapping, got {_show(data)}")
+    out: dict[str, dict] = {}
+    for key, value in data.items():
+        if key not in PROFILE_KEYS:
+            raise InputError(source, str(key), f"a robot profile holds only "
+                                               f"{', '.join(PROFILE_KEYS)}")
+        if key in PROFILE_SECTIONS:
+            if not isinstance(value, dict):
+                raise InputError(source, key, f"must be a mapping, got {_show(value)}")
+            out[key] = value
+    for key in out.get("robot", {}):
+        if key not in PROFILE_ROBOT_KEYS:
+            raise InputError(source, f"robot.{key}", f"not a robot field a profile may set "
+                                                     f"(known: {', '.join(PROFILE_ROBOT_KEYS)})")
+    controller_to_raw(out.get("controller", {}), source)  # names and ranges, naming this file
+    return out
+
+
+# A mission with its top-level `include:` (one file or a list, relative to the mission) merged
+# in: each profile's robot and controller values, under the mission's own (which win).
+def resolve_includes(data: Any, path: Path, source: str) -> Any:
+    if not isinstance(data, dict) or "include" not in data:
+        return data
+    names = data["include"]
+    single = isinstance(names, str)
+    if single:
+        names = [names]
+    if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
+        raise InputError(source, "include", f"must be a file name or a list of file names, "
+                                            f"got {_show(data['include'])}")
+    profile: dict[str, dict] = {}
+    for i, name in enumerate(names):  # a later file's values win over an earlier one's
+        field = "include" if single else f"include[{i}]"
+        inc = path.parent / name
+        if not inc.is_file():
+            raise InputError(source, field, f"no such file {name!r} (next to {source})")
+        for key, section in _read_profile(inc, inc.name).items():
+            profile[key] = {**profile.get(key, {}), **section}
+    merged = {k: v for k, v in data.items() if k != "include"}
+    for key, section in profile.items():
+        own = merged.get(key)
+        if own is None or isinstance(own, dict):  # anything else fails in parse_mission
+            merged[key] = {**section, **(own or {})}
+    return merged
+
+
+# Load and validate a mission file (with its included robot profiles).
+def load_mission(path: str | Path) -> Mission:
+    path = Path(path)
+    source = path.name
+    data = resolve_includes(_read_yaml(path, source), path, source)
     return parse_mission(data, source)
