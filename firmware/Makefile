@@ -40,12 +40,12 @@ AVR_CXX := avr-g++
 AVR_AR  := avr-gcc-ar
 OBJCOPY := avr-objcopy
 
-AVR_COMMON  := -Os -g -flto -mcall-prologues -ffunction-sections -fdata-sections -DF_CPU=16000000L \
+AVR_COMMON  := -Os -g -flto -mcall-prologues -mrelax -ffunction-sections -fdata-sections -DF_CPU=16000000L \
                -DARDUINO=10807 -DARDUINO_ARCH_AVR -MMD -MP
 AVR_CFLAGS  := -std=gnu11 $(AVR_COMMON)
 AVR_CXXFLAGS:= -std=gnu++11 -fno-exceptions -fno-threadsafe-statics -fno-rtti $(AVR_COMMON)
 AVR_WARN    := -Wall -Wextra -Werror
-AVR_LDFLAGS := -Os -g -flto -mcall-prologues -fuse-linker-plugin -Wl,--gc-sections
+AVR_LDFLAGS := -Os -g -flto -mcall-prologues -mrelax -fuse-linker-plugin -Wl,--gc-sections
 
 SRC_CPP := $(shell find src -name '*.cpp' | sort)
 CORE_SRC := $(CORE_DIR)/main.cpp $(CORE_DIR)/wiring.c $(CORE_DIR)/hooks.c $(CORE_DIR)/abi.cpp

@@ -62,7 +62,7 @@ def test_flags_match_the_makefile(ini):
     makefile = (FIRMWARE / "Makefile").read_text()
     avr_flags = env_value(ini, "env:uno", "build_flags").split()
     for flag in ("-fno-exceptions", "-fno-threadsafe-statics", "-fno-rtti", "-ffunction-sections",
-                 "-fdata-sections", "-mcall-prologues"):
+                 "-fdata-sections", "-mcall-prologues", "-mrelax"):
         assert flag in avr_flags, flag
         assert flag in makefile, flag
     native_flags = env_value(ini, "env:native", "build_flags").split()
