@@ -21,6 +21,16 @@
 #define UK_READ_I32(p) (*(p))
 #endif
 
+// The Makefile and PlatformIO put firmware/include on the include path; the Arduino IDE does not,
+// so fall back to the header's place relative to this file.
+#if defined(__has_include)
+#if __has_include("uk_protocol.h")
 #include "uk_protocol.h"
+#else
+#include "../../include/uk_protocol.h"
+#endif
+#else
+#include "uk_protocol.h"
+#endif
 
 #endif  // UK_PROTO_H

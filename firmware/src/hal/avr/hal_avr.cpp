@@ -324,7 +324,7 @@ ISR(USART_RX_vect_NAME) {
     const uint8_t head = rx_head;
     const uint8_t next = static_cast<uint8_t>(head + 1u == UK_SERIAL_RX_BYTES ? 0 : head + 1u);
     if (next == rx_tail || (status & (1u << DOR0))) {
-        rx_overruns = static_cast<uint16_t>(rx_overruns + 1u);
+        if (rx_overruns != 0xFFFF) rx_overruns = static_cast<uint16_t>(rx_overruns + 1u);  // saturating
         if (next == rx_tail) return;
     }
     rx_buf[head] = byte;
