@@ -48,6 +48,9 @@ AVR_WARN    := -Wall -Wextra -Werror
 AVR_LDFLAGS := -Os -g -flto -mcall-prologues -mrelax -fuse-linker-plugin -Wl,--gc-sections
 
 SRC_CPP := $(shell find src -name '*.cpp' | sort)
+# INFO.build_id: the first 8 hex digits of the source commit (0 outside a git checkout).
+BUILD_ID := $(shell git rev-parse --short=8 HEAD 2>/dev/null || echo 0)
+BUILD_ID_H := $(BUILD)/gen/build_id.h
 CORE_SRC := $(CORE_DIR)/main.cpp $(CORE_DIR)/wiring.c $(CORE_DIR)/hooks.c $(CORE_DIR)/abi.cpp
 
 .PHONY: all test fuzz sim bench clean $(BOARDS)
@@ -60,7 +63,7 @@ $(1): $(BUILD)/$(1)/firmware.hex
 	@$(PYTHON) tools/check_elf.py $(BUILD)/$(1)/firmware.elf --board $(1) \
 	    --flash-max $(FLASH_$(1)) --ram-max $(RAM_$(1))
 
-$(1)_FLAGS := -mmcu=$(MCU_$(1)) -DARDUINO_$(BOARD_$(1)) -I$(CORE_DIR) -I$(ARDUINO_AVR)/variants/$(VARIANT_$(1)) -Isrc -Iinclude
+$(1)_FLAGS := -mmcu=$(MCU_$(1)) -DARDUINO_$(BOARD_$(1)) -I$(CORE_DIR) -I$(ARDUINO_AVR)/variants/$(VARIANT_$(1)) -Isrc -Iinclude -I$(BUILD)/gen
 $(1)_OBJ   := $(patsubst src/%.cpp,$(BUILD)/$(1)/src/%.o,$(SRC_CPP)) $(BUILD)/$(1)/firmware.ino.o
 $(1)_CORE  := $(patsubst $(CORE_DIR)/%,$(BUILD)/$(1)/core/%.o,$(CORE_SRC))
 
@@ -94,9 +97,18 @@ $(BUILD)/$(1)/firmware.elf: $$($(1)_OBJ) $(BUILD)/$(1)/core.a
 $(BUILD)/$(1)/firmware.hex: $(BUILD)/$(1)/firmware.elf
 	@$(OBJCOPY) -O ihex -R .eeprom $$< $$@
 
+$(BUILD)/$(1)/src/app.o: $(BUILD_ID_H)
+
 -include $$($(1)_OBJ:.o=.d) $$($(1)_CORE:.o=.d)
 endef
 $(foreach b,$(BOARDS),$(eval $(call board_rules,$(b))))
+
+# Rewritten only when the commit changes, so an unchanged tree does not rebuild.
+.PHONY: $(BUILD_ID_H).check
+$(BUILD_ID_H): $(BUILD_ID_H).check
+	@mkdir -p $(@D)
+	@echo '#define UK_BUILD_ID 0x$(BUILD_ID)u' > $@.tmp
+	@if cmp -s $@.tmp $@; then rm $@.tmp; else mv $@.tmp $@; fi
 
 # ---------------------------------------------------------------------------------------------
 # Native unit tests: the portable core and the native HAL under ASan and UBSan.

@@ -9,6 +9,12 @@
 #include <avr/io.h>
 #endif
 
+// The Makefile writes build_id.h (first 8 hex digits of the commit); other builds report 0.
+#if defined(__has_include)
+#if __has_include("build_id.h")
+#include "build_id.h"
+#endif
+#endif
 #ifndef UK_BUILD_ID
 #define UK_BUILD_ID 0
 #endif
