@@ -59,7 +59,7 @@ def test_calibration_recovers_the_plant_and_its_gains_track_the_circle(target, t
         before = device_params(robot.url)
         profile_path = tmp_path / "robot.yaml"
         doc = json.loads(uktool("calibrate", "--port", robot.url, "--yes", "--json",
-                                "--out", str(profile_path),
+                                "--hold-ticks", "20", "--out", str(profile_path),
                                 "--backup", str(tmp_path / "backup.json")).stdout)
         assert device_params(robot.url) == before  # restored, polarity 1 included
         ident = doc["calibration"]
@@ -87,7 +87,7 @@ def test_calibration_recovers_the_plant_and_its_gains_track_the_circle(target, t
 def test_push_keeps_the_calibrated_values(target, tmp_path):
     with start_robot(target, tmp_path, **plant_options(target)) as robot:
         doc = json.loads(uktool("calibrate", "--port", robot.url, "-y", "--json", "--push",
-                                "--hold-ticks", "25",
+                                "--hold-ticks", "20",
                                 "--backup", str(tmp_path / "b.json")).stdout)
         after = device_params(robot.url)
     for name, value in doc["controller"].items():

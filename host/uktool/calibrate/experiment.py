@@ -20,10 +20,10 @@ STEP_SHIFT = 32  # slope payloads in whole counts/tick per tick: a rate step is 
 
 # The PWM sweep for one direction: (fraction of the top PWM, hold in units of the level hold).
 # It starts with a step from rest (step response), walks down through the threshold, coasts to a
-# stop from the lowest level, then steps up to half and coasts again (friction from two speeds).
-SWEEP_LEVELS = ((1.0, 2.0), (0.85, 1.0), (0.7, 1.0), (0.55, 1.0), (0.4, 1.0), (0.3, 1.0),
-                (0.2, 1.0), (0.12, 1.0), (0.06, 1.0), (0.0, 1.5), (0.5, 1.0), (0.0, 1.5),
-                (0.25, 1.0), (0.0, 1.5))
+# stop from the lowest level, then steps up to half and coasts again: the coasts (PWM 0, where
+# the dead band does not matter) are what tell friction from dead band.
+SWEEP_LEVELS = ((1.0, 2.0), (0.8, 1.0), (0.6, 1.0), (0.45, 1.0), (0.3, 1.0), (0.2, 1.0),
+                (0.12, 1.0), (0.06, 1.0), (0.0, 1.5), (0.5, 1.0), (0.0, 1.5))
 DIRECTION_PWM_FRACTION = 0.45  # of the top PWM, for the direction check and the first step
 DIRECTION_ON_TICKS, DIRECTION_OFF_TICKS = 30, 40
 

@@ -27,7 +27,7 @@ from uktool.errors import DeviceError, UkError
 
 WHEELS = ("left", "right")
 TOP_PWM_FRACTION = 0.9  # the sweep's highest |PWM|, of full scale (and never above pwm_limit)
-HOLD_TAUS = 6.0  # each sweep level lasts this many time constants (steady within 0.25 %)
+HOLD_TAUS = 4.0  # each sweep level lasts this many time constants (steady within 2 %)
 HOLD_RANGE_TICKS = (15, 100)
 STILL_TICKS = 12_000  # longest hand-turning run (2 minutes at 100 Hz)
 CPR_AGREE = 0.02  # both wheels' measured counts per revolution must agree within 2 %

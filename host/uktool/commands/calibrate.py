@@ -55,7 +55,7 @@ class _TerminalUi:
 @click.option("--closed-loop-ms", type=click.FloatRange(min=0, min_open=True),
               help="Closed-loop time constant for the suggested gains (default: the motor's).")
 @click.option("--hold-ticks", type=click.IntRange(5, 1000), default=None,
-              help="Ticks per sweep level (default: six motor time constants).")
+              help="Ticks per sweep level (default: four motor time constants).")
 @click.option("--backup", "backup_path", type=click.Path(dir_okay=False),
               default="params-backup.json", show_default=True,
               help="Parameter backup written before anything changes (uktool config restore).")
