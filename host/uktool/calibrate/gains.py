@@ -6,7 +6,8 @@ kI = 1 / (gain * lam) cancels the motor's pole, so the loop is L(s) = 1 / (lam s
 is first order with time constant lam. The firmware integrates the rate error once per tick
 (I += e_rate, in counts), so kI is per tick, and the position error e_pos = ref - meas counts is
 the same integral of the rate error: kI is shared between ki (on I, held while saturated) and kx
-(on e_pos, which removes drift), one fifth and four fifths. lam defaults to the motor's own tau,
+(on e_pos), one fifth and four fifths; either way a constant feed-forward error leaves a
+constant travel lag of (error / (ki + kx)) counts and no drift. lam defaults to the motor's own tau,
 never below LAM_MIN_TICKS ticks (the measured rate is a one-tick difference, a delay of about a
 tick: at crossover 1/lam that costs 1/lam rad of phase margin). Both wheels share kp, ki and kx,
 so the mean of the two wheels' gain and tau is used; the feed-forward carries the difference.
