@@ -1,0 +1,93 @@
+"""`uktool config` against both emulated robots: names and units, backup and restore."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+
+import pytest
+
+from uktool.cli import main
+from uktool.protocol import generated as g
+
+
+# Run `uktool ARGS...` in this process: (exit status, stdout, stderr).
+def uktool(*args: str) -> tuple[int, str, str]:
+    out, err = io.StringIO(), io.StringIO()
+    rc = 0
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            main(list(args))
+        except SystemExit as exc:
+            rc = int(exc.code or 0)
+    return rc, out.getvalue(), err.getvalue()
+
+
+# Every parameter's raw value, as `config list --json` gives it.
+def raw_params(url: str) -> dict[str, int]:
+    rc, out, err = uktool("config", "list", "--port", url, "--json")
+    assert rc == 0, err
+    return {n: e["raw"] for n, e in json.loads(out).items()}
+
+
+def test_get_and_set_speak_real_units(robot_factory):
+    with robot_factory() as robot:
+        rc, out, err = uktool("config", "set", "kp", "12.25", "--port", robot.url)
+        assert rc == 0 and out.strip() == "kp = 12.25 PWM per (count/tick)", err
+        assert raw_params(robot.url)["kp"] == 802816  # 12.25 * 65536 on the wire
+        rc, out, _ = uktool("config", "get", "stop_ramp", "--port", robot.url)
+        assert out.strip() == "stop_ramp = 0.5 counts/tick per tick"
+        rc, out, _ = uktool("config", "set", "deadband_right", "64", "--port", robot.url)
+        assert out.strip() == "deadband_right = 64 PWM"
+        rc, out, _ = uktool("config", "list", "--port", robot.url)
+        assert "kp" in out and "range [0, 256] PWM per (count/tick)" in out
+
+
+@pytest.mark.parametrize("args, message", [
+    (("set", "kp", "300"), "command line: kp: must be in [0, 256] PWM per (count/tick), got 300"),
+    (("set", "polarity", "1.5"), "polarity: must be a whole number of bits, got 1.5"),
+    (("set", "kp", "fast"), "kp: expected a number in PWM per (count/tick), got 'fast'"),
+    (("get", "speed"), "speed: unknown device parameter (known: kp, ki, kx"),
+])
+def test_bad_values_are_one_line_errors_and_change_nothing(args, message):
+    rc, _out, err = uktool("config", *args, "--port", "emu://cfg-bad?realtime=0&state=none")
+    assert rc == 2 and message in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_backup_and_restore_round_trip(robot_factory, tmp_path):
+    backup = tmp_path / "params.json"
+    with robot_factory() as robot:
+        uktool("config", "set", "kp", "3.5", "--port", robot.url)
+        before = raw_params(robot.url)
+        rc, out, err = uktool("config", "backup", str(backup), "--port", robot.url)
+        assert rc == 0, err
+        doc = json.loads(backup.read_text())
+        assert doc["schema_hash"] == f"0x{g.SCHEMA_HASH:08X}" and doc["firmware"]
+        assert doc["params"]["kp"]["value"] == 3.5
+        for name, value in (("kp", "20"), ("deadband_left", "5"), ("stall_time_ms", "0")):
+            uktool("config", "set", name, value, "--port", robot.url)
+        assert raw_params(robot.url) != before
+        rc, out, err = uktool("config", "restore", str(backup), "--port", robot.url)
+        assert rc == 0, err
+        assert "3 changed: kp, deadband_left, stall_time_ms" in out
+        assert raw_params(robot.url) == before
+
+
+def test_restore_refuses_another_schema_and_any_bad_value_before_writing(robot_factory,
+                                                                          tmp_path):
+    with robot_factory() as robot:
+        good = tmp_path / "good.json"
+        uktool("config", "backup", str(good), "--port", robot.url)
+        before = raw_params(robot.url)
+        doc = json.loads(good.read_text())
+        other = dict(doc, schema_hash="0x0BADF00D")
+        (tmp_path / "other.json").write_text(json.dumps(other))
+        rc, _, err = uktool("config", "restore", str(tmp_path / "other.json"), "--port", robot.url)
+        assert rc == 2 and "0x0BADF00D" in err and f"0x{g.SCHEMA_HASH:08X}" in err, err
+        doc["params"]["kp"]["raw"] = 1  # would change kp, but a later value is out of range
+        doc["params"]["polarity"]["raw"] = 99
+        (tmp_path / "bad.json").write_text(json.dumps(doc))
+        rc, _, err = uktool("config", "restore", str(tmp_path / "bad.json"), "--port", robot.url)
+        assert rc == 2 and "bad.json: params.polarity.raw: must be in [0, 15], got 99" in err
+        assert raw_params(robot.url) == before  # nothing was written
