@@ -172,7 +172,7 @@ fuzz: $(addprefix $(BUILD)/fuzz/fuzz_,$(FUZZ_TARGETS)) $(BUILD)/fuzz/seeds.stamp
 $(BUILD)/avr_check/device_bench.elf: tests/avr/device_bench.cpp $(filter src/core/%,$(SRC_CPP)) \
         $(wildcard src/core/*.h src/*.h include/*.h)
 	@mkdir -p $(@D)
-	@$(AVR_CXX) $(AVR_CXXFLAGS) -mmcu=atmega328p -DUK_EEPROM_BYTES=512 -Isrc -Iinclude \
+	@$(AVR_CXX) $(AVR_CXXFLAGS) -mmcu=atmega328p -DUK_EEPROM_BYTES=384 -Isrc -Iinclude \
 	    -Wl,--gc-sections -o $@ tests/avr/device_bench.cpp $(filter src/core/%,$(SRC_CPP))
 
 bench: $(BUILD)/avr_check/device_bench.elf

@@ -197,7 +197,7 @@ TEST(saturation_recovers_without_windup) {
     // Held while saturated: only the first tick (before any saturation was seen) integrates; a
     // plain integrator would have run into its bound (INTEGRAL_LIMIT_Q16, 2048 counts).
     CHECK(max_integral <= 60 * 65536);
-    CHECK(max_integral < INTEGRAL_LIMIT_Q16);
+    CHECK(max_integral < INTEGRAL_LIMIT_Q8 * 256);
     // Back within 5 % of the new reference in well under a second (100 ticks).
     CHECK(recovery_tick >= 0 && recovery_tick < 30);
     CHECK(m.rate > 9.5 && m.rate < 10.5);

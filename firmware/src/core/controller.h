@@ -9,8 +9,9 @@
 
 namespace uk {
 
-// The integrator's bound: 32767/16 counts in Q16, the largest value its Q4 view (q4_sat) holds.
-static const int32_t INTEGRAL_LIMIT_Q16 = 0x7FFF000;
+// The integrator's bound in Q8 counts: 32767 x 16 (2047.9 counts), so that its Q4 view
+// (integral >> 4) always fits an int16.
+static const int32_t INTEGRAL_LIMIT_Q8 = 32767L * 16;
 
 // Gains and limits of one wheel (units of protocol/uktool-protocol.yaml `params`).
 struct ControllerGains {
@@ -42,11 +43,11 @@ public:
     void reset();
     // One control tick.
     ControllerOutput step(const ControllerGains& g, const ControllerInput& in);
-    // The integrator (sum of rate errors, Q16.16 counts), for tests and telemetry.
-    int32_t integral_q16() const { return integral_q16_; }
+    // The integrator (sum of the Q8 rate errors), as Q16.16 counts, for tests and telemetry.
+    int32_t integral_q16() const { return integral_q8_ * 256; }
 
 private:
-    int32_t integral_q16_;
+    int32_t integral_q8_;
     int8_t sat_dir_;  // +1 / -1 when the previous tick saturated high / low, else 0
 };
 

@@ -88,6 +88,7 @@ private:
     Store store_;
     Executor exec_;
     WheelController ctl_[2];
+    ControllerGains gains_[2];  // taken from params_ at RUN (parameters cannot change during a run)
     FrameParser parser_;
 
     // Link state.

@@ -186,7 +186,7 @@ uint16_t Device::control_wheel(uint8_t w, int32_t delta) {
     in.ref_pos_q16 = mid32(ref_pos_[w]);
     in.meas_counts = meas_counts_[w];
     in.meas_rate_q16 = meas_rate_q16_[w];
-    const ControllerOutput out = ctl_[w].step(params_.gains(w), in);
+    const ControllerOutput out = ctl_[w].step(gains_[w], in);
     if (out.saturated) sat_flags_ |= static_cast<uint8_t>(1u << w);
     drive(w, out.pwm);
     const int16_t mag = out.pwm < 0 ? static_cast<int16_t>(-out.pwm) : out.pwm;

@@ -341,6 +341,7 @@ bool Device::run_start(const uint8_t* payload) {
     hal::tick_counts(counts);
     for (uint8_t w = 0; w < 2; ++w) {
         ctl_[w].reset();
+        gains_[w] = params_.gains(w);
         counts_prev_[w] = counts[w];
         meas_counts_[w] = 0;
         meas_rate_q16_[w] = 0;

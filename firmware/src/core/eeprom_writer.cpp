@@ -29,7 +29,8 @@ bool EepromWriter::enqueue(uint16_t addr, const uint8_t* data, uint16_t len) {
         r.len = len;
         ++run_count_;
     }
-    uint16_t tail = static_cast<uint16_t>((head_ + used_) % RING_BYTES);
+    uint16_t tail = static_cast<uint16_t>(head_ + used_);
+    if (tail >= RING_BYTES) tail = static_cast<uint16_t>(tail - RING_BYTES);
     for (uint16_t i = 0; i < len; ++i) {
         ring_[tail] = data[i];
         tail = static_cast<uint16_t>(tail + 1u == RING_BYTES ? 0 : tail + 1u);

@@ -6,7 +6,7 @@
 #include <stdint.h>
 
 #ifndef UK_WRITE_RING_BYTES
-#define UK_WRITE_RING_BYTES 128
+#define UK_WRITE_RING_BYTES 80  // >= the parameter block (66) and a full chunk (58)
 #endif
 
 namespace uk {
@@ -15,7 +15,6 @@ class EepromWriter {
 public:
     static const uint16_t RING_BYTES = UK_WRITE_RING_BYTES;
     static const uint8_t MAX_RUNS = 4;
-    static_assert((RING_BYTES & (RING_BYTES - 1)) == 0, "ring size: a power of two");
 
     // Forget everything queued (a write already started completes on its own).
     void clear();

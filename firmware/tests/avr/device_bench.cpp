@@ -15,7 +15,7 @@
 
 namespace {
 
-uint8_t ee[UK_EEPROM_BYTES];  // built with -DUK_EEPROM_BYTES=512 to fit the RAM
+uint8_t ee[UK_EEPROM_BYTES];  // built with -DUK_EEPROM_BYTES=384 to fit the RAM
 uint8_t rx[112];
 uint16_t rx_len, rx_pos;
 bool tick_due;
