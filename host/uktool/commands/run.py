@@ -89,8 +89,8 @@ class _LiveLine:
 
     # Show a row at most 10 times per second of robot time.
     def __call__(self, row: dict) -> None:
-        if row["tick"] - self.last_tick < 0.1 / self.period_s:
-            return
+        if 0 <= row["tick"] - self.last_tick < 0.1 / self.period_s:
+            return  # (ticks start again in every lap: a smaller tick is a new lap)
         self.last_tick = row["tick"]
         parts = [f"lap {row.get('lap', 1)} t={(row['tick'] + 1) * self.period_s:6.2f}s"]
         for side in ("left", "right"):
