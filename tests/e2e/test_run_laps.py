@@ -107,3 +107,98 @@ def test_countdown_delays_the_start_and_ctrl_c_during_it_sends_nothing(robot_fac
         code, err, sent = run_inprocess(monkeypatch, capsys, ["run", "--port", robot.url,
                                                               "--json"])
         assert code == 0 and len(sent) == 1 and "starting in" not in err  # emulators: no wait
+
+
+# Pose (x, y, heading) of `end` seen from `start`: the motion of one lap in its own start frame.
+def relative(start: tuple[float, float, float], end: tuple[float, float, float]
+             ) -> tuple[float, float, float]:
+    import math
+
+    dx, dy = end[0] - start[0], end[1] - start[1]
+    c, s = math.cos(start[2]), math.sin(start[2])
+    return (c * dx + s * dy, -s * dx + c * dy, end[2] - start[2])
+
+
+# Apply motion `b` after pose `a` (both as x, y, heading).
+def compose(a: tuple[float, float, float], b: tuple[float, float, float]
+            ) -> tuple[float, float, float]:
+    import math
+
+    c, s = math.cos(a[2]), math.sin(a[2])
+    return (a[0] + c * b[0] - s * b[1], a[1] + s * b[0] + c * b[1], a[2] + b[2])
+
+
+# Upload, run `laps` laps with a log and return the plant's true final pose and wheel angles.
+def run_with_truth(target: str, tmp_path, mission, laps: int, log_path):
+    from tests.conftest import avr_unavailable
+    from uktool.emulator.plant import PlantParams
+    from uktool.protocol.device import Device
+    from uktool.workflow import apply_params, prepare_table, run_header, run_table
+
+    prepared = prepare_table(mission)
+
+    def fly(url: str):
+        with Device.open(url) as dev:
+            up = dev.upload(prepared.data)
+            apply_params(dev, prepared.device_params)
+            run_table(dev, run_header(dev, up.crc32, prepared, str(mission), laps), log_path)
+            return dev.stream.device.plant_state if target == "python" else None
+
+    if target == "python":
+        st = fly(f"emu://truth?realtime=0&mismatch={MISMATCH}&state=none")
+        return (st.x_m, st.y_m, st.heading_rad), st.angle_rad
+    reason = avr_unavailable()
+    if reason:
+        pytest.skip(f"avr target: {reason}")
+    from uktool.emulator.avr import AvrRobot, build, default_firmware
+
+    build()
+    with AvrRobot(elf=default_firmware(), plant=PlantParams().with_mismatch(MISMATCH),
+                  eeprom_path=tmp_path / "eeprom.bin", truth_path=tmp_path / "truth.csv"
+                  ) as robot:
+        fly(robot.url)
+    last = robot.truth().last()
+    return ((last["x_m"], last["y_m"], last["heading_rad"]),
+            (last["angle_left_rad"], last["angle_right_rad"]))
+
+
+@pytest.mark.timeout(300)
+def test_report_odometry_and_travel_match_the_plants_ground_truth(target, tmp_path):
+    """Two replays of a quarter circle that starts and ends at rest (examples/diff-circle.yaml's
+    trapezoid speed law), so nothing moves outside the log: the report's per-lap odometry, chained
+    lap after lap, must end where the plant really is, and its wheel travel must be the plant's
+    wheel angle times the radius. Counts are floor(angle · 1440 / 2π), so travel agrees to a count
+    per lap (0.14 mm); the odometry integrates 10 ms count steps where the plant takes 100 µs
+    steps, which on 1.6 m of gentle arcs stays within a millimetre and a milliradian."""
+    import math
+
+    import yaml
+
+    from uktool.emulator.plant import PlantParams
+    from uktool.mission import load_mission
+    from uktool.planner import plan
+    from uktool.report_html import build_field_report
+
+    data = yaml.safe_load((CIRCLE.parent / "diff-circle.yaml").read_text())
+    data["laps"] = 0.25
+    plant = PlantParams()  # the plant's geometry, so odometry and plant share one robot
+    data["robot"] |= {"wheel_radius": plant.wheel_radius_m, "track_width": plant.track_width_m}
+    mission = tmp_path / "quarter-circle.yaml"
+    mission.write_text(yaml.safe_dump(data))
+    log_path = tmp_path / "run.csv"
+    truth_pose, truth_angles = run_with_truth(target, tmp_path, mission, 2, log_path)
+    log = read_runlog(log_path)
+    fr = build_field_report(log, plan(load_mission(mission)), str(mission), "quarter")
+    assert log.lap_numbers() == [1, 2] and len(fr.laps) == 2
+    pose = (0.0, 0.0, 0.0)
+    for rep in fr.laps:
+        m = rep.measured
+        pose = compose(pose, relative((m.x_m[0], m.y_m[0], m.heading_rad[0]),
+                                      (m.x_m[-1], m.y_m[-1], m.heading_rad[-1])))
+    assert math.hypot(pose[0] - truth_pose[0], pose[1] - truth_pose[1]) < 1e-3, (pose, truth_pose)
+    assert abs(pose[2] - truth_pose[2]) < 1e-3
+    radius = log.header.wheel_radius_m
+    count_m = 2 * math.pi * radius / log.header.counts_per_rev
+    for side, angle in zip(("left", "right"), truth_angles, strict=True):
+        travel = sum(getattr(rep, side).travel_measured_m for rep in fr.laps)
+        assert abs(travel - angle * radius) <= 2 * count_m + 1e-9, side  # one count per lap
