@@ -4,8 +4,9 @@ The plant has a per-wheel gain mismatch (left +15 %, right -10 %) and a dead ban
 time constant unlike the defaults; the left encoder is reported reversed (polarity bit 0 set on
 the device), as a miswired robot would be. Calibration must find the reversal, recover each
 wheel's gain, dead band and time constant within 10 % (the requirement) and the friction within
-30 %, restore every parameter, and its profile, included by the circle mission, must make the
-mismatched robot track the paper's lap within 0.5 % and each wheel's travel within 1 %.
+30 %, keep exactly the profile's values with --push (and restore every parameter on an error),
+and its profile, included by the circle mission, must make the mismatched robot track the
+paper's lap within 0.5 % and each wheel's travel within 1 %.
 """
 
 from __future__ import annotations
@@ -58,10 +59,10 @@ def test_calibration_recovers_the_plant_and_its_gains_track_the_circle(target, t
         uktool("config", "set", "polarity", "1", "--port", robot.url)  # left encoder reversed
         before = device_params(robot.url)
         profile_path = tmp_path / "robot.yaml"
-        doc = json.loads(uktool("calibrate", "--port", robot.url, "--yes", "--json",
+        doc = json.loads(uktool("calibrate", "--port", robot.url, "--yes", "--json", "--push",
                                 "--hold-ticks", "20", "--out", str(profile_path),
                                 "--backup", str(tmp_path / "backup.json")).stdout)
-        assert device_params(robot.url) == before  # restored, polarity 1 included
+        pushed = device_params(robot.url)
         ident = doc["calibration"]
         assert ident["polarity_found"] == 1 and doc["controller"]["polarity"] == 0
         for i, side in enumerate(("left", "right")):
@@ -72,29 +73,24 @@ def test_calibration_recovers_the_plant_and_its_gains_track_the_circle(target, t
             assert got["time_constant_s"] == pytest.approx(TAU, rel=0.10), side
             assert got["friction_radps"] == pytest.approx(FRICTION, rel=0.30), side
         assert yaml.safe_load(profile_path.read_text()) == doc
+        # --push keeps the profile's values; everything else is back as it was.
+        for name, value in doc["controller"].items():
+            q16 = name in ("kp", "ki", "kx", "ff_left", "ff_right")
+            assert pushed[name] == pytest.approx(round(value * 65536) if q16 else value,
+                                                 abs=4), name  # the profile rounds to 1e-4
+        assert {n: v for n, v in pushed.items() if n not in doc["controller"]} == {
+            n: v for n, v in before.items() if n not in doc["controller"]}
 
+        uktool("config", "restore", str(tmp_path / "backup.json"), "--port", robot.url)
+        assert device_params(robot.url) == before  # the backup written before calibrating
         circle = yaml.safe_load((ROOT / "examples" / "circle.yaml").read_text())
         mission = tmp_path / "circle-calibrated.yaml"
         mission.write_text(yaml.safe_dump({"include": profile_path.name, **circle}))
-        report = fly(robot.url, mission, tmp_path)
-        assert device_params(robot.url)["polarity"] == 0  # the profile's fix was applied
+        report = fly(robot.url, mission, tmp_path)  # upload sets the profile's values again
+        assert device_params(robot.url) == pushed
     assert abs(report["lap_time_error_pct"]) <= 0.5
     for side in ("left", "right"):
         assert abs(report["travel_error_pct"][side]) <= 1.0, side
-
-
-@pytest.mark.timeout(300)
-def test_push_keeps_the_calibrated_values(target, tmp_path):
-    with start_robot(target, tmp_path, **plant_options(target)) as robot:
-        doc = json.loads(uktool("calibrate", "--port", robot.url, "-y", "--json", "--push",
-                                "--hold-ticks", "20",
-                                "--backup", str(tmp_path / "b.json")).stdout)
-        after = device_params(robot.url)
-    for name, value in doc["controller"].items():
-        raw = round(value * 65536) if name in ("kp", "ki", "kx", "ff_left", "ff_right") \
-            else value
-        assert after[name] == pytest.approx(raw, abs=2), name  # profile rounds to 4 decimals
-    assert after["telemetry_divider"] == 1 and after["counts_per_rev"] == 1440
 
 
 def test_a_blocked_wheel_stops_calibration_and_parameters_are_restored(target, tmp_path):
