@@ -187,6 +187,13 @@ def test_html_report_renders_in_chromium_with_its_figures_and_numbers(tmp_path):
     done = chromium(tmp_path, "--window-size=1000,2400", f"--screenshot={shot}",
                     (out / "report.html").as_uri())
     assert done.returncode == 0 and png_size(shot.read_bytes()) == (1000, 2400)
+    from PIL import Image
+
+    with Image.open(shot) as im:  # the page drew text, tables and a figure, not a blank sheet
+        grey = im.convert("L").histogram()
+        inked = sum(grey[:240]) / sum(grey)  # share of pixels that are not (near) white
+        colours = len(im.convert("RGB").getcolors(maxcolors=1 << 16) or range(1 << 16))
+    assert 0.02 < inked < 0.6 and colours > 50, (inked, colours)
 
 
 # The text between two markers.
