@@ -147,7 +147,9 @@ def _errors_plot(plt, log: RunLog, laps: list[Report], path: Path) -> Path:
         col = log.columns
         dv = (np.asarray(col[f"{side}_meas_rate_q16"]) - np.asarray(col[f"{side}_ref_rate_q16"]))
         dx = np.asarray(col[f"{side}_meas_counts"]) - np.asarray(col[f"{side}_ref_counts"])
-        ax_v.plot(t, 1000 * dv * mps, color=color, lw=0.8, label=side)
+        ax_v.plot(t, 1000 * dv * mps, color=color, lw=0.5, alpha=0.2)
+        ax_v.plot(t, 1000 * _mean_per_lap(log, dv * mps, 10), color=color, lw=1,
+                  label=f"{side} (10-tick mean)")
         ax_x.plot(t, 1000 * dx * m_per_count, color=color, lw=1, label=side)
     lap_col = np.asarray(log.columns["lap"])
     for n, rep in zip(log.lap_numbers(), laps, strict=False):
