@@ -69,3 +69,22 @@ def test_hand_turning_nobody_does_is_refused(robot_factory):
                 CalibrationSession(dev) as session:
             calibrate(session, ScriptedUi(), Options(turns=2))
         assert dev.params() == before
+
+
+def test_the_terminal_questions_decide_the_polarity(tmp_path, monkeypatch, capsys):
+    # The prompts are host logic only, so one target is enough: the person says the left wheel
+    # turned backward while its count went up, so both its motor and its encoder are reversed.
+    import io
+    import json
+
+    from uktool.cli import main
+
+    monkeypatch.setattr("sys.stdin", io.StringIO("n\ny\n"))
+    url = f"emu://prompt?realtime=0&state={tmp_path / 'emu.json'}"
+    main(["calibrate", "--port", url, "--json", "--hold-ticks", "15",
+          "--backup", str(tmp_path / "b.json")])  # returns normally on success
+    out, err = capsys.readouterr()
+    assert "Did the LEFT wheel turn forward" in err and "Did the RIGHT wheel" in err
+    doc = json.loads(out)
+    assert doc["controller"]["polarity"] == 0b0101
+    assert doc["calibration"]["polarity_found"] == 0

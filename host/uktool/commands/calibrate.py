@@ -14,9 +14,13 @@ class _TerminalUi:
 
     def __init__(self, assume_yes: bool, quiet: bool):
         self.assume_yes, self.quiet = assume_yes, quiet
+        self.counting = False  # a live counts line is open on stderr
 
     # Print a line unless --json.
     def say(self, text: str) -> None:
+        if self.counting:
+            click.echo(err=True)
+            self.counting = False
         if not self.quiet:
             click.echo(text)
 
@@ -38,6 +42,7 @@ class _TerminalUi:
     def show_counts(self, left: int, right: int) -> None:
         if not self.quiet:
             click.echo(f"\r  counts: left {left:+7d}  right {right:+7d}", nl=False, err=True)
+            self.counting = True
 
 
 @click.command("calibrate")
