@@ -31,6 +31,7 @@ HOLD_TAUS = 4.0  # each sweep level lasts this many time constants (steady withi
 HOLD_RANGE_TICKS = (15, 100)
 STILL_TICKS = 12_000  # longest hand-turning run (2 minutes at 100 Hz)
 CPR_AGREE = 0.02  # both wheels' measured counts per revolution must agree within 2 %
+RMS_WARN_COUNTS = 2.0  # a fit worse than this does not describe the motor well
 
 
 class CalibrationError(UkError):
@@ -115,6 +116,12 @@ def calibrate(session: CalibrationSession, ui: Ui, opts: Options = Options()) ->
     _sweep(session, cal, top, hold)
     cal.gains = suggest_gains(cal.wheels["left"].model, cal.wheels["right"].model,
                               opts.lam_ticks)
+    for w in cal.wheels.values():
+        rms = max(w.forward.rms_counts, w.backward.rms_counts)
+        if rms > RMS_WARN_COUNTS:
+            ui.say(f"warning: the {w.wheel} motor model misses the counts by {rms:.1f} counts "
+                   f"RMS per tick: look for backlash, a slipping wheel or a weak battery "
+                   f"(docs/calibration.md, troubleshooting)")
     return cal
 
 
