@@ -13,6 +13,7 @@ import numpy as np
 
 from uktool.calibrate import direction as dr
 from uktool.calibrate.experiment import (
+    DIRECTION_ON_TICKS,
     DIRECTION_PWM_FRACTION,
     Experiment,
     direction_experiment,
@@ -158,7 +159,7 @@ def _direction_step(session: CalibrationSession, ui: Ui, cal: Calibration, pwm: 
                f"calibration (saved only with --push)")
         session.set_params({"polarity": cal.polarity})
     sign = 1 if cal.directions[0].counts > 0 else -1
-    lv = Level(pwm, exp.parts[0][1], exp.parts[0][1] + 30)
+    lv = Level(pwm, exp.parts[0][1], exp.parts[0][1] + DIRECTION_ON_TICKS)
     pos = position_at(rec.tick, sign * rec.counts[0], exp.ticks)
     try:
         return step_tau(pos, lv)
