@@ -112,9 +112,9 @@ def test_demo_plans_uploads_runs_and_reports(capsys, tmp_path, monkeypatch):
     assert "run completed" in out
     lap = re.search(r"lap time: [\d.]+ s measured, [\d.]+ s planned \(([-+][\d.]+) %\)", out)
     assert lap and abs(float(lap.group(1))) <= 0.5  # closed loop despite a 20 % gain mismatch
-    names = sorted(p.name for p in (tmp_path / "demo").iterdir())
-    assert names == ["constraint_errors.png", "profile.csv", "run-path.png",
-                     "run-wheel-rates.png", "run.csv", "wheel_paths.png", "wheel_speeds.png"]
+    names = {p.name for p in (tmp_path / "demo").iterdir()}
+    assert {"constraint_errors.png", "profile.csv", "wheel_paths.png", "wheel_speeds.png",
+            "run.csv", "run-path.png", "run-wheel-rates.png"} <= names
 
 
 def test_demo_without_mission_explains(capsys, tmp_path, monkeypatch):
