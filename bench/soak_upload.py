@@ -90,7 +90,8 @@ def stored_table(dev, attempts: int = 20) -> tuple[int, int]:
 
 
 # Run `uploads` uploads on the device at `url` (stop early after `max_seconds`).
-def soak(target: str, url: str, uploads: int, seed: int, max_seconds: float) -> SoakResult:
+def soak(target: str, url: str, uploads: int, seed: int, max_seconds: float,
+         retries: int | None = None) -> SoakResult:
     from uktool.errors import DeviceError
     from uktool.protocol.crc import table_crc32
     from uktool.protocol.device import Device
@@ -98,6 +99,8 @@ def soak(target: str, url: str, uploads: int, seed: int, max_seconds: float) -> 
     rng, res = random.Random(seed), SoakResult(target)
     start = time.monotonic()
     with Device.open(url) as dev:
+        if retries is not None:  # fewer retransmissions: more failures, to test their outcome
+            dev.link.retries = retries
         expected = stored_table(dev)
         while res.attempted < uploads and time.monotonic() - start < max_seconds:
             table = varied_table(rng)
@@ -166,6 +169,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=1)
     for name, value in DEFAULT_FAULTS.items():
         p.add_argument(f"--{name.replace('_', '-')}", type=float, default=value)
+    p.add_argument("--retries", type=int, default=None,
+                   help="link retransmissions before giving up (default: the protocol's 5)")
     p.add_argument("--eeprom-ms", type=float, default=0.0,
                    help="Python emulator's EEPROM byte time (3.3 as on an Uno; simavr has none)")
     args = p.parse_args(argv)
@@ -178,7 +183,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.target in ("both", "python"):
             inner = f"emu://soak?realtime=1&state={tmp}/emu.json&eeprom_ms={args.eeprom_ms}"
             show(soak("python", faulty(inner, args.seed, faults), args.uploads, args.seed,
-                      args.max_seconds))
+                      args.max_seconds, args.retries))
         if args.target in ("both", "avr"):
             why = avr.tools_missing() or (None if avr.default_firmware() else "firmware not built")
             if why:
@@ -188,7 +193,7 @@ def main(argv: list[str] | None = None) -> int:
             with avr.AvrRobot(avr.default_firmware(), eeprom_path=Path(tmp) / "ee.bin",
                               realtime=True) as robot:
                 show(soak("avr", faulty(robot.url, args.seed, faults), args.uploads, args.seed,
-                          args.max_seconds))
+                          args.max_seconds, args.retries))
     return 0
 
 

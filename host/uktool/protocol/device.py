@@ -19,6 +19,7 @@ from uktool.protocol.link import Link, LinkError, NakError, Pending, check_compa
 
 BAUD = g.PROTOCOL["baud"]
 BOOT_WAIT_S = g.LINK["boot_wait_ms"] / 1000.0
+SILENCE_PING_S = 1.0  # no async message for this long mid-run: check the device is still there
 # name -> (id, name, type, unit, min, max, default, format), as in the protocol definition
 PARAMS_BY_NAME = {p[1]: p for p in g.PARAMS}
 PARAMS_BY_ID = {p[0]: p for p in g.PARAMS}
@@ -260,17 +261,27 @@ class Device:
     # Async messages (TELEMETRY, EVENT) as they arrive; PING every `keepalive_s` if set.
     def messages(self, *, keepalive_s: float | None = None, poll_s: float = 0.01
                  ) -> Iterator[Any]:
-        last_ping = time.monotonic()
+        last_ping = last_msg = time.monotonic()
+        running = False  # the last TELEMETRY said RUNNING or STOPPING
         while True:
             self.link.poll(poll_s)
             for _seq, msg in self.link.take_async():
+                last_msg = time.monotonic()
+                if isinstance(msg, g.Telemetry):
+                    running = msg.state in (g.State.RUNNING, g.State.STOPPING)
                 yield msg
             if self.restarted() and not self._reconnect:
                 raise self._reset_error("the run", " and its motors are off (reset state)")
-            if keepalive_s and time.monotonic() - last_ping >= keepalive_s:
+            now = time.monotonic()
+            # Telemetry stopped mid-run without an EVENT: PING, which a restarted device
+            # answers with NO_SESSION (its EVENT BOOT may have been lost on the line).
+            silent = running and now - last_msg >= SILENCE_PING_S
+            if (keepalive_s and now - last_ping >= keepalive_s) or silent:
                 if self.link.idle:
                     self.link.submit(g.Ping())
-                last_ping = time.monotonic()
+                last_ping = now
+                if silent:
+                    last_msg = now
 
 
 # The parameter definition for `name`, or a DeviceError listing the known names.

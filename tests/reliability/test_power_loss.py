@@ -1,0 +1,107 @@
+"""Power loss during an upload and its commit, on the firmware under simavr.
+
+The robot holds table A. An upload of table B starts and the simulation is stopped after the K-th
+EEPROM byte write (uk_sim --stop-after-eeprom-writes K: the harness saves the EEPROM as it is at
+that instant, exactly what a power cut between two byte writes leaves). The robot is then powered
+up again from the saved EEPROM and must boot holding A or B, valid (STATUS names one of them and
+TABLE_CORRUPT is not raised), for every K from the first staged byte to the last write of the
+commit. The CI run stops at 16 points (every write of the commit and a spread over the staging);
+the slow run at every one of the upload's writes (>= 100)."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+
+from tests.conftest import avr_unavailable
+from uktool.errors import DeviceError
+from uktool.protocol import generated as g
+from uktool.protocol.crc import table_crc32
+from uktool.protocol.device import Device
+from uktool.trajectory.standstill import table_of_size
+
+pytestmark = pytest.mark.avr
+OLD, NEW = table_of_size(60), table_of_size(102)  # NEW: 102 staged bytes + the commit's writes
+
+
+@pytest.fixture(scope="module")
+def prepared(tmp_path_factory):
+    """An EEPROM image holding OLD, and the number of EEPROM writes an upload of NEW makes."""
+    reason = avr_unavailable()
+    if reason:
+        pytest.skip(f"avr target: {reason}")
+    from uktool.emulator.avr import build
+
+    build()
+    work = tmp_path_factory.mktemp("power")
+    image = work / "old.bin"
+    boot(image, upload=OLD)
+    probe = work / "probe.bin"
+    shutil.copy(image, probe)
+    writes = boot(probe, upload=NEW)[1]
+    assert writes >= len(NEW) + 1, writes  # every staged byte, then the slot switch
+    return image, writes
+
+
+# Power up from `image` (uploading `upload` if given); returns (STATUS, EEPROM writes made).
+def boot(image: Path, upload: bytes | None = None, stop_after: int | None = None
+         ) -> tuple[g.Status | None, int]:
+    from uktool.emulator.avr import AvrRobot, default_firmware
+
+    robot = AvrRobot(default_firmware(), eeprom_path=image, stop_after_eeprom_writes=stop_after,
+                     pty=True)  # closing a pty is immediate (pyserial waits 0.3 s on a socket)
+    status = None
+    with robot:
+        try:
+            with Device.open(robot.url, boot_wait_s=0) as dev:
+                if upload is not None:
+                    dev.upload(upload, force=True)
+                status = dev.status()
+        except DeviceError:
+            if stop_after is None:
+                raise
+        if stop_after is not None and status is None:  # the harness cut the power
+            robot.wait(10.0)
+    return status, robot.stats()["eeprom_writes"]
+
+
+# Cut the power at each point, power up again, and check the table the robot boots with.
+def check_points(prepared, tmp_path: Path, points: list[int], table: bytes) -> dict[str, int]:
+    image, _writes = prepared
+    old, new = (len(OLD), table_crc32(OLD)), (len(table), table_crc32(table))
+    seen = {"old": 0, "new": 0}
+    for k in points:
+        cut = tmp_path / f"cut-{k}.bin"
+        shutil.copy(image, cut)
+        boot(cut, upload=table, stop_after=k)
+        status, _ = boot(cut)
+        held = (status.table_len, status.table_crc32)
+        assert held in (old, new), f"cut after write {k}: device holds {held}"
+        assert not status.fault_bits & g.Fault.TABLE_CORRUPT, f"cut after write {k}"
+        assert status.state == g.State.READY, f"cut after write {k}"
+        seen["old" if held == old else "new"] += 1
+    return seen
+
+
+def test_power_cut_at_every_write_of_an_upload_and_its_commit(prepared, tmp_path):
+    _image, writes = prepared
+    points = list(range(1, writes + 1))
+    assert len(points) >= 100
+    seen = check_points(prepared, tmp_path, points, NEW)
+    print(f"figure: power cut after each of the {writes} EEPROM writes of a {len(NEW)}-byte "
+          f"upload: boots with the old table {seen['old']}, the new {seen['new']}, neither 0")
+    assert seen["new"] >= 1 and seen["old"] >= len(NEW)  # staging never touches the old table
+
+
+@pytest.mark.slow
+def test_power_cut_at_random_points_of_large_uploads(prepared, tmp_path):
+    import random
+
+    rng = random.Random(5)
+    big = table_of_size(440)
+    points = sorted(rng.sample(range(1, len(big) + 20), 200))
+    seen = check_points(prepared, tmp_path, points, big)
+    print(f"figure: power cut at {len(points)} random points of a {len(big)}-byte upload: "
+          f"old {seen['old']}, new {seen['new']}, neither 0")
