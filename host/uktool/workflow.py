@@ -206,8 +206,7 @@ def run_header(dev: Device, table_crc32: int, geometry: PreparedTable | None,
 # plan: the whole field workflow in one call (used by `uktool demo`).
 def fly(m, mission_path: str, profile, port: str, out_dir: Path,
         echo: Callable[[str], None] = print):
-    from uktool.report import build_report
-    from uktool.report_plots import write_report_plots
+    from uktool.report_html import build_field_report, write_field_report
     from uktool.runlog import read_runlog
 
     prepared = prepare_mission(m, mission_path, profile)
@@ -221,6 +220,5 @@ def fly(m, mission_path: str, profile, port: str, out_dir: Path,
         header = run_header(dev, up.crc32, prepared, mission_path)
         outcome = run_table(dev, header, log_path)
     echo(f"run {outcome.outcome}: {outcome.rows} telemetry frames")
-    log = read_runlog(log_path)
-    report = build_report(log, profile)
-    return report, [log_path, *write_report_plots(report, log, out_dir)]
+    field = build_field_report(read_runlog(log_path), profile, mission_path, m.name)
+    return field.laps[0], [log_path, *write_field_report(field, out_dir)]

@@ -114,7 +114,7 @@ def test_demo_plans_uploads_runs_and_reports(capsys, tmp_path, monkeypatch):
     assert lap and abs(float(lap.group(1))) <= 0.5  # closed loop despite a 20 % gain mismatch
     names = {p.name for p in (tmp_path / "demo").iterdir()}
     assert {"constraint_errors.png", "profile.csv", "wheel_paths.png", "wheel_speeds.png",
-            "run.csv", "run-path.png", "run-wheel-rates.png"} <= names
+            "run.csv", "run-path.png", "run-wheel-rates.png", "report.html"} <= names
 
 
 def test_demo_without_mission_explains(capsys, tmp_path, monkeypatch):
