@@ -36,26 +36,27 @@ def avr_unavailable() -> str | None:
 
 
 @contextlib.contextmanager
-def start_robot(target: str, workdir: Path, *, mismatch: float = 0.0, name: str = "t",
-                realtime: int = 0, **plant: float) -> Iterator[Robot]:
-    """Power up one emulated robot with the given plant options; power it down afterwards.
+def start_robot(target: str, workdir: Path, *, name: str = "t", realtime: int = 0,
+                **plant: object) -> Iterator[Robot]:
+    """Power up one emulated robot; power it down afterwards.
 
+    Plant options use the emu:// option names on both targets (mismatch, mismatch_left,
+    mismatch_right, gain, tau, deadband, friction, block, block_at, ...; docs/emulators.md).
     `realtime=1` paces the Python emulator to the wall clock (simavr runs faster than real time
     either way, which is what wall-clock host timers need)."""
+    pairs = [(k, str(v)) for k, v in plant.items()]
     if target == "python":
-        opts = {"realtime": realtime, "mismatch": mismatch,
-                "state": workdir / f"emu-{name}.json", **plant}
-        query = "&".join(f"{k}={v}" for k, v in opts.items())
-        yield Robot(target, f"emu://{name}?{query}")
+        opts = [("realtime", str(realtime)), ("state", str(workdir / f"emu-{name}.json")), *pairs]
+        yield Robot(target, f"emu://{name}?" + "&".join(f"{k}={v}" for k, v in opts))
         return
     from uktool.emulator.avr import AvrRobot, build, default_firmware
-    from uktool.emulator.plant import PlantParams
+    from uktool.emulator.options import options_from_pairs
 
     reason = avr_unavailable()
     if reason:
         pytest.skip(f"avr target: {reason}")
     build()
-    params = PlantParams(**plant).with_mismatch(mismatch) if mismatch else PlantParams(**plant)
+    params = options_from_pairs(pairs, source="test plant").plant
     with AvrRobot(elf=default_firmware(), plant=params,
                   eeprom_path=workdir / f"eeprom-{name}.bin") as harness:
         yield Robot(target, harness.url, harness)

@@ -26,16 +26,10 @@ GAIN, TAU, DEADBAND, FRICTION = 18.0, 0.07, 0.07, 0.4  # rad/s per duty, s, duty
 MISMATCH = (0.15, -0.10)  # left, right
 
 
-# The plant options for a target (the URL option names differ from PlantParams' fields).
+# The plant of these tests (emu:// option names, which both targets take).
 def plant_options(target: str, **extra) -> dict:
-    if target == "python":
-        return {"gain": GAIN, "tau": TAU, "deadband": DEADBAND, "friction": FRICTION,
-                "mismatch_left": MISMATCH[0], "mismatch_right": MISMATCH[1], **extra}
-    opts = {"gain_radps_per_duty": GAIN, "time_constant_s": TAU, "deadband_duty": DEADBAND,
-            "friction_radps": FRICTION, "gain_mismatch": MISMATCH}
-    if "block" in extra:
-        opts["block_at_s"] = (0.0, None)
-    return opts
+    return {"gain": GAIN, "tau": TAU, "deadband": DEADBAND, "friction": FRICTION,
+            "mismatch_left": MISMATCH[0], "mismatch_right": MISMATCH[1], **extra}
 
 
 # Run `uktool ARGS...`; returns the completed process (stdout, stderr, returncode).
