@@ -1,0 +1,93 @@
+# Expected outcome of every file of the bad-input corpus: the one line uktool prints on stderr
+# (after "uktool: "; PORT stands for the --port URL) and the exit status. Each mission is given to
+# `uktool plan`, `uktool compile` and `uktool upload`, each table to `uktool upload`; none may
+# send an upload frame to the device (`commands` limits the commands tried). `plan: ok` marks a mission that parses and plans but that
+# the robot cannot follow: `plan` reports it as infeasible (exit 0), compile and upload refuse.
+missions:
+  wrong_type_track_width.yaml:
+    exit: 2
+    message: "wrong_type_track_width.yaml: robot.track_width: must be a number in m, got 'wide'"
+  string_for_number.yaml:
+    exit: 2
+    message: "string_for_number.yaml: speed.accel: must be a number in m/s^2, got '0.2 m/s2'"
+  list_for_section.yaml:
+    exit: 2
+    message: "list_for_section.yaml: speed: must be a mapping, got ['trapezoid', 0.15]"
+  not_a_mapping.yaml:
+    exit: 2
+    message: "not_a_mapping.yaml: (top level): must be a mapping, got ['robot', 'path']"
+  syntax_error.yaml:
+    exit: 2
+    message: "syntax_error.yaml: line 18: did not find expected ',' or ']'"
+  missing_robot.yaml:
+    exit: 2
+    message: "missing_robot.yaml: robot: is required"
+  missing_path_radius.yaml:
+    exit: 2
+    message: "missing_path_radius.yaml: path.radius: is required"
+  unknown_field.yaml:
+    exit: 2
+    message: "unknown_field.yaml: robot.mas: unknown field (value 1.2)"
+  unknown_speed_law.yaml:
+    exit: 2
+    message: "unknown_speed_law.yaml: speed.law: must be one of constant, trapezoid, got 'warp'"
+  negative_radius.yaml:
+    exit: 2
+    message: "negative_radius.yaml: path.radius: must be > 0 m, got -0.5"
+  negative_wheel_radius.yaml:
+    exit: 2
+    message: "negative_wheel_radius.yaml: robot.wheel_radius: must be > 0 m, got -0.0325"
+  negative_laps.yaml:
+    exit: 2
+    message: "negative_laps.yaml: laps: must be > 0, got -2"
+  zero_counts_per_rev.yaml:
+    exit: 2
+    message: "zero_counts_per_rev.yaml: robot.counts_per_rev: must be an integer >= 1, got 0"
+  huge_sample_rate.yaml:
+    exit: 2
+    message: "huge_sample_rate.yaml: sample_rate: must be <= 100000 Hz, got 1e+09"
+  impossible_speed.yaml:
+    exit: 2
+    plan: ok
+    message: "impossible_speed.yaml: left.speed: infeasible profile: left wheel speed 0.9408 m/s at t = 2.980 s exceeds the robot's limit 0.5 m/s"
+  tight_circle.yaml:
+    exit: 2
+    plan: ok
+    message: "tight_circle.yaml: right.speed: infeasible profile: right wheel speed 0.75 m/s at t = 0.510 s exceeds the robot's limit 0.5 m/s"
+  paper_model_on_an_ellipse.yaml:
+    exit: 2
+    message: "paper_model_on_an_ellipse.yaml: path.kind: the paper model follows only a circle, got 'ellipse'"
+  huge_duration.yaml:
+    exit: 2
+    commands: [plan]  # compile and upload plan it first, as plan does
+    xfail: "the mission loader accepts any duration and the planner then integrates for ever (a 1-day duration ran > 100 s); it should refuse a duration whose table cannot exist"
+    message: "huge_duration.yaml: duration: "
+tables:
+  empty.ukt:
+    exit: 2
+    message: "empty.ukt: size: 0 bytes, a table has at least 40"
+  truncated.ukt:
+    exit: 2
+    message: "truncated.ukt: size: 29 bytes, a table has at least 40"
+  bad_magic.ukt:
+    exit: 2
+    message: "bad_magic.ukt: magic: expected b'UKTB', got b'UKTX'"
+  garbage.ukt:
+    exit: 2
+    message: "garbage.ukt: magic: expected b'UKTB', got b'DDDD'"
+  wrong_version.ukt:
+    exit: 2
+    message: "wrong_version.ukt: version: format 9 with a 36-byte header, expected 1 and 36"
+  bad_crc.ukt:
+    exit: 2
+    message: "bad_crc.ukt: crc: CRC32 is 0x2387affd, the table says 0x45359391"
+  wrong_period.ukt:
+    exit: 3
+    message: "wrong_period.ukt: table is for a 5000 µs control period, PORT runs at 10000 µs; set control.rate to 100 Hz and recompile"
+  too_big_for_an_uno.ukt:
+    exit: 3
+    message: "too_big_for_an_uno.ukt: table of 2000 bytes exceeds PORT's capacity of 928 bytes"
+  wrong_counts_per_rev.ukt:
+    exit: 3
+    xfail: "the host uploads a table compiled for 360 counts/rev to a device set to 1440 and only the device's commit refuses it (TABLE_INVALID, without saying why); workflow.check_fits could compare the table's counts_per_rev with the device's parameter before sending"
+    message: "wrong_counts_per_rev.ukt: "

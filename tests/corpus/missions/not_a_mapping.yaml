@@ -1,0 +1,3 @@
+# Broken on purpose (tests/corpus): see docs/bad-input.md.
+- robot
+- path
