@@ -48,7 +48,11 @@ struct Bench {
         rx.reset();
         got.clear();
         pump(3);
+        boot_events_before_tick = events(proto::Event::BOOT);
+        native::tick();  // the first control tick; events go out from then on
+        pump(3);
     }
+    int boot_events_before_tick = 0;
     // Run the main loop and collect whatever the device sent.
     void pump(int passes) {
         for (int i = 0; i < passes; ++i) {
@@ -172,6 +176,7 @@ TEST(device_boot_motors_off_and_boot_event) {
     CHECK_EQ(b.state(), static_cast<uint8_t>(proto::State::IDLE));
     CHECK_EQ(native::motor(0), 0);
     CHECK(!native::driver_enabled());
+    CHECK_EQ(b.boot_events_before_tick, 0);  // EVENT BOOT waits for the first tick (10 ms)
     CHECK_EQ(b.events(proto::Event::BOOT), 1);
     CHECK(b.dev.fault_bits() & proto::fault_bit::PARAMS_CORRUPT);  // blank EEPROM: defaults
 }

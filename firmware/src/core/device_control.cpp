@@ -126,8 +126,10 @@ void Device::queue_event(uint8_t code, int32_t detail) {
     ++event_count_;
 }
 
-// Send queued EVENTs while the TX ring has room for a whole frame.
+// Send queued EVENTs while the TX ring has room for a whole frame. Nothing goes out before the
+// first control tick (10 ms after reset), so EVENT BOOT does not race the serial line's start.
 void Device::flush_events() {
+    if (uptime_ms_ == 0) return;
     while (event_count_ != 0 && hal::serial_tx_free() >= FRAME_MAX_WIRE) {
         uint8_t p[msg::event::LEN_MAX];
         p[msg::event::OFF_CODE] = events_[0].code;
