@@ -176,8 +176,18 @@ TEST(device_boot_motors_off_and_boot_event) {
     CHECK_EQ(b.state(), static_cast<uint8_t>(proto::State::IDLE));
     CHECK_EQ(native::motor(0), 0);
     CHECK(!native::driver_enabled());
-    CHECK_EQ(b.boot_events_before_tick, 0);  // EVENT BOOT waits for the first tick (10 ms)
+    CHECK_EQ(b.boot_events_before_tick, 1);  // EVENT BOOT goes out at once
     CHECK_EQ(b.events(proto::Event::BOOT), 1);
+    // It is preceded by a lone 0x00 that ends any half frame in the host's receiver.
+    native::reset_volatile();
+    hal::init();
+    Identity id = {static_cast<uint8_t>(proto::Board::NATIVE), 0, 0, 192};
+    b.dev.boot(id);
+    b.dev.loop_once();
+    uint8_t first[2] = {0xAA, 0xAA};
+    CHECK_EQ(native::tx_take(first, 2), 2);
+    CHECK_EQ(first[0], 0);
+    CHECK(first[1] != 0);
     CHECK(b.dev.fault_bits() & proto::fault_bit::PARAMS_CORRUPT);  // blank EEPROM: defaults
 }
 

@@ -69,6 +69,9 @@ void Device::boot(const Identity& id) {
     const uint8_t cause = hal::reset_cause();
     if (cause & MCUSR_WATCHDOG) faults_ |= proto::fault_bit::WATCHDOG_RESET;
     state_ = idle_state();
+    // A lone delimiter first: it ends any half frame a reset cut short in the host's receiver
+    // (protocol/spec.md section 2), so the EVENT BOOT that follows is received intact.
+    hal::serial_write(0);
     queue_event(v(proto::Event::BOOT), cause);
 }
 
@@ -126,10 +129,8 @@ void Device::queue_event(uint8_t code, int32_t detail) {
     ++event_count_;
 }
 
-// Send queued EVENTs while the TX ring has room for a whole frame. Nothing goes out before the
-// first control tick (10 ms after reset), so EVENT BOOT does not race the serial line's start.
+// Send queued EVENTs while the TX ring has room for a whole frame.
 void Device::flush_events() {
-    if (uptime_ms_ == 0) return;
     while (event_count_ != 0 && hal::serial_tx_free() >= FRAME_MAX_WIRE) {
         uint8_t p[msg::event::LEN_MAX];
         p[msg::event::OFF_CODE] = events_[0].code;
