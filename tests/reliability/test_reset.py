@@ -106,7 +106,8 @@ def test_cli_reports_a_reset_in_one_line(tmp_path):
 @pytest.mark.xfail(strict=True, reason="after a reset the firmware sends EVENT BOOT without a "
                    "leading 0x00, so the tail of the frame the reset cut short swallows it at "
                    "the host's deframer (spec §2 lets a sender prefix 0x00 to flush a half "
-                   "frame); the host falls back to a PING, answered NO_SESSION")
+                   "frame); the host falls back to a PARAM_GET after 1 s of silence, answered "
+                   "NO_SESSION")
 def test_event_boot_reaches_the_host_after_a_reset_mid_run(rig_factory):
     # about half of the resets land while a TELEMETRY frame is on the line: ten resets
     with rig_factory() as rig, Device.open(rig.url) as dev:

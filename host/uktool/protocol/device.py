@@ -19,7 +19,7 @@ from uktool.protocol.link import Link, LinkError, NakError, Pending, check_compa
 
 BAUD = g.PROTOCOL["baud"]
 BOOT_WAIT_S = g.LINK["boot_wait_ms"] / 1000.0
-SILENCE_PING_S = 1.0  # no async message for this long mid-run: check the device is still there
+SILENCE_PROBE_S = 1.0  # no async message for this long mid-run: check the session still stands
 # name -> (id, name, type, unit, min, max, default, format), as in the protocol definition
 PARAMS_BY_NAME = {p[1]: p for p in g.PARAMS}
 PARAMS_BY_ID = {p[0]: p for p in g.PARAMS}
@@ -273,15 +273,17 @@ class Device:
             if self.restarted() and not self._reconnect:
                 raise self._reset_error("the run", " and its motors are off (reset state)")
             now = time.monotonic()
-            # Telemetry stopped mid-run without an EVENT: PING, which a restarted device
-            # answers with NO_SESSION (its EVENT BOOT may have been lost on the line).
-            silent = running and now - last_msg >= SILENCE_PING_S
-            if (keepalive_s and now - last_ping >= keepalive_s) or silent:
+            # Telemetry stopped mid-run without an EVENT: ask for a parameter, which needs a
+            # session, so a restarted device answers NO_SESSION (its EVENT BOOT may have been
+            # lost on the line; PING and STATUS_GET would be served without a session).
+            if running and now - last_msg >= SILENCE_PROBE_S:
+                if self.link.idle:
+                    self.link.submit(g.ParamGet(g.PARAMS[0][0]))
+                last_msg = now
+            if keepalive_s and now - last_ping >= keepalive_s:
                 if self.link.idle:
                     self.link.submit(g.Ping())
                 last_ping = now
-                if silent:
-                    last_msg = now
 
 
 # The parameter definition for `name`, or a DeviceError listing the known names.
