@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import pytest
-from conftest import EXAMPLES, example_data, mission_with
 
+from conftest import EXAMPLES, example_data, mission_with
 from uktool.errors import InputError
 from uktool.mission import load_mission, parse_mission
 

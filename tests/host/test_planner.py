@@ -6,8 +6,8 @@ import math
 
 import numpy as np
 import pytest
-from conftest import EXAMPLES, mission_with, planned
 
+from conftest import EXAMPLES, mission_with, planned
 from uktool.dynamics import cases
 from uktool.dynamics.generated import diff_drive_coast
 from uktool.dynamics.integrate import dop853, scipy_solve
