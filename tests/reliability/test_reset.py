@@ -73,7 +73,7 @@ def test_reset_mid_run_is_reported_motors_off_and_the_next_run_works(rig_factory
         assert motors_off_since(truth) is not None
 
 
-def test_cli_reports_a_reset_in_one_line(tmp_path):
+def test_cli_reports_a_reset_in_one_line(tmp_path, capsys):
     # the emulator restarts after the first UPLOAD_DATA chunk: a one-line error, exit status 3
     from uktool.cli import main
 
@@ -99,15 +99,16 @@ def test_cli_reports_a_reset_in_one_line(tmp_path):
             main(["upload", str(tmp_path / "t.ukt"), "--port", url])
     finally:
         pe.Serial.write = original
-    assert exc.value.code == 3
+    # (the progress bar leaves its line open: the error follows it on the same line)
+    err = [ln[ln.index("uktool: "):] for ln in capsys.readouterr().err.splitlines()
+           if "uktool: " in ln]
+    assert exc.value.code == 3 and len(err) == 1
+    assert "the device restarted during the upload" in err[0], err
+    assert "keeps its previous table (42 bytes" in err[0], err
 
 
-@pytest.mark.parametrize("target", ["avr"])
-@pytest.mark.xfail(strict=True, reason="after a reset the firmware sends EVENT BOOT without a "
-                   "leading 0x00, so the tail of the frame the reset cut short swallows it at "
-                   "the host's deframer (spec §2 lets a sender prefix 0x00 to flush a half "
-                   "frame); the host falls back to a PARAM_GET after 1 s of silence, answered "
-                   "NO_SESSION")
+# Before the firmware sent a lone 0x00 ahead of EVENT BOOT, the tail of the frame a reset cut short
+# swallowed BOOT at the host's deframer: lost after 8 of 10 resets mid-run on simavr.
 def test_event_boot_reaches_the_host_after_a_reset_mid_run(rig_factory):
     # about half of the resets land while a TELEMETRY frame is on the line: ten resets
     with rig_factory() as rig, Device.open(rig.url) as dev:
