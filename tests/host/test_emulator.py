@@ -58,8 +58,8 @@ def test_no_session_before_hello(state):
 def test_upload_commit_status_and_persistence(state):
     table = trapezoid()
     link, _ = session(open_emu(state))
-    # a new board's EEPROM is blank: defaults, and PARAMS_CORRUPT latched (firmware store.cpp)
-    assert link.request(g.StatusGet()).fault_bits == g.Fault.PARAMS_CORRUPT
+    # a new board's EEPROM is blank: the defaults, and no fault to report (firmware store.cpp)
+    assert link.request(g.StatusGet()).fault_bits == 0
     assert all(isinstance(r, g.Ack) for r in upload(link, table))
     st = link.request(g.StatusGet())
     assert (st.state, st.table_len, st.table_crc32) == (g.State.READY, len(table), table_crc(table))

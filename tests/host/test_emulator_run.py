@@ -221,7 +221,7 @@ def test_controller_is_bit_exact_with_the_firmware(tmp_path):
         pytest.skip(f"cannot build the firmware controller natively: {exc}")
     import random
     rng = random.Random(7)
-    gains = Gains(524288, 32768, 131072, 1966080, 80, 700)
+    gains = Gains(611_123, 40_961, 97_003, 1_900_417, 73, 700)  # not powers of two
     rows = []
     pos = meas = 0
     for _ in range(2000):

@@ -9,7 +9,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-Q16_OPERAND_LIMIT = 0x3FFFFFFF  # |value| accepted by mul_q16_q16 (2^30 - 1)
+Q16_OPERAND_LIMIT = 0x3FFFFFFF  # |reference rate| the controller accepts (2^30 - 1)
+INTEGRAL_LIMIT_Q8 = 32767 * 16  # integrator clamp: 2047.9 counts in Q8
 
 
 # Clamp v to [-limit, limit] (fixed.h clamp_sym).
@@ -17,9 +18,15 @@ def clamp_sym(v: int, limit: int) -> int:
     return limit if v > limit else (-limit if v < -limit else v)
 
 
-# floor(gain * value / 2^32): a Q16.16 gain times a Q16.16 quantity, in PWM units (fixed.h).
+# floor(gain * value / 2^32): a Q16.16 gain times a Q16.16 quantity, in PWM units (fixed.h
+# forms it from four 16 x 16-bit products).
 def mul_q16_q16(gain: int, value: int) -> int:
     return (gain * value) >> 32
+
+
+# Saturate to int16.
+def sat16(v: int) -> int:
+    return 32767 if v > 32767 else (-32768 if v < -32768 else v)
 
 
 # Reinterpret the low 32 bits of an integer as int32 (a C cast).
@@ -44,34 +51,36 @@ class Gains:
 class WheelController:
     """Integrator and saturation memory of one wheel; reset() at RUN gives a bumpless start."""
 
-    integral_q16: int = 0
+    integral_q8: int = 0  # accumulated rate error, Q8 counts
     sat_dir: int = 0  # +1 / -1 when the previous tick saturated high / low
+
+    @property
+    def integral_q16(self) -> int:
+        """The integrator as the firmware reports it (Q16 counts)."""
+        return self.integral_q8 * 256
 
     # Zero the integrator and the saturation memory.
     def reset(self) -> None:
-        self.integral_q16 = 0
+        self.integral_q8 = 0
         self.sat_dir = 0
 
-    # One control tick: returns (pwm, saturated).
+    # One control tick (firmware/README.md, "Controller arithmetic"): returns (pwm, saturated).
     def step(self, g: Gains, ref_rate_q16: int, ref_pos_q16_low: int, meas_counts: int,
              meas_rate_q16: int) -> tuple[int, bool]:
         ref = clamp_sym(ref_rate_q16, Q16_OPERAND_LIMIT)
-        e_rate = clamp_sym(ref - clamp_sym(meas_rate_q16, Q16_OPERAND_LIMIT), Q16_OPERAND_LIMIT)
-        meas_pos_q16 = (meas_counts << 16) & 0xFFFFFFFF
-        e_pos = clamp_sym(as_i32((ref_pos_q16_low - meas_pos_q16) & 0xFFFFFFFF),
-                          Q16_OPERAND_LIMIT)
-        hold = (self.sat_dir > 0 and e_rate > 0) or (self.sat_dir < 0 and e_rate < 0)
+        e_rate8 = sat16(as_i32(ref - meas_rate_q16) >> 8)
+        e_pos4 = sat16(as_i32(ref_pos_q16_low - (meas_counts << 16)) >> 12)
+        hold = (self.sat_dir > 0 and e_rate8 > 0) or (self.sat_dir < 0 and e_rate8 < 0)
         if not hold:
-            self.integral_q16 = clamp_sym(self.integral_q16 + e_rate, Q16_OPERAND_LIMIT)
+            self.integral_q8 = clamp_sym(self.integral_q8 + e_rate8, INTEGRAL_LIMIT_Q8)
         u = mul_q16_q16(g.ff_q16, ref)
         if ref > 0:
             u += g.deadband_pwm
         elif ref < 0:
             u -= g.deadband_pwm
-        u += mul_q16_q16(g.kp_q16, e_rate)
-        u += mul_q16_q16(g.ki_q16, self.integral_q16)
-        u += mul_q16_q16(g.kx_q16, e_pos)
-        u = as_i32(u)
+        u += (g.kp_q16 * e_rate8) >> 24
+        u += (g.ki_q16 * (self.integral_q8 >> 4)) >> 20
+        u += (g.kx_q16 * e_pos4) >> 20
         limit = g.pwm_limit
         self.sat_dir = 1 if u > limit else (-1 if u < -limit else 0)
         return clamp_sym(u, limit), self.sat_dir != 0

@@ -96,8 +96,10 @@ class SimDevice:
             self.fault_bits |= g.Fault.TABLE_CORRUPT
         self.params = {p[1]: p[6] for p in g.PARAMS}
         self.params_saved: dict[str, int] | None = None  # the EEPROM's parameter block
-        if loaded.params_corrupt or set(loaded.state.params) != set(self.params):
-            self.fault_bits |= g.Fault.PARAMS_CORRUPT  # blank or damaged: defaults (store.cpp)
+        if not loaded.params_corrupt and not loaded.state.params:
+            pass  # blank EEPROM (a new board): the defaults, nothing to report (store.cpp)
+        elif loaded.params_corrupt or set(loaded.state.params) != set(self.params):
+            self.fault_bits |= g.Fault.PARAMS_CORRUPT  # damaged: defaults
         else:
             self.params.update(loaded.state.params)
             self.params_saved = dict(self.params)
