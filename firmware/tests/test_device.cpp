@@ -188,7 +188,8 @@ TEST(device_boot_motors_off_and_boot_event) {
     CHECK_EQ(native::tx_take(first, 2), 2);
     CHECK_EQ(first[0], 0);
     CHECK(first[1] != 0);
-    CHECK(b.dev.fault_bits() & proto::fault_bit::PARAMS_CORRUPT);  // blank EEPROM: defaults
+    CHECK(!(b.dev.fault_bits() & proto::fault_bit::PARAMS_CORRUPT));  // blank EEPROM: defaults
+    CHECK_EQ(b.dev.params().get(proto::param::KP), proto::PARAM_DEFAULT[0]);
 }
 
 TEST(device_sessions_and_handshake) {
@@ -213,7 +214,7 @@ TEST(device_sessions_and_handshake) {
     CHECK_EQ(r.payload[proto::msg::info::OFF_SESSION_OK], 1);
     CHECK_EQ(proto::get_u32(&r.payload[proto::msg::info::OFF_SCHEMA_HASH]), proto::SCHEMA_HASH);
     CHECK_EQ(proto::get_u32(&r.payload[proto::msg::info::OFF_CONTROL_PERIOD_US]), 10000);
-    CHECK_EQ(proto::get_u16(&r.payload[proto::msg::info::OFF_TABLE_CAPACITY_BYTES]), EE_DATA_BYTES);
+    CHECK_EQ(proto::get_u16(&r.payload[proto::msg::info::OFF_TABLE_CAPACITY_BYTES]), MAX_TABLE_BYTES);
     CHECK_EQ(proto::get_u16(&r.payload[proto::msg::info::OFF_RX_WINDOW_BYTES]), 192);
     CHECK_EQ(r.payload[proto::msg::info::OFF_PARAM_COUNT], 15);
     CHECK_EQ(b.ask(MsgType::PARAM_GET, {1}).type, 0x44);
@@ -386,13 +387,14 @@ TEST(device_stall_link_timeout_and_overrun_faults) {
     CHECK_EQ(native::motor(0), 0);
     b.ask(MsgType::CLEAR_FAULT);
     b.plant = true;
-    // Link timeout 100 ms: no frames during the run -> fault after 10 ticks.
+    // Link timeout 100 ms: no frames during the run. The RUN frame came in up to a tick before
+    // the first tick, so only after 11 ticks have 100 ms surely passed: fault on the 11th.
     std::vector<uint8_t> set(5);
     set[0] = proto::param::LINK_TIMEOUT_MS;
     store_u32(&set[1], 100);
     CHECK_EQ(b.ask(MsgType::PARAM_SET, set).type, 0x44);
     b.ask(MsgType::RUN, crc_payload(crc_field(t)));
-    b.tick(9);
+    b.tick(10);
     CHECK_EQ(b.state(), static_cast<uint8_t>(proto::State::RUNNING));
     b.tick(1);
     CHECK_EQ(b.state(), static_cast<uint8_t>(proto::State::FAULT));
@@ -428,6 +430,14 @@ TEST(device_params_persist_and_are_checked) {
     b.boot(false);
     CHECK(!(b.dev.fault_bits() & proto::fault_bit::PARAMS_CORRUPT));
     CHECK_EQ(b.dev.params().get(proto::param::KP), 3 << 16);
+    // A block that is present (magic found) but fails its CRC: defaults and PARAMS_CORRUPT.
+    native::eeprom()[5] ^= 0x01;
+    b.boot(false);
+    CHECK(b.dev.fault_bits() & proto::fault_bit::PARAMS_CORRUPT);
+    CHECK_EQ(b.dev.params().get(proto::param::KP), proto::PARAM_DEFAULT[0]);
+    native::eeprom()[5] ^= 0x01;
+    b.boot(false);
+    CHECK(!(b.dev.fault_bits() & proto::fault_bit::PARAMS_CORRUPT));
     b.hello();
     CHECK_EQ(b.ask(MsgType::PARAM_DEFAULTS).type, 0x40);
     CHECK_EQ(b.dev.params().get(proto::param::KP), proto::PARAM_DEFAULT[0]);

@@ -77,7 +77,7 @@ TEST(store_commits_and_alternates_slots) {
     Store s;
     CHECK(s.boot());
     CHECK_EQ(s.table_len(), 0);
-    CHECK_EQ(s.capacity(), EE_DATA_BYTES);
+    CHECK_EQ(s.capacity(), EE_DATA_BYTES - MIN_TABLE_BYTES);  // 886 on an Uno
     const std::vector<uint8_t> a = table_of(20, 1), b = table_of(30, 2), c = table_of(10, 3);
     CHECK_EQ(upload(s, a), 0);
     CHECK_EQ(s.table_len(), a.size());
@@ -90,6 +90,31 @@ TEST(store_commits_and_alternates_slots) {
     CHECK(again.boot());
     CHECK_EQ(again.table_crc32(), crc_field(c));
     CHECK_EQ(again.table_len(), c.size());
+}
+
+TEST(store_never_fills_up_so_a_big_table_can_be_replaced) {
+    native::reset_all();
+    Store s;
+    s.boot();
+    int k = 1;
+    while (table_of(k + 1, 1).size() <= MAX_TABLE_BYTES) ++k;
+    const std::vector<uint8_t> big = table_of(k, 1), too_big = table_of(k + 1, 2);
+    CHECK(big.size() > MAX_TABLE_BYTES - 8);
+    CHECK_EQ(upload(s, too_big), static_cast<uint8_t>(proto::Error::TOO_LARGE));
+    CHECK_EQ(upload(s, big), 0);
+    // Room is left beside the big table for the smallest valid table (one KEEP byte per wheel).
+    CHECK(s.capacity() >= MIN_TABLE_BYTES);
+    CHECK_EQ(s.capacity(), EE_DATA_BYTES - big.size());
+    std::vector<test::Seg> one(1, test::Seg{2, 5, 0, 0});
+    const std::vector<uint8_t> tiny = test::build_table(one, one, 5);
+    CHECK_EQ(tiny.size(), MIN_TABLE_BYTES);
+    CHECK_EQ(upload(s, tiny), 0);
+    CHECK_EQ(s.capacity(), MAX_TABLE_BYTES);
+    const std::vector<uint8_t> big2 = table_of(k, 3);
+    CHECK_EQ(upload(s, big2), 0);
+    Store again;
+    CHECK(again.boot());
+    CHECK_EQ(again.table_crc32(), crc_field(big2));
 }
 
 TEST(store_refusals_keep_the_old_table) {
@@ -234,13 +259,16 @@ TEST(params_round_trip_and_corruption) {
     Store s;
     s.boot();
     int32_t v[15];
-    CHECK(!s.params_load(v, 15));  // blank EEPROM
+    CHECK_EQ(s.params_load(v, 15), PARAMS_ABSENT);  // blank EEPROM
     int32_t w[15];
     for (int i = 0; i < 15; ++i) w[i] = i * 1000 - 7;
     CHECK(s.params_save(w, 15));
     drain(s);
-    CHECK(s.params_load(v, 15));
+    CHECK_EQ(s.params_load(v, 15), PARAMS_LOADED);
     CHECK(memcmp(v, w, sizeof v) == 0);
     native::eeprom()[10] ^= 0x10;
-    CHECK(!s.params_load(v, 15));
+    CHECK_EQ(s.params_load(v, 15), PARAMS_BAD);  // magic present, CRC fails
+    native::eeprom()[10] ^= 0x10;
+    native::eeprom()[2] = 9;  // another block version
+    CHECK_EQ(s.params_load(v, 15), PARAMS_BAD);
 }

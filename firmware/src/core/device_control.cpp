@@ -61,9 +61,11 @@ void Device::boot(const Identity& id) {
     }
     motors_off();
     int32_t stored[PARAMS_MAX];
-    if (!store_.params_load(stored, Params::count()) || !params_.assign(stored)) {
+    const ParamsLoad loaded = store_.params_load(stored, Params::count());
+    if (loaded != PARAMS_LOADED || !params_.assign(stored)) {
         params_.set_defaults();
-        faults_ |= proto::fault_bit::PARAMS_CORRUPT;
+        // A blank block (new board, magic absent) is not corrupt: defaults, silently.
+        if (loaded != PARAMS_ABSENT) faults_ |= proto::fault_bit::PARAMS_CORRUPT;
     }
     if (!store_.boot()) faults_ |= proto::fault_bit::TABLE_CORRUPT;
     const uint8_t cause = hal::reset_cause();
@@ -250,7 +252,10 @@ void Device::control_tick(uint8_t missed) {
     const int32_t link_timeout = params_.get(proto::param::LINK_TIMEOUT_MS);
     if (link_timeout != 0) {
         if (since_frame_ms_ < 0xFFFF - TICK_MS) since_frame_ms_ = static_cast<uint16_t>(since_frame_ms_ + TICK_MS);
-        if (since_frame_ms_ >= link_timeout) stall_bits |= proto::fault_bit::LINK_TIMEOUT;
+        // since_frame_ms_ counts whole ticks from the one after the frame; the frame arrived up
+        // to a tick before that, so at least link_timeout_ms has passed once it exceeds the
+        // timeout by a tick (spec section 8: "for that long").
+        if (since_frame_ms_ >= link_timeout + TICK_MS) stall_bits |= proto::fault_bit::LINK_TIMEOUT;
     }
     const bool table_done_now = running && exec_.finished();
     if (table_done_now) table_end_ = true;

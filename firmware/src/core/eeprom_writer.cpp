@@ -39,14 +39,10 @@ bool EepromWriter::enqueue(uint16_t addr, const uint8_t* data, uint16_t len) {
     return true;
 }
 
-// See eeprom_writer.h.
-void EepromWriter::poll() {
-    if (!hal::eeprom_ready()) return;
-    if (verify_pending_) {
-        if (hal::eeprom_read(last_addr_) != last_value_) ++errors_;
-        verify_pending_ = false;
-    }
-    // Skip bytes that already hold the value (saves ~3.3 ms and wear each), write the first other.
+// Take queued bytes until one differs from what the EEPROM holds and start writing it; false
+// when the queue ran empty without a write (bytes that already hold the value are skipped: that
+// saves ~3.3 ms and wear each).
+bool EepromWriter::start_next() {
     while (run_count_ != 0) {
         Run& r = runs_[run_head_];
         const uint16_t addr = r.addr;
@@ -63,8 +59,21 @@ void EepromWriter::poll() {
             last_addr_ = addr;
             last_value_ = value;
             verify_pending_ = true;
-            return;
+            return true;
         }
+    }
+    return false;
+}
+
+// See eeprom_writer.h. On an ATmega a write keeps the EEPROM busy for ~3.3 ms, so this starts one
+// write per call; where it is ready at once (simulators) it goes on, up to WRITES_PER_POLL.
+void EepromWriter::poll() {
+    for (uint8_t n = 0; n < WRITES_PER_POLL && hal::eeprom_ready(); ++n) {
+        if (verify_pending_) {
+            if (hal::eeprom_read(last_addr_) != last_value_) ++errors_;
+            verify_pending_ = false;
+        }
+        if (!start_next()) return;
     }
 }
 

@@ -1,5 +1,6 @@
-// Non-blocking EEPROM writer: queued runs of bytes drained one byte per poll while the EEPROM is
-// ready, so the main loop (and the serial link) keeps flowing during ~3.3 ms byte writes.
+// Non-blocking EEPROM writer: queued runs of bytes drained while the EEPROM is ready (one byte
+// per poll on an ATmega, whose writes take ~3.3 ms; up to WRITES_PER_POLL where writes complete
+// at once), so the main loop (and the serial link) keeps flowing during the writes.
 #ifndef UK_EEPROM_WRITER_H
 #define UK_EEPROM_WRITER_H
 
@@ -15,6 +16,8 @@ class EepromWriter {
 public:
     static const uint16_t RING_BYTES = UK_WRITE_RING_BYTES;
     static const uint8_t MAX_RUNS = 4;
+    // Bound of the writes one poll starts (keeps a pass short when the EEPROM is ready at once).
+    static const uint8_t WRITES_PER_POLL = 32;
 
     // Forget everything queued (a write already started completes on its own).
     void clear();
@@ -32,6 +35,8 @@ public:
     void reset_errors() { errors_ = 0; }
 
 private:
+    bool start_next();
+
     struct Run {
         uint16_t addr;
         uint16_t len;

@@ -211,17 +211,17 @@ void Store::poll() {
 }
 
 // See store.h.
-bool Store::params_load(int32_t* values, uint8_t count) const {
+ParamsLoad Store::params_load(int32_t* values, uint8_t count) const {
     const ByteSource blk = eeprom_source(EE_PARAMS_ADDR, EE_PARAMS_BYTES);
-    if (blk.at(0) != PARAMS_MAGIC0 || blk.at(1) != PARAMS_MAGIC1) return false;
-    if (blk.at(2) != PARAMS_VERSION || blk.at(3) != count) return false;
+    if (blk.at(0) != PARAMS_MAGIC0 || blk.at(1) != PARAMS_MAGIC1) return PARAMS_ABSENT;
+    if (blk.at(2) != PARAMS_VERSION || blk.at(3) != count) return PARAMS_BAD;
     const uint16_t body = static_cast<uint16_t>(4u + 4u * count);
-    if (body + 2u > EE_PARAMS_BYTES) return false;
-    if (eeprom_crc16(EE_PARAMS_ADDR, body) != read_u16(blk, body)) return false;
+    if (body + 2u > EE_PARAMS_BYTES) return PARAMS_BAD;
+    if (eeprom_crc16(EE_PARAMS_ADDR, body) != read_u16(blk, body)) return PARAMS_BAD;
     for (uint8_t i = 0; i < count; ++i) {
         values[i] = static_cast<int32_t>(read_u32(blk, static_cast<uint16_t>(4u + 4u * i)));
     }
-    return true;
+    return PARAMS_LOADED;
 }
 
 // See store.h.

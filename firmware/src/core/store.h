@@ -30,6 +30,15 @@ static const uint16_t EE_DATA_ADDR = 96;
 static const uint16_t EE_DATA_BYTES = UK_EEPROM_BYTES - EE_DATA_ADDR;
 static const uint8_t EE_RECORD_MAGIC = 0x5A;
 
+// The smallest valid table: header and CRC-32 plus one one-byte segment per wheel.
+static const uint16_t MIN_TABLE_BYTES = TABLE_OVERHEAD_BYTES + 2;
+// The largest table the device stores: always leaves room to upload a minimal table beside it,
+// so a full device can replace its table by a small one first (and then by another big one).
+static const uint16_t MAX_TABLE_BYTES = EE_DATA_BYTES - MIN_TABLE_BYTES;
+
+// What params_load found: a valid block, no block at all (blank EEPROM), or a bad one.
+enum ParamsLoad : uint8_t { PARAMS_LOADED = 0, PARAMS_ABSENT, PARAMS_BAD };
+
 // Where the commit of a staged upload stands.
 enum CommitState : uint8_t { COMMIT_NONE = 0, COMMIT_DRAINING, COMMIT_RECORD, COMMIT_DONE, COMMIT_FAILED };
 
@@ -49,8 +58,11 @@ public:
     uint32_t table_crc32() const { return active_ < 2 ? crc_[active_] : 0; }
     // Byte source over the stored table (EEPROM reads).
     ByteSource table_source() const;
-    // Largest table an upload may have now (data region minus the stored table).
-    uint16_t capacity() const { return static_cast<uint16_t>(EE_DATA_BYTES - table_len()); }
+    // Largest table an upload may have now: min(data region - stored table, MAX_TABLE_BYTES).
+    uint16_t capacity() const {
+        const uint16_t free_bytes = static_cast<uint16_t>(EE_DATA_BYTES - table_len());
+        return free_bytes < MAX_TABLE_BYTES ? free_bytes : MAX_TABLE_BYTES;
+    }
 
     // Upload: stage `total_len` bytes with CRC-32 `crc32` into the spare slot. Returns a
     // proto::Error value (0 = OK).
@@ -70,8 +82,9 @@ public:
     // True while an upload is staged or committing.
     bool uploading() const { return staging_; }
 
-    // Parameters: load count values (false = absent or corrupt) / queue a save of all of them.
-    bool params_load(int32_t* values, uint8_t count) const;
+    // Parameters: load count values (absent = no magic, bad = magic but a failed check) / queue
+    // a save of all of them.
+    ParamsLoad params_load(int32_t* values, uint8_t count) const;
     bool params_save(const int32_t* values, uint8_t count);
 
     // Drive the EEPROM writer and the commit state machine; call every main-loop pass.
