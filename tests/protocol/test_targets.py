@@ -150,19 +150,21 @@ def test_upload_refusals_leave_the_stored_table(dev):
 
 
 def test_uploads_small_maximal_and_too_large(dev):
-    for size in (42, 43, 300, None):  # None: the largest the device can take beside the stored
-        size = size or dev.hello().table_capacity_bytes
+    for size in (42, 43, 300):
         table = table_of_size(size)
-        result = dev.upload(table, force=True)
+        assert dev.upload(table, force=True).size_bytes == size
         st = dev.status()
         assert (st.table_len, st.table_crc32) == (size, zlib.crc32(table[:-4]))
-        assert result.size_bytes == size
+    dev.upload(table_of_size(42), force=True)
+    biggest = dev.hello().table_capacity_bytes  # beside the smallest table: the device's most
+    dev.upload(table_of_size(biggest), force=True)
+    assert dev.status().table_len == biggest
     cap = dev.hello().table_capacity_bytes
     sent = dev.link.stats.frames_sent
     with pytest.raises(DeviceError, match="capacity"):
-        dev.upload(table_of_size(cap + 1))
-    assert dev.link.stats.frames_sent - sent == 1  # STATUS_GET (HELLO goes outside the window)
-    assert dev.status().table_len == size
+        dev.upload(table_of_size(biggest + 1), make_room=True)  # fits no way at all
+    assert dev.link.stats.frames_sent - sent == 2  # STATUS_GETs only (HELLO is outside)
+    assert dev.status().table_len == biggest
     assert refusal(dev, g.UploadBegin(cap + 1, 0)) == "TOO_LARGE"
 
 
@@ -358,3 +360,18 @@ def _keepalive_run(dev: Device) -> None:
     _telemetry, events = run_and_collect(dev, constant_table(150), keepalive_s=0.05)
     assert g.EventCode(events[-1].code) == g.EventCode.STOPPED
     dev.request(g.ParamDefaults())
+
+
+def test_a_big_stored_table_can_always_be_replaced(dev):
+    dev.upload(table_of_size(42), force=True)
+    biggest = dev.hello().table_capacity_bytes
+    dev.upload(table_of_size(biggest), force=True)
+    free = dev.hello().table_capacity_bytes
+    assert free >= 42  # room for the smallest table is always kept
+    new = table_of_size(biggest - 1)
+    with pytest.raises(DeviceError, match="--replace"):
+        dev.upload(new)
+    assert dev.status().table_len == biggest  # refused before anything was sent
+    dev.upload(new, make_room=True)
+    st = dev.status()
+    assert (st.table_len, st.table_crc32) == (len(new), zlib.crc32(new[:-4]))

@@ -14,11 +14,14 @@ from uktool.commands._device_opts import port_option
 @click.argument("source", type=click.Path(dir_okay=False))
 @port_option
 @click.option("--force", is_flag=True, help="Upload even if the device already holds this table.")
+@click.option("--replace", is_flag=True,
+              help="If the table fits only without the stored one, first swap the stored table "
+                   "for a stand-still table (a failed upload then leaves that one).")
 @click.option("--tolerance", "tolerance_mmps", type=click.FloatRange(min=0, min_open=True),
               help="Compile with this wheel-speed tolerance in mm/s (missions only).")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
-def command(source: str, port: str | None, force: bool, tolerance_mmps: float | None,
-            as_json: bool) -> None:
+def command(source: str, port: str | None, force: bool, replace: bool,
+            tolerance_mmps: float | None, as_json: bool) -> None:
     """Upload a mission (planned and compiled first) or a .ukt table to the device."""
     from uktool.protocol.device import Device
     from uktool.workflow import apply_params, check_fits, prepare_table
@@ -27,7 +30,7 @@ def command(source: str, port: str | None, force: bool, tolerance_mmps: float | 
     with Device.open(port) as dev:
         check_fits(prepared, dev, tolerance_mmps)
         bar = None if as_json else _ProgressBar(len(prepared.data))
-        result = dev.upload(prepared.data, force=force, progress=bar)
+        result = dev.upload(prepared.data, force=force, make_room=replace, progress=bar)
         changed = apply_params(dev, prepared.device_params)
     if bar:
         bar.finish()

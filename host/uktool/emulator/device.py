@@ -32,6 +32,7 @@ from uktool.emulator.wire import Line
 from uktool.protocol import codec
 from uktool.protocol import generated as g
 from uktool.protocol.crc import crc16
+from uktool.trajectory.standstill import MIN_TABLE_BYTES
 from uktool.protocol.responder import Responder
 from uktool.trajectory.format import TableError, decode_table
 
@@ -158,9 +159,11 @@ class SimDevice:
         self.ee_free_us = max(self.ee_free_us, t) + n * self.eeprom_us
         return self.ee_free_us
 
-    # Largest table UPLOAD_BEGIN accepts now: the data region minus the stored table.
+    # Largest table UPLOAD_BEGIN accepts now: the data region minus the stored table, and never
+    # more than leaves room for the smallest table beside it (so a big one can be replaced).
     def capacity(self) -> int:
-        return self.board.eeprom_bytes - EE_DATA_ADDR - (len(self.stored) if self.stored else 0)
+        data = self.board.eeprom_bytes - EE_DATA_ADDR
+        return min(data - (len(self.stored) if self.stored else 0), data - MIN_TABLE_BYTES)
 
     # Longest request-to-reply time the firmware promises, scaled to this EEPROM's byte time.
     def ack_delay_max_ms(self) -> int:

@@ -16,6 +16,7 @@ from uktool.protocol import generated as g
 from uktool.protocol.codec import upload_requests
 from uktool.protocol.crc import table_crc32
 from uktool.protocol.link import Link, LinkError, NakError, Pending, check_compatible
+from uktool.trajectory.standstill import MIN_TABLE_BYTES, standstill_table
 
 BAUD = g.PROTOCOL["baud"]
 BOOT_WAIT_S = g.LINK["boot_wait_ms"] / 1000.0
@@ -161,13 +162,16 @@ class Device:
 
     # Upload a table: skip when the device already holds it (unless forced), else stream it
     # through the window, then check the device's STATUS names exactly this table.
-    def upload(self, table: bytes, *, force: bool = False,
+    # With `make_room`, a table that fits only once the stored one is gone replaces it by the
+    # smallest (stand-still) table first: then a failed upload leaves that, not the old table.
+    def upload(self, table: bytes, *, force: bool = False, make_room: bool = False,
                progress: Callable[[int, int], None] | None = None) -> UploadResult:
         crc = table_crc32(table)
         before = self.status()
         if not force and before.table_crc32 == crc and before.table_len == len(table):
             return UploadResult(len(table), crc, 0.0, True)
-        self._check_capacity(len(table))
+        if self._check_capacity(len(table), make_room):
+            self._make_room(table)
         msgs = upload_requests(table, self.info.max_frame_bytes if self.info else 64)
         sizes = [len(m.data) if isinstance(m, g.UploadData) else 0 for m in msgs]
         retrans0 = self.link.stats.retransmits
@@ -208,11 +212,31 @@ class Device:
 
     # Refuse before sending anything when the table cannot fit the device. The capacity is the
     # free EEPROM beside the stored table (both must coexist until commit), so ask afresh.
-    def _check_capacity(self, size: int) -> None:
+    # Returns True when the table fits only once the stored one is swapped for a stand-still
+    # table and `make_room` allows that.
+    def _check_capacity(self, size: int, make_room: bool = False) -> bool:
         cap = self.hello().table_capacity_bytes
-        if size > cap:
-            raise DeviceError(f"{self.port}: table of {size} bytes does not fit the device's "
-                              f"capacity of {cap} bytes; compile with a looser --tolerance")
+        if size <= cap:
+            return False
+        stored = self.status().table_len
+        if stored and size <= cap + stored - MIN_TABLE_BYTES:
+            if make_room:
+                return True
+            raise DeviceError(f"{self.port}: table of {size} bytes does not fit beside the "
+                              f"stored {stored}-byte table ({cap} bytes free); upload with "
+                              "--replace to swap the stored table for a stand-still one first")
+        raise DeviceError(f"{self.port}: table of {size} bytes does not fit the device's "
+                          f"capacity of {cap} bytes; compile with a looser --tolerance")
+
+    # Replace the stored table by the smallest valid table, for the device's period and encoder.
+    def _make_room(self, table: bytes) -> None:
+        from uktool.trajectory.format import decode_table
+
+        h = decode_table(table, "table").header
+        park = standstill_table(h.period_us, h.counts_per_rev)
+        pend = self.link.pipeline(upload_requests(park, self.info.max_frame_bytes if self.info
+                                                  else 64))
+        _raise_first_refusal(pend, self.port)
 
     # Start the stored table; `table_crc32` must name it (STATUS.table_crc32 if None).
     def run(self, table_crc32: int | None = None) -> int:
