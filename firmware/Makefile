@@ -175,9 +175,16 @@ $(BUILD)/avr_check/device_bench.elf: tests/avr/device_bench.cpp $(filter src/cor
 	@$(AVR_CXX) $(AVR_CXXFLAGS) -mmcu=atmega328p -DUK_EEPROM_BYTES=384 -Isrc -Iinclude \
 	    -Wl,--gc-sections -o $@ tests/avr/device_bench.cpp $(filter src/core/%,$(SRC_CPP))
 
-bench: $(BUILD)/avr_check/device_bench.elf
-	@timeout 60 simavr -m atmega328p -f 16000000 $< 2>&1 | grep -a "tick cycles" | tr -d '\033' \
-	    | sed 's/\[[0-9;]*m//g; s/\.\.$$//'
+# The executor's and one controller's share of the tick, timed alone.
+$(BUILD)/avr_check/tick_parts.elf: tests/avr/tick_parts.cpp $(filter src/core/%,$(SRC_CPP)) \
+        $(wildcard src/core/*.h src/*.h include/*.h)
+	@mkdir -p $(@D)
+	@$(AVR_CXX) $(AVR_CXXFLAGS) -mmcu=atmega328p -DUK_EEPROM_BYTES=384 -Isrc -Iinclude \
+	    -Wl,--gc-sections -o $@ tests/avr/tick_parts.cpp $(filter src/core/%,$(SRC_CPP))
+
+bench: $(BUILD)/avr_check/device_bench.elf $(BUILD)/avr_check/tick_parts.elf
+	@for elf in $^; do timeout 60 simavr -m atmega328p -f 16000000 $$elf 2>&1 | grep -a "cycles:" \
+	    | tr -d '\033' | sed 's/\[[0-9;]*m//g; s/\.\.$$//'; done
 
 # ---------------------------------------------------------------------------------------------
 sim: uno

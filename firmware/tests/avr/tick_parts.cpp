@@ -1,0 +1,84 @@
+// Where the control tick's cycles go, on the ATmega328P under simavr: the executor's step and one
+// wheel's controller step timed alone with Timer1 at the CPU clock, over the compiled circle.
+// Output on the UART: "executor cycles: mean M max X" and "controller cycles: mean M max X".
+#include <avr/io.h>
+#include <avr/sleep.h>
+#include <stdio.h>
+
+#include "core/controller.h"
+#include "core/executor.h"
+#include "core/table.h"
+
+namespace {
+
+// The compiled circle of protocol/vectors/tables/circle_compiled.json (as in device_bench.cpp).
+const uint8_t TABLE[54] = {85, 75, 84, 66, 1, 36, 18, 12, 16, 39, 0, 0, 160, 5, 0, 0, 244, 126, 0,
+                           0, 64, 13, 3, 0, 40, 10, 0, 0, 2, 0, 2, 0, 7, 0, 7, 0, 4, 248, 201, 10,
+                           156, 81, 0, 4, 202, 208, 17, 156, 81, 0, 46, 193, 119, 241};
+
+// Print characters on the UART (simavr shows them).
+int put(char c, FILE*) {
+    while (!(UCSR0A & (1u << UDRE0))) {
+    }
+    UDR0 = static_cast<uint8_t>(c);
+    return 0;
+}
+FILE out_file;
+
+// Running mean and max of timed spans.
+struct Span {
+    uint32_t sum;
+    uint16_t max;
+    uint16_t n;
+    // Add one span of `d` cycles.
+    void add(uint16_t d) {
+        sum += d;
+        ++n;
+        if (d > max) max = d;
+    }
+    // Print "<name> cycles: mean M max X".
+    void print(const char* name) const {
+        printf("%s cycles: mean %lu max %u\r\n", name, static_cast<unsigned long>(n ? sum / n : 0), max);
+    }
+};
+
+uk::Executor exec;
+uk::WheelController ctl;
+
+}  // namespace
+
+// Replay 300 ticks of the circle, timing the executor and the left controller separately.
+int main() {
+    UCSR0B = static_cast<uint8_t>(1u << TXEN0);
+    fdev_setup_stream(&out_file, put, nullptr, _FDEV_SETUP_WRITE);
+    stdout = &out_file;
+    TCCR1A = 0;
+    TCCR1B = static_cast<uint8_t>(1u << CS10);
+    const uk::ByteSource src = uk::ram_source(TABLE, sizeof TABLE);
+    uk::TableHeader h;
+    if (uk::validate_table(src, &h) != uk::TABLE_OK) printf("table invalid\r\n");
+    exec.start(src, h);
+    ctl.reset();
+    uk::ControllerGains g = {524288, 32768, 131072, 1966080, 80, 1024};
+    Span e_span = {0, 0, 0}, c_span = {0, 0, 0};
+    int32_t meas = 0;
+    int32_t sink = 0;
+    for (uint16_t k = 0; k < 300; ++k) {
+        exec.prefetch();
+        uk::Setpoint sp[2];
+        uint16_t t0 = TCNT1;
+        exec.step(sp);
+        e_span.add(static_cast<uint16_t>(TCNT1 - t0));
+        meas += 5;
+        uk::ControllerInput in = {sp[0].rate_q16, sp[0].position_q16, meas, 5L << 16};
+        t0 = TCNT1;
+        const uk::ControllerOutput out = ctl.step(g, in);
+        c_span.add(static_cast<uint16_t>(TCNT1 - t0));
+        sink += out.pwm;
+    }
+    e_span.print("executor");
+    c_span.print("controller");
+    printf("sink %ld\r\n", static_cast<long>(sink));
+    sleep_mode();
+    return 0;
+}
