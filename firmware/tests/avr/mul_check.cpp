@@ -29,6 +29,17 @@ void say(const char* s) {
     }
 }
 
+// mul_q16_q16 and mul_q16_short (through mul_q16_q8/q4) against the exact 64-bit floor.
+bool q16_ok(int32_t g, int32_t x) {
+    const int32_t x30 = uk::clamp_sym(x, uk::Q16_OPERAND_LIMIT);
+    const int16_t x16 = static_cast<int16_t>(x);
+    const int64_t p = static_cast<int64_t>(g) * x30;
+    const int64_t p16 = static_cast<int64_t>(g) * x16;
+    return uk::mul_q16_q16(g, x30) == static_cast<int32_t>(p >> 32) &&
+           uk::mul_q16_q8(g, x16) == static_cast<int32_t>(p16 >> 24) &&
+           uk::mul_q16_q4(g, x16) == static_cast<int32_t>(p16 >> 20);
+}
+
 }  // namespace
 
 // Compare 30,000 random products (and the extremes) of each routine with the compiler's.
@@ -47,6 +58,20 @@ int main() {
         volatile uint16_t b = static_cast<uint16_t>(next() >> 7);
         if (uk::mul_us(a, static_cast<int16_t>(b)) != static_cast<int32_t>(a) * static_cast<int16_t>(b)) bad = 1;
         if (uk::mul_uu(a, b) != static_cast<uint32_t>(a) * b) bad = 1;
+    }
+    // The controller's products (one asm block each on AVR) against avr-gcc's 64-bit arithmetic.
+    const int32_t gains[] = {0, 1, 0xFFFF, 0x10000, 0x1FFFF, 0x3FFFFFF, 0x4000000};
+    const int32_t values[] = {0, 1, -1, 0xFFFF, 0x10000, -0x10000, -0x10001, 0x3FFFFFFF, -0x3FFFFFFF, 0x7F, -0x80};
+    for (int32_t g : gains) {
+        for (int32_t x : values) {
+            volatile int32_t vg = g, vx = x;
+            if (!q16_ok(vg, vx)) bad = 1;
+        }
+    }
+    for (uint16_t i = 0; i < 20000; ++i) {
+        volatile int32_t g = static_cast<int32_t>(next() & 0x7FFFFFFu);  // < 2^27
+        volatile int32_t x = static_cast<int32_t>(next() >> (next() & 7u)) - 0x20000000;
+        if (!q16_ok(g, x)) bad = 1;
     }
     say(bad ? "MUL FAIL\r\n" : "MUL OK\r\n");
     GPIOR0 = bad;

@@ -76,6 +76,22 @@ int main() {
         c_span.add(static_cast<uint16_t>(TCNT1 - t0));
         sink += out.pwm;
     }
+    // The products alone, on operands the compiler cannot see.
+    Span m32 = {0, 0, 0}, m16 = {0, 0, 0};
+    volatile int32_t vg = 1966080, vv = 327680;
+    volatile int16_t vs = -1234;
+    for (uint8_t k = 0; k < 10; ++k) {
+        const int32_t g = vg, v = vv;
+        const int16_t s16 = vs;
+        uint16_t t0 = TCNT1;
+        sink += uk::mul_q16_q16(g, v);
+        m32.add(static_cast<uint16_t>(TCNT1 - t0));
+        t0 = TCNT1;
+        sink += uk::mul_q16_q4(g, s16);
+        m16.add(static_cast<uint16_t>(TCNT1 - t0));
+    }
+    m32.print("mul_q16_q16");
+    m16.print("mul_q16_q4");
     e_span.print("executor");
     c_span.print("controller");
     printf("sink %ld\r\n", static_cast<long>(sink));
