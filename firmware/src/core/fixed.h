@@ -28,12 +28,28 @@ struct U64 {
     uint32_t hi;
 };
 
-// a += b (mod 2^64).
+// a += b (mod 2^64). On AVR one add-with-carry chain over the eight bytes (the portable form
+// below costs a 32-bit compare for the carry).
+#if defined(__AVR__)
+UK_ALWAYS_INLINE void add64(U64& a, const U64& b) {
+    asm("add %A[al], %A[bl]\n\t"
+        "adc %B[al], %B[bl]\n\t"
+        "adc %C[al], %C[bl]\n\t"
+        "adc %D[al], %D[bl]\n\t"
+        "adc %A[ah], %A[bh]\n\t"
+        "adc %B[ah], %B[bh]\n\t"
+        "adc %C[ah], %C[bh]\n\t"
+        "adc %D[ah], %D[bh]"
+        : [al] "+r"(a.lo), [ah] "+r"(a.hi)
+        : [bl] "r"(b.lo), [bh] "r"(b.hi));
+}
+#else
 UK_ALWAYS_INLINE void add64(U64& a, const U64& b) {
     const uint32_t lo = a.lo + b.lo;
     a.hi = a.hi + b.hi + (lo < a.lo ? 1u : 0u);
     a.lo = lo;
 }
+#endif
 
 // Bits 16..47: the low 32 bits of the value shifted right by 16 (Q32 -> Q16).
 inline uint32_t mid32(const U64& a) { return (a.lo >> 16) | (a.hi << 16); }
