@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from uktool.errors import DeviceError
 from uktool.protocol import generated as g
 from uktool.protocol.codec import upload_requests
-from uktool.protocol.crc import crc32
+from uktool.protocol.crc import table_crc32
 from uktool.protocol.link import Link, LinkTimeout, NakError, base_rto_s, check_compatible
 from uktool.protocol.pipe import pipe_pair
 from uktool.protocol.responder import Responder
@@ -56,7 +56,7 @@ class MiniDevice:
             self.staged += msg.data
             return g.Ack()
         if name == "UPLOAD_COMMIT":
-            if crc32(bytes(self.staged)) != self.begin.crc32:
+            if table_crc32(bytes(self.staged)) != self.begin.crc32:
                 return g.Nak(E.CRC_MISMATCH, 0)
             self.table, self.state = bytes(self.staged), g.State.READY
             return g.Ack()
@@ -67,7 +67,8 @@ class MiniDevice:
                 self.params[msg.param_id] = msg.value
             return g.ParamValue(msg.param_id, self.params[msg.param_id])
         if name == "STATUS_GET":
-            return g.Status(self.state, 0, len(self.table), crc32(self.table), 0, 0, 0, 0, 0, 0)
+            crc = table_crc32(self.table)
+            return g.Status(self.state, 0, len(self.table), crc, 0, 0, 0, 0, 0, 0)
         if name == "ESTOP":
             self.state = g.State.FAULT
         return g.Ack()
@@ -248,7 +249,7 @@ def test_async_messages_are_collected_and_losses_counted():
     _dev, line, link = make()
     resp = line.responder
     for k in range(5):
-        wire = resp.async_frame(g.Event(g.EventCode.BOOT, 0, 0, k, 0))
+        wire = resp.async_frame(g.Event(g.EventCode.TABLE_DONE, 0, 0, k, 0))
         if k != 2:
             line.device_send(wire)
     link.poll(0.05)
@@ -296,7 +297,7 @@ def test_over_a_threaded_pipe_with_real_time():
         table = table_bytes(700)
         pend = link.pipeline(upload_requests(table), timeout_s=10)
         assert all(p.error is None for p in pend) and dev.table == table
-        assert link.request(g.StatusGet()).table_crc32 == crc32(table)
+        assert link.request(g.StatusGet()).table_crc32 == table_crc32(table)
     finally:
         stop.set()
         t.join(2)
@@ -315,7 +316,7 @@ def test_stop_and_wait_would_miss_the_requirement():
 def test_upload_requests_split_the_table_in_order():
     table = table_bytes(200)
     reqs = upload_requests(table)
-    assert reqs[0] == g.UploadBegin(200, crc32(table)) and reqs[-1] == g.UploadCommit()
+    assert reqs[0] == g.UploadBegin(200, table_crc32(table)) and reqs[-1] == g.UploadCommit()
     assert [len(r.data) for r in reqs[1:-1]] == [58, 58, 58, 26]
     assert b"".join(r.data for r in reqs[1:-1]) == table
     assert len(upload_requests(table, max_frame_bytes=32)[1].data) == 26
