@@ -36,7 +36,8 @@ def test_hello_info_and_sessionless_rules(state):
     port = open_emu(state)
     link, info = session(port)
     assert (info.session_ok, info.board, info.control_period_us) == (1, g.Board.EMULATOR, 10_000)
-    assert info.table_capacity_bytes == 1024 - 96 and info.rx_window_bytes == 256
+    # the data region, less room kept for the smallest table (42 B) beside the stored one
+    assert info.table_capacity_bytes == 1024 - 96 - 42 and info.rx_window_bytes == 256
     # a HELLO with another schema: the session is refused, then only five requests are served
     bad = link.hello(g.Hello(g.PROTOCOL_VERSION, g.SCHEMA_HASH ^ 1))
     assert bad.session_ok == 0
@@ -150,7 +151,7 @@ def test_receive_ring_overflow_is_counted(state):
     # slow EEPROM: 8 full chunks sent at once fill the 256-byte ring while the first is stored
     port = open_emu(state, eeprom_ms=3.3)
     link, _ = session(port)
-    link.request(g.UploadBegin(928, 0))
+    link.request(g.UploadBegin(886, 0))
     port.write(b"".join(codec.encode(g.UploadData(bytes(58)), s) for s in range(2, 12)))
     port.timeout = 0.3  # simulated: every byte has arrived, the EEPROM is still busy
     port.read(1000)
@@ -266,4 +267,4 @@ def test_upload_survives_a_noisy_line(state):
 
 def test_mega_board_capacity(state):
     _, info = session(open_emu(state, board="mega"))
-    assert info.table_capacity_bytes == 4096 - 96
+    assert info.table_capacity_bytes == 4096 - 96 - 42
