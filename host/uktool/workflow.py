@@ -16,6 +16,7 @@ from uktool.protocol import generated as g
 from uktool.protocol.crc import table_crc32
 from uktool.protocol.device import Device
 from uktool.runlog import RunHeader, RunLogWriter
+from uktool.trajectory.standstill import MIN_TABLE_BYTES
 
 
 @dataclass(frozen=True)
@@ -87,11 +88,20 @@ def check_fits(prepared: PreparedTable, dev: Device, tolerance_mmps: float | Non
         raise DeviceError(f"{prepared.source}: table is for a {prepared.period_us} µs control "
                           f"period, {dev.port} runs at {info.control_period_us} µs; set "
                           f"control.rate to {1e6 / info.control_period_us:g} Hz and recompile")
-    if len(prepared.data) > info.table_capacity_bytes:
+    if prepared.mission is None:  # a .ukt: its encoder resolution must be the device's
+        device_cpr = dev.param_get("counts_per_rev")
+        if prepared.counts_per_rev != device_cpr:
+            raise DeviceError(f"{prepared.source}: table is compiled for {prepared.counts_per_rev}"
+                              f" counts/rev, {dev.port} is set to {device_cpr}; recompile it, or "
+                              f"`uktool config set counts_per_rev {prepared.counts_per_rev}`")
+    stored = dev.status().table_len
+    # the most the device takes: beside the stored table, or in its place (upload --replace)
+    most = info.table_capacity_bytes + max(stored - MIN_TABLE_BYTES, 0)
+    if len(prepared.data) > most:
         if prepared.mission is not None:  # recompile against the capacity for the hint
-            prepare_table(prepared.source, tolerance_mmps, info.table_capacity_bytes)
+            prepare_table(prepared.source, tolerance_mmps, most)
         raise DeviceError(f"{prepared.source}: table of {len(prepared.data)} bytes exceeds "
-                          f"{dev.port}'s capacity of {info.table_capacity_bytes} bytes")
+                          f"{dev.port}'s capacity of {most} bytes")
 
 
 # Set the parameters a table needs (encoder resolution, mission gains) where they differ.
@@ -213,8 +223,8 @@ def fly(m, mission_path: str, profile, port: str, out_dir: Path,
     log_path = out_dir / "run.csv"
     with Device.open(port) as dev:
         check_fits(prepared, dev, None)
+        apply_params(dev, prepared.device_params)  # counts_per_rev must match at commit
         up = dev.upload(prepared.data)
-        apply_params(dev, prepared.device_params)
         echo(f"table: {len(prepared.data)} bytes, CRC 0x{up.crc32:08x}"
              + (" (already on the device)" if up.skipped else f", uploaded in {up.seconds:.2f} s"))
         header = run_header(dev, up.crc32, prepared, mission_path)

@@ -30,8 +30,8 @@ def command(source: str, port: str | None, force: bool, replace: bool,
     with Device.open(port) as dev:
         check_fits(prepared, dev, tolerance_mmps)
         bar = None if as_json else _ProgressBar(len(prepared.data))
+        changed = apply_params(dev, prepared.device_params)  # counts_per_rev checked at commit
         result = dev.upload(prepared.data, force=force, make_room=replace, progress=bar)
-        changed = apply_params(dev, prepared.device_params)
     if bar:
         bar.finish()
     out = {"port": dev.port, "size_bytes": result.size_bytes, "crc32": f"0x{result.crc32:08x}",

@@ -32,9 +32,9 @@ from uktool.emulator.wire import Line
 from uktool.protocol import codec
 from uktool.protocol import generated as g
 from uktool.protocol.crc import crc16
-from uktool.trajectory.standstill import MIN_TABLE_BYTES
 from uktool.protocol.responder import Responder
 from uktool.trajectory.format import TableError, decode_table
+from uktool.trajectory.standstill import MIN_TABLE_BYTES
 
 E, S = g.ErrorCode, g.State
 PARAMS = {p[0]: p for p in g.PARAMS}  # id -> (id, name, type, unit, min, max, default, format)
