@@ -16,8 +16,9 @@ class EepromWriter {
 public:
     static const uint16_t RING_BYTES = UK_WRITE_RING_BYTES;
     static const uint8_t MAX_RUNS = 4;
-    // Bound of the writes one poll starts (keeps a pass short when the EEPROM is ready at once).
-    static const uint8_t WRITES_PER_POLL = 32;
+    // Bound of the writes one poll starts when the EEPROM is ready at once: a whole chunk (58)
+    // drains and is verified in one main-loop pass (~60 cycles a byte, under 0.3 ms).
+    static const uint8_t WRITES_PER_POLL = 64;
 
     // Forget everything queued (a write already started completes on its own).
     void clear();
