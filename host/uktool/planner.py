@@ -14,6 +14,8 @@ from uktool.errors import InputError
 from uktool.mission import Mission, PathSpec
 from uktool.profile import Profile, Violation, WheelProfile
 
+MAX_DURATION_S = 3600.0  # longest mission, s
+
 
 # The path object for a mission's path section.
 def build_path(spec: PathSpec):
@@ -53,6 +55,16 @@ def build_speed_law(mission: Mission, path) -> speed.SpeedLaw:
     return law
 
 
+# Refuse a run longer than MAX_DURATION_S (an hour: no table for a longer one would fit a
+# device, and planning it would take minutes), naming the field that set it.
+def check_duration(mission: Mission, duration: float) -> None:
+    if duration > MAX_DURATION_S:
+        field = "duration" if mission.duration_s is not None else "laps"
+        value = mission.duration_s if mission.duration_s is not None else mission.laps
+        raise InputError(mission.source, field, f"gives a {duration:.4g} s run, more than the "
+                         f"{MAX_DURATION_S:g} s a mission may last, got {value:g}")
+
+
 # Set up the model instance for a mission.
 def build_case(mission: Mission) -> tuple[cases.Case, float]:
     if mission.robot.model == "paper":
@@ -60,6 +72,7 @@ def build_case(mission: Mission) -> tuple[cases.Case, float]:
 
         st = mission.initial_state
         duration = mission.duration_s or mission.laps * 2 * math.pi / abs(st.qd[1])
+        check_duration(mission, duration)
         return cases.paper_case(module, mission), duration
     from uktool.dynamics.generated import diff_drive as module
 
@@ -68,6 +81,7 @@ def build_case(mission: Mission) -> tuple[cases.Case, float]:
         raise InputError(mission.source, "path", "has a cusp (zero tangent), the robot cannot "
                          "follow it")
     law = build_speed_law(mission, path)
+    check_duration(mission, law.duration_s)
     return cases.diff_drive_case(module, mission, path, law), law.duration_s
 
 

@@ -60,8 +60,7 @@ missions:
   huge_duration.yaml:
     exit: 2
     commands: [plan]  # compile and upload plan it first, as plan does
-    xfail: "the mission loader accepts any duration and the planner then integrates for ever (a 1-day duration ran > 100 s); it should refuse a duration whose table cannot exist"
-    message: "huge_duration.yaml: duration: "
+    message: "huge_duration.yaml: duration: gives a 1e+09 s run, more than the 3600 s a mission may last, got 1e+09"
 tables:
   empty.ukt:
     exit: 2
