@@ -59,7 +59,6 @@ missions:
     message: "paper_model_on_an_ellipse.yaml: path.kind: the paper model follows only a circle, got 'ellipse'"
   huge_duration.yaml:
     exit: 2
-    commands: [plan]  # compile and upload plan it first, as plan does
     message: "huge_duration.yaml: duration: gives a 1e+09 s run, more than the 3600 s a mission may last, got 1e+09"
 tables:
   empty.ukt:

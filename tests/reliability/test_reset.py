@@ -10,6 +10,7 @@ import pytest
 from tests.protocol.test_targets import constant_table
 from tests.reliability.conftest import Rig, motors_off_since
 from uktool.protocol import generated as g
+from uktool.protocol.codec import Deframer
 from uktool.protocol.device import Device, DeviceReset
 from uktool.trajectory.standstill import table_of_size
 
@@ -84,12 +85,13 @@ def test_cli_reports_a_reset_in_one_line(tmp_path, capsys):
     import uktool.emulator.protocol_emu as pe
 
     original = pe.Serial.write
-    count = [0]
+    fired = []
 
     def write(self, data):
-        count[0] += 1
         n = original(self, data)
-        if count[0] == 4:  # HELLO, STATUS, capacity HELLO, then the upload's first frame
+        sent = {f.type for f in Deframer().feed(bytes(data))}
+        if g.MsgType.UPLOAD_DATA in sent and not fired:  # the upload's first chunk is out
+            fired.append(True)
             self.reset_device()
         return n
 
