@@ -122,7 +122,9 @@ class Run:
         if params["link_timeout_ms"]:
             if self.since_frame_ms < 0xFFFF - tick_ms:
                 self.since_frame_ms += tick_ms
-            if self.since_frame_ms >= params["link_timeout_ms"]:
+            # whole ticks since the one after the frame: the frame came up to a tick earlier,
+            # so the timeout has surely passed one tick later (device_control.cpp, spec §8)
+            if self.since_frame_ms >= params["link_timeout_ms"] + tick_ms:
                 bits |= Fault.LINK_TIMEOUT
         done_now = running and self.executor.finished
         self.table_end |= done_now
