@@ -279,7 +279,8 @@ def test_tb6612_outputs_follow_stby(tmp_path):
         time.sleep(0.05)
         r.stop()
     got = plateaus(r.truth())
-    assert got == [(0.0, 0.0), (0.5, -0.5), (0.0, 0.0)]
+    # (a leading rest plateau is there only if a truth row came before the first command)
+    assert [p for p in got if p != (0.0, 0.0)] == [(0.5, -0.5)] and got[-1] == (0.0, 0.0), got
 
 
 def test_harness_rearms_after_a_watchdog_reset(tmp_path):

@@ -30,14 +30,14 @@ def elf():
 
 
 def first_frame(port: serial.SerialBase, timeout_s: float = 5.0):
-    """The first valid frame the device sends, decoded."""
+    """The first reply the device sends, decoded (async frames such as EVENT BOOT skipped)."""
     deframer = codec.Deframer()
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
-        frames = deframer.feed(port.read(port.in_waiting or 1))
-        if frames:
-            return codec.decode_payload(frames[0])
-    raise AssertionError("no frame from the device")
+        for frame in deframer.feed(port.read(port.in_waiting or 1)):
+            if frame.type < 0x80:
+                return codec.decode_payload(frame)
+    raise AssertionError("no reply from the device")
 
 
 def test_real_firmware_answers_hello_and_ticks_at_100_hz(elf, tmp_path):
