@@ -6,5 +6,6 @@ import click
 
 port_option = click.option(
     "--port", "-p", envvar="UKTOOL_PORT", default=None,
-    help="Serial port, pyserial URL (socket://HOST:PORT) or emu:// for the Python emulator; "
-         "default: $UKTOOL_PORT, else the one attached Arduino-like board.")
+    help="Serial port, pyserial URL (socket://HOST:PORT), emu:// for the Python emulator or "
+         "faulty://?inner=... for a noisy line; default: $UKTOOL_PORT, else the one attached "
+         "Arduino-like board.")
