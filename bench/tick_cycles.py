@@ -1,13 +1,15 @@
 """Control-tick cycles of a firmware ELF on the simulated ATmega328P, and the simulator's speed.
 
     .venv/bin/python bench/tick_cycles.py [--elf firmware/build/uno/firmware.elf] [--seconds 10]
+                                          [--mission examples/circle.yaml | --idle]
 
-Runs the ELF on the simavr virtual robot for a stretch of simulated time and prints the cycles the
-scope pin PC0 was high per tick (mean, max), the share of the CPU the tick takes and the ratio of
-simulated to wall-clock time. Requirement for the real firmware: max <= 2,000 cycles per tick.
-Without --elf it uses the real firmware when built (make -C firmware uno), else the harness test
-firmware (whose tick is a known busy loop). The firmware idles (no table running) unless the run
-is driven over the port by another tool.
+Runs the ELF on the simavr virtual robot and prints the cycles the scope pin PC0 was high per
+tick (mean, max), the share of the CPU the tick takes and the ratio of simulated to wall-clock
+time. By default it uploads and runs a mission (the circle) over the real protocol, so the ticks
+measured are those of a run: executor, both controllers, motor outputs and stall checks; `--idle`
+measures an idle device for `--seconds` instead. Requirement for the real firmware: max <= 2,000
+cycles per tick. Without --elf it uses the real firmware when built (make -C firmware uno), else
+the harness test firmware (whose tick is a known busy loop), which is always measured idle.
 """
 
 from __future__ import annotations
@@ -26,7 +28,24 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--elf", type=Path, default=None, help="firmware ELF (ATmega328P)")
     parser.add_argument("--seconds", type=float, default=10.0, help="simulated seconds to run")
     parser.add_argument("--realtime", action="store_true", help="pace to the wall clock")
+    parser.add_argument("--mission", type=Path, default=Path("examples/circle.yaml"),
+                        help="mission to upload and run while measuring")
+    parser.add_argument("--idle", action="store_true", help="measure without running a table")
     return parser.parse_args(argv)
+
+
+# Upload and run a mission on the robot's port until the device reports the run over.
+def drive_run(url: str, mission: Path) -> None:
+    from uktool.protocol.device import Device
+    from uktool.workflow import apply_params, fault_names, prepare_table, run_header, run_table
+
+    prepared = prepare_table(mission)
+    with Device.open(url) as dev:
+        apply_params(dev, prepared.device_params)
+        up = dev.upload(prepared.data)
+        outcome = run_table(dev, run_header(dev, up.crc32, prepared, str(mission)), None)
+    print(f"run:             {mission} {outcome.outcome}, {outcome.rows} telemetry frames"
+          + (f" ({fault_names(outcome.fault_bits)})" if outcome.fault_bits else ""))
 
 
 # Run the ELF on the harness and print the figures.
@@ -41,12 +60,16 @@ def main(argv: list[str] | None = None) -> int:
     avr.build()
     elf = args.elf or avr.default_firmware() or avr.TEST_FIRMWARE
     with tempfile.TemporaryDirectory() as tmp:
+        idle = args.idle or elf == avr.TEST_FIRMWARE
         robot = avr.AvrRobot(
-            elf, eeprom_path=Path(tmp) / "eeprom.bin", duration_s=args.seconds,
-            realtime=args.realtime,
+            elf, eeprom_path=Path(tmp) / "eeprom.bin",
+            duration_s=args.seconds if idle else None, realtime=args.realtime,
         )
         robot.start()
-        robot.wait(timeout_s=max(60.0, 5 * args.seconds))
+        if idle:
+            robot.wait(timeout_s=max(60.0, 5 * args.seconds))
+        else:
+            drive_run(robot.url, args.mission)
         robot.stop()
         stats = robot.stats()
     tick = stats["tick"]
