@@ -10,6 +10,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from uktool.errors import InputError
 from uktool.profile import Profile
 from uktool.runlog import RunLog
 
@@ -179,7 +180,6 @@ def build_report(log: RunLog, profile: Profile) -> Report:
         h = replace(h, wheel_radius_m=profile.wheel_radius_m, track_width_m=profile.track_width_m)
         log = RunLog(h, log.columns)
     if len(log) == 0:
-        from uktool.errors import InputError
         raise InputError("run log", "rows", "no telemetry rows to report on")
     ticks = np.asarray(log.columns["tick"], dtype=float)
     t_s = (ticks + 1) * h.period_us * 1e-6  # telemetry of tick k is the state at its end

@@ -35,25 +35,29 @@ def circle_profile(duration_s: float = 26.0) -> Profile:
                    np.zeros_like(t), WHEEL_R, TRACK_M, CPR, 2 * math.pi / OMEGA, paths)
 
 
-def write_run(path, profile: Profile, gain_left: float = 1.0, gain_right: float = 1.0):
-    """A run log whose measured counts follow the plan scaled per wheel (quantised to counts)."""
-    header = RunHeader(PERIOD_US, CPR, WHEEL_R, TRACK_M, 0x1234, mission="circle.yaml")
+def telemetry_row(profile: Profile, k: int, gain_left: float, gain_right: float) -> dict:
+    """Tick k of a run whose measured counts follow the plan scaled per wheel (quantised)."""
     counts_per_m = CPR / (2 * math.pi * WHEEL_R)
-    n = int(profile.duration_s * 1e6 / PERIOD_US)
+    t = (k + 1) * PERIOD_US * 1e-6
+    row = {"host_time_s": t, "tick": k, "state": 3, "flags": 0}
+    for side, g in (("left", gain_left), ("right", gain_right)):
+        v = profile.wheel(side).speed_mps[0]
+        ref = v * t * counts_per_m
+        rate_q16 = round(v * counts_per_m * PERIOD_US * 1e-6 * 65536)
+        row |= {f"{side}_ref_counts": math.floor(ref),
+                f"{side}_meas_counts": math.floor(g * ref),
+                f"{side}_ref_rate_q16": rate_q16,
+                f"{side}_meas_rate_q16": round(g * rate_q16),
+                f"{side}_pwm": 500}
+    return row
+
+
+def write_run(path, profile: Profile, gain_left: float = 1.0, gain_right: float = 1.0):
+    """A run log of telemetry_row() for every tick of the profile."""
+    header = RunHeader(PERIOD_US, CPR, WHEEL_R, TRACK_M, 0x1234, mission="circle.yaml")
     with RunLogWriter(path, header) as w:
-        for k in range(n):
-            t = (k + 1) * PERIOD_US * 1e-6
-            row = {"host_time_s": t, "tick": k, "state": 3, "flags": 0}
-            for side, g in (("left", gain_left), ("right", gain_right)):
-                v = profile.wheel(side).speed_mps[0]
-                ref = v * t * counts_per_m
-                rate_q16 = round(v * counts_per_m * PERIOD_US * 1e-6 * 65536)
-                row |= {f"{side}_ref_counts": math.floor(ref),
-                        f"{side}_meas_counts": math.floor(g * ref),
-                        f"{side}_ref_rate_q16": rate_q16,
-                        f"{side}_meas_rate_q16": round(g * rate_q16),
-                        f"{side}_pwm": 500}
-            w.write(row)
+        for k in range(int(profile.duration_s * 1e6 / PERIOD_US)):
+            w.write(telemetry_row(profile, k, gain_left, gain_right))
         w.close("completed")
     return read_runlog(path)
 

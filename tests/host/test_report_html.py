@@ -16,7 +16,15 @@ from html.parser import HTMLParser
 from pathlib import Path
 
 import pytest
-from tests.host.test_report import CPR, OMEGA, PERIOD_US, TRACK_M, WHEEL_R, circle_profile
+from tests.host.test_report import (
+    CPR,
+    OMEGA,
+    PERIOD_US,
+    TRACK_M,
+    WHEEL_R,
+    circle_profile,
+    telemetry_row,
+)
 
 from uktool.report_html import build_field_report, field_json, telemetry_health
 from uktool.runlog import RunHeader, RunLogWriter, read_runlog
@@ -31,24 +39,14 @@ def write_laps(path: Path, profile, gains: list[tuple[float, float]], skip_ticks
                        firmware="0.1.0 build 00000000 board EMULATOR", params=PARAMS,
                        laps=len(gains), table_bytes=54, mission_sha256="ab" * 32,
                        uktool_version="0.1.0", host="bench")
-    counts_per_m = CPR / (2 * math.pi * WHEEL_R)
     n = int(profile.duration_s * 1e6 / PERIOD_US)
     with RunLogWriter(path, header) as w:
         for lap, (gl, gr) in enumerate(gains, 1):
             for k in range(n):
                 if k in skip_ticks:
                     continue
-                t = (k + 1) * PERIOD_US * 1e-6
-                row = {"host_time_s": t, "lap": lap, "tick": k, "state": 3,
-                       "flags": (flags_at or {}).get(k, 0)}
-                for side, g in (("left", gl), ("right", gr)):
-                    v = profile.wheel(side).speed_mps[0]
-                    ref = v * t * counts_per_m
-                    rate = round(v * counts_per_m * PERIOD_US * 1e-6 * 65536)
-                    row |= {f"{side}_ref_counts": math.floor(ref),
-                            f"{side}_meas_counts": math.floor(g * ref),
-                            f"{side}_ref_rate_q16": rate,
-                            f"{side}_meas_rate_q16": round(g * rate), f"{side}_pwm": 500}
+                row = telemetry_row(profile, k, gl, gr)
+                row |= {"lap": lap, "flags": (flags_at or {}).get(k, 0)}
                 w.write(row)
         w.close("completed")
     return read_runlog(path)

@@ -31,9 +31,11 @@ def command(source: str, port: str | None, force: bool, replace: bool,
         check_fits(prepared, dev, tolerance_mmps)
         bar = None if as_json else _ProgressBar(len(prepared.data))
         changed = apply_params(dev, prepared.device_params)  # counts_per_rev checked at commit
-        result = dev.upload(prepared.data, force=force, make_room=replace, progress=bar)
-    if bar:
-        bar.finish()
+        try:
+            result = dev.upload(prepared.data, force=force, make_room=replace, progress=bar)
+        finally:
+            if bar:
+                bar.finish()  # end the bar's line, so an error starts on a line of its own
     out = {"port": dev.port, "size_bytes": result.size_bytes, "crc32": f"0x{result.crc32:08x}",
            "skipped": result.skipped, "seconds": round(result.seconds, 4),
            "bytes_per_s": round(result.bytes_per_s, 1), "retransmits": result.retransmits,
