@@ -31,6 +31,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--mission", type=Path, default=Path("examples/circle.yaml"),
                         help="mission to upload and run while measuring")
     parser.add_argument("--idle", action="store_true", help="measure without running a table")
+    parser.add_argument("--profile", action="store_true",
+                        help="also print where the tick's cycles go (functions, source lines)")
     return parser.parse_args(argv)
 
 
@@ -61,9 +63,11 @@ def main(argv: list[str] | None = None) -> int:
     elf = args.elf or avr.default_firmware() or avr.TEST_FIRMWARE
     with tempfile.TemporaryDirectory() as tmp:
         idle = args.idle or elf == avr.TEST_FIRMWARE
+        profile = Path(tmp) / "profile.txt"
         robot = avr.AvrRobot(
             elf, eeprom_path=Path(tmp) / "eeprom.bin",
             duration_s=args.seconds if idle else None, realtime=args.realtime,
+            extra_args=("--profile", str(profile)) if args.profile else (),
         )
         robot.start()
         if idle:
@@ -72,6 +76,10 @@ def main(argv: list[str] | None = None) -> int:
             drive_run(robot.url, args.mission)
         robot.stop()
         stats = robot.stats()
+        if args.profile and stats["tick"]["count"]:
+            from avr_profile import report
+
+            report(elf, profile, stats["tick"]["count"])
     tick = stats["tick"]
     print(f"firmware:        {elf}")
     print(f"simulated:       {stats['sim_time_s']:.3f} s in {stats['wall_time_s']:.3f} s wall "

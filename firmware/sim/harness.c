@@ -27,7 +27,7 @@
 
 /* Command-line options. */
 typedef struct options {
-    const char *elf, *eeprom_path, *truth_path, *stats_path;
+    const char *elf, *eeprom_path, *truth_path, *stats_path, *profile_path;
     int use_pty, tcp_port, realtime, tb6612;
     double truth_rate_hz, report_every_s;
     uint64_t stop_at_cycle, stop_after_eeprom_writes, reset_after_eeprom_writes;
@@ -47,6 +47,9 @@ static int g_stop_now;
 static struct timespec g_wall_start;
 static uint8_t g_eeprom_shadow[UK_EEPROM_BYTES]; /* last image read from the MCU */
 static int g_mcu_terminated;
+static uint64_t *g_profile; /* --profile: cycles spent at each word address while PC0 is high */
+#define UK_FLASH_WORDS 16384u
+#define UK_REG_PORTC 0x28
 
 /* Print usage and exit 2. */
 static void usage(const char *why)
@@ -58,6 +61,7 @@ static void usage(const char *why)
             "  [--truth FILE] [--truth-rate HZ] [--stats FILE] [--report-every SIM_S]\n"
             "  [--stop-at-cycle N] [--duration SIM_S] [--stop-after-eeprom-writes K]\n"
             "  [--reset-after-eeprom-writes K]   (SIGUSR1 also resets the MCU)\n"
+            "  [--profile FILE]   (cycles per instruction address while the tick pin PC0 is high)\n"
             "  plant: [--wheel-radius M] [--track-width M] [--counts-per-rev N] [--gain RADPS]\n"
             "  [--tau S] [--deadband DUTY] [--friction RADPS] [--mismatch-left F]\n"
             "  [--mismatch-right F] [--block-left-at S] [--block-right-at S]\n", why);
@@ -101,6 +105,7 @@ static void parse_options(int argc, char **argv)
             g_opt.tb6612 = !strcmp(v, "tb6612");
         }
         else if (!strcmp(name, "stats")) g_opt.stats_path = v;
+        else if (!strcmp(name, "profile")) g_opt.profile_path = v;
         else if (!strcmp(name, "truth-rate")) g_opt.truth_rate_hz = number_arg(name, v);
         else if (!strcmp(name, "report-every")) g_opt.report_every_s = number_arg(name, v);
         else if (!strcmp(name, "stop-at-cycle")) g_opt.stop_at_cycle = (uint64_t)number_arg(name, v);
@@ -319,11 +324,39 @@ static int make_mcu(void)
     return 0;
 }
 
+/* One instruction (or interrupt entry); with --profile, its cycles go to its address if PC0 is high. */
+static int step(void)
+{
+    if (!g_profile)
+        return avr_run(g_avr);
+    const uint32_t pc = g_avr->pc;
+    const avr_cycle_count_t before = g_avr->cycle;
+    const int in_tick = g_avr->data[UK_REG_PORTC] & 1;
+    const int state = avr_run(g_avr);
+    if (in_tick)
+        g_profile[(pc >> 1) % UK_FLASH_WORDS] += g_avr->cycle - before;
+    return state;
+}
+
+/* Write the --profile histogram: one "byte-address cycles" line (hex, decimal) per address hit. */
+static int save_profile(void)
+{
+    FILE *f = fopen(g_opt.profile_path, "w");
+    if (!f) {
+        fprintf(stderr, "uk_sim: cannot write %s: %s\n", g_opt.profile_path, strerror(errno));
+        return -1;
+    }
+    for (uint32_t w = 0; w < UK_FLASH_WORDS; w++)
+        if (g_profile[w])
+            fprintf(f, "%x %llu\n", (unsigned)(w * 2), (unsigned long long)g_profile[w]);
+    return fclose(f);
+}
+
 /* Run until a signal, a stop condition, or the firmware ends. */
 static int run(void)
 {
     for (;;) {
-        int state = avr_run(g_avr);
+        int state = step();
         if (state == cpu_Done || state == cpu_Crashed) {
             g_mcu_terminated = state == cpu_Done; /* simavr called avr_terminate itself */
             g_stop_reason = state == cpu_Done ? "firmware-done" : "crashed";
@@ -358,6 +391,8 @@ int main(int argc, char **argv)
     }
     if (make_mcu() != 0 || (g_opt.eeprom_path && load_eeprom() != 0))
         return 2;
+    if (g_opt.profile_path && !(g_profile = calloc(UK_FLASH_WORDS, sizeof *g_profile)))
+        return 2;
     read_eeprom();
     uint32_t truth_steps = (uint32_t)(1.0 / (UK_PLANT_STEP_S * g_opt.truth_rate_hz) + 0.5);
     uk_board_init(g_avr, &g_opt.plant, truth, truth_steps, g_opt.tb6612);
@@ -385,6 +420,8 @@ int main(int argc, char **argv)
     if (truth)
         fclose(truth);
     if (g_opt.eeprom_path && save_eeprom() != 0)
+        rc = 1;
+    if (g_profile && save_profile() != 0)
         rc = 1;
     report(1);
     if (!g_mcu_terminated)

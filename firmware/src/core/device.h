@@ -36,7 +36,7 @@ public:
     uint16_t fault_bits() const { return faults_; }
     const Params& params() const { return params_; }
     const Store& store() const { return store_; }
-    int16_t pwm(uint8_t wheel) const { return pwm_[wheel & 1u]; }
+    int16_t pwm(uint8_t wheel) const { return wheel_[wheel & 1u].pwm; }
     uint32_t run_tick() const { return run_tick_; }
 
 private:
@@ -49,6 +49,17 @@ private:
     struct Event {
         uint8_t code;
         int32_t detail;
+    };
+    // One wheel's run state. The tick reaches every field at a constant offset from one pointer
+    // (an indexed array per field costs an address computation per access on AVR).
+    struct WheelRun {
+        ControllerInput in;     // this tick's reference and measurement (telemetry reports them)
+        WheelController ctl;
+        ControllerGains gains;  // taken from params_ at RUN (parameters cannot change during a run)
+        int32_t counts_prev;    // raw encoder count at the previous tick
+        int16_t pwm;            // last command, PWM_FULL_SCALE units
+        uint16_t stall_ms;
+        uint8_t invert;         // polarity bits of this wheel: 1 encoder, 2 motor
     };
 
     // Link layer and dispatch (device_link.cpp).
@@ -73,8 +84,9 @@ private:
 
     // Control, safety and telemetry (device_control.cpp).
     void control_tick(uint8_t missed);
-    UK_NOINLINE uint16_t control_wheel(uint8_t wheel, int32_t delta);
-    void drive(uint8_t wheel, int16_t pwm);
+    UK_NOINLINE uint16_t control_wheel(uint8_t wheel, WheelRun& s, int32_t counts);
+    void start_wheel(uint8_t wheel, int32_t counts);
+    void drive(uint8_t wheel, WheelRun& s, int16_t pwm);
     void motors_off();
     void raise_fault(uint16_t bits);
     void estop();
@@ -87,8 +99,6 @@ private:
     Params params_;
     Store store_;
     Executor exec_;
-    WheelController ctl_[2];
-    ControllerGains gains_[2];  // taken from params_ at RUN (parameters cannot change during a run)
     FrameParser parser_;
 
     // Link state.
@@ -121,13 +131,7 @@ private:
 
     // Run state.
     uint32_t run_tick_;
-    int32_t counts_prev_[2];
-    int32_t meas_counts_[2];
-    int32_t meas_rate_q16_[2];
-    int32_t ref_rate_q16_[2];
-    U64 ref_pos_[2];  // reference position, 2^-32 count (two's complement halves)
-    int16_t pwm_[2];
-    uint16_t stall_ms_[2];
+    WheelRun wheel_[2];
     uint8_t telemetry_countdown_;
     bool telemetry_dropped_;
     bool telemetry_due_;

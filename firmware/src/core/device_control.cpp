@@ -50,15 +50,7 @@ void Device::boot(const Identity& id) {
     rx_bad_crc_ = rx_bad_frame_ = seq_gaps_ = 0;
     run_tick_ = 0;
     telemetry_due_ = false;
-    for (uint8_t w = 0; w < 2; ++w) {
-        pwm_[w] = 0;
-        ref_rate_q16_[w] = 0;
-        meas_counts_[w] = 0;
-        meas_rate_q16_[w] = 0;
-        ref_pos_[w] = U64{0, 0};
-        stall_ms_[w] = 0;
-        ctl_[w].reset();
-    }
+    for (uint8_t w = 0; w < 2; ++w) start_wheel(w, 0);
     motors_off();
     int32_t stored[PARAMS_MAX];
     const ParamsLoad loaded = store_.params_load(stored, Params::count());
@@ -93,19 +85,30 @@ void Device::loop_once() {
     flush_events();
 }
 
+// A wheel's run state at RUN (or boot): controller reset, gains and polarity taken from params_.
+void Device::start_wheel(uint8_t wheel, int32_t counts) {
+    WheelRun& s = wheel_[wheel];
+    s.in = ControllerInput{0, 0, 0, 0};
+    s.ctl.reset();
+    s.gains = params_.gains(wheel);
+    s.counts_prev = counts;
+    s.pwm = 0;
+    s.stall_ms = 0;
+    const int32_t polarity = params_.get(proto::param::POLARITY);
+    s.invert = static_cast<uint8_t>((polarity >> wheel) & 1u) | static_cast<uint8_t>(((polarity >> (wheel + 2u)) & 1u) << 1);
+}
+
 // Write one wheel's command: PWM_FULL_SCALE units -> timer counts (x 25/32 = 800/1024), polarity.
-void Device::drive(uint8_t wheel, int16_t pwm) {
-    pwm_[wheel] = pwm;
-    const uint8_t invert_bit = wheel ? 0x08 : 0x04;
-    const bool invert = (params_.get(proto::param::POLARITY) & invert_bit) != 0;
-    const uint16_t mag = static_cast<uint16_t>(pwm < 0 ? -pwm : pwm);
-    const int16_t duty = static_cast<int16_t>((static_cast<uint32_t>(mag) * 25u) >> 5);
-    hal::motor_write(wheel, (pwm < 0) != invert ? static_cast<int16_t>(-duty) : duty);
+void Device::drive(uint8_t wheel, WheelRun& s, int16_t pwm) {
+    s.pwm = pwm;
+    const uint16_t mag = static_cast<uint16_t>(pwm < 0 ? -pwm : pwm);  // <= 1024: x 25 fits 16 bits
+    const int16_t duty = static_cast<int16_t>(static_cast<uint16_t>(mag * 25u) >> 5);
+    hal::motor_write(wheel, (pwm < 0) != ((s.invert & 2u) != 0) ? static_cast<int16_t>(-duty) : duty);
 }
 
 // Both motors off and the driver in standby.
 void Device::motors_off() {
-    pwm_[0] = pwm_[1] = 0;
+    wheel_[0].pwm = wheel_[1].pwm = 0;
     hal::driver_enable(false);
     hal::led(false);
 }
@@ -158,11 +161,12 @@ void Device::send_telemetry(uint8_t flags) {
     const uint8_t base[2] = {msg::telemetry::OFF_LEFT_REF_COUNTS, msg::telemetry::OFF_RIGHT_REF_COUNTS};
     for (uint8_t w = 0; w < 2; ++w) {
         uint8_t* q = p + base[w];
-        store_u32(q + 0, static_cast<uint32_t>(counts_of(ref_pos_[w])));
-        store_u32(q + 4, static_cast<uint32_t>(meas_counts_[w]));
-        store_u32(q + 8, static_cast<uint32_t>(ref_rate_q16_[w]));
-        store_u32(q + 12, static_cast<uint32_t>(meas_rate_q16_[w]));
-        store_u16(q + 16, static_cast<uint16_t>(pwm_[w]));
+        const WheelRun& s = wheel_[w];
+        store_u32(q + 0, static_cast<uint32_t>(counts_of(exec_.raw_position(w))));
+        store_u32(q + 4, static_cast<uint32_t>(s.in.meas_counts));
+        store_u32(q + 8, static_cast<uint32_t>(s.in.ref_rate_q16));
+        store_u32(q + 12, static_cast<uint32_t>(s.in.meas_rate_q16));
+        store_u16(q + 16, static_cast<uint16_t>(s.pwm));
     }
     uint8_t wire[FRAME_MAX_WIRE];
     const uint8_t n = encode_frame(static_cast<uint8_t>(MsgType::TELEMETRY), async_seq_, p, sizeof p, wire);
@@ -182,25 +186,24 @@ void Device::end_run() {
     queue_event(v(proto::Event::STOPPED), static_cast<int32_t>(run_tick_));
 }
 
-// Controller, motor command and stall check of one wheel; returns its stall fault bit or 0.
-uint16_t Device::control_wheel(uint8_t w, int32_t delta) {
-    meas_counts_[w] = static_cast<int32_t>(static_cast<uint32_t>(meas_counts_[w]) + static_cast<uint32_t>(delta));
-    meas_rate_q16_[w] = static_cast<int32_t>(static_cast<uint32_t>(delta) << 16);
-    ControllerInput in;
-    in.ref_rate_q16 = ref_rate_q16_[w];
-    in.ref_pos_q16 = mid32(ref_pos_[w]);
-    in.meas_counts = meas_counts_[w];
-    in.meas_rate_q16 = meas_rate_q16_[w];
-    const ControllerOutput out = ctl_[w].step(gains_[w], in);
+// Measurement, controller, motor command and stall check of one wheel (its reference is set);
+// returns its stall fault bit or 0.
+uint16_t Device::control_wheel(uint8_t w, WheelRun& s, int32_t counts) {
+    const uint32_t raw = static_cast<uint32_t>(counts) - static_cast<uint32_t>(s.counts_prev);
+    s.counts_prev = counts;
+    const int32_t delta = (s.invert & 1u) ? -static_cast<int32_t>(raw) : static_cast<int32_t>(raw);
+    s.in.meas_counts = static_cast<int32_t>(static_cast<uint32_t>(s.in.meas_counts) + static_cast<uint32_t>(delta));
+    s.in.meas_rate_q16 = static_cast<int32_t>(static_cast<uint32_t>(delta) << 16);
+    const ControllerOutput out = s.ctl.step(s.gains, s.in);
     if (out.saturated) sat_flags_ |= static_cast<uint8_t>(1u << w);
-    drive(w, out.pwm);
+    drive(w, s, out.pwm);
     const int16_t mag = out.pwm < 0 ? static_cast<int16_t>(-out.pwm) : out.pwm;
     const int32_t stall_time = params_.get(proto::param::STALL_TIME_MS);
     if (stall_time != 0 && out.pwm != 0 && mag >= params_.get(proto::param::STALL_PWM) && delta == 0) {
-        stall_ms_[w] = static_cast<uint16_t>(stall_ms_[w] + TICK_MS);
-        if (stall_ms_[w] >= stall_time) return w ? proto::fault_bit::STALL_RIGHT : proto::fault_bit::STALL_LEFT;
+        s.stall_ms = static_cast<uint16_t>(s.stall_ms + TICK_MS);
+        if (s.stall_ms >= stall_time) return w ? proto::fault_bit::STALL_RIGHT : proto::fault_bit::STALL_LEFT;
     } else {
-        stall_ms_[w] = 0;
+        s.stall_ms = 0;
     }
     return 0;
 }
@@ -211,13 +214,6 @@ void Device::control_tick(uint8_t missed) {
     uptime_ms_ += static_cast<uint32_t>(TICK_MS) * (1u + missed);
     int32_t counts[2];
     hal::tick_counts(counts);
-    const int32_t polarity = params_.get(proto::param::POLARITY);
-    int32_t delta[2];
-    for (uint8_t w = 0; w < 2; ++w) {
-        const uint32_t raw = static_cast<uint32_t>(counts[w]) - static_cast<uint32_t>(counts_prev_[w]);
-        counts_prev_[w] = counts[w];
-        delta[w] = (polarity & (1 << w)) ? -static_cast<int32_t>(raw) : static_cast<int32_t>(raw);
-    }
     const bool running = state_ == v(State::RUNNING);
     const bool stopping = state_ == v(State::STOPPING);
     if (!running && !stopping) {
@@ -232,23 +228,24 @@ void Device::control_tick(uint8_t missed) {
     ++run_tick_;
     bool ramp_done = false;
     if (running) {
-        Setpoint sp[2];
-        exec_.step(sp);
-        for (uint8_t w = 0; w < 2; ++w) {
-            ref_rate_q16_[w] = sp[w].rate_q16;
-            ref_pos_[w] = exec_.raw_position(w);
-        }
+        // Written out per wheel: constant offsets, no index arithmetic (this is the hot path).
+        const bool moved = exec_.advance();
+        wheel_[0].in.ref_rate_q16 = moved ? exec_.rate_q16(0) : 0;
+        wheel_[0].in.ref_pos_q16 = exec_.position_q16(0);
+        wheel_[1].in.ref_rate_q16 = moved ? exec_.rate_q16(1) : 0;
+        wheel_[1].in.ref_pos_q16 = exec_.position_q16(1);
     } else {
         const int32_t step = params_.get(proto::param::STOP_RAMP);
         for (uint8_t w = 0; w < 2; ++w) {
-            ref_rate_q16_[w] = ramp_to_zero(ref_rate_q16_[w], step);
-            add64(ref_pos_[w], from_q16(ref_rate_q16_[w]));
+            ControllerInput& in = wheel_[w].in;
+            in.ref_rate_q16 = ramp_to_zero(in.ref_rate_q16, step);
+            in.ref_pos_q16 = exec_.coast(w, in.ref_rate_q16);
         }
-        ramp_done = ref_rate_q16_[0] == 0 && ref_rate_q16_[1] == 0;
+        ramp_done = wheel_[0].in.ref_rate_q16 == 0 && wheel_[1].in.ref_rate_q16 == 0;
     }
     sat_flags_ = 0;
-    uint16_t stall_bits = 0;
-    for (uint8_t w = 0; w < 2; ++w) stall_bits |= control_wheel(w, delta[w]);
+    uint16_t stall_bits = control_wheel(0, wheel_[0], counts[0]);
+    stall_bits |= control_wheel(1, wheel_[1], counts[1]);
     const int32_t link_timeout = params_.get(proto::param::LINK_TIMEOUT_MS);
     if (link_timeout != 0) {
         if (since_frame_ms_ < 0xFFFF - TICK_MS) since_frame_ms_ = static_cast<uint16_t>(since_frame_ms_ + TICK_MS);

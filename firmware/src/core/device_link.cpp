@@ -339,17 +339,7 @@ bool Device::run_start(const uint8_t* payload) {
     exec_.prefetch();
     int32_t counts[2];
     hal::tick_counts(counts);
-    for (uint8_t w = 0; w < 2; ++w) {
-        ctl_[w].reset();
-        gains_[w] = params_.gains(w);
-        counts_prev_[w] = counts[w];
-        meas_counts_[w] = 0;
-        meas_rate_q16_[w] = 0;
-        ref_rate_q16_[w] = 0;
-        ref_pos_[w] = U64{0, 0};
-        pwm_[w] = 0;
-        stall_ms_[w] = 0;
-    }
+    for (uint8_t w = 0; w < 2; ++w) start_wheel(w, counts[w]);
     run_tick_ = 0;
     since_frame_ms_ = 0;
     telemetry_countdown_ = 1;

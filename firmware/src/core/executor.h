@@ -40,9 +40,18 @@ public:
     void start(const ByteSource& table, const TableHeader& header);
     // Advance one tick and write both wheels' setpoints; after the end, rate 0 and position held.
     void step(Setpoint out[2]);
+    // Advance both wheels one tick; false (and nothing moves) once the table has ended.
+    UK_NOINLINE bool advance();
+    // A wheel's rate setpoint of the last tick, Q16.16 counts per tick (valid after advance()).
+    int32_t rate_q16(uint8_t wheel) const { return static_cast<int32_t>(mid32(wheel_[wheel & 1u].r)); }
+    // A wheel's position setpoint: the low 32 bits of P >> 16 (Setpoint::position_q16).
+    uint32_t position_q16(uint8_t wheel) const { return mid32(wheel_[wheel & 1u].p); }
     // Decode each wheel's next segment if not done yet (call between ticks: keeps varint decoding
     // and EEPROM reads out of the control tick).
     void prefetch();
+    // STOP ramp after the table: move a wheel's position by a Q16.16 rate; returns the position
+    // as Setpoint::position_q16 does.
+    uint32_t coast(uint8_t wheel, int32_t rate_q16);
     // Ticks executed so far (saturates at total_ticks).
     uint32_t tick() const { return tick_; }
     // True once total_ticks ticks have been executed.
@@ -54,7 +63,8 @@ public:
 
 private:
     UK_NOINLINE void decode_next(WheelExecutor& w);
-    UK_NOINLINE void advance(WheelExecutor& w);
+    UK_NOINLINE void enter_segment(WheelExecutor& w);
+    void advance(WheelExecutor& w);
 
     WheelExecutor wheel_[2];
     ByteSource src_;

@@ -147,7 +147,16 @@ UK_ALWAYS_INLINE int16_t sat16_shift(int32_t v, uint8_t drop) {
     return static_cast<int16_t>(q > 32767 ? 32767 : (q < -32768 ? -32768 : q));
 }
 UK_ALWAYS_INLINE int16_t q8_sat(int32_t v) { return sat16_shift(v, 8); }
-UK_ALWAYS_INLINE int16_t q4_sat(int32_t v) { return sat16_shift(v, 12); }
+// As sat16_shift(v, 12), with byte moves and one 16-bit shift (avr-gcc -Os otherwise loops
+// twelve times over all four bytes).
+UK_ALWAYS_INLINE int16_t q4_sat(int32_t v) {
+    if (v >= (32768L << 12)) return 32767;
+    if (v < -(32768L << 12)) return -32768;
+    // In range, the result is bits 12..27: bytes 1..2 shifted right by 4, then byte 3's low nibble.
+    const uint16_t mid = static_cast<uint16_t>(static_cast<uint32_t>(v) >> 8);
+    const uint8_t top = static_cast<uint8_t>(static_cast<uint32_t>(v) >> 24);
+    return static_cast<int16_t>((mid >> 4) | (static_cast<uint16_t>(top) << 12));
+}
 
 // floor(gain * value / 2^32) for 0 <= gain < 2^27 (a Q16.16 gain) and |value| <= 2^30 - 1 (a Q16.16
 // quantity): the exact result of the 64-bit product shifted right by 32 (Python: (g * v) >> 32),
@@ -160,7 +169,21 @@ int32_t mul_q16_q16(int32_t gain, int32_t value);
 // Both return the unshifted sum gh v + floor(gl v / 2^16); the callers shift by a constant.
 int32_t mul_q16_short(int32_t gain, int16_t v);
 UK_ALWAYS_INLINE int32_t mul_q16_q8(int32_t gain, int16_t v8) { return mul_q16_short(gain, v8) >> 8; }
-UK_ALWAYS_INLINE int32_t mul_q16_q4(int32_t gain, int16_t v4) { return mul_q16_short(gain, v4) >> 4; }
+
+// v >> 4 (arithmetic): unrolled on AVR, where -Os would loop four times over the four bytes.
+#if defined(__AVR__)
+UK_ALWAYS_INLINE int32_t sar4(int32_t v) {
+    asm("asr %D0\n\t" "ror %C0\n\t" "ror %B0\n\t" "ror %A0\n\t"
+        "asr %D0\n\t" "ror %C0\n\t" "ror %B0\n\t" "ror %A0\n\t"
+        "asr %D0\n\t" "ror %C0\n\t" "ror %B0\n\t" "ror %A0\n\t"
+        "asr %D0\n\t" "ror %C0\n\t" "ror %B0\n\t" "ror %A0"
+        : "+r"(v));
+    return v;
+}
+#else
+UK_ALWAYS_INLINE int32_t sar4(int32_t v) { return v >> 4; }
+#endif
+UK_ALWAYS_INLINE int32_t mul_q16_q4(int32_t gain, int16_t v4) { return sar4(mul_q16_short(gain, v4)); }
 
 // Little-endian stores kept out of line (each inline copy costs flash on AVR).
 UK_NOINLINE void store_u16(uint8_t* p, uint16_t v);

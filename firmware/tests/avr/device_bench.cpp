@@ -73,8 +73,10 @@ void watchdog_kick() {}
 void scope_pin(bool high) {
     const uint16_t now = TCNT1;
     if (high) {
+        PORTC |= 1u;  // the span, for a cycle profiler watching PC0 as on the real board
         t_start = now;
     } else {
+        PORTC &= static_cast<uint8_t>(~1u);
         const uint16_t d = static_cast<uint16_t>(now - t_start);
         if (dev.state() == static_cast<uint8_t>(proto::State::RUNNING)) {
             t_sum += d;
