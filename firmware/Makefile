@@ -132,18 +132,29 @@ $(BUILD)/native/%.o: %.cpp | $(GEN_VECTORS)
 $(BUILD)/native/unit_tests: $(NATIVE_OBJ)
 	@$(NATIVE_CXX) $(NATIVE_FLAGS) -o $@ $^
 
-test: $(BUILD)/native/unit_tests $(BUILD)/avr_check/mul_check.elf
+test: $(BUILD)/native/unit_tests $(BUILD)/avr_check/mul_check.elf $(BUILD)/avr_check/controller_check.elf
 	@./$(BUILD)/native/unit_tests
 	@if command -v simavr >/dev/null; then \
 	    timeout 60 simavr -m atmega328p -f 16000000 $(BUILD)/avr_check/mul_check.elf 2>&1 \
 	    | grep -q "MUL OK" && echo "firmware AVR multiply check: OK on simavr" \
-	    || { echo "firmware AVR multiply check: FAILED" >&2; exit 1; }; fi
+	    || { echo "firmware AVR multiply check: FAILED" >&2; exit 1; }; \
+	    out=$$(timeout 120 simavr -m atmega328p -f 16000000 $(BUILD)/avr_check/controller_check.elf 2>&1 \
+	        | tr -d '\033' | grep -a -o "CTL [A-Z]* [a-z]* *[0-9]*"); \
+	    case "$$out" in "CTL OK"*) echo "firmware AVR controller check: $$out (assembly = C++) on simavr";; \
+	    *) echo "firmware AVR controller check: FAILED: $$out" >&2; exit 1;; esac; fi
 
 # The hand-written AVR multiplies of src/core/fixed.h against avr-gcc's, run on simavr.
 $(BUILD)/avr_check/mul_check.elf: tests/avr/mul_check.cpp src/core/fixed.cpp src/core/fixed.h
 	@mkdir -p $(@D)
 	@$(AVR_CXX) -std=gnu++11 -Os -mmcu=atmega328p -DF_CPU=16000000L -fno-exceptions -Isrc -Iinclude \
 	    -o $@ tests/avr/mul_check.cpp src/core/fixed.cpp
+
+# The assembly controller step (src/core/controller_avr.h) against the portable C++ step, on simavr.
+$(BUILD)/avr_check/controller_check.elf: tests/avr/controller_check.cpp src/core/controller.cpp \
+        src/core/controller.h src/core/controller_avr.h src/core/fixed.cpp src/core/fixed.h
+	@mkdir -p $(@D)
+	@$(AVR_CXX) -std=gnu++11 -Os -mmcu=atmega328p -DF_CPU=16000000L -fno-exceptions -Isrc -Iinclude \
+	    -o $@ tests/avr/controller_check.cpp src/core/controller.cpp src/core/fixed.cpp
 
 -include $(NATIVE_OBJ:.o=.d)
 

@@ -41,8 +41,10 @@ class WheelController {
 public:
     // Bumpless start: zero integrator and saturation memory (called at RUN).
     void reset();
-    // One control tick.
+    // One control tick (hand-written assembly on AVR, step_portable() elsewhere).
     ControllerOutput step(const ControllerGains& g, const ControllerInput& in);
+    // One control tick in portable C++: the reference the AVR assembly is checked against.
+    ControllerOutput step_portable(const ControllerGains& g, const ControllerInput& in);
     // The integrator (sum of the Q8 rate errors), as Q16.16 counts, for tests and telemetry.
     int32_t integral_q16() const { return integral_q8_ * 256; }
 

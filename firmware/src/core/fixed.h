@@ -161,13 +161,88 @@ UK_ALWAYS_INLINE int16_t q4_sat(int32_t v) {
 // floor(gain * value / 2^32) for 0 <= gain < 2^27 (a Q16.16 gain) and |value| <= 2^30 - 1 (a Q16.16
 // quantity): the exact result of the 64-bit product shifted right by 32 (Python: (g * v) >> 32),
 // computed from four 16 x 16 -> 32 bit products.
+#if !defined(__AVR__)
 int32_t mul_q16_q16(int32_t gain, int32_t value);
+#endif
 
 // floor(gain * v / 2^(16 + frac_bits)) for 0 <= gain < 2^27 (a Q16.16 gain) and an int16 operand
 // with frac_bits fraction bits (8: Q8, 4: Q4): the exact product shifted right (Python:
 // (g * v) >> (16 + frac_bits)), from two 16 x 16 products.
 // Both return the unshifted sum gh v + floor(gl v / 2^16); the callers shift by a constant.
+#if defined(__AVR__)
+// Column-wise ("product scanning") 8 x 8 multiplies: every byte product a_i b_j of column i + j
+// is added into a three-byte window at that column (its sum, carries included, stays below 2^24),
+// so no carry runs further than two bytes. A signed v is read as unsigned (vu = v + 2^32 or
+// v + 2^16 when negative), and g is then taken off the bytes at 2^32 or 2^16:
+// g v = g vu - [v < 0] g 2^32 (or 2^16).
+#define UK_COL(a, b, c0, c1, c2) \
+    "mul " a ", " b "\n\t" "add " c0 ", r0\n\t" "adc " c1 ", r1\n\t" "adc " c2 ", %[z]\n\t"
+
+// Bytes 4..7 of the 64-bit product are floor(g v / 2^32) (|g v| < 2^57):
+// sixteen MULs, about 95 cycles.
+UK_ALWAYS_INLINE int32_t mul_q16_q16(int32_t gain, int32_t value) {
+    uint32_t hi;  // bytes 4..7
+    uint8_t b1, b2, b3, z;
+    asm("clr %[z]\n\t"
+        "mul %A[g], %A[v]\n\t" "mov %[b1], r1\n\t" "clr %[b2]\n\t" "clr %[b3]\n\t"
+        UK_COL("%B[g]", "%A[v]", "%[b1]", "%[b2]", "%[b3]")
+        UK_COL("%A[g]", "%B[v]", "%[b1]", "%[b2]", "%[b3]")
+        "clr %A[h]\n\t"
+        UK_COL("%C[g]", "%A[v]", "%[b2]", "%[b3]", "%A[h]")
+        UK_COL("%B[g]", "%B[v]", "%[b2]", "%[b3]", "%A[h]")
+        UK_COL("%A[g]", "%C[v]", "%[b2]", "%[b3]", "%A[h]")
+        "clr %B[h]\n\t"
+        UK_COL("%D[g]", "%A[v]", "%[b3]", "%A[h]", "%B[h]")
+        UK_COL("%C[g]", "%B[v]", "%[b3]", "%A[h]", "%B[h]")
+        UK_COL("%B[g]", "%C[v]", "%[b3]", "%A[h]", "%B[h]")
+        UK_COL("%A[g]", "%D[v]", "%[b3]", "%A[h]", "%B[h]")
+        "clr %C[h]\n\t"
+        UK_COL("%D[g]", "%B[v]", "%A[h]", "%B[h]", "%C[h]")
+        UK_COL("%C[g]", "%C[v]", "%A[h]", "%B[h]", "%C[h]")
+        UK_COL("%B[g]", "%D[v]", "%A[h]", "%B[h]", "%C[h]")
+        "clr %D[h]\n\t"
+        UK_COL("%D[g]", "%C[v]", "%B[h]", "%C[h]", "%D[h]")
+        UK_COL("%C[g]", "%D[v]", "%B[h]", "%C[h]", "%D[h]")
+        "mul %D[g], %D[v]\n\t" "add %C[h], r0\n\t" "adc %D[h], r1\n\t"
+        "sbrs %D[v], 7\n\t"
+        "rjmp 1f\n\t"
+        "sub %A[h], %A[g]\n\t" "sbc %B[h], %B[g]\n\t" "sbc %C[h], %C[g]\n\t" "sbc %D[h], %D[g]\n"
+        "1:\n\t"
+        "clr r1"
+        : [h] "=&r"(hi), [b1] "=&r"(b1), [b2] "=&r"(b2), [b3] "=&r"(b3), [z] "=&r"(z)
+        : [g] "r"(gain), [v] "r"(value));
+    return static_cast<int32_t>(hi);
+}
+
+// Bytes 2..5 of the 48-bit product are floor(g v / 2^16) (|g v| < 2^42): eight
+// MULs, about 45 cycles.
+UK_ALWAYS_INLINE int32_t mul_q16_short(int32_t gain, int16_t v) {
+    uint32_t out;  // bytes 2..5
+    uint8_t b1, z;
+    asm("clr %[z]\n\t"
+        "mul %A[g], %A[v]\n\t" "mov %[b1], r1\n\t" "clr %A[o]\n\t" "clr %B[o]\n\t"
+        UK_COL("%B[g]", "%A[v]", "%[b1]", "%A[o]", "%B[o]")
+        UK_COL("%A[g]", "%B[v]", "%[b1]", "%A[o]", "%B[o]")
+        "clr %C[o]\n\t"
+        UK_COL("%C[g]", "%A[v]", "%A[o]", "%B[o]", "%C[o]")
+        UK_COL("%B[g]", "%B[v]", "%A[o]", "%B[o]", "%C[o]")
+        "clr %D[o]\n\t"
+        UK_COL("%D[g]", "%A[v]", "%B[o]", "%C[o]", "%D[o]")
+        UK_COL("%C[g]", "%B[v]", "%B[o]", "%C[o]", "%D[o]")
+        "mul %D[g], %B[v]\n\t" "add %C[o], r0\n\t" "adc %D[o], r1\n\t"
+        "sbrs %B[v], 7\n\t"
+        "rjmp 1f\n\t"
+        "sub %A[o], %A[g]\n\t" "sbc %B[o], %B[g]\n\t" "sbc %C[o], %C[g]\n\t" "sbc %D[o], %D[g]\n"
+        "1:\n\t"
+        "clr r1"
+        : [o] "=&r"(out), [b1] "=&r"(b1), [z] "=&r"(z)
+        : [g] "r"(gain), [v] "r"(v));
+    return static_cast<int32_t>(out);
+}
+#undef UK_COL
+#else
 int32_t mul_q16_short(int32_t gain, int16_t v);
+#endif
 UK_ALWAYS_INLINE int32_t mul_q16_q8(int32_t gain, int16_t v8) { return mul_q16_short(gain, v8) >> 8; }
 
 // v >> 4 (arithmetic): unrolled on AVR, where -Os would loop four times over the four bytes.
