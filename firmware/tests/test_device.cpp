@@ -4,9 +4,11 @@
 #include <math.h>
 #include <string.h>
 
+#include <utility>
 #include <vector>
 
 #include "check.h"
+#include "core/crc.h"
 #include "core/device.h"
 #include "core/fixed.h"
 #include "core/proto.h"
@@ -441,4 +443,155 @@ TEST(device_params_persist_and_are_checked) {
     b.hello();
     CHECK_EQ(b.ask(MsgType::PARAM_DEFAULTS).type, 0x40);
     CHECK_EQ(b.dev.params().get(proto::param::KP), proto::PARAM_DEFAULT[0]);
+}
+
+namespace {
+
+// Wire bytes of one frame.
+std::vector<uint8_t> wire(MsgType t, uint8_t seq, const std::vector<uint8_t>& payload = {}) {
+    uint8_t w[FRAME_MAX_WIRE];
+    const uint8_t n = encode_frame(static_cast<uint8_t>(t), seq, payload.data(),
+                                   static_cast<uint8_t>(payload.size()), w);
+    return std::vector<uint8_t>(w, w + n);
+}
+
+// Queue bytes on the device's serial input.
+void push(const std::vector<uint8_t>& bytes) { native::rx_push(bytes.data(), bytes.size()); }
+
+// The replies (not async messages) received from index `from` on, as (type, seq) pairs.
+std::vector<std::pair<uint8_t, uint8_t>> replies_from(const Bench& b, size_t from) {
+    std::vector<std::pair<uint8_t, uint8_t>> out;
+    for (size_t i = from; i < b.got.size(); ++i) {
+        if (b.got[i].type < 0x80) out.push_back(std::make_pair(b.got[i].type, b.got[i].seq));
+    }
+    return out;
+}
+
+}  // namespace
+
+TEST(estop_watch_matches_the_parser_rules) {
+    EstopWatch w;
+    w.push(0);
+    // The CRC residue of a body followed by its own little-endian CRC is 0.
+    const uint8_t body[] = {0x22, 9};
+    const uint16_t crc = crc16(body, 2);
+    const uint8_t whole[] = {0x22, 9, static_cast<uint8_t>(crc), static_cast<uint8_t>(crc >> 8)};
+    CHECK_EQ(crc16(whole, 4), 0);
+    CHECK_EQ(crc16_update(0x3078, 0), CRC16_INIT);
+    // An ESTOP with any seq or payload counts; the last byte, the delimiter, says so.
+    const std::vector<std::vector<uint8_t>> payloads = {{}, {0}, {1, 0, 2}, std::vector<uint8_t>(58, 0)};
+    for (const std::vector<uint8_t>& p : payloads) {
+        const std::vector<uint8_t> f = wire(MsgType::ESTOP, 0, p);
+        for (size_t i = 0; i + 1 < f.size(); ++i) CHECK(!w.push(f[i]));
+        CHECK(w.push(0));
+    }
+    // Not an ESTOP: another type, a bad CRC, an empty frame, a truncated COBS block.
+    std::vector<uint8_t> bad = wire(MsgType::PING, 0);
+    bad.push_back(0);
+    std::vector<uint8_t> flipped = wire(MsgType::ESTOP, 3);
+    flipped[2] ^= 0x40;
+    bad.insert(bad.end(), flipped.begin(), flipped.end());
+    const uint8_t cut[] = {0x05, 0x22, 0x01, 0x00};  // code 5 promises four bytes, two follow
+    bad.insert(bad.end(), cut, cut + sizeof cut);
+    for (uint8_t b : bad) CHECK(!w.push(b));
+}
+
+TEST(device_estop_behind_a_waiting_upload_acts_at_once) {
+    Bench b;
+    b.boot(true);
+    b.hello();
+    const std::vector<uint8_t> t = cruise_table(100);
+    CHECK(b.upload(t));
+    const std::vector<uint8_t> t2 = cruise_table(300);
+    std::vector<uint8_t> begin(6);
+    store_u16(&begin[0], static_cast<uint16_t>(t2.size()));
+    store_u32(&begin[2], crc_field(t2));
+    CHECK_EQ(b.ask(MsgType::UPLOAD_BEGIN, begin).type, 0x40);
+    // Slow EEPROM: the chunk's 58 bytes take 58 x 50 loop passes.
+    native::set_eeprom_busy_polls(50);
+    const size_t first = b.got.size();
+    const uint8_t s = b.seq;
+    b.seq = static_cast<uint8_t>(s + 3);
+    push(wire(MsgType::UPLOAD_DATA, s, std::vector<uint8_t>(t2.begin(), t2.begin() + 58)));
+    // Behind the chunk: garbage, an ESTOP with a bad CRC, a half frame cut by a delimiter.
+    push({0x13, 0x37, 0xFF, 0xFF, 0x00, 0x22, 0x01, 0x00});
+    std::vector<uint8_t> broken = wire(MsgType::ESTOP, s);
+    broken[3] ^= 0x01;
+    CHECK(broken[3] != 0);
+    push(broken);
+    push({0x04, 0x22, 0x00});
+    b.pump(20);
+    CHECK_EQ(b.state(), static_cast<uint8_t>(proto::State::RECEIVING));
+    CHECK_EQ(b.dev.fault_bits(), 0);
+    CHECK(replies_from(b, first).empty());  // the chunk is still being written
+    // A valid ESTOP and a PING behind all that: the ESTOP acts on the next pass.
+    push(wire(MsgType::ESTOP, static_cast<uint8_t>(s + 1)));
+    push(wire(MsgType::PING, static_cast<uint8_t>(s + 2)));
+    b.pump(1);
+    CHECK_EQ(b.state(), static_cast<uint8_t>(proto::State::FAULT));
+    CHECK(b.dev.fault_bits() & proto::fault_bit::ESTOP);
+    CHECK_EQ(native::motor(0), 0);
+    CHECK(!native::driver_enabled());
+    CHECK(replies_from(b, first).empty());
+    CHECK(native::rx_pending() > 0);  // nothing was taken from the ring
+    // Once the chunk is written, everything behind it is parsed in order and answered.
+    for (int pass = 0; pass < 10000 && replies_from(b, first).size() < 3; ++pass) b.pump(1);
+    const std::vector<std::pair<uint8_t, uint8_t>> r = replies_from(b, first);
+    CHECK_EQ(r.size(), 3);
+    if (r.size() == 3) {
+        CHECK_EQ(r[0].first, 0x40);  // the chunk: written
+        CHECK_EQ(r[0].second, s);
+        CHECK_EQ(r[1].first, 0x40);  // the ESTOP: its normal ACK
+        CHECK_EQ(r[1].second, static_cast<uint8_t>(s + 1));
+        CHECK_EQ(r[2].first, 0x40);  // the PING
+        CHECK_EQ(r[2].second, static_cast<uint8_t>(s + 2));
+    }
+    CHECK_EQ(b.events(proto::Event::FAULT_RAISED), 1);  // the second sight raises nothing
+    Reply st = b.ask(MsgType::STATUS_GET);
+    CHECK_EQ(proto::get_u16(&st.payload[proto::msg::status::OFF_RX_BAD_CRC]), 1);
+    CHECK_EQ(proto::get_u32(&st.payload[proto::msg::status::OFF_TABLE_CRC32]), crc_field(t));
+    native::set_eeprom_busy_polls(0);
+    CHECK_EQ(b.ask(MsgType::CLEAR_FAULT).type, 0x40);
+    CHECK_EQ(b.state(), static_cast<uint8_t>(proto::State::READY));
+    CHECK_EQ(b.dev.store().table_crc32(), crc_field(t));
+}
+
+TEST(device_estop_during_a_commit_lets_the_commit_finish) {
+    Bench b;
+    b.boot(true);
+    b.hello();
+    const std::vector<uint8_t> t = cruise_table(100);
+    CHECK(b.upload(t));
+    const std::vector<uint8_t> t2 = cruise_table(300);
+    std::vector<uint8_t> begin(6);
+    store_u16(&begin[0], static_cast<uint16_t>(t2.size()));
+    store_u32(&begin[2], crc_field(t2));
+    CHECK_EQ(b.ask(MsgType::UPLOAD_BEGIN, begin).type, 0x40);
+    for (size_t off = 0; off < t2.size(); off += 58) {
+        const size_t len = t2.size() - off < 58 ? t2.size() - off : 58;
+        CHECK_EQ(b.ask(MsgType::UPLOAD_DATA, std::vector<uint8_t>(t2.begin() + off, t2.begin() + off + len)).type, 0x40);
+    }
+    // The slot record's 12 bytes take 12 x 50 passes; an ESTOP behind the COMMIT acts at once.
+    native::set_eeprom_busy_polls(50);
+    const size_t first = b.got.size();
+    const uint8_t s = b.seq;
+    b.seq = static_cast<uint8_t>(s + 2);
+    push(wire(MsgType::UPLOAD_COMMIT, s));
+    b.pump(3);
+    push(wire(MsgType::ESTOP, static_cast<uint8_t>(s + 1)));
+    b.pump(1);
+    CHECK_EQ(b.state(), static_cast<uint8_t>(proto::State::FAULT));
+    CHECK(replies_from(b, first).empty());
+    for (int pass = 0; pass < 10000 && replies_from(b, first).size() < 2; ++pass) b.pump(1);
+    const std::vector<std::pair<uint8_t, uint8_t>> r = replies_from(b, first);
+    CHECK_EQ(r.size(), 2);
+    if (r.size() == 2) {
+        CHECK_EQ(r[0].first, 0x40);  // the commit completed: the new table is stored
+        CHECK_EQ(r[1].first, 0x40);
+    }
+    CHECK_EQ(b.state(), static_cast<uint8_t>(proto::State::FAULT));
+    CHECK_EQ(b.dev.store().table_crc32(), crc_field(t2));
+    native::set_eeprom_busy_polls(0);
+    b.boot(false);  // the slot switch is in EEPROM too
+    CHECK_EQ(b.dev.store().table_crc32(), crc_field(t2));
 }

@@ -91,6 +91,11 @@ private:
     ControllerGains gains_[2];  // taken from params_ at RUN (parameters cannot change during a run)
     FrameParser parser_;
 
+    // While a request waits: the ESTOP watch over the bytes behind it (device_link.cpp).
+    void watch_rx();
+    void settle(uint8_t state);
+    EstopWatch watch_;
+
     // Link state.
     uint8_t session_;  // 0 none, 1 ok, 2 schema mismatch
     uint8_t next_seq_;

@@ -39,20 +39,27 @@ int8_t request_row(uint8_t type) {
     return -1;
 }
 
-// Payload length limits of a request type (the generated LEN_MIN/LEN_MAX).
-bool length_ok(uint8_t type, uint8_t len) {
-    uint8_t lo = 0;
-    uint8_t hi = 0;
-    switch (static_cast<MsgType>(type)) {
-        case MsgType::HELLO: lo = msg::hello::LEN_MIN; hi = msg::hello::LEN_MAX; break;
-        case MsgType::UPLOAD_BEGIN: lo = msg::upload_begin::LEN_MIN; hi = msg::upload_begin::LEN_MAX; break;
-        case MsgType::UPLOAD_DATA: lo = msg::upload_data::LEN_MIN; hi = msg::upload_data::LEN_MAX; break;
-        case MsgType::RUN: lo = msg::run::LEN_MIN; hi = msg::run::LEN_MAX; break;
-        case MsgType::PARAM_GET: lo = msg::param_get::LEN_MIN; hi = msg::param_get::LEN_MAX; break;
-        case MsgType::PARAM_SET: lo = msg::param_set::LEN_MIN; hi = msg::param_set::LEN_MAX; break;
-        default: break;  // every other request has an empty payload
-    }
-    return len >= lo && len <= hi;
+// Payload length limits of each request, in the row order of proto::REQUEST_TYPES.
+const uint8_t REQUEST_LEN[proto::REQUEST_COUNT][2] UK_PROGMEM = {
+    {msg::hello::LEN_MIN, msg::hello::LEN_MAX},
+    {msg::ping::LEN_MIN, msg::ping::LEN_MAX},
+    {msg::status_get::LEN_MIN, msg::status_get::LEN_MAX},
+    {msg::upload_begin::LEN_MIN, msg::upload_begin::LEN_MAX},
+    {msg::upload_data::LEN_MIN, msg::upload_data::LEN_MAX},
+    {msg::upload_commit::LEN_MIN, msg::upload_commit::LEN_MAX},
+    {msg::upload_abort::LEN_MIN, msg::upload_abort::LEN_MAX},
+    {msg::run::LEN_MIN, msg::run::LEN_MAX},
+    {msg::stop::LEN_MIN, msg::stop::LEN_MAX},
+    {msg::estop::LEN_MIN, msg::estop::LEN_MAX},
+    {msg::clear_fault::LEN_MIN, msg::clear_fault::LEN_MAX},
+    {msg::param_get::LEN_MIN, msg::param_get::LEN_MAX},
+    {msg::param_set::LEN_MIN, msg::param_set::LEN_MAX},
+    {msg::param_defaults::LEN_MIN, msg::param_defaults::LEN_MAX},
+};
+
+// Whether a payload length is within the limits of request row `row`.
+bool length_ok(int8_t row, uint8_t len) {
+    return len >= UK_READ_U8(&REQUEST_LEN[row][0]) && len <= UK_READ_U8(&REQUEST_LEN[row][1]);
 }
 
 // Requests that are executed again when they arrive as duplicates.
@@ -79,8 +86,10 @@ uint8_t Device::idle_state() const {
     return store_.table_len() ? v(proto::State::READY) : v(proto::State::IDLE);
 }
 
-// Read serial bytes into the frame parser while no request is waiting to complete.
+// Read serial bytes into the frame parser; while a request waits, only watch them for an ESTOP.
 void Device::service_rx() {
+    if (pending_ != P_NONE) return watch_rx();
+    watch_.push(0);  // the parser is at a frame boundary whenever a request starts to wait
     for (uint8_t n = 0; n < FRAME_MAX_WIRE && pending_ == P_NONE; ++n) {
         const int16_t byte = hal::serial_read();
         if (byte < 0) return;
@@ -96,12 +105,35 @@ void Device::service_rx() {
     }
 }
 
+// An ESTOP frame among the bytes behind a waiting request acts at once; the bytes stay unread,
+// so that frame is parsed and answered in order later (its second estop() changes nothing).
+void Device::watch_rx() {
+    for (uint8_t n = 0; n < FRAME_MAX_WIRE; ++n) {
+        const int16_t byte = hal::serial_peek();
+        if (byte < 0) return;
+        if (!watch_.push(static_cast<uint8_t>(byte))) continue;
+        // A commit under way completes (its slot record may already be going to EEPROM).
+        if (pending_ == P_COMMIT) state_ = v(proto::State::FAULT);
+        estop();
+    }
+}
+
+// A waiting request completes into `state`; after an ESTOP that came while it waited FAULT
+// stays and what it staged is dropped, as if the ESTOP had come right after it.
+UK_NOINLINE void Device::settle(uint8_t state) {
+    if (state_ != v(proto::State::FAULT)) {
+        state_ = state;
+    } else {
+        store_.upload_abort();
+    }
+}
+
 // A valid frame: ESTOP first, then HELLO, the session rule and the sequence rule.
 void Device::on_frame(uint8_t type, uint8_t seq, const uint8_t* payload, uint8_t len) {
     if (type == v(MsgType::ESTOP)) estop();
     reply_seq_ = seq;
     if (type == v(MsgType::HELLO)) {
-        if (!length_ok(type, len)) {
+        if (len < msg::hello::LEN_MIN || len > msg::hello::LEN_MAX) {
             reply_nak(v(Error::BAD_LENGTH), next_seq_);
             return;
         }
@@ -162,7 +194,7 @@ void Device::execute(uint8_t type, uint8_t seq, const uint8_t* payload, uint8_t 
     const uint8_t outcome = UK_READ_U8(&proto::LEGALITY[row][state_]);
     if (outcome == proto::OUTCOME_NOOP) return finish(0);
     if (outcome != proto::OUTCOME_OK) return finish(outcome);
-    if (!length_ok(type, len)) return finish(v(Error::BAD_LENGTH));
+    if (!length_ok(row, len)) return finish(v(Error::BAD_LENGTH));
 
     switch (static_cast<MsgType>(type)) {
         case MsgType::PING:
@@ -247,7 +279,7 @@ void Device::service_pending() {
                                                      proto::get_u32(pending_payload_ + 2));
             if (code == STORE_BUSY) return;
             pending_ = P_NONE;
-            if (code == 0) state_ = v(proto::State::RECEIVING);
+            if (code == 0) settle(v(proto::State::RECEIVING));
             return finish(code);
         }
         case P_DATA:
@@ -266,7 +298,7 @@ void Device::service_pending() {
         case P_COMMIT:
             if (store_.commit_state() == COMMIT_DONE) {
                 pending_ = P_NONE;
-                state_ = v(proto::State::READY);
+                settle(v(proto::State::READY));
                 return finish(0);
             }
             if (store_.commit_state() == COMMIT_FAILED) {

@@ -2,6 +2,15 @@
 #include "frame.h"
 
 #include "crc.h"
+#include "proto.h"
+
+// Out of line and not specialised for one object: absolute addresses of a global's members cost
+// more flash on the AVR than a pointer does.
+#if defined(__AVR__)
+#define UK_OUT_OF_LINE __attribute__((noinline, noclone))
+#else
+#define UK_OUT_OF_LINE
+#endif
 
 namespace uk {
 
@@ -37,6 +46,30 @@ FrameEvent FrameParser::finish() {
     if (crc16(buf_, static_cast<uint16_t>(n)) != 0) return FRAME_BAD_CRC;
     body_len_ = static_cast<uint8_t>(n);
     return FRAME_OK;
+}
+
+// See frame.h.
+UK_OUT_OF_LINE bool EstopWatch::push(uint8_t byte) {
+    uint8_t len = len_;
+    if (byte == 0) {
+        const bool estop = len > FRAME_MIN_BODY && len <= FRAME_MAX_COBS && left_ == 0 && crc_ == 0;
+        crc_ = CRC16_PRE_INIT;
+        len_ = 0;
+        left_ = 0;
+        return estop;
+    }
+    if (len > FRAME_MAX_COBS) return false;  // skip to the next delimiter
+    uint8_t left = left_;
+    uint8_t body = byte;
+    if (left == 0) {  // a code byte: the zero that ends the previous block
+        left = byte;
+        body = 0;
+    }
+    left_ = static_cast<uint8_t>(left - 1u);
+    crc_ = crc16_update(crc_, body);
+    if (len == 1 && body != static_cast<uint8_t>(proto::MsgType::ESTOP)) len = FRAME_MAX_COBS;
+    len_ = static_cast<uint8_t>(len + 1u);
+    return false;
 }
 
 // See frame.h.

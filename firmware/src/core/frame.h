@@ -45,6 +45,26 @@ private:
     bool oversize_;
 };
 
+// Streaming ESTOP detector over bytes the FrameParser has not read yet: the receiver rules of
+// protocol/spec.md section 2 without a buffer. COBS is decoded on the fly (in a frame of at most
+// 63 bytes, COBS byte i >= 1 stands for body byte i - 1: a code byte for the zero that ends the
+// previous block) and the CRC-16 runs over the body; a valid body followed by its own
+// little-endian CRC leaves the residue 0. Feed it a 0x00 first to put it at a frame boundary.
+class EstopWatch {
+public:
+    // Feed one byte; true when it is the delimiter of a valid frame of type ESTOP (any seq, any
+    // payload: the rule of Device::on_frame).
+    bool push(uint8_t byte);
+
+private:
+    // The CRC register starts one zero byte before CRC16_INIT: the first code byte, which stands
+    // for no body byte, folds in as that zero (crc16_update(0x3078, 0) == 0xFFFF).
+    static const uint16_t CRC16_PRE_INIT = 0x3078;
+    uint16_t crc_;
+    uint8_t len_;   // COBS bytes of this frame; above FRAME_MAX_COBS: oversize or not an ESTOP
+    uint8_t left_;  // bytes left in the current COBS block
+};
+
 // COBS-decode `in` (no zero bytes, no delimiter) into `out` (may alias `in`); returns the body
 // length or -1 when a block runs past the end.
 int16_t cobs_decode(const uint8_t* in, uint8_t len, uint8_t* out);

@@ -32,6 +32,9 @@ void driver_enable(bool on);
 // Serial: next received byte or -1; queue a byte for sending (false when the TX ring is full);
 // free space in the TX ring; count of received bytes dropped because the RX ring was full.
 int16_t serial_read();
+// The received byte after the one the previous call returned, without taking it (-1: none
+// yet); each serial_read() restarts it at the next unread byte.
+int16_t serial_peek();
 bool serial_write(uint8_t byte);
 uint16_t serial_tx_free();
 uint16_t serial_rx_overruns();

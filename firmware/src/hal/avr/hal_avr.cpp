@@ -38,6 +38,7 @@ volatile uint8_t rx_buf[UK_SERIAL_RX_BYTES];
 volatile uint8_t rx_head;  // written by the ISR
 volatile uint8_t rx_tail;  // written by the main loop
 volatile uint16_t rx_overruns;
+uint8_t rx_peek;           // next byte serial_peek() returns (main loop only)
 volatile uint8_t tx_buf[UK_SERIAL_TX_BYTES];
 volatile uint8_t tx_head;  // written by the main loop
 volatile uint8_t tx_tail;  // written by the ISR
@@ -225,8 +226,18 @@ int16_t serial_read() {
     const uint8_t tail = rx_tail;
     if (tail == rx_head) return -1;
     const uint8_t byte = rx_buf[tail];
-    rx_tail = static_cast<uint8_t>(tail + 1u == UK_SERIAL_RX_BYTES ? 0 : tail + 1u);
+    const uint8_t next = static_cast<uint8_t>(tail + 1u == UK_SERIAL_RX_BYTES ? 0 : tail + 1u);
+    rx_tail = next;
+    rx_peek = next;
     return byte;
+}
+
+// See hal.h.
+int16_t serial_peek() {
+    const uint8_t at = rx_peek;
+    if (at == rx_head) return -1;
+    rx_peek = static_cast<uint8_t>(at + 1u == UK_SERIAL_RX_BYTES ? 0 : at + 1u);
+    return rx_buf[at];
 }
 
 // See hal.h.

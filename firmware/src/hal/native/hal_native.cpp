@@ -16,6 +16,7 @@ namespace {
 
 struct NativeState {
     std::deque<uint8_t> rx;
+    size_t rx_peek = 0;  // index in rx of the next byte serial_peek() returns
     std::deque<uint8_t> tx;
     size_t tx_capacity = 128;
     uint16_t rx_overruns = 0;
@@ -49,6 +50,7 @@ namespace native {
 void reset_volatile() {
     NativeState& s = st();
     s.rx.clear();
+    s.rx_peek = 0;
     s.tx.clear();
     s.tx_capacity = 128;
     s.rx_overruns = 0;
@@ -161,7 +163,14 @@ int16_t serial_read() {
     if (st().rx.empty()) return -1;
     const uint8_t b = st().rx.front();
     st().rx.pop_front();
+    st().rx_peek = 0;
     return b;
+}
+
+// See hal.h.
+int16_t serial_peek() {
+    if (st().rx_peek >= st().rx.size()) return -1;
+    return st().rx[st().rx_peek++];
 }
 
 // See hal.h.
