@@ -1,6 +1,7 @@
-// libFuzzer target: arbitrary bytes into the device's serial input (frame parser, link layer,
-// dispatcher, store, executor) with control ticks interleaved. Traps if the motors run outside
-// RUNNING/STOPPING or a reply frame breaks the framing rules.
+// libFuzzer target: arbitrary bytes into the device's serial input (frame parser, ESTOP watch,
+// link layer, dispatcher, store, executor) with control ticks interleaved. Traps if the motors
+// run outside RUNNING/STOPPING, a reply frame breaks the framing rules, or the ESTOP watch and
+// the frame parser disagree about an ESTOP frame.
 #include <stddef.h>
 #include <stdint.h>
 
@@ -33,10 +34,24 @@ void check_motors() {
     if (!active && (uk::native::motor(0) != 0 || uk::native::motor(1) != 0)) __builtin_trap();
 }
 
+// The ESTOP watch must flag exactly the frames the parser accepts as ESTOP, byte for byte.
+void check_estop_watch(const uint8_t* data, size_t size) {
+    uk::FrameParser parser;
+    parser.reset();
+    uk::EstopWatch watch;
+    watch.push(0);
+    for (size_t i = 0; i < size; ++i) {
+        const bool parsed = parser.push(data[i]) == uk::FRAME_OK &&
+                            parser.type() == static_cast<uint8_t>(uk::proto::MsgType::ESTOP);
+        if (watch.push(data[i]) != parsed) __builtin_trap();
+    }
+}
+
 }  // namespace
 
-// One input: a fresh device, then the bytes in slices of up to 32 with a control tick between.
+// One input: the ESTOP watch against the parser, then a fresh device, then the bytes in slices of up to 32 with a control tick between.
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+    check_estop_watch(data, size);
     uk::native::reset_all();
     uk::hal::init();
     uk::Identity id = {static_cast<uint8_t>(uk::proto::Board::NATIVE), 0, 0, 256};

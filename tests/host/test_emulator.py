@@ -147,6 +147,37 @@ def test_garbage_and_truncated_frames_are_counted_and_survived(state):
     assert link.request(g.Ping()) == g.Ack()
 
 
+def test_estop_behind_a_waiting_upload_acts_at_once_and_the_rest_follows_in_order(state):
+    port = open_emu(state, eeprom_ms=3.3)
+    link, _ = session(port)
+    table = trapezoid()
+    assert all(r == g.Ack() for r in upload(link, table))
+    assert link.request(g.UploadBegin(len(table), table_crc(table))) == g.Ack()
+    emu = port.device
+    s = emu.responder.next_seq
+    emu.host_read()
+    # a chunk (58 EEPROM bytes: 191 ms), then garbage, an ESTOP with a bad CRC, a cut frame
+    broken = bytearray(codec.encode(g.Estop(), s + 1))
+    broken[3] ^= 0x01
+    assert 0 not in broken[:-1]
+    emu.host_write(codec.encode(g.UploadData(table[:58]), s) + b"\x13\x37\xff\x00"
+                   + bytes(broken) + b"\x04\x22\x00")
+    emu.run_until(emu.now_us + 20_000)
+    assert emu.state == g.State.RECEIVING and emu.fault_bits == 0
+    emu.host_write(codec.encode(g.Estop(), s + 1) + codec.encode(g.Ping(), s + 2))
+    arrival_us = emu.to_device.last_time()
+    emu.run_until(arrival_us)
+    assert emu.state == g.State.FAULT and emu.fault_bits & g.Fault.ESTOP  # with the last byte
+    assert emu.duty == (0.0, 0.0) and emu.ring  # the bytes behind the chunk are still unread
+    emu.run_until(emu.now_us + 400_000)
+    msgs = [codec.decode(f + b"\x00") for f in emu.host_read().split(b"\x00")[:-1]]
+    replies = [(seq, m) for seq, m in msgs if not isinstance(m, g.Event)]
+    assert replies == [(s, g.Ack()), ((s + 1) & 0xFF, g.Ack()), ((s + 2) & 0xFF, g.Ack())]
+    raised = [m for _, m in msgs if isinstance(m, g.Event) and m.code == g.EventCode.FAULT_RAISED]
+    assert len(raised) == 1 and raised[0].detail == g.Fault.ESTOP  # the second sight adds none
+    assert emu.stored == table and emu.staging is None
+
+
 def test_receive_ring_overflow_is_counted(state):
     # slow EEPROM: 8 full chunks sent at once fill the 256-byte ring while the first is stored
     port = open_emu(state, eeprom_ms=3.3)

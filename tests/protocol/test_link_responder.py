@@ -106,6 +106,14 @@ def test_estop_acts_before_the_sequence_check():
     assert any(m.NAME == "ESTOP" for m in rec.calls)
 
 
+def test_estop_with_a_payload_acts_and_is_refused_for_its_length():
+    rec, resp = session(0)
+    wire = codec.encode_frame(g.Estop.TYPE, 1, b"\x07")
+    assert [codec.decode(f + b"\x00") for f in resp.feed(wire).split(b"\x00")[:-1]] == [
+        (1, g.Nak(E.BAD_LENGTH, 2))]
+    assert [m.NAME for m in rec.calls[1:]] == ["ESTOP"]  # after HELLO: the ESTOP, once
+
+
 def test_bad_crc_frames_are_dropped_silently():
     _rec, resp = session(0)
     wire = bytearray(codec.encode(g.ParamSet(1, 5), 1))

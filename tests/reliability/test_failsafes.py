@@ -187,12 +187,14 @@ def test_estop_during_an_upload_is_honoured_and_keeps_the_old_table(rig_factory)
         assert 0 <= delay <= TICK_S, delay
 
 
-@pytest.mark.parametrize("target", ["python"])
-@pytest.mark.xfail(strict=True, reason="the firmware reads no frame while a request waits on "
-                   "EEPROM (Device::service_rx stops while pending_ != P_NONE), so an ESTOP "
-                   "behind an UPLOAD_DATA waits for that chunk's writes: ~190 ms per 58-byte "
-                   "chunk at 3.3 ms/byte on an Uno; the emulator follows the firmware")
+# An ESTOP behind an UPLOAD_DATA acts while that chunk's EEPROM writes are still going on (~190 ms
+# per 58-byte chunk at 3.3 ms/byte on an Uno): the firmware watches the bytes behind a waiting
+# request for an ESTOP. simavr writes EEPROM instantly, so on avr only the outcome is checked.
 def test_estop_during_an_upload_with_uno_eeprom_timing_acts_within_one_tick(rig_factory):
     with rig_factory(eeprom_ms=3.3) as rig:
-        delay, _error = estop_during_upload(rig)
-    assert 0 <= delay <= TICK_S, delay
+        delay, error = estop_during_upload(rig)
+    assert "FAULT_ACTIVE" in error, error
+    if rig.target == "python":
+        print(f"figure: python: ESTOP during an upload at 3.3 ms/EEPROM byte: FAULT after "
+              f"{1000 * delay:.2f} ms")
+        assert 0 <= delay <= TICK_S, delay

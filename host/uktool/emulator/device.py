@@ -9,11 +9,14 @@ reached the host. Control ticks run at the board's period and drive the plant (d
 
 Storage timing follows the firmware's EEPROM writer: each byte written costs `eeprom_ms`
 (3.3 ms on an ATmega, the default), and a request that writes EEPROM is answered when its bytes
-are stored, so a slow EEPROM slows the host's window down exactly as on the robot.
+are stored, so a slow EEPROM slows the host's window down exactly as on the robot. While a request
+waits, the bytes behind it stay in the ring, watched for an ESTOP frame only, which acts at once
+(firmware Device::watch_rx).
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 import random
 import struct
@@ -109,6 +112,8 @@ class SimDevice:
         self.next_tick_us = self.now_us + self.board.control_period_us
         self.responder = Responder(self._handle)
         self.ring: deque[int] = deque()
+        self.watch = codec.Deframer()  # the ESTOP watch over ring bytes behind a waiting request
+        self.watched = 0  # ring bytes the watch has read
         self.rx_overflow = 0
         self.busy_until = self.now_us  # the main loop waits on a request until then
         self.events: deque[tuple[int, int]] = deque()  # (code, detail) waiting for TX room
@@ -225,14 +230,28 @@ class SimDevice:
             self.rx_overflow = min(self.rx_overflow + 1, 0xFFFF)
             return
         self.ring.append(byte)
-        if self.busy_until <= self.now_us:
-            self._main_loop()
+        self._main_loop()
 
-    # The main loop: parse ring bytes and dispatch frames until it empties or a request blocks.
+    # The main loop: parse ring bytes and dispatch frames until it empties or a request blocks;
+    # then watch the bytes behind the waiting request for an ESTOP.
     def _main_loop(self) -> None:
+        if self.ring and self.busy_until <= self.now_us:
+            self.watch, self.watched = codec.Deframer(), 0  # the parser is at a frame boundary
         while self.ring and self.busy_until <= self.now_us:
             for frame in self.responder.deframer.feed(bytes((self.ring.popleft(),))):
                 self._on_frame(frame)
+        if self.ring:
+            self._watch_estop()
+
+    # A valid ESTOP frame among the unread ring bytes acts now; the bytes stay in the ring, so the
+    # frame is parsed and answered in order later (its second ESTOP changes nothing). Any payload
+    # counts, as in the dispatcher.
+    def _watch_estop(self) -> None:
+        fresh = bytes(itertools.islice(self.ring, self.watched, None))
+        self.watched = len(self.ring)
+        if any(f.type == g.Estop.TYPE for f in self.watch.feed(fresh)):
+            self._estop()
+            self._flush_events()
 
     # ---- replies and async messages -----------------------------------------------------------
 

@@ -68,6 +68,8 @@ class Responder:
         try:
             msg = decode_payload(frame)
         except PayloadLengthError:
+            if frame.type == g.Estop.TYPE:
+                self.handler(g.Estop())  # ESTOP acts whatever its length; the NAK follows
             return self._sequenced(frame, None, g.ErrorCode.BAD_LENGTH)
         except CodecError:
             return self._sequenced(frame, None, g.ErrorCode.UNKNOWN_MESSAGE)
