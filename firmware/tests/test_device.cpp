@@ -1,6 +1,7 @@
 // Device tests through the native HAL: handshake and sessions, sequence rules (new, duplicate,
-// gap), pipelined uploads, RUN to the end of the table on a simulated motor, STOP ramp, ESTOP,
-// stall, link timeout, tick overrun, parameters and their persistence.
+// gap), pipelined uploads, RUN to the end of the table on a simulated motor, STOP ramp, ESTOP
+// (also behind a request that waits on the EEPROM, and the ESTOP watch's frame rules), stall,
+// link timeout, tick overrun, parameters and their persistence.
 #include <math.h>
 #include <string.h>
 
@@ -467,6 +468,17 @@ std::vector<std::pair<uint8_t, uint8_t>> replies_from(const Bench& b, size_t fro
     return out;
 }
 
+// A fresh session with table `t` stored and the upload of `t2` begun.
+void store_and_begin(Bench& b, const std::vector<uint8_t>& t, const std::vector<uint8_t>& t2) {
+    b.boot(true);
+    b.hello();
+    CHECK(b.upload(t));
+    std::vector<uint8_t> begin(6);
+    store_u16(&begin[0], static_cast<uint16_t>(t2.size()));
+    store_u32(&begin[2], crc_field(t2));
+    CHECK_EQ(b.ask(MsgType::UPLOAD_BEGIN, begin).type, 0x40);
+}
+
 }  // namespace
 
 TEST(estop_watch_matches_the_parser_rules) {
@@ -498,15 +510,9 @@ TEST(estop_watch_matches_the_parser_rules) {
 
 TEST(device_estop_behind_a_waiting_upload_acts_at_once) {
     Bench b;
-    b.boot(true);
-    b.hello();
     const std::vector<uint8_t> t = cruise_table(100);
-    CHECK(b.upload(t));
     const std::vector<uint8_t> t2 = cruise_table(300);
-    std::vector<uint8_t> begin(6);
-    store_u16(&begin[0], static_cast<uint16_t>(t2.size()));
-    store_u32(&begin[2], crc_field(t2));
-    CHECK_EQ(b.ask(MsgType::UPLOAD_BEGIN, begin).type, 0x40);
+    store_and_begin(b, t, t2);
     // Slow EEPROM: the chunk's 58 bytes take 58 x 50 loop passes.
     native::set_eeprom_busy_polls(50);
     const size_t first = b.got.size();
@@ -558,15 +564,9 @@ TEST(device_estop_behind_a_waiting_upload_acts_at_once) {
 
 TEST(device_estop_during_a_commit_lets_the_commit_finish) {
     Bench b;
-    b.boot(true);
-    b.hello();
     const std::vector<uint8_t> t = cruise_table(100);
-    CHECK(b.upload(t));
     const std::vector<uint8_t> t2 = cruise_table(300);
-    std::vector<uint8_t> begin(6);
-    store_u16(&begin[0], static_cast<uint16_t>(t2.size()));
-    store_u32(&begin[2], crc_field(t2));
-    CHECK_EQ(b.ask(MsgType::UPLOAD_BEGIN, begin).type, 0x40);
+    store_and_begin(b, t, t2);
     for (size_t off = 0; off < t2.size(); off += 58) {
         const size_t len = t2.size() - off < 58 ? t2.size() - off : 58;
         CHECK_EQ(b.ask(MsgType::UPLOAD_DATA, std::vector<uint8_t>(t2.begin() + off, t2.begin() + off + len)).type, 0x40);

@@ -17,7 +17,7 @@ namespace {
 
 uint8_t ee[UK_EEPROM_BYTES];  // built with -DUK_EEPROM_BYTES=384 to fit the RAM
 uint8_t rx[112];
-uint16_t rx_len, rx_pos;
+uint16_t rx_len, rx_pos, rx_peek;  // rx_peek: next byte serial_peek() returns
 bool tick_due;
 int32_t counts[2];
 uint16_t t_start;
@@ -62,7 +62,12 @@ void tick_counts(int32_t out[2]) {
 }
 void motor_write(uint8_t, int16_t) {}
 void driver_enable(bool) {}
-int16_t serial_read() { return rx_pos < rx_len ? rx[rx_pos++] : -1; }
+int16_t serial_read() {
+    if (rx_pos >= rx_len) return -1;
+    rx_peek = static_cast<uint16_t>(rx_pos + 1u);
+    return rx[rx_pos++];
+}
+int16_t serial_peek() { return rx_peek < rx_len ? rx[rx_peek++] : -1; }
 bool serial_write(uint8_t) { return true; }
 uint16_t serial_tx_free() { return 1000; }
 uint16_t serial_rx_overruns() { return 0; }
