@@ -3,7 +3,8 @@
 
 Usage: gen_seeds.py VECTORS_DIR FUZZ_BUILD_DIR
 frames: every golden frame, every bad stream, and whole sessions (HELLO with the right schema hash,
-a pipelined upload of each golden table, RUN, STOP, ESTOP). table: every golden table.
+a pipelined upload of each golden table, RUN, STOP, ESTOP; and the same with an ESTOP right behind
+the first chunk). table: every golden table.
 """
 
 import json
@@ -41,8 +42,9 @@ def frame(msg_type: int, seq: int, payload: bytes = b"") -> bytes:
     return cobs(body + crc16(body).to_bytes(2, "little"))
 
 
-# A session that uploads and runs one table.
-def session(version: int, schema: int, table: bytes) -> bytes:
+# A session that uploads and runs one table (with `early_estop`, an ESTOP right behind the first
+# chunk, while that chunk waits on the EEPROM).
+def session(version: int, schema: int, table: bytes, early_estop: bool = False) -> bytes:
     out, seq = bytearray(frame(0x01, 0, bytes([version]) + schema.to_bytes(4, "little"))), 1
     crc = int.from_bytes(table[-4:], "little")
     out += frame(0x10, seq, len(table).to_bytes(2, "little") + crc.to_bytes(4, "little"))
@@ -50,6 +52,9 @@ def session(version: int, schema: int, table: bytes) -> bytes:
     for off in range(0, len(table), 58):
         out += frame(0x11, seq, table[off:off + 58])
         seq += 1
+        if early_estop and off == 0:
+            out += frame(0x22, seq)
+            seq += 1
     for t, p in ((0x12, b""), (0x03, b""), (0x20, crc.to_bytes(4, "little")), (0x02, b""),
                  (0x21, b""), (0x22, b""), (0x23, b"")):
         out += frame(t, seq, p)
@@ -83,6 +88,7 @@ def main() -> int:
         (table_dir / path.stem).write_bytes(data)
         if "expect_error" not in t and zlib.crc32(data[:-4]) == int.from_bytes(data[-4:], "little"):
             (frames_dir / f"session_{path.stem}").write_bytes(session(version, schema, data))
+            (frames_dir / f"estop_{path.stem}").write_bytes(session(version, schema, data, True))
     return 0
 
 
