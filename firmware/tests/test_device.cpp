@@ -261,6 +261,18 @@ TEST(device_sequence_rules) {
     // Unknown type and bad length.
     CHECK_EQ(b.ask(static_cast<MsgType>(0x3E)).payload[0], err(proto::Error::UNKNOWN_MESSAGE));
     CHECK_EQ(b.ask(MsgType::PARAM_GET, {1, 2}).payload[0], err(proto::Error::BAD_LENGTH));
+    // Each request's own limits (one byte too many or too few), here in IDLE where they are legal.
+    const MsgType legal_in_idle[] = {MsgType::PING, MsgType::STATUS_GET, MsgType::UPLOAD_BEGIN,
+                                     MsgType::PARAM_GET, MsgType::PARAM_SET, MsgType::PARAM_DEFAULTS};
+    const uint8_t len_max[] = {0, 0, proto::msg::upload_begin::LEN_MAX, proto::msg::param_get::LEN_MAX,
+                               proto::msg::param_set::LEN_MAX, 0};
+    for (int i = 0; i < 6; ++i) {
+        const std::vector<uint8_t> more(len_max[i] + 1u, 1);
+        CHECK_EQ(b.ask(legal_in_idle[i], more).payload[0], err(proto::Error::BAD_LENGTH));
+        if (len_max[i] == 0) continue;
+        const std::vector<uint8_t> fewer(len_max[i] - 1u, 1);
+        CHECK_EQ(b.ask(legal_in_idle[i], fewer).payload[0], err(proto::Error::BAD_LENGTH));
+    }
 }
 
 TEST(device_pipelined_upload_status_and_refusals) {

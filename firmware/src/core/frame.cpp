@@ -52,6 +52,7 @@ FrameEvent FrameParser::finish() {
 UK_OUT_OF_LINE bool EstopWatch::push(uint8_t byte) {
     uint8_t len = len_;
     if (byte == 0) {
+        // `len` COBS bytes carry len - 1 body bytes
         const bool estop = len > FRAME_MIN_BODY && len <= FRAME_MAX_COBS && left_ == 0 && crc_ == 0;
         crc_ = CRC16_PRE_INIT;
         len_ = 0;
