@@ -39,25 +39,34 @@ def functions(elf: Path) -> list[tuple[int, int, str]]:
     return sorted(syms)
 
 
+# The function holding a byte address, or "?0x..." outside every symbol.
+def function_at(syms: list[tuple[int, int, str]], address: int) -> str:
+    i = bisect.bisect_right([s[0] for s in syms], address) - 1
+    return syms[i][2] if i >= 0 and address < syms[i][1] else f"?0x{address:x}"
+
+
 # Cycles per function name.
 def by_function(hist: dict[int, int], syms: list[tuple[int, int, str]]) -> collections.Counter:
-    starts = [s[0] for s in syms]
     agg: collections.Counter = collections.Counter()
     for address, cycles in hist.items():
-        i = bisect.bisect_right(starts, address) - 1
-        name = syms[i][2] if i >= 0 and address < syms[i][1] else f"?0x{address:x}"
-        agg[name] += cycles
+        agg[function_at(syms, address)] += cycles
     return agg
 
 
-# Cycles per "file:line" of the innermost inlined source line.
-def by_line(hist: dict[int, int], elf: Path) -> collections.Counter:
+# Cycles per "file:line" of the innermost inlined source line; library routines (no line
+# information: avr-addr2line would name a neighbour's line) count under their own name.
+Symbols = list[tuple[int, int, str]]
+
+
+def by_line(hist: dict[int, int], elf: Path, syms: Symbols) -> collections.Counter:
     addresses = sorted(hist)
     out = subprocess.run(["avr-addr2line", "-e", str(elf)] + [hex(a) for a in addresses],
                          capture_output=True, text=True, check=True).stdout.splitlines()
     agg: collections.Counter = collections.Counter()
     for address, where in zip(addresses, out, strict=True):
-        agg[where.rsplit("/", 1)[-1].split(" ")[0]] += hist[address]
+        name = function_at(syms, address)
+        key = name if name.startswith(("__", "?")) else where.rsplit("/", 1)[-1].split(" ")[0]
+        agg[key] += hist[address]
     return agg
 
 
@@ -66,8 +75,9 @@ def report(elf: Path, profile: Path, ticks: int, rows: int = 20) -> None:
     hist = read_histogram(profile)
     total = sum(hist.values())
     print(f"profile:         {total / max(ticks, 1):.0f} cycles per tick over {ticks} ticks")
-    for title, table in (("function", by_function(hist, functions(elf))),
-                         ("source line", by_line(hist, elf))):
+    syms = functions(elf)
+    tables = (("function", by_function(hist, syms)), ("source line", by_line(hist, elf, syms)))
+    for title, table in tables:
         print(f"  cycles/tick  share  {title}")
         for name, cycles in table.most_common(rows):
             print(f"  {cycles / max(ticks, 1):11.1f} {100 * cycles / total:5.1f} %  {name}")

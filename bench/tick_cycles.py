@@ -31,8 +31,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--mission", type=Path, default=Path("examples/circle.yaml"),
                         help="mission to upload and run while measuring")
     parser.add_argument("--idle", action="store_true", help="measure without running a table")
-    parser.add_argument("--profile", action="store_true",
-                        help="also print where the tick's cycles go (functions, source lines)")
+    parser.add_argument("--profile", type=Path, default=None, metavar="FILE",
+                        help="write the tick's cycles per instruction address to FILE and print "
+                             "where they go (functions, source lines)")
     return parser.parse_args(argv)
 
 
@@ -63,11 +64,11 @@ def main(argv: list[str] | None = None) -> int:
     elf = args.elf or avr.default_firmware() or avr.TEST_FIRMWARE
     with tempfile.TemporaryDirectory() as tmp:
         idle = args.idle or elf == avr.TEST_FIRMWARE
-        profile = Path(tmp) / "profile.txt"
+        profile = args.profile
         robot = avr.AvrRobot(
             elf, eeprom_path=Path(tmp) / "eeprom.bin",
             duration_s=args.seconds if idle else None, realtime=args.realtime,
-            extra_args=("--profile", str(profile)) if args.profile else (),
+            extra_args=("--profile", str(profile)) if profile else (),
         )
         robot.start()
         if idle:
@@ -88,9 +89,12 @@ def main(argv: list[str] | None = None) -> int:
         print("ticks:           none seen on the scope pin PC0")
         return 0
     verdict = "within" if tick["max_cycles"] <= REQUIREMENT_MAX_CYCLES else "OVER"
+    own_verdict = "within" if tick["own_max_cycles"] <= REQUIREMENT_MAX_CYCLES else "OVER"
     print(f"ticks:           {tick['count']} ({tick['count'] / stats['sim_time_s']:.2f} Hz)")
     print(f"cycles per tick: mean {tick['mean_cycles']:.1f}, max {tick['max_cycles']}, "
           f"min {tick['min_cycles']} ({verdict} the {REQUIREMENT_MAX_CYCLES}-cycle budget)")
+    print(f"  own (no ISRs): mean {tick['own_mean_cycles']:.1f}, max {tick['own_max_cycles']} "
+          f"({own_verdict} the budget; the span above includes interrupt handlers that ran in it)")
     print(f"CPU share:       {100 * tick['cpu_share']:.3f} %")
     return 0
 

@@ -22,6 +22,7 @@ static FILE *g_truth;
 static uint32_t g_truth_period_steps, g_steps_since_truth;
 static uk_tick_stats g_tick;
 static avr_cycle_count_t g_rise_cycle;
+static uint64_t g_isr_cycles_in_tick;
 static int g_scope_high;
 static int g_require_stby;
 
@@ -185,8 +186,12 @@ static void on_scope(avr_irq_t *irq, uint32_t value, void *param)
     avr_t *avr = (avr_t *)param;
     if (value && !g_scope_high) {
         g_rise_cycle = avr->cycle;
+        g_isr_cycles_in_tick = 0;
     } else if (!value && g_scope_high) {
         uint64_t high = avr->cycle - g_rise_cycle;
+        uint64_t own = high > g_isr_cycles_in_tick ? high - g_isr_cycles_in_tick : 0;
+        g_tick.total_own_cycles += own;
+        if (own > g_tick.max_own_cycles) g_tick.max_own_cycles = own;
         g_tick.count++;
         g_tick.total_high_cycles += high;
         if (high > g_tick.max_cycles) g_tick.max_cycles = high;
@@ -233,6 +238,13 @@ void uk_board_arm(avr_t *avr)
 const uk_plant_state *uk_board_plant(void)
 {
     return &g_plant;
+}
+
+/* See board.h. */
+void uk_board_isr_cycles(uint64_t cycles)
+{
+    if (g_scope_high)
+        g_isr_cycles_in_tick += cycles;
 }
 
 /* Tick figures so far. */

@@ -20,6 +20,9 @@ typedef struct uk_tick_stats {
     uint64_t first_rise_cycle;
     uint64_t last_rise_cycle;
     uint64_t last_high_cycles;
+    /* The same highs without the cycles spent in interrupt handlers (the tick's own work). */
+    uint64_t total_own_cycles;
+    uint64_t max_own_cycles;
 } uk_tick_stats;
 
 /* Signed duty (-1..1) of one motor decoded from the registers and pins (0 = left, 1 = right). */
@@ -42,5 +45,7 @@ void uk_board_log_truth(const avr_t *avr);
 /* Plant state and tick figures so far. */
 const uk_plant_state *uk_board_plant(void);
 uk_tick_stats uk_board_tick_stats(void);
+/* Cycles an interrupt handler took (counted against the tick when the scope pin is high). */
+void uk_board_isr_cycles(uint64_t cycles);
 
 #endif

@@ -191,13 +191,16 @@ static void report(int to_stderr)
         return;
     fprintf(f, "{\"sim_time_s\": %.6f, \"cycles\": %llu, \"wall_time_s\": %.6f, \"realtime_ratio\": %.4f,\n"
                " \"tick\": {\"count\": %llu, \"mean_cycles\": %.3f, \"max_cycles\": %llu, "
-               "\"min_cycles\": %llu, \"cpu_share\": %.9g},\n"
+               "\"min_cycles\": %llu, \"cpu_share\": %.9g,\n"
+               "  \"own_mean_cycles\": %.3f, \"own_max_cycles\": %llu},\n"
                " \"eeprom_writes\": %llu, \"resets\": %llu, \"stop_reason\": \"%s\",\n"
                " \"uart\": {\"to_mcu_bytes\": %llu, \"from_mcu_bytes\": %llu, \"dropped_bytes\": %llu, "
                "\"connections\": %u,\n  \"to_mcu_first_cycle\": %llu, \"to_mcu_last_cycle\": %llu, "
                "\"from_mcu_first_cycle\": %llu, \"from_mcu_last_cycle\": %llu}}\n",
             sim_s, (unsigned long long)g_avr->cycle, wall, ratio, (unsigned long long)t.count, mean,
             (unsigned long long)t.max_cycles, (unsigned long long)t.min_cycles, share,
+            t.count ? (double)t.total_own_cycles / (double)t.count : 0.0,
+            (unsigned long long)t.max_own_cycles,
             (unsigned long long)g_eeprom_writes, (unsigned long long)g_resets, g_stop_reason,
             (unsigned long long)u.to_mcu_bytes,
             (unsigned long long)u.from_mcu_bytes, (unsigned long long)u.dropped_bytes, u.connections,
@@ -324,17 +327,21 @@ static int make_mcu(void)
     return 0;
 }
 
-/* One instruction (or interrupt entry); with --profile, its cycles go to its address if PC0 is high. */
+/* One instruction (or interrupt entry). Cycles inside an interrupt handler are reported to the
+ * tick statistics (the tick's own cycles leave them out); with --profile, each instruction's
+ * cycles go to its address while PC0 is high. */
 static int step(void)
 {
-    if (!g_profile)
-        return avr_run(g_avr);
     const uint32_t pc = g_avr->pc;
     const avr_cycle_count_t before = g_avr->cycle;
+    const int in_isr = g_avr->interrupts.running_ptr > 0;
     const int in_tick = g_avr->data[UK_REG_PORTC] & 1;
     const int state = avr_run(g_avr);
-    if (in_tick)
-        g_profile[(pc >> 1) % UK_FLASH_WORDS] += g_avr->cycle - before;
+    const avr_cycle_count_t spent = g_avr->cycle - before;
+    if (in_isr || g_avr->interrupts.running_ptr > 0)
+        uk_board_isr_cycles(spent);
+    if (g_profile && in_tick)
+        g_profile[(pc >> 1) % UK_FLASH_WORDS] += spent;
     return state;
 }
 

@@ -211,7 +211,7 @@ uint16_t Device::control_wheel(uint8_t w, WheelRun& s, int32_t counts) {
 // One control tick: measure, advance the executor or the STOP ramp, control, check safety.
 void Device::control_tick(uint8_t missed) {
     hal::scope_pin(true);
-    uptime_ms_ += static_cast<uint32_t>(TICK_MS) * (1u + missed);
+    for (uint8_t i = 0; i <= missed; ++i) uptime_ms_ += TICK_MS;  // no multiply routine
     int32_t counts[2];
     hal::tick_counts(counts);
     const bool running = state_ == v(State::RUNNING);
