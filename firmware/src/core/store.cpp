@@ -112,10 +112,8 @@ uint8_t Store::upload_begin(uint16_t total_len, uint32_t crc32) {
     spare_ = spare;
     addr_[spare] = slot_address(spare, total_len);
     len_[spare] = 0;
-    total_ = total_len;
-    received_ = 0;
     expect_crc_ = crc32;
-    crc_reg_ = CRC32_INIT;
+    check_.begin(total_len);
     staging_ = true;
     commit_ = COMMIT_NONE;
     return 0;
@@ -123,20 +121,17 @@ uint8_t Store::upload_begin(uint16_t total_len, uint32_t crc32) {
 
 // See store.h.
 uint8_t Store::upload_data(const uint8_t* data, uint8_t len) {
-    if (static_cast<uint32_t>(received_) + len > total_) return err(proto::Error::OVERFLOW);
-    if (!writer_.enqueue(static_cast<uint16_t>(addr_[spare_] + received_), data, len)) return BUSY;
-    // Fold the chunk into the running CRC-32 of everything but the table's own trailing CRC.
-    const uint16_t crc_end = total_ > 4u ? static_cast<uint16_t>(total_ - 4u) : 0;
-    for (uint8_t i = 0; i < len; ++i) {
-        if (static_cast<uint16_t>(received_ + i) < crc_end) crc_reg_ = crc32_update(crc_reg_, data[i]);
-    }
-    received_ = static_cast<uint16_t>(received_ + len);
+    const uint16_t received = check_.fed();
+    if (static_cast<uint32_t>(received) + len > check_.size()) return err(proto::Error::OVERFLOW);
+    if (!writer_.enqueue(static_cast<uint16_t>(addr_[spare_] + received), data, len)) return BUSY;
+    // Check the chunk and fold it into the running CRC-32 now, so the commit has only to compare.
+    for (uint8_t i = 0; i < len; ++i) check_.feed(data[i]);
     return 0;
 }
 
 // See store.h.
 uint8_t Store::upload_commit(const TableRequirements& req) {
-    if (received_ != total_) return err(proto::Error::LENGTH_MISMATCH);
+    if (check_.fed() != check_.size()) return err(proto::Error::LENGTH_MISMATCH);
     req_ = req;
     commit_ = COMMIT_DRAINING;
     commit_error_ = 0;
@@ -149,19 +144,19 @@ void Store::upload_abort() {
     commit_ = COMMIT_NONE;
 }
 
-// All staged bytes are in EEPROM: check them and queue the slot record (or fail the commit).
+// All staged bytes are in EEPROM: take the verdict of the checks run as they arrived and queue
+// the slot record (or fail the commit). The trailing CRC bytes must equal the body's CRC-32,
+// which must equal UPLOAD_BEGIN's: then the record's CRC names the table.
 void Store::finish_verify() {
     const uint16_t addr = addr_[spare_];
-    const ByteSource src = eeprom_source(addr, total_);
+    const uint16_t total = check_.size();
+    const TableHeader& h = check_.header();
     uint8_t e = 0;
-    TableHeader h;
     if (writer_.errors() != 0) {
         e = err(proto::Error::STORAGE_ERROR);
-    } else if (crc32_final(crc_reg_) != expect_crc_) {
+    } else if (check_.body_crc32() != expect_crc_) {
         e = err(proto::Error::CRC_MISMATCH);
-    } else if (total_ < TABLE_OVERHEAD_BYTES || validate_table(src, &h, false) != TABLE_OK ||
-               read_u32(src, static_cast<uint16_t>(total_ - 4u)) != expect_crc_ ||
-               h.counts_per_rev != req_.counts_per_rev) {
+    } else if (check_.finish(true) != TABLE_OK || h.counts_per_rev != req_.counts_per_rev) {
         e = err(proto::Error::TABLE_INVALID);
     } else if (h.period_us != req_.period_us) {
         e = err(proto::Error::PERIOD_MISMATCH);
@@ -177,8 +172,8 @@ void Store::finish_verify() {
     rec[1] = active_ < 2 ? static_cast<uint8_t>(gen_[active_] + 1u) : 1;
     rec[2] = static_cast<uint8_t>(addr);
     rec[3] = static_cast<uint8_t>(addr >> 8);
-    rec[4] = static_cast<uint8_t>(total_);
-    rec[5] = static_cast<uint8_t>(total_ >> 8);
+    rec[4] = static_cast<uint8_t>(total);
+    rec[5] = static_cast<uint8_t>(total >> 8);
     for (uint8_t i = 0; i < 4; ++i) rec[6 + i] = static_cast<uint8_t>(expect_crc_ >> (8u * i));
     const uint16_t c = crc16(rec, 10);
     rec[10] = static_cast<uint8_t>(c);
@@ -201,7 +196,7 @@ void Store::poll() {
             commit_ = COMMIT_FAILED;
             commit_error_ = err(proto::Error::STORAGE_ERROR);
         } else {
-            len_[spare_] = total_;
+            len_[spare_] = check_.size();
             crc_[spare_] = expect_crc_;
             active_ = spare_;
             commit_ = COMMIT_DONE;

@@ -70,7 +70,7 @@ public:
     // Append the next chunk; 0 = OK, OVERFLOW, or 0xFF = no room in the write ring yet (retry).
     uint8_t upload_data(const uint8_t* data, uint8_t len);
     // Bytes received since upload_begin.
-    uint16_t upload_received() const { return received_; }
+    uint16_t upload_received() const { return check_.fed(); }
     // True while the chunk of `len` bytes cannot be queued yet.
     bool upload_would_block(uint8_t len) const { return len > writer_.free_bytes(); }
     // Ask for the commit; progress with poll(), result with commit_state()/commit_error().
@@ -110,10 +110,8 @@ private:
     bool staging_;
     CommitState commit_;
     uint8_t commit_error_;
-    uint16_t total_;
-    uint16_t received_;
     uint32_t expect_crc_;
-    uint32_t crc_reg_;  // running CRC-32 of the staged bytes [0, total - 4)
+    TableValidator check_;  // the staged bytes, checked and CRC-folded as they are queued
 };
 
 }  // namespace uk

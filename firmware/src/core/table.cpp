@@ -1,7 +1,10 @@
 // Trajectory table v1: header fields, varints and the full validation of trajectory.md section 8.
 #include "table.h"
 
+#include <stddef.h>
+
 #include "crc.h"
+#include "proto.h"
 
 namespace uk {
 namespace {
@@ -11,42 +14,32 @@ uint8_t ram_read(const void* ctx, uint16_t offset) {
     return static_cast<const uint8_t*>(ctx)[offset];
 }
 
-// Header range checks (step 4).
-bool header_in_range(const TableHeader& h) {
-    if (h.slope_shift > TABLE_MAX_SHIFT || h.curve_shift > TABLE_MAX_SHIFT) return false;
-    if (h.period_us < 100 || h.period_us > 1000000ul) return false;
-    if (h.counts_per_rev == 0 || h.reserved != 0) return false;
-    if (h.wheel_radius_um == 0 || h.track_width_um == 0 || h.total_ticks == 0) return false;
-    for (uint8_t w = 0; w < 2; ++w) {
-        if (h.segments[w] == 0 || h.stream_bytes[w] == 0) return false;
-    }
-    return true;
-}
+// The header fields as the bytes of table offsets [4, 36): TableHeader lists them in table order
+// with no padding, and both targets are little-endian.
+uint8_t* header_image(TableHeader* h) { return reinterpret_cast<uint8_t*>(h); }
 
-// Walk one wheel's stream: varints, durations, stream length, duration sum (step 6).
-TableCheck check_stream(const ByteSource& src, const TableHeader& h, uint8_t wheel) {
-    uint16_t pos = h.stream_offset(wheel);
-    const uint16_t end = static_cast<uint16_t>(pos + h.stream_bytes[wheel]);
-    U64 total = {0, 0};
-    for (uint16_t i = 0; i < h.segments[wheel]; ++i) {
-        U64 head;
-        if (!read_uvarint(src, &pos, end, &head)) return TABLE_VARINT;
-        // n = head >> 2 must be 1 .. 2^32 - 1, i.e. fit 32 bits.
-        if ((head.hi >> 2) != 0) return TABLE_DURATION;
-        const U64 n = {(head.lo >> 2) | (head.hi << 30), 0};
-        if (n.lo == 0) return TABLE_DURATION;
-        const uint8_t kind = static_cast<uint8_t>(head.lo & 3u);
-        const uint8_t payloads = kind == SEG_KEEP ? 0 : (kind == SEG_SLOPE_CURVE ? 2 : 1);
-        for (uint8_t p = 0; p < payloads; ++p) {
-            U64 ignored;
-            if (!read_uvarint(src, &pos, end, &ignored)) return TABLE_VARINT;
-        }
-        add64(total, n);  // at most 65535 * (2^32 - 1): no overflow
-    }
-    if (pos != end) return TABLE_STREAM_LENGTH;
-    if (total.hi != 0 || total.lo != h.total_ticks) return TABLE_DURATION;
-    return TABLE_OK;
-}
+static_assert(sizeof(TableHeader) == TABLE_HEADER_BYTES - 4u, "TableHeader is the header image");
+static_assert(offsetof(TableHeader, period_us) == 4 && offsetof(TableHeader, total_ticks) == 20 &&
+                  offsetof(TableHeader, stream_bytes) == 28,
+              "TableHeader fields at their table offsets minus 4");
+static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "header and U64 images are little-endian");
+static_assert(sizeof(U64) == 8 && offsetof(U64, hi) == 4, "U64 is lo then hi");
+
+// The table's first four bytes.
+const uint8_t TABLE_MAGIC_BYTES[4] UK_PROGMEM = {'U', 'K', 'T', 'B'};
+// Header image offsets (table offset - 4) where a field that must not be 0 ends: counts_per_rev,
+// wheel_radius_um, track_width_um, total_ticks, the segment counts and the stream lengths.
+const uint32_t NONZERO_FIELD_ENDS = (1ul << 9) | (1ul << 15) | (1ul << 19) | (1ul << 23) |
+                                    (1ul << 25) | (1ul << 27) | (1ul << 29) | (1ul << 31);
+
+// TableValidator flag bits.
+const uint8_t VF_IN_HEAD = 1;   // the current varint is a segment head
+const uint8_t VF_TOO_LONG = 2;  // that head's n is >= 2^32
+const uint8_t VF_TICKS = 4;     // that head's n is not 0
+const uint8_t VF_OVER = 8;      // this stream's durations already exceed total_ticks
+
+// Bytes covered by the table's CRC-32 (all but the last four).
+uint16_t body_bytes(uint16_t size) { return size > 4u ? static_cast<uint16_t>(size - 4u) : 0; }
 
 }  // namespace
 
@@ -72,38 +65,24 @@ uint32_t read_u32(const ByteSource& src, uint16_t offset) {
 
 // See table.h.
 void parse_header(const ByteSource& src, TableHeader* h) {
-    h->format_version = src.at(4);
-    h->header_bytes = src.at(5);
-    h->slope_shift = src.at(6);
-    h->curve_shift = src.at(7);
-    h->period_us = read_u32(src, 8);
-    h->counts_per_rev = read_u16(src, 12);
-    h->reserved = read_u16(src, 14);
-    h->wheel_radius_um = read_u32(src, 16);
-    h->track_width_um = read_u32(src, 20);
-    h->total_ticks = read_u32(src, 24);
-    h->segments[0] = read_u16(src, 28);
-    h->segments[1] = read_u16(src, 30);
-    h->stream_bytes[0] = read_u16(src, 32);
-    h->stream_bytes[1] = read_u16(src, 34);
+    uint8_t* image = header_image(h);
+    for (uint8_t i = 0; i < sizeof(TableHeader); ++i) image[i] = src.at(static_cast<uint16_t>(4u + i));
 }
 
 // See table.h.
 bool read_uvarint(const ByteSource& src, uint16_t* pos, uint16_t end, U64* out) {
     U64 value = {0, 0};
+    uint8_t* bytes = reinterpret_cast<uint8_t*>(&value);  // little-endian: lo, then hi
     uint16_t p = *pos;
-    uint8_t shift = 0;  // 7 * i
-    for (uint8_t i = 0; i < 10; ++i, shift = static_cast<uint8_t>(shift + 7u)) {
+    uint8_t bit = 0;  // 7 * i: where this byte's 7 bits go
+    for (uint8_t i = 0; i < 10; ++i, bit = static_cast<uint8_t>(bit + 7u)) {
         if (p >= end) return false;
         const uint8_t byte = src.at(p++);
         if (i == 9 && byte > 1) return false;  // would exceed 2^64 - 1 (or run past 10 bytes)
-        const uint32_t bits = byte & 0x7Fu;
-        if (shift < 32) {
-            value.lo |= bits << shift;
-            if (shift > 25) value.hi |= bits >> (32u - shift);
-        } else {
-            value.hi |= bits << (shift - 32u);
-        }
+        const uint16_t bits = static_cast<uint16_t>((byte & 0x7Fu) << (bit & 7u));
+        const uint8_t at = static_cast<uint8_t>(bit >> 3);
+        bytes[at] |= static_cast<uint8_t>(bits);
+        if (at < 7) bytes[at + 1] |= static_cast<uint8_t>(bits >> 8);
         if ((byte & 0x80u) == 0) {
             *pos = p;
             *out = value;
@@ -115,29 +94,163 @@ bool read_uvarint(const ByteSource& src, uint16_t* pos, uint16_t end, U64* out) 
 
 // See table.h.
 TableCheck validate_table(const ByteSource& src, TableHeader* h, bool check_crc) {
-    if (src.size < TABLE_OVERHEAD_BYTES) return TABLE_SIZE;
-    if (src.at(0) != 'U' || src.at(1) != 'K' || src.at(2) != 'T' || src.at(3) != 'B') {
-        return TABLE_MAGIC;
+    TableValidator v;
+    v.begin(src.size);
+    for (uint16_t i = 0; i < src.size; ++i) v.feed(src.at(i));
+    *h = v.header();
+    return v.finish(check_crc);
+}
+
+// See table.h.
+void TableValidator::begin(uint16_t size) {
+    header_ = TableHeader();
+    crc_reg_ = CRC32_INIT;
+    size_ = size;
+    fed_ = 0;
+    flags_ = 0;
+    field_bits_ = 0;
+    error_ = size < TABLE_OVERHEAD_BYTES ? TABLE_SIZE : TABLE_OK;
+}
+
+// See table.h.
+void TableValidator::feed(uint8_t byte) {
+    const uint16_t offset = fed_++;
+    const uint16_t body = body_bytes(size_);
+    if (offset < body) {
+        crc_reg_ = crc32_update(crc_reg_, byte);
+    } else {
+        tail_ = (tail_ >> 8) | (static_cast<uint32_t>(byte) << 24);
     }
-    parse_header(src, h);
-    if (h->format_version != TABLE_FORMAT_VERSION || h->header_bytes != TABLE_HEADER_BYTES) {
-        return TABLE_VERSION;
+    if (error_ != TABLE_OK) return;
+    if (offset < TABLE_HEADER_BYTES) {
+        header_byte(offset, byte);
+    } else if (offset < body) {
+        stream_byte(byte);
     }
-    if (!header_in_range(*h)) return TABLE_HEADER;
-    const uint32_t expected = static_cast<uint32_t>(TABLE_OVERHEAD_BYTES) + h->stream_bytes[0] +
-                              h->stream_bytes[1];
-    if (expected != src.size) return TABLE_SIZE;
-    if (check_crc) {
-        uint32_t reg = CRC32_INIT;
-        const uint16_t body = static_cast<uint16_t>(src.size - 4u);
-        for (uint16_t i = 0; i < body; ++i) reg = crc32_update(reg, src.at(i));
-        if (crc32_final(reg) != read_u32(src, body)) return TABLE_CRC;
+}
+
+// See table.h.
+TableCheck TableValidator::finish(bool check_crc) const {
+    if (fed_ != size_) return TABLE_SIZE;
+    if (error_ != TABLE_OK && error_ < TABLE_CRC) return error_;  // steps 1-4 come before the CRC
+    return check_crc && tail_ != body_crc32() ? TABLE_CRC : error_;
+}
+
+// See table.h.
+uint32_t TableValidator::body_crc32() const { return crc32_final(crc_reg_); }
+
+// Header bytes in table order: the magic (step 2), the version fields (step 3), the ranges of
+// step 4 field by field, and after the 36th byte the size check of step 1. Checking in byte order
+// keeps the order of section 8 as the first failure is the one kept.
+void TableValidator::header_byte(uint16_t offset, uint8_t byte) {
+    if (offset < 4u) {
+        if (byte != UK_READ_U8(&TABLE_MAGIC_BYTES[offset])) error_ = TABLE_MAGIC;
+        return;
     }
-    for (uint8_t w = 0; w < 2; ++w) {
-        const TableCheck c = check_stream(src, *h, w);
-        if (c != TABLE_OK) return c;
+    const uint8_t at = static_cast<uint8_t>(offset - 4u);  // offset in the header image
+    header_image(&header_)[at] = byte;
+    if (at < 2) {
+        if (byte != (at == 0 ? TABLE_FORMAT_VERSION : TABLE_HEADER_BYTES)) error_ = TABLE_VERSION;
+    } else if (at < 4) {
+        if (byte > TABLE_MAX_SHIFT) error_ = TABLE_HEADER;
+    } else if (at < 8) {
+        if (at == 7 && (header_.period_us < 100 || header_.period_us > 1000000ul)) error_ = TABLE_HEADER;
+    } else if (at == 10 || at == 11) {
+        if (byte != 0) error_ = TABLE_HEADER;  // reserved
+    } else {
+        field_bits_ |= byte;
+        if ((NONZERO_FIELD_ENDS >> at) & 1u) {
+            if (field_bits_ == 0) error_ = TABLE_HEADER;
+            field_bits_ = 0;
+        }
+        if (at == TABLE_HEADER_BYTES - 5u && error_ == TABLE_OK) header_done();
     }
-    return TABLE_OK;
+}
+
+// The size check of step 1 on the complete header; then the left stream starts.
+void TableValidator::header_done() {
+    const uint16_t streams = static_cast<uint16_t>(size_ - TABLE_OVERHEAD_BYTES);  // size_ >= 40 here
+    if (header_.stream_bytes[0] > streams ||
+        static_cast<uint16_t>(streams - header_.stream_bytes[0]) != header_.stream_bytes[1]) {
+        error_ = TABLE_SIZE;
+    } else {
+        wheel_ = 0;
+        start_stream();
+    }
+}
+
+// Step 6 for the stream of wheel_ from its first byte.
+void TableValidator::start_stream() {
+    segments_left_ = header_.segments[wheel_];
+    stream_left_ = header_.stream_bytes[wheel_];
+    ticks_left_ = header_.total_ticks;
+    varint_bytes_ = 0;
+    varints_left_ = 0;
+    flags_ = 0;
+}
+
+// One stream byte: a segment head starts, a varint goes on or ends, the stream may end.
+void TableValidator::stream_byte(uint8_t byte) {
+    --stream_left_;
+    if (varints_left_ == 0) {
+        if (segments_left_ == 0) {
+            error_ = TABLE_STREAM_LENGTH;  // bytes left after the declared segments
+            return;
+        }
+        --segments_left_;
+        const uint8_t kind = byte & 3u;
+        varints_left_ = kind == SEG_KEEP ? 1 : (kind == SEG_SLOPE_CURVE ? 3 : 2);
+        flags_ = static_cast<uint8_t>((flags_ & VF_OVER) | VF_IN_HEAD);  // clears VF_TOO_LONG, VF_TICKS
+    }
+    const uint8_t index = varint_bytes_++;
+    if (index == 9 && byte > 1) {
+        error_ = TABLE_VARINT;  // more than 10 bytes, or above 2^64 - 1
+        return;
+    }
+    if (flags_ & VF_IN_HEAD) head_bits(index, byte & 0x7Fu);
+    if ((byte & 0x80u) == 0) varint_done();
+    if (error_ == TABLE_OK && stream_left_ == 0) stream_done();
+}
+
+// Take the 7 bits of head byte `index`: n = head >> 2 gets bits 0..4 of byte 0, then 7 bits a
+// byte at bit 7 * index - 2; each part is taken off this stream's remaining ticks at once.
+void TableValidator::head_bits(uint8_t index, uint8_t bits) {
+    uint32_t part = 0;
+    if (index == 0) {
+        part = bits >> 2;
+    } else if (index < 5) {
+        part = static_cast<uint32_t>(bits) << (7u * index - 2u);
+        if (index == 4 && bits >= 0x40u) flags_ |= VF_TOO_LONG;
+    } else if (bits != 0) {
+        flags_ |= VF_TOO_LONG;
+    }
+    if (part != 0) flags_ |= VF_TICKS;
+    if (part > ticks_left_) {
+        flags_ |= VF_OVER;
+    } else {
+        ticks_left_ -= part;
+    }
+}
+
+// A varint ended: a segment head must give 1 <= n < 2^32.
+void TableValidator::varint_done() {
+    varint_bytes_ = 0;
+    --varints_left_;
+    if ((flags_ & VF_IN_HEAD) == 0) return;
+    flags_ &= static_cast<uint8_t>(~VF_IN_HEAD);
+    if ((flags_ & VF_TOO_LONG) || (flags_ & VF_TICKS) == 0) error_ = TABLE_DURATION;
+}
+
+// The stream's last byte is in: every declared segment must be complete, the durations summed.
+void TableValidator::stream_done() {
+    if (varints_left_ != 0 || segments_left_ != 0) {
+        error_ = TABLE_VARINT;  // the next varint would run past the stream's end
+    } else if ((flags_ & VF_OVER) || ticks_left_ != 0) {
+        error_ = TABLE_DURATION;
+    } else if (wheel_ == 0) {
+        wheel_ = 1;
+        start_stream();
+    }
 }
 
 }  // namespace uk

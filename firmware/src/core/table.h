@@ -73,9 +73,54 @@ void parse_header(const ByteSource& src, TableHeader* out);
 // The value is returned in 32-bit halves (see fixed.h).
 bool read_uvarint(const ByteSource& src, uint16_t* pos, uint16_t end, U64* out);
 
-// Validate a whole table as trajectory.md section 8 says; fills *out when it gets that far.
+// Validate a whole table as trajectory.md section 8 says (a TableValidator fed every byte); *out
+// holds the header bytes as read (zero past the end of a short table).
 // check_crc = false skips step 5 (for a caller that already folded the CRC as bytes arrived).
-TableCheck validate_table(const ByteSource& src, TableHeader* out, bool check_crc = true);
+UK_NOINLINE TableCheck validate_table(const ByteSource& src, TableHeader* out, bool check_crc = true);
+
+// The checks of trajectory.md section 8 run on a table fed one byte at a time in table order (an
+// upload as its chunks arrive, or a stored table read back), with the CRC-32 folded on the way.
+// Once every byte is in, finish() gives what checking the whole table gives, in the same order.
+class TableValidator {
+public:
+    // Start on a table of `size` bytes.
+    void begin(uint16_t size);
+    // Take the next byte of the table (callers feed at most `size` bytes).
+    void feed(uint8_t byte);
+    // The first failed check once all `size` bytes are in (TABLE_SIZE while some are missing);
+    // check_crc = false skips step 5.
+    TableCheck finish(bool check_crc) const;
+    // CRC-32 of bytes [0, size - 4), the value the table's last four bytes must hold.
+    uint32_t body_crc32() const;
+    // The header bytes as fed so far (meaningful once 36 are in).
+    const TableHeader& header() const { return header_; }
+    uint16_t size() const { return size_; }
+    uint16_t fed() const { return fed_; }
+
+private:
+    void header_byte(uint16_t offset, uint8_t byte);
+    void header_done();
+    UK_NOINLINE void start_stream();
+    void stream_byte(uint8_t byte);
+    void head_bits(uint8_t index, uint8_t bits);
+    void varint_done();
+    void stream_done();
+
+    TableHeader header_;
+    uint32_t crc_reg_;         // running CRC-32 of the body bytes fed so far
+    uint32_t ticks_left_;      // total_ticks minus the durations of this stream so far
+    uint32_t tail_;            // the last four bytes fed (the table's CRC-32 once all are in)
+    uint16_t size_;            // table bytes
+    uint16_t fed_;             // bytes fed so far
+    uint16_t segments_left_;   // segments of this stream not yet started
+    uint16_t stream_left_;     // bytes of this stream not yet fed
+    uint8_t wheel_;            // 0 left, 1 right
+    uint8_t varint_bytes_;     // bytes read of the current varint
+    uint8_t varints_left_;     // varints of the current segment still to end (0: at a segment start)
+    uint8_t flags_;            // VF_* bits (table.cpp)
+    uint8_t field_bits_;       // OR of the bytes of the header field being read
+    TableCheck error_;         // first failed check of steps 1-4 or 6 (the CRC is kept apart)
+};
 
 }  // namespace uk
 
