@@ -32,6 +32,9 @@ const uint8_t TABLE_MAGIC_BYTES[4] UK_PROGMEM = {'U', 'K', 'T', 'B'};
 const uint32_t NONZERO_FIELD_ENDS = (1ul << 9) | (1ul << 15) | (1ul << 19) | (1ul << 23) |
                                     (1ul << 25) | (1ul << 27) | (1ul << 29) | (1ul << 31);
 
+// Varints in a segment by kind, two bits each from SLOPE up: head plus 1, 1, 0 or 2 payloads.
+const uint8_t SEGMENT_VARINTS = (2u << 0) | (2u << 2) | (1u << 4) | (3u << 6);
+
 // TableValidator flag bits.
 const uint8_t VF_IN_HEAD = 1;   // the current varint is a segment head
 const uint8_t VF_TOO_LONG = 2;  // that head's n is >= 2^32
@@ -119,7 +122,7 @@ void TableValidator::feed(uint8_t byte) {
     if (offset < body) {
         crc_reg_ = crc32_update(crc_reg_, byte);
     } else {
-        tail_ = (tail_ >> 8) | (static_cast<uint32_t>(byte) << 24);
+        reinterpret_cast<uint8_t*>(&tail_)[(offset - body) & 3u] = byte;  // little-endian
     }
     if (error_ != TABLE_OK) return;
     if (offset < TABLE_HEADER_BYTES) {
@@ -199,7 +202,7 @@ void TableValidator::stream_byte(uint8_t byte) {
         }
         --segments_left_;
         const uint8_t kind = byte & 3u;
-        varints_left_ = kind == SEG_KEEP ? 1 : (kind == SEG_SLOPE_CURVE ? 3 : 2);
+        varints_left_ = static_cast<uint8_t>((SEGMENT_VARINTS >> (2u * kind)) & 3u);
         flags_ = static_cast<uint8_t>((flags_ & VF_OVER) | VF_IN_HEAD);  // clears VF_TOO_LONG, VF_TICKS
     }
     const uint8_t index = varint_bytes_++;

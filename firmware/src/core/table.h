@@ -84,12 +84,12 @@ UK_NOINLINE TableCheck validate_table(const ByteSource& src, TableHeader* out, b
 class TableValidator {
 public:
     // Start on a table of `size` bytes.
-    void begin(uint16_t size);
+    UK_NOINLINE void begin(uint16_t size);
     // Take the next byte of the table (callers feed at most `size` bytes).
     void feed(uint8_t byte);
     // The first failed check once all `size` bytes are in (TABLE_SIZE while some are missing);
     // check_crc = false skips step 5.
-    TableCheck finish(bool check_crc) const;
+    UK_NOINLINE TableCheck finish(bool check_crc) const;
     // CRC-32 of bytes [0, size - 4), the value the table's last four bytes must hold.
     uint32_t body_crc32() const;
     // The header bytes as fed so far (meaningful once 36 are in).
