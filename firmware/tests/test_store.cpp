@@ -9,6 +9,7 @@
 #include "core/store.h"
 #include "hal/native/hal_native.h"
 #include "table_builder.h"
+#include "table_reference.h"
 
 using namespace uk;
 
@@ -24,8 +25,10 @@ std::vector<uint8_t> table_of(int segments, int seed) {
     return test::build_table(left, right, static_cast<uint32_t>(5 * segments));
 }
 
+// The table's trailing CRC-32 field (0 for a table too short to hold one).
 uint32_t crc_field(const std::vector<uint8_t>& t) {
     const size_t n = t.size();
+    if (n < 4) return 0;
     return static_cast<uint32_t>(t[n - 4]) | (static_cast<uint32_t>(t[n - 3]) << 8) |
            (static_cast<uint32_t>(t[n - 2]) << 16) | (static_cast<uint32_t>(t[n - 1]) << 24);
 }
@@ -271,4 +274,37 @@ TEST(params_round_trip_and_corruption) {
     native::eeprom()[10] ^= 0x10;
     native::eeprom()[2] = 9;  // another block version
     CHECK_EQ(s.params_load(v, 15), PARAMS_BAD);
+}
+
+// What UPLOAD_COMMIT must answer for a table uploaded with its own trailing CRC as UPLOAD_BEGIN's.
+uint8_t expected_commit(const std::vector<uint8_t>& t) {
+    const uint32_t body = t.size() > 4 ? crc32(t.data(), static_cast<uint16_t>(t.size() - 4)) : 0;
+    if (body != crc_field(t)) return static_cast<uint8_t>(proto::Error::CRC_MISMATCH);
+    if (test::reference_check(t.data(), t.size()) != TABLE_OK) return static_cast<uint8_t>(proto::Error::TABLE_INVALID);
+    if (test::ref_le(t.data(), 12, 2) != REQ.counts_per_rev) return static_cast<uint8_t>(proto::Error::TABLE_INVALID);
+    if (test::ref_le(t.data(), 8, 4) != REQ.period_us) return static_cast<uint8_t>(proto::Error::PERIOD_MISMATCH);
+    return 0;
+}
+
+TEST(store_checks_uploads_in_every_chunk_size) {
+    size_t uploads = 0;
+    for (const test::Case& c : test::section8_cases()) {
+        const uint8_t want = expected_commit(c.bytes);
+        for (size_t chunk = 1; chunk <= 58; ++chunk, ++uploads) {
+            native::reset_all();
+            Store s;
+            s.boot();
+            const uint8_t got = upload(s, c.bytes, chunk);
+            if (!CHECK_EQ(got, want)) {
+                fprintf(stderr, "     case '%s', chunks of %zu\n", c.what, chunk);
+                break;
+            }
+            // A refused table leaves nothing; an accepted one is what boot finds.
+            Store again;
+            CHECK(again.boot());
+            if (!CHECK_EQ(again.table_len(), want == 0 ? c.bytes.size() : 0)) break;
+        }
+    }
+    printf("firmware unit tests: %zu uploads in chunks of 1..58 bytes answered as the reference checks say\n",
+           uploads);
 }

@@ -8,6 +8,7 @@
 #include "core/table.h"
 #include "golden.h"
 #include "table_builder.h"
+#include "table_reference.h"
 
 using namespace uk;
 
@@ -195,4 +196,59 @@ TEST(malformed_tables_are_refused_in_order) {
     body.insert(body.end(), good.begin() + left + 3, good.end() - 4);  // right stream
     body.resize(body.size() + 4);
     CHECK_EQ(check_of(body, true), TABLE_VARINT);
+}
+
+TEST(incremental_checks_match_the_whole_table_in_every_chunk_size) {
+    size_t runs = 0;
+    for (const test::Case& c : test::section8_cases()) {
+        const uint8_t* t = c.bytes.data();
+        const size_t n = c.bytes.size();
+        TableHeader h;
+        const TableCheck ref = test::reference_check(t, n);
+        const TableCheck whole = validate_table(ram_source(t, static_cast<uint16_t>(n)), &h);
+        if (!CHECK_EQ(ref, c.expect) || !CHECK_EQ(whole, c.expect)) {
+            fprintf(stderr, "     case '%s': reference %s, validate_table %s\n", c.what, check_name(ref),
+                    check_name(whole));
+        }
+        for (size_t chunk = 1; chunk <= 58; ++chunk, ++runs) {
+            const TableCheck got = test::chunked_check(t, n, chunk);
+            const TableCheck got_nocrc = test::chunked_check(t, n, chunk, false);
+            if (!CHECK_EQ(got, c.expect) || !CHECK_EQ(got_nocrc, test::reference_check(t, n, false))) {
+                fprintf(stderr, "     case '%s', chunks of %zu: %s / %s without CRC\n", c.what, chunk,
+                        check_name(got), check_name(got_nocrc));
+                break;
+            }
+        }
+    }
+    for (size_t i = 0; i < GOLDEN_TABLE_COUNT; ++i) {
+        const GoldenTable& g = GOLDEN_TABLES[i];
+        for (size_t chunk = 1; chunk <= 58; ++chunk, ++runs) {
+            if (!CHECK(strcmp(check_name(test::chunked_check(g.bytes, g.size, chunk)), g.expect_error) == 0)) {
+                fprintf(stderr, "     golden table %s, chunks of %zu\n", g.name, chunk);
+                break;
+            }
+        }
+    }
+    printf("firmware unit tests: %zu chunked table checks agree with the whole-table checks\n", runs);
+}
+
+TEST(incremental_checks_match_the_reference_on_every_byte_mutation) {
+    const std::vector<uint8_t> base = test::build_table({{0, 3, -5, 0}, {1, 4, 0, 77}, {3, 3, 1 << 20, 9}},
+                                                        {{2, 7, 0, 0}, {0, 3, 123456789, 0}}, 10, 4, 8);
+    const uint8_t values[] = {0x00, 0x01, 0x02, 0x28, 0x29, 0x7F, 0x80, 0x81, 0xFF};
+    size_t mismatches = 0, runs = 0;
+    for (size_t off = 0; off < base.size(); ++off) {
+        for (uint8_t value : values) {
+            for (int recrc = 0; recrc < 2; ++recrc) {
+                const std::vector<uint8_t> t = test::poke(base, off, value, recrc != 0 && off < base.size() - 4);
+                const TableCheck ref = test::reference_check(t.data(), t.size());
+                for (size_t chunk : {size_t(1), size_t(5), size_t(58)}) {
+                    ++runs;
+                    if (test::chunked_check(t.data(), t.size(), chunk) != ref) ++mismatches;
+                }
+            }
+        }
+    }
+    CHECK_EQ(mismatches, 0u);
+    CHECK(runs > 1000);
 }

@@ -45,7 +45,6 @@ EE_RECORD_BYTES = 12
 PARAMS_BLOCK_BYTES = 4 + 4 * len(g.PARAMS) + 2
 EVENT_QUEUE = 4  # firmware Device::events_: EVENTs beyond four waiting ones are dropped
 ACK_DELAY_MAX_MS = 300  # firmware device_link.cpp, for 3.3 ms EEPROM bytes; scaled with eeprom_ms
-CRC_US_PER_BYTE = 8.0  # bitwise CRC-32 on a 16 MHz AVR, ~8 ms per KB (spec §5)
 TELEMETRY_WIRE_BYTES = codec.BY_NAME["TELEMETRY"].max_len + 6  # COBS, delimiter, seq, type, CRC
 
 
@@ -371,8 +370,9 @@ class SimDevice:
         code = self._table_error(data)
         if code != E.OK:
             return code
-        verified = max(self.ee_free_us, self.now_us) + len(data) * CRC_US_PER_BYTE
-        self._after_writes(EE_RECORD_BYTES, verified)
+        # The firmware checked the table and folded its CRC-32 as the chunks arrived: the commit
+        # only compares, then writes the slot record once the data bytes are written.
+        self._after_writes(EE_RECORD_BYTES)
         self.stored, self.staging = data, None
         self.state = S.READY
         self._persist()
