@@ -150,15 +150,14 @@ void Store::upload_abort() {
 void Store::finish_verify() {
     const uint16_t addr = addr_[spare_];
     const uint16_t total = check_.size();
-    const TableHeader& h = check_.header();
     uint8_t e = 0;
     if (writer_.errors() != 0) {
         e = err(proto::Error::STORAGE_ERROR);
     } else if (check_.body_crc32() != expect_crc_) {
         e = err(proto::Error::CRC_MISMATCH);
-    } else if (check_.finish(true) != TABLE_OK || h.counts_per_rev != req_.counts_per_rev) {
+    } else if (check_.finish(true) != TABLE_OK || check_.counts_per_rev() != req_.counts_per_rev) {
         e = err(proto::Error::TABLE_INVALID);
-    } else if (h.period_us != req_.period_us) {
+    } else if (check_.period_us() != req_.period_us) {
         e = err(proto::Error::PERIOD_MISMATCH);
     }
     if (e != 0) {

@@ -22,6 +22,11 @@ static_assert(sizeof(TableHeader) == TABLE_HEADER_BYTES - 4u, "TableHeader is th
 static_assert(offsetof(TableHeader, period_us) == 4 && offsetof(TableHeader, total_ticks) == 20 &&
                   offsetof(TableHeader, stream_bytes) == 28,
               "TableHeader fields at their table offsets minus 4");
+// Where the fields of TableValidator::StreamFields start in the header image.
+const uint8_t STREAM_FIELDS_AT = offsetof(TableHeader, total_ticks);
+static_assert(offsetof(TableHeader, stream_bytes) - STREAM_FIELDS_AT == 8 &&
+                  sizeof(TableHeader) - STREAM_FIELDS_AT == 12,
+              "StreamFields is the end of the header image");
 static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "header and U64 images are little-endian");
 static_assert(sizeof(U64) == 8 && offsetof(U64, hi) == 4, "U64 is lo then hi");
 
@@ -100,13 +105,13 @@ TableCheck validate_table(const ByteSource& src, TableHeader* h, bool check_crc)
     TableValidator v;
     v.begin(src.size);
     for (uint16_t i = 0; i < src.size; ++i) v.feed(src.at(i));
-    *h = v.header();
+    *h = TableHeader();
+    if (src.size >= TABLE_HEADER_BYTES) parse_header(src, h);
     return v.finish(check_crc);
 }
 
 // See table.h.
 void TableValidator::begin(uint16_t size) {
-    header_ = TableHeader();
     crc_reg_ = CRC32_INIT;
     size_ = size;
     fed_ = 0;
@@ -122,7 +127,7 @@ void TableValidator::feed(uint8_t byte) {
     if (offset < body) {
         crc_reg_ = crc32_update(crc_reg_, byte);
     } else {
-        reinterpret_cast<uint8_t*>(&tail_)[(offset - body) & 3u] = byte;  // little-endian
+        reinterpret_cast<uint8_t*>(&tail_)[(offset - body) & 3u] = byte;  // little-endian; body >= 36
     }
     if (error_ != TABLE_OK) return;
     if (offset < TABLE_HEADER_BYTES) {
@@ -151,16 +156,21 @@ void TableValidator::header_byte(uint16_t offset, uint8_t byte) {
         return;
     }
     const uint8_t at = static_cast<uint8_t>(offset - 4u);  // offset in the header image
-    header_image(&header_)[at] = byte;
     if (at < 2) {
         if (byte != (at == 0 ? TABLE_FORMAT_VERSION : TABLE_HEADER_BYTES)) error_ = TABLE_VERSION;
     } else if (at < 4) {
         if (byte > TABLE_MAX_SHIFT) error_ = TABLE_HEADER;
     } else if (at < 8) {
-        if (at == 7 && (header_.period_us < 100 || header_.period_us > 1000000ul)) error_ = TABLE_HEADER;
+        reinterpret_cast<uint8_t*>(&period_us_)[at - 4u] = byte;
+        if (at == 7 && (period_us_ < 100 || period_us_ > 1000000ul)) error_ = TABLE_HEADER;
     } else if (at == 10 || at == 11) {
         if (byte != 0) error_ = TABLE_HEADER;  // reserved
     } else {
+        if (at < 10) {
+            reinterpret_cast<uint8_t*>(&counts_per_rev_)[at - 8u] = byte;
+        } else if (at >= STREAM_FIELDS_AT) {
+            reinterpret_cast<uint8_t*>(&fields_)[at - STREAM_FIELDS_AT] = byte;
+        }
         field_bits_ |= byte;
         if ((NONZERO_FIELD_ENDS >> at) & 1u) {
             if (field_bits_ == 0) error_ = TABLE_HEADER;
@@ -173,8 +183,8 @@ void TableValidator::header_byte(uint16_t offset, uint8_t byte) {
 // The size check of step 1 on the complete header; then the left stream starts.
 void TableValidator::header_done() {
     const uint16_t streams = static_cast<uint16_t>(size_ - TABLE_OVERHEAD_BYTES);  // size_ >= 40 here
-    if (header_.stream_bytes[0] > streams ||
-        static_cast<uint16_t>(streams - header_.stream_bytes[0]) != header_.stream_bytes[1]) {
+    if (fields_.stream_bytes[0] > streams ||
+        static_cast<uint16_t>(streams - fields_.stream_bytes[0]) != fields_.stream_bytes[1]) {
         error_ = TABLE_SIZE;
     } else {
         wheel_ = 0;
@@ -184,9 +194,9 @@ void TableValidator::header_done() {
 
 // Step 6 for the stream of wheel_ from its first byte.
 void TableValidator::start_stream() {
-    segments_left_ = header_.segments[wheel_];
-    stream_left_ = header_.stream_bytes[wheel_];
-    ticks_left_ = header_.total_ticks;
+    segments_left_ = fields_.segments[wheel_];
+    stream_left_ = fields_.stream_bytes[wheel_];
+    ticks_left_ = fields_.total_ticks;
     varint_bytes_ = 0;
     varints_left_ = 0;
     flags_ = 0;

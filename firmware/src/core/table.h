@@ -92,12 +92,20 @@ public:
     UK_NOINLINE TableCheck finish(bool check_crc) const;
     // CRC-32 of bytes [0, size - 4), the value the table's last four bytes must hold.
     uint32_t body_crc32() const;
-    // The header bytes as fed so far (meaningful once 36 are in).
-    const TableHeader& header() const { return header_; }
+    // Header fields the device matches against its own (valid once the header is in).
+    uint32_t period_us() const { return period_us_; }
+    uint16_t counts_per_rev() const { return counts_per_rev_; }
     uint16_t size() const { return size_; }
     uint16_t fed() const { return fed_; }
 
 private:
+    // The header fields the stream checks need (table offsets [24, 36), in table order).
+    struct StreamFields {
+        uint32_t total_ticks;
+        uint16_t segments[2];
+        uint16_t stream_bytes[2];
+    };
+
     void header_byte(uint16_t offset, uint8_t byte);
     void header_done();
     UK_NOINLINE void start_stream();
@@ -106,10 +114,12 @@ private:
     void varint_done();
     void stream_done();
 
-    TableHeader header_;
+    StreamFields fields_;
+    uint32_t period_us_;       // header fields the commit checks against the device
+    uint16_t counts_per_rev_;
+    uint32_t tail_;            // the last four bytes fed (the table's CRC-32 once all are in)
     uint32_t crc_reg_;         // running CRC-32 of the body bytes fed so far
     uint32_t ticks_left_;      // total_ticks minus the durations of this stream so far
-    uint32_t tail_;            // the last four bytes fed (the table's CRC-32 once all are in)
     uint16_t size_;            // table bytes
     uint16_t fed_;             // bytes fed so far
     uint16_t segments_left_;   // segments of this stream not yet started
