@@ -10,8 +10,9 @@ Python emulator models 8N1 (11,520 B/s). Requirement: >= 85 % on the avr target.
 
 The Uno's data region is 928 bytes shared by the stored table and the one being uploaded, and
 the device keeps room for the smallest table (42 bytes), so the largest table an Uno takes is
-886 bytes; that is the default size here. Between measured uploads a 42-byte table is uploaded so
-that the large one always fits beside the stored one.
+886 bytes, and a 1 KB table cannot be measured there; 886 bytes is the default size here.
+Between measured uploads a 42-byte table is uploaded so that the large one always fits beside
+the stored one.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from pathlib import Path
 
 CEILING_B_PER_S = {"avr": 16e6 / 1496, "python": 115200 / 10}
 REQUIREMENT = 0.85
+UNO_MAX = 886  # MAX_TABLE_BYTES of firmware/src/core/store.h on an Uno
 
 
 # Time `repeat` uploads of a `size`-byte table on `url`; returns the seconds of each.
@@ -46,7 +48,7 @@ def measure(url: str, size: int, repeat: int) -> list[float]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=5)
-    parser.add_argument("--size", type=int, default=886, help="table size in bytes")
+    parser.add_argument("--size", type=int, default=UNO_MAX, help="table size in bytes")
     args = parser.parse_args(argv)
     from uktool.emulator import avr
 
@@ -62,7 +64,8 @@ def main(argv: list[str] | None = None) -> int:
             with avr.AvrRobot(avr.default_firmware(), eeprom_path=Path(tmp) / "ee.bin",
                               realtime=True) as robot:
                 rows.append(("avr", measure(robot.url, args.size, args.repeat)))
-    print(f"upload of a {args.size}-byte table, {args.repeat} runs per target (median):")
+    note = " (the largest an Uno stores: a 1 KB table does not fit)" if args.size == UNO_MAX else ""
+    print(f"upload of a {args.size}-byte table{note}, {args.repeat} runs per target (median):")
     ok = True
     for target, times in rows:
         t = statistics.median(times)
