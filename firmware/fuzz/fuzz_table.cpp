@@ -29,7 +29,8 @@ uint8_t expected_commit(const uint8_t* data, size_t size, const uk::TableRequire
 }
 
 // Upload `data` in chunks of `chunk` bytes into a fresh store; returns the commit's answer.
-uint8_t upload(uk::Store& store, const uint8_t* data, size_t size, size_t chunk, const uk::TableRequirements& req) {
+uint8_t upload(uk::Store& store, const uint8_t* data, size_t size, size_t chunk,
+               const uk::TableRequirements& req) {
     const uint32_t crc = size >= 4 ? test::ref_le(data, size - 4, 4) : 0;
     if (store.upload_begin(static_cast<uint16_t>(size), crc) != 0) __builtin_trap();
     for (size_t off = 0; off < size; off += chunk) {

@@ -16,6 +16,17 @@
 
 namespace test {
 
+using uk::TableCheck;
+using uk::TABLE_OK;
+using uk::TABLE_SIZE;
+using uk::TABLE_MAGIC;
+using uk::TABLE_VERSION;
+using uk::TABLE_HEADER;
+using uk::TABLE_CRC;
+using uk::TABLE_VARINT;
+using uk::TABLE_DURATION;
+using uk::TABLE_STREAM_LENGTH;
+
 // Little-endian reads from a RAM table.
 inline uint32_t ref_le(const uint8_t* t, size_t offset, int bytes) {
     uint32_t v = 0;
@@ -54,7 +65,7 @@ inline bool ref_header_bad(const uint8_t* t) {
 }
 
 // Step 6 for one wheel.
-inline uk::TableCheck ref_stream(const uint8_t* t, int wheel) {
+inline TableCheck ref_stream(const uint8_t* t, int wheel) {
     const size_t left_bytes = ref_le(t, 32, 2);
     size_t pos = 36 + (wheel ? left_bytes : 0);
     const size_t end = pos + ref_le(t, 32 + 2 * static_cast<size_t>(wheel), 2);
@@ -62,40 +73,40 @@ inline uk::TableCheck ref_stream(const uint8_t* t, int wheel) {
     uint64_t total = 0;
     for (uint32_t i = 0; i < segments; ++i) {
         uint64_t head, payload;
-        if (!ref_uvarint(t, &pos, end, &head)) return uk::TABLE_VARINT;
+        if (!ref_uvarint(t, &pos, end, &head)) return TABLE_VARINT;
         const uint64_t n = head >> 2;
-        if (n == 0 || n >= (1ull << 32)) return uk::TABLE_DURATION;
+        if (n == 0 || n >= (1ull << 32)) return TABLE_DURATION;
         const int kind = static_cast<int>(head & 3);
         const int payloads = kind == 2 ? 0 : (kind == 3 ? 2 : 1);
         for (int p = 0; p < payloads; ++p) {
-            if (!ref_uvarint(t, &pos, end, &payload)) return uk::TABLE_VARINT;
+            if (!ref_uvarint(t, &pos, end, &payload)) return TABLE_VARINT;
         }
         total += n;
     }
-    if (pos != end) return uk::TABLE_STREAM_LENGTH;
-    if (total != ref_le(t, 24, 4)) return uk::TABLE_DURATION;
-    return uk::TABLE_OK;
+    if (pos != end) return TABLE_STREAM_LENGTH;
+    if (total != ref_le(t, 24, 4)) return TABLE_DURATION;
+    return TABLE_OK;
 }
 
 // The first failed check of section 8 for a whole table (check_crc = false skips step 5).
-inline uk::TableCheck reference_check(const uint8_t* t, size_t size, bool check_crc = true) {
-    if (size < 40) return uk::TABLE_SIZE;
-    if (memcmp(t, "UKTB", 4) != 0) return uk::TABLE_MAGIC;
-    if (t[4] != 1 || t[5] != 36) return uk::TABLE_VERSION;
-    if (ref_header_bad(t)) return uk::TABLE_HEADER;
-    if (40u + ref_le(t, 32, 2) + ref_le(t, 34, 2) != size) return uk::TABLE_SIZE;
+inline TableCheck reference_check(const uint8_t* t, size_t size, bool check_crc = true) {
+    if (size < 40) return TABLE_SIZE;
+    if (memcmp(t, "UKTB", 4) != 0) return TABLE_MAGIC;
+    if (t[4] != 1 || t[5] != 36) return TABLE_VERSION;
+    if (ref_header_bad(t)) return TABLE_HEADER;
+    if (40u + ref_le(t, 32, 2) + ref_le(t, 34, 2) != size) return TABLE_SIZE;
     if (check_crc && uk::crc32(t, static_cast<uint16_t>(size - 4)) != ref_le(t, size - 4, 4)) {
-        return uk::TABLE_CRC;
+        return TABLE_CRC;
     }
     for (int w = 0; w < 2; ++w) {
-        const uk::TableCheck c = ref_stream(t, w);
-        if (c != uk::TABLE_OK) return c;
+        const TableCheck c = ref_stream(t, w);
+        if (c != TABLE_OK) return c;
     }
-    return uk::TABLE_OK;
+    return TABLE_OK;
 }
 
 // Feed a table to a TableValidator in chunks of `chunk` bytes, as an upload arrives.
-inline uk::TableCheck chunked_check(const uint8_t* t, size_t size, size_t chunk, bool check_crc = true) {
+inline TableCheck chunked_check(const uint8_t* t, size_t size, size_t chunk, bool check_crc = true) {
     uk::TableValidator v;
     v.begin(static_cast<uint16_t>(size));
     for (size_t off = 0; off < size; off += chunk) {
@@ -142,7 +153,7 @@ inline std::vector<uint8_t> poke(std::vector<uint8_t> t, size_t offset, uint8_t 
 struct Case {
     const char* what;
     std::vector<uint8_t> bytes;
-    uk::TableCheck expect;
+    TableCheck expect;
 };
 
 // Tables for every check of trajectory.md section 8, and for their order.
@@ -150,104 +161,102 @@ inline std::vector<Case> section8_cases() {
     const std::vector<uint8_t> good = build_table({{0, 10, 100, 0}}, {{2, 10, 0, 0}}, 10);
     const std::vector<uint8_t> keep10 = {10 << 2 | 2};  // one KEEP segment of 10 ticks
     std::vector<Case> c;
-    c.push_back({"good", good, uk::TABLE_OK});
+    c.push_back({"good", good, TABLE_OK});
     c.push_back({"all kinds", build_table({{0, 3, -5, 0}, {1, 4, 0, 77}, {3, 3, 1 << 20, -(1 << 30)}},
                                                 {{2, 7, 0, 0}, {0, 3, 123456789, 0}}, 10, 4, 8),
-                 uk::TABLE_OK});
+                 TABLE_OK});
     c.push_back({"shifts 40, period limits",
-                 poke(poke(poke(poke(good, 6, 40), 7, 40), 8, 100), 9, 0), uk::TABLE_OK});
+                 poke(poke(poke(poke(good, 6, 40), 7, 40), 8, 100), 9, 0), TABLE_OK});
     std::vector<uint8_t> t = good;
     set_le(t, 8, 1000000, 4);
-    c.push_back({"period 1000000", fix_crc(t), uk::TABLE_OK});
-    c.push_back({"n = 2^32 - 1", with_streams(good, {0xFE, 0xFF, 0xFF, 0xFF, 0x3F}, 1, {0xFE, 0xFF, 0xFF, 0xFF, 0x3F}, 1,
-                                             0xFFFFFFFFu),
-                 uk::TABLE_OK});
+    c.push_back({"period 1000000", fix_crc(t), TABLE_OK});
+    const std::vector<uint8_t> widest = {0xFE, 0xFF, 0xFF, 0xFF, 0x3F};  // KEEP, n = 2^32 - 1
+    c.push_back({"n = 2^32 - 1", with_streams(good, widest, 1, widest, 1, 0xFFFFFFFFu), TABLE_OK});
     // size
-    c.push_back({"39 bytes", std::vector<uint8_t>(good.begin(), good.begin() + 39), uk::TABLE_SIZE});
-    c.push_back({"3 bytes", std::vector<uint8_t>(good.begin(), good.begin() + 3), uk::TABLE_SIZE});
+    c.push_back({"39 bytes", std::vector<uint8_t>(good.begin(), good.begin() + 39), TABLE_SIZE});
+    c.push_back({"3 bytes", std::vector<uint8_t>(good.begin(), good.begin() + 3), TABLE_SIZE});
     c.push_back({"short, bad magic", poke(std::vector<uint8_t>(good.begin(), good.begin() + 39), 0, 'X', false),
-                 uk::TABLE_SIZE});
+                 TABLE_SIZE});
     t = good;
     t.push_back(0);
-    c.push_back({"one byte more", fix_crc(t), uk::TABLE_SIZE});
-    c.push_back({"one byte less", fix_crc(std::vector<uint8_t>(good.begin(), good.end() - 1)), uk::TABLE_SIZE});
+    c.push_back({"one byte more", fix_crc(t), TABLE_SIZE});
+    c.push_back({"one byte less", fix_crc(std::vector<uint8_t>(good.begin(), good.end() - 1)), TABLE_SIZE});
     // magic
-    c.push_back({"magic byte 0", poke(good, 0, 'X'), uk::TABLE_MAGIC});
-    c.push_back({"magic byte 3", poke(good, 3, 'b'), uk::TABLE_MAGIC});
-    c.push_back({"bad magic and version", poke(poke(good, 1, 0), 4, 9), uk::TABLE_MAGIC});
+    c.push_back({"magic byte 0", poke(good, 0, 'X'), TABLE_MAGIC});
+    c.push_back({"magic byte 3", poke(good, 3, 'b'), TABLE_MAGIC});
+    c.push_back({"bad magic and version", poke(poke(good, 1, 0), 4, 9), TABLE_MAGIC});
     // version
-    c.push_back({"format_version 2", poke(good, 4, 2), uk::TABLE_VERSION});
-    c.push_back({"header_bytes 35", poke(good, 5, 35), uk::TABLE_VERSION});
-    c.push_back({"bad version and header", poke(poke(good, 5, 37), 6, 41), uk::TABLE_VERSION});
+    c.push_back({"format_version 2", poke(good, 4, 2), TABLE_VERSION});
+    c.push_back({"header_bytes 35", poke(good, 5, 35), TABLE_VERSION});
+    c.push_back({"bad version and header", poke(poke(good, 5, 37), 6, 41), TABLE_VERSION});
     // header: every field
-    c.push_back({"slope_shift 41", poke(good, 6, 41), uk::TABLE_HEADER});
-    c.push_back({"curve_shift 255", poke(good, 7, 255), uk::TABLE_HEADER});
+    c.push_back({"slope_shift 41", poke(good, 6, 41), TABLE_HEADER});
+    c.push_back({"curve_shift 255", poke(good, 7, 255), TABLE_HEADER});
     t = good;
     set_le(t, 8, 99, 4);
-    c.push_back({"period 99", fix_crc(t), uk::TABLE_HEADER});
+    c.push_back({"period 99", fix_crc(t), TABLE_HEADER});
     set_le(t, 8, 1000001, 4);
-    c.push_back({"period 1000001", fix_crc(t), uk::TABLE_HEADER});
+    c.push_back({"period 1000001", fix_crc(t), TABLE_HEADER});
     set_le(t, 8, 0x80000000u, 4);
-    c.push_back({"period 2^31", fix_crc(t), uk::TABLE_HEADER});
+    c.push_back({"period 2^31", fix_crc(t), TABLE_HEADER});
     const size_t zero_fields[][2] = {{12, 2}, {16, 4}, {20, 4}, {24, 4}, {28, 2}, {30, 2}, {32, 2}, {34, 2}};
     for (const auto& f : zero_fields) {
         t = good;
         set_le(t, f[0], 0, static_cast<int>(f[1]));
-        c.push_back({"a field that must not be 0", fix_crc(t), uk::TABLE_HEADER});
+        c.push_back({"a field that must not be 0", fix_crc(t), TABLE_HEADER});
     }
-    c.push_back({"reserved low byte", poke(good, 14, 1), uk::TABLE_HEADER});
-    c.push_back({"reserved high byte", poke(good, 15, 0x80), uk::TABLE_HEADER});
+    c.push_back({"reserved low byte", poke(good, 14, 1), TABLE_HEADER});
+    c.push_back({"reserved high byte", poke(good, 15, 0x80), TABLE_HEADER});
     t = poke(good, 6, 41);
     t.push_back(0);
-    c.push_back({"bad header and size", fix_crc(t), uk::TABLE_HEADER});
+    c.push_back({"bad header and size", fix_crc(t), TABLE_HEADER});
     // crc
-    c.push_back({"last byte flipped", poke(good, good.size() - 1, good.back() ^ 1, false), uk::TABLE_CRC});
-    c.push_back({"stream byte flipped", poke(good, 40, good[40] ^ 0x10, false), uk::TABLE_CRC});
+    c.push_back({"last byte flipped", poke(good, good.size() - 1, good.back() ^ 1, false), TABLE_CRC});
+    c.push_back({"stream byte flipped", poke(good, 40, good[40] ^ 0x10, false), TABLE_CRC});
     // varint
     std::vector<uint8_t> long_varint(11, 0x80);
     long_varint.push_back(0x01);
-    c.push_back({"11-byte varint", with_streams(good, long_varint, 1, keep10, 1, 10), uk::TABLE_VARINT});
+    c.push_back({"11-byte varint", with_streams(good, long_varint, 1, keep10, 1, 10), TABLE_VARINT});
     std::vector<uint8_t> big_payload = {10 << 2 | 0};
     for (int i = 0; i < 9; ++i) big_payload.push_back(0xFF);
     big_payload.push_back(0x02);
-    c.push_back({"payload above 2^64 - 1", with_streams(good, big_payload, 1, keep10, 1, 10), uk::TABLE_VARINT});
+    c.push_back({"payload above 2^64 - 1", with_streams(good, big_payload, 1, keep10, 1, 10), TABLE_VARINT});
     big_payload.back() = 0x01;
-    c.push_back({"payload 2^64 - 1", with_streams(good, big_payload, 1, keep10, 1, 10), uk::TABLE_OK});
-    c.push_back({"head runs past the left stream", with_streams(good, {0x80}, 1, keep10, 1, 10), uk::TABLE_VARINT});
-    c.push_back({"payload missing", with_streams(good, {10 << 2 | 0}, 1, keep10, 1, 10), uk::TABLE_VARINT});
-    c.push_back({"second payload cut", with_streams(good, {10 << 2 | 3, 0x05, 0x81}, 1, keep10, 1, 10), uk::TABLE_VARINT});
-    c.push_back({"more segments declared", with_streams(good, keep10, 2, keep10, 1, 10), uk::TABLE_VARINT});
-    c.push_back({"right stream varint", with_streams(good, keep10, 1, {0xA8, 0x80}, 1, 10), uk::TABLE_VARINT});
+    c.push_back({"payload 2^64 - 1", with_streams(good, big_payload, 1, keep10, 1, 10), TABLE_OK});
+    c.push_back({"head runs past the left stream", with_streams(good, {0x80}, 1, keep10, 1, 10), TABLE_VARINT});
+    c.push_back({"payload missing", with_streams(good, {10 << 2 | 0}, 1, keep10, 1, 10), TABLE_VARINT});
+    c.push_back({"second payload cut", with_streams(good, {10 << 2 | 3, 0x05, 0x81}, 1, keep10, 1, 10), TABLE_VARINT});
+    c.push_back({"more segments declared", with_streams(good, keep10, 2, keep10, 1, 10), TABLE_VARINT});
+    c.push_back({"right stream varint", with_streams(good, keep10, 1, {0xA8, 0x80}, 1, 10), TABLE_VARINT});
     c.push_back({"bad crc and varint", poke(with_streams(good, {0x80}, 1, keep10, 1, 10), 41, 0x55, false),
-                 uk::TABLE_CRC});
+                 TABLE_CRC});
     // duration
-    c.push_back({"n = 0", with_streams(good, {0 << 2 | 2, 10 << 2 | 2}, 2, keep10, 1, 10), uk::TABLE_DURATION});
-    c.push_back({"n = 0 in 2 bytes", with_streams(good, {0x82, 0x00, 10 << 2 | 2}, 2, keep10, 1, 10), uk::TABLE_DURATION});
-    c.push_back({"n = 2^32", with_streams(good, {0x82, 0x80, 0x80, 0x80, 0x40}, 1, keep10, 1, 10), uk::TABLE_DURATION});
-    c.push_back({"n = 2^32 in 10 bytes",
-                 with_streams(good, {0x82, 0x80, 0x80, 0x80, 0x80, 0x80, 0x80, 0x80, 0x80, 0x01}, 1, keep10, 1, 10),
-                 uk::TABLE_DURATION});
+    c.push_back({"n = 0", with_streams(good, {0 << 2 | 2, 10 << 2 | 2}, 2, keep10, 1, 10), TABLE_DURATION});
+    c.push_back({"n = 0 in 2 bytes", with_streams(good, {0x82, 0x00, 10 << 2 | 2}, 2, keep10, 1, 10), TABLE_DURATION});
+    c.push_back({"n = 2^32", with_streams(good, {0x82, 0x80, 0x80, 0x80, 0x40}, 1, keep10, 1, 10), TABLE_DURATION});
+    const std::vector<uint8_t> ten_bytes = {0x82, 0x80, 0x80, 0x80, 0x80, 0x80, 0x80, 0x80, 0x80, 0x01};
+    c.push_back({"n = 2^32 in 10 bytes", with_streams(good, ten_bytes, 1, keep10, 1, 10), TABLE_DURATION});
     c.push_back({"n = 2^32 then cut", with_streams(good, {0x82, 0x80, 0x80, 0x80, 0x40}, 2, keep10, 1, 10),
-                 uk::TABLE_DURATION});
+                 TABLE_DURATION});
     std::vector<uint8_t> wide_head;  // n = 2^32 + 10: 10 in its low 32 bits
     put_uvarint(wide_head, ((1ull << 32) + 10) << 2 | 2);
-    c.push_back({"n = 2^32 + 10", with_streams(good, wide_head, 1, keep10, 1, 10), uk::TABLE_DURATION});
+    c.push_back({"n = 2^32 + 10", with_streams(good, wide_head, 1, keep10, 1, 10), TABLE_DURATION});
     c.push_back({"sum passes total_ticks, then a segment fits", with_streams(good, {2 << 2 | 2, 1 << 2 | 2}, 2,
                                                                              {1 << 2 | 2}, 1, 1),
-                 uk::TABLE_DURATION});
-    c.push_back({"sum short", with_streams(good, {9 << 2 | 2}, 1, keep10, 1, 10), uk::TABLE_DURATION});
-    c.push_back({"sum long", with_streams(good, {11 << 2 | 2}, 1, keep10, 1, 10), uk::TABLE_DURATION});
+                 TABLE_DURATION});
+    c.push_back({"sum short", with_streams(good, {9 << 2 | 2}, 1, keep10, 1, 10), TABLE_DURATION});
+    c.push_back({"sum long", with_streams(good, {11 << 2 | 2}, 1, keep10, 1, 10), TABLE_DURATION});
     c.push_back({"sum wraps to total_ticks mod 2^32",
                  with_streams(good, {0xFE, 0xFF, 0xFF, 0xFF, 0x3F, 2 << 2 | 2}, 2, {1 << 2 | 2}, 1, 1),
-                 uk::TABLE_DURATION});
-    c.push_back({"right sum", with_streams(good, keep10, 1, {9 << 2 | 2}, 1, 10), uk::TABLE_DURATION});
-    c.push_back({"left sum before right varint", with_streams(good, {9 << 2 | 2}, 1, {0x80}, 1, 10), uk::TABLE_DURATION});
+                 TABLE_DURATION});
+    c.push_back({"right sum", with_streams(good, keep10, 1, {9 << 2 | 2}, 1, 10), TABLE_DURATION});
+    c.push_back({"left sum before right varint", with_streams(good, {9 << 2 | 2}, 1, {0x80}, 1, 10), TABLE_DURATION});
     // stream_length
-    c.push_back({"left byte to spare", with_streams(good, {10 << 2 | 2, 0}, 1, keep10, 1, 10), uk::TABLE_STREAM_LENGTH});
+    c.push_back({"left byte to spare", with_streams(good, {10 << 2 | 2, 0}, 1, keep10, 1, 10), TABLE_STREAM_LENGTH});
     c.push_back({"right bytes to spare", with_streams(good, keep10, 1, {10 << 2 | 2, 5 << 2 | 2}, 1, 10),
-                 uk::TABLE_STREAM_LENGTH});
+                 TABLE_STREAM_LENGTH});
     c.push_back({"spare byte before the sum", with_streams(good, {9 << 2 | 2, 0}, 1, keep10, 1, 10),
-                 uk::TABLE_STREAM_LENGTH});
+                 TABLE_STREAM_LENGTH});
     return c;
 }
 

@@ -279,11 +279,16 @@ TEST(params_round_trip_and_corruption) {
 // What UPLOAD_COMMIT must answer for a table uploaded with its own trailing CRC as UPLOAD_BEGIN's.
 uint8_t expected_commit(const std::vector<uint8_t>& t) {
     const uint32_t body = t.size() > 4 ? crc32(t.data(), static_cast<uint16_t>(t.size() - 4)) : 0;
-    if (body != crc_field(t)) return static_cast<uint8_t>(proto::Error::CRC_MISMATCH);
-    if (test::reference_check(t.data(), t.size()) != TABLE_OK) return static_cast<uint8_t>(proto::Error::TABLE_INVALID);
-    if (test::ref_le(t.data(), 12, 2) != REQ.counts_per_rev) return static_cast<uint8_t>(proto::Error::TABLE_INVALID);
-    if (test::ref_le(t.data(), 8, 4) != REQ.period_us) return static_cast<uint8_t>(proto::Error::PERIOD_MISMATCH);
-    return 0;
+    proto::Error e = proto::Error::OK;
+    if (body != crc_field(t)) {
+        e = proto::Error::CRC_MISMATCH;
+    } else if (test::reference_check(t.data(), t.size()) != TABLE_OK ||
+               test::ref_le(t.data(), 12, 2) != REQ.counts_per_rev) {
+        e = proto::Error::TABLE_INVALID;
+    } else if (test::ref_le(t.data(), 8, 4) != REQ.period_us) {
+        e = proto::Error::PERIOD_MISMATCH;
+    }
+    return static_cast<uint8_t>(e);
 }
 
 TEST(store_checks_uploads_in_every_chunk_size) {

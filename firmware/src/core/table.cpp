@@ -42,7 +42,7 @@ const uint8_t SEGMENT_VARINTS = (2u << 0) | (2u << 2) | (1u << 4) | (3u << 6);
 
 // TableValidator flag bits.
 const uint8_t VF_IN_HEAD = 1;   // the current varint is a segment head
-const uint8_t VF_TOO_LONG = 2;  // that head's n is >= 2^32
+const uint8_t VF_TOO_BIG = 2;  // that head's n is >= 2^32
 const uint8_t VF_TICKS = 4;     // that head's n is not 0
 const uint8_t VF_OVER = 8;      // this stream's durations already exceed total_ticks
 
@@ -127,7 +127,7 @@ void TableValidator::feed(uint8_t byte) {
     if (offset < body) {
         crc_reg_ = crc32_update(crc_reg_, byte);
     } else {
-        reinterpret_cast<uint8_t*>(&tail_)[(offset - body) & 3u] = byte;  // little-endian; body >= 36
+        reinterpret_cast<uint8_t*>(&tail_)[(offset - body) & 3u] = byte;  // little-endian
     }
     if (error_ != TABLE_OK) return;
     if (offset < TABLE_HEADER_BYTES) {
@@ -213,7 +213,7 @@ void TableValidator::stream_byte(uint8_t byte) {
         --segments_left_;
         const uint8_t kind = byte & 3u;
         varints_left_ = static_cast<uint8_t>((SEGMENT_VARINTS >> (2u * kind)) & 3u);
-        flags_ = static_cast<uint8_t>((flags_ & VF_OVER) | VF_IN_HEAD);  // clears VF_TOO_LONG, VF_TICKS
+        flags_ = static_cast<uint8_t>((flags_ & VF_OVER) | VF_IN_HEAD);  // clears VF_TOO_BIG, VF_TICKS
     }
     const uint8_t index = varint_bytes_++;
     if (index == 9 && byte > 1) {
@@ -233,9 +233,9 @@ void TableValidator::head_bits(uint8_t index, uint8_t bits) {
         part = bits >> 2;
     } else if (index < 5) {
         part = static_cast<uint32_t>(bits) << (7u * index - 2u);
-        if (index == 4 && bits >= 0x40u) flags_ |= VF_TOO_LONG;
+        if (index == 4 && bits >= 0x40u) flags_ |= VF_TOO_BIG;
     } else if (bits != 0) {
-        flags_ |= VF_TOO_LONG;
+        flags_ |= VF_TOO_BIG;
     }
     if (part != 0) flags_ |= VF_TICKS;
     if (part > ticks_left_) {
@@ -251,7 +251,7 @@ void TableValidator::varint_done() {
     --varints_left_;
     if ((flags_ & VF_IN_HEAD) == 0) return;
     flags_ &= static_cast<uint8_t>(~VF_IN_HEAD);
-    if ((flags_ & VF_TOO_LONG) || (flags_ & VF_TICKS) == 0) error_ = TABLE_DURATION;
+    if ((flags_ & VF_TOO_BIG) || (flags_ & VF_TICKS) == 0) error_ = TABLE_DURATION;
 }
 
 // The stream's last byte is in: every declared segment must be complete, the durations summed.

@@ -74,13 +74,14 @@ void parse_header(const ByteSource& src, TableHeader* out);
 bool read_uvarint(const ByteSource& src, uint16_t* pos, uint16_t end, U64* out);
 
 // Validate a whole table as trajectory.md section 8 says (a TableValidator fed every byte); *out
-// holds the header bytes as read (zero past the end of a short table).
-// check_crc = false skips step 5 (for a caller that already folded the CRC as bytes arrived).
+// gets the header fields as read (all 0 for a table shorter than its header).
+// check_crc = false skips step 5.
 UK_NOINLINE TableCheck validate_table(const ByteSource& src, TableHeader* out, bool check_crc = true);
 
 // The checks of trajectory.md section 8 run on a table fed one byte at a time in table order (an
 // upload as its chunks arrive, or a stored table read back), with the CRC-32 folded on the way.
 // Once every byte is in, finish() gives what checking the whole table gives, in the same order.
+// (UK_NOINLINE below: inlined copies at each caller would cost flash.)
 class TableValidator {
 public:
     // Start on a table of `size` bytes.
