@@ -67,7 +67,8 @@ public:
     // Upload: stage `total_len` bytes with CRC-32 `crc32` into the spare slot. Returns a
     // proto::Error value (0 = OK).
     uint8_t upload_begin(uint16_t total_len, uint32_t crc32);
-    // Append the next chunk; 0 = OK, OVERFLOW, or 0xFF = no room in the write ring yet (retry).
+    // Append the next chunk, checked and CRC-folded as it is queued; 0 = OK, OVERFLOW, or 0xFF =
+    // no room in the write ring yet (retry).
     uint8_t upload_data(const uint8_t* data, uint8_t len);
     // Bytes received since upload_begin.
     uint16_t upload_received() const { return check_.fed(); }
