@@ -155,7 +155,8 @@ class _Section:
         if value is None:
             return None
         if isinstance(value, bool) or not isinstance(value, int | float):
-            self.fail(key, f"must be a number{' in ' + unit if unit else ''}, got {_show(value)}")
+            self.fail(key, f"must be a number{' in ' + unit if unit else ''}, got {_show(value)}"
+                           f"{_number_hint(value)}")
         value = float(value)
         if not math.isfinite(value):
             self.fail(key, f"must be finite, got {value}")
@@ -216,6 +217,19 @@ class _Section:
 # A value as it appears in messages.
 def _show(value: Any) -> str:
     return "nothing" if value is None else repr(value) if isinstance(value, str) else str(value)
+
+
+# Why a number-looking text is text: YAML 1.1 (PyYAML) reads 1e9 or 1.0e9 as a string, since
+# its floats need a dot and a signed exponent.
+def _number_hint(value: Any) -> str:
+    if not isinstance(value, str):
+        return ""
+    try:
+        float(value)
+    except ValueError:
+        return ""
+    return (" (YAML reads an exponent as text unless the number has a dot and a signed exponent,"
+            " e.g. 1.0e+9)")
 
 
 # " m" style suffix for messages.

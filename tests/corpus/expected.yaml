@@ -10,6 +10,9 @@ missions:
   string_for_number.yaml:
     exit: 2
     message: "string_for_number.yaml: speed.accel: must be a number in m/s^2, got '0.2 m/s2'"
+  exponent_as_text.yaml:
+    exit: 2
+    message: "exponent_as_text.yaml: speed.accel: must be a number in m/s^2, got '2e-1' (YAML reads an exponent as text unless the number has a dot and a signed exponent, e.g. 1.0e+9)"
   list_for_section.yaml:
     exit: 2
     message: "list_for_section.yaml: speed: must be a mapping, got ['trapezoid', 0.15]"

@@ -44,6 +44,17 @@ def test_controller_section_is_a_mapping_of_numbers():
         mission_with("circle", controller={"kp": "fast"})
 
 
+def test_an_exponent_yaml_reads_as_text_gets_a_hint(tmp_path):
+    path = tmp_path / "big.yaml"
+    text = (EXAMPLES / "circle.yaml").read_text()
+    path.write_text(text + "controller:\n  kp: 1.0e9\n")
+    with pytest.raises(InputError) as err:
+        load_mission(path)
+    assert str(err.value) == ("big.yaml: controller.kp: must be a number, got '1.0e9' (YAML reads "
+                              "an exponent as text unless the number has a dot and a signed "
+                              "exponent, e.g. 1.0e+9)")
+
+
 BAD = [
     # (changes, exact message)
     ({"robot__track_width": -0.2}, "circle.yaml: robot.track_width: must be > 0 m, got -0.2"),
