@@ -16,6 +16,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+Symbols = list[tuple[int, int, str]]  # (start, end, name) of each function, by address
+
 
 # The histogram: byte address -> cycles.
 def read_histogram(path: Path) -> dict[int, int]:
@@ -27,7 +29,7 @@ def read_histogram(path: Path) -> dict[int, int]:
 
 
 # Function symbols of the ELF as sorted (start, end, name) triples.
-def functions(elf: Path) -> list[tuple[int, int, str]]:
+def functions(elf: Path) -> Symbols:
     out = subprocess.run(["avr-nm", "-C", "-S", str(elf)], capture_output=True, text=True,
                          check=True).stdout
     syms = []
@@ -40,13 +42,13 @@ def functions(elf: Path) -> list[tuple[int, int, str]]:
 
 
 # The function holding a byte address, or "?0x..." outside every symbol.
-def function_at(syms: list[tuple[int, int, str]], address: int) -> str:
+def function_at(syms: Symbols, address: int) -> str:
     i = bisect.bisect_right([s[0] for s in syms], address) - 1
     return syms[i][2] if i >= 0 and address < syms[i][1] else f"?0x{address:x}"
 
 
 # Cycles per function name.
-def by_function(hist: dict[int, int], syms: list[tuple[int, int, str]]) -> collections.Counter:
+def by_function(hist: dict[int, int], syms: Symbols) -> collections.Counter:
     agg: collections.Counter = collections.Counter()
     for address, cycles in hist.items():
         agg[function_at(syms, address)] += cycles
@@ -55,9 +57,6 @@ def by_function(hist: dict[int, int], syms: list[tuple[int, int, str]]) -> colle
 
 # Cycles per "file:line" of the innermost inlined source line; library routines (no line
 # information: avr-addr2line would name a neighbour's line) count under their own name.
-Symbols = list[tuple[int, int, str]]
-
-
 def by_line(hist: dict[int, int], elf: Path, syms: Symbols) -> collections.Counter:
     addresses = sorted(hist)
     out = subprocess.run(["avr-addr2line", "-e", str(elf)] + [hex(a) for a in addresses],

@@ -11,27 +11,10 @@
 #ifndef UK_CONTROLLER_AVR_H
 #define UK_CONTROLLER_AVR_H
 
-// One byte product a x b added into the three-byte column window c0 c1 c2 (r25 = 0).
-#define UK_C_COL(a, b, c0, c1, c2) \
-    "mul " a ", " b "\n\t" "add " c0 ", r0\n\t" "adc " c1 ", r1\n\t" "adc " c2 ", r25\n\t"
-
 // P (r18-r21) = bytes 2..5 of gain (r12-r15) x v (signed 16 bit vl:vh): floor(g v / 2^16).
 #define UK_C_SHORT(vl, vh) \
     "clr r25\n\t" \
-    "mul r12, " vl "\n\t" "mov r16, r1\n\t" "clr r18\n\t" "clr r19\n\t" \
-    UK_C_COL("r13", vl, "r16", "r18", "r19") \
-    UK_C_COL("r12", vh, "r16", "r18", "r19") \
-    "clr r20\n\t" \
-    UK_C_COL("r14", vl, "r18", "r19", "r20") \
-    UK_C_COL("r13", vh, "r18", "r19", "r20") \
-    "clr r21\n\t" \
-    UK_C_COL("r15", vl, "r19", "r20", "r21") \
-    UK_C_COL("r14", vh, "r19", "r20", "r21") \
-    "mul r15, " vh "\n\t" "add r20, r0\n\t" "adc r21, r1\n\t" \
-    "clr r1\n\t" \
-    "sbrs " vh ", 7\n\t" "rjmp 1f\n\t" \
-    "sub r18, r12\n\t" "sbc r19, r13\n\t" "sbc r20, r14\n\t" "sbc r21, r15\n" \
-    "1:\n\t"
+    UK_ASM_MUL_Q16_SHORT("r12", "r13", "r14", "r15", vl, vh, "r16", "r18", "r19", "r20", "r21", "r25")
 
 // Load the 32-bit gain at Z + off into r12-r15.
 #define UK_C_GAIN(o0, o1, o2, o3) \
@@ -89,30 +72,8 @@
     "movw r30, r22\n\t" \
     UK_C_GAIN("12", "13", "14", "15") \
     "clr r25\n\t" \
-    "mul r12, r18\n\t" "mov r16, r1\n\t" "clr r17\n\t" "clr r24\n\t" \
-    UK_C_COL("r13", "r18", "r16", "r17", "r24") \
-    UK_C_COL("r12", "r19", "r16", "r17", "r24") \
-    "clr r6\n\t" \
-    UK_C_COL("r14", "r18", "r17", "r24", "r6") \
-    UK_C_COL("r13", "r19", "r17", "r24", "r6") \
-    UK_C_COL("r12", "r20", "r17", "r24", "r6") \
-    "clr r7\n\t" \
-    UK_C_COL("r15", "r18", "r24", "r6", "r7") \
-    UK_C_COL("r14", "r19", "r24", "r6", "r7") \
-    UK_C_COL("r13", "r20", "r24", "r6", "r7") \
-    UK_C_COL("r12", "r21", "r24", "r6", "r7") \
-    "clr r8\n\t" \
-    UK_C_COL("r15", "r19", "r6", "r7", "r8") \
-    UK_C_COL("r14", "r20", "r6", "r7", "r8") \
-    UK_C_COL("r13", "r21", "r6", "r7", "r8") \
-    "clr r9\n\t" \
-    UK_C_COL("r15", "r20", "r7", "r8", "r9") \
-    UK_C_COL("r14", "r21", "r7", "r8", "r9") \
-    "mul r15, r21\n\t" "add r8, r0\n\t" "adc r9, r1\n\t" \
-    "clr r1\n\t" \
-    "sbrs r21, 7\n\t" "rjmp 1f\n\t" \
-    "sub r6, r12\n\t" "sbc r7, r13\n\t" "sbc r8, r14\n\t" "sbc r9, r15\n" \
-    "1:\n\t" \
+    UK_ASM_MUL_Q16_Q16("r12", "r13", "r14", "r15", "r18", "r19", "r20", "r21", \
+                       "r16", "r17", "r24", "r6", "r7", "r8", "r9", "r25") \
     /* ---- u += deadband if ref > 0, -= if ref < 0 ---- */ \
     "ldd r12, Z+16\n\t" "ldd r13, Z+17\n\t" \
     "clr r14\n\t" "sbrc r13, 7\n\t" "com r14\n\t" \

@@ -175,71 +175,71 @@ int32_t mul_q16_q16(int32_t gain, int32_t value);
 // so no carry runs further than two bytes. A signed v is read as unsigned (vu = v + 2^32 or
 // v + 2^16 when negative), and g is then taken off the bytes at 2^32 or 2^16:
 // g v = g vu - [v < 0] g 2^32 (or 2^16).
-#define UK_COL(a, b, c0, c1, c2) \
-    "mul " a ", " b "\n\t" "add " c0 ", r0\n\t" "adc " c1 ", r1\n\t" "adc " c2 ", %[z]\n\t"
+// One byte product a x b added into the three-byte column window c0 c1 c2 (z holds zero).
+#define UK_ASM_COL(a, b, c0, c1, c2, z) \
+    "mul " a ", " b "\n\t" "add " c0 ", r0\n\t" "adc " c1 ", r1\n\t" "adc " c2 ", " z "\n\t"
 
-// Bytes 4..7 of the 64-bit product are floor(g v / 2^32) (|g v| < 2^57):
-// sixteen MULs, about 95 cycles.
+// h0..h3 = bytes 4..7 of g x v (g unsigned, v signed, 32 bits each): floor(g v / 2^32) for
+// |g v| < 2^57. Sixteen MULs; b1..b3 scratch, z zero; clears r1. Shared by mul_q16_q16() and
+// the assembly controller step (controller_avr.h), each with its own registers.
+#define UK_ASM_MUL_Q16_Q16(g0, g1, g2, g3, v0, v1, v2, v3, b1, b2, b3, h0, h1, h2, h3, z) \
+    "mul " g0 ", " v0 "\n\t" "mov " b1 ", r1\n\t" "clr " b2 "\n\t" "clr " b3 "\n\t" \
+    UK_ASM_COL(g1, v0, b1, b2, b3, z) UK_ASM_COL(g0, v1, b1, b2, b3, z) \
+    "clr " h0 "\n\t" \
+    UK_ASM_COL(g2, v0, b2, b3, h0, z) UK_ASM_COL(g1, v1, b2, b3, h0, z) \
+    UK_ASM_COL(g0, v2, b2, b3, h0, z) \
+    "clr " h1 "\n\t" \
+    UK_ASM_COL(g3, v0, b3, h0, h1, z) UK_ASM_COL(g2, v1, b3, h0, h1, z) \
+    UK_ASM_COL(g1, v2, b3, h0, h1, z) UK_ASM_COL(g0, v3, b3, h0, h1, z) \
+    "clr " h2 "\n\t" \
+    UK_ASM_COL(g3, v1, h0, h1, h2, z) UK_ASM_COL(g2, v2, h0, h1, h2, z) \
+    UK_ASM_COL(g1, v3, h0, h1, h2, z) \
+    "clr " h3 "\n\t" \
+    UK_ASM_COL(g3, v2, h1, h2, h3, z) UK_ASM_COL(g2, v3, h1, h2, h3, z) \
+    "mul " g3 ", " v3 "\n\t" "add " h2 ", r0\n\t" "adc " h3 ", r1\n\t" \
+    "clr r1\n\t" \
+    "sbrs " v3 ", 7\n\t" "rjmp 1f\n\t" \
+    "sub " h0 ", " g0 "\n\t" "sbc " h1 ", " g1 "\n\t" "sbc " h2 ", " g2 "\n\t" "sbc " h3 ", " g3 "\n" \
+    "1:\n\t"
+
+// p0..p3 = bytes 2..5 of g x v (g unsigned 32 bits, v signed 16): floor(g v / 2^16) for
+// |g v| < 2^42. Eight MULs; b1 scratch, z zero; clears r1.
+#define UK_ASM_MUL_Q16_SHORT(g0, g1, g2, g3, v0, v1, b1, p0, p1, p2, p3, z) \
+    "mul " g0 ", " v0 "\n\t" "mov " b1 ", r1\n\t" "clr " p0 "\n\t" "clr " p1 "\n\t" \
+    UK_ASM_COL(g1, v0, b1, p0, p1, z) UK_ASM_COL(g0, v1, b1, p0, p1, z) \
+    "clr " p2 "\n\t" \
+    UK_ASM_COL(g2, v0, p0, p1, p2, z) UK_ASM_COL(g1, v1, p0, p1, p2, z) \
+    "clr " p3 "\n\t" \
+    UK_ASM_COL(g3, v0, p1, p2, p3, z) UK_ASM_COL(g2, v1, p1, p2, p3, z) \
+    "mul " g3 ", " v1 "\n\t" "add " p2 ", r0\n\t" "adc " p3 ", r1\n\t" \
+    "clr r1\n\t" \
+    "sbrs " v1 ", 7\n\t" "rjmp 1f\n\t" \
+    "sub " p0 ", " g0 "\n\t" "sbc " p1 ", " g1 "\n\t" "sbc " p2 ", " g2 "\n\t" "sbc " p3 ", " g3 "\n" \
+    "1:\n\t"
+
+// See above: floor(g v / 2^32), about 95 cycles.
 UK_ALWAYS_INLINE int32_t mul_q16_q16(int32_t gain, int32_t value) {
     uint32_t hi;  // bytes 4..7
     uint8_t b1, b2, b3, z;
     asm("clr %[z]\n\t"
-        "mul %A[g], %A[v]\n\t" "mov %[b1], r1\n\t" "clr %[b2]\n\t" "clr %[b3]\n\t"
-        UK_COL("%B[g]", "%A[v]", "%[b1]", "%[b2]", "%[b3]")
-        UK_COL("%A[g]", "%B[v]", "%[b1]", "%[b2]", "%[b3]")
-        "clr %A[h]\n\t"
-        UK_COL("%C[g]", "%A[v]", "%[b2]", "%[b3]", "%A[h]")
-        UK_COL("%B[g]", "%B[v]", "%[b2]", "%[b3]", "%A[h]")
-        UK_COL("%A[g]", "%C[v]", "%[b2]", "%[b3]", "%A[h]")
-        "clr %B[h]\n\t"
-        UK_COL("%D[g]", "%A[v]", "%[b3]", "%A[h]", "%B[h]")
-        UK_COL("%C[g]", "%B[v]", "%[b3]", "%A[h]", "%B[h]")
-        UK_COL("%B[g]", "%C[v]", "%[b3]", "%A[h]", "%B[h]")
-        UK_COL("%A[g]", "%D[v]", "%[b3]", "%A[h]", "%B[h]")
-        "clr %C[h]\n\t"
-        UK_COL("%D[g]", "%B[v]", "%A[h]", "%B[h]", "%C[h]")
-        UK_COL("%C[g]", "%C[v]", "%A[h]", "%B[h]", "%C[h]")
-        UK_COL("%B[g]", "%D[v]", "%A[h]", "%B[h]", "%C[h]")
-        "clr %D[h]\n\t"
-        UK_COL("%D[g]", "%C[v]", "%B[h]", "%C[h]", "%D[h]")
-        UK_COL("%C[g]", "%D[v]", "%B[h]", "%C[h]", "%D[h]")
-        "mul %D[g], %D[v]\n\t" "add %C[h], r0\n\t" "adc %D[h], r1\n\t"
-        "sbrs %D[v], 7\n\t"
-        "rjmp 1f\n\t"
-        "sub %A[h], %A[g]\n\t" "sbc %B[h], %B[g]\n\t" "sbc %C[h], %C[g]\n\t" "sbc %D[h], %D[g]\n"
-        "1:\n\t"
-        "clr r1"
+        UK_ASM_MUL_Q16_Q16("%A[g]", "%B[g]", "%C[g]", "%D[g]", "%A[v]", "%B[v]", "%C[v]", "%D[v]",
+                           "%[b1]", "%[b2]", "%[b3]", "%A[h]", "%B[h]", "%C[h]", "%D[h]", "%[z]")
         : [h] "=&r"(hi), [b1] "=&r"(b1), [b2] "=&r"(b2), [b3] "=&r"(b3), [z] "=&r"(z)
         : [g] "r"(gain), [v] "r"(value));
     return static_cast<int32_t>(hi);
 }
 
-// Bytes 2..5 of the 48-bit product are floor(g v / 2^16) (|g v| < 2^42): eight
-// MULs, about 45 cycles.
+// See above: floor(g v / 2^16), about 45 cycles.
 UK_ALWAYS_INLINE int32_t mul_q16_short(int32_t gain, int16_t v) {
     uint32_t out;  // bytes 2..5
     uint8_t b1, z;
     asm("clr %[z]\n\t"
-        "mul %A[g], %A[v]\n\t" "mov %[b1], r1\n\t" "clr %A[o]\n\t" "clr %B[o]\n\t"
-        UK_COL("%B[g]", "%A[v]", "%[b1]", "%A[o]", "%B[o]")
-        UK_COL("%A[g]", "%B[v]", "%[b1]", "%A[o]", "%B[o]")
-        "clr %C[o]\n\t"
-        UK_COL("%C[g]", "%A[v]", "%A[o]", "%B[o]", "%C[o]")
-        UK_COL("%B[g]", "%B[v]", "%A[o]", "%B[o]", "%C[o]")
-        "clr %D[o]\n\t"
-        UK_COL("%D[g]", "%A[v]", "%B[o]", "%C[o]", "%D[o]")
-        UK_COL("%C[g]", "%B[v]", "%B[o]", "%C[o]", "%D[o]")
-        "mul %D[g], %B[v]\n\t" "add %C[o], r0\n\t" "adc %D[o], r1\n\t"
-        "sbrs %B[v], 7\n\t"
-        "rjmp 1f\n\t"
-        "sub %A[o], %A[g]\n\t" "sbc %B[o], %B[g]\n\t" "sbc %C[o], %C[g]\n\t" "sbc %D[o], %D[g]\n"
-        "1:\n\t"
-        "clr r1"
+        UK_ASM_MUL_Q16_SHORT("%A[g]", "%B[g]", "%C[g]", "%D[g]", "%A[v]", "%B[v]", "%[b1]",
+                             "%A[o]", "%B[o]", "%C[o]", "%D[o]", "%[z]")
         : [o] "=&r"(out), [b1] "=&r"(b1), [z] "=&r"(z)
         : [g] "r"(gain), [v] "r"(v));
     return static_cast<int32_t>(out);
 }
-#undef UK_COL
 #else
 int32_t mul_q16_short(int32_t gain, int16_t v);
 #endif
