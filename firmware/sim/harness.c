@@ -27,9 +27,9 @@
 
 /* Command-line options. */
 typedef struct options {
-    const char *elf, *eeprom_path, *truth_path, *stats_path, *profile_path;
+    const char *elf, *eeprom_path, *truth_path, *stats_path, *profile_path, *uart_log_path;
     int use_pty, tcp_port, realtime, tb6612;
-    double truth_rate_hz, report_every_s;
+    double truth_rate_hz, report_every_s, eeprom_write_us;
     uint64_t stop_at_cycle, stop_after_eeprom_writes, reset_after_eeprom_writes;
     uk_plant_params plant;
 } options;
@@ -62,6 +62,8 @@ static void usage(const char *why)
             "  [--stop-at-cycle N] [--duration SIM_S] [--stop-after-eeprom-writes K]\n"
             "  [--reset-after-eeprom-writes K]   (SIGUSR1 also resets the MCU)\n"
             "  [--profile FILE]   (cycles per instruction address while the tick pin PC0 is high)\n"
+            "  [--uart-log FILE]  (every UART byte with its cycle)\n"
+            "  [--eeprom-write-us US]   (EEPE stays set US microseconds per byte; default 0)\n"
             "  plant: [--wheel-radius M] [--track-width M] [--counts-per-rev N] [--gain RADPS]\n"
             "  [--tau S] [--deadband DUTY] [--friction RADPS] [--mismatch-left F]\n"
             "  [--mismatch-right F] [--block-left-at S] [--block-right-at S]\n", why);
@@ -106,6 +108,8 @@ static void parse_options(int argc, char **argv)
         }
         else if (!strcmp(name, "stats")) g_opt.stats_path = v;
         else if (!strcmp(name, "profile")) g_opt.profile_path = v;
+        else if (!strcmp(name, "uart-log")) g_opt.uart_log_path = v;
+        else if (!strcmp(name, "eeprom-write-us")) g_opt.eeprom_write_us = number_arg(name, v);
         else if (!strcmp(name, "truth-rate")) g_opt.truth_rate_hz = number_arg(name, v);
         else if (!strcmp(name, "report-every")) g_opt.report_every_s = number_arg(name, v);
         else if (!strcmp(name, "stop-at-cycle")) g_opt.stop_at_cycle = (uint64_t)number_arg(name, v);
@@ -270,6 +274,24 @@ static int save_eeprom(void)
     return rename(tmp, g_opt.eeprom_path);
 }
 
+/* --eeprom-write-us: the write in progress is over, EEPE reads 0 again. */
+static avr_cycle_count_t release_eepe(avr_t *avr, avr_cycle_count_t when, void *param)
+{
+    (void)when; (void)param;
+    avr->data[UK_REG_EECR] &= (uint8_t)~UK_EEPE_MASK;
+    return 0;
+}
+
+/* --eeprom-write-us: simavr writes the byte at once and clears EEPE; set it again right after,
+ * for as long as a real ATmega328P takes to program the byte. */
+static avr_cycle_count_t hold_eepe(avr_t *avr, avr_cycle_count_t when, void *param)
+{
+    (void)when; (void)param;
+    avr->data[UK_REG_EECR] |= UK_EEPE_MASK;
+    avr_cycle_timer_register_usec(avr, (uint32_t)g_opt.eeprom_write_us, release_eepe, NULL);
+    return 0;
+}
+
 /* A write to EECR with EEMPE and EEPE set commits one EEPROM byte. */
 static void on_eecr(avr_irq_t *irq, uint32_t value, void *param)
 {
@@ -277,6 +299,8 @@ static void on_eecr(avr_irq_t *irq, uint32_t value, void *param)
     if ((value & (UK_EEPE_MASK | UK_EEMPE_MASK)) != (UK_EEPE_MASK | UK_EEMPE_MASK))
         return;
     g_eeprom_writes++;
+    if (g_opt.eeprom_write_us > 0)
+        avr_cycle_timer_register(g_avr, 1, hold_eepe, NULL);
     read_eeprom();
     if (g_opt.stop_after_eeprom_writes && g_eeprom_writes >= g_opt.stop_after_eeprom_writes) {
         g_stop_reason = "eeprom-writes";
@@ -400,6 +424,12 @@ int main(int argc, char **argv)
         return 2;
     if (g_opt.profile_path && !(g_profile = calloc(UK_FLASH_WORDS, sizeof *g_profile)))
         return 2;
+    FILE *uart_log = NULL;
+    if (g_opt.uart_log_path && !(uart_log = fopen(g_opt.uart_log_path, "w"))) {
+        fprintf(stderr, "uk_sim: cannot write %s: %s\n", g_opt.uart_log_path, strerror(errno));
+        return 2;
+    }
+    uk_uart_set_log(uart_log);
     read_eeprom();
     uint32_t truth_steps = (uint32_t)(1.0 / (UK_PLANT_STEP_S * g_opt.truth_rate_hz) + 0.5);
     uk_board_init(g_avr, &g_opt.plant, truth, truth_steps, g_opt.tb6612);
@@ -423,6 +453,8 @@ int main(int argc, char **argv)
         fprintf(stderr, "uk_sim: firmware crashed at pc 0x%04x, cycle %llu\n", (unsigned)g_avr->pc,
                 (unsigned long long)g_avr->cycle);
     uk_uart_close();
+    if (uart_log)
+        fclose(uart_log);
     uk_board_log_truth(g_avr);
     if (truth)
         fclose(truth);

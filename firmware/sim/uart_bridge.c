@@ -31,6 +31,7 @@ static size_t g_to_mcu_len, g_to_mcu_pos;
 static uint8_t g_from_mcu[UK_FROM_MCU_CAP];
 static size_t g_from_mcu_len;
 static uk_uart_stats g_stats;
+static FILE *g_log;
 
 /* Firmware wrote a byte: queue it for the client (or count it lost when nobody listens). */
 static void on_output(avr_irq_t *irq, uint32_t value, void *param)
@@ -40,6 +41,8 @@ static void on_output(avr_irq_t *irq, uint32_t value, void *param)
         g_stats.dropped_bytes++;
         return;
     }
+    if (g_log)
+        fprintf(g_log, "%llu t %02x\n", (unsigned long long)g_avr->cycle, (unsigned)(value & 0xFF));
     if (!g_stats.from_mcu_first_cycle)
         g_stats.from_mcu_first_cycle = g_avr->cycle;
     g_stats.from_mcu_last_cycle = g_avr->cycle;
@@ -140,6 +143,8 @@ static void push_to_mcu(void)
 {
     while (g_to_mcu_pos < g_to_mcu_len && !g_xoff
            && (g_avr->data[UK_UCSR0B] & UK_RXEN0_MASK)) {
+        if (g_log)
+            fprintf(g_log, "%llu r %02x\n", (unsigned long long)g_avr->cycle, g_to_mcu[g_to_mcu_pos]);
         avr_raise_irq(g_input_irq, g_to_mcu[g_to_mcu_pos++]);
         if (!g_stats.to_mcu_bytes)
             g_stats.to_mcu_first_cycle = g_avr->cycle;
@@ -216,6 +221,12 @@ int uk_uart_open(avr_t *avr, int use_pty, int tcp_port, char *url, size_t n)
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUT_XON),
                             on_xon, NULL);
     return use_pty ? open_pty(url, n) : open_tcp(tcp_port, url, n);
+}
+
+/* See uart_bridge.h. */
+void uk_uart_set_log(FILE *log)
+{
+    g_log = log;
 }
 
 /* (Re)start the poll timer. */

@@ -7,6 +7,7 @@
 #include <simavr/sim_time.h>
 #include <stddef.h>
 #include <stdint.h>
+#include <stdio.h>
 
 /* Counters the bridge keeps for the stats report. */
 typedef struct uk_uart_stats {
@@ -30,5 +31,9 @@ void uk_uart_close(void);
 
 /* Counters so far. */
 uk_uart_stats uk_uart_get_stats(void);
+
+/* Log every byte with its cycle to `log` (NULL: no log): "CYCLE r XX" for a byte handed to the
+ * MCU's receiver, "CYCLE t XX" for one the firmware transmitted. */
+void uk_uart_set_log(FILE *log);
 
 #endif

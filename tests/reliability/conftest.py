@@ -37,6 +37,12 @@ class Rig:
         stream = dev.stream
         return getattr(stream, "inner", stream).device
 
+    # The avr rig's UART log (complete once the harness has stopped).
+    def uart_log(self) -> list[Any]:
+        from uktool.emulator.avr import read_uart_log
+
+        return read_uart_log(self.harness.uart_log_path)
+
     # Stop the avr harness; returns (truth columns, stats).
     def finish(self) -> tuple[Any, dict]:
         self.harness.stop()
@@ -45,11 +51,17 @@ class Rig:
 
 @contextlib.contextmanager
 def make_rig(target: str, workdir: Path, *, block: str | None = None, block_at_s: float = 0.0,
-             eeprom_ms: float = 3.3, name: str = "r", reset_after_eeprom_writes: int | None = None,
-             realtime: int = 0) -> Iterator[Rig]:
-    """Power up a robot of `target` (a blocked wheel from `block_at_s` if `block`)."""
+             eeprom_ms: float | None = None, name: str = "r",
+             reset_after_eeprom_writes: int | None = None, realtime: int = 0) -> Iterator[Rig]:
+    """Power up a robot of `target` (a blocked wheel from `block_at_s` if `block`).
+
+    `eeprom_ms` is the time to program one EEPROM byte; by default an Uno's 3.3 ms on the Python
+    emulator and simavr's instant writes on avr. The avr rig logs every UART byte with its cycle
+    (Rig.uart_log()).
+    """
     if target == "python":
-        q = f"realtime={realtime}&state={workdir}/emu-{name}.json&eeprom_ms={eeprom_ms}"
+        ms = 3.3 if eeprom_ms is None else eeprom_ms
+        q = f"realtime={realtime}&state={workdir}/emu-{name}.json&eeprom_ms={ms}"
         if block:
             q += f"&block={block}&block_at={block_at_s}"
         yield Rig(target, f"emu://{name}?{q}", workdir)
@@ -66,7 +78,9 @@ def make_rig(target: str, workdir: Path, *, block: str | None = None, block_at_s
     robot = AvrRobot(elf=default_firmware(), plant=PlantParams(block_at_s=at),
                      eeprom_path=workdir / f"eeprom-{name}.bin",
                      truth_path=workdir / f"truth-{name}.csv", truth_rate_hz=1000.0,
-                     reset_after_eeprom_writes=reset_after_eeprom_writes)
+                     reset_after_eeprom_writes=reset_after_eeprom_writes,
+                     eeprom_write_us=1000.0 * (eeprom_ms or 0.0),
+                     uart_log_path=workdir / f"uart-{name}.log")
     with robot:
         yield Rig(target, robot.url, workdir, robot)
 

@@ -17,7 +17,7 @@ from tests.protocol.test_targets import constant_table
 from tests.reliability.conftest import F_CPU, TICK_S, Rig, max_duty, motors_off_since, step_until
 from uktool.errors import DeviceError
 from uktool.protocol import generated as g
-from uktool.protocol.codec import encode
+from uktool.protocol.codec import CodecError, decode, encode
 from uktool.protocol.device import Device
 from uktool.trajectory.standstill import table_of_size
 
@@ -153,6 +153,32 @@ def test_estop_in_a_flood_of_garbage_acts_within_one_tick(rig_factory):
 
 
 # ESTOP written raw while an upload streams; returns (delay to FAULT in s or None, error text).
+# Seconds from the last byte of the ESTOP frame reaching the firmware's UART to the first byte of
+# the EVENT FAULT_RAISED it sends back, from the avr rig's UART log (simulated time).
+def estop_to_fault_event_s(rig) -> float:
+    log = rig.uart_log()
+    rx = [b for b in log if b.to_mcu]
+    wire = bytes(b.value for b in rx)
+    at = wire.find(ESTOP_WIRE)
+    assert at >= 0, "the ESTOP frame never reached the firmware"
+    estop_cycle = rx[at + len(ESTOP_WIRE) - 1].cycle
+    frame, start = bytearray(), None
+    for b in (b for b in log if not b.to_mcu and b.cycle >= estop_cycle):
+        if b.value != 0:
+            start = b.cycle if not frame else start
+            frame.append(b.value)
+            continue
+        if frame:
+            try:
+                _, msg = decode(bytes(frame))
+            except CodecError:
+                msg = None
+            if isinstance(msg, g.Event) and msg.code == g.EventCode.FAULT_RAISED:
+                return (start - estop_cycle) / F_CPU
+        frame.clear()
+    raise AssertionError("no EVENT FAULT_RAISED after the ESTOP")
+
+
 def estop_during_upload(rig) -> tuple[float | None, str]:
     delay: list[float] = []
     with Device.open(rig.url) as dev:
@@ -163,7 +189,7 @@ def estop_during_upload(rig) -> tuple[float | None, str]:
             if done >= 116 and not delay:
                 dev.stream.write(ESTOP_WIRE)
                 if rig.target != "python":
-                    delay.append(float("nan"))
+                    delay.append(float("nan"))  # measured from the UART log at the end
                     return
                 emu = Rig.emu(dev)
                 arrival_us = emu.to_device.free_at_us
@@ -176,6 +202,9 @@ def estop_during_upload(rig) -> tuple[float | None, str]:
         assert st.state == g.State.FAULT and st.fault_bits & g.Fault.ESTOP
         assert (st.table_len, st.table_crc32) == (old.table_len, old.table_crc32)
         dev.clear_fault()
+    if rig.target != "python":
+        rig.finish()
+        delay[0] = estop_to_fault_event_s(rig)
     return delay[0], str(exc.value)
 
 
@@ -183,18 +212,17 @@ def test_estop_during_an_upload_is_honoured_and_keeps_the_old_table(rig_factory)
     with rig_factory(eeprom_ms=0.0) as rig:
         delay, error = estop_during_upload(rig)
     assert "FAULT_ACTIVE" in error, error
-    if rig.target == "python":
-        assert 0 <= delay <= TICK_S, delay
+    assert 0 <= delay <= TICK_S, delay
 
 
 # An ESTOP behind an UPLOAD_DATA acts while that chunk's EEPROM writes are still going on (~190 ms
 # per 58-byte chunk at 3.3 ms/byte on an Uno): the firmware watches the bytes behind a waiting
-# request for an ESTOP. simavr writes EEPROM instantly, so on avr only the outcome is checked.
+# request for an ESTOP. On avr the harness holds EEPE for 3.3 ms per byte as the chip does, and
+# the delay runs to the EVENT FAULT_RAISED on the wire (an upper bound of when the motors stop).
 def test_estop_during_an_upload_with_uno_eeprom_timing_acts_within_one_tick(rig_factory):
     with rig_factory(eeprom_ms=3.3) as rig:
         delay, error = estop_during_upload(rig)
     assert "FAULT_ACTIVE" in error, error
-    if rig.target == "python":
-        print(f"figure: python: ESTOP during an upload at 3.3 ms/EEPROM byte: FAULT after "
-              f"{1000 * delay:.2f} ms")
-        assert 0 <= delay <= TICK_S, delay
+    print(f"figure: {rig.target}: ESTOP during an upload at 3.3 ms/EEPROM byte: FAULT after "
+          f"{1000 * delay:.2f} ms")
+    assert 0 <= delay <= TICK_S, delay

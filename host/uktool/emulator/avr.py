@@ -96,6 +96,8 @@ class AvrRobot:
     duration_s: float | None = None
     stop_after_eeprom_writes: int | None = None
     reset_after_eeprom_writes: int | None = None
+    eeprom_write_us: float = 0.0  # programming time per EEPROM byte (a real ATmega328P: ~3,400)
+    uart_log_path: Path | None = None  # every UART byte with its cycle (read_uart_log)
     extra_args: tuple[str, ...] = ()
     url: str = ""
     _proc: subprocess.Popen[str] | None = None
@@ -122,6 +124,10 @@ class AvrRobot:
             args += ["--stop-after-eeprom-writes", str(self.stop_after_eeprom_writes)]
         if self.reset_after_eeprom_writes is not None:
             args += ["--reset-after-eeprom-writes", str(self.reset_after_eeprom_writes)]
+        if self.eeprom_write_us:
+            args += ["--eeprom-write-us", repr(self.eeprom_write_us)]
+        if self.uart_log_path is not None:
+            args += ["--uart-log", str(self.uart_log_path)]
         return args + list(self.extra_args)
 
     @property
@@ -226,6 +232,24 @@ class AvrRobot:
     def __exit__(self, *exc: object) -> None:
         """Stop the harness."""
         self.stop()
+
+
+@dataclass(frozen=True)
+class UartByte:
+    """One byte of a uk_sim --uart-log: its cycle, direction and value."""
+
+    cycle: int
+    to_mcu: bool  # True: handed to the MCU's receiver; False: transmitted by the firmware
+    value: int
+
+
+def read_uart_log(path: Path) -> list[UartByte]:
+    """The bytes of a uk_sim --uart-log file, in order."""
+    out = []
+    for line in path.read_text().splitlines():
+        cycle, direction, value = line.split()
+        out.append(UartByte(int(cycle), direction == "r", int(value, 16)))
+    return out
 
 
 def default_firmware() -> Path | None:
