@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import random
@@ -249,6 +250,25 @@ def test_stop_after_the_kth_eeprom_write_saves_exactly_k_bytes(tmp_path):
     assert image[100:120] == b"\xaa" * 20 and image[120:150] == b"\xff" * 30
     stats = r.stats()
     assert stats["eeprom_writes"] == 20 and stats["stop_reason"] == "eeprom-writes"
+
+
+@pytest.mark.parametrize("write_us", [0.0, 3300.0])
+def test_eeprom_write_time_and_the_uart_log(tmp_path, write_us):
+    # 50 byte writes: avr-libc waits for EEPE before each, so "ok" (sent once the 50th has
+    # started) comes 49 programming times after the command; the log has every byte and cycle.
+    log = tmp_path / "uart.log"
+    with robot(tmp_path, eeprom_path=tmp_path / "ee.bin", eeprom_write_us=write_us,
+               uart_log_path=log) as r, connect(r.url) as port:
+        assert ask(port, "ewn 100 50 170") == "ok"
+        assert ask(port, "er 149") == "170"
+    sent = avr.read_uart_log(log)
+    rx = [b for b in sent if b.to_mcu]
+    tx = [b for b in sent if not b.to_mcu]
+    assert bytes(b.value for b in rx) == b"ewn 100 50 170\ner 149\n"
+    assert bytes(b.value for b in tx) == b"ok\n170\n"
+    assert all(a.cycle <= b.cycle for a, b in itertools.pairwise(sent))
+    busy_s = (tx[0].cycle - rx[len("ewn 100 50 170\n") - 1].cycle) / 16e6
+    assert 49 * write_us * 1e-6 <= busy_s <= 49 * write_us * 1e-6 + 0.002, busy_s
 
 
 def test_stop_at_cycle(tmp_path):
