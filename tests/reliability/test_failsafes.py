@@ -70,7 +70,9 @@ def test_host_vanishing_mid_run_stops_the_motors_after_the_link_timeout(rig_fact
     print(f"figure: {rig.target}: motors off {1000 * after_timeout:.1f} ms after the link timeout")
     # not before the timeout (less one tick of granularity), and well within 250 ms after it
     assert -TICK_S - TRUTH_STEP_S <= after_timeout <= 0.250, after_timeout
-    assert after_timeout <= TICK_S + TRUTH_STEP_S  # measured: the tick after the timeout
+    # Measured: the tick after the timeout. The timeout counts from when the device parses the
+    # last frame, up to a byte time and a main-loop pass (< 1 ms) after its last byte arrived.
+    assert after_timeout <= TICK_S + TRUTH_STEP_S + 0.001, after_timeout
 
 
 def test_blocked_wheel_raises_stall_and_turns_the_motors_off(rig_factory):

@@ -99,11 +99,13 @@ def test_delay_through_pyserial_adds_the_latency(tmp_path):
 
 
 def test_uploads_through_a_noisy_line_on_both_targets(robot_factory):
+    # Enough faults that the link layer must recover whatever the byte streams' timing (~1,500
+    # host bytes at 5e-3 and ~40 frames at 5 %: no fault on the way to the device has odds < 1e-4).
     with robot_factory() as robot:
-        url = faulty_url(robot.url, corrupt=3e-3, drop_frame=0.03, dup=2e-3, seed=11)
+        url = faulty_url(robot.url, corrupt=5e-3, drop_frame=0.05, dup=2e-3, seed=11)
         with Device.open(url) as dev:
             retransmits = 0
-            for size in (100, 300, 200):
+            for size in (100, 300, 200, 400):
                 table = table_of_size(size)
                 result = dev.upload(table, force=True)
                 retransmits += result.retransmits
