@@ -157,10 +157,12 @@ def test_uart_burst_of_20_kb_echoed_without_loss(tmp_path):
     assert len(back) == len(data) and back == data
     uart = r.stats()["uart"]
     assert uart["dropped_bytes"] == 0
-    # the bridge keeps the line full: simavr paces 11 bits per byte, (UBRR + 1) * 8 cycles per bit
+    # the bridge keeps the line full: simavr paces 11 bits per byte, (UBRR + 1) * 8 cycles per bit.
+    # Refilling only at its 100 us polls would lose ~7 %; a loaded host that feeds the socket late
+    # costs up to ~0.5 % (seen), hence 2 %.
     ceiling = F_CPU / (11 * (16 + 1) * 8)
     span = uart["to_mcu_last_cycle"] - uart["to_mcu_first_cycle"]
-    assert (uart["to_mcu_bytes"] - 1) * F_CPU / span == pytest.approx(ceiling, rel=0.005)
+    assert (uart["to_mcu_bytes"] - 1) * F_CPU / span == pytest.approx(ceiling, rel=0.02)
 
 
 def test_eeprom_persists_across_a_restart(tmp_path):
