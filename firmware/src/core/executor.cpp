@@ -67,6 +67,8 @@ void Executor::enter_segment(WheelExecutor& w) {
     w.next_ready = false;
 }
 
+namespace {
+
 // D += J, R += D, P += R (each mod 2^64), each sum kept in registers for the next.
 #if defined(__AVR__)
 // One asm block through one pointer register: 32 loads, 24 stores, 24 adds (~136 cycles), where
@@ -111,6 +113,8 @@ inline void integrate(WheelExecutor& w) {
     add64(w.p, w.r);
 }
 #endif
+
+}  // namespace
 
 // Rules 1 to 5 of one tick for one wheel.
 UK_ALWAYS_INLINE void Executor::advance(WheelExecutor& w) {
