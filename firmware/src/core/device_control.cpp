@@ -50,7 +50,6 @@ void Device::boot(const Identity& id) {
     rx_bad_crc_ = rx_bad_frame_ = seq_gaps_ = 0;
     run_tick_ = 0;
     telemetry_due_ = false;
-    for (uint8_t w = 0; w < 2; ++w) start_wheel(w, 0);
     motors_off();
     int32_t stored[PARAMS_MAX];
     const ParamsLoad loaded = store_.params_load(stored, Params::count());
@@ -59,6 +58,7 @@ void Device::boot(const Identity& id) {
         // A blank block (new board, magic absent) is not corrupt: defaults, silently.
         if (loaded != PARAMS_ABSENT) faults_ |= proto::fault_bit::PARAMS_CORRUPT;
     }
+    for (uint8_t w = 0; w < 2; ++w) start_wheel(w, 0);  // with the parameters just loaded
     if (!store_.boot()) faults_ |= proto::fault_bit::TABLE_CORRUPT;
     const uint8_t cause = hal::reset_cause();
     if (cause & MCUSR_WATCHDOG) faults_ |= proto::fault_bit::WATCHDOG_RESET;
@@ -212,14 +212,14 @@ uint16_t Device::control_wheel(uint8_t w, WheelRun& s, int32_t counts) {
 void Device::control_tick(uint8_t missed) {
     hal::scope_pin(true);
     for (uint8_t i = 0; i <= missed; ++i) uptime_ms_ += TICK_MS;  // no multiply routine
-    int32_t counts[2];
-    hal::tick_counts(counts);
     const bool running = state_ == v(State::RUNNING);
     const bool stopping = state_ == v(State::STOPPING);
     if (!running && !stopping) {
         hal::scope_pin(false);
         return;
     }
+    int32_t counts[2];
+    hal::tick_counts(counts);
     if (missed) {
         raise_fault(proto::fault_bit::TICK_OVERRUN);
         hal::scope_pin(false);
