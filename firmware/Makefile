@@ -150,7 +150,7 @@ $(BUILD)/avr_check/mul_check.elf: tests/avr/mul_check.cpp src/core/fixed.cpp src
 	    -o $@ tests/avr/mul_check.cpp src/core/fixed.cpp
 
 # The assembly controller step (src/core/controller_avr.h) against the portable C++ step, on simavr.
-$(BUILD)/avr_check/controller_check.elf: tests/avr/controller_check.cpp src/core/controller.cpp \
+$(BUILD)/avr_check/controller_check.elf: tests/avr/controller_check.cpp src/core/controller.cpp tests/avr/avr_check.h \
         src/core/controller.h src/core/controller_avr.h src/core/fixed.cpp src/core/fixed.h
 	@mkdir -p $(@D)
 	@$(AVR_CXX) -std=gnu++11 -Os -mmcu=atmega328p -DF_CPU=16000000L -fno-exceptions -Isrc -Iinclude \
@@ -180,14 +180,14 @@ fuzz: $(addprefix $(BUILD)/fuzz/fuzz_,$(FUZZ_TARGETS)) $(BUILD)/fuzz/seeds.stamp
 
 # ---------------------------------------------------------------------------------------------
 # Control-tick cycles of the real core on the ATmega328P (simavr), RAM-only HAL: prints a figure.
-$(BUILD)/avr_check/device_bench.elf: tests/avr/device_bench.cpp $(filter src/core/%,$(SRC_CPP)) \
+$(BUILD)/avr_check/device_bench.elf: tests/avr/device_bench.cpp $(filter src/core/%,$(SRC_CPP)) tests/avr/avr_check.h \
         $(wildcard src/core/*.h src/*.h include/*.h)
 	@mkdir -p $(@D)
 	@$(AVR_CXX) $(AVR_CXXFLAGS) -mmcu=atmega328p -DUK_EEPROM_BYTES=384 -Isrc -Iinclude \
 	    -Wl,--gc-sections -o $@ tests/avr/device_bench.cpp $(filter src/core/%,$(SRC_CPP))
 
 # The executor's and one controller's share of the tick, timed alone.
-$(BUILD)/avr_check/tick_parts.elf: tests/avr/tick_parts.cpp $(filter src/core/%,$(SRC_CPP)) \
+$(BUILD)/avr_check/tick_parts.elf: tests/avr/tick_parts.cpp $(filter src/core/%,$(SRC_CPP)) tests/avr/avr_check.h \
         $(wildcard src/core/*.h src/*.h include/*.h)
 	@mkdir -p $(@D)
 	@$(AVR_CXX) $(AVR_CXXFLAGS) -mmcu=atmega328p -DUK_EEPROM_BYTES=384 -Isrc -Iinclude \

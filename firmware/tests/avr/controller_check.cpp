@@ -7,6 +7,7 @@
 #include <avr/sleep.h>
 #include <stdio.h>
 
+#include "avr_check.h"
 #include "core/controller.h"
 #include "core/fixed.h"
 
@@ -21,15 +22,6 @@ uint32_t next() {
     state ^= state << 5;
     return state;
 }
-
-// Print characters on the UART (simavr shows them).
-int put(char c, FILE*) {
-    while (!(UCSR0A & (1u << UDRE0))) {
-    }
-    UDR0 = static_cast<uint8_t>(c);
-    return 0;
-}
-FILE out_file;
 
 // A 32-bit value of random magnitude: all bit lengths are equally likely, either sign.
 int32_t any32() {
@@ -80,9 +72,7 @@ uk::ControllerInput random_input(bool walk, bool up, uint8_t k) {
 
 // 1,000 sequences of 100 steps with one set of gains each: assembly and C++ must agree.
 int main() {
-    UCSR0B = static_cast<uint8_t>(1u << TXEN0);
-    fdev_setup_stream(&out_file, put, nullptr, _FDEV_SETUP_WRITE);
-    stdout = &out_file;
+    avr_check::stdout_to_uart();
     uint32_t step = 0;
     uint8_t bad = 0;
     for (uint16_t seq = 0; seq < 1000 && !bad; ++seq) {

@@ -7,6 +7,7 @@
 #include <avr/sleep.h>
 #include <stdio.h>
 
+#include "avr_check.h"
 #include "core/device.h"
 #include "core/frame.h"
 #include "core/proto.h"
@@ -25,25 +26,12 @@ uint32_t t_sum, t_n;
 uint16_t t_max;
 uk::Device dev;
 
-// The compiled circle of protocol/vectors/tables/circle_compiled.json.
-const uint8_t TABLE[54] = {85, 75, 84, 66, 1, 36, 18, 12, 16, 39, 0, 0, 160, 5, 0, 0, 244, 126, 0,
-                           0, 64, 13, 3, 0, 40, 10, 0, 0, 2, 0, 2, 0, 7, 0, 7, 0, 4, 248, 201, 10,
-                           156, 81, 0, 4, 202, 208, 17, 156, 81, 0, 46, 193, 119, 241};
-
 // Append one request frame to the receive queue.
 void queue(uint8_t type, uint8_t seq, const uint8_t* p, uint8_t n) {
     uint8_t wire[uk::FRAME_MAX_WIRE];
     const uint8_t len = uk::encode_frame(type, seq, p, n, wire);
     for (uint8_t i = 0; i < len; ++i) rx[rx_len++] = wire[i];
 }
-
-int put(char c, FILE*) {
-    while (!(UCSR0A & (1u << UDRE0))) {
-    }
-    UDR0 = static_cast<uint8_t>(c);
-    return 0;
-}
-FILE out_file;
 
 }  // namespace
 
@@ -97,9 +85,7 @@ uint8_t reset_cause() { return 1; }
 
 // Boot, upload and run the circle, time 300 running ticks, print the figures.
 int main() {
-    UCSR0B = static_cast<uint8_t>(1u << TXEN0);
-    fdev_setup_stream(&out_file, put, nullptr, _FDEV_SETUP_WRITE);
-    stdout = &out_file;
+    avr_check::stdout_to_uart();
     TCCR1A = 0;
     TCCR1B = static_cast<uint8_t>(1u << CS10);
     for (uint16_t i = 0; i < sizeof ee; ++i) ee[i] = 0xFF;
@@ -109,11 +95,11 @@ int main() {
     uk::store_u32(hello + 1, uk::proto::SCHEMA_HASH);
     queue(0x01, 0, hello, 5);
     uint8_t begin[6] = {54, 0, 0, 0, 0, 0};
-    for (uint8_t i = 0; i < 4; ++i) begin[2 + i] = TABLE[50 + i];
+    for (uint8_t i = 0; i < 4; ++i) begin[2 + i] = avr_check::CIRCLE_TABLE[50 + i];
     queue(0x10, 1, begin, 6);
-    queue(0x11, 2, TABLE, 54);
+    queue(0x11, 2, avr_check::CIRCLE_TABLE, 54);
     queue(0x12, 3, nullptr, 0);
-    queue(0x20, 4, TABLE + 50, 4);
+    queue(0x20, 4, avr_check::CIRCLE_TABLE + 50, 4);
     for (uint16_t i = 0; i < 2000; ++i) dev.loop_once();
     for (uint16_t k = 0; k < 300; ++k) {
         counts[0] += 5;

@@ -5,25 +5,12 @@
 #include <avr/sleep.h>
 #include <stdio.h>
 
+#include "avr_check.h"
 #include "core/controller.h"
 #include "core/executor.h"
 #include "core/table.h"
 
 namespace {
-
-// The compiled circle of protocol/vectors/tables/circle_compiled.json (as in device_bench.cpp).
-const uint8_t TABLE[54] = {85, 75, 84, 66, 1, 36, 18, 12, 16, 39, 0, 0, 160, 5, 0, 0, 244, 126, 0,
-                           0, 64, 13, 3, 0, 40, 10, 0, 0, 2, 0, 2, 0, 7, 0, 7, 0, 4, 248, 201, 10,
-                           156, 81, 0, 4, 202, 208, 17, 156, 81, 0, 46, 193, 119, 241};
-
-// Print characters on the UART (simavr shows them).
-int put(char c, FILE*) {
-    while (!(UCSR0A & (1u << UDRE0))) {
-    }
-    UDR0 = static_cast<uint8_t>(c);
-    return 0;
-}
-FILE out_file;
 
 // Running mean and max of timed spans.
 struct Span {
@@ -49,12 +36,10 @@ uk::WheelController ctl;
 
 // Replay 300 ticks of the circle, timing the executor and the left controller separately.
 int main() {
-    UCSR0B = static_cast<uint8_t>(1u << TXEN0);
-    fdev_setup_stream(&out_file, put, nullptr, _FDEV_SETUP_WRITE);
-    stdout = &out_file;
+    avr_check::stdout_to_uart();
     TCCR1A = 0;
     TCCR1B = static_cast<uint8_t>(1u << CS10);
-    const uk::ByteSource src = uk::ram_source(TABLE, sizeof TABLE);
+    const uk::ByteSource src = uk::ram_source(avr_check::CIRCLE_TABLE, sizeof avr_check::CIRCLE_TABLE);
     uk::TableHeader h;
     if (uk::validate_table(src, &h) != uk::TABLE_OK) printf("table invalid\r\n");
     exec.start(src, h);

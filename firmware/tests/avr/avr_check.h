@@ -1,0 +1,35 @@
+// Shared by the AVR check and bench programs run on simavr (tests/avr/*.cpp): printf on UART0,
+// which simavr prints, and the compiled circle the benches replay.
+#ifndef UK_TESTS_AVR_CHECK_H
+#define UK_TESTS_AVR_CHECK_H
+
+#include <avr/io.h>
+#include <stdint.h>
+#include <stdio.h>
+
+namespace avr_check {
+
+// The compiled circle of protocol/vectors/tables/circle_compiled.json.
+const uint8_t CIRCLE_TABLE[54] = {85, 75, 84, 66, 1, 36, 18, 12, 16, 39, 0, 0, 160, 5, 0, 0, 244, 126,
+                                  0, 0, 64, 13, 3, 0, 40, 10, 0, 0, 2, 0, 2, 0, 7, 0, 7, 0, 4, 248,
+                                  201, 10, 156, 81, 0, 4, 202, 208, 17, 156, 81, 0, 46, 193, 119, 241};
+
+// Blocking write of one character to UART0.
+inline int uart_put(char c, FILE*) {
+    while (!(UCSR0A & (1u << UDRE0))) {
+    }
+    UDR0 = static_cast<uint8_t>(c);
+    return 0;
+}
+
+// Send stdout (printf) to UART0.
+inline void stdout_to_uart() {
+    static FILE out;
+    UCSR0B = static_cast<uint8_t>(1u << TXEN0);
+    fdev_setup_stream(&out, uart_put, nullptr, _FDEV_SETUP_WRITE);
+    stdout = &out;
+}
+
+}  // namespace avr_check
+
+#endif  // UK_TESTS_AVR_CHECK_H
