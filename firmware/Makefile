@@ -48,6 +48,8 @@ AVR_WARN    := -Wall -Wextra -Werror
 AVR_LDFLAGS := -Os -g -flto -mcall-prologues -mrelax -fuse-linker-plugin -Wl,--gc-sections
 
 SRC_CPP := $(shell find src -name '*.cpp' | sort)
+# Assembly (AVR only; the portable C++ beside it serves the other builds).
+SRC_ASM := $(shell find src -name '*.S' | sort)
 # INFO.build_id: the first 8 hex digits of the source commit (0 outside a git checkout).
 BUILD_ID := $(shell git rev-parse --short=8 HEAD 2>/dev/null || echo 0)
 BUILD_ID_H := $(BUILD)/gen/build_id.h
@@ -64,12 +66,17 @@ $(1): $(BUILD)/$(1)/firmware.hex
 	    --flash-max $(FLASH_$(1)) --ram-max $(RAM_$(1))
 
 $(1)_FLAGS := -mmcu=$(MCU_$(1)) -DARDUINO_$(BOARD_$(1)) -I$(CORE_DIR) -I$(ARDUINO_AVR)/variants/$(VARIANT_$(1)) -Isrc -Iinclude -I$(BUILD)/gen
-$(1)_OBJ   := $(patsubst src/%.cpp,$(BUILD)/$(1)/src/%.o,$(SRC_CPP)) $(BUILD)/$(1)/firmware.ino.o
+$(1)_OBJ   := $(patsubst src/%.cpp,$(BUILD)/$(1)/src/%.o,$(SRC_CPP)) $(patsubst src/%.S,$(BUILD)/$(1)/src/%.S.o,$(SRC_ASM)) \
+             $(BUILD)/$(1)/firmware.ino.o
 $(1)_CORE  := $(patsubst $(CORE_DIR)/%,$(BUILD)/$(1)/core/%.o,$(CORE_SRC))
 
 $(BUILD)/$(1)/src/%.o: src/%.cpp Makefile
 	@mkdir -p $$(@D)
 	@$(AVR_CXX) $(AVR_CXXFLAGS) $(AVR_WARN) $$($(1)_FLAGS) -c $$< -o $$@
+
+$(BUILD)/$(1)/src/%.S.o: src/%.S Makefile
+	@mkdir -p $$(@D)
+	@$(AVR_CC) $$($(1)_FLAGS) -MMD -MP -c $$< -o $$@
 
 # The IDE turns the .ino into C++ by prepending Arduino.h; do the same.
 $(BUILD)/$(1)/firmware.ino.cpp: firmware.ino
@@ -132,29 +139,21 @@ $(BUILD)/native/%.o: %.cpp | $(GEN_VECTORS)
 $(BUILD)/native/unit_tests: $(NATIVE_OBJ)
 	@$(NATIVE_CXX) $(NATIVE_FLAGS) -o $@ $^
 
-test: $(BUILD)/native/unit_tests $(BUILD)/avr_check/mul_check.elf $(BUILD)/avr_check/controller_check.elf
+test: $(BUILD)/native/unit_tests $(BUILD)/avr_check/wheel_check.elf
 	@./$(BUILD)/native/unit_tests
 	@if command -v simavr >/dev/null; then \
-	    timeout 60 simavr -m atmega328p -f 16000000 $(BUILD)/avr_check/mul_check.elf 2>&1 \
-	    | grep -q "MUL OK" && echo "firmware AVR multiply check: OK on simavr" \
-	    || { echo "firmware AVR multiply check: FAILED" >&2; exit 1; }; \
-	    out=$$(timeout 120 simavr -m atmega328p -f 16000000 $(BUILD)/avr_check/controller_check.elf 2>&1 \
-	        | tr -d '\033' | grep -a -o "CTL [A-Z]* [a-z]* *[0-9]*"); \
-	    case "$$out" in "CTL OK"*) echo "firmware AVR controller check: $$out (assembly = C++) on simavr";; \
-	    *) echo "firmware AVR controller check: FAILED: $$out" >&2; exit 1;; esac; fi
+	    out=$$(timeout 120 simavr -m atmega328p -f 16000000 $(BUILD)/avr_check/wheel_check.elf 2>&1 \
+	        | tr -d '\033' | grep -a -o "WHEEL [A-Z]* [a-z]* *[0-9]*"); \
+	    case "$$out" in "WHEEL OK"*) echo "firmware AVR control-tick check: $$out (assembly = C++) on simavr";; \
+	    *) echo "firmware AVR control-tick check: FAILED: $$out" >&2; exit 1;; esac; fi
 
-# The hand-written AVR multiplies of src/core/fixed.h against avr-gcc's, run on simavr.
-$(BUILD)/avr_check/mul_check.elf: tests/avr/mul_check.cpp src/core/fixed.cpp src/core/fixed.h
+# The assembly control tick (src/core/wheel_avr.S) against the portable C++ one, on simavr.
+WHEEL_CHECK_SRC := src/core/wheel.cpp src/core/controller.cpp src/core/fixed.cpp src/core/wheel_avr.S
+$(BUILD)/avr_check/wheel_check.elf: tests/avr/wheel_check.cpp $(WHEEL_CHECK_SRC) tests/avr/avr_check.h \
+        $(wildcard src/core/*.h)
 	@mkdir -p $(@D)
 	@$(AVR_CXX) -std=gnu++11 -Os -mmcu=atmega328p -DF_CPU=16000000L -fno-exceptions -Isrc -Iinclude \
-	    -o $@ tests/avr/mul_check.cpp src/core/fixed.cpp
-
-# The assembly controller step (src/core/controller_avr.h) against the portable C++ step, on simavr.
-$(BUILD)/avr_check/controller_check.elf: tests/avr/controller_check.cpp src/core/controller.cpp tests/avr/avr_check.h \
-        src/core/controller.h src/core/controller_avr.h src/core/fixed.cpp src/core/fixed.h
-	@mkdir -p $(@D)
-	@$(AVR_CXX) -std=gnu++11 -Os -mmcu=atmega328p -DF_CPU=16000000L -fno-exceptions -Isrc -Iinclude \
-	    -o $@ tests/avr/controller_check.cpp src/core/controller.cpp src/core/fixed.cpp
+	    -o $@ tests/avr/wheel_check.cpp $(WHEEL_CHECK_SRC)
 
 -include $(NATIVE_OBJ:.o=.d)
 
@@ -180,18 +179,18 @@ fuzz: $(addprefix $(BUILD)/fuzz/fuzz_,$(FUZZ_TARGETS)) $(BUILD)/fuzz/seeds.stamp
 
 # ---------------------------------------------------------------------------------------------
 # Control-tick cycles of the real core on the ATmega328P (simavr), RAM-only HAL: prints a figure.
-$(BUILD)/avr_check/device_bench.elf: tests/avr/device_bench.cpp $(filter src/core/%,$(SRC_CPP)) tests/avr/avr_check.h \
+$(BUILD)/avr_check/device_bench.elf: tests/avr/device_bench.cpp $(filter src/core/%,$(SRC_CPP) $(SRC_ASM)) tests/avr/avr_check.h \
         $(wildcard src/core/*.h src/*.h include/*.h)
 	@mkdir -p $(@D)
 	@$(AVR_CXX) $(AVR_CXXFLAGS) -mmcu=atmega328p -DUK_EEPROM_BYTES=384 -Isrc -Iinclude \
-	    -Wl,--gc-sections -o $@ tests/avr/device_bench.cpp $(filter src/core/%,$(SRC_CPP))
+	    -Wl,--gc-sections -o $@ tests/avr/device_bench.cpp $(filter src/core/%,$(SRC_CPP) $(SRC_ASM))
 
 # The executor's and one controller's share of the tick, timed alone.
-$(BUILD)/avr_check/tick_parts.elf: tests/avr/tick_parts.cpp $(filter src/core/%,$(SRC_CPP)) tests/avr/avr_check.h \
+$(BUILD)/avr_check/tick_parts.elf: tests/avr/tick_parts.cpp $(filter src/core/%,$(SRC_CPP) $(SRC_ASM)) tests/avr/avr_check.h \
         $(wildcard src/core/*.h src/*.h include/*.h)
 	@mkdir -p $(@D)
 	@$(AVR_CXX) $(AVR_CXXFLAGS) -mmcu=atmega328p -DUK_EEPROM_BYTES=384 -Isrc -Iinclude \
-	    -Wl,--gc-sections -o $@ tests/avr/tick_parts.cpp $(filter src/core/%,$(SRC_CPP))
+	    -Wl,--gc-sections -o $@ tests/avr/tick_parts.cpp $(filter src/core/%,$(SRC_CPP) $(SRC_ASM))
 
 bench: $(BUILD)/avr_check/device_bench.elf $(BUILD)/avr_check/tick_parts.elf
 	@for elf in $^; do timeout 60 simavr -m atmega328p -f 16000000 $$elf 2>&1 | grep -a "cycles:" \

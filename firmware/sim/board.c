@@ -1,3 +1,4 @@
+#include <stdlib.h>
 /* The robot around the MCU: see board.h. */
 #include "board.h"
 
@@ -191,6 +192,8 @@ static void on_scope(avr_irq_t *irq, uint32_t value, void *param)
         uint64_t high = avr->cycle - g_rise_cycle;
         uint64_t own = high > g_isr_cycles_in_tick ? high - g_isr_cycles_in_tick : 0;
         g_tick.total_own_cycles += own;
+        { static FILE *tl; if (!tl && getenv("UK_TICK_LOG")) tl = fopen(getenv("UK_TICK_LOG"), "w");
+          if (tl) fprintf(tl, "%llu %llu %llu\n", (unsigned long long)g_rise_cycle, (unsigned long long)high, (unsigned long long)own); }
         if (own > g_tick.max_own_cycles) g_tick.max_own_cycles = own;
         g_tick.count++;
         g_tick.total_high_cycles += high;

@@ -10,13 +10,6 @@ using namespace uk;
 
 namespace {
 
-// Exact floor(g * v / 2^s) with 64-bit arithmetic (the reference the firmware must match).
-int32_t mul_ref(int32_t g, int32_t v, int s = 32) {
-    const long long p = static_cast<long long>(g) * v;
-    const long long d = 1LL << s;
-    return static_cast<int32_t>(p >= 0 ? p / d : -((-p + d - 1) / d));
-}
-
 // A first-order motor: wheel rate (counts/tick) approaches gain * (|pwm| - dead band) with time
 // constant tau ticks; sub-count travel accumulates so encoder counts are quantised as on hardware.
 struct Motor {
@@ -39,16 +32,8 @@ struct Motor {
 // feed-forward the position error x obeys tau x'' + (1 + K kp) x' + K (ki + kx) x = 0; a rate
 // overshoot is what pays back the travel lost while the motor lags, and its size is about the
 // ratio of the two real poles. kp = 30, ki + kx = 0.75 put them 18x apart (about 5.6 %).
-ControllerGains default_gains() {
-    ControllerGains g;
-    g.kp_q16 = 30 << 16;
-    g.ki_q16 = 1 << 14;
-    g.kx_q16 = 1 << 15;
-    g.ff_q16 = 30 << 16;  // matches gain 1/30 below
-    g.deadband_pwm = 80;
-    g.pwm_limit = 1024;
-    return g;
-}
+// ff = 30 matches the motor's gain of 1/30 below.
+ControllerGains default_gains() { return controller_gains(30 << 16, 1 << 14, 1 << 15, 30 << 16, 80, 1024); }
 
 // Run a constant-rate reference for `ticks`; report the largest measured rate (smoothed over 5
 // ticks) and the mean rate over the last 50 ticks.
@@ -94,43 +79,30 @@ StepResult run_step(const ControllerGains& g, Motor m, double ref_rate, int tick
 
 }  // namespace
 
-TEST(mul_q16_q16_is_exact_floor) {
-    srand(7);
-    const int32_t edges[] = {0, 1, -1, 65535, 65536, -65536, -65537, Q16_OPERAND_LIMIT, -Q16_OPERAND_LIMIT};
-    const int32_t gains[] = {0, 1, 65535, 65536, 67108864, 16777216, 131071};
-    for (int32_t g : gains) {
-        for (int32_t v : edges) CHECK_EQ(mul_q16_q16(g, v), mul_ref(g, v));
-    }
-    for (int i = 0; i < 200000; ++i) {
-        const int32_t g = static_cast<int32_t>(((static_cast<uint32_t>(rand()) << 16) ^ rand()) % 67108865u);
-        int32_t v = static_cast<int32_t>((static_cast<uint32_t>(rand()) << 17) ^ (static_cast<uint32_t>(rand()) << 2) ^ static_cast<uint32_t>(rand()));
-        v = clamp_sym(v, Q16_OPERAND_LIMIT);
-        if (mul_q16_q16(g, v) != mul_ref(g, v)) {
-            CHECK_EQ(mul_q16_q16(g, v), mul_ref(g, v));
-            break;
-        }
-    }
-    for (int i = 0; i < 200000; ++i) {
-        const int32_t g = static_cast<int32_t>(((static_cast<uint32_t>(rand()) << 16) ^ rand()) % 67108865u);
-        const int16_t v = static_cast<int16_t>(rand());
-        if (mul_q16_q8(g, v) != mul_ref(g, v, 24)) {
-            CHECK_EQ(mul_q16_q8(g, v), mul_ref(g, v, 24));
-            break;
-        }
-    }
-    CHECK_EQ(mul_q16_q8(67108864, -32768), mul_ref(67108864, -32768, 24));
-    for (int i = 0; i < 100000; ++i) {
-        const int32_t g = static_cast<int32_t>(((static_cast<uint32_t>(rand()) << 16) ^ rand()) % 67108865u);
-        const int16_t v = static_cast<int16_t>(rand());
-        if (mul_q16_q4(g, v) != mul_ref(g, v, 20)) {
-            CHECK_EQ(mul_q16_q4(g, v), mul_ref(g, v, 20));
-            break;
-        }
-    }
-    CHECK_EQ(q4_sat(-4097), -2);
+TEST(gains_take_the_widths_of_the_products) {
+    const ControllerGains g = controller_gains(67108864, 4194304, 65535, 511, 80, 1024);
+    CHECK_EQ(g.kp_q8, 262144);  // kp >> 8
+    CHECK_EQ(g.ki_q12, 262144);  // ki >> 4
+    CHECK_EQ(g.kx_q12, 4095);
+    CHECK_EQ(g.ff_q8, 1);
     CHECK_EQ(q8_sat(-1), -1);
     CHECK_EQ(q8_sat(0x7FFFFFFF), 32767);
     CHECK_EQ(q8_sat(-0x7FFFFFFF), -32768);
+}
+
+TEST(one_step_by_hand) {
+    // ref 10.5 counts/tick, 10 measured, position 3.25 counts behind, integrator empty:
+    // e_rate8 = 128, e_pos4 = 52, I4 = 128 >> 4 = 8; sum = 7680 x 2688 + 7680 x 128 + 1024 x 8
+    // + 2048 x 52 = 21,741,568 -> 331 PWM (floor of 331.75), + 80 dead band = 411.
+    ControllerGains g = default_gains();
+    WheelController c;
+    c.reset();
+    ControllerInput in = {static_cast<int32_t>(10.5 * 65536), static_cast<uint32_t>(103.25 * 65536), 100,
+                          10 * 65536};
+    ControllerOutput out = c.step(g, in);
+    CHECK_EQ(out.pwm, 411);
+    CHECK(!out.saturated);
+    CHECK_EQ(c.integral_q16(), 128 * 256);
 }
 
 TEST(step_response_settles_without_overshoot) {
@@ -169,7 +141,7 @@ TEST(saturation_recovers_without_windup) {
     m.deadband = 80;
     m.tau_ticks = 8;
     ControllerGains g = default_gains();
-    g.kx_q16 = 0;  // the position term is meant to catch up after saturation; test the PI alone
+    g.kx_q12 = 0;  // the position term is meant to catch up after saturation; test the PI alone
     WheelController c;
     c.reset();
     int pwm = 0;
@@ -195,7 +167,7 @@ TEST(saturation_recovers_without_windup) {
         if (k >= 200 && recovery_tick < 0 && m.rate < 10.5) recovery_tick = k - 200;
     }
     // Held while saturated: only the first tick (before any saturation was seen) integrates; a
-    // plain integrator would have run into its bound (INTEGRAL_LIMIT_Q16, 2048 counts).
+    // plain integrator would have run into its bound (INTEGRAL_LIMIT_Q8, 2048 counts).
     CHECK(max_integral <= 60 * 65536);
     CHECK(max_integral < INTEGRAL_LIMIT_Q8 * 256);
     // Back within 5 % of the new reference in well under a second (100 ticks).

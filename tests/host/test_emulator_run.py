@@ -22,7 +22,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from uktool.emulator import plant as pm
-from uktool.emulator.controller import Gains, WheelController, mul_q16_q16
+from uktool.emulator.controller import Gains, WheelController, product_sum
 from uktool.emulator.drive import advance_plant
 from uktool.protocol import codec
 from uktool.protocol import generated as g
@@ -173,27 +173,26 @@ def test_tick_plant_step_matches_fine_steps():
     assert abs(coarse.x_m - fine.x_m) < 1e-6 and abs(coarse.heading_rad - fine.heading_rad) < 1e-6
 
 
-# The four 16 x 16-bit products of firmware/src/core/fixed.h, in Python.
-def _mul_four_products(gain: int, value: int) -> int:
-    gh, gl = gain >> 16, gain & 0xFFFF
-    vh, vl = value >> 16, value & 0xFFFF
-    return gh * vh + ((gh * vl + gl * vh + ((gl * vl) >> 16)) >> 16)
-
-
-@given(st.integers(0, 2**27 - 1), st.integers(-(2**30) + 1, 2**30 - 1))
-def test_mul_q16_q16_equals_the_firmware_formula(gain, value):
-    assert mul_q16_q16(gain, value) == _mul_four_products(gain, value)
+# The extremes the AVR control tick must hold: every gain it multiplies fits three bytes (below
+# 2^23) and the product sum fits its 48-bit accumulator (|sum| < 2^47), for every input in range.
+@given(st.sampled_from([0, 1, 2**26 - 1, 2**26]), st.sampled_from([0, 2**26]),
+       st.sampled_from([-(2**30) + 1, 2**30 - 1, -1, 0]), st.sampled_from([-32768, 32767]),
+       st.sampled_from([-32767, 32767]), st.sampled_from([-(2**19), 2**19 - 1]))
+def test_the_product_sum_fits_the_firmware_widths(gain, other, ref, e_rate8, integral4, e_pos4):
+    g = Gains(other, gain, gain, gain, 0, 1024)
+    for shifted in (g.kp_q16 >> 8, g.ki_q16 >> 4, g.kx_q16 >> 4, g.ff_q16 >> 8):
+        assert 0 <= shifted < 2**23
+    assert abs(product_sum(g, ref, e_rate8, integral4, e_pos4)) < 2**47
 
 
 DRIVER = r"""
 #include <cstdio>
 #include "controller.h"
 int main() {
-    uk::ControllerGains g; uk::WheelController c; c.reset();
+    uk::WheelController c; c.reset();
     long kp, ki, kx, ff, db, lim, n;
     if (scanf("%ld %ld %ld %ld %ld %ld %ld", &kp, &ki, &kx, &ff, &db, &lim, &n) != 7) return 1;
-    g.kp_q16 = kp; g.ki_q16 = ki; g.kx_q16 = kx; g.ff_q16 = ff;
-    g.deadband_pwm = (int16_t)db; g.pwm_limit = (int16_t)lim;
+    const uk::ControllerGains g = uk::controller_gains(kp, ki, kx, ff, (int16_t)db, (int16_t)lim);
     for (long i = 0; i < n; ++i) {
         long r, p, m, mr; uk::ControllerInput in;
         if (scanf("%ld %ld %ld %ld", &r, &p, &m, &mr) != 4) return 1;
@@ -224,11 +223,16 @@ def test_controller_is_bit_exact_with_the_firmware(tmp_path):
     gains = Gains(611_123, 40_961, 97_003, 1_900_417, 73, 700)  # not powers of two
     rows = []
     pos = meas = 0
-    for _ in range(2000):
+    for i in range(3000):
         rate = rng.randrange(-20 << 16, 20 << 16)
         pos = (pos + rate) & 0xFFFFFFFF
         meas += rng.randrange(-25, 26)
-        rows.append((rate, pos, meas, rng.randrange(-30 << 16, 30 << 16)))
+        meas_rate = rng.randrange(-30 << 16, 30 << 16)
+        if i % 7 == 0:  # the extremes: rate clamp, saturated errors, position errors of any size
+            rate = rng.choice([-(2**31), -(2**30), 2**30, 2**31 - 1, rng.randrange(-(2**31), 2**31)])
+            meas_rate = rng.choice([0, rng.randrange(-(2**31), 2**31)])
+            meas = rng.randrange(-(2**31), 2**31)
+        rows.append((rate, pos, meas, meas_rate))
     text = " ".join(map(str, (gains.kp_q16, gains.ki_q16, gains.kx_q16, gains.ff_q16,
                               gains.deadband_pwm, gains.pwm_limit, len(rows))))
     text += "\n" + "\n".join(" ".join(map(str, r)) for r in rows) + "\n"

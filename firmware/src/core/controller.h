@@ -1,7 +1,7 @@
 // Per-wheel velocity controller: integer PI on the rate error with feed-forward, dead-band
 // compensation, a position-error term, output clamp and conditional-integration anti-windup.
 // The arithmetic is specified in firmware/README.md ("Controller arithmetic") so that the Python
-// emulator reproduces it bit for bit.
+// emulator reproduces it bit for bit; on AVR the control tick runs it in assembly (wheel.h).
 #ifndef UK_CONTROLLER_H
 #define UK_CONTROLLER_H
 
@@ -13,15 +13,20 @@ namespace uk {
 // (integral >> 4) always fits an int16.
 static const int32_t INTEGRAL_LIMIT_Q8 = 32767L * 16;
 
-// Gains and limits of one wheel (units of protocol/uktool-protocol.yaml `params`).
+// Gains and limits of one wheel in the widths the products use: each gain is below 2^23, so the
+// AVR code multiplies three bytes of it. Made from the parameters by controller_gains().
 struct ControllerGains {
-    int32_t kp_q16;        // PWM per (count/tick), Q16.16
-    int32_t ki_q16;        // PWM per count, Q16.16
-    int32_t kx_q16;        // PWM per count, Q16.16
-    int32_t ff_q16;        // PWM per (count/tick), Q16.16
+    int32_t kp_q8;         // kp >> 8: PWM per (count/tick), Q8
+    int32_t ki_q12;        // ki >> 4: PWM per count, Q12
+    int32_t kx_q12;        // kx >> 4: PWM per count, Q12
+    int32_t ff_q8;         // ff >> 8: PWM per (count/tick), Q8
     int16_t deadband_pwm;  // PWM_FULL_SCALE units
     int16_t pwm_limit;     // PWM_FULL_SCALE units
 };
+
+// Gains from the Q16.16 parameter values (0 <= gain <= 2^26) and the two PWM limits.
+ControllerGains controller_gains(int32_t kp_q16, int32_t ki_q16, int32_t kx_q16, int32_t ff_q16,
+                                 int16_t deadband_pwm, int16_t pwm_limit);
 
 // Inputs of one tick for one wheel.
 struct ControllerInput {
@@ -37,20 +42,17 @@ struct ControllerOutput {
     bool saturated;  // the unclamped command exceeded pwm_limit
 };
 
-class WheelController {
-public:
+// The controller's memory between ticks.
+struct WheelController {
+    int32_t integral_q8;  // sum of the Q8 rate errors, |.| <= INTEGRAL_LIMIT_Q8
+    int8_t sat_dir;       // +1 / -1 when the previous tick saturated high / low, else 0
+
     // Bumpless start: zero integrator and saturation memory (called at RUN).
     void reset();
-    // One control tick (hand-written assembly on AVR, step_portable() elsewhere).
+    // One control tick in portable C++ (the AVR control tick's assembly is checked against it).
     ControllerOutput step(const ControllerGains& g, const ControllerInput& in);
-    // One control tick in portable C++: the reference the AVR assembly is checked against.
-    ControllerOutput step_portable(const ControllerGains& g, const ControllerInput& in);
-    // The integrator (sum of the Q8 rate errors), as Q16.16 counts, for tests and telemetry.
-    int32_t integral_q16() const { return integral_q8_ * 256; }
-
-private:
-    int32_t integral_q8_;
-    int8_t sat_dir_;  // +1 / -1 when the previous tick saturated high / low, else 0
+    // The integrator as Q16.16 counts, for tests and telemetry.
+    int32_t integral_q16() const { return integral_q8 * 256; }
 };
 
 }  // namespace uk

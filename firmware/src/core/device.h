@@ -13,6 +13,7 @@
 #include "frame.h"
 #include "params.h"
 #include "store.h"
+#include "wheel.h"
 
 namespace uk {
 
@@ -50,17 +51,6 @@ private:
         uint8_t code;
         int32_t detail;
     };
-    // One wheel's run state. The tick reaches every field at a constant offset from one pointer
-    // (an indexed array per field costs an address computation per access on AVR).
-    struct WheelRun {
-        ControllerInput in;     // this tick's reference and measurement (telemetry reports them)
-        WheelController ctl;
-        ControllerGains gains;  // taken from params_ at RUN (parameters cannot change during a run)
-        int32_t counts_prev;    // raw encoder count at the previous tick
-        int16_t pwm;            // last command, PWM_FULL_SCALE units
-        uint16_t stall_ms;
-        uint8_t invert;         // polarity bits of this wheel: 1 encoder, 2 motor
-    };
 
     // Link layer and dispatch (device_link.cpp).
     void service_rx();
@@ -84,9 +74,9 @@ private:
 
     // Control, safety and telemetry (device_control.cpp).
     void control_tick(uint8_t missed);
-    UK_NOINLINE uint16_t control_wheel(uint8_t wheel, WheelRun& s, int32_t counts);
+    uint16_t check_stall(uint8_t wheel, WheelRun& s);
     void start_wheel(uint8_t wheel, int32_t counts);
-    void drive(uint8_t wheel, WheelRun& s, int16_t pwm);
+    void drive(uint8_t wheel, const WheelRun& s);
     void motors_off();
     void raise_fault(uint16_t bits);
     void estop();

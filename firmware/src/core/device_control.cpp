@@ -92,19 +92,15 @@ void Device::start_wheel(uint8_t wheel, int32_t counts) {
     s.ctl.reset();
     s.gains = params_.gains(wheel);
     s.counts_prev = counts;
-    s.pwm = 0;
+    s.pwm = s.duty = 0;
+    s.moved = 0;
     s.stall_ms = 0;
     const int32_t polarity = params_.get(proto::param::POLARITY);
     s.invert = static_cast<uint8_t>((polarity >> wheel) & 1u) | static_cast<uint8_t>(((polarity >> (wheel + 2u)) & 1u) << 1);
 }
 
-// Write one wheel's command: PWM_FULL_SCALE units -> timer counts (x 25/32 = 800/1024), polarity.
-void Device::drive(uint8_t wheel, WheelRun& s, int16_t pwm) {
-    s.pwm = pwm;
-    const uint16_t mag = static_cast<uint16_t>(pwm < 0 ? -pwm : pwm);  // <= 1024: x 25 fits 16 bits
-    const int16_t duty = static_cast<int16_t>(static_cast<uint16_t>(mag * 25u) >> 5);
-    hal::motor_write(wheel, (pwm < 0) != ((s.invert & 2u) != 0) ? static_cast<int16_t>(-duty) : duty);
-}
+// Write one wheel's command (the duty its control tick computed) to the motor driver.
+void Device::drive(uint8_t wheel, const WheelRun& s) { hal::motor_write(wheel, s.duty); }
 
 // Both motors off and the driver in standby.
 void Device::motors_off() {
@@ -186,20 +182,12 @@ void Device::end_run() {
     queue_event(v(proto::Event::STOPPED), static_cast<int32_t>(run_tick_));
 }
 
-// Measurement, controller, motor command and stall check of one wheel (its reference is set);
-// returns its stall fault bit or 0.
-uint16_t Device::control_wheel(uint8_t w, WheelRun& s, int32_t counts) {
-    const uint32_t raw = static_cast<uint32_t>(counts) - static_cast<uint32_t>(s.counts_prev);
-    s.counts_prev = counts;
-    const int32_t delta = (s.invert & 1u) ? -static_cast<int32_t>(raw) : static_cast<int32_t>(raw);
-    s.in.meas_counts = static_cast<int32_t>(static_cast<uint32_t>(s.in.meas_counts) + static_cast<uint32_t>(delta));
-    s.in.meas_rate_q16 = static_cast<int32_t>(static_cast<uint32_t>(delta) << 16);
-    const ControllerOutput out = s.ctl.step(s.gains, s.in);
-    if (out.saturated) sat_flags_ |= static_cast<uint8_t>(1u << w);
-    drive(w, s, out.pwm);
-    const int16_t mag = out.pwm < 0 ? static_cast<int16_t>(-out.pwm) : out.pwm;
-    const int32_t stall_time = params_.get(proto::param::STALL_TIME_MS);
-    if (stall_time != 0 && out.pwm != 0 && mag >= params_.get(proto::param::STALL_PWM) && delta == 0) {
+// Stall check of one wheel after its controller ran: its stall fault bit or 0.
+uint16_t Device::check_stall(uint8_t w, WheelRun& s) {
+    const uint16_t stall_time = static_cast<uint16_t>(params_.get(proto::param::STALL_TIME_MS));
+    const int16_t mag = s.pwm < 0 ? static_cast<int16_t>(-s.pwm) : s.pwm;
+    if (stall_time != 0 && s.pwm != 0 && mag >= static_cast<int16_t>(params_.get(proto::param::STALL_PWM)) &&
+        s.moved == 0) {
         s.stall_ms = static_cast<uint16_t>(s.stall_ms + TICK_MS);
         if (s.stall_ms >= stall_time) return w ? proto::fault_bit::STALL_RIGHT : proto::fault_bit::STALL_LEFT;
     } else {
@@ -227,13 +215,16 @@ void Device::control_tick(uint8_t missed) {
     }
     ++run_tick_;
     bool ramp_done = false;
+    WheelExecutor* ex = nullptr;  // no executor: the references are set here
     if (running) {
-        // Written out per wheel: constant offsets, no index arithmetic (this is the hot path).
-        const bool moved = exec_.advance();
-        wheel_[0].in.ref_rate_q16 = moved ? exec_.rate_q16(0) : 0;
-        wheel_[0].in.ref_pos_q16 = exec_.position_q16(0);
-        wheel_[1].in.ref_rate_q16 = moved ? exec_.rate_q16(1) : 0;
-        wheel_[1].in.ref_pos_q16 = exec_.position_q16(1);
+        if (exec_.begin_tick()) {
+            ex = exec_.wheels();
+        } else {  // a table with no ticks
+            for (uint8_t w = 0; w < 2; ++w) {
+                wheel_[w].in.ref_rate_q16 = 0;
+                wheel_[w].in.ref_pos_q16 = exec_.position_q16(w);
+            }
+        }
     } else {
         const int32_t step = params_.get(proto::param::STOP_RAMP);
         for (uint8_t w = 0; w < 2; ++w) {
@@ -243,9 +234,12 @@ void Device::control_tick(uint8_t missed) {
         }
         ramp_done = wheel_[0].in.ref_rate_q16 == 0 && wheel_[1].in.ref_rate_q16 == 0;
     }
-    sat_flags_ = 0;
-    uint16_t stall_bits = control_wheel(0, wheel_[0], counts[0]);
-    stall_bits |= control_wheel(1, wheel_[1], counts[1]);
+    tick_wheels(wheel_, ex, counts);
+    drive(0, wheel_[0]);
+    drive(1, wheel_[1]);
+    sat_flags_ = static_cast<uint8_t>((wheel_[0].ctl.sat_dir != 0 ? 1u : 0u) | (wheel_[1].ctl.sat_dir != 0 ? 2u : 0u));
+    uint16_t stall_bits = check_stall(0, wheel_[0]);
+    stall_bits |= check_stall(1, wheel_[1]);
     const int32_t link_timeout = params_.get(proto::param::LINK_TIMEOUT_MS);
     if (link_timeout != 0) {
         if (since_frame_ms_ < 0xFFFF - TICK_MS) since_frame_ms_ = static_cast<uint16_t>(since_frame_ms_ + TICK_MS);

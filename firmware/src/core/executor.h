@@ -34,6 +34,21 @@ struct Setpoint {
     uint32_t position_q16;  // low 32 bits of the Q16 position setpoint at the end of this tick
 };
 
+// One tick of a wheel's integration, rules 3 to 5: D += J, R += D, P += R (each mod 2^64).
+inline void integrate(WheelExecutor& w) {
+    add64(w.d, w.j);
+    add64(w.r, w.d);
+    add64(w.p, w.r);
+}
+
+// A wheel's setpoint after integrate(): rate and position as Setpoint defines them.
+inline Setpoint setpoint(const WheelExecutor& w) {
+    Setpoint s;
+    s.rate_q16 = static_cast<int32_t>(mid32(w.r));
+    s.position_q16 = mid32(w.p);
+    return s;
+}
+
 class Executor {
 public:
     // Start a run of a validated table: all state zero, tick counter 0.
@@ -41,13 +56,20 @@ public:
     // Advance one tick and write both wheels' setpoints; after the end, rate 0 and position held.
     void step(Setpoint out[2]);
     // Advance both wheels one tick; false (and nothing moves) once the table has ended.
-    UK_NOINLINE bool advance();
+    bool advance();
+    // The bookkeeping half of advance(): enter new segments and count the tick, leaving both
+    // wheels' integration to the caller (integrate(), or the AVR control tick: wheel.h); false
+    // (and nothing changes) once the table has ended.
+    bool begin_tick();
+    // Both wheels' state, for the control tick that integrates them.
+    WheelExecutor* wheels() { return wheel_; }
     // A wheel's rate setpoint of the last tick, Q16.16 counts per tick (valid after advance()).
     int32_t rate_q16(uint8_t wheel) const { return static_cast<int32_t>(mid32(wheel_[wheel & 1u].r)); }
     // A wheel's position setpoint: the low 32 bits of P >> 16 (Setpoint::position_q16).
     uint32_t position_q16(uint8_t wheel) const { return mid32(wheel_[wheel & 1u].p); }
-    // Decode each wheel's next segment if not done yet (call between ticks: keeps varint decoding
-    // and EEPROM reads out of the control tick).
+    // Decode each wheel's next segment if not done yet, and enter it once the current one has
+    // run out (call between ticks: keeps varint decoding, EEPROM reads and segment changes out
+    // of the control tick).
     void prefetch();
     // STOP ramp after the table: move a wheel's position by a Q16.16 rate; returns the position
     // as Setpoint::position_q16 does.
@@ -64,7 +86,6 @@ public:
 private:
     UK_NOINLINE void decode_next(WheelExecutor& w);
     UK_NOINLINE void enter_segment(WheelExecutor& w);
-    void advance(WheelExecutor& w);
 
     WheelExecutor wheel_[2];
     ByteSource src_;

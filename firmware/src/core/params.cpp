@@ -41,14 +41,10 @@ bool Params::assign(const int32_t* values) {
 
 // See params.h.
 ControllerGains Params::gains(uint8_t wheel) const {
-    ControllerGains g;
-    g.kp_q16 = get(proto::param::KP);
-    g.ki_q16 = get(proto::param::KI);
-    g.kx_q16 = get(proto::param::KX);
-    g.ff_q16 = get(wheel ? proto::param::FF_RIGHT : proto::param::FF_LEFT);
-    g.deadband_pwm = static_cast<int16_t>(get(wheel ? proto::param::DEADBAND_RIGHT : proto::param::DEADBAND_LEFT));
-    g.pwm_limit = static_cast<int16_t>(get(proto::param::PWM_LIMIT));
-    return g;
+    return controller_gains(get(proto::param::KP), get(proto::param::KI), get(proto::param::KX),
+                            get(wheel ? proto::param::FF_RIGHT : proto::param::FF_LEFT),
+                            static_cast<int16_t>(get(wheel ? proto::param::DEADBAND_RIGHT : proto::param::DEADBAND_LEFT)),
+                            static_cast<int16_t>(get(proto::param::PWM_LIMIT)));
 }
 
 }  // namespace uk

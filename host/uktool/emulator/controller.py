@@ -18,12 +18,6 @@ def clamp_sym(v: int, limit: int) -> int:
     return limit if v > limit else (-limit if v < -limit else v)
 
 
-# floor(gain * value / 2^32): a Q16.16 gain times a Q16.16 quantity, in PWM units (fixed.h
-# forms it from four 16 x 16-bit products).
-def mul_q16_q16(gain: int, value: int) -> int:
-    return (gain * value) >> 32
-
-
 # Saturate to int16.
 def sat16(v: int) -> int:
     return 32767 if v > 32767 else (-32768 if v < -32768 else v)
@@ -45,6 +39,13 @@ class Gains:
     ff_q16: int
     deadband_pwm: int
     pwm_limit: int
+
+
+# The four products of a tick, in Q16 PWM: each Q16.16 gain enters in the width the firmware
+# multiplies it with (kp, ff >> 8 in Q8; ki, kx >> 4 in Q12), and the sum is exact.
+def product_sum(g: Gains, ref: int, e_rate8: int, integral4: int, e_pos4: int) -> int:
+    return ((g.ff_q16 >> 8) * (ref >> 8) + (g.kp_q16 >> 8) * e_rate8
+            + (g.ki_q16 >> 4) * integral4 + (g.kx_q16 >> 4) * e_pos4)
 
 
 @dataclass
@@ -69,18 +70,16 @@ class WheelController:
              meas_rate_q16: int) -> tuple[int, bool]:
         ref = clamp_sym(ref_rate_q16, Q16_OPERAND_LIMIT)
         e_rate8 = sat16(as_i32(ref - meas_rate_q16) >> 8)
-        e_pos4 = sat16(as_i32(ref_pos_q16_low - (meas_counts << 16)) >> 12)
+        e_pos4 = as_i32(ref_pos_q16_low - (meas_counts << 16)) >> 12
         hold = (self.sat_dir > 0 and e_rate8 > 0) or (self.sat_dir < 0 and e_rate8 < 0)
         if not hold:
             self.integral_q8 = clamp_sym(self.integral_q8 + e_rate8, INTEGRAL_LIMIT_Q8)
-        u = mul_q16_q16(g.ff_q16, ref)
+        total = product_sum(g, ref, e_rate8, self.integral_q8 >> 4, e_pos4)
+        u = total >> 16
         if ref > 0:
             u += g.deadband_pwm
         elif ref < 0:
             u -= g.deadband_pwm
-        u += (g.kp_q16 * e_rate8) >> 24
-        u += (g.ki_q16 * (self.integral_q8 >> 4)) >> 20
-        u += (g.kx_q16 * e_pos4) >> 20
         limit = g.pwm_limit
         self.sat_dir = 1 if u > limit else (-1 if u < -limit else 0)
         return clamp_sym(u, limit), self.sat_dir != 0

@@ -1,0 +1,42 @@
+// One wheel's run state and its control tick: executor integration, encoder measurement and the
+// controller (controller.h). On AVR one assembly routine does both wheels (wheel_avr.S); the
+// portable C++ here is what other builds run and what the assembly is checked against.
+#ifndef UK_WHEEL_H
+#define UK_WHEEL_H
+
+#include <stdint.h>
+
+#include "controller.h"
+#include "executor.h"
+#include "wheel_layout.h"
+
+namespace uk {
+
+// A wheel's state during a run. wheel_avr.S addresses the fields at the offsets below (AVR
+// packs them without padding); wheel.cpp checks them at compile time.
+struct WheelRun {
+    ControllerInput in;     // this tick's reference and measurement (telemetry reports them)
+    WheelController ctl;
+    ControllerGains gains;  // taken from the parameters at RUN (they cannot change during a run)
+    int32_t counts_prev;    // raw encoder count at the previous tick
+    int16_t pwm;            // command of this tick, PWM_FULL_SCALE units (0 while the motors are off)
+    int16_t duty;           // the same in timer counts (x 25/32 = 800/1024), motor polarity applied
+    uint8_t moved;          // 1 when the encoder counted during this tick, else 0
+    uint8_t invert;         // polarity bits of this wheel: 1 encoder, 2 motor
+    uint16_t stall_ms;      // how long the wheel has been driven without moving
+};
+
+// Measurement and controller of one wheel whose in.ref_* is set, from the raw latched encoder
+// count: in.meas_*, moved, counts_prev, ctl, pwm and duty are updated (portable C++).
+void control_wheel_portable(WheelRun& s, int32_t counts);
+
+// One control tick of both wheels: when `ex` is given (the table runs, Executor::begin_tick()
+// done) each wheel's executor integrates and its setpoint becomes in.ref_*; otherwise in.ref_* is
+// already set (STOP ramp). Then measurement and controller of each wheel.
+void tick_wheels(WheelRun wheels[2], WheelExecutor* ex, const int32_t counts[2]);
+// tick_wheels() in portable C++ (what it is on other builds; the AVR assembly's reference).
+void tick_wheels_portable(WheelRun wheels[2], WheelExecutor* ex, const int32_t counts[2]);
+
+}  // namespace uk
+
+#endif  // UK_WHEEL_H
