@@ -34,7 +34,17 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--profile", type=Path, default=None, metavar="FILE",
                         help="write the tick's cycles per instruction address to FILE and print "
                              "where they go (functions, source lines)")
+    parser.add_argument("--tick-log", type=Path, default=None, metavar="FILE",
+                        help="write one line per tick (rise cycle, span, own cycles) to FILE and "
+                             "print the longest ticks")
     return parser.parse_args(argv)
+
+
+# The longest ticks of a --tick-log file (by their own cycles), as printable lines.
+def longest_ticks(path: Path, count: int = 5) -> list[str]:
+    rows = [tuple(int(v) for v in line.split()) for line in path.read_text().splitlines() if line]
+    rows.sort(key=lambda r: r[2], reverse=True)
+    return [f"  at {rise / 16e6:9.4f} s: own {own}, span {span}" for rise, span, own in rows[:count]]
 
 
 # Upload and run a mission on the robot's port until the device reports the run over.
@@ -65,10 +75,11 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         idle = args.idle or elf == avr.TEST_FIRMWARE
         profile = args.profile
+        extra = (("--profile", str(profile)) if profile else ()) + \
+                (("--tick-log", str(args.tick_log)) if args.tick_log else ())
         robot = avr.AvrRobot(
             elf, eeprom_path=Path(tmp) / "eeprom.bin",
-            duration_s=args.seconds if idle else None, realtime=args.realtime,
-            extra_args=("--profile", str(profile)) if profile else (),
+            duration_s=args.seconds if idle else None, realtime=args.realtime, extra_args=extra,
         )
         robot.start()
         if idle:
@@ -96,6 +107,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  own (no ISRs): mean {tick['own_mean_cycles']:.1f}, max {tick['own_max_cycles']} "
           f"({own_verdict} the budget; the span above includes interrupt handlers that ran in it)")
     print(f"CPU share:       {100 * tick['cpu_share']:.3f} %")
+    if args.tick_log:
+        print("longest ticks:")
+        print("\n".join(longest_ticks(args.tick_log)))
     return 0
 
 

@@ -1,4 +1,3 @@
-#include <stdlib.h>
 /* The robot around the MCU: see board.h. */
 #include "board.h"
 
@@ -26,6 +25,7 @@ static avr_cycle_count_t g_rise_cycle;
 static uint64_t g_isr_cycles_in_tick;
 static int g_scope_high;
 static int g_require_stby;
+static FILE *g_tick_log;
 
 /* 16-bit register at a data address (low byte first). */
 static uint16_t reg16(const avr_t *avr, uint16_t addr)
@@ -192,8 +192,9 @@ static void on_scope(avr_irq_t *irq, uint32_t value, void *param)
         uint64_t high = avr->cycle - g_rise_cycle;
         uint64_t own = high > g_isr_cycles_in_tick ? high - g_isr_cycles_in_tick : 0;
         g_tick.total_own_cycles += own;
-        { static FILE *tl; if (!tl && getenv("UK_TICK_LOG")) tl = fopen(getenv("UK_TICK_LOG"), "w");
-          if (tl) fprintf(tl, "%llu %llu %llu\n", (unsigned long long)g_rise_cycle, (unsigned long long)high, (unsigned long long)own); }
+        if (g_tick_log)
+            fprintf(g_tick_log, "%llu %llu %llu\n", (unsigned long long)g_rise_cycle,
+                    (unsigned long long)high, (unsigned long long)own);
         if (own > g_tick.max_own_cycles) g_tick.max_own_cycles = own;
         g_tick.count++;
         g_tick.total_high_cycles += high;
@@ -205,6 +206,12 @@ static void on_scope(avr_irq_t *irq, uint32_t value, void *param)
         g_tick.last_high_cycles = high;
     }
     g_scope_high = value != 0;
+}
+
+/* Log every tick to f (NULL = none): see board.h. */
+void uk_board_set_tick_log(FILE *f)
+{
+    g_tick_log = f;
 }
 
 /* Attach to the MCU. */

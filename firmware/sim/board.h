@@ -36,6 +36,9 @@ double uk_board_pwm_duty(const avr_t *avr, int channel);
 void uk_board_init(avr_t *avr, const uk_plant_params *params, FILE *truth,
                    uint32_t truth_period_steps, int require_stby);
 
+/* Log every control tick to f (NULL = none): one line "rise_cycle span_cycles own_cycles". */
+void uk_board_set_tick_log(FILE *f);
+
 /* Arm the plant timer and drive the encoder pins (at start and after every MCU reset). */
 void uk_board_arm(avr_t *avr);
 

@@ -27,7 +27,7 @@
 
 /* Command-line options. */
 typedef struct options {
-    const char *elf, *eeprom_path, *truth_path, *stats_path, *profile_path, *uart_log_path;
+    const char *elf, *eeprom_path, *truth_path, *stats_path, *profile_path, *uart_log_path, *tick_log_path;
     int use_pty, tcp_port, realtime, tb6612;
     double truth_rate_hz, report_every_s, eeprom_write_us;
     uint64_t stop_at_cycle, stop_after_eeprom_writes, reset_after_eeprom_writes;
@@ -62,6 +62,7 @@ static void usage(const char *why)
             "  [--stop-at-cycle N] [--duration SIM_S] [--stop-after-eeprom-writes K]\n"
             "  [--reset-after-eeprom-writes K]   (SIGUSR1 also resets the MCU)\n"
             "  [--profile FILE]   (cycles per instruction address while the tick pin PC0 is high)\n"
+            "  [--tick-log FILE]  (one line per control tick: rise cycle, span, own cycles)\n"
             "  [--uart-log FILE]  (every UART byte with its cycle)\n"
             "  [--eeprom-write-us US]   (EEPE stays set US microseconds per byte; default 0)\n"
             "  plant: [--wheel-radius M] [--track-width M] [--counts-per-rev N] [--gain RADPS]\n"
@@ -109,6 +110,7 @@ static void parse_options(int argc, char **argv)
         else if (!strcmp(name, "stats")) g_opt.stats_path = v;
         else if (!strcmp(name, "profile")) g_opt.profile_path = v;
         else if (!strcmp(name, "uart-log")) g_opt.uart_log_path = v;
+        else if (!strcmp(name, "tick-log")) g_opt.tick_log_path = v;
         else if (!strcmp(name, "eeprom-write-us")) g_opt.eeprom_write_us = number_arg(name, v);
         else if (!strcmp(name, "truth-rate")) g_opt.truth_rate_hz = number_arg(name, v);
         else if (!strcmp(name, "report-every")) g_opt.report_every_s = number_arg(name, v);
@@ -430,6 +432,12 @@ int main(int argc, char **argv)
         return 2;
     }
     uk_uart_set_log(uart_log);
+    FILE *tick_log = NULL;
+    if (g_opt.tick_log_path && !(tick_log = fopen(g_opt.tick_log_path, "w"))) {
+        fprintf(stderr, "uk_sim: cannot write %s: %s\n", g_opt.tick_log_path, strerror(errno));
+        return 2;
+    }
+    uk_board_set_tick_log(tick_log);
     read_eeprom();
     uint32_t truth_steps = (uint32_t)(1.0 / (UK_PLANT_STEP_S * g_opt.truth_rate_hz) + 0.5);
     uk_board_init(g_avr, &g_opt.plant, truth, truth_steps, g_opt.tb6612);
@@ -455,6 +463,8 @@ int main(int argc, char **argv)
     uk_uart_close();
     if (uart_log)
         fclose(uart_log);
+    if (tick_log)
+        fclose(tick_log);
     uk_board_log_truth(g_avr);
     if (truth)
         fclose(truth);

@@ -73,8 +73,7 @@ private:
     bool run_start(const uint8_t* payload);
 
     // Control, safety and telemetry (device_control.cpp).
-    void control_tick(uint8_t missed);
-    uint16_t check_stall(uint8_t wheel, WheelRun& s);
+    UK_NOINLINE void control_tick(uint8_t missed);
     void start_wheel(uint8_t wheel, int32_t counts);
     void drive(uint8_t wheel, const WheelRun& s);
     void motors_off();
@@ -132,7 +131,6 @@ private:
     bool telemetry_due_;
     uint8_t telemetry_flags_;
     bool table_end_;
-    uint8_t sat_flags_;
 };
 
 }  // namespace uk

@@ -26,6 +26,18 @@ inline int32_t ramp_to_zero(int32_t rate, int32_t step) {
     return 0;
 }
 
+// One wheel's stall timer after its controller ran: counts the time it is driven at stall_pwm or
+// more without moving; true once that reaches stall_time_ms.
+inline bool stall_step(WheelRun& s, uint16_t stall_time_ms, int16_t stall_pwm) {
+    const int16_t mag = s.pwm < 0 ? static_cast<int16_t>(-s.pwm) : s.pwm;
+    if (s.moved != 0 || s.pwm == 0 || mag < stall_pwm) {
+        s.stall_ms = 0;
+        return false;
+    }
+    s.stall_ms = static_cast<uint16_t>(s.stall_ms + TICK_MS);
+    return s.stall_ms >= stall_time_ms;
+}
+
 // Bits 32..63 as int32: the integer counts of a 2^-32 count position.
 inline int32_t counts_of(const U64& p) { return static_cast<int32_t>(p.hi); }
 
@@ -182,20 +194,6 @@ void Device::end_run() {
     queue_event(v(proto::Event::STOPPED), static_cast<int32_t>(run_tick_));
 }
 
-// Stall check of one wheel after its controller ran: its stall fault bit or 0.
-uint16_t Device::check_stall(uint8_t w, WheelRun& s) {
-    const uint16_t stall_time = static_cast<uint16_t>(params_.get(proto::param::STALL_TIME_MS));
-    const int16_t mag = s.pwm < 0 ? static_cast<int16_t>(-s.pwm) : s.pwm;
-    if (stall_time != 0 && s.pwm != 0 && mag >= static_cast<int16_t>(params_.get(proto::param::STALL_PWM)) &&
-        s.moved == 0) {
-        s.stall_ms = static_cast<uint16_t>(s.stall_ms + TICK_MS);
-        if (s.stall_ms >= stall_time) return w ? proto::fault_bit::STALL_RIGHT : proto::fault_bit::STALL_LEFT;
-    } else {
-        s.stall_ms = 0;
-    }
-    return 0;
-}
-
 // One control tick: measure, advance the executor or the STOP ramp, control, check safety.
 void Device::control_tick(uint8_t missed) {
     hal::scope_pin(true);
@@ -235,37 +233,46 @@ void Device::control_tick(uint8_t missed) {
         ramp_done = wheel_[0].in.ref_rate_q16 == 0 && wheel_[1].in.ref_rate_q16 == 0;
     }
     tick_wheels(wheel_, ex, counts);
-    drive(0, wheel_[0]);
-    drive(1, wheel_[1]);
-    sat_flags_ = static_cast<uint8_t>((wheel_[0].ctl.sat_dir != 0 ? 1u : 0u) | (wheel_[1].ctl.sat_dir != 0 ? 2u : 0u));
-    uint16_t stall_bits = check_stall(0, wheel_[0]);
-    stall_bits |= check_stall(1, wheel_[1]);
-    const int32_t link_timeout = params_.get(proto::param::LINK_TIMEOUT_MS);
+    uint16_t fault_bits = 0;
+    const uint16_t stall_time_ms = static_cast<uint16_t>(params_.get(proto::param::STALL_TIME_MS));
+    if (stall_time_ms != 0) {
+        const int16_t stall_pwm = static_cast<int16_t>(params_.get(proto::param::STALL_PWM));
+        if (stall_step(wheel_[0], stall_time_ms, stall_pwm)) fault_bits = proto::fault_bit::STALL_LEFT;
+        if (stall_step(wheel_[1], stall_time_ms, stall_pwm)) fault_bits |= proto::fault_bit::STALL_RIGHT;
+    } else {
+        wheel_[0].stall_ms = wheel_[1].stall_ms = 0;
+    }
+    const uint16_t link_timeout = static_cast<uint16_t>(params_.get(proto::param::LINK_TIMEOUT_MS));
     if (link_timeout != 0) {
         if (since_frame_ms_ < 0xFFFF - TICK_MS) since_frame_ms_ = static_cast<uint16_t>(since_frame_ms_ + TICK_MS);
         // since_frame_ms_ counts whole ticks from the one after the frame; the frame arrived up
         // to a tick before that, so at least link_timeout_ms has passed once it exceeds the
         // timeout by a tick (spec section 8: "for that long").
-        if (since_frame_ms_ >= link_timeout + TICK_MS) stall_bits |= proto::fault_bit::LINK_TIMEOUT;
+        if (since_frame_ms_ >= static_cast<uint32_t>(link_timeout) + TICK_MS) fault_bits |= proto::fault_bit::LINK_TIMEOUT;
     }
+    uint8_t flags = static_cast<uint8_t>((wheel_[0].ctl.sat_dir != 0 ? proto::telemetry_bit::SAT_LEFT : 0u) |
+                                         (wheel_[1].ctl.sat_dir != 0 ? proto::telemetry_bit::SAT_RIGHT : 0u));
     const bool table_done_now = running && exec_.finished();
     if (table_done_now) table_end_ = true;
-    const bool run_ends = ramp_done || stall_bits != 0;
-    uint8_t flags = sat_flags_;
     if (table_end_) flags |= proto::telemetry_bit::TABLE_END;
+    bool send = ramp_done || fault_bits != 0;  // the last tick of a run always reports
     const uint8_t divider = static_cast<uint8_t>(params_.get(proto::param::TELEMETRY_DIVIDER));
-    bool send = run_ends;
     if (divider != 0 && --telemetry_countdown_ == 0) {
         telemetry_countdown_ = divider;
         send = true;
     }
-    if (stall_bits) {
-        raise_fault(stall_bits);
-    } else if (table_done_now) {
-        queue_event(v(proto::Event::TABLE_DONE), static_cast<int32_t>(run_tick_));
-        state_ = v(State::STOPPING);
+    // A run that ends this tick turns the motors off instead of driving them.
+    if (fault_bits) {
+        raise_fault(fault_bits);
     } else if (ramp_done) {
         end_run();
+    } else {
+        drive(0, wheel_[0]);
+        drive(1, wheel_[1]);
+        if (table_done_now) {
+            queue_event(v(proto::Event::TABLE_DONE), static_cast<int32_t>(run_tick_));
+            state_ = v(State::STOPPING);
+        }
     }
     // Formatting and queueing TELEMETRY is I/O, done by loop_once() right after the tick.
     if (send) {

@@ -377,7 +377,6 @@ bool Device::run_start(const uint8_t* payload) {
     telemetry_countdown_ = 1;
     telemetry_dropped_ = false;
     table_end_ = false;
-    sat_flags_ = 0;
     state_ = v(proto::State::RUNNING);
     hal::driver_enable(true);
     hal::led(true);

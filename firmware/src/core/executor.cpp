@@ -9,14 +9,15 @@ namespace uk {
 void Executor::start(const ByteSource& table, const TableHeader& header) {
     src_ = table;
     total_ticks_ = header.total_ticks;
-    tick_ = 0;
+    ticks_left_ = header.total_ticks;
+    change_at_ = header.total_ticks;  // both wheels enter their first segment before the first tick
     slope_shift_ = header.slope_shift;
     curve_shift_ = header.curve_shift;
     for (uint8_t w = 0; w < 2; ++w) {
         WheelExecutor& e = wheel_[w];
         const U64 zero = {0, 0};
         e.p = e.r = e.d = e.j = zero;
-        e.remaining = 0;
+        e.ends_at = header.total_ticks;
         e.next_ready = false;
         e.pos = header.stream_offset(w);
         e.end = static_cast<uint16_t>(e.pos + header.stream_bytes[w]);
@@ -53,11 +54,17 @@ void Executor::prefetch() {
     for (uint8_t i = 0; i < 2; ++i) {
         WheelExecutor& w = wheel_[i];
         if (!w.next_ready && w.pos < w.end) decode_next(w);
-        // A segment that has run out is left here, between ticks, rather than by the next tick.
-        if (w.remaining == 0 && w.next_ready) {
-            enter_segment(w);
-            if (w.pos < w.end) decode_next(w);
-        }
+    }
+    // A segment that has run out is left here, between ticks, rather than by the next tick.
+    if (ticks_left_ != 0 && ticks_left_ == change_at_) prefetch_after_change();
+}
+
+// Enter the segments that have run out, then decode the ones after them.
+void Executor::prefetch_after_change() {
+    catch_up();
+    for (uint8_t i = 0; i < 2; ++i) {
+        WheelExecutor& w = wheel_[i];
+        if (!w.next_ready && w.pos < w.end) decode_next(w);
     }
 }
 
@@ -66,23 +73,25 @@ void Executor::enter_segment(WheelExecutor& w) {
     if (!w.next_ready) decode_next(w);
     if (w.next_kind == SEG_SLOPE || w.next_kind == SEG_SLOPE_CURVE) w.d = w.next_d;
     w.j = w.next_j;  // zero unless the segment is a CURVE or SLOPE_CURVE
-    w.remaining = w.next_n;
+    // A validated table never runs a segment past the end; the guard keeps ends_at from wrapping.
+    w.ends_at = w.next_n < ticks_left_ ? ticks_left_ - w.next_n : 0;
     w.next_ready = false;
+}
+
+// Enter each wheel's next segment whose current one has run out; note when the next change is due.
+void Executor::catch_up() {
+    for (uint8_t i = 0; i < 2; ++i) {
+        if (wheel_[i].ends_at == ticks_left_) enter_segment(wheel_[i]);
+    }
+    const uint32_t a = wheel_[0].ends_at, b = wheel_[1].ends_at;
+    change_at_ = a > b ? a : b;  // ticks_left_ counts down: the larger one comes first
 }
 
 // See executor.h.
 bool Executor::begin_tick() {
-    if (tick_ >= total_ticks_) return false;
-    for (uint8_t i = 0; i < 2; ++i) {
-        WheelExecutor& w = wheel_[i];
-        uint32_t left = w.remaining;
-        if (left == 0) {  // prefetch() did not run since the segment ran out
-            enter_segment(w);
-            left = w.remaining;
-        }
-        w.remaining = left - 1;
-    }
-    ++tick_;
+    if (ticks_left_ == 0) return false;
+    if (ticks_left_ == change_at_) catch_up();  // prefetch() did not run since a segment ran out
+    --ticks_left_;
     return true;
 }
 

@@ -17,7 +17,7 @@ struct WheelExecutor {
     U64 r;               // rate setpoint, 2^-32 count per tick
     U64 d;               // change of r per tick
     U64 j;               // change of d per tick
-    uint32_t remaining;  // ticks left in the current segment
+    uint32_t ends_at;    // Executor::ticks_left_ at which the current segment has run out
     uint16_t pos;        // read position in the table
     uint16_t end;        // end of this wheel's stream
     // The next segment, decoded ahead of time by prefetch() so the tick only copies it.
@@ -75,9 +75,9 @@ public:
     // as Setpoint::position_q16 does.
     uint32_t coast(uint8_t wheel, int32_t rate_q16);
     // Ticks executed so far (saturates at total_ticks).
-    uint32_t tick() const { return tick_; }
+    uint32_t tick() const { return total_ticks_ - ticks_left_; }
     // True once total_ticks ticks have been executed.
-    bool finished() const { return tick_ >= total_ticks_; }
+    bool finished() const { return ticks_left_ == 0; }
     // Full 64-bit position setpoint >> 16 of a wheel (for tests and telemetry).
     int64_t position_q16_full(uint8_t wheel) const;
     // Raw position accumulator P of a wheel (2^-32 count, two's complement bits).
@@ -86,11 +86,14 @@ public:
 private:
     UK_NOINLINE void decode_next(WheelExecutor& w);
     UK_NOINLINE void enter_segment(WheelExecutor& w);
+    UK_NOINLINE void catch_up();
+    UK_NOINLINE void prefetch_after_change();
 
     WheelExecutor wheel_[2];
     ByteSource src_;
     uint32_t total_ticks_;
-    uint32_t tick_;
+    uint32_t ticks_left_;  // total_ticks_ minus the ticks executed
+    uint32_t change_at_;   // ticks_left_ at which the next segment change is due (either wheel)
     uint8_t slope_shift_;
     uint8_t curve_shift_;
 };

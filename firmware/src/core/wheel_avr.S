@@ -322,20 +322,12 @@ uk_tick_wheels:
     sbrc r18, 3
     ori r18, 0xF0
 
-    ; ---- REF = clamp(ref, 2^30 - 1) ----
+    ; ---- REF = clamp(ref, 2^30 - 1), but -2^30 is kept: it gives the same E8, REF >> 8 and sign
+    ; as -(2^30 - 1) (their low bytes differ, and no result reads REF0 but the sign test) ----
     mov r0, REF3
     lsl r0
     eor r0, REF3
-    brmi 3f
-    cp REF0, ZERO
-    cpc REF1, ZERO
-    cpc REF2, ZERO
-    ldi r23, 0xC0
-    cpc REF3, r23
-    brne 5f
-    inc REF0
-    rjmp 5f
-3:
+    brpl 5f
     sbrc REF3, 7
     rjmp 4f
     ldi r23, 0xFF

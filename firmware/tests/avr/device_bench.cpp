@@ -1,7 +1,8 @@
 // Cycle count of the whole control tick on the ATmega328P, run on simavr: the real core (Device,
 // store, executor, controller) over a minimal HAL with RAM EEPROM and a RAM serial queue; Timer1
 // at the CPU clock times the span the scope pin would be high. Output on the UART:
-//   "tick cycles: mean M max X over N ticks"
+//   "tick cycles: mean M max X over N ticks (state S)" for the running ticks, then the same for
+//   the ticks of the STOP ramp that follows, and "last tick cycles: L" for the one that ends it.
 #include <avr/interrupt.h>
 #include <avr/io.h>
 #include <avr/sleep.h>
@@ -22,8 +23,25 @@ uint16_t rx_len, rx_pos, rx_peek;  // rx_peek: next byte serial_peek() returns
 bool tick_due;
 int32_t counts[2];
 uint16_t t_start;
-uint32_t t_sum, t_n;
-uint16_t t_max;
+uint8_t state_at_start;
+// Mean and max of the ticks that began in one state.
+struct Spans {
+    uint32_t sum, n;
+    uint16_t max;
+    // Add one tick of `d` cycles.
+    void add(uint16_t d) {
+        sum += d;
+        ++n;
+        if (d > max) max = d;
+    }
+    // Print "<what> cycles: mean M max X over N ticks".
+    void print(const char* what) const {
+        printf("%s cycles: mean %lu max %u over %lu ticks\r\n", what, static_cast<unsigned long>(n ? sum / n : 0),
+               max, static_cast<unsigned long>(n));
+    }
+};
+Spans running, stopping;
+uint16_t last_tick;
 uk::Device dev;
 
 // Append one request frame to the receive queue.
@@ -68,13 +86,18 @@ void scope_pin(bool high) {
     if (high) {
         PORTC |= 1u;  // the span, for a cycle profiler watching PC0 as on the real board
         t_start = now;
+        state_at_start = dev.state();
     } else {
         PORTC &= static_cast<uint8_t>(~1u);
         const uint16_t d = static_cast<uint16_t>(now - t_start);
-        if (dev.state() == static_cast<uint8_t>(proto::State::RUNNING)) {
-            t_sum += d;
-            ++t_n;
-            if (d > t_max) t_max = d;
+        const bool ends = dev.state() != state_at_start;
+        if (state_at_start == static_cast<uint8_t>(proto::State::RUNNING)) running.add(d);
+        if (state_at_start == static_cast<uint8_t>(proto::State::STOPPING)) {
+            if (ends) {
+                last_tick = d;
+            } else {
+                stopping.add(d);
+            }
         }
     }
 }
@@ -83,7 +106,7 @@ uint8_t reset_cause() { return 1; }
 }  // namespace hal
 }  // namespace uk
 
-// Boot, upload and run the circle, time 300 running ticks, print the figures.
+// Boot, upload and run the circle, time 300 running ticks, stop, time the ramp; print the figures.
 int main() {
     avr_check::stdout_to_uart();
     TCCR1A = 0;
@@ -107,9 +130,17 @@ int main() {
         tick_due = true;
         for (uint8_t i = 0; i < 4; ++i) dev.loop_once();
     }
-    printf("tick cycles: mean %lu max %u over %lu ticks (state %u)\r\n",
-           static_cast<unsigned long>(t_n ? t_sum / t_n : 0), t_max, static_cast<unsigned long>(t_n),
-           dev.state());
+    const uint8_t stop_seq = 5;
+    queue(0x21, stop_seq, nullptr, 0);  // STOP
+    for (uint16_t k = 0; k < 400 && dev.state() != static_cast<uint8_t>(uk::proto::State::READY); ++k) {
+        counts[0] += 5;
+        counts[1] += 9;
+        tick_due = true;
+        for (uint8_t i = 0; i < 4; ++i) dev.loop_once();
+    }
+    running.print("tick");
+    stopping.print("stop ramp tick");
+    printf("last tick cycles: %u (state %u)\r\n", last_tick, dev.state());
     cli();
     sleep_mode();
     return 0;

@@ -43,7 +43,10 @@ volatile uint8_t tx_buf[UK_SERIAL_TX_BYTES];
 volatile uint8_t tx_head;  // written by the main loop
 volatile uint8_t tx_tail;  // written by the ISR
 
-volatile int32_t enc_counts[2];
+volatile int32_t enc_counts[2];  // brought up to date by each Timer2 interrupt
+// Counts since the last Timer2 interrupt: the edge interrupt adds to one byte only. Below 128 for
+// any encoder below 63,500 counts/s a wheel (one Timer2 period is 2 ms).
+volatile int8_t enc_steps[2];
 volatile uint8_t enc_prev_state;  // last sampled encoder pins, bit layout of UK_ENC_PIN
 volatile int8_t commanded_sign[2];  // for the single-channel fallback
 
@@ -73,9 +76,15 @@ inline void put_bit(volatile uint8_t& port, uint8_t bit, bool high) {
     }
 }
 
-// Two-bit AB state of one wheel from a sample of the encoder port.
-inline uint8_t wheel_state(uint8_t pins, uint8_t a_bit, uint8_t b_bit) {
-    return static_cast<uint8_t>((((pins >> a_bit) & 1u) << 1) | ((pins >> b_bit) & 1u));
+// QUAD_DELTA index of one wheel from two samples of the encoder port: previous A, previous B,
+// current A, current B from bit 3 down (bit tests: avr-gcc shifts an int otherwise).
+inline __attribute__((always_inline)) uint8_t quad_index(uint8_t prev, uint8_t pins, uint8_t a_bit, uint8_t b_bit) {
+    uint8_t index = 0;
+    if (prev & (1u << a_bit)) index |= 8u;
+    if (prev & (1u << b_bit)) index |= 4u;
+    if (pins & (1u << a_bit)) index |= 2u;
+    if (pins & (1u << b_bit)) index |= 1u;
+    return index;
 }
 
 // Configure all motor pins as outputs, driven low: both wheels coast, the driver is in standby.
@@ -153,6 +162,9 @@ void init() {
     put_bit(UK_SCOPE_PORT, UK_SCOPE_BIT, false);
     pwm_init();
     tick_timer_init();
+    // Timer2 keeps the time here; the Arduino core's millis() interrupt (Timer0 overflow, every
+    // 1.024 ms) would only add jitter to the tick and the encoder interrupt.
+    TIMSK0 = static_cast<uint8_t>(TIMSK0 & ~(1u << TOIE0));
     encoders_init();
     serial_init();
     wdt_enable(WDTO_250MS);
@@ -182,10 +194,11 @@ void tick_counts(int32_t out_counts[2]) {
 void motor_write(uint8_t wheel, int16_t duty) {
     const bool forward = duty > 0;
     const bool backward = duty < 0;
-    uint16_t magnitude = static_cast<uint16_t>(forward ? duty : -duty);
+    uint16_t magnitude = static_cast<uint16_t>(backward ? -duty : duty);
     if (magnitude > PWM_TOP) magnitude = PWM_TOP;
-    commanded_sign[wheel & 1u] = static_cast<int8_t>(forward ? 1 : (backward ? -1 : 0));
+    const int8_t sign = static_cast<int8_t>(forward ? 1 : (backward ? -1 : 0));
     if (wheel == LEFT) {
+        commanded_sign[0] = sign;
         put_bit(UK_LEFT_IN1_PORT, UK_LEFT_IN1_BIT, forward);
         put_bit(UK_LEFT_IN2_PORT, UK_LEFT_IN2_BIT, backward);
         if (magnitude == 0) {
@@ -196,6 +209,7 @@ void motor_write(uint8_t wheel, int16_t duty) {
             TCCR1A |= static_cast<uint8_t>(1u << COM1A1);
         }
     } else {
+        commanded_sign[1] = sign;
         put_bit(UK_RIGHT_IN1_PORT, UK_RIGHT_IN1_BIT, forward);
         put_bit(UK_RIGHT_IN2_PORT, UK_RIGHT_IN2_BIT, backward);
         if (magnitude == 0) {
@@ -297,6 +311,10 @@ using namespace uk::hal;
 
 // Control tick timebase: latch the encoder counts exactly at each control tick.
 ISR(TIMER2_COMPA_vect) {
+    enc_counts[0] += enc_steps[0];  // no edge interrupt can run inside this one
+    enc_counts[1] += enc_steps[1];
+    enc_steps[0] = 0;
+    enc_steps[1] = 0;
     uint8_t phase = static_cast<uint8_t>(tick_phase + 1u);
     if (phase >= uk::TICK_DIVIDER) {
         phase = 0;
@@ -313,18 +331,12 @@ ISR(UK_ENC_VECT) {
     const uint8_t prev = enc_prev_state;
     enc_prev_state = pins;
 #if UK_ENCODER_CHANNELS == 2
-    const uint8_t l_idx = static_cast<uint8_t>(
-        (wheel_state(prev, UK_ENC_LEFT_A, UK_ENC_LEFT_B) << 2) |
-        wheel_state(pins, UK_ENC_LEFT_A, UK_ENC_LEFT_B));
-    const uint8_t r_idx = static_cast<uint8_t>(
-        (wheel_state(prev, UK_ENC_RIGHT_A, UK_ENC_RIGHT_B) << 2) |
-        wheel_state(pins, UK_ENC_RIGHT_A, UK_ENC_RIGHT_B));
-    enc_counts[0] += QUAD_DELTA[l_idx];
-    enc_counts[1] += QUAD_DELTA[r_idx];
+    enc_steps[0] = static_cast<int8_t>(enc_steps[0] + QUAD_DELTA[quad_index(prev, pins, UK_ENC_LEFT_A, UK_ENC_LEFT_B)]);
+    enc_steps[1] = static_cast<int8_t>(enc_steps[1] + QUAD_DELTA[quad_index(prev, pins, UK_ENC_RIGHT_A, UK_ENC_RIGHT_B)]);
 #else
     const uint8_t changed = static_cast<uint8_t>(prev ^ pins);
-    if (changed & (1u << UK_ENC_LEFT_A)) enc_counts[0] += commanded_sign[0];
-    if (changed & (1u << UK_ENC_RIGHT_A)) enc_counts[1] += commanded_sign[1];
+    if (changed & (1u << UK_ENC_LEFT_A)) enc_steps[0] = static_cast<int8_t>(enc_steps[0] + commanded_sign[0]);
+    if (changed & (1u << UK_ENC_RIGHT_A)) enc_steps[1] = static_cast<int8_t>(enc_steps[1] + commanded_sign[1]);
 #endif
 }
 
