@@ -44,7 +44,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 def longest_ticks(path: Path, count: int = 5) -> list[str]:
     rows = [tuple(int(v) for v in line.split()) for line in path.read_text().splitlines() if line]
     rows.sort(key=lambda r: r[2], reverse=True)
-    return [f"  at {rise / 16e6:9.4f} s: own {own}, span {span}" for rise, span, own in rows[:count]]
+    return [f"  at {rise / 16e6:9.4f} s: own {own}, span {span}"
+            for rise, span, own in rows[:count]]
 
 
 # Upload and run a mission on the robot's port until the device reports the run over.

@@ -229,7 +229,8 @@ def test_controller_is_bit_exact_with_the_firmware(tmp_path):
         meas += rng.randrange(-25, 26)
         meas_rate = rng.randrange(-30 << 16, 30 << 16)
         if i % 7 == 0:  # the extremes: rate clamp, saturated errors, position errors of any size
-            rate = rng.choice([-(2**31), -(2**30), 2**30, 2**31 - 1, rng.randrange(-(2**31), 2**31)])
+            rate = rng.choice([-(2**31), -(2**30), 2**30, 2**31 - 1,
+                               rng.randrange(-(2**31), 2**31)])
             meas_rate = rng.choice([0, rng.randrange(-(2**31), 2**31)])
             meas = rng.randrange(-(2**31), 2**31)
         rows.append((rate, pos, meas, meas_rate))
