@@ -113,6 +113,40 @@
 1:
 .endm
 
+; Eight consecutive bytes at Y + off into (LDD8) or from (STD8) eight registers, low byte first.
+.macro LDD8 a0, a1, a2, a3, a4, a5, a6, a7, off
+    ldd \a0, Y + \off
+    ldd \a1, Y + \off + 1
+    ldd \a2, Y + \off + 2
+    ldd \a3, Y + \off + 3
+    ldd \a4, Y + \off + 4
+    ldd \a5, Y + \off + 5
+    ldd \a6, Y + \off + 6
+    ldd \a7, Y + \off + 7
+.endm
+.macro STD8 a0, a1, a2, a3, a4, a5, a6, a7, off
+    std Y + \off, \a0
+    std Y + \off + 1, \a1
+    std Y + \off + 2, \a2
+    std Y + \off + 3, \a3
+    std Y + \off + 4, \a4
+    std Y + \off + 5, \a5
+    std Y + \off + 6, \a6
+    std Y + \off + 7, \a7
+.endm
+
+; a += b, 64 bits in eight registers each, low byte first.
+.macro ADD8 a0, a1, a2, a3, a4, a5, a6, a7, b0, b1, b2, b3, b4, b5, b6, b7
+    add \a0, \b0
+    adc \a1, \b1
+    adc \a2, \b2
+    adc \a3, \b3
+    adc \a4, \b4
+    adc \a5, \b5
+    adc \a6, \b6
+    adc \a7, \b7
+.endm
+
     .section .text.uk_tick_wheels, "ax", @progbits
     .global uk_tick_wheels
     .type uk_tick_wheels, @function
@@ -155,89 +189,16 @@ uk_tick_wheels:
     ldd r19, Z + UK_WR_REF_POS + 3
     rjmp .Lmeasure
 .Lintegrate:
-    ; D (r14..r21) += J (r6..r13)
-    ldd r14, Y + 16
-    ldd r15, Y + 17
-    ldd r16, Y + 18
-    ldd r17, Y + 19
-    ldd r18, Y + 20
-    ldd r19, Y + 21
-    ldd r20, Y + 22
-    ldd r21, Y + 23
-    ldd r6, Y + 24
-    ldd r7, Y + 25
-    ldd r8, Y + 26
-    ldd r9, Y + 27
-    ldd r10, Y + 28
-    ldd r11, Y + 29
-    ldd r12, Y + 30
-    ldd r13, Y + 31
-    add r14, r6
-    adc r15, r7
-    adc r16, r8
-    adc r17, r9
-    adc r18, r10
-    adc r19, r11
-    adc r20, r12
-    adc r21, r13
-    std Y + 16, r14
-    std Y + 17, r15
-    std Y + 18, r16
-    std Y + 19, r17
-    std Y + 20, r18
-    std Y + 21, r19
-    std Y + 22, r20
-    std Y + 23, r21
-    ; R (r6..r13) += D
-    ldd r6, Y + 8
-    ldd r7, Y + 9
-    ldd r8, Y + 10
-    ldd r9, Y + 11
-    ldd r10, Y + 12
-    ldd r11, Y + 13
-    ldd r12, Y + 14
-    ldd r13, Y + 15
-    add r6, r14
-    adc r7, r15
-    adc r8, r16
-    adc r9, r17
-    adc r10, r18
-    adc r11, r19
-    adc r12, r20
-    adc r13, r21
-    std Y + 8, r6
-    std Y + 9, r7
-    std Y + 10, r8
-    std Y + 11, r9
-    std Y + 12, r10
-    std Y + 13, r11
-    std Y + 14, r12
-    std Y + 15, r13
-    ; P (r14..r21) += R
-    ldd r14, Y + 0
-    ldd r15, Y + 1
-    ldd r16, Y + 2
-    ldd r17, Y + 3
-    ldd r18, Y + 4
-    ldd r19, Y + 5
-    ldd r20, Y + 6
-    ldd r21, Y + 7
-    add r14, r6
-    adc r15, r7
-    adc r16, r8
-    adc r17, r9
-    adc r18, r10
-    adc r19, r11
-    adc r20, r12
-    adc r21, r13
-    std Y + 0, r14
-    std Y + 1, r15
-    std Y + 2, r16
-    std Y + 3, r17
-    std Y + 4, r18
-    std Y + 5, r19
-    std Y + 6, r20
-    std Y + 7, r21
+    LDD8 r14, r15, r16, r17, r18, r19, r20, r21, 16     ; D
+    LDD8 r6, r7, r8, r9, r10, r11, r12, r13, 24         ; J
+    ADD8 r14, r15, r16, r17, r18, r19, r20, r21, r6, r7, r8, r9, r10, r11, r12, r13
+    STD8 r14, r15, r16, r17, r18, r19, r20, r21, 16     ; D += J
+    LDD8 r6, r7, r8, r9, r10, r11, r12, r13, 8          ; R
+    ADD8 r6, r7, r8, r9, r10, r11, r12, r13, r14, r15, r16, r17, r18, r19, r20, r21
+    STD8 r6, r7, r8, r9, r10, r11, r12, r13, 8          ; R += D
+    LDD8 r14, r15, r16, r17, r18, r19, r20, r21, 0      ; P
+    ADD8 r14, r15, r16, r17, r18, r19, r20, r21, r6, r7, r8, r9, r10, r11, r12, r13
+    STD8 r14, r15, r16, r17, r18, r19, r20, r21, 0      ; P += R
     ; in.ref_rate = R bytes 2..5 (already REF), in.ref_pos = P bytes 2..5 (r16..r19)
     std Z + UK_WR_REF_RATE, REF0
     std Z + UK_WR_REF_RATE + 1, REF1

@@ -30,6 +30,23 @@ inline void stdout_to_uart() {
     stdout = &out;
 }
 
+// Mean and max of timed spans, in cycles.
+struct Span {
+    uint32_t sum, n;
+    uint16_t max;
+    // Add one span of `d` cycles.
+    void add(uint16_t d) {
+        sum += d;
+        ++n;
+        if (d > max) max = d;
+    }
+    // Print "<what> cycles: mean M max X over N".
+    void print(const char* what) const {
+        printf("%s cycles: mean %lu max %u over %lu\r\n", what, static_cast<unsigned long>(n ? sum / n : 0), max,
+               static_cast<unsigned long>(n));
+    }
+};
+
 }  // namespace avr_check
 
 #endif  // UK_TESTS_AVR_CHECK_H

@@ -1,7 +1,7 @@
 // Cycle count of the whole control tick on the ATmega328P, run on simavr: the real core (Device,
 // store, executor, controller) over a minimal HAL with RAM EEPROM and a RAM serial queue; Timer1
 // at the CPU clock times the span the scope pin would be high. Output on the UART:
-//   "tick cycles: mean M max X over N ticks (state S)" for the running ticks, then the same for
+//   "tick cycles: mean M max X over N" for the running ticks, then the same for
 //   the ticks of the STOP ramp that follows, and "last tick cycles: L" for the one that ends it.
 #include <avr/interrupt.h>
 #include <avr/io.h>
@@ -24,23 +24,7 @@ bool tick_due;
 int32_t counts[2];
 uint16_t t_start;
 uint8_t state_at_start;
-// Mean and max of the ticks that began in one state.
-struct Spans {
-    uint32_t sum, n;
-    uint16_t max;
-    // Add one tick of `d` cycles.
-    void add(uint16_t d) {
-        sum += d;
-        ++n;
-        if (d > max) max = d;
-    }
-    // Print "<what> cycles: mean M max X over N ticks".
-    void print(const char* what) const {
-        printf("%s cycles: mean %lu max %u over %lu ticks\r\n", what, static_cast<unsigned long>(n ? sum / n : 0),
-               max, static_cast<unsigned long>(n));
-    }
-};
-Spans running, stopping;
+avr_check::Span running, stopping;  // the ticks that began in RUNNING, in STOPPING
 uint16_t last_tick;
 uk::Device dev;
 

@@ -1,7 +1,7 @@
 // Where the control tick's cycles go, on the ATmega328P under simavr: the executor's bookkeeping
 // (Executor::begin_tick) and the assembly tick of both wheels (integration, measurement,
 // controllers: tick_wheels) timed alone with Timer1 at the CPU clock, over the compiled circle.
-// Output on the UART: "executor bookkeeping cycles: mean M max X" and "wheels cycles: ...".
+// Output on the UART: "executor bookkeeping cycles: mean M max X over N" and "wheels cycles: ...".
 #include <avr/io.h>
 #include <avr/sleep.h>
 #include <stdio.h>
@@ -12,23 +12,6 @@
 #include "core/wheel.h"
 
 namespace {
-
-// Running mean and max of timed spans.
-struct Span {
-    uint32_t sum;
-    uint16_t max;
-    uint16_t n;
-    // Add one span of `d` cycles.
-    void add(uint16_t d) {
-        sum += d;
-        ++n;
-        if (d > max) max = d;
-    }
-    // Print "<name> cycles: mean M max X".
-    void print(const char* name) const {
-        printf("%s cycles: mean %lu max %u\r\n", name, static_cast<unsigned long>(n ? sum / n : 0), max);
-    }
-};
 
 uk::Executor exec;
 uk::WheelRun wheels[2];
@@ -45,7 +28,7 @@ int main() {
     if (uk::validate_table(src, &h) != uk::TABLE_OK) printf("table invalid\r\n");
     exec.start(src, h);
     for (uk::WheelRun& w : wheels) w.gains = uk::controller_gains(524288, 32768, 131072, 1966080, 80, 1024);
-    Span e_span = {0, 0, 0}, w_span = {0, 0, 0};
+    avr_check::Span e_span = {0, 0, 0}, w_span = {0, 0, 0};
     int32_t counts[2] = {0, 0};
     int32_t sink = 0;
     for (uint16_t k = 0; k < 300; ++k) {
