@@ -213,17 +213,10 @@ void Device::control_tick(uint8_t missed) {
     }
     ++run_tick_;
     bool ramp_done = false;
-    WheelExecutor* ex = nullptr;  // no executor: the references are set here
-    if (running) {
-        if (exec_.begin_tick()) {
-            ex = exec_.wheels();
-        } else {  // a table with no ticks
-            for (uint8_t w = 0; w < 2; ++w) {
-                wheel_[w].in.ref_rate_q16 = 0;
-                wheel_[w].in.ref_pos_q16 = exec_.position_q16(w);
-            }
-        }
-    } else {
+    WheelExecutor* ex = nullptr;  // without it, the references are set here: the STOP ramp
+    if (running && exec_.begin_tick()) {
+        ex = exec_.wheels();
+    } else {  // (RUNNING never outlives the table: the tick that runs its last tick stops it)
         const int32_t step = params_.get(proto::param::STOP_RAMP);
         for (uint8_t w = 0; w < 2; ++w) {
             ControllerInput& in = wheel_[w].in;

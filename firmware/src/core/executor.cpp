@@ -51,17 +51,8 @@ void Executor::decode_next(WheelExecutor& w) {
 
 // See executor.h.
 void Executor::prefetch() {
-    for (uint8_t i = 0; i < 2; ++i) {
-        WheelExecutor& w = wheel_[i];
-        if (!w.next_ready && w.pos < w.end) decode_next(w);
-    }
     // A segment that has run out is left here, between ticks, rather than by the next tick.
-    if (ticks_left_ != 0 && ticks_left_ == change_at_) prefetch_after_change();
-}
-
-// Enter the segments that have run out, then decode the ones after them.
-void Executor::prefetch_after_change() {
-    catch_up();
+    if (ticks_left_ != 0 && ticks_left_ == change_at_) catch_up();
     for (uint8_t i = 0; i < 2; ++i) {
         WheelExecutor& w = wheel_[i];
         if (!w.next_ready && w.pos < w.end) decode_next(w);

@@ -87,7 +87,6 @@ private:
     UK_NOINLINE void decode_next(WheelExecutor& w);
     UK_NOINLINE void enter_segment(WheelExecutor& w);
     UK_NOINLINE void catch_up();
-    UK_NOINLINE void prefetch_after_change();
 
     WheelExecutor wheel_[2];
     ByteSource src_;

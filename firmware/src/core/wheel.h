@@ -12,8 +12,8 @@
 
 namespace uk {
 
-// A wheel's state during a run. wheel_avr.S addresses the fields at the offsets below (AVR
-// packs them without padding); wheel.cpp checks them at compile time.
+// A wheel's state during a run. wheel_avr.S addresses the fields at the offsets of
+// wheel_layout.h (AVR packs them without padding); wheel.cpp checks them at compile time.
 struct WheelRun {
     ControllerInput in;     // this tick's reference and measurement (telemetry reports them)
     WheelController ctl;
