@@ -8,7 +8,6 @@ namespace uk {
 // See executor.h.
 void Executor::start(const ByteSource& table, const TableHeader& header) {
     src_ = table;
-    total_ticks_ = header.total_ticks;
     ticks_left_ = header.total_ticks;
     change_at_ = header.total_ticks;  // both wheels enter their first segment before the first tick
     slope_shift_ = header.slope_shift;

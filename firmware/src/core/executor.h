@@ -20,7 +20,7 @@ struct WheelExecutor {
     uint32_t ends_at;    // Executor::ticks_left_ at which the current segment has run out
     uint16_t pos;        // read position in the table
     uint16_t end;        // end of this wheel's stream
-    // The next segment, decoded ahead of time by prefetch() so the tick only copies it.
+    // The next segment, decoded ahead of time by prefetch(), which also enters it.
     U64 next_d;
     U64 next_j;
     uint32_t next_n;
@@ -51,7 +51,7 @@ inline Setpoint setpoint(const WheelExecutor& w) {
 
 class Executor {
 public:
-    // Start a run of a validated table: all state zero, tick counter 0.
+    // Start a run of a validated table: all state zero, no tick executed.
     void start(const ByteSource& table, const TableHeader& header);
     // Advance one tick and write both wheels' setpoints; after the end, rate 0 and position held.
     void step(Setpoint out[2]);
@@ -74,8 +74,6 @@ public:
     // STOP ramp after the table: move a wheel's position by a Q16.16 rate; returns the position
     // as Setpoint::position_q16 does.
     uint32_t coast(uint8_t wheel, int32_t rate_q16);
-    // Ticks executed so far (saturates at total_ticks).
-    uint32_t tick() const { return total_ticks_ - ticks_left_; }
     // True once total_ticks ticks have been executed.
     bool finished() const { return ticks_left_ == 0; }
     // Full 64-bit position setpoint >> 16 of a wheel (for tests and telemetry).
@@ -90,8 +88,7 @@ private:
 
     WheelExecutor wheel_[2];
     ByteSource src_;
-    uint32_t total_ticks_;
-    uint32_t ticks_left_;  // total_ticks_ minus the ticks executed
+    uint32_t ticks_left_;  // the table's total_ticks minus the ticks executed
     uint32_t change_at_;   // ticks_left_ at which the next segment change is due (either wheel)
     uint8_t slope_shift_;
     uint8_t curve_shift_;
