@@ -1,5 +1,5 @@
 ; The control tick of both wheels in AVR assembly: executor integration, encoder measurement and
-; the controller, bit for bit what wheel.cpp's tick_wheels() does in portable C++ (the controller
+; the controller, bit for bit what wheel.cpp's tick_wheels_portable() does in C++ (the controller
 ; arithmetic is firmware/README.md, "Controller arithmetic"). tests/avr/wheel_check.cpp runs both
 ; on simavr and compares every field they write.
 ;
