@@ -37,7 +37,7 @@ def test_hello_info_and_sessionless_rules(state):
     link, info = session(port)
     assert (info.session_ok, info.board, info.control_period_us) == (1, g.Board.EMULATOR, 10_000)
     # the data region, less room kept for the smallest table (42 B) beside the stored one
-    assert info.table_capacity_bytes == 1024 - 96 - 42 and info.rx_window_bytes == 256
+    assert info.table_capacity_bytes == 1024 - 96 - 42 and info.rx_window_bytes == 192
     # a HELLO with another schema: the session is refused, then only five requests are served
     bad = link.hello(g.Hello(g.PROTOCOL_VERSION, g.SCHEMA_HASH ^ 1))
     assert bad.session_ok == 0
