@@ -97,8 +97,8 @@ bool Executor::advance() {
 void Executor::step(Setpoint out[2]) {
     const bool running = advance();
     for (uint8_t i = 0; i < 2; ++i) {
-        out[i].rate_q16 = running ? rate_q16(i) : 0;
-        out[i].position_q16 = position_q16(i);
+        out[i] = setpoint(wheel_[i]);
+        if (!running) out[i].rate_q16 = 0;
     }
 }
 

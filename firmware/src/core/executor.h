@@ -63,10 +63,6 @@ public:
     bool begin_tick();
     // Both wheels' state, for the control tick that integrates them.
     WheelExecutor* wheels() { return wheel_; }
-    // A wheel's rate setpoint of the last tick, Q16.16 counts per tick (valid after advance()).
-    int32_t rate_q16(uint8_t wheel) const { return static_cast<int32_t>(mid32(wheel_[wheel & 1u].r)); }
-    // A wheel's position setpoint: the low 32 bits of P >> 16 (Setpoint::position_q16).
-    uint32_t position_q16(uint8_t wheel) const { return mid32(wheel_[wheel & 1u].p); }
     // Decode each wheel's next segment if not done yet, and enter it once the current one has
     // run out (call between ticks: keeps varint decoding, EEPROM reads and segment changes out
     // of the control tick).

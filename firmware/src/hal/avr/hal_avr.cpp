@@ -309,7 +309,7 @@ uint8_t reset_cause() { return mcusr_at_boot; }
 
 using namespace uk::hal;
 
-// Control tick timebase: latch the encoder counts exactly at each control tick.
+// Control tick timebase: fold in the encoder edges, latch the counts exactly at each control tick.
 ISR(TIMER2_COMPA_vect) {
     enc_counts[0] += enc_steps[0];  // no edge interrupt can run inside this one
     enc_counts[1] += enc_steps[1];
