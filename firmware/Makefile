@@ -46,6 +46,9 @@ AVR_CFLAGS  := -std=gnu11 $(AVR_COMMON)
 AVR_CXXFLAGS:= -std=gnu++11 -fno-exceptions -fno-threadsafe-statics -fno-rtti $(AVR_COMMON)
 AVR_WARN    := -Wall -Wextra -Werror
 AVR_LDFLAGS := -Os -g -flto -mcall-prologues -mrelax -fuse-linker-plugin -Wl,--gc-sections
+# 1: the control tick of both wheels is the assembly of src/hal/avr/wheel_avr.S; 0: the portable
+# C++ of src/core/wheel.cpp (to measure what the assembly saves: make UK_WHEEL_ASM=0 BUILD=...).
+UK_WHEEL_ASM ?= 1
 
 SRC_CPP := $(shell find src -name '*.cpp' | sort)
 # Assembly (AVR only; the portable C++ beside it serves the other builds).
@@ -65,7 +68,7 @@ $(1): $(BUILD)/$(1)/firmware.hex
 	@$(PYTHON) tools/check_elf.py $(BUILD)/$(1)/firmware.elf --board $(1) \
 	    --flash-max $(FLASH_$(1)) --ram-max $(RAM_$(1))
 
-$(1)_FLAGS := -mmcu=$(MCU_$(1)) -DARDUINO_$(BOARD_$(1)) -I$(CORE_DIR) -I$(ARDUINO_AVR)/variants/$(VARIANT_$(1)) -Isrc -Iinclude -I$(BUILD)/gen
+$(1)_FLAGS := -mmcu=$(MCU_$(1)) -DARDUINO_$(BOARD_$(1)) -DUK_WHEEL_ASM=$(UK_WHEEL_ASM) -I$(CORE_DIR) -I$(ARDUINO_AVR)/variants/$(VARIANT_$(1)) -Isrc -Iinclude -I$(BUILD)/gen
 $(1)_OBJ   := $(patsubst src/%.cpp,$(BUILD)/$(1)/src/%.o,$(SRC_CPP)) $(patsubst src/%.S,$(BUILD)/$(1)/src/%.S.o,$(SRC_ASM)) \
              $(BUILD)/$(1)/firmware.ino.o
 $(1)_CORE  := $(patsubst $(CORE_DIR)/%,$(BUILD)/$(1)/core/%.o,$(CORE_SRC))
@@ -147,10 +150,11 @@ test: $(BUILD)/native/unit_tests $(BUILD)/avr_check/wheel_check.elf
 	    case "$$out" in "WHEEL OK"*) echo "firmware AVR control-tick check: $$out (assembly = C++) on simavr";; \
 	    *) echo "firmware AVR control-tick check: FAILED: $$out" >&2; exit 1;; esac; fi
 
-# The assembly control tick (src/core/wheel_avr.S) against the portable C++ one, on simavr.
-WHEEL_CHECK_SRC := src/core/wheel.cpp src/core/controller.cpp src/core/fixed.cpp src/core/wheel_avr.S
+# The assembly control tick (src/hal/avr/wheel_avr.S) against the portable C++ one, on simavr.
+WHEEL_ASM_SRC   := src/hal/avr/wheel_tick.cpp src/hal/avr/wheel_avr.S
+WHEEL_CHECK_SRC := src/core/wheel.cpp src/core/controller.cpp src/core/fixed.cpp $(WHEEL_ASM_SRC)
 $(BUILD)/avr_check/wheel_check.elf: tests/avr/wheel_check.cpp $(WHEEL_CHECK_SRC) tests/avr/avr_check.h \
-        $(wildcard src/core/*.h)
+        $(wildcard src/core/*.h src/hal/avr/*.h)
 	@mkdir -p $(@D)
 	@$(AVR_CXX) -std=gnu++11 -Os -mmcu=atmega328p -DF_CPU=16000000L -fno-exceptions -Isrc -Iinclude \
 	    -o $@ tests/avr/wheel_check.cpp $(WHEEL_CHECK_SRC)
@@ -179,18 +183,19 @@ fuzz: $(addprefix $(BUILD)/fuzz/fuzz_,$(FUZZ_TARGETS)) $(BUILD)/fuzz/seeds.stamp
 
 # ---------------------------------------------------------------------------------------------
 # Control-tick cycles of the real core on the ATmega328P (simavr), RAM-only HAL: prints a figure.
-$(BUILD)/avr_check/device_bench.elf: tests/avr/device_bench.cpp $(filter src/core/%,$(SRC_CPP) $(SRC_ASM)) tests/avr/avr_check.h \
-        $(wildcard src/core/*.h src/*.h include/*.h)
+BENCH_SRC := $(filter src/core/%,$(SRC_CPP)) $(WHEEL_ASM_SRC)
+$(BUILD)/avr_check/device_bench.elf: tests/avr/device_bench.cpp $(BENCH_SRC) tests/avr/avr_check.h \
+        $(wildcard src/core/*.h src/hal/avr/*.h include/*.h)
 	@mkdir -p $(@D)
 	@$(AVR_CXX) $(AVR_CXXFLAGS) -mmcu=atmega328p -DUK_EEPROM_BYTES=384 -Isrc -Iinclude \
-	    -Wl,--gc-sections -o $@ tests/avr/device_bench.cpp $(filter src/core/%,$(SRC_CPP) $(SRC_ASM))
+	    -Wl,--gc-sections -o $@ tests/avr/device_bench.cpp $(BENCH_SRC)
 
 # The executor's and one controller's share of the tick, timed alone.
-$(BUILD)/avr_check/tick_parts.elf: tests/avr/tick_parts.cpp $(filter src/core/%,$(SRC_CPP) $(SRC_ASM)) tests/avr/avr_check.h \
-        $(wildcard src/core/*.h src/*.h include/*.h)
+$(BUILD)/avr_check/tick_parts.elf: tests/avr/tick_parts.cpp $(BENCH_SRC) tests/avr/avr_check.h \
+        $(wildcard src/core/*.h src/hal/avr/*.h include/*.h)
 	@mkdir -p $(@D)
 	@$(AVR_CXX) $(AVR_CXXFLAGS) -mmcu=atmega328p -DUK_EEPROM_BYTES=384 -Isrc -Iinclude \
-	    -Wl,--gc-sections -o $@ tests/avr/tick_parts.cpp $(filter src/core/%,$(SRC_CPP) $(SRC_ASM))
+	    -Wl,--gc-sections -o $@ tests/avr/tick_parts.cpp $(BENCH_SRC)
 
 bench: $(BUILD)/avr_check/device_bench.elf $(BUILD)/avr_check/tick_parts.elf
 	@for elf in $^; do timeout 60 simavr -m atmega328p -f 16000000 $$elf 2>&1 | grep -a "cycles:" \

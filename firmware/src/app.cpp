@@ -1,7 +1,6 @@
 // The one Device instance and the identity this build reports in INFO.
 #include "app.h"
 
-#include "board_config.h"
 #include "core/proto.h"
 #include "hal/hal.h"
 
@@ -19,7 +18,7 @@
 #define UK_BUILD_ID 0
 #endif
 #ifndef UK_RX_WINDOW_BYTES
-#define UK_RX_WINDOW_BYTES 192  // the AVR HAL's receive ring (hal_avr.cpp)
+#define UK_RX_WINDOW_BYTES 192  // the AVR HAL's receive ring (hal/avr/serial.cpp)
 #endif
 
 namespace uk {

@@ -1,5 +1,5 @@
 // Device boot, main-loop pass, control tick, safety and telemetry.
-#include "../board_config.h"
+#include "config.h"
 #include "../hal/hal.h"
 #include "device.h"
 #include "fixed.h"
@@ -12,7 +12,6 @@ using proto::MsgType;
 using proto::State;
 namespace msg = proto::msg;
 
-const uint16_t TICK_MS = static_cast<uint16_t>(CONTROL_PERIOD_US / 1000u);  // compile-time
 const uint8_t MCUSR_WATCHDOG = 0x08;                                          // WDRF
 
 // Numeric value of a state or event.

@@ -1,6 +1,6 @@
 // Device link layer and dispatcher: sequence numbers, duplicates, gaps, sessions, the legality
 // table, deferred replies for requests that wait on EEPROM (protocol/spec.md sections 3 and 4).
-#include "../board_config.h"
+#include "config.h"
 #include "../hal/hal.h"
 #include "device.h"
 #include "fixed.h"

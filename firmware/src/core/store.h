@@ -16,7 +16,7 @@
 
 #include <stdint.h>
 
-#include "../board_config.h"
+#include "config.h"
 #include "eeprom_writer.h"
 #include "table.h"
 

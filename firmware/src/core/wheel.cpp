@@ -1,7 +1,5 @@
-// Per-wheel control tick in portable C++, and the AVR entry to wheel_avr.S.
+// Per-wheel control tick in portable C++: the reference of the AVR assembly (hal/avr/wheel_avr.S).
 #include "wheel.h"
-
-#include <stddef.h>
 
 namespace uk {
 
@@ -33,38 +31,7 @@ void tick_wheels_portable(WheelRun wheels[2], WheelExecutor* ex, const int32_t c
     }
 }
 
-#if defined(__AVR__)
-static_assert(offsetof(WheelRun, in) + offsetof(ControllerInput, ref_rate_q16) == UK_WR_REF_RATE &&
-                  offsetof(WheelRun, in) + offsetof(ControllerInput, ref_pos_q16) == UK_WR_REF_POS &&
-                  offsetof(WheelRun, in) + offsetof(ControllerInput, meas_counts) == UK_WR_MEAS_COUNTS &&
-                  offsetof(WheelRun, in) + offsetof(ControllerInput, meas_rate_q16) == UK_WR_MEAS_RATE,
-              "wheel_avr.S: ControllerInput offsets");
-static_assert(offsetof(WheelRun, ctl) + offsetof(WheelController, integral_q8) == UK_WR_INTEGRAL &&
-                  offsetof(WheelRun, ctl) + offsetof(WheelController, sat_dir) == UK_WR_SAT_DIR,
-              "wheel_avr.S: WheelController offsets");
-static_assert(offsetof(WheelRun, gains) + offsetof(ControllerGains, kp_q8) == UK_WR_KP &&
-                  offsetof(WheelRun, gains) + offsetof(ControllerGains, ki_q12) == UK_WR_KI &&
-                  offsetof(WheelRun, gains) + offsetof(ControllerGains, kx_q12) == UK_WR_KX &&
-                  offsetof(WheelRun, gains) + offsetof(ControllerGains, ff_q8) == UK_WR_FF &&
-                  offsetof(WheelRun, gains) + offsetof(ControllerGains, deadband_pwm) == UK_WR_DEADBAND &&
-                  offsetof(WheelRun, gains) + offsetof(ControllerGains, pwm_limit) == UK_WR_LIMIT,
-              "wheel_avr.S: ControllerGains offsets");
-static_assert(offsetof(WheelRun, counts_prev) == UK_WR_COUNTS_PREV && offsetof(WheelRun, pwm) == UK_WR_PWM &&
-                  offsetof(WheelRun, duty) == UK_WR_DUTY &&
-                  offsetof(WheelRun, moved) == UK_WR_MOVED && offsetof(WheelRun, invert) == UK_WR_INVERT &&
-                  sizeof(WheelRun) == UK_WR_SIZE,
-              "wheel_avr.S: WheelRun offsets");
-static_assert(offsetof(WheelExecutor, p) == 0 && offsetof(WheelExecutor, r) == 8 && offsetof(WheelExecutor, d) == 16 &&
-                  offsetof(WheelExecutor, j) == 24 && sizeof(WheelExecutor) == UK_WE_SIZE,
-              "wheel_avr.S: WheelExecutor offsets");
-
-extern "C" void uk_tick_wheels(WheelRun* wheels, const int32_t* counts, WheelExecutor* ex);
-
-// See wheel.h.
-void tick_wheels(WheelRun wheels[2], WheelExecutor* ex, const int32_t counts[2]) {
-    uk_tick_wheels(wheels, counts, ex);
-}
-#else
+#if !UK_WHEEL_ASM
 // See wheel.h.
 void tick_wheels(WheelRun wheels[2], WheelExecutor* ex, const int32_t counts[2]) {
     tick_wheels_portable(wheels, ex, counts);

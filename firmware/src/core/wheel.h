@@ -1,6 +1,7 @@
 // One wheel's run state and its control tick: executor integration, encoder measurement and the
-// controller (controller.h). On AVR one assembly routine does both wheels (wheel_avr.S); the
-// portable C++ here is what other builds run and what the assembly is checked against.
+// controller (controller.h). The portable C++ here (wheel.cpp) is the reference: native builds
+// run it, the Python emulator follows it, and on AVR one assembly routine does both wheels
+// (hal/avr/wheel_avr.S, checked against it by tests/avr/wheel_check.cpp).
 #ifndef UK_WHEEL_H
 #define UK_WHEEL_H
 
@@ -8,12 +9,21 @@
 
 #include "controller.h"
 #include "executor.h"
-#include "wheel_layout.h"
+
+// 1: tick_wheels() is the AVR HAL's assembly (the default on AVR); 0: the portable C++.
+#ifndef UK_WHEEL_ASM
+#if defined(__AVR__)
+#define UK_WHEEL_ASM 1
+#else
+#define UK_WHEEL_ASM 0
+#endif
+#endif
 
 namespace uk {
 
-// A wheel's state during a run. wheel_avr.S addresses the fields at the offsets of
-// wheel_layout.h (AVR packs them without padding); wheel.cpp checks them at compile time.
+// A wheel's state during a run. hal/avr/wheel_avr.S addresses the fields at the offsets of
+// hal/avr/wheel_layout.h (AVR packs them without padding); hal/avr/wheel_tick.cpp checks them
+// at compile time.
 struct WheelRun {
     ControllerInput in;     // this tick's reference and measurement (telemetry reports them)
     WheelController ctl;
@@ -32,9 +42,10 @@ void control_wheel_portable(WheelRun& s, int32_t counts);
 
 // One control tick of both wheels: when `ex` is given (the table runs, Executor::begin_tick()
 // done) each wheel's executor integrates and its setpoint becomes in.ref_*; otherwise in.ref_* is
-// already set (STOP ramp). Then measurement and controller of each wheel.
+// already set (STOP ramp). Then measurement and controller of each wheel. Defined by wheel.cpp
+// (the portable C++) or, when UK_WHEEL_ASM, by hal/avr/wheel_tick.cpp (the assembly).
 void tick_wheels(WheelRun wheels[2], WheelExecutor* ex, const int32_t counts[2]);
-// tick_wheels() in portable C++ (what it is on other builds; the AVR assembly's reference).
+// tick_wheels() in portable C++: the reference the AVR assembly must equal.
 void tick_wheels_portable(WheelRun wheels[2], WheelExecutor* ex, const int32_t counts[2]);
 
 }  // namespace uk

@@ -12,7 +12,7 @@
 #include "core/device.h"
 #include "core/frame.h"
 #include "core/proto.h"
-#include "board_config.h"
+#include "core/config.h"
 #include "hal/hal.h"
 
 namespace {

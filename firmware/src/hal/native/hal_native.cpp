@@ -8,7 +8,7 @@
 
 #include <deque>
 
-#include "../../board_config.h"
+#include "../../core/config.h"
 #include "../hal.h"
 
 namespace uk {

@@ -1,5 +1,6 @@
-// Field offsets of WheelRun and WheelExecutor on AVR (no padding there), shared by wheel_avr.S
-// and wheel.cpp, which checks them against the structs at compile time. C preprocessor only.
+// Field offsets of WheelRun and WheelExecutor (core/wheel.h, core/executor.h) on AVR (no padding
+// there), kept by hand for wheel_avr.S; wheel_tick.cpp checks them against the structs at compile
+// time. C preprocessor only.
 #ifndef UK_WHEEL_LAYOUT_H
 #define UK_WHEEL_LAYOUT_H
 

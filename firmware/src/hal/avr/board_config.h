@@ -1,10 +1,13 @@
-// Board configuration: pin map, control rate, motor driver type and table capacity per board.
-// Uno and Nano (ATmega328P) share one map; the Mega 2560 has its own because its Timer1
-// outputs OC1A/OC1B are on D11/D12. docs/wiring.md draws both.
+// Board configuration of the AVR HAL: pin map, tick timer, motor driver type per board (the
+// control rate, PWM scale and EEPROM size the core uses are in core/config.h). Uno and Nano
+// (ATmega328P) share one map; the Mega 2560 has its own because its Timer1 outputs OC1A/OC1B are
+// on D11/D12. docs/wiring.md draws both.
 #ifndef UK_BOARD_CONFIG_H
 #define UK_BOARD_CONFIG_H
 
 #include <stdint.h>
+
+#include "../../core/config.h"
 
 // Motor driver: UK_DRIVER_L298N (EN = PWM, IN1/IN2 = direction) or UK_DRIVER_TB6612FNG (PWM,
 // IN1/IN2 and STBY held high while enabled). Override with -DUK_DRIVER=... at build time.
@@ -22,15 +25,13 @@
 
 namespace uk {
 
-// Control tick rate and period. The tick timer interrupt runs at TICK_ISR_HZ and every
-// TICK_DIVIDER-th interrupt is a control tick.
-static const uint16_t CONTROL_RATE_HZ = 100;
-static const uint32_t CONTROL_PERIOD_US = 10000;
+// The tick timer interrupt runs at TICK_ISR_HZ and every TICK_DIVIDER-th interrupt is a
+// control tick (CONTROL_RATE_HZ, core/config.h).
 static const uint16_t TICK_ISR_HZ = 500;
 static const uint8_t TICK_DIVIDER = TICK_ISR_HZ / CONTROL_RATE_HZ;
 
-// PWM: Timer1 fast PWM mode 14, prescaler 1, ICR1 = PWM_TOP - 1 -> 16 MHz / 800 = 20 kHz.
-static const uint16_t PWM_TOP = 800;
+// PWM: Timer1 fast PWM mode 14, prescaler 1, ICR1 = PWM_TOP - 1 -> 16 MHz / 800 = 20 kHz
+// (PWM_TOP: core/config.h).
 
 // Watchdog: the main loop must run at least this often or the MCU resets (motors off).
 static const uint16_t WATCHDOG_MS = 250;
@@ -40,9 +41,6 @@ static const uint16_t WATCHDOG_MS = 250;
 #if defined(__AVR_ATmega2560__)
 // ---- Arduino Mega 2560 -----------------------------------------------------------------------
 #define UK_BOARD_NAME "mega2560"
-#ifndef UK_EEPROM_BYTES
-#define UK_EEPROM_BYTES 4096
-#endif
 // Encoders on A8..A11 = PK0..PK3 (pin-change group 2, PCINT16..19).
 #define UK_ENC_PIN PINK
 #define UK_ENC_DDR DDRK
@@ -85,14 +83,11 @@ static const uint16_t WATCHDOG_MS = 250;
 #define UK_SCOPE_BIT 0
 
 #else
-// ---- Arduino Uno / Nano (ATmega328P); also the default for native builds -----------------------
+// ---- Arduino Uno / Nano (ATmega328P) ---------------------------------------------------------
 #if defined(ARDUINO_AVR_NANO)
 #define UK_BOARD_NAME "nano"
 #else
 #define UK_BOARD_NAME "uno"
-#endif
-#ifndef UK_EEPROM_BYTES
-#define UK_EEPROM_BYTES 1024  // override only for tests (tests/avr/device_bench.cpp)
 #endif
 // Encoders on D2..D5 = PD2..PD5 (pin-change group 2, PCINT18..21).
 #define UK_ENC_PIN PIND

@@ -17,7 +17,7 @@
 ; Each product g x v reads v's bytes as unsigned and takes g back off at v's top byte when v is
 ; negative (g v = g (v + 2^8n) - g 2^8n).
 
-#if defined(__AVR__)
+#if defined(__AVR__) && (!defined(UK_WHEEL_ASM) || UK_WHEEL_ASM)
 #include "wheel_layout.h"
 
 #define A0 r2

@@ -1,0 +1,46 @@
+// Shared by the AVR HAL's peripheral files (not part of the core's interface, hal/hal.h): the
+// pin helper, the state two peripherals share and each peripheral's set-up, called by init().
+#ifndef UK_HAL_AVR_H
+#define UK_HAL_AVR_H
+
+#if defined(__AVR__)
+
+#include <avr/io.h>
+#include <stdint.h>
+
+#include "../hal.h"
+#include "board_config.h"
+
+namespace uk {
+namespace hal {
+
+// Set (high = true) or clear one output bit of a port.
+inline void put_bit(volatile uint8_t& port, uint8_t bit, bool high) {
+    if (high) {
+        port |= static_cast<uint8_t>(1u << bit);
+    } else {
+        port &= static_cast<uint8_t>(~(1u << bit));
+    }
+}
+
+// Encoder counts since the last Timer2 interrupt (encoder.cpp adds, timer.cpp folds them in).
+// Below 128 for any encoder below 63,500 counts/s a wheel (one Timer2 period is 2 ms).
+extern volatile int8_t enc_steps[2];
+// Sign of each wheel's last command (motor.cpp), for the single-channel encoder fallback.
+extern volatile int8_t commanded_sign[2];
+
+// Motor pins as outputs driven low and Timer1 in fast PWM, outputs disconnected (motor.cpp).
+void motors_init();
+// Timer2: the control tick's time base (timer.cpp).
+void tick_timer_init();
+// Encoder pins and their pin-change interrupt (encoder.cpp).
+void encoders_init();
+// USART0 and its receive interrupt (serial.cpp).
+void serial_init();
+
+}  // namespace hal
+}  // namespace uk
+
+#endif  // __AVR__
+
+#endif  // UK_HAL_AVR_H

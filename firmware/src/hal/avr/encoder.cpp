@@ -1,0 +1,71 @@
+// AVR HAL, encoders: the pin-change interrupt decodes both wheels' quadrature (x4, a table
+// lookup) into one signed byte per wheel, which the Timer2 interrupt folds into the counts.
+#if defined(__AVR__)
+
+#include <avr/interrupt.h>
+
+#include "avr.h"
+
+namespace uk {
+namespace hal {
+
+volatile int8_t enc_steps[2];
+
+namespace {
+
+volatile uint8_t enc_prev_state;  // last sampled encoder pins, bit layout of UK_ENC_PIN
+
+// Quadrature decoding: index (previous AB << 2 | current AB) -> count change.
+const int8_t QUAD_DELTA[16] = {0, 1, -1, 0, -1, 0, 0, 1, 1, 0, 0, -1, 0, -1, 1, 0};
+
+// QUAD_DELTA index of one wheel from two samples of the encoder port: previous A, previous B,
+// current A, current B from bit 3 down (bit tests: avr-gcc shifts an int otherwise).
+inline __attribute__((always_inline)) uint8_t quad_index(uint8_t prev, uint8_t pins, uint8_t a_bit, uint8_t b_bit) {
+    uint8_t index = 0;
+    if (prev & (1u << a_bit)) index |= 8u;
+    if (prev & (1u << b_bit)) index |= 4u;
+    if (pins & (1u << a_bit)) index |= 2u;
+    if (pins & (1u << b_bit)) index |= 1u;
+    return index;
+}
+
+}  // namespace
+
+
+// Encoder pins as inputs with pull-ups and their pin-change interrupts enabled.
+void encoders_init() {
+    const uint8_t mask = static_cast<uint8_t>((1u << UK_ENC_LEFT_A) | (1u << UK_ENC_RIGHT_A) |
+                                              (1u << UK_ENC_LEFT_B) | (1u << UK_ENC_RIGHT_B));
+    UK_ENC_DDR &= static_cast<uint8_t>(~mask);
+    UK_ENC_PORT |= mask;
+    enc_prev_state = UK_ENC_PIN;
+#if UK_ENCODER_CHANNELS == 2
+    UK_ENC_PCMSK |= mask;
+#else
+    UK_ENC_PCMSK |= static_cast<uint8_t>((1u << UK_ENC_LEFT_A) | (1u << UK_ENC_RIGHT_A));
+#endif
+    PCIFR = static_cast<uint8_t>(1u << UK_ENC_PCICR_BIT);
+    PCICR |= static_cast<uint8_t>(1u << UK_ENC_PCICR_BIT);
+}
+
+}  // namespace hal
+}  // namespace uk
+
+using namespace uk::hal;
+
+// Encoder edges: x4 quadrature decoding of both wheels from one port sample.
+ISR(UK_ENC_VECT) {
+    const uint8_t pins = UK_ENC_PIN;
+    const uint8_t prev = enc_prev_state;
+    enc_prev_state = pins;
+#if UK_ENCODER_CHANNELS == 2
+    enc_steps[0] = static_cast<int8_t>(enc_steps[0] + QUAD_DELTA[quad_index(prev, pins, UK_ENC_LEFT_A, UK_ENC_LEFT_B)]);
+    enc_steps[1] = static_cast<int8_t>(enc_steps[1] + QUAD_DELTA[quad_index(prev, pins, UK_ENC_RIGHT_A, UK_ENC_RIGHT_B)]);
+#else
+    const uint8_t changed = static_cast<uint8_t>(prev ^ pins);
+    if (changed & (1u << UK_ENC_LEFT_A)) enc_steps[0] = static_cast<int8_t>(enc_steps[0] + commanded_sign[0]);
+    if (changed & (1u << UK_ENC_RIGHT_A)) enc_steps[1] = static_cast<int8_t>(enc_steps[1] + commanded_sign[1]);
+#endif
+}
+
+#endif  // __AVR__
