@@ -56,7 +56,7 @@ def run_case(target: str, plant: tuple, workdir: Path) -> tuple[dict, float, flo
 
     from uktool.calibrate.procedure import calibrate
     from uktool.calibrate.session import CalibrationSession
-    from uktool.protocol.device import Device
+    from uktool.device.session import Device
 
     gain, db, fr, tau, ml, mr = plant
     with start_robot(target, workdir, **_options(target, plant)) as robot, \

@@ -9,8 +9,8 @@ import statistics
 import time
 from pathlib import Path
 
-from uktool.mission import load_mission
-from uktool.planner import plan
+from uktool.mission.load import load_mission
+from uktool.planning.planner import plan
 from uktool.trajectory import synthetic
 from uktool.trajectory.compiler import CompileOptions, compile_profile
 

@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tools"))  # ukgen: the symbolic models the baseline derives
 
 
 # The straightforward planner for the paper case; prints the same JSON fields as `uktool plan`.
@@ -28,9 +29,9 @@ def baseline(mission_path: str) -> None:
     import sympy as sp
     from scipy.integrate import solve_ivp
 
-    from uktool.dynamics.derive import constraint_matrices, lagrange
-    from uktool.dynamics.models import paper_spec
-    from uktool.mission import load_mission
+    from ukgen.dynamics.derive import constraint_matrices, lagrange
+    from ukgen.dynamics.models import paper_spec
+    from uktool.mission.load import load_mission
 
     mission = load_mission(mission_path)
     spec = paper_spec()

@@ -92,9 +92,9 @@ def stored_table(dev, attempts: int = 20) -> tuple[int, int]:
 # Run `uploads` uploads on the device at `url` (stop early after `max_seconds`).
 def soak(target: str, url: str, uploads: int, seed: int, max_seconds: float,
          retries: int | None = None) -> SoakResult:
+    from uktool.device.session import Device
     from uktool.errors import DeviceError
-    from uktool.protocol.crc import table_crc32
-    from uktool.protocol.device import Device
+    from uktool.wire.crc import table_crc32
 
     rng, res = random.Random(seed), SoakResult(target)
     start = time.monotonic()
@@ -140,7 +140,7 @@ def _error_kind(message: str, url: str) -> str:
 
 # A faulty:// URL around `inner` with the soak's fault rates.
 def faulty(inner: str, seed: int, faults: dict[str, float]) -> str:
-    from uktool.faulty import faulty_url
+    from uktool.sim.faulty import faulty_url
 
     return faulty_url(inner, seed=seed, **faults)
 
@@ -177,7 +177,7 @@ def main(argv: list[str] | None = None) -> int:
     faults = {k: getattr(args, k) for k in DEFAULT_FAULTS}
     print("faults per byte: " + ", ".join(f"{k}={v:g}" for k, v in faults.items()) +
           " (drop_frame per frame), both directions")
-    from uktool.emulator import avr
+    from uktool.sim import avr
 
     with tempfile.TemporaryDirectory() as tmp:
         if args.target in ("both", "python"):

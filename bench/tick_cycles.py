@@ -50,8 +50,9 @@ def longest_ticks(path: Path, count: int = 5) -> list[str]:
 
 # Upload and run a mission on the robot's port until the device reports the run over.
 def drive_run(url: str, mission: Path) -> None:
-    from uktool.protocol.device import Device
-    from uktool.workflow import apply_params, fault_names, prepare_table, run_header, run_table
+    from uktool.device.run import fault_names, run_header, run_table
+    from uktool.device.session import Device
+    from uktool.device.upload import apply_params, prepare_table
 
     prepared = prepare_table(mission)
     with Device.open(url) as dev:
@@ -64,7 +65,7 @@ def drive_run(url: str, mission: Path) -> None:
 
 # Run the ELF on the harness and print the figures.
 def main(argv: list[str] | None = None) -> int:
-    from uktool.emulator import avr
+    from uktool.sim import avr
 
     args = parse_args(argv)
     why = avr.tools_missing()

@@ -30,7 +30,7 @@ UNO_MAX = 886  # MAX_TABLE_BYTES of firmware/src/core/store.h on an Uno
 
 # Time `repeat` uploads of a `size`-byte table on `url`; returns the seconds of each.
 def measure(url: str, size: int, repeat: int) -> list[float]:
-    from uktool.protocol.device import Device
+    from uktool.device.session import Device
     from uktool.trajectory.standstill import table_of_size
 
     times = []
@@ -50,7 +50,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--size", type=int, default=UNO_MAX, help="table size in bytes")
     args = parser.parse_args(argv)
-    from uktool.emulator import avr
+    from uktool.sim import avr
 
     rows = []
     with tempfile.TemporaryDirectory() as tmp:

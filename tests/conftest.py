@@ -25,7 +25,7 @@ class Robot:
 
 # Skip (with the reason) when the avr target cannot run here; CI installs everything.
 def avr_unavailable() -> str | None:
-    from uktool.emulator.avr import default_firmware, tools_missing
+    from uktool.sim.avr import default_firmware, tools_missing
 
     missing = tools_missing()
     if missing:
@@ -49,8 +49,8 @@ def start_robot(target: str, workdir: Path, *, name: str = "t", realtime: int = 
         opts = [("realtime", str(realtime)), ("state", str(workdir / f"emu-{name}.json")), *pairs]
         yield Robot(target, f"emu://{name}?" + "&".join(f"{k}={v}" for k, v in opts))
         return
-    from uktool.emulator.avr import AvrRobot, build, default_firmware
-    from uktool.emulator.options import options_from_pairs
+    from uktool.sim.avr import AvrRobot, build, default_firmware
+    from uktool.sim.options import options_from_pairs
 
     reason = avr_unavailable()
     if reason:

@@ -1,4 +1,4 @@
-// GENERATED from protocol/uktool-protocol.yaml by uktool.protocol.codegen; do not edit.
+// GENERATED from protocol/uktool-protocol.yaml by tools/ukgen/codegen.py; do not edit.
 // Schema hash 0x8700C1B2. See protocol/spec.md.
 #ifndef UK_PROTOCOL_H
 #define UK_PROTOCOL_H

@@ -42,7 +42,7 @@ def fly(url: str, mission: Path, workdir: Path) -> dict:
 # Feed-forward gain and dead band that make the nominal plant (no mismatch) run at the reference
 # rate in steady state: K (u - d) - f = w, with w = rate * 2π / (cpr T).
 def nominal_feed_forward(period_s: float = 0.01) -> dict[str, float]:
-    from uktool.emulator.plant import PlantParams
+    from uktool.sim.plant import PlantParams
 
     p = PlantParams()
     radps_per_count_tick = 2 * math.pi / (p.counts_per_rev * period_s)

@@ -18,8 +18,8 @@ import pytest
 
 from tests.e2e.test_circle_run import CIRCLE, MISMATCH, uktool
 from uktool import __version__
-from uktool.protocol import generated as g
-from uktool.runlog import read_runlog
+from uktool.device.runlog import read_runlog
+from uktool.wire import generated as g
 
 
 @pytest.mark.timeout(600)
@@ -56,7 +56,7 @@ def test_two_laps_back_to_back_are_logged_traced_and_reported(robot_factory, tmp
 # Run `uktool ARGS` in this process: (exit status, stderr), recording when RUN requests go out.
 def run_inprocess(monkeypatch, capsys, args: list[str]) -> tuple[int, str, list[float]]:
     from uktool.cli import main
-    from uktool.protocol.device import Device
+    from uktool.device.session import Device
 
     sent: list[float] = []
     real_run = Device.run
@@ -131,9 +131,10 @@ def compose(a: tuple[float, float, float], b: tuple[float, float, float]
 # Upload, run `laps` laps with a log and return the plant's true final pose and wheel angles.
 def run_with_truth(target: str, tmp_path, mission, laps: int, log_path):
     from tests.conftest import avr_unavailable
-    from uktool.emulator.plant import PlantParams
-    from uktool.protocol.device import Device
-    from uktool.workflow import apply_params, prepare_table, run_header, run_table
+    from uktool.device.run import run_header, run_table
+    from uktool.device.session import Device
+    from uktool.device.upload import apply_params, prepare_table
+    from uktool.sim.plant import PlantParams
 
     prepared = prepare_table(mission)
 
@@ -150,7 +151,7 @@ def run_with_truth(target: str, tmp_path, mission, laps: int, log_path):
     reason = avr_unavailable()
     if reason:
         pytest.skip(f"avr target: {reason}")
-    from uktool.emulator.avr import AvrRobot, build, default_firmware
+    from uktool.sim.avr import AvrRobot, build, default_firmware
 
     build()
     with AvrRobot(elf=default_firmware(), plant=PlantParams().with_mismatch(MISMATCH),
@@ -174,10 +175,10 @@ def test_report_odometry_and_travel_match_the_plants_ground_truth(target, tmp_pa
 
     import yaml
 
-    from uktool.emulator.plant import PlantParams
-    from uktool.mission import load_mission
-    from uktool.planner import plan
-    from uktool.report_html import build_field_report
+    from uktool.mission.load import load_mission
+    from uktool.planning.planner import plan
+    from uktool.report.html import build_field_report
+    from uktool.sim.plant import PlantParams
 
     data = yaml.safe_load((CIRCLE.parent / "diff-circle.yaml").read_text())
     data["laps"] = 0.25

@@ -15,9 +15,9 @@ from pathlib import Path
 import pytest
 import serial
 
-from uktool.emulator import avr
-from uktool.emulator.plant import PlantParams
 from uktool.errors import DeviceError
+from uktool.sim import avr
+from uktool.sim.plant import PlantParams
 
 pytestmark = pytest.mark.avr
 

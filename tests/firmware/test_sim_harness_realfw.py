@@ -8,9 +8,9 @@ import time
 import pytest
 import serial
 
-from uktool.emulator import avr
-from uktool.protocol import codec
-from uktool.protocol import generated as g
+from uktool.sim import avr
+from uktool.wire import codec
+from uktool.wire import generated as g
 
 pytestmark = pytest.mark.avr
 F_CPU = 16_000_000

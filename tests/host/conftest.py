@@ -20,7 +20,7 @@ def example_data(name: str) -> dict:
 
 # A mission from an example with some fields replaced (dotted keys; None deletes the field).
 def mission_with(name: str, **changes):
-    from uktool.mission import parse_mission
+    from uktool.mission.load import parse_mission
 
     data = copy.deepcopy(example_data(name))
     for dotted, value in changes.items():
@@ -38,8 +38,8 @@ def mission_with(name: str, **changes):
 # The plan of an example mission (computed once per test process).
 @cache
 def planned(name: str):
-    from uktool.mission import load_mission
-    from uktool.planner import plan
+    from uktool.mission.load import load_mission
+    from uktool.planning.planner import plan
 
     return plan(load_mission(EXAMPLES / f"{name}.yaml"))
 

@@ -6,10 +6,10 @@ import zlib
 
 import serial
 
-from uktool.emulator.urlhandler import register
-from uktool.protocol import generated as g
-from uktool.protocol.link import Link
+from uktool.sim.urlhandler import register
 from uktool.trajectory.format import SLOPE, Segment, Table, TableHeader, encode_table
+from uktool.wire import generated as g
+from uktool.wire.link import Link
 
 register()
 CHAR_US = 10e6 / 115200  # one 8N1 byte at 115200 baud

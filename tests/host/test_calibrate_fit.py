@@ -23,7 +23,7 @@ from uktool.calibrate.procedure import (
     agreed_counts_per_rev,
     counts_per_rev_from_turns,
 )
-from uktool.emulator.controller import Gains, WheelController
+from uktool.sim.controller import Gains, WheelController
 from uktool.trajectory.executor import TableExecutor
 from uktool.trajectory.format import decode_table
 

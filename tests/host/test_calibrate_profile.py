@@ -6,14 +6,15 @@ import pytest
 import yaml
 from tests.conftest import ROOT
 
+from uktool.calibrate.document import robot_document
 from uktool.calibrate.fit import FitResult
 from uktool.calibrate.gains import feed_forward, suggest_gains
 from uktool.calibrate.model import MotorModel, to_real
 from uktool.calibrate.procedure import Calibration, WheelCalibration
-from uktool.calibrate.profile import profile_document, write_profile
+from uktool.device.upload import prepare_mission
 from uktool.errors import InputError
-from uktool.mission import load_mission, parse_mission
-from uktool.workflow import prepare_mission
+from uktool.mission.load import load_mission, parse_mission
+from uktool.mission.robot import write_robot_file
 
 LEFT = MotorModel(0.061, 52.0, 0.7, 5.0)
 RIGHT = MotorModel(0.045, 50.0, 0.6, 5.5)
@@ -41,8 +42,8 @@ def _mission(tmp_path, include, **override) -> str:
 
 def test_a_written_profile_is_included_by_a_mission(tmp_path):
     cal = _calibration()
-    doc = profile_document(cal, wheel_radius_m=0.033, track_width_m=0.21, source="emu://")
-    write_profile(tmp_path / "robot.yaml", doc)
+    doc = robot_document(cal, wheel_radius_m=0.033, track_width_m=0.21, source="emu://")
+    write_robot_file(tmp_path / "robot.yaml", doc)
     assert yaml.safe_load((tmp_path / "robot.yaml").read_text()) == doc
     assert doc["controller"]["ff_left"] == pytest.approx(1 / 0.061, abs=1e-4)
     assert doc["controller"]["deadband_right"] == round(50.0 + 0.6 / 0.045)
@@ -59,7 +60,7 @@ def test_a_written_profile_is_included_by_a_mission(tmp_path):
 
 # Planning is not what these tests check: a tiny stand-in profile for the compiler.
 def _no_plan():
-    from uktool.planner import plan
+    from uktool.planning.planner import plan
 
     data = yaml.safe_load((ROOT / "examples" / "circle.yaml").read_text())
     data["duration"] = 0.5

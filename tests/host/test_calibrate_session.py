@@ -9,8 +9,8 @@ import pytest
 from uktool.calibrate.experiment import direction_experiment
 from uktool.calibrate.procedure import CalibrationError, Options, calibrate
 from uktool.calibrate.session import CALIBRATION_PARAMS, CalibrationSession
-from uktool.protocol import generated as g
-from uktool.protocol.device import Device
+from uktool.device.session import Device
+from uktool.wire import generated as g
 
 
 class ScriptedUi:

@@ -9,7 +9,7 @@ import json
 import pytest
 
 from uktool.cli import main
-from uktool.protocol import generated as g
+from uktool.wire import generated as g
 
 
 # Run `uktool ARGS...` in this process: (exit status, stdout, stderr).

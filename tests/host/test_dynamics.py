@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from uktool.dynamics import fundamental, paths
-from uktool.dynamics.generated import diff_drive, diff_drive_coast, paper
+from uktool.planning.dynamics import fundamental, paths
+from uktool.planning.dynamics.generated import diff_drive, diff_drive_coast, paper
 
 RNG = np.random.default_rng(20261213)
 ZETA, OMEGA = 1.0, 2.0
@@ -203,6 +203,8 @@ def test_closed_spline_is_smooth_across_the_seam():
 
 
 def test_generated_modules_are_up_to_date():
-    from uktool.dynamics.derive import generate_all
+    from ukgen.dynamics.derive import outputs
+    from ukgen.run import stale
+    from uktool.source_tree import SOURCE_ROOT
 
-    assert generate_all(check=True) == [], "run: python -m uktool.dynamics.derive"
+    assert stale(outputs(SOURCE_ROOT)) == [], "run: python tools/gen.py"

@@ -7,11 +7,11 @@ import json
 import pytest
 from emu_helpers import CHAR_US, open_emu, session, table_crc, trapezoid, upload
 
-from uktool.emulator.options import parse_url
 from uktool.errors import InputError
-from uktool.protocol import codec
-from uktool.protocol import generated as g
-from uktool.protocol.link import NakError
+from uktool.sim.options import parse_url
+from uktool.wire import codec
+from uktool.wire import generated as g
+from uktool.wire.link import NakError
 
 E = g.ErrorCode
 
@@ -233,7 +233,7 @@ def test_uktool_emulate_serves_the_device(tmp_path, where):
 
     import serial
 
-    from uktool.protocol.link import Link
+    from uktool.wire.link import Link
 
     env = {**os.environ, "UKTOOL_EMU_STATE": str(tmp_path / "served.json")}
     cmd = [sys.executable, "-m", "uktool", "emulate", *where, "--mismatch", "0.2"]

@@ -10,10 +10,10 @@ from pathlib import Path
 import pytest
 from emu_helpers import PERIOD_US, table_crc, trapezoid
 
-from uktool.emulator.device import SimDevice
-from uktool.emulator.options import parse_url
-from uktool.protocol import codec
-from uktool.protocol import generated as g
+from uktool.sim.emulator import SimDevice
+from uktool.sim.options import parse_url
+from uktool.wire import codec
+from uktool.wire import generated as g
 
 REPO = Path(__file__).resolve().parents[2]
 EV = g.EventCode

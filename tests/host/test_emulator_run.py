@@ -21,11 +21,11 @@ from emu_helpers import (
 from hypothesis import given
 from hypothesis import strategies as st
 
-from uktool.emulator import plant as pm
-from uktool.emulator.controller import Gains, WheelController, product_sum
-from uktool.emulator.drive import advance_plant
-from uktool.protocol import codec
-from uktool.protocol import generated as g
+from uktool.sim import plant as pm
+from uktool.sim.controller import Gains, WheelController, product_sum
+from uktool.sim.drive import advance_plant
+from uktool.wire import codec
+from uktool.wire import generated as g
 
 EV = g.EventCode
 REPO = Path(__file__).resolve().parents[2]

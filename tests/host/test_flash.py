@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-import uktool.flash
+import uktool.device.flash
 from uktool.cli import main
 
 FAKE_AVRDUDE = r'''
@@ -88,7 +88,7 @@ def fake(tmp_path, monkeypatch):
     monkeypatch.setenv("FAKE_LOG", str(log))
     monkeypatch.setenv("FAKE_HEX", str(tmp_path / "src.hex"))
     monkeypatch.delenv("UKTOOL_PORT", raising=False)
-    monkeypatch.setattr(uktool.flash, "FIRMWARE_DIR", tmp_path / "firmware")
+    monkeypatch.setattr(uktool.device.flash, "FIRMWARE_DIR", tmp_path / "firmware")
 
     def calls() -> list[list[str]]:
         return [json.loads(x) for x in log.read_text().splitlines()] if log.exists() else []
@@ -153,10 +153,10 @@ def test_dry_run_prints_the_commands_and_runs_nothing(fake, capsys):
 
 
 def test_board_is_told_by_the_usb_id(fake, capsys, monkeypatch):
-    from uktool.ports import PortInfo
+    from uktool.device.ports import PortInfo
 
     ports = [PortInfo("/dev/ttyACM0", 0x2341, 0x0042, "Arduino Mega 2560 R3", True)]
-    monkeypatch.setattr("uktool.ports.list_ports", lambda: ports)
+    monkeypatch.setattr("uktool.device.ports.list_ports", lambda: ports)
     code, _, err = run(capsys, "flash")
     assert code == 0, err
     assert opt(fake()[-1], "-c") == "wiring" and opt(fake()[-1], "-P") == "/dev/ttyACM0"

@@ -6,7 +6,7 @@ import pytest
 
 from conftest import EXAMPLES, example_data, mission_with
 from uktool.errors import InputError
-from uktool.mission import load_mission, parse_mission
+from uktool.mission.load import load_mission, parse_mission
 
 
 def test_every_example_loads():
@@ -117,7 +117,7 @@ def test_bad_diff_drive_input(changes, message):
 
 
 def test_errors_found_while_planning_name_the_field():
-    from uktool.planner import plan
+    from uktool.planning.planner import plan
 
     m = mission_with("diff-circle", laps=None, duration=500.0,
                      path={"kind": "line", "length": 1.0})

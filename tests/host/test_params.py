@@ -4,19 +4,11 @@ from __future__ import annotations
 
 import pytest
 
+from uktool.device.backup import DeviceIdentity, backup_document, parse_backup
+from uktool.device.upload import device_params
 from uktool.errors import InputError
-from uktool.params import (
-    SPECS,
-    DeviceIdentity,
-    backup_document,
-    controller_to_raw,
-    parse_backup,
-    parse_value,
-    raw_to_real,
-    spec,
-)
-from uktool.protocol import generated as g
-from uktool.workflow import device_params
+from uktool.wire import generated as g
+from uktool.wire.params import SPECS, controller_to_raw, parse_value, raw_to_real, spec
 
 IDENT = DeviceIdentity(g.SCHEMA_HASH, "0.1.0", 0x1234ABCD, "UNO")
 

@@ -126,7 +126,7 @@ def test_demo_without_mission_explains(capsys, tmp_path, monkeypatch):
 
 def test_commands_import_light():
     code = ("import sys, uktool.commands.plan, uktool.commands.demo, uktool.mission, "
-            "uktool.planner; heavy = {'scipy', 'sympy', 'matplotlib'} & set(sys.modules); "
+            "uktool.planning.planner; heavy = {'scipy', 'sympy', 'matplotlib'} & set(sys.modules); "
             "assert not heavy, heavy")
     subprocess.run([sys.executable, "-c", code], check=True, timeout=60)
     code = "import sys, uktool.commands.plan; assert 'numpy' not in sys.modules"

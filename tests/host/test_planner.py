@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 from conftest import EXAMPLES, mission_with, planned
-from uktool.dynamics import cases
-from uktool.dynamics.generated import diff_drive_coast
-from uktool.dynamics.integrate import dop853, scipy_solve
-from uktool.mission import load_mission
-from uktool.planner import build_case, build_path, build_speed_law, plan
+from uktool.mission.load import load_mission
+from uktool.planning.dynamics import cases
+from uktool.planning.dynamics.generated import diff_drive_coast
+from uktool.planning.dynamics.integrate import dop853, scipy_solve
+from uktool.planning.planner import build_case, build_path, build_speed_law, plan
 
 
 def test_paper_case_matches_section_4():

@@ -9,8 +9,9 @@ from dataclasses import replace
 
 import pytest
 
-from uktool.emulator import avr
-from uktool.emulator.plant import (
+from uktool.errors import InputError
+from uktool.sim import avr
+from uktool.sim.plant import (
     STEP_S,
     PlantParams,
     PlantState,
@@ -19,7 +20,6 @@ from uktool.emulator.plant import (
     quadrature_phase,
     step,
 )
-from uktool.errors import InputError
 
 P = PlantParams()
 

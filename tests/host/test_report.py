@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
+from uktool.device.runlog import COLUMNS, RunHeader, RunLogWriter, read_runlog
 from uktool.errors import InputError
-from uktool.profile import Profile, WheelProfile
-from uktool.report import build_report, first_crossing, odometry
-from uktool.runlog import COLUMNS, RunHeader, RunLogWriter, read_runlog
+from uktool.planning.motion import Profile, WheelProfile
+from uktool.report.analysis import build_report, first_crossing, odometry
 
 RADIUS_M = 0.4  # axle midpoint circle
 TRACK_M = 0.2

@@ -26,8 +26,8 @@ from tests.host.test_report import (
     telemetry_row,
 )
 
-from uktool.report_html import build_field_report, field_json, telemetry_health
-from uktool.runlog import RunHeader, RunLogWriter, read_runlog
+from uktool.device.runlog import RunHeader, RunLogWriter, read_runlog
+from uktool.report.html import build_field_report, field_json, telemetry_health
 
 PARAMS = {"kp": 524288, "ff_left": 1966080, "deadband_left": 80, "telemetry_divider": 1}
 
@@ -144,8 +144,8 @@ PROBE = """<script>window.addEventListener('load', () => {
 
 def test_html_report_renders_in_chromium_with_its_figures_and_numbers(tmp_path):
     from uktool.cli import main
-    from uktool.mission import load_mission
-    from uktool.planner import plan
+    from uktool.mission.load import load_mission
+    from uktool.planning.planner import plan
 
     mission = Path(__file__).resolve().parents[2] / "examples" / "circle.yaml"
     profile = plan(load_mission(mission))

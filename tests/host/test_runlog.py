@@ -6,8 +6,8 @@ import dataclasses
 
 import pytest
 
+from uktool.device.runlog import COLUMNS, FORMAT, RunHeader, RunLogWriter, read_runlog
 from uktool.errors import InputError
-from uktool.runlog import COLUMNS, FORMAT, RunHeader, RunLogWriter, read_runlog
 
 HEADER = RunHeader(10_000, 1440, 0.0325, 0.2, 0xDEADBEEF, mission="examples/circle.yaml",
                    firmware="0.1.0 build 0000abcd board UNO", port="/dev/ttyACM0",

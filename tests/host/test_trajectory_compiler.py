@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from uktool.errors import InputError
-from uktool.profile import Violation
+from uktool.planning.motion import Violation
 from uktool.trajectory import synthetic
 from uktool.trajectory.compiler import CompileOptions, compile_profile, plan_targets
 from uktool.trajectory.executor import replay

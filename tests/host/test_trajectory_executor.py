@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from ukgen.table_vectors import build_vectors, dump
 from uktool.trajectory.executor import TableExecutor, replay, wheel_states, wrap64
 from uktool.trajectory.fit import WheelState
 from uktool.trajectory.format import (
@@ -21,7 +22,6 @@ from uktool.trajectory.format import (
     TableHeader,
     decode_table,
 )
-from uktool.trajectory.vectors import build_vectors, dump
 
 VECTORS = Path(__file__).resolve().parents[2] / "protocol" / "vectors" / "tables"
 GOOD = [p for p in sorted(VECTORS.glob("*.json"))
@@ -38,7 +38,7 @@ def table_of(segments: list[Segment], slope_shift: int = 0, curve_shift: int = 0
 def test_vector_files_are_what_the_generator_builds():
     built = build_vectors()
     on_disk = {p.name for p in VECTORS.glob("*.json")}
-    assert on_disk == set(built), "run: python -m uktool.trajectory.vectors protocol/vectors/tables"
+    assert on_disk == set(built), "run: python tools/gen.py"
     for name, doc in built.items():
         assert (VECTORS / name).read_text() == dump(doc), f"{name} is stale"
 

@@ -10,10 +10,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from uktool.protocol import cobs, codec
-from uktool.protocol import generated as g
-from uktool.protocol.crc import crc16, crc32
-from uktool.protocol.errors import CodecError, CrcError, FieldValueError, FrameError
+from uktool.wire import cobs, codec
+from uktool.wire import generated as g
+from uktool.wire.crc import crc16, crc32
+from uktool.wire.errors import CodecError, CrcError, FieldValueError, FrameError
 
 REF_CRC16 = crcmod.predefined.mkCrcFun("x-25")  # X-25 = MCRF4XX with a final XOR of 0xFFFF
 REF_CRC32 = crcmod.predefined.mkCrcFun("crc-32")

@@ -10,18 +10,21 @@ import zlib
 import pytest
 import yaml
 
+from ukgen import codegen, definition
+from ukgen.run import stale
 from uktool.errors import InputError
-from uktool.protocol import codegen, definition, generated
+from uktool.source_tree import SOURCE_ROOT
+from uktool.wire import generated
 
 
 @pytest.fixture(scope="module")
 def doc():
-    return yaml.safe_load(definition.default_path().read_text(encoding="utf-8"))
+    return yaml.safe_load(definition.definition_path(SOURCE_ROOT).read_text(encoding="utf-8"))
 
 
 def test_generated_files_are_fresh():
-    stale = codegen.generate(check=True)
-    assert stale == [], f"run `python -m uktool.protocol.codegen`; stale: {stale}"
+    paths = stale(codegen.outputs(SOURCE_ROOT))
+    assert paths == [], f"run `python tools/gen.py`; stale: {paths}"
 
 
 def test_schema_hash_is_crc32_of_doc_free_canonical_json(doc):
@@ -110,7 +113,7 @@ def test_payload_over_a_frame_is_refused(doc):
 def test_header_compiles_as_cxx11(tmp_path, compiler):
     if shutil.which(compiler) is None:
         pytest.skip(f"{compiler} not installed")
-    header, _ = codegen.output_paths()
+    header, _ = codegen.output_paths(SOURCE_ROOT)
     src = tmp_path / "t.cpp"
     src.write_text(
         f'#include "{header}"\n'
@@ -128,7 +131,7 @@ def test_header_compiles_as_cxx11(tmp_path, compiler):
 def test_header_tables_match_the_python_module(tmp_path):
     if shutil.which("g++") is None:
         pytest.skip("g++ not installed")
-    header, _ = codegen.output_paths()
+    header, _ = codegen.output_paths(SOURCE_ROOT)
     src = tmp_path / "dump.cpp"
     src.write_text(
         f'#include "{header}"\n#include <stdio.h>\nusing namespace uk::proto;\n'

@@ -11,13 +11,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from uktool.errors import DeviceError
-from uktool.protocol import generated as g
-from uktool.protocol.codec import upload_requests
-from uktool.protocol.crc import table_crc32
-from uktool.protocol.link import Link, LinkTimeout, NakError, base_rto_s, check_compatible
-from uktool.protocol.pipe import pipe_pair
-from uktool.protocol.responder import Responder
-from uktool.protocol.simline import SimLine, corrupt
+from uktool.sim.pipe import pipe_pair
+from uktool.sim.responder import Responder
+from uktool.sim.simline import SimLine, corrupt
+from uktool.wire import generated as g
+from uktool.wire.codec import upload_requests
+from uktool.wire.crc import table_crc32
+from uktool.wire.link import Link, LinkTimeout, NakError, base_rto_s, check_compatible
 
 E = g.ErrorCode
 CHUNK = g.PROTOCOL["max_payload_bytes"]

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from uktool.protocol import codec
-from uktool.protocol import generated as g
-from uktool.protocol.responder import Responder, legality
+from uktool.sim.responder import Responder, legality
+from uktool.wire import codec
+from uktool.wire import generated as g
 
 E = g.ErrorCode
 HELLO = g.Hello(g.PROTOCOL_VERSION, g.SCHEMA_HASH)

@@ -14,13 +14,14 @@ import zlib
 
 import pytest
 
+from uktool.device.ports import open_stream
+from uktool.device.session import PARAMS_BY_NAME, Device
 from uktool.errors import DeviceError
-from uktool.protocol import generated as g
-from uktool.protocol.codec import Deframer, decode_payload, encode, encode_frame
-from uktool.protocol.device import PARAMS_BY_NAME, Device, open_stream
-from uktool.protocol.link import Link, NakError
 from uktool.trajectory.format import Segment, Table, TableHeader, encode_table
 from uktool.trajectory.standstill import table_of_size
+from uktool.wire import generated as g
+from uktool.wire.codec import Deframer, decode_payload, encode, encode_frame
+from uktool.wire.link import Link, NakError
 
 E = g.ErrorCode
 KEEP, SLOPE = 2, 0

@@ -9,17 +9,20 @@ import cobs.cobs as ref_cobs
 import crcmod.predefined
 import pytest
 
-from uktool.protocol import codec, vectors
-from uktool.protocol import generated as g
+from ukgen import wire_vectors as vectors
+from ukgen.run import stale
+from uktool.source_tree import SOURCE_ROOT
+from uktool.wire import codec
+from uktool.wire import generated as g
 
-FRAMES = json.loads((vectors.vector_dir() / "frames.json").read_text())
-BAD = json.loads((vectors.vector_dir() / "bad_frames.json").read_text())
+FRAMES = json.loads((vectors.vector_dir(SOURCE_ROOT) / "frames.json").read_text())
+BAD = json.loads((vectors.vector_dir(SOURCE_ROOT) / "bad_frames.json").read_text())
 REF_CRC16 = crcmod.predefined.mkCrcFun("x-25")
 PACK = {"u8": "B", "i8": "b", "u16": "H", "i16": "h", "u32": "I", "i32": "i"}
 
 
 def test_vector_files_are_fresh():
-    assert vectors.generate(check=True) == [], "run `python -m uktool.protocol.vectors`"
+    assert stale(vectors.outputs(SOURCE_ROOT)) == [], "run `python tools/gen.py`"
 
 
 def test_vectors_carry_the_schema_hash():

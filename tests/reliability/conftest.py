@@ -39,7 +39,7 @@ class Rig:
 
     # The avr rig's UART log (complete once the harness has stopped).
     def uart_log(self) -> list[Any]:
-        from uktool.emulator.avr import read_uart_log
+        from uktool.sim.avr import read_uart_log
 
         return read_uart_log(self.harness.uart_log_path)
 
@@ -69,8 +69,8 @@ def make_rig(target: str, workdir: Path, *, block: str | None = None, block_at_s
     reason = avr_unavailable()
     if reason:
         pytest.skip(f"avr target: {reason}")
-    from uktool.emulator.avr import AvrRobot, build, default_firmware
-    from uktool.emulator.plant import PlantParams
+    from uktool.sim.avr import AvrRobot, build, default_firmware
+    from uktool.sim.plant import PlantParams
 
     build()
     at = (block_at_s if block in ("left", "both") else None,

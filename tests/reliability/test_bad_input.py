@@ -10,9 +10,9 @@ from pathlib import Path
 import pytest
 import yaml
 
-from uktool.faulty import faulty_url
-from uktool.protocol import generated as g
-from uktool.protocol.codec import Deframer
+from uktool.sim.faulty import faulty_url
+from uktool.wire import generated as g
+from uktool.wire.codec import Deframer
 
 CORPUS = Path(__file__).resolve().parents[1] / "corpus"
 EXPECTED = yaml.safe_load((CORPUS / "expected.yaml").read_text(encoding="utf-8"))

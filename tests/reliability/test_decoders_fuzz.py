@@ -16,13 +16,13 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from tests.protocol.test_targets import constant_table
+from uktool.device.runlog import RunHeader, RunLogWriter, read_runlog
 from uktool.errors import InputError
-from uktool.mission import load_mission, parse_mission
-from uktool.protocol import generated as g
-from uktool.protocol.codec import Deframer, Frame, decode_payload, encode
-from uktool.protocol.errors import CodecError
-from uktool.runlog import RunHeader, RunLogWriter, read_runlog
+from uktool.mission.load import load_mission, parse_mission
 from uktool.trajectory.format import TableError, decode_table
+from uktool.wire import generated as g
+from uktool.wire.codec import Deframer, Frame, decode_payload, encode
+from uktool.wire.errors import CodecError
 
 ROOT = Path(__file__).resolve().parents[2]
 FAST = settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])

@@ -15,11 +15,11 @@ import pytest
 
 from tests.protocol.test_targets import constant_table
 from tests.reliability.conftest import F_CPU, TICK_S, Rig, max_duty, motors_off_since, step_until
+from uktool.device.session import Device
 from uktool.errors import DeviceError
-from uktool.protocol import generated as g
-from uktool.protocol.codec import CodecError, decode, encode
-from uktool.protocol.device import Device
 from uktool.trajectory.standstill import table_of_size
+from uktool.wire import generated as g
+from uktool.wire.codec import CodecError, decode, encode
 
 LINK_TIMEOUT_S = 0.200
 ESTOP_WIRE = b"\x00" + encode(g.Estop(), 0)  # the leading delimiter flushes a half frame

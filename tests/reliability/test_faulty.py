@@ -10,9 +10,10 @@ import pytest
 import serial
 from click.testing import CliRunner
 
+from uktool.device.session import Device
 from uktool.errors import InputError
-from uktool.faulty import FaultLine, FaultSpec, faulty_url, parse_url, register
-from uktool.protocol.device import Device
+from uktool.sim.faulty import FaultLine, FaultSpec, faulty_url, parse_url
+from uktool.sim.urlhandler import register
 from uktool.trajectory.standstill import table_of_size
 
 N = 200_000

@@ -16,11 +16,11 @@ from pathlib import Path
 import pytest
 
 from tests.conftest import avr_unavailable
+from uktool.device.session import Device
 from uktool.errors import DeviceError
-from uktool.protocol import generated as g
-from uktool.protocol.crc import table_crc32
-from uktool.protocol.device import Device
 from uktool.trajectory.standstill import table_of_size
+from uktool.wire import generated as g
+from uktool.wire.crc import table_crc32
 
 pytestmark = pytest.mark.avr
 OLD, NEW = table_of_size(60), table_of_size(102)  # NEW: 102 staged bytes + the commit's writes
@@ -32,7 +32,7 @@ def prepared(tmp_path_factory):
     reason = avr_unavailable()
     if reason:
         pytest.skip(f"avr target: {reason}")
-    from uktool.emulator.avr import build
+    from uktool.sim.avr import build
 
     build()
     work = tmp_path_factory.mktemp("power")
@@ -48,7 +48,7 @@ def prepared(tmp_path_factory):
 # Power up from `image` (uploading `upload` if given); returns (STATUS, EEPROM writes made).
 def boot(image: Path, upload: bytes | None = None, stop_after: int | None = None
          ) -> tuple[g.Status | None, int]:
-    from uktool.emulator.avr import AvrRobot, default_firmware
+    from uktool.sim.avr import AvrRobot, default_firmware
 
     robot = AvrRobot(default_firmware(), eeprom_path=image, stop_after_eeprom_writes=stop_after,
                      pty=True)  # closing a pty is immediate (pyserial waits 0.3 s on a socket)

@@ -9,10 +9,10 @@ import pytest
 
 from tests.protocol.test_targets import constant_table
 from tests.reliability.conftest import Rig, motors_off_since
-from uktool.protocol import generated as g
-from uktool.protocol.codec import Deframer
-from uktool.protocol.device import Device, DeviceReset
+from uktool.device.session import Device, DeviceReset
 from uktool.trajectory.standstill import table_of_size
+from uktool.wire import generated as g
+from uktool.wire.codec import Deframer
 
 
 # Reset the robot behind an open Device.
@@ -82,7 +82,7 @@ def test_cli_reports_a_reset_in_one_line(tmp_path, capsys):
     (tmp_path / "t.ukt").write_bytes(table_of_size(400))
     with Device.open(url) as dev:
         dev.upload(table_of_size(42))
-    import uktool.emulator.protocol_emu as pe
+    import uktool.sim.protocol_emu as pe
 
     original = pe.Serial.write
     fired = []

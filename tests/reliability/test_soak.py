@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from uktool.faulty import faulty_url
+from uktool.sim.faulty import faulty_url
 
 BENCH = Path(__file__).resolve().parents[2] / "bench" / "soak_upload.py"
 

@@ -1,19 +1,16 @@
-"""Generate firmware/include/uk_protocol.h and host/uktool/protocol/generated.py.
+"""Generate firmware/include/uk_protocol.h and host/uktool/wire/generated.py.
 
-Both come from protocol/uktool-protocol.yaml:
-
-    python -m uktool.protocol.codegen           # write both files
-    python -m uktool.protocol.codegen --check   # exit 1 if either file is stale
+Both come from protocol/uktool-protocol.yaml; `python tools/gen.py ROOT` writes them (with
+--check, lists them when stale).
 """
 
 from __future__ import annotations
 
-import sys
 import textwrap
 from pathlib import Path
 from pprint import pformat
 
-from uktool.protocol.definition import Definition, EnumDef, default_path, load
+from ukgen.definition import Definition, EnumDef, definition_path, load
 
 CPP_TYPES = {"u8": "uint8_t", "i8": "int8_t", "u16": "uint16_t", "i16": "int16_t",
              "u32": "uint32_t", "i32": "int32_t"}
@@ -21,21 +18,14 @@ PARAM_TYPE_CODES = {"u8": 0, "i8": 1, "u16": 2, "i16": 3, "u32": 4, "i32": 5}
 PY_ENUM_NAMES = {"error": "ErrorCode", "event": "EventCode", "fault": "Fault",
                  "telemetry": "TelemetryFlag"}
 OUTCOME_NOOP = 0xFE
-BANNER = "GENERATED from protocol/uktool-protocol.yaml by uktool.protocol.codegen; do not edit."
+BANNER = "GENERATED from protocol/uktool-protocol.yaml by tools/ukgen/codegen.py; do not edit."
 
 
-# Repository paths of the generated files.
-def output_paths() -> tuple[Path, Path]:
-    """(C++ header, Python module) paths in the source tree."""
-    root = default_path().parents[1]
+# Paths of the generated files in the source tree rooted at `root`.
+def output_paths(root: Path) -> tuple[Path, Path]:
+    """(C++ header, Python module) paths under `root`."""
     return (root / "firmware" / "include" / "uk_protocol.h",
-            root / "host" / "uktool" / "protocol" / "generated.py")
-
-
-# protocol/spec.md, whose GENERATED sections come from the definition.
-def spec_path() -> Path:
-    """Path of the prose specification."""
-    return default_path().parent / "spec.md"
+            root / "host" / "uktool" / "wire" / "generated.py")
 
 
 # CamelCase name of an enum for the C++ side.
@@ -248,7 +238,7 @@ def _py_classes(d: Definition) -> list[str]:
 
 # Render the whole Python module.
 def render_py(d: Definition) -> str:
-    """The text of host/uktool/protocol/generated.py."""
+    """The text of host/uktool/wire/generated.py."""
     out = [f'"""{BANNER}"""', "", "from __future__ import annotations", "",
            "from dataclasses import dataclass", "from enum import IntEnum, IntFlag",
            "from typing import ClassVar", "",
@@ -288,34 +278,9 @@ def render_py(d: Definition) -> str:
     return "\n".join(out)
 
 
-# Write (or with check=True, compare) the generated files; returns the stale paths.
-def generate(check: bool = False) -> list[Path]:
-    """Regenerate every output; in check mode only report which ones differ."""
-    from uktool.protocol.specgen import render_spec
-
-    d = load()
-    spec = spec_path().read_text(encoding="utf-8")
-    outputs = ((*output_paths(), spec_path()), (render_cpp(d), render_py(d), render_spec(d, spec)))
-    stale = []
-    for path, text in zip(*outputs, strict=True):
-        current = path.read_text(encoding="utf-8") if path.exists() else None
-        if current != text:
-            stale.append(path)
-            if not check:
-                path.write_text(text, encoding="utf-8")
-    return stale
-
-
-# Command-line entry: `python -m uktool.protocol.codegen [--check]`.
-def main(argv: list[str] | None = None) -> int:
-    """Write the generated files, or check them with --check (exit 1 when stale)."""
-    args = sys.argv[1:] if argv is None else argv
-    check = "--check" in args
-    stale = generate(check=check)
-    for path in stale:
-        print(f"{'stale' if check else 'wrote'}: {path}")
-    return 1 if (check and stale) else 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+# The generated files' paths and texts, from the definition under `root`.
+def outputs(root: Path) -> dict[Path, str]:
+    """C++ header and Python module: path -> text."""
+    d = load(definition_path(root))
+    header, module = output_paths(root)
+    return {header: render_cpp(d), module: render_py(d)}

@@ -1,7 +1,8 @@
 """Load and check protocol/uktool-protocol.yaml: the one definition of the wire contract.
 
-Used by the code generator (and by the test that proves the generated files are fresh); the codec
-itself runs from the generated module and never reads YAML.
+Used by the generators in this folder (and by the test that proves the generated files are
+fresh); the codec itself runs from the generated module (uktool.wire.generated) and never reads
+YAML.
 """
 
 from __future__ import annotations
@@ -26,10 +27,10 @@ SCALAR_RANGES = {
 KINDS = ("REQUEST", "REPLY", "ASYNC")
 
 
-# Path of the definition in a source checkout (host/uktool/protocol -> repo/protocol).
-def default_path() -> Path:
-    """Where the checked-in definition lives relative to this package."""
-    return Path(__file__).resolve().parents[3] / "protocol" / "uktool-protocol.yaml"
+# Path of the definition in the source tree rooted at `root`.
+def definition_path(root: Path) -> Path:
+    """protocol/uktool-protocol.yaml under `root`."""
+    return root / "protocol" / "uktool-protocol.yaml"
 
 
 @dataclass(frozen=True)
@@ -238,11 +239,10 @@ def build(doc: dict[str, Any], src: str = "uktool-protocol.yaml") -> Definition:
 
 
 # Load the definition from a YAML file.
-def load(path: Path | None = None) -> Definition:
-    """Read and check the definition file (default: the checked-in one)."""
+def load(path: Path) -> Definition:
+    """Read and check the definition file."""
     import yaml
 
-    path = path or default_path()
     try:
         doc = yaml.safe_load(path.read_text(encoding="utf-8"))
     except (OSError, yaml.YAMLError) as exc:

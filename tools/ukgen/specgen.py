@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import re
+from pathlib import Path
 
-from uktool.protocol.definition import Definition, MessageDef
+from ukgen.definition import Definition, MessageDef, definition_path, load
 
 KIND_TEXT = {"REQUEST": "host → device, request", "REPLY": "device → host, reply",
              "ASYNC": "device → host, async"}
@@ -97,3 +98,16 @@ def render_spec(d: Definition, text: str) -> str:
 
     pattern = r"<!-- BEGIN GENERATED: (\w+) -->.*?<!-- END GENERATED -->"
     return re.sub(pattern, fill, text, flags=re.DOTALL)
+
+
+# protocol/spec.md under `root`, whose GENERATED sections come from the definition.
+def spec_path(root: Path) -> Path:
+    """Path of the prose specification."""
+    return root / "protocol" / "spec.md"
+
+
+# spec.md's path and its text with fresh GENERATED sections (the prose is read from the tree).
+def outputs(root: Path) -> dict[Path, str]:
+    """protocol/spec.md: path -> text."""
+    path = spec_path(root)
+    return {path: render_spec(load(definition_path(root)), path.read_text(encoding="utf-8"))}

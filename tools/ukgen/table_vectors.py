@@ -1,14 +1,13 @@
 """Golden trajectory tables for protocol/vectors/tables/: hand-designed, compiled and malformed.
 
-`python -m uktool.trajectory.vectors DIR` (re)writes them; tests check that the files in the tree
-equal what this module builds, and replay every one through the decoder and the executor.
+`python tools/gen.py ROOT` (re)writes them; tests check that the files in the tree equal what
+this module builds, and replay every one through the decoder and the executor.
 """
 
 from __future__ import annotations
 
 import json
 import struct
-import sys
 import zlib
 from pathlib import Path
 
@@ -223,14 +222,13 @@ def dump(doc: dict) -> str:
     return "{\n" + ",\n".join(lines) + "\n}\n"
 
 
-# Write every vector to `directory`.
-def main(argv: list[str]) -> None:
-    directory = Path(argv[0] if argv else "protocol/vectors/tables")
-    directory.mkdir(parents=True, exist_ok=True)
-    for name, doc in build_vectors().items():
-        (directory / name).write_text(dump(doc), encoding="utf-8")
-        print(f"wrote {directory / name}")
+# Where the table vectors live in the source tree rooted at `root`.
+def vector_dir(root: Path) -> Path:
+    """protocol/vectors/tables/ under `root`."""
+    return root / "protocol" / "vectors" / "tables"
 
 
-if __name__ == "__main__":
-    main(sys.argv[1:])
+# Every vector file's path under `root` and its text.
+def outputs(root: Path) -> dict[Path, str]:
+    """protocol/vectors/tables/*.json: path -> text."""
+    return {vector_dir(root) / name: dump(doc) for name, doc in build_vectors().items()}

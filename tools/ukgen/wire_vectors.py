@@ -1,7 +1,6 @@
 """Golden frame vectors (protocol/vectors/frames.json, bad_frames.json) built from the codec.
 
-    python -m uktool.protocol.vectors           # write both files
-    python -m uktool.protocol.vectors --check   # exit 1 if either differs
+`python tools/gen.py ROOT` writes both files (with --check, lists them when stale).
 
 The examples are fixed (no randomness): for every message, field values at the low end, the high
 end and in between, with seqs 0, 255 and values that put zero bytes in the body (COBS at work).
@@ -10,12 +9,11 @@ end and in between, with seqs 0, 255 and values that put zero bytes in the body 
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 from typing import Any
 
-from uktool.protocol import generated as g
-from uktool.protocol.codec import (
+from uktool.wire import generated as g
+from uktool.wire.codec import (
     BY_NAME,
     FIELD_RANGES,
     Deframer,
@@ -25,15 +23,14 @@ from uktool.protocol.codec import (
     encode_payload,
     to_fields,
 )
-from uktool.protocol.crc import crc16
-from uktool.protocol.definition import default_path
-from uktool.protocol.errors import CodecError
+from uktool.wire.crc import crc16
+from uktool.wire.errors import CodecError
 
 
-# Where the vector files live.
-def vector_dir() -> Path:
-    """protocol/vectors/ in the source tree."""
-    return default_path().parent / "vectors"
+# Where the vector files live in the source tree rooted at `root`.
+def vector_dir(root: Path) -> Path:
+    """protocol/vectors/ under `root`."""
+    return root / "protocol" / "vectors"
 
 
 # Three example value sets for a message: all-low, all-high, and a mixed pattern.
@@ -134,23 +131,7 @@ def render() -> dict[str, str]:
     }
 
 
-# Write or check the files; returns the stale paths.
-def generate(check: bool = False) -> list[Path]:
-    """Regenerate the vector files (or report which differ in check mode)."""
-    stale = []
-    vector_dir().mkdir(exist_ok=True)
-    for fname, text in render().items():
-        path = vector_dir() / fname
-        if not path.exists() or path.read_text(encoding="utf-8") != text:
-            stale.append(path)
-            if not check:
-                path.write_text(text, encoding="utf-8")
-    return stale
-
-
-if __name__ == "__main__":
-    check = "--check" in sys.argv[1:]
-    paths = generate(check=check)
-    for p in paths:
-        print(f"{'stale' if check else 'wrote'}: {p}")
-    sys.exit(1 if check and paths else 0)
+# Both files' paths under `root` and their texts.
+def outputs(root: Path) -> dict[Path, str]:
+    """frames.json and bad_frames.json: path -> text."""
+    return {vector_dir(root) / name: text for name, text in render().items()}

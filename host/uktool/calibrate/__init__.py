@@ -5,9 +5,11 @@
     experiment.py the PWM sequences that are run and their trajectory tables
     direction.py encoder and motor direction from a one-wheel-at-a-time run
     gains.py     PI gains (and kx) from the identified model, with the rule stated
-    profile.py   the robot profile YAML that missions include
+    document.py  the calibration as a robot file document (uktool.mission.robot writes it)
     session.py   device I/O: back up, configure, run, collect telemetry, restore
     procedure.py the steps in order, as `uktool calibrate` runs them
 
 Everything but session.py and procedure.py is pure and tested with numbers alone.
+
+May import: uktool.errors, uktool.wire, uktool.mission, uktool.trajectory, uktool.device.
 """

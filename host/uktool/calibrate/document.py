@@ -1,15 +1,8 @@
-"""The robot profile YAML that `uktool calibrate --out robot.yaml` writes and missions include.
-
-    robot:        counts_per_rev (and wheel_radius, track_width when given)
-    controller:   kp, ki, kx, ff_left, ff_right, deadband_left, deadband_right, polarity
-    calibration:  what was identified, per wheel and direction, and the gain rule (informative;
-                  a mission's `include:` reads only robot and controller)
-"""
+"""A calibration as a robot file document (uktool.mission.robot writes and reads the file)."""
 
 from __future__ import annotations
 
 import datetime as dt
-from pathlib import Path
 
 from uktool.calibrate.fit import FitResult
 from uktool.calibrate.model import to_real
@@ -26,8 +19,8 @@ def _fit_doc(fit: FitResult, cpr: int, period_s: float) -> dict:
             "fit_rms_counts": round(fit.rms_counts, 3)}
 
 
-# The profile document for a calibration; geometry is included when known.
-def profile_document(cal: Calibration, wheel_radius_m: float | None = None,
+# The robot file document for a calibration; geometry is included when known.
+def robot_document(cal: Calibration, wheel_radius_m: float | None = None,
                      track_width_m: float | None = None, source: str = "") -> dict:
     robot: dict = {"counts_per_rev": cal.counts_per_rev}
     if wheel_radius_m is not None:
@@ -55,14 +48,3 @@ def profile_document(cal: Calibration, wheel_radius_m: float | None = None,
 def _mean_fit(w) -> FitResult:
     return FitResult(w.model, w.model, max(w.forward.rms_counts, w.backward.rms_counts), ())
 
-
-# Write the profile YAML (through a temporary file and a rename).
-def write_profile(path: Path, doc: dict) -> None:
-    import yaml
-
-    head = ("# Robot profile written by `uktool calibrate`. Include it in a mission with\n"
-            f"#   include: {path.name}\n"
-            "# The mission's own robot and controller values override these.\n")
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(head + yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
-    tmp.replace(path)

@@ -18,7 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from uktool.calibrate.model import MotorModel
-from uktool.params import SPECS
+from uktool.wire.params import SPECS
 
 LAM_MIN_TICKS = 3.0
 KI_SHARE = 0.2  # of kI on ki; the rest on kx

@@ -8,8 +8,6 @@ backup, except those the user chose to keep (`--push`). Calibration replaces the
 
 from __future__ import annotations
 
-import datetime as dt
-import json
 import threading
 import time
 from collections.abc import Callable
@@ -19,10 +17,11 @@ from pathlib import Path
 import numpy as np
 
 from uktool.calibrate.experiment import FF_UNITY_Q16, Experiment, experiment_table
+from uktool.device.backup import write_backup
+from uktool.device.session import Device
 from uktool.errors import DeviceError
-from uktool.protocol import generated as g
-from uktool.protocol.device import Device
 from uktool.trajectory.standstill import standstill_table
+from uktool.wire import generated as g
 
 # Raw parameter values during the runs: no feedback, ff = 1.0, no dead-band compensation, a
 # telemetry frame every tick.
@@ -39,27 +38,6 @@ class Recording:
     counts: tuple[np.ndarray, np.ndarray]  # left, right
     pwm: tuple[np.ndarray, np.ndarray]
     outcome: str  # "completed", "stopped" or "fault: NAMES"
-
-
-# The identity a parameter backup records, from the device's INFO.
-def identity_of(dev: Device):
-    from uktool.params import DeviceIdentity
-
-    info = dev.info
-    assert info is not None
-    return DeviceIdentity(info.schema_hash, f"{info.fw_major}.{info.fw_minor}.{info.fw_patch}",
-                          info.build_id, g.Board(info.board).name)
-
-
-# Write the backup file of raw parameter values (JSON, `uktool config restore` reads it).
-def write_backup(dev: Device, raw: dict[str, int], path: Path) -> None:
-    from uktool.params import backup_document
-
-    now = dt.datetime.now(dt.UTC).isoformat(timespec="seconds")
-    doc = backup_document(identity_of(dev), raw, now, dev.port)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
-    tmp.replace(path)
 
 
 class CalibrationSession:
@@ -143,7 +121,7 @@ def collect(dev: Device, crc: int, limit_s: float,
                     outcome = "stopped" if stopping else "completed"
                     break
                 if msg.code == g.EventCode.FAULT_RAISED:
-                    from uktool.workflow import fault_names
+                    from uktool.device.run import fault_names
 
                     outcome = f"fault: {fault_names(msg.fault_bits)}"
                     break

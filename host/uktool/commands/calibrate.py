@@ -77,11 +77,12 @@ def command(port: str | None, out_path: str | None, push: bool, turns: int | Non
     up first and restored afterwards (unless --push), also on errors and Ctrl-C."""
     from pathlib import Path
 
+    from uktool.calibrate.document import robot_document
     from uktool.calibrate.procedure import Options, calibrate, summary
-    from uktool.calibrate.profile import profile_document, write_profile
     from uktool.calibrate.session import CalibrationSession
-    from uktool.params import controller_to_raw
-    from uktool.protocol.device import Device
+    from uktool.device.session import Device
+    from uktool.mission.robot import write_robot_file
+    from uktool.wire.params import controller_to_raw
 
     ui = _TerminalUi(assume_yes, as_json)
     with Device.open(port) as dev:
@@ -92,7 +93,7 @@ def command(port: str | None, out_path: str | None, push: bool, turns: int | Non
         with CalibrationSession(dev, Path(backup_path)) as session:
             ui.say(f"parameters backed up to {backup_path}")
             cal = calibrate(session, ui, opts)
-            doc = profile_document(cal, wheel_radius_m, track_width_m, dev.port)
+            doc = robot_document(cal, wheel_radius_m, track_width_m, dev.port)
             if push:
                 raw = controller_to_raw(doc["controller"], "calibration")
                 raw["counts_per_rev"] = cal.counts_per_rev
@@ -103,7 +104,7 @@ def command(port: str | None, out_path: str | None, push: bool, turns: int | Non
     ui.say(f"gains: kp {cal.gains.kp:.3f}, ki {cal.gains.ki:.3f}, kx {cal.gains.kx:.3f} "
            f"({cal.gains.rule})")
     if out_path:
-        write_profile(Path(out_path), doc)
+        write_robot_file(Path(out_path), doc)
         ui.say(f"profile written to {out_path}")
     ui.say("controller values written to the device" if push
            else "device parameters restored (use --push to keep the calibrated values)")

@@ -24,8 +24,8 @@ import click
 def command(mission: str, output: str, tolerance_mmps: float | None, capacity_bytes: int | None,
             travel_window_counts: float, as_json: bool) -> None:
     """Plan MISSION, compile its wheel rates into a trajectory table and write it to OUTPUT."""
-    from uktool.mission import load_mission
-    from uktool.planner import plan
+    from uktool.mission.load import load_mission
+    from uktool.planning.planner import plan
     from uktool.trajectory.compiler import CompileOptions, compile_profile, period_us_for
     from uktool.trajectory.files import write_atomic
     from uktool.trajectory.summary import compile_summary, format_summary

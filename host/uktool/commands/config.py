@@ -20,8 +20,8 @@ def command() -> None:
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
 def list_params(port: str | None, as_json: bool) -> None:
     """Every parameter with its value, unit and range."""
-    from uktool.params import SPECS
-    from uktool.protocol.device import Device
+    from uktool.device.session import Device
+    from uktool.wire.params import SPECS
 
     with Device.open(port) as dev:
         raw = dev.params()
@@ -39,8 +39,8 @@ def list_params(port: str | None, as_json: bool) -> None:
 @port_option
 def get(name: str, port: str | None) -> None:
     """Print one parameter's value in its unit."""
-    from uktool.params import spec
-    from uktool.protocol.device import Device
+    from uktool.device.session import Device
+    from uktool.wire.params import spec
 
     sp = spec(name, "command line")
     with Device.open(port) as dev:
@@ -55,8 +55,8 @@ def get(name: str, port: str | None) -> None:
 def set_param(name: str, value: str, port: str | None) -> None:
     """Write one parameter (real units; checked against its range first). It is stored in the
     device's EEPROM at once."""
-    from uktool.params import parse_value, spec
-    from uktool.protocol.device import Device
+    from uktool.device.session import Device
+    from uktool.wire.params import parse_value, spec
 
     sp = spec(name, "command line")
     raw = sp.to_raw(parse_value(name, value), "command line", name)
@@ -72,8 +72,8 @@ def backup(path: str, port: str | None) -> None:
     """Save every parameter, the firmware build and the schema hash to a JSON file."""
     from pathlib import Path
 
-    from uktool.calibrate.session import write_backup
-    from uktool.protocol.device import Device
+    from uktool.device.backup import write_backup
+    from uktool.device.session import Device
 
     with Device.open(port) as dev:
         raw = dev.params()
@@ -89,9 +89,9 @@ def restore(path: str, port: str | None) -> None:
     range before any is written."""
     from pathlib import Path
 
+    from uktool.device.backup import parse_backup
+    from uktool.device.session import Device
     from uktool.errors import InputError
-    from uktool.params import parse_backup
-    from uktool.protocol.device import Device
 
     source = Path(path).name
     try:

@@ -25,10 +25,11 @@ def command(mission: str, out_dir: str, port: str) -> None:
     if not Path(mission).is_file():
         raise UsageError(f"demo: mission file {mission} not found (run from the repository root "
                          "or pass --mission PATH)")
-    from uktool.mission import load_mission
-    from uktool.planner import plan, summarize, write_csv
-    from uktool.plots import write_plots
-    from uktool.workflow import fly
+    from uktool.device.run import fly
+    from uktool.mission.load import load_mission
+    from uktool.planning.planner import plan, summarize, write_csv
+    from uktool.report.html import report_run
+    from uktool.report.plan_figures import write_plots
 
     m = load_mission(mission)
     profile = plan(m)
@@ -37,7 +38,8 @@ def command(mission: str, out_dir: str, port: str) -> None:
     out = Path(out_dir)
     files = [write_csv(profile, out / "profile.csv"), *write_plots(profile, out)]
     click.echo(f"\n== upload and run on {port} ==")
-    report, run_files = fly(m, mission, profile, port, out, echo=click.echo)
+    fly(m, mission, profile, port, out / "run.csv", echo=click.echo)
+    report, run_files = report_run(out / "run.csv", profile, mission, m.name, out)
     click.echo("\n== report ==")
     click.echo(format_report(report.to_json()))
     click.echo(f"\nwrote {len(files) + len(run_files)} files to {out}/:")

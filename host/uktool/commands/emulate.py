@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from uktool.emulator.urlhandler import register
+from uktool.sim.urlhandler import register
 
 register()  # the CLI imports every command module, so `--port emu://` works in every command
 
@@ -48,8 +48,8 @@ def _pairs(flags: dict[str, object], extra: tuple[str, ...]) -> list[tuple[str, 
 def command(target: str, tcp_port: int | None, pty: bool, name: str, firmware: str | None,
             extra: tuple[str, ...], **flags: object) -> None:
     """Serve an emulated robot: prints socket://127.0.0.1:PORT or the pty path, then runs."""
-    from uktool.emulator.options import options_from_pairs
     from uktool.errors import UsageError
+    from uktool.sim.options import options_from_pairs
 
     if pty and tcp_port is not None:
         raise UsageError("choose --tcp PORT or --pty, not both")
@@ -76,9 +76,9 @@ def _stop_flag():
 
 # Serve the Python simulated device in real time until a signal arrives.
 def _serve_python(opts, tcp_port: int, pty: bool) -> None:
-    from uktool.emulator.device import SimDevice
-    from uktool.emulator.server import PtyEndpoint, TcpEndpoint, serve
-    from uktool.emulator.state import resolve_state_path
+    from uktool.sim.emulator import SimDevice
+    from uktool.sim.server import PtyEndpoint, TcpEndpoint, serve
+    from uktool.sim.state import resolve_state_path
 
     path = resolve_state_path(opts.name, opts.state)
     endpoint = PtyEndpoint() if pty else TcpEndpoint(tcp_port)
@@ -94,9 +94,9 @@ def _serve_avr(opts, tcp_port: int, pty: bool, firmware: str | None) -> None:
     import time
     from pathlib import Path
 
-    from uktool.emulator.avr import AvrRobot, default_firmware
-    from uktool.emulator.state import default_state_path
     from uktool.errors import UsageError
+    from uktool.sim.avr import AvrRobot, default_firmware
+    from uktool.sim.state import default_state_path
 
     elf = Path(firmware) if firmware else default_firmware()
     if elf is None:

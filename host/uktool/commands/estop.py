@@ -12,9 +12,9 @@ from uktool.commands._device_opts import port_option
 @click.option("--clear", is_flag=True, help="Clear the latched fault instead (after an ESTOP).")
 def command(port: str | None, clear: bool) -> None:
     """Cut both motors immediately (or, with --clear, leave FAULT)."""
-    from uktool.protocol import generated as g
-    from uktool.protocol.device import Device
-    from uktool.workflow import fault_names
+    from uktool.device.run import fault_names
+    from uktool.device.session import Device
+    from uktool.wire import generated as g
 
     with Device.open(port) as dev:
         st = dev.clear_fault() if clear else dev.estop()

@@ -21,9 +21,15 @@ import click
 def command(board_name: str | None, port: str | None, hex_path: Path | None,
             dry_run: bool) -> None:
     """Build the firmware for a board and flash it through the bootloader, verified."""
+    from uktool.device.flash import (
+        board_from_port,
+        board_spec,
+        build_firmware,
+        flash_plan,
+        run_avrdude,
+    )
+    from uktool.device.ports import resolve_port
     from uktool.errors import DeviceError, UsageError
-    from uktool.flash import board_from_port, board_spec, build_firmware, flash_plan, run_avrdude
-    from uktool.ports import resolve_port
 
     try:
         port = resolve_port(port)

@@ -15,8 +15,8 @@ from uktool.commands._device_opts import port_option
 @click.option("--count", type=click.IntRange(min=1), help="Stop after this many messages.")
 def command(port: str | None, count: int | None) -> None:
     """Print the device's asynchronous messages as JSON lines (TELEMETRY, EVENT)."""
-    from uktool.protocol import generated as g
-    from uktool.protocol.device import Device
+    from uktool.device.session import Device
+    from uktool.wire import generated as g
 
     seen = 0
     with Device.open(port) as dev:

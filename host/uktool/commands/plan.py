@@ -40,8 +40,8 @@ def format_summary(summary: dict) -> str:
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object instead of text.")
 def command(mission: str, output: str | None, plot_dir: str | None, as_json: bool) -> None:
     """Plan MISSION (a YAML file) with the Udwadia-Kalaba equation and summarise the result."""
-    from uktool.mission import load_mission
-    from uktool.planner import plan, summarize, write_csv
+    from uktool.mission.load import load_mission
+    from uktool.planning.planner import plan, summarize, write_csv
 
     profile = plan(load_mission(mission))
     summary = summarize(profile)
@@ -49,7 +49,7 @@ def command(mission: str, output: str | None, plot_dir: str | None, as_json: boo
     if output:
         written.append(write_csv(profile, output))
     if plot_dir:
-        from uktool.plots import write_plots
+        from uktool.report.plan_figures import write_plots
 
         written += write_plots(profile, plot_dir)
     if as_json:

@@ -11,7 +11,7 @@ import click
 @click.option("--json", "as_json", is_flag=True, help="Print the list as JSON.")
 def command(as_json: bool) -> None:
     """List serial ports and which of them look like an Arduino-like board."""
-    from uktool.ports import list_ports
+    from uktool.device.ports import list_ports
 
     ports = list_ports()
     if as_json:

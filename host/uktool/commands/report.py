@@ -21,22 +21,22 @@ import click
 def command(run_log: Path, mission_path: Path, out_dir: Path | None, as_json: bool,
             plot_dir: Path | None) -> None:
     """Lap time, wheel travel, path and rate tracking errors of a run against its plan."""
-    from uktool.mission import load_mission
-    from uktool.planner import plan
-    from uktool.report_html import build_field_report, field_json
-    from uktool.runlog import read_runlog
+    from uktool.device.runlog import read_runlog
+    from uktool.mission.load import load_mission
+    from uktool.planning.planner import plan
+    from uktool.report.html import build_field_report, field_json
 
     log = read_runlog(run_log)
     mission = load_mission(mission_path)
     fr = build_field_report(log, plan(mission), str(mission_path),
                             getattr(mission, "name", None) or mission_path.stem)
     if out_dir is not None:
-        from uktool.report_html import write_field_report
+        from uktool.report.html import write_field_report
 
         for p in write_field_report(fr, out_dir):
             click.echo(f"wrote {p}", err=as_json)
     if plot_dir is not None:
-        from uktool.report_plots import write_report_plots
+        from uktool.report.run_figures import write_report_plots
 
         for p in write_report_plots(fr.laps[0], log, plot_dir, fr.profile, fr.laps):
             click.echo(f"wrote {p}", err=as_json)

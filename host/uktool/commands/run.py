@@ -27,9 +27,10 @@ from uktool.commands._device_opts import port_option
 def command(port: str | None, log_path: Path | None, mission_path: Path | None, laps: int,
             countdown_s: float | None, as_json: bool) -> None:
     """Run the table stored on the device until it ends; Ctrl-C stops the robot safely."""
+    from uktool.device.run import fault_names, run_header, run_table
+    from uktool.device.session import Device, resets_on_open
+    from uktool.device.upload import prepare_table
     from uktool.errors import DeviceError
-    from uktool.protocol.device import Device, resets_on_open
-    from uktool.workflow import fault_names, prepare_table, run_header, run_table
 
     geometry = prepare_table(mission_path) if mission_path else None
     with Device.open(port) as dev:

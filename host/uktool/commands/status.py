@@ -15,9 +15,9 @@ from uktool.commands._device_opts import port_option
 @click.option("--json", "as_json", is_flag=True, help="Print INFO and STATUS as one JSON object.")
 def command(port: str | None, as_json: bool) -> None:
     """Show the device's firmware, capacities, state, stored table and link counters."""
-    from uktool.protocol import generated as g
-    from uktool.protocol.device import Device
-    from uktool.workflow import fault_names
+    from uktool.device.run import fault_names
+    from uktool.device.session import Device
+    from uktool.wire import generated as g
 
     with Device.open(port) as dev:
         info, st = dev.info, dev.status()

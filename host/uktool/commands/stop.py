@@ -11,8 +11,8 @@ from uktool.commands._device_opts import port_option
 @port_option
 def command(port: str | None) -> None:
     """Ramp both wheels to zero and wait until the device reports the motors off."""
-    from uktool.protocol import generated as g
-    from uktool.protocol.device import Device
+    from uktool.device.session import Device
+    from uktool.wire import generated as g
 
     with Device.open(port) as dev:
         st = dev.stop(wait=True)

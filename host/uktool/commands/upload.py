@@ -23,8 +23,8 @@ from uktool.commands._device_opts import port_option
 def command(source: str, port: str | None, force: bool, replace: bool,
             tolerance_mmps: float | None, as_json: bool) -> None:
     """Upload a mission (planned and compiled first) or a .ukt table to the device."""
-    from uktool.protocol.device import Device
-    from uktool.workflow import apply_params, check_fits, prepare_table
+    from uktool.device.session import Device
+    from uktool.device.upload import apply_params, check_fits, prepare_table
 
     prepared = prepare_table(source, tolerance_mmps)  # every input check before any I/O
     with Device.open(port) as dev:

@@ -13,8 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from uktool.errors import DeviceError, UkError, UsageError
-
-FIRMWARE_DIR = Path(__file__).resolve().parents[2] / "firmware"
+from uktool.source_tree import FIRMWARE_DIR
 
 
 @dataclass(frozen=True)
@@ -78,7 +77,7 @@ def board_spec(name: str) -> BoardSpec:
 
 # Which board a serial port is, from its USB id; None when the id does not say.
 def board_from_port(port: str, ports=None) -> str | None:
-    from uktool.ports import list_ports
+    from uktool.device.ports import list_ports
 
     for p in ports if ports is not None else list_ports():
         if p.device == port and p.vid is not None:

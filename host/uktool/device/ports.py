@@ -1,11 +1,21 @@
-"""Find the robot's serial port: explicit, from $UKTOOL_PORT, or the one attached board."""
+"""The robot's serial port: find it (explicit, $UKTOOL_PORT, or the one attached board), open it.
+
+Port URLs open through pyserial: emu:// (the Python emulator) and faulty:// (line faults in front
+of another port) are handled by uktool.sim, which pyserial imports only when such a URL is opened.
+"""
 
 from __future__ import annotations
 
 import os
 from dataclasses import dataclass
+from typing import Any
 
 from uktool.errors import DeviceError
+from uktool.wire import generated as g
+
+BAUD = g.PROTOCOL["baud"]
+# The package holding pyserial's `protocol_<scheme>` modules for emu:// and faulty://.
+URL_HANDLER_PACKAGE = "uktool.sim"
 
 # USB vendor/product ids of the boards and USB-serial bridges an Arduino robot uses.
 KNOWN_USB_IDS: dict[tuple[int, int], str] = {
@@ -68,3 +78,15 @@ def resolve_port(port: str | None, candidates: list[PortInfo] | None = None) -> 
                           "plug one in or pass --port (emu:// for the emulator)")
     raise DeviceError(f"several boards found: {', '.join(p.label() for p in boards)}; "
                       "choose one with --port or UKTOOL_PORT")
+
+
+# Open a pyserial port (path or URL, emu:// included) with the protocol's line settings.
+def open_stream(port: str, baud: int = BAUD) -> Any:
+    import serial
+
+    if URL_HANDLER_PACKAGE not in serial.protocol_handler_packages:
+        serial.protocol_handler_packages.append(URL_HANDLER_PACKAGE)
+    try:
+        return serial.serial_for_url(port, baudrate=baud, timeout=0.002, write_timeout=2.0)
+    except (serial.SerialException, ValueError) as exc:
+        raise DeviceError(f"cannot open {port}: {exc}") from None

@@ -11,14 +11,15 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
+from uktool.device.capacity import Capacity
+from uktool.device.ports import BAUD, open_stream, resolve_port
 from uktool.errors import DeviceError
-from uktool.protocol import generated as g
-from uktool.protocol.codec import upload_requests
-from uktool.protocol.crc import table_crc32
-from uktool.protocol.link import Link, LinkError, NakError, Pending, check_compatible
-from uktool.trajectory.standstill import MIN_TABLE_BYTES, standstill_table
+from uktool.trajectory.standstill import standstill_like
+from uktool.wire import generated as g
+from uktool.wire.codec import upload_requests
+from uktool.wire.crc import table_crc32
+from uktool.wire.link import Link, LinkError, NakError, Pending, check_compatible
 
-BAUD = g.PROTOCOL["baud"]
 BOOT_WAIT_S = g.LINK["boot_wait_ms"] / 1000.0
 SILENCE_PROBE_S = 1.0  # no async message for this long mid-run: check the session still stands
 # name -> (id, name, type, unit, min, max, default, format), as in the protocol definition
@@ -52,21 +53,6 @@ def resets_on_open(port: str) -> bool:
     return "://" not in port
 
 
-# Open a pyserial port (path or URL, emu:// included) with the protocol's line settings.
-def open_stream(port: str, baud: int = BAUD) -> Any:
-    import serial
-
-    from uktool.emulator.urlhandler import register
-    from uktool.faulty import register as register_faulty
-
-    register()
-    register_faulty()
-    try:
-        return serial.serial_for_url(port, baudrate=baud, timeout=0.002, write_timeout=2.0)
-    except (serial.SerialException, ValueError) as exc:
-        raise DeviceError(f"cannot open {port}: {exc}") from None
-
-
 class Device:
     """A session with one device: every method is a complete, checked exchange."""
 
@@ -82,8 +68,6 @@ class Device:
     @classmethod
     def open(cls, port: str | None = None, *, baud: int = BAUD,
              boot_wait_s: float | None = None) -> Device:
-        from uktool.ports import resolve_port
-
         port = resolve_port(port)
         stream = open_stream(port, baud)
         dev = cls(stream, port)
@@ -218,22 +202,20 @@ class Device:
         cap = self.hello().table_capacity_bytes
         if size <= cap:
             return False
-        stored = self.status().table_len
-        if stored and size <= cap + stored - MIN_TABLE_BYTES:
+        room = Capacity(cap, self.status().table_len)
+        if room.stored_bytes and room.fits_replacing(size):
             if make_room:
                 return True
             raise DeviceError(f"{self.port}: table of {size} bytes does not fit beside the "
-                              f"stored {stored}-byte table ({cap} bytes free); upload with "
-                              "--replace to swap the stored table for a stand-still one first")
+                              f"stored {room.stored_bytes}-byte table ({cap} bytes free); "
+                              "upload with --replace to swap the stored table for a stand-still "
+                              "one first")
         raise DeviceError(f"{self.port}: table of {size} bytes does not fit the device's "
                           f"capacity of {cap} bytes; compile with a looser --tolerance")
 
     # Replace the stored table by the smallest valid table, for the device's period and encoder.
     def _make_room(self, table: bytes) -> None:
-        from uktool.trajectory.format import decode_table
-
-        h = decode_table(table, "table").header
-        park = standstill_table(h.period_us, h.counts_per_rev)
+        park = standstill_like(table)
         pend = self.link.pipeline(upload_requests(park, self.info.max_frame_bytes if self.info
                                                   else 64))
         _raise_first_refusal(pend, self.port)

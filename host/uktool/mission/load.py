@@ -7,123 +7,26 @@ documented field by field in docs/mission-format.md.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from uktool.errors import InputError
-
-MODELS = ("paper", "diff_drive")
-PATH_KINDS = ("circle", "ellipse", "figure_eight", "line", "waypoints")
-CLOSED_KINDS = ("circle", "ellipse", "figure_eight")
-SOLVER_METHODS = ("dop853", "scipy-DOP853", "scipy-RK45", "scipy-Radau", "scipy-LSODA")
-
-
-@dataclass(frozen=True)
-class Robot:
-    """The robot: model, geometry, encoder, limits and mass properties."""
-
-    model: str
-    track_width_m: float  # wheel spacing; the constraint distance l in the paper model
-    wheel_radius_m: float
-    counts_per_rev: int
-    max_wheel_speed_mps: float
-    max_wheel_accel_mps2: float
-    masses_kg: tuple[float, float] = (1.25, 1.25)  # paper: m1, m2
-    inertias_kgm2: tuple[float, float] = (0.3125, 0.3125)  # paper: I1, I2
-    wheel1: str = "right"  # paper: the physical wheel that is wheel 1
-    mass_kg: float = 1.0  # diff_drive: whole robot
-    inertia_kgm2: float = 0.01  # diff_drive: yaw inertia about the axle midpoint
-    wheel_inertia_kgm2: float = 2e-5  # diff_drive: each wheel about its axle
-
-
-@dataclass(frozen=True)
-class PathSpec:
-    """The path: its kind and the numbers that place it (unused ones keep their defaults)."""
-
-    kind: str
-    radius_m: float = 0.0  # circle
-    semi_axes_m: tuple[float, float] = (0.0, 0.0)  # ellipse (a along the rotated x axis, b)
-    half_width_m: float = 0.0  # figure_eight: x extent from the centre
-    half_height_m: float = 0.0  # figure_eight: y amplitude (a Gerono curve has half_width/2)
-    centre_m: tuple[float, float] = (0.0, 0.0)
-    rotation_rad: float = 0.0
-    direction: str = "ccw"
-    start_angle_rad: float = 0.0
-    start_m: tuple[float, float] = (0.0, 0.0)  # line
-    heading_rad: float = 0.0  # line
-    length_m: float = 0.0  # line
-    points_m: tuple[tuple[float, float], ...] = ()  # waypoints
-    closed: bool = False  # waypoints (circle, ellipse and figure_eight are always closed)
-
-    @property
-    def is_closed(self) -> bool:
-        """True for paths that repeat (a lap is one period)."""
-        return self.kind in CLOSED_KINDS or (self.kind == "waypoints" and self.closed)
-
-
-@dataclass(frozen=True)
-class Speed:
-    """Speed law along the path (diff_drive)."""
-
-    law: str  # "constant" or "trapezoid"
-    speed_mps: float | None  # None: solved from duration and laps
-    accel_mps2: float | None = None  # trapezoid ramp rate
-    stop_at_end: bool = True  # trapezoid: ramp down to rest at the end
-
-
-@dataclass(frozen=True)
-class InitialState:
-    """Initial coordinates and rates (paper model: r1, θ1, r2, θ2 in m and rad)."""
-
-    q: tuple[float, ...]
-    qd: tuple[float, ...]
-
-
-@dataclass(frozen=True)
-class Solver:
-    """Integrator tolerances, pseudo-inverse cutoff and Baumgarte gains."""
-
-    method: str = "dop853"  # built-in DOP853, or "scipy-<solve_ivp method>"
-    rtol: float = 1e-11
-    atol: float = 1e-12
-    pinv_rcond: float = 1e-9
-    baumgarte_omega_radps: float = 2.0
-    baumgarte_zeta: float = 1.0
-    max_step_s: float = 2.0
-
-
-@dataclass(frozen=True)
-class Control:
-    """The device's control loop (used by the trajectory compiler)."""
-
-    rate_hz: float = 100.0
-
-
-@dataclass(frozen=True)
-class Table:
-    """Trajectory-table compilation settings."""
-
-    tolerance_mps: float = 0.001
-
-
-@dataclass(frozen=True)
-class Mission:
-    """A whole validated mission."""
-
-    source: str
-    name: str
-    robot: Robot
-    path: PathSpec
-    speed: Speed | None
-    initial_state: InitialState | None
-    duration_s: float | None
-    laps: float | None
-    sample_rate_hz: float
-    solver: Solver
-    control: Control
-    table: Table
-    controller: dict[str, float] = field(default_factory=dict)
+from uktool.mission.model import (
+    CLOSED_KINDS,
+    MODELS,
+    PATH_KINDS,
+    SOLVER_METHODS,
+    Control,
+    InitialState,
+    Mission,
+    PathSpec,
+    Robot,
+    Solver,
+    Speed,
+    Table,
+)
+from uktool.mission.robot import read_robot_file
+from uktool.mission.source import read_yaml, show
 
 
 class _Section:
@@ -132,7 +35,7 @@ class _Section:
     def __init__(self, source: str, prefix: str, data: Any):
         self.source, self.prefix = source, prefix
         if not isinstance(data, dict):
-            self.fail("", f"must be a mapping, got {_show(data)}")
+            self.fail("", f"must be a mapping, got {show(data)}")
         self.data, self.used = data, set()
 
     # Raise an InputError for a key of this section.
@@ -155,7 +58,7 @@ class _Section:
         if value is None:
             return None
         if isinstance(value, bool) or not isinstance(value, int | float):
-            self.fail(key, f"must be a number{' in ' + unit if unit else ''}, got {_show(value)}"
+            self.fail(key, f"must be a number{' in ' + unit if unit else ''}, got {show(value)}"
                            f"{_number_hint(value)}")
         value = float(value)
         if not math.isfinite(value):
@@ -172,21 +75,21 @@ class _Section:
     def integer(self, key, default, minimum=1):
         value = self.raw(key, default)
         if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-            self.fail(key, f"must be an integer >= {minimum}, got {_show(value)}")
+            self.fail(key, f"must be an integer >= {minimum}, got {show(value)}")
         return value
 
     # One of a fixed set of words.
     def choice(self, key, options, default=None):
         value = self.raw(key, default, required=default is None)
         if value not in options:
-            self.fail(key, f"must be one of {', '.join(options)}, got {_show(value)}")
+            self.fail(key, f"must be one of {', '.join(options)}, got {show(value)}")
         return value
 
     # A true/false flag.
     def flag(self, key, default):
         value = self.raw(key, default)
         if not isinstance(value, bool):
-            self.fail(key, f"must be true or false, got {_show(value)}")
+            self.fail(key, f"must be true or false, got {show(value)}")
         return value
 
     # A list of `length` numbers (any length when length is None).
@@ -197,9 +100,9 @@ class _Section:
         ok = isinstance(value, list | tuple) and (length is None or len(value) == length)
         if not ok or any(isinstance(v, bool) or not isinstance(v, int | float) for v in value):
             what = f"a list of {length} numbers" if length else "a list of numbers"
-            self.fail(key, f"must be {what}{_unit(unit)}, got {_show(value)}")
+            self.fail(key, f"must be {what}{_unit(unit)}, got {show(value)}")
         if not all(math.isfinite(v) for v in value):
-            self.fail(key, f"must be finite, got {_show(value)}")
+            self.fail(key, f"must be finite, got {show(value)}")
         return tuple(float(v) for v in value)
 
     # A nested section.
@@ -211,12 +114,7 @@ class _Section:
     def finish(self) -> None:
         for key in self.data:
             if key not in self.used:
-                self.fail(str(key), f"unknown field (value {_show(self.data[key])})")
-
-
-# A value as it appears in messages.
-def _show(value: Any) -> str:
-    return "nothing" if value is None else repr(value) if isinstance(value, str) else str(value)
+                self.fail(str(key), f"unknown field (value {show(self.data[key])})")
 
 
 # Why a number-looking text is text: YAML 1.1 (PyYAML) reads 1e9 or 1.0e9 as a string, since
@@ -303,12 +201,12 @@ def _path(sec: _Section) -> PathSpec:
 def _waypoints(sec: _Section) -> PathSpec:
     raw = sec.raw("points", required=True)
     if not isinstance(raw, list) or len(raw) < 3:
-        sec.fail("points", f"must be a list of at least 3 [x, y] points in m, got {_show(raw)}")
+        sec.fail("points", f"must be a list of at least 3 [x, y] points in m, got {show(raw)}")
     points = []
     for i, p in enumerate(raw):
         ok = isinstance(p, list) and len(p) == 2
         if not ok or any(isinstance(v, bool) or not isinstance(v, int | float) for v in p):
-            sec.fail(f"points[{i}]", f"must be [x, y] in m, got {_show(p)}")
+            sec.fail(f"points[{i}]", f"must be [x, y] in m, got {show(p)}")
         points.append((float(p[0]), float(p[1])))
     for i in range(1, len(points)):
         if math.dist(points[i], points[i - 1]) < 1e-6:
@@ -425,54 +323,6 @@ def _table(sec: _Section) -> Table:
     return out
 
 
-# Read a YAML file; errors name the file (and the line of a syntax error).
-def _read_yaml(path: Path, source: str) -> Any:
-    import yaml
-
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputError(source, "", f"cannot read the file ({exc.strerror})") from None
-    try:
-        return yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"line {mark.line + 1}: " if mark else ""
-        problem = getattr(exc, "problem", None) or "invalid YAML"
-        raise InputError(source, "", f"{where}{problem}") from None
-
-
-PROFILE_SECTIONS = ("robot", "controller")  # what an include contributes
-PROFILE_KEYS = (*PROFILE_SECTIONS, "calibration")  # what a robot profile may hold
-PROFILE_ROBOT_KEYS = ("track_width", "wheel_radius", "counts_per_rev", "max_wheel_speed",
-                      "max_wheel_accel", "masses", "inertias", "wheel1", "mass", "inertia",
-                      "wheel_inertia")
-
-
-# One included robot profile (a `uktool calibrate --out` file): its robot and controller maps.
-def _read_profile(path: Path, source: str) -> dict[str, dict]:
-    from uktool.params import controller_to_raw
-
-    data = _read_yaml(path, source)
-    if not isinstance(data, dict):
-        raise InputError(source, "", f"a robot profile must be a mapping, got {_show(data)}")
-    out: dict[str, dict] = {}
-    for key, value in data.items():
-        if key not in PROFILE_KEYS:
-            raise InputError(source, str(key), f"a robot profile holds only "
-                                               f"{', '.join(PROFILE_KEYS)}")
-        if key in PROFILE_SECTIONS:
-            if not isinstance(value, dict):
-                raise InputError(source, key, f"must be a mapping, got {_show(value)}")
-            out[key] = value
-    for key in out.get("robot", {}):
-        if key not in PROFILE_ROBOT_KEYS:
-            raise InputError(source, f"robot.{key}", f"not a robot field a profile may set "
-                                                     f"(known: {', '.join(PROFILE_ROBOT_KEYS)})")
-    controller_to_raw(out.get("controller", {}), source)  # names and ranges, naming this file
-    return out
-
-
 # A mission with its top-level `include:` (one file or a list, relative to the mission) merged
 # in: each profile's robot and controller values, under the mission's own (which win).
 def resolve_includes(data: Any, path: Path, source: str) -> Any:
@@ -484,14 +334,14 @@ def resolve_includes(data: Any, path: Path, source: str) -> Any:
         names = [names]
     if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
         raise InputError(source, "include", f"must be a file name or a list of file names, "
-                                            f"got {_show(data['include'])}")
+                                            f"got {show(data['include'])}")
     profile: dict[str, dict] = {}
     for i, name in enumerate(names):  # a later file's values win over an earlier one's
         field = "include" if single else f"include[{i}]"
         inc = path.parent / name
         if not inc.is_file():
             raise InputError(source, field, f"no such file {name!r} (next to {source})")
-        for key, section in _read_profile(inc, inc.name).items():
+        for key, section in read_robot_file(inc, inc.name).items():
             profile[key] = {**profile.get(key, {}), **section}
     merged = {k: v for k, v in data.items() if k != "include"}
     for key, section in profile.items():
@@ -505,5 +355,5 @@ def resolve_includes(data: Any, path: Path, source: str) -> Any:
 def load_mission(path: str | Path) -> Mission:
     path = Path(path)
     source = path.name
-    data = resolve_includes(_read_yaml(path, source), path, source)
+    data = resolve_includes(read_yaml(path, source), path, source)
     return parse_mission(data, source)

@@ -8,11 +8,11 @@ from pathlib import Path
 
 import numpy as np
 
-from uktool.dynamics import cases, paths, speed
-from uktool.dynamics.integrate import dop853, scipy_solve
 from uktool.errors import InputError
-from uktool.mission import Mission, PathSpec
-from uktool.profile import Profile, Violation, WheelProfile
+from uktool.mission.model import Mission, PathSpec
+from uktool.planning.dynamics import cases, paths, speed
+from uktool.planning.dynamics.integrate import dop853, scipy_solve
+from uktool.planning.motion import Profile, Violation, WheelProfile
 
 MAX_DURATION_S = 3600.0  # longest mission, s
 
@@ -68,13 +68,13 @@ def check_duration(mission: Mission, duration: float) -> None:
 # Set up the model instance for a mission.
 def build_case(mission: Mission) -> tuple[cases.Case, float]:
     if mission.robot.model == "paper":
-        from uktool.dynamics.generated import paper as module
+        from uktool.planning.dynamics.generated import paper as module
 
         st = mission.initial_state
         duration = mission.duration_s or mission.laps * 2 * math.pi / abs(st.qd[1])
         check_duration(mission, duration)
         return cases.paper_case(module, mission), duration
-    from uktool.dynamics.generated import diff_drive as module
+    from uktool.planning.dynamics.generated import diff_drive as module
 
     path = build_path(mission.path)
     if paths.min_param_speed(path) < 1e-9:

@@ -10,9 +10,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from uktool.device.runlog import RunLog
 from uktool.errors import InputError
-from uktool.profile import Profile
-from uktool.runlog import RunLog
+from uktool.planning.motion import Profile
 
 
 @dataclass(frozen=True)

@@ -1,8 +1,8 @@
 """The field-trial report: one self-contained HTML page (figures as base64 PNG) beside its PNGs.
 
-`build_field_report` splits a run log into laps and compares each with the plan (uktool.report);
-`field_json` gives the numbers; `render_html` is a pure function from the numbers and the PNG bytes
-to the page; `write_field_report` is the only I/O.
+`build_field_report` splits a run log into laps and compares each with the plan
+(uktool.report.analysis); `field_json` gives the numbers; `render_html` is a pure function from
+the numbers and the PNG bytes to the page; `write_field_report` is the only I/O.
 """
 
 from __future__ import annotations
@@ -12,9 +12,9 @@ import html
 from dataclasses import dataclass
 from pathlib import Path
 
-from uktool.profile import Profile
-from uktool.report import Report, build_report
-from uktool.runlog import RunLog
+from uktool.device.runlog import RunLog
+from uktool.planning.motion import Profile
+from uktool.report.analysis import Report, build_report
 
 # The seed paper's robot on the same circle: planned lap and the lap it measured (s).
 SEED_LAP_PLANNED_S = 25.13
@@ -58,7 +58,7 @@ def build_field_report(log: RunLog, profile: Profile, mission_path: str,
 
 # Saturation, lost frames and dropped sends, counted from the telemetry columns.
 def telemetry_health(log: RunLog) -> Health:
-    from uktool.protocol.generated import TelemetryFlag as F
+    from uktool.wire.generated import TelemetryFlag as F
 
     cols, n = log.columns, len(log)
     divider = max(log.header.params.get("telemetry_divider", 1), 1)  # ticks between frames
@@ -98,7 +98,7 @@ def provenance(log: RunLog) -> dict:
 
 # Write the PNG figures and report.html into out_dir; returns [report.html, *PNGs].
 def write_field_report(fr: FieldReport, out_dir: Path) -> list[Path]:
-    from uktool.report_plots import write_report_plots
+    from uktool.report.run_figures import write_report_plots
 
     pngs = write_report_plots(fr.laps[0], fr.log, out_dir, fr.profile, fr.laps)
     figures = {p.name: p.read_bytes() for p in pngs}
@@ -107,6 +107,16 @@ def write_field_report(fr: FieldReport, out_dir: Path) -> list[Path]:
                     encoding="utf-8")
     return [page, *pngs]
 
+
+
+# Report a run log against its plan into `out_dir`: the first lap's report and the files written
+# (the log first).
+def report_run(log_path: Path, profile: Profile, mission_path: str, mission_name: str,
+               out_dir: Path) -> tuple[Report, list[Path]]:
+    from uktool.device.runlog import read_runlog
+
+    field = build_field_report(read_runlog(log_path), profile, mission_path, mission_name)
+    return field.laps[0], [log_path, *write_field_report(field, out_dir)]
 
 # The whole page from the numbers, the device parameters and the PNG bytes (no I/O).
 def render_html(numbers: dict, params: dict[str, int], mission_name: str,
@@ -216,15 +226,15 @@ def _figures_section(figures: dict[str, bytes]) -> str:
 
 # Mission, table, firmware, host and every device parameter, from the run-log header.
 def _provenance_section(prov: dict, params: dict[str, int]) -> str:
-    from uktool.protocol.device import PARAMS_BY_NAME
+    from uktool.wire.params import SPECS
 
     rows = "".join(f"<tr><td class=\"k\">{_e(k)}</td><td class=\"k\">{_e(v)}</td></tr>"
                    for k, v in prov.items())
     prow = []
     for name, raw in sorted(params.items()):
-        spec = PARAMS_BY_NAME.get(name)
-        unit = spec[3] if spec else ""
-        value = raw / 65536 if spec and spec[7] == "Q16.16" else raw
+        spec = SPECS.get(name)
+        unit = spec.unit if spec else ""
+        value = spec.to_real(raw) if spec else raw
         prow.append(f"<tr><td class=\"k\">{_e(name)}</td><td>{_e(format(value, 'g'))}</td>"
                     f"<td class=\"k\">{_e(unit)}</td><td>{_e(raw)}</td></tr>")
     return ("<h2>Provenance</h2><table id=\"provenance\">" + rows + "</table>"

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from uktool.profile import Profile
+from uktool.planning.motion import Profile
 
 COLOURS = {"left": "tab:red", "right": "tab:blue"}  # the paper's Fig. 6/7 colours
 

@@ -11,9 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
-from uktool.profile import Profile
-from uktool.report import Report, path_distance
-from uktool.runlog import RunLog
+from uktool.device.runlog import RunLog
+from uktool.planning.motion import Profile
+from uktool.report.analysis import Report, path_distance
 
 WHEEL_COLORS = (("left", "tab:red"), ("right", "tab:blue"))
 

@@ -22,11 +22,11 @@ import weakref
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from uktool.emulator.plant import PlantParams
 from uktool.errors import DeviceError, UsageError
+from uktool.sim.plant import PlantParams
+from uktool.source_tree import FIRMWARE_DIR
 
-REPO_ROOT = Path(__file__).resolve().parents[3]
-SIM_DIR = REPO_ROOT / "firmware" / "sim"
+SIM_DIR = FIRMWARE_DIR / "sim"
 HARNESS = SIM_DIR / "build" / "uk_sim"
 TEST_FIRMWARE = SIM_DIR / "build" / "testfw.elf"
 PLANT_DRIVER = SIM_DIR / "build" / "plant_driver"
@@ -257,5 +257,5 @@ def default_firmware() -> Path | None:
     env = os.environ.get("UKTOOL_AVR_ELF")
     if env:
         return Path(env)
-    found = sorted((REPO_ROOT / "firmware" / "build" / "uno").glob("*.elf"))
+    found = sorted((FIRMWARE_DIR / "build" / "uno").glob("*.elf"))
     return found[0] if found else None

@@ -10,11 +10,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from uktool.emulator import plant as pm
-from uktool.emulator.controller import Gains, WheelController, as_i32
-from uktool.protocol.generated import Fault, TelemetryFlag
+from uktool.sim import plant as pm
+from uktool.sim.controller import Gains, WheelController, as_i32
 from uktool.trajectory.executor import TableExecutor, wrap32, wrap64
 from uktool.trajectory.format import Table
+from uktool.wire.generated import Fault, TelemetryFlag
 
 PWM_TIMER_TOP = 800  # firmware/src/board_config.h PWM_TOP: Timer1 counts per PWM period
 

@@ -26,18 +26,18 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from uktool import __version__
-from uktool.emulator import plant as pm
-from uktool.emulator import state as st
-from uktool.emulator.controller import Gains, as_i32
-from uktool.emulator.drive import Run, advance_plant, duty_of
-from uktool.emulator.options import EmuOptions
-from uktool.emulator.wire import Line
-from uktool.protocol import codec
-from uktool.protocol import generated as g
-from uktool.protocol.crc import crc16
-from uktool.protocol.responder import Responder
+from uktool.sim import plant as pm
+from uktool.sim import state as st
+from uktool.sim.controller import Gains, as_i32
+from uktool.sim.drive import Run, advance_plant, duty_of
+from uktool.sim.options import EmuOptions
+from uktool.sim.responder import Responder
+from uktool.sim.uart import Line
 from uktool.trajectory.format import TableError, decode_table
 from uktool.trajectory.standstill import MIN_TABLE_BYTES
+from uktool.wire import codec
+from uktool.wire import generated as g
+from uktool.wire.crc import crc16
 
 E, S = g.ErrorCode, g.State
 PARAMS = {p[0]: p for p in g.PARAMS}  # id -> (id, name, type, unit, min, max, default, format)
@@ -288,7 +288,7 @@ class SimDevice:
                                      fault_bits=int(self.fault_bits),
                                      tick=self.run_tick & 0xFFFFFFFF, detail=detail))
 
-    # ---- dispatcher (the link rules of spec §4 are uktool.protocol.responder's) ----------------
+    # ---- dispatcher (the link rules of spec §4 are uktool.sim.responder's) ----------------
 
     # One valid frame: the responder applies session and sequence rules and calls _handle.
     def _on_frame(self, frame: codec.Frame) -> None:

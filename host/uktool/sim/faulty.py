@@ -8,7 +8,7 @@ device only) or `rx` (device to host only). Each direction has its own random ge
 from `seed`, so a run is reproducible whatever the reads' chunking. `record=FILE` appends every
 byte the host writes (before faults) to FILE: a test that wants proof nothing was sent checks
 that FILE was never created. Build URLs with `faulty_url()`; the pyserial handler is
-uktool.protocol_faulty.
+uktool.sim.protocol_faulty.
 """
 
 from __future__ import annotations
@@ -214,10 +214,3 @@ def make_lines(opts: FaultyOptions) -> tuple[FaultLine, FaultLine]:
 def with_faults(opts: FaultyOptions, **faults: float) -> FaultyOptions:
     return replace(opts, tx=replace(opts.tx, **faults), rx=replace(opts.rx, **faults))
 
-
-# Add the `uktool` package to pyserial's URL handler search path (finds protocol_faulty).
-def register() -> None:
-    import serial
-
-    if "uktool" not in serial.protocol_handler_packages:
-        serial.protocol_handler_packages.append("uktool")

@@ -12,8 +12,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from urllib.parse import parse_qsl, urlsplit
 
-from uktool.emulator.plant import PlantParams
 from uktool.errors import InputError
+from uktool.sim.plant import PlantParams
 
 OPTION_HELP: dict[str, str] = {
     "board": "uno (default), nano or mega: capacities and period reported by HELLO",

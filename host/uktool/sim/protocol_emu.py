@@ -26,10 +26,10 @@ import time
 import serial
 from serial.serialutil import PortNotOpenError, SerialBase, SerialException
 
-from uktool.emulator.device import SimDevice
-from uktool.emulator.options import EmuOptions, parse_url
-from uktool.emulator.state import resolve_state_path
-from uktool.emulator.urlhandler import register
+from uktool.sim.emulator import SimDevice
+from uktool.sim.options import EmuOptions, parse_url
+from uktool.sim.state import resolve_state_path
+from uktool.sim.urlhandler import register
 
 register()
 

@@ -1,5 +1,5 @@
 """pyserial URL handler for `faulty://`: a serial port that puts seeded line faults (corruption,
-drops, duplicates, bursts, delay) in front of any other port URL. Options: uktool.faulty.
+drops, duplicates, bursts, delay) in front of any other port URL. Options: uktool.sim.faulty.
 
     serial.serial_for_url(faulty_url("emu://?realtime=0", corrupt=1e-3, drop=0.01, seed=7))
 """
@@ -12,7 +12,8 @@ from typing import Any
 import serial
 from serial.serialutil import PortNotOpenError, SerialBase, SerialException
 
-from uktool.faulty import FaultyOptions, make_lines, parse_url, register
+from uktool.sim.faulty import FaultyOptions, make_lines, parse_url
+from uktool.sim.urlhandler import register
 
 register()
 
@@ -31,9 +32,6 @@ class Serial(SerialBase):
             raise SerialException("Port is already open.")
         if self._port is None:
             raise SerialException("Port must be configured before it can be used.")
-        from uktool.emulator.urlhandler import register as register_emu
-
-        register_emu()
         self.options = parse_url(self.portstr)
         try:
             self.inner = serial.serial_for_url(self.options.inner, baudrate=self._baudrate,

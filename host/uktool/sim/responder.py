@@ -12,9 +12,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
 
-from uktool.protocol import generated as g
-from uktool.protocol.codec import LAYOUTS, Deframer, Frame, decode_payload, encode
-from uktool.protocol.errors import CodecError, PayloadLengthError
+from uktool.wire import generated as g
+from uktool.wire.codec import LAYOUTS, Deframer, Frame, decode_payload, encode
+from uktool.wire.errors import CodecError, PayloadLengthError
 
 RESULT_MEMORY = 8  # results remembered for duplicates (spec: the last 8 requests)
 Handler = Callable[[Any], Any]

@@ -17,7 +17,7 @@ import tty
 from collections.abc import Callable
 from contextlib import suppress
 
-from uktool.emulator.device import SimDevice
+from uktool.sim.emulator import SimDevice
 
 POLL_S = 0.001
 

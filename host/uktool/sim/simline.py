@@ -16,9 +16,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from uktool.protocol.codec import decode_frame
-from uktool.protocol.errors import CodecError
-from uktool.protocol.responder import Responder
+from uktool.sim.responder import Responder
+from uktool.wire.codec import decode_frame
+from uktool.wire.errors import CodecError
 
 Filter = Callable[[int, bytes], bytes | None]  # (frame index, wire) -> wire to send, or None
 

@@ -1,6 +1,8 @@
 """Trajectory tables: the `.ukt` format, the greedy compiler and the bit-exact reference executor.
 
 See protocol/trajectory.md for the format and the executor's integer semantics.
+
+May import: uktool.errors, uktool.planning (the motion profile that is compiled).
 """
 
 from uktool.trajectory.compiler import CompileOptions, CompileResult, compile_profile

@@ -8,7 +8,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from uktool.errors import InputError
-from uktool.profile import Profile
+from uktool.planning.motion import Profile
 from uktool.trajectory.executor import replay, wheel_states
 from uktool.trajectory.fit import FitSpec, fit_wheel
 from uktool.trajectory.format import MAX_SHIFT, Table, TableHeader, encode_table, segment_size

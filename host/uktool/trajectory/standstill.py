@@ -1,9 +1,10 @@
 """Small tables built directly from segments: a table of an exact size (tests, benchmarks) and a
-stand-still table (the smallest valid table, used to make room on a device)."""
+stand-still table (the smallest valid table, used to make room on a device), also one matching
+another table's period and encoder."""
 
 from __future__ import annotations
 
-from uktool.trajectory.format import Segment, Table, TableHeader, encode_table
+from uktool.trajectory.format import Segment, Table, TableHeader, decode_table, encode_table
 
 KEEP, SLOPE = 2, 0
 MIN_TABLE_BYTES = 42  # header 36 + one one-byte segment per wheel + CRC 4
@@ -27,3 +28,9 @@ def table_of_size(size: int, period_us: int = 10_000, counts_per_rev: int = 1440
 # The smallest valid table: both wheels at rest for one tick.
 def standstill_table(period_us: int = 10_000, counts_per_rev: int = 1440) -> bytes:
     return table_of_size(MIN_TABLE_BYTES, period_us, counts_per_rev)
+
+
+# The stand-still table for the same control period and encoder as the encoded `table`.
+def standstill_like(table: bytes) -> bytes:
+    h = decode_table(table, "table").header
+    return standstill_table(h.period_us, h.counts_per_rev)

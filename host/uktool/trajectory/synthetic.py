@@ -10,7 +10,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from uktool.profile import Profile, WheelProfile
+from uktool.planning.motion import Profile, WheelProfile
 
 SpeedLaw = Callable[[np.ndarray], np.ndarray]
 

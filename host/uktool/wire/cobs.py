@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from uktool.protocol.errors import CobsError
+from uktool.wire.errors import CobsError
 
 
 # Encode bytes so that the result contains no zero byte.

@@ -11,9 +11,9 @@ import struct
 from dataclasses import dataclass, fields
 from typing import Any
 
-from uktool.protocol import cobs, generated
-from uktool.protocol.crc import crc16
-from uktool.protocol.errors import (
+from uktool.wire import cobs, generated
+from uktool.wire.crc import crc16
+from uktool.wire.errors import (
     CodecError,
     CrcError,
     FieldValueError,
@@ -241,7 +241,7 @@ class Deframer:
 # The requests of one upload: UPLOAD_BEGIN, the data chunks in order, UPLOAD_COMMIT.
 def upload_requests(table: bytes, max_frame_bytes: int = MAX_FRAME_BYTES) -> list[Any]:
     """Messages that upload `table` in chunks that fit frames of `max_frame_bytes` (INFO)."""
-    from uktool.protocol.crc import table_crc32
+    from uktool.wire.crc import table_crc32
 
     chunk = min(MAX_PAYLOAD_BYTES, max_frame_bytes - (MAX_FRAME_BYTES - MAX_PAYLOAD_BYTES))
     if chunk < 1:

@@ -1,4 +1,4 @@
-"""GENERATED from protocol/uktool-protocol.yaml by uktool.protocol.codegen; do not edit."""
+"""GENERATED from protocol/uktool-protocol.yaml by tools/ukgen/codegen.py; do not edit."""
 
 from __future__ import annotations
 

@@ -2,7 +2,7 @@
 
 The stream needs `write(bytes)`, `read(n)` that waits at most `stream.timeout` seconds, and
 optionally `in_waiting`: a pyserial port (`/dev/ttyACM0`, `socket://host:port`, `emu://`), or
-uktool.protocol.pipe for tests. The Link sets `stream.timeout` to its poll interval.
+uktool.sim.pipe for tests. The Link sets `stream.timeout` to its poll interval.
 
 It numbers requests, keeps a window of them in flight (bounded in frames and in wire bytes by the
 device's receive ring), matches replies (cumulative), goes back on SEQ_GAP, retransmits the oldest
@@ -18,9 +18,9 @@ from dataclasses import dataclass
 from typing import Any
 
 from uktool.errors import DeviceError
-from uktool.protocol import generated as g
-from uktool.protocol.codec import LAYOUTS, Deframer, Frame, decode_payload, encode
-from uktool.protocol.errors import CodecError
+from uktool.wire import generated as g
+from uktool.wire.codec import LAYOUTS, Deframer, Frame, decode_payload, encode
+from uktool.wire.errors import CodecError
 
 LINK = g.LINK
 

@@ -1,13 +1,14 @@
 """The symbolic models (sympy): coordinates, kinetic energy and constraints of each robot model.
 
-Imported only by uktool.dynamics.derive when the generated modules are (re)built.
+Imported only by ukgen.dynamics.derive when the generated modules are (re)built (sympy is a
+development dependency).
 """
 
 from __future__ import annotations
 
 import sympy as sp
 
-from uktool.dynamics.derive import Constraint, ModelSpec
+from ukgen.dynamics.derive import Constraint, ModelSpec
 
 
 # The seed paper's two-wheel polar model (Section 3), with its derivation errors corrected.

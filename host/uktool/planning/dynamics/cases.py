@@ -12,8 +12,8 @@ from typing import Any
 
 import numpy as np
 
-from uktool.dynamics.fundamental import constrained_acceleration_diag
-from uktool.dynamics.speed import SpeedLaw
+from uktool.planning.dynamics.fundamental import constrained_acceleration_diag
+from uktool.planning.dynamics.speed import SpeedLaw
 
 
 @dataclass
