@@ -1,6 +1,11 @@
-// The device: state machine and request dispatcher of protocol/spec.md, the control tick
-// (executor -> controller -> motors), safety (STOP ramp, ESTOP, end of table, stall, link
-// timeout, tick overrun, fault bits, events) and telemetry. Everything runs from the main loop;
+// The device of protocol/spec.md, in four units that each keep their own state:
+//   link       (device_link.cpp)      sequence numbers, duplicates, gaps, sessions, replies;
+//   dispatch   (device_dispatch.cpp)  legality, lengths, the requests, EEPROM waits;
+//   control    (device_control.cpp)   the control tick (executor -> controller -> motors) and
+//                                     safety (STOP ramp, ESTOP, end of table, stall, link
+//                                     timeout, tick overrun, fault bits);
+//   telemetry  (device_telemetry.cpp) TELEMETRY frames and the EVENT queue.
+// device.cpp boots them and runs the main-loop pass. Everything runs from the main loop;
 // interrupts only count encoder edges, time the tick and move serial bytes.
 #ifndef UK_DEVICE_H
 #define UK_DEVICE_H
@@ -12,6 +17,7 @@
 #include "fixed.h"
 #include "frame.h"
 #include "params.h"
+#include "proto.h"
 #include "store.h"
 #include "wheel.h"
 
@@ -23,6 +29,77 @@ struct Identity {
     uint32_t mcu_signature;  // 0x00SSSSSS or 0
     uint32_t build_id;
     uint16_t rx_window_bytes;
+};
+
+// Link: whether a HELLO opened a session, and whether its version and schema hash matched.
+enum class Session : uint8_t { NONE = 0, OK = 1, SCHEMA_MISMATCH = 2 };
+
+// Link: remembered results, one per seq of the host's window (slot = seq mod RESULT_SLOTS).
+static const uint8_t RESULT_SLOTS = proto::LINK_MAX_WINDOW_FRAMES;
+static_assert((RESULT_SLOTS & (RESULT_SLOTS - 1u)) == 0, "result slots: a power of two");
+
+// Link: the outcome of an executed request, for answering its duplicates.
+struct Remembered {
+    uint8_t type;  // UNKNOWN_TYPE: nothing remembered in this slot
+    uint8_t code;
+    uint8_t param_id;
+};
+
+// Link state (device_link.cpp).
+struct LinkState {
+    Session session;
+    uint8_t next_seq;
+    bool gap_nak_sent;  // one SEQ_GAP NAK per gap
+    bool remember;      // the request being executed is new in a session: remember its result
+    Remembered results[RESULT_SLOTS];
+    uint8_t reply_seq;  // seq the next reply carries
+    uint8_t reply_len;  // encoded reply waiting for room in the TX ring (0: none)
+    uint8_t reply_buf[FRAME_MAX_WIRE];
+    uint16_t since_frame_ms;  // since the last valid frame (link timeout)
+    uint16_t rx_bad_crc;
+    uint16_t rx_bad_frame;
+    uint16_t seq_gaps;
+};
+
+// Dispatch: what the request being executed waits for.
+enum Pending : uint8_t { P_NONE = 0, P_BEGIN, P_DATA, P_COMMIT, P_PARAM, P_SEND };
+
+// Dispatch state (device_dispatch.cpp): the request being executed.
+struct RequestState {
+    Pending pending;
+    bool queued;  // its EEPROM writes are queued (UPLOAD_DATA, PARAM_SET, PARAM_DEFAULTS)
+    uint8_t seq;
+    uint8_t type;
+    uint8_t param_id;
+    uint8_t len;
+    const uint8_t* payload;  // points into the parser (not fed while a request is pending)
+};
+
+// Control state (device_control.cpp): the run.
+struct RunState {
+    uint32_t tick;  // ticks since RUN, the current one included
+    WheelRun wheel[2];
+    bool table_end;  // the executor is past the table's last tick
+};
+
+// Telemetry: an EVENT waiting to be sent (state and faults are taken when it is sent).
+struct Event {
+    uint8_t code;
+    int32_t detail;
+};
+
+// Telemetry: EVENTs the queue holds; further ones are dropped (STATUS keeps the faults).
+static const uint8_t EVENT_SLOTS = 4;
+
+// Telemetry state (device_telemetry.cpp).
+struct TelemetryState {
+    uint8_t async_seq;  // seq of the next TELEMETRY or EVENT
+    uint8_t event_count;
+    Event events[EVENT_SLOTS];
+    uint8_t countdown;  // ticks to the next TELEMETRY of the divider
+    bool dropped;       // the last TELEMETRY did not fit the TX ring
+    bool due;           // the tick just run asks for a TELEMETRY
+    uint8_t flags;      // its flags
 };
 
 class Device {
@@ -37,100 +114,90 @@ public:
     uint16_t fault_bits() const { return faults_; }
     const Params& params() const { return params_; }
     const Store& store() const { return store_; }
-    int16_t pwm(uint8_t wheel) const { return wheel_[wheel & 1u].pwm; }
-    uint32_t run_tick() const { return run_tick_; }
+    int16_t pwm(uint8_t wheel) const { return run_.wheel[wheel & 1u].pwm; }
+    uint32_t run_tick() const { return run_.tick; }
 
 private:
-    enum Pending : uint8_t { P_NONE = 0, P_BEGIN, P_DATA, P_COMMIT, P_PARAM, P_SEND };
-    struct Remembered {
-        uint8_t type;
-        uint8_t code;
-        uint8_t param_id;
-    };
-    struct Event {
-        uint8_t code;
-        int32_t detail;
-    };
+    // Boot (device.cpp).
+    void load_params();
 
-    // Link layer and dispatch (device_link.cpp).
+    // Link (device_link.cpp).
+    void link_reset();
     void service_rx();
+    void watch_rx();
     void on_frame(uint8_t type, uint8_t seq, const uint8_t* payload, uint8_t len);
-    void execute(uint8_t type, uint8_t seq, const uint8_t* payload, uint8_t len);
+    void on_hello(uint8_t seq, const uint8_t* payload, uint8_t len);
+    void on_sessionless(uint8_t type, uint8_t seq, const uint8_t* payload, uint8_t len);
+    void on_sequenced(uint8_t type, uint8_t seq, const uint8_t* payload, uint8_t len);
     void answer_duplicate(uint8_t type, uint8_t seq, const uint8_t* payload, uint8_t len);
-    void serve_read_only(uint8_t type, uint8_t seq, const uint8_t* payload, uint8_t len);
-    void service_pending();
-    void finish(uint8_t code);
     void remember(uint8_t code);
     void reply(uint8_t type, const uint8_t* payload, uint8_t len);
-    void reply_ack() { reply(static_cast<uint8_t>(0x40), nullptr, 0); }
+    bool flush_reply();
+    void reply_ack();
     void reply_nak(uint8_t code, uint8_t next_seq);
-    void reply_info(const uint8_t* hello, uint8_t len);
+    void reply_info(const uint8_t* hello);
     void reply_status();
     void reply_param(uint8_t param_id);
-    bool flush_reply();
-    void upload_refused();
-    uint8_t idle_state() const;
-    bool run_start(const uint8_t* payload);
 
-    // Control, safety and telemetry (device_control.cpp).
+    // Dispatch (device_dispatch.cpp).
+    void execute(uint8_t type, uint8_t seq, const uint8_t* payload, uint8_t len);
+    void handle(uint8_t type, const uint8_t* payload, uint8_t len);
+    void wait_for(Pending pending, const uint8_t* payload, uint8_t len);
+    void on_param_set(const uint8_t* payload);
+    void on_upload_commit();
+    void on_upload_abort();
+    void on_run(const uint8_t* payload);
+    void on_stop();
+    void on_clear_fault();
+    void on_param_get(const uint8_t* payload);
+    void on_param_defaults();
+    uint8_t run_refusal(TableHeader& h, uint32_t crc);
+    void run_start(const ByteSource& src, const TableHeader& h, uint32_t crc);
+    void service_pending();
+    void poll_begin();
+    void poll_data();
+    void poll_commit();
+    void poll_params();
+    void finish(uint8_t code);
+    void settle(uint8_t state);
+    uint8_t idle_state() const;
+
+    // Control and safety (device_control.cpp).
     UK_NOINLINE void control_tick(uint8_t missed);
+    void run_step(uint8_t missed);
+    bool stop_ramp_step();
+    uint16_t stall_faults();
+    uint16_t link_timeout_faults();
+    void conclude_tick(uint16_t fault_bits, bool ramp_done, bool table_done_now);
     void start_wheel(uint8_t wheel, int32_t counts);
-    void drive(uint8_t wheel, const WheelRun& s);
     void motors_off();
     void raise_fault(uint16_t bits);
     void estop();
+    void end_run();
+
+    // Telemetry and events (device_telemetry.cpp).
+    void telemetry_reset();
+    void schedule_telemetry(bool last_tick);
+    void send_telemetry(uint8_t flags);
     void queue_event(uint8_t code, int32_t detail);
     void flush_events();
-    void send_telemetry(uint8_t flags);
-    void end_run();
 
     Identity id_;
     Params params_;
     Store store_;
     Executor exec_;
     FrameParser parser_;
+    EstopWatch watch_;  // while a request waits: the ESTOP watch over the bytes behind it
 
-    // While a request waits: the ESTOP watch over the bytes behind it (device_link.cpp).
-    void watch_rx();
-    void settle(uint8_t state);
-    EstopWatch watch_;
-
-    // Link state.
-    uint8_t session_;  // 0 none, 1 ok, 2 schema mismatch
-    uint8_t next_seq_;
-    bool gap_nak_sent_;
-    Remembered results_[8];
-    Pending pending_;
-    bool remember_;
-    uint8_t pending_seq_;
-    uint8_t pending_type_;
-    uint8_t pending_param_;
-    uint8_t pending_len_;
-    const uint8_t* pending_payload_;  // points into parser_ (not fed while a request is pending)
-    uint8_t reply_seq_;
-    uint8_t reply_buf_[FRAME_MAX_WIRE];
-    uint8_t reply_len_;
-    uint8_t async_seq_;
-    Event events_[4];
-    uint8_t event_count_;
-
-    // Device state.
-    uint8_t state_;
+    // Device state, shared by the units.
+    uint8_t state_;  // proto::State
     uint16_t faults_;
     uint32_t uptime_ms_;
-    uint16_t since_frame_ms_;
-    uint16_t rx_bad_crc_;
-    uint16_t rx_bad_frame_;
-    uint16_t seq_gaps_;
 
-    // Run state.
-    uint32_t run_tick_;
-    WheelRun wheel_[2];
-    uint8_t telemetry_countdown_;
-    bool telemetry_dropped_;
-    bool telemetry_due_;
-    uint8_t telemetry_flags_;
-    bool table_end_;
+    LinkState link_;
+    RequestState req_;
+    RunState run_;
+    TelemetryState tel_;
 };
 
 }  // namespace uk

@@ -8,7 +8,6 @@
 namespace uk {
 namespace {
 
-const uint8_t BUSY = 0xFF;
 const uint8_t PARAMS_MAGIC0 = 'U';
 const uint8_t PARAMS_MAGIC1 = 'P';
 const uint8_t PARAMS_VERSION = 1;
@@ -107,7 +106,7 @@ uint8_t Store::upload_begin(uint16_t total_len, uint32_t crc32) {
     if (total_len == 0 || total_len > capacity()) return err(proto::Error::TOO_LARGE);
     const uint8_t spare = active_ == 0 ? 1 : 0;
     const uint8_t invalid = 0;
-    if (!writer_.enqueue(EE_RECORD_ADDR[spare], &invalid, 1)) return BUSY;
+    if (!writer_.enqueue(EE_RECORD_ADDR[spare], &invalid, 1)) return STORE_BUSY;
     writer_.reset_errors();
     spare_ = spare;
     addr_[spare] = slot_address(spare, total_len);
@@ -123,7 +122,7 @@ uint8_t Store::upload_begin(uint16_t total_len, uint32_t crc32) {
 uint8_t Store::upload_data(const uint8_t* data, uint8_t len) {
     const uint16_t received = check_.fed();
     if (static_cast<uint32_t>(received) + len > check_.size()) return err(proto::Error::OVERFLOW);
-    if (!writer_.enqueue(static_cast<uint16_t>(addr_[spare_] + received), data, len)) return BUSY;
+    if (!writer_.enqueue(static_cast<uint16_t>(addr_[spare_] + received), data, len)) return STORE_BUSY;
     // Check the chunk and fold it into the running CRC-32 now, so the commit has only to compare.
     for (uint8_t i = 0; i < len; ++i) check_.feed(data[i]);
     return 0;

@@ -36,6 +36,9 @@ static const uint16_t MIN_TABLE_BYTES = TABLE_OVERHEAD_BYTES + 2;
 // so a full device can replace its table by a small one first (and then by another big one).
 static const uint16_t MAX_TABLE_BYTES = EE_DATA_BYTES - MIN_TABLE_BYTES;
 
+// upload_begin() / upload_data(): no room in the EEPROM write ring yet, retry.
+static const uint8_t STORE_BUSY = 0xFF;
+
 // What params_load found: a valid block, no block at all (blank EEPROM), or a bad one.
 enum ParamsLoad : uint8_t { PARAMS_LOADED = 0, PARAMS_ABSENT, PARAMS_BAD };
 
@@ -65,10 +68,10 @@ public:
     }
 
     // Upload: stage `total_len` bytes with CRC-32 `crc32` into the spare slot. Returns a
-    // proto::Error value (0 = OK).
+    // proto::Error value (0 = OK) or STORE_BUSY.
     uint8_t upload_begin(uint16_t total_len, uint32_t crc32);
-    // Append the next chunk, checked and CRC-folded as it is queued; 0 = OK, OVERFLOW, or 0xFF =
-    // no room in the write ring yet (retry).
+    // Append the next chunk, checked and CRC-folded as it is queued; 0 = OK, OVERFLOW, or STORE_BUSY
+    // (no room in the write ring yet: retry).
     uint8_t upload_data(const uint8_t* data, uint8_t len);
     // Bytes received since upload_begin.
     uint16_t upload_received() const { return check_.fed(); }
