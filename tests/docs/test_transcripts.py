@@ -1,0 +1,156 @@
+"""The command transcripts in the docs are the output of the commands as they run today
+(tools/transcripts.py), and the check fails when a figure in a transcript changes."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _load():
+    spec = importlib.util.spec_from_file_location("doc_transcripts", ROOT / "tools" /
+                                                  "transcripts.py")
+    assert spec and spec.loader
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+tr = _load()
+
+
+def _report(outcome) -> str:
+    parts = list(outcome.errors) + [tr.diff(b, new) for b, new in outcome.stale]
+    return "\n".join(parts) + "\n" + tr.summary(outcome) + (
+        "\nrun `python tools/transcripts.py --write` and read the diff" if parts else "")
+
+
+def test_doc_transcripts_are_current():
+    missing = [p for p in ("firmware/build/uno/firmware.elf", "firmware/sim/build/uk_sim")
+               if not (ROOT / p).exists()]
+    if missing:
+        pytest.skip(f"the simavr transcripts need {', '.join(missing)} (make -C firmware uno sim)")
+    _, _, outcome = tr.run_pages(tr.page_paths())
+    print(tr.summary(outcome))
+    assert not outcome.errors and not outcome.stale, _report(outcome)
+    # Most transcripts run; a skipped one names its reason.
+    assert len(outcome.checked) >= 4 * len(outcome.skipped)
+    assert all(b.opts.get("reason") for b in outcome.skipped)
+
+
+PAGE = """# A page
+
+<!-- transcript: status -->
+```console
+$ uktool status --port "emu://t?realtime=0&state=none"
+emu://t?realtime=0&state=none: EMULATOR firmware 0.1.0 (build 00000000), protocol 1, schema X
+  control period 10000 µs, table capacity 886 B, receive window 192 B
+  state IDLE, faults none, table none, last run 0 ticks, uptime 0.0 s
+  link: 0 bad CRC, 0 bad frames, 0 overflow bytes, 0 sequence gaps
+```
+
+<!-- transcript: echo -->
+```console
+$ printf 'uploaded 54 bytes in 0.02 s (2700 B/s)\\nuptime 12.5 s\\n'
+uploaded 54 bytes in 0.01 s (7422 B/s)
+uptime 4.3 s
+$ printf 'a\\nb\\nc\\nd\\n'
+a
+...
+d
+```
+
+<!-- transcript: later skip reason="needs a real Uno" -->
+```console
+$ uktool ports
+  /dev/ttyACM0 (Arduino Uno, 2341:0043)
+```
+"""
+
+
+def _page(tmp_path: Path, text: str) -> Path:
+    page = tmp_path / "page.md"
+    page.write_text(text, encoding="utf-8")
+    return page
+
+
+def _fix_schema(tmp_path: Path) -> str:
+    # The schema hash is whatever the CLI prints today: take it from a real run.
+    _, _, outcome = tr.run_pages([_page(tmp_path, PAGE)])
+    status = next(new for b, new in outcome.stale if b.name == "status")
+    return PAGE.replace("schema X\n", status[1].rsplit(", ", 1)[1].join(["", "\n"]), 1)
+
+
+def test_a_current_page_passes_and_a_changed_figure_fails(tmp_path):
+    page_text = _fix_schema(tmp_path)
+    _, _, outcome = tr.run_pages([_page(tmp_path, page_text)])
+    assert not outcome.errors
+    assert outcome.stale == [], _report(outcome)    # uptime, duration and rate are masked
+    assert [b.name for b in outcome.checked] == ["status", "echo"]
+    assert [b.name for b in outcome.skipped] == ["later"]
+
+    for old, new, gone, back in [
+            ("capacity 886 B", "capacity 928 B", "capacity 928 B", "capacity 886 B"),
+            ("faults none", "faults PARAMS_CORRUPT", "PARAMS_CORRUPT", "faults none"),
+            ("0 sequence gaps", "1 sequence gaps", "1 sequence gaps", "0 sequence gaps"),
+            ("uploaded 54 bytes in 0.01", "uploaded 55 bytes in 0.01", "uploaded 55",
+             "uploaded 54"),
+            ("\nd\n```", "\nc\n```", "c", "d")]:
+        page = _page(tmp_path, page_text.replace(old, new, 1))
+        _, _, outcome = tr.run_pages([page])
+        assert len(outcome.stale) == 1, old
+        block, lines = outcome.stale[0]
+        text = tr.diff(block, lines)
+        assert "page.md (transcript" in text, text
+        removed = [ln for ln in text.splitlines() if ln.startswith("-") and not ln.startswith("--")]
+        added = [ln for ln in text.splitlines() if ln.startswith("+") and not ln.startswith("++")]
+        assert any(gone in ln for ln in removed), text
+        assert any(back in ln for ln in added), text
+
+
+def test_write_keeps_masked_figures_and_records_changes(tmp_path):
+    page_text = _fix_schema(tmp_path).replace("capacity 886 B", "capacity 928 B")
+    page = _page(tmp_path, page_text)
+    texts, _, outcome = tr.run_pages([page])
+    tr.write_back(texts, outcome)
+    written = page.read_text(encoding="utf-8")
+    assert "capacity 886 B" in written and "928" not in written
+    assert "(7422 B/s)" in written and "uptime 4.3 s" in written   # the doc's own figures kept
+    assert "a\n...\nd\n" in written
+    _, _, outcome = tr.run_pages([page])
+    assert outcome.stale == [] and not outcome.errors
+
+
+def test_masks_are_narrow():
+    m = tr.mask
+    assert m("uptime 0.0 s") == m("uptime 4.3 s")
+    assert m("in 0.01 s (7422 B/s), verified") == m("in 0.20 s (270 B/s), verified")
+    frames = "2 laps, 5236 telemetry frames in"
+    assert m(f"{frames} 1.9 s") == m(f"{frames} 52.4 s")
+    assert m("(build cff60189)") == m("(build 3f7dc94a)")
+    assert m(f"{frames} 1.9 s") != m("2 laps, 5235 telemetry frames in 1.9 s")
+    assert m("uploaded 54 bytes") != m("uploaded 55 bytes")
+    assert m("lap time: 25.15 s measured") != m("lap time: 25.16 s measured")
+    assert m("table capacity 886 B") != m("table capacity 928 B")
+
+
+def test_unexpected_exit_status_is_an_error(tmp_path):
+    page = _page(tmp_path, "<!-- transcript: x -->\n```console\n$ false\n```\n\n"
+                           "<!-- transcript: y exit=1:3 -->\n```console\n$ exit 3\n```\n")
+    _, _, outcome = tr.run_pages([page])
+    assert len(outcome.errors) == 1 and "exited with 1, expected 0" in outcome.errors[0]
+
+
+def test_unmarked_transcript_is_refused(tmp_path):
+    page = _page(tmp_path, "```console\n$ uktool status\nsomething\n```\n")
+    with pytest.raises(tr.TranscriptError, match="without a"):
+        tr.parse_page(page)
+    page = _page(tmp_path, "<!-- transcript: x skip -->\n```console\n$ uktool ports\n```\n")
+    with pytest.raises(tr.TranscriptError, match="reason"):
+        tr.parse_page(page)
