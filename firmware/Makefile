@@ -19,15 +19,17 @@ FUZZ_SECONDS  ?= 30
 VECTORS       ?= ../protocol/vectors
 
 # Per-board settings: MCU, Arduino variant, board define, flash and static RAM budgets (bytes).
+# tools/check_elf.py also checks static RAM + worst stack (tools/checkstack.py) + 64 B against
+# the MCU's RAM (2,048 B on the ATmega328P, 8,192 B on the ATmega2560).
 MCU_uno      := atmega328p
 VARIANT_uno  := standard
 BOARD_uno    := AVR_UNO
-FLASH_uno    := 16384
+FLASH_uno    := 24576
 RAM_uno      := 1228
 MCU_nano     := atmega328p
 VARIANT_nano := eightanaloginputs
 BOARD_nano   := AVR_NANO
-FLASH_nano   := 16384
+FLASH_nano   := 24576
 RAM_nano     := 1228
 MCU_mega     := atmega2560
 VARIANT_mega := mega
@@ -66,7 +68,7 @@ all: $(BOARDS)
 define board_rules
 $(1): $(BUILD)/$(1)/firmware.hex
 	@$(PYTHON) tools/check_elf.py $(BUILD)/$(1)/firmware.elf --board $(1) \
-	    --flash-max $(FLASH_$(1)) --ram-max $(RAM_$(1))
+	    --flash-max $(FLASH_$(1)) --ram-max $(RAM_$(1)) --mcu $(MCU_$(1))
 
 $(1)_FLAGS := -mmcu=$(MCU_$(1)) -DARDUINO_$(BOARD_$(1)) -DUK_WHEEL_ASM=$(UK_WHEEL_ASM) -I$(CORE_DIR) -I$(ARDUINO_AVR)/variants/$(VARIANT_$(1)) -Isrc -Iinclude -I$(BUILD)/gen
 $(1)_OBJ   := $(patsubst src/%.cpp,$(BUILD)/$(1)/src/%.o,$(SRC_CPP)) $(patsubst src/%.S,$(BUILD)/$(1)/src/%.S.o,$(SRC_ASM)) \

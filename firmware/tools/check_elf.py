@@ -3,13 +3,21 @@
 
 Forbidden: software division (__divmod*/__udivmod*, __div*/__udiv*), floating point (__*sf*,
 __fix*, __float*, __*df*), 64-bit multiply/divide helpers and heap allocation (malloc/free...).
-Usage: check_elf.py ELF --board NAME --flash-max BYTES --ram-max BYTES
+With --mcu, also the worst-case stack depth (tools/checkstack.py): static RAM + the deepest
+main path + the deepest interrupt handler + a margin must fit the MCU's RAM.
+Usage: check_elf.py ELF --board NAME --flash-max BYTES --ram-max BYTES [--mcu MCU]
 """
+
+from __future__ import annotations
 
 import argparse
 import re
 import subprocess
 import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import checkstack  # noqa: E402
 
 FORBIDDEN = [
     re.compile(r"^__u?divmod[qhsd]i4$"),
@@ -40,15 +48,22 @@ def symbols(elf: str) -> set[str]:
 
 
 # Check one image; returns the list of problems (empty when it passes).
-def check(elf: str, board: str, flash_max: int, ram_max: int) -> list[str]:
+def check(elf: str, board: str, flash_max: int, ram_max: int, mcu: str | None = None,
+          stack_margin: int = checkstack.MARGIN) -> list[str]:
     sizes = section_sizes(elf)
     flash = sizes.get(".text", 0) + sizes.get(".data", 0)
     ram = sizes.get(".data", 0) + sizes.get(".bss", 0) + sizes.get(".noinit", 0)
     eeprom = sizes.get(".eeprom", 0)
+    problems = []
+    stack = ""
+    if mcu is not None:
+        rep, total, ram_size, stack_problems = checkstack.check(elf, mcu, ram, stack_margin)
+        problems += stack_problems
+        worst = f"{rep.worst:4d} B" if rep is not None else "unbounded"
+        stack = (f", stack {worst} (RAM + stack + {stack_margin} B: {total} / {ram_size} B)")
     print(f"firmware {board:5s}: flash {flash:6d} / {flash_max} B "
           f"({100 * flash / flash_max:4.1f} %), RAM {ram:5d} / {ram_max} B "
-          f"({100 * ram / ram_max:4.1f} %), EEPROM data {eeprom} B")
-    problems = []
+          f"({100 * ram / ram_max:4.1f} %){stack}, EEPROM data {eeprom} B")
     if flash > flash_max:
         problems.append(f"flash {flash} B exceeds the budget of {flash_max} B")
     if ram > ram_max:
@@ -67,8 +82,11 @@ def main() -> int:
     ap.add_argument("--board", required=True)
     ap.add_argument("--flash-max", type=int, required=True)
     ap.add_argument("--ram-max", type=int, required=True)
+    ap.add_argument("--mcu", choices=sorted(checkstack.MCUS), help="also check the stack depth")
+    ap.add_argument("--stack-margin", type=int, default=checkstack.MARGIN)
     args = ap.parse_args()
-    problems = check(args.elf, args.board, args.flash_max, args.ram_max)
+    problems = check(args.elf, args.board, args.flash_max, args.ram_max, args.mcu,
+                     args.stack_margin)
     for p in problems:
         print(f"firmware {args.board}: FAIL: {p}", file=sys.stderr)
     return 1 if problems else 0

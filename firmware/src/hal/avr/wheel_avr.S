@@ -1,3 +1,11 @@
+; Why this file exists: the control tick must stay within 2,000 cycles on the ATmega328P, and
+; the portable C++ of both wheels does not. Measured on the simavr robot (bench/tick_cycles.py,
+; the circle mission, uno image): with core/wheel.cpp's tick_wheels_portable() compiled instead
+; (make UK_WHEEL_ASM=0) a tick takes mean 3,813 / max 4,296 cycles (own code 3,778 / 4,135) and
+; the image 15,758 B of flash; with this routine mean 1,561 / max 1,796 (own 1,550 / 1,773) and
+; 15,242 B. It must equal uk::tick_wheels_portable() (core/wheel.cpp) in every byte it writes,
+; which tests/avr/wheel_check.cpp checks on simavr over 50,000 ticks (`make test`).
+;
 ; The control tick of both wheels in AVR assembly: executor integration, encoder measurement and
 ; the controller, bit for bit what wheel.cpp's tick_wheels_portable() does in C++ (the controller
 ; arithmetic is firmware/README.md, "Controller arithmetic"). tests/avr/wheel_check.cpp runs both
