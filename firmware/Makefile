@@ -5,6 +5,8 @@
 #   make fuzz FUZZ_SECONDS=N   libFuzzer targets (clang-14), N seconds in total
 #   make sim        the simavr virtual robot (firmware/sim/, built against build/uno/firmware.elf)
 #   make bench      control-tick cycles of the core on a simulated ATmega328P (simavr)
+#   make format     clang-format-14 the C and C++ sources (.clang-format; include/ is generated)
+#   make format-check   fail when a source is not formatted
 #   make clean
 #
 # The AVR build compiles exactly what the Arduino IDE compiles for this sketch folder: firmware.ino,
@@ -60,7 +62,7 @@ BUILD_ID := $(shell git rev-parse --short=8 HEAD 2>/dev/null || echo 0)
 BUILD_ID_H := $(BUILD)/gen/build_id.h
 CORE_SRC := $(CORE_DIR)/main.cpp $(CORE_DIR)/wiring.c $(CORE_DIR)/hooks.c $(CORE_DIR)/abi.cpp
 
-.PHONY: all test fuzz sim bench clean $(BOARDS)
+.PHONY: all test fuzz sim bench format format-check clean $(BOARDS)
 all: $(BOARDS)
 
 # ---------------------------------------------------------------------------------------------
@@ -202,6 +204,19 @@ $(BUILD)/avr_check/tick_parts.elf: tests/avr/tick_parts.cpp $(BENCH_SRC) tests/a
 bench: $(BUILD)/avr_check/device_bench.elf $(BUILD)/avr_check/tick_parts.elf
 	@for elf in $^; do timeout 60 simavr -m atmega328p -f 16000000 $$elf 2>&1 | grep -a "cycles:" \
 	    | tr -d '\033' | sed 's/\[[0-9;]*m//g; s/\.\.$$//'; done
+
+# ---------------------------------------------------------------------------------------------
+# Formatting: clang-format-14 with .clang-format (sim/.clang-format for the C harness). The
+# generated include/uk_protocol.h and the assembly are left as they are.
+CLANG_FORMAT ?= clang-format-14
+FORMAT_SRC   := $(shell find src tests fuzz sim -path '*/build' -prune -o \
+                  \( -name '*.cpp' -o -name '*.h' -o -name '*.c' \) -print | sort)
+
+format:
+	@$(CLANG_FORMAT) -i $(FORMAT_SRC)
+
+format-check:
+	@$(CLANG_FORMAT) --dry-run -Werror $(FORMAT_SRC) && echo "firmware format: $(words $(FORMAT_SRC)) files formatted"
 
 # ---------------------------------------------------------------------------------------------
 sim: uno

@@ -49,7 +49,8 @@ void check_estop_watch(const uint8_t* data, size_t size) {
 
 }  // namespace
 
-// One input: the ESTOP watch against the parser, then a fresh device, then the bytes in slices of up to 32 with a control tick between.
+// One input: the ESTOP watch against the parser, then a fresh device, then the bytes in slices of
+// up to 32 with a control tick between.
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     check_estop_watch(data, size);
     uk::native::reset_all();

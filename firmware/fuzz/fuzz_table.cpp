@@ -24,7 +24,8 @@ uint8_t expected_commit(const uint8_t* data, size_t size, const uk::TableRequire
         test::ref_le(data, 12, 2) != req.counts_per_rev) {
         return static_cast<uint8_t>(uk::proto::Error::TABLE_INVALID);
     }
-    if (test::ref_le(data, 8, 4) != req.period_us) return static_cast<uint8_t>(uk::proto::Error::PERIOD_MISMATCH);
+    if (test::ref_le(data, 8, 4) != req.period_us)
+        return static_cast<uint8_t>(uk::proto::Error::PERIOD_MISMATCH);
     return 0;
 }
 
@@ -41,7 +42,8 @@ uint8_t upload(uk::Store& store, const uint8_t* data, size_t size, size_t chunk,
     }
     if (store.upload_commit(req) != 0) __builtin_trap();
     for (int i = 0; i < 1000000 && store.commit_state() != uk::COMMIT_DONE &&
-                    store.commit_state() != uk::COMMIT_FAILED; ++i) {
+                    store.commit_state() != uk::COMMIT_FAILED;
+         ++i) {
         store.poll();
     }
     if (store.commit_state() == uk::COMMIT_DONE) return 0;
@@ -58,13 +60,15 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     uk::TableHeader h;
     const uk::TableCheck check = uk::validate_table(src, &h);
     if (check != test::reference_check(data, size)) __builtin_trap();
-    if (test::reference_check(data, size, false) != uk::validate_table(src, &h, false)) __builtin_trap();
+    if (test::reference_check(data, size, false) != uk::validate_table(src, &h, false))
+        __builtin_trap();
     const size_t chunk = 1 + (size ? data[size / 2] % 58 : 0);
     if (test::chunked_check(data, size, chunk) != check) __builtin_trap();
     // Store round trip for everything that fits the data region (the device's own limits).
     if (size >= 1 && size <= uk::MAX_TABLE_BYTES) {
-        const uk::TableRequirements req = {size >= 12 ? test::ref_le(data, 8, 4) : 10000,
-                                           static_cast<uint16_t>(size >= 14 ? test::ref_le(data, 12, 2) : 1440)};
+        const uk::TableRequirements req = {
+            size >= 12 ? test::ref_le(data, 8, 4) : 10000,
+            static_cast<uint16_t>(size >= 14 ? test::ref_le(data, 12, 2) : 1440)};
         uk::native::reset_all();
         uk::Store store;
         store.boot();

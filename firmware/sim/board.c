@@ -8,8 +8,14 @@
 
 /* ATmega328P data-space addresses. */
 enum {
-    REG_PORTB = 0x25, REG_DDRB = 0x24, REG_PORTD = 0x2B, REG_DDRD = 0x2A,
-    REG_TCCR1A = 0x80, REG_TCCR1B = 0x81, REG_ICR1L = 0x86, REG_OCR1AL = 0x88,
+    REG_PORTB = 0x25,
+    REG_DDRB = 0x24,
+    REG_PORTD = 0x2B,
+    REG_DDRD = 0x2A,
+    REG_TCCR1A = 0x80,
+    REG_TCCR1B = 0x81,
+    REG_ICR1L = 0x86,
+    REG_OCR1AL = 0x88,
 };
 
 static const uk_plant_params *g_params;
@@ -44,10 +50,8 @@ static uint16_t timer1_top(const avr_t *avr, int wgm, int *fast)
 {
     static const uint16_t fixed[16] = {0, 0xFF, 0x1FF, 0x3FF, 0, 0xFF, 0x1FF, 0x3FF};
     *fast = (wgm >= 5 && wgm <= 7) || wgm == 14 || wgm == 15;
-    if (wgm == 8 || wgm == 10 || wgm == 14)
-        return reg16(avr, REG_ICR1L);
-    if (wgm == 9 || wgm == 11 || wgm == 15)
-        return reg16(avr, REG_OCR1AL);
+    if (wgm == 8 || wgm == 10 || wgm == 14) return reg16(avr, REG_ICR1L);
+    if (wgm == 9 || wgm == 11 || wgm == 15) return reg16(avr, REG_OCR1AL);
     return fixed[wgm];
 }
 
@@ -56,8 +60,7 @@ double uk_board_pwm_duty(const avr_t *avr, int channel)
 {
     uint8_t a = avr->data[REG_TCCR1A], b = avr->data[REG_TCCR1B];
     int bit = channel == 0 ? 1 : 2;
-    if (!((avr->data[REG_DDRB] >> bit) & 1))
-        return 0.0;
+    if (!((avr->data[REG_DDRB] >> bit) & 1)) return 0.0;
     int com = channel == 0 ? (a >> 6) & 3 : (a >> 4) & 3;
     int wgm = (a & 3) | ((b >> 1) & 0x0C);
     int fast = 0;
@@ -67,8 +70,7 @@ double uk_board_pwm_duty(const avr_t *avr, int channel)
         return (avr->data[REG_PORTB] >> bit) & 1;
     if ((b & 7) == 0)
         return 0.0; /* timer stopped with the pin connected: level undefined, treat as off */
-    if (toggle_mode)
-        return 0.5;
+    if (toggle_mode) return 0.5;
     uint16_t ocr = reg16(avr, (uint16_t)(REG_OCR1AL + 2 * channel));
     double high;
     if (fast)
@@ -82,8 +84,7 @@ double uk_board_pwm_duty(const avr_t *avr, int channel)
 double uk_board_motor_duty(const avr_t *avr, int wheel)
 {
     int in1, in2;
-    if (g_require_stby && !out_level(avr, REG_PORTD, REG_DDRD, 6))
-        return 0.0;
+    if (g_require_stby && !out_level(avr, REG_PORTD, REG_DDRD, 6)) return 0.0;
     if (wheel == UK_LEFT) {
         in1 = out_level(avr, REG_PORTB, REG_DDRB, 0);
         in2 = out_level(avr, REG_PORTD, REG_DDRD, 7);
@@ -92,10 +93,8 @@ double uk_board_motor_duty(const avr_t *avr, int wheel)
         in2 = out_level(avr, REG_PORTB, REG_DDRB, 4);
     }
     double duty = uk_board_pwm_duty(avr, wheel);
-    if (in1 && !in2)
-        return duty;
-    if (!in1 && in2)
-        return -duty;
+    if (in1 && !in2) return duty;
+    if (!in1 && in2) return -duty;
     return 0.0;
 }
 
@@ -111,8 +110,7 @@ static void drive_encoder_pins(avr_t *avr)
     }
     avr_ioport_external_t ext = {.name = 'D', .mask = 0x3C, .value = value};
     avr_ioctl(avr, AVR_IOCTL_IOPORT_SET_EXTERNAL('D'), &ext);
-    for (int i = 0; i < 4; i++)
-        avr_raise_irq(g_encoder_irq[i], (value >> (2 + i)) & 1);
+    for (int i = 0; i < 4; i++) avr_raise_irq(g_encoder_irq[i], (value >> (2 + i)) & 1);
 }
 
 /* Move each wheel's pins one count toward the plant's count; repeat while behind. */
@@ -122,8 +120,7 @@ static avr_cycle_count_t edge_timer(avr_t *avr, avr_cycle_count_t when, void *pa
     int behind = 0;
     for (int w = 0; w < 2; w++) {
         int64_t target = uk_plant_counts(g_params, &g_plant, w);
-        if (target != g_pin_count[w])
-            g_pin_count[w] += target > g_pin_count[w] ? 1 : -1;
+        if (target != g_pin_count[w]) g_pin_count[w] += target > g_pin_count[w] ? 1 : -1;
         behind |= target != g_pin_count[w];
     }
     drive_encoder_pins(avr);
@@ -140,11 +137,9 @@ static void schedule_edges(avr_t *avr, avr_cycle_count_t step_cycles)
         if (d < 0) d = -d;
         if (d > most) most = d;
     }
-    if (most == 0)
-        return;
+    if (most == 0) return;
     g_edge_spacing_cycles = step_cycles / (avr_cycle_count_t)most;
-    if (g_edge_spacing_cycles == 0)
-        g_edge_spacing_cycles = 1;
+    if (g_edge_spacing_cycles == 0) g_edge_spacing_cycles = 1;
     if (!avr_cycle_timer_status(avr, edge_timer, NULL))
         avr_cycle_timer_register(avr, 1, edge_timer, NULL);
 }
@@ -152,16 +147,14 @@ static void schedule_edges(avr_t *avr, avr_cycle_count_t step_cycles)
 /* One ground-truth CSV row. */
 void uk_board_log_truth(const avr_t *avr)
 {
-    if (!g_truth)
-        return;
-    fprintf(g_truth, "%.6f,%llu,%.9g,%.9g,%.9g,%.9g,%.12g,%.12g,%lld,%lld,%lld,%lld,%.9g,%.9g,%.9g\n",
+    if (!g_truth) return;
+    fprintf(g_truth,
+            "%.6f,%llu,%.9g,%.9g,%.9g,%.9g,%.12g,%.12g,%lld,%lld,%lld,%lld,%.9g,%.9g,%.9g\n",
             g_plant.t_s, (unsigned long long)avr->cycle, g_duty[0], g_duty[1],
-            g_plant.wheel[0].rate_radps, g_plant.wheel[1].rate_radps,
-            g_plant.wheel[0].angle_rad, g_plant.wheel[1].angle_rad,
-            (long long)uk_plant_counts(g_params, &g_plant, 0),
-            (long long)uk_plant_counts(g_params, &g_plant, 1),
-            (long long)g_pin_count[0], (long long)g_pin_count[1],
-            g_plant.x_m, g_plant.y_m, g_plant.heading_rad);
+            g_plant.wheel[0].rate_radps, g_plant.wheel[1].rate_radps, g_plant.wheel[0].angle_rad,
+            g_plant.wheel[1].angle_rad, (long long)uk_plant_counts(g_params, &g_plant, 0),
+            (long long)uk_plant_counts(g_params, &g_plant, 1), (long long)g_pin_count[0],
+            (long long)g_pin_count[1], g_plant.x_m, g_plant.y_m, g_plant.heading_rad);
 }
 
 /* Plant timer: sample the drive, step the plant, owe encoder edges, log truth. */
@@ -200,8 +193,7 @@ static void on_scope(avr_irq_t *irq, uint32_t value, void *param)
         g_tick.total_high_cycles += high;
         if (high > g_tick.max_cycles) g_tick.max_cycles = high;
         if (g_tick.count == 1 || high < g_tick.min_cycles) g_tick.min_cycles = high;
-        if (g_tick.count == 1)
-            g_tick.first_rise_cycle = g_rise_cycle;
+        if (g_tick.count == 1) g_tick.first_rise_cycle = g_rise_cycle;
         g_tick.last_rise_cycle = g_rise_cycle;
         g_tick.last_high_cycles = high;
     }
@@ -227,9 +219,10 @@ void uk_board_init(avr_t *avr, const uk_plant_params *params, FILE *truth,
         g_encoder_irq[i] = avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('D'), 2 + i);
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('C'), 0), on_scope, avr);
     if (g_truth)
-        fprintf(g_truth, "t_s,cycle,duty_left,duty_right,rate_left_radps,rate_right_radps,"
-                         "angle_left_rad,angle_right_rad,counts_left,counts_right,"
-                         "pin_counts_left,pin_counts_right,x_m,y_m,heading_rad\n");
+        fprintf(g_truth,
+                "t_s,cycle,duty_left,duty_right,rate_left_radps,rate_right_radps,"
+                "angle_left_rad,angle_right_rad,counts_left,counts_right,"
+                "pin_counts_left,pin_counts_right,x_m,y_m,heading_rad\n");
 }
 
 /* Arm timers and pins; the plant keeps its state across an MCU reset (the wheels do). */
@@ -253,8 +246,7 @@ const uk_plant_state *uk_board_plant(void)
 /* See board.h. */
 void uk_board_isr_cycles(uint64_t cycles)
 {
-    if (g_scope_high)
-        g_isr_cycles_in_tick += cycles;
+    if (g_scope_high) g_isr_cycles_in_tick += cycles;
 }
 
 /* Tick figures so far. */

@@ -27,7 +27,8 @@
 
 /* Command-line options. */
 typedef struct options {
-    const char *elf, *eeprom_path, *truth_path, *stats_path, *profile_path, *uart_log_path, *tick_log_path;
+    const char *elf, *eeprom_path, *truth_path, *stats_path, *profile_path, *uart_log_path,
+        *tick_log_path;
     int use_pty, tcp_port, realtime, tb6612;
     double truth_rate_hz, report_every_s, eeprom_write_us;
     uint64_t stop_at_cycle, stop_after_eeprom_writes, reset_after_eeprom_writes;
@@ -67,7 +68,8 @@ static void usage(const char *why)
             "  [--eeprom-write-us US]   (EEPE stays set US microseconds per byte; default 0)\n"
             "  plant: [--wheel-radius M] [--track-width M] [--counts-per-rev N] [--gain RADPS]\n"
             "  [--tau S] [--deadband DUTY] [--friction RADPS] [--mismatch-left F]\n"
-            "  [--mismatch-right F] [--block-left-at S] [--block-right-at S]\n", why);
+            "  [--mismatch-right F] [--block-left-at S] [--block-right-at S]\n",
+            why);
     exit(2);
 }
 
@@ -96,25 +98,42 @@ static void parse_options(int argc, char **argv)
             continue;
         }
         const char *name = a + 2;
-        if (!strcmp(name, "pty")) { g_opt.use_pty = 1; continue; }
-        if (!strcmp(name, "realtime")) { g_opt.realtime = 1; continue; }
+        if (!strcmp(name, "pty")) {
+            g_opt.use_pty = 1;
+            continue;
+        }
+        if (!strcmp(name, "realtime")) {
+            g_opt.realtime = 1;
+            continue;
+        }
         if (i + 1 >= argc) usage("option needs a value");
         const char *v = argv[++i];
-        if (!strcmp(name, "port")) g_opt.tcp_port = (int)number_arg(name, v);
-        else if (!strcmp(name, "eeprom")) g_opt.eeprom_path = v;
-        else if (!strcmp(name, "truth")) g_opt.truth_path = v;
+        if (!strcmp(name, "port"))
+            g_opt.tcp_port = (int)number_arg(name, v);
+        else if (!strcmp(name, "eeprom"))
+            g_opt.eeprom_path = v;
+        else if (!strcmp(name, "truth"))
+            g_opt.truth_path = v;
         else if (!strcmp(name, "driver")) {
-            if (strcmp(v, "l298n") && strcmp(v, "tb6612")) usage("--driver must be l298n or tb6612");
+            if (strcmp(v, "l298n") && strcmp(v, "tb6612"))
+                usage("--driver must be l298n or tb6612");
             g_opt.tb6612 = !strcmp(v, "tb6612");
-        }
-        else if (!strcmp(name, "stats")) g_opt.stats_path = v;
-        else if (!strcmp(name, "profile")) g_opt.profile_path = v;
-        else if (!strcmp(name, "uart-log")) g_opt.uart_log_path = v;
-        else if (!strcmp(name, "tick-log")) g_opt.tick_log_path = v;
-        else if (!strcmp(name, "eeprom-write-us")) g_opt.eeprom_write_us = number_arg(name, v);
-        else if (!strcmp(name, "truth-rate")) g_opt.truth_rate_hz = number_arg(name, v);
-        else if (!strcmp(name, "report-every")) g_opt.report_every_s = number_arg(name, v);
-        else if (!strcmp(name, "stop-at-cycle")) g_opt.stop_at_cycle = (uint64_t)number_arg(name, v);
+        } else if (!strcmp(name, "stats"))
+            g_opt.stats_path = v;
+        else if (!strcmp(name, "profile"))
+            g_opt.profile_path = v;
+        else if (!strcmp(name, "uart-log"))
+            g_opt.uart_log_path = v;
+        else if (!strcmp(name, "tick-log"))
+            g_opt.tick_log_path = v;
+        else if (!strcmp(name, "eeprom-write-us"))
+            g_opt.eeprom_write_us = number_arg(name, v);
+        else if (!strcmp(name, "truth-rate"))
+            g_opt.truth_rate_hz = number_arg(name, v);
+        else if (!strcmp(name, "report-every"))
+            g_opt.report_every_s = number_arg(name, v);
+        else if (!strcmp(name, "stop-at-cycle"))
+            g_opt.stop_at_cycle = (uint64_t)number_arg(name, v);
         else if (!strcmp(name, "duration"))
             g_opt.stop_at_cycle = (uint64_t)(number_arg(name, v) * UK_F_CPU);
         else if (!strcmp(name, "stop-after-eeprom-writes"))
@@ -149,13 +168,15 @@ static double wall_s(void)
 {
     struct timespec now;
     clock_gettime(CLOCK_MONOTONIC, &now);
-    return (double)(now.tv_sec - g_wall_start.tv_sec) + 1e-9 * (double)(now.tv_nsec - g_wall_start.tv_nsec);
+    return (double)(now.tv_sec - g_wall_start.tv_sec) +
+           1e-9 * (double)(now.tv_nsec - g_wall_start.tv_nsec);
 }
 
 /* Idle firmware (SLEEP) costs no wall time: simulated time jumps to the next event. */
 static void no_sleep(avr_t *avr, avr_cycle_count_t how_long)
 {
-    (void)avr; (void)how_long;
+    (void)avr;
+    (void)how_long;
 }
 
 /* Real-time pacing: every 1 ms simulated, sleep until the wall clock catches up. */
@@ -179,39 +200,40 @@ static void report(int to_stderr)
     double mean = t.count ? (double)t.total_high_cycles / (double)t.count : 0.0;
     /* CPU share over whole tick periods: highs of all but the last tick over first..last rise */
     double span = (double)(t.last_rise_cycle - t.first_rise_cycle);
-    double share = t.count > 1 && span > 0
-        ? (double)(t.total_high_cycles - t.last_high_cycles) / span : 0.0;
+    double share =
+        t.count > 1 && span > 0 ? (double)(t.total_high_cycles - t.last_high_cycles) / span : 0.0;
     double ratio = wall > 0 ? sim_s / wall : 0.0;
     if (to_stderr)
-        fprintf(stderr, "uk_sim: sim %.3f s, %.2fx real time; tick count %llu mean %.1f max %llu "
-                        "cycles, cpu %.4f; eeprom writes %llu; uart in %llu out %llu dropped %llu\n",
+        fprintf(stderr,
+                "uk_sim: sim %.3f s, %.2fx real time; tick count %llu mean %.1f max %llu "
+                "cycles, cpu %.4f; eeprom writes %llu; uart in %llu out %llu dropped %llu\n",
                 sim_s, ratio, (unsigned long long)t.count, mean, (unsigned long long)t.max_cycles,
                 share, (unsigned long long)g_eeprom_writes, (unsigned long long)u.to_mcu_bytes,
                 (unsigned long long)u.from_mcu_bytes, (unsigned long long)u.dropped_bytes);
-    if (!g_opt.stats_path)
-        return;
+    if (!g_opt.stats_path) return;
     char tmp[4096];
     snprintf(tmp, sizeof(tmp), "%s.tmp", g_opt.stats_path);
     FILE *f = fopen(tmp, "w");
-    if (!f)
-        return;
-    fprintf(f, "{\"sim_time_s\": %.6f, \"cycles\": %llu, \"wall_time_s\": %.6f, \"realtime_ratio\": %.4f,\n"
-               " \"tick\": {\"count\": %llu, \"mean_cycles\": %.3f, \"max_cycles\": %llu, "
-               "\"min_cycles\": %llu, \"cpu_share\": %.9g,\n"
-               "  \"own_mean_cycles\": %.3f, \"own_max_cycles\": %llu},\n"
-               " \"eeprom_writes\": %llu, \"resets\": %llu, \"stop_reason\": \"%s\",\n"
-               " \"uart\": {\"to_mcu_bytes\": %llu, \"from_mcu_bytes\": %llu, \"dropped_bytes\": %llu, "
-               "\"connections\": %u,\n  \"to_mcu_first_cycle\": %llu, \"to_mcu_last_cycle\": %llu, "
-               "\"from_mcu_first_cycle\": %llu, \"from_mcu_last_cycle\": %llu}}\n",
-            sim_s, (unsigned long long)g_avr->cycle, wall, ratio, (unsigned long long)t.count, mean,
-            (unsigned long long)t.max_cycles, (unsigned long long)t.min_cycles, share,
-            t.count ? (double)t.total_own_cycles / (double)t.count : 0.0,
-            (unsigned long long)t.max_own_cycles,
-            (unsigned long long)g_eeprom_writes, (unsigned long long)g_resets, g_stop_reason,
-            (unsigned long long)u.to_mcu_bytes,
-            (unsigned long long)u.from_mcu_bytes, (unsigned long long)u.dropped_bytes, u.connections,
-            (unsigned long long)u.to_mcu_first_cycle, (unsigned long long)u.to_mcu_last_cycle,
-            (unsigned long long)u.from_mcu_first_cycle, (unsigned long long)u.from_mcu_last_cycle);
+    if (!f) return;
+    fprintf(
+        f,
+        "{\"sim_time_s\": %.6f, \"cycles\": %llu, \"wall_time_s\": %.6f, \"realtime_ratio\": "
+        "%.4f,\n"
+        " \"tick\": {\"count\": %llu, \"mean_cycles\": %.3f, \"max_cycles\": %llu, "
+        "\"min_cycles\": %llu, \"cpu_share\": %.9g,\n"
+        "  \"own_mean_cycles\": %.3f, \"own_max_cycles\": %llu},\n"
+        " \"eeprom_writes\": %llu, \"resets\": %llu, \"stop_reason\": \"%s\",\n"
+        " \"uart\": {\"to_mcu_bytes\": %llu, \"from_mcu_bytes\": %llu, \"dropped_bytes\": %llu, "
+        "\"connections\": %u,\n  \"to_mcu_first_cycle\": %llu, \"to_mcu_last_cycle\": %llu, "
+        "\"from_mcu_first_cycle\": %llu, \"from_mcu_last_cycle\": %llu}}\n",
+        sim_s, (unsigned long long)g_avr->cycle, wall, ratio, (unsigned long long)t.count, mean,
+        (unsigned long long)t.max_cycles, (unsigned long long)t.min_cycles, share,
+        t.count ? (double)t.total_own_cycles / (double)t.count : 0.0,
+        (unsigned long long)t.max_own_cycles, (unsigned long long)g_eeprom_writes,
+        (unsigned long long)g_resets, g_stop_reason, (unsigned long long)u.to_mcu_bytes,
+        (unsigned long long)u.from_mcu_bytes, (unsigned long long)u.dropped_bytes, u.connections,
+        (unsigned long long)u.to_mcu_first_cycle, (unsigned long long)u.to_mcu_last_cycle,
+        (unsigned long long)u.from_mcu_first_cycle, (unsigned long long)u.from_mcu_last_cycle);
     fclose(f);
     rename(tmp, g_opt.stats_path);
 }
@@ -219,7 +241,8 @@ static void report(int to_stderr)
 /* Periodic report every --report-every simulated seconds. */
 static avr_cycle_count_t report_timer(avr_t *avr, avr_cycle_count_t when, void *param)
 {
-    (void)avr; (void)param;
+    (void)avr;
+    (void)param;
     report(1);
     return when + (avr_cycle_count_t)(g_opt.report_every_s * UK_F_CPU);
 }
@@ -231,13 +254,12 @@ static int load_eeprom(void)
 {
     uint8_t image[UK_EEPROM_BYTES], check[UK_EEPROM_BYTES];
     FILE *f = fopen(g_opt.eeprom_path, "rb");
-    if (!f)
-        return errno == ENOENT ? 0 : -1;
+    if (!f) return errno == ENOENT ? 0 : -1;
     size_t n = fread(image, 1, sizeof(image), f);
     fclose(f);
     if (n != sizeof(image)) {
-        fprintf(stderr, "uk_sim: %s: expected %d bytes of EEPROM, found %zu\n",
-                g_opt.eeprom_path, UK_EEPROM_BYTES, n);
+        fprintf(stderr, "uk_sim: %s: expected %d bytes of EEPROM, found %zu\n", g_opt.eeprom_path,
+                UK_EEPROM_BYTES, n);
         return -1;
     }
     avr_eeprom_desc_t d = {.ee = image, .offset = 0, .size = sizeof(image)};
@@ -256,16 +278,14 @@ static void read_eeprom(void)
 {
     avr_eeprom_desc_t d = {.ee = g_eeprom_shadow, .offset = 0, .size = UK_EEPROM_BYTES};
     avr_ioctl(g_avr, AVR_IOCTL_EEPROM_GET, &d); /* -1 even on success */
-    if (d.ee != g_eeprom_shadow)
-        memcpy(g_eeprom_shadow, d.ee, UK_EEPROM_BYTES);
+    if (d.ee != g_eeprom_shadow) memcpy(g_eeprom_shadow, d.ee, UK_EEPROM_BYTES);
 }
 
 /* Save the EEPROM to the file (a temporary file, then renamed). After the firmware ended with
  * SLEEP and interrupts off, simavr has already freed the MCU: the shadow copy is saved then. */
 static int save_eeprom(void)
 {
-    if (!g_mcu_terminated)
-        read_eeprom();
+    if (!g_mcu_terminated) read_eeprom();
     char tmp[4096];
     snprintf(tmp, sizeof(tmp), "%s.tmp", g_opt.eeprom_path);
     FILE *f = fopen(tmp, "wb");
@@ -279,7 +299,8 @@ static int save_eeprom(void)
 /* --eeprom-write-us: the write in progress is over, EEPE reads 0 again. */
 static avr_cycle_count_t release_eepe(avr_t *avr, avr_cycle_count_t when, void *param)
 {
-    (void)when; (void)param;
+    (void)when;
+    (void)param;
     avr->data[UK_REG_EECR] &= (uint8_t)~UK_EEPE_MASK;
     return 0;
 }
@@ -288,7 +309,8 @@ static avr_cycle_count_t release_eepe(avr_t *avr, avr_cycle_count_t when, void *
  * for as long as a real ATmega328P takes to program the byte. */
 static avr_cycle_count_t hold_eepe(avr_t *avr, avr_cycle_count_t when, void *param)
 {
-    (void)when; (void)param;
+    (void)when;
+    (void)param;
     avr->data[UK_REG_EECR] |= UK_EEPE_MASK;
     avr_cycle_timer_register_usec(avr, (uint32_t)g_opt.eeprom_write_us, release_eepe, NULL);
     return 0;
@@ -297,12 +319,11 @@ static avr_cycle_count_t hold_eepe(avr_t *avr, avr_cycle_count_t when, void *par
 /* A write to EECR with EEMPE and EEPE set commits one EEPROM byte. */
 static void on_eecr(avr_irq_t *irq, uint32_t value, void *param)
 {
-    (void)irq; (void)param;
-    if ((value & (UK_EEPE_MASK | UK_EEMPE_MASK)) != (UK_EEPE_MASK | UK_EEMPE_MASK))
-        return;
+    (void)irq;
+    (void)param;
+    if ((value & (UK_EEPE_MASK | UK_EEMPE_MASK)) != (UK_EEPE_MASK | UK_EEMPE_MASK)) return;
     g_eeprom_writes++;
-    if (g_opt.eeprom_write_us > 0)
-        avr_cycle_timer_register(g_avr, 1, hold_eepe, NULL);
+    if (g_opt.eeprom_write_us > 0) avr_cycle_timer_register(g_avr, 1, hold_eepe, NULL);
     read_eeprom();
     if (g_opt.stop_after_eeprom_writes && g_eeprom_writes >= g_opt.stop_after_eeprom_writes) {
         g_stop_reason = "eeprom-writes";
@@ -315,8 +336,7 @@ static void on_eecr(avr_irq_t *irq, uint32_t value, void *param)
 /* Every MCU reset drops cycle timers and external pin levels: re-arm after it completes. */
 static void on_core_reset(avr_t *avr)
 {
-    if (g_core_reset)
-        g_core_reset(avr);
+    if (g_core_reset) g_core_reset(avr);
     g_need_rearm = 1;
 }
 
@@ -325,8 +345,7 @@ static void arm(void)
 {
     uk_board_arm(g_avr);
     uk_uart_arm(g_avr);
-    if (g_opt.realtime)
-        avr_cycle_timer_register_usec(g_avr, 1000, pace_timer, NULL);
+    if (g_opt.realtime) avr_cycle_timer_register_usec(g_avr, 1000, pace_timer, NULL);
     if (g_opt.report_every_s > 0)
         avr_cycle_timer_register(g_avr, (avr_cycle_count_t)(g_opt.report_every_s * UK_F_CPU),
                                  report_timer, NULL);
@@ -342,14 +361,14 @@ static int make_mcu(void)
         return -1;
     }
     g_avr = avr_make_mcu_by_name("atmega328p");
-    if (!g_avr || avr_init(g_avr) != 0)
-        return -1;
+    if (!g_avr || avr_init(g_avr) != 0) return -1;
     avr_load_firmware(g_avr, &fw);
     g_avr->frequency = UK_F_CPU;
     g_avr->sleep = no_sleep;
     g_core_reset = g_avr->reset;
     g_avr->reset = on_core_reset;
-    avr_irq_register_notify(avr_iomem_getirq(g_avr, UK_REG_EECR, NULL, AVR_IOMEM_IRQ_ALL), on_eecr, NULL);
+    avr_irq_register_notify(avr_iomem_getirq(g_avr, UK_REG_EECR, NULL, AVR_IOMEM_IRQ_ALL), on_eecr,
+                            NULL);
     return 0;
 }
 
@@ -364,10 +383,8 @@ static int step(void)
     const int in_tick = g_avr->data[UK_REG_PORTC] & 1;
     const int state = avr_run(g_avr);
     const avr_cycle_count_t spent = g_avr->cycle - before;
-    if (in_isr || g_avr->interrupts.running_ptr > 0)
-        uk_board_isr_cycles(spent);
-    if (g_profile && in_tick)
-        g_profile[(pc >> 1) % UK_FLASH_WORDS] += spent;
+    if (in_isr || g_avr->interrupts.running_ptr > 0) uk_board_isr_cycles(spent);
+    if (g_profile && in_tick) g_profile[(pc >> 1) % UK_FLASH_WORDS] += spent;
     return state;
 }
 
@@ -400,10 +417,8 @@ static int run(void)
             g_resets++;
             avr_reset(g_avr); /* drops cycle timers and pin levels: on_core_reset re-arms */
         }
-        if (g_need_rearm)
-            arm();
-        if (g_signal || g_stop_now)
-            return 0;
+        if (g_need_rearm) arm();
+        if (g_signal || g_stop_now) return 0;
         if (g_opt.stop_at_cycle && g_avr->cycle >= g_opt.stop_at_cycle) {
             g_stop_reason = "cycle";
             return 0;
@@ -422,10 +437,8 @@ int main(int argc, char **argv)
         fprintf(stderr, "uk_sim: cannot write %s: %s\n", g_opt.truth_path, strerror(errno));
         return 2;
     }
-    if (make_mcu() != 0 || (g_opt.eeprom_path && load_eeprom() != 0))
-        return 2;
-    if (g_opt.profile_path && !(g_profile = calloc(UK_FLASH_WORDS, sizeof *g_profile)))
-        return 2;
+    if (make_mcu() != 0 || (g_opt.eeprom_path && load_eeprom() != 0)) return 2;
+    if (g_opt.profile_path && !(g_profile = calloc(UK_FLASH_WORDS, sizeof *g_profile))) return 2;
     FILE *uart_log = NULL;
     if (g_opt.uart_log_path && !(uart_log = fopen(g_opt.uart_log_path, "w"))) {
         fprintf(stderr, "uk_sim: cannot write %s: %s\n", g_opt.uart_log_path, strerror(errno));
@@ -442,8 +455,7 @@ int main(int argc, char **argv)
     uint32_t truth_steps = (uint32_t)(1.0 / (UK_PLANT_STEP_S * g_opt.truth_rate_hz) + 0.5);
     uk_board_init(g_avr, &g_opt.plant, truth, truth_steps, g_opt.tb6612);
     char url[512];
-    if (uk_uart_open(g_avr, g_opt.use_pty, g_opt.tcp_port, url, sizeof(url)) != 0)
-        return 2;
+    if (uk_uart_open(g_avr, g_opt.use_pty, g_opt.tcp_port, url, sizeof(url)) != 0) return 2;
     struct sigaction sa;
     memset(&sa, 0, sizeof(sa));
     sa.sa_handler = on_signal;
@@ -461,19 +473,13 @@ int main(int argc, char **argv)
         fprintf(stderr, "uk_sim: firmware crashed at pc 0x%04x, cycle %llu\n", (unsigned)g_avr->pc,
                 (unsigned long long)g_avr->cycle);
     uk_uart_close();
-    if (uart_log)
-        fclose(uart_log);
-    if (tick_log)
-        fclose(tick_log);
+    if (uart_log) fclose(uart_log);
+    if (tick_log) fclose(tick_log);
     uk_board_log_truth(g_avr);
-    if (truth)
-        fclose(truth);
-    if (g_opt.eeprom_path && save_eeprom() != 0)
-        rc = 1;
-    if (g_profile && save_profile() != 0)
-        rc = 1;
+    if (truth) fclose(truth);
+    if (g_opt.eeprom_path && save_eeprom() != 0) rc = 1;
+    if (g_profile && save_profile() != 0) rc = 1;
     report(1);
-    if (!g_mcu_terminated)
-        avr_terminate(g_avr);
+    if (!g_mcu_terminated) avr_terminate(g_avr);
     return rc;
 }

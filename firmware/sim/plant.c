@@ -26,8 +26,7 @@ static int parse_double(const char *text, double *out)
 {
     char *end = NULL;
     double v = strtod(text, &end);
-    if (end == text || *end != '\0' || !isfinite(v))
-        return -1;
+    if (end == text || *end != '\0' || !isfinite(v)) return -1;
     *out = v;
     return 0;
 }
@@ -36,21 +35,31 @@ static int parse_double(const char *text, double *out)
 int uk_plant_set_param(uk_plant_params *p, const char *name, const char *value)
 {
     double v = 0.0;
-    if (parse_double(value, &v) != 0)
-        return -1;
-    if (!strcmp(name, "wheel-radius") && v > 0) p->wheel_radius_m = v;
-    else if (!strcmp(name, "track-width") && v > 0) p->track_width_m = v;
+    if (parse_double(value, &v) != 0) return -1;
+    if (!strcmp(name, "wheel-radius") && v > 0)
+        p->wheel_radius_m = v;
+    else if (!strcmp(name, "track-width") && v > 0)
+        p->track_width_m = v;
     else if (!strcmp(name, "counts-per-rev") && v >= 1 && v <= 1e7 && v == floor(v))
         p->counts_per_rev = (int32_t)v;
-    else if (!strcmp(name, "gain") && v >= 0) p->gain_radps_per_duty = v;
-    else if (!strcmp(name, "tau") && v > 0) p->time_constant_s = v;
-    else if (!strcmp(name, "deadband") && v >= 0 && v < 1) p->deadband_duty = v;
-    else if (!strcmp(name, "friction") && v >= 0) p->friction_radps = v;
-    else if (!strcmp(name, "mismatch-left") && v > -1) p->gain_mismatch[UK_LEFT] = v;
-    else if (!strcmp(name, "mismatch-right") && v > -1) p->gain_mismatch[UK_RIGHT] = v;
-    else if (!strcmp(name, "block-left-at")) p->block_at_s[UK_LEFT] = v;
-    else if (!strcmp(name, "block-right-at")) p->block_at_s[UK_RIGHT] = v;
-    else return -1;
+    else if (!strcmp(name, "gain") && v >= 0)
+        p->gain_radps_per_duty = v;
+    else if (!strcmp(name, "tau") && v > 0)
+        p->time_constant_s = v;
+    else if (!strcmp(name, "deadband") && v >= 0 && v < 1)
+        p->deadband_duty = v;
+    else if (!strcmp(name, "friction") && v >= 0)
+        p->friction_radps = v;
+    else if (!strcmp(name, "mismatch-left") && v > -1)
+        p->gain_mismatch[UK_LEFT] = v;
+    else if (!strcmp(name, "mismatch-right") && v > -1)
+        p->gain_mismatch[UK_RIGHT] = v;
+    else if (!strcmp(name, "block-left-at"))
+        p->block_at_s[UK_LEFT] = v;
+    else if (!strcmp(name, "block-right-at"))
+        p->block_at_s[UK_RIGHT] = v;
+    else
+        return -1;
     return 0;
 }
 
@@ -72,8 +81,7 @@ static double drive_radps(const uk_plant_params *p, int wheel, double duty)
     if (duty > 1.0) duty = 1.0;
     if (duty < -1.0) duty = -1.0;
     double excess = fabs(duty) - p->deadband_duty;
-    if (excess <= 0.0)
-        return 0.0;
+    if (excess <= 0.0) return 0.0;
     return p->gain_radps_per_duty * (1.0 + p->gain_mismatch[wheel]) * sgn(duty) * excess;
 }
 
@@ -91,10 +99,8 @@ static void wheel_step(const uk_plant_params *p, uk_wheel_state *w, double drive
 {
     double tau = p->time_constant_s, f = p->friction_radps;
     double dir = sgn(w->rate_radps);
-    if (dir == 0.0)
-        dir = fabs(drive) > f ? sgn(drive) : 0.0;
-    if (dir == 0.0)
-        return; /* at rest, held by friction */
+    if (dir == 0.0) dir = fabs(drive) > f ? sgn(drive) : 0.0;
+    if (dir == 0.0) return; /* at rest, held by friction */
     double target = drive - f * dir;
     double end = target + (w->rate_radps - target) * exp(-dt / tau);
     if (end * dir >= 0.0) {

@@ -20,13 +20,13 @@ enum { UK_LEFT = 0, UK_RIGHT = 1 };
 typedef struct uk_plant_params {
     double wheel_radius_m;
     double track_width_m;
-    int32_t counts_per_rev;          /* quadrature edges (x4) per wheel revolution */
-    double gain_radps_per_duty;      /* steady-state wheel rate per unit duty above the dead band */
-    double time_constant_s;          /* first-order lag of the motor */
-    double deadband_duty;            /* |duty| at or below this produces no drive */
-    double friction_radps;           /* Coulomb friction as the steady-state rate it removes */
-    double gain_mismatch[2];         /* per wheel: gain multiplied by (1 + mismatch) */
-    double block_at_s[2];            /* per wheel: blocked from this time on; < 0 = never */
+    int32_t counts_per_rev;     /* quadrature edges (x4) per wheel revolution */
+    double gain_radps_per_duty; /* steady-state wheel rate per unit duty above the dead band */
+    double time_constant_s;     /* first-order lag of the motor */
+    double deadband_duty;       /* |duty| at or below this produces no drive */
+    double friction_radps;      /* Coulomb friction as the steady-state rate it removes */
+    double gain_mismatch[2];    /* per wheel: gain multiplied by (1 + mismatch) */
+    double block_at_s[2];       /* per wheel: blocked from this time on; < 0 = never */
 } uk_plant_params;
 
 /* State of one wheel. */

@@ -14,8 +14,8 @@ int main(int argc, char **argv)
     uk_plant_params params;
     uk_plant_default_params(&params);
     for (int i = 1; i < argc; i += 2) {
-        if (strncmp(argv[i], "--", 2) != 0 || i + 1 >= argc
-            || uk_plant_set_param(&params, argv[i] + 2, argv[i + 1]) != 0) {
+        if (strncmp(argv[i], "--", 2) != 0 || i + 1 >= argc ||
+            uk_plant_set_param(&params, argv[i] + 2, argv[i + 1]) != 0) {
             fprintf(stderr, "plant_driver: bad option %s\n", argv[i]);
             return 2;
         }
@@ -25,8 +25,7 @@ int main(int argc, char **argv)
     double duty[2];
     long steps = 0;
     while (scanf("%lf %lf %ld", &duty[0], &duty[1], &steps) == 3) {
-        for (long k = 0; k < steps; k++)
-            uk_plant_step(&params, &state, duty);
+        for (long k = 0; k < steps; k++) uk_plant_step(&params, &state, duty);
         printf("%.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %" PRId64 " %" PRId64 "\n",
                state.t_s, state.wheel[0].rate_radps, state.wheel[1].rate_radps,
                state.wheel[0].angle_rad, state.wheel[1].angle_rad, state.x_m, state.y_m,

@@ -36,15 +36,15 @@ static FILE *g_log;
 /* Firmware wrote a byte: queue it for the client (or count it lost when nobody listens). */
 static void on_output(avr_irq_t *irq, uint32_t value, void *param)
 {
-    (void)irq; (void)param;
+    (void)irq;
+    (void)param;
     if (g_client_fd < 0 || g_from_mcu_len >= UK_FROM_MCU_CAP) {
         g_stats.dropped_bytes++;
         return;
     }
     if (g_log)
         fprintf(g_log, "%llu t %02x\n", (unsigned long long)g_avr->cycle, (unsigned)(value & 0xFF));
-    if (!g_stats.from_mcu_first_cycle)
-        g_stats.from_mcu_first_cycle = g_avr->cycle;
+    if (!g_stats.from_mcu_first_cycle) g_stats.from_mcu_first_cycle = g_avr->cycle;
     g_stats.from_mcu_last_cycle = g_avr->cycle;
     g_from_mcu[g_from_mcu_len++] = (uint8_t)value;
 }
@@ -52,7 +52,8 @@ static void on_output(avr_irq_t *irq, uint32_t value, void *param)
 /* The MCU's receive FIFO became full. */
 static void on_xoff(avr_irq_t *irq, uint32_t value, void *param)
 {
-    (void)irq; (void)param;
+    (void)irq;
+    (void)param;
     g_xoff = value != 0;
 }
 
@@ -61,7 +62,9 @@ static void push_to_mcu(void);
 /* Push right after the UART's own callback returns (not from inside it). */
 static avr_cycle_count_t push_timer(avr_t *avr, avr_cycle_count_t when, void *param)
 {
-    (void)avr; (void)when; (void)param;
+    (void)avr;
+    (void)when;
+    (void)param;
     push_to_mcu();
     return 0;
 }
@@ -69,12 +72,11 @@ static avr_cycle_count_t push_timer(avr_t *avr, avr_cycle_count_t when, void *pa
 /* The MCU's receive FIFO has room again: refill it on the next cycle. */
 static void on_xon(avr_irq_t *irq, uint32_t value, void *param)
 {
-    (void)irq; (void)param;
-    if (!value)
-        return;
+    (void)irq;
+    (void)param;
+    if (!value) return;
     g_xoff = 0;
-    if (g_to_mcu_pos < g_to_mcu_len)
-        avr_cycle_timer_register(g_avr, 1, push_timer, NULL);
+    if (g_to_mcu_pos < g_to_mcu_len) avr_cycle_timer_register(g_avr, 1, push_timer, NULL);
 }
 
 /* Make a descriptor non-blocking. */
@@ -86,8 +88,7 @@ static void set_nonblocking(int fd)
 /* Drop the current TCP client. */
 static void drop_client(void)
 {
-    if (g_client_fd >= 0 && g_client_fd != g_pty_master)
-        close(g_client_fd);
+    if (g_client_fd >= 0 && g_client_fd != g_pty_master) close(g_client_fd);
     g_client_fd = g_pty_master >= 0 ? g_pty_master : -1;
     g_to_mcu_len = g_to_mcu_pos = 0;
     g_from_mcu_len = 0;
@@ -96,11 +97,9 @@ static void drop_client(void)
 /* Accept a waiting TCP client when none is connected. */
 static void accept_client(void)
 {
-    if (g_listen_fd < 0 || g_client_fd >= 0)
-        return;
+    if (g_listen_fd < 0 || g_client_fd >= 0) return;
     int fd = accept(g_listen_fd, NULL, NULL);
-    if (fd < 0)
-        return;
+    if (fd < 0) return;
     int one = 1;
     setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof(one));
     set_nonblocking(fd);
@@ -111,8 +110,7 @@ static void accept_client(void)
 /* Send what the firmware produced; keep the rest when the client is slow. */
 static void flush_to_client(void)
 {
-    if (g_client_fd < 0 || g_from_mcu_len == 0)
-        return;
+    if (g_client_fd < 0 || g_from_mcu_len == 0) return;
     ssize_t n = write(g_client_fd, g_from_mcu, g_from_mcu_len);
     if (n > 0) {
         memmove(g_from_mcu, g_from_mcu + n, g_from_mcu_len - (size_t)n);
@@ -126,28 +124,25 @@ static void flush_to_client(void)
 /* Read from the client when our buffer to the MCU is empty. */
 static void read_from_client(void)
 {
-    if (g_client_fd < 0 || g_to_mcu_pos < g_to_mcu_len)
-        return;
+    if (g_client_fd < 0 || g_to_mcu_pos < g_to_mcu_len) return;
     ssize_t n = read(g_client_fd, g_to_mcu, sizeof(g_to_mcu));
     if (n > 0) {
         g_to_mcu_len = (size_t)n;
         g_to_mcu_pos = 0;
     } else if (n == 0 || (errno != EAGAIN && errno != EINTR && errno != EIO)) {
-        if (g_pty_master < 0)
-            drop_client();
+        if (g_pty_master < 0) drop_client();
     }
 }
 
 /* Hand bytes to the UART while its receiver is on and its FIFO is not full. */
 static void push_to_mcu(void)
 {
-    while (g_to_mcu_pos < g_to_mcu_len && !g_xoff
-           && (g_avr->data[UK_UCSR0B] & UK_RXEN0_MASK)) {
+    while (g_to_mcu_pos < g_to_mcu_len && !g_xoff && (g_avr->data[UK_UCSR0B] & UK_RXEN0_MASK)) {
         if (g_log)
-            fprintf(g_log, "%llu r %02x\n", (unsigned long long)g_avr->cycle, g_to_mcu[g_to_mcu_pos]);
+            fprintf(g_log, "%llu r %02x\n", (unsigned long long)g_avr->cycle,
+                    g_to_mcu[g_to_mcu_pos]);
         avr_raise_irq(g_input_irq, g_to_mcu[g_to_mcu_pos++]);
-        if (!g_stats.to_mcu_bytes)
-            g_stats.to_mcu_first_cycle = g_avr->cycle;
+        if (!g_stats.to_mcu_bytes) g_stats.to_mcu_first_cycle = g_avr->cycle;
         g_stats.to_mcu_last_cycle = g_avr->cycle;
         g_stats.to_mcu_bytes++;
     }
@@ -175,8 +170,8 @@ static int open_tcp(int port, char *url, size_t n)
     addr.sin_family = AF_INET;
     addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
     addr.sin_port = htons((uint16_t)port);
-    if (bind(g_listen_fd, (struct sockaddr *)&addr, sizeof(addr)) != 0
-        || listen(g_listen_fd, 1) != 0) {
+    if (bind(g_listen_fd, (struct sockaddr *)&addr, sizeof(addr)) != 0 ||
+        listen(g_listen_fd, 1) != 0) {
         fprintf(stderr, "uk_sim: cannot listen on 127.0.0.1:%d: %s\n", port, strerror(errno));
         return -1;
     }
@@ -241,14 +236,10 @@ void uk_uart_arm(avr_t *avr)
 void uk_uart_close(void)
 {
     flush_to_client();
-    if (g_client_fd >= 0 && g_client_fd != g_pty_master)
-        close(g_client_fd);
-    if (g_listen_fd >= 0)
-        close(g_listen_fd);
-    if (g_pty_master >= 0)
-        close(g_pty_master);
-    if (g_pty_slave >= 0)
-        close(g_pty_slave);
+    if (g_client_fd >= 0 && g_client_fd != g_pty_master) close(g_client_fd);
+    if (g_listen_fd >= 0) close(g_listen_fd);
+    if (g_pty_master >= 0) close(g_pty_master);
+    if (g_pty_slave >= 0) close(g_pty_slave);
     g_client_fd = g_listen_fd = g_pty_master = g_pty_slave = -1;
 }
 

@@ -11,9 +11,9 @@
 
 /* Counters the bridge keeps for the stats report. */
 typedef struct uk_uart_stats {
-    uint64_t to_mcu_bytes;     /* host -> firmware */
-    uint64_t from_mcu_bytes;   /* firmware -> host (delivered to a client) */
-    uint64_t dropped_bytes;    /* firmware -> host with no client, or host not reading */
+    uint64_t to_mcu_bytes;   /* host -> firmware */
+    uint64_t from_mcu_bytes; /* firmware -> host (delivered to a client) */
+    uint64_t dropped_bytes;  /* firmware -> host with no client, or host not reading */
     uint32_t connections;
     uint64_t to_mcu_first_cycle, to_mcu_last_cycle;     /* when the first/last byte was handed in */
     uint64_t from_mcu_first_cycle, from_mcu_last_cycle; /* when the firmware wrote the first/last */

@@ -18,12 +18,14 @@ bool check_eq(long long a, long long b, const char* what, const char* file, int 
 
 }  // namespace test
 
-#define TEST(name)                                               \
-    static void name();                                          \
+#define TEST(name)                                                    \
+    static void name();                                               \
     static const int name##_registered = test::add_test(#name, name); \
     static void name()
 
 #define CHECK(cond) test::check((cond), #cond, __FILE__, __LINE__)
-#define CHECK_EQ(a, b) test::check_eq(static_cast<long long>(a), static_cast<long long>(b), #a " == " #b, __FILE__, __LINE__)
+#define CHECK_EQ(a, b)                                                                           \
+    test::check_eq(static_cast<long long>(a), static_cast<long long>(b), #a " == " #b, __FILE__, \
+                   __LINE__)
 
 #endif  // UK_TEST_CHECK_H

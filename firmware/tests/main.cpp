@@ -52,7 +52,7 @@ int main() {
         test::g_current = test::g_tests[i].name;
         test::g_tests[i].fn();
     }
-    printf("firmware unit tests: %d tests, %ld checks, %ld failures\n", test::g_count, test::g_checks,
-           test::g_failures);
+    printf("firmware unit tests: %d tests, %ld checks, %ld failures\n", test::g_count,
+           test::g_checks, test::g_failures);
     return test::g_failures ? 1 : 0;
 }

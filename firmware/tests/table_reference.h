@@ -16,16 +16,16 @@
 
 namespace test {
 
-using uk::TableCheck;
+using uk::TABLE_CRC;
+using uk::TABLE_DURATION;
+using uk::TABLE_HEADER;
+using uk::TABLE_MAGIC;
 using uk::TABLE_OK;
 using uk::TABLE_SIZE;
-using uk::TABLE_MAGIC;
-using uk::TABLE_VERSION;
-using uk::TABLE_HEADER;
-using uk::TABLE_CRC;
-using uk::TABLE_VARINT;
-using uk::TABLE_DURATION;
 using uk::TABLE_STREAM_LENGTH;
+using uk::TABLE_VARINT;
+using uk::TABLE_VERSION;
+using uk::TableCheck;
 
 // Little-endian reads from a RAM table.
 inline uint32_t ref_le(const uint8_t* t, size_t offset, int bytes) {
@@ -106,7 +106,8 @@ inline TableCheck reference_check(const uint8_t* t, size_t size, bool check_crc 
 }
 
 // Feed a table to a TableValidator in chunks of `chunk` bytes, as an upload arrives.
-inline TableCheck chunked_check(const uint8_t* t, size_t size, size_t chunk, bool check_crc = true) {
+inline TableCheck chunked_check(const uint8_t* t, size_t size, size_t chunk,
+                                bool check_crc = true) {
     uk::TableValidator v;
     v.begin(static_cast<uint16_t>(size));
     for (size_t off = 0; off < size; off += chunk) {
@@ -118,7 +119,8 @@ inline TableCheck chunked_check(const uint8_t* t, size_t size, size_t chunk, boo
 
 // Set a little-endian field of a table.
 inline void set_le(std::vector<uint8_t>& t, size_t offset, uint64_t v, int bytes) {
-    for (int i = 0; i < bytes; ++i) t[offset + static_cast<size_t>(i)] = static_cast<uint8_t>(v >> (8 * i));
+    for (int i = 0; i < bytes; ++i)
+        t[offset + static_cast<size_t>(i)] = static_cast<uint8_t>(v >> (8 * i));
 }
 
 // Recompute a table's trailing CRC-32 (tables of at least 4 bytes).
@@ -128,9 +130,10 @@ inline std::vector<uint8_t> fix_crc(std::vector<uint8_t> t) {
 }
 
 // The header of `base` with other streams, segment counts and total_ticks (CRC recomputed).
-inline std::vector<uint8_t> with_streams(const std::vector<uint8_t>& base, const std::vector<uint8_t>& left,
-                                  uint16_t left_segments, const std::vector<uint8_t>& right,
-                                  uint16_t right_segments, uint32_t total_ticks) {
+inline std::vector<uint8_t> with_streams(const std::vector<uint8_t>& base,
+                                         const std::vector<uint8_t>& left, uint16_t left_segments,
+                                         const std::vector<uint8_t>& right, uint16_t right_segments,
+                                         uint32_t total_ticks) {
     std::vector<uint8_t> t(base.begin(), base.begin() + 36);
     set_le(t, 24, total_ticks, 4);
     set_le(t, 28, left_segments, 2);
@@ -144,7 +147,8 @@ inline std::vector<uint8_t> with_streams(const std::vector<uint8_t>& base, const
 }
 
 // A copy of `t` with byte `offset` set to `value`, CRC recomputed when asked.
-inline std::vector<uint8_t> poke(std::vector<uint8_t> t, size_t offset, uint8_t value, bool recrc = true) {
+inline std::vector<uint8_t> poke(std::vector<uint8_t> t, size_t offset, uint8_t value,
+                                 bool recrc = true) {
     t[offset] = value;
     return recrc ? fix_crc(t) : t;
 }
@@ -162,8 +166,9 @@ inline std::vector<Case> section8_cases() {
     const std::vector<uint8_t> keep10 = {10 << 2 | 2};  // one KEEP segment of 10 ticks
     std::vector<Case> c;
     c.push_back({"good", good, TABLE_OK});
-    c.push_back({"all kinds", build_table({{0, 3, -5, 0}, {1, 4, 0, 77}, {3, 3, 1 << 20, -(1 << 30)}},
-                                                {{2, 7, 0, 0}, {0, 3, 123456789, 0}}, 10, 4, 8),
+    c.push_back({"all kinds",
+                 build_table({{0, 3, -5, 0}, {1, 4, 0, 77}, {3, 3, 1 << 20, -(1 << 30)}},
+                             {{2, 7, 0, 0}, {0, 3, 123456789, 0}}, 10, 4, 8),
                  TABLE_OK});
     c.push_back({"shifts 40, period limits",
                  poke(poke(poke(poke(good, 6, 40), 7, 40), 8, 100), 9, 0), TABLE_OK});
@@ -175,12 +180,14 @@ inline std::vector<Case> section8_cases() {
     // size
     c.push_back({"39 bytes", std::vector<uint8_t>(good.begin(), good.begin() + 39), TABLE_SIZE});
     c.push_back({"3 bytes", std::vector<uint8_t>(good.begin(), good.begin() + 3), TABLE_SIZE});
-    c.push_back({"short, bad magic", poke(std::vector<uint8_t>(good.begin(), good.begin() + 39), 0, 'X', false),
+    c.push_back({"short, bad magic",
+                 poke(std::vector<uint8_t>(good.begin(), good.begin() + 39), 0, 'X', false),
                  TABLE_SIZE});
     t = good;
     t.push_back(0);
     c.push_back({"one byte more", fix_crc(t), TABLE_SIZE});
-    c.push_back({"one byte less", fix_crc(std::vector<uint8_t>(good.begin(), good.end() - 1)), TABLE_SIZE});
+    c.push_back(
+        {"one byte less", fix_crc(std::vector<uint8_t>(good.begin(), good.end() - 1)), TABLE_SIZE});
     // magic
     c.push_back({"magic byte 0", poke(good, 0, 'X'), TABLE_MAGIC});
     c.push_back({"magic byte 3", poke(good, 3, 'b'), TABLE_MAGIC});
@@ -199,7 +206,8 @@ inline std::vector<Case> section8_cases() {
     c.push_back({"period 1000001", fix_crc(t), TABLE_HEADER});
     set_le(t, 8, 0x80000000u, 4);
     c.push_back({"period 2^31", fix_crc(t), TABLE_HEADER});
-    const size_t zero_fields[][2] = {{12, 2}, {16, 4}, {20, 4}, {24, 4}, {28, 2}, {30, 2}, {32, 2}, {34, 2}};
+    const size_t zero_fields[][2] = {{12, 2}, {16, 4}, {20, 4}, {24, 4},
+                                     {28, 2}, {30, 2}, {32, 2}, {34, 2}};
     for (const auto& f : zero_fields) {
         t = good;
         set_le(t, f[0], 0, static_cast<int>(f[1]));
@@ -211,49 +219,67 @@ inline std::vector<Case> section8_cases() {
     t.push_back(0);
     c.push_back({"bad header and size", fix_crc(t), TABLE_HEADER});
     // crc
-    c.push_back({"last byte flipped", poke(good, good.size() - 1, good.back() ^ 1, false), TABLE_CRC});
+    c.push_back(
+        {"last byte flipped", poke(good, good.size() - 1, good.back() ^ 1, false), TABLE_CRC});
     c.push_back({"stream byte flipped", poke(good, 40, good[40] ^ 0x10, false), TABLE_CRC});
     // varint
     std::vector<uint8_t> long_varint(11, 0x80);
     long_varint.push_back(0x01);
-    c.push_back({"11-byte varint", with_streams(good, long_varint, 1, keep10, 1, 10), TABLE_VARINT});
+    c.push_back(
+        {"11-byte varint", with_streams(good, long_varint, 1, keep10, 1, 10), TABLE_VARINT});
     std::vector<uint8_t> big_payload = {10 << 2 | 0};
     for (int i = 0; i < 9; ++i) big_payload.push_back(0xFF);
     big_payload.push_back(0x02);
-    c.push_back({"payload above 2^64 - 1", with_streams(good, big_payload, 1, keep10, 1, 10), TABLE_VARINT});
+    c.push_back({"payload above 2^64 - 1", with_streams(good, big_payload, 1, keep10, 1, 10),
+                 TABLE_VARINT});
     big_payload.back() = 0x01;
     c.push_back({"payload 2^64 - 1", with_streams(good, big_payload, 1, keep10, 1, 10), TABLE_OK});
-    c.push_back({"head runs past the left stream", with_streams(good, {0x80}, 1, keep10, 1, 10), TABLE_VARINT});
-    c.push_back({"payload missing", with_streams(good, {10 << 2 | 0}, 1, keep10, 1, 10), TABLE_VARINT});
-    c.push_back({"second payload cut", with_streams(good, {10 << 2 | 3, 0x05, 0x81}, 1, keep10, 1, 10), TABLE_VARINT});
-    c.push_back({"more segments declared", with_streams(good, keep10, 2, keep10, 1, 10), TABLE_VARINT});
-    c.push_back({"right stream varint", with_streams(good, keep10, 1, {0xA8, 0x80}, 1, 10), TABLE_VARINT});
-    c.push_back({"bad crc and varint", poke(with_streams(good, {0x80}, 1, keep10, 1, 10), 41, 0x55, false),
-                 TABLE_CRC});
+    c.push_back({"head runs past the left stream", with_streams(good, {0x80}, 1, keep10, 1, 10),
+                 TABLE_VARINT});
+    c.push_back(
+        {"payload missing", with_streams(good, {10 << 2 | 0}, 1, keep10, 1, 10), TABLE_VARINT});
+    c.push_back({"second payload cut",
+                 with_streams(good, {10 << 2 | 3, 0x05, 0x81}, 1, keep10, 1, 10), TABLE_VARINT});
+    c.push_back(
+        {"more segments declared", with_streams(good, keep10, 2, keep10, 1, 10), TABLE_VARINT});
+    c.push_back(
+        {"right stream varint", with_streams(good, keep10, 1, {0xA8, 0x80}, 1, 10), TABLE_VARINT});
+    c.push_back({"bad crc and varint",
+                 poke(with_streams(good, {0x80}, 1, keep10, 1, 10), 41, 0x55, false), TABLE_CRC});
     // duration
-    c.push_back({"n = 0", with_streams(good, {0 << 2 | 2, 10 << 2 | 2}, 2, keep10, 1, 10), TABLE_DURATION});
-    c.push_back({"n = 0 in 2 bytes", with_streams(good, {0x82, 0x00, 10 << 2 | 2}, 2, keep10, 1, 10), TABLE_DURATION});
-    c.push_back({"n = 2^32", with_streams(good, {0x82, 0x80, 0x80, 0x80, 0x40}, 1, keep10, 1, 10), TABLE_DURATION});
-    const std::vector<uint8_t> ten_bytes = {0x82, 0x80, 0x80, 0x80, 0x80, 0x80, 0x80, 0x80, 0x80, 0x01};
-    c.push_back({"n = 2^32 in 10 bytes", with_streams(good, ten_bytes, 1, keep10, 1, 10), TABLE_DURATION});
-    c.push_back({"n = 2^32 then cut", with_streams(good, {0x82, 0x80, 0x80, 0x80, 0x40}, 2, keep10, 1, 10),
+    c.push_back(
+        {"n = 0", with_streams(good, {0 << 2 | 2, 10 << 2 | 2}, 2, keep10, 1, 10), TABLE_DURATION});
+    c.push_back({"n = 0 in 2 bytes",
+                 with_streams(good, {0x82, 0x00, 10 << 2 | 2}, 2, keep10, 1, 10), TABLE_DURATION});
+    c.push_back({"n = 2^32", with_streams(good, {0x82, 0x80, 0x80, 0x80, 0x40}, 1, keep10, 1, 10),
+                 TABLE_DURATION});
+    const std::vector<uint8_t> ten_bytes = {0x82, 0x80, 0x80, 0x80, 0x80,
+                                            0x80, 0x80, 0x80, 0x80, 0x01};
+    c.push_back(
+        {"n = 2^32 in 10 bytes", with_streams(good, ten_bytes, 1, keep10, 1, 10), TABLE_DURATION});
+    c.push_back({"n = 2^32 then cut",
+                 with_streams(good, {0x82, 0x80, 0x80, 0x80, 0x40}, 2, keep10, 1, 10),
                  TABLE_DURATION});
     std::vector<uint8_t> wide_head;  // n = 2^32 + 10: 10 in its low 32 bits
     put_uvarint(wide_head, ((1ull << 32) + 10) << 2 | 2);
     c.push_back({"n = 2^32 + 10", with_streams(good, wide_head, 1, keep10, 1, 10), TABLE_DURATION});
-    c.push_back({"sum passes total_ticks, then a segment fits", with_streams(good, {2 << 2 | 2, 1 << 2 | 2}, 2,
-                                                                             {1 << 2 | 2}, 1, 1),
+    c.push_back({"sum passes total_ticks, then a segment fits",
+                 with_streams(good, {2 << 2 | 2, 1 << 2 | 2}, 2, {1 << 2 | 2}, 1, 1),
                  TABLE_DURATION});
     c.push_back({"sum short", with_streams(good, {9 << 2 | 2}, 1, keep10, 1, 10), TABLE_DURATION});
     c.push_back({"sum long", with_streams(good, {11 << 2 | 2}, 1, keep10, 1, 10), TABLE_DURATION});
-    c.push_back({"sum wraps to total_ticks mod 2^32",
-                 with_streams(good, {0xFE, 0xFF, 0xFF, 0xFF, 0x3F, 2 << 2 | 2}, 2, {1 << 2 | 2}, 1, 1),
-                 TABLE_DURATION});
+    c.push_back(
+        {"sum wraps to total_ticks mod 2^32",
+         with_streams(good, {0xFE, 0xFF, 0xFF, 0xFF, 0x3F, 2 << 2 | 2}, 2, {1 << 2 | 2}, 1, 1),
+         TABLE_DURATION});
     c.push_back({"right sum", with_streams(good, keep10, 1, {9 << 2 | 2}, 1, 10), TABLE_DURATION});
-    c.push_back({"left sum before right varint", with_streams(good, {9 << 2 | 2}, 1, {0x80}, 1, 10), TABLE_DURATION});
+    c.push_back({"left sum before right varint", with_streams(good, {9 << 2 | 2}, 1, {0x80}, 1, 10),
+                 TABLE_DURATION});
     // stream_length
-    c.push_back({"left byte to spare", with_streams(good, {10 << 2 | 2, 0}, 1, keep10, 1, 10), TABLE_STREAM_LENGTH});
-    c.push_back({"right bytes to spare", with_streams(good, keep10, 1, {10 << 2 | 2, 5 << 2 | 2}, 1, 10),
+    c.push_back({"left byte to spare", with_streams(good, {10 << 2 | 2, 0}, 1, keep10, 1, 10),
+                 TABLE_STREAM_LENGTH});
+    c.push_back({"right bytes to spare",
+                 with_streams(good, keep10, 1, {10 << 2 | 2, 5 << 2 | 2}, 1, 10),
                  TABLE_STREAM_LENGTH});
     c.push_back({"spare byte before the sum", with_streams(good, {9 << 2 | 2, 0}, 1, keep10, 1, 10),
                  TABLE_STREAM_LENGTH});

@@ -33,7 +33,9 @@ struct Motor {
 // overshoot is what pays back the travel lost while the motor lags, and its size is about the
 // ratio of the two real poles. kp = 30, ki + kx = 0.75 put them 18x apart (about 5.6 %).
 // ff = 30 matches the motor's gain of 1/30 below.
-ControllerGains default_gains() { return controller_gains(30 << 16, 1 << 14, 1 << 15, 30 << 16, 80, 1024); }
+ControllerGains default_gains() {
+    return controller_gains(30 << 16, 1 << 14, 1 << 15, 30 << 16, 80, 1024);
+}
 
 // Run a constant-rate reference for `ticks`; report the largest measured rate (smoothed over 5
 // ticks) and the mean rate over the last 50 ticks.
@@ -81,7 +83,7 @@ StepResult run_step(const ControllerGains& g, Motor m, double ref_rate, int tick
 
 TEST(gains_take_the_widths_of_the_products) {
     const ControllerGains g = controller_gains(67108864, 4194304, 65535, 511, 80, 1024);
-    CHECK_EQ(g.kp_q8, 262144);  // kp >> 8
+    CHECK_EQ(g.kp_q8, 262144);   // kp >> 8
     CHECK_EQ(g.ki_q12, 262144);  // ki >> 4
     CHECK_EQ(g.kx_q12, 4095);
     CHECK_EQ(g.ff_q8, 1);
@@ -97,8 +99,8 @@ TEST(one_step_by_hand) {
     ControllerGains g = default_gains();
     WheelController c;
     c.reset();
-    ControllerInput in = {static_cast<int32_t>(10.5 * 65536), static_cast<uint32_t>(103.25 * 65536), 100,
-                          10 * 65536};
+    ControllerInput in = {static_cast<int32_t>(10.5 * 65536), static_cast<uint32_t>(103.25 * 65536),
+                          100, 10 * 65536};
     ControllerOutput out = c.step(g, in);
     CHECK_EQ(out.pwm, 411);
     CHECK(!out.saturated);

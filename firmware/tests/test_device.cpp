@@ -64,13 +64,15 @@ struct Bench {
             const size_t n = native::tx_take(buf, sizeof buf);
             for (size_t k = 0; k < n; ++k) {
                 if (rx.push(buf[k]) == FRAME_OK) {
-                    got.push_back(Reply{rx.type(), rx.seq(),
-                                        std::vector<uint8_t>(rx.payload(), rx.payload() + rx.payload_len())});
+                    got.push_back(
+                        Reply{rx.type(), rx.seq(),
+                              std::vector<uint8_t>(rx.payload(), rx.payload() + rx.payload_len())});
                 }
             }
         }
     }
-    // One control tick with the motor model: rate follows (|pwm| - 60) / 30 counts/tick, tau 5 ticks.
+    // One control tick with the motor model: rate follows (|pwm| - 60) / 30 counts/tick, tau 5
+    // ticks.
     void tick(int n = 1) {
         for (int i = 0; i < n; ++i) {
             for (uint8_t w = 0; w < 2; ++w) {
@@ -117,7 +119,8 @@ struct Bench {
     // Events of a given code received so far.
     int events(proto::Event code) const {
         int n = 0;
-        for (const Reply& r : got) n += r.type == 0x81 && r.payload[0] == static_cast<uint8_t>(code);
+        for (const Reply& r : got)
+            n += r.type == 0x81 && r.payload[0] == static_cast<uint8_t>(code);
         return n;
     }
     // Upload a table pipelined (BEGIN, all DATA, COMMIT back to back); true if every reply is ACK.
@@ -132,7 +135,8 @@ struct Bench {
         send(MsgType::UPLOAD_BEGIN, b);
         for (size_t off = 0; off < n; off += 58) {
             const size_t len = n - off < 58 ? n - off : 58;
-            send(MsgType::UPLOAD_DATA, std::vector<uint8_t>(t.begin() + off, t.begin() + off + len));
+            send(MsgType::UPLOAD_DATA,
+                 std::vector<uint8_t>(t.begin() + off, t.begin() + off + len));
         }
         send(MsgType::UPLOAD_COMMIT);
         int acks = 0;
@@ -217,7 +221,8 @@ TEST(device_sessions_and_handshake) {
     CHECK_EQ(r.payload[proto::msg::info::OFF_SESSION_OK], 1);
     CHECK_EQ(proto::get_u32(&r.payload[proto::msg::info::OFF_SCHEMA_HASH]), proto::SCHEMA_HASH);
     CHECK_EQ(proto::get_u32(&r.payload[proto::msg::info::OFF_CONTROL_PERIOD_US]), 10000);
-    CHECK_EQ(proto::get_u16(&r.payload[proto::msg::info::OFF_TABLE_CAPACITY_BYTES]), MAX_TABLE_BYTES);
+    CHECK_EQ(proto::get_u16(&r.payload[proto::msg::info::OFF_TABLE_CAPACITY_BYTES]),
+             MAX_TABLE_BYTES);
     CHECK_EQ(proto::get_u16(&r.payload[proto::msg::info::OFF_RX_WINDOW_BYTES]), 192);
     CHECK_EQ(r.payload[proto::msg::info::OFF_PARAM_COUNT], 15);
     CHECK_EQ(b.ask(MsgType::PARAM_GET, {1}).type, 0x44);
@@ -227,14 +232,15 @@ TEST(device_sequence_rules) {
     Bench b;
     b.boot(true);
     b.seq = 250;
-    b.hello();  // next_seq = 251
+    b.hello();                                  // next_seq = 251
     CHECK_EQ(b.ask(MsgType::PING).type, 0x40);  // 251
     // A gap: seq 254 while 252 is expected -> one SEQ_GAP NAK naming 252, then silence.
     b.send_seq(MsgType::PING, 254);
     b.send_seq(MsgType::PING, 255);
     b.pump(4);
     int gaps = 0;
-    for (const Reply& r : b.got) gaps += r.type == 0x41 && r.payload[0] == err(proto::Error::SEQ_GAP) && r.payload[1] == 252;
+    for (const Reply& r : b.got)
+        gaps += r.type == 0x41 && r.payload[0] == err(proto::Error::SEQ_GAP) && r.payload[1] == 252;
     CHECK_EQ(gaps, 1);
     // In-order requests across the wrap 255 -> 0.
     for (int i = 0; i < 6; ++i) CHECK_EQ(b.ask(MsgType::PING).type, 0x40);
@@ -249,7 +255,8 @@ TEST(device_sequence_rules) {
     const size_t before = b.got.size();
     b.send_seq(MsgType::PARAM_SET, static_cast<uint8_t>(b.seq - 1), set);
     b.pump(100);
-    CHECK(b.got.size() == before + 1 && b.got.back().type == 0x44 && b.got.back().seq == static_cast<uint8_t>(b.seq - 1));
+    CHECK(b.got.size() == before + 1 && b.got.back().type == 0x44 &&
+          b.got.back().seq == static_cast<uint8_t>(b.seq - 1));
     // An error NAK is remembered and repeated for its duplicate.
     r = b.ask(MsgType::PARAM_GET, {99});
     CHECK_EQ(r.payload[0], err(proto::Error::BAD_PARAM_ID));
@@ -262,10 +269,15 @@ TEST(device_sequence_rules) {
     CHECK_EQ(b.ask(static_cast<MsgType>(0x3E)).payload[0], err(proto::Error::UNKNOWN_MESSAGE));
     CHECK_EQ(b.ask(MsgType::PARAM_GET, {1, 2}).payload[0], err(proto::Error::BAD_LENGTH));
     // Each request's own limits (one byte too many or too few), here in IDLE where they are legal.
-    const MsgType legal_in_idle[] = {MsgType::PING, MsgType::STATUS_GET, MsgType::UPLOAD_BEGIN,
-                                     MsgType::PARAM_GET, MsgType::PARAM_SET, MsgType::PARAM_DEFAULTS};
-    const uint8_t len_max[] = {0, 0, proto::msg::upload_begin::LEN_MAX, proto::msg::param_get::LEN_MAX,
-                               proto::msg::param_set::LEN_MAX, 0};
+    const MsgType legal_in_idle[] = {MsgType::PING,         MsgType::STATUS_GET,
+                                     MsgType::UPLOAD_BEGIN, MsgType::PARAM_GET,
+                                     MsgType::PARAM_SET,    MsgType::PARAM_DEFAULTS};
+    const uint8_t len_max[] = {0,
+                               0,
+                               proto::msg::upload_begin::LEN_MAX,
+                               proto::msg::param_get::LEN_MAX,
+                               proto::msg::param_set::LEN_MAX,
+                               0};
     for (int i = 0; i < 6; ++i) {
         const std::vector<uint8_t> more(len_max[i] + 1u, 1);
         CHECK_EQ(b.ask(legal_in_idle[i], more).payload[0], err(proto::Error::BAD_LENGTH));
@@ -309,7 +321,8 @@ TEST(device_run_to_end_of_table_tracks_the_reference) {
     b.hello();
     const std::vector<uint8_t> t = cruise_table(200);
     CHECK(b.upload(t));
-    CHECK_EQ(b.ask(MsgType::RUN, crc_payload(crc_field(t) ^ 1)).payload[0], err(proto::Error::TABLE_MISMATCH));
+    CHECK_EQ(b.ask(MsgType::RUN, crc_payload(crc_field(t) ^ 1)).payload[0],
+             err(proto::Error::TABLE_MISMATCH));
     CHECK_EQ(b.ask(MsgType::RUN, crc_payload(crc_field(t))).type, 0x40);
     CHECK_EQ(b.state(), static_cast<uint8_t>(proto::State::RUNNING));
     CHECK_EQ(b.events(proto::Event::RUN_STARTED), 1);
@@ -329,7 +342,8 @@ TEST(device_run_to_end_of_table_tracks_the_reference) {
         ++telemetry;
         last_ref = proto::get_i32(&r.payload[proto::msg::telemetry::OFF_LEFT_REF_COUNTS]);
         last_meas = proto::get_i32(&r.payload[proto::msg::telemetry::OFF_LEFT_MEAS_COUNTS]);
-        if (proto::get_u32(&r.payload[proto::msg::telemetry::OFF_TICK]) == 150) error_150 = last_ref - last_meas;
+        if (proto::get_u32(&r.payload[proto::msg::telemetry::OFF_TICK]) == 150)
+            error_150 = last_ref - last_meas;
     }
     CHECK(telemetry >= 200);
     CHECK_EQ(last_ref, 398);
@@ -338,7 +352,8 @@ TEST(device_run_to_end_of_table_tracks_the_reference) {
     CHECK(error_150 >= -9 && error_150 <= -7);
     // At the end the wheel is 8 counts ahead and still coasting down (at most rate x tau = 10).
     CHECK(last_meas >= 398 + 7 && last_meas <= 398 + 8 + 10);
-    CHECK_EQ(proto::get_u32(&b.ask(MsgType::STATUS_GET).payload[proto::msg::status::OFF_RUN_TICK]), b.dev.run_tick());
+    CHECK_EQ(proto::get_u32(&b.ask(MsgType::STATUS_GET).payload[proto::msg::status::OFF_RUN_TICK]),
+             b.dev.run_tick());
 }
 
 TEST(device_stop_ramps_down_and_estop_is_immediate) {
@@ -368,7 +383,8 @@ TEST(device_stop_ramps_down_and_estop_is_immediate) {
     CHECK_EQ(b.state(), static_cast<uint8_t>(proto::State::FAULT));
     CHECK(b.dev.fault_bits() & proto::fault_bit::ESTOP);
     CHECK_EQ(b.events(proto::Event::FAULT_RAISED), 1);
-    CHECK_EQ(b.ask(MsgType::RUN, crc_payload(crc_field(t))).payload[0], err(proto::Error::FAULT_ACTIVE));
+    CHECK_EQ(b.ask(MsgType::RUN, crc_payload(crc_field(t))).payload[0],
+             err(proto::Error::FAULT_ACTIVE));
     CHECK_EQ(b.ask(MsgType::CLEAR_FAULT).type, 0x40);
     CHECK_EQ(b.state(), static_cast<uint8_t>(proto::State::READY));
     CHECK_EQ(b.dev.fault_bits(), 0);
@@ -503,7 +519,8 @@ TEST(estop_watch_matches_the_parser_rules) {
     CHECK_EQ(crc16(whole, 4), 0);
     CHECK_EQ(crc16_update(0x3078, 0), CRC16_INIT);
     // An ESTOP with any seq or payload counts; the last byte, the delimiter, says so.
-    const std::vector<std::vector<uint8_t>> payloads = {{}, {0}, {1, 0, 2}, std::vector<uint8_t>(58, 0)};
+    const std::vector<std::vector<uint8_t>> payloads = {
+        {}, {0}, {1, 0, 2}, std::vector<uint8_t>(58, 0)};
     for (const std::vector<uint8_t>& p : payloads) {
         const std::vector<uint8_t> f = wire(MsgType::ESTOP, 0, p);
         for (size_t i = 0; i + 1 < f.size(); ++i) CHECK(!w.push(f[i]));
@@ -581,7 +598,10 @@ TEST(device_estop_during_a_commit_lets_the_commit_finish) {
     store_and_begin(b, t, t2);
     for (size_t off = 0; off < t2.size(); off += 58) {
         const size_t len = t2.size() - off < 58 ? t2.size() - off : 58;
-        CHECK_EQ(b.ask(MsgType::UPLOAD_DATA, std::vector<uint8_t>(t2.begin() + off, t2.begin() + off + len)).type, 0x40);
+        CHECK_EQ(b.ask(MsgType::UPLOAD_DATA,
+                       std::vector<uint8_t>(t2.begin() + off, t2.begin() + off + len))
+                     .type,
+                 0x40);
     }
     // The slot record's 12 bytes take 12 x 50 passes; an ESTOP behind the COMMIT acts at once.
     native::set_eeprom_busy_polls(50);

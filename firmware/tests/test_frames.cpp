@@ -63,7 +63,8 @@ TEST(golden_frames_decode_and_encode) {
         CHECK_EQ(c.lens[0], g.payload_len);
         CHECK(memcmp(c.payloads[0], g.payload, g.payload_len) == 0);
         uint8_t wire[FRAME_MAX_WIRE];
-        const uint8_t n = encode_frame(g.type, g.seq, g.payload, static_cast<uint8_t>(g.payload_len), wire);
+        const uint8_t n =
+            encode_frame(g.type, g.seq, g.payload, static_cast<uint8_t>(g.payload_len), wire);
         CHECK_EQ(n, g.wire_len);
         CHECK(memcmp(wire, g.wire, g.wire_len) == 0);
     }
@@ -95,7 +96,8 @@ TEST(every_payload_length_round_trips) {
     p.reset();
     uint8_t payload[FRAME_MAX_PAYLOAD];
     for (uint8_t len = 0; len <= FRAME_MAX_PAYLOAD; ++len) {
-        for (uint8_t i = 0; i < len; ++i) payload[i] = static_cast<uint8_t>((i * 37 + len) & (i & 1 ? 0xFF : 0x0F));
+        for (uint8_t i = 0; i < len; ++i)
+            payload[i] = static_cast<uint8_t>((i * 37 + len) & (i & 1 ? 0xFF : 0x0F));
         uint8_t wire[FRAME_MAX_WIRE];
         const uint8_t n = encode_frame(0x11, len, payload, len, wire);
         CHECK(n <= FRAME_MAX_WIRE);

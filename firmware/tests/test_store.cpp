@@ -44,13 +44,15 @@ uint8_t upload(Store& s, const std::vector<uint8_t>& t, size_t chunk = 58) {
     if (code != 0) return code;
     for (size_t off = 0; off < t.size(); off += chunk) {
         const uint8_t n = static_cast<uint8_t>(t.size() - off < chunk ? t.size() - off : chunk);
-        for (int tries = 0; (code = s.upload_data(&t[off], n)) == 0xFF && tries < 100000; ++tries) s.poll();
+        for (int tries = 0; (code = s.upload_data(&t[off], n)) == 0xFF && tries < 100000; ++tries)
+            s.poll();
         if (code != 0) return code;
         drain(s);
     }
     code = s.upload_commit(REQ);
     if (code != 0) return code;
-    for (int i = 0; i < 200000 && s.commit_state() != COMMIT_DONE && s.commit_state() != COMMIT_FAILED; ++i) {
+    for (int i = 0;
+         i < 200000 && s.commit_state() != COMMIT_DONE && s.commit_state() != COMMIT_FAILED; ++i) {
         s.poll();
     }
     return s.commit_state() == COMMIT_DONE ? 0 : s.commit_error();
@@ -127,7 +129,8 @@ TEST(store_refusals_keep_the_old_table) {
     const std::vector<uint8_t> a = table_of(10, 1);
     CHECK_EQ(upload(s, a), 0);
     CHECK_EQ(s.upload_begin(0, 0), static_cast<uint8_t>(proto::Error::TOO_LARGE));
-    CHECK_EQ(s.upload_begin(static_cast<uint16_t>(s.capacity() + 1), 0), static_cast<uint8_t>(proto::Error::TOO_LARGE));
+    CHECK_EQ(s.upload_begin(static_cast<uint16_t>(s.capacity() + 1), 0),
+             static_cast<uint8_t>(proto::Error::TOO_LARGE));
     std::vector<uint8_t> bad = table_of(12, 2);
     const uint32_t right_crc = crc_field(bad);
     bad[40] ^= 0x01;  // payload corrupted in transit; the host's CRC no longer matches
@@ -155,9 +158,11 @@ TEST(store_refusals_keep_the_old_table) {
         CHECK_EQ(s.commit_error(), static_cast<uint8_t>(proto::Error::CRC_MISMATCH));
     }
     // A table for another control period or encoder: PERIOD_MISMATCH / TABLE_INVALID.
-    const std::vector<uint8_t> p5 = test::build_table({{2, 5, 0, 0}}, {{2, 5, 0, 0}}, 5, 0, 0, 5000, 1440);
+    const std::vector<uint8_t> p5 =
+        test::build_table({{2, 5, 0, 0}}, {{2, 5, 0, 0}}, 5, 0, 0, 5000, 1440);
     CHECK_EQ(upload(s, p5), static_cast<uint8_t>(proto::Error::PERIOD_MISMATCH));
-    const std::vector<uint8_t> c2 = test::build_table({{2, 5, 0, 0}}, {{2, 5, 0, 0}}, 5, 0, 0, 10000, 20);
+    const std::vector<uint8_t> c2 =
+        test::build_table({{2, 5, 0, 0}}, {{2, 5, 0, 0}}, 5, 0, 0, 10000, 20);
     CHECK_EQ(upload(s, c2), static_cast<uint8_t>(proto::Error::TABLE_INVALID));
     // Not a table at all but with a matching CRC of its first bytes: TABLE_INVALID.
     std::vector<uint8_t> junk(50, 0x42);
@@ -212,8 +217,10 @@ TEST(store_power_cut_at_every_byte_keeps_old_or_new) {
     }
     CHECK_EQ(invalid, 0);
     CHECK(old_seen > 0 && new_seen > 0);
-    printf("firmware unit tests: power cut at %d EEPROM writes x 2 (clean, torn): old %d, new %d, invalid %d\n",
-           total + 1, old_seen, new_seen, invalid);
+    printf(
+        "firmware unit tests: power cut at %d EEPROM writes x 2 (clean, torn): old %d, new %d, "
+        "invalid %d\n",
+        total + 1, old_seen, new_seen, invalid);
 }
 
 TEST(store_power_cut_on_first_upload_leaves_nothing_or_new) {
@@ -310,6 +317,8 @@ TEST(store_checks_uploads_in_every_chunk_size) {
             if (!CHECK_EQ(again.table_len(), want == 0 ? c.bytes.size() : 0)) break;
         }
     }
-    printf("firmware unit tests: %zu uploads in chunks of 1..58 bytes answered as the reference checks say\n",
-           uploads);
+    printf(
+        "firmware unit tests: %zu uploads in chunks of 1..58 bytes answered as the reference "
+        "checks say\n",
+        uploads);
 }

@@ -90,8 +90,7 @@ ISR(USART_UDRE_vect)
 static void put_byte(uint8_t c)
 {
     uint8_t next = (uint8_t)((tx_head + 1) % RING);
-    while (next == tx_tail) {
-    }
+    while (next == tx_tail) {}
     tx_buf[tx_head] = c;
     tx_head = next;
     UCSR0B |= _BV(UDRIE0);
@@ -100,8 +99,7 @@ static void put_byte(uint8_t c)
 /* Blocking read of one received byte. */
 static uint8_t get_byte(void)
 {
-    while (rx_head == rx_tail) {
-    }
+    while (rx_head == rx_tail) {}
     uint8_t c = rx_buf[rx_tail];
     rx_tail = (uint8_t)((rx_tail + 1) % RING);
     return c;
@@ -110,8 +108,7 @@ static uint8_t get_byte(void)
 /* Send a string. */
 static void put_str(const char *s)
 {
-    while (*s)
-        put_byte((uint8_t)*s++);
+    while (*s) put_byte((uint8_t)*s++);
 }
 
 /* Send a signed decimal number. */
@@ -120,30 +117,26 @@ static void put_int(int32_t v)
     char digits[12];
     uint8_t n = 0;
     uint32_t u = v < 0 ? (uint32_t)(-v) : (uint32_t)v;
-    if (v < 0)
-        put_byte('-');
+    if (v < 0) put_byte('-');
     do {
         digits[n++] = (char)('0' + u % 10u);
         u /= 10u;
     } while (u);
-    while (n)
-        put_byte((uint8_t)digits[--n]);
+    while (n) put_byte((uint8_t)digits[--n]);
 }
 
 /* Parse a signed decimal number from *p, advancing past it and leading spaces. */
 static int32_t parse_int(const char **p)
 {
     const char *s = *p;
-    while (*s == ' ')
-        s++;
+    while (*s == ' ') s++;
     int8_t sign = 1;
     if (*s == '-') {
         sign = -1;
         s++;
     }
     int32_t v = 0;
-    while (*s >= '0' && *s <= '9')
-        v = v * 10 + (*s++ - '0');
+    while (*s >= '0' && *s <= '9') v = v * 10 + (*s++ - '0');
     *p = s;
     return sign * v;
 }
@@ -152,10 +145,8 @@ static int32_t parse_int(const char **p)
 static uint8_t is_cmd(const char *line, const char *cmd, const char **rest)
 {
     while (*cmd)
-        if (*line++ != *cmd++)
-            return 0;
-    if (*line != ' ' && *line != '\0')
-        return 0;
+        if (*line++ != *cmd++) return 0;
+    if (*line != ' ' && *line != '\0') return 0;
     *rest = line;
     return 1;
 }
@@ -165,13 +156,13 @@ static void set_motor(uint8_t wheel, int32_t v)
 {
     uint8_t fwd = v > 0, rev = v < 0;
     uint16_t mag = (uint16_t)(v < 0 ? -v : v);
-    if (mag > top_counts)
-        mag = top_counts;
+    if (mag > top_counts) mag = top_counts;
     if (wheel == 0) {
         PORTB = (uint8_t)((PORTB & ~_BV(PB0)) | (fwd ? _BV(PB0) : 0));
         PORTD = (uint8_t)((PORTD & ~_BV(PD7)) | (rev ? _BV(PD7) : 0));
     } else {
-        PORTB = (uint8_t)((PORTB & ~(_BV(PB3) | _BV(PB4))) | (fwd ? _BV(PB3) : 0) | (rev ? _BV(PB4) : 0));
+        PORTB = (uint8_t)((PORTB & ~(_BV(PB3) | _BV(PB4))) | (fwd ? _BV(PB3) : 0) |
+                          (rev ? _BV(PB4) : 0));
     }
     uint8_t com = wheel == 0 ? _BV(COM1A1) : _BV(COM1B1);
     uint8_t pin = wheel == 0 ? _BV(PB1) : _BV(PB2);
@@ -190,8 +181,7 @@ static void set_motor(uint8_t wheel, int32_t v)
 /* Echo every received byte forever. */
 static void echo_forever(void)
 {
-    for (;;)
-        put_byte(get_byte());
+    for (;;) put_byte(get_byte());
 }
 
 /* Execute one command line. */
@@ -234,8 +224,7 @@ static void run_line(const char *line)
         int32_t a = parse_int(&r);
         int32_t n = parse_int(&r);
         uint8_t v = (uint8_t)parse_int(&r);
-        for (int32_t i = 0; i < n; i++)
-            eeprom_write_byte((uint8_t *)(uint16_t)(a + i), v);
+        for (int32_t i = 0; i < n; i++) eeprom_write_byte((uint8_t *)(uint16_t)(a + i), v);
     } else if (is_cmd(line, "er", &r)) {
         put_int(eeprom_read_byte((const uint8_t *)(uint16_t)parse_int(&r)));
         put_byte('\n');
@@ -247,15 +236,12 @@ static void run_line(const char *line)
             PORTD &= (uint8_t)~_BV(PD6);
     } else if (is_cmd(line, "reset", &r)) {
         put_str("ok\n");
-        while (tx_head != tx_tail) {
-        }
+        while (tx_head != tx_tail) {}
         wdt_enable(WDTO_15MS);
-        for (;;) {
-        }
+        for (;;) {}
     } else if (is_cmd(line, "halt", &r)) {
         put_str("ok\n");
-        while (tx_head != tx_tail) {
-        }
+        while (tx_head != tx_tail) {}
         _delay_loop_2(0); /* let the last byte leave the shift register */
         cli();
         SMCR = _BV(SE);
@@ -281,8 +267,7 @@ static void setup(void)
     TCCR1B = _BV(WGM13) | _BV(WGM12) | _BV(CS10);
     ICR1 = top_counts - 1;
     uint16_t stored = eeprom_read_word((const uint16_t *)0);
-    if (stored != 0xFFFFu)
-        busy_iterations = stored;
+    if (stored != 0xFFFFu) busy_iterations = stored;
     TCCR2A = _BV(WGM21);
     OCR2A = 155;
     TCCR2B = _BV(CS22) | _BV(CS21) | _BV(CS20);
@@ -309,8 +294,7 @@ int main(void)
     uint8_t n = 0;
     for (;;) {
         uint8_t c = get_byte();
-        if (c == '\r')
-            continue;
+        if (c == '\r') continue;
         if (c == '\n') {
             line[n] = '\0';
             run_line(line);

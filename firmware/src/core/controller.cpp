@@ -28,8 +28,8 @@ void WheelController::reset() {
 ControllerOutput WheelController::step(const ControllerGains& g, const ControllerInput& in) {
     const int32_t ref = clamp_sym(in.ref_rate_q16, Q16_OPERAND_LIMIT);
     // Errors: the rate error as saturated Q8, the position error as Q4 (20 bits, never saturates).
-    const int16_t e_rate8 = q8_sat(static_cast<int32_t>(static_cast<uint32_t>(ref) -
-                                                        static_cast<uint32_t>(in.meas_rate_q16)));
+    const int16_t e_rate8 = q8_sat(
+        static_cast<int32_t>(static_cast<uint32_t>(ref) - static_cast<uint32_t>(in.meas_rate_q16)));
     const int32_t e_pos4 =
         static_cast<int32_t>(in.ref_pos_q16 - (static_cast<uint32_t>(in.meas_counts) << 16)) >> 12;
 

@@ -30,10 +30,10 @@ ControllerGains controller_gains(int32_t kp_q16, int32_t ki_q16, int32_t kx_q16,
 
 // Inputs of one tick for one wheel.
 struct ControllerInput {
-    int32_t ref_rate_q16;      // reference counts for this tick, Q16.16
-    uint32_t ref_pos_q16;      // reference position at the end of this tick, Q16 (low 32 bits)
-    int32_t meas_counts;       // encoder position since RUN, counts
-    int32_t meas_rate_q16;     // counts measured during this tick, Q16.16
+    int32_t ref_rate_q16;   // reference counts for this tick, Q16.16
+    uint32_t ref_pos_q16;   // reference position at the end of this tick, Q16 (low 32 bits)
+    int32_t meas_counts;    // encoder position since RUN, counts
+    int32_t meas_rate_q16;  // counts measured during this tick, Q16.16
 };
 
 // What the controller did this tick.

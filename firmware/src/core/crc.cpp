@@ -32,9 +32,8 @@ uint16_t crc16(const uint8_t* data, uint16_t len) {
 // CRC-32 of each 4-bit value (reflected polynomial 0xEDB88320, four bit steps each): folding a
 // byte is then two lookups instead of eight bit steps (64 bytes of flash, ~4x faster on AVR).
 const uint32_t CRC32_NIBBLE[16] UK_PROGMEM = {
-    0x00000000ul, 0x1DB71064ul, 0x3B6E20C8ul, 0x26D930ACul,
-    0x76DC4190ul, 0x6B6B51F4ul, 0x4DB26158ul, 0x5005713Cul,
-    0xEDB88320ul, 0xF00F9344ul, 0xD6D6A3E8ul, 0xCB61B38Cul,
+    0x00000000ul, 0x1DB71064ul, 0x3B6E20C8ul, 0x26D930ACul, 0x76DC4190ul, 0x6B6B51F4ul,
+    0x4DB26158ul, 0x5005713Cul, 0xEDB88320ul, 0xF00F9344ul, 0xD6D6A3E8ul, 0xCB61B38Cul,
     0x9B64C2B0ul, 0x86D3D2D4ul, 0xA00AE278ul, 0xBDBDF21Cul};
 
 // Fold one byte into a CRC-32 register (reflected, a nibble at a time).

@@ -23,14 +23,17 @@ struct LengthLimits {
 };
 
 // Define one LENGTH_LIMITS row from the generated msg::<name> constants.
-#define UK_LIMITS(name) {msg::name::ID, msg::name::LEN_MIN, msg::name::LEN_MAX}
+#define UK_LIMITS(name) \
+    { msg::name::ID, msg::name::LEN_MIN, msg::name::LEN_MAX }
 
 const LengthLimits LENGTH_LIMITS[] UK_PROGMEM = {
-    UK_LIMITS(hello),         UK_LIMITS(ping),        UK_LIMITS(status_get),
-    UK_LIMITS(upload_begin),  UK_LIMITS(upload_data), UK_LIMITS(upload_commit),
-    UK_LIMITS(upload_abort),  UK_LIMITS(run),         UK_LIMITS(stop),
-    UK_LIMITS(estop),         UK_LIMITS(clear_fault), UK_LIMITS(param_get),
-    UK_LIMITS(param_set),     UK_LIMITS(param_defaults),
+    UK_LIMITS(hello),        UK_LIMITS(ping),
+    UK_LIMITS(status_get),   UK_LIMITS(upload_begin),
+    UK_LIMITS(upload_data),  UK_LIMITS(upload_commit),
+    UK_LIMITS(upload_abort), UK_LIMITS(run),
+    UK_LIMITS(stop),         UK_LIMITS(estop),
+    UK_LIMITS(clear_fault),  UK_LIMITS(param_get),
+    UK_LIMITS(param_set),    UK_LIMITS(param_defaults),
 };
 #undef UK_LIMITS
 static_assert(sizeof LENGTH_LIMITS / sizeof LENGTH_LIMITS[0] == proto::REQUEST_COUNT,
@@ -90,17 +93,28 @@ void Device::handle(uint8_t type, const uint8_t* payload, uint8_t len) {
         case MsgType::STATUS_GET:
             remember(0);
             return reply_status();
-        case MsgType::UPLOAD_BEGIN: return wait_for(P_BEGIN, payload, len);
-        case MsgType::UPLOAD_DATA: return wait_for(P_DATA, payload, len);
-        case MsgType::UPLOAD_COMMIT: return on_upload_commit();
-        case MsgType::UPLOAD_ABORT: return on_upload_abort();
-        case MsgType::RUN: return on_run(payload);
-        case MsgType::STOP: return on_stop();
-        case MsgType::CLEAR_FAULT: return on_clear_fault();
-        case MsgType::PARAM_GET: return on_param_get(payload);
-        case MsgType::PARAM_SET: return on_param_set(payload);
-        case MsgType::PARAM_DEFAULTS: return on_param_defaults();
-        default: return finish(v(Error::UNKNOWN_MESSAGE));
+        case MsgType::UPLOAD_BEGIN:
+            return wait_for(P_BEGIN, payload, len);
+        case MsgType::UPLOAD_DATA:
+            return wait_for(P_DATA, payload, len);
+        case MsgType::UPLOAD_COMMIT:
+            return on_upload_commit();
+        case MsgType::UPLOAD_ABORT:
+            return on_upload_abort();
+        case MsgType::RUN:
+            return on_run(payload);
+        case MsgType::STOP:
+            return on_stop();
+        case MsgType::CLEAR_FAULT:
+            return on_clear_fault();
+        case MsgType::PARAM_GET:
+            return on_param_get(payload);
+        case MsgType::PARAM_SET:
+            return on_param_set(payload);
+        case MsgType::PARAM_DEFAULTS:
+            return on_param_defaults();
+        default:
+            return finish(v(Error::UNKNOWN_MESSAGE));
     }
 }
 
@@ -215,22 +229,27 @@ void Device::on_param_defaults() {
 // Advance a request that waits on the EEPROM writer (or on room in the TX ring).
 void Device::service_pending() {
     switch (req_.pending) {
-        case P_NONE: return;
+        case P_NONE:
+            return;
         case P_SEND:
             if (flush_reply()) req_.pending = P_NONE;
             return;
-        case P_BEGIN: return poll_begin();
-        case P_DATA: return poll_data();
-        case P_COMMIT: return poll_commit();
-        case P_PARAM: return poll_params();
+        case P_BEGIN:
+            return poll_begin();
+        case P_DATA:
+            return poll_data();
+        case P_COMMIT:
+            return poll_commit();
+        case P_PARAM:
+            return poll_params();
     }
 }
 
 // UPLOAD_BEGIN: invalidate the spare slot's record once the writer has room; RECEIVING.
 void Device::poll_begin() {
-    const uint8_t code = store_.upload_begin(
-        proto::get_u16(req_.payload + msg::upload_begin::OFF_TOTAL_LEN),
-        proto::get_u32(req_.payload + msg::upload_begin::OFF_CRC32));
+    const uint8_t code =
+        store_.upload_begin(proto::get_u16(req_.payload + msg::upload_begin::OFF_TOTAL_LEN),
+                            proto::get_u32(req_.payload + msg::upload_begin::OFF_CRC32));
     if (code == STORE_BUSY) return;
     req_.pending = P_NONE;
     if (code == 0) settle(v(proto::State::RECEIVING));
@@ -240,7 +259,8 @@ void Device::poll_begin() {
 // UPLOAD_DATA: queue the chunk once the writer has room, answer once it is written.
 void Device::poll_data() {
     if (!req_.queued) {
-        const uint8_t code = store_.upload_data(req_.payload + msg::upload_data::OFF_DATA, req_.len);
+        const uint8_t code =
+            store_.upload_data(req_.payload + msg::upload_data::OFF_DATA, req_.len);
         if (code == STORE_BUSY) return;
         if (code != 0) {
             req_.pending = P_NONE;

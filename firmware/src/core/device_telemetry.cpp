@@ -15,13 +15,19 @@ namespace telemetry_bit = proto::telemetry_bit;
 
 // A wheel's TELEMETRY fields from its first one (the left wheel's fields, then the right's).
 const uint8_t W_REF_COUNTS = 0;
-const uint8_t W_MEAS_COUNTS = msg::telemetry::OFF_LEFT_MEAS_COUNTS - msg::telemetry::OFF_LEFT_REF_COUNTS;
-const uint8_t W_REF_RATE = msg::telemetry::OFF_LEFT_REF_RATE_Q16 - msg::telemetry::OFF_LEFT_REF_COUNTS;
-const uint8_t W_MEAS_RATE = msg::telemetry::OFF_LEFT_MEAS_RATE_Q16 - msg::telemetry::OFF_LEFT_REF_COUNTS;
+const uint8_t W_MEAS_COUNTS =
+    msg::telemetry::OFF_LEFT_MEAS_COUNTS - msg::telemetry::OFF_LEFT_REF_COUNTS;
+const uint8_t W_REF_RATE =
+    msg::telemetry::OFF_LEFT_REF_RATE_Q16 - msg::telemetry::OFF_LEFT_REF_COUNTS;
+const uint8_t W_MEAS_RATE =
+    msg::telemetry::OFF_LEFT_MEAS_RATE_Q16 - msg::telemetry::OFF_LEFT_REF_COUNTS;
 const uint8_t W_PWM = msg::telemetry::OFF_LEFT_PWM - msg::telemetry::OFF_LEFT_REF_COUNTS;
-static_assert(msg::telemetry::OFF_RIGHT_MEAS_COUNTS - msg::telemetry::OFF_RIGHT_REF_COUNTS == W_MEAS_COUNTS &&
-                  msg::telemetry::OFF_RIGHT_REF_RATE_Q16 - msg::telemetry::OFF_RIGHT_REF_COUNTS == W_REF_RATE &&
-                  msg::telemetry::OFF_RIGHT_MEAS_RATE_Q16 - msg::telemetry::OFF_RIGHT_REF_COUNTS == W_MEAS_RATE &&
+static_assert(msg::telemetry::OFF_RIGHT_MEAS_COUNTS - msg::telemetry::OFF_RIGHT_REF_COUNTS ==
+                      W_MEAS_COUNTS &&
+                  msg::telemetry::OFF_RIGHT_REF_RATE_Q16 - msg::telemetry::OFF_RIGHT_REF_COUNTS ==
+                      W_REF_RATE &&
+                  msg::telemetry::OFF_RIGHT_MEAS_RATE_Q16 - msg::telemetry::OFF_RIGHT_REF_COUNTS ==
+                      W_MEAS_RATE &&
                   msg::telemetry::OFF_RIGHT_PWM - msg::telemetry::OFF_RIGHT_REF_COUNTS == W_PWM,
               "TELEMETRY: both wheels' fields in the same order");
 
@@ -41,8 +47,9 @@ void Device::telemetry_reset() {
 // telemetry_divider ticks, and always on `last_tick`).
 void Device::schedule_telemetry(bool last_tick) {
     const WheelRun* const wheel = run_.wheel;
-    uint8_t flags = static_cast<uint8_t>((wheel[0].ctl.sat_dir != 0 ? telemetry_bit::SAT_LEFT : 0u) |
-                                         (wheel[1].ctl.sat_dir != 0 ? telemetry_bit::SAT_RIGHT : 0u));
+    uint8_t flags =
+        static_cast<uint8_t>((wheel[0].ctl.sat_dir != 0 ? telemetry_bit::SAT_LEFT : 0u) |
+                             (wheel[1].ctl.sat_dir != 0 ? telemetry_bit::SAT_RIGHT : 0u));
     if (run_.table_end) flags |= telemetry_bit::TABLE_END;
     bool send = last_tick;
     const uint8_t divider = static_cast<uint8_t>(params_.get(proto::param::TELEMETRY_DIVIDER));
@@ -63,7 +70,8 @@ void Device::send_telemetry(uint8_t flags) {
     store_u32(p + msg::telemetry::OFF_TICK, run_.tick);
     p[msg::telemetry::OFF_STATE] = state_;
     p[msg::telemetry::OFF_FLAGS] = flags;
-    const uint8_t base[2] = {msg::telemetry::OFF_LEFT_REF_COUNTS, msg::telemetry::OFF_RIGHT_REF_COUNTS};
+    const uint8_t base[2] = {msg::telemetry::OFF_LEFT_REF_COUNTS,
+                             msg::telemetry::OFF_RIGHT_REF_COUNTS};
     for (uint8_t w = 0; w < 2; ++w) {
         uint8_t* q = p + base[w];
         const WheelRun& s = run_.wheel[w];

@@ -13,13 +13,13 @@ namespace uk {
 // One wheel's executor state: 64-bit two's complement values in 32-bit halves (fixed.h), so
 // additions wrap modulo 2^64 without undefined behaviour or slow 64-bit library calls on AVR.
 struct WheelExecutor {
-    U64 p;               // position setpoint, 2^-32 count
-    U64 r;               // rate setpoint, 2^-32 count per tick
-    U64 d;               // change of r per tick
-    U64 j;               // change of d per tick
-    uint32_t ends_at;    // Executor::ticks_left_ at which the current segment has run out
-    uint16_t pos;        // read position in the table
-    uint16_t end;        // end of this wheel's stream
+    U64 p;             // position setpoint, 2^-32 count
+    U64 r;             // rate setpoint, 2^-32 count per tick
+    U64 d;             // change of r per tick
+    U64 j;             // change of d per tick
+    uint32_t ends_at;  // Executor::ticks_left_ at which the current segment has run out
+    uint16_t pos;      // read position in the table
+    uint16_t end;      // end of this wheel's stream
     // The next segment, decoded ahead of time by prefetch(), which also enters it.
     U64 next_d;
     U64 next_j;

@@ -75,7 +75,8 @@ inline U64 zigzag64(U64 u) {
     return r;
 }
 
-// Limit of |reference rate| the controller accepts: 2^30 - 1 (16,383.99 counts or counts per tick in Q16).
+// Limit of |reference rate| the controller accepts: 2^30 - 1 (16,383.99 counts or counts per tick
+// in Q16).
 static const int32_t Q16_OPERAND_LIMIT = 0x3FFFFFFF;
 
 // Clamp a value to [-limit, limit].

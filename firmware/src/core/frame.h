@@ -7,18 +7,18 @@
 
 namespace uk {
 
-static const uint8_t FRAME_MAX_WIRE = 64;   // delimiter included
-static const uint8_t FRAME_MAX_COBS = 63;   // bytes before the delimiter
-static const uint8_t FRAME_MAX_BODY = 62;   // type + seq + payload + CRC
+static const uint8_t FRAME_MAX_WIRE = 64;  // delimiter included
+static const uint8_t FRAME_MAX_COBS = 63;  // bytes before the delimiter
+static const uint8_t FRAME_MAX_BODY = 62;  // type + seq + payload + CRC
 static const uint8_t FRAME_MIN_BODY = 4;
 static const uint8_t FRAME_MAX_PAYLOAD = 58;
 
 // What one byte did to the parser.
 enum FrameEvent : uint8_t {
-    FRAME_NONE = 0,   // byte consumed, no frame finished (also: empty frame ignored)
-    FRAME_OK,         // a valid frame is in body()/body_len()
-    FRAME_BAD,        // dropped: oversize, bad COBS or too short (counts rx_bad_frame)
-    FRAME_BAD_CRC,    // dropped: CRC mismatch (counts rx_bad_crc)
+    FRAME_NONE = 0,  // byte consumed, no frame finished (also: empty frame ignored)
+    FRAME_OK,        // a valid frame is in body()/body_len()
+    FRAME_BAD,       // dropped: oversize, bad COBS or too short (counts rx_bad_frame)
+    FRAME_BAD_CRC,   // dropped: CRC mismatch (counts rx_bad_crc)
 };
 
 class FrameParser {

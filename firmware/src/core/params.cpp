@@ -9,7 +9,8 @@ static_assert(proto::PARAM_COUNT == PARAMS_MAX, "Params storage matches the defi
 
 // See params.h.
 void Params::set_defaults() {
-    for (uint8_t i = 0; i < proto::PARAM_COUNT; ++i) values_[i] = UK_READ_I32(&proto::PARAM_DEFAULT[i]);
+    for (uint8_t i = 0; i < proto::PARAM_COUNT; ++i)
+        values_[i] = UK_READ_I32(&proto::PARAM_DEFAULT[i]);
 }
 
 // See params.h.
@@ -43,7 +44,8 @@ bool Params::assign(const int32_t* values) {
 ControllerGains Params::gains(uint8_t wheel) const {
     return controller_gains(get(proto::param::KP), get(proto::param::KI), get(proto::param::KX),
                             get(wheel ? proto::param::FF_RIGHT : proto::param::FF_LEFT),
-                            static_cast<int16_t>(get(wheel ? proto::param::DEADBAND_RIGHT : proto::param::DEADBAND_LEFT)),
+                            static_cast<int16_t>(get(wheel ? proto::param::DEADBAND_RIGHT
+                                                           : proto::param::DEADBAND_LEFT)),
                             static_cast<int16_t>(get(proto::param::PWM_LIMIT)));
 }
 

@@ -122,7 +122,8 @@ uint8_t Store::upload_begin(uint16_t total_len, uint32_t crc32) {
 uint8_t Store::upload_data(const uint8_t* data, uint8_t len) {
     const uint16_t received = check_.fed();
     if (static_cast<uint32_t>(received) + len > check_.size()) return err(proto::Error::OVERFLOW);
-    if (!writer_.enqueue(static_cast<uint16_t>(addr_[spare_] + received), data, len)) return STORE_BUSY;
+    if (!writer_.enqueue(static_cast<uint16_t>(addr_[spare_] + received), data, len))
+        return STORE_BUSY;
     // Check the chunk and fold it into the running CRC-32 now, so the commit has only to compare.
     for (uint8_t i = 0; i < len; ++i) check_.feed(data[i]);
     return 0;
@@ -179,7 +180,8 @@ void Store::finish_verify() {
     gen_[spare_] = rec[1];
     // Fields first (the record's magic is still 0 from upload_begin), then the magic byte alone:
     // that single byte write is the switch. The ring is empty here, so both runs fit.
-    writer_.enqueue(static_cast<uint16_t>(EE_RECORD_ADDR[spare_] + 1u), rec + 1, EE_RECORD_BYTES - 1u);
+    writer_.enqueue(static_cast<uint16_t>(EE_RECORD_ADDR[spare_] + 1u), rec + 1,
+                    EE_RECORD_BYTES - 1u);
     writer_.enqueue(EE_RECORD_ADDR[spare_], rec, 1);
     commit_ = COMMIT_RECORD;
 }

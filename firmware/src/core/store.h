@@ -43,7 +43,13 @@ static const uint8_t STORE_BUSY = 0xFF;
 enum ParamsLoad : uint8_t { PARAMS_LOADED = 0, PARAMS_ABSENT, PARAMS_BAD };
 
 // Where the commit of a staged upload stands.
-enum CommitState : uint8_t { COMMIT_NONE = 0, COMMIT_DRAINING, COMMIT_RECORD, COMMIT_DONE, COMMIT_FAILED };
+enum CommitState : uint8_t {
+    COMMIT_NONE = 0,
+    COMMIT_DRAINING,
+    COMMIT_RECORD,
+    COMMIT_DONE,
+    COMMIT_FAILED
+};
 
 // Table checks the device adds to the format's own (period and encoder resolution must match).
 struct TableRequirements {
@@ -70,8 +76,8 @@ public:
     // Upload: stage `total_len` bytes with CRC-32 `crc32` into the spare slot. Returns a
     // proto::Error value (0 = OK) or STORE_BUSY.
     uint8_t upload_begin(uint16_t total_len, uint32_t crc32);
-    // Append the next chunk, checked and CRC-folded as it is queued; 0 = OK, OVERFLOW, or STORE_BUSY
-    // (no room in the write ring yet: retry).
+    // Append the next chunk, checked and CRC-folded as it is queued; 0 = OK, OVERFLOW, or
+    // STORE_BUSY (no room in the write ring yet: retry).
     uint8_t upload_data(const uint8_t* data, uint8_t len);
     // Bytes received since upload_begin.
     uint16_t upload_received() const { return check_.fed(); }
@@ -100,7 +106,8 @@ public:
     bool busy() const { return writer_.busy(); }
 
 private:
-    bool read_record(uint8_t slot, uint16_t* addr, uint16_t* len, uint32_t* crc, uint8_t* gen) const;
+    bool read_record(uint8_t slot, uint16_t* addr, uint16_t* len, uint32_t* crc,
+                     uint8_t* gen) const;
     void finish_verify();
 
     EepromWriter writer_;

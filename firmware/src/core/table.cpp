@@ -41,10 +41,10 @@ const uint32_t NONZERO_FIELD_ENDS = (1ul << 9) | (1ul << 15) | (1ul << 19) | (1u
 const uint8_t SEGMENT_VARINTS = (2u << 0) | (2u << 2) | (1u << 4) | (3u << 6);
 
 // TableValidator flag bits.
-const uint8_t VF_IN_HEAD = 1;   // the current varint is a segment head
+const uint8_t VF_IN_HEAD = 1;  // the current varint is a segment head
 const uint8_t VF_TOO_BIG = 2;  // that head's n is >= 2^32
-const uint8_t VF_TICKS = 4;     // that head's n is not 0
-const uint8_t VF_OVER = 8;      // this stream's durations already exceed total_ticks
+const uint8_t VF_TICKS = 4;    // that head's n is not 0
+const uint8_t VF_OVER = 8;     // this stream's durations already exceed total_ticks
 
 // Bytes covered by the table's CRC-32 (all but the last four).
 uint16_t body_bytes(uint16_t size) { return size > 4u ? static_cast<uint16_t>(size - 4u) : 0; }
@@ -74,7 +74,8 @@ uint32_t read_u32(const ByteSource& src, uint16_t offset) {
 // See table.h.
 void parse_header(const ByteSource& src, TableHeader* h) {
     uint8_t* image = header_image(h);
-    for (uint8_t i = 0; i < sizeof(TableHeader); ++i) image[i] = src.at(static_cast<uint16_t>(4u + i));
+    for (uint8_t i = 0; i < sizeof(TableHeader); ++i)
+        image[i] = src.at(static_cast<uint16_t>(4u + i));
 }
 
 // See table.h.
@@ -182,7 +183,8 @@ void TableValidator::header_byte(uint16_t offset, uint8_t byte) {
 
 // The size check of step 1 on the complete header; then the left stream starts.
 void TableValidator::header_done() {
-    const uint16_t streams = static_cast<uint16_t>(size_ - TABLE_OVERHEAD_BYTES);  // size_ >= 40 here
+    const uint16_t streams =
+        static_cast<uint16_t>(size_ - TABLE_OVERHEAD_BYTES);  // size_ >= 40 here
     if (fields_.stream_bytes[0] > streams ||
         static_cast<uint16_t>(streams - fields_.stream_bytes[0]) != fields_.stream_bytes[1]) {
         error_ = TABLE_SIZE;
@@ -213,7 +215,8 @@ void TableValidator::stream_byte(uint8_t byte) {
         --segments_left_;
         const uint8_t kind = byte & 3u;
         varints_left_ = static_cast<uint8_t>((SEGMENT_VARINTS >> (2u * kind)) & 3u);
-        flags_ = static_cast<uint8_t>((flags_ & VF_OVER) | VF_IN_HEAD);  // clears VF_TOO_BIG, VF_TICKS
+        flags_ =
+            static_cast<uint8_t>((flags_ & VF_OVER) | VF_IN_HEAD);  // clears VF_TOO_BIG, VF_TICKS
     }
     const uint8_t index = varint_bytes_++;
     if (index == 9 && byte > 1) {

@@ -76,7 +76,8 @@ bool read_uvarint(const ByteSource& src, uint16_t* pos, uint16_t end, U64* out);
 // Validate a whole table as trajectory.md section 8 says (a TableValidator fed every byte); *out
 // gets the header fields as read (all 0 for a table shorter than its header).
 // check_crc = false skips step 5.
-UK_NOINLINE TableCheck validate_table(const ByteSource& src, TableHeader* out, bool check_crc = true);
+UK_NOINLINE TableCheck validate_table(const ByteSource& src, TableHeader* out,
+                                      bool check_crc = true);
 
 // The checks of trajectory.md section 8 run on a table fed one byte at a time in table order (an
 // upload as its chunks arrive, or a stored table read back), with the CRC-32 folded on the way.
@@ -116,21 +117,21 @@ private:
     void stream_done();
 
     StreamFields fields_;
-    uint32_t period_us_;       // header fields the commit checks against the device
+    uint32_t period_us_;  // header fields the commit checks against the device
     uint16_t counts_per_rev_;
-    uint32_t tail_;            // the last four bytes fed (the table's CRC-32 once all are in)
-    uint32_t crc_reg_;         // running CRC-32 of the body bytes fed so far
-    uint32_t ticks_left_;      // total_ticks minus the durations of this stream so far
-    uint16_t size_;            // table bytes
-    uint16_t fed_;             // bytes fed so far
-    uint16_t segments_left_;   // segments of this stream not yet started
-    uint16_t stream_left_;     // bytes of this stream not yet fed
-    uint8_t wheel_;            // 0 left, 1 right
-    uint8_t varint_bytes_;     // bytes read of the current varint
-    uint8_t varints_left_;     // varints of the current segment still to end (0: at a segment start)
-    uint8_t flags_;            // VF_* bits (table.cpp)
-    uint8_t field_bits_;       // OR of the bytes of the header field being read
-    TableCheck error_;         // first failed check of steps 1-4 or 6 (the CRC is kept apart)
+    uint32_t tail_;           // the last four bytes fed (the table's CRC-32 once all are in)
+    uint32_t crc_reg_;        // running CRC-32 of the body bytes fed so far
+    uint32_t ticks_left_;     // total_ticks minus the durations of this stream so far
+    uint16_t size_;           // table bytes
+    uint16_t fed_;            // bytes fed so far
+    uint16_t segments_left_;  // segments of this stream not yet started
+    uint16_t stream_left_;    // bytes of this stream not yet fed
+    uint8_t wheel_;           // 0 left, 1 right
+    uint8_t varint_bytes_;    // bytes read of the current varint
+    uint8_t varints_left_;    // varints of the current segment still to end (0: at a segment start)
+    uint8_t flags_;           // VF_* bits (table.cpp)
+    uint8_t field_bits_;      // OR of the bytes of the header field being read
+    TableCheck error_;        // first failed check of steps 1-4 or 6 (the CRC is kept apart)
 };
 
 }  // namespace uk

@@ -25,15 +25,15 @@ namespace uk {
 // hal/avr/wheel_layout.h (AVR packs them without padding); hal/avr/wheel_tick.cpp checks them
 // at compile time.
 struct WheelRun {
-    ControllerInput in;     // this tick's reference and measurement (telemetry reports them)
+    ControllerInput in;  // this tick's reference and measurement (telemetry reports them)
     WheelController ctl;
     ControllerGains gains;  // taken from the parameters at RUN (they cannot change during a run)
     int32_t counts_prev;    // raw encoder count at the previous tick
-    int16_t pwm;            // command of this tick, PWM_FULL_SCALE units (0 while the motors are off)
-    int16_t duty;           // the same in timer counts (x 25/32 = 800/1024), motor polarity applied
-    uint8_t moved;          // 1 when the encoder counted during this tick, else 0
-    uint8_t invert;         // polarity bits of this wheel: 1 encoder, 2 motor
-    uint16_t stall_ms;      // how long the wheel has been driven without moving
+    int16_t pwm;        // command of this tick, PWM_FULL_SCALE units (0 while the motors are off)
+    int16_t duty;       // the same in timer counts (x 25/32 = 800/1024), motor polarity applied
+    uint8_t moved;      // 1 when the encoder counted during this tick, else 0
+    uint8_t invert;     // polarity bits of this wheel: 1 encoder, 2 motor
+    uint16_t stall_ms;  // how long the wheel has been driven without moving
 };
 
 // Measurement and controller of one wheel whose in.ref_* is set, from the raw latched encoder

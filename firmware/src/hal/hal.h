@@ -54,7 +54,8 @@ void scope_pin(bool high);
 // Status LED (D13).
 void led(bool on);
 
-// Reset cause bits as the MCU reports them (MCUSR: 1 power-on, 2 external, 4 brown-out, 8 watchdog).
+// Reset cause bits as the MCU reports them (MCUSR: 1 power-on, 2 external, 4 brown-out, 8
+// watchdog).
 uint8_t reset_cause();
 
 }  // namespace hal

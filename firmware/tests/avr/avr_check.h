@@ -10,14 +10,14 @@
 namespace avr_check {
 
 // The compiled circle of protocol/vectors/tables/circle_compiled.json.
-const uint8_t CIRCLE_TABLE[54] = {85, 75, 84, 66, 1, 36, 18, 12, 16, 39, 0, 0, 160, 5, 0, 0, 244, 126,
-                                  0, 0, 64, 13, 3, 0, 40, 10, 0, 0, 2, 0, 2, 0, 7, 0, 7, 0, 4, 248,
-                                  201, 10, 156, 81, 0, 4, 202, 208, 17, 156, 81, 0, 46, 193, 119, 241};
+const uint8_t CIRCLE_TABLE[54] = {85, 75, 84,  66,  1,  36,  18, 12, 16, 39,  0,   0,  160, 5,
+                                  0,  0,  244, 126, 0,  0,   64, 13, 3,  0,   40,  10, 0,   0,
+                                  2,  0,  2,   0,   7,  0,   7,  0,  4,  248, 201, 10, 156, 81,
+                                  0,  4,  202, 208, 17, 156, 81, 0,  46, 193, 119, 241};
 
 // Blocking write of one character to UART0.
 inline int uart_put(char c, FILE*) {
-    while (!(UCSR0A & (1u << UDRE0))) {
-    }
+    while (!(UCSR0A & (1u << UDRE0))) {}
     UDR0 = static_cast<uint8_t>(c);
     return 0;
 }
@@ -42,8 +42,8 @@ struct Span {
     }
     // Print "<what> cycles: mean M max X over N".
     void print(const char* what) const {
-        printf("%s cycles: mean %lu max %u over %lu\r\n", what, static_cast<unsigned long>(n ? sum / n : 0), max,
-               static_cast<unsigned long>(n));
+        printf("%s cycles: mean %lu max %u over %lu\r\n", what,
+               static_cast<unsigned long>(n ? sum / n : 0), max, static_cast<unsigned long>(n));
     }
 };
 

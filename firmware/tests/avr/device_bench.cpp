@@ -116,7 +116,8 @@ int main() {
     }
     const uint8_t stop_seq = 5;
     queue(0x21, stop_seq, nullptr, 0);  // STOP
-    for (uint16_t k = 0; k < 400 && dev.state() != static_cast<uint8_t>(uk::proto::State::READY); ++k) {
+    for (uint16_t k = 0; k < 400 && dev.state() != static_cast<uint8_t>(uk::proto::State::READY);
+         ++k) {
         counts[0] += 5;
         counts[1] += 9;
         tick_due = true;

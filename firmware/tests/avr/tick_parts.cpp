@@ -23,11 +23,13 @@ int main() {
     avr_check::stdout_to_uart();
     TCCR1A = 0;
     TCCR1B = static_cast<uint8_t>(1u << CS10);
-    const uk::ByteSource src = uk::ram_source(avr_check::CIRCLE_TABLE, sizeof avr_check::CIRCLE_TABLE);
+    const uk::ByteSource src =
+        uk::ram_source(avr_check::CIRCLE_TABLE, sizeof avr_check::CIRCLE_TABLE);
     uk::TableHeader h;
     if (uk::validate_table(src, &h) != uk::TABLE_OK) printf("table invalid\r\n");
     exec.start(src, h);
-    for (uk::WheelRun& w : wheels) w.gains = uk::controller_gains(524288, 32768, 131072, 1966080, 80, 1024);
+    for (uk::WheelRun& w : wheels)
+        w.gains = uk::controller_gains(524288, 32768, 131072, 1966080, 80, 1024);
     avr_check::Span e_span = {0, 0, 0}, w_span = {0, 0, 0};
     int32_t counts[2] = {0, 0};
     int32_t sink = 0;

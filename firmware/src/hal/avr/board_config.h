@@ -18,7 +18,8 @@
 #endif
 
 // Encoders: 2 = quadrature x4 on both channels A and B (default); 1 = channel A only, x2 (both
-// edges), the sign taken from the commanded direction (see docs/wiring.md, single-channel fallback).
+// edges), the sign taken from the commanded direction (see docs/wiring.md, single-channel
+// fallback).
 #ifndef UK_ENCODER_CHANNELS
 #define UK_ENCODER_CHANNELS 2
 #endif
@@ -105,7 +106,8 @@ static const uint16_t WATCHDOG_MS = 250;
 #define UK_PWM_PORT PORTB
 #define UK_PWM_LEFT_BIT 1
 #define UK_PWM_RIGHT_BIT 2
-// Direction: left IN1 = D8 (PB0), left IN2 = D7 (PD7), right IN1 = D11 (PB3), right IN2 = D12 (PB4).
+// Direction: left IN1 = D8 (PB0), left IN2 = D7 (PD7), right IN1 = D11 (PB3), right IN2 = D12
+// (PB4).
 #define UK_LEFT_IN1_PORT PORTB
 #define UK_LEFT_IN1_DDR DDRB
 #define UK_LEFT_IN1_BIT 0

@@ -20,7 +20,8 @@ const int8_t QUAD_DELTA[16] = {0, 1, -1, 0, -1, 0, 0, 1, 1, 0, 0, -1, 0, -1, 1, 
 
 // QUAD_DELTA index of one wheel from two samples of the encoder port: previous A, previous B,
 // current A, current B from bit 3 down (bit tests: avr-gcc shifts an int otherwise).
-inline __attribute__((always_inline)) uint8_t quad_index(uint8_t prev, uint8_t pins, uint8_t a_bit, uint8_t b_bit) {
+inline __attribute__((always_inline)) uint8_t quad_index(uint8_t prev, uint8_t pins, uint8_t a_bit,
+                                                         uint8_t b_bit) {
     uint8_t index = 0;
     if (prev & (1u << a_bit)) index |= 8u;
     if (prev & (1u << b_bit)) index |= 4u;
@@ -30,7 +31,6 @@ inline __attribute__((always_inline)) uint8_t quad_index(uint8_t prev, uint8_t p
 }
 
 }  // namespace
-
 
 // Encoder pins as inputs with pull-ups and their pin-change interrupts enabled.
 void encoders_init() {
@@ -59,12 +59,16 @@ ISR(UK_ENC_VECT) {
     const uint8_t prev = enc_prev_state;
     enc_prev_state = pins;
 #if UK_ENCODER_CHANNELS == 2
-    enc_steps[0] = static_cast<int8_t>(enc_steps[0] + QUAD_DELTA[quad_index(prev, pins, UK_ENC_LEFT_A, UK_ENC_LEFT_B)]);
-    enc_steps[1] = static_cast<int8_t>(enc_steps[1] + QUAD_DELTA[quad_index(prev, pins, UK_ENC_RIGHT_A, UK_ENC_RIGHT_B)]);
+    enc_steps[0] = static_cast<int8_t>(
+        enc_steps[0] + QUAD_DELTA[quad_index(prev, pins, UK_ENC_LEFT_A, UK_ENC_LEFT_B)]);
+    enc_steps[1] = static_cast<int8_t>(
+        enc_steps[1] + QUAD_DELTA[quad_index(prev, pins, UK_ENC_RIGHT_A, UK_ENC_RIGHT_B)]);
 #else
     const uint8_t changed = static_cast<uint8_t>(prev ^ pins);
-    if (changed & (1u << UK_ENC_LEFT_A)) enc_steps[0] = static_cast<int8_t>(enc_steps[0] + commanded_sign[0]);
-    if (changed & (1u << UK_ENC_RIGHT_A)) enc_steps[1] = static_cast<int8_t>(enc_steps[1] + commanded_sign[1]);
+    if (changed & (1u << UK_ENC_LEFT_A))
+        enc_steps[0] = static_cast<int8_t>(enc_steps[0] + commanded_sign[0]);
+    if (changed & (1u << UK_ENC_RIGHT_A))
+        enc_steps[1] = static_cast<int8_t>(enc_steps[1] + commanded_sign[1]);
 #endif
 }
 

@@ -33,7 +33,7 @@ volatile uint8_t rx_buf[UK_SERIAL_RX_BYTES];
 volatile uint8_t rx_head;  // written by the ISR
 volatile uint8_t rx_tail;  // written by the main loop
 volatile uint16_t rx_overruns;
-uint8_t rx_peek;           // next byte serial_peek() returns (main loop only)
+uint8_t rx_peek;  // next byte serial_peek() returns (main loop only)
 volatile uint8_t tx_buf[UK_SERIAL_TX_BYTES];
 volatile uint8_t tx_head;  // written by the main loop
 volatile uint8_t tx_tail;  // written by the ISR
@@ -103,7 +103,8 @@ ISR(USART_RX_vect_NAME) {
     const uint8_t head = rx_head;
     const uint8_t next = static_cast<uint8_t>(head + 1u == UK_SERIAL_RX_BYTES ? 0 : head + 1u);
     if (next == rx_tail || (status & (1u << DOR0))) {
-        if (rx_overruns != 0xFFFF) rx_overruns = static_cast<uint16_t>(rx_overruns + 1u);  // saturating
+        if (rx_overruns != 0xFFFF)
+            rx_overruns = static_cast<uint16_t>(rx_overruns + 1u);  // saturating
         if (next == rx_tail) return;
     }
     rx_buf[head] = byte;
