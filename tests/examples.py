@@ -1,4 +1,4 @@
-"""Shared fixtures for the host tests: example paths, mission builders and cached plans."""
+"""Example missions for the tests: their paths, missions with fields replaced, cached plans."""
 
 from __future__ import annotations
 
@@ -6,10 +6,9 @@ import copy
 from functools import cache
 from pathlib import Path
 
-import pytest
 import yaml
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
 
 
@@ -43,8 +42,3 @@ def planned(name: str):
 
     return plan(load_mission(EXAMPLES / f"{name}.yaml"))
 
-
-@pytest.fixture(scope="session")
-def examples_dir() -> Path:
-    """The repository's examples/ directory."""
-    return EXAMPLES

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 import yaml
-from tests.conftest import ROOT
 
+from tests.conftest import ROOT
 from uktool.calibrate.document import robot_document
 from uktool.calibrate.fit import FitResult
 from uktool.calibrate.gains import feed_forward, suggest_gains

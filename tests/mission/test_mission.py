@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from conftest import EXAMPLES, example_data, mission_with
+from tests.examples import EXAMPLES, example_data, mission_with
 from uktool.errors import InputError
 from uktool.mission.load import load_mission, parse_mission
 

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import yaml
 
-from conftest import EXAMPLES, ROOT
+from tests.examples import EXAMPLES, ROOT
 from uktool.cli import main
 
 

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import EXAMPLES, mission_with, planned
+from tests.examples import EXAMPLES, mission_with, planned
 from uktool.mission.load import load_mission
 from uktool.planning.dynamics import cases
 from uktool.planning.dynamics.generated import diff_drive_coast

@@ -16,7 +16,8 @@ from html.parser import HTMLParser
 from pathlib import Path
 
 import pytest
-from tests.host.test_report import (
+
+from tests.report.test_analysis import (
     CPR,
     OMEGA,
     PERIOD_US,
@@ -25,7 +26,6 @@ from tests.host.test_report import (
     circle_profile,
     telemetry_row,
 )
-
 from uktool.device.runlog import RunHeader, RunLogWriter, read_runlog
 from uktool.report.html import build_field_report, field_json, telemetry_health
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import json
 
 import pytest
-from emu_helpers import CHAR_US, open_emu, session, table_crc, trapezoid, upload
 
+from tests.sim.emu_helpers import CHAR_US, open_emu, session, table_crc, trapezoid, upload
 from uktool.errors import InputError
 from uktool.sim.options import parse_url
 from uktool.wire import codec

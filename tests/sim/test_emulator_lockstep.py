@@ -8,8 +8,8 @@ import subprocess
 from pathlib import Path
 
 import pytest
-from emu_helpers import PERIOD_US, table_crc, trapezoid
 
+from tests.sim.emu_helpers import PERIOD_US, table_crc, trapezoid
 from uktool.sim.emulator import SimDevice
 from uktool.sim.options import parse_url
 from uktool.wire import codec

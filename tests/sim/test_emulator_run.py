@@ -8,7 +8,10 @@ import subprocess
 from pathlib import Path
 
 import pytest
-from emu_helpers import (
+from hypothesis import given
+from hypothesis import strategies as st
+
+from tests.sim.emu_helpers import (
     CHAR_US,
     PERIOD_US,
     open_emu,
@@ -18,9 +21,6 @@ from emu_helpers import (
     until_event,
     upload,
 )
-from hypothesis import given
-from hypothesis import strategies as st
-
 from uktool.sim import plant as pm
 from uktool.sim.controller import Gains, WheelController, product_sum
 from uktool.sim.drive import advance_plant

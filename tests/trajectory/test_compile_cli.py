@@ -9,7 +9,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from conftest import EXAMPLES
+from tests.examples import EXAMPLES
 from uktool.cli import main
 
 KEYS = ("size_bytes", "segments", "duration_s", "max_rate_error_mmps", "travel_error_counts",
