@@ -1,7 +1,7 @@
 """The calibration steps in order, on an open device: direction, counts per revolution, sweep.
 
 The person at the robot is reached through a `Ui` (the command line prompts; tests answer
-for it). The result is a `Calibration` that profile.py writes as YAML.
+for it). The result is a `Calibration` that document.py turns into a robot file.
 """
 
 from __future__ import annotations
@@ -84,7 +84,7 @@ class Calibration:
     gains: Gains | None = None
     hold_ticks: int = 0
 
-    # Controller parameters in real units (what a profile's `controller:` section holds).
+    # Controller parameters in real units (what a robot file's `controller:` section holds).
     def controller(self) -> dict[str, float]:
         assert self.gains is not None
         out: dict[str, float] = {"kp": self.gains.kp, "ki": self.gains.ki, "kx": self.gains.kx}

@@ -1,4 +1,4 @@
-"""`uktool calibrate`: identify the motors on blocks, suggest gains, write a robot profile."""
+"""`uktool calibrate`: identify the motors on blocks, suggest gains, write a robot file."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The device workflow behind `upload` and `run`: prepare a table, upload it, run it, log it.
+"""Preparing an upload: a .ukt or a mission made into a checked table, checked against a device.
 
 Commands call these functions; all device I/O goes through uktool.device.session.Device.
 """

@@ -324,7 +324,7 @@ def _table(sec: _Section) -> Table:
 
 
 # A mission with its top-level `include:` (one file or a list, relative to the mission) merged
-# in: each profile's robot and controller values, under the mission's own (which win).
+# in: each robot file's robot and controller values, under the mission's own (which win).
 def resolve_includes(data: Any, path: Path, source: str) -> Any:
     if not isinstance(data, dict) or "include" not in data:
         return data
@@ -335,23 +335,23 @@ def resolve_includes(data: Any, path: Path, source: str) -> Any:
     if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
         raise InputError(source, "include", f"must be a file name or a list of file names, "
                                             f"got {show(data['include'])}")
-    profile: dict[str, dict] = {}
+    included: dict[str, dict] = {}
     for i, name in enumerate(names):  # a later file's values win over an earlier one's
         field = "include" if single else f"include[{i}]"
         inc = path.parent / name
         if not inc.is_file():
             raise InputError(source, field, f"no such file {name!r} (next to {source})")
         for key, section in read_robot_file(inc, inc.name).items():
-            profile[key] = {**profile.get(key, {}), **section}
+            included[key] = {**included.get(key, {}), **section}
     merged = {k: v for k, v in data.items() if k != "include"}
-    for key, section in profile.items():
+    for key, section in included.items():
         own = merged.get(key)
         if own is None or isinstance(own, dict):  # anything else fails in parse_mission
             merged[key] = {**section, **(own or {})}
     return merged
 
 
-# Load and validate a mission file (with its included robot profiles).
+# Load and validate a mission file (with its included robot files).
 def load_mission(path: str | Path) -> Mission:
     path = Path(path)
     source = path.name
