@@ -1,6 +1,7 @@
 """The host's handle on one robot: open a port, handshake, upload, run, stop, parameters, telemetry.
 
-I/O lives here and in link.py only; everything a command needs from a device goes through Device.
+I/O lives here, in ports.py (opening the port) and in uktool.wire.link; everything a command needs
+from a device goes through Device.
 """
 
 from __future__ import annotations
