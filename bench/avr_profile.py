@@ -30,8 +30,9 @@ def read_histogram(path: Path) -> dict[int, int]:
 
 # Function symbols of the ELF as sorted (start, end, name) triples.
 def functions(elf: Path) -> Symbols:
-    out = subprocess.run(["avr-nm", "-C", "-S", str(elf)], capture_output=True, text=True,
-                         check=True).stdout
+    out = subprocess.run(
+        ["avr-nm", "-C", "-S", str(elf)], capture_output=True, text=True, check=True
+    ).stdout
     syms = []
     for line in out.splitlines():
         parts = line.split(None, 3)
@@ -59,8 +60,12 @@ def by_function(hist: dict[int, int], syms: Symbols) -> collections.Counter:
 # information: avr-addr2line would name a neighbour's line) count under their own name.
 def by_line(hist: dict[int, int], elf: Path, syms: Symbols) -> collections.Counter:
     addresses = sorted(hist)
-    out = subprocess.run(["avr-addr2line", "-e", str(elf)] + [hex(a) for a in addresses],
-                         capture_output=True, text=True, check=True).stdout.splitlines()
+    out = subprocess.run(
+        ["avr-addr2line", "-e", str(elf)] + [hex(a) for a in addresses],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.splitlines()
     agg: collections.Counter = collections.Counter()
     for address, where in zip(addresses, out, strict=True):
         name = function_at(syms, address)

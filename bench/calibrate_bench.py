@@ -35,7 +35,9 @@ class _Quiet:
     """A person who says the wheels turned forward and reads nothing."""
 
     def say(self, text: str) -> None: ...
-    def turned_forward(self, wheel: str) -> bool: return True
+    def turned_forward(self, wheel: str) -> bool:
+        return True
+
     def wait_turns(self, wheel: str, turns: int) -> None: ...
     def show_counts(self, left: int, right: int) -> None: ...
 
@@ -44,10 +46,21 @@ class _Quiet:
 def _options(target: str, plant: tuple) -> dict:
     gain, db, fr, tau, ml, mr = plant
     if target == "python":
-        return {"gain": gain, "deadband": db, "friction": fr, "tau": tau, "mismatch_left": ml,
-                "mismatch_right": mr}
-    return {"gain_radps_per_duty": gain, "deadband_duty": db, "friction_radps": fr,
-            "time_constant_s": tau, "gain_mismatch": (ml, mr)}
+        return {
+            "gain": gain,
+            "deadband": db,
+            "friction": fr,
+            "tau": tau,
+            "mismatch_left": ml,
+            "mismatch_right": mr,
+        }
+    return {
+        "gain_radps_per_duty": gain,
+        "deadband_duty": db,
+        "friction_radps": fr,
+        "time_constant_s": tau,
+        "gain_mismatch": (ml, mr),
+    }
 
 
 # Calibrate one plant on one target: (errors per wheel and parameter, simulated s, wall s).
@@ -59,8 +72,10 @@ def run_case(target: str, plant: tuple, workdir: Path) -> tuple[dict, float, flo
     from uktool.device.session import Device
 
     gain, db, fr, tau, ml, mr = plant
-    with start_robot(target, workdir, **_options(target, plant)) as robot, \
-            Device.open(robot.url) as dev:
+    with (
+        start_robot(target, workdir, **_options(target, plant)) as robot,
+        Device.open(robot.url) as dev,
+    ):
         t0 = time.monotonic()
         up0 = dev.status().uptime_ms
         with CalibrationSession(dev) as session:
@@ -82,8 +97,7 @@ def main() -> None:
     from tests.conftest import avr_unavailable
 
     worst = {n: 0.0 for n in NAMES}
-    print(f"{'target':7s} {'plant':34s} {'wheel':5s} " + " ".join(f"{n[:14]:>15s}"
-                                                                  for n in NAMES))
+    print(f"{'target':7s} {'plant':34s} {'wheel':5s} " + " ".join(f"{n[:14]:>15s}" for n in NAMES))
     for target in args.targets.split(","):
         if target == "avr" and avr_unavailable():
             print(f"avr: skipped ({avr_unavailable()})")
@@ -93,15 +107,19 @@ def main() -> None:
                 errors, sim_s, wall = run_case(target, plant, Path(tmp))
             label = "K={} d={} f={} tau={} m={}/{}".format(*plant)
             for side, errs in errors.items():
-                print(f"{target:7s} {label:34s} {side:5s} "
-                      + " ".join(f"{100 * e:+14.2f}%" for e in errs.values()))
+                print(
+                    f"{target:7s} {label:34s} {side:5s} "
+                    + " ".join(f"{100 * e:+14.2f}%" for e in errs.values())
+                )
                 for n, e in errs.items():
                     worst[n] = max(worst[n], abs(e))
             print(f"{'':7s} calibration run: {sim_s:.1f} s simulated, {wall:.1f} s wall")
     print("largest error: " + ", ".join(f"{n} {100 * e:.2f} %" for n, e in worst.items()))
     ok = all(worst[n] <= REQUIREMENT for n in NAMES if n != "friction_radps")
-    print(f"requirement (gain, dead band, tau within {100 * REQUIREMENT:.0f} %): "
-          f"{'met' if ok else 'NOT met'}")
+    print(
+        f"requirement (gain, dead band, tau within {100 * REQUIREMENT:.0f} %): "
+        f"{'met' if ok else 'NOT met'}"
+    )
 
 
 if __name__ == "__main__":

@@ -34,9 +34,11 @@ def line(name: str, result, seconds: float) -> str:
     travel = max(result.travel_error_counts.values())
     ends = max(result.segment_end_travel_error_counts.values())
     segments = len(result.table.left) + len(result.table.right)
-    return (f"{name:<34} {result.size_bytes:5d} B {segments:4d} seg  rate err "
-            f"{result.max_rate_error_mmps:6.4f} mm/s  travel err {travel:5.3f}"
-            f" counts (ends {ends:5.3f})  {seconds * 1000:6.0f} ms")
+    return (
+        f"{name:<34} {result.size_bytes:5d} B {segments:4d} seg  rate err "
+        f"{result.max_rate_error_mmps:6.4f} mm/s  travel err {travel:5.3f}"
+        f" counts (ends {ends:5.3f})  {seconds * 1000:6.0f} ms"
+    )
 
 
 # Print every figure the requirements name.
@@ -53,12 +55,16 @@ def main() -> None:
     eight = plans["figure-eight"]
     result, seconds = timed(eight, CompileOptions())
     raw = round(eight.duration_s * 100) * RAW_BYTES_PER_TICK
-    print(f"figure-eight.yaml, {eight.duration_s:.0f} s at 1 mm/s: {result.size_bytes} bytes "
-          f"(requirement <= 1024), raw 100 Hz table {raw} bytes: "
-          f"ratio {raw / result.size_bytes:.0f}x, compile {seconds * 1000:.0f} ms (median of 3)")
+    print(
+        f"figure-eight.yaml, {eight.duration_s:.0f} s at 1 mm/s: {result.size_bytes} bytes "
+        f"(requirement <= 1024), raw 100 Hz table {raw} bytes: "
+        f"ratio {raw / result.size_bytes:.0f}x, compile {seconds * 1000:.0f} ms (median of 3)"
+    )
     fits = "fits" if result.size_bytes <= UNO_SLOT_BYTES else "does not fit"
-    print(f"  {fits} one Uno EEPROM slot (~{UNO_SLOT_BYTES}-480 bytes) with travel <= 1 count "
-          f"at every tick")
+    print(
+        f"  {fits} one Uno EEPROM slot (~{UNO_SLOT_BYTES}-480 bytes) with travel <= 1 count "
+        f"at every tick"
+    )
     for window in (2.0, 3.0, 5.0):
         r, s = timed(eight, CompileOptions(travel_window_counts=window), repeat=1)
         print(f"  --travel-window {window:g}: " + line("", r, s).strip())

@@ -46,8 +46,9 @@ class FuzzResult:
 # Build the fuzz targets and their seeds with the firmware's Makefile (no-op when up to date).
 def build(targets: list[str]) -> None:
     goals = [f"build/fuzz/fuzz_{t}" for t in targets] + ["build/fuzz/seeds.stamp"]
-    result = subprocess.run(["make", "-s", "-C", str(FIRMWARE), *goals], capture_output=True,
-                            text=True, check=False)
+    result = subprocess.run(
+        ["make", "-s", "-C", str(FIRMWARE), *goals], capture_output=True, text=True, check=False
+    )
     if result.returncode != 0:
         sys.exit(f"fuzz_bench: make failed:\n{result.stderr.strip()}")
 
@@ -61,8 +62,14 @@ def run(target: str, seconds: int, corpus: Path, artifacts: Path) -> FuzzResult:
         for f in seeds.iterdir():
             shutil.copy(f, corpus / f.name)
     prefix = artifacts / f"{target}-"
-    cmd = [str(FUZZ_BUILD / f"fuzz_{target}"), str(corpus), f"-max_total_time={seconds}",
-           "-print_final_stats=1", "-max_len=1024", f"-artifact_prefix={prefix}"]
+    cmd = [
+        str(FUZZ_BUILD / f"fuzz_{target}"),
+        str(corpus),
+        f"-max_total_time={seconds}",
+        "-print_final_stats=1",
+        "-max_len=1024",
+        f"-artifact_prefix={prefix}",
+    ]
     proc = subprocess.run(cmd, capture_output=True, text=True, errors="replace", check=False)
     log = proc.stdout + proc.stderr
     found = list(artifacts.glob(f"{target}-*"))
@@ -76,8 +83,16 @@ def run(target: str, seconds: int, corpus: Path, artifacts: Path) -> FuzzResult:
 
     last = re.findall(r"cov: (\d+) ft: (\d+) corp: (\d+)", log)
     cov, ft, corp = (int(x) for x in last[-1]) if last else (0, 0, 0)
-    return FuzzResult(target, seconds, stat("number_of_executed_units"),
-                      stat("average_exec_per_sec"), cov, ft, corp, len(found))
+    return FuzzResult(
+        target,
+        seconds,
+        stat("number_of_executed_units"),
+        stat("average_exec_per_sec"),
+        cov,
+        ft,
+        corp,
+        len(found),
+    )
 
 
 # Run every target and print its figures.
@@ -86,12 +101,18 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seconds", type=int, default=120, help="per target")
     p.add_argument("--targets", nargs="+", default=["frames", "table"])
     p.add_argument("--corpus", type=Path, help="keep the corpora here (default: temporary)")
-    p.add_argument("--artifacts", type=Path, default=Path("fuzz-findings"),
-                   help="where inputs that crash are kept")
+    p.add_argument(
+        "--artifacts",
+        type=Path,
+        default=Path("fuzz-findings"),
+        help="where inputs that crash are kept",
+    )
     args = p.parse_args(argv)
     if shutil.which("clang++-14") is None:
-        print("fuzz_bench: clang++-14 not found (apt-get install clang-14 libclang-rt-14-dev)",
-              file=sys.stderr)
+        print(
+            "fuzz_bench: clang++-14 not found (apt-get install clang-14 libclang-rt-14-dev)",
+            file=sys.stderr,
+        )
         return 2
     build(args.targets)
     total_findings = 0
@@ -102,9 +123,11 @@ def main(argv: list[str] | None = None) -> int:
             r = run(target, args.seconds, base / target, args.artifacts)
             total_findings += r.findings
             goal = "goal met" if r.executions >= GOAL_EXECUTIONS else "below the 10^6 goal"
-            print(f"  {r.target:7s} {r.executions:>11,} executions ({r.exec_per_s:,}/s, {goal}), "
-                  f"cov {r.coverage}, features {r.features}, corpus {r.corpus}, "
-                  f"findings {r.findings}")
+            print(
+                f"  {r.target:7s} {r.executions:>11,} executions ({r.exec_per_s:,}/s, {goal}), "
+                f"cov {r.coverage}, features {r.features}, corpus {r.corpus}, "
+                f"findings {r.findings}"
+            )
     if total_findings:
         print(f"findings kept in {args.artifacts}/", file=sys.stderr)
     return 1 if total_findings else 0

@@ -60,19 +60,42 @@ def baseline(mission_path: str) -> None:
     y0 = np.array(st.q + st.qd)
     lap = lambda t, y: y[1] - y0[1] - 2 * math.pi  # noqa: E731
     t_eval = np.arange(math.floor(mission.duration_s * mission.sample_rate_hz) + 1) / 100.0
-    sol = solve_ivp(rhs, (0, mission.duration_s), y0, method="DOP853", rtol=sv.rtol,
-                    atol=sv.atol, t_eval=t_eval, events=lap)
+    sol = solve_ivp(
+        rhs,
+        (0, mission.duration_s),
+        y0,
+        method="DOP853",
+        rtol=sv.rtol,
+        atol=sv.atol,
+        t_eval=t_eval,
+        events=lap,
+    )
     r1, r2, th1d, th2d = sol.y[0], sol.y[2], sol.y[5], sol.y[7]
-    res = np.array([np.array(f_res(sol.y[:4, i], sol.y[4:, i], params, *gains), dtype=float)
-                    for i in range(sol.y.shape[1])])[..., 0]
-    out = {"duration_s": float(sol.t[-1]), "lap_time_s": float(sol.t_events[0][0]),
-           "samples": len(sol.t),
-           "wheels": {"right": {"speed_min_mps": float((r1 * th1d).min()),
-                                "speed_max_mps": float((r1 * th1d).max())},
-                      "left": {"speed_min_mps": float((r2 * th2d).min()),
-                               "speed_max_mps": float((r2 * th2d).max())}},
-           "residual_max": {"position": float(np.abs(res[:, :2]).max()),
-                            "velocity": float(np.abs(res[:, 2:]).max())}}
+    res = np.array(
+        [
+            np.array(f_res(sol.y[:4, i], sol.y[4:, i], params, *gains), dtype=float)
+            for i in range(sol.y.shape[1])
+        ]
+    )[..., 0]
+    out = {
+        "duration_s": float(sol.t[-1]),
+        "lap_time_s": float(sol.t_events[0][0]),
+        "samples": len(sol.t),
+        "wheels": {
+            "right": {
+                "speed_min_mps": float((r1 * th1d).min()),
+                "speed_max_mps": float((r1 * th1d).max()),
+            },
+            "left": {
+                "speed_min_mps": float((r2 * th2d).min()),
+                "speed_max_mps": float((r2 * th2d).max()),
+            },
+        },
+        "residual_max": {
+            "position": float(np.abs(res[:, :2]).max()),
+            "velocity": float(np.abs(res[:, 2:]).max()),
+        },
+    }
     print(json.dumps(out))
 
 
@@ -91,11 +114,14 @@ def timed(cmd: list[str], runs: int) -> tuple[list[float], dict]:
 def paper_errors(data: dict) -> dict:
     w = data["wheels"]
     speed_err = max(abs(w["right"][k] - 0.125) for k in ("speed_min_mps", "speed_max_mps"))
-    speed_err = max(speed_err, *(abs(w["left"][k] - 0.075) for k in ("speed_min_mps",
-                                                                     "speed_max_mps")))
-    return {"wheel_speed_err_mps": speed_err,
-            "lap_time_err_s": abs(data["lap_time_s"] - 2 * math.pi / 0.25),
-            "max_abs_phi": data["residual_max"]["position"]}
+    speed_err = max(
+        speed_err, *(abs(w["left"][k] - 0.075) for k in ("speed_min_mps", "speed_max_mps"))
+    )
+    return {
+        "wheel_speed_err_mps": speed_err,
+        "lap_time_err_s": abs(data["lap_time_s"] - 2 * math.pi / 0.25),
+        "max_abs_phi": data["residual_max"]["position"],
+    }
 
 
 # Print a line of figures.
@@ -118,21 +144,27 @@ def main() -> None:
     uk = [str(exe)] if exe.exists() else [sys.executable, "-m", "uktool"]
     env_note = os.cpu_count()
     print(f"plan benchmark ({env_note} CPUs), whole processes with start-up")
-    base_w, base = timed([sys.executable, __file__, "--baseline", "examples/circle.yaml"],
-                         max(1, opts.runs // 2))
+    base_w, base = timed(
+        [sys.executable, __file__, "--baseline", "examples/circle.yaml"], max(1, opts.runs // 2)
+    )
     ours_w, ours = timed([*uk, "plan", "examples/circle.yaml", "--json"], opts.runs)
-    eight_w, eight = timed([*uk, "plan", "examples/figure-eight.yaml", "--json"],
-                           max(1, opts.runs // 2))
+    eight_w, eight = timed(
+        [*uk, "plan", "examples/figure-eight.yaml", "--json"], max(1, opts.runs // 2)
+    )
     b = report("baseline: sympy + lambdify + solve_ivp + pinv", base_w)
     o = report("uktool plan examples/circle.yaml --json", ours_w)
     report("uktool plan examples/figure-eight.yaml --json", eight_w)
     print(f"speed-up on the paper case: {b / o:.2f}x (requirement: >= 5x)")
     for label, data in (("baseline", base), ("uktool  ", ours)):
         e = paper_errors(data)
-        print(f"accuracy {label}: wheel speed err {e['wheel_speed_err_mps']:.2e} m/s, lap time "
-              f"err {e['lap_time_err_s']:.2e} s, max |phi| {e['max_abs_phi']:.2e} m")
-    print(f"figure-eight: {eight['duration_s']:.3f} s planned, lap {eight['lap_time_s']:.6f} s, "
-          f"{eight['samples']} samples, feasible {eight['feasible']}")
+        print(
+            f"accuracy {label}: wheel speed err {e['wheel_speed_err_mps']:.2e} m/s, lap time "
+            f"err {e['lap_time_err_s']:.2e} s, max |phi| {e['max_abs_phi']:.2e} m"
+        )
+    print(
+        f"figure-eight: {eight['duration_s']:.3f} s planned, lap {eight['lap_time_s']:.6f} s, "
+        f"{eight['samples']} samples, feasible {eight['feasible']}"
+    )
 
 
 if __name__ == "__main__":

@@ -68,10 +68,18 @@ def varied_table(rng: random.Random, max_bytes: int = MAX_TABLE_BYTES) -> bytes:
     left = [rng.randint(1, 31) for _ in range(n)]  # one byte each
     right = left[:]
     rng.shuffle(right)
-    header = TableHeader(10_000, 1440, rng.randrange(25_000, 40_000), rng.randrange(150_000,
-                         250_000), sum(left), 0, 0)
-    return encode_table(Table(header, tuple(Segment(KEEP, d) for d in left),
-                              tuple(Segment(KEEP, d) for d in right)))
+    header = TableHeader(
+        10_000,
+        1440,
+        rng.randrange(25_000, 40_000),
+        rng.randrange(150_000, 250_000),
+        sum(left),
+        0,
+        0,
+    )
+    return encode_table(
+        Table(header, tuple(Segment(KEEP, d) for d in left), tuple(Segment(KEEP, d) for d in right))
+    )
 
 
 # STATUS over the faulty line, re-opening the session until an answer comes (bounded).
@@ -90,8 +98,9 @@ def stored_table(dev, attempts: int = 20) -> tuple[int, int]:
 
 
 # Run `uploads` uploads on the device at `url` (stop early after `max_seconds`).
-def soak(target: str, url: str, uploads: int, seed: int, max_seconds: float,
-         retries: int | None = None) -> SoakResult:
+def soak(
+    target: str, url: str, uploads: int, seed: int, max_seconds: float, retries: int | None = None
+) -> SoakResult:
     from uktool.device.session import Device
     from uktool.errors import DeviceError
     from uktool.wire.crc import table_crc32
@@ -149,13 +158,19 @@ def faulty(inner: str, seed: int, faults: dict[str, float]) -> str:
 def show(res: SoakResult) -> None:
     ceiling = CEILING_B_PER_S[res.target]
     print(f"{res.target}: {res.attempted} uploads attempted in {res.wall_s:.1f} s")
-    print(f"  succeeded {res.succeeded}, failed with a clear error {res.failed}, "
-          f"silent corruptions {res.silent_corruptions}")
-    print(f"  after a failure: old table intact {res.kept_old}, new table committed (commit ACK "
-          f"lost) {res.committed_new}, neither {res.broken}")
-    print(f"  mean goodput {res.goodput_b_per_s:,.0f} B/s = "
-          f"{100 * res.goodput_b_per_s / ceiling:.1f} % of the {ceiling:,.0f} B/s ceiling; "
-          f"{res.retransmits} retransmissions in successful uploads")
+    print(
+        f"  succeeded {res.succeeded}, failed with a clear error {res.failed}, "
+        f"silent corruptions {res.silent_corruptions}"
+    )
+    print(
+        f"  after a failure: old table intact {res.kept_old}, new table committed (commit ACK "
+        f"lost) {res.committed_new}, neither {res.broken}"
+    )
+    print(
+        f"  mean goodput {res.goodput_b_per_s:,.0f} B/s = "
+        f"{100 * res.goodput_b_per_s / ceiling:.1f} % of the {ceiling:,.0f} B/s ceiling; "
+        f"{res.retransmits} retransmissions in successful uploads"
+    )
     for kind, n in res.errors.most_common(5):
         print(f"  {n:5d} x {kind}")
 
@@ -169,31 +184,59 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=1)
     for name, value in DEFAULT_FAULTS.items():
         p.add_argument(f"--{name.replace('_', '-')}", type=float, default=value)
-    p.add_argument("--retries", type=int, default=None,
-                   help="link retransmissions before giving up (default: the protocol's 5)")
-    p.add_argument("--eeprom-ms", type=float, default=0.0,
-                   help="Python emulator's EEPROM byte time (3.3 as on an Uno; simavr has none)")
+    p.add_argument(
+        "--retries",
+        type=int,
+        default=None,
+        help="link retransmissions before giving up (default: the protocol's 5)",
+    )
+    p.add_argument(
+        "--eeprom-ms",
+        type=float,
+        default=0.0,
+        help="Python emulator's EEPROM byte time (3.3 as on an Uno; simavr has none)",
+    )
     args = p.parse_args(argv)
     faults = {k: getattr(args, k) for k in DEFAULT_FAULTS}
-    print("faults per byte: " + ", ".join(f"{k}={v:g}" for k, v in faults.items()) +
-          " (drop_frame per frame), both directions")
+    print(
+        "faults per byte: "
+        + ", ".join(f"{k}={v:g}" for k, v in faults.items())
+        + " (drop_frame per frame), both directions"
+    )
     from uktool.sim import avr
 
     with tempfile.TemporaryDirectory() as tmp:
         if args.target in ("both", "python"):
             inner = f"emu://soak?realtime=1&state={tmp}/emu.json&eeprom_ms={args.eeprom_ms}"
-            show(soak("python", faulty(inner, args.seed, faults), args.uploads, args.seed,
-                      args.max_seconds, args.retries))
+            show(
+                soak(
+                    "python",
+                    faulty(inner, args.seed, faults),
+                    args.uploads,
+                    args.seed,
+                    args.max_seconds,
+                    args.retries,
+                )
+            )
         if args.target in ("both", "avr"):
             why = avr.tools_missing() or (None if avr.default_firmware() else "firmware not built")
             if why:
                 print(f"avr target skipped: {why}", file=sys.stderr)
                 return 0
             avr.build()
-            with avr.AvrRobot(avr.default_firmware(), eeprom_path=Path(tmp) / "ee.bin",
-                              realtime=True) as robot:
-                show(soak("avr", faulty(robot.url, args.seed, faults), args.uploads, args.seed,
-                          args.max_seconds, args.retries))
+            with avr.AvrRobot(
+                avr.default_firmware(), eeprom_path=Path(tmp) / "ee.bin", realtime=True
+            ) as robot:
+                show(
+                    soak(
+                        "avr",
+                        faulty(robot.url, args.seed, faults),
+                        args.uploads,
+                        args.seed,
+                        args.max_seconds,
+                        args.retries,
+                    )
+                )
     return 0
 
 

@@ -61,8 +61,9 @@ def main(argv: list[str] | None = None) -> int:
             print(f"avr target skipped: {why}", file=sys.stderr)
         else:
             avr.build()
-            with avr.AvrRobot(avr.default_firmware(), eeprom_path=Path(tmp) / "ee.bin",
-                              realtime=True) as robot:
+            with avr.AvrRobot(
+                avr.default_firmware(), eeprom_path=Path(tmp) / "ee.bin", realtime=True
+            ) as robot:
                 rows.append(("avr", measure(robot.url, args.size, args.repeat)))
     note = " (the largest an Uno stores: a 1 KB table does not fit)" if args.size == UNO_MAX else ""
     print(f"upload of a {args.size}-byte table{note}, {args.repeat} runs per target (median):")
@@ -75,8 +76,10 @@ def main(argv: list[str] | None = None) -> int:
         if target == "avr":
             ok = share >= REQUIREMENT
             verdict = "  (requirement >= 85 %: " + ("met)" if ok else "NOT met)")
-        print(f"  {target:6s} {1000 * t:7.1f} ms  {goodput:8.0f} B/s  "
-              f"{100 * share:5.1f} % of the {CEILING_B_PER_S[target]:,.0f} B/s ceiling{verdict}")
+        print(
+            f"  {target:6s} {1000 * t:7.1f} ms  {goodput:8.0f} B/s  "
+            f"{100 * share:5.1f} % of the {CEILING_B_PER_S[target]:,.0f} B/s ceiling{verdict}"
+        )
     return 0
 
 

@@ -36,8 +36,9 @@ def avr_unavailable() -> str | None:
 
 
 @contextlib.contextmanager
-def start_robot(target: str, workdir: Path, *, name: str = "t", realtime: int = 0,
-                **plant: object) -> Iterator[Robot]:
+def start_robot(
+    target: str, workdir: Path, *, name: str = "t", realtime: int = 0, **plant: object
+) -> Iterator[Robot]:
     """Power up one emulated robot; power it down afterwards.
 
     Plant options use the emu:// option names on both targets (mismatch, mismatch_left,
@@ -57,12 +58,15 @@ def start_robot(target: str, workdir: Path, *, name: str = "t", realtime: int = 
         pytest.skip(f"avr target: {reason}")
     build()
     params = options_from_pairs(pairs, source="test plant").plant
-    with AvrRobot(elf=default_firmware(), plant=params,
-                  eeprom_path=workdir / f"eeprom-{name}.bin") as harness:
+    with AvrRobot(
+        elf=default_firmware(), plant=params, eeprom_path=workdir / f"eeprom-{name}.bin"
+    ) as harness:
         yield Robot(target, harness.url, harness)
 
 
-@pytest.fixture(params=TARGETS)
+@pytest.fixture(
+    params=[pytest.param(t, marks=[pytest.mark.avr] if t == "avr" else []) for t in TARGETS]
+)
 def target(request) -> str:
     """The name of the target the test runs against."""
     return request.param

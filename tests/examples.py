@@ -41,4 +41,3 @@ def planned(name: str):
     from uktool.planning.planner import plan
 
     return plan(load_mission(EXAMPLES / f"{name}.yaml"))
-

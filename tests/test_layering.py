@@ -29,13 +29,30 @@ ALLOWED: dict[str, tuple[str, ...]] = {
     "uktool.planning": ("uktool.errors", "uktool.mission"),
     "uktool.planning.dynamics": ("uktool.errors",),
     "uktool.trajectory": ("uktool.errors", "uktool.planning.motion"),
-    "uktool.device": ("uktool", "uktool.errors", "uktool.source_tree", "uktool.wire",
-                      "uktool.mission", "uktool.planning", "uktool.trajectory"),
-    "uktool.sim": ("uktool", "uktool.errors", "uktool.source_tree", "uktool.wire",
-                   "uktool.trajectory"),
+    "uktool.device": (
+        "uktool",
+        "uktool.errors",
+        "uktool.source_tree",
+        "uktool.wire",
+        "uktool.mission",
+        "uktool.planning",
+        "uktool.trajectory",
+    ),
+    "uktool.sim": (
+        "uktool",
+        "uktool.errors",
+        "uktool.source_tree",
+        "uktool.wire",
+        "uktool.trajectory",
+    ),
     "uktool.report": ("uktool.errors", "uktool.wire", "uktool.planning", "uktool.device.runlog"),
-    "uktool.calibrate": ("uktool.errors", "uktool.wire", "uktool.mission", "uktool.trajectory",
-                         "uktool.device"),
+    "uktool.calibrate": (
+        "uktool.errors",
+        "uktool.wire",
+        "uktool.mission",
+        "uktool.trajectory",
+        "uktool.device",
+    ),
     "uktool.commands": (ANY,),  # the top of the graph
     "uktool.cli": ("uktool", "uktool.errors", "uktool.commands"),
     "uktool.__main__": ("uktool.cli",),
@@ -135,8 +152,11 @@ def violation(imp: Import) -> str | None:
 
 # "module:line imports target (reason)" for every import that breaks a rule.
 def violations(imports: list[Import]) -> list[str]:
-    return [f"{i.module}:{i.line} imports {i.target} ({why})"
-            for i in imports if (why := violation(i)) is not None]
+    return [
+        f"{i.module}:{i.line} imports {i.target} ({why})"
+        for i in imports
+        if (why := violation(i)) is not None
+    ]
 
 
 def test_every_package_keeps_its_layer():
@@ -147,31 +167,39 @@ def test_every_package_is_covered_by_a_rule_and_documents_it():
     packages = {module_name(p) for p in PACKAGE_DIR.rglob("__init__.py")}
     for pkg in packages:
         assert rule_for(pkg) in ALLOWED
-        doc = ast.get_docstring(ast.parse((PACKAGE_DIR.parent.joinpath(
-            *pkg.split(".")) / "__init__.py").read_text(encoding="utf-8")))
+        doc = ast.get_docstring(
+            ast.parse(
+                (PACKAGE_DIR.parent.joinpath(*pkg.split(".")) / "__init__.py").read_text(
+                    encoding="utf-8"
+                )
+            )
+        )
         assert doc, f"{pkg}/__init__.py has no docstring"
         if pkg.count(".") == 1 and pkg != "uktool.commands":
             assert "May import" in doc, f"{pkg}: the docstring states no import rule"
 
 
-@pytest.mark.parametrize(("module", "source", "broken"), [
-    ("uktool.sim.emulator", "from uktool.device.session import Device", True),
-    ("uktool.sim.emulator", "def f():\n    from uktool.device import session", True),
-    ("uktool.wire.codec", "from uktool.mission.load import load_mission", True),
-    ("uktool.mission.load", "from uktool.wire.link import Link", True),
-    ("uktool.mission.load", "from ..device import ports", True),
-    ("uktool.planning.planner", "import uktool.sim.avr", True),
-    ("uktool.planning.dynamics.cases", "from uktool.mission.model import Mission", True),
-    ("uktool.report.html", "from uktool.device.session import Device", True),
-    ("uktool.trajectory.compiler", "from uktool.planning.planner import plan", True),
-    ("uktool.device.session", "from uktool.sim.urlhandler import register", True),
-    ("uktool.device.session", "import click", True),
-    ("uktool.planning.planner", "import sympy as sp", True),
-    ("uktool.planning.planner", "from uktool.mission.model import Mission", False),
-    ("uktool.device.upload", "from uktool.planning.planner import plan", False),
-    ("uktool.report.html", "from uktool.device.runlog import RunLog", False),
-    ("uktool.mission.load", "from uktool.wire.params import controller_to_raw", False),
-    ("uktool.commands.run", "import click\nfrom uktool.sim import avr", False),
-])
+@pytest.mark.parametrize(
+    ("module", "source", "broken"),
+    [
+        ("uktool.sim.emulator", "from uktool.device.session import Device", True),
+        ("uktool.sim.emulator", "def f():\n    from uktool.device import session", True),
+        ("uktool.wire.codec", "from uktool.mission.load import load_mission", True),
+        ("uktool.mission.load", "from uktool.wire.link import Link", True),
+        ("uktool.mission.load", "from ..device import ports", True),
+        ("uktool.planning.planner", "import uktool.sim.avr", True),
+        ("uktool.planning.dynamics.cases", "from uktool.mission.model import Mission", True),
+        ("uktool.report.html", "from uktool.device.session import Device", True),
+        ("uktool.trajectory.compiler", "from uktool.planning.planner import plan", True),
+        ("uktool.device.session", "from uktool.sim.urlhandler import register", True),
+        ("uktool.device.session", "import click", True),
+        ("uktool.planning.planner", "import sympy as sp", True),
+        ("uktool.planning.planner", "from uktool.mission.model import Mission", False),
+        ("uktool.device.upload", "from uktool.planning.planner import plan", False),
+        ("uktool.report.html", "from uktool.device.runlog import RunLog", False),
+        ("uktool.mission.load", "from uktool.wire.params import controller_to_raw", False),
+        ("uktool.commands.run", "import click\nfrom uktool.sim import avr", False),
+    ],
+)
 def test_a_broken_rule_is_caught(module, source, broken):
     assert bool(violations(imports_of(source, module))) is broken

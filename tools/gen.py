@@ -24,8 +24,13 @@ from ukgen.run import expected, generators, stale, write  # noqa: E402
 # Parse the command line.
 def parse_args(argv: list[str]) -> argparse.Namespace:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("root", nargs="?", type=Path, default=TOOLS.parent,
-                    help="the source tree (default: the checkout holding this script)")
+    ap.add_argument(
+        "root",
+        nargs="?",
+        type=Path,
+        default=TOOLS.parent,
+        help="the source tree (default: the checkout holding this script)",
+    )
     ap.add_argument("--check", action="store_true", help="list stale files, write nothing")
     ap.add_argument("--only", default="", help=f"comma-separated: {', '.join(generators())}")
     return ap.parse_args(argv)

@@ -92,14 +92,26 @@ SERVE_TIMEOUT_S = 60.0
 # (pattern, placeholder, why the field varies between runs). Applied to each output line of the
 # doc and of the run before they are compared.
 MASKS: tuple[tuple[re.Pattern[str], str, str], ...] = (
-    (re.compile(r"\bin \d+\.\d+ s \(\d+ B/s\)"), "in <s> s (<n> B/s)",
-     "upload: wall-clock transfer time and rate"),
-    (re.compile(r"(telemetry frames in )\d+(?:\.\d+)? s\b"), r"\1<s> s",
-     "run: wall-clock duration of the run"),
-    (re.compile(r"\buptime \d+\.\d+ s\b"), "uptime <s> s",
-     "status: wall-clock time since the device (emulator) started"),
-    (re.compile(r"\(build [0-9a-f]{8}\)"), "(build <id>)",
-     "status: the firmware build id, the git commit it was built from"),
+    (
+        re.compile(r"\bin \d+\.\d+ s \(\d+ B/s\)"),
+        "in <s> s (<n> B/s)",
+        "upload: wall-clock transfer time and rate",
+    ),
+    (
+        re.compile(r"(telemetry frames in )\d+(?:\.\d+)? s\b"),
+        r"\1<s> s",
+        "run: wall-clock duration of the run",
+    ),
+    (
+        re.compile(r"\buptime \d+\.\d+ s\b"),
+        "uptime <s> s",
+        "status: wall-clock time since the device (emulator) started",
+    ),
+    (
+        re.compile(r"\(build [0-9a-f]{8}\)"),
+        "(build <id>)",
+        "status: the firmware build id, the git commit it was built from",
+    ),
 )
 
 # A question waiting for its answer: click's prompt with the default in brackets.
@@ -125,11 +137,11 @@ class Command:
 @dataclass
 class Block:
     path: Path
-    line: int                      # 1-based line of the marker
+    line: int  # 1-based line of the marker
     name: str
     opts: dict[str, str]
-    start: int                     # index of the first line inside the fence
-    end: int                       # index of the closing fence
+    start: int  # index of the first line inside the fence
+    end: int  # index of the closing fence
     commands: list[Command] = field(default_factory=list)
 
     @property
@@ -149,7 +161,7 @@ class Block:
 class Step:
     """One thing a session does, in page order: a transcript, a file, or hidden setup."""
 
-    kind: str                      # "block", "file", "setup"
+    kind: str  # "block", "file", "setup"
     path: Path
     line: int
     opts: dict[str, str]
@@ -192,7 +204,7 @@ def parse_page(path: Path) -> tuple[list[str], list[Step]]:
     lines = path.read_text(encoding="utf-8").split("\n")
     rel = globals()["rel"](path)
     steps: list[Step] = []
-    pending: tuple[int, str, str] | None = None      # (line index, kind, option text)
+    pending: tuple[int, str, str] | None = None  # (line index, kind, option text)
     i = 0
     while i < len(lines):
         ln = lines[i]
@@ -209,8 +221,10 @@ def parse_page(path: Path) -> tuple[list[str], list[Step]]:
         f = FENCE.match(ln)
         if not f:
             if pending and ln.strip():
-                raise TranscriptError(f"{rel}:{pending[0] + 1}: a transcript marker must be "
-                                      "followed by its fenced block")
+                raise TranscriptError(
+                    f"{rel}:{pending[0] + 1}: a transcript marker must be "
+                    "followed by its fenced block"
+                )
             i += 1
             continue
         ticks, info = f.group(1), f.group(2)
@@ -219,13 +233,15 @@ def parse_page(path: Path) -> tuple[list[str], list[Step]]:
             j += 1
         if j == len(lines):
             raise TranscriptError(f"{rel}:{i + 1}: unclosed code fence")
-        body = lines[i + 1:j]
+        body = lines[i + 1 : j]
         has_commands = any(b.startswith("$ ") for b in body)
         if pending is None:
             if has_commands and info in ("", "console", "shell-session"):
-                raise TranscriptError(f"{rel}:{i + 1}: a command transcript without a "
-                                      "`<!-- transcript: NAME -->` marker (mark it, or mark it "
-                                      "`skip reason=\"...\"`)")
+                raise TranscriptError(
+                    f"{rel}:{i + 1}: a command transcript without a "
+                    "`<!-- transcript: NAME -->` marker (mark it, or mark it "
+                    '`skip reason="..."`)'
+                )
         else:
             mline, kind, text = pending
             where = f"{rel}:{mline + 1}"
@@ -241,7 +257,7 @@ def parse_page(path: Path) -> tuple[list[str], list[Step]]:
                 if info != "console":
                     raise TranscriptError(f"{where}: a transcript is a ```console block")
                 if "skip" in opts and not opts.get("reason"):
-                    raise TranscriptError(f"{where}: `skip` needs reason=\"...\"")
+                    raise TranscriptError(f'{where}: `skip` needs reason="..."')
                 block = Block(path, mline + 1, name, opts, i + 1, j)
                 block.commands = split_commands(body, where)
                 steps.append(Step("block", path, mline + 1, opts, block=block))
@@ -262,6 +278,7 @@ def page_paths() -> list[Path]:
 
 
 # --- output normalisation ----------------------------------------------------------------------
+
 
 def clean_output(raw: str, root: str = str(ROOT)) -> list[str]:
     """What a transcript records of a command's raw output (see the module docstring)."""
@@ -296,14 +313,18 @@ def shown(doc: list[str], actual: list[str]) -> list[str]:
     if shape is not None:
         head, tail = shape
         if len(actual) > head + tail:
-            return [*keep_doc(doc[:head], actual[:head]), "...",
-                    *keep_doc(doc[len(doc) - tail:], actual[len(actual) - tail:])]
+            return [
+                *keep_doc(doc[:head], actual[:head]),
+                "...",
+                *keep_doc(doc[len(doc) - tail :], actual[len(actual) - tail :]),
+            ]
     return keep_doc([d for d in doc if d != "..."], actual)
 
 
 def keep_doc(doc: list[str], actual: list[str]) -> list[str]:
-    sm = difflib.SequenceMatcher(a=[mask(d) for d in doc], b=[mask(a) for a in actual],
-                                 autojunk=False)
+    sm = difflib.SequenceMatcher(
+        a=[mask(d) for d in doc], b=[mask(a) for a in actual], autojunk=False
+    )
     out: list[str] = []
     for op, a0, a1, b0, b1 in sm.get_opcodes():
         out.extend(doc[a0:a1] if op == "equal" else actual[b0:b1])
@@ -328,6 +349,7 @@ def matches(doc: list[str], new: list[str]) -> bool:
 
 # --- running -----------------------------------------------------------------------------------
 
+
 class Session:
     """One scratch directory and environment; the blocks of one page's session, in order."""
 
@@ -345,10 +367,10 @@ class Session:
         env.pop("VIRTUAL_ENV", None)
         self.env = env
         self.servers: list[subprocess.Popen[bytes]] = []
-        self.ports: dict[str, str] = {}            # port shown in the doc -> real port
-        self.results: dict[int, list[list[str]]] = {}   # id(block) -> outputs
+        self.ports: dict[str, str] = {}  # port shown in the doc -> real port
+        self.results: dict[int, list[list[str]]] = {}  # id(block) -> outputs
         self.errors: list[str] = []
-        self.failed: set[int] = set()               # id(block) of blocks with a failed command
+        self.failed: set[int] = set()  # id(block) of blocks with a failed command
         self.linked = False
         self.elapsed_s = 0.0
 
@@ -372,8 +394,9 @@ class Session:
             out.append(ln.replace(str(self.dir), "."))
         return out
 
-    def run_command(self, text: str, where: str,
-                    answers: list[str] | None = None) -> tuple[int, list[str]]:
+    def run_command(
+        self, text: str, where: str, answers: list[str] | None = None
+    ) -> tuple[int, list[str]]:
         text = self.subst_in(text)
         words = shlex.split(text) if text.startswith("export ") else []
         if words and len(words) >= 2 and all("=" in w for w in words[1:]):
@@ -384,20 +407,30 @@ class Session:
         if answers:
             return self.run_answered(text, answers)
         try:
-            proc = subprocess.run(["bash", "-c", text], cwd=self.dir, env=self.env,
-                                  stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                                  stderr=subprocess.STDOUT, timeout=COMMAND_TIMEOUT_S)
+            proc = subprocess.run(
+                ["bash", "-c", text],
+                cwd=self.dir,
+                env=self.env,
+                stdin=subprocess.DEVNULL,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.STDOUT,
+                timeout=COMMAND_TIMEOUT_S,
+            )
         except subprocess.TimeoutExpired:
             return -1, [f"<timed out after {COMMAND_TIMEOUT_S:.0f} s>"]
-        return proc.returncode, self.subst_out(clean_output(proc.stdout.decode("utf-8",
-                                                                               "replace")))
+        return proc.returncode, self.subst_out(clean_output(proc.stdout.decode("utf-8", "replace")))
 
     def run_answered(self, text: str, answers: list[str]) -> tuple[int, list[str]]:
         """Run a command that asks questions: each time its output stops at a prompt
         (`... [Y/n]: `), type the next answer, shown after the prompt as a terminal echoes it."""
-        proc = subprocess.Popen(["bash", "-c", text], cwd=self.dir, env=self.env,
-                                stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                stderr=subprocess.STDOUT)
+        proc = subprocess.Popen(
+            ["bash", "-c", text],
+            cwd=self.dir,
+            env=self.env,
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+        )
         assert proc.stdin is not None and proc.stdout is not None
         timer = threading.Timer(COMMAND_TIMEOUT_S, proc.kill)
         timer.start()
@@ -418,9 +451,15 @@ class Session:
         return code, self.subst_out(clean_output(buf.decode("utf-8", "replace")))
 
     def serve(self, text: str, lines: int, as_port: str | None, where: str) -> list[str]:
-        proc = subprocess.Popen(["bash", "-c", "exec " + self.subst_in(text)], cwd=self.dir,
-                                env=self.env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                                stderr=subprocess.STDOUT, start_new_session=True)
+        proc = subprocess.Popen(
+            ["bash", "-c", "exec " + self.subst_in(text)],
+            cwd=self.dir,
+            env=self.env,
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
         self.servers.append(proc)
         got: list[str] = []
         done = threading.Event()
@@ -436,9 +475,11 @@ class Session:
 
         threading.Thread(target=pump, daemon=True).start()
         if not done.wait(SERVE_TIMEOUT_S) or len(got) < lines:
-            raise TranscriptError(f"{where}: `{text}` printed {len(got)} of {lines} lines"
-                                  f" before it {'exited' if proc.poll() is not None else 'stalled'}"
-                                  f": {''.join(got)!r}")
+            raise TranscriptError(
+                f"{where}: `{text}` printed {len(got)} of {lines} lines"
+                f" before it {'exited' if proc.poll() is not None else 'stalled'}"
+                f": {''.join(got)!r}"
+            )
         if as_port:
             m = re.search(r"127\.0\.0\.1:(\d+)", got[0])
             if not m:
@@ -459,8 +500,9 @@ class Session:
         if "run" in o:
             code, out = self.run_command(o["run"], where)
             if code != 0:
-                raise TranscriptError(f"{where}: setup `{o['run']}` exited {code}: "
-                                      + "\n".join(out))
+                raise TranscriptError(
+                    f"{where}: setup `{o['run']}` exited {code}: " + "\n".join(out)
+                )
         if "serve" in o:
             url = self.serve(o["serve"], 1, o.get("as-port"), where)[0]
             for shown_port, real in self.ports.items():
@@ -497,24 +539,32 @@ class Session:
         n = len(block.commands)
         for k, cmd in enumerate(block.commands, start=1):
             if "serve" in block.opts and k == n:
-                out = self.serve(cmd.text, int(block.opts.get("lines", "1")),
-                                 block.opts.get("as-port"), block.where)
+                out = self.serve(
+                    cmd.text,
+                    int(block.opts.get("lines", "1")),
+                    block.opts.get("as-port"),
+                    block.where,
+                )
                 outputs.append(out)
                 continue
             answers = block.opts["answers"].split(",") if "answers" in block.opts else None
             t0 = time.monotonic()
             code, out = self.run_command(cmd.text, block.where, answers)
             if os.environ.get("TRANSCRIPTS_VERBOSE"):
-                print(f"{block.where}: {time.monotonic() - t0:.1f} s  $ {cmd.text}",
-                      file=sys.stderr)
+                print(
+                    f"{block.where}: {time.monotonic() - t0:.1f} s  $ {cmd.text}", file=sys.stderr
+                )
             want = exits.get(k, 0)
             if code != want:
                 self.failed.add(id(block))
-                self.errors.append(f"{block.where}: `$ {cmd.text}` exited with {code}, "
-                                   f"expected {want}:\n" + "\n".join(out))
+                self.errors.append(
+                    f"{block.where}: `$ {cmd.text}` exited with {code}, "
+                    f"expected {want}:\n" + "\n".join(out)
+                )
             outputs.append(out)
-        self.results[id(block)] = [shown(c.output, out)
-                                   for c, out in zip(block.commands, outputs, strict=True)]
+        self.results[id(block)] = [
+            shown(c.output, out) for c, out in zip(block.commands, outputs, strict=True)
+        ]
 
     def close(self) -> None:
         for proc in self.servers:
@@ -533,23 +583,26 @@ def sessions_of(pages: dict[Path, list[Step]]) -> list[Session]:
     for path, steps in pages.items():
         for step in steps:
             grouped.setdefault((path, step.opts.get("session", "main")), []).append(step)
-    return [Session(key, steps) for key, steps in grouped.items()
-            if any(s.block is not None and not s.block.skipped for s in steps)]
+    return [
+        Session(key, steps)
+        for key, steps in grouped.items()
+        if any(s.block is not None and not s.block.skipped for s in steps)
+    ]
 
 
 @dataclass
 class Outcome:
     checked: list[Block]
     skipped: list[Block]
-    stale: list[tuple[Block, list[str]]]     # block and its new lines
+    stale: list[tuple[Block, list[str]]]  # block and its new lines
     errors: list[str]
-    failed: set[int] = field(default_factory=set)   # id(block): a command exited unexpectedly
+    failed: set[int] = field(default_factory=set)  # id(block): a command exited unexpectedly
     timings: list[tuple[str, float]] = field(default_factory=list)
 
 
-def run_pages(paths: list[Path], jobs: int | None = None) -> tuple[dict[Path, list[str]],
-                                                                   dict[Path, list[Step]],
-                                                                   Outcome]:
+def run_pages(
+    paths: list[Path], jobs: int | None = None
+) -> tuple[dict[Path, list[str]], dict[Path, list[Step]], Outcome]:
     texts: dict[Path, list[str]] = {}
     pages: dict[Path, list[Step]] = {}
     for p in paths:
@@ -565,13 +618,17 @@ def run_pages(paths: list[Path], jobs: int | None = None) -> tuple[dict[Path, li
         results.update(s.results)
         errors.extend(s.errors)
         outcome_failed.update(s.failed)
-    outcome = Outcome([b for b in blocks if not b.skipped], [b for b in blocks if b.skipped],
-                      [], errors, outcome_failed,
-                      [(f"{rel(k[0])} session {k[1]}", s.elapsed_s)
-                       for s in sessions for k in [s.key]])
+    outcome = Outcome(
+        [b for b in blocks if not b.skipped],
+        [b for b in blocks if b.skipped],
+        [],
+        errors,
+        outcome_failed,
+        [(f"{rel(k[0])} session {k[1]}", s.elapsed_s) for s in sessions for k in [s.key]],
+    )
     for b in outcome.checked:
         if id(b) not in results:
-            continue                 # its session stopped at an error (reported)
+            continue  # its session stopped at an error (reported)
         new = render(b, results[id(b)])
         if not matches(doc_lines(b), new):
             outcome.stale.append((b, new))
@@ -580,21 +637,25 @@ def run_pages(paths: list[Path], jobs: int | None = None) -> tuple[dict[Path, li
 
 def diff(block: Block, new: list[str]) -> str:
     name = rel(block.path)
-    return "".join(difflib.unified_diff(
-        [x + "\n" for x in doc_lines(block)], [x + "\n" for x in new],
-        f"{name} (transcript {block.name}, line {block.line}, in the doc)",
-        f"{name} (transcript {block.name}, as run now)"))
+    return "".join(
+        difflib.unified_diff(
+            [x + "\n" for x in doc_lines(block)],
+            [x + "\n" for x in new],
+            f"{name} (transcript {block.name}, line {block.line}, in the doc)",
+            f"{name} (transcript {block.name}, as run now)",
+        )
+    )
 
 
 def write_back(texts: dict[Path, list[str]], outcome: Outcome) -> list[Path]:
     by_page: dict[Path, list[tuple[Block, list[str]]]] = {}
     for b, new in outcome.stale:
-        if id(b) not in outcome.failed:          # a failed run is reported, never recorded
+        if id(b) not in outcome.failed:  # a failed run is reported, never recorded
             by_page.setdefault(b.path, []).append((b, new))
     for path, items in by_page.items():
         lines = list(texts[path])
         for b, new in sorted(items, key=lambda x: -x[0].start):
-            lines[b.start:b.end] = new
+            lines[b.start : b.end] = new
         path.write_text("\n".join(lines), encoding="utf-8")
     return sorted(by_page)
 

@@ -29,9 +29,11 @@ from uktool.trajectory.format import decode_table
 
 # The emulator's default plant in controller units (1440 counts, 100 Hz): 22.7 rad/s per duty.
 DEFAULT = MotorModel(gain=0.0508, deadband_pwm=51.2, friction=0.69, tau_ticks=5.0)
-MODELS = [DEFAULT,
-          MotorModel(gain=0.03, deadband_pwm=250.0, friction=2.0, tau_ticks=15.0),  # sticky
-          MotorModel(gain=0.09, deadband_pwm=20.0, friction=0.2, tau_ticks=3.0)]  # quick
+MODELS = [
+    DEFAULT,
+    MotorModel(gain=0.03, deadband_pwm=250.0, friction=2.0, tau_ticks=15.0),  # sticky
+    MotorModel(gain=0.09, deadband_pwm=20.0, friction=0.2, tau_ticks=3.0),
+]  # quick
 
 
 def test_steady_state_and_step_response_follow_the_closed_forms():
@@ -52,7 +54,7 @@ def test_a_coasting_wheel_stops_after_the_friction_distance_and_stays():
     expected = m.tau_ticks * y0 - m.friction * m.tau_ticks * math.log1p(y0 / m.friction)
     assert travel.sum() == pytest.approx(expected, rel=1e-9)
     stop = m.tau_ticks * math.log1p(y0 / m.friction)
-    assert np.all(travel[math.ceil(stop):] == 0.0)
+    assert np.all(travel[math.ceil(stop) :] == 0.0)
     assert coast_friction(y0, expected, m.tau_ticks) == pytest.approx(m.friction, rel=1e-6)
 
 
@@ -110,8 +112,15 @@ def test_the_fit_tolerates_lost_telemetry_frames():
     assert got.deadband_pwm == pytest.approx(DEFAULT.deadband_pwm, rel=0.05)
 
 
-@pytest.mark.parametrize("make", [lambda: sweep_experiment(900, 17), lambda: direction_experiment(
-    415), lambda: still_experiment(500)], ids=["sweep", "direction", "still"])
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: sweep_experiment(900, 17),
+        lambda: direction_experiment(415),
+        lambda: still_experiment(500),
+    ],
+    ids=["sweep", "direction", "still"],
+)
 def test_tables_command_exactly_the_planned_pwm_through_the_controller(make):
     exp = make()
     table = decode_table(experiment_table(exp, 10_000, 1440))

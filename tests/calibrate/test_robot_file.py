@@ -68,22 +68,26 @@ def _no_plan():
 
 
 def test_later_includes_win_and_the_mission_wins_over_all(tmp_path):
-    (tmp_path / "a.yaml").write_text(yaml.safe_dump(
-        {"robot": {"counts_per_rev": 1000}, "controller": {"kp": 5, "ki": 1}}))
+    (tmp_path / "a.yaml").write_text(
+        yaml.safe_dump({"robot": {"counts_per_rev": 1000}, "controller": {"kp": 5, "ki": 1}})
+    )
     (tmp_path / "b.yaml").write_text(yaml.safe_dump({"controller": {"kp": 6}}))
     m = load_mission(_mission(tmp_path, ["a.yaml", "b.yaml"], controller={"ki": 2}))
     assert m.controller == {"kp": 6, "ki": 2}
     assert m.robot.counts_per_rev == 1440  # circle.yaml sets it itself
 
 
-@pytest.mark.parametrize("profile, include, message", [
-    (None, "missing.yaml", "mission.yaml: include: no such file 'missing.yaml'"),
-    ({"robot": {"colour": "red"}}, "p.yaml", "p.yaml: robot.colour: not a robot field"),
-    ({"paths": {}}, "p.yaml", "p.yaml: paths: a robot profile holds only robot, controller"),
-    ({"controller": {"kp": 1000}}, "p.yaml", "p.yaml: controller.kp: must be in [0, 256]"),
-    ({"controller": [1, 2]}, "p.yaml", "p.yaml: controller: must be a mapping"),
-    ({"robot": {}}, 5, "mission.yaml: include: must be a file name or a list of file names"),
-])
+@pytest.mark.parametrize(
+    "profile, include, message",
+    [
+        (None, "missing.yaml", "mission.yaml: include: no such file 'missing.yaml'"),
+        ({"robot": {"colour": "red"}}, "p.yaml", "p.yaml: robot.colour: not a robot field"),
+        ({"paths": {}}, "p.yaml", "p.yaml: paths: a robot profile holds only robot, controller"),
+        ({"controller": {"kp": 1000}}, "p.yaml", "p.yaml: controller.kp: must be in [0, 256]"),
+        ({"controller": [1, 2]}, "p.yaml", "p.yaml: controller: must be a mapping"),
+        ({"robot": {}}, 5, "mission.yaml: include: must be a file name or a list of file names"),
+    ],
+)
 def test_bad_includes_name_the_file_and_field(tmp_path, profile, include, message):
     if profile is not None:
         (tmp_path / "p.yaml").write_text(yaml.safe_dump(profile))

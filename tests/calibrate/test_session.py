@@ -64,9 +64,13 @@ def test_ctrl_c_stops_and_restores(robot_factory):
 def test_hand_turning_nobody_does_is_refused(robot_factory):
     with robot_factory() as robot, Device.open(robot.url) as dev:
         before = dev.params()
-        with pytest.raises(CalibrationError, match="the left encoder counted 0 while the wheel "
-                                                   "was to be turned 2 times"), \
-                CalibrationSession(dev) as session:
+        with (
+            pytest.raises(
+                CalibrationError,
+                match="the left encoder counted 0 while the wheel was to be turned 2 times",
+            ),
+            CalibrationSession(dev) as session,
+        ):
             calibrate(session, ScriptedUi(), Options(turns=2))
         assert dev.params() == before
 
@@ -81,8 +85,18 @@ def test_the_terminal_questions_decide_the_polarity(tmp_path, monkeypatch, capsy
 
     monkeypatch.setattr("sys.stdin", io.StringIO("n\ny\n"))
     url = f"emu://prompt?realtime=0&state={tmp_path / 'emu.json'}"
-    main(["calibrate", "--port", url, "--json", "--hold-ticks", "15",
-          "--backup", str(tmp_path / "b.json")])  # returns normally on success
+    main(
+        [
+            "calibrate",
+            "--port",
+            url,
+            "--json",
+            "--hold-ticks",
+            "15",
+            "--backup",
+            str(tmp_path / "b.json"),
+        ]
+    )  # returns normally on success
     out, err = capsys.readouterr()
     assert "Did the LEFT wheel turn forward" in err and "Did the RIGHT wheel" in err
     doc = json.loads(out)

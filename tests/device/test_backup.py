@@ -20,8 +20,9 @@ def test_a_backup_round_trips_to_the_raw_values():
     doc = _defaults_backup()
     assert doc["schema_hash"] == f"0x{g.SCHEMA_HASH:08X}"
     assert doc["params"]["kp"] == {"value": 8.0, "raw": 524288, "unit": "PWM per (count/tick)"}
-    assert parse_backup(doc, "b.json", g.SCHEMA_HASH) == {n: s.raw_default
-                                                           for n, s in SPECS.items()}
+    assert parse_backup(doc, "b.json", g.SCHEMA_HASH) == {
+        n: s.raw_default for n, s in SPECS.items()
+    }
 
 
 def test_restore_refuses_another_schema_naming_both_hashes():
@@ -35,8 +36,11 @@ def test_restore_refuses_another_schema_naming_both_hashes():
 def test_restore_validates_every_value_and_hand_edited_values():
     doc = _defaults_backup()
     doc["params"]["stall_pwm"]["raw"] = 5000
-    with pytest.raises(InputError, match=r"b\.json: params\.stall_pwm\.raw: must be in "
-                                         r"\[0, 1024\], got 5000"):
+    with pytest.raises(
+        InputError,
+        match=r"b\.json: params\.stall_pwm\.raw: must be in "
+        r"\[0, 1024\], got 5000",
+    ):
         parse_backup(doc, "b.json", g.SCHEMA_HASH)
     doc = _defaults_backup()
     doc["params"]["kp"] = {"value": 12.5}  # edited by hand: the value is converted

@@ -44,12 +44,18 @@ def test_get_and_set_speak_real_units(robot_factory):
         assert "kp" in out and "range [0, 256] PWM per (count/tick)" in out
 
 
-@pytest.mark.parametrize("args, message", [
-    (("set", "kp", "300"), "command line: kp: must be in [0, 256] PWM per (count/tick), got 300"),
-    (("set", "polarity", "1.5"), "polarity: must be a whole number of bits, got 1.5"),
-    (("set", "kp", "fast"), "kp: expected a number in PWM per (count/tick), got 'fast'"),
-    (("get", "speed"), "speed: unknown device parameter (known: kp, ki, kx"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (
+            ("set", "kp", "300"),
+            "command line: kp: must be in [0, 256] PWM per (count/tick), got 300",
+        ),
+        (("set", "polarity", "1.5"), "polarity: must be a whole number of bits, got 1.5"),
+        (("set", "kp", "fast"), "kp: expected a number in PWM per (count/tick), got 'fast'"),
+        (("get", "speed"), "speed: unknown device parameter (known: kp, ki, kx"),
+    ],
+)
 def test_bad_values_are_one_line_errors_and_change_nothing(args, message):
     rc, _out, err = uktool("config", *args, "--port", "emu://cfg-bad?realtime=0&state=none")
     assert rc == 2 and message in err and len(err.strip().splitlines()) == 1, err
@@ -74,8 +80,7 @@ def test_backup_and_restore_round_trip(robot_factory, tmp_path):
         assert raw_params(robot.url) == before
 
 
-def test_restore_refuses_another_schema_and_any_bad_value_before_writing(robot_factory,
-                                                                          tmp_path):
+def test_restore_refuses_another_schema_and_any_bad_value_before_writing(robot_factory, tmp_path):
     with robot_factory() as robot:
         good = tmp_path / "good.json"
         uktool("config", "backup", str(good), "--port", robot.url)

@@ -16,7 +16,7 @@ import pytest
 import uktool.device.flash
 from uktool.cli import main
 
-FAKE_AVRDUDE = r'''
+FAKE_AVRDUDE = r"""
 import json, os, sys
 args = sys.argv[1:]
 with open(os.environ["FAKE_LOG"], "a") as f:
@@ -47,9 +47,9 @@ for line in open(path):
 sys.stderr.write(f"avrdude: writing {size} bytes flash ...\navrdude: {size} bytes of flash "
                  f"written\navrdude: verifying flash memory ...\navrdude: {size} bytes of flash "
                  "verified\n\navrdude done.  Thank you.\n")
-'''
+"""
 
-FAKE_MAKE = r'''
+FAKE_MAKE = r"""
 import json, os, sys, shutil
 args = sys.argv[1:]
 with open(os.environ["FAKE_LOG"], "a") as f:
@@ -61,12 +61,10 @@ fw, board = args[args.index("-C") + 1], args[-1]
 out = os.path.join(fw, "build", board)
 os.makedirs(out, exist_ok=True)
 shutil.copy(os.environ["FAKE_HEX"], os.path.join(out, "firmware.hex"))
-'''
+"""
 
 # Two data records of 16 and 4 bytes and the end record: 20 bytes of flash.
-HEX = (":100000000C94BF000C94EB000C94EB000C94EB00F0\n"
-       ":040010000C94EB0011\n"
-       ":00000001FF\n")
+HEX = ":100000000C94BF000C94EB000C94EB000C94EB00F0\n:040010000C94EB0011\n:00000001FF\n"
 
 
 def _script(path: Path, body: str) -> None:
@@ -114,14 +112,18 @@ def opt(cmd: list[str], flag: str) -> str:
     return cmd[cmd.index(flag) + 1]
 
 
-@pytest.mark.parametrize("board, part, programmer, baud, erase_off", [
-    ("uno", "atmega328p", "arduino", "115200", False),
-    ("nano", "atmega328p", "arduino", "115200", False),
-    ("nano-old", "atmega328p", "arduino", "57600", False),
-    ("mega", "atmega2560", "wiring", "115200", True),
-])
-def test_builds_then_flashes_with_each_boards_bootloader(fake, capsys, board, part, programmer,
-                                                         baud, erase_off):
+@pytest.mark.parametrize(
+    "board, part, programmer, baud, erase_off",
+    [
+        ("uno", "atmega328p", "arduino", "115200", False),
+        ("nano", "atmega328p", "arduino", "115200", False),
+        ("nano-old", "atmega328p", "arduino", "57600", False),
+        ("mega", "atmega2560", "wiring", "115200", True),
+    ],
+)
+def test_builds_then_flashes_with_each_boards_bootloader(
+    fake, capsys, board, part, programmer, baud, erase_off
+):
     code, out, err = run(capsys, "flash", "--board", board, "--port", "/dev/ttyUSB7")
     assert code == 0, err
     make, avrdude = fake()
@@ -137,8 +139,9 @@ def test_builds_then_flashes_with_each_boards_bootloader(fake, capsys, board, pa
 
 
 def test_given_hex_is_flashed_without_building(fake, capsys):
-    code, _, _ = run(capsys, "flash", "--board", "uno", "-p", "/dev/ttyACM0",
-                       "--hex", str(fake.tmp / "src.hex"))
+    code, _, _ = run(
+        capsys, "flash", "--board", "uno", "-p", "/dev/ttyACM0", "--hex", str(fake.tmp / "src.hex")
+    )
     assert code == 0
     (avrdude,) = fake()
     assert opt(avrdude, "-U") == f"flash:w:{fake.tmp / 'src.hex'}:i"
@@ -166,18 +169,28 @@ def test_board_is_told_by_the_usb_id(fake, capsys, monkeypatch):
     assert "Traceback" not in err
 
 
-@pytest.mark.parametrize("mode, board, expected", [
-    ("busy", "uno", "/dev/ttyUSB7 is busy: another program has it open"),
-    ("denied", "uno", "permission denied; add yourself to the dialout group"),
-    ("nosync", "nano", "bootloader did not answer; an older Nano (or clone) needs --board "
-                       "nano-old (57600 baud)"),
-    ("nosync", "nano-old", "needs --board nano (115200 baud)"),
-    ("stk500v2", "mega", "Arduino Mega 2560 (stk500v2 bootloader, 115200 baud) bootloader did "
-                         "not answer"),
-    ("signature", "uno", "the chip is not an atmega328p (signature 0x1e9801)"),
-    ("verify", "uno", "verification failed"),
-    ("odd", "uno", "avrdude failed on /dev/ttyUSB7: avrdude error: something nobody expected"),
-])
+@pytest.mark.parametrize(
+    "mode, board, expected",
+    [
+        ("busy", "uno", "/dev/ttyUSB7 is busy: another program has it open"),
+        ("denied", "uno", "permission denied; add yourself to the dialout group"),
+        (
+            "nosync",
+            "nano",
+            "bootloader did not answer; an older Nano (or clone) needs --board "
+            "nano-old (57600 baud)",
+        ),
+        ("nosync", "nano-old", "needs --board nano (115200 baud)"),
+        (
+            "stk500v2",
+            "mega",
+            "Arduino Mega 2560 (stk500v2 bootloader, 115200 baud) bootloader did not answer",
+        ),
+        ("signature", "uno", "the chip is not an atmega328p (signature 0x1e9801)"),
+        ("verify", "uno", "verification failed"),
+        ("odd", "uno", "avrdude failed on /dev/ttyUSB7: avrdude error: something nobody expected"),
+    ],
+)
 def test_avrdude_failures_become_one_clear_line(fake, capsys, monkeypatch, mode, board, expected):
     monkeypatch.setenv("FAKE_MODE", mode)
     code, _, err = run(capsys, "flash", "--board", board, "--port", "/dev/ttyUSB7")
@@ -212,11 +225,14 @@ def test_build_failure_is_reported_with_the_compiler_line(fake, capsys, monkeypa
     assert [c[0] for c in fake()] == ["make"]
 
 
-@pytest.mark.parametrize("args, expected", [
-    (["--port", "emu://"], "flash needs a serial device"),
-    (["--port", "socket://127.0.0.1:5000"], "flash needs a serial device"),
-    (["--port", "/dev/ttyUSB0", "--hex", "nowhere.hex"], "--hex nowhere.hex: no such file"),
-])
+@pytest.mark.parametrize(
+    "args, expected",
+    [
+        (["--port", "emu://"], "flash needs a serial device"),
+        (["--port", "socket://127.0.0.1:5000"], "flash needs a serial device"),
+        (["--port", "/dev/ttyUSB0", "--hex", "nowhere.hex"], "--hex nowhere.hex: no such file"),
+    ],
+)
 def test_bad_arguments_are_refused_before_anything_runs(fake, capsys, args, expected):
     code, _, err = run(capsys, "flash", "--board", "uno", *args)
     assert code == 2 and expected in err
@@ -230,7 +246,15 @@ def test_real_avrdude_on_a_missing_port_is_diagnosed(tmp_path, capsys, monkeypat
         pytest.skip("avrdude not installed (Debian: apt-get install avrdude)")
     (tmp_path / "fw.hex").write_text(HEX)
     monkeypatch.delenv("UKTOOL_PORT", raising=False)
-    code, _, err = run(capsys, "flash", "--board", "uno", "--port", str(tmp_path / "ttyNONE"),
-                       "--hex", str(tmp_path / "fw.hex"))
+    code, _, err = run(
+        capsys,
+        "flash",
+        "--board",
+        "uno",
+        "--port",
+        str(tmp_path / "ttyNONE"),
+        "--hex",
+        str(tmp_path / "fw.hex"),
+    )
     assert code == 3
     assert f"{tmp_path / 'ttyNONE'}: no such port; is the board plugged in?" in err

@@ -13,8 +13,9 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def _load():
-    spec = importlib.util.spec_from_file_location("doc_transcripts", ROOT / "tools" /
-                                                  "transcripts.py")
+    spec = importlib.util.spec_from_file_location(
+        "doc_transcripts", ROOT / "tools" / "transcripts.py"
+    )
     assert spec and spec.loader
     module = importlib.util.module_from_spec(spec)
     sys.modules[spec.name] = module
@@ -27,13 +28,21 @@ tr = _load()
 
 def _report(outcome) -> str:
     parts = list(outcome.errors) + [tr.diff(b, new) for b, new in outcome.stale]
-    return "\n".join(parts) + "\n" + tr.summary(outcome) + (
-        "\nrun `python tools/transcripts.py --write` and read the diff" if parts else "")
+    return (
+        "\n".join(parts)
+        + "\n"
+        + tr.summary(outcome)
+        + ("\nrun `python tools/transcripts.py --write` and read the diff" if parts else "")
+    )
 
 
+@pytest.mark.slow
 def test_doc_transcripts_are_current():
-    missing = [p for p in ("firmware/build/uno/firmware.elf", "firmware/sim/build/uk_sim")
-               if not (ROOT / p).exists()]
+    missing = [
+        p
+        for p in ("firmware/build/uno/firmware.elf", "firmware/sim/build/uk_sim")
+        if not (ROOT / p).exists()
+    ]
     if missing:
         pytest.skip(f"the simavr transcripts need {', '.join(missing)} (make -C firmware uno sim)")
     _, _, outcome = tr.run_pages(tr.page_paths())
@@ -91,17 +100,17 @@ def test_a_current_page_passes_and_a_changed_figure_fails(tmp_path):
     page_text = _fix_schema(tmp_path)
     _, _, outcome = tr.run_pages([_page(tmp_path, page_text)])
     assert not outcome.errors
-    assert outcome.stale == [], _report(outcome)    # uptime, duration and rate are masked
+    assert outcome.stale == [], _report(outcome)  # uptime, duration and rate are masked
     assert [b.name for b in outcome.checked] == ["status", "echo"]
     assert [b.name for b in outcome.skipped] == ["later"]
 
     for old, new, gone, back in [
-            ("capacity 886 B", "capacity 928 B", "capacity 928 B", "capacity 886 B"),
-            ("faults none", "faults PARAMS_CORRUPT", "PARAMS_CORRUPT", "faults none"),
-            ("0 sequence gaps", "1 sequence gaps", "1 sequence gaps", "0 sequence gaps"),
-            ("uploaded 54 bytes in 0.01", "uploaded 55 bytes in 0.01", "uploaded 55",
-             "uploaded 54"),
-            ("\nd\n```", "\nc\n```", "c", "d")]:
+        ("capacity 886 B", "capacity 928 B", "capacity 928 B", "capacity 886 B"),
+        ("faults none", "faults PARAMS_CORRUPT", "PARAMS_CORRUPT", "faults none"),
+        ("0 sequence gaps", "1 sequence gaps", "1 sequence gaps", "0 sequence gaps"),
+        ("uploaded 54 bytes in 0.01", "uploaded 55 bytes in 0.01", "uploaded 55", "uploaded 54"),
+        ("\nd\n```", "\nc\n```", "c", "d"),
+    ]:
         page = _page(tmp_path, page_text.replace(old, new, 1))
         _, _, outcome = tr.run_pages([page])
         assert len(outcome.stale) == 1, old
@@ -121,7 +130,7 @@ def test_write_keeps_masked_figures_and_records_changes(tmp_path):
     tr.write_back(texts, outcome)
     written = page.read_text(encoding="utf-8")
     assert "capacity 886 B" in written and "928" not in written
-    assert "(7422 B/s)" in written and "uptime 4.3 s" in written   # the doc's own figures kept
+    assert "(7422 B/s)" in written and "uptime 4.3 s" in written  # the doc's own figures kept
     assert "a\n...\nd\n" in written
     _, _, outcome = tr.run_pages([page])
     assert outcome.stale == [] and not outcome.errors
@@ -141,8 +150,11 @@ def test_masks_are_narrow():
 
 
 def test_unexpected_exit_status_is_an_error(tmp_path):
-    page = _page(tmp_path, "<!-- transcript: x -->\n```console\n$ false\n```\n\n"
-                           "<!-- transcript: y exit=1:3 -->\n```console\n$ exit 3\n```\n")
+    page = _page(
+        tmp_path,
+        "<!-- transcript: x -->\n```console\n$ false\n```\n\n"
+        "<!-- transcript: y exit=1:3 -->\n```console\n$ exit 3\n```\n",
+    )
     _, _, outcome = tr.run_pages([page])
     assert len(outcome.errors) == 1 and "exited with 1, expected 0" in outcome.errors[0]
 

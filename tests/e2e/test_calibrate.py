@@ -28,14 +28,26 @@ MISMATCH = (0.15, -0.10)  # left, right
 
 # The plant of these tests (emu:// option names, which both targets take).
 def plant_options(target: str, **extra) -> dict:
-    return {"gain": GAIN, "tau": TAU, "deadband": DEADBAND, "friction": FRICTION,
-            "mismatch_left": MISMATCH[0], "mismatch_right": MISMATCH[1], **extra}
+    return {
+        "gain": GAIN,
+        "tau": TAU,
+        "deadband": DEADBAND,
+        "friction": FRICTION,
+        "mismatch_left": MISMATCH[0],
+        "mismatch_right": MISMATCH[1],
+        **extra,
+    }
 
 
 # Run `uktool ARGS...`; returns the completed process (stdout, stderr, returncode).
 def uktool(*args: str, ok: bool = True) -> subprocess.CompletedProcess:
-    proc = subprocess.run([sys.executable, "-m", "uktool", *args], capture_output=True,
-                          text=True, timeout=300, check=False)
+    proc = subprocess.run(
+        [sys.executable, "-m", "uktool", *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
     if ok:
         assert proc.returncode == 0, f"uktool {' '.join(args)} failed:\n{proc.stderr}"
     return proc
@@ -53,16 +65,30 @@ def test_calibration_recovers_the_plant_and_its_gains_track_the_circle(target, t
         uktool("config", "set", "polarity", "1", "--port", robot.url)  # left encoder reversed
         before = device_params(robot.url)
         profile_path = tmp_path / "robot.yaml"
-        doc = json.loads(uktool("calibrate", "--port", robot.url, "--yes", "--json", "--push",
-                                "--hold-ticks", "20", "--out", str(profile_path),
-                                "--backup", str(tmp_path / "backup.json")).stdout)
+        doc = json.loads(
+            uktool(
+                "calibrate",
+                "--port",
+                robot.url,
+                "--yes",
+                "--json",
+                "--push",
+                "--hold-ticks",
+                "20",
+                "--out",
+                str(profile_path),
+                "--backup",
+                str(tmp_path / "backup.json"),
+            ).stdout
+        )
         pushed = device_params(robot.url)
         ident = doc["calibration"]
         assert ident["polarity_found"] == 1 and doc["controller"]["polarity"] == 0
         for i, side in enumerate(("left", "right")):
             got = ident[side]
-            assert got["gain_radps_per_duty"] == pytest.approx(GAIN * (1 + MISMATCH[i]),
-                                                               rel=0.10), side
+            assert got["gain_radps_per_duty"] == pytest.approx(
+                GAIN * (1 + MISMATCH[i]), rel=0.10
+            ), side
             assert got["deadband_duty"] == pytest.approx(DEADBAND, rel=0.10), side
             assert got["time_constant_s"] == pytest.approx(TAU, rel=0.10), side
             assert got["friction_radps"] == pytest.approx(FRICTION, rel=0.30), side
@@ -70,10 +96,12 @@ def test_calibration_recovers_the_plant_and_its_gains_track_the_circle(target, t
         # --push keeps the profile's values; everything else is back as it was.
         for name, value in doc["controller"].items():
             q16 = name in ("kp", "ki", "kx", "ff_left", "ff_right")
-            assert pushed[name] == pytest.approx(round(value * 65536) if q16 else value,
-                                                 abs=4), name  # the profile rounds to 1e-4
+            assert pushed[name] == pytest.approx(round(value * 65536) if q16 else value, abs=4), (
+                name
+            )  # the profile rounds to 1e-4
         assert {n: v for n, v in pushed.items() if n not in doc["controller"]} == {
-            n: v for n, v in before.items() if n not in doc["controller"]}
+            n: v for n, v in before.items() if n not in doc["controller"]
+        }
 
         uktool("config", "restore", str(tmp_path / "backup.json"), "--port", robot.url)
         assert device_params(robot.url) == before  # the backup written before calibrating
@@ -90,8 +118,9 @@ def test_calibration_recovers_the_plant_and_its_gains_track_the_circle(target, t
 def test_a_blocked_wheel_stops_calibration_and_parameters_are_restored(target, tmp_path):
     with start_robot(target, tmp_path, **plant_options(target, block="left")) as robot:
         before = device_params(robot.url)
-        proc = uktool("calibrate", "--port", robot.url, "-y",
-                      "--backup", str(tmp_path / "b.json"), ok=False)
+        proc = uktool(
+            "calibrate", "--port", robot.url, "-y", "--backup", str(tmp_path / "b.json"), ok=False
+        )
         assert proc.returncode == 1, proc.stderr
         assert "the left encoder counted 0" in proc.stderr, proc.stderr
         assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr  # one line, no traceback

@@ -23,8 +23,13 @@ MISMATCH = 0.2
 
 # Run `uktool ARGS...` as a user would, returning stdout; fail with its stderr otherwise.
 def uktool(*args: str) -> str:
-    proc = subprocess.run([sys.executable, "-m", "uktool", *args], capture_output=True,
-                          text=True, timeout=300, check=False)
+    proc = subprocess.run(
+        [sys.executable, "-m", "uktool", *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
     assert proc.returncode == 0, f"uktool {' '.join(args)} failed:\n{proc.stderr}"
     return proc.stdout
 
@@ -33,8 +38,9 @@ def uktool(*args: str) -> str:
 def fly(url: str, mission: Path, workdir: Path) -> dict:
     uktool("upload", str(mission), "--port", url, "--json")
     log = workdir / f"{mission.stem}-run.csv"
-    run = json.loads(uktool("run", "--port", url, "--log", str(log), "--mission", str(mission),
-                            "--json"))
+    run = json.loads(
+        uktool("run", "--port", url, "--log", str(log), "--mission", str(mission), "--json")
+    )
     assert run["outcome"] == "completed"
     return json.loads(uktool("report", str(log), "--mission", str(mission), "--json"))
 

@@ -27,8 +27,20 @@ def test_two_laps_back_to_back_are_logged_traced_and_reported(robot_factory, tmp
     log_path = tmp_path / "run.csv"
     with robot_factory(mismatch=MISMATCH) as robot:
         up = json.loads(uktool("upload", str(CIRCLE), "--port", robot.url, "--json"))
-        run = json.loads(uktool("run", "--port", robot.url, "--laps", "2", "--log",
-                                str(log_path), "--mission", str(CIRCLE), "--json"))
+        run = json.loads(
+            uktool(
+                "run",
+                "--port",
+                robot.url,
+                "--laps",
+                "2",
+                "--log",
+                str(log_path),
+                "--mission",
+                str(CIRCLE),
+                "--json",
+            )
+        )
     assert run["outcome"] == "completed" and run["laps"] == 2
     log = read_runlog(log_path)
     h = log.header
@@ -75,8 +87,9 @@ def run_inprocess(monkeypatch, capsys, args: list[str]) -> tuple[int, str, list[
 
 
 @pytest.mark.timeout(300)
-def test_countdown_delays_the_start_and_ctrl_c_during_it_sends_nothing(robot_factory, tmp_path,
-                                                                       monkeypatch, capsys):
+def test_countdown_delays_the_start_and_ctrl_c_during_it_sends_nothing(
+    robot_factory, tmp_path, monkeypatch, capsys
+):
     real_sleep = time.sleep
 
     def interrupted_in_countdown(seconds):
@@ -91,27 +104,31 @@ def test_countdown_delays_the_start_and_ctrl_c_during_it_sends_nothing(robot_fac
     with robot_factory() as robot:
         uktool("upload", str(short), "--port", robot.url, "--json")
         monkeypatch.setattr(time, "sleep", interrupted_in_countdown)
-        code, err, sent = run_inprocess(monkeypatch, capsys, [
-            "run", "--port", robot.url, "--countdown", "5", "--log", str(tmp_path / "x.csv")])
+        code, err, sent = run_inprocess(
+            monkeypatch,
+            capsys,
+            ["run", "--port", robot.url, "--countdown", "5", "--log", str(tmp_path / "x.csv")],
+        )
         monkeypatch.setattr(time, "sleep", real_sleep)
         assert code == 130 and "countdown cancelled: nothing was sent to the robot" in err
         assert sent == [] and not (tmp_path / "x.csv").exists()
         status = json.loads(uktool("status", "--port", robot.url, "--json"))
         assert status["state"] == "READY", status
         start = time.monotonic()
-        code, err, sent = run_inprocess(monkeypatch, capsys, [
-            "run", "--port", robot.url, "--countdown", "1.5", "--json"])
+        code, err, sent = run_inprocess(
+            monkeypatch, capsys, ["run", "--port", robot.url, "--countdown", "1.5", "--json"]
+        )
         assert code == 0, err
         assert len(sent) == 1 and sent[0] - start >= 1.5
         assert "starting in 2 s" in err and "starting in 1 s" in err
-        code, err, sent = run_inprocess(monkeypatch, capsys, ["run", "--port", robot.url,
-                                                              "--json"])
+        code, err, sent = run_inprocess(monkeypatch, capsys, ["run", "--port", robot.url, "--json"])
         assert code == 0 and len(sent) == 1 and "starting in" not in err  # emulators: no wait
 
 
 # Pose (x, y, heading) of `end` seen from `start`: the motion of one lap in its own start frame.
-def relative(start: tuple[float, float, float], end: tuple[float, float, float]
-             ) -> tuple[float, float, float]:
+def relative(
+    start: tuple[float, float, float], end: tuple[float, float, float]
+) -> tuple[float, float, float]:
     import math
 
     dx, dy = end[0] - start[0], end[1] - start[1]
@@ -120,8 +137,9 @@ def relative(start: tuple[float, float, float], end: tuple[float, float, float]
 
 
 # Apply motion `b` after pose `a` (both as x, y, heading).
-def compose(a: tuple[float, float, float], b: tuple[float, float, float]
-            ) -> tuple[float, float, float]:
+def compose(
+    a: tuple[float, float, float], b: tuple[float, float, float]
+) -> tuple[float, float, float]:
     import math
 
     c, s = math.cos(a[2]), math.sin(a[2])
@@ -154,13 +172,18 @@ def run_with_truth(target: str, tmp_path, mission, laps: int, log_path):
     from uktool.sim.avr import AvrRobot, build, default_firmware
 
     build()
-    with AvrRobot(elf=default_firmware(), plant=PlantParams().with_mismatch(MISMATCH),
-                  eeprom_path=tmp_path / "eeprom.bin", truth_path=tmp_path / "truth.csv"
-                  ) as robot:
+    with AvrRobot(
+        elf=default_firmware(),
+        plant=PlantParams().with_mismatch(MISMATCH),
+        eeprom_path=tmp_path / "eeprom.bin",
+        truth_path=tmp_path / "truth.csv",
+    ) as robot:
         fly(robot.url)
     last = robot.truth().last()
-    return ((last["x_m"], last["y_m"], last["heading_rad"]),
-            (last["angle_left_rad"], last["angle_right_rad"]))
+    return (
+        (last["x_m"], last["y_m"], last["heading_rad"]),
+        (last["angle_left_rad"], last["angle_right_rad"]),
+    )
 
 
 @pytest.mark.timeout(300)
@@ -194,8 +217,12 @@ def test_report_odometry_and_travel_match_the_plants_ground_truth(target, tmp_pa
     pose = (0.0, 0.0, 0.0)
     for rep in fr.laps:
         m = rep.measured
-        pose = compose(pose, relative((m.x_m[0], m.y_m[0], m.heading_rad[0]),
-                                      (m.x_m[-1], m.y_m[-1], m.heading_rad[-1])))
+        pose = compose(
+            pose,
+            relative(
+                (m.x_m[0], m.y_m[0], m.heading_rad[0]), (m.x_m[-1], m.y_m[-1], m.heading_rad[-1])
+            ),
+        )
     assert math.hypot(pose[0] - truth_pose[0], pose[1] - truth_pose[1]) < 1e-3, (pose, truth_pose)
     assert abs(pose[2] - truth_pose[2]) < 1e-3
     radius = log.header.wheel_radius_m

@@ -22,8 +22,11 @@ pytestmark = pytest.mark.skipif(shutil.which("avr-gcc") is None, reason="avr-gcc
 
 # Run checkstack.py; returns (exit status, stdout + stderr).
 def run(elf: Path, mcu: str = "atmega328p", *extra: str) -> tuple[int, str]:
-    p = subprocess.run([sys.executable, str(CHECKSTACK), str(elf), "--mcu", mcu, "-v", *extra],
-                       capture_output=True, text=True)
+    p = subprocess.run(
+        [sys.executable, str(CHECKSTACK), str(elf), "--mcu", mcu, "-v", *extra],
+        capture_output=True,
+        text=True,
+    )
     return p.returncode, p.stdout + p.stderr
 
 
@@ -31,8 +34,9 @@ def run(elf: Path, mcu: str = "atmega328p", *extra: str) -> tuple[int, str]:
 def avr_elf(tmp_path: Path, name: str, source: str, *flags: str) -> Path:
     c, elf = tmp_path / f"{name}.c", tmp_path / f"{name}.elf"
     c.write_text(source)
-    subprocess.run(["avr-gcc", "-mmcu=atmega328p", "-Os", *flags, "-o", str(elf), str(c)],
-                   check=True)
+    subprocess.run(
+        ["avr-gcc", "-mmcu=atmega328p", "-Os", *flags, "-o", str(elf), str(c)], check=True
+    )
     return elf
 
 
@@ -69,9 +73,23 @@ def test_budget_line_has_the_stack(tmp_path):
     elf = ROOT / "firmware" / "build" / "uno" / "firmware.elf"
     if not elf.exists():
         pytest.skip(f"{elf} not built (make -C firmware)")
-    p = subprocess.run([sys.executable, str(TOOLS / "check_elf.py"), str(elf), "--board", "uno",
-                        "--flash-max", "24576", "--ram-max", "1228", "--mcu", "atmega328p"],
-                       capture_output=True, text=True)
+    p = subprocess.run(
+        [
+            sys.executable,
+            str(TOOLS / "check_elf.py"),
+            str(elf),
+            "--board",
+            "uno",
+            "--flash-max",
+            "24576",
+            "--ram-max",
+            "1228",
+            "--mcu",
+            "atmega328p",
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert p.returncode == 0, p.stdout + p.stderr
     assert "flash" in p.stdout and "RAM" in p.stdout and "stack" in p.stdout
 

@@ -19,8 +19,21 @@ pytestmark = pytest.mark.skipif(shutil.which("avr-gcc") is None, reason="avr-gcc
 
 # Run check_elf.py on an ELF; returns (exit status, stdout + stderr).
 def run_check(elf: Path, flash: int, ram: int) -> tuple[int, str]:
-    p = subprocess.run([sys.executable, str(CHECK), str(elf), "--board", "t", "--flash-max",
-                        str(flash), "--ram-max", str(ram)], capture_output=True, text=True)
+    p = subprocess.run(
+        [
+            sys.executable,
+            str(CHECK),
+            str(elf),
+            "--board",
+            "t",
+            "--flash-max",
+            str(flash),
+            "--ram-max",
+            str(ram),
+        ],
+        capture_output=True,
+        text=True,
+    )
     return p.returncode, p.stdout + p.stderr
 
 
@@ -43,24 +56,32 @@ def test_built_images_pass(board):
 
 
 def test_division_is_caught(tmp_path):
-    elf = avr_elf(tmp_path, "div", "volatile long a = 1000, b = 7;\n"
-                                   "int main(void) { a = a / b; return 0; }\n")
+    elf = avr_elf(
+        tmp_path, "div", "volatile long a = 1000, b = 7;\nint main(void) { a = a / b; return 0; }\n"
+    )
     status, out = run_check(elf, 32768, 2048)
     assert status == 1
     assert "__divmodsi4" in out
 
 
 def test_float_is_caught(tmp_path):
-    elf = avr_elf(tmp_path, "flt", "volatile float x = 1.5f; volatile int y;\n"
-                                   "int main(void) { y = (int)(x * 3.0f); return 0; }\n")
+    elf = avr_elf(
+        tmp_path,
+        "flt",
+        "volatile float x = 1.5f; volatile int y;\n"
+        "int main(void) { y = (int)(x * 3.0f); return 0; }\n",
+    )
     status, out = run_check(elf, 32768, 2048)
     assert status == 1
     assert "__mulsf3" in out or "__fixsfsi" in out
 
 
 def test_budget_overrun_is_caught(tmp_path):
-    elf = avr_elf(tmp_path, "big", "volatile unsigned char buf[1500];\n"
-                                   "int main(void) { buf[3] = 1; return buf[7]; }\n")
+    elf = avr_elf(
+        tmp_path,
+        "big",
+        "volatile unsigned char buf[1500];\nint main(void) { buf[3] = 1; return buf[7]; }\n",
+    )
     status, out = run_check(elf, 32768, 1228)
     assert status == 1
     assert "static RAM" in out

@@ -33,8 +33,11 @@ def env_value(cp: configparser.ConfigParser, section: str, key: str) -> str:
 
 def test_envs_and_boards(ini):
     assert ini.get("platformio", "src_dir") == "firmware"
-    boards = {"env:uno": "uno", "env:nanoatmega328": "nanoatmega328",
-              "env:megaatmega2560": "megaatmega2560"}
+    boards = {
+        "env:uno": "uno",
+        "env:nanoatmega328": "nanoatmega328",
+        "env:megaatmega2560": "megaatmega2560",
+    }
     for section, board in boards.items():
         assert ini.has_section(section), section
         assert env_value(ini, section, "board") == board
@@ -61,8 +64,15 @@ def test_sources_named_exist(ini):
 def test_flags_match_the_makefile(ini):
     makefile = (FIRMWARE / "Makefile").read_text()
     avr_flags = env_value(ini, "env:uno", "build_flags").split()
-    for flag in ("-fno-exceptions", "-fno-threadsafe-statics", "-fno-rtti", "-ffunction-sections",
-                 "-fdata-sections", "-mcall-prologues", "-mrelax"):
+    for flag in (
+        "-fno-exceptions",
+        "-fno-threadsafe-statics",
+        "-fno-rtti",
+        "-ffunction-sections",
+        "-fdata-sections",
+        "-mcall-prologues",
+        "-mrelax",
+    ):
         assert flag in avr_flags, flag
         assert flag in makefile, flag
     native_flags = env_value(ini, "env:native", "build_flags").split()

@@ -71,8 +71,15 @@ def plateaus(truth: avr.Truth) -> list[tuple[float, float]]:
 
 def test_pwm_duty_and_direction_decoded_exactly(tmp_path):
     # duty v/TOP signed by IN1/IN2 (OCR1x = |v| - 1 in mode 14); 0 and TOP use the PORT bit
-    steps = [("200 -600", 800), ("1 799", 800), ("-800 1", 800), ("800 -1", 800),
-             ("333 -1000", 1000), ("-999 64", 1000), ("4000 -2", 4000)]
+    steps = [
+        ("200 -600", 800),
+        ("1 799", 800),
+        ("-800 1", 800),
+        ("800 -1", 800),
+        ("333 -1000", 1000),
+        ("-999 64", 1000),
+        ("4000 -2", 4000),
+    ]
     want = []
     with robot(tmp_path, truth_rate_hz=1000) as r, connect(r.url) as port:
         for duties, top in steps:  # between steps the motors are off: (0, 0) plateaus
@@ -98,8 +105,10 @@ def rest_counts(truth: avr.Truth) -> list[tuple[int, int]]:
     rests: list[tuple[int, int]] = []
     at_rest_before = True
     for k in range(len(truth["cycle"])):
-        at_rest = (truth["duty_left"][k] == 0 == truth["duty_right"][k]
-                   and truth["rate_left_radps"][k] == 0 == truth["rate_right_radps"][k])
+        at_rest = (
+            truth["duty_left"][k] == 0 == truth["duty_right"][k]
+            and truth["rate_left_radps"][k] == 0 == truth["rate_right_radps"][k]
+        )
         here = (int(truth["counts_left"][k]), int(truth["counts_right"][k]))
         if at_rest and here != (0, 0):
             if at_rest_before and rests:
@@ -138,8 +147,9 @@ def test_encoder_pins_never_lag_more_than_one_step_at_high_edge_rates(tmp_path):
         time.sleep(0.1)
         r.stop()
     t = r.truth()
-    edges_per_step = [abs(w) * plant.counts_per_rev / (2 * math.pi) * 1e-4
-                      for w in t["rate_right_radps"]]
+    edges_per_step = [
+        abs(w) * plant.counts_per_rev / (2 * math.pi) * 1e-4 for w in t["rate_right_radps"]
+    ]
     assert max(edges_per_step) > 3
     for side in ("left", "right"):
         pairs = zip(t[f"counts_{side}"], t[f"pin_counts_{side}"], strict=True)
@@ -259,8 +269,12 @@ def test_eeprom_write_time_and_the_uart_log(tmp_path, write_us):
     # 50 byte writes: avr-libc waits for EEPE before each, so "ok" (sent once the 50th has
     # started) comes 49 programming times after the command; the log has every byte and cycle.
     log = tmp_path / "uart.log"
-    with robot(tmp_path, eeprom_path=tmp_path / "ee.bin", eeprom_write_us=write_us,
-               uart_log_path=log) as r, connect(r.url) as port:
+    with (
+        robot(
+            tmp_path, eeprom_path=tmp_path / "ee.bin", eeprom_write_us=write_us, uart_log_path=log
+        ) as r,
+        connect(r.url) as port,
+    ):
         assert ask(port, "ewn 100 50 170") == "ok"
         assert ask(port, "er 149") == "170"
     sent = avr.read_uart_log(log)
@@ -321,8 +335,9 @@ def test_harness_rearms_after_a_watchdog_reset(tmp_path):
     assert plant[0] > 1000
     stats = r.stats()
     assert ticks_after_reset < stats["tick"]["count"]  # ticks restarted from 0 in the firmware
-    assert stats["tick"]["count"] == pytest.approx(stats["sim_time_s"] * F_CPU / TICK_PERIOD_CYCLES,
-                                                   abs=3)
+    assert stats["tick"]["count"] == pytest.approx(
+        stats["sim_time_s"] * F_CPU / TICK_PERIOD_CYCLES, abs=3
+    )
 
 
 def test_realtime_pacing_holds_the_wall_clock(tmp_path):

@@ -50,9 +50,11 @@ def test_an_exponent_yaml_reads_as_text_gets_a_hint(tmp_path):
     path.write_text(text + "controller:\n  kp: 1.0e9\n")
     with pytest.raises(InputError) as err:
         load_mission(path)
-    assert str(err.value) == ("big.yaml: controller.kp: must be a number, got '1.0e9' (YAML reads "
-                              "an exponent as text unless the number has a dot and a signed "
-                              "exponent, e.g. 1.0e+9)")
+    assert str(err.value) == (
+        "big.yaml: controller.kp: must be a number, got '1.0e9' (YAML reads "
+        "an exponent as text unless the number has a dot and a signed "
+        "exponent, e.g. 1.0e+9)"
+    )
 
 
 BAD = [
@@ -61,22 +63,34 @@ BAD = [
     ({"robot__colour": "red"}, "circle.yaml: robot.colour: unknown field (value 'red')"),
     ({"wheels": 2}, "circle.yaml: wheels: unknown field (value 2)"),
     ({"robot__track_width": None}, "circle.yaml: robot.track_width: is required"),
-    ({"robot__track_width": "wide"},
-     "circle.yaml: robot.track_width: must be a number in m, got 'wide'"),
-    ({"robot__counts_per_rev": 12.5},
-     "circle.yaml: robot.counts_per_rev: must be an integer >= 1, got 12.5"),
-    ({"robot__model": "tank"},
-     "circle.yaml: robot.model: must be one of paper, diff_drive, got 'tank'"),
-    ({"path__kind": "ellipse", "path__radius": None, "path__semi_axes": [1, 0.5]},
-     "circle.yaml: path.kind: the paper model follows only a circle, got 'ellipse'"),
-    ({"initial_state__q": [0.5, 0.25, 0.3]},
-     "circle.yaml: initial_state.q: must be a list of 4 numbers (m, rad, m, rad), "
-     "got [0.5, 0.25, 0.3]"),
+    (
+        {"robot__track_width": "wide"},
+        "circle.yaml: robot.track_width: must be a number in m, got 'wide'",
+    ),
+    (
+        {"robot__counts_per_rev": 12.5},
+        "circle.yaml: robot.counts_per_rev: must be an integer >= 1, got 12.5",
+    ),
+    (
+        {"robot__model": "tank"},
+        "circle.yaml: robot.model: must be one of paper, diff_drive, got 'tank'",
+    ),
+    (
+        {"path__kind": "ellipse", "path__radius": None, "path__semi_axes": [1, 0.5]},
+        "circle.yaml: path.kind: the paper model follows only a circle, got 'ellipse'",
+    ),
+    (
+        {"initial_state__q": [0.5, 0.25, 0.3]},
+        "circle.yaml: initial_state.q: must be a list of 4 numbers (m, rad, m, rad), "
+        "got [0.5, 0.25, 0.3]",
+    ),
     ({"duration": 0}, "circle.yaml: duration: must be > 0 s, got 0"),
     ({"duration": None}, "circle.yaml: duration: is required (or give laps)"),
     ({"sample_rate": -5}, "circle.yaml: sample_rate: must be > 0 Hz, got -5"),
-    ({"speed": {"law": "constant", "speed": 0.1}},
-     "circle.yaml: speed: the paper model takes its motion from initial_state"),
+    (
+        {"speed": {"law": "constant", "speed": 0.1}},
+        "circle.yaml: speed: the paper model takes its motion from initial_state",
+    ),
     ({"robot__masses": [1.25, 0]}, "circle.yaml: robot.masses: must be > 0 kg, got [1.25, 0.0]"),
     ({"solver__rtol": 0}, "circle.yaml: solver.rtol: must be > 0, got 0"),
 ]
@@ -90,22 +104,34 @@ def test_bad_paper_input_names_file_field_and_value(changes, message):
 
 
 BAD_DIFF = [
-    ({"speed__law": "warp"},
-     "diff-circle.yaml: speed.law: must be one of constant, trapezoid, got 'warp'"),
+    (
+        {"speed__law": "warp"},
+        "diff-circle.yaml: speed.law: must be one of constant, trapezoid, got 'warp'",
+    ),
     ({"speed__accel": None}, "diff-circle.yaml: speed.accel: is required"),
     ({"speed__speed": -0.1}, "diff-circle.yaml: speed.speed: must be > 0 m/s, got -0.1"),
-    ({"path__direction": "up"},
-     "diff-circle.yaml: path.direction: must be one of ccw, cw, got 'up'"),
+    (
+        {"path__direction": "up"},
+        "diff-circle.yaml: path.direction: must be one of ccw, cw, got 'up'",
+    ),
     ({"path__radius": None}, "diff-circle.yaml: path.radius: is required"),
-    ({"initial_state": {"q": [0, 0, 0, 0], "qd": [0, 0, 0, 0]}},
-     "diff-circle.yaml: initial_state: is only used by the paper model (diff_drive starts on "
-     "the path)"),
-    ({"path": {"kind": "line", "length": 1.0}, "laps": 2},
-     "diff-circle.yaml: laps: an open path is run once (laps: 1), got 2"),
-    ({"path": {"kind": "waypoints", "points": [[0, 0], [1, 0], [1, 0]]}, "laps": 1},
-     "diff-circle.yaml: path.points[2]: repeats the previous point, got [1.0, 0.0]"),
-    ({"path": {"kind": "waypoints", "points": [[0, 0], [1, "a"], [1, 1]]}, "laps": 1},
-     "diff-circle.yaml: path.points[1]: must be [x, y] in m, got [1, 'a']"),
+    (
+        {"initial_state": {"q": [0, 0, 0, 0], "qd": [0, 0, 0, 0]}},
+        "diff-circle.yaml: initial_state: is only used by the paper model (diff_drive starts on "
+        "the path)",
+    ),
+    (
+        {"path": {"kind": "line", "length": 1.0}, "laps": 2},
+        "diff-circle.yaml: laps: an open path is run once (laps: 1), got 2",
+    ),
+    (
+        {"path": {"kind": "waypoints", "points": [[0, 0], [1, 0], [1, 0]]}, "laps": 1},
+        "diff-circle.yaml: path.points[2]: repeats the previous point, got [1.0, 0.0]",
+    ),
+    (
+        {"path": {"kind": "waypoints", "points": [[0, 0], [1, "a"], [1, 1]]}, "laps": 1},
+        "diff-circle.yaml: path.points[1]: must be [x, y] in m, got [1, 'a']",
+    ),
 ]
 
 
@@ -119,14 +145,19 @@ def test_bad_diff_drive_input(changes, message):
 def test_errors_found_while_planning_name_the_field():
     from uktool.planning.planner import plan
 
-    m = mission_with("diff-circle", laps=None, duration=500.0,
-                     path={"kind": "line", "length": 1.0})
-    with pytest.raises(InputError, match=r"^diff-circle\.yaml: duration: runs .* past the end "
-                       r"of the 1 m path, got 500$"):
+    m = mission_with("diff-circle", laps=None, duration=500.0, path={"kind": "line", "length": 1.0})
+    with pytest.raises(
+        InputError,
+        match=r"^diff-circle\.yaml: duration: runs .* past the end "
+        r"of the 1 m path, got 500$",
+    ):
         plan(m)
     m = mission_with("figure-eight", duration=5.0)
-    with pytest.raises(InputError, match=r"^figure-eight\.yaml: duration: too short to cover 2 "
-                       r"laps"):
+    with pytest.raises(
+        InputError,
+        match=r"^figure-eight\.yaml: duration: too short to cover 2 "
+        r"laps",
+    ):
         plan(m)
 
 

@@ -18,8 +18,9 @@ PATHS = {
     "circle": paths.Conic(0.5, 0.5, 0.1, -0.2, 0.0, 0.3, 1.0),
     "ellipse": paths.Conic(0.8, 0.5, 0.0, 0.0, 0.3, 0.0, -1.0),
     "figure_eight": paths.Gerono(0.8, 0.4, 0.0, 0.0, 0.2, 0.0, 1.0),
-    "waypoints": paths.Spline.through([(0, 0), (1, -0.2), (1.6, 0.4), (1.2, 1.2), (-0.3, 0.6)],
-                                      True),
+    "waypoints": paths.Spline.through(
+        [(0, 0), (1, -0.2), (1.6, 0.4), (1.2, 1.2), (-0.3, 0.6)], True
+    ),
     "line": paths.Line(0.0, 0.0, 0.4, 2.0),
 }
 
@@ -36,13 +37,19 @@ def _terms(mod, q, qd, u, p):
     force = np.stack(mod.forces_v(qv, qdv, uv, p), -1)[0]
     flat = np.stack(mod.constraint_rows_v(qv, qdv, uv, p, ZETA, OMEGA), -1)[0]
     a_mat = flat[: mod.N * mod.P].reshape(mod.P, mod.N)
-    return mass, force, a_mat, flat[mod.N * mod.P:]
+    return mass, force, a_mat, flat[mod.N * mod.P :]
 
 
 # A random paper-model state (anywhere: both constraints are holonomic and independent).
 def _paper_state():
-    q = np.array([0.5 + 0.05 * RNG.standard_normal(), RNG.uniform(-3, 3),
-                  0.3 + 0.05 * RNG.standard_normal(), RNG.uniform(-3, 3)])
+    q = np.array(
+        [
+            0.5 + 0.05 * RNG.standard_normal(),
+            RNG.uniform(-3, 3),
+            0.3 + 0.05 * RNG.standard_normal(),
+            RNG.uniform(-3, 3),
+        ]
+    )
     return q, RNG.standard_normal(4) * 0.3, np.zeros(0), PAPER_P
 
 
@@ -65,8 +72,9 @@ def _coast_state():
     q = RNG.uniform(-1, 1, 5)
     v, w = RNG.uniform(-0.3, 0.3), RNG.uniform(-1, 1)
     r, half = DIFF_P[3], DIFF_P[4] / 2
-    qd = np.array([v * math.cos(q[2]), v * math.sin(q[2]), w, (v + half * w) / r,
-                   (v - half * w) / r])
+    qd = np.array(
+        [v * math.cos(q[2]), v * math.sin(q[2]), w, (v + half * w) / r, (v - half * w) / r]
+    )
     return q, qd, np.zeros(0), DIFF_P[:5]
 
 
@@ -85,7 +93,7 @@ def test_acceleration_satisfies_constraints_and_gauss(case):
         assert np.abs(a_mat @ qdd - b_vec).max() <= 1e-12 * scale * 100
         # Gauss: among all q'' with A q'' = b the UK one minimises (q''−a)ᵀ M (q''−a).
         a_free = force / mass
-        null = np.linalg.svd(a_mat)[2][np.linalg.matrix_rank(a_mat, tol=1e-9):]
+        null = np.linalg.svd(a_mat)[2][np.linalg.matrix_rank(a_mat, tol=1e-9) :]
         cost = (qdd - a_free) @ (mass * (qdd - a_free))
         for _ in range(10):
             z = qdd + null.T @ RNG.standard_normal(len(null)) * 0.1
@@ -121,9 +129,11 @@ def test_general_mass_matrix_matches_gauss_and_diagonal_path():
             z = qdd + null.T @ RNG.standard_normal(n - p)
             assert (z - a_free) @ mass @ (z - a_free) > cost
         diag = np.diag(mass).copy()
-        assert np.allclose(fundamental.constrained_acceleration(np.diag(diag), force, a_mat, b_vec),
-                           fundamental.constrained_acceleration_diag(diag, force, a_mat, b_vec),
-                           atol=1e-12)
+        assert np.allclose(
+            fundamental.constrained_acceleration(np.diag(diag), force, a_mat, b_vec),
+            fundamental.constrained_acceleration_diag(diag, force, a_mat, b_vec),
+            atol=1e-12,
+        )
 
 
 def test_pseudo_inverse_tolerance_handles_dependent_rows():
@@ -146,16 +156,17 @@ def test_constraint_jacobian_equals_finite_differences(case):
     for j in range(mod.N):
         step = np.zeros(mod.N)
         step[j] = h
-        plus = np.stack(mod.residuals_v(*_rows(q, qd + step, u), p), -1)[0, mod.P:]
-        minus = np.stack(mod.residuals_v(*_rows(q, qd - step, u), p), -1)[0, mod.P:]
+        plus = np.stack(mod.residuals_v(*_rows(q, qd + step, u), p), -1)[0, mod.P :]
+        minus = np.stack(mod.residuals_v(*_rows(q, qd - step, u), p), -1)[0, mod.P :]
         assert np.allclose((plus - minus) / (2 * h), a_mat[:, j], atol=1e-7)
 
 
 def test_position_residual_rate_equals_finite_difference_in_time():
     q, qd, u, p = _paper_state()
     h = 1e-6
-    phi = [np.stack(paper.residuals_v(*_rows(q + k * h * qd, qd, u), p), -1)[0, :2]
-           for k in (1, -1)]
+    phi = [
+        np.stack(paper.residuals_v(*_rows(q + k * h * qd, qd, u), p), -1)[0, :2] for k in (1, -1)
+    ]
     rate = np.stack(paper.residuals_v(*_rows(q, qd, u), p), -1)[0, 2:]
     assert np.allclose((phi[0] - phi[1]) / (2 * h), rate, atol=1e-8)
 
@@ -171,8 +182,14 @@ def test_paper_rows_match_the_corrected_section_3():
         delta = np.array([r1 - r2 * c, r1 * r2 * s, r2 - r1 * c, -r1 * r2 * s])
         dist = math.sqrt(r1**2 + r2**2 - 2 * r1 * r2 * c)
         w = t1d - t2d
-        alpha = (-r1d**2 - r2d**2 + 2 * r1d * r2d * c - 2 * r1d * r2 * w * s
-                 - 2 * r1 * r2d * w * s - r1 * r2 * w**2 * c)
+        alpha = (
+            -(r1d**2)
+            - r2d**2
+            + 2 * r1d * r2d * c
+            - 2 * r1d * r2 * w * s
+            - 2 * r1 * r2d * w * s
+            - r1 * r2 * w**2 * c
+        )
         qv, qdv, uv = _rows(q, qd, u)
         flat = np.stack(paper.constraint_rows_v(qv, qdv, uv, p, 0.0, 0.0), -1)[0]
         a_mat, b_vec = flat[:8].reshape(2, 4), flat[8:]

@@ -18,6 +18,11 @@ finally:
 
 
 def test_plan_does_not_import_sympy():
-    out = subprocess.run([sys.executable, "-c", PROBE, str(EXAMPLES / "circle.yaml")],
-                         capture_output=True, text=True, check=True, timeout=120)
+    out = subprocess.run(
+        [sys.executable, "-c", PROBE, str(EXAMPLES / "circle.yaml")],
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=120,
+    )
     assert out.stdout.rstrip().endswith("CLEAN"), out.stdout[-300:] + out.stderr[-300:]

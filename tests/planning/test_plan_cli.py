@@ -68,8 +68,14 @@ def test_plan_writes_csv_with_documented_header(capsys, tmp_path):
     assert lines[0].startswith("# uktool profile model=paper wheel_radius_m=0.0325")
     header = lines[1].split(",")
     assert header[:5] == ["t_s", "r1", "th1", "r2", "th2"]
-    for col in ("left_speed_mps", "right_rate_radps", "phi_circle", "phi_rate_spacing",
-                "kinetic_energy_j", "right_x_m"):
+    for col in (
+        "left_speed_mps",
+        "right_rate_radps",
+        "phi_circle",
+        "phi_rate_spacing",
+        "kinetic_energy_j",
+        "right_x_m",
+    ):
         assert col in header
     table = np.loadtxt(csv, delimiter=",", skiprows=2)
     assert table.shape == (2601, len(header))
@@ -77,12 +83,21 @@ def test_plan_writes_csv_with_documented_header(capsys, tmp_path):
 
 
 def test_plan_writes_three_plots(capsys, tmp_path):
-    code, out, _ = run(capsys, "plan", str(EXAMPLES / "diff-circle.yaml"), "--plot",
-                       str(tmp_path / "plots"), "--json")
+    code, out, _ = run(
+        capsys,
+        "plan",
+        str(EXAMPLES / "diff-circle.yaml"),
+        "--plot",
+        str(tmp_path / "plots"),
+        "--json",
+    )
     assert code == 0
     files = json.loads(out)["files"]
     assert sorted(p.rsplit("/", 1)[1] for p in files) == [
-        "constraint_errors.png", "wheel_paths.png", "wheel_speeds.png"]
+        "constraint_errors.png",
+        "wheel_paths.png",
+        "wheel_speeds.png",
+    ]
     for p in files:
         with open(p, "rb") as fh:
             assert fh.read(8) == b"\x89PNG\r\n\x1a\n"
@@ -113,8 +128,16 @@ def test_demo_plans_uploads_runs_and_reports(capsys, tmp_path, monkeypatch):
     lap = re.search(r"lap time: [\d.]+ s measured, [\d.]+ s planned \(([-+][\d.]+) %\)", out)
     assert lap and abs(float(lap.group(1))) <= 0.5  # closed loop despite a 20 % gain mismatch
     names = {p.name for p in (tmp_path / "demo").iterdir()}
-    assert {"constraint_errors.png", "profile.csv", "wheel_paths.png", "wheel_speeds.png",
-            "run.csv", "run-path.png", "run-wheel-rates.png", "report.html"} <= names
+    assert {
+        "constraint_errors.png",
+        "profile.csv",
+        "wheel_paths.png",
+        "wheel_speeds.png",
+        "run.csv",
+        "run-path.png",
+        "run-wheel-rates.png",
+        "report.html",
+    } <= names
 
 
 def test_demo_without_mission_explains(capsys, tmp_path, monkeypatch):
@@ -125,9 +148,11 @@ def test_demo_without_mission_explains(capsys, tmp_path, monkeypatch):
 
 
 def test_commands_import_light():
-    code = ("import sys, uktool.commands.plan, uktool.commands.demo, uktool.mission, "
-            "uktool.planning.planner; heavy = {'scipy', 'sympy', 'matplotlib'} & set(sys.modules); "
-            "assert not heavy, heavy")
+    code = (
+        "import sys, uktool.commands.plan, uktool.commands.demo, uktool.mission, "
+        "uktool.planning.planner; heavy = {'scipy', 'sympy', 'matplotlib'} & set(sys.modules); "
+        "assert not heavy, heavy"
+    )
     subprocess.run([sys.executable, "-c", code], check=True, timeout=60)
     code = "import sys, uktool.commands.plan; assert 'numpy' not in sys.modules"
     subprocess.run([sys.executable, "-c", code], check=True, timeout=60)

@@ -94,8 +94,11 @@ def test_start_off_the_path_converges_with_baumgarte():
     late = np.abs(off.residual_pos[off.t > 20]).max()
     assert start == pytest.approx(0.01, rel=1e-9)
     assert late <= start * 1e-6
-    free = plan(mission_with("circle", initial_state__q=[0.51, 0.25, 0.3, 0.25],
-                             solver={"baumgarte_omega": 0.0}))
+    free = plan(
+        mission_with(
+            "circle", initial_state__q=[0.51, 0.25, 0.3, 0.25], solver={"baumgarte_omega": 0.0}
+        )
+    )
     assert np.abs(free.residual_pos[free.t > 20]).max() > start * 0.5  # no stabilisation, no decay
 
 
@@ -109,8 +112,20 @@ def test_paper_model_keeps_energy_when_the_wheels_swing():
 def test_coasting_diff_drive_keeps_energy():
     params = (1.2, 0.008, 2e-5, 0.0325, 0.16)
     v, w, phi = 0.2, 0.7, 0.3
-    y0 = np.array([0, 0, phi, 0, 0, v * math.cos(phi), v * math.sin(phi), w,
-                   (v + 0.08 * w) / 0.0325, (v - 0.08 * w) / 0.0325])
+    y0 = np.array(
+        [
+            0,
+            0,
+            phi,
+            0,
+            0,
+            v * math.cos(phi),
+            v * math.sin(phi),
+            w,
+            (v + 0.08 * w) / 0.0325,
+            (v - 0.08 * w) / 0.0325,
+        ]
+    )
     case = cases.Case("coast", diff_drive_coast, params, y0, 1.0, 2.0, 1e-9)
     sol = dop853(case.rhs, 0.0, y0, 30.0, 1e-11, 1e-12)
     y = sol(np.linspace(0, 30, 301))
@@ -135,8 +150,9 @@ def test_plan_with_scipy_solve_ivp_gives_the_same_profile():
 
 
 def test_limits_are_reported_as_violations():
-    prof = plan(mission_with("diff-circle", robot__max_wheel_speed=0.16,
-                             robot__max_wheel_accel=0.21))
+    prof = plan(
+        mission_with("diff-circle", robot__max_wheel_speed=0.16, robot__max_wheel_accel=0.21)
+    )
     found = {(v.wheel, v.quantity) for v in prof.violations}
     assert found == {("right", "speed"), ("right", "accel")}
     speed = next(v for v in prof.violations if v.quantity == "speed")

@@ -117,8 +117,8 @@ def test_header_compiles_as_cxx11(tmp_path, compiler):
     src = tmp_path / "t.cpp"
     src.write_text(
         f'#include "{header}"\n'
-        "static_assert(uk::proto::MAX_FRAME_BYTES == 64, \"frame\");\n"
-        "static_assert(uk::proto::msg::telemetry::LEN_MAX <= 58, \"t\");\n"
+        'static_assert(uk::proto::MAX_FRAME_BYTES == 64, "frame");\n'
+        'static_assert(uk::proto::msg::telemetry::LEN_MAX <= 58, "t");\n'
         "int main() { return uk::proto::LEGALITY[0][0] + uk::proto::PARAM_DEFAULT[0] * 0; }\n"
     )
     flags = ["-std=c++11", "-Wall", "-Wextra", "-Werror", "-fsyntax-only"]
@@ -139,14 +139,14 @@ def test_header_tables_match_the_python_module(tmp_path):
         "  for (int t = 0; t < 256; ++t) {\n"
         "    uint8_t i = request_index(uint8_t(t));\n"
         "    if (i == REQUEST_COUNT) continue;\n"
-        "    printf(\"%d %d %d %d\", t, REQUEST_TYPES[i], is_read_only(uint8_t(t)),\n"
+        '    printf("%d %d %d %d", t, REQUEST_TYPES[i], is_read_only(uint8_t(t)),\n'
         "           is_sessionless(uint8_t(t)));\n"
-        "    for (int s = 0; s < STATE_COUNT; ++s) printf(\" %d\", LEGALITY[i][s]);\n"
-        "    printf(\"\\n\");\n  }\n"
+        '    for (int s = 0; s < STATE_COUNT; ++s) printf(" %d", LEGALITY[i][s]);\n'
+        '    printf("\\n");\n  }\n'
         "  for (int p = 0; p < PARAM_COUNT; ++p)\n"
-        "    printf(\"P %d %ld %ld %ld\\n\", PARAM_ID[p], (long)PARAM_MIN[p], (long)PARAM_MAX[p],\n"
+        '    printf("P %d %ld %ld %ld\\n", PARAM_ID[p], (long)PARAM_MIN[p], (long)PARAM_MAX[p],\n'
         "           (long)PARAM_DEFAULT[p]);\n"
-        "  printf(\"H %lu\\n\", (unsigned long)SCHEMA_HASH);\n}\n"
+        '  printf("H %lu\\n", (unsigned long)SCHEMA_HASH);\n}\n'
     )
     exe = tmp_path / "dump"
     subprocess.run(["g++", "-std=c++11", "-Wall", "-Werror", str(src), "-o", str(exe)], check=True)
@@ -154,11 +154,14 @@ def test_header_tables_match_the_python_module(tmp_path):
     lines = out.split("\n")
     codes = {"ok": 0, "noop": codegen.OUTCOME_NOOP}
     want = []
-    for name, (mid, kind, _r, _lo, _hi, _f, ro, sl) in sorted(generated.MESSAGES.items(),
-                                                             key=lambda kv: kv[1][0]):
+    for name, (mid, kind, _r, _lo, _hi, _f, ro, sl) in sorted(
+        generated.MESSAGES.items(), key=lambda kv: kv[1][0]
+    ):
         if kind == "REQUEST":
-            row = [codes.get(c, generated.ErrorCode[c] if c in generated.ErrorCode.__members__
-                             else -1) for c in generated.LEGALITY[name]]
+            row = [
+                codes.get(c, generated.ErrorCode[c] if c in generated.ErrorCode.__members__ else -1)
+                for c in generated.LEGALITY[name]
+            ]
             want.append(" ".join(str(v) for v in [mid, mid, int(ro), int(sl), *row]))
     want += [f"P {p[0]} {p[4]} {p[5]} {p[6]}" for p in generated.PARAMS]
     want.append(f"H {generated.SCHEMA_HASH}")

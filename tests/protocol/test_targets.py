@@ -75,7 +75,10 @@ def dev(robot):
 def test_handshake_reports_the_definition_and_the_limits(dev):
     info = dev.info
     assert (info.protocol_version, info.schema_hash, info.session_ok) == (
-        g.PROTOCOL_VERSION, g.SCHEMA_HASH, 1)
+        g.PROTOCOL_VERSION,
+        g.SCHEMA_HASH,
+        1,
+    )
     assert info.control_period_us == PERIOD_US
     assert info.max_frame_bytes == g.PROTOCOL["max_frame_bytes"]
     assert info.rx_window_bytes >= 2 * info.max_frame_bytes
@@ -129,18 +132,33 @@ def test_upload_refusals_leave_the_stored_table(dev):
     cases = [
         ([g.UploadBegin(10, 0), g.UploadData(bytes(11))], "OVERFLOW"),
         ([g.UploadBegin(10, 0), g.UploadData(bytes(5)), g.UploadCommit()], "LENGTH_MISMATCH"),
-        ([g.UploadBegin(len(good), crc ^ 1), g.UploadData(good), g.UploadCommit()],
-         "CRC_MISMATCH"),
+        ([g.UploadBegin(len(good), crc ^ 1), g.UploadData(good), g.UploadCommit()], "CRC_MISMATCH"),
     ]
     bad_magic = b"XXXX" + good[4:-4]
     bad_magic += zlib.crc32(bad_magic).to_bytes(4, "little")
-    cases.append(([g.UploadBegin(len(bad_magic), zlib.crc32(bad_magic[:-4])),
-                   g.UploadData(bad_magic), g.UploadCommit()], "TABLE_INVALID"))
+    cases.append(
+        (
+            [
+                g.UploadBegin(len(bad_magic), zlib.crc32(bad_magic[:-4])),
+                g.UploadData(bad_magic),
+                g.UploadCommit(),
+            ],
+            "TABLE_INVALID",
+        )
+    )
     slow = bytearray(good)
     slow[8:12] = (20_000).to_bytes(4, "little")  # compiled for 50 Hz
     slow[-4:] = zlib.crc32(bytes(slow[:-4])).to_bytes(4, "little")
-    cases.append(([g.UploadBegin(len(slow), zlib.crc32(bytes(slow[:-4]))),
-                   g.UploadData(bytes(slow)), g.UploadCommit()], "PERIOD_MISMATCH"))
+    cases.append(
+        (
+            [
+                g.UploadBegin(len(slow), zlib.crc32(bytes(slow[:-4]))),
+                g.UploadData(bytes(slow)),
+                g.UploadCommit(),
+            ],
+            "PERIOD_MISMATCH",
+        )
+    )
     for msgs, expected in cases:
         pend = dev.link.pipeline(msgs)
         errors = [E(p.error).name for p in pend if p.error is not None]
@@ -188,11 +206,13 @@ def test_duplicate_upload_chunk_is_not_applied_twice(robot):
     with raw_session(robot) as (stream, seq, _info, _link):
         table = constant_table(40)
         half = len(table) // 2
-        frames = [encode(g.UploadBegin(len(table), zlib.crc32(table[:-4])), seq),
-                  encode(g.UploadData(table[:half]), seq + 1),
-                  encode(g.UploadData(table[:half]), seq + 1),  # retransmission of a chunk
-                  encode(g.UploadData(table[half:]), seq + 2),
-                  encode(g.UploadCommit(), seq + 3)]
+        frames = [
+            encode(g.UploadBegin(len(table), zlib.crc32(table[:-4])), seq),
+            encode(g.UploadData(table[:half]), seq + 1),
+            encode(g.UploadData(table[:half]), seq + 1),  # retransmission of a chunk
+            encode(g.UploadData(table[half:]), seq + 2),
+            encode(g.UploadCommit(), seq + 3),
+        ]
         replies = raw_exchange(stream, b"".join(frames), want=5)
         assert [type(r).__name__ for _s, r in replies] == ["Ack"] * 5, replies
         assert [s for s, _r in replies] == [seq, seq + 1, seq + 1, seq + 2, seq + 3]
@@ -202,8 +222,11 @@ def test_duplicate_upload_chunk_is_not_applied_twice(robot):
 
 def test_sequence_gap_is_naked_once_with_the_expected_seq(robot):
     with raw_session(robot) as (stream, seq, _info, _link):
-        replies = raw_exchange(stream, encode(g.Ping(), seq + 5) + encode(g.Ping(), seq + 6)
-                               + encode(g.Ping(), seq), want=2)
+        replies = raw_exchange(
+            stream,
+            encode(g.Ping(), seq + 5) + encode(g.Ping(), seq + 6) + encode(g.Ping(), seq),
+            want=2,
+        )
         (_s1, nak), (s2, ack) = replies
         assert isinstance(nak, g.Nak) and nak.error == E.SEQ_GAP and nak.next_seq == seq & 0xFF
         assert isinstance(ack, g.Ack) and s2 == seq & 0xFF
@@ -215,10 +238,14 @@ def test_garbage_and_truncated_frames_between_valid_ones(robot):
         ping = encode(g.Ping(), seq + 1)
         bad_crc = bytearray(encode(g.Ping(), seq + 1))
         bad_crc[2] ^= 0x40
-        junk = (bytes(range(1, 200)) + b"\x00"  # oversize garbage
-                + ping[:3] + b"\x00"  # truncated frame
-                + bytes(bad_crc)  # wrong CRC
-                + b"\x00\x00")  # stray delimiters
+        junk = (
+            bytes(range(1, 200))
+            + b"\x00"  # oversize garbage
+            + ping[:3]
+            + b"\x00"  # truncated frame
+            + bytes(bad_crc)  # wrong CRC
+            + b"\x00\x00"
+        )  # stray delimiters
         replies = raw_exchange(stream, junk + ping, want=1)
         assert [type(r).__name__ for _s, r in replies] == ["Ack"]
         after = raw_exchange(stream, encode(g.StatusGet(), seq + 2))[0][1]
@@ -242,8 +269,14 @@ def test_schema_mismatch_is_refused_by_both_sides(robot):
 
 
 # Run `table` and collect telemetry and events until the device reports STOPPED or a fault.
-def run_and_collect(dev: Device, table: bytes, *, stop_after_ticks: int | None = None,
-                    keepalive_s: float | None = None, timeout_s: float = 120.0):
+def run_and_collect(
+    dev: Device,
+    table: bytes,
+    *,
+    stop_after_ticks: int | None = None,
+    keepalive_s: float | None = None,
+    timeout_s: float = 120.0,
+):
     dev.upload(table)
     dev.run()
     telemetry, events = [], []
@@ -318,9 +351,11 @@ def test_estop_during_a_run_latches_fault(dev):
     st = dev.estop()
     assert st.state == g.State.FAULT and st.fault_bits & g.Fault.ESTOP
     dev.link.poll(0.2)
-    late = [m for _s, m in dev.link.take_async()
-            if isinstance(m, g.Telemetry) and (m.left_pwm or m.right_pwm)
-            and m.state != g.State.RUNNING]
+    late = [
+        m
+        for _s, m in dev.link.take_async()
+        if isinstance(m, g.Telemetry) and (m.left_pwm or m.right_pwm) and m.state != g.State.RUNNING
+    ]
     assert not late
     with pytest.raises(NakError, match="FAULT_ACTIVE"):
         dev.run()

@@ -87,10 +87,17 @@ def test_bad_stream_outcome(case):
     names, bad_crc, bad_frame = EXPECTED_BAD[case["name"]]
     got = [f.get("message", f.get("error")) for f in case["expect"]["frames"]]
     assert (got, case["expect"]["bad_crc"], case["expect"]["bad_frame"]) == (
-        names, bad_crc, bad_frame)
+        names,
+        bad_crc,
+        bad_frame,
+    )
 
 
 def test_all_bad_cases_are_listed():
     assert {c["name"] for c in BAD["cases"]} == set(EXPECTED_BAD)
-    assert len(bytes.fromhex(next(c for c in BAD["cases"] if c["name"] == "max_size_ok")
-                             ["stream_hex"])) == 64
+    assert (
+        len(
+            bytes.fromhex(next(c for c in BAD["cases"] if c["name"] == "max_size_ok")["stream_hex"])
+        )
+        == 64
+    )

@@ -50,9 +50,17 @@ class Rig:
 
 
 @contextlib.contextmanager
-def make_rig(target: str, workdir: Path, *, block: str | None = None, block_at_s: float = 0.0,
-             eeprom_ms: float | None = None, name: str = "r",
-             reset_after_eeprom_writes: int | None = None, realtime: int = 0) -> Iterator[Rig]:
+def make_rig(
+    target: str,
+    workdir: Path,
+    *,
+    block: str | None = None,
+    block_at_s: float = 0.0,
+    eeprom_ms: float | None = None,
+    name: str = "r",
+    reset_after_eeprom_writes: int | None = None,
+    realtime: int = 0,
+) -> Iterator[Rig]:
     """Power up a robot of `target` (a blocked wheel from `block_at_s` if `block`).
 
     `eeprom_ms` is the time to program one EEPROM byte; by default an Uno's 3.3 ms on the Python
@@ -73,14 +81,20 @@ def make_rig(target: str, workdir: Path, *, block: str | None = None, block_at_s
     from uktool.sim.plant import PlantParams
 
     build()
-    at = (block_at_s if block in ("left", "both") else None,
-          block_at_s if block in ("right", "both") else None)
-    robot = AvrRobot(elf=default_firmware(), plant=PlantParams(block_at_s=at),
-                     eeprom_path=workdir / f"eeprom-{name}.bin",
-                     truth_path=workdir / f"truth-{name}.csv", truth_rate_hz=1000.0,
-                     reset_after_eeprom_writes=reset_after_eeprom_writes,
-                     eeprom_write_us=1000.0 * (eeprom_ms or 0.0),
-                     uart_log_path=workdir / f"uart-{name}.log")
+    at = (
+        block_at_s if block in ("left", "both") else None,
+        block_at_s if block in ("right", "both") else None,
+    )
+    robot = AvrRobot(
+        elf=default_firmware(),
+        plant=PlantParams(block_at_s=at),
+        eeprom_path=workdir / f"eeprom-{name}.bin",
+        truth_path=workdir / f"truth-{name}.csv",
+        truth_rate_hz=1000.0,
+        reset_after_eeprom_writes=reset_after_eeprom_writes,
+        eeprom_write_us=1000.0 * (eeprom_ms or 0.0),
+        uart_log_path=workdir / f"uart-{name}.log",
+    )
     with robot:
         yield Rig(target, robot.url, workdir, robot)
 

@@ -66,16 +66,20 @@ def sent_types(record: Path) -> set[int]:
     return {f.type for f in Deframer().feed(record.read_bytes())}
 
 
-@pytest.mark.parametrize(("kind", "name", "command", "exp"),
-                         cases("missions", ("plan", "compile", "upload")) +
-                         cases("tables", ("upload",)))
-def test_bad_input_gives_its_one_line_error(kind, name, command, exp, tmp_path, capsys,
-                                            monkeypatch):
+@pytest.mark.parametrize(
+    ("kind", "name", "command", "exp"),
+    cases("missions", ("plan", "compile", "upload")) + cases("tables", ("upload",)),
+)
+def test_bad_input_gives_its_one_line_error(
+    kind, name, command, exp, tmp_path, capsys, monkeypatch
+):
     record, state = tmp_path / "sent.bin", tmp_path / "emu.json"
     port = faulty_url(f"emu://bad?realtime=0&state={state}", record=str(record))
-    args = {"plan": ["plan", name],
-            "compile": ["compile", name, "-o", str(tmp_path / "out.ukt")],
-            "upload": ["upload", name, "--port", port]}[command]
+    args = {
+        "plan": ["plan", name],
+        "compile": ["compile", name, "-o", str(tmp_path / "out.ukt")],
+        "upload": ["upload", name, "--port", port],
+    }[command]
     code, err = run_cli(args, CORPUS / kind, capsys, monkeypatch)
     assert not sent_types(record) & UPLOAD_TYPES, "an upload frame was sent"
     assert not state.exists() or command != "upload" or exp["exit"] != 2

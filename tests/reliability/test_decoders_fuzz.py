@@ -61,8 +61,7 @@ def test_deframer_takes_any_byte_stream(chunks):
 
 
 @FAST
-@given(st.sampled_from([*MESSAGE_TYPES, 0, 127, 255]), st.integers(0, 255),
-       st.binary(max_size=60))
+@given(st.sampled_from([*MESSAGE_TYPES, 0, 127, 255]), st.integers(0, 255), st.binary(max_size=60))
 def test_payload_decoder_gives_a_message_or_a_codec_error(type_id, seq, payload):
     try:
         msg = decode_payload(Frame(type_id, seq, payload))
@@ -88,10 +87,26 @@ def _valid_runlog() -> str:
         path = Path(tmp) / "run.csv"
         writer = RunLogWriter(path, header)
         for tick in range(3):
-            writer.write({"host_time_s": tick / 100, "lap": 1, "tick": tick, "state": 3,
-                          "flags": 0, **{f"{s}_{k}": tick for s in ("left", "right")
-                                         for k in ("ref_counts", "meas_counts", "ref_rate_q16",
-                                                   "meas_rate_q16", "pwm")}})
+            writer.write(
+                {
+                    "host_time_s": tick / 100,
+                    "lap": 1,
+                    "tick": tick,
+                    "state": 3,
+                    "flags": 0,
+                    **{
+                        f"{s}_{k}": tick
+                        for s in ("left", "right")
+                        for k in (
+                            "ref_counts",
+                            "meas_counts",
+                            "ref_rate_q16",
+                            "meas_rate_q16",
+                            "pwm",
+                        )
+                    },
+                }
+            )
         writer.close("completed")
         return path.read_text()
 
@@ -100,8 +115,12 @@ VALID_RUNLOG = _valid_runlog()
 
 
 @FAST
-@given(st.one_of(st.text(max_size=300),
-                 mutated(VALID_RUNLOG.encode()).map(lambda b: b.decode("utf-8", "replace"))))
+@given(
+    st.one_of(
+        st.text(max_size=300),
+        mutated(VALID_RUNLOG.encode()).map(lambda b: b.decode("utf-8", "replace")),
+    )
+)
 def test_run_log_reader_gives_a_log_or_an_input_error(text):
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "run.csv"
@@ -121,13 +140,23 @@ def test_the_valid_inputs_decode():
         assert read_runlog(Path(tmp) / "run.csv").columns["tick"] == [0, 1, 2]
 
 
-MISSIONS = {p.name: yaml.safe_load(p.read_text())
-            for p in sorted((ROOT / "examples").glob("*.yaml"))}
-SCALARS = st.one_of(st.none(), st.booleans(), st.integers(-10**12, 10**12),
-                    st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=12))
-ANY_YAML = st.recursive(SCALARS, lambda inner: st.one_of(
-    st.lists(inner, max_size=4), st.dictionaries(st.text(max_size=10), inner, max_size=4)),
-    max_leaves=12)
+MISSIONS = {
+    p.name: yaml.safe_load(p.read_text()) for p in sorted((ROOT / "examples").glob("*.yaml"))
+}
+SCALARS = st.one_of(
+    st.none(),
+    st.booleans(),
+    st.integers(-(10**12), 10**12),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.text(max_size=12),
+)
+ANY_YAML = st.recursive(
+    SCALARS,
+    lambda inner: st.one_of(
+        st.lists(inner, max_size=4), st.dictionaries(st.text(max_size=10), inner, max_size=4)
+    ),
+    max_leaves=12,
+)
 
 
 # Every (path, value) leaf position of a nested mission dict.

@@ -103,8 +103,11 @@ def test_blocked_wheel_raises_stall_and_turns_the_motors_off(rig_factory):
     else:
         truth, _stats = rig.finish()
         off_s = motors_off_since(truth)
-        t_high = next(t for t, d in zip(truth["t_s"], truth["duty_left"], strict=True)
-                      if t >= 2.0 and abs(d) >= stall_pwm / 1024)
+        t_high = next(
+            t
+            for t, d in zip(truth["t_s"], truth["duty_left"], strict=True)
+            if t >= 2.0 and abs(d) >= stall_pwm / 1024
+        )
         assert off_s - t_high == pytest.approx(stall_ticks * TICK_S, abs=2 * TICK_S)
 
 
@@ -149,8 +152,10 @@ def test_estop_in_a_flood_of_garbage_acts_within_one_tick(rig_factory):
     garbage = bytes(rng.randrange(256) for _ in range(3000))  # ~0.28 s of line time
     with rig_factory() as rig:
         delay = estop_delay_during_run(rig, garbage)
-    print(f"figure: {rig.target}: ESTOP after 3000 garbage bytes: motors off after "
-          f"{1000 * delay:.2f} ms")
+    print(
+        f"figure: {rig.target}: ESTOP after 3000 garbage bytes: motors off after "
+        f"{1000 * delay:.2f} ms"
+    )
     assert 0 <= delay <= TICK_S + TRUTH_STEP_S, delay
 
 
@@ -225,6 +230,8 @@ def test_estop_during_an_upload_with_uno_eeprom_timing_acts_within_one_tick(rig_
     with rig_factory(eeprom_ms=3.3) as rig:
         delay, error = estop_during_upload(rig)
     assert "FAULT_ACTIVE" in error, error
-    print(f"figure: {rig.target}: ESTOP during an upload at 3.3 ms/EEPROM byte: FAULT after "
-          f"{1000 * delay:.2f} ms")
+    print(
+        f"figure: {rig.target}: ESTOP during an upload at 3.3 ms/EEPROM byte: FAULT after "
+        f"{1000 * delay:.2f} ms"
+    )
     assert 0 <= delay <= TICK_S, delay

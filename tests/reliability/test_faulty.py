@@ -32,14 +32,17 @@ def test_url_round_trip_and_directions():
     assert opts.rx == FaultSpec()
 
 
-@pytest.mark.parametrize(("query", "field", "problem"), [
-    ("corrupt=2&inner=emu%3A%2F%2F", "corrupt", "expected 0..1, got '2'"),
-    ("drop=x&inner=emu%3A%2F%2F", "drop", "expected a float, got 'x'"),
-    ("burst_len=0&inner=emu%3A%2F%2F", "burst_len", "expected 1..4096, got '0'"),
-    ("dir=up&inner=emu%3A%2F%2F", "dir", "expected both, tx or rx, got 'up'"),
-    ("colour=red&inner=emu%3A%2F%2F", "colour", "unknown option"),
-    ("corrupt=0.1", "inner", "missing"),
-])
+@pytest.mark.parametrize(
+    ("query", "field", "problem"),
+    [
+        ("corrupt=2&inner=emu%3A%2F%2F", "corrupt", "expected 0..1, got '2'"),
+        ("drop=x&inner=emu%3A%2F%2F", "drop", "expected a float, got 'x'"),
+        ("burst_len=0&inner=emu%3A%2F%2F", "burst_len", "expected 1..4096, got '0'"),
+        ("dir=up&inner=emu%3A%2F%2F", "dir", "expected both, tx or rx, got 'up'"),
+        ("colour=red&inner=emu%3A%2F%2F", "colour", "unknown option"),
+        ("corrupt=0.1", "inner", "missing"),
+    ],
+)
 def test_bad_options_name_the_field_and_value(query, field, problem):
     with pytest.raises(InputError) as exc:
         parse_url(f"faulty://?{query}")
@@ -82,7 +85,7 @@ def test_same_seed_same_faults_and_delay_holds_bytes():
     data = bytes(range(256)) * 100
     a.push(data, 0.0)
     for i in range(0, len(data), 7):  # chunking does not change the outcome
-        b.push(data[i:i + 7], 0.0)
+        b.push(data[i : i + 7], 0.0)
     assert a.pop_ready(0.0) == b.pop_ready(0.0)
     late = FaultLine(FaultSpec(delay_ms=50), 1)
     late.push(b"abc", 1.0)

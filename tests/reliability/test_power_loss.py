@@ -46,12 +46,14 @@ def prepared(tmp_path_factory):
 
 
 # Power up from `image` (uploading `upload` if given); returns (STATUS, EEPROM writes made).
-def boot(image: Path, upload: bytes | None = None, stop_after: int | None = None
-         ) -> tuple[g.Status | None, int]:
+def boot(
+    image: Path, upload: bytes | None = None, stop_after: int | None = None
+) -> tuple[g.Status | None, int]:
     from uktool.sim.avr import AvrRobot, default_firmware
 
-    robot = AvrRobot(default_firmware(), eeprom_path=image, stop_after_eeprom_writes=stop_after,
-                     pty=True)  # closing a pty is immediate (pyserial waits 0.3 s on a socket)
+    robot = AvrRobot(
+        default_firmware(), eeprom_path=image, stop_after_eeprom_writes=stop_after, pty=True
+    )  # closing a pty is immediate (pyserial waits 0.3 s on a socket)
     status = None
     with robot:
         try:
@@ -90,8 +92,10 @@ def test_power_cut_at_every_write_of_an_upload_and_its_commit(prepared, tmp_path
     points = list(range(1, writes + 1))
     assert len(points) >= 100
     seen = check_points(prepared, tmp_path, points, NEW)
-    print(f"figure: power cut after each of the {writes} EEPROM writes of a {len(NEW)}-byte "
-          f"upload: boots with the old table {seen['old']}, the new {seen['new']}, neither 0")
+    print(
+        f"figure: power cut after each of the {writes} EEPROM writes of a {len(NEW)}-byte "
+        f"upload: boots with the old table {seen['old']}, the new {seen['new']}, neither 0"
+    )
     assert seen["new"] >= 1 and seen["old"] >= len(NEW)  # staging never touches the old table
 
 
@@ -103,5 +107,7 @@ def test_power_cut_at_random_points_of_large_uploads(prepared, tmp_path):
     big = table_of_size(440)
     points = sorted(rng.sample(range(1, len(big) + 20), 200))
     seen = check_points(prepared, tmp_path, points, big)
-    print(f"figure: power cut at {len(points)} random points of a {len(big)}-byte upload: "
-          f"old {seen['old']}, new {seen['new']}, neither 0")
+    print(
+        f"figure: power cut at {len(points)} random points of a {len(big)}-byte upload: "
+        f"old {seen['old']}, new {seen['new']}, neither 0"
+    )

@@ -102,8 +102,11 @@ def test_cli_reports_a_reset_in_one_line(tmp_path, capsys):
     finally:
         pe.Serial.write = original
     # (the progress bar leaves its line open: the error follows it on the same line)
-    err = [ln[ln.index("uktool: "):] for ln in capsys.readouterr().err.splitlines()
-           if "uktool: " in ln]
+    err = [
+        ln[ln.index("uktool: ") :]
+        for ln in capsys.readouterr().err.splitlines()
+        if "uktool: " in ln
+    ]
     assert exc.value.code == 3 and len(err) == 1
     assert "the device restarted during the upload" in err[0], err
     assert "keeps its previous table (42 bytes" in err[0], err

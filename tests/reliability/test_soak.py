@@ -40,8 +40,10 @@ def test_failed_uploads_keep_the_old_table(bench, rig_factory, target):
     with rig_factory(eeprom_ms=0.0) as robot:
         url = faulty_url(robot.url, seed=5, corrupt=3e-3, drop_frame=0.08, dup=1e-3)
         res = bench.soak(target, url, 12, seed=5, max_seconds=120, retries=0)
-    print(f"figure: {target}: {res.failed} of {res.attempted} uploads failed; old table kept "
-          f"{res.kept_old}, new committed {res.committed_new}, neither {res.broken}")
+    print(
+        f"figure: {target}: {res.failed} of {res.attempted} uploads failed; old table kept "
+        f"{res.kept_old}, new committed {res.committed_new}, neither {res.broken}"
+    )
     assert res.failed >= 3, res
     assert res.silent_corruptions == 0 and res.broken == 0
     assert res.kept_old + res.committed_new == res.failed

@@ -24,15 +24,33 @@ def circle_profile(duration_s: float = 26.0) -> Profile:
     """The paper's circle as a Profile: wheels at 0.5 m and 0.3 m, 0.25 rad/s, counter-clockwise."""
     t = np.linspace(0.0, duration_s, int(duration_s * 100) + 1)
     ang = 0.25 + OMEGA * t
-    paths = {side: np.column_stack([r * np.cos(ang), r * np.sin(ang)])
-             for side, r in (("right", 0.5), ("left", 0.3))}
+    paths = {
+        side: np.column_stack([r * np.cos(ang), r * np.sin(ang)])
+        for side, r in (("right", 0.5), ("left", 0.3))
+    }
     wheels = {}
     for side, r in (("right", 0.5), ("left", 0.3)):
         v = np.full_like(t, r * OMEGA)
         wheels[side] = WheelProfile(v, v / WHEEL_R, np.zeros_like(t))
     empty = np.zeros((len(t), 0))
-    return Profile("paper", t, (), empty, empty, wheels["left"], wheels["right"], (), empty, empty,
-                   np.zeros_like(t), WHEEL_R, TRACK_M, CPR, 2 * math.pi / OMEGA, paths)
+    return Profile(
+        "paper",
+        t,
+        (),
+        empty,
+        empty,
+        wheels["left"],
+        wheels["right"],
+        (),
+        empty,
+        empty,
+        np.zeros_like(t),
+        WHEEL_R,
+        TRACK_M,
+        CPR,
+        2 * math.pi / OMEGA,
+        paths,
+    )
 
 
 def telemetry_row(profile: Profile, k: int, gain_left: float, gain_right: float) -> dict:
@@ -44,11 +62,13 @@ def telemetry_row(profile: Profile, k: int, gain_left: float, gain_right: float)
         v = profile.wheel(side).speed_mps[0]
         ref = v * t * counts_per_m
         rate_q16 = round(v * counts_per_m * PERIOD_US * 1e-6 * 65536)
-        row |= {f"{side}_ref_counts": math.floor(ref),
-                f"{side}_meas_counts": math.floor(g * ref),
-                f"{side}_ref_rate_q16": rate_q16,
-                f"{side}_meas_rate_q16": round(g * rate_q16),
-                f"{side}_pwm": 500}
+        row |= {
+            f"{side}_ref_counts": math.floor(ref),
+            f"{side}_meas_counts": math.floor(g * ref),
+            f"{side}_ref_rate_q16": rate_q16,
+            f"{side}_meas_rate_q16": round(g * rate_q16),
+            f"{side}_pwm": 500,
+        }
     return row
 
 

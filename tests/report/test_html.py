@@ -33,12 +33,28 @@ PARAMS = {"kp": 524288, "ff_left": 1966080, "deadband_left": 80, "telemetry_divi
 
 
 # A run log of `len(gains)` laps; lap i's measured counts are the plan times gains[i] per wheel.
-def write_laps(path: Path, profile, gains: list[tuple[float, float]], skip_ticks=(),
-               flags_at: dict[int, int] | None = None):
-    header = RunHeader(PERIOD_US, CPR, WHEEL_R, TRACK_M, 0xF177C12E, mission="circle.yaml",
-                       firmware="0.1.0 build 00000000 board EMULATOR", params=PARAMS,
-                       laps=len(gains), table_bytes=54, mission_sha256="ab" * 32,
-                       uktool_version="0.1.0", host="bench")
+def write_laps(
+    path: Path,
+    profile,
+    gains: list[tuple[float, float]],
+    skip_ticks=(),
+    flags_at: dict[int, int] | None = None,
+):
+    header = RunHeader(
+        PERIOD_US,
+        CPR,
+        WHEEL_R,
+        TRACK_M,
+        0xF177C12E,
+        mission="circle.yaml",
+        firmware="0.1.0 build 00000000 board EMULATOR",
+        params=PARAMS,
+        laps=len(gains),
+        table_bytes=54,
+        mission_sha256="ab" * 32,
+        uktool_version="0.1.0",
+        host="bench",
+    )
     n = int(profile.duration_s * 1e6 / PERIOD_US)
     with RunLogWriter(path, header) as w:
         for lap, (gl, gr) in enumerate(gains, 1):
@@ -71,8 +87,13 @@ def test_each_lap_is_reported_against_the_plan(tmp_path):
 
 def test_health_counts_lost_frames_saturation_and_dropped_sends(tmp_path):
     profile = circle_profile(2.0)
-    log = write_laps(tmp_path / "run.csv", profile, [(1.0, 1.0)], skip_ticks={50, 51, 52},
-                     flags_at={10: 1, 11: 1 | 8, 12: 2})
+    log = write_laps(
+        tmp_path / "run.csv",
+        profile,
+        [(1.0, 1.0)],
+        skip_ticks={50, 51, 52},
+        flags_at={10: 1, 11: 1 | 8, 12: 2},
+    )
     h = telemetry_health(log)
     assert h.rows == 197 and h.ticks_missing == 3 and h.tx_dropped_rows == 1
     assert h.saturated_pct["left"] == pytest.approx(100 * 2 / 197)
@@ -121,9 +142,18 @@ def chromium(tmp_path: Path, *args: str) -> subprocess.CompletedProcess:
     exe = shutil.which("chromium") or shutil.which("chromium-browser")
     if exe is None:
         pytest.skip("chromium not installed (Debian: apt-get install chromium)")
-    cmd = [exe, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-           "--disable-component-update", "--disable-sync", "--no-first-run",
-           f"--user-data-dir={tmp_path / 'chromium-profile'}", *args]
+    cmd = [
+        exe,
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        "--no-first-run",
+        f"--user-data-dir={tmp_path / 'chromium-profile'}",
+        *args,
+    ]
     return subprocess.run(cmd, capture_output=True, text=True, timeout=60, check=False)
 
 
@@ -153,15 +183,20 @@ def test_html_report_renders_in_chromium_with_its_figures_and_numbers(tmp_path):
     write_laps(log_path, profile, [(1.0, 1.0), (0.99, 1.01)])
     out = tmp_path / "report"
     main(["report", str(log_path), "--mission", str(mission), "-o", str(out), "--json"])
-    numbers = field_json(build_field_report(read_runlog(log_path), profile, str(mission),
-                                            "paper-circle"))
+    numbers = field_json(
+        build_field_report(read_runlog(log_path), profile, str(mission), "paper-circle")
+    )
     page = (out / "report.html").read_text()
     parsed = _Page()
     parsed.feed(page)
     assert parsed.external == [] and parsed.scripts == 0  # self-contained, no scripts
     names = [i["data-file"] for i in parsed.imgs]
-    assert names == ["run-path.png", "run-wheel-rates.png", "run-tracking-errors.png",
-                     "run-pwm.png"]
+    assert names == [
+        "run-path.png",
+        "run-wheel-rates.png",
+        "run-tracking-errors.png",
+        "run-pwm.png",
+    ]
     sizes = {}
     for img in parsed.imgs:
         data = base64.b64decode(img["src"].split(",", 1)[1])
@@ -182,8 +217,9 @@ def test_html_report_renders_in_chromium_with_its_figures_and_numbers(tmp_path):
     assert "27.83 s" in text and "25.13 s" in text and "0xf177c12e" in text
     assert "completed" in text and "telemetry frames missing" in text
     shot = tmp_path / "shot.png"
-    done = chromium(tmp_path, "--window-size=1000,2400", f"--screenshot={shot}",
-                    (out / "report.html").as_uri())
+    done = chromium(
+        tmp_path, "--window-size=1000,2400", f"--screenshot={shot}", (out / "report.html").as_uri()
+    )
     assert done.returncode == 0 and png_size(shot.read_bytes()) == (1000, 2400)
     from PIL import Image
 
@@ -197,4 +233,4 @@ def test_html_report_renders_in_chromium_with_its_figures_and_numbers(tmp_path):
 # The text between two markers.
 def _between(text: str, start: str, end: str) -> str:
     i = text.index(start) + len(start)
-    return text[i:text.index(end, i)]
+    return text[i : text.index(end, i)]

@@ -31,11 +31,20 @@ def session(port) -> tuple[Link, object]:
 
 
 # A table: both wheels ramp up at `slope_q16` (Q16 counts/tick per tick), hold, ramp down to 0.
-def trapezoid(slope_q16: int = 6554, ramp: int = 50, hold: int = 100, cpr: int = 1440,
-              period_us: int = PERIOD_US) -> bytes:
+def trapezoid(
+    slope_q16: int = 6554,
+    ramp: int = 50,
+    hold: int = 100,
+    cpr: int = 1440,
+    period_us: int = PERIOD_US,
+) -> bytes:
     a = slope_q16 << 16
-    segs = (Segment(SLOPE, ramp, a), Segment(SLOPE, hold, 0), Segment(SLOPE, ramp, -a),
-            Segment(SLOPE, 1, 0))
+    segs = (
+        Segment(SLOPE, ramp, a),
+        Segment(SLOPE, hold, 0),
+        Segment(SLOPE, ramp, -a),
+        Segment(SLOPE, 1, 0),
+    )
     header = TableHeader(period_us, cpr, 33_000, 200_000, 2 * ramp + hold + 1, 0, 0)
     return encode_table(Table(header, segs, segs))
 
@@ -48,7 +57,7 @@ def table_crc(table: bytes) -> int:
 # The pipelined upload of a table; returns the replies.
 def upload(link: Link, table: bytes, crc: int | None = None) -> list[object]:
     msgs = [g.UploadBegin(len(table), table_crc(table) if crc is None else crc)]
-    msgs += [g.UploadData(table[i:i + 58]) for i in range(0, len(table), 58)]
+    msgs += [g.UploadData(table[i : i + 58]) for i in range(0, len(table), 58)]
     msgs.append(g.UploadCommit())
     return [p.reply for p in link.pipeline(msgs, timeout_s=30)]
 

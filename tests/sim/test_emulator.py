@@ -83,11 +83,14 @@ def test_bad_crc_refused_and_old_table_intact(state):
     assert (st.state, st.table_crc32) == (g.State.READY, table_crc(old))
 
 
-@pytest.mark.parametrize(("table", "error"), [
-    (trapezoid(period_us=5000), E.PERIOD_MISMATCH),
-    (trapezoid(cpr=1000), E.TABLE_INVALID),
-    (b"NOTATABLE" * 5, E.TABLE_INVALID),
-])
+@pytest.mark.parametrize(
+    ("table", "error"),
+    [
+        (trapezoid(period_us=5000), E.PERIOD_MISMATCH),
+        (trapezoid(cpr=1000), E.TABLE_INVALID),
+        (b"NOTATABLE" * 5, E.TABLE_INVALID),
+    ],
+)
 def test_commit_checks(state, table, error):
     link, _ = session(open_emu(state))
     assert upload(link, table)[-1].error == error
@@ -96,9 +99,14 @@ def test_commit_checks(state, table, error):
 
 def test_size_and_order_refusals(state):
     link, _ = session(open_emu(state))
-    for msg, err in ((g.UploadBegin(0, 0), E.TOO_LARGE), (g.UploadBegin(929, 0), E.TOO_LARGE),
-                     (g.UploadData(b"x"), E.ILLEGAL_STATE), (g.Run(0), E.NO_TABLE),
-                     (g.ParamGet(99), E.BAD_PARAM_ID), (g.ParamSet(8, 2000), E.OUT_OF_RANGE)):
+    for msg, err in (
+        (g.UploadBegin(0, 0), E.TOO_LARGE),
+        (g.UploadBegin(929, 0), E.TOO_LARGE),
+        (g.UploadData(b"x"), E.ILLEGAL_STATE),
+        (g.Run(0), E.NO_TABLE),
+        (g.ParamGet(99), E.BAD_PARAM_ID),
+        (g.ParamSet(8, 2000), E.OUT_OF_RANGE),
+    ):
         with pytest.raises(NakError) as exc:
             link.request(msg)
         assert exc.value.error == err, msg
@@ -121,8 +129,11 @@ def test_sequence_wrap_duplicates_and_gaps(state):
 
     def exchange(*wires):
         port.write(b"".join(wires))
-        return [(f.seq, codec.decode_payload(f)) for f in de.feed(port.read(4000))
-                if f.type in (0x40, 0x41, 0x42, 0x44)]
+        return [
+            (f.seq, codec.decode_payload(f))
+            for f in de.feed(port.read(4000))
+            if f.type in (0x40, 0x41, 0x42, 0x44)
+        ]
 
     assert exchange(codec.encode(g.Hello(1, g.SCHEMA_HASH), 253))[0][1].session_ok == 1
     pings = [codec.encode(g.Ping(), s & 0xFF) for s in range(254, 262)]  # 254..255, 0..5
@@ -160,8 +171,12 @@ def test_estop_behind_a_waiting_upload_acts_at_once_and_the_rest_follows_in_orde
     broken = bytearray(codec.encode(g.Estop(), s + 1))
     broken[3] ^= 0x01
     assert 0 not in broken[:-1]
-    emu.host_write(codec.encode(g.UploadData(table[:58]), s) + b"\x13\x37\xff\x00"
-                   + bytes(broken) + b"\x04\x22\x00")
+    emu.host_write(
+        codec.encode(g.UploadData(table[:58]), s)
+        + b"\x13\x37\xff\x00"
+        + bytes(broken)
+        + b"\x04\x22\x00"
+    )
     emu.run_until(emu.now_us + 20_000)
     assert emu.state == g.State.RECEIVING and emu.fault_bits == 0
     emu.host_write(codec.encode(g.Estop(), s + 1) + codec.encode(g.Ping(), s + 2))
@@ -197,7 +212,7 @@ def test_upload_time_follows_line_rate_and_eeprom(state, eeprom_ms):
     port = open_emu(state, eeprom_ms=eeprom_ms)
     link, _ = session(port)
     t0 = port.sim_time_us
-    msgs = [g.UploadBegin(len(big), 0)] + [g.UploadData(big[i:i + 58]) for i in range(0, 700, 58)]
+    msgs = [g.UploadBegin(len(big), 0)] + [g.UploadData(big[i : i + 58]) for i in range(0, 700, 58)]
     link.pipeline(msgs, timeout_s=30)
     elapsed = port.sim_time_us - t0
     wire = sum(len(codec.encode(m, 0)) for m in msgs)
@@ -237,8 +252,7 @@ def test_uktool_emulate_serves_the_device(tmp_path, where):
 
     env = {**os.environ, "UKTOOL_EMU_STATE": str(tmp_path / "served.json")}
     cmd = [sys.executable, "-m", "uktool", "emulate", *where, "--mismatch", "0.2"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=env)
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     try:
         url = proc.stdout.readline().strip()
         assert url.startswith("socket://127.0.0.1:" if where[0] == "--tcp" else "/dev/")
@@ -257,11 +271,16 @@ def test_uktool_emulate_bad_option_is_one_line(tmp_path):
     import subprocess
     import sys
 
-    out = subprocess.run([sys.executable, "-m", "uktool", "emulate", "-o", "tau=-1"],
-                         capture_output=True, text=True, timeout=30)
+    out = subprocess.run(
+        [sys.executable, "-m", "uktool", "emulate", "-o", "tau=-1"],
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
     assert out.returncode == 2
     assert out.stderr.strip().splitlines() == [
-        "uktool: uktool emulate: tau: must be > 0 s, got -1.0"]
+        "uktool: uktool emulate: tau: must be > 0 s, got -1.0"
+    ]
 
 
 def test_realtime_paces_simulated_time_to_the_wall_clock(state):

@@ -77,8 +77,17 @@ def _build(tmp_path: Path) -> Path:
     exe = tmp_path / "lockstep"
     sources = sorted((FW / "src" / "core").glob("*.cpp"))
     sources.append(FW / "src" / "hal" / "native" / "hal_native.cpp")
-    cmd = ["g++", "-std=c++11", "-O1", f"-I{FW / 'src'}", f"-I{FW / 'include'}", str(src),
-           *map(str, sources), "-o", str(exe)]
+    cmd = [
+        "g++",
+        "-std=c++11",
+        "-O1",
+        f"-I{FW / 'src'}",
+        f"-I{FW / 'include'}",
+        str(src),
+        *map(str, sources),
+        "-o",
+        str(exe),
+    ]
     try:
         subprocess.run(cmd, check=True, capture_output=True, timeout=120)
     except (OSError, subprocess.CalledProcessError) as exc:
@@ -91,7 +100,7 @@ def _build(tmp_path: Path) -> Path:
 def _script(table: bytes, variant: str) -> list[tuple[bytes, tuple[int, int]]]:
     seq = 7
     msgs = [g.UploadBegin(len(table), table_crc(table))]
-    msgs += [g.UploadData(table[i:i + 58]) for i in range(0, len(table), 58)]
+    msgs += [g.UploadData(table[i : i + 58]) for i in range(0, len(table), 58)]
     msgs.append(g.UploadCommit())
     msgs.append(g.ParamSet(14, 3))  # telemetry every third tick
     if variant == "stall":
@@ -117,8 +126,14 @@ def _run_firmware(exe: Path, steps) -> list[bytes]:
         lines.append(f"T {counts[0]} {counts[1]}")
         if host:
             lines.append(f"B {host.hex()}")
-    out = subprocess.run([str(exe)], input="\n".join(lines) + "\n", capture_output=True,
-                         text=True, check=True, timeout=60).stdout
+    out = subprocess.run(
+        [str(exe)],
+        input="\n".join(lines) + "\n",
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=60,
+    ).stdout
     data = b"".join(bytes.fromhex(line[2:]) for line in out.splitlines() if line.startswith("O"))
     return _async_frames(data)
 

@@ -150,8 +150,13 @@ def _travel_error(tmp_path, name, closed_loop):
     link.request(g.Run(table_crc(table)))
     tel = _telemetry(until_event(link, EV.STOPPED))
     end = tel[-1]
-    return [abs(m - r) / r for m, r in ((end.left_meas_counts, end.left_ref_counts),
-                                        (end.right_meas_counts, end.right_ref_counts))]
+    return [
+        abs(m - r) / r
+        for m, r in (
+            (end.left_meas_counts, end.left_ref_counts),
+            (end.right_meas_counts, end.right_ref_counts),
+        )
+    ]
 
 
 def test_closed_loop_corrects_a_20_percent_gain_mismatch(tmp_path):
@@ -175,9 +180,14 @@ def test_tick_plant_step_matches_fine_steps():
 
 # The extremes the AVR control tick must hold: every gain it multiplies fits three bytes (below
 # 2^23) and the product sum fits its 48-bit accumulator (|sum| < 2^47), for every input in range.
-@given(st.sampled_from([0, 1, 2**26 - 1, 2**26]), st.sampled_from([0, 2**26]),
-       st.sampled_from([-(2**30) + 1, 2**30 - 1, -1, 0]), st.sampled_from([-32768, 32767]),
-       st.sampled_from([-32767, 32767]), st.sampled_from([-(2**19), 2**19 - 1]))
+@given(
+    st.sampled_from([0, 1, 2**26 - 1, 2**26]),
+    st.sampled_from([0, 2**26]),
+    st.sampled_from([-(2**30) + 1, 2**30 - 1, -1, 0]),
+    st.sampled_from([-32768, 32767]),
+    st.sampled_from([-32767, 32767]),
+    st.sampled_from([-(2**19), 2**19 - 1]),
+)
 def test_the_product_sum_fits_the_firmware_widths(gain, other, ref, e_rate8, integral4, e_pos4):
     g = Gains(other, gain, gain, gain, 0, 1024)
     for shifted in (g.kp_q16 >> 8, g.ki_q16 >> 4, g.kx_q16 >> 4, g.ff_q16 >> 8):
@@ -213,12 +223,26 @@ def test_controller_is_bit_exact_with_the_firmware(tmp_path):
     exe = tmp_path / "driver"
     sources = [str(core / n) for n in ("controller.cpp", "fixed.cpp") if (core / n).exists()]
     try:
-        subprocess.run(["g++", "-std=c++11", "-O1", f"-I{core}", f"-I{REPO / 'firmware/include'}",
-                        str(src), *sources, "-o", str(exe)],
-                       check=True, capture_output=True, timeout=60)
+        subprocess.run(
+            [
+                "g++",
+                "-std=c++11",
+                "-O1",
+                f"-I{core}",
+                f"-I{REPO / 'firmware/include'}",
+                str(src),
+                *sources,
+                "-o",
+                str(exe),
+            ],
+            check=True,
+            capture_output=True,
+            timeout=60,
+        )
     except (OSError, subprocess.CalledProcessError) as exc:
         pytest.skip(f"cannot build the firmware controller natively: {exc}")
     import random
+
     rng = random.Random(7)
     gains = Gains(611_123, 40_961, 97_003, 1_900_417, 73, 700)  # not powers of two
     rows = []
@@ -229,16 +253,30 @@ def test_controller_is_bit_exact_with_the_firmware(tmp_path):
         meas += rng.randrange(-25, 26)
         meas_rate = rng.randrange(-30 << 16, 30 << 16)
         if i % 7 == 0:  # the extremes: rate clamp, saturated errors, position errors of any size
-            rate = rng.choice([-(2**31), -(2**30), 2**30, 2**31 - 1,
-                               rng.randrange(-(2**31), 2**31)])
+            rate = rng.choice(
+                [-(2**31), -(2**30), 2**30, 2**31 - 1, rng.randrange(-(2**31), 2**31)]
+            )
             meas_rate = rng.choice([0, rng.randrange(-(2**31), 2**31)])
             meas = rng.randrange(-(2**31), 2**31)
         rows.append((rate, pos, meas, meas_rate))
-    text = " ".join(map(str, (gains.kp_q16, gains.ki_q16, gains.kx_q16, gains.ff_q16,
-                              gains.deadband_pwm, gains.pwm_limit, len(rows))))
+    text = " ".join(
+        map(
+            str,
+            (
+                gains.kp_q16,
+                gains.ki_q16,
+                gains.kx_q16,
+                gains.ff_q16,
+                gains.deadband_pwm,
+                gains.pwm_limit,
+                len(rows),
+            ),
+        )
+    )
     text += "\n" + "\n".join(" ".join(map(str, r)) for r in rows) + "\n"
-    out = subprocess.run([str(exe)], input=text, capture_output=True, text=True, check=True,
-                         timeout=60).stdout.split("\n")
+    out = subprocess.run(
+        [str(exe)], input=text, capture_output=True, text=True, check=True, timeout=60
+    ).stdout.split("\n")
     ctl = WheelController()
     for row, line in zip(rows, out, strict=False):
         pwm, sat = ctl.step(gains, *row)

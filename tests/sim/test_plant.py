@@ -160,8 +160,14 @@ def test_single_step_matches_the_closed_form_lag():
 # --- Python vs C ------------------------------------------------------------------------------
 
 SEQUENCE = [
-    (0.5, -0.3, 1000), (1.0, 1.0, 2500), (-0.8, 0.9, 3000), (0.03, -0.02, 5000),
-    (0.0, 0.0, 4000), (-1.2, 0.2, 2000), (0.11, 0.7, 7000), (0.6, -0.6, 1),
+    (0.5, -0.3, 1000),
+    (1.0, 1.0, 2500),
+    (-0.8, 0.9, 3000),
+    (0.03, -0.02, 5000),
+    (0.0, 0.0, 4000),
+    (-1.2, 0.2, 2000),
+    (0.11, 0.7, 7000),
+    (0.6, -0.6, 1),
 ]
 
 
@@ -189,15 +195,24 @@ def plant_driver():
 def test_python_plant_matches_c_plant(plant_driver, params):
     text = "".join(f"{a} {b} {n}\n" for a, b, n in SEQUENCE)
     out = subprocess.run(
-        [str(plant_driver), *params.harness_args()], input=text, capture_output=True,
-        text=True, check=True,
+        [str(plant_driver), *params.harness_args()],
+        input=text,
+        capture_output=True,
+        text=True,
+        check=True,
     ).stdout.split("\n")
     state = PlantState()
     for (a, b, n), line in zip(SEQUENCE, out, strict=False):
         state = advance(params, state, (a, b), n)
         c = [float(v) for v in line.split()]
-        py = [state.t_s, *state.rate_radps, *state.angle_rad, state.x_m, state.y_m,
-              state.heading_rad]
+        py = [
+            state.t_s,
+            *state.rate_radps,
+            *state.angle_rad,
+            state.x_m,
+            state.y_m,
+            state.heading_rad,
+        ]
         for cv, pv in zip(c[:8], py, strict=True):
             assert cv == pytest.approx(pv, rel=1e-9, abs=1e-12)
         assert (int(c[8]), int(c[9])) == (counts(params, state, 0), counts(params, state, 1))

@@ -38,6 +38,7 @@ def test_the_check_command_lists_stale_files_and_exits_1(tmp_path):
     wrote = subprocess.run(run, capture_output=True, text=True, check=False)
     assert wrote.returncode == 0, wrote.stderr
     assert (root / "host/uktool/wire/generated.py").read_bytes() == (
-        SOURCE_ROOT / "host/uktool/wire/generated.py").read_bytes()
+        SOURCE_ROOT / "host/uktool/wire/generated.py"
+    ).read_bytes()
     again = subprocess.run([*run, "--check"], capture_output=True, text=True, check=False)
     assert again.returncode == 0, again.stdout

@@ -12,8 +12,14 @@ from hypothesis import strategies as st
 from tests.examples import EXAMPLES
 from uktool.cli import main
 
-KEYS = ("size_bytes", "segments", "duration_s", "max_rate_error_mmps", "travel_error_counts",
-        "crc32")
+KEYS = (
+    "size_bytes",
+    "segments",
+    "duration_s",
+    "max_rate_error_mmps",
+    "travel_error_counts",
+    "crc32",
+)
 
 
 # Run the CLI in-process; returns (exit status, stdout, stderr).
@@ -61,8 +67,9 @@ def test_text_output_and_segment_listing(capsys, tmp_path):
 
 def test_the_60s_figure_eight_example_fits_one_kilobyte(capsys, tmp_path):
     out_file = tmp_path / "f8.ukt"
-    code, out, err = run(capsys, "compile", EXAMPLES / "figure-eight.yaml", "-o", out_file,
-                         "--json")
+    code, out, err = run(
+        capsys, "compile", EXAMPLES / "figure-eight.yaml", "-o", out_file, "--json"
+    )
     assert code == 0, err
     comp = json.loads(out)
     assert comp["size_bytes"] <= 1024 and comp["duration_s"] == pytest.approx(60.0)
@@ -72,16 +79,18 @@ def test_the_60s_figure_eight_example_fits_one_kilobyte(capsys, tmp_path):
 
 def test_over_capacity_writes_nothing_and_explains(capsys, tmp_path):
     out_file = tmp_path / "c.ukt"
-    code, out, err = run(capsys, "compile", EXAMPLES / "circle.yaml", "-o", out_file,
-                         "--capacity", "45")
+    code, out, err = run(
+        capsys, "compile", EXAMPLES / "circle.yaml", "-o", out_file, "--capacity", "45"
+    )
     assert code == 2 and not out_file.exists() and out == ""
     assert err.startswith("uktool: circle.yaml: table: ") and "capacity of 45 bytes" in err
     assert len(err.strip().splitlines()) == 1
 
 
 def test_a_bad_tolerance_is_a_usage_error(capsys, tmp_path):
-    code, _, err = run(capsys, "compile", EXAMPLES / "circle.yaml", "-o", tmp_path / "x.ukt",
-                       "--tolerance", "0")
+    code, _, err = run(
+        capsys, "compile", EXAMPLES / "circle.yaml", "-o", tmp_path / "x.ukt", "--tolerance", "0"
+    )
     assert code == 2 and "tolerance" in err and not (tmp_path / "x.ukt").exists()
 
 
@@ -99,15 +108,22 @@ def test_inspect_refuses_missing_and_corrupt_files_in_one_line(capsys, tmp_path)
 
 
 # A valid table to mutate: the vector with the most segment kinds.
-CURVES = bytes.fromhex(json.loads((EXAMPLES.parent / "protocol" / "vectors" / "tables" /
-                                   "curves.json").read_text())["hex"])
+CURVES = bytes.fromhex(
+    json.loads((EXAMPLES.parent / "protocol" / "vectors" / "tables" / "curves.json").read_text())[
+        "hex"
+    ]
+)
 
 
-@settings(max_examples=80, deadline=None,
-          suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(st.binary(max_size=120), st.lists(st.tuples(st.integers(0, len(CURVES) - 1),
-                                                   st.integers(0, 255)), max_size=4),
-       st.integers(1, len(CURVES)), st.booleans())
+@settings(
+    max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(
+    st.binary(max_size=120),
+    st.lists(st.tuples(st.integers(0, len(CURVES) - 1), st.integers(0, 255)), max_size=4),
+    st.integers(1, len(CURVES)),
+    st.booleans(),
+)
 def test_inspect_never_shows_a_traceback(capsys, tmp_path, blob, edits, cut, use_blob):
     data = bytearray(CURVES)
     for pos, value in edits:

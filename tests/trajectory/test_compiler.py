@@ -40,9 +40,13 @@ def test_the_paper_circle_fits_in_64_bytes_with_no_drift():
 @pytest.mark.parametrize("tolerance_mps", [0.0005, 0.001, 0.004])
 def test_sinusoid_rates_stay_within_tolerance_and_travel_within_one_count(tolerance_mps):
     w = 2 * math.pi / 7.0
-    prof = synthetic.profile_from_speeds(lambda t: 0.2 + 0.1 * np.sin(w * t),
-                                         lambda t: -0.05 + 0.15 * np.cos(w * t), 20.0,
-                                         wheel_radius_m=RADIUS, counts_per_rev=CPR)
+    prof = synthetic.profile_from_speeds(
+        lambda t: 0.2 + 0.1 * np.sin(w * t),
+        lambda t: -0.05 + 0.15 * np.cos(w * t),
+        20.0,
+        wheel_radius_m=RADIUS,
+        counts_per_rev=CPR,
+    )
     res = compile_profile(prof, CompileOptions(tolerance_mps=tolerance_mps))
     run = replay(res.table)
     t0, t1 = np.arange(2000) * 0.01, np.arange(1, 2001) * 0.01
@@ -65,8 +69,10 @@ def test_sinusoid_rates_stay_within_tolerance_and_travel_within_one_count(tolera
 def test_a_tighter_tolerance_costs_bytes():
     # a coarse encoder: the rate tolerance, not the one-count travel bound, sets the size
     prof = synthetic.figure_eight(20.0, lap_s=20.0, wheel_radius_m=RADIUS, counts_per_rev=48)
-    sizes = [compile_profile(prof, CompileOptions(tolerance_mps=t)).size_bytes
-             for t in (0.0005, 0.002, 0.008)]
+    sizes = [
+        compile_profile(prof, CompileOptions(tolerance_mps=t)).size_bytes
+        for t in (0.0005, 0.002, 0.008)
+    ]
     assert sizes[0] > sizes[1] > sizes[2]
 
 
@@ -92,8 +98,13 @@ def test_a_60s_figure_eight_fits_one_kilobyte():
 
 @pytest.mark.parametrize("period_us,cpr", [(20_000, 3000), (1000, 20), (1000, 3000), (5000, 64)])
 def test_other_tick_rates_and_encoders(period_us, cpr):
-    prof = synthetic.profile_from_speeds(lambda t: 0.3 * np.sin(t), lambda t: 0.1 + 0 * t, 6.0,
-                                         wheel_radius_m=RADIUS, counts_per_rev=cpr)
+    prof = synthetic.profile_from_speeds(
+        lambda t: 0.3 * np.sin(t),
+        lambda t: 0.1 + 0 * t,
+        6.0,
+        wheel_radius_m=RADIUS,
+        counts_per_rev=cpr,
+    )
     res = compile_profile(prof, CompileOptions(period_us=period_us))
     ticks, targets = plan_targets(prof, period_us * 1e-6)
     pos = replayed_positions(res.table)
@@ -104,8 +115,9 @@ def test_other_tick_rates_and_encoders(period_us, cpr):
 
 def test_an_infeasible_profile_is_refused_naming_wheel_time_and_value():
     prof = synthetic.constant(0.1, 0.6, 5.0)
-    prof = type(prof)(**{**prof.__dict__, "violations": (
-        Violation("right", "speed", 2.5, 0.6, 0.5),)})
+    prof = type(prof)(
+        **{**prof.__dict__, "violations": (Violation("right", "speed", 2.5, 0.6, 0.5),)}
+    )
     with pytest.raises(InputError) as err:
         compile_profile(prof, CompileOptions(source="m.yaml"))
     msg = str(err.value)

@@ -24,8 +24,9 @@ from uktool.trajectory.format import (
 )
 
 VECTORS = Path(__file__).resolve().parents[2] / "protocol" / "vectors" / "tables"
-GOOD = [p for p in sorted(VECTORS.glob("*.json"))
-        if "expect_error" not in json.loads(p.read_text())]
+GOOD = [
+    p for p in sorted(VECTORS.glob("*.json")) if "expect_error" not in json.loads(p.read_text())
+]
 
 
 # A one-wheel table (the right wheel mirrors the left) for hand-computed checks.
@@ -96,8 +97,11 @@ def test_negative_values_round_towards_minus_infinity():
 
 
 def test_curve_keeps_the_slope_and_slope_curve_sets_both():
-    segs = [Segment(SLOPE_CURVE, 2, slope=10, curve=1), Segment(CURVE, 2, curve=-2),
-            Segment(KEEP, 2)]
+    segs = [
+        Segment(SLOPE_CURVE, 2, slope=10, curve=1),
+        Segment(CURVE, 2, curve=-2),
+        Segment(KEEP, 2),
+    ]
     states = list(wheel_states(tuple(segs), 0, 0))
     # D: 11, 12 | 10, 8 | 8, 8 ; R: 11, 23, 33, 41, 49, 57
     assert [s[2] for s in states] == [11, 12, 10, 8, 8, 8]
@@ -112,15 +116,26 @@ def test_arithmetic_wraps_like_a_64_bit_register():
 
 
 seg_strategy = st.builds(
-    Segment, kind=st.sampled_from([SLOPE, CURVE, KEEP, SLOPE_CURVE]), ticks=st.integers(1, 60),
-    slope=st.integers(-(2**20), 2**20), curve=st.integers(-(2**12), 2**12))
+    Segment,
+    kind=st.sampled_from([SLOPE, CURVE, KEEP, SLOPE_CURVE]),
+    ticks=st.integers(1, 60),
+    slope=st.integers(-(2**20), 2**20),
+    curve=st.integers(-(2**12), 2**12),
+)
 
 
 @settings(max_examples=80)
 @given(st.lists(seg_strategy, min_size=1, max_size=8), st.integers(0, 12), st.integers(0, 12))
 def test_the_compilers_closed_form_equals_the_tick_loop(segs, s1, s2):
-    segs = [Segment(s.kind, s.ticks, s.slope if s.kind in (SLOPE, SLOPE_CURVE) else 0,
-                    s.curve if s.kind in (CURVE, SLOPE_CURVE) else 0) for s in segs]
+    segs = [
+        Segment(
+            s.kind,
+            s.ticks,
+            s.slope if s.kind in (SLOPE, SLOPE_CURVE) else 0,
+            s.curve if s.kind in (CURVE, SLOPE_CURVE) else 0,
+        )
+        for s in segs
+    ]
     st_ = WheelState()
     for seg in segs:
         d = seg.slope << s1 if seg.kind in (SLOPE, SLOPE_CURVE) else st_.d

@@ -44,8 +44,14 @@ segments = st.builds(
     ticks=st.integers(1, 5000),
     slope=st.integers(-(2**40), 2**40),
     curve=st.integers(-(2**40), 2**40),
-).map(lambda s: Segment(s.kind, s.ticks, s.slope if s.kind in (SLOPE, SLOPE_CURVE) else 0,
-                        s.curve if s.kind in (CURVE, SLOPE_CURVE) else 0))
+).map(
+    lambda s: Segment(
+        s.kind,
+        s.ticks,
+        s.slope if s.kind in (SLOPE, SLOPE_CURVE) else 0,
+        s.curve if s.kind in (CURVE, SLOPE_CURVE) else 0,
+    )
+)
 
 
 # A valid table from two segment lists, total_ticks padded so both wheels last equally long.
@@ -79,8 +85,12 @@ def test_segment_size_matches_the_encoding(seg):
 
 
 @settings(max_examples=60)
-@given(st.lists(segments, min_size=1, max_size=12), st.lists(segments, min_size=1, max_size=12),
-       st.integers(0, 40), st.integers(0, 40))
+@given(
+    st.lists(segments, min_size=1, max_size=12),
+    st.lists(segments, min_size=1, max_size=12),
+    st.integers(0, 40),
+    st.integers(0, 40),
+)
 def test_tables_round_trip_byte_for_byte(left, right, s1, s2):
     table = make_table(left, right, (s1, s2))
     data = encode_table(table)
@@ -120,10 +130,13 @@ def test_good_vectors_decode_to_their_fields_and_re_encode(name, doc):
     table = decode_table(data, name)
     h = table.header
     for key, value in doc["header"].items():
-        got = {"format_version": 1, "left_segments": len(table.left),
-               "right_segments": len(table.right),
-               "left_bytes": len(b"".join(map(encode_segment, table.left))),
-               "right_bytes": len(b"".join(map(encode_segment, table.right)))}.get(key)
+        got = {
+            "format_version": 1,
+            "left_segments": len(table.left),
+            "right_segments": len(table.right),
+            "left_bytes": len(b"".join(map(encode_segment, table.left))),
+            "right_bytes": len(b"".join(map(encode_segment, table.right))),
+        }.get(key)
         assert (getattr(h, key) if got is None else got) == value, key
     for side in ("left", "right"):
         assert [s.as_json() for s in table.wheel(side)] == doc["segments"][side]
@@ -139,9 +152,16 @@ def test_header_range_errors_name_the_field():
     assert err.value.field == "header"
 
 
-GOOD = encode_table(make_table([Segment(SLOPE, 1, slope=70_000), Segment(SLOPE, 40, slope=0),
-                                Segment(SLOPE_CURVE, 9, slope=-3, curve=400)],
-                               [Segment(CURVE, 50, curve=-9)]))
+GOOD = encode_table(
+    make_table(
+        [
+            Segment(SLOPE, 1, slope=70_000),
+            Segment(SLOPE, 40, slope=0),
+            Segment(SLOPE_CURVE, 9, slope=-3, curve=400),
+        ],
+        [Segment(CURVE, 50, curve=-9)],
+    )
+)
 
 
 # Decode `data`; the only acceptable failure is a TableError.
@@ -164,8 +184,11 @@ def test_random_bytes_never_raise_anything_but_table_error(data):
 
 
 @settings(max_examples=300)
-@given(st.lists(st.tuples(st.integers(0, len(GOOD) - 5), st.integers(0, 255)), min_size=1,
-                max_size=6), st.booleans(), st.integers(0, len(GOOD)))
+@given(
+    st.lists(st.tuples(st.integers(0, len(GOOD) - 5), st.integers(0, 255)), min_size=1, max_size=6),
+    st.booleans(),
+    st.integers(0, len(GOOD)),
+)
 def test_mutated_tables_with_a_fixed_crc_are_refused_cleanly(edits, fix_crc, cut):
     data = bytearray(GOOD)
     for pos, value in edits:

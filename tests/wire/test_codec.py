@@ -59,8 +59,10 @@ def test_cobs_decode_rejects_like_reference(data):
 
 def _message_strategy(name: str):
     lay = codec.BY_NAME[name]
-    kwargs = {n: st.integers(*codec.FIELD_RANGES[t])
-              for n, t in zip(lay.scalar_names, lay.scalar_types, strict=True)}
+    kwargs = {
+        n: st.integers(*codec.FIELD_RANGES[t])
+        for n, t in zip(lay.scalar_names, lay.scalar_types, strict=True)
+    }
     if lay.tail is not None:
         n_min, n_max = lay.min_len - lay.fixed.size, lay.max_len - lay.fixed.size
         kwargs[lay.tail] = st.binary(min_size=n_min, max_size=n_max)
@@ -142,7 +144,7 @@ def test_deframer_resyncs_after_garbage_and_delivers_every_frame(parts, cuts):
     d = codec.Deframer()
     got, pos = [], 0
     for c in [*cuts, len(stream)]:  # feed in arbitrary pieces
-        got += d.feed(stream[pos:pos + c])
+        got += d.feed(stream[pos : pos + c])
         pos += c
     got += d.feed(stream[pos:])
     assert got == expected

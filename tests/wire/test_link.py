@@ -39,9 +39,23 @@ class MiniDevice:
         self.executed.append(msg)
         name = msg.NAME
         if name == "HELLO":
-            return g.Info(g.PROTOCOL_VERSION, g.SCHEMA_HASH, 0, 1, 0, 0xC0FFEE, g.Board.EMULATOR,
-                          0, 10000, self.capacity, self.ring, 64, self.ack_delay_ms,
-                          len(g.PARAMS), 0)
+            return g.Info(
+                g.PROTOCOL_VERSION,
+                g.SCHEMA_HASH,
+                0,
+                1,
+                0,
+                0xC0FFEE,
+                g.Board.EMULATOR,
+                0,
+                10000,
+                self.capacity,
+                self.ring,
+                64,
+                self.ack_delay_ms,
+                len(g.PARAMS),
+                0,
+            )
         if name == "UPLOAD_BEGIN":
             if not 0 < msg.total_len <= self.capacity:
                 self.state = g.State.READY if self.table else g.State.IDLE
@@ -76,8 +90,14 @@ class MiniDevice:
 
 def make(dev=None, *, bits=10, service=None, to_device=None, to_host=None, ring=256):
     dev = dev or MiniDevice(ring=ring)
-    line = SimLine(Responder(dev), bits_per_byte=bits, ring_bytes=ring,
-                   service_s=service or (lambda m: 0.0), to_device=to_device, to_host=to_host)
+    line = SimLine(
+        Responder(dev),
+        bits_per_byte=bits,
+        ring_bytes=ring,
+        service_s=service or (lambda m: 0.0),
+        to_device=to_device,
+        to_host=to_host,
+    )
     link = Link(line, clock=line.clock, window_bytes=ring, ack_delay_max_ms=dev.ack_delay_ms)
     info = link.hello(g.Hello(g.PROTOCOL_VERSION, g.SCHEMA_HASH))
     link.configure(window_bytes=info.rx_window_bytes, ack_delay_max_ms=info.ack_delay_max_ms)
@@ -140,9 +160,10 @@ def test_1kb_upload_runs_near_the_line_rate_on_simavr_pacing():
 def test_slow_eeprom_device_paces_the_host_without_overflow_or_retransmits():
     # 3.3 ms per EEPROM byte: the device acks each chunk only once stored.
     dev = MiniDevice(ack_delay_ms=250)
+
     def service(m):
-        return (0.0033 * len(m.data) if m is not None and m.NAME == "UPLOAD_DATA"
-                   else 0.0)
+        return 0.0033 * len(m.data) if m is not None and m.NAME == "UPLOAD_DATA" else 0.0
+
     dev, line, link = make(dev, service=service)
     table = table_bytes(1024)
     start = line.clock()
@@ -164,7 +185,7 @@ def test_a_lost_request_is_recovered_exactly_once(lost):
     pend = link.pipeline(upload_requests(table))
     assert all(p.error is None for p in pend)
     assert dev.table == table
-    chunks = [table[i:i + CHUNK] for i in range(0, len(table), CHUNK)]
+    chunks = [table[i : i + CHUNK] for i in range(0, len(table), CHUNK)]
     assert data_executions(dev) == chunks  # in order, none twice, none missing
 
 
@@ -200,8 +221,10 @@ def test_duplicate_of_a_refused_request_repeats_the_error():
 
 def test_corrupted_frames_in_both_directions_are_survived():
     flip = {2, 7, 11}
-    dev, line, link = make(to_device=lambda i, w: corrupt(w) if i in flip else w,
-                           to_host=lambda i, w: corrupt(w) if i in flip else w)
+    dev, line, link = make(
+        to_device=lambda i, w: corrupt(w) if i in flip else w,
+        to_host=lambda i, w: corrupt(w) if i in flip else w,
+    )
     table = table_bytes(1000)
     pend = link.pipeline(upload_requests(table))
     assert all(p.error is None for p in pend) and dev.table == table
@@ -259,19 +282,24 @@ def test_async_messages_are_collected_and_losses_counted():
 
 
 @settings(max_examples=40, deadline=None)
-@given(st.sets(st.integers(1, 60), max_size=3), st.sets(st.integers(0, 60), max_size=3),
-       st.sets(st.integers(1, 60), max_size=2), st.integers(1, 1200))
+@given(
+    st.sets(st.integers(1, 60), max_size=3),
+    st.sets(st.integers(0, 60), max_size=3),
+    st.sets(st.integers(1, 60), max_size=2),
+    st.integers(1, 1200),
+)
 def test_random_losses_never_break_exactly_once_in_order_delivery(drop_tx, drop_rx, flip, n):
     # At most 8 frames are lost in all, so with 12 retries no request can run out of them.
     dev, line, link = make(
         to_device=lambda i, w: None if i in drop_tx else corrupt(w) if i in flip else w,
-        to_host=lambda i, w: None if i in drop_rx else w)
+        to_host=lambda i, w: None if i in drop_rx else w,
+    )
     link.retries = 12
     table = table_bytes(n, seed=n)
     pend = link.pipeline(upload_requests(table))
     assert all(p.done and p.error is None for p in pend)
     assert dev.table == table
-    assert data_executions(dev) == [table[i:i + CHUNK] for i in range(0, n, CHUNK)]
+    assert data_executions(dev) == [table[i : i + CHUNK] for i in range(0, n, CHUNK)]
     assert line.stats.ring_overflow_bytes == 0
 
 
@@ -324,8 +352,11 @@ def test_upload_requests_split_the_table_in_order():
 
 def test_incompatible_device_is_refused_naming_both_sides():
     info = g.Info(1, 0x1A2B3C4D, 0, 1, 0, 0, 1, 0x1E950F, 10000, 480, 256, 64, 250, 15, 0)
-    with pytest.raises(DeviceError, match=rf"/dev/ttyACM0 speaks protocol 1 schema 0x1A2B3C4D; "
-                       rf"this uktool speaks protocol 1 schema 0x{g.SCHEMA_HASH:08X}"):
+    with pytest.raises(
+        DeviceError,
+        match=rf"/dev/ttyACM0 speaks protocol 1 schema 0x1A2B3C4D; "
+        rf"this uktool speaks protocol 1 schema 0x{g.SCHEMA_HASH:08X}",
+    ):
         check_compatible(info, "/dev/ttyACM0")
     check_compatible(dataclasses.replace(info, schema_hash=g.SCHEMA_HASH))  # no error
 
@@ -375,8 +406,9 @@ def test_hello_adopts_the_device_window_and_reply_time():
 
 def test_lost_request_and_lost_gap_nak_cost_one_timeout():
     # to_device 1 = UPLOAD_BEGIN (lost); to_host 1 = the SEQ_GAP NAK it causes (lost too).
-    dev, line, link = make(to_device=lambda i, w: None if i == 1 else w,
-                           to_host=lambda i, w: None if i == 1 else w)
+    dev, line, link = make(
+        to_device=lambda i, w: None if i == 1 else w, to_host=lambda i, w: None if i == 1 else w
+    )
     table = table_bytes(1024)
     start = line.clock()
     pend = link.pipeline(upload_requests(table))

@@ -93,10 +93,12 @@ def test_error_naks_consume_the_seq():
     assert replies(resp, g.ParamDefaults(), 1) == [(1, g.Nak(E.ILLEGAL_STATE, 2))]
     short = codec.encode_frame(g.ParamSet.TYPE, 2, b"\x01")
     assert [codec.decode(f + b"\x00") for f in resp.feed(short).split(b"\x00")[:-1]] == [
-        (2, g.Nak(E.BAD_LENGTH, 3))]
+        (2, g.Nak(E.BAD_LENGTH, 3))
+    ]
     unknown = codec.encode_frame(0x3F, 3, b"")
     assert [codec.decode(f + b"\x00") for f in resp.feed(unknown).split(b"\x00")[:-1]] == [
-        (3, g.Nak(E.UNKNOWN_MESSAGE, 4))]
+        (3, g.Nak(E.UNKNOWN_MESSAGE, 4))
+    ]
     assert resp.next_seq == 4
 
 
@@ -110,7 +112,8 @@ def test_estop_with_a_payload_acts_and_is_refused_for_its_length():
     rec, resp = session(0)
     wire = codec.encode_frame(g.Estop.TYPE, 1, b"\x07")
     assert [codec.decode(f + b"\x00") for f in resp.feed(wire).split(b"\x00")[:-1]] == [
-        (1, g.Nak(E.BAD_LENGTH, 2))]
+        (1, g.Nak(E.BAD_LENGTH, 2))
+    ]
     assert [m.NAME for m in rec.calls[1:]] == ["ESTOP"]  # after HELLO: the ESTOP, once
 
 

@@ -12,8 +12,14 @@ from uktool.wire.params import SPECS, controller_to_raw, parse_value, raw_to_rea
 
 def test_every_parameter_of_the_definition_is_known_with_its_format():
     assert list(SPECS) == [p[1] for p in g.PARAMS]
-    assert {n for n, s in SPECS.items() if s.q16} == {"kp", "ki", "kx", "ff_left", "ff_right",
-                                                        "stop_ramp"}
+    assert {n for n, s in SPECS.items() if s.q16} == {
+        "kp",
+        "ki",
+        "kx",
+        "ff_left",
+        "ff_right",
+        "stop_ramp",
+    }
 
 
 def test_q16_values_convert_exactly_and_round_trip():
@@ -27,14 +33,23 @@ def test_q16_values_convert_exactly_and_round_trip():
 
 
 def test_whole_number_parameters_refuse_fractions_and_out_of_range_values():
-    with pytest.raises(InputError, match=r"m\.yaml: controller\.deadband_left: must be a whole "
-                                         r"number of PWM, got 2\.5"):
+    with pytest.raises(
+        InputError,
+        match=r"m\.yaml: controller\.deadband_left: must be a whole "
+        r"number of PWM, got 2\.5",
+    ):
         controller_to_raw({"deadband_left": 2.5}, "m.yaml")
-    with pytest.raises(InputError, match=r"controller\.kp: must be in \[0, 256\] PWM per "
-                                         r"\(count/tick\), got 300"):
+    with pytest.raises(
+        InputError,
+        match=r"controller\.kp: must be in \[0, 256\] PWM per "
+        r"\(count/tick\), got 300",
+    ):
         controller_to_raw({"kp": 300}, "m.yaml")
-    with pytest.raises(InputError, match=r"controller\.pwm_limit: must be in \[0, 1024\] PWM, "
-                                         r"got -1"):
+    with pytest.raises(
+        InputError,
+        match=r"controller\.pwm_limit: must be in \[0, 1024\] PWM, "
+        r"got -1",
+    ):
         controller_to_raw({"pwm_limit": -1}, "m.yaml")
     with pytest.raises(InputError, match=r"controller\.nope: unknown device parameter"):
         controller_to_raw({"nope": 1}, "m.yaml")
@@ -42,10 +57,12 @@ def test_whole_number_parameters_refuse_fractions_and_out_of_range_values():
 
 def test_workflow_device_params_is_the_shared_conversion():
     values = {"kp": 19.65, "deadband_right": 69, "polarity": 3}
-    assert device_params(values, "m.yaml") == controller_to_raw(values, "m.yaml") == {
-        "kp": round(19.65 * 65536), "deadband_right": 69, "polarity": 3}
-    assert raw_to_real(controller_to_raw(values, "m.yaml"))["kp"] == pytest.approx(19.65,
-                                                                                  abs=1e-5)
+    assert (
+        device_params(values, "m.yaml")
+        == controller_to_raw(values, "m.yaml")
+        == {"kp": round(19.65 * 65536), "deadband_right": 69, "polarity": 3}
+    )
+    assert raw_to_real(controller_to_raw(values, "m.yaml"))["kp"] == pytest.approx(19.65, abs=1e-5)
 
 
 def test_command_line_values_parse_or_fail_naming_the_parameter():

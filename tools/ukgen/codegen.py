@@ -12,11 +12,21 @@ from pprint import pformat
 
 from ukgen.definition import Definition, EnumDef, definition_path, load
 
-CPP_TYPES = {"u8": "uint8_t", "i8": "int8_t", "u16": "uint16_t", "i16": "int16_t",
-             "u32": "uint32_t", "i32": "int32_t"}
+CPP_TYPES = {
+    "u8": "uint8_t",
+    "i8": "int8_t",
+    "u16": "uint16_t",
+    "i16": "int16_t",
+    "u32": "uint32_t",
+    "i32": "int32_t",
+}
 PARAM_TYPE_CODES = {"u8": 0, "i8": 1, "u16": 2, "i16": 3, "u32": 4, "i32": 5}
-PY_ENUM_NAMES = {"error": "ErrorCode", "event": "EventCode", "fault": "Fault",
-                 "telemetry": "TelemetryFlag"}
+PY_ENUM_NAMES = {
+    "error": "ErrorCode",
+    "event": "EventCode",
+    "fault": "Fault",
+    "telemetry": "TelemetryFlag",
+}
 OUTCOME_NOOP = 0xFE
 BANNER = "GENERATED from protocol/uktool-protocol.yaml by tools/ukgen/codegen.py; do not edit."
 
@@ -24,8 +34,10 @@ BANNER = "GENERATED from protocol/uktool-protocol.yaml by tools/ukgen/codegen.py
 # Paths of the generated files in the source tree rooted at `root`.
 def output_paths(root: Path) -> tuple[Path, Path]:
     """(C++ header, Python module) paths under `root`."""
-    return (root / "firmware" / "include" / "uk_protocol.h",
-            root / "host" / "uktool" / "wire" / "generated.py")
+    return (
+        root / "firmware" / "include" / "uk_protocol.h",
+        root / "host" / "uktool" / "wire" / "generated.py",
+    )
 
 
 # CamelCase name of an enum for the C++ side.
@@ -73,9 +85,11 @@ def _cpp_layouts(d: Definition) -> list[str]:
             out.append(f"constexpr bool READ_ONLY = {str(m.read_only).lower()};")
             out.append(f"constexpr bool SESSIONLESS = {str(m.sessionless).lower()};")
         for f in m.fields:
-            out.append(f"constexpr uint8_t OFF_{f.name.upper()} = {f.offset};  // {f.type}"
-                       + (f" [{f.min_len}..{f.size}]" if f.type == "bytes" else "")
-                       + (f" {f.unit}" if f.unit else ""))
+            out.append(
+                f"constexpr uint8_t OFF_{f.name.upper()} = {f.offset};  // {f.type}"
+                + (f" [{f.min_len}..{f.size}]" if f.type == "bytes" else "")
+                + (f" {f.unit}" if f.unit else "")
+            )
         out.append("}")
     return [*out, "}  // namespace msg", ""]
 
@@ -83,17 +97,25 @@ def _cpp_layouts(d: Definition) -> list[str]:
 # Parameter ids and the min/max/default table as plain const arrays.
 def _cpp_params(d: Definition) -> list[str]:
     n = len(d.params)
-    out = ["// Parameters: ids, and plain arrays indexed 0..PARAM_COUNT-1 in id order.",
-           f"constexpr uint8_t PARAM_COUNT = {n};", "namespace param {"]
+    out = [
+        "// Parameters: ids, and plain arrays indexed 0..PARAM_COUNT-1 in id order.",
+        f"constexpr uint8_t PARAM_COUNT = {n};",
+        "namespace param {",
+    ]
     out += [f"constexpr uint8_t {p.name.upper()} = {p.id};  // {p.type} {p.unit}" for p in d.params]
     out += ["}", "// Storage type codes used in PARAM_TYPE."]
-    out += ["enum class ParamType : uint8_t { "
-            + ", ".join(f"{k.upper()} = {v}" for k, v in PARAM_TYPE_CODES.items()) + " };"]
-    arrays = (("uint8_t", "PARAM_ID", [str(p.id) for p in d.params]),
-              ("uint8_t", "PARAM_TYPE", [str(PARAM_TYPE_CODES[p.type]) for p in d.params]),
-              ("int32_t", "PARAM_MIN", [_i32(p.min) for p in d.params]),
-              ("int32_t", "PARAM_MAX", [_i32(p.max) for p in d.params]),
-              ("int32_t", "PARAM_DEFAULT", [_i32(p.default) for p in d.params]))
+    out += [
+        "enum class ParamType : uint8_t { "
+        + ", ".join(f"{k.upper()} = {v}" for k, v in PARAM_TYPE_CODES.items())
+        + " };"
+    ]
+    arrays = (
+        ("uint8_t", "PARAM_ID", [str(p.id) for p in d.params]),
+        ("uint8_t", "PARAM_TYPE", [str(PARAM_TYPE_CODES[p.type]) for p in d.params]),
+        ("int32_t", "PARAM_MIN", [_i32(p.min) for p in d.params]),
+        ("int32_t", "PARAM_MAX", [_i32(p.max) for p in d.params]),
+        ("int32_t", "PARAM_DEFAULT", [_i32(p.default) for p in d.params]),
+    )
     for t, name, vals in arrays:
         out.append(f"const {t} {name}[PARAM_COUNT] UK_PROGMEM = {{{', '.join(vals)}}};")
     return [*out, ""]
@@ -104,29 +126,44 @@ def _cpp_legality(d: Definition) -> list[str]:
     states = [v[0] for v in d.enum("state").values]
     errors = {n: v for n, v, _ in d.enum("error").values}
     reqs = [m for m in d.messages if m.kind == "REQUEST"]
-    out = [f"// Request legality: OUTCOME_OK executes, OUTCOME_NOOP acks without effect, other "
-           f"values are the Error to NAK with. Columns: {', '.join(states)}.",
-           "constexpr uint8_t OUTCOME_OK = 0;",
-           f"constexpr uint8_t OUTCOME_NOOP = 0x{OUTCOME_NOOP:02X};",
-           f"constexpr uint8_t REQUEST_COUNT = {len(reqs)};",
-           "const uint8_t REQUEST_TYPES[REQUEST_COUNT] UK_PROGMEM = {"
-           + ", ".join(f"0x{m.id:02X}" for m in reqs) + "};",
-           "const uint8_t LEGALITY[REQUEST_COUNT][STATE_COUNT] UK_PROGMEM = {"]
+    out = [
+        f"// Request legality: OUTCOME_OK executes, OUTCOME_NOOP acks without effect, other "
+        f"values are the Error to NAK with. Columns: {', '.join(states)}.",
+        "constexpr uint8_t OUTCOME_OK = 0;",
+        f"constexpr uint8_t OUTCOME_NOOP = 0x{OUTCOME_NOOP:02X};",
+        f"constexpr uint8_t REQUEST_COUNT = {len(reqs)};",
+        "const uint8_t REQUEST_TYPES[REQUEST_COUNT] UK_PROGMEM = {"
+        + ", ".join(f"0x{m.id:02X}" for m in reqs)
+        + "};",
+        "const uint8_t LEGALITY[REQUEST_COUNT][STATE_COUNT] UK_PROGMEM = {",
+    ]
     for m in reqs:
-        cells = [0 if c == "ok" else OUTCOME_NOOP if c == "noop" else errors[c]
-                 for c in d.legality[m.name]]
+        cells = [
+            0 if c == "ok" else OUTCOME_NOOP if c == "noop" else errors[c]
+            for c in d.legality[m.name]
+        ]
         out.append("    {" + ", ".join(f"{c}" for c in cells) + f"}},  // {m.name}")
-    out += ["};", "",
-            "// Index of a request type in REQUEST_TYPES and LEGALITY (REQUEST_COUNT if none).",
-            "inline uint8_t request_index(uint8_t type) {", "    switch (type) {"]
+    out += [
+        "};",
+        "",
+        "// Index of a request type in REQUEST_TYPES and LEGALITY (REQUEST_COUNT if none).",
+        "inline uint8_t request_index(uint8_t type) {",
+        "    switch (type) {",
+    ]
     out += [f"    case 0x{m.id:02X}: return {i};  // {m.name}" for i, m in enumerate(reqs)]
     out += ["    default: return REQUEST_COUNT;", "    }", "}", ""]
-    for flag, label in (("read_only", "changes nothing (executed again when duplicated)"),
-                        ("sessionless", "is served before a matching HELLO")):
+    for flag, label in (
+        ("read_only", "changes nothing (executed again when duplicated)"),
+        ("sessionless", "is served before a matching HELLO"),
+    ):
         names = [m for m in reqs if getattr(m, flag)]
-        out += [f"// True if the request type {label}.",
-                f"inline bool is_{flag}(uint8_t type) {{",
-                "    return " + " || ".join(f"type == 0x{m.id:02X}" for m in names) + ";", "}", ""]
+        out += [
+            f"// True if the request type {label}.",
+            f"inline bool is_{flag}(uint8_t type) {{",
+            "    return " + " || ".join(f"type == 0x{m.id:02X}" for m in names) + ";",
+            "}",
+            "",
+        ]
     return out
 
 
@@ -163,30 +200,43 @@ def _cpp_helpers() -> list[str]:
 def render_cpp(d: Definition) -> str:
     """The text of firmware/include/uk_protocol.h."""
     p, lk = d.protocol, d.link
-    out = [f"// {BANNER}", f"// Schema hash 0x{d.schema_hash:08X}. See protocol/spec.md.",
-           "#ifndef UK_PROTOCOL_H", "#define UK_PROTOCOL_H", "", "#include <stdint.h>", "",
-           "// Define UK_PROGMEM as PROGMEM before including this header to keep tables in flash.",
-           "#ifndef UK_PROGMEM", "#define UK_PROGMEM", "#endif", "",
-           "namespace uk {", "namespace proto {", "",
-           f"constexpr uint8_t PROTOCOL_VERSION = {p['version']};",
-           f"constexpr uint32_t SCHEMA_HASH = 0x{d.schema_hash:08X}u;",
-           f"constexpr uint32_t BAUD = {p['baud']}u;",
-           "// Largest frame on the wire (delimiter included) and body (type, seq, payload, CRC).",
-           f"constexpr uint8_t MAX_FRAME_BYTES = {p['max_frame_bytes']};",
-           f"constexpr uint8_t MAX_BODY_BYTES = {p['max_body_bytes']};",
-           f"constexpr uint8_t HEADER_BYTES = {p['header_bytes']};",
-           f"constexpr uint8_t CRC_BYTES = {p['crc_bytes']};",
-           f"constexpr uint8_t MAX_PAYLOAD_BYTES = {p['max_payload_bytes']};",
-           f"constexpr uint8_t DELIMITER = {p['delimiter']};",
-           "constexpr uint8_t OFF_TYPE = 0;  // body byte offsets",
-           "constexpr uint8_t OFF_SEQ = 1;",
-           "constexpr uint8_t OFF_PAYLOAD = 2;",
-           "// CRC-16/MCRF4XX (avr-libc _crc_ccitt_update) and CRC-32/ISO-HDLC (zlib).",
-           f"constexpr uint16_t CRC16_INIT = 0x{p['crc16']['init']:04X};",
-           f"constexpr uint16_t CRC16_POLY_REFLECTED = 0x{p['crc16']['poly_reflected']:04X};",
-           f"constexpr uint16_t CRC16_CHECK = 0x{p['crc16']['check']:04X};",
-           f"constexpr uint32_t CRC32_POLY_REFLECTED = 0x{p['crc32']['poly_reflected']:08X}u;",
-           f"constexpr uint32_t CRC32_CHECK = 0x{p['crc32']['check']:08X}u;", ""]
+    out = [
+        f"// {BANNER}",
+        f"// Schema hash 0x{d.schema_hash:08X}. See protocol/spec.md.",
+        "#ifndef UK_PROTOCOL_H",
+        "#define UK_PROTOCOL_H",
+        "",
+        "#include <stdint.h>",
+        "",
+        "// Define UK_PROGMEM as PROGMEM before including this header to keep tables in flash.",
+        "#ifndef UK_PROGMEM",
+        "#define UK_PROGMEM",
+        "#endif",
+        "",
+        "namespace uk {",
+        "namespace proto {",
+        "",
+        f"constexpr uint8_t PROTOCOL_VERSION = {p['version']};",
+        f"constexpr uint32_t SCHEMA_HASH = 0x{d.schema_hash:08X}u;",
+        f"constexpr uint32_t BAUD = {p['baud']}u;",
+        "// Largest frame on the wire (delimiter included) and body (type, seq, payload, CRC).",
+        f"constexpr uint8_t MAX_FRAME_BYTES = {p['max_frame_bytes']};",
+        f"constexpr uint8_t MAX_BODY_BYTES = {p['max_body_bytes']};",
+        f"constexpr uint8_t HEADER_BYTES = {p['header_bytes']};",
+        f"constexpr uint8_t CRC_BYTES = {p['crc_bytes']};",
+        f"constexpr uint8_t MAX_PAYLOAD_BYTES = {p['max_payload_bytes']};",
+        f"constexpr uint8_t DELIMITER = {p['delimiter']};",
+        "constexpr uint8_t OFF_TYPE = 0;  // body byte offsets",
+        "constexpr uint8_t OFF_SEQ = 1;",
+        "constexpr uint8_t OFF_PAYLOAD = 2;",
+        "// CRC-16/MCRF4XX (avr-libc _crc_ccitt_update) and CRC-32/ISO-HDLC (zlib).",
+        f"constexpr uint16_t CRC16_INIT = 0x{p['crc16']['init']:04X};",
+        f"constexpr uint16_t CRC16_POLY_REFLECTED = 0x{p['crc16']['poly_reflected']:04X};",
+        f"constexpr uint16_t CRC16_CHECK = 0x{p['crc16']['check']:04X};",
+        f"constexpr uint32_t CRC32_POLY_REFLECTED = 0x{p['crc32']['poly_reflected']:08X}u;",
+        f"constexpr uint32_t CRC32_CHECK = 0x{p['crc32']['check']:08X}u;",
+        "",
+    ]
     for key in ("max_window_frames", "rto_min_ms", "rto_max_ms", "retries", "boot_wait_ms"):
         out.append(f"constexpr {_uint_for(int(lk[key]))} LINK_{key.upper()} = {lk[key]};")
     out.append("")
@@ -224,11 +274,17 @@ def _py_classes(d: Definition) -> list[str]:
     out: list[str] = []
     for m in d.messages:
         doc = textwrap.fill(f"{m.name}: {m.doc}", width=92, subsequent_indent="    ")
-        out += ["", "", "@dataclass(frozen=True)", f"class {_camel(m.name.lower())}:",
-                f'    """{doc}"""', "",
-                f"    TYPE: ClassVar[int] = 0x{m.id:02X}",
-                f"    NAME: ClassVar[str] = {m.name!r}",
-                f"    KIND: ClassVar[str] = {m.kind!r}"]
+        out += [
+            "",
+            "",
+            "@dataclass(frozen=True)",
+            f"class {_camel(m.name.lower())}:",
+            f'    """{doc}"""',
+            "",
+            f"    TYPE: ClassVar[int] = 0x{m.id:02X}",
+            f"    NAME: ClassVar[str] = {m.name!r}",
+            f"    KIND: ClassVar[str] = {m.kind!r}",
+        ]
         for f in m.fields:
             out.append(f"    {f.name}: {'bytes' if f.type == 'bytes' else 'int'}")
     out += ["", "", "MESSAGE_CLASSES: dict[int, type] = {"]
@@ -239,13 +295,20 @@ def _py_classes(d: Definition) -> list[str]:
 # Render the whole Python module.
 def render_py(d: Definition) -> str:
     """The text of host/uktool/wire/generated.py."""
-    out = [f'"""{BANNER}"""', "", "from __future__ import annotations", "",
-           "from dataclasses import dataclass", "from enum import IntEnum, IntFlag",
-           "from typing import ClassVar", "",
-           f"PROTOCOL_VERSION = {d.protocol['version']}",
-           f"SCHEMA_HASH = 0x{d.schema_hash:08X}",
-           f"PROTOCOL = {pformat(d.protocol, width=90, sort_dicts=False)}",
-           f"LINK = {pformat(d.link, width=90, sort_dicts=False)}"]
+    out = [
+        f'"""{BANNER}"""',
+        "",
+        "from __future__ import annotations",
+        "",
+        "from dataclasses import dataclass",
+        "from enum import IntEnum, IntFlag",
+        "from typing import ClassVar",
+        "",
+        f"PROTOCOL_VERSION = {d.protocol['version']}",
+        f"SCHEMA_HASH = 0x{d.schema_hash:08X}",
+        f"PROTOCOL = {pformat(d.protocol, width=90, sort_dicts=False)}",
+        f"LINK = {pformat(d.link, width=90, sort_dicts=False)}",
+    ]
     out += [f"{name} = {value}" for name, value, _ in d.constants]
     for e in d.enums:
         out += _py_enum(e, flag=False)
@@ -253,23 +316,35 @@ def render_py(d: Definition) -> str:
     out += [f"    {m.name} = 0x{m.id:02X}" for m in d.messages]
     for f in d.flags:
         out += _py_enum(f, flag=True)
-    out += ["", "", "# name -> (id, kind, reply, min_len, max_len, fields, read_only,",
-            "#         sessionless); field = (name, type, offset, size, min_len, enum, flags)",
-            "MESSAGES = {"]
+    out += [
+        "",
+        "",
+        "# name -> (id, kind, reply, min_len, max_len, fields, read_only,",
+        "#         sessionless); field = (name, type, offset, size, min_len, enum, flags)",
+        "MESSAGES = {",
+    ]
     for m in d.messages:
-        fields = tuple((f.name, f.type, f.offset, f.size, f.min_len, f.enum, f.flags)
-                       for f in m.fields)
-        out.append(f"    {m.name!r}: (0x{m.id:02X}, {m.kind!r}, {m.reply!r}, {m.min_len}, "
-                   f"{m.max_len}, (")
+        fields = tuple(
+            (f.name, f.type, f.offset, f.size, f.min_len, f.enum, f.flags) for f in m.fields
+        )
+        out.append(
+            f"    {m.name!r}: (0x{m.id:02X}, {m.kind!r}, {m.reply!r}, {m.min_len}, {m.max_len}, ("
+        )
         out += [f"        {fd!r}," for fd in fields]
         out.append(f"    ), {m.read_only!r}, {m.sessionless!r}),")
     out += ["}"]
     out += _py_classes(d)
     out += ["", "# (id, name, type, unit, min, max, default, format)", "PARAMS = ("]
-    out += [f"    {(p.id, p.name, p.type, p.unit, p.min, p.max, p.default, p.format)!r},"
-            for p in d.params]
-    out += [")", "", "# request name -> outcome per State value: 'ok', 'noop' or an ErrorCode name",
-            "LEGALITY = {"]
+    out += [
+        f"    {(p.id, p.name, p.type, p.unit, p.min, p.max, p.default, p.format)!r},"
+        for p in d.params
+    ]
+    out += [
+        ")",
+        "",
+        "# request name -> outcome per State value: 'ok', 'noop' or an ErrorCode name",
+        "LEGALITY = {",
+    ]
     for k, v in d.legality.items():
         out.append(f"    {k!r}: (")
         out.append("        " + ", ".join(repr(c) for c in v) + ",")

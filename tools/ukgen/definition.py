@@ -144,8 +144,13 @@ def _message(src: str, i: int, raw: dict[str, Any], max_payload: int) -> Message
         fw = f"{where}.fields[{j}]"
         ftype = str(f.get("type"))
         common = dict(
-            name=str(f["name"]), type=ftype, offset=offset, enum=f.get("enum"),
-            flags=f.get("flags"), unit=f.get("unit"), doc=str(f.get("doc", "")),
+            name=str(f["name"]),
+            type=ftype,
+            offset=offset,
+            enum=f.get("enum"),
+            flags=f.get("flags"),
+            unit=f.get("unit"),
+            doc=str(f.get("doc", "")),
         )
         if ftype == "bytes":
             if j != len(raw_fields) - 1:
@@ -162,9 +167,18 @@ def _message(src: str, i: int, raw: dict[str, Any], max_payload: int) -> Message
         raise InputError(src, where, f"payload of {name} is {offset} bytes, over {max_payload}")
     variable = bool(fields) and fields[-1].type == "bytes"
     min_len = offset - fields[-1].size + fields[-1].min_len if variable else offset
-    return MessageDef(name, mid, kind, raw.get("reply"), tuple(fields), min_len, offset,
-                      str(raw.get("doc", "")), bool(raw.get("read_only", False)),
-                      bool(raw.get("sessionless", False)))
+    return MessageDef(
+        name,
+        mid,
+        kind,
+        raw.get("reply"),
+        tuple(fields),
+        min_len,
+        offset,
+        str(raw.get("doc", "")),
+        bool(raw.get("read_only", False)),
+        bool(raw.get("sessionless", False)),
+    )
 
 
 # Read a named enum or flag set.
@@ -175,8 +189,10 @@ def _enum(name: str, raw: dict[str, Any], key: str) -> EnumDef:
 
 # Check that ids and names are unique and references resolve.
 def _check(src: str, d: Definition) -> None:
-    for label, items in (("messages", [(m.name, m.id) for m in d.messages]),
-                         ("params", [(p.name, p.id) for p in d.params])):
+    for label, items in (
+        ("messages", [(m.name, m.id) for m in d.messages]),
+        ("params", [(p.name, p.id) for p in d.params]),
+    ):
         names = [n for n, _ in items]
         ids = [i for _, i in items]
         for n in names:
@@ -198,8 +214,9 @@ def _check(src: str, d: Definition) -> None:
         if name not in known:
             raise InputError(src, f"legality.{name}", "not a message")
         if len(row) != len(states):
-            raise InputError(src, f"legality.{name}",
-                             f"needs {len(states)} entries, got {len(row)}")
+            raise InputError(
+                src, f"legality.{name}", f"needs {len(states)} entries, got {len(row)}"
+            )
         for cell in row:
             if cell not in ("ok", "noop") and cell not in errors:
                 raise InputError(src, f"legality.{name}", f"unknown outcome {cell!r}")
@@ -214,19 +231,30 @@ def _check(src: str, d: Definition) -> None:
 def build(doc: dict[str, Any], src: str = "uktool-protocol.yaml") -> Definition:
     """Turn the parsed YAML document into a checked Definition."""
     proto = doc["protocol"]
-    messages = tuple(_message(src, i, m, int(proto["max_payload_bytes"]))
-                     for i, m in enumerate(doc["messages"]))
+    messages = tuple(
+        _message(src, i, m, int(proto["max_payload_bytes"])) for i, m in enumerate(doc["messages"])
+    )
     params = tuple(
-        ParamDef(int(p["id"]), str(p["name"]), str(p["type"]), str(p.get("unit", "")),
-                 int(p["min"]), int(p["max"]), int(p["default"]), p.get("format"),
-                 str(p.get("doc", "")))
+        ParamDef(
+            int(p["id"]),
+            str(p["name"]),
+            str(p["type"]),
+            str(p.get("unit", "")),
+            int(p["min"]),
+            int(p["max"]),
+            int(p["default"]),
+            p.get("format"),
+            str(p.get("doc", "")),
+        )
         for p in doc["params"]
     )
     d = Definition(
         protocol=dict(proto),
         link=dict(doc["link"]),
-        constants=tuple((str(c["name"]), int(c["value"]), str(c.get("doc", "")))
-                        for c in doc.get("constants", [])),
+        constants=tuple(
+            (str(c["name"]), int(c["value"]), str(c.get("doc", "")))
+            for c in doc.get("constants", [])
+        ),
         enums=tuple(_enum(n, e, "value") for n, e in doc["enums"].items()),
         flags=tuple(_enum(n, f, "bit") for n, f in doc["flags"].items()),
         messages=messages,

@@ -13,9 +13,13 @@ def generators() -> dict[str, Callable[[Path], Outputs]]:
     from ukgen import codegen, specgen, table_vectors, wire_vectors
     from ukgen.dynamics import derive
 
-    return {"codegen": codegen.outputs, "specgen": specgen.outputs,
-            "wire_vectors": wire_vectors.outputs, "table_vectors": table_vectors.outputs,
-            "dynamics": derive.outputs}
+    return {
+        "codegen": codegen.outputs,
+        "specgen": specgen.outputs,
+        "wire_vectors": wire_vectors.outputs,
+        "table_vectors": table_vectors.outputs,
+        "dynamics": derive.outputs,
+    }
 
 
 # Every generated file's path under `root` and the text it must have.
@@ -29,8 +33,9 @@ def expected(root: Path, only: list[str] | None = None) -> Outputs:
 
 # The paths whose text on disk differs from `files` (missing files included).
 def stale(files: Outputs) -> list[Path]:
-    return [p for p, text in files.items()
-            if not p.is_file() or p.read_text(encoding="utf-8") != text]
+    return [
+        p for p, text in files.items() if not p.is_file() or p.read_text(encoding="utf-8") != text
+    ]
 
 
 # Write the files that differ; returns the paths written.

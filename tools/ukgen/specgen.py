@@ -7,8 +7,11 @@ from pathlib import Path
 
 from ukgen.definition import Definition, MessageDef, definition_path, load
 
-KIND_TEXT = {"REQUEST": "host → device, request", "REPLY": "device → host, reply",
-             "ASYNC": "device → host, async"}
+KIND_TEXT = {
+    "REQUEST": "host → device, request",
+    "REPLY": "device → host, reply",
+    "ASYNC": "device → host, async",
+}
 
 
 # Wire size of a frame carrying `payload_len` payload bytes.
@@ -20,14 +23,21 @@ def wire_len(payload_len: int) -> int:
 
 # One message as a heading line and a field table.
 def _message(m: MessageDef) -> list[str]:
-    lens = (f"{m.min_len}" if m.min_len == m.max_len else f"{m.min_len}–{m.max_len}")
-    wire = (f"{wire_len(m.min_len)}" if m.min_len == m.max_len
-            else f"{wire_len(m.min_len)}–{wire_len(m.max_len)}")
+    lens = f"{m.min_len}" if m.min_len == m.max_len else f"{m.min_len}–{m.max_len}"
+    wire = (
+        f"{wire_len(m.min_len)}"
+        if m.min_len == m.max_len
+        else f"{wire_len(m.min_len)}–{wire_len(m.max_len)}"
+    )
     reply = f"; reply {m.reply}" if m.reply else ""
     reply += "; read-only" if m.read_only else ""
     reply += "; served without a session" if m.sessionless else ""
-    out = [f"### {m.name} (0x{m.id:02X})", "",
-           f"{KIND_TEXT[m.kind]}{reply}; payload {lens} bytes, {wire} on the wire. {m.doc}", ""]
+    out = [
+        f"### {m.name} (0x{m.id:02X})",
+        "",
+        f"{KIND_TEXT[m.kind]}{reply}; payload {lens} bytes, {wire} on the wire. {m.doc}",
+        "",
+    ]
     if not m.fields:
         return [*out, "No payload.", ""]
     out += ["| offset | field | type | unit | meaning |", "| --- | --- | --- | --- | --- |"]
@@ -46,15 +56,25 @@ def _messages(d: Definition) -> list[str]:
     for e in d.enums:
         if e.name in ("msg_kind", "state"):
             continue
-        out += [f"### `{e.name}` codes ({e.type})", "", "| value | name | meaning |",
-                "| --- | --- | --- |"]
+        out += [
+            f"### `{e.name}` codes ({e.type})",
+            "",
+            "| value | name | meaning |",
+            "| --- | --- | --- |",
+        ]
         out += [f"| {v} | `{n}` | {doc} |" for n, v, doc in e.values]
         out.append("")
     for f in d.flags:
-        out += [f"### `{f.name}` bits ({f.type})", "", "| bit | mask | name | meaning |",
-                "| --- | --- | --- | --- |"]
-        out += [f"| {b} | 0x{1 << b:0{2 if f.type == 'u8' else 4}X} | `{n}` | {doc} |"
-                for n, b, doc in f.values]
+        out += [
+            f"### `{f.name}` bits ({f.type})",
+            "",
+            "| bit | mask | name | meaning |",
+            "| --- | --- | --- | --- |",
+        ]
+        out += [
+            f"| {b} | 0x{1 << b:0{2 if f.type == 'u8' else 4}X} | `{n}` | {doc} |"
+            for n, b, doc in f.values
+        ]
         out.append("")
     return out
 
@@ -77,19 +97,22 @@ def _legality(d: Definition) -> list[str]:
 
 # The parameter table.
 def _params(d: Definition) -> list[str]:
-    out = ["| id | name | type | format | unit | min | max | default | meaning |",
-           "| --- " * 9 + "|"]
+    out = [
+        "| id | name | type | format | unit | min | max | default | meaning |",
+        "| --- " * 9 + "|",
+    ]
     for p in d.params:
-        out.append(f"| {p.id} | `{p.name}` | {p.type} | {p.format or ''} | {p.unit} | {p.min} "
-                   f"| {p.max} | {p.default} | {p.doc} |")
+        out.append(
+            f"| {p.id} | `{p.name}` | {p.type} | {p.format or ''} | {p.unit} | {p.min} "
+            f"| {p.max} | {p.default} | {p.doc} |"
+        )
     return out
 
 
 # Replace each GENERATED section of the spec text with freshly rendered tables.
 def render_spec(d: Definition, text: str) -> str:
     """spec.md with its GENERATED sections rewritten (the prose around them is kept)."""
-    sections = {"states": _states, "legality": _legality, "messages": _messages,
-                "params": _params}
+    sections = {"states": _states, "legality": _legality, "messages": _messages, "params": _params}
 
     def fill(match: re.Match[str]) -> str:
         name = match.group(1)

@@ -36,39 +36,69 @@ def _header(ticks: int, slope_shift: int = 0, curve_shift: int = 0) -> TableHead
 # The hand-designed tables: every kind, sign changes, boundaries, shifts, long varints, the end.
 def hand_tables() -> dict[str, tuple[str, Table]]:
     return {
-        "step_and_hold": ("a one-tick SLOPE step then SLOPE 0 holds; right wheel steps backwards",
-                          Table(_header(10), (Segment(SLOPE, 1, slope=3 * Q16 + 1234),
-                                              Segment(SLOPE, 9, slope=0)),
-                                (Segment(SLOPE, 1, slope=-2 * Q16 - 77),
-                                 Segment(SLOPE, 9, slope=0)))),
-        "ramp_through_zero": ("ramp up, KEEP continues the slope, ramp down through zero to "
-                              "negative rates and negative positions (floor of negatives)",
-                              Table(_header(24, slope_shift=8),
-                                    (Segment(SLOPE, 5, slope=300), Segment(KEEP, 3),
-                                     Segment(SLOPE, 16, slope=-700)),
-                                    (Segment(SLOPE, 8, slope=-250),
-                                     Segment(SLOPE, 16, slope=260)))),
-        "curves": ("SLOPE_CURVE, CURVE (slope continues), KEEP (jerk stops), CURVE negative, with "
-                   "both shifts set",
-                   Table(_header(40, slope_shift=12, curve_shift=4),
-                         (Segment(SLOPE_CURVE, 10, slope=50, curve=3000),
-                          Segment(CURVE, 10, curve=-6000), Segment(KEEP, 7),
-                          Segment(CURVE, 13, curve=2500)),
-                         (Segment(SLOPE_CURVE, 40, slope=-900, curve=123),))),
-        "one_tick": ("the shortest table: one tick, the end follows at once",
-                     Table(_header(1, slope_shift=16),
-                           (Segment(SLOPE, 1, slope=5),), (Segment(SLOPE, 1, slope=-5),))),
-        "long_varints": ("durations with 2- and 3-byte headers, payloads of up to 4 bytes, "
-                         "rates near the top of the format's range (8192 counts per tick)",
-                         Table(_header(8192, slope_shift=20),
-                               (Segment(SLOPE, 1, slope=2**25), Segment(SLOPE, 4095, slope=0),
-                                Segment(SLOPE, 4096, slope=-8000)),
-                               (Segment(SLOPE_CURVE, 4192, slope=-3, curve=-(2**14)),
-                                Segment(SLOPE_CURVE, 4000, slope=2**14, curve=2**7)))),
-        "max_shifts": ("both shifts at their maximum of 40",
-                       Table(_header(5, slope_shift=40, curve_shift=40),
-                             (Segment(SLOPE, 1, slope=1), Segment(SLOPE, 4, slope=0)),
-                             (Segment(SLOPE_CURVE, 5, slope=0, curve=-1),))),
+        "step_and_hold": (
+            "a one-tick SLOPE step then SLOPE 0 holds; right wheel steps backwards",
+            Table(
+                _header(10),
+                (Segment(SLOPE, 1, slope=3 * Q16 + 1234), Segment(SLOPE, 9, slope=0)),
+                (Segment(SLOPE, 1, slope=-2 * Q16 - 77), Segment(SLOPE, 9, slope=0)),
+            ),
+        ),
+        "ramp_through_zero": (
+            "ramp up, KEEP continues the slope, ramp down through zero to "
+            "negative rates and negative positions (floor of negatives)",
+            Table(
+                _header(24, slope_shift=8),
+                (Segment(SLOPE, 5, slope=300), Segment(KEEP, 3), Segment(SLOPE, 16, slope=-700)),
+                (Segment(SLOPE, 8, slope=-250), Segment(SLOPE, 16, slope=260)),
+            ),
+        ),
+        "curves": (
+            "SLOPE_CURVE, CURVE (slope continues), KEEP (jerk stops), CURVE negative, with "
+            "both shifts set",
+            Table(
+                _header(40, slope_shift=12, curve_shift=4),
+                (
+                    Segment(SLOPE_CURVE, 10, slope=50, curve=3000),
+                    Segment(CURVE, 10, curve=-6000),
+                    Segment(KEEP, 7),
+                    Segment(CURVE, 13, curve=2500),
+                ),
+                (Segment(SLOPE_CURVE, 40, slope=-900, curve=123),),
+            ),
+        ),
+        "one_tick": (
+            "the shortest table: one tick, the end follows at once",
+            Table(
+                _header(1, slope_shift=16),
+                (Segment(SLOPE, 1, slope=5),),
+                (Segment(SLOPE, 1, slope=-5),),
+            ),
+        ),
+        "long_varints": (
+            "durations with 2- and 3-byte headers, payloads of up to 4 bytes, "
+            "rates near the top of the format's range (8192 counts per tick)",
+            Table(
+                _header(8192, slope_shift=20),
+                (
+                    Segment(SLOPE, 1, slope=2**25),
+                    Segment(SLOPE, 4095, slope=0),
+                    Segment(SLOPE, 4096, slope=-8000),
+                ),
+                (
+                    Segment(SLOPE_CURVE, 4192, slope=-3, curve=-(2**14)),
+                    Segment(SLOPE_CURVE, 4000, slope=2**14, curve=2**7),
+                ),
+            ),
+        ),
+        "max_shifts": (
+            "both shifts at their maximum of 40",
+            Table(
+                _header(5, slope_shift=40, curve_shift=40),
+                (Segment(SLOPE, 1, slope=1), Segment(SLOPE, 4, slope=0)),
+                (Segment(SLOPE_CURVE, 5, slope=0, curve=-1),),
+            ),
+        ),
     }
 
 
@@ -79,13 +109,19 @@ def compiled_tables() -> dict[str, tuple[str, Table]]:
 
     robot = {"wheel_radius_m": 0.0325, "track_width_m": 0.2, "counts_per_rev": 1440}
     circle = compile_profile(synthetic.constant(0.075, 0.125, 26.0, **robot), CompileOptions())
-    eight = compile_profile(synthetic.figure_eight(8.0, lap_s=8.0, size_m=0.4, **robot),
-                            CompileOptions())
+    eight = compile_profile(
+        synthetic.figure_eight(8.0, lap_s=8.0, size_m=0.4, **robot), CompileOptions()
+    )
     return {
-        "circle_compiled": ("examples/circle.yaml's wheel speeds (0.075 left, 0.125 right m/s "
-                            "for 26 s) compiled at 1 mm/s", circle.table),
-        "figure_eight_compiled": ("an 8 s Gerono figure-eight compiled at 1 mm/s: mostly "
-                                  "SLOPE_CURVE segments", eight.table),
+        "circle_compiled": (
+            "examples/circle.yaml's wheel speeds (0.075 left, 0.125 right m/s "
+            "for 26 s) compiled at 1 mm/s",
+            circle.table,
+        ),
+        "figure_eight_compiled": (
+            "an 8 s Gerono figure-eight compiled at 1 mm/s: mostly SLOPE_CURVE segments",
+            eight.table,
+        ),
     }
 
 
@@ -107,17 +143,25 @@ def table_vector(name: str, description: str, table: Table) -> dict:
         "size_bytes": len(data),
         "crc32": zlib.crc32(data[:-4]),
         "header": {
-            "format_version": 1, "slope_shift": h.slope_shift, "curve_shift": h.curve_shift,
-            "period_us": h.period_us, "counts_per_rev": h.counts_per_rev,
-            "wheel_radius_um": h.wheel_radius_um, "track_width_um": h.track_width_um,
-            "total_ticks": h.total_ticks, "left_segments": len(table.left),
-            "right_segments": len(table.right), "left_bytes": left_bytes,
+            "format_version": 1,
+            "slope_shift": h.slope_shift,
+            "curve_shift": h.curve_shift,
+            "period_us": h.period_us,
+            "counts_per_rev": h.counts_per_rev,
+            "wheel_radius_um": h.wheel_radius_um,
+            "track_width_um": h.track_width_um,
+            "total_ticks": h.total_ticks,
+            "left_segments": len(table.left),
+            "right_segments": len(table.right),
+            "left_bytes": left_bytes,
             "right_bytes": right_bytes,
         },
         "segments": {side: [s.as_json() for s in table.wheel(side)] for side in ("left", "right")},
         **_outputs(table, run),
-        "after_end": {side: {"rate_q16": out[0], "position_q16": out[1]}
-                      for side, out in zip(("left", "right"), after, strict=True)},
+        "after_end": {
+            side: {"rate_q16": out[0], "position_q16": out[1]}
+            for side, out in zip(("left", "right"), after, strict=True)
+        },
     }
 
 
@@ -135,8 +179,15 @@ def _outputs(table: Table, run: dict) -> dict:
     marks |= set(range(0, total, 1000))
     points = []
     for k in sorted(m for m in marks if 0 <= m < total):
-        points.append({"tick": k, **{side: [run[side]["rate_q16"][k], run[side]["position_q16"][k]]
-                                     for side in ("left", "right")}})
+        points.append(
+            {
+                "tick": k,
+                **{
+                    side: [run[side]["rate_q16"][k], run[side]["position_q16"][k]]
+                    for side in ("left", "right")
+                },
+            }
+        )
     return {"checkpoints": points}
 
 
@@ -163,20 +214,30 @@ def bad_tables() -> dict[str, tuple[str, str, bytes]]:
     # left stream of step_and_hold: 04 <slope varint...>, 0x24 = 9 ticks SLOPE, 00
     trunc = bytearray(good)
     trunc[HEADER_BYTES + 1] |= 0x80  # the slope varint of segment 0 now never ends in time
-    bad["bad_varint"] = ("a varint that runs past the end of the left stream", "varint",
-                         _fix_crc(_run_on(bytes(trunc))))
+    bad["bad_varint"] = (
+        "a varint that runs past the end of the left stream",
+        "varint",
+        _fix_crc(_run_on(bytes(trunc))),
+    )
     zero = bytearray(good)
     zero[HEADER_BYTES] = 0x00  # segment 0 becomes SLOPE of 0 ticks
     bad["bad_zero_ticks"] = ("a segment of 0 ticks", "duration", _fix_crc(bytes(zero)))
-    short = encode_table(Table(_header(9), (Segment(SLOPE, 1, slope=1), Segment(SLOPE, 8)),
-                               (Segment(SLOPE, 9),)))
+    short = encode_table(
+        Table(_header(9), (Segment(SLOPE, 1, slope=1), Segment(SLOPE, 8)), (Segment(SLOPE, 9),))
+    )
     short = bytearray(short)
     struct.pack_into("<I", short, 24, 10)
-    bad["bad_duration_sum"] = ("left segments last 9 ticks, total_ticks is 10", "duration",
-                               _fix_crc(bytes(short)))
+    bad["bad_duration_sum"] = (
+        "left segments last 9 ticks, total_ticks is 10",
+        "duration",
+        _fix_crc(bytes(short)),
+    )
     extra = _with_left_stream(good, _left_stream(good) + b"\x04\x02", count_delta=0)
-    bad["bad_stream_length"] = ("two bytes after the declared left segments", "stream_length",
-                                _fix_crc(extra))
+    bad["bad_stream_length"] = (
+        "two bytes after the declared left segments",
+        "stream_length",
+        _fix_crc(extra),
+    )
     return bad
 
 
@@ -211,8 +272,13 @@ def build_vectors() -> dict[str, dict]:
     for name, (desc, table) in {**hand_tables(), **compiled_tables()}.items():
         docs[f"{name}.json"] = table_vector(name, desc, table)
     for name, (desc, check, data) in bad_tables().items():
-        docs[f"{name}.json"] = {"name": name, "description": desc, "hex": data.hex(),
-                                "size_bytes": len(data), "expect_error": check}
+        docs[f"{name}.json"] = {
+            "name": name,
+            "description": desc,
+            "hex": data.hex(),
+            "size_bytes": len(data),
+            "expect_error": check,
+        }
     return docs
 
 

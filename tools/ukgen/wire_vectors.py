@@ -65,9 +65,18 @@ def good_frames() -> list[dict[str, Any]]:
             wire = encode(msg, seq)
             payload = encode_payload(msg)
             body = bytes((lay.cls.TYPE, seq)) + payload
-            out.append({"name": name, "type": lay.cls.TYPE, "seq": seq, "fields": to_fields(msg),
-                        "payload_hex": payload.hex(), "body_hex": body.hex(),
-                        "crc16": f"0x{crc16(body):04X}", "wire_hex": wire.hex()})
+            out.append(
+                {
+                    "name": name,
+                    "type": lay.cls.TYPE,
+                    "seq": seq,
+                    "fields": to_fields(msg),
+                    "payload_hex": payload.hex(),
+                    "body_hex": body.hex(),
+                    "crc16": f"0x{crc16(body):04X}",
+                    "wire_hex": wire.hex(),
+                }
+            )
     return out
 
 
@@ -84,8 +93,12 @@ def outcome(stream: bytes) -> dict[str, Any]:
             entry["error"] = type(exc).__name__
         frames.append(entry)
     s = d.stats
-    return {"frames": frames, "bad_crc": s.bad_crc, "bad_frame": s.bad_frame,
-            "oversize": s.oversize}
+    return {
+        "frames": frames,
+        "bad_crc": s.bad_crc,
+        "bad_frame": s.bad_frame,
+        "oversize": s.oversize,
+    }
 
 
 # The bad-stream cases of bad_frames.json.
@@ -97,28 +110,50 @@ def bad_streams() -> list[dict[str, Any]]:
     bad_crc = bytearray(ping)
     bad_crc[-2] ^= 0x01
     cases = [
-        ("wrong_crc", "PING with one CRC bit flipped, then a good STATUS_GET",
-         bytes(bad_crc) + status),
-        ("truncated", "the first half of a STATUS_GET (its tail lost), then a good PING",
-         status[: len(status) // 2] + b"\x00" + ping),
-        ("truncated_no_delimiter", "a half frame running straight into a good PING: both lost",
-         status[: len(status) // 2] + ping),
-        ("oversize", "70 non-zero bytes then a delimiter, then a good PING",
-         bytes([0x41] * 70) + b"\x00" + ping),
+        (
+            "wrong_crc",
+            "PING with one CRC bit flipped, then a good STATUS_GET",
+            bytes(bad_crc) + status,
+        ),
+        (
+            "truncated",
+            "the first half of a STATUS_GET (its tail lost), then a good PING",
+            status[: len(status) // 2] + b"\x00" + ping,
+        ),
+        (
+            "truncated_no_delimiter",
+            "a half frame running straight into a good PING: both lost",
+            status[: len(status) // 2] + ping,
+        ),
+        (
+            "oversize",
+            "70 non-zero bytes then a delimiter, then a good PING",
+            bytes([0x41] * 70) + b"\x00" + ping,
+        ),
         ("max_size_ok", "a full 64-byte UPLOAD_DATA frame is accepted", data),
-        ("stray_delimiters", "delimiters before, between and after frames are ignored",
-         b"\x00\x00" + ping + b"\x00\x00\x00" + status + b"\x00"),
-        ("garbage_between", "line noise between two frames, ended by the next delimiter",
-         ping + bytes([0x13, 0x37, 0xFF, 0x80, 0x01]) + b"\x00" + status),
+        (
+            "stray_delimiters",
+            "delimiters before, between and after frames are ignored",
+            b"\x00\x00" + ping + b"\x00\x00\x00" + status + b"\x00",
+        ),
+        (
+            "garbage_between",
+            "line noise between two frames, ended by the next delimiter",
+            ping + bytes([0x13, 0x37, 0xFF, 0x80, 0x01]) + b"\x00" + status,
+        ),
         ("bad_cobs", "a COBS code byte pointing past the frame end", b"\x09\x02\x03\x00" + ping),
         ("too_short", "a valid COBS frame of 3 body bytes", b"\x04\x02\x03\x04\x00" + ping),
-        ("bad_length", "valid CRC but HELLO with a 2-byte payload: NAK BAD_LENGTH",
-         encode_frame(g.Hello.TYPE, 1, b"\x01\x02")),
-        ("unknown_type", "valid CRC, type 0x7F: NAK UNKNOWN_MESSAGE",
-         encode_frame(0x7F, 2, b"")),
+        (
+            "bad_length",
+            "valid CRC but HELLO with a 2-byte payload: NAK BAD_LENGTH",
+            encode_frame(g.Hello.TYPE, 1, b"\x01\x02"),
+        ),
+        ("unknown_type", "valid CRC, type 0x7F: NAK UNKNOWN_MESSAGE", encode_frame(0x7F, 2, b"")),
     ]
-    return [{"name": n, "description": d, "stream_hex": s.hex(), "expect": outcome(s)}
-            for n, d, s in cases]
+    return [
+        {"name": n, "description": d, "stream_hex": s.hex(), "expect": outcome(s)}
+        for n, d, s in cases
+    ]
 
 
 # JSON texts of both files.

@@ -16,8 +16,10 @@ CROSS_SHARE = 0.2  # the other encoder moving more than this share of the driven
 ENCODER_BIT = {"left": 1, "right": 2}
 MOTOR_BIT = {"left": 4, "right": 8}
 ENCODER_PINS = {"left": "D2 (A) and D4 (B)", "right": "D3 (A) and D5 (B)"}
-MOTOR_PINS = {"left": "OUT1/OUT2 (L298N) or AO1/AO2 (TB6612FNG)",
-              "right": "OUT3/OUT4 (L298N) or BO1/BO2 (TB6612FNG)"}
+MOTOR_PINS = {
+    "left": "OUT1/OUT2 (L298N) or AO1/AO2 (TB6612FNG)",
+    "right": "OUT3/OUT4 (L298N) or BO1/BO2 (TB6612FNG)",
+}
 
 
 class WiringError(ValueError):
@@ -41,23 +43,27 @@ class WheelDirection:
 
 
 # Check one wheel's run; raises WiringError when polarity cannot fix what was seen.
-def check_wheel(wheel: str, counts: int, other_counts: int, motor_forward: bool,
-                pwm: int) -> WheelDirection:
+def check_wheel(
+    wheel: str, counts: int, other_counts: int, motor_forward: bool, pwm: int
+) -> WheelDirection:
     other = "right" if wheel == "left" else "left"
     if abs(counts) < MIN_COUNTS:
         if abs(other_counts) >= MIN_COUNTS:
             raise WiringError(
                 f"driving the {wheel} motor moved the {other} encoder ({other_counts} counts) "
                 f"and not the {wheel} one: the encoder cables ({ENCODER_PINS['left']} vs "
-                f"{ENCODER_PINS['right']}) or the motor outputs are swapped between the sides")
+                f"{ENCODER_PINS['right']}) or the motor outputs are swapped between the sides"
+            )
         raise WiringError(
             f"the {wheel} encoder counted {counts} while its motor was driven at PWM {pwm}: "
             f"check the motor supply and the H-bridge, the encoder's 5 V and GND, and its "
-            f"signal wires on {ENCODER_PINS[wheel]}")
+            f"signal wires on {ENCODER_PINS[wheel]}"
+        )
     if abs(other_counts) > CROSS_SHARE * abs(counts):
         raise WiringError(
             f"driving the {wheel} motor also moved the {other} encoder ({other_counts} counts "
-            f"vs {counts}): is the robot on blocks, and are the encoder cables separate?")
+            f"vs {counts}): is the robot on blocks, and are the encoder cables separate?"
+        )
     moved = 1 if motor_forward else -1
     return WheelDirection(wheel, counts, other_counts, motor_forward, counts * moved > 0)
 
@@ -78,10 +84,14 @@ def advice(w: WheelDirection) -> str:
         return f"{w.wheel}: motor and encoder turn the right way ({w.counts:+d} counts forward)"
     parts = []
     if not w.motor_forward:
-        parts.append(f"the motor turns backwards: swap its two wires at {MOTOR_PINS[w.wheel]}, "
-                     f"or set polarity bit {MOTOR_BIT[w.wheel].bit_length() - 1}")
+        parts.append(
+            f"the motor turns backwards: swap its two wires at {MOTOR_PINS[w.wheel]}, "
+            f"or set polarity bit {MOTOR_BIT[w.wheel].bit_length() - 1}"
+        )
     if not w.encoder_ok:
-        parts.append(f"the encoder counts backwards: swap its A and B wires "
-                     f"({ENCODER_PINS[w.wheel]}), or set polarity bit "
-                     f"{ENCODER_BIT[w.wheel].bit_length() - 1}")
+        parts.append(
+            f"the encoder counts backwards: swap its A and B wires "
+            f"({ENCODER_PINS[w.wheel]}), or set polarity bit "
+            f"{ENCODER_BIT[w.wheel].bit_length() - 1}"
+        )
     return f"{w.wheel}: " + "; ".join(parts)

@@ -22,8 +22,19 @@ STEP_SHIFT = 32  # slope payloads in whole counts/tick per tick: a rate step is 
 # It starts with a step from rest (step response), walks down through the threshold, coasts to a
 # stop from the lowest level, then steps up to half and coasts again: the coasts (PWM 0, where
 # the dead band does not matter) are what tell friction from dead band.
-SWEEP_LEVELS = ((1.0, 2.0), (0.8, 1.0), (0.6, 1.0), (0.45, 1.0), (0.3, 1.0), (0.2, 1.0),
-                (0.12, 1.0), (0.06, 1.0), (0.0, 1.5), (0.5, 1.0), (0.0, 1.5))
+SWEEP_LEVELS = (
+    (1.0, 2.0),
+    (0.8, 1.0),
+    (0.6, 1.0),
+    (0.45, 1.0),
+    (0.3, 1.0),
+    (0.2, 1.0),
+    (0.12, 1.0),
+    (0.06, 1.0),
+    (0.0, 1.5),
+    (0.5, 1.0),
+    (0.0, 1.5),
+)
 DIRECTION_PWM_FRACTION = 0.45  # of the top PWM, for the direction check and the first step
 DIRECTION_ON_TICKS, DIRECTION_OFF_TICKS = 30, 40
 
@@ -47,8 +58,11 @@ def direction_experiment(pwm: int) -> Experiment:
     on, off = DIRECTION_ON_TICKS, DIRECTION_OFF_TICKS
     one = np.r_[np.full(on, pwm), np.zeros(off)].astype(int)
     zero = np.zeros(on + off, dtype=int)
-    return Experiment(np.r_[one, zero], np.r_[zero, one],
-                      (("left", 0, on + off), ("right", on + off, 2 * (on + off))))
+    return Experiment(
+        np.r_[one, zero],
+        np.r_[zero, one],
+        (("left", 0, on + off), ("right", on + off, 2 * (on + off))),
+    )
 
 
 # The sweep: both wheels together, forward then backward, each level held `hold` ticks.
@@ -57,8 +71,9 @@ def sweep_experiment(top_pwm: int, hold: int) -> Experiment:
     parts = []
     start = 0
     for label, sign in (("forward", 1), ("backward", -1)):
-        block = [np.full(max(1, round(h * hold)), sign * round(f * top_pwm))
-                 for f, h in SWEEP_LEVELS]
+        block = [
+            np.full(max(1, round(h * hold)), sign * round(f * top_pwm)) for f, h in SWEEP_LEVELS
+        ]
         seq += block
         n = sum(len(b) for b in block)
         parts.append((label, start, start + n))
@@ -96,8 +111,14 @@ def segments_for(pwm: np.ndarray) -> tuple[Segment, ...]:
 
 
 # The trajectory table of an experiment for a device with this period and encoder resolution.
-def experiment_table(exp: Experiment, period_us: int, counts_per_rev: int,
-                     wheel_radius_um: int = 32_500, track_width_um: int = 200_000) -> bytes:
-    header = TableHeader(period_us, counts_per_rev, wheel_radius_um, track_width_um, exp.ticks,
-                         STEP_SHIFT, 0)
+def experiment_table(
+    exp: Experiment,
+    period_us: int,
+    counts_per_rev: int,
+    wheel_radius_um: int = 32_500,
+    track_width_um: int = 200_000,
+) -> bytes:
+    header = TableHeader(
+        period_us, counts_per_rev, wheel_radius_um, track_width_um, exp.ticks, STEP_SHIFT, 0
+    )
     return encode_table(Table(header, segments_for(exp.left), segments_for(exp.right)))

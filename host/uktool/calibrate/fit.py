@@ -75,8 +75,10 @@ def steady_rate(pos: np.ndarray, lv: Level) -> float:
 def sweep_line(points: list[tuple[int, float]]) -> tuple[float, float]:
     use = [(u, y) for u, y in points if u > 0 and y > MIN_FIT_RATE]
     if len(use) < 3:
-        raise FitError(f"only {len(use)} PWM levels turned the wheel faster than "
-                       f"{MIN_FIT_RATE} counts/tick; 3 are needed")
+        raise FitError(
+            f"only {len(use)} PWM levels turned the wheel faster than "
+            f"{MIN_FIT_RATE} counts/tick; 3 are needed"
+        )
     u, y = np.array(use, dtype=float).T
     slope, intercept = np.polyfit(u, y, 1)
     if slope <= 0:
@@ -87,7 +89,7 @@ def sweep_line(points: list[tuple[int, float]]) -> tuple[float, float]:
 # Time constant (ticks) from a step from rest: the tail of the position is y_ss * (t - tau).
 def step_tau(pos: np.ndarray, lv: Level) -> float:
     t = np.arange(lv.start, lv.end + 1) - lv.start
-    p = pos[lv.start:lv.end + 1] - pos[lv.start]
+    p = pos[lv.start : lv.end + 1] - pos[lv.start]
     tail = t >= len(t) // 2
     slope, intercept = np.polyfit(t[tail], p[tail], 1)
     if slope <= 0:
@@ -150,12 +152,22 @@ def fit_motor(pwm: np.ndarray, t: np.ndarray, c: np.ndarray) -> FitResult:
         return MotorModel(gain, u0 * (1.0 - share), share * gain * u0, tau)
 
     u0 = init.threshold_pwm
-    x0 = np.array([init.gain, u0, min(max(init.friction / (init.gain * u0), 0.0), 1.0)
-                   if u0 > 0 else 0.0, init.tau_ticks])
+    x0 = np.array(
+        [
+            init.gain,
+            u0,
+            min(max(init.friction / (init.gain * u0), 0.0), 1.0) if u0 > 0 else 0.0,
+            init.tau_ticks,
+        ]
+    )
     lo, hi = np.array([1e-6, 0.0, 0.0, 0.05]), np.array([np.inf, 1024.0, 1.0, 1e4])
     x0 = np.clip(x0, lo + 1e-9, hi - 1e-9)
-    sol = least_squares(lambda x: residuals(unpack(x), pwm, t, c), x0, bounds=(lo, hi),
-                        x_scale=np.maximum(np.abs(x0), [1e-3, 1.0, 0.05, 0.5]))
+    sol = least_squares(
+        lambda x: residuals(unpack(x), pwm, t, c),
+        x0,
+        bounds=(lo, hi),
+        x_scale=np.maximum(np.abs(x0), [1e-3, 1.0, 0.05, 0.5]),
+    )
     model = unpack([float(v) for v in sol.x])
-    rms = float(np.sqrt(np.mean(sol.fun ** 2))) if len(sol.fun) else 0.0
+    rms = float(np.sqrt(np.mean(sol.fun**2))) if len(sol.fun) else 0.0
     return FitResult(model, init, rms, tuple(points))

@@ -23,9 +23,11 @@ from uktool.wire.params import SPECS
 LAM_MIN_TICKS = 3.0
 KI_SHARE = 0.2  # of kI on ki; the rest on kx
 
-RULE = ("IMC (lambda) tuning of a PI on the first-order model: kp = tau / (K lam), "
-        "ki + kx = 1 / (K lam) per tick, ki = 1/5 and kx = 4/5 of it; K and tau are the mean of "
-        "the two wheels, lam = {lam:g} ticks")
+RULE = (
+    "IMC (lambda) tuning of a PI on the first-order model: kp = tau / (K lam), "
+    "ki + kx = 1 / (K lam) per tick, ki = 1/5 and kx = 4/5 of it; K and tau are the mean of "
+    "the two wheels, lam = {lam:g} ticks"
+)
 
 
 @dataclass(frozen=True)
@@ -51,10 +53,13 @@ def suggest_gains(left: MotorModel, right: MotorModel, lam_ticks: float | None =
     tau = (left.tau_ticks + right.tau_ticks) / 2.0
     lam = max(lam_ticks if lam_ticks is not None else tau, LAM_MIN_TICKS)
     k_i = 1.0 / (gain * lam)
-    return Gains(kp=_fit_param("kp", tau / (gain * lam)),
-                 ki=_fit_param("ki", KI_SHARE * k_i),
-                 kx=_fit_param("kx", (1.0 - KI_SHARE) * k_i),
-                 lam_ticks=lam, rule=RULE.format(lam=round(lam, 2)))
+    return Gains(
+        kp=_fit_param("kp", tau / (gain * lam)),
+        ki=_fit_param("ki", KI_SHARE * k_i),
+        kx=_fit_param("kx", (1.0 - KI_SHARE) * k_i),
+        lam_ticks=lam,
+        rule=RULE.format(lam=round(lam, 2)),
+    )
 
 
 # Feed-forward gain and dead-band compensation of one wheel: (ff PWM per count/tick, PWM).

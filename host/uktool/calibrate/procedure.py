@@ -103,11 +103,14 @@ def calibrate(session: CalibrationSession, ui: Ui, opts: Options = Options()) ->
     limit = dev.param_get("pwm_limit")
     top = min(limit, round(TOP_PWM_FRACTION * 1024))
     if top < 200:
-        raise CalibrationError(f"pwm_limit is {limit}: the sweep needs at least 200 "
-                               f"(about 20 % duty); raise it with uktool config set pwm_limit")
+        raise CalibrationError(
+            f"pwm_limit is {limit}: the sweep needs at least 200 "
+            f"(about 20 % duty); raise it with uktool config set pwm_limit"
+        )
     polarity = dev.param_get("polarity")
-    cal = Calibration(dev.info.control_period_us, dev.param_get("counts_per_rev"), None,
-                      polarity, polarity, [])
+    cal = Calibration(
+        dev.info.control_period_us, dev.param_get("counts_per_rev"), None, polarity, polarity, []
+    )
     tau_guess = _direction_step(session, ui, cal, round(DIRECTION_PWM_FRACTION * top))
     if opts.turns:
         _counts_per_rev(session, ui, cal, opts.turns)
@@ -115,14 +118,15 @@ def calibrate(session: CalibrationSession, ui: Ui, opts: Options = Options()) ->
     cal.hold_ticks = hold
     ui.say(f"sweep: {top} PWM down to 0 and back, both directions, {hold} ticks per level")
     _sweep(session, cal, top, hold)
-    cal.gains = suggest_gains(cal.wheels["left"].model, cal.wheels["right"].model,
-                              opts.lam_ticks)
+    cal.gains = suggest_gains(cal.wheels["left"].model, cal.wheels["right"].model, opts.lam_ticks)
     for w in cal.wheels.values():
         rms = max(w.forward.rms_counts, w.backward.rms_counts)
         if rms > RMS_WARN_COUNTS:
-            ui.say(f"warning: the {w.wheel} motor model misses the counts by {rms:.1f} counts "
-                   f"RMS per tick: look for backlash, a slipping wheel or a weak battery "
-                   f"(docs/calibration.md, troubleshooting)")
+            ui.say(
+                f"warning: the {w.wheel} motor model misses the counts by {rms:.1f} counts "
+                f"RMS per tick: look for backlash, a slipping wheel or a weak battery "
+                f"(docs/calibration.md, troubleshooting)"
+            )
     return cal
 
 
@@ -130,19 +134,24 @@ def calibrate(session: CalibrationSession, ui: Ui, opts: Options = Options()) ->
 def _run(session: CalibrationSession, exp: Experiment) -> Recording:
     rec = session.run(exp)
     if rec.outcome.startswith("fault"):
-        raise CalibrationError(f"{session.dev.port}: the calibration run ended with a "
-                               f"{rec.outcome}; is the robot on blocks with the wheels free?")
+        raise CalibrationError(
+            f"{session.dev.port}: the calibration run ended with a "
+            f"{rec.outcome}; is the robot on blocks with the wheels free?"
+        )
     if len(rec.tick) < 0.9 * exp.ticks:
-        raise CalibrationError(f"{session.dev.port}: only {len(rec.tick)} of {exp.ticks} "
-                               f"telemetry frames arrived")
+        raise CalibrationError(
+            f"{session.dev.port}: only {len(rec.tick)} of {exp.ticks} telemetry frames arrived"
+        )
     return rec
 
 
 # Step 1: each motor alone; check directions, fix polarity, and estimate tau from the first step.
 def _direction_step(session: CalibrationSession, ui: Ui, cal: Calibration, pwm: int) -> float:
     exp = direction_experiment(pwm)
-    ui.say(f"direction: the left motor, then the right one, turn at PWM {pwm} for "
-           f"{exp.parts[0][2] * cal.period_us / 2e6:.1f} s each")
+    ui.say(
+        f"direction: the left motor, then the right one, turn at PWM {pwm} for "
+        f"{exp.parts[0][2] * cal.period_us / 2e6:.1f} s each"
+    )
     rec = _run(session, exp)
     for i, (wheel, a, b) in enumerate(exp.parts):
         counts = _travel(rec, i, a, b)
@@ -155,8 +164,10 @@ def _direction_step(session: CalibrationSession, ui: Ui, cal: Calibration, pwm: 
         ui.say("  " + dr.advice(w))
     cal.polarity = dr.fixed_polarity(cal.polarity_before, cal.directions)
     if cal.polarity != cal.polarity_before:
-        ui.say(f"  polarity {cal.polarity_before} -> {cal.polarity} for the rest of the "
-               f"calibration (saved only with --push)")
+        ui.say(
+            f"  polarity {cal.polarity_before} -> {cal.polarity} for the rest of the "
+            f"calibration (saved only with --push)"
+        )
         session.set_params({"polarity": cal.polarity})
     sign = 1 if cal.directions[0].counts > 0 else -1
     lv = Level(pwm, exp.parts[0][1], exp.parts[0][1] + DIRECTION_ON_TICKS)
@@ -179,8 +190,12 @@ def _counts_per_rev(session: CalibrationSession, ui: Ui, cal: Calibration, turns
 
     measured = {}
     for i, wheel in enumerate(WHEELS):
-        rec = run_while(session, still_experiment(STILL_TICKS),
-                        lambda wheel=wheel: ui.wait_turns(wheel, turns), ui.show_counts)
+        rec = run_while(
+            session,
+            still_experiment(STILL_TICKS),
+            lambda wheel=wheel: ui.wait_turns(wheel, turns),
+            ui.show_counts,
+        )
         counts = int(rec.counts[i][-1] - rec.counts[i][0]) if len(rec.tick) else 0
         measured[wheel] = counts_per_rev_from_turns(wheel, counts, turns, cal.counts_per_rev)
         ui.say(f"  {wheel}: {counts} counts in {turns} turns = {measured[wheel]} per revolution")
@@ -197,12 +212,16 @@ def counts_per_rev_from_turns(wheel: str, counts: int, turns: int, configured: i
     if turns < 1:
         raise CalibrationError(f"turns must be at least 1, got {turns}")
     if abs(counts) < 4 * turns:
-        raise CalibrationError(f"the {wheel} encoder counted {counts} while the wheel was to be "
-                               f"turned {turns} times by hand (configured {configured} per "
-                               f"revolution): was it turned, and is the encoder connected?")
+        raise CalibrationError(
+            f"the {wheel} encoder counted {counts} while the wheel was to be "
+            f"turned {turns} times by hand (configured {configured} per "
+            f"revolution): was it turned, and is the encoder connected?"
+        )
     if counts < 0:
-        raise CalibrationError(f"the {wheel} encoder counted {counts} (backwards): turn the "
-                               f"wheel forward, the way that drives the robot ahead")
+        raise CalibrationError(
+            f"the {wheel} encoder counted {counts} (backwards): turn the "
+            f"wheel forward, the way that drives the robot ahead"
+        )
     return round(counts / turns)
 
 
@@ -210,9 +229,11 @@ def counts_per_rev_from_turns(wheel: str, counts: int, turns: int, configured: i
 def agreed_counts_per_rev(measured: dict[str, int]) -> int:
     lo, hi = min(measured.values()), max(measured.values())
     if hi - lo > CPR_AGREE * hi:
-        raise CalibrationError(f"the wheels measured {measured['left']} and {measured['right']} "
-                               f"counts per revolution; the firmware has one value for both: "
-                               f"repeat the turns, or check the encoders and gearboxes")
+        raise CalibrationError(
+            f"the wheels measured {measured['left']} and {measured['right']} "
+            f"counts per revolution; the firmware has one value for both: "
+            f"repeat the turns, or check the encoders and gearboxes"
+        )
     return round((lo + hi) / 2)
 
 
@@ -228,15 +249,22 @@ def _sweep(session: CalibrationSession, cal: Calibration, top: int, hold: int) -
             sign = 1 if label == "forward" else -1
             sel = (rec.tick >= a + 1) & (rec.tick <= b + 1)
             try:
-                fits.append(fit_motor(sign * exp.left[a:b], rec.tick[sel] - a,
-                                      sign * rec.counts[i][sel]))
+                fits.append(
+                    fit_motor(sign * exp.left[a:b], rec.tick[sel] - a, sign * rec.counts[i][sel])
+                )
             except FitError as exc:
                 raise CalibrationError(f"{wheel} wheel, {label}: {exc}") from None
         model = mean_model(fits[0].model, fits[1].model)
         ff, deadband = feed_forward(model)
-        cal.wheels[wheel] = WheelCalibration(wheel, fits[0], fits[1], model,
-                                             to_real(model, cal.counts_per_rev, period_s),
-                                             ff, deadband)
+        cal.wheels[wheel] = WheelCalibration(
+            wheel,
+            fits[0],
+            fits[1],
+            model,
+            to_real(model, cal.counts_per_rev, period_s),
+            ff,
+            deadband,
+        )
 
 
 # Refuse a run whose applied PWM is not what the table commanded (another controller setting).
@@ -246,21 +274,32 @@ def _check_applied(port: str, wheel: str, exp: Experiment, rec: Recording, i: in
     bad = np.nonzero((planned != rec.pwm[i]) & inside)[0]
     if len(bad):
         k = bad[0]
-        raise DeviceError(f"{port}: {wheel} PWM at tick {rec.tick[k]} was {rec.pwm[i][k]}, the "
-                          f"calibration table commanded {planned[k]}")
+        raise DeviceError(
+            f"{port}: {wheel} PWM at tick {rec.tick[k]} was {rec.pwm[i][k]}, the "
+            f"calibration table commanded {planned[k]}"
+        )
 
 
 # The mean of the two directions' models (the firmware has one ff and dead band per wheel).
 def mean_model(a: MotorModel, b: MotorModel) -> MotorModel:
-    return MotorModel(*(0.5 * (x + y) for x, y in zip(
-        (a.gain, a.deadband_pwm, a.friction, a.tau_ticks),
-        (b.gain, b.deadband_pwm, b.friction, b.tau_ticks), strict=True)))
+    return MotorModel(
+        *(
+            0.5 * (x + y)
+            for x, y in zip(
+                (a.gain, a.deadband_pwm, a.friction, a.tau_ticks),
+                (b.gain, b.deadband_pwm, b.friction, b.tau_ticks),
+                strict=True,
+            )
+        )
+    )
 
 
 # A short summary of a wheel for the terminal.
 def summary(w: WheelCalibration) -> str:
     r = w.real
-    return (f"{w.wheel}: gain {r.gain_radps_per_duty:.2f} rad/s per duty, dead band "
-            f"{r.deadband_duty:.3f} duty, friction {r.friction_radps:.2f} rad/s, tau "
-            f"{r.time_constant_s * 1000:.1f} ms -> ff {w.ff:.2f}, deadband {w.deadband_pwm} "
-            f"(fit RMS {max(w.forward.rms_counts, w.backward.rms_counts):.2f} counts)")
+    return (
+        f"{w.wheel}: gain {r.gain_radps_per_duty:.2f} rad/s per duty, dead band "
+        f"{r.deadband_duty:.3f} duty, friction {r.friction_radps:.2f} rad/s, tau "
+        f"{r.time_constant_s * 1000:.1f} ms -> ff {w.ff:.2f}, deadband {w.deadband_pwm} "
+        f"(fit RMS {max(w.forward.rms_counts, w.backward.rms_counts):.2f} counts)"
+    )

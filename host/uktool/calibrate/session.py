@@ -25,9 +25,16 @@ from uktool.wire import generated as g
 
 # Raw parameter values during the runs: no feedback, ff = 1.0, no dead-band compensation, a
 # telemetry frame every tick.
-CALIBRATION_PARAMS = {"kp": 0, "ki": 0, "kx": 0, "ff_left": FF_UNITY_Q16,
-                      "ff_right": FF_UNITY_Q16, "deadband_left": 0, "deadband_right": 0,
-                      "telemetry_divider": 1}
+CALIBRATION_PARAMS = {
+    "kp": 0,
+    "ki": 0,
+    "kx": 0,
+    "ff_left": FF_UNITY_Q16,
+    "ff_right": FF_UNITY_Q16,
+    "deadband_left": 0,
+    "deadband_right": 0,
+    "telemetry_divider": 1,
+}
 
 
 @dataclass(frozen=True)
@@ -86,8 +93,9 @@ class CalibrationSession:
         self.keep |= set(raw)
 
     # Upload an experiment's table (making room first if needed) and run it to the end.
-    def run(self, exp: Experiment, on_tick: Callable[[g.Telemetry], bool] | None = None
-            ) -> Recording:
+    def run(
+        self, exp: Experiment, on_tick: Callable[[g.Telemetry], bool] | None = None
+    ) -> Recording:
         info = self.dev.info
         assert info is not None
         cpr = self.dev.param_get("counts_per_rev")
@@ -101,8 +109,9 @@ class CalibrationSession:
 
 # Run the stored table and gather its telemetry until STOPPED, a fault, or on_tick says stop
 # (then STOP is sent and the ramp's frames are gathered too). Ctrl-C stops the motors.
-def collect(dev: Device, crc: int, limit_s: float,
-            on_tick: Callable[[g.Telemetry], bool] | None = None) -> Recording:
+def collect(
+    dev: Device, crc: int, limit_s: float, on_tick: Callable[[g.Telemetry], bool] | None = None
+) -> Recording:
     rows: list[g.Telemetry] = []
     link_timeout_ms = dev.param_get("link_timeout_ms")
     keepalive = link_timeout_ms / 3000 if link_timeout_ms else None
@@ -126,8 +135,9 @@ def collect(dev: Device, crc: int, limit_s: float,
                     outcome = f"fault: {fault_names(msg.fault_bits)}"
                     break
             if time.monotonic() > deadline:
-                raise DeviceError(f"{dev.port}: no end of the calibration run after "
-                                  f"{limit_s:.0f} s")
+                raise DeviceError(
+                    f"{dev.port}: no end of the calibration run after {limit_s:.0f} s"
+                )
     except BaseException:
         dev.stop(wait=True)
         raise
@@ -139,14 +149,22 @@ def _recording(rows: list[g.Telemetry], outcome: str) -> Recording:
     def col(name: str) -> np.ndarray:
         return np.array([getattr(r, name) for r in rows], dtype=np.int64)
 
-    return Recording(col("tick"), (col("left_meas_counts"), col("right_meas_counts")),
-                     (col("left_pwm"), col("right_pwm")), outcome)
+    return Recording(
+        col("tick"),
+        (col("left_meas_counts"), col("right_meas_counts")),
+        (col("left_pwm"), col("right_pwm")),
+        outcome,
+    )
 
 
 # Run `exp` (a stand-still table) while `wait()` blocks in a thread (a person turning a wheel);
 # print the counts through `show` about twice a second; returns the recording.
-def run_while(session: CalibrationSession, exp: Experiment, wait: Callable[[], None],
-              show: Callable[[int, int], None]) -> Recording:
+def run_while(
+    session: CalibrationSession,
+    exp: Experiment,
+    wait: Callable[[], None],
+    show: Callable[[int, int], None],
+) -> Recording:
     done = threading.Event()
     last = [0.0]
 

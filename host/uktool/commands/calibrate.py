@@ -28,13 +28,19 @@ class _TerminalUi:
     def turned_forward(self, wheel: str) -> bool:
         if self.assume_yes:
             return True
-        return click.confirm(f"Did the {wheel.upper()} wheel turn forward (the way that drives "
-                             f"the robot ahead)?", default=True, err=True)
+        return click.confirm(
+            f"Did the {wheel.upper()} wheel turn forward (the way that drives the robot ahead)?",
+            default=True,
+            err=True,
+        )
 
     # Wait until the person has turned the wheel and pressed Enter.
     def wait_turns(self, wheel: str, turns: int) -> None:
-        click.echo(f"Mark the {wheel.upper()} tyre, turn the wheel forward by hand exactly "
-                   f"{turns} turn(s), then press Enter.", err=True)
+        click.echo(
+            f"Mark the {wheel.upper()} tyre, turn the wheel forward by hand exactly "
+            f"{turns} turn(s), then press Enter.",
+            err=True,
+        )
         if not self.assume_yes:
             input()
 
@@ -47,30 +53,75 @@ class _TerminalUi:
 
 @click.command("calibrate")
 @port_option
-@click.option("--out", "out_path", type=click.Path(dir_okay=False),
-              help="Write the robot profile YAML here (missions include it).")
-@click.option("--push", is_flag=True,
-              help="Keep the identified ff, dead band, gains and polarity on the device.")
-@click.option("--turns", type=click.IntRange(1, 100), default=None,
-              help="Measure counts per revolution: you turn each wheel this many times by hand.")
-@click.option("--wheel-radius", "wheel_radius_m", type=click.FloatRange(min=0, min_open=True),
-              help="Wheel radius in m, written to the profile.")
-@click.option("--track-width", "track_width_m", type=click.FloatRange(min=0, min_open=True),
-              help="Distance between the wheels in m, written to the profile.")
-@click.option("--closed-loop-ms", type=click.FloatRange(min=0, min_open=True),
-              help="Closed-loop time constant for the suggested gains (default: the motor's).")
-@click.option("--hold-ticks", type=click.IntRange(5, 1000), default=None,
-              help="Ticks per sweep level (default: four motor time constants).")
-@click.option("--backup", "backup_path", type=click.Path(dir_okay=False),
-              default="params-backup.json", show_default=True,
-              help="Parameter backup written before anything changes (uktool config restore).")
-@click.option("--yes", "-y", "assume_yes", is_flag=True,
-              help="Do not ask: assume the wheels turned forward (and no hand turning waits).")
+@click.option(
+    "--out",
+    "out_path",
+    type=click.Path(dir_okay=False),
+    help="Write the robot profile YAML here (missions include it).",
+)
+@click.option(
+    "--push",
+    is_flag=True,
+    help="Keep the identified ff, dead band, gains and polarity on the device.",
+)
+@click.option(
+    "--turns",
+    type=click.IntRange(1, 100),
+    default=None,
+    help="Measure counts per revolution: you turn each wheel this many times by hand.",
+)
+@click.option(
+    "--wheel-radius",
+    "wheel_radius_m",
+    type=click.FloatRange(min=0, min_open=True),
+    help="Wheel radius in m, written to the profile.",
+)
+@click.option(
+    "--track-width",
+    "track_width_m",
+    type=click.FloatRange(min=0, min_open=True),
+    help="Distance between the wheels in m, written to the profile.",
+)
+@click.option(
+    "--closed-loop-ms",
+    type=click.FloatRange(min=0, min_open=True),
+    help="Closed-loop time constant for the suggested gains (default: the motor's).",
+)
+@click.option(
+    "--hold-ticks",
+    type=click.IntRange(5, 1000),
+    default=None,
+    help="Ticks per sweep level (default: four motor time constants).",
+)
+@click.option(
+    "--backup",
+    "backup_path",
+    type=click.Path(dir_okay=False),
+    default="params-backup.json",
+    show_default=True,
+    help="Parameter backup written before anything changes (uktool config restore).",
+)
+@click.option(
+    "--yes",
+    "-y",
+    "assume_yes",
+    is_flag=True,
+    help="Do not ask: assume the wheels turned forward (and no hand turning waits).",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print the profile as one JSON object.")
-def command(port: str | None, out_path: str | None, push: bool, turns: int | None,
-            wheel_radius_m: float | None, track_width_m: float | None,
-            closed_loop_ms: float | None, hold_ticks: int | None, backup_path: str,
-            assume_yes: bool, as_json: bool) -> None:
+def command(
+    port: str | None,
+    out_path: str | None,
+    push: bool,
+    turns: int | None,
+    wheel_radius_m: float | None,
+    track_width_m: float | None,
+    closed_loop_ms: float | None,
+    hold_ticks: int | None,
+    backup_path: str,
+    assume_yes: bool,
+    as_json: bool,
+) -> None:
     """Calibrate the robot ON BLOCKS (wheels off the ground): encoder directions, counts per
     revolution, a PWM sweep per wheel and direction, a step response and coast-downs; fit gain,
     dead band, friction and time constant; suggest PI gains. The device's parameters are backed
@@ -87,8 +138,9 @@ def command(port: str | None, out_path: str | None, push: bool, turns: int | Non
     ui = _TerminalUi(assume_yes, as_json)
     with Device.open(port) as dev:
         assert dev.info is not None
-        lam = closed_loop_ms / 1000 / (dev.info.control_period_us * 1e-6) if closed_loop_ms \
-            else None
+        lam = (
+            closed_loop_ms / 1000 / (dev.info.control_period_us * 1e-6) if closed_loop_ms else None
+        )
         opts = Options(turns=turns, hold_ticks=hold_ticks, lam_ticks=lam)
         with CalibrationSession(dev, Path(backup_path)) as session:
             ui.say(f"parameters backed up to {backup_path}")
@@ -101,12 +153,17 @@ def command(port: str | None, out_path: str | None, push: bool, turns: int | Non
     for w in cal.wheels.values():
         ui.say(summary(w))
     assert cal.gains is not None
-    ui.say(f"gains: kp {cal.gains.kp:.3f}, ki {cal.gains.ki:.3f}, kx {cal.gains.kx:.3f} "
-           f"({cal.gains.rule})")
+    ui.say(
+        f"gains: kp {cal.gains.kp:.3f}, ki {cal.gains.ki:.3f}, kx {cal.gains.kx:.3f} "
+        f"({cal.gains.rule})"
+    )
     if out_path:
         write_robot_file(Path(out_path), doc)
         ui.say(f"profile written to {out_path}")
-    ui.say("controller values written to the device" if push
-           else "device parameters restored (use --push to keep the calibrated values)")
+    ui.say(
+        "controller values written to the device"
+        if push
+        else "device parameters restored (use --push to keep the calibrated values)"
+    )
     if as_json:
         click.echo(json.dumps(doc))

@@ -9,20 +9,43 @@ import click
 
 @click.command("compile")
 @click.argument("mission", type=click.Path(dir_okay=False))
-@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False),
-              help="The .ukt table to write (atomically, only when every check passes).")
-@click.option("--tolerance", "tolerance_mmps", type=click.FloatRange(min=0, min_open=True),
-              help="Wheel surface-speed tolerance in mm/s (default: the mission's "
-                   "table.tolerance, 1 mm/s).")
-@click.option("--capacity", "capacity_bytes", type=click.IntRange(min=40),
-              help="Refuse a table larger than this many bytes (the device's capacity).")
-@click.option("--travel-window", "travel_window_counts", type=click.FloatRange(min=1.0),
-              default=1.0, show_default=True,
-              help="Largest travel error in encoder counts allowed inside a segment (segment "
-                   "ends are always within 1 count); a larger window gives smaller tables.")
+@click.option(
+    "-o",
+    "--output",
+    required=True,
+    type=click.Path(dir_okay=False),
+    help="The .ukt table to write (atomically, only when every check passes).",
+)
+@click.option(
+    "--tolerance",
+    "tolerance_mmps",
+    type=click.FloatRange(min=0, min_open=True),
+    help="Wheel surface-speed tolerance in mm/s (default: the mission's table.tolerance, 1 mm/s).",
+)
+@click.option(
+    "--capacity",
+    "capacity_bytes",
+    type=click.IntRange(min=40),
+    help="Refuse a table larger than this many bytes (the device's capacity).",
+)
+@click.option(
+    "--travel-window",
+    "travel_window_counts",
+    type=click.FloatRange(min=1.0),
+    default=1.0,
+    show_default=True,
+    help="Largest travel error in encoder counts allowed inside a segment (segment "
+    "ends are always within 1 count); a larger window gives smaller tables.",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object instead of text.")
-def command(mission: str, output: str, tolerance_mmps: float | None, capacity_bytes: int | None,
-            travel_window_counts: float, as_json: bool) -> None:
+def command(
+    mission: str,
+    output: str,
+    tolerance_mmps: float | None,
+    capacity_bytes: int | None,
+    travel_window_counts: float,
+    as_json: bool,
+) -> None:
     """Plan MISSION, compile its wheel rates into a trajectory table and write it to OUTPUT."""
     from uktool.mission.load import load_mission
     from uktool.planning.planner import plan
@@ -32,9 +55,13 @@ def command(mission: str, output: str, tolerance_mmps: float | None, capacity_by
 
     m = load_mission(mission)
     tolerance_mps = tolerance_mmps / 1000 if tolerance_mmps else m.table.tolerance_mps
-    options = CompileOptions(period_us=period_us_for(m.control.rate_hz, m.source),
-                             tolerance_mps=tolerance_mps, capacity_bytes=capacity_bytes,
-                             travel_window_counts=travel_window_counts, source=m.source)
+    options = CompileOptions(
+        period_us=period_us_for(m.control.rate_hz, m.source),
+        tolerance_mps=tolerance_mps,
+        capacity_bytes=capacity_bytes,
+        travel_window_counts=travel_window_counts,
+        source=m.source,
+    )
     result = compile_profile(plan(m), options)
     path = write_atomic(output, result.data)
     summary = compile_summary(result, tolerance_mps)

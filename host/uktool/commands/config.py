@@ -26,8 +26,14 @@ def list_params(port: str | None, as_json: bool) -> None:
     with Device.open(port) as dev:
         raw = dev.params()
     if as_json:
-        click.echo(json.dumps({n: {"value": SPECS[n].to_real(v), "raw": v, "unit": SPECS[n].unit}
-                               for n, v in raw.items()}))
+        click.echo(
+            json.dumps(
+                {
+                    n: {"value": SPECS[n].to_real(v), "raw": v, "unit": SPECS[n].unit}
+                    for n, v in raw.items()
+                }
+            )
+        )
         return
     for name, value in raw.items():
         sp = SPECS[name]
@@ -106,5 +112,7 @@ def restore(path: str, port: str | None) -> None:
         changed = [n for n, v in raw.items() if dev.param_get(n) != v]
         for name in changed:
             dev.param_set(name, raw[name])
-    click.echo(f"restored {len(raw)} parameters to {dev.port} ({len(changed)} changed"
-               + (f": {', '.join(changed)})" if changed else ")"))
+    click.echo(
+        f"restored {len(raw)} parameters to {dev.port} ({len(changed)} changed"
+        + (f": {', '.join(changed)})" if changed else ")")
+    )

@@ -8,14 +8,28 @@ import click
 
 
 @click.command("demo")
-@click.option("--mission", default="examples/circle.yaml", show_default=True,
-              type=click.Path(dir_okay=False), help="Mission to run (relative to the current "
-              "directory).")
-@click.option("--out", "out_dir", default="out/demo", show_default=True,
-              type=click.Path(file_okay=False), help="Directory for plots, profile and run log.")
-@click.option("--port", default="emu://demo?realtime=0&mismatch=0.2", show_default=True,
-              help="Robot to run on; the default is the Python emulator with a 20 % motor gain "
-                   "mismatch, faster than real time.")
+@click.option(
+    "--mission",
+    default="examples/circle.yaml",
+    show_default=True,
+    type=click.Path(dir_okay=False),
+    help="Mission to run (relative to the current directory).",
+)
+@click.option(
+    "--out",
+    "out_dir",
+    default="out/demo",
+    show_default=True,
+    type=click.Path(file_okay=False),
+    help="Directory for plots, profile and run log.",
+)
+@click.option(
+    "--port",
+    default="emu://demo?realtime=0&mismatch=0.2",
+    show_default=True,
+    help="Robot to run on; the default is the Python emulator with a 20 % motor gain "
+    "mismatch, faster than real time.",
+)
 def command(mission: str, out_dir: str, port: str) -> None:
     """Plan the paper's circle, upload it to the emulated robot, run it and report the run."""
     from uktool.commands.plan import format_summary
@@ -23,8 +37,10 @@ def command(mission: str, out_dir: str, port: str) -> None:
     from uktool.errors import UsageError
 
     if not Path(mission).is_file():
-        raise UsageError(f"demo: mission file {mission} not found (run from the repository root "
-                         "or pass --mission PATH)")
+        raise UsageError(
+            f"demo: mission file {mission} not found (run from the repository root "
+            "or pass --mission PATH)"
+        )
     from uktool.device.run import fly
     from uktool.mission.load import load_mission
     from uktool.planning.planner import plan, summarize, write_csv

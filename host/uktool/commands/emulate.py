@@ -23,13 +23,27 @@ def _pairs(flags: dict[str, object], extra: tuple[str, ...]) -> list[tuple[str, 
 
 
 @click.command("emulate")
-@click.option("--target", type=click.Choice(["python", "avr"]), default="python",
-              show_default=True, help="python: the simulated device; avr: the firmware on simavr")
-@click.option("--tcp", "tcp_port", type=click.IntRange(0, 65535), default=None,
-              help="serve on this TCP port of 127.0.0.1 (0 = any free port; the default)")
+@click.option(
+    "--target",
+    type=click.Choice(["python", "avr"]),
+    default="python",
+    show_default=True,
+    help="python: the simulated device; avr: the firmware on simavr",
+)
+@click.option(
+    "--tcp",
+    "tcp_port",
+    type=click.IntRange(0, 65535),
+    default=None,
+    help="serve on this TCP port of 127.0.0.1 (0 = any free port; the default)",
+)
 @click.option("--pty", is_flag=True, help="serve on a pseudo-terminal instead of TCP")
-@click.option("--name", default="default", show_default=True,
-              help="robot name: selects the state file emu-NAME.json")
+@click.option(
+    "--name",
+    default="default",
+    show_default=True,
+    help="robot name: selects the state file emu-NAME.json",
+)
 @click.option("--board", type=click.Choice(["uno", "nano", "mega"]), default=None)
 @click.option("--state", default=None, help="state file (python) or EEPROM file (avr)")
 @click.option("--mismatch", type=float, default=None, help="gain mismatch: left 1+m, right 1-m")
@@ -38,15 +52,36 @@ def _pairs(flags: dict[str, object], extra: tuple[str, ...]) -> list[tuple[str, 
 @click.option("--tau", type=float, default=None, help="motor time constant, s")
 @click.option("--deadband", type=float, default=None, help="motor dead band, duty")
 @click.option("--friction", type=float, default=None, help="Coulomb friction, rad/s")
-@click.option("--block", type=click.Choice(["left", "right", "both"]), default=None,
-              help="block a wheel (stall) from --block-at on")
+@click.option(
+    "--block",
+    type=click.Choice(["left", "right", "both"]),
+    default=None,
+    help="block a wheel (stall) from --block-at on",
+)
 @click.option("--block-at", type=float, default=None, help="time of the block, s")
-@click.option("-o", "--option", "extra", multiple=True, metavar="KEY=VALUE",
-              help="any emu:// option (docs/emulators.md), repeatable")
-@click.option("--firmware", type=click.Path(dir_okay=False), default=None,
-              help="avr: firmware ELF (default: firmware/build/uno/*.elf or $UKTOOL_AVR_ELF)")
-def command(target: str, tcp_port: int | None, pty: bool, name: str, firmware: str | None,
-            extra: tuple[str, ...], **flags: object) -> None:
+@click.option(
+    "-o",
+    "--option",
+    "extra",
+    multiple=True,
+    metavar="KEY=VALUE",
+    help="any emu:// option (docs/emulators.md), repeatable",
+)
+@click.option(
+    "--firmware",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="avr: firmware ELF (default: firmware/build/uno/*.elf or $UKTOOL_AVR_ELF)",
+)
+def command(
+    target: str,
+    tcp_port: int | None,
+    pty: bool,
+    name: str,
+    firmware: str | None,
+    extra: tuple[str, ...],
+    **flags: object,
+) -> None:
     """Serve an emulated robot: prints socket://127.0.0.1:PORT or the pty path, then runs."""
     from uktool.errors import UsageError
     from uktool.sim.options import options_from_pairs
@@ -84,8 +119,11 @@ def _serve_python(opts, tcp_port: int, pty: bool) -> None:
     endpoint = PtyEndpoint() if pty else TcpEndpoint(tcp_port)
     device = SimDevice(opts, path)
     click.echo(endpoint.url)
-    click.echo(f"uktool: Python emulator ({opts.board}, state {path or 'in memory'}) on "
-               f"{endpoint.url}; Ctrl-C to stop", err=True)
+    click.echo(
+        f"uktool: Python emulator ({opts.board}, state {path or 'in memory'}) on "
+        f"{endpoint.url}; Ctrl-C to stop",
+        err=True,
+    )
     serve(device, endpoint, _stop_flag())
 
 
@@ -101,15 +139,25 @@ def _serve_avr(opts, tcp_port: int, pty: bool, firmware: str | None) -> None:
     elf = Path(firmware) if firmware else default_firmware()
     if elf is None:
         raise UsageError("no firmware ELF: build it with `make -C firmware uno` or pass --firmware")
-    eeprom = Path(opts.state) if opts.state else default_state_path(opts.name).with_name(
-        f"emu-avr-{opts.name}.eeprom")
+    eeprom = (
+        Path(opts.state)
+        if opts.state
+        else default_state_path(opts.name).with_name(f"emu-avr-{opts.name}.eeprom")
+    )
     eeprom.parent.mkdir(parents=True, exist_ok=True)
-    robot = AvrRobot(elf, plant=opts.plant, eeprom_path=eeprom, pty=pty, tcp_port=tcp_port,
-                     realtime=opts.realtime)
+    robot = AvrRobot(
+        elf,
+        plant=opts.plant,
+        eeprom_path=eeprom,
+        pty=pty,
+        tcp_port=tcp_port,
+        realtime=opts.realtime,
+    )
     url = robot.start()
     click.echo(url)
-    click.echo(f"uktool: simavr robot ({elf.name}, EEPROM {eeprom}) on {url}; Ctrl-C to stop",
-               err=True)
+    click.echo(
+        f"uktool: simavr robot ({elf.name}, EEPROM {eeprom}) on {url}; Ctrl-C to stop", err=True
+    )
     should_stop = _stop_flag()
     try:
         while not should_stop() and robot.running:

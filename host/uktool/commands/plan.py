@@ -17,9 +17,11 @@ def format_summary(summary: dict) -> str:
     ]
     for side in ("left", "right"):
         w = summary["wheels"][side]
-        lines.append(f"{side:>5} wheel: speed {w['speed_min_mps']:.6f} .. {w['speed_max_mps']:.6f}"
-                     f" m/s, |rate| <= {w['rate_max_radps']:.4f} rad/s, |accel| <= "
-                     f"{w['accel_max_mps2']:.4g} m/s^2")
+        lines.append(
+            f"{side:>5} wheel: speed {w['speed_min_mps']:.6f} .. {w['speed_max_mps']:.6f}"
+            f" m/s, |rate| <= {w['rate_max_radps']:.4f} rad/s, |accel| <= "
+            f"{w['accel_max_mps2']:.4g} m/s^2"
+        )
     res = summary["residual_max"]
     lines.append(f"max |phi| = {res['position']:.3g}, max |phi'| = {res['velocity']:.3g}")
     if summary["feasible"]:
@@ -27,16 +29,22 @@ def format_summary(summary: dict) -> str:
     else:
         lines.append("feasible: NO")
         for v in summary["violations"]:
-            lines.append(f"  {v['wheel']} {v['quantity']} reaches {v['value']:.4g} "
-                         f"(limit {v['limit']:g}) from t = {v['t_s']:.3f} s")
+            lines.append(
+                f"  {v['wheel']} {v['quantity']} reaches {v['value']:.4g} "
+                f"(limit {v['limit']:g}) from t = {v['t_s']:.3f} s"
+            )
     return "\n".join(lines)
 
 
 @click.command("plan")
 @click.argument("mission", type=click.Path(dir_okay=False))
 @click.option("-o", "--output", type=click.Path(dir_okay=False), help="Write the profile as CSV.")
-@click.option("--plot", "plot_dir", type=click.Path(file_okay=False),
-              help="Write wheel-speed, wheel-path and residual plots (PNG) to this directory.")
+@click.option(
+    "--plot",
+    "plot_dir",
+    type=click.Path(file_okay=False),
+    help="Write wheel-speed, wheel-path and residual plots (PNG) to this directory.",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object instead of text.")
 def command(mission: str, output: str | None, plot_dir: str | None, as_json: bool) -> None:
     """Plan MISSION (a YAML file) with the Udwadia-Kalaba equation and summarise the result."""

@@ -10,16 +10,32 @@ import click
 
 @click.command("report")
 @click.argument("run_log", type=click.Path(dir_okay=False, path_type=Path))
-@click.option("--mission", "-m", "mission_path", required=True,
-              type=click.Path(dir_okay=False, path_type=Path), help="The mission that was run.")
-@click.option("--out", "-o", "out_dir", type=click.Path(file_okay=False, path_type=Path),
-              help="Write the field-trial report (report.html, self-contained) and its PNG "
-                   "figures into this directory.")
+@click.option(
+    "--mission",
+    "-m",
+    "mission_path",
+    required=True,
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="The mission that was run.",
+)
+@click.option(
+    "--out",
+    "-o",
+    "out_dir",
+    type=click.Path(file_okay=False, path_type=Path),
+    help="Write the field-trial report (report.html, self-contained) and its PNG "
+    "figures into this directory.",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print the numbers as one JSON object.")
-@click.option("--plot", "plot_dir", type=click.Path(file_okay=False, path_type=Path),
-              help="Write the PNG figures (paths, wheel rates, errors, PWM) into this directory.")
-def command(run_log: Path, mission_path: Path, out_dir: Path | None, as_json: bool,
-            plot_dir: Path | None) -> None:
+@click.option(
+    "--plot",
+    "plot_dir",
+    type=click.Path(file_okay=False, path_type=Path),
+    help="Write the PNG figures (paths, wheel rates, errors, PWM) into this directory.",
+)
+def command(
+    run_log: Path, mission_path: Path, out_dir: Path | None, as_json: bool, plot_dir: Path | None
+) -> None:
     """Lap time, wheel travel, path and rate tracking errors of a run against its plan."""
     from uktool.device.runlog import read_runlog
     from uktool.mission.load import load_mission
@@ -28,8 +44,9 @@ def command(run_log: Path, mission_path: Path, out_dir: Path | None, as_json: bo
 
     log = read_runlog(run_log)
     mission = load_mission(mission_path)
-    fr = build_field_report(log, plan(mission), str(mission_path),
-                            getattr(mission, "name", None) or mission_path.stem)
+    fr = build_field_report(
+        log, plan(mission), str(mission_path), getattr(mission, "name", None) or mission_path.stem
+    )
     if out_dir is not None:
         from uktool.report.html import write_field_report
 
@@ -62,13 +79,19 @@ def format_report(r: dict) -> str:
     ]
     for side in ("left", "right"):
         tr = r["travel_m"][side]
-        lines.append(f"{side:5s} wheel: travel {tr['measured']:.3f} m of {tr['planned']:.3f} m "
-                     f"({pct(r['travel_error_pct'][side])}), rate error rms "
-                     f"{1000 * r['rate_error_rms_mps'][side]:.1f} mm/s")
-    lines.append(f"path error: max {1000 * r['path_error_max_m']:.1f} mm, "
-                 f"rms {1000 * r['path_error_rms_m']:.1f} mm")
+        lines.append(
+            f"{side:5s} wheel: travel {tr['measured']:.3f} m of {tr['planned']:.3f} m "
+            f"({pct(r['travel_error_pct'][side])}), rate error rms "
+            f"{1000 * r['rate_error_rms_mps'][side]:.1f} mm/s"
+        )
+    lines.append(
+        f"path error: max {1000 * r['path_error_max_m']:.1f} mm, "
+        f"rms {1000 * r['path_error_rms_m']:.1f} mm"
+    )
     for lap in r.get("laps", [])[1:]:
-        lines.append(f"lap {lap['lap']}: {sec(lap['lap_time_s'])} "
-                     f"({pct(lap['lap_time_error_pct'])}), path error max "
-                     f"{1000 * lap['path_error_max_m']:.1f} mm")
+        lines.append(
+            f"lap {lap['lap']}: {sec(lap['lap_time_s'])} "
+            f"({pct(lap['lap_time_error_pct'])}), path error max "
+            f"{1000 * lap['path_error_max_m']:.1f} mm"
+        )
     return "\n".join(lines)

@@ -14,18 +14,41 @@ from uktool.commands._device_opts import port_option
 
 @click.command("run")
 @port_option
-@click.option("--log", "log_path", type=click.Path(dir_okay=False, path_type=Path),
-              help="Write every telemetry frame to this CSV run log.")
-@click.option("--mission", "mission_path", type=click.Path(dir_okay=False, path_type=Path),
-              help="The mission the table came from (recorded in the log with its geometry).")
-@click.option("--laps", type=click.IntRange(min=1), default=1, show_default=True,
-              help="Run the stored table this many times back to back (one RUN per lap).")
-@click.option("--countdown", "countdown_s", type=click.FloatRange(min=0),
-              help="Seconds to count down before the robot moves (Ctrl-C cancels, nothing is "
-                   "sent); default 3 on a serial port, 0 on emulators and sockets.")
+@click.option(
+    "--log",
+    "log_path",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Write every telemetry frame to this CSV run log.",
+)
+@click.option(
+    "--mission",
+    "mission_path",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="The mission the table came from (recorded in the log with its geometry).",
+)
+@click.option(
+    "--laps",
+    type=click.IntRange(min=1),
+    default=1,
+    show_default=True,
+    help="Run the stored table this many times back to back (one RUN per lap).",
+)
+@click.option(
+    "--countdown",
+    "countdown_s",
+    type=click.FloatRange(min=0),
+    help="Seconds to count down before the robot moves (Ctrl-C cancels, nothing is "
+    "sent); default 3 on a serial port, 0 on emulators and sockets.",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print a JSON summary at the end.")
-def command(port: str | None, log_path: Path | None, mission_path: Path | None, laps: int,
-            countdown_s: float | None, as_json: bool) -> None:
+def command(
+    port: str | None,
+    log_path: Path | None,
+    mission_path: Path | None,
+    laps: int,
+    countdown_s: float | None,
+    as_json: bool,
+) -> None:
     """Run the table stored on the device until it ends; Ctrl-C stops the robot safely."""
     from uktool.device.run import fault_names, run_header, run_table
     from uktool.device.session import Device, resets_on_open
@@ -38,23 +61,33 @@ def command(port: str | None, log_path: Path | None, mission_path: Path | None, 
         if st.table_len == 0:
             raise DeviceError(f"{dev.port} holds no table: run `uktool upload MISSION.yaml` first")
         if geometry is not None and geometry.crc32 != st.table_crc32:
-            raise DeviceError(f"{dev.port} holds table 0x{st.table_crc32:08x}, not the one "
-                              f"{mission_path} compiles to (0x{geometry.crc32:08x}): upload it")
-        header = run_header(dev, st.table_crc32, geometry,
-                            str(mission_path) if mission_path else None, laps)
+            raise DeviceError(
+                f"{dev.port} holds table 0x{st.table_crc32:08x}, not the one "
+                f"{mission_path} compiles to (0x{geometry.crc32:08x}): upload it"
+            )
+        header = run_header(
+            dev, st.table_crc32, geometry, str(mission_path) if mission_path else None, laps
+        )
         wait = countdown_s if countdown_s is not None else 3.0 if resets_on_open(dev.port) else 0
         countdown(wait)
         live = None if as_json else _LiveLine(header)
         result = run_table(dev, header, log_path, on_row=live)
     if live:
         live.finish()
-    summary = {"outcome": result.outcome, "laps": laps, "telemetry_rows": result.rows,
-               "seconds": round(result.seconds, 3), "log": str(log_path) if log_path else None}
+    summary = {
+        "outcome": result.outcome,
+        "laps": laps,
+        "telemetry_rows": result.rows,
+        "seconds": round(result.seconds, 3),
+        "log": str(log_path) if log_path else None,
+    }
     if as_json:
         click.echo(json.dumps(summary))
     else:
-        click.echo(f"run {result.outcome}: {laps} lap{'s' * (laps > 1)}, {result.rows} telemetry "
-                   f"frames in {result.seconds:.1f} s" + (f", log {log_path}" if log_path else ""))
+        click.echo(
+            f"run {result.outcome}: {laps} lap{'s' * (laps > 1)}, {result.rows} telemetry "
+            f"frames in {result.seconds:.1f} s" + (f", log {log_path}" if log_path else "")
+        )
     if result.fault_bits:
         raise DeviceError(f"device fault: {fault_names(result.fault_bits)}")
 
@@ -86,7 +119,7 @@ class _LiveLine:
         self.period_s = header.period_us * 1e-6
         scale = 2 * math.pi * header.wheel_radius_m / header.counts_per_rev
         self.mps = scale / self.period_s / 65536.0 if header.wheel_radius_m else None
-        self.last_tick = -10**9
+        self.last_tick = -(10**9)
 
     # Show a row at most 10 times per second of robot time.
     def __call__(self, row: dict) -> None:

@@ -22,18 +22,31 @@ def command(port: str | None, as_json: bool) -> None:
     with Device.open(port) as dev:
         info, st = dev.info, dev.status()
     if as_json:
-        out = {"port": dev.port, "info": asdict(info), "status": asdict(st),
-               "state": g.State(st.state).name, "faults": fault_names(st.fault_bits),
-               "board": g.Board(info.board).name}
+        out = {
+            "port": dev.port,
+            "info": asdict(info),
+            "status": asdict(st),
+            "state": g.State(st.state).name,
+            "faults": fault_names(st.fault_bits),
+            "board": g.Board(info.board).name,
+        }
         click.echo(json.dumps(out))
         return
-    click.echo(f"{dev.port}: {g.Board(info.board).name} firmware "
-               f"{info.fw_major}.{info.fw_minor}.{info.fw_patch} (build {info.build_id:08x}), "
-               f"protocol {info.protocol_version}, schema 0x{info.schema_hash:08X}")
-    click.echo(f"  control period {info.control_period_us} µs, table capacity "
-               f"{info.table_capacity_bytes} B, receive window {info.rx_window_bytes} B")
-    table = (f"{st.table_len} B, CRC 0x{st.table_crc32:08x}" if st.table_len else "none")
-    click.echo(f"  state {g.State(st.state).name}, faults {fault_names(st.fault_bits)}, "
-               f"table {table}, last run {st.run_tick} ticks, uptime {st.uptime_ms / 1000:.1f} s")
-    click.echo(f"  link: {st.rx_bad_crc} bad CRC, {st.rx_bad_frame} bad frames, "
-               f"{st.rx_overflow} overflow bytes, {st.seq_gaps} sequence gaps")
+    click.echo(
+        f"{dev.port}: {g.Board(info.board).name} firmware "
+        f"{info.fw_major}.{info.fw_minor}.{info.fw_patch} (build {info.build_id:08x}), "
+        f"protocol {info.protocol_version}, schema 0x{info.schema_hash:08X}"
+    )
+    click.echo(
+        f"  control period {info.control_period_us} µs, table capacity "
+        f"{info.table_capacity_bytes} B, receive window {info.rx_window_bytes} B"
+    )
+    table = f"{st.table_len} B, CRC 0x{st.table_crc32:08x}" if st.table_len else "none"
+    click.echo(
+        f"  state {g.State(st.state).name}, faults {fault_names(st.fault_bits)}, "
+        f"table {table}, last run {st.run_tick} ticks, uptime {st.uptime_ms / 1000:.1f} s"
+    )
+    click.echo(
+        f"  link: {st.rx_bad_crc} bad CRC, {st.rx_bad_frame} bad frames, "
+        f"{st.rx_overflow} overflow bytes, {st.seq_gaps} sequence gaps"
+    )

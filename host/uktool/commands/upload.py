@@ -14,14 +14,27 @@ from uktool.commands._device_opts import port_option
 @click.argument("source", type=click.Path(dir_okay=False))
 @port_option
 @click.option("--force", is_flag=True, help="Upload even if the device already holds this table.")
-@click.option("--replace", is_flag=True,
-              help="If the table fits only without the stored one, first swap the stored table "
-                   "for a stand-still table (a failed upload then leaves that one).")
-@click.option("--tolerance", "tolerance_mmps", type=click.FloatRange(min=0, min_open=True),
-              help="Compile with this wheel-speed tolerance in mm/s (missions only).")
+@click.option(
+    "--replace",
+    is_flag=True,
+    help="If the table fits only without the stored one, first swap the stored table "
+    "for a stand-still table (a failed upload then leaves that one).",
+)
+@click.option(
+    "--tolerance",
+    "tolerance_mmps",
+    type=click.FloatRange(min=0, min_open=True),
+    help="Compile with this wheel-speed tolerance in mm/s (missions only).",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
-def command(source: str, port: str | None, force: bool, replace: bool,
-            tolerance_mmps: float | None, as_json: bool) -> None:
+def command(
+    source: str,
+    port: str | None,
+    force: bool,
+    replace: bool,
+    tolerance_mmps: float | None,
+    as_json: bool,
+) -> None:
     """Upload a mission (planned and compiled first) or a .ukt table to the device."""
     from uktool.device.session import Device
     from uktool.device.upload import apply_params, check_fits, prepare_table
@@ -36,18 +49,28 @@ def command(source: str, port: str | None, force: bool, replace: bool,
         finally:
             if bar:
                 bar.finish()  # end the bar's line, so an error starts on a line of its own
-    out = {"port": dev.port, "size_bytes": result.size_bytes, "crc32": f"0x{result.crc32:08x}",
-           "skipped": result.skipped, "seconds": round(result.seconds, 4),
-           "bytes_per_s": round(result.bytes_per_s, 1), "retransmits": result.retransmits,
-           "params_set": changed}
+    out = {
+        "port": dev.port,
+        "size_bytes": result.size_bytes,
+        "crc32": f"0x{result.crc32:08x}",
+        "skipped": result.skipped,
+        "seconds": round(result.seconds, 4),
+        "bytes_per_s": round(result.bytes_per_s, 1),
+        "retransmits": result.retransmits,
+        "params_set": changed,
+    }
     if as_json:
         click.echo(json.dumps(out))
     elif result.skipped:
-        click.echo(f"{dev.port} already holds this table ({result.size_bytes} bytes, CRC "
-                   f"{out['crc32']}): nothing sent (use --force to upload anyway)")
+        click.echo(
+            f"{dev.port} already holds this table ({result.size_bytes} bytes, CRC "
+            f"{out['crc32']}): nothing sent (use --force to upload anyway)"
+        )
     else:
-        click.echo(f"uploaded {result.size_bytes} bytes to {dev.port} in {result.seconds:.2f} s "
-                   f"({result.bytes_per_s:.0f} B/s), verified and committed, CRC {out['crc32']}")
+        click.echo(
+            f"uploaded {result.size_bytes} bytes to {dev.port} in {result.seconds:.2f} s "
+            f"({result.bytes_per_s:.0f} B/s), verified and committed, CRC {out['crc32']}"
+        )
     for name, value in changed.items():
         if not as_json:
             click.echo(f"set {name} = {value}")
@@ -69,8 +92,9 @@ class _ProgressBar:
         width = 30
         filled = width * done // max(total, 1)
         rate = done / max(self.clock() - self.start, 1e-6)
-        sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} B "
-                         f"{rate:6.0f} B/s")
+        sys.stderr.write(
+            f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} B {rate:6.0f} B/s"
+        )
         sys.stderr.flush()
         self.shown = True
 

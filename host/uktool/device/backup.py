@@ -30,15 +30,22 @@ class DeviceIdentity:
 
 
 # The JSON document of a parameter backup (values in real units, raw values beside them).
-def backup_document(identity: DeviceIdentity, raw: dict[str, int], saved_utc: str,
-                    port: str) -> dict:
+def backup_document(
+    identity: DeviceIdentity, raw: dict[str, int], saved_utc: str, port: str
+) -> dict:
     return {
-        "format": BACKUP_FORMAT, "version": BACKUP_VERSION,
+        "format": BACKUP_FORMAT,
+        "version": BACKUP_VERSION,
         "schema_hash": f"0x{identity.schema_hash:08X}",
-        "firmware": identity.firmware, "build_id": f"{identity.build_id:08x}",
-        "board": identity.board, "port": port, "saved_utc": saved_utc,
-        "params": {name: {"value": spec(name).to_real(v), "raw": v, "unit": spec(name).unit}
-                   for name, v in raw.items()},
+        "firmware": identity.firmware,
+        "build_id": f"{identity.build_id:08x}",
+        "board": identity.board,
+        "port": port,
+        "saved_utc": saved_utc,
+        "params": {
+            name: {"value": spec(name).to_real(v), "raw": v, "unit": spec(name).unit}
+            for name, v in raw.items()
+        },
     }
 
 
@@ -46,17 +53,22 @@ def backup_document(identity: DeviceIdentity, raw: dict[str, int], saved_utc: st
 # returns the raw values to write. Nothing is written unless everything is valid.
 def parse_backup(doc: object, source: str, device_schema_hash: int) -> dict[str, int]:
     if not isinstance(doc, dict) or doc.get("format") != BACKUP_FORMAT:
-        raise InputError(source, "format", f"not a uktool parameter backup (expected format "
-                                           f"{BACKUP_FORMAT!r})")
+        raise InputError(
+            source, "format", f"not a uktool parameter backup (expected format {BACKUP_FORMAT!r})"
+        )
     if doc.get("version") != BACKUP_VERSION:
-        raise InputError(source, "version", f"expected {BACKUP_VERSION}, got "
-                                            f"{doc.get('version')!r}")
+        raise InputError(
+            source, "version", f"expected {BACKUP_VERSION}, got {doc.get('version')!r}"
+        )
     file_hash = _hash_of(doc.get("schema_hash"), source)
     if file_hash != device_schema_hash:
-        raise InputError(source, "schema_hash",
-                         f"the backup is for schema 0x{file_hash:08X}, the device runs schema "
-                         f"0x{device_schema_hash:08X}; parameters may differ in meaning, "
-                         f"refusing to restore")
+        raise InputError(
+            source,
+            "schema_hash",
+            f"the backup is for schema 0x{file_hash:08X}, the device runs schema "
+            f"0x{device_schema_hash:08X}; parameters may differ in meaning, "
+            f"refusing to restore",
+        )
     params = doc.get("params")
     if not isinstance(params, dict) or not params:
         raise InputError(source, "params", "must be a non-empty mapping of parameters")
@@ -80,8 +92,9 @@ def _backup_value(name: str, entry: object, source: str) -> int:
         if isinstance(raw, bool) or not isinstance(raw, int):
             raise InputError(source, f"{field}.raw", f"must be an integer, got {raw!r}")
         if not sp.raw_min <= raw <= sp.raw_max:
-            raise InputError(source, f"{field}.raw",
-                             f"must be in [{sp.raw_min}, {sp.raw_max}], got {raw}")
+            raise InputError(
+                source, f"{field}.raw", f"must be in [{sp.raw_min}, {sp.raw_max}], got {raw}"
+            )
         return raw
     value = entry.get("value") if isinstance(entry, dict) else entry
     return sp.to_raw(value, source, field)  # type: ignore[arg-type]
@@ -91,8 +104,12 @@ def _backup_value(name: str, entry: object, source: str) -> int:
 def identity_of(dev: Device) -> DeviceIdentity:
     info = dev.info
     assert info is not None
-    return DeviceIdentity(info.schema_hash, f"{info.fw_major}.{info.fw_minor}.{info.fw_patch}",
-                          info.build_id, g.Board(info.board).name)
+    return DeviceIdentity(
+        info.schema_hash,
+        f"{info.fw_major}.{info.fw_minor}.{info.fw_patch}",
+        info.build_id,
+        g.Board(info.board).name,
+    )
 
 
 # Write the backup file of raw parameter values (JSON, `uktool config restore` reads it).

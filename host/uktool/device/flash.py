@@ -30,20 +30,46 @@ class BoardSpec:
 
 
 BOARDS: dict[str, BoardSpec] = {
-    "uno": BoardSpec("uno", "uno", "atmega328p", "arduino", 115200, False,
-                     "Arduino Uno (optiboot, 115200 baud)"),
-    "nano": BoardSpec("nano", "nano", "atmega328p", "arduino", 115200, False,
-                      "Arduino Nano, new bootloader (optiboot, 115200 baud)"),
-    "nano-old": BoardSpec("nano-old", "nano", "atmega328p", "arduino", 57600, False,
-                          "Arduino Nano, old bootloader (ATmegaBOOT, 57600 baud)"),
-    "mega": BoardSpec("mega", "mega", "atmega2560", "wiring", 115200, True,
-                      "Arduino Mega 2560 (stk500v2 bootloader, 115200 baud)"),
+    "uno": BoardSpec(
+        "uno", "uno", "atmega328p", "arduino", 115200, False, "Arduino Uno (optiboot, 115200 baud)"
+    ),
+    "nano": BoardSpec(
+        "nano",
+        "nano",
+        "atmega328p",
+        "arduino",
+        115200,
+        False,
+        "Arduino Nano, new bootloader (optiboot, 115200 baud)",
+    ),
+    "nano-old": BoardSpec(
+        "nano-old",
+        "nano",
+        "atmega328p",
+        "arduino",
+        57600,
+        False,
+        "Arduino Nano, old bootloader (ATmegaBOOT, 57600 baud)",
+    ),
+    "mega": BoardSpec(
+        "mega",
+        "mega",
+        "atmega2560",
+        "wiring",
+        115200,
+        True,
+        "Arduino Mega 2560 (stk500v2 bootloader, 115200 baud)",
+    ),
 }
 
 # USB ids that say which board it is; a bare USB-serial bridge (CH340, FTDI) does not.
 BOARD_BY_USB_ID: dict[tuple[int, int], str] = {
-    (0x2341, 0x0043): "uno", (0x2341, 0x0001): "uno", (0x2A03, 0x0043): "uno",
-    (0x2341, 0x0010): "mega", (0x2341, 0x0042): "mega", (0x2A03, 0x0042): "mega",
+    (0x2341, 0x0043): "uno",
+    (0x2341, 0x0001): "uno",
+    (0x2A03, 0x0043): "uno",
+    (0x2341, 0x0010): "mega",
+    (0x2341, 0x0042): "mega",
+    (0x2A03, 0x0042): "mega",
 }
 
 
@@ -87,8 +113,7 @@ def board_from_port(port: str, ports=None) -> str | None:
 
 # The avrdude command that writes and verifies `hex_path` through the board's bootloader.
 def avrdude_command(board: BoardSpec, port: str, hex_path: Path) -> tuple[str, ...]:
-    cmd = ["avrdude", "-p", board.part, "-c", board.programmer, "-P", port,
-           "-b", str(board.baud)]
+    cmd = ["avrdude", "-p", board.part, "-c", board.programmer, "-P", port, "-b", str(board.baud)]
     if board.no_erase:
         cmd.append("-D")
     cmd += ["-U", f"flash:w:{hex_path}:i"]  # avrdude reads the flash back and verifies by default
@@ -96,11 +121,14 @@ def avrdude_command(board: BoardSpec, port: str, hex_path: Path) -> tuple[str, .
 
 
 # Put together the build and flash commands for one board and port (no I/O).
-def flash_plan(board: BoardSpec, port: str, hex_path: Path | None,
-               firmware_dir: Path | None = None) -> FlashPlan:
+def flash_plan(
+    board: BoardSpec, port: str, hex_path: Path | None, firmware_dir: Path | None = None
+) -> FlashPlan:
     if "://" in port:
-        raise UsageError(f"--port {port}: flash needs a serial device such as /dev/ttyACM0 or "
-                         "COM3; emulators (emu://, socket://) run the firmware without flashing")
+        raise UsageError(
+            f"--port {port}: flash needs a serial device such as /dev/ttyACM0 or "
+            "COM3; emulators (emu://, socket://) run the firmware without flashing"
+        )
     if hex_path is not None:
         return FlashPlan(board, port, hex_path, None, avrdude_command(board, port, hex_path))
     firmware_dir = FIRMWARE_DIR if firmware_dir is None else firmware_dir
@@ -120,8 +148,10 @@ def build_firmware(plan: FlashPlan, echo=print) -> None:
         if plan.hex_path.is_file():
             echo(f"warning: {missing[0]} not found; flashing the existing build {plan.hex_path}")
             return
-        raise UkError(f"{missing[0]} not found: install the AVR toolchain (Debian: apt-get "
-                      "install gcc-avr avr-libc arduino-core-avr make) or pass --hex FILE")
+        raise UkError(
+            f"{missing[0]} not found: install the AVR toolchain (Debian: apt-get "
+            "install gcc-avr avr-libc arduino-core-avr make) or pass --hex FILE"
+        )
     proc = subprocess.run(plan.build_cmd, capture_output=True, text=True, check=False)
     if proc.returncode != 0 or not plan.hex_path.is_file():
         detail = _last_lines(proc.stderr or proc.stdout, 3) or f"no {plan.hex_path}"
@@ -131,19 +161,27 @@ def build_firmware(plan: FlashPlan, echo=print) -> None:
 # Run avrdude; its failure becomes one DeviceError saying what went wrong and what to do.
 def run_avrdude(plan: FlashPlan) -> FlashResult:
     if shutil.which("avrdude") is None:
-        raise UkError("avrdude not found: install it (Debian/Ubuntu: apt-get install avrdude; "
-                      "macOS: brew install avrdude; Windows: it ships with the Arduino IDE)")
+        raise UkError(
+            "avrdude not found: install it (Debian/Ubuntu: apt-get install avrdude; "
+            "macOS: brew install avrdude; Windows: it ships with the Arduino IDE)"
+        )
     try:
-        proc = subprocess.run(plan.avrdude_cmd, capture_output=True, text=True, check=False,
-                              timeout=180)
+        proc = subprocess.run(
+            plan.avrdude_cmd, capture_output=True, text=True, check=False, timeout=180
+        )
     except subprocess.TimeoutExpired:
-        raise DeviceError(f"avrdude on {plan.port} did not finish in 180 s; unplug the board, "
-                          "plug it in again and retry") from None
+        raise DeviceError(
+            f"avrdude on {plan.port} did not finish in 180 s; unplug the board, "
+            "plug it in again and retry"
+        ) from None
     output = proc.stdout + proc.stderr
     if proc.returncode != 0:
         raise DeviceError(diagnose(output, plan))
-    return FlashResult(_bytes(output, r"(\d+) bytes of flash written"),
-                       _bytes(output, r"(\d+) bytes of flash verified"), output)
+    return FlashResult(
+        _bytes(output, r"(\d+) bytes of flash written"),
+        _bytes(output, r"(\d+) bytes of flash verified"),
+        output,
+    )
 
 
 # Turn avrdude's output after a failure into one line: the cause and the fix.
@@ -153,19 +191,27 @@ def diagnose(output: str, plan: FlashPlan) -> str:
     if "no such file or directory" in low and "port" in low:
         return f"{port}: no such port; is the board plugged in? (`uktool ports` lists them)"
     if "permission denied" in low:
-        return (f"{port}: permission denied; add yourself to the dialout group "
-                "(sudo usermod -aG dialout $USER, then log in again) or add a udev rule")
+        return (
+            f"{port}: permission denied; add yourself to the dialout group "
+            "(sudo usermod -aG dialout $USER, then log in again) or add a udev rule"
+        )
     if "resource busy" in low:
-        return (f"{port} is busy: another program has it open (a serial monitor, `uktool "
-                "monitor`, ModemManager); close it and retry")
+        return (
+            f"{port} is busy: another program has it open (a serial monitor, `uktool "
+            "monitor`, ModemManager); close it and retry"
+        )
     if "invalid device signature" in low:
         found = re.search(r"device signature = (0x[0-9a-f]+)", low)
-        return (f"{port}: the chip is not an {board.part} (signature "
-                f"{found.group(1) if found else 'unknown'}); pick the right --board "
-                f"(known: {', '.join(BOARDS)})")
+        return (
+            f"{port}: the chip is not an {board.part} (signature "
+            f"{found.group(1) if found else 'unknown'}); pick the right --board "
+            f"(known: {', '.join(BOARDS)})"
+        )
     if "verification" in low and ("error" in low or "mismatch" in low):
-        return (f"{port}: flash written but verification failed; check the USB cable and the "
-                "board's power, then flash again")
+        return (
+            f"{port}: flash written but verification failed; check the USB cable and the "
+            "board's power, then flash again"
+        )
     if any(s in low for s in ("not in sync", "not responding", "timeout communicating")):
         return f"{port}: the {board.description} bootloader did not answer; " + _sync_hint(board)
     last = _last_lines("\n".join(ln for ln in output.splitlines() if "error" in ln.lower()), 1)
@@ -178,8 +224,10 @@ def _sync_hint(board: BoardSpec) -> str:
         return "an older Nano (or clone) needs --board nano-old (57600 baud)"
     if board.name == "nano-old":
         return "a Nano with the new bootloader needs --board nano (115200 baud)"
-    return ("check --port and --board, close any program using the port, and press the board's "
-            "reset button just as avrdude starts if auto-reset does not work")
+    return (
+        "check --port and --board, close any program using the port, and press the board's "
+        "reset button just as avrdude starts if auto-reset does not work"
+    )
 
 
 # The number in the first match of `pattern` (avrdude's byte counts), or None.

@@ -56,8 +56,11 @@ def list_ports() -> list[PortInfo]:
     for p in sorted(lp.comports(), key=lambda p: p.device):
         key = (p.vid, p.pid) if p.vid is not None else None
         name = KNOWN_USB_IDS.get(key) if key else None
-        found.append(PortInfo(p.device, p.vid, p.pid, name or p.description or "serial port",
-                              name is not None))
+        found.append(
+            PortInfo(
+                p.device, p.vid, p.pid, name or p.description or "serial port", name is not None
+            )
+        )
     return found
 
 
@@ -74,10 +77,14 @@ def resolve_port(port: str | None, candidates: list[PortInfo] | None = None) -> 
         return boards[0].device
     seen = ", ".join(p.label() for p in ports) or "no serial ports at all"
     if not boards:
-        raise DeviceError(f"no Arduino-like board found (seen: {seen}); "
-                          "plug one in or pass --port (emu:// for the emulator)")
-    raise DeviceError(f"several boards found: {', '.join(p.label() for p in boards)}; "
-                      "choose one with --port or UKTOOL_PORT")
+        raise DeviceError(
+            f"no Arduino-like board found (seen: {seen}); "
+            "plug one in or pass --port (emu:// for the emulator)"
+        )
+    raise DeviceError(
+        f"several boards found: {', '.join(p.label() for p in boards)}; "
+        "choose one with --port or UKTOOL_PORT"
+    )
 
 
 # Open a pyserial port (path or URL, emu:// included) with the protocol's line settings.

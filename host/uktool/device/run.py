@@ -32,9 +32,13 @@ class RunOutcome:
 # Run the stored table `header.laps` times back to back (one RUN per lap), logging every
 # TELEMETRY row with its lap number; a lap that does not complete ends the run. Ctrl-C sends STOP
 # and waits for the motors to be off.
-def run_table(dev: Device, header: RunHeader, log_path: Path | None,
-              on_row: Callable[[dict], None] | None = None,
-              on_event: Callable[[g.Event], None] | None = None) -> RunOutcome:
+def run_table(
+    dev: Device,
+    header: RunHeader,
+    log_path: Path | None,
+    on_row: Callable[[dict], None] | None = None,
+    on_event: Callable[[g.Event], None] | None = None,
+) -> RunOutcome:
     link_timeout_ms = dev.param_get("link_timeout_ms")
     keepalive = link_timeout_ms / 3000 if link_timeout_ms else None
     writer = RunLogWriter(log_path, header) if log_path else None
@@ -58,9 +62,15 @@ def run_table(dev: Device, header: RunHeader, log_path: Path | None,
 
 
 # Read telemetry and events until this lap's run ends (STOPPED) or faults.
-def _collect(dev: Device, start: float, keepalive: float | None, writer: RunLogWriter | None,
-             on_row: Callable[[dict], None] | None,
-             on_event: Callable[[g.Event], None] | None, lap: int = 1) -> RunOutcome:
+def _collect(
+    dev: Device,
+    start: float,
+    keepalive: float | None,
+    writer: RunLogWriter | None,
+    on_row: Callable[[dict], None] | None,
+    on_event: Callable[[g.Event], None] | None,
+    lap: int = 1,
+) -> RunOutcome:
     rows = 0
     for msg in dev.messages(keepalive_s=keepalive):
         if isinstance(msg, g.Telemetry):
@@ -94,41 +104,71 @@ def fault_names(bits: int) -> str:
 
 # The run-log header for a run of `prepared` (or of whatever the device holds): everything needed
 # to trace a report back to the mission file, the table, the firmware, the parameters and the host.
-def run_header(dev: Device, table_crc32: int, geometry: PreparedTable | None,
-               mission: str | None, laps: int = 1) -> RunHeader:
+def run_header(
+    dev: Device,
+    table_crc32: int,
+    geometry: PreparedTable | None,
+    mission: str | None,
+    laps: int = 1,
+) -> RunHeader:
     import hashlib
     import platform
 
     from uktool import __version__
 
     info = dev.info
-    fw = (f"{info.fw_major}.{info.fw_minor}.{info.fw_patch} build {info.build_id:08x} "
-          f"board {g.Board(info.board).name}") if info else None
+    fw = (
+        (
+            f"{info.fw_major}.{info.fw_minor}.{info.fw_patch} build {info.build_id:08x} "
+            f"board {g.Board(info.board).name}"
+        )
+        if info
+        else None
+    )
     params = dev.params()
     period = info.control_period_us if info else 10_000
-    radius, track = ((geometry.wheel_radius_m, geometry.track_width_m) if geometry
-                     else (0.0, 0.0))
+    radius, track = (geometry.wheel_radius_m, geometry.track_width_m) if geometry else (0.0, 0.0)
     sha = None
     if mission and Path(mission).is_file():
         sha = hashlib.sha256(Path(mission).read_bytes()).hexdigest()
-    return RunHeader(period, params["counts_per_rev"], radius, track, table_crc32,
-                     mission=mission, firmware=fw, port=dev.port,
-                     started_utc=dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
-                     params=params, laps=laps, table_bytes=dev.status().table_len,
-                     mission_sha256=sha, uktool_version=__version__, host=platform.node())
+    return RunHeader(
+        period,
+        params["counts_per_rev"],
+        radius,
+        track,
+        table_crc32,
+        mission=mission,
+        firmware=fw,
+        port=dev.port,
+        started_utc=dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
+        params=params,
+        laps=laps,
+        table_bytes=dev.status().table_len,
+        mission_sha256=sha,
+        uktool_version=__version__,
+        host=platform.node(),
+    )
 
 
 # Upload a planned mission to `port` and run it to the end with a log at `log_path` (the device
 # part of `uktool demo`); returns how the run ended.
-def fly(m: Mission, mission_path: str, profile: Profile, port: str, log_path: Path,
-        echo: Callable[[str], None] = print) -> RunOutcome:
+def fly(
+    m: Mission,
+    mission_path: str,
+    profile: Profile,
+    port: str,
+    log_path: Path,
+    echo: Callable[[str], None] = print,
+) -> RunOutcome:
     prepared = prepare_mission(m, mission_path, profile)
     with Device.open(port) as dev:
         check_fits(prepared, dev, None)
         apply_params(dev, prepared.device_params)  # counts_per_rev must match at commit
         up = dev.upload(prepared.data)
-        echo(f"table: {len(prepared.data)} bytes, CRC 0x{up.crc32:08x}"
-             + (" (already on the device)" if up.skipped else f", uploaded in {up.seconds:.2f} s"))
+        echo(
+            f"table: {len(prepared.data)} bytes, CRC 0x{up.crc32:08x}"
+            + (" (already on the device)" if up.skipped else f", uploaded in {up.seconds:.2f} s")
+        )
         header = run_header(dev, up.crc32, prepared, mission_path)
         outcome = run_table(dev, header, log_path)
     echo(f"run {outcome.outcome}: {outcome.rows} telemetry frames")

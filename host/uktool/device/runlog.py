@@ -21,9 +21,20 @@ from uktool.errors import InputError
 
 # Columns of a run log, in order: the TELEMETRY fields plus the host's receive time.
 COLUMNS: tuple[str, ...] = (
-    "host_time_s", "lap", "tick", "state", "flags",
-    "left_ref_counts", "left_meas_counts", "left_ref_rate_q16", "left_meas_rate_q16", "left_pwm",
-    "right_ref_counts", "right_meas_counts", "right_ref_rate_q16", "right_meas_rate_q16",
+    "host_time_s",
+    "lap",
+    "tick",
+    "state",
+    "flags",
+    "left_ref_counts",
+    "left_meas_counts",
+    "left_ref_rate_q16",
+    "left_meas_rate_q16",
+    "left_pwm",
+    "right_ref_counts",
+    "right_meas_counts",
+    "right_ref_rate_q16",
+    "right_meas_rate_q16",
     "right_pwm",
 )
 FORMAT = "uktool-run-log/2"
@@ -130,13 +141,15 @@ def read_runlog(path: str | Path) -> RunLog:
             try:
                 meta[key] = json.loads(value)
             except json.JSONDecodeError:
-                raise InputError(name, f"line {lineno}", f"header {key} is not JSON, got {value!r}"
-                                 ) from None
+                raise InputError(
+                    name, f"line {lineno}", f"header {key} is not JSON, got {value!r}"
+                ) from None
         elif line.strip():
             rows.append(line)
     if meta.get("format") not in FORMATS_READ:
-        raise InputError(name, "format", f"not a uktool run log (want {FORMAT}), "
-                         f"got {meta.get('format')!r}")
+        raise InputError(
+            name, "format", f"not a uktool run log (want {FORMAT}), got {meta.get('format')!r}"
+        )
     columns = COLUMNS if meta["format"] == FORMAT else tuple(c for c in COLUMNS if c != "lap")
     cols = _columns_from(name, rows, columns)
     cols.setdefault("lap", [1] * len(cols["tick"]))
@@ -147,23 +160,34 @@ def read_runlog(path: str | Path) -> RunLog:
 def _header_from(name: str, meta: dict) -> RunHeader:
     known = set(RunHeader.__dataclass_fields__)
     args = {k: v for k, v in meta.items() if k in known}
-    missing = [k for k in ("period_us", "counts_per_rev", "wheel_radius_m", "track_width_m",
-                           "table_crc32") if k not in args]
+    missing = [
+        k
+        for k in ("period_us", "counts_per_rev", "wheel_radius_m", "track_width_m", "table_crc32")
+        if k not in args
+    ]
     if missing:
         raise InputError(name, missing[0], "missing from the run log header")
     for key, lo, integer in _HEADER_NUMBERS:
         value = args.get(key, lo)
-        if (isinstance(value, bool) or not isinstance(value, int if integer else (int, float))
-                or value < lo):
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, int if integer else (int, float))
+            or value < lo
+        ):
             kind = "an integer" if integer else "a number"
             raise InputError(name, key, f"must be {kind} >= {lo}, got {value!r}")
     return RunHeader(**args)
 
 
 # Header fields that must be numbers: (name, smallest value, integer?).
-_HEADER_NUMBERS = (("period_us", 1, True), ("counts_per_rev", 1, True),
-                   ("wheel_radius_m", 0, False), ("track_width_m", 0, False),
-                   ("table_crc32", 0, True), ("laps", 1, True))
+_HEADER_NUMBERS = (
+    ("period_us", 1, True),
+    ("counts_per_rev", 1, True),
+    ("wheel_radius_m", 0, False),
+    ("track_width_m", 0, False),
+    ("table_crc32", 0, True),
+    ("laps", 1, True),
+)
 
 
 # Parse the CSV part into columns, checking the column row and every cell.

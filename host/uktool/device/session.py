@@ -67,8 +67,9 @@ class Device:
 
     # Open `port` (or find the board), wait out a DTR reset, handshake and check the schema.
     @classmethod
-    def open(cls, port: str | None = None, *, baud: int = BAUD,
-             boot_wait_s: float | None = None) -> Device:
+    def open(
+        cls, port: str | None = None, *, baud: int = BAUD, boot_wait_s: float | None = None
+    ) -> Device:
         port = resolve_port(port)
         stream = open_stream(port, baud)
         dev = cls(stream, port)
@@ -88,8 +89,10 @@ class Device:
         try:
             info = self.link.hello(g.Hello(g.PROTOCOL_VERSION, g.SCHEMA_HASH))
         except LinkError as exc:
-            raise DeviceError(f"no answer to HELLO on {self.port} ({exc}); is the firmware "
-                              f"flashed and the baud rate {BAUD}?") from None
+            raise DeviceError(
+                f"no answer to HELLO on {self.port} ({exc}); is the firmware "
+                f"flashed and the baud rate {BAUD}?"
+            ) from None
         check_compatible(info, where=self.port)
         self.info = info
         self._restarts_known = self._restart_counts()
@@ -112,8 +115,10 @@ class Device:
         if callable(consequence):
             consequence = consequence()
         self._reconnect = True
-        return DeviceReset(f"{self.port}: the device restarted during {what} ({evidence}); "
-                           f"its session was lost{consequence}; the next command reconnects")
+        return DeviceReset(
+            f"{self.port}: the device restarted during {what} ({evidence}); "
+            f"its session was lost{consequence}; the next command reconnects"
+        )
 
     # Close the port (the device keeps whatever it was doing; callers stop it first).
     def close(self) -> None:
@@ -149,8 +154,14 @@ class Device:
     # through the window, then check the device's STATUS names exactly this table.
     # With `make_room`, a table that fits only once the stored one is gone replaces it by the
     # smallest (stand-still) table first: then a failed upload leaves that, not the old table.
-    def upload(self, table: bytes, *, force: bool = False, make_room: bool = False,
-               progress: Callable[[int, int], None] | None = None) -> UploadResult:
+    def upload(
+        self,
+        table: bytes,
+        *,
+        force: bool = False,
+        make_room: bool = False,
+        progress: Callable[[int, int], None] | None = None,
+    ) -> UploadResult:
         crc = table_crc32(table)
         before = self.status()
         if not force and before.table_crc32 == crc and before.table_len == len(table):
@@ -163,8 +174,9 @@ class Device:
         start = time.monotonic()
         report = _progress_reporter(sizes, len(table), progress)
         try:
-            pendings = self.link.pipeline(msgs, timeout_s=60.0 + len(table) * 0.01,
-                                          on_progress=report)
+            pendings = self.link.pipeline(
+                msgs, timeout_s=60.0 + len(table) * 0.01, on_progress=report
+            )
             seconds = time.monotonic() - start
             _raise_first_refusal(pendings, self.port)
         except LinkError:
@@ -175,11 +187,12 @@ class Device:
             raise self._reset_error("the upload", lambda: self._kept_table(before))
         after = self.status()
         if after.table_crc32 != crc or after.table_len != len(table):
-            raise DeviceError(f"{self.port}: upload not verified: device holds "
-                              f"{after.table_len} bytes CRC 0x{after.table_crc32:08X}, "
-                              f"sent {len(table)} bytes CRC 0x{crc:08X}")
-        return UploadResult(len(table), crc, seconds, False,
-                            self.link.stats.retransmits - retrans0)
+            raise DeviceError(
+                f"{self.port}: upload not verified: device holds "
+                f"{after.table_len} bytes CRC 0x{after.table_crc32:08X}, "
+                f"sent {len(table)} bytes CRC 0x{crc:08X}"
+            )
+        return UploadResult(len(table), crc, seconds, False, self.link.stats.retransmits - retrans0)
 
     # After a restart during an upload: reconnect and say which table the device kept.
     def _kept_table(self, before: g.Status) -> str:
@@ -190,10 +203,15 @@ class Device:
             return ""
         self._reconnect = True  # report once, reconnect again for the next command
         if (held.table_len, held.table_crc32) == (before.table_len, before.table_crc32):
-            return (f"; the upload was not committed, the device keeps its previous table "
-                    f"({held.table_len} bytes, CRC 0x{held.table_crc32:08X})")
-        return (f"; the device now holds {held.table_len} bytes, CRC 0x{held.table_crc32:08X}"
-                if held.table_len else "; the device holds no table")
+            return (
+                f"; the upload was not committed, the device keeps its previous table "
+                f"({held.table_len} bytes, CRC 0x{held.table_crc32:08X})"
+            )
+        return (
+            f"; the device now holds {held.table_len} bytes, CRC 0x{held.table_crc32:08X}"
+            if held.table_len
+            else "; the device holds no table"
+        )
 
     # Refuse before sending anything when the table cannot fit the device. The capacity is the
     # free EEPROM beside the stored table (both must coexist until commit), so ask afresh.
@@ -207,18 +225,23 @@ class Device:
         if room.stored_bytes and room.fits_replacing(size):
             if make_room:
                 return True
-            raise DeviceError(f"{self.port}: table of {size} bytes does not fit beside the "
-                              f"stored {room.stored_bytes}-byte table ({cap} bytes free); "
-                              "upload with --replace to swap the stored table for a stand-still "
-                              "one first")
-        raise DeviceError(f"{self.port}: table of {size} bytes does not fit the device's "
-                          f"capacity of {cap} bytes; compile with a looser --tolerance")
+            raise DeviceError(
+                f"{self.port}: table of {size} bytes does not fit beside the "
+                f"stored {room.stored_bytes}-byte table ({cap} bytes free); "
+                "upload with --replace to swap the stored table for a stand-still "
+                "one first"
+            )
+        raise DeviceError(
+            f"{self.port}: table of {size} bytes does not fit the device's "
+            f"capacity of {cap} bytes; compile with a looser --tolerance"
+        )
 
     # Replace the stored table by the smallest valid table, for the device's period and encoder.
     def _make_room(self, table: bytes) -> None:
         park = standstill_like(table)
-        pend = self.link.pipeline(upload_requests(park, self.info.max_frame_bytes if self.info
-                                                  else 64))
+        pend = self.link.pipeline(
+            upload_requests(park, self.info.max_frame_bytes if self.info else 64)
+        )
         _raise_first_refusal(pend, self.port)
 
     # Start the stored table; `table_crc32` must name it (STATUS.table_crc32 if None).
@@ -236,8 +259,9 @@ class Device:
             if not wait or st.state not in (g.State.RUNNING, g.State.STOPPING):
                 return st
             if time.monotonic() > deadline:
-                raise DeviceError(f"{self.port}: still {g.State(st.state).name} "
-                                  f"{timeout_s:.0f} s after STOP")
+                raise DeviceError(
+                    f"{self.port}: still {g.State(st.state).name} {timeout_s:.0f} s after STOP"
+                )
             self.link.poll(0.02)
 
     # Emergency stop: motors off at once, device latched in FAULT.
@@ -266,8 +290,7 @@ class Device:
         return {p[1]: self.request(g.ParamGet(p[0])).value for p in g.PARAMS}
 
     # Async messages (TELEMETRY, EVENT) as they arrive; PING every `keepalive_s` if set.
-    def messages(self, *, keepalive_s: float | None = None, poll_s: float = 0.01
-                 ) -> Iterator[Any]:
+    def messages(self, *, keepalive_s: float | None = None, poll_s: float = 0.01) -> Iterator[Any]:
         last_ping = last_msg = time.monotonic()
         running = False  # the last TELEMETRY said RUNNING or STOPPING
         while True:
@@ -298,14 +321,15 @@ def param_spec(name: str) -> tuple:
     try:
         return PARAMS_BY_NAME[name]
     except KeyError:
-        raise DeviceError(f"unknown parameter {name!r}; known: {', '.join(PARAMS_BY_NAME)}"
-                          ) from None
+        raise DeviceError(
+            f"unknown parameter {name!r}; known: {', '.join(PARAMS_BY_NAME)}"
+        ) from None
 
 
 # Turn pipeline progress into (bytes acknowledged, total) callbacks.
-def _progress_reporter(sizes: list[int], total: int,
-                       progress: Callable[[int, int], None] | None
-                       ) -> Callable[[list[Pending]], None] | None:
+def _progress_reporter(
+    sizes: list[int], total: int, progress: Callable[[int, int], None] | None
+) -> Callable[[list[Pending]], None] | None:
     if progress is None:
         return None
     last = [-1]

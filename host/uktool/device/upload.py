@@ -34,37 +34,56 @@ class PreparedTable:
 
 
 # Read a .ukt or plan and compile a mission into a table; nothing touches a device here.
-def prepare_table(path: str | Path, tolerance_mmps: float | None = None,
-                  capacity_bytes: int | None = None) -> PreparedTable:
+def prepare_table(
+    path: str | Path, tolerance_mmps: float | None = None, capacity_bytes: int | None = None
+) -> PreparedTable:
     path = Path(path)
     if path.suffix == ".ukt":
         from uktool.trajectory.files import read_table_file
 
         table, data = read_table_file(path)
         h = table.header
-        return PreparedTable(data, str(path), None, h.period_us, h.counts_per_rev,
-                             h.wheel_radius_um * 1e-6, h.track_width_um * 1e-6, {})
+        return PreparedTable(
+            data,
+            str(path),
+            None,
+            h.period_us,
+            h.counts_per_rev,
+            h.wheel_radius_um * 1e-6,
+            h.track_width_um * 1e-6,
+            {},
+        )
     from uktool.mission.load import load_mission
 
     return prepare_mission(load_mission(path), str(path), None, tolerance_mmps, capacity_bytes)
 
 
 # Compile a loaded mission (planning it unless its profile is given) into a table to upload.
-def prepare_mission(m, path: str, profile=None, tolerance_mmps: float | None = None,
-                    capacity_bytes: int | None = None) -> PreparedTable:
+def prepare_mission(
+    m,
+    path: str,
+    profile=None,
+    tolerance_mmps: float | None = None,
+    capacity_bytes: int | None = None,
+) -> PreparedTable:
     from uktool.planning.planner import plan
     from uktool.trajectory.compiler import CompileOptions, compile_profile, period_us_for
 
     params = device_params(m.controller, m.source)
     tolerance_mps = tolerance_mmps / 1000 if tolerance_mmps else m.table.tolerance_mps
     period_us = period_us_for(m.control.rate_hz, m.source)
-    options = CompileOptions(period_us=period_us, tolerance_mps=tolerance_mps,
-                             capacity_bytes=capacity_bytes, source=m.source)
+    options = CompileOptions(
+        period_us=period_us,
+        tolerance_mps=tolerance_mps,
+        capacity_bytes=capacity_bytes,
+        source=m.source,
+    )
     result = compile_profile(profile if profile is not None else plan(m), options)
     r = m.robot
     params.setdefault("counts_per_rev", r.counts_per_rev)
-    return PreparedTable(result.data, path, m, period_us, r.counts_per_rev,
-                         r.wheel_radius_m, r.track_width_m, params)
+    return PreparedTable(
+        result.data, path, m, period_us, r.counts_per_rev, r.wheel_radius_m, r.track_width_m, params
+    )
 
 
 # Mission `controller:` values (real units) as raw device parameter values, range-checked.
@@ -80,22 +99,28 @@ def check_fits(prepared: PreparedTable, dev: Device, tolerance_mmps: float | Non
     if info is None:
         return
     if prepared.period_us != info.control_period_us:
-        raise DeviceError(f"{prepared.source}: table is for a {prepared.period_us} µs control "
-                          f"period, {dev.port} runs at {info.control_period_us} µs; set "
-                          f"control.rate to {1e6 / info.control_period_us:g} Hz and recompile")
+        raise DeviceError(
+            f"{prepared.source}: table is for a {prepared.period_us} µs control "
+            f"period, {dev.port} runs at {info.control_period_us} µs; set "
+            f"control.rate to {1e6 / info.control_period_us:g} Hz and recompile"
+        )
     if prepared.mission is None:  # a .ukt: its encoder resolution must be the device's
         device_cpr = dev.param_get("counts_per_rev")
         if prepared.counts_per_rev != device_cpr:
-            raise DeviceError(f"{prepared.source}: table is compiled for {prepared.counts_per_rev}"
-                              f" counts/rev, {dev.port} is set to {device_cpr}; recompile it, or "
-                              f"`uktool config set counts_per_rev {prepared.counts_per_rev}`")
+            raise DeviceError(
+                f"{prepared.source}: table is compiled for {prepared.counts_per_rev}"
+                f" counts/rev, {dev.port} is set to {device_cpr}; recompile it, or "
+                f"`uktool config set counts_per_rev {prepared.counts_per_rev}`"
+            )
     # the most the device takes: beside the stored table, or in its place (upload --replace)
     most = Capacity(info.table_capacity_bytes, dev.status().table_len).most_bytes
     if len(prepared.data) > most:
         if prepared.mission is not None:  # recompile against the capacity for the hint
             prepare_table(prepared.source, tolerance_mmps, most)
-        raise DeviceError(f"{prepared.source}: table of {len(prepared.data)} bytes exceeds "
-                          f"{dev.port}'s capacity of {most} bytes")
+        raise DeviceError(
+            f"{prepared.source}: table of {len(prepared.data)} bytes exceeds "
+            f"{dev.port}'s capacity of {most} bytes"
+        )
 
 
 # Set the parameters a table needs (encoder resolution, mission gains) where they differ.

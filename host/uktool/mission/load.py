@@ -58,8 +58,11 @@ class _Section:
         if value is None:
             return None
         if isinstance(value, bool) or not isinstance(value, int | float):
-            self.fail(key, f"must be a number{' in ' + unit if unit else ''}, got {show(value)}"
-                           f"{_number_hint(value)}")
+            self.fail(
+                key,
+                f"must be a number{' in ' + unit if unit else ''}, got {show(value)}"
+                f"{_number_hint(value)}",
+            )
         value = float(value)
         if not math.isfinite(value):
             self.fail(key, f"must be finite, got {value}")
@@ -126,8 +129,10 @@ def _number_hint(value: Any) -> str:
         float(value)
     except ValueError:
         return ""
-    return (" (YAML reads an exponent as text unless the number has a dot and a signed exponent,"
-            " e.g. 1.0e+9)")
+    return (
+        " (YAML reads an exponent as text unless the number has a dot and a signed exponent,"
+        " e.g. 1.0e+9)"
+    )
 
 
 # " m" style suffix for messages.
@@ -153,12 +158,19 @@ def _robot(sec: _Section) -> Robot:
             sec.fail("masses", f"must be > 0 kg, got {list(masses)}")
         if min(inertias) < 0:
             sec.fail("inertias", f"must be >= 0 kg·m², got {list(inertias)}")
-        robot = Robot(**common, masses_kg=masses, inertias_kgm2=inertias,
-                      wheel1=sec.choice("wheel1", ("right", "left"), "right"))
+        robot = Robot(
+            **common,
+            masses_kg=masses,
+            inertias_kgm2=inertias,
+            wheel1=sec.choice("wheel1", ("right", "left"), "right"),
+        )
     else:
-        robot = Robot(**common, mass_kg=sec.number("mass", 1.0, unit="kg", gt=0),
-                      inertia_kgm2=sec.number("inertia", 0.01, unit="kg·m²", gt=0),
-                      wheel_inertia_kgm2=sec.number("wheel_inertia", 2e-5, unit="kg·m²", gt=0))
+        robot = Robot(
+            **common,
+            mass_kg=sec.number("mass", 1.0, unit="kg", gt=0),
+            inertia_kgm2=sec.number("inertia", 0.01, unit="kg·m²", gt=0),
+            wheel_inertia_kgm2=sec.number("wheel_inertia", 2e-5, unit="kg·m²", gt=0),
+        )
     sec.finish()
     return robot
 
@@ -168,15 +180,18 @@ def _path(sec: _Section) -> PathSpec:
     kind = sec.choice("kind", PATH_KINDS)
     placed = {}
     if kind in CLOSED_KINDS:
-        placed = dict(centre_m=sec.vector("centre", (0.0, 0.0), 2, "m"),
-                      direction=sec.choice("direction", ("ccw", "cw"), "ccw"))
+        placed = dict(
+            centre_m=sec.vector("centre", (0.0, 0.0), 2, "m"),
+            direction=sec.choice("direction", ("ccw", "cw"), "ccw"),
+        )
     if kind in ("ellipse", "figure_eight"):
         placed["rotation_rad"] = sec.number("rotation", 0.0, unit="rad")
     if kind in ("circle", "ellipse"):
         placed["start_angle_rad"] = sec.number("start_angle", 0.0, unit="rad")
     if kind == "circle":
-        spec = PathSpec(kind, radius_m=sec.number("radius", unit="m", gt=0, required=True),
-                        **placed)
+        spec = PathSpec(
+            kind, radius_m=sec.number("radius", unit="m", gt=0, required=True), **placed
+        )
     elif kind == "ellipse":
         axes = sec.vector("semi_axes", length=2, unit="m", required=True)
         if min(axes) <= 0:
@@ -184,13 +199,19 @@ def _path(sec: _Section) -> PathSpec:
         spec = PathSpec(kind, semi_axes_m=axes, **placed)
     elif kind == "figure_eight":
         half_w = sec.number("half_width", unit="m", gt=0, required=True)
-        spec = PathSpec(kind, half_width_m=half_w,
-                        half_height_m=sec.number("half_height", half_w / 2, unit="m", gt=0),
-                        **placed)
+        spec = PathSpec(
+            kind,
+            half_width_m=half_w,
+            half_height_m=sec.number("half_height", half_w / 2, unit="m", gt=0),
+            **placed,
+        )
     elif kind == "line":
-        spec = PathSpec(kind, start_m=sec.vector("start", (0.0, 0.0), 2, "m"),
-                        heading_rad=sec.number("heading", 0.0, unit="rad"),
-                        length_m=sec.number("length", unit="m", gt=0, required=True))
+        spec = PathSpec(
+            kind,
+            start_m=sec.vector("start", (0.0, 0.0), 2, "m"),
+            heading_rad=sec.number("heading", 0.0, unit="rad"),
+            length_m=sec.number("length", unit="m", gt=0, required=True),
+        )
     else:
         spec = _waypoints(sec)
     sec.finish()
@@ -273,15 +294,21 @@ def parse_mission(data: Any, source: str) -> Mission:
             top.fail("laps", "give duration or laps for the paper model, not both")
     else:
         if "initial_state" in top.data:
-            top.fail("initial_state", "is only used by the paper model (diff_drive starts on "
-                                      "the path)")
-        speed = _speed(top.section("speed", required=True),
-                       solved=duration is not None and laps is not None)
+            top.fail(
+                "initial_state", "is only used by the paper model (diff_drive starts on the path)"
+            )
+        speed = _speed(
+            top.section("speed", required=True), solved=duration is not None and laps is not None
+        )
     mission = Mission(
         source=source,
         name=str(top.raw("name", Path(source).stem)),
-        robot=robot, path=path, speed=speed, initial_state=initial,
-        duration_s=duration, laps=laps,
+        robot=robot,
+        path=path,
+        speed=speed,
+        initial_state=initial,
+        duration_s=duration,
+        laps=laps,
         sample_rate_hz=top.number("sample_rate", 100.0, unit="Hz", gt=0, le=100000),
         solver=_solver(top.section("solver")),
         control=_control(top.section("control")),
@@ -300,8 +327,9 @@ def _solver(sec: _Section) -> Solver:
         rtol=sec.number("rtol", d.rtol, gt=0, le=0.1),
         atol=sec.number("atol", d.atol, gt=0, le=0.1),
         pinv_rcond=sec.number("pinv_rcond", d.pinv_rcond, gt=0, le=0.1),
-        baumgarte_omega_radps=sec.number("baumgarte_omega", d.baumgarte_omega_radps,
-                                         unit="rad/s", ge=0),
+        baumgarte_omega_radps=sec.number(
+            "baumgarte_omega", d.baumgarte_omega_radps, unit="rad/s", ge=0
+        ),
         baumgarte_zeta=sec.number("baumgarte_zeta", d.baumgarte_zeta, ge=0),
         max_step_s=sec.number("max_step", d.max_step_s, unit="s", gt=0),
     )
@@ -333,8 +361,11 @@ def resolve_includes(data: Any, path: Path, source: str) -> Any:
     if single:
         names = [names]
     if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
-        raise InputError(source, "include", f"must be a file name or a list of file names, "
-                                            f"got {show(data['include'])}")
+        raise InputError(
+            source,
+            "include",
+            f"must be a file name or a list of file names, got {show(data['include'])}",
+        )
     included: dict[str, dict] = {}
     for i, name in enumerate(names):  # a later file's values win over an earlier one's
         field = "include" if single else f"include[{i}]"

@@ -118,4 +118,3 @@ class Mission:
     control: Control
     table: Table
     controller: dict[str, float] = field(default_factory=dict)
-

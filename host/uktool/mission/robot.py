@@ -18,9 +18,19 @@ from uktool.mission.source import read_yaml, show
 
 INCLUDED_SECTIONS = ("robot", "controller")  # what an include contributes
 SECTIONS = (*INCLUDED_SECTIONS, "calibration")  # what a robot file may hold
-ROBOT_KEYS = ("track_width", "wheel_radius", "counts_per_rev", "max_wheel_speed",
-              "max_wheel_accel", "masses", "inertias", "wheel1", "mass", "inertia",
-              "wheel_inertia")
+ROBOT_KEYS = (
+    "track_width",
+    "wheel_radius",
+    "counts_per_rev",
+    "max_wheel_speed",
+    "max_wheel_accel",
+    "masses",
+    "inertias",
+    "wheel1",
+    "mass",
+    "inertia",
+    "wheel_inertia",
+)
 
 
 # One included robot file (a `uktool calibrate --out` file): its robot and controller maps.
@@ -33,16 +43,18 @@ def read_robot_file(path: Path, source: str) -> dict[str, dict]:
     out: dict[str, dict] = {}
     for key, value in data.items():
         if key not in SECTIONS:
-            raise InputError(source, str(key), f"a robot profile holds only "
-                                               f"{', '.join(SECTIONS)}")
+            raise InputError(source, str(key), f"a robot profile holds only {', '.join(SECTIONS)}")
         if key in INCLUDED_SECTIONS:
             if not isinstance(value, dict):
                 raise InputError(source, key, f"must be a mapping, got {show(value)}")
             out[key] = value
     for key in out.get("robot", {}):
         if key not in ROBOT_KEYS:
-            raise InputError(source, f"robot.{key}", f"not a robot field a profile may set "
-                                                     f"(known: {', '.join(ROBOT_KEYS)})")
+            raise InputError(
+                source,
+                f"robot.{key}",
+                f"not a robot field a profile may set (known: {', '.join(ROBOT_KEYS)})",
+            )
     controller_to_raw(out.get("controller", {}), source)  # names and ranges, naming this file
     return out
 
@@ -51,9 +63,11 @@ def read_robot_file(path: Path, source: str) -> dict[str, dict]:
 def write_robot_file(path: Path, doc: dict) -> None:
     import yaml
 
-    head = ("# Robot profile written by `uktool calibrate`. Include it in a mission with\n"
-            f"#   include: {path.name}\n"
-            "# The mission's own robot and controller values override these.\n")
+    head = (
+        "# Robot profile written by `uktool calibrate`. Include it in a mission with\n"
+        f"#   include: {path.name}\n"
+        "# The mission's own robot and controller values override these.\n"
+    )
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(head + yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
     tmp.replace(path)

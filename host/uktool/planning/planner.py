@@ -27,8 +27,9 @@ def build_path(spec: PathSpec):
         a, b = spec.semi_axes_m
         return paths.Conic(a, b, cx, cy, spec.rotation_rad, spec.start_angle_rad, sigma)
     if spec.kind == "figure_eight":
-        return paths.Gerono(spec.half_width_m, spec.half_height_m, cx, cy, spec.rotation_rad, 0.0,
-                            sigma)
+        return paths.Gerono(
+            spec.half_width_m, spec.half_height_m, cx, cy, spec.rotation_rad, 0.0, sigma
+        )
     if spec.kind == "line":
         return paths.Line(*spec.start_m, spec.heading_rad, spec.length_m)
     return paths.Spline.through(list(spec.points_m), spec.closed)
@@ -43,15 +44,26 @@ def build_speed_law(mission: Mission, path) -> speed.SpeedLaw:
     if mission.laps is not None and duration is not None:
         cruise = speed.speed_for(mission.laps * length, duration, accel, sp.stop_at_end)
         if cruise is None:
-            raise InputError(src, "duration", f"too short to cover {mission.laps:g} laps of "
-                             f"{length:.4g} m at speed.accel {accel:g} m/s^2, got {duration:g}")
+            raise InputError(
+                src,
+                "duration",
+                f"too short to cover {mission.laps:g} laps of "
+                f"{length:.4g} m at speed.accel {accel:g} m/s^2, got {duration:g}",
+            )
     elif duration is None:
         duration = speed.duration_for(mission.laps * length, cruise, accel, sp.stop_at_end)
-    law = (speed.constant(cruise, duration) if accel is None
-           else speed.trapezoid(cruise, accel, duration, sp.stop_at_end))
+    law = (
+        speed.constant(cruise, duration)
+        if accel is None
+        else speed.trapezoid(cruise, accel, duration, sp.stop_at_end)
+    )
     if not path.closed and law.distance(duration) > length * (1 + 1e-9):
-        raise InputError(src, "duration", f"runs {law.distance(duration):.4g} m, past the end "
-                         f"of the {length:.4g} m path, got {duration:g}")
+        raise InputError(
+            src,
+            "duration",
+            f"runs {law.distance(duration):.4g} m, past the end "
+            f"of the {length:.4g} m path, got {duration:g}",
+        )
     return law
 
 
@@ -61,8 +73,12 @@ def check_duration(mission: Mission, duration: float) -> None:
     if duration > MAX_DURATION_S:
         field = "duration" if mission.duration_s is not None else "laps"
         value = mission.duration_s if mission.duration_s is not None else mission.laps
-        raise InputError(mission.source, field, f"gives a {duration:.4g} s run, more than the "
-                         f"{MAX_DURATION_S:g} s a mission may last, got {value:g}")
+        raise InputError(
+            mission.source,
+            field,
+            f"gives a {duration:.4g} s run, more than the "
+            f"{MAX_DURATION_S:g} s a mission may last, got {value:g}",
+        )
 
 
 # Set up the model instance for a mission.
@@ -78,16 +94,23 @@ def build_case(mission: Mission) -> tuple[cases.Case, float]:
 
     path = build_path(mission.path)
     if paths.min_param_speed(path) < 1e-9:
-        raise InputError(mission.source, "path", "has a cusp (zero tangent), the robot cannot "
-                         "follow it")
+        raise InputError(
+            mission.source, "path", "has a cusp (zero tangent), the robot cannot follow it"
+        )
     law = build_speed_law(mission, path)
     check_duration(mission, law.duration_s)
     return cases.diff_drive_case(module, mission, path, law), law.duration_s
 
 
 # Integrate a case from 0 to `duration`, restarting at the speed law's breakpoints.
-def integrate_case(case: cases.Case, duration: float, rtol: float, atol: float, max_step: float,
-                   method: str = "dop853"):
+def integrate_case(
+    case: cases.Case,
+    duration: float,
+    rtol: float,
+    atol: float,
+    max_step: float,
+    method: str = "dop853",
+):
     cuts = case.law.breakpoints() if case.law is not None else [0.0, duration]
     cuts = [c for c in cuts if c < duration] + [duration]
     pieces, y = [], case.y0
@@ -131,13 +154,16 @@ def lap_time(case: cases.Case, pieces) -> float | None:
 def find_violations(t, wheels: dict[str, WheelProfile], robot) -> tuple[Violation, ...]:
     found = []
     for side in ("left", "right"):
-        for qty, values, limit in (("speed", wheels[side].speed_mps, robot.max_wheel_speed_mps),
-                                   ("accel", wheels[side].accel_mps2, robot.max_wheel_accel_mps2)):
+        for qty, values, limit in (
+            ("speed", wheels[side].speed_mps, robot.max_wheel_speed_mps),
+            ("accel", wheels[side].accel_mps2, robot.max_wheel_accel_mps2),
+        ):
             over = np.abs(values) > limit
             if over.any():
                 worst = int(np.argmax(np.abs(values)))
-                found.append(Violation(side, qty, float(t[np.argmax(over)]),
-                                       float(values[worst]), limit))
+                found.append(
+                    Violation(side, qty, float(t[np.argmax(over)]), float(values[worst]), limit)
+                )
     return tuple(found)
 
 
@@ -163,17 +189,31 @@ def plan(mission: Mission) -> Profile:
         kin = cases.paper_wheels(q, qd, qdd, mission.path.centre_m, rb.wheel1)
     else:
         kin = cases.diff_drive_wheels(case, t, q, qd, qdd)
-    wheels = {side: WheelProfile(kin.speed[side], kin.speed[side] / rb.wheel_radius_m,
-                                 kin.accel[side], kin.torque[side]) for side in ("left", "right")}
+    wheels = {
+        side: WheelProfile(
+            kin.speed[side], kin.speed[side] / rb.wheel_radius_m, kin.accel[side], kin.torque[side]
+        )
+        for side in ("left", "right")
+    }
     p = mod.P
     return Profile(
-        model=case.model, t=t, coords=tuple(mod.COORDS), q=q, qd=qd,
-        left=wheels["left"], right=wheels["right"],
-        residual_names=tuple(mod.CONSTRAINTS), residual_pos=res[:, :p], residual_vel=res[:, p:],
+        model=case.model,
+        t=t,
+        coords=tuple(mod.COORDS),
+        q=q,
+        qd=qd,
+        left=wheels["left"],
+        right=wheels["right"],
+        residual_names=tuple(mod.CONSTRAINTS),
+        residual_pos=res[:, :p],
+        residual_vel=res[:, p:],
         kinetic_energy_j=np.array(energy, dtype=float),
-        wheel_radius_m=rb.wheel_radius_m, track_width_m=rb.track_width_m,
-        counts_per_rev=rb.counts_per_rev, lap_time_s=lap_time(case, pieces),
-        wheel_paths_m=kin.paths, violations=find_violations(t, wheels, rb),
+        wheel_radius_m=rb.wheel_radius_m,
+        track_width_m=rb.track_width_m,
+        counts_per_rev=rb.counts_per_rev,
+        lap_time_s=lap_time(case, pieces),
+        wheel_paths_m=kin.paths,
+        violations=find_violations(t, wheels, rb),
     )
 
 
@@ -182,10 +222,12 @@ def summarize(profile: Profile) -> dict:
     wheels = {}
     for side in ("left", "right"):
         w = profile.wheel(side)
-        wheels[side] = {"speed_min_mps": float(w.speed_mps.min()),
-                        "speed_max_mps": float(w.speed_mps.max()),
-                        "rate_max_radps": float(np.abs(w.rate_radps).max()),
-                        "accel_max_mps2": float(np.abs(w.accel_mps2).max())}
+        wheels[side] = {
+            "speed_min_mps": float(w.speed_mps.min()),
+            "speed_max_mps": float(w.speed_mps.max()),
+            "rate_max_radps": float(np.abs(w.rate_radps).max()),
+            "accel_max_mps2": float(np.abs(w.accel_mps2).max()),
+        }
         if w.torque_nm is not None:
             wheels[side]["torque_max_nm"] = float(np.abs(w.torque_nm).max())
     pos = profile.residual_pos[:, ~np.isnan(profile.residual_pos).all(axis=0)]
@@ -196,11 +238,21 @@ def summarize(profile: Profile) -> dict:
         "samples": len(profile.t),
         "sample_rate_hz": profile.sample_rate_hz,
         "wheels": wheels,
-        "residual_max": {"position": float(np.abs(pos).max()) if pos.size else 0.0,
-                         "velocity": float(np.abs(profile.residual_vel).max())},
+        "residual_max": {
+            "position": float(np.abs(pos).max()) if pos.size else 0.0,
+            "velocity": float(np.abs(profile.residual_vel).max()),
+        },
         "feasible": profile.feasible,
-        "violations": [{"wheel": v.wheel, "quantity": v.quantity, "t_s": v.t_s,
-                        "value": v.value, "limit": v.limit} for v in profile.violations],
+        "violations": [
+            {
+                "wheel": v.wheel,
+                "quantity": v.quantity,
+                "t_s": v.t_s,
+                "value": v.value,
+                "limit": v.limit,
+            }
+            for v in profile.violations
+        ],
     }
 
 
@@ -225,12 +277,19 @@ def write_csv(profile: Profile, path: str | Path) -> Path:
         parts += [w.speed_mps[:, None], w.rate_radps[:, None], w.accel_mps2[:, None]]
         if w.torque_nm is not None:
             parts.append(w.torque_nm[:, None])
-    parts += [profile.residual_pos, profile.residual_vel, profile.kinetic_energy_j[:, None],
-              profile.wheel_paths_m["left"], profile.wheel_paths_m["right"]]
+    parts += [
+        profile.residual_pos,
+        profile.residual_vel,
+        profile.kinetic_energy_j[:, None],
+        profile.wheel_paths_m["left"],
+        profile.wheel_paths_m["right"],
+    ]
     lap = "none" if profile.lap_time_s is None else repr(profile.lap_time_s)
-    meta = (f"# uktool profile model={profile.model} wheel_radius_m={profile.wheel_radius_m!r} "
-            f"track_width_m={profile.track_width_m!r} counts_per_rev={profile.counts_per_rev} "
-            f"lap_time_s={lap} feasible={str(profile.feasible).lower()}")
+    meta = (
+        f"# uktool profile model={profile.model} wheel_radius_m={profile.wheel_radius_m!r} "
+        f"track_width_m={profile.track_width_m!r} counts_per_rev={profile.counts_per_rev} "
+        f"lap_time_s={lap} feasible={str(profile.feasible).lower()}"
+    )
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     with path.open("w", encoding="utf-8") as out:

@@ -61,8 +61,10 @@ class Report:
             "lap_time_planned_s": self.lap_time_planned_s,
             "lap_time_error_pct": self.lap_time_error_pct,
             "travel_error_pct": {k: w.travel_error_pct for k, w in wheels.items()},
-            "travel_m": {k: {"planned": w.travel_planned_m, "measured": w.travel_measured_m}
-                         for k, w in wheels.items()},
+            "travel_m": {
+                k: {"planned": w.travel_planned_m, "measured": w.travel_measured_m}
+                for k, w in wheels.items()
+            },
             "rate_error_rms_mps": {k: w.rate_error_rms_mps for k, w in wheels.items()},
             "rate_error_max_mps": {k: w.rate_error_max_mps for k, w in wheels.items()},
             "path_error_max_m": self.path_error_max_m,
@@ -80,14 +82,23 @@ def planned_pose(profile: Profile) -> Pose:
         heading = np.unwrap(np.arctan2(axle[:, 1], axle[:, 0]) + math.pi / 2)
         return Pose(profile.t, mid[:, 0], mid[:, 1], heading)
     idx = {name: i for i, name in enumerate(profile.coords)}
-    return Pose(profile.t, profile.q[:, idx["x"]], profile.q[:, idx["y"]],
-                np.unwrap(profile.q[:, idx["phi"]]))
+    return Pose(
+        profile.t,
+        profile.q[:, idx["x"]],
+        profile.q[:, idx["y"]],
+        np.unwrap(profile.q[:, idx["phi"]]),
+    )
 
 
 # Dead-reckon the pose from cumulative wheel counts (exact arcs between samples).
-def odometry(t_s: np.ndarray, left_counts: np.ndarray, right_counts: np.ndarray,
-             metres_per_count: float, track_width_m: float, start: tuple[float, float, float]
-             ) -> Pose:
+def odometry(
+    t_s: np.ndarray,
+    left_counts: np.ndarray,
+    right_counts: np.ndarray,
+    metres_per_count: float,
+    track_width_m: float,
+    start: tuple[float, float, float],
+) -> Pose:
     dl = np.diff(left_counts, prepend=0) * metres_per_count
     dr = np.diff(right_counts, prepend=0) * metres_per_count
     dc = 0.5 * (dl + dr)
@@ -142,11 +153,11 @@ def path_distance(measured: Pose, planned: Pose) -> np.ndarray:
     vv = np.maximum(vx * vx + vy * vy, 1e-18)
     out = np.empty(len(measured.x_m))
     for start in range(0, len(out), 256):
-        px = measured.x_m[start:start + 256, None]
-        py = measured.y_m[start:start + 256, None]
+        px = measured.x_m[start : start + 256, None]
+        py = measured.y_m[start : start + 256, None]
         s = np.clip(((px - ax) * vx + (py - ay) * vy) / vv, 0.0, 1.0)
         d2 = (ax + s * vx - px) ** 2 + (ay + s * vy - py) ** 2
-        out[start:start + 256] = np.sqrt(d2.min(axis=1))
+        out[start : start + 256] = np.sqrt(d2.min(axis=1))
     return out
 
 
@@ -166,11 +177,14 @@ def wheel_report(log: RunLog, profile: Profile, side: str, t_s: np.ndarray) -> W
     meas = np.asarray(log.columns[f"{side}_meas_counts"], dtype=float) * m_per_count
     planned = float(planned_travel(profile, side, t_s[-1:])[0])
     measured = float(meas[-1])
-    err = (np.asarray(log.columns[f"{side}_meas_rate_q16"], dtype=float)
-           - np.asarray(log.columns[f"{side}_ref_rate_q16"], dtype=float)) * mps_per_q16
+    err = (
+        np.asarray(log.columns[f"{side}_meas_rate_q16"], dtype=float)
+        - np.asarray(log.columns[f"{side}_ref_rate_q16"], dtype=float)
+    ) * mps_per_q16
     pct = 100.0 * (measured - planned) / planned if abs(planned) > 1e-12 else 0.0
-    return WheelReport(planned, measured, pct, float(np.sqrt(np.mean(err**2))),
-                       float(np.max(np.abs(err))))
+    return WheelReport(
+        planned, measured, pct, float(np.sqrt(np.mean(err**2))), float(np.max(np.abs(err)))
+    )
 
 
 # Compare a run log with the profile it was planned from.
@@ -186,15 +200,28 @@ def build_report(log: RunLog, profile: Profile) -> Report:
     planned = planned_pose(profile)
     start = (float(planned.x_m[0]), float(planned.y_m[0]), float(planned.heading_rad[0]))
     m_per_count = 2 * math.pi * h.wheel_radius_m / h.counts_per_rev
-    measured = odometry(np.concatenate([[0.0], t_s]),
-                        np.concatenate([[0], log.columns["left_meas_counts"]]),
-                        np.concatenate([[0], log.columns["right_meas_counts"]]),
-                        m_per_count, h.track_width_m, start)
+    measured = odometry(
+        np.concatenate([[0.0], t_s]),
+        np.concatenate([[0], log.columns["left_meas_counts"]]),
+        np.concatenate([[0], log.columns["right_meas_counts"]]),
+        m_per_count,
+        h.track_width_m,
+        start,
+    )
     lap = lap_time(measured, planned, profile.lap_time_s)
     planned_lap = profile.lap_time_s
-    lap_err = (100.0 * (lap - planned_lap) / planned_lap
-               if lap is not None and planned_lap else None)
+    lap_err = 100.0 * (lap - planned_lap) / planned_lap if lap is not None and planned_lap else None
     dist = path_distance(measured, planned)
-    return Report(float(t_s[-1]), lap, planned_lap, lap_err, float(dist.max()),
-                  float(np.sqrt(np.mean(dist**2))), wheel_report(log, profile, "left", t_s),
-                  wheel_report(log, profile, "right", t_s), h.outcome, measured, planned)
+    return Report(
+        float(t_s[-1]),
+        lap,
+        planned_lap,
+        lap_err,
+        float(dist.max()),
+        float(np.sqrt(np.mean(dist**2))),
+        wheel_report(log, profile, "left", t_s),
+        wheel_report(log, profile, "right", t_s),
+        h.outcome,
+        measured,
+        planned,
+    )

@@ -20,10 +20,12 @@ from uktool.report.analysis import Report, build_report
 SEED_LAP_PLANNED_S = 25.13
 SEED_LAP_MEASURED_S = 27.83
 
-FIGURES = (("run-path.png", "Odometry path over the planned path"),
-           ("run-wheel-rates.png", "Planned, reference and measured wheel speeds"),
-           ("run-tracking-errors.png", "Tracking errors over time"),
-           ("run-pwm.png", "PWM duty per wheel"))
+FIGURES = (
+    ("run-path.png", "Odometry path over the planned path"),
+    ("run-wheel-rates.png", "Planned, reference and measured wheel speeds"),
+    ("run-tracking-errors.png", "Tracking errors over time"),
+    ("run-pwm.png", "PWM duty per wheel"),
+)
 
 
 @dataclass(frozen=True)
@@ -50,8 +52,9 @@ class FieldReport:
 
 
 # Compare every lap of a run log with the plan (each lap is one replay of the table).
-def build_field_report(log: RunLog, profile: Profile, mission_path: str,
-                       mission_name: str) -> FieldReport:
+def build_field_report(
+    log: RunLog, profile: Profile, mission_path: str, mission_name: str
+) -> FieldReport:
     laps = [build_report(log.lap(n), profile) for n in log.lap_numbers()]
     return FieldReport(log, profile, laps, telemetry_health(log), mission_path, mission_name)
 
@@ -66,8 +69,10 @@ def telemetry_health(log: RunLog) -> Health:
     for i in range(1, n):
         if cols["lap"][i] == cols["lap"][i - 1]:
             missing += max((cols["tick"][i] - cols["tick"][i - 1]) // divider - 1, 0)
-    sat = {side: 100.0 * sum(1 for f in cols["flags"] if f & bit) / max(n, 1)
-           for side, bit in (("left", F.SAT_LEFT), ("right", F.SAT_RIGHT))}
+    sat = {
+        side: 100.0 * sum(1 for f in cols["flags"] if f & bit) / max(n, 1)
+        for side, bit in (("left", F.SAT_LEFT), ("right", F.SAT_RIGHT))
+    }
     dropped = sum(1 for f in cols["flags"] if f & F.TX_DROPPED)
     return Health(n, missing, sat, dropped, log.header.outcome)
 
@@ -76,11 +81,16 @@ def telemetry_health(log: RunLog) -> Health:
 # "laps", plus telemetry health and the run's provenance.
 def field_json(fr: FieldReport) -> dict:
     out = fr.laps[0].to_json()
-    out["laps"] = [{"lap": n, **r.to_json()} for n, r in zip(fr.log.lap_numbers(), fr.laps,
-                                                               strict=True)]
+    out["laps"] = [
+        {"lap": n, **r.to_json()} for n, r in zip(fr.log.lap_numbers(), fr.laps, strict=True)
+    ]
     h = fr.health
-    out["telemetry"] = {"rows": h.rows, "ticks_missing": h.ticks_missing,
-                        "saturated_pct": h.saturated_pct, "tx_dropped_rows": h.tx_dropped_rows}
+    out["telemetry"] = {
+        "rows": h.rows,
+        "ticks_missing": h.ticks_missing,
+        "saturated_pct": h.saturated_pct,
+        "tx_dropped_rows": h.tx_dropped_rows,
+    }
     out["provenance"] = provenance(fr.log)
     return out
 
@@ -88,12 +98,22 @@ def field_json(fr: FieldReport) -> dict:
 # What produced the run, from the run-log header.
 def provenance(log: RunLog) -> dict:
     h = log.header
-    return {"mission": h.mission, "mission_sha256": h.mission_sha256,
-            "table_crc32": f"0x{h.table_crc32:08x}", "table_bytes": h.table_bytes,
-            "firmware": h.firmware, "port": h.port, "started_utc": h.started_utc,
-            "host": h.host, "uktool_version": h.uktool_version, "laps": h.laps,
-            "control_period_us": h.period_us, "counts_per_rev": h.counts_per_rev,
-            "wheel_radius_m": h.wheel_radius_m, "track_width_m": h.track_width_m}
+    return {
+        "mission": h.mission,
+        "mission_sha256": h.mission_sha256,
+        "table_crc32": f"0x{h.table_crc32:08x}",
+        "table_bytes": h.table_bytes,
+        "firmware": h.firmware,
+        "port": h.port,
+        "started_utc": h.started_utc,
+        "host": h.host,
+        "uktool_version": h.uktool_version,
+        "laps": h.laps,
+        "control_period_us": h.period_us,
+        "counts_per_rev": h.counts_per_rev,
+        "wheel_radius_m": h.wheel_radius_m,
+        "track_width_m": h.track_width_m,
+    }
 
 
 # Write the PNG figures and report.html into out_dir; returns [report.html, *PNGs].
@@ -103,38 +123,53 @@ def write_field_report(fr: FieldReport, out_dir: Path) -> list[Path]:
     pngs = write_report_plots(fr.laps[0], fr.log, out_dir, fr.profile, fr.laps)
     figures = {p.name: p.read_bytes() for p in pngs}
     page = out_dir / "report.html"
-    page.write_text(render_html(field_json(fr), fr.log.header.params, fr.mission_name, figures),
-                    encoding="utf-8")
+    page.write_text(
+        render_html(field_json(fr), fr.log.header.params, fr.mission_name, figures),
+        encoding="utf-8",
+    )
     return [page, *pngs]
-
 
 
 # Report a run log against its plan into `out_dir`: the first lap's report and the files written
 # (the log first).
-def report_run(log_path: Path, profile: Profile, mission_path: str, mission_name: str,
-               out_dir: Path) -> tuple[Report, list[Path]]:
+def report_run(
+    log_path: Path, profile: Profile, mission_path: str, mission_name: str, out_dir: Path
+) -> tuple[Report, list[Path]]:
     from uktool.device.runlog import read_runlog
 
     field = build_field_report(read_runlog(log_path), profile, mission_path, mission_name)
     return field.laps[0], [log_path, *write_field_report(field, out_dir)]
 
+
 # The whole page from the numbers, the device parameters and the PNG bytes (no I/O).
-def render_html(numbers: dict, params: dict[str, int], mission_name: str,
-                figures: dict[str, bytes]) -> str:
+def render_html(
+    numbers: dict, params: dict[str, int], mission_name: str, figures: dict[str, bytes]
+) -> str:
     title = f"Field trial: {mission_name}"
-    body = [f"<h1>{_e(title)}</h1>", _summary_section(numbers), _lap_section(numbers),
-            _numbers_section(numbers), _health_section(numbers), _figures_section(figures),
-            _provenance_section(numbers["provenance"], params)]
-    return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
-            f"<title>{_e(title)}</title><style>{_CSS}</style></head><body>"
-            + "\n".join(body) + "</body></html>\n")
+    body = [
+        f"<h1>{_e(title)}</h1>",
+        _summary_section(numbers),
+        _lap_section(numbers),
+        _numbers_section(numbers),
+        _health_section(numbers),
+        _figures_section(figures),
+        _provenance_section(numbers["provenance"], params),
+    ]
+    return (
+        '<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
+        f"<title>{_e(title)}</title><style>{_CSS}</style></head><body>"
+        + "\n".join(body)
+        + "</body></html>\n"
+    )
 
 
-_CSS = ("body{font-family:sans-serif;max-width:60em;margin:2em auto;padding:0 1em;color:#222}"
-        "table{border-collapse:collapse;margin:.5em 0 1.5em}td,th{border:1px solid #bbb;"
-        "padding:.25em .6em;text-align:right}th{background:#eee}td.k,th.k{text-align:left}"
-        "figure{margin:1em 0}img{max-width:100%;border:1px solid #ddd}.bad{color:#b00}"
-        ".ok{color:#070}code{background:#f4f4f4;padding:0 .2em}")
+_CSS = (
+    "body{font-family:sans-serif;max-width:60em;margin:2em auto;padding:0 1em;color:#222}"
+    "table{border-collapse:collapse;margin:.5em 0 1.5em}td,th{border:1px solid #bbb;"
+    "padding:.25em .6em;text-align:right}th{background:#eee}td.k,th.k{text-align:left}"
+    "figure{margin:1em 0}img{max-width:100%;border:1px solid #ddd}.bad{color:#b00}"
+    ".ok{color:#070}code{background:#f4f4f4;padding:0 .2em}"
+)
 
 
 # Escape text for HTML.
@@ -152,64 +187,88 @@ def _summary_section(n: dict) -> str:
     outcome = n["outcome"] or "unknown"
     cls = "ok" if outcome == "completed" else "bad"
     laps = len(n["laps"])
-    return (f"<p>Outcome: <b class=\"{cls}\" id=\"outcome\">{_e(outcome)}</b>; {laps} "
-            f"lap{'s' * (laps > 1)} of {_e(n['provenance']['mission'])}, table "
-            f"<code>{_e(n['provenance']['table_crc32'])}</code>.</p>")
+    return (
+        f'<p>Outcome: <b class="{cls}" id="outcome">{_e(outcome)}</b>; {laps} '
+        f"lap{'s' * (laps > 1)} of {_e(n['provenance']['mission'])}, table "
+        f"<code>{_e(n['provenance']['table_crc32'])}</code>.</p>"
+    )
 
 
 # Lap time measured against planned, with the seed robot's figures as the reference point.
 def _lap_section(n: dict) -> str:
     seed_pct = 100 * (SEED_LAP_MEASURED_S - SEED_LAP_PLANNED_S) / SEED_LAP_PLANNED_S
     rows = "".join(
-        f"<tr><td class=\"k\">lap {lap['lap']}</td><td>{_f(lap['lap_time_s'], '.2f')} s</td>"
+        f'<tr><td class="k">lap {lap["lap"]}</td><td>{_f(lap["lap_time_s"], ".2f")} s</td>'
         f"<td>{_f(lap['lap_time_planned_s'], '.2f')} s</td>"
-        f"<td>{_f(lap['lap_time_error_pct'], '+.2f')} %</td></tr>" for lap in n["laps"])
-    return ("<h2>Lap time</h2><table id=\"lap-times\"><tr><th class=\"k\"></th><th>measured</th>"
-            f"<th>planned</th><th>error</th></tr>{rows}<tr><td class=\"k\">seed paper's robot "
-            f"(reference)</td><td>{SEED_LAP_MEASURED_S:.2f} s</td><td>{SEED_LAP_PLANNED_S:.2f} s"
-            f"</td><td>{seed_pct:+.2f} %</td></tr></table><p>The seed paper's robot ran its "
-            f"circle open loop and took {SEED_LAP_MEASURED_S} s for a lap planned at "
-            f"{SEED_LAP_PLANNED_S} s; a lap here is timed from odometry (when the heading has "
-            "turned as far as the planned lap).</p>")
+        f"<td>{_f(lap['lap_time_error_pct'], '+.2f')} %</td></tr>"
+        for lap in n["laps"]
+    )
+    return (
+        '<h2>Lap time</h2><table id="lap-times"><tr><th class="k"></th><th>measured</th>'
+        f'<th>planned</th><th>error</th></tr>{rows}<tr><td class="k">seed paper\'s robot '
+        f"(reference)</td><td>{SEED_LAP_MEASURED_S:.2f} s</td><td>{SEED_LAP_PLANNED_S:.2f} s"
+        f"</td><td>{seed_pct:+.2f} %</td></tr></table><p>The seed paper's robot ran its "
+        f"circle open loop and took {SEED_LAP_MEASURED_S} s for a lap planned at "
+        f"{SEED_LAP_PLANNED_S} s; a lap here is timed from odometry (when the heading has "
+        "turned as far as the planned lap).</p>"
+    )
 
 
 # Every number of every lap in one table.
 def _numbers_section(n: dict) -> str:
     def row(label: str, fn) -> str:
-        return f"<tr><td class=\"k\">{label}</td>" + "".join(
-            f"<td>{fn(lap)}</td>" for lap in n["laps"]) + "</tr>"
+        return (
+            f'<tr><td class="k">{label}</td>'
+            + "".join(f"<td>{fn(lap)}</td>" for lap in n["laps"])
+            + "</tr>"
+        )
 
     head = "".join(f"<th>lap {lap['lap']}</th>" for lap in n["laps"])
     rows = [row("duration [s]", lambda r: _f(r["duration_s"], ".2f"))]
     for side in ("left", "right"):
         rows += [
-            row(f"{side} travel measured [m]", lambda r, s=side: _f(r["travel_m"][s]["measured"],
-                                                                    ".4f")),
-            row(f"{side} travel planned [m]", lambda r, s=side: _f(r["travel_m"][s]["planned"],
-                                                                   ".4f")),
-            row(f"{side} travel error [%]", lambda r, s=side: _f(r["travel_error_pct"][s],
-                                                                 "+.3f")),
-            row(f"{side} speed error rms [mm/s]",
-                lambda r, s=side: _f(1000 * r["rate_error_rms_mps"][s], ".2f")),
-            row(f"{side} speed error max [mm/s]",
-                lambda r, s=side: _f(1000 * r["rate_error_max_mps"][s], ".2f"))]
-    rows += [row("path error max [mm]", lambda r: _f(1000 * r["path_error_max_m"], ".2f")),
-             row("path error rms [mm]", lambda r: _f(1000 * r["path_error_rms_m"], ".2f"))]
-    return (f"<h2>Numbers</h2><table id=\"numbers\"><tr><th class=\"k\"></th>{head}</tr>"
-            + "".join(rows) + "</table>")
+            row(
+                f"{side} travel measured [m]",
+                lambda r, s=side: _f(r["travel_m"][s]["measured"], ".4f"),
+            ),
+            row(
+                f"{side} travel planned [m]",
+                lambda r, s=side: _f(r["travel_m"][s]["planned"], ".4f"),
+            ),
+            row(f"{side} travel error [%]", lambda r, s=side: _f(r["travel_error_pct"][s], "+.3f")),
+            row(
+                f"{side} speed error rms [mm/s]",
+                lambda r, s=side: _f(1000 * r["rate_error_rms_mps"][s], ".2f"),
+            ),
+            row(
+                f"{side} speed error max [mm/s]",
+                lambda r, s=side: _f(1000 * r["rate_error_max_mps"][s], ".2f"),
+            ),
+        ]
+    rows += [
+        row("path error max [mm]", lambda r: _f(1000 * r["path_error_max_m"], ".2f")),
+        row("path error rms [mm]", lambda r: _f(1000 * r["path_error_rms_m"], ".2f")),
+    ]
+    return (
+        f'<h2>Numbers</h2><table id="numbers"><tr><th class="k"></th>{head}</tr>'
+        + "".join(rows)
+        + "</table>"
+    )
 
 
 # Faults, saturation and telemetry losses.
 def _health_section(n: dict) -> str:
     t = n["telemetry"]
     sat = ", ".join(f"{s} {v:.1f} %" for s, v in t["saturated_pct"].items())
-    return ("<h2>Faults and telemetry</h2><table id=\"health\">"
-            f"<tr><td class=\"k\">outcome</td><td>{_e(n['outcome'] or 'unknown')}</td></tr>"
-            f"<tr><td class=\"k\">telemetry rows</td><td>{t['rows']}</td></tr>"
-            f"<tr><td class=\"k\">telemetry frames missing</td><td>{t['ticks_missing']}</td></tr>"
-            f"<tr><td class=\"k\">rows flagged TX_DROPPED</td><td>{t['tx_dropped_rows']}</td></tr>"
-            f"<tr><td class=\"k\">PWM saturated (share of rows)</td><td>{_e(sat)}</td></tr>"
-            "</table>")
+    return (
+        '<h2>Faults and telemetry</h2><table id="health">'
+        f'<tr><td class="k">outcome</td><td>{_e(n["outcome"] or "unknown")}</td></tr>'
+        f'<tr><td class="k">telemetry rows</td><td>{t["rows"]}</td></tr>'
+        f'<tr><td class="k">telemetry frames missing</td><td>{t["ticks_missing"]}</td></tr>'
+        f'<tr><td class="k">rows flagged TX_DROPPED</td><td>{t["tx_dropped_rows"]}</td></tr>'
+        f'<tr><td class="k">PWM saturated (share of rows)</td><td>{_e(sat)}</td></tr>'
+        "</table>"
+    )
 
 
 # The figures, embedded as base64 PNG data.
@@ -218,9 +277,11 @@ def _figures_section(figures: dict[str, bytes]) -> str:
     for name, caption in FIGURES:
         if name in figures:
             data = base64.b64encode(figures[name]).decode("ascii")
-            parts.append(f"<figure><img alt=\"{_e(caption)}\" data-file=\"{_e(name)}\" "
-                         f"src=\"data:image/png;base64,{data}\"><figcaption>{_e(caption)} "
-                         f"(<code>{_e(name)}</code>)</figcaption></figure>")
+            parts.append(
+                f'<figure><img alt="{_e(caption)}" data-file="{_e(name)}" '
+                f'src="data:image/png;base64,{data}"><figcaption>{_e(caption)} '
+                f"(<code>{_e(name)}</code>)</figcaption></figure>"
+            )
     return "\n".join(parts)
 
 
@@ -228,16 +289,22 @@ def _figures_section(figures: dict[str, bytes]) -> str:
 def _provenance_section(prov: dict, params: dict[str, int]) -> str:
     from uktool.wire.params import SPECS
 
-    rows = "".join(f"<tr><td class=\"k\">{_e(k)}</td><td class=\"k\">{_e(v)}</td></tr>"
-                   for k, v in prov.items())
+    rows = "".join(
+        f'<tr><td class="k">{_e(k)}</td><td class="k">{_e(v)}</td></tr>' for k, v in prov.items()
+    )
     prow = []
     for name, raw in sorted(params.items()):
         spec = SPECS.get(name)
         unit = spec.unit if spec else ""
         value = spec.to_real(raw) if spec else raw
-        prow.append(f"<tr><td class=\"k\">{_e(name)}</td><td>{_e(format(value, 'g'))}</td>"
-                    f"<td class=\"k\">{_e(unit)}</td><td>{_e(raw)}</td></tr>")
-    return ("<h2>Provenance</h2><table id=\"provenance\">" + rows + "</table>"
-            "<h3>Device parameters at the start of the run</h3><table id=\"params\"><tr>"
-            "<th class=\"k\">name</th><th>value</th><th class=\"k\">unit</th><th>raw</th></tr>"
-            + "".join(prow) + "</table>")
+        prow.append(
+            f'<tr><td class="k">{_e(name)}</td><td>{_e(format(value, "g"))}</td>'
+            f'<td class="k">{_e(unit)}</td><td>{_e(raw)}</td></tr>'
+        )
+    return (
+        '<h2>Provenance</h2><table id="provenance">' + rows + "</table>"
+        '<h3>Device parameters at the start of the run</h3><table id="params"><tr>'
+        '<th class="k">name</th><th>value</th><th class="k">unit</th><th>raw</th></tr>'
+        + "".join(prow)
+        + "</table>"
+    )

@@ -43,10 +43,14 @@ def _residuals(ax, profile: Profile) -> None:
         pos = profile.residual_pos[:, i]
         if not np.isnan(pos).all():
             ax.semilogy(profile.t, np.abs(pos) + floor, label=f"|φ| {name}")
-        ax.semilogy(profile.t, np.abs(profile.residual_vel[:, i]) + floor, "--",
-                    label=f"|φ'| {name}")
-    ax.set(xlabel="time (s)", ylabel="constraint error (SI units)",
-           title="Errors in satisfying the constraints")
+        ax.semilogy(
+            profile.t, np.abs(profile.residual_vel[:, i]) + floor, "--", label=f"|φ'| {name}"
+        )
+    ax.set(
+        xlabel="time (s)",
+        ylabel="constraint error (SI units)",
+        title="Errors in satisfying the constraints",
+    )
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
 
@@ -61,8 +65,11 @@ def write_plots(profile: Profile, out_dir: str | Path) -> list[Path]:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     written = []
-    for name, draw in (("wheel_speeds", _speeds), ("wheel_paths", _paths),
-                       ("constraint_errors", _residuals)):
+    for name, draw in (
+        ("wheel_speeds", _speeds),
+        ("wheel_paths", _paths),
+        ("constraint_errors", _residuals),
+    ):
         fig, ax = plt.subplots(figsize=(10 if draw is _residuals else 8, 5), dpi=100)
         draw(ax, profile)
         fig.suptitle(f"{profile.model} model", fontsize="small")

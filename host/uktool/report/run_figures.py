@@ -20,8 +20,13 @@ WHEEL_COLORS = (("left", "tab:red"), ("right", "tab:blue"))
 
 # Write the report's PNG figures into out_dir and return their paths. `lap_reports` holds one
 # Report per lap (default: `report` alone); `profile` adds the planned wheel speeds.
-def write_report_plots(report: Report, log: RunLog, out_dir: Path, profile: Profile | None = None,
-                       lap_reports: list[Report] | None = None) -> list[Path]:
+def write_report_plots(
+    report: Report,
+    log: RunLog,
+    out_dir: Path,
+    profile: Profile | None = None,
+    lap_reports: list[Report] | None = None,
+) -> list[Path]:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -29,10 +34,12 @@ def write_report_plots(report: Report, log: RunLog, out_dir: Path, profile: Prof
 
     laps = lap_reports or [report]
     out_dir.mkdir(parents=True, exist_ok=True)
-    return [_path_plot(plt, laps, out_dir / "run-path.png"),
-            _rates_plot(plt, log, profile, out_dir / "run-wheel-rates.png"),
-            _errors_plot(plt, log, laps, out_dir / "run-tracking-errors.png"),
-            _pwm_plot(plt, log, out_dir / "run-pwm.png")]
+    return [
+        _path_plot(plt, laps, out_dir / "run-path.png"),
+        _rates_plot(plt, log, profile, out_dir / "run-wheel-rates.png"),
+        _errors_plot(plt, log, laps, out_dir / "run-tracking-errors.png"),
+        _pwm_plot(plt, log, out_dir / "run-pwm.png"),
+    ]
 
 
 # Robot time of every row (s): (tick + 1) periods into its lap, laps laid end to end.
@@ -72,8 +79,13 @@ def _path_plot(plt, laps: list[Report], path: Path) -> Path:
     shades = plt.cm.viridis(np.linspace(0.15, 0.85, len(laps)))
     for i, rep in enumerate(laps):
         label = "measured (odometry)" if len(laps) == 1 else f"lap {i + 1} (odometry)"
-        ax.plot(rep.measured.x_m, rep.measured.y_m, color=shades[i] if len(laps) > 1
-                else "tab:blue", lw=1.5, label=label)
+        ax.plot(
+            rep.measured.x_m,
+            rep.measured.y_m,
+            color=shades[i] if len(laps) > 1 else "tab:blue",
+            lw=1.5,
+            label=label,
+        )
     worst = max(r.path_error_max_m for r in laps)
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
@@ -93,12 +105,19 @@ def _rates_plot(plt, log: RunLog, profile: Profile | None, path: Path) -> Path:
         if profile is not None:
             tp, vp = _planned_speed(log, profile, side)
             ax.plot(tp, vp, color="k", lw=2.5, alpha=0.25, label="planned (profile)")
-        ax.plot(t, np.asarray(log.columns[f"{side}_ref_rate_q16"]) * mps, "--", color=color,
-                lw=1, label="reference (table)")
+        ax.plot(
+            t,
+            np.asarray(log.columns[f"{side}_ref_rate_q16"]) * mps,
+            "--",
+            color=color,
+            lw=1,
+            label="reference (table)",
+        )
         meas = np.asarray(log.columns[f"{side}_meas_rate_q16"]) * mps
         ax.plot(t, meas, color=color, lw=0.5, alpha=0.25)
-        ax.plot(t, _mean_per_lap(log, meas, 10), color=color, lw=1.2,
-                label="measured (10-tick mean)")
+        ax.plot(
+            t, _mean_per_lap(log, meas, 10), color=color, lw=1.2, label="measured (10-tick mean)"
+        )
         ax.set_ylabel(f"{side} wheel [m/s]")
         ax.legend(ncol=3, fontsize=8, loc="lower center")
         ax.grid(alpha=0.3)
@@ -145,16 +164,21 @@ def _errors_plot(plt, log: RunLog, laps: list[Report], path: Path) -> Path:
     fig, (ax_v, ax_x, ax_p) = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
     for side, color in WHEEL_COLORS:
         col = log.columns
-        dv = (np.asarray(col[f"{side}_meas_rate_q16"]) - np.asarray(col[f"{side}_ref_rate_q16"]))
+        dv = np.asarray(col[f"{side}_meas_rate_q16"]) - np.asarray(col[f"{side}_ref_rate_q16"])
         dx = np.asarray(col[f"{side}_meas_counts"]) - np.asarray(col[f"{side}_ref_counts"])
         ax_v.plot(t, 1000 * dv * mps, color=color, lw=0.5, alpha=0.2)
-        ax_v.plot(t, 1000 * _mean_per_lap(log, dv * mps, 10), color=color, lw=1,
-                  label=f"{side} (10-tick mean)")
+        ax_v.plot(
+            t,
+            1000 * _mean_per_lap(log, dv * mps, 10),
+            color=color,
+            lw=1,
+            label=f"{side} (10-tick mean)",
+        )
         ax_x.plot(t, 1000 * dx * m_per_count, color=color, lw=1, label=side)
     lap_col = np.asarray(log.columns["lap"])
     for n, rep in zip(log.lap_numbers(), laps, strict=False):
         d = path_distance(rep.measured, rep.planned)[1:]  # [0] is the start point itself
-        ax_p.plot(t[lap_col == n][:len(d)], 1000 * d, color="tab:green", lw=1)
+        ax_p.plot(t[lap_col == n][: len(d)], 1000 * d, color="tab:green", lw=1)
     ax_v.set_ylabel("speed error [mm/s]\n(measured − ref)")
     ax_x.set_ylabel("position error [mm]\n(measured − ref)")
     ax_p.set_ylabel("distance from\nplanned path [mm]")
@@ -173,8 +197,9 @@ def _pwm_plot(plt, log: RunLog, path: Path) -> Path:
     t = run_time_s(log)
     fig, ax = plt.subplots(figsize=(8, 3.5))
     for side, color in WHEEL_COLORS:
-        ax.plot(t, np.asarray(log.columns[f"{side}_pwm"]) / 1024 * 100, color=color, lw=1,
-                label=side)
+        ax.plot(
+            t, np.asarray(log.columns[f"{side}_pwm"]) / 1024 * 100, color=color, lw=1, label=side
+        )
     ax.axhline(100, color="0.4", lw=0.8, ls="--")
     ax.axhline(-100, color="0.4", lw=0.8, ls="--")
     _mark_laps([ax], log, t)

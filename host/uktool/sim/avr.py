@@ -1,10 +1,10 @@
 """Start, talk to and stop the simavr virtual robot (firmware/sim/build/uk_sim).
 
-    with AvrRobot(elf, plant=PlantParams(), truth_path=tmp / "truth.csv") as robot:
-        port = serial.serial_for_url(robot.url)      # socket://127.0.0.1:PORT or a pty path
-        ...
-    truth = robot.truth()                            # plant ground truth, after stop
-    stats = robot.stats()                            # tick cycles, speed, UART counters
+with AvrRobot(elf, plant=PlantParams(), truth_path=tmp / "truth.csv") as robot:
+    port = serial.serial_for_url(robot.url)      # socket://127.0.0.1:PORT or a pty path
+    ...
+truth = robot.truth()                            # plant ground truth, after stop
+stats = robot.stats()                            # tick cycles, speed, UART counters
 """
 
 from __future__ import annotations

@@ -44,8 +44,12 @@ class Gains:
 # The four products of a tick, in Q16 PWM: each Q16.16 gain enters in the width the firmware
 # multiplies it with (kp, ff >> 8 in Q8; ki, kx >> 4 in Q12), and the sum is exact.
 def product_sum(g: Gains, ref: int, e_rate8: int, integral4: int, e_pos4: int) -> int:
-    return ((g.ff_q16 >> 8) * (ref >> 8) + (g.kp_q16 >> 8) * e_rate8
-            + (g.ki_q16 >> 4) * integral4 + (g.kx_q16 >> 4) * e_pos4)
+    return (
+        (g.ff_q16 >> 8) * (ref >> 8)
+        + (g.kp_q16 >> 8) * e_rate8
+        + (g.ki_q16 >> 4) * integral4
+        + (g.kx_q16 >> 4) * e_pos4
+    )
 
 
 @dataclass
@@ -66,8 +70,14 @@ class WheelController:
         self.sat_dir = 0
 
     # One control tick (firmware/README.md, "Controller arithmetic"): returns (pwm, saturated).
-    def step(self, g: Gains, ref_rate_q16: int, ref_pos_q16_low: int, meas_counts: int,
-             meas_rate_q16: int) -> tuple[int, bool]:
+    def step(
+        self,
+        g: Gains,
+        ref_rate_q16: int,
+        ref_pos_q16_low: int,
+        meas_counts: int,
+        meas_rate_q16: int,
+    ) -> tuple[int, bool]:
         ref = clamp_sym(ref_rate_q16, Q16_OPERAND_LIMIT)
         e_rate8 = sat16(as_i32(ref - meas_rate_q16) >> 8)
         e_pos4 = as_i32(ref_pos_q16_low - (meas_counts << 16)) >> 12

@@ -20,8 +20,9 @@ PWM_TIMER_TOP = 800  # firmware/src/board_config.h PWM_TOP: Timer1 counts per PW
 
 
 # Advance the plant from its time to `t_s` with `duty` held: one exact step (or 100 µs steps).
-def advance_plant(params: pm.PlantParams, state: pm.PlantState, duty: tuple[float, float],
-                  t_s: float, fine: bool) -> pm.PlantState:
+def advance_plant(
+    params: pm.PlantParams, state: pm.PlantState, duty: tuple[float, float], t_s: float, fine: bool
+) -> pm.PlantState:
     dt = t_s - state.t_s
     if dt <= 0.0:
         return state
@@ -33,15 +34,18 @@ def advance_plant(params: pm.PlantParams, state: pm.PlantState, duty: tuple[floa
         at = params.block_at_s[i]
         if at is not None and at <= state.t_s + 0.5 * pm.STEP_S:
             continue  # blocked: rate 0, no travel
-        rates[i], delta[i] = pm.wheel_step(params, state.rate_radps[i],
-                                           pm.drive_radps(params, i, duty[i]), dt)
+        rates[i], delta[i] = pm.wheel_step(
+            params, state.rate_radps[i], pm.drive_radps(params, i, duty[i]), dt
+        )
     ds = params.wheel_radius_m * (delta[0] + delta[1]) / 2.0
     dphi = params.wheel_radius_m * (delta[1] - delta[0]) / params.track_width_m
     mid = state.heading_rad + dphi / 2.0
     return pm.PlantState(
-        t_s=t_s, rate_radps=(rates[0], rates[1]),
+        t_s=t_s,
+        rate_radps=(rates[0], rates[1]),
         angle_rad=(state.angle_rad[0] + delta[0], state.angle_rad[1] + delta[1]),
-        x_m=state.x_m + ds * math.cos(mid), y_m=state.y_m + ds * math.sin(mid),
+        x_m=state.x_m + ds * math.cos(mid),
+        y_m=state.y_m + ds * math.sin(mid),
         heading_rad=state.heading_rad + dphi,
     )
 
@@ -99,8 +103,14 @@ class Run:
         return as_i32(self.ref_pos_q32[w] >> 32)
 
     # One running or stopping tick with the encoder deltas of the last period.
-    def step(self, delta: tuple[int, int], running: bool, gains: tuple[Gains, Gains],
-             params: dict[str, int], tick_ms: int) -> TickResult:
+    def step(
+        self,
+        delta: tuple[int, int],
+        running: bool,
+        gains: tuple[Gains, Gains],
+        params: dict[str, int],
+        tick_ms: int,
+    ) -> TickResult:
         self.tick += 1
         ramp_done = False
         if running:
@@ -135,17 +145,23 @@ class Run:
             if self.countdown == 0:
                 self.countdown, send = divider, True
         flags |= TelemetryFlag.TABLE_END * self.table_end
-        return TickResult((self.pwm[0], self.pwm[1]), int(flags), int(bits), done_now, ramp_done,
-                          send)
+        return TickResult(
+            (self.pwm[0], self.pwm[1]), int(flags), int(bits), done_now, ramp_done, send
+        )
 
     # Controller and stall check of one wheel (Device::control_wheel): (saturated, stalled).
-    def _control_wheel(self, w: int, delta: int, g: Gains, params: dict[str, int],
-                       tick_ms: int) -> tuple[bool, bool]:
+    def _control_wheel(
+        self, w: int, delta: int, g: Gains, params: dict[str, int], tick_ms: int
+    ) -> tuple[bool, bool]:
         self.meas_counts[w] = as_i32(self.meas_counts[w] + delta)
         self.meas_rate_q16[w] = as_i32(delta << 16)
-        pwm, sat = self.controllers[w].step(g, self.ref_rate_q16[w],
-                                            (self.ref_pos_q32[w] >> 16) & 0xFFFFFFFF,
-                                            self.meas_counts[w], self.meas_rate_q16[w])
+        pwm, sat = self.controllers[w].step(
+            g,
+            self.ref_rate_q16[w],
+            (self.ref_pos_q32[w] >> 16) & 0xFFFFFFFF,
+            self.meas_counts[w],
+            self.meas_rate_q16[w],
+        )
         self.pwm[w] = pwm
         stall_time = params["stall_time_ms"]
         if stall_time and pwm != 0 and abs(pwm) >= params["stall_pwm"] and delta == 0:

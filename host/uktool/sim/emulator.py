@@ -193,10 +193,15 @@ class SimDevice:
 
     # True when nothing will happen until the host sends something (no run, nothing pending).
     def quiescent(self) -> bool:
-        return (self.state not in (S.RUNNING, S.STOPPING) and not self.replies and not self.ring
-                and not self.events
-                and self.to_device.next_time() is None and self.to_host.pending(self.now_us) == 0
-                and self.ee_free_us <= self.now_us)
+        return (
+            self.state not in (S.RUNNING, S.STOPPING)
+            and not self.replies
+            and not self.ring
+            and not self.events
+            and self.to_device.next_time() is None
+            and self.to_host.pending(self.now_us) == 0
+            and self.ee_free_us <= self.now_us
+        )
 
     # Run every event up to and including simulated time `t_us`.
     def run_until(self, t_us: float) -> None:
@@ -205,8 +210,9 @@ class SimDevice:
             t_main = self.busy_until if self.ring else math.inf
             t_reply = self.replies[0][0] if self.replies else math.inf
             t_event = self._event_room_us() if self.events else math.inf
-            t_next = min(t_rx if t_rx is not None else math.inf, t_main, t_reply, t_event,
-                         self.next_tick_us)
+            t_next = min(
+                t_rx if t_rx is not None else math.inf, t_main, t_reply, t_event, self.next_tick_us
+            )
             if t_next > t_us:
                 break
             self.now_us = t_next
@@ -277,16 +283,26 @@ class SimDevice:
 
     # When the TX ring will have room for a whole frame (the firmware's rule for EVENTs).
     def _event_room_us(self) -> float:
-        return max(self.now_us, self.to_host.time_when_pending_at_most(
-            self.board.tx_ring_bytes - codec.MAX_FRAME_BYTES))
+        return max(
+            self.now_us,
+            self.to_host.time_when_pending_at_most(
+                self.board.tx_ring_bytes - codec.MAX_FRAME_BYTES
+            ),
+        )
 
     # Send queued EVENTs while the TX ring has room for a whole frame.
     def _flush_events(self) -> None:
         while self.events and self._event_room_us() <= self.now_us:
             code, detail = self.events.popleft()
-            self._send_async(g.Event(code=code, state=int(self.state),
-                                     fault_bits=int(self.fault_bits),
-                                     tick=self.run_tick & 0xFFFFFFFF, detail=detail))
+            self._send_async(
+                g.Event(
+                    code=code,
+                    state=int(self.state),
+                    fault_bits=int(self.fault_bits),
+                    tick=self.run_tick & 0xFFFFFFFF,
+                    detail=detail,
+                )
+            )
 
     # ---- dispatcher (the link rules of spec §4 are uktool.sim.responder's) ----------------
 
@@ -315,8 +331,9 @@ class SimDevice:
         outcome = g.LEGALITY[name][self.state]
         if outcome == "noop":
             return g.Ack()
-        reply = (getattr(self, "_do_" + name.lower())(msg) if outcome == "ok"
-                 else g.Nak(E[outcome], 0))
+        reply = (
+            getattr(self, "_do_" + name.lower())(msg) if outcome == "ok" else g.Nak(E[outcome], 0)
+        )
         if isinstance(reply, int):
             reply = g.Nak(reply, 0)
         if isinstance(reply, g.Nak) and name.startswith("UPLOAD_"):
@@ -327,12 +344,22 @@ class SimDevice:
     def _info(self) -> object:
         major, minor, patch = (int(x) for x in ([*__version__.split("."), "0", "0"])[:3])
         return g.Info(
-            protocol_version=g.PROTOCOL_VERSION, schema_hash=g.SCHEMA_HASH, fw_major=major,
-            fw_minor=minor, fw_patch=patch, build_id=0, board=g.Board.EMULATOR, mcu_signature=0,
+            protocol_version=g.PROTOCOL_VERSION,
+            schema_hash=g.SCHEMA_HASH,
+            fw_major=major,
+            fw_minor=minor,
+            fw_patch=patch,
+            build_id=0,
+            board=g.Board.EMULATOR,
+            mcu_signature=0,
             control_period_us=self.board.control_period_us,
             table_capacity_bytes=min(self.capacity(), 0xFFFF),
-            rx_window_bytes=self.board.rx_window_bytes, max_frame_bytes=codec.MAX_FRAME_BYTES,
-            ack_delay_max_ms=self.ack_delay_max_ms(), param_count=len(g.PARAMS), session_ok=0)
+            rx_window_bytes=self.board.rx_window_bytes,
+            max_frame_bytes=codec.MAX_FRAME_BYTES,
+            ack_delay_max_ms=self.ack_delay_max_ms(),
+            param_count=len(g.PARAMS),
+            session_ok=0,
+        )
 
     # Leave RECEIVING: back to READY with a stored table, else IDLE.
     def _end_upload(self) -> None:
@@ -352,13 +379,17 @@ class SimDevice:
         """STATUS_GET: the state, faults, stored table and counters."""
         stats = self.responder.deframer.stats
         return g.Status(
-            state=int(self.state), fault_bits=int(self.fault_bits),
+            state=int(self.state),
+            fault_bits=int(self.fault_bits),
             table_len=len(self.stored) if self.stored else 0,
             table_crc32=zlib.crc32(self.stored[:-4]) if self.stored else 0,
             run_tick=self.run_tick & 0xFFFFFFFF,
             uptime_ms=int((self.now_us - self.boot_us) // 1000) & 0xFFFFFFFF,
-            rx_bad_crc=min(stats.bad_crc, 0xFFFF), rx_bad_frame=min(stats.bad_frame, 0xFFFF),
-            rx_overflow=self.rx_overflow, seq_gaps=min(self.responder.stats.seq_gaps, 0xFFFF))
+            rx_bad_crc=min(stats.bad_crc, 0xFFFF),
+            rx_bad_frame=min(stats.bad_frame, 0xFFFF),
+            rx_overflow=self.rx_overflow,
+            seq_gaps=min(self.responder.stats.seq_gaps, 0xFFFF),
+        )
 
     def _do_upload_begin(self, msg: g.UploadBegin) -> object:
         """UPLOAD_BEGIN: check the size, invalidate the spare slot record, start staging."""
@@ -454,10 +485,12 @@ class SimDevice:
 
     # Store new parameter values; EEPROM cost = the bytes of the parameter block that change.
     def _save_params(self, new: dict[str, int]) -> None:
-        old = _params_block(self.params_saved) if self.params_saved else b"\xff" * len(
-            _params_block(new))
-        changed = sum(a != b for a, b in zip(old, _params_block(new),
-                                             strict=True))
+        old = (
+            _params_block(self.params_saved)
+            if self.params_saved
+            else b"\xff" * len(_params_block(new))
+        )
+        changed = sum(a != b for a, b in zip(old, _params_block(new), strict=True))
         self.params = new
         self.params_saved = dict(new)
         self._persist()
@@ -467,13 +500,20 @@ class SimDevice:
 
     # Raw encoder counts of both wheels, latched at a tick (hal::tick_counts).
     def _counts(self) -> tuple[int, int]:
-        return (pm.counts(self.opts.plant, self.plant_state, 0),
-                pm.counts(self.opts.plant, self.plant_state, 1))
+        return (
+            pm.counts(self.opts.plant, self.plant_state, 0),
+            pm.counts(self.opts.plant, self.plant_state, 1),
+        )
 
     # Bring the plant up to the current time with the PWM it has been driven with.
     def _advance_plant(self) -> None:
-        self.plant_state = advance_plant(self.opts.plant, self.plant_state, self.duty,
-                                         self.now_us / 1e6, self.opts.plant_step == "fine")
+        self.plant_state = advance_plant(
+            self.opts.plant,
+            self.plant_state,
+            self.duty,
+            self.now_us / 1e6,
+            self.opts.plant_step == "fine",
+        )
 
     # Set both PWM commands now (polarity bits 2 and 3 invert the motors).
     def _set_duty(self, pwm: tuple[int, int]) -> None:
@@ -503,8 +543,14 @@ class SimDevice:
         self._advance_plant()
         counts = self._counts()
         pol = self.params["polarity"]  # bits 0 and 1 invert the encoders' direction
-        delta = tuple(as_i32(-(counts[w] - self.counts_prev[w]) if pol & (1 << w)
-                             else counts[w] - self.counts_prev[w]) for w in (0, 1))
+        delta = tuple(
+            as_i32(
+                -(counts[w] - self.counts_prev[w])
+                if pol & (1 << w)
+                else counts[w] - self.counts_prev[w]
+            )
+            for w in (0, 1)
+        )
         self.counts_prev = counts
         if self.state in (S.RUNNING, S.STOPPING) and self.run is not None:
             self._run_tick(delta)
@@ -513,8 +559,13 @@ class SimDevice:
     # The run part of a tick (Device::control_tick after the measurement).
     def _run_tick(self, delta: tuple[int, int]) -> None:
         run = self.run
-        res = run.step(delta, self.state == S.RUNNING, self._gains(), self.params,
-                       self.board.control_period_us // 1000)
+        res = run.step(
+            delta,
+            self.state == S.RUNNING,
+            self._gains(),
+            self.params,
+            self.board.control_period_us // 1000,
+        )
         self.run_tick = run.tick
         self._set_duty(res.pwm)
         if res.fault_bits:
@@ -532,8 +583,10 @@ class SimDevice:
     # Gains of both wheels from the parameters.
     def _gains(self) -> tuple[Gains, Gains]:
         p = self.params
-        return tuple(Gains(p["kp"], p["ki"], p["kx"], p[f"ff_{s}"], p[f"deadband_{s}"],
-                           p["pwm_limit"]) for s in ("left", "right"))
+        return tuple(
+            Gains(p["kp"], p["ki"], p["kx"], p[f"ff_{s}"], p[f"deadband_{s}"], p["pwm_limit"])
+            for s in ("left", "right")
+        )
 
     # TELEMETRY of this tick, skipped (and flagged in the next one) when the TX ring is too full.
     def _telemetry(self, flags: int) -> None:
@@ -542,11 +595,15 @@ class SimDevice:
             flags |= g.TelemetryFlag.TX_DROPPED
         fields = {"tick": run.tick & 0xFFFFFFFF, "state": int(self.state), "flags": int(flags)}
         for w, side in enumerate(("left", "right")):
-            fields.update({f"{side}_ref_counts": run.ref_counts(w),
-                           f"{side}_meas_counts": run.meas_counts[w],
-                           f"{side}_ref_rate_q16": run.ref_rate_q16[w],
-                           f"{side}_meas_rate_q16": run.meas_rate_q16[w],
-                           f"{side}_pwm": self.pwm[w]})
+            fields.update(
+                {
+                    f"{side}_ref_counts": run.ref_counts(w),
+                    f"{side}_meas_counts": run.meas_counts[w],
+                    f"{side}_ref_rate_q16": run.ref_rate_q16[w],
+                    f"{side}_meas_rate_q16": run.meas_rate_q16[w],
+                    f"{side}_pwm": self.pwm[w],
+                }
+            )
         pending_reply = sum(len(w) for _, w in self.replies)
         free = self.board.tx_ring_bytes - self.to_host.pending(self.now_us)
         if free < TELEMETRY_WIRE_BYTES + pending_reply:

@@ -50,8 +50,9 @@ class FaultSpec:
     @property
     def clean(self) -> bool:
         """True when this direction passes bytes unchanged and on time."""
-        return not (self.corrupt or self.drop or self.dup or self.drop_frame or self.burst
-                    or self.delay_ms)
+        return not (
+            self.corrupt or self.drop or self.dup or self.drop_frame or self.burst or self.delay_ms
+        )
 
 
 @dataclass(frozen=True)
@@ -109,7 +110,7 @@ def parse_url(url: str) -> FaultyOptions:
         if key == "inner":
             inner = text
         elif key == "seed":
-            seed = int(_number(url, key, text, -2**63, 2**63, int))
+            seed = int(_number(url, key, text, -(2**63), 2**63, int))
         elif key == "dir":
             if text not in ("both", "tx", "rx"):
                 raise InputError(url, key, f"expected both, tx or rx, got {text!r}")
@@ -128,8 +129,13 @@ def parse_url(url: str) -> FaultyOptions:
         raise InputError(url, "inner", "a faulty:// port cannot wrap another faulty:// port")
     faults = FaultSpec(**spec)  # type: ignore[arg-type]
     clean = FaultSpec()
-    return FaultyOptions(inner, faults if direction in ("both", "tx") else clean,
-                         faults if direction in ("both", "rx") else clean, seed, record)
+    return FaultyOptions(
+        inner,
+        faults if direction in ("both", "tx") else clean,
+        faults if direction in ("both", "rx") else clean,
+        seed,
+        record,
+    )
 
 
 class FaultLine:
@@ -213,4 +219,3 @@ def make_lines(opts: FaultyOptions) -> tuple[FaultLine, FaultLine]:
 # The same options with other faults in both directions (for benchmarks that sweep rates).
 def with_faults(opts: FaultyOptions, **faults: float) -> FaultyOptions:
     return replace(opts, tx=replace(opts.tx, **faults), rx=replace(opts.rx, **faults))
-

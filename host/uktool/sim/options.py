@@ -79,8 +79,9 @@ def _flag(source: str, key: str, text: str) -> bool:
 
 
 # Build options from (key, value) pairs; `source` names the URL or flags in errors.
-def options_from_pairs(pairs: list[tuple[str, str]], name: str = "default",
-                       source: str = "emu://") -> EmuOptions:
+def options_from_pairs(
+    pairs: list[tuple[str, str]], name: str = "default", source: str = "emu://"
+) -> EmuOptions:
     opts = EmuOptions(name=name or "default")
     plant: dict[str, object] = {}
     mismatch = [0.0, 0.0]
@@ -129,15 +130,18 @@ def options_from_pairs(pairs: list[tuple[str, str]], name: str = "default",
                 raise InputError(source, key, f"expected tick or fine, got {text!r}")
             opts = replace(opts, plant_step=text)
         else:
-            plant[_PLANT_FIELDS[key]] = _number(source, key, text,
-                                                int if key == "counts_per_rev" else float)
+            plant[_PLANT_FIELDS[key]] = _number(
+                source, key, text, int if key == "counts_per_rev" else float
+            )
     for i, m in enumerate(mismatch):
         if not m > -1:
             side = ("mismatch_left", "mismatch_right")[i]
             raise InputError(source, side, f"must make the gain positive (> -1), got {m!r}")
     plant["gain_mismatch"] = (mismatch[0], mismatch[1])
-    plant["block_at_s"] = (block_at if block in ("left", "both") else None,
-                           block_at if block in ("right", "both") else None)
+    plant["block_at_s"] = (
+        block_at if block in ("left", "both") else None,
+        block_at if block in ("right", "both") else None,
+    )
     params = replace(opts.plant, **plant)  # type: ignore[arg-type]
     try:
         params.validate(source)

@@ -93,15 +93,24 @@ class PlantParams:
     def harness_args(self) -> list[str]:
         """The same parameters as options of firmware/sim's uk_sim and plant_driver."""
         args = [
-            "--wheel-radius", repr(self.wheel_radius_m),
-            "--track-width", repr(self.track_width_m),
-            "--counts-per-rev", str(self.counts_per_rev),
-            "--gain", repr(self.gain_radps_per_duty),
-            "--tau", repr(self.time_constant_s),
-            "--deadband", repr(self.deadband_duty),
-            "--friction", repr(self.friction_radps),
-            "--mismatch-left", repr(self.gain_mismatch[0]),
-            "--mismatch-right", repr(self.gain_mismatch[1]),
+            "--wheel-radius",
+            repr(self.wheel_radius_m),
+            "--track-width",
+            repr(self.track_width_m),
+            "--counts-per-rev",
+            str(self.counts_per_rev),
+            "--gain",
+            repr(self.gain_radps_per_duty),
+            "--tau",
+            repr(self.time_constant_s),
+            "--deadband",
+            repr(self.deadband_duty),
+            "--friction",
+            repr(self.friction_radps),
+            "--mismatch-left",
+            repr(self.gain_mismatch[0]),
+            "--mismatch-right",
+            repr(self.gain_mismatch[1]),
         ]
         for side, at in zip(("left", "right"), self.block_at_s, strict=True):
             if at is not None:

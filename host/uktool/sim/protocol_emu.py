@@ -49,8 +49,9 @@ class Serial(SerialBase):
         if self._port is None:
             raise SerialException("Port must be configured before it can be used.")
         self.options = parse_url(self.portstr)
-        self.device = SimDevice(self.options, resolve_state_path(self.options.name,
-                                                                 self.options.state))
+        self.device = SimDevice(
+            self.options, resolve_state_path(self.options.name, self.options.state)
+        )
         self._lock = threading.RLock()
         self._buf = bytearray()
         self._wall_last = time.monotonic()

@@ -34,11 +34,16 @@ class Serial(SerialBase):
             raise SerialException("Port must be configured before it can be used.")
         self.options = parse_url(self.portstr)
         try:
-            self.inner = serial.serial_for_url(self.options.inner, baudrate=self._baudrate,
-                                               timeout=0, write_timeout=self._write_timeout)
+            self.inner = serial.serial_for_url(
+                self.options.inner,
+                baudrate=self._baudrate,
+                timeout=0,
+                write_timeout=self._write_timeout,
+            )
         except (SerialException, ValueError) as exc:
-            raise SerialException(f"faulty://: cannot open inner port "
-                                  f"{self.options.inner}: {exc}") from None
+            raise SerialException(
+                f"faulty://: cannot open inner port {self.options.inner}: {exc}"
+            ) from None
         self.tx_line, self.rx_line = make_lines(self.options)
         self._ready = bytearray()
         self.is_open = True

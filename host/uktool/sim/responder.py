@@ -32,8 +32,13 @@ class ResponderStats:
 class Responder:
     """Device-side link layer: turns request frames into handler calls and reply frames."""
 
-    def __init__(self, handler: Handler, *, protocol_version: int = g.PROTOCOL_VERSION,
-                 schema_hash: int = g.SCHEMA_HASH) -> None:
+    def __init__(
+        self,
+        handler: Handler,
+        *,
+        protocol_version: int = g.PROTOCOL_VERSION,
+        schema_hash: int = g.SCHEMA_HASH,
+    ) -> None:
         self.handler = handler
         self.protocol_version = protocol_version
         self.schema_hash = schema_hash
@@ -89,7 +94,7 @@ class Responder:
 
     # HELLO: resynchronise and answer with INFO (session_ok filled in here).
     def _hello(self, seq: int, msg: Any) -> bytes:
-        ok = (msg.protocol_version == self.protocol_version and msg.schema_hash == self.schema_hash)
+        ok = msg.protocol_version == self.protocol_version and msg.schema_hash == self.schema_hash
         self.session = ok
         self.next_seq = (seq + 1) & 0xFF
         self._results = [None] * RESULT_MEMORY

@@ -140,8 +140,11 @@ def serve(device: SimDevice, endpoint: Endpoint, should_stop: Callable[[], bool]
             device.run_until((time.monotonic() - origin) * 1e6)
             endpoint.send(device.host_read())
             nxt = device.next_output_us()
-            wait = POLL_S if nxt is None else min(POLL_S, max(0.0, nxt / 1e6 - (
-                time.monotonic() - origin)))
+            wait = (
+                POLL_S
+                if nxt is None
+                else min(POLL_S, max(0.0, nxt / 1e6 - (time.monotonic() - origin)))
+            )
             readable, _, _ = select.select(endpoint.fds(), [], [], wait)
             for fd in readable:
                 data = endpoint.on_readable(fd)

@@ -36,9 +36,17 @@ class LineStats:
 class SimLine:
     """Host-side stream to a simulated device, with line pacing and a bounded receive ring."""
 
-    def __init__(self, responder: Responder, *, baud: int = 115200, bits_per_byte: int = 10,
-                 ring_bytes: int = 256, service_s: Callable[[Any], float] = lambda m: 0.0,
-                 to_device: Filter | None = None, to_host: Filter | None = None) -> None:
+    def __init__(
+        self,
+        responder: Responder,
+        *,
+        baud: int = 115200,
+        bits_per_byte: int = 10,
+        ring_bytes: int = 256,
+        service_s: Callable[[Any], float] = lambda m: 0.0,
+        to_device: Filter | None = None,
+        to_host: Filter | None = None,
+    ) -> None:
         self.responder = responder
         self.byte_s = bits_per_byte / baud
         self.ring_bytes = ring_bytes
@@ -107,9 +115,15 @@ class SimLine:
         self._queue_to_host(wire, self.now)
 
     def _next_event(self) -> float | None:
-        times = [t for t in (self._arrivals[0][0] if self._arrivals else None,
-                             self._busy_until if self._busy_until > self.now else None,
-                             self._to_host[0][0] if self._to_host else None) if t is not None]
+        times = [
+            t
+            for t in (
+                self._arrivals[0][0] if self._arrivals else None,
+                self._busy_until if self._busy_until > self.now else None,
+                self._to_host[0][0] if self._to_host else None,
+            )
+            if t is not None
+        ]
         future = [t for t in times if t > self.now]
         return min(future) if future else None
 
@@ -173,7 +187,7 @@ def _split_frames(data: bytes) -> list[bytes]:
     out, start = [], 0
     for i, byte in enumerate(data):
         if byte == 0:
-            out.append(data[start:i + 1])
+            out.append(data[start : i + 1])
             start = i + 1
     if start < len(data):
         out.append(data[start:])

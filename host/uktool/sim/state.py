@@ -69,8 +69,11 @@ def load_state(path: Path | None, param_ranges: dict[str, tuple[int, int]]) -> L
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise InputError(str(path), "", f"not a uktool emulator state file ({exc})") from None
     if not isinstance(doc, dict) or doc.get("format") != FORMAT:
-        raise InputError(str(path), "format", f"expected {FORMAT!r}, got {_peek(doc)!r}; "
-                         "choose another ?state= file")
+        raise InputError(
+            str(path),
+            "format",
+            f"expected {FORMAT!r}, got {_peek(doc)!r}; choose another ?state= file",
+        )
     if doc.get("version") != VERSION:
         raise InputError(str(path), "version", f"expected {VERSION}, got {doc.get('version')!r}")
     table, table_bad = _read_table(doc)

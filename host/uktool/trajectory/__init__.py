@@ -17,6 +17,16 @@ from uktool.trajectory.format import (
 )
 
 __all__ = [
-    "CompileOptions", "CompileResult", "Segment", "Table", "TableError", "TableExecutor",
-    "TableHeader", "WheelExecutor", "compile_profile", "decode_table", "encode_table", "replay",
+    "CompileOptions",
+    "CompileResult",
+    "Segment",
+    "Table",
+    "TableError",
+    "TableExecutor",
+    "TableHeader",
+    "WheelExecutor",
+    "compile_profile",
+    "decode_table",
+    "encode_table",
+    "replay",
 ]

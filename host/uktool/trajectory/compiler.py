@@ -78,8 +78,9 @@ def period_us_for(rate_hz: float, source: str) -> int:
         raise InputError(source, "control.rate", f"must be 1..10000 Hz, got {rate_hz:g}")
     period_us = round(1e6 / rate_hz)
     if abs(period_us * rate_hz - 1e6) > 1e-6 * 1e6:
-        raise InputError(source, "control.rate",
-                         f"{rate_hz:g} Hz is not a whole number of microseconds per tick")
+        raise InputError(
+            source, "control.rate", f"{rate_hz:g} Hz is not a whole number of microseconds per tick"
+        )
     return period_us
 
 
@@ -100,21 +101,26 @@ def plan_targets(profile: Profile, period_s: float) -> tuple[int, dict[str, np.n
 def check_feasible(profile: Profile, scale: Scale, source: str) -> None:
     for v in profile.violations:
         unit = "m/s" if v.quantity == "speed" else "m/s^2"
-        raise InputError(source, f"{v.wheel}.{v.quantity}",
-                         f"infeasible profile: {v.wheel} wheel {v.quantity} {v.value:.4g} {unit} "
-                         f"at t = {v.t_s:.3f} s exceeds the robot's limit {v.limit:.4g} {unit}")
+        raise InputError(
+            source,
+            f"{v.wheel}.{v.quantity}",
+            f"infeasible profile: {v.wheel} wheel {v.quantity} {v.value:.4g} {unit} "
+            f"at t = {v.t_s:.3f} s exceeds the robot's limit {v.limit:.4g} {unit}",
+        )
     for side in SIDES:
         speed = np.asarray(profile.wheel(side).speed_mps, dtype=np.float64)
         if not np.all(np.isfinite(speed)):
             k = int(np.flatnonzero(~np.isfinite(speed))[0])
-            raise InputError(source, f"{side}.speed",
-                             f"not a number at t = {profile.t[k]:.3f} s")
+            raise InputError(source, f"{side}.speed", f"not a number at t = {profile.t[k]:.3f} s")
         k = int(np.argmax(np.abs(speed)))
         rate = scale.mps_to_counts_per_tick(abs(speed[k]))
         if rate > MAX_RATE_COUNTS_PER_TICK:
-            raise InputError(source, f"{side}.speed",
-                             f"{speed[k]:.4g} m/s at t = {profile.t[k]:.3f} s is {rate:.0f} counts "
-                             f"per tick, over the format's limit of 16384")
+            raise InputError(
+                source,
+                f"{side}.speed",
+                f"{speed[k]:.4g} m/s at t = {profile.t[k]:.3f} s is {rate:.0f} counts "
+                f"per tick, over the format's limit of 16384",
+            )
 
 
 # Compile a profile into a checked table; raises InputError on refusal.
@@ -123,43 +129,73 @@ def compile_profile(profile: Profile, options: CompileOptions) -> CompileResult:
     scale = Scale(profile.counts_per_rev, profile.wheel_radius_m, period_s)
     check_feasible(profile, scale, options.source)
     if not options.tolerance_mps > 0:
-        raise InputError(options.source, "tolerance",
-                         f"must be > 0 mm/s, got {options.tolerance_mps * 1000:g}")
+        raise InputError(
+            options.source, "tolerance", f"must be > 0 mm/s, got {options.tolerance_mps * 1000:g}"
+        )
     if len(profile.t) < 2 or profile.duration_s < period_s:
-        raise InputError(options.source, "duration",
-                         f"the profile lasts {profile.duration_s:g} s, less than one control tick "
-                         f"({options.period_us} us)")
+        raise InputError(
+            options.source,
+            "duration",
+            f"the profile lasts {profile.duration_s:g} s, less than one control tick "
+            f"({options.period_us} us)",
+        )
     ticks, targets = plan_targets(profile, period_s)
     result = _compile_targets(profile, options, scale, ticks, targets, options.tolerance_mps)
     cap = options.capacity_bytes
     if cap is not None and result.size_bytes > cap:
         hint = _fitting_tolerance(profile, options, scale, ticks, targets, cap)
-        raise InputError(options.source, "table",
-                         f"{result.size_bytes} bytes at {options.tolerance_mps * 1000:g} mm/s is "
-                         f"over the capacity of {cap} bytes; {hint}")
+        raise InputError(
+            options.source,
+            "table",
+            f"{result.size_bytes} bytes at {options.tolerance_mps * 1000:g} mm/s is "
+            f"over the capacity of {cap} bytes; {hint}",
+        )
     return result
 
 
 # Fit both wheels at one tolerance, trying a few payload scales, and self-check the best table.
-def _compile_targets(profile: Profile, options: CompileOptions, scale: Scale, ticks: int,
-                     targets: dict[str, np.ndarray], tolerance_mps: float,
-                     pairs: tuple[tuple[int, int], ...] = SHIFT_PAIRS) -> CompileResult:
+def _compile_targets(
+    profile: Profile,
+    options: CompileOptions,
+    scale: Scale,
+    ticks: int,
+    targets: dict[str, np.ndarray],
+    tolerance_mps: float,
+    pairs: tuple[tuple[int, int], ...] = SHIFT_PAIRS,
+) -> CompileResult:
     tol_rate = scale.mps_to_counts_per_tick(tolerance_mps)
     # margin for the executor's floor to Q16 and the float arithmetic of the fit
     fit_rate = tol_rate * 0.995 - 2.0**-15
     if fit_rate <= 0:
-        raise InputError(options.source, "tolerance",
-                         f"{tolerance_mps * 1000:g} mm/s is below the table's rate resolution")
+        raise InputError(
+            options.source,
+            "tolerance",
+            f"{tolerance_mps * 1000:g} mm/s is below the table's rate resolution",
+        )
     best = None
     for slope_shift, curve_shift in _shift_candidates(min(fit_rate, FIT_POS_COUNTS / 32), pairs):
-        spec = FitSpec(fit_rate, FIT_POS_COUNTS, options.travel_window_counts * FIT_WINDOW_MARGIN,
-                       min(fit_rate * FIT_RATE_END, FIT_RATE_END_COUNTS),
-                       slope_shift, curve_shift)
-        header = TableHeader(options.period_us, profile.counts_per_rev,
-                             round(profile.wheel_radius_m * 1e6),
-                             round(profile.track_width_m * 1e6), ticks, slope_shift, curve_shift)
-        table = Table(header, tuple(fit_wheel(targets["left"], spec)),
-                      tuple(fit_wheel(targets["right"], spec)))
+        spec = FitSpec(
+            fit_rate,
+            FIT_POS_COUNTS,
+            options.travel_window_counts * FIT_WINDOW_MARGIN,
+            min(fit_rate * FIT_RATE_END, FIT_RATE_END_COUNTS),
+            slope_shift,
+            curve_shift,
+        )
+        header = TableHeader(
+            options.period_us,
+            profile.counts_per_rev,
+            round(profile.wheel_radius_m * 1e6),
+            round(profile.track_width_m * 1e6),
+            ticks,
+            slope_shift,
+            curve_shift,
+        )
+        table = Table(
+            header,
+            tuple(fit_wheel(targets["left"], spec)),
+            tuple(fit_wheel(targets["right"], spec)),
+        )
         _check_format_limits(table, options.source)
         data = encode_table(table)
         if best is None or len(data) < len(best[1]):
@@ -174,9 +210,12 @@ def _check_format_limits(table: Table, source: str) -> None:
         segs = table.wheel(side)
         size = sum(segment_size(s.kind, s.ticks, s.slope, s.curve) for s in segs)
         if len(segs) > 0xFFFF or size > 0xFFFF:
-            raise InputError(source, "table",
-                             f"the {side} wheel needs {len(segs)} segments ({size} bytes), over "
-                             f"the format's 65535: loosen the tolerance or shorten the mission")
+            raise InputError(
+                source,
+                "table",
+                f"the {side} wheel needs {len(segs)} segments ({size} bytes), over "
+                f"the format's 65535: loosen the tolerance or shorten the mission",
+            )
 
 
 # Payload scales to try: the slope quantum a little under the rate tolerance, the curve finer.
@@ -191,8 +230,14 @@ def _clamp_shift(shift: int) -> int:
 
 
 # Replay with the reference executor and measure against the plan; refuse a table that fails.
-def self_check(table: Table, data: bytes, targets: dict[str, np.ndarray], tol_rate: float,
-               scale: Scale, options: CompileOptions) -> CompileResult:
+def self_check(
+    table: Table,
+    data: bytes,
+    targets: dict[str, np.ndarray],
+    tol_rate: float,
+    scale: Scale,
+    options: CompileOptions,
+) -> CompileResult:
     out = replay(table)
     h = table.header
     worst_rate = 0.0
@@ -204,45 +249,73 @@ def self_check(table: Table, data: bytes, targets: dict[str, np.ndarray], tol_ra
         worst_rate = max(worst_rate, float(np.max(np.abs(rate - np.diff(p)))))
         err = np.abs(pos - p[1:])
         last_ticks = np.cumsum([seg.ticks for seg in table.wheel(side)]) - 1
-        every[side], ends[side], final[side] = (float(np.max(err)), float(np.max(err[last_ticks])),
-                                                float(err[-1]))
+        every[side], ends[side], final[side] = (
+            float(np.max(err)),
+            float(np.max(err[last_ticks])),
+            float(err[-1]),
+        )
         for st in wheel_states(table.wheel(side), h.slope_shift, h.curve_shift):
             if max(abs(st[1]), abs(st[2]), abs(st[3])) >= RANGE_LIMIT_Q32:
                 raise InputError(options.source, side, "compiled table leaves the executor's range")
     mmps = worst_rate / scale.mps_to_counts_per_tick(1.0) * 1000
     window = max(options.travel_window_counts, TRAVEL_LIMIT_COUNTS)
-    if (worst_rate > tol_rate or max(ends.values()) > TRAVEL_LIMIT_COUNTS
-            or max(every.values()) > window):
-        raise InputError(options.source, "table",
-                         f"self-check failed: rate error {mmps:.4f} mm/s, travel error "
-                         f"{max(every.values()):.3f} counts ({max(ends.values()):.3f} at "
-                         f"segment ends)")
+    if (
+        worst_rate > tol_rate
+        or max(ends.values()) > TRAVEL_LIMIT_COUNTS
+        or max(every.values()) > window
+    ):
+        raise InputError(
+            options.source,
+            "table",
+            f"self-check failed: rate error {mmps:.4f} mm/s, travel error "
+            f"{max(every.values()):.3f} counts ({max(ends.values()):.3f} at "
+            f"segment ends)",
+        )
     return CompileResult(table, data, mmps, every, ends, final)
 
 
 # Hint when no tolerance helps: the smallest travel window that fits at the asked tolerance.
-def _fitting_window(profile: Profile, options: CompileOptions, scale: Scale, ticks: int,
-                    targets: dict[str, np.ndarray], cap: int, tried_mps: float) -> str:
+def _fitting_window(
+    profile: Profile,
+    options: CompileOptions,
+    scale: Scale,
+    ticks: int,
+    targets: dict[str, np.ndarray],
+    cap: int,
+    tried_mps: float,
+) -> str:
     for window in TRY_WINDOWS_COUNTS:
         if window <= options.travel_window_counts:
             continue
         wider = replace(options, travel_window_counts=window)
-        size = _compile_targets(profile, wider, scale, ticks, targets,
-                                options.tolerance_mps).size_bytes
+        size = _compile_targets(
+            profile, wider, scale, ticks, targets, options.tolerance_mps
+        ).size_bytes
         if size <= cap:
-            return (f"no tolerance up to {tried_mps * 1000:g} mm/s fits, but --travel-window "
-                    f"{window:g} (counts) would ({size} bytes)")
-    return (f"neither a tolerance up to {tried_mps * 1000:g} mm/s nor a travel window of "
-            f"{TRY_WINDOWS_COUNTS[-1]:g} counts fits: shorten the mission")
+            return (
+                f"no tolerance up to {tried_mps * 1000:g} mm/s fits, but --travel-window "
+                f"{window:g} (counts) would ({size} bytes)"
+            )
+    return (
+        f"neither a tolerance up to {tried_mps * 1000:g} mm/s nor a travel window of "
+        f"{TRY_WINDOWS_COUNTS[-1]:g} counts fits: shorten the mission"
+    )
 
 
 # Hint for an over-capacity table: the smallest tolerance (found by bisection) that fits.
 # The search fits with one pair of scales (fast); the hint is then checked with all of them.
-def _fitting_tolerance(profile: Profile, options: CompileOptions, scale: Scale, ticks: int,
-                       targets: dict[str, np.ndarray], cap: int) -> str:
+def _fitting_tolerance(
+    profile: Profile,
+    options: CompileOptions,
+    scale: Scale,
+    ticks: int,
+    targets: dict[str, np.ndarray],
+    cap: int,
+) -> str:
     def size_at(tolerance_mps: float) -> int:
-        return _compile_targets(profile, options, scale, ticks, targets, tolerance_mps,
-                                SHIFT_PAIRS[:1]).size_bytes
+        return _compile_targets(
+            profile, options, scale, ticks, targets, tolerance_mps, SHIFT_PAIRS[:1]
+        ).size_bytes
 
     lo, hi = options.tolerance_mps, options.tolerance_mps
     size = None

@@ -107,8 +107,9 @@ def replay(table: Table) -> dict[str, dict[str, list[int]]]:
 
 
 # Iterate over the Q32 state (P, R, D, J) of one wheel after every tick (used by range checks).
-def wheel_states(segments: tuple[Segment, ...], slope_shift: int,
-                 curve_shift: int) -> Iterator[tuple[int, int, int, int]]:
+def wheel_states(
+    segments: tuple[Segment, ...], slope_shift: int, curve_shift: int
+) -> Iterator[tuple[int, int, int, int]]:
     w = WheelExecutor(segments, slope_shift, curve_shift)
     for _ in range(sum(s.ticks for s in segments)):
         w.step()

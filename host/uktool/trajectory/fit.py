@@ -85,8 +85,9 @@ def fit_wheel(p: np.ndarray, spec: FitSpec) -> list[Segment]:
 
 
 # The candidate segment from `st` with the most ticks per byte.
-def _best_segment(st: WheelState, p: np.ndarray, rates: np.ndarray, spec: FitSpec,
-                  poly: _Poly) -> Segment:
+def _best_segment(
+    st: WheelState, p: np.ndarray, rates: np.ndarray, spec: FitSpec, poly: _Poly
+) -> Segment:
     ranked = _candidates(st, p, rates, spec, poly)
     if not ranked:
         raise ArithmeticError(f"no segment fits at tick {st.tick}")
@@ -103,8 +104,9 @@ def _after(st: WheelState, seg: Segment, spec: FitSpec) -> WheelState:
 
 
 # Every candidate segment from `st` as (ticks per byte, segment, bytes), best first.
-def _candidates(st: WheelState, p: np.ndarray, rates: np.ndarray, spec: FitSpec,
-                poly: _Poly) -> list[tuple[float, Segment, int]]:
+def _candidates(
+    st: WheelState, p: np.ndarray, rates: np.ndarray, spec: FitSpec, poly: _Poly
+) -> list[tuple[float, Segment, int]]:
     kinds = [KEEP, SLOPE, CURVE]
     slopes = [st.d, 0, st.d]
     for guess in _slope_guesses(st, rates, poly):
@@ -156,16 +158,24 @@ def _make(kind: int, n: int, x: int, slope: int) -> Segment:
 
 
 # Longest feasible duration of every candidate and its payload, growing the look-ahead window.
-def _longest(kinds: np.ndarray, slopes: list[int], st: WheelState, p: np.ndarray,
-             rates: np.ndarray, spec: FitSpec, poly: _Poly) -> tuple[np.ndarray, np.ndarray]:
+def _longest(
+    kinds: np.ndarray,
+    slopes: list[int],
+    st: WheelState,
+    p: np.ndarray,
+    rates: np.ndarray,
+    spec: FitSpec,
+    poly: _Poly,
+) -> tuple[np.ndarray, np.ndarray]:
     left = len(rates) - st.tick
     window = min(left, _FIRST_WINDOW)
     todo = np.arange(len(kinds))
     n = np.zeros(len(kinds), dtype=np.int64)
     value = np.zeros(len(kinds), dtype=object)
     while todo.size:
-        dn, dv, reach = _longest_in(kinds[todo], [slopes[k] for k in todo], st, p, rates, spec,
-                                    poly, window)
+        dn, dv, reach = _longest_in(
+            kinds[todo], [slopes[k] for k in todo], st, p, rates, spec, poly, window
+        )
         n[todo], value[todo] = dn, dv
         if window == left:
             break
@@ -175,9 +185,16 @@ def _longest(kinds: np.ndarray, slopes: list[int], st: WheelState, p: np.ndarray
 
 
 # The same within the next `window` ticks; also returns how far the in-segment bounds hold.
-def _longest_in(kinds: np.ndarray, slopes: list[int], st: WheelState, p: np.ndarray,
-                rates: np.ndarray, spec: FitSpec, poly: _Poly,
-                window: int) -> tuple[np.ndarray, list[int], np.ndarray]:
+def _longest_in(
+    kinds: np.ndarray,
+    slopes: list[int],
+    st: WheelState,
+    p: np.ndarray,
+    rates: np.ndarray,
+    spec: FitSpec,
+    poly: _Poly,
+    window: int,
+) -> tuple[np.ndarray, list[int], np.ndarray]:
     i, t2, t3 = poly.i[:window], poly.t2[:window], poly.t3[:window]
     k = st.tick
     d0 = np.array([d / Q32 for d in slopes])[:, None]
@@ -214,21 +231,38 @@ def _longest_in(kinds: np.ndarray, slopes: list[int], st: WheelState, p: np.ndar
     n = np.where(end_ok.any(axis=1), window - np.argmax(end_ok[:, ::-1], axis=1), 0)
     rows = np.arange(len(kinds))
     c = np.maximum(n - 1, 0)
-    values = _pick(end_lo[rows, c], end_hi[rows, c], want_r[rows, c], coef_r[rows, c],
-                   want_p[rows, c], coef_p[rows, c], spec)
-    values = [0 if m == 0 or kind == KEEP else int(v)
-              for m, kind, v in zip(n, kinds, values, strict=True)]
+    values = _pick(
+        end_lo[rows, c],
+        end_hi[rows, c],
+        want_r[rows, c],
+        coef_r[rows, c],
+        want_p[rows, c],
+        coef_p[rows, c],
+        spec,
+    )
+    values = [
+        0 if m == 0 or kind == KEEP else int(v) for m, kind, v in zip(n, kinds, values, strict=True)
+    ]
     return n, values, reach
 
 
 # Per candidate, the payload in [lo, hi] leaving the smallest normalised error at the end.
-def _pick(lo: np.ndarray, hi: np.ndarray, want_r: np.ndarray, coef_r: np.ndarray,
-          want_p: np.ndarray, coef_p: np.ndarray, spec: FitSpec) -> np.ndarray:
+def _pick(
+    lo: np.ndarray,
+    hi: np.ndarray,
+    want_r: np.ndarray,
+    coef_r: np.ndarray,
+    want_p: np.ndarray,
+    coef_p: np.ndarray,
+    spec: FitSpec,
+) -> np.ndarray:
     with np.errstate(invalid="ignore"):
         ideal_r, ideal_p = want_r / coef_r, want_p / coef_p
         options = np.stack((lo, hi, (lo + hi) / 2, ideal_r, ideal_p, (ideal_r + ideal_p) / 2))
         options = np.clip(np.round(np.nan_to_num(options)), lo, hi)
-        cost = np.maximum(np.abs(want_r - options * coef_r) / spec.tol_rate,
-                          np.abs(want_p - options * coef_p) / spec.tol_pos)
+        cost = np.maximum(
+            np.abs(want_r - options * coef_r) / spec.tol_rate,
+            np.abs(want_p - options * coef_p) / spec.tol_pos,
+        )
     cost = np.nan_to_num(cost, nan=np.inf)
     return options[np.argmin(cost, axis=0), np.arange(options.shape[1])]

@@ -135,9 +135,21 @@ def encode_table(table: Table) -> bytes:
         if sum(s.ticks for s in segs) != h.total_ticks:
             raise ValueError(f"{side} durations do not sum to total_ticks")
     head = _HEADER.pack(
-        MAGIC, FORMAT_VERSION, HEADER_BYTES, h.slope_shift, h.curve_shift, h.period_us,
-        h.counts_per_rev, 0, h.wheel_radius_um, h.track_width_um, h.total_ticks,
-        len(table.left), len(table.right), len(left), len(right),
+        MAGIC,
+        FORMAT_VERSION,
+        HEADER_BYTES,
+        h.slope_shift,
+        h.curve_shift,
+        h.period_us,
+        h.counts_per_rev,
+        0,
+        h.wheel_radius_um,
+        h.track_width_um,
+        h.total_ticks,
+        len(table.left),
+        len(table.right),
+        len(left),
+        len(right),
     )
     body = head + left + right
     return body + struct.pack("<I", zlib.crc32(body))
@@ -148,16 +160,46 @@ def decode_table(data: bytes, source: str = "table") -> Table:
     data = bytes(data)
     if len(data) < MIN_TABLE_BYTES:
         raise TableError(source, "size", f"{len(data)} bytes, a table has at least 40")
-    (magic, version, header_bytes, slope_shift, curve_shift, period_us, cpr, reserved,
-     radius_um, track_um, total_ticks, n_left, n_right, len_left, len_right) = _HEADER.unpack_from(
-        data)
+    (
+        magic,
+        version,
+        header_bytes,
+        slope_shift,
+        curve_shift,
+        period_us,
+        cpr,
+        reserved,
+        radius_um,
+        track_um,
+        total_ticks,
+        n_left,
+        n_right,
+        len_left,
+        len_right,
+    ) = _HEADER.unpack_from(data)
     if magic != MAGIC:
         raise TableError(source, "magic", f"expected b'UKTB', got {magic!r}")
     if version != FORMAT_VERSION or header_bytes != HEADER_BYTES:
-        raise TableError(source, "version",
-                         f"format {version} with a {header_bytes}-byte header, expected 1 and 36")
-    _check_header(source, slope_shift, curve_shift, period_us, cpr, reserved, radius_um, track_um,
-                  total_ticks, n_left, n_right, len_left, len_right)
+        raise TableError(
+            source,
+            "version",
+            f"format {version} with a {header_bytes}-byte header, expected 1 and 36",
+        )
+    _check_header(
+        source,
+        slope_shift,
+        curve_shift,
+        period_us,
+        cpr,
+        reserved,
+        radius_um,
+        track_um,
+        total_ticks,
+        n_left,
+        n_right,
+        len_left,
+        len_right,
+    )
     expected = MIN_TABLE_BYTES + len_left + len_right
     if len(data) != expected:
         raise TableError(source, "size", f"{len(data)} bytes, the header says {expected}")
@@ -174,14 +216,29 @@ def decode_table(data: bytes, source: str = "table") -> Table:
 
 
 # Range checks of the header fields (trajectory.md §2), raising the `header` error.
-def _check_header(source: str, slope_shift: int, curve_shift: int, period_us: int, cpr: int,
-                  reserved: int, radius_um: int, track_um: int, total_ticks: int, n_left: int,
-                  n_right: int, len_left: int, len_right: int) -> None:
+def _check_header(
+    source: str,
+    slope_shift: int,
+    curve_shift: int,
+    period_us: int,
+    cpr: int,
+    reserved: int,
+    radius_um: int,
+    track_um: int,
+    total_ticks: int,
+    n_left: int,
+    n_right: int,
+    len_left: int,
+    len_right: int,
+) -> None:
     checks = (
         ("slope_shift", slope_shift <= MAX_SHIFT, f"{slope_shift} > {MAX_SHIFT}"),
         ("curve_shift", curve_shift <= MAX_SHIFT, f"{curve_shift} > {MAX_SHIFT}"),
-        ("period_us", PERIOD_US_RANGE[0] <= period_us <= PERIOD_US_RANGE[1],
-         f"{period_us} outside 100..1000000"),
+        (
+            "period_us",
+            PERIOD_US_RANGE[0] <= period_us <= PERIOD_US_RANGE[1],
+            f"{period_us} outside 100..1000000",
+        ),
         ("counts_per_rev", cpr >= 1, "0"),
         ("reserved", reserved == 0, f"{reserved}, must be 0"),
         ("wheel_radius_um", radius_um >= 1, "0"),
@@ -198,8 +255,9 @@ def _check_header(source: str, slope_shift: int, curve_shift: int, period_us: in
 
 
 # Decode one wheel's stream of `count` segments that must fill `stream` and last `total_ticks`.
-def _decode_stream(source: str, side: str, stream: bytes, count: int,
-                   total_ticks: int) -> tuple[Segment, ...]:
+def _decode_stream(
+    source: str, side: str, stream: bytes, count: int, total_ticks: int
+) -> tuple[Segment, ...]:
     pos = 0
     segments = []
     for index in range(count):
@@ -217,12 +275,16 @@ def _decode_stream(source: str, side: str, stream: bytes, count: int,
             curve = unzigzag(u)
         segments.append(Segment(kind, ticks, slope, curve))
     if pos != len(stream):
-        raise TableError(source, "stream_length",
-                         f"{side} stream: {count} segments use {pos} of {len(stream)} bytes")
+        raise TableError(
+            source,
+            "stream_length",
+            f"{side} stream: {count} segments use {pos} of {len(stream)} bytes",
+        )
     total = sum(s.ticks for s in segments)
     if total != total_ticks:
-        raise TableError(source, "duration",
-                         f"{side} segments last {total} ticks, the header says {total_ticks}")
+        raise TableError(
+            source, "duration", f"{side} segments last {total} ticks, the header says {total_ticks}"
+        )
     return tuple(segments)
 
 

@@ -24,9 +24,13 @@ def table_fields(table: Table, data: bytes) -> dict:
         "crc32": zlib.crc32(data[:-4]),
         "crc32_hex": f"0x{zlib.crc32(data[:-4]):08x}",
         "header": {
-            "format_version": 1, "period_us": h.period_us, "counts_per_rev": h.counts_per_rev,
-            "wheel_radius_um": h.wheel_radius_um, "track_width_um": h.track_width_um,
-            "total_ticks": h.total_ticks, "slope_shift": h.slope_shift,
+            "format_version": 1,
+            "period_us": h.period_us,
+            "counts_per_rev": h.counts_per_rev,
+            "wheel_radius_um": h.wheel_radius_um,
+            "track_width_um": h.track_width_um,
+            "total_ticks": h.total_ticks,
+            "slope_shift": h.slope_shift,
             "curve_shift": h.curve_shift,
         },
         "raw_100hz_equivalent_bytes": math.ceil(h.total_ticks * h.period_us / 10_000)
@@ -37,13 +41,15 @@ def table_fields(table: Table, data: bytes) -> dict:
 # Summary of a compile: the table's fields plus its replay errors against the plan.
 def compile_summary(result: CompileResult, tolerance_mps: float) -> dict:
     out = table_fields(result.table, result.data)
-    out.update({
-        "tolerance_mmps": tolerance_mps * 1000,
-        "max_rate_error_mmps": result.max_rate_error_mmps,
-        "travel_error_counts": result.travel_error_counts,
-        "segment_end_travel_error_counts": result.segment_end_travel_error_counts,
-        "final_travel_error_counts": result.final_travel_error_counts,
-    })
+    out.update(
+        {
+            "tolerance_mmps": tolerance_mps * 1000,
+            "max_rate_error_mmps": result.max_rate_error_mmps,
+            "travel_error_counts": result.travel_error_counts,
+            "segment_end_travel_error_counts": result.segment_end_travel_error_counts,
+            "final_travel_error_counts": result.final_travel_error_counts,
+        }
+    )
     return out
 
 
@@ -66,8 +72,9 @@ def inspect_summary(table: Table, data: bytes) -> dict:
             "speed_min_mps": min(rates) / 65536 * per_tick_to_mps,
             "speed_max_mps": max(rates) / 65536 * per_tick_to_mps,
         }
-    out["segment_list"] = {side: [s.as_json() for s in table.wheel(side)]
-                           for side in ("left", "right")}
+    out["segment_list"] = {
+        side: [s.as_json() for s in table.wheel(side)] for side in ("left", "right")
+    }
     return out
 
 
@@ -85,12 +92,16 @@ def format_summary(s: dict) -> str:
     ]
     if s.get("max_rate_error_mmps") is not None:
         t = s["travel_error_counts"]
-        lines.append(f"replay vs plan: rate error <= {s['max_rate_error_mmps']:.4f} mm/s "
-                     f"(tolerance {s['tolerance_mmps']:g}), travel error <= "
-                     f"{t['left']:.3f} / {t['right']:.3f} counts (left / right)")
+        lines.append(
+            f"replay vs plan: rate error <= {s['max_rate_error_mmps']:.4f} mm/s "
+            f"(tolerance {s['tolerance_mmps']:g}), travel error <= "
+            f"{t['left']:.3f} / {t['right']:.3f} counts (left / right)"
+        )
     for side, w in s.get("wheels", {}).items():
-        lines.append(f"{side:>5} wheel: {w['travel_m']:.4f} m, speed {w['speed_min_mps']:.4f} .. "
-                     f"{w['speed_max_mps']:.4f} m/s")
+        lines.append(
+            f"{side:>5} wheel: {w['travel_m']:.4f} m, speed {w['speed_min_mps']:.4f} .. "
+            f"{w['speed_max_mps']:.4f} m/s"
+        )
     return "\n".join(lines)
 
 
@@ -102,5 +113,3 @@ def format_segments(s: dict) -> str:
             args = " ".join(f"{k}={seg[k]}" for k in ("slope", "curve") if k in seg)
             lines.append(f"{side:>5} {n:4d} {seg['kind']:<11} {seg['ticks']:6d} ticks {args}")
     return "\n".join(lines)
-
-

@@ -16,32 +16,60 @@ SpeedLaw = Callable[[np.ndarray], np.ndarray]
 
 
 # Build a Profile from two surface-speed laws of time (m/s) and the robot's geometry.
-def profile_from_speeds(left: SpeedLaw, right: SpeedLaw, duration_s: float, *,
-                        wheel_radius_m: float = 0.033, track_width_m: float = 0.2,
-                        counts_per_rev: int = 1440, sample_hz: float = 1000.0) -> Profile:
+def profile_from_speeds(
+    left: SpeedLaw,
+    right: SpeedLaw,
+    duration_s: float,
+    *,
+    wheel_radius_m: float = 0.033,
+    track_width_m: float = 0.2,
+    counts_per_rev: int = 1440,
+    sample_hz: float = 1000.0,
+) -> Profile:
     n = round(duration_s * sample_hz) + 1
     t = np.linspace(0.0, duration_s, n)
     wheels = []
     for law in (left, right):
         speed = np.broadcast_to(np.asarray(law(t), dtype=np.float64), t.shape).copy()
-        wheels.append(WheelProfile(speed_mps=speed, rate_radps=speed / wheel_radius_m,
-                                   accel_mps2=np.gradient(speed, t)))
+        wheels.append(
+            WheelProfile(
+                speed_mps=speed, rate_radps=speed / wheel_radius_m, accel_mps2=np.gradient(speed, t)
+            )
+        )
     empty = np.zeros((n, 0))
-    return Profile(model="synthetic", t=t, coords=(), q=empty, qd=empty, left=wheels[0],
-                   right=wheels[1], residual_names=(), residual_pos=empty, residual_vel=empty,
-                   kinetic_energy_j=np.zeros(n), wheel_radius_m=wheel_radius_m,
-                   track_width_m=track_width_m, counts_per_rev=counts_per_rev, lap_time_s=None)
+    return Profile(
+        model="synthetic",
+        t=t,
+        coords=(),
+        q=empty,
+        qd=empty,
+        left=wheels[0],
+        right=wheels[1],
+        residual_names=(),
+        residual_pos=empty,
+        residual_vel=empty,
+        kinetic_energy_j=np.zeros(n),
+        wheel_radius_m=wheel_radius_m,
+        track_width_m=track_width_m,
+        counts_per_rev=counts_per_rev,
+        lap_time_s=None,
+    )
 
 
 # Constant wheel speeds: the paper's circle is 0.125 and 0.075 m/s for 26 s.
 def constant(left_mps: float, right_mps: float, duration_s: float, **robot) -> Profile:
-    return profile_from_speeds(lambda t: np.full_like(t, left_mps),
-                               lambda t: np.full_like(t, right_mps), duration_s, **robot)
+    return profile_from_speeds(
+        lambda t: np.full_like(t, left_mps),
+        lambda t: np.full_like(t, right_mps),
+        duration_s,
+        **robot,
+    )
 
 
 # A Gerono figure-eight x = a sin θ, y = a sin θ cos θ, θ = 2π t / lap, by flatness.
-def figure_eight(duration_s: float = 60.0, lap_s: float = 30.0, size_m: float = 1.0,
-                 **robot) -> Profile:
+def figure_eight(
+    duration_s: float = 60.0, lap_s: float = 30.0, size_m: float = 1.0, **robot
+) -> Profile:
     half = robot.get("track_width_m", 0.2) / 2
     w = 2 * np.pi / lap_s
 
@@ -53,6 +81,7 @@ def figure_eight(duration_s: float = 60.0, lap_s: float = 30.0, size_m: float = 
             v = np.hypot(xd, yd)
             omega = (xd * ydd - yd * xdd) / (v * v)
             return v + sign * omega * half
+
         return law
 
     return profile_from_speeds(wheel(-1.0), wheel(1.0), duration_s, **robot)

@@ -44,7 +44,7 @@ def decode(data: bytes) -> bytes:
         end = i + code
         if end > n:
             raise CobsError(f"COBS block at offset {i} runs {end - n} bytes past the frame end")
-        block = data[i + 1:end]
+        block = data[i + 1 : end]
         if 0 in block:
             raise CobsError(f"zero byte inside a COBS frame at offset {i + 1 + block.index(0)}")
         out += block

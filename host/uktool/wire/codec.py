@@ -27,8 +27,14 @@ MAX_BODY_BYTES: int = generated.PROTOCOL["max_body_bytes"]
 MAX_PAYLOAD_BYTES: int = generated.PROTOCOL["max_payload_bytes"]
 MIN_BODY_BYTES = 4  # type, seq, crc16
 _STRUCT_CODES = {"u8": "B", "i8": "b", "u16": "H", "i16": "h", "u32": "I", "i32": "i"}
-FIELD_RANGES = {"u8": (0, 0xFF), "i8": (-0x80, 0x7F), "u16": (0, 0xFFFF), "i16": (-0x8000, 0x7FFF),
-           "u32": (0, 0xFFFFFFFF), "i32": (-0x80000000, 0x7FFFFFFF)}
+FIELD_RANGES = {
+    "u8": (0, 0xFF),
+    "i8": (-0x80, 0x7F),
+    "u16": (0, 0xFFFF),
+    "i16": (-0x8000, 0x7FFF),
+    "u32": (0, 0xFFFFFFFF),
+    "i32": (-0x80000000, 0x7FFFFFFF),
+}
 
 
 @dataclass(frozen=True)
@@ -65,9 +71,20 @@ def _layouts() -> dict[int, Layout]:
         scalars = [f for f in flds if f[1] != "bytes"]
         tail = next((f[0] for f in flds if f[1] == "bytes"), None)
         fmt = "<" + "".join(_STRUCT_CODES[f[1]] for f in scalars)
-        out[mid] = Layout(name, generated.MESSAGE_CLASSES[mid], kind, reply, struct.Struct(fmt),
-                          tuple(f[0] for f in scalars), tuple(f[1] for f in scalars), tail, lo, hi,
-                          ro, sl)
+        out[mid] = Layout(
+            name,
+            generated.MESSAGE_CLASSES[mid],
+            kind,
+            reply,
+            struct.Struct(fmt),
+            tuple(f[0] for f in scalars),
+            tuple(f[1] for f in scalars),
+            tail,
+            lo,
+            hi,
+            ro,
+            sl,
+        )
     return out
 
 
@@ -118,8 +135,9 @@ def encode_payload(msg: Any) -> bytes:
     if lay.tail is not None:
         out += bytes(getattr(msg, lay.tail))
     if not lay.min_len <= len(out) <= lay.max_len:
-        raise FieldValueError(f"{lay.name}: payload of {len(out)} bytes, "
-                              f"allowed {lay.min_len}..{lay.max_len}")
+        raise FieldValueError(
+            f"{lay.name}: payload of {len(out)} bytes, allowed {lay.min_len}..{lay.max_len}"
+        )
     return out
 
 
@@ -131,11 +149,12 @@ def decode_payload(frame: Frame) -> Any:
         raise UnknownMessageError(f"unknown message type 0x{frame.type:02X}")
     n = len(frame.payload)
     if not lay.min_len <= n <= lay.max_len:
-        raise PayloadLengthError(f"{lay.name} payload of {n} bytes, allowed "
-                                 f"{lay.min_len}..{lay.max_len}")
+        raise PayloadLengthError(
+            f"{lay.name} payload of {n} bytes, allowed {lay.min_len}..{lay.max_len}"
+        )
     values = dict(zip(lay.scalar_names, lay.fixed.unpack_from(frame.payload), strict=True))
     if lay.tail is not None:
-        values[lay.tail] = bytes(frame.payload[lay.fixed.size:])
+        values[lay.tail] = bytes(frame.payload[lay.fixed.size :])
     return lay.cls(**values)
 
 
@@ -161,8 +180,14 @@ def wire_size(msg: Any) -> int:
 # A message's fields as a plain dict (bytes as hex), for vectors and logs.
 def to_fields(msg: Any) -> dict[str, Any]:
     """Field name -> value, with bytes fields as lowercase hex strings."""
-    return {f.name: (getattr(msg, f.name).hex() if isinstance(getattr(msg, f.name), bytes)
-                     else getattr(msg, f.name)) for f in fields(msg)}
+    return {
+        f.name: (
+            getattr(msg, f.name).hex()
+            if isinstance(getattr(msg, f.name), bytes)
+            else getattr(msg, f.name)
+        )
+        for f in fields(msg)
+    }
 
 
 # Inverse of to_fields: build a message from its name and a plain dict.
@@ -248,5 +273,5 @@ def upload_requests(table: bytes, max_frame_bytes: int = MAX_FRAME_BYTES) -> lis
         raise FieldValueError(f"max_frame_bytes {max_frame_bytes} leaves no room for data")
     if not 0 < len(table) <= 0xFFFF:
         raise FieldValueError(f"table of {len(table)} bytes: must be 1..65535")
-    data = [generated.UploadData(bytes(table[i:i + chunk])) for i in range(0, len(table), chunk)]
+    data = [generated.UploadData(bytes(table[i : i + chunk])) for i in range(0, len(table), chunk)]
     return [generated.UploadBegin(len(table), table_crc32(table)), *data, generated.UploadCommit()]

@@ -92,11 +92,19 @@ def base_rto_s(ack_delay_max_ms: float, baud: int = g.PROTOCOL["baud"]) -> float
 class Link:
     """Sequenced, windowed, acknowledged requests to one device over a byte stream."""
 
-    def __init__(self, stream: Any, *, window_bytes: int = 256,
-                 window_frames: int = LINK["max_window_frames"], ack_delay_max_ms: float = 250,
-                 retries: int = LINK["retries"], clock: Callable[[], float] = time.monotonic,
-                 poll_s: float = 0.002, on_async: Callable[[int, Any], None] | None = None,
-                 where: str = "device") -> None:
+    def __init__(
+        self,
+        stream: Any,
+        *,
+        window_bytes: int = 256,
+        window_frames: int = LINK["max_window_frames"],
+        ack_delay_max_ms: float = 250,
+        retries: int = LINK["retries"],
+        clock: Callable[[], float] = time.monotonic,
+        poll_s: float = 0.002,
+        on_async: Callable[[int, Any], None] | None = None,
+        where: str = "device",
+    ) -> None:
         self.stream = stream
         self.clock = clock
         self.retries = retries
@@ -105,8 +113,11 @@ class Link:
         self.stats = LinkStats()
         self.deframer = Deframer()
         self.async_messages: deque[tuple[int, Any]] = deque(maxlen=100_000)
-        self.configure(window_bytes=window_bytes, window_frames=window_frames,
-                       ack_delay_max_ms=ack_delay_max_ms)
+        self.configure(
+            window_bytes=window_bytes,
+            window_frames=window_frames,
+            ack_delay_max_ms=ack_delay_max_ms,
+        )
         if hasattr(stream, "timeout"):
             stream.timeout = poll_s
         self._next_seq = 0
@@ -121,8 +132,13 @@ class Link:
         self.no_session_naks = 0  # NAK NO_SESSION received: the device lost the session
 
     # Adopt the device's limits (from INFO).
-    def configure(self, *, window_bytes: int, ack_delay_max_ms: float,
-                  window_frames: int = LINK["max_window_frames"]) -> None:
+    def configure(
+        self,
+        *,
+        window_bytes: int,
+        ack_delay_max_ms: float,
+        window_frames: int = LINK["max_window_frames"],
+    ) -> None:
         """Set the window and the retransmission timeout from the device's INFO values."""
         self.window_bytes = int(window_bytes)
         self.window_frames = max(1, min(int(window_frames), LINK["max_window_frames"]))
@@ -163,8 +179,12 @@ class Link:
         return p.reply
 
     # Send many requests back to back inside the window; stop sending at the first error NAK.
-    def pipeline(self, msgs: Iterable[Any], timeout_s: float | None = None,
-                 on_progress: Callable[[list[Pending]], None] | None = None) -> list[Pending]:
+    def pipeline(
+        self,
+        msgs: Iterable[Any],
+        timeout_s: float | None = None,
+        on_progress: Callable[[list[Pending]], None] | None = None,
+    ) -> list[Pending]:
         """Pipelined requests (e.g. an upload); returns their Pending records in order.
 
         `on_progress(pendings)` is called after every poll round (for progress bars)."""
@@ -183,8 +203,13 @@ class Link:
         return pendings
 
     # HELLO with retries at a fixed interval; resynchronises the sequence numbers.
-    def hello(self, msg: Any, *, attempts: int = LINK["hello_attempts"],
-              interval_s: float = LINK["hello_retry_ms"] / 1000.0) -> Any:
+    def hello(
+        self,
+        msg: Any,
+        *,
+        attempts: int = LINK["hello_attempts"],
+        interval_s: float = LINK["hello_retry_ms"] / 1000.0,
+    ) -> Any:
         """Open a session: returns INFO (whose window and reply time the link adopts)."""
         for p in (*self._queue, *self._inflight):
             p.cancelled = True
@@ -206,11 +231,13 @@ class Link:
         self._progress()
         if not p.done:
             waited = self.clock() - start
-            raise LinkTimeout(f"{self.where}: no answer to HELLO after {waited:.1f} s "
-                              f"({attempts} attempts)")
+            raise LinkTimeout(
+                f"{self.where}: no answer to HELLO after {waited:.1f} s ({attempts} attempts)"
+            )
         if isinstance(p.reply, g.Info):  # adopt the device's window and reply time
-            self.configure(window_bytes=p.reply.rx_window_bytes,
-                           ack_delay_max_ms=p.reply.ack_delay_max_ms)
+            self.configure(
+                window_bytes=p.reply.rx_window_bytes, ack_delay_max_ms=p.reply.ack_delay_max_ms
+            )
         return p.reply
 
     # Run the link until `until()` is true.
@@ -264,8 +291,10 @@ class Link:
         while self._queue:
             p = self._queue[0]
             wire = encode(p.msg, self._next_seq)
-            if self._inflight and (len(self._inflight) >= self.window_frames or
-                                   self._inflight_bytes() + len(wire) > self.window_bytes):
+            if self._inflight and (
+                len(self._inflight) >= self.window_frames
+                or self._inflight_bytes() + len(wire) > self.window_bytes
+            ):
                 return
             self._queue.popleft()
             p.seq, p.wire = self._next_seq, wire
@@ -330,8 +359,10 @@ class Link:
         i = self._index(seq)
         # A HELLO is only ever answered by INFO: a NAK with its seq is a late reply to a request
         # of the session before (recovering after a failure or a device restart).
-        if i is None or not ((isinstance(msg, g.Nak) and self._inflight[i].msg.NAME != "HELLO")
-                             or LAYOUTS[self._inflight[i].msg.TYPE].reply == msg.NAME):
+        if i is None or not (
+            (isinstance(msg, g.Nak) and self._inflight[i].msg.NAME != "HELLO")
+            or LAYOUTS[self._inflight[i].msg.TYPE].reply == msg.NAME
+        ):
             self.stats.stale_replies += 1
             return
         for _ in range(i):  # cumulative: everything before it was executed too
@@ -379,8 +410,10 @@ class Link:
         p = self._inflight[0]
         if self._stalls > self.retries:
             waited = now - p.sent_at
-            raise LinkTimeout(f"{self.where}: no reply to {p.msg.NAME} (seq {p.seq}) after "
-                              f"{p.attempts} transmissions, {waited:.2f} s since the last")
+            raise LinkTimeout(
+                f"{self.where}: no reply to {p.msg.NAME} (seq {p.seq}) after "
+                f"{p.attempts} transmissions, {waited:.2f} s since the last"
+            )
         self.stats.timeouts += 1
         self._send(p)
         self._backoff = min(self._backoff * 2, LINK["rto_max_ms"] / 1000.0 / self.rto_s)
@@ -395,4 +428,5 @@ def check_compatible(info: Any, where: str = "device") -> None:
     raise DeviceError(
         f"{where} speaks protocol {info.protocol_version} schema 0x{info.schema_hash:08X}; "
         f"this uktool speaks protocol {g.PROTOCOL_VERSION} schema 0x{g.SCHEMA_HASH:08X}: "
-        "flash the matching firmware or install the matching uktool")
+        "flash the matching firmware or install the matching uktool"
+    )

@@ -42,17 +42,20 @@ class ParamSpec:
 
     # The raw value of a real value, checked; errors name `source` and `field`.
     def to_raw(self, value: float, source: str, field: str) -> int:
-        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(
-                value):
-            raise InputError(source, field, f"must be a finite number in {self.unit}, "
-                                            f"got {value!r}")
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, int | float)
+            or not math.isfinite(value)
+        ):
+            raise InputError(
+                source, field, f"must be a finite number in {self.unit}, got {value!r}"
+            )
         if self.q16:
             raw = round(value * Q16_ONE)
         elif float(value).is_integer():
             raw = int(value)
         else:
-            raise InputError(source, field, f"must be a whole number of {self.unit}, "
-                                            f"got {value:g}")
+            raise InputError(source, field, f"must be a whole number of {self.unit}, got {value:g}")
         if not self.raw_min <= raw <= self.raw_max:
             raise InputError(source, field, f"must be in {self.range_text()}, got {value:g}")
         return raw
@@ -75,8 +78,11 @@ def spec(name: str, source: str = "parameter", field: str | None = None) -> Para
     try:
         return SPECS[name]
     except KeyError:
-        raise InputError(source, field if field is not None else name,
-                         f"unknown device parameter (known: {', '.join(SPECS)})") from None
+        raise InputError(
+            source,
+            field if field is not None else name,
+            f"unknown device parameter (known: {', '.join(SPECS)})",
+        ) from None
 
 
 # Parse a value typed on the command line ("8", "0.5", "1e-2") into real units.
@@ -84,16 +90,18 @@ def parse_value(name: str, text: str, source: str = "command line") -> float:
     try:
         value = float(text)
     except ValueError:
-        raise InputError(source, name, f"expected a number in {spec(name).unit}, "
-                                       f"got {text!r}") from None
+        raise InputError(
+            source, name, f"expected a number in {spec(name).unit}, got {text!r}"
+        ) from None
     if not math.isfinite(value):
         raise InputError(source, name, f"expected a finite number, got {text!r}")
     return value
 
 
 # Mission-style `controller:` values (real units, by name) as raw device values, all checked.
-def controller_to_raw(values: dict[str, float], source: str,
-                      prefix: str = "controller") -> dict[str, int]:
+def controller_to_raw(
+    values: dict[str, float], source: str, prefix: str = "controller"
+) -> dict[str, int]:
     out: dict[str, int] = {}
     for name, value in values.items():
         field = f"{prefix}.{name}" if prefix else name

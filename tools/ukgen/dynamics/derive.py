@@ -85,8 +85,10 @@ def _function(name: str, args: str, unpack: list[str], exprs: list, vector: bool
     from sympy.printing.numpy import NumPyPrinter
     from sympy.printing.pycode import PythonCodePrinter
 
-    printer = NumPyPrinter({"fully_qualified_modules": True}) if vector else PythonCodePrinter(
-        {"fully_qualified_modules": True}
+    printer = (
+        NumPyPrinter({"fully_qualified_modules": True})
+        if vector
+        else PythonCodePrinter({"fully_qualified_modules": True})
     )
     subs, reduced = sp.cse([sp.sympify(e) for e in exprs], symbols=sp.numbered_symbols("x"))
     lines = [f"def {name}({args}):"]
@@ -168,9 +170,17 @@ def generate_source(spec: ModelSpec) -> str:
 
 # A hash of the symbolic model, recorded in the generated module.
 def spec_hash(spec: ModelSpec) -> str:
-    text = repr((spec.name, spec.coords, spec.params, spec.inputs, spec.kinetic,
-                 [(c.name, c.level, c.expr) for c in spec.constraints],
-                 sorted((str(k), str(v)) for k, v in spec.input_rates.items())))
+    text = repr(
+        (
+            spec.name,
+            spec.coords,
+            spec.params,
+            spec.inputs,
+            spec.kinetic,
+            [(c.name, c.level, c.expr) for c in spec.constraints],
+            sorted((str(k), str(v)) for k, v in spec.input_rates.items()),
+        )
+    )
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 

@@ -17,8 +17,12 @@ def paper_spec() -> ModelSpec:
     th1, th2 = sp.symbols("th1 th2", real=True)
     r1d, th1d, r2d, th2d = sp.symbols("r1_d th1_d r2_d th2_d", real=True)
     m1, m2, i1, i2, big_r, ell = sp.symbols("m1 m2 I1 I2 R l", positive=True)
-    kinetic = (m1 * (r1d**2 + r1**2 * th1d**2) + i1 * th1d**2
-               + m2 * (r2d**2 + r2**2 * th2d**2) + i2 * th2d**2) / 2
+    kinetic = (
+        m1 * (r1d**2 + r1**2 * th1d**2)
+        + i1 * th1d**2
+        + m2 * (r2d**2 + r2**2 * th2d**2)
+        + i2 * th2d**2
+    ) / 2
     # Eq. (3.8) and (3.9) taken as distances so that the residuals are in metres; the squares
     # (r2 cos θ2 − r1 cos θ1)² + (r2 sin θ2 − r1 sin θ1)² are expanded by the law of cosines.
     circle = r1 - big_r
@@ -31,8 +35,7 @@ def paper_spec() -> ModelSpec:
         inputs=(),
         input_rates={},
         kinetic=kinetic,
-        constraints=(Constraint("circle", circle, 0),
-                     Constraint("spacing", spacing, 0)),
+        constraints=(Constraint("circle", circle, 0), Constraint("spacing", spacing, 0)),
     )
 
 
@@ -68,8 +71,14 @@ def _diff_drive_kinetic(qd, params) -> sp.Expr:
 def diff_drive_coast_spec() -> ModelSpec:
     q, qd, params = _diff_drive_symbols()
     return ModelSpec(
-        name="diff_drive_coast", coords=q, rates=qd, params=params, inputs=(), input_rates={},
-        kinetic=_diff_drive_kinetic(qd, params), constraints=_no_slip(q, qd, params),
+        name="diff_drive_coast",
+        coords=q,
+        rates=qd,
+        params=params,
+        inputs=(),
+        input_rates={},
+        kinetic=_diff_drive_kinetic(qd, params),
+        constraints=_no_slip(q, qd, params),
     )
 
 
@@ -92,8 +101,12 @@ def diff_drive_spec() -> ModelSpec:
         Constraint("speed", speed_of_s * sd - v[0], 1),
     )
     return ModelSpec(
-        name="diff_drive", coords=(*q, s), rates=(*qd, sd), params=(*params, ms),
-        inputs=(*px, *py, *v), input_rates=rates,
+        name="diff_drive",
+        coords=(*q, s),
+        rates=(*qd, sd),
+        params=(*params, ms),
+        inputs=(*px, *py, *v),
+        input_rates=rates,
         kinetic=_diff_drive_kinetic(qd, params) + ms * sd**2 / 2,
         constraints=_no_slip(q, qd, params) + path,
     )

@@ -55,7 +55,7 @@ class Case:
         u = self.inputs(t, q)
         flat = self.module.constraint_rows(q, qd, u, self.params, self.zeta, self.omega)
         n, p = self.module.N, self.module.P
-        return np.array(flat[: n * p]).reshape(p, n), np.array(flat[n * p:]), u
+        return np.array(flat[: n * p]).reshape(p, n), np.array(flat[n * p :]), u
 
     # Right-hand side of the first-order system.
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
@@ -75,35 +75,72 @@ class Case:
         force = np.stack(mod.forces_v(q, qd, u, self.params), axis=-1)
         flat = np.stack(mod.constraint_rows_v(q, qd, u, self.params, self.zeta, self.omega), -1)
         a_mat = flat[:, : mod.N * mod.P].reshape(-1, mod.P, mod.N)
-        return mass, force, a_mat, flat[:, mod.N * mod.P:], u
+        return mass, force, a_mat, flat[:, mod.N * mod.P :], u
 
 
 # The paper model: q = [r1, θ1, r2, θ2] about the circle's centre.
 def paper_case(module, mission) -> Case:
     rb, st, sv = mission.robot, mission.initial_state, mission.solver
     params = (*rb.masses_kg, *rb.inertias_kgm2, mission.path.radius_m, rb.track_width_m)
-    return Case("paper", module, params, np.array(st.q + st.qd), sv.baumgarte_zeta,
-                sv.baumgarte_omega_radps, sv.pinv_rcond, lap_index=1,
-                lap_span=math.copysign(2 * math.pi, st.qd[1]))
+    return Case(
+        "paper",
+        module,
+        params,
+        np.array(st.q + st.qd),
+        sv.baumgarte_zeta,
+        sv.baumgarte_omega_radps,
+        sv.pinv_rcond,
+        lap_index=1,
+        lap_span=math.copysign(2 * math.pi, st.qd[1]),
+    )
 
 
 # The diff_drive model on a path: starts on the path, heading along it, at the law's speed.
 def diff_drive_case(module, mission, path, law: SpeedLaw) -> Case:
     rb, sv = mission.robot, mission.solver
-    params = (rb.mass_kg, rb.inertia_kgm2, rb.wheel_inertia_kgm2, rb.wheel_radius_m,
-              rb.track_width_m, rb.mass_kg)
+    params = (
+        rb.mass_kg,
+        rb.inertia_kgm2,
+        rb.wheel_inertia_kgm2,
+        rb.wheel_radius_m,
+        rb.track_width_m,
+        rb.mass_kg,
+    )
     d = path.derivs(0.0)
     px, px1, px2, py, py1, py2 = d[0], d[1], d[2], d[5], d[6], d[7]
     v0 = law.at(0.0)[0]
     sd = v0 / math.hypot(px1, py1)
     phid = (px1 * py2 - py1 * px2) / (px1**2 + py1**2) * sd
     half = rb.track_width_m / 2
-    y0 = np.array([px, py, math.atan2(py1, px1), 0.0, 0.0, 0.0,
-                   px1 * sd, py1 * sd, phid, (v0 + half * phid) / rb.wheel_radius_m,
-                   (v0 - half * phid) / rb.wheel_radius_m, sd])
-    return Case("diff_drive", module, params, y0, sv.baumgarte_zeta, sv.baumgarte_omega_radps,
-                sv.pinv_rcond, law=law, path=path, lap_index=5 if path.closed else None,
-                lap_span=path.span if path.closed else None)
+    y0 = np.array(
+        [
+            px,
+            py,
+            math.atan2(py1, px1),
+            0.0,
+            0.0,
+            0.0,
+            px1 * sd,
+            py1 * sd,
+            phid,
+            (v0 + half * phid) / rb.wheel_radius_m,
+            (v0 - half * phid) / rb.wheel_radius_m,
+            sd,
+        ]
+    )
+    return Case(
+        "diff_drive",
+        module,
+        params,
+        y0,
+        sv.baumgarte_zeta,
+        sv.baumgarte_omega_radps,
+        sv.pinv_rcond,
+        law=law,
+        path=path,
+        lap_index=5 if path.closed else None,
+        lap_span=path.span if path.closed else None,
+    )
 
 
 # Accelerations q'' at every sample (batched fundamental equation).
@@ -126,8 +163,14 @@ class WheelKinematics:
 def paper_wheels(q, qd, qdd, centre, wheel1: str) -> WheelKinematics:
     pos, vel, acc = [], [], []
     for i in (0, 2):
-        r, th, rd, thd, rdd, thdd = q[:, i], q[:, i + 1], qd[:, i], qd[:, i + 1], qdd[:, i], qdd[
-            :, i + 1]
+        r, th, rd, thd, rdd, thdd = (
+            q[:, i],
+            q[:, i + 1],
+            qd[:, i],
+            qd[:, i + 1],
+            qdd[:, i],
+            qdd[:, i + 1],
+        )
         er = np.stack([np.cos(th), np.sin(th)], -1)
         et = np.stack([-np.sin(th), np.cos(th)], -1)
         pos.append(np.asarray(centre) + r[:, None] * er)
@@ -144,8 +187,9 @@ def paper_wheels(q, qd, qdd, centre, wheel1: str) -> WheelKinematics:
     names = {right: "right", left: "left"}
     speed = {names[k]: np.sum(vel[k] * fwd, 1) for k in (0, 1)}
     accel = {names[k]: np.sum(acc[k] * fwd + vel[k] * dfwd, 1) for k in (0, 1)}
-    return WheelKinematics(speed, accel, {"left": None, "right": None},
-                           {names[k]: pos[k] for k in (0, 1)})
+    return WheelKinematics(
+        speed, accel, {"left": None, "right": None}, {names[k]: pos[k] for k in (0, 1)}
+    )
 
 
 # Wheel motion and drive torques of the diff_drive model.

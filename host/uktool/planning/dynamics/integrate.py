@@ -46,8 +46,7 @@ def tableau() -> Tableau:
         mod_spec.loader.exec_module(mod)
     else:  # pragma: no cover - a different scipy layout
         from scipy.integrate._ivp import dop853_coefficients as mod
-    return Tableau(mod.A, mod.B, mod.C, mod.D, mod.E3, mod.E5, mod.N_STAGES,
-                   mod.N_STAGES_EXTENDED)
+    return Tableau(mod.A, mod.B, mod.C, mod.D, mod.E3, mod.E5, mod.N_STAGES, mod.N_STAGES_EXTENDED)
 
 
 class _Crossings:
@@ -98,6 +97,7 @@ class Solution(_Crossings):
             out *= x if (coeffs.shape[1] - 1 - i) % 2 == 0 else (1.0 - x)
         return out + self.y_start[k]
 
+
 # RMS norm used by the error control.
 def _rms(x: np.ndarray) -> float:
     return float(np.sqrt(np.mean(x * x)))
@@ -147,8 +147,15 @@ def _dense(fun, tab: Tableau, t, y, f, h, y_new, f_new, k_mat) -> np.ndarray:
 
 
 # Integrate y' = fun(t, y) from t0 to t_end with DOP853 and keep the dense output.
-def dop853(fun: Callable, t0: float, y0: np.ndarray, t_end: float, rtol: float, atol: float,
-           max_step: float = math.inf) -> Solution:
+def dop853(
+    fun: Callable,
+    t0: float,
+    y0: np.ndarray,
+    t_end: float,
+    rtol: float,
+    atol: float,
+    max_step: float = math.inf,
+) -> Solution:
     tab = tableau()
     calls = [0]
 
@@ -181,8 +188,9 @@ def dop853(fun: Callable, t0: float, y0: np.ndarray, t_end: float, rtol: float, 
         t, y, f = (t_end if h == t_end - t else t + h), y_new, f_new
         h *= min(1.0, factor) if rejected else factor
         rejected = False
-    return Solution(np.array(starts), np.array(sizes), np.array(ys), np.array(polys), t, y,
-                    calls[0])
+    return Solution(
+        np.array(starts), np.array(sizes), np.array(ys), np.array(polys), t, y, calls[0]
+    )
 
 
 class ScipySolution(_Crossings):
@@ -200,12 +208,21 @@ class ScipySolution(_Crossings):
 
 
 # Integrate with scipy's solve_ivp (method "DOP853", "RK45", "Radau", ...) for comparison.
-def scipy_solve(fun, t0, y0, t_end, rtol, atol, method="DOP853",
-                max_step: float = math.inf) -> ScipySolution:
+def scipy_solve(
+    fun, t0, y0, t_end, rtol, atol, method="DOP853", max_step: float = math.inf
+) -> ScipySolution:
     from scipy.integrate import solve_ivp
 
-    sol = solve_ivp(fun, (t0, t_end), y0, method=method, rtol=rtol, atol=atol,
-                    max_step=max_step, dense_output=True)
+    sol = solve_ivp(
+        fun,
+        (t0, t_end),
+        y0,
+        method=method,
+        rtol=rtol,
+        atol=atol,
+        max_step=max_step,
+        dense_output=True,
+    )
     if not sol.success:
         raise FloatingPointError(sol.message)
     return ScipySolution(sol)

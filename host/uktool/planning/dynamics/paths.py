@@ -156,8 +156,7 @@ class Spline:
         for y in pts.T:
             m = _spline_moments(t, y, closed)
             c1 = (y[1:] - y[:-1]) / h - h * (2 * m[:-1] + m[1:]) / 6
-            axes.append(tuple(zip(y[:-1], c1, m[:-1] / 2, (m[1:] - m[:-1]) / (6 * h),
-                                  strict=True)))
+            axes.append(tuple(zip(y[:-1], c1, m[:-1] / 2, (m[1:] - m[:-1]) / (6 * h), strict=True)))
         return cls(tuple(t.tolist()), tuple(axes), closed, float(t[-1]))
 
     # Segment index and local offset for a parameter value.
@@ -173,8 +172,13 @@ class Spline:
         out = []
         for axis in self.coeffs:
             c0, c1, c2, c3 = axis[k]
-            out += [c0 + d * (c1 + d * (c2 + d * c3)), c1 + d * (2 * c2 + 3 * d * c3),
-                    2 * c2 + 6 * c3 * d, 6 * c3, 0.0]
+            out += [
+                c0 + d * (c1 + d * (c2 + d * c3)),
+                c1 + d * (2 * c2 + 3 * d * c3),
+                2 * c2 + 6 * c3 * d,
+                6 * c3,
+                0.0,
+            ]
         return out
 
     # Derivatives at many s, shape (N, 10).

@@ -36,7 +36,8 @@ class SpeedLaw:
     def distance(self, t: float) -> float:
         up = min(t, self.ramp_s)
         d = self.start_mps * up + 0.5 * (self.cruise_mps - self.start_mps) * up**2 / max(
-            self.ramp_s, 1e-300)
+            self.ramp_s, 1e-300
+        )
         down_from = self.duration_s - self.ramp_down_s
         d += self.cruise_mps * max(0.0, min(t, down_from) - self.ramp_s)
         if t > down_from and self.ramp_down_s > 0:
@@ -61,8 +62,9 @@ def trapezoid(speed_mps: float, accel_mps2: float, duration_s: float, stop: bool
 
 
 # Duration a law needs to cover `distance_m` at `speed_mps` (trapezoid when accel_mps2 is set).
-def duration_for(distance_m: float, speed_mps: float, accel_mps2: float | None,
-                 stop: bool) -> float:
+def duration_for(
+    distance_m: float, speed_mps: float, accel_mps2: float | None, stop: bool
+) -> float:
     if accel_mps2 is None:
         return distance_m / speed_mps
     ramps = 2 if stop else 1
@@ -73,8 +75,9 @@ def duration_for(distance_m: float, speed_mps: float, accel_mps2: float | None,
 
 
 # Cruise speed that covers `distance_m` in exactly `duration_s` (None if the ramps cannot).
-def speed_for(distance_m: float, duration_s: float, accel_mps2: float | None,
-              stop: bool) -> float | None:
+def speed_for(
+    distance_m: float, duration_s: float, accel_mps2: float | None, stop: bool
+) -> float | None:
     if accel_mps2 is None:
         return distance_m / duration_s
     k = (2 if stop else 1) / (2 * accel_mps2)  # distance = v T − k v²
