@@ -1,7 +1,7 @@
 # The uktool wire contract: the one machine-readable definition.
 #
-# Everything the host and the firmware must agree on lives here. `python -m uktool.protocol.codegen`
-# turns it into firmware/include/uk_protocol.h and host/uktool/protocol/generated.py; a test fails
+# Everything the host and the firmware must agree on lives here. `./dev gen`
+# (tools/gen.py) turns it into firmware/include/uk_protocol.h and host/uktool/wire/generated.py; a test fails
 # when either is stale. protocol/spec.md explains it in prose.
 #
 # Schema hash: CRC-32 (IEEE 802.3, as zlib.crc32) of the canonical form of this file = the parsed

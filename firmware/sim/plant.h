@@ -1,6 +1,6 @@
 /* Plant model of the differential-drive robot: two DC motors (first-order lag with dead band,
  * Coulomb friction and gain mismatch), quadrature encoders and the robot's planar pose.
- * The same equations are implemented in host/uktool/emulator/plant.py; the two are tested
+ * The same equations are implemented in host/uktool/sim/plant.py; the two are tested
  * against each other through plant_driver. */
 #ifndef UK_SIM_PLANT_H
 #define UK_SIM_PLANT_H
