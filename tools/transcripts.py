@@ -27,6 +27,10 @@ Markers (HTML comments, invisible on the rendered page):
               the transcript shows each after its question, as a terminal echoes it.
   exit=I:CODE the I-th command of the block (from 1) must exit with CODE; every other command
               must exit with 0.
+  jitter      the block drives a simulator paced to the wall clock, where the moment a command
+              reaches the device varies by a fraction of a control tick between runs: a
+              decimal figure may differ from the doc's by one unit in its last printed digit
+              (7.5 vs 7.4 mm/s). Whole numbers and everything else must still match exactly.
   serve       the block's last command is a server (`uktool emulate ...`): it is left running in
               the background until the session ends (then sent SIGINT, as Ctrl-C), and its first
               `lines=N` output lines are its transcript. Its first line is its port URL; with
@@ -306,29 +310,53 @@ def elide_shape(doc: list[str]) -> tuple[int, int] | None:
     return k, len(doc) - k - 1
 
 
-def shown(doc: list[str], actual: list[str]) -> list[str]:
+def shown(doc: list[str], actual: list[str], jitter: bool = False) -> list[str]:
     """The output as the doc should show it: the run's lines, elided as the doc elides them,
-    with the doc's own line kept wherever it matches the run's up to the masks."""
+    with the doc's own line kept wherever it matches the run's up to the masks (and, with
+    `jitter`, up to one unit in the last digit of its decimal figures)."""
     shape = elide_shape(doc)
     if shape is not None:
         head, tail = shape
         if len(actual) > head + tail:
             return [
-                *keep_doc(doc[:head], actual[:head]),
+                *keep_doc(doc[:head], actual[:head], jitter),
                 "...",
-                *keep_doc(doc[len(doc) - tail :], actual[len(actual) - tail :]),
+                *keep_doc(doc[len(doc) - tail :], actual[len(actual) - tail :], jitter),
             ]
-    return keep_doc([d for d in doc if d != "..."], actual)
+    return keep_doc([d for d in doc if d != "..."], actual, jitter)
 
 
-def keep_doc(doc: list[str], actual: list[str]) -> list[str]:
+def keep_doc(doc: list[str], actual: list[str], jitter: bool = False) -> list[str]:
+    """The run's lines, with the doc's line wherever the two agree (see shown)."""
     sm = difflib.SequenceMatcher(
         a=[mask(d) for d in doc], b=[mask(a) for a in actual], autojunk=False
     )
     out: list[str] = []
     for op, a0, a1, b0, b1 in sm.get_opcodes():
-        out.extend(doc[a0:a1] if op == "equal" else actual[b0:b1])
+        if op == "equal":
+            out.extend(doc[a0:a1])
+        elif jitter and op == "replace" and a1 - a0 == b1 - b0:
+            pairs = zip(doc[a0:a1], actual[b0:b1], strict=True)
+            out.extend(d if near(mask(d), mask(a)) else a for d, a in pairs)
+        else:
+            out.extend(actual[b0:b1])
     return out
+
+
+DECIMAL = re.compile(r"[-+]?\d+\.\d+")
+
+
+def near(doc: str, actual: str) -> bool:
+    """The two lines are the same but for decimal figures one unit apart in their last digit."""
+    if DECIMAL.sub("#", doc) != DECIMAL.sub("#", actual):
+        return False
+    for a, b in zip(DECIMAL.findall(doc), DECIMAL.findall(actual), strict=True):
+        places = len(a.split(".")[1])
+        if places != len(b.split(".")[1]):
+            return False
+        if abs(round(float(a) * 10**places) - round(float(b) * 10**places)) > 1:
+            return False
+    return True
 
 
 def render(block: Block, outputs: list[list[str]]) -> list[str]:
@@ -563,7 +591,8 @@ class Session:
                 )
             outputs.append(out)
         self.results[id(block)] = [
-            shown(c.output, out) for c, out in zip(block.commands, outputs, strict=True)
+            shown(c.output, out, "jitter" in block.opts)
+            for c, out in zip(block.commands, outputs, strict=True)
         ]
 
     def close(self) -> None:

@@ -166,3 +166,19 @@ def test_unmarked_transcript_is_refused(tmp_path):
     page = _page(tmp_path, "<!-- transcript: x skip -->\n```console\n$ uktool ports\n```\n")
     with pytest.raises(tr.TranscriptError, match="reason"):
         tr.parse_page(page)
+
+
+def test_jitter_allows_one_unit_in_the_last_decimal_digit_only():
+    doc = ["left  wheel: travel 1.959 m of 1.950 m (+0.44 %), rate error rms 7.5 mm/s"]
+    assert tr.shown(doc, [doc[0].replace("7.5 mm/s", "7.4 mm/s")], jitter=True) == doc
+    assert tr.shown(doc, [doc[0].replace("+0.44", "+0.45")], jitter=True) == doc
+    for changed in (
+        doc[0].replace("7.5 mm/s", "7.3 mm/s"),  # two units
+        doc[0].replace("7.5 mm/s", "7.50 mm/s"),  # another precision
+        doc[0].replace("rms 7.5", "max 7.5"),  # other text
+    ):
+        assert tr.shown(doc, [changed], jitter=True) == [changed]
+    whole = ["run completed: 1 lap, 2618 telemetry frames"]
+    assert tr.shown(whole, ["run completed: 1 lap, 2619 telemetry frames"], jitter=True) != whole
+    # Without the option a block keeps exact figures.
+    assert tr.shown(doc, [doc[0].replace("7.5", "7.4")]) != doc
