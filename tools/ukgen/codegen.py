@@ -302,12 +302,12 @@ def render_py(d: Definition) -> str:
         "",
         "from dataclasses import dataclass",
         "from enum import IntEnum, IntFlag",
-        "from typing import ClassVar",
+        "from typing import Any, ClassVar",
         "",
         f"PROTOCOL_VERSION = {d.protocol['version']}",
         f"SCHEMA_HASH = 0x{d.schema_hash:08X}",
-        f"PROTOCOL = {pformat(d.protocol, width=90, sort_dicts=False)}",
-        f"LINK = {pformat(d.link, width=90, sort_dicts=False)}",
+        f"PROTOCOL: dict[str, Any] = {pformat(d.protocol, width=90, sort_dicts=False)}",
+        f"LINK: dict[str, int] = {pformat(d.link, width=90, sort_dicts=False)}",
     ]
     out += [f"{name} = {value}" for name, value, _ in d.constants]
     for e in d.enums:

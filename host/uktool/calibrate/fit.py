@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -147,7 +148,7 @@ def fit_motor(pwm: np.ndarray, t: np.ndarray, c: np.ndarray) -> FitResult:
     pos = position_at(t, c, len(pwm))
     init, points = initial_model(pwm, pos)
 
-    def unpack(x: np.ndarray) -> MotorModel:
+    def unpack(x: Sequence[float] | np.ndarray) -> MotorModel:
         gain, u0, share, tau = x
         return MotorModel(gain, u0 * (1.0 - share), share * gain * u0, tau)
 

@@ -6,6 +6,7 @@ for it). The result is a `Calibration` that document.py turns into a robot file.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -193,7 +194,7 @@ def _counts_per_rev(session: CalibrationSession, ui: Ui, cal: Calibration, turns
         rec = run_while(
             session,
             still_experiment(STILL_TICKS),
-            lambda wheel=wheel: ui.wait_turns(wheel, turns),
+            functools.partial(ui.wait_turns, wheel, turns),
             ui.show_counts,
         )
         counts = int(rec.counts[i][-1] - rec.counts[i][0]) if len(rec.tick) else 0

@@ -21,6 +21,7 @@ def command(port: str | None, as_json: bool) -> None:
 
     with Device.open(port) as dev:
         info, st = dev.info, dev.status()
+    assert info is not None  # Device.open handshakes, and HELLO sets dev.info
     if as_json:
         out = {
             "port": dev.port,

@@ -9,6 +9,7 @@ import datetime as dt
 import json
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from uktool.device.session import Device
 from uktool.errors import InputError
@@ -78,7 +79,10 @@ def parse_backup(doc: object, source: str, device_schema_hash: int) -> dict[str,
 # The schema hash of a backup as an integer ("0x8700C1B2" or a number).
 def _hash_of(value: object, source: str) -> int:
     try:
-        return int(value, 0) if isinstance(value, str) else int(value)  # type: ignore[arg-type]
+        if isinstance(value, str):
+            return int(value, 0)
+        number: Any = value  # int() decides what converts; its TypeError is the answer below
+        return int(number)
     except (TypeError, ValueError):
         raise InputError(source, "schema_hash", f"expected a hex number, got {value!r}") from None
 

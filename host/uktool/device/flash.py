@@ -9,11 +9,16 @@ from __future__ import annotations
 import re
 import shutil
 import subprocess
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from uktool.errors import DeviceError, UkError, UsageError
 from uktool.source_tree import FIRMWARE_DIR
+
+if TYPE_CHECKING:
+    from uktool.device.ports import PortInfo
 
 
 @dataclass(frozen=True)
@@ -102,12 +107,12 @@ def board_spec(name: str) -> BoardSpec:
 
 
 # Which board a serial port is, from its USB id; None when the id does not say.
-def board_from_port(port: str, ports=None) -> str | None:
+def board_from_port(port: str, ports: Iterable[PortInfo] | None = None) -> str | None:
     from uktool.device.ports import list_ports
 
     for p in ports if ports is not None else list_ports():
         if p.device == port and p.vid is not None:
-            return BOARD_BY_USB_ID.get((p.vid, p.pid))
+            return BOARD_BY_USB_ID.get((p.vid, p.pid)) if p.pid is not None else None
     return None
 
 

@@ -99,7 +99,8 @@ def telemetry_row(msg: g.Telemetry, host_time_s: float, lap: int = 1) -> dict:
 
 # Names of the set fault bits, e.g. "ESTOP|STALL_LEFT".
 def fault_names(bits: int) -> str:
-    return "|".join(f.name for f in g.Fault if bits & f) or "none"
+    # iterating a flag class yields its named members only: f.name is never None here
+    return "|".join(f.name for f in g.Fault if bits & f and f.name is not None) or "none"
 
 
 # The run-log header for a run of `prepared` (or of whatever the device holds): everything needed

@@ -36,7 +36,8 @@ class _Section:
         self.source, self.prefix = source, prefix
         if not isinstance(data, dict):
             self.fail("", f"must be a mapping, got {show(data)}")
-        self.data, self.used = data, set()
+        self.data: dict[Any, Any] = data
+        self.used: set[str] = set()
 
     # Raise an InputError for a key of this section.
     def fail(self, key: str, problem: str):

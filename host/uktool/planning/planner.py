@@ -9,16 +9,19 @@ from pathlib import Path
 import numpy as np
 
 from uktool.errors import InputError
-from uktool.mission.model import Mission, PathSpec
+from uktool.mission.model import Mission, PathSpec, Robot
 from uktool.planning.dynamics import cases, paths, speed
-from uktool.planning.dynamics.integrate import dop853, scipy_solve
+from uktool.planning.dynamics.integrate import ScipySolution, Solution, dop853, scipy_solve
 from uktool.planning.motion import Profile, Violation, WheelProfile
 
 MAX_DURATION_S = 3600.0  # longest mission, s
 
+PathCurve = paths.Conic | paths.Gerono | paths.Line | paths.Spline
+Piece = Solution | ScipySolution  # one integration between two speed-law breakpoints
+
 
 # The path object for a mission's path section.
-def build_path(spec: PathSpec):
+def build_path(spec: PathSpec) -> PathCurve:
     sigma = 1.0 if spec.direction == "ccw" else -1.0
     cx, cy = spec.centre_m
     if spec.kind == "circle":
@@ -36,8 +39,9 @@ def build_path(spec: PathSpec):
 
 
 # The speed law of a diff_drive mission (duration, laps and speed resolved against each other).
-def build_speed_law(mission: Mission, path) -> speed.SpeedLaw:
+def build_speed_law(mission: Mission, path: PathCurve) -> speed.SpeedLaw:
     sp, src = mission.speed, mission.source
+    assert sp is not None  # mission.load: a diff_drive mission always has its speed section
     accel = sp.accel_mps2 if sp.law == "trapezoid" else None
     length = paths.path_length(path)
     duration, cruise = mission.duration_s, sp.speed_mps
@@ -51,7 +55,10 @@ def build_speed_law(mission: Mission, path) -> speed.SpeedLaw:
                 f"{length:.4g} m at speed.accel {accel:g} m/s^2, got {duration:g}",
             )
     elif duration is None:
+        # mission.load: without a duration the laps are given, and then so is the speed
+        assert mission.laps is not None and cruise is not None
         duration = speed.duration_for(mission.laps * length, cruise, accel, sp.stop_at_end)
+    assert cruise is not None  # mission.load: the speed is given unless duration and laps solve it
     law = (
         speed.constant(cruise, duration)
         if accel is None
@@ -84,13 +91,17 @@ def check_duration(mission: Mission, duration: float) -> None:
 # Set up the model instance for a mission.
 def build_case(mission: Mission) -> tuple[cases.Case, float]:
     if mission.robot.model == "paper":
-        from uktool.planning.dynamics.generated import paper as module
+        from uktool.planning.dynamics.generated import paper
 
         st = mission.initial_state
-        duration = mission.duration_s or mission.laps * 2 * math.pi / abs(st.qd[1])
+        assert st is not None  # mission.load: a paper mission always has its initial_state
+        duration = mission.duration_s
+        if not duration:
+            assert mission.laps is not None  # mission.load: duration or laps is given
+            duration = mission.laps * 2 * math.pi / abs(st.qd[1])
         check_duration(mission, duration)
-        return cases.paper_case(module, mission), duration
-    from uktool.planning.dynamics.generated import diff_drive as module
+        return cases.paper_case(paper, mission), duration
+    from uktool.planning.dynamics.generated import diff_drive
 
     path = build_path(mission.path)
     if paths.min_param_speed(path) < 1e-9:
@@ -99,7 +110,7 @@ def build_case(mission: Mission) -> tuple[cases.Case, float]:
         )
     law = build_speed_law(mission, path)
     check_duration(mission, law.duration_s)
-    return cases.diff_drive_case(module, mission, path, law), law.duration_s
+    return cases.diff_drive_case(diff_drive, mission, path, law), law.duration_s
 
 
 # Integrate a case from 0 to `duration`, restarting at the speed law's breakpoints.
@@ -110,13 +121,15 @@ def integrate_case(
     atol: float,
     max_step: float,
     method: str = "dop853",
-):
+) -> list[Piece]:
     cuts = case.law.breakpoints() if case.law is not None else [0.0, duration]
     cuts = [c for c in cuts if c < duration] + [duration]
-    pieces, y = [], case.y0
+    pieces: list[Piece] = []
+    y = case.y0
     for t0, t1 in itertools.pairwise(cuts):
         if t1 - t0 <= 0:
             continue
+        sol: Piece
         if method == "dop853":
             sol = dop853(case.rhs, t0, y, t1, rtol, atol, max_step)
         else:
@@ -127,7 +140,7 @@ def integrate_case(
 
 
 # States at the sample times from the piecewise solutions.
-def sample(pieces, times: np.ndarray) -> np.ndarray:
+def sample(pieces: list[Piece], times: np.ndarray) -> np.ndarray:
     out = np.empty((len(times), len(pieces[0].y_end)))
     for i, sol in enumerate(pieces):
         lo = sol.t_start[0]
@@ -139,7 +152,7 @@ def sample(pieces, times: np.ndarray) -> np.ndarray:
 
 
 # Time of the first full lap, or None.
-def lap_time(case: cases.Case, pieces) -> float | None:
+def lap_time(case: cases.Case, pieces: list[Piece]) -> float | None:
     if case.lap_index is None:
         return None
     target = case.y0[case.lap_index] + case.lap_span
@@ -151,7 +164,9 @@ def lap_time(case: cases.Case, pieces) -> float | None:
 
 
 # Limits each wheel breaks, one Violation per wheel and quantity.
-def find_violations(t, wheels: dict[str, WheelProfile], robot) -> tuple[Violation, ...]:
+def find_violations(
+    t: np.ndarray, wheels: dict[str, WheelProfile], robot: Robot
+) -> tuple[Violation, ...]:
     found = []
     for side in ("left", "right"):
         for qty, values, limit in (

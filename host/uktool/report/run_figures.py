@@ -144,15 +144,16 @@ def _mean_per_lap(log: RunLog, values: np.ndarray, n: int) -> np.ndarray:
 def _planned_speed(log: RunLog, profile: Profile, side: str) -> tuple[np.ndarray, np.ndarray]:
     t = run_time_s(log)
     laps = np.asarray(log.columns["lap"])
-    ts, vs = [], []
+    ts: list[np.ndarray] = []
+    vs: list[np.ndarray] = []
     start = 0.0
     for n in log.lap_numbers():
         end = float(t[laps == n].max())
         keep = profile.t <= end - start
         ts.append(profile.t[keep] + start)
         vs.append(profile.wheel(side).speed_mps[keep])
-        ts.append([np.nan])
-        vs.append([np.nan])
+        ts.append(np.array([np.nan]))
+        vs.append(np.array([np.nan]))
         start = end
     return np.concatenate(ts), np.concatenate(vs)
 

@@ -160,8 +160,9 @@ class AvrRobot:
     def _read_url_line(self, timeout_s: float) -> str:
         """First stdout line of the harness, or "" on timeout/exit."""
         assert self._proc is not None and self._proc.stdout is not None
+        stdout = self._proc.stdout
         out: list[str] = []
-        reader = threading.Thread(target=lambda: out.append(self._proc.stdout.readline()))
+        reader = threading.Thread(target=lambda: out.append(stdout.readline()))
         reader.daemon = True
         reader.start()
         reader.join(timeout_s)

@@ -24,6 +24,7 @@ import zlib
 from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from uktool import __version__
 from uktool.sim import plant as pm
@@ -321,7 +322,7 @@ class SimDevice:
         self._flush_events()
 
     # Execute one request in the current state; returns its reply message.
-    def _handle(self, msg: object) -> object:
+    def _handle(self, msg: Any) -> object:
         name = msg.NAME
         if isinstance(msg, g.Estop):
             self._estop()
@@ -404,6 +405,7 @@ class SimDevice:
 
     def _do_upload_data(self, msg: g.UploadData) -> object:
         """UPLOAD_DATA: append the chunk; answered once its bytes are written to EEPROM."""
+        assert self.staging is not None  # legal only in RECEIVING, which always has staging
         if len(self.staging) + len(msg.data) > self.upload_total:
             return E.OVERFLOW
         self.staging += msg.data
@@ -412,6 +414,7 @@ class SimDevice:
 
     def _do_upload_commit(self, msg: g.UploadCommit) -> object:
         """UPLOAD_COMMIT: length, CRC-32 and header checks, then the slot switch."""
+        assert self.staging is not None  # legal only in RECEIVING, which always has staging
         if len(self.staging) != self.upload_total:
             return E.LENGTH_MISMATCH
         data = bytes(self.staging)
@@ -435,6 +438,7 @@ class SimDevice:
 
     def _do_run(self, msg: g.Run) -> object:
         """RUN: the named table must be the stored one and still fit the device's parameters."""
+        assert self.stored is not None  # legal only in READY, which always has a stored table
         if msg.table_crc32 != zlib.crc32(self.stored[:-4]):
             return E.TABLE_MISMATCH
         code = self._table_error(self.stored)
@@ -543,7 +547,7 @@ class SimDevice:
         self._advance_plant()
         counts = self._counts()
         pol = self.params["polarity"]  # bits 0 and 1 invert the encoders' direction
-        delta = tuple(
+        left, right = (
             as_i32(
                 -(counts[w] - self.counts_prev[w])
                 if pol & (1 << w)
@@ -551,6 +555,7 @@ class SimDevice:
             )
             for w in (0, 1)
         )
+        delta = (left, right)
         self.counts_prev = counts
         if self.state in (S.RUNNING, S.STOPPING) and self.run is not None:
             self._run_tick(delta)
@@ -559,6 +564,7 @@ class SimDevice:
     # The run part of a tick (Device::control_tick after the measurement).
     def _run_tick(self, delta: tuple[int, int]) -> None:
         run = self.run
+        assert run is not None  # called by _tick only while a run exists
         res = run.step(
             delta,
             self.state == S.RUNNING,
@@ -583,14 +589,16 @@ class SimDevice:
     # Gains of both wheels from the parameters.
     def _gains(self) -> tuple[Gains, Gains]:
         p = self.params
-        return tuple(
+        left, right = (
             Gains(p["kp"], p["ki"], p["kx"], p[f"ff_{s}"], p[f"deadband_{s}"], p["pwm_limit"])
             for s in ("left", "right")
         )
+        return left, right
 
     # TELEMETRY of this tick, skipped (and flagged in the next one) when the TX ring is too full.
     def _telemetry(self, flags: int) -> None:
         run = self.run
+        assert run is not None  # called by _run_tick only
         if self.tx_dropped:
             flags |= g.TelemetryFlag.TX_DROPPED
         fields = {"tick": run.tick & 0xFFFFFFFF, "state": int(self.state), "flags": int(flags)}

@@ -16,6 +16,7 @@ from __future__ import annotations
 import random
 from collections import deque
 from dataclasses import dataclass, field, replace
+from typing import TypedDict, Unpack
 from urllib.parse import parse_qsl, quote, urlencode, urlsplit
 
 from uktool.errors import InputError
@@ -53,6 +54,18 @@ class FaultSpec:
         return not (
             self.corrupt or self.drop or self.dup or self.drop_frame or self.burst or self.delay_ms
         )
+
+
+class FaultFields(TypedDict, total=False):
+    """Keyword arguments naming FaultSpec fields (for with_faults)."""
+
+    corrupt: float
+    drop: float
+    dup: float
+    drop_frame: float
+    burst: float
+    burst_len: int
+    delay_ms: float
 
 
 @dataclass(frozen=True)
@@ -217,5 +230,5 @@ def make_lines(opts: FaultyOptions) -> tuple[FaultLine, FaultLine]:
 
 
 # The same options with other faults in both directions (for benchmarks that sweep rates).
-def with_faults(opts: FaultyOptions, **faults: float) -> FaultyOptions:
+def with_faults(opts: FaultyOptions, **faults: Unpack[FaultFields]) -> FaultyOptions:
     return replace(opts, tx=replace(opts.tx, **faults), rx=replace(opts.rx, **faults))

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import threading
 import time
+from typing import TYPE_CHECKING
 
 import serial
 from serial.serialutil import PortNotOpenError, SerialBase, SerialException
@@ -30,6 +31,9 @@ from uktool.sim.emulator import SimDevice
 from uktool.sim.options import EmuOptions, parse_url
 from uktool.sim.state import resolve_state_path
 from uktool.sim.urlhandler import register
+
+if TYPE_CHECKING:
+    from _typeshed import ReadableBuffer
 
 register()
 
@@ -46,9 +50,10 @@ class Serial(SerialBase):
     def open(self) -> None:
         if self.is_open:
             raise SerialException("Port is already open.")
-        if self._port is None:
+        port = self.port  # pyserial sets portstr and port together: the same string
+        if port is None:
             raise SerialException("Port must be configured before it can be used.")
-        self.options = parse_url(self.portstr)
+        self.options = parse_url(port)
         self.device = SimDevice(
             self.options, resolve_state_path(self.options.name, self.options.state)
         )
@@ -170,7 +175,7 @@ class Serial(SerialBase):
                     return
 
     # Send bytes to the device; they arrive at the line rate in simulated time.
-    def write(self, data: bytes) -> int:
+    def write(self, data: ReadableBuffer) -> int:
         self._check_open()
         data = bytes(data)
         with self._lock:

@@ -7,13 +7,16 @@ drops, duplicates, bursts, delay) in front of any other port URL. Options: uktoo
 from __future__ import annotations
 
 import time
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import serial
 from serial.serialutil import PortNotOpenError, SerialBase, SerialException
 
 from uktool.sim.faulty import FaultyOptions, make_lines, parse_url
 from uktool.sim.urlhandler import register
+
+if TYPE_CHECKING:
+    from _typeshed import ReadableBuffer
 
 register()
 
@@ -30,15 +33,16 @@ class Serial(SerialBase):
     def open(self) -> None:
         if self.is_open:
             raise SerialException("Port is already open.")
-        if self._port is None:
+        port = self.port  # pyserial sets portstr and port together: the same string
+        if port is None:
             raise SerialException("Port must be configured before it can be used.")
-        self.options = parse_url(self.portstr)
+        self.options = parse_url(port)
         try:
             self.inner = serial.serial_for_url(
                 self.options.inner,
-                baudrate=self._baudrate,
+                baudrate=self.baudrate,
                 timeout=0,
-                write_timeout=self._write_timeout,
+                write_timeout=self.write_timeout,
             )
         except (SerialException, ValueError) as exc:
             raise SerialException(
@@ -106,7 +110,7 @@ class Serial(SerialBase):
         return out
 
     # Send bytes: they pass the host-to-device line (faults, delay) on their way.
-    def write(self, data: bytes) -> int:
+    def write(self, data: ReadableBuffer) -> int:
         self._check_open()
         data = bytes(data)
         if self.options.record:
@@ -146,15 +150,15 @@ class Serial(SerialBase):
     # Modem lines pass through to the inner port.
     def _update_dtr_state(self) -> None:
         if self.is_open:
-            self.inner.dtr = self._dtr_state
+            self.inner.dtr = self.dtr
 
     def _update_rts_state(self) -> None:
         if self.is_open:
-            self.inner.rts = self._rts_state
+            self.inner.rts = self.rts
 
     def _update_break_state(self) -> None:
         if self.is_open:
-            self.inner.break_condition = self._break_state
+            self.inner.break_condition = self.break_condition
 
 
 __all__ = ["Serial", "serial"]

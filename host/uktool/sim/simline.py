@@ -84,9 +84,10 @@ class SimLine:
         for wire in _split_frames(bytes(data)):
             if self.to_device is not None and wire != b"\x00":
                 self._tx_frames += 1
-                wire = self.to_device(self._tx_frames - 1, wire)
-                if wire is None:
+                filtered = self.to_device(self._tx_frames - 1, wire)
+                if filtered is None:
                     continue
+                wire = filtered
             start = max(self.now, self._tx_free)
             for k, byte in enumerate(wire):
                 heapq.heappush(self._arrivals, (start + (k + 1) * self.byte_s, self._order, byte))
@@ -172,9 +173,10 @@ class SimLine:
         for wire in _split_frames(data):
             if self.to_host is not None:
                 self._rx_frames += 1
-                wire = self.to_host(self._rx_frames - 1, wire)
-                if wire is None:
+                filtered = self.to_host(self._rx_frames - 1, wire)
+                if filtered is None:
                     continue
+                wire = filtered
             self.stats.to_host_frames += 1
             start = max(at, self._rx_free)
             for k, byte in enumerate(wire):

@@ -172,7 +172,7 @@ def _compile_targets(
             "tolerance",
             f"{tolerance_mps * 1000:g} mm/s is below the table's rate resolution",
         )
-    best = None
+    best: tuple[Table, bytes] | None = None
     for slope_shift, curve_shift in _shift_candidates(min(fit_rate, FIT_POS_COUNTS / 32), pairs):
         spec = FitSpec(
             fit_rate,
@@ -200,6 +200,7 @@ def _compile_targets(
         data = encode_table(table)
         if best is None or len(data) < len(best[1]):
             best = (table, data)
+    assert best is not None, "no shift candidates: `pairs` must not be empty"
     table, data = best
     return self_check(table, data, targets, tol_rate, scale, options)
 

@@ -98,7 +98,9 @@ class TableExecutor:
 # Replay a whole table: per wheel, the list of rate_q16 and position_q16 outputs of every tick.
 def replay(table: Table) -> dict[str, dict[str, list[int]]]:
     ex = TableExecutor(table)
-    out = {side: {"rate_q16": [], "position_q16": []} for side in ("left", "right")}
+    out: dict[str, dict[str, list[int]]] = {
+        side: {"rate_q16": [], "position_q16": []} for side in ("left", "right")
+    }
     while not ex.finished:
         for side, (rate, pos) in zip(("left", "right"), ex.step(), strict=True):
             out[side]["rate_q16"].append(rate)

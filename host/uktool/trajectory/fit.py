@@ -240,10 +240,10 @@ def _longest_in(
         coef_p[rows, c],
         spec,
     )
-    values = [
+    payloads = [
         0 if m == 0 or kind == KEEP else int(v) for m, kind, v in zip(n, kinds, values, strict=True)
     ]
-    return n, values, reach
+    return n, payloads, reach
 
 
 # Per candidate, the payload in [lo, hi] leaving the smallest normalised error at the end.

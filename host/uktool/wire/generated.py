@@ -4,11 +4,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import IntEnum, IntFlag
-from typing import ClassVar
+from typing import Any, ClassVar
 
 PROTOCOL_VERSION = 1
 SCHEMA_HASH = 0x8700C1B2
-PROTOCOL = {'name': 'uktool',
+PROTOCOL: dict[str, Any] = {'name': 'uktool',
  'version': 1,
  'baud': 115200,
  'byte_format': '8N1',
@@ -28,7 +28,7 @@ PROTOCOL = {'name': 'uktool',
            'init': 4294967295,
            'xorout': 4294967295,
            'check': 3421780262}}
-LINK = {'seq_modulo': 256,
+LINK: dict[str, int] = {'seq_modulo': 256,
  'max_window_frames': 8,
  'rto_min_ms': 25,
  'rto_max_ms': 5000,

@@ -165,7 +165,11 @@ class Link:
         expected = LAYOUTS[msg.TYPE].reply
         for _ in range(self.retries + 1):
             p = self.submit(msg)
-            self.pump(lambda p=p: p.done, timeout_s)
+
+            def answered(p: Pending = p) -> bool:
+                return p.done
+
+            self.pump(answered, timeout_s)
             if p.reply is not None:
                 break
             if expected == "ACK":  # acknowledged by a later reply: success

@@ -7,6 +7,7 @@ and post-processes the samples with the vectorised functions it provides.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -41,17 +42,21 @@ class Case:
     def inputs(self, t: float, q: list[float]) -> tuple[float, ...]:
         if self.path is None:
             return ()
+        assert self.law is not None  # a case with a path (diff_drive) always has a speed law
         return (*self.path.derivs(q[5]), *self.law.at(t))
 
     # Inputs for many samples, shape (N, len(INPUTS)).
     def inputs_v(self, t: np.ndarray, q: np.ndarray) -> np.ndarray:
         if self.path is None:
             return np.zeros((len(t), 0))
+        assert self.law is not None  # a case with a path (diff_drive) always has a speed law
         v = np.array([self.law.at(float(x)) for x in t])
         return np.hstack([self.path.derivs_v(q[:, 5]), v])
 
     # A and b at one state.
-    def constraints(self, t: float, q: list[float], qd: list[float]):
+    def constraints(
+        self, t: float, q: list[float], qd: list[float]
+    ) -> tuple[np.ndarray, np.ndarray, tuple[float, ...]]:
         u = self.inputs(t, q)
         flat = self.module.constraint_rows(q, qd, u, self.params, self.zeta, self.omega)
         n, p = self.module.N, self.module.P
@@ -69,7 +74,9 @@ class Case:
         return np.concatenate([y[n:], qdd])
 
     # M diagonal, Q, A and b for many samples (stacked arrays).
-    def terms_v(self, t: np.ndarray, q: np.ndarray, qd: np.ndarray):
+    def terms_v(
+        self, t: np.ndarray, q: np.ndarray, qd: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         mod, u = self.module, self.inputs_v(t, q)
         mass = np.stack(mod.mass_diag_v(q, qd, u, self.params), axis=-1)
         force = np.stack(mod.forces_v(q, qd, u, self.params), axis=-1)
@@ -79,7 +86,7 @@ class Case:
 
 
 # The paper model: q = [r1, θ1, r2, θ2] about the circle's centre.
-def paper_case(module, mission) -> Case:
+def paper_case(module: Any, mission: Any) -> Case:  # a generated module, a paper Mission
     rb, st, sv = mission.robot, mission.initial_state, mission.solver
     params = (*rb.masses_kg, *rb.inertias_kgm2, mission.path.radius_m, rb.track_width_m)
     return Case(
@@ -96,7 +103,7 @@ def paper_case(module, mission) -> Case:
 
 
 # The diff_drive model on a path: starts on the path, heading along it, at the law's speed.
-def diff_drive_case(module, mission, path, law: SpeedLaw) -> Case:
+def diff_drive_case(module: Any, mission: Any, path: Any, law: SpeedLaw) -> Case:
     rb, sv = mission.robot, mission.solver
     params = (
         rb.mass_kg,
@@ -144,7 +151,7 @@ def diff_drive_case(module, mission, path, law: SpeedLaw) -> Case:
 
 
 # Accelerations q'' at every sample (batched fundamental equation).
-def accelerations(case: Case, t, q, qd) -> np.ndarray:
+def accelerations(case: Case, t: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
     mass, force, a_mat, b_vec, _ = case.terms_v(t, q, qd)
     return constrained_acceleration_diag(mass, force, a_mat, b_vec, case.rcond)
 
@@ -155,12 +162,18 @@ class WheelKinematics:
 
     speed: dict[str, np.ndarray]
     accel: dict[str, np.ndarray]
-    torque: dict[str, np.ndarray | None]
+    torque: Mapping[str, np.ndarray | None]
     paths: dict[str, np.ndarray]
 
 
 # Wheel motion of the paper model; `wheel1` names the physical wheel that is wheel 1.
-def paper_wheels(q, qd, qdd, centre, wheel1: str) -> WheelKinematics:
+def paper_wheels(
+    q: np.ndarray,
+    qd: np.ndarray,
+    qdd: np.ndarray,
+    centre: tuple[float, float],
+    wheel1: str,
+) -> WheelKinematics:
     pos, vel, acc = [], [], []
     for i in (0, 2):
         r, th, rd, thd, rdd, thdd = (
@@ -193,7 +206,9 @@ def paper_wheels(q, qd, qdd, centre, wheel1: str) -> WheelKinematics:
 
 
 # Wheel motion and drive torques of the diff_drive model.
-def diff_drive_wheels(case: Case, t, q, qd, qdd) -> WheelKinematics:
+def diff_drive_wheels(
+    case: Case, t: np.ndarray, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray
+) -> WheelKinematics:
     r, ell = case.params[3], case.params[4]
     speed = {"right": r * qd[:, 3], "left": r * qd[:, 4]}
     accel = {"right": r * qdd[:, 3], "left": r * qdd[:, 4]}
@@ -204,7 +219,9 @@ def diff_drive_wheels(case: Case, t, q, qd, qdd) -> WheelKinematics:
 
 
 # Split M q'' − Q into ground reactions (no-slip rows of A) and the two wheel torques.
-def drive_torques(case: Case, t, q, qd, qdd) -> dict[str, np.ndarray]:
+def drive_torques(
+    case: Case, t: np.ndarray, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray
+) -> dict[str, np.ndarray]:
     mass, force, a_mat, _, _ = case.terms_v(t, q, qd)
     need = (mass * qdd - force)[:, :5]
     basis = np.zeros((len(t), 5, 5))

@@ -14,6 +14,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
+from types import ModuleType
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -39,18 +41,35 @@ class Tableau:
 @lru_cache(maxsize=1)
 def tableau() -> Tableau:
     spec = importlib.util.find_spec("scipy")
+    # scipy is a dependency, and a package: it has a spec with search locations
+    assert spec is not None and spec.submodule_search_locations is not None
     path = Path(spec.submodule_search_locations[0]) / "integrate/_ivp/dop853_coefficients.py"
+    mod: ModuleType
     if path.exists():
         mod_spec = importlib.util.spec_from_file_location("_uk_dop853_coefficients", path)
+        # an existing .py path always gets a spec with a source loader
+        assert mod_spec is not None and mod_spec.loader is not None
         mod = importlib.util.module_from_spec(mod_spec)
         mod_spec.loader.exec_module(mod)
     else:  # pragma: no cover - a different scipy layout
-        from scipy.integrate._ivp import dop853_coefficients as mod
+        from scipy.integrate._ivp import dop853_coefficients
+
+        mod = dop853_coefficients
     return Tableau(mod.A, mod.B, mod.C, mod.D, mod.E3, mod.E5, mod.N_STAGES, mod.N_STAGES_EXTENDED)
 
 
 class _Crossings:
     """Event location on a dense output (needs t_start, h, y_start, y_end and __call__)."""
+
+    # provided by the subclasses (declared here for the type checker; not dataclass fields)
+    t_start: np.ndarray
+    h: np.ndarray
+    y_start: np.ndarray
+    y_end: np.ndarray
+
+    if TYPE_CHECKING:
+
+        def __call__(self, times: np.ndarray) -> np.ndarray: ...
 
     # First time component `index` reaches `target`, or None (bisection on the dense output).
     def first_crossing(self, index: int, target: float) -> float | None:
@@ -196,7 +215,7 @@ def dop853(
 class ScipySolution(_Crossings):
     """A solve_ivp result with the same interface as Solution."""
 
-    def __init__(self, sol):
+    def __init__(self, sol: Any) -> None:  # scipy's OdeResult (scipy has no type information)
         self.sol = sol
         self.t_start, self.h = sol.t[:-1], np.diff(sol.t)
         self.y_start, self.y_end = sol.y[:, :-1].T, sol.y[:, -1]
@@ -209,7 +228,14 @@ class ScipySolution(_Crossings):
 
 # Integrate with scipy's solve_ivp (method "DOP853", "RK45", "Radau", ...) for comparison.
 def scipy_solve(
-    fun, t0, y0, t_end, rtol, atol, method="DOP853", max_step: float = math.inf
+    fun: Callable,
+    t0: float,
+    y0: np.ndarray,
+    t_end: float,
+    rtol: float,
+    atol: float,
+    method: str = "DOP853",
+    max_step: float = math.inf,
 ) -> ScipySolution:
     from scipy.integrate import solve_ivp
 
