@@ -101,7 +101,7 @@ def _backup_value(name: str, entry: object, source: str) -> int:
             )
         return raw
     value = entry.get("value") if isinstance(entry, dict) else entry
-    return sp.to_raw(value, source, field)  # type: ignore[arg-type]
+    return sp.to_raw(value, source, field)
 
 
 # The identity a parameter backup records, from the device's INFO.

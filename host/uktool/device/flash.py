@@ -9,7 +9,7 @@ from __future__ import annotations
 import re
 import shutil
 import subprocess
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -143,7 +143,7 @@ def flash_plan(
 
 
 # Build the firmware HEX (make is incremental); a clear error when the AVR toolchain is missing.
-def build_firmware(plan: FlashPlan, echo=print) -> None:
+def build_firmware(plan: FlashPlan, echo: Callable[[str], object] = print) -> None:
     if plan.build_cmd is None:
         if not plan.hex_path.is_file():
             raise UsageError(f"--hex {plan.hex_path}: no such file")

@@ -5,13 +5,19 @@ Commands call these functions; all device I/O goes through uktool.device.session
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from uktool.device.capacity import Capacity
 from uktool.device.session import Device
 from uktool.errors import DeviceError
 from uktool.wire.crc import table_crc32
+
+if TYPE_CHECKING:
+    from uktool.mission.model import Mission
+    from uktool.planning.motion import Profile
 
 
 @dataclass(frozen=True)
@@ -60,9 +66,9 @@ def prepare_table(
 
 # Compile a loaded mission (planning it unless its profile is given) into a table to upload.
 def prepare_mission(
-    m,
+    m: Mission,
     path: str,
-    profile=None,
+    profile: Profile | None = None,
     tolerance_mmps: float | None = None,
     capacity_bytes: int | None = None,
 ) -> PreparedTable:
@@ -87,7 +93,7 @@ def prepare_mission(
 
 
 # Mission `controller:` values (real units) as raw device parameter values, range-checked.
-def device_params(controller: dict[str, float], source: str) -> dict[str, int]:
+def device_params(controller: Mapping[str, float | None], source: str) -> dict[str, int]:
     from uktool.wire.params import controller_to_raw
 
     return controller_to_raw(controller, source)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal, NoReturn, overload
 
 from uktool.errors import InputError
 from uktool.mission.model import (
@@ -32,7 +32,7 @@ from uktool.mission.source import read_yaml, show
 class _Section:
     """A mapping being read: remembers the file and the field path for error messages."""
 
-    def __init__(self, source: str, prefix: str, data: Any):
+    def __init__(self, source: str, prefix: str, data: Any) -> None:
         self.source, self.prefix = source, prefix
         if not isinstance(data, dict):
             self.fail("", f"must be a mapping, got {show(data)}")
@@ -40,7 +40,7 @@ class _Section:
         self.used: set[str] = set()
 
     # Raise an InputError for a key of this section.
-    def fail(self, key: str, problem: str):
+    def fail(self, key: str, problem: str) -> NoReturn:
         name = ".".join(p for p in (self.prefix, key) if p) or "(top level)"
         raise InputError(self.source, name, problem)
 
@@ -53,8 +53,52 @@ class _Section:
             return default
         return self.data[key]
 
-    # A real number with bounds; unit is for the message.
-    def number(self, key, default=None, unit="", gt=None, ge=None, le=None, required=False):
+    # A real number with bounds; unit is for the message. None only when absent and not required
+    # and there is no default.
+    @overload
+    def number(
+        self,
+        key: str,
+        default: float,
+        unit: str = "",
+        gt: float | None = None,
+        ge: float | None = None,
+        le: float | None = None,
+        required: bool = False,
+    ) -> float: ...
+    @overload
+    def number(
+        self,
+        key: str,
+        default: None = None,
+        unit: str = "",
+        gt: float | None = None,
+        ge: float | None = None,
+        le: float | None = None,
+        *,
+        required: Literal[True],
+    ) -> float: ...
+    @overload
+    def number(
+        self,
+        key: str,
+        default: None = None,
+        unit: str = "",
+        gt: float | None = None,
+        ge: float | None = None,
+        le: float | None = None,
+        required: bool = False,
+    ) -> float | None: ...
+    def number(
+        self,
+        key: str,
+        default: float | None = None,
+        unit: str = "",
+        gt: float | None = None,
+        ge: float | None = None,
+        le: float | None = None,
+        required: bool = False,
+    ) -> float | None:
         value = self.raw(key, default, required)
         if value is None:
             return None
@@ -76,28 +120,55 @@ class _Section:
         return value
 
     # A positive integer.
-    def integer(self, key, default, minimum=1):
+    def integer(self, key: str, default: int, minimum: int = 1) -> int:
         value = self.raw(key, default)
         if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
             self.fail(key, f"must be an integer >= {minimum}, got {show(value)}")
         return value
 
     # One of a fixed set of words.
-    def choice(self, key, options, default=None):
+    def choice(self, key: str, options: tuple[str, ...], default: str | None = None) -> str:
         value = self.raw(key, default, required=default is None)
         if value not in options:
             self.fail(key, f"must be one of {', '.join(options)}, got {show(value)}")
         return value
 
     # A true/false flag.
-    def flag(self, key, default):
+    def flag(self, key: str, default: bool) -> bool:
         value = self.raw(key, default)
         if not isinstance(value, bool):
             self.fail(key, f"must be true or false, got {show(value)}")
         return value
 
-    # A list of `length` numbers (any length when length is None).
-    def vector(self, key, default=None, length=None, unit="", required=False):
+    # A list of `length` numbers (any length when length is None); None only when absent and not
+    # required and there is no default.
+    @overload
+    def vector(
+        self,
+        key: str,
+        default: tuple[float, ...],
+        length: int | None = None,
+        unit: str = "",
+        required: bool = False,
+    ) -> tuple[float, ...]: ...
+    @overload
+    def vector(
+        self,
+        key: str,
+        default: None = None,
+        length: int | None = None,
+        unit: str = "",
+        *,
+        required: Literal[True],
+    ) -> tuple[float, ...]: ...
+    def vector(
+        self,
+        key: str,
+        default: tuple[float, ...] | None = None,
+        length: int | None = None,
+        unit: str = "",
+        required: bool = False,
+    ) -> tuple[float, ...] | None:
         value = self.raw(key, default, required)
         if value is None:
             return None
@@ -109,8 +180,16 @@ class _Section:
             self.fail(key, f"must be finite, got {show(value)}")
         return tuple(float(v) for v in value)
 
+    # Two numbers (a point, a pair of masses): `default` when absent, required when it is None.
+    def pair(self, key: str, default: tuple[float, float] | None, unit: str) -> tuple[float, float]:
+        if default is None:
+            x, y = self.vector(key, length=2, unit=unit, required=True)
+        else:
+            x, y = self.vector(key, default, 2, unit)
+        return x, y
+
     # A nested section.
-    def section(self, key, required=False) -> _Section:
+    def section(self, key: str, required: bool = False) -> _Section:
         value = self.raw(key, {} if not required else None, required)
         return _Section(self.source, ".".join(p for p in (self.prefix, key) if p), value)
 
@@ -144,7 +223,7 @@ def _unit(unit: str) -> str:
 # Read the `robot` section.
 def _robot(sec: _Section) -> Robot:
     model = sec.choice("model", MODELS)
-    common = dict(
+    common: dict[str, Any] = dict(  # the keyword arguments both robot models take
         model=model,
         track_width_m=sec.number("track_width", unit="m", gt=0, required=True),
         wheel_radius_m=sec.number("wheel_radius", 0.0325, unit="m", gt=0),
@@ -153,8 +232,8 @@ def _robot(sec: _Section) -> Robot:
         max_wheel_accel_mps2=sec.number("max_wheel_accel", 1.0, unit="m/s^2", gt=0),
     )
     if model == "paper":
-        masses = sec.vector("masses", (1.25, 1.25), 2, "kg")
-        inertias = sec.vector("inertias", (0.3125, 0.3125), 2, "kg·m²")
+        masses = sec.pair("masses", (1.25, 1.25), "kg")
+        inertias = sec.pair("inertias", (0.3125, 0.3125), "kg·m²")
         if min(masses) <= 0:
             sec.fail("masses", f"must be > 0 kg, got {list(masses)}")
         if min(inertias) < 0:
@@ -179,10 +258,10 @@ def _robot(sec: _Section) -> Robot:
 # Read the `path` section.
 def _path(sec: _Section) -> PathSpec:
     kind = sec.choice("kind", PATH_KINDS)
-    placed = {}
+    placed: dict[str, Any] = {}  # keyword arguments of the closed and rotatable kinds
     if kind in CLOSED_KINDS:
         placed = dict(
-            centre_m=sec.vector("centre", (0.0, 0.0), 2, "m"),
+            centre_m=sec.pair("centre", (0.0, 0.0), "m"),
             direction=sec.choice("direction", ("ccw", "cw"), "ccw"),
         )
     if kind in ("ellipse", "figure_eight"):
@@ -194,7 +273,7 @@ def _path(sec: _Section) -> PathSpec:
             kind, radius_m=sec.number("radius", unit="m", gt=0, required=True), **placed
         )
     elif kind == "ellipse":
-        axes = sec.vector("semi_axes", length=2, unit="m", required=True)
+        axes = sec.pair("semi_axes", None, "m")
         if min(axes) <= 0:
             sec.fail("semi_axes", f"must be > 0 m, got {list(axes)}")
         spec = PathSpec(kind, semi_axes_m=axes, **placed)
@@ -209,7 +288,7 @@ def _path(sec: _Section) -> PathSpec:
     elif kind == "line":
         spec = PathSpec(
             kind,
-            start_m=sec.vector("start", (0.0, 0.0), 2, "m"),
+            start_m=sec.pair("start", (0.0, 0.0), "m"),
             heading_rad=sec.number("heading", 0.0, unit="rad"),
             length_m=sec.number("length", unit="m", gt=0, required=True),
         )
@@ -264,8 +343,8 @@ def _initial(sec: _Section) -> InitialState:
 
 
 # Read the optional `controller` mapping (device parameters, validated by the device later).
-def _controller(sec: _Section) -> dict[str, float]:
-    out = {}
+def _controller(sec: _Section) -> dict[str, float | None]:
+    out: dict[str, float | None] = {}
     for key in list(sec.data):
         out[str(key)] = sec.number(str(key))
     return out

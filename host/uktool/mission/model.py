@@ -117,4 +117,5 @@ class Mission:
     solver: Solver
     control: Control
     table: Table
-    controller: dict[str, float] = field(default_factory=dict)
+    # device parameters by name; None where the file gives null (refused when converted to raw)
+    controller: dict[str, float | None] = field(default_factory=dict)

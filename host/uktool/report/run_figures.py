@@ -7,13 +7,19 @@ the table, so its ticks start again from zero; `run_time_s` lays the laps end to
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from uktool.device.runlog import RunLog
 from uktool.planning.motion import Profile
 from uktool.report.analysis import Report, path_distance
+
+if TYPE_CHECKING:  # matplotlib itself is imported when figures are drawn
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
 
 WHEEL_COLORS = (("left", "tab:red"), ("right", "tab:blue"))
 
@@ -64,7 +70,7 @@ def wheel_scales(log: RunLog) -> tuple[float, float]:
 
 
 # Lap boundaries as dotted vertical lines on every axes given.
-def _mark_laps(axes, log: RunLog, t: np.ndarray) -> None:
+def _mark_laps(axes: Iterable[Axes], log: RunLog, t: np.ndarray) -> None:
     laps = np.asarray(log.columns["lap"])
     for n in log.lap_numbers()[1:]:
         start = float(t[laps == n].min())
@@ -73,7 +79,7 @@ def _mark_laps(axes, log: RunLog, t: np.ndarray) -> None:
 
 
 # Odometry path of every lap over the planned path.
-def _path_plot(plt, laps: list[Report], path: Path) -> Path:
+def _path_plot(plt: Any, laps: list[Report], path: Path) -> Path:
     fig, ax = plt.subplots(figsize=(6, 6))
     ax.plot(laps[0].planned.x_m, laps[0].planned.y_m, "k--", lw=1, label="planned")
     shades = plt.cm.viridis(np.linspace(0.15, 0.85, len(laps)))
@@ -97,7 +103,7 @@ def _path_plot(plt, laps: list[Report], path: Path) -> Path:
 
 
 # Planned, reference (table) and measured wheel surface speeds over time, one panel per wheel.
-def _rates_plot(plt, log: RunLog, profile: Profile | None, path: Path) -> Path:
+def _rates_plot(plt: Any, log: RunLog, profile: Profile | None, path: Path) -> Path:
     t = run_time_s(log)
     _, mps = wheel_scales(log)
     fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
@@ -159,7 +165,7 @@ def _planned_speed(log: RunLog, profile: Profile, side: str) -> tuple[np.ndarray
 
 
 # Tracking errors over time: wheel speed error, wheel position error, distance from the path.
-def _errors_plot(plt, log: RunLog, laps: list[Report], path: Path) -> Path:
+def _errors_plot(plt: Any, log: RunLog, laps: list[Report], path: Path) -> Path:
     t = run_time_s(log)
     m_per_count, mps = wheel_scales(log)
     fig, (ax_v, ax_x, ax_p) = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
@@ -194,7 +200,7 @@ def _errors_plot(plt, log: RunLog, laps: list[Report], path: Path) -> Path:
 
 
 # PWM duty per wheel over time (±100 % is full drive; saturated rows stand out).
-def _pwm_plot(plt, log: RunLog, path: Path) -> Path:
+def _pwm_plot(plt: Any, log: RunLog, path: Path) -> Path:
     t = run_time_s(log)
     fig, ax = plt.subplots(figsize=(8, 3.5))
     for side, color in WHEEL_COLORS:
@@ -213,7 +219,7 @@ def _pwm_plot(plt, log: RunLog, path: Path) -> Path:
 
 
 # Save a figure as PNG and close it.
-def _save(plt, fig, path: Path) -> Path:
+def _save(plt: Any, fig: Figure, path: Path) -> Path:
     fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
     return path

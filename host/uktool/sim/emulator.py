@@ -74,7 +74,7 @@ BOARD_SPECS = {
 class SimDevice:
     """A robot in simulated time: wire, ring, link layer, state machine, run and plant."""
 
-    def __init__(self, opts: EmuOptions, state_path: Path | None):
+    def __init__(self, opts: EmuOptions, state_path: Path | None) -> None:
         self.opts = opts
         self.board = BOARD_SPECS[opts.board]
         self.state_path = state_path

@@ -154,7 +154,7 @@ def parse_url(url: str) -> FaultyOptions:
 class FaultLine:
     """One direction of the line: applies its faults to bytes and holds them for the delay."""
 
-    def __init__(self, spec: FaultSpec, seed: int):
+    def __init__(self, spec: FaultSpec, seed: int) -> None:
         self.spec = spec
         self.rng = random.Random(seed)
         self.counts = FaultCounts()

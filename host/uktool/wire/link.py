@@ -36,7 +36,7 @@ class LinkTimeout(LinkError):
 class NakError(LinkError):
     """The device refused a request with an error code."""
 
-    def __init__(self, request: Any, error: int, where: str = "device"):
+    def __init__(self, request: Any, error: int, where: str = "device") -> None:
         self.request = request
         self.error = error
         try:

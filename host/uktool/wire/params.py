@@ -10,6 +10,7 @@ speak real units and go through this module. Pure functions only; nothing here t
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 from uktool.errors import InputError
@@ -41,7 +42,7 @@ class ParamSpec:
         return raw / Q16_ONE if self.q16 else int(raw)
 
     # The raw value of a real value, checked; errors name `source` and `field`.
-    def to_raw(self, value: float, source: str, field: str) -> int:
+    def to_raw(self, value: object, source: str, field: str) -> int:  # refuses non-numbers
         if (
             isinstance(value, bool)
             or not isinstance(value, int | float)
@@ -100,7 +101,7 @@ def parse_value(name: str, text: str, source: str = "command line") -> float:
 
 # Mission-style `controller:` values (real units, by name) as raw device values, all checked.
 def controller_to_raw(
-    values: dict[str, float], source: str, prefix: str = "controller"
+    values: Mapping[str, object], source: str, prefix: str = "controller"
 ) -> dict[str, int]:
     out: dict[str, int] = {}
     for name, value in values.items():

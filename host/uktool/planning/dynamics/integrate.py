@@ -20,6 +20,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0
+Rhs = Callable[[float, np.ndarray], np.ndarray]  # f(t, y) = y'
+
 ERROR_EXPONENT = -1.0 / 8.0
 
 
@@ -123,7 +125,9 @@ def _rms(x: np.ndarray) -> float:
 
 
 # Hairer's initial step-size estimate.
-def _initial_step(fun, t0, y0, f0, rtol, atol, span) -> float:
+def _initial_step(
+    fun: Rhs, t0: float, y0: np.ndarray, f0: np.ndarray, rtol: float, atol: float, span: float
+) -> float:
     scale = atol + np.abs(y0) * rtol
     d0, d1 = _rms(y0 / scale), _rms(f0 / scale)
     h0 = 1e-6 if d0 < 1e-5 or d1 < 1e-5 else 0.01 * d0 / d1
@@ -135,7 +139,17 @@ def _initial_step(fun, t0, y0, f0, rtol, atol, span) -> float:
 
 
 # One DOP853 step from (t, y, f) with size h: new state, new slope, error norm, stage matrix.
-def _step(fun, tab: Tableau, t, y, f, h, rtol, atol, k_mat):
+def _step(
+    fun: Rhs,
+    tab: Tableau,
+    t: float,
+    y: np.ndarray,
+    f: np.ndarray,
+    h: float,
+    rtol: float,
+    atol: float,
+    k_mat: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, float]:
     k_mat[0] = f
     for s in range(1, tab.stages):
         k_mat[s] = fun(t + tab.c[s] * h, y + h * (tab.a[s, :s] @ k_mat[:s]))
@@ -153,7 +167,17 @@ def _step(fun, tab: Tableau, t, y, f, h, rtol, atol, k_mat):
 
 
 # Dense-output coefficients of an accepted step (three extra stages).
-def _dense(fun, tab: Tableau, t, y, f, h, y_new, f_new, k_mat) -> np.ndarray:
+def _dense(
+    fun: Rhs,
+    tab: Tableau,
+    t: float,
+    y: np.ndarray,
+    f: np.ndarray,
+    h: float,
+    y_new: np.ndarray,
+    f_new: np.ndarray,
+    k_mat: np.ndarray,
+) -> np.ndarray:
     for s in range(tab.stages + 1, tab.extended):
         k_mat[s] = fun(t + tab.c[s] * h, y + h * (tab.a[s, :s] @ k_mat[:s]))
     poly = np.empty((7, len(y)))
@@ -178,7 +202,7 @@ def dop853(
     tab = tableau()
     calls = [0]
 
-    def counted(t, y):
+    def counted(t: float, y: np.ndarray) -> np.ndarray:
         calls[0] += 1
         return fun(t, y)
 
