@@ -392,6 +392,9 @@ constexpr uint8_t OUTCOME_OK = 0;
 constexpr uint8_t OUTCOME_NOOP = 0xFE;
 constexpr uint8_t REQUEST_COUNT = 14;
 const uint8_t REQUEST_TYPES[REQUEST_COUNT] UK_PROGMEM = {0x01, 0x02, 0x03, 0x10, 0x11, 0x12, 0x13, 0x20, 0x21, 0x22, 0x23, 0x30, 0x31, 0x32};
+// Payload length limits of each request, in REQUEST_TYPES order.
+const uint8_t REQUEST_LEN_MIN[REQUEST_COUNT] UK_PROGMEM = {5, 0, 0, 6, 1, 0, 0, 4, 0, 0, 0, 1, 5, 0};
+const uint8_t REQUEST_LEN_MAX[REQUEST_COUNT] UK_PROGMEM = {5, 0, 0, 6, 58, 0, 0, 4, 0, 0, 0, 1, 5, 0};
 const uint8_t LEGALITY[REQUEST_COUNT][STATE_COUNT] UK_PROGMEM = {
     {0, 0, 0, 0, 0, 0},  // HELLO
     {0, 0, 0, 0, 0, 0},  // PING
@@ -409,25 +412,18 @@ const uint8_t LEGALITY[REQUEST_COUNT][STATE_COUNT] UK_PROGMEM = {
     {0, 6, 0, 6, 6, 0},  // PARAM_DEFAULTS
 };
 
-// Index of a request type in REQUEST_TYPES and LEGALITY (REQUEST_COUNT if none).
+// Define UK_READ_U8 as pgm_read_byte before including this header when UK_PROGMEM is
+// PROGMEM.
+#ifndef UK_READ_U8
+#define UK_READ_U8(p) (*(p))
+#endif
+
+// Row of a request type in the request tables above (REQUEST_COUNT if none): a search of
+// REQUEST_TYPES, which costs no RAM where a switch would become a lookup array.
 inline uint8_t request_index(uint8_t type) {
-    switch (type) {
-    case 0x01: return 0;  // HELLO
-    case 0x02: return 1;  // PING
-    case 0x03: return 2;  // STATUS_GET
-    case 0x10: return 3;  // UPLOAD_BEGIN
-    case 0x11: return 4;  // UPLOAD_DATA
-    case 0x12: return 5;  // UPLOAD_COMMIT
-    case 0x13: return 6;  // UPLOAD_ABORT
-    case 0x20: return 7;  // RUN
-    case 0x21: return 8;  // STOP
-    case 0x22: return 9;  // ESTOP
-    case 0x23: return 10;  // CLEAR_FAULT
-    case 0x30: return 11;  // PARAM_GET
-    case 0x31: return 12;  // PARAM_SET
-    case 0x32: return 13;  // PARAM_DEFAULTS
-    default: return REQUEST_COUNT;
-    }
+    uint8_t i = 0;
+    while (i < REQUEST_COUNT && UK_READ_U8(&REQUEST_TYPES[i]) != type) ++i;
+    return i;
 }
 
 // True if the request type changes nothing (executed again when duplicated).

@@ -135,6 +135,13 @@ def _cpp_legality(d: Definition) -> list[str]:
         "const uint8_t REQUEST_TYPES[REQUEST_COUNT] UK_PROGMEM = {"
         + ", ".join(f"0x{m.id:02X}" for m in reqs)
         + "};",
+        "// Payload length limits of each request, in REQUEST_TYPES order.",
+        "const uint8_t REQUEST_LEN_MIN[REQUEST_COUNT] UK_PROGMEM = {"
+        + ", ".join(str(m.min_len) for m in reqs)
+        + "};",
+        "const uint8_t REQUEST_LEN_MAX[REQUEST_COUNT] UK_PROGMEM = {"
+        + ", ".join(str(m.max_len) for m in reqs)
+        + "};",
         "const uint8_t LEGALITY[REQUEST_COUNT][STATE_COUNT] UK_PROGMEM = {",
     ]
     for m in reqs:
@@ -146,12 +153,21 @@ def _cpp_legality(d: Definition) -> list[str]:
     out += [
         "};",
         "",
-        "// Index of a request type in REQUEST_TYPES and LEGALITY (REQUEST_COUNT if none).",
+        "// Define UK_READ_U8 as pgm_read_byte before including this header when UK_PROGMEM is",
+        "// PROGMEM.",
+        "#ifndef UK_READ_U8",
+        "#define UK_READ_U8(p) (*(p))",
+        "#endif",
+        "",
+        "// Row of a request type in the request tables above (REQUEST_COUNT if none): a search of",
+        "// REQUEST_TYPES, which costs no RAM where a switch would become a lookup array.",
         "inline uint8_t request_index(uint8_t type) {",
-        "    switch (type) {",
+        "    uint8_t i = 0;",
+        "    while (i < REQUEST_COUNT && UK_READ_U8(&REQUEST_TYPES[i]) != type) ++i;",
+        "    return i;",
+        "}",
+        "",
     ]
-    out += [f"    case 0x{m.id:02X}: return {i};  // {m.name}" for i, m in enumerate(reqs)]
-    out += ["    default: return REQUEST_COUNT;", "    }", "}", ""]
     for flag, label in (
         ("read_only", "changes nothing (executed again when duplicated)"),
         ("sessionless", "is served before a matching HELLO"),

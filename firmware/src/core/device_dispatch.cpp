@@ -14,48 +14,10 @@ using proto::Error;
 using proto::MsgType;
 namespace msg = proto::msg;
 
-// A request's payload length limits, keyed by its type: each row names its message, so no row
-// order is kept by hand (uk_protocol.h generates the limits, not yet as a table).
-struct LengthLimits {
-    uint8_t type;
-    uint8_t min;
-    uint8_t max;
-};
-
-// Define one LENGTH_LIMITS row from the generated msg::<name> constants.
-#define UK_LIMITS(name) \
-    { msg::name::ID, msg::name::LEN_MIN, msg::name::LEN_MAX }
-
-const LengthLimits LENGTH_LIMITS[] UK_PROGMEM = {
-    UK_LIMITS(hello),        UK_LIMITS(ping),
-    UK_LIMITS(status_get),   UK_LIMITS(upload_begin),
-    UK_LIMITS(upload_data),  UK_LIMITS(upload_commit),
-    UK_LIMITS(upload_abort), UK_LIMITS(run),
-    UK_LIMITS(stop),         UK_LIMITS(estop),
-    UK_LIMITS(clear_fault),  UK_LIMITS(param_get),
-    UK_LIMITS(param_set),    UK_LIMITS(param_defaults),
-};
-#undef UK_LIMITS
-static_assert(sizeof LENGTH_LIMITS / sizeof LENGTH_LIMITS[0] == proto::REQUEST_COUNT,
-              "a length row for every request");
-
-// Whether a payload length is within the generated limits of a request type.
-bool length_ok(uint8_t type, uint8_t len) {
-    for (uint8_t i = 0; i < proto::REQUEST_COUNT; ++i) {
-        const LengthLimits& r = LENGTH_LIMITS[i];
-        if (UK_READ_U8(&r.type) != type) continue;
-        return len >= UK_READ_U8(&r.min) && len <= UK_READ_U8(&r.max);
-    }
-    return false;
-}
-
-// Row of a request type in the generated REQUEST_TYPES and LEGALITY (REQUEST_COUNT: none). A
-// search of the flash table: avr-gcc turns proto::request_index()'s switch into a 50-byte
-// lookup array in RAM.
-uint8_t request_row(uint8_t type) {
-    uint8_t i = 0;
-    while (i < proto::REQUEST_COUNT && UK_READ_U8(&proto::REQUEST_TYPES[i]) != type) ++i;
-    return i;
+// Whether a payload length is within the generated limits of the request in row `row`.
+bool length_ok(uint8_t row, uint8_t len) {
+    return len >= UK_READ_U8(&proto::REQUEST_LEN_MIN[row]) &&
+           len <= UK_READ_U8(&proto::REQUEST_LEN_MAX[row]);
 }
 
 // Upload requests: an error NAK on one of them discards the staged upload.
@@ -75,12 +37,12 @@ void Device::execute(uint8_t type, uint8_t seq, const uint8_t* payload, uint8_t 
     req_.seq = seq;
     req_.type = type;
     req_.param_id = NO_PARAM;
-    const uint8_t row = request_row(type);
+    const uint8_t row = proto::request_index(type);
     if (row == proto::REQUEST_COUNT) return finish(v(Error::UNKNOWN_MESSAGE));
     const uint8_t outcome = UK_READ_U8(&proto::LEGALITY[row][state_]);
     if (outcome == proto::OUTCOME_NOOP) return finish(0);
     if (outcome != proto::OUTCOME_OK) return finish(outcome);
-    if (!length_ok(type, len)) return finish(v(Error::BAD_LENGTH));
+    if (!length_ok(row, len)) return finish(v(Error::BAD_LENGTH));
     handle(type, payload, len);
 }
 
