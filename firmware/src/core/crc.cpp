@@ -1,19 +1,15 @@
-// CRC implementations: CRC-16 bitwise (avr-libc's on AVR), CRC-32 a nibble at a time from a
-// 16-entry table (flash is scarcer than cycles outside the tick).
+// CRC implementations: CRC-16 bitwise (avr-libc's on AVR, hal/avr/arch.h), CRC-32 a nibble at a
+// time from a 16-entry table (flash is scarcer than cycles outside the tick).
 #include "crc.h"
 
 #include "proto.h"
-
-#if defined(__AVR__)
-#include <util/crc16.h>
-#endif
 
 namespace uk {
 
 // Fold one byte into a CRC-16/MCRF4XX register.
 uint16_t crc16_update(uint16_t crc, uint8_t byte) {
 #if defined(__AVR__)
-    return _crc_ccitt_update(crc, byte);
+    return arch::crc16_update(crc, byte);
 #else
     uint8_t x = static_cast<uint8_t>(byte ^ (crc & 0xFFu));
     x = static_cast<uint8_t>(x ^ (x << 4));

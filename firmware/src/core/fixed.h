@@ -4,6 +4,10 @@
 
 #include <stdint.h>
 
+#if defined(__AVR__)
+#include "../hal/avr/arch.h"
+#endif
+
 // Keep a function out of line (flash is the scarce resource on the ATmega328P).
 #if defined(__GNUC__)
 #define UK_NOINLINE __attribute__((noinline))
@@ -28,21 +32,10 @@ struct U64 {
     uint32_t hi;
 };
 
-// a += b (mod 2^64). On AVR one add-with-carry chain over the eight bytes (the portable form
-// below costs a 32-bit compare for the carry).
+// a += b (mod 2^64). On AVR one add-with-carry chain over the eight bytes (hal/avr/arch.h; the
+// portable form below costs a 32-bit compare for the carry).
 #if defined(__AVR__)
-UK_ALWAYS_INLINE void add64(U64& a, const U64& b) {
-    asm("add %A[al], %A[bl]\n\t"
-        "adc %B[al], %B[bl]\n\t"
-        "adc %C[al], %C[bl]\n\t"
-        "adc %D[al], %D[bl]\n\t"
-        "adc %A[ah], %A[bh]\n\t"
-        "adc %B[ah], %B[bh]\n\t"
-        "adc %C[ah], %C[bh]\n\t"
-        "adc %D[ah], %D[bh]"
-        : [al] "+r"(a.lo), [ah] "+r"(a.hi)
-        : [bl] "r"(b.lo), [bh] "r"(b.hi));
-}
+UK_ALWAYS_INLINE void add64(U64& a, const U64& b) { arch::add64(a.lo, a.hi, b.lo, b.hi); }
 #else
 UK_ALWAYS_INLINE void add64(U64& a, const U64& b) {
     const uint32_t lo = a.lo + b.lo;

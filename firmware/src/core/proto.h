@@ -6,15 +6,7 @@
 #include <stdint.h>
 
 #if defined(__AVR__)
-#include <avr/pgmspace.h>
-#define UK_PROGMEM PROGMEM
-#define UK_READ_U8(p) pgm_read_byte(p)
-#define UK_READ_I32(p) static_cast<int32_t>(pgm_read_dword(p))
-// The ATmega2560's port G input register macro PING would rewrite MsgType::PING; the portable
-// core never touches port G, so drop the macro in every file that includes this header.
-#ifdef PING
-#undef PING
-#endif
+#include "../hal/avr/arch.h"
 #else
 #define UK_PROGMEM
 #define UK_READ_U8(p) (*(p))
