@@ -111,7 +111,6 @@ def run_header(
     mission: str | None,
     laps: int = 1,
 ) -> RunHeader:
-    import hashlib
     import platform
 
     from uktool import __version__
@@ -128,9 +127,9 @@ def run_header(
     params = dev.params()
     period = info.control_period_us if info else 10_000
     radius, track = (geometry.wheel_radius_m, geometry.track_width_m) if geometry else (0.0, 0.0)
-    sha = None
-    if mission and Path(mission).is_file():
-        sha = hashlib.sha256(Path(mission).read_bytes()).hexdigest()
+    # the hash of the bytes the table was prepared from (read once): re-reading the file here
+    # would name whatever it holds now, not the mission that was checked against the device
+    sha = geometry.source_sha256 if geometry is not None and mission else None
     return RunHeader(
         period,
         params["counts_per_rev"],

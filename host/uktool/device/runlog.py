@@ -57,7 +57,7 @@ class RunHeader:
     params: dict[str, int] = field(default_factory=dict)
     laps: int = 1  # how many times the table was run back to back
     table_bytes: int | None = None
-    mission_sha256: str | None = None  # of the mission file as it was when the run started
+    mission_sha256: str | None = None  # of the mission file's bytes that were compiled (read once)
     uktool_version: str | None = None
     host: str | None = None  # the computer that ran the robot
     outcome: str | None = None  # "completed", "stopped", "fault: ..." once the run has ended

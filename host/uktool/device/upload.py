@@ -5,6 +5,7 @@ Commands call these functions; all device I/O goes through uktool.device.session
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -26,6 +27,7 @@ class PreparedTable:
     wheel_radius_m: float
     track_width_m: float
     device_params: dict[str, int]  # raw parameter values to set before running
+    source_sha256: str | None = None  # of the file's bytes, from the one read that prepared it
 
     @property
     def crc32(self) -> int:
@@ -52,6 +54,7 @@ def prepare_table(
             h.wheel_radius_um * 1e-6,
             h.track_width_um * 1e-6,
             {},
+            hashlib.sha256(data).hexdigest(),
         )
     from uktool.mission.load import load_mission
 
@@ -82,7 +85,15 @@ def prepare_mission(
     r = m.robot
     params.setdefault("counts_per_rev", r.counts_per_rev)
     return PreparedTable(
-        result.data, path, m, period_us, r.counts_per_rev, r.wheel_radius_m, r.track_width_m, params
+        result.data,
+        path,
+        m,
+        period_us,
+        r.counts_per_rev,
+        r.wheel_radius_m,
+        r.track_width_m,
+        params,
+        m.sha256 or None,
     )
 
 

@@ -6,6 +6,7 @@ documented field by field in docs/mission-format.md.
 
 from __future__ import annotations
 
+import hashlib
 import math
 from pathlib import Path
 from typing import Any
@@ -26,7 +27,7 @@ from uktool.mission.model import (
     Table,
 )
 from uktool.mission.robot import read_robot_file
-from uktool.mission.source import read_yaml, show
+from uktool.mission.source import parse_yaml, read_bytes, show
 
 
 class _Section:
@@ -270,8 +271,8 @@ def _controller(sec: _Section) -> dict[str, float]:
     return out
 
 
-# Parse and validate a mission already loaded from YAML.
-def parse_mission(data: Any, source: str) -> Mission:
+# Parse and validate a mission already loaded from YAML (`sha256`: of the bytes it came from).
+def parse_mission(data: Any, source: str, sha256: str = "") -> Mission:
     top = _Section(source, "", data)
     robot = _robot(top.section("robot", required=True))
     path = _path(top.section("path", required=True))
@@ -314,6 +315,7 @@ def parse_mission(data: Any, source: str) -> Mission:
         control=_control(top.section("control")),
         table=_table(top.section("table")),
         controller=_controller(top.section("controller")),
+        sha256=sha256,
     )
     top.finish()
     return mission
@@ -382,9 +384,11 @@ def resolve_includes(data: Any, path: Path, source: str) -> Any:
     return merged
 
 
-# Load and validate a mission file (with its included robot files).
+# Load and validate a mission file (with its included robot files). The file is read once: the
+# Mission's sha256 is of the very bytes that were parsed, whatever happens to the file later.
 def load_mission(path: str | Path) -> Mission:
     path = Path(path)
     source = path.name
-    data = resolve_includes(read_yaml(path, source), path, source)
-    return parse_mission(data, source)
+    raw = read_bytes(path, source)
+    data = resolve_includes(parse_yaml(raw, source), path, source)
+    return parse_mission(data, source, hashlib.sha256(raw).hexdigest())

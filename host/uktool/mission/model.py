@@ -118,3 +118,4 @@ class Mission:
     control: Control
     table: Table
     controller: dict[str, float] = field(default_factory=dict)
+    sha256: str = ""  # SHA-256 of the mission file's bytes, from the one read that loaded it

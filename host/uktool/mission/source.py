@@ -13,14 +13,27 @@ def show(value: Any) -> str:
     return "nothing" if value is None else repr(value) if isinstance(value, str) else str(value)
 
 
+# The bytes of a file; errors name the file.
+def read_bytes(path: Path, source: str) -> bytes:
+    try:
+        return path.read_bytes()
+    except OSError as exc:
+        raise InputError(source, "", f"cannot read the file ({exc.strerror})") from None
+
+
 # Read a YAML file; errors name the file (and the line of a syntax error).
 def read_yaml(path: Path, source: str) -> Any:
+    return parse_yaml(read_bytes(path, source), source)
+
+
+# Parse the bytes of a YAML document (UTF-8); errors name the file.
+def parse_yaml(raw: bytes, source: str) -> Any:
     import yaml
 
     try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputError(source, "", f"cannot read the file ({exc.strerror})") from None
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(source, "", f"not UTF-8 text (byte {exc.start})") from None
     try:
         return yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
     except yaml.YAMLError as exc:
