@@ -9,12 +9,26 @@ class UkError(Exception):
     exit_code = 1
 
 
+FIELD_LIMIT = 200  # longest field name an InputError prints (a YAML key can be any text)
+PROBLEM_LIMIT = 500  # longest problem text (callers show values in excerpts of 200 characters)
+
+
+# Text cut to at most `limit` characters, ending in "…" when cut.
+def _bounded(text: str, limit: int) -> str:
+    return text if len(text) <= limit else text[: limit - 1] + "…"
+
+
 class InputError(UkError):
-    """Bad input from a file: names the file, the field path and the value (exit status 2)."""
+    """Bad input from a file: names the file, the field path and the value (exit status 2).
+
+    The field and the problem are cut to FIELD_LIMIT and PROBLEM_LIMIT characters: whatever a
+    file holds, the message stays one short line.
+    """
 
     exit_code = 2
 
     def __init__(self, source: str, field: str, problem: str):
+        field, problem = _bounded(field, FIELD_LIMIT), _bounded(problem, PROBLEM_LIMIT)
         self.source = source
         self.field = field
         self.problem = problem

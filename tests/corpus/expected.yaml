@@ -63,6 +63,15 @@ missions:
   huge_duration.yaml:
     exit: 2
     message: "huge_duration.yaml: duration: gives a 1e+09 s run, more than the 3600 s a mission may last, got 1e+09"
+  alias_bomb.yaml:
+    exit: 2
+    message: "alias_bomb.yaml: notes.a5: line 23: expands (each alias counted as a copy) to 597871 values, over the 100000 a mission may hold"
+  unknown_field_long_value.yaml:
+    exit: 2
+    message: "unknown_field_long_value.yaml: notes: unknown field (value {'a0': ['lol', 'lol', 'lol', 'lol', 'lol', 'lol', 'lol', 'lol', 'lol'], 'a1': [['lol', 'lol', 'lol', 'lol', 'lol', 'lol', 'lol', 'lol', 'lol'], ['lol', 'lol', 'lol', 'lol', 'lol', 'lol', 'lol', 'lol'…)"
+  recursive_alias.yaml:
+    exit: 2
+    message: "recursive_alias.yaml: notes[1]: line 16: an alias refers to itself"
 tables:
   empty.ukt:
     exit: 2

@@ -29,6 +29,8 @@ from uktool.mission.model import (
 from uktool.mission.robot import read_robot_file
 from uktool.mission.source import parse_yaml, read_bytes, show
 
+NAME_LIMIT = 200  # characters of a mission name (it goes into run logs and reports)
+
 
 class _Section:
     """A mapping being read: remembers the file and the field path for error messages."""
@@ -37,7 +39,8 @@ class _Section:
         self.source, self.prefix = source, prefix
         if not isinstance(data, dict):
             self.fail("", f"must be a mapping, got {show(data)}")
-        self.data, self.used = data, set()
+        self.data: dict = data
+        self.used: set[Any] = set()
 
     # Raise an InputError for a key of this section.
     def fail(self, key: str, problem: str):
@@ -303,7 +306,7 @@ def parse_mission(data: Any, source: str, sha256: str = "") -> Mission:
         )
     mission = Mission(
         source=source,
-        name=str(top.raw("name", Path(source).stem)),
+        name=_name(top, Path(source).stem),
         robot=robot,
         path=path,
         speed=speed,
@@ -319,6 +322,17 @@ def parse_mission(data: Any, source: str, sha256: str = "") -> Mission:
     )
     top.finish()
     return mission
+
+
+# The mission's name: text (or a number) of at most NAME_LIMIT characters.
+def _name(sec: _Section, default: str) -> str:
+    value = sec.raw("name", default)
+    if isinstance(value, bool) or not isinstance(value, str | int | float):
+        sec.fail("name", f"must be text, got {show(value)}")
+    text = str(value) if not isinstance(value, int) or value.bit_length() < 1000 else ""
+    if not text or len(text) > NAME_LIMIT:
+        sec.fail("name", f"must be 1 to {NAME_LIMIT} characters, got {show(value)}")
+    return text
 
 
 # Read the `solver` section.
@@ -373,7 +387,7 @@ def resolve_includes(data: Any, path: Path, source: str) -> Any:
         field = "include" if single else f"include[{i}]"
         inc = path.parent / name
         if not inc.is_file():
-            raise InputError(source, field, f"no such file {name!r} (next to {source})")
+            raise InputError(source, field, f"no such file {show(name)} (next to {source})")
         for key, section in read_robot_file(inc, inc.name).items():
             included[key] = {**included.get(key, {}), **section}
     merged = {k: v for k, v in data.items() if k != "include"}

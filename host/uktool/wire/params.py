@@ -10,6 +10,7 @@ speak real units and go through this module. Pure functions only; nothing here t
 from __future__ import annotations
 
 import math
+import reprlib
 from dataclasses import dataclass
 
 from uktool.errors import InputError
@@ -47,8 +48,8 @@ class ParamSpec:
             or not isinstance(value, int | float)
             or not math.isfinite(value)
         ):
-            raise InputError(
-                source, field, f"must be a finite number in {self.unit}, got {value!r}"
+            raise InputError(  # reprlib: a bounded excerpt of any value
+                source, field, f"must be a finite number in {self.unit}, got {reprlib.repr(value)}"
             )
         if self.q16:
             raw = round(value * Q16_ONE)
