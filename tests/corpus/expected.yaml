@@ -72,6 +72,27 @@ missions:
   recursive_alias.yaml:
     exit: 2
     message: "recursive_alias.yaml: notes[1]: line 16: an alias refers to itself"
+  nan_in_points.yaml:
+    exit: 2
+    message: "nan_in_points.yaml: path.points[1]: must be finite numbers within ±1e+06 m, got [nan, -0.2]"
+  huge_counts_per_rev.yaml:
+    exit: 2
+    message: "huge_counts_per_rev.yaml: robot.counts_per_rev: must be an integer in [1, 65535] (the device parameter and the table's u16), got 1000000"
+  inf_speed.yaml:
+    exit: 2
+    message: "inf_speed.yaml: speed.speed: must be a finite number > 0 and within ±100 m/s, got inf"
+  huge_track_width.yaml:
+    exit: 2
+    message: "huge_track_width.yaml: robot.track_width: must be in [1e-06, 4294.967295] m (the table stores it in whole µm as a u32), got 5000"
+  huge_centre.yaml:
+    exit: 2
+    message: "huge_centre.yaml: path.centre: must be finite numbers within ±1e+06 m, got [1e+300, 0.0]"
+  controller_out_of_range.yaml:
+    exit: 2
+    message: "controller_out_of_range.yaml: controller.kx: must be in [0, 64] PWM per count, got 1000"
+  control_rate_not_whole_us.yaml:
+    exit: 2
+    message: "control_rate_not_whole_us.yaml: control.rate: must be a whole number of µs per tick (1e6 / rate), got 3000 Hz"
 tables:
   empty.ukt:
     exit: 2

@@ -28,8 +28,19 @@ from uktool.mission.model import (
 )
 from uktool.mission.robot import read_robot_file
 from uktool.mission.source import parse_yaml, read_bytes, show
+from uktool.wire.params import SPECS, controller_to_raw
 
 NAME_LIMIT = 200  # characters of a mission name (it goes into run logs and reports)
+# Numbers a table header holds (protocol/trajectory.md §2): track width and wheel radius as u32
+# micrometres (>= 1 after rounding), the control period as u32 µs in 100..1,000,000. The encoder
+# resolution is the device parameter's range (a u16 in the header too).
+UM_RANGE_M = (1e-6, (2**32 - 1) / 1e6)
+CONTROL_RATE_RANGE_HZ = (1.0, 10_000.0)
+CPR_SPEC = SPECS["counts_per_rev"]
+# The largest magnitude of any number in these units: far beyond any robot (a path 1,000 km
+# across, 100 m/s), small enough that planning stays finite (1e308 overflows the path and speed
+# arithmetic) and float steps stay far below a count.
+UNIT_LIMITS = {"m": 1e6, "rad": 1e6, "m/s": 100.0, "m/s^2": 1000.0, "kg": 1e6, "kg·m²": 1e6}
 
 
 class _Section:
@@ -67,9 +78,22 @@ class _Section:
                 f"must be a number{' in ' + unit if unit else ''}, got {show(value)}"
                 f"{_number_hint(value)}",
             )
-        value = float(value)
+        value = _as_float(value)
+        within = UNIT_LIMITS.get(unit)
         if not math.isfinite(value):
-            self.fail(key, f"must be finite, got {value}")
+            allowed = [
+                f"> {gt:g}" if gt is not None else "",
+                f">= {ge:g}" if ge is not None else "",
+            ]
+            allowed += [f"<= {le:g}" if le is not None else ""]
+            allowed += [f"within ±{within:g}" if within is not None else ""]
+            text = " and ".join(a for a in allowed if a)
+            self.fail(
+                key,
+                f"must be a finite number{' ' + text if text else ''}{_unit(unit)}, got {value}",
+            )
+        if within is not None and abs(value) > within:
+            self.fail(key, f"must be within ±{within:g}{_unit(unit)}, got {value:g}")
         if gt is not None and not value > gt:
             self.fail(key, f"must be > {gt:g}{_unit(unit)}, got {value:g}")
         if ge is not None and not value >= ge:
@@ -78,11 +102,24 @@ class _Section:
             self.fail(key, f"must be <= {le:g}{_unit(unit)}, got {value:g}")
         return value
 
-    # A positive integer.
-    def integer(self, key, default, minimum=1):
+    # An integer of at least `minimum` (and at most `maximum`; `why` says where that comes from).
+    def integer(self, key, default, minimum=1, maximum=None, why=""):
         value = self.raw(key, default)
         if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
             self.fail(key, f"must be an integer >= {minimum}, got {show(value)}")
+        if maximum is not None and value > maximum:
+            self.fail(key, f"must be an integer in [{minimum}, {maximum}]{why}, got {show(value)}")
+        return value
+
+    # A length that a table header stores in whole micrometres as a u32 (trajectory.md §2).
+    def micrometres(self, key, default=None, required=False):
+        value = self.number(key, default, unit="m", gt=0, required=required)
+        if value is not None and not UM_RANGE_M[0] <= value <= UM_RANGE_M[1]:
+            self.fail(
+                key,
+                f"must be in [{UM_RANGE_M[0]:g}, {UM_RANGE_M[1]:.10g}] m (the table stores it in "
+                f"whole µm as a u32), got {value:g}",
+            )
         return value
 
     # One of a fixed set of words.
@@ -99,8 +136,8 @@ class _Section:
             self.fail(key, f"must be true or false, got {show(value)}")
         return value
 
-    # A list of `length` numbers (any length when length is None).
-    def vector(self, key, default=None, length=None, unit="", required=False):
+    # A list of `length` numbers (any length when length is None), each within ±`within`.
+    def vector(self, key, default=None, length=None, unit="", required=False, within=None):
         value = self.raw(key, default, required)
         if value is None:
             return None
@@ -108,8 +145,11 @@ class _Section:
         if not ok or any(isinstance(v, bool) or not isinstance(v, int | float) for v in value):
             what = f"a list of {length} numbers" if length else "a list of numbers"
             self.fail(key, f"must be {what}{_unit(unit)}, got {show(value)}")
-        if not all(math.isfinite(v) for v in value):
-            self.fail(key, f"must be finite, got {show(value)}")
+        within = within if within is not None else UNIT_LIMITS.get(unit)
+        finite = all(math.isfinite(_as_float(v)) for v in value)
+        if not finite or (within is not None and any(abs(v) > within for v in value)):
+            limit = f" within ±{within:g}{_unit(unit)}" if within is not None else ""
+            self.fail(key, f"must be finite numbers{limit}, got {show(value)}")
         return tuple(float(v) for v in value)
 
     # A nested section.
@@ -139,6 +179,14 @@ def _number_hint(value: Any) -> str:
     )
 
 
+# A YAML number as a float (an integer too large for one becomes ±inf, refused as not finite).
+def _as_float(value: int | float) -> float:
+    try:
+        return float(value)
+    except OverflowError:
+        return math.inf if value > 0 else -math.inf
+
+
 # " m" style suffix for messages.
 def _unit(unit: str) -> str:
     return f" {unit}" if unit else ""
@@ -149,9 +197,15 @@ def _robot(sec: _Section) -> Robot:
     model = sec.choice("model", MODELS)
     common = dict(
         model=model,
-        track_width_m=sec.number("track_width", unit="m", gt=0, required=True),
-        wheel_radius_m=sec.number("wheel_radius", 0.0325, unit="m", gt=0),
-        counts_per_rev=sec.integer("counts_per_rev", 1440),
+        track_width_m=sec.micrometres("track_width", required=True),
+        wheel_radius_m=sec.micrometres("wheel_radius", 0.0325),
+        counts_per_rev=sec.integer(
+            "counts_per_rev",
+            1440,
+            CPR_SPEC.raw_min,
+            CPR_SPEC.raw_max,
+            " (the device parameter and the table's u16)",
+        ),
         max_wheel_speed_mps=sec.number("max_wheel_speed", 0.5, unit="m/s", gt=0),
         max_wheel_accel_mps2=sec.number("max_wheel_accel", 1.0, unit="m/s^2", gt=0),
     )
@@ -232,6 +286,13 @@ def _waypoints(sec: _Section) -> PathSpec:
         ok = isinstance(p, list) and len(p) == 2
         if not ok or any(isinstance(v, bool) or not isinstance(v, int | float) for v in p):
             sec.fail(f"points[{i}]", f"must be [x, y] in m, got {show(p)}")
+        if not all(math.isfinite(_as_float(v)) for v in p) or any(
+            abs(v) > UNIT_LIMITS["m"] for v in p
+        ):
+            sec.fail(
+                f"points[{i}]",
+                f"must be finite numbers within ±{UNIT_LIMITS['m']:g} m, got {show(p)}",
+            )
         points.append((float(p[0]), float(p[1])))
     for i in range(1, len(points)):
         if math.dist(points[i], points[i - 1]) < 1e-6:
@@ -258,19 +319,24 @@ def _speed(sec: _Section, solved: bool) -> Speed:
 
 # Read the paper model's `initial_state` section.
 def _initial(sec: _Section) -> InitialState:
-    q = sec.vector("q", length=4, unit="(m, rad, m, rad)", required=True)
-    qd = sec.vector("qd", length=4, unit="(m/s, rad/s, m/s, rad/s)", required=True)
+    q = sec.vector("q", length=4, unit="(m, rad, m, rad)", required=True, within=UNIT_LIMITS["m"])
+    qd = sec.vector(
+        "qd", length=4, unit="(m/s, rad/s, m/s, rad/s)", required=True, within=UNIT_LIMITS["m/s"]
+    )
     if q[0] <= 0 or q[2] <= 0:
         sec.fail("q", f"radii r1 and r2 must be > 0 m, got {list(q)}")
     sec.finish()
     return InitialState(q, qd)
 
 
-# Read the optional `controller` mapping (device parameters, validated by the device later).
+# Read the optional `controller` mapping: device parameters by name, each checked against the
+# range the protocol gives it (uktool.wire.params), so that no value the device cannot hold
+# gets past loading.
 def _controller(sec: _Section) -> dict[str, float]:
     out = {}
     for key in list(sec.data):
         out[str(key)] = sec.number(str(key))
+    controller_to_raw(out, sec.source)
     return out
 
 
@@ -355,7 +421,16 @@ def _solver(sec: _Section) -> Solver:
 
 # Read the `control` section.
 def _control(sec: _Section) -> Control:
-    out = Control(rate_hz=sec.number("rate", 100.0, unit="Hz", gt=0, le=10000))
+    lo, hi = CONTROL_RATE_RANGE_HZ
+    rate = sec.number("rate", 100.0, unit="Hz", gt=0)
+    if not lo <= rate <= hi:
+        sec.fail(
+            "rate",
+            f"must be in [{lo:g}, {hi:g}] Hz (a control period of 100..1000000 µs), got {rate:g}",
+        )
+    if abs(round(1e6 / rate) * rate - 1e6) > 1.0:
+        sec.fail("rate", f"must be a whole number of µs per tick (1e6 / rate), got {rate:g} Hz")
+    out = Control(rate_hz=rate)
     sec.finish()
     return out
 

@@ -38,6 +38,8 @@ def build_path(spec: PathSpec):
 # The speed law of a diff_drive mission (duration, laps and speed resolved against each other).
 def build_speed_law(mission: Mission, path) -> speed.SpeedLaw:
     sp, src = mission.speed, mission.source
+    if mission.duration_s is not None:  # before any arithmetic on it (1e308 s overflows)
+        check_duration(mission, mission.duration_s)
     accel = sp.accel_mps2 if sp.law == "trapezoid" else None
     length = paths.path_length(path)
     duration, cruise = mission.duration_s, sp.speed_mps

@@ -51,7 +51,9 @@ class ParamSpec:
             raise InputError(  # reprlib: a bounded excerpt of any value
                 source, field, f"must be a finite number in {self.unit}, got {reprlib.repr(value)}"
             )
-        if self.q16:
+        if not self.to_real(self.raw_min) - 1 <= value <= self.to_real(self.raw_max) + 1:
+            raise InputError(source, field, f"must be in {self.range_text()}, got {value:g}")
+        if self.q16:  # (in range: 1e308 * 65536 would be inf, which round() refuses)
             raw = round(value * Q16_ONE)
         elif float(value).is_integer():
             raw = int(value)
