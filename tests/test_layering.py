@@ -24,11 +24,12 @@ ALLOWED: dict[str, tuple[str, ...]] = {
     "uktool": (),  # __init__: the version only
     "uktool.errors": (),
     "uktool.source_tree": (),
+    "uktool.progress": (),
     "uktool.wire": ("uktool.errors",),
     "uktool.mission": ("uktool.errors", "uktool.wire.params"),
-    "uktool.planning": ("uktool.errors", "uktool.mission"),
+    "uktool.planning": ("uktool.errors", "uktool.progress", "uktool.mission"),
     "uktool.planning.dynamics": ("uktool.errors",),
-    "uktool.trajectory": ("uktool.errors", "uktool.planning.motion"),
+    "uktool.trajectory": ("uktool.errors", "uktool.progress", "uktool.planning.motion"),
     "uktool.device": (
         "uktool",
         "uktool.errors",
@@ -54,7 +55,7 @@ ALLOWED: dict[str, tuple[str, ...]] = {
         "uktool.device",
     ),
     "uktool.commands": (ANY,),  # the top of the graph
-    "uktool.cli": ("uktool", "uktool.errors", "uktool.commands"),
+    "uktool.cli": ("uktool", "uktool.errors", "uktool.progress", "uktool.commands"),
     "uktool.__main__": ("uktool.cli",),
 }
 # third-party package -> the only uktool prefixes that may import it (() = none)

@@ -8,7 +8,7 @@ import sys
 
 import click
 
-from uktool import __version__, commands
+from uktool import __version__, commands, progress
 from uktool.errors import UkError
 
 
@@ -31,10 +31,14 @@ cli = _build_group()
 
 
 # Run the CLI, turning uktool's own errors into one line on stderr and an exit status.
+# Long steps show their progress on stderr (uktool.progress) while a command runs.
 def main(argv: list[str] | None = None) -> None:
+    shown = progress.StderrProgress(sys.stderr)
+    previous = progress.install(shown)
     try:
         cli.main(args=argv, prog_name="uktool", standalone_mode=False)
     except UkError as exc:
+        shown.finish()
         click.echo(f"uktool: {exc}", err=True)
         sys.exit(exc.exit_code)
     except click.exceptions.Abort:
@@ -45,3 +49,6 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(exc.exit_code)
     except click.exceptions.Exit as exc:
         sys.exit(exc.exit_code)
+    finally:
+        shown.finish()
+        progress.install(previous)

@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+from uktool import progress
 from uktool.sim.faulty import faulty_url
 from uktool.wire import generated as g
 from uktool.wire.codec import Deframer
@@ -55,7 +56,11 @@ def run_cli(args: list[str], cwd: Path, capsys, monkeypatch) -> tuple[int, list[
     finally:
         signal.alarm(0)
         signal.signal(signal.SIGALRM, old)
-    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+    err = [  # progress lines (a step that ran over 2 s on a busy machine) are not the error
+        ln
+        for ln in capsys.readouterr().err.splitlines()
+        if ln.strip() and not ln.lstrip("\r").startswith(progress.PREFIX)
+    ]
     return code, err
 
 

@@ -138,7 +138,10 @@ def test_over_capacity_suggests_a_tolerance_that_fits():
     with pytest.raises(InputError) as err:
         compile_profile(prof, CompileOptions(capacity_bytes=cap, source="f8.yaml"))
     msg = str(err.value)
-    assert f"{size} bytes" in msg and f"capacity of {cap} bytes" in msg
+    assert f"capacity of {cap} bytes" in msg
+    # the fit stops once its table is certain not to fit: it names a lower bound of the size
+    bound = int(msg.split("at least ")[1].split()[0]) if "at least" in msg else int(msg.split()[2])
+    assert cap < bound <= size
     hint = float(msg.split("--tolerance ")[1].split()[0])
     assert hint > 1.0
     assert compile_profile(prof, CompileOptions(tolerance_mps=hint / 1000)).size_bytes <= cap

@@ -28,6 +28,7 @@ class PreparedTable:
     track_width_m: float
     device_params: dict[str, int]  # raw parameter values to set before running
     source_sha256: str | None = None  # of the file's bytes, from the one read that prepared it
+    profile: object | None = None  # the plan a mission's table was compiled from
 
     @property
     def crc32(self) -> int:
@@ -81,7 +82,9 @@ def prepare_mission(
         capacity_bytes=capacity_bytes,
         source=m.source,
     )
-    result = compile_profile(profile if profile is not None else plan(m), options)
+    if profile is None:
+        profile = plan(m)
+    result = compile_profile(profile, options)
     r = m.robot
     params.setdefault("counts_per_rev", r.counts_per_rev)
     return PreparedTable(
@@ -94,6 +97,7 @@ def prepare_mission(
         r.track_width_m,
         params,
         m.sha256 or None,
+        profile,
     )
 
 
@@ -126,8 +130,10 @@ def check_fits(prepared: PreparedTable, dev: Device, tolerance_mmps: float | Non
     # the most the device takes: beside the stored table, or in its place (upload --replace)
     most = Capacity(info.table_capacity_bytes, dev.status().table_len).most_bytes
     if len(prepared.data) > most:
-        if prepared.mission is not None:  # recompile against the capacity for the hint
-            prepare_table(prepared.source, tolerance_mmps, most)
+        if prepared.mission is not None:  # recompile (not replan) against it for the hint
+            prepare_mission(
+                prepared.mission, prepared.source, prepared.profile, tolerance_mmps, most
+            )
         raise DeviceError(
             f"{prepared.source}: table of {len(prepared.data)} bytes exceeds "
             f"{dev.port}'s capacity of {most} bytes"

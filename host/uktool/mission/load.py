@@ -14,6 +14,10 @@ from typing import Any
 from uktool.errors import InputError
 from uktool.mission.model import (
     CLOSED_KINDS,
+    MAX_DURATION_S,
+    MAX_SAMPLES,
+    MAX_TICKS,
+    MAX_WAYPOINTS,
     MODELS,
     PATH_KINDS,
     SOLVER_METHODS,
@@ -281,6 +285,12 @@ def _waypoints(sec: _Section) -> PathSpec:
     raw = sec.raw("points", required=True)
     if not isinstance(raw, list) or len(raw) < 3:
         sec.fail("points", f"must be a list of at least 3 [x, y] points in m, got {show(raw)}")
+    if len(raw) > MAX_WAYPOINTS:
+        sec.fail(
+            "points",
+            f"must be at most {MAX_WAYPOINTS} points (planning takes about 70 ms a point), "
+            f"got {len(raw)} points",
+        )
     points = []
     for i, p in enumerate(raw):
         ok = isinstance(p, list) and len(p) == 2
@@ -387,7 +397,41 @@ def parse_mission(data: Any, source: str, sha256: str = "") -> Mission:
         sha256=sha256,
     )
     top.finish()
+    if duration is not None:  # a run solved from laps is checked once its length is known
+        check_run_length(mission, duration)
     return mission
+
+
+# Refuse a run longer than MAX_DURATION_S, or with more than MAX_SAMPLES profile samples or
+# MAX_TICKS control ticks, naming the field that set its length (`duration`, or `laps` when the
+# duration was solved from them).
+def check_run_length(mission: Mission, duration: float) -> None:
+    field = "duration" if mission.duration_s is not None else "laps"
+    value = mission.duration_s if mission.duration_s is not None else mission.laps
+    if duration > MAX_DURATION_S:
+        mission_fail(
+            mission,
+            field,
+            f"gives a {duration:.4g} s run, more than the {MAX_DURATION_S:g} s a mission may "
+            f"last, got {value:g}",
+        )
+    for what, rate, most, key in (
+        ("samples", mission.sample_rate_hz, MAX_SAMPLES, "sample_rate"),
+        ("control ticks", mission.control.rate_hz, MAX_TICKS, "control.rate"),
+    ):
+        count = duration * rate
+        if count > most:
+            mission_fail(
+                mission,
+                field,
+                f"gives a {duration:.4g} s run of {count:.4g} {what} at {key} {rate:g} Hz, "
+                f"more than the {most} a mission may hold (lower {key}), got {value:g}",
+            )
+
+
+# Raise an InputError about a field of a loaded mission.
+def mission_fail(mission: Mission, field: str, problem: str) -> None:
+    raise InputError(mission.source, field, problem)
 
 
 # The mission's name: text (or a number) of at most NAME_LIMIT characters.

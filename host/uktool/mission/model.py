@@ -12,6 +12,12 @@ PATH_KINDS = ("circle", "ellipse", "figure_eight", "line", "waypoints")
 CLOSED_KINDS = ("circle", "ellipse", "figure_eight")
 SOLVER_METHODS = ("dop853", "scipy-DOP853", "scipy-RK45", "scipy-Radau", "scipy-LSODA")
 
+# Limits of a mission (docs/mission-format.md, "Limits"): what a plan may cost and hold.
+MAX_DURATION_S = 3600.0  # longest run: an hour
+MAX_WAYPOINTS = 1000  # planning costs about 70 ms per waypoint: 1,000 take over a minute
+MAX_SAMPLES = 500_000  # duration x sample_rate: the profile's rows (about 100 MB of arrays)
+MAX_TICKS = 500_000  # duration x control.rate: the compiler's targets (3600 s at 100 Hz fits)
+
 
 @dataclass(frozen=True)
 class Robot:

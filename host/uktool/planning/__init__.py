@@ -4,5 +4,5 @@
     motion.py    the motion profile: Profile, WheelProfile, Violation
     dynamics/    the pure math: fundamental equation, models, paths, speed laws, integrator
 
-May import: uktool.errors, uktool.mission.
+May import: uktool.errors, uktool.progress, uktool.mission.
 """

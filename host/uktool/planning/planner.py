@@ -8,13 +8,13 @@ from pathlib import Path
 
 import numpy as np
 
+from uktool import progress
 from uktool.errors import InputError
+from uktool.mission.load import check_run_length
 from uktool.mission.model import Mission, PathSpec
 from uktool.planning.dynamics import cases, paths, speed
 from uktool.planning.dynamics.integrate import dop853, scipy_solve
 from uktool.planning.motion import Profile, Violation, WheelProfile
-
-MAX_DURATION_S = 3600.0  # longest mission, s
 
 
 # The path object for a mission's path section.
@@ -69,18 +69,10 @@ def build_speed_law(mission: Mission, path) -> speed.SpeedLaw:
     return law
 
 
-# Refuse a run longer than MAX_DURATION_S (an hour: no table for a longer one would fit a
-# device, and planning it would take minutes), naming the field that set it.
+# Refuse a run the mission limits do not allow (an hour, and the samples and ticks it holds:
+# docs/mission-format.md "Limits"), before anything is integrated.
 def check_duration(mission: Mission, duration: float) -> None:
-    if duration > MAX_DURATION_S:
-        field = "duration" if mission.duration_s is not None else "laps"
-        value = mission.duration_s if mission.duration_s is not None else mission.laps
-        raise InputError(
-            mission.source,
-            field,
-            f"gives a {duration:.4g} s run, more than the "
-            f"{MAX_DURATION_S:g} s a mission may last, got {value:g}",
-        )
+    check_run_length(mission, duration)
 
 
 # Set up the model instance for a mission.
@@ -116,16 +108,32 @@ def integrate_case(
     cuts = case.law.breakpoints() if case.law is not None else [0.0, duration]
     cuts = [c for c in cuts if c < duration] + [duration]
     pieces, y = [], case.y0
+    rhs = _reporting(case.rhs, duration)
     for t0, t1 in itertools.pairwise(cuts):
         if t1 - t0 <= 0:
             continue
         if method == "dop853":
-            sol = dop853(case.rhs, t0, y, t1, rtol, atol, max_step)
+            sol = dop853(rhs, t0, y, t1, rtol, atol, max_step)
         else:
-            sol = scipy_solve(case.rhs, t0, y, t1, rtol, atol, method.split("-", 1)[1], max_step)
+            sol = scipy_solve(rhs, t0, y, t1, rtol, atol, method.split("-", 1)[1], max_step)
         pieces.append(sol)
         y = sol.y_end
     return pieces
+
+
+# The right-hand side f(t, y), reporting how far the integration has come (uktool.progress)
+# every 256 evaluations: t / duration is the share of the planning done.
+def _reporting(rhs, duration: float):
+    calls = 0
+
+    def watched(t, y):
+        nonlocal calls
+        calls += 1
+        if not calls % 256:
+            progress.report("planning", t / duration, f"t = {t:.0f} of {duration:.0f} s")
+        return rhs(t, y)
+
+    return watched
 
 
 # States at the sample times from the piecewise solutions.

@@ -2,7 +2,8 @@
 
 See protocol/trajectory.md for the format and the executor's integer semantics.
 
-May import: uktool.errors, uktool.planning (the motion profile that is compiled).
+May import: uktool.errors, uktool.progress, uktool.planning (the motion profile that is
+compiled).
 """
 
 from uktool.trajectory.compiler import CompileOptions, CompileResult, compile_profile

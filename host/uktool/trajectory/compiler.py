@@ -7,11 +7,20 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from uktool import progress
 from uktool.errors import InputError
 from uktool.planning.motion import Profile
 from uktool.trajectory.executor import replay, wheel_states
-from uktool.trajectory.fit import FitSpec, fit_wheel
-from uktool.trajectory.format import MAX_SHIFT, Table, TableHeader, encode_table, segment_size
+from uktool.trajectory.fit import FitSpec, OverBudget, fit_wheel
+from uktool.trajectory.format import (
+    MAX_SHIFT,
+    MIN_TABLE_BYTES,
+    Segment,
+    Table,
+    TableHeader,
+    encode_table,
+    segment_size,
+)
 
 SIDES = ("left", "right")
 MAX_RATE_COUNTS_PER_TICK = 16384.0
@@ -24,6 +33,8 @@ FIT_RATE_END_COUNTS = FIT_POS_COUNTS / 32  # ... and at most this (counts/tick):
 TRY_WINDOWS_COUNTS = (2.0, 3.0, 5.0, 10.0)  # travel windows the capacity hint may suggest
 SHIFT_PAIRS = ((6, 14), (6, 16), (8, 14), (6, 12))  # (slope, curve) below the base; measured best
 DEFAULT_TOLERANCE_MPS = 0.001
+STREAM_LIMIT = 0xFFFF  # bytes of one wheel's stream: the header's u16 (trajectory.md §2)
+HINT_STEP = "compiling: finding a tolerance that fits"  # the progress step of the hint search
 
 
 @dataclass(frozen=True)
@@ -140,17 +151,39 @@ def compile_profile(profile: Profile, options: CompileOptions) -> CompileResult:
             f"({options.period_us} us)",
         )
     ticks, targets = plan_targets(profile, period_s)
-    result = _compile_targets(profile, options, scale, ticks, targets, options.tolerance_mps)
     cap = options.capacity_bytes
-    if cap is not None and result.size_bytes > cap:
+    try:
+        return _compile_targets(
+            profile, options, scale, ticks, targets, options.tolerance_mps, cap=cap, step=True
+        )
+    except TooBig as big:
+        assert cap is not None
         hint = _fitting_tolerance(profile, options, scale, ticks, targets, cap)
         raise InputError(
             options.source,
             "table",
-            f"{result.size_bytes} bytes at {options.tolerance_mps * 1000:g} mm/s is "
+            f"{big.describe(ticks, period_s)} at {options.tolerance_mps * 1000:g} mm/s is "
             f"over the capacity of {cap} bytes; {hint}",
+        ) from None
+
+
+class TooBig(Exception):
+    """No table at one tolerance fits a capacity: its size, or a lower bound of it found when
+    the fit passed the capacity `tick` ticks into the run (the fit never takes a segment back,
+    so what it has emitted is part of the table)."""
+
+    def __init__(self, size: int, tick: int | None):
+        super().__init__(f"{size} bytes")
+        self.size, self.tick = size, tick
+
+    # "1234 bytes", or "over 886 bytes (passed after 12.3 s of the 3600 s run)".
+    def describe(self, ticks: int, period_s: float) -> str:
+        if self.tick is None:
+            return f"{self.size} bytes"
+        return (
+            f"at least {self.size} bytes (found {self.tick * period_s:.1f} s into the "
+            f"{ticks * period_s:.1f} s run, where the fit stopped)"
         )
-    return result
 
 
 # Fit both wheels at one tolerance, trying a few payload scales, and self-check the best table.
@@ -162,6 +195,8 @@ def _compile_targets(
     targets: dict[str, np.ndarray],
     tolerance_mps: float,
     pairs: tuple[tuple[int, int], ...] = SHIFT_PAIRS,
+    cap: int | None = None,
+    step: bool = False,
 ) -> CompileResult:
     tol_rate = scale.mps_to_counts_per_tick(tolerance_mps)
     # margin for the executor's floor to Q16 and the float arithmetic of the fit
@@ -173,7 +208,9 @@ def _compile_targets(
             f"{tolerance_mps * 1000:g} mm/s is below the table's rate resolution",
         )
     best = None
-    for slope_shift, curve_shift in _shift_candidates(min(fit_rate, FIT_POS_COUNTS / 32), pairs):
+    smallest: TooBig | None = None  # the smallest of the tables that do not fit `cap`
+    shifts = _shift_candidates(min(fit_rate, FIT_POS_COUNTS / 32), pairs)
+    for k, (slope_shift, curve_shift) in enumerate(shifts):
         spec = FitSpec(
             fit_rate,
             FIT_POS_COUNTS,
@@ -191,17 +228,72 @@ def _compile_targets(
             slope_shift,
             curve_shift,
         )
-        table = Table(
-            header,
-            tuple(fit_wheel(targets["left"], spec)),
-            tuple(fit_wheel(targets["right"], spec)),
-        )
+        try:
+            table = _fit_table(header, targets, spec, cap, options.source, _shown(step, k, shifts))
+        except TooBig as big:
+            smallest = big if smallest is None or big.size < smallest.size else smallest
+            continue
         _check_format_limits(table, options.source)
         data = encode_table(table)
-        if best is None or len(data) < len(best[1]):
+        if cap is not None and len(data) > cap:
+            if smallest is None or len(data) < smallest.size:
+                smallest = TooBig(len(data), None)
+        elif best is None or len(data) < len(best[1]):
             best = (table, data)
+    if best is None:
+        assert smallest is not None
+        raise smallest
     table, data = best
     return self_check(table, data, targets, tol_rate, scale, options)
+
+
+# Fit both wheels into a table; with a capacity, stop (TooBig) as soon as the segments fitted
+# so far need more bytes than it leaves (the right stream needs at least one byte); a stream
+# past the format's 65535 bytes stops the same way and is refused at once.
+def _fit_table(
+    header: TableHeader,
+    targets: dict[str, np.ndarray],
+    spec: FitSpec,
+    cap: int | None,
+    source: str,
+    on_tick,
+) -> Table:
+    room = None if cap is None else cap - MIN_TABLE_BYTES
+    streams: list[tuple[Segment, ...]] = []
+    used = 0
+    for w, side in enumerate(SIDES):
+        budget = STREAM_LIMIT if room is None else min(STREAM_LIMIT, room - used - (1 - w))
+
+        def heard(tick: int, ticks: int, wheel: int = w) -> None:
+            on_tick(wheel, tick, ticks)
+
+        try:
+            segs = tuple(fit_wheel(targets[side], spec, budget, heard))
+        except OverBudget as over:
+            if budget == STREAM_LIMIT:
+                raise InputError(
+                    source,
+                    "table",
+                    f"the {side} wheel needs more than {STREAM_LIMIT} bytes (found "
+                    f"{over.tick} ticks in), over the format's 65535: loosen the tolerance "
+                    f"or shorten the mission",
+                ) from None
+            raise TooBig(MIN_TABLE_BYTES + used + over.size + (1 - w), over.tick) from None
+        used += sum(segment_size(s.kind, s.ticks, s.slope, s.curve) for s in segs)
+        streams.append(segs)
+    return Table(header, streams[0], streams[1])
+
+
+# The fit's progress callback for shift pair k of `shifts` (silent unless `step`).
+def _shown(step: bool, k: int, shifts: list[tuple[int, int]]):
+    def on_tick(wheel: int, tick: int, ticks: int) -> None:
+        if step:
+            done = (2 * k + wheel + tick / ticks) / (2 * len(shifts))
+            progress.report(
+                "compiling", done, f"{SIDES[wheel]} wheel, payload scale {k + 1} of {len(shifts)}"
+            )
+
+    return on_tick
 
 
 # Refuse a table whose segment counts or stream lengths do not fit the header's u16 fields.
@@ -274,6 +366,28 @@ def self_check(
     return CompileResult(table, data, mmps, every, ends, final)
 
 
+# The size of the table at these settings, or None when it cannot fit `cap` (the fit stops as
+# soon as that is certain); `step` (try, tries) places the call in the search for progress.
+def _size_within(
+    profile: Profile,
+    options: CompileOptions,
+    scale: Scale,
+    ticks: int,
+    targets: dict[str, np.ndarray],
+    tolerance_mps: float,
+    cap: int,
+    step: tuple[int, int],
+    pairs: tuple[tuple[int, int], ...] = SHIFT_PAIRS,
+) -> int | None:
+    progress.report(HINT_STEP, step[0] / step[1], f"try {step[0] + 1} of at most {step[1]}")
+    try:
+        return _compile_targets(
+            profile, options, scale, ticks, targets, tolerance_mps, pairs, cap
+        ).size_bytes
+    except TooBig:
+        return None
+
+
 # Hint when no tolerance helps: the smallest travel window that fits at the asked tolerance.
 def _fitting_window(
     profile: Profile,
@@ -284,14 +398,14 @@ def _fitting_window(
     cap: int,
     tried_mps: float,
 ) -> str:
-    for window in TRY_WINDOWS_COUNTS:
+    for n, window in enumerate(TRY_WINDOWS_COUNTS):
         if window <= options.travel_window_counts:
             continue
         wider = replace(options, travel_window_counts=window)
-        size = _compile_targets(
-            profile, wider, scale, ticks, targets, options.tolerance_mps
-        ).size_bytes
-        if size <= cap:
+        size = _size_within(
+            profile, wider, scale, ticks, targets, options.tolerance_mps, cap, (6 + n, 10)
+        )
+        if size is not None:
             return (
                 f"no tolerance up to {tried_mps * 1000:g} mm/s fits, but --travel-window "
                 f"{window:g} (counts) would ({size} bytes)"
@@ -304,6 +418,7 @@ def _fitting_window(
 
 # Hint for an over-capacity table: the smallest tolerance (found by bisection) that fits.
 # The search fits with one pair of scales (fast); the hint is then checked with all of them.
+# Every try stops as soon as its table is certain not to fit (TooBig).
 def _fitting_tolerance(
     profile: Profile,
     options: CompileOptions,
@@ -312,29 +427,31 @@ def _fitting_tolerance(
     targets: dict[str, np.ndarray],
     cap: int,
 ) -> str:
-    def size_at(tolerance_mps: float) -> int:
-        return _compile_targets(
-            profile, options, scale, ticks, targets, tolerance_mps, SHIFT_PAIRS[:1]
-        ).size_bytes
+    tries = 15
+
+    def size_at(tolerance_mps: float, n: int) -> int | None:
+        return _size_within(
+            profile, options, scale, ticks, targets, tolerance_mps, cap, (n, tries), SHIFT_PAIRS[:1]
+        )
 
     lo, hi = options.tolerance_mps, options.tolerance_mps
     size = None
-    for _ in range(6):
+    for n in range(6):
         hi *= 2
-        size = size_at(hi)
-        if size <= cap:
+        size = size_at(hi, n)
+        if size is not None:
             break
     else:
         return _fitting_window(profile, options, scale, ticks, targets, cap, hi)
-    for _ in range(8):
+    for n in range(8):
         mid = math.sqrt(lo * hi)
-        mid_size = size_at(mid)
-        if mid_size <= cap:
+        mid_size = size_at(mid, 6 + n)
+        if mid_size is not None:
             hi, size = mid, mid_size
         else:
             lo = mid
     mmps = math.ceil(hi * 1e5) / 100
-    rounded = _compile_targets(profile, options, scale, ticks, targets, mmps / 1000).size_bytes
-    if rounded <= cap:
+    rounded = _size_within(profile, options, scale, ticks, targets, mmps / 1000, cap, (14, tries))
+    if rounded is not None:
         return f"--tolerance {mmps:g} (mm/s) would fit ({rounded} bytes)"
     return f"--tolerance {hi * 1000:.4g} (mm/s) would fit ({size} bytes)"

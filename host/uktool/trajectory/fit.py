@@ -13,6 +13,7 @@ interval, and the segment may last as long as the running intersection holds an 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -71,16 +72,38 @@ class _Poly:
         return _Poly(i, t2, t2 * (i + 2) / 3)
 
 
+class OverBudget(Exception):
+    """The segments fitted so far already take more bytes than the budget (the fit stops)."""
+
+    def __init__(self, size: int, tick: int):
+        super().__init__(f"{size} bytes by tick {tick}")
+        self.size, self.tick = size, tick
+
+
 # Fit one wheel: the list of segments whose replay follows `p` within the spec's tolerances.
-def fit_wheel(p: np.ndarray, spec: FitSpec) -> list[Segment]:
+# The fit is greedy and never takes a segment back, so the bytes of the segments emitted so far
+# are a lower bound of the wheel's stream: past `budget` bytes it stops with OverBudget.
+# `on_tick(tick, ticks)` hears how far it has come every 64 segments.
+def fit_wheel(
+    p: np.ndarray,
+    spec: FitSpec,
+    budget: int | None = None,
+    on_tick: Callable[[int, int], None] | None = None,
+) -> list[Segment]:
     rates = np.diff(p)
     poly = _Poly.make(len(rates))
     st = WheelState()
     segments: list[Segment] = []
+    size = 0
     while st.tick < len(rates):
         seg = _best_segment(st, p, rates, spec, poly)
         segments.append(seg)
         st = _after(st, seg, spec)
+        size += segment_size(seg.kind, seg.ticks, seg.slope, seg.curve)
+        if budget is not None and size > budget:
+            raise OverBudget(size, st.tick)
+        if on_tick is not None and not len(segments) % 64:
+            on_tick(st.tick, len(rates))
     return segments
 
 
