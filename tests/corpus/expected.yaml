@@ -63,6 +63,42 @@ missions:
   huge_duration.yaml:
     exit: 2
     message: "huge_duration.yaml: duration: gives a 1e+09 s run, more than the 3600 s a mission may last, got 1e+09"
+  alias_bomb.yaml:
+    exit: 2
+    message: "alias_bomb.yaml: notes.a5: line 23: expands (each alias counted as a copy) to 597871 values, over the 100000 a mission may hold"
+  unknown_field_long_value.yaml:
+    exit: 2
+    message: "unknown_field_long_value.yaml: notes: unknown field (value {'a0': ['lol', 'lol', 'lol', 'lol', 'lol', 'lol', 'lol', 'lol', 'lol'], 'a1': [['lol', 'lol', 'lol', 'lol', 'lol', 'lol', 'lol', 'lol', 'lol'], ['lol', 'lol', 'lol', 'lol', 'lol', 'lol', 'lol', 'lol'…)"
+  recursive_alias.yaml:
+    exit: 2
+    message: "recursive_alias.yaml: notes[1]: line 16: an alias refers to itself"
+  nan_in_points.yaml:
+    exit: 2
+    message: "nan_in_points.yaml: path.points[1]: must be finite numbers within ±1e+06 m, got [nan, -0.2]"
+  huge_counts_per_rev.yaml:
+    exit: 2
+    message: "huge_counts_per_rev.yaml: robot.counts_per_rev: must be an integer in [1, 65535] (the device parameter and the table's u16), got 1000000"
+  inf_speed.yaml:
+    exit: 2
+    message: "inf_speed.yaml: speed.speed: must be a finite number > 0 and within ±100 m/s, got inf"
+  huge_track_width.yaml:
+    exit: 2
+    message: "huge_track_width.yaml: robot.track_width: must be in [1e-06, 4294.967295] m (the table stores it in whole µm as a u32), got 5000"
+  huge_centre.yaml:
+    exit: 2
+    message: "huge_centre.yaml: path.centre: must be finite numbers within ±1e+06 m, got [1e+300, 0.0]"
+  controller_out_of_range.yaml:
+    exit: 2
+    message: "controller_out_of_range.yaml: controller.kx: must be in [0, 64] PWM per count, got 1000"
+  control_rate_not_whole_us.yaml:
+    exit: 2
+    message: "control_rate_not_whole_us.yaml: control.rate: must be a whole number of µs per tick (1e6 / rate), got 3000 Hz"
+  too_many_waypoints.yaml:
+    exit: 2
+    message: "too_many_waypoints.yaml: path.points: must be at most 1000 points (planning takes about 70 ms a point), got 1001 points"
+  too_many_samples.yaml:
+    exit: 2
+    message: "too_many_samples.yaml: duration: gives a 3600 s run of 3.6e+06 samples at sample_rate 1000 Hz, more than the 500000 a mission may hold (lower sample_rate), got 3600"
 tables:
   empty.ukt:
     exit: 2

@@ -5,6 +5,7 @@ Commands call these functions; all device I/O goes through uktool.device.session
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,12 +27,14 @@ class PreparedTable:
 
     data: bytes
     source: str  # the file given on the command line
-    mission: object | None  # the Mission when compiled from one
+    mission: Mission | None  # the Mission when compiled from one
     period_us: int
     counts_per_rev: int
     wheel_radius_m: float
     track_width_m: float
     device_params: dict[str, int]  # raw parameter values to set before running
+    source_sha256: str | None = None  # of the file's bytes, from the one read that prepared it
+    profile: Profile | None = None  # the plan a mission's table was compiled from
 
     @property
     def crc32(self) -> int:
@@ -58,6 +61,7 @@ def prepare_table(
             h.wheel_radius_um * 1e-6,
             h.track_width_um * 1e-6,
             {},
+            hashlib.sha256(data).hexdigest(),
         )
     from uktool.mission.load import load_mission
 
@@ -84,11 +88,22 @@ def prepare_mission(
         capacity_bytes=capacity_bytes,
         source=m.source,
     )
-    result = compile_profile(profile if profile is not None else plan(m), options)
+    if profile is None:
+        profile = plan(m)
+    result = compile_profile(profile, options)
     r = m.robot
     params.setdefault("counts_per_rev", r.counts_per_rev)
     return PreparedTable(
-        result.data, path, m, period_us, r.counts_per_rev, r.wheel_radius_m, r.track_width_m, params
+        result.data,
+        path,
+        m,
+        period_us,
+        r.counts_per_rev,
+        r.wheel_radius_m,
+        r.track_width_m,
+        params,
+        m.sha256 or None,
+        profile,
     )
 
 
@@ -121,8 +136,10 @@ def check_fits(prepared: PreparedTable, dev: Device, tolerance_mmps: float | Non
     # the most the device takes: beside the stored table, or in its place (upload --replace)
     most = Capacity(info.table_capacity_bytes, dev.status().table_len).most_bytes
     if len(prepared.data) > most:
-        if prepared.mission is not None:  # recompile against the capacity for the hint
-            prepare_table(prepared.source, tolerance_mmps, most)
+        if prepared.mission is not None:  # recompile (not replan) against it for the hint
+            prepare_mission(
+                prepared.mission, prepared.source, prepared.profile, tolerance_mmps, most
+            )
         raise DeviceError(
             f"{prepared.source}: table of {len(prepared.data)} bytes exceeds "
             f"{dev.port}'s capacity of {most} bytes"

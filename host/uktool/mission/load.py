@@ -6,6 +6,7 @@ documented field by field in docs/mission-format.md.
 
 from __future__ import annotations
 
+import hashlib
 import math
 from pathlib import Path
 from typing import Any, Literal, NoReturn, overload
@@ -13,6 +14,10 @@ from typing import Any, Literal, NoReturn, overload
 from uktool.errors import InputError
 from uktool.mission.model import (
     CLOSED_KINDS,
+    MAX_DURATION_S,
+    MAX_SAMPLES,
+    MAX_TICKS,
+    MAX_WAYPOINTS,
     MODELS,
     PATH_KINDS,
     SOLVER_METHODS,
@@ -26,7 +31,20 @@ from uktool.mission.model import (
     Table,
 )
 from uktool.mission.robot import read_robot_file
-from uktool.mission.source import read_yaml, show
+from uktool.mission.source import parse_yaml, read_bytes, show
+from uktool.wire.params import SPECS, controller_to_raw
+
+NAME_LIMIT = 200  # characters of a mission name (it goes into run logs and reports)
+# Numbers a table header holds (protocol/trajectory.md §2): track width and wheel radius as u32
+# micrometres (>= 1 after rounding), the control period as u32 µs in 100..1,000,000. The encoder
+# resolution is the device parameter's range (a u16 in the header too).
+UM_RANGE_M = (1e-6, (2**32 - 1) / 1e6)
+CONTROL_RATE_RANGE_HZ = (1.0, 10_000.0)
+CPR_SPEC = SPECS["counts_per_rev"]
+# The largest magnitude of any number in these units: far beyond any robot (a path 1,000 km
+# across, 100 m/s), small enough that planning stays finite (1e308 overflows the path and speed
+# arithmetic) and float steps stay far below a count.
+UNIT_LIMITS = {"m": 1e6, "rad": 1e6, "m/s": 100.0, "m/s^2": 1000.0, "kg": 1e6, "kg·m²": 1e6}
 
 
 class _Section:
@@ -108,9 +126,22 @@ class _Section:
                 f"must be a number{' in ' + unit if unit else ''}, got {show(value)}"
                 f"{_number_hint(value)}",
             )
-        value = float(value)
+        value = _as_float(value)
+        within = UNIT_LIMITS.get(unit)
         if not math.isfinite(value):
-            self.fail(key, f"must be finite, got {value}")
+            allowed = [
+                f"> {gt:g}" if gt is not None else "",
+                f">= {ge:g}" if ge is not None else "",
+            ]
+            allowed += [f"<= {le:g}" if le is not None else ""]
+            allowed += [f"within ±{within:g}" if within is not None else ""]
+            text = " and ".join(a for a in allowed if a)
+            self.fail(
+                key,
+                f"must be a finite number{' ' + text if text else ''}{_unit(unit)}, got {value}",
+            )
+        if within is not None and abs(value) > within:
+            self.fail(key, f"must be within ±{within:g}{_unit(unit)}, got {value:g}")
         if gt is not None and not value > gt:
             self.fail(key, f"must be > {gt:g}{_unit(unit)}, got {value:g}")
         if ge is not None and not value >= ge:
@@ -119,11 +150,26 @@ class _Section:
             self.fail(key, f"must be <= {le:g}{_unit(unit)}, got {value:g}")
         return value
 
-    # A positive integer.
-    def integer(self, key: str, default: int, minimum: int = 1) -> int:
+    # An integer of at least `minimum` (and at most `maximum`; `why` says where that comes from).
+    def integer(
+        self, key: str, default: int, minimum: int = 1, maximum: int | None = None, why: str = ""
+    ) -> int:
         value = self.raw(key, default)
         if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
             self.fail(key, f"must be an integer >= {minimum}, got {show(value)}")
+        if maximum is not None and value > maximum:
+            self.fail(key, f"must be an integer in [{minimum}, {maximum}]{why}, got {show(value)}")
+        return value
+
+    # A length that a table header stores in whole micrometres as a u32 (trajectory.md §2).
+    def micrometres(self, key, default=None, required=False):
+        value = self.number(key, default, unit="m", gt=0, required=required)
+        if value is not None and not UM_RANGE_M[0] <= value <= UM_RANGE_M[1]:
+            self.fail(
+                key,
+                f"must be in [{UM_RANGE_M[0]:g}, {UM_RANGE_M[1]:.10g}] m (the table stores it in "
+                f"whole µm as a u32), got {value:g}",
+            )
         return value
 
     # One of a fixed set of words.
@@ -140,8 +186,8 @@ class _Section:
             self.fail(key, f"must be true or false, got {show(value)}")
         return value
 
-    # A list of `length` numbers (any length when length is None); None only when absent and not
-    # required and there is no default.
+    # A list of `length` numbers (any length when length is None), each within ±`within`; None
+    # only when absent and not required and there is no default.
     @overload
     def vector(
         self,
@@ -150,6 +196,7 @@ class _Section:
         length: int | None = None,
         unit: str = "",
         required: bool = False,
+        within: float | None = None,
     ) -> tuple[float, ...]: ...
     @overload
     def vector(
@@ -160,6 +207,7 @@ class _Section:
         unit: str = "",
         *,
         required: Literal[True],
+        within: float | None = None,
     ) -> tuple[float, ...]: ...
     def vector(
         self,
@@ -168,6 +216,7 @@ class _Section:
         length: int | None = None,
         unit: str = "",
         required: bool = False,
+        within: float | None = None,
     ) -> tuple[float, ...] | None:
         value = self.raw(key, default, required)
         if value is None:
@@ -176,8 +225,11 @@ class _Section:
         if not ok or any(isinstance(v, bool) or not isinstance(v, int | float) for v in value):
             what = f"a list of {length} numbers" if length else "a list of numbers"
             self.fail(key, f"must be {what}{_unit(unit)}, got {show(value)}")
-        if not all(math.isfinite(v) for v in value):
-            self.fail(key, f"must be finite, got {show(value)}")
+        within = within if within is not None else UNIT_LIMITS.get(unit)
+        finite = all(math.isfinite(_as_float(v)) for v in value)
+        if not finite or (within is not None and any(abs(v) > within for v in value)):
+            limit = f" within ±{within:g}{_unit(unit)}" if within is not None else ""
+            self.fail(key, f"must be finite numbers{limit}, got {show(value)}")
         return tuple(float(v) for v in value)
 
     # Two numbers (a point, a pair of masses): `default` when absent, required when it is None.
@@ -215,6 +267,14 @@ def _number_hint(value: Any) -> str:
     )
 
 
+# A YAML number as a float (an integer too large for one becomes ±inf, refused as not finite).
+def _as_float(value: int | float) -> float:
+    try:
+        return float(value)
+    except OverflowError:
+        return math.inf if value > 0 else -math.inf
+
+
 # " m" style suffix for messages.
 def _unit(unit: str) -> str:
     return f" {unit}" if unit else ""
@@ -225,9 +285,15 @@ def _robot(sec: _Section) -> Robot:
     model = sec.choice("model", MODELS)
     common: dict[str, Any] = dict(  # the keyword arguments both robot models take
         model=model,
-        track_width_m=sec.number("track_width", unit="m", gt=0, required=True),
-        wheel_radius_m=sec.number("wheel_radius", 0.0325, unit="m", gt=0),
-        counts_per_rev=sec.integer("counts_per_rev", 1440),
+        track_width_m=sec.micrometres("track_width", required=True),
+        wheel_radius_m=sec.micrometres("wheel_radius", 0.0325),
+        counts_per_rev=sec.integer(
+            "counts_per_rev",
+            1440,
+            CPR_SPEC.raw_min,
+            CPR_SPEC.raw_max,
+            " (the device parameter and the table's u16)",
+        ),
         max_wheel_speed_mps=sec.number("max_wheel_speed", 0.5, unit="m/s", gt=0),
         max_wheel_accel_mps2=sec.number("max_wheel_accel", 1.0, unit="m/s^2", gt=0),
     )
@@ -303,11 +369,24 @@ def _waypoints(sec: _Section) -> PathSpec:
     raw = sec.raw("points", required=True)
     if not isinstance(raw, list) or len(raw) < 3:
         sec.fail("points", f"must be a list of at least 3 [x, y] points in m, got {show(raw)}")
+    if len(raw) > MAX_WAYPOINTS:
+        sec.fail(
+            "points",
+            f"must be at most {MAX_WAYPOINTS} points (planning takes about 70 ms a point), "
+            f"got {len(raw)} points",
+        )
     points = []
     for i, p in enumerate(raw):
         ok = isinstance(p, list) and len(p) == 2
         if not ok or any(isinstance(v, bool) or not isinstance(v, int | float) for v in p):
             sec.fail(f"points[{i}]", f"must be [x, y] in m, got {show(p)}")
+        if not all(math.isfinite(_as_float(v)) for v in p) or any(
+            abs(v) > UNIT_LIMITS["m"] for v in p
+        ):
+            sec.fail(
+                f"points[{i}]",
+                f"must be finite numbers within ±{UNIT_LIMITS['m']:g} m, got {show(p)}",
+            )
         points.append((float(p[0]), float(p[1])))
     for i in range(1, len(points)):
         if math.dist(points[i], points[i - 1]) < 1e-6:
@@ -334,24 +413,29 @@ def _speed(sec: _Section, solved: bool) -> Speed:
 
 # Read the paper model's `initial_state` section.
 def _initial(sec: _Section) -> InitialState:
-    q = sec.vector("q", length=4, unit="(m, rad, m, rad)", required=True)
-    qd = sec.vector("qd", length=4, unit="(m/s, rad/s, m/s, rad/s)", required=True)
+    q = sec.vector("q", length=4, unit="(m, rad, m, rad)", required=True, within=UNIT_LIMITS["m"])
+    qd = sec.vector(
+        "qd", length=4, unit="(m/s, rad/s, m/s, rad/s)", required=True, within=UNIT_LIMITS["m/s"]
+    )
     if q[0] <= 0 or q[2] <= 0:
         sec.fail("q", f"radii r1 and r2 must be > 0 m, got {list(q)}")
     sec.finish()
     return InitialState(q, qd)
 
 
-# Read the optional `controller` mapping (device parameters, validated by the device later).
-def _controller(sec: _Section) -> dict[str, float | None]:
+# Read the optional `controller` mapping: device parameters by name, each checked against the
+# range the protocol gives it (uktool.wire.params), so that no value the device cannot hold
+# gets past loading.
+def _controller(sec: _Section) -> dict[str, float]:
     out: dict[str, float | None] = {}
     for key in list(sec.data):
         out[str(key)] = sec.number(str(key))
-    return out
+    controller_to_raw(out, sec.source)  # refuses a null, a non-number or an out-of-range value
+    return {k: v for k, v in out.items() if v is not None}
 
 
-# Parse and validate a mission already loaded from YAML.
-def parse_mission(data: Any, source: str) -> Mission:
+# Parse and validate a mission already loaded from YAML (`sha256`: of the bytes it came from).
+def parse_mission(data: Any, source: str, sha256: str = "") -> Mission:
     top = _Section(source, "", data)
     robot = _robot(top.section("robot", required=True))
     path = _path(top.section("path", required=True))
@@ -382,7 +466,7 @@ def parse_mission(data: Any, source: str) -> Mission:
         )
     mission = Mission(
         source=source,
-        name=str(top.raw("name", Path(source).stem)),
+        name=_name(top, Path(source).stem),
         robot=robot,
         path=path,
         speed=speed,
@@ -394,9 +478,55 @@ def parse_mission(data: Any, source: str) -> Mission:
         control=_control(top.section("control")),
         table=_table(top.section("table")),
         controller=_controller(top.section("controller")),
+        sha256=sha256,
     )
     top.finish()
+    if duration is not None:  # a run solved from laps is checked once its length is known
+        check_run_length(mission, duration)
     return mission
+
+
+# Refuse a run longer than MAX_DURATION_S, or with more than MAX_SAMPLES profile samples or
+# MAX_TICKS control ticks, naming the field that set its length (`duration`, or `laps` when the
+# duration was solved from them).
+def check_run_length(mission: Mission, duration: float) -> None:
+    field = "duration" if mission.duration_s is not None else "laps"
+    value = mission.duration_s if mission.duration_s is not None else mission.laps
+    if duration > MAX_DURATION_S:
+        mission_fail(
+            mission,
+            field,
+            f"gives a {duration:.4g} s run, more than the {MAX_DURATION_S:g} s a mission may "
+            f"last, got {value:g}",
+        )
+    for what, rate, most, key in (
+        ("samples", mission.sample_rate_hz, MAX_SAMPLES, "sample_rate"),
+        ("control ticks", mission.control.rate_hz, MAX_TICKS, "control.rate"),
+    ):
+        count = duration * rate
+        if count > most:
+            mission_fail(
+                mission,
+                field,
+                f"gives a {duration:.4g} s run of {count:.4g} {what} at {key} {rate:g} Hz, "
+                f"more than the {most} a mission may hold (lower {key}), got {value:g}",
+            )
+
+
+# Raise an InputError about a field of a loaded mission.
+def mission_fail(mission: Mission, field: str, problem: str) -> None:
+    raise InputError(mission.source, field, problem)
+
+
+# The mission's name: text (or a number) of at most NAME_LIMIT characters.
+def _name(sec: _Section, default: str) -> str:
+    value = sec.raw("name", default)
+    if isinstance(value, bool) or not isinstance(value, str | int | float):
+        sec.fail("name", f"must be text, got {show(value)}")
+    text = str(value) if not isinstance(value, int) or value.bit_length() < 1000 else ""
+    if not text or len(text) > NAME_LIMIT:
+        sec.fail("name", f"must be 1 to {NAME_LIMIT} characters, got {show(value)}")
+    return text
 
 
 # Read the `solver` section.
@@ -419,7 +549,16 @@ def _solver(sec: _Section) -> Solver:
 
 # Read the `control` section.
 def _control(sec: _Section) -> Control:
-    out = Control(rate_hz=sec.number("rate", 100.0, unit="Hz", gt=0, le=10000))
+    lo, hi = CONTROL_RATE_RANGE_HZ
+    rate = sec.number("rate", 100.0, unit="Hz", gt=0)
+    if not lo <= rate <= hi:
+        sec.fail(
+            "rate",
+            f"must be in [{lo:g}, {hi:g}] Hz (a control period of 100..1000000 µs), got {rate:g}",
+        )
+    if abs(round(1e6 / rate) * rate - 1e6) > 1.0:
+        sec.fail("rate", f"must be a whole number of µs per tick (1e6 / rate), got {rate:g} Hz")
+    out = Control(rate_hz=rate)
     sec.finish()
     return out
 
@@ -451,7 +590,7 @@ def resolve_includes(data: Any, path: Path, source: str) -> Any:
         field = "include" if single else f"include[{i}]"
         inc = path.parent / name
         if not inc.is_file():
-            raise InputError(source, field, f"no such file {name!r} (next to {source})")
+            raise InputError(source, field, f"no such file {show(name)} (next to {source})")
         for key, section in read_robot_file(inc, inc.name).items():
             included[key] = {**included.get(key, {}), **section}
     merged = {k: v for k, v in data.items() if k != "include"}
@@ -462,9 +601,11 @@ def resolve_includes(data: Any, path: Path, source: str) -> Any:
     return merged
 
 
-# Load and validate a mission file (with its included robot files).
+# Load and validate a mission file (with its included robot files). The file is read once: the
+# Mission's sha256 is of the very bytes that were parsed, whatever happens to the file later.
 def load_mission(path: str | Path) -> Mission:
     path = Path(path)
     source = path.name
-    data = resolve_includes(read_yaml(path, source), path, source)
-    return parse_mission(data, source)
+    raw = read_bytes(path, source)
+    data = resolve_includes(parse_yaml(raw, source), path, source)
+    return parse_mission(data, source, hashlib.sha256(raw).hexdigest())
