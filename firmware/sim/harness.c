@@ -224,7 +224,8 @@ static void report(int to_stderr)
         "  \"own_mean_cycles\": %.3f, \"own_max_cycles\": %llu},\n"
         " \"eeprom_writes\": %llu, \"resets\": %llu, \"stop_reason\": \"%s\",\n"
         " \"uart\": {\"to_mcu_bytes\": %llu, \"from_mcu_bytes\": %llu, \"dropped_bytes\": %llu, "
-        "\"connections\": %u,\n  \"to_mcu_first_cycle\": %llu, \"to_mcu_last_cycle\": %llu, "
+        "\"connections\": %u, \"refused\": %u,\n  \"to_mcu_first_cycle\": %llu, "
+        "\"to_mcu_last_cycle\": %llu, "
         "\"from_mcu_first_cycle\": %llu, \"from_mcu_last_cycle\": %llu}}\n",
         sim_s, (unsigned long long)g_avr->cycle, wall, ratio, (unsigned long long)t.count, mean,
         (unsigned long long)t.max_cycles, (unsigned long long)t.min_cycles, share,
@@ -232,8 +233,9 @@ static void report(int to_stderr)
         (unsigned long long)t.max_own_cycles, (unsigned long long)g_eeprom_writes,
         (unsigned long long)g_resets, g_stop_reason, (unsigned long long)u.to_mcu_bytes,
         (unsigned long long)u.from_mcu_bytes, (unsigned long long)u.dropped_bytes, u.connections,
-        (unsigned long long)u.to_mcu_first_cycle, (unsigned long long)u.to_mcu_last_cycle,
-        (unsigned long long)u.from_mcu_first_cycle, (unsigned long long)u.from_mcu_last_cycle);
+        u.refused, (unsigned long long)u.to_mcu_first_cycle,
+        (unsigned long long)u.to_mcu_last_cycle, (unsigned long long)u.from_mcu_first_cycle,
+        (unsigned long long)u.from_mcu_last_cycle);
     fclose(f);
     rename(tmp, g_opt.stats_path);
 }

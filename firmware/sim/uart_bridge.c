@@ -8,6 +8,7 @@
 #include <fcntl.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
+#include <poll.h>
 #include <pty.h>
 #include <simavr/avr_uart.h>
 #include <stdio.h>
@@ -21,6 +22,12 @@
 #define UK_FROM_MCU_CAP 65536
 #define UK_UCSR0B 0xC1
 #define UK_RXEN0_MASK 0x10
+#define UK_REFUSED_MAX 4
+#define UK_REFUSED_POLLS 10000 /* 1 s of simulated time at UK_UART_POLL_US */
+
+/* What a second client reads before its connection is closed (host/uktool/device/ports.py
+ * shows it); nothing it sends is ever given to the MCU. */
+static const char UK_BUSY_MESSAGE[] = "busy: another client is connected\n";
 
 static avr_t *g_avr;
 static avr_irq_t *g_input_irq;
@@ -32,6 +39,11 @@ static uint8_t g_from_mcu[UK_FROM_MCU_CAP];
 static size_t g_from_mcu_len;
 static uk_uart_stats g_stats;
 static FILE *g_log;
+/* Refused connections, kept until they hang up (or 1 s) so that closing them with unread bytes
+ * does not reset the connection before the client has read the busy message. */
+static int g_refused_fd[UK_REFUSED_MAX] = {-1, -1, -1, -1};
+static uint32_t g_refused_polls[UK_REFUSED_MAX];
+static int g_refused_spoke[UK_REFUSED_MAX]; /* busy said again after its first bytes */
 
 /* Firmware wrote a byte: queue it for the client (or count it lost when nobody listens). */
 static void on_output(avr_irq_t *irq, uint32_t value, void *param)
@@ -94,17 +106,78 @@ static void drop_client(void)
     g_from_mcu_len = 0;
 }
 
-/* Accept a waiting TCP client when none is connected. */
+/* True when the TCP client has hung up (its end is closed), whatever it left unread. */
+static int client_gone(void)
+{
+    struct pollfd p = {g_client_fd, POLLRDHUP, 0};
+    return poll(&p, 1, 0) > 0 && (p.revents & (POLLRDHUP | POLLHUP | POLLERR)) != 0;
+}
+
+/* Tell a second client that the robot is taken and keep it until it goes (never read for the
+ * MCU), so that closing it with unread bytes does not reset the connection before it reads. */
+static void refuse_client(int fd)
+{
+    set_nonblocking(fd);
+    ssize_t n = write(fd, UK_BUSY_MESSAGE, sizeof UK_BUSY_MESSAGE - 1);
+    (void)n;
+    g_stats.refused++;
+    int slot = 0;
+    for (int i = 0; i < UK_REFUSED_MAX; ++i) {
+        if (g_refused_fd[i] < 0) {
+            slot = i;
+            break;
+        }
+        if (g_refused_polls[i] > g_refused_polls[slot]) slot = i;
+    }
+    if (g_refused_fd[slot] >= 0) close(g_refused_fd[slot]);
+    g_refused_fd[slot] = fd;
+    g_refused_polls[slot] = 0;
+    g_refused_spoke[slot] = 0;
+}
+
+/* Discard what refused clients send. On their first bytes say busy again and end the sending
+ * side (a pyserial socket discards what arrived before its open() returned); close each once it
+ * hangs up or after UK_REFUSED_POLLS. */
+static void reap_refused(void)
+{
+    uint8_t sink[256];
+    for (int i = 0; i < UK_REFUSED_MAX; ++i) {
+        if (g_refused_fd[i] < 0) continue;
+        ssize_t n = read(g_refused_fd[i], sink, sizeof sink);
+        if (n > 0 && !g_refused_spoke[i]) {
+            ssize_t w = write(g_refused_fd[i], UK_BUSY_MESSAGE, sizeof UK_BUSY_MESSAGE - 1);
+            (void)w;
+            shutdown(g_refused_fd[i], SHUT_WR);
+            g_refused_spoke[i] = 1;
+        }
+        int gone = n == 0 || (n < 0 && errno != EAGAIN && errno != EINTR);
+        if (gone || ++g_refused_polls[i] >= UK_REFUSED_POLLS) {
+            close(g_refused_fd[i]);
+            g_refused_fd[i] = -1;
+        }
+    }
+}
+
+/* Accept every waiting TCP client: the first one is served; while it is connected any other is
+ * refused at once with UK_BUSY_MESSAGE. A client that has hung up is dropped first (its unread
+ * bytes with it), so a reconnect right after a close is served. */
 static void accept_client(void)
 {
-    if (g_listen_fd < 0 || g_client_fd >= 0) return;
-    int fd = accept(g_listen_fd, NULL, NULL);
-    if (fd < 0) return;
-    int one = 1;
-    setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof(one));
-    set_nonblocking(fd);
-    g_client_fd = fd;
-    g_stats.connections++;
+    if (g_listen_fd < 0) return;
+    for (;;) {
+        int fd = accept(g_listen_fd, NULL, NULL);
+        if (fd < 0) return;
+        if (g_client_fd >= 0 && client_gone()) drop_client();
+        if (g_client_fd >= 0) {
+            refuse_client(fd);
+            continue;
+        }
+        int one = 1;
+        setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof(one));
+        set_nonblocking(fd);
+        g_client_fd = fd;
+        g_stats.connections++;
+    }
 }
 
 /* Send what the firmware produced; keep the rest when the client is slow. */
@@ -153,6 +226,7 @@ static avr_cycle_count_t poll_timer(avr_t *avr, avr_cycle_count_t when, void *pa
 {
     (void)param;
     accept_client();
+    reap_refused();
     flush_to_client();
     read_from_client();
     push_to_mcu();
@@ -171,7 +245,7 @@ static int open_tcp(int port, char *url, size_t n)
     addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
     addr.sin_port = htons((uint16_t)port);
     if (bind(g_listen_fd, (struct sockaddr *)&addr, sizeof(addr)) != 0 ||
-        listen(g_listen_fd, 1) != 0) {
+        listen(g_listen_fd, 8) != 0) {
         fprintf(stderr, "uk_sim: cannot listen on 127.0.0.1:%d: %s\n", port, strerror(errno));
         return -1;
     }
@@ -240,6 +314,10 @@ void uk_uart_close(void)
     if (g_listen_fd >= 0) close(g_listen_fd);
     if (g_pty_master >= 0) close(g_pty_master);
     if (g_pty_slave >= 0) close(g_pty_slave);
+    for (int i = 0; i < UK_REFUSED_MAX; ++i) {
+        if (g_refused_fd[i] >= 0) close(g_refused_fd[i]);
+        g_refused_fd[i] = -1;
+    }
     g_client_fd = g_listen_fd = g_pty_master = g_pty_slave = -1;
 }
 

@@ -15,6 +15,7 @@ typedef struct uk_uart_stats {
     uint64_t from_mcu_bytes; /* firmware -> host (delivered to a client) */
     uint64_t dropped_bytes;  /* firmware -> host with no client, or host not reading */
     uint32_t connections;
+    uint32_t refused; /* connections refused because another client was connected */
     uint64_t to_mcu_first_cycle, to_mcu_last_cycle;     /* when the first/last byte was handed in */
     uint64_t from_mcu_first_cycle, from_mcu_last_cycle; /* when the firmware wrote the first/last */
 } uk_uart_stats;

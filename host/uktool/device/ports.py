@@ -94,6 +94,50 @@ def open_stream(port: str, baud: int = BAUD) -> Any:
     if URL_HANDLER_PACKAGE not in serial.protocol_handler_packages:
         serial.protocol_handler_packages.append(URL_HANDLER_PACKAGE)
     try:
-        return serial.serial_for_url(port, baudrate=baud, timeout=0.002, write_timeout=2.0)
+        stream = serial.serial_for_url(port, baudrate=baud, timeout=0.002, write_timeout=2.0)
     except (serial.SerialException, ValueError) as exc:
         raise DeviceError(f"cannot open {port}: {exc}") from None
+    return BusyCheck(stream, port) if port.lower().startswith("socket://") else stream
+
+
+# A simulator's TCP server (uk_sim, `uktool emulate`) that already has a client sends this line to
+# a second one and closes it (firmware/sim/uart_bridge.c, uktool/sim/server.py).
+BUSY_PREFIX = b"busy:"
+BUSY_LINE_MAX = 200
+
+
+class BusyCheck:
+    """A socket stream whose first bytes are checked for the server's busy line: a refused
+    connection raises DeviceError with that line instead of looking like a silent device."""
+
+    def __init__(self, stream: Any, port: str):
+        self._stream = stream
+        self._port = port
+        self._head = b""  # first bytes, held back while they may still be the busy line
+        self._decided = False
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._stream, name)
+
+    def reset_input_buffer(self) -> None:
+        """Discard received bytes, but not the busy line (it still raises)."""
+        while not self._decided and self._stream.in_waiting:
+            self.read(self._stream.in_waiting)
+        self._head = b""
+        self._stream.reset_input_buffer()
+
+    def read(self, size: int = 1) -> bytes:
+        """Bytes from the stream, once they cannot be the busy line (else DeviceError)."""
+        data = bytes(self._stream.read(size))
+        if self._decided:
+            return data
+        self._head += data
+        n = min(len(self._head), len(BUSY_PREFIX))
+        if self._head[:n] != BUSY_PREFIX[:n]:
+            self._decided = True
+            out, self._head = self._head, b""
+            return out
+        if n == len(BUSY_PREFIX) and (b"\n" in self._head or len(self._head) >= BUSY_LINE_MAX):
+            line = self._head.split(b"\n", 1)[0][:BUSY_LINE_MAX].decode("ascii", "replace")
+            raise DeviceError(f"{self._port}: {line.strip()} (close the other session first)")
+        return b""

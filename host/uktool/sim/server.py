@@ -3,7 +3,9 @@
 The device runs in real time (its simulated clock follows the wall clock) for as long as the
 server runs, whether or not a client is connected, like a robot on a bench: it keeps its state
 when a client disconnects, and bytes it sends while nobody listens are lost. One TCP client at a
-time; a second one is refused until the first has gone. The host side opens
+time: while it is connected a second one reads BUSY_MESSAGE and is closed, and nothing it sends
+reaches the device; a client that has hung up is dropped as soon as the next one connects (bytes
+it left unread with it), so a reconnect right after a close is served. The host side opens
 `socket://127.0.0.1:PORT` or the pty path with any pyserial client.
 """
 
@@ -20,6 +22,9 @@ from contextlib import suppress
 from uktool.sim.emulator import SimDevice
 
 POLL_S = 0.001
+# What a refused second client reads (host/uktool/device/ports.py shows it); same as uk_sim's.
+BUSY_MESSAGE = b"busy: another client is connected\n"
+REFUSED_LINGER_S = 1.0  # a refused connection is kept this long for the client to read the line
 
 
 class Endpoint:
@@ -48,36 +53,93 @@ class TcpEndpoint(Endpoint):
     """A listening socket on 127.0.0.1 (port 0 = any free port) and its single client."""
 
     def __init__(self, port: int, host: str = "127.0.0.1"):
-        self.listener = socket.create_server((host, port))
+        self.listener = socket.create_server((host, port), backlog=8)
         self.listener.setblocking(False)
         self.client: socket.socket | None = None
+        self.refused: dict[int, tuple[socket.socket, float]] = {}  # fd -> (socket, close time)
+        self.connections = 0
+        self.refusals = 0
         self.url = f"socket://{host}:{self.listener.getsockname()[1]}"
 
     def fds(self) -> list[int]:
-        """The listener and the client, if any."""
+        """The listener, the client (if any) and refused connections not yet closed."""
+        self._reap(time.monotonic())
         out = [self.listener.fileno()]
         if self.client is not None:
             out.append(self.client.fileno())
-        return out
+        return out + list(self.refused)
 
     def on_readable(self, fd: int) -> bytes:
         """Accept a client (refusing a second one) or read from the current one."""
         if fd == self.listener.fileno():
-            conn, _ = self.listener.accept()
-            if self.client is not None:
-                conn.close()
-            else:
-                conn.setblocking(False)
-                conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-                self.client = conn
+            self._accept()
             return b""
+        if fd in self.refused:
+            self._discard(fd)
+            return b""
+        if self.client is None or fd != self.client.fileno():
+            return b""  # a client dropped earlier in this round
         try:
-            data = self.client.recv(4096) if self.client else b""
+            data = self.client.recv(4096)
+        except (BlockingIOError, InterruptedError):
+            return b""  # readiness seen for a descriptor since reused by a new client
         except OSError:
             data = b""
         if not data:
             self._drop_client()
         return data
+
+    # Take every waiting connection: serve it if nobody (still) holds the robot, else refuse it.
+    def _accept(self) -> None:
+        while True:
+            try:
+                conn, _ = self.listener.accept()
+            except (BlockingIOError, InterruptedError):
+                return
+            if self.client is not None and _hung_up(self.client):
+                self._drop_client()
+            if self.client is not None:
+                self._refuse(conn)
+                continue
+            conn.setblocking(False)
+            conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            self.client = conn
+            self.connections += 1
+
+    # Tell a second client that the robot is taken; keep the socket (never read for the device)
+    # until it hangs up, so closing it with unread bytes does not reset the line before it reads.
+    def _refuse(self, conn: socket.socket) -> None:
+        self.refusals += 1
+        conn.setblocking(False)
+        with suppress(OSError):
+            conn.send(BUSY_MESSAGE)
+        self.refused[conn.fileno()] = (conn, time.monotonic() + REFUSED_LINGER_S)
+
+    # Throw away what a refused client sent. The first time, say busy again and end the sending
+    # side: a pyserial socket discards what arrived before its open() returned, so the line is
+    # repeated after the client has spoken. Close it once it hangs up.
+    def _discard(self, fd: int) -> None:
+        conn = self.refused[fd][0]
+        try:
+            data = conn.recv(4096)
+        except (BlockingIOError, InterruptedError):
+            return
+        except OSError:
+            data = b""
+        if data:
+            with suppress(OSError):
+                conn.send(BUSY_MESSAGE)
+                conn.shutdown(socket.SHUT_WR)
+        else:
+            del self.refused[fd]
+            conn.close()
+
+    # Close refused connections whose linger time has passed.
+    def _reap(self, now: float) -> None:
+        for fd, (conn, until) in list(self.refused.items()):
+            if now >= until:
+                del self.refused[fd]
+                conn.close()
 
     def send(self, data: bytes) -> None:
         """Send to the client; a client that cannot keep up or has gone is dropped."""
@@ -95,8 +157,9 @@ class TcpEndpoint(Endpoint):
         self.client = None
 
     def close(self) -> None:
-        """Close the client and the listener."""
+        """Close the client, refused connections and the listener."""
         self._drop_client()
+        self._reap(float("inf"))
         self.listener.close()
 
 
@@ -130,6 +193,13 @@ class PtyEndpoint(Endpoint):
         for fd in (self.master, self.slave):
             with suppress(OSError):
                 os.close(fd)
+
+
+# True when the peer of `conn` has closed its end (POLLRDHUP), whatever it left unread.
+def _hung_up(conn: socket.socket) -> bool:
+    poller = select.poll()
+    poller.register(conn.fileno(), select.POLLRDHUP | select.POLLHUP | select.POLLERR)
+    return bool(poller.poll(0))
 
 
 # Run the device against an endpoint until `should_stop()`; simulated time follows the wall clock.
