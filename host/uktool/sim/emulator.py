@@ -31,7 +31,7 @@ from uktool.sim import state as st
 from uktool.sim.controller import Gains, as_i32
 from uktool.sim.drive import Run, advance_plant, duty_of
 from uktool.sim.options import EmuOptions
-from uktool.sim.responder import Responder
+from uktool.sim.responder import BadLength, Responder
 from uktool.sim.uart import Line
 from uktool.trajectory.format import TableError, decode_table
 from uktool.trajectory.standstill import MIN_TABLE_BYTES
@@ -109,7 +109,7 @@ class SimDevice:
         self.state = S.READY if self.stored else S.IDLE
         self.boot_us = self.now_us
         self.next_tick_us = self.now_us + self.board.control_period_us
-        self.responder = Responder(self._handle)
+        self.responder = Responder(self._handle, length_after_state=True)
         self.ring: deque[int] = deque()
         self.watch = codec.Deframer()  # the ESTOP watch over ring bytes behind a waiting request
         self.watched = 0  # ring bytes the watch has read
@@ -320,7 +320,9 @@ class SimDevice:
         self._later.clear()
         self._flush_events()
 
-    # Execute one request in the current state; returns its reply message.
+    # Execute one request in the current state; returns its reply message. The order is the
+    # firmware's (device_dispatch.cpp execute): the state first (noop: ACK; refused: its NAK),
+    # then the payload length (BadLength: BAD_LENGTH), then the request itself.
     def _handle(self, msg: object) -> object:
         name = msg.NAME
         if isinstance(msg, g.Estop):
@@ -331,9 +333,12 @@ class SimDevice:
         outcome = g.LEGALITY[name][self.state]
         if outcome == "noop":
             return g.Ack()
-        reply = (
-            getattr(self, "_do_" + name.lower())(msg) if outcome == "ok" else g.Nak(E[outcome], 0)
-        )
+        if outcome != "ok":
+            reply: object = g.Nak(E[outcome], 0)
+        elif isinstance(msg, BadLength):
+            reply = g.Nak(E.BAD_LENGTH, 0)
+        else:
+            reply = getattr(self, "_do_" + name.lower())(msg)
         if isinstance(reply, int):
             reply = g.Nak(reply, 0)
         if isinstance(reply, g.Nak) and name.startswith("UPLOAD_"):

@@ -20,6 +20,17 @@ RESULT_MEMORY = 8  # results remembered for duplicates (spec: the last 8 request
 Handler = Callable[[Any], Any]
 
 
+@dataclass(frozen=True)
+class BadLength:
+    """A request whose payload length is outside its range (spec §3: the length is checked after
+    the state). A Responder made with `length_after_state=True` hands it to its handler, which
+    answers as for the request in the current state: noop → ACK, a state error → that NAK, and
+    BAD_LENGTH only where the request would be executed."""
+
+    TYPE: int
+    NAME: str
+
+
 @dataclass
 class ResponderStats:
     """Counters a device reports in STATUS (saturating on the device, plain ints here)."""
@@ -38,14 +49,17 @@ class Responder:
         *,
         protocol_version: int = g.PROTOCOL_VERSION,
         schema_hash: int = g.SCHEMA_HASH,
+        length_after_state: bool = False,
     ) -> None:
         self.handler = handler
+        self.length_after_state = length_after_state
         self.protocol_version = protocol_version
         self.schema_hash = schema_hash
         self.deframer = Deframer()
         self.session: bool | None = None  # None: no HELLO yet; False: last HELLO mismatched
         self.next_seq = 0
-        self._results: list[tuple[int, int] | None] = [None] * RESULT_MEMORY
+        # seq, result code, type and parameter id of the last RESULT_MEMORY new requests
+        self._results: list[tuple[int, int, int, int] | None] = [None] * RESULT_MEMORY
         self._gap_reported: int | None = None
         self._async_seq = 0
         self.stats = ResponderStats()
@@ -63,34 +77,52 @@ class Responder:
         self._async_seq = (self._async_seq + 1) & 0xFF
         return wire
 
-    # One valid frame -> its reply bytes (possibly none).
+    # One valid frame -> its reply bytes (possibly none). The order is the firmware's
+    # (device_link.cpp on_frame): ESTOP acts, then HELLO, then the session rule, then the sequence
+    # rule; a request's state and length are checked by the handler (spec §3, §4).
     def on_frame(self, frame: Frame) -> bytes:
         """Apply the session, sequence and duplicate rules to one CRC-valid frame."""
         self.last_request = None
         lay = LAYOUTS.get(frame.type)
-        if lay is None or lay.kind != "REQUEST":
-            return self._sequenced(frame, None, g.ErrorCode.UNKNOWN_MESSAGE)
-        try:
-            msg = decode_payload(frame)
-        except PayloadLengthError:
-            if frame.type == g.Estop.TYPE:
-                self.handler(g.Estop())  # ESTOP acts whatever its length; the NAK follows
-            return self._sequenced(frame, None, g.ErrorCode.BAD_LENGTH)
-        except CodecError:
-            return self._sequenced(frame, None, g.ErrorCode.UNKNOWN_MESSAGE)
-        self.last_request = msg
-        estop_reply = self.handler(msg) if isinstance(msg, g.Estop) else None  # acts at once
-        if isinstance(msg, g.Hello):
-            return self._hello(frame.seq, msg)
+        request = lay is not None and lay.kind == "REQUEST"
+        msg: Any = None
+        error: int | None = None if request else g.ErrorCode.UNKNOWN_MESSAGE
+        if lay is not None and request:
+            try:
+                msg = decode_payload(frame)
+            except PayloadLengthError:
+                if self.length_after_state:
+                    msg = BadLength(frame.type, lay.name)
+                else:
+                    error = g.ErrorCode.BAD_LENGTH
+            except CodecError:
+                error = g.ErrorCode.UNKNOWN_MESSAGE
+        if not isinstance(msg, BadLength):
+            self.last_request = msg
+        estop_reply = None
+        if frame.type == g.Estop.TYPE:  # acts at once, whatever its length or sequence
+            estop_reply = self.handler(g.Estop())
+            if not isinstance(msg, g.Estop):
+                estop_reply = None
+        if frame.type == g.Hello.TYPE:
+            if isinstance(msg, g.Hello):
+                return self._hello(frame.seq, msg)
+            # A HELLO of a bad length is no HELLO: refused, sequence and session unchanged.
+            return encode(g.Nak(g.ErrorCode.BAD_LENGTH, self.next_seq), frame.seq)
         if not self.session:
-            if lay.sessionless:
-                reply = estop_reply if isinstance(msg, g.Estop) else self.handler(msg)
-                return encode(reply, frame.seq)
+            if lay is not None and request and lay.sessionless:
+                if error is not None:
+                    return encode(g.Nak(error, self.next_seq), frame.seq)
+                reply = estop_reply if estop_reply is not None else self.handler(msg)
+                return encode(self._nak_next(reply, self.next_seq), frame.seq)
             err = g.ErrorCode.NO_SESSION if self.session is None else g.ErrorCode.SCHEMA_MISMATCH
             return encode(g.Nak(err, self.next_seq), frame.seq)
-        if isinstance(msg, g.Estop):
-            return self._sequenced(frame, msg, None, done=estop_reply)
-        return self._sequenced(frame, msg, None)
+        return self._sequenced(frame, msg, error, done=estop_reply)
+
+    # A NAK reply carries the device's next_seq; other replies pass unchanged.
+    @staticmethod
+    def _nak_next(reply: Any, next_seq: int) -> Any:
+        return replace(reply, next_seq=next_seq) if isinstance(reply, g.Nak) else reply
 
     # HELLO: resynchronise and answer with INFO (session_ok filled in here).
     def _hello(self, seq: int, msg: Any) -> bytes:
@@ -108,11 +140,13 @@ class Responder:
         if d == 0:
             reply = self._execute(msg, error, done)
             code = reply.error if isinstance(reply, g.Nak) else 0
-            self._results[frame.seq % RESULT_MEMORY] = (frame.seq, code)
+            pid = msg.param_id if isinstance(msg, g.ParamSet) else 0
+            self._results[frame.seq % RESULT_MEMORY] = (frame.seq, code, frame.type, pid)
             self.next_seq = (self.next_seq + 1) & 0xFF
             self._gap_reported = None
             return encode(reply, frame.seq)
-        if d >= 0x100 - RESULT_MEMORY:
+        entry = self._results[frame.seq % RESULT_MEMORY]
+        if d >= 0x100 - RESULT_MEMORY and entry is not None and entry[0] == frame.seq:
             self.stats.duplicates += 1
             return encode(self._repeat(frame.seq, msg, error), frame.seq)
         if self._gap_reported == self.next_seq:
@@ -127,20 +161,20 @@ class Responder:
             return g.Nak(error, (self.next_seq + 1) & 0xFF)
         self.stats.executed += 1
         reply = done if done is not None else self.handler(msg)
-        if isinstance(reply, g.Nak):
-            reply = replace(reply, next_seq=(self.next_seq + 1) & 0xFF)
-        return reply
+        return self._nak_next(reply, (self.next_seq + 1) & 0xFF)
 
-    # The reply to a duplicate: read-only requests run again, others repeat their outcome.
+    # The reply to a duplicate: read-only requests run again, others repeat the outcome remembered
+    # for that seq (firmware answer_duplicate: the remembered code and type decide).
     def _repeat(self, seq: int, msg: Any, error: int | None) -> Any:
         if msg is not None and LAYOUTS[msg.TYPE].read_only:
-            return self.handler(msg)
+            return self._nak_next(self.handler(msg), self.next_seq)
         entry = self._results[seq % RESULT_MEMORY]
-        code = entry[1] if entry is not None and entry[0] == seq else 0
-        if error is not None or code:
-            return g.Nak(error if error is not None else code, self.next_seq)
-        if isinstance(msg, g.ParamSet):
-            return self.handler(g.ParamGet(msg.param_id))
+        assert entry is not None and entry[0] == seq
+        _seq, code, kind, param_id = entry
+        if code:
+            return g.Nak(code, self.next_seq)
+        if kind == g.ParamSet.TYPE:
+            return self.handler(g.ParamGet(param_id))
         return g.Ack()
 
 
