@@ -8,9 +8,10 @@ first UPLOAD_BEGIN byte to the UPLOAD_COMMIT acknowledgement; goodput = table by
 Ceilings: simavr paces 11 bit times per byte at 115200 baud (16e6 / 1496 = 10,695 B/s); the
 Python emulator models 8N1 (11,520 B/s). Requirement: >= 85 % on the avr target.
 
-The Uno's data region is 928 bytes shared by the stored table and the one being uploaded, and
+The Uno's data region is 904 bytes shared by the stored table and the one being uploaded, and
 the device keeps room for the smallest table (42 bytes), so the largest table an Uno takes is
-886 bytes, and a 1 KB table cannot be measured there; 886 bytes is the default size here.
+862 bytes (886 before the parameters had two slots), and a 1 KB table cannot be measured there;
+862 bytes is the default size here.
 Between measured uploads a 42-byte table is uploaded so that the large one always fits beside
 the stored one.
 """
@@ -25,7 +26,7 @@ from pathlib import Path
 
 CEILING_B_PER_S = {"avr": 16e6 / 1496, "python": 115200 / 10}
 REQUIREMENT = 0.85
-UNO_MAX = 886  # MAX_TABLE_BYTES of firmware/src/core/store.h on an Uno
+UNO_MAX = 862  # MAX_TABLE_BYTES of firmware/src/core/store.h on an Uno
 
 
 # Time `repeat` uploads of a `size`-byte table on `url`; returns the seconds of each.

@@ -82,7 +82,7 @@ TEST(store_commits_and_alternates_slots) {
     Store s;
     CHECK(s.boot());
     CHECK_EQ(s.table_len(), 0);
-    CHECK_EQ(s.capacity(), EE_DATA_BYTES - MIN_TABLE_BYTES);  // 886 on an Uno
+    CHECK_EQ(s.capacity(), EE_DATA_BYTES - MIN_TABLE_BYTES);  // 862 on an Uno
     const std::vector<uint8_t> a = table_of(20, 1), b = table_of(30, 2), c = table_of(10, 3);
     CHECK_EQ(upload(s, a), 0);
     CHECK_EQ(s.table_len(), a.size());
@@ -270,17 +270,99 @@ TEST(params_round_trip_and_corruption) {
     s.boot();
     int32_t v[15];
     CHECK_EQ(s.params_load(v, 15), PARAMS_ABSENT);  // blank EEPROM
-    int32_t w[15];
-    for (int i = 0; i < 15; ++i) w[i] = i * 1000 - 7;
+    int32_t w[15];                                  // in range of each parameter's storage type
+    for (int i = 0; i < 15; ++i) w[i] = proto::PARAM_MAX[i] - i;
     CHECK(s.params_save(w, 15));
     drain(s);
     CHECK_EQ(s.params_load(v, 15), PARAMS_LOADED);
     CHECK(memcmp(v, w, sizeof v) == 0);
     native::eeprom()[10] ^= 0x10;
-    CHECK_EQ(s.params_load(v, 15), PARAMS_BAD);  // magic present, CRC fails
+    CHECK_EQ(s.params_load(v, 15), PARAMS_BAD);  // magic present, CRC fails, no other slot
     native::eeprom()[10] ^= 0x10;
     native::eeprom()[2] = 9;  // another block version
     CHECK_EQ(s.params_load(v, 15), PARAMS_BAD);
+    native::eeprom()[2] = 2;
+    CHECK_EQ(s.params_load(v, 15), PARAMS_LOADED);
+    // A second save goes to the other slot; the newer sequence wins, and a bad newer slot
+    // falls back to the older one.
+    int32_t w2[15];
+    for (int i = 0; i < 15; ++i) w2[i] = proto::PARAM_MIN[i] + i;
+    CHECK(s.params_save(w2, 15));
+    drain(s);
+    s.params_written(true);
+    CHECK_EQ(s.params_load(v, 15), PARAMS_LOADED);
+    CHECK(memcmp(v, w2, sizeof v) == 0);
+    native::eeprom()[EE_PARAMS_ADDR[1] + 20] ^= 1;
+    CHECK_EQ(s.params_load(v, 15), PARAMS_LOADED);
+    CHECK(memcmp(v, w, sizeof v) == 0);
+}
+
+// Load the parameters a fresh Store finds; true when they equal `a` or `b` (got_b: they are b).
+bool params_one_of(const int32_t* a, const int32_t* b, bool* got_b) {
+    Store s;
+    s.boot();
+    int32_t v[15];
+    if (s.params_load(v, 15) != PARAMS_LOADED) return false;
+    *got_b = memcmp(v, b, sizeof v) == 0;
+    return *got_b || memcmp(v, a, sizeof v) == 0;
+}
+
+// Two saves (a into slot A, b into slot B), then the third save (c, into slot A) starts; power
+// is cut after `k` of its writes (-1: not cut). Returns the writes the third save made.
+uint32_t third_save(const int32_t* a, const int32_t* b, const int32_t* c, int32_t k, bool torn) {
+    native::reset_all();
+    {
+        Store s;
+        s.boot();
+        int32_t v[15];
+        s.params_load(v, 15);
+        s.params_save(a, 15);
+        drain(s);
+        s.params_written(true);
+        s.params_save(b, 15);
+        drain(s);
+        s.params_written(true);
+    }
+    const uint32_t before = native::eeprom_writes();
+    native::set_power_cut_after(k, torn);
+    {
+        Store s;
+        s.boot();
+        int32_t v[15];
+        CHECK_EQ(s.params_load(v, 15), PARAMS_LOADED);
+        s.params_save(c, 15);
+        drain(s);
+    }
+    native::set_power_cut_after(-1, false);
+    return native::eeprom_writes() - before;
+}
+
+TEST(params_power_cut_at_every_write_leaves_the_old_or_the_new_values) {
+    int32_t a[15], b[15], c[15];
+    for (int i = 0; i < 15; ++i) {
+        const int32_t lo = proto::PARAM_MIN[i], hi = proto::PARAM_MAX[i];
+        a[i] = lo + (hi - lo) / 3;
+        b[i] = lo + (hi - lo) / 2;
+        c[i] = hi;  // most bytes differ from a's
+    }
+    const int32_t total = static_cast<int32_t>(third_save(a, b, c, -1, false));
+    CHECK(total >= 25);  // bytes that already hold their value are skipped
+    int invalid = 0, new_seen = 0;
+    for (int torn = 0; torn < 2; ++torn) {
+        for (int32_t k = 0; k <= total; ++k) {
+            third_save(a, b, c, k, torn != 0);
+            bool got_c = false;
+            if (!params_one_of(b, c, &got_c)) ++invalid;
+            if (got_c) ++new_seen;
+            if (k < total) CHECK(!got_c);  // the switch is the very last byte written
+        }
+    }
+    CHECK_EQ(invalid, 0);
+    CHECK_EQ(new_seen, 2);
+    printf(
+        "firmware unit tests: parameter save cut after each of its %d EEPROM writes x 2 (clean, "
+        "torn): old or new values every time, invalid %d\n",
+        total, invalid);
 }
 
 // What UPLOAD_COMMIT must answer for a table uploaded with its own trailing CRC as UPLOAD_BEGIN's.

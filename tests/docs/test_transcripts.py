@@ -59,7 +59,7 @@ PAGE = """# A page
 ```console
 $ uktool status --port "emu://t?realtime=0&state=none"
 emu://t?realtime=0&state=none: EMULATOR firmware 0.1.0 (build 00000000), protocol 1, schema X
-  control period 10000 µs, table capacity 886 B, receive window 192 B
+  control period 10000 µs, table capacity 862 B, receive window 192 B
   state IDLE, faults none, table none, last run 0 ticks, uptime 0.0 s
   link: 0 bad CRC, 0 bad frames, 0 overflow bytes, 0 sequence gaps
 ```
@@ -105,7 +105,7 @@ def test_a_current_page_passes_and_a_changed_figure_fails(tmp_path):
     assert [b.name for b in outcome.skipped] == ["later"]
 
     for old, new, gone, back in [
-        ("capacity 886 B", "capacity 928 B", "capacity 928 B", "capacity 886 B"),
+        ("capacity 862 B", "capacity 904 B", "capacity 904 B", "capacity 862 B"),
         ("faults none", "faults PARAMS_CORRUPT", "PARAMS_CORRUPT", "faults none"),
         ("0 sequence gaps", "1 sequence gaps", "1 sequence gaps", "0 sequence gaps"),
         ("uploaded 54 bytes in 0.01", "uploaded 55 bytes in 0.01", "uploaded 55", "uploaded 54"),
@@ -124,12 +124,12 @@ def test_a_current_page_passes_and_a_changed_figure_fails(tmp_path):
 
 
 def test_write_keeps_masked_figures_and_records_changes(tmp_path):
-    page_text = _fix_schema(tmp_path).replace("capacity 886 B", "capacity 928 B")
+    page_text = _fix_schema(tmp_path).replace("capacity 862 B", "capacity 904 B")
     page = _page(tmp_path, page_text)
     texts, _, outcome = tr.run_pages([page])
     tr.write_back(texts, outcome)
     written = page.read_text(encoding="utf-8")
-    assert "capacity 886 B" in written and "928" not in written
+    assert "capacity 862 B" in written and "904" not in written
     assert "(7422 B/s)" in written and "uptime 4.3 s" in written  # the doc's own figures kept
     assert "a\n...\nd\n" in written
     _, _, outcome = tr.run_pages([page])
@@ -146,7 +146,7 @@ def test_masks_are_narrow():
     assert m(f"{frames} 1.9 s") != m("2 laps, 5235 telemetry frames in 1.9 s")
     assert m("uploaded 54 bytes") != m("uploaded 55 bytes")
     assert m("lap time: 25.15 s measured") != m("lap time: 25.16 s measured")
-    assert m("table capacity 886 B") != m("table capacity 928 B")
+    assert m("table capacity 862 B") != m("table capacity 904 B")
 
 
 def test_unexpected_exit_status_is_an_error(tmp_path):

@@ -111,3 +111,104 @@ def test_power_cut_at_random_points_of_large_uploads(prepared, tmp_path):
         f"figure: power cut at {len(points)} random points of a {len(big)}-byte upload: "
         f"old {seen['old']}, new {seen['new']}, neither 0"
     )
+
+
+# ---- parameters (issue 13, item 4): two slots, the switch the last byte ------------------------
+
+OLD_PARAMS = {
+    "polarity": 3,
+    "kp": 300_000,
+    "stall_time_ms": 900,
+}  # polarity bits: inverted encoders
+
+
+# Power up from `image`, run `act(dev)` (cut after `stop_after` EEPROM writes if given); returns
+# (STATUS and every parameter, or None when the power was cut; EEPROM writes made).
+def with_params(
+    image: Path, act=None, stop_after: int | None = None
+) -> tuple[tuple[g.Status, dict[str, int]] | None, int]:
+    from uktool.sim.avr import AvrRobot, default_firmware
+
+    robot = AvrRobot(
+        default_firmware(), eeprom_path=image, stop_after_eeprom_writes=stop_after, pty=True
+    )
+    seen = None
+    with robot:
+        try:
+            with Device.open(robot.url, boot_wait_s=0) as dev:
+                if act is not None:
+                    act(dev)
+                seen = (dev.status(), dev.params())
+        except DeviceError:
+            if stop_after is None:
+                raise
+        if stop_after is not None and seen is None:
+            robot.wait(10.0)
+    return seen, robot.stats()["eeprom_writes"]
+
+
+@pytest.fixture(scope="module")
+def params_image(tmp_path_factory):
+    """An EEPROM image whose parameters are OLD_PARAMS (saved twice over, so both slots hold a
+    block), and the defaults."""
+    reason = avr_unavailable()
+    if reason:
+        pytest.skip(f"avr target: {reason}")
+    from uktool.sim.avr import build
+
+    build()
+    image = tmp_path_factory.mktemp("params") / "params.bin"
+
+    def setup(dev: Device) -> None:
+        for name, value in OLD_PARAMS.items():
+            dev.param_set(name, value)
+
+    (status, values), _ = with_params(image, setup)
+    assert not status.fault_bits & g.Fault.PARAMS_CORRUPT
+    defaults = {p[1]: p[6] for p in g.PARAMS}
+    assert values == {**defaults, **OLD_PARAMS}
+    return image, values, defaults
+
+
+# Cut the power after each EEPROM write of `act`; every boot must find the old or the new values.
+def cut_everywhere(params_image, tmp_path: Path, act, new: dict[str, int]) -> tuple[int, int]:
+    image, old, _defaults = params_image
+    probe = tmp_path / "probe.bin"
+    shutil.copy(image, probe)
+    (_, values), writes = with_params(probe, act)
+    assert values == new
+    assert writes >= 3, writes
+    seen_new = 0
+    for k in range(1, writes + 1):
+        cut = tmp_path / f"cut-{k}.bin"
+        shutil.copy(image, cut)
+        with_params(cut, act, stop_after=k)
+        (status, values), _ = with_params(cut)
+        assert not status.fault_bits & g.Fault.PARAMS_CORRUPT, f"cut after write {k}"
+        assert values in (old, new), f"cut after write {k}: {values}"
+        if k < writes:
+            assert values == old, f"cut after write {k}: the switch is the last write"
+        seen_new += values == new
+    return writes, seen_new
+
+
+def test_power_cut_at_every_write_of_a_param_set_keeps_every_parameter(params_image, tmp_path):
+    _image, old, _ = params_image
+    writes, seen_new = cut_everywhere(
+        params_image, tmp_path, lambda dev: dev.param_set("kp", 123_456), {**old, "kp": 123_456}
+    )
+    print(
+        f"figure: power cut after each of the {writes} EEPROM writes of a PARAM_SET: boots "
+        f"with PARAMS_CORRUPT 0 times, the old values {writes - seen_new}, the new {seen_new}"
+    )
+
+
+def test_power_cut_at_every_write_of_param_defaults_keeps_every_parameter(params_image, tmp_path):
+    _image, _old, defaults = params_image
+    writes, seen_new = cut_everywhere(
+        params_image, tmp_path, lambda dev: dev.request(g.ParamDefaults()), defaults
+    )
+    print(
+        f"figure: power cut after each of the {writes} EEPROM writes of PARAM_DEFAULTS: boots "
+        f"with PARAMS_CORRUPT 0 times, the old values {writes - seen_new}, the new {seen_new}"
+    )

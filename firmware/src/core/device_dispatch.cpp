@@ -295,7 +295,11 @@ void Device::poll_params() {
     }
     if (store_.busy()) return;
     req_.pending = P_NONE;
-    finish(store_.write_errors() ? v(Error::STORAGE_ERROR) : 0);
+    const bool ok = store_.write_errors() == 0;
+    store_.params_written(ok);
+    // The EEPROM holds parameters the host wrote again: no longer the defaults of a bad block.
+    if (ok) faults_ &= static_cast<uint16_t>(~proto::fault_bit::PARAMS_CORRUPT);
+    finish(ok ? 0 : v(Error::STORAGE_ERROR));
 }
 
 // A waiting request completes into `state`; after an ESTOP that came while it waited FAULT

@@ -7,7 +7,7 @@
 #include <stdint.h>
 
 #ifndef UK_WRITE_RING_BYTES
-#define UK_WRITE_RING_BYTES 80  // >= the parameter block (66) and a full chunk (58)
+#define UK_WRITE_RING_BYTES 80  // >= a parameter slot save (48) and a full chunk (58)
 #endif
 
 namespace uk {
@@ -24,6 +24,8 @@ public:
     void clear();
     // Queue `len` bytes for addresses addr..addr+len-1; false (nothing queued) if they do not fit.
     bool enqueue(uint16_t addr, const uint8_t* data, uint16_t len);
+    // True when `n` more runs (non-contiguous writes) can be queued.
+    bool has_runs(uint8_t n) const { return run_count_ + n <= MAX_RUNS; }
     // Free bytes in the ring.
     uint16_t free_bytes() const { return static_cast<uint16_t>(RING_BYTES - used_); }
     // True while bytes are queued or the last write has not been verified yet.

@@ -10,7 +10,7 @@ namespace {
 
 const uint8_t PARAMS_MAGIC0 = 'U';
 const uint8_t PARAMS_MAGIC1 = 'P';
-const uint8_t PARAMS_VERSION = 1;
+const uint8_t PARAMS_VERSION = 2;
 
 // Error code as the byte carried by NAK.
 inline uint8_t err(proto::Error e) { return static_cast<uint8_t>(e); }
@@ -40,6 +40,18 @@ uint16_t eeprom_crc16(uint16_t addr, uint16_t len) {
 // Where a slot's table starts for a given length (slot 0 bottom-anchored, slot 1 top-anchored).
 uint16_t slot_address(uint8_t slot, uint16_t len) {
     return slot == 0 ? EE_DATA_ADDR : static_cast<uint16_t>(UK_EEPROM_BYTES - len);
+}
+
+// Bytes parameter `i` takes in a slot: its storage type's size (U8/I8 1, U16/I16 2, U32/I32 4).
+uint8_t param_bytes(uint8_t i) {
+    return static_cast<uint8_t>(1u << (UK_READ_U8(&proto::PARAM_TYPE[i]) >> 1));
+}
+
+// Bytes of a slot's head and values for `count` parameters (the CRC-16 follows).
+uint16_t params_body(uint8_t count) {
+    uint16_t n = 5;  // magic, version, count, sequence
+    for (uint8_t i = 0; i < count && i < proto::PARAM_COUNT; ++i) n += param_bytes(i);
+    return n;
 }
 
 // True when generation a is newer than b (serial-number arithmetic on 8 bits).
@@ -205,37 +217,85 @@ void Store::poll() {
     }
 }
 
+// True when parameter slot `slot` holds a block of `count` values that passes its checks.
+bool Store::params_slot_ok(uint8_t slot, uint8_t count) const {
+    const ByteSource blk = eeprom_source(EE_PARAMS_ADDR[slot], EE_PARAMS_BYTES);
+    if (blk.at(0) != PARAMS_MAGIC0 || blk.at(1) != PARAMS_MAGIC1) return false;
+    if (blk.at(2) != PARAMS_VERSION || blk.at(3) != count || count > proto::PARAM_COUNT)
+        return false;
+    const uint16_t body = params_body(count);
+    if (body + 2u > EE_PARAMS_BYTES) return false;
+    return eeprom_crc16(EE_PARAMS_ADDR[slot], body) == read_u16(blk, body);
+}
+
 // See store.h.
-ParamsLoad Store::params_load(int32_t* values, uint8_t count) const {
-    const ByteSource blk = eeprom_source(EE_PARAMS_ADDR, EE_PARAMS_BYTES);
-    if (blk.at(0) != PARAMS_MAGIC0 || blk.at(1) != PARAMS_MAGIC1) return PARAMS_ABSENT;
-    if (blk.at(2) != PARAMS_VERSION || blk.at(3) != count) return PARAMS_BAD;
-    const uint16_t body = static_cast<uint16_t>(4u + 4u * count);
-    if (body + 2u > EE_PARAMS_BYTES) return PARAMS_BAD;
-    if (eeprom_crc16(EE_PARAMS_ADDR, body) != read_u16(blk, body)) return PARAMS_BAD;
+ParamsLoad Store::params_load(int32_t* values, uint8_t count) {
+    params_slot_ = 2;
+    params_seq_ = 0;
+    bool any_magic = false;
+    for (uint8_t s = 0; s < 2; ++s) {
+        const uint16_t a = EE_PARAMS_ADDR[s];
+        if (hal::eeprom_read(a) == PARAMS_MAGIC0 || hal::eeprom_read(a + 1u) == PARAMS_MAGIC1)
+            any_magic = true;
+        if (!params_slot_ok(s, count)) continue;
+        const uint8_t seq = hal::eeprom_read(a + 4u);
+        if (params_slot_ == 2 || newer(seq, params_seq_)) {
+            params_slot_ = s;
+            params_seq_ = seq;
+        }
+    }
+    if (params_slot_ == 2) return any_magic ? PARAMS_BAD : PARAMS_ABSENT;
+    uint16_t at = static_cast<uint16_t>(EE_PARAMS_ADDR[params_slot_] + 5u);
     for (uint8_t i = 0; i < count; ++i) {
-        values[i] = static_cast<int32_t>(read_u32(blk, static_cast<uint16_t>(4u + 4u * i)));
+        const uint8_t n = param_bytes(i);
+        uint32_t v = 0;
+        for (uint8_t b = 0; b < n; ++b)
+            v |= static_cast<uint32_t>(hal::eeprom_read(at++)) << (8u * b);
+        // Signed types (odd codes) narrower than 32 bits: extend the sign.
+        if ((UK_READ_U8(&proto::PARAM_TYPE[i]) & 1u) && n < 4 && (v >> (8u * n - 1u)) & 1u)
+            v |= ~((1ul << (8u * n)) - 1u);
+        values[i] = static_cast<int32_t>(v);
     }
     return PARAMS_LOADED;
 }
 
-// See store.h.
+// See store.h. The target slot's 'U' goes first (as 0: the slot is invalid from the first byte
+// written on), then the block, then the 'U' alone: the switch is that last byte.
 bool Store::params_save(const int32_t* values, uint8_t count) {
     uint8_t blk[EE_PARAMS_BYTES];
-    const uint16_t body = static_cast<uint16_t>(4u + 4u * count);
+    if (count > proto::PARAM_COUNT) return false;
+    const uint16_t body = params_body(count);
     if (body + 2u > EE_PARAMS_BYTES) return false;
-    blk[0] = PARAMS_MAGIC0;
+    if (writer_.free_bytes() < body + 3u || !writer_.has_runs(2)) return false;
+    const uint8_t target = params_slot_ == 0 ? 1 : 0;
+    blk[0] = 0;
     blk[1] = PARAMS_MAGIC1;
     blk[2] = PARAMS_VERSION;
     blk[3] = count;
+    blk[4] = static_cast<uint8_t>(params_seq_ + 1u);
+    uint16_t at = 5;
     for (uint8_t i = 0; i < count; ++i) {
         const uint32_t v = static_cast<uint32_t>(values[i]);
-        for (uint8_t b = 0; b < 4; ++b) blk[4u + 4u * i + b] = static_cast<uint8_t>(v >> (8u * b));
+        for (uint8_t b = 0; b < param_bytes(i); ++b)
+            blk[at++] = static_cast<uint8_t>(v >> (8u * b));
     }
+    blk[0] = PARAMS_MAGIC0;  // the CRC covers the valid magic
     const uint16_t c = crc16(blk, body);
+    blk[0] = 0;
     blk[body] = static_cast<uint8_t>(c);
     blk[body + 1u] = static_cast<uint8_t>(c >> 8);
-    return writer_.enqueue(EE_PARAMS_ADDR, blk, static_cast<uint16_t>(body + 2u));
+    const uint16_t a = EE_PARAMS_ADDR[target];
+    writer_.enqueue(a, blk, static_cast<uint16_t>(body + 2u));
+    const uint8_t magic = PARAMS_MAGIC0;
+    writer_.enqueue(a, &magic, 1);
+    return true;
+}
+
+// See store.h.
+void Store::params_written(bool ok) {
+    if (!ok) return;  // the current slot was not touched: it stays the current one
+    params_slot_ = params_slot_ == 0 ? 1 : 0;  // the slot params_save wrote (0 after none)
+    params_seq_ = static_cast<uint8_t>(params_seq_ + 1u);
 }
 
 }  // namespace uk

@@ -1,16 +1,23 @@
 // Trajectory store: two table slots in EEPROM with an atomic commit, staging while an upload
-// streams, validation at boot; and the parameter block with its CRC.
+// streams, validation at boot; and the parameters in two slots of their own.
 //
 // EEPROM layout (E = UK_EEPROM_BYTES):
-//   [0, 72)    parameter block: 'U' 'P' version count, count x i32 LE, CRC-16 of all before it
-//   [72, 84)   slot record A (table anchored at the bottom of the data region)
-//   [84, 96)   slot record B (table anchored at the top of the data region)
-//   [96, E)    data region shared by the two slots
-// Slot record: 0x5A, generation u8, address u16, length u16, crc32 u32, CRC-16 of bytes 0..9.
-// The newest valid record (serial-number order of generation) names the stored table. An upload
-// goes into the other slot (whose record is invalidated first); COMMIT writes that slot's record
-// last, with its magic byte written after all the others: the switch is a single byte write, and a
-// power loss at any byte leaves either the old or the new table valid.
+//   [0, 48)    parameter slot A
+//   [48, 96)   parameter slot B
+//   [96, 108)  table slot record A (table anchored at the bottom of the data region)
+//   [108, 120) table slot record B (table anchored at the top of the data region)
+//   [120, E)   data region shared by the two table slots
+// Parameter slot: 'U' 'P' version(2) count sequence-u8, each value LE in its storage type's size
+// (proto::PARAM_TYPE: 1, 2 or 4 bytes), CRC-16 of all before it (47 bytes for the 15
+// parameters, one spare). The valid slot with the newest sequence (serial-number
+// order) holds the parameters. A save writes the other slot: its 'U' is cleared first, then the
+// rest is written, then the 'U' alone, so a power loss at any byte leaves the old slot (or the
+// new one) valid and the parameters are never lost.
+// Table slot record: 0x5A, generation u8, address u16, length u16, crc32 u32, CRC-16 of bytes
+// 0..9. The newest valid record (serial-number order of generation) names the stored table. An
+// upload goes into the other slot (whose record is invalidated first); COMMIT writes that slot's
+// record last, with its magic byte written after all the others: the switch is a single byte
+// write, and a power loss at any byte leaves either the old or the new table valid.
 #ifndef UK_STORE_H
 #define UK_STORE_H
 
@@ -22,11 +29,11 @@
 
 namespace uk {
 
-static const uint16_t EE_PARAMS_ADDR = 0;
-static const uint16_t EE_PARAMS_BYTES = 72;
-static const uint16_t EE_RECORD_ADDR[2] = {72, 84};
+static const uint16_t EE_PARAMS_ADDR[2] = {0, 48};
+static const uint16_t EE_PARAMS_BYTES = 48;
+static const uint16_t EE_RECORD_ADDR[2] = {96, 108};
 static const uint16_t EE_RECORD_BYTES = 12;
-static const uint16_t EE_DATA_ADDR = 96;
+static const uint16_t EE_DATA_ADDR = 120;
 static const uint16_t EE_DATA_BYTES = UK_EEPROM_BYTES - EE_DATA_ADDR;
 static const uint8_t EE_RECORD_MAGIC = 0x5A;
 
@@ -39,7 +46,7 @@ static const uint16_t MAX_TABLE_BYTES = EE_DATA_BYTES - MIN_TABLE_BYTES;
 // upload_begin() / upload_data(): no room in the EEPROM write ring yet, retry.
 static const uint8_t STORE_BUSY = 0xFF;
 
-// What params_load found: a valid block, no block at all (blank EEPROM), or a bad one.
+// What params_load found: a valid slot, no slot at all (blank EEPROM), or only bad ones.
 enum ParamsLoad : uint8_t { PARAMS_LOADED = 0, PARAMS_ABSENT, PARAMS_BAD };
 
 // Where the commit of a staged upload stands.
@@ -92,10 +99,14 @@ public:
     // True while an upload is staged or committing.
     bool uploading() const { return staging_; }
 
-    // Parameters: load count values (absent = no magic, bad = magic but a failed check) / queue
-    // a save of all of them.
-    ParamsLoad params_load(int32_t* values, uint8_t count) const;
+    // Parameters: load count values from the newest valid slot (absent = no magic in either
+    // slot, bad = a magic but no slot passes its checks) and remember which slot that was.
+    ParamsLoad params_load(int32_t* values, uint8_t count);
+    // Queue a save of all of them into the other slot; false (nothing queued) if the writer has
+    // no room yet.
     bool params_save(const int32_t* values, uint8_t count);
+    // The queued save is written (ok: read back without error): its slot becomes the current one.
+    void params_written(bool ok);
 
     // Drive the EEPROM writer and the commit state machine; call every main-loop pass.
     void poll();
@@ -108,6 +119,7 @@ public:
 private:
     bool read_record(uint8_t slot, uint16_t* addr, uint16_t* len, uint32_t* crc,
                      uint8_t* gen) const;
+    bool params_slot_ok(uint8_t slot, uint8_t count) const;
     void finish_verify();
 
     EepromWriter writer_;
@@ -123,6 +135,8 @@ private:
     uint8_t commit_error_;
     uint32_t expect_crc_;
     TableValidator check_;  // the staged bytes, checked and CRC-folded as they are queued
+    uint8_t params_slot_;   // parameter slot holding the current block: 0, 1, or 2 = none
+    uint8_t params_seq_;    // its sequence number
 };
 
 }  // namespace uk

@@ -98,6 +98,7 @@ def restore(path: str, port: str | None) -> None:
     from uktool.device.backup import parse_backup
     from uktool.device.session import Device
     from uktool.errors import InputError
+    from uktool.wire import generated as g
 
     source = Path(path).name
     try:
@@ -110,7 +111,10 @@ def restore(path: str, port: str | None) -> None:
         assert dev.info is not None
         raw = parse_backup(doc, source, dev.info.schema_hash)
         changed = [n for n, v in raw.items() if dev.param_get(n) != v]
-        for name in changed:
+        # After PARAMS_CORRUPT every value is written, so the EEPROM holds the restored set
+        # (and the device clears the bit) even where a value equals its default.
+        corrupt = bool(dev.status().fault_bits & g.Fault.PARAMS_CORRUPT)
+        for name in raw if corrupt else changed:
             dev.param_set(name, raw[name])
     click.echo(
         f"restored {len(raw)} parameters to {dev.port} ({len(changed)} changed"

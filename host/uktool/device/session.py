@@ -28,6 +28,16 @@ PARAMS_BY_NAME = {p[1]: p for p in g.PARAMS}
 PARAMS_BY_ID = {p[0]: p for p in g.PARAMS}
 
 
+# Why a device whose stored parameters were corrupt at boot is not run, and what to do.
+def params_corrupt_message(port: str) -> str:
+    return (
+        f"{port}: the stored parameters failed their check at boot (PARAMS_CORRUPT); the device "
+        "runs on defaults, whose encoder polarity and gains may not suit this robot: restore "
+        "them with `uktool config restore BACKUP.json` (or set each with `uktool config set`) "
+        "before running"
+    )
+
+
 class DeviceReset(DeviceError):
     """The device restarted (EVENT BOOT, or NO_SESSION for a session it had): the exchange in
     progress is lost; the next request on the same Device opens a new session first."""
@@ -244,9 +254,13 @@ class Device:
         )
         _raise_first_refusal(pend, self.port)
 
-    # Start the stored table; `table_crc32` must name it (STATUS.table_crc32 if None).
+    # Start the stored table; `table_crc32` must name it (STATUS.table_crc32 if None). Refused
+    # while the device runs on defaults because its stored parameters were corrupt at boot.
     def run(self, table_crc32: int | None = None) -> int:
-        crc = self.status().table_crc32 if table_crc32 is None else table_crc32
+        st = self.status()
+        if st.fault_bits & g.Fault.PARAMS_CORRUPT:
+            raise DeviceError(params_corrupt_message(self.port))
+        crc = st.table_crc32 if table_crc32 is None else table_crc32
         self.request(g.Run(crc))
         return crc
 

@@ -43,9 +43,10 @@ E, S = g.ErrorCode, g.State
 PARAMS = {p[0]: p for p in g.PARAMS}  # id -> (id, name, type, unit, min, max, default, format)
 PARAM_ID = {p[1]: p[0] for p in g.PARAMS}
 PARAM_RANGES = {p[1]: (p[4], p[5]) for p in g.PARAMS}
-EE_DATA_ADDR = 96  # firmware/src/core/store.h: params block and two slot records come first
+# firmware/src/core/store.h: two parameter slots and two table slot records come first
+EE_PARAMS_SLOT_BYTES = 48
+EE_DATA_ADDR = 2 * EE_PARAMS_SLOT_BYTES + 2 * 12
 EE_RECORD_BYTES = 12
-PARAMS_BLOCK_BYTES = 4 + 4 * len(g.PARAMS) + 2
 EVENT_QUEUE = 4  # firmware Device::events_: EVENTs beyond four waiting ones are dropped
 ACK_DELAY_MAX_MS = 300  # firmware device_link.cpp, for 3.3 ms EEPROM bytes; scaled with eeprom_ms
 TELEMETRY_WIRE_BYTES = codec.BY_NAME["TELEMETRY"].max_len + 6  # COBS, delimiter, seq, type, CRC
@@ -98,7 +99,7 @@ class SimDevice:
         if loaded.table_corrupt:
             self.fault_bits |= g.Fault.TABLE_CORRUPT
         self.params = {p[1]: p[6] for p in g.PARAMS}
-        self.params_saved: dict[str, int] | None = None  # the EEPROM's parameter block
+        self.params_saved: dict[str, int] | None = None  # the parameters the EEPROM holds
         if not loaded.params_corrupt and not loaded.state.params:
             pass  # blank EEPROM (a new board): the defaults, nothing to report (store.cpp)
         elif loaded.params_corrupt or set(loaded.state.params) != set(self.params):
@@ -106,6 +107,12 @@ class SimDevice:
         else:
             self.params.update(loaded.state.params)
             self.params_saved = dict(self.params)
+        # The two parameter slots (store.h): the current block in slot 0, the other unknown.
+        self.param_slots: list[bytes | None] = [
+            _params_block(self.params_saved, 0) if self.params_saved else None,
+            None,
+        ]
+        self.param_slot, self.param_seq = (0 if self.params_saved else 1), 0
         self.state = S.READY if self.stored else S.IDLE
         self.boot_us = self.now_us
         self.next_tick_us = self.now_us + self.board.control_period_us
@@ -488,16 +495,20 @@ class SimDevice:
         self._save_params({p[1]: p[6] for p in g.PARAMS})
         return g.Ack()
 
-    # Store new parameter values; EEPROM cost = the bytes of the parameter block that change.
+    # Store new parameter values into the other slot (firmware Store::params_save): its first
+    # byte cleared, the block, then the first byte again; EEPROM cost = the bytes written (those
+    # that already hold their value are skipped, as the firmware's writer does).
     def _save_params(self, new: dict[str, int]) -> None:
-        old = (
-            _params_block(self.params_saved)
-            if self.params_saved
-            else b"\xff" * len(_params_block(new))
-        )
-        changed = sum(a != b for a, b in zip(old, _params_block(new), strict=True))
+        target = 1 - self.param_slot
+        block = _params_block(new, (self.param_seq + 1) & 0xFF)
+        old = self.param_slots[target] or b"\xff" * len(block)
+        changed = sum(a != b for a, b in zip(old[1:], block[1:], strict=True))
+        changed += (old[0] != 0) + 1  # the slot invalidated, then validated by its last write
+        self.param_slots[target] = block
+        self.param_slot, self.param_seq = target, (self.param_seq + 1) & 0xFF
         self.params = new
         self.params_saved = dict(new)
+        self.fault_bits &= ~g.Fault.PARAMS_CORRUPT  # the host wrote them: no longer defaults
         self._persist()
         self._after_writes(changed)
 
@@ -618,8 +629,13 @@ class SimDevice:
         self._send_async(g.Telemetry(**fields))
 
 
-# The firmware's parameter block bytes: 'U' 'P' version count, values as i32 LE, CRC-16.
-def _params_block(params: dict[str, int]) -> bytes:
-    body = bytes((ord("U"), ord("P"), 1, len(g.PARAMS)))
-    body += b"".join(struct.pack("<i", params[p[1]]) for p in g.PARAMS)
+# Bytes of each storage type in a parameter slot (firmware store.cpp param_bytes).
+_TYPE_FORMAT = {"u8": "<B", "i8": "<b", "u16": "<H", "i16": "<h", "u32": "<I", "i32": "<i"}
+
+
+# A firmware parameter slot's bytes: 'U' 'P' version 2, count, sequence, each value LE in its
+# storage type's size, CRC-16.
+def _params_block(params: dict[str, int], seq: int) -> bytes:
+    body = bytes((ord("U"), ord("P"), 2, len(g.PARAMS), seq & 0xFF))
+    body += b"".join(struct.pack(_TYPE_FORMAT[p[2]], params[p[1]]) for p in g.PARAMS)
     return body + struct.pack("<H", crc16(body))
