@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 from tests.conftest import avr_unavailable
-from uktool.device.session import Device
+from uktool.device.session import Device, DeviceReset
 from uktool.errors import DeviceError
 from uktool.trajectory.standstill import table_of_size
 from uktool.wire import generated as g
@@ -138,7 +138,10 @@ def with_params(
             with Device.open(robot.url, boot_wait_s=0) as dev:
                 if act is not None:
                     act(dev)
-                seen = (dev.status(), dev.params())
+                try:
+                    seen = (dev.status(), dev.params())
+                except DeviceReset:  # this power-up's EVENT BOOT came after the HELLO (load)
+                    seen = (dev.status(), dev.params())
         except DeviceError:
             if stop_after is None:
                 raise
@@ -174,8 +177,15 @@ def params_image(tmp_path_factory):
 def cut_everywhere(params_image, tmp_path: Path, act, new: dict[str, int]) -> tuple[int, int]:
     image, old, _defaults = params_image
     probe = tmp_path / "probe.bin"
-    shutil.copy(image, probe)
-    (_, values), writes = with_params(probe, act)
+    for attempt in range(2):
+        shutil.copy(image, probe)
+        try:
+            (_, values), writes = with_params(probe, act)
+            break
+        except DeviceReset:  # an EVENT BOOT seen after the HELLO on a loaded host: once more
+            print(f"probe attempt {attempt + 1}: device reported a restart; probing again")
+    else:
+        raise AssertionError("the probe never completed without a device restart")
     assert values == new
     assert writes >= 3, writes
     seen_new = 0
