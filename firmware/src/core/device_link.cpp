@@ -17,7 +17,7 @@ namespace msg = proto::msg;
 const uint8_t FW_MAJOR = 0;
 const uint8_t FW_MINOR = 1;
 const uint8_t FW_PATCH = 0;
-const uint16_t ACK_DELAY_MAX_MS = 300;  // 66 EEPROM bytes (PARAM_DEFAULTS) x 3.4 ms + margin
+const uint16_t ACK_DELAY_MAX_MS = 300;  // a 58-byte chunk x 3.4 ms + margin (params: <= 48)
 // seq - next_seq (mod 256) at or above this: one of the RESULT_SLOTS seqs before next_seq.
 const uint8_t DUPLICATE_DISTANCE_MIN = static_cast<uint8_t>(256u - RESULT_SLOTS);
 
