@@ -132,8 +132,10 @@ def test_encoder_counts_match_the_plant_within_one_count_both_ways(tmp_path):
     rests = rest_counts(r.truth())
     assert len(rests) == 2
     first, second = rests
-    assert first[0] > 1000 and first[1] < -600  # forward left, backward right: real motion
-    assert second[0] < first[0] - 1000 and second[1] > first[1] + 1000
+    # Forward left, backward right, then the other way: real motion, hundreds of counts each
+    # (0.3 s of wall clock is less simulated time when the host is loaded; seen: -586 at -300).
+    assert first[0] > 400 and first[1] < -250
+    assert second[0] < first[0] - 500 and second[1] > first[1] + 500
     for fw, plant in zip(replies, rests, strict=True):
         assert abs(fw[0] - plant[0]) <= 1 and abs(fw[1] - plant[1]) <= 1, (replies, rests)
 

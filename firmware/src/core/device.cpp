@@ -32,6 +32,9 @@ void Device::boot(const Identity& id) {
     // (protocol/spec.md section 2), so the EVENT BOOT that follows is received intact.
     hal::serial_write(proto::DELIMITER);
     queue_event(v(proto::Event::BOOT), cause);
+    // Out before any reply: a HELLO that reached the receive ring while the stored table and
+    // parameters were being checked must not be answered ahead of the BOOT it follows.
+    flush_events();
 }
 
 // The stored parameters, or the defaults (PARAMS_CORRUPT unless the block is simply absent).
