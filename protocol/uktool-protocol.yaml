@@ -109,7 +109,7 @@ enums:
 flags:
   fault:
     type: u16
-    doc: "Fault bits (STATUS.fault_bits, EVENT.fault_bits); run-time bits (0-4) latch FAULT, boot-time bits (5-7) only report"
+    doc: "Fault bits (STATUS.fault_bits, EVENT.fault_bits); run-time bits (0-4, 8) latch FAULT, boot-time bits (5-7) only report"
     bits:
       - {name: ESTOP, bit: 0, doc: "ESTOP received"}
       - {name: STALL_LEFT, bit: 1, doc: "left |pwm| >= stall_pwm with no encoder count for stall_time_ms"}
@@ -119,6 +119,7 @@ flags:
       - {name: WATCHDOG_RESET, bit: 5, doc: "the last reset was caused by the hardware watchdog"}
       - {name: TABLE_CORRUPT, bit: 6, doc: "the stored table failed its CRC-32 at boot and was discarded"}
       - {name: PARAMS_CORRUPT, bit: 7, doc: "stored parameters failed their check at boot; defaults loaded"}
+      - {name: FOLLOWING_ERROR, bit: 8, doc: "a wheel's |reference - measured| position exceeded following_error_max counts while RUNNING or STOPPING"}
   telemetry:
     type: u8
     doc: "TELEMETRY.flags"
@@ -360,3 +361,4 @@ params:
   - {id: 13, name: counts_per_rev, type: u16, unit: counts, min: 1, max: 65535, default: 1440, doc: "encoder counts per wheel revolution (quadrature edges counted); a table compiled for another value is refused (TABLE_INVALID)"}
   - {id: 14, name: telemetry_divider, type: u8, unit: ticks, min: 0, max: 255, default: 1, doc: "send TELEMETRY every N ticks while running (0 = never)"}
   - {id: 15, name: polarity, type: u8, unit: bits, min: 0, max: 15, default: 0, doc: "wiring fixes: bit0 invert left encoder, bit1 invert right encoder, bit2 invert left motor, bit3 invert right motor"}
+  - {id: 16, name: following_error_max, type: u16, unit: counts, min: 0, max: 16384, default: 720, doc: "largest |reference - measured| position of a wheel, in counts, before FOLLOWING_ERROR stops the motors (default 720: half a revolution at the default counts_per_rev; 0 = off, for open-loop runs)"}

@@ -1,5 +1,5 @@
 // GENERATED from protocol/uktool-protocol.yaml by tools/ukgen/codegen.py; do not edit.
-// Schema hash 0x8700C1B2. See protocol/spec.md.
+// Schema hash 0x84BD1A0E. See protocol/spec.md.
 #ifndef UK_PROTOCOL_H
 #define UK_PROTOCOL_H
 
@@ -14,7 +14,7 @@ namespace uk {
 namespace proto {
 
 constexpr uint8_t PROTOCOL_VERSION = 1;
-constexpr uint32_t SCHEMA_HASH = 0x8700C1B2u;
+constexpr uint32_t SCHEMA_HASH = 0x84BD1A0Eu;
 constexpr uint32_t BAUD = 115200u;
 // Largest frame on the wire (delimiter included) and body (type, seq, payload, CRC).
 constexpr uint8_t MAX_FRAME_BYTES = 64;
@@ -126,7 +126,7 @@ enum class MsgType : uint8_t {
     EVENT = 0x81,  // async
 };
 
-// Fault bits (STATUS.fault_bits, EVENT.fault_bits); run-time bits (0-4) latch FAULT, boot-time bits (5-7) only report
+// Fault bits (STATUS.fault_bits, EVENT.fault_bits); run-time bits (0-4, 8) latch FAULT, boot-time bits (5-7) only report
 namespace fault_bit {
 constexpr uint16_t ESTOP = uint16_t(1u << 0);  // ESTOP received
 constexpr uint16_t STALL_LEFT = uint16_t(1u << 1);  // left |pwm| >= stall_pwm with no encoder count for stall_time_ms
@@ -136,6 +136,7 @@ constexpr uint16_t TICK_OVERRUN = uint16_t(1u << 4);  // a control tick did not 
 constexpr uint16_t WATCHDOG_RESET = uint16_t(1u << 5);  // the last reset was caused by the hardware watchdog
 constexpr uint16_t TABLE_CORRUPT = uint16_t(1u << 6);  // the stored table failed its CRC-32 at boot and was discarded
 constexpr uint16_t PARAMS_CORRUPT = uint16_t(1u << 7);  // stored parameters failed their check at boot; defaults loaded
+constexpr uint16_t FOLLOWING_ERROR = uint16_t(1u << 8);  // a wheel's |reference - measured| position exceeded following_error_max counts while RUNNING or STOPPING
 }
 
 // TELEMETRY.flags
@@ -361,7 +362,7 @@ constexpr uint8_t OFF_DETAIL = 8;  // i32
 }  // namespace msg
 
 // Parameters: ids, and plain arrays indexed 0..PARAM_COUNT-1 in id order.
-constexpr uint8_t PARAM_COUNT = 15;
+constexpr uint8_t PARAM_COUNT = 16;
 namespace param {
 constexpr uint8_t KP = 1;  // i32 PWM per (count/tick)
 constexpr uint8_t KI = 2;  // i32 PWM per count
@@ -378,14 +379,15 @@ constexpr uint8_t LINK_TIMEOUT_MS = 12;  // u16 ms
 constexpr uint8_t COUNTS_PER_REV = 13;  // u16 counts
 constexpr uint8_t TELEMETRY_DIVIDER = 14;  // u8 ticks
 constexpr uint8_t POLARITY = 15;  // u8 bits
+constexpr uint8_t FOLLOWING_ERROR_MAX = 16;  // u16 counts
 }
 // Storage type codes used in PARAM_TYPE.
 enum class ParamType : uint8_t { U8 = 0, I8 = 1, U16 = 2, I16 = 3, U32 = 4, I32 = 5 };
-const uint8_t PARAM_ID[PARAM_COUNT] UK_PROGMEM = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15};
-const uint8_t PARAM_TYPE[PARAM_COUNT] UK_PROGMEM = {5, 5, 5, 5, 5, 2, 2, 2, 4, 2, 2, 2, 2, 0, 0};
-const int32_t PARAM_MIN[PARAM_COUNT] UK_PROGMEM = {0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0};
-const int32_t PARAM_MAX[PARAM_COUNT] UK_PROGMEM = {16777216, 4194304, 4194304, 67108864, 67108864, 1024, 1024, 1024, 16777216, 1024, 10000, 60000, 65535, 255, 15};
-const int32_t PARAM_DEFAULT[PARAM_COUNT] UK_PROGMEM = {524288, 32768, 131072, 1966080, 1966080, 80, 80, 1024, 32768, 700, 500, 0, 1440, 1, 0};
+const uint8_t PARAM_ID[PARAM_COUNT] UK_PROGMEM = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16};
+const uint8_t PARAM_TYPE[PARAM_COUNT] UK_PROGMEM = {5, 5, 5, 5, 5, 2, 2, 2, 4, 2, 2, 2, 2, 0, 0, 2};
+const int32_t PARAM_MIN[PARAM_COUNT] UK_PROGMEM = {0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0};
+const int32_t PARAM_MAX[PARAM_COUNT] UK_PROGMEM = {16777216, 4194304, 4194304, 67108864, 67108864, 1024, 1024, 1024, 16777216, 1024, 10000, 60000, 65535, 255, 15, 16384};
+const int32_t PARAM_DEFAULT[PARAM_COUNT] UK_PROGMEM = {524288, 32768, 131072, 1966080, 1966080, 80, 80, 1024, 32768, 700, 500, 0, 1440, 1, 0, 720};
 
 // Request legality: OUTCOME_OK executes, OUTCOME_NOOP acks without effect, other values are the Error to NAK with. Columns: IDLE, RECEIVING, READY, RUNNING, STOPPING, FAULT.
 constexpr uint8_t OUTCOME_OK = 0;

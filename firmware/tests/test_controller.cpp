@@ -50,7 +50,7 @@ StepResult run_step(const ControllerGains& g, Motor m, double ref_rate, int tick
     WheelController c;
     c.reset();
     const int32_t ref_q16 = static_cast<int32_t>(ref_rate * 65536.0);
-    uint64_t ref_pos = 0;  // Q16
+    uint64_t ref_pos = 0;  // Q16 (the controller takes it as Q8)
     long prev = 0;
     double window[5] = {0, 0, 0, 0, 0};
     StepResult r = {0, 0, 0, 0};
@@ -63,7 +63,7 @@ StepResult run_step(const ControllerGains& g, Motor m, double ref_rate, int tick
         ref_pos += static_cast<uint64_t>(static_cast<int64_t>(ref_q16));
         ControllerInput in;
         in.ref_rate_q16 = ref_q16;
-        in.ref_pos_q16 = static_cast<uint32_t>(ref_pos);
+        in.ref_pos_q8 = static_cast<uint32_t>(ref_pos >> 8);
         in.meas_counts = static_cast<int32_t>(counts);
         in.meas_rate_q16 = static_cast<int32_t>(delta * 65536);
         const ControllerOutput out = c.step(g, in);
@@ -99,12 +99,32 @@ TEST(one_step_by_hand) {
     ControllerGains g = default_gains();
     WheelController c;
     c.reset();
-    ControllerInput in = {static_cast<int32_t>(10.5 * 65536), static_cast<uint32_t>(103.25 * 65536),
+    ControllerInput in = {static_cast<int32_t>(10.5 * 65536), static_cast<uint32_t>(103.25 * 256),
                           100, 10 * 65536};
     ControllerOutput out = c.step(g, in);
     CHECK_EQ(out.pwm, 411);
     CHECK(!out.saturated);
     CHECK_EQ(c.integral_q16(), 128 * 256);
+}
+
+TEST(position_error_saturates_and_keeps_its_sign) {
+    // A wheel that lags (or leads) its reference by any amount up to 2^23 counts: the position
+    // term saturates at 2^19 - 1 (or -2^19) Q4 and the command keeps the sign of the error, where
+    // a 32-bit Q16 difference would have wrapped at 32,768 counts (issue 13, item 1).
+    ControllerGains g = controller_gains(0, 0, 2 * 65536, 0, 0, 200);
+    const int32_t lags[] = {32767, 32768, 40000, 65536, 100000, 1000000, 8388000};
+    for (unsigned i = 0; i < sizeof lags / sizeof lags[0]; ++i) {
+        for (int sign = -1; sign <= 1; sign += 2) {
+            WheelController c;
+            c.reset();
+            const int32_t meas = 1000;
+            const int32_t ref = meas + sign * lags[i];
+            ControllerInput in = {0, static_cast<uint32_t>(ref) << 8, meas, 0};
+            const ControllerOutput out = c.step(g, in);
+            CHECK_EQ(out.pwm, sign * 200);
+            CHECK(out.saturated);
+        }
+    }
 }
 
 TEST(step_response_settles_without_overshoot) {
@@ -157,7 +177,7 @@ TEST(saturation_recovers_without_windup) {
         prev = counts;
         ControllerInput in;
         in.ref_rate_q16 = static_cast<int32_t>(ref * 65536);
-        in.ref_pos_q16 = 0;
+        in.ref_pos_q8 = 0;
         in.meas_counts = 0;
         in.meas_rate_q16 = static_cast<int32_t>(delta * 65536);
         const ControllerOutput out = c.step(g, in);

@@ -224,7 +224,7 @@ TEST(device_sessions_and_handshake) {
     CHECK_EQ(proto::get_u16(&r.payload[proto::msg::info::OFF_TABLE_CAPACITY_BYTES]),
              MAX_TABLE_BYTES);
     CHECK_EQ(proto::get_u16(&r.payload[proto::msg::info::OFF_RX_WINDOW_BYTES]), 192);
-    CHECK_EQ(r.payload[proto::msg::info::OFF_PARAM_COUNT], 15);
+    CHECK_EQ(r.payload[proto::msg::info::OFF_PARAM_COUNT], proto::PARAM_COUNT);
     CHECK_EQ(b.ask(MsgType::PARAM_GET, {1}).type, 0x44);
 }
 

@@ -60,7 +60,8 @@ def nominal_feed_forward(period_s: float = 0.01) -> dict[str, float]:
 # The circle mission with the controller's feedback gains set to zero (calibrated feed-forward).
 def open_loop_mission(workdir: Path) -> Path:
     data = yaml.safe_load(CIRCLE.read_text())
-    data["controller"] = {"kp": 0, "ki": 0, "kx": 0, **nominal_feed_forward()}
+    data["controller"] = {"kp": 0, "ki": 0, "kx": 0, "following_error_max": 0}
+    data["controller"].update(nominal_feed_forward())
     path = workdir / "circle-open-loop.yaml"
     path.write_text(yaml.safe_dump(data))
     return path

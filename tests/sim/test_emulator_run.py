@@ -144,8 +144,8 @@ def test_blocked_wheel_raises_stall(tmp_path):
 def _travel_error(tmp_path, name, closed_loop):
     table = trapezoid(hold=600)  # ~3,300 counts per wheel in 7 s
     _, link, table = _started(tmp_path / f"{name}.json", table, mismatch=0.2)
-    if not closed_loop:
-        for pid in (1, 2, 3):
+    if not closed_loop:  # no feedback, no following-error check (16)
+        for pid in (1, 2, 3, 16):
             link.request(g.ParamSet(pid, 0))
     link.request(g.Run(table_crc(table)))
     tel = _telemetry(until_event(link, EV.STOPPED))
@@ -206,7 +206,7 @@ int main() {
     for (long i = 0; i < n; ++i) {
         long r, p, m, mr; uk::ControllerInput in;
         if (scanf("%ld %ld %ld %ld", &r, &p, &m, &mr) != 4) return 1;
-        in.ref_rate_q16 = r; in.ref_pos_q16 = (uint32_t)p; in.meas_counts = m;
+        in.ref_rate_q16 = r; in.ref_pos_q8 = (uint32_t)p; in.meas_counts = m;
         in.meas_rate_q16 = mr;
         uk::ControllerOutput o = c.step(g, in);
         printf("%d %d %d\n", o.pwm, o.saturated ? 1 : 0, c.integral_q16());

@@ -27,11 +27,14 @@ void WheelController::reset() {
 // See controller.h.
 ControllerOutput WheelController::step(const ControllerGains& g, const ControllerInput& in) {
     const int32_t ref = clamp_sym(in.ref_rate_q16, Q16_OPERAND_LIMIT);
-    // Errors: the rate error as saturated Q8, the position error as Q4 (20 bits, never saturates).
+    // Errors: the rate error as saturated Q8, the position error as Q4 saturated to 20 bits (its
+    // Q8 difference wraps only at 2^23 counts).
     const int16_t e_rate8 = q8_sat(
         static_cast<int32_t>(static_cast<uint32_t>(ref) - static_cast<uint32_t>(in.meas_rate_q16)));
-    const int32_t e_pos4 =
-        static_cast<int32_t>(in.ref_pos_q16 - (static_cast<uint32_t>(in.meas_counts) << 16)) >> 12;
+    int32_t e_pos4 =
+        static_cast<int32_t>(in.ref_pos_q8 - (static_cast<uint32_t>(in.meas_counts) << 8)) >> 4;
+    if (e_pos4 > POSITION_ERROR_MAX_Q4) e_pos4 = POSITION_ERROR_MAX_Q4;
+    if (e_pos4 < -POSITION_ERROR_MAX_Q4 - 1) e_pos4 = -POSITION_ERROR_MAX_Q4 - 1;
 
     // Conditional integration: hold the integrator while the previous output was saturated in
     // the direction this error would push it.
@@ -52,6 +55,7 @@ ControllerOutput WheelController::step(const ControllerGains& g, const Controlle
     sat_dir = static_cast<int8_t>(u > limit ? 1 : (u < -limit ? -1 : 0));
     out.saturated = sat_dir != 0;
     out.pwm = static_cast<int16_t>(clamp_sym(u, limit));
+    out.e_pos4 = e_pos4;
     return out;
 }
 

@@ -9,6 +9,10 @@
 
 namespace uk {
 
+// The position error's range in Q4 counts, -2^19 .. 2^19 - 1 (about 32,768 counts either way):
+// beyond it the error saturates, so the position term keeps its sign while a wheel lags or leads.
+static const int32_t POSITION_ERROR_MAX_Q4 = (1L << 19) - 1;
+
 // The integrator's bound in Q8 counts: 32767 x 16 (2047.9 counts), so that its Q4 view
 // (integral >> 4) always fits an int16.
 static const int32_t INTEGRAL_LIMIT_Q8 = 32767L * 16;
@@ -31,7 +35,7 @@ ControllerGains controller_gains(int32_t kp_q16, int32_t ki_q16, int32_t kx_q16,
 // Inputs of one tick for one wheel.
 struct ControllerInput {
     int32_t ref_rate_q16;   // reference counts for this tick, Q16.16
-    uint32_t ref_pos_q16;   // reference position at the end of this tick, Q16 (low 32 bits)
+    uint32_t ref_pos_q8;    // reference position at the end of this tick, Q8 (low 32 bits)
     int32_t meas_counts;    // encoder position since RUN, counts
     int32_t meas_rate_q16;  // counts measured during this tick, Q16.16
 };
@@ -40,6 +44,7 @@ struct ControllerInput {
 struct ControllerOutput {
     int16_t pwm;     // command, -pwm_limit..pwm_limit
     bool saturated;  // the unclamped command exceeded pwm_limit
+    int32_t e_pos4;  // the position error it acted on, Q4 counts (saturated)
 };
 
 // The controller's memory between ticks.

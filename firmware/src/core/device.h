@@ -167,6 +167,7 @@ private:
     void run_step(uint8_t missed);
     bool stop_ramp_step();
     uint16_t stall_faults();
+    uint16_t following_error_faults();
     uint16_t link_timeout_faults();
     void conclude_tick(uint16_t fault_bits, bool ramp_done, bool table_done_now);
     void start_wheel(uint8_t wheel, int32_t counts);

@@ -53,6 +53,8 @@ void Device::start_wheel(uint8_t wheel, int32_t counts) {
     s.moved = 0;
     s.stall_ms = 0;
     s.invert = wheel_invert(params_.get(proto::param::POLARITY), wheel);
+    s.follow_limit_q4 = params_.get(proto::param::FOLLOWING_ERROR_MAX) * 16;
+    s.follow_over = 0;
 }
 
 // Both motors off and the driver in standby.
@@ -104,6 +106,7 @@ UK_ALWAYS_INLINE void Device::run_step(uint8_t missed) {
     const bool ramp_done = ex ? false : stop_ramp_step();
     tick_wheels(run_.wheel, ex, counts);
     uint16_t fault_bits = stall_faults();
+    fault_bits |= following_error_faults();
     fault_bits |= link_timeout_faults();
     const bool table_done_now = running && exec_.finished();
     if (table_done_now) run_.table_end = true;
@@ -118,7 +121,7 @@ UK_ALWAYS_INLINE bool Device::stop_ramp_step() {
     for (uint8_t w = 0; w < 2; ++w) {
         ControllerInput& in = run_.wheel[w].in;
         in.ref_rate_q16 = ramp_to_zero(in.ref_rate_q16, step);
-        in.ref_pos_q16 = exec_.coast(w, in.ref_rate_q16);
+        in.ref_pos_q8 = exec_.coast(w, in.ref_rate_q16);
     }
     return run_.wheel[0].in.ref_rate_q16 == 0 && run_.wheel[1].in.ref_rate_q16 == 0;
 }
@@ -136,6 +139,13 @@ UK_ALWAYS_INLINE uint16_t Device::stall_faults() {
     if (stall_step(wheel[0], stall_time_ms, stall_pwm)) bits = fault_bit::STALL_LEFT;
     if (stall_step(wheel[1], stall_time_ms, stall_pwm)) bits |= fault_bit::STALL_RIGHT;
     return bits;
+}
+
+// FOLLOWING_ERROR once a wheel's position error (the controller's, Q4) is beyond
+// following_error_max counts: the control tick flags it in WheelRun::follow_over.
+UK_ALWAYS_INLINE uint16_t Device::following_error_faults() {
+    return (run_.wheel[0].follow_over | run_.wheel[1].follow_over) != 0 ? fault_bit::FOLLOWING_ERROR
+                                                                        : 0;
 }
 
 // LINK_TIMEOUT once no valid frame came for link_timeout_ms (0: the check is off).

@@ -106,7 +106,7 @@ void Executor::step(Setpoint out[2]) {
 uint32_t Executor::coast(uint8_t wheel, int32_t rate_q16) {
     U64& p = wheel_[wheel & 1u].p;
     add64(p, from_q16(rate_q16));
-    return mid32(p);
+    return low32_q8(p);
 }
 
 // See executor.h.

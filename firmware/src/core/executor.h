@@ -68,7 +68,7 @@ public:
     // of the control tick).
     void prefetch();
     // STOP ramp after the table: move a wheel's position by a Q16.16 rate; returns the position
-    // as Setpoint::position_q16 does.
+    // as ControllerInput::ref_pos_q8 takes it (low32_q8).
     uint32_t coast(uint8_t wheel, int32_t rate_q16);
     // True once total_ticks ticks have been executed.
     bool finished() const { return ticks_left_ == 0; }

@@ -54,6 +54,9 @@ UK_ALWAYS_INLINE void add64(U64& a, const U64& b) {
 // Bits 16..47: the low 32 bits of the value shifted right by 16 (Q32 -> Q16).
 inline uint32_t mid32(const U64& a) { return (a.lo >> 16) | (a.hi << 16); }
 
+// Bits 24..55 of a 64-bit value: a 2^-32 count position as Q8 counts (low 32 bits).
+inline uint32_t low32_q8(const U64& a) { return (a.lo >> 24) | (a.hi << 8); }
+
 // A sign-extended 32-bit value shifted left by 16 (Q16 -> Q32).
 inline U64 from_q16(int32_t v) {
     U64 r;

@@ -9,7 +9,7 @@
 
 namespace uk {
 
-static const uint8_t PARAMS_MAX = 15;
+static const uint8_t PARAMS_MAX = 16;
 
 class Params {
 public:

@@ -11,8 +11,11 @@ void control_wheel_portable(WheelRun& s, int32_t counts) {
     s.moved = delta != 0 ? 1 : 0;
     s.in.meas_counts = static_cast<int32_t>(static_cast<uint32_t>(s.in.meas_counts) + delta);
     s.in.meas_rate_q16 = static_cast<int32_t>(delta << 16);
-    const int16_t pwm = s.ctl.step(s.gains, s.in).pwm;
+    const ControllerOutput out = s.ctl.step(s.gains, s.in);
+    const int16_t pwm = out.pwm;
     s.pwm = pwm;
+    const int32_t lim = s.follow_limit_q4;
+    s.follow_over = lim != 0 && (out.e_pos4 > lim || out.e_pos4 < -lim) ? 1 : 0;
     const uint16_t mag = static_cast<uint16_t>(pwm < 0 ? -pwm : pwm);  // <= 1024: x 25 fits 16 bits
     const int16_t duty = static_cast<int16_t>(static_cast<uint16_t>(mag * 25u) >> 5);
     s.duty = (pwm < 0) != ((s.invert & 2u) != 0) ? static_cast<int16_t>(-duty) : duty;
@@ -23,9 +26,8 @@ void tick_wheels_portable(WheelRun wheels[2], WheelExecutor* ex, const int32_t c
     for (uint8_t w = 0; w < 2; ++w) {
         if (ex) {
             integrate(ex[w]);
-            const Setpoint sp = setpoint(ex[w]);
-            wheels[w].in.ref_rate_q16 = sp.rate_q16;
-            wheels[w].in.ref_pos_q16 = sp.position_q16;
+            wheels[w].in.ref_rate_q16 = setpoint(ex[w]).rate_q16;
+            wheels[w].in.ref_pos_q8 = low32_q8(ex[w].p);
         }
         control_wheel_portable(wheels[w], counts[w]);
     }

@@ -34,6 +34,8 @@ struct WheelRun {
     uint8_t moved;      // 1 when the encoder counted during this tick, else 0
     uint8_t invert;     // polarity bits of this wheel: 1 encoder, 2 motor
     uint16_t stall_ms;  // how long the wheel has been driven without moving
+    int32_t follow_limit_q4;  // following_error_max x 16 (0: no check), set at RUN
+    uint8_t follow_over;      // 1 when |e_pos4| > follow_limit_q4 this tick (with a limit), else 0
 };
 
 // Measurement and controller of one wheel whose in.ref_* is set, from the raw latched encoder

@@ -53,6 +53,8 @@ void start(uk::WheelRun& s, bool calm) {
         static_cast<int16_t>((next() & 3u) == 0 ? 1024 : next() % 1025u));
     if (calm) s.gains = uk::controller_gains(0, 0, 0, 0, 0, 1024);
     s.invert = static_cast<uint8_t>(next() & 3u);
+    const uint32_t kind = next() & 3u;  // off, the largest limit, or any in range
+    s.follow_limit_q4 = kind == 0 ? 0 : (kind == 1 ? 16384L * 16 : (next() % 16385u) * 16);
     s.counts_prev = any32();
     s.in.meas_counts = (next() & 1u) ? any32() : static_cast<int32_t>(next() % 64u) - 32;
 }
@@ -112,8 +114,7 @@ int main() {
                     slow[w].in.ref_rate_q16 = fast[w].in.ref_rate_q16 =
                         near_edge(rate_edges[next() % 7u]);
                 if (!use_ex)
-                    slow[w].in.ref_pos_q16 = fast[w].in.ref_pos_q16 =
-                        static_cast<uint32_t>(any32());
+                    slow[w].in.ref_pos_q8 = fast[w].in.ref_pos_q8 = static_cast<uint32_t>(any32());
                 counts[w] = next_count(slow[w], walk, (seq & 4u) != 0, k);
             }
             uk::tick_wheels(fast, use_ex ? fast_ex : nullptr, counts);

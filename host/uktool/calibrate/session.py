@@ -34,6 +34,7 @@ CALIBRATION_PARAMS = {
     "deadband_left": 0,
     "deadband_right": 0,
     "telemetry_divider": 1,
+    "following_error_max": 0,  # open loop: the position error is what the runs measure
 }
 
 

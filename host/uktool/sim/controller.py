@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 Q16_OPERAND_LIMIT = 0x3FFFFFFF  # |reference rate| the controller accepts (2^30 - 1)
 INTEGRAL_LIMIT_Q8 = 32767 * 16  # integrator clamp: 2047.9 counts in Q8
+POSITION_ERROR_MAX_Q4 = (1 << 19) - 1  # position error range -2^19 .. 2^19 - 1 in Q4
 
 
 # Clamp v to [-limit, limit] (fixed.h clamp_sym).
@@ -58,6 +59,7 @@ class WheelController:
 
     integral_q8: int = 0  # accumulated rate error, Q8 counts
     sat_dir: int = 0  # +1 / -1 when the previous tick saturated high / low
+    e_pos4: int = 0  # the position error of the last tick, Q4 counts (saturated)
 
     @property
     def integral_q16(self) -> int:
@@ -74,13 +76,15 @@ class WheelController:
         self,
         g: Gains,
         ref_rate_q16: int,
-        ref_pos_q16_low: int,
+        ref_pos_q8_low: int,
         meas_counts: int,
         meas_rate_q16: int,
     ) -> tuple[int, bool]:
         ref = clamp_sym(ref_rate_q16, Q16_OPERAND_LIMIT)
         e_rate8 = sat16(as_i32(ref - meas_rate_q16) >> 8)
-        e_pos4 = as_i32(ref_pos_q16_low - (meas_counts << 16)) >> 12
+        e_pos4 = as_i32(ref_pos_q8_low - (meas_counts << 8)) >> 4
+        e_pos4 = max(-POSITION_ERROR_MAX_Q4 - 1, min(POSITION_ERROR_MAX_Q4, e_pos4))
+        self.e_pos4 = e_pos4
         hold = (self.sat_dir > 0 and e_rate8 > 0) or (self.sat_dir < 0 and e_rate8 < 0)
         if not hold:
             self.integral_q8 = clamp_sym(self.integral_q8 + e_rate8, INTEGRAL_LIMIT_Q8)

@@ -129,6 +129,9 @@ class Run:
             sat, stalled = self._control_wheel(w, delta[w], gains[w], params, tick_ms)
             flags |= sat << w
             bits |= stalled << (1 + w)  # STALL_LEFT = bit 1, STALL_RIGHT = bit 2
+        follow_q4 = params["following_error_max"] * 16  # the controller's Q4 error; 0: off
+        if follow_q4 and any(abs(c.e_pos4) > follow_q4 for c in self.controllers):
+            bits |= Fault.FOLLOWING_ERROR  # Device::following_error_faults
         if params["link_timeout_ms"]:
             if self.since_frame_ms < 0xFFFF - tick_ms:
                 self.since_frame_ms += tick_ms
@@ -158,7 +161,7 @@ class Run:
         pwm, sat = self.controllers[w].step(
             g,
             self.ref_rate_q16[w],
-            (self.ref_pos_q32[w] >> 16) & 0xFFFFFFFF,
+            (self.ref_pos_q32[w] >> 24) & 0xFFFFFFFF,
             self.meas_counts[w],
             self.meas_rate_q16[w],
         )

@@ -7,7 +7,7 @@ from enum import IntEnum, IntFlag
 from typing import ClassVar
 
 PROTOCOL_VERSION = 1
-SCHEMA_HASH = 0x8700C1B2
+SCHEMA_HASH = 0x84BD1A0E
 PROTOCOL = {'name': 'uktool',
  'version': 1,
  'baud': 115200,
@@ -134,8 +134,8 @@ class MsgType(IntEnum):
 
 
 class Fault(IntFlag):
-    """Fault bits (STATUS.fault_bits, EVENT.fault_bits); run-time bits (0-4) latch FAULT, boot-time
-    bits (5-7) only report."""
+    """Fault bits (STATUS.fault_bits, EVENT.fault_bits); run-time bits (0-4, 8) latch FAULT, boot-
+    time bits (5-7) only report."""
 
     ESTOP = 1
     STALL_LEFT = 2
@@ -145,6 +145,7 @@ class Fault(IntFlag):
     WATCHDOG_RESET = 32
     TABLE_CORRUPT = 64
     PARAMS_CORRUPT = 128
+    FOLLOWING_ERROR = 256
 
 
 class TelemetryFlag(IntFlag):
@@ -558,6 +559,7 @@ PARAMS = (
     (13, 'counts_per_rev', 'u16', 'counts', 1, 65535, 1440, None),
     (14, 'telemetry_divider', 'u8', 'ticks', 0, 255, 1, None),
     (15, 'polarity', 'u8', 'bits', 0, 15, 0, None),
+    (16, 'following_error_max', 'u16', 'counts', 0, 16384, 720, None),
 )
 
 # request name -> outcome per State value: 'ok', 'noop' or an ErrorCode name

@@ -19,8 +19,8 @@
 ;   Z = the WheelRun, Y = its WheelExecutor (or 0), X = its encoder count, T flag = first wheel.
 ;   A0..A5 (r2..r7): the 48-bit sum of the four products (Q16 PWM), its bytes 2..5 = u.
 ;   REF (r8..r11): the reference rate, clamped. E8 (r12:r13): rate error, Q8. I4 (r14:r15): the
-;   integrator as Q4. E4 (r16..r18): position error, Q4 (20 bits). G (r19..r21): a gain (three
-;   bytes: every gain is below 2^23). ZERO (r22). r23..r25: temporaries, while multiplying the
+;   integrator as Q4. E4 (r16..r18): position error, Q4 (saturated to 20 bits). G (r19..r21): a
+;   gain (three bytes: every gain is below 2^23). ZERO (r22). r23..r25: temporaries, while multiplying the
 ;   carry counts C2..C4. r0:r1: MUL's product.
 ; Each product g x v reads v's bytes as unsigned and takes g back off at v's top byte when v is
 ; negative (g v = g (v + 2^8n) - g 2^8n).
@@ -192,6 +192,7 @@ uk_tick_wheels:
     ldd REF1, Z + UK_WR_REF_RATE + 1
     ldd REF2, Z + UK_WR_REF_RATE + 2
     ldd REF3, Z + UK_WR_REF_RATE + 3
+    ldd r16, Z + UK_WR_REF_POS
     ldd r17, Z + UK_WR_REF_POS + 1
     ldd r18, Z + UK_WR_REF_POS + 2
     ldd r19, Z + UK_WR_REF_POS + 3
@@ -207,15 +208,20 @@ uk_tick_wheels:
     LDD8 r14, r15, r16, r17, r18, r19, r20, r21, 0      ; P
     ADD8 r14, r15, r16, r17, r18, r19, r20, r21, r6, r7, r8, r9, r10, r11, r12, r13
     STD8 r14, r15, r16, r17, r18, r19, r20, r21, 0      ; P += R
-    ; in.ref_rate = R bytes 2..5 (already REF), in.ref_pos = P bytes 2..5 (r16..r19)
+    ; in.ref_rate = R bytes 2..5 (already REF), in.ref_pos = P bytes 3..6 (r17..r20, Q8), kept
+    ; in r16..r19 as the other path has them
     std Z + UK_WR_REF_RATE, REF0
     std Z + UK_WR_REF_RATE + 1, REF1
     std Z + UK_WR_REF_RATE + 2, REF2
     std Z + UK_WR_REF_RATE + 3, REF3
-    std Z + UK_WR_REF_POS, r16
-    std Z + UK_WR_REF_POS + 1, r17
-    std Z + UK_WR_REF_POS + 2, r18
-    std Z + UK_WR_REF_POS + 3, r19
+    std Z + UK_WR_REF_POS, r17
+    std Z + UK_WR_REF_POS + 1, r18
+    std Z + UK_WR_REF_POS + 2, r19
+    std Z + UK_WR_REF_POS + 3, r20
+    mov r16, r17
+    mov r17, r18
+    mov r18, r19
+    mov r19, r20
 
 .Lmeasure:
     ; ---- delta (r20, r21, r24, r25) = count - counts_prev, negated for an inverted encoder ----
@@ -253,16 +259,16 @@ uk_tick_wheels:
     cpse r23, ZERO
     ldi r23, 1
     std Z + UK_WR_MOVED, r23
-    ; in.meas_counts += delta (bytes 0, 1 kept in r12, r13); in.meas_rate = delta << 16
+    ; in.meas_counts += delta (bytes 0..2 kept in r12, r13, r2); in.meas_rate = delta << 16
     ldd r12, Z + UK_WR_MEAS_COUNTS
     add r12, r20
     std Z + UK_WR_MEAS_COUNTS, r12
     ldd r13, Z + UK_WR_MEAS_COUNTS + 1
     adc r13, r21
     std Z + UK_WR_MEAS_COUNTS + 1, r13
-    ldd r23, Z + UK_WR_MEAS_COUNTS + 2
-    adc r23, r24
-    std Z + UK_WR_MEAS_COUNTS + 2, r23
+    ldd r2, Z + UK_WR_MEAS_COUNTS + 2
+    adc r2, r24
+    std Z + UK_WR_MEAS_COUNTS + 2, r2
     ldd r23, Z + UK_WR_MEAS_COUNTS + 3
     adc r23, r25
     std Z + UK_WR_MEAS_COUNTS + 3, r23
@@ -271,25 +277,64 @@ uk_tick_wheels:
     std Z + UK_WR_MEAS_RATE + 2, r20
     std Z + UK_WR_MEAS_RATE + 3, r21
 
-    ; ---- E4 (r16..r18) = (ref_pos - (meas_counts << 16)) >> 12: position bytes 1..3 in r17..r19 ----
-    sub r18, r12
-    sbc r19, r13
+    ; ---- E4 (r16..r18) = sat20((ref_pos - (meas_counts << 8)) >> 4), ref_pos (Q8) in r16..r19:
+    ; the 32-bit difference d, then d >> 4 when it fits 20 bits (bits 23..31 of d all equal),
+    ; else 2^19 - 1 or -2^19 by the sign of d ----
+    sub r17, r12
+    sbc r18, r13
+    sbc r19, r2
+    mov r23, r18
+    lsl r23
+    sbc r23, r23
+    cp r23, r19
+    breq 21f
+    ldi r16, 0xFF
+    ldi r17, 0xFF
+    ldi r18, 0x07
+    sbrs r19, 7
+    rjmp 22f
+    ldi r16, 0x00
+    ldi r17, 0x00
+    ldi r18, 0xF8
+    rjmp 22f
+21:
+    swap r16
+    andi r16, 0x0F
+    swap r17
     mov r23, r17
-    swap r23
-    andi r23, 0x0F
-    swap r18
-    mov r16, r18
-    andi r16, 0xF0
+    andi r23, 0xF0
     or r16, r23
+    andi r17, 0x0F
+    swap r18
+    mov r23, r18
+    andi r23, 0xF0
+    or r17, r23
     andi r18, 0x0F
     swap r19
-    mov r17, r19
-    andi r17, 0xF0
-    or r17, r18
-    mov r18, r19
-    andi r18, 0x0F
-    sbrc r18, 3
-    ori r18, 0xF0
+    andi r19, 0xF0
+    or r18, r19
+22:
+    ; ---- follow_over = 1 when the limit L (3 bytes, 0: no check) is set and E4 > L or E4 < -L ----
+    ldd r23, Z + UK_WR_FOLLOW_LIMIT
+    ldd r24, Z + UK_WR_FOLLOW_LIMIT + 1
+    ldd r25, Z + UK_WR_FOLLOW_LIMIT + 2
+    clr r19
+    mov r0, r23
+    or r0, r24
+    or r0, r25
+    breq 24f
+    cp r23, r16
+    cpc r24, r17
+    cpc r25, r18
+    brlt 23f
+    add r23, r16
+    adc r24, r17
+    adc r25, r18
+    brpl 24f
+23:
+    ldi r19, 1
+24:
+    std Z + UK_WR_FOLLOW_OVER, r19
 
     ; ---- REF = clamp(ref, 2^30 - 1), but -2^30 is kept: it gives the same E8, REF >> 8 and sign
     ; as -(2^30 - 1) (their low bytes differ, and no result reads REF0 but the sign test) ----

@@ -21,7 +21,10 @@
 #define UK_WR_DUTY 47
 #define UK_WR_MOVED 49
 #define UK_WR_INVERT 50
-#define UK_WR_SIZE 53
+#define UK_WR_STALL_MS 51
+#define UK_WR_FOLLOW_LIMIT 53
+#define UK_WR_FOLLOW_OVER 57
+#define UK_WR_SIZE 58
 #define UK_WE_SIZE 62
 
 #endif  // UK_WHEEL_LAYOUT_H

@@ -19,7 +19,7 @@ namespace {
 #define UK_GAIN(f) (offsetof(WheelRun, gains) + offsetof(ControllerGains, f))
 
 static_assert(UK_IN(ref_rate_q16) == UK_WR_REF_RATE, "wheel_layout.h: ref_rate_q16");
-static_assert(UK_IN(ref_pos_q16) == UK_WR_REF_POS, "wheel_layout.h: ref_pos_q16");
+static_assert(UK_IN(ref_pos_q8) == UK_WR_REF_POS, "wheel_layout.h: ref_pos_q8");
 static_assert(UK_IN(meas_counts) == UK_WR_MEAS_COUNTS, "wheel_layout.h: meas_counts");
 static_assert(UK_IN(meas_rate_q16) == UK_WR_MEAS_RATE, "wheel_layout.h: meas_rate_q16");
 static_assert(UK_CTL(integral_q8) == UK_WR_INTEGRAL, "wheel_layout.h: integral_q8");
@@ -35,6 +35,10 @@ static_assert(offsetof(WheelRun, pwm) == UK_WR_PWM, "wheel_layout.h: pwm");
 static_assert(offsetof(WheelRun, duty) == UK_WR_DUTY, "wheel_layout.h: duty");
 static_assert(offsetof(WheelRun, moved) == UK_WR_MOVED, "wheel_layout.h: moved");
 static_assert(offsetof(WheelRun, invert) == UK_WR_INVERT, "wheel_layout.h: invert");
+static_assert(offsetof(WheelRun, stall_ms) == UK_WR_STALL_MS, "wheel_layout.h: stall_ms");
+static_assert(offsetof(WheelRun, follow_limit_q4) == UK_WR_FOLLOW_LIMIT,
+              "wheel_layout.h: follow_limit_q4");
+static_assert(offsetof(WheelRun, follow_over) == UK_WR_FOLLOW_OVER, "wheel_layout.h: follow_over");
 static_assert(sizeof(WheelRun) == UK_WR_SIZE, "wheel_layout.h: sizeof(WheelRun)");
 static_assert(offsetof(WheelExecutor, p) == 0, "wheel_avr.S: WheelExecutor::p");
 static_assert(offsetof(WheelExecutor, r) == 8, "wheel_avr.S: WheelExecutor::r");
