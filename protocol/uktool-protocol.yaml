@@ -42,6 +42,8 @@ constants:
   - {name: PWM_FULL_SCALE, value: 1024, doc: "PWM command units for 100 % duty; telemetry pwm and PWM parameters use it"}
   - {name: GAIN_FRAC_BITS, value: 16, doc: "Controller gains are Q16.16: real gain = value / 65536"}
   - {name: RATE_FRAC_BITS, value: 16, doc: "Wheel rates on the wire are Q16.16 counts per control tick"}
+  - {name: STOP_RAMP_TICKS, value: 64, doc: "A STOP or end-of-table ramp reaches zero within this many ticks from any rate: each wheel's step is max(stop_ramp, 4 x ((|rate_q16| >> 8) + 1)) in Q16, more than |rate| / 64"}
+  - {name: STOP_DEADLINE_TICKS, value: 100, doc: "Ticks in STOPPING after which the device cuts the motors itself with STOP_TIMEOUT (1 s at 100 Hz)"}
 
 enums:
   msg_kind:
@@ -109,7 +111,7 @@ enums:
 flags:
   fault:
     type: u16
-    doc: "Fault bits (STATUS.fault_bits, EVENT.fault_bits); run-time bits (0-4, 8) latch FAULT, boot-time bits (5-7) only report"
+    doc: "Fault bits (STATUS.fault_bits, EVENT.fault_bits); run-time bits (0-4, 8, 9) latch FAULT, boot-time bits (5-7) only report"
     bits:
       - {name: ESTOP, bit: 0, doc: "ESTOP received"}
       - {name: STALL_LEFT, bit: 1, doc: "left |pwm| >= stall_pwm with no encoder count for stall_time_ms"}
@@ -120,6 +122,7 @@ flags:
       - {name: TABLE_CORRUPT, bit: 6, doc: "the stored table failed its CRC-32 at boot and was discarded"}
       - {name: PARAMS_CORRUPT, bit: 7, doc: "stored parameters failed their check at boot; defaults loaded"}
       - {name: FOLLOWING_ERROR, bit: 8, doc: "a wheel's |reference - measured| position exceeded following_error_max counts while RUNNING or STOPPING"}
+      - {name: STOP_TIMEOUT, bit: 9, doc: "a STOP or end-of-table ramp was still running at its deadline (STOP_DEADLINE_TICKS); the device cut the motors itself"}
   telemetry:
     type: u8
     doc: "TELEMETRY.flags"
@@ -196,7 +199,7 @@ messages:
     id: 0x21
     kind: REQUEST
     reply: ACK
-    doc: "Controlled stop: ramp both wheel references to zero at stop_ramp, then motors off. Always accepted."
+    doc: "Controlled stop: ramp both wheel references to zero at stop_ramp (faster when needed to end within STOP_RAMP_TICKS), then motors off. Always accepted."
     fields: []
   - name: ESTOP
     sessionless: true
@@ -354,7 +357,7 @@ params:
   - {id: 6, name: deadband_left, type: u16, unit: PWM, min: 0, max: 1024, default: 80, doc: "left dead-band compensation added in the direction of the reference rate"}
   - {id: 7, name: deadband_right, type: u16, unit: PWM, min: 0, max: 1024, default: 80, doc: "right dead-band compensation"}
   - {id: 8, name: pwm_limit, type: u16, unit: PWM, min: 0, max: 1024, default: 1024, doc: "largest |pwm| the controller may command"}
-  - {id: 9, name: stop_ramp, type: u32, format: Q16.16, unit: "counts/tick per tick", min: 1, max: 16777216, default: 32768, doc: "STOP ramp: reference rate decrease per tick (default 0.5)"}
+  - {id: 9, name: stop_ramp, type: u32, format: Q16.16, unit: "counts/tick per tick", min: 1, max: 16777216, default: 32768, doc: "STOP ramp: reference rate decrease per tick (default 0.5); a faster one is used when this one would not reach zero within STOP_RAMP_TICKS"}
   - {id: 10, name: stall_pwm, type: u16, unit: PWM, min: 0, max: 1024, default: 700, doc: "|pwm| at or above which a wheel without counts is stalling"}
   - {id: 11, name: stall_time_ms, type: u16, unit: ms, min: 0, max: 10000, default: 500, doc: "stall duration that raises STALL_LEFT/RIGHT (0 = stall detection off)"}
   - {id: 12, name: link_timeout_ms, type: u16, unit: ms, min: 0, max: 60000, default: 0, doc: "while RUNNING or STOPPING, fault LINK_TIMEOUT after this long without a valid frame from the host (0 = off)"}

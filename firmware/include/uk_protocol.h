@@ -1,5 +1,5 @@
 // GENERATED from protocol/uktool-protocol.yaml by tools/ukgen/codegen.py; do not edit.
-// Schema hash 0x84BD1A0E. See protocol/spec.md.
+// Schema hash 0x47412814. See protocol/spec.md.
 #ifndef UK_PROTOCOL_H
 #define UK_PROTOCOL_H
 
@@ -14,7 +14,7 @@ namespace uk {
 namespace proto {
 
 constexpr uint8_t PROTOCOL_VERSION = 1;
-constexpr uint32_t SCHEMA_HASH = 0x84BD1A0Eu;
+constexpr uint32_t SCHEMA_HASH = 0x47412814u;
 constexpr uint32_t BAUD = 115200u;
 // Largest frame on the wire (delimiter included) and body (type, seq, payload, CRC).
 constexpr uint8_t MAX_FRAME_BYTES = 64;
@@ -42,6 +42,8 @@ constexpr uint16_t LINK_BOOT_WAIT_MS = 2000;
 constexpr int32_t PWM_FULL_SCALE = 1024;  // PWM command units for 100 % duty; telemetry pwm and PWM parameters use it
 constexpr int32_t GAIN_FRAC_BITS = 16;  // Controller gains are Q16.16: real gain = value / 65536
 constexpr int32_t RATE_FRAC_BITS = 16;  // Wheel rates on the wire are Q16.16 counts per control tick
+constexpr int32_t STOP_RAMP_TICKS = 64;  // A STOP or end-of-table ramp reaches zero within this many ticks from any rate: each wheel's step is max(stop_ramp, 4 x ((|rate_q16| >> 8) + 1)) in Q16, more than |rate| / 64
+constexpr int32_t STOP_DEADLINE_TICKS = 100;  // Ticks in STOPPING after which the device cuts the motors itself with STOP_TIMEOUT (1 s at 100 Hz)
 
 // Device state machine
 enum class State : uint8_t {
@@ -126,7 +128,7 @@ enum class MsgType : uint8_t {
     EVENT = 0x81,  // async
 };
 
-// Fault bits (STATUS.fault_bits, EVENT.fault_bits); run-time bits (0-4, 8) latch FAULT, boot-time bits (5-7) only report
+// Fault bits (STATUS.fault_bits, EVENT.fault_bits); run-time bits (0-4, 8, 9) latch FAULT, boot-time bits (5-7) only report
 namespace fault_bit {
 constexpr uint16_t ESTOP = uint16_t(1u << 0);  // ESTOP received
 constexpr uint16_t STALL_LEFT = uint16_t(1u << 1);  // left |pwm| >= stall_pwm with no encoder count for stall_time_ms
@@ -137,6 +139,7 @@ constexpr uint16_t WATCHDOG_RESET = uint16_t(1u << 5);  // the last reset was ca
 constexpr uint16_t TABLE_CORRUPT = uint16_t(1u << 6);  // the stored table failed its CRC-32 at boot and was discarded
 constexpr uint16_t PARAMS_CORRUPT = uint16_t(1u << 7);  // stored parameters failed their check at boot; defaults loaded
 constexpr uint16_t FOLLOWING_ERROR = uint16_t(1u << 8);  // a wheel's |reference - measured| position exceeded following_error_max counts while RUNNING or STOPPING
+constexpr uint16_t STOP_TIMEOUT = uint16_t(1u << 9);  // a STOP or end-of-table ramp was still running at its deadline (STOP_DEADLINE_TICKS); the device cut the motors itself
 }
 
 // TELEMETRY.flags
@@ -219,7 +222,7 @@ constexpr bool READ_ONLY = false;
 constexpr bool SESSIONLESS = false;
 constexpr uint8_t OFF_TABLE_CRC32 = 0;  // u32
 }
-// STOP (request): Controlled stop: ramp both wheel references to zero at stop_ramp, then motors off. Always accepted.
+// STOP (request): Controlled stop: ramp both wheel references to zero at stop_ramp (faster when needed to end within STOP_RAMP_TICKS), then motors off. Always accepted.
 namespace stop {
 constexpr uint8_t ID = 0x21;
 constexpr uint8_t LEN_MIN = 0;

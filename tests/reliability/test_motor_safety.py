@@ -1,15 +1,20 @@
 """Motor safety on both targets (issue 13): a wheel that cannot follow its reference raises
-FOLLOWING_ERROR and stops instead of reversing at full power when its position error wraps.
+FOLLOWING_ERROR and stops instead of reversing at full power when its position error wraps; a
+STOP (or the ramp after a table that ends at speed) always ends within a bounded time.
 
 Each test runs on the Python emulator and on the firmware on simavr (the `target` fixture)."""
 
 from __future__ import annotations
 
+import time
+
 import pytest
 
-from tests.protocol.test_targets import constant_table
+from tests.protocol.test_targets import PERIOD_US, constant_table
 from uktool.device.session import Device
+from uktool.errors import DeviceError
 from uktool.sim.controller import Gains, WheelController
+from uktool.trajectory.format import SLOPE, Segment, Table, TableHeader, encode_table
 from uktool.wire import generated as g
 
 
@@ -73,3 +78,92 @@ def test_the_position_error_saturates_with_its_sign(lag, sign):
     meas = 1000
     pwm, sat = ctl.step(Gains(0, 0, 2 << 16, 0, 0, 200), 0, ((meas + sign * lag) << 8), meas, 0)
     assert (pwm, sat) == (sign * 200, True)
+
+
+# A constant-rate table whose last tick still runs at the rate (no ramp down at the end).
+def open_ended_table(ticks: int, rate_counts_per_tick: float, slope_shift: int = 24) -> bytes:
+    a = round(rate_counts_per_tick * 2**32) >> slope_shift
+    segs = (Segment(SLOPE, 1, a), Segment(SLOPE, ticks - 1, 0))
+    header = TableHeader(PERIOD_US, 1440, 32_500, 200_000, ticks, slope_shift, 0)
+    return encode_table(Table(header, segs, segs))
+
+
+# Events of a run from RUN to its end (STOPPED or a fault) by code, with STOP sent after
+# `stop_after` telemetry frames (None: no STOP); key -1: the first STOPPING telemetry frame.
+def run_events(dev: Device, table: bytes, stop_after: int | None) -> dict[int, g.Event]:
+    dev.upload(table)
+    dev.run()
+    events: dict[int, g.Event] = {}
+    frames = 0
+    for msg in dev.messages():
+        if isinstance(msg, g.Telemetry):
+            frames += 1
+            if frames == stop_after:
+                dev.request(g.Stop())
+            if msg.state == g.State.STOPPING and -1 not in events:  # the ramp's first tick
+                events[-1] = g.Event(
+                    code=-1, state=msg.state, fault_bits=0, tick=msg.tick, detail=0
+                )
+            assert frames < 5000, "the run did not end"
+        else:
+            events[msg.code] = msg
+            if msg.code in (g.EventCode.STOPPED, g.EventCode.FAULT_RAISED):
+                return events
+    raise AssertionError("unreachable")
+
+
+# The issue's repro: stop_ramp = 1 (2^-16 count/tick per tick) was legal, and 5 s after STOP the
+# robot still ran at 20 counts/tick. Now a stop ends within STOP_RAMP_TICKS from any rate, up to
+# the fastest the controller takes (16,384 counts/tick; the following-error and stall checks are
+# off so that the wheels are still driven when STOP comes).
+@pytest.mark.parametrize("rate", [20.0, 16_000.0])
+def test_a_stop_at_the_smallest_stop_ramp_ends_within_the_ramp_bound(robot_factory, rate):
+    with robot_factory() as robot, Device.open(robot.url) as dev:
+        dev.request(g.ParamDefaults())
+        for name, value in (("stop_ramp", 1), ("following_error_max", 0), ("stall_time_ms", 0)):
+            dev.param_set(name, value)
+        events = run_events(dev, constant_table(3000, rate), stop_after=50)
+        status = dev.status()
+    assert g.EventCode.STOPPED in events, events
+    took = events[g.EventCode.STOPPED].tick - events[-1].tick + 1  # ramp ticks, the last included
+    print(f"figure: {robot.target}: STOP from {rate:g} counts/tick at stop_ramp 1: {took} ticks")
+    assert took <= g.STOP_RAMP_TICKS
+    assert status.state == g.State.READY and status.fault_bits == 0
+
+
+# A valid table whose last rate is not zero kept driving after TABLE_DONE at stop_ramp. The
+# device always ramps down after the table (the compiled circle ends at speed); now that ramp
+# ends within STOP_RAMP_TICKS too.
+def test_a_table_ending_at_speed_ramps_down_within_the_bound(robot_factory):
+    with robot_factory() as robot, Device.open(robot.url) as dev:
+        dev.request(g.ParamDefaults())
+        dev.param_set("stop_ramp", 1)
+        events = run_events(dev, open_ended_table(200, 20.0), stop_after=None)
+    done, stopped = events[g.EventCode.TABLE_DONE], events[g.EventCode.STOPPED]
+    print(f"figure: {robot.target}: STOPPED {stopped.tick - done.tick} ticks after TABLE_DONE")
+    assert done.tick == 200 and 0 < stopped.tick - done.tick <= g.STOP_RAMP_TICKS
+
+
+# `uktool stop` (Device.stop) gave up after 10 s with rc 3 and never sent ESTOP. A device that
+# does not stop (here an emulator whose STOP does nothing: the host's logic is what is tested)
+# now gets an ESTOP once the device's own stop deadline has passed.
+def test_stop_sends_estop_when_the_device_is_still_running_past_the_deadline(
+    robot_factory, target, monkeypatch
+):
+    if target != "python":
+        pytest.skip("a firmware whose STOP does nothing cannot be made; the host logic is tested")
+    from uktool.sim.emulator import SimDevice
+
+    monkeypatch.setattr(SimDevice, "_do_stop", lambda self, msg: g.Ack())
+    with robot_factory(realtime=1) as robot, Device.open(robot.url) as dev:
+        dev.request(g.ParamDefaults())
+        dev.upload(constant_table(3000))
+        dev.run()
+        start = time.monotonic()
+        with pytest.raises(DeviceError, match="ticks after STOP: sent ESTOP, the device is FAULT"):
+            dev.stop()
+        took = time.monotonic() - start
+        status = dev.status()
+    assert status.state == g.State.FAULT and status.fault_bits & g.Fault.ESTOP
+    deadline = g.STOP_DEADLINE_TICKS * PERIOD_US / 1e6  # 1 s of device ticks, then 10 more
+    assert deadline <= took <= deadline + 1.0, took

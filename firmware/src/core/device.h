@@ -79,7 +79,9 @@ struct RequestState {
 struct RunState {
     uint32_t tick;  // ticks since RUN, the current one included
     WheelRun wheel[2];
-    bool table_end;  // the executor is past the table's last tick
+    bool table_end;        // the executor is past the table's last tick
+    int32_t stop_step[2];  // STOPPING: each wheel's ramp step, Q16.16 counts/tick per tick
+    uint8_t stop_ticks;    // STOPPING: ticks since the ramp began (deadline)
 };
 
 // Telemetry: an EVENT waiting to be sent (state and faults are taken when it is sent).
@@ -165,6 +167,7 @@ private:
     // Control and safety (device_control.cpp).
     UK_NOINLINE void control_tick(uint8_t missed);
     void run_step(uint8_t missed);
+    void begin_stop();
     bool stop_ramp_step();
     uint16_t stall_faults();
     uint16_t following_error_faults();

@@ -106,6 +106,9 @@ UK_ALWAYS_INLINE void Device::run_step(uint8_t missed) {
     const bool ramp_done = ex ? false : stop_ramp_step();
     tick_wheels(run_.wheel, ex, counts);
     uint16_t fault_bits = stall_faults();
+    // The ramp ends within STOP_RAMP_TICKS by construction; should it not, the deadline does.
+    if (!running && ++run_.stop_ticks > proto::STOP_DEADLINE_TICKS)
+        fault_bits |= fault_bit::STOP_TIMEOUT;
     fault_bits |= following_error_faults();
     fault_bits |= link_timeout_faults();
     const bool table_done_now = running && exec_.finished();
@@ -114,13 +117,28 @@ UK_ALWAYS_INLINE void Device::run_step(uint8_t missed) {
     conclude_tick(fault_bits, ramp_done, table_done_now);
 }
 
+// STOPPING from the next tick: each wheel's ramp step is stop_ramp, or 4 ((|rate| >> 8) + 1)
+// (more than |rate| / 64) when that is more, so that any rate reaches 0 within STOP_RAMP_TICKS:
+// byte moves and two shifts, no division (this runs in the tick that ends a table).
+void Device::begin_stop() {
+    static_assert(proto::STOP_RAMP_TICKS == 64, "the shift below");
+    state_ = v(State::STOPPING);
+    run_.stop_ticks = 0;
+    const int32_t ramp = params_.get(proto::param::STOP_RAMP);
+    for (uint8_t w = 0; w < 2; ++w) {
+        const int32_t r = run_.wheel[w].in.ref_rate_q16;
+        const uint32_t mag = r < 0 ? 0u - static_cast<uint32_t>(r) : static_cast<uint32_t>(r);
+        const int32_t fast = static_cast<int32_t>(((mag >> 8) + 1u) << 2);
+        run_.stop_step[w] = fast > ramp ? fast : ramp;
+    }
+}
+
 // STOP ramp: each reference rate one step closer to 0, the positions integrate it; true once
 // both rates are 0.
 UK_ALWAYS_INLINE bool Device::stop_ramp_step() {
-    const int32_t step = params_.get(proto::param::STOP_RAMP);
     for (uint8_t w = 0; w < 2; ++w) {
         ControllerInput& in = run_.wheel[w].in;
-        in.ref_rate_q16 = ramp_to_zero(in.ref_rate_q16, step);
+        in.ref_rate_q16 = ramp_to_zero(in.ref_rate_q16, run_.stop_step[w]);
         in.ref_pos_q8 = exec_.coast(w, in.ref_rate_q16);
     }
     return run_.wheel[0].in.ref_rate_q16 == 0 && run_.wheel[1].in.ref_rate_q16 == 0;
@@ -170,7 +188,7 @@ UK_ALWAYS_INLINE void Device::conclude_tick(uint16_t fault_bits, bool ramp_done,
     hal::motor_write(1, run_.wheel[1].duty);
     if (table_done_now) {
         queue_event(v(proto::Event::TABLE_DONE), static_cast<int32_t>(run_.tick));
-        state_ = v(State::STOPPING);
+        begin_stop();
     }
 }
 

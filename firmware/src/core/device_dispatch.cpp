@@ -198,7 +198,7 @@ void Device::run_start(const ByteSource& src, const TableHeader& h, uint32_t crc
 
 // STOP: the ramp to zero (legal only while RUNNING).
 void Device::on_stop() {
-    state_ = v(proto::State::STOPPING);
+    begin_stop();
     finish(0);
 }
 

@@ -23,6 +23,8 @@ from uktool.wire.link import Link, LinkError, NakError, Pending, check_compatibl
 
 BOOT_WAIT_S = g.LINK["boot_wait_ms"] / 1000.0
 SILENCE_PROBE_S = 1.0  # no async message for this long mid-run: check the session still stands
+STOP_MARGIN_TICKS = 10  # beyond the device's stop deadline (STATUS.run_tick) before ESTOP
+STOP_WALL_S = 5.0  # ESTOP also when a stop takes this long on the wall clock (a stuck device)
 # name -> (id, name, type, unit, min, max, default, format), as in the protocol definition
 PARAMS_BY_NAME = {p[1]: p for p in g.PARAMS}
 PARAMS_BY_ID = {p[0]: p for p in g.PARAMS}
@@ -250,19 +252,27 @@ class Device:
         self.request(g.Run(crc))
         return crc
 
-    # Controlled stop; with `wait`, return once the device reports the motors off.
-    def stop(self, wait: bool = True, timeout_s: float = 10.0) -> g.Status:
+    # Controlled stop; with `wait`, return once the device reports the motors off. A device still
+    # running or stopping past its own stop deadline (STOP_DEADLINE_TICKS of its run ticks, plus
+    # STOP_MARGIN_TICKS; or STOP_WALL_S on the wall clock) gets an ESTOP and a DeviceError.
+    def stop(self, wait: bool = True, timeout_s: float = STOP_WALL_S) -> g.Status:
         self.request(g.Stop())
+        first = self.status()
         deadline = time.monotonic() + timeout_s
+        st = first
         while True:
-            st = self.status()
             if not wait or st.state not in (g.State.RUNNING, g.State.STOPPING):
                 return st
-            if time.monotonic() > deadline:
+            ticks = (st.run_tick - first.run_tick) & 0xFFFFFFFF
+            if ticks > g.STOP_DEADLINE_TICKS + STOP_MARGIN_TICKS or time.monotonic() > deadline:
+                was = g.State(st.state).name
+                now = g.State(self.estop().state).name
                 raise DeviceError(
-                    f"{self.port}: still {g.State(st.state).name} {timeout_s:.0f} s after STOP"
+                    f"{self.port}: still {was} {ticks} ticks after STOP: sent ESTOP, "
+                    f"the device is {now}"
                 )
             self.link.poll(0.02)
+            st = self.status()
 
     # Emergency stop: motors off at once, device latched in FAULT.
     def estop(self) -> g.Status:

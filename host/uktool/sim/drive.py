@@ -14,7 +14,7 @@ from uktool.sim import plant as pm
 from uktool.sim.controller import Gains, WheelController, as_i32
 from uktool.trajectory.executor import TableExecutor, wrap32, wrap64
 from uktool.trajectory.format import Table
-from uktool.wire.generated import Fault, TelemetryFlag
+from uktool.wire.generated import STOP_DEADLINE_TICKS, STOP_RAMP_TICKS, Fault, TelemetryFlag
 
 PWM_TIMER_TOP = 800  # firmware/src/board_config.h PWM_TOP: Timer1 counts per PWM period
 
@@ -93,6 +93,8 @@ class Run:
     since_frame_ms: int = 0
     countdown: int = 1  # telemetry_countdown_: the first running tick sends
     table_end: bool = False
+    stop_step: list[int] = field(default_factory=lambda: [0, 0])  # STOPPING: ramp steps, Q16
+    stop_ticks: int = 0  # STOPPING: ticks since the ramp began
 
     def __post_init__(self) -> None:
         self.executor = TableExecutor(self.table)
@@ -101,6 +103,16 @@ class Run:
     # The integer counts of a Q32 position (bits 32..63 as int32) for telemetry.
     def ref_counts(self, w: int) -> int:
         return as_i32(self.ref_pos_q32[w] >> 32)
+
+    # STOPPING from the next tick (Device::begin_stop): each wheel's step is stop_ramp, or
+    # 4 ((|rate| >> 8) + 1) (more than |rate| / 64) when that is more, so that any rate reaches 0
+    # within STOP_RAMP_TICKS.
+    def begin_stop(self, stop_ramp: int) -> None:
+        assert STOP_RAMP_TICKS == 64
+        self.stop_ticks = 0
+        for w in (0, 1):
+            fast = (((abs(self.ref_rate_q16[w]) & 0xFFFFFFFF) >> 8) + 1) << 2
+            self.stop_step[w] = max(fast, stop_ramp)
 
     # One running or stopping tick with the encoder deltas of the last period.
     def step(
@@ -121,7 +133,7 @@ class Run:
                 self.ref_pos_q32[w] = wheel.p
         else:
             for w in (0, 1):
-                self.ref_rate_q16[w] = ramp_to_zero(self.ref_rate_q16[w], params["stop_ramp"])
+                self.ref_rate_q16[w] = ramp_to_zero(self.ref_rate_q16[w], self.stop_step[w])
                 self.ref_pos_q32[w] = wrap64(self.ref_pos_q32[w] + (self.ref_rate_q16[w] << 16))
             ramp_done = self.ref_rate_q16 == [0, 0]
         flags, bits = 0, 0
@@ -129,6 +141,10 @@ class Run:
             sat, stalled = self._control_wheel(w, delta[w], gains[w], params, tick_ms)
             flags |= sat << w
             bits |= stalled << (1 + w)  # STALL_LEFT = bit 1, STALL_RIGHT = bit 2
+        if not running:  # the ramp ends within STOP_RAMP_TICKS; should it not, the deadline does
+            self.stop_ticks += 1
+            if self.stop_ticks > STOP_DEADLINE_TICKS:
+                bits |= Fault.STOP_TIMEOUT
         follow_q4 = params["following_error_max"] * 16  # the controller's Q4 error; 0: off
         if follow_q4 and any(abs(c.e_pos4) > follow_q4 for c in self.controllers):
             bits |= Fault.FOLLOWING_ERROR  # Device::following_error_faults

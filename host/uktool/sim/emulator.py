@@ -452,6 +452,8 @@ class SimDevice:
     def _do_stop(self, msg: g.Stop) -> object:
         """STOP while RUNNING: ramp to zero from the next tick."""
         self.state = S.STOPPING
+        if self.run is not None:
+            self.run.begin_stop(self.params["stop_ramp"])
         return g.Ack()
 
     def _do_clear_fault(self, msg: g.ClearFault) -> object:
@@ -573,6 +575,7 @@ class SimDevice:
         elif res.table_done:
             self._queue_event(g.EventCode.TABLE_DONE, run.tick)
             self.state = S.STOPPING
+            run.begin_stop(self.params["stop_ramp"])
         elif res.ramp_done:
             self._set_duty((0, 0))
             self.state = S.READY if self.stored else S.IDLE

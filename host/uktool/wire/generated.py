@@ -7,7 +7,7 @@ from enum import IntEnum, IntFlag
 from typing import ClassVar
 
 PROTOCOL_VERSION = 1
-SCHEMA_HASH = 0x84BD1A0E
+SCHEMA_HASH = 0x47412814
 PROTOCOL = {'name': 'uktool',
  'version': 1,
  'baud': 115200,
@@ -39,6 +39,8 @@ LINK = {'seq_modulo': 256,
 PWM_FULL_SCALE = 1024
 GAIN_FRAC_BITS = 16
 RATE_FRAC_BITS = 16
+STOP_RAMP_TICKS = 64
+STOP_DEADLINE_TICKS = 100
 
 
 class MsgKind(IntEnum):
@@ -134,8 +136,8 @@ class MsgType(IntEnum):
 
 
 class Fault(IntFlag):
-    """Fault bits (STATUS.fault_bits, EVENT.fault_bits); run-time bits (0-4, 8) latch FAULT, boot-
-    time bits (5-7) only report."""
+    """Fault bits (STATUS.fault_bits, EVENT.fault_bits); run-time bits (0-4, 8, 9) latch FAULT,
+    boot-time bits (5-7) only report."""
 
     ESTOP = 1
     STALL_LEFT = 2
@@ -146,6 +148,7 @@ class Fault(IntFlag):
     TABLE_CORRUPT = 64
     PARAMS_CORRUPT = 128
     FOLLOWING_ERROR = 256
+    STOP_TIMEOUT = 512
 
 
 class TelemetryFlag(IntFlag):
@@ -346,8 +349,8 @@ class Run:
 
 @dataclass(frozen=True)
 class Stop:
-    """STOP: Controlled stop: ramp both wheel references to zero at stop_ramp, then motors off.
-    Always accepted."""
+    """STOP: Controlled stop: ramp both wheel references to zero at stop_ramp (faster when needed
+    to end within STOP_RAMP_TICKS), then motors off. Always accepted."""
 
     TYPE: ClassVar[int] = 0x21
     NAME: ClassVar[str] = 'STOP'
