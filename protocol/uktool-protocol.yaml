@@ -111,7 +111,7 @@ enums:
 flags:
   fault:
     type: u16
-    doc: "Fault bits (STATUS.fault_bits, EVENT.fault_bits); run-time bits (0-4, 8, 9) latch FAULT, boot-time bits (5-7) only report"
+    doc: "Fault bits (STATUS.fault_bits, EVENT.fault_bits); run-time bits (0-4, 8-10) latch FAULT, boot-time bits (5-7) only report"
     bits:
       - {name: ESTOP, bit: 0, doc: "ESTOP received"}
       - {name: STALL_LEFT, bit: 1, doc: "left |pwm| >= stall_pwm with no encoder count for stall_time_ms"}
@@ -123,6 +123,7 @@ flags:
       - {name: PARAMS_CORRUPT, bit: 7, doc: "stored parameters failed their check at boot; defaults loaded"}
       - {name: FOLLOWING_ERROR, bit: 8, doc: "a wheel's |reference - measured| position exceeded following_error_max counts while RUNNING or STOPPING"}
       - {name: STOP_TIMEOUT, bit: 9, doc: "a STOP or end-of-table ramp was still running at its deadline (STOP_DEADLINE_TICKS); the device cut the motors itself"}
+      - {name: ENCODER_OVERRUN, bit: 10, doc: "while RUNNING or STOPPING, a wheel's encoder stepped faster than the device samples it (both channels changed between two samples): its counts can no longer be trusted"}
   telemetry:
     type: u8
     doc: "TELEMETRY.flags"

@@ -1,5 +1,5 @@
 // GENERATED from protocol/uktool-protocol.yaml by tools/ukgen/codegen.py; do not edit.
-// Schema hash 0x47412814. See protocol/spec.md.
+// Schema hash 0x4F2EFBEA. See protocol/spec.md.
 #ifndef UK_PROTOCOL_H
 #define UK_PROTOCOL_H
 
@@ -14,7 +14,7 @@ namespace uk {
 namespace proto {
 
 constexpr uint8_t PROTOCOL_VERSION = 1;
-constexpr uint32_t SCHEMA_HASH = 0x47412814u;
+constexpr uint32_t SCHEMA_HASH = 0x4F2EFBEAu;
 constexpr uint32_t BAUD = 115200u;
 // Largest frame on the wire (delimiter included) and body (type, seq, payload, CRC).
 constexpr uint8_t MAX_FRAME_BYTES = 64;
@@ -128,7 +128,7 @@ enum class MsgType : uint8_t {
     EVENT = 0x81,  // async
 };
 
-// Fault bits (STATUS.fault_bits, EVENT.fault_bits); run-time bits (0-4, 8, 9) latch FAULT, boot-time bits (5-7) only report
+// Fault bits (STATUS.fault_bits, EVENT.fault_bits); run-time bits (0-4, 8-10) latch FAULT, boot-time bits (5-7) only report
 namespace fault_bit {
 constexpr uint16_t ESTOP = uint16_t(1u << 0);  // ESTOP received
 constexpr uint16_t STALL_LEFT = uint16_t(1u << 1);  // left |pwm| >= stall_pwm with no encoder count for stall_time_ms
@@ -140,6 +140,7 @@ constexpr uint16_t TABLE_CORRUPT = uint16_t(1u << 6);  // the stored table faile
 constexpr uint16_t PARAMS_CORRUPT = uint16_t(1u << 7);  // stored parameters failed their check at boot; defaults loaded
 constexpr uint16_t FOLLOWING_ERROR = uint16_t(1u << 8);  // a wheel's |reference - measured| position exceeded following_error_max counts while RUNNING or STOPPING
 constexpr uint16_t STOP_TIMEOUT = uint16_t(1u << 9);  // a STOP or end-of-table ramp was still running at its deadline (STOP_DEADLINE_TICKS); the device cut the motors itself
+constexpr uint16_t ENCODER_OVERRUN = uint16_t(1u << 10);  // while RUNNING or STOPPING, a wheel's encoder stepped faster than the device samples it (both channels changed between two samples): its counts can no longer be trusted
 }
 
 // TELEMETRY.flags

@@ -167,3 +167,51 @@ def test_stop_sends_estop_when_the_device_is_still_running_past_the_deadline(
     assert status.state == g.State.FAULT and status.fault_bits & g.Fault.ESTOP
     deadline = g.STOP_DEADLINE_TICKS * PERIOD_US / 1e6  # 1 s of device ticks, then 10 more
     assert deadline <= took <= deadline + 1.0, took
+
+
+# Gains for a motor of gain 3000 rad/s per duty that follows up to ~90,000 counts/s without
+# overshoot, with the following-error and stall checks off (bench/encoder_rate.py uses them).
+FAST_MOTOR_PARAMS = (
+    ("ff_left", 9_750),
+    ("ff_right", 9_750),
+    ("kp", 16_384),
+    ("ki", 1_024),
+    ("kx", 2_048),
+    ("following_error_max", 0),
+    ("stall_time_ms", 0),
+)
+
+
+# A 2 s run at `rate` counts/tick on the fast motor: (telemetry, the fault event or None).
+def fast_run(robot_factory, rate: float) -> tuple[list, g.Event | None]:
+    with robot_factory(gain=3000.0) as robot, Device.open(robot.url) as dev:
+        dev.request(g.ParamDefaults())
+        for name, value in FAST_MOTOR_PARAMS:
+            dev.param_set(name, value)
+        telemetry, fault = run_until_fault(dev, constant_table(200, rate))
+    return telemetry, fault
+
+
+# The AVR encoder accumulator was one signed byte per wheel per 2 ms: above 63,500 counts/s it
+# wrapped (71,414 counts/s read as -37,956). With 16-bit accumulators 65,000 counts/s is counted
+# exactly on both targets.
+def test_an_encoder_above_the_old_byte_limit_is_counted_exactly(robot_factory):
+    telemetry, fault = fast_run(robot_factory, 650.0)
+    assert fault is None, hex(fault.detail)
+    steady = [t.left_meas_rate_q16 / 65536 for t in telemetry if 100 <= t.tick <= 190]
+    print(f"figure: steady 65,000 counts/s measured {min(steady):.0f}..{max(steady):.0f}/tick")
+    assert all(600 <= r <= 700 for r in steady), (min(steady), max(steady))
+    end = telemetry[-1]
+    assert abs(end.left_meas_counts - end.left_ref_counts) < 0.05 * end.left_ref_counts
+
+
+# Faster than the decoder samples (~90,000 counts/s on the ATmega328P): both channels change
+# between two samples; the device faults with ENCODER_OVERRUN instead of driving on wrong counts
+# (before: a 100 counts/tick reference locked into a full-PWM runaway). The emulator models the
+# same limit.
+def test_an_encoder_faster_than_the_decoder_raises_encoder_overrun(robot_factory):
+    telemetry, fault = fast_run(robot_factory, 1200.0)
+    assert fault is not None and fault.detail & g.Fault.ENCODER_OVERRUN, fault
+    top = max(t.left_meas_rate_q16 / 65536 for t in telemetry)
+    print(f"figure: ENCODER_OVERRUN at tick {fault.tick}, largest measured {top:.0f} counts/tick")
+    assert top > 0  # never a wrapped, negative rate

@@ -96,7 +96,7 @@ void Device::control_tick(uint8_t missed) {
 // the motors driven or the run ended. A missed tick is an overrun.
 UK_ALWAYS_INLINE void Device::run_step(uint8_t missed) {
     int32_t counts[2];
-    hal::tick_counts(counts);
+    const uint8_t overrun = hal::tick_counts(counts);
     if (missed) return raise_fault(fault_bit::TICK_OVERRUN);
     const bool running = state_ == v(State::RUNNING);
     ++run_.tick;
@@ -106,6 +106,7 @@ UK_ALWAYS_INLINE void Device::run_step(uint8_t missed) {
     const bool ramp_done = ex ? false : stop_ramp_step();
     tick_wheels(run_.wheel, ex, counts);
     uint16_t fault_bits = stall_faults();
+    if (overrun) fault_bits |= fault_bit::ENCODER_OVERRUN;
     // The ramp ends within STOP_RAMP_TICKS by construction; should it not, the deadline does.
     if (!running && ++run_.stop_ticks > proto::STOP_DEADLINE_TICKS)
         fault_bits |= fault_bit::STOP_TIMEOUT;

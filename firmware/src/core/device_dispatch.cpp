@@ -183,7 +183,7 @@ void Device::run_start(const ByteSource& src, const TableHeader& h, uint32_t crc
     exec_.start(src, h);
     exec_.prefetch();
     int32_t counts[2];
-    hal::tick_counts(counts);
+    hal::tick_counts(counts);  // also forgets encoder overruns from before the run
     for (uint8_t w = 0; w < 2; ++w) start_wheel(w, counts[w]);
     run_.tick = 0;
     link_.since_frame_ms = 0;

@@ -19,8 +19,11 @@ void init();
 // number of ticks that elapsed unserved since the previous call (0 normally).
 bool take_tick(uint8_t* missed);
 
-// Encoder counts latched at the instant of the latest control tick (32-bit, wrapping).
-void tick_counts(int32_t out_counts[2]);
+// Encoder counts latched at the instant of the latest control tick (32-bit, wrapping); returns
+// the wheels whose decoder saw a step it cannot count since the previous call (bit w: wheel w's
+// two channels changed between two samples, so edges came faster than it samples), and clears
+// them.
+uint8_t tick_counts(int32_t out_counts[2]);
 
 // Drive one wheel: duty in [-PWM_TOP, PWM_TOP], sign = direction (positive = forward);
 // 0 sets both direction pins low and the PWM output low.

@@ -46,9 +46,10 @@ bool take_tick(uint8_t* missed) {
     tick_due = false;
     return t;
 }
-void tick_counts(int32_t out[2]) {
+uint8_t tick_counts(int32_t out[2]) {
     out[0] = counts[0];
     out[1] = counts[1];
+    return 0;
 }
 void motor_write(uint8_t, int16_t) {}
 void driver_enable(bool) {}

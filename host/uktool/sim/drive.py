@@ -17,6 +17,10 @@ from uktool.trajectory.format import Table
 from uktool.wire.generated import STOP_DEADLINE_TICKS, STOP_RAMP_TICKS, Fault, TelemetryFlag
 
 PWM_TIMER_TOP = 800  # firmware/src/board_config.h PWM_TOP: Timer1 counts per PWM period
+# The fastest encoder the ATmega328P's pin-change decoder samples without missing edges, measured
+# on simavr (bench/encoder_rate.py: 87,200 counts/s counted exactly, 93,500 overran): beyond it
+# both channels change between two samples and the firmware faults with ENCODER_OVERRUN.
+ENCODER_MAX_COUNTS_PER_S = 90_000
 
 
 # Advance the plant from its time to `t_s` with `duty` held: one exact step (or 100 µs steps).
@@ -137,6 +141,8 @@ class Run:
                 self.ref_pos_q32[w] = wrap64(self.ref_pos_q32[w] + (self.ref_rate_q16[w] << 16))
             ramp_done = self.ref_rate_q16 == [0, 0]
         flags, bits = 0, 0
+        if any(abs(d) * 1000 > ENCODER_MAX_COUNTS_PER_S * tick_ms for d in delta):
+            bits |= Fault.ENCODER_OVERRUN  # what the AVR decoder reports (hal tick_counts)
         for w in (0, 1):
             sat, stalled = self._control_wheel(w, delta[w], gains[w], params, tick_ms)
             flags |= sat << w

@@ -7,7 +7,7 @@ from enum import IntEnum, IntFlag
 from typing import ClassVar
 
 PROTOCOL_VERSION = 1
-SCHEMA_HASH = 0x47412814
+SCHEMA_HASH = 0x4F2EFBEA
 PROTOCOL = {'name': 'uktool',
  'version': 1,
  'baud': 115200,
@@ -136,7 +136,7 @@ class MsgType(IntEnum):
 
 
 class Fault(IntFlag):
-    """Fault bits (STATUS.fault_bits, EVENT.fault_bits); run-time bits (0-4, 8, 9) latch FAULT,
+    """Fault bits (STATUS.fault_bits, EVENT.fault_bits); run-time bits (0-4, 8-10) latch FAULT,
     boot-time bits (5-7) only report."""
 
     ESTOP = 1
@@ -149,6 +149,7 @@ class Fault(IntFlag):
     PARAMS_CORRUPT = 128
     FOLLOWING_ERROR = 256
     STOP_TIMEOUT = 512
+    ENCODER_OVERRUN = 1024
 
 
 class TelemetryFlag(IntFlag):

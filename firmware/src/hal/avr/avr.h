@@ -23,9 +23,12 @@ inline void put_bit(volatile uint8_t& port, uint8_t bit, bool high) {
     }
 }
 
-// Encoder counts since the last Timer2 interrupt (encoder.cpp adds, timer.cpp folds them in).
-// Below 128 for any encoder below 63,500 counts/s a wheel (one Timer2 period is 2 ms).
-extern volatile int8_t enc_steps[2];
+// Encoder counts since the last Timer2 interrupt (encoder.cpp adds, timer.cpp folds them in):
+// 16 bits, exact up to 32,767 counts per 2 ms (16 M counts/s, beyond any rate the protocol takes:
+// 16,384 counts/tick at 100 Hz is 1.64 M counts/s; the decoder's own sampling is the limit).
+extern volatile int16_t enc_steps[2];
+// Bit w: wheel w's two channels changed between two samples of the decoder (encoder.cpp).
+extern volatile uint8_t enc_overrun;
 // Sign of each wheel's last command (motor.cpp), for the single-channel encoder fallback.
 extern volatile int8_t commanded_sign[2];
 

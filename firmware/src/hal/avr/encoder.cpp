@@ -1,5 +1,7 @@
 // AVR HAL, encoders: the pin-change interrupt decodes both wheels' quadrature (x4, a table
-// lookup) into one signed byte per wheel, which the Timer2 interrupt folds into the counts.
+// lookup) into a signed 16-bit step count per wheel, which the Timer2 interrupt folds into the
+// counts, and flags a wheel whose two channels both changed between two samples (an edge it
+// missed: ENCODER_OVERRUN).
 #if defined(__AVR__)
 
 #include <avr/interrupt.h>
@@ -9,7 +11,8 @@
 namespace uk {
 namespace hal {
 
-volatile int8_t enc_steps[2];
+volatile int16_t enc_steps[2];
+volatile uint8_t enc_overrun;
 
 namespace {
 
@@ -58,17 +61,19 @@ ISR(UK_ENC_VECT) {
     const uint8_t pins = UK_ENC_PIN;
     const uint8_t prev = enc_prev_state;
     enc_prev_state = pins;
-#if UK_ENCODER_CHANNELS == 2
-    enc_steps[0] = static_cast<int8_t>(
-        enc_steps[0] + QUAD_DELTA[quad_index(prev, pins, UK_ENC_LEFT_A, UK_ENC_LEFT_B)]);
-    enc_steps[1] = static_cast<int8_t>(
-        enc_steps[1] + QUAD_DELTA[quad_index(prev, pins, UK_ENC_RIGHT_A, UK_ENC_RIGHT_B)]);
-#else
     const uint8_t changed = static_cast<uint8_t>(prev ^ pins);
+#if UK_ENCODER_CHANNELS == 2
+    enc_steps[0] = static_cast<int16_t>(
+        enc_steps[0] + QUAD_DELTA[quad_index(prev, pins, UK_ENC_LEFT_A, UK_ENC_LEFT_B)]);
+    enc_steps[1] = static_cast<int16_t>(
+        enc_steps[1] + QUAD_DELTA[quad_index(prev, pins, UK_ENC_RIGHT_A, UK_ENC_RIGHT_B)]);
+    if ((changed & (1u << UK_ENC_LEFT_A)) && (changed & (1u << UK_ENC_LEFT_B))) enc_overrun |= 1u;
+    if ((changed & (1u << UK_ENC_RIGHT_A)) && (changed & (1u << UK_ENC_RIGHT_B))) enc_overrun |= 2u;
+#else
     if (changed & (1u << UK_ENC_LEFT_A))
-        enc_steps[0] = static_cast<int8_t>(enc_steps[0] + commanded_sign[0]);
+        enc_steps[0] = static_cast<int16_t>(enc_steps[0] + commanded_sign[0]);
     if (changed & (1u << UK_ENC_RIGHT_A))
-        enc_steps[1] = static_cast<int8_t>(enc_steps[1] + commanded_sign[1]);
+        enc_steps[1] = static_cast<int16_t>(enc_steps[1] + commanded_sign[1]);
 #endif
 }
 

@@ -41,11 +41,15 @@ bool take_tick(uint8_t* missed) {
 }
 
 // See hal.h.
-void tick_counts(int32_t out_counts[2]) {
+uint8_t tick_counts(int32_t out_counts[2]) {
+    uint8_t overrun;
     ATOMIC_BLOCK(ATOMIC_RESTORESTATE) {
         out_counts[0] = latched_counts[0];
         out_counts[1] = latched_counts[1];
+        overrun = enc_overrun;
+        enc_overrun = 0;
     }
+    return overrun;
 }
 
 }  // namespace hal

@@ -140,9 +140,10 @@ bool take_tick(uint8_t* missed) {
 }
 
 // See hal.h.
-void tick_counts(int32_t out[2]) {
+uint8_t tick_counts(int32_t out[2]) {
     out[0] = st().latched[0];
     out[1] = st().latched[1];
+    return 0;
 }
 
 // See hal.h.
