@@ -1,5 +1,5 @@
 // GENERATED from protocol/uktool-protocol.yaml by tools/ukgen/codegen.py; do not edit.
-// Schema hash 0x8700C1B2. See protocol/spec.md.
+// Schema hash 0x4F2EFBEA. See protocol/spec.md.
 #ifndef UK_PROTOCOL_H
 #define UK_PROTOCOL_H
 
@@ -14,7 +14,7 @@ namespace uk {
 namespace proto {
 
 constexpr uint8_t PROTOCOL_VERSION = 1;
-constexpr uint32_t SCHEMA_HASH = 0x8700C1B2u;
+constexpr uint32_t SCHEMA_HASH = 0x4F2EFBEAu;
 constexpr uint32_t BAUD = 115200u;
 // Largest frame on the wire (delimiter included) and body (type, seq, payload, CRC).
 constexpr uint8_t MAX_FRAME_BYTES = 64;
@@ -42,6 +42,8 @@ constexpr uint16_t LINK_BOOT_WAIT_MS = 2000;
 constexpr int32_t PWM_FULL_SCALE = 1024;  // PWM command units for 100 % duty; telemetry pwm and PWM parameters use it
 constexpr int32_t GAIN_FRAC_BITS = 16;  // Controller gains are Q16.16: real gain = value / 65536
 constexpr int32_t RATE_FRAC_BITS = 16;  // Wheel rates on the wire are Q16.16 counts per control tick
+constexpr int32_t STOP_RAMP_TICKS = 64;  // A STOP or end-of-table ramp reaches zero within this many ticks from any rate: each wheel's step is max(stop_ramp, 4 x ((|rate_q16| >> 8) + 1)) in Q16, more than |rate| / 64
+constexpr int32_t STOP_DEADLINE_TICKS = 100;  // Ticks in STOPPING after which the device cuts the motors itself with STOP_TIMEOUT (1 s at 100 Hz)
 
 // Device state machine
 enum class State : uint8_t {
@@ -126,7 +128,7 @@ enum class MsgType : uint8_t {
     EVENT = 0x81,  // async
 };
 
-// Fault bits (STATUS.fault_bits, EVENT.fault_bits); run-time bits (0-4) latch FAULT, boot-time bits (5-7) only report
+// Fault bits (STATUS.fault_bits, EVENT.fault_bits); run-time bits (0-4, 8-10) latch FAULT, boot-time bits (5-7) only report
 namespace fault_bit {
 constexpr uint16_t ESTOP = uint16_t(1u << 0);  // ESTOP received
 constexpr uint16_t STALL_LEFT = uint16_t(1u << 1);  // left |pwm| >= stall_pwm with no encoder count for stall_time_ms
@@ -136,6 +138,9 @@ constexpr uint16_t TICK_OVERRUN = uint16_t(1u << 4);  // a control tick did not 
 constexpr uint16_t WATCHDOG_RESET = uint16_t(1u << 5);  // the last reset was caused by the hardware watchdog
 constexpr uint16_t TABLE_CORRUPT = uint16_t(1u << 6);  // the stored table failed its CRC-32 at boot and was discarded
 constexpr uint16_t PARAMS_CORRUPT = uint16_t(1u << 7);  // stored parameters failed their check at boot; defaults loaded
+constexpr uint16_t FOLLOWING_ERROR = uint16_t(1u << 8);  // a wheel's |reference - measured| position exceeded following_error_max counts while RUNNING or STOPPING
+constexpr uint16_t STOP_TIMEOUT = uint16_t(1u << 9);  // a STOP or end-of-table ramp was still running at its deadline (STOP_DEADLINE_TICKS); the device cut the motors itself
+constexpr uint16_t ENCODER_OVERRUN = uint16_t(1u << 10);  // while RUNNING or STOPPING, a wheel's encoder stepped faster than the device samples it (both channels changed between two samples): its counts can no longer be trusted
 }
 
 // TELEMETRY.flags
@@ -218,7 +223,7 @@ constexpr bool READ_ONLY = false;
 constexpr bool SESSIONLESS = false;
 constexpr uint8_t OFF_TABLE_CRC32 = 0;  // u32
 }
-// STOP (request): Controlled stop: ramp both wheel references to zero at stop_ramp, then motors off. Always accepted.
+// STOP (request): Controlled stop: ramp both wheel references to zero at stop_ramp (faster when needed to end within STOP_RAMP_TICKS), then motors off. Always accepted.
 namespace stop {
 constexpr uint8_t ID = 0x21;
 constexpr uint8_t LEN_MIN = 0;
@@ -361,7 +366,7 @@ constexpr uint8_t OFF_DETAIL = 8;  // i32
 }  // namespace msg
 
 // Parameters: ids, and plain arrays indexed 0..PARAM_COUNT-1 in id order.
-constexpr uint8_t PARAM_COUNT = 15;
+constexpr uint8_t PARAM_COUNT = 16;
 namespace param {
 constexpr uint8_t KP = 1;  // i32 PWM per (count/tick)
 constexpr uint8_t KI = 2;  // i32 PWM per count
@@ -378,14 +383,15 @@ constexpr uint8_t LINK_TIMEOUT_MS = 12;  // u16 ms
 constexpr uint8_t COUNTS_PER_REV = 13;  // u16 counts
 constexpr uint8_t TELEMETRY_DIVIDER = 14;  // u8 ticks
 constexpr uint8_t POLARITY = 15;  // u8 bits
+constexpr uint8_t FOLLOWING_ERROR_MAX = 16;  // u16 counts
 }
 // Storage type codes used in PARAM_TYPE.
 enum class ParamType : uint8_t { U8 = 0, I8 = 1, U16 = 2, I16 = 3, U32 = 4, I32 = 5 };
-const uint8_t PARAM_ID[PARAM_COUNT] UK_PROGMEM = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15};
-const uint8_t PARAM_TYPE[PARAM_COUNT] UK_PROGMEM = {5, 5, 5, 5, 5, 2, 2, 2, 4, 2, 2, 2, 2, 0, 0};
-const int32_t PARAM_MIN[PARAM_COUNT] UK_PROGMEM = {0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0};
-const int32_t PARAM_MAX[PARAM_COUNT] UK_PROGMEM = {16777216, 4194304, 4194304, 67108864, 67108864, 1024, 1024, 1024, 16777216, 1024, 10000, 60000, 65535, 255, 15};
-const int32_t PARAM_DEFAULT[PARAM_COUNT] UK_PROGMEM = {524288, 32768, 131072, 1966080, 1966080, 80, 80, 1024, 32768, 700, 500, 0, 1440, 1, 0};
+const uint8_t PARAM_ID[PARAM_COUNT] UK_PROGMEM = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16};
+const uint8_t PARAM_TYPE[PARAM_COUNT] UK_PROGMEM = {5, 5, 5, 5, 5, 2, 2, 2, 4, 2, 2, 2, 2, 0, 0, 2};
+const int32_t PARAM_MIN[PARAM_COUNT] UK_PROGMEM = {0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0};
+const int32_t PARAM_MAX[PARAM_COUNT] UK_PROGMEM = {16777216, 4194304, 4194304, 67108864, 67108864, 1024, 1024, 1024, 16777216, 1024, 10000, 60000, 65535, 255, 15, 16384};
+const int32_t PARAM_DEFAULT[PARAM_COUNT] UK_PROGMEM = {524288, 32768, 131072, 1966080, 1966080, 80, 80, 1024, 32768, 700, 500, 0, 1440, 1, 0, 720};
 
 // Request legality: OUTCOME_OK executes, OUTCOME_NOOP acks without effect, other values are the Error to NAK with. Columns: IDLE, RECEIVING, READY, RUNNING, STOPPING, FAULT.
 constexpr uint8_t OUTCOME_OK = 0;

@@ -2,14 +2,14 @@
 // streams, validation at boot; and the parameters in two slots of their own.
 //
 // EEPROM layout (E = UK_EEPROM_BYTES):
-//   [0, 48)    parameter slot A
-//   [48, 96)   parameter slot B
-//   [96, 108)  table slot record A (table anchored at the bottom of the data region)
-//   [108, 120) table slot record B (table anchored at the top of the data region)
-//   [120, E)   data region shared by the two table slots
+//   [0, 52)    parameter slot A
+//   [52, 104)  parameter slot B
+//   [104, 116) table slot record A (table anchored at the bottom of the data region)
+//   [116, 128) table slot record B (table anchored at the top of the data region)
+//   [128, E)   data region shared by the two table slots
 // Parameter slot: 'U' 'P' version(2) count sequence-u8, each value LE in its storage type's size
-// (proto::PARAM_TYPE: 1, 2 or 4 bytes), CRC-16 of all before it (47 bytes for the 15
-// parameters, one spare). The valid slot with the newest sequence (serial-number
+// (proto::PARAM_TYPE: 1, 2 or 4 bytes), CRC-16 of all before it (49 bytes for the 16
+// parameters, three spare). The valid slot with the newest sequence (serial-number
 // order) holds the parameters. A save writes the other slot: its 'U' is cleared first, then the
 // rest is written, then the 'U' alone, so a power loss at any byte leaves the old slot (or the
 // new one) valid and the parameters are never lost.
@@ -29,11 +29,11 @@
 
 namespace uk {
 
-static const uint16_t EE_PARAMS_ADDR[2] = {0, 48};
-static const uint16_t EE_PARAMS_BYTES = 48;
-static const uint16_t EE_RECORD_ADDR[2] = {96, 108};
+static const uint16_t EE_PARAMS_ADDR[2] = {0, 52};
+static const uint16_t EE_PARAMS_BYTES = 52;
+static const uint16_t EE_RECORD_ADDR[2] = {104, 116};
 static const uint16_t EE_RECORD_BYTES = 12;
-static const uint16_t EE_DATA_ADDR = 120;
+static const uint16_t EE_DATA_ADDR = 128;
 static const uint16_t EE_DATA_BYTES = UK_EEPROM_BYTES - EE_DATA_ADDR;
 static const uint8_t EE_RECORD_MAGIC = 0x5A;
 

@@ -45,7 +45,7 @@ PARAMS = {p[0]: p for p in g.PARAMS}  # id -> (id, name, type, unit, min, max, d
 PARAM_ID = {p[1]: p[0] for p in g.PARAMS}
 PARAM_RANGES = {p[1]: (p[4], p[5]) for p in g.PARAMS}
 # firmware/src/core/store.h: two parameter slots and two table slot records come first
-EE_PARAMS_SLOT_BYTES = 48
+EE_PARAMS_SLOT_BYTES = 52
 EE_DATA_ADDR = 2 * EE_PARAMS_SLOT_BYTES + 2 * 12
 EE_RECORD_BYTES = 12
 EVENT_QUEUE = 4  # firmware Device::events_: EVENTs beyond four waiting ones are dropped
@@ -468,6 +468,8 @@ class SimDevice:
     def _do_stop(self, msg: g.Stop) -> object:
         """STOP while RUNNING: ramp to zero from the next tick."""
         self.state = S.STOPPING
+        if self.run is not None:
+            self.run.begin_stop(self.params["stop_ramp"])
         return g.Ack()
 
     def _do_clear_fault(self, msg: g.ClearFault) -> object:
@@ -595,6 +597,7 @@ class SimDevice:
         elif res.table_done:
             self._queue_event(g.EventCode.TABLE_DONE, run.tick)
             self.state = S.STOPPING
+            run.begin_stop(self.params["stop_ramp"])
         elif res.ramp_done:
             self._set_duty((0, 0))
             self.state = S.READY if self.stored else S.IDLE

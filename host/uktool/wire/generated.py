@@ -7,7 +7,7 @@ from enum import IntEnum, IntFlag
 from typing import Any, ClassVar
 
 PROTOCOL_VERSION = 1
-SCHEMA_HASH = 0x8700C1B2
+SCHEMA_HASH = 0x4F2EFBEA
 PROTOCOL: dict[str, Any] = {'name': 'uktool',
  'version': 1,
  'baud': 115200,
@@ -39,6 +39,8 @@ LINK: dict[str, int] = {'seq_modulo': 256,
 PWM_FULL_SCALE = 1024
 GAIN_FRAC_BITS = 16
 RATE_FRAC_BITS = 16
+STOP_RAMP_TICKS = 64
+STOP_DEADLINE_TICKS = 100
 
 
 class MsgKind(IntEnum):
@@ -134,8 +136,8 @@ class MsgType(IntEnum):
 
 
 class Fault(IntFlag):
-    """Fault bits (STATUS.fault_bits, EVENT.fault_bits); run-time bits (0-4) latch FAULT, boot-time
-    bits (5-7) only report."""
+    """Fault bits (STATUS.fault_bits, EVENT.fault_bits); run-time bits (0-4, 8-10) latch FAULT,
+    boot-time bits (5-7) only report."""
 
     ESTOP = 1
     STALL_LEFT = 2
@@ -145,6 +147,9 @@ class Fault(IntFlag):
     WATCHDOG_RESET = 32
     TABLE_CORRUPT = 64
     PARAMS_CORRUPT = 128
+    FOLLOWING_ERROR = 256
+    STOP_TIMEOUT = 512
+    ENCODER_OVERRUN = 1024
 
 
 class TelemetryFlag(IntFlag):
@@ -345,8 +350,8 @@ class Run:
 
 @dataclass(frozen=True)
 class Stop:
-    """STOP: Controlled stop: ramp both wheel references to zero at stop_ramp, then motors off.
-    Always accepted."""
+    """STOP: Controlled stop: ramp both wheel references to zero at stop_ramp (faster when needed
+    to end within STOP_RAMP_TICKS), then motors off. Always accepted."""
 
     TYPE: ClassVar[int] = 0x21
     NAME: ClassVar[str] = 'STOP'
@@ -558,6 +563,7 @@ PARAMS = (
     (13, 'counts_per_rev', 'u16', 'counts', 1, 65535, 1440, None),
     (14, 'telemetry_divider', 'u8', 'ticks', 0, 255, 1, None),
     (15, 'polarity', 'u8', 'bits', 0, 15, 0, None),
+    (16, 'following_error_max', 'u16', 'counts', 0, 16384, 720, None),
 )
 
 # request name -> outcome per State value: 'ok', 'noop' or an ErrorCode name
