@@ -59,7 +59,7 @@ PAGE = """# A page
 ```console
 $ uktool status --port "emu://t?realtime=0&state=none"
 emu://t?realtime=0&state=none: EMULATOR firmware 0.1.0 (build 00000000), protocol 1, schema X
-  control period 10000 µs, table capacity 862 B, receive window 192 B
+  control period 10000 µs, table capacity CAP, receive window 192 B
   state IDLE, faults none, table none, last run 0 ticks, uptime 0.0 s
   link: 0 bad CRC, 0 bad frames, 0 overflow bytes, 0 sequence gaps
 ```
@@ -90,10 +90,18 @@ def _page(tmp_path: Path, text: str) -> Path:
 
 
 def _fix_schema(tmp_path: Path) -> str:
-    # The schema hash is whatever the CLI prints today: take it from a real run.
+    # The schema hash and the table capacity are whatever the CLI prints today: take them from a
+    # real run (the page then says "capacity 854 B", say, and the tests change that figure).
     _, _, outcome = tr.run_pages([_page(tmp_path, PAGE)])
     status = next(new for b, new in outcome.stale if b.name == "status")
-    return PAGE.replace("schema X\n", status[1].rsplit(", ", 1)[1].join(["", "\n"]), 1)
+    capacity = status[2].split("table capacity ", 1)[1].split(",", 1)[0]
+    page = PAGE.replace("schema X\n", status[1].rsplit(", ", 1)[1].join(["", "\n"]), 1)
+    return page.replace("table capacity CAP", f"table capacity {capacity}", 1)
+
+
+# The table capacity figure of a fixed page ("capacity 854 B").
+def _capacity(page_text: str) -> str:
+    return "capacity " + page_text.split("table capacity ", 1)[1].split(",", 1)[0]
 
 
 def test_a_current_page_passes_and_a_changed_figure_fails(tmp_path):
@@ -104,8 +112,9 @@ def test_a_current_page_passes_and_a_changed_figure_fails(tmp_path):
     assert [b.name for b in outcome.checked] == ["status", "echo"]
     assert [b.name for b in outcome.skipped] == ["later"]
 
+    cap = _capacity(page_text)
     for old, new, gone, back in [
-        ("capacity 862 B", "capacity 904 B", "capacity 904 B", "capacity 862 B"),
+        (cap, "capacity 904 B", "capacity 904 B", cap),
         ("faults none", "faults PARAMS_CORRUPT", "PARAMS_CORRUPT", "faults none"),
         ("0 sequence gaps", "1 sequence gaps", "1 sequence gaps", "0 sequence gaps"),
         ("uploaded 54 bytes in 0.01", "uploaded 55 bytes in 0.01", "uploaded 55", "uploaded 54"),
@@ -124,12 +133,13 @@ def test_a_current_page_passes_and_a_changed_figure_fails(tmp_path):
 
 
 def test_write_keeps_masked_figures_and_records_changes(tmp_path):
-    page_text = _fix_schema(tmp_path).replace("capacity 862 B", "capacity 904 B")
-    page = _page(tmp_path, page_text)
+    fixed = _fix_schema(tmp_path)
+    cap = _capacity(fixed)
+    page = _page(tmp_path, fixed.replace(cap, "capacity 904 B"))
     texts, _, outcome = tr.run_pages([page])
     tr.write_back(texts, outcome)
     written = page.read_text(encoding="utf-8")
-    assert "capacity 862 B" in written and "904" not in written
+    assert cap in written and "904" not in written
     assert "(7422 B/s)" in written and "uptime 4.3 s" in written  # the doc's own figures kept
     assert "a\n...\nd\n" in written
     _, _, outcome = tr.run_pages([page])

@@ -3,6 +3,7 @@ point and budget overruns (checked on small ELFs compiled here with avr-gcc)."""
 
 from __future__ import annotations
 
+import re
 import shutil
 import subprocess
 import sys
@@ -12,7 +13,16 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 CHECK = ROOT / "firmware" / "tools" / "check_elf.py"
-BUDGETS = {"uno": (16384, 1228), "nano": (16384, 1228), "mega": (32768, 4096)}
+MAKEFILE = (ROOT / "firmware" / "Makefile").read_text()
+
+
+# A board's flash and static RAM budgets as the Makefile sets them (FLASH_uno := 24576, ...).
+def budget(board: str) -> tuple[int, int]:
+    found = dict(re.findall(r"^(FLASH_\w+|RAM_\w+)\s*:=\s*(\d+)", MAKEFILE, re.M))
+    return int(found[f"FLASH_{board}"]), int(found[f"RAM_{board}"])
+
+
+BUDGETS = {board: budget(board) for board in ("uno", "nano", "mega")}
 
 pytestmark = pytest.mark.skipif(shutil.which("avr-gcc") is None, reason="avr-gcc not installed")
 
@@ -87,3 +97,8 @@ def test_budget_overrun_is_caught(tmp_path):
     assert "static RAM" in out
     status, _ = run_check(elf, 32768, 2048)
     assert status == 0
+
+
+def test_the_atmega328p_budgets_are_the_projects():
+    # 24,576 B of the 32,256 an Uno has beside its bootloader; 1,228 B of static RAM (60 %).
+    assert BUDGETS["uno"] == BUDGETS["nano"] == (24576, 1228)
