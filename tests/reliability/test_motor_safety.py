@@ -10,6 +10,7 @@ import time
 
 import pytest
 
+from tests.conftest import start_robot
 from tests.protocol.test_targets import PERIOD_US, constant_table
 from uktool.device.session import Device
 from uktool.errors import DeviceError
@@ -147,15 +148,12 @@ def test_a_table_ending_at_speed_ramps_down_within_the_bound(robot_factory):
 # `uktool stop` (Device.stop) gave up after 10 s with rc 3 and never sent ESTOP. A device that
 # does not stop (here an emulator whose STOP does nothing: the host's logic is what is tested)
 # now gets an ESTOP once the device's own stop deadline has passed.
-def test_stop_sends_estop_when_the_device_is_still_running_past_the_deadline(
-    robot_factory, target, monkeypatch
-):
-    if target != "python":
-        pytest.skip("a firmware whose STOP does nothing cannot be made; the host logic is tested")
+# Python emulator only: a firmware whose STOP does nothing cannot be made.
+def test_stop_sends_estop_when_the_device_is_still_running_past_the_deadline(tmp_path, monkeypatch):
     from uktool.sim.emulator import SimDevice
 
     monkeypatch.setattr(SimDevice, "_do_stop", lambda self, msg: g.Ack())
-    with robot_factory(realtime=1) as robot, Device.open(robot.url) as dev:
+    with start_robot("python", tmp_path, realtime=1) as robot, Device.open(robot.url) as dev:
         dev.request(g.ParamDefaults())
         dev.upload(constant_table(3000))
         dev.run()
