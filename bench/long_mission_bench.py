@@ -2,7 +2,7 @@
 
     10,000 waypoints        refused when loaded (the limit is 1,000)
     an hour's circle        planned (with progress on stderr), then compiled against an Uno's
-                            886 bytes: the fit stops as soon as the table is certain not to fit
+                            Uno capacity: the fit stops as soon as the table is certain not to fit
 
 Run: .venv/bin/python bench/long_mission_bench.py   (prints figures; no pass/fail; ~2 minutes)
 """
@@ -21,10 +21,12 @@ from uktool import progress
 from uktool.errors import InputError
 from uktool.mission.load import load_mission
 from uktool.planning.planner import plan
+from uktool.sim.emulator import EE_DATA_ADDR
 from uktool.trajectory.compiler import CompileOptions, compile_profile
+from uktool.trajectory.standstill import MIN_TABLE_BYTES
 
 ROOT = Path(__file__).resolve().parents[1]
-UNO_BYTES = 886
+UNO_BYTES = 1024 - EE_DATA_ADDR - MIN_TABLE_BYTES  # the largest table an Uno stores
 
 
 # Seconds `fn` takes and what it returned or raised (first 160 characters).

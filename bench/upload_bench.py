@@ -10,8 +10,8 @@ Python emulator models 8N1 (11,520 B/s). Requirement: >= 85 % on the avr target.
 
 The Uno's data region is 904 bytes shared by the stored table and the one being uploaded, and
 the device keeps room for the smallest table (42 bytes), so the largest table an Uno takes is
-862 bytes (886 before the parameters had two slots), and a 1 KB table cannot be measured there;
-862 bytes is the default size here.
+854 bytes (886 before the parameters had two slots), and a 1 KB table cannot be measured there;
+that size is the default here.
 Between measured uploads a 42-byte table is uploaded so that the large one always fits beside
 the stored one.
 """
@@ -24,9 +24,12 @@ import sys
 import tempfile
 from pathlib import Path
 
+from uktool.sim.emulator import EE_DATA_ADDR
+from uktool.trajectory.standstill import MIN_TABLE_BYTES
+
 CEILING_B_PER_S = {"avr": 16e6 / 1496, "python": 115200 / 10}
 REQUIREMENT = 0.85
-UNO_MAX = 862  # MAX_TABLE_BYTES of firmware/src/core/store.h on an Uno
+UNO_MAX = 1024 - EE_DATA_ADDR - MIN_TABLE_BYTES  # MAX_TABLE_BYTES of store.h on an Uno
 
 
 # Time `repeat` uploads of a `size`-byte table on `url`; returns the seconds of each.

@@ -16,7 +16,7 @@ from uktool.trajectory.executor import TableExecutor, wrap32, wrap64
 from uktool.trajectory.format import Table
 from uktool.wire.generated import STOP_DEADLINE_TICKS, STOP_RAMP_TICKS, Fault, TelemetryFlag
 
-PWM_TIMER_TOP = 800  # firmware/src/board_config.h PWM_TOP: Timer1 counts per PWM period
+PWM_TIMER_TOP = 800  # firmware/src/core/config.h PWM_TOP: Timer1 counts per PWM period
 # The fastest encoder the ATmega328P's pin-change decoder samples without missing edges, measured
 # on simavr (bench/encoder_rate.py: 87,200 counts/s counted exactly, 93,500 overran): beyond it
 # both channels change between two samples and the firmware faults with ENCODER_OVERRUN.

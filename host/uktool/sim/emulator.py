@@ -60,7 +60,7 @@ class BoardSpec:
     name: str
     eeprom_bytes: int
     rx_window_bytes: int = 192  # INFO.rx_window_bytes (firmware app.cpp UK_RX_WINDOW_BYTES)
-    rx_ring_bytes: int = 191  # a 192-byte head/tail ring holds 191 (hal_avr UK_SERIAL_RX_BYTES)
+    rx_ring_bytes: int = 191  # a 192-byte ring holds 191 (hal/avr/serial.cpp UK_SERIAL_RX_BYTES)
     tx_ring_bytes: int = 127  # 128-byte TX ring, 127 usable (UK_SERIAL_TX_BYTES)
     control_period_us: int = 10_000
 
