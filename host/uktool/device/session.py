@@ -27,7 +27,6 @@ STOP_MARGIN_TICKS = 10  # beyond the device's stop deadline (STATUS.run_tick) be
 STOP_WALL_S = 5.0  # ESTOP also when a stop takes this long on the wall clock (a stuck device)
 # name -> (id, name, type, unit, min, max, default, format), as in the protocol definition
 PARAMS_BY_NAME = {p[1]: p for p in g.PARAMS}
-PARAMS_BY_ID = {p[0]: p for p in g.PARAMS}
 
 
 # Why a device whose stored parameters were corrupt at boot is not run, and what to do.

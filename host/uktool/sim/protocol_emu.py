@@ -25,12 +25,12 @@ import time
 from typing import TYPE_CHECKING
 
 import serial
-from serial.serialutil import PortNotOpenError, SerialBase, SerialException
+from serial.serialutil import PortNotOpenError, SerialBase
 
 from uktool.sim.emulator import SimDevice
 from uktool.sim.options import EmuOptions, parse_url
 from uktool.sim.state import resolve_state_path
-from uktool.sim.urlhandler import register
+from uktool.sim.urlhandler import register, url_to_open
 
 if TYPE_CHECKING:
     from _typeshed import ReadableBuffer
@@ -48,12 +48,8 @@ class Serial(SerialBase):
 
     # Power the simulated robot up.
     def open(self) -> None:
-        if self.is_open:
-            raise SerialException("Port is already open.")
-        port = self.port  # pyserial sets portstr and port together: the same string
-        if port is None:
-            raise SerialException("Port must be configured before it can be used.")
-        self.options = parse_url(port)
+        # pyserial sets portstr and port together: the same string
+        self.options = parse_url(url_to_open(self.is_open, self.port))
         self.device = SimDevice(
             self.options, resolve_state_path(self.options.name, self.options.state)
         )

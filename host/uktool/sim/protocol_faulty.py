@@ -13,7 +13,7 @@ import serial
 from serial.serialutil import PortNotOpenError, SerialBase, SerialException
 
 from uktool.sim.faulty import FaultyOptions, make_lines, parse_url
-from uktool.sim.urlhandler import register
+from uktool.sim.urlhandler import register, url_to_open
 
 if TYPE_CHECKING:
     from _typeshed import ReadableBuffer
@@ -31,12 +31,8 @@ class Serial(SerialBase):
 
     # Open the inner port and set up both fault lines.
     def open(self) -> None:
-        if self.is_open:
-            raise SerialException("Port is already open.")
-        port = self.port  # pyserial sets portstr and port together: the same string
-        if port is None:
-            raise SerialException("Port must be configured before it can be used.")
-        self.options = parse_url(port)
+        # pyserial sets portstr and port together: the same string
+        self.options = parse_url(url_to_open(self.is_open, self.port))
         try:
             self.inner = serial.serial_for_url(
                 self.options.inner,
