@@ -317,9 +317,9 @@ messages:
     doc: "Something happened (see event codes); faults are also latched in STATUS, so a lost EVENT is never lost information."
     fields:
       - {name: code, type: u8, enum: event, doc: "event code"}
-      - {name: state, type: u8, enum: state, doc: "state after the event"}
-      - {name: fault_bits, type: u16, flags: fault, doc: "latched fault bits after the event"}
-      - {name: tick, type: u32, unit: ticks, doc: "ticks since RUN (0 outside a run)"}
+      - {name: state, type: u8, enum: state, doc: "state when the EVENT is sent"}
+      - {name: fault_bits, type: u16, flags: fault, doc: "latched fault bits when the EVENT is sent"}
+      - {name: tick, type: u32, unit: ticks, doc: "the run tick the event happened in (ticks since RUN; 0 before the first run)"}
       - {name: detail, type: i32, doc: "event-specific value"}
 
 # What each request does in each state: `ok` = executed (ACK or its reply), `noop` = acknowledged

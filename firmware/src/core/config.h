@@ -21,12 +21,18 @@ namespace uk {
 // Control tick rate and period.
 static const uint16_t CONTROL_RATE_HZ = 100;
 static const uint32_t CONTROL_PERIOD_US = 10000;
+// Before each control tick the main loop starts no long step (receiving a frame, an EVENT) for
+// this long: its longest step, a request and its reply, takes ~150 us on a 16 MHz AVR.
+static const uint16_t TICK_GUARD_US = 200;
 // Milliseconds a control tick adds to the uptime, stall and link-timeout counts.
 static const uint16_t TICK_MS = static_cast<uint16_t>(CONTROL_PERIOD_US / 1000u);
 
 // Motor duty in timer counts for a full-scale command (PWM_FULL_SCALE = 1024 -> 800: the
 // control tick scales by 25 / 32). The AVR HAL sets Timer1's TOP from it (20 kHz at 16 MHz).
 static const uint16_t PWM_TOP = 800;
+
+// Free bytes of an empty serial TX ring, in every HAL (the telemetry room rule relies on it).
+static const uint16_t SERIAL_TX_FREE_MIN = 127;
 
 }  // namespace uk
 

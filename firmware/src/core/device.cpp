@@ -21,6 +21,7 @@ void Device::boot(const Identity& id) {
     faults_ = 0;
     uptime_ms_ = 0;
     run_.tick = 0;
+    run_.table_done = false;
     motors_off();
     load_params();
     for (uint8_t w = 0; w < 2; ++w) start_wheel(w, 0);  // with the parameters just loaded
@@ -30,7 +31,8 @@ void Device::boot(const Identity& id) {
     state_ = idle_state();
     // A lone delimiter first: it ends any half frame a reset cut short in the host's receiver
     // (protocol/spec.md section 2), so the EVENT BOOT that follows is received intact.
-    hal::serial_write(proto::DELIMITER);
+    const uint8_t delimiter = proto::DELIMITER;
+    hal::serial_write(&delimiter, 1);
     queue_event(v(proto::Event::BOOT), cause);
     // Out before any reply: a HELLO that reached the receive ring while the stored table and
     // parameters were being checked must not be answered ahead of the BOOT it follows.
@@ -47,20 +49,30 @@ void Device::load_params() {
     if (loaded != PARAMS_ABSENT) faults_ |= proto::fault_bit::PARAMS_CORRUPT;
 }
 
-// See device.h.
+// See device.h. A due tick runs between every two steps, and the steps that can take long
+// (receiving, events) yield to it between frames, so that it starts within one step of its time.
 void Device::loop_once() {
     hal::watchdog_kick();
+    run_due_tick();
     store_.poll();
-    uint8_t missed = 0;
-    if (hal::take_tick(&missed)) control_tick(missed);
-    if (tel_.due) {
-        tel_.due = false;
-        send_telemetry(tel_.flags);
-    }
     if (state_ == v(proto::State::RUNNING)) exec_.prefetch();
+    run_due_tick();
     service_pending();
+    run_due_tick();
     service_rx();
+    run_due_tick();
     flush_events();
+}
+
+// The control tick when one is due, then the TELEMETRY it asks for.
+void Device::run_due_tick() {
+    uint8_t missed = 0;
+    if (!hal::take_tick(&missed)) return;
+    control_tick(missed);
+    after_tick();
+    if (!tel_.due) return;
+    tel_.due = false;
+    send_telemetry(tel_.flags);
 }
 
 }  // namespace uk

@@ -80,14 +80,17 @@ struct RunState {
     uint32_t tick;  // ticks since RUN, the current one included
     WheelRun wheel[2];
     bool table_end;        // the executor is past the table's last tick
+    bool table_done;       // the tick just run ran the table's last tick (after_tick ends it)
     int32_t stop_step[2];  // STOPPING: each wheel's ramp step, Q16.16 counts/tick per tick
     uint8_t stop_ticks;    // STOPPING: ticks since the ramp began (deadline)
 };
 
-// Telemetry: an EVENT waiting to be sent (state and faults are taken when it is sent).
+// Telemetry: an EVENT waiting to be sent, stamped with the run tick it happened in (state and
+// faults are taken when it is sent).
 struct Event {
     uint8_t code;
     int32_t detail;
+    uint32_t tick;
 };
 
 // Telemetry: EVENTs the queue holds; further ones are dropped (STATUS keeps the faults).
@@ -99,7 +102,7 @@ struct TelemetryState {
     uint8_t event_count;
     Event events[EVENT_SLOTS];
     uint8_t countdown;  // ticks to the next TELEMETRY of the divider
-    bool dropped;       // the last TELEMETRY did not fit the TX ring
+    bool dropped;       // a TELEMETRY did not fit the TX ring since the last one sent
     bool due;           // the tick just run asks for a TELEMETRY
     uint8_t flags;      // its flags
 };
@@ -120,8 +123,9 @@ public:
     uint32_t run_tick() const { return run_.tick; }
 
 private:
-    // Boot (device.cpp).
+    // Boot and the main loop (device.cpp).
     void load_params();
+    void run_due_tick();
 
     // Link (device_link.cpp).
     void link_reset();
@@ -173,6 +177,7 @@ private:
     uint16_t following_error_faults();
     uint16_t link_timeout_faults();
     void conclude_tick(uint16_t fault_bits, bool ramp_done, bool table_done_now);
+    void after_tick();
     void start_wheel(uint8_t wheel, int32_t counts);
     void motors_off();
     void raise_fault(uint16_t bits);
@@ -185,6 +190,7 @@ private:
     void send_telemetry(uint8_t flags);
     void queue_event(uint8_t code, int32_t detail);
     void flush_events();
+    bool tx_room(uint8_t wire_len, bool reply) const;
 
     Identity id_;
     Params params_;

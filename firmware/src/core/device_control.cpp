@@ -84,12 +84,15 @@ void Device::end_run() {
     queue_event(v(proto::Event::STOPPED), static_cast<int32_t>(run_.tick));
 }
 
-// One control tick: the uptime, and in a run the run's step; the scope pin frames it.
+// One control tick: the uptime, and in a run the run's step; the scope pin frames it. The serial
+// interrupts wait until it is done (they would add up to ~300 cycles under a flood of requests).
 void Device::control_tick(uint8_t missed) {
+    hal::serial_hold(true);
     hal::scope_pin(true);
     for (uint8_t i = 0; i <= missed; ++i) uptime_ms_ += TICK_MS;  // no multiply routine
     if (state_ == v(State::RUNNING) || state_ == v(State::STOPPING)) run_step(missed);
     hal::scope_pin(false);
+    hal::serial_hold(false);
 }
 
 // A tick of a run: measure, executor or STOP ramp, controllers, safety checks, telemetry, then
@@ -180,17 +183,23 @@ UK_ALWAYS_INLINE uint16_t Device::link_timeout_faults() {
 }
 
 // The end of a tick: a fault or the end of the ramp turns the motors off instead of driving
-// them; the tick that runs the table's last tick starts the ramp (EVENT TABLE_DONE).
+// them; the tick that runs the table's last tick leaves the start of the ramp to after_tick.
 UK_ALWAYS_INLINE void Device::conclude_tick(uint16_t fault_bits, bool ramp_done,
                                             bool table_done_now) {
     if (fault_bits) return raise_fault(fault_bits);
     if (ramp_done) return end_run();
     hal::motor_write(0, run_.wheel[0].duty);
     hal::motor_write(1, run_.wheel[1].duty);
-    if (table_done_now) {
-        queue_event(v(proto::Event::TABLE_DONE), static_cast<int32_t>(run_.tick));
-        begin_stop();
-    }
+    if (table_done_now) run_.table_done = true;
+}
+
+// Right after a tick (before its TELEMETRY): the end of the table, EVENT TABLE_DONE and the STOP
+// ramp from the next tick. Outside the tick's span: it changes none of this tick's outputs.
+void Device::after_tick() {
+    if (!run_.table_done) return;
+    run_.table_done = false;
+    queue_event(v(proto::Event::TABLE_DONE), static_cast<int32_t>(run_.tick));
+    begin_stop();
 }
 
 }  // namespace uk

@@ -152,6 +152,7 @@ void Device::run_start(const ByteSource& src, const TableHeader& h, uint32_t crc
     tel_.countdown = 1;
     tel_.dropped = false;
     run_.table_end = false;
+    run_.table_done = false;
     state_ = v(proto::State::RUNNING);
     hal::driver_enable(true);
     hal::led(true);

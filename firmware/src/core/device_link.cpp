@@ -43,6 +43,7 @@ void Device::service_rx() {
     if (req_.pending != P_NONE) return watch_rx();
     watch_.push(0);  // the parser is at a frame boundary whenever a request starts to wait
     for (uint8_t n = 0; n < FRAME_MAX_WIRE && req_.pending == P_NONE; ++n) {
+        if (hal::tick_near()) return;  // the rest after the tick
         const int16_t byte = hal::serial_read();
         if (byte < 0) return;
         const FrameEvent ev = parser_.push(static_cast<uint8_t>(byte));
@@ -61,6 +62,7 @@ void Device::service_rx() {
 // so that frame is parsed and answered in order later (its second estop() changes nothing).
 void Device::watch_rx() {
     for (uint8_t n = 0; n < FRAME_MAX_WIRE; ++n) {
+        if (hal::tick_near()) return;  // the rest after the tick
         const int16_t byte = hal::serial_peek();
         if (byte < 0) return;
         if (!watch_.push(static_cast<uint8_t>(byte))) continue;
@@ -142,17 +144,18 @@ void Device::remember(uint8_t code) {
     r.param_id = req_.param_id;
 }
 
-// Encode a reply frame with the current reply seq and try to send it.
+// Encode a reply frame with the current reply seq and try to send it (after the tick if one is
+// due: the main loop's steps stay short).
 void Device::reply(uint8_t type, const uint8_t* payload, uint8_t len) {
     link_.reply_len = encode_frame(type, link_.reply_seq, payload, len, link_.reply_buf);
-    if (!flush_reply()) req_.pending = P_SEND;
+    if (hal::tick_near() || !flush_reply()) req_.pending = P_SEND;
 }
 
-// Move the encoded reply into the TX ring if it fits whole.
+// Move the encoded reply into the TX ring if it fits whole (with the room tx_room keeps).
 bool Device::flush_reply() {
     if (link_.reply_len == 0) return true;
-    if (hal::serial_tx_free() < link_.reply_len) return false;
-    for (uint8_t i = 0; i < link_.reply_len; ++i) hal::serial_write(link_.reply_buf[i]);
+    if (!tx_room(link_.reply_len, true)) return false;
+    hal::serial_write(link_.reply_buf, link_.reply_len);
     link_.reply_len = 0;
     return true;
 }

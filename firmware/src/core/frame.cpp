@@ -88,36 +88,56 @@ int16_t cobs_decode(const uint8_t* in, uint8_t len, uint8_t* out) {
     return w;
 }
 
-// See frame.h.
-uint8_t encode_frame(uint8_t type, uint8_t seq, const uint8_t* payload, uint8_t payload_len,
-                     uint8_t* out) {
-    uint8_t body[FRAME_MAX_BODY];
-    if (payload_len > FRAME_MAX_PAYLOAD) payload_len = FRAME_MAX_PAYLOAD;
-    body[0] = type;
-    body[1] = seq;
-    for (uint8_t i = 0; i < payload_len; ++i) body[2 + i] = payload[i];
-    const uint8_t n = static_cast<uint8_t>(payload_len + 2u);
-    const uint16_t crc = crc16(body, n);
-    body[n] = static_cast<uint8_t>(crc);
-    body[n + 1] = static_cast<uint8_t>(crc >> 8);
-    const uint8_t body_len = static_cast<uint8_t>(n + 2u);
-    // COBS: each block starts with the distance to the next zero (bodies < 254 bytes).
-    uint8_t code_at = 0;
-    uint8_t w = 1;
-    uint8_t code = 1;
-    for (uint8_t i = 0; i < body_len; ++i) {
-        if (body[i] == 0) {
+namespace {
+
+// A COBS encoder writing into a frame buffer: each block starts with the distance to the next
+// zero (bodies are shorter than 254 bytes, so no block is ever full).
+struct CobsWriter {
+    uint8_t* out;
+    uint8_t code_at;
+    uint8_t w;
+    uint8_t code;
+    uint16_t crc;  // CRC-16 of the body bytes so far
+
+    // Append a body byte that the CRC covers.
+    inline __attribute__((always_inline)) void put_checked(uint8_t b) {
+        crc = crc16_update(crc, b);
+        put(b);
+    }
+
+    // Append a body byte.
+    inline __attribute__((always_inline)) void put(uint8_t b) {
+        if (b == 0) {
             out[code_at] = code;
             code_at = w++;
             code = 1;
         } else {
-            out[w++] = body[i];
+            out[w++] = b;
             ++code;
         }
     }
-    out[code_at] = code;
-    out[w++] = 0;
-    return w;
+};
+
+}  // namespace
+
+// See frame.h. One pass: each byte goes into the CRC and out through COBS at once (a reply is
+// encoded between two control ticks, so this is on the main loop's longest step).
+#if defined(__AVR__)
+__attribute__((flatten))
+#endif
+uint8_t
+encode_frame(uint8_t type, uint8_t seq, const uint8_t* payload, uint8_t payload_len, uint8_t* out) {
+    if (payload_len > FRAME_MAX_PAYLOAD) payload_len = FRAME_MAX_PAYLOAD;
+    CobsWriter c{out, 0, 1, 1, CRC16_INIT};
+    c.put_checked(type);
+    c.put_checked(seq);
+    for (uint8_t i = 0; i < payload_len; ++i) c.put_checked(payload[i]);
+    const uint16_t crc = c.crc;
+    c.put(static_cast<uint8_t>(crc));
+    c.put(static_cast<uint8_t>(crc >> 8));
+    out[c.code_at] = c.code;
+    out[c.w++] = 0;
+    return c.w;
 }
 
 }  // namespace uk

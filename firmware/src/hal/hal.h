@@ -19,6 +19,11 @@ void init();
 // number of ticks that elapsed unserved since the previous call (0 normally).
 bool take_tick(uint8_t* missed);
 
+// True while a control tick waits for take_tick(), or when the next one is due within
+// TICK_GUARD_US (nothing is cleared): the main loop starts no step that could delay the tick
+// while this holds, so the tick starts within a short step of its time.
+bool tick_near();
+
 // Encoder counts latched at the instant of the latest control tick (32-bit, wrapping); returns
 // the wheels whose decoder saw a step it cannot count since the previous call (bit w: wheel w's
 // two channels changed between two samples, so edges came faster than it samples), and clears
@@ -32,15 +37,20 @@ void motor_write(uint8_t wheel, int16_t duty);
 // Enable or disable the motor driver (TB6612FNG STBY; on an L298N it only zeroes the outputs).
 void driver_enable(bool on);
 
-// Serial: next received byte or -1; queue a byte for sending (false when the TX ring is full);
-// free space in the TX ring; count of received bytes dropped because the RX ring was full.
+// Serial: next received byte or -1; queue `n` bytes for sending, all of them or none (false:
+// the TX ring has no room for all); free space in the TX ring; count of received bytes dropped
+// because the RX ring was full.
 int16_t serial_read();
 // The received byte after the one the previous call returned, without taking it (-1: none
 // yet); each serial_read() restarts it at the next unread byte.
 int16_t serial_peek();
-bool serial_write(uint8_t byte);
+bool serial_write(const uint8_t* data, uint8_t n);
 uint16_t serial_tx_free();
 uint16_t serial_rx_overruns();
+// Hold the serial interrupts (true) for the span of a control tick, and release them (false):
+// bytes received meanwhile wait in the USART's two-byte buffer (a tick is shorter than two byte
+// times), sending pauses, and both resume at once after the tick.
+void serial_hold(bool hold);
 
 // EEPROM: read a byte (only while eeprom_ready()); start writing a byte (returns at once, the
 // write completes in ~3.3 ms on an ATmega328P; call only when eeprom_ready()).

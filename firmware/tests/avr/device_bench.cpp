@@ -20,7 +20,7 @@ namespace {
 uint8_t ee[UK_EEPROM_BYTES];  // built with -DUK_EEPROM_BYTES=384 to fit the RAM
 uint8_t rx[112];
 uint16_t rx_len, rx_pos, rx_peek;  // rx_peek: next byte serial_peek() returns
-bool tick_due;
+bool tick_flag;
 int32_t counts[2];
 uint16_t t_start;
 uint8_t state_at_start;
@@ -42,10 +42,11 @@ namespace hal {
 void init() {}
 bool take_tick(uint8_t* missed) {
     *missed = 0;
-    const bool t = tick_due;
-    tick_due = false;
+    const bool t = tick_flag;
+    tick_flag = false;
     return t;
 }
+bool tick_near() { return tick_flag; }
 uint8_t tick_counts(int32_t out[2]) {
     out[0] = counts[0];
     out[1] = counts[1];
@@ -59,9 +60,10 @@ int16_t serial_read() {
     return rx[rx_pos++];
 }
 int16_t serial_peek() { return rx_peek < rx_len ? rx[rx_peek++] : -1; }
-bool serial_write(uint8_t) { return true; }
+bool serial_write(const uint8_t*, uint8_t) { return true; }
 uint16_t serial_tx_free() { return 1000; }
 uint16_t serial_rx_overruns() { return 0; }
+void serial_hold(bool) {}
 bool eeprom_ready() { return true; }
 uint8_t eeprom_read(uint16_t a) { return ee[a % UK_EEPROM_BYTES]; }
 void eeprom_write(uint16_t a, uint8_t v) { ee[a % UK_EEPROM_BYTES] = v; }
@@ -112,7 +114,7 @@ int main() {
     for (uint16_t k = 0; k < 300; ++k) {
         counts[0] += 5;
         counts[1] += 9;
-        tick_due = true;
+        tick_flag = true;
         for (uint8_t i = 0; i < 4; ++i) dev.loop_once();
     }
     const uint8_t stop_seq = 5;
@@ -121,7 +123,7 @@ int main() {
          ++k) {
         counts[0] += 5;
         counts[1] += 9;
-        tick_due = true;
+        tick_flag = true;
         for (uint8_t i = 0; i < 4; ++i) dev.loop_once();
     }
     running.print("tick");

@@ -51,6 +51,7 @@ EE_RECORD_BYTES = 12
 EVENT_QUEUE = 4  # firmware Device::events_: EVENTs beyond four waiting ones are dropped
 ACK_DELAY_MAX_MS = 300  # firmware device_link.cpp, for 3.3 ms EEPROM bytes; scaled with eeprom_ms
 TELEMETRY_WIRE_BYTES = codec.BY_NAME["TELEMETRY"].max_len + 6  # COBS, delimiter, seq, type, CRC
+EVENT_WIRE_BYTES = codec.BY_NAME["EVENT"].max_len + 6
 
 
 @dataclass(frozen=True)
@@ -123,7 +124,8 @@ class SimDevice:
         self.watched = 0  # ring bytes the watch has read
         self.rx_overflow = 0
         self.busy_until = self.now_us  # the main loop waits on a request until then
-        self.events: deque[tuple[int, int]] = deque()  # (code, detail) waiting for TX room
+        # (code, detail, run tick it happened in) waiting for TX room
+        self.events: deque[tuple[int, int, int]] = deque()
         self.replies: deque[tuple[float, bytes]] = deque()
         self.last_reply_us = self.now_us
         self.ee_free_us = self.now_us
@@ -225,7 +227,7 @@ class SimDevice:
                 break
             self.now_us = t_next
             if t_reply == t_next:
-                self.to_host.send(self.replies.popleft()[1], t_next)
+                self._send_reply()
             elif t_rx == t_next:
                 self._rx_byte(self.to_device.pop()[1])
             elif t_main == t_next:
@@ -268,10 +270,30 @@ class SimDevice:
 
     # ---- replies and async messages -----------------------------------------------------------
 
+    # When the TX ring has room for a frame of `n` bytes other than TELEMETRY (firmware
+    # Device::tx_room): one TELEMETRY's room stays free, and a reply leaves room for an EVENT
+    # while one waits.
+    def _room_us(self, n: int, reply: bool) -> float:
+        need = n + TELEMETRY_WIRE_BYTES + (EVENT_WIRE_BYTES if reply and self.events else 0)
+        room = self.to_host.time_when_pending_at_most(self.board.tx_ring_bytes - need)
+        return max(self.now_us, room)
+
+    # The first waiting reply goes out now if the TX ring still has its room (TELEMETRY or an
+    # EVENT may have taken it since it was queued); else it waits for the room.
+    def _send_reply(self) -> None:
+        wire = self.replies[0][1]
+        room = self._room_us(len(wire), True)
+        if room > self.now_us:
+            self.replies[0] = (room, wire)
+            self.busy_until = max(self.busy_until, room)
+            self.last_reply_us = max(self.last_reply_us, room)
+            return
+        self.to_host.send(self.replies.popleft()[1], self.now_us)
+
     # Queue reply bytes for `at` (after earlier replies, and once the TX ring has room for all
-    # of them); the main loop serves nothing else until then.
+    # of them, by the rule of _room_us); the main loop serves nothing else until then.
     def _queue_reply(self, wire: bytes, at: float) -> None:
-        room = self.to_host.time_when_pending_at_most(self.board.tx_ring_bytes - len(wire))
+        room = self._room_us(len(wire), True)
         at = max(at, self.last_reply_us, room)
         self.last_reply_us = at
         self.busy_until = max(self.busy_until, at)
@@ -284,30 +306,26 @@ class SimDevice:
     def _send_async(self, msg: object) -> None:
         self.to_host.send(self.responder.async_frame(msg), self.now_us)
 
-    # Queue an EVENT (state, faults and tick are taken when it is sent); a full queue drops it.
+    # Queue an EVENT stamped with the current run tick (state and faults are taken when it is
+    # sent); a full queue drops it.
     def _queue_event(self, code: int, detail: int = 0) -> None:
         if len(self.events) < EVENT_QUEUE:
-            self.events.append((int(code), as_i32(detail)))
+            self.events.append((int(code), as_i32(detail), self.run_tick & 0xFFFFFFFF))
 
-    # When the TX ring will have room for a whole frame (the firmware's rule for EVENTs).
+    # When the TX ring will have room for an EVENT (the firmware's rule, _room_us).
     def _event_room_us(self) -> float:
-        return max(
-            self.now_us,
-            self.to_host.time_when_pending_at_most(
-                self.board.tx_ring_bytes - codec.MAX_FRAME_BYTES
-            ),
-        )
+        return self._room_us(EVENT_WIRE_BYTES, False)
 
-    # Send queued EVENTs while the TX ring has room for a whole frame.
+    # Send queued EVENTs while the TX ring has room for them.
     def _flush_events(self) -> None:
         while self.events and self._event_room_us() <= self.now_us:
-            code, detail = self.events.popleft()
+            code, detail, tick = self.events.popleft()
             self._send_async(
                 g.Event(
                     code=code,
                     state=int(self.state),
                     fault_bits=int(self.fault_bits),
-                    tick=self.run_tick & 0xFFFFFFFF,
+                    tick=tick,
                     detail=detail,
                 )
             )
@@ -614,7 +632,8 @@ class SimDevice:
         )
         return left, right
 
-    # TELEMETRY of this tick, skipped (and flagged in the next one) when the TX ring is too full.
+    # TELEMETRY of this tick, skipped (and flagged in the next one) when the TX ring is too full:
+    # never while the other frames leave its room (_room_us).
     def _telemetry(self, flags: int) -> None:
         run = self.run
         assert run is not None  # called by _run_tick only
@@ -631,9 +650,8 @@ class SimDevice:
                     f"{side}_pwm": self.pwm[w],
                 }
             )
-        pending_reply = sum(len(w) for _, w in self.replies)
         free = self.board.tx_ring_bytes - self.to_host.pending(self.now_us)
-        if free < TELEMETRY_WIRE_BYTES + pending_reply:
+        if free < TELEMETRY_WIRE_BYTES:
             self.tx_dropped = True
             return
         self.tx_dropped = False

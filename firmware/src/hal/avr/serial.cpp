@@ -5,6 +5,7 @@
 #include <avr/interrupt.h>
 #include <util/atomic.h>
 
+#include "../../core/config.h"
 #include "avr.h"
 
 #if defined(USART0_RX_vect)
@@ -27,6 +28,7 @@ namespace hal {
 namespace {
 
 static_assert((UK_SERIAL_TX_BYTES & (UK_SERIAL_TX_BYTES - 1)) == 0, "TX ring: power of two");
+static_assert(UK_SERIAL_TX_BYTES - 1 >= SERIAL_TX_FREE_MIN, "TX ring: the core's minimum");
 static_assert(UK_SERIAL_RX_BYTES <= 256 && UK_SERIAL_TX_BYTES <= 256, "8-bit ring indices");
 
 volatile uint8_t rx_buf[UK_SERIAL_RX_BYTES];
@@ -68,12 +70,15 @@ int16_t serial_peek() {
 }
 
 // See hal.h.
-bool serial_write(uint8_t byte) {
-    const uint8_t head = tx_head;
-    const uint8_t next = static_cast<uint8_t>((head + 1u) & (UK_SERIAL_TX_BYTES - 1u));
-    if (next == tx_tail) return false;
-    tx_buf[head] = byte;
-    tx_head = next;
+// The head moves once, after the last byte: the interrupt sends none of them before all are in.
+bool serial_write(const uint8_t* data, uint8_t n) {
+    if (serial_tx_free() < n) return false;
+    uint8_t head = tx_head;
+    for (uint8_t i = 0; i < n; ++i) {
+        tx_buf[head] = data[i];
+        head = static_cast<uint8_t>((head + 1u) & (UK_SERIAL_TX_BYTES - 1u));
+    }
+    tx_head = head;
     UCSR0B |= static_cast<uint8_t>(1u << UDRIE0);
     return true;
 }
@@ -82,6 +87,18 @@ bool serial_write(uint8_t byte) {
 uint16_t serial_tx_free() {
     const uint8_t used = static_cast<uint8_t>((tx_head - tx_tail) & (UK_SERIAL_TX_BYTES - 1u));
     return static_cast<uint16_t>(UK_SERIAL_TX_BYTES - 1u - used);
+}
+
+// See hal.h. The interrupt handlers being held, nothing else changes UCSR0B meanwhile.
+void serial_hold(bool hold) {
+    const uint8_t rx_tx = static_cast<uint8_t>((1u << RXCIE0) | (1u << UDRIE0));
+    if (hold) {
+        UCSR0B &= static_cast<uint8_t>(~rx_tx);
+        return;
+    }
+    uint8_t b = static_cast<uint8_t>(UCSR0B | (1u << RXCIE0));
+    if (tx_head != tx_tail) b |= static_cast<uint8_t>(1u << UDRIE0);
+    UCSR0B = b;
 }
 
 // See hal.h.

@@ -40,6 +40,15 @@ bool take_tick(uint8_t* missed) {
     return pending != 0;
 }
 
+// See hal.h. Timer2 counts 8 us steps to the interrupt that flags the tick (phase
+// TICK_DIVIDER - 1); a phase and count read astride that interrupt only misjudge one check.
+bool tick_near() {
+    static const uint8_t GUARD_COUNTS = static_cast<uint8_t>(TICK_GUARD_US / 8u);
+    static_assert(GUARD_COUNTS < 250, "guard shorter than a Timer2 period");
+    if (ticks_pending != 0) return true;
+    return tick_phase == TICK_DIVIDER - 1 && TCNT2 >= 250 - GUARD_COUNTS;
+}
+
 // See hal.h.
 uint8_t tick_counts(int32_t out_counts[2]) {
     uint8_t overrun;

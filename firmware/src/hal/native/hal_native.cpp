@@ -140,6 +140,9 @@ bool take_tick(uint8_t* missed) {
 }
 
 // See hal.h.
+bool tick_near() { return st().ticks_pending != 0; }  // no timer: a waiting tick only
+
+// See hal.h.
 uint8_t tick_counts(int32_t out[2]) {
     out[0] = st().latched[0];
     out[1] = st().latched[1];
@@ -175,9 +178,9 @@ int16_t serial_peek() {
 }
 
 // See hal.h.
-bool serial_write(uint8_t byte) {
-    if (st().tx.size() >= st().tx_capacity) return false;
-    st().tx.push_back(byte);
+bool serial_write(const uint8_t* data, uint8_t n) {
+    if (st().tx.size() + n > st().tx_capacity) return false;
+    for (uint8_t i = 0; i < n; ++i) st().tx.push_back(data[i]);
     return true;
 }
 
@@ -191,6 +194,9 @@ uint16_t serial_tx_free() {
 
 // See hal.h.
 uint16_t serial_rx_overruns() { return st().rx_overruns; }
+
+// See hal.h (no interrupts here).
+void serial_hold(bool) {}
 
 // See hal.h.
 bool eeprom_ready() {
