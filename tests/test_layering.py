@@ -45,7 +45,9 @@ ALLOWED: dict[str, tuple[str, ...]] = {
         "uktool.source_tree",
         "uktool.wire",
         "uktool.trajectory",
+        "uktool.world",
     ),
+    "uktool.world": ("uktool.errors", "uktool.mission"),
     "uktool.report": ("uktool.errors", "uktool.wire", "uktool.planning", "uktool.device.runlog"),
     "uktool.calibrate": (
         "uktool.errors",
@@ -64,6 +66,7 @@ EXTERNAL: dict[str, tuple[str, ...]] = {
     "sympy": (),  # derivation lives in tools/ukgen; plans run from the generated modules
     "serial": ("uktool.device", "uktool.sim"),
     "matplotlib": ("uktool.report",),
+    "mujoco": ("uktool.world.physics",),  # the truth world's physics, imported on demand
 }
 
 

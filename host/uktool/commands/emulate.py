@@ -60,6 +60,18 @@ def _pairs(flags: dict[str, object], extra: tuple[str, ...]) -> list[tuple[str, 
 )
 @click.option("--block-at", type=float, default=None, help="time of the block, s")
 @click.option(
+    "--world",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="world file: the true robot and floor under the emulator (docs/emulators.md)",
+)
+@click.option(
+    "--truth",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="write the true pose and wheel slip at every control tick of each run to this CSV",
+)
+@click.option(
     "-o",
     "--option",
     "extra",

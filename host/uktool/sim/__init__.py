@@ -11,7 +11,9 @@
     urlhandler.py, protocol_emu.py, protocol_faulty.py  pyserial's emu:// and faulty:// handlers
                  (pyserial imports uktool.sim.protocol_<scheme>)
 
+    body.py      the plant under the emulator: ideal, or a world's MuJoCo physics; the truth log
+
 May import: uktool (its version), uktool.errors, uktool.source_tree, uktool.wire,
-uktool.trajectory. Never uktool.device: the host side reaches a simulated robot only through a
-port URL.
+uktool.trajectory, uktool.world. Never uktool.device: the host side reaches a simulated robot
+only through a port URL.
 """

@@ -29,8 +29,9 @@ from typing import Any
 from uktool import __version__
 from uktool.sim import plant as pm
 from uktool.sim import state as st
+from uktool.sim.body import make_body
 from uktool.sim.controller import Gains, as_i32
-from uktool.sim.drive import Run, advance_plant, duty_of
+from uktool.sim.drive import Run, duty_of
 from uktool.sim.options import EmuOptions
 from uktool.sim.responder import BadLength, Responder
 from uktool.sim.uart import Line
@@ -85,7 +86,7 @@ class SimDevice:
         self.to_host = Line(opts.baud, opts.noise, rng)
         self.eeprom_us = opts.eeprom_ms * 1000.0
         self.now_us = 0.0
-        self.plant_state = pm.PlantState()
+        self.body = make_body(opts)  # the ideal plant, or the world's physics
         self.duty = (0.0, 0.0)
         self.boot()
 
@@ -478,6 +479,7 @@ class SimDevice:
         self._advance_plant()
         self.counts_prev = self._counts()
         self.run_tick = 0
+        self.body.run_started()
         self.state = S.RUNNING
         self.tx_dropped = False
         self._later.append((g.EventCode.RUN_STARTED, msg.table_crc32))
@@ -540,20 +542,16 @@ class SimDevice:
 
     # Raw encoder counts of both wheels, latched at a tick (hal::tick_counts).
     def _counts(self) -> tuple[int, int]:
-        return (
-            pm.counts(self.opts.plant, self.plant_state, 0),
-            pm.counts(self.opts.plant, self.plant_state, 1),
-        )
+        return (self.body.counts(0), self.body.counts(1))
+
+    # The ideal plant's state (the body's; without a world the only plant there is).
+    @property
+    def plant_state(self) -> pm.PlantState:
+        return self.body.state
 
     # Bring the plant up to the current time with the PWM it has been driven with.
     def _advance_plant(self) -> None:
-        self.plant_state = advance_plant(
-            self.opts.plant,
-            self.plant_state,
-            self.duty,
-            self.now_us / 1e6,
-            self.opts.plant_step == "fine",
-        )
+        self.body.advance(self.duty, self.now_us / 1e6)
 
     # Set both PWM commands now (polarity bits 2 and 3 invert the motors).
     def _set_duty(self, pwm: tuple[int, int]) -> None:
@@ -609,6 +607,7 @@ class SimDevice:
             self.board.control_period_us // 1000,
         )
         self.run_tick = run.tick
+        self.body.tick(run.tick, self.board.control_period_us / 1e6)
         self._set_duty(res.pwm)
         if res.fault_bits:
             self._fault(res.fault_bits)

@@ -36,6 +36,8 @@ OPTION_HELP: dict[str, str] = {
     "block_at": "simulated time in s since power-up at which the blocked wheel stops (default 0)",
     "eeprom_ms": "time to write one EEPROM byte, ms (default 3.3 as on an ATmega; 0 = instant)",
     "plant_step": "tick (default): one exact plant step per control tick; fine: 100 µs steps",
+    "world": "world file: the true robot and floor (physics mujoco or ideal, docs/emulators.md)",
+    "truth": "truth CSV to write: true pose and wheel slip at every control tick of each run",
 }
 
 BOARDS = ("uno", "nano", "mega")
@@ -55,6 +57,8 @@ class EmuOptions:
     plant: PlantParams = field(default_factory=PlantParams)
     plant_step: str = "tick"
     eeprom_ms: float = 3.3
+    world: str | None = None  # world file; None: the ideal plant of `plant`
+    truth: str | None = None  # truth CSV path
 
 
 # Parse a number option, raising InputError naming the source, the option and the value.
@@ -125,6 +129,10 @@ def options_from_pairs(
             if not 0.0 <= ms <= 100.0:
                 raise InputError(source, key, f"expected 0..100 ms, got {text!r}")
             opts = replace(opts, eeprom_ms=ms)
+        elif key in ("world", "truth"):
+            if not text:
+                raise InputError(source, key, "expected a file path, got ''")
+            opts = replace(opts, world=text) if key == "world" else replace(opts, truth=text)
         elif key == "plant_step":
             if text not in ("tick", "fine"):
                 raise InputError(source, key, f"expected tick or fine, got {text!r}")

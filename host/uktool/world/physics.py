@@ -1,0 +1,125 @@
+"""The MuJoCo plant: a world's model stepped with the motor duties, read as encoders and pose.
+
+    plant = MujocoPlant(mjcf_xml(world))
+    plant.advance((0.4, 0.4), t_s=0.01)     # duties held since the last call, up to t_s
+    plant.counts(0), plant.pose(), plant.slip_mps()
+
+The duties are held constant between calls (they change only at control ticks and stops);
+time advances in whole physics steps. The model is the MJCF of mjcf.py: motor torque through
+the `motor_<side>` actuators (ctrl = duty past the dead band), back-EMF and Coulomb friction in
+the hinge joints. Needs the `mujoco` package (pip install 'uktool[truth]').
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from uktool.errors import UsageError
+from uktool.world.truth import Pose
+
+TWO_PI = 2.0 * math.pi
+
+
+# The mujoco module, or a UsageError saying how to install it.
+def _mujoco() -> Any:
+    try:
+        import mujoco
+    except ImportError:
+        raise UsageError(
+            "physics: mujoco needs the mujoco package: pip install 'uktool[truth]'"
+        ) from None
+    return mujoco
+
+
+class MujocoPlant:
+    """A world's MuJoCo model and data, stepped in whole physics steps."""
+
+    def __init__(self, xml: str) -> None:
+        mj = self._mj = _mujoco()
+        self.model = mj.MjModel.from_xml_string(xml)
+        self.data = mj.MjData(self.model)
+        mj.mj_forward(self.model, self.data)
+        self.dt_s = float(self.model.opt.timestep)
+        self.steps = 0
+        self._deadband = self._numeric("uk_deadband")
+        self._cpr = int(self._numeric("uk_counts_per_rev")[0])
+        self._polarity = [int(p) for p in self._numeric("uk_encoder_polarity")]
+        body, joint = mj.mjtObj.mjOBJ_BODY, mj.mjtObj.mjOBJ_JOINT
+        self._chassis = mj.mj_name2id(self.model, body, "chassis")
+        self._wheel = [mj.mj_name2id(self.model, body, f"wheel_{s}") for s in ("left", "right")]
+        hinges = [mj.mj_name2id(self.model, joint, f"hinge_{s}") for s in ("left", "right")]
+        self._qpos = [int(self.model.jnt_qposadr[j]) for j in hinges]
+        self._qvel = [int(self.model.jnt_dofadr[j]) for j in hinges]
+        self._radius = [
+            float(
+                self.model.geom_size[mj.mj_name2id(self.model, mj.mjtObj.mjOBJ_GEOM, f"tyre_{s}")][
+                    0
+                ]
+            )
+            for s in ("left", "right")
+        ]
+        self._heading = 0.0
+        self._vel = [0.0] * 6
+
+    # A <custom> numeric's values.
+    def _numeric(self, name: str) -> list[float]:
+        mj = self._mj
+        i = mj.mj_name2id(self.model, mj.mjtObj.mjOBJ_NUMERIC, name)
+        adr, size = int(self.model.numeric_adr[i]), int(self.model.numeric_size[i])
+        return [float(v) for v in self.model.numeric_data[adr : adr + size]]
+
+    @property
+    def t_s(self) -> float:
+        """Simulated time of the physics, s."""
+        return self.steps * self.dt_s
+
+    # Step with `duty` (left, right, -1..1) held until `t_s` (in whole steps, none if past).
+    def advance(self, duty: tuple[float, float], t_s: float) -> None:
+        target = math.floor(t_s / self.dt_s + 1e-6)
+        n = target - self.steps
+        if n <= 0:
+            return
+        for i in (0, 1):
+            u, d = duty[i], self._deadband[i]
+            self.data.ctrl[i] = math.copysign(max(abs(u) - d, 0.0), u)
+        self._mj.mj_step(self.model, self.data, nstep=n)
+        self.steps = target
+
+    # Wheel `w`'s hinge angle (forward positive), rad.
+    def angle_rad(self, w: int) -> float:
+        return float(self.data.qpos[self._qpos[w]])
+
+    # Wheel `w`'s encoder count: floor(angle x counts_per_rev / 2 pi), negated when wired backwards.
+    def counts(self, w: int) -> int:
+        return self._polarity[w] * math.floor(self.angle_rad(w) * self._cpr / TWO_PI)
+
+    # The axle midpoint's position and the chassis' heading (continuous across turns).
+    def pose(self) -> Pose:
+        x, y = (float(v) for v in self.data.xpos[self._chassis][:2])
+        m = self.data.xmat[self._chassis]
+        yaw = math.atan2(float(m[3]), float(m[0]))  # the chassis x axis in the world
+        turns = round((self._heading - yaw) / TWO_PI)
+        self._heading = yaw + TWO_PI * turns
+        return Pose(x, y, self._heading)
+
+    # Each wheel's slip: its centre's speed along the chassis heading minus its rim speed, m/s.
+    def slip_mps(self) -> tuple[float, float]:
+        mj = self._mj
+        m = self.data.xmat[self._chassis]
+        fx, fy = float(m[0]), float(m[3])
+        out = []
+        for w in (0, 1):
+            vel = self._vel_buffer()
+            mj.mj_objectVelocity(
+                self.model, self.data, mj.mjtObj.mjOBJ_BODY, self._wheel[w], vel, 0
+            )
+            v_fwd = float(vel[3]) * fx + float(vel[4]) * fy
+            out.append(v_fwd - self._radius[w] * float(self.data.qvel[self._qvel[w]]))
+        return (out[0], out[1])
+
+    # A 6-vector for mj_objectVelocity.
+    def _vel_buffer(self) -> Any:
+        import numpy as np
+
+        return np.zeros(6)
