@@ -3,8 +3,9 @@
 The robot starts at the origin heading +x: a chassis on a free joint, two driven wheels on hinge
 joints at +-track/2 (left at +y), each a sphere of its true radius (a crowned tyre: one contact
 point, so the rolling radius is the radius), frictionless caster balls, a floor plane and the
-world's low-friction patches. Contacts are stiff (solref = contact_timeconst, 4 ms by default:
-MuJoCo's default soft contact lets the tyre sink ~0.4 mm, a 0.7 % smaller rolling radius).
+world's low-friction patches. Contacts are stiff (solref = contact_timeconst, 2 ms by default,
+twice the step: MuJoCo's default soft contact lets the tyre sink ~0.4 mm, a 0.7 % smaller
+rolling radius, and a 4 ms one left the figure-eight 2 mm off the ideal plant's path).
 
 Each motor is a DC motor: torque = G u - B w - F sgn(w) on its hinge (u the duty past the dead
 band, w the wheel's rate relative to the chassis): `motor_<side>` actuators with gear G take u,

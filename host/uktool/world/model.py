@@ -110,7 +110,7 @@ class World:
             tyre_friction=1.0,
             patches=(),
             timestep_s=0.001,
-            contact_timeconst_s=0.004,
+            contact_timeconst_s=0.002,
         )
 
 
@@ -367,6 +367,13 @@ def _check_whole(w: World, src: str) -> None:
     if w.caster_radius_m >= min(w.wheel_radius_m):
         raise InputError(
             src, "caster_radius", f"must be below the wheel radius, got {w.caster_radius_m}"
+        )
+    if w.contact_timeconst_s < 2 * w.timestep_s:
+        raise InputError(
+            src,
+            "contact_timeconst",
+            f"must be at least twice the timestep ({2 * w.timestep_s:g} s) to stay stable, "
+            f"got {w.contact_timeconst_s:g}",
         )
     if w.physics == "ideal":
         for key, pair in (

@@ -19,6 +19,21 @@ from uktool.errors import UsageError
 from uktool.world.truth import Pose
 
 TWO_PI = 2.0 * math.pi
+SETTLE_S = 1.0  # the robot's rest on the floor is found by this much physics before t = 0
+
+
+# The Hamilton product a b of two quaternions (w, x, y, z).
+def _quat_mul(
+    a: tuple[float, float, float, float], b: tuple[float, float, float, float]
+) -> tuple[float, float, float, float]:
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return (
+        aw * bw - ax * bx - ay * by - az * bz,
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+    )
 
 
 # The mujoco module, or a UsageError saying how to install it.
@@ -60,7 +75,27 @@ class MujocoPlant:
             for s in ("left", "right")
         ]
         self._heading = 0.0
-        self._vel = [0.0] * 6
+        self._settle()
+
+    # Let the robot come to rest on its tyres and casters (SETTLE_S with the motors off), then
+    # put it back at the origin, heading +x, wheel angles 0, every velocity 0, time 0: at rest it
+    # then stays where it is however long it waits for a RUN, so a run's truth does not depend on
+    # when the RUN came.
+    def _settle(self) -> None:
+        mj = self._mj
+        mj.mj_step(self.model, self.data, nstep=round(SETTLE_S / self.dt_s))
+        q = self.data.qpos
+        q[0] = q[1] = 0.0  # the free joint's x, y (its z, pitch and roll stay settled)
+        w, x, y, z = (float(v) for v in q[3:7])
+        yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+        unyaw = (math.cos(yaw / 2), 0.0, 0.0, -math.sin(yaw / 2))
+        q[3:7] = _quat_mul(unyaw, (w, x, y, z))
+        for adr in self._qpos:
+            q[adr] = 0.0
+        self.data.qvel[:] = 0.0
+        self.data.qacc_warmstart[:] = 0.0
+        self.data.time = 0.0
+        mj.mj_forward(self.model, self.data)
 
     # A <custom> numeric's values.
     def _numeric(self, name: str) -> list[float]:

@@ -1,0 +1,67 @@
+"""The MuJoCo truth world under the Python emulator: it agrees with the ideal plant for the
+nominal robot, it is deterministic, and it shows what odometry cannot (a wheel 2 % too large).
+
+Tolerances are the requirements': the nominal world's true path within 1.5 mm of the ideal
+plant's and its lap within 0.05 %; with the right wheel 2 % large the true lap is at least 3 %
+off while the odometry report stays within 0.5 %."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from tests.e2e.test_circle_run import uktool
+from tests.world.truth_runs import ROOT, fly_python, gate_time_s, path_difference_m, world_file
+
+CIRCLE = ROOT / "examples" / "circle.yaml"
+EIGHT = ROOT / "examples" / "figure-eight.yaml"
+
+
+# The planned lap time of `mission` from the report of its run log, s.
+def planned_lap_s(log, mission) -> float:
+    report = json.loads(uktool("report", str(log), "--mission", str(mission), "--json"))
+    return report["laps"][0]["lap_time_planned_s"]
+
+
+@pytest.mark.parametrize("mission", [CIRCLE, EIGHT], ids=["circle", "figure-eight"])
+def test_the_nominal_world_drives_like_the_ideal_plant(mission, tmp_path):
+    ideal = world_file(tmp_path, "ideal", "ideal", mission)
+    nominal = world_file(tmp_path, "nominal", "mujoco", mission)
+    truth_ideal, log = fly_python(ideal, mission, tmp_path, "i")
+    truth_mj, _ = fly_python(nominal, mission, tmp_path, "m")
+    lap = planned_lap_s(log, mission)
+    lap_ideal, lap_mj = (gate_time_s(t, 0.75 * lap) for t in (truth_ideal, truth_mj))
+    assert lap_ideal is not None and lap_mj is not None
+    diff_m = path_difference_m(truth_mj, truth_ideal)
+    lap_pct = 100 * (lap_mj - lap_ideal) / lap_ideal
+    print(
+        f"figure: python {mission.stem}: nominal MuJoCo vs ideal plant: path {1000 * diff_m:.2f} "
+        f"mm apart, lap {lap_mj:.3f} vs {lap_ideal:.3f} s ({lap_pct:+.3f} %)"
+    )
+    assert diff_m <= 0.0015
+    assert abs(lap_pct) <= 0.05
+
+
+def test_the_same_world_gives_the_same_truth(tmp_path):
+    world = ROOT / "examples" / "worlds" / "nominal-circle.yaml"
+    a, _ = fly_python(world, CIRCLE, tmp_path, "a")
+    b, _ = fly_python(world, CIRCLE, tmp_path, "b")
+    assert a == b and len(a) > 2500
+
+
+def test_a_wheel_two_percent_large_shows_in_truth_not_in_odometry(tmp_path):
+    world = ROOT / "examples" / "worlds" / "right-wheel-2pct.yaml"
+    truth, log = fly_python(world, CIRCLE, tmp_path, "r")
+    report = json.loads(uktool("report", str(log), "--mission", str(CIRCLE), "--json"))
+    lap = report["laps"][0]
+    true_lap = gate_time_s(truth, 0.5 * lap["lap_time_planned_s"])
+    assert true_lap is not None
+    true_pct = 100 * (true_lap - lap["lap_time_planned_s"]) / lap["lap_time_planned_s"]
+    print(
+        f"figure: python circle, right wheel +2 %: true lap {true_pct:+.2f} %, odometry lap "
+        f"{lap['lap_time_error_pct']:+.2f} %, travel {lap['travel_error_pct']}"
+    )
+    assert true_pct <= -3.0
+    assert abs(lap["lap_time_error_pct"]) < 0.5
+    assert all(abs(v) < 0.6 for v in lap["travel_error_pct"].values())

@@ -1,0 +1,78 @@
+"""Missions flown on a world, on either target, and the truth they leave (helpers for tests)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from tests.e2e.test_circle_run import uktool
+from uktool.world.truth import TruthRow, read_truth, runs
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+# A world file in `workdir`: `physics` on `mission`'s robot plus extra YAML lines.
+def world_file(workdir: Path, name: str, physics: str, mission: Path, *extra: str) -> Path:
+    path = workdir / f"{name}.yaml"
+    path.write_text("\n".join([f"physics: {physics}", f"mission: {mission}", *extra]) + "\n")
+    return path
+
+
+# The URL of a robot of `target` on `world`, writing `truth`; the harness when on simavr.
+def robot_url(target: str, world: Path, truth: Path, workdir: Path, name: str) -> str:
+    if target != "python":
+        raise AssertionError(f"no world support for target {target}")
+    state = workdir / f"emu-{name}.json"
+    return f"emu://{name}?realtime=0&state={state}&world={world}&truth={truth}"
+
+
+# Upload and run `mission` on `url`; returns the run log's path.
+def fly(url: str, mission: Path, workdir: Path, name: str) -> Path:
+    uktool("upload", str(mission), "--port", url, "--json")
+    log = workdir / f"run-{name}.csv"
+    run = json.loads(
+        uktool("run", "--port", url, "--log", str(log), "--mission", str(mission), "--json")
+    )
+    assert run["outcome"] == "completed", run
+    return log
+
+
+# Fly `mission` on a Python robot on `world`; the truth rows of its (only) run and the log.
+def fly_python(world: Path, mission: Path, workdir: Path, name: str) -> tuple[list[TruthRow], Path]:
+    truth = workdir / f"truth-{name}.csv"
+    log = fly(robot_url("python", world, truth, workdir, name), mission, workdir, name)
+    return runs(read_truth(truth))[1], log
+
+
+# The largest distance from a point of one true path to the other path (polyline), m.
+def path_difference_m(a: list[TruthRow], b: list[TruthRow]) -> float:
+    pa = np.array([[r.x_m, r.y_m] for r in a])
+    pb = np.array([[r.x_m, r.y_m] for r in b])
+    return max(_farthest_from(pa, pb), _farthest_from(pb, pa))
+
+
+# max over the points P of their distance to the polyline Q.
+def _farthest_from(p: np.ndarray, q: np.ndarray) -> float:
+    a, ab = q[:-1], q[1:] - q[:-1]
+    length2 = np.maximum((ab**2).sum(1), 1e-18)
+    worst = 0.0
+    for point in p:
+        t = np.clip(((point - a) * ab).sum(1) / length2, 0.0, 1.0)
+        worst = max(worst, float(np.sqrt((((a + t[:, None] * ab) - point) ** 2).sum(1)).min()))
+    return worst
+
+
+# When the true pose first crosses the start gate (x = 0, forward, near y = 0, heading within
+# 30 degrees of the start's) after `after_s`; interpolated, s. None if it never does.
+def gate_time_s(rows: list[TruthRow], after_s: float) -> float | None:
+    for r0, r1 in zip(rows, rows[1:], strict=False):
+        if r1.t_s <= after_s or not (r0.x_m < 0.0 <= r1.x_m) or abs(r1.y_m) > 0.05:
+            continue
+        turn = math.remainder(r1.heading_rad, 2 * math.pi)
+        if abs(turn) < math.radians(30):
+            f = -r0.x_m / (r1.x_m - r0.x_m)
+            return r0.t_s + f * (r1.t_s - r0.t_s)
+    return None
