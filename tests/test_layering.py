@@ -46,6 +46,7 @@ ALLOWED: dict[str, tuple[str, ...]] = {
         "uktool.wire",
         "uktool.trajectory",
     ),
+    "uktool.world": ("uktool.errors", "uktool.mission"),
     "uktool.report": ("uktool.errors", "uktool.wire", "uktool.planning", "uktool.device.runlog"),
     "uktool.calibrate": (
         "uktool.errors",
