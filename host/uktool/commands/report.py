@@ -1,4 +1,5 @@
-"""`uktool report RUN.csv --mission MISSION.yaml`: compare a measured run with its plan."""
+"""`uktool report RUN.csv --mission MISSION.yaml [--truth TRUTH.csv]`: compare a measured run with
+its plan (odometry), and one lap of it with the chassis' true pose when a truth file is given."""
 
 from __future__ import annotations
 
@@ -33,19 +34,59 @@ import click
     type=click.Path(file_okay=False, path_type=Path),
     help="Write the PNG figures (paths, wheel rates, errors, PWM) into this directory.",
 )
+@click.option(
+    "--truth",
+    "truth_path",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="A truth CSV from an emulator on a world (the chassis' true pose per tick): compare "
+    "one lap with it too.",
+)
+@click.option(
+    "--truth-run",
+    type=click.IntRange(min=1),
+    help="The run of the truth file to compare (default: its last).",
+)
+@click.option(
+    "--truth-lap",
+    type=click.IntRange(min=1),
+    help="The lap of the run log that run was (default: the log's last lap).",
+)
 def command(
-    run_log: Path, mission_path: Path, out_dir: Path | None, as_json: bool, plot_dir: Path | None
+    run_log: Path,
+    mission_path: Path,
+    out_dir: Path | None,
+    as_json: bool,
+    plot_dir: Path | None,
+    truth_path: Path | None,
+    truth_run: int | None,
+    truth_lap: int | None,
 ) -> None:
-    """Lap time, wheel travel, path and rate tracking errors of a run against its plan."""
+    """Lap time, wheel travel, path and rate tracking errors of a run against its plan.
+
+    The figures are odometry (the robot's own encoders); with --truth, one lap is also compared
+    with the chassis' true pose: true lap time, path error, final position error, odometry drift.
+    """
     from uktool.device.runlog import read_runlog
+    from uktool.errors import UsageError
     from uktool.mission.load import load_mission
     from uktool.planning.planner import plan
     from uktool.report.html import build_field_report, field_json
+    from uktool.report.truth import TruthInput
+    from uktool.world.truth import read_truth
 
+    if truth_path is None and (truth_run is not None or truth_lap is not None):
+        raise UsageError("--truth-run and --truth-lap need --truth FILE")
     log = read_runlog(run_log)
     mission = load_mission(mission_path)
+    truth = None
+    if truth_path is not None:
+        truth = TruthInput(str(truth_path), read_truth(truth_path), truth_run, truth_lap)
     fr = build_field_report(
-        log, plan(mission), str(mission_path), getattr(mission, "name", None) or mission_path.stem
+        log,
+        plan(mission),
+        str(mission_path),
+        getattr(mission, "name", None) or mission_path.stem,
+        truth,
     )
     if out_dir is not None:
         from uktool.report.html import write_field_report
@@ -55,7 +96,7 @@ def command(
     if plot_dir is not None:
         from uktool.report.run_figures import write_report_plots
 
-        for p in write_report_plots(fr.laps[0], log, plot_dir, fr.profile, fr.laps):
+        for p in write_report_plots(fr.laps[0], log, plot_dir, fr.profile, fr.laps, fr.truth):
             click.echo(f"wrote {p}", err=as_json)
     numbers = field_json(fr)
     if as_json:
@@ -64,7 +105,8 @@ def command(
         click.echo(format_report(numbers))
 
 
-# A short human summary of the report numbers (the laps after the first on one line each).
+# A short human summary of the report numbers (the laps after the first on one line each), what
+# they are measured with, and the truth comparison when there is one.
 def format_report(r: dict) -> str:
     def pct(v: float | None) -> str:
         return "n/a" if v is None else f"{v:+.2f} %"
@@ -94,4 +136,20 @@ def format_report(r: dict) -> str:
             f"({pct(lap['lap_time_error_pct'])}), path error max "
             f"{1000 * lap['path_error_max_m']:.1f} mm"
         )
+    t = r.get("truth")
+    if t is None:
+        lines.append("measured by odometry (the robot's own encoders), no truth file given")
+        return "\n".join(lines)
+    lines += [
+        "measured by odometry (the robot's own encoders) above; by truth below",
+        f"truth: {t['file']} run {t['run']} against lap {t['lap']} ({t['rows']} rows), the "
+        "chassis' true pose",
+        "  lap time: n/a (open path)"
+        if t["lap_time_planned_s"] is None
+        else f"  lap time: {sec(t['lap_time_s'])} ({pct(t['lap_time_error_pct'])})",
+        f"  path error: max {1000 * t['path_error_max_m']:.1f} mm, "
+        f"rms {1000 * t['path_error_rms_m']:.1f} mm",
+        f"  final position error: {1000 * t['final_position_error_m']:.1f} mm",
+        f"  odometry drift: max {1000 * t['odometry_drift_max_m']:.1f} mm",
+    ]
     return "\n".join(lines)

@@ -1,6 +1,8 @@
 """Compare a measured run with its plan: odometry, lap time, travel, path and rate errors.
 
-Pure functions over arrays; `build_report` is the one entry point used by `uktool report`.
+Pure functions over arrays; `build_report` is the one entry point used by `uktool report`. Every
+motion figure here is odometry: dead-reckoned from the robot's own encoder counts (MEASURED_BY);
+uktool.report.truth compares the same run with the chassis' true pose when a truth file exists.
 """
 
 from __future__ import annotations
@@ -13,6 +15,8 @@ import numpy as np
 from uktool.device.runlog import RunLog
 from uktool.errors import InputError
 from uktool.planning.motion import Profile
+
+MEASURED_BY = "odometry"  # what the figures of a Report are measured with: the robot's encoders
 
 
 @dataclass(frozen=True)
@@ -70,6 +74,7 @@ class Report:
             "path_error_max_m": self.path_error_max_m,
             "path_error_rms_m": self.path_error_rms_m,
             "outcome": self.outcome,
+            "measured_by": MEASURED_BY,
         }
 
 
@@ -130,19 +135,36 @@ def first_crossing(t_s: np.ndarray, values: np.ndarray, target: float) -> float 
 def lap_time(pose: Pose, planned: Pose, planned_lap_s: float | None) -> float | None:
     if planned_lap_s is None:
         return None
-    k = min(int(np.searchsorted(planned.t_s, planned_lap_s)), len(planned.t_s) - 1)
+    k = planned_lap_index(planned, planned_lap_s)
     turn = planned.heading_rad[k] - planned.heading_rad[0]
     if abs(turn) >= math.pi:
         return first_crossing(pose.t_s, pose.heading_rad - pose.heading_rad[0], turn)
-    arc_planned = _arc_length(planned)
-    arc = _arc_length(pose)
+    arc_planned = arc_length_m(planned)
+    arc = arc_length_m(pose)
     return first_crossing(pose.t_s, arc, float(arc_planned[k]))
 
 
-# Cumulative distance along a pose track.
-def _arc_length(pose: Pose) -> np.ndarray:
+# Index of the planned sample at the end of the first lap (the last sample when it lies beyond).
+def planned_lap_index(planned: Pose, planned_lap_s: float) -> int:
+    return min(int(np.searchsorted(planned.t_s, planned_lap_s)), len(planned.t_s) - 1)
+
+
+# Lap time error against the planned lap (%), None when either is unknown.
+def lap_error_pct(lap_s: float | None, planned_lap_s: float | None) -> float | None:
+    if lap_s is None or not planned_lap_s:
+        return None
+    return 100.0 * (lap_s - planned_lap_s) / planned_lap_s
+
+
+# Cumulative distance along a pose track (m).
+def arc_length_m(pose: Pose) -> np.ndarray:
     step = np.hypot(np.diff(pose.x_m, prepend=pose.x_m[0]), np.diff(pose.y_m, prepend=pose.y_m[0]))
     return np.cumsum(step)
+
+
+# Robot time of telemetry ticks within a lap (s): telemetry of tick k is the state at its end.
+def tick_time_s(ticks: np.ndarray, period_us: int) -> np.ndarray:
+    return (np.asarray(ticks, dtype=float) + 1) * period_us * 1e-6
 
 
 # Distance from each measured point to the planned path (a dense polyline), in chunks.
@@ -195,8 +217,7 @@ def build_report(log: RunLog, profile: Profile) -> Report:
         log = RunLog(h, log.columns)
     if len(log) == 0:
         raise InputError("run log", "rows", "no telemetry rows to report on")
-    ticks = np.asarray(log.columns["tick"], dtype=float)
-    t_s = (ticks + 1) * h.period_us * 1e-6  # telemetry of tick k is the state at its end
+    t_s = tick_time_s(np.asarray(log.columns["tick"]), h.period_us)
     planned = planned_pose(profile)
     start = (float(planned.x_m[0]), float(planned.y_m[0]), float(planned.heading_rad[0]))
     m_per_count = 2 * math.pi * h.wheel_radius_m / h.counts_per_rev
@@ -210,7 +231,7 @@ def build_report(log: RunLog, profile: Profile) -> Report:
     )
     lap = lap_time(measured, planned, profile.lap_time_s)
     planned_lap = profile.lap_time_s
-    lap_err = 100.0 * (lap - planned_lap) / planned_lap if lap is not None and planned_lap else None
+    lap_err = lap_error_pct(lap, planned_lap)
     dist = path_distance(measured, planned)
     return Report(
         float(t_s[-1]),

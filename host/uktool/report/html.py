@@ -1,8 +1,9 @@
 """The field-trial report: one self-contained HTML page (figures as base64 PNG) beside its PNGs.
 
 `build_field_report` splits a run log into laps and compares each with the plan
-(uktool.report.analysis); `field_json` gives the numbers; `render_html` is a pure function from
-the numbers and the PNG bytes to the page; `write_field_report` is the only I/O.
+(uktool.report.analysis) and, given a truth file's rows, one lap with the chassis' true pose
+(uktool.report.truth); `field_json` gives the numbers; `render_html` is a pure function from the
+numbers and the PNG bytes to the page; `write_field_report` is the only I/O.
 """
 
 from __future__ import annotations
@@ -13,19 +14,22 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from uktool.device.runlog import RunLog
+from uktool.errors import InputError
 from uktool.planning.motion import Profile
 from uktool.report.analysis import Report, build_report
+from uktool.report.truth import TruthInput, TruthReport, build_truth_report
 
 # The seed paper's robot on the same circle: planned lap and the lap it measured (s).
 SEED_LAP_PLANNED_S = 25.13
 SEED_LAP_MEASURED_S = 27.83
 
 FIGURES = (
-    ("run-path.png", "Odometry path over the planned path"),
+    ("run-path.png", "Odometry path over the planned path"),  # with truth: TRUE_PATH_CAPTION
     ("run-wheel-rates.png", "Planned, reference and measured wheel speeds"),
     ("run-tracking-errors.png", "Tracking errors over time"),
     ("run-pwm.png", "PWM duty per wheel"),
 )
+TRUE_PATH_CAPTION = "Planned, odometry and true paths"
 
 
 @dataclass(frozen=True)
@@ -49,14 +53,29 @@ class FieldReport:
     health: Health
     mission_path: str
     mission_name: str
+    truth: TruthReport | None = None  # one lap against the chassis' true pose, when given
 
 
-# Compare every lap of a run log with the plan (each lap is one replay of the table).
+# Compare every lap of a run log with the plan (each lap is one replay of the table), and one lap
+# (default: the last) with one run of a truth file when `truth` is given.
 def build_field_report(
-    log: RunLog, profile: Profile, mission_path: str, mission_name: str
+    log: RunLog,
+    profile: Profile,
+    mission_path: str,
+    mission_name: str,
+    truth: TruthInput | None = None,
 ) -> FieldReport:
-    laps = [build_report(log.lap(n), profile) for n in log.lap_numbers()]
-    return FieldReport(log, profile, laps, telemetry_health(log), mission_path, mission_name)
+    numbers = log.lap_numbers()
+    laps = [build_report(log.lap(n), profile) for n in numbers]
+    true = None
+    if truth is not None:
+        lap = numbers[-1] if truth.lap is None else truth.lap
+        if lap not in numbers:
+            held = ", ".join(str(n) for n in numbers)
+            raise InputError("run log", "lap", f"no lap {lap} (it holds laps {held})")
+        report = laps[numbers.index(lap)]
+        true = build_truth_report(log.lap(lap), report, truth, lap, profile.lap_time_s)
+    return FieldReport(log, profile, laps, telemetry_health(log), mission_path, mission_name, true)
 
 
 # Saturation, lost frames and dropped sends, counted from the telemetry columns.
@@ -77,8 +96,9 @@ def telemetry_health(log: RunLog) -> Health:
     return Health(n, missing, sat, dropped, log.header.outcome)
 
 
-# The numbers as JSON: lap 1's under the keys `uktool report --json` always had, every lap under
-# "laps", plus telemetry health and the run's provenance.
+# The numbers as JSON: lap 1's under the keys `uktool report --json` always had (odometry, as
+# "measured_by" says), every lap under "laps", the truth comparison under "truth" (null without a
+# truth file), plus telemetry health and the run's provenance.
 def field_json(fr: FieldReport) -> dict:
     out = fr.laps[0].to_json()
     out["laps"] = [
@@ -91,6 +111,7 @@ def field_json(fr: FieldReport) -> dict:
         "saturated_pct": h.saturated_pct,
         "tx_dropped_rows": h.tx_dropped_rows,
     }
+    out["truth"] = fr.truth.to_json() if fr.truth is not None else None
     out["provenance"] = provenance(fr.log)
     return out
 
@@ -120,7 +141,7 @@ def provenance(log: RunLog) -> dict:
 def write_field_report(fr: FieldReport, out_dir: Path) -> list[Path]:
     from uktool.report.run_figures import write_report_plots
 
-    pngs = write_report_plots(fr.laps[0], fr.log, out_dir, fr.profile, fr.laps)
+    pngs = write_report_plots(fr.laps[0], fr.log, out_dir, fr.profile, fr.laps, fr.truth)
     figures = {p.name: p.read_bytes() for p in pngs}
     page = out_dir / "report.html"
     page.write_text(
@@ -149,10 +170,12 @@ def render_html(
     body = [
         f"<h1>{_e(title)}</h1>",
         _summary_section(numbers),
+        _measured_by_section(numbers),
         _lap_section(numbers),
         _numbers_section(numbers),
+        _truth_section(numbers),
         _health_section(numbers),
-        _figures_section(figures),
+        _figures_section(figures, numbers.get("truth") is not None),
         _provenance_section(numbers["provenance"], params),
     ]
     return (
@@ -191,6 +214,28 @@ def _summary_section(n: dict) -> str:
         f'<p>Outcome: <b class="{cls}" id="outcome">{_e(outcome)}</b>; {laps} '
         f"lap{'s' * (laps > 1)} of {_e(n['provenance']['mission'])}, table "
         f"<code>{_e(n['provenance']['table_crc32'])}</code>.</p>"
+    )
+
+
+# What the motion figures are measured with: odometry alone, or odometry and which are truth.
+def _measured_by_section(n: dict) -> str:
+    odometry = (
+        "measured against the robot's own encoders (dead reckoning), not against the floor, so "
+        "wheel slip does not show in them"
+    )
+    t = n.get("truth")
+    if t is None:
+        return (
+            '<p id="measured-by">Every motion figure on this page (lap times, wheel travel, '
+            f"path errors and the measured paths in the figures) is <b>odometry</b>: {odometry}."
+            " No truth file was given.</p>"
+        )
+    return (
+        '<p id="measured-by">The lap times, wheel travel and path errors under Lap time and '
+        f"Numbers, and the odometry paths in the figures, are <b>odometry</b>: {odometry}. The "
+        'figures under <a href="#truth-section">Truth</a> and the true path in the path figure '
+        "are <b>truth</b>: the chassis' true pose from <code>"
+        f"{_e(t['file'])}</code> (run {_e(t['run'])}, against lap {_e(t['lap'])}).</p>"
     )
 
 
@@ -256,6 +301,55 @@ def _numbers_section(n: dict) -> str:
     )
 
 
+# One lap against the chassis' true pose, beside the same lap's odometry (nothing without truth).
+def _truth_section(n: dict) -> str:
+    t = n.get("truth")
+    if t is None:
+        return ""
+    odo = next((lap for lap in n["laps"] if lap["lap"] == t["lap"]), None)
+
+    def row(label: str, true: str, odometry: str = "") -> str:
+        return f'<tr><td class="k">{label}</td><td>{true}</td><td>{odometry}</td></tr>'
+
+    def odo_f(key: str, scale: float, fmt: str) -> str:
+        v = None if odo is None or odo[key] is None else scale * odo[key]
+        return _f(v, fmt)
+
+    rows = [
+        row("lap time [s]", _f(t["lap_time_s"], ".2f"), odo_f("lap_time_s", 1, ".2f")),
+        row("planned lap time [s]", _f(t["lap_time_planned_s"], ".2f"), ""),
+        row(
+            "lap time error [%]",
+            _f(t["lap_time_error_pct"], "+.2f"),
+            odo_f("lap_time_error_pct", 1, "+.2f"),
+        ),
+        row(
+            "path error max [mm]",
+            _f(1000 * t["path_error_max_m"], ".2f"),
+            odo_f("path_error_max_m", 1000, ".2f"),
+        ),
+        row(
+            "path error rms [mm]",
+            _f(1000 * t["path_error_rms_m"], ".2f"),
+            odo_f("path_error_rms_m", 1000, ".2f"),
+        ),
+        row("final position error [mm]", _f(1000 * t["final_position_error_m"], ".2f")),
+        row("odometry drift max [mm]", _f(1000 * t["odometry_drift_max_m"], ".2f")),
+    ]
+    return (
+        '<h2 id="truth-section">Truth</h2><p>Lap '
+        f"{_e(t['lap'])} of the run log against run {_e(t['run'])} of <code>{_e(t['file'])}"
+        f"</code> ({_e(t['rows'])} rows): the chassis' true pose in the physics world under the "
+        "emulator. The true lap ends when the true pose crosses the start gate (the line "
+        "through the start pose, perpendicular to the start heading) forward after going round; "
+        "an open path has no lap. Path errors are distances from the planned path; the final "
+        "position error is from the plan's final position; the odometry drift is the largest "
+        "distance between the odometry pose and the true pose at the same tick.</p>"
+        '<table id="truth"><tr><th class="k"></th><th>truth</th>'
+        f"<th>odometry (lap {_e(t['lap'])})</th></tr>" + "".join(rows) + "</table>"
+    )
+
+
 # Faults, saturation and telemetry losses.
 def _health_section(n: dict) -> str:
     t = n["telemetry"]
@@ -271,10 +365,12 @@ def _health_section(n: dict) -> str:
     )
 
 
-# The figures, embedded as base64 PNG data.
-def _figures_section(figures: dict[str, bytes]) -> str:
+# The figures, embedded as base64 PNG data (the path figure shows the true path with truth).
+def _figures_section(figures: dict[str, bytes], with_truth: bool = False) -> str:
     parts = ["<h2>Figures</h2>"]
     for name, caption in FIGURES:
+        if with_truth and name == "run-path.png":
+            caption = TRUE_PATH_CAPTION
         if name in figures:
             data = base64.b64encode(figures[name]).decode("ascii")
             parts.append(

@@ -1,7 +1,8 @@
 """Figures of a run against its plan: paths in the plane, wheel rates, tracking errors, PWM.
 
 Every figure covers all laps of a run log on one continuous robot-time axis (each lap is one RUN of
-the table, so its ticks start again from zero; `run_time_s` lays the laps end to end).
+the table, so its ticks start again from zero; `run_time_s` lays the laps end to end). Measured
+paths are odometry; with a truth comparison, the true path of its lap is drawn beside them.
 """
 
 from __future__ import annotations
@@ -16,22 +17,26 @@ import numpy as np
 from uktool.device.runlog import RunLog
 from uktool.planning.motion import Profile
 from uktool.report.analysis import Report, path_distance
+from uktool.report.truth import TruthReport
 
 if TYPE_CHECKING:  # matplotlib itself is imported when figures are drawn
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
 WHEEL_COLORS = (("left", "tab:red"), ("right", "tab:blue"))
+TRUTH_COLOR = "tab:orange"
 
 
 # Write the report's PNG figures into out_dir and return their paths. `lap_reports` holds one
-# Report per lap (default: `report` alone); `profile` adds the planned wheel speeds.
+# Report per lap (default: `report` alone); `profile` adds the planned wheel speeds; `truth` adds
+# the true path of its lap to the path and path-error figures.
 def write_report_plots(
     report: Report,
     log: RunLog,
     out_dir: Path,
     profile: Profile | None = None,
     lap_reports: list[Report] | None = None,
+    truth: TruthReport | None = None,
 ) -> list[Path]:
     import matplotlib
 
@@ -41,9 +46,9 @@ def write_report_plots(
     laps = lap_reports or [report]
     out_dir.mkdir(parents=True, exist_ok=True)
     return [
-        _path_plot(plt, laps, out_dir / "run-path.png"),
+        _path_plot(plt, laps, out_dir / "run-path.png", truth),
         _rates_plot(plt, log, profile, out_dir / "run-wheel-rates.png"),
-        _errors_plot(plt, log, laps, out_dir / "run-tracking-errors.png"),
+        _errors_plot(plt, log, laps, out_dir / "run-tracking-errors.png", truth),
         _pwm_plot(plt, log, out_dir / "run-pwm.png"),
     ]
 
@@ -78,8 +83,8 @@ def _mark_laps(axes: Iterable[Axes], log: RunLog, t: np.ndarray) -> None:
             ax.axvline(start, color="0.5", ls=":", lw=1)
 
 
-# Odometry path of every lap over the planned path.
-def _path_plot(plt: Any, laps: list[Report], path: Path) -> Path:
+# Odometry path of every lap over the planned path, and the true path of one lap when given.
+def _path_plot(plt: Any, laps: list[Report], path: Path, truth: TruthReport | None) -> Path:
     fig, ax = plt.subplots(figsize=(6, 6))
     ax.plot(laps[0].planned.x_m, laps[0].planned.y_m, "k--", lw=1, label="planned")
     shades = plt.cm.viridis(np.linspace(0.15, 0.85, len(laps)))
@@ -93,10 +98,23 @@ def _path_plot(plt: Any, laps: list[Report], path: Path) -> Path:
             label=label,
         )
     worst = max(r.path_error_max_m for r in laps)
+    title = f"Path: max error {1000 * worst:.1f} mm"
+    if truth is not None:
+        ax.plot(
+            truth.true.x_m,
+            truth.true.y_m,
+            color=TRUTH_COLOR,
+            lw=1.5,
+            label=f"lap {truth.lap} (truth, run {truth.run})",
+        )
+        title = (
+            f"Path: max error {1000 * worst:.1f} mm odometry, "
+            f"{1000 * truth.path_error_max_m:.1f} mm truth"
+        )
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    ax.set_title(f"Path: max error {1000 * worst:.1f} mm")
+    ax.set_title(title)
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     return _save(plt, fig, path)
@@ -164,8 +182,11 @@ def _planned_speed(log: RunLog, profile: Profile, side: str) -> tuple[np.ndarray
     return np.concatenate(ts), np.concatenate(vs)
 
 
-# Tracking errors over time: wheel speed error, wheel position error, distance from the path.
-def _errors_plot(plt: Any, log: RunLog, laps: list[Report], path: Path) -> Path:
+# Tracking errors over time: wheel speed error, wheel position error, distance from the path (of
+# the odometry, and of the true pose of one lap when given).
+def _errors_plot(
+    plt: Any, log: RunLog, laps: list[Report], path: Path, truth: TruthReport | None
+) -> Path:
     t = run_time_s(log)
     m_per_count, mps = wheel_scales(log)
     fig, (ax_v, ax_x, ax_p) = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
@@ -185,7 +206,21 @@ def _errors_plot(plt: Any, log: RunLog, laps: list[Report], path: Path) -> Path:
     lap_col = np.asarray(log.columns["lap"])
     for n, rep in zip(log.lap_numbers(), laps, strict=False):
         d = path_distance(rep.measured, rep.planned)[1:]  # [0] is the start point itself
-        ax_p.plot(t[lap_col == n][: len(d)], 1000 * d, color="tab:green", lw=1)
+        label = "odometry" if n == log.lap_numbers()[0] else None
+        ax_p.plot(t[lap_col == n][: len(d)], 1000 * d, color="tab:green", lw=1, label=label)
+    if truth is not None:
+        lap_t = t[lap_col == truth.lap]
+        first_tick = int(np.asarray(log.columns["tick"])[lap_col == truth.lap][0])
+        start = float(lap_t[0]) - (first_tick + 1) * log.header.period_us * 1e-6
+        d = path_distance(truth.true, laps[log.lap_numbers().index(truth.lap)].planned)
+        ax_p.plot(
+            truth.true.t_s + start,
+            1000 * d,
+            color=TRUTH_COLOR,
+            lw=1,
+            label=f"truth (lap {truth.lap}, run {truth.run})",
+        )
+        ax_p.legend(ncol=2, fontsize=8)
     ax_v.set_ylabel("speed error [mm/s]\n(measured − ref)")
     ax_x.set_ylabel("position error [mm]\n(measured − ref)")
     ax_p.set_ylabel("distance from\nplanned path [mm]")
