@@ -85,6 +85,7 @@ def shifted_odometry(log: RunLog, profile: Profile, offset_m: float) -> PoseAt:
     odo = build_report(log, profile).measured
     by_tick = {int(k): i + 1 for i, k in enumerate(log.columns["tick"])}
 
+    # The shifted odometry pose at each tick.
     def at(ticks: np.ndarray):
         i = np.array([by_tick[int(k)] for k in ticks])
         h = odo.heading_rad[i]
@@ -97,6 +98,7 @@ def shifted_odometry(log: RunLog, profile: Profile, offset_m: float) -> PoseAt:
 def time_scaled_plan(profile: Profile, scale: float) -> PoseAt:
     p = planned_pose(profile)
 
+    # The planned pose at tick time / scale.
     def at(ticks: np.ndarray):
         t = tick_time_s(ticks, PERIOD_US) / scale
         return (
@@ -233,6 +235,7 @@ def test_report_with_truth_draws_and_tabulates_it(tmp_path, profile, run_log, mo
     legends: dict[str, list[str]] = {}
     save = run_figures._save
 
+    # Note each figure's legend texts, then save it as usual.
     def keep_legends(plt, fig, path):
         legends[path.name] = [
             t.get_text() for ax in fig.axes if ax.get_legend() for t in ax.get_legend().get_texts()

@@ -308,9 +308,11 @@ def _truth_section(n: dict) -> str:
         return ""
     odo = next((lap for lap in n["laps"] if lap["lap"] == t["lap"]), None)
 
+    # One table row: the truth figure and the odometry's (blank when it has none).
     def row(label: str, true: str, odometry: str = "") -> str:
         return f'<tr><td class="k">{label}</td><td>{true}</td><td>{odometry}</td></tr>'
 
+    # The same lap's odometry figure, scaled and formatted.
     def odo_f(key: str, scale: float, fmt: str) -> str:
         v = None if odo is None or odo[key] is None else scale * odo[key]
         return _f(v, fmt)
