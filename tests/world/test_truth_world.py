@@ -50,14 +50,18 @@ def test_the_same_world_gives_the_same_truth(tmp_path):
     assert a == b and len(a) > 2500
 
 
+# The report of a run log against the truth file next to it (JSON).
+def truth_report(log, mission, truth_csv) -> dict:
+    args = ("report", str(log), "--mission", str(mission), "--truth", str(truth_csv), "--json")
+    return json.loads(uktool(*args))
+
+
 def test_a_wheel_two_percent_large_shows_in_truth_not_in_odometry(tmp_path):
     world = ROOT / "examples" / "worlds" / "right-wheel-2pct.yaml"
-    truth, log = fly_python(world, CIRCLE, tmp_path, "r")
-    report = json.loads(uktool("report", str(log), "--mission", str(CIRCLE), "--json"))
+    _truth, log = fly_python(world, CIRCLE, tmp_path, "r")
+    report = truth_report(log, CIRCLE, tmp_path / "truth-r.csv")
     lap = report["laps"][0]
-    true_lap = gate_time_s(truth, 0.5 * lap["lap_time_planned_s"])
-    assert true_lap is not None
-    true_pct = 100 * (true_lap - lap["lap_time_planned_s"]) / lap["lap_time_planned_s"]
+    true_pct = report["truth"]["lap_time_error_pct"]
     print(
         f"figure: python circle, right wheel +2 %: true lap {true_pct:+.2f} %, odometry lap "
         f"{lap['lap_time_error_pct']:+.2f} %, travel {lap['travel_error_pct']}"
@@ -65,3 +69,16 @@ def test_a_wheel_two_percent_large_shows_in_truth_not_in_odometry(tmp_path):
     assert true_pct <= -3.0
     assert abs(lap["lap_time_error_pct"]) < 0.5
     assert all(abs(v) < 0.6 for v in lap["travel_error_pct"].values())
+
+
+def test_the_wheel_loops_hold_the_true_lap_with_motors_20_percent_apart(tmp_path):
+    world = ROOT / "examples" / "worlds" / "gains-20.yaml"
+    _truth, log = fly_python(world, CIRCLE, tmp_path, "g")
+    truth = truth_report(log, CIRCLE, tmp_path / "truth-g.csv")["truth"]
+    print(
+        f"figure: python circle, motor gains +20/-20 %: true lap {truth['lap_time_error_pct']:+.3f} "
+        f"%, true path error max {1000 * truth['path_error_max_m']:.2f} mm, rms "
+        f"{1000 * truth['path_error_rms_m']:.2f} mm"
+    )
+    assert abs(truth["lap_time_error_pct"]) <= 0.5
+    assert truth["path_error_max_m"] <= 0.012

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 from pathlib import Path
@@ -68,7 +69,7 @@ def _farthest_from(p: np.ndarray, q: np.ndarray) -> float:
 # When the true pose first crosses the start gate (x = 0, forward, near y = 0, heading within
 # 30 degrees of the start's) after `after_s`; interpolated, s. None if it never does.
 def gate_time_s(rows: list[TruthRow], after_s: float) -> float | None:
-    for r0, r1 in zip(rows, rows[1:], strict=False):
+    for r0, r1 in itertools.pairwise(rows):
         if r1.t_s <= after_s or not (r0.x_m < 0.0 <= r1.x_m) or abs(r1.y_m) > 0.05:
             continue
         turn = math.remainder(r1.heading_rad, 2 * math.pi)

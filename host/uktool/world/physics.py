@@ -19,6 +19,7 @@ from uktool.errors import UsageError
 from uktool.world.truth import Pose
 
 TWO_PI = 2.0 * math.pi
+REST_SPEED = 1e-9  # m/s or rad/s: below this in every coordinate the robot is at rest
 SETTLE_S = 1.0  # the robot's rest on the floor is found by this much physics before t = 0
 
 
@@ -115,11 +116,18 @@ class MujocoPlant:
         n = target - self.steps
         if n <= 0:
             return
+        if duty == (0.0, 0.0) and self._at_rest():
+            self.steps = target  # a robot at rest with its motors off stays exactly where it is
+            return
         for i in (0, 1):
             u, d = duty[i], self._deadband[i]
             self.data.ctrl[i] = math.copysign(max(abs(u) - d, 0.0), u)
         self._mj.mj_step(self.model, self.data, nstep=n)
         self.steps = target
+
+    # True when nothing moves (every velocity below REST_SPEED).
+    def _at_rest(self) -> bool:
+        return float(abs(self.data.qvel).max()) < REST_SPEED
 
     # Wheel `w`'s hinge angle (forward positive), rad.
     def angle_rad(self, w: int) -> float:
