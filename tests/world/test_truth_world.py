@@ -76,7 +76,7 @@ def test_the_wheel_loops_hold_the_true_lap_with_motors_20_percent_apart(tmp_path
     _truth, log = fly_python(world, CIRCLE, tmp_path, "g")
     truth = truth_report(log, CIRCLE, tmp_path / "truth-g.csv")["truth"]
     print(
-        f"figure: python circle, motor gains +20/-20 %: true lap {truth['lap_time_error_pct']:+.3f} "
+        f"figure: python circle, gains +20/-20 %: true lap {truth['lap_time_error_pct']:+.3f} "
         f"%, true path error max {1000 * truth['path_error_max_m']:.2f} mm, rms "
         f"{1000 * truth['path_error_rms_m']:.2f} mm"
     )
