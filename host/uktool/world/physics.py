@@ -20,6 +20,7 @@ from uktool.world.truth import Pose
 
 TWO_PI = 2.0 * math.pi
 REST_SPEED = 1e-9  # m/s or rad/s: below this in every coordinate the robot is at rest
+REST_KEY = "rest"  # the keyframe rest_xml adds: the settled state at time 0
 SETTLE_S = 1.0  # the robot's rest on the floor is found by this much physics before t = 0
 
 
@@ -76,7 +77,12 @@ class MujocoPlant:
             for s in ("left", "right")
         ]
         self._heading = 0.0
-        self._settle()
+        rest = mj.mj_name2id(self.model, mj.mjtObj.mjOBJ_KEY, REST_KEY)
+        if rest >= 0:
+            mj.mj_resetDataKeyframe(self.model, self.data, rest)
+            mj.mj_forward(self.model, self.data)
+        else:
+            self._settle()
 
     # Let the robot come to rest on its tyres and casters (SETTLE_S with the motors off), then
     # put it back at the origin, heading +x, wheel angles 0, every velocity 0, time 0: at rest it
@@ -166,3 +172,13 @@ class MujocoPlant:
         import numpy as np
 
         return np.zeros(6)
+
+
+# The MJCF `xml` with a keyframe "rest" holding the settled state MujocoPlant starts from, for
+# a physics loop that loads keyframe 0 instead of settling the robot itself (the simavr harness).
+def rest_xml(xml: str) -> str:
+    plant = MujocoPlant(xml)
+    qpos = " ".join(f"{float(v):.17g}" for v in plant.data.qpos)
+    key = f'  <keyframe><key name="{REST_KEY}" time="0" qpos="{qpos}"/></keyframe>\n'
+    at = xml.rindex("</mujoco>")
+    return xml[:at] + key + xml[at:]
