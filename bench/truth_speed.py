@@ -1,6 +1,6 @@
 """Simulated seconds per wall second of both emulators, on the ideal plant and on MuJoCo.
 
-    .venv/bin/python bench/truth_speed.py [--mission examples/circle.yaml] [--target python|avr|both]
+    .venv/bin/python bench/truth_speed.py [--mission M.yaml] [--target python|avr|both]
 
 Uploads and runs the mission on each target twice: on the ideal plant (a `physics: ideal` world
 with the mission's robot) and on the nominal MuJoCo world, writing truth both times, and prints
