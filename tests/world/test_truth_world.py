@@ -82,3 +82,17 @@ def test_the_wheel_loops_hold_the_true_lap_with_motors_20_percent_apart(tmp_path
     )
     assert abs(truth["lap_time_error_pct"]) <= 0.5
     assert truth["path_error_max_m"] <= 0.012
+
+
+def test_a_slippery_patch_makes_the_wheels_slip_and_odometry_drift(tmp_path):
+    world = ROOT / "examples" / "worlds" / "slippery-patch.yaml"
+    rows, log = fly_python(world, CIRCLE, tmp_path, "s")
+    truth = truth_report(log, CIRCLE, tmp_path / "truth-s.csv")["truth"]
+    slip = max(max(abs(r.slip_left_mps), abs(r.slip_right_mps)) for r in rows)
+    on_patch = [r for r in rows if 0.3 <= r.x_m <= 0.5 and 0.3 <= r.y_m <= 0.5]
+    print(
+        f"figure: python circle over a patch of friction 0.02: slip max {1000 * slip:.0f} mm/s, "
+        f"odometry drift {1000 * truth['odometry_drift_max_m']:.1f} mm"
+    )
+    assert on_patch and slip >= 0.03  # the ideal floor's slip stays below 15 mm/s
+    assert truth["odometry_drift_max_m"] >= 0.005
