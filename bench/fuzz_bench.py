@@ -104,8 +104,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--artifacts",
         type=Path,
-        default=Path("fuzz-findings"),
-        help="where inputs that crash are kept",
+        default=Path(__file__).resolve().parents[1] / "firmware" / "build" / "fuzz-findings",
+        help="where inputs that crash are kept (default: firmware/build/fuzz-findings, ignored)",
     )
     args = p.parse_args(argv)
     if shutil.which("clang++-14") is None:
