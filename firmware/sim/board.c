@@ -4,6 +4,7 @@
 #include <simavr/avr_extint.h>
 #include <simavr/avr_ioport.h>
 #include <simavr/sim_cycle_timers.h>
+#include <math.h>
 #include <string.h>
 
 /* ATmega328P data-space addresses. */
@@ -17,6 +18,10 @@ enum {
     REG_ICR1L = 0x86,
     REG_OCR1AL = 0x88,
 };
+
+#define UK_LED_BIT 5             /* status LED D13 = PB5: high from RUN until the motors go off */
+#define UK_CONTROL_PERIOD_S 0.01 /* the firmware's control tick, for the truth rows' t_s */
+#define UK_PLANT_STEP_NS 100000u /* UK_PLANT_STEP_S */
 
 static const uk_plant_params *g_params;
 static uk_plant_state g_plant;
@@ -32,6 +37,16 @@ static uint64_t g_isr_cycles_in_tick;
 static int g_scope_high;
 static int g_require_stby;
 static FILE *g_tick_log;
+/* The MuJoCo plant: the plant timer's clock, the end of the last physics step (ahead of the
+ * clock; the step before ends behind it) and the state at the clock. */
+static uk_mujoco *g_mj;
+static uint64_t g_mj_step_ns, g_mj_end_ns, g_plant_ns;
+static uk_world_state g_world;
+/* The truth rows of runs: the run number, its tick, its origin pose, the LED level. */
+static FILE *g_world_truth;
+static int g_run, g_led_high;
+static uint64_t g_run_tick;
+static uk_world_state g_origin;
 
 /* 16-bit register at a data address (low byte first). */
 static uint16_t reg16(const avr_t *avr, uint16_t addr)
@@ -98,6 +113,13 @@ double uk_board_motor_duty(const avr_t *avr, int wheel)
     return 0.0;
 }
 
+/* The plant's encoder count of a wheel now. */
+static int64_t plant_counts(int wheel)
+{
+    if (g_mj) return uk_mujoco_counts(g_mj, &g_world, wheel);
+    return uk_plant_counts(g_params, &g_plant, wheel);
+}
+
 /* Drive PD2..PD5 from the displayed counts: phase 0..3 = (A,B) 00, 01, 11, 10 (B leads A when
  * the wheel turns forward, the order the firmware's decoder counts up). */
 static void drive_encoder_pins(avr_t *avr)
@@ -119,7 +141,7 @@ static avr_cycle_count_t edge_timer(avr_t *avr, avr_cycle_count_t when, void *pa
     (void)param;
     int behind = 0;
     for (int w = 0; w < 2; w++) {
-        int64_t target = uk_plant_counts(g_params, &g_plant, w);
+        int64_t target = plant_counts(w);
         if (target != g_pin_count[w]) g_pin_count[w] += target > g_pin_count[w] ? 1 : -1;
         behind |= target != g_pin_count[w];
     }
@@ -133,7 +155,7 @@ static void schedule_edges(avr_t *avr, avr_cycle_count_t step_cycles)
 {
     int64_t most = 0;
     for (int w = 0; w < 2; w++) {
-        int64_t d = uk_plant_counts(g_params, &g_plant, w) - g_pin_count[w];
+        int64_t d = plant_counts(w) - g_pin_count[w];
         if (d < 0) d = -d;
         if (d > most) most = d;
     }
@@ -144,17 +166,86 @@ static void schedule_edges(avr_t *avr, avr_cycle_count_t step_cycles)
         avr_cycle_timer_register(avr, 1, edge_timer, NULL);
 }
 
-/* One ground-truth CSV row. */
+/* The true state at the plant's last step (at most one 100 us plant step ago, the state the
+ * encoder pins are catching up with): MuJoCo's, or the ideal plant's with no slip. */
+static void true_state(uk_world_state *s)
+{
+    if (g_mj) {
+        *s = g_world;
+        return;
+    }
+    memset(s, 0, sizeof(*s));
+    for (int w = 0; w < 2; w++) {
+        s->angle_rad[w] = g_plant.wheel[w].angle_rad;
+        s->rate_radps[w] = g_plant.wheel[w].rate_radps;
+    }
+    s->x_m = g_plant.x_m;
+    s->y_m = g_plant.y_m;
+    s->heading_rad = g_plant.heading_rad;
+}
+
+/* One ground-truth CSV row (the plant's state at its last step). */
 void uk_board_log_truth(const avr_t *avr)
 {
     if (!g_truth) return;
+    uk_world_state now;
+    true_state(&now);
+    double t_s = g_mj ? (double)g_plant_ns * 1e-9 : g_plant.t_s;
     fprintf(g_truth,
-            "%.6f,%llu,%.9g,%.9g,%.9g,%.9g,%.12g,%.12g,%lld,%lld,%lld,%lld,%.9g,%.9g,%.9g\n",
-            g_plant.t_s, (unsigned long long)avr->cycle, g_duty[0], g_duty[1],
-            g_plant.wheel[0].rate_radps, g_plant.wheel[1].rate_radps, g_plant.wheel[0].angle_rad,
-            g_plant.wheel[1].angle_rad, (long long)uk_plant_counts(g_params, &g_plant, 0),
-            (long long)uk_plant_counts(g_params, &g_plant, 1), (long long)g_pin_count[0],
-            (long long)g_pin_count[1], g_plant.x_m, g_plant.y_m, g_plant.heading_rad);
+            "%.6f,%llu,%.9g,%.9g,%.9g,%.9g,%.12g,%.12g,%lld,%lld,%lld,%lld,%.9g,%.9g,%.9g\n", t_s,
+            (unsigned long long)avr->cycle, g_duty[0], g_duty[1], now.rate_radps[0],
+            now.rate_radps[1], now.angle_rad[0], now.angle_rad[1], (long long)plant_counts(0),
+            (long long)plant_counts(1), (long long)g_pin_count[0], (long long)g_pin_count[1],
+            now.x_m, now.y_m, now.heading_rad);
+}
+
+/* One truth row of the current run: the true pose now in the run's origin frame, the slip. */
+static void world_truth_row(void)
+{
+    uk_world_state s;
+    true_state(&s);
+    double dx = s.x_m - g_origin.x_m, dy = s.y_m - g_origin.y_m;
+    double c = cos(g_origin.heading_rad), n = sin(g_origin.heading_rad);
+    fprintf(g_world_truth, "%d,%llu,%.3f,%.7f,%.7f,%.7f,%.7f,%.7f\n", g_run,
+            (unsigned long long)g_run_tick, (double)g_run_tick * UK_CONTROL_PERIOD_S,
+            c * dx + n * dy, -n * dx + c * dy, s.heading_rad - g_origin.heading_rad, s.slip_mps[0],
+            s.slip_mps[1]);
+}
+
+/* Status LED changed: a rise starts a run (its origin and tick 0), a fall ends it. */
+static void led_level(int high)
+{
+    if (high && !g_led_high && g_world_truth) {
+        g_run++;
+        g_run_tick = 0;
+        true_state(&g_origin);
+        world_truth_row();
+    } else if (!high && g_led_high && g_world_truth) {
+        fflush(g_world_truth);
+    }
+    g_led_high = high;
+}
+
+/* PB5 pin IRQ: the status LED. */
+static void on_led(avr_irq_t *irq, uint32_t value, void *param)
+{
+    (void)irq;
+    (void)param;
+    led_level(value != 0);
+}
+
+/* MuJoCo: advance the plant clock by one plant step; take the physics steps it has reached, each
+ * with the duty sampled now (at its start), and read the state at the clock, interpolated between
+ * the step before (it ended behind the clock) and the last step (it ends ahead of it). */
+static void mujoco_advance(void)
+{
+    g_plant_ns += UK_PLANT_STEP_NS;
+    while (g_plant_ns >= g_mj_end_ns) {
+        uk_mujoco_step(g_mj, g_duty);
+        g_mj_end_ns += g_mj_step_ns;
+    }
+    double frac = 1.0 - (double)(g_mj_end_ns - g_plant_ns) / (double)g_mj_step_ns;
+    uk_mujoco_state_at(g_mj, frac, &g_world);
 }
 
 /* Plant timer: sample the drive, step the plant, owe encoder edges, log truth. */
@@ -164,7 +255,10 @@ static avr_cycle_count_t plant_timer(avr_t *avr, avr_cycle_count_t when, void *p
     avr_cycle_count_t step_cycles = avr_usec_to_cycles(avr, (uint32_t)(UK_PLANT_STEP_S * 1e6));
     g_duty[0] = uk_board_motor_duty(avr, UK_LEFT);
     g_duty[1] = uk_board_motor_duty(avr, UK_RIGHT);
-    uk_plant_step(g_params, &g_plant, g_duty);
+    if (g_mj)
+        mujoco_advance();
+    else
+        uk_plant_step(g_params, &g_plant, g_duty);
     schedule_edges(avr, step_cycles);
     if (g_truth && ++g_steps_since_truth >= g_truth_period_steps) {
         g_steps_since_truth = 0;
@@ -181,6 +275,10 @@ static void on_scope(avr_irq_t *irq, uint32_t value, void *param)
     if (value && !g_scope_high) {
         g_rise_cycle = avr->cycle;
         g_isr_cycles_in_tick = 0;
+        if (g_led_high && g_world_truth) {
+            g_run_tick++;
+            world_truth_row();
+        }
     } else if (!value && g_scope_high) {
         uint64_t high = avr->cycle - g_rise_cycle;
         uint64_t own = high > g_isr_cycles_in_tick ? high - g_isr_cycles_in_tick : 0;
@@ -206,6 +304,22 @@ void uk_board_set_tick_log(FILE *f)
     g_tick_log = f;
 }
 
+/* Use the MuJoCo plant: see board.h. */
+void uk_board_set_mujoco(uk_mujoco *mj)
+{
+    g_mj = mj;
+    g_mj_step_ns = mj ? uk_mujoco_step_ns(mj) : 0;
+    g_mj_end_ns = g_plant_ns = 0;
+    if (mj) uk_mujoco_state_at(mj, 1.0, &g_world);
+}
+
+/* Write truth rows of runs to f: see board.h. */
+void uk_board_set_world_truth(FILE *f)
+{
+    g_world_truth = f;
+    if (f) fprintf(f, "run,tick,t_s,x_m,y_m,heading_rad,slip_left_mps,slip_right_mps\n");
+}
+
 /* Attach to the MCU. */
 void uk_board_init(avr_t *avr, const uk_plant_params *params, FILE *truth,
                    uint32_t truth_period_steps, int require_stby)
@@ -218,6 +332,8 @@ void uk_board_init(avr_t *avr, const uk_plant_params *params, FILE *truth,
     for (int i = 0; i < 4; i++)
         g_encoder_irq[i] = avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('D'), 2 + i);
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('C'), 0), on_scope, avr);
+    avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('B'), UK_LED_BIT), on_led,
+                            avr);
     if (g_truth)
         fprintf(g_truth,
                 "t_s,cycle,duty_left,duty_right,rate_left_radps,rate_right_radps,"
@@ -231,6 +347,7 @@ void uk_board_arm(avr_t *avr)
     avr_extint_set_strict_lvl_trig(avr, 0, 0);
     avr_extint_set_strict_lvl_trig(avr, 1, 0);
     g_scope_high = 0;
+    led_level((avr->data[REG_PORTB] >> UK_LED_BIT) & 1); /* a reset turns it off */
     drive_encoder_pins(avr);
     avr_cycle_timer_cancel(avr, plant_timer, NULL);
     avr_cycle_timer_cancel(avr, edge_timer, NULL);

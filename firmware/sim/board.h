@@ -1,6 +1,7 @@
 /* The robot around the MCU: reads the motor drive from Timer1 and the direction pins, integrates
- * the plant, drives the encoder pins, measures the control tick on the scope pin PC0 and logs the
- * plant's ground truth. Pin map: docs/architecture.md. */
+ * the plant (the ideal one of plant.c, or a world's MuJoCo model), drives the encoder pins,
+ * measures the control tick on the scope pin PC0, logs the plant's ground truth and, per run
+ * (status LED on PB5), the true pose at every control tick. Pin map: docs/architecture.md. */
 #ifndef UK_SIM_BOARD_H
 #define UK_SIM_BOARD_H
 
@@ -10,6 +11,7 @@
 #include <stdio.h>
 
 #include "plant.h"
+#include "plant_mujoco.h"
 
 /* Control-tick figures from the scope pin. */
 typedef struct uk_tick_stats {
@@ -38,6 +40,17 @@ void uk_board_init(avr_t *avr, const uk_plant_params *params, FILE *truth,
 
 /* Log every control tick to f (NULL = none): one line "rise_cycle span_cycles own_cycles". */
 void uk_board_set_tick_log(FILE *f);
+
+/* Drive the MuJoCo plant instead of the ideal one (NULL = the ideal one; before uk_board_arm):
+ * one physics step per model timestep with the duty sampled at its start, the encoder edges
+ * from the wheel angles interpolated between steps. */
+void uk_board_set_mujoco(uk_mujoco *mj);
+
+/* Write the truth CSV of host/uktool/world/truth.py to f (NULL = none; header now): a run starts
+ * when the status LED rises (row tick 0, its pose the run's origin), each rise of PC0 while the
+ * LED is high is the next tick, with the pose then (the plant's at its last 100 us step) in the
+ * origin's frame. */
+void uk_board_set_world_truth(FILE *f);
 
 /* Arm the plant timer and drive the encoder pins (at start and after every MCU reset). */
 void uk_board_arm(avr_t *avr);

@@ -1,6 +1,7 @@
 /* uk_sim: the simavr virtual robot. Loads an ATmega328P ELF, runs it at 16 MHz with a plant model
  * of the motors and encoders on its pins, bridges UART0 to TCP or a pty, keeps the EEPROM in a
- * file, measures the control tick on PC0 and logs the plant's ground truth.
+ * file, measures the control tick on PC0 and logs the plant's ground truth. With --mjcf the plant
+ * is a world's MuJoCo model (plant_mujoco.c) instead of the ideal one (plant.c).
  * usage: see usage() below and docs/emulators.md. */
 #define _GNU_SOURCE
 #include <errno.h>
@@ -17,6 +18,7 @@
 
 #include "board.h"
 #include "plant.h"
+#include "plant_mujoco.h"
 #include "uart_bridge.h"
 
 #define UK_F_CPU 16000000u
@@ -28,7 +30,7 @@
 /* Command-line options. */
 typedef struct options {
     const char *elf, *eeprom_path, *truth_path, *stats_path, *profile_path, *uart_log_path,
-        *tick_log_path;
+        *tick_log_path, *mjcf_path, *world_truth_path;
     int use_pty, tcp_port, realtime, tb6612;
     double truth_rate_hz, report_every_s, eeprom_write_us;
     uint64_t stop_at_cycle, stop_after_eeprom_writes, reset_after_eeprom_writes;
@@ -49,6 +51,7 @@ static struct timespec g_wall_start;
 static uint8_t g_eeprom_shadow[UK_EEPROM_BYTES]; /* last image read from the MCU */
 static int g_mcu_terminated;
 static uint64_t *g_profile; /* --profile: cycles spent at each word address while PC0 is high */
+static uk_mujoco *g_mj;     /* --mjcf: the MuJoCo plant */
 #define UK_FLASH_WORDS 16384u
 #define UK_REG_PORTC 0x28
 
@@ -66,6 +69,8 @@ static void usage(const char *why)
             "  [--tick-log FILE]  (one line per control tick: rise cycle, span, own cycles)\n"
             "  [--uart-log FILE]  (every UART byte with its cycle)\n"
             "  [--eeprom-write-us US]   (EEPE stays set US microseconds per byte; default 0)\n"
+            "  [--mjcf FILE]  (the plant is this MuJoCo model: host/uktool/world/mjcf.py)\n"
+            "  [--world-truth FILE]  (true pose and wheel slip at every control tick of each run)\n"
             "  plant: [--wheel-radius M] [--track-width M] [--counts-per-rev N] [--gain RADPS]\n"
             "  [--tau S] [--deadband DUTY] [--friction RADPS] [--mismatch-left F]\n"
             "  [--mismatch-right F] [--block-left-at S] [--block-right-at S]\n",
@@ -126,6 +131,10 @@ static void parse_options(int argc, char **argv)
             g_opt.uart_log_path = v;
         else if (!strcmp(name, "tick-log"))
             g_opt.tick_log_path = v;
+        else if (!strcmp(name, "mjcf"))
+            g_opt.mjcf_path = v;
+        else if (!strcmp(name, "world-truth"))
+            g_opt.world_truth_path = v;
         else if (!strcmp(name, "eeprom-write-us"))
             g_opt.eeprom_write_us = number_arg(name, v);
         else if (!strcmp(name, "truth-rate"))
@@ -148,6 +157,12 @@ static void parse_options(int argc, char **argv)
     if (!g_opt.elf) usage("no firmware file given");
     if (g_opt.truth_rate_hz <= 0 || g_opt.truth_rate_hz > 1.0 / UK_PLANT_STEP_S)
         usage("--truth-rate must be in (0, 10000] Hz");
+    for (int w = 0; w < 2; w++)
+        if (g_opt.mjcf_path && g_opt.plant.block_at_s[w] >= 0) {
+            fprintf(stderr, "uk_sim: option --block-%s-at: needs the ideal plant, not --mjcf\n",
+                    w == UK_LEFT ? "left" : "right");
+            exit(2);
+        }
 }
 
 /* SIGTERM/SIGINT: ask the main loop to stop. */
@@ -170,6 +185,14 @@ static double wall_s(void)
     clock_gettime(CLOCK_MONOTONIC, &now);
     return (double)(now.tv_sec - g_wall_start.tv_sec) +
            1e-9 * (double)(now.tv_nsec - g_wall_start.tv_nsec);
+}
+
+/* Seconds of CPU time this process has used (the speed measure that other load does not skew). */
+static double cpu_s(void)
+{
+    struct timespec now;
+    if (clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &now) != 0) return 0.0;
+    return (double)now.tv_sec + 1e-9 * (double)now.tv_nsec;
 }
 
 /* Idle firmware (SLEEP) costs no wall time: simulated time jumps to the next event. */
@@ -196,6 +219,8 @@ static void report(int to_stderr)
 {
     uk_tick_stats t = uk_board_tick_stats();
     uk_uart_stats u = uk_uart_get_stats();
+    uk_mujoco_counters m = {0, 0, 0, 0, 0.0};
+    if (g_mj) m = uk_mujoco_get_counters(g_mj);
     double sim_s = (double)g_avr->cycle / UK_F_CPU, wall = wall_s();
     double mean = t.count ? (double)t.total_high_cycles / (double)t.count : 0.0;
     /* CPU share over whole tick periods: highs of all but the last tick over first..last rise */
@@ -219,6 +244,9 @@ static void report(int to_stderr)
         f,
         "{\"sim_time_s\": %.6f, \"cycles\": %llu, \"wall_time_s\": %.6f, \"realtime_ratio\": "
         "%.4f,\n"
+        " \"cpu_time_s\": %.6f, \"plant\": \"%s\",\n"
+        " \"physics\": {\"steps\": %llu, \"held_steps\": %llu, \"settle_steps\": %llu, "
+        "\"resets\": %llu, \"cpu_s\": %.6f},\n"
         " \"tick\": {\"count\": %llu, \"mean_cycles\": %.3f, \"max_cycles\": %llu, "
         "\"min_cycles\": %llu, \"cpu_share\": %.9g,\n"
         "  \"own_mean_cycles\": %.3f, \"own_max_cycles\": %llu},\n"
@@ -227,8 +255,11 @@ static void report(int to_stderr)
         "\"connections\": %u, \"refused\": %u,\n  \"to_mcu_first_cycle\": %llu, "
         "\"to_mcu_last_cycle\": %llu, "
         "\"from_mcu_first_cycle\": %llu, \"from_mcu_last_cycle\": %llu}}\n",
-        sim_s, (unsigned long long)g_avr->cycle, wall, ratio, (unsigned long long)t.count, mean,
-        (unsigned long long)t.max_cycles, (unsigned long long)t.min_cycles, share,
+        sim_s, (unsigned long long)g_avr->cycle, wall, ratio, cpu_s(), g_mj ? "mujoco" : "ideal",
+        (unsigned long long)m.steps, (unsigned long long)m.held_steps,
+        (unsigned long long)m.settle_steps, (unsigned long long)m.resets, m.cpu_s,
+        (unsigned long long)t.count, mean, (unsigned long long)t.max_cycles,
+        (unsigned long long)t.min_cycles, share,
         t.count ? (double)t.total_own_cycles / (double)t.count : 0.0,
         (unsigned long long)t.max_own_cycles, (unsigned long long)g_eeprom_writes,
         (unsigned long long)g_resets, g_stop_reason, (unsigned long long)u.to_mcu_bytes,
@@ -456,6 +487,14 @@ int main(int argc, char **argv)
     read_eeprom();
     uint32_t truth_steps = (uint32_t)(1.0 / (UK_PLANT_STEP_S * g_opt.truth_rate_hz) + 0.5);
     uk_board_init(g_avr, &g_opt.plant, truth, truth_steps, g_opt.tb6612);
+    if (g_opt.mjcf_path && !(g_mj = uk_mujoco_open(g_opt.mjcf_path))) return 2;
+    uk_board_set_mujoco(g_mj);
+    FILE *world_truth = NULL;
+    if (g_opt.world_truth_path && !(world_truth = fopen(g_opt.world_truth_path, "w"))) {
+        fprintf(stderr, "uk_sim: cannot write %s: %s\n", g_opt.world_truth_path, strerror(errno));
+        return 2;
+    }
+    uk_board_set_world_truth(world_truth);
     char url[512];
     if (uk_uart_open(g_avr, g_opt.use_pty, g_opt.tcp_port, url, sizeof(url)) != 0) return 2;
     struct sigaction sa;
@@ -479,9 +518,14 @@ int main(int argc, char **argv)
     if (tick_log) fclose(tick_log);
     uk_board_log_truth(g_avr);
     if (truth) fclose(truth);
+    if (world_truth && fclose(world_truth) != 0) {
+        fprintf(stderr, "uk_sim: cannot write %s: %s\n", g_opt.world_truth_path, strerror(errno));
+        rc = 1;
+    }
     if (g_opt.eeprom_path && save_eeprom() != 0) rc = 1;
     if (g_profile && save_profile() != 0) rc = 1;
     report(1);
     if (!g_mcu_terminated) avr_terminate(g_avr);
+    uk_mujoco_close(g_mj);
     return rc;
 }
