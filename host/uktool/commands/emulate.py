@@ -164,6 +164,8 @@ def _serve_avr(opts, tcp_port: int, pty: bool, firmware: str | None) -> None:
         pty=pty,
         tcp_port=tcp_port,
         realtime=opts.realtime,
+        world=Path(opts.world) if opts.world else None,
+        world_truth_path=Path(opts.truth) if opts.truth else None,
     )
     url = robot.start()
     click.echo(url)

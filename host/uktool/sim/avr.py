@@ -5,6 +5,10 @@ with AvrRobot(elf, plant=PlantParams(), truth_path=tmp / "truth.csv") as robot:
     ...
 truth = robot.truth()                            # plant ground truth, after stop
 stats = robot.stats()                            # tick cycles, speed, UART counters
+
+With `world=PATH` the robot under the firmware is a world file's (uktool.world.model): its MuJoCo
+model (`physics: mujoco`, uk_sim --mjcf) or the ideal plant with its geometry and motors
+(`physics: ideal`); `world_truth_path` gets the truth CSV of every run (uktool.world.truth).
 """
 
 from __future__ import annotations
@@ -22,9 +26,12 @@ import weakref
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from uktool.errors import DeviceError, UsageError
+from uktool.errors import DeviceError, InputError, UsageError
+from uktool.sim.body import ideal_params, nominal_of
 from uktool.sim.plant import PlantParams
 from uktool.source_tree import FIRMWARE_DIR
+from uktool.world.mjcf import mjcf_xml
+from uktool.world.model import load_world
 
 SIM_DIR = FIRMWARE_DIR / "sim"
 HARNESS = SIM_DIR / "build" / "uk_sim"
@@ -39,6 +46,14 @@ def tools_missing() -> str | None:
             return f"{tool} not found"
     if subprocess.run(["pkg-config", "--exists", "simavr"], check=False).returncode != 0:
         return "libsimavr-dev not installed (pkg-config simavr)"
+    return None
+
+
+def mujoco_missing() -> str | None:
+    """Why the built harness cannot run a world's MuJoCo model (--mjcf), or None when it can."""
+    flags = SIM_DIR / "build" / "mujoco.flags"
+    if "-DUK_HAVE_MUJOCO" not in (flags.read_text() if flags.is_file() else ""):
+        return "uk_sim built without MuJoCo (pip install mujoco==4.1.0 into .venv, then make)"
     return None
 
 
@@ -98,6 +113,8 @@ class AvrRobot:
     reset_after_eeprom_writes: int | None = None
     eeprom_write_us: float = 0.0  # programming time per EEPROM byte (a real ATmega328P: ~3,400)
     uart_log_path: Path | None = None  # every UART byte with its cycle (read_uart_log)
+    world: Path | None = None  # world file: the true robot under the firmware (docs/emulators.md)
+    world_truth_path: Path | None = None  # the truth CSV of each run (uktool.world.truth)
     extra_args: tuple[str, ...] = ()
     url: str = ""
     _proc: subprocess.Popen[str] | None = None
@@ -106,8 +123,8 @@ class AvrRobot:
     _stderr_thread: threading.Thread | None = None
 
     def command(self) -> list[str]:
-        """The uk_sim command line for these settings."""
-        args = [str(HARNESS), str(self.elf), *self.plant.harness_args()]
+        """The uk_sim command line for these settings (writes the world's MJCF, if any)."""
+        args = [str(HARNESS), str(self.elf), *self._plant_args()]
         args += ["--pty"] if self.pty else ["--port", str(self.tcp_port)]
         args += ["--stats", str(self.stats_path), "--driver", self.driver]
         if self.eeprom_path is not None:
@@ -128,7 +145,22 @@ class AvrRobot:
             args += ["--eeprom-write-us", repr(self.eeprom_write_us)]
         if self.uart_log_path is not None:
             args += ["--uart-log", str(self.uart_log_path)]
+        if self.world_truth_path is not None:
+            args += ["--world-truth", str(self.world_truth_path)]
         return args + list(self.extra_args)
+
+    def _plant_args(self) -> list[str]:
+        """The plant options: the ideal plant's, or the world's (its MJCF written beside stats)."""
+        if self.world is None:
+            return self.plant.harness_args()
+        world = load_world(self.world, nominal_of(self.plant))
+        if world.physics == "ideal":
+            return ideal_params(self.plant, world).harness_args()
+        if any(at is not None for at in self.plant.block_at_s):
+            raise InputError(str(self.world), "physics", "block needs the ideal plant, not mujoco")
+        mjcf = self.stats_path.with_name("world.xml")
+        mjcf.write_text(mjcf_xml(world))
+        return [*self.plant.harness_args(), "--mjcf", str(mjcf)]
 
     @property
     def stats_path(self) -> Path:
