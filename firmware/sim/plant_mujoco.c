@@ -219,8 +219,13 @@ uk_mujoco *uk_mujoco_open(const char *path)
         uk_mujoco_close(mj);
         return NULL;
     }
+    if (mj->m->nkey > 0) {
+        mj_resetDataKeyframe(mj->m, mj->d, 0); /* the rest uktool.world.physics settled to */
+    } else {
+        mj_forward(mj->m, mj->d);
+        settle(mj);
+    }
     mj_forward(mj->m, mj->d);
-    settle(mj);
     read_state(mj, &mj->last);
     mj->before = mj->last;
     return mj;

@@ -17,7 +17,7 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import checkstack  # noqa: E402
+import checkstack
 
 FORBIDDEN = [
     re.compile(r"^__u?divmod[qhsd]i4$"),

@@ -88,11 +88,16 @@ def test_a_slippery_patch_makes_the_wheels_slip_and_odometry_drift(tmp_path):
     world = ROOT / "examples" / "worlds" / "slippery-patch.yaml"
     rows, log = fly_python(world, CIRCLE, tmp_path, "s")
     truth = truth_report(log, CIRCLE, tmp_path / "truth-s.csv")["truth"]
-    slip = max(max(abs(r.slip_left_mps), abs(r.slip_right_mps)) for r in rows)
-    on_patch = [r for r in rows if 0.3 <= r.x_m <= 0.5 and 0.3 <= r.y_m <= 0.5]
-    print(
-        f"figure: python circle over a patch of friction 0.02: slip max {1000 * slip:.0f} mm/s, "
-        f"odometry drift {1000 * truth['odometry_drift_max_m']:.1f} mm"
+    on = [r for r in rows if 0.3 <= r.x_m <= 0.5 and 0.3 <= r.y_m <= 0.5]
+    off = [r for r in rows if not (0.25 <= r.x_m <= 0.55 and 0.25 <= r.y_m <= 0.55)]
+    slip_on, slip_off = (
+        sum(abs(r.slip_left_mps) + abs(r.slip_right_mps) for r in part) / (2 * len(part))
+        for part in (on, off)
     )
-    assert on_patch and slip >= 0.03  # the ideal floor's slip stays below 15 mm/s
+    print(
+        f"figure: python circle over a patch of friction 0.02: mean slip {1000 * slip_on:.2f} "
+        f"mm/s on it, {1000 * slip_off:.2f} off it; odometry drift "
+        f"{1000 * truth['odometry_drift_max_m']:.1f} mm"
+    )
+    assert len(on) > 100 and slip_on >= 10 * slip_off
     assert truth["odometry_drift_max_m"] >= 0.005

@@ -30,8 +30,8 @@ from uktool.errors import DeviceError, InputError, UsageError
 from uktool.sim.body import ideal_params, nominal_of
 from uktool.sim.plant import PlantParams
 from uktool.source_tree import FIRMWARE_DIR
-from uktool.world.mjcf import mjcf_xml
 from uktool.world.model import load_world
+from uktool.world.physics import world_xml
 
 SIM_DIR = FIRMWARE_DIR / "sim"
 HARNESS = SIM_DIR / "build" / "uk_sim"
@@ -159,7 +159,7 @@ class AvrRobot:
         if any(at is not None for at in self.plant.block_at_s):
             raise InputError(str(self.world), "physics", "block needs the ideal plant, not mujoco")
         mjcf = self.stats_path.with_name("world.xml")
-        mjcf.write_text(mjcf_xml(world))
+        mjcf.write_text(world_xml(world))  # the model and rest state the Python emulator runs
         return [*self.plant.harness_args(), "--mjcf", str(mjcf)]
 
     @property

@@ -20,9 +20,8 @@ from uktool.errors import InputError
 from uktool.sim import plant as pm
 from uktool.sim.drive import advance_plant
 from uktool.sim.options import EmuOptions
-from uktool.world.mjcf import mjcf_xml
 from uktool.world.model import Nominal, World, load_world
-from uktool.world.physics import MujocoPlant
+from uktool.world.physics import MujocoPlant, world_xml
 from uktool.world.truth import Pose, TruthRow, TruthWriter
 
 
@@ -130,7 +129,7 @@ def make_body(opts: EmuOptions) -> Body:
         else:
             if any(at is not None for at in opts.plant.block_at_s):
                 raise InputError(opts.world, "physics", "block needs the ideal plant, not mujoco")
-            physics = MujocoPlant(mjcf_xml(world))
+            physics = MujocoPlant(world_xml(world))
     body = Body(params, opts.plant_step == "fine", physics)
     if opts.truth is not None:
         body.open_truth(str(Path(opts.truth)))

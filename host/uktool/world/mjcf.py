@@ -14,8 +14,9 @@ and F make the loaded straight-line motion that of the ideal plant: time constan
 speed K per unit duty, with J = wheel inertia + (mass / 2) r^2 the inertia one wheel drives.
 
 What the physics loop needs besides the model travels in <custom> numerics: `uk_deadband`
-(left, right duty), `uk_counts_per_rev` and `uk_encoder_polarity` (left, right). Body, joint and
-actuator names are fixed (chassis, wheel_left/right, hinge_left/right, motor_left/right). Pure.
+(left, right duty), `uk_tyre_sink` (left, right, m: tyre size = rolling radius + sink),
+`uk_counts_per_rev` and `uk_encoder_polarity` (left, right). Body, joint and actuator names are
+fixed (chassis, wheel_left/right, hinge_left/right, motor_left/right). Pure.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from uktool.errors import InputError
 from uktool.world.model import Patch, World
 
 SIDES = ("left", "right")
-ANTI_TIP_GAP_M = 0.002  # the anti-tip ball clears the floor by this at rest
+ANTI_TIP_GAP_M = 0.0  # the second ball touches too: a chassis balanced on its axle stays level
 
 
 @dataclass(frozen=True)
@@ -90,9 +91,9 @@ def _caster_geoms(w: World, axle_z_m: float) -> list[str]:
 
 
 # One wheel body: hinge (back-EMF damping, Coulomb friction), inertia, crowned tyre.
-def _wheel_body(w: World, i: int, axle_z_m: float, m: Motor) -> str:
+def _wheel_body(w: World, i: int, axle_z_m: float, m: Motor, sink_m: float) -> str:
     side = SIDES[i]
-    r = w.wheel_radius_m[i]
+    r = w.wheel_radius_m[i] + sink_m
     y = w.track_width_m / 2 if side == "left" else -w.track_width_m / 2
     iw = w.wheel_inertia_kgm2
     joint = (
@@ -123,23 +124,26 @@ def _patch_geom(i: int, p: Patch) -> str:
 
 
 # The <custom> numerics the physics loop reads besides the model.
-def _numerics(w: World) -> list[str]:
+def _numerics(w: World, sink_m: tuple[float, float]) -> list[str]:
     pol = w.encoder_polarity
     return [
+        f'<numeric name="uk_tyre_sink" data="{_f(*sink_m)}"/>',
         f'<numeric name="uk_deadband" data="{_f(*w.deadband_duty)}"/>',
         f'<numeric name="uk_counts_per_rev" data="{w.counts_per_rev}"/>',
         f'<numeric name="uk_encoder_polarity" data="{pol[0]} {pol[1]}"/>',
     ]
 
 
-# The MJCF XML of a world.
-def mjcf_xml(w: World) -> str:
-    axle_z = sum(w.wheel_radius_m) / 2
+# The MJCF XML of a world. `sink_m` (left, right) enlarges each tyre by the depth it sinks into
+# the floor under the robot's weight, so that its rolling radius is the world's radius
+# (physics.world_xml measures it).
+def mjcf_xml(w: World, sink_m: tuple[float, float] = (0.0, 0.0)) -> str:
+    axle_z = (sum(w.wheel_radius_m) + sum(sink_m)) / 2
     chassis_mass = w.mass_kg - 2 * w.wheel_mass_kg
     ixx, iyy, izz = _chassis_inertia(w)
     ox, oy = w.com_offset_m
     motor = motors(w)
-    wheels = [_wheel_body(w, i, axle_z, motor[i]) for i in (0, 1)]
+    wheels = [_wheel_body(w, i, axle_z, motor[i], sink_m[i]) for i in (0, 1)]
     patches = [_patch_geom(i, p) for i, p in enumerate(w.patches)]
     actuators = [
         f'<motor name="motor_{side}" joint="hinge_{side}" gear="{_f(motor[i].gear_nm_per_duty)}"/>'
@@ -151,7 +155,7 @@ def mjcf_xml(w: World) -> str:
   <option timestep="{_f(w.timestep_s)}" integrator="implicitfast" gravity="0 0 -9.81"/>
   <default><geom solref="{_f(w.contact_timeconst_s)} 1" margin="0"/></default>
   <custom>
-    {nl.join(_numerics(w))}
+    {nl.join(_numerics(w, sink_m))}
   </custom>
   <worldbody>
     <geom name="floor" type="plane" size="50 50 0.1" friction="{mu} 0.001 0.0001" condim="3"/>

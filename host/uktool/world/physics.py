@@ -16,12 +16,20 @@ import math
 from typing import Any
 
 from uktool.errors import UsageError
+from uktool.world.mjcf import mjcf_xml
+from uktool.world.model import World
 from uktool.world.truth import Pose
 
 TWO_PI = 2.0 * math.pi
-REST_SPEED = 1e-9  # m/s or rad/s: below this in every coordinate the robot is at rest
+REST_SPEED = 1e-4  # m/s or rad/s: below this in every coordinate the robot is at rest (a
+# settled robot creeps at ~1e-5 rad/s of pitch; the simavr harness uses the same threshold)
 REST_KEY = "rest"  # the keyframe rest_xml adds: the settled state at time 0
-SETTLE_S = 1.0  # the robot's rest on the floor is found by this much physics before t = 0
+SETTLE_S = 1.0
+PROBE_DUTY = 0.5  # the straight roll that measures the tyres' rolling radii (world_xml)
+SIDES = (
+    "left",
+    "right",
+)  # the robot's rest on the floor is found by this much physics before t = 0
 
 
 # The Hamilton product a b of two quaternions (w, x, y, z).
@@ -68,6 +76,7 @@ class MujocoPlant:
         hinges = [mj.mj_name2id(self.model, joint, f"hinge_{s}") for s in ("left", "right")]
         self._qpos = [int(self.model.jnt_qposadr[j]) for j in hinges]
         self._qvel = [int(self.model.jnt_dofadr[j]) for j in hinges]
+        sink = self._numeric("uk_tyre_sink") if self._has_numeric("uk_tyre_sink") else [0.0, 0.0]
         self._radius = [
             float(
                 self.model.geom_size[mj.mj_name2id(self.model, mj.mjtObj.mjOBJ_GEOM, f"tyre_{s}")][
@@ -76,6 +85,7 @@ class MujocoPlant:
             )
             for s in ("left", "right")
         ]
+        self._radius = [r - d for r, d in zip(self._radius, sink, strict=True)]  # rolling radii
         self._heading = 0.0
         rest = mj.mj_name2id(self.model, mj.mjtObj.mjOBJ_KEY, REST_KEY)
         if rest >= 0:
@@ -103,6 +113,11 @@ class MujocoPlant:
         self.data.qacc_warmstart[:] = 0.0
         self.data.time = 0.0
         mj.mj_forward(self.model, self.data)
+
+    # Whether the model has a <custom> numeric of that name.
+    def _has_numeric(self, name: str) -> bool:
+        mj = self._mj
+        return bool(mj.mj_name2id(self.model, mj.mjtObj.mjOBJ_NUMERIC, name) >= 0)
 
     # A <custom> numeric's values.
     def _numeric(self, name: str) -> list[float]:
@@ -143,35 +158,40 @@ class MujocoPlant:
     def counts(self, w: int) -> int:
         return self._polarity[w] * math.floor(self.angle_rad(w) * self._cpr / TWO_PI)
 
-    # The axle midpoint's position and the chassis' heading (continuous across turns).
+    # The chassis' rotation matrix (row-major 3 x 3) from the free joint's quaternion.
+    def _rotation(self) -> Any:
+        import numpy as np
+
+        mat = np.zeros(9)
+        self._mj.mju_quat2Mat(mat, self.data.qpos[3:7])
+        return mat
+
+    # The axle midpoint's position and the chassis' heading (continuous across turns), from the
+    # free joint's coordinates: current after a step (xpos and xmat are the step's start).
     def pose(self) -> Pose:
-        x, y = (float(v) for v in self.data.xpos[self._chassis][:2])
-        m = self.data.xmat[self._chassis]
+        x, y = float(self.data.qpos[0]), float(self.data.qpos[1])
+        m = self._rotation()
         yaw = math.atan2(float(m[3]), float(m[0]))  # the chassis x axis in the world
         turns = round((self._heading - yaw) / TWO_PI)
         self._heading = yaw + TWO_PI * turns
         return Pose(x, y, self._heading)
 
-    # Each wheel's slip: its centre's speed along the chassis heading minus its rim speed, m/s.
+    # Each wheel's slip: its centre's speed along the chassis heading minus its rim speed, m/s
+    # (the centre's velocity from the free joint's: linear in the world, angular in the body).
     def slip_mps(self) -> tuple[float, float]:
-        mj = self._mj
-        m = self.data.xmat[self._chassis]
-        fx, fy = float(m[0]), float(m[3])
-        out = []
-        for w in (0, 1):
-            vel = self._vel_buffer()
-            mj.mj_objectVelocity(
-                self.model, self.data, mj.mjtObj.mjOBJ_BODY, self._wheel[w], vel, 0
-            )
-            v_fwd = float(vel[3]) * fx + float(vel[4]) * fy
-            out.append(v_fwd - self._radius[w] * float(self.data.qvel[self._qvel[w]]))
-        return (out[0], out[1])
-
-    # A 6-vector for mj_objectVelocity.
-    def _vel_buffer(self) -> Any:
         import numpy as np
 
-        return np.zeros(6)
+        m = self._rotation().reshape(3, 3)
+        v = np.asarray(self.data.qvel[0:3])
+        omega_local = np.asarray(self.data.qvel[3:6])
+        forward = m[:, 0]
+        out = []
+        for w in (0, 1):
+            offset = np.asarray(self.model.body_pos[self._wheel[w]])  # in the chassis frame
+            v_centre = v + m @ np.cross(omega_local, offset)
+            rim = self._radius[w] * float(self.data.qvel[self._qvel[w]])
+            out.append(float(v_centre @ forward) - rim)
+        return (out[0], out[1])
 
 
 # The MJCF `xml` with a keyframe "rest" holding the settled state MujocoPlant starts from, for
@@ -182,3 +202,38 @@ def rest_xml(xml: str) -> str:
     key = f'  <keyframe><key name="{REST_KEY}" time="0" qpos="{qpos}"/></keyframe>\n'
     at = xml.rindex("</mujoco>")
     return xml[:at] + key + xml[at:]
+
+
+# A world's MJCF as both emulators run it: each tyre enlarged so that its rolling radius is the
+# world's radius (the depth it sinks under the robot's weight, corrected by a probe roll), with
+# the settled state as the rest keyframe.
+def world_xml(w: World) -> str:
+    probe = MujocoPlant(mjcf_xml(w))
+    mj = probe._mj
+    bodies = [mj.mj_name2id(probe.model, mj.mjtObj.mjOBJ_BODY, f"wheel_{s}") for s in SIDES]
+    sink = [w.wheel_radius_m[i] - float(probe.data.xpos[bodies[i]][2]) for i in (0, 1)]
+    rolled = rolling_radii_m(mjcf_xml(w, (sink[0], sink[1])))
+    sink = [sink[i] + w.wheel_radius_m[i] - rolled[i] for i in (0, 1)]
+    return rest_xml(mjcf_xml(w, (sink[0], sink[1])))
+
+
+# Each tyre's rolling radius in a model: the path its wheel centre covers per radian of its hinge
+# over a straight roll at PROBE_DUTY (after the start-up transient), m.
+def rolling_radii_m(xml: str) -> tuple[float, float]:
+    plant = MujocoPlant(xml)
+    mj = plant._mj
+    bodies = [mj.mj_name2id(plant.model, mj.mjtObj.mjOBJ_BODY, f"wheel_{s}") for s in SIDES]
+    plant.advance((PROBE_DUTY, PROBE_DUTY), 0.5)
+    path = [0.0, 0.0]
+    mj.mj_forward(plant.model, plant.data)
+    last = [plant.data.xpos[b][:2].copy() for b in bodies]
+    start = [plant.angle_rad(0), plant.angle_rad(1)]
+    for k in range(1, 101):
+        plant.advance((PROBE_DUTY, PROBE_DUTY), 0.5 + 0.01 * k)
+        mj.mj_forward(plant.model, plant.data)
+        for i, b in enumerate(bodies):
+            here = plant.data.xpos[b][:2].copy()
+            path[i] += math.hypot(*(here - last[i]))
+            last[i] = here
+    turned = [plant.angle_rad(i) - start[i] for i in (0, 1)]
+    return (path[0] / turned[0], path[1] / turned[1])
