@@ -9,15 +9,11 @@ ticked in the same plant steps must write identical truth files (the host's timi
 tick: a RUN handled just as the first tick falls due delays it, seen 0.39 ms, and that run really
 is another one). The runs print `figure:` lines with what they measured.
 
-Measured here (Debian 12, mujoco 4.1.0): the laps agree (circle +0.047 %), the paths do not: 2.2 mm
-on the circle, 3.1 mm on the figure-eight (final poses 2.5 mm apart). The Python emulator on the
-same worlds shows the same gap (1.7-1.8 mm and 2.6 mm by the same measure), so it comes from the
-world's model rather than from the coupling: its tyres sink 17-19 um into the floor (a rolling
-radius 0.05-0.06 % short: the circle's lap +0.05 %, an along-track lag of ~1.3 mm per lap; with
-the radius lengthened by the sink the circle gives 1.1 mm and +0.001 %), and on the figure-eight
-probably the robot's yaw inertia, which the ideal plant's independent wheel lags leave out. The
-path tests are strict xfails until the world model closes that gap; a looser bound guards against
-regressions meanwhile."""
+Measured here (Debian 12, mujoco 4.1.0): circle 0.19 mm apart at equal ticks, lap +0.0004 %;
+figure-eight 0.48 mm, final poses 0.39 mm apart. Both engines load the model and rest state of
+uktool.world.physics.world_xml (tyres sized to roll at the world's radius, both caster balls on the
+floor); before that the tyres' sink (rolling radius 0.05 % short) and a chassis pitching on its
+axle (seen by the hinge encoders) put the paths 2.2 and 3.1 mm apart."""
 
 from __future__ import annotations
 
@@ -41,12 +37,6 @@ FIGURE_EIGHT = ROOT / "examples" / "figure-eight.yaml"
 PATH_MM = 1.5  # the requirement
 LAP_PCT = 0.05
 PLANT_STEP_CYCLES = 1600  # the harness's plant timer: 100 us at 16 MHz
-GUARD_MM = {"circle": 3.0, "figure-eight": 5.0}  # regression bounds while the requirement fails
-PATH_GAP = (
-    "the world model (tyre sink: rolling radius 0.05 % short; yaw inertia) separates MuJoCo from "
-    "the ideal plant by more than 1.5 mm (measured: circle 2.2 mm, figure-eight 3.1 mm; the Python "
-    "emulator 1.8 and 2.6 mm): see the module docstring"
-)
 
 
 @dataclass(frozen=True)
@@ -165,7 +155,7 @@ def test_circle_lap_on_mujoco_matches_the_ideal_plant(flights):
             f"mj_step {100 * physics:.1f} % of the CPU ({f.stats['physics']['steps']} steps)"
         )
     assert abs(lap_pct) <= LAP_PCT
-    assert dist <= GUARD_MM["circle"]
+    assert dist <= PATH_MM
     assert mj.stats["plant"] == "mujoco" and mj.stats["physics"]["resets"] == 0
     assert ideal.stats["plant"] == "ideal"
     # MuJoCo costs the harness little: at most one mj_step per simulated ms (seen: ~4 % of its CPU)
@@ -174,14 +164,7 @@ def test_circle_lap_on_mujoco_matches_the_ideal_plant(flights):
 
 
 @pytest.mark.timeout(900)
-@pytest.mark.xfail(strict=True, reason=PATH_GAP)
-def test_circle_true_path_on_mujoco_within_1_5_mm_of_the_ideal_plant(flights):
-    mj, ideal = flights(CIRCLE, "mujoco"), flights(CIRCLE, "ideal")
-    assert path_mm(mj.rows, ideal.rows) <= PATH_MM
-
-
-@pytest.mark.timeout(900)
-def test_figure_eight_final_pose_and_path_on_mujoco_near_the_ideal_plant(flights):
+def test_figure_eight_final_pose_and_path_on_mujoco_within_1_5_mm_of_the_ideal_plant(flights):
     mj, ideal = flights(FIGURE_EIGHT, "mujoco"), flights(FIGURE_EIGHT, "ideal")
     end_a, end_b = mj.rows[-1], ideal.rows[-1]
     final = 1e3 * math.hypot(end_a.x_m - end_b.x_m, end_a.y_m - end_b.y_m)
@@ -193,16 +176,7 @@ def test_figure_eight_final_pose_and_path_on_mujoco_near_the_ideal_plant(flights
     print(
         f"figure: figure-eight on simavr, true path mujoco vs ideal max {dist:.3f} mm (equal ticks)"
     )
-    assert max(final, dist) <= GUARD_MM["figure-eight"]
-
-
-@pytest.mark.timeout(900)
-@pytest.mark.xfail(strict=True, reason=PATH_GAP)
-def test_figure_eight_final_pose_and_path_on_mujoco_within_1_5_mm(flights):
-    mj, ideal = flights(FIGURE_EIGHT, "mujoco"), flights(FIGURE_EIGHT, "ideal")
-    end_a, end_b = mj.rows[-1], ideal.rows[-1]
-    assert 1e3 * math.hypot(end_a.x_m - end_b.x_m, end_a.y_m - end_b.y_m) <= PATH_MM
-    assert path_mm(mj.rows, ideal.rows) <= PATH_MM
+    assert final <= PATH_MM and dist <= PATH_MM
 
 
 @pytest.mark.timeout(1200)

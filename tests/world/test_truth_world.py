@@ -1,5 +1,7 @@
-"""The MuJoCo truth world under the Python emulator: it agrees with the ideal plant for the
-nominal robot, it is deterministic, and it shows what odometry cannot (a wheel 2 % too large).
+"""The MuJoCo truth world under the emulators: it agrees with the ideal plant for the nominal robot,
+it is deterministic, the wheel loops hold the true lap with motors 20 % apart (both targets), and it
+shows what odometry cannot (a wheel 2 % too large, both targets; a slippery patch). The simavr
+side of nominal-equals-ideal is tests/e2e/test_world_truth_avr.py.
 
 Tolerances are the requirements': the nominal world's true path within 1.5 mm of the ideal
 plant's and its lap within 0.05 %; with the right wheel 2 % large the true lap is at least 3 %
@@ -12,7 +14,14 @@ import json
 import pytest
 
 from tests.e2e.test_circle_run import uktool
-from tests.world.truth_runs import ROOT, fly_python, gate_time_s, path_difference_m, world_file
+from tests.world.truth_runs import (
+    ROOT,
+    fly_python,
+    fly_world,
+    gate_time_s,
+    path_difference_m,
+    world_file,
+)
 
 CIRCLE = ROOT / "examples" / "circle.yaml"
 EIGHT = ROOT / "examples" / "figure-eight.yaml"
@@ -56,14 +65,14 @@ def truth_report(log, mission, truth_csv) -> dict:
     return json.loads(uktool(*args))
 
 
-def test_a_wheel_two_percent_large_shows_in_truth_not_in_odometry(tmp_path):
+def test_a_wheel_two_percent_large_shows_in_truth_not_in_odometry(target, tmp_path):
     world = ROOT / "examples" / "worlds" / "right-wheel-2pct.yaml"
-    _truth, log = fly_python(world, CIRCLE, tmp_path, "r")
+    _truth, log = fly_world(target, world, CIRCLE, tmp_path, "r")
     report = truth_report(log, CIRCLE, tmp_path / "truth-r.csv")
     lap = report["laps"][0]
     true_pct = report["truth"]["lap_time_error_pct"]
     print(
-        f"figure: python circle, right wheel +2 %: true lap {true_pct:+.2f} %, odometry lap "
+        f"figure: {target} circle, right wheel +2 %: true lap {true_pct:+.2f} %, odometry lap "
         f"{lap['lap_time_error_pct']:+.2f} %, travel {lap['travel_error_pct']}"
     )
     assert true_pct <= -3.0
@@ -71,12 +80,12 @@ def test_a_wheel_two_percent_large_shows_in_truth_not_in_odometry(tmp_path):
     assert all(abs(v) < 0.6 for v in lap["travel_error_pct"].values())
 
 
-def test_the_wheel_loops_hold_the_true_lap_with_motors_20_percent_apart(tmp_path):
+def test_the_wheel_loops_hold_the_true_lap_with_motors_20_percent_apart(target, tmp_path):
     world = ROOT / "examples" / "worlds" / "gains-20.yaml"
-    _truth, log = fly_python(world, CIRCLE, tmp_path, "g")
+    _truth, log = fly_world(target, world, CIRCLE, tmp_path, "g")
     truth = truth_report(log, CIRCLE, tmp_path / "truth-g.csv")["truth"]
     print(
-        f"figure: python circle, gains +20/-20 %: true lap {truth['lap_time_error_pct']:+.3f} "
+        f"figure: {target} circle, gains +20/-20 %: true lap {truth['lap_time_error_pct']:+.3f} "
         f"%, true path error max {1000 * truth['path_error_max_m']:.2f} mm, rms "
         f"{1000 * truth['path_error_rms_m']:.2f} mm"
     )

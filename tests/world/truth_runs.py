@@ -8,6 +8,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from tests.e2e.test_circle_run import uktool
 from uktool.world.truth import TruthRow, read_truth, runs
@@ -22,14 +23,6 @@ def world_file(workdir: Path, name: str, physics: str, mission: Path, *extra: st
     return path
 
 
-# The URL of a robot of `target` on `world`, writing `truth`; the harness when on simavr.
-def robot_url(target: str, world: Path, truth: Path, workdir: Path, name: str) -> str:
-    if target != "python":
-        raise AssertionError(f"no world support for target {target}")
-    state = workdir / f"emu-{name}.json"
-    return f"emu://{name}?realtime=0&state={state}&world={world}&truth={truth}"
-
-
 # Upload and run `mission` on `url`; returns the run log's path.
 def fly(url: str, mission: Path, workdir: Path, name: str) -> Path:
     uktool("upload", str(mission), "--port", url, "--json")
@@ -41,11 +34,41 @@ def fly(url: str, mission: Path, workdir: Path, name: str) -> Path:
     return log
 
 
-# Fly `mission` on a Python robot on `world`; the truth rows of its (only) run and the log.
-def fly_python(world: Path, mission: Path, workdir: Path, name: str) -> tuple[list[TruthRow], Path]:
+# Fly `mission` on a robot of `target` on `world`: the truth rows of its (only) run, and the run
+# log; the truth CSV is workdir/truth-NAME.csv.
+def fly_world(
+    target: str, world: Path, mission: Path, workdir: Path, name: str
+) -> tuple[list[TruthRow], Path]:
     truth = workdir / f"truth-{name}.csv"
-    log = fly(robot_url("python", world, truth, workdir, name), mission, workdir, name)
+    if target == "python":
+        state = workdir / f"emu-{name}.json"
+        url = f"emu://{name}?realtime=0&state={state}&world={world}&truth={truth}"
+        log = fly(url, mission, workdir, name)
+    else:
+        from tests.conftest import avr_unavailable
+        from uktool.sim.avr import AvrRobot, build, default_firmware, mujoco_missing
+
+        why = avr_unavailable()
+        if why:
+            pytest.skip(f"avr target: {why}")
+        build()
+        why = mujoco_missing()
+        if why:
+            pytest.skip(why)
+        robot = AvrRobot(
+            default_firmware(),
+            eeprom_path=workdir / f"eeprom-{name}.bin",
+            world=world,
+            world_truth_path=truth,
+        )
+        with robot:
+            log = fly(robot.url, mission, workdir, name)
     return runs(read_truth(truth))[1], log
+
+
+# Fly `mission` on a Python robot on `world` (fly_world).
+def fly_python(world: Path, mission: Path, workdir: Path, name: str) -> tuple[list[TruthRow], Path]:
+    return fly_world("python", world, mission, workdir, name)
 
 
 # The largest distance from a point of one true path to the other path (polyline), m.
