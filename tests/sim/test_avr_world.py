@@ -14,8 +14,8 @@ from uktool.errors import InputError
 from uktool.sim.avr import AvrRobot
 from uktool.sim.body import ideal_params, nominal_of
 from uktool.sim.plant import PlantParams
-from uktool.world.mjcf import mjcf_xml
 from uktool.world.model import load_world
+from uktool.world.physics import world_xml
 
 CIRCLE = ROOT / "examples" / "circle.yaml"
 
@@ -38,7 +38,7 @@ def test_a_mujoco_world_writes_its_mjcf_and_passes_it(tmp_path):
     args = robot.command()
     mjcf = Path(value(args, "--mjcf"))
     assert mjcf.parent == robot.stats_path.parent
-    assert mjcf.read_text() == mjcf_xml(load_world(world, nominal_of(PlantParams())))
+    assert mjcf.read_text() == world_xml(load_world(world, nominal_of(PlantParams())))
     assert value(args, "--world-truth") == str(tmp_path / "truth.csv")
 
 
