@@ -10,10 +10,10 @@ tick: a RUN handled just as the first tick falls due delays it, seen 0.39 ms, an
 is another one). The runs print `figure:` lines with what they measured.
 
 Measured here (Debian 12, mujoco 4.1.0): circle 0.19 mm apart at equal ticks, lap +0.0004 %;
-figure-eight 0.48 mm, final poses 0.39 mm apart. Both engines load the model and rest state of
-uktool.world.physics.world_xml (tyres sized to roll at the world's radius, both caster balls on the
-floor); before that the tyres' sink (rolling radius 0.05 % short) and a chassis pitching on its
-axle (seen by the hinge encoders) put the paths 2.2 and 3.1 mm apart."""
+figure-eight (one lap) 0.29 mm, final poses 0.22 mm apart. Both engines load the model and rest
+state of uktool.world.physics.world_xml (tyres sized to roll at the world's radius, both caster
+balls on the floor); before that the tyres' sink (rolling radius 0.05 % short) and a chassis
+pitching on its axle (seen by the hinge encoders) put the paths 2.2 and 3.1 mm apart."""
 
 from __future__ import annotations
 
@@ -25,7 +25,7 @@ from pathlib import Path
 import pytest
 
 from tests.conftest import ROOT, avr_unavailable
-from tests.e2e.test_circle_run import uktool
+from tests.world.truth_runs import fly
 from uktool.mission.load import load_mission
 from uktool.sim.plant import PlantParams
 from uktool.world.truth import TruthRow, read_truth, runs
@@ -34,6 +34,19 @@ pytestmark = pytest.mark.avr
 
 CIRCLE = ROOT / "examples" / "circle.yaml"
 FIGURE_EIGHT = ROOT / "examples" / "figure-eight.yaml"
+
+
+# examples/figure-eight.yaml flown once round (its two laps share one speed profile: the first
+# lap alone is the same path at the same speeds, in half the simulated time).
+@pytest.fixture(scope="module")
+def figure_eight_lap(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("mission") / "figure-eight-lap.yaml"
+    text = FIGURE_EIGHT.read_text()
+    assert "duration: 60.0\nlaps: 2" in text
+    path.write_text(text.replace("duration: 60.0\nlaps: 2", "duration: 30.0\nlaps: 1"))
+    return path
+
+
 PATH_MM = 1.5  # the requirement
 LAP_PCT = 0.05
 PLANT_STEP_CYCLES = 1600  # the harness's plant timer: 100 us at 16 MHz
@@ -91,9 +104,7 @@ def _fly(workdir: Path, mission: Path, physics: str) -> Flight:
         world_truth_path=truth,
         extra_args=("--tick-log", str(tick_log)),
     ) as robot:
-        url = robot.url
-        uktool("upload", str(mission), "--port", url, "--json")
-        uktool("run", "--port", url, "--log", str(workdir / "run.csv"), "--mission", str(mission))
+        fly(robot.url, mission, workdir, "run")  # as uktool upload and run do, in this process
     by_run = runs(read_truth(truth))
     assert list(by_run) == [1]
     rows = by_run[1]
@@ -138,8 +149,8 @@ def speed(stats: dict) -> tuple[float, float, float]:
     return stats["realtime_ratio"], stats["sim_time_s"] / stats["cpu_time_s"], physics
 
 
-@pytest.mark.timeout(900)
-def test_circle_lap_on_mujoco_matches_the_ideal_plant(flights):
+@pytest.mark.timeout(1200)
+def test_circle_on_mujoco_matches_the_ideal_plant_and_repeats_exactly(flights):
     mj, ideal = flights(CIRCLE, "mujoco"), flights(CIRCLE, "ideal")
     lap_mj, lap_ideal = lap_s(mj.rows), lap_s(ideal.rows)
     lap_pct = 100 * (lap_mj - lap_ideal) / lap_ideal
@@ -161,26 +172,12 @@ def test_circle_lap_on_mujoco_matches_the_ideal_plant(flights):
     # MuJoCo costs the harness little: at most one mj_step per simulated ms (seen: ~4 % of its CPU)
     assert mj.stats["physics"]["steps"] <= 1000 * mj.stats["sim_time_s"]
     assert speed(mj.stats)[2] <= 0.15
+    same_world_same_truth(flights)
 
 
-@pytest.mark.timeout(900)
-def test_figure_eight_final_pose_and_path_on_mujoco_within_1_5_mm_of_the_ideal_plant(flights):
-    mj, ideal = flights(FIGURE_EIGHT, "mujoco"), flights(FIGURE_EIGHT, "ideal")
-    end_a, end_b = mj.rows[-1], ideal.rows[-1]
-    final = 1e3 * math.hypot(end_a.x_m - end_b.x_m, end_a.y_m - end_b.y_m)
-    dist = path_mm(mj.rows, ideal.rows)
-    dh = 1e3 * (end_a.heading_rad - end_b.heading_rad)
-    print(
-        f"figure: figure-eight on simavr, final pose mujoco vs ideal {final:.3f} mm, {dh:+.3f} mrad"
-    )
-    print(
-        f"figure: figure-eight on simavr, true path mujoco vs ideal max {dist:.3f} mm (equal ticks)"
-    )
-    assert final <= PATH_MM and dist <= PATH_MM
-
-
-@pytest.mark.timeout(1200)
-def test_two_flights_on_the_same_world_write_identical_truth(flights):
+# Two flights on the same world in which the firmware ticked alike write identical truth (in the
+# circle's test, so that one worker flies every circle flight).
+def same_world_same_truth(flights) -> None:
     first = flights(CIRCLE, "mujoco", 0)
     for n in range(1, 5):  # a flight whose ticks the host's timing moved is flown again
         second = flights(CIRCLE, "mujoco", n)
@@ -195,3 +192,21 @@ def test_two_flights_on_the_same_world_write_identical_truth(flights):
     assert same
     # the robot waited a different time for each RUN (host timing): it was held at rest meanwhile
     assert first.stats["physics"]["held_steps"] > 0
+
+
+@pytest.mark.timeout(900)
+def test_figure_eight_final_pose_and_path_on_mujoco_within_1_5_mm_of_the_ideal_plant(
+    flights, figure_eight_lap
+):
+    mj, ideal = flights(figure_eight_lap, "mujoco"), flights(figure_eight_lap, "ideal")
+    end_a, end_b = mj.rows[-1], ideal.rows[-1]
+    final = 1e3 * math.hypot(end_a.x_m - end_b.x_m, end_a.y_m - end_b.y_m)
+    dist = path_mm(mj.rows, ideal.rows)
+    dh = 1e3 * (end_a.heading_rad - end_b.heading_rad)
+    print(
+        f"figure: figure-eight on simavr, final pose mujoco vs ideal {final:.3f} mm, {dh:+.3f} mrad"
+    )
+    print(
+        f"figure: figure-eight on simavr, true path mujoco vs ideal max {dist:.3f} mm (equal ticks)"
+    )
+    assert final <= PATH_MM and dist <= PATH_MM

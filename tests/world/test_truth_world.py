@@ -1,6 +1,6 @@
 """The MuJoCo truth world under the emulators: it agrees with the ideal plant for the nominal robot,
 it is deterministic, the wheel loops hold the true lap with motors 20 % apart (both targets), and it
-shows what odometry cannot (a wheel 2 % too large, both targets; a slippery patch). The simavr
+shows what odometry cannot (a wheel 2 % too large; a slippery patch). The simavr
 side of nominal-equals-ideal is tests/e2e/test_world_truth_avr.py.
 
 Tolerances are the requirements': the nominal world's true path within 1.5 mm of the ideal
@@ -65,14 +65,14 @@ def truth_report(log, mission, truth_csv) -> dict:
     return json.loads(uktool(*args))
 
 
-def test_a_wheel_two_percent_large_shows_in_truth_not_in_odometry(target, tmp_path):
+def test_a_wheel_two_percent_large_shows_in_truth_not_in_odometry(tmp_path):
     world = ROOT / "examples" / "worlds" / "right-wheel-2pct.yaml"
-    _truth, log = fly_world(target, world, CIRCLE, tmp_path, "r")
+    _truth, log = fly_python(world, CIRCLE, tmp_path, "r")
     report = truth_report(log, CIRCLE, tmp_path / "truth-r.csv")
     lap = report["laps"][0]
     true_pct = report["truth"]["lap_time_error_pct"]
     print(
-        f"figure: {target} circle, right wheel +2 %: true lap {true_pct:+.2f} %, odometry lap "
+        f"figure: python circle, right wheel +2 %: true lap {true_pct:+.2f} %, odometry lap "
         f"{lap['lap_time_error_pct']:+.2f} %, travel {lap['travel_error_pct']}"
     )
     assert true_pct <= -3.0

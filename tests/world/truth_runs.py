@@ -2,15 +2,15 @@
 
 from __future__ import annotations
 
+import functools
 import itertools
-import json
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 
-from tests.e2e.test_circle_run import uktool
 from uktool.world.truth import TruthRow, read_truth, runs
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -23,14 +23,29 @@ def world_file(workdir: Path, name: str, physics: str, mission: Path, *extra: st
     return path
 
 
-# Upload and run `mission` on `url`; returns the run log's path.
+# A mission compiled once per test session (planning and compiling are the slow part of a
+# flight on the Python emulator).
+@functools.cache
+def prepared(mission: Path) -> Any:
+    from uktool.device.upload import prepare_table
+
+    return prepare_table(mission)
+
+
+# Upload and run `mission` on `url` in this process, as `uktool upload` and `uktool run --log`
+# do; returns the run log's path.
 def fly(url: str, mission: Path, workdir: Path, name: str) -> Path:
-    uktool("upload", str(mission), "--port", url, "--json")
+    from uktool.device.run import run_header, run_table
+    from uktool.device.session import Device
+    from uktool.device.upload import apply_params
+
+    table = prepared(mission)
     log = workdir / f"run-{name}.csv"
-    run = json.loads(
-        uktool("run", "--port", url, "--log", str(log), "--mission", str(mission), "--json")
-    )
-    assert run["outcome"] == "completed", run
+    with Device.open(url) as dev:
+        apply_params(dev, table.device_params)
+        up = dev.upload(table.data)
+        outcome = run_table(dev, run_header(dev, up.crc32, table, str(mission)), log)
+    assert outcome.outcome == "completed", outcome
     return log
 
 
