@@ -76,17 +76,6 @@ class FloodResult:
         ]
 
 
-# A constant-rate table of `ticks` ticks (6 counts/tick, ramps of one tick at both ends).
-def constant_table(ticks: int) -> bytes:
-    from uktool.trajectory.format import Segment, Table, TableHeader, encode_table
-
-    SLOPE = 0  # segment kind: a rate slope
-    a = round(6.0 * 2**32) >> 24
-    segs = (Segment(SLOPE, 1, a), Segment(SLOPE, ticks - 2, 0), Segment(SLOPE, 1, -a))
-    header = TableHeader(10_000, 1440, 32_500, 200_000, ticks, 24, 0)
-    return encode_table(Table(header, segs, segs))
-
-
 # `requests` STATUS_GET frames with the seq `seq` (the RUN's: every copy is a read-only duplicate).
 def flood_wire(requests: int, seq: int = 0) -> bytes:
     from uktool.wire import generated as g
@@ -98,11 +87,12 @@ def flood_wire(requests: int, seq: int = 0) -> bytes:
 # Upload and start the table, flood STATUS_GET from the first TELEMETRY on and collect every
 # frame until EVENT STOPPED (or a fault). `dev` is an open uktool.device.session.Device.
 def flood_run(dev: Any, ticks: int, requests: int, timeout_s: float = 120.0) -> FloodResult:
+    from uktool.trajectory.standstill import constant_rate_table
     from uktool.wire import generated as g
     from uktool.wire.codec import decode_payload
 
     dev.request(g.ParamDefaults())
-    dev.upload(constant_table(ticks))
+    dev.upload(constant_rate_table(ticks))
     dev.run()
     flood = flood_wire(requests, (dev.link._next_seq - 1) & 0xFF)
     result = FloodResult(ticks, requests, flood[: len(flood) // requests])

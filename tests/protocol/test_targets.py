@@ -17,23 +17,14 @@ import pytest
 from uktool.device.ports import open_stream
 from uktool.device.session import PARAMS_BY_NAME, Device
 from uktool.errors import DeviceError
-from uktool.trajectory.format import Segment, Table, TableHeader, encode_table
+from uktool.trajectory.standstill import constant_rate_table as constant_table
 from uktool.trajectory.standstill import table_of_size
 from uktool.wire import generated as g
 from uktool.wire.codec import Deframer, decode_payload, encode, encode_frame
 from uktool.wire.link import Link, NakError
 
 E = g.ErrorCode
-KEEP, SLOPE = 2, 0
 PERIOD_US = 10_000
-
-
-# A short table (`ticks` long) in which both wheels run at a constant rate, then stop.
-def constant_table(ticks: int, rate_counts_per_tick: float = 6.0, slope_shift: int = 24) -> bytes:
-    a = round(rate_counts_per_tick * 2**32) >> slope_shift
-    segs = (Segment(SLOPE, 1, a), Segment(SLOPE, ticks - 2, 0), Segment(SLOPE, 1, -a))
-    header = TableHeader(PERIOD_US, 1440, 32_500, 200_000, ticks, slope_shift, 0)
-    return encode_table(Table(header, segs, segs))
 
 
 # Send raw wire bytes and collect the replies (not async messages) that come back.

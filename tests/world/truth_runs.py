@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+from uktool.report.analysis import Pose, path_distance
 from uktool.world.truth import TruthRow, read_truth, runs
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -86,22 +87,18 @@ def fly_python(world: Path, mission: Path, workdir: Path, name: str) -> tuple[li
     return fly_world("python", world, mission, workdir, name)
 
 
-# The largest distance from a point of one true path to the other path (polyline), m.
+# The largest distance from a point of one true path to the other path (polyline), m: the
+# report's path_distance, both ways.
 def path_difference_m(a: list[TruthRow], b: list[TruthRow]) -> float:
-    pa = np.array([[r.x_m, r.y_m] for r in a])
-    pb = np.array([[r.x_m, r.y_m] for r in b])
-    return max(_farthest_from(pa, pb), _farthest_from(pb, pa))
+    pa, pb = _poses(a), _poses(b)
+    return float(max(path_distance(pa, pb).max(), path_distance(pb, pa).max()))
 
 
-# max over the points P of their distance to the polyline Q.
-def _farthest_from(p: np.ndarray, q: np.ndarray) -> float:
-    a, ab = q[:-1], q[1:] - q[:-1]
-    length2 = np.maximum((ab**2).sum(1), 1e-18)
-    worst = 0.0
-    for point in p:
-        t = np.clip(((point - a) * ab).sum(1) / length2, 0.0, 1.0)
-        worst = max(worst, float(np.sqrt((((a + t[:, None] * ab) - point) ** 2).sum(1)).min()))
-    return worst
+# Truth rows as the report's Pose arrays.
+def _poses(rows: list[TruthRow]) -> Pose:
+    return Pose(
+        *(np.array([getattr(r, f) for r in rows]) for f in ("t_s", "x_m", "y_m", "heading_rad"))
+    )
 
 
 # When the true pose first crosses the start gate (x = 0, forward, near y = 0, heading within

@@ -1,12 +1,19 @@
-"""Small tables built directly from segments: a table of an exact size (tests, benchmarks) and a
-stand-still table (the smallest valid table, used to make room on a device), also one matching
-another table's period and encoder."""
+"""Small tables built directly from segments: a table of an exact size and a constant-rate run
+(tests, benchmarks), and a stand-still table (the smallest valid table, used to make room on a
+device), also one matching another table's period and encoder."""
 
 from __future__ import annotations
 
-from uktool.trajectory.format import Segment, Table, TableHeader, decode_table, encode_table
+from uktool.trajectory.format import (
+    KEEP,
+    SLOPE,
+    Segment,
+    Table,
+    TableHeader,
+    decode_table,
+    encode_table,
+)
 
-KEEP, SLOPE = 2, 0
 MIN_TABLE_BYTES = 42  # header 36 + one one-byte segment per wheel + CRC 4
 
 
@@ -34,3 +41,14 @@ def standstill_table(period_us: int = 10_000, counts_per_rev: int = 1440) -> byt
 def standstill_like(table: bytes) -> bytes:
     h = decode_table(table, "table").header
     return standstill_table(h.period_us, h.counts_per_rev)
+
+
+# Both wheels at `rate_counts_per_tick` for `ticks` ticks: one tick up to the rate, the cruise, one
+# tick down (slopes in units of 2^-32 count/tick per tick >> slope_shift).
+def constant_rate_table(
+    ticks: int, rate_counts_per_tick: float = 6.0, slope_shift: int = 24
+) -> bytes:
+    a = round(rate_counts_per_tick * 2**32) >> slope_shift
+    segs = (Segment(SLOPE, 1, a), Segment(SLOPE, ticks - 2, 0), Segment(SLOPE, 1, -a))
+    header = TableHeader(10_000, 1440, 32_500, 200_000, ticks, slope_shift, 0)
+    return encode_table(Table(header, segs, segs))
