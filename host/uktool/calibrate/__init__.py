@@ -5,6 +5,7 @@
     experiment.py the PWM sequences that are run and their trajectory tables
     direction.py encoder and motor direction from a one-wheel-at-a-time run
     gains.py     PI gains (and kx) from the identified model, with the rule stated
+    umbmark.py   UMBmark: wheel-diameter ratio, track and scale from squares driven both ways
     document.py  the calibration as a robot file document (uktool.mission.robot writes it)
     session.py   device I/O: back up, configure, run, collect telemetry, restore
     procedure.py the steps in order, as `uktool calibrate` runs them
