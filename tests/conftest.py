@@ -25,14 +25,9 @@ class Robot:
 
 # Skip (with the reason) when the avr target cannot run here; CI installs everything.
 def avr_unavailable() -> str | None:
-    from uktool.sim.avr import default_firmware, tools_missing
+    from uktool.sim.avr import unavailable
 
-    missing = tools_missing()
-    if missing:
-        return missing
-    if default_firmware() is None:
-        return "firmware ELF not built (make -C firmware uno)"
-    return None
+    return unavailable()
 
 
 @contextlib.contextmanager

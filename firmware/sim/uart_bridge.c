@@ -221,14 +221,17 @@ static void push_to_mcu(void)
     }
 }
 
-/* Poll timer: one non-blocking round of accept, write, read and push. */
+/* Poll timer: one non-blocking round of accept, write, read and push. One poll() asks which of
+ * the listener and the client have something, so that a quiet round costs one system call. */
 static avr_cycle_count_t poll_timer(avr_t *avr, avr_cycle_count_t when, void *param)
 {
     (void)param;
-    accept_client();
+    struct pollfd p[2] = {{g_listen_fd, POLLIN, 0}, {g_client_fd, POLLIN, 0}};
+    int ready = poll(p, 2, 0); /* a negative fd is skipped */
+    if (ready > 0 && p[0].revents) accept_client();
     reap_refused();
     flush_to_client();
-    read_from_client();
+    if (ready > 0 && p[1].revents) read_from_client();
     push_to_mcu();
     return when + avr_usec_to_cycles(avr, UK_UART_POLL_US);
 }

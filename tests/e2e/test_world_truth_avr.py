@@ -1,19 +1,20 @@
-"""The truth world on simavr: the real firmware flies the circle and the figure-eight on the nominal
-world of each mission, once on its MuJoCo model (`physics: mujoco`, uk_sim --mjcf) and once on the
-ideal plant with the same geometry (`physics: ideal`), both writing the truth CSV (--world-truth).
+"""The truth world on simavr: the real firmware flies the circle on its nominal world, once on its
+MuJoCo model (`physics: mujoco`, uk_sim --mjcf) and once on the ideal plant with the same geometry
+(`physics: ideal`), both writing the truth CSV (--world-truth).
 
 The requirement: the true path differs from the ideal plant's by at most 1.5 mm at equal ticks
-and the lap (the heading passing 2 pi, interpolated) by at most 0.05 %; the figure-eight has no
-such lap, its final poses are compared instead. Two flights on the same world in which the firmware
-ticked in the same plant steps must write identical truth files (the host's timing can move a
-tick: a RUN handled just as the first tick falls due delays it, seen 0.39 ms, and that run really
-is another one). The runs print `figure:` lines with what they measured.
+and the lap (the heading passing 2 pi, interpolated) by at most 0.05 %. Two flights on the same
+world in which the firmware ticked in the same plant steps must write identical truth files (the
+host's timing can move a tick: a RUN handled just as the first tick falls due delays it, seen
+0.39 ms, and that run really is another one). The runs print `figure:` lines with what they
+measured. The figure-eight on simavr (and every figure of the requirement on both targets, in
+full) is bench/truth_accuracy.py's: a full figure-eight costs the suite a minute of simavr.
 
-Measured here (Debian 12, mujoco 4.1.0): circle 0.19 mm apart at equal ticks, lap +0.0004 %;
-figure-eight (one lap) 0.29 mm, final poses 0.22 mm apart. Both engines load the model and rest
-state of uktool.world.physics.world_xml (tyres sized to roll at the world's radius, both caster
-balls on the floor); before that the tyres' sink (rolling radius 0.05 % short) and a chassis
-pitching on its axle (seen by the hinge encoders) put the paths 2.2 and 3.1 mm apart."""
+Measured here (Debian 12, mujoco 4.1.0): circle 0.19 mm apart at equal ticks, lap +0.0004 %.
+Both engines load the model and rest state of uktool.world.physics.world_xml (tyres sized to roll
+at the world's radius, both caster balls on the floor); before that the tyres' sink (rolling radius
+0.05 % short) and a chassis pitching on its axle (seen by the hinge encoders) put the paths 2.2 and
+3.1 mm apart."""
 
 from __future__ import annotations
 
@@ -33,17 +34,15 @@ from uktool.world.truth import TruthRow, read_truth, runs
 pytestmark = pytest.mark.avr
 
 CIRCLE = ROOT / "examples" / "circle.yaml"
-FIGURE_EIGHT = ROOT / "examples" / "figure-eight.yaml"
 
 
-# examples/figure-eight.yaml flown once round (its two laps share one speed profile: the first
-# lap alone is the same path at the same speeds, in half the simulated time).
+# The first 5 s of examples/circle.yaml (the flights that must repeat exactly need not be long).
 @pytest.fixture(scope="module")
-def figure_eight_lap(tmp_path_factory) -> Path:
-    path = tmp_path_factory.mktemp("mission") / "figure-eight-lap.yaml"
-    text = FIGURE_EIGHT.read_text()
-    assert "duration: 60.0\nlaps: 2" in text
-    path.write_text(text.replace("duration: 60.0\nlaps: 2", "duration: 30.0\nlaps: 1"))
+def circle_start(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("mission") / "circle-start.yaml"
+    text = CIRCLE.read_text()
+    assert "duration: 26.0" in text
+    path.write_text(text.replace("duration: 26.0", "duration: 5.0"))
     return path
 
 
@@ -150,7 +149,7 @@ def speed(stats: dict) -> tuple[float, float, float]:
 
 
 @pytest.mark.timeout(1200)
-def test_circle_on_mujoco_matches_the_ideal_plant_and_repeats_exactly(flights):
+def test_circle_on_mujoco_matches_the_ideal_plant_and_repeats_exactly(flights, circle_start):
     mj, ideal = flights(CIRCLE, "mujoco"), flights(CIRCLE, "ideal")
     lap_mj, lap_ideal = lap_s(mj.rows), lap_s(ideal.rows)
     lap_pct = 100 * (lap_mj - lap_ideal) / lap_ideal
@@ -172,15 +171,15 @@ def test_circle_on_mujoco_matches_the_ideal_plant_and_repeats_exactly(flights):
     # MuJoCo costs the harness little: at most one mj_step per simulated ms (seen: ~4 % of its CPU)
     assert mj.stats["physics"]["steps"] <= 1000 * mj.stats["sim_time_s"]
     assert speed(mj.stats)[2] <= 0.15
-    same_world_same_truth(flights)
+    same_world_same_truth(flights, circle_start)
 
 
 # Two flights on the same world in which the firmware ticked alike write identical truth (in the
 # circle's test, so that one worker flies every circle flight).
-def same_world_same_truth(flights) -> None:
-    first = flights(CIRCLE, "mujoco", 0)
+def same_world_same_truth(flights, mission: Path) -> None:
+    first = flights(mission, "mujoco", 0)
     for n in range(1, 5):  # a flight whose ticks the host's timing moved is flown again
-        second = flights(CIRCLE, "mujoco", n)
+        second = flights(mission, "mujoco", n)
         if second.ticks == first.ticks:
             break
         pairs = enumerate(zip(first.ticks, second.ticks, strict=False))
@@ -192,21 +191,3 @@ def same_world_same_truth(flights) -> None:
     assert same
     # the robot waited a different time for each RUN (host timing): it was held at rest meanwhile
     assert first.stats["physics"]["held_steps"] > 0
-
-
-@pytest.mark.timeout(900)
-def test_figure_eight_final_pose_and_path_on_mujoco_within_1_5_mm_of_the_ideal_plant(
-    flights, figure_eight_lap
-):
-    mj, ideal = flights(figure_eight_lap, "mujoco"), flights(figure_eight_lap, "ideal")
-    end_a, end_b = mj.rows[-1], ideal.rows[-1]
-    final = 1e3 * math.hypot(end_a.x_m - end_b.x_m, end_a.y_m - end_b.y_m)
-    dist = path_mm(mj.rows, ideal.rows)
-    dh = 1e3 * (end_a.heading_rad - end_b.heading_rad)
-    print(
-        f"figure: figure-eight on simavr, final pose mujoco vs ideal {final:.3f} mm, {dh:+.3f} mrad"
-    )
-    print(
-        f"figure: figure-eight on simavr, true path mujoco vs ideal max {dist:.3f} mm (equal ticks)"
-    )
-    assert final <= PATH_MM and dist <= PATH_MM

@@ -10,6 +10,7 @@ off while the odometry report stays within 0.5 %."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -33,8 +34,20 @@ def planned_lap_s(log, mission) -> float:
     return report["laps"][0]["lap_time_planned_s"]
 
 
-@pytest.mark.parametrize("mission", [CIRCLE, EIGHT], ids=["circle", "figure-eight"])
-def test_the_nominal_world_drives_like_the_ideal_plant(mission, tmp_path):
+# examples/figure-eight.yaml flown once round: its two laps share one speed profile, so the first
+# lap alone is the same path at the same speeds in half the time (bench/truth_accuracy.py flies
+# both laps).
+def one_lap(tmp_path) -> Path:
+    text = EIGHT.read_text()
+    assert "duration: 60.0\nlaps: 2" in text
+    path = tmp_path / "figure-eight-lap.yaml"
+    path.write_text(text.replace("duration: 60.0\nlaps: 2", "duration: 30.0\nlaps: 1"))
+    return path
+
+
+@pytest.mark.parametrize("name", ["circle", "figure-eight"])
+def test_the_nominal_world_drives_like_the_ideal_plant(name, tmp_path):
+    mission = CIRCLE if name == "circle" else one_lap(tmp_path)
     ideal = world_file(tmp_path, "ideal", "ideal", mission)
     nominal = world_file(tmp_path, "nominal", "mujoco", mission)
     truth_ideal, log = fly_python(ideal, mission, tmp_path, "i")

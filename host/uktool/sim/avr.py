@@ -285,6 +285,16 @@ def read_uart_log(path: Path) -> list[UartByte]:
     return out
 
 
+def unavailable() -> str | None:
+    """Why the simavr robot cannot run here (a missing tool or an unbuilt firmware), or None."""
+    missing = tools_missing()
+    if missing:
+        return missing
+    if default_firmware() is None:
+        return "firmware ELF not built (make -C firmware uno)"
+    return None
+
+
 def default_firmware() -> Path | None:
     """The real firmware's Uno ELF when it has been built (make -C firmware uno), else None."""
     env = os.environ.get("UKTOOL_AVR_ELF")
