@@ -25,7 +25,7 @@ WORLDS = ROOT / "examples" / "worlds"
 
 # Nominal MuJoCo world against the ideal plant on `mission`: one printed line.
 def nominal_vs_ideal(target: str, mission: Path, tmp: Path) -> str:
-    from uktool.world.flights import fly_world, gate_time_s, path_difference_m, world_file
+    from uktool.trial.flights import fly_world, gate_time_s, path_difference_m, world_file
 
     mj = fly_world(target, world_file(tmp, "m", "mujoco", mission), mission, tmp, "m")
     ideal = fly_world(target, world_file(tmp, "i", "ideal", mission), mission, tmp, "i")
@@ -45,7 +45,7 @@ def nominal_vs_ideal(target: str, mission: Path, tmp: Path) -> str:
 
 # The circle on a world of examples/worlds: the report's true and odometry figures, one line.
 def on_world(target: str, name: str, tmp: Path) -> str:
-    from uktool.world.flights import fly_world, report_numbers
+    from uktool.trial.flights import fly_world, report_numbers
 
     flight = fly_world(target, WORLDS / f"{name}.yaml", CIRCLE, tmp, name)
     numbers = report_numbers(flight, CIRCLE)
@@ -60,7 +60,7 @@ def on_world(target: str, name: str, tmp: Path) -> str:
 # The nominal circle flown until two flights match (simavr: the host's timing can move the tick
 # the run starts in, and that is another run): whether the truth files are identical.
 def repeat(target: str, tmp: Path) -> str:
-    from uktool.world.flights import fly_world
+    from uktool.trial.flights import fly_world
 
     world = WORLDS / "nominal-circle.yaml"
     first = fly_world(target, world, CIRCLE, tmp, "r0")

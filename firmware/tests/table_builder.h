@@ -53,7 +53,7 @@ inline std::vector<uint8_t> build_table(const std::vector<Seg>& left, const std:
                                         uint8_t curve_shift = 0, uint32_t period_us = 10000,
                                         uint16_t counts_per_rev = 1440) {
     const std::vector<uint8_t> l = encode_stream(left), r = encode_stream(right);
-    std::vector<uint8_t> t = {'U', 'K', 'T', 'B', 1, 36, slope_shift, curve_shift};
+    std::vector<uint8_t> t = {'U', 'K', 'T', 'B', 2, 36, slope_shift, curve_shift};
     put_le(t, period_us, 4);
     put_le(t, counts_per_rev, 2);
     put_le(t, 0, 2);

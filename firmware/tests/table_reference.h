@@ -54,7 +54,7 @@ inline bool ref_uvarint(const uint8_t* t, size_t* pos, size_t end, uint64_t* out
 inline bool ref_header_bad(const uint8_t* t) {
     const uint32_t period = ref_le(t, 8, 4);
     if (t[6] > 40 || t[7] > 40 || period < 100 || period > 1000000) return true;
-    if (ref_le(t, 12, 2) == 0 || ref_le(t, 14, 2) != 0) return true;
+    if (ref_le(t, 12, 2) == 0) return true;  // offset 14: right_radius_delta_um, any i16
     for (size_t o = 16; o < 28; o += 4) {
         if (ref_le(t, o, 4) == 0) return true;
     }
@@ -92,7 +92,7 @@ inline TableCheck ref_stream(const uint8_t* t, int wheel) {
 inline TableCheck reference_check(const uint8_t* t, size_t size, bool check_crc = true) {
     if (size < 40) return TABLE_SIZE;
     if (memcmp(t, "UKTB", 4) != 0) return TABLE_MAGIC;
-    if (t[4] != 1 || t[5] != 36) return TABLE_VERSION;
+    if (t[4] != 2 || t[5] != 36) return TABLE_VERSION;
     if (ref_header_bad(t)) return TABLE_HEADER;
     if (40u + ref_le(t, 32, 2) + ref_le(t, 34, 2) != size) return TABLE_SIZE;
     if (check_crc && uk::crc32(t, static_cast<uint16_t>(size - 4)) != ref_le(t, size - 4, 4)) {
@@ -193,7 +193,8 @@ inline std::vector<Case> section8_cases() {
     c.push_back({"magic byte 3", poke(good, 3, 'b'), TABLE_MAGIC});
     c.push_back({"bad magic and version", poke(poke(good, 1, 0), 4, 9), TABLE_MAGIC});
     // version
-    c.push_back({"format_version 2", poke(good, 4, 2), TABLE_VERSION});
+    c.push_back({"format_version 1", poke(good, 4, 1), TABLE_VERSION});
+    c.push_back({"format_version 3", poke(good, 4, 3), TABLE_VERSION});
     c.push_back({"header_bytes 35", poke(good, 5, 35), TABLE_VERSION});
     c.push_back({"bad version and header", poke(poke(good, 5, 37), 6, 41), TABLE_VERSION});
     // header: every field
@@ -213,8 +214,8 @@ inline std::vector<Case> section8_cases() {
         set_le(t, f[0], 0, static_cast<int>(f[1]));
         c.push_back({"a field that must not be 0", fix_crc(t), TABLE_HEADER});
     }
-    c.push_back({"reserved low byte", poke(good, 14, 1), TABLE_HEADER});
-    c.push_back({"reserved high byte", poke(good, 15, 0x80), TABLE_HEADER});
+    c.push_back({"right radius 1 um larger", poke(good, 14, 1), TABLE_OK});
+    c.push_back({"right radius 32.768 mm smaller", poke(poke(good, 14, 0), 15, 0x80), TABLE_OK});
     t = poke(good, 6, 41);
     t.push_back(0);
     c.push_back({"bad header and size", fix_crc(t), TABLE_HEADER});

@@ -184,7 +184,7 @@ TEST(malformed_tables_are_refused_in_order) {
     t[0] = 'X';
     CHECK_EQ(check_of(t, true), TABLE_MAGIC);
     t = good;
-    t[4] = 2;
+    t[4] = 1;  // a version 1 table: the host converts one before it uploads
     CHECK_EQ(check_of(t, true), TABLE_VERSION);
     t = good;
     t[6] = 41;

@@ -114,7 +114,7 @@ tables:
     message: "garbage.ukt: magic: expected b'UKTB', got b'DDDD'"
   wrong_version.ukt:
     exit: 2
-    message: "wrong_version.ukt: version: format 9 with a 36-byte header, expected 1 and 36"
+    message: "wrong_version.ukt: version: format 9 with a 36-byte header, expected 1 or 2 and 36"
   bad_crc.ukt:
     exit: 2
     message: "bad_crc.ukt: crc: CRC32 is 0x2387affd, the table says 0x45359391"

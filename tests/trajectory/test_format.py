@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import struct
 import zlib
+from dataclasses import replace
 from pathlib import Path
 
 import crcmod
@@ -22,6 +23,7 @@ from uktool.trajectory.format import (
     Table,
     TableError,
     TableHeader,
+    decode_device_table,
     decode_table,
     encode_segment,
     encode_table,
@@ -110,10 +112,35 @@ def test_crc_is_the_ieee_crc32_of_everything_before_it():
 def test_header_layout_is_little_endian_at_the_documented_offsets():
     table = make_table([Segment(SLOPE, 300, slope=1)], [Segment(KEEP, 300)], (9, 17))
     data = encode_table(table)
-    assert data[:4] == b"UKTB" and data[4] == 1 and data[5] == 36
+    assert data[:4] == b"UKTB" and data[4] == 2 and data[5] == 36
     assert (data[6], data[7]) == (9, 17)
-    fields = struct.unpack_from("<IHHIIIHHHH", data, 8)
+    fields = struct.unpack_from("<IHhIIIHHHH", data, 8)
     assert fields == (10_000, 1440, 0, 32_500, 200_000, 300, 1, 1, 3, 2)
+    right_smaller = replace(table.header, right_radius_delta_um=-650)
+    data = encode_table(replace(table, header=right_smaller))
+    assert struct.unpack_from("<hI", data, 14) == (-650, 32_500)
+    assert decode_table(data).header.wheel_radius_right_um == 31_850
+
+
+def test_a_version_1_table_reads_with_one_radius_and_the_device_refuses_it():
+    table = make_table([Segment(SLOPE, 10, slope=9)], [Segment(KEEP, 10)])
+    v2 = encode_table(table)
+    v1 = v2[:4] + b"\x01" + v2[5:-4]
+    v1 += struct.pack("<I", zlib.crc32(v1))
+    old = decode_table(v1, "old.ukt")
+    assert old == table and old.header.wheel_radius_right_um == old.header.wheel_radius_um
+    assert encode_table(old) == v2  # what an upload of the old file sends
+    with pytest.raises(TableError) as err:
+        decode_device_table(v1, "old.ukt")
+    assert (err.value.field, str(err.value)) == (
+        "version",
+        "old.ukt: version: format 1, the device takes 2 only",
+    )
+    bad = bytearray(v1)
+    bad[14] = 1  # version 1 has no radius delta: its bytes 14-15 are reserved (0)
+    bad[-4:] = struct.pack("<I", zlib.crc32(bad[:-4]))
+    with pytest.raises(TableError, match="reserved"):
+        decode_table(bytes(bad))
 
 
 @pytest.mark.parametrize("name,doc", [d for d in vector_docs() if "expect_error" in d[1]])
@@ -131,7 +158,7 @@ def test_good_vectors_decode_to_their_fields_and_re_encode(name, doc):
     h = table.header
     for key, value in doc["header"].items():
         got = {
-            "format_version": 1,
+            "format_version": data[4],
             "left_segments": len(table.left),
             "right_segments": len(table.right),
             "left_bytes": len(b"".join(map(encode_segment, table.left))),

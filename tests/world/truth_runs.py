@@ -1,4 +1,4 @@
-"""Missions flown on a world in tests: uktool.world.flights, with the simavr robot skipped where
+"""Missions flown on a world in tests: uktool.trial.flights, with the simavr robot skipped where
 it cannot run (a missing toolchain or a harness built without MuJoCo)."""
 
 from __future__ import annotations
@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from uktool.world import flights
-from uktool.world.flights import (  # noqa: F401  (re-exported for the tests)
+from uktool.trial import flights
+from uktool.trial.flights import (  # noqa: F401  (re-exported for the tests)
     fly,
     gate_time_s,
     path_difference_m,

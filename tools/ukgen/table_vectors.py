@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import struct
 import zlib
+from dataclasses import replace
 from pathlib import Path
 
 from uktool.trajectory.executor import TableExecutor, replay
@@ -42,6 +43,15 @@ def hand_tables() -> dict[str, tuple[str, Table]]:
                 _header(10),
                 (Segment(SLOPE, 1, slope=3 * Q16 + 1234), Segment(SLOPE, 9, slope=0)),
                 (Segment(SLOPE, 1, slope=-2 * Q16 - 77), Segment(SLOPE, 9, slope=0)),
+            ),
+        ),
+        "unequal_radii": (
+            "a calibrated robot: the right wheel 0.65 mm (2 %) larger than the left, so the right "
+            "wheel turns fewer counts for the same travel",
+            Table(
+                replace(_header(10), right_radius_delta_um=650),
+                (Segment(SLOPE, 1, slope=2 * Q16), Segment(SLOPE, 9, slope=0)),
+                (Segment(SLOPE, 1, slope=2 * Q16 - 2570), Segment(SLOPE, 9, slope=0)),
             ),
         ),
         "ramp_through_zero": (
@@ -143,12 +153,13 @@ def table_vector(name: str, description: str, table: Table) -> dict:
         "size_bytes": len(data),
         "crc32": zlib.crc32(data[:-4]),
         "header": {
-            "format_version": 1,
+            "format_version": data[4],
             "slope_shift": h.slope_shift,
             "curve_shift": h.curve_shift,
             "period_us": h.period_us,
             "counts_per_rev": h.counts_per_rev,
             "wheel_radius_um": h.wheel_radius_um,
+            "right_radius_delta_um": h.right_radius_delta_um,
             "track_width_um": h.track_width_um,
             "total_ticks": h.total_ticks,
             "left_segments": len(table.left),
@@ -203,7 +214,7 @@ def bad_tables() -> dict[str, tuple[str, str, bytes]]:
     bad: dict[str, tuple[str, str, bytes]] = {
         "bad_short": ("39 bytes: shorter than a header and a CRC", "size", good[:39]),
         "bad_magic": ("magic UKTA", "magic", b"UKTA" + good[4:]),
-        "bad_version": ("format version 2", "version", good[:4] + b"\x02" + good[5:]),
+        "bad_version": ("format version 3", "version", good[:4] + b"\x03" + good[5:]),
     }
     header[6] = 41
     bad["bad_shift"] = ("slope_shift 41 (> 40)", "header", bytes(header))

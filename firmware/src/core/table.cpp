@@ -1,4 +1,4 @@
-// Trajectory table v1: header fields, varints and the full validation of trajectory.md section 8.
+// Trajectory table v2: header fields, varints and the full validation of trajectory.md section 8.
 #include "table.h"
 
 #include <stddef.h>
@@ -165,7 +165,7 @@ void TableValidator::header_byte(uint16_t offset, uint8_t byte) {
         reinterpret_cast<uint8_t*>(&period_us_)[at - 4u] = byte;
         if (at == 7 && (period_us_ < 100 || period_us_ > 1000000ul)) error_ = TABLE_HEADER;
     } else if (at == 10 || at == 11) {
-        if (byte != 0) error_ = TABLE_HEADER;  // reserved
+        // right_radius_delta_um: any i16 (the device does not use the radii)
     } else {
         if (at < 10) {
             reinterpret_cast<uint8_t*>(&counts_per_rev_)[at - 8u] = byte;

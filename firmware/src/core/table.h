@@ -23,7 +23,7 @@ ByteSource ram_source(const uint8_t* data, uint16_t size);
 
 static const uint16_t TABLE_HEADER_BYTES = 36;
 static const uint16_t TABLE_OVERHEAD_BYTES = 40;  // header + CRC32
-static const uint8_t TABLE_FORMAT_VERSION = 1;
+static const uint8_t TABLE_FORMAT_VERSION = 2;
 static const uint8_t TABLE_MAX_SHIFT = 40;
 
 // Segment kinds (header varint & 3).
@@ -50,8 +50,8 @@ struct TableHeader {
     uint8_t curve_shift;
     uint32_t period_us;
     uint16_t counts_per_rev;
-    uint16_t reserved;
-    uint32_t wheel_radius_um;
+    int16_t right_radius_delta_um;  // right wheel radius - left (informative: odometry is host-side)
+    uint32_t wheel_radius_um;       // the left wheel's
     uint32_t track_width_um;
     uint32_t total_ticks;
     uint16_t segments[2];      // left, right

@@ -253,7 +253,7 @@ def _finite(value: float, source: str, field: str, positive: bool = False) -> fl
 
 
 # A ratio's check: within PLAUSIBLE, else InputError naming it.
-def _plausible(value: float, source: str, field: str) -> float:
+def plausible(value: float, source: str, field: str) -> float:
     low, high = PLAUSIBLE
     if not (low <= value <= high):
         raise InputError(
@@ -343,8 +343,8 @@ def umbmark(
     cw = _cluster(_ends(cw_ends, "cw", side_m, source), "cw", source)
     ccw = _cluster(_ends(ccw_ends, "ccw", side_m, source), "ccw", source)
     alpha_rad, beta_rad = error_angles((cw.x_m, cw.y_m), (ccw.x_m, ccw.y_m), side_m)
-    ed = _plausible(diameter_ratio(beta_rad, side_m, nominal.track_width_m), source, "ed")
-    eb = _plausible(track_ratio(alpha_rad), source, "eb")
+    ed = plausible(diameter_ratio(beta_rad, side_m, nominal.track_width_m), source, "ed")
+    eb = plausible(track_ratio(alpha_rad), source, "eb")
     return Umbmark(
         side_m=side_m,
         cw=cw,
@@ -380,7 +380,7 @@ def scale_from_straight(commanded_m: float, measured_m: float, source: str = "in
             "measured_m",
             f"{measured_m:g} for {commanded_m:g} m: is this in mm rather than m?",
         )
-    return _plausible(es, source, "es")
+    return plausible(es, source, "es")
 
 
 # The simulated cluster centres (x, y of cw, then of ccw) for a true geometry given by Ed, Eb, Es.
@@ -405,7 +405,7 @@ def _jacobian(side_m: float, nominal: Geometry, p: np.ndarray, es: float) -> np.
 
 # Ed and Eb of the exact model fitted to the measured centres, starting from UMBmark's.
 def refine(mark: Umbmark, nominal: Geometry, es: float = 1.0, source: str = "input") -> Refined:
-    es = _plausible(_finite(es, source, "es", positive=True), source, "es")
+    es = plausible(_finite(es, source, "es", positive=True), source, "es")
     measured = np.array([mark.cw.x_m, mark.cw.y_m, mark.ccw.x_m, mark.ccw.y_m])
     p = np.array([mark.ed, mark.eb])
     for iteration in range(1, MAX_ITERATIONS + 1):
@@ -413,8 +413,8 @@ def refine(mark: Umbmark, nominal: Geometry, es: float = 1.0, source: str = "inp
         jacobian = _jacobian(mark.side_m, nominal, p, es)
         step = np.linalg.lstsq(jacobian, -residual, rcond=None)[0]
         p = p + step
-        _plausible(float(p[0]), source, "ed")
-        _plausible(float(p[1]), source, "eb")
+        plausible(float(p[0]), source, "ed")
+        plausible(float(p[1]), source, "eb")
         if float(np.max(np.abs(step))) < STEP_TOLERANCE:
             final = _model_centres(mark.side_m, nominal, p, es) - measured
             rms_m = float(math.sqrt(np.mean(final**2)))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import click
 
@@ -51,7 +52,7 @@ class _TerminalUi:
             self.counting = True
 
 
-@click.command("calibrate")
+@click.group("calibrate", invoke_without_command=True)
 @port_option
 @click.option(
     "--out",
@@ -109,7 +110,9 @@ class _TerminalUi:
     help="Do not ask: assume the wheels turned forward (and no hand turning waits).",
 )
 @click.option("--json", "as_json", is_flag=True, help="Print the profile as one JSON object.")
+@click.pass_context
 def command(
+    ctx: click.Context,
     port: str | None,
     out_path: str | None,
     push: bool,
@@ -125,9 +128,11 @@ def command(
     """Calibrate the robot ON BLOCKS (wheels off the ground): encoder directions, counts per
     revolution, a PWM sweep per wheel and direction, a step response and coast-downs; fit gain,
     dead band, friction and time constant; suggest PI gains. The device's parameters are backed
-    up first and restored afterwards (unless --push), also on errors and Ctrl-C."""
-    from pathlib import Path
+    up first and restored afterwards (unless --push), also on errors and Ctrl-C.
 
+    `uktool calibrate odometry` measures the wheel radii and track on the floor instead."""
+    if ctx.invoked_subcommand is not None:
+        return
     from uktool.calibrate.document import robot_document
     from uktool.calibrate.procedure import Options, calibrate, summary
     from uktool.calibrate.session import CalibrationSession
@@ -167,3 +172,150 @@ def command(
     )
     if as_json:
         click.echo(json.dumps(doc))
+
+
+class _FloorUi:
+    """The person at the floor marks: ready before each run, the end position after it."""
+
+    def __init__(self, assume_yes: bool, quiet: bool):
+        self.assume_yes, self.quiet = assume_yes, quiet
+
+    # Print a line unless --json.
+    def say(self, text: str) -> None:
+        if not self.quiet:
+            click.echo(text)
+
+    # Wait for the robot to be on the start mark (no wait with --yes).
+    def ready(self, name: str, total: int, index: int) -> None:
+        self.say(f"run {index} of {total}: {_describe(name)}")
+        if not self.assume_yes:
+            click.prompt(
+                "  place the robot on the start mark, facing along +x, then press Enter",
+                default="",
+                show_default=False,
+                err=True,
+            )
+
+    # Ask for a run's end position until it parses (the message says what was wrong).
+    def typed_end(self, name: str, parse):
+        from uktool.errors import InputError
+
+        while True:
+            text = click.prompt(
+                f"  {name}: where did the centre of the axle stop? x y in mm "
+                "(x forward from the mark, y to the left; optionally the heading in degrees)",
+                err=True,
+            )
+            try:
+                return parse(text)
+            except InputError as exc:
+                click.echo(f"  {exc}", err=True)
+
+
+# "square, clockwise" and the like for a run name.
+def _describe(name: str) -> str:
+    kind = name.split("-")[0]
+    return {"cw": "square, turning right", "ccw": "square, turning left"}.get(kind, "straight")
+
+
+@command.command("odometry")
+@click.argument("mission_path", metavar="MISSION", type=click.Path(exists=True, dir_okay=False))
+@port_option
+@click.option(
+    "--out",
+    "out_path",
+    type=click.Path(dir_okay=False),
+    required=True,
+    help="The robot file to write the effective radii and track to (updated in place "
+    "when it exists: its other sections are kept).",
+)
+@click.option(
+    "--side",
+    "side_m",
+    type=float,
+    default=1.0,
+    show_default=True,
+    help="Side of the squares, m (0.5..4).",
+)
+@click.option(
+    "--runs", type=int, default=5, show_default=True, help="Squares in each direction (1..20)."
+)
+@click.option(
+    "--straight",
+    "straight_m",
+    type=float,
+    default=1.0,
+    show_default=True,
+    help="Length of the straight run that gives the scale, m.",
+)
+@click.option(
+    "--truth",
+    "truth_path",
+    type=click.Path(dir_okay=False),
+    help="Read each run's end from this truth CSV (what an emulator on a world or the "
+    "overhead camera writes) instead of asking.",
+)
+@click.option(
+    "--measured",
+    "measured_path",
+    type=click.Path(exists=True, dir_okay=False),
+    help="The runs were driven before: read every end from this YAML file (unit, cw, "
+    "ccw, straight) and drive nothing.",
+)
+@click.option(
+    "--tables",
+    "tables_dir",
+    type=click.Path(file_okay=False),
+    help="Also write the runs' tables here (cw.ukt, ccw.ukt, straight.ukt).",
+)
+@click.option(
+    "--logs",
+    "logs_dir",
+    type=click.Path(file_okay=False),
+    help="Write each run's log here (NAME.csv).",
+)
+@click.option(
+    "--yes",
+    "-y",
+    "assume_yes",
+    is_flag=True,
+    help="Do not wait for the robot to be placed before each run.",
+)
+@click.option("--json", "as_json", is_flag=True, help="Print the fit as one JSON object.")
+def odometry(
+    mission_path: str,
+    port: str | None,
+    out_path: str,
+    side_m: float,
+    runs: int,
+    straight_m: float,
+    truth_path: str | None,
+    measured_path: str | None,
+    tables_dir: str | None,
+    logs_dir: str | None,
+    assume_yes: bool,
+    as_json: bool,
+) -> None:
+    """UMBmark on the floor: squares of side L driven clockwise and counter-clockwise, RUNS
+    times each, and a straight, all with the robot's current geometry (the mission's robot).
+    From where each run ended, fit the wheels' effective radii and the effective track, and
+    write them to the robot file that missions include. Nothing is written when the
+    measurements do not hold together."""
+    from uktool.calibrate.procedure_odometry import Request, calibrate_odometry
+
+    ui = _FloorUi(assume_yes, as_json)
+    request = Request(
+        Path(mission_path),
+        port,
+        Path(out_path),
+        side_m,
+        runs,
+        straight_m,
+        Path(truth_path) if truth_path else None,
+        Path(measured_path) if measured_path else None,
+        Path(tables_dir) if tables_dir else None,
+        Path(logs_dir) if logs_dir else None,
+    )
+    result = calibrate_odometry(request, ui)
+    if as_json:
+        click.echo(json.dumps(result))

@@ -147,6 +147,8 @@ def run_header(
         mission_sha256=sha,
         uktool_version=__version__,
         host=platform.node(),
+        wheel_radius_left_m=geometry.wheel_radius_left_m if geometry else 0.0,
+        wheel_radius_right_m=geometry.wheel_radius_right_m if geometry else 0.0,
     )
 
 

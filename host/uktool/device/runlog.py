@@ -61,6 +61,18 @@ class RunHeader:
     uktool_version: str | None = None
     host: str | None = None  # the computer that ran the robot
     outcome: str | None = None  # "completed", "stopped", "fault: ..." once the run has ended
+    # each wheel's effective radius the table was compiled with (0: wheel_radius_m, their mean)
+    wheel_radius_left_m: float = 0.0
+    wheel_radius_right_m: float = 0.0
+
+    def __post_init__(self) -> None:
+        for side in ("left", "right"):
+            if not getattr(self, f"wheel_radius_{side}_m"):
+                object.__setattr__(self, f"wheel_radius_{side}_m", self.wheel_radius_m)
+
+    def radius_m(self, side: str) -> float:
+        """The effective radius of the wheel named "left" or "right", m."""
+        return self.wheel_radius_left_m if side == "left" else self.wheel_radius_right_m
 
 
 @dataclass(frozen=True)
@@ -185,6 +197,8 @@ _HEADER_NUMBERS = (
     ("counts_per_rev", 1, True),
     ("wheel_radius_m", 0, False),
     ("track_width_m", 0, False),
+    ("wheel_radius_left_m", 0, False),
+    ("wheel_radius_right_m", 0, False),
     ("table_crc32", 0, True),
     ("laps", 1, True),
 )

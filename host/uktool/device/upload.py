@@ -35,6 +35,13 @@ class PreparedTable:
     device_params: dict[str, int]  # raw parameter values to set before running
     source_sha256: str | None = None  # of the file's bytes, from the one read that prepared it
     profile: Profile | None = None  # the plan a mission's table was compiled from
+    wheel_radius_left_m: float = 0.0  # each wheel's effective radius (0: wheel_radius_m)
+    wheel_radius_right_m: float = 0.0
+
+    def __post_init__(self) -> None:
+        for side in ("left", "right"):
+            if not getattr(self, f"wheel_radius_{side}_m"):
+                object.__setattr__(self, f"wheel_radius_{side}_m", self.wheel_radius_m)
 
     @property
     def crc32(self) -> int:
@@ -49,19 +56,26 @@ def prepare_table(
     path = Path(path)
     if path.suffix == ".ukt":
         from uktool.trajectory.files import read_table_file
+        from uktool.trajectory.format import FORMAT_VERSION, encode_table
 
         table, data = read_table_file(path)
+        sha = hashlib.sha256(data).hexdigest()
+        if data[4] != FORMAT_VERSION:  # a version 1 file: the same table in today's format
+            data = encode_table(table)
         h = table.header
+        left, right = h.wheel_radius_left_um * 1e-6, h.wheel_radius_right_um * 1e-6
         return PreparedTable(
             data,
             str(path),
             None,
             h.period_us,
             h.counts_per_rev,
-            h.wheel_radius_um * 1e-6,
+            (left + right) / 2,
             h.track_width_um * 1e-6,
             {},
-            hashlib.sha256(data).hexdigest(),
+            sha,
+            wheel_radius_left_m=left,
+            wheel_radius_right_m=right,
         )
     from uktool.mission.load import load_mission
 
@@ -104,6 +118,8 @@ def prepare_mission(
         params,
         m.sha256 or None,
         profile,
+        r.wheel_radius_left_m,
+        r.wheel_radius_right_m,
     )
 
 

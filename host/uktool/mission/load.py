@@ -280,13 +280,31 @@ def _unit(unit: str) -> str:
     return f" {unit}" if unit else ""
 
 
+# The robot's `wheel_radius`: one number for both wheels, or `{left: M, right: M}` (the effective
+# radii a calibration writes; wheel_radius_m is then their mean). Robot keyword arguments.
+def _wheel_radii(sec: _Section) -> dict[str, float]:
+    if not isinstance(sec.data.get("wheel_radius"), dict):
+        return {"wheel_radius_m": sec.micrometres("wheel_radius", 0.0325)}
+    radii = sec.section("wheel_radius")
+    left = radii.micrometres("left", required=True)
+    right = radii.micrometres("right", required=True)
+    radii.finish()
+    if not 0.5 <= right / left <= 2.0:
+        radii.fail("right", f"is {right / left:.3g} times the left radius (allowed 0.5..2)")
+    return {
+        "wheel_radius_m": (left + right) / 2,
+        "wheel_radius_left_m": left,
+        "wheel_radius_right_m": right,
+    }
+
+
 # Read the `robot` section.
 def _robot(sec: _Section) -> Robot:
     model = sec.choice("model", MODELS)
     common: dict[str, Any] = dict(  # the keyword arguments both robot models take
         model=model,
         track_width_m=sec.micrometres("track_width", required=True),
-        wheel_radius_m=sec.micrometres("wheel_radius", 0.0325),
+        **_wheel_radii(sec),
         counts_per_rev=sec.integer(
             "counts_per_rev",
             1440,

@@ -24,8 +24,8 @@ class Robot:
     """The robot: model, geometry, encoder, limits and mass properties."""
 
     model: str
-    track_width_m: float  # wheel spacing; the constraint distance l in the paper model
-    wheel_radius_m: float
+    track_width_m: float  # effective wheel spacing; the constraint distance l in the paper model
+    wheel_radius_m: float  # the wheels' mean effective radius
     counts_per_rev: int
     max_wheel_speed_mps: float
     max_wheel_accel_mps2: float
@@ -35,6 +35,20 @@ class Robot:
     mass_kg: float = 1.0  # diff_drive: whole robot
     inertia_kgm2: float = 0.01  # diff_drive: yaw inertia about the axle midpoint
     wheel_inertia_kgm2: float = 2e-5  # diff_drive: each wheel about its axle
+    # each wheel's effective radius (0: wheel_radius_m); a calibrated robot file sets both
+    wheel_radius_left_m: float = 0.0
+    wheel_radius_right_m: float = 0.0
+
+    def __post_init__(self) -> None:
+        for side in ("left", "right"):
+            if not getattr(self, f"wheel_radius_{side}_m"):
+                object.__setattr__(self, f"wheel_radius_{side}_m", self.wheel_radius_m)
+
+    def radius_m(self, side: str) -> float:
+        """The effective radius of the wheel named "left" or "right", m."""
+        if side not in ("left", "right"):
+            raise ValueError(f"wheel must be 'left' or 'right', got {side!r}")
+        return self.wheel_radius_left_m if side == "left" else self.wheel_radius_right_m
 
 
 @dataclass(frozen=True)

@@ -17,7 +17,7 @@ class WheelProfile:
     """One wheel's motion: surface speed, angular rate, acceleration and (where modelled) torque."""
 
     speed_mps: np.ndarray  # forward surface speed of the wheel's contact point, m/s
-    rate_radps: np.ndarray  # wheel angular rate, rad/s (= speed_mps / wheel_radius_m)
+    rate_radps: np.ndarray  # wheel angular rate, rad/s (= speed_mps / that wheel's radius)
     accel_mps2: np.ndarray  # d(speed_mps)/dt, m/s^2
     torque_nm: np.ndarray | None = None  # drive torque about the axle, N·m, None if not modelled
 
@@ -54,6 +54,19 @@ class Profile:
     lap_time_s: float | None  # time of the first full lap for closed paths, else None
     wheel_paths_m: dict[str, np.ndarray] = field(default_factory=dict)  # "left"/"right" -> (N, 2)
     violations: tuple[Violation, ...] = ()
+    # each wheel's effective radius (0: wheel_radius_m); rate_radps is speed_mps over it
+    wheel_radius_left_m: float = 0.0
+    wheel_radius_right_m: float = 0.0
+
+    def __post_init__(self) -> None:
+        for side in ("left", "right"):
+            if not getattr(self, f"wheel_radius_{side}_m"):
+                object.__setattr__(self, f"wheel_radius_{side}_m", self.wheel_radius_m)
+
+    def radius_m(self, side: str) -> float:
+        """The effective radius of the wheel named "left" or "right", m."""
+        self.wheel(side)
+        return self.wheel_radius_left_m if side == "left" else self.wheel_radius_right_m
 
     @property
     def duration_s(self) -> float:

@@ -216,7 +216,7 @@ def plan(mission: Mission) -> Profile:
         kin = cases.diff_drive_wheels(case, t, q, qd, qdd)
     wheels = {
         side: WheelProfile(
-            kin.speed[side], kin.speed[side] / rb.wheel_radius_m, kin.accel[side], kin.torque[side]
+            kin.speed[side], kin.speed[side] / rb.radius_m(side), kin.accel[side], kin.torque[side]
         )
         for side in ("left", "right")
     }
@@ -239,6 +239,8 @@ def plan(mission: Mission) -> Profile:
         lap_time_s=lap_time(case, pieces),
         wheel_paths_m=kin.paths,
         violations=find_violations(t, wheels, rb),
+        wheel_radius_left_m=rb.wheel_radius_left_m,
+        wheel_radius_right_m=rb.wheel_radius_right_m,
     )
 
 

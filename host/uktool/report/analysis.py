@@ -12,7 +12,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from uktool.device.runlog import RunLog
+from uktool.device.runlog import RunHeader, RunLog
 from uktool.errors import InputError
 from uktool.planning.motion import Profile
 
@@ -95,17 +95,19 @@ def planned_pose(profile: Profile) -> Pose:
     )
 
 
-# Dead-reckon the pose from cumulative wheel counts (exact arcs between samples).
+# Dead-reckon the pose from cumulative wheel counts (exact arcs between samples); metres per
+# count is one for both wheels or (left, right).
 def odometry(
     t_s: np.ndarray,
     left_counts: np.ndarray,
     right_counts: np.ndarray,
-    metres_per_count: float,
+    metres_per_count: float | tuple[float, float],
     track_width_m: float,
     start: tuple[float, float, float],
 ) -> Pose:
-    dl = np.diff(left_counts, prepend=0) * metres_per_count
-    dr = np.diff(right_counts, prepend=0) * metres_per_count
+    per_count = metres_per_count if isinstance(metres_per_count, tuple) else (metres_per_count,) * 2
+    dl = np.diff(left_counts, prepend=0) * per_count[0]
+    dr = np.diff(right_counts, prepend=0) * per_count[1]
     dc = 0.5 * (dl + dr)
     dpsi = (dr - dl) / track_width_m
     psi = start[2] + np.cumsum(dpsi)
@@ -191,10 +193,15 @@ def planned_travel(profile: Profile, side: str, t_s: np.ndarray) -> np.ndarray:
     return np.interp(t_s, profile.t, cum)
 
 
+# Metres of wheel travel per encoder count of one wheel, with the radius the table was built for.
+def metres_per_count(h: RunHeader, side: str) -> float:
+    return 2 * math.pi * h.radius_m(side) / h.counts_per_rev
+
+
 # One wheel's travel and rate errors from its telemetry columns.
 def wheel_report(log: RunLog, profile: Profile, side: str, t_s: np.ndarray) -> WheelReport:
     h = log.header
-    m_per_count = 2 * math.pi * h.wheel_radius_m / h.counts_per_rev
+    m_per_count = metres_per_count(h, side)
     mps_per_q16 = m_per_count / (h.period_us * 1e-6) / 65536.0
     meas = np.asarray(log.columns[f"{side}_meas_counts"], dtype=float) * m_per_count
     planned = float(planned_travel(profile, side, t_s[-1:])[0])
@@ -213,19 +220,24 @@ def wheel_report(log: RunLog, profile: Profile, side: str, t_s: np.ndarray) -> W
 def build_report(log: RunLog, profile: Profile) -> Report:
     h = log.header
     if not (h.wheel_radius_m > 0 and h.track_width_m > 0):  # logged without a mission
-        h = replace(h, wheel_radius_m=profile.wheel_radius_m, track_width_m=profile.track_width_m)
+        h = replace(
+            h,
+            wheel_radius_m=profile.wheel_radius_m,
+            track_width_m=profile.track_width_m,
+            wheel_radius_left_m=profile.wheel_radius_left_m,
+            wheel_radius_right_m=profile.wheel_radius_right_m,
+        )
         log = RunLog(h, log.columns)
     if len(log) == 0:
         raise InputError("run log", "rows", "no telemetry rows to report on")
     t_s = tick_time_s(np.asarray(log.columns["tick"]), h.period_us)
     planned = planned_pose(profile)
     start = (float(planned.x_m[0]), float(planned.y_m[0]), float(planned.heading_rad[0]))
-    m_per_count = 2 * math.pi * h.wheel_radius_m / h.counts_per_rev
     measured = odometry(
         np.concatenate([[0.0], t_s]),
         np.concatenate([[0], log.columns["left_meas_counts"]]),
         np.concatenate([[0], log.columns["right_meas_counts"]]),
-        m_per_count,
+        (metres_per_count(h, "left"), metres_per_count(h, "right")),
         h.track_width_m,
         start,
     )

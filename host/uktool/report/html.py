@@ -133,6 +133,8 @@ def provenance(log: RunLog) -> dict:
         "control_period_us": h.period_us,
         "counts_per_rev": h.counts_per_rev,
         "wheel_radius_m": h.wheel_radius_m,
+        "wheel_radius_left_m": h.wheel_radius_left_m,
+        "wheel_radius_right_m": h.wheel_radius_right_m,
         "track_width_m": h.track_width_m,
     }
 

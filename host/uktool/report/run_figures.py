@@ -67,10 +67,10 @@ def run_time_s(log: RunLog) -> np.ndarray:
     return t
 
 
-# Metres of wheel travel per encoder count, and m/s per Q16.16 count-per-tick.
-def wheel_scales(log: RunLog) -> tuple[float, float]:
+# Metres of one wheel's travel per encoder count, and m/s per Q16.16 count-per-tick.
+def wheel_scales(log: RunLog, side: str) -> tuple[float, float]:
     h = log.header
-    m_per_count = 2 * math.pi * h.wheel_radius_m / h.counts_per_rev
+    m_per_count = 2 * math.pi * h.radius_m(side) / h.counts_per_rev
     return m_per_count, m_per_count / (h.period_us * 1e-6) / 65536.0
 
 
@@ -123,9 +123,9 @@ def _path_plot(plt: Any, laps: list[Report], path: Path, truth: TruthReport | No
 # Planned, reference (table) and measured wheel surface speeds over time, one panel per wheel.
 def _rates_plot(plt: Any, log: RunLog, profile: Profile | None, path: Path) -> Path:
     t = run_time_s(log)
-    _, mps = wheel_scales(log)
     fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
     for ax, (side, color) in zip(axes, WHEEL_COLORS, strict=True):
+        _, mps = wheel_scales(log, side)
         if profile is not None:
             tp, vp = _planned_speed(log, profile, side)
             ax.plot(tp, vp, color="k", lw=2.5, alpha=0.25, label="planned (profile)")
@@ -188,9 +188,9 @@ def _errors_plot(
     plt: Any, log: RunLog, laps: list[Report], path: Path, truth: TruthReport | None
 ) -> Path:
     t = run_time_s(log)
-    m_per_count, mps = wheel_scales(log)
     fig, (ax_v, ax_x, ax_p) = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
     for side, color in WHEEL_COLORS:
+        m_per_count, mps = wheel_scales(log, side)
         col = log.columns
         dv = np.asarray(col[f"{side}_meas_rate_q16"]) - np.asarray(col[f"{side}_ref_rate_q16"])
         dx = np.asarray(col[f"{side}_meas_counts"]) - np.asarray(col[f"{side}_ref_counts"])

@@ -35,7 +35,7 @@ from uktool.sim.drive import Run, duty_of
 from uktool.sim.options import EmuOptions
 from uktool.sim.responder import BadLength, Responder
 from uktool.sim.uart import Line
-from uktool.trajectory.format import TableError, decode_table
+from uktool.trajectory.format import TableError, decode_device_table
 from uktool.trajectory.standstill import MIN_TABLE_BYTES
 from uktool.wire import codec
 from uktool.wire import generated as g
@@ -146,7 +146,7 @@ class SimDevice:
     # At boot the firmware checks a stored table's format and CRC-32 (store.cpp Store::boot).
     def _table_ok(self, table: bytes) -> bool:
         try:
-            decode_table(table, "stored table")
+            decode_device_table(table, "stored table")
         except TableError:
             return False
         return True
@@ -156,7 +156,7 @@ class SimDevice:
         if len(data) < 40:
             return E.TABLE_INVALID
         try:
-            table = decode_table(data, "staged table")
+            table = decode_device_table(data, "staged table")
         except TableError:
             return E.TABLE_INVALID
         if table.header.counts_per_rev != self.params["counts_per_rev"]:
@@ -475,7 +475,7 @@ class SimDevice:
         code = self._table_error(self.stored)
         if code != E.OK:
             return code
-        self.run = Run(decode_table(self.stored, "stored table"))
+        self.run = Run(decode_device_table(self.stored, "stored table"))
         self._advance_plant()
         self.counts_prev = self._counts()
         self.run_tick = 0

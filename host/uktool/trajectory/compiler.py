@@ -15,6 +15,7 @@ from uktool.trajectory.fit import FitSpec, OverBudget, fit_wheel
 from uktool.trajectory.format import (
     MAX_SHIFT,
     MIN_TABLE_BYTES,
+    RADIUS_DELTA_UM,
     Segment,
     Table,
     TableHeader,
@@ -108,8 +109,22 @@ def plan_targets(profile: Profile, period_s: float) -> tuple[int, dict[str, np.n
     return ticks, targets
 
 
+# The right wheel's radius minus the left's in whole µm, as the table header stores it (an i16).
+def radius_delta_um(profile: Profile, source: str) -> int:
+    delta = round(profile.wheel_radius_right_m * 1e6) - round(profile.wheel_radius_left_m * 1e6)
+    low, high = RADIUS_DELTA_UM
+    if not low <= delta <= high:
+        raise InputError(
+            source,
+            "robot.wheel_radius",
+            f"the right radius is {delta / 1000:g} mm from the left: the table holds "
+            f"{low / 1000:g}..{high / 1000:g} mm",
+        )
+    return delta
+
+
 # Refuse a profile the robot cannot follow or the format cannot hold (InputError, nothing written).
-def check_feasible(profile: Profile, scale: Scale, source: str) -> None:
+def check_feasible(profile: Profile, period_s: float, source: str) -> None:
     for v in profile.violations:
         unit = "m/s" if v.quantity == "speed" else "m/s^2"
         raise InputError(
@@ -124,6 +139,7 @@ def check_feasible(profile: Profile, scale: Scale, source: str) -> None:
             k = int(np.flatnonzero(~np.isfinite(speed))[0])
             raise InputError(source, f"{side}.speed", f"not a number at t = {profile.t[k]:.3f} s")
         k = int(np.argmax(np.abs(speed)))
+        scale = Scale(profile.counts_per_rev, profile.radius_m(side), period_s)
         rate = scale.mps_to_counts_per_tick(abs(speed[k]))
         if rate > MAX_RATE_COUNTS_PER_TICK:
             raise InputError(
@@ -137,8 +153,10 @@ def check_feasible(profile: Profile, scale: Scale, source: str) -> None:
 # Compile a profile into a checked table; raises InputError on refusal.
 def compile_profile(profile: Profile, options: CompileOptions) -> CompileResult:
     period_s = options.period_us * 1e-6
-    scale = Scale(profile.counts_per_rev, profile.wheel_radius_m, period_s)
-    check_feasible(profile, scale, options.source)
+    # the larger wheel turns a speed tolerance into the fewest counts: the tighter fit
+    radius = max(profile.radius_m(side) for side in SIDES)
+    scale = Scale(profile.counts_per_rev, radius, period_s)
+    check_feasible(profile, period_s, options.source)
     if not options.tolerance_mps > 0:
         raise InputError(
             options.source, "tolerance", f"must be > 0 mm/s, got {options.tolerance_mps * 1000:g}"
@@ -222,11 +240,12 @@ def _compile_targets(
         header = TableHeader(
             options.period_us,
             profile.counts_per_rev,
-            round(profile.wheel_radius_m * 1e6),
+            round(profile.wheel_radius_left_m * 1e6),
             round(profile.track_width_m * 1e6),
             ticks,
             slope_shift,
             curve_shift,
+            radius_delta_um(profile, options.source),
         )
         try:
             table = _fit_table(header, targets, spec, cap, options.source, _shown(step, k, shifts))

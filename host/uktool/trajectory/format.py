@@ -12,14 +12,16 @@ from dataclasses import dataclass
 from uktool.errors import InputError
 
 MAGIC = b"UKTB"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # what encode_table writes and the firmware takes
+READ_VERSIONS = (1, 2)  # what decode_table reads: version 1 has one radius for both wheels
+RADIUS_DELTA_UM = (-32_768, 32_767)  # the right radius minus the left, an i16 in version 2
 HEADER_BYTES = 36
 CRC_BYTES = 4
 MIN_TABLE_BYTES = HEADER_BYTES + CRC_BYTES
 MAX_SHIFT = 40
 PERIOD_US_RANGE = (100, 1_000_000)
 MAX_TICKS = 2**32 - 1
-_HEADER = struct.Struct("<4sBBBBIHHIIIHHHH")
+_HEADER = struct.Struct("<4sBBBBIHhIIIHHHH")
 assert _HEADER.size == HEADER_BYTES
 
 SLOPE, CURVE, KEEP, SLOPE_CURVE = 0, 1, 2, 3
@@ -33,7 +35,10 @@ class TableError(InputError):
 
 @dataclass(frozen=True)
 class TableHeader:
-    """The fixed 36-byte header, without the stream lengths (derived when encoding)."""
+    """The fixed 36-byte header, without the stream lengths (derived when encoding).
+
+    `wheel_radius_um` is the left wheel's effective radius, and the right wheel's is
+    `wheel_radius_um + right_radius_delta_um` (version 2; version 1 tables have delta 0)."""
 
     period_us: int
     counts_per_rev: int
@@ -42,6 +47,17 @@ class TableHeader:
     total_ticks: int
     slope_shift: int
     curve_shift: int
+    right_radius_delta_um: int = 0
+
+    @property
+    def wheel_radius_left_um(self) -> int:
+        """The left wheel's effective radius, µm."""
+        return self.wheel_radius_um
+
+    @property
+    def wheel_radius_right_um(self) -> int:
+        """The right wheel's effective radius, µm."""
+        return self.wheel_radius_um + self.right_radius_delta_um
 
 
 @dataclass(frozen=True)
@@ -142,7 +158,7 @@ def encode_table(table: Table) -> bytes:
         h.curve_shift,
         h.period_us,
         h.counts_per_rev,
-        0,
+        h.right_radius_delta_um,
         h.wheel_radius_um,
         h.track_width_um,
         h.total_ticks,
@@ -168,7 +184,7 @@ def decode_table(data: bytes, source: str = "table") -> Table:
         curve_shift,
         period_us,
         cpr,
-        reserved,
+        delta_um,
         radius_um,
         track_um,
         total_ticks,
@@ -179,11 +195,11 @@ def decode_table(data: bytes, source: str = "table") -> Table:
     ) = _HEADER.unpack_from(data)
     if magic != MAGIC:
         raise TableError(source, "magic", f"expected b'UKTB', got {magic!r}")
-    if version != FORMAT_VERSION or header_bytes != HEADER_BYTES:
+    if version not in READ_VERSIONS or header_bytes != HEADER_BYTES:
         raise TableError(
             source,
             "version",
-            f"format {version} with a {header_bytes}-byte header, expected 1 and 36",
+            f"format {version} with a {header_bytes}-byte header, expected 1 or 2 and 36",
         )
     _check_header(
         source,
@@ -191,8 +207,9 @@ def decode_table(data: bytes, source: str = "table") -> Table:
         curve_shift,
         period_us,
         cpr,
-        reserved,
+        delta_um if version == 1 else 0,
         radius_um,
+        radius_um + delta_um,
         track_um,
         total_ticks,
         n_left,
@@ -207,12 +224,32 @@ def decode_table(data: bytes, source: str = "table") -> Table:
     crc = zlib.crc32(data[: expected - CRC_BYTES])
     if crc != crc_stored:
         raise TableError(source, "crc", f"CRC32 is 0x{crc:08x}, the table says 0x{crc_stored:08x}")
-    header = TableHeader(period_us, cpr, radius_um, track_um, total_ticks, slope_shift, curve_shift)
+    header = TableHeader(
+        period_us,
+        cpr,
+        radius_um,
+        track_um,
+        total_ticks,
+        slope_shift,
+        curve_shift,
+        delta_um if version == 2 else 0,
+    )
     start = HEADER_BYTES
     left = _decode_stream(source, "left", data[start : start + len_left], n_left, total_ticks)
     start += len_left
     right = _decode_stream(source, "right", data[start : start + len_right], n_right, total_ticks)
     return Table(header, left, right)
+
+
+# Decode a table as the device checks it: only this format version (the firmware refuses a
+# version 1 table; the host converts one before an upload).
+def decode_device_table(data: bytes, source: str = "table") -> Table:
+    data = bytes(data)
+    if len(data) >= MIN_TABLE_BYTES and data[:4] == MAGIC and data[4] != FORMAT_VERSION:
+        raise TableError(
+            source, "version", f"format {data[4]}, the device takes {FORMAT_VERSION} only"
+        )
+    return decode_table(data, source)
 
 
 # Range checks of the header fields (trajectory.md §2), raising the `header` error.
@@ -224,6 +261,7 @@ def _check_header(
     cpr: int,
     reserved: int,
     radius_um: int,
+    right_radius_um: int,
     track_um: int,
     total_ticks: int,
     n_left: int,
@@ -242,6 +280,11 @@ def _check_header(
         ("counts_per_rev", cpr >= 1, "0"),
         ("reserved", reserved == 0, f"{reserved}, must be 0"),
         ("wheel_radius_um", radius_um >= 1, "0"),
+        (
+            "right_radius_delta_um",
+            right_radius_um >= 1,
+            f"{right_radius_um - radius_um}: the right radius is not > 0",
+        ),
         ("track_width_um", track_um >= 1, "0"),
         ("total_ticks", total_ticks >= 1, "0"),
         ("left_segments", n_left >= 1, "0"),

@@ -24,10 +24,11 @@ def table_fields(table: Table, data: bytes) -> dict:
         "crc32": zlib.crc32(data[:-4]),
         "crc32_hex": f"0x{zlib.crc32(data[:-4]):08x}",
         "header": {
-            "format_version": 1,
+            "format_version": data[4],
             "period_us": h.period_us,
             "counts_per_rev": h.counts_per_rev,
             "wheel_radius_um": h.wheel_radius_um,
+            "right_radius_delta_um": h.right_radius_delta_um,
             "track_width_um": h.track_width_um,
             "total_ticks": h.total_ticks,
             "slope_shift": h.slope_shift,
@@ -57,14 +58,15 @@ def compile_summary(result: CompileResult, tolerance_mps: float) -> dict:
 def inspect_summary(table: Table, data: bytes) -> dict:
     out = table_fields(table, data)
     h = table.header
-    counts_to_m = 2 * math.pi * h.wheel_radius_um * 1e-6 / h.counts_per_rev
-    per_tick_to_mps = counts_to_m / (h.period_us * 1e-6)
     run = replay(table)
     out["crc_ok"] = True
     out["max_rate_error_mmps"] = None  # no plan to compare with
     out["travel_error_counts"] = {"left": None, "right": None}
     out["wheels"] = {}
     for side in ("left", "right"):
+        radius_um = h.wheel_radius_left_um if side == "left" else h.wheel_radius_right_um
+        counts_to_m = 2 * math.pi * radius_um * 1e-6 / h.counts_per_rev
+        per_tick_to_mps = counts_to_m / (h.period_us * 1e-6)
         rates = run[side]["rate_q16"]
         out["wheels"][side] = {
             "travel_counts": run[side]["position_q16"][-1] / 65536,
@@ -78,6 +80,14 @@ def inspect_summary(table: Table, data: bytes) -> dict:
     return out
 
 
+# "wheel radius 32.5 mm", or "wheel radii left 32.4, right 32.6 mm" when they differ.
+def _radii_text(h: dict) -> str:
+    left, delta = h["wheel_radius_um"], h.get("right_radius_delta_um", 0)
+    if not delta:
+        return f"wheel radius {left / 1000:g} mm"
+    return f"wheel radii left {left / 1000:g}, right {(left + delta) / 1000:g} mm"
+
+
 # Human-readable lines of a summary (compile or inspect).
 def format_summary(s: dict) -> str:
     h = s["header"]
@@ -85,7 +95,7 @@ def format_summary(s: dict) -> str:
         f"{s['size_bytes']} bytes, {s['segments']} segments (left {s['segments_per_wheel']['left']}"
         f", right {s['segments_per_wheel']['right']}), crc32 {s['crc32_hex']}",
         f"{s['duration_s']:.3f} s = {s['total_ticks']} ticks of {h['period_us']} us, "
-        f"{h['counts_per_rev']} counts/rev, wheel radius {h['wheel_radius_um'] / 1000:g} mm, "
+        f"{h['counts_per_rev']} counts/rev, {_radii_text(h)}, "
         f"track {h['track_width_um'] / 1000:g} mm",
         f"raw 100 Hz table of two 32-bit rates: {s['raw_100hz_equivalent_bytes']} bytes "
         f"({s['raw_100hz_equivalent_bytes'] / s['size_bytes']:.0f}x larger)",
