@@ -91,7 +91,7 @@ def _drive(req: Request, runs: Any, plan: Plan, ui: FloorUi) -> dict[str, End]:
     from uktool.device.session import Device
 
     names = plan.names()
-    seen = _truth_runs(req.truth_path) if req.truth_path else 0
+    seen = 0  # runs in the truth file, counted once the device (an emulator: the writer) is open
 
     def ready(name: str) -> None:
         ui.ready(name, len(names), names.index(name) + 1)
@@ -108,6 +108,7 @@ def _drive(req: Request, runs: Any, plan: Plan, ui: FloorUi) -> dict[str, End]:
     if req.logs_dir:
         req.logs_dir.mkdir(parents=True, exist_ok=True)
     with Device.open(req.port) as dev:
+        seen = _truth_runs(req.truth_path) if req.truth_path else 0
         ends = drive(dev, runs, ready, measure, req.logs_dir)
     if req.truth_path is None:
         check_units(ends, "input")

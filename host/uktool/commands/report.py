@@ -130,6 +130,8 @@ def format_report(r: dict) -> str:
         f"path error: max {1000 * r['path_error_max_m']:.1f} mm, "
         f"rms {1000 * r['path_error_rms_m']:.1f} mm"
     )
+    if "provenance" in r:
+        lines.append(_geometry_line(r["provenance"]))
     for lap in r.get("laps", [])[1:]:
         lines.append(
             f"lap {lap['lap']}: {sec(lap['lap_time_s'])} "
@@ -153,3 +155,13 @@ def format_report(r: dict) -> str:
         f"  odometry drift: max {1000 * t['odometry_drift_max_m']:.1f} mm",
     ]
     return "\n".join(lines)
+
+
+# "geometry: wheel radius 32.5 mm, track 200 mm (the table's)": what the odometry used.
+def _geometry_line(p: dict) -> str:
+    left, right = p.get("wheel_radius_left_m"), p.get("wheel_radius_right_m")
+    if left is None or right is None or left == right:
+        radius = f"wheel radius {1000 * p['wheel_radius_m']:.3f} mm"
+    else:
+        radius = f"wheel radii left {1000 * left:.3f}, right {1000 * right:.3f} mm"
+    return f"geometry: {radius}, track {1000 * p['track_width_m']:.2f} mm (the table's)"

@@ -1,11 +1,11 @@
 """Odometry calibration trials: a robot whose true geometry is off, calibrated from the truth of
 its UMBmark runs, then flown round the circle and the figure-eight before and after.
 
-The robot is examples/diff-circle.yaml's (its geometry in a robot file both missions include, so
-the figure-eight flies the same robot: examples/figure-eight.yaml with that robot's radius and
-track). The circle is the rigid diff-drive one: the paper model's circle (examples/circle.yaml)
-fixes its initial state in the mission (r2 = R - l), which a calibrated track no longer meets. A case scales the true left and right radii and the track and sets the motor gains; the
-world files put that true robot under the emulator.
+The robot is examples/circle.yaml's, the paper's (its geometry in a robot file both missions
+include, so the figure-eight flies the same robot: examples/figure-eight.yaml with that robot's
+radius and track).
+A case scales the true left and right radii and the track and sets the motor gains; the world
+files put that true robot under the emulator.
 """
 
 from __future__ import annotations
@@ -59,7 +59,7 @@ class Missions:
 # Write the robot file with the nominal geometry and the two missions including it into `workdir`.
 def write_missions(workdir: Path) -> Missions:
     examples = SOURCE_ROOT / "examples"
-    circle_text = (examples / "diff-circle.yaml").read_text()
+    circle_text = (examples / "circle.yaml").read_text()
     nominal = {k: float(_robot_value(circle_text, k)) for k in ROBOT_KEYS_MOVED}
     robot = workdir / "robot.yaml"
     robot.write_text(
@@ -68,10 +68,11 @@ def write_missions(workdir: Path) -> Missions:
         f"  track_width: {nominal['track_width']}\n"
         f"  counts_per_rev: {int(nominal['counts_per_rev'])}\n"
     )
+    eight_text = (examples / "figure-eight.yaml").read_text()
     circle = workdir / "circle.yaml"
     circle.write_text(_including(circle_text, robot.name))
     eight = workdir / "figure-eight.yaml"
-    eight.write_text(_including((examples / "figure-eight.yaml").read_text(), robot.name))
+    eight.write_text(_including(eight_text, robot.name))
     return Missions(robot, circle, eight, nominal)
 
 

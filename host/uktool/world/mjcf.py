@@ -70,7 +70,10 @@ def _chassis_inertia(w: World) -> tuple[float, float, float]:
             "yaw_inertia",
             f"too small for the wheels and the centre-of-mass offset, got {w.yaw_inertia_kgm2}",
         )
-    return (izz / 2, izz / 2, izz)
+    # a flat chassis: roll and pitch inertia half the yaw's each, a hair more so that the
+    # printed values keep MuJoCo's A + B >= C after rounding to 12 digits
+    flat = izz * (0.5 + 1e-9)
+    return (flat, flat, izz)
 
 
 # Caster balls: the world's, plus a raised anti-tip ball on the other side if all are on one.

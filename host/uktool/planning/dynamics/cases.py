@@ -85,21 +85,39 @@ class Case:
         return mass, force, a_mat, flat[:, mod.N * mod.P :], u
 
 
+SPACING_FIX_SHARE = 0.05  # a calibrated track within 5 % of the one the state was written for
+
+
 # The paper model: q = [r1, θ1, r2, θ2] about the circle's centre.
 def paper_case(module: Any, mission: Any) -> Case:  # a generated module, a paper Mission
     rb, st, sv = mission.robot, mission.initial_state, mission.solver
     params = (*rb.masses_kg, *rb.inertias_kgm2, mission.path.radius_m, rb.track_width_m)
+    q = spaced_initial_q(list(st.q), rb.track_width_m)
     return Case(
         "paper",
         module,
         params,
-        np.array(st.q + st.qd),
+        np.array(q + list(st.qd)),
         sv.baumgarte_zeta,
         sv.baumgarte_omega_radps,
         sv.pinv_rcond,
         lap_index=1,
         lap_span=math.copysign(2 * math.pi, st.qd[1]),
     )
+
+
+# The paper model's initial q with r2 moved onto the spacing constraint |p1 - p2| = l when it is
+# off by at most SPACING_FIX_SHARE of l: a mission written for the nominal track stays valid for
+# a calibrated one (the effective track of a robot file). Farther off, q is the mission's as given.
+def spaced_initial_q(q: list[float], track_m: float) -> list[float]:
+    r1, t1, r2, t2 = q
+    dt = t1 - t2
+    gap = math.sqrt(max(r1 * r1 + r2 * r2 - 2 * r1 * r2 * math.cos(dt), 0.0))
+    inside = track_m * track_m - (r1 * math.sin(dt)) ** 2
+    if abs(gap - track_m) > SPACING_FIX_SHARE * track_m or inside < 0:
+        return q
+    roots = (r1 * math.cos(dt) - math.sqrt(inside), r1 * math.cos(dt) + math.sqrt(inside))
+    return [r1, t1, min(roots, key=lambda r: abs(r - r2)), t2]
 
 
 # The diff_drive model on a path: starts on the path, heading along it, at the law's speed.
