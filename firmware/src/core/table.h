@@ -50,7 +50,7 @@ struct TableHeader {
     uint8_t curve_shift;
     uint32_t period_us;
     uint16_t counts_per_rev;
-    int16_t right_radius_delta_um;  // right wheel radius - left (informative: odometry is host-side)
+    int16_t right_radius_delta_um;  // right radius - left (odometry is the host's, not used here)
     uint32_t wheel_radius_um;       // the left wheel's
     uint32_t track_width_um;
     uint32_t total_ticks;
