@@ -30,6 +30,10 @@ from uktool.report.analysis import (
 from uktool.world.truth import TruthRow, runs
 
 MEASURED_BY = "truth"  # the figures of a TruthReport: the chassis' true pose, not the encoders
+# A measured (camera) truth file has a row per frame: the pose at a logged tick is interpolated
+# between the frames around it when they are at most this far apart; a tick in a longer gap (the
+# marker unseen) is left out of every figure, never guessed.
+MAX_FRAME_GAP_S = 0.2
 # A lap ends at the first forward crossing of the start gate after the true pose has covered this
 # share of the planned lap's arc length (a figure-eight passes its start point half-way round).
 LAP_ARC_SHARE = 0.75
@@ -120,6 +124,36 @@ def covering_rows(
     return [r for r in run_rows if r.tick <= last]
 
 
+# A measured file's rows resampled at the lap's logged ticks (linear in time, heading unwrapped);
+# ticks in a gap longer than MAX_FRAME_GAP_S, or outside the frames, have no row.
+def resampled_rows(
+    run_rows: list[TruthRow], lap_ticks: np.ndarray, period_us: int, run: int, lap: int, source: str
+) -> list[TruthRow]:
+    if len(run_rows) < 2:
+        raise InputError(source, f"run {run}", "fewer than two frames with the robot seen")
+    t = np.array([r.t_s for r in run_rows])
+    if np.any(np.diff(t) <= 0):
+        raise InputError(source, f"run {run} t_s", "frames are not in time order")
+    x, y = np.array([r.x_m for r in run_rows]), np.array([r.y_m for r in run_rows])
+    heading = np.unwrap(np.array([r.heading_rad for r in run_rows]))
+    ticks = np.unique(np.asarray(lap_ticks, dtype=int))
+    t_ticks = ticks * period_us * 1e-6
+    after = np.searchsorted(t, t_ticks)  # the frame at or after each tick's instant
+    inside = (after > 0) & (after < len(t))
+    at = np.clip(after, 1, len(t) - 1)
+    gap_ok = (t[at] - t[at - 1]) <= MAX_FRAME_GAP_S
+    exact = (after < len(t)) & (t[np.minimum(after, len(t) - 1)] == t_ticks)
+    keep = (inside & gap_ok) | exact
+    if not np.any(keep):
+        raise InputError(source, f"run {run}", f"no frame covers the run log's lap {lap}")
+    q = np.array([r.quality_px or 0.0 for r in run_rows])
+    out = []
+    for k, tk in zip(ticks[keep], t_ticks[keep], strict=True):
+        xi, yi, hi, qi = (float(np.interp(tk, t, v)) for v in (x, y, heading, q))
+        out.append(TruthRow(run, int(k), float(tk), xi, yi, hi, math.nan, math.nan, qi))
+    return out
+
+
 # Truth rows as a pose track in the plan's frame (composed with the planned start pose), timed
 # on the report's clock.
 def true_pose(rows: list[TruthRow], start: tuple[float, float, float], period_us: int) -> Pose:
@@ -159,9 +193,11 @@ def odometry_drift_m(
     odometry: Pose, lap_ticks: np.ndarray, true: Pose, true_ticks: np.ndarray
 ) -> np.ndarray:
     index = {int(k): i for i, k in enumerate(true_ticks)}
-    at = np.array([index[int(k)] for k in lap_ticks])
-    # odometry[0] is the start pose; odometry[i + 1] is the pose after log row i
-    return np.hypot(odometry.x_m[1:] - true.x_m[at], odometry.y_m[1:] - true.y_m[at])
+    rows = np.array([i for i, k in enumerate(lap_ticks) if int(k) in index], dtype=int)
+    at = np.array([index[int(lap_ticks[i])] for i in rows], dtype=int)
+    # odometry[0] is the start pose; odometry[i + 1] is the pose after log row i (a measured
+    # file's gaps leave their ticks out)
+    return np.hypot(odometry.x_m[rows + 1] - true.x_m[at], odometry.y_m[rows + 1] - true.y_m[at])
 
 
 # Compare one lap (its log rows and its odometry report) with one run of the truth file.
@@ -170,7 +206,11 @@ def build_truth_report(
 ) -> TruthReport:
     run, run_rows = select_run(truth.rows, truth.run, truth.source)
     lap_ticks = np.asarray(lap_log.columns["tick"], dtype=int)
-    rows = covering_rows(run_rows, lap_ticks, run, lap, truth.source)
+    if run_rows and run_rows[0].measured:
+        period = lap_log.header.period_us
+        rows = resampled_rows(run_rows, lap_ticks, period, run, lap, truth.source)
+    else:
+        rows = covering_rows(run_rows, lap_ticks, run, lap, truth.source)
     planned = lap_report.planned
     start = (float(planned.x_m[0]), float(planned.y_m[0]), float(planned.heading_rad[0]))
     true = true_pose(rows, start, lap_log.header.period_us)

@@ -26,6 +26,11 @@ from typing import IO
 from uktool.errors import InputError
 
 COLUMNS = ("run", "tick", "t_s", "x_m", "y_m", "heading_rad", "slip_left_mps", "slip_right_mps")
+# A measured truth file (uktool track: an overhead camera) has one row per video frame, not per
+# tick: `tick` is the control tick nearest the frame's instant, `t_s` that instant since RUN, the
+# slips are unknown (empty), and a last column gives the frame's quality (the marker's
+# reprojection error, pixels). Frames without the robot are absent: gaps, never guesses.
+MEASURED_COLUMNS = (*COLUMNS, "quality_px")
 
 
 @dataclass(frozen=True)
@@ -40,6 +45,12 @@ class TruthRow:
     heading_rad: float
     slip_left_mps: float
     slip_right_mps: float
+    quality_px: float | None = None  # measured files only (MEASURED_COLUMNS); slips then NaN
+
+    @property
+    def measured(self) -> bool:
+        """True for a row of a measured (camera) file: one per frame, not per tick."""
+        return self.quality_px is not None
 
 
 @dataclass(frozen=True)
@@ -67,8 +78,27 @@ class TruthWriter:
 
     # One row, numbers with enough digits for micrometres and microradians.
     def write(self, row: TruthRow) -> None:
-        r = astuple(row)
+        r = astuple(row)[: len(COLUMNS)]
         self._w.writerow([r[0], r[1], f"{r[2]:.3f}"] + [f"{v:.7f}" for v in r[3:]])
+
+    # Push what was written to the file (the end of a run).
+    def flush(self) -> None:
+        self._f.flush()
+
+
+class MeasuredTruthWriter:
+    """Writes a measured truth file (MEASURED_COLUMNS): a row per frame that saw the robot."""
+
+    def __init__(self, f: IO[str]) -> None:
+        self._f = f
+        self._w = csv.writer(f, lineterminator="\n")
+        self._w.writerow(MEASURED_COLUMNS)
+
+    # One frame's row (slips empty: a camera does not see them).
+    def write(self, row: TruthRow) -> None:
+        r = astuple(row)
+        pose = [f"{v:.7f}" for v in r[3:6]]
+        self._w.writerow([r[0], r[1], f"{r[2]:.4f}", *pose, "", "", f"{row.quality_px:.3f}"])
 
     # Push what was written to the file (the end of a run).
     def flush(self) -> None:
@@ -83,16 +113,21 @@ def read_truth(path: Path) -> list[TruthRow]:
     except OSError as exc:
         raise InputError(src, "file", f"cannot read ({exc.strerror})") from None
     rows = list(csv.reader(text.splitlines()))
-    if not rows or tuple(rows[0]) != COLUMNS:
+    if not rows or tuple(rows[0]) not in (COLUMNS, MEASURED_COLUMNS):
         got = ",".join(rows[0]) if rows else "an empty file"
         raise InputError(src, "header", f"must be {','.join(COLUMNS)}, got {got}")
+    columns = tuple(rows[0])
+    measured = columns == MEASURED_COLUMNS
     out: list[TruthRow] = []
     kinds = [f.type for f in fields(TruthRow)]
     for i, raw in enumerate(rows[1:], start=2):
-        if len(raw) != len(COLUMNS):
-            raise InputError(src, f"line {i}", f"needs {len(COLUMNS)} fields, got {len(raw)}")
+        if len(raw) != len(columns):
+            raise InputError(src, f"line {i}", f"needs {len(columns)} fields, got {len(raw)}")
         values: list[int | float] = []
-        for name, kind, text_value in zip(COLUMNS, kinds, raw, strict=True):
+        for name, kind, text_value in zip(columns, kinds, raw, strict=True):
+            if measured and name.startswith("slip") and text_value == "":
+                values.append(math.nan)  # a camera does not see slip
+                continue
             try:
                 value: int | float = int(text_value) if kind == "int" else float(text_value)
             except ValueError:
