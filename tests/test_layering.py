@@ -48,6 +48,13 @@ ALLOWED: dict[str, tuple[str, ...]] = {
         "uktool.world",
     ),
     "uktool.world": ("uktool.errors", "uktool.mission"),
+    "uktool.track": (
+        "uktool",
+        "uktool.errors",
+        "uktool.progress",
+        "uktool.mission.source",
+        "uktool.world.truth",
+    ),
     "uktool.report": (
         "uktool.errors",
         "uktool.wire",
@@ -76,6 +83,7 @@ ALLOWED: dict[str, tuple[str, ...]] = {
         "uktool.world",
         "uktool.report",
         "uktool.calibrate",
+        "uktool.track",
     ),
     "uktool.commands": (ANY,),  # the top of the graph
     "uktool.cli": ("uktool", "uktool.errors", "uktool.progress", "uktool.commands"),
@@ -86,7 +94,8 @@ EXTERNAL: dict[str, tuple[str, ...]] = {
     "click": ("uktool.commands", "uktool.cli"),
     "sympy": (),  # derivation lives in tools/ukgen; plans run from the generated modules
     "serial": ("uktool.device", "uktool.sim"),
-    "matplotlib": ("uktool.report",),
+    "matplotlib": ("uktool.report", "uktool.track.sheets"),
+    "cv2": ("uktool.track", "uktool.commands"),  # the tracker's (commands: is it installed?)
     "mujoco": ("uktool.world.physics",),  # the truth world's physics, imported on demand
 }
 

@@ -3,11 +3,11 @@ measured truth file (uktool.world.truth, MEASURED_COLUMNS) in the run's frame.
 
 Time: a frame's instant is its index over the video's frame rate. The run starts when the status
 LED (D13, lit while a table runs) comes on in its region of the image (`led` in the floor file);
-without one, when the robot starts to move: the distance from its rest pose, which grows as
-a t^2 / 2 from rest under the table's first ramp, is fitted between 3 and 40 mm and extrapolated
-to zero. The truth rows are the frames from that instant on where the robot was seen, in the
-frame of its pose at that instant (the run's start pose, the planned path's frame), with the tick
-nearest each frame's instant.
+without one, when the robot starts to move: its distance from the rest pose, v0 t + a t^2 / 2
+from the start, is fitted (a parabola) between 3 and 40 mm and extrapolated to zero. The truth
+rows are the frames from that instant on where the robot was seen, in the frame of its pose at
+that instant (the run's start pose, the planned path's frame), with the tick nearest each
+frame's instant.
 """
 
 from __future__ import annotations
@@ -138,12 +138,15 @@ def motion_onset(poses: list[FramePose], source: str) -> Sync:
     start = end
     while start > 0 and d[start - 1] > low:
         start -= 1
-    if end - start < 2:
+    if end - start < 3:
         k = int(np.nonzero(d > low)[0][0])
         return Sync("motion", float(t[k]), seen[k].frame)
-    # sqrt(d) is linear in t under constant acceleration: its zero is the start
-    slope, icpt = np.polyfit(t[start:end], np.sqrt(d[start:end]), 1)
-    onset = float(-icpt / slope) if slope > 0 else float(t[start])
+    # from rest, d = v0 (t - t0) + a (t - t0)^2 / 2 (v0 = 0 after a ramp from rest, > 0 for a
+    # table that starts at speed): the fitted parabola's root before the window is the start
+    c2, c1, c0 = np.polyfit(t[start : end + 1], d[start : end + 1], 2)
+    roots = [float(r.real) for r in np.roots([c2, c1, c0]) if abs(r.imag) < 1e-9]
+    before = [r for r in roots if r <= t[start]]
+    onset = max(before) if before else float(t[start])
     frame = next((p.frame for p in poses if p.t_s >= onset), poses[-1].frame)
     return Sync("motion", onset, frame)
 

@@ -60,7 +60,7 @@ def track(req: TrackRequest) -> list[str]:
         f"tracked {len(tracked.poses)} frames of {tracked.size_px[0]}x{tracked.size_px[1]} at "
         f"{tracked.fps:g} fps: the robot in {seen}, {gap_text(tracked.poses)}",
         sync.describe(),
-        f"camera: {camera_path if camera_path else 'estimated from the floor markers (no camera file)'}",
+        f"camera: {camera_path or 'estimated from the floor markers (no camera file)'}",
         f"wrote {req.out} ({len(rows)} rows from the run's start)",
     ]
 

@@ -119,7 +119,7 @@ def read_truth(path: Path) -> list[TruthRow]:
     columns = tuple(rows[0])
     measured = columns == MEASURED_COLUMNS
     out: list[TruthRow] = []
-    kinds = [f.type for f in fields(TruthRow)]
+    kinds = [f.type for f in fields(TruthRow)][: len(columns)]
     for i, raw in enumerate(rows[1:], start=2):
         if len(raw) != len(columns):
             raise InputError(src, f"line {i}", f"needs {len(columns)} fields, got {len(raw)}")
