@@ -43,7 +43,9 @@ def track(clip: synth.Clip, floor, camera, full_every: int):
             continue
         dh = math.degrees(math.remainder(p.heading_rad - h, 2 * math.pi))
         dp = 1e3 * math.hypot(p.x_m - x, p.y_m - y)
-        truth_px = synth.project(camera, PLACEMENT, synth.robot_marker_corners_m(floor.robot, (x, y, h)))
+        truth_px = synth.project(
+            camera, PLACEMENT, synth.robot_marker_corners_m(floor.robot, (x, y, h))
+        )
         found = tracker._last_robot_px
         out.append((dh, dp, found - truth_px if found is not None else None))
     return out
@@ -82,8 +84,16 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for name, camera, effects in cases:
             clip = synth.render_clip(
-                Path(tmp) / f"{name}.{ext}", floor, camera, PLACEMENT, circle, args.seconds,
-                30.0, effects=effects, seed=1, fourcc=args.fourcc,
+                Path(tmp) / f"{name}.{ext}",
+                floor,
+                camera,
+                PLACEMENT,
+                circle,
+                args.seconds,
+                30.0,
+                effects=effects,
+                seed=1,
+                fourcc=args.fourcc,
             )
             summary(name, track(clip, floor, camera, args.full_every))
         if args.static:
@@ -91,8 +101,15 @@ def main() -> None:
             for deg in range(0, 360, 30):
                 pose = (1.0, 0.9, math.radians(deg))
                 clip = synth.render_clip(
-                    Path(tmp) / f"static{deg}.{ext}", floor, camera, PLACEMENT,
-                    lambda _t, p=pose: p, 0.2, 30.0, effects=clean, fourcc=args.fourcc,
+                    Path(tmp) / f"static{deg}.{ext}",
+                    floor,
+                    camera,
+                    PLACEMENT,
+                    lambda _t, p=pose: p,
+                    0.2,
+                    30.0,
+                    effects=clean,
+                    fourcc=args.fourcc,
                 )
                 summary(f"static {deg:3d}", track(clip, floor, camera, args.full_every))
 

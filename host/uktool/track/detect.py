@@ -1,10 +1,9 @@
 """ArUco detection, the floor's plane as the camera sees it, and the robot's pose in each frame.
 
 Per frame, `Tracker.observe`:
-1. detects the markers (cv2.aruco.ArucoDetector, CORNER_REFINE_SUBPIX over 0.7 of a cell). On
-   the test scenes CORNER_REFINE_APRILTAG's corners are a little better (robot heading within
-   0.27 degrees instead of 0.4, position the same to 0.1 mm) but it takes ~420 ms a 720p frame
-   against ~5 ms, far from 30 fps;
+1. detects the markers (cv2.aruco.ArucoDetector, CORNER_REFINE_SUBPIX over half a cell, see
+   `detector_parameters`). CORNER_REFINE_APRILTAG's corners can be a little better but it takes
+   ~420 ms a 720p frame against ~5 ms, far from 30 fps;
 2. when at least MIN_FLOOR_MARKERS floor markers are seen, re-estimates the camera's pose from
    their corners (solvePnP IPPE, refined by solvePnPRefineLM). Each floor marker's corners are
    averaged over frames (exponentially, SMOOTHING) so the view does not jitter; a marker whose
@@ -318,14 +317,19 @@ def check_camera(camera: Camera, image_size: tuple[int, int], source: str) -> No
         raise TrackError(source, "camera", "focal lengths must be > 0")
 
 
-# ArUco detector parameters: sub-pixel corner refinement over a window of 0.7 of a marker's
-# cell (at most 5 px each side): OpenCV's default of 0.3 of a cell, 1-2 px on a 30 px robot
-# marker, left heading errors of 1.5 degrees on the test scenes, 0.7 brings them under 0.5.
+# ArUco detector parameters: sub-pixel corner refinement over a window reaching half a marker's
+# cell (at most 5 px) each side of the corner. The window must stay inside the cell around the
+# corner: one cell out are the quiet zone's outer edge (a marker printed with a one-cell white
+# border on a dark robot lid) and the first data bits, whose edges pull the corner towards them.
+# With 0.7 of a cell, a 0.08 m robot marker 2.7 m away (cells ~4.5 px) had corners ~2 px off and
+# headings up to 6 degrees off, worse with a larger marker (a wider window); with 0.5 the
+# corners are within ~0.25 px rms and the heading within 0.8 degrees. 0.3 (OpenCV's default)
+# rounds to a 1 px window on such small cells, too little to refine.
 def detector_parameters() -> cv2.aruco.DetectorParameters:
     params = cv2.aruco.DetectorParameters()
     params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
     params.cornerRefinementWinSize = 5
-    params.relativeCornerRefinmentWinSize = 0.7
+    params.relativeCornerRefinmentWinSize = 0.5
     params.cornerRefinementMaxIterations = 50
     params.cornerRefinementMinAccuracy = 0.01
     return params
