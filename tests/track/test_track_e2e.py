@@ -9,7 +9,9 @@ frame, occluded frames reported as gaps; bad input gets one line and writes noth
 
 from __future__ import annotations
 
+import json
 import math
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -140,12 +142,11 @@ def test_bad_input_gets_one_line_and_writes_nothing(run, tmp_path):
 
 
 def test_markers_print_at_their_true_size(tmp_path):
-    code, out, err = uktool("markers", "-o", str(tmp_path / "markers.pdf"), "--charuco")
+    code, _out, err = uktool("markers", "-o", str(tmp_path / "markers.pdf"), "--charuco")
     assert code == 0, err
     pdf = (tmp_path / "markers.pdf").read_bytes()
-    assert (
-        pdf.startswith(b"%PDF") and pdf.count(b"/Type /Page\n") + pdf.count(b"/Type /Page ") >= 6
-    ) or pdf.count(b"/Page") >= 6
+    # a page each: the robot's marker, four floor markers, the board
+    assert pdf.startswith(b"%PDF") and len(re.findall(rb"/Type\s*/Page[^s]", pdf)) == 6
     code, _out, err = uktool("markers", "-o", str(tmp_path / "m.png"), "--robot-mm", "80")
     assert code == 0, err
     image = cv2.imread(str(tmp_path / "m-1.png"), cv2.IMREAD_GRAYSCALE)
@@ -155,3 +156,57 @@ def test_markers_print_at_their_true_size(tmp_path):
     assert ids is not None and 10 in ids.ravel()
     side_px = float(cv2.norm(corners[0][0][0] - corners[0][0][1]))
     assert side_px == pytest.approx(80 / 25.4 * 300, rel=0.01)
+
+
+def test_the_report_compares_the_measured_truth_and_says_how_it_was_measured(run):
+    tmp, _truth, log, mission, clip = run
+    out = tmp / "measured-report.csv"
+    code, _stdout, err = uktool(
+        "track", str(clip.path), "--floor", str(tmp / "floor.yaml"), "-o", str(out)
+    )
+    assert code == 0, err
+    reports = {}
+    for name, truth_file in (("camera", out), ("emulator", tmp / "truth-cam.csv")):
+        code, stdout, err = uktool(
+            "report", str(log), "--mission", str(mission), "--truth", str(truth_file), "--json"
+        )
+        assert code == 0, err
+        reports[name] = json.loads(stdout)["truth"]
+    cam, emu = reports["camera"], reports["emulator"]
+    assert cam["measured"]["sync"].startswith("run start at 1.0")
+    assert "measured" not in emu
+    # the same path errors, to the tracker's accuracy (3 mm)
+    assert abs(cam["path_error_max_m"] - emu["path_error_max_m"]) <= 0.003
+    assert abs(cam["odometry_drift_max_m"] - emu["odometry_drift_max_m"]) <= 0.003
+
+
+def test_without_an_led_the_start_is_where_the_robot_starts_to_move(run, tmp_path):
+    tmp, _truth, _log, _mission, clip = run
+    floor = tmp_path / "no-led.yaml"
+    text = (tmp / "floor.yaml").read_text()
+    floor.write_text("\n".join(s for s in text.splitlines() if not s.startswith("led:")) + "\n")
+    (tmp_path / "camera.yaml").write_bytes((tmp / "camera.yaml").read_bytes())
+    code, stdout, err = uktool(
+        "track", str(clip.path), "--floor", str(floor), "-o", str(tmp_path / "t.csv")
+    )
+    assert code == 0, err
+    line = next(s for s in stdout.splitlines() if s.startswith("run start at"))
+    onset = float(line.split()[3])
+    print(f"figure: motion sync: start {1e3 * (onset - REST_S):+.1f} ms from the LED's")
+    assert "the robot started to move" in line
+    assert abs(onset - REST_S) <= 1 / FPS  # the circle starts at speed: a clear onset
+
+
+def test_track_without_opencv_says_how_to_install_it(monkeypatch):
+    from click.testing import CliRunner
+
+    from uktool.cli import cli
+
+    monkeypatch.setitem(sys.modules, "cv2", None)  # import cv2 now raises ImportError
+    result = CliRunner().invoke(
+        cli, ["track", "x.mp4", "--floor", str(ROOT / "pyproject.toml"), "-o", "t.csv"]
+    )
+    from uktool.errors import UsageError
+
+    assert isinstance(result.exception, UsageError)  # uktool's main prints it as one line
+    assert "pip install 'uktool[video]'" in str(result.exception)

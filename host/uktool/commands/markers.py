@@ -22,7 +22,7 @@ import click
 @click.option(
     "--robot-mm",
     type=click.FloatRange(20, 200),
-    default=80.0,
+    default=100.0,
     show_default=True,
     help="Side of the robot's marker (its black square).",
 )

@@ -99,6 +99,12 @@ def command(
         for p in write_report_plots(fr.laps[0], log, plot_dir, fr.profile, fr.laps, fr.truth):
             click.echo(f"wrote {p}", err=as_json)
     numbers = field_json(fr)
+    if truth_path is not None and numbers.get("truth") is not None:
+        from uktool.world.truth import read_truth_notes
+
+        notes = read_truth_notes(truth_path)  # a measured (camera) file says how it was measured
+        if notes:
+            numbers["truth"]["measured"] = notes
     if as_json:
         click.echo(json.dumps(numbers, indent=2))
     else:
@@ -146,6 +152,7 @@ def format_report(r: dict) -> str:
         "measured by odometry (the robot's own encoders) above; by truth below",
         f"truth: {t['file']} run {t['run']} against lap {t['lap']} ({t['rows']} rows), the "
         "chassis' true pose",
+        *(f"  {key}: {value}" for key, value in (t.get("measured") or {}).items()),
         "  lap time: n/a (open path)"
         if t["lap_time_planned_s"] is None
         else f"  lap time: {sec(t['lap_time_s'])} ({pct(t['lap_time_error_pct'])})",

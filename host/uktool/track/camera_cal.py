@@ -69,6 +69,6 @@ def calibrate_camera(
         float(k[1, 1]),
         float(k[0, 2]),
         float(k[1, 2]),
-        tuple(float(v) for v in d),
-    )  # type: ignore[arg-type]
+        (float(d[0]), float(d[1]), float(d[2]), float(d[3]), float(d[4])),
+    )
     return Calibration(camera, float(rms), len(objects))

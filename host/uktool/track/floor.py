@@ -160,12 +160,9 @@ def read_camera(path: Path) -> Camera:
         or not all(isinstance(v, int | float) for v in dist)
     ):
         raise InputError(source, "distortion", f"must be [k1, k2, p1, p2, k3], got {show(dist)}")
-    return Camera(
-        int(numbers[0]),
-        int(numbers[1]),
-        *(float(v) for v in numbers[2:6]),
-        tuple(float(v) for v in dist),  # type: ignore[arg-type]
-    )
+    k1, k2, p1, p2, k3 = (float(v) for v in dist)
+    fx, fy, cx, cy = (float(v) for v in numbers[2:6])
+    return Camera(int(numbers[0]), int(numbers[1]), fx, fy, cx, cy, (k1, k2, p1, p2, k3))
 
 
 # Write a camera file (through a temporary file and a rename).

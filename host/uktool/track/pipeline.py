@@ -112,7 +112,9 @@ def track_video(
 # When the LED came on: the first frame brighter than half-way between its dark and lit levels.
 def led_onset(levels: list[float], fps: float, source: str) -> Sync:
     a = np.asarray(levels)
-    dark, lit = np.percentile(a, 5), np.percentile(a, 95)
+    if len(a) >= 3:  # a 3-frame median: one noisy or flickering frame is not the LED
+        a = np.median(np.stack([a, np.r_[a[:1], a[:-1]], np.r_[a[1:], a[-1:]]]), axis=0)
+    dark, lit = float(a.min()), float(a.max())
     if lit - dark < 20:
         raise InputError(
             source, "led", f"the LED region never lights up (levels {dark:.0f}..{lit:.0f})"
@@ -155,9 +157,9 @@ def motion_onset(poses: list[FramePose], source: str) -> Sync:
 def pose_at(poses: list[FramePose], t_s: float) -> Pose:
     seen = [p for p in poses if p.seen]
     t = np.array([p.t_s for p in seen])
-    heading = np.unwrap([p.heading_rad for p in seen])
-    x = float(np.interp(t_s, t, [p.x_m for p in seen]))
-    y = float(np.interp(t_s, t, [p.y_m for p in seen]))
+    heading = np.unwrap(np.array([p.heading_rad for p in seen], dtype=float))
+    x = float(np.interp(t_s, t, np.array([p.x_m for p in seen], dtype=float)))
+    y = float(np.interp(t_s, t, np.array([p.y_m for p in seen], dtype=float)))
     return Pose(x, y, float(np.interp(t_s, t, heading)))
 
 
@@ -210,10 +212,10 @@ def _unwrapped(rows: list[TruthRow]) -> list[TruthRow]:
 
 
 # Write the measured truth file (through a temporary file and a rename).
-def write_truth(path: Path, rows: list[TruthRow]) -> None:
+def write_truth(path: Path, rows: list[TruthRow], notes: dict[str, str] | None = None) -> None:
     tmp = path.with_name(path.name + ".tmp")
     with open(tmp, "w", newline="") as f:
-        w = MeasuredTruthWriter(f)
+        w = MeasuredTruthWriter(f, notes)
         for r in rows:
             w.write(r)
     tmp.replace(path)

@@ -54,7 +54,12 @@ def track(req: TrackRequest) -> list[str]:
         raise InputError(
             source, "robot marker", "seen in fewer than two frames after the run's start"
         )
-    write_truth(req.out, rows)
+    notes = {
+        "measured_by": f"uktool track {req.video.name}",
+        "sync": sync.describe(),
+        "camera": str(camera_path) if camera_path else "estimated from the floor markers",
+    }
+    write_truth(req.out, rows, notes)
     seen = sum(p.seen for p in tracked.poses)
     return [
         f"tracked {len(tracked.poses)} frames of {tracked.size_px[0]}x{tracked.size_px[1]} at "

@@ -87,10 +87,13 @@ class TruthWriter:
 
 
 class MeasuredTruthWriter:
-    """Writes a measured truth file (MEASURED_COLUMNS): a row per frame that saw the robot."""
+    """Writes a measured truth file (MEASURED_COLUMNS): a row per frame that saw the robot, after
+    `# key: value` notes saying how it was measured (read_truth_notes)."""
 
-    def __init__(self, f: IO[str]) -> None:
+    def __init__(self, f: IO[str], notes: dict[str, str] | None = None) -> None:
         self._f = f
+        for key, value in (notes or {}).items():
+            f.write(f"# {key}: {value}\n")
         self._w = csv.writer(f, lineterminator="\n")
         self._w.writerow(MEASURED_COLUMNS)
 
@@ -112,7 +115,7 @@ def read_truth(path: Path) -> list[TruthRow]:
         text = path.read_text()
     except OSError as exc:
         raise InputError(src, "file", f"cannot read ({exc.strerror})") from None
-    rows = list(csv.reader(text.splitlines()))
+    rows = list(csv.reader(line for line in text.splitlines() if not line.startswith("#")))
     if not rows or tuple(rows[0]) not in (COLUMNS, MEASURED_COLUMNS):
         got = ",".join(rows[0]) if rows else "an empty file"
         raise InputError(src, "header", f"must be {','.join(COLUMNS)}, got {got}")
@@ -137,6 +140,21 @@ def read_truth(path: Path) -> list[TruthRow]:
             values.append(value)
         out.append(TruthRow(*values))  # type: ignore[arg-type]
     return out
+
+
+def read_truth_notes(path: Path) -> dict[str, str]:
+    """The `# key: value` lines before a measured truth file's header (how it was measured)."""
+    notes: dict[str, str] = {}
+    try:
+        lines = path.read_text().splitlines()
+    except OSError:
+        return notes
+    for line in lines:
+        if not line.startswith("#"):
+            break
+        key, _, value = line[1:].partition(":")
+        notes[key.strip()] = value.strip()
+    return notes
 
 
 def runs(rows: list[TruthRow]) -> dict[int, list[TruthRow]]:
