@@ -50,14 +50,13 @@ def main(root: Path) -> int:
 
 # The set-up figure: side view (camera height and tilt, field of view) and top view (floor markers,
 # the path, the camera's footprint on the floor).
-def setup(root: Path, camera, placement) -> None:  # noqa: ANN001
+def setup(root: Path, camera, placement) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import numpy as np
 
-    from uktool.track import synth
     from uktool.trial import camera as trial
 
     cx, cy, cz = placement.position_m
@@ -107,11 +106,10 @@ def setup(root: Path, camera, placement) -> None:  # noqa: ANN001
     out = root / "docs" / "figures" / "track-setup.png"
     fig.savefig(out, dpi=90)
     print(f"wrote {out}")
-    del synth
 
 
 # Image points (undistorted pixels) back onto the floor plane z = 0, m.
-def floor_points(camera, placement, pixels):  # noqa: ANN001, ANN201
+def floor_points(camera, placement, pixels):
     import numpy as np
 
     from uktool.track import synth
