@@ -12,7 +12,6 @@ from __future__ import annotations
 import json
 import math
 import re
-import subprocess
 import sys
 from pathlib import Path
 
@@ -20,6 +19,7 @@ import pytest
 
 cv2 = pytest.importorskip("cv2")
 
+from tests.e2e.test_calibrate import uktool as run_uktool  # noqa: E402
 from uktool.track import synth  # noqa: E402
 from uktool.trial import camera as trial  # noqa: E402
 from uktool.world.truth import read_truth  # noqa: E402
@@ -31,13 +31,7 @@ FPS = 30.0
 
 # Run uktool; (exit status, stdout, stderr).
 def uktool(*args: str) -> tuple[int, str, str]:
-    proc = subprocess.run(
-        [sys.executable, "-m", "uktool", *args],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        check=False,
-    )
+    proc = run_uktool(*args, ok=False)
     return proc.returncode, proc.stdout, proc.stderr
 
 

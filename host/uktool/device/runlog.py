@@ -18,6 +18,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from uktool.errors import InputError
+from uktool.mission.model import fill_wheel_radii, wheel_radius_of
 
 # Columns of a run log, in order: the TELEMETRY fields plus the host's receive time.
 COLUMNS: tuple[str, ...] = (
@@ -66,13 +67,11 @@ class RunHeader:
     wheel_radius_right_m: float = 0.0
 
     def __post_init__(self) -> None:
-        for side in ("left", "right"):
-            if not getattr(self, f"wheel_radius_{side}_m"):
-                object.__setattr__(self, f"wheel_radius_{side}_m", self.wheel_radius_m)
+        fill_wheel_radii(self)
 
     def radius_m(self, side: str) -> float:
         """The effective radius of the wheel named "left" or "right", m."""
-        return self.wheel_radius_left_m if side == "left" else self.wheel_radius_right_m
+        return wheel_radius_of(self, side)
 
 
 @dataclass(frozen=True)

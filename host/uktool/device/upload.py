@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 from uktool.device.capacity import Capacity
 from uktool.device.session import Device
 from uktool.errors import DeviceError
+from uktool.mission.model import fill_wheel_radii
 from uktool.wire.crc import table_crc32
 
 if TYPE_CHECKING:
@@ -39,9 +40,7 @@ class PreparedTable:
     wheel_radius_right_m: float = 0.0
 
     def __post_init__(self) -> None:
-        for side in ("left", "right"):
-            if not getattr(self, f"wheel_radius_{side}_m"):
-                object.__setattr__(self, f"wheel_radius_{side}_m", self.wheel_radius_m)
+        fill_wheel_radii(self)
 
     @property
     def crc32(self) -> int:

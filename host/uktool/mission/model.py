@@ -6,6 +6,7 @@ Nothing here reads files; `uktool.mission.load` builds these from YAML.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 MODELS = ("paper", "diff_drive")
 PATH_KINDS = ("circle", "ellipse", "figure_eight", "line", "waypoints")
@@ -17,6 +18,21 @@ MAX_DURATION_S = 3600.0  # longest run: an hour
 MAX_WAYPOINTS = 1000  # planning costs about 70 ms per waypoint: 1,000 take over a minute
 MAX_SAMPLES = 500_000  # duration x sample_rate: the profile's rows (about 100 MB of arrays)
 MAX_TICKS = 500_000  # duration x control.rate: the compiler's targets (3600 s at 100 Hz fits)
+
+
+# Set a frozen dataclass's wheel_radius_left_m / _right_m that are 0 (not given) to its
+# wheel_radius_m: one radius for both wheels (Robot, Profile, PreparedTable, RunHeader).
+def fill_wheel_radii(obj: Any) -> None:
+    for side in ("left", "right"):
+        if not getattr(obj, f"wheel_radius_{side}_m"):
+            object.__setattr__(obj, f"wheel_radius_{side}_m", obj.wheel_radius_m)
+
+
+# The wheel_radius_left_m or _right_m of such a dataclass by the wheel's name.
+def wheel_radius_of(obj: Any, side: str) -> float:
+    if side not in ("left", "right"):
+        raise ValueError(f"wheel must be 'left' or 'right', got {side!r}")
+    return float(obj.wheel_radius_left_m if side == "left" else obj.wheel_radius_right_m)
 
 
 @dataclass(frozen=True)
@@ -40,15 +56,11 @@ class Robot:
     wheel_radius_right_m: float = 0.0
 
     def __post_init__(self) -> None:
-        for side in ("left", "right"):
-            if not getattr(self, f"wheel_radius_{side}_m"):
-                object.__setattr__(self, f"wheel_radius_{side}_m", self.wheel_radius_m)
+        fill_wheel_radii(self)
 
     def radius_m(self, side: str) -> float:
         """The effective radius of the wheel named "left" or "right", m."""
-        if side not in ("left", "right"):
-            raise ValueError(f"wheel must be 'left' or 'right', got {side!r}")
-        return self.wheel_radius_left_m if side == "left" else self.wheel_radius_right_m
+        return wheel_radius_of(self, side)
 
 
 @dataclass(frozen=True)

@@ -11,6 +11,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from uktool.mission.model import fill_wheel_radii, wheel_radius_of
+
 
 @dataclass(frozen=True)
 class WheelProfile:
@@ -59,14 +61,11 @@ class Profile:
     wheel_radius_right_m: float = 0.0
 
     def __post_init__(self) -> None:
-        for side in ("left", "right"):
-            if not getattr(self, f"wheel_radius_{side}_m"):
-                object.__setattr__(self, f"wheel_radius_{side}_m", self.wheel_radius_m)
+        fill_wheel_radii(self)
 
     def radius_m(self, side: str) -> float:
         """The effective radius of the wheel named "left" or "right", m."""
-        self.wheel(side)
-        return self.wheel_radius_left_m if side == "left" else self.wheel_radius_right_m
+        return wheel_radius_of(self, side)
 
     @property
     def duration_s(self) -> float:

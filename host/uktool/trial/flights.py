@@ -77,36 +77,46 @@ def avr_unavailable() -> str | None:
     return mujoco_missing()
 
 
+# A started emulated robot of `target` on `world` writing truth to `truth`: its port URL and the
+# simavr robot to stop afterwards (None on the Python emulator, which lives in the port).
+def start_robot(
+    target: str, world: Path, truth: Path, workdir: Path, name: str, *extra_args: str
+) -> tuple[str, Any]:
+    if target not in TARGETS:
+        raise InputError("target", "target", f"must be one of {', '.join(TARGETS)}, got {target}")
+    if target == "python":
+        state = workdir / f"emu-{name}.json"
+        return f"emu://{name}?realtime=0&state={state}&world={world}&truth={truth}", None
+    from uktool.sim.avr import AvrRobot, default_firmware
+
+    why = avr_unavailable()
+    if why:
+        raise RuntimeError(f"avr target: {why}")
+    elf = default_firmware()
+    assert elf is not None
+    robot = AvrRobot(
+        elf,
+        eeprom_path=workdir / f"eeprom-{name}.bin",
+        world=world,
+        world_truth_path=truth,
+        extra_args=extra_args,
+    )
+    robot.start()
+    return robot.url, robot
+
+
 # Fly `mission` on a robot of `target` standing on `world`: the truth of its (only) run.
 def fly_world(
     target: str, world: Path, mission: Path, workdir: Path, name: str, *extra_args: str
 ) -> Flight:
-    if target not in TARGETS:
-        raise InputError("target", "target", f"must be one of {', '.join(TARGETS)}, got {target}")
     truth = workdir / f"truth-{name}.csv"
-    stats = None
-    if target == "python":
-        state = workdir / f"emu-{name}.json"
-        url = f"emu://{name}?realtime=0&state={state}&world={world}&truth={truth}"
+    url, robot = start_robot(target, world, truth, workdir, name, *extra_args)
+    try:
         log = fly(url, mission, workdir, name)
-    else:
-        from uktool.sim.avr import AvrRobot, default_firmware
-
-        why = avr_unavailable()
-        if why:
-            raise RuntimeError(f"avr target: {why}")
-        elf = default_firmware()
-        assert elf is not None
-        robot = AvrRobot(
-            elf,
-            eeprom_path=workdir / f"eeprom-{name}.bin",
-            world=world,
-            world_truth_path=truth,
-            extra_args=extra_args,
-        )
-        with robot:
-            log = fly(robot.url, mission, workdir, name)
-        stats = robot.stats()
+    finally:
+        if robot is not None:
+            robot.stop()
+    stats = robot.stats() if robot is not None else None
     return Flight(runs(read_truth(truth))[1], log, truth, stats)
 
 

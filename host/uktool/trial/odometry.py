@@ -108,26 +108,6 @@ def write_world(workdir: Path, case: Case, mission: Path, nominal: dict[str, flo
     return path
 
 
-# A started emulated robot on `world` writing truth to `truth`: (url, the simavr robot or None).
-def start_robot(target: str, world: Path, truth: Path, workdir: Path, name: str) -> tuple[str, Any]:
-    if target == "python":
-        state = workdir / f"emu-{name}.json"
-        return f"emu://{name}?realtime=0&state={state}&world={world}&truth={truth}", None
-    from uktool.sim.avr import AvrRobot, default_firmware
-    from uktool.trial.flights import avr_unavailable
-
-    why = avr_unavailable()
-    if why:
-        raise RuntimeError(f"avr target: {why}")
-    elf = default_firmware()
-    assert elf is not None
-    robot = AvrRobot(
-        elf, eeprom_path=workdir / f"eeprom-{name}.bin", world=world, world_truth_path=truth
-    )
-    robot.start()
-    return robot.url, robot
-
-
 # Calibrate the trial's robot on `case` from the truth of its runs; the fit as JSON.
 def calibrate(
     target: str, case: Case, m: Missions, workdir: Path, side_m: float, runs: int, straight_m: float
@@ -136,6 +116,8 @@ def calibrate(
 
     world = write_world(workdir, case, m.circle, m.nominal)
     truth = workdir / "truth-calibration.csv"
+    from uktool.trial.flights import start_robot
+
     url, robot = start_robot(target, world, truth, workdir, "cal")
     try:
         request = Request(m.circle, url, m.robot, side_m, runs, straight_m, truth_path=truth)
