@@ -120,15 +120,53 @@ static int64_t plant_counts(int wheel)
     return uk_plant_counts(g_params, &g_plant, wheel);
 }
 
+/* The wheel whose encoder reaches encoder input i (--wiring encoders_swapped crosses them). */
+static int source_wheel(int input)
+{
+    return (g_params->wiring & UK_WIRING_ENCODERS_SWAPPED) ? 1 - input : input;
+}
+
+/* The count encoder input i shows: its wheel's count, negated when that encoder's A and B wires
+ * are swapped (--wiring left/right_encoder_inverted). */
+static int64_t input_counts(int input)
+{
+    int w = source_wheel(input);
+    uint32_t inverted = w == UK_LEFT ? UK_WIRING_LEFT_ENCODER_INVERTED
+                                     : UK_WIRING_RIGHT_ENCODER_INVERTED;
+    int64_t c = plant_counts(w);
+    return (g_params->wiring & inverted) ? -c : c;
+}
+
+/* Each wheel's motor duty from the two output duties, through the --wiring faults: no power,
+ * the motors swapped between the outputs, a motor's wires reversed. */
+static void wheel_duties(const double out[2], double duty[2])
+{
+    uint32_t wiring = g_params->wiring;
+    int swapped = (wiring & UK_WIRING_MOTORS_SWAPPED) != 0;
+    for (int w = 0; w < 2; w++) {
+        uint32_t inverted = w == UK_LEFT ? UK_WIRING_LEFT_MOTOR_INVERTED
+                                         : UK_WIRING_RIGHT_MOTOR_INVERTED;
+        duty[w] = out[swapped ? 1 - w : w];
+        if (wiring & inverted) duty[w] = -duty[w];
+        if (wiring & UK_WIRING_NO_MOTOR_POWER) duty[w] = 0.0;
+    }
+}
+
 /* Drive PD2..PD5 from the displayed counts: phase 0..3 = (A,B) 00, 01, 11, 10 (B leads A when
- * the wheel turns forward, the order the firmware's decoder counts up). */
+ * the wheel turns forward, the order the firmware's decoder counts up). A channel whose wire is
+ * missing (--wiring ..._encoder_no_a/no_b of the wheel wired to the input) stays low. */
 static void drive_encoder_pins(avr_t *avr)
 {
     uint8_t value = 0;
-    for (int w = 0; w < 2; w++) {
-        int phase = (int)(g_pin_count[w] & 3);
+    for (int i = 0; i < 2; i++) {
+        int phase = (int)(g_pin_count[i] & 3);
         int a = phase >= 2, b = phase == 1 || phase == 2;
-        value |= (uint8_t)((a << (2 + w)) | (b << (4 + w)));
+        int left = source_wheel(i) == UK_LEFT;
+        if (g_params->wiring & (left ? UK_WIRING_LEFT_ENCODER_NO_A : UK_WIRING_RIGHT_ENCODER_NO_A))
+            a = 0;
+        if (g_params->wiring & (left ? UK_WIRING_LEFT_ENCODER_NO_B : UK_WIRING_RIGHT_ENCODER_NO_B))
+            b = 0;
+        value |= (uint8_t)((a << (2 + i)) | (b << (4 + i)));
     }
     avr_ioport_external_t ext = {.name = 'D', .mask = 0x3C, .value = value};
     avr_ioctl(avr, AVR_IOCTL_IOPORT_SET_EXTERNAL('D'), &ext);
@@ -140,10 +178,10 @@ static avr_cycle_count_t edge_timer(avr_t *avr, avr_cycle_count_t when, void *pa
 {
     (void)param;
     int behind = 0;
-    for (int w = 0; w < 2; w++) {
-        int64_t target = plant_counts(w);
-        if (target != g_pin_count[w]) g_pin_count[w] += target > g_pin_count[w] ? 1 : -1;
-        behind |= target != g_pin_count[w];
+    for (int i = 0; i < 2; i++) {
+        int64_t target = input_counts(i);
+        if (target != g_pin_count[i]) g_pin_count[i] += target > g_pin_count[i] ? 1 : -1;
+        behind |= target != g_pin_count[i];
     }
     drive_encoder_pins(avr);
     return behind ? when + g_edge_spacing_cycles : 0;
@@ -154,8 +192,8 @@ static avr_cycle_count_t edge_timer(avr_t *avr, avr_cycle_count_t when, void *pa
 static void schedule_edges(avr_t *avr, avr_cycle_count_t step_cycles)
 {
     int64_t most = 0;
-    for (int w = 0; w < 2; w++) {
-        int64_t d = plant_counts(w) - g_pin_count[w];
+    for (int i = 0; i < 2; i++) {
+        int64_t d = input_counts(i) - g_pin_count[i];
         if (d < 0) d = -d;
         if (d > most) most = d;
     }
@@ -253,8 +291,8 @@ static avr_cycle_count_t plant_timer(avr_t *avr, avr_cycle_count_t when, void *p
 {
     (void)param;
     avr_cycle_count_t step_cycles = avr_usec_to_cycles(avr, (uint32_t)(UK_PLANT_STEP_S * 1e6));
-    g_duty[0] = uk_board_motor_duty(avr, UK_LEFT);
-    g_duty[1] = uk_board_motor_duty(avr, UK_RIGHT);
+    const double out[2] = {uk_board_motor_duty(avr, UK_LEFT), uk_board_motor_duty(avr, UK_RIGHT)};
+    wheel_duties(out, g_duty);
     if (g_mj)
         mujoco_advance();
     else

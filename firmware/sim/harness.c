@@ -73,7 +73,9 @@ static void usage(const char *why)
             "  [--world-truth FILE]  (true pose and wheel slip at every control tick of each run)\n"
             "  plant: [--wheel-radius M] [--track-width M] [--counts-per-rev N] [--gain RADPS]\n"
             "  [--tau S] [--deadband DUTY] [--friction RADPS] [--mismatch-left F]\n"
-            "  [--mismatch-right F] [--block-left-at S] [--block-right-at S]\n",
+            "  [--mismatch-right F] [--block-left-at S] [--block-right-at S]\n"
+            "  [--wiring FAULT,...]  (motors_swapped, encoders_swapped, left/right_motor_inverted,\n"
+            "  left/right_encoder_inverted, left/right_encoder_no_a/no_b, no_motor_power)\n",
             why);
     exit(2);
 }

@@ -19,6 +19,35 @@ void uk_plant_default_params(uk_plant_params *p)
     p->friction_radps = 0.3;
     p->gain_mismatch[0] = p->gain_mismatch[1] = 0.0;
     p->block_at_s[0] = p->block_at_s[1] = -1.0;
+    p->wiring = 0;
+}
+
+/* Fault names of the UK_WIRING_* bits, bit 0 first (host/uktool/sim/wiring.py WIRING_FAULTS). */
+static const char *const UK_WIRING_NAMES[] = {
+    "motors_swapped",         "encoders_swapped",       "left_motor_inverted",
+    "right_motor_inverted",   "left_encoder_inverted",  "right_encoder_inverted",
+    "left_encoder_no_a",      "left_encoder_no_b",      "right_encoder_no_a",
+    "right_encoder_no_b",     "no_motor_power",
+};
+
+/* Parse a comma list of wiring fault names into bits; -1 on an unknown name. */
+static int parse_wiring(const char *text, uint32_t *out)
+{
+    uint32_t bits = 0;
+    const size_t n_names = sizeof(UK_WIRING_NAMES) / sizeof(UK_WIRING_NAMES[0]);
+    while (*text) {
+        size_t len = strcspn(text, ",");
+        size_t k = 0;
+        while (k < n_names &&
+               (strlen(UK_WIRING_NAMES[k]) != len || strncmp(UK_WIRING_NAMES[k], text, len) != 0))
+            k++;
+        if (len > 0 && k == n_names) return -1;
+        if (len > 0) bits |= 1u << k;
+        text += len;
+        if (*text == ',') text++;
+    }
+    *out = bits;
+    return 0;
 }
 
 /* Parse a finite double, returning 0 on success. */
@@ -35,6 +64,7 @@ static int parse_double(const char *text, double *out)
 int uk_plant_set_param(uk_plant_params *p, const char *name, const char *value)
 {
     double v = 0.0;
+    if (!strcmp(name, "wiring")) return parse_wiring(value, &p->wiring);
     if (parse_double(value, &v) != 0) return -1;
     if (!strcmp(name, "wheel-radius") && v > 0)
         p->wheel_radius_m = v;

@@ -16,6 +16,24 @@ extern "C" {
 
 enum { UK_LEFT = 0, UK_RIGHT = 1 };
 
+/* Wiring faults between the MCU and the plant (bits of uk_plant_params.wiring), in the order of
+ * host/uktool/sim/wiring.py WIRING_FAULTS; the option --wiring takes their names, comma
+ * separated. Per-wheel faults name the physical wheel; the swaps are cables crossed between the
+ * sides; a missing encoder channel is an input pin held low. board.c applies them. */
+enum {
+    UK_WIRING_MOTORS_SWAPPED = 1u << 0,
+    UK_WIRING_ENCODERS_SWAPPED = 1u << 1,
+    UK_WIRING_LEFT_MOTOR_INVERTED = 1u << 2,
+    UK_WIRING_RIGHT_MOTOR_INVERTED = 1u << 3,
+    UK_WIRING_LEFT_ENCODER_INVERTED = 1u << 4,
+    UK_WIRING_RIGHT_ENCODER_INVERTED = 1u << 5,
+    UK_WIRING_LEFT_ENCODER_NO_A = 1u << 6,
+    UK_WIRING_LEFT_ENCODER_NO_B = 1u << 7,
+    UK_WIRING_RIGHT_ENCODER_NO_A = 1u << 8,
+    UK_WIRING_RIGHT_ENCODER_NO_B = 1u << 9,
+    UK_WIRING_NO_MOTOR_POWER = 1u << 10,
+};
+
 /* Physical and emulator parameters; every field carries its unit. */
 typedef struct uk_plant_params {
     double wheel_radius_m;
@@ -27,6 +45,7 @@ typedef struct uk_plant_params {
     double friction_radps;      /* Coulomb friction as the steady-state rate it removes */
     double gain_mismatch[2];    /* per wheel: gain multiplied by (1 + mismatch) */
     double block_at_s[2];       /* per wheel: blocked from this time on; < 0 = never */
+    uint32_t wiring;            /* UK_WIRING_* faults (0: wired right) */
 } uk_plant_params;
 
 /* State of one wheel. */
@@ -45,7 +64,8 @@ typedef struct uk_plant_state {
 /* Fill params with the defaults documented in docs/emulators.md. */
 void uk_plant_default_params(uk_plant_params *p);
 
-/* Set one parameter by its option name ("wheel-radius", ...); returns 0, or -1 if unknown/bad. */
+/* Set one parameter by its option name ("wheel-radius", ..., "wiring" with a comma list of fault
+ * names); returns 0, or -1 if unknown/bad. */
 int uk_plant_set_param(uk_plant_params *p, const char *name, const char *value);
 
 /* Reset the state to rest at the origin, heading 0. */

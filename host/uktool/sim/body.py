@@ -20,6 +20,7 @@ from uktool.errors import InputError
 from uktool.sim import plant as pm
 from uktool.sim.drive import advance_plant
 from uktool.sim.options import EmuOptions
+from uktool.sim.wiring import Wiring
 from uktool.world.model import Nominal, World, load_world
 from uktool.world.physics import MujocoPlant, world_xml
 from uktool.world.truth import Pose, TruthRow, TruthWriter
@@ -59,6 +60,7 @@ class Body:
         self.params = params
         self.fine = fine
         self.physics = physics
+        self.wiring = Wiring(params.wiring)
         self.state = pm.PlantState()
         self._truth: TruthWriter | None = None
         self._truth_file: IO[str] | None = None
@@ -73,18 +75,26 @@ class Body:
             raise InputError(path, "truth", f"cannot write ({exc.strerror})") from None
         self._truth = TruthWriter(self._truth_file)
 
-    # Bring the plant up to `t_s` with `duty` (left, right) held since the last call.
+    # Bring the plant up to `t_s` with the MCU's output duties (left, right) held since the last
+    # call; the wiring decides which wheel each drives, and which way.
     def advance(self, duty: tuple[float, float], t_s: float) -> None:
+        duty = self.wiring.wheel_duty(duty)
         if self.physics is not None:
             self.physics.advance(duty, t_s)
         else:
             self.state = advance_plant(self.params, self.state, duty, t_s, self.fine)
 
-    # Wheel `w`'s raw encoder count now.
-    def counts(self, w: int) -> int:
+    # Wheel `w`'s true encoder count now.
+    def wheel_counts(self, w: int) -> int:
         if self.physics is not None:
             return self.physics.counts(w)
         return pm.counts(self.params, self.state, w)
+
+    # The count encoder input `i`'s decoder holds now (the wiring between encoders and pins).
+    def counts(self, i: int) -> int:
+        if not self.wiring.faults:
+            return self.wheel_counts(i)
+        return self.wiring.input_counts((self.wheel_counts(0), self.wheel_counts(1)), i)
 
     # The true pose now, in the world frame.
     def pose(self) -> Pose:

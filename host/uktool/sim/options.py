@@ -14,6 +14,7 @@ from urllib.parse import parse_qsl, urlsplit
 
 from uktool.errors import InputError
 from uktool.sim.plant import PlantParams
+from uktool.sim.wiring import parse_wiring
 
 OPTION_HELP: dict[str, str] = {
     "board": "uno (default), nano or mega: capacities and period reported by HELLO",
@@ -34,6 +35,10 @@ OPTION_HELP: dict[str, str] = {
     "counts_per_rev": "encoder counts per wheel revolution (x4 quadrature edges)",
     "block": "left, right or both: that wheel is blocked (stall), from block_at on",
     "block_at": "simulated time in s since power-up at which the blocked wheel stops (default 0)",
+    "wiring": "comma list of wiring faults: motors_swapped, encoders_swapped, "
+    "left_motor_inverted, right_motor_inverted, left_encoder_inverted, right_encoder_inverted, "
+    "left_encoder_no_a, left_encoder_no_b, right_encoder_no_a, right_encoder_no_b, "
+    "no_motor_power (docs/emulators.md)",
     "eeprom_ms": "time to write one EEPROM byte, ms (default 3.3 as on an ATmega; 0 = instant)",
     "plant_step": "tick (default): one exact plant step per control tick; fine: 100 µs steps",
     "world": "world file: the true robot and floor (physics mujoco or ideal, docs/emulators.md)",
@@ -124,6 +129,8 @@ def options_from_pairs(
             block_at = _number(source, key, text)
             if block_at < 0:
                 raise InputError(source, key, f"expected a time >= 0 s, got {text!r}")
+        elif key == "wiring":
+            plant["wiring"] = parse_wiring(source, key, text)
         elif key == "eeprom_ms":
             ms = _number(source, key, text)
             if not 0.0 <= ms <= 100.0:

@@ -19,6 +19,7 @@ from dataclasses import dataclass, fields, replace
 from typing import Protocol
 
 from uktool.errors import InputError
+from uktool.sim.wiring import parse_wiring
 
 STEP_S = 100e-6  # fixed plant integration step, s
 TWO_PI = 6.283185307179586
@@ -47,6 +48,7 @@ class PlantParams:
     friction_radps: float = 0.3
     gain_mismatch: tuple[float, float] = (0.0, 0.0)
     block_at_s: tuple[float | None, float | None] = (None, None)  # wheel blocked from then on
+    wiring: tuple[str, ...] = ()  # wiring faults between the MCU and the plant (sim/wiring.py)
 
     @classmethod
     def from_robot(
@@ -89,6 +91,7 @@ class PlantParams:
         for i, m in enumerate(self.gain_mismatch):
             if not m > -1:
                 raise InputError(source, f"gain_mismatch[{i}]", f"must be > -1, got {m!r}")
+        parse_wiring(source, "wiring", ",".join(self.wiring))
 
     def harness_args(self) -> list[str]:
         """The same parameters as options of firmware/sim's uk_sim and plant_driver."""
@@ -115,6 +118,8 @@ class PlantParams:
         for side, at in zip(("left", "right"), self.block_at_s, strict=True):
             if at is not None:
                 args += [f"--block-{side}-at", repr(float(at))]
+        if self.wiring:
+            args += ["--wiring", ",".join(self.wiring)]
         return args
 
 
