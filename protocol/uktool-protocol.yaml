@@ -43,6 +43,8 @@ constants:
   - {name: GAIN_FRAC_BITS, value: 16, doc: "Controller gains are Q16.16: real gain = value / 65536"}
   - {name: RATE_FRAC_BITS, value: 16, doc: "Wheel rates on the wire are Q16.16 counts per control tick"}
   - {name: STOP_RAMP_TICKS, value: 64, doc: "A STOP or end-of-table ramp reaches zero within this many ticks from any rate: each wheel's step is max(stop_ramp, 4 x ((|rate_q16| >> 8) + 1)) in Q16, more than |rate| / 64"}
+  - {name: DRIVE_RATE_MAX_Q16, value: 4194304, doc: "Largest |left| and |right| of a RATE-mode DRIVE: 64 counts per tick in Q16.16"}
+  - {name: DRIVE_HOLD_MS_MAX, value: 2000, doc: "Largest DRIVE.hold_ms (the smallest is 1)"}
   - {name: STOP_DEADLINE_TICKS, value: 100, doc: "Ticks in STOPPING after which the device cuts the motors itself with STOP_TIMEOUT (1 s at 100 Hz)"}
 
 enums:
@@ -63,6 +65,13 @@ enums:
       - {name: RUNNING, value: 3, doc: "the executor replays the table and the controller drives the motors"}
       - {name: STOPPING, value: 4, doc: "controlled ramp of both wheel references to zero (STOP, end of table)"}
       - {name: FAULT, value: 5, doc: "motors off and latched until CLEAR_FAULT; fault bits say why"}
+      - {name: DRIVING, value: 6, doc: "streamed DRIVE setpoints drive the wheels; no table is replayed"}
+  drive_mode:
+    type: u8
+    doc: "How DRIVE.left and DRIVE.right are read"
+    values:
+      - {name: RATE, value: 0, doc: "closed loop: left/right are wheel rates in Q16.16 counts per control tick, within +-DRIVE_RATE_MAX_Q16; the controller with all its gains tracks them. The reference rate slews toward the setpoint by at most stop_ramp per tick and the reference position integrates the reference rate, so the following-error and stall checks work as in a run"}
+      - {name: PWM, value: 1, doc: "open loop: left/right are PWM commands in PWM_FULL_SCALE units (within +-PWM_FULL_SCALE), clamped to +-pwm_limit, motor polarity and swap applied, no controller; stall detection applies, the following-error check does not"}
   error:
     type: u8
     doc: "Result codes carried by NAK (OK is never sent in a NAK; an ACK means OK)"
@@ -96,6 +105,7 @@ enums:
       - {name: TABLE_DONE, value: 3, doc: "the executor reached the end of the table; detail = ticks run"}
       - {name: STOPPED, value: 4, doc: "a STOP ramp (or the end-of-table ramp) finished, motors off; detail = ticks run"}
       - {name: FAULT_CLEARED, value: 5, doc: "CLEAR_FAULT accepted; detail = the bits that were cleared"}
+      - {name: DRIVE_TIMEOUT, value: 6, doc: "no DRIVE arrived within the last one's hold_ms: the device stopped the wheels itself (RATE: the STOP ramp; PWM: motors off at once); detail = ticks driven. Not a fault: nothing latches"}
   board:
     type: u8
     doc: "Board identifiers reported by INFO"
@@ -116,14 +126,14 @@ flags:
       - {name: ESTOP, bit: 0, doc: "ESTOP received"}
       - {name: STALL_LEFT, bit: 1, doc: "left |pwm| >= stall_pwm with no encoder count for stall_time_ms"}
       - {name: STALL_RIGHT, bit: 2, doc: "right wheel stall, as above"}
-      - {name: LINK_TIMEOUT, bit: 3, doc: "no valid frame from the host for link_timeout_ms while RUNNING or STOPPING"}
+      - {name: LINK_TIMEOUT, bit: 3, doc: "no valid frame from the host for link_timeout_ms while RUNNING, STOPPING or DRIVING"}
       - {name: TICK_OVERRUN, bit: 4, doc: "a control tick did not finish before the next one was due"}
       - {name: WATCHDOG_RESET, bit: 5, doc: "the last reset was caused by the hardware watchdog"}
       - {name: TABLE_CORRUPT, bit: 6, doc: "the stored table failed its CRC-32 at boot and was discarded"}
       - {name: PARAMS_CORRUPT, bit: 7, doc: "stored parameters failed their check at boot; defaults loaded"}
-      - {name: FOLLOWING_ERROR, bit: 8, doc: "a wheel's |reference - measured| position exceeded following_error_max counts while RUNNING or STOPPING"}
+      - {name: FOLLOWING_ERROR, bit: 8, doc: "a wheel's |reference - measured| position exceeded following_error_max counts while RUNNING, STOPPING or DRIVING in RATE mode"}
       - {name: STOP_TIMEOUT, bit: 9, doc: "a STOP or end-of-table ramp was still running at its deadline (STOP_DEADLINE_TICKS); the device cut the motors itself"}
-      - {name: ENCODER_OVERRUN, bit: 10, doc: "while RUNNING or STOPPING, a wheel's encoder stepped faster than the device samples it (both channels changed between two samples): its counts can no longer be trusted"}
+      - {name: ENCODER_OVERRUN, bit: 10, doc: "while RUNNING, STOPPING or DRIVING, a wheel's encoder stepped faster than the device samples it (both channels changed between two samples): its counts can no longer be trusted"}
   telemetry:
     type: u8
     doc: "TELEMETRY.flags"
@@ -215,6 +225,16 @@ messages:
     reply: ACK
     doc: "Leave FAULT (to READY if a valid table is stored, else IDLE) and clear the fault bits."
     fields: []
+  - name: DRIVE
+    id: 0x24
+    kind: REQUEST
+    reply: ACK
+    doc: "Stream wheel setpoints (see drive_mode). From IDLE or READY it enters DRIVING with tick, telemetry tick and measured counts from 0, as RUN does; in DRIVING it replaces the setpoints (a DRIVE of the other mode is refused ILLEGAL_STATE: STOP first). The setpoints hold for hold_ms; when no DRIVE follows in time the device stops the wheels itself with EVENT DRIVE_TIMEOUT. Values out of bounds are refused OUT_OF_RANGE and change nothing."
+    fields:
+      - {name: mode, type: u8, enum: drive_mode, doc: "RATE or PWM"}
+      - {name: left, type: i32, doc: "left setpoint: Q16.16 counts/tick (RATE, within +-DRIVE_RATE_MAX_Q16) or PWM_FULL_SCALE units (PWM, within +-PWM_FULL_SCALE)"}
+      - {name: right, type: i32, doc: "right setpoint, as left"}
+      - {name: hold_ms, type: u16, unit: ms, doc: "how long the setpoints hold, 1..DRIVE_HOLD_MS_MAX"}
   - name: PARAM_GET
     read_only: true
     id: 0x30
@@ -296,9 +316,9 @@ messages:
   - name: TELEMETRY
     id: 0x80
     kind: ASYNC
-    doc: "Sent every telemetry_divider ticks while RUNNING or STOPPING, and once on the tick that ends the run."
+    doc: "Sent every telemetry_divider ticks while RUNNING, STOPPING or DRIVING, and once on the tick that ends the run or the drive. In PWM-mode DRIVING the reference rates are 0 and the reference counts equal the measured counts."
     fields:
-      - {name: tick, type: u32, unit: ticks, doc: "ticks since RUN"}
+      - {name: tick, type: u32, unit: ticks, doc: "ticks since RUN (or since the DRIVE that entered DRIVING)"}
       - {name: state, type: u8, enum: state, doc: "current state"}
       - {name: flags, type: u8, flags: telemetry, doc: "telemetry flags"}
       - {name: left_ref_counts, type: i32, unit: counts, doc: "left reference position (integer part of the executor accumulator)"}
@@ -327,21 +347,22 @@ messages:
 # before the first HELLO only HELLO, PING, STATUS_GET, STOP and ESTOP are served (NO_SESSION);
 # after a HELLO with a mismatching schema the same five are served (SCHEMA_MISMATCH).
 legality:
-  #               IDLE             RECEIVING         READY            RUNNING          STOPPING         FAULT
-  HELLO:          [ok,             ok,               ok,              ok,              ok,              ok]
-  PING:           [ok,             ok,               ok,              ok,              ok,              ok]
-  STATUS_GET:     [ok,             ok,               ok,              ok,              ok,              ok]
-  UPLOAD_BEGIN:   [ok,             ok,               ok,              ILLEGAL_STATE,   ILLEGAL_STATE,   FAULT_ACTIVE]
-  UPLOAD_DATA:    [ILLEGAL_STATE,  ok,               ILLEGAL_STATE,   ILLEGAL_STATE,   ILLEGAL_STATE,   FAULT_ACTIVE]
-  UPLOAD_COMMIT:  [ILLEGAL_STATE,  ok,               ILLEGAL_STATE,   ILLEGAL_STATE,   ILLEGAL_STATE,   FAULT_ACTIVE]
-  UPLOAD_ABORT:   [noop,           ok,               noop,            noop,            noop,            noop]
-  RUN:            [NO_TABLE,       ILLEGAL_STATE,    ok,              ILLEGAL_STATE,   ILLEGAL_STATE,   FAULT_ACTIVE]
-  STOP:           [noop,           noop,             noop,            ok,              noop,            noop]
-  ESTOP:          [ok,             ok,               ok,              ok,              ok,              ok]
-  CLEAR_FAULT:    [noop,           noop,             noop,            noop,            noop,            ok]
-  PARAM_GET:      [ok,             ok,               ok,              ok,              ok,              ok]
-  PARAM_SET:      [ok,             ILLEGAL_STATE,    ok,              ILLEGAL_STATE,   ILLEGAL_STATE,   ok]
-  PARAM_DEFAULTS: [ok,             ILLEGAL_STATE,    ok,              ILLEGAL_STATE,   ILLEGAL_STATE,   ok]
+  #                IDLE             RECEIVING        READY            RUNNING          STOPPING         FAULT            DRIVING
+  HELLO:          [ok,              ok,              ok,              ok,              ok,              ok,              ok]
+  PING:           [ok,              ok,              ok,              ok,              ok,              ok,              ok]
+  STATUS_GET:     [ok,              ok,              ok,              ok,              ok,              ok,              ok]
+  UPLOAD_BEGIN:   [ok,              ok,              ok,              ILLEGAL_STATE,   ILLEGAL_STATE,   FAULT_ACTIVE,    ILLEGAL_STATE]
+  UPLOAD_DATA:    [ILLEGAL_STATE,   ok,              ILLEGAL_STATE,   ILLEGAL_STATE,   ILLEGAL_STATE,   FAULT_ACTIVE,    ILLEGAL_STATE]
+  UPLOAD_COMMIT:  [ILLEGAL_STATE,   ok,              ILLEGAL_STATE,   ILLEGAL_STATE,   ILLEGAL_STATE,   FAULT_ACTIVE,    ILLEGAL_STATE]
+  UPLOAD_ABORT:   [noop,            ok,              noop,            noop,            noop,            noop,            noop]
+  RUN:            [NO_TABLE,        ILLEGAL_STATE,   ok,              ILLEGAL_STATE,   ILLEGAL_STATE,   FAULT_ACTIVE,    ILLEGAL_STATE]
+  STOP:           [noop,            noop,            noop,            ok,              noop,            noop,            ok]
+  ESTOP:          [ok,              ok,              ok,              ok,              ok,              ok,              ok]
+  CLEAR_FAULT:    [noop,            noop,            noop,            noop,            noop,            ok,              noop]
+  DRIVE:          [ok,              ILLEGAL_STATE,   ok,              ILLEGAL_STATE,   ILLEGAL_STATE,   FAULT_ACTIVE,    ok]
+  PARAM_GET:      [ok,              ok,              ok,              ok,              ok,              ok,              ok]
+  PARAM_SET:      [ok,              ILLEGAL_STATE,   ok,              ILLEGAL_STATE,   ILLEGAL_STATE,   ok,              ILLEGAL_STATE]
+  PARAM_DEFAULTS: [ok,              ILLEGAL_STATE,   ok,              ILLEGAL_STATE,   ILLEGAL_STATE,   ok,              ILLEGAL_STATE]
 
 # Device parameters. Every value travels as i32 in PARAM_GET/SET; `type` is the storage type.
 # Gains are Q16.16 (value / 65536). Rates are in encoder counts per control tick; PWM in units of
@@ -364,5 +385,7 @@ params:
   - {id: 12, name: link_timeout_ms, type: u16, unit: ms, min: 0, max: 60000, default: 0, doc: "while RUNNING or STOPPING, fault LINK_TIMEOUT after this long without a valid frame from the host (0 = off)"}
   - {id: 13, name: counts_per_rev, type: u16, unit: counts, min: 1, max: 65535, default: 1440, doc: "encoder counts per wheel revolution (quadrature edges counted); a table compiled for another value is refused (TABLE_INVALID)"}
   - {id: 14, name: telemetry_divider, type: u8, unit: ticks, min: 0, max: 255, default: 1, doc: "send TELEMETRY every N ticks while running (0 = never)"}
-  - {id: 15, name: polarity, type: u8, unit: bits, min: 0, max: 15, default: 0, doc: "wiring fixes: bit0 invert left encoder, bit1 invert right encoder, bit2 invert left motor, bit3 invert right motor"}
+  - {id: 15, name: polarity, type: u8, unit: bits, min: 0, max: 63, default: 0, doc: "wiring fixes (pins per board: docs/wiring.md). bit0: invert the left wheel's counts (as if its encoder's A and B wires were swapped); bit1: the same for the right wheel; bit2: invert the left wheel's motor command (as if its two motor wires were swapped); bit3: the same for the right wheel; bit4: swap the motor outputs: the left wheel's command drives the right-hand channel's pins (right PWM and right IN1/IN2, Uno D10, D11, D12) and the right wheel's the left-hand ones (Uno D9, D8, D7); bit5: swap the encoders: the left wheel's counts come from the right encoder inputs (Uno D3, D5) and the right wheel's from the left ones (Uno D2, D4). Bits 0-3 name wheels, not connectors: they apply after the swap"}
   - {id: 16, name: following_error_max, type: u16, unit: counts, min: 0, max: 16384, default: 720, doc: "largest |reference - measured| position of a wheel, in counts, before FOLLOWING_ERROR stops the motors (default 720: half a revolution at the default counts_per_rev; 0 = off, for open-loop runs)"}
+  - {id: 17, name: driver, type: u8, unit: "", min: 0, max: 2, default: 0, values: {l298n: 0, tb6612fng: 1, pwm_dir: 2}, doc: "motor driver wiring (docs/wiring.md): l298n = ENA/ENB PWM and IN1..IN4 direction pins; tb6612fng = the same pins as PWMA/PWMB and AIN/BIN; pwm_dir = one PWM pin and one DIR pin per motor (DRV8871 PWM+DIR, Cytron MD10 style): DIR on IN1 (left) / IN3 (right), IN2/IN4 held low. For every driver the STBY pin (D6) is driven high while the motors are enabled and low when they are off (on an L298N board it is unconnected), so no choice leaves a TB6612FNG's motors dead. Takes effect at once (motors are off whenever it may be set)"}
+  - {id: 18, name: baud, type: u32, unit: "bit/s", min: 9600, max: 115200, default: 115200, doc: "UART rate used after the next reset (read from the stored parameters at boot, before the serial port starts; the divisor is computed then, with U2X). The host must then open the port with --baud at this rate. Corrupt stored parameters boot at the default 115200"}

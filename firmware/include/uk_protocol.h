@@ -1,5 +1,5 @@
 // GENERATED from protocol/uktool-protocol.yaml by tools/ukgen/codegen.py; do not edit.
-// Schema hash 0x4F2EFBEA. See protocol/spec.md.
+// Schema hash 0x34AB18E3. See protocol/spec.md.
 #ifndef UK_PROTOCOL_H
 #define UK_PROTOCOL_H
 
@@ -14,7 +14,7 @@ namespace uk {
 namespace proto {
 
 constexpr uint8_t PROTOCOL_VERSION = 1;
-constexpr uint32_t SCHEMA_HASH = 0x4F2EFBEAu;
+constexpr uint32_t SCHEMA_HASH = 0x34AB18E3u;
 constexpr uint32_t BAUD = 115200u;
 // Largest frame on the wire (delimiter included) and body (type, seq, payload, CRC).
 constexpr uint8_t MAX_FRAME_BYTES = 64;
@@ -43,6 +43,8 @@ constexpr int32_t PWM_FULL_SCALE = 1024;  // PWM command units for 100 % duty; t
 constexpr int32_t GAIN_FRAC_BITS = 16;  // Controller gains are Q16.16: real gain = value / 65536
 constexpr int32_t RATE_FRAC_BITS = 16;  // Wheel rates on the wire are Q16.16 counts per control tick
 constexpr int32_t STOP_RAMP_TICKS = 64;  // A STOP or end-of-table ramp reaches zero within this many ticks from any rate: each wheel's step is max(stop_ramp, 4 x ((|rate_q16| >> 8) + 1)) in Q16, more than |rate| / 64
+constexpr int32_t DRIVE_RATE_MAX_Q16 = 4194304;  // Largest |left| and |right| of a RATE-mode DRIVE: 64 counts per tick in Q16.16
+constexpr int32_t DRIVE_HOLD_MS_MAX = 2000;  // Largest DRIVE.hold_ms (the smallest is 1)
 constexpr int32_t STOP_DEADLINE_TICKS = 100;  // Ticks in STOPPING after which the device cuts the motors itself with STOP_TIMEOUT (1 s at 100 Hz)
 
 // Device state machine
@@ -53,8 +55,16 @@ enum class State : uint8_t {
     RUNNING = 3,  // the executor replays the table and the controller drives the motors
     STOPPING = 4,  // controlled ramp of both wheel references to zero (STOP, end of table)
     FAULT = 5,  // motors off and latched until CLEAR_FAULT; fault bits say why
+    DRIVING = 6,  // streamed DRIVE setpoints drive the wheels; no table is replayed
 };
-constexpr uint8_t STATE_COUNT = 6;
+constexpr uint8_t STATE_COUNT = 7;
+
+// How DRIVE.left and DRIVE.right are read
+enum class DriveMode : uint8_t {
+    RATE = 0,  // closed loop: left/right are wheel rates in Q16.16 counts per control tick, within +-DRIVE_RATE_MAX_Q16; the controller with all its gains tracks them. The reference rate slews toward the setpoint by at most stop_ramp per tick and the reference position integrates the reference rate, so the following-error and stall checks work as in a run
+    PWM = 1,  // open loop: left/right are PWM commands in PWM_FULL_SCALE units (within +-PWM_FULL_SCALE), clamped to +-pwm_limit, motor polarity and swap applied, no controller; stall detection applies, the following-error check does not
+};
+constexpr uint8_t DRIVE_MODE_COUNT = 2;
 
 // Result codes carried by NAK (OK is never sent in a NAK; an ACK means OK)
 enum class Error : uint8_t {
@@ -88,8 +98,9 @@ enum class Event : uint8_t {
     TABLE_DONE = 3,  // the executor reached the end of the table; detail = ticks run
     STOPPED = 4,  // a STOP ramp (or the end-of-table ramp) finished, motors off; detail = ticks run
     FAULT_CLEARED = 5,  // CLEAR_FAULT accepted; detail = the bits that were cleared
+    DRIVE_TIMEOUT = 6,  // no DRIVE arrived within the last one's hold_ms: the device stopped the wheels itself (RATE: the STOP ramp; PWM: motors off at once); detail = ticks driven. Not a fault: nothing latches
 };
-constexpr uint8_t EVENT_COUNT = 6;
+constexpr uint8_t EVENT_COUNT = 7;
 
 // Board identifiers reported by INFO
 enum class Board : uint8_t {
@@ -116,6 +127,7 @@ enum class MsgType : uint8_t {
     STOP = 0x21,  // request
     ESTOP = 0x22,  // request
     CLEAR_FAULT = 0x23,  // request
+    DRIVE = 0x24,  // request
     PARAM_GET = 0x30,  // request
     PARAM_SET = 0x31,  // request
     PARAM_DEFAULTS = 0x32,  // request
@@ -133,14 +145,14 @@ namespace fault_bit {
 constexpr uint16_t ESTOP = uint16_t(1u << 0);  // ESTOP received
 constexpr uint16_t STALL_LEFT = uint16_t(1u << 1);  // left |pwm| >= stall_pwm with no encoder count for stall_time_ms
 constexpr uint16_t STALL_RIGHT = uint16_t(1u << 2);  // right wheel stall, as above
-constexpr uint16_t LINK_TIMEOUT = uint16_t(1u << 3);  // no valid frame from the host for link_timeout_ms while RUNNING or STOPPING
+constexpr uint16_t LINK_TIMEOUT = uint16_t(1u << 3);  // no valid frame from the host for link_timeout_ms while RUNNING, STOPPING or DRIVING
 constexpr uint16_t TICK_OVERRUN = uint16_t(1u << 4);  // a control tick did not finish before the next one was due
 constexpr uint16_t WATCHDOG_RESET = uint16_t(1u << 5);  // the last reset was caused by the hardware watchdog
 constexpr uint16_t TABLE_CORRUPT = uint16_t(1u << 6);  // the stored table failed its CRC-32 at boot and was discarded
 constexpr uint16_t PARAMS_CORRUPT = uint16_t(1u << 7);  // stored parameters failed their check at boot; defaults loaded
-constexpr uint16_t FOLLOWING_ERROR = uint16_t(1u << 8);  // a wheel's |reference - measured| position exceeded following_error_max counts while RUNNING or STOPPING
+constexpr uint16_t FOLLOWING_ERROR = uint16_t(1u << 8);  // a wheel's |reference - measured| position exceeded following_error_max counts while RUNNING, STOPPING or DRIVING in RATE mode
 constexpr uint16_t STOP_TIMEOUT = uint16_t(1u << 9);  // a STOP or end-of-table ramp was still running at its deadline (STOP_DEADLINE_TICKS); the device cut the motors itself
-constexpr uint16_t ENCODER_OVERRUN = uint16_t(1u << 10);  // while RUNNING or STOPPING, a wheel's encoder stepped faster than the device samples it (both channels changed between two samples): its counts can no longer be trusted
+constexpr uint16_t ENCODER_OVERRUN = uint16_t(1u << 10);  // while RUNNING, STOPPING or DRIVING, a wheel's encoder stepped faster than the device samples it (both channels changed between two samples): its counts can no longer be trusted
 }
 
 // TELEMETRY.flags
@@ -247,6 +259,18 @@ constexpr uint8_t LEN_MAX = 0;
 constexpr bool READ_ONLY = false;
 constexpr bool SESSIONLESS = false;
 }
+// DRIVE (request): Stream wheel setpoints (see drive_mode). From IDLE or READY it enters DRIVING with tick, telemetry tick and measured counts from 0, as RUN does; in DRIVING it replaces the setpoints (a DRIVE of the other mode is refused ILLEGAL_STATE: STOP first). The setpoints hold for hold_ms; when no DRIVE follows in time the device stops the wheels itself with EVENT DRIVE_TIMEOUT. Values out of bounds are refused OUT_OF_RANGE and change nothing.
+namespace drive {
+constexpr uint8_t ID = 0x24;
+constexpr uint8_t LEN_MIN = 11;
+constexpr uint8_t LEN_MAX = 11;
+constexpr bool READ_ONLY = false;
+constexpr bool SESSIONLESS = false;
+constexpr uint8_t OFF_MODE = 0;  // u8
+constexpr uint8_t OFF_LEFT = 1;  // i32
+constexpr uint8_t OFF_RIGHT = 5;  // i32
+constexpr uint8_t OFF_HOLD_MS = 9;  // u16 ms
+}
 // PARAM_GET (request): Read one parameter.
 namespace param_get {
 constexpr uint8_t ID = 0x30;
@@ -333,7 +357,7 @@ constexpr uint8_t LEN_MAX = 5;
 constexpr uint8_t OFF_PARAM_ID = 0;  // u8
 constexpr uint8_t OFF_VALUE = 1;  // i32
 }
-// TELEMETRY (async): Sent every telemetry_divider ticks while RUNNING or STOPPING, and once on the tick that ends the run.
+// TELEMETRY (async): Sent every telemetry_divider ticks while RUNNING, STOPPING or DRIVING, and once on the tick that ends the run or the drive. In PWM-mode DRIVING the reference rates are 0 and the reference counts equal the measured counts.
 namespace telemetry {
 constexpr uint8_t ID = 0x80;
 constexpr uint8_t LEN_MIN = 42;
@@ -366,7 +390,7 @@ constexpr uint8_t OFF_DETAIL = 8;  // i32
 }  // namespace msg
 
 // Parameters: ids, and plain arrays indexed 0..PARAM_COUNT-1 in id order.
-constexpr uint8_t PARAM_COUNT = 16;
+constexpr uint8_t PARAM_COUNT = 18;
 namespace param {
 constexpr uint8_t KP = 1;  // i32 PWM per (count/tick)
 constexpr uint8_t KI = 2;  // i32 PWM per count
@@ -384,38 +408,47 @@ constexpr uint8_t COUNTS_PER_REV = 13;  // u16 counts
 constexpr uint8_t TELEMETRY_DIVIDER = 14;  // u8 ticks
 constexpr uint8_t POLARITY = 15;  // u8 bits
 constexpr uint8_t FOLLOWING_ERROR_MAX = 16;  // u16 counts
+constexpr uint8_t DRIVER = 17;  // u8 
+constexpr uint8_t BAUD = 18;  // u32 bit/s
 }
 // Storage type codes used in PARAM_TYPE.
 enum class ParamType : uint8_t { U8 = 0, I8 = 1, U16 = 2, I16 = 3, U32 = 4, I32 = 5 };
-const uint8_t PARAM_ID[PARAM_COUNT] UK_PROGMEM = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16};
-const uint8_t PARAM_TYPE[PARAM_COUNT] UK_PROGMEM = {5, 5, 5, 5, 5, 2, 2, 2, 4, 2, 2, 2, 2, 0, 0, 2};
-const int32_t PARAM_MIN[PARAM_COUNT] UK_PROGMEM = {0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0};
-const int32_t PARAM_MAX[PARAM_COUNT] UK_PROGMEM = {16777216, 4194304, 4194304, 67108864, 67108864, 1024, 1024, 1024, 16777216, 1024, 10000, 60000, 65535, 255, 15, 16384};
-const int32_t PARAM_DEFAULT[PARAM_COUNT] UK_PROGMEM = {524288, 32768, 131072, 1966080, 1966080, 80, 80, 1024, 32768, 700, 500, 0, 1440, 1, 0, 720};
+const uint8_t PARAM_ID[PARAM_COUNT] UK_PROGMEM = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18};
+const uint8_t PARAM_TYPE[PARAM_COUNT] UK_PROGMEM = {5, 5, 5, 5, 5, 2, 2, 2, 4, 2, 2, 2, 2, 0, 0, 2, 0, 4};
+const int32_t PARAM_MIN[PARAM_COUNT] UK_PROGMEM = {0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 0, 9600};
+const int32_t PARAM_MAX[PARAM_COUNT] UK_PROGMEM = {16777216, 4194304, 4194304, 67108864, 67108864, 1024, 1024, 1024, 16777216, 1024, 10000, 60000, 65535, 255, 63, 16384, 2, 115200};
+const int32_t PARAM_DEFAULT[PARAM_COUNT] UK_PROGMEM = {524288, 32768, 131072, 1966080, 1966080, 80, 80, 1024, 32768, 700, 500, 0, 1440, 1, 0, 720, 0, 115200};
+// Symbolic values of parameter driver.
+namespace driver_value {
+constexpr uint8_t L298N = 0;
+constexpr uint8_t TB6612FNG = 1;
+constexpr uint8_t PWM_DIR = 2;
+}
 
-// Request legality: OUTCOME_OK executes, OUTCOME_NOOP acks without effect, other values are the Error to NAK with. Columns: IDLE, RECEIVING, READY, RUNNING, STOPPING, FAULT.
+// Request legality: OUTCOME_OK executes, OUTCOME_NOOP acks without effect, other values are the Error to NAK with. Columns: IDLE, RECEIVING, READY, RUNNING, STOPPING, FAULT, DRIVING.
 constexpr uint8_t OUTCOME_OK = 0;
 constexpr uint8_t OUTCOME_NOOP = 0xFE;
-constexpr uint8_t REQUEST_COUNT = 14;
-const uint8_t REQUEST_TYPES[REQUEST_COUNT] UK_PROGMEM = {0x01, 0x02, 0x03, 0x10, 0x11, 0x12, 0x13, 0x20, 0x21, 0x22, 0x23, 0x30, 0x31, 0x32};
+constexpr uint8_t REQUEST_COUNT = 15;
+const uint8_t REQUEST_TYPES[REQUEST_COUNT] UK_PROGMEM = {0x01, 0x02, 0x03, 0x10, 0x11, 0x12, 0x13, 0x20, 0x21, 0x22, 0x23, 0x24, 0x30, 0x31, 0x32};
 // Payload length limits of each request, in REQUEST_TYPES order.
-const uint8_t REQUEST_LEN_MIN[REQUEST_COUNT] UK_PROGMEM = {5, 0, 0, 6, 1, 0, 0, 4, 0, 0, 0, 1, 5, 0};
-const uint8_t REQUEST_LEN_MAX[REQUEST_COUNT] UK_PROGMEM = {5, 0, 0, 6, 58, 0, 0, 4, 0, 0, 0, 1, 5, 0};
+const uint8_t REQUEST_LEN_MIN[REQUEST_COUNT] UK_PROGMEM = {5, 0, 0, 6, 1, 0, 0, 4, 0, 0, 0, 11, 1, 5, 0};
+const uint8_t REQUEST_LEN_MAX[REQUEST_COUNT] UK_PROGMEM = {5, 0, 0, 6, 58, 0, 0, 4, 0, 0, 0, 11, 1, 5, 0};
 const uint8_t LEGALITY[REQUEST_COUNT][STATE_COUNT] UK_PROGMEM = {
-    {0, 0, 0, 0, 0, 0},  // HELLO
-    {0, 0, 0, 0, 0, 0},  // PING
-    {0, 0, 0, 0, 0, 0},  // STATUS_GET
-    {0, 0, 0, 6, 6, 8},  // UPLOAD_BEGIN
-    {6, 0, 6, 6, 6, 8},  // UPLOAD_DATA
-    {6, 0, 6, 6, 6, 8},  // UPLOAD_COMMIT
-    {254, 0, 254, 254, 254, 254},  // UPLOAD_ABORT
-    {7, 6, 0, 6, 6, 8},  // RUN
-    {254, 254, 254, 0, 254, 254},  // STOP
-    {0, 0, 0, 0, 0, 0},  // ESTOP
-    {254, 254, 254, 254, 254, 0},  // CLEAR_FAULT
-    {0, 0, 0, 0, 0, 0},  // PARAM_GET
-    {0, 6, 0, 6, 6, 0},  // PARAM_SET
-    {0, 6, 0, 6, 6, 0},  // PARAM_DEFAULTS
+    {0, 0, 0, 0, 0, 0, 0},  // HELLO
+    {0, 0, 0, 0, 0, 0, 0},  // PING
+    {0, 0, 0, 0, 0, 0, 0},  // STATUS_GET
+    {0, 0, 0, 6, 6, 8, 6},  // UPLOAD_BEGIN
+    {6, 0, 6, 6, 6, 8, 6},  // UPLOAD_DATA
+    {6, 0, 6, 6, 6, 8, 6},  // UPLOAD_COMMIT
+    {254, 0, 254, 254, 254, 254, 254},  // UPLOAD_ABORT
+    {7, 6, 0, 6, 6, 8, 6},  // RUN
+    {254, 254, 254, 0, 254, 254, 0},  // STOP
+    {0, 0, 0, 0, 0, 0, 0},  // ESTOP
+    {254, 254, 254, 254, 254, 0, 254},  // CLEAR_FAULT
+    {0, 6, 0, 6, 6, 8, 0},  // DRIVE
+    {0, 0, 0, 0, 0, 0, 0},  // PARAM_GET
+    {0, 6, 0, 6, 6, 0, 6},  // PARAM_SET
+    {0, 6, 0, 6, 6, 0, 6},  // PARAM_DEFAULTS
 };
 
 // Define UK_READ_U8 as pgm_read_byte before including this header when UK_PROGMEM is

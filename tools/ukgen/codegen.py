@@ -118,6 +118,12 @@ def _cpp_params(d: Definition) -> list[str]:
     )
     for t, name, vals in arrays:
         out.append(f"const {t} {name}[PARAM_COUNT] UK_PROGMEM = {{{', '.join(vals)}}};")
+    for p in d.params:
+        if p.values:
+            out.append(f"// Symbolic values of parameter {p.name}.")
+            out.append(f"namespace {p.name}_value {{")
+            out += [f"constexpr uint8_t {n.upper()} = {v};" for n, v in p.values]
+            out.append("}")
     return [*out, ""]
 
 
@@ -355,15 +361,19 @@ def render_py(d: Definition) -> str:
         f"    {(p.id, p.name, p.type, p.unit, p.min, p.max, p.default, p.format)!r},"
         for p in d.params
     ]
+    out += [")", "", "# parameter name -> {symbolic name: raw value}, where values have names"]
+    out += ["PARAM_VALUES: dict[str, dict[str, int]] = {"]
+    out += [f"    {p.name!r}: {dict(p.values)!r}," for p in d.params if p.values]
     out += [
-        ")",
+        "}",
         "",
         "# request name -> outcome per State value: 'ok', 'noop' or an ErrorCode name",
         "LEGALITY = {",
     ]
     for k, v in d.legality.items():
         out.append(f"    {k!r}: (")
-        out.append("        " + ", ".join(repr(c) for c in v) + ",")
+        cells = textwrap.wrap(" ".join(f"{c!r}," for c in v), width=88, break_on_hyphens=False)
+        out += [f"        {line}" for line in cells]
         out.append("    ),")
     out += ["}", ""]
     return "\n".join(out)

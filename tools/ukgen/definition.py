@@ -87,6 +87,7 @@ class ParamDef:
     default: int
     format: str | None = None
     doc: str = ""
+    values: tuple[tuple[str, int], ...] = ()  # symbolic names of raw values, e.g. ("l298n", 0)
 
 
 @dataclass(frozen=True)
@@ -225,6 +226,9 @@ def _check(src: str, d: Definition) -> None:
         wire_lo, wire_hi = SCALAR_RANGES["i32"]  # every value travels as i32
         if not (max(lo, wire_lo) <= p.min <= p.default <= p.max <= min(hi, wire_hi)):
             raise InputError(src, f"params.{p.name}", "needs type range <= min <= default <= max")
+        for vname, v in p.values:
+            if not p.min <= v <= p.max:
+                raise InputError(src, f"params.{p.name}.values.{vname}", f"{v} is out of range")
 
 
 # Parse and check a definition document already loaded from YAML.
@@ -245,6 +249,7 @@ def build(doc: dict[str, Any], src: str = "uktool-protocol.yaml") -> Definition:
             int(p["default"]),
             p.get("format"),
             str(p.get("doc", "")),
+            tuple((str(k), int(v)) for k, v in (p.get("values") or {}).items()),
         )
         for p in doc["params"]
     )

@@ -102,9 +102,11 @@ def _params(d: Definition) -> list[str]:
         "| --- " * 9 + "|",
     ]
     for p in d.params:
+        names = ", ".join(f"`{n}` = {v}" for n, v in p.values)
+        doc = f"{p.doc} (values: {names})" if names else p.doc
         out.append(
             f"| {p.id} | `{p.name}` | {p.type} | {p.format or ''} | {p.unit} | {p.min} "
-            f"| {p.max} | {p.default} | {p.doc} |"
+            f"| {p.max} | {p.default} | {doc} |"
         )
     return out
 

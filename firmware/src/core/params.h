@@ -9,7 +9,7 @@
 
 namespace uk {
 
-static const uint8_t PARAMS_MAX = 16;
+static const uint8_t PARAMS_MAX = 18;
 
 class Params {
 public:

@@ -10,7 +10,7 @@ namespace {
 
 const uint8_t PARAMS_MAGIC0 = 'U';
 const uint8_t PARAMS_MAGIC1 = 'P';
-const uint8_t PARAMS_VERSION = 2;
+const uint8_t PARAMS_VERSION = 3;
 
 // Error code as the byte carried by NAK.
 inline uint8_t err(proto::Error e) { return static_cast<uint8_t>(e); }

@@ -2,14 +2,15 @@
 // streams, validation at boot; and the parameters in two slots of their own.
 //
 // EEPROM layout (E = UK_EEPROM_BYTES):
-//   [0, 52)    parameter slot A
-//   [52, 104)  parameter slot B
-//   [104, 116) table slot record A (table anchored at the bottom of the data region)
-//   [116, 128) table slot record B (table anchored at the top of the data region)
-//   [128, E)   data region shared by the two table slots
-// Parameter slot: 'U' 'P' version(2) count sequence-u8, each value LE in its storage type's size
-// (proto::PARAM_TYPE: 1, 2 or 4 bytes), CRC-16 of all before it (49 bytes for the 16
-// parameters, three spare). The valid slot with the newest sequence (serial-number
+//   [0, 56)    parameter slot A
+//   [56, 112)  parameter slot B
+//   [112, 124) table slot record A (table anchored at the bottom of the data region)
+//   [124, 136) table slot record B (table anchored at the top of the data region)
+//   [136, E)   data region shared by the two table slots
+// Parameter slot: 'U' 'P' version(3) count sequence-u8, each value LE in its storage type's size
+// (proto::PARAM_TYPE: 1, 2 or 4 bytes), CRC-16 of all before it (54 bytes for the 18
+// parameters, two spare). A block of another version or count (an older firmware's, 16
+// parameters in 52-byte slots) fails the check: defaults and PARAMS_CORRUPT, never a misread. The valid slot with the newest sequence (serial-number
 // order) holds the parameters. A save writes the other slot: its 'U' is cleared first, then the
 // rest is written, then the 'U' alone, so a power loss at any byte leaves the old slot (or the
 // new one) valid and the parameters are never lost.
@@ -29,11 +30,11 @@
 
 namespace uk {
 
-static const uint16_t EE_PARAMS_ADDR[2] = {0, 52};
-static const uint16_t EE_PARAMS_BYTES = 52;
-static const uint16_t EE_RECORD_ADDR[2] = {104, 116};
+static const uint16_t EE_PARAMS_ADDR[2] = {0, 56};
+static const uint16_t EE_PARAMS_BYTES = 56;
+static const uint16_t EE_RECORD_ADDR[2] = {112, 124};
 static const uint16_t EE_RECORD_BYTES = 12;
-static const uint16_t EE_DATA_ADDR = 128;
+static const uint16_t EE_DATA_ADDR = 136;
 static const uint16_t EE_DATA_BYTES = UK_EEPROM_BYTES - EE_DATA_ADDR;
 static const uint8_t EE_RECORD_MAGIC = 0x5A;
 

@@ -27,6 +27,9 @@ STOP_MARGIN_TICKS = 10  # beyond the device's stop deadline (STATUS.run_tick) be
 STOP_WALL_S = 5.0  # ESTOP also when a stop takes this long on the wall clock (a stuck device)
 # name -> (id, name, type, unit, min, max, default, format), as in the protocol definition
 PARAMS_BY_NAME = {p[1]: p for p in g.PARAMS}
+MOVING_STATES = (g.State.RUNNING, g.State.STOPPING, g.State.DRIVING)  # the motors may be on
+# Largest |left|, |right| of a DRIVE per mode, as the device checks them.
+DRIVE_LIMITS = {g.DriveMode.RATE: g.DRIVE_RATE_MAX_Q16, g.DriveMode.PWM: g.PWM_FULL_SCALE}
 
 
 # Why a device whose stored parameters were corrupt at boot is not run, and what to do.
@@ -274,7 +277,7 @@ class Device:
         deadline = time.monotonic() + timeout_s
         st = first
         while True:
-            if not wait or st.state not in (g.State.RUNNING, g.State.STOPPING):
+            if not wait or st.state not in MOVING_STATES:
                 return st
             ticks = (st.run_tick - first.run_tick) & 0xFFFFFFFF
             if ticks > g.STOP_DEADLINE_TICKS + STOP_MARGIN_TICKS or time.monotonic() > deadline:
@@ -286,6 +289,18 @@ class Device:
                 )
             self.link.poll(0.02)
             st = self.status()
+
+    # One streamed setpoint pair (DRIVE), returning once the device ACKs it. RATE: Q16.16 wheel
+    # rates in counts per tick, tracked by the controller; PWM: open-loop commands in
+    # PWM_FULL_SCALE units. From IDLE/READY the device enters DRIVING; each setpoint holds for
+    # `hold_ms`, so call again within that or the device stops the wheels itself (EVENT
+    # DRIVE_TIMEOUT). Changing mode needs stop() first (else ILLEGAL_STATE). TELEMETRY and EVENT
+    # frames arriving meanwhile stay queued for messages(). Bad values raise DeviceError and
+    # send nothing. Unlike run(), this does not ask for STATUS first (it is called at teleop
+    # rate): callers check STATUS.fault_bits for PARAMS_CORRUPT once before driving.
+    def drive(self, mode: g.DriveMode | int, left: int, right: int, hold_ms: int) -> None:
+        check_drive(mode, left, right, hold_ms, self.port)
+        self.request(g.Drive(int(mode), int(left), int(right), int(hold_ms)))
 
     # Emergency stop: motors off at once, device latched in FAULT.
     def estop(self) -> g.Status:
@@ -321,7 +336,7 @@ class Device:
             for _seq, msg in self.link.take_async():
                 last_msg = time.monotonic()
                 if isinstance(msg, g.Telemetry):
-                    running = msg.state in (g.State.RUNNING, g.State.STOPPING)
+                    running = msg.state in MOVING_STATES
                 yield msg
             if self.restarted() and not self._reconnect:
                 raise self._reset_error("the run", " and its motors are off (reset state)")
@@ -337,6 +352,24 @@ class Device:
                 if self.link.idle:
                     self.link.submit(g.Ping())
                 last_ping = now
+
+
+# Refuse a DRIVE the device would refuse (OUT_OF_RANGE), before anything is sent.
+def check_drive(mode: int, left: int, right: int, hold_ms: int, where: str) -> None:
+    try:
+        limit = DRIVE_LIMITS[g.DriveMode(mode)]
+    except ValueError:
+        raise DeviceError(f"{where}: DRIVE mode must be RATE (0) or PWM (1), got {mode}") from None
+    for name, value in (("left", left), ("right", right)):
+        if not -limit <= value <= limit:
+            raise DeviceError(
+                f"{where}: DRIVE {g.DriveMode(mode).name} {name} must be in "
+                f"[{-limit}, {limit}], got {value}"
+            )
+    if not 1 <= hold_ms <= g.DRIVE_HOLD_MS_MAX:
+        raise DeviceError(
+            f"{where}: DRIVE hold_ms must be in [1, {g.DRIVE_HOLD_MS_MAX}], got {hold_ms}"
+        )
 
 
 # The parameter definition for `name`, or a DeviceError listing the known names.

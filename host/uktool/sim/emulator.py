@@ -46,7 +46,8 @@ PARAMS = {p[0]: p for p in g.PARAMS}  # id -> (id, name, type, unit, min, max, d
 PARAM_ID = {p[1]: p[0] for p in g.PARAMS}
 PARAM_RANGES = {p[1]: (p[4], p[5]) for p in g.PARAMS}
 # firmware/src/core/store.h: two parameter slots and two table slot records come first
-EE_PARAMS_SLOT_BYTES = 52
+EE_PARAMS_SLOT_BYTES = 56
+PARAMS_VERSION = 3  # firmware store.cpp: 18 parameters since the driver and baud
 EE_DATA_ADDR = 2 * EE_PARAMS_SLOT_BYTES + 2 * 12
 EE_RECORD_BYTES = 12
 EVENT_QUEUE = 4  # firmware Device::events_: EVENTs beyond four waiting ones are dropped
@@ -661,9 +662,9 @@ class SimDevice:
 _TYPE_FORMAT = {"u8": "<B", "i8": "<b", "u16": "<H", "i16": "<h", "u32": "<I", "i32": "<i"}
 
 
-# A firmware parameter slot's bytes: 'U' 'P' version 2, count, sequence, each value LE in its
+# A firmware parameter slot's bytes: 'U' 'P' version 3, count, sequence, each value LE in its
 # storage type's size, CRC-16.
 def _params_block(params: dict[str, int], seq: int) -> bytes:
-    body = bytes((ord("U"), ord("P"), 2, len(g.PARAMS), seq & 0xFF))
+    body = bytes((ord("U"), ord("P"), PARAMS_VERSION, len(g.PARAMS), seq & 0xFF))
     body += b"".join(struct.pack(_TYPE_FORMAT[p[2]], params[p[1]]) for p in g.PARAMS)
     return body + struct.pack("<H", crc16(body))

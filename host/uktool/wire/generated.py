@@ -7,7 +7,7 @@ from enum import IntEnum, IntFlag
 from typing import Any, ClassVar
 
 PROTOCOL_VERSION = 1
-SCHEMA_HASH = 0x4F2EFBEA
+SCHEMA_HASH = 0x34AB18E3
 PROTOCOL: dict[str, Any] = {'name': 'uktool',
  'version': 1,
  'baud': 115200,
@@ -40,6 +40,8 @@ PWM_FULL_SCALE = 1024
 GAIN_FRAC_BITS = 16
 RATE_FRAC_BITS = 16
 STOP_RAMP_TICKS = 64
+DRIVE_RATE_MAX_Q16 = 4194304
+DRIVE_HOLD_MS_MAX = 2000
 STOP_DEADLINE_TICKS = 100
 
 
@@ -60,6 +62,14 @@ class State(IntEnum):
     RUNNING = 3
     STOPPING = 4
     FAULT = 5
+    DRIVING = 6
+
+
+class DriveMode(IntEnum):
+    """How DRIVE.left and DRIVE.right are read."""
+
+    RATE = 0
+    PWM = 1
 
 
 class ErrorCode(IntEnum):
@@ -95,6 +105,7 @@ class EventCode(IntEnum):
     TABLE_DONE = 3
     STOPPED = 4
     FAULT_CLEARED = 5
+    DRIVE_TIMEOUT = 6
 
 
 class Board(IntEnum):
@@ -123,6 +134,7 @@ class MsgType(IntEnum):
     STOP = 0x21
     ESTOP = 0x22
     CLEAR_FAULT = 0x23
+    DRIVE = 0x24
     PARAM_GET = 0x30
     PARAM_SET = 0x31
     PARAM_DEFAULTS = 0x32
@@ -191,6 +203,12 @@ MESSAGES = {
     'ESTOP': (0x22, 'REQUEST', 'ACK', 0, 0, (
     ), False, True),
     'CLEAR_FAULT': (0x23, 'REQUEST', 'ACK', 0, 0, (
+    ), False, False),
+    'DRIVE': (0x24, 'REQUEST', 'ACK', 11, 11, (
+        ('mode', 'u8', 0, 1, 0, 'drive_mode', None),
+        ('left', 'i32', 1, 4, 0, None, None),
+        ('right', 'i32', 5, 4, 0, None, None),
+        ('hold_ms', 'u16', 9, 2, 0, None, None),
     ), False, False),
     'PARAM_GET': (0x30, 'REQUEST', 'PARAM_VALUE', 1, 1, (
         ('param_id', 'u8', 0, 1, 0, None, None),
@@ -379,6 +397,24 @@ class ClearFault:
 
 
 @dataclass(frozen=True)
+class Drive:
+    """DRIVE: Stream wheel setpoints (see drive_mode). From IDLE or READY it enters DRIVING with
+    tick, telemetry tick and measured counts from 0, as RUN does; in DRIVING it replaces the
+    setpoints (a DRIVE of the other mode is refused ILLEGAL_STATE: STOP first). The
+    setpoints hold for hold_ms; when no DRIVE follows in time the device stops the wheels
+    itself with EVENT DRIVE_TIMEOUT. Values out of bounds are refused OUT_OF_RANGE and
+    change nothing."""
+
+    TYPE: ClassVar[int] = 0x24
+    NAME: ClassVar[str] = 'DRIVE'
+    KIND: ClassVar[str] = 'REQUEST'
+    mode: int
+    left: int
+    right: int
+    hold_ms: int
+
+
+@dataclass(frozen=True)
 class ParamGet:
     """PARAM_GET: Read one parameter."""
 
@@ -486,8 +522,9 @@ class ParamValue:
 
 @dataclass(frozen=True)
 class Telemetry:
-    """TELEMETRY: Sent every telemetry_divider ticks while RUNNING or STOPPING, and once on the
-    tick that ends the run."""
+    """TELEMETRY: Sent every telemetry_divider ticks while RUNNING, STOPPING or DRIVING, and once
+    on the tick that ends the run or the drive. In PWM-mode DRIVING the reference rates are
+    0 and the reference counts equal the measured counts."""
 
     TYPE: ClassVar[int] = 0x80
     NAME: ClassVar[str] = 'TELEMETRY'
@@ -534,6 +571,7 @@ MESSAGE_CLASSES: dict[int, type] = {
     0x21: Stop,
     0x22: Estop,
     0x23: ClearFault,
+    0x24: Drive,
     0x30: ParamGet,
     0x31: ParamSet,
     0x32: ParamDefaults,
@@ -562,52 +600,65 @@ PARAMS = (
     (12, 'link_timeout_ms', 'u16', 'ms', 0, 60000, 0, None),
     (13, 'counts_per_rev', 'u16', 'counts', 1, 65535, 1440, None),
     (14, 'telemetry_divider', 'u8', 'ticks', 0, 255, 1, None),
-    (15, 'polarity', 'u8', 'bits', 0, 15, 0, None),
+    (15, 'polarity', 'u8', 'bits', 0, 63, 0, None),
     (16, 'following_error_max', 'u16', 'counts', 0, 16384, 720, None),
+    (17, 'driver', 'u8', '', 0, 2, 0, None),
+    (18, 'baud', 'u32', 'bit/s', 9600, 115200, 115200, None),
 )
+
+# parameter name -> {symbolic name: raw value}, where values have names
+PARAM_VALUES: dict[str, dict[str, int]] = {
+    'driver': {'l298n': 0, 'tb6612fng': 1, 'pwm_dir': 2},
+}
 
 # request name -> outcome per State value: 'ok', 'noop' or an ErrorCode name
 LEGALITY = {
     'HELLO': (
-        'ok', 'ok', 'ok', 'ok', 'ok', 'ok',
+        'ok', 'ok', 'ok', 'ok', 'ok', 'ok', 'ok',
     ),
     'PING': (
-        'ok', 'ok', 'ok', 'ok', 'ok', 'ok',
+        'ok', 'ok', 'ok', 'ok', 'ok', 'ok', 'ok',
     ),
     'STATUS_GET': (
-        'ok', 'ok', 'ok', 'ok', 'ok', 'ok',
+        'ok', 'ok', 'ok', 'ok', 'ok', 'ok', 'ok',
     ),
     'UPLOAD_BEGIN': (
-        'ok', 'ok', 'ok', 'ILLEGAL_STATE', 'ILLEGAL_STATE', 'FAULT_ACTIVE',
+        'ok', 'ok', 'ok', 'ILLEGAL_STATE', 'ILLEGAL_STATE', 'FAULT_ACTIVE', 'ILLEGAL_STATE',
     ),
     'UPLOAD_DATA': (
-        'ILLEGAL_STATE', 'ok', 'ILLEGAL_STATE', 'ILLEGAL_STATE', 'ILLEGAL_STATE', 'FAULT_ACTIVE',
+        'ILLEGAL_STATE', 'ok', 'ILLEGAL_STATE', 'ILLEGAL_STATE', 'ILLEGAL_STATE',
+        'FAULT_ACTIVE', 'ILLEGAL_STATE',
     ),
     'UPLOAD_COMMIT': (
-        'ILLEGAL_STATE', 'ok', 'ILLEGAL_STATE', 'ILLEGAL_STATE', 'ILLEGAL_STATE', 'FAULT_ACTIVE',
+        'ILLEGAL_STATE', 'ok', 'ILLEGAL_STATE', 'ILLEGAL_STATE', 'ILLEGAL_STATE',
+        'FAULT_ACTIVE', 'ILLEGAL_STATE',
     ),
     'UPLOAD_ABORT': (
-        'noop', 'ok', 'noop', 'noop', 'noop', 'noop',
+        'noop', 'ok', 'noop', 'noop', 'noop', 'noop', 'noop',
     ),
     'RUN': (
         'NO_TABLE', 'ILLEGAL_STATE', 'ok', 'ILLEGAL_STATE', 'ILLEGAL_STATE', 'FAULT_ACTIVE',
+        'ILLEGAL_STATE',
     ),
     'STOP': (
-        'noop', 'noop', 'noop', 'ok', 'noop', 'noop',
+        'noop', 'noop', 'noop', 'ok', 'noop', 'noop', 'ok',
     ),
     'ESTOP': (
-        'ok', 'ok', 'ok', 'ok', 'ok', 'ok',
+        'ok', 'ok', 'ok', 'ok', 'ok', 'ok', 'ok',
     ),
     'CLEAR_FAULT': (
-        'noop', 'noop', 'noop', 'noop', 'noop', 'ok',
+        'noop', 'noop', 'noop', 'noop', 'noop', 'ok', 'noop',
+    ),
+    'DRIVE': (
+        'ok', 'ILLEGAL_STATE', 'ok', 'ILLEGAL_STATE', 'ILLEGAL_STATE', 'FAULT_ACTIVE', 'ok',
     ),
     'PARAM_GET': (
-        'ok', 'ok', 'ok', 'ok', 'ok', 'ok',
+        'ok', 'ok', 'ok', 'ok', 'ok', 'ok', 'ok',
     ),
     'PARAM_SET': (
-        'ok', 'ILLEGAL_STATE', 'ok', 'ILLEGAL_STATE', 'ILLEGAL_STATE', 'ok',
+        'ok', 'ILLEGAL_STATE', 'ok', 'ILLEGAL_STATE', 'ILLEGAL_STATE', 'ok', 'ILLEGAL_STATE',
     ),
     'PARAM_DEFAULTS': (
-        'ok', 'ILLEGAL_STATE', 'ok', 'ILLEGAL_STATE', 'ILLEGAL_STATE', 'ok',
+        'ok', 'ILLEGAL_STATE', 'ok', 'ILLEGAL_STATE', 'ILLEGAL_STATE', 'ok', 'ILLEGAL_STATE',
     ),
 }
