@@ -11,15 +11,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-MIN_COUNTS = 20  # counts a driven wheel must make for the check to mean anything
-CROSS_SHARE = 0.2  # the other encoder moving more than this share of the driven one: cross-wired
-ENCODER_BIT = {"left": 1, "right": 2}
-MOTOR_BIT = {"left": 4, "right": 8}
-ENCODER_PINS = {"left": "D2 (A) and D4 (B)", "right": "D3 (A) and D5 (B)"}
+from uktool.calibrate.wiring import CROSS_SHARE, ENCODER_BIT, MIN_COUNTS, MOTOR_BIT, UNO_PINS
+
+# The thresholds, bits and pins are the wiring check's (wiring.py), which generalises this to
+# swapped motors and encoders, missing channels and dead outputs.
 MOTOR_PINS = {
     "left": "OUT1/OUT2 (L298N) or AO1/AO2 (TB6612FNG)",
     "right": "OUT3/OUT4 (L298N) or BO1/BO2 (TB6612FNG)",
 }
+ENCODER_PINS = {s: "{} (A) and {} (B)".format(*UNO_PINS.encoder[s]) for s in ("left", "right")}
 
 
 class WiringError(ValueError):

@@ -1,0 +1,233 @@
+"""Device I/O of `uktool check`: pulse each motor output, collect the counts, ask the person, fix.
+
+Each output is pulsed alone with open-loop DRIVE PWM setpoints, forward and then back: the PWM
+ramps up from START_PWM by STEP_PWM every STEP_TICKS control ticks until an encoder counts (that
+PWM is where the wheel starts), up to the cap; then it is held RUN_EXTRA_PWM higher for RUN_TICKS
+so the counts show the direction, and STOP ends the pulse. Every DRIVE holds HOLD_MS only, so a
+host that stops sending stops the wheels within that. Steps are counted in the device's
+TELEMETRY ticks, so the check runs the same on a robot, on simavr and on the Python emulator at
+any speed. The diagnosis itself is wiring.py's.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Protocol
+
+from uktool.calibrate.wiring import (
+    SIDES,
+    Diagnosis,
+    OutputTest,
+    Pulse,
+    Seen,
+    diagnose,
+    diagnosis_document,
+)
+from uktool.device.backup import write_backup
+from uktool.device.session import Device
+from uktool.errors import DeviceError
+from uktool.wire import generated as g
+
+START_PWM = 32  # first PWM of the ramp (3 % of full scale): below any motor's start
+STEP_PWM = 16  # ramp step (1.6 % of full scale): the resolution of the start figure
+STEP_TICKS = 4  # control ticks per ramp step (40 ms: several motor time constants of a count)
+CAP_PWM = 640  # the ramp's top (62.5 %): above the large-dead-band threshold, below stall_pwm
+RUN_EXTRA_PWM = 96  # held this far above the start to show the direction clearly
+RUN_TICKS = 25  # ticks at that PWM (a quarter of a second: a few wheel turns' worth of counts)
+HOLD_MS = 300  # each DRIVE's hold: the wheels stop this soon if the host goes quiet
+SETTLE_S = 0.5  # wall-clock wait after STOP for the wheel to coast to rest (emulators run faster)
+
+
+class CheckUi(Protocol):
+    """The person at the robot."""
+
+    def say(self, text: str) -> None:
+        """Show a line."""
+
+    def saw(self, output: str) -> Seen:
+        """Which wheel turned, and which way first, while the output was pulsed."""
+
+    def confirm_fix(self, before: int, after: int) -> bool:
+        """Whether to write the new polarity value."""
+
+
+@dataclass(frozen=True)
+class CheckResult:
+    """What `uktool check` found, and what it changed."""
+
+    diagnosis: Diagnosis
+    tests: dict[str, OutputTest]
+    fixed: bool = False  # the polarity fix was written
+    recheck: Diagnosis | None = None  # the check after the fix
+    backup_path: str | None = None
+
+    @property
+    def ok(self) -> bool:
+        """True when the wiring is right (after the fix, if one was written)."""
+        return (self.recheck or self.diagnosis).ok
+
+
+# Refuse to move a device that is running or in FAULT, saying how to clear it.
+def check_state(dev: Device) -> g.Status:
+    st = dev.status()
+    state = g.State(st.state)
+    if state in (g.State.RUNNING, g.State.STOPPING, g.State.DRIVING, g.State.RECEIVING):
+        raise DeviceError(
+            f"{dev.port}: the device is {state.name}: nothing moved; end it with `uktool stop` "
+            f"and run the check again"
+        )
+    if state == g.State.FAULT:
+        bits = [f.name for f in g.Fault if st.fault_bits & f]
+        raise DeviceError(
+            f"{dev.port}: the device is in FAULT ({', '.join(bits) or 'no bits'}): nothing moved; "
+            f"clear it with `uktool estop --clear` and run the check again"
+        )
+    if dev.param_get("telemetry_divider") == 0:
+        raise DeviceError(
+            f"{dev.port}: telemetry_divider is 0 (no TELEMETRY): nothing moved; "
+            f"`uktool config set telemetry_divider 1` first"
+        )
+    if st.fault_bits & g.Fault.PARAMS_CORRUPT:
+        raise DeviceError(
+            f"{dev.port}: the stored parameters were corrupt at boot (defaults loaded): nothing "
+            f"moved; write them first (`uktool config restore` or `uktool config set`)"
+        )
+    return st
+
+
+class _PulseRecorder:
+    """Counts of both encoder inputs over one pulse, from TELEMETRY."""
+
+    def __init__(self) -> None:
+        self.low = [0, 0]
+        self.high = [0, 0]
+        self.last = [0, 0]
+        self.tick = 0
+
+    # Take one TELEMETRY frame.
+    def take(self, t: g.Telemetry) -> None:
+        self.tick = t.tick
+        self.last = [t.left_meas_counts, t.right_meas_counts]
+        self.low = [min(a, b) for a, b in zip(self.low, self.last, strict=True)]
+        self.high = [max(a, b) for a, b in zip(self.high, self.last, strict=True)]
+
+    @property
+    def moved(self) -> bool:
+        """True once either input has counted."""
+        return self.high != [0, 0] or self.low != [0, 0]
+
+
+class WiringCheck:
+    """The pulses of one check on one device."""
+
+    def __init__(self, dev: Device, ui: CheckUi, cap_pwm: int = CAP_PWM) -> None:
+        self.dev, self.ui = dev, ui
+        self.cap_pwm = cap_pwm
+
+    # Drive one output at `pwm` (signed) until TELEMETRY reaches tick `until` (or the wheel
+    # moves, when `stop_on_move`).
+    def _hold(
+        self, rec: _PulseRecorder, output: str, pwm: int, until: int, stop_on_move: bool
+    ) -> None:
+        left, right = (pwm, 0) if output == "left" else (0, pwm)
+        self.dev.drive(g.DriveMode.PWM, left, right, HOLD_MS)
+        for msg in self.dev.messages():
+            if isinstance(msg, g.Event) and msg.code == g.EventCode.FAULT_RAISED:
+                raise DeviceError(_fault_text(self.dev.port, msg.detail))
+            if not isinstance(msg, g.Telemetry):
+                continue
+            rec.take(msg)
+            if msg.state != g.State.DRIVING:
+                raise DeviceError(
+                    f"{self.dev.port}: the device ended the pulse itself (DRIVE_TIMEOUT: the "
+                    f"host did not send the next setpoint within {HOLD_MS} ms); run it again"
+                )
+            if rec.tick >= until or (stop_on_move and rec.moved):
+                return
+
+    # One pulse of one output in one direction: the ramp, the hold, STOP.
+    def pulse(self, output: str, sign: int) -> Pulse:
+        rec = _PulseRecorder()
+        pwm, start = START_PWM, None
+        try:
+            while pwm <= self.cap_pwm:
+                self._hold(rec, output, sign * pwm, rec.tick + STEP_TICKS, True)
+                if rec.moved:
+                    start = pwm
+                    break
+                pwm += STEP_PWM
+            run = min(self.cap_pwm, pwm + RUN_EXTRA_PWM) if start is not None else 0
+            if start is not None:
+                self._hold(rec, output, sign * run, rec.tick + RUN_TICKS, False)
+        finally:
+            self.dev.stop()
+        self._settle()
+        net = (rec.last[0], rec.last[1])
+        span = (rec.high[0] - rec.low[0], rec.high[1] - rec.low[1])
+        return Pulse(output, sign, start, run, net, span)
+
+    # Wait SETTLE_S for the wheels to coast to rest, dropping the pulse's last frames.
+    def _settle(self) -> None:
+        self.dev.link.poll(SETTLE_S)
+        self.dev.link.take_async()
+
+    # Both pulses of one output and what the person saw.
+    def output_test(self, output: str) -> OutputTest:
+        self.ui.say(f"pulsing the {output} motor output: forward, then back")
+        forward = self.pulse(output, 1)
+        back = (
+            self.pulse(output, -1) if forward.start_pwm is not None else replace(forward, sign=-1)
+        )
+        return OutputTest(output, forward, back, self.ui.saw(output))
+
+    # Every output's test and the diagnosis.
+    def run(self) -> tuple[dict[str, OutputTest], Diagnosis]:
+        polarity = self.dev.param_get("polarity")
+        tests = {o: self.output_test(o) for o in SIDES}
+        board = g.Board(self.dev.info.board).name if self.dev.info else "UNO"
+        return tests, diagnose(tests, polarity, board)
+
+
+# The message for a fault the device raised during a pulse.
+def _fault_text(port: str, bits: int) -> str:
+    names = [f.name for f in g.Fault if bits & f]
+    return (
+        f"{port}: the device raised {', '.join(names)} during the check and stopped the motors; "
+        f"clear it with `uktool estop --clear` (wheels off the ground and free?)"
+    )
+
+
+# The whole check: refuse a moving or faulted device, pulse, diagnose, and with consent back up
+# the parameters, write the polarity fix and check again.
+def check_wiring(
+    dev: Device, ui: CheckUi, backup_path: Path, cap_pwm: int = CAP_PWM
+) -> CheckResult:
+    check_state(dev)
+    limit = dev.param_get("pwm_limit")
+    check = WiringCheck(dev, ui, min(cap_pwm, limit))
+    tests, diagnosis = check.run()
+    after = diagnosis.polarity_after
+    if after is None or after == diagnosis.polarity_before or not diagnosis.findings:
+        return CheckResult(diagnosis, tests)
+    if not ui.confirm_fix(diagnosis.polarity_before, after):
+        return CheckResult(diagnosis, tests)
+    write_backup(dev, dev.params(), backup_path)
+    ui.say(f"parameters backed up to {backup_path}")
+    dev.param_set("polarity", after)
+    ui.say(f"polarity {diagnosis.polarity_before} -> {after} written; checking again")
+    _, recheck = check.run()
+    return CheckResult(diagnosis, tests, True, recheck, str(backup_path))
+
+
+# The result as one JSON-ready document (`uktool check --json`).
+def result_document(result: CheckResult) -> dict[str, object]:
+    doc: dict[str, object] = {
+        "ok": result.ok,
+        **diagnosis_document(result.diagnosis, result.tests),
+        "fixed": result.fixed,
+        "backup": result.backup_path,
+    }
+    if result.recheck is not None:
+        doc["recheck"] = diagnosis_document(result.recheck, {})
+    return doc
