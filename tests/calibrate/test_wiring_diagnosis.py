@@ -17,7 +17,7 @@ from uktool.calibrate.wiring import (
 from uktool.errors import InputError
 from uktool.sim.wiring import WIRING_FAULTS
 
-from .wiring_oracle import saw_text, synthetic_tests
+from .wiring_oracle import right_polarity, saw_text, synthetic_tests
 
 # The findings each injected fault must produce, and whether polarity can fix it.
 EXPECTED = {
@@ -58,7 +58,7 @@ def test_each_fault_is_named_and_fixed_where_polarity_can(fault):
     assert {f.fault for f in d.findings} == names
     assert all(f.wire_fix for f in d.findings)
     if fixable:
-        assert d.polarity_after not in (None, 0)
+        assert d.polarity_after == right_polarity((fault,))
         assert all(f.param_fix for f in d.findings)
         assert diagnose(synthetic_tests((fault,), d.polarity_after), d.polarity_after).ok
     else:
@@ -69,7 +69,7 @@ def test_each_fault_is_named_and_fixed_where_polarity_can(fault):
 @pytest.mark.parametrize("polarity", [0, 0b001010])
 def test_combined_faults_fixed_from_any_starting_polarity(faults, polarity):
     d = diagnose(synthetic_tests(faults, polarity), polarity)
-    assert not d.ok and d.polarity_after is not None
+    assert not d.ok and d.polarity_after == right_polarity(faults)
     assert diagnose(synthetic_tests(faults, d.polarity_after), d.polarity_after).ok
 
 

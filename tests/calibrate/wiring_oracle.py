@@ -83,3 +83,20 @@ def synthetic_tests(faults: tuple[str, ...], polarity: int) -> dict[str, OutputT
         seen = parse_seen(person_sees(faults, polarity, o), "oracle", o)
         tests[o] = OutputTest(o, fwd, back, seen)
     return tests
+
+
+# The polarity bit that fixes each fixable fault, from the parameter's definition (bits 0-3 name
+# wheels, 4 and 5 swap the outputs and the inputs): the value a correct check must propose.
+FIX_BITS = {
+    "left_encoder_inverted": 1,
+    "right_encoder_inverted": 2,
+    "left_motor_inverted": 4,
+    "right_motor_inverted": 8,
+    "motors_swapped": 16,
+    "encoders_swapped": 32,
+}
+
+
+# The polarity value that makes a robot with these faults behave as one wired right.
+def right_polarity(faults: tuple[str, ...]) -> int:
+    return sum(FIX_BITS.get(f, 0) for f in set(faults))

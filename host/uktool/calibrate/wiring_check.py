@@ -36,7 +36,8 @@ CAP_PWM = 640  # the ramp's top (62.5 %): above the large-dead-band threshold, b
 RUN_EXTRA_PWM = 96  # held this far above the start to show the direction clearly
 RUN_TICKS = 25  # ticks at that PWM (a quarter of a second: a few wheel turns' worth of counts)
 HOLD_MS = 300  # each DRIVE's hold: the wheels stop this soon if the host goes quiet
-SETTLE_S = 0.5  # wall-clock wait after STOP for the wheel to coast to rest (emulators run faster)
+REST_TICKS = 10  # a wheel whose counts have not changed for this many ticks is at rest
+COAST_TICKS = 150  # the longest the check waits for a wheel to coast to rest
 
 
 class CheckUi(Protocol):
@@ -146,7 +147,8 @@ class WiringCheck:
             if rec.tick >= until or (stop_on_move and rec.moved):
                 return
 
-    # One pulse of one output in one direction: the ramp, the hold, STOP.
+    # One pulse of one output in one direction: the ramp, the hold, PWM 0 until the wheel is at
+    # rest (so the next pulse starts from rest), STOP.
     def pulse(self, output: str, sign: int) -> Pulse:
         rec = _PulseRecorder()
         pwm, start = START_PWM, None
@@ -160,17 +162,21 @@ class WiringCheck:
             run = min(self.cap_pwm, pwm + RUN_EXTRA_PWM) if start is not None else 0
             if start is not None:
                 self._hold(rec, output, sign * run, rec.tick + RUN_TICKS, False)
+                self._coast(rec, output)
         finally:
             self.dev.stop()
-        self._settle()
         net = (rec.last[0], rec.last[1])
         span = (rec.high[0] - rec.low[0], rec.high[1] - rec.low[1])
         return Pulse(output, sign, start, run, net, span)
 
-    # Wait SETTLE_S for the wheels to coast to rest, dropping the pulse's last frames.
-    def _settle(self) -> None:
-        self.dev.link.poll(SETTLE_S)
-        self.dev.link.take_async()
+    # PWM 0 until neither count has changed for REST_TICKS ticks (at most COAST_TICKS).
+    def _coast(self, rec: _PulseRecorder, output: str) -> None:
+        end = rec.tick + COAST_TICKS
+        while rec.tick < end:
+            before, since = list(rec.last), rec.tick
+            self._hold(rec, output, 0, rec.tick + REST_TICKS, False)
+            if rec.last == before and rec.tick >= since + REST_TICKS:
+                return
 
     # Both pulses of one output and what the person saw.
     def output_test(self, output: str) -> OutputTest:

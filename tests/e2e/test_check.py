@@ -1,0 +1,108 @@
+"""`uktool check` on both emulated robots with wiring faults injected into the plant.
+
+The person's eyes are the oracle: tests/calibrate/wiring_oracle.py computes from the injected
+faults which wheel turns and which way for each output's pulse, and that is what the test answers
+with --saw. The check must name every fault, propose exactly the polarity the parameter's
+definition says fixes it (and after --fix --yes check clean with the answers the fixed robot
+would get), report a clean robot clean, and find the wheels' start PWM where the plant's dead band
+and friction put it.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from tests.calibrate.wiring_oracle import FIX_BITS, right_polarity, saw_text
+from tests.conftest import ROOT
+from uktool.calibrate.wiring_check import STEP_PWM
+from uktool.sim.plant import PlantParams
+from uktool.wire.generated import PWM_FULL_SCALE
+
+# The finding each injected fault must produce (tests/calibrate/test_wiring_diagnosis.py has the
+# pure version of the same table).
+FINDING = {
+    "motors_swapped": "motors_swapped",
+    "encoders_swapped": "encoders_swapped",
+    "left_motor_inverted": "left_motor_inverted",
+    "right_motor_inverted": "right_motor_inverted",
+    "left_encoder_inverted": "left_encoder_inverted",
+    "right_encoder_inverted": "right_encoder_inverted",
+    "left_encoder_no_a": "left_encoder_channel_missing",
+    "left_encoder_no_b": "left_encoder_channel_missing",
+    "right_encoder_no_a": "right_encoder_channel_missing",
+    "right_encoder_no_b": "right_encoder_channel_missing",
+    "no_motor_power": "no_counts",
+}
+# Every fault once on each target, grouped where the diagnoses do not hide each other.
+GROUPS = [
+    ("motors_swapped", "left_encoder_inverted"),
+    ("encoders_swapped", "right_motor_inverted"),
+    ("left_motor_inverted", "right_encoder_inverted"),
+    ("left_encoder_no_a", "right_encoder_no_b"),
+    ("left_encoder_no_b", "right_encoder_no_a"),
+    ("no_motor_power",),
+]
+
+
+# Run `uktool check ARGS...`: (exit status, the JSON result, stderr).
+def check(url: str, *args: str) -> tuple[int, dict, str]:
+    proc = subprocess.run(
+        [sys.executable, "-m", "uktool", "check", "--port", url, "--json", *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+        cwd=ROOT,
+    )
+    assert proc.stdout.strip(), proc.stderr
+    return proc.returncode, json.loads(proc.stdout.strip().splitlines()[-1]), proc.stderr
+
+
+def test_every_fault_is_in_a_group():
+    assert sorted(f for g in GROUPS for f in g) == sorted(FINDING)
+
+
+@pytest.mark.parametrize("faults", GROUPS, ids="+".join)
+def test_check_names_each_fault_and_fixes_polarity(robot_factory, tmp_path, faults):
+    fixable = all(f in FIX_BITS for f in faults)
+    want = right_polarity(faults)
+    args = ["--saw", saw_text(faults, 0), "--backup", str(tmp_path / "backup.json")]
+    if fixable:
+        args += ["--fix", "--yes", "--saw", saw_text(faults, want)]
+    with robot_factory(wiring=",".join(faults)) as robot:
+        code, doc, err = check(robot.url, *args)
+    assert {f["fault"] for f in doc["findings"]} == {FINDING[f] for f in faults}, doc
+    assert all(f["wire_fix"] for f in doc["findings"])
+    if fixable:
+        assert doc["polarity_after"] == want and doc["fixed"], doc
+        assert doc["recheck"]["wiring_ok"] and doc["ok"] and code == 0, (doc, err)
+        backup = json.loads((tmp_path / "backup.json").read_text())
+        assert backup["params"]["polarity"]["raw"] == 0
+    else:
+        assert code == 3 and not doc["ok"] and doc["polarity_after"] is None, (code, err)
+        assert not (tmp_path / "backup.json").exists()
+
+
+@pytest.mark.parametrize("deadband", [0.05, 0.3])
+def test_clean_robot_and_its_start_pwm(robot_factory, deadband):
+    with robot_factory(deadband=deadband) as robot:
+        code, doc, err = check(robot.url, "--saw", saw_text((), 0))
+    assert code == 0 and doc["ok"] and doc["findings"] == [], (doc, err)
+    # The wheel starts once the drive beats the dead band and the friction: |u| > d + f / K.
+    plant = PlantParams()
+    start = (deadband + plant.friction_radps / plant.gain_radps_per_duty) * PWM_FULL_SCALE
+    for pair in doc["start_pwm"].values():
+        for pwm in pair:
+            # the ramp's first step past the threshold, or up to two more while a count builds up
+            assert start <= pwm <= start + 3 * STEP_PWM, (pwm, start)
+
+
+def test_a_large_dead_band_is_named(robot_factory):
+    with robot_factory(deadband=0.55) as robot:
+        code, doc, _ = check(robot.url, "--saw", saw_text((), 0))
+    assert code == 3
+    assert {f["fault"] for f in doc["findings"]} == {"left_deadband_large", "right_deadband_large"}
