@@ -123,7 +123,7 @@ tables:
     message: "wrong_period.ukt: table is for a 5000 µs control period, PORT runs at 10000 µs; set control.rate to 100 Hz and recompile"
   too_big_for_an_uno.ukt:
     exit: 3
-    message: "too_big_for_an_uno.ukt: table of 2000 bytes exceeds PORT's capacity of 854 bytes"
+    message: "too_big_for_an_uno.ukt: table of 2000 bytes exceeds PORT's capacity of 846 bytes"
   wrong_counts_per_rev.ukt:
     exit: 3
     message: "wrong_counts_per_rev.ukt: table is compiled for 360 counts/rev, PORT is set to 1440; recompile it, or `uktool config set counts_per_rev 360`"

@@ -94,5 +94,26 @@ def test_restore_refuses_another_schema_and_any_bad_value_before_writing(robot_f
         doc["params"]["polarity"]["raw"] = 99
         (tmp_path / "bad.json").write_text(json.dumps(doc))
         rc, _, err = uktool("config", "restore", str(tmp_path / "bad.json"), "--port", robot.url)
-        assert rc == 2 and "bad.json: params.polarity.raw: must be in [0, 15], got 99" in err
+        assert rc == 2 and "bad.json: params.polarity.raw: must be in [0, 63], got 99" in err
         assert raw_params(robot.url) == before  # nothing was written
+
+
+def test_driver_by_name_and_status_shows_its_pins(robot_factory):
+    with robot_factory() as robot:
+        rc, out, err = uktool("config", "set", "driver", "tb6612fng", "--port", robot.url)
+        assert rc == 0 and out.strip() == "driver = tb6612fng (1)", err
+        assert raw_params(robot.url)["driver"] == g.PARAM_VALUES["driver"]["tb6612fng"]
+        rc, out, _ = uktool("config", "list", "--port", robot.url)
+        assert "tb6612fng" in out and "one of l298n (0), tb6612fng (1), pwm_dir (2)" in out
+        rc, out, err = uktool("status", "--port", robot.url)
+        assert rc == 0, err
+        assert "driver tb6612fng: left  PWMA D9, AIN1 D8, AIN2 D7; right PWMB D10" in out
+        assert "STBY D6, high while the motors are enabled" in out
+        uktool("config", "set", "driver", "2", "--port", robot.url)
+        rc, out, _ = uktool("status", "--port", robot.url, "--json")
+        doc = json.loads(out)
+        assert doc["driver"] == "pwm_dir" and doc["pins"][0] == "left  PWM D9, DIR D8 (D7 held low)"
+        rc, _out, err = uktool("config", "set", "driver", "drv8833", "--port", robot.url)
+        assert rc == 2
+        assert "driver: expected one of l298n, tb6612fng, pwm_dir, got 'drv8833'" in err
+        assert raw_params(robot.url)["driver"] == 2  # refused: unchanged

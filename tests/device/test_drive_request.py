@@ -6,6 +6,7 @@ import re
 
 import pytest
 
+from uktool.device.pins import pin_lines
 from uktool.device.session import Device
 from uktool.errors import DeviceError
 from uktool.wire import generated as g
@@ -52,3 +53,10 @@ def test_drive_limits_are_the_wire_contract():
     assert g.LEGALITY["DRIVE"][g.State.DRIVING] == "ok"
     assert g.LEGALITY["DRIVE"][g.State.FAULT] == "FAULT_ACTIVE"
     assert g.PARAM_VALUES["driver"] == {"l298n": 0, "tb6612fng": 1, "pwm_dir": 2}
+
+
+def test_mega_pins_follow_board_config():
+    lines = pin_lines(g.Board.MEGA2560, 0)
+    assert lines[0] == "left  ENA D11, IN1 D8, IN2 D7"
+    assert lines[1] == "right ENB D12, IN3 D9, IN4 D10"
+    assert pin_lines(g.Board.NATIVE, 0) == ["no pin map for board 5"]

@@ -37,7 +37,7 @@ def test_hello_info_and_sessionless_rules(state):
     link, info = session(port)
     assert (info.session_ok, info.board, info.control_period_us) == (1, g.Board.EMULATOR, 10_000)
     # the data region, less room kept for the smallest table (42 B) beside the stored one
-    assert info.table_capacity_bytes == 1024 - 128 - 42 and info.rx_window_bytes == 192
+    assert info.table_capacity_bytes == 1024 - 136 - 42 and info.rx_window_bytes == 192
     # a HELLO with another schema: the session is refused, then only five requests are served
     bad = link.hello(g.Hello(g.PROTOCOL_VERSION, g.SCHEMA_HASH ^ 1))
     assert bad.session_ok == 0
@@ -70,7 +70,7 @@ def test_upload_commit_status_and_persistence(state):
     st2 = link2.request(g.StatusGet())
     assert (st2.state, st2.table_crc32, st2.fault_bits) == (g.State.READY, table_crc(table), 0)
     assert link2.request(g.ParamGet(14)).value == 5
-    assert info2.table_capacity_bytes == 1024 - 128 - len(table)
+    assert info2.table_capacity_bytes == 1024 - 136 - len(table)
 
 
 def test_bad_crc_refused_and_old_table_intact(state):
@@ -197,7 +197,7 @@ def test_receive_ring_overflow_is_counted(state):
     # slow EEPROM: 8 full chunks sent at once fill the 256-byte ring while the first is stored
     port = open_emu(state, eeprom_ms=3.3)
     link, _ = session(port)
-    link.request(g.UploadBegin(854, 0))
+    link.request(g.UploadBegin(846, 0))
     port.write(b"".join(codec.encode(g.UploadData(bytes(58)), s) for s in range(2, 12)))
     port.timeout = 0.3  # simulated: every byte has arrived, the EEPROM is still busy
     port.read(1000)
@@ -317,7 +317,7 @@ def test_upload_survives_a_noisy_line(state):
 
 def test_mega_board_capacity(state):
     _, info = session(open_emu(state, board="mega"))
-    assert info.table_capacity_bytes == 4096 - 128 - 42
+    assert info.table_capacity_bytes == 4096 - 136 - 42
 
 
 def test_every_parameter_fits_a_parameter_slot():

@@ -30,6 +30,7 @@ def list_params(port: str | None, as_json: bool) -> None:
             json.dumps(
                 {
                     n: {"value": SPECS[n].to_real(v), "raw": v, "unit": SPECS[n].unit}
+                    | ({"name": SPECS[n].name_of(v)} if SPECS[n].names else {})
                     for n, v in raw.items()
                 }
             )
@@ -37,7 +38,8 @@ def list_params(port: str | None, as_json: bool) -> None:
         return
     for name, value in raw.items():
         sp = SPECS[name]
-        click.echo(f"{name:18s} {sp.to_real(value):>12g}  {sp.unit:22s} range {sp.range_text()}")
+        shown = sp.name_of(value) or f"{sp.to_real(value):g}"
+        click.echo(f"{name:18s} {shown:>12s}  {sp.unit:22s} range {sp.range_text()}")
 
 
 @command.command("get")
@@ -59,8 +61,9 @@ def get(name: str, port: str | None) -> None:
 @click.argument("value")
 @port_option
 def set_param(name: str, value: str, port: str | None) -> None:
-    """Write one parameter (real units; checked against its range first). It is stored in the
-    device's EEPROM at once."""
+    """Write one parameter (real units, or a name for a parameter that has them: `driver
+    tb6612fng`; checked against its range first). It is stored in the device's EEPROM at once;
+    `baud` takes effect after the next reset (then pass --baud)."""
     from uktool.device.session import Device
     from uktool.wire.params import parse_value, spec
 

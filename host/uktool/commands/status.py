@@ -14,14 +14,18 @@ from uktool.commands._device_opts import port_option
 @port_option
 @click.option("--json", "as_json", is_flag=True, help="Print INFO and STATUS as one JSON object.")
 def command(port: str | None, as_json: bool) -> None:
-    """Show the device's firmware, capacities, state, stored table and link counters."""
+    """Show the device's firmware, capacities, state, stored table, link counters, and the motor
+    driver it drives with its pins."""
+    from uktool.device.pins import DRIVER_NAMES, pin_lines
     from uktool.device.run import fault_names
     from uktool.device.session import Device
     from uktool.wire import generated as g
 
     with Device.open(port) as dev:
         info, st = dev.info, dev.status()
+        driver = dev.param_get("driver")
     assert info is not None  # Device.open handshakes, and HELLO sets dev.info
+    pins = pin_lines(info.board, driver)
     if as_json:
         out = {
             "port": dev.port,
@@ -30,6 +34,8 @@ def command(port: str | None, as_json: bool) -> None:
             "state": g.State(st.state).name,
             "faults": fault_names(st.fault_bits),
             "board": g.Board(info.board).name,
+            "driver": DRIVER_NAMES.get(driver, driver),
+            "pins": pins,
         }
         click.echo(json.dumps(out))
         return
@@ -51,3 +57,4 @@ def command(port: str | None, as_json: bool) -> None:
         f"  link: {st.rx_bad_crc} bad CRC, {st.rx_bad_frame} bad frames, "
         f"{st.rx_overflow} overflow bytes, {st.seq_gaps} sequence gaps"
     )
+    click.echo(f"  driver {DRIVER_NAMES.get(driver, driver)}: " + "; ".join(pins))

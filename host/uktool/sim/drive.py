@@ -1,8 +1,9 @@
 """What the firmware's control tick does during a run (firmware/src/core/device_control.cpp).
 
-Per tick: the encoder deltas of the last period, the reference executor (or the STOP ramp), the
-bit-exact controller, the PWM command, stall and link-timeout checks, the telemetry decision. The
-plant integrates between ticks with the PWM held, as the motor driver holds it.
+Per tick: the encoder deltas of the last period, the reference executor (or the STOP ramp, or the
+streamed DRIVE setpoints), the bit-exact controller, the PWM command, stall, link-timeout and
+DRIVE hold checks, the telemetry decision. The plant integrates between ticks with the PWM held,
+as the motor driver holds it.
 """
 
 from __future__ import annotations
@@ -14,7 +15,13 @@ from uktool.sim import plant as pm
 from uktool.sim.controller import Gains, WheelController, as_i32
 from uktool.trajectory.executor import TableExecutor, wrap32, wrap64
 from uktool.trajectory.format import Table
-from uktool.wire.generated import STOP_DEADLINE_TICKS, STOP_RAMP_TICKS, Fault, TelemetryFlag
+from uktool.wire.generated import (
+    STOP_DEADLINE_TICKS,
+    STOP_RAMP_TICKS,
+    DriveMode,
+    Fault,
+    TelemetryFlag,
+)
 
 PWM_TIMER_TOP = 800  # firmware/src/core/config.h PWM_TOP: Timer1 counts per PWM period
 # The fastest encoder the ATmega328P's pin-change decoder samples without missing edges, measured
@@ -69,6 +76,11 @@ class TickResult:
     table_done: bool = False  # the executor ran the table's last tick on this tick
     ramp_done: bool = False  # the STOP (or end-of-table) ramp reached zero: the run is over
     send: bool = False  # TELEMETRY goes out for this tick
+    drive_timeout: bool = False  # DRIVING: the last DRIVE's hold_ms ran out on this tick
+
+
+# Phases of a run's tick: the table replays, the STOP ramp runs, or DRIVE setpoints drive.
+RUNNING, STOPPING, DRIVING = "running", "stopping", "driving"
 
 
 # Move a Q16 rate towards zero by `step`, never past zero (the STOP ramp).
@@ -80,12 +92,42 @@ def ramp_to_zero(rate: int, step: int) -> int:
     return 0
 
 
+# Move a Q16 rate towards `target` by at most `step` (the RATE-mode DRIVE slew, slew_toward()).
+def slew_toward(rate: int, target: int, step: int) -> int:
+    if rate < target:
+        return rate + step if target - rate > step else target
+    if rate > target:
+        return rate - step if rate - target > step else target
+    return rate
+
+
+# An open-loop PWM setpoint clamped to +-pwm_limit: (pwm, saturation direction).
+def clamp_pwm(setpoint: int, limit: int) -> tuple[int, int]:
+    if setpoint > limit:
+        return limit, 1
+    if setpoint < -limit:
+        return -limit, -1
+    return setpoint, 0
+
+
+@dataclass
+class DriveSetpoints:
+    """The streamed setpoints of DRIVING (firmware DriveState): mode, targets, hold timer."""
+
+    mode: int  # DriveMode
+    target: list[int]  # RATE: Q16.16 counts/tick; PWM: PWM_FULL_SCALE units
+    hold_ms: int
+    since_ms: int = 0  # whole ticks since the DRIVE, in ms
+
+
 @dataclass
 class Run:
-    """One run of a stored table, with the firmware's per-run state and tick arithmetic."""
+    """One run of a stored table (or a drive: no table), with the firmware's per-run state and
+    tick arithmetic."""
 
-    table: Table
-    executor: TableExecutor = field(init=False)
+    table: Table | None
+    drive: DriveSetpoints | None = None
+    executor: TableExecutor | None = field(init=False)
     controllers: tuple[WheelController, WheelController] = field(init=False)
     tick: int = 0  # run_tick: ticks since RUN, incremented first thing in a running tick
     ref_rate_q16: list[int] = field(default_factory=lambda: [0, 0])
@@ -101,11 +143,19 @@ class Run:
     stop_ticks: int = 0  # STOPPING: ticks since the ramp began
 
     def __post_init__(self) -> None:
-        self.executor = TableExecutor(self.table)
+        self.executor = TableExecutor(self.table) if self.table is not None else None
         self.controllers = (WheelController(), WheelController())
 
-    # The integer counts of a Q32 position (bits 32..63 as int32) for telemetry.
+    # True while PWM-mode DRIVE setpoints drive the motors open loop.
+    @property
+    def open_loop(self) -> bool:
+        return self.drive is not None and self.drive.mode == DriveMode.PWM
+
+    # The integer counts of a Q32 position (bits 32..63 as int32) for telemetry; open loop, the
+    # measured counts (there is no reference).
     def ref_counts(self, w: int) -> int:
+        if self.open_loop:
+            return self.meas_counts[w]
         return as_i32(self.ref_pos_q32[w] >> 32)
 
     # STOPPING from the next tick (Device::begin_stop): each wheel's step is stop_ramp, or
@@ -113,46 +163,79 @@ class Run:
     # within STOP_RAMP_TICKS.
     def begin_stop(self, stop_ramp: int) -> None:
         assert STOP_RAMP_TICKS == 64
+        self.drive = None
         self.stop_ticks = 0
         for w in (0, 1):
             fast = (((abs(self.ref_rate_q16[w]) & 0xFFFFFFFF) >> 8) + 1) << 2
             self.stop_step[w] = max(fast, stop_ramp)
 
-    # One running or stopping tick with the encoder deltas of the last period.
-    def step(
-        self,
-        delta: tuple[int, int],
-        running: bool,
-        gains: tuple[Gains, Gains],
-        params: dict[str, int],
-        tick_ms: int,
-    ) -> TickResult:
-        self.tick += 1
-        ramp_done = False
-        if running:
+    # The references of a tick: the executor's, the STOP ramp's or the DRIVE setpoints'; True
+    # once the STOP ramp reached zero.
+    def _references(self, phase: str, stop_ramp: int) -> bool:
+        if phase == RUNNING:
+            assert self.executor is not None  # a table run
             self.executor.step()
             for w in (0, 1):
                 wheel = self.executor.wheels[w]
                 self.ref_rate_q16[w] = wrap32(wheel.r >> 16)
                 self.ref_pos_q32[w] = wheel.p
-        else:
-            for w in (0, 1):
+            return False
+        for w in (0, 1):
+            if phase == STOPPING:
                 self.ref_rate_q16[w] = ramp_to_zero(self.ref_rate_q16[w], self.stop_step[w])
-                self.ref_pos_q32[w] = wrap64(self.ref_pos_q32[w] + (self.ref_rate_q16[w] << 16))
-            ramp_done = self.ref_rate_q16 == [0, 0]
+            elif self.open_loop:
+                self.ref_rate_q16[w] = 0
+            else:
+                assert self.drive is not None  # DRIVING
+                target = self.drive.target[w]
+                self.ref_rate_q16[w] = slew_toward(self.ref_rate_q16[w], target, stop_ramp)
+            self.ref_pos_q32[w] = wrap64(self.ref_pos_q32[w] + (self.ref_rate_q16[w] << 16))
+        return phase == STOPPING and self.ref_rate_q16 == [0, 0]
+
+    # PWM-mode DRIVING after the controllers ran: the clamped setpoints replace their commands
+    # (Device::open_loop_step), with the saturation the flags report.
+    def _open_loop(self, pwm_limit: int) -> None:
+        assert self.drive is not None
+        for w in (0, 1):
+            self.pwm[w], self.controllers[w].sat_dir = clamp_pwm(self.drive.target[w], pwm_limit)
+
+    # DRIVING: true once the last DRIVE's hold_ms has surely passed (whole ticks since the one
+    # after it: the DRIVE came up to a tick earlier, as for the link timeout).
+    def _hold_expired(self, tick_ms: int) -> bool:
+        assert self.drive is not None
+        if self.drive.since_ms < 0xFFFF - tick_ms:
+            self.drive.since_ms += tick_ms
+        return self.drive.since_ms >= self.drive.hold_ms + tick_ms
+
+    # One running, stopping or driving tick with the encoder deltas of the last period.
+    def step(
+        self,
+        delta: tuple[int, int],
+        phase: str,
+        gains: tuple[Gains, Gains],
+        params: dict[str, int],
+        tick_ms: int,
+    ) -> TickResult:
+        self.tick += 1
+        running = phase == RUNNING
+        ramp_done = self._references(phase, params["stop_ramp"])
         flags, bits = 0, 0
         if any(abs(d) * 1000 > ENCODER_MAX_COUNTS_PER_S * tick_ms for d in delta):
             bits |= Fault.ENCODER_OVERRUN  # what the AVR decoder reports (hal tick_counts)
         for w in (0, 1):
-            sat, stalled = self._control_wheel(w, delta[w], gains[w], params, tick_ms)
-            flags |= sat << w
-            bits |= stalled << (1 + w)  # STALL_LEFT = bit 1, STALL_RIGHT = bit 2
-        if not running:  # the ramp ends within STOP_RAMP_TICKS; should it not, the deadline does
+            self._measure_and_control(w, delta[w], gains[w])
+        if self.open_loop:
+            self._open_loop(params["pwm_limit"])
+        for w in (0, 1):
+            flags |= (self.controllers[w].sat_dir != 0) << w
+            bits |= self._stall(w, delta[w], params, tick_ms) << (1 + w)  # STALL_LEFT: bit 1
+        if phase == STOPPING:  # the ramp ends within STOP_RAMP_TICKS; if not, the deadline does
             self.stop_ticks += 1
             if self.stop_ticks > STOP_DEADLINE_TICKS:
                 bits |= Fault.STOP_TIMEOUT
         follow_q4 = params["following_error_max"] * 16  # the controller's Q4 error; 0: off
-        if follow_q4 and any(abs(c.e_pos4) > follow_q4 for c in self.controllers):
+        over = any(abs(c.e_pos4) > follow_q4 for c in self.controllers)
+        if follow_q4 and over and not self.open_loop:  # open loop: no reference to follow
             bits |= Fault.FOLLOWING_ERROR  # Device::following_error_faults
         if params["link_timeout_ms"]:
             if self.since_frame_ms < 0xFFFF - tick_ms:
@@ -161,9 +244,10 @@ class Run:
             # so the timeout has surely passed one tick later (device_control.cpp, spec §8)
             if self.since_frame_ms >= params["link_timeout_ms"] + tick_ms:
                 bits |= Fault.LINK_TIMEOUT
-        done_now = running and self.executor.finished
+        done_now = running and self.executor is not None and self.executor.finished
         self.table_end |= done_now
-        send = ramp_done or bits != 0
+        expired = phase == DRIVING and self._hold_expired(tick_ms)
+        send = ramp_done or bits != 0 or expired
         divider = params["telemetry_divider"]
         if divider:
             self.countdown = (self.countdown - 1) & 0xFF
@@ -171,29 +255,30 @@ class Run:
                 self.countdown, send = divider, True
         flags |= TelemetryFlag.TABLE_END * self.table_end
         return TickResult(
-            (self.pwm[0], self.pwm[1]), int(flags), int(bits), done_now, ramp_done, send
+            (self.pwm[0], self.pwm[1]), int(flags), int(bits), done_now, ramp_done, send, expired
         )
 
-    # Controller and stall check of one wheel (Device::control_wheel): (saturated, stalled).
-    def _control_wheel(
-        self, w: int, delta: int, g: Gains, params: dict[str, int], tick_ms: int
-    ) -> tuple[bool, bool]:
+    # Measurement and controller of one wheel (control_wheel_portable).
+    def _measure_and_control(self, w: int, delta: int, g: Gains) -> None:
         self.meas_counts[w] = as_i32(self.meas_counts[w] + delta)
         self.meas_rate_q16[w] = as_i32(delta << 16)
-        pwm, sat = self.controllers[w].step(
+        self.pwm[w], _sat = self.controllers[w].step(
             g,
             self.ref_rate_q16[w],
             (self.ref_pos_q32[w] >> 24) & 0xFFFFFFFF,
             self.meas_counts[w],
             self.meas_rate_q16[w],
         )
-        self.pwm[w] = pwm
+
+    # Stall check of one wheel after its command is known (Device::stall_faults): stalled?
+    def _stall(self, w: int, delta: int, params: dict[str, int], tick_ms: int) -> bool:
+        pwm = self.pwm[w]
         stall_time = params["stall_time_ms"]
         if stall_time and pwm != 0 and abs(pwm) >= params["stall_pwm"] and delta == 0:
             self.stall_ms[w] = (self.stall_ms[w] + tick_ms) & 0xFFFF
-            return sat, self.stall_ms[w] >= stall_time
+            return self.stall_ms[w] >= stall_time
         self.stall_ms[w] = 0
-        return sat, False
+        return False
 
 
 # Signed duty (-1..1) for a PWM command: the firmware's timer compare value (|pwm| * 25) >> 5

@@ -31,7 +31,7 @@ from uktool.sim import plant as pm
 from uktool.sim import state as st
 from uktool.sim.body import make_body
 from uktool.sim.controller import Gains, as_i32
-from uktool.sim.drive import Run, duty_of
+from uktool.sim.drive import DRIVING, RUNNING, STOPPING, DriveSetpoints, Run, duty_of
 from uktool.sim.options import EmuOptions
 from uktool.sim.responder import BadLength, Responder
 from uktool.sim.uart import Line
@@ -42,6 +42,11 @@ from uktool.wire import generated as g
 from uktool.wire.crc import crc16
 
 E, S = g.ErrorCode, g.State
+MOVING = (S.RUNNING, S.STOPPING, S.DRIVING)  # the states whose ticks run the controllers
+PHASES = {S.RUNNING: RUNNING, S.STOPPING: STOPPING, S.DRIVING: DRIVING}
+SWAP_MOTORS, SWAP_ENCODERS = 16, 32  # polarity bits 4 and 5
+# Largest |left|, |right| of a DRIVE per mode (firmware Device::on_drive).
+DRIVE_LIMITS = {g.DriveMode.RATE: g.DRIVE_RATE_MAX_Q16, g.DriveMode.PWM: g.PWM_FULL_SCALE}
 PARAMS = {p[0]: p for p in g.PARAMS}  # id -> (id, name, type, unit, min, max, default, format)
 PARAM_ID = {p[1]: p[0] for p in g.PARAMS}
 PARAM_RANGES = {p[1]: (p[4], p[5]) for p in g.PARAMS}
@@ -93,8 +98,10 @@ class SimDevice:
 
     # ---- boot and storage ---------------------------------------------------------------------
 
-    # Power-up or reset: read the EEPROM (state file), motors off, no session, EVENT BOOT.
-    def boot(self) -> None:
+    # Power-up or reset: read the EEPROM (state file), motors off, no session, EVENT BOOT. After a
+    # reset (`reset=True`) the line runs at the stored `baud` parameter, as the firmware's UART
+    # does (the defaults' 115200 when none are stored); at power-up it runs at the `baud` option.
+    def boot(self, reset: bool = False) -> None:
         loaded = st.load_state(self.state_path, PARAM_RANGES)
         self.stored = loaded.state.table
         self.fault_bits = 0
@@ -117,6 +124,9 @@ class SimDevice:
             None,
         ]
         self.param_slot, self.param_seq = (0 if self.params_saved else 1), 0
+        if reset:
+            self.to_device.set_baud(self.params["baud"])
+            self.to_host.set_baud(self.params["baud"])
         self.state = S.READY if self.stored else S.IDLE
         self.boot_us = self.now_us
         self.next_tick_us = self.now_us + self.board.control_period_us
@@ -206,7 +216,7 @@ class SimDevice:
     # True when nothing will happen until the host sends something (no run, nothing pending).
     def quiescent(self) -> bool:
         return (
-            self.state not in (S.RUNNING, S.STOPPING)
+            self.state not in MOVING
             and not self.replies
             and not self.ring
             and not self.events
@@ -487,11 +497,42 @@ class SimDevice:
         return g.Ack()
 
     def _do_stop(self, msg: g.Stop) -> object:
-        """STOP while RUNNING: ramp to zero from the next tick."""
+        """STOP while RUNNING or DRIVING: ramp to zero from the next tick; open loop (PWM
+        DRIVE), motors off at once."""
+        if self.run is not None and self.run.open_loop:
+            self._end_drive(g.EventCode.STOPPED)
+            return g.Ack()
         self.state = S.STOPPING
         if self.run is not None:
             self.run.begin_stop(self.params["stop_ramp"])
         return g.Ack()
+
+    def _do_drive(self, msg: g.Drive) -> object:
+        """DRIVE: bounds, then DRIVING from IDLE/READY (tick and counts from 0) or new setpoints
+        of the same mode."""
+        code = _drive_refusal(msg)
+        if code:
+            return code
+        if self.state == S.DRIVING:
+            assert self.run is not None and self.run.drive is not None  # DRIVING has both
+            if self.run.drive.mode != msg.mode:
+                return E.ILLEGAL_STATE
+            self.run.drive = DriveSetpoints(msg.mode, [msg.left, msg.right], msg.hold_ms)
+            return g.Ack()
+        self.run = Run(None, DriveSetpoints(msg.mode, [msg.left, msg.right], msg.hold_ms))
+        self._advance_plant()
+        self.counts_prev = self._counts()
+        self.run_tick = 0
+        self.body.run_started()
+        self.state = S.DRIVING
+        self.tx_dropped = False
+        return g.Ack()
+
+    # Open-loop DRIVING ends (STOP, hold expired): motors off at once, READY or IDLE, `event`.
+    def _end_drive(self, event: int) -> None:
+        self._set_duty((0, 0))
+        self.state = S.READY if self.stored else S.IDLE
+        self._queue_event(event, self.run_tick)
 
     def _do_clear_fault(self, msg: g.ClearFault) -> object:
         """CLEAR_FAULT: clear every fault bit and leave FAULT."""
@@ -554,12 +595,14 @@ class SimDevice:
     def _advance_plant(self) -> None:
         self.body.advance(self.duty, self.now_us / 1e6)
 
-    # Set both PWM commands now (polarity bits 2 and 3 invert the motors).
+    # Set both PWM commands now (polarity bits 2 and 3 invert the motors, bit 4 sends each
+    # wheel's command to the other channel).
     def _set_duty(self, pwm: tuple[int, int]) -> None:
         self._advance_plant()
         pol = self.params["polarity"]
         self.pwm = pwm
-        self.duty = (duty_of(pwm[0], bool(pol & 4)), duty_of(pwm[1], bool(pol & 8)))
+        duty = (duty_of(pwm[0], bool(pol & 4)), duty_of(pwm[1], bool(pol & 8)))
+        self.duty = (duty[1], duty[0]) if pol & SWAP_MOTORS else duty
 
     # ESTOP: motors off in the handler, fault bit, FAULT, EVENT.
     def _estop(self) -> None:
@@ -577,11 +620,13 @@ class SimDevice:
         if new:
             self._queue_event(g.EventCode.FAULT_RAISED, new)
 
-    # One control tick: encoder deltas, and the run part when RUNNING or STOPPING.
+    # One control tick: encoder deltas, and the run part when RUNNING, STOPPING or DRIVING.
     def _tick(self) -> None:
         self._advance_plant()
         counts = self._counts()
-        pol = self.params["polarity"]  # bits 0 and 1 invert the encoders' direction
+        pol = self.params["polarity"]  # bit 5 swaps the encoders, bits 0 and 1 invert them
+        if pol & SWAP_ENCODERS:
+            counts = (counts[1], counts[0])
         left, right = (
             as_i32(
                 -(counts[w] - self.counts_prev[w])
@@ -592,7 +637,7 @@ class SimDevice:
         )
         delta = (left, right)
         self.counts_prev = counts
-        if self.state in (S.RUNNING, S.STOPPING) and self.run is not None:
+        if self.state in MOVING and self.run is not None:
             self._run_tick(delta)
         self._flush_events()  # the end of the firmware's main-loop pass
 
@@ -602,7 +647,7 @@ class SimDevice:
         assert run is not None  # called by _tick only while a run exists
         res = run.step(
             delta,
-            self.state == S.RUNNING,
+            PHASES[self.state],
             self._gains(),
             self.params,
             self.board.control_period_us // 1000,
@@ -620,6 +665,12 @@ class SimDevice:
             self._set_duty((0, 0))
             self.state = S.READY if self.stored else S.IDLE
             self._queue_event(g.EventCode.STOPPED, run.tick)
+        elif res.drive_timeout and run.open_loop:
+            self._end_drive(g.EventCode.DRIVE_TIMEOUT)
+        elif res.drive_timeout:
+            self._queue_event(g.EventCode.DRIVE_TIMEOUT, run.tick)
+            self.state = S.STOPPING
+            run.begin_stop(self.params["stop_ramp"])
         if res.send:
             self._telemetry(res.flags)
 
@@ -656,6 +707,19 @@ class SimDevice:
             return
         self.tx_dropped = False
         self._send_async(g.Telemetry(**fields))
+
+
+# Why a DRIVE is refused before it acts (firmware Device::drive_refusal): 0 when it is not.
+def _drive_refusal(msg: g.Drive) -> int:
+    try:
+        limit = DRIVE_LIMITS[g.DriveMode(msg.mode)]
+    except ValueError:
+        return E.OUT_OF_RANGE
+    if not 1 <= msg.hold_ms <= g.DRIVE_HOLD_MS_MAX:
+        return E.OUT_OF_RANGE
+    if abs(msg.left) > limit or abs(msg.right) > limit:
+        return E.OUT_OF_RANGE
+    return 0
 
 
 # Bytes of each storage type in a parameter slot (firmware store.cpp param_bytes).

@@ -200,7 +200,7 @@ class Serial(SerialBase):
         self._check_open()
         with self._lock:
             self._sync()
-            self.device.boot()
+            self.device.boot(reset=True)
 
     # Drop what has been received and not read.
     def reset_input_buffer(self) -> None:

@@ -25,6 +25,10 @@ class Line:
         self.free_at_us = 0.0
         self._queue: deque[tuple[float, int]] = deque()
 
+    # A new line rate for the bytes sent from now on (those in flight keep their times).
+    def set_baud(self, baud: int) -> None:
+        self.char_us = BITS_PER_CHAR_8N1 * 1e6 / baud
+
     # Put bytes on the line at `now_us`; returns the time the last one arrives.
     def send(self, data: bytes, now_us: float) -> float:
         t = max(now_us, self.free_at_us)

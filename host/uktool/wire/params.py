@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 import reprlib
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from uktool.errors import InputError
 from uktool.wire import generated as g
@@ -32,6 +32,7 @@ class ParamSpec:
     raw_max: int
     raw_default: int
     format: str | None  # "Q16.16" or None (whole numbers)
+    names: dict[str, int] = field(default_factory=dict)  # symbolic values (driver: l298n, ...)
 
     @property
     def q16(self) -> bool:
@@ -41,6 +42,10 @@ class ParamSpec:
     # The real value of a raw value (float for Q16.16, int otherwise).
     def to_real(self, raw: int) -> float | int:
         return raw / Q16_ONE if self.q16 else int(raw)
+
+    # The symbolic name of a raw value, or None (no names, or a value without one).
+    def name_of(self, raw: int) -> str | None:
+        return next((n for n, v in self.names.items() if v == raw), None)
 
     # The raw value of a real value, checked; errors name `source` and `field`.
     def to_raw(self, value: object, source: str, field: str) -> int:  # refuses non-numbers
@@ -64,17 +69,24 @@ class ParamSpec:
             raise InputError(source, field, f"must be in {self.range_text()}, got {value:g}")
         return raw
 
-    # "[0, 256] PWM per (count/tick)": the allowed range in real units.
+    # "[0, 256] PWM per (count/tick)": the allowed range in real units (or the names).
     def range_text(self) -> str:
+        if self.names:
+            return "one of " + ", ".join(f"{n} ({v})" for n, v in self.names.items())
         lo, hi = self.to_real(self.raw_min), self.to_real(self.raw_max)
         return f"[{lo:g}, {hi:g}] {self.unit}"
 
-    # A raw value for people: "8 PWM per (count/tick)".
+    # A raw value for people: "8 PWM per (count/tick)", or "tb6612fng (1)" for a named one.
     def describe(self, raw: int) -> str:
-        return f"{self.to_real(raw):g} {self.unit}"
+        name = self.name_of(raw)
+        if name is not None:
+            return f"{name} ({raw})"
+        return f"{self.to_real(raw):g} {self.unit}".rstrip()
 
 
-SPECS: dict[str, ParamSpec] = {p[1]: ParamSpec(*p) for p in g.PARAMS}
+SPECS: dict[str, ParamSpec] = {
+    p[1]: ParamSpec(*p, names=dict(g.PARAM_VALUES.get(p[1], {}))) for p in g.PARAMS
+}
 
 
 # The definition of parameter `name`; an unknown name is an InputError listing the known ones.
@@ -89,14 +101,17 @@ def spec(name: str, source: str = "parameter", field: str | None = None) -> Para
         ) from None
 
 
-# Parse a value typed on the command line ("8", "0.5", "1e-2") into real units.
+# Parse a value typed on the command line ("8", "0.5", "1e-2", or a name such as "tb6612fng"
+# for a parameter with symbolic values) into real units.
 def parse_value(name: str, text: str, source: str = "command line") -> float:
+    names = spec(name, source).names
+    if text in names:
+        return float(names[text])
     try:
         value = float(text)
     except ValueError:
-        raise InputError(
-            source, name, f"expected a number in {spec(name).unit}, got {text!r}"
-        ) from None
+        want = f"one of {', '.join(names)}" if names else f"a number in {spec(name).unit}"
+        raise InputError(source, name, f"expected {want}, got {text!r}") from None
     if not math.isfinite(value):
         raise InputError(source, name, f"expected a finite number, got {text!r}")
     return value
