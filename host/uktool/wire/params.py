@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 import reprlib
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from uktool.errors import InputError
 from uktool.wire import generated as g
@@ -85,7 +85,7 @@ class ParamSpec:
 
 
 SPECS: dict[str, ParamSpec] = {
-    p[1]: ParamSpec(*p, names=dict(g.PARAM_VALUES.get(p[1], {}))) for p in g.PARAMS
+    p[1]: replace(ParamSpec(*p), names=dict(g.PARAM_VALUES.get(p[1], {}))) for p in g.PARAMS
 }
 
 
