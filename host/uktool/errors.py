@@ -45,3 +45,9 @@ class DeviceError(UkError):
     """The device refused, faulted or could not be reached (exit status 3)."""
 
     exit_code = 3
+
+
+class CheckFailed(UkError):
+    """A check ran to its end and found a fault that remains, e.g. a wiring fault (exit status 4)."""
+
+    exit_code = 4

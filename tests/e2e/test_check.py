@@ -73,7 +73,7 @@ def test_check_names_each_fault_and_fixes_polarity(robot_factory, tmp_path, faul
     args = ["--saw", saw_text(faults, 0), "--backup", str(tmp_path / "backup.json")]
     if fixable:
         args += ["--fix", "--yes", "--saw", saw_text(faults, want)]
-    with robot_factory(wiring=",".join(faults)) as robot:
+    with robot_factory(realtime=1, wiring=",".join(faults)) as robot:
         code, doc, err = check(robot.url, *args)
     assert {f["fault"] for f in doc["findings"]} == {FINDING[f] for f in faults}, doc
     assert all(f["wire_fix"] for f in doc["findings"])
@@ -83,13 +83,13 @@ def test_check_names_each_fault_and_fixes_polarity(robot_factory, tmp_path, faul
         backup = json.loads((tmp_path / "backup.json").read_text())
         assert backup["params"]["polarity"]["raw"] == 0
     else:
-        assert code == 3 and not doc["ok"] and doc["polarity_after"] is None, (code, err)
+        assert code == 4 and not doc["ok"] and doc["polarity_after"] is None, (code, err)
         assert not (tmp_path / "backup.json").exists()
 
 
 @pytest.mark.parametrize("deadband", [0.05, 0.3])
 def test_clean_robot_and_its_start_pwm(robot_factory, deadband):
-    with robot_factory(deadband=deadband) as robot:
+    with robot_factory(realtime=1, deadband=deadband) as robot:
         code, doc, err = check(robot.url, "--saw", saw_text((), 0))
     assert code == 0 and doc["ok"] and doc["findings"] == [], (doc, err)
     # The wheel starts once the drive beats the dead band and the friction: |u| > d + f / K.
@@ -102,7 +102,7 @@ def test_clean_robot_and_its_start_pwm(robot_factory, deadband):
 
 
 def test_a_large_dead_band_is_named(robot_factory):
-    with robot_factory(deadband=0.55) as robot:
+    with robot_factory(realtime=1, deadband=0.55) as robot:
         code, doc, _ = check(robot.url, "--saw", saw_text((), 0))
-    assert code == 3
+    assert code == 4
     assert {f["fault"] for f in doc["findings"]} == {"left_deadband_large", "right_deadband_large"}

@@ -11,9 +11,10 @@ any speed. The diagnosis itself is wiring.py's.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Protocol
+from typing import Any, Protocol
 
 from uktool.calibrate.wiring import (
     SIDES,
@@ -23,6 +24,7 @@ from uktool.calibrate.wiring import (
     Seen,
     diagnose,
     diagnosis_document,
+    report_lines,
 )
 from uktool.device.backup import write_backup
 from uktool.device.session import Device
@@ -35,9 +37,12 @@ STEP_TICKS = 4  # control ticks per ramp step (40 ms: several motor time constan
 CAP_PWM = 640  # the ramp's top (62.5 %): above the large-dead-band threshold, below stall_pwm
 RUN_EXTRA_PWM = 96  # held this far above the start to show the direction clearly
 RUN_TICKS = 25  # ticks at that PWM (a quarter of a second: a few wheel turns' worth of counts)
-HOLD_MS = 300  # each DRIVE's hold: the wheels stop this soon if the host goes quiet
+# Each DRIVE's hold: the wheels stop this soon if the host goes quiet. Twice the longest gap seen
+# between two DRIVEs on `emu://?realtime=0`, whose clock jumps ~25 ticks per read of the host.
+HOLD_MS = 500
 REST_TICKS = 10  # a wheel whose counts have not changed for this many ticks is at rest
 COAST_TICKS = 150  # the longest the check waits for a wheel to coast to rest
+STALE_FRAMES_MAX = 100  # frames of an older command after which a new one counts as applied
 
 
 class CheckUi(Protocol):
@@ -100,23 +105,27 @@ def check_state(dev: Device) -> g.Status:
 class _PulseRecorder:
     """Counts of both encoder inputs over one pulse, from TELEMETRY."""
 
-    def __init__(self) -> None:
+    def __init__(self, messages: Iterator[Any]) -> None:
+        self.messages = messages  # the device's async messages, one stream for the whole pulse
         self.low = [0, 0]
         self.high = [0, 0]
         self.last = [0, 0]
         self.tick = 0
+        self.start_pwm: int | None = None  # the command in the frame where a count first showed
 
-    # Take one TELEMETRY frame.
-    def take(self, t: g.Telemetry) -> None:
+    # Take one TELEMETRY frame of a pulse of `output`; the first count sets the start PWM.
+    def take(self, t: g.Telemetry, output: str) -> None:
         self.tick = t.tick
         self.last = [t.left_meas_counts, t.right_meas_counts]
+        if self.start_pwm is None and self.last != [0, 0]:
+            self.start_pwm = abs(getattr(t, f"{output}_pwm"))
         self.low = [min(a, b) for a, b in zip(self.low, self.last, strict=True)]
         self.high = [max(a, b) for a, b in zip(self.high, self.last, strict=True)]
 
     @property
     def moved(self) -> bool:
         """True once either input has counted."""
-        return self.high != [0, 0] or self.low != [0, 0]
+        return self.start_pwm is not None
 
 
 class WiringCheck:
@@ -126,56 +135,58 @@ class WiringCheck:
         self.dev, self.ui = dev, ui
         self.cap_pwm = cap_pwm
 
-    # Drive one output at `pwm` (signed) until TELEMETRY reaches tick `until` (or the wheel
-    # moves, when `stop_on_move`).
-    def _hold(
-        self, rec: _PulseRecorder, output: str, pwm: int, until: int, stop_on_move: bool
-    ) -> None:
+    # Drive one output at `pwm` (signed) for `ticks` TELEMETRY ticks that show that command (or
+    # until the wheel moves, when `stop_on_move`). Frames still on their way from the command
+    # before are counted for the encoders, not for the ticks.
+    def _hold(self, rec: _PulseRecorder, output: str, pwm: int, ticks: int, stop_on_move: bool):
         left, right = (pwm, 0) if output == "left" else (0, pwm)
         self.dev.drive(g.DriveMode.PWM, left, right, HOLD_MS)
-        for msg in self.dev.messages():
+        fresh = stale = 0
+        for msg in rec.messages:
             if isinstance(msg, g.Event) and msg.code == g.EventCode.FAULT_RAISED:
                 raise DeviceError(_fault_text(self.dev.port, msg.detail))
             if not isinstance(msg, g.Telemetry):
                 continue
-            rec.take(msg)
+            rec.take(msg, output)
             if msg.state != g.State.DRIVING:
                 raise DeviceError(
                     f"{self.dev.port}: the device ended the pulse itself (DRIVE_TIMEOUT: the "
                     f"host did not send the next setpoint within {HOLD_MS} ms); run it again"
                 )
-            if rec.tick >= until or (stop_on_move and rec.moved):
+            if getattr(msg, f"{output}_pwm") == pwm:
+                fresh += 1
+            else:
+                stale += 1
+            if (stop_on_move and rec.moved) or fresh >= ticks or stale >= STALE_FRAMES_MAX:
                 return
 
     # One pulse of one output in one direction: the ramp, the hold, PWM 0 until the wheel is at
     # rest (so the next pulse starts from rest), STOP.
     def pulse(self, output: str, sign: int) -> Pulse:
-        rec = _PulseRecorder()
-        pwm, start = START_PWM, None
+        rec = _PulseRecorder(self.dev.messages())
+        pwm = START_PWM
         try:
-            while pwm <= self.cap_pwm:
-                self._hold(rec, output, sign * pwm, rec.tick + STEP_TICKS, True)
-                if rec.moved:
-                    start = pwm
-                    break
+            while pwm <= self.cap_pwm and not rec.moved:
+                self._hold(rec, output, sign * pwm, STEP_TICKS, True)
                 pwm += STEP_PWM
-            run = min(self.cap_pwm, pwm + RUN_EXTRA_PWM) if start is not None else 0
-            if start is not None:
-                self._hold(rec, output, sign * run, rec.tick + RUN_TICKS, False)
+            run = 0
+            if rec.start_pwm is not None:
+                run = min(self.cap_pwm, rec.start_pwm + RUN_EXTRA_PWM)
+                self._hold(rec, output, sign * run, RUN_TICKS, False)
                 self._coast(rec, output)
         finally:
             self.dev.stop()
+            self.dev.link.take_async()  # the pulse's last frames, all sent before STOP's reply
         net = (rec.last[0], rec.last[1])
         span = (rec.high[0] - rec.low[0], rec.high[1] - rec.low[1])
-        return Pulse(output, sign, start, run, net, span)
+        return Pulse(output, sign, rec.start_pwm, run, net, span)
 
     # PWM 0 until neither count has changed for REST_TICKS ticks (at most COAST_TICKS).
     def _coast(self, rec: _PulseRecorder, output: str) -> None:
-        end = rec.tick + COAST_TICKS
-        while rec.tick < end:
-            before, since = list(rec.last), rec.tick
-            self._hold(rec, output, 0, rec.tick + REST_TICKS, False)
-            if rec.last == before and rec.tick >= since + REST_TICKS:
+        for _ in range(COAST_TICKS // REST_TICKS):
+            before = list(rec.last)
+            self._hold(rec, output, 0, REST_TICKS, False)
+            if rec.last == before:
                 return
 
     # Both pulses of one output and what the person saw.
@@ -204,8 +215,8 @@ def _fault_text(port: str, bits: int) -> str:
     )
 
 
-# The whole check: refuse a moving or faulted device, pulse, diagnose, and with consent back up
-# the parameters, write the polarity fix and check again.
+# The whole check: refuse a moving or faulted device, pulse, diagnose and report; with consent
+# back up the parameters, write the polarity fix and check again.
 def check_wiring(
     dev: Device, ui: CheckUi, backup_path: Path, cap_pwm: int = CAP_PWM
 ) -> CheckResult:
@@ -213,6 +224,8 @@ def check_wiring(
     limit = dev.param_get("pwm_limit")
     check = WiringCheck(dev, ui, min(cap_pwm, limit))
     tests, diagnosis = check.run()
+    for line in report_lines(diagnosis, tests):
+        ui.say(line)
     after = diagnosis.polarity_after
     if after is None or after == diagnosis.polarity_before or not diagnosis.findings:
         return CheckResult(diagnosis, tests)
@@ -222,7 +235,9 @@ def check_wiring(
     ui.say(f"parameters backed up to {backup_path}")
     dev.param_set("polarity", after)
     ui.say(f"polarity {diagnosis.polarity_before} -> {after} written; checking again")
-    _, recheck = check.run()
+    retests, recheck = check.run()
+    for line in report_lines(recheck, retests):
+        ui.say(line)
     return CheckResult(diagnosis, tests, True, recheck, str(backup_path))
 
 

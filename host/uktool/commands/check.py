@@ -10,8 +10,6 @@ import click
 
 from uktool.commands._device_opts import port_option
 
-EXIT_WIRING_FAULT = 3  # the check ran, and a wiring fault remains
-
 
 class _CheckUi:
     """The person at the robot: prompts on the terminal, or the answers given with --saw."""
@@ -89,11 +87,11 @@ def command(
     forward and back at low PWM, ramped up until an encoder counts; you say which wheel turned
     and which way. Names each fault and its fix (the wires, and the polarity parameter where it
     can fix it), and with --fix writes that parameter and checks again. Exit status 0: wired
-    right; 3: a fault remains."""
-    from uktool.calibrate.wiring import parse_saw, report_lines
+    right; 4: a fault remains."""
+    from uktool.calibrate.wiring import parse_saw
     from uktool.calibrate.wiring_check import check_wiring, result_document
     from uktool.device.session import Device
-    from uktool.errors import UsageError
+    from uktool.errors import CheckFailed, UsageError
 
     saw = [parse_saw(text) for text in saw_texts]
     if saw and fix and len(saw) < 2:
@@ -104,13 +102,11 @@ def command(
         if not saw and not assume_yes:
             click.prompt("  press Enter when they are", default="", show_default=False, err=True)
         result = check_wiring(dev, ui, Path(backup_path))
-    for line in report_lines(result.diagnosis, result.tests):
-        ui.say(line)
-    if result.recheck is not None:
-        ui.say("after the fix:")
-        for line in report_lines(result.recheck, {}):
-            ui.say("  " + line)
     if as_json:
         click.echo(json.dumps(result_document(result)))
     if not result.ok:
-        raise click.exceptions.Exit(EXIT_WIRING_FAULT)
+        faults = (result.recheck or result.diagnosis).findings
+        raise CheckFailed(
+            f"{dev.port}: the wiring check found {len(faults)} fault(s): "
+            f"{', '.join(f.fault for f in faults)}"
+        )
