@@ -112,6 +112,12 @@ MASKS: tuple[tuple[re.Pattern[str], str, str], ...] = (
         "status: wall-clock time since the device (emulator) started",
     ),
     (
+        re.compile(r"((?:counts left| right) [+-])[1-9]\d+"),
+        r"\1<n>",
+        "check: counts over a pulse streamed on the wall clock (a tick of host latency moves them "
+        "by a few counts; their signs, and 0 or 1, are kept)",
+    ),
+    (
         re.compile(r"\(build [0-9a-f]{8}\)"),
         "(build <id>)",
         "status: the firmware build id, the git commit it was built from",

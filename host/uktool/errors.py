@@ -48,6 +48,6 @@ class DeviceError(UkError):
 
 
 class CheckFailed(UkError):
-    """A check ran to its end and found a fault that remains, e.g. a wiring fault (exit status 4)."""
+    """A check ran to its end and a fault it found remains, e.g. in the wiring (exit status 4)."""
 
     exit_code = 4

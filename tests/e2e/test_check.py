@@ -5,7 +5,9 @@ faults which wheel turns and which way for each output's pulse, and that is what
 with --saw. The check must name every fault, propose exactly the polarity the parameter's
 definition says fixes it (and after --fix --yes check clean with the answers the fixed robot
 would get), report a clean robot clean, and find the wheels' start PWM where the plant's dead band
-and friction put it.
+and friction put it. The Python emulator runs paced to the wall clock (realtime=1), as a robot:
+the check streams DRIVE setpoints that each hold 500 ms, which the as-fast-as-read clock of
+realtime=0 runs past while the host reads.
 """
 
 from __future__ import annotations
@@ -18,8 +20,12 @@ import pytest
 
 from tests.calibrate.wiring_oracle import FIX_BITS, right_polarity, saw_text
 from tests.conftest import ROOT
-from uktool.calibrate.wiring_check import STEP_PWM
+from uktool.calibrate.wiring_check import STEP_PWM, check_state
+from uktool.device.session import Device
+from uktool.errors import DeviceError
+from uktool.sim.faulty import faulty_url
 from uktool.sim.plant import PlantParams
+from uktool.wire import generated as g
 from uktool.wire.generated import PWM_FULL_SCALE
 
 # The finding each injected fault must produce (tests/calibrate/test_wiring_diagnosis.py has the
@@ -97,8 +103,8 @@ def test_clean_robot_and_its_start_pwm(robot_factory, deadband):
     start = (deadband + plant.friction_radps / plant.gain_radps_per_duty) * PWM_FULL_SCALE
     for pair in doc["start_pwm"].values():
         for pwm in pair:
-            # the ramp's first step past the threshold, or up to two more while a count builds up
-            assert start <= pwm <= start + 3 * STEP_PWM, (pwm, start)
+            # the ramp's first step past the threshold, or the next while a count builds up
+            assert start <= pwm <= start + 2 * STEP_PWM, (pwm, start)
 
 
 def test_a_large_dead_band_is_named(robot_factory):
@@ -106,3 +112,46 @@ def test_a_large_dead_band_is_named(robot_factory):
         code, doc, _ = check(robot.url, "--saw", saw_text((), 0))
     assert code == 4
     assert {f["fault"] for f in doc["findings"]} == {"left_deadband_large", "right_deadband_large"}
+
+
+@pytest.mark.parametrize(
+    "saw",
+    ["left=up,right=none", "left=left-forward", "left=left-forward,right=right-forward,x=none"],
+)
+def test_bad_answers_are_one_line_and_send_nothing(tmp_path, saw):
+    record = tmp_path / "sent.bin"
+    url = faulty_url(f"emu://bad?realtime=0&state={tmp_path / 's.json'}", record=str(record))
+    proc = subprocess.run(
+        [sys.executable, "-m", "uktool", "check", "--port", url, "--saw", saw],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+    assert "--saw" in proc.stderr
+    assert not record.exists() or record.read_bytes() == b""
+
+
+def test_fix_with_answers_needs_the_answers_after_the_fix():
+    proc = subprocess.run(
+        [sys.executable, "-m", "uktool", "check", "--port", "emu://x?state=none", "--fix"]
+        + ["--saw", saw_text((), 0)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert proc.returncode == 2 and "second --saw" in proc.stderr
+
+
+def test_a_moving_or_faulted_device_is_refused_and_not_moved():
+    with Device.open("emu://busy?realtime=0&state=none") as dev:
+        dev.drive(g.DriveMode.PWM, 0, 0, 2000)
+        with pytest.raises(DeviceError, match="DRIVING: nothing moved; end it with `uktool stop`"):
+            check_state(dev)
+        dev.stop()
+        dev.estop()
+        with pytest.raises(DeviceError, match=r"FAULT \(ESTOP\).*`uktool estop --clear`"):
+            check_state(dev)
+        assert dev.status().state == g.State.FAULT

@@ -445,7 +445,11 @@ def polarity_fix(tests: dict[str, OutputTest], polarity: int) -> int:
 # A pulse's figures as text: the start PWM and the counts of both inputs.
 def _pulse_text(p: Pulse) -> str:
     start = "nothing counted up to the cap" if p.start_pwm is None else f"starts at {p.start_pwm}"
-    return f"{start}, counts left {p.net[0]:+d} right {p.net[1]:+d}"
+    counts = [
+        f"{side} {n:+d}" + (f" (flickered over {span + 1} values)" if span > abs(n) else "")
+        for side, n, span in zip(SIDES, p.net, p.span, strict=True)
+    ]
+    return f"{start}, counts {' '.join(counts)}"
 
 
 # The check's report as lines: each output's pulses, then the findings and the fix.

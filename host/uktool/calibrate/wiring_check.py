@@ -33,7 +33,7 @@ from uktool.wire import generated as g
 
 START_PWM = 32  # first PWM of the ramp (3 % of full scale): below any motor's start
 STEP_PWM = 16  # ramp step (1.6 % of full scale): the resolution of the start figure
-STEP_TICKS = 4  # control ticks per ramp step (40 ms: several motor time constants of a count)
+STEP_TICKS = 8  # control ticks per ramp step (80 ms: a wheel just past its start makes a count)
 CAP_PWM = 640  # the ramp's top (62.5 %): above the large-dead-band threshold, below stall_pwm
 RUN_EXTRA_PWM = 96  # held this far above the start to show the direction clearly
 RUN_TICKS = 25  # ticks at that PWM (a quarter of a second: a few wheel turns' worth of counts)
@@ -84,7 +84,7 @@ def check_state(dev: Device) -> g.Status:
             f"and run the check again"
         )
     if state == g.State.FAULT:
-        bits = [f.name for f in g.Fault if st.fault_bits & f]
+        bits = [str(f.name) for f in g.Fault if st.fault_bits & f]
         raise DeviceError(
             f"{dev.port}: the device is in FAULT ({', '.join(bits) or 'no bits'}): nothing moved; "
             f"clear it with `uktool estop --clear` and run the check again"
@@ -208,7 +208,7 @@ class WiringCheck:
 
 # The message for a fault the device raised during a pulse.
 def _fault_text(port: str, bits: int) -> str:
-    names = [f.name for f in g.Fault if bits & f]
+    names = [str(f.name) for f in g.Fault if bits & f]
     return (
         f"{port}: the device raised {', '.join(names)} during the check and stopped the motors; "
         f"clear it with `uktool estop --clear` (wheels off the ground and free?)"
