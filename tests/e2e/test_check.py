@@ -134,9 +134,9 @@ def test_bad_answers_are_one_line_and_send_nothing(tmp_path, saw):
 
 
 def test_fix_with_answers_needs_the_answers_after_the_fix():
+    args = ["check", "--port", "emu://x?state=none", "--fix", "--saw", saw_text((), 0)]
     proc = subprocess.run(
-        [sys.executable, "-m", "uktool", "check", "--port", "emu://x?state=none", "--fix"]
-        + ["--saw", saw_text((), 0)],
+        [sys.executable, "-m", "uktool", *args],
         capture_output=True,
         text=True,
         timeout=60,
