@@ -157,6 +157,11 @@ def test_masks_are_narrow():
     assert m("uploaded 54 bytes") != m("uploaded 55 bytes")
     assert m("lap time: 25.15 s measured") != m("lap time: 25.16 s measured")
     assert m("table capacity 862 B") != m("table capacity 904 B")
+    pulse = "forward starts at 80, counts left +0 right"
+    assert m(f"{pulse} +143") == m(f"{pulse} +150")
+    assert m(f"{pulse} +143") != m(f"{pulse} -143")  # the direction is the diagnosis
+    assert m(f"{pulse} +0") != m(f"{pulse} +1")  # still or flickering
+    assert m("starts at 80, counts left +12") != m("starts at 96, counts left +12")
 
 
 def test_unexpected_exit_status_is_an_error(tmp_path):

@@ -95,3 +95,18 @@ def test_harness_pins_follow_the_python_wiring_model(tmp_path: Path, faults):
         left_out_wheel = 1 if swapped else 0  # the wheel the +500 output drives
         inverted = f"{('left', 'right')[left_out_wheel]}_motor_inverted" in faults
         assert (wheels[left_out_wheel] > 0) != inverted
+
+
+def test_faults_apply_on_a_world_s_mujoco_plant_too():
+    pytest.importorskip("mujoco")
+    from uktool.sim.body import make_body
+
+    world = Path(__file__).resolve().parents[2] / "examples" / "worlds" / "nominal-circle.yaml"
+    body = make_body(
+        parse_url(f"emu://?world={world}&wiring=motors_swapped,right_encoder_inverted")
+    )
+    body.advance((0.4, 0.0), 0.3)  # the left output alone: the right wheel turns
+    wheels = (body.wheel_counts(0), body.wheel_counts(1))
+    assert abs(wheels[0]) < 5 and wheels[1] > 300
+    assert body.counts(1) == -wheels[1]  # its encoder, A and B swapped
+    body.close()
