@@ -19,7 +19,7 @@ import sys
 import pytest
 
 from tests.calibrate.wiring_oracle import FIX_BITS, right_polarity, saw_text
-from tests.conftest import ROOT
+from tests.conftest import ROOT, start_robot
 from uktool.calibrate.wiring_check import STEP_PWM, check_state
 from uktool.device.session import Device
 from uktool.errors import DeviceError
@@ -155,3 +155,39 @@ def test_a_moving_or_faulted_device_is_refused_and_not_moved():
         with pytest.raises(DeviceError, match=r"FAULT \(ESTOP\).*`uktool estop --clear`"):
             check_state(dev)
         assert dev.status().state == g.State.FAULT
+
+
+def test_interactive_answers_reasked_until_they_parse_and_the_fix_confirmed(tmp_path):
+    faults = ("motors_swapped",)
+    typed = [
+        "",  # wheels off the ground: Enter
+        "sideways",  # not an answer: asked again
+        "right-forward",
+        "left-forward",
+        "y",  # write the fix
+        "left-forward",  # the check after the fix
+        "right-forward",
+    ]
+    with start_robot("python", tmp_path, realtime=1, wiring=",".join(faults)) as robot:
+        proc = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "uktool",
+                "check",
+                "--port",
+                robot.url,
+                "--fix",
+                "--backup",
+                str(tmp_path / "b.json"),
+            ],
+            input="\n".join(typed) + "\n",
+            capture_output=True,
+            text=True,
+            timeout=120,
+            check=False,
+        )
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr.count("which wheel turned") == 5 and "expected one of" in proc.stderr
+    assert f"polarity 0 -> {right_polarity(faults)} written" in proc.stdout
+    assert proc.stdout.rstrip().endswith("%)") and "wiring OK" in proc.stdout
