@@ -191,3 +191,12 @@ def test_interactive_answers_reasked_until_they_parse_and_the_fix_confirmed(tmp_
     assert proc.stderr.count("which wheel turned") == 5 and "expected one of" in proc.stderr
     assert f"polarity 0 -> {right_polarity(faults)} written" in proc.stdout
     assert proc.stdout.rstrip().endswith("%)") and "wiring OK" in proc.stdout
+
+
+def test_the_ramp_stays_below_stall_pwm(tmp_path):
+    with start_robot("python", tmp_path, realtime=1, wiring="no_motor_power") as robot:
+        with Device.open(robot.url) as dev:
+            dev.param_set("stall_pwm", 300)
+        code, doc, err = check(robot.url, "--saw", saw_text(("no_motor_power",), 0))
+    assert code == 4 and doc["cap_pwm"] == 300 - STEP_PWM, err
+    assert [f["fault"] for f in doc["findings"]] == ["no_counts"]  # and no STALL fault

@@ -64,6 +64,7 @@ class CheckResult:
 
     diagnosis: Diagnosis
     tests: dict[str, OutputTest]
+    cap_pwm: int = CAP_PWM  # the ramp's top this check used
     fixed: bool = False  # the polarity fix was written
     recheck: Diagnosis | None = None  # the check after the fix
     backup_path: str | None = None
@@ -215,22 +216,30 @@ def _fault_text(port: str, bits: int) -> str:
     )
 
 
+# The ramp's top: `cap_pwm`, within pwm_limit and one step below stall_pwm while stall detection
+# is on (a wheel that turns without counting must not fault the device).
+def ramp_cap(dev: Device, cap_pwm: int = CAP_PWM) -> int:
+    cap = min(cap_pwm, dev.param_get("pwm_limit"))
+    if dev.param_get("stall_time_ms") > 0:
+        cap = min(cap, dev.param_get("stall_pwm") - STEP_PWM)
+    return cap
+
+
 # The whole check: refuse a moving or faulted device, pulse, diagnose and report; with consent
 # back up the parameters, write the polarity fix and check again.
 def check_wiring(
     dev: Device, ui: CheckUi, backup_path: Path, cap_pwm: int = CAP_PWM
 ) -> CheckResult:
     check_state(dev)
-    limit = dev.param_get("pwm_limit")
-    check = WiringCheck(dev, ui, min(cap_pwm, limit))
+    check = WiringCheck(dev, ui, ramp_cap(dev, cap_pwm))
     tests, diagnosis = check.run()
     for line in report_lines(diagnosis, tests):
         ui.say(line)
     after = diagnosis.polarity_after
     if after is None or after == diagnosis.polarity_before or not diagnosis.findings:
-        return CheckResult(diagnosis, tests)
+        return CheckResult(diagnosis, tests, check.cap_pwm)
     if not ui.confirm_fix(diagnosis.polarity_before, after):
-        return CheckResult(diagnosis, tests)
+        return CheckResult(diagnosis, tests, check.cap_pwm)
     write_backup(dev, dev.params(), backup_path)
     ui.say(f"parameters backed up to {backup_path}")
     dev.param_set("polarity", after)
@@ -238,7 +247,7 @@ def check_wiring(
     retests, recheck = check.run()
     for line in report_lines(recheck, retests):
         ui.say(line)
-    return CheckResult(diagnosis, tests, True, recheck, str(backup_path))
+    return CheckResult(diagnosis, tests, check.cap_pwm, True, recheck, str(backup_path))
 
 
 # The result as one JSON-ready document (`uktool check --json`).
@@ -246,6 +255,7 @@ def result_document(result: CheckResult) -> dict[str, object]:
     doc: dict[str, object] = {
         "ok": result.ok,
         **diagnosis_document(result.diagnosis, result.tests),
+        "cap_pwm": result.cap_pwm,
         "fixed": result.fixed,
         "backup": result.backup_path,
     }
