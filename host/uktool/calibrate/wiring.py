@@ -14,10 +14,10 @@ value that fixes everything the pulses showed, whatever the polarity they ran wi
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 from uktool.errors import InputError
-from uktool.wire.generated import PWM_FULL_SCALE
+from uktool.wire.generated import PARAM_VALUES, PWM_FULL_SCALE
 
 SIDES = ("left", "right")
 MIN_COUNTS = 20  # counts a turning wheel's encoder must make over a pulse to show its direction
@@ -30,6 +30,7 @@ ENCODER_BIT = {"left": 1, "right": 2}
 MOTOR_BIT = {"left": 4, "right": 8}
 SWAP_MOTORS_BIT = 16
 SWAP_ENCODERS_BIT = 32
+DRIVERS = tuple(PARAM_VALUES["driver"])  # l298n, tb6612fng, pwm_dir
 SAW_CHOICES = ("left-forward", "left-back", "right-forward", "right-back", "none")
 
 
@@ -137,6 +138,7 @@ class Finding:
     problem: str
     wire_fix: str
     param_fix: str = ""  # "" when no parameter can fix it
+    by_polarity: bool = False  # the polarity parameter can fix it
 
     def lines(self) -> list[str]:
         """The finding as the check prints it."""
@@ -186,18 +188,22 @@ class _Work:
 
     tests: dict[str, OutputTest]
     pins: BoardPins
+    driver: str
     findings: list[Finding] = field(default_factory=list)
     unfixable: bool = False  # a finding polarity cannot fix (or missing information)
 
     def add(self, finding: Finding, fixable: bool) -> None:
         """Record a finding."""
-        self.findings.append(finding)
+        self.findings.append(replace(finding, by_polarity=fixable))
         self.unfixable |= not fixable
 
 
-# Diagnose the wiring from both outputs' tests; `polarity` is the value the pulses ran with.
-def diagnose(tests: dict[str, OutputTest], polarity: int, board: str = "UNO") -> Diagnosis:
-    work = _Work(tests, board_pins(board))
+# Diagnose the wiring from both outputs' tests; `polarity` is the value the pulses ran with,
+# `board` the INFO board name, `driver` the device's driver parameter by name.
+def diagnose(
+    tests: dict[str, OutputTest], polarity: int, board: str = "UNO", driver: str = "l298n"
+) -> Diagnosis:
+    work = _Work(tests, board_pins(board), driver)
     moved = _check_outputs(work)
     if moved:
         _check_motors(work)
@@ -233,8 +239,8 @@ def _check_outputs(work: _Work) -> bool:
                 "the Arduino's GND), the driver's enable: L298N ENA/ENB jumpers removed and D9/D10 "
                 "wired to them; TB6612FNG STBY wired to D6 and VM powered; and each encoder's "
                 "5 V, GND and signal wires",
-                "for a TB6612FNG or a PWM+DIR driver: uktool config set driver tb6612fng "
-                "(or pwm_dir)",
+                f"the device is set for the {work.driver} driver; if yours is another: uktool "
+                f"config set driver {'|'.join(d for d in DRIVERS if d != work.driver)}",
             ),
             False,
         )
@@ -474,7 +480,7 @@ def report_lines(d: Diagnosis, tests: dict[str, OutputTest]) -> list[str]:
             f"polarity fix: {d.polarity_before} -> {d.polarity_after} "
             f"(uktool check --fix, or uktool config set polarity {d.polarity_after})"
         )
-    elif any(f.param_fix for f in d.findings):
+    elif any(f.by_polarity for f in d.findings):
         lines.append("fix the wiring faults without a software fix first, then check again")
     return lines
 

@@ -204,7 +204,13 @@ class WiringCheck:
         polarity = self.dev.param_get("polarity")
         tests = {o: self.output_test(o) for o in SIDES}
         board = g.Board(self.dev.info.board).name if self.dev.info else "UNO"
-        return tests, diagnose(tests, polarity, board)
+        driver = _name_of(g.PARAM_VALUES["driver"], self.dev.param_get("driver"))
+        return tests, diagnose(tests, polarity, str(board), driver)
+
+
+# The name of a parameter's raw value (the number itself when it has none).
+def _name_of(values: dict[str, int], raw: int) -> str:
+    return next((name for name, v in values.items() if v == raw), str(raw))
 
 
 # The message for a fault the device raised during a pulse.
