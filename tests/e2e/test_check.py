@@ -20,7 +20,7 @@ import pytest
 
 from tests.calibrate.wiring_oracle import FIX_BITS, right_polarity, saw_text
 from tests.conftest import ROOT, start_robot
-from uktool.calibrate.wiring_check import STEP_PWM, check_state
+from uktool.calibrate.wiring_check import CAP_PWM, STEP_PWM, check_state, ramp_values
 from uktool.device.session import Device
 from uktool.errors import DeviceError
 from uktool.sim.faulty import faulty_url
@@ -101,10 +101,12 @@ def test_clean_robot_and_its_start_pwm(robot_factory, deadband):
     # The wheel starts once the drive beats the dead band and the friction: |u| > d + f / K.
     plant = PlantParams()
     start = (deadband + plant.friction_radps / plant.gain_radps_per_duty) * PWM_FULL_SCALE
+    ramp = ramp_values(CAP_PWM)
+    first = next(i for i, v in enumerate(ramp) if v > start)
     for pair in doc["start_pwm"].values():
         for pwm in pair:
             # the ramp's first step past the threshold, or the next while a count builds up
-            assert start <= pwm <= start + 2 * STEP_PWM, (pwm, start)
+            assert pwm in ramp[first : first + 2], (pwm, start)
 
 
 def test_a_large_dead_band_is_named(robot_factory):

@@ -1,9 +1,10 @@
 """Device I/O of `uktool check`: pulse each motor output, collect the counts, ask the person, fix.
 
 Each output is pulsed alone with open-loop DRIVE PWM setpoints, forward and then back: the PWM
-ramps up from START_PWM by STEP_PWM every STEP_TICKS control ticks until an encoder counts (that
-PWM is where the wheel starts), up to the cap; then it is held RUN_EXTRA_PWM higher for RUN_TICKS
-so the counts show the direction, and STOP ends the pulse. Every DRIVE holds HOLD_MS only, so a
+ramps up from START_PWM (ramp_values: steps of STEP_PWM or an eighth) every STEP_TICKS control
+ticks until an encoder counts (that PWM is where the wheel starts), up to the cap; then it is held
+RUN_EXTRA_PWM higher for RUN_TICKS so the counts show the direction, PWM 0 lets it coast to rest,
+and STOP ends the pulse. Every DRIVE holds HOLD_MS only, so a
 host that stops sending stops the wheels within that. Steps are counted in the device's
 TELEMETRY ticks, so the check runs the same on a robot, on simavr and on the Python emulator at
 any speed. The diagnosis itself is wiring.py's.
@@ -32,13 +33,16 @@ from uktool.errors import DeviceError
 from uktool.wire import generated as g
 
 START_PWM = 32  # first PWM of the ramp (3 % of full scale): below any motor's start
-STEP_PWM = 16  # ramp step (1.6 % of full scale): the resolution of the start figure
+STEP_PWM = 16  # smallest ramp step (1.6 % of full scale)
+STEP_SHARE = 8  # ramp steps are at least 1/8 of the PWM: the start figure within 12.5 %
 STEP_TICKS = 8  # control ticks per ramp step (80 ms: a wheel just past its start makes a count)
 CAP_PWM = 640  # the ramp's top (62.5 %): above the large-dead-band threshold, below stall_pwm
 RUN_EXTRA_PWM = 96  # held this far above the start to show the direction clearly
-RUN_TICKS = 25  # ticks at that PWM (a quarter of a second: a few wheel turns' worth of counts)
-# Each DRIVE's hold: the wheels stop this soon if the host goes quiet. Twice the longest gap seen
-# between two DRIVEs on `emu://?realtime=0`, whose clock jumps ~25 ticks per read of the host.
+RUN_TICKS = 20  # ticks at that PWM (0.2 s: a hundred counts and more, and a turn one can see)
+REFRESH_TICKS = 8  # a held setpoint is sent again after this many ticks
+# Each DRIVE's hold: the wheels stop this soon if the host goes quiet. Gaps between two DRIVEs
+# measured over a check: at most 99 ms on `emu://` in real time, 282 ms at realtime=0 (its clock
+# runs ~20 ticks ahead of the host while the host reads).
 HOLD_MS = 500
 REST_TICKS = 10  # a wheel whose counts have not changed for this many ticks is at rest
 COAST_TICKS = 150  # the longest the check waits for a wheel to coast to rest
@@ -137,9 +141,20 @@ class WiringCheck:
         self.cap_pwm = cap_pwm
 
     # Drive one output at `pwm` (signed) for `ticks` TELEMETRY ticks that show that command (or
-    # until the wheel moves, when `stop_on_move`). Frames still on their way from the command
-    # before are counted for the encoders, not for the ticks.
+    # until the wheel moves, when `stop_on_move`), the DRIVE sent again every REFRESH_TICKS.
     def _hold(self, rec: _PulseRecorder, output: str, pwm: int, ticks: int, stop_on_move: bool):
+        done = 0
+        while done < ticks and not (stop_on_move and rec.moved):
+            done += self._drive_for(
+                rec, output, pwm, min(REFRESH_TICKS, ticks - done), stop_on_move
+            )
+
+    # One DRIVE, then TELEMETRY until `ticks` frames show its command (or the wheel moves); frames
+    # still on their way from the command before count for the encoders, not for the ticks.
+    # Returns the ticks done.
+    def _drive_for(
+        self, rec: _PulseRecorder, output: str, pwm: int, ticks: int, stop_on_move: bool
+    ) -> int:
         left, right = (pwm, 0) if output == "left" else (0, pwm)
         self.dev.drive(g.DriveMode.PWM, left, right, HOLD_MS)
         fresh = stale = 0
@@ -158,18 +173,21 @@ class WiringCheck:
                 fresh += 1
             else:
                 stale += 1
-            if (stop_on_move and rec.moved) or fresh >= ticks or stale >= STALE_FRAMES_MAX:
-                return
+            if (stop_on_move and rec.moved) or fresh >= ticks:
+                return fresh
+            if stale >= STALE_FRAMES_MAX:  # the frames never show it: take it as applied
+                return ticks
+        return fresh  # pragma: no cover (messages() does not end)
 
     # One pulse of one output in one direction: the ramp, the hold, PWM 0 until the wheel is at
     # rest (so the next pulse starts from rest), STOP.
     def pulse(self, output: str, sign: int) -> Pulse:
         rec = _PulseRecorder(self.dev.messages())
-        pwm = START_PWM
         try:
-            while pwm <= self.cap_pwm and not rec.moved:
+            for pwm in ramp_values(self.cap_pwm):
                 self._hold(rec, output, sign * pwm, STEP_TICKS, True)
-                pwm += STEP_PWM
+                if rec.moved:
+                    break
             run = 0
             if rec.start_pwm is not None:
                 run = min(self.cap_pwm, rec.start_pwm + RUN_EXTRA_PWM)
@@ -220,6 +238,15 @@ def _fault_text(port: str, bits: int) -> str:
         f"{port}: the device raised {', '.join(names)} during the check and stopped the motors; "
         f"clear it with `uktool estop --clear` (wheels off the ground and free?)"
     )
+
+
+# The PWM values of the ramp up to `cap_pwm` (included): steps of STEP_PWM, or an eighth of the
+# PWM once that is larger, so a motor that starts late is found in a third fewer steps.
+def ramp_values(cap_pwm: int) -> list[int]:
+    values = [START_PWM]
+    while values[-1] < cap_pwm:
+        values.append(min(cap_pwm, values[-1] + max(STEP_PWM, values[-1] // STEP_SHARE)))
+    return [v for v in values if v <= cap_pwm]
 
 
 # The ramp's top: `cap_pwm`, within pwm_limit and one step below stall_pwm while stall detection
