@@ -281,7 +281,7 @@ TEST(params_round_trip_and_corruption) {
     native::eeprom()[10] ^= 0x10;
     native::eeprom()[2] = 9;  // another block version
     CHECK_EQ(s.params_load(v, 15), PARAMS_BAD);
-    native::eeprom()[2] = 2;
+    native::eeprom()[2] = 3;  // back to this firmware's version
     CHECK_EQ(s.params_load(v, 15), PARAMS_LOADED);
     // A second save goes to the other slot; the newer sequence wins, and a bad newer slot
     // falls back to the older one.

@@ -116,7 +116,7 @@ def test_rate_drive_reaches_the_set_rate_within_the_ramp(dev):
     ramp_q16 = PARAMS_BY_NAME["stop_ramp"][6]
     rate = 6.0  # counts per tick
     target = round(rate * 65536)
-    telemetry, events = drive_collect(dev, M.RATE, target, -target, ticks=150, stop=True)
+    telemetry, events = drive_collect(dev, M.RATE, target, -target, ticks=170, stop=True)
     assert [g.EventCode(e.code).name for e in events] == ["STOPPED"]
     driving = [t for t in telemetry if t.state == g.State.DRIVING]
     assert driving[0].tick == 1 and driving[0].left_ref_rate_q16 == ramp_q16

@@ -75,14 +75,26 @@ struct RequestState {
     const uint8_t* payload;  // points into the parser (not fed while a request is pending)
 };
 
-// Control state (device_control.cpp): the run.
+// Control state: the streamed setpoints of DRIVING (on_drive sets them, the tick follows them).
+struct DriveState {
+    uint8_t mode;       // proto::DriveMode
+    int32_t target[2];  // RATE: Q16.16 counts/tick; PWM: PWM_FULL_SCALE units, within pwm_limit
+    int16_t duty[2];    // PWM: the commands in timer counts, motor polarity applied
+    int8_t sat[2];      // PWM: +1 / -1 where the setpoint was clamped to pwm_limit, else 0
+    uint16_t hold_ms;   // the last DRIVE's hold_ms
+    uint16_t since_ms;  // whole ticks since the last DRIVE, in ms (saturating)
+    bool timed_out;     // RATE: the tick just run expired the hold (after_tick stops)
+};
+
+// Control state (device_control.cpp): the run (a table's, or a drive's).
 struct RunState {
-    uint32_t tick;  // ticks since RUN, the current one included
+    uint32_t tick;  // ticks since RUN (or the DRIVE that began DRIVING), the current one included
     WheelRun wheel[2];
     bool table_end;        // the executor is past the table's last tick
     bool table_done;       // the tick just run ran the table's last tick (after_tick ends it)
     int32_t stop_step[2];  // STOPPING: each wheel's ramp step, Q16.16 counts/tick per tick
     uint8_t stop_ticks;    // STOPPING: ticks since the ramp began (deadline)
+    DriveState drive;
 };
 
 // Telemetry: an EVENT waiting to be sent, stamped with the run tick it happened in (state and
@@ -153,12 +165,16 @@ private:
     void on_upload_commit();
     void on_upload_abort();
     void on_run(const uint8_t* payload);
+    void on_drive(const uint8_t* payload);
+    uint8_t drive_refusal(const uint8_t* payload) const;
     void on_stop();
     void on_clear_fault();
     void on_param_get(const uint8_t* payload);
     void on_param_defaults();
     uint8_t run_refusal(TableHeader& h, uint32_t crc);
     void run_start(const ByteSource& src, const TableHeader& h, uint32_t crc);
+    void motion_start(uint8_t state);
+    void apply_driver();
     void service_pending();
     void poll_begin();
     void poll_data();
@@ -173,16 +189,23 @@ private:
     void run_step(uint8_t missed);
     void begin_stop();
     bool stop_ramp_step();
+    bool drive_references();
+    void open_loop_step();
+    void open_loop_setpoints();
+    bool drive_hold_expired();
+    bool open_loop() const;
+    uint8_t read_counts(int32_t counts[2]);
+    void write_motors();
     uint16_t stall_faults();
     uint16_t following_error_faults();
     uint16_t link_timeout_faults();
-    void conclude_tick(uint16_t fault_bits, bool ramp_done, bool table_done_now);
+    void conclude_tick(uint16_t fault_bits, bool ramp_done, bool table_done_now, bool expired);
     void after_tick();
     void start_wheel(uint8_t wheel, int32_t counts);
     void motors_off();
     void raise_fault(uint16_t bits);
     void estop();
-    void end_run();
+    void end_run(uint8_t event);
 
     // Telemetry and events (device_telemetry.cpp).
     void telemetry_reset();

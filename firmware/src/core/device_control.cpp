@@ -1,5 +1,6 @@
-// Device control: the control tick (measure, executor or STOP ramp, controllers, motors) and the
-// safety rules around it (stall, link timeout, tick overrun, end of table, faults, ESTOP).
+// Device control: the control tick (measure, executor, STOP ramp or DRIVE setpoints, controllers,
+// motors) and the safety rules around it (stall, link timeout, tick overrun, end of table, DRIVE
+// hold, faults, ESTOP).
 #include "../hal/hal.h"
 #include "config.h"
 #include "device.h"
@@ -18,6 +19,13 @@ inline int32_t ramp_to_zero(int32_t rate, int32_t step) {
     if (rate > 0) return rate > step ? rate - step : 0;
     if (rate < 0) return rate < -step ? rate + step : 0;
     return 0;
+}
+
+// Move a Q16 rate towards `target` by at most `step` (RATE-mode DRIVE), never past it.
+inline int32_t slew_toward(int32_t rate, int32_t target, int32_t step) {
+    if (rate < target) return target - rate > step ? rate + step : target;
+    if (rate > target) return rate - target > step ? rate - step : target;
+    return rate;
 }
 
 // One wheel's stall timer after its controller ran: counts the time it is driven at stall_pwm or
@@ -77,11 +85,37 @@ void Device::raise_fault(uint16_t bits) {
 // ESTOP: motors off at once, in every state.
 void Device::estop() { raise_fault(fault_bit::ESTOP); }
 
-// The run is over (STOP ramp or end-of-table ramp reached zero): motors off, READY, EVENT.
-void Device::end_run() {
+// The run is over (a ramp reached zero: STOPPED; an open-loop drive stopped or its hold ran out:
+// STOPPED, DRIVE_TIMEOUT): motors off, READY or IDLE, the EVENT with the ticks run.
+void Device::end_run(uint8_t event) {
     motors_off();
     state_ = idle_state();
-    queue_event(v(proto::Event::STOPPED), static_cast<int32_t>(run_.tick));
+    queue_event(event, static_cast<int32_t>(run_.tick));
+}
+
+// True while PWM-mode DRIVE setpoints drive the motors open loop.
+bool Device::open_loop() const {
+    return state_ == v(State::DRIVING) && run_.drive.mode == v(proto::DriveMode::PWM);
+}
+
+// The encoder counts of this tick by wheel (polarity bit 5: the left wheel's from the right
+// inputs and vice versa); returns the decoder's overrun bits.
+uint8_t Device::read_counts(int32_t counts[2]) {
+    const uint8_t overrun = hal::tick_counts(counts);
+    if (params_.get(proto::param::POLARITY) & POLARITY_SWAP_ENCODERS) {
+        const int32_t left = counts[1];
+        counts[1] = counts[0];
+        counts[0] = left;
+    }
+    return overrun;
+}
+
+// Each wheel's duty to its driver channel (polarity bit 4: the left wheel's to the right one).
+UK_ALWAYS_INLINE void Device::write_motors() {
+    const uint8_t left =
+        (params_.get(proto::param::POLARITY) & POLARITY_SWAP_MOTORS) ? hal::RIGHT : hal::LEFT;
+    hal::motor_write(left, run_.wheel[0].duty);
+    hal::motor_write(static_cast<uint8_t>(left ^ 1u), run_.wheel[1].duty);
 }
 
 // One control tick: the uptime, and in a run the run's step; the scope pin frames it. The serial
@@ -90,35 +124,94 @@ void Device::control_tick(uint8_t missed) {
     hal::serial_hold(true);
     hal::scope_pin(true);
     for (uint8_t i = 0; i <= missed; ++i) uptime_ms_ += TICK_MS;  // no multiply routine
-    if (state_ == v(State::RUNNING) || state_ == v(State::STOPPING)) run_step(missed);
+    if (state_ == v(State::RUNNING) || state_ == v(State::STOPPING) || state_ == v(State::DRIVING))
+        run_step(missed);
     hal::scope_pin(false);
     hal::serial_hold(false);
 }
 
-// A tick of a run: measure, executor or STOP ramp, controllers, safety checks, telemetry, then
-// the motors driven or the run ended. A missed tick is an overrun.
+// A tick of a run: measure, executor, STOP ramp or DRIVE setpoints, controllers (open loop:
+// the PWM setpoints instead), safety checks, telemetry, then the motors driven or the run ended.
+// A missed tick is an overrun.
 UK_ALWAYS_INLINE void Device::run_step(uint8_t missed) {
     int32_t counts[2];
-    const uint8_t overrun = hal::tick_counts(counts);
+    const uint8_t overrun = read_counts(counts);
     if (missed) return raise_fault(fault_bit::TICK_OVERRUN);
     const bool running = state_ == v(State::RUNNING);
+    const bool driving = state_ == v(State::DRIVING);
     ++run_.tick;
-    // Without the executor's wheels the references are the STOP ramp's (RUNNING never outlives
-    // the table: the tick that runs its last tick stops it).
+    // Without the executor's wheels the references are the STOP ramp's or the DRIVE's (RUNNING
+    // never outlives the table: the tick that runs its last tick stops it).
     WheelExecutor* ex = running && exec_.begin_tick() ? exec_.wheels() : nullptr;
-    const bool ramp_done = ex ? false : stop_ramp_step();
+    const bool ramp_done = ex ? false : driving ? drive_references() : stop_ramp_step();
     tick_wheels(run_.wheel, ex, counts);
+    if (open_loop()) open_loop_step();
     uint16_t fault_bits = stall_faults();
     if (overrun) fault_bits |= fault_bit::ENCODER_OVERRUN;
     // The ramp ends within STOP_RAMP_TICKS by construction; should it not, the deadline does.
-    if (!running && ++run_.stop_ticks > proto::STOP_DEADLINE_TICKS)
+    if (state_ == v(State::STOPPING) && ++run_.stop_ticks > proto::STOP_DEADLINE_TICKS)
         fault_bits |= fault_bit::STOP_TIMEOUT;
     fault_bits |= following_error_faults();
     fault_bits |= link_timeout_faults();
     const bool table_done_now = running && exec_.finished();
     if (table_done_now) run_.table_end = true;
-    schedule_telemetry(ramp_done || fault_bits != 0);  // the last tick of a run always reports
-    conclude_tick(fault_bits, ramp_done, table_done_now);
+    const bool expired = driving && drive_hold_expired();
+    // The last tick of a run (or of a drive) always reports.
+    schedule_telemetry(ramp_done || fault_bits != 0 || expired);
+    conclude_tick(fault_bits, ramp_done, table_done_now, expired);
+}
+
+// DRIVING references: RATE slews each reference rate toward its setpoint by stop_ramp and the
+// position integrates it; PWM has none (rate 0, the position stays 0). False: no ramp ends.
+UK_NOINLINE bool Device::drive_references() {
+    const bool rate = run_.drive.mode == v(proto::DriveMode::RATE);
+    const int32_t step = params_.get(proto::param::STOP_RAMP);
+    for (uint8_t w = 0; w < 2; ++w) {
+        ControllerInput& in = run_.wheel[w].in;
+        in.ref_rate_q16 = rate ? slew_toward(in.ref_rate_q16, run_.drive.target[w], step) : 0;
+        in.ref_pos_q8 = exec_.coast(w, in.ref_rate_q16);
+    }
+    return false;
+}
+
+// PWM-mode setpoints as the tick uses them, computed when a DRIVE arrives (not in the tick):
+// each clamped to pwm_limit (the saturation telemetry reports), in timer counts with the motor
+// polarity applied.
+void Device::open_loop_setpoints() {
+    DriveState& d = run_.drive;
+    for (uint8_t w = 0; w < 2; ++w) {
+        const WheelRun& s = run_.wheel[w];
+        const int32_t limit = s.gains.pwm_limit;
+        d.sat[w] = 0;
+        if (d.target[w] > limit) {
+            d.target[w] = limit;
+            d.sat[w] = 1;
+        } else if (d.target[w] < -limit) {
+            d.target[w] = -limit;
+            d.sat[w] = -1;
+        }
+        d.duty[w] = duty_of(static_cast<int16_t>(d.target[w]), s.invert);
+    }
+}
+
+// PWM-mode DRIVING after the controllers ran (they only measured): each wheel's command is its
+// setpoint (open_loop_setpoints); no position reference, so no following error.
+UK_ALWAYS_INLINE void Device::open_loop_step() {
+    for (uint8_t w = 0; w < 2; ++w) {
+        WheelRun& s = run_.wheel[w];
+        s.pwm = static_cast<int16_t>(run_.drive.target[w]);
+        s.duty = run_.drive.duty[w];
+        s.ctl.sat_dir = run_.drive.sat[w];
+        s.follow_over = 0;
+    }
+}
+
+// DRIVING: true once the last DRIVE's hold_ms has surely passed: since_ms counts whole ticks from
+// the one after the DRIVE, which came up to a tick before that (as for the link timeout).
+UK_ALWAYS_INLINE bool Device::drive_hold_expired() {
+    uint16_t& since = run_.drive.since_ms;
+    if (since < COUNTER_MAX - TICK_MS) since = static_cast<uint16_t>(since + TICK_MS);
+    return since >= static_cast<uint32_t>(run_.drive.hold_ms) + TICK_MS;
 }
 
 // STOPPING from the next tick: each wheel's ramp step is stop_ramp, or 4 ((|rate| >> 8) + 1)
@@ -182,20 +275,28 @@ UK_ALWAYS_INLINE uint16_t Device::link_timeout_faults() {
     return since >= static_cast<uint32_t>(timeout) + TICK_MS ? fault_bit::LINK_TIMEOUT : 0;
 }
 
-// The end of a tick: a fault or the end of the ramp turns the motors off instead of driving
-// them; the tick that runs the table's last tick leaves the start of the ramp to after_tick.
+// The end of a tick: a fault, the end of the ramp or an open-loop drive's expired hold turns the
+// motors off instead of driving them; the tick that runs the table's last tick (or expires a
+// RATE drive's hold) leaves the start of the ramp to after_tick.
 UK_ALWAYS_INLINE void Device::conclude_tick(uint16_t fault_bits, bool ramp_done,
-                                            bool table_done_now) {
+                                            bool table_done_now, bool expired) {
     if (fault_bits) return raise_fault(fault_bits);
-    if (ramp_done) return end_run();
-    hal::motor_write(0, run_.wheel[0].duty);
-    hal::motor_write(1, run_.wheel[1].duty);
+    if (ramp_done) return end_run(v(proto::Event::STOPPED));
+    if (expired && open_loop()) return end_run(v(proto::Event::DRIVE_TIMEOUT));
+    write_motors();
     if (table_done_now) run_.table_done = true;
+    if (expired) run_.drive.timed_out = true;
 }
 
-// Right after a tick (before its TELEMETRY): the end of the table, EVENT TABLE_DONE and the STOP
-// ramp from the next tick. Outside the tick's span: it changes none of this tick's outputs.
+// Right after a tick (before its TELEMETRY): the end of the table (EVENT TABLE_DONE) or of a RATE
+// drive's hold (EVENT DRIVE_TIMEOUT), and the STOP ramp from the next tick. Outside the tick's
+// span: it changes none of this tick's outputs.
 void Device::after_tick() {
+    if (run_.drive.timed_out) {
+        run_.drive.timed_out = false;
+        queue_event(v(proto::Event::DRIVE_TIMEOUT), static_cast<int32_t>(run_.tick));
+        return begin_stop();
+    }
     if (!run_.table_done) return;
     run_.table_done = false;
     queue_event(v(proto::Event::TABLE_DONE), static_cast<int32_t>(run_.tick));

@@ -67,6 +67,8 @@ void Device::handle(uint8_t type, const uint8_t* payload, uint8_t len) {
             return on_run(payload);
         case MsgType::STOP:
             return on_stop();
+        case MsgType::DRIVE:
+            return on_drive(payload);
         case MsgType::CLEAR_FAULT:
             return on_clear_fault();
         case MsgType::PARAM_GET:
@@ -97,8 +99,15 @@ void Device::on_param_set(const uint8_t* payload) {
     const int32_t value = proto::get_i32(payload + msg::param_set::OFF_VALUE);
     if (!Params::in_range(static_cast<uint8_t>(idx), value)) return finish(v(Error::OUT_OF_RANGE));
     params_.set(static_cast<uint8_t>(idx), value);
+    apply_driver();
     store_.reset_write_errors();
     wait_for(P_PARAM, payload, 0);
+}
+
+// The `driver` parameter to the HAL (at boot and whenever parameters change: the motors are off
+// in every state that allows that).
+void Device::apply_driver() {
+    hal::motor_driver(static_cast<uint8_t>(params_.get(proto::param::DRIVER)));
 }
 
 // UPLOAD_COMMIT: the staged table's checks, then the slot record (written while polled).
@@ -144,8 +153,15 @@ uint8_t Device::run_refusal(TableHeader& h, uint32_t crc) {
 void Device::run_start(const ByteSource& src, const TableHeader& h, uint32_t crc) {
     exec_.start(src, h);
     exec_.prefetch();
+    motion_start(v(proto::State::RUNNING));
+    queue_event(v(proto::Event::RUN_STARTED), static_cast<int32_t>(crc));
+}
+
+// The start of a run or a drive: controllers from rest at the current counts, ticks, telemetry
+// and link timer from 0, motors enabled, `state`.
+void Device::motion_start(uint8_t state) {
     int32_t counts[2];
-    hal::tick_counts(counts);  // also forgets encoder overruns from before the run
+    read_counts(counts);  // also forgets encoder overruns from before the run
     for (uint8_t w = 0; w < 2; ++w) start_wheel(w, counts[w]);
     run_.tick = 0;
     link_.since_frame_ms = 0;
@@ -153,14 +169,59 @@ void Device::run_start(const ByteSource& src, const TableHeader& h, uint32_t crc
     tel_.dropped = false;
     run_.table_end = false;
     run_.table_done = false;
-    state_ = v(proto::State::RUNNING);
+    run_.drive.timed_out = false;
+    state_ = state;
     hal::driver_enable(true);
     hal::led(true);
-    queue_event(v(proto::Event::RUN_STARTED), static_cast<int32_t>(crc));
 }
 
-// STOP: the ramp to zero (legal only while RUNNING).
+// DRIVE: bounds and mode checked, then DRIVING from IDLE or READY (no table: the executor only
+// integrates the references), or the new setpoints; either way the hold restarts.
+void Device::on_drive(const uint8_t* payload) {
+    const uint8_t code = drive_refusal(payload);
+    if (code != 0) return finish(code);
+    if (state_ != v(proto::State::DRIVING)) {
+        exec_.clear();
+        run_.drive.mode = payload[msg::drive::OFF_MODE];
+        motion_start(v(proto::State::DRIVING));
+    }
+    run_.drive.target[0] = proto::get_i32(payload + msg::drive::OFF_LEFT);
+    run_.drive.target[1] = proto::get_i32(payload + msg::drive::OFF_RIGHT);
+    run_.drive.hold_ms = proto::get_u16(payload + msg::drive::OFF_HOLD_MS);
+    run_.drive.since_ms = 0;
+    if (open_loop()) open_loop_setpoints();
+    finish(0);
+}
+
+// Why a DRIVE is refused (0: it is not): a mode, hold_ms or setpoint out of its bounds
+// (OUT_OF_RANGE), or the other mode while DRIVING (ILLEGAL_STATE: STOP first).
+uint8_t Device::drive_refusal(const uint8_t* payload) const {
+    const uint8_t mode = payload[msg::drive::OFF_MODE];
+    int32_t limit = proto::PWM_FULL_SCALE;
+    if (mode == v(proto::DriveMode::RATE)) {
+        limit = proto::DRIVE_RATE_MAX_Q16;
+    } else if (mode != v(proto::DriveMode::PWM)) {
+        return v(Error::OUT_OF_RANGE);
+    }
+    const uint16_t hold = proto::get_u16(payload + msg::drive::OFF_HOLD_MS);
+    if (hold == 0 || hold > proto::DRIVE_HOLD_MS_MAX) return v(Error::OUT_OF_RANGE);
+    const uint8_t at[2] = {msg::drive::OFF_LEFT, msg::drive::OFF_RIGHT};
+    for (uint8_t w = 0; w < 2; ++w) {
+        const int32_t value = proto::get_i32(payload + at[w]);
+        if (value > limit || value < -limit) return v(Error::OUT_OF_RANGE);
+    }
+    if (state_ == v(proto::State::DRIVING) && mode != run_.drive.mode) {
+        return v(Error::ILLEGAL_STATE);
+    }
+    return 0;
+}
+
+// STOP (legal while RUNNING or DRIVING): the ramp to zero; an open-loop drive stops at once.
 void Device::on_stop() {
+    if (open_loop()) {
+        end_run(v(proto::Event::STOPPED));
+        return finish(0);
+    }
     begin_stop();
     finish(0);
 }
@@ -185,6 +246,7 @@ void Device::on_param_get(const uint8_t* payload) {
 // PARAM_DEFAULTS: every parameter to its default, then saved.
 void Device::on_param_defaults() {
     params_.set_defaults();
+    apply_driver();
     store_.reset_write_errors();
     wait_for(P_PARAM, nullptr, 0);
 }

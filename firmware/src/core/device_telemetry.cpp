@@ -98,10 +98,12 @@ void Device::send_telemetry(uint8_t flags) {
     p[msg::telemetry::OFF_FLAGS] = flags;
     const uint8_t base[2] = {msg::telemetry::OFF_LEFT_REF_COUNTS,
                              msg::telemetry::OFF_RIGHT_REF_COUNTS};
+    const bool measured_only = open_loop();  // open loop: no reference, the measured counts
     for (uint8_t w = 0; w < 2; ++w) {
         uint8_t* q = p + base[w];
         const WheelRun& s = run_.wheel[w];
-        store_u32(q + W_REF_COUNTS, static_cast<uint32_t>(counts_of(exec_.raw_position(w))));
+        const int32_t ref = measured_only ? s.in.meas_counts : counts_of(exec_.raw_position(w));
+        store_u32(q + W_REF_COUNTS, static_cast<uint32_t>(ref));
         store_u32(q + W_MEAS_COUNTS, static_cast<uint32_t>(s.in.meas_counts));
         store_u32(q + W_REF_RATE, static_cast<uint32_t>(s.in.ref_rate_q16));
         store_u32(q + W_MEAS_RATE, static_cast<uint32_t>(s.in.meas_rate_q16));

@@ -12,6 +12,10 @@ namespace uk {
 static const uint8_t UNKNOWN_TYPE = 0xFF;
 // RequestState::param_id of a request that names no parameter.
 static const uint8_t NO_PARAM = 0;
+// Parameter `polarity`: bit 4 swaps the motor outputs, bit 5 the encoder inputs (bits 0-3 are
+// each wheel's, WheelRun::invert).
+static const uint8_t POLARITY_SWAP_MOTORS = 0x10;
+static const uint8_t POLARITY_SWAP_ENCODERS = 0x20;
 // Where the saturating 16-bit counters stop.
 static const uint16_t COUNTER_MAX = 0xFFFF;
 
@@ -23,6 +27,8 @@ inline uint8_t v(proto::Error e) { return static_cast<uint8_t>(e); }
 inline uint8_t v(proto::State s) { return static_cast<uint8_t>(s); }
 // Numeric value of an event code.
 inline uint8_t v(proto::Event e) { return static_cast<uint8_t>(e); }
+// Numeric value of a drive mode.
+inline uint8_t v(proto::DriveMode m) { return static_cast<uint8_t>(m); }
 
 // Increment a saturating 16-bit counter.
 inline void sat_inc(uint16_t& c) {

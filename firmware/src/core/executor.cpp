@@ -23,6 +23,19 @@ void Executor::start(const ByteSource& table, const TableHeader& header) {
     }
 }
 
+// See executor.h.
+void Executor::clear() {
+    ticks_left_ = change_at_ = 0;
+    for (uint8_t w = 0; w < 2; ++w) {
+        WheelExecutor& e = wheel_[w];
+        const U64 zero = {0, 0};
+        e.p = e.r = e.d = e.j = zero;
+        e.ends_at = 0;
+        e.next_ready = false;
+        e.pos = e.end = 0;
+    }
+}
+
 // Decode a wheel's next segment into its next_* fields.
 void Executor::decode_next(WheelExecutor& w) {
     const U64 zero = {0, 0};
@@ -100,13 +113,6 @@ void Executor::step(Setpoint out[2]) {
         out[i] = setpoint(wheel_[i]);
         if (!running) out[i].rate_q16 = 0;
     }
-}
-
-// See executor.h.
-uint32_t Executor::coast(uint8_t wheel, int32_t rate_q16) {
-    U64& p = wheel_[wheel & 1u].p;
-    add64(p, from_q16(rate_q16));
-    return low32_q8(p);
 }
 
 // See executor.h.

@@ -53,6 +53,8 @@ class Executor {
 public:
     // Start a run of a validated table: all state zero, no tick executed.
     void start(const ByteSource& table, const TableHeader& header);
+    // No table (DRIVING): both positions zero and finished(); only coast() moves them.
+    void clear();
     // Advance one tick and write both wheels' setpoints; after the end, rate 0 and position held.
     void step(Setpoint out[2]);
     // Advance both wheels one tick; false (and nothing moves) once the table has ended.
@@ -69,7 +71,12 @@ public:
     void prefetch();
     // STOP ramp after the table: move a wheel's position by a Q16.16 rate; returns the position
     // as ControllerInput::ref_pos_q8 takes it (low32_q8).
-    uint32_t coast(uint8_t wheel, int32_t rate_q16);
+    // Inline in the tick, whose STOP ramp and DRIVE references both call it.
+    UK_ALWAYS_INLINE uint32_t coast(uint8_t wheel, int32_t rate_q16) {
+        U64& p = wheel_[wheel & 1u].p;
+        add64(p, from_q16(rate_q16));
+        return low32_q8(p);
+    }
     // True once total_ticks ticks have been executed.
     bool finished() const { return ticks_left_ == 0; }
     // Full 64-bit position setpoint >> 16 of a wheel (for tests and telemetry).

@@ -10,10 +10,10 @@
 // Parameter slot: 'U' 'P' version(3) count sequence-u8, each value LE in its storage type's size
 // (proto::PARAM_TYPE: 1, 2 or 4 bytes), CRC-16 of all before it (54 bytes for the 18
 // parameters, two spare). A block of another version or count (an older firmware's, 16
-// parameters in 52-byte slots) fails the check: defaults and PARAMS_CORRUPT, never a misread. The valid slot with the newest sequence (serial-number
-// order) holds the parameters. A save writes the other slot: its 'U' is cleared first, then the
-// rest is written, then the 'U' alone, so a power loss at any byte leaves the old slot (or the
-// new one) valid and the parameters are never lost.
+// parameters in 52-byte slots) fails the check: defaults and PARAMS_CORRUPT, never a misread. The
+// valid slot with the newest sequence (serial-number order) holds the parameters. A save writes the
+// other slot: its 'U' is cleared first, then the rest is written, then the 'U' alone, so a power
+// loss at any byte leaves the old slot (or the new one) valid and the parameters are never lost.
 // Table slot record: 0x5A, generation u8, address u16, length u16, crc32 u32, CRC-16 of bytes
 // 0..9. The newest valid record (serial-number order of generation) names the stored table. An
 // upload goes into the other slot (whose record is invalidated first); COMMIT writes that slot's

@@ -16,9 +16,7 @@ void control_wheel_portable(WheelRun& s, int32_t counts) {
     s.pwm = pwm;
     const int32_t lim = s.follow_limit_q4;
     s.follow_over = lim != 0 && (out.e_pos4 > lim || out.e_pos4 < -lim) ? 1 : 0;
-    const uint16_t mag = static_cast<uint16_t>(pwm < 0 ? -pwm : pwm);  // <= 1024: x 25 fits 16 bits
-    const int16_t duty = static_cast<int16_t>(static_cast<uint16_t>(mag * 25u) >> 5);
-    s.duty = (pwm < 0) != ((s.invert & 2u) != 0) ? static_cast<int16_t>(-duty) : duty;
+    s.duty = duty_of(pwm, s.invert);
 }
 
 // See wheel.h.

@@ -38,6 +38,14 @@ struct WheelRun {
     uint8_t follow_over;      // 1 when |e_pos4| > follow_limit_q4 this tick (with a limit), else 0
 };
 
+// A PWM command (PWM_FULL_SCALE units, |pwm| <= 1024) in timer counts (x 25/32 = 800/1024),
+// negated when the motor polarity bit (invert bit 1) is set: WheelRun::duty.
+inline int16_t duty_of(int16_t pwm, uint8_t invert) {
+    const uint16_t mag = static_cast<uint16_t>(pwm < 0 ? -pwm : pwm);  // x 25 fits 16 bits
+    const int16_t duty = static_cast<int16_t>(static_cast<uint16_t>(mag * 25u) >> 5);
+    return (pwm < 0) != ((invert & 2u) != 0) ? static_cast<int16_t>(-duty) : duty;
+}
+
 // Measurement and controller of one wheel whose in.ref_* is set, from the raw latched encoder
 // count: in.meas_*, moved, counts_prev, ctl, pwm and duty are updated (portable C++).
 void control_wheel_portable(WheelRun& s, int32_t counts);

@@ -12,7 +12,8 @@ namespace hal {
 static const uint8_t LEFT = 0;
 static const uint8_t RIGHT = 1;
 
-// Configure pins, timers, serial, encoders and the watchdog; motors are off on return.
+// Configure pins, timers, encoders and the watchdog; motors are off on return. The serial port
+// waits for serial_begin().
 void init();
 
 // True once per control tick (set by the tick interrupt, cleared by the call). `missed` gets the
@@ -34,8 +35,16 @@ uint8_t tick_counts(int32_t out_counts[2]);
 // 0 sets both direction pins low and the PWM output low.
 void motor_write(uint8_t wheel, int16_t duty);
 
-// Enable or disable the motor driver (TB6612FNG STBY; on an L298N it only zeroes the outputs).
+// Enable or disable the motor driver: STBY (D6) high while enabled, for every driver (a
+// TB6612FNG's standby; unconnected on the others); disabling zeroes both outputs.
 void driver_enable(bool on);
+
+// Select what the direction pins carry (parameter `driver`, proto::driver_value; core/
+// motor_pins.h); the motors are disabled first.
+void motor_driver(uint8_t driver);
+
+// Start the serial port at `baud` bit/s, 8N1 (at boot, from the stored parameters).
+void serial_begin(uint32_t baud);
 
 // Serial: next received byte or -1; queue `n` bytes for sending, all of them or none (false:
 // the TX ring has no room for all); free space in the TX ring; count of received bytes dropped

@@ -9,11 +9,12 @@
 
 namespace avr_check {
 
-// The compiled circle of protocol/vectors/tables/circle_compiled.json.
-const uint8_t CIRCLE_TABLE[54] = {85, 75, 84,  66,  1,  36,  18, 12, 16, 39,  0,   0,  160, 5,
-                                  0,  0,  244, 126, 0,  0,   64, 13, 3,  0,   40,  10, 0,   0,
-                                  2,  0,  2,   0,   7,  0,   7,  0,  4,  248, 201, 10, 156, 81,
-                                  0,  4,  202, 208, 17, 156, 81, 0,  46, 193, 119, 241};
+// The compiled circle of protocol/vectors/tables/circle_compiled.json, as table format 2 (equal
+// radii: a zero right-radius delta; the CRC-32 over the first 50 bytes).
+const uint8_t CIRCLE_TABLE[54] = {85, 75, 84,  66,  2,  36,  18, 12, 16,  39,  0,   0,  160, 5,
+                                  0,  0,  244, 126, 0,  0,   64, 13, 3,   0,   40,  10, 0,   0,
+                                  2,  0,  2,   0,   7,  0,   7,  0,  4,   248, 201, 10, 156, 81,
+                                  0,  4,  202, 208, 17, 156, 81, 0,  155, 109, 45,  113};
 
 // Blocking write of one character to UART0.
 inline int uart_put(char c, FILE*) {

@@ -151,11 +151,8 @@ class Run:
     def open_loop(self) -> bool:
         return self.drive is not None and self.drive.mode == DriveMode.PWM
 
-    # The integer counts of a Q32 position (bits 32..63 as int32) for telemetry; open loop, the
-    # measured counts (there is no reference).
+    # The integer counts of a Q32 position (bits 32..63 as int32) for telemetry.
     def ref_counts(self, w: int) -> int:
-        if self.open_loop:
-            return self.meas_counts[w]
         return as_i32(self.ref_pos_q32[w] >> 32)
 
     # STOPPING from the next tick (Device::begin_stop): each wheel's step is stop_ramp, or

@@ -691,10 +691,13 @@ class SimDevice:
         if self.tx_dropped:
             flags |= g.TelemetryFlag.TX_DROPPED
         fields = {"tick": run.tick & 0xFFFFFFFF, "state": int(self.state), "flags": int(flags)}
+        measured_only = self.state == S.DRIVING and run.open_loop  # no reference open loop
         for w, side in enumerate(("left", "right")):
             fields.update(
                 {
-                    f"{side}_ref_counts": run.ref_counts(w),
+                    f"{side}_ref_counts": run.meas_counts[w]
+                    if measured_only
+                    else run.ref_counts(w),
                     f"{side}_meas_counts": run.meas_counts[w],
                     f"{side}_ref_rate_q16": run.ref_rate_q16[w],
                     f"{side}_meas_rate_q16": run.meas_rate_q16[w],

@@ -38,8 +38,6 @@ void motors_init();
 void tick_timer_init();
 // Encoder pins and their pin-change interrupt (encoder.cpp).
 void encoders_init();
-// USART0 and its receive interrupt (serial.cpp).
-void serial_init();
 
 }  // namespace hal
 }  // namespace uk

@@ -1,5 +1,6 @@
-// Board configuration of the AVR HAL: pin map, tick timer, motor driver type per board (the
-// control rate, PWM scale and EEPROM size the core uses are in core/config.h). Uno and Nano
+// Board configuration of the AVR HAL: pin map and tick timer per board (the control rate, PWM
+// scale and EEPROM size the core uses are in core/config.h; the motor driver is the `driver`
+// parameter, core/motor_pins.h). Uno and Nano
 // (ATmega328P) share one map; the Mega 2560 has its own because its Timer1 outputs OC1A/OC1B are
 // on D11/D12. docs/wiring.md draws both.
 #ifndef UK_BOARD_CONFIG_H
@@ -8,14 +9,6 @@
 #include <stdint.h>
 
 #include "../../core/config.h"
-
-// Motor driver: UK_DRIVER_L298N (EN = PWM, IN1/IN2 = direction) or UK_DRIVER_TB6612FNG (PWM,
-// IN1/IN2 and STBY held high while enabled). Override with -DUK_DRIVER=... at build time.
-#define UK_DRIVER_L298N 1
-#define UK_DRIVER_TB6612FNG 2
-#ifndef UK_DRIVER
-#define UK_DRIVER UK_DRIVER_L298N
-#endif
 
 // Encoders: 2 = quadrature x4 on both channels A and B (default); 1 = channel A only, x2 (both
 // edges), the sign taken from the commanded direction (see docs/wiring.md, single-channel
@@ -71,7 +64,7 @@ static const uint16_t WATCHDOG_MS = 250;
 #define UK_RIGHT_IN2_PORT PORTB
 #define UK_RIGHT_IN2_DDR DDRB
 #define UK_RIGHT_IN2_BIT 4
-// TB6612FNG STBY = D6 (PH3).
+// Driver standby (TB6612FNG STBY) = D6 (PH3), high while the motors are enabled.
 #define UK_STBY_PORT PORTH
 #define UK_STBY_DDR DDRH
 #define UK_STBY_BIT 3
@@ -120,7 +113,7 @@ static const uint16_t WATCHDOG_MS = 250;
 #define UK_RIGHT_IN2_PORT PORTB
 #define UK_RIGHT_IN2_DDR DDRB
 #define UK_RIGHT_IN2_BIT 4
-// TB6612FNG STBY = D6 (PD6).
+// Driver standby (TB6612FNG STBY) = D6 (PD6), high while the motors are enabled.
 #define UK_STBY_PORT PORTD
 #define UK_STBY_DDR DDRD
 #define UK_STBY_BIT 6

@@ -1,7 +1,9 @@
 // AVR HAL, motors: Timer1 fast PWM (mode 14, TOP = ICR1, 20 kHz) on OC1A/OC1B, two direction pins
-// a wheel, and the TB6612FNG's standby pin.
+// a wheel (what they carry depends on the `driver` parameter: core/motor_pins.h), and the
+// standby pin, high while the motors are enabled.
 #if defined(__AVR__)
 
+#include "../../core/motor_pins.h"
 #include "avr.h"
 
 namespace uk {
@@ -10,6 +12,8 @@ namespace hal {
 volatile int8_t commanded_sign[2];
 
 namespace {
+
+uint8_t driver_kind;  // parameter `driver` (proto::driver_value)
 
 // Configure all motor pins as outputs, driven low: both wheels coast, the driver is in standby.
 void motors_off_pins() {
@@ -48,16 +52,20 @@ void motors_init() {
 }
 
 // See hal.h.
+void motor_driver(uint8_t driver) {
+    driver_enable(false);
+    driver_kind = driver;
+}
+
+// See hal.h.
 void motor_write(uint8_t wheel, int16_t duty) {
-    const bool forward = duty > 0;
-    const bool backward = duty < 0;
-    uint16_t magnitude = static_cast<uint16_t>(backward ? -duty : duty);
-    if (magnitude > PWM_TOP) magnitude = PWM_TOP;
-    const int8_t sign = static_cast<int8_t>(forward ? 1 : (backward ? -1 : 0));
+    const MotorPins pins = motor_pins(driver_kind, duty, PWM_TOP);
+    const uint16_t magnitude = pins.pwm;
+    const int8_t sign = static_cast<int8_t>(duty > 0 ? 1 : (duty < 0 ? -1 : 0));
     if (wheel == LEFT) {
         commanded_sign[0] = sign;
-        put_bit(UK_LEFT_IN1_PORT, UK_LEFT_IN1_BIT, forward);
-        put_bit(UK_LEFT_IN2_PORT, UK_LEFT_IN2_BIT, backward);
+        put_bit(UK_LEFT_IN1_PORT, UK_LEFT_IN1_BIT, pins.in1);
+        put_bit(UK_LEFT_IN2_PORT, UK_LEFT_IN2_BIT, pins.in2);
         if (magnitude == 0) {
             TCCR1A &= static_cast<uint8_t>(~(1u << COM1A1));
             put_bit(UK_PWM_PORT, UK_PWM_LEFT_BIT, false);
@@ -67,8 +75,8 @@ void motor_write(uint8_t wheel, int16_t duty) {
         }
     } else {
         commanded_sign[1] = sign;
-        put_bit(UK_RIGHT_IN1_PORT, UK_RIGHT_IN1_BIT, forward);
-        put_bit(UK_RIGHT_IN2_PORT, UK_RIGHT_IN2_BIT, backward);
+        put_bit(UK_RIGHT_IN1_PORT, UK_RIGHT_IN1_BIT, pins.in1);
+        put_bit(UK_RIGHT_IN2_PORT, UK_RIGHT_IN2_BIT, pins.in2);
         if (magnitude == 0) {
             TCCR1A &= static_cast<uint8_t>(~(1u << COM1B1));
             put_bit(UK_PWM_PORT, UK_PWM_RIGHT_BIT, false);
@@ -79,17 +87,14 @@ void motor_write(uint8_t wheel, int16_t duty) {
     }
 }
 
-// See hal.h.
+// See hal.h. STBY follows `on` for every driver: a TB6612FNG needs it high to drive at all, on
+// an L298N or a PWM+DIR board the pin is unconnected.
 void driver_enable(bool on) {
     if (!on) {
         motor_write(LEFT, 0);
         motor_write(RIGHT, 0);
     }
-#if UK_DRIVER == UK_DRIVER_TB6612FNG
     put_bit(UK_STBY_PORT, UK_STBY_BIT, on);
-#else
-    put_bit(UK_STBY_PORT, UK_STBY_BIT, false);
-#endif
 }
 
 }  // namespace hal

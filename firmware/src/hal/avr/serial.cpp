@@ -1,5 +1,6 @@
-// AVR HAL, serial: USART0 at 115200 8N1, interrupt-driven, a receive ring of UK_SERIAL_RX_BYTES
-// (the host's window, INFO rx_window_bytes) and a transmit ring of UK_SERIAL_TX_BYTES.
+// AVR HAL, serial: USART0 at the `baud` parameter's rate (115200 by default) 8N1, interrupt-driven,
+// a receive ring of UK_SERIAL_RX_BYTES (the host's window, INFO rx_window_bytes) and a transmit
+// ring of UK_SERIAL_TX_BYTES.
 #if defined(__AVR__)
 
 #include <avr/interrupt.h>
@@ -40,12 +41,28 @@ volatile uint8_t tx_buf[UK_SERIAL_TX_BYTES];
 volatile uint8_t tx_head;  // written by the main loop
 volatile uint8_t tx_tail;  // written by the ISR
 
+// n / d by shift and subtract (d > 0): the firmware links no division routine (tools/check_elf.py),
+// and this runs once, at boot.
+uint32_t divide(uint32_t n, uint32_t d) {
+    uint32_t q = 0, r = 0;
+    for (uint8_t i = 32; i-- > 0;) {
+        r = (r << 1) | ((n >> i) & 1u);
+        if (r >= d) {
+            r -= d;
+            q |= 1ul << i;
+        }
+    }
+    return q;
+}
+
 }  // namespace
 
-// USART0: 115200 8N1 with U2X (UBRR 16 at 16 MHz, +2.1 %: what every Arduino uses), RX interrupt.
-void serial_init() {
+// See hal.h. USART0 8N1 with U2X, RX interrupt: UBRR = F_CPU / (8 baud) - 1, rounded (115200:
+// 16 at 16 MHz, +2.1 %, what every Arduino uses; 9600: 207, +0.2 %).
+void serial_begin(uint32_t baud) {
+    const uint32_t ubrr = divide(F_CPU + 4u * baud, 8u * baud) - 1u;
     UCSR0A = static_cast<uint8_t>(1u << U2X0);
-    UBRR0 = 16;
+    UBRR0 = static_cast<uint16_t>(ubrr);
     UCSR0C = static_cast<uint8_t>((1u << UCSZ01) | (1u << UCSZ00));
     UCSR0B = static_cast<uint8_t>((1u << RXEN0) | (1u << TXEN0) | (1u << RXCIE0));
 }

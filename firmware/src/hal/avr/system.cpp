@@ -35,8 +35,7 @@ void init() {
     // Timer2 keeps the time here; the Arduino core's millis() interrupt (Timer0 overflow, every
     // 1.024 ms) would only add jitter to the tick and the encoder interrupt.
     TIMSK0 = static_cast<uint8_t>(TIMSK0 & ~(1u << TOIE0));
-    encoders_init();
-    serial_init();
+    encoders_init();  // the serial port starts in Device::boot, at the stored baud rate
     wdt_enable(WDTO_250MS);
     sei();
 }

@@ -9,6 +9,7 @@
 #include <deque>
 
 #include "../../core/config.h"
+#include "../../core/motor_pins.h"
 #include "../hal.h"
 
 namespace uk {
@@ -25,6 +26,9 @@ struct NativeState {
     int32_t latched[2] = {0, 0};
     int16_t motor[2] = {0, 0};
     bool driver = false;
+    uint8_t driver_kind = 0;
+    MotorPins pins[2] = {{false, false, 0}, {false, false, 0}};
+    uint32_t baud = 0;  // 0: serial_begin() not called since the reset
     uint32_t scope_edges = 0;
     bool scope = false;
     uint8_t eeprom[UK_EEPROM_BYTES];
@@ -59,6 +63,9 @@ void reset_volatile() {
     s.latched[0] = s.latched[1] = 0;
     s.motor[0] = s.motor[1] = 0;
     s.driver = false;
+    s.driver_kind = 0;
+    s.pins[0] = s.pins[1] = MotorPins{false, false, 0};
+    s.baud = 0;
     s.scope_edges = 0;
     s.scope = false;
     s.busy_left = 0;
@@ -104,6 +111,9 @@ void set_counts(uint8_t wheel, int32_t c) { st().counts[wheel & 1u] = c; }
 int32_t counts(uint8_t wheel) { return st().counts[wheel & 1u]; }
 int16_t motor(uint8_t wheel) { return st().motor[wheel & 1u]; }
 bool driver_enabled() { return st().driver; }
+uint8_t driver_kind() { return st().driver_kind; }
+MotorPins pins(uint8_t wheel) { return st().pins[wheel & 1u]; }
+uint32_t baud() { return st().baud; }
 uint32_t scope_edges() { return st().scope_edges; }
 
 // See hal_native.h.
@@ -154,13 +164,26 @@ void motor_write(uint8_t wheel, int16_t duty) {
     if (duty > static_cast<int16_t>(PWM_TOP)) duty = static_cast<int16_t>(PWM_TOP);
     if (duty < -static_cast<int16_t>(PWM_TOP)) duty = static_cast<int16_t>(-PWM_TOP);
     st().motor[wheel & 1u] = duty;
+    st().pins[wheel & 1u] = motor_pins(st().driver_kind, duty, PWM_TOP);
 }
 
 // See hal.h.
 void driver_enable(bool on) {
-    if (!on) st().motor[0] = st().motor[1] = 0;
+    if (!on) {
+        motor_write(0, 0);
+        motor_write(1, 0);
+    }
     st().driver = on;
 }
+
+// See hal.h.
+void motor_driver(uint8_t driver) {
+    driver_enable(false);
+    st().driver_kind = driver;
+}
+
+// See hal.h.
+void serial_begin(uint32_t baud) { st().baud = baud; }
 
 // See hal.h.
 int16_t serial_read() {

@@ -8,6 +8,8 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "../../core/motor_pins.h"
+
 namespace uk {
 namespace native {
 
@@ -28,9 +30,14 @@ void tick(uint8_t n = 1);
 // Encoders: set or advance a wheel's raw count.
 void set_counts(uint8_t wheel, int32_t counts);
 int32_t counts(uint8_t wheel);
-// Motors: last duty written (timer counts, signed) and driver enable.
+// Motors: last duty written (timer counts, signed; wheel = the driver's channel), driver enable
+// (the STBY pin), the driver selected by hal::motor_driver and the channel's pins it drives.
 int16_t motor(uint8_t wheel);
 bool driver_enabled();
+uint8_t driver_kind();
+MotorPins pins(uint8_t wheel);
+// The rate hal::serial_begin() started the port at (0: not started since the reset).
+uint32_t baud();
 // Scope pin high-time bookkeeping: number of rising edges.
 uint32_t scope_edges();
 
