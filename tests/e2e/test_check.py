@@ -5,9 +5,7 @@ faults which wheel turns and which way for each output's pulse, and that is what
 with --saw. The check must name every fault, propose exactly the polarity the parameter's
 definition says fixes it (and after --fix --yes check clean with the answers the fixed robot
 would get), report a clean robot clean, and find the wheels' start PWM where the plant's dead band
-and friction put it. The Python emulator runs paced to the wall clock (realtime=1), as a robot:
-the check streams DRIVE setpoints that each hold 500 ms, which the as-fast-as-read clock of
-realtime=0 runs past while the host reads.
+and friction put it.
 """
 
 from __future__ import annotations
@@ -79,7 +77,7 @@ def test_check_names_each_fault_and_fixes_polarity(robot_factory, tmp_path, faul
     args = ["--saw", saw_text(faults, 0), "--backup", str(tmp_path / "backup.json")]
     if fixable:
         args += ["--fix", "--yes", "--saw", saw_text(faults, want)]
-    with robot_factory(realtime=1, wiring=",".join(faults)) as robot:
+    with robot_factory(wiring=",".join(faults)) as robot:
         code, doc, err = check(robot.url, *args)
     assert {f["fault"] for f in doc["findings"]} == {FINDING[f] for f in faults}, doc
     assert all(f["wire_fix"] for f in doc["findings"])
@@ -95,7 +93,7 @@ def test_check_names_each_fault_and_fixes_polarity(robot_factory, tmp_path, faul
 
 @pytest.mark.parametrize("deadband", [0.05, 0.3])
 def test_clean_robot_and_its_start_pwm(robot_factory, deadband):
-    with robot_factory(realtime=1, deadband=deadband) as robot:
+    with robot_factory(deadband=deadband) as robot:
         code, doc, err = check(robot.url, "--saw", saw_text((), 0))
     assert code == 0 and doc["ok"] and doc["findings"] == [], (doc, err)
     # The wheel starts once the drive beats the dead band and the friction: |u| > d + f / K.
@@ -110,7 +108,7 @@ def test_clean_robot_and_its_start_pwm(robot_factory, deadband):
 
 
 def test_a_large_dead_band_is_named(robot_factory):
-    with robot_factory(realtime=1, deadband=0.55) as robot:
+    with robot_factory(deadband=0.55) as robot:
         code, doc, _ = check(robot.url, "--saw", saw_text((), 0))
     assert code == 4
     assert {f["fault"] for f in doc["findings"]} == {"left_deadband_large", "right_deadband_large"}
@@ -170,7 +168,7 @@ def test_interactive_answers_reasked_until_they_parse_and_the_fix_confirmed(tmp_
         "left-forward",  # the check after the fix
         "right-forward",
     ]
-    with start_robot("python", tmp_path, realtime=1, wiring=",".join(faults)) as robot:
+    with start_robot("python", tmp_path, wiring=",".join(faults)) as robot:
         proc = subprocess.run(
             [
                 sys.executable,
@@ -196,7 +194,7 @@ def test_interactive_answers_reasked_until_they_parse_and_the_fix_confirmed(tmp_
 
 
 def test_the_ramp_stays_below_stall_pwm(tmp_path):
-    with start_robot("python", tmp_path, realtime=1, wiring="no_motor_power") as robot:
+    with start_robot("python", tmp_path, wiring="no_motor_power") as robot:
         with Device.open(robot.url) as dev:
             dev.param_set("stall_pwm", 300)
         code, doc, err = check(robot.url, "--saw", saw_text(("no_motor_power",), 0))

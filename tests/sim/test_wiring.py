@@ -110,3 +110,26 @@ def test_faults_apply_on_a_world_s_mujoco_plant_too():
     assert abs(wheels[0]) < 5 and wheels[1] > 300
     assert body.counts(1) == -wheels[1]  # its encoder, A and B swapped
     body.close()
+
+
+def test_a_drive_with_the_encoder_swap_bit_counts_from_zero():
+    # the emulator latched the counts a DRIVE starts from unswapped, and every tick's swapped:
+    # with the wheels at different counts the first tick jumped by their difference
+    from uktool.device.session import Device
+    from uktool.wire import generated as g
+
+    with Device.open("emu://swap?realtime=0&state=none") as dev:
+        dev.param_set("polarity", 32)
+        for pwm in (400, 0):
+            dev.drive(g.DriveMode.PWM, pwm, 0, 1000)
+            frames = []
+            for msg in dev.messages():
+                if isinstance(msg, g.Telemetry):
+                    frames.append(msg)
+                if len(frames) == 30:
+                    break
+            dev.stop()
+            dev.link.poll(0.5)  # the wheel coasts to rest (friction stops it in < 0.3 s)
+            dev.link.take_async()
+        first = frames[0]
+        assert (first.left_meas_counts, first.right_meas_counts) == (0, 0), first

@@ -40,10 +40,11 @@ CAP_PWM = 640  # the ramp's top (62.5 %): above the large-dead-band threshold, b
 RUN_EXTRA_PWM = 96  # held this far above the start to show the direction clearly
 RUN_TICKS = 20  # ticks at that PWM (0.2 s: a hundred counts and more, and a turn one can see)
 REFRESH_TICKS = 8  # a held setpoint is sent again after this many ticks
-# Each DRIVE's hold: the wheels stop this soon if the host goes quiet. Gaps between two DRIVEs
-# measured over a check: at most 99 ms on `emu://` in real time, 282 ms at realtime=0 (its clock
-# runs ~20 ticks ahead of the host while the host reads).
-HOLD_MS = 500
+# Each DRIVE's hold: the wheels stop this soon if the host goes quiet. The DRIVE is sent every
+# REFRESH_TICKS (80 ms); gaps measured over a check: at most 99 ms on `emu://` in real time,
+# 282 ms at realtime=0 (its clock runs ~20 ticks ahead while the host reads), and a host stalled
+# by a loaded machine once let 500 ms pass on simavr.
+HOLD_MS = 1000
 REST_TICKS = 10  # a wheel whose counts have not changed for this many ticks is at rest
 COAST_TICKS = 150  # the longest the check waits for a wheel to coast to rest
 STALE_FRAMES_MAX = 100  # frames of an older command after which a new one counts as applied

@@ -582,9 +582,12 @@ class SimDevice:
 
     # ---- motors, ticks, faults ----------------------------------------------------------------
 
-    # Raw encoder counts of both wheels, latched at a tick (hal::tick_counts).
+    # Raw encoder counts of both wheels, latched at a tick (hal::tick_counts): polarity bit 5
+    # swaps the inputs, here so that the counts a RUN or DRIVE starts from are in the same order
+    # as every tick's.
     def _counts(self) -> tuple[int, int]:
-        return (self.body.counts(0), self.body.counts(1))
+        counts = (self.body.counts(0), self.body.counts(1))
+        return (counts[1], counts[0]) if self.params["polarity"] & SWAP_ENCODERS else counts
 
     # The ideal plant's state (the body's; without a world the only plant there is).
     @property
@@ -623,10 +626,8 @@ class SimDevice:
     # One control tick: encoder deltas, and the run part when RUNNING, STOPPING or DRIVING.
     def _tick(self) -> None:
         self._advance_plant()
-        counts = self._counts()
-        pol = self.params["polarity"]  # bit 5 swaps the encoders, bits 0 and 1 invert them
-        if pol & SWAP_ENCODERS:
-            counts = (counts[1], counts[0])
+        counts = self._counts()  # bit 5 swapped them
+        pol = self.params["polarity"]  # bits 0 and 1 invert the encoders' direction
         left, right = (
             as_i32(
                 -(counts[w] - self.counts_prev[w])
