@@ -70,7 +70,7 @@ def main() -> None:
         print(f"  --travel-window {window:g}: " + line("", r, s).strip())
     for tol in (0.5, 2.0, 4.0):
         r, s = timed(eight, CompileOptions(tolerance_mps=tol / 1000), repeat=1)
-        print(f"  --tolerance {tol:g}: " + line("", r, s).strip())
+        print(f"  --tolerance-mm-s {tol:g}: " + line("", r, s).strip())
 
     flat = synthetic.figure_eight(60.0, lap_s=30.0, size_m=1.0)
     r, s = timed(flat, CompileOptions())

@@ -96,3 +96,22 @@ def test_restore_refuses_another_schema_and_any_bad_value_before_writing(robot_f
         rc, _, err = uktool("config", "restore", str(tmp_path / "bad.json"), "--port", robot.url)
         assert rc == 2 and "bad.json: params.polarity.raw: must be in [0, 15], got 99" in err
         assert raw_params(robot.url) == before  # nothing was written
+
+
+# `upload` names the parameters it sets as `config` does: real value and unit, raw in brackets.
+def test_upload_prints_the_parameters_it_sets_in_real_units(tmp_path):
+    from tests.examples import EXAMPLES
+
+    mission = tmp_path / "gains.yaml"
+    mission.write_text(
+        (EXAMPLES / "circle.yaml").read_text() + "\ncontroller:\n  kp: 19.65\n  deadband_left: 63\n"
+    )
+    url = "emu://up-units?realtime=0&state=none"
+    rc, out, err = uktool("upload", str(mission), "--port", url)
+    assert rc == 0, err
+    assert "set kp = 19.65 PWM per (count/tick) [raw 1287782]" in out.splitlines()
+    assert "set deadband_left = 63 PWM" in out.splitlines()
+    rc, out, err = uktool("upload", str(mission), "--port", url, "--json", "--force")
+    assert rc == 0, err
+    kp = json.loads(out)["params_set"]["kp"]  # state=none: a fresh device, so set again
+    assert kp == {"value": pytest.approx(19.65, abs=1 / 65536), "raw": 1287782, "unit": kp["unit"]}

@@ -35,7 +35,8 @@ def test_envs_and_boards(ini):
     assert ini.get("platformio", "src_dir") == "firmware"
     boards = {
         "env:uno": "uno",
-        "env:nanoatmega328": "nanoatmega328",
+        "env:nanoatmega328new": "nanoatmega328new",  # PlatformIO's new-bootloader Nano
+        "env:nanoatmega328": "nanoatmega328",  # PlatformIO's old-bootloader Nano
         "env:megaatmega2560": "megaatmega2560",
     }
     for section, board in boards.items():

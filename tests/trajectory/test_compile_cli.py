@@ -89,7 +89,13 @@ def test_over_capacity_writes_nothing_and_explains(capsys, tmp_path):
 
 def test_a_bad_tolerance_is_a_usage_error(capsys, tmp_path):
     code, _, err = run(
-        capsys, "compile", EXAMPLES / "circle.yaml", "-o", tmp_path / "x.ukt", "--tolerance", "0"
+        capsys,
+        "compile",
+        EXAMPLES / "circle.yaml",
+        "-o",
+        tmp_path / "x.ukt",
+        "--tolerance-mm-s",
+        "0",
     )
     assert code == 2 and "tolerance" in err and not (tmp_path / "x.ukt").exists()
 
@@ -137,3 +143,23 @@ def test_inspect_never_shows_a_traceback(capsys, tmp_path, blob, edits, cut, use
     else:
         assert code == 2 and err.startswith("uktool: ") and "Traceback" not in err
         assert len(err.strip().splitlines()) == 1
+
+
+# --tolerance-mm-s N compiles at the mission's table.tolerance of N/1000 (m/s); the old unit-less
+# --tolerance is gone, so a value meant in m/s cannot be taken as mm/s.
+def test_tolerance_option_in_mm_s_equals_the_mission_field_in_m_s(capsys, tmp_path):
+    mission = tmp_path / "eight.yaml"
+    mission.write_text((EXAMPLES / "circle.yaml").read_text() + "\ntable:\n  tolerance: 0.004\n")
+    compiled = {}
+    for name, args in {
+        "field": [mission],
+        "option": [EXAMPLES / "circle.yaml", "--tolerance-mm-s", "4"],
+        "default": [EXAMPLES / "circle.yaml"],
+    }.items():
+        code, out, err = run(capsys, "compile", *args, "-o", tmp_path / f"{name}.ukt", "--json")
+        assert code == 0, err
+        compiled[name] = json.loads(out)["tolerance_mmps"]
+    assert compiled == {"field": 4.0, "option": 4.0, "default": 1.0}
+    for args in (["compile", "-o", tmp_path / "x.ukt"], ["upload", "--port", "emu://"]):
+        code, _, err = run(capsys, *args, mission, "--tolerance", "4")
+        assert code == 2 and "--tolerance-mm-s" in err, err

@@ -142,7 +142,7 @@ def test_over_capacity_suggests_a_tolerance_that_fits():
     # the fit stops once its table is certain not to fit: it names a lower bound of the size
     bound = int(msg.split("at least ")[1].split()[0]) if "at least" in msg else int(msg.split()[2])
     assert cap < bound <= size
-    hint = float(msg.split("--tolerance ")[1].split()[0])
+    hint = float(msg.split("--tolerance-mm-s ")[1].split()[0])
     assert hint > 1.0
     assert compile_profile(prof, CompileOptions(tolerance_mps=hint / 1000)).size_bytes <= cap
 

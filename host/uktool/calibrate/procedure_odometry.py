@@ -26,6 +26,7 @@ from uktool.calibrate.odometry import (
     summary_lines,
 )
 from uktool.calibrate.odometry_runs import compile_runs, drive, plan_for, write_tables
+from uktool.device.ports import BAUD
 from uktool.errors import InputError
 
 TRUTH_WAIT_S = 5.0  # how long a run's truth may take to reach the file after the run ends
@@ -45,6 +46,7 @@ class Request:
     measured_path: Path | None = None
     tables_dir: Path | None = None
     logs_dir: Path | None = None
+    baud: int = BAUD
 
 
 class FloorUi(Protocol):
@@ -107,7 +109,7 @@ def _drive(req: Request, runs: Any, plan: Plan, ui: FloorUi) -> dict[str, End]:
 
     if req.logs_dir:
         req.logs_dir.mkdir(parents=True, exist_ok=True)
-    with Device.open(req.port) as dev:
+    with Device.open(req.port, baud=req.baud) as dev:
         seen = _truth_runs(req.truth_path) if req.truth_path else 0
         ends = drive(dev, runs, ready, measure, req.logs_dir)
     if req.truth_path is None:

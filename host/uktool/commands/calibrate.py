@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from uktool.commands._device_opts import port_option
+from uktool.commands._device_opts import device_options
 
 
 class _TerminalUi:
@@ -53,7 +53,7 @@ class _TerminalUi:
 
 
 @click.group("calibrate", invoke_without_command=True)
-@port_option
+@device_options
 @click.option(
     "--out",
     "out_path",
@@ -114,6 +114,7 @@ class _TerminalUi:
 def command(
     ctx: click.Context,
     port: str | None,
+    baud: int,
     out_path: str | None,
     push: bool,
     turns: int | None,
@@ -141,7 +142,7 @@ def command(
     from uktool.wire.params import controller_to_raw
 
     ui = _TerminalUi(assume_yes, as_json)
-    with Device.open(port) as dev:
+    with Device.open(port, baud=baud) as dev:
         assert dev.info is not None
         lam = (
             closed_loop_ms / 1000 / (dev.info.control_period_us * 1e-6) if closed_loop_ms else None
@@ -220,7 +221,7 @@ def _describe(name: str) -> str:
 
 @command.command("odometry")
 @click.argument("mission_path", metavar="MISSION", type=click.Path(exists=True, dir_okay=False))
-@port_option
+@device_options
 @click.option(
     "--out",
     "out_path",
@@ -285,6 +286,7 @@ def _describe(name: str) -> str:
 def odometry(
     mission_path: str,
     port: str | None,
+    baud: int,
     out_path: str,
     side_m: float,
     runs: int,
@@ -315,6 +317,7 @@ def odometry(
         Path(measured_path) if measured_path else None,
         Path(tables_dir) if tables_dir else None,
         Path(logs_dir) if logs_dir else None,
+        baud,
     )
     result = calibrate_odometry(request, ui)
     if as_json:

@@ -17,10 +17,11 @@ import click
     help="The .ukt table to write (atomically, only when every check passes).",
 )
 @click.option(
-    "--tolerance",
+    "--tolerance-mm-s",
     "tolerance_mmps",
     type=click.FloatRange(min=0, min_open=True),
-    help="Wheel surface-speed tolerance in mm/s (default: the mission's table.tolerance, 1 mm/s).",
+    help="Wheel surface-speed tolerance in mm/s (default: the mission's table.tolerance, "
+    "which is in m/s: 0.001 = 1 mm/s).",
 )
 @click.option(
     "--capacity",

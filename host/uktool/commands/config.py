@@ -6,7 +6,7 @@ import json
 
 import click
 
-from uktool.commands._device_opts import port_option
+from uktool.commands._device_opts import device_options
 
 
 @click.group("config")
@@ -16,24 +16,17 @@ def command() -> None:
 
 
 @command.command("list")
-@port_option
+@device_options
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
-def list_params(port: str | None, as_json: bool) -> None:
+def list_params(port: str | None, baud: int, as_json: bool) -> None:
     """Every parameter with its value, unit and range."""
     from uktool.device.session import Device
     from uktool.wire.params import SPECS
 
-    with Device.open(port) as dev:
+    with Device.open(port, baud=baud) as dev:
         raw = dev.params()
     if as_json:
-        click.echo(
-            json.dumps(
-                {
-                    n: {"value": SPECS[n].to_real(v), "raw": v, "unit": SPECS[n].unit}
-                    for n, v in raw.items()
-                }
-            )
-        )
+        click.echo(json.dumps({n: SPECS[n].as_json(v) for n, v in raw.items()}))
         return
     for name, value in raw.items():
         sp = SPECS[name]
@@ -42,14 +35,14 @@ def list_params(port: str | None, as_json: bool) -> None:
 
 @command.command("get")
 @click.argument("name")
-@port_option
-def get(name: str, port: str | None) -> None:
+@device_options
+def get(name: str, port: str | None, baud: int) -> None:
     """Print one parameter's value in its unit."""
     from uktool.device.session import Device
     from uktool.wire.params import spec
 
     sp = spec(name, "command line")
-    with Device.open(port) as dev:
+    with Device.open(port, baud=baud) as dev:
         raw = dev.param_get(name)
     click.echo(f"{name} = {sp.describe(raw)}")
 
@@ -57,8 +50,8 @@ def get(name: str, port: str | None) -> None:
 @command.command("set")
 @click.argument("name")
 @click.argument("value")
-@port_option
-def set_param(name: str, value: str, port: str | None) -> None:
+@device_options
+def set_param(name: str, value: str, port: str | None, baud: int) -> None:
     """Write one parameter (real units; checked against its range first). It is stored in the
     device's EEPROM at once."""
     from uktool.device.session import Device
@@ -66,22 +59,22 @@ def set_param(name: str, value: str, port: str | None) -> None:
 
     sp = spec(name, "command line")
     raw = sp.to_raw(parse_value(name, value), "command line", name)
-    with Device.open(port) as dev:
+    with Device.open(port, baud=baud) as dev:
         stored = dev.param_set(name, raw)
     click.echo(f"{name} = {sp.describe(stored)}")
 
 
 @command.command("backup")
 @click.argument("path", type=click.Path(dir_okay=False))
-@port_option
-def backup(path: str, port: str | None) -> None:
+@device_options
+def backup(path: str, port: str | None, baud: int) -> None:
     """Save every parameter, the firmware build and the schema hash to a JSON file."""
     from pathlib import Path
 
     from uktool.device.backup import write_backup
     from uktool.device.session import Device
 
-    with Device.open(port) as dev:
+    with Device.open(port, baud=baud) as dev:
         raw = dev.params()
         write_backup(dev, raw, Path(path))
     click.echo(f"{len(raw)} parameters of {dev.port} saved to {path}")
@@ -89,8 +82,8 @@ def backup(path: str, port: str | None) -> None:
 
 @command.command("restore")
 @click.argument("path", type=click.Path(dir_okay=False))
-@port_option
-def restore(path: str, port: str | None) -> None:
+@device_options
+def restore(path: str, port: str | None, baud: int) -> None:
     """Write back a backup: refused for another schema, and every value is checked against its
     range before any is written."""
     from pathlib import Path
@@ -107,7 +100,7 @@ def restore(path: str, port: str | None) -> None:
         raise InputError(source, "", f"cannot read the file ({exc.strerror})") from None
     except json.JSONDecodeError as exc:
         raise InputError(source, "", f"line {exc.lineno}: not JSON ({exc.msg})") from None
-    with Device.open(port) as dev:
+    with Device.open(port, baud=baud) as dev:
         assert dev.info is not None
         raw = parse_backup(doc, source, dev.info.schema_hash)
         changed = [n for n, v in raw.items() if dev.param_get(n) != v]

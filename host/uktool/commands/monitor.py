@@ -7,19 +7,19 @@ from dataclasses import asdict
 
 import click
 
-from uktool.commands._device_opts import port_option
+from uktool.commands._device_opts import device_options
 
 
 @click.command("monitor")
-@port_option
+@device_options
 @click.option("--count", type=click.IntRange(min=1), help="Stop after this many messages.")
-def command(port: str | None, count: int | None) -> None:
+def command(port: str | None, baud: int, count: int | None) -> None:
     """Print the device's asynchronous messages as JSON lines (TELEMETRY, EVENT)."""
     from uktool.device.session import Device
     from uktool.wire import generated as g
 
     seen = 0
-    with Device.open(port) as dev:
+    with Device.open(port, baud=baud) as dev:
         try:
             for msg in dev.messages():
                 fields = asdict(msg)

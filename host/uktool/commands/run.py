@@ -9,11 +9,11 @@ from pathlib import Path
 
 import click
 
-from uktool.commands._device_opts import port_option
+from uktool.commands._device_opts import device_options
 
 
 @click.command("run")
-@port_option
+@device_options
 @click.option(
     "--log",
     "log_path",
@@ -43,6 +43,7 @@ from uktool.commands._device_opts import port_option
 @click.option("--json", "as_json", is_flag=True, help="Print a JSON summary at the end.")
 def command(
     port: str | None,
+    baud: int,
     log_path: Path | None,
     mission_path: Path | None,
     laps: int,
@@ -56,7 +57,7 @@ def command(
     from uktool.errors import DeviceError
 
     geometry = prepare_table(mission_path) if mission_path else None
-    with Device.open(port) as dev:
+    with Device.open(port, baud=baud) as dev:
         st = dev.status()
         if st.table_len == 0:
             raise DeviceError(f"{dev.port} holds no table: run `uktool upload MISSION.yaml` first")

@@ -7,19 +7,19 @@ from dataclasses import asdict
 
 import click
 
-from uktool.commands._device_opts import port_option
+from uktool.commands._device_opts import device_options
 
 
 @click.command("status")
-@port_option
+@device_options
 @click.option("--json", "as_json", is_flag=True, help="Print INFO and STATUS as one JSON object.")
-def command(port: str | None, as_json: bool) -> None:
+def command(port: str | None, baud: int, as_json: bool) -> None:
     """Show the device's firmware, capacities, state, stored table and link counters."""
     from uktool.device.run import fault_names
     from uktool.device.session import Device
     from uktool.wire import generated as g
 
-    with Device.open(port) as dev:
+    with Device.open(port, baud=baud) as dev:
         info, st = dev.info, dev.status()
     assert info is not None  # Device.open handshakes, and HELLO sets dev.info
     if as_json:

@@ -4,16 +4,16 @@ from __future__ import annotations
 
 import click
 
-from uktool.commands._device_opts import port_option
+from uktool.commands._device_opts import device_options
 
 
 @click.command("stop")
-@port_option
-def command(port: str | None) -> None:
+@device_options
+def command(port: str | None, baud: int) -> None:
     """Ramp both wheels to zero and wait until the device reports the motors off."""
     from uktool.device.session import Device
     from uktool.wire import generated as g
 
-    with Device.open(port) as dev:
+    with Device.open(port, baud=baud) as dev:
         st = dev.stop(wait=True)
     click.echo(f"{dev.port}: stopped, state {g.State(st.state).name}")

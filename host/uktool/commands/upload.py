@@ -7,12 +7,12 @@ import sys
 
 import click
 
-from uktool.commands._device_opts import port_option
+from uktool.commands._device_opts import device_options
 
 
 @click.command("upload")
 @click.argument("source", type=click.Path(dir_okay=False))
-@port_option
+@device_options
 @click.option("--force", is_flag=True, help="Upload even if the device already holds this table.")
 @click.option(
     "--replace",
@@ -21,15 +21,17 @@ from uktool.commands._device_opts import port_option
     "for a stand-still table (a failed upload then leaves that one).",
 )
 @click.option(
-    "--tolerance",
+    "--tolerance-mm-s",
     "tolerance_mmps",
     type=click.FloatRange(min=0, min_open=True),
-    help="Compile with this wheel-speed tolerance in mm/s (missions only).",
+    help="Compile with this wheel-speed tolerance in mm/s (missions only; the mission's "
+    "table.tolerance is in m/s: 0.001 = 1 mm/s).",
 )
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
 def command(
     source: str,
     port: str | None,
+    baud: int,
     force: bool,
     replace: bool,
     tolerance_mmps: float | None,
@@ -38,9 +40,10 @@ def command(
     """Upload a mission (planned and compiled first) or a .ukt table to the device."""
     from uktool.device.session import Device
     from uktool.device.upload import apply_params, check_fits, prepare_table
+    from uktool.wire.params import SPECS
 
     prepared = prepare_table(source, tolerance_mmps)  # every input check before any I/O
-    with Device.open(port) as dev:
+    with Device.open(port, baud=baud) as dev:
         check_fits(prepared, dev, tolerance_mmps)
         bar = None if as_json else _ProgressBar(len(prepared.data))
         changed = apply_params(dev, prepared.device_params)  # counts_per_rev checked at commit
@@ -57,7 +60,7 @@ def command(
         "seconds": round(result.seconds, 4),
         "bytes_per_s": round(result.bytes_per_s, 1),
         "retransmits": result.retransmits,
-        "params_set": changed,
+        "params_set": {name: SPECS[name].as_json(v) for name, v in changed.items()},
     }
     if as_json:
         click.echo(json.dumps(out))
@@ -73,7 +76,7 @@ def command(
         )
     for name, value in changed.items():
         if not as_json:
-            click.echo(f"set {name} = {value}")
+            click.echo(f"set {name} = {SPECS[name].describe_with_raw(value)}")
 
 
 class _ProgressBar:

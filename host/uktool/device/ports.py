@@ -27,6 +27,7 @@ KNOWN_USB_IDS: dict[tuple[int, int], str] = {
     (0x2A03, 0x0042): "Arduino Mega 2560 (arduino.org)",
     (0x1A86, 0x7523): "CH340 USB-serial (Nano/Uno clone)",
     (0x1A86, 0x5523): "CH341 USB-serial",
+    (0x1A86, 0x55D4): "CH9102 USB-serial (Nano/ESP32-style clones)",
     (0x0403, 0x6001): "FTDI FT232R (Nano, older boards)",
     (0x10C4, 0xEA60): "CP210x USB-serial",
 }
@@ -75,14 +76,14 @@ def resolve_port(port: str | None, candidates: list[PortInfo] | None = None) -> 
     boards = [p for p in ports if p.known]
     if len(boards) == 1:
         return boards[0].device
-    seen = ", ".join(p.label() for p in ports) or "no serial ports at all"
+    seen = "; ".join(p.label() for p in ports) or "no serial ports at all"
     if not boards:
         raise DeviceError(
             f"no Arduino-like board found (seen: {seen}); "
             "plug one in or pass --port (emu:// for the emulator)"
         )
     raise DeviceError(
-        f"several boards found: {', '.join(p.label() for p in boards)}; "
+        f"several boards found ({len(boards)} of the ports seen: {seen}); "
         "choose one with --port or UKTOOL_PORT"
     )
 

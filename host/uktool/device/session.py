@@ -73,6 +73,7 @@ class Device:
         self.port = port
         self.link = link or Link(stream, where=port)
         self.info: g.Info | None = None
+        self.baud = BAUD  # the line rate the port was opened at
         self._restarts_known = (0, 0)  # the link's (boots, NO_SESSION) counts at the last HELLO
         self._reconnect = False  # a restart was reported: HELLO before the next request
 
@@ -84,6 +85,7 @@ class Device:
         port = resolve_port(port)
         stream = open_stream(port, baud)
         dev = cls(stream, port)
+        dev.baud = baud
         try:
             wait = BOOT_WAIT_S if boot_wait_s is None and resets_on_open(port) else boot_wait_s
             if wait:
@@ -102,7 +104,7 @@ class Device:
         except LinkError as exc:
             raise DeviceError(
                 f"no answer to HELLO on {self.port} ({exc}); is the firmware "
-                f"flashed and the baud rate {BAUD}?"
+                f"flashed and its `baud` parameter {self.baud} (--baud)?"
             ) from None
         check_compatible(info, where=self.port)
         self.info = info
@@ -244,7 +246,7 @@ class Device:
             )
         raise DeviceError(
             f"{self.port}: table of {size} bytes does not fit the device's "
-            f"capacity of {cap} bytes; compile with a looser --tolerance"
+            f"capacity of {cap} bytes; compile with a looser --tolerance-mm-s"
         )
 
     # Replace the stored table by the smallest valid table, for the device's period and encoder.

@@ -472,5 +472,5 @@ def _fitting_tolerance(
     mmps = math.ceil(hi * 1e5) / 100
     rounded = _size_within(profile, options, scale, ticks, targets, mmps / 1000, cap, (14, tries))
     if rounded is not None:
-        return f"--tolerance {mmps:g} (mm/s) would fit ({rounded} bytes)"
-    return f"--tolerance {hi * 1000:.4g} (mm/s) would fit ({size} bytes)"
+        return f"--tolerance-mm-s {mmps:g} would fit ({rounded} bytes)"
+    return f"--tolerance-mm-s {hi * 1000:.4g} would fit ({size} bytes)"

@@ -73,6 +73,14 @@ class ParamSpec:
     def describe(self, raw: int) -> str:
         return f"{self.to_real(raw):g} {self.unit}"
 
+    # The real value with the raw one when they differ: "19.65 PWM per (count/tick) [raw 1287756]".
+    def describe_with_raw(self, raw: int) -> str:
+        return self.describe(raw) + (f" [raw {raw}]" if self.q16 else "")
+
+    # {"value": real, "raw": raw, "unit": unit}: one parameter in a command's JSON output.
+    def as_json(self, raw: int) -> dict[str, float | int | str]:
+        return {"value": self.to_real(raw), "raw": raw, "unit": self.unit}
+
 
 SPECS: dict[str, ParamSpec] = {p[1]: ParamSpec(*p) for p in g.PARAMS}
 
