@@ -85,6 +85,7 @@ ALLOWED: dict[str, tuple[str, ...]] = {
         "uktool.calibrate",
         "uktool.track",
     ),
+    "uktool.teleop": ("uktool.errors", "uktool.wire", "uktool.mission", "uktool.device"),
     "uktool.commands": (ANY,),  # the top of the graph
     "uktool.cli": ("uktool", "uktool.errors", "uktool.progress", "uktool.commands"),
     "uktool.__main__": ("uktool.cli",),
@@ -236,6 +237,9 @@ def test_every_package_is_covered_by_a_rule_and_documents_it():
         ("uktool.world.truth", "from uktool.report.truth import TruthReport", True),
         ("uktool.mission.load", "from uktool.wire.params import controller_to_raw", False),
         ("uktool.commands.run", "import click\nfrom uktool.sim import avr", False),
+        ("uktool.teleop.loop", "from uktool.sim.emulator import SimDevice", True),
+        ("uktool.teleop.loop", "import click", True),
+        ("uktool.teleop.loop", "from uktool.device.session import Device", False),
     ],
 )
 def test_a_broken_rule_is_caught(module, source, broken):

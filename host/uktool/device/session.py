@@ -304,6 +304,12 @@ class Device:
         check_drive(mode, left, right, hold_ms, self.port)
         self.request(g.Drive(int(mode), int(left), int(right), int(hold_ms)))
 
+    # Async messages (TELEMETRY, EVENT) that arrive within `poll_s`, oldest first: for callers
+    # that interleave the device with other input (messages() blocks until one arrives).
+    def take_messages(self, poll_s: float) -> list[Any]:
+        self.link.poll(poll_s)
+        return [msg for _seq, msg in self.link.take_async()]
+
     # Emergency stop: motors off at once, device latched in FAULT.
     def estop(self) -> g.Status:
         self.request(g.Estop())
