@@ -115,3 +115,19 @@ def test_upload_prints_the_parameters_it_sets_in_real_units(tmp_path):
     assert rc == 0, err
     kp = json.loads(out)["params_set"]["kp"]  # state=none: a fresh device, so set again
     assert kp == {"value": pytest.approx(19.65, abs=1 / 65536), "raw": 1287782, "unit": kp["unit"]}
+
+
+# `config set baud` says when the new rate applies and how to reach the device then.
+def test_setting_baud_says_it_takes_effect_after_a_reset(tmp_path):
+    url = f"emu://baud?realtime=0&state={tmp_path / 'emu.json'}"
+    rc, out, err = uktool("config", "set", "baud", "9600", "--port", url)
+    assert rc == 0, err
+    first, note = out.strip().splitlines()
+    assert first == "baud = 9600 bit/s"
+    assert "after the device's next reset" in note and "--baud 9600" in note
+    rc, out, _ = uktool("config", "get", "baud", "--port", url, "--baud", "9600")
+    assert out.strip() == "baud = 9600 bit/s"
+    rc, out, _ = uktool("config", "set", "baud", "9600", "--port", url, "--baud", "9600")
+    assert out.strip() == "baud = 9600 bit/s"  # already the line's rate: nothing more to say
+    rc, _, err = uktool("config", "set", "baud", "4800", "--port", url)
+    assert rc == 2 and "baud: must be in [9600, 115200] bit/s, got 4800" in err

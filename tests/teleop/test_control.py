@@ -44,7 +44,8 @@ def test_keys_decode_arrows_wasd_speed_and_quit_even_split_across_reads():
         (Key.SUSPEND, 0),
         (Key.QUIT, 0),
     ]
-    assert dec.feed(b"\x1b") == [] and dec.feed(b"[") == [] and dec.feed(b"B") == [(Key.BACKWARD, 0)]
+    assert dec.feed(b"\x1b") == [] and dec.feed(b"[") == []
+    assert dec.feed(b"B") == [(Key.BACKWARD, 0)]
     assert dec.feed(b"\x1b[5~") == []  # page up and the like: ignored
 
 
@@ -85,9 +86,10 @@ def test_space_and_quit_stop_at_once_and_speed_keys_step_levels():
     assert tp.press(Key.LEVEL, 0.1, 9).speed_mps == pytest.approx(0.27)
     assert tp.press(Key.FASTER, 0.1).level == 4 and tp.press(Key.SLOWER, 0.1).level == 2
     top = tp.press(Key.LEVEL, 0, 9)
-    assert top.press(Key.FASTER, 0).level == 9 and tp.press(Key.LEVEL, 0, 1).press(
-        Key.SLOWER, 0
-    ).level == 1
+    assert (
+        top.press(Key.FASTER, 0).level == 9
+        and tp.press(Key.LEVEL, 0, 1).press(Key.SLOWER, 0).level == 1
+    )
     left = tp.press(Key.LEFT, 0.0).motion(0.1)
     assert left == Motion(0.0, pytest.approx(0.09 / 0.2))  # in place, wheels at ±0.045 m/s
 

@@ -8,8 +8,10 @@ from typing import TypeVar
 import click
 
 from uktool.device.ports import BAUD
+from uktool.wire.params import SPECS
 
 F = TypeVar("F", bound=Callable[..., object])
+BAUD_SPEC = SPECS["baud"]  # the rates the firmware's `baud` parameter takes
 
 port_option = click.option(
     "--port",
@@ -24,7 +26,7 @@ port_option = click.option(
 baud_option = click.option(
     "--baud",
     envvar="UKTOOL_BAUD",
-    type=click.IntRange(1200, 2_000_000),
+    type=click.IntRange(BAUD_SPEC.raw_min, BAUD_SPEC.raw_max),
     default=BAUD,
     show_default=True,
     help="Line rate in bit/s: the device's `baud` parameter (a Bluetooth module set to "

@@ -62,6 +62,11 @@ def set_param(name: str, value: str, port: str | None, baud: int) -> None:
     with Device.open(port, baud=baud) as dev:
         stored = dev.param_set(name, raw)
     click.echo(f"{name} = {sp.describe(stored)}")
+    if name == "baud" and stored != baud:
+        click.echo(
+            f"the line changes to {stored} bit/s after the device's next reset (power it off and "
+            f"on, or reconnect USB): from then on use --baud {stored} (or UKTOOL_BAUD={stored})"
+        )
 
 
 @command.command("backup")
