@@ -30,7 +30,8 @@ def list_params(port: str | None, baud: int, as_json: bool) -> None:
         return
     for name, value in raw.items():
         sp = SPECS[name]
-        click.echo(f"{name:18s} {sp.to_real(value):>12g}  {sp.unit:22s} range {sp.range_text()}")
+        shown = sp.name_of(value) or f"{sp.to_real(value):g}"
+        click.echo(f"{name:18s} {shown:>12s}  {sp.unit:22s} range {sp.range_text()}")
 
 
 @command.command("get")
@@ -52,8 +53,9 @@ def get(name: str, port: str | None, baud: int) -> None:
 @click.argument("value")
 @device_options
 def set_param(name: str, value: str, port: str | None, baud: int) -> None:
-    """Write one parameter (real units; checked against its range first). It is stored in the
-    device's EEPROM at once."""
+    """Write one parameter (real units, or a name for a parameter that has them: `driver
+    tb6612fng`; checked against its range first). It is stored in the device's EEPROM at once;
+    `baud` takes effect after the next reset (then pass --baud)."""
     from uktool.device.session import Device
     from uktool.wire.params import parse_value, spec
 
