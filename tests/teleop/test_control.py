@@ -95,7 +95,7 @@ def test_space_and_quit_stop_at_once_and_speed_keys_step_levels():
 
 
 def test_wheel_rates_in_counts_per_tick_from_the_geometry():
-    # 0.1 m/s on a 32.5 mm wheel: 0.1 / (2π 0.0325) rev/s × 1440 counts × 0.01 s = 0.7052 c/t
+    # 0.1 m/s on a 32.5 mm wheel: 0.1 / (2π 0.0325) rev/s × 1440 counts × 0.01 s = 7.052 c/t
     r = wheel_rates(Motion(0.1, 0.0), GEOM)
     cpt = 0.1 / (2 * math.pi * 0.0325) * 1440 * 0.01
     assert r.left_q16 == r.right_q16 == round(cpt * 65536)

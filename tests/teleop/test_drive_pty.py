@@ -17,13 +17,16 @@ import pytest
 
 from tests.teleop.ptydrive import PtyDrive, device_status, served_robot
 from uktool.teleop.control import REPEAT_HOLD_S
-from uktool.teleop.loop import HOLD_MS, REFRESH_S, SCREEN_S
+from uktool.teleop.loop import REFRESH_S, SCREEN_S
 from uktool.wire import generated as g
 
 RAMP_S = g.STOP_RAMP_TICKS * 0.01
 SLACK_S = 0.25
 STOPPED_WITHIN_S = REPEAT_HOLD_S + REFRESH_S + RAMP_S + SCREEN_S + SLACK_S
-RATE_TOLERANCE = 0.03  # measured within 3 % of the set rate once settled (PI, no load change)
+# The measured rate is a count difference per tick: one reading is within a count of the true
+# rate (plus 2 % controller ripple), and their mean over the last second within 3 % of the set
+# rate (ten readings of 7 or 8 counts around 7.05: 1 % standard deviation).
+RATE_TOLERANCE = 0.03
 
 TARGETS = [pytest.param("python"), pytest.param("avr", marks=pytest.mark.avr)]
 
@@ -36,13 +39,21 @@ def robot_url(request, tmp_path):
 
 
 @pytest.fixture
-def drive(robot_url):
-    """A started `uktool drive` on the robot; closed (killed if need be) afterwards."""
-    prog = PtyDrive("--port", robot_url)
-    prog.pump(3.0)
-    assert "arrows or WASD" in prog.text, prog.text
-    yield prog
-    prog.close()
+def start(robot_url):
+    """Start `uktool drive --port URL ARGS` on a pty, once it shows its help line; every one
+    started is closed (killed if need be) afterwards."""
+    started: list[PtyDrive] = []
+
+    def start_drive(*args: str) -> PtyDrive:
+        prog = PtyDrive("--port", robot_url, *args)
+        started.append(prog)
+        prog.pump(3.0)
+        assert "arrows or WASD" in prog.text, prog.text
+        return prog
+
+    yield start_drive
+    for prog in started:
+        prog.close()
 
 
 # The time of the first sample at or after `t_s` whose state is not DRIVING.
@@ -53,14 +64,17 @@ def first_stopped(prog: PtyDrive, t_s: float) -> float:
 
 
 @pytest.mark.timeout(180)
-def test_held_key_reaches_the_set_rate_release_and_space_stop(drive, robot_url):
+def test_held_key_reaches_the_set_rate_release_and_space_stop(start, robot_url):
+    drive = start()
     released = drive.hold(b"w", 2.5)
     settled = [s for s in drive.samples if released - 1.0 <= s.t_s <= released]
     assert settled and all(s.state == "DRIVING" for s in settled), drive.text[-1500:]
-    for s in settled:
-        for side in (0, 1):
-            assert s.set_cpt[side] == pytest.approx(0.705, abs=0.001)  # 0.1 m/s, r 32.5 mm
-            assert s.meas_cpt[side] == pytest.approx(s.set_cpt[side], rel=RATE_TOLERANCE), s
+    for side in (0, 1):
+        for s in settled:
+            assert s.set_cpt[side] == pytest.approx(7.052, abs=0.001)  # 0.1 m/s on r 32.5 mm
+            assert abs(s.meas_cpt[side] - s.set_cpt[side]) <= 1 + 0.02 * s.set_cpt[side], s
+        mean = sum(s.meas_cpt[side] for s in settled) / len(settled)
+        assert mean == pytest.approx(7.052, rel=RATE_TOLERANCE), [s.meas_cpt for s in settled]
     drive.pump(2.0)
     assert first_stopped(drive, released) - released <= STOPPED_WITHIN_S
     assert all(abs(m) < 0.01 for m in drive.samples[-1].meas_cpt), drive.samples[-1]
@@ -77,6 +91,8 @@ def test_held_key_reaches_the_set_rate_release_and_space_stop(drive, robot_url):
     assert device_status(robot_url)["state"] == "IDLE"
 
 
+# With a 2 s hold the device would still be DRIVING when asked right after the exit (about 1 s):
+# finding it IDLE shows the program stopped it.
 @pytest.mark.timeout(180)
 @pytest.mark.parametrize(
     "how, code",
@@ -86,7 +102,8 @@ def test_held_key_reaches_the_set_rate_release_and_space_stop(drive, robot_url):
         (signal.SIGHUP, 128 + signal.SIGHUP),  # the terminal closes
     ],
 )
-def test_every_way_out_while_driving_stops_the_robot_first(drive, robot_url, how, code):
+def test_every_way_out_while_driving_stops_the_robot_first(start, robot_url, how, code):
+    drive = start("--hold-ms", "2000")
     drive.hold(b"w", 1.5)  # leave while the key is still held
     assert drive.samples[-1].state == "DRIVING"
     if isinstance(how, bytes):
@@ -104,17 +121,23 @@ def test_every_way_out_while_driving_stops_the_robot_first(drive, robot_url, how
     st = device_status(robot_url)  # asked right after the exit: before any device failsafe
     assert st["state"] == "IDLE" and st["faults"] == "none", st
     if how == signal.SIGTERM:
-        assert "SIGTERM received: the robot was stopped" in drive.text
+        assert "SIGTERM received: the robot was stopped (state IDLE)" in drive.text
 
 
+# Killed with a 2 s hold: still DRIVING when first asked, stopped by the device once the hold ran
+# out (no DRIVE since the kill), with no fault latched.
 @pytest.mark.timeout(180)
-def test_a_killed_program_leaves_the_device_to_stop_itself(drive, robot_url):
-    drive.hold(b"w", 1.5)
+def test_a_killed_program_leaves_the_device_to_stop_itself(start, robot_url):
     import os
 
+    drive = start("--hold-ms", "2000")
+
+    drive.hold(b"w", 1.5)
     killed = time.monotonic()
     os.kill(drive.pid, signal.SIGKILL)
     assert drive.wait() == 128 + signal.SIGKILL
-    time.sleep(max(0.0, killed + HOLD_MS / 1000 + RAMP_S + 0.3 - time.monotonic()))
+    assert device_status(robot_url)["state"] == "DRIVING"
+    assert time.monotonic() - killed < 2.0  # (asked within the hold)
+    time.sleep(max(0.0, killed + 2.0 + RAMP_S + 0.3 - time.monotonic()))
     st = device_status(robot_url)
     assert st["state"] == "IDLE" and st["faults"] == "none", st

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import sys
 from pathlib import Path
 
@@ -27,8 +28,20 @@ from uktool.commands._device_opts import device_options
     help="Forward speed of speed level 9, m/s (level n drives at n/9 of it; default 0.3, "
     "or the robot's max_wheel_speed if lower).",
 )
+@click.option(
+    "--hold-ms",
+    type=click.IntRange(200, 2000),
+    default=300,
+    show_default=True,
+    help="How long each DRIVE holds on the device: if this program stops refreshing it (20 Hz), "
+    "the device stops the wheels by itself after this long.",
+)
 def command(
-    port: str | None, baud: int, robot_path: Path | None, top_speed_mps: float | None
+    port: str | None,
+    baud: int,
+    robot_path: Path | None,
+    top_speed_mps: float | None,
+    hold_ms: int,
 ) -> None:
     """Drive the robot with the keyboard: arrows or WASD while held (release: it stops within
     0.5 s), 1-9 or +/- for the speed, space to stop, q or Ctrl-C to quit, Ctrl-Z to stop and
@@ -37,9 +50,14 @@ def command(
     from uktool.teleop.main import DriveRequest, drive
     from uktool.teleop.terminal import Leave
 
-    request = DriveRequest(port, baud, robot_path, top_speed_mps)
+    request = DriveRequest(port, baud, robot_path, top_speed_mps, hold_ms)
     try:
-        click.echo(drive(request, sys.stdin.fileno(), sys.stdout))
+        line = drive(request, sys.stdin.fileno(), sys.stdout)
     except Leave as exc:
-        click.echo(f"uktool: {exc} received: the robot was stopped", err=True)
+        with contextlib.suppress(OSError):  # after SIGHUP the terminal is gone
+            click.echo(
+                f"uktool: {exc} received: the robot was stopped (state {exc.state})", err=True
+            )
         sys.exit(128 + exc.signum)
+    with contextlib.suppress(OSError):
+        click.echo(line)

@@ -1,4 +1,4 @@
-"""The teleop loop: keys in, DRIVE out at REFRESH_S with hold_ms HOLD_MS, STOP when the dead-man
+"""The teleop loop: keys in, DRIVE out at REFRESH_S with a hold_ms (HOLD_MS), STOP when the dead-man
 lapses, telemetry into the status block; whatever ends it, the robot is stopped before it returns.
 """
 
@@ -39,6 +39,7 @@ class Streamer:
     """Sends the setpoints: DRIVE while the command moves, one STOP when it stops moving."""
 
     dev: Device
+    hold_ms: int = HOLD_MS
     driving: bool = False  # a DRIVE was accepted and no STOP sent since
     note: str = ""
 
@@ -52,7 +53,7 @@ class Streamer:
         if state is not None and state not in DRIVE_STATES:
             return  # still ramping down (STOPPING) or in FAULT: DRIVE would be refused
         try:
-            self.dev.drive(g.DriveMode.RATE, rates.left_q16, rates.right_q16, HOLD_MS)
+            self.dev.drive(g.DriveMode.RATE, rates.left_q16, rates.right_q16, self.hold_ms)
         except NakError as exc:
             self.note = f"DRIVE refused: {g.ErrorCode(exc.error).name}"
             return
@@ -74,10 +75,18 @@ def check_ready(dev: Device) -> None:
 class Session:
     """One teleop session on an open device."""
 
-    def __init__(self, dev: Device, geom: Geometry, top_speed_mps: float, screen: Screen):
+    def __init__(
+        self,
+        dev: Device,
+        geom: Geometry,
+        top_speed_mps: float,
+        screen: Screen,
+        hold_ms: int = HOLD_MS,
+    ):
         self.dev, self.geom, self.screen = dev, geom, screen
         self.teleop = Teleop(top_speed_mps, geom.track_width_m)
-        self.streamer = Streamer(dev)
+        self.streamer = Streamer(dev, hold_ms)
+        self.final: g.Status | None = None  # the device's STATUS after the closing stop
         self.decoder = KeyDecoder()
         self.telemetry: g.Telemetry | None = None
         self.pose = Pose()
@@ -86,13 +95,13 @@ class Session:
 
     # Drive until q/Ctrl-C; the robot is stopped when this returns or raises.
     def run(self, clock: Callable[[], float] = time.monotonic) -> g.Status:
-        self.screen.write(f"{HELP}\r\ngeometry: {self.geom.source}\r\n")
+        self.screen.write(f"{HELP}\ngeometry: {self.geom.source}\n")
         try:
             self._loop(clock)
         finally:
             self.screen.shield()
-            final = self.dev.stop(wait=True)
-        return final
+            self.final = self.dev.stop(wait=True)
+        return self.final
 
     # The loop proper: returns on a quit key.
     def _loop(self, clock: Callable[[], float]) -> None:
@@ -120,7 +129,7 @@ class Session:
         if key is Key.SUSPEND:
             self.dev.stop(wait=True)
             self.streamer.driving = False
-            self.screen.write("\r\nsuspended with the robot stopped; `fg` to drive again\r\n")
+            self.screen.write("\nsuspended with the robot stopped; `fg` to drive again\n")
             self.screen.suspend()
             self.lines = 0
         return True

@@ -9,9 +9,9 @@ from typing import TextIO
 
 from uktool.device.session import Device
 from uktool.errors import UsageError
-from uktool.teleop.loop import Session, check_ready
+from uktool.teleop.loop import HOLD_MS, Session, check_ready
 from uktool.teleop.robotfile import geometry_for, load_geometry
-from uktool.teleop.terminal import driving_terminal
+from uktool.teleop.terminal import Leave, driving_terminal
 from uktool.wire import generated as g
 
 
@@ -23,6 +23,7 @@ class DriveRequest:
     baud: int
     robot_path: Path | None
     top_speed_mps: float | None  # level 9's speed; None: 0.3 m/s or the robot's max_wheel_speed
+    hold_ms: int = HOLD_MS  # how long each DRIVE holds on the device (its own failsafe)
 
 
 # Drive the robot from the terminal on `fd_in`/`out`; the closing line. Nothing is sent unless
@@ -40,5 +41,11 @@ def drive(req: DriveRequest, fd_in: int, out: TextIO) -> str:
         assert dev.info is not None  # Device.open handshakes
         geom = geometry_for(numbers, dev.param_get("counts_per_rev"), dev.info.control_period_us)
         with driving_terminal(fd_in, out) as term:
-            final = Session(dev, geom, top, term).run()
+            session = Session(dev, geom, top, term, req.hold_ms)
+            try:
+                final = session.run()
+            except Leave as exc:
+                if session.final is not None:
+                    exc.state = g.State(session.final.state).name
+                raise
     return f"{dev.port}: stopped, state {g.State(final.state).name}"

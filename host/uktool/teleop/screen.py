@@ -55,4 +55,4 @@ def status_lines(view: View, geom: Geometry) -> list[str]:
 # The bytes that redraw `lines` over the previous block of `previous` lines.
 def redraw(lines: list[str], previous: int) -> str:
     up = f"\x1b[{previous}F" if previous else "\r"
-    return up + "".join(f"{CLEAR_LINE}{line}\r\n" for line in lines)
+    return up + "".join(f"{CLEAR_LINE}{line}\n" for line in lines)  # OPOST adds the \r

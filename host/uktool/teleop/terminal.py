@@ -22,6 +22,7 @@ class Leave(BaseException):
     def __init__(self, signum: int):
         super().__init__(signal.Signals(signum).name)
         self.signum = signum
+        self.state = "unknown"  # the device's state after the closing stop
 
 
 class Terminal:
