@@ -44,13 +44,13 @@ class Streamer:
     note: str = ""
 
     # Send what `rates` asks for now; `state` is the device's latest known state.
-    def send(self, rates: WheelRates, still: bool, state: int | None) -> None:
+    def send(self, rates: WheelRates, still: bool, state: int) -> None:
         if still:
             if self.driving:
                 self.dev.stop(wait=False)
                 self.driving = False
             return
-        if state is not None and state not in DRIVE_STATES:
+        if state not in DRIVE_STATES:
             return  # still ramping down (STOPPING) or in FAULT: DRIVE would be refused
         try:
             self.dev.drive(g.DriveMode.RATE, rates.left_q16, rates.right_q16, self.hold_ms)
@@ -60,8 +60,8 @@ class Streamer:
         self.driving = True
 
 
-# Refuse to drive a device in FAULT or on corrupt parameters, before any DRIVE.
-def check_ready(dev: Device) -> None:
+# Refuse to drive a device in FAULT or on corrupt parameters, before any DRIVE; its STATUS.
+def check_ready(dev: Device) -> g.Status:
     st = dev.status()
     if st.fault_bits & g.Fault.PARAMS_CORRUPT:
         raise DeviceError(params_corrupt_message(dev.port))
@@ -70,6 +70,7 @@ def check_ready(dev: Device) -> None:
             f"{dev.port} is {g.State(st.state).name} (faults {fault_names(st.fault_bits)}); "
             "clear it with `uktool estop --clear` or stop it with `uktool stop` first"
         )
+    return st
 
 
 class Session:
@@ -82,6 +83,7 @@ class Session:
         top_speed_mps: float,
         screen: Screen,
         hold_ms: int = HOLD_MS,
+        state: int = g.State.IDLE,
     ):
         self.dev, self.geom, self.screen = dev, geom, screen
         self.teleop = Teleop(top_speed_mps, geom.track_width_m)
@@ -89,6 +91,7 @@ class Session:
         self.final: g.Status | None = None  # the device's STATUS after the closing stop
         self.decoder = KeyDecoder()
         self.telemetry: g.Telemetry | None = None
+        self.state = state  # the device's, from STATUS, then from each TELEMETRY and EVENT
         self.pose = Pose()
         self.faults = "none"
         self.lines = 0  # lines of the last status block drawn
@@ -137,8 +140,7 @@ class Session:
     # Stream the command of `now` (DRIVE, or STOP when it lapsed).
     def _send(self, now: float) -> None:
         motion = self.teleop.motion(now)
-        state = None if self.telemetry is None else self.telemetry.state
-        self.streamer.send(self._rates(motion), motion.still, state)
+        self.streamer.send(self._rates(motion), motion.still, self.state)
 
     # The wheel rates of a motion.
     def _rates(self, motion: Motion) -> WheelRates:
@@ -148,12 +150,12 @@ class Session:
     def _take_messages(self) -> None:
         for msg in self.dev.take_messages(POLL_S):
             if isinstance(msg, g.Telemetry):
-                self.telemetry = msg
+                self.telemetry, self.state = msg, msg.state
                 self.pose = advance(
                     self.pose, msg.left_meas_counts, msg.right_meas_counts, msg.tick, self.geom
                 )
             elif isinstance(msg, g.Event):
-                self.faults = fault_names(msg.fault_bits)
+                self.faults, self.state = fault_names(msg.fault_bits), msg.state
                 self.streamer.note = f"event {g.EventCode(msg.code).name}"
 
     # Redraw the status block.
@@ -162,6 +164,7 @@ class Session:
             self.teleop,
             self._rates(self.teleop.motion(now)),
             self.telemetry,
+            self.state,
             self.pose,
             self.faults,
             self.streamer.note,

@@ -37,11 +37,11 @@ def drive(req: DriveRequest, fd_in: int, out: TextIO) -> str:
     numbers = load_geometry(req.robot_path)
     top = req.top_speed_mps or numbers.top_speed_mps
     with Device.open(req.port, baud=req.baud) as dev:
-        check_ready(dev)
+        st = check_ready(dev)
         assert dev.info is not None  # Device.open handshakes
         geom = geometry_for(numbers, dev.param_get("counts_per_rev"), dev.info.control_period_us)
         with driving_terminal(fd_in, out) as term:
-            session = Session(dev, geom, top, term, req.hold_ms)
+            session = Session(dev, geom, top, term, req.hold_ms, st.state)
             try:
                 final = session.run()
             except Leave as exc:

@@ -22,6 +22,7 @@ class View:
     teleop: Teleop
     rates: WheelRates  # the setpoint being sent
     telemetry: g.Telemetry | None  # the device's latest
+    state: int  # the device's latest known state
     pose: Pose
     fault_names: str = "none"
     note: str = ""  # the last event or refusal
@@ -41,8 +42,8 @@ def _wheel(name: str, set_q16: int, view: View, geom: Geometry) -> str:
 
 # The status lines for `view`.
 def status_lines(view: View, geom: Geometry) -> list[str]:
-    tp, t, p = view.teleop, view.telemetry, view.pose
-    state = "?" if t is None else g.State(t.state).name
+    tp, p = view.teleop, view.pose
+    state = g.State(view.state).name
     return [
         f"speed {tp.level}/9 ({tp.speed_mps:.2f} m/s)  state {state}  faults {view.fault_names}"
         + (f"  {view.note}" if view.note else ""),
