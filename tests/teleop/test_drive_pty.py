@@ -141,3 +141,48 @@ def test_a_killed_program_leaves_the_device_to_stop_itself(start, robot_url):
     time.sleep(max(0.0, killed + 2.0 + RAMP_S + 0.3 - time.monotonic()))
     st = device_status(robot_url)
     assert st["state"] == "IDLE" and st["faults"] == "none", st
+
+
+# Ctrl-Z stops the robot before the program suspends; resumed, it drives again. (Under pty.fork
+# the program leads an orphaned process group, where the kernel does not stop it for SIGTSTP: it
+# carries on at once, as after `fg`.)
+@pytest.mark.timeout(180)
+def test_ctrl_z_stops_the_robot_then_driving_resumes(start, robot_url):
+    drive = start()
+    drive.hold(b"w", 1.5)
+    suspended = time.monotonic()
+    drive.send(b"\x1a")
+    drive.pump(1.0)
+    assert "suspended with the robot stopped; `fg` to drive again" in drive.text
+    assert all(s.state != "DRIVING" for s in drive.since(suspended + 0.05)), drive.text[-800:]
+    again = time.monotonic()
+    drive.hold(b"w", 1.5)
+    assert [s for s in drive.since(again) if s.state == "DRIVING"]
+    drive.send(b"q")
+    assert drive.wait() == 0 and device_status(robot_url)["state"] == "IDLE"
+
+
+# Not on a terminal, or with a bad robot file: a one-line error before the port is opened (the
+# port named here cannot be opened, so an attempt would say so instead).
+@pytest.mark.parametrize(
+    "robot, message",
+    [
+        (None, "uktool: uktool drive reads keys from a terminal, and stdin is not one"),
+        ("robot:\n  track_width: 0\n", "uktool: robot.yaml: robot.track_width: must be a posit"),
+    ],
+)
+def test_refusals_send_nothing(tmp_path, robot, message):
+    import subprocess
+    import sys
+
+    args = [sys.executable, "-m", "uktool", "drive", "--port", "socket://127.0.0.1:1"]
+    if robot is not None:
+        (tmp_path / "robot.yaml").write_text(robot)
+        args += ["--robot", str(tmp_path / "robot.yaml")]
+        prog = PtyDrive(*args[4:])  # on a terminal: the file is what is refused
+        code, text = prog.wait(), prog.text
+        prog.close()
+    else:
+        out = subprocess.run(args, stdin=subprocess.DEVNULL, capture_output=True, text=True)
+        code, text = out.returncode, out.stderr
+    assert code == 2 and text.strip().startswith(message) and len(text.strip().splitlines()) == 1
