@@ -55,7 +55,8 @@ class Streamer:
         try:
             self.dev.drive(g.DriveMode.RATE, rates.left_q16, rates.right_q16, self.hold_ms)
         except NakError as exc:
-            self.note = f"DRIVE refused: {g.ErrorCode(exc.error).name}"
+            if exc.error != g.ErrorCode.ILLEGAL_STATE:  # (that one: the STOP ramp still runs)
+                self.note = f"DRIVE refused: {g.ErrorCode(exc.error).name}"
             return
         self.driving = True
 
