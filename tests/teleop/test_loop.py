@@ -23,6 +23,7 @@ class Clock:
     def __init__(self) -> None:
         self.now = 0.0
 
+    # The current simulated time, s.
     def __call__(self) -> float:
         return self.now
 
@@ -35,13 +36,16 @@ class FakeDevice:
         self.sent: list[tuple[float, str, tuple]] = []
         self.port = "fake"
 
+    # Record a DRIVE.
     def drive(self, mode, left, right, hold_ms) -> None:
         self.sent.append((self.clock(), "DRIVE", (int(mode), left, right, hold_ms)))
 
+    # Record a STOP; the device is then IDLE.
     def stop(self, wait: bool = True) -> g.Status:
         self.sent.append((self.clock(), "STOP", (wait,)))
         return g.Status(*([0] * len(dataclasses.fields(g.Status))))
 
+    # Nothing arrives; the poll's time passes.
     def take_messages(self, poll_s: float) -> list:
         self.clock.now += poll_s
         return []
@@ -57,6 +61,7 @@ class FakeScreen:
         self.text = ""
         self.shielded = False
 
+    # The keys typed by now (a SIGTERM at `leave_at`).
     def read(self, timeout_s: float) -> bytes:
         if self.leave_at is not None and self.clock() >= self.leave_at:
             self.leave_at = None
@@ -66,12 +71,15 @@ class FakeScreen:
             out += self.keys.pop(0)[1]
         return out
 
+    # Keep what was drawn.
     def write(self, text: str) -> None:
         self.text += text
 
+    # Ctrl-Z: nothing to suspend here.
     def suspend(self) -> None:
         pass
 
+    # Note that the closing stop began.
     def shield(self) -> None:
         self.shielded = True
 
@@ -82,6 +90,7 @@ def held(key: bytes, start: float, seconds: float) -> list[tuple[float, bytes]]:
     return [(t, key) for t in times if t <= start + seconds]
 
 
+# A session on the fake device and screen: (session, device, screen, clock).
 def run(keys, leave_at=None):
     clock = Clock()
     dev = FakeDevice(clock)
@@ -90,6 +99,7 @@ def run(keys, leave_at=None):
     return session, dev, screen, clock
 
 
+# W held 1.4 s, then q at 2.5 s.
 def test_drive_is_refreshed_while_held_and_stopped_once_when_released():
     keys = [*held(b"w", 0.0, 1.4), (2.5, b"q")]
     session, dev, _, _ = run(keys)
@@ -110,6 +120,7 @@ def test_drive_is_refreshed_while_held_and_stopped_once_when_released():
             assert args[1] == args[2] == pytest.approx(q16, rel=1e-4)
 
 
+# SIGTERM while D (turn right) is held.
 def test_a_signal_mid_drive_still_ends_with_the_closing_stop():
     session, dev, screen, _ = run(held(b"d", 0.0, 2.0), leave_at=1.0)
     with pytest.raises(Leave):
