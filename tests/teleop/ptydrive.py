@@ -98,6 +98,7 @@ class PtyDrive:
         self.text = ""
         self.samples: list[Sample] = []
         self.status: int | None = None
+        self.max_gap_s = 0.0
 
     # Type bytes at the program.
     def send(self, data: bytes) -> None:
@@ -117,16 +118,20 @@ class PtyDrive:
             self._parse(self.text[-2000:], chunk, time.monotonic())
             self.text += chunk
 
-    # Hold `key` for `seconds` as a terminal does: press, a 0.4 s delay, then 30 Hz repeats.
+    # Hold `key` for `seconds` as a terminal does: press, a 0.4 s delay, then 30 Hz repeats;
+    # when the release was. `max_gap_s` is the longest pause between two sends (a loaded machine
+    # may starve this process: a pause past the dead-man makes the program stop, rightly).
     def hold(self, key: bytes, seconds: float) -> float:
+        start = time.monotonic()
         self.send(key)
         self.pump(min(0.4, seconds))
-        t = 0.4
-        while t < seconds:
+        last, self.max_gap_s = time.monotonic(), 0.0
+        while last - start < seconds:
             self.send(key)
+            now = time.monotonic()
+            self.max_gap_s, last = max(self.max_gap_s, now - last), now
             self.pump(1 / 30)
-            t += 1 / 30
-        return time.monotonic()  # when the key was released
+        return time.monotonic()
 
     # New status blocks in `chunk` (completed with the text before it).
     def _parse(self, before: str, chunk: str, now: float) -> None:

@@ -67,6 +67,10 @@ def first_stopped(prog: PtyDrive, t_s: float) -> float:
 def test_held_key_reaches_the_set_rate_release_and_space_stop(start, robot_url):
     drive = start()
     released = drive.hold(b"w", 2.5)
+    if drive.max_gap_s > REPEAT_HOLD_S / 2:  # this process was starved for a while: again
+        drive.pump(1.5)
+        released = drive.hold(b"w", 2.5)
+    assert drive.max_gap_s <= REPEAT_HOLD_S / 2, "the test could not type in time (load)"
     settled = [s for s in drive.samples if released - 1.0 <= s.t_s <= released]
     assert settled and all(s.state == "DRIVING" for s in settled), drive.text[-1500:]
     for side in (0, 1):

@@ -18,7 +18,9 @@ from uktool.teleop.keys import MOTION_KEYS, Key
 from uktool.wire import generated as g
 
 FIRST_HOLD_S = 0.5  # a fresh press of a motion key drives this long
-REPEAT_HOLD_S = 0.25  # each auto-repeat of the held key extends the drive this long
+REPEAT_HOLD_S = 0.35  # each auto-repeat of the held key extends the drive this long (a repeat
+# rate down to 3 Hz, or a busy laptop, keeps a held key driving; with the next 50 ms refresh the
+# STOP leaves within 0.4 s of the release)
 LEVELS = 9  # speed levels 1..9; level n drives at n/9 of the top speed
 START_LEVEL = 3
 Q16 = 1 << 16
