@@ -43,8 +43,8 @@ def command(
     top_speed_mps: float | None,
     hold_ms: int,
 ) -> None:
-    """Drive the robot with the keyboard: arrows or WASD while held (release: it stops within
-    0.5 s), 1-9 or +/- for the speed, space to stop, q or Ctrl-C to quit, Ctrl-Z to stop and
+    """Drive the robot with the keyboard: arrows or WASD while held (released: STOP within
+    0.4 s), 1-9 or +/- for the speed, space to stop, q or Ctrl-C to quit, Ctrl-Z to stop and
     suspend. DRIVE is streamed at 20 Hz with a 300 ms hold, so the device stops by itself if
     this program dies. Leaving in any way sends STOP and restores the terminal."""
     from uktool.teleop.main import DriveRequest, drive
