@@ -98,6 +98,41 @@ def test_restore_refuses_another_schema_and_any_bad_value_before_writing(robot_f
         assert raw_params(robot.url) == before  # nothing was written
 
 
+# `upload` names the parameters it sets as `config` does: real value and unit, raw in brackets.
+def test_upload_prints_the_parameters_it_sets_in_real_units(tmp_path):
+    from tests.examples import EXAMPLES
+
+    mission = tmp_path / "gains.yaml"
+    mission.write_text(
+        (EXAMPLES / "circle.yaml").read_text() + "\ncontroller:\n  kp: 19.65\n  deadband_left: 63\n"
+    )
+    url = "emu://up-units?realtime=0&state=none"
+    rc, out, err = uktool("upload", str(mission), "--port", url)
+    assert rc == 0, err
+    assert "set kp = 19.65 PWM per (count/tick) [raw 1287782]" in out.splitlines()
+    assert "set deadband_left = 63 PWM" in out.splitlines()
+    rc, out, err = uktool("upload", str(mission), "--port", url, "--json", "--force")
+    assert rc == 0, err
+    kp = json.loads(out)["params_set"]["kp"]  # state=none: a fresh device, so set again
+    assert kp == {"value": pytest.approx(19.65, abs=1 / 65536), "raw": 1287782, "unit": kp["unit"]}
+
+
+# `config set baud` says when the new rate applies and how to reach the device then.
+def test_setting_baud_says_it_takes_effect_after_a_reset(tmp_path):
+    url = f"emu://baud?realtime=0&state={tmp_path / 'emu.json'}"
+    rc, out, err = uktool("config", "set", "baud", "9600", "--port", url)
+    assert rc == 0, err
+    first, note = out.strip().splitlines()
+    assert first == "baud = 9600 bit/s"
+    assert "after the device's next reset" in note and "--baud 9600" in note
+    rc, out, _ = uktool("config", "get", "baud", "--port", url, "--baud", "9600")
+    assert out.strip() == "baud = 9600 bit/s"
+    rc, out, _ = uktool("config", "set", "baud", "9600", "--port", url, "--baud", "9600")
+    assert out.strip() == "baud = 9600 bit/s"  # already the line's rate: nothing more to say
+    rc, _, err = uktool("config", "set", "baud", "4800", "--port", url)
+    assert rc == 2 and "baud: must be in [9600, 115200] bit/s, got 4800" in err
+
+
 def test_driver_by_name_and_status_shows_its_pins(robot_factory):
     with robot_factory() as robot:
         rc, out, err = uktool("config", "set", "driver", "tb6612fng", "--port", robot.url)

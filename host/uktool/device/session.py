@@ -76,6 +76,7 @@ class Device:
         self.port = port
         self.link = link or Link(stream, where=port)
         self.info: g.Info | None = None
+        self.baud = BAUD  # the line rate the port was opened at
         self._restarts_known = (0, 0)  # the link's (boots, NO_SESSION) counts at the last HELLO
         self._reconnect = False  # a restart was reported: HELLO before the next request
 
@@ -87,6 +88,7 @@ class Device:
         port = resolve_port(port)
         stream = open_stream(port, baud)
         dev = cls(stream, port)
+        dev.baud = baud
         try:
             wait = BOOT_WAIT_S if boot_wait_s is None and resets_on_open(port) else boot_wait_s
             if wait:
@@ -105,7 +107,7 @@ class Device:
         except LinkError as exc:
             raise DeviceError(
                 f"no answer to HELLO on {self.port} ({exc}); is the firmware "
-                f"flashed and the baud rate {BAUD}?"
+                f"flashed and its `baud` parameter {self.baud} (--baud)?"
             ) from None
         check_compatible(info, where=self.port)
         self.info = info
@@ -247,7 +249,7 @@ class Device:
             )
         raise DeviceError(
             f"{self.port}: table of {size} bytes does not fit the device's "
-            f"capacity of {cap} bytes; compile with a looser --tolerance"
+            f"capacity of {cap} bytes; compile with a looser --tolerance-mm-s"
         )
 
     # Replace the stored table by the smallest valid table, for the device's period and encoder.
@@ -301,6 +303,12 @@ class Device:
     def drive(self, mode: g.DriveMode | int, left: int, right: int, hold_ms: int) -> None:
         check_drive(mode, left, right, hold_ms, self.port)
         self.request(g.Drive(int(mode), int(left), int(right), int(hold_ms)))
+
+    # Async messages (TELEMETRY, EVENT) that arrive within `poll_s`, oldest first: for callers
+    # that interleave the device with other input (messages() blocks until one arrives).
+    def take_messages(self, poll_s: float) -> list[Any]:
+        self.link.poll(poll_s)
+        return [msg for _seq, msg in self.link.take_async()]
 
     # Emergency stop: motors off at once, device latched in FAULT.
     def estop(self) -> g.Status:

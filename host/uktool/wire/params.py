@@ -83,6 +83,15 @@ class ParamSpec:
             return f"{name} ({raw})"
         return f"{self.to_real(raw):g} {self.unit}".rstrip()
 
+    # The real value with the raw one when they differ: "19.65 PWM per (count/tick) [raw 1287756]".
+    def describe_with_raw(self, raw: int) -> str:
+        return self.describe(raw) + (f" [raw {raw}]" if self.q16 else "")
+
+    # {"value", "raw", "unit"[, "name"]}: one parameter in a command's JSON output.
+    def as_json(self, raw: int) -> dict[str, float | int | str | None]:
+        named = {"name": self.name_of(raw)} if self.names else {}
+        return {"value": self.to_real(raw), "raw": raw, "unit": self.unit, **named}
+
 
 SPECS: dict[str, ParamSpec] = {
     p[1]: replace(ParamSpec(*p), names=dict(g.PARAM_VALUES.get(p[1], {}))) for p in g.PARAMS
