@@ -44,12 +44,14 @@ AVR_CXX := avr-g++
 AVR_AR  := avr-gcc-ar
 OBJCOPY := avr-objcopy
 
-AVR_COMMON  := -Os -g -flto -mcall-prologues -mrelax -ffunction-sections -fdata-sections -DF_CPU=16000000L \
+# No absolute path of the checkout or of the build directory enters the image (reproducible builds).
+PREFIX_MAP  := -fdebug-prefix-map=$(CURDIR)=. -fdebug-prefix-map=$(abspath $(BUILD))=build
+AVR_COMMON  := $(PREFIX_MAP) -Os -g -flto -mcall-prologues -mrelax -ffunction-sections -fdata-sections -DF_CPU=16000000L \
                -DARDUINO=10807 -DARDUINO_ARCH_AVR -MMD -MP
 AVR_CFLAGS  := -std=gnu11 $(AVR_COMMON)
 AVR_CXXFLAGS:= -std=gnu++11 -fno-exceptions -fno-threadsafe-statics -fno-rtti $(AVR_COMMON)
 AVR_WARN    := -Wall -Wextra -Werror
-AVR_LDFLAGS := -Os -g -flto -mcall-prologues -mrelax -fuse-linker-plugin -Wl,--gc-sections
+AVR_LDFLAGS := $(PREFIX_MAP) -Os -g -flto -mcall-prologues -mrelax -fuse-linker-plugin -Wl,--gc-sections
 # 1: the control tick of both wheels is the assembly of src/hal/avr/wheel_avr.S; 0: the portable
 # C++ of src/core/wheel.cpp (to measure what the assembly saves: make UK_WHEEL_ASM=0 BUILD=...).
 UK_WHEEL_ASM ?= 1
@@ -57,8 +59,11 @@ UK_WHEEL_ASM ?= 1
 SRC_CPP := $(shell find src -name '*.cpp' | sort)
 # Assembly (AVR only; the portable C++ beside it serves the other builds).
 SRC_ASM := $(shell find src -name '*.S' | sort)
-# INFO.build_id: the first 8 hex digits of the source commit (0 outside a git checkout).
-BUILD_ID := $(shell git rev-parse --short=8 HEAD 2>/dev/null || echo 0)
+# INFO.build_id: the first 8 hex digits of the SHA-256 of the image's sources (firmware.ino, src/,
+# include/ and this Makefile, each file's hash and path in sorted order), so a build from a
+# release's sources without .git has the same id as one from the checkout.
+ID_SRC   := firmware.ino Makefile $(sort $(shell find src include -type f))
+BUILD_ID := $(shell sha256sum $(ID_SRC) | sha256sum | cut -c1-8)
 BUILD_ID_H := $(BUILD)/gen/build_id.h
 CORE_SRC := $(CORE_DIR)/main.cpp $(CORE_DIR)/wiring.c $(CORE_DIR)/hooks.c $(CORE_DIR)/abi.cpp
 
@@ -105,8 +110,12 @@ $(BUILD)/$(1)/core.a: $$($(1)_CORE)
 	@rm -f $$@
 	@$(AVR_AR) rcs $$@ $$^
 
+# Linked in its build directory with -save-temps: the LTO partitions are then named after the
+# image (firmware.elf.ltrans0.o), not /tmp/ccXXXXXX.ltrans0.o, and the ELF's DWARF is the same
+# on every build of the same sources.
 $(BUILD)/$(1)/firmware.elf: $$($(1)_OBJ) $(BUILD)/$(1)/core.a
-	@$(AVR_CXX) -mmcu=$(MCU_$(1)) $(AVR_LDFLAGS) -o $$@ $$($(1)_OBJ) $(BUILD)/$(1)/core.a -lm
+	@cd $(BUILD)/$(1) && $(AVR_CXX) -mmcu=$(MCU_$(1)) $(AVR_LDFLAGS) -save-temps -o firmware.elf \
+	    $$(abspath $$($(1)_OBJ) $(BUILD)/$(1)/core.a) -lm
 
 $(BUILD)/$(1)/firmware.hex: $(BUILD)/$(1)/firmware.elf
 	@$(OBJCOPY) -O ihex -R .eeprom $$< $$@
