@@ -23,7 +23,7 @@ ANY = "*"
 ALLOWED: dict[str, tuple[str, ...]] = {
     "uktool": (),  # __init__: the version only
     "uktool.errors": (),
-    "uktool.source_tree": (),
+    "uktool.source_tree": ("uktool.errors",),
     "uktool.progress": (),
     "uktool.wire": ("uktool.errors",),
     "uktool.mission": ("uktool.errors", "uktool.wire.params"),

@@ -1,7 +1,8 @@
 """`uktool flash` against a fake avrdude (and a fake make) on PATH that record their arguments.
 
 The fake avrdude parses the Intel HEX it is given, so the byte count uktool reports is the file's;
-its failure modes print the messages avrdude 7.1 prints for them."""
+its failure modes print the messages avrdude 7.1 prints for them. uktool.source_tree is pointed at
+a temporary package (firmware_images/) and a temporary checkout (firmware/ beside host/uktool/)."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-import uktool.device.flash
+import uktool.source_tree
 from uktool.cli import main
 
 FAKE_AVRDUDE = r"""
@@ -86,7 +87,16 @@ def fake(tmp_path, monkeypatch):
     monkeypatch.setenv("FAKE_LOG", str(log))
     monkeypatch.setenv("FAKE_HEX", str(tmp_path / "src.hex"))
     monkeypatch.delenv("UKTOOL_PORT", raising=False)
-    monkeypatch.setattr(uktool.device.flash, "FIRMWARE_DIR", tmp_path / "firmware")
+    for image in ("uno", "nano", "mega"):
+        (tmp_path / "pkg" / "firmware_images" / image).mkdir(parents=True)
+        (tmp_path / "pkg" / "firmware_images" / image / "firmware.hex").write_text(HEX)
+    (tmp_path / "pkg" / "firmware_images" / "manifest.json").write_text("{}")
+    (tmp_path / "firmware").mkdir()
+    (tmp_path / "firmware" / "Makefile").write_text("")
+    (tmp_path / "host" / "uktool").mkdir(parents=True)
+    monkeypatch.setattr(uktool.source_tree, "SOURCE_ROOT", tmp_path)
+    monkeypatch.setattr(uktool.source_tree, "FIRMWARE_DIR", tmp_path / "firmware")
+    monkeypatch.setattr(uktool.source_tree, "PACKAGED_IMAGES", tmp_path / "pkg" / "firmware_images")
 
     def calls() -> list[list[str]]:
         return [json.loads(x) for x in log.read_text().splitlines()] if log.exists() else []
@@ -121,21 +131,57 @@ def opt(cmd: list[str], flag: str) -> str:
         ("mega", "atmega2560", "wiring", "115200", True),
     ],
 )
-def test_builds_then_flashes_with_each_boards_bootloader(
+def test_packaged_image_is_flashed_with_avrdude_only(
     fake, capsys, board, part, programmer, baud, erase_off
 ):
+    os.remove(fake.bin_dir / "make")
+    os.remove(fake.bin_dir / "avr-gcc")
     code, out, err = run(capsys, "flash", "--board", board, "--port", "/dev/ttyUSB7")
     assert code == 0, err
-    make, avrdude = fake()
-    build = "nano" if board == "nano-old" else board
-    assert make == ["make", "-s", "-C", str(fake.tmp / "firmware"), build]
+    (avrdude,) = fake()
+    image = "nano" if board == "nano-old" else board  # the old bootloader takes the same image
     assert opt(avrdude, "-p") == part and opt(avrdude, "-c") == programmer
     assert opt(avrdude, "-b") == baud and opt(avrdude, "-P") == "/dev/ttyUSB7"
     assert ("-D" in avrdude) is erase_off
     assert "-V" not in avrdude  # avrdude verifies unless told not to
-    hex_file = fake.tmp / "firmware" / "build" / build / "firmware.hex"
+    hex_file = fake.tmp / "pkg" / "firmware_images" / image / "firmware.hex"
     assert opt(avrdude, "-U") == f"flash:w:{hex_file}:i"
+    assert f"flashing {hex_file} (packaged)" in out
     assert "flashed and verified 20 bytes on /dev/ttyUSB7" in out
+
+
+def test_from_source_builds_in_the_checkout_then_flashes(fake, capsys):
+    code, out, err = run(
+        capsys, "flash", "--board", "nano-old", "--port", "/dev/ttyUSB7", "--from-source"
+    )
+    assert code == 0, err
+    make, avrdude = fake()
+    assert make == ["make", "-s", "-C", str(fake.tmp / "firmware"), "nano"]
+    built = fake.tmp / "firmware" / "build" / "nano" / "firmware.hex"
+    assert opt(avrdude, "-U") == f"flash:w:{built}:i" and opt(avrdude, "-b") == "57600"
+    assert "building the firmware from source: make -s -C" in err
+    assert f"flashing {built} (built from source)" in out
+
+
+def test_from_source_without_a_source_tree_says_so(fake, capsys):
+    os.remove(fake.tmp / "firmware" / "Makefile")
+    code, _, err = run(capsys, "flash", "--board", "uno", "--port", "/dev/ttyUSB0", "--from-source")
+    assert code == 2 and fake() == []
+    assert "--from-source: needs the uktool source tree (firmware/ beside host/)" in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_checkout_without_packaged_images_flashes_its_build_or_says_how(fake, capsys, monkeypatch):
+    monkeypatch.setattr(uktool.source_tree, "PACKAGED_IMAGES", fake.tmp / "none")
+    code, _, err = run(capsys, "flash", "--board", "uno", "--port", "/dev/ttyUSB0")
+    built = fake.tmp / "firmware" / "build" / "uno" / "firmware.hex"
+    assert code == 1 and fake() == []
+    assert f"no firmware image {built} in this checkout: build it with `uktool flash " in err
+    built.parent.mkdir(parents=True)
+    built.write_text(HEX)
+    code, out, err = run(capsys, "flash", "--board", "uno", "--port", "/dev/ttyUSB0")
+    assert code == 0, err
+    assert f"flashing {built} (the checkout's build)" in out
 
 
 def test_given_hex_is_flashed_without_building(fake, capsys):
@@ -147,12 +193,36 @@ def test_given_hex_is_flashed_without_building(fake, capsys):
     assert opt(avrdude, "-U") == f"flash:w:{fake.tmp / 'src.hex'}:i"
 
 
-def test_dry_run_prints_the_commands_and_runs_nothing(fake, capsys):
+def test_dry_run_prints_the_avrdude_command_with_the_packaged_image(fake, capsys):
     code, out, _ = run(capsys, "flash", "--board", "mega", "-p", "/dev/ttyACM1", "--dry-run")
     assert code == 0 and fake() == []
+    image = fake.tmp / "pkg" / "firmware_images" / "mega" / "firmware.hex"
+    assert out == (
+        f"avrdude -p atmega2560 -c wiring -P /dev/ttyACM1 -b 115200 -D -U flash:w:{image}:i\n"
+    )
+    code, out, _ = run(capsys, "flash", "--board", "uno", "--dry-run", "--from-source")
     make_line, avrdude_line = out.strip().splitlines()
-    assert make_line.startswith("make -s -C ") and make_line.endswith(" mega")
-    assert avrdude_line.startswith("avrdude -p atmega2560 -c wiring -P /dev/ttyACM1 -b 115200 -D")
+    assert code == 0 and make_line == f"make -s -C {fake.tmp / 'firmware'} uno"
+    assert avrdude_line.startswith("avrdude -p atmega328p -c arduino -P PORT -b 115200 -U")
+
+
+@pytest.mark.parametrize(
+    "missing, expected",
+    [
+        ("avrdude", "avrdude not found: install it (Debian/Ubuntu: apt-get install avrdude"),
+        ("image", "packaged firmware image {image} is missing: reinstall uktool"),
+        ("avr-gcc", "--from-source: avr-gcc not found: install the AVR toolchain"),
+    ],
+)
+def test_dry_run_fails_when_it_could_not_flash(fake, capsys, missing, expected):
+    image = fake.tmp / "pkg" / "firmware_images" / "uno" / "firmware.hex"
+    os.remove(image if missing == "image" else fake.bin_dir / missing)
+    extra = ["--from-source"] if missing == "avr-gcc" else []
+    code, out, err = run(
+        capsys, "flash", "--board", "uno", "-p", "/dev/ttyACM0", "--dry-run", *extra
+    )
+    assert code == 1 and out == "" and fake() == []
+    assert expected.format(image=image) in err and len(err.strip().splitlines()) == 1
 
 
 def test_board_is_told_by_the_usb_id(fake, capsys, monkeypatch):
@@ -181,6 +251,7 @@ def test_board_is_told_by_the_usb_id(fake, capsys, monkeypatch):
             "nano-old (57600 baud)",
         ),
         ("nosync", "nano-old", "needs --board nano (115200 baud)"),
+        ("nosync", "uno", "a clone with the old bootloader needs --board nano-old (57600 baud)"),
         (
             "stk500v2",
             "mega",
@@ -188,7 +259,14 @@ def test_board_is_told_by_the_usb_id(fake, capsys, monkeypatch):
         ),
         ("signature", "uno", "the chip is not an atmega328p (signature 0x1e9801)"),
         ("verify", "uno", "verification failed"),
-        ("odd", "uno", "avrdude failed on /dev/ttyUSB7: avrdude error: something nobody expected"),
+        (
+            "odd",
+            "uno",
+            "avrdude failed on /dev/ttyUSB7: avrdude error: something nobody expected; likely "
+            "causes: the wrong --board or bootloader (a Nano or a clone with the old bootloader "
+            "needs --board nano-old (57600 baud); ",
+        ),
+        ("odd", "uno", "the port busy (close serial monitors), no permission (add yourself"),
     ],
 )
 def test_avrdude_failures_become_one_clear_line(fake, capsys, monkeypatch, mode, board, expected):
@@ -205,22 +283,11 @@ def test_missing_avrdude_is_named(fake, capsys):
     assert code == 1 and "avrdude not found: install it" in err
 
 
-def test_missing_toolchain_is_named_unless_a_build_exists(fake, capsys):
-    os.remove(fake.bin_dir / "avr-gcc")
-    code, _, err = run(capsys, "flash", "--board", "uno", "--port", "/dev/ttyUSB0")
-    assert code == 1 and "avr-gcc not found: install the AVR toolchain" in err
-    assert fake() == []
-    built = fake.tmp / "firmware" / "build" / "uno"
-    built.mkdir(parents=True)
-    (built / "firmware.hex").write_text(HEX)
-    code, _, err = run(capsys, "flash", "--board", "uno", "--port", "/dev/ttyUSB0")
-    assert code == 0 and "flashing the existing build" in err
-    assert [c[0] for c in fake()] == ["avrdude"]
-
-
 def test_build_failure_is_reported_with_the_compiler_line(fake, capsys, monkeypatch):
     monkeypatch.setenv("FAKE_MAKE_FAIL", "1")
-    code, _, err = run(capsys, "flash", "--board", "nano", "--port", "/dev/ttyUSB0")
+    code, _, err = run(
+        capsys, "flash", "--board", "nano", "--port", "/dev/ttyUSB0", "--from-source"
+    )
     assert code == 1 and "firmware build failed" in err and "expected declaration" in err
     assert [c[0] for c in fake()] == ["make"]
 
@@ -258,3 +325,42 @@ def test_real_avrdude_on_a_missing_port_is_diagnosed(tmp_path, capsys, monkeypat
     )
     assert code == 3
     assert f"{tmp_path / 'ttyNONE'}: no such port; is the board plugged in?" in err
+
+
+def test_driver_choices_are_the_protocols():
+    from uktool.commands.flash import DRIVERS
+    from uktool.wire.generated import PARAM_VALUES
+
+    assert DRIVERS == tuple(PARAM_VALUES["driver"])
+
+
+@pytest.mark.parametrize("driver", ["tb6612fng", "pwm_dir"])
+def test_driver_is_stored_on_the_device_after_flashing(fake, capsys, tmp_path, driver):
+    import threading
+
+    from uktool.sim.emulator import SimDevice
+    from uktool.sim.options import options_from_pairs
+    from uktool.sim.server import PtyEndpoint, serve
+    from uktool.wire.generated import PARAM_VALUES
+
+    endpoint = PtyEndpoint()  # a tty path, as a real board's port is
+    device = SimDevice(options_from_pairs([], name="flash", source="test"), tmp_path / "emu.json")
+    stop = threading.Event()
+    server = threading.Thread(target=serve, args=(device, endpoint, stop.is_set), daemon=True)
+    server.start()
+    try:
+        code, out, err = run(
+            capsys, "flash", "--board", "uno", "-p", endpoint.url, "--driver", driver
+        )
+        assert code == 0, err
+        assert f"driver = {driver}, stored in the device's parameters" in out
+        code, out, err = run(capsys, "config", "get", "driver", "--port", endpoint.url)
+        assert code == 0, err
+    finally:
+        stop.set()
+        server.join(5)
+    assert [c[0] for c in fake()] == ["avrdude"]
+    assert out.split()[:3] in (
+        ["driver", "=", str(PARAM_VALUES["driver"][driver])],
+        ["driver", "=", driver],
+    ), out

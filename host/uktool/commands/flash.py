@@ -1,4 +1,4 @@
-"""`uktool flash`: build the firmware if needed and write it to a board with avrdude."""
+"""`uktool flash`: write the packaged firmware image to a board with avrdude (or build it first)."""
 
 from __future__ import annotations
 
@@ -7,6 +7,9 @@ from pathlib import Path
 
 import click
 
+# The motor drivers the firmware knows (the `driver` parameter's values, wire.generated).
+DRIVERS = ("l298n", "tb6612fng", "pwm_dir")
+
 
 @click.command("flash")
 @click.option(
@@ -14,7 +17,7 @@ import click
     "board_name",
     type=click.Choice(["uno", "nano", "nano-old", "mega"]),
     help="Board and bootloader: uno, nano (new bootloader, 115200 baud), nano-old "
-    "(57600 baud) or mega; default: told by the port's USB id (Uno, Mega).",
+    "(the same image, 57600 baud) or mega; default: told by the port's USB id (Uno, Mega).",
 )
 @click.option(
     "--port",
@@ -28,17 +31,38 @@ import click
     "--hex",
     "hex_path",
     type=click.Path(dir_okay=False, path_type=Path),
-    help="Flash this Intel HEX file instead of building firmware/.",
+    help="Flash this Intel HEX file instead of the packaged image.",
+)
+@click.option(
+    "--from-source",
+    is_flag=True,
+    help="Build the image from the source tree with make and avr-gcc first (a checkout only).",
+)
+@click.option(
+    "--driver",
+    type=click.Choice(DRIVERS),
+    default=None,
+    help="After flashing, store this motor driver in the device's parameters.",
 )
 @click.option("--dry-run", is_flag=True, help="Print the commands without running them.")
-def command(board_name: str | None, port: str | None, hex_path: Path | None, dry_run: bool) -> None:
-    """Build the firmware for a board and flash it through the bootloader, verified."""
+def command(
+    board_name: str | None,
+    port: str | None,
+    hex_path: Path | None,
+    from_source: bool,
+    driver: str | None,
+    dry_run: bool,
+) -> None:
+    """Flash the firmware for a board through its bootloader (verified); by default the
+    prebuilt image that comes with uktool, so only avrdude is needed."""
     from uktool.device.flash import (
         board_from_port,
         board_spec,
         build_firmware,
+        check_plan,
         flash_plan,
         run_avrdude,
+        set_driver,
     )
     from uktool.device.ports import resolve_port
     from uktool.errors import DeviceError, UsageError
@@ -55,17 +79,26 @@ def command(board_name: str | None, port: str | None, hex_path: Path | None, dry
             f"--board: cannot tell which board is on {port} from its USB id; "
             "pass --board uno, nano, nano-old or mega"
         )
-    plan = flash_plan(board_spec(name), port, hex_path)
+    plan = flash_plan(board_spec(name), port, hex_path, from_source)
+    check_plan(plan)
     if dry_run:
         if plan.build_cmd:
             click.echo(shlex.join(plan.build_cmd))
         click.echo(shlex.join(plan.avrdude_cmd))
         return
-    build_firmware(plan, echo=lambda s: click.echo(s, err=True))
-    click.echo(f"flashing {plan.hex_path} to {plan.board.description} on {port} ...")
+    if plan.build_cmd:
+        click.echo(f"building the firmware from source: {shlex.join(plan.build_cmd)}", err=True)
+    build_firmware(plan)
+    click.echo(
+        f"flashing {plan.hex_path} ({plan.source}) to {plan.board.description} on {port} ..."
+    )
     result = run_avrdude(plan)
     size = result.bytes_verified or result.bytes_written
-    click.echo(
-        f"flashed and verified{f' {size} bytes' if size else ''} on {port}; "
-        f"check it with `uktool status --port {port}`"
-    )
+    done = f"flashed and verified{f' {size} bytes' if size else ''} on {port}"
+    check = f"check it with `uktool status --port {port}`"
+    if driver is None:
+        click.echo(f"{done}; {check}")
+        return
+    click.echo(done)
+    set_driver(port, driver)
+    click.echo(f"driver = {driver}, stored in the device's parameters; {check}")

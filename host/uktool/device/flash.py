@@ -1,6 +1,8 @@
-"""Flash the firmware onto a board: build the HEX with make, write and verify it with avrdude.
+"""Flash the firmware onto a board: write and verify a HEX with avrdude.
 
-The plan (`flash_plan`) is a pure function of the board, port and HEX; running it is the only I/O.
+The HEX is the package's prebuilt image for the board (uktool/firmware_images/, or a checkout's
+firmware/build/), one given with --hex, or, with --from-source, one built by make in the source
+tree. The plan (`flash_plan`) is a pure function of its inputs; running it is the only I/O.
 avrdude's own output is parsed into one clear error (`diagnose`), never shown as a traceback.
 """
 
@@ -9,13 +11,13 @@ from __future__ import annotations
 import re
 import shutil
 import subprocess
-from collections.abc import Callable, Iterable
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from uktool.errors import DeviceError, UkError, UsageError
-from uktool.source_tree import FIRMWARE_DIR
+from uktool.source_tree import Images, firmware_sources, images
 
 if TYPE_CHECKING:
     from uktool.device.ports import PortInfo
@@ -26,7 +28,7 @@ class BoardSpec:
     """How one kind of board is built and flashed through its bootloader."""
 
     name: str  # what the user types after --board
-    build: str  # the firmware Makefile target (build/<build>/firmware.hex)
+    build: str  # the image: the firmware Makefile target (build/<build>/firmware.hex)
     part: str  # avrdude -p
     programmer: str  # avrdude -c: the bootloader's protocol
     baud: int  # the bootloader's baud rate
@@ -85,8 +87,9 @@ class FlashPlan:
     board: BoardSpec
     port: str
     hex_path: Path
-    build_cmd: tuple[str, ...] | None  # None when a --hex was given
+    build_cmd: tuple[str, ...] | None  # set with --from-source only
     avrdude_cmd: tuple[str, ...]
+    source: str  # where the HEX comes from, for the messages: "--hex", "packaged", ...
 
 
 @dataclass(frozen=True)
@@ -125,38 +128,69 @@ def avrdude_command(board: BoardSpec, port: str, hex_path: Path) -> tuple[str, .
     return tuple(cmd)
 
 
-# Put together the build and flash commands for one board and port (no I/O).
+# Put together the build and flash commands for one board and port (no I/O but a path lookup).
 def flash_plan(
-    board: BoardSpec, port: str, hex_path: Path | None, firmware_dir: Path | None = None
+    board: BoardSpec,
+    port: str,
+    hex_path: Path | None,
+    from_source: bool = False,
+    found: Images | None = None,
 ) -> FlashPlan:
     if "://" in port:
         raise UsageError(
             f"--port {port}: flash needs a serial device such as /dev/ttyACM0 or "
             "COM3; emulators (emu://, socket://) run the firmware without flashing"
         )
+    if hex_path is not None and from_source:
+        raise UsageError("--hex and --from-source: choose one")
     if hex_path is not None:
-        return FlashPlan(board, port, hex_path, None, avrdude_command(board, port, hex_path))
-    firmware_dir = FIRMWARE_DIR if firmware_dir is None else firmware_dir
-    built = firmware_dir / "build" / board.build / "firmware.hex"
-    build = ("make", "-s", "-C", str(firmware_dir), board.build)
-    return FlashPlan(board, port, built, build, avrdude_command(board, port, built))
-
-
-# Build the firmware HEX (make is incremental); a clear error when the AVR toolchain is missing.
-def build_firmware(plan: FlashPlan, echo: Callable[[str], object] = print) -> None:
-    if plan.build_cmd is None:
-        if not plan.hex_path.is_file():
-            raise UsageError(f"--hex {plan.hex_path}: no such file")
-        return
-    missing = [t for t in ("make", "avr-gcc") if shutil.which(t) is None]
-    if missing:
-        if plan.hex_path.is_file():
-            echo(f"warning: {missing[0]} not found; flashing the existing build {plan.hex_path}")
-            return
-        raise UkError(
-            f"{missing[0]} not found: install the AVR toolchain (Debian: apt-get "
-            "install gcc-avr avr-libc arduino-core-avr make) or pass --hex FILE"
+        return FlashPlan(
+            board, port, hex_path, None, avrdude_command(board, port, hex_path), "--hex"
         )
+    if from_source:
+        firmware_dir = firmware_sources("--from-source")
+        built = firmware_dir / "build" / board.build / "firmware.hex"
+        build = ("make", "-s", "-C", str(firmware_dir), board.build)
+        cmd = avrdude_command(board, port, built)
+        return FlashPlan(board, port, built, build, cmd, "built from source")
+    found = images() if found is None else found
+    image = found.path(board.build)
+    source = "packaged" if found.packaged else "the checkout's build"
+    return FlashPlan(board, port, image, None, avrdude_command(board, port, image), source)
+
+
+# Refuse a plan that cannot work here before anything runs: no avrdude, no image, no toolchain.
+def check_plan(plan: FlashPlan) -> None:
+    if shutil.which("avrdude") is None:
+        raise UkError(
+            "avrdude not found: install it (Debian/Ubuntu: apt-get install avrdude; "
+            "macOS: brew install avrdude; Windows: it ships with the Arduino IDE)"
+        )
+    if plan.build_cmd is not None:
+        missing = [t for t in ("make", "avr-gcc") if shutil.which(t) is None]
+        if missing:
+            raise UkError(
+                f"--from-source: {missing[0]} not found: install the AVR toolchain (Debian: "
+                "apt-get install gcc-avr avr-libc arduino-core-avr make), or flash the "
+                "packaged image (leave out --from-source)"
+            )
+        return
+    if plan.hex_path.is_file():
+        return
+    if plan.source == "--hex":
+        raise UsageError(f"--hex {plan.hex_path}: no such file")
+    if plan.source == "packaged":
+        raise UkError(f"packaged firmware image {plan.hex_path} is missing: reinstall uktool")
+    raise UkError(
+        f"no firmware image {plan.hex_path} in this checkout: build it with "
+        f"`uktool flash --from-source` (or make -C firmware {plan.board.build}), or pass --hex FILE"
+    )
+
+
+# Build the firmware HEX with make in the source tree (--from-source; make is incremental).
+def build_firmware(plan: FlashPlan) -> None:
+    if plan.build_cmd is None:
+        return
     proc = subprocess.run(plan.build_cmd, capture_output=True, text=True, check=False)
     if proc.returncode != 0 or not plan.hex_path.is_file():
         detail = _last_lines(proc.stderr or proc.stdout, 3) or f"no {plan.hex_path}"
@@ -165,11 +199,7 @@ def build_firmware(plan: FlashPlan, echo: Callable[[str], object] = print) -> No
 
 # Run avrdude; its failure becomes one DeviceError saying what went wrong and what to do.
 def run_avrdude(plan: FlashPlan) -> FlashResult:
-    if shutil.which("avrdude") is None:
-        raise UkError(
-            "avrdude not found: install it (Debian/Ubuntu: apt-get install avrdude; "
-            "macOS: brew install avrdude; Windows: it ships with the Arduino IDE)"
-        )
+    check_plan(plan)
     try:
         proc = subprocess.run(
             plan.avrdude_cmd, capture_output=True, text=True, check=False, timeout=180
@@ -220,7 +250,11 @@ def diagnose(output: str, plan: FlashPlan) -> str:
     if any(s in low for s in ("not in sync", "not responding", "timeout communicating")):
         return f"{port}: the {board.description} bootloader did not answer; " + _sync_hint(board)
     last = _last_lines("\n".join(ln for ln in output.splitlines() if "error" in ln.lower()), 1)
-    return f"avrdude failed on {port}: {last or _last_lines(output, 1) or 'no output'}"
+    return (
+        f"avrdude failed on {port}: {last or _last_lines(output, 1) or 'no output'}; likely "
+        f"causes: the wrong --board or bootloader ({_sync_hint(board)}), the port busy "
+        "(close serial monitors), no permission (add yourself to the dialout group)"
+    )
 
 
 # What to try when the bootloader does not answer, for this board.
@@ -229,6 +263,12 @@ def _sync_hint(board: BoardSpec) -> str:
         return "an older Nano (or clone) needs --board nano-old (57600 baud)"
     if board.name == "nano-old":
         return "a Nano with the new bootloader needs --board nano (115200 baud)"
+    if board.name == "uno":
+        return (
+            "a Nano or a clone with the old bootloader needs --board nano-old (57600 baud); "
+            "else check --port, close any program using the port, and press reset as "
+            "avrdude starts"
+        )
     return (
         "check --port and --board, close any program using the port, and press the board's "
         "reset button just as avrdude starts if auto-reset does not work"
@@ -245,3 +285,15 @@ def _bytes(output: str, pattern: str) -> int | None:
 def _last_lines(text: str, n: int) -> str:
     lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
     return " / ".join(lines[-n:])
+
+
+# After a flash: open the freshly booted device and store the motor driver it drives.
+def set_driver(port: str, driver: str) -> int:
+    from uktool.device.session import Device
+    from uktool.wire.generated import PARAM_VALUES
+
+    values = PARAM_VALUES["driver"]
+    if driver not in values:
+        raise UsageError(f"--driver: unknown driver {driver!r}; known: {', '.join(values)}")
+    with Device.open(port) as dev:
+        return dev.param_set("driver", values[driver])
