@@ -24,6 +24,7 @@ ALLOWED: dict[str, tuple[str, ...]] = {
     "uktool": (),  # __init__: the version only
     "uktool.errors": (),
     "uktool.source_tree": ("uktool.errors",),
+    "uktool.examples": ("uktool.errors", "uktool.source_tree"),
     "uktool.progress": (),
     "uktool.wire": ("uktool.errors",),
     "uktool.mission": ("uktool.errors", "uktool.wire.params"),

@@ -140,11 +140,11 @@ def test_demo_plans_uploads_runs_and_reports(capsys, tmp_path, monkeypatch):
     } <= names
 
 
-def test_demo_without_mission_explains(capsys, tmp_path, monkeypatch):
+def test_demo_with_a_missing_mission_explains(capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    code, _, err = run(capsys, "demo")
+    code, _, err = run(capsys, "demo", "--mission", "gone.yaml")
     assert code == 2
-    assert "examples/circle.yaml not found" in err and len(err.splitlines()) == 1
+    assert "mission file gone.yaml not found" in err and len(err.splitlines()) == 1
 
 
 def test_commands_import_light():

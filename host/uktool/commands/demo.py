@@ -10,10 +10,9 @@ import click
 @click.command("demo")
 @click.option(
     "--mission",
-    default="examples/circle.yaml",
-    show_default=True,
+    default=None,
     type=click.Path(dir_okay=False),
-    help="Mission to run (relative to the current directory).",
+    help="Mission to run; default: the shipped examples' circle.yaml (`uktool examples`).",
 )
 @click.option(
     "--out",
@@ -30,17 +29,16 @@ import click
     help="Robot to run on; the default is the Python emulator with a 20 % motor gain "
     "mismatch, faster than real time.",
 )
-def command(mission: str, out_dir: str, port: str) -> None:
+def command(mission: str | None, out_dir: str, port: str) -> None:
     """Plan the paper's circle, upload it to the emulated robot, run it and report the run."""
     from uktool.commands.plan import format_summary
     from uktool.commands.report import format_report
     from uktool.errors import UsageError
+    from uktool.source_tree import examples_dir
 
+    mission = mission or str(examples_dir() / "circle.yaml")
     if not Path(mission).is_file():
-        raise UsageError(
-            f"demo: mission file {mission} not found (run from the repository root "
-            "or pass --mission PATH)"
-        )
+        raise UsageError(f"demo: mission file {mission} not found (`uktool examples` lists some)")
     from uktool.device.run import fly
     from uktool.mission.load import load_mission
     from uktool.planning.planner import plan, summarize, write_csv

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from uktool.source_tree import SOURCE_ROOT
+from uktool.source_tree import examples_dir
 
 ROBOT_KEYS_MOVED = ("wheel_radius", "track_width", "counts_per_rev")
 
@@ -58,7 +58,7 @@ class Missions:
 
 # Write the robot file with the nominal geometry and the two missions including it into `workdir`.
 def write_missions(workdir: Path) -> Missions:
-    examples = SOURCE_ROOT / "examples"
+    examples = examples_dir()
     circle_text = (examples / "circle.yaml").read_text()
     nominal = {k: float(_robot_value(circle_text, k)) for k in ROBOT_KEYS_MOVED}
     robot = workdir / "robot.yaml"
