@@ -83,7 +83,8 @@ def _pairs(flags: dict[str, object], extra: tuple[str, ...]) -> list[tuple[str, 
     "--firmware",
     type=click.Path(dir_okay=False),
     default=None,
-    help="avr: firmware ELF (default: firmware/build/uno/*.elf or $UKTOOL_AVR_ELF)",
+    help="avr: firmware ELF (default: $UKTOOL_AVR_ELF, else the packaged Uno image, else the "
+    "checkout's firmware/build/uno/firmware.elf)",
 )
 def command(
     target: str,
@@ -144,13 +145,19 @@ def _serve_avr(opts, tcp_port: int, pty: bool, firmware: str | None) -> None:
     import time
     from pathlib import Path
 
-    from uktool.errors import UsageError
-    from uktool.sim.avr import AvrRobot, default_firmware
+    from uktool.errors import UkError, UsageError
+    from uktool.sim.avr import AvrRobot, default_firmware, tools_missing
     from uktool.sim.state import default_state_path
 
+    why = tools_missing()
+    if why:
+        raise UkError(f"emulate --target avr: {why}")
     elf = Path(firmware) if firmware else default_firmware()
     if elf is None:
-        raise UsageError("no firmware ELF: build it with `make -C firmware uno` or pass --firmware")
+        raise UsageError(
+            "emulate --target avr: no firmware ELF (this checkout has not built one): "
+            "`make -C firmware uno`, or pass --firmware ELF"
+        )
     eeprom = (
         Path(opts.state)
         if opts.state

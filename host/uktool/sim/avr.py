@@ -1,4 +1,6 @@
-"""Start, talk to and stop the simavr virtual robot (firmware/sim/build/uk_sim).
+"""Start, talk to and stop the simavr virtual robot (uk_sim: firmware/sim/build/uk_sim in a
+checkout, built by make; compiled once into the user's cache by an installed uktool,
+uktool.sim.harness_build).
 
 with AvrRobot(elf, plant=PlantParams(), truth_path=tmp / "truth.csv") as robot:
     port = serial.serial_for_url(robot.url)      # socket://127.0.0.1:PORT or a pty path
@@ -27,9 +29,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from uktool.errors import DeviceError, InputError, UsageError
+from uktool.sim import harness_build
 from uktool.sim.body import ideal_params, nominal_of
 from uktool.sim.plant import PlantParams
-from uktool.source_tree import FIRMWARE_DIR
+from uktool.source_tree import FIRMWARE_DIR, PACKAGED_HARNESS, images, is_checkout
 from uktool.world.model import load_world
 from uktool.world.physics import world_xml
 
@@ -41,6 +44,8 @@ PLANT_DRIVER = SIM_DIR / "build" / "plant_driver"
 
 def tools_missing() -> str | None:
     """Why the harness cannot be built here (a missing tool), or None when it can."""
+    if not is_checkout():
+        return harness_build.missing()
     for tool in ("make", "gcc", "avr-gcc", "pkg-config"):
         if shutil.which(tool) is None:
             return f"{tool} not found"
@@ -51,16 +56,28 @@ def tools_missing() -> str | None:
 
 def mujoco_missing() -> str | None:
     """Why the built harness cannot run a world's MuJoCo model (--mjcf), or None when it can."""
+    if not is_checkout():
+        if harness_build.plan(PACKAGED_HARNESS).mujoco:
+            return None
+        return "uk_sim built without MuJoCo (pip install mujoco==4.1.0)"
     flags = SIM_DIR / "build" / "mujoco.flags"
     if "-DUK_HAVE_MUJOCO" not in (flags.read_text() if flags.is_file() else ""):
         return "uk_sim built without MuJoCo (pip install mujoco==4.1.0 into .venv, then make)"
     return None
 
 
-def build() -> None:
-    """Build the harness, the plant driver and the test firmware (make -C firmware/sim).
+def harness() -> Path:
+    """The uk_sim binary this uktool runs: the checkout's make build, or the cached one."""
+    return HARNESS if is_checkout() else harness_build.plan(PACKAGED_HARNESS).binary
 
-    A lock file serialises concurrent builds (parallel test workers)."""
+
+def build() -> None:
+    """Build the harness: in a checkout the harness, the plant driver and the test firmware
+    (make -C firmware/sim; a lock file serialises parallel test workers), else uk_sim alone
+    into the user's cache (once)."""
+    if not is_checkout():
+        harness_build.ensure_built(PACKAGED_HARNESS)
+        return
     (SIM_DIR / "build").mkdir(exist_ok=True)
     with open(SIM_DIR / "build" / ".lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
@@ -124,7 +141,7 @@ class AvrRobot:
 
     def command(self) -> list[str]:
         """The uk_sim command line for these settings (writes the world's MJCF, if any)."""
-        args = [str(HARNESS), str(self.elf), *self._plant_args()]
+        args = [str(harness()), str(self.elf), *self._plant_args()]
         args += ["--pty"] if self.pty else ["--port", str(self.tcp_port)]
         args += ["--stats", str(self.stats_path), "--driver", self.driver]
         if self.eeprom_path is not None:
@@ -296,9 +313,10 @@ def unavailable() -> str | None:
 
 
 def default_firmware() -> Path | None:
-    """The real firmware's Uno ELF when it has been built (make -C firmware uno), else None."""
+    """The Uno ELF: $UKTOOL_AVR_ELF, else the package's image, else the checkout's build (make -C
+    firmware uno); None when there is none."""
     env = os.environ.get("UKTOOL_AVR_ELF")
     if env:
         return Path(env)
-    found = sorted((FIRMWARE_DIR / "build" / "uno").glob("*.elf"))
-    return found[0] if found else None
+    elf = images().path("uno", "elf")
+    return elf if elf.is_file() else None
