@@ -5,6 +5,7 @@ The files are examples/ of the repository; a wheel carries a copy (uktool.source
 
 from __future__ import annotations
 
+import re
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,18 +20,20 @@ class Example:
 
     name: str  # its path under the examples directory, without .yaml ("worlds/gains-20")
     kind: str  # "mission" or "world"
-    description: str  # the first line of its leading comment
+    description: str  # the first sentence of its leading comment
     path: Path
 
 
-# The first comment line of a YAML file's text, without the '#'.
+# The first sentence of a YAML file's leading comment, on one line.
 def _description(text: str) -> str:
+    words = []
     for line in text.splitlines():
-        if line.startswith("#"):
-            return line.lstrip("#").strip()
-        if line.strip():
+        if not line.startswith("#"):
             break
-    return ""
+        words.append(line.lstrip("#").strip())
+    comment = " ".join(words)
+    end = re.search(r"\.(\s|$)", comment)
+    return comment[: end.start() + 1] if end else comment
 
 
 # A world file names its physics (or the mission it wraps); anything else is a mission.

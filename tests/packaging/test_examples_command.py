@@ -22,7 +22,7 @@ def run(capsys, *args: str) -> tuple[int, str, str]:
     return code, out.out, out.err
 
 
-def test_examples_lists_every_file_with_its_kind_and_first_comment_line(capsys):
+def test_examples_lists_every_file_with_its_kind_and_first_sentence(capsys):
     code, out, err = run(capsys, "examples")
     assert code == 0, err
     rows = {line.split()[0]: line.split(None, 2)[1:] for line in out.splitlines()}
