@@ -114,7 +114,7 @@ MASKS: tuple[tuple[re.Pattern[str], str, str], ...] = (
     (
         re.compile(r"\(build [0-9a-f]{8}\)"),
         "(build <id>)",
-        "status: the firmware build id, the git commit it was built from",
+        "status: the firmware build id, a hash of the firmware sources",
     ),
 )
 
