@@ -331,7 +331,7 @@ def test_driver_choices_are_the_protocols():
     from uktool.commands.flash import DRIVERS
     from uktool.wire.generated import PARAM_VALUES
 
-    assert DRIVERS == tuple(PARAM_VALUES["driver"])
+    assert tuple(PARAM_VALUES["driver"]) == DRIVERS
 
 
 @pytest.mark.parametrize("driver", ["tb6612fng", "pwm_dir"])
