@@ -75,6 +75,10 @@ def _step(cmd: list[str], cwd: Path, env: dict[str, str]) -> None:
 def installed(tmp_path_factory) -> Installed:
     if shutil.which("avr-gcc") is None:
         pytest.skip("avr-gcc not installed (Debian: apt-get install gcc-avr avr-libc)")
+    from importlib.metadata import version
+
+    if int(version("setuptools").split(".")[0]) < 77:  # license = "MIT" (PEP 639)
+        pytest.fail("the wheel build needs setuptools>=77 (the dev extra): pip install -e '.[dev]'")
     tmp = tmp_path_factory.mktemp("wheel")
     env = _clean_env(tmp)
     py = sys.executable
