@@ -12,6 +12,7 @@ another directory and compares them byte for byte with the wheel's.
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import json
 import os
@@ -71,15 +72,37 @@ def _step(cmd: list[str], cwd: Path, env: dict[str, str]) -> None:
     assert proc.returncode == 0, f"{cmd}: {proc.stdout}\n{proc.stderr}"
 
 
+# A directory every xdist worker of this session shares (the session's own with one process).
+def _session_dir(tmp_path_factory) -> Path:
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        shared = tmp_path_factory.getbasetemp().parent / "uktool-wheel"
+        shared.mkdir(exist_ok=True)
+        return shared
+    return tmp_path_factory.mktemp("uktool-wheel")
+
+
 @pytest.fixture(scope="module")
 def installed(tmp_path_factory) -> Installed:
-    if shutil.which("avr-gcc") is None:
-        pytest.skip("avr-gcc not installed (Debian: apt-get install gcc-avr avr-libc)")
+    """The wheel built and installed once per session: sdists built at once in one source
+    directory would share its release tree, so workers take turns under a lock."""
     from importlib.metadata import version
 
+    if shutil.which("avr-gcc") is None:
+        pytest.skip("avr-gcc not installed (Debian: apt-get install gcc-avr avr-libc)")
     if int(version("setuptools").split(".")[0]) < 77:  # license = "MIT" (PEP 639)
         pytest.fail("the wheel build needs setuptools>=77 (the dev extra): pip install -e '.[dev]'")
-    tmp = tmp_path_factory.mktemp("wheel")
+    tmp = _session_dir(tmp_path_factory)
+    with open(tmp / ".lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not (tmp / "installed").is_file():
+            _build_and_install(tmp)
+            (tmp / "installed").touch()
+    site = tmp / "venv" / "lib" / f"python{sys.version_info.major}.{sys.version_info.minor}"
+    return Installed(tmp / "venv", site / "site-packages" / "uktool", tmp / "work", _clean_env(tmp))
+
+
+# sdist from the checkout, unpacked elsewhere; its wheel; a fresh venv with the wheel installed.
+def _build_and_install(tmp: Path) -> None:
     env = _clean_env(tmp)
     py = sys.executable
     sdist_code = f"import setuptools.build_meta as b; b.build_sdist({str(tmp)!r})"
@@ -99,7 +122,6 @@ def installed(tmp_path_factory) -> Installed:
     install = [*pip, "--python", str(venv / "bin" / "python"), "install", "-q"]
     _step([*install, "--no-deps", "--no-index", str(wheel)], tmp, env)
     (tmp / "work").mkdir()
-    return Installed(venv, site / "site-packages" / "uktool", tmp / "work", env)
 
 
 # The packaged images' manifest.
