@@ -107,8 +107,11 @@ def test_driver_by_name_and_status_shows_its_pins(robot_factory):
         assert "tb6612fng" in out and "one of l298n (0), tb6612fng (1), pwm_dir (2)" in out
         rc, out, err = uktool("status", "--port", robot.url)
         assert rc == 0, err
-        assert "driver tb6612fng: left  PWMA D9, AIN1 D8, AIN2 D7; right PWMB D10" in out
-        assert "STBY D6, high while the motors are enabled" in out
+        assert (
+            "  driver tb6612fng, pins (docs/wiring.md):\n    left  PWMA D9, AIN1 D8, AIN2 D7\n"
+            in out
+        )
+        assert "\n    STBY D6, high while the motors are enabled\n" in out
         uktool("config", "set", "driver", "2", "--port", robot.url)
         rc, out, _ = uktool("status", "--port", robot.url, "--json")
         doc = json.loads(out)
@@ -117,3 +120,26 @@ def test_driver_by_name_and_status_shows_its_pins(robot_factory):
         assert rc == 2
         assert "driver: expected one of l298n, tb6612fng, pwm_dir, got 'drv8833'" in err
         assert raw_params(robot.url)["driver"] == 2  # refused: unchanged
+
+
+def test_baud_takes_effect_after_a_reset_and_the_host_follows_with_baud(tmp_path):
+    from uktool.device import ports
+    from uktool.device.session import Device
+
+    url = f"emu://baud?realtime=0&state={tmp_path / 'baud.json'}"
+    with Device.open(url) as dev:
+        assert dev.param_set("baud", 9600) == 9600
+        line = dev.stream.device.to_host
+        assert line.char_us == pytest.approx(10e6 / 115200)  # not before the reset
+        dev.stream.reset_device()
+        assert line.char_us == pytest.approx(10e6 / 9600)  # 1.04 ms a byte from now on
+    try:
+        rc, out, err = uktool("status", "--port", url, "--baud", "9600")
+        assert rc == 0 and "state IDLE" in out, err
+        assert ports.line_baud() == 9600  # the port was opened at --baud
+        rc, _out, err = uktool("status", "--port", url, "--baud", "300")
+        assert rc == 2 and "'--baud': 300 is not in the range 9600<=x<=115200" in err
+    finally:
+        ports.choose_baud(None)
+    uktool("status", "--port", url)
+    assert ports.line_baud() == ports.BAUD  # no --baud: the default again

@@ -30,7 +30,7 @@ def corrupt(target: str, workdir: Path, name: str) -> None:
         return
     path = workdir / f"eeprom-{name}.bin"
     image = bytearray(path.read_bytes())
-    for slot in (0, 52):  # both parameter slots (firmware/src/core/store.h): CRC fails in each
+    for slot in (0, 56):  # both parameter slots (firmware/src/core/store.h): CRC fails in each
         if image[slot] == ord("U"):
             image[slot + 10] ^= 0x40
     path.write_bytes(bytes(image))

@@ -62,6 +62,10 @@ emu://t?realtime=0&state=none: EMULATOR firmware 0.1.0 (build 00000000), protoco
   control period 10000 µs, table capacity CAP, receive window 192 B
   state IDLE, faults none, table none, last run 0 ticks, uptime 0.0 s
   link: 0 bad CRC, 0 bad frames, 0 overflow bytes, 0 sequence gaps
+  driver l298n, pins (docs/wiring.md):
+    left  ENA D9, IN1 D8, IN2 D7
+    right ENB D10, IN3 D11, IN4 D12
+    D6 high while the motors are enabled (unconnected on an L298N)
 ```
 
 <!-- transcript: echo -->

@@ -57,4 +57,6 @@ def command(port: str | None, as_json: bool) -> None:
         f"  link: {st.rx_bad_crc} bad CRC, {st.rx_bad_frame} bad frames, "
         f"{st.rx_overflow} overflow bytes, {st.seq_gaps} sequence gaps"
     )
-    click.echo(f"  driver {DRIVER_NAMES.get(driver, driver)}: " + "; ".join(pins))
+    click.echo(f"  driver {DRIVER_NAMES.get(driver, driver)}, pins (docs/wiring.md):")
+    for line in pins:
+        click.echo(f"    {line}")

@@ -13,7 +13,21 @@ from typing import Any
 from uktool.errors import DeviceError
 from uktool.wire import generated as g
 
-BAUD = g.PROTOCOL["baud"]
+BAUD = g.PROTOCOL["baud"]  # the firmware's default rate (parameter `baud`)
+_chosen_baud: int | None = None  # --baud / $UKTOOL_BAUD of the command being run
+
+
+# The line rate commands open ports at: the one chosen with --baud, else the default.
+def line_baud() -> int:
+    return _chosen_baud or BAUD
+
+
+# Choose the line rate for this command (None: the default); set by the --baud option.
+def choose_baud(baud: int | None) -> None:
+    global _chosen_baud
+    _chosen_baud = baud
+
+
 # The package holding pyserial's `protocol_<scheme>` modules for emu:// and faulty://.
 URL_HANDLER_PACKAGE = "uktool.sim"
 

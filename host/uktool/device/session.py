@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from uktool.device.capacity import Capacity
-from uktool.device.ports import BAUD, open_stream, resolve_port
+from uktool.device.ports import line_baud, open_stream, resolve_port
 from uktool.errors import DeviceError
 from uktool.trajectory.standstill import standstill_like
 from uktool.wire import generated as g
@@ -80,12 +80,13 @@ class Device:
         self._reconnect = False  # a restart was reported: HELLO before the next request
 
     # Open `port` (or find the board), wait out a DTR reset, handshake and check the schema.
+    # `baud`: the line rate (default: --baud of the command, else 115200).
     @classmethod
     def open(
-        cls, port: str | None = None, *, baud: int = BAUD, boot_wait_s: float | None = None
+        cls, port: str | None = None, *, baud: int | None = None, boot_wait_s: float | None = None
     ) -> Device:
         port = resolve_port(port)
-        stream = open_stream(port, baud)
+        stream = open_stream(port, line_baud() if baud is None else baud)
         dev = cls(stream, port)
         try:
             wait = BOOT_WAIT_S if boot_wait_s is None and resets_on_open(port) else boot_wait_s
@@ -105,7 +106,8 @@ class Device:
         except LinkError as exc:
             raise DeviceError(
                 f"no answer to HELLO on {self.port} ({exc}); is the firmware "
-                f"flashed and the baud rate {BAUD}?"
+                f"flashed and the baud rate {getattr(self.stream, 'baudrate', line_baud())} "
+                "(the device's `baud` parameter; --baud)?"
             ) from None
         check_compatible(info, where=self.port)
         self.info = info
