@@ -8,7 +8,7 @@ from pathlib import Path
 
 import click
 
-from uktool.commands._device_opts import port_option
+from uktool.commands._device_opts import device_options
 
 
 class _CheckUi:
@@ -54,7 +54,7 @@ class _CheckUi:
 
 
 @click.command("check")
-@port_option
+@device_options
 @click.option(
     "--saw",
     "saw_texts",
@@ -77,6 +77,7 @@ class _CheckUi:
 @click.option("--json", "as_json", is_flag=True, help="Print the result as one JSON object.")
 def command(
     port: str | None,
+    baud: int,
     saw_texts: tuple[str, ...],
     fix: bool,
     assume_yes: bool,
@@ -97,7 +98,7 @@ def command(
     if saw and fix and len(saw) < 2:
         raise UsageError("--fix with --saw needs a second --saw: what you see after the fix")
     ui = _CheckUi(saw, fix, assume_yes, as_json)
-    with Device.open(port) as dev:
+    with Device.open(port, baud=baud) as dev:
         ui.say("wheels OFF THE GROUND: each motor turns briefly, one at a time, both ways")
         if not saw and not assume_yes:
             click.prompt("  press Enter when they are", default="", show_default=False, err=True)

@@ -13,7 +13,9 @@ from typing import Any
 from uktool.errors import DeviceError
 from uktool.wire import generated as g
 
-BAUD = g.PROTOCOL["baud"]
+BAUD = g.PROTOCOL["baud"]  # the firmware's default rate (parameter `baud`)
+
+
 # The package holding pyserial's `protocol_<scheme>` modules for emu:// and faulty://.
 URL_HANDLER_PACKAGE = "uktool.sim"
 

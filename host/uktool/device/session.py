@@ -81,11 +81,13 @@ class Device:
         self._reconnect = False  # a restart was reported: HELLO before the next request
 
     # Open `port` (or find the board), wait out a DTR reset, handshake and check the schema.
+    # `baud`: the line rate (None: the firmware's default, 115200).
     @classmethod
     def open(
-        cls, port: str | None = None, *, baud: int = BAUD, boot_wait_s: float | None = None
+        cls, port: str | None = None, *, baud: int | None = None, boot_wait_s: float | None = None
     ) -> Device:
         port = resolve_port(port)
+        baud = BAUD if baud is None else baud
         stream = open_stream(port, baud)
         dev = cls(stream, port)
         dev.baud = baud
