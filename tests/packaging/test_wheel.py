@@ -6,7 +6,7 @@ the wheel's uktool only: its dependencies come from the test venv's site-package
 line (a .pth entry, whose own .pth files, among them the editable install's, are not read), and
 PYTHONPATH is cleared, so the repository's host/ is nowhere on sys.path. From a directory outside
 the repository it runs demo, examples, flash --dry-run, emulate --target avr with status against
-it, and check when that command exists. A second test rebuilds the images from the checkout in
+it, and check on the Python emulator. A second test rebuilds the images from the checkout in
 another directory and compares them byte for byte with the wheel's.
 """
 
@@ -159,10 +159,17 @@ def test_wheel_installs_and_works_outside_the_repository(installed):
 
     _check_flash_dry_run(inst)
     _check_emulate_avr(inst, manifest["build_id"])
-    commands = inst.uktool("--help").stdout
-    if re.search(r"^\s+check\s", commands, re.MULTILINE):  # `uktool check` may not exist yet
-        checked = inst.uktool("check", "--port", "emu://", timeout_s=180)
-        assert checked.returncode == 0, checked.stdout + checked.stderr
+    # The wiring check on the emulator, answered as a person watching a well-wired robot would.
+    checked = inst.uktool(
+        "check",
+        "--port",
+        "emu://pkg?realtime=0&state=none",
+        "--saw",
+        "left=left-forward,right=right-forward",
+        timeout_s=180,
+    )
+    assert checked.returncode == 0, checked.stdout + checked.stderr
+    assert "wiring OK" in checked.stdout, checked.stdout
 
 
 # flash --dry-run names the packaged HEX (with avrdude), or says avrdude is missing and fails.
