@@ -299,7 +299,7 @@ messages:
       - {name: fault_bits, type: u16, flags: fault, doc: "latched fault bits"}
       - {name: table_len, type: u16, unit: bytes, doc: "length of the stored table, 0 if none"}
       - {name: table_crc32, type: u32, doc: "CRC-32 of the stored table, 0 if none"}
-      - {name: run_tick, type: u32, unit: ticks, doc: "ticks since the last RUN (kept after it ends)"}
+      - {name: run_tick, type: u32, unit: ticks, doc: "ticks since the last RUN or the DRIVE that began DRIVING (kept after it ends)"}
       - {name: uptime_ms, type: u32, unit: ms, doc: "time since reset"}
       - {name: rx_bad_crc, type: u16, doc: "frames dropped for a wrong CRC (saturating)"}
       - {name: rx_bad_frame, type: u16, doc: "frames dropped for bad COBS, too short or too long (saturating)"}

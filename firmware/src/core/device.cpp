@@ -27,7 +27,7 @@ void Device::boot(const Identity& id) {
     load_params();
     // The serial port starts at the stored rate (the default 115200 after corrupt parameters).
     hal::serial_begin(static_cast<uint32_t>(params_.get(proto::param::BAUD)));
-    apply_driver();
+    apply_wiring();
     for (uint8_t w = 0; w < 2; ++w) start_wheel(w, 0);  // with the parameters just loaded
     if (!store_.boot()) faults_ |= proto::fault_bit::TABLE_CORRUPT;
     const uint8_t cause = hal::reset_cause();

@@ -174,7 +174,7 @@ private:
     uint8_t run_refusal(TableHeader& h, uint32_t crc);
     void run_start(const ByteSource& src, const TableHeader& h, uint32_t crc);
     void motion_start(uint8_t state);
-    void apply_driver();
+    void apply_wiring();
     void service_pending();
     void poll_begin();
     void poll_data();
@@ -190,11 +190,11 @@ private:
     void begin_stop();
     bool stop_ramp_step();
     bool drive_references();
+    bool drive_step();
     void open_loop_step();
     void open_loop_setpoints();
     bool drive_hold_expired();
     bool open_loop() const;
-    uint8_t read_counts(int32_t counts[2]);
     void write_motors();
     uint16_t stall_faults();
     uint16_t following_error_faults();

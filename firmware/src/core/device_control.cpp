@@ -98,24 +98,18 @@ bool Device::open_loop() const {
     return state_ == v(State::DRIVING) && run_.drive.mode == v(proto::DriveMode::PWM);
 }
 
-// The encoder counts of this tick by wheel (polarity bit 5: the left wheel's from the right
-// inputs and vice versa); returns the decoder's overrun bits.
-uint8_t Device::read_counts(int32_t counts[2]) {
-    const uint8_t overrun = hal::tick_counts(counts);
-    if (params_.get(proto::param::POLARITY) & POLARITY_SWAP_ENCODERS) {
-        const int32_t left = counts[1];
-        counts[1] = counts[0];
-        counts[0] = left;
-    }
-    return overrun;
-}
-
 // Each wheel's duty to its driver channel (polarity bit 4: the left wheel's to the right one).
+// Constant channels in each call, which the AVR's motor_write is specialised for.
 UK_ALWAYS_INLINE void Device::write_motors() {
-    const uint8_t left =
-        (params_.get(proto::param::POLARITY) & POLARITY_SWAP_MOTORS) ? hal::RIGHT : hal::LEFT;
-    hal::motor_write(left, run_.wheel[0].duty);
-    hal::motor_write(static_cast<uint8_t>(left ^ 1u), run_.wheel[1].duty);
+    const int16_t left = run_.wheel[0].duty;
+    const int16_t right = run_.wheel[1].duty;
+    if (static_cast<uint8_t>(params_.get(proto::param::POLARITY)) & POLARITY_SWAP_MOTORS) {
+        hal::motor_write(hal::RIGHT, left);
+        hal::motor_write(hal::LEFT, right);
+    } else {
+        hal::motor_write(hal::LEFT, left);
+        hal::motor_write(hal::RIGHT, right);
+    }
 }
 
 // One control tick: the uptime, and in a run the run's step; the scope pin frames it. The serial
@@ -135,7 +129,7 @@ void Device::control_tick(uint8_t missed) {
 // A missed tick is an overrun.
 UK_ALWAYS_INLINE void Device::run_step(uint8_t missed) {
     int32_t counts[2];
-    const uint8_t overrun = read_counts(counts);
+    const uint8_t overrun = hal::tick_counts(counts);  // by wheel (polarity bit 5: apply_wiring)
     if (missed) return raise_fault(fault_bit::TICK_OVERRUN);
     const bool running = state_ == v(State::RUNNING);
     const bool driving = state_ == v(State::DRIVING);
@@ -145,17 +139,16 @@ UK_ALWAYS_INLINE void Device::run_step(uint8_t missed) {
     WheelExecutor* ex = running && exec_.begin_tick() ? exec_.wheels() : nullptr;
     const bool ramp_done = ex ? false : driving ? drive_references() : stop_ramp_step();
     tick_wheels(run_.wheel, ex, counts);
-    if (open_loop()) open_loop_step();
+    const bool expired = driving && drive_step();
     uint16_t fault_bits = stall_faults();
     if (overrun) fault_bits |= fault_bit::ENCODER_OVERRUN;
     // The ramp ends within STOP_RAMP_TICKS by construction; should it not, the deadline does.
-    if (state_ == v(State::STOPPING) && ++run_.stop_ticks > proto::STOP_DEADLINE_TICKS)
+    if (!running && !driving && ++run_.stop_ticks > proto::STOP_DEADLINE_TICKS)
         fault_bits |= fault_bit::STOP_TIMEOUT;
     fault_bits |= following_error_faults();
     fault_bits |= link_timeout_faults();
     const bool table_done_now = running && exec_.finished();
     if (table_done_now) run_.table_end = true;
-    const bool expired = driving && drive_hold_expired();
     // The last tick of a run (or of a drive) always reports.
     schedule_telemetry(ramp_done || fault_bits != 0 || expired);
     conclude_tick(fault_bits, ramp_done, table_done_now, expired);
@@ -192,6 +185,13 @@ void Device::open_loop_setpoints() {
         }
         d.duty[w] = duty_of(static_cast<int16_t>(d.target[w]), s.invert);
     }
+}
+
+// DRIVING after the controllers ran: the open-loop commands (PWM mode), then the hold timer;
+// true once the last DRIVE's hold has expired. Out of line: a table's ticks do not pay for it.
+UK_NOINLINE bool Device::drive_step() {
+    if (run_.drive.mode == v(proto::DriveMode::PWM)) open_loop_step();
+    return drive_hold_expired();
 }
 
 // PWM-mode DRIVING after the controllers ran (they only measured): each wheel's command is its

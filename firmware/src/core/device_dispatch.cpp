@@ -99,15 +99,16 @@ void Device::on_param_set(const uint8_t* payload) {
     const int32_t value = proto::get_i32(payload + msg::param_set::OFF_VALUE);
     if (!Params::in_range(static_cast<uint8_t>(idx), value)) return finish(v(Error::OUT_OF_RANGE));
     params_.set(static_cast<uint8_t>(idx), value);
-    apply_driver();
+    apply_wiring();
     store_.reset_write_errors();
     wait_for(P_PARAM, payload, 0);
 }
 
-// The `driver` parameter to the HAL (at boot and whenever parameters change: the motors are off
-// in every state that allows that).
-void Device::apply_driver() {
+// The `driver` parameter and the encoder swap (polarity bit 5) to the HAL, at boot and whenever
+// parameters change (the motors are off in every state that allows that).
+void Device::apply_wiring() {
     hal::motor_driver(static_cast<uint8_t>(params_.get(proto::param::DRIVER)));
+    hal::encoder_swap((params_.get(proto::param::POLARITY) & POLARITY_SWAP_ENCODERS) != 0);
 }
 
 // UPLOAD_COMMIT: the staged table's checks, then the slot record (written while polled).
@@ -161,7 +162,7 @@ void Device::run_start(const ByteSource& src, const TableHeader& h, uint32_t crc
 // and link timer from 0, motors enabled, `state`.
 void Device::motion_start(uint8_t state) {
     int32_t counts[2];
-    read_counts(counts);  // also forgets encoder overruns from before the run
+    hal::tick_counts(counts);  // also forgets encoder overruns from before the run
     for (uint8_t w = 0; w < 2; ++w) start_wheel(w, counts[w]);
     run_.tick = 0;
     link_.since_frame_ms = 0;
@@ -246,7 +247,7 @@ void Device::on_param_get(const uint8_t* payload) {
 // PARAM_DEFAULTS: every parameter to its default, then saved.
 void Device::on_param_defaults() {
     params_.set_defaults();
-    apply_driver();
+    apply_wiring();
     store_.reset_write_errors();
     wait_for(P_PARAM, nullptr, 0);
 }

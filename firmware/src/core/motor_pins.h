@@ -9,27 +9,20 @@
 
 namespace uk {
 
-// One wheel's driver pins: the two direction pins (IN1/IN2, AIN1/AIN2; pwm_dir: DIR and the
-// spare pin held low) and the PWM compare value in timer counts (0: output off).
-struct MotorPins {
-    bool in1;
-    bool in2;
-    uint16_t pwm;
-};
+// Whether a driver uses the IN2 pin (pwm_dir does not: it holds it low). The HALs take it once,
+// when the driver is selected, not at every motor write.
+inline bool driver_uses_in2(uint8_t driver) { return driver != proto::driver_value::PWM_DIR; }
 
-// The pins for a signed duty in timer counts (clamped to `top`). l298n and tb6612fng: IN1 high
-// forward, IN2 high backward, both low at 0 (coast); pwm_dir: DIR (the IN1 pin) high forward,
-// low backward, the IN2 pin always low. STBY is not a wheel's: driver_enable() holds it high
-// while the motors are enabled, for every driver.
-inline MotorPins motor_pins(uint8_t driver, int16_t duty, uint16_t top) {
-    MotorPins p;
-    const bool forward = duty > 0;
-    const bool backward = duty < 0;
-    const uint16_t mag = static_cast<uint16_t>(backward ? -duty : duty);
-    p.pwm = mag > top ? top : mag;
-    p.in1 = forward;
-    p.in2 = backward && driver != proto::driver_value::PWM_DIR;
-    return p;
+// The pins for a signed duty in timer counts. l298n and tb6612fng (`uses_in2`): IN1 high forward,
+// IN2 high backward, both low at 0 (coast); pwm_dir: DIR (the IN1 pin) high forward, low
+// backward, the IN2 pin always low. PWM: |duty| clamped to `top` (0: output off). STBY is not a
+// wheel's: driver_enable() holds it high while the motors are enabled, for every driver. Three
+// small functions rather than a struct: the AVR's motor_write runs in the control tick.
+inline bool in1_level(int16_t duty) { return duty > 0; }
+inline bool in2_level(bool uses_in2, int16_t duty) { return (duty < 0) & uses_in2; }
+inline uint16_t pwm_level(int16_t duty, uint16_t top) {
+    const uint16_t mag = static_cast<uint16_t>(duty < 0 ? -duty : duty);
+    return mag > top ? top : mag;
 }
 
 }  // namespace uk

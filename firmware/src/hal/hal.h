@@ -39,6 +39,10 @@ void motor_write(uint8_t wheel, int16_t duty);
 // TB6612FNG's standby; unconnected on the others); disabling zeroes both outputs.
 void driver_enable(bool on);
 
+// Swap the encoder inputs between the wheels (parameter `polarity` bit 5): tick_counts() then
+// gives the left wheel the right inputs' count and vice versa (its overrun bits stay by input).
+void encoder_swap(bool swap);
+
 // Select what the direction pins carry (parameter `driver`, proto::driver_value; core/
 // motor_pins.h); the motors are disabled first.
 void motor_driver(uint8_t driver);

@@ -59,6 +59,7 @@ uint8_t tick_counts(int32_t out[2]) {
 void motor_write(uint8_t, int16_t) {}
 void driver_enable(bool) {}
 void motor_driver(uint8_t) {}
+void encoder_swap(bool) {}
 void serial_begin(uint32_t) {}
 int16_t serial_read() {
     if (rx_pos >= rx_len) return -1;

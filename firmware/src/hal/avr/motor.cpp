@@ -13,7 +13,7 @@ volatile int8_t commanded_sign[2];
 
 namespace {
 
-uint8_t driver_kind;  // parameter `driver` (proto::driver_value)
+bool uses_in2 = true;  // the `driver` parameter's driver_uses_in2()
 
 // Configure all motor pins as outputs, driven low: both wheels coast, the driver is in standby.
 void motors_off_pins() {
@@ -54,18 +54,22 @@ void motors_init() {
 // See hal.h.
 void motor_driver(uint8_t driver) {
     driver_enable(false);
-    driver_kind = driver;
+    uses_in2 = driver_uses_in2(driver);
 }
 
 // See hal.h.
 void motor_write(uint8_t wheel, int16_t duty) {
-    const MotorPins pins = motor_pins(driver_kind, duty, PWM_TOP);
-    const uint16_t magnitude = pins.pwm;
-    const int8_t sign = static_cast<int8_t>(duty > 0 ? 1 : (duty < 0 ? -1 : 0));
+    const bool in1 = in1_level(duty);
+    // pwm_dir: the IN2 pin is not written at all (motor_driver left it low): a test here costs
+    // less in the control tick than computing its level.
+    const bool in2 = in2_level(true, duty);
+    const uint16_t magnitude = pwm_level(duty, PWM_TOP);
+#if UK_ENCODER_CHANNELS == 1  // only the single-channel decoder needs the sign (encoder.cpp)
+    commanded_sign[wheel & 1u] = static_cast<int8_t>(in1 ? 1 : (duty < 0 ? -1 : 0));
+#endif
     if (wheel == LEFT) {
-        commanded_sign[0] = sign;
-        put_bit(UK_LEFT_IN1_PORT, UK_LEFT_IN1_BIT, pins.in1);
-        put_bit(UK_LEFT_IN2_PORT, UK_LEFT_IN2_BIT, pins.in2);
+        put_bit(UK_LEFT_IN1_PORT, UK_LEFT_IN1_BIT, in1);
+        if (uses_in2) put_bit(UK_LEFT_IN2_PORT, UK_LEFT_IN2_BIT, in2);
         if (magnitude == 0) {
             TCCR1A &= static_cast<uint8_t>(~(1u << COM1A1));
             put_bit(UK_PWM_PORT, UK_PWM_LEFT_BIT, false);
@@ -74,9 +78,8 @@ void motor_write(uint8_t wheel, int16_t duty) {
             TCCR1A |= static_cast<uint8_t>(1u << COM1A1);
         }
     } else {
-        commanded_sign[1] = sign;
-        put_bit(UK_RIGHT_IN1_PORT, UK_RIGHT_IN1_BIT, pins.in1);
-        put_bit(UK_RIGHT_IN2_PORT, UK_RIGHT_IN2_BIT, pins.in2);
+        put_bit(UK_RIGHT_IN1_PORT, UK_RIGHT_IN1_BIT, in1);
+        if (uses_in2) put_bit(UK_RIGHT_IN2_PORT, UK_RIGHT_IN2_BIT, in2);
         if (magnitude == 0) {
             TCCR1A &= static_cast<uint8_t>(~(1u << COM1B1));
             put_bit(UK_PWM_PORT, UK_PWM_RIGHT_BIT, false);
@@ -88,11 +91,18 @@ void motor_write(uint8_t wheel, int16_t duty) {
 }
 
 // See hal.h. STBY follows `on` for every driver: a TB6612FNG needs it high to drive at all, on
-// an L298N or a PWM+DIR board the pin is unconnected.
+// an L298N or a PWM+DIR board the pin is unconnected. Off writes the pins motor_write(w, 0) would,
+// directly: the end of a run does it inside the control tick.
 void driver_enable(bool on) {
     if (!on) {
-        motor_write(LEFT, 0);
-        motor_write(RIGHT, 0);
+        TCCR1A &= static_cast<uint8_t>(~((1u << COM1A1) | (1u << COM1B1)));
+        put_bit(UK_PWM_PORT, UK_PWM_LEFT_BIT, false);
+        put_bit(UK_PWM_PORT, UK_PWM_RIGHT_BIT, false);
+        put_bit(UK_LEFT_IN1_PORT, UK_LEFT_IN1_BIT, false);
+        put_bit(UK_LEFT_IN2_PORT, UK_LEFT_IN2_BIT, false);
+        put_bit(UK_RIGHT_IN1_PORT, UK_RIGHT_IN1_BIT, false);
+        put_bit(UK_RIGHT_IN2_PORT, UK_RIGHT_IN2_BIT, false);
+        commanded_sign[0] = commanded_sign[1] = 0;
     }
     put_bit(UK_STBY_PORT, UK_STBY_BIT, on);
 }

@@ -14,9 +14,14 @@ namespace {
 volatile int32_t enc_counts[2];  // brought up to date by each Timer2 interrupt
 volatile uint8_t tick_phase;
 volatile uint8_t ticks_pending;
-volatile int32_t latched_counts[2];
+volatile int32_t latched_counts[2];  // by input: [0] the left encoder's pins
+bool enc_swap;                       // 1: the left wheel's counts are the right inputs'
 
 }  // namespace
+
+// See hal.h. Applied where tick_counts() reads, not in the interrupts (which the encoder decoder
+// must not wait for).
+void encoder_swap(bool swap) { enc_swap = swap; }
 
 // Timer2: CTC at TICK_ISR_HZ (prescaler 128, 16 MHz / 128 / 250 = 500 Hz).
 void tick_timer_init() {
@@ -53,8 +58,13 @@ bool tick_near() {
 uint8_t tick_counts(int32_t out_counts[2]) {
     uint8_t overrun;
     ATOMIC_BLOCK(ATOMIC_RESTORESTATE) {
-        out_counts[0] = latched_counts[0];
-        out_counts[1] = latched_counts[1];
+        if (enc_swap) {  // constant indices: cheaper than an index or a swap afterwards
+            out_counts[0] = latched_counts[1];
+            out_counts[1] = latched_counts[0];
+        } else {
+            out_counts[0] = latched_counts[0];
+            out_counts[1] = latched_counts[1];
+        }
         overrun = enc_overrun;
         enc_overrun = 0;
     }

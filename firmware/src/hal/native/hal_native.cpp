@@ -27,8 +27,9 @@ struct NativeState {
     int16_t motor[2] = {0, 0};
     bool driver = false;
     uint8_t driver_kind = 0;
-    MotorPins pins[2] = {{false, false, 0}, {false, false, 0}};
+    native::MotorPins pins[2] = {{false, false, 0}, {false, false, 0}};
     uint32_t baud = 0;  // 0: serial_begin() not called since the reset
+    uint8_t enc_swap = 0;
     uint32_t scope_edges = 0;
     bool scope = false;
     uint8_t eeprom[UK_EEPROM_BYTES];
@@ -64,8 +65,9 @@ void reset_volatile() {
     s.motor[0] = s.motor[1] = 0;
     s.driver = false;
     s.driver_kind = 0;
-    s.pins[0] = s.pins[1] = MotorPins{false, false, 0};
+    s.pins[0] = s.pins[1] = native::MotorPins{false, false, 0};
     s.baud = 0;
+    s.enc_swap = 0;
     s.scope_edges = 0;
     s.scope = false;
     s.busy_left = 0;
@@ -154,8 +156,8 @@ bool tick_near() { return st().ticks_pending != 0; }  // no timer: a waiting tic
 
 // See hal.h.
 uint8_t tick_counts(int32_t out[2]) {
-    out[0] = st().latched[0];
-    out[1] = st().latched[1];
+    out[0] = st().latched[st().enc_swap];
+    out[1] = st().latched[st().enc_swap ^ 1u];
     return 0;
 }
 
@@ -164,7 +166,9 @@ void motor_write(uint8_t wheel, int16_t duty) {
     if (duty > static_cast<int16_t>(PWM_TOP)) duty = static_cast<int16_t>(PWM_TOP);
     if (duty < -static_cast<int16_t>(PWM_TOP)) duty = static_cast<int16_t>(-PWM_TOP);
     st().motor[wheel & 1u] = duty;
-    st().pins[wheel & 1u] = motor_pins(st().driver_kind, duty, PWM_TOP);
+    const bool uses_in2 = driver_uses_in2(st().driver_kind);
+    st().pins[wheel & 1u] =
+        native::MotorPins{in1_level(duty), in2_level(uses_in2, duty), pwm_level(duty, PWM_TOP)};
 }
 
 // See hal.h.
@@ -184,6 +188,9 @@ void motor_driver(uint8_t driver) {
 
 // See hal.h.
 void serial_begin(uint32_t baud) { st().baud = baud; }
+
+// See hal.h.
+void encoder_swap(bool swap) { st().enc_swap = swap ? 1 : 0; }
 
 // See hal.h.
 int16_t serial_read() {

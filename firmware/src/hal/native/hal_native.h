@@ -8,10 +8,15 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include "../../core/motor_pins.h"
-
 namespace uk {
 namespace native {
+
+// One driver channel's pins as the native HAL records them (core/motor_pins.h computes them).
+struct MotorPins {
+    bool in1;
+    bool in2;
+    uint16_t pwm;
+};
 
 // Everything back to power-on defaults: EEPROM erased (0xFF), rings empty, counts 0.
 void reset_all();
