@@ -59,8 +59,8 @@ class CalibrationSession:
 
     def __enter__(self) -> CalibrationSession:
         st = self.dev.status()
-        if st.state in (g.State.RUNNING, g.State.STOPPING):
-            raise DeviceError(f"{self.dev.port}: the robot is running; stop it first")
+        if st.state in (g.State.RUNNING, g.State.STOPPING, g.State.DRIVING):
+            raise DeviceError(f"{self.dev.port}: the robot is moving; stop it first")
         if st.state == g.State.FAULT:
             self.dev.clear_fault()
         self.saved = self.dev.params()
@@ -74,7 +74,7 @@ class CalibrationSession:
     # Motors off, then every parameter back to its saved value (except the kept ones).
     def restore(self) -> None:
         st = self.dev.status()
-        if st.state in (g.State.RUNNING, g.State.STOPPING):
+        if st.state in (g.State.RUNNING, g.State.STOPPING, g.State.DRIVING):
             self.dev.stop(wait=True)
         if st.state == g.State.FAULT:
             self.dev.clear_fault()
