@@ -7,8 +7,11 @@ avr-libc and arduino-core-avr) and puts into the package, beside the Python modu
     uktool/examples/...            (a copy of examples/)
     uktool/sim/harness_src/*.c *.h (the sources of uk_sim, built on first use into the cache)
 
-An editable install (`pip install -e .`) adds none of them: it runs from the checkout, which has
-them in firmware/ and examples/ (uktool.source_tree finds either place).
+The sdist carries the same images, built when it is made, in firmware/prebuilt/ (beside the
+firmware sources): a wheel built from the sdist takes those and needs no AVR toolchain; a wheel
+built from a checkout builds them. An editable install (`pip install -e .`) adds none of them: it
+runs from the checkout, which has them in firmware/ and examples/ (uktool.source_tree finds either
+place).
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ from pathlib import Path
 
 from setuptools import setup
 from setuptools.command.build_py import build_py
+from setuptools.command.sdist import sdist
 
 ROOT = Path(__file__).resolve().parent
 # The images `make -C firmware all` builds, and the board names that flash each one: the old and
@@ -30,6 +34,7 @@ ROOT = Path(__file__).resolve().parent
 IMAGES = ("uno", "nano", "mega")
 BOARDS = {"uno": "uno", "nano": "nano", "nano-old": "nano", "mega": "mega"}
 APT = "apt-get install gcc-avr avr-libc arduino-core-avr make"
+PREBUILT = Path("firmware") / "prebuilt"  # in an sdist: the images, as package_images writes them
 
 
 # The SHA-256 and size of one file, for the manifest.
@@ -83,6 +88,15 @@ def package_harness(dest: Path) -> None:
         shutil.copyfile(sim / name, dest / name)
 
 
+# The package's firmware_images/: the sdist's prebuilt images when there are, else built now.
+def provide_images(build_dir: Path, dest: Path) -> None:
+    prebuilt = ROOT / PREBUILT
+    if (prebuilt / "manifest.json").is_file():
+        shutil.copytree(prebuilt, dest, dirs_exist_ok=True)
+    else:
+        package_images(build_dir, dest)
+
+
 class BuildWithFirmware(build_py):
     """build_py that also puts the firmware images, examples and harness sources in the package."""
 
@@ -93,9 +107,19 @@ class BuildWithFirmware(build_py):
             return
         package = Path(self.build_lib) / "uktool"
         temp = Path(self.get_finalized_command("build").build_temp).resolve() / "firmware"
-        package_images(temp, package / "firmware_images")
+        provide_images(temp, package / "firmware_images")
         shutil.copytree(ROOT / "examples", package / "examples", dirs_exist_ok=True)
         package_harness(package / "sim" / "harness_src")
 
 
-setup(cmdclass={"build_py": BuildWithFirmware})
+class SdistWithFirmware(sdist):
+    """sdist that also carries the firmware images (firmware/prebuilt/), built from its sources."""
+
+    # The release tree as MANIFEST.in lists it, plus the images built into it.
+    def make_release_tree(self, base_dir: str, files: list[str]) -> None:
+        super().make_release_tree(base_dir, files)
+        temp = Path(self.get_finalized_command("build").build_temp).resolve() / "sdist-firmware"
+        package_images(temp, Path(base_dir) / PREBUILT)
+
+
+setup(cmdclass={"build_py": BuildWithFirmware, "sdist": SdistWithFirmware})

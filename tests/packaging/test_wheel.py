@@ -112,6 +112,11 @@ def _build_and_install(tmp: Path) -> None:
         tar.extractall(tmp / "src", filter="data")
     (src,) = (tmp / "src").iterdir()
     assert not (src / ".git").exists() and not (src / "firmware" / "build").exists()
+    # the sdist carries the images too, built when it was made (its wheel copies them)
+    sdist_manifest = json.loads((src / "firmware" / "prebuilt" / "manifest.json").read_text())
+    assert sorted(sdist_manifest["images"]) == ["mega", "nano", "uno"]
+    for image in sdist_manifest["images"]:
+        assert (src / "firmware" / "prebuilt" / image / "firmware.hex").is_file()
     pip = [py, "-m", "pip"]
     _step([*pip, "wheel", "-q", "--no-deps", "--no-build-isolation", "-w", str(tmp), "."], src, env)
     (wheel,) = tmp.glob("uktool-*.whl")
