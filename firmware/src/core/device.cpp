@@ -68,8 +68,11 @@ void Device::loop_once() {
     flush_events();
 }
 
-// The control tick when one is due, then the TELEMETRY it asks for.
+// The control tick when one is due, then the TELEMETRY it asks for. One due within the guard
+// time is waited for (hal::await_tick), so that it starts a fixed time after its interrupt: the
+// loop's phase (set by when the host's last bytes arrived) does not move it.
 void Device::run_due_tick() {
+    hal::await_tick();
     uint8_t missed = 0;
     if (!hal::take_tick(&missed)) return;
     control_tick(missed);

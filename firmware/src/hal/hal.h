@@ -25,6 +25,11 @@ bool take_tick(uint8_t* missed);
 // while this holds, so the tick starts within a short step of its time.
 bool tick_near();
 
+// When the next control tick is due within TICK_GUARD_US, wait for its interrupt in idle sleep
+// (other interrupts wake the CPU, which sleeps again), so that take_tick() sees it a fixed number
+// of cycles after the interrupt whatever the main loop was doing; returns at once otherwise.
+void await_tick();
+
 // Encoder counts latched at the instant of the latest control tick (32-bit, wrapping); returns
 // the wheels whose decoder saw a step it cannot count since the previous call (bit w: wheel w's
 // two channels changed between two samples, so edges came faster than it samples), and clears

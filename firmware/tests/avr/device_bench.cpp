@@ -51,6 +51,7 @@ bool take_tick(uint8_t* missed) {
     return t;
 }
 bool tick_near() { return tick_flag; }
+void await_tick() {}
 uint8_t tick_counts(int32_t out[2]) {
     out[0] = counts[0];
     out[1] = counts[1];

@@ -3,6 +3,7 @@
 #if defined(__AVR__)
 
 #include <avr/interrupt.h>
+#include <avr/sleep.h>
 #include <util/atomic.h>
 
 #include "avr.h"
@@ -52,6 +53,23 @@ bool tick_near() {
     static_assert(GUARD_COUNTS < 250, "guard shorter than a Timer2 period");
     if (ticks_pending != 0) return true;
     return tick_phase == TICK_DIVIDER - 1 && TCNT2 >= 250 - GUARD_COUNTS;
+}
+
+// See hal.h. The check and the sleep are one step (cli; check; sei; sleep: the instruction after
+// sei runs before any interrupt), so the tick's interrupt cannot fall between them; it leaves at
+// the latest when the interrupt that flags the tick has moved the phase on.
+void await_tick() {
+    if (!tick_near()) return;
+    set_sleep_mode(SLEEP_MODE_IDLE);
+    for (;;) {
+        cli();
+        if (ticks_pending != 0 || tick_phase != TICK_DIVIDER - 1) break;
+        sleep_enable();
+        sei();
+        sleep_cpu();
+        sleep_disable();
+    }
+    sei();
 }
 
 // See hal.h.

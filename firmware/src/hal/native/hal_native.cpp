@@ -154,6 +154,9 @@ bool take_tick(uint8_t* missed) {
 // See hal.h.
 bool tick_near() { return st().ticks_pending != 0; }  // no timer: a waiting tick only
 
+// See hal.h. No timer: a tick is either waiting or not near.
+void await_tick() {}
+
 // See hal.h.
 uint8_t tick_counts(int32_t out[2]) {
     out[0] = st().latched[st().enc_swap];
