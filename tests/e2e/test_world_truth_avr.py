@@ -6,9 +6,11 @@ The requirement: the true path differs from the ideal plant's by at most 1.5 mm 
 and the lap (the heading passing 2 pi, interpolated) by at most 0.05 %. Two flights on the same
 world in which the firmware ticked in the same plant steps must write identical truth files (the
 host's timing can move a tick: a RUN handled just as the first tick falls due delays it, seen
-0.39 ms, and that run really is another one). The runs print `figure:` lines with what they
-measured. The figure-eight on simavr (and every figure of the requirement on both targets, in
-full) is bench/truth_accuracy.py's: a full figure-eight costs the suite a minute of simavr.
+0.39 ms, and that run really is another one; otherwise every tick starts on the same cycle of its
+period, the firmware waiting for it in idle sleep, hal::await_tick). The runs print `figure:`
+lines with what they measured. The figure-eight on simavr (and every figure of the requirement on
+both targets, in full) is bench/truth_accuracy.py's: a full figure-eight costs the suite a minute
+of simavr.
 
 Measured here (Debian 12, mujoco 4.1.0): circle 0.19 mm apart at equal ticks, lap +0.0004 %.
 Both engines load the model and rest state of uktool.world.physics.world_xml (tyres sized to roll
