@@ -131,8 +131,8 @@ static int source_wheel(int input)
 static int64_t input_counts(int input)
 {
     int w = source_wheel(input);
-    uint32_t inverted = w == UK_LEFT ? UK_WIRING_LEFT_ENCODER_INVERTED
-                                     : UK_WIRING_RIGHT_ENCODER_INVERTED;
+    uint32_t inverted =
+        w == UK_LEFT ? UK_WIRING_LEFT_ENCODER_INVERTED : UK_WIRING_RIGHT_ENCODER_INVERTED;
     int64_t c = plant_counts(w);
     return (g_params->wiring & inverted) ? -c : c;
 }
@@ -144,8 +144,8 @@ static void wheel_duties(const double out[2], double duty[2])
     uint32_t wiring = g_params->wiring;
     int swapped = (wiring & UK_WIRING_MOTORS_SWAPPED) != 0;
     for (int w = 0; w < 2; w++) {
-        uint32_t inverted = w == UK_LEFT ? UK_WIRING_LEFT_MOTOR_INVERTED
-                                         : UK_WIRING_RIGHT_MOTOR_INVERTED;
+        uint32_t inverted =
+            w == UK_LEFT ? UK_WIRING_LEFT_MOTOR_INVERTED : UK_WIRING_RIGHT_MOTOR_INVERTED;
         duty[w] = out[swapped ? 1 - w : w];
         if (wiring & inverted) duty[w] = -duty[w];
         if (wiring & UK_WIRING_NO_MOTOR_POWER) duty[w] = 0.0;

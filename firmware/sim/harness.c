@@ -58,25 +58,26 @@ static uk_mujoco *g_mj;     /* --mjcf: the MuJoCo plant */
 /* Print usage and exit 2. */
 static void usage(const char *why)
 {
-    fprintf(stderr,
-            "uk_sim: %s\n"
-            "usage: uk_sim FIRMWARE.elf [--port N | --pty] [--eeprom FILE] [--realtime]\n"
-            "  [--driver l298n|tb6612]\n"
-            "  [--truth FILE] [--truth-rate HZ] [--stats FILE] [--report-every SIM_S]\n"
-            "  [--stop-at-cycle N] [--duration SIM_S] [--stop-after-eeprom-writes K]\n"
-            "  [--reset-after-eeprom-writes K]   (SIGUSR1 also resets the MCU)\n"
-            "  [--profile FILE]   (cycles per instruction address while the tick pin PC0 is high)\n"
-            "  [--tick-log FILE]  (one line per control tick: rise cycle, span, own cycles)\n"
-            "  [--uart-log FILE]  (every UART byte with its cycle)\n"
-            "  [--eeprom-write-us US]   (EEPE stays set US microseconds per byte; default 0)\n"
-            "  [--mjcf FILE]  (the plant is this MuJoCo model: host/uktool/world/mjcf.py)\n"
-            "  [--world-truth FILE]  (true pose and wheel slip at every control tick of each run)\n"
-            "  plant: [--wheel-radius M] [--track-width M] [--counts-per-rev N] [--gain RADPS]\n"
-            "  [--tau S] [--deadband DUTY] [--friction RADPS] [--mismatch-left F]\n"
-            "  [--mismatch-right F] [--block-left-at S] [--block-right-at S]\n"
-            "  [--wiring FAULT,...]  (motors_swapped, encoders_swapped, left/right_motor_inverted,\n"
-            "  left/right_encoder_inverted, left/right_encoder_no_a/no_b, no_motor_power)\n",
-            why);
+    fprintf(
+        stderr,
+        "uk_sim: %s\n"
+        "usage: uk_sim FIRMWARE.elf [--port N | --pty] [--eeprom FILE] [--realtime]\n"
+        "  [--driver l298n|tb6612]\n"
+        "  [--truth FILE] [--truth-rate HZ] [--stats FILE] [--report-every SIM_S]\n"
+        "  [--stop-at-cycle N] [--duration SIM_S] [--stop-after-eeprom-writes K]\n"
+        "  [--reset-after-eeprom-writes K]   (SIGUSR1 also resets the MCU)\n"
+        "  [--profile FILE]   (cycles per instruction address while the tick pin PC0 is high)\n"
+        "  [--tick-log FILE]  (one line per control tick: rise cycle, span, own cycles)\n"
+        "  [--uart-log FILE]  (every UART byte with its cycle)\n"
+        "  [--eeprom-write-us US]   (EEPE stays set US microseconds per byte; default 0)\n"
+        "  [--mjcf FILE]  (the plant is this MuJoCo model: host/uktool/world/mjcf.py)\n"
+        "  [--world-truth FILE]  (true pose and wheel slip at every control tick of each run)\n"
+        "  plant: [--wheel-radius M] [--track-width M] [--counts-per-rev N] [--gain RADPS]\n"
+        "  [--tau S] [--deadband DUTY] [--friction RADPS] [--mismatch-left F]\n"
+        "  [--mismatch-right F] [--block-left-at S] [--block-right-at S]\n"
+        "  [--wiring FAULT,...]  (motors_swapped, encoders_swapped, left/right_motor_inverted,\n"
+        "  left/right_encoder_inverted, left/right_encoder_no_a/no_b, no_motor_power)\n",
+        why);
     exit(2);
 }
 

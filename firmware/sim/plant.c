@@ -24,10 +24,10 @@ void uk_plant_default_params(uk_plant_params *p)
 
 /* Fault names of the UK_WIRING_* bits, bit 0 first (host/uktool/sim/wiring.py WIRING_FAULTS). */
 static const char *const UK_WIRING_NAMES[] = {
-    "motors_swapped",         "encoders_swapped",       "left_motor_inverted",
-    "right_motor_inverted",   "left_encoder_inverted",  "right_encoder_inverted",
-    "left_encoder_no_a",      "left_encoder_no_b",      "right_encoder_no_a",
-    "right_encoder_no_b",     "no_motor_power",
+    "motors_swapped",       "encoders_swapped",      "left_motor_inverted",
+    "right_motor_inverted", "left_encoder_inverted", "right_encoder_inverted",
+    "left_encoder_no_a",    "left_encoder_no_b",     "right_encoder_no_a",
+    "right_encoder_no_b",   "no_motor_power",
 };
 
 /* Parse a comma list of wiring fault names into bits; -1 on an unknown name. */
