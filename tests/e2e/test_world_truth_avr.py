@@ -177,19 +177,25 @@ def test_circle_on_mujoco_matches_the_ideal_plant_and_repeats_exactly(flights, c
 
 
 # Two flights on the same world in which the firmware ticked alike write identical truth (in the
-# circle's test, so that one worker flies every circle flight).
+# circle's test, so that one worker flies every circle flight). A flight whose RUN the device
+# handled just as a tick fell due ticks one tick later throughout; it may be any of them, the
+# first too, so each new flight is compared with every earlier one.
 def same_world_same_truth(flights, mission: Path) -> None:
-    first = flights(mission, "mujoco", 0)
+    flown = [flights(mission, "mujoco", 0)]
+    pair = None
     for n in range(1, 5):  # a flight whose ticks the host's timing moved is flown again
         second = flights(mission, "mujoco", n)
-        if second.ticks == first.ticks:
+        pair = next(((m, f) for m, f in enumerate(flown) if f.ticks == second.ticks), None)
+        if pair:
             break
-        pairs = enumerate(zip(first.ticks, second.ticks, strict=False))
+        pairs = enumerate(zip(flown[0].ticks, second.ticks, strict=False))
         moved = [i + 1 for i, (a, b) in pairs if a != b]
         print(f"figure: circle on simavr, flight {n}: the host's timing moved ticks {moved[:5]}")
-    assert second.ticks == first.ticks, "no two flights ticked alike in five"
+        flown.append(second)
+    assert pair is not None, "no two flights ticked alike in five"
+    m, first = pair
     same = first.truth_path.read_bytes() == second.truth_path.read_bytes()
-    print(f"figure: circle on simavr, mujoco flights 0 and {n}: truth files identical: {same}")
+    print(f"figure: circle on simavr, mujoco flights {m} and {n}: truth files identical: {same}")
     assert same
     # the robot waited a different time for each RUN (host timing): it was held at rest meanwhile
     assert first.stats["physics"]["held_steps"] > 0

@@ -81,7 +81,11 @@ def test_held_key_reaches_the_set_rate_release_and_space_stop(start, robot_url):
         assert mean == pytest.approx(7.052, rel=RATE_TOLERANCE), [s.meas_cpt for s in settled]
     drive.pump(2.0)
     assert first_stopped(drive, released) - released <= STOPPED_WITHIN_S
-    assert all(abs(m) < 0.01 for m in drive.samples[-1].meas_cpt), drive.samples[-1]
+    # The last TELEMETRY comes on the tick the STOP ramp ends, when the motors go off: the wheels
+    # may still turn by one count a tick then (they coast the last fraction with the motors off).
+    last = drive.samples[-1]
+    assert last.state in ("IDLE", "READY") and last.set_cpt == (0.0, 0.0), last
+    assert all(abs(m) <= 1.0 for m in last.meas_cpt), last
 
     drive.hold(b"\x1b[A", 1.5)  # the up arrow drives too
     spaced = time.monotonic()

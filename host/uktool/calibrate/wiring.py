@@ -448,13 +448,21 @@ def polarity_fix(tests: dict[str, OutputTest], polarity: int) -> int:
     return new
 
 
+# One input's counts over a pulse as text: the net count, or how it flickered. Two adjacent
+# values (a single channel's +1/-1) are shown as such: where between them the pulse ended is
+# chance (the wheel's phase when it stopped), so the net count would say nothing.
+def _counts_text(side: str, net: int, span: int) -> str:
+    if span == 1:
+        return f"{side} ±1 (flickered over 2 values)"
+    if span > abs(net):
+        return f"{side} {net:+d} (flickered over {span + 1} values)"
+    return f"{side} {net:+d}"
+
+
 # A pulse's figures as text: the start PWM and the counts of both inputs.
 def _pulse_text(p: Pulse) -> str:
     start = "nothing counted up to the cap" if p.start_pwm is None else f"starts at {p.start_pwm}"
-    counts = [
-        f"{side} {n:+d}" + (f" (flickered over {span + 1} values)" if span > abs(n) else "")
-        for side, n, span in zip(SIDES, p.net, p.span, strict=True)
-    ]
+    counts = [_counts_text(*c) for c in zip(SIDES, p.net, p.span, strict=True)]
     return f"{start}, counts {' '.join(counts)}"
 
 
