@@ -55,6 +55,10 @@ AVR_LDFLAGS := $(PREFIX_MAP) -Os -g -flto -mcall-prologues -mrelax -fuse-linker-
 # 1: the control tick of both wheels is the assembly of src/hal/avr/wheel_avr.S; 0: the portable
 # C++ of src/core/wheel.cpp (to measure what the assembly saves: make UK_WHEEL_ASM=0 BUILD=...).
 UK_WHEEL_ASM ?= 1
+# Extra build options, e.g. UK_DEFINES=-DUK_ENCODER_CHANNELS=1 (single-channel encoders,
+# docs/wiring.md). Each board's flags are recorded in $(BUILD)/<board>/flags: a build with other
+# options rebuilds every object, without a `make clean`.
+UK_DEFINES ?=
 
 SRC_CPP := $(shell find src -name '*.cpp' | sort)
 # Assembly (AVR only; the portable C++ beside it serves the other builds).
@@ -77,16 +81,23 @@ $(1): $(BUILD)/$(1)/firmware.hex
 	@$(PYTHON) tools/check_elf.py $(BUILD)/$(1)/firmware.elf --board $(1) \
 	    --flash-max $(FLASH_$(1)) --ram-max $(RAM_$(1)) --mcu $(MCU_$(1))
 
-$(1)_FLAGS := -mmcu=$(MCU_$(1)) -DARDUINO_$(BOARD_$(1)) -DUK_WHEEL_ASM=$(UK_WHEEL_ASM) -I$(CORE_DIR) -I$(ARDUINO_AVR)/variants/$(VARIANT_$(1)) -Isrc -Iinclude -I$(BUILD)/gen
+$(1)_FLAGS := -mmcu=$(MCU_$(1)) -DARDUINO_$(BOARD_$(1)) -DUK_WHEEL_ASM=$(UK_WHEEL_ASM) $(UK_DEFINES) -I$(CORE_DIR) -I$(ARDUINO_AVR)/variants/$(VARIANT_$(1)) -Isrc -Iinclude -I$(BUILD)/gen
 $(1)_OBJ   := $(patsubst src/%.cpp,$(BUILD)/$(1)/src/%.o,$(SRC_CPP)) $(patsubst src/%.S,$(BUILD)/$(1)/src/%.S.o,$(SRC_ASM)) \
              $(BUILD)/$(1)/firmware.ino.o
 $(1)_CORE  := $(patsubst $(CORE_DIR)/%,$(BUILD)/$(1)/core/%.o,$(CORE_SRC))
 
-$(BUILD)/$(1)/src/%.o: src/%.cpp Makefile
+# Rewritten only when the flags change, so that a build with other options rebuilds everything.
+.PHONY: $(BUILD)/$(1)/flags.check
+$(BUILD)/$(1)/flags: $(BUILD)/$(1)/flags.check
+	@mkdir -p $$(@D)
+	@echo '$(AVR_CXXFLAGS) $(AVR_CFLAGS) $$($(1)_FLAGS)' > $$@.tmp
+	@if cmp -s $$@.tmp $$@; then rm $$@.tmp; else mv $$@.tmp $$@; fi
+
+$(BUILD)/$(1)/src/%.o: src/%.cpp Makefile $(BUILD)/$(1)/flags
 	@mkdir -p $$(@D)
 	@$(AVR_CXX) $(AVR_CXXFLAGS) $(AVR_WARN) $$($(1)_FLAGS) -c $$< -o $$@
 
-$(BUILD)/$(1)/src/%.S.o: src/%.S Makefile
+$(BUILD)/$(1)/src/%.S.o: src/%.S Makefile $(BUILD)/$(1)/flags
 	@mkdir -p $$(@D)
 	@$(AVR_CC) $$($(1)_FLAGS) -MMD -MP -c $$< -o $$@
 
@@ -95,14 +106,14 @@ $(BUILD)/$(1)/firmware.ino.cpp: firmware.ino
 	@mkdir -p $$(@D)
 	@{ echo '#include <Arduino.h>'; echo '#line 1 "firmware.ino"'; cat $$<; } > $$@
 
-$(BUILD)/$(1)/firmware.ino.o: $(BUILD)/$(1)/firmware.ino.cpp
+$(BUILD)/$(1)/firmware.ino.o: $(BUILD)/$(1)/firmware.ino.cpp $(BUILD)/$(1)/flags
 	@$(AVR_CXX) $(AVR_CXXFLAGS) $(AVR_WARN) -I. $$($(1)_FLAGS) -c $$< -o $$@
 
-$(BUILD)/$(1)/core/%.cpp.o: $(CORE_DIR)/%.cpp
+$(BUILD)/$(1)/core/%.cpp.o: $(CORE_DIR)/%.cpp $(BUILD)/$(1)/flags
 	@mkdir -p $$(@D)
 	@$(AVR_CXX) $(AVR_CXXFLAGS) -w $$($(1)_FLAGS) -c $$< -o $$@
 
-$(BUILD)/$(1)/core/%.c.o: $(CORE_DIR)/%.c
+$(BUILD)/$(1)/core/%.c.o: $(CORE_DIR)/%.c $(BUILD)/$(1)/flags
 	@mkdir -p $$(@D)
 	@$(AVR_CC) $(AVR_CFLAGS) -w $$($(1)_FLAGS) -c $$< -o $$@
 
