@@ -14,8 +14,6 @@ diagnosed correctly on both targets.
 from __future__ import annotations
 
 import argparse
-import json
-import subprocess
 import sys
 import tempfile
 import time
@@ -24,41 +22,12 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-# The finding each injected fault must produce.
-FINDING = {
-    "motors_swapped": "motors_swapped",
-    "encoders_swapped": "encoders_swapped",
-    "left_motor_inverted": "left_motor_inverted",
-    "right_motor_inverted": "right_motor_inverted",
-    "left_encoder_inverted": "left_encoder_inverted",
-    "right_encoder_inverted": "right_encoder_inverted",
-    "left_encoder_no_a": "left_encoder_channel_missing",
-    "left_encoder_no_b": "left_encoder_channel_missing",
-    "right_encoder_no_a": "right_encoder_channel_missing",
-    "right_encoder_no_b": "right_encoder_channel_missing",
-    "no_motor_power": "no_counts",
-}
-
-
-# `uktool check --json ARGS` against `url`: (exit status, its JSON document).
-def run_check(url: str, *args: str) -> tuple[int, dict]:
-    proc = subprocess.run(
-        [sys.executable, "-m", "uktool", "check", "--port", url, "--json", *args],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        check=False,
-        cwd=ROOT,
-    )
-    if not proc.stdout.strip():
-        raise RuntimeError(f"uktool check printed nothing: {proc.stderr.strip()}")
-    return proc.returncode, json.loads(proc.stdout.strip().splitlines()[-1])
-
 
 # One case: start the robot with `faults`, check (and fix), one printed line; True when right.
 def run_case(target: str, faults: tuple[str, ...]) -> bool:
-    from tests.calibrate.wiring_oracle import FIX_BITS, right_polarity, saw_text
+    from tests.calibrate.wiring_oracle import FINDING, FIX_BITS, right_polarity, saw_text
     from tests.conftest import start_robot
+    from tests.e2e.test_check import check
 
     fixable = bool(faults) and all(f in FIX_BITS for f in faults)
     want = right_polarity(faults)
@@ -69,7 +38,7 @@ def run_case(target: str, faults: tuple[str, ...]) -> bool:
         plant = {"wiring": ",".join(faults)} if faults else {}
         with start_robot(target, Path(d), name="wc", **plant) as robot:
             t0 = time.monotonic()
-            code, doc = run_check(robot.url, *args)
+            code, doc, _err = check(robot.url, *args)
             wall_s = time.monotonic() - t0
     found = sorted({f["fault"] for f in doc["findings"]})
     expected = sorted({FINDING[f] for f in faults})
@@ -94,6 +63,8 @@ def run_case(target: str, faults: tuple[str, ...]) -> bool:
 
 # Every selected case on every selected target; a summary line.
 def main() -> int:
+    from tests.calibrate.wiring_oracle import FINDING
+
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--target", action="append", choices=("python", "avr"))
     ap.add_argument("--fault", action="append", choices=sorted(FINDING))

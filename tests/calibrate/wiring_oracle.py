@@ -18,6 +18,22 @@ from uktool.sim.wiring import Wiring
 
 TURN_COUNTS = 150  # how far the synthetic pulses turn a wheel
 
+# The finding `uktool check` must report for each injected fault (test_wiring_diagnosis.py has
+# the pure version of the same table, with whether polarity fixes it).
+FINDING = {
+    "motors_swapped": "motors_swapped",
+    "encoders_swapped": "encoders_swapped",
+    "left_motor_inverted": "left_motor_inverted",
+    "right_motor_inverted": "right_motor_inverted",
+    "left_encoder_inverted": "left_encoder_inverted",
+    "right_encoder_inverted": "right_encoder_inverted",
+    "left_encoder_no_a": "left_encoder_channel_missing",
+    "left_encoder_no_b": "left_encoder_channel_missing",
+    "right_encoder_no_a": "right_encoder_channel_missing",
+    "right_encoder_no_b": "right_encoder_channel_missing",
+    "no_motor_power": "no_counts",
+}
+
 
 # What the person sees when `output`'s command is driven forward: "left-forward", ..., "none".
 def person_sees(faults: tuple[str, ...], polarity: int, output: str) -> str:

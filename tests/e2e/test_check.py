@@ -16,7 +16,7 @@ import sys
 
 import pytest
 
-from tests.calibrate.wiring_oracle import FIX_BITS, right_polarity, saw_text
+from tests.calibrate.wiring_oracle import FINDING, FIX_BITS, right_polarity, saw_text
 from tests.conftest import ROOT, start_robot
 from uktool.calibrate.wiring_check import CAP_PWM, STEP_PWM, check_state, ramp_values
 from uktool.device.session import Device
@@ -26,21 +26,6 @@ from uktool.sim.plant import PlantParams
 from uktool.wire import generated as g
 from uktool.wire.generated import PWM_FULL_SCALE
 
-# The finding each injected fault must produce (tests/calibrate/test_wiring_diagnosis.py has the
-# pure version of the same table).
-FINDING = {
-    "motors_swapped": "motors_swapped",
-    "encoders_swapped": "encoders_swapped",
-    "left_motor_inverted": "left_motor_inverted",
-    "right_motor_inverted": "right_motor_inverted",
-    "left_encoder_inverted": "left_encoder_inverted",
-    "right_encoder_inverted": "right_encoder_inverted",
-    "left_encoder_no_a": "left_encoder_channel_missing",
-    "left_encoder_no_b": "left_encoder_channel_missing",
-    "right_encoder_no_a": "right_encoder_channel_missing",
-    "right_encoder_no_b": "right_encoder_channel_missing",
-    "no_motor_power": "no_counts",
-}
 # Every fault once on each target, grouped where the diagnoses do not hide each other.
 GROUPS = [
     ("motors_swapped", "left_encoder_inverted"),

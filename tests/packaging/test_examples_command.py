@@ -6,20 +6,9 @@ from pathlib import Path
 
 import yaml
 
-from uktool.cli import main
+from tests.device.test_flash import run  # uktool in-process: (status, stdout, stderr)
 
 ROOT = Path(__file__).resolve().parents[2]
-
-
-# Run `uktool ARGS` in-process: (exit status, stdout, stderr).
-def run(capsys, *args: str) -> tuple[int, str, str]:
-    try:
-        main(list(args))
-        code = 0
-    except SystemExit as exc:
-        code = int(exc.code or 0)
-    out = capsys.readouterr()
-    return code, out.out, out.err
 
 
 def test_examples_lists_every_file_with_its_kind_and_first_sentence(capsys):

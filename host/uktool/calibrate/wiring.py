@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field, replace
 
+from uktool.device import pins
 from uktool.errors import InputError
 from uktool.wire.generated import PARAM_VALUES, PWM_FULL_SCALE
 
@@ -42,24 +43,21 @@ class BoardPins:
     motor: dict[str, str]  # output -> its Arduino pins and the driver's terminals
 
 
-UNO_PINS = BoardPins(
-    encoder={"left": ("D2", "D4"), "right": ("D3", "D5")},
-    motor={
-        "left": "D9 PWM, D8/D7 IN1/IN2 -> L298N ENA, IN1, IN2, OUT1/OUT2 "
-        "(TB6612FNG PWMA, AIN1, AIN2, AO1/AO2)",
-        "right": "D10 PWM, D11/D12 IN3/IN4 -> L298N ENB, IN3, IN4, OUT3/OUT4 "
-        "(TB6612FNG PWMB, BIN1, BIN2, BO1/BO2)",
-    },
-)
-MEGA_PINS = BoardPins(
-    encoder={"left": ("A8", "A10"), "right": ("A9", "A11")},
-    motor={
-        "left": "D11 PWM, D8/D7 IN1/IN2 -> L298N ENA, IN1, IN2, OUT1/OUT2 "
-        "(TB6612FNG PWMA, AIN1, AIN2, AO1/AO2)",
-        "right": "D12 PWM, D9/D10 IN3/IN4 -> L298N ENB, IN3, IN4, OUT3/OUT4 "
-        "(TB6612FNG PWMB, BIN1, BIN2, BO1/BO2)",
-    },
-)
+# The wiring check's view of a board's pin map (uktool.device.pins): where each wire goes.
+def _wiring_pins(p: pins.BoardPins) -> BoardPins:
+    return BoardPins(
+        encoder={"left": p.left_encoder, "right": p.right_encoder},
+        motor={
+            "left": f"{p.left_pwm} PWM, {p.left_in1}/{p.left_in2} IN1/IN2 -> L298N ENA, IN1, "
+            "IN2, OUT1/OUT2 (TB6612FNG PWMA, AIN1, AIN2, AO1/AO2)",
+            "right": f"{p.right_pwm} PWM, {p.right_in1}/{p.right_in2} IN3/IN4 -> L298N ENB, "
+            "IN3, IN4, OUT3/OUT4 (TB6612FNG PWMB, BIN1, BIN2, BO1/BO2)",
+        },
+    )
+
+
+UNO_PINS = _wiring_pins(pins.UNO_PINS)
+MEGA_PINS = _wiring_pins(pins.MEGA_PINS)
 
 
 # The pin map of a board by its INFO name (the emulators are wired as an Uno).

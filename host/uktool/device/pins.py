@@ -13,7 +13,7 @@ from uktool.wire import generated as g
 
 @dataclass(frozen=True)
 class BoardPins:
-    """The motor pins of one board (Arduino names)."""
+    """The motor and encoder pins of one board (Arduino names)."""
 
     left_pwm: str
     left_in1: str
@@ -21,11 +21,13 @@ class BoardPins:
     right_pwm: str
     right_in1: str
     right_in2: str
+    left_encoder: tuple[str, str]  # (A, B)
+    right_encoder: tuple[str, str]
     stby: str = "D6"
 
 
-UNO_PINS = BoardPins("D9", "D8", "D7", "D10", "D11", "D12")
-MEGA_PINS = BoardPins("D11", "D8", "D7", "D12", "D9", "D10")
+UNO_PINS = BoardPins("D9", "D8", "D7", "D10", "D11", "D12", ("D2", "D4"), ("D3", "D5"))
+MEGA_PINS = BoardPins("D11", "D8", "D7", "D12", "D9", "D10", ("A8", "A10"), ("A9", "A11"))
 # INFO.board -> pins; the emulators model an Uno (simavr runs the ATmega328P image).
 BOARD_PINS = {
     g.Board.UNO: UNO_PINS,
