@@ -1,8 +1,8 @@
 # Expected outcome of every file of the bad-input corpus: the one line uktool prints on stderr
 # (after "uktool: "; PORT stands for the --port URL) and the exit status. Each mission is given to
 # `uktool plan`, `uktool compile` and `uktool upload`, each table to `uktool upload`; none may
-# send an upload frame to the device (`commands` limits the commands tried). `plan: ok` marks a mission that parses and plans but that
-# the robot cannot follow: `plan` reports it as infeasible (exit 0), compile and upload refuse.
+# send an upload frame to the device (`commands` limits the commands tried). `plan: infeasible` marks a mission that parses and plans
+# but that the robot cannot follow: `plan` prints it and exits 4 (infeasible), compile and upload refuse.
 missions:
   wrong_type_track_width.yaml:
     exit: 2
@@ -51,11 +51,11 @@ missions:
     message: "huge_sample_rate.yaml: sample_rate: must be <= 100000 Hz, got 1e+09"
   impossible_speed.yaml:
     exit: 2
-    plan: ok
+    plan: infeasible
     message: "impossible_speed.yaml: left.speed: infeasible profile: left wheel speed 0.9408 m/s at t = 2.980 s exceeds the robot's limit 0.5 m/s"
   tight_circle.yaml:
     exit: 2
-    plan: ok
+    plan: infeasible
     message: "tight_circle.yaml: right.speed: infeasible profile: right wheel speed 0.75 m/s at t = 0.510 s exceeds the robot's limit 0.5 m/s"
   paper_model_on_an_ellipse.yaml:
     exit: 2

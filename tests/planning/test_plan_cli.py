@@ -156,3 +156,51 @@ def test_commands_import_light():
     subprocess.run([sys.executable, "-c", code], check=True, timeout=60)
     code = "import sys, uktool.commands.plan; assert 'numpy' not in sys.modules"
     subprocess.run([sys.executable, "-c", code], check=True, timeout=60)
+
+
+# The ellipse with the integrator's tolerances loosened to 0.1: the constraints drift (6.7 mm).
+def _loose_ellipse(tmp_path):
+    data = yaml.safe_load((EXAMPLES / "ellipse.yaml").read_text())
+    data["solver"] = {"rtol": 0.1, "atol": 0.1}
+    path = tmp_path / "loose.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def test_plan_exits_4_for_a_mission_over_the_wheel_limits_and_still_prints_it(capsys, tmp_path):
+    data = yaml.safe_load((EXAMPLES / "circle.yaml").read_text())
+    data["robot"]["max_wheel_speed"] = 0.1  # the outer wheel runs at 0.125 m/s
+    mission = tmp_path / "slow.yaml"
+    mission.write_text(yaml.safe_dump(data))
+    csv = tmp_path / "p.csv"
+    code, out, err = run(capsys, "plan", str(mission), "-o", str(csv))
+    assert code == 4 and csv.exists()
+    assert "feasible: NO" in out and "right speed reaches 0.125 (limit 0.1) from t = 0.000 s" in out
+    assert err == (
+        f"uktool: {mission}: infeasible: right wheel speed reaches 0.125 m/s (the robot's "
+        "limit 0.1) from t = 0.000 s\n"
+    )
+    code, out, _ = run(capsys, "plan", str(mission), "--json")
+    assert code == 4 and json.loads(out)["feasible"] is False
+
+
+def test_plan_exits_4_when_the_constraint_residuals_leave_the_path(capsys, tmp_path):
+    mission = _loose_ellipse(tmp_path)
+    code, out, err = run(capsys, "plan", str(mission), "--json")
+    data = json.loads(out)
+    assert code == 4 and data["violations"] == [] and data["feasible"] is False
+    pos = next(r for r in data["residual_excess"] if r["quantity"] == "position")
+    assert pos["value"] == pytest.approx(data["residual_max"]["position"]) and pos["value"] > 1e-3
+    assert pos["limit"] == pytest.approx(1e-6, rel=1e-3)  # start residual ~0 plus 1 µm
+    assert err.startswith(f"uktool: {mission}: infeasible: constraint position residual 0.00")
+    assert err.endswith("the plan leaves its path (and 1 more)\n")
+
+
+def test_a_start_off_the_path_that_converges_is_feasible(capsys, tmp_path):
+    data = yaml.safe_load((EXAMPLES / "circle.yaml").read_text())
+    data["initial_state"]["q"] = [0.51, 0.25, 0.3, 0.25]
+    mission = tmp_path / "off.yaml"
+    mission.write_text(yaml.safe_dump(data))
+    code, out, err = run(capsys, "plan", str(mission), "--json")
+    assert (code, err) == (0, ""), err
+    assert json.loads(out)["residual_max"]["position"] == pytest.approx(0.01, rel=1e-6)

@@ -89,8 +89,9 @@ def test_bad_input_gives_its_one_line_error(
     assert not sent_types(record) & UPLOAD_TYPES, "an upload frame was sent"
     assert not state.exists() or command != "upload" or exp["exit"] != 2
     assert not (tmp_path / "out.ukt").exists()
-    if command == "plan" and exp.get("plan") == "ok":
-        assert code == 0  # planned and reported infeasible
+    if command == "plan" and exp.get("plan") == "infeasible":
+        assert (code, len(err)) == (4, 1), err  # planned, printed, and reported infeasible
+        assert err[0].startswith(f"uktool: {name}: infeasible: "), err
         return
     assert (code, len(err)) == (exp["exit"], 1), err
     want = "uktool: " + exp["message"].replace("PORT", port)

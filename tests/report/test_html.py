@@ -6,6 +6,7 @@ each wheel's counts follow the plan scaled by a gain), written as two laps back 
 from __future__ import annotations
 
 import base64
+import functools
 import html
 import json
 import math
@@ -30,6 +31,17 @@ from uktool.device.runlog import RunHeader, RunLogWriter, read_runlog
 from uktool.report.html import build_field_report, field_json, telemetry_health
 
 PARAMS = {"kp": 524288, "ff_left": 1966080, "deadband_left": 80, "telemetry_divider": 1}
+CIRCLE = Path(__file__).resolve().parents[2] / "examples" / "circle.yaml"
+
+
+# The table CRC and SHA-256 a run of examples/circle.yaml records (what `report` checks).
+@functools.cache
+def circle_identity() -> tuple[int, str]:
+    from uktool.device.upload import prepare_table
+
+    table = prepare_table(CIRCLE)
+    assert table.source_sha256 is not None
+    return table.crc32, table.source_sha256
 
 
 # A run log of `len(gains)` laps; lap i's measured counts are the plan times gains[i] per wheel.
@@ -40,18 +52,19 @@ def write_laps(
     skip_ticks=(),
     flags_at: dict[int, int] | None = None,
 ):
+    crc, sha = circle_identity()
     header = RunHeader(
         PERIOD_US,
         CPR,
         WHEEL_R,
         TRACK_M,
-        0xF177C12E,
+        crc,
         mission="circle.yaml",
         firmware="0.1.0 build 00000000 board EMULATOR",
         params=PARAMS,
         laps=len(gains),
         table_bytes=54,
-        mission_sha256="ab" * 32,
+        mission_sha256=sha,
         uktool_version="0.1.0",
         host="bench",
     )
@@ -81,8 +94,8 @@ def test_each_lap_is_reported_against_the_plan(tmp_path):
     assert lap2["lap_time_s"] == pytest.approx(planned / 1.02, abs=0.02)
     for side in ("left", "right"):
         assert lap2["travel_error_pct"][side] == pytest.approx(2.0, abs=0.05)
-    assert numbers["provenance"]["table_crc32"] == "0xf177c12e"
-    assert numbers["provenance"]["mission_sha256"] == "ab" * 32
+    assert numbers["provenance"]["table_crc32"] == f"0x{circle_identity()[0]:08x}"
+    assert numbers["provenance"]["mission_sha256"] == circle_identity()[1]
 
 
 def test_health_counts_lost_frames_saturation_and_dropped_sends(tmp_path):
@@ -214,7 +227,7 @@ def test_html_report_renders_in_chromium_with_its_figures_and_numbers(tmp_path):
     for lap in numbers["laps"]:
         assert f"{lap['lap_time_s']:.2f} s" in text
         assert f"{lap['travel_error_pct']['left']:+.3f}" in text
-    assert "27.83 s" in text and "25.13 s" in text and "0xf177c12e" in text
+    assert "27.83 s" in text and "25.13 s" in text and f"0x{circle_identity()[0]:08x}" in text
     assert "completed" in text and "telemetry frames missing" in text
     shot = tmp_path / "shot.png"
     done = chromium(

@@ -1,4 +1,9 @@
-"""`uktool plan MISSION.yaml`: integrate the constrained motion and report, write or plot it."""
+"""`uktool plan MISSION.yaml`: integrate the constrained motion and report, write or plot it.
+
+Exit status 0 for a feasible plan, 4 (CheckFailed) for one the robot cannot follow: a wheel over
+its speed or acceleration limit, or constraint residuals beyond the planner's limit. The summary,
+the CSV and the plots are written either way (they show what went wrong).
+"""
 
 from __future__ import annotations
 
@@ -33,7 +38,31 @@ def format_summary(summary: dict) -> str:
                 f"  {v['wheel']} {v['quantity']} reaches {v['value']:.4g} "
                 f"(limit {v['limit']:g}) from t = {v['t_s']:.3f} s"
             )
+        for r in summary["residual_excess"]:
+            lines.append(f"  constraint {_residual_text(r)}")
     return "\n".join(lines)
+
+
+# "position residual 0.00673 (limit 1e-06)": one residual that broke the planner's limit.
+def _residual_text(r: dict) -> str:
+    return f"{r['quantity']} residual {r['value']:.3g} (limit {r['limit']:.3g})"
+
+
+_UNITS = {"speed": "m/s", "accel": "m/s^2"}
+
+
+# The one line `plan` ends with for an infeasible mission: its first reason and how many more.
+def infeasible_line(source: str, summary: dict) -> str:
+    reasons = [
+        f"{v['wheel']} wheel {v['quantity']} reaches {v['value']:.4g} {_UNITS[v['quantity']]} "
+        f"(the robot's limit {v['limit']:.4g}) from t = {v['t_s']:.3f} s"
+        for v in summary["violations"]
+    ] + [
+        f"constraint {_residual_text(r)}: the plan leaves its path"
+        for r in summary["residual_excess"]
+    ]
+    more = f" (and {len(reasons) - 1} more)" if len(reasons) > 1 else ""
+    return f"{source}: infeasible: {reasons[0]}{more}"
 
 
 @click.command("plan")
@@ -48,6 +77,7 @@ def format_summary(summary: dict) -> str:
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object instead of text.")
 def command(mission: str, output: str | None, plot_dir: str | None, as_json: bool) -> None:
     """Plan MISSION (a YAML file) with the Udwadia-Kalaba equation and summarise the result."""
+    from uktool.errors import CheckFailed
     from uktool.mission.load import load_mission
     from uktool.planning.planner import plan, summarize, write_csv
 
@@ -63,7 +93,9 @@ def command(mission: str, output: str | None, plot_dir: str | None, as_json: boo
     if as_json:
         summary["files"] = [str(p) for p in written]
         click.echo(json.dumps(summary))
-        return
-    click.echo(format_summary(summary))
-    for p in written:
-        click.echo(f"wrote {p}")
+    else:
+        click.echo(format_summary(summary))
+        for p in written:
+            click.echo(f"wrote {p}")
+    if not summary["feasible"]:
+        raise CheckFailed(infeasible_line(mission, summary))

@@ -51,6 +51,12 @@ import click
     type=click.IntRange(min=1),
     help="The lap of the run log that run was (default: the log's last lap).",
 )
+@click.option(
+    "--force",
+    is_flag=True,
+    help="Compare even when the mission's table CRC or SHA-256 differs from the log's (the "
+    "report then carries a warning).",
+)
 def command(
     run_log: Path,
     mission_path: Path,
@@ -60,6 +66,7 @@ def command(
     truth_path: Path | None,
     truth_run: int | None,
     truth_lap: int | None,
+    force: bool,
 ) -> None:
     """Lap time, wheel travel, path and rate tracking errors of a run against its plan.
 
@@ -78,15 +85,18 @@ def command(
         raise UsageError("--truth-run and --truth-lap need --truth FILE")
     log = read_runlog(run_log)
     mission = load_mission(mission_path)
+    profile = plan(mission)
+    warnings = _check_mission(log.header, mission, profile, mission_path, run_log, force)
     truth = None
     if truth_path is not None:
         truth = TruthInput(str(truth_path), read_truth(truth_path), truth_run, truth_lap)
     fr = build_field_report(
         log,
-        plan(mission),
+        profile,
         str(mission_path),
         getattr(mission, "name", None) or mission_path.stem,
         truth,
+        warnings,
     )
     if out_dir is not None:
         from uktool.report.html import write_field_report
@@ -111,6 +121,27 @@ def command(
         click.echo(format_report(numbers))
 
 
+# Refuse a mission that is not the one the log ran (its table CRC or SHA-256 differs), or with
+# --force return the warning the report carries.
+def _check_mission(header, mission, profile, mission_path: Path, run_log: Path, force: bool):
+    from uktool.device.upload import prepare_mission
+    from uktool.errors import InputError
+    from uktool.report.provenance import mismatch_text, mismatch_warning, mission_mismatches
+
+    table = prepare_mission(mission, str(mission_path), profile)
+    found = mission_mismatches(header, table.crc32, mission.sha256)
+    if not found:
+        return ()
+    if not force:
+        raise InputError(
+            str(mission_path),
+            "",
+            f"is not the mission of {run_log}: {mismatch_text(found)}; give "
+            "the mission that was run, or --force to compare anyway",
+        )
+    return (mismatch_warning(found, str(mission_path), str(run_log)),)
+
+
 # A short human summary of the report numbers (the laps after the first on one line each), what
 # they are measured with, and the truth comparison when there is one.
 def format_report(r: dict) -> str:
@@ -120,7 +151,7 @@ def format_report(r: dict) -> str:
     def sec(v: float | None) -> str:
         return "not completed" if v is None else f"{v:.2f} s"
 
-    lines = [
+    lines = [f"WARNING: {w}" for w in r.get("warnings", [])] + [
         f"run: {r['duration_s']:.2f} s, outcome: {r['outcome'] or 'unknown'}",
         f"lap time: {sec(r['lap_time_s'])} measured, {sec(r['lap_time_planned_s'])} planned "
         f"({pct(r['lap_time_error_pct'])})",

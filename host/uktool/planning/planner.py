@@ -244,6 +244,31 @@ def plan(mission: Mission) -> Profile:
     )
 
 
+# How far the constraint residuals may exceed their value at the start (a start off the path is
+# allowed and Baumgarte pulls it in): 1 µm (or µrad) for φ, 1 µm/s for φ'. A healthy plan stays
+# below 1e-9 here; beyond the limit the integrator (solver.rtol/atol loosened) no longer keeps
+# the constraints, and the wheel speeds it gives are not those of the path.
+RESIDUAL_LIMIT_POSITION = 1e-6
+RESIDUAL_LIMIT_VELOCITY = 1e-6
+
+
+# The residuals that break RESIDUAL_LIMIT_*: (quantity, largest value, what it may reach). φ' is
+# judged only for a start on the constraints (off them, Baumgarte drives φ' while φ decays).
+def residual_excess(profile: Profile) -> list[tuple[str, float, float]]:
+    pos = profile.residual_pos[:, ~np.isnan(profile.residual_pos).all(axis=0)]
+    found = []
+    start_pos = float(np.abs(pos[0]).max()) if pos.size else 0.0
+    checks = [("position", pos, start_pos + RESIDUAL_LIMIT_POSITION)]
+    if start_pos <= RESIDUAL_LIMIT_POSITION:
+        start_vel = float(np.abs(profile.residual_vel[0]).max()) if profile.residual_vel.size else 0
+        checks.append(("velocity", profile.residual_vel, start_vel + RESIDUAL_LIMIT_VELOCITY))
+    for quantity, values, allowed in checks:
+        worst = float(np.abs(values).max()) if values.size else 0.0
+        if not worst <= allowed:  # NaN counts as broken
+            found.append((quantity, worst, allowed))
+    return found
+
+
 # The numbers `uktool plan` reports (also its --json object).
 def summarize(profile: Profile) -> dict:
     wheels = {}
@@ -258,7 +283,7 @@ def summarize(profile: Profile) -> dict:
         if w.torque_nm is not None:
             wheels[side]["torque_max_nm"] = float(np.abs(w.torque_nm).max())
     pos = profile.residual_pos[:, ~np.isnan(profile.residual_pos).all(axis=0)]
-    return {
+    summary = {
         "model": profile.model,
         "duration_s": profile.duration_s,
         "lap_time_s": profile.lap_time_s,
@@ -269,7 +294,9 @@ def summarize(profile: Profile) -> dict:
             "position": float(np.abs(pos).max()) if pos.size else 0.0,
             "velocity": float(np.abs(profile.residual_vel).max()),
         },
-        "feasible": profile.feasible,
+        "residual_excess": [
+            {"quantity": q, "value": v, "limit": lim} for q, v, lim in residual_excess(profile)
+        ],
         "violations": [
             {
                 "wheel": v.wheel,
@@ -281,6 +308,8 @@ def summarize(profile: Profile) -> dict:
             for v in profile.violations
         ],
     }
+    summary["feasible"] = not summary["violations"] and not summary["residual_excess"]
+    return summary
 
 
 # Column names of the profile CSV, in order.

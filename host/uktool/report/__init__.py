@@ -4,6 +4,7 @@
     truth.py     one lap against the chassis' true pose from a truth CSV: true lap, path and
                  final position errors, odometry drift (pure)
     html.py      the field report: JSON and a self-contained HTML page
+    provenance.py  whether a run log and a mission belong together (table CRC, mission SHA-256)
     run_figures.py  figures of a run against its plan (and the true path, given truth)
     plan_figures.py figures of a plan alone
 

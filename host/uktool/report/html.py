@@ -54,6 +54,7 @@ class FieldReport:
     mission_path: str
     mission_name: str
     truth: TruthReport | None = None  # one lap against the chassis' true pose, when given
+    warnings: tuple[str, ...] = ()  # e.g. the mission does not match the log (report --force)
 
 
 # Compare every lap of a run log with the plan (each lap is one replay of the table), and one lap
@@ -64,6 +65,7 @@ def build_field_report(
     mission_path: str,
     mission_name: str,
     truth: TruthInput | None = None,
+    warnings: tuple[str, ...] = (),
 ) -> FieldReport:
     numbers = log.lap_numbers()
     laps = [build_report(log.lap(n), profile) for n in numbers]
@@ -75,7 +77,8 @@ def build_field_report(
             raise InputError("run log", "lap", f"no lap {lap} (it holds laps {held})")
         report = laps[numbers.index(lap)]
         true = build_truth_report(log.lap(lap), report, truth, lap, profile.lap_time_s)
-    return FieldReport(log, profile, laps, telemetry_health(log), mission_path, mission_name, true)
+    health = telemetry_health(log)
+    return FieldReport(log, profile, laps, health, mission_path, mission_name, true, warnings)
 
 
 # Saturation, lost frames and dropped sends, counted from the telemetry columns.
@@ -113,6 +116,7 @@ def field_json(fr: FieldReport) -> dict:
     }
     out["truth"] = fr.truth.to_json() if fr.truth is not None else None
     out["provenance"] = provenance(fr.log)
+    out["warnings"] = list(fr.warnings)
     return out
 
 
@@ -171,6 +175,7 @@ def render_html(
     title = f"Field trial: {mission_name}"
     body = [
         f"<h1>{_e(title)}</h1>",
+        _warnings_section(numbers.get("warnings", [])),
         _summary_section(numbers),
         _measured_by_section(numbers),
         _lap_section(numbers),
@@ -194,6 +199,7 @@ _CSS = (
     "padding:.25em .6em;text-align:right}th{background:#eee}td.k,th.k{text-align:left}"
     "figure{margin:1em 0}img{max-width:100%;border:1px solid #ddd}.bad{color:#b00}"
     ".ok{color:#070}code{background:#f4f4f4;padding:0 .2em}"
+    ".warn{border:2px solid #b00;background:#fee;padding:.5em 1em;margin:1em 0}"
 )
 
 
@@ -205,6 +211,12 @@ def _e(value: object) -> str:
 # A number with a format, or "n/a" for None.
 def _f(value: float | None, fmt: str) -> str:
     return "n/a" if value is None else format(value, fmt)
+
+
+# What the reader must know before trusting the page (nothing when all is well).
+def _warnings_section(warnings: list[str]) -> str:
+    items = "".join(f"<li>{_e(w)}</li>" for w in warnings)
+    return f'<div class="warn" id="warnings"><b>Warning</b><ul>{items}</ul></div>' if items else ""
 
 
 # Outcome and the headline figures.
