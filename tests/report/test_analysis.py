@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from uktool.device.runlog import COLUMNS, RunHeader, RunLogWriter, read_runlog
+from uktool.device.runlog import COLUMNS, SI_COLUMNS, RunHeader, RunLogWriter, read_runlog
 from uktool.errors import InputError
 from uktool.planning.motion import Profile, WheelProfile
 from uktool.report.analysis import build_report, first_crossing, odometry
@@ -86,7 +86,7 @@ def test_run_log_round_trip(tmp_path):
     log = write_run(tmp_path / "run.csv", circle_profile(1.0))
     assert len(log) == 100
     assert log.header.table_crc32 == 0x1234 and log.header.outcome == "completed"
-    assert set(log.columns) == set(COLUMNS)
+    assert set(log.columns) == set(COLUMNS + SI_COLUMNS)
 
 
 def test_perfect_tracking_gives_planned_lap(tmp_path):

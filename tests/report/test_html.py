@@ -27,7 +27,7 @@ from tests.report.test_analysis import (
     circle_profile,
     telemetry_row,
 )
-from uktool.device.runlog import RunHeader, RunLogWriter, read_runlog
+from uktool.device.runlog import COLUMNS, RunHeader, RunLogWriter, read_runlog
 from uktool.report.html import build_field_report, field_json, telemetry_health
 
 PARAMS = {"kp": 524288, "ff_left": 1966080, "deadband_left": 80, "telemetry_divider": 1}
@@ -122,7 +122,7 @@ def test_version_1_logs_are_read_as_one_lap(tmp_path):
         if line.startswith("# format"):
             line = '# format: "uktool-run-log/1"'
         elif not line.startswith("#"):
-            cells = line.split(",")
+            cells = line.split(",")[: len(COLUMNS)]  # version 1: no lap, no SI columns
             line = ",".join(cells[:1] + cells[2:])
         old.append(line)
     (tmp_path / "old.csv").write_text("\n".join(old) + "\n")

@@ -16,7 +16,7 @@ from uktool.report.provenance import mission_mismatches
 ELLIPSE = CIRCLE.with_name("ellipse.yaml")
 
 
-# Run the CLI in-process; (exit status, stdout, stderr lines).
+# Run the CLI in-process; (exit status, stdout, stderr lines other than progress).
 def cli(capsys, *args: str) -> tuple[int, str, list[str]]:
     from uktool.cli import main
 
@@ -27,7 +27,8 @@ def cli(capsys, *args: str) -> tuple[int, str, list[str]]:
     except SystemExit as exc:
         code = int(exc.code or 0)
     out = capsys.readouterr()
-    return code, out.out, out.err.splitlines()
+    err = [ln for ln in out.err.splitlines() if ln.strip() and not ln.startswith("progress: ")]
+    return code, out.out, err
 
 
 @pytest.fixture(scope="module")
@@ -60,17 +61,16 @@ def test_its_own_mission_is_reported_without_a_warning(circle_log, capsys):
 
 
 def test_force_compares_anyway_with_a_warning_in_text_json_and_html(circle_log, tmp_path, capsys):
+    from uktool.report.html import render_html
+
     wider = tmp_path / "wider.yaml"  # another mission: the circle at 0.6 m
     wider.write_text(CIRCLE.read_text().replace("radius: 0.5  ", "radius: 0.6  "))
     args = ("report", str(circle_log), "--mission", str(wider), "--force")
-    code, out, err = cli(capsys, *args, "-o", str(tmp_path / "r"))
+    code, out, err = cli(capsys, *args)
     assert code == 0, err
-    text = [line for line in out.splitlines() if not line.startswith("wrote ")]
-    first = text[0]  # the report's text starts with the warning
+    first = out.splitlines()[0]  # the report's text starts with the warning
     assert first.startswith(f"WARNING: {wider} is not the mission of {circle_log}: table CRC")
     assert "mission SHA-256" in first and "compared anyway (--force)" in first
-    page = (tmp_path / "r" / "report.html").read_text()
-    assert '<div class="warn" id="warnings">' in page and "compared anyway (--force)" in page
     code, out, err = cli(capsys, *args, "--json")
     assert code == 0, err
     numbers = json.loads(out)
@@ -78,6 +78,9 @@ def test_force_compares_anyway_with_a_warning_in_text_json_and_html(circle_log, 
     # the wrong plan shows: the 0.5 m circle's odometry is at least 0.1 m from the 0.6 m plan
     # (whose start, 0.1 m off its circle, converges onto it) where its own plan gives < 2 mm
     assert numbers["path_error_max_m"] > 0.1
+    page = render_html(numbers, {}, "wider", {})  # what report.html holds (-o DIR)
+    assert page.index('<div class="warn" id="warnings">') < page.index('id="outcome"')
+    assert "compared anyway (--force)" in page
 
 
 def test_a_log_without_a_hash_or_of_a_table_is_matched_by_its_crc_alone():

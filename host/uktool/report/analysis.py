@@ -12,7 +12,14 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from uktool.device.runlog import RunHeader, RunLog
+from uktool.device.runlog import (
+    OdometryPose,
+    RunLog,
+    metres_per_count,
+    mps_per_q16,
+    odometry_step,
+)
+from uktool.device.runlog import tick_time_s as _tick_time_s
 from uktool.errors import InputError
 from uktool.planning.motion import Profile
 
@@ -95,8 +102,9 @@ def planned_pose(profile: Profile) -> Pose:
     )
 
 
-# Dead-reckon the pose from cumulative wheel counts (exact arcs between samples); metres per
-# count is one for both wheels or (left, right).
+# Dead-reckon the pose from cumulative wheel counts, one uktool.device.runlog.odometry_step per
+# sample (the run log's own odometry columns come from the same step); metres per count is one
+# for both wheels or (left, right).
 def odometry(
     t_s: np.ndarray,
     left_counts: np.ndarray,
@@ -106,15 +114,14 @@ def odometry(
     start: tuple[float, float, float],
 ) -> Pose:
     per_count = metres_per_count if isinstance(metres_per_count, tuple) else (metres_per_count,) * 2
-    dl = np.diff(left_counts, prepend=0) * per_count[0]
-    dr = np.diff(right_counts, prepend=0) * per_count[1]
-    dc = 0.5 * (dl + dr)
-    dpsi = (dr - dl) / track_width_m
-    psi = start[2] + np.cumsum(dpsi)
-    mid = psi - 0.5 * dpsi  # heading at the middle of each step (second-order accurate)
-    x = start[0] + np.cumsum(dc * np.cos(mid))
-    y = start[1] + np.cumsum(dc * np.sin(mid))
-    return Pose(t_s, x, y, psi)
+    dl = np.diff(np.asarray(left_counts, dtype=float), prepend=0) * per_count[0]
+    dr = np.diff(np.asarray(right_counts, dtype=float), prepend=0) * per_count[1]
+    pose = OdometryPose(*start)
+    out = np.empty((len(dl), 3))
+    for k, (left_m, right_m) in enumerate(zip(dl.tolist(), dr.tolist(), strict=True)):
+        pose = odometry_step(pose, left_m, right_m, track_width_m)
+        out[k] = (pose.x_m, pose.y_m, pose.heading_rad)
+    return Pose(t_s, out[:, 0], out[:, 1], out[:, 2])
 
 
 # First time at which `values` (monotone on average) reaches `target`, linearly interpolated.
@@ -164,9 +171,9 @@ def arc_length_m(pose: Pose) -> np.ndarray:
     return np.cumsum(step)
 
 
-# Robot time of telemetry ticks within a lap (s): telemetry of tick k is the state at its end.
+# Robot time of telemetry ticks within a lap (s), uktool.device.runlog.tick_time_s of each.
 def tick_time_s(ticks: np.ndarray, period_us: int) -> np.ndarray:
-    return (np.asarray(ticks, dtype=float) + 1) * period_us * 1e-6
+    return np.array([_tick_time_s(int(k), period_us) for k in np.asarray(ticks).tolist()])
 
 
 # Distance from each measured point to the planned path (a dense polyline), in chunks.
@@ -193,23 +200,16 @@ def planned_travel(profile: Profile, side: str, t_s: np.ndarray) -> np.ndarray:
     return np.interp(t_s, profile.t, cum)
 
 
-# Metres of wheel travel per encoder count of one wheel, with the radius the table was built for.
-def metres_per_count(h: RunHeader, side: str) -> float:
-    return 2 * math.pi * h.radius_m(side) / h.counts_per_rev
-
-
 # One wheel's travel and rate errors from its telemetry columns.
 def wheel_report(log: RunLog, profile: Profile, side: str, t_s: np.ndarray) -> WheelReport:
     h = log.header
-    m_per_count = metres_per_count(h, side)
-    mps_per_q16 = m_per_count / (h.period_us * 1e-6) / 65536.0
-    meas = np.asarray(log.columns[f"{side}_meas_counts"], dtype=float) * m_per_count
+    meas = np.asarray(log.columns[f"{side}_meas_counts"], dtype=float) * metres_per_count(h, side)
     planned = float(planned_travel(profile, side, t_s[-1:])[0])
     measured = float(meas[-1])
     err = (
         np.asarray(log.columns[f"{side}_meas_rate_q16"], dtype=float)
         - np.asarray(log.columns[f"{side}_ref_rate_q16"], dtype=float)
-    ) * mps_per_q16
+    ) * mps_per_q16(h, side)
     pct = 100.0 * (measured - planned) / planned if abs(planned) > 1e-12 else 0.0
     return WheelReport(
         planned, measured, pct, float(np.sqrt(np.mean(err**2))), float(np.max(np.abs(err)))

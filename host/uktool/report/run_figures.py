@@ -7,14 +7,13 @@ paths are odometry; with a truth comparison, the true path of its lap is drawn b
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from uktool.device.runlog import RunLog
+from uktool.device.runlog import RunLog, metres_per_count, mps_per_q16
 from uktool.planning.motion import Profile
 from uktool.report.analysis import Report, path_distance
 from uktool.report.truth import TruthReport
@@ -53,25 +52,15 @@ def write_report_plots(
     ]
 
 
-# Robot time of every row (s): (tick + 1) periods into its lap, laps laid end to end.
+# Robot time of every row (s): (tick + 1) periods into its lap, laps laid end to end (the run
+# log's time_s column).
 def run_time_s(log: RunLog) -> np.ndarray:
-    period_s = log.header.period_us * 1e-6
-    ticks = np.asarray(log.columns["tick"], dtype=float)
-    laps = np.asarray(log.columns["lap"])
-    t = (ticks + 1) * period_s
-    offset = 0.0
-    for n in log.lap_numbers():
-        sel = laps == n
-        t[sel] += offset
-        offset = float(t[sel].max())
-    return t
+    return np.asarray(log.columns["time_s"], dtype=float)
 
 
 # Metres of one wheel's travel per encoder count, and m/s per Q16.16 count-per-tick.
 def wheel_scales(log: RunLog, side: str) -> tuple[float, float]:
-    h = log.header
-    m_per_count = 2 * math.pi * h.radius_m(side) / h.counts_per_rev
-    return m_per_count, m_per_count / (h.period_us * 1e-6) / 65536.0
+    return metres_per_count(log.header, side), mps_per_q16(log.header, side)
 
 
 # Lap boundaries as dotted vertical lines on every axes given.
