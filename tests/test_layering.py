@@ -63,6 +63,14 @@ ALLOWED: dict[str, tuple[str, ...]] = {
         "uktool.device.runlog",
         "uktool.world.truth",
     ),
+    "uktool.export": (
+        "uktool.errors",
+        "uktool.wire",
+        "uktool.planning",
+        "uktool.device.runlog",
+        "uktool.report",
+        "uktool.world.truth",
+    ),
     "uktool.calibrate": (
         "uktool.errors",
         "uktool.wire",
@@ -99,6 +107,7 @@ EXTERNAL: dict[str, tuple[str, ...]] = {
     "matplotlib": ("uktool.report", "uktool.track.sheets"),
     "cv2": ("uktool.track", "uktool.commands"),  # the tracker's (commands: is it installed?)
     "mujoco": ("uktool.world.physics",),  # the truth world's physics, imported on demand
+    "mcap": ("uktool.export.mcap_file",),  # `uktool export --mcap`, imported on demand
 }
 
 

@@ -73,6 +73,7 @@ def command(
     The figures are odometry (the robot's own encoders); with --truth, one lap is also compared
     with the chassis' true pose: true lap time, path error, final position error, odometry drift.
     """
+    from uktool.commands._mission_match import check_mission
     from uktool.device.runlog import read_runlog
     from uktool.errors import UsageError
     from uktool.mission.load import load_mission
@@ -86,7 +87,7 @@ def command(
     log = read_runlog(run_log)
     mission = load_mission(mission_path)
     profile = plan(mission)
-    warnings = _check_mission(log.header, mission, profile, mission_path, run_log, force)
+    warnings = check_mission(log.header, mission, profile, mission_path, run_log, force)
     truth = None
     if truth_path is not None:
         truth = TruthInput(str(truth_path), read_truth(truth_path), truth_run, truth_lap)
@@ -119,27 +120,6 @@ def command(
         click.echo(json.dumps(numbers, indent=2))
     else:
         click.echo(format_report(numbers))
-
-
-# Refuse a mission that is not the one the log ran (its table CRC or SHA-256 differs), or with
-# --force return the warning the report carries.
-def _check_mission(header, mission, profile, mission_path: Path, run_log: Path, force: bool):
-    from uktool.device.upload import prepare_mission
-    from uktool.errors import InputError
-    from uktool.report.provenance import mismatch_text, mismatch_warning, mission_mismatches
-
-    table = prepare_mission(mission, str(mission_path), profile)
-    found = mission_mismatches(header, table.crc32, mission.sha256)
-    if not found:
-        return ()
-    if not force:
-        raise InputError(
-            str(mission_path),
-            "",
-            f"is not the mission of {run_log}: {mismatch_text(found)}; give "
-            "the mission that was run, or --force to compare anyway",
-        )
-    return (mismatch_warning(found, str(mission_path), str(run_log)),)
 
 
 # A short human summary of the report numbers (the laps after the first on one line each), what

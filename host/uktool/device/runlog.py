@@ -19,7 +19,7 @@ import csv
 import json
 import math
 import os
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 from uktool.errors import InputError
@@ -103,6 +103,12 @@ class RunHeader:
         return wheel_radius_of(self, side)
 
 
+# Whether a header has the robot's geometry (wheel radii and track; a run without a mission has
+# none).
+def has_geometry(h: RunHeader) -> bool:
+    return h.radius_m("left") > 0 and h.radius_m("right") > 0 and h.track_width_m > 0
+
+
 # Metres of wheel travel per encoder count of one wheel, with the radius the table was built for
 # (0 when the log has no geometry).
 def metres_per_count(h: RunHeader, side: str) -> float:
@@ -147,7 +153,7 @@ class SiConverter:
         h = header
         self._m = {s: metres_per_count(h, s) for s in ("left", "right")}
         self._mps = {s: mps_per_q16(h, s) for s in ("left", "right")}
-        self._known = h.radius_m("left") > 0 and h.radius_m("right") > 0 and h.track_width_m > 0
+        self._known = has_geometry(h)
         self._lap: int | None = None
         self._counts = (0, 0)  # measured counts of the previous row of this lap
         self._offset_s = 0.0  # time_s at the end of the laps before this one
@@ -209,6 +215,25 @@ class RunLog:
     # The lap numbers present, in order (1 for a single run).
     def lap_numbers(self) -> list[int]:
         return sorted(set(self.columns["lap"]))
+
+    # The log under a header with this geometry (a log made without a mission has none), its SI
+    # columns computed again.
+    def with_geometry(
+        self, radius_m: float, track_m: float, left_m: float = 0.0, right_m: float = 0.0
+    ) -> RunLog:
+        h = replace(
+            self.header,
+            wheel_radius_m=radius_m,
+            track_width_m=track_m,
+            wheel_radius_left_m=left_m,
+            wheel_radius_right_m=right_m,
+        )
+        raw = {c: self.columns[c] for c in COLUMNS}
+        return RunLog(h, raw | si_columns(h, raw))
+
+    # Whether the header has the robot's geometry (wheel radii and track).
+    def has_geometry(self) -> bool:
+        return has_geometry(self.header)
 
     # The rows of one lap as a log of its own (same header).
     def lap(self, number: int) -> RunLog:

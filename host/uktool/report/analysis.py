@@ -8,7 +8,7 @@ uktool.report.truth compares the same run with the chassis' true pose when a tru
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -216,18 +216,20 @@ def wheel_report(log: RunLog, profile: Profile, side: str, t_s: np.ndarray) -> W
     )
 
 
+# The log with the profile's geometry when it has none of its own (logged without a mission).
+def with_profile_geometry(log: RunLog, profile: Profile) -> RunLog:
+    if log.has_geometry():
+        return log
+    p = profile
+    return log.with_geometry(
+        p.wheel_radius_m, p.track_width_m, p.wheel_radius_left_m, p.wheel_radius_right_m
+    )
+
+
 # Compare a run log with the profile it was planned from.
 def build_report(log: RunLog, profile: Profile) -> Report:
+    log = with_profile_geometry(log, profile)
     h = log.header
-    if not (h.wheel_radius_m > 0 and h.track_width_m > 0):  # logged without a mission
-        h = replace(
-            h,
-            wheel_radius_m=profile.wheel_radius_m,
-            track_width_m=profile.track_width_m,
-            wheel_radius_left_m=profile.wheel_radius_left_m,
-            wheel_radius_right_m=profile.wheel_radius_right_m,
-        )
-        log = RunLog(h, log.columns)
     if len(log) == 0:
         raise InputError("run log", "rows", "no telemetry rows to report on")
     t_s = tick_time_s(np.asarray(log.columns["tick"]), h.period_us)
