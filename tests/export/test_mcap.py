@@ -194,3 +194,18 @@ def test_a_missing_mcap_package_is_one_line_with_the_pip_command(
         "(or pip install mcap)"
     ]
     assert not (tmp_path / "x.mcap").exists()
+
+
+def test_a_log_without_geometry_needs_the_mission_and_writes_nothing(tmp_path, capsys):
+    from uktool.device.runlog import COLUMNS, RunHeader, RunLogWriter
+
+    log = tmp_path / "bare.csv"
+    with RunLogWriter(log, RunHeader(10_000, 1440, 0.0, 0.0, 0x1234)) as w:
+        w.write({c: 1 for c in COLUMNS})
+    code, out, err = cli(capsys, "export", str(log), "--mcap", str(tmp_path / "x.mcap"))
+    assert (code, out) == (2, "")
+    assert err == [
+        f"uktool: {log}: wheel_radius_m: the log has no robot geometry (run without --mission): "
+        "give --mission MISSION.yaml"
+    ]
+    assert not (tmp_path / "x.mcap").exists()

@@ -60,7 +60,7 @@ def command(
     truth = _truth(truth_path) if truth_path is not None else None
     meta = {"run_log": str(run_log), "mission": str(mission_path or ""), **_provenance(log)}
     meta["warnings"] = "; ".join(warnings)
-    counts = write_mcap(export_messages(log, planned, truth), mcap_path, meta)
+    counts = write_mcap(export_messages(log, planned, truth, str(run_log)), mcap_path, meta)
     click.echo(f"wrote {mcap_path}: {sum(counts.values())} messages on {len(counts)} channels")
     for topic, n in counts.items():
         click.echo(f"  {topic}: {n}")

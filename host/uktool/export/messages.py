@@ -55,14 +55,14 @@ class Truth:
 
 
 # The run's start as ns since the epoch (0 when the log does not say when it started).
-def run_start_ns(header: RunHeader) -> int:
+def run_start_ns(header: RunHeader, source: str = "run log") -> int:
     if not header.started_utc:
         return 0
     try:
         start = dt.datetime.fromisoformat(header.started_utc)
     except ValueError:
         raise InputError(
-            "run log", "started_utc", f"not an ISO time, got {header.started_utc!r}"
+            source, "started_utc", f"not an ISO time, got {header.started_utc!r}"
         ) from None
     return max(int(start.timestamp()) * 1_000_000_000, 0)
 
@@ -187,17 +187,20 @@ def truth_messages(log: RunLog, truth: Truth, t0_ns: int) -> list[Message]:
 
 
 # Every message of the export, in log-time order: the frames and whole paths at the start, then
-# each row's, and the truth's when given. `planned` is the mission's planned pose (or None).
-def export_messages(log: RunLog, planned: Pose | None, truth: Truth | None) -> list[Message]:
+# each row's, and the truth's when given. `planned` is the mission's planned pose (or None);
+# `source` names the log in errors.
+def export_messages(
+    log: RunLog, planned: Pose | None, truth: Truth | None, source: str = "run log"
+) -> list[Message]:
     if len(log) == 0:
-        raise InputError("run log", "rows", "no telemetry rows to export")
+        raise InputError(source, "rows", "no telemetry rows to export")
     if any(math.isnan(v) for v in log.columns["x_m"]):
         raise InputError(
-            "run log",
+            source,
             "wheel_radius_m",
             "the log has no robot geometry (run without --mission): give --mission MISSION.yaml",
         )
-    t0 = run_start_ns(log.header)
+    t0 = run_start_ns(log.header, source)
     start = (0.0, 0.0, 0.0) if planned is None else _start_of(planned)
     c = log.columns
     out = [
