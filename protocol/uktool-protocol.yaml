@@ -84,7 +84,7 @@ enums:
       - {name: SCHEMA_MISMATCH, value: 5, doc: "the host's HELLO carried another protocol version or schema hash"}
       - {name: ILLEGAL_STATE, value: 6, doc: "the message is not legal in the current state"}
       - {name: NO_TABLE, value: 7, doc: "RUN without a valid stored table"}
-      - {name: FAULT_ACTIVE, value: 8, doc: "refused while in FAULT; send CLEAR_FAULT first"}
+      - {name: FAULT_ACTIVE, value: 8, doc: "refused while in FAULT; send CLEAR_FAULT first (ESTOP_CLEAR while the ESTOP is latched: CLEAR_FAULT itself is refused FAULT_ACTIVE then)"}
       - {name: TOO_LARGE, value: 9, doc: "UPLOAD_BEGIN total_len is 0 or above the table capacity"}
       - {name: OVERFLOW, value: 10, doc: "UPLOAD_DATA would go beyond the total_len given in UPLOAD_BEGIN"}
       - {name: LENGTH_MISMATCH, value: 11, doc: "UPLOAD_COMMIT before total_len bytes were received"}
@@ -106,6 +106,7 @@ enums:
       - {name: STOPPED, value: 4, doc: "a STOP ramp (or the end-of-table ramp) finished, motors off; detail = ticks run"}
       - {name: FAULT_CLEARED, value: 5, doc: "CLEAR_FAULT accepted; detail = the bits that were cleared"}
       - {name: DRIVE_TIMEOUT, value: 6, doc: "no DRIVE arrived within the last one's hold_ms: the device stopped the wheels itself (RATE: the STOP ramp; PWM: motors off at once); detail = ticks driven. Not a fault: nothing latches"}
+      - {name: ESTOP_CLEARED, value: 8, doc: "ESTOP_CLEAR accepted: the ESTOP latch is released (in RAM and EEPROM) and FAULT left; detail = the bits that were cleared"}
   board:
     type: u8
     doc: "Board identifiers reported by INFO"
@@ -123,7 +124,7 @@ flags:
     type: u16
     doc: "Fault bits (STATUS.fault_bits, EVENT.fault_bits); run-time bits (0-4, 8-10) latch FAULT, boot-time bits (5-7) only report"
     bits:
-      - {name: ESTOP, bit: 0, doc: "ESTOP received"}
+      - {name: ESTOP, bit: 0, doc: "ESTOP received; latched in EEPROM: it survives a reset and a power cycle (the device boots in FAULT with it) and only ESTOP_CLEAR releases it (CLEAR_FAULT does not)"}
       - {name: STALL_LEFT, bit: 1, doc: "left |pwm| >= stall_pwm with no encoder count for stall_time_ms"}
       - {name: STALL_RIGHT, bit: 2, doc: "right wheel stall, as above"}
       - {name: LINK_TIMEOUT, bit: 3, doc: "no valid frame from the host for link_timeout_ms while RUNNING, STOPPING or DRIVING"}
@@ -217,13 +218,13 @@ messages:
     id: 0x22
     kind: REQUEST
     reply: ACK
-    doc: "Emergency stop: motors off at once, FAULT with ESTOP. Acted on before any seq check, in every state."
+    doc: "Emergency stop: motors off at once, FAULT with ESTOP. Acted on before any seq check, in every state. The latch is then written to EEPROM from the main loop (after the motors are off), so it survives a reset and a power cycle until ESTOP_CLEAR."
     fields: []
   - name: CLEAR_FAULT
     id: 0x23
     kind: REQUEST
     reply: ACK
-    doc: "Leave FAULT (to READY if a valid table is stored, else IDLE) and clear the fault bits."
+    doc: "Leave FAULT (to READY if a valid table is stored, else IDLE) and clear the fault bits. Refused FAULT_ACTIVE (nothing changes) while the ESTOP is latched: that takes ESTOP_CLEAR."
     fields: []
   - name: DRIVE
     id: 0x24
@@ -235,6 +236,12 @@ messages:
       - {name: left, type: i32, doc: "left setpoint: Q16.16 counts/tick (RATE, within +-DRIVE_RATE_MAX_Q16) or PWM_FULL_SCALE units (PWM, within +-PWM_FULL_SCALE)"}
       - {name: right, type: i32, doc: "right setpoint, as left"}
       - {name: hold_ms, type: u16, unit: ms, doc: "how long the setpoints hold, 1..DRIVE_HOLD_MS_MAX"}
+  - name: ESTOP_CLEAR
+    id: 0x25
+    kind: REQUEST
+    reply: ACK
+    doc: "Release the ESTOP latch (RAM and EEPROM; ACK once the EEPROM byte is written and read back, STORAGE_ERROR if not) and leave FAULT as CLEAR_FAULT does, clearing every fault bit; EVENT ESTOP_CLEARED. The only request that releases a latched ESTOP."
+    fields: []
   - name: PARAM_GET
     read_only: true
     id: 0x30
@@ -359,6 +366,7 @@ legality:
   STOP:           [noop,            noop,            noop,            ok,              noop,            noop,            ok]
   ESTOP:          [ok,              ok,              ok,              ok,              ok,              ok,              ok]
   CLEAR_FAULT:    [noop,            noop,            noop,            noop,            noop,            ok,              noop]
+  ESTOP_CLEAR:    [noop,            noop,            noop,            noop,            noop,            ok,              noop]
   DRIVE:          [ok,              ILLEGAL_STATE,   ok,              ILLEGAL_STATE,   ILLEGAL_STATE,   FAULT_ACTIVE,    ok]
   PARAM_GET:      [ok,              ok,              ok,              ok,              ok,              ok,              ok]
   PARAM_SET:      [ok,              ILLEGAL_STATE,   ok,              ILLEGAL_STATE,   ILLEGAL_STATE,   ok,              ILLEGAL_STATE]

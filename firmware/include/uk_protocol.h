@@ -1,5 +1,5 @@
 // GENERATED from protocol/uktool-protocol.yaml by tools/ukgen/codegen.py; do not edit.
-// Schema hash 0x34AB18E3. See protocol/spec.md.
+// Schema hash 0x5EFAB815. See protocol/spec.md.
 #ifndef UK_PROTOCOL_H
 #define UK_PROTOCOL_H
 
@@ -14,7 +14,7 @@ namespace uk {
 namespace proto {
 
 constexpr uint8_t PROTOCOL_VERSION = 1;
-constexpr uint32_t SCHEMA_HASH = 0x34AB18E3u;
+constexpr uint32_t SCHEMA_HASH = 0x5EFAB815u;
 constexpr uint32_t BAUD = 115200u;
 // Largest frame on the wire (delimiter included) and body (type, seq, payload, CRC).
 constexpr uint8_t MAX_FRAME_BYTES = 64;
@@ -76,7 +76,7 @@ enum class Error : uint8_t {
     SCHEMA_MISMATCH = 5,  // the host's HELLO carried another protocol version or schema hash
     ILLEGAL_STATE = 6,  // the message is not legal in the current state
     NO_TABLE = 7,  // RUN without a valid stored table
-    FAULT_ACTIVE = 8,  // refused while in FAULT; send CLEAR_FAULT first
+    FAULT_ACTIVE = 8,  // refused while in FAULT; send CLEAR_FAULT first (ESTOP_CLEAR while the ESTOP is latched: CLEAR_FAULT itself is refused FAULT_ACTIVE then)
     TOO_LARGE = 9,  // UPLOAD_BEGIN total_len is 0 or above the table capacity
     OVERFLOW = 10,  // UPLOAD_DATA would go beyond the total_len given in UPLOAD_BEGIN
     LENGTH_MISMATCH = 11,  // UPLOAD_COMMIT before total_len bytes were received
@@ -99,8 +99,9 @@ enum class Event : uint8_t {
     STOPPED = 4,  // a STOP ramp (or the end-of-table ramp) finished, motors off; detail = ticks run
     FAULT_CLEARED = 5,  // CLEAR_FAULT accepted; detail = the bits that were cleared
     DRIVE_TIMEOUT = 6,  // no DRIVE arrived within the last one's hold_ms: the device stopped the wheels itself (RATE: the STOP ramp; PWM: motors off at once); detail = ticks driven. Not a fault: nothing latches
+    ESTOP_CLEARED = 8,  // ESTOP_CLEAR accepted: the ESTOP latch is released (in RAM and EEPROM) and FAULT left; detail = the bits that were cleared
 };
-constexpr uint8_t EVENT_COUNT = 7;
+constexpr uint8_t EVENT_COUNT = 8;
 
 // Board identifiers reported by INFO
 enum class Board : uint8_t {
@@ -128,6 +129,7 @@ enum class MsgType : uint8_t {
     ESTOP = 0x22,  // request
     CLEAR_FAULT = 0x23,  // request
     DRIVE = 0x24,  // request
+    ESTOP_CLEAR = 0x25,  // request
     PARAM_GET = 0x30,  // request
     PARAM_SET = 0x31,  // request
     PARAM_DEFAULTS = 0x32,  // request
@@ -142,7 +144,7 @@ enum class MsgType : uint8_t {
 
 // Fault bits (STATUS.fault_bits, EVENT.fault_bits); run-time bits (0-4, 8-10) latch FAULT, boot-time bits (5-7) only report
 namespace fault_bit {
-constexpr uint16_t ESTOP = uint16_t(1u << 0);  // ESTOP received
+constexpr uint16_t ESTOP = uint16_t(1u << 0);  // ESTOP received; latched in EEPROM: it survives a reset and a power cycle (the device boots in FAULT with it) and only ESTOP_CLEAR releases it (CLEAR_FAULT does not)
 constexpr uint16_t STALL_LEFT = uint16_t(1u << 1);  // left |pwm| >= stall_pwm with no encoder count for stall_time_ms
 constexpr uint16_t STALL_RIGHT = uint16_t(1u << 2);  // right wheel stall, as above
 constexpr uint16_t LINK_TIMEOUT = uint16_t(1u << 3);  // no valid frame from the host for link_timeout_ms while RUNNING, STOPPING or DRIVING
@@ -243,7 +245,7 @@ constexpr uint8_t LEN_MAX = 0;
 constexpr bool READ_ONLY = false;
 constexpr bool SESSIONLESS = true;
 }
-// ESTOP (request): Emergency stop: motors off at once, FAULT with ESTOP. Acted on before any seq check, in every state.
+// ESTOP (request): Emergency stop: motors off at once, FAULT with ESTOP. Acted on before any seq check, in every state. The latch is then written to EEPROM from the main loop (after the motors are off), so it survives a reset and a power cycle until ESTOP_CLEAR.
 namespace estop {
 constexpr uint8_t ID = 0x22;
 constexpr uint8_t LEN_MIN = 0;
@@ -251,7 +253,7 @@ constexpr uint8_t LEN_MAX = 0;
 constexpr bool READ_ONLY = false;
 constexpr bool SESSIONLESS = true;
 }
-// CLEAR_FAULT (request): Leave FAULT (to READY if a valid table is stored, else IDLE) and clear the fault bits.
+// CLEAR_FAULT (request): Leave FAULT (to READY if a valid table is stored, else IDLE) and clear the fault bits. Refused FAULT_ACTIVE (nothing changes) while the ESTOP is latched: that takes ESTOP_CLEAR.
 namespace clear_fault {
 constexpr uint8_t ID = 0x23;
 constexpr uint8_t LEN_MIN = 0;
@@ -270,6 +272,14 @@ constexpr uint8_t OFF_MODE = 0;  // u8
 constexpr uint8_t OFF_LEFT = 1;  // i32
 constexpr uint8_t OFF_RIGHT = 5;  // i32
 constexpr uint8_t OFF_HOLD_MS = 9;  // u16 ms
+}
+// ESTOP_CLEAR (request): Release the ESTOP latch (RAM and EEPROM; ACK once the EEPROM byte is written and read back, STORAGE_ERROR if not) and leave FAULT as CLEAR_FAULT does, clearing every fault bit; EVENT ESTOP_CLEARED. The only request that releases a latched ESTOP.
+namespace estop_clear {
+constexpr uint8_t ID = 0x25;
+constexpr uint8_t LEN_MIN = 0;
+constexpr uint8_t LEN_MAX = 0;
+constexpr bool READ_ONLY = false;
+constexpr bool SESSIONLESS = false;
 }
 // PARAM_GET (request): Read one parameter.
 namespace param_get {
@@ -428,11 +438,11 @@ constexpr uint8_t PWM_DIR = 2;
 // Request legality: OUTCOME_OK executes, OUTCOME_NOOP acks without effect, other values are the Error to NAK with. Columns: IDLE, RECEIVING, READY, RUNNING, STOPPING, FAULT, DRIVING.
 constexpr uint8_t OUTCOME_OK = 0;
 constexpr uint8_t OUTCOME_NOOP = 0xFE;
-constexpr uint8_t REQUEST_COUNT = 15;
-const uint8_t REQUEST_TYPES[REQUEST_COUNT] UK_PROGMEM = {0x01, 0x02, 0x03, 0x10, 0x11, 0x12, 0x13, 0x20, 0x21, 0x22, 0x23, 0x24, 0x30, 0x31, 0x32};
+constexpr uint8_t REQUEST_COUNT = 16;
+const uint8_t REQUEST_TYPES[REQUEST_COUNT] UK_PROGMEM = {0x01, 0x02, 0x03, 0x10, 0x11, 0x12, 0x13, 0x20, 0x21, 0x22, 0x23, 0x24, 0x25, 0x30, 0x31, 0x32};
 // Payload length limits of each request, in REQUEST_TYPES order.
-const uint8_t REQUEST_LEN_MIN[REQUEST_COUNT] UK_PROGMEM = {5, 0, 0, 6, 1, 0, 0, 4, 0, 0, 0, 11, 1, 5, 0};
-const uint8_t REQUEST_LEN_MAX[REQUEST_COUNT] UK_PROGMEM = {5, 0, 0, 6, 58, 0, 0, 4, 0, 0, 0, 11, 1, 5, 0};
+const uint8_t REQUEST_LEN_MIN[REQUEST_COUNT] UK_PROGMEM = {5, 0, 0, 6, 1, 0, 0, 4, 0, 0, 0, 11, 0, 1, 5, 0};
+const uint8_t REQUEST_LEN_MAX[REQUEST_COUNT] UK_PROGMEM = {5, 0, 0, 6, 58, 0, 0, 4, 0, 0, 0, 11, 0, 1, 5, 0};
 const uint8_t LEGALITY[REQUEST_COUNT][STATE_COUNT] UK_PROGMEM = {
     {0, 0, 0, 0, 0, 0, 0},  // HELLO
     {0, 0, 0, 0, 0, 0, 0},  // PING
@@ -446,6 +456,7 @@ const uint8_t LEGALITY[REQUEST_COUNT][STATE_COUNT] UK_PROGMEM = {
     {0, 0, 0, 0, 0, 0, 0},  // ESTOP
     {254, 254, 254, 254, 254, 0, 254},  // CLEAR_FAULT
     {0, 6, 0, 6, 6, 8, 0},  // DRIVE
+    {254, 254, 254, 254, 254, 0, 254},  // ESTOP_CLEAR
     {0, 0, 0, 0, 0, 0, 0},  // PARAM_GET
     {0, 6, 0, 6, 6, 0, 6},  // PARAM_SET
     {0, 6, 0, 6, 6, 0, 6},  // PARAM_DEFAULTS

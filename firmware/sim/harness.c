@@ -45,6 +45,12 @@ static options g_opt;
 static int g_need_rearm;
 static void (*g_core_reset)(avr_t *);
 static uint64_t g_eeprom_writes;
+/* --eeprom: a write since the file was last saved, and the cycle of that save. The file follows
+ * the EEPROM within EEPROM_SAVE_CYCLES, so a harness killed outright (SIGKILL: the power pulled)
+ * keeps what the firmware had written by then, as a real EEPROM does. */
+static int g_eeprom_dirty;
+static avr_cycle_count_t g_eeprom_saved_at;
+#define EEPROM_SAVE_CYCLES (UK_F_CPU / 100) /* 10 ms simulated */
 static const char *g_stop_reason = "signal";
 static int g_stop_now;
 static struct timespec g_wall_start;
@@ -332,6 +338,14 @@ static int save_eeprom(void)
     return rename(tmp, g_opt.eeprom_path);
 }
 
+/* Save the EEPROM file now if there is one (a failed save is reported and retried later). */
+static void save_eeprom_now(void)
+{
+    g_eeprom_saved_at = g_avr->cycle;
+    if (!g_opt.eeprom_path) return;
+    if (save_eeprom() == 0) g_eeprom_dirty = 0;
+}
+
 /* --eeprom-write-us: the write in progress is over, EEPE reads 0 again. */
 static avr_cycle_count_t release_eepe(avr_t *avr, avr_cycle_count_t when, void *param)
 {
@@ -359,6 +373,7 @@ static void on_eecr(avr_irq_t *irq, uint32_t value, void *param)
     (void)param;
     if ((value & (UK_EEPE_MASK | UK_EEMPE_MASK)) != (UK_EEPE_MASK | UK_EEMPE_MASK)) return;
     g_eeprom_writes++;
+    g_eeprom_dirty = 1;
     if (g_opt.eeprom_write_us > 0) avr_cycle_timer_register(g_avr, 1, hold_eepe, NULL);
     read_eeprom();
     if (g_opt.stop_after_eeprom_writes && g_eeprom_writes >= g_opt.stop_after_eeprom_writes) {
@@ -454,6 +469,8 @@ static int run(void)
             avr_reset(g_avr); /* drops cycle timers and pin levels: on_core_reset re-arms */
         }
         if (g_need_rearm) arm();
+        if (g_eeprom_dirty && g_avr->cycle - g_eeprom_saved_at >= EEPROM_SAVE_CYCLES)
+            save_eeprom_now();
         if (g_signal || g_stop_now) return 0;
         if (g_opt.stop_at_cycle && g_avr->cycle >= g_opt.stop_at_cycle) {
             g_stop_reason = "cycle";

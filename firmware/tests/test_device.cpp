@@ -230,7 +230,11 @@ TEST(device_stop_ramps_down_and_estop_is_immediate) {
     CHECK_EQ(b.events(proto::Event::FAULT_RAISED), 1);
     CHECK_EQ(b.ask(MsgType::RUN, crc_payload(crc_field(t))).payload[0],
              err(proto::Error::FAULT_ACTIVE));
-    CHECK_EQ(b.ask(MsgType::CLEAR_FAULT).type, 0x40);
+    // The ESTOP is latched: CLEAR_FAULT is refused, only ESTOP_CLEAR releases it.
+    CHECK_EQ(b.ask(MsgType::CLEAR_FAULT).payload[0], err(proto::Error::FAULT_ACTIVE));
+    CHECK_EQ(b.state(), static_cast<uint8_t>(proto::State::FAULT));
+    CHECK_EQ(b.ask(MsgType::ESTOP_CLEAR).type, 0x40);
+    CHECK_EQ(b.events(proto::Event::ESTOP_CLEARED), 1);
     CHECK_EQ(b.state(), static_cast<uint8_t>(proto::State::READY));
     CHECK_EQ(b.dev.fault_bits(), 0);
     // ESTOP before any HELLO is honoured too.
@@ -431,7 +435,7 @@ TEST(device_estop_behind_a_waiting_upload_acts_at_once) {
     CHECK_EQ(proto::get_u16(&st.payload[proto::msg::status::OFF_RX_BAD_CRC]), 1);
     CHECK_EQ(proto::get_u32(&st.payload[proto::msg::status::OFF_TABLE_CRC32]), crc_field(t));
     native::set_eeprom_busy_polls(0);
-    CHECK_EQ(b.ask(MsgType::CLEAR_FAULT).type, 0x40);
+    CHECK_EQ(b.ask(MsgType::ESTOP_CLEAR).type, 0x40);
     CHECK_EQ(b.state(), static_cast<uint8_t>(proto::State::READY));
     CHECK_EQ(b.dev.store().table_crc32(), crc_field(t));
 }

@@ -33,6 +33,11 @@ void Device::boot(const Identity& id) {
     const uint8_t cause = hal::reset_cause();
     if (cause & MCUSR_WATCHDOG) faults_ |= proto::fault_bit::WATCHDOG_RESET;
     state_ = idle_state();
+    // An ESTOP latched before the reset or power cycle: FAULT until ESTOP_CLEAR.
+    if (store_.latch_boot()) {
+        faults_ |= proto::fault_bit::ESTOP;
+        state_ = v(proto::State::FAULT);
+    }
     // A lone delimiter first: it ends any half frame a reset cut short in the host's receiver
     // (protocol/spec.md section 2), so the EVENT BOOT that follows is received intact.
     const uint8_t delimiter = proto::DELIMITER;

@@ -62,12 +62,13 @@ struct LinkState {
 };
 
 // Dispatch: what the request being executed waits for.
-enum Pending : uint8_t { P_NONE = 0, P_BEGIN, P_DATA, P_COMMIT, P_PARAM, P_SEND };
+enum Pending : uint8_t { P_NONE = 0, P_BEGIN, P_DATA, P_COMMIT, P_PARAM, P_LATCH, P_SEND };
 
 // Dispatch state (device_dispatch.cpp): the request being executed.
 struct RequestState {
     Pending pending;
     bool queued;  // its EEPROM writes are queued (UPLOAD_DATA, PARAM_SET, PARAM_DEFAULTS)
+                  // or, for ESTOP_CLEAR, an ESTOP came while it waited
     uint8_t seq;
     uint8_t type;
     uint8_t param_id;
@@ -169,6 +170,8 @@ private:
     uint8_t drive_refusal(const uint8_t* payload) const;
     void on_stop();
     void on_clear_fault();
+    void on_estop_clear();
+    void leave_fault(uint8_t event);
     void on_param_get(const uint8_t* payload);
     void on_param_defaults();
     uint8_t run_refusal(TableHeader& h, uint32_t crc);
@@ -180,6 +183,7 @@ private:
     void poll_data();
     void poll_commit();
     void poll_params();
+    void poll_latch();
     void finish(uint8_t code);
     void settle(uint8_t state);
     uint8_t idle_state() const;

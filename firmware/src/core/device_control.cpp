@@ -82,8 +82,11 @@ void Device::raise_fault(uint16_t bits) {
     if (fresh) queue_event(v(proto::Event::FAULT_RAISED), fresh);
 }
 
-// ESTOP: motors off at once, in every state.
-void Device::estop() { raise_fault(fault_bit::ESTOP); }
+// ESTOP: motors off at once, in every state; the main loop then latches it in EEPROM (store_).
+void Device::estop() {
+    raise_fault(fault_bit::ESTOP);
+    store_.latch_request(true);
+}
 
 // The run is over (a ramp reached zero: STOPPED; an open-loop drive stopped or its hold ran out:
 // STOPPED, DRIVE_TIMEOUT): motors off, READY or IDLE, the EVENT with the ticks run.

@@ -71,6 +71,8 @@ void Device::handle(uint8_t type, const uint8_t* payload, uint8_t len) {
             return on_drive(payload);
         case MsgType::CLEAR_FAULT:
             return on_clear_fault();
+        case MsgType::ESTOP_CLEAR:
+            return on_estop_clear();
         case MsgType::PARAM_GET:
             return on_param_get(payload);
         case MsgType::PARAM_SET:
@@ -227,13 +229,26 @@ void Device::on_stop() {
     finish(0);
 }
 
-// CLEAR_FAULT: the bits go, the state returns to idle, EVENT FAULT_CLEARED with the old bits.
+// CLEAR_FAULT: refused while the ESTOP is latched (that takes ESTOP_CLEAR), else out of FAULT.
 void Device::on_clear_fault() {
+    if (faults_ & proto::fault_bit::ESTOP) return finish(v(Error::FAULT_ACTIVE));
+    leave_fault(v(proto::Event::FAULT_CLEARED));
+    finish(0);
+}
+
+// The fault bits go, the state returns to idle, `event` with the old bits.
+void Device::leave_fault(uint8_t event) {
     const uint16_t cleared = faults_;
     faults_ = 0;
     state_ = idle_state();
-    queue_event(v(proto::Event::FAULT_CLEARED), cleared);
-    finish(0);
+    queue_event(event, cleared);
+}
+
+// ESTOP_CLEAR: release the latch in EEPROM, then (poll_latch) leave FAULT.
+void Device::on_estop_clear() {
+    store_.reset_write_errors();
+    store_.latch_request(false);
+    wait_for(P_LATCH, nullptr, 0);
 }
 
 // PARAM_GET: PARAM_VALUE of a known id.
@@ -268,6 +283,8 @@ void Device::service_pending() {
             return poll_commit();
         case P_PARAM:
             return poll_params();
+        case P_LATCH:
+            return poll_latch();
     }
 }
 
@@ -326,6 +343,20 @@ void Device::poll_params() {
     // The EEPROM holds parameters the host wrote again: no longer the defaults of a bad block.
     if (ok) faults_ &= static_cast<uint16_t>(~proto::fault_bit::PARAMS_CORRUPT);
     finish(ok ? 0 : v(Error::STORAGE_ERROR));
+}
+
+// ESTOP_CLEAR: answer once the released latch is written and read back. An ESTOP that came
+// meanwhile wins (as if it came right after): FAULT and the latch stay, the ACK changes nothing.
+void Device::poll_latch() {
+    if (store_.latch_wanted()) req_.queued = true;
+    if (!store_.latch_settled()) return;
+    req_.pending = P_NONE;
+    if (store_.write_errors() != 0) {
+        store_.latch_request(true);  // not released: the latch is written again, still latched
+        return finish(v(Error::STORAGE_ERROR));
+    }
+    if (!req_.queued) leave_fault(v(proto::Event::ESTOP_CLEARED));
+    finish(0);
 }
 
 // A waiting request completes into `state`; after an ESTOP that came while it waited FAULT

@@ -76,6 +76,7 @@ bool Store::read_record(uint8_t slot, uint16_t* addr, uint16_t* len, uint32_t* c
 // See store.h.
 bool Store::boot() {
     writer_.clear();
+    latch_want_ = latch_have_ = false;  // latch_boot() reads the stored latch
     staging_ = false;
     commit_ = COMMIT_NONE;
     active_ = 2;
@@ -199,7 +200,33 @@ void Store::finish_verify() {
 }
 
 // See store.h.
+bool Store::latch_boot() {
+    const uint8_t state = hal::eeprom_read(EE_LATCH_ADDR);
+    const uint8_t mark = hal::eeprom_read(EE_LATCH_ADDR + 1u);
+    const bool blank = state == 0xFF && mark == 0xFF;
+    if (blank) {
+        const uint8_t clear[2] = {LATCH_CLEAR, LATCH_MARK};
+        writer_.enqueue(EE_LATCH_ADDR, clear, 2);  // the ring is empty after boot()
+    }
+    latch_have_ = !blank && !(state == LATCH_CLEAR && mark == LATCH_MARK);
+    latch_want_ = latch_have_;
+    return latch_have_;
+}
+
+// Queue the latch's state byte, then its mark, when the wanted value differs from the stored one
+// (room allowing: else the next pass); the writer skips the mark when it holds LATCH_MARK
+// already, so only a damaged mark costs a second write. Main loop only: an ESTOP turns the motors
+// off before this runs.
+void Store::poll_latch() {
+    if (latch_want_ == latch_have_ || !writer_.has_runs(1) || writer_.free_bytes() < 2) return;
+    const uint8_t bytes[2] = {latch_want_ ? LATCH_SET : LATCH_CLEAR, LATCH_MARK};
+    writer_.enqueue(EE_LATCH_ADDR, bytes, 2);
+    latch_have_ = latch_want_;
+}
+
+// See store.h.
 void Store::poll() {
+    poll_latch();
     writer_.poll();
     if (commit_ == COMMIT_DRAINING && !writer_.busy()) {
         finish_verify();
@@ -224,7 +251,7 @@ bool Store::params_slot_ok(uint8_t slot, uint8_t count) const {
     if (blk.at(2) != PARAMS_VERSION || blk.at(3) != count || count > proto::PARAM_COUNT)
         return false;
     const uint16_t body = params_body(count);
-    if (body + 2u > EE_PARAMS_BYTES) return false;
+    if (body + 2u > EE_PARAMS_SAVE_BYTES) return false;
     return eeprom_crc16(EE_PARAMS_ADDR[slot], body) == read_u16(blk, body);
 }
 
@@ -265,7 +292,7 @@ bool Store::params_save(const int32_t* values, uint8_t count) {
     uint8_t blk[EE_PARAMS_BYTES];
     if (count > proto::PARAM_COUNT) return false;
     const uint16_t body = params_body(count);
-    if (body + 2u > EE_PARAMS_BYTES) return false;
+    if (body + 2u > EE_PARAMS_SAVE_BYTES) return false;  // slot B's last bytes hold the latch
     if (writer_.free_bytes() < body + 3u || !writer_.has_runs(2)) return false;
     const uint8_t target = params_slot_ == 0 ? 1 : 0;
     blk[0] = 0;

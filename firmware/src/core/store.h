@@ -2,8 +2,9 @@
 // streams, validation at boot; and the parameters in two slots of their own.
 //
 // EEPROM layout (E = UK_EEPROM_BYTES):
-//   [0, 56)    parameter slot A
-//   [56, 112)  parameter slot B
+//   [0, 56)    parameter slot A (a save writes its first EE_PARAMS_SAVE_BYTES)
+//   [56, 110)  parameter slot B (the same)
+//   [110, 112) ESTOP latch: state byte, mark byte (in slot B's two spare bytes)
 //   [112, 124) table slot record A (table anchored at the bottom of the data region)
 //   [124, 136) table slot record B (table anchored at the top of the data region)
 //   [136, E)   data region shared by the two table slots
@@ -19,6 +20,12 @@
 // upload goes into the other slot (whose record is invalidated first); COMMIT writes that slot's
 // record last, with its magic byte written after all the others: the switch is a single byte
 // write, and a power loss at any byte leaves either the old or the new table valid.
+// ESTOP latch: (0xFF, 0xFF) = blank (a new board, or one an older firmware used: not latched; boot
+// writes the clear pattern once); (LATCH_CLEAR, LATCH_MARK) = not latched; anything else, a torn
+// or worn byte included, reads as latched: the safe reading. Latching and releasing write the
+// state byte, and the mark only where it is damaged, only when the latch changes; a write cut
+// short leaves neither 0xFF-0xFF nor the clear pattern, so a power loss while releasing keeps the
+// latch and one while latching sets it (unless the byte's write had not begun).
 #ifndef UK_STORE_H
 #define UK_STORE_H
 
@@ -37,6 +44,11 @@ static const uint16_t EE_RECORD_BYTES = 12;
 static const uint16_t EE_DATA_ADDR = 136;
 static const uint16_t EE_DATA_BYTES = UK_EEPROM_BYTES - EE_DATA_ADDR;
 static const uint8_t EE_RECORD_MAGIC = 0x5A;
+static const uint16_t EE_PARAMS_SAVE_BYTES = 54;
+static const uint16_t EE_LATCH_ADDR = 110;
+static const uint8_t LATCH_CLEAR = 0xA5;
+static const uint8_t LATCH_SET = 0x00;
+static const uint8_t LATCH_MARK = 0x5A;
 
 // The smallest valid table: header and CRC-32 plus one one-byte segment per wheel.
 static const uint16_t MIN_TABLE_BYTES = TABLE_OVERHEAD_BYTES + 2;
@@ -109,7 +121,15 @@ public:
     // The queued save is written (ok: read back without error): its slot becomes the current one.
     void params_written(bool ok);
 
-    // Drive the EEPROM writer and the commit state machine; call every main-loop pass.
+    // ESTOP latch: read it at boot (true = latched; a blank latch gets its clear pattern queued).
+    bool latch_boot();
+    // Ask for the latch to be set or released; poll() queues the byte when it changes.
+    void latch_request(bool set) { latch_want_ = set; }
+    bool latch_wanted() const { return latch_want_; }
+    // True once the wanted latch value is queued (or was there) and every write is verified.
+    bool latch_settled() const { return latch_want_ == latch_have_ && !busy(); }
+
+    // Drive the EEPROM writer, the latch and the commit state machine; call every main-loop pass.
     void poll();
     // EEPROM bytes whose read-back failed since the last reset_write_errors()/upload_begin().
     uint16_t write_errors() const { return writer_.errors(); }
@@ -122,6 +142,7 @@ private:
                      uint8_t* gen) const;
     bool params_slot_ok(uint8_t slot, uint8_t count) const;
     void finish_verify();
+    void poll_latch();
 
     EepromWriter writer_;
     TableRequirements req_;
@@ -138,6 +159,8 @@ private:
     TableValidator check_;  // the staged bytes, checked and CRC-folded as they are queued
     uint8_t params_slot_;   // parameter slot holding the current block: 0, 1, or 2 = none
     uint8_t params_seq_;    // its sequence number
+    bool latch_want_;       // the ESTOP latch as the device wants it
+    bool latch_have_;       // the ESTOP latch as the EEPROM holds it (or will, once written)
 };
 
 }  // namespace uk

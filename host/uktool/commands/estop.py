@@ -1,4 +1,5 @@
-"""`uktool estop`: emergency stop, motors off at once, device latched in FAULT."""
+"""`uktool estop`: emergency stop, motors off at once, the device latched in FAULT (through resets
+and power cycles) until `uktool estop --clear`."""
 
 from __future__ import annotations
 
@@ -9,13 +10,20 @@ from uktool.commands._device_opts import device_options
 
 @click.command("estop")
 @device_options
-@click.option("--clear", is_flag=True, help="Clear the latched fault instead (after an ESTOP).")
+@click.option(
+    "--clear",
+    is_flag=True,
+    help="Release a latched ESTOP (and any other fault) instead: the device leaves FAULT.",
+)
 def command(port: str | None, baud: int, clear: bool) -> None:
-    """Cut both motors immediately (or, with --clear, leave FAULT)."""
+    """Cut both motors immediately; the ESTOP stays latched, even across a reset or power cycle,
+    until `uktool estop --clear`."""
+    from uktool.device.estop import LATCH_MESSAGE, estop_latched
     from uktool.device.run import fault_names
     from uktool.device.session import Device
     from uktool.wire import generated as g
 
     with Device.open(port, baud=baud) as dev:
-        st = dev.clear_fault() if clear else dev.estop()
-    click.echo(f"{dev.port}: state {g.State(st.state).name}, faults {fault_names(st.fault_bits)}")
+        st = dev.estop_clear() if clear else dev.estop()
+    line = f"{dev.port}: state {g.State(st.state).name}, faults {fault_names(st.fault_bits)}"
+    click.echo(line + (f"; {LATCH_MESSAGE}" if estop_latched(st) else ""))

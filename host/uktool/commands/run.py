@@ -51,6 +51,7 @@ def command(
     as_json: bool,
 ) -> None:
     """Run the table stored on the device until it ends; Ctrl-C stops the robot safely."""
+    from uktool.device.estop import preflight
     from uktool.device.run import fault_names, run_header, run_table
     from uktool.device.session import Device, resets_on_open
     from uktool.device.upload import prepare_table
@@ -58,6 +59,7 @@ def command(
 
     geometry = prepare_table(mission_path) if mission_path else None
     with Device.open(port, baud=baud) as dev:
+        preflight(dev, "RUN")
         st = dev.status()
         if st.table_len == 0:
             raise DeviceError(f"{dev.port} holds no table: run `uktool upload MISSION.yaml` first")

@@ -16,6 +16,7 @@ from uktool.commands._device_opts import device_options
 def command(port: str | None, baud: int, as_json: bool) -> None:
     """Show the device's firmware, capacities, state, stored table, link counters, and the motor
     driver it drives with its pins."""
+    from uktool.device.estop import LATCH_MESSAGE, estop_latched
     from uktool.device.pins import DRIVER_NAMES, pin_lines
     from uktool.device.run import fault_names
     from uktool.device.session import Device
@@ -33,6 +34,8 @@ def command(port: str | None, baud: int, as_json: bool) -> None:
             "status": asdict(st),
             "state": g.State(st.state).name,
             "faults": fault_names(st.fault_bits),
+            "estop_latched": estop_latched(st),
+            "hint": LATCH_MESSAGE if estop_latched(st) else None,
             "board": g.Board(info.board).name,
             "driver": DRIVER_NAMES.get(driver, driver),
             "pins": pins,
@@ -53,6 +56,8 @@ def command(port: str | None, baud: int, as_json: bool) -> None:
         f"  state {g.State(st.state).name}, faults {fault_names(st.fault_bits)}, "
         f"table {table}, last run {st.run_tick} ticks, uptime {st.uptime_ms / 1000:.1f} s"
     )
+    if estop_latched(st):
+        click.echo(f"  {LATCH_MESSAGE}")
     click.echo(
         f"  link: {st.rx_bad_crc} bad CRC, {st.rx_bad_frame} bad frames, "
         f"{st.rx_overflow} overflow bytes, {st.seq_gaps} sequence gaps"

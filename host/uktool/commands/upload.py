@@ -38,12 +38,14 @@ def command(
     as_json: bool,
 ) -> None:
     """Upload a mission (planned and compiled first) or a .ukt table to the device."""
+    from uktool.device.estop import preflight
     from uktool.device.session import Device
     from uktool.device.upload import apply_params, check_fits, prepare_table
     from uktool.wire.params import SPECS
 
     prepared = prepare_table(source, tolerance_mmps)  # every input check before any I/O
     with Device.open(port, baud=baud) as dev:
+        preflight(dev, "UPLOAD")
         check_fits(prepared, dev, tolerance_mmps)
         bar = None if as_json else _ProgressBar(len(prepared.data))
         changed = apply_params(dev, prepared.device_params)  # counts_per_rev checked at commit

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from uktool.device.capacity import Capacity
+from uktool.device.estop import estop_latched, latched_refusal
 from uktool.device.ports import BAUD, open_stream, resolve_port
 from uktool.errors import DeviceError
 from uktool.trajectory.standstill import standstill_like
@@ -159,10 +160,16 @@ class Device:
         except NakError as exc:
             if exc.error == g.ErrorCode.NO_SESSION or self.restarted():
                 raise self._reset_error(msg.NAME) from None
+            self._raise_if_latched(exc)
             raise
         if self.restarted() and msg.NAME not in ("HELLO", "STATUS_GET", "PING"):
             raise self._reset_error(msg.NAME)
         return reply
+
+    # A FAULT_ACTIVE refusal from a device whose ESTOP is latched: say so and name the fix.
+    def _raise_if_latched(self, exc: NakError) -> None:
+        if exc.error == g.ErrorCode.FAULT_ACTIVE and estop_latched(self.status()):
+            raise DeviceError(latched_refusal(self.port, exc.request.NAME)) from None
 
     # The device's state, stored table and counters.
     def status(self) -> g.Status:
@@ -197,9 +204,11 @@ class Device:
             )
             seconds = time.monotonic() - start
             _raise_first_refusal(pendings, self.port)
-        except LinkError:
+        except LinkError as exc:
             if self.restarted():
                 raise self._reset_error("the upload", lambda: self._kept_table(before)) from None
+            if isinstance(exc, NakError):
+                self._raise_if_latched(exc)
             raise
         if self.restarted():
             raise self._reset_error("the upload", lambda: self._kept_table(before))
@@ -317,9 +326,15 @@ class Device:
         self.request(g.Estop())
         return self.status()
 
-    # Leave FAULT.
+    # Leave FAULT (refused while the ESTOP is latched: that takes estop_clear()).
     def clear_fault(self) -> g.Status:
         self.request(g.ClearFault())
+        return self.status()
+
+    # Release a latched ESTOP (the device answers once its EEPROM holds the release) and leave
+    # FAULT, every fault bit cleared.
+    def estop_clear(self) -> g.Status:
+        self.request(g.EstopClear())
         return self.status()
 
     # Read one parameter by name (raw integer in the parameter's own format).

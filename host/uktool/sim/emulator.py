@@ -128,6 +128,11 @@ class SimDevice:
             self.to_device.set_baud(self.params["baud"])
             self.to_host.set_baud(self.params["baud"])
         self.state = S.READY if self.stored else S.IDLE
+        # An ESTOP latched before the reset or power cycle (firmware Store::latch_boot): FAULT.
+        self.estop_latched = loaded.state.estop_latched
+        if self.estop_latched:
+            self.fault_bits |= g.Fault.ESTOP
+            self.state = S.FAULT
         self.boot_us = self.now_us
         self.next_tick_us = self.now_us + self.board.control_period_us
         self.responder = Responder(self._handle, length_after_state=True)
@@ -178,7 +183,17 @@ class SimDevice:
 
     # Write the EEPROM image (table and parameters) to the state file.
     def _persist(self) -> None:
-        st.save_state(self.state_path, st.StoredState(self.stored, dict(self.params_saved or {})))
+        saved = st.StoredState(self.stored, dict(self.params_saved or {}), self.estop_latched)
+        st.save_state(self.state_path, saved)
+
+    # Set or release the ESTOP latch in EEPROM (one byte, written only when it changes); returns
+    # the time the write is done.
+    def _write_latch(self, latched: bool) -> float:
+        if latched == self.estop_latched:
+            return max(self.ee_free_us, self.now_us)
+        self.estop_latched = latched
+        self._persist()
+        return self._eeprom_write(1, self.now_us)
 
     # Queue `n` EEPROM byte writes at `t`; returns the time the last one is done.
     def _eeprom_write(self, n: int, t: float) -> float:
@@ -535,12 +550,24 @@ class SimDevice:
         self._queue_event(event, self.run_tick)
 
     def _do_clear_fault(self, msg: g.ClearFault) -> object:
-        """CLEAR_FAULT: clear every fault bit and leave FAULT."""
+        """CLEAR_FAULT: clear the fault bits and leave FAULT; refused while the ESTOP is latched."""
+        if self.fault_bits & g.Fault.ESTOP:
+            return E.FAULT_ACTIVE
+        self._leave_fault(g.EventCode.FAULT_CLEARED)
+        return g.Ack()
+
+    def _do_estop_clear(self, msg: g.EstopClear) -> object:
+        """ESTOP_CLEAR: release the latch (answered once its byte is written), then leave FAULT."""
+        self._reply_at = self._write_latch(False)
+        self._leave_fault(g.EventCode.ESTOP_CLEARED)
+        return g.Ack()
+
+    # Every fault bit cleared, READY or IDLE, `event` with the bits that were set.
+    def _leave_fault(self, event: int) -> None:
         cleared = self.fault_bits
         self.fault_bits = 0
         self.state = S.READY if self.stored else S.IDLE
-        self._later.append((g.EventCode.FAULT_CLEARED, cleared))
-        return g.Ack()
+        self._later.append((event, cleared))
 
     def _do_param_get(self, msg: g.ParamGet) -> object:
         """PARAM_GET: the current value."""
@@ -607,10 +634,12 @@ class SimDevice:
         duty = (duty_of(pwm[0], bool(pol & 4)), duty_of(pwm[1], bool(pol & 8)))
         self.duty = (duty[1], duty[0]) if pol & SWAP_MOTORS else duty
 
-    # ESTOP: motors off in the handler, fault bit, FAULT, EVENT.
+    # ESTOP: motors off in the handler, fault bit, FAULT, EVENT; then the latch to EEPROM (the
+    # firmware writes it from the main loop after the motors are off; it delays no reply).
     def _estop(self) -> None:
         self._set_duty((0, 0))
         self._fault(g.Fault.ESTOP)
+        self._write_latch(True)
 
     # Latch fault bits, motors off, FAULT, and say so when a bit is new.
     def _fault(self, bits: int) -> None:

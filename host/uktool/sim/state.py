@@ -9,8 +9,10 @@ never sees half a file.
 
 A file that is valid JSON of this format but whose table fails its CRC-32 or whose parameters are
 out of range is treated as the firmware treats corrupt EEPROM: the part is discarded and the device
-boots with the TABLE_CORRUPT / PARAMS_CORRUPT fault bit. A file that is not a state file at all is
-refused with an InputError, so a mistyped `state=` never overwrites someone's data.
+boots with the TABLE_CORRUPT / PARAMS_CORRUPT fault bit. The ESTOP latch (`estop_latched`) reads as
+the firmware's does: absent (an older file, a new board) or `false` is released, `true` and any
+other value (a damaged field) is latched, the safe reading. A file that is not a state file at
+all is refused with an InputError, so a mistyped `state=` never overwrites someone's data.
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ class StoredState:
 
     table: bytes | None = None
     params: dict[str, int] = field(default_factory=dict)
+    estop_latched: bool = False
 
 
 @dataclass(frozen=True)
@@ -78,7 +81,8 @@ def load_state(path: Path | None, param_ranges: dict[str, tuple[int, int]]) -> L
         raise InputError(str(path), "version", f"expected {VERSION}, got {doc.get('version')!r}")
     table, table_bad = _read_table(doc)
     params, params_bad = _read_params(doc.get("params"), param_ranges)
-    return LoadedState(StoredState(table, params), table_bad, params_bad)
+    latched = doc.get("estop_latched", False) is not False  # damaged: latched
+    return LoadedState(StoredState(table, params, latched), table_bad, params_bad)
 
 
 # The `format` value of a parsed document, for the error message.
@@ -127,6 +131,7 @@ def save_state(path: Path | None, state: StoredState) -> None:
         "table_hex": state.table.hex() if state.table is not None else None,
         "table_crc32": zlib.crc32(state.table) if state.table is not None else None,
         "params": dict(sorted(state.params.items())),
+        "estop_latched": state.estop_latched,
     }
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)

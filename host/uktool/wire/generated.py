@@ -7,7 +7,7 @@ from enum import IntEnum, IntFlag
 from typing import Any, ClassVar
 
 PROTOCOL_VERSION = 1
-SCHEMA_HASH = 0x34AB18E3
+SCHEMA_HASH = 0x5EFAB815
 PROTOCOL: dict[str, Any] = {'name': 'uktool',
  'version': 1,
  'baud': 115200,
@@ -106,6 +106,7 @@ class EventCode(IntEnum):
     STOPPED = 4
     FAULT_CLEARED = 5
     DRIVE_TIMEOUT = 6
+    ESTOP_CLEARED = 8
 
 
 class Board(IntEnum):
@@ -135,6 +136,7 @@ class MsgType(IntEnum):
     ESTOP = 0x22
     CLEAR_FAULT = 0x23
     DRIVE = 0x24
+    ESTOP_CLEAR = 0x25
     PARAM_GET = 0x30
     PARAM_SET = 0x31
     PARAM_DEFAULTS = 0x32
@@ -209,6 +211,8 @@ MESSAGES = {
         ('left', 'i32', 1, 4, 0, None, None),
         ('right', 'i32', 5, 4, 0, None, None),
         ('hold_ms', 'u16', 9, 2, 0, None, None),
+    ), False, False),
+    'ESTOP_CLEAR': (0x25, 'REQUEST', 'ACK', 0, 0, (
     ), False, False),
     'PARAM_GET': (0x30, 'REQUEST', 'PARAM_VALUE', 1, 1, (
         ('param_id', 'u8', 0, 1, 0, None, None),
@@ -379,7 +383,8 @@ class Stop:
 @dataclass(frozen=True)
 class Estop:
     """ESTOP: Emergency stop: motors off at once, FAULT with ESTOP. Acted on before any seq check,
-    in every state."""
+    in every state. The latch is then written to EEPROM from the main loop (after the motors
+    are off), so it survives a reset and a power cycle until ESTOP_CLEAR."""
 
     TYPE: ClassVar[int] = 0x22
     NAME: ClassVar[str] = 'ESTOP'
@@ -389,7 +394,8 @@ class Estop:
 @dataclass(frozen=True)
 class ClearFault:
     """CLEAR_FAULT: Leave FAULT (to READY if a valid table is stored, else IDLE) and clear the
-    fault bits."""
+    fault bits. Refused FAULT_ACTIVE (nothing changes) while the ESTOP is latched: that
+    takes ESTOP_CLEAR."""
 
     TYPE: ClassVar[int] = 0x23
     NAME: ClassVar[str] = 'CLEAR_FAULT'
@@ -412,6 +418,17 @@ class Drive:
     left: int
     right: int
     hold_ms: int
+
+
+@dataclass(frozen=True)
+class EstopClear:
+    """ESTOP_CLEAR: Release the ESTOP latch (RAM and EEPROM; ACK once the EEPROM byte is written
+    and read back, STORAGE_ERROR if not) and leave FAULT as CLEAR_FAULT does, clearing every
+    fault bit; EVENT ESTOP_CLEARED. The only request that releases a latched ESTOP."""
+
+    TYPE: ClassVar[int] = 0x25
+    NAME: ClassVar[str] = 'ESTOP_CLEAR'
+    KIND: ClassVar[str] = 'REQUEST'
 
 
 @dataclass(frozen=True)
@@ -572,6 +589,7 @@ MESSAGE_CLASSES: dict[int, type] = {
     0x22: Estop,
     0x23: ClearFault,
     0x24: Drive,
+    0x25: EstopClear,
     0x30: ParamGet,
     0x31: ParamSet,
     0x32: ParamDefaults,
@@ -647,6 +665,9 @@ LEGALITY = {
         'ok', 'ok', 'ok', 'ok', 'ok', 'ok', 'ok',
     ),
     'CLEAR_FAULT': (
+        'noop', 'noop', 'noop', 'noop', 'noop', 'ok', 'noop',
+    ),
+    'ESTOP_CLEAR': (
         'noop', 'noop', 'noop', 'noop', 'noop', 'ok', 'noop',
     ),
     'DRIVE': (
