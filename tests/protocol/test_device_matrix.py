@@ -120,7 +120,7 @@ def enter(raw: Raw, want: int) -> None:
         raw.request(g.Estop())
         now = S.FAULT
     if now == S.FAULT and want != S.FAULT:
-        raw.request(g.ClearFault())
+        raw.request(g.EstopClear())  # an ESTOP is latched: CLEAR_FAULT is refused
     if want == S.FAULT:
         raw.request(g.Estop())
     elif want == S.RECEIVING:

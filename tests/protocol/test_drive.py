@@ -108,7 +108,7 @@ def test_drive_legality_and_bounds(dev):
     dev.estop()
     with pytest.raises(NakError, match="FAULT_ACTIVE"):
         dev.drive(M.PWM, 0, 0, 100)
-    assert dev.clear_fault().state in (g.State.IDLE, g.State.READY)
+    assert dev.estop_clear().state in (g.State.IDLE, g.State.READY)
 
 
 def test_rate_drive_reaches_the_set_rate_within_the_ramp(dev):

@@ -350,7 +350,7 @@ def test_estop_during_a_run_latches_fault(dev):
     assert not late
     with pytest.raises(NakError, match="FAULT_ACTIVE"):
         dev.run()
-    assert dev.clear_fault().state == g.State.READY
+    assert dev.estop_clear().state == g.State.READY
 
 
 def test_telemetry_divider_sets_the_rate(dev):

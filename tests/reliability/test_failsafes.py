@@ -208,7 +208,7 @@ def estop_during_upload(rig) -> tuple[float | None, str]:
         st = dev.status()
         assert st.state == g.State.FAULT and st.fault_bits & g.Fault.ESTOP
         assert (st.table_len, st.table_crc32) == (old.table_len, old.table_crc32)
-        dev.clear_fault()
+        dev.estop_clear()
     if rig.target != "python":
         rig.finish()
         delay[0] = estop_to_fault_event_s(rig)

@@ -116,7 +116,8 @@ def test_estop_cuts_the_motors_at_once(tmp_path):
     boot_bits = g.Fault.PARAMS_CORRUPT  # latched at boot from the blank EEPROM
     assert (st_.state, st_.fault_bits & ~boot_bits) == (g.State.FAULT, g.Fault.ESTOP)
     assert [m for m in msgs if isinstance(m, g.Event)][-1].detail == g.Fault.ESTOP
-    link.request(g.ClearFault())
+    assert link.request(g.ClearFault(), check=False).error == g.ErrorCode.FAULT_ACTIVE  # latched
+    link.request(g.EstopClear())
     assert link.request(g.StatusGet()).state == g.State.READY
 
 

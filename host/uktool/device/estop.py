@@ -9,10 +9,11 @@ that is a robot that keeps driving when the cable comes out, so `upload` and `ru
 from __future__ import annotations
 
 import sys
-from typing import TYPE_CHECKING, TextIO
+from typing import TYPE_CHECKING, Any, TextIO
 
 from uktool.errors import DeviceError
 from uktool.wire import generated as g
+from uktool.wire.link import NakError
 
 if TYPE_CHECKING:
     from uktool.device.session import Device
@@ -29,7 +30,19 @@ def estop_latched(st: g.Status) -> bool:
 
 # The one-line refusal of `request` by a device whose ESTOP is latched.
 def latched_refusal(port: str, request: str) -> str:
-    return f"{port}: {request} refused: {LATCH_MESSAGE}"
+    return f"{port}: {request} refused (FAULT_ACTIVE): {LATCH_MESSAGE}"
+
+
+class EstopLatched(NakError):
+    """A request refused FAULT_ACTIVE because the device's ESTOP is latched: the message names
+    the fix."""
+
+    def __init__(self, request: Any, port: str) -> None:
+        super().__init__(request, g.ErrorCode.FAULT_ACTIVE, port)
+        self.args = (latched_refusal(port, request.NAME),)
+
+    def __str__(self) -> str:
+        return str(self.args[0])
 
 
 # True for a serial device path (a USB-serial board, or a pty standing in for one), false for a

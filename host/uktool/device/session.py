@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from uktool.device.capacity import Capacity
-from uktool.device.estop import estop_latched, latched_refusal
+from uktool.device.estop import EstopLatched, estop_latched
 from uktool.device.ports import BAUD, open_stream, resolve_port
 from uktool.errors import DeviceError
 from uktool.trajectory.standstill import standstill_like
@@ -169,7 +169,7 @@ class Device:
     # A FAULT_ACTIVE refusal from a device whose ESTOP is latched: say so and name the fix.
     def _raise_if_latched(self, exc: NakError) -> None:
         if exc.error == g.ErrorCode.FAULT_ACTIVE and estop_latched(self.status()):
-            raise DeviceError(latched_refusal(self.port, exc.request.NAME)) from None
+            raise EstopLatched(exc.request, self.port) from None
 
     # The device's state, stored table and counters.
     def status(self) -> g.Status:
