@@ -64,7 +64,7 @@ enums:
       - {name: READY, value: 2, doc: "motors off, a valid table is stored and may be run"}
       - {name: RUNNING, value: 3, doc: "the executor replays the table and the controller drives the motors"}
       - {name: STOPPING, value: 4, doc: "controlled ramp of both wheel references to zero (STOP, end of table)"}
-      - {name: FAULT, value: 5, doc: "motors off and latched until CLEAR_FAULT; fault bits say why"}
+      - {name: FAULT, value: 5, doc: "motors off and latched until CLEAR_FAULT (an ESTOP: until ESTOP_CLEAR, through resets and power cycles); fault bits say why"}
       - {name: DRIVING, value: 6, doc: "streamed DRIVE setpoints drive the wheels; no table is replayed"}
   drive_mode:
     type: u8

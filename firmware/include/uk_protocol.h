@@ -54,7 +54,7 @@ enum class State : uint8_t {
     READY = 2,  // motors off, a valid table is stored and may be run
     RUNNING = 3,  // the executor replays the table and the controller drives the motors
     STOPPING = 4,  // controlled ramp of both wheel references to zero (STOP, end of table)
-    FAULT = 5,  // motors off and latched until CLEAR_FAULT; fault bits say why
+    FAULT = 5,  // motors off and latched until CLEAR_FAULT (an ESTOP: until ESTOP_CLEAR, through resets and power cycles); fault bits say why
     DRIVING = 6,  // streamed DRIVE setpoints drive the wheels; no table is replayed
 };
 constexpr uint8_t STATE_COUNT = 7;

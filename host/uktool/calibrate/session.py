@@ -18,6 +18,7 @@ import numpy as np
 
 from uktool.calibrate.experiment import FF_UNITY_Q16, Experiment, experiment_table
 from uktool.device.backup import write_backup
+from uktool.device.estop import estop_latched
 from uktool.device.session import Device
 from uktool.errors import DeviceError
 from uktool.trajectory.standstill import standstill_table
@@ -76,8 +77,8 @@ class CalibrationSession:
         st = self.dev.status()
         if st.state in (g.State.RUNNING, g.State.STOPPING, g.State.DRIVING):
             self.dev.stop(wait=True)
-        if st.state == g.State.FAULT:
-            self.dev.clear_fault()
+        if st.state == g.State.FAULT and not estop_latched(st):
+            self.dev.clear_fault()  # a latched ESTOP stays (parameters may be set in FAULT)
         for name, value in self.saved.items():
             if name not in self.keep and self.dev.param_get(name) != value:
                 self.dev.param_set(name, value)

@@ -11,9 +11,11 @@ from uktool.commands._device_opts import device_options
 @device_options
 def command(port: str | None, baud: int) -> None:
     """Ramp both wheels to zero and wait until the device reports the motors off."""
+    from uktool.device.estop import LATCH_MESSAGE, estop_latched
     from uktool.device.session import Device
     from uktool.wire import generated as g
 
     with Device.open(port, baud=baud) as dev:
         st = dev.stop(wait=True)
-    click.echo(f"{dev.port}: stopped, state {g.State(st.state).name}")
+    latched = f"; {LATCH_MESSAGE}" if estop_latched(st) else ""
+    click.echo(f"{dev.port}: stopped, state {g.State(st.state).name}{latched}")
