@@ -166,3 +166,31 @@ TEST(latch_power_cut_while_writing_keeps_it_set) {
         CHECK(latched(b));
     }
 }
+
+TEST(latch_an_estop_during_an_upload_is_written_before_the_staged_bytes) {
+    Bench b;
+    const std::vector<uint8_t> t = ready_board(b);
+    const std::vector<uint8_t> t2 = cruise_table(300);
+    std::vector<uint8_t> begin(6);
+    store_u16(&begin[0], static_cast<uint16_t>(t2.size()));
+    store_u32(&begin[2], crc_field(t2));
+    CHECK_EQ(b.ask(MsgType::UPLOAD_BEGIN, begin).type, 0x40);
+    native::set_eeprom_busy_polls(50);  // a chunk's 58 bytes: 58 x 50 passes
+    b.send(MsgType::UPLOAD_DATA, std::vector<uint8_t>(t2.begin(), t2.begin() + 58));
+    b.pump(3);
+    CHECK(b.dev.store().busy());
+    b.send(MsgType::ESTOP);
+    b.pump(1);
+    CHECK(latched(b));
+    CHECK_EQ(native::motor(0), 0);
+    // The chunk's remaining bytes are dropped: the latch is in EEPROM after the byte in progress.
+    int passes = 0;
+    for (; passes < 1000 && latch_bytes()[0] != LATCH_SET; ++passes) b.pump(1);
+    CHECK(passes <= 2 * 51);
+    settle(b);
+    native::set_eeprom_busy_polls(0);
+    b.boot(false);
+    CHECK(latched(b));
+    CHECK_EQ(b.dev.store().table_crc32(), crc_field(t));  // the stored table is untouched
+    CHECK_EQ(b.dev.fault_bits(), proto::fault_bit::ESTOP);
+}

@@ -77,7 +77,7 @@ void Device::raise_fault(uint16_t bits) {
     const uint16_t fresh = static_cast<uint16_t>(bits & ~faults_);
     faults_ |= bits;
     motors_off();
-    if (state_ == v(State::RECEIVING)) store_.upload_abort();
+    if (state_ == v(State::RECEIVING)) store_.upload_drop();  // the ESTOP latch goes next
     state_ = v(State::FAULT);
     if (fresh) queue_event(v(proto::Event::FAULT_RAISED), fresh);
 }

@@ -157,6 +157,12 @@ void Store::upload_abort() {
     commit_ = COMMIT_NONE;
 }
 
+// See store.h.
+void Store::upload_drop() {
+    upload_abort();
+    writer_.clear();
+}
+
 // All staged bytes are in EEPROM: take the verdict of the checks run as they arrived and queue
 // the slot record (or fail the commit). The trailing CRC bytes must equal the body's CRC-32,
 // which must equal UPLOAD_BEGIN's: then the record's CRC names the table.

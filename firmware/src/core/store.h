@@ -109,6 +109,10 @@ public:
     uint8_t commit_error() const { return commit_error_; }
     // Drop the staged upload (the stored table stays).
     void upload_abort();
+    // Drop it and its bytes still queued for the EEPROM, so that the ESTOP latch is written next
+    // (the spare slot's record is invalidated before any of its bytes is written: a slot whose
+    // invalidation was dropped was not touched). Only while nothing else is queued (RECEIVING).
+    void upload_drop();
     // True while an upload is staged or committing.
     bool uploading() const { return staging_; }
 
