@@ -64,7 +64,7 @@ enums:
       - {name: READY, value: 2, doc: "motors off, a valid table is stored and may be run"}
       - {name: RUNNING, value: 3, doc: "the executor replays the table and the controller drives the motors"}
       - {name: STOPPING, value: 4, doc: "controlled ramp of both wheel references to zero (STOP, end of table)"}
-      - {name: FAULT, value: 5, doc: "motors off and latched until CLEAR_FAULT; fault bits say why"}
+      - {name: FAULT, value: 5, doc: "motors off and latched until CLEAR_FAULT (an ESTOP: until ESTOP_CLEAR, through resets and power cycles); fault bits say why"}
       - {name: DRIVING, value: 6, doc: "streamed DRIVE setpoints drive the wheels; no table is replayed"}
   drive_mode:
     type: u8
@@ -84,7 +84,7 @@ enums:
       - {name: SCHEMA_MISMATCH, value: 5, doc: "the host's HELLO carried another protocol version or schema hash"}
       - {name: ILLEGAL_STATE, value: 6, doc: "the message is not legal in the current state"}
       - {name: NO_TABLE, value: 7, doc: "RUN without a valid stored table"}
-      - {name: FAULT_ACTIVE, value: 8, doc: "refused while in FAULT; send CLEAR_FAULT first"}
+      - {name: FAULT_ACTIVE, value: 8, doc: "refused while in FAULT; send CLEAR_FAULT first (ESTOP_CLEAR while the ESTOP is latched: CLEAR_FAULT itself is refused FAULT_ACTIVE then)"}
       - {name: TOO_LARGE, value: 9, doc: "UPLOAD_BEGIN total_len is 0 or above the table capacity"}
       - {name: OVERFLOW, value: 10, doc: "UPLOAD_DATA would go beyond the total_len given in UPLOAD_BEGIN"}
       - {name: LENGTH_MISMATCH, value: 11, doc: "UPLOAD_COMMIT before total_len bytes were received"}
@@ -106,6 +106,7 @@ enums:
       - {name: STOPPED, value: 4, doc: "a STOP ramp (or the end-of-table ramp) finished, motors off; detail = ticks run"}
       - {name: FAULT_CLEARED, value: 5, doc: "CLEAR_FAULT accepted; detail = the bits that were cleared"}
       - {name: DRIVE_TIMEOUT, value: 6, doc: "no DRIVE arrived within the last one's hold_ms: the device stopped the wheels itself (RATE: the STOP ramp; PWM: motors off at once); detail = ticks driven. Not a fault: nothing latches"}
+      - {name: ESTOP_CLEARED, value: 8, doc: "ESTOP_CLEAR accepted: the ESTOP latch is released (in RAM and EEPROM) and FAULT left; detail = the bits that were cleared"}
   board:
     type: u8
     doc: "Board identifiers reported by INFO"
@@ -123,7 +124,7 @@ flags:
     type: u16
     doc: "Fault bits (STATUS.fault_bits, EVENT.fault_bits); run-time bits (0-4, 8-10) latch FAULT, boot-time bits (5-7) only report"
     bits:
-      - {name: ESTOP, bit: 0, doc: "ESTOP received"}
+      - {name: ESTOP, bit: 0, doc: "ESTOP received; latched in EEPROM: it survives a reset and a power cycle (the device boots in FAULT with it) and only ESTOP_CLEAR releases it (CLEAR_FAULT does not)"}
       - {name: STALL_LEFT, bit: 1, doc: "left |pwm| >= stall_pwm with no encoder count for stall_time_ms"}
       - {name: STALL_RIGHT, bit: 2, doc: "right wheel stall, as above"}
       - {name: LINK_TIMEOUT, bit: 3, doc: "no valid frame from the host for link_timeout_ms while RUNNING, STOPPING or DRIVING"}
@@ -217,13 +218,13 @@ messages:
     id: 0x22
     kind: REQUEST
     reply: ACK
-    doc: "Emergency stop: motors off at once, FAULT with ESTOP. Acted on before any seq check, in every state."
+    doc: "Emergency stop: motors off at once, FAULT with ESTOP. Acted on before any seq check, in every state. The latch is then written to EEPROM from the main loop (after the motors are off), so it survives a reset and a power cycle until ESTOP_CLEAR."
     fields: []
   - name: CLEAR_FAULT
     id: 0x23
     kind: REQUEST
     reply: ACK
-    doc: "Leave FAULT (to READY if a valid table is stored, else IDLE) and clear the fault bits."
+    doc: "Leave FAULT (to READY if a valid table is stored, else IDLE) and clear the fault bits. Refused FAULT_ACTIVE (nothing changes) while the ESTOP is latched: that takes ESTOP_CLEAR."
     fields: []
   - name: DRIVE
     id: 0x24
@@ -235,6 +236,12 @@ messages:
       - {name: left, type: i32, doc: "left setpoint: Q16.16 counts/tick (RATE, within +-DRIVE_RATE_MAX_Q16) or PWM_FULL_SCALE units (PWM, within +-PWM_FULL_SCALE)"}
       - {name: right, type: i32, doc: "right setpoint, as left"}
       - {name: hold_ms, type: u16, unit: ms, doc: "how long the setpoints hold, 1..DRIVE_HOLD_MS_MAX"}
+  - name: ESTOP_CLEAR
+    id: 0x25
+    kind: REQUEST
+    reply: ACK
+    doc: "Release the ESTOP latch (RAM and EEPROM; ACK once the EEPROM byte is written and read back, STORAGE_ERROR if not) and leave FAULT as CLEAR_FAULT does, clearing every fault bit; EVENT ESTOP_CLEARED. The only request that releases a latched ESTOP."
+    fields: []
   - name: PARAM_GET
     read_only: true
     id: 0x30
@@ -359,6 +366,7 @@ legality:
   STOP:           [noop,            noop,            noop,            ok,              noop,            noop,            ok]
   ESTOP:          [ok,              ok,              ok,              ok,              ok,              ok,              ok]
   CLEAR_FAULT:    [noop,            noop,            noop,            noop,            noop,            ok,              noop]
+  ESTOP_CLEAR:    [noop,            noop,            noop,            noop,            noop,            ok,              noop]
   DRIVE:          [ok,              ILLEGAL_STATE,   ok,              ILLEGAL_STATE,   ILLEGAL_STATE,   FAULT_ACTIVE,    ok]
   PARAM_GET:      [ok,              ok,              ok,              ok,              ok,              ok,              ok]
   PARAM_SET:      [ok,              ILLEGAL_STATE,   ok,              ILLEGAL_STATE,   ILLEGAL_STATE,   ok,              ILLEGAL_STATE]
@@ -382,7 +390,7 @@ params:
   - {id: 9, name: stop_ramp, type: u32, format: Q16.16, unit: "counts/tick per tick", min: 1, max: 16777216, default: 32768, doc: "STOP ramp: reference rate decrease per tick (default 0.5); a faster one is used when this one would not reach zero within STOP_RAMP_TICKS"}
   - {id: 10, name: stall_pwm, type: u16, unit: PWM, min: 0, max: 1024, default: 700, doc: "|pwm| at or above which a wheel without counts is stalling"}
   - {id: 11, name: stall_time_ms, type: u16, unit: ms, min: 0, max: 10000, default: 500, doc: "stall duration that raises STALL_LEFT/RIGHT (0 = stall detection off)"}
-  - {id: 12, name: link_timeout_ms, type: u16, unit: ms, min: 0, max: 60000, default: 0, doc: "while RUNNING, STOPPING or DRIVING, fault LINK_TIMEOUT after this long without a valid frame from the host (0 = off)"}
+  - {id: 12, name: link_timeout_ms, type: u16, unit: ms, min: 0, max: 60000, default: 0, doc: "while RUNNING, STOPPING or DRIVING, fault LINK_TIMEOUT after this long without a valid frame from the host (0 = off: the robot keeps driving if the host goes away or the cable is pulled; right only for untethered runs, docs/field-trial.md; `uktool upload`/`run` warn about 0 on a serial port)"}
   - {id: 13, name: counts_per_rev, type: u16, unit: counts, min: 1, max: 65535, default: 1440, doc: "encoder counts per wheel revolution (quadrature edges counted); a table compiled for another value is refused (TABLE_INVALID)"}
   - {id: 14, name: telemetry_divider, type: u8, unit: ticks, min: 0, max: 255, default: 1, doc: "send TELEMETRY every N ticks while running or driving (0 = never); below 57600 baud one TELEMETRY a tick no longer fits the line: use 2 or more"}
   - {id: 15, name: polarity, type: u8, unit: bits, min: 0, max: 63, default: 0, doc: "wiring fixes (pins per board: docs/wiring.md). bit0: invert the left wheel's counts (as if its encoder's A and B wires were swapped); bit1: the same for the right wheel; bit2: invert the left wheel's motor command (as if its two motor wires were swapped); bit3: the same for the right wheel; bit4: swap the motor outputs: the left wheel's command drives the right-hand channel's pins (right PWM and right IN1/IN2, Uno D10, D11, D12) and the right wheel's the left-hand ones (Uno D9, D8, D7); bit5: swap the encoders: the left wheel's counts come from the right encoder inputs (Uno D3, D5) and the right wheel's from the left ones (Uno D2, D4). Bits 0-3 name wheels, not connectors: they apply after the swap"}

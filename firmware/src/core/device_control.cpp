@@ -77,13 +77,16 @@ void Device::raise_fault(uint16_t bits) {
     const uint16_t fresh = static_cast<uint16_t>(bits & ~faults_);
     faults_ |= bits;
     motors_off();
-    if (state_ == v(State::RECEIVING)) store_.upload_abort();
+    if (state_ == v(State::RECEIVING)) store_.upload_drop();  // the ESTOP latch goes next
     state_ = v(State::FAULT);
     if (fresh) queue_event(v(proto::Event::FAULT_RAISED), fresh);
 }
 
-// ESTOP: motors off at once, in every state.
-void Device::estop() { raise_fault(fault_bit::ESTOP); }
+// ESTOP: motors off at once, in every state; the main loop then latches it in EEPROM (store_).
+void Device::estop() {
+    raise_fault(fault_bit::ESTOP);
+    store_.latch_request(true);
+}
 
 // The run is over (a ramp reached zero: STOPPED; an open-loop drive stopped or its hold ran out:
 // STOPPED, DRIVE_TIMEOUT): motors off, READY or IDLE, the EVENT with the ticks run.
