@@ -26,6 +26,7 @@ ALLOWED: dict[str, tuple[str, ...]] = {
     "uktool.source_tree": ("uktool.errors",),
     "uktool.examples": ("uktool.errors", "uktool.source_tree"),
     "uktool.progress": (),
+    "uktool.holders": (),
     "uktool.wire": ("uktool.errors",),
     "uktool.mission": ("uktool.errors", "uktool.wire.params"),
     "uktool.planning": ("uktool.errors", "uktool.progress", "uktool.mission"),
@@ -34,6 +35,8 @@ ALLOWED: dict[str, tuple[str, ...]] = {
     "uktool.device": (
         "uktool",
         "uktool.errors",
+        "uktool.progress",
+        "uktool.holders",
         "uktool.source_tree",
         "uktool.wire",
         "uktool.mission",
@@ -43,6 +46,8 @@ ALLOWED: dict[str, tuple[str, ...]] = {
     "uktool.sim": (
         "uktool",
         "uktool.errors",
+        "uktool.progress",
+        "uktool.holders",
         "uktool.source_tree",
         "uktool.wire",
         "uktool.trajectory",

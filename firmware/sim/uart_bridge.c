@@ -4,6 +4,8 @@
 #include "uart_bridge.h"
 
 #include <arpa/inet.h>
+#include <ctype.h>
+#include <dirent.h>
 #include <errno.h>
 #include <fcntl.h>
 #include <netinet/in.h>
@@ -12,6 +14,7 @@
 #include <pty.h>
 #include <simavr/avr_uart.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <sys/socket.h>
 #include <termios.h>
@@ -26,8 +29,11 @@
 #define UK_REFUSED_POLLS 10000 /* 1 s of simulated time at UK_UART_POLL_US */
 
 /* What a second client reads before its connection is closed (host/uktool/device/ports.py
- * shows it); nothing it sends is ever given to the MCU. */
-static const char UK_BUSY_MESSAGE[] = "busy: another client is connected\n";
+ * shows it), followed by " (PID 1234 `uktool run ...`)" when /proc names the first client (the
+ * same line as uktool/holders.py busy_line); nothing it sends is ever given to the MCU. */
+#define UK_BUSY_TEXT "busy: another client is connected"
+#define UK_COMMAND_MAX 60     /* characters of the client's command line, as holders.COMMAND_MAX */
+static char g_busy_line[192]; /* the current client's busy line; empty until first needed */
 
 static avr_t *g_avr;
 static avr_irq_t *g_input_irq;
@@ -104,6 +110,7 @@ static void drop_client(void)
     g_client_fd = g_pty_master >= 0 ? g_pty_master : -1;
     g_to_mcu_len = g_to_mcu_pos = 0;
     g_from_mcu_len = 0;
+    g_busy_line[0] = 0;
 }
 
 /* True when the TCP client has hung up (its end is closed), whatever it left unread. */
@@ -113,12 +120,132 @@ static int client_gone(void)
     return poll(&p, 1, 0) > 0 && (p.revents & (POLLRDHUP | POLLHUP | POLLERR)) != 0;
 }
 
+/* The inode of the established TCP socket from local port `lport` to remote port `rport`
+ * (/proc/net/tcp), or 0. */
+static unsigned long tcp_inode(unsigned lport, unsigned rport)
+{
+    FILE *f = fopen("/proc/net/tcp", "r");
+    if (!f) return 0;
+    char line[512];
+    unsigned long found = 0, inode;
+    unsigned lp, rp, st;
+    if (!fgets(line, sizeof line, f)) line[0] = 0; /* the header */
+    while (!found && fgets(line, sizeof line, f)) {
+        if (sscanf(line, "%*d: %*x:%x %*x:%x %x %*s %*s %*s %*u %*u %lu", &lp, &rp, &st, &inode) ==
+                4 &&
+            lp == lport && rp == rport && st == 1)
+            found = inode;
+    }
+    fclose(f);
+    return found;
+}
+
+/* True when process `pid` has a descriptor on `target` (readlink of /proc/PID/fd/N). */
+static int has_fd(const char *pid, const char *target)
+{
+    char path[300], link[128];
+    snprintf(path, sizeof path, "/proc/%.32s/fd", pid);
+    DIR *fds = opendir(path);
+    if (!fds) return 0;
+    int hit = 0;
+    struct dirent *e;
+    while (!hit && (e = readdir(fds)) != NULL) {
+        snprintf(path, sizeof path, "/proc/%.32s/fd/%.32s", pid, e->d_name);
+        ssize_t n = readlink(path, link, sizeof link - 1);
+        hit = n > 0 && (size_t)n == strlen(target) && memcmp(link, target, (size_t)n) == 0;
+    }
+    closedir(fds);
+    return hit;
+}
+
+/* The PID holding socket `inode`, or 0. */
+static long pid_of_socket(unsigned long inode)
+{
+    char target[64];
+    snprintf(target, sizeof target, "socket:[%lu]", inode);
+    DIR *proc = opendir("/proc");
+    if (!proc) return 0;
+    long pid = 0;
+    struct dirent *e;
+    while (!pid && (e = readdir(proc)) != NULL) {
+        if (isdigit((unsigned char)e->d_name[0]) && has_fd(e->d_name, target))
+            pid = strtol(e->d_name, NULL, 10);
+    }
+    closedir(proc);
+    return pid;
+}
+
+/* The argument list argv[from..] of a NUL-separated command line, each argument after the first
+ * as given and the first without its directory, joined by spaces (holders.render_command). */
+static void join_args(const char *raw, size_t len, size_t from, char *out, size_t n)
+{
+    size_t k = 0, o = 0;
+    for (size_t i = from; i < len && raw[i] && o + 1 < n; ++k) {
+        const char *arg = raw + i, *base = strrchr(arg, '/');
+        size_t skip = (k == 0 && base) ? (size_t)(base + 1 - arg) : 0;
+        if (k) out[o++] = ' ';
+        for (const char *c = arg + skip; *c && o + 1 < n; ++c)
+            out[o++] = (*c == '`' || !isprint((unsigned char)*c)) ? (*c == '`' ? '\'' : '?') : *c;
+        i += strlen(arg) + 1;
+    }
+    out[o] = 0;
+}
+
+/* The command line of `pid` as a person typed it: `python -m uktool run x` shows as
+ * `uktool run x`, `python script args` as `script args` (holders.render_command). */
+static void command_of(long pid, char *out, size_t n)
+{
+    char path[64], raw[1024];
+    snprintf(path, sizeof path, "/proc/%ld/cmdline", pid);
+    FILE *f = fopen(path, "r");
+    size_t len = f ? fread(raw, 1, sizeof raw - 1, f) : 0;
+    if (f) fclose(f);
+    raw[len] = 0;
+    size_t from = 0;
+    const char *base = strrchr(raw, '/');
+    if (strncmp(base ? base + 1 : raw, "python", 6) == 0) {
+        from = strlen(raw) + 1;
+        while (from < len && raw[from] == '-' && strcmp(raw + from, "-m") &&
+               strcmp(raw + from, "-c"))
+            from += strlen(raw + from) + 1;
+        if (from < len && strcmp(raw + from, "-m") == 0)
+            from += 3;
+        else if (from >= len || strcmp(raw + from, "-c") == 0)
+            from = 0;
+    }
+    join_args(raw, len, from, out, n);
+    if (strlen(out) > UK_COMMAND_MAX) strcpy(out + UK_COMMAND_MAX - 1, "\xe2\x80\xa6"); /* … */
+}
+
+/* The busy line for the current TCP client: its PID and command when /proc says (once per
+ * client), else the bare text. */
+static const char *busy_line(void)
+{
+    if (g_busy_line[0]) return g_busy_line;
+    struct sockaddr_in peer, self;
+    socklen_t lp = sizeof peer, ls = sizeof self;
+    long pid = 0;
+    if (getpeername(g_client_fd, (struct sockaddr *)&peer, &lp) == 0 &&
+        getsockname(g_client_fd, (struct sockaddr *)&self, &ls) == 0) {
+        unsigned long inode = tcp_inode(ntohs(peer.sin_port), ntohs(self.sin_port));
+        pid = inode ? pid_of_socket(inode) : 0;
+    }
+    char cmd[UK_COMMAND_MAX + 8];
+    if (pid) command_of(pid, cmd, sizeof cmd);
+    if (pid)
+        snprintf(g_busy_line, sizeof g_busy_line, UK_BUSY_TEXT " (PID %ld `%s`)\n", pid, cmd);
+    else
+        snprintf(g_busy_line, sizeof g_busy_line, UK_BUSY_TEXT "\n");
+    return g_busy_line;
+}
+
 /* Tell a second client that the robot is taken and keep it until it goes (never read for the
  * MCU), so that closing it with unread bytes does not reset the connection before it reads. */
 static void refuse_client(int fd)
 {
     set_nonblocking(fd);
-    ssize_t n = write(fd, UK_BUSY_MESSAGE, sizeof UK_BUSY_MESSAGE - 1);
+    const char *line = busy_line();
+    ssize_t n = write(fd, line, strlen(line));
     (void)n;
     g_stats.refused++;
     int slot = 0;
@@ -145,7 +272,7 @@ static void reap_refused(void)
         if (g_refused_fd[i] < 0) continue;
         ssize_t n = read(g_refused_fd[i], sink, sizeof sink);
         if (n > 0 && !g_refused_spoke[i]) {
-            ssize_t w = write(g_refused_fd[i], UK_BUSY_MESSAGE, sizeof UK_BUSY_MESSAGE - 1);
+            ssize_t w = write(g_refused_fd[i], g_busy_line, strlen(g_busy_line));
             (void)w;
             shutdown(g_refused_fd[i], SHUT_WR);
             g_refused_spoke[i] = 1;
@@ -159,7 +286,7 @@ static void reap_refused(void)
 }
 
 /* Accept every waiting TCP client: the first one is served; while it is connected any other is
- * refused at once with UK_BUSY_MESSAGE. A client that has hung up is dropped first (its unread
+ * refused at once with the busy line. A client that has hung up is dropped first (its unread
  * bytes with it), so a reconnect right after a close is served. */
 static void accept_client(void)
 {

@@ -1,15 +1,16 @@
 """One client at a time on both simulators' TCP servers (issue 13, item 9).
 
 The firmware on simavr (uk_sim's UART bridge) and the Python emulator served by `uktool emulate`
-(uktool.sim.server) take one TCP client. While it is connected, a second connection reads
-"busy: another client is connected" at once and is closed: nothing it sends reaches the device
-(before the fix the bridge queued its bytes and ran them when the first client left, so a stale
-ESTOP put the robot into FAULT). A reconnect right after a close is served every time (before, the
-Python server refused 10 of 30)."""
+(uktool.sim.server) take one TCP client. While it is connected, a second connection reads "busy:
+another client is connected (PID 1234 `uktool run …`)" at once and is closed: nothing it sends
+reaches the device (before the fix the bridge queued its bytes and ran them when the first client
+left, so a stale ESTOP put the robot into FAULT). A reconnect right after a close is served every
+time (before, the Python server refused 10 of 30)."""
 
 from __future__ import annotations
 
 import contextlib
+import os
 import socket
 import threading
 import time
@@ -94,10 +95,13 @@ def test_a_second_client_is_refused_at_once_and_nothing_it_sent_runs(server_url)
         said = read_to_close(intruder, 3.0)
         refused_s = time.monotonic() - t0
         intruder.close()
-        assert said and set(said.decode().splitlines()) == {BUSY}, said
+        # The line names the first client: this process (its socket found through /proc).
+        named = f"{BUSY} (PID {os.getpid()} `"
+        lines = said.decode().splitlines()
+        assert lines and all(ln.startswith(named) for ln in lines), said
         assert refused_s < 1.0, refused_s
-        # The host shows the server's line.
-        with pytest.raises(DeviceError, match=BUSY):
+        # The host shows it as for any busy port.
+        with pytest.raises(DeviceError, match=rf"is busy \(used by PID {os.getpid()} `"):
             Device.open(server_url)
         assert first.status().state != g.State.FAULT
         print(f"figure: second client refused in {refused_s * 1000:.0f} ms with {said!r}")

@@ -124,11 +124,17 @@ def _stop_flag():
 
 # Serve the Python simulated device in real time until a signal arrives.
 def _serve_python(opts, tcp_port: int, pty: bool) -> None:
+    from uktool.errors import DeviceError
+    from uktool.holders import PortBusy
     from uktool.sim.emulator import SimDevice
     from uktool.sim.server import PtyEndpoint, TcpEndpoint, serve
-    from uktool.sim.state import resolve_state_path
+    from uktool.sim.state import lock_state, resolve_state_path
 
     path = resolve_state_path(opts.name, opts.state)
+    try:  # no other process may power this robot up while it is served
+        lock = lock_state(path, f"emu://{opts.name}")
+    except PortBusy as exc:
+        raise DeviceError(str(exc)) from None
     endpoint = PtyEndpoint() if pty else TcpEndpoint(tcp_port)
     device = SimDevice(opts, path)
     click.echo(endpoint.url)
@@ -137,7 +143,11 @@ def _serve_python(opts, tcp_port: int, pty: bool) -> None:
         f"{endpoint.url}; Ctrl-C to stop",
         err=True,
     )
-    serve(device, endpoint, _stop_flag())
+    try:
+        serve(device, endpoint, _stop_flag())
+    finally:
+        if lock is not None:
+            lock.release()
 
 
 # Start the simavr virtual robot with the same plant and wait for a signal.

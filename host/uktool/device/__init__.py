@@ -9,7 +9,8 @@
     ports.py     finding serial ports, opening them (port URLs included)
     flash.py     building and flashing the firmware with make and avrdude
 
-May import: uktool (its version), uktool.errors, uktool.source_tree, uktool.wire, uktool.mission,
-uktool.planning, uktool.trajectory. Never uktool.sim (emu:// and faulty:// are reached through
-pyserial's URL handlers), uktool.report or uktool.calibrate.
+May import: uktool (its version), uktool.errors, uktool.progress, uktool.holders,
+uktool.source_tree, uktool.wire, uktool.mission, uktool.planning, uktool.trajectory. Never
+uktool.sim (emu:// and faulty:// are reached through pyserial's URL handlers), uktool.report or
+uktool.calibrate.
 """

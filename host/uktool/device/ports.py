@@ -6,11 +6,14 @@ of another port) are handled by uktool.sim, which pyserial imports only when suc
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import os
 from dataclasses import dataclass
 from typing import Any
 
 from uktool.errors import DeviceError
+from uktool.holders import PortBusy, busy_message, parse_busy_line, port_holder
 from uktool.wire import generated as g
 
 BAUD = g.PROTOCOL["baud"]  # the firmware's default rate (parameter `baud`)
@@ -90,17 +93,71 @@ def resolve_port(port: str | None, candidates: list[PortInfo] | None = None) -> 
     )
 
 
-# Open a pyserial port (path or URL, emu:// included) with the protocol's line settings.
+# Open a pyserial port (path or URL, emu:// included) with the protocol's line settings, for
+# this process alone: a serial device is flocked (pyserial's exclusive mode) and put in the
+# tty's exclusive mode (TIOCEXCL, so that a serial monitor cannot share it either), emu:// locks
+# its state file; a port someone holds raises a DeviceError naming them where the OS can tell.
 def open_stream(port: str, baud: int = BAUD) -> Any:
     import serial
 
     if URL_HANDLER_PACKAGE not in serial.protocol_handler_packages:
         serial.protocol_handler_packages.append(URL_HANDLER_PACKAGE)
     try:
-        stream = serial.serial_for_url(port, baudrate=baud, timeout=0.002, write_timeout=2.0)
+        stream = serial.serial_for_url(
+            port, baudrate=baud, timeout=0.002, write_timeout=2.0, exclusive=True
+        )
+    except PortBusy as exc:
+        raise DeviceError(str(exc)) from None
     except (serial.SerialException, ValueError) as exc:
-        raise DeviceError(f"cannot open {port}: {exc}") from None
-    return BusyCheck(stream, port) if port.lower().startswith("socket://") else stream
+        raise DeviceError(open_failure(port, exc)) from None
+    if port.lower().startswith("socket://"):
+        return BusyCheck(stream, port)
+    if "://" not in port:
+        _exclude_others(stream, port)
+    return stream
+
+
+# The one line for a port that would not open: missing (with the ports there are), busy (with
+# its holder), not permitted, else the OS's reason once.
+def open_failure(port: str, exc: Exception) -> str:
+    code = getattr(exc, "errno", None)
+    if "://" in port or code is None:
+        return f"cannot open {port}: {exc}"
+    if code == errno.ENOENT:
+        return f"{port} does not exist; {ports_here()}"
+    if code in (errno.EBUSY, errno.EAGAIN, errno.EWOULDBLOCK):
+        return busy_message(port, port_holder(port))
+    if code == errno.EACCES:
+        return permission_hint(port)
+    return f"cannot open {port}: {os.strerror(code)}"
+
+
+# The serial ports there are, for a message about a port that does not exist.
+def ports_here() -> str:
+    seen = [p.label() for p in list_ports()]
+    listed = "; ".join(seen) if seen else "none"
+    return f"serial ports here: {listed} (emu:// is the emulated robot; `uktool ports` lists them)"
+
+
+# What to do when the OS refuses a serial device for lack of permission.
+def permission_hint(port: str) -> str:
+    return (
+        f"{port}: permission denied; add yourself to the dialout group "
+        "(sudo usermod -aG dialout $USER, then log in again) or add a udev rule"
+    )
+
+
+# Put a real serial device in the tty's exclusive mode (further opens fail with EBUSY), so
+# programs that do not flock (a serial monitor, screen) cannot share it either. Not on a pty:
+# an emulator keeps its slave open, so the mode would outlive a uktool that was killed.
+def _exclude_others(stream: Any, port: str) -> None:
+    if os.path.realpath(port).startswith("/dev/pts/"):
+        return
+    with contextlib.suppress(ImportError, OSError, AttributeError, TypeError):
+        import fcntl
+        import termios
+
+        fcntl.ioctl(stream.fileno(), termios.TIOCEXCL)
 
 
 # A simulator's TCP server (uk_sim, `uktool emulate`) that already has a client sends this line to
@@ -141,6 +198,6 @@ class BusyCheck:
             out, self._head = self._head, b""
             return out
         if n == len(BUSY_PREFIX) and (b"\n" in self._head or len(self._head) >= BUSY_LINE_MAX):
-            line = self._head.split(b"\n", 1)[0][:BUSY_LINE_MAX].decode("ascii", "replace")
-            raise DeviceError(f"{self._port}: {line.strip()} (close the other session first)")
+            line = self._head.split(b"\n", 1)[0][:BUSY_LINE_MAX].decode("utf-8", "replace")
+            raise DeviceError(busy_message(self._port, parse_busy_line(line)))
         return b""

@@ -13,7 +13,7 @@
 
     body.py      the plant under the emulator: ideal, or a world's MuJoCo physics; the truth log
 
-May import: uktool (its version), uktool.errors, uktool.source_tree, uktool.wire,
-uktool.trajectory, uktool.world. Never uktool.device: the host side reaches a simulated robot
-only through a port URL.
+May import: uktool (its version), uktool.errors, uktool.progress, uktool.holders,
+uktool.source_tree, uktool.wire, uktool.trajectory, uktool.world. Never uktool.device: the host
+side reaches a simulated robot only through a port URL.
 """

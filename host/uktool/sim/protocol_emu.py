@@ -25,11 +25,12 @@ import time
 from typing import TYPE_CHECKING
 
 import serial
-from serial.serialutil import PortNotOpenError, SerialBase
+from serial.serialutil import PortNotOpenError, SerialBase, SerialException
 
+from uktool.holders import PortBusy
 from uktool.sim.emulator import SimDevice
 from uktool.sim.options import EmuOptions, parse_url
-from uktool.sim.state import resolve_state_path
+from uktool.sim.state import lock_state, resolve_state_path
 from uktool.sim.urlhandler import register, url_to_open
 
 if TYPE_CHECKING:
@@ -38,6 +39,10 @@ if TYPE_CHECKING:
 register()
 
 _IDLE_CHUNK_S = 1.0  # realtime=0, read without timeout: wall wait per idle second of sim time
+
+
+class StateBusy(SerialException, PortBusy):
+    """Another process has this emu:// state powered up (a SerialException for pyserial users)."""
 
 
 class Serial(SerialBase):
@@ -50,9 +55,16 @@ class Serial(SerialBase):
     def open(self) -> None:
         # pyserial sets portstr and port together: the same string
         self.options = parse_url(url_to_open(self.is_open, self.port))
-        self.device = SimDevice(
-            self.options, resolve_state_path(self.options.name, self.options.state)
-        )
+        path = resolve_state_path(self.options.name, self.options.state)
+        try:
+            self._state_lock = lock_state(path, str(self.port))
+        except PortBusy as exc:
+            raise StateBusy(exc.port, exc.holder) from None
+        try:
+            self.device = SimDevice(self.options, path)
+        except BaseException:
+            self._release()
+            raise
         self._lock = threading.RLock()
         self._buf = bytearray()
         self._wall_last = time.monotonic()
@@ -63,9 +75,16 @@ class Serial(SerialBase):
     def _reconfigure_port(self) -> None:
         pass
 
-    # Power down: the state file already holds everything the robot keeps.
+    # Power down: the state file already holds everything the robot keeps; free its lock.
     def close(self) -> None:
         self.is_open = False
+        self._release()
+
+    # Give the state's lock up (once).
+    def _release(self) -> None:
+        lock, self._state_lock = getattr(self, "_state_lock", None), None
+        if lock is not None:
+            lock.release()
 
     # pyserial calls this for URL ports; the options are parsed at open().
     def from_url(self, url: str) -> EmuOptions:

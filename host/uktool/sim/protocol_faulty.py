@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Any
 import serial
 from serial.serialutil import PortNotOpenError, SerialBase, SerialException
 
+from uktool.holders import PortBusy
 from uktool.sim.faulty import FaultyOptions, make_lines, parse_url
 from uktool.sim.urlhandler import register, url_to_open
 
@@ -39,7 +40,10 @@ class Serial(SerialBase):
                 baudrate=self.baudrate,
                 timeout=0,
                 write_timeout=self.write_timeout,
+                exclusive=self.exclusive,
             )
+        except PortBusy:
+            raise  # the inner port's holder, said as for any busy port
         except (SerialException, ValueError) as exc:
             raise SerialException(
                 f"faulty://: cannot open inner port {self.options.inner}: {exc}"

@@ -3,7 +3,8 @@
 The device runs in real time (its simulated clock follows the wall clock) for as long as the
 server runs, whether or not a client is connected, like a robot on a bench: it keeps its state
 when a client disconnects, and bytes it sends while nobody listens are lost. One TCP client at a
-time: while it is connected a second one reads BUSY_MESSAGE and is closed, and nothing it sends
+time: while it is connected a second one reads a busy line naming the first one's PID and
+command when /proc tells (uktool.holders.busy_line) and is closed, and nothing it sends
 reaches the device; a client that has hung up is dropped as soon as the next one connects (bytes
 it left unread with it), so a reconnect right after a close is served. The host side opens
 `socket://127.0.0.1:PORT` or the pty path with any pyserial client.
@@ -19,11 +20,13 @@ import tty
 from collections.abc import Callable
 from contextlib import suppress
 
+from uktool.holders import BUSY_LINE, busy_line, socket_peer_holder
 from uktool.sim.emulator import SimDevice
 
 POLL_S = 0.001
-# What a refused second client reads (host/uktool/device/ports.py shows it); same as uk_sim's.
-BUSY_MESSAGE = b"busy: another client is connected\n"
+# What a refused second client reads when the first one's process is unknown (ports.py shows it);
+# the same as uk_sim's.
+BUSY_MESSAGE = (BUSY_LINE + "\n").encode()
 REFUSED_LINGER_S = 1.0  # a refused connection is kept this long for the client to read the line
 
 
@@ -56,6 +59,7 @@ class TcpEndpoint(Endpoint):
         self.listener = socket.create_server((host, port), backlog=8)
         self.listener.setblocking(False)
         self.client: socket.socket | None = None
+        self._busy: bytes | None = None  # the busy line naming the current client, once found
         self.refused: dict[int, tuple[socket.socket, float]] = {}  # fd -> (socket, close time)
         self.connections = 0
         self.refusals = 0
@@ -112,7 +116,7 @@ class TcpEndpoint(Endpoint):
         self.refusals += 1
         conn.setblocking(False)
         with suppress(OSError):
-            conn.send(BUSY_MESSAGE)
+            conn.send(self.busy_line())
         self.refused[conn.fileno()] = (conn, time.monotonic() + REFUSED_LINGER_S)
 
     # Throw away what a refused client sent. The first time, say busy again and end the sending
@@ -128,11 +132,19 @@ class TcpEndpoint(Endpoint):
             data = b""
         if data:
             with suppress(OSError):
-                conn.send(BUSY_MESSAGE)
+                conn.send(self.busy_line())
                 conn.shutdown(socket.SHUT_WR)
         else:
             del self.refused[fd]
             conn.close()
+
+    # What a refused client reads: the line naming the connected client's process (looked up
+    # once per client in /proc), or BUSY_MESSAGE when the OS does not say.
+    def busy_line(self) -> bytes:
+        if self._busy is None:
+            holder = socket_peer_holder(self.client) if self.client is not None else None
+            self._busy = busy_line(holder)
+        return self._busy
 
     # Close refused connections whose linger time has passed.
     def _reap(self, now: float) -> None:
@@ -155,6 +167,7 @@ class TcpEndpoint(Endpoint):
             with suppress(OSError):
                 self.client.close()
         self.client = None
+        self._busy = None
 
     def close(self) -> None:
         """Close the client, refused connections and the listener."""

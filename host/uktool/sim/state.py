@@ -11,6 +11,10 @@ A file that is valid JSON of this format but whose table fails its CRC-32 or who
 out of range is treated as the firmware treats corrupt EEPROM: the part is discarded and the device
 boots with the TABLE_CORRUPT / PARAMS_CORRUPT fault bit. A file that is not a state file at all is
 refused with an InputError, so a mistyped `state=` never overwrites someone's data.
+
+One process at a time powers a robot up from a state file: it holds PATH.lock (an flock, with
+its PID and command line in the file; uktool.holders.LockFile), and a second one is refused with
+"emu://… is busy (used by PID 1234 `uktool run …`)". A dead process's lock is taken over.
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from uktool.errors import InputError
+from uktool.holders import LockFile
 
 FORMAT = "uktool-emulator-state"
 VERSION = 1
@@ -58,6 +63,13 @@ def resolve_state_path(name: str, option: str | None) -> Path | None:
     if choice:
         return None if choice.lower() == MEMORY else Path(choice).expanduser()
     return default_state_path(name)
+
+
+# Take the state's lock for this process (PortBusy names the holder); None for an in-memory state.
+def lock_state(path: Path | None, port: str) -> LockFile | None:
+    if path is None:
+        return None
+    return LockFile(path.with_name(path.name + ".lock"), port).acquire()
 
 
 # Read the state file at `path`; a missing file is an empty EEPROM (no table, default params).
