@@ -18,7 +18,7 @@ import struct
 import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TextIO
+from typing import ClassVar
 
 try:
     import fcntl
@@ -222,15 +222,24 @@ def parse_busy_line(line: str) -> Holder | None:
 
 
 class LockFile:
-    """An exclusive lock on PATH (an flock), whose content names the owning PID and command."""
+    """An exclusive lock on PATH (an flock), whose content names the owning PID and command.
+    The lock is the process's: a second LockFile on the same path in the same process shares
+    it (the file is given up when the last one is released)."""
+
+    _held: ClassVar[dict[str, list]] = {}  # path -> [open file, users] in this process
 
     def __init__(self, path: Path, port: str):
         self.path, self.port = path, port
-        self._fh: TextIO | None = None
+        self._key: str | None = None
 
     # Take the lock or raise PortBusy naming the holder written in the file.
     def acquire(self) -> LockFile:
-        if fcntl is None:
+        key = os.path.realpath(self.path)
+        if fcntl is None or self._key is not None:
+            return self
+        if key in LockFile._held:
+            LockFile._held[key][1] += 1
+            self._key = key
             return self
         self.path.parent.mkdir(parents=True, exist_ok=True)
         fh = open(self.path, "a+", encoding="utf-8")  # noqa: SIM115 (held until release)
@@ -245,17 +254,23 @@ class LockFile:
         fh.truncate()
         fh.write(f"{os.getpid()}\n{own_command()}\n")
         fh.flush()
-        self._fh = fh
+        LockFile._held[key] = [fh, 1]
+        self._key = key
         return self
 
     # Give the lock up (the file stays, empty: the next owner writes itself in).
     def release(self) -> None:
-        fh, self._fh = self._fh, None
-        if fh is None:
+        key, self._key = self._key, None
+        if key is None or key not in LockFile._held:
             return
+        entry = LockFile._held[key]
+        entry[1] -= 1
+        if entry[1] > 0:
+            return
+        del LockFile._held[key]
         with contextlib.suppress(OSError):
-            fh.truncate(0)
-            fh.close()
+            entry[0].truncate(0)
+            entry[0].close()
 
 
 # The holder a lock file's content names ("PID\nCOMMAND\n"), if the PID still runs.

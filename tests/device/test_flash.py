@@ -18,8 +18,9 @@ import uktool.source_tree
 from uktool.cli import main
 
 FAKE_AVRDUDE = r"""
-import json, os, sys
+import json, os, sys, time
 args = sys.argv[1:]
+time.sleep(float(os.environ.get("FAKE_SLEEP", "0")))  # a real Uno takes about a minute
 with open(os.environ["FAKE_LOG"], "a") as f:
     f.write(json.dumps(["avrdude", *args]) + "\n")
 mode = os.environ.get("FAKE_MODE", "ok")
@@ -242,7 +243,7 @@ def test_board_is_told_by_the_usb_id(fake, capsys, monkeypatch):
 @pytest.mark.parametrize(
     "mode, board, expected",
     [
-        ("busy", "uno", "/dev/ttyUSB7 is busy: another program has it open"),
+        ("busy", "uno", "/dev/ttyUSB7 is busy (another program holds it)"),
         ("denied", "uno", "permission denied; add yourself to the dialout group"),
         (
             "nosync",
@@ -364,3 +365,23 @@ def test_driver_is_stored_on_the_device_after_flashing(fake, capsys, tmp_path, d
         ["driver", "=", str(PARAM_VALUES["driver"][driver])],
         ["driver", "=", driver],
     ), out
+
+
+def test_a_long_flash_shows_a_progress_line_saying_what_it_waits_for(fake, capsys, monkeypatch):
+    from uktool import progress
+
+    monkeypatch.setattr(progress, "SHOW_AFTER_S", 0.3)  # (2 s in use; the fake takes 1 s)
+    monkeypatch.setattr(progress, "LINE_EVERY_S", 0.3)
+    monkeypatch.setenv("FAKE_SLEEP", "1.0")
+    code, out, err = run(capsys, "flash", "--board", "uno", "--port", "/dev/ttyUSB7")
+    assert code == 0, err
+    lines = [ln for ln in err.split("\n") if ln.startswith("\rprogress: ")]
+    assert 2 <= len(lines) <= 4, err  # a line every 0.3 s of the 0.7 s shown
+    assert all(
+        ln.startswith(
+            "\rprogress: flash: avrdude writing and verifying firmware.hex on /dev/ttyUSB7, "
+            "about a minute on an Uno ("
+        )
+        for ln in lines
+    ), lines
+    assert "progress" not in out

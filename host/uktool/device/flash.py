@@ -16,7 +16,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from uktool import progress
+from uktool.device.ports import permission_hint
 from uktool.errors import DeviceError, UkError, UsageError
+from uktool.holders import busy_message, port_holder
 from uktool.source_tree import Images, firmware_sources, images
 
 if TYPE_CHECKING:
@@ -191,7 +194,8 @@ def check_plan(plan: FlashPlan) -> None:
 def build_firmware(plan: FlashPlan) -> None:
     if plan.build_cmd is None:
         return
-    proc = subprocess.run(plan.build_cmd, capture_output=True, text=True, check=False)
+    with progress.waiting("flash: building the firmware", " ".join(plan.build_cmd)):
+        proc = subprocess.run(plan.build_cmd, capture_output=True, text=True, check=False)
     if proc.returncode != 0 or not plan.hex_path.is_file():
         detail = _last_lines(proc.stderr or proc.stdout, 3) or f"no {plan.hex_path}"
         raise UkError(f"firmware build failed ({' '.join(plan.build_cmd)}): {detail}")
@@ -200,10 +204,15 @@ def build_firmware(plan: FlashPlan) -> None:
 # Run avrdude; its failure becomes one DeviceError saying what went wrong and what to do.
 def run_avrdude(plan: FlashPlan) -> FlashResult:
     check_plan(plan)
+    holder = port_holder(plan.port)
+    if holder is not None:  # avrdude would fight it for the bootloader's answers
+        raise DeviceError(busy_message(plan.port, holder))
+    step = f"flash: avrdude writing and verifying {plan.hex_path.name} on {plan.port}"
     try:
-        proc = subprocess.run(
-            plan.avrdude_cmd, capture_output=True, text=True, check=False, timeout=180
-        )
+        with progress.waiting(step, "about a minute on an Uno"):
+            proc = subprocess.run(
+                plan.avrdude_cmd, capture_output=True, text=True, check=False, timeout=180
+            )
     except subprocess.TimeoutExpired:
         raise DeviceError(
             f"avrdude on {plan.port} did not finish in 180 s; unplug the board, "
@@ -226,15 +235,9 @@ def diagnose(output: str, plan: FlashPlan) -> str:
     if "no such file or directory" in low and "port" in low:
         return f"{port}: no such port; is the board plugged in? (`uktool ports` lists them)"
     if "permission denied" in low:
-        return (
-            f"{port}: permission denied; add yourself to the dialout group "
-            "(sudo usermod -aG dialout $USER, then log in again) or add a udev rule"
-        )
+        return permission_hint(port)
     if "resource busy" in low:
-        return (
-            f"{port} is busy: another program has it open (a serial monitor, `uktool "
-            "monitor`, ModemManager); close it and retry"
-        )
+        return busy_message(port, port_holder(port))
     if "invalid device signature" in low:
         found = re.search(r"device signature = (0x[0-9a-f]+)", low)
         return (

@@ -12,6 +12,8 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
+from uktool import progress
+from uktool.device import diagnose
 from uktool.device.capacity import Capacity
 from uktool.device.ports import BAUD, open_stream, resolve_port
 from uktool.errors import DeviceError
@@ -19,9 +21,11 @@ from uktool.trajectory.standstill import standstill_like
 from uktool.wire import generated as g
 from uktool.wire.codec import upload_requests
 from uktool.wire.crc import table_crc32
-from uktool.wire.link import Link, LinkError, NakError, Pending, check_compatible
+from uktool.wire.link import Link, LinkError, LinkTimeout, NakError, Pending, check_compatible
 
 BOOT_WAIT_S = g.LINK["boot_wait_ms"] / 1000.0
+HELLO_ATTEMPTS = g.LINK["hello_attempts"]  # HELLOs sent before the handshake fails
+EARLY_BYTES_MAX = 4096  # of what a board says during the boot wait, kept for the diagnosis
 SILENCE_PROBE_S = 1.0  # no async message for this long mid-run: check the session still stands
 STOP_MARGIN_TICKS = 10  # beyond the device's stop deadline (STATUS.run_tick) before ESTOP
 STOP_WALL_S = 5.0  # ESTOP also when a stop takes this long on the wall clock (a stuck device)
@@ -81,36 +85,63 @@ class Device:
         self._reconnect = False  # a restart was reported: HELLO before the next request
 
     # Open `port` (or find the board), wait out a DTR reset, handshake and check the schema.
-    # `baud`: the line rate (None: the firmware's default, 115200).
+    # `baud`: the line rate (None: the firmware's default, 115200). A spinner shows the wait.
     @classmethod
     def open(
         cls, port: str | None = None, *, baud: int | None = None, boot_wait_s: float | None = None
     ) -> Device:
         port = resolve_port(port)
         baud = BAUD if baud is None else baud
-        stream = open_stream(port, baud)
-        dev = cls(stream, port)
-        dev.baud = baud
-        try:
-            wait = BOOT_WAIT_S if boot_wait_s is None and resets_on_open(port) else boot_wait_s
-            if wait:
-                time.sleep(wait)
-                stream.reset_input_buffer()
-            dev.hello()
-        except BaseException:
-            dev.close()
-            raise
+        with progress.waiting(f"connecting to {port}"):
+            stream = open_stream(port, baud)
+            dev = cls(stream, port)
+            dev.baud = baud
+            try:
+                dev._connect(boot_wait_s)
+            except BaseException:
+                dev.close()
+                raise
         return dev
+
+    # Wait out a DTR reset (keeping what the board says meanwhile), then HELLO; a handshake
+    # that fails is diagnosed: silence, an echo, text, a bootloader, another rate (diagnose.py).
+    def _connect(self, boot_wait_s: float | None) -> None:
+        wait = BOOT_WAIT_S if boot_wait_s is None and resets_on_open(self.port) else boot_wait_s
+        early = b""
+        if wait:
+            progress.note(f"waiting {wait:g} s for the board to boot")
+            time.sleep(wait)
+            early = self.stream.read(min(self.stream.in_waiting or 0, EARLY_BYTES_MAX))
+            self.stream.reset_input_buffer()
+        progress.note(f"HELLO, up to {HELLO_ATTEMPTS} tries")
+        try:
+            self._hello()
+        except LinkTimeout:
+            progress.note(f"no answer to HELLO: diagnosing {self.port}")
+            why = diagnose.no_hello(self.stream, self.port, self.baud, early)
+            raise DeviceError(
+                f"no answer to HELLO on {self.port} after {HELLO_ATTEMPTS} tries: {why}"
+            ) from None
+        except LinkError as exc:
+            raise self._hello_failed(exc) from None
 
     # HELLO: learn the device's limits and refuse a device built from another definition.
     def hello(self) -> g.Info:
         try:
-            info = self.link.hello(g.Hello(g.PROTOCOL_VERSION, g.SCHEMA_HASH))
+            return self._hello()
         except LinkError as exc:
-            raise DeviceError(
-                f"no answer to HELLO on {self.port} ({exc}); is the firmware "
-                f"flashed and its `baud` parameter {self.baud} (--baud)?"
-            ) from None
+            raise self._hello_failed(exc) from None
+
+    # The error for a handshake that failed on a port that answered before.
+    def _hello_failed(self, exc: LinkError) -> DeviceError:
+        return DeviceError(
+            f"no answer to HELLO on {self.port} ({exc}); is the firmware "
+            f"flashed and its `baud` parameter {self.baud} (--baud)?"
+        )
+
+    # The handshake itself; LinkError when nothing answers.
+    def _hello(self) -> g.Info:
+        info = self.link.hello(g.Hello(g.PROTOCOL_VERSION, g.SCHEMA_HASH), attempts=HELLO_ATTEMPTS)
         check_compatible(info, where=self.port)
         self.info = info
         self._restarts_known = self._restart_counts()

@@ -28,6 +28,7 @@ import weakref
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from uktool import progress
 from uktool.errors import DeviceError, InputError, UsageError
 from uktool.sim import harness_build
 from uktool.sim.body import ideal_params, nominal_of
@@ -79,7 +80,10 @@ def build() -> None:
         harness_build.ensure_built(PACKAGED_HARNESS)
         return
     (SIM_DIR / "build").mkdir(exist_ok=True)
-    with open(SIM_DIR / "build" / ".lock", "w") as lock:
+    with (
+        open(SIM_DIR / "build" / ".lock", "w") as lock,
+        progress.waiting("building the simavr harness", f"make -C {SIM_DIR}"),
+    ):
         fcntl.flock(lock, fcntl.LOCK_EX)
         result = subprocess.run(
             ["make", "-s", "-C", str(SIM_DIR)], capture_output=True, text=True, check=False

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
 
+from uktool import progress
 from uktool.errors import UkError
 
 INSTALL_HINT = "apt-get install simavr libsimavr-dev libelf-dev pkg-config gcc"
@@ -118,7 +119,8 @@ def _compile(build: HarnessBuild) -> None:
     tmp = build.binary.with_name("uk_sim.tmp")
     compiler = os.environ.get("CC", "gcc")
     cmd = [compiler, *build.cflags, "-o", str(tmp), *map(str, build.sources), *build.libs]
-    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    with progress.waiting("building the simavr harness", f"{compiler} into {build.binary.name}"):
+        proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if proc.returncode != 0:
         tail = " / ".join(proc.stderr.strip().splitlines()[-3:])
         raise UkError(f"building the simavr harness failed ({compiler}): {tail}")

@@ -14,7 +14,8 @@ refused with an InputError, so a mistyped `state=` never overwrites someone's da
 
 One process at a time powers a robot up from a state file: it holds PATH.lock (an flock, with
 its PID and command line in the file; uktool.holders.LockFile), and a second one is refused with
-"emu://… is busy (used by PID 1234 `uktool run …`)". A dead process's lock is taken over.
+"emu://… is busy (used by PID 1234 `uktool run …`)"; handles opened within the holding process
+share its lock. A dead process's lock is taken over.
 """
 
 from __future__ import annotations
