@@ -79,6 +79,20 @@ def test_a_second_process_on_the_same_emu_state_is_refused_and_a_dead_ones_lock_
     assert (tmp_path / "emu-lk.json.lock").read_text() == ""  # released on close
 
 
+def test_uktool_emulate_will_not_serve_a_state_another_process_holds(tmp_path):
+    state = tmp_path / "emu-lk.json"
+    url = f"emu://lk?realtime=0&state={state}"
+    with held(url) as proc:
+        served_ = subprocess.run(
+            [sys.executable, "-m", "uktool", "emulate", "--name", "lk", "--state", str(state)],
+            capture_output=True,
+            text=True,
+            timeout=30,
+        )
+    assert served_.returncode == 3, served_.stderr
+    assert served_.stderr == f"uktool: {expected(url, proc).replace(url, 'emu://lk', 1)}\n"
+
+
 @pytest.mark.parametrize("target", ["python", pytest.param("avr", marks=pytest.mark.avr)])
 def test_a_socket_emulator_refuses_a_second_client_naming_the_first(target, tmp_path):
     with served(target, tmp_path) as url, held(url) as proc:
