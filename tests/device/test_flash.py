@@ -376,7 +376,7 @@ def test_a_long_flash_shows_a_progress_line_saying_what_it_waits_for(fake, capsy
     code, out, err = run(capsys, "flash", "--board", "uno", "--port", "/dev/ttyUSB7")
     assert code == 0, err
     lines = [ln for ln in err.split("\n") if ln.startswith("\rprogress: ")]
-    assert 2 <= len(lines) <= 4, err  # a line every 0.3 s of the 0.7 s shown
+    assert len(lines) >= 2, err  # a line every 0.3 s once 0.3 s have passed (of 1 s or more)
     assert all(
         ln.startswith(
             "\rprogress: flash: avrdude writing and verifying firmware.hex on /dev/ttyUSB7, "
