@@ -4,6 +4,7 @@
   silent      nothing ever comes back
   echo        every byte sent comes straight back (a loopback, an adapter with no board)
   sketch      another Arduino sketch: prints a line of text every 0.1 s
+  banner      another sketch that prints its line once, 0.3 s after power-up (from setup())
   bootloader  an STK500v1 bootloader (optiboot with no sketch): answers 0x30 0x20 with 0x14 0x10
   uktool      uktool's firmware (the Python emulator's device) with its `baud` set to `baud`
 
@@ -27,6 +28,7 @@ import time
 import tty
 
 SKETCH_LINE = b"Blink sketch v2 ready, LED on pin 13\r\n"
+BANNER_AT_S = 0.3
 SPEEDS = {
     getattr(termios, f"B{rate}"): rate for rate in (9600, 19200, 38400, 57600, 115200, 230400)
 }
@@ -124,6 +126,9 @@ class FakeBoard:
             elif self.kind == "sketch" and now >= next_line:
                 self.transmit(SKETCH_LINE)
                 next_line = now + 0.1
+            elif self.kind == "banner" and now - origin >= BANNER_AT_S and next_line >= 0:
+                self.transmit(SKETCH_LINE)
+                next_line = -1.0
             elif self.kind == "bootloader" and b"\x30\x20" in self.received(raw):
                 self.transmit(b"\x14\x10")
             elif self.device is not None:

@@ -62,6 +62,38 @@ def test_a_held_serial_device_is_busy_and_the_message_names_the_holder():
         os.close(slave)
 
 
+def test_a_device_open_elsewhere_without_a_lock_is_named_from_proc():
+    # A serial monitor that does not flock: the OS refuses the open with EBUSY (the tty's
+    # exclusive mode; root is let through, so the refusal is made here) and /proc names it.
+    import errno
+
+    from serial import SerialException
+
+    from uktool.device.ports import open_failure
+
+    master, slave = os.openpty()
+    path = os.ttyname(slave)
+    code = (
+        f"import os, sys; fd = os.open({path!r}, os.O_RDWR); "
+        "print('held', flush=True); sys.stdin.read()"
+    )
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
+    )
+    try:
+        assert proc.stdout is not None and proc.stdout.readline() == "held\n"
+        said = open_failure(path, SerialException(errno.EBUSY, "could not open port"))
+        shown = render_command([sys.executable, "-c", code])
+        assert said == f"{path} is busy (used by PID {proc.pid} `{shown}`)"
+        assert shown.startswith("python") and shown.endswith("…")
+    finally:
+        if proc.stdin:
+            proc.stdin.close()
+        proc.wait(10)
+        os.close(master)
+        os.close(slave)
+
+
 def test_a_second_process_on_the_same_emu_state_is_refused_and_a_dead_ones_lock_is_taken(
     tmp_path,
 ):

@@ -73,6 +73,16 @@ def test_each_kind_of_silent_board_gets_its_own_line(case):
                 assert dev.status() is not None
 
 
+def test_a_line_printed_once_during_the_boot_wait_is_the_evidence():
+    # The board prints at 0.3 s, while uktool waits 0.6 s for a boot.
+    with FakeBoard("banner") as board, pytest.raises(DeviceError) as err:
+        Device.open(board.path, boot_wait_s=0.6)
+    assert str(err.value) == (
+        f"no answer to HELLO on {board.path} after 2 tries: "
+        + CASES["sketch"][2].replace("PORT", board.path)
+    )
+
+
 def test_the_resampled_line_keeps_bytes_at_the_same_rate_and_garbles_them_at_another():
     text = SKETCH_LINE
     assert resample(text, 9600, 9600) == text
