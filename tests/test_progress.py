@@ -83,3 +83,27 @@ def test_plan_shows_progress_on_stderr_and_leaves_stdout_alone(capsys, monkeypat
     assert loud.out == quiet.out
     lines = loud.err.split("\n")[:-1]
     assert lines and all(ln.startswith("\rprogress: planning ") for ln in lines), lines[:3]
+
+
+def test_a_wait_of_unknown_length_spins_on_a_terminal_and_is_cleared_after(monkeypatch):
+    import time
+
+    monkeypatch.setattr(progress, "SHOW_AFTER_S", 0.1)
+    out = Tty()
+    previous = progress.install(StderrProgress(out))
+    try:
+        with progress.waiting("flash: avrdude", "about a minute"):
+            time.sleep(0.3)
+            progress.note("verifying")
+            time.sleep(0.6)
+    finally:
+        progress.install(previous)
+    drawn = [d for d in out.getvalue().split("\r") if d.strip()]
+    assert len(drawn) >= 3, drawn  # redrawn every 0.25 s once 0.1 s have passed
+    frames = {d.split(",")[0] for d in drawn}
+    assert len(frames) >= 2 and all(f[:-1] == "progress: flash: avrdude " for f in frames), frames
+    assert all(f[-1] in progress.SPINNER for f in frames)
+    assert "verifying" in drawn[-1] and "about a minute" in drawn[0]
+    assert out.getvalue().endswith("\r") and "\n" not in out.getvalue()  # cleared in place
+    progress.report("planning", 0.5)  # the sink is gone: nothing more
+    assert not progress._wait_detail
