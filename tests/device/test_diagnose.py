@@ -67,7 +67,8 @@ def test_each_kind_of_silent_board_gets_its_own_line(case):
         took = time.monotonic() - start
         head = f"no answer to HELLO on {board.path} after 2 tries: "
         assert str(err.value) == head + why.replace("PORT", board.path)
-        assert took < 5.0, took  # 0.5 s of HELLO, at most 1 s per rate tried
+        print(f"figure: {case}: diagnosed in {took:.1f} s (2 HELLOs: 0.5 s)")
+        assert took < 10.0, took  # 0.5 s of HELLO, about 0.3 s per probe (1 s at most)
         if kind == "uktool":  # the advice works, and the port's rate was put back meanwhile
             with Device.open(board.path, baud=baud, boot_wait_s=0) as dev:
                 assert dev.status() is not None

@@ -21,7 +21,7 @@ from uktool.wire import codec
 from uktool.wire import generated as g
 
 COMMON_BAUDS = (9600, 19200, 38400, 57600, 115200)
-LISTEN_S = 0.25  # how long each probe listens for an answer
+LISTEN_S = 0.3  # how long each probe listens for an answer
 QUIET_S = 0.1  # ... and a little more while bytes keep coming, up to LISTEN_MAX_S
 LISTEN_MAX_S = 1.0
 STK_GET_SYNC = b"\x30\x20"  # STK500v1 Cmd_STK_GET_SYNC, Sync_CRC_EOP (avrdude -c arduino)
