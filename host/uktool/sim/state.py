@@ -13,6 +13,11 @@ boots with the TABLE_CORRUPT / PARAMS_CORRUPT fault bit. The ESTOP latch (`estop
 the firmware's does: absent (an older file, a new board) or `false` is released, `true` and any
 other value (a damaged field) is latched, the safe reading. A file that is not a state file at
 all is refused with an InputError, so a mistyped `state=` never overwrites someone's data.
+
+One process at a time powers a robot up from a state file: it holds PATH.lock (an flock, with
+its PID and command line in the file; uktool.holders.LockFile), and a second one is refused with
+"emu://… is busy (used by PID 1234 `uktool run …`)"; handles opened within the holding process
+share its lock. A dead process's lock is taken over.
 """
 
 from __future__ import annotations
@@ -25,6 +30,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from uktool.errors import InputError
+from uktool.holders import LockFile
 
 FORMAT = "uktool-emulator-state"
 VERSION = 1
@@ -61,6 +67,13 @@ def resolve_state_path(name: str, option: str | None) -> Path | None:
     if choice:
         return None if choice.lower() == MEMORY else Path(choice).expanduser()
     return default_state_path(name)
+
+
+# Take the state's lock for this process (PortBusy names the holder); None for an in-memory state.
+def lock_state(path: Path | None, port: str) -> LockFile | None:
+    if path is None:
+        return None
+    return LockFile(path.with_name(path.name + ".lock"), port).acquire()
 
 
 # Read the state file at `path`; a missing file is an empty EEPROM (no table, default params).
