@@ -46,6 +46,7 @@ constants:
   - {name: DRIVE_RATE_MAX_Q16, value: 4194304, doc: "Largest |left| and |right| of a RATE-mode DRIVE: 64 counts per tick in Q16.16"}
   - {name: DRIVE_HOLD_MS_MAX, value: 2000, doc: "Largest DRIVE.hold_ms (the smallest is 1)"}
   - {name: STOP_DEADLINE_TICKS, value: 100, doc: "Ticks in STOPPING after which the device cuts the motors itself with STOP_TIMEOUT (1 s at 100 Hz)"}
+  - {name: UPLOAD_IDLE_TIMEOUT_MS, value: 10000, doc: "RECEIVING with no UPLOAD_* frame (new or duplicate) for longer than this, and no request waiting on the EEPROM: the device drops the staged bytes, returns to READY/IDLE with the stored table intact and sends EVENT UPLOAD_TIMEOUT. Twice link.rto_max_ms: a live host resends at most rto_max_ms apart, so even one lost retransmission does not drop its upload"}
 
 enums:
   msg_kind:
@@ -106,6 +107,7 @@ enums:
       - {name: STOPPED, value: 4, doc: "a STOP ramp (or the end-of-table ramp) finished, motors off; detail = ticks run"}
       - {name: FAULT_CLEARED, value: 5, doc: "CLEAR_FAULT accepted; detail = the bits that were cleared"}
       - {name: DRIVE_TIMEOUT, value: 6, doc: "no DRIVE arrived within the last one's hold_ms: the device stopped the wheels itself (RATE: the STOP ramp; PWM: motors off at once); detail = ticks driven. Not a fault: nothing latches"}
+      - {name: UPLOAD_TIMEOUT, value: 7, doc: "an upload went quiet for longer than UPLOAD_IDLE_TIMEOUT_MS: the staged bytes were dropped, the stored table stays; detail = bytes received. Not a fault: nothing latches"}
   board:
     type: u8
     doc: "Board identifiers reported by INFO"

@@ -472,3 +472,66 @@ TEST(device_estop_during_a_commit_lets_the_commit_finish) {
     b.boot(false);  // the slot switch is in EEPROM too
     CHECK_EQ(b.dev.store().table_crc32(), crc_field(t2));
 }
+
+namespace {
+
+// The detail of the last EVENT with `code` (0 if none).
+int32_t last_event_detail(const Bench& b, proto::Event code) {
+    int32_t detail = 0;
+    for (const Reply& r : b.got) {
+        if (r.type == 0x81 && r.payload[0] == static_cast<uint8_t>(code)) {
+            detail = proto::get_i32(&r.payload[proto::msg::event::OFF_DETAIL]);
+        }
+    }
+    return detail;
+}
+
+}  // namespace
+
+TEST(device_drops_a_quiet_upload_and_keeps_the_stored_table) {
+    const uint32_t timeout_ticks = proto::UPLOAD_IDLE_TIMEOUT_MS / TICK_MS;
+    Bench b;
+    const std::vector<uint8_t> t = cruise_table(100);
+    const std::vector<uint8_t> t2 = cruise_table(300);
+    store_and_begin(b, t, t2);
+    std::vector<uint8_t> chunk(t2.begin(), t2.begin() + 58);
+    CHECK_EQ(b.ask(MsgType::UPLOAD_DATA, chunk).type, 0x40);
+    // PING and STATUS_GET do not keep an upload alive; a frame of the upload (here a duplicate
+    // of the DATA just sent, as a host resending after a lost ACK) does.
+    b.tick(timeout_ticks / 2);
+    CHECK_EQ(b.ask(MsgType::PING).type, 0x40);
+    b.send_seq(MsgType::UPLOAD_DATA, static_cast<uint8_t>(b.seq - 2), chunk);
+    b.pump(3);
+    b.tick(timeout_ticks);  // the full timeout since the duplicate, not since the first DATA
+    CHECK_EQ(b.ask(MsgType::STATUS_GET).payload[0], static_cast<uint8_t>(proto::State::RECEIVING));
+    CHECK_EQ(b.events(proto::Event::UPLOAD_TIMEOUT), 0);
+    b.tick(2);  // past the timeout: dropped within two ticks, in the main loop
+    CHECK_EQ(b.state(), static_cast<uint8_t>(proto::State::READY));
+    CHECK_EQ(b.events(proto::Event::UPLOAD_TIMEOUT), 1);
+    CHECK_EQ(last_event_detail(b, proto::Event::UPLOAD_TIMEOUT), 58);
+    CHECK_EQ(b.dev.store().table_crc32(), crc_field(t));
+    // The stored table runs, and a new upload after the drop succeeds.
+    CHECK_EQ(b.ask(MsgType::RUN, crc_payload(crc_field(t))).type, 0x40);
+    b.tick(130);
+    CHECK_EQ(b.state(), static_cast<uint8_t>(proto::State::READY));
+    CHECK(b.upload(t2));
+    CHECK_EQ(b.dev.store().table_crc32(), crc_field(t2));
+    b.tick(timeout_ticks + 2);  // not RECEIVING: nothing to drop
+    CHECK_EQ(b.events(proto::Event::UPLOAD_TIMEOUT), 1);
+}
+
+TEST(device_quiet_upload_without_a_table_returns_to_idle) {
+    Bench b;
+    b.boot(true);
+    b.hello();
+    std::vector<uint8_t> begin(6);
+    const std::vector<uint8_t> t = cruise_table(100);
+    store_u16(&begin[0], static_cast<uint16_t>(t.size()));
+    store_u32(&begin[2], crc_field(t));
+    CHECK_EQ(b.ask(MsgType::UPLOAD_BEGIN, begin).type, 0x40);
+    b.tick(proto::UPLOAD_IDLE_TIMEOUT_MS / TICK_MS + 2);
+    CHECK_EQ(b.state(), static_cast<uint8_t>(proto::State::IDLE));
+    CHECK_EQ(b.events(proto::Event::UPLOAD_TIMEOUT), 1);
+    CHECK_EQ(last_event_detail(b, proto::Event::UPLOAD_TIMEOUT), 0);
+    CHECK_EQ(b.ask(MsgType::UPLOAD_DATA, {1, 2}).payload[0], err(proto::Error::ILLEGAL_STATE));
+}

@@ -20,6 +20,7 @@ void Device::boot(const Identity& id) {
     telemetry_reset();
     faults_ = 0;
     uptime_ms_ = 0;
+    upload_heard_ms_ = 0;
     run_.tick = 0;
     run_.table_done = false;
     motors_off();
@@ -64,8 +65,26 @@ void Device::loop_once() {
     service_pending();
     run_due_tick();
     service_rx();
+    watch_upload();
     run_due_tick();
     flush_events();
+}
+
+// An upload that has gone quiet (no upload frame for UPLOAD_IDLE_TIMEOUT_MS while no request
+// waits) is dropped as UPLOAD_ABORT would drop it, with EVENT UPLOAD_TIMEOUT (protocol/spec.md
+// section 3). Main loop only: it reads the uptime the tick keeps, in 16 bits (the timeout is
+// shorter than their wrap).
+void Device::watch_upload() {
+    const uint16_t now = static_cast<uint16_t>(uptime_ms_);
+    if (state_ != v(proto::State::RECEIVING) || req_.pending != P_NONE) {
+        upload_heard_ms_ = now;  // not uploading, or the device itself is busy: not quiet
+        return;
+    }
+    if (static_cast<uint16_t>(now - upload_heard_ms_) <= proto::UPLOAD_IDLE_TIMEOUT_MS) return;
+    const int32_t received = store_.upload_received();
+    store_.upload_abort();
+    state_ = idle_state();
+    queue_event(v(proto::Event::UPLOAD_TIMEOUT), received);
 }
 
 // The control tick when one is due, then the TELEMETRY it asks for. One due within the guard

@@ -138,6 +138,7 @@ private:
     // Boot and the main loop (device.cpp).
     void load_params();
     void run_due_tick();
+    void watch_upload();
 
     // Link (device_link.cpp).
     void link_reset();
@@ -226,6 +227,7 @@ private:
     uint8_t state_;  // proto::State
     uint16_t faults_;
     uint32_t uptime_ms_;
+    uint16_t upload_heard_ms_;  // low 16 bits of the uptime the upload was last heard from
 
     LinkState link_;
     RequestState req_;

@@ -75,6 +75,10 @@ void Device::watch_rx() {
 // A valid frame: ESTOP first, then HELLO, the session rule and the sequence rule.
 void Device::on_frame(uint8_t type, uint8_t seq, const uint8_t* payload, uint8_t len) {
     if (type == v(MsgType::ESTOP)) estop();
+    // Any upload frame, a duplicate too, shows the uploading host is alive (watch_upload).
+    if (type >= v(MsgType::UPLOAD_BEGIN) && type <= v(MsgType::UPLOAD_ABORT)) {
+        upload_heard_ms_ = static_cast<uint16_t>(uptime_ms_);
+    }
     link_.reply_seq = seq;
     if (type == v(MsgType::HELLO)) return on_hello(seq, payload, len);
     if (link_.session != Session::OK) return on_sessionless(type, seq, payload, len);
