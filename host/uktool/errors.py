@@ -51,3 +51,10 @@ class CheckFailed(UkError):
     """A check ran to its end and a fault it found remains, e.g. in the wiring (exit status 4)."""
 
     exit_code = 4
+
+
+class Interrupted(UkError):
+    """The person pressed Ctrl-C and the command stopped safely; says what the device holds
+    (exit status 130, as for SIGINT)."""
+
+    exit_code = 130

@@ -54,7 +54,7 @@ def command(
     from uktool.device.run import fault_names, run_header, run_table
     from uktool.device.session import Device, resets_on_open
     from uktool.device.upload import prepare_table
-    from uktool.errors import DeviceError
+    from uktool.errors import DeviceError, Interrupted
 
     geometry = prepare_table(mission_path) if mission_path else None
     with Device.open(port, baud=baud) as dev:
@@ -91,6 +91,10 @@ def command(
         )
     if result.fault_bits:
         raise DeviceError(f"device fault: {fault_names(result.fault_bits)}")
+    if result.interrupted:
+        raise Interrupted(
+            "interrupted: STOP sent, the robot ramped to standstill and its motors are off"
+        )
 
 
 # Count down on stderr before the robot moves; Ctrl-C here cancels with nothing sent.

@@ -18,7 +18,7 @@ def command(port: str | None, baud: int, as_json: bool) -> None:
     driver it drives with its pins."""
     from uktool.device.pins import DRIVER_NAMES, pin_lines
     from uktool.device.run import fault_names
-    from uktool.device.session import Device
+    from uktool.device.session import Device, receiving_message
     from uktool.wire import generated as g
 
     with Device.open(port, baud=baud) as dev:
@@ -53,6 +53,8 @@ def command(port: str | None, baud: int, as_json: bool) -> None:
         f"  state {g.State(st.state).name}, faults {fault_names(st.fault_bits)}, "
         f"table {table}, last run {st.run_tick} ticks, uptime {st.uptime_ms / 1000:.1f} s"
     )
+    if st.state == g.State.RECEIVING:
+        click.echo(f"  {receiving_message(dev.port)}")
     click.echo(
         f"  link: {st.rx_bad_crc} bad CRC, {st.rx_bad_frame} bad frames, "
         f"{st.rx_overflow} overflow bytes, {st.seq_gaps} sequence gaps"

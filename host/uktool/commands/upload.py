@@ -1,4 +1,5 @@
-"""`uktool upload MISSION.yaml|TABLE.ukt`: plan, compile, upload, verify and commit a table."""
+"""`uktool upload MISSION.yaml|TABLE.ukt`: plan, compile, upload, verify and commit a table;
+`uktool upload --abort`: end an upload left unfinished (the device RECEIVING)."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ from uktool.commands._device_opts import device_options
 
 
 @click.command("upload")
-@click.argument("source", type=click.Path(dir_okay=False))
+@click.argument("source", type=click.Path(dir_okay=False), required=False)
 @device_options
 @click.option("--force", is_flag=True, help="Upload even if the device already holds this table.")
 @click.option(
@@ -27,21 +28,34 @@ from uktool.commands._device_opts import device_options
     help="Compile with this wheel-speed tolerance in mm/s (missions only; the mission's "
     "table.tolerance is in m/s: 0.001 = 1 mm/s).",
 )
+@click.option(
+    "--abort",
+    is_flag=True,
+    help="Instead of uploading, end an upload left unfinished (device RECEIVING); the stored "
+    "table stays.",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
 def command(
-    source: str,
+    source: str | None,
     port: str | None,
     baud: int,
     force: bool,
     replace: bool,
     tolerance_mmps: float | None,
+    abort: bool,
     as_json: bool,
 ) -> None:
-    """Upload a mission (planned and compiled first) or a .ukt table to the device."""
+    """Upload a mission (planned and compiled first) or a .ukt table to the device. Ctrl-C before
+    the commit aborts the upload (the stored table stays); after it, waits for the answer."""
     from uktool.device.session import Device
     from uktool.device.upload import apply_params, check_fits, prepare_table
+    from uktool.errors import UsageError
     from uktool.wire.params import SPECS
 
+    if abort or source is None:
+        if source is not None or not abort:
+            raise UsageError("give a MISSION.yaml or TABLE.ukt to upload, or --abort alone")
+        return _abort(port, baud, as_json)
     prepared = prepare_table(source, tolerance_mmps)  # every input check before any I/O
     with Device.open(port, baud=baud) as dev:
         check_fits(prepared, dev, tolerance_mmps)
@@ -77,6 +91,40 @@ def command(
     for name, value in changed.items():
         if not as_json:
             click.echo(f"set {name} = {SPECS[name].describe_with_raw(value)}")
+
+
+# `upload --abort`: UPLOAD_ABORT, and what the device was doing and holds.
+def _abort(port: str | None, baud: int, as_json: bool) -> None:
+    from uktool.device.session import Device
+    from uktool.wire import generated as g
+
+    with Device.open(port, baud=baud) as dev:
+        before, after = dev.abort_upload()
+    was = g.State(before.state).name
+    held = (
+        f"table 0x{after.table_crc32:08x} ({after.table_len} bytes)"
+        if after.table_len
+        else "no table"
+    )
+    if as_json:
+        click.echo(
+            json.dumps(
+                {
+                    "port": dev.port,
+                    "was": was,
+                    "state": g.State(after.state).name,
+                    "crc32": f"0x{after.table_crc32:08x}",
+                    "size_bytes": after.table_len,
+                }
+            )
+        )
+    elif before.state == g.State.RECEIVING:
+        click.echo(
+            f"upload aborted: {dev.port} was RECEIVING, it is "
+            f"{g.State(after.state).name} and holds {held}"
+        )
+    else:
+        click.echo(f"nothing to abort: {dev.port} is {was} and holds {held}")
 
 
 class _ProgressBar:

@@ -11,27 +11,64 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from uktool.device.interrupt import InterruptGuard
 from uktool.device.runlog import RunHeader, RunLogWriter
-from uktool.device.session import Device
+from uktool.device.session import MOVING_STATES, STOP_WALL_S, Device
 from uktool.device.upload import PreparedTable, apply_params, check_fits, prepare_mission
 from uktool.mission.model import Mission
 from uktool.planning.motion import Profile
 from uktool.wire import generated as g
+
+STOPPED_BY_USER = "stopped by the user"  # RunOutcome.outcome after a Ctrl-C
 
 
 @dataclass
 class RunOutcome:
     """How a run ended."""
 
-    outcome: str  # "completed", "stopped", or "fault: NAMES"
+    outcome: str  # "completed", "stopped", STOPPED_BY_USER, or "fault: NAMES"
     rows: int
     fault_bits: int = 0
     seconds: float = 0.0
 
+    @property
+    def interrupted(self) -> bool:
+        """True when the person stopped the run (Ctrl-C)."""
+        return self.outcome == STOPPED_BY_USER
+
+
+@dataclass
+class _Recorder:
+    """Where a run's async messages go: the log, the caller's callbacks, and the row count."""
+
+    writer: RunLogWriter | None
+    on_row: Callable[[dict], None] | None
+    on_event: Callable[[g.Event], None] | None
+    start: float
+    rows: int = 0
+
+    # Log one TELEMETRY or pass on one EVENT; returns how the lap ended if this message ends it.
+    def take(self, msg: object, lap: int) -> tuple[str, int] | None:
+        if isinstance(msg, g.Telemetry):
+            row = telemetry_row(msg, time.monotonic() - self.start, lap)
+            self.rows += 1
+            if self.writer:
+                self.writer.write(row)
+            if self.on_row:
+                self.on_row(row)
+        elif isinstance(msg, g.Event):
+            if self.on_event:
+                self.on_event(msg)
+            if msg.code == g.EventCode.STOPPED:
+                return "completed", 0
+            if msg.code == g.EventCode.FAULT_RAISED:
+                return f"fault: {fault_names(msg.fault_bits)}", msg.fault_bits
+        return None
+
 
 # Run the stored table `header.laps` times back to back (one RUN per lap), logging every
 # TELEMETRY row with its lap number; a lap that does not complete ends the run. Ctrl-C sends STOP
-# and waits for the motors to be off.
+# and keeps logging until the motors are off (the ramp to standstill is in the log).
 def run_table(
     dev: Device,
     header: RunHeader,
@@ -42,52 +79,73 @@ def run_table(
     link_timeout_ms = dev.param_get("link_timeout_ms")
     keepalive = link_timeout_ms / 3000 if link_timeout_ms else None
     writer = RunLogWriter(log_path, header) if log_path else None
-    start = time.monotonic()
-    result = RunOutcome("stopped", 0)
+    rec = _Recorder(writer, on_row, on_event, time.monotonic())
+    outcome, bits, lap = "stopped", 0, 1
     try:
-        for lap in range(1, max(header.laps, 1) + 1):
-            dev.run(header.table_crc32)
-            done = _collect(dev, start, keepalive, writer, on_row, on_event, lap)
-            result = RunOutcome(done.outcome, result.rows + done.rows, done.fault_bits)
-            if done.outcome != "completed":
-                break
-    except KeyboardInterrupt:
-        st = dev.stop(wait=True)
-        result = RunOutcome("stopped by user", result.rows, st.fault_bits)
+        with InterruptGuard() as guard:
+            for lap in range(1, max(header.laps, 1) + 1):
+                if guard.requested:
+                    break
+                dev.run(header.table_crc32)
+                outcome, bits = _collect(dev, rec, keepalive, lap, lambda: guard.requested > 0)
+                if outcome != "completed":
+                    break
+            if guard.requested and not outcome.startswith("fault"):
+                outcome, bits = stop_by_user(dev, rec, lap, guard)
     finally:
-        result.seconds = time.monotonic() - start
+        result = RunOutcome(outcome, rec.rows, bits, time.monotonic() - rec.start)
         if writer:
             writer.close(result.outcome)
     return result
 
 
-# Read telemetry and events until this lap's run ends (STOPPED) or faults.
+# Read telemetry and events until this lap's run ends (STOPPED) or faults, or `stop()` is true
+# (then the outcome is "stopped", and the device still runs).
 def _collect(
     dev: Device,
-    start: float,
+    rec: _Recorder,
     keepalive: float | None,
-    writer: RunLogWriter | None,
-    on_row: Callable[[dict], None] | None,
-    on_event: Callable[[g.Event], None] | None,
-    lap: int = 1,
-) -> RunOutcome:
-    rows = 0
-    for msg in dev.messages(keepalive_s=keepalive):
-        if isinstance(msg, g.Telemetry):
-            row = telemetry_row(msg, time.monotonic() - start, lap)
-            rows += 1
-            if writer:
-                writer.write(row)
-            if on_row:
-                on_row(row)
-        elif isinstance(msg, g.Event):
-            if on_event:
-                on_event(msg)
-            if msg.code == g.EventCode.STOPPED:
-                return RunOutcome("completed", rows)
-            if msg.code == g.EventCode.FAULT_RAISED:
-                return RunOutcome(f"fault: {fault_names(msg.fault_bits)}", rows, msg.fault_bits)
-    raise AssertionError("unreachable: messages() never ends")
+    lap: int,
+    stop: Callable[[], bool],
+) -> tuple[str, int]:
+    for msg in dev.messages(keepalive_s=keepalive, until=stop):
+        ended = rec.take(msg, lap)
+        if ended is not None:
+            return ended
+        if stop():
+            break
+    return "stopped", 0
+
+
+# After a Ctrl-C: STOP, then keep logging until the device reports the motors off (EVENT STOPPED
+# or a fault), within the device's stop deadline plus a margin; past that ESTOP, as Device.stop
+# does. Further Ctrl-Cs are ignored meanwhile, with a line on stderr.
+def stop_by_user(dev: Device, rec: _Recorder, lap: int, guard: InterruptGuard) -> tuple[str, int]:
+    guard.waiting_for = (
+        f"stopping the robot, logging the STOP ramp until its motors are off "
+        f"(at most {STOP_WALL_S:.0f} s)"
+    )
+    dev.request(g.Stop())
+    deadline = time.monotonic() + STOP_WALL_S
+    while time.monotonic() < deadline:
+        guard.answer_repeats()
+        msgs = dev.take_messages(0.05)
+        for msg in msgs:
+            ended = rec.take(msg, lap)
+            if ended is not None:
+                return (STOPPED_BY_USER, 0) if ended[0] == "completed" else ended
+        if not any(isinstance(m, g.Telemetry) for m in msgs):
+            st = dev.status()  # nothing running (the Ctrl-C came between laps) or silent
+            if st.state not in MOVING_STATES:
+                for msg in dev.take_messages(0.02):
+                    rec.take(msg, lap)
+                if st.state == g.State.FAULT:  # its EVENT FAULT_RAISED was lost
+                    return f"fault: {fault_names(st.fault_bits)}", st.fault_bits
+                return STOPPED_BY_USER, 0
+    st = dev.estop()
+    return f"fault: {fault_names(st.fault_bits)} (no standstill {STOP_WALL_S:.0f} s after STOP)", (
+        st.fault_bits
+    )
 
 
 # One run-log row from a TELEMETRY message.

@@ -13,8 +13,9 @@ from dataclasses import dataclass
 from typing import Any
 
 from uktool.device.capacity import Capacity
+from uktool.device.interrupt import InterruptGuard, StopRequested
 from uktool.device.ports import BAUD, open_stream, resolve_port
-from uktool.errors import DeviceError
+from uktool.errors import DeviceError, Interrupted
 from uktool.trajectory.standstill import standstill_like
 from uktool.wire import generated as g
 from uktool.wire.codec import upload_requests
@@ -25,6 +26,9 @@ BOOT_WAIT_S = g.LINK["boot_wait_ms"] / 1000.0
 SILENCE_PROBE_S = 1.0  # no async message for this long mid-run: check the session still stands
 STOP_MARGIN_TICKS = 10  # beyond the device's stop deadline (STATUS.run_tick) before ESTOP
 STOP_WALL_S = 5.0  # ESTOP also when a stop takes this long on the wall clock (a stuck device)
+# After a Ctrl-C: the longest wait for the device to answer the abort or the commit (the link
+# gives up sooner: `retries` back-offs from ~0.3 s, capped at rto_max_ms, are about 15 s)
+INTERRUPT_WAIT_S = 20.0
 # name -> (id, name, type, unit, min, max, default, format), as in the protocol definition
 PARAMS_BY_NAME = {p[1]: p for p in g.PARAMS}
 MOVING_STATES = (g.State.RUNNING, g.State.STOPPING, g.State.DRIVING)  # the motors may be on
@@ -39,6 +43,15 @@ def params_corrupt_message(port: str) -> str:
         "runs on defaults, whose encoder polarity and gains may not suit this robot: restore "
         "them with `uktool config restore BACKUP.json` (or set each with `uktool config set`) "
         "before running"
+    )
+
+
+# What a device found RECEIVING means and how to end it (every command that meets it says this).
+def receiving_message(port: str) -> str:
+    return (
+        f"{port} is RECEIVING: an upload was left unfinished (interrupted, or another program "
+        f"is uploading); `uktool upload --abort` ends it now, or the device drops it by itself "
+        f"after {g.UPLOAD_IDLE_TIMEOUT_MS // 1000} s without upload frames, keeping its table"
     )
 
 
@@ -159,6 +172,8 @@ class Device:
         except NakError as exc:
             if exc.error == g.ErrorCode.NO_SESSION or self.restarted():
                 raise self._reset_error(msg.NAME) from None
+            if exc.error == g.ErrorCode.ILLEGAL_STATE:
+                self._refuse_if_receiving(msg, exc)
             raise
         if self.restarted() and msg.NAME not in ("HELLO", "STATUS_GET", "PING"):
             raise self._reset_error(msg.NAME)
@@ -168,10 +183,29 @@ class Device:
     def status(self) -> g.Status:
         return self.request(g.StatusGet())
 
+    # A request refused ILLEGAL_STATE because an unfinished upload holds the device: say so.
+    def _refuse_if_receiving(self, msg: Any, exc: NakError) -> None:
+        try:
+            st = self.link.request(g.StatusGet(), timeout_s=5.0)
+        except LinkError:
+            return
+        if st.state == g.State.RECEIVING:
+            raise DeviceError(f"refused {msg.NAME}: {receiving_message(self.port)}") from exc
+
+    # UPLOAD_ABORT: end an unfinished upload (a no-op unless RECEIVING); the STATUS before and
+    # after it.
+    def abort_upload(self) -> tuple[g.Status, g.Status]:
+        before = self.status()
+        self.request(g.UploadAbort())
+        return before, self.status()
+
     # Upload a table: skip when the device already holds it (unless forced), else stream it
     # through the window, then check the device's STATUS names exactly this table.
     # With `make_room`, a table that fits only once the stored one is gone replaces it by the
     # smallest (stand-still) table first: then a failed upload leaves that, not the old table.
+    # Ctrl-C is held back meanwhile (InterruptGuard): before UPLOAD_COMMIT is sent it aborts the
+    # upload, after that it waits for the commit's answer; either way the device is not left
+    # RECEIVING and Interrupted (exit 130) says which table it holds.
     def upload(
         self,
         table: bytes,
@@ -181,28 +215,33 @@ class Device:
         progress: Callable[[int, int], None] | None = None,
     ) -> UploadResult:
         crc = table_crc32(table)
-        before = self.status()
-        if not force and before.table_crc32 == crc and before.table_len == len(table):
-            return UploadResult(len(table), crc, 0.0, True)
+        with InterruptGuard() as guard:
+            before = self.status()
+            if not force and before.table_crc32 == crc and before.table_len == len(table):
+                if guard.requested:
+                    raise Interrupted(f"interrupted: nothing sent, {self.port} {_holds(before)}")
+                return UploadResult(len(table), crc, 0.0, True)
+            result = self._upload_new(table, before, make_room, progress, guard)
+            if guard.requested:  # after the commit was sent: it has been answered by now
+                raise self._interrupted_after_commit(before, crc)
+        return result
+
+    # The upload proper (the device does not hold the table yet), under `guard`.
+    def _upload_new(
+        self,
+        table: bytes,
+        before: g.Status,
+        make_room: bool,
+        progress: Callable[[int, int], None] | None,
+        guard: InterruptGuard,
+    ) -> UploadResult:
+        crc = table_crc32(table)
         if self._check_capacity(len(table), make_room):
-            self._make_room(table)
-        msgs = upload_requests(table, self.info.max_frame_bytes if self.info else 64)
-        sizes = [len(m.data) if isinstance(m, g.UploadData) else 0 for m in msgs]
+            self._send_table(standstill_like(table), before, guard, None)
         retrans0 = self.link.stats.retransmits
         start = time.monotonic()
-        report = _progress_reporter(sizes, len(table), progress)
-        try:
-            pendings = self.link.pipeline(
-                msgs, timeout_s=60.0 + len(table) * 0.01, on_progress=report
-            )
-            seconds = time.monotonic() - start
-            _raise_first_refusal(pendings, self.port)
-        except LinkError:
-            if self.restarted():
-                raise self._reset_error("the upload", lambda: self._kept_table(before)) from None
-            raise
-        if self.restarted():
-            raise self._reset_error("the upload", lambda: self._kept_table(before))
+        self._send_table(table, before, guard, progress)
+        seconds = time.monotonic() - start
         after = self.status()
         if after.table_crc32 != crc or after.table_len != len(table):
             raise DeviceError(
@@ -211,6 +250,93 @@ class Device:
                 f"sent {len(table)} bytes CRC 0x{crc:08X}"
             )
         return UploadResult(len(table), crc, seconds, False, self.link.stats.retransmits - retrans0)
+
+    # UPLOAD_BEGIN and every UPLOAD_DATA pipelined, then UPLOAD_COMMIT once all are acknowledged
+    # (so whether the commit was sent is one clear point). A Ctrl-C before it aborts the upload.
+    def _send_table(
+        self,
+        table: bytes,
+        before: g.Status,
+        guard: InterruptGuard,
+        progress: Callable[[int, int], None] | None,
+    ) -> None:
+        *staging, commit = upload_requests(table, self.info.max_frame_bytes if self.info else 64)
+        sizes = [len(m.data) if isinstance(m, g.UploadData) else 0 for m in staging]
+        report = _progress_reporter(sizes, len(table), progress)
+
+        def on_progress(pendings: list[Pending]) -> None:
+            if report is not None:
+                report(pendings)
+            if guard.requested:
+                raise StopRequested
+
+        try:
+            try:
+                if guard.requested:
+                    raise StopRequested
+                pendings = self.link.pipeline(
+                    staging, timeout_s=60.0 + len(table) * 0.01, on_progress=on_progress
+                )
+                if guard.requested:
+                    raise StopRequested
+            except StopRequested:
+                raise self._abort_interrupted(before, guard) from None
+            _raise_first_refusal(pendings, self.port)
+            guard.waiting_for = (
+                f"the commit was sent, waiting at most {INTERRUPT_WAIT_S:.0f} s for its answer"
+            )
+            self._await(commit, guard)
+        except LinkError:
+            if self.restarted():
+                raise self._reset_error("the upload", lambda: self._kept_table(before)) from None
+            raise
+        if self.restarted():
+            raise self._reset_error("the upload", lambda: self._kept_table(before))
+
+    # One request answered within INTERRUPT_WAIT_S, answering further Ctrl-Cs on stderr meanwhile.
+    def _await(self, msg: Any, guard: InterruptGuard) -> None:
+        p = self.link.submit(msg)
+
+        def answered() -> bool:
+            guard.answer_repeats()
+            return p.done
+
+        self.link.pump(answered, INTERRUPT_WAIT_S)
+        if p.error is not None:
+            raise NakError(msg, p.error, self.port)
+
+    # Ctrl-C before the commit: drop what is not sent yet, UPLOAD_ABORT behind what is, wait for
+    # its ACK; the Interrupted error to raise says which table the device holds.
+    def _abort_interrupted(self, before: g.Status, guard: InterruptGuard) -> Interrupted:
+        self.link.cancel_queued()
+        guard.waiting_for = (
+            f"aborting the upload, waiting at most {INTERRUPT_WAIT_S:.0f} s for {self.port} "
+            "to confirm (so it is not left RECEIVING)"
+        )
+        try:
+            self._await(g.UploadAbort(), guard)
+            held = self.status()
+        except DeviceError as exc:
+            return Interrupted(
+                f"interrupted: {self.port} did not confirm the abort of the upload ({exc}); it "
+                f"drops the upload by itself after {g.UPLOAD_IDLE_TIMEOUT_MS // 1000} s without "
+                f"one and keeps table 0x{before.table_crc32:08x}"
+            )
+        if (held.table_len, held.table_crc32) == (before.table_len, before.table_crc32):
+            return Interrupted(f"interrupted: upload aborted, {self.port} still {_holds(held)}")
+        return Interrupted(  # --replace had put the stand-still table in its place already
+            f"interrupted: upload aborted, {self.port} {_holds(held)} (the stand-still table "
+            f"--replace put in place of table 0x{before.table_crc32:08x})"
+        )
+
+    # Ctrl-C once the commit had been sent (and answered): which table the device holds now.
+    def _interrupted_after_commit(self, before: g.Status, crc: int) -> Interrupted:
+        held = self.status()
+        if held.table_crc32 == crc:
+            return Interrupted(
+                f"interrupted after the commit was sent: {self.port} now {_holds(held, 'new ')}"
+            )
+        return Interrupted(f"interrupted after the commit was sent: {self.port} {_holds(held)}")
 
     # After a restart during an upload: reconnect and say which table the device kept.
     def _kept_table(self, before: g.Status) -> str:
@@ -253,14 +379,6 @@ class Device:
             f"{self.port}: table of {size} bytes does not fit the device's "
             f"capacity of {cap} bytes; compile with a looser --tolerance-mm-s"
         )
-
-    # Replace the stored table by the smallest valid table, for the device's period and encoder.
-    def _make_room(self, table: bytes) -> None:
-        park = standstill_like(table)
-        pend = self.link.pipeline(
-            upload_requests(park, self.info.max_frame_bytes if self.info else 64)
-        )
-        _raise_first_refusal(pend, self.port)
 
     # Start the stored table; `table_crc32` must name it (STATUS.table_crc32 if None). Refused
     # while the device runs on defaults because its stored parameters were corrupt at boot.
@@ -337,11 +455,18 @@ class Device:
     def params(self) -> dict[str, int]:
         return {p[1]: self.request(g.ParamGet(p[0])).value for p in g.PARAMS}
 
-    # Async messages (TELEMETRY, EVENT) as they arrive; PING every `keepalive_s` if set.
-    def messages(self, *, keepalive_s: float | None = None, poll_s: float = 0.01) -> Iterator[Any]:
+    # Async messages (TELEMETRY, EVENT) as they arrive; PING every `keepalive_s` if set. Ends
+    # when `until()` is true (checked every poll round, so also while nothing arrives).
+    def messages(
+        self,
+        *,
+        keepalive_s: float | None = None,
+        poll_s: float = 0.01,
+        until: Callable[[], bool] | None = None,
+    ) -> Iterator[Any]:
         last_ping = last_msg = time.monotonic()
         running = False  # the last TELEMETRY said RUNNING or STOPPING
-        while True:
+        while until is None or not until():
             self.link.poll(poll_s)
             for _seq, msg in self.link.take_async():
                 last_msg = time.monotonic()
@@ -362,6 +487,14 @@ class Device:
                 if self.link.idle:
                     self.link.submit(g.Ping())
                 last_ping = now
+
+
+# "holds table 0x… (N bytes)" for a STATUS (`new `: "holds the new table …"), or "holds no table".
+def _holds(st: g.Status, which: str = "") -> str:
+    if not st.table_len:
+        return "holds no table"
+    the = f"the {which}" if which else ""
+    return f"holds {the}table 0x{st.table_crc32:08x} ({st.table_len} bytes)"
 
 
 # Refuse a DRIVE the device would refuse (OUT_OF_RANGE), before anything is sent.

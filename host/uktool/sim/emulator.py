@@ -57,6 +57,8 @@ EE_DATA_ADDR = 2 * EE_PARAMS_SLOT_BYTES + 2 * 12
 EE_RECORD_BYTES = 12
 EVENT_QUEUE = 4  # firmware Device::events_: EVENTs beyond four waiting ones are dropped
 ACK_DELAY_MAX_MS = 300  # firmware device_link.cpp, for 3.3 ms EEPROM bytes; scaled with eeprom_ms
+UPLOAD_TYPES = range(g.UploadBegin.TYPE, g.UploadAbort.TYPE + 1)  # frames that keep an upload alive
+UPLOAD_IDLE_US = g.UPLOAD_IDLE_TIMEOUT_MS * 1000.0
 TELEMETRY_WIRE_BYTES = codec.BY_NAME["TELEMETRY"].max_len + 6  # COBS, delimiter, seq, type, CRC
 EVENT_WIRE_BYTES = codec.BY_NAME["EVENT"].max_len + 6
 
@@ -145,6 +147,7 @@ class SimDevice:
         self._later: list[tuple[int, int]] = []  # events to send after the current reply
         self.staging: bytearray | None = None
         self.upload_total = self.upload_crc = 0
+        self.upload_heard_us = self.now_us  # the last upload frame (firmware upload_heard_ms_)
         self.run: Run | None = None
         self.run_tick = 0
         self.tx_dropped = False
@@ -232,8 +235,14 @@ class SimDevice:
             t_main = self.busy_until if self.ring else math.inf
             t_reply = self.replies[0][0] if self.replies else math.inf
             t_event = self._event_room_us() if self.events else math.inf
+            t_quiet = self._upload_quiet_us()
             t_next = min(
-                t_rx if t_rx is not None else math.inf, t_main, t_reply, t_event, self.next_tick_us
+                t_rx if t_rx is not None else math.inf,
+                t_main,
+                t_reply,
+                t_event,
+                t_quiet,
+                self.next_tick_us,
             )
             if t_next > t_us:
                 break
@@ -246,10 +255,27 @@ class SimDevice:
                 self._main_loop()
             elif t_event == t_next:
                 self._flush_events()
+            elif t_quiet == t_next:
+                self._drop_quiet_upload()
             else:
                 self._tick()
                 self.next_tick_us += self.board.control_period_us
         self.now_us = max(self.now_us, t_us)
+
+    # When a RECEIVING device drops its upload for quiet: UPLOAD_IDLE_TIMEOUT_MS after the last
+    # upload frame or the end of the last request it worked on, whichever is later (inf: never).
+    def _upload_quiet_us(self) -> float:
+        if self.state != S.RECEIVING:
+            return math.inf
+        return max(self.upload_heard_us, self.busy_until) + UPLOAD_IDLE_US
+
+    # The main loop's quiet-upload check (firmware Device::watch_upload): the staged bytes go,
+    # the stored table stays, EVENT UPLOAD_TIMEOUT with the bytes received.
+    def _drop_quiet_upload(self) -> None:
+        received = len(self.staging or b"")
+        self._end_upload()
+        self._queue_event(g.EventCode.UPLOAD_TIMEOUT, received)
+        self._flush_events()
 
     # A byte arrives: into the receive ring (or lost when it is full), then the main loop runs.
     def _rx_byte(self, byte: int) -> None:
@@ -347,6 +373,8 @@ class SimDevice:
     # One valid frame: the responder applies session and sequence rules and calls _handle.
     def _on_frame(self, frame: codec.Frame) -> None:
         self.last_rx_us = self.now_us
+        if frame.type in UPLOAD_TYPES:  # a duplicate too: the uploading host is alive
+            self.upload_heard_us = self.now_us
         if self.run is not None:
             self.run.since_frame_ms = 0
         self._reply_at = self.now_us

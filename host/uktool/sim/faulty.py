@@ -1,13 +1,15 @@
 """Fault injection on a serial line: the options and the byte transformer behind `faulty://`.
 
     faulty://?inner=<URL-encoded port URL>&corrupt=1e-3&drop=0.01&dup=0.005
-             &burst=1e-4&burst_len=8&delay_ms=5&seed=1&dir=both&record=FILE
+             &burst=1e-4&burst_len=8&delay_ms=5&seed=1&dir=both&record=FILE&sigint_after=N,M
 
 Every probability is per byte. `dir` says which way the faults act: `both` (default), `tx` (host to
 device only) or `rx` (device to host only). Each direction has its own random generator seeded
 from `seed`, so a run is reproducible whatever the reads' chunking. `record=FILE` appends every
 byte the host writes (before faults) to FILE: a test that wants proof nothing was sent checks
-that FILE was never created. Build URLs with `faulty_url()`; the pyserial handler is
+that FILE was never created. `sigint_after=N,M,...` raises SIGINT in the host's own process
+right after the write that brings the bytes it has written to N (then to M...): a Ctrl-C at a
+chosen point of an exchange, for tests. Build URLs with `faulty_url()`; the pyserial handler is
 uktool.sim.protocol_faulty.
 """
 
@@ -33,6 +35,8 @@ OPTION_HELP: dict[str, str] = {
     "seed": "seed of the fault generators (integer, default 1)",
     "dir": "both (default), tx (host to device) or rx (device to host)",
     "record": "file that receives every byte the host writes (none by default)",
+    "sigint_after": "comma list of host byte counts: SIGINT in this process after the write "
+    "that reaches each (none by default)",
 }
 
 
@@ -77,6 +81,7 @@ class FaultyOptions:
     rx: FaultSpec = field(default_factory=FaultSpec)
     seed: int = 1
     record: str | None = None
+    sigint_after: tuple[int, ...] = ()  # host byte counts after which SIGINT is raised
 
 
 @dataclass
@@ -116,6 +121,7 @@ def parse_url(url: str) -> FaultyOptions:
         raise InputError(url, "", "not a faulty:// URL")
     spec: dict[str, object] = {}
     inner, seed, direction, record = "", 1, "both", None
+    sigint: tuple[int, ...] = ()
     for raw_key, text in parse_qsl(parts.query, keep_blank_values=True):
         key = raw_key.strip().lower().replace("-", "_")
         if key not in OPTION_HELP:
@@ -130,6 +136,10 @@ def parse_url(url: str) -> FaultyOptions:
             direction = text
         elif key == "record":
             record = text or None
+        elif key == "sigint_after":
+            sigint = tuple(
+                sorted(int(_number(url, key, n, 1, 2**31, int)) for n in text.split(",") if n)
+            )
         elif key == "burst_len":
             spec[key] = int(_number(url, key, text, 1, 4096, int))
         elif key == "delay_ms":
@@ -148,6 +158,7 @@ def parse_url(url: str) -> FaultyOptions:
         faults if direction in ("both", "rx") else clean,
         seed,
         record,
+        sigint,
     )
 
 

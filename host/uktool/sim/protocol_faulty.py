@@ -6,6 +6,7 @@ drops, duplicates, bursts, delay) in front of any other port URL. Options: uktoo
 
 from __future__ import annotations
 
+import signal
 import time
 from typing import TYPE_CHECKING, Any
 
@@ -46,6 +47,7 @@ class Serial(SerialBase):
             ) from None
         self.tx_line, self.rx_line = make_lines(self.options)
         self._ready = bytearray()
+        self._written = 0  # host bytes written, for sigint_after
         self.is_open = True
 
     # pyserial calls this for URL ports; the options are parsed at open().
@@ -114,6 +116,9 @@ class Serial(SerialBase):
                 f.write(data)
         self.tx_line.push(data, time.monotonic())
         self._pump_tx()
+        before, self._written = self._written, self._written + len(data)
+        for _ in (n for n in self.options.sigint_after if before < n <= self._written):
+            signal.raise_signal(signal.SIGINT)  # as a Ctrl-C right after this write
         return len(data)
 
     # Wait until every written byte has left the delay line and the inner port.

@@ -159,6 +159,13 @@ class Link:
         self._fill()
         return p
 
+    # Drop the requests not sent yet (marked cancelled); those on the wire stay and are answered.
+    def cancel_queued(self) -> None:
+        """Cancel every queued request that has not been sent."""
+        for p in self._queue:
+            p.cancelled = True
+        self._queue.clear()
+
     # Send one request and wait for its reply.
     def request(self, msg: Any, *, check: bool = True, timeout_s: float | None = None) -> Any:
         """Round trip: the reply message (NakError if refused and `check`)."""
