@@ -70,14 +70,15 @@ void Device::loop_once() {
     flush_events();
 }
 
-// An upload that has gone quiet (no upload frame for UPLOAD_IDLE_TIMEOUT_MS while no request
-// waits) is dropped as UPLOAD_ABORT would drop it, with EVENT UPLOAD_TIMEOUT (protocol/spec.md
+// An upload that has gone quiet (no upload frame for UPLOAD_IDLE_TIMEOUT_MS while no upload
+// request waits on the EEPROM) is dropped as UPLOAD_ABORT would drop it, with EVENT UPLOAD_TIMEOUT (protocol/spec.md
 // section 3). Main loop only: it reads the uptime the tick keeps, in 16 bits (the timeout is
 // shorter than their wrap).
 void Device::watch_upload() {
     const uint16_t now = static_cast<uint16_t>(uptime_ms_);
-    if (state_ != v(proto::State::RECEIVING) || req_.pending != P_NONE) {
-        upload_heard_ms_ = now;  // not uploading, or the device itself is busy: not quiet
+    const bool writing = req_.pending >= P_BEGIN && req_.pending <= P_COMMIT;  // EEPROM waits
+    if (state_ != v(proto::State::RECEIVING) || writing) {
+        upload_heard_ms_ = now;  // not uploading, or busy writing the upload: not quiet
         return;
     }
     if (static_cast<uint16_t>(now - upload_heard_ms_) <= proto::UPLOAD_IDLE_TIMEOUT_MS) return;

@@ -62,7 +62,13 @@ def command(
         bar = None if as_json else _ProgressBar(len(prepared.data))
         changed = apply_params(dev, prepared.device_params)  # counts_per_rev checked at commit
         try:
-            result = dev.upload(prepared.data, force=force, make_room=replace, progress=bar)
+            result = dev.upload(
+                prepared.data,
+                force=force,
+                make_room=replace,
+                progress=bar,
+                notice=bar.interject if bar else None,
+            )
         finally:
             if bar:
                 bar.finish()  # end the bar's line, so an error starts on a line of its own
@@ -148,6 +154,12 @@ class _ProgressBar:
         )
         sys.stderr.flush()
         self.shown = True
+
+    # A line of its own below the bar (which redraws on the line after it).
+    def interject(self, text: str) -> None:
+        sys.stderr.write(("\n" if self.shown else "") + text + "\n")
+        sys.stderr.flush()
+        self.shown = False  # until it is drawn again
 
     # End the bar's line.
     def finish(self) -> None:

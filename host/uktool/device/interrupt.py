@@ -25,9 +25,9 @@ def _to_stderr(text: str) -> None:
 class InterruptGuard:
     """Count SIGINTs instead of raising KeyboardInterrupt, for the span of a `with` block."""
 
-    def __init__(self, notice: Callable[[str], None] = _to_stderr) -> None:
+    def __init__(self, notice: Callable[[str], None] | None = None) -> None:
         self.requested = 0  # Ctrl-Cs received
-        self.notice = notice
+        self.notice = notice or _to_stderr
         self.waiting_for = ""  # what a further Ctrl-C is told the command waits for
         self._noticed = 0  # Ctrl-Cs already answered on stderr
         self._previous: Any = None

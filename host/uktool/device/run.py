@@ -108,12 +108,10 @@ def _collect(
     lap: int,
     stop: Callable[[], bool],
 ) -> tuple[str, int]:
-    for msg in dev.messages(keepalive_s=keepalive, until=stop):
+    for msg in dev.messages(keepalive_s=keepalive, until=stop):  # `until`: no message is lost
         ended = rec.take(msg, lap)
         if ended is not None:
             return ended
-        if stop():
-            break
     return "stopped", 0
 
 

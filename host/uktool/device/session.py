@@ -205,7 +205,8 @@ class Device:
     # smallest (stand-still) table first: then a failed upload leaves that, not the old table.
     # Ctrl-C is held back meanwhile (InterruptGuard): before UPLOAD_COMMIT is sent it aborts the
     # upload, after that it waits for the commit's answer; either way the device is not left
-    # RECEIVING and Interrupted (exit 130) says which table it holds.
+    # RECEIVING and Interrupted (exit 130) says which table it holds. `notice` shows the line
+    # that answers a further Ctrl-C meanwhile (default: stderr).
     def upload(
         self,
         table: bytes,
@@ -213,9 +214,10 @@ class Device:
         force: bool = False,
         make_room: bool = False,
         progress: Callable[[int, int], None] | None = None,
+        notice: Callable[[str], None] | None = None,
     ) -> UploadResult:
         crc = table_crc32(table)
-        with InterruptGuard() as guard:
+        with InterruptGuard(notice) as guard:
             before = self.status()
             if not force and before.table_crc32 == crc and before.table_len == len(table):
                 if guard.requested:

@@ -263,11 +263,12 @@ class SimDevice:
         self.now_us = max(self.now_us, t_us)
 
     # When a RECEIVING device drops its upload for quiet: UPLOAD_IDLE_TIMEOUT_MS after the last
-    # upload frame or the end of the last request it worked on, whichever is later (inf: never).
+    # upload frame or the end of the EEPROM writes its requests wait for, whichever is later
+    # (inf: never).
     def _upload_quiet_us(self) -> float:
         if self.state != S.RECEIVING:
             return math.inf
-        return max(self.upload_heard_us, self.busy_until) + UPLOAD_IDLE_US
+        return max(self.upload_heard_us, self.ee_free_us) + UPLOAD_IDLE_US
 
     # The main loop's quiet-upload check (firmware Device::watch_upload): the staged bytes go,
     # the stored table stays, EVENT UPLOAD_TIMEOUT with the bytes received.
