@@ -520,6 +520,27 @@ TEST(device_drops_a_quiet_upload_and_keeps_the_stored_table) {
     CHECK_EQ(b.events(proto::Event::UPLOAD_TIMEOUT), 1);
 }
 
+TEST(device_a_damaged_frame_keeps_an_upload_alive) {
+    const uint32_t timeout_ticks = proto::UPLOAD_IDLE_TIMEOUT_MS / TICK_MS;
+    Bench b;
+    const std::vector<uint8_t> t = cruise_table(100);
+    const std::vector<uint8_t> t2 = cruise_table(300);
+    store_and_begin(b, t, t2);
+    b.tick(timeout_ticks / 2);
+    // A resent UPLOAD_DATA damaged on the line (one payload bit flipped: bad CRC).
+    uint8_t wire[FRAME_MAX_WIRE];
+    const uint8_t n = encode_frame(static_cast<uint8_t>(MsgType::UPLOAD_DATA), b.seq, t2.data(),
+                                   58, wire);
+    wire[10] ^= 0x04;
+    native::rx_push(wire, n);
+    b.pump(3);
+    b.tick(timeout_ticks);
+    CHECK_EQ(b.state(), static_cast<uint8_t>(proto::State::RECEIVING));
+    b.tick(2);
+    CHECK_EQ(b.state(), static_cast<uint8_t>(proto::State::READY));
+    CHECK_EQ(b.events(proto::Event::UPLOAD_TIMEOUT), 1);
+}
+
 TEST(device_quiet_upload_without_a_table_returns_to_idle) {
     Bench b;
     b.boot(true);

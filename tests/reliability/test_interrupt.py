@@ -27,7 +27,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.conftest import avr_unavailable
+from tests.conftest import Robot, avr_unavailable
 from tests.sim.emu_helpers import table_crc, trapezoid
 from uktool import progress
 from uktool.device.runlog import read_runlog
@@ -85,9 +85,9 @@ def served(target: str, tmp: Path) -> Iterator[str]:
 
 
 @pytest.fixture(scope="module", params=["python", pytest.param("avr", marks=pytest.mark.avr)])
-def robot_url(request, tmp_path_factory) -> Iterator[str]:
+def served_robot(request, tmp_path_factory) -> Iterator[Robot]:
     with served(request.param, tmp_path_factory.mktemp(request.param)) as url:
-        yield url
+        yield Robot(request.param, url)
 
 
 # Run `uktool args` in-process; returns (exit status, stdout, stderr without progress lines).
@@ -156,8 +156,9 @@ def interrupt_points(wire: bytes) -> tuple[list[int], int, int]:
 
 
 def test_ctrl_c_at_30_points_of_an_upload_leaves_the_old_or_the_new_table(
-    robot_url, tmp_path, capsys
+    served_robot, tmp_path, capsys
 ):
+    robot_url = served_robot.url
     old, new = stepped_table(3), stepped_table(16, seed=7)
     old_crc, new_crc = table_crc(old), table_crc(new)
     path = tmp_path / "new.ukt"
@@ -196,7 +197,8 @@ def test_ctrl_c_at_30_points_of_an_upload_leaves_the_old_or_the_new_table(
     assert seen == {"aborted": POINTS - 2, "committed": 2}
 
 
-def test_a_second_ctrl_c_while_aborting_is_ignored_and_said_so(robot_url, tmp_path, capsys):
+def test_a_second_ctrl_c_while_aborting_is_ignored_and_said_so(served_robot, tmp_path, capsys):
+    robot_url = served_robot.url
     old, new = stepped_table(3), stepped_table(16, seed=9)
     path = tmp_path / "new.ukt"
     path.write_bytes(new)
@@ -237,7 +239,8 @@ def interrupt_when_logged(log: Path, rows: int) -> threading.Thread:
     return thread
 
 
-def test_ctrl_c_during_a_run_logs_the_stop_ramp_to_standstill(robot_url, tmp_path, capsys):
+def test_ctrl_c_during_a_run_logs_the_stop_ramp_to_standstill(served_robot, tmp_path, capsys):
+    robot_url = served_robot.url
     # 2 counts/tick for 2,000 ticks: a STOP ramp of 4 ticks at the default stop_ramp (0.5/tick)
     table = trapezoid(slope_q16=13107, ramp=10, hold=2000)
     hold(robot_url, table)
@@ -271,7 +274,8 @@ def test_ctrl_c_during_a_run_logs_the_stop_ramp_to_standstill(robot_url, tmp_pat
     assert st.state == g.State.READY and st.run_tick == ticks[-1]  # the device ran what is logged
 
 
-def test_a_quiet_upload_is_dropped_and_commands_meanwhile_say_so(robot_url, capsys):
+def test_a_quiet_upload_is_dropped_and_commands_meanwhile_say_so(served_robot, capsys):
+    robot_url = served_robot.url
     old = stepped_table(3)
     hold(robot_url, old)
     leave_receiving(robot_url, stepped_table(16, seed=3))
@@ -279,16 +283,23 @@ def test_a_quiet_upload_is_dropped_and_commands_meanwhile_say_so(robot_url, caps
     code, _, err = run_cli(["run", "--port", port], capsys)
     assert code == 3
     assert err == (
-        f"uktool: refused RUN: {port} is RECEIVING: an upload was left unfinished "
+        f"uktool: cannot run: {port} is RECEIVING: an upload was left unfinished "
         "(interrupted, or another program is uploading); `uktool upload --abort` ends it now, or "
         "the device drops it by itself after 10 s without upload frames, keeping its table"
     )
+    code, _, err = run_cli(["config", "set", "kp", "8", "--port", port], capsys)  # any refusal
+    assert code == 3
+    assert err.startswith(f"uktool: refused PARAM_SET: {port} is RECEIVING: an upload was left")
+    code, out, _ = run_cli(["status", "--port", port], capsys)
+    assert "state RECEIVING" in out and "`uktool upload --abort` ends it now" in out
     code, out, _ = run_cli(["upload", "--abort", "--port", port], capsys)
     assert code == 0
     assert out.strip() == (
         f"upload aborted: {port} was RECEIVING, it is READY and holds table "
         f"0x{table_crc(old):08x} ({len(old)} bytes)"
     )
+    if served_robot.target == "python":
+        return  # the twin's drop, timed exactly: test_the_twin_drops_a_quiet_upload_in_sim_time
     # Left alone, the device drops it itself: UPLOAD_IDLE_TIMEOUT_MS after the last upload frame,
     # by its own clock (STATUS uptime, polled: STATUS does not keep an upload alive), within two
     # ticks. `heard_ms` is read just after the last frame's ACK: a few ms late at most.
@@ -331,3 +342,32 @@ def leave_receiving(url: str, table: bytes) -> None:
     with session(url) as dev:
         begin_quietly(dev, table)
     assert status(url).state == g.State.RECEIVING
+
+
+def test_the_twin_drops_a_quiet_upload_in_sim_time(tmp_path):
+    from tests.sim.emu_helpers import open_emu
+    from tests.sim.emu_helpers import session as emu_session
+    from tests.sim.emu_helpers import upload as emu_upload
+    from uktool.sim.emulator import UPLOAD_IDLE_US
+
+    old, new = stepped_table(3), stepped_table(16, seed=5)
+    port = open_emu(tmp_path / "emu.json")
+    link, _ = emu_session(port)
+    assert all(isinstance(r, g.Ack) for r in emu_upload(link, old))
+    link.request(g.UploadBegin(len(new), table_crc(new)))
+    link.request(g.UploadData(new[:58]))
+    dev = port.device
+    heard_us = max(dev.upload_heard_us, dev.ee_free_us)  # the chunk's EEPROM writes done
+    link.request(g.StatusGet())  # STATUS does not keep it alive
+    dev.run_until(heard_us + UPLOAD_IDLE_US - 1)
+    assert dev.state == g.State.RECEIVING
+    dev.run_until(heard_us + UPLOAD_IDLE_US)
+    assert dev.state == g.State.READY
+    link.take_async()
+    st = link.request(g.StatusGet())
+    events = [m for _, m in link.take_async() if isinstance(m, g.Event)]
+    assert [(e.code, e.detail, e.state) for e in events] == [
+        (g.EventCode.UPLOAD_TIMEOUT, 58, g.State.READY)
+    ]
+    assert (st.state, st.table_len, st.table_crc32) == (g.State.READY, len(old), table_crc(old))
+    port.close()

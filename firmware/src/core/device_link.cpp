@@ -47,10 +47,10 @@ void Device::service_rx() {
         const int16_t byte = hal::serial_read();
         if (byte < 0) return;
         const FrameEvent ev = parser_.push(static_cast<uint8_t>(byte));
-        if (ev == FRAME_BAD) {
-            sat_inc(link_.rx_bad_frame);
-        } else if (ev == FRAME_BAD_CRC) {
-            sat_inc(link_.rx_bad_crc);
+        if (ev == FRAME_BAD || ev == FRAME_BAD_CRC) {
+            sat_inc(ev == FRAME_BAD ? link_.rx_bad_frame : link_.rx_bad_crc);
+            // A damaged frame may be a resent upload frame: the host is alive (watch_upload).
+            upload_heard_ms_ = static_cast<uint16_t>(uptime_ms_);
         } else if (ev == FRAME_OK) {
             link_.since_frame_ms = 0;
             on_frame(parser_.type(), parser_.seq(), parser_.payload(), parser_.payload_len());

@@ -52,13 +52,16 @@ def command(
 ) -> None:
     """Run the table stored on the device until it ends; Ctrl-C stops the robot safely."""
     from uktool.device.run import fault_names, run_header, run_table
-    from uktool.device.session import Device, resets_on_open
+    from uktool.device.session import Device, receiving_message, resets_on_open
     from uktool.device.upload import prepare_table
     from uktool.errors import DeviceError, Interrupted
+    from uktool.wire import generated as g
 
     geometry = prepare_table(mission_path) if mission_path else None
     with Device.open(port, baud=baud) as dev:
         st = dev.status()
+        if st.state == g.State.RECEIVING:  # before the countdown and the log: RUN is refused
+            raise DeviceError(f"cannot run: {receiving_message(dev.port)}")
         if st.table_len == 0:
             raise DeviceError(f"{dev.port} holds no table: run `uktool upload MISSION.yaml` first")
         if geometry is not None and geometry.crc32 != st.table_crc32:

@@ -291,9 +291,13 @@ class SimDevice:
     def _main_loop(self) -> None:
         if self.ring and self.busy_until <= self.now_us:
             self.watch, self.watched = codec.Deframer(), 0  # the parser is at a frame boundary
+        stats = self.responder.deframer.stats
         while self.ring and self.busy_until <= self.now_us:
+            damaged = stats.bad_crc + stats.bad_frame
             for frame in self.responder.deframer.feed(bytes((self.ring.popleft(),))):
                 self._on_frame(frame)
+            if stats.bad_crc + stats.bad_frame != damaged:  # maybe a resent upload frame
+                self.upload_heard_us = self.now_us
         if self.ring:
             self._watch_estop()
 
