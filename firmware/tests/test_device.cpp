@@ -529,8 +529,8 @@ TEST(device_a_damaged_frame_keeps_an_upload_alive) {
     b.tick(timeout_ticks / 2);
     // A resent UPLOAD_DATA damaged on the line (one payload bit flipped: bad CRC).
     uint8_t wire[FRAME_MAX_WIRE];
-    const uint8_t n = encode_frame(static_cast<uint8_t>(MsgType::UPLOAD_DATA), b.seq, t2.data(),
-                                   58, wire);
+    const uint8_t n =
+        encode_frame(static_cast<uint8_t>(MsgType::UPLOAD_DATA), b.seq, t2.data(), 58, wire);
     wire[10] ^= 0x04;
     native::rx_push(wire, n);
     b.pump(3);

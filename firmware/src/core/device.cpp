@@ -71,9 +71,9 @@ void Device::loop_once() {
 }
 
 // An upload that has gone quiet (no upload frame for UPLOAD_IDLE_TIMEOUT_MS while no upload
-// request waits on the EEPROM) is dropped as UPLOAD_ABORT would drop it, with EVENT UPLOAD_TIMEOUT (protocol/spec.md
-// section 3). Main loop only: it reads the uptime the tick keeps, in 16 bits (the timeout is
-// shorter than their wrap).
+// request waits on the EEPROM) is dropped as UPLOAD_ABORT would drop it, with EVENT
+// UPLOAD_TIMEOUT (protocol/spec.md section 3). Main loop only: it reads the uptime the tick
+// keeps, in 16 bits (the timeout is shorter than their wrap).
 void Device::watch_upload() {
     const uint16_t now = static_cast<uint16_t>(uptime_ms_);
     const bool writing = req_.pending >= P_BEGIN && req_.pending <= P_COMMIT;  // EEPROM waits
