@@ -1,5 +1,5 @@
 // GENERATED from protocol/uktool-protocol.yaml by tools/ukgen/codegen.py; do not edit.
-// Schema hash 0x16F27AED. See protocol/spec.md.
+// Schema hash 0x7ABEA05D. See protocol/spec.md.
 #ifndef UK_PROTOCOL_H
 #define UK_PROTOCOL_H
 
@@ -14,7 +14,7 @@ namespace uk {
 namespace proto {
 
 constexpr uint8_t PROTOCOL_VERSION = 1;
-constexpr uint32_t SCHEMA_HASH = 0x16F27AEDu;
+constexpr uint32_t SCHEMA_HASH = 0x7ABEA05Du;
 constexpr uint32_t BAUD = 115200u;
 // Largest frame on the wire (delimiter included) and body (type, seq, payload, CRC).
 constexpr uint8_t MAX_FRAME_BYTES = 64;
@@ -46,7 +46,7 @@ constexpr int32_t STOP_RAMP_TICKS = 64;  // A STOP or end-of-table ramp reaches 
 constexpr int32_t DRIVE_RATE_MAX_Q16 = 4194304;  // Largest |left| and |right| of a RATE-mode DRIVE: 64 counts per tick in Q16.16
 constexpr int32_t DRIVE_HOLD_MS_MAX = 2000;  // Largest DRIVE.hold_ms (the smallest is 1)
 constexpr int32_t STOP_DEADLINE_TICKS = 100;  // Ticks in STOPPING after which the device cuts the motors itself with STOP_TIMEOUT (1 s at 100 Hz)
-constexpr int32_t UPLOAD_IDLE_TIMEOUT_MS = 10000;  // RECEIVING with no UPLOAD_* frame (new or duplicate) for longer than this, and no request waiting on the EEPROM: the device drops the staged bytes, returns to READY/IDLE with the stored table intact and sends EVENT UPLOAD_TIMEOUT. Twice link.rto_max_ms: a live host resends at most rto_max_ms apart, so even one lost retransmission does not drop its upload
+constexpr int32_t UPLOAD_IDLE_TIMEOUT_MS = 30000;  // RECEIVING with no upload frame (new, duplicate or damaged) for longer than this, and no upload request waiting on the EEPROM: the device drops the staged bytes, returns to READY/IDLE with the stored table intact and sends EVENT UPLOAD_TIMEOUT. A live host leaves at most 5 s (rto_max_ms) between resends, 7.7 s when one is lost (spec section 3): about 4 times that, for a device clock running ahead of the host's, as the firmware on simavr does
 
 // Device state machine
 enum class State : uint8_t {

@@ -285,7 +285,8 @@ def test_a_quiet_upload_is_dropped_and_commands_meanwhile_say_so(served_robot, c
     assert err == (
         f"uktool: cannot run: {port} is RECEIVING: an upload was left unfinished "
         "(interrupted, or another program is uploading); `uktool upload --abort` ends it now, or "
-        "the device drops it by itself after 10 s without upload frames, keeping its table"
+        f"the device drops it by itself after {g.UPLOAD_IDLE_TIMEOUT_MS // 1000} s without upload "
+        "frames, keeping its table"
     )
     code, _, err = run_cli(["config", "set", "kp", "8", "--port", port], capsys)  # any refusal
     assert code == 3
