@@ -116,8 +116,8 @@ def _collect(
 
 
 # After a Ctrl-C: STOP, then keep logging until the device reports the motors off (EVENT STOPPED
-# or a fault), within the device's stop deadline plus a margin; past that ESTOP, as Device.stop
-# does. Further Ctrl-Cs are ignored meanwhile, with a line on stderr.
+# or a fault) or STATUS says they are, within STOP_WALL_S; past that ESTOP, as Device.stop does.
+# Further Ctrl-Cs are ignored meanwhile, with a line on stderr.
 def stop_by_user(dev: Device, rec: _Recorder, lap: int, guard: InterruptGuard) -> tuple[str, int]:
     guard.waiting_for = (
         f"stopping the robot, logging the STOP ramp until its motors are off "
@@ -141,9 +141,8 @@ def stop_by_user(dev: Device, rec: _Recorder, lap: int, guard: InterruptGuard) -
                     return f"fault: {fault_names(st.fault_bits)}", st.fault_bits
                 return STOPPED_BY_USER, 0
     st = dev.estop()
-    return f"fault: {fault_names(st.fault_bits)} (no standstill {STOP_WALL_S:.0f} s after STOP)", (
-        st.fault_bits
-    )
+    late = f" (no standstill {STOP_WALL_S:.0f} s after STOP: sent ESTOP)"
+    return f"fault: {fault_names(st.fault_bits)}{late}", st.fault_bits
 
 
 # One run-log row from a TELEMETRY message.
