@@ -47,10 +47,10 @@ void Device::service_rx() {
         const int16_t byte = hal::serial_read();
         if (byte < 0) return;
         const FrameEvent ev = parser_.push(static_cast<uint8_t>(byte));
-        if (ev == FRAME_BAD) {
-            sat_inc(link_.rx_bad_frame);
-        } else if (ev == FRAME_BAD_CRC) {
-            sat_inc(link_.rx_bad_crc);
+        if (ev == FRAME_BAD || ev == FRAME_BAD_CRC) {
+            sat_inc(ev == FRAME_BAD ? link_.rx_bad_frame : link_.rx_bad_crc);
+            // A damaged frame may be a resent upload frame: the host is alive (watch_upload).
+            upload_heard_ms_ = static_cast<uint16_t>(uptime_ms_);
         } else if (ev == FRAME_OK) {
             link_.since_frame_ms = 0;
             on_frame(parser_.type(), parser_.seq(), parser_.payload(), parser_.payload_len());
@@ -75,6 +75,10 @@ void Device::watch_rx() {
 // A valid frame: ESTOP first, then HELLO, the session rule and the sequence rule.
 void Device::on_frame(uint8_t type, uint8_t seq, const uint8_t* payload, uint8_t len) {
     if (type == v(MsgType::ESTOP)) estop();
+    // Any upload frame, a duplicate too, shows the uploading host is alive (watch_upload).
+    if (type >= v(MsgType::UPLOAD_BEGIN) && type <= v(MsgType::UPLOAD_ABORT)) {
+        upload_heard_ms_ = static_cast<uint16_t>(uptime_ms_);
+    }
     link_.reply_seq = seq;
     if (type == v(MsgType::HELLO)) return on_hello(seq, payload, len);
     if (link_.session != Session::OK) return on_sessionless(type, seq, payload, len);

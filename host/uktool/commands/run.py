@@ -53,14 +53,17 @@ def command(
     """Run the table stored on the device until it ends; Ctrl-C stops the robot safely."""
     from uktool.device.estop import preflight
     from uktool.device.run import fault_names, run_header, run_table
-    from uktool.device.session import Device, resets_on_open
+    from uktool.device.session import Device, receiving_message, resets_on_open
     from uktool.device.upload import prepare_table
-    from uktool.errors import DeviceError
+    from uktool.errors import DeviceError, Interrupted
+    from uktool.wire import generated as g
 
     geometry = prepare_table(mission_path) if mission_path else None
     with Device.open(port, baud=baud) as dev:
         preflight(dev, "RUN")
         st = dev.status()
+        if st.state == g.State.RECEIVING:  # before the countdown and the log: RUN is refused
+            raise DeviceError(f"cannot run: {receiving_message(dev.port)}")
         if st.table_len == 0:
             raise DeviceError(f"{dev.port} holds no table: run `uktool upload MISSION.yaml` first")
         if geometry is not None and geometry.crc32 != st.table_crc32:
@@ -93,6 +96,10 @@ def command(
         )
     if result.fault_bits:
         raise DeviceError(f"device fault: {fault_names(result.fault_bits)}")
+    if result.interrupted:
+        raise Interrupted(
+            "interrupted: STOP sent, the robot ramped to standstill and its motors are off"
+        )
 
 
 # Count down on stderr before the robot moves; Ctrl-C here cancels with nothing sent.

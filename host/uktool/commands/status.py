@@ -19,7 +19,7 @@ def command(port: str | None, baud: int, as_json: bool) -> None:
     from uktool.device.estop import LATCH_MESSAGE, estop_latched
     from uktool.device.pins import DRIVER_NAMES, pin_lines
     from uktool.device.run import fault_names
-    from uktool.device.session import Device
+    from uktool.device.session import Device, receiving_message
     from uktool.wire import generated as g
 
     with Device.open(port, baud=baud) as dev:
@@ -58,6 +58,8 @@ def command(port: str | None, baud: int, as_json: bool) -> None:
     )
     if estop_latched(st):
         click.echo(f"  {LATCH_MESSAGE}")
+    if st.state == g.State.RECEIVING:
+        click.echo(f"  {receiving_message(dev.port)}")
     click.echo(
         f"  link: {st.rx_bad_crc} bad CRC, {st.rx_bad_frame} bad frames, "
         f"{st.rx_overflow} overflow bytes, {st.seq_gaps} sequence gaps"
