@@ -87,6 +87,13 @@ ALLOWED: dict[str, tuple[str, ...]] = {
         "uktool.track",
     ),
     "uktool.teleop": ("uktool.errors", "uktool.wire", "uktool.mission", "uktool.device"),
+    "uktool.live": (
+        "uktool.errors",
+        "uktool.wire",
+        "uktool.device",
+        "uktool.trajectory",
+        "uktool.report.analysis",
+    ),
     "uktool.commands": (ANY,),  # the top of the graph
     "uktool.cli": ("uktool", "uktool.errors", "uktool.progress", "uktool.commands"),
     "uktool.__main__": ("uktool.cli",),
@@ -241,6 +248,9 @@ def test_every_package_is_covered_by_a_rule_and_documents_it():
         ("uktool.teleop.loop", "from uktool.sim.emulator import SimDevice", True),
         ("uktool.teleop.loop", "import click", True),
         ("uktool.teleop.loop", "from uktool.device.session import Device", False),
+        ("uktool.live.model", "from uktool.report.analysis import odometry", False),
+        ("uktool.live.model", "from uktool.report.html import field_json", True),
+        ("uktool.live.server", "import click", True),
     ],
 )
 def test_a_broken_rule_is_caught(module, source, broken):

@@ -41,6 +41,18 @@ from uktool.commands._device_opts import device_options
     "sent); default 3 on a serial port, 0 on emulators and sockets.",
 )
 @click.option("--json", "as_json", is_flag=True, help="Print a JSON summary at the end.")
+@click.option(
+    "--live",
+    is_flag=True,
+    help="Follow the run on a local web page (needs --mission): planned and odometry paths, "
+    "wheel rates, PWM, lap progress, faults, and a STOP button.",
+)
+@click.option(
+    "--no-browser",
+    is_flag=True,
+    help="With --live: print the page's address, do not open a browser "
+    "(also $UKTOOL_NO_BROWSER=1).",
+)
 def command(
     port: str | None,
     baud: int,
@@ -49,13 +61,17 @@ def command(
     laps: int,
     countdown_s: float | None,
     as_json: bool,
+    live: bool,
+    no_browser: bool,
 ) -> None:
     """Run the table stored on the device until it ends; Ctrl-C stops the robot safely."""
     from uktool.device.run import fault_names, run_header, run_table
     from uktool.device.session import Device, resets_on_open
     from uktool.device.upload import prepare_table
-    from uktool.errors import DeviceError
+    from uktool.errors import DeviceError, UsageError
 
+    if live and mission_path is None:
+        raise UsageError("--live needs --mission FILE: the page draws its planned path")
     geometry = prepare_table(mission_path) if mission_path else None
     with Device.open(port, baud=baud) as dev:
         st = dev.status()
@@ -70,11 +86,14 @@ def command(
             dev, st.table_crc32, geometry, str(mission_path) if mission_path else None, laps
         )
         wait = countdown_s if countdown_s is not None else 3.0 if resets_on_open(dev.port) else 0
-        countdown(wait)
-        live = None if as_json else _LiveLine(header)
-        result = run_table(dev, header, log_path, on_row=live)
-    if live:
-        live.finish()
+        line = None if as_json else _LiveLine(header)
+        if live and geometry is not None:
+            result = _run_with_page(dev, header, log_path, geometry, wait, line, no_browser)
+        else:
+            countdown(wait)
+            result = run_table(dev, header, log_path, on_row=line)
+    if line:
+        line.finish()
     summary = {
         "outcome": result.outcome,
         "laps": laps,
@@ -91,6 +110,21 @@ def command(
         )
     if result.fault_bits:
         raise DeviceError(f"device fault: {fault_names(result.fault_bits)}")
+    if live and result.outcome == "stopped":
+        from uktool.live.view import StoppedFromPage
+
+        raise StoppedFromPage()
+
+
+# `run --live`: the same run with the page beside it (uktool.live), its address on stderr.
+def _run_with_page(dev, header, log_path, geometry, wait_s, line, no_browser):
+    import functools
+
+    from uktool.live.view import PageOptions, browser_wanted, run_live
+
+    page = PageOptions(geometry.data, geometry.profile, geometry.source, browser_wanted(no_browser))
+    echo = functools.partial(click.echo, err=True)
+    return run_live(dev, header, log_path, page, lambda: countdown(wait_s), line, echo)
 
 
 # Count down on stderr before the robot moves; Ctrl-C here cancels with nothing sent.

@@ -31,13 +31,16 @@ class RunOutcome:
 
 # Run the stored table `header.laps` times back to back (one RUN per lap), logging every
 # TELEMETRY row with its lap number; a lap that does not complete ends the run. Ctrl-C sends STOP
-# and waits for the motors to be off.
+# and waits for the motors to be off. `stop_requested` (the live page's STOP button) is asked
+# between frames: once it says yes, STOP is sent, the ramp is logged to its end, and the run's
+# outcome is "stopped".
 def run_table(
     dev: Device,
     header: RunHeader,
     log_path: Path | None,
     on_row: Callable[[dict], None] | None = None,
     on_event: Callable[[g.Event], None] | None = None,
+    stop_requested: Callable[[], bool] | None = None,
 ) -> RunOutcome:
     link_timeout_ms = dev.param_get("link_timeout_ms")
     keepalive = link_timeout_ms / 3000 if link_timeout_ms else None
@@ -46,8 +49,11 @@ def run_table(
     result = RunOutcome("stopped", 0)
     try:
         for lap in range(1, max(header.laps, 1) + 1):
+            if stop_requested and stop_requested():  # before this lap's RUN: nothing is sent
+                result = RunOutcome("stopped", result.rows)
+                break
             dev.run(header.table_crc32)
-            done = _collect(dev, start, keepalive, writer, on_row, on_event, lap)
+            done = _collect(dev, start, keepalive, writer, on_row, on_event, lap, stop_requested)
             result = RunOutcome(done.outcome, result.rows + done.rows, done.fault_bits)
             if done.outcome != "completed":
                 break
@@ -70,9 +76,14 @@ def _collect(
     on_row: Callable[[dict], None] | None,
     on_event: Callable[[g.Event], None] | None,
     lap: int = 1,
+    stop_requested: Callable[[], bool] | None = None,
 ) -> RunOutcome:
     rows = 0
+    stopping = False
     for msg in dev.messages(keepalive_s=keepalive):
+        if stop_requested and not stopping and stop_requested():
+            dev.stop(wait=False)  # the ramp's frames and its STOPPED event follow
+            stopping = True
         if isinstance(msg, g.Telemetry):
             row = telemetry_row(msg, time.monotonic() - start, lap)
             rows += 1
@@ -84,7 +95,7 @@ def _collect(
             if on_event:
                 on_event(msg)
             if msg.code == g.EventCode.STOPPED:
-                return RunOutcome("completed", rows)
+                return RunOutcome("stopped" if stopping else "completed", rows)
             if msg.code == g.EventCode.FAULT_RAISED:
                 return RunOutcome(f"fault: {fault_names(msg.fault_bits)}", rows, msg.fault_bits)
     raise AssertionError("unreachable: messages() never ends")

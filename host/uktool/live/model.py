@@ -1,0 +1,198 @@
+"""The run as the live page sees it: the planned path, and for every TELEMETRY row the odometry
+pose, each wheel's reference and measured rate (m/s) and PWM (%), lap progress and the state;
+the device's events, the outcome, and the STOP request from the page.
+
+One LiveRun is shared by the run loop (which adds rows and events, and asks `stop_requested`)
+and the server's threads (which read it and request the stop); a condition guards it.
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from uktool.device.runlog import RunHeader
+from uktool.live.planned import PlannedPath
+from uktool.report.analysis import metres_per_count, odometry
+from uktool.wire import generated as g
+
+
+@dataclass(frozen=True)
+class Cursor:
+    """How much of a LiveRun a reader has already sent: samples, events, and the outcome."""
+
+    samples: int = 0
+    events: int = 0
+    ended: bool = False
+
+
+@dataclass(frozen=True)
+class Changes:
+    """What is new for a reader since its cursor."""
+
+    samples: list[dict]
+    events: list[dict]
+    end: dict | None
+    cursor: Cursor
+
+
+@dataclass
+class _Odometry:
+    """The dead-reckoned pose and the counts it was last advanced to (they restart every lap)."""
+
+    pose: tuple[float, float, float]
+    lap: int = 0
+    left_counts: int = 0
+    right_counts: int = 0
+
+
+@dataclass
+class LiveRun:
+    """The shared state of one live run."""
+
+    header: RunHeader
+    planned: PlannedPath
+    mission: str
+    samples: list[dict] = field(default_factory=list)
+    events: list[dict] = field(default_factory=list)
+    end: dict | None = None
+
+    def __post_init__(self) -> None:
+        self._cond = threading.Condition()
+        self._stop = threading.Event()
+        self._odo = _Odometry(self.planned.start.as_tuple())
+        h = self.header
+        self._period_s = h.period_us * 1e-6
+        self._m_per_count = (metres_per_count(h, "left"), metres_per_count(h, "right"))
+        self._mps_per_q16 = tuple(m / self._period_s / 65536.0 for m in self._m_per_count)
+
+    # The static part of the page: what runs, where, and the planned path.
+    def hello(self) -> dict:
+        h, p = self.header, self.planned
+        return {
+            "mission": self.mission,
+            "port": h.port,
+            "laps": h.laps,
+            "lap_ticks": p.total_ticks,
+            "period_s": self._period_s,
+            "track_width_m": h.track_width_m,
+            "planned": {"x": list(p.x_m), "y": list(p.y_m)},
+            "start": p.start.as_tuple(),
+        }
+
+    # Add one run-log row (uktool.device.run.telemetry_row) as a page sample.
+    def add_row(self, row: dict) -> None:
+        sample = self._sample(row)
+        with self._cond:
+            self.samples.append(sample)
+            self._cond.notify_all()
+
+    # Add one EVENT from the device.
+    def add_event(self, event: g.Event) -> None:
+        entry = {
+            "code": _name(g.EventCode, event.code),
+            "state": _name(g.State, event.state),
+            "faults": _fault_names(event.fault_bits),
+            "tick": event.tick,
+            "detail": event.detail,
+        }
+        with self._cond:
+            self.events.append(entry)
+            self._cond.notify_all()
+
+    # Record how the run ended; readers send it and the page shows it.
+    def finish(self, outcome: str, rows: int, seconds: float, fault_bits: int = 0) -> None:
+        with self._cond:
+            self.end = {
+                "outcome": outcome,
+                "rows": rows,
+                "seconds": round(seconds, 3),
+                "faults": _fault_names(fault_bits),
+                "stop_clicked": self._stop.is_set(),
+            }
+            self._cond.notify_all()
+
+    # The page's STOP: returns False once the run has ended (nothing left to stop).
+    def request_stop(self) -> bool:
+        with self._cond:
+            if self.end is not None:
+                return False
+            self._stop.set()
+            self._cond.notify_all()
+            return True
+
+    # True once the page asked to stop (the run loop sends STOP).
+    def stop_requested(self) -> bool:
+        return self._stop.is_set()
+
+    # Everything new since `cursor`, waiting up to `timeout_s` for something new.
+    def changes(self, cursor: Cursor, timeout_s: float) -> Changes:
+        with self._cond:
+            self._cond.wait_for(lambda: self._has_news(cursor), timeout_s)
+            end = self.end if not cursor.ended else None
+            news = Changes(
+                self.samples[cursor.samples :],
+                self.events[cursor.events :],
+                end,
+                Cursor(len(self.samples), len(self.events), cursor.ended or end is not None),
+            )
+        return news
+
+    def _has_news(self, c: Cursor) -> bool:
+        fresh = len(self.samples) > c.samples or len(self.events) > c.events
+        return fresh or (self.end is not None and not c.ended)
+
+    # One page sample: robot time, pose, rates (m/s), PWM (%), lap, tick, state, flags.
+    def _sample(self, row: dict) -> dict:
+        o = self._odo
+        lap = int(row.get("lap", 1))
+        if lap != o.lap:  # every lap is a fresh RUN: the counts start again from zero
+            o.lap, o.left_counts, o.right_counts = lap, 0, 0
+        dl, dr = row["left_meas_counts"] - o.left_counts, row["right_meas_counts"] - o.right_counts
+        o.left_counts, o.right_counts = row["left_meas_counts"], row["right_meas_counts"]
+        step = odometry(
+            np.zeros(1),
+            np.array([dl]),
+            np.array([dr]),
+            self._m_per_count,
+            self.header.track_width_m,
+            o.pose,
+        )
+        o.pose = (float(step.x_m[0]), float(step.y_m[0]), float(step.heading_rad[0]))
+        kl, kr = self._mps_per_q16
+        return {
+            "lap": lap,
+            "tick": row["tick"],
+            "t": round((row["tick"] + 1) * self._period_s, 4),
+            "x": round(o.pose[0], 5),
+            "y": round(o.pose[1], 5),
+            "h": round(o.pose[2], 5),
+            "lr": round(row["left_ref_rate_q16"] * kl, 5),
+            "lm": round(row["left_meas_rate_q16"] * kl, 5),
+            "rr": round(row["right_ref_rate_q16"] * kr, 5),
+            "rm": round(row["right_meas_rate_q16"] * kr, 5),
+            "lp": round(100.0 * row["left_pwm"] / g.PWM_FULL_SCALE, 2),
+            "rp": round(100.0 * row["right_pwm"] / g.PWM_FULL_SCALE, 2),
+            "state": _name(g.State, row["state"]),
+            "flags": _flag_names(row["flags"]),
+        }
+
+
+# The name of an enum value, or the number when this host does not know it.
+def _name(enum: type, value: int) -> str:
+    try:
+        return str(enum(value).name)
+    except ValueError:
+        return str(value)
+
+
+# Names of the set fault bits ("" for none).
+def _fault_names(bits: int) -> str:
+    return "|".join(f.name for f in g.Fault if bits & f and f.name is not None)
+
+
+# Names of the set TELEMETRY flags ("" for none).
+def _flag_names(bits: int) -> str:
+    return "|".join(f.name for f in g.TelemetryFlag if bits & f and f.name is not None)
