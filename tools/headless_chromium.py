@@ -65,6 +65,9 @@ class Chromium:
         self._next_id = 0
         self.call("Page.enable")
         self.call("Runtime.enable")
+        # the page's viewport exactly this size (the window's includes what the browser draws)
+        metrics = {"width": width, "height": height, "deviceScaleFactor": 1, "mobile": False}
+        self.call("Emulation.setDeviceMetricsOverride", **metrics)
 
     # The DevTools port Chromium prints on stderr ("DevTools listening on ws://127.0.0.1:P/...").
     def _devtools_port(self) -> int:

@@ -12,15 +12,12 @@ from __future__ import annotations
 
 import io
 import json
-import os
-import subprocess
-import sys
-import threading
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from live_run import LiveRun
 from tests.e2e.test_circle_run import CIRCLE, uktool
 from uktool.device.runlog import read_runlog
 from uktool.wire import generated as g
@@ -28,47 +25,6 @@ from uktool.wire import generated as g
 SHOWN_TICKS = 150  # screenshot once the page has drawn this much of the lap (1.5 s of 26 s)
 AXLE_RADIUS_M = 0.4  # the circle's wheels run at 0.5 m and 0.3 m: the axle's middle at 0.4 m
 PLANNED_SPEED_MPS = {"left": 0.075, "right": 0.125}  # examples/circle.yaml's expected speeds
-
-
-class LiveRun:
-    """`uktool run --live` running in the background, its stderr collected."""
-
-    def __init__(self, port_url: str, log: Path):
-        env = {**os.environ, "UKTOOL_NO_BROWSER": "1"}
-        cmd = [sys.executable, "-m", "uktool", "run", "--port", port_url, "--live"]
-        cmd += ["--mission", str(CIRCLE), "--log", str(log), "--json"]
-        self.proc = subprocess.Popen(
-            cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
-        )
-        self.err: list[str] = []
-        self._url = threading.Event()
-        self._reader = threading.Thread(target=self._read_stderr, daemon=True)
-        self._reader.start()
-
-    def _read_stderr(self) -> None:
-        assert self.proc.stderr is not None
-        for line in self.proc.stderr:
-            self.err.append(line)
-            if line.startswith("live view: http://"):
-                self._url.set()
-
-    # The page's address, once uktool has printed it.
-    def url(self, timeout_s: float = 60) -> str:
-        assert self._url.wait(timeout_s), f"no live view address: {''.join(self.err)}"
-        line = next(x for x in self.err if x.startswith("live view: "))
-        return line.split()[2]
-
-    # Wait for uktool to exit: (exit status, stdout, stderr).
-    def wait(self, timeout_s: float = 30) -> tuple[int, str, str]:
-        code = self.proc.wait(timeout=timeout_s)
-        self._reader.join(timeout=5)  # stderr read to its end
-        assert self.proc.stdout is not None
-        return code, self.proc.stdout.read(), "".join(self.err)
-
-    def kill(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.kill()
-            self.proc.wait()
 
 
 # Pixels of the screenshot inside `rect` whose colour is within `tol` of `hex_colour`: (x, y).
@@ -149,8 +105,7 @@ def test_the_page_follows_the_run_and_its_stop_button_stops_the_robot(
     log = tmp_path / "run.csv"
     with robot_factory(realtime=1) as robot:
         uktool("upload", str(CIRCLE), "--port", robot.url)
-        live = LiveRun(robot.url, log)
-        try:
+        with LiveRun(robot.url, CIRCLE, log) as live:
             browser.open(live.url())
             browser.wait_for("document.body.dataset.connection === 'live'")
             shown = f"+document.getElementById('path').dataset.drawnTicks >= {SHOWN_TICKS}"
@@ -160,8 +115,6 @@ def test_the_page_follows_the_run_and_its_stop_button_stops_the_robot(
             assert browser.evaluate("document.body.dataset.state") == "RUNNING"
             browser.click("#stop")
             code, out, err = live.wait()
-        finally:
-            live.kill()
         colour = browser.evaluate("document.getElementById('path').dataset.pathColour")
         check_partial_path(png, rect, colour, tmp_path)
         check_page_numbers(page)

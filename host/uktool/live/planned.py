@@ -62,8 +62,8 @@ def planned_path(table_bytes: bytes, header: RunHeader, start: StartPose) -> Pla
         header.track_width_m,
         start.as_tuple(),
     )
-    step = max(1, len(pose.x_m) // MAX_POINTS)
-    keep = np.r_[np.arange(0, len(pose.x_m), step), len(pose.x_m) - 1]
+    step = -(-len(pose.x_m) // MAX_POINTS)  # ceiling: at most MAX_POINTS, plus the last
+    keep = np.unique(np.r_[np.arange(0, len(pose.x_m), step), len(pose.x_m) - 1])
     return PlannedPath(
         tuple(round(float(v), 5) for v in pose.x_m[keep]),
         tuple(round(float(v), 5) for v in pose.y_m[keep]),

@@ -13,6 +13,10 @@ const COLOURS = {
   text: "#5f6368",
 };
 
+// A measured rate is whole encoder counts per tick (0.014 m/s steps on the paper's robot): the
+// page shows it averaged over this many seconds, as the report's figures do.
+const SMOOTH_S = 0.1;
+
 const run = { hello: null, samples: [], events: [], end: null, stopSent: false };
 const $ = (id) => document.getElementById(id);
 let drawPending = false;
@@ -41,9 +45,11 @@ function onRows(rows) {
   $("tick").textContent = last.tick;
   $("time").textContent = last.t.toFixed(2);
   $("bar").value = run.hello ? Math.min(1, last.tick / run.hello.lap_ticks) : 0;
+  const recent = run.samples.filter((v) => v.lap === last.lap && v.t > last.t - SMOOTH_S);
   for (const [side, k] of [["left", "l"], ["right", "r"]]) {
+    const mean = recent.reduce((sum, v) => sum + v[k + "m"], 0) / recent.length;
     $(side + "-ref").textContent = last[k + "r"].toFixed(3) + " m/s";
-    $(side + "-meas").textContent = last[k + "m"].toFixed(3) + " m/s";
+    $(side + "-meas").textContent = mean.toFixed(3) + " m/s";
     $(side + "-pwm").textContent = last[k + "p"].toFixed(1) + " %";
   }
   setState(last.state + (last.flags ? " (" + last.flags + ")" : ""), last.state);
@@ -205,13 +211,25 @@ function drawCharts() {
   chart($("rates"), t, tEnd, [
     [s.map((v) => v.lr), COLOURS.left, true],
     [s.map((v) => v.rr), COLOURS.right, true],
-    [s.map((v) => v.lm), COLOURS.left, false],
-    [s.map((v) => v.rm), COLOURS.right, false],
+    [movingMean(t, s.map((v) => v.lm), SMOOTH_S), COLOURS.left, false],
+    [movingMean(t, s.map((v) => v.rm), SMOOTH_S), COLOURS.right, false],
   ], 3);
   chart($("pwm"), t, tEnd, [
     [s.map((v) => v.lp), COLOURS.left, false],
     [s.map((v) => v.rp), COLOURS.right, false],
   ], 0);
+}
+
+// The mean of ys over the `window` seconds up to each time (times increasing).
+function movingMean(t, ys, window) {
+  const out = new Array(ys.length);
+  let first = 0, sum = 0;
+  for (let i = 0; i < ys.length; i++) {
+    sum += ys[i];
+    while (t[first] <= t[i] - window) sum -= ys[first++];
+    out[i] = sum / (i - first + 1);
+  }
+  return out;
 }
 
 // Lines over 0..tEnd on a canvas, the y range around every value and zero.
