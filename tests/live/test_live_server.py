@@ -50,7 +50,8 @@ def test_the_planned_path_is_the_tables_circle_from_the_plans_start(circle):
     assert path.total_ticks == 2600
     assert len(path.x_m) <= MAX_POINTS + 2
     radius = [math.hypot(x, y) for x, y in zip(path.x_m, path.y_m, strict=True)]
-    assert min(radius) == pytest.approx(0.4, abs=2e-3) and max(radius) == pytest.approx(0.4, abs=2e-3)
+    assert min(radius) == pytest.approx(0.4, abs=2e-3)
+    assert max(radius) == pytest.approx(0.4, abs=2e-3)
     # 26 s at 0.1 m/s: once round (25.13 s) and 0.087 m on, back past the start
     turned = math.atan2(path.y_m[-1], path.x_m[-1]) - 0.25
     assert turned % (2 * math.pi) == pytest.approx((26.0 - 25.1327) * 0.25, abs=0.02)
@@ -96,7 +97,7 @@ def test_the_server_serves_the_page_files_and_refuses_other_hosts_and_paths():
     try:
         code, kind, body = fetch(server.url, "/")
         assert code == 200 and kind.startswith("text/html") and b'<canvas id="path"' in body
-        for path, (name, want) in ASSETS.items():
+        for path, (_name, want) in ASSETS.items():
             assert fetch(server.url, path)[:2] == (200, want), path
         assert fetch(server.url, "/other")[0] == 404
         assert fetch(server.url, "/stop", "POST", host="evil.example:80")[0] == 403

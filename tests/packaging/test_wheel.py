@@ -6,8 +6,9 @@ the wheel's uktool only: its dependencies come from the test venv's site-package
 line (a .pth entry, whose own .pth files, among them the editable install's, are not read), and
 PYTHONPATH is cleared, so the repository's host/ is nowhere on sys.path. From a directory outside
 the repository it runs demo, examples, flash --dry-run, emulate --target avr with status against
-it, and check on the Python emulator. A second test rebuilds the images from the checkout in
-another directory and compares them byte for byte with the wheel's.
+it, and check on the Python emulator, and it finds the live view's page files in the package. A
+second test rebuilds the images from the checkout in another directory and compares them byte
+for byte with the wheel's.
 """
 
 from __future__ import annotations
@@ -152,6 +153,12 @@ def test_wheel_installs_and_works_outside_the_repository(installed):
                 len(data) == entry["bytes"] and hashlib.sha256(data).hexdigest() == entry["sha256"]
             )
 
+    for name in ("index.html", "live.js", "live.css"):  # the page of `uktool run --live`
+        assert (inst.package / "live" / "page" / name).is_file(), name
+    served = [str(inst.venv / "bin" / "python"), "-c", _ASSET_PROBE]
+    probe = subprocess.run(served, cwd=inst.workdir, env=inst.env, capture_output=True, text=True)
+    assert probe.returncode == 0 and probe.stdout.split() == ["ok"] * 3, probe.stderr
+
     listed = inst.uktool("examples")
     assert listed.returncode == 0, listed.stderr
     names = [line.split()[0] for line in listed.stdout.splitlines()]
@@ -175,6 +182,14 @@ def test_wheel_installs_and_works_outside_the_repository(installed):
     )
     assert checked.returncode == 0, checked.stdout + checked.stderr
     assert "wiring OK" in checked.stdout, checked.stdout
+
+
+# The live page's files as its server reads them from the installed package.
+_ASSET_PROBE = (
+    "from uktool.live.server import ASSETS, asset\n"
+    "for name in sorted({n for n, _ in ASSETS.values()}):\n"
+    "    print('ok' if asset(name).strip() else 'empty')\n"
+)
 
 
 # flash --dry-run names the packaged HEX (with avrdude), or says avrdude is missing and fails.
