@@ -18,8 +18,10 @@ import numpy as np
 import pytest
 
 from live_run import LiveRun
-from tests.e2e.test_circle_run import CIRCLE, uktool
+from tests.e2e.test_circle_run import CIRCLE
+from uktool.cli import main
 from uktool.device.runlog import read_runlog
+from uktool.device.session import Device
 from uktool.wire import generated as g
 
 SHOWN_TICKS = 150  # screenshot once the page has drawn this much of the lap (1.5 s of 26 s)
@@ -104,7 +106,7 @@ def test_the_page_follows_the_run_and_its_stop_button_stops_the_robot(
 ):
     log = tmp_path / "run.csv"
     with robot_factory(realtime=1) as robot:
-        uktool("upload", str(CIRCLE), "--port", robot.url)
+        main(["upload", str(CIRCLE), "--port", robot.url])  # in this process: no start-up
         with LiveRun(robot.url, CIRCLE, log) as live:
             browser.open(live.url())
             browser.wait_for("document.body.dataset.connection === 'live'")
@@ -123,8 +125,8 @@ def test_the_page_follows_the_run_and_its_stop_button_stops_the_robot(
         assert json.loads(out)["outcome"] == "stopped"
         check_stopped_log(log)
         if target == "avr":  # the same device, asked afterwards (an emu:// twin restarts)
-            status = json.loads(uktool("status", "--port", robot.url, "--json"))
-            assert status["state"] == "READY", status
+            with Device.open(robot.url) as dev:
+                assert dev.status().state == g.State.READY
     browser.wait_for("document.body.dataset.outcome === 'stopped'", timeout_s=5)
     browser.wait_for("document.body.dataset.connection === 'disconnected'", timeout_s=5)
     assert "(STOP on this page)" in browser.evaluate(

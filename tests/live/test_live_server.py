@@ -8,8 +8,6 @@ import http.client
 import json
 import math
 import re
-import subprocess
-import sys
 import threading
 import time
 
@@ -78,6 +76,25 @@ def test_samples_are_odometry_in_metres_rates_in_mps_and_pwm_in_percent():
     cx, cy = x0 - 0.2 * math.sin(h0), y0 + 0.2 * math.cos(h0)  # centre to the left
     assert end["x"] == pytest.approx(cx + 0.2 * math.sin(h0 + turn), abs=1e-4)
     assert end["y"] == pytest.approx(cy - 0.2 * math.cos(h0 + turn), abs=1e-4)
+
+
+def test_the_pages_pose_step_is_the_reports_odometry():
+    import numpy as np
+
+    from uktool.live.model import advance_pose
+    from uktool.report.analysis import odometry
+
+    rng = np.random.default_rng(7)
+    left = np.cumsum(rng.integers(-3, 12, 500))
+    right = np.cumsum(rng.integers(-3, 12, 500))
+    start = (0.3, -0.2, 1.1)
+    batch = odometry(np.arange(500.0), left, right, M_PER_COUNT, 0.2, start)
+    pose, last = start, (0, 0)
+    for k in range(500):
+        step = ((left[k] - last[0]) * M_PER_COUNT, (right[k] - last[1]) * M_PER_COUNT)
+        pose, last = advance_pose(pose, *step, 0.2), (left[k], right[k])
+    want = (batch.x_m[-1], batch.y_m[-1], batch.heading_rad[-1])
+    assert pose == pytest.approx(want, abs=1e-12)
 
 
 # GET or POST `path` on the server: (status, content type, body).
@@ -186,15 +203,14 @@ def test_run_live_refuses_a_device_that_sends_no_telemetry(circle):
         run_live(NoDevice(), header, None, page, lambda: None, None, print)  # type: ignore[arg-type]
 
 
-def test_live_without_a_mission_is_refused_before_the_port_is_opened():
-    proc = subprocess.run(
-        [sys.executable, "-m", "uktool", "run", "--port", "/dev/no-such-port", "--live"],
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
-    assert proc.returncode == 2
-    assert proc.stderr == "uktool: --live needs --mission FILE: the page draws its planned path\n"
+def test_live_without_a_mission_is_refused_before_the_port_is_opened(capsys):
+    from uktool.cli import main
+
+    with pytest.raises(SystemExit) as exit_:
+        main(["run", "--port", "/dev/no-such-port", "--live"])
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err
+    assert err == "uktool: --live needs --mission FILE: the page draws its planned path\n"
 
 
 def test_the_browser_is_not_opened_when_asked_not_to(monkeypatch):
@@ -206,6 +222,26 @@ def test_the_browser_is_not_opened_when_asked_not_to(monkeypatch):
     assert not browser_wanted(False)
     monkeypatch.setenv(NO_BROWSER_ENV, "0")
     assert browser_wanted(False)
+
+
+def test_the_browser_is_opened_on_a_desktop_only(monkeypatch):
+    import webbrowser
+
+    from uktool.live import view
+
+    opened: list[str] = []
+    said: list[str] = []
+    monkeypatch.setattr(webbrowser, "open", lambda url: opened.append(url) or True)
+    monkeypatch.setattr(view.sys, "platform", "linux")
+    for var in ("DISPLAY", "WAYLAND_DISPLAY"):
+        monkeypatch.delenv(var, raising=False)
+    view._open_browser("http://127.0.0.1:1/", said.append)  # a text browser would take the tty
+    assert opened == [] and said == [
+        "live view: no desktop browser to open here: open the address above yourself"
+    ]
+    monkeypatch.setenv("DISPLAY", ":0")
+    view._open_browser("http://127.0.0.1:1/", said.append)
+    assert opened == ["http://127.0.0.1:1/"] and len(said) == 1
 
 
 def test_a_stop_asked_before_the_run_sends_no_run(robot_factory, tmp_path):

@@ -8,14 +8,14 @@ and the server's threads (which read it and request the stop); a condition guard
 
 from __future__ import annotations
 
+import functools
+import math
 import threading
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from uktool.device.runlog import RunHeader
 from uktool.live.planned import PlannedPath
-from uktool.report.analysis import metres_per_count, odometry
+from uktool.report.analysis import metres_per_count
 from uktool.wire import generated as g
 
 
@@ -152,35 +152,42 @@ class LiveRun:
             o.lap, o.left_counts, o.right_counts = lap, 0, 0
         dl, dr = row["left_meas_counts"] - o.left_counts, row["right_meas_counts"] - o.right_counts
         o.left_counts, o.right_counts = row["left_meas_counts"], row["right_meas_counts"]
-        step = odometry(
-            np.zeros(1),
-            np.array([dl]),
-            np.array([dr]),
-            self._m_per_count,
-            self.header.track_width_m,
-            o.pose,
-        )
-        o.pose = (float(step.x_m[0]), float(step.y_m[0]), float(step.heading_rad[0]))
+        step = (dl * self._m_per_count[0], dr * self._m_per_count[1])
+        o.pose = advance_pose(o.pose, step[0], step[1], self.header.track_width_m)
         kl, kr = self._mps_per_q16
         return {
             "lap": lap,
             "tick": row["tick"],
-            "t": round((row["tick"] + 1) * self._period_s, 4),
-            "x": round(o.pose[0], 5),
-            "y": round(o.pose[1], 5),
-            "h": round(o.pose[2], 5),
-            "lr": round(row["left_ref_rate_q16"] * kl, 5),
-            "lm": round(row["left_meas_rate_q16"] * kl, 5),
-            "rr": round(row["right_ref_rate_q16"] * kr, 5),
-            "rm": round(row["right_meas_rate_q16"] * kr, 5),
-            "lp": round(100.0 * row["left_pwm"] / g.PWM_FULL_SCALE, 2),
-            "rp": round(100.0 * row["right_pwm"] / g.PWM_FULL_SCALE, 2),
+            "t": (row["tick"] + 1) * self._period_s,
+            "x": o.pose[0],
+            "y": o.pose[1],
+            "h": o.pose[2],
+            "lr": row["left_ref_rate_q16"] * kl,
+            "lm": row["left_meas_rate_q16"] * kl,
+            "rr": row["right_ref_rate_q16"] * kr,
+            "rm": row["right_meas_rate_q16"] * kr,
+            "lp": 100.0 * row["left_pwm"] / g.PWM_FULL_SCALE,
+            "rp": 100.0 * row["right_pwm"] / g.PWM_FULL_SCALE,
             "state": _name(g.State, row["state"]),
             "flags": _flag_names(row["flags"]),
         }
 
 
+# The pose after the wheels moved `left_m` and `right_m`: an arc, its chord taken at the middle
+# heading (report.analysis.odometry's step, for one sample at a time: the page gets a row every
+# tick, and numpy's per-call cost would be most of the work).
+def advance_pose(
+    pose: tuple[float, float, float], left_m: float, right_m: float, track_width_m: float
+) -> tuple[float, float, float]:
+    x, y, heading = pose
+    turn = (right_m - left_m) / track_width_m
+    mid = heading + 0.5 * turn
+    centre_m = 0.5 * (left_m + right_m)
+    return (x + centre_m * math.cos(mid), y + centre_m * math.sin(mid), heading + turn)
+
+
 # The name of an enum value, or the number when this host does not know it.
+@functools.cache
 def _name(enum: type, value: int) -> str:
     try:
         return str(enum(value).name)
@@ -194,5 +201,6 @@ def _fault_names(bits: int) -> str:
 
 
 # Names of the set TELEMETRY flags ("" for none).
+@functools.cache
 def _flag_names(bits: int) -> str:
     return "|".join(f.name for f in g.TelemetryFlag if bits & f and f.name is not None)
