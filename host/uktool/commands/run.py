@@ -43,6 +43,7 @@ from uktool.commands._device_opts import device_options
 @click.option("--json", "as_json", is_flag=True, help="Print a JSON summary at the end.")
 @click.option(
     "--live",
+    "live_page",
     is_flag=True,
     help="Follow the run on a local web page (needs --mission): planned and odometry paths, "
     "wheel rates, PWM, lap progress, faults, and a STOP button.",
@@ -61,7 +62,7 @@ def command(
     laps: int,
     countdown_s: float | None,
     as_json: bool,
-    live: bool,
+    live_page: bool,
     no_browser: bool,
 ) -> None:
     """Run the table stored on the device until it ends; Ctrl-C stops the robot safely."""
@@ -70,7 +71,7 @@ def command(
     from uktool.device.upload import prepare_table
     from uktool.errors import DeviceError, UsageError
 
-    if live and mission_path is None:
+    if live_page and mission_path is None:
         raise UsageError("--live needs --mission FILE: the page draws its planned path")
     geometry = prepare_table(mission_path) if mission_path else None
     with Device.open(port, baud=baud) as dev:
@@ -86,14 +87,14 @@ def command(
             dev, st.table_crc32, geometry, str(mission_path) if mission_path else None, laps
         )
         wait = countdown_s if countdown_s is not None else 3.0 if resets_on_open(dev.port) else 0
-        line = None if as_json else _LiveLine(header)
-        if live and geometry is not None:
-            result = _run_with_page(dev, header, log_path, geometry, wait, line, no_browser)
+        live = None if as_json else _LiveLine(header)
+        if live_page and geometry is not None:
+            result = _run_with_page(dev, header, log_path, geometry, wait, live, no_browser)
         else:
             countdown(wait)
-            result = run_table(dev, header, log_path, on_row=line)
-    if line:
-        line.finish()
+            result = run_table(dev, header, log_path, on_row=live)
+    if live:
+        live.finish()
     summary = {
         "outcome": result.outcome,
         "laps": laps,
@@ -110,7 +111,7 @@ def command(
         )
     if result.fault_bits:
         raise DeviceError(f"device fault: {fault_names(result.fault_bits)}")
-    if live and result.outcome == "stopped":
+    if live_page and result.outcome == "stopped":
         from uktool.live.view import StoppedFromPage
 
         raise StoppedFromPage()
