@@ -3,7 +3,8 @@
 The paper's circle runs in real time (the Python twin paced to the wall clock; simavr a little
 faster). Once the page has drawn 1.5 s of the lap, a screenshot must show the odometry path in
 its colour, only part of the way round the planned circle; the numbers behind it must be the
-circle's (axle midpoint 0.4 m from the centre, reference wheel speeds 0.075 and 0.125 m/s). A
+circle's (axle midpoint 0.4 m from the centre, reference wheel speeds 0.075 and 0.125 m/s), and
+every row of the log up to then, in order, with the report's odometry of its counts. A
 click on STOP must then stop the robot: the run's outcome is "stopped", the STOP ramp is in the
 log to its end, uktool exits 130, and the page shows the outcome and, once uktool has exited,
 that it is disconnected."""
@@ -78,6 +79,26 @@ def check_page_numbers(page: dict) -> None:
         assert 5 < abs(steady[-1][k + "p"]) < 100  # driving, not saturated
 
 
+# The page got every row, in order, and its odometry is the report's over the same counts.
+def check_page_against_log(page: dict, log: Path) -> None:
+    from uktool.report.analysis import metres_per_count, odometry
+
+    run = read_runlog(log)
+    samples = page["samples"]
+    assert [s["tick"] for s in samples] == run.columns["tick"][: len(samples)]
+    h, n = run.header, len(samples)
+    pose = odometry(
+        np.arange(n + 1.0),
+        np.r_[0, run.columns["left_meas_counts"][:n]],
+        np.r_[0, run.columns["right_meas_counts"][:n]],
+        (metres_per_count(h, "left"), metres_per_count(h, "right")),
+        h.track_width_m,
+        tuple(page["start"]),
+    )
+    drawn = np.array([[s["x"], s["y"]] for s in samples])
+    assert np.abs(drawn - np.column_stack([pose.x_m[1:], pose.y_m[1:]])).max() < 1e-9
+
+
 # The log of a run stopped from the page: RUNNING, then the STOP ramp to its end, motors off.
 def check_stopped_log(log: Path) -> None:
     run = read_runlog(log)
@@ -95,6 +116,7 @@ def check_stopped_log(log: Path) -> None:
 PAGE_NUMBERS = """({
   lap_ticks: run.hello.lap_ticks,
   planned: [run.hello.planned.x, run.hello.planned.y],
+  start: run.hello.start,
   drawn_ticks: +document.getElementById('path').dataset.drawnTicks,
   samples: run.samples.slice(),
 })"""
@@ -124,6 +146,7 @@ def test_the_page_follows_the_run_and_its_stop_button_stops_the_robot(
         assert "uktool: stopped from the live page (STOP): the robot is stopped" in err
         assert json.loads(out)["outcome"] == "stopped"
         check_stopped_log(log)
+        check_page_against_log(page, log)
         if target == "avr":  # the same device, asked afterwards (an emu:// twin restarts)
             with Device.open(robot.url) as dev:
                 assert dev.status().state == g.State.READY
