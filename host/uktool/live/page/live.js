@@ -81,6 +81,7 @@ function onEnd(end) {
   if (end.faults) showFaults(end.faults);
   setState("ended", "ENDED");
   $("stop").disabled = true;
+  $("stop").textContent = end.outcome === "completed" ? "STOP" : "STOPPED";
 }
 
 function showFaults(names) {
