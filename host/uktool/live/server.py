@@ -12,6 +12,7 @@ the run through a DNS name pointed at 127.0.0.1.
 
 from __future__ import annotations
 
+import functools
 import json
 import threading
 import time
@@ -167,7 +168,8 @@ class LiveServer:
 
     def __init__(self, run: LiveRun, port: int = 0):
         self._srv = _Server(run, "127.0.0.1", port)
-        self._thread = threading.Thread(target=self._srv.serve_forever, daemon=True)
+        serve = functools.partial(self._srv.serve_forever, poll_interval=0.05)  # quick close()
+        self._thread = threading.Thread(target=serve, daemon=True)
 
     @property
     def url(self) -> str:
