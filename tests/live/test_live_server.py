@@ -17,7 +17,7 @@ from tests.e2e.test_circle_run import CIRCLE
 from uktool.device.runlog import RunHeader
 from uktool.live.model import LiveRun
 from uktool.live.planned import MAX_POINTS, PlannedPath, StartPose, planned_path, start_of
-from uktool.live.server import ASSETS, LiveServer, asset
+from uktool.live.server import ASSETS, STOP_HEADER, LiveServer, asset
 from uktool.wire import generated as g
 
 HEADER = RunHeader(10_000, 1440, 0.0325, 0.2, 0x1234, port="emu://x", laps=2)
@@ -98,10 +98,12 @@ def test_the_pages_pose_step_is_the_reports_odometry():
 
 
 # GET or POST `path` on the server: (status, content type, body).
-def fetch(url: str, path: str, method: str = "GET", host: str | None = None):
+def fetch(url: str, path: str, method: str = "GET", host: str | None = None, stop_header=True):
     port = int(url.rsplit(":", 1)[1].strip("/"))
     conn = http.client.HTTPConnection("127.0.0.1", port, timeout=5)
     headers = {"Host": host} if host else {}
+    if stop_header:
+        headers[STOP_HEADER] = "1"
     conn.request(method, path, headers=headers)
     reply = conn.getresponse()
     out = (reply.status, reply.getheader("Content-Type"), reply.read())
@@ -110,7 +112,8 @@ def fetch(url: str, path: str, method: str = "GET", host: str | None = None):
 
 
 def test_the_server_serves_the_page_files_and_refuses_other_hosts_and_paths():
-    server = LiveServer(LiveRun(HEADER, PlannedPath((0.0,), (0.0,), 10, StartPose()), "m")).start()
+    server_run = LiveRun(HEADER, PlannedPath((0.0,), (0.0,), 10, StartPose()), "m")
+    server = LiveServer(server_run).start()
     try:
         code, kind, body = fetch(server.url, "/")
         assert code == 200 and kind.startswith("text/html") and b'<canvas id="path"' in body
@@ -118,6 +121,8 @@ def test_the_server_serves_the_page_files_and_refuses_other_hosts_and_paths():
             assert fetch(server.url, path)[:2] == (200, want), path
         assert fetch(server.url, "/other")[0] == 404
         assert fetch(server.url, "/stop", "POST", host="evil.example:80")[0] == 403
+        assert fetch(server.url, "/stop", "POST", stop_header=False)[0] == 403  # not our page
+        assert not server_run.stop_requested()
         state = json.loads(fetch(server.url, "/state")[2])
         assert state["hello"]["lap_ticks"] == 10 and state["samples"] == []
     finally:

@@ -4,10 +4,12 @@
     GET  /events      server-sent events: `hello` (the run and its planned path), then `rows`
                       (new samples, at most ten batches a second), `events` and `end`
     GET  /state       the same as one JSON document (for scripts and polling)
-    POST /stop        ask the run loop to send STOP (202; 409 once the run has ended)
+    POST /stop        ask the run loop to send STOP (202; 409 once the run has ended); it must
+                      carry the header X-Uktool-Stop: 1
 
 Only requests naming this server as their Host are served, so a page from elsewhere cannot read
-the run through a DNS name pointed at 127.0.0.1.
+the run through a DNS name pointed at 127.0.0.1; and only this page's own STOP carries the header
+(another site's page would need the browser to ask first, and this server never says yes).
 """
 
 from __future__ import annotations
@@ -27,6 +29,9 @@ ASSETS = {
     "/live.js": ("live.js", "text/javascript; charset=utf-8"),
     "/live.css": ("live.css", "text/css; charset=utf-8"),
 }
+# The header the page's STOP carries: a page from another origin cannot add it without the
+# browser first asking this server (a CORS preflight), which it never allows.
+STOP_HEADER = "X-Uktool-Stop"
 BATCH_S = 0.1  # a stream sends at most one batch of rows per this many seconds
 CLOSE_GRACE_S = 1.0  # how long close() lets open streams deliver the outcome
 
@@ -76,6 +81,8 @@ class _Handler(BaseHTTPRequestHandler):
             return
         if self.path.split("?", 1)[0] != "/stop":
             self._json(404, {"error": f"no such action: {self.path}"})
+        elif self.headers.get(STOP_HEADER) != "1":  # a page from elsewhere cannot send it
+            self._json(403, {"error": f"STOP needs the {STOP_HEADER} header"})
         elif self.server.run.request_stop():
             self._json(202, {"stop": "requested"})
         else:

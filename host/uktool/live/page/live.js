@@ -106,7 +106,7 @@ async function sendStop() {
   $("stop").disabled = true;
   $("stop").textContent = "STOPPING…";
   try {
-    const reply = await fetch("/stop", { method: "POST" });
+    const reply = await fetch("/stop", { method: "POST", headers: { "X-Uktool-Stop": "1" } });
     if (reply.status !== 202 && reply.status !== 409) throw new Error(`HTTP ${reply.status}`);
   } catch (err) {
     run.stopSent = false;
