@@ -69,12 +69,15 @@ class _Recorder:
 # Run the stored table `header.laps` times back to back (one RUN per lap), logging every
 # TELEMETRY row with its lap number; a lap that does not complete ends the run. Ctrl-C sends STOP
 # and keeps logging until the motors are off (the ramp to standstill is in the log).
+# `stop_requested` (the live page's STOP button) is asked between frames like a Ctrl-C:
+# STOP is sent, the ramp is logged to its end, and the run's outcome is "stopped".
 def run_table(
     dev: Device,
     header: RunHeader,
     log_path: Path | None,
     on_row: Callable[[dict], None] | None = None,
     on_event: Callable[[g.Event], None] | None = None,
+    stop_requested: Callable[[], bool] | None = None,
 ) -> RunOutcome:
     link_timeout_ms = dev.param_get("link_timeout_ms")
     keepalive = link_timeout_ms / 3000 if link_timeout_ms else None
@@ -83,15 +86,21 @@ def run_table(
     outcome, bits, lap = "stopped", 0, 1
     try:
         with InterruptGuard() as guard:
+            # A Ctrl-C or the page's STOP button.
+            def stop() -> bool:
+                return guard.requested > 0 or bool(stop_requested and stop_requested())
+
             for lap in range(1, max(header.laps, 1) + 1):
-                if guard.requested:
+                if stop():  # before this lap's RUN: no RUN is sent
                     break
                 dev.run(header.table_crc32)
-                outcome, bits = _collect(dev, rec, keepalive, lap, lambda: guard.requested > 0)
+                outcome, bits = _collect(dev, rec, keepalive, lap, stop)
                 if outcome != "completed":
                     break
-            if guard.requested and not outcome.startswith("fault"):
+            if stop() and not outcome.startswith("fault"):
                 outcome, bits = stop_by_user(dev, rec, lap, guard)
+                if outcome == STOPPED_BY_USER and not guard.requested:
+                    outcome = "stopped"  # the page's STOP button, not a Ctrl-C
     finally:
         result = RunOutcome(outcome, rec.rows, bits, time.monotonic() - rec.start)
         if writer:
