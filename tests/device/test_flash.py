@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 import uktool.source_tree
-from uktool.cli import main
+from tests.inprocess import invoke
 
 FAKE_AVRDUDE = r"""
 import json, os, sys, time
@@ -107,15 +107,7 @@ def fake(tmp_path, monkeypatch):
     return calls
 
 
-# Run `uktool ARGS` in-process: (exit status, stdout, stderr).
-def run(capsys, *args: str) -> tuple[int, str, str]:
-    try:
-        main(list(args))
-        code = 0
-    except SystemExit as exc:
-        code = int(exc.code or 0)
-    out = capsys.readouterr()
-    return code, out.out, out.err
+run = invoke  # `uktool ARGS` in-process: (exit status, stdout, stderr)
 
 
 # The value after `flag` in a recorded command line.

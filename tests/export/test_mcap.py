@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from tests.conftest import ROOT, TARGETS
+from tests.inprocess import cli
 from tests.world.truth_runs import fly_world, world_file
 from uktool.device.runlog import read_runlog
 from uktool.world.truth import read_truth, runs
@@ -32,21 +33,6 @@ FOXGLOVE_FIELDS = {
     },
 }
 POSE_FIELDS = {"position": {"x", "y", "z"}, "orientation": {"x", "y", "z", "w"}}
-
-
-# Run the CLI in-process; (exit status, stdout, stderr lines other than progress).
-def cli(capsys, *args: str) -> tuple[int, str, list[str]]:
-    from uktool.cli import main
-
-    capsys.readouterr()
-    try:
-        main(list(args))
-        code = 0
-    except SystemExit as exc:
-        code = int(exc.code or 0)
-    out = capsys.readouterr()
-    err = [ln for ln in out.err.splitlines() if ln.strip() and not ln.startswith("progress: ")]
-    return code, out.out, err
 
 
 @pytest.fixture(scope="module")

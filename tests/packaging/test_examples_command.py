@@ -6,7 +6,7 @@ from pathlib import Path
 
 import yaml
 
-from tests.device.test_flash import run  # uktool in-process: (status, stdout, stderr)
+from tests.inprocess import invoke as run  # uktool in-process: (status, stdout, stderr)
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -12,13 +12,13 @@ from __future__ import annotations
 import contextlib
 import os
 import socket
-import threading
 import time
 from collections.abc import Iterator
 
 import pytest
 
 from tests.conftest import avr_unavailable
+from tests.inprocess import served_twin
 from uktool.device.session import Device
 from uktool.errors import DeviceError
 from uktool.wire import codec
@@ -34,18 +34,10 @@ def served(target: str, tmp_path) -> Iterator[str]:
     if target == "python":
         from uktool.sim.emulator import SimDevice
         from uktool.sim.options import EmuOptions
-        from uktool.sim.server import TcpEndpoint, serve
+        from uktool.sim.server import TcpEndpoint
 
-        endpoint = TcpEndpoint(0)
-        stop = threading.Event()
-        device = SimDevice(EmuOptions(eeprom_ms=0.0), None)
-        thread = threading.Thread(target=serve, args=(device, endpoint, stop.is_set), daemon=True)
-        thread.start()
-        try:
-            yield endpoint.url
-        finally:
-            stop.set()
-            thread.join(5)
+        with served_twin(SimDevice(EmuOptions(eeprom_ms=0.0), None), TcpEndpoint(0)) as url:
+            yield url
         return
     reason = avr_unavailable()
     if reason:

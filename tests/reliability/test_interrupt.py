@@ -28,6 +28,7 @@ from pathlib import Path
 import pytest
 
 from tests.conftest import Robot, avr_unavailable
+from tests.inprocess import served_twin
 from tests.sim.emu_helpers import table_crc, trapezoid
 from uktool import progress
 from uktool.device.runlog import read_runlog
@@ -60,18 +61,14 @@ def served(target: str, tmp: Path) -> Iterator[str]:
     if target == "python":
         from uktool.sim.emulator import SimDevice
         from uktool.sim.options import EmuOptions
-        from uktool.sim.server import PtyEndpoint, serve
+        from uktool.sim.server import PtyEndpoint
 
         endpoint = PtyEndpoint()
-        stop = threading.Event()
         device = SimDevice(EmuOptions(eeprom_ms=0.0, state=str(tmp / "emu.json")), None)
-        thread = threading.Thread(target=serve, args=(device, endpoint, stop.is_set), daemon=True)
-        thread.start()
         try:
-            yield endpoint.url
+            with served_twin(device, endpoint) as url:
+                yield url
         finally:
-            stop.set()
-            thread.join(5)
             endpoint.close()
         return
     reason = avr_unavailable()

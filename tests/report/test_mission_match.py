@@ -8,27 +8,13 @@ from pathlib import Path
 
 import pytest
 
+from tests.inprocess import cli
 from tests.report.test_analysis import circle_profile
 from tests.report.test_html import CIRCLE, circle_identity, write_laps
 from uktool.device.runlog import RunHeader
 from uktool.report.provenance import mission_mismatches
 
 ELLIPSE = CIRCLE.with_name("ellipse.yaml")
-
-
-# Run the CLI in-process; (exit status, stdout, stderr lines other than progress).
-def cli(capsys, *args: str) -> tuple[int, str, list[str]]:
-    from uktool.cli import main
-
-    capsys.readouterr()
-    try:
-        main(list(args))
-        code = 0
-    except SystemExit as exc:
-        code = int(exc.code or 0)
-    out = capsys.readouterr()
-    err = [ln for ln in out.err.splitlines() if ln.strip() and not ln.startswith("progress: ")]
-    return code, out.out, err
 
 
 @pytest.fixture(scope="module")
