@@ -303,7 +303,9 @@ def test_a_quiet_upload_is_dropped_and_commands_meanwhile_say_so(served_robot, c
     # ticks. `heard_ms` is read just after the last frame's ACK: a few ms late at most.
     with session(robot_url) as dev:
         heard_ms = begin_quietly(dev, stepped_table(16, seed=4))
-        last_receiving, first_ready, events = watch_drop(dev, 30.0)
+        # The wall-clock limit only ends a hung test: simavr runs faster than real time on an idle
+        # machine and slower on a loaded one, and the assertions use the device's own clock.
+        last_receiving, first_ready, events = watch_drop(dev, 180.0)
         st = dev.status()
     assert last_receiving - heard_ms <= g.UPLOAD_IDLE_TIMEOUT_MS + 20, last_receiving - heard_ms
     assert first_ready - heard_ms >= g.UPLOAD_IDLE_TIMEOUT_MS - 20, first_ready - heard_ms
