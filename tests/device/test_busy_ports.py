@@ -125,6 +125,27 @@ def test_uktool_emulate_will_not_serve_a_state_another_process_holds(tmp_path):
     assert served_.stderr == f"uktool: {expected(url, proc).replace(url, 'emu://lk', 1)}\n"
 
 
+@pytest.mark.avr
+def test_uktool_emulate_avr_will_not_share_its_eeprom_file_with_a_second_simavr(tmp_path):
+    eeprom = tmp_path / "eeprom-lk.bin"
+    argv = ["-m", "uktool", "emulate", "--target", "avr", "--state", str(eeprom)]
+    first = subprocess.Popen(
+        [sys.executable, *argv], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    try:
+        assert first.stdout is not None and first.stdout.readline().startswith("socket://")
+        second = subprocess.run([sys.executable, *argv], capture_output=True, text=True, timeout=30)
+        shown = render_command([sys.executable, *argv])
+        assert second.returncode == 3, second.stderr
+        assert second.stderr == (
+            f"uktool: EEPROM {eeprom} is busy (used by PID {first.pid} `{shown}`)\n"
+        )
+    finally:
+        first.send_signal(signal.SIGINT)
+        assert first.wait(20) == 0
+    assert (tmp_path / "eeprom-lk.bin.lock").read_text() == ""  # released when it stops
+
+
 @pytest.mark.parametrize("target", ["python", pytest.param("avr", marks=pytest.mark.avr)])
 def test_a_socket_emulator_refuses_a_second_client_naming_the_first(target, tmp_path):
     with served(target, tmp_path) as url, held(url) as proc:

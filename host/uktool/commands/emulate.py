@@ -2,9 +2,15 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+from typing import TYPE_CHECKING
+
 import click
 
 from uktool.sim.urlhandler import register
+
+if TYPE_CHECKING:
+    from uktool.holders import LockFile
 
 register()  # the CLI imports every command module, so `--port emu://` works in every command
 
@@ -122,19 +128,32 @@ def _stop_flag():
     return lambda: stop["now"]
 
 
-# Serve the Python simulated device in real time until a signal arrives.
-def _serve_python(opts, tcp_port: int, pty: bool) -> None:
+# Lock an emulator's state or EEPROM file for this process; a held one is a one-line DeviceError.
+def _lock_or_busy(path: Path | None, port: str) -> LockFile | None:
     from uktool.errors import DeviceError
     from uktool.holders import PortBusy
-    from uktool.sim.emulator import SimDevice
-    from uktool.sim.server import PtyEndpoint, TcpEndpoint, serve
-    from uktool.sim.state import lock_state, resolve_state_path
+    from uktool.sim.state import lock_state
 
-    path = resolve_state_path(opts.name, opts.state)
     try:  # no other process may power this robot up while it is served
-        lock = lock_state(path, f"emu://{opts.name}")
+        return lock_state(path, port)
     except PortBusy as exc:
         raise DeviceError(str(exc)) from None
+
+
+# Give up a lock _lock_or_busy took (None: an in-memory state, nothing to release).
+def _release(lock: LockFile | None) -> None:
+    if lock is not None:
+        lock.release()
+
+
+# Serve the Python simulated device in real time until a signal arrives.
+def _serve_python(opts, tcp_port: int, pty: bool) -> None:
+    from uktool.sim.emulator import SimDevice
+    from uktool.sim.server import PtyEndpoint, TcpEndpoint, serve
+    from uktool.sim.state import resolve_state_path
+
+    path = resolve_state_path(opts.name, opts.state)
+    lock = _lock_or_busy(path, f"emu://{opts.name}")
     endpoint = PtyEndpoint() if pty else TcpEndpoint(tcp_port)
     device = SimDevice(opts, path)
     click.echo(endpoint.url)
@@ -146,14 +165,12 @@ def _serve_python(opts, tcp_port: int, pty: bool) -> None:
     try:
         serve(device, endpoint, _stop_flag())
     finally:
-        if lock is not None:
-            lock.release()
+        _release(lock)
 
 
 # Start the simavr virtual robot with the same plant and wait for a signal.
 def _serve_avr(opts, tcp_port: int, pty: bool, firmware: str | None) -> None:
     import time
-    from pathlib import Path
 
     from uktool.errors import UkError, UsageError
     from uktool.sim.avr import AvrRobot, default_firmware, tools_missing
@@ -174,6 +191,7 @@ def _serve_avr(opts, tcp_port: int, pty: bool, firmware: str | None) -> None:
         else default_state_path(opts.name).with_name(f"emu-avr-{opts.name}.eeprom")
     )
     eeprom.parent.mkdir(parents=True, exist_ok=True)
+    lock = _lock_or_busy(eeprom, f"EEPROM {eeprom}")
     robot = AvrRobot(
         elf,
         plant=opts.plant,
@@ -184,7 +202,11 @@ def _serve_avr(opts, tcp_port: int, pty: bool, firmware: str | None) -> None:
         world=Path(opts.world) if opts.world else None,
         world_truth_path=Path(opts.truth) if opts.truth else None,
     )
-    url = robot.start()
+    try:
+        url = robot.start()
+    except BaseException:
+        _release(lock)
+        raise
     click.echo(url)
     click.echo(
         f"uktool: simavr robot ({elf.name}, EEPROM {eeprom}) on {url}; Ctrl-C to stop", err=True
@@ -195,3 +217,4 @@ def _serve_avr(opts, tcp_port: int, pty: bool, firmware: str | None) -> None:
             time.sleep(0.05)
     finally:
         robot.stop()
+        _release(lock)
