@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import pytest
 
 from tests.examples import EXAMPLES, example_data, mission_with
@@ -162,7 +164,7 @@ def test_errors_found_while_planning_name_the_field():
 
 
 def test_file_problems(tmp_path):
-    with pytest.raises(InputError, match=r"^nope\.yaml: cannot read the file"):
+    with pytest.raises(InputError, match=rf"^{re.escape(str(tmp_path))}/nope\.yaml: cannot read"):
         load_mission(tmp_path / "nope.yaml")
     bad = tmp_path / "broken.yaml"
     bad.write_text("robot: [1, 2\n")

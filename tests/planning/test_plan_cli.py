@@ -114,8 +114,8 @@ def test_bad_mission_is_one_line_exit_2(capsys, tmp_path):
 
 
 def test_missing_mission_file(capsys, tmp_path):
-    code, _, err = run(capsys, "plan", str(tmp_path / "gone.yaml"))
-    assert code == 2 and err.startswith("uktool: gone.yaml: cannot read the file")
+    code, _, err = run(capsys, "plan", str(tmp_path / "gone.yaml"))  # named as given, dir too
+    assert code == 2 and err.startswith(f"uktool: {tmp_path / 'gone.yaml'}: cannot read the file")
     assert len(err.splitlines()) == 1
 
 

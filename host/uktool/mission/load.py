@@ -624,6 +624,6 @@ def resolve_includes(data: Any, path: Path, source: str) -> Any:
 def load_mission(path: str | Path) -> Mission:
     path = Path(path)
     source = path.name
-    raw = read_bytes(path, source)
+    raw = read_bytes(path, str(path))  # a file not found is named as given, directory and all
     data = resolve_includes(parse_yaml(raw, source), path, source)
     return parse_mission(data, source, hashlib.sha256(raw).hexdigest())
