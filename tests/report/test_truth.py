@@ -205,6 +205,14 @@ def test_open_path_has_no_true_lap(tmp_path, profile, run_log):
     assert "  lap time: n/a (open path)" in format_report(field_json(fr))
 
 
+def test_a_run_cut_short_says_its_lap_is_not_completed(tmp_path, profile, capsys):
+    log = tmp_path / "cut.csv"
+    write_laps(log, profile, [(1.0, 1.0)], skip_ticks=range(300, 2600))  # 3 s of 25.13 s
+    code, out, err = cli(capsys, str(log), "--mission", str(MISSION))
+    assert code == 0, err
+    assert "lap time: not completed (25.13 s planned)\n" in out
+
+
 def test_default_run_is_the_last_and_the_lap_the_last(tmp_path, profile, capsys):
     log_path = tmp_path / "run.csv"
     log = write_laps(log_path, profile, [(1.0, 1.0), (1.0, 1.0)])

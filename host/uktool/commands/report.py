@@ -4,6 +4,7 @@ its plan (odometry), and one lap of it with the chassis' true pose when a truth 
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 import click
@@ -122,6 +123,17 @@ def command(
         click.echo(format_report(numbers))
 
 
+# "lap time: 25.18 s measured, 25.13 s planned (+0.19 %)"; a lap cut short says only that.
+def _lap_time_line(
+    r: dict, sec: Callable[[float | None], str], pct: Callable[[float | None], str]
+) -> str:
+    planned = sec(r["lap_time_planned_s"])
+    if r["lap_time_s"] is None:
+        return f"lap time: not completed ({planned} planned)"
+    error = pct(r["lap_time_error_pct"])
+    return f"lap time: {sec(r['lap_time_s'])} measured, {planned} planned ({error})"
+
+
 # A short human summary of the report numbers (the laps after the first on one line each), what
 # they are measured with, and the truth comparison when there is one.
 def format_report(r: dict) -> str:
@@ -133,8 +145,7 @@ def format_report(r: dict) -> str:
 
     lines = [f"WARNING: {w}" for w in r.get("warnings", [])] + [
         f"run: {r['duration_s']:.2f} s, outcome: {r['outcome'] or 'unknown'}",
-        f"lap time: {sec(r['lap_time_s'])} measured, {sec(r['lap_time_planned_s'])} planned "
-        f"({pct(r['lap_time_error_pct'])})",
+        _lap_time_line(r, sec, pct),
     ]
     for side in ("left", "right"):
         tr = r["travel_m"][side]
