@@ -28,6 +28,14 @@ def _build_group() -> click.Group:
 
 
 cli = _build_group()
+# A file or directory given on the command line that the OS refuses: bad input (exit 2), one line.
+PATH_ERRORS = (
+    FileNotFoundError,
+    NotADirectoryError,
+    IsADirectoryError,
+    PermissionError,
+    FileExistsError,
+)
 
 
 # Run the CLI, turning uktool's own errors into one line on stderr and an exit status.
@@ -41,6 +49,12 @@ def main(argv: list[str] | None = None) -> None:
         shown.finish()
         click.echo(f"uktool: {exc}", err=True)
         sys.exit(exc.exit_code)
+    except PATH_ERRORS as exc:
+        if exc.filename is None:
+            raise
+        shown.finish()  # an output path that cannot be made (`--log dir/x.csv` with no dir)
+        click.echo(f"uktool: {exc.filename}: {exc.strerror or exc}", err=True)
+        sys.exit(2)
     except click.exceptions.Abort:
         click.echo("uktool: aborted", err=True)
         sys.exit(130)
