@@ -102,3 +102,19 @@ def test_the_terminal_questions_decide_the_polarity(tmp_path, monkeypatch, capsy
     doc = json.loads(out)
     assert doc["controller"]["polarity"] == 0b0101
     assert doc["calibration"]["polarity_found"] == 0
+
+
+@pytest.mark.parametrize("sub", [[], ["odometry", "MISSION"]], ids=["blocks", "odometry"])
+def test_an_out_file_that_cannot_be_written_is_refused_before_the_robot_moves(
+    sub, tmp_path, capsys
+):
+    from tests.examples import EXAMPLES
+    from tests.inprocess import invoke
+
+    url = f"emu://outdir?realtime=0&state={tmp_path / 'emu.json'}"
+    out = tmp_path / "no-such-dir" / "robot.yaml"
+    args = [str(EXAMPLES / "circle.yaml") if a == "MISSION" else a for a in sub]
+    code, stdout, err = invoke(capsys, "calibrate", *args, "-y", "--port", url, "--out", str(out))
+    assert (code, stdout) == (2, "")
+    assert err == (f"uktool: --out {out}: {out.parent} is not a directory (nothing was measured)\n")
+    assert not (tmp_path / "emu.json").exists()  # the robot was not even powered up

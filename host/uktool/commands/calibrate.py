@@ -10,6 +10,20 @@ import click
 from uktool.commands._device_opts import device_options
 
 
+# Refuse an --out whose directory cannot take it before the robot moves: a measurement of
+# minutes is not lost to a typo at its end.
+def check_writable(path: Path) -> None:
+    import os
+
+    from uktool.errors import UsageError
+
+    folder = path.parent
+    if not folder.is_dir():
+        raise UsageError(f"--out {path}: {folder} is not a directory (nothing was measured)")
+    if not os.access(folder, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
+        raise UsageError(f"--out {path}: cannot write there (nothing was measured)")
+
+
 class _TerminalUi:
     """The person at the robot, through prompts on the terminal (or fixed answers with --yes)."""
 
@@ -141,6 +155,8 @@ def command(
     from uktool.mission.robot import write_robot_file
     from uktool.wire.params import controller_to_raw
 
+    if out_path:
+        check_writable(Path(out_path))
     ui = _TerminalUi(assume_yes, as_json)
     with Device.open(port, baud=baud) as dev:
         assert dev.info is not None
@@ -305,6 +321,7 @@ def odometry(
     measurements do not hold together."""
     from uktool.calibrate.procedure_odometry import Request, calibrate_odometry
 
+    check_writable(Path(out_path))
     ui = _FloorUi(assume_yes, as_json)
     request = Request(
         Path(mission_path),
