@@ -195,6 +195,20 @@ def test_an_si_cell_that_does_not_follow_from_the_raw_ones_is_refused(tmp_path):
     )
 
 
+def test_a_log_cut_off_mid_row_reads_up_to_its_last_whole_row(tmp_path):
+    # A run killed while writing (SIGKILL, a crash, a flat battery): no outcome trailer and half
+    # a row at the end; the whole rows are the run as far as it was logged.
+    path = write_arc(tmp_path / "run.csv", 2, 3, laps=1, ticks=50)
+    text = path.read_text()
+    data = text[: text.rindex("# outcome: ")]
+    last = data.splitlines()[-1]
+    assert last.split(",")[2] == "49"  # tick 49, the 50th row
+    path.write_text(data[: len(data) - 1 - len(last) // 2])
+    log = read_runlog(path)
+    assert log.columns["tick"] == list(range(49))
+    assert log.header.outcome is None
+
+
 def test_without_geometry_the_metre_cells_are_empty_and_time_is_kept(tmp_path):
     bare = dataclasses.replace(HEADER, wheel_radius_m=0.0, track_width_m=0.0)
     path = write_arc(tmp_path / "run.csv", 2, 3, laps=1, ticks=2, header=bare)

@@ -300,7 +300,10 @@ def read_runlog(path: str | Path) -> RunLog:
         raise InputError(name, "", f"cannot read run log: {exc.strerror}") from None
     meta: dict = {}
     rows: list[str] = []
-    for lineno, line in enumerate(text.splitlines(), 1):
+    lines = text.splitlines()
+    if lines and not text.endswith("\n") and not lines[-1].startswith("#"):
+        lines.pop()  # a row cut off mid-line (the run was killed): it was never written whole
+    for lineno, line in enumerate(lines, 1):
         if line.startswith("# "):
             key, sep, value = line[2:].partition(": ")
             if not sep:
