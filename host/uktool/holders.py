@@ -247,7 +247,7 @@ class LockFile:
             fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
             fh.seek(0)
-            holder = _read_holder(fh.read())
+            holder = _read_holder(fh.read()) or port_holder(str(self.path))  # a child holding it
             fh.close()
             raise PortBusy(self.port, holder) from None
         fh.seek(0)
@@ -257,6 +257,12 @@ class LockFile:
         LockFile._held[key] = [fh, 1]
         self._key = key
         return self
+
+    # The descriptor that holds the flock (None when not held): a child given it keeps the lock
+    # for as long as it lives, even past this process.
+    def fileno(self) -> int | None:
+        entry = LockFile._held.get(self._key) if self._key else None
+        return entry[0].fileno() if entry else None
 
     # Give the lock up (the file stays, empty: the next owner writes itself in).
     def release(self) -> None:

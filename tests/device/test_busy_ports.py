@@ -146,6 +146,24 @@ def test_uktool_emulate_avr_will_not_share_its_eeprom_file_with_a_second_simavr(
     assert (tmp_path / "eeprom-lk.bin.lock").read_text() == ""  # released when it stops
 
 
+@pytest.mark.avr
+def test_a_simavr_left_running_by_a_killed_emulate_keeps_its_eeprom_locked(tmp_path):
+    eeprom = tmp_path / "eeprom-orphan.bin"
+    argv = [sys.executable, "-m", "uktool", "emulate", "--target", "avr", "--state", str(eeprom)]
+    first = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert first.stdout is not None and first.stdout.readline().startswith("socket://")
+    children = Path(f"/proc/{first.pid}/task/{first.pid}/children").read_text().split()
+    sim = int(children[0])
+    os.kill(first.pid, signal.SIGKILL)  # uk_sim lives on, writing the EEPROM
+    first.wait(10)
+    try:
+        second = subprocess.run(argv, capture_output=True, text=True, timeout=30)
+        assert second.returncode == 3, second.stderr
+        assert second.stderr.startswith(f"uktool: EEPROM {eeprom} is busy (used by PID {sim} `")
+    finally:
+        os.kill(sim, signal.SIGTERM)
+
+
 @pytest.mark.parametrize("target", ["python", pytest.param("avr", marks=pytest.mark.avr)])
 def test_a_socket_emulator_refuses_a_second_client_naming_the_first(target, tmp_path):
     with served(target, tmp_path) as url, held(url) as proc:

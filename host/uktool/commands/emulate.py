@@ -146,6 +146,12 @@ def _release(lock: LockFile | None) -> None:
         lock.release()
 
 
+# The lock's descriptor for a child to inherit (none without a lock).
+def _lock_fds(lock: LockFile | None) -> tuple[int, ...]:
+    fd = lock.fileno() if lock is not None else None
+    return () if fd is None else (fd,)
+
+
 # Serve the Python simulated device in real time until a signal arrives.
 def _serve_python(opts, tcp_port: int, pty: bool) -> None:
     from uktool.sim.emulator import SimDevice
@@ -201,6 +207,7 @@ def _serve_avr(opts, tcp_port: int, pty: bool, firmware: str | None) -> None:
         realtime=opts.realtime,
         world=Path(opts.world) if opts.world else None,
         world_truth_path=Path(opts.truth) if opts.truth else None,
+        inherit_fds=_lock_fds(lock),  # uk_sim holds the EEPROM's lock too, should we be killed
     )
     try:
         url = robot.start()

@@ -137,6 +137,7 @@ class AvrRobot:
     world: Path | None = None  # world file: the true robot under the firmware (docs/emulators.md)
     world_truth_path: Path | None = None  # the truth CSV of each run (uktool.world.truth)
     extra_args: tuple[str, ...] = ()
+    inherit_fds: tuple[int, ...] = ()  # kept open in uk_sim (an EEPROM lock outlives its parent)
     url: str = ""
     _proc: subprocess.Popen[str] | None = None
     _stderr: list[str] = field(default_factory=list)
@@ -197,7 +198,11 @@ class AvrRobot:
             raise UsageError(f"firmware ELF not found: {self.elf}")
         build()
         self._proc = subprocess.Popen(
-            self.command(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+            self.command(),
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            pass_fds=self.inherit_fds,
         )
         self._stderr_thread = threading.Thread(target=self._drain_stderr, daemon=True)
         self._stderr_thread.start()
