@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 from pathlib import Path
@@ -17,7 +18,8 @@ from uktool.planning.dynamics.integrate import ScipySolution, Solution, dop853, 
 from uktool.planning.motion import Profile, Violation, WheelProfile
 
 PathCurve = paths.Conic | paths.Gerono | paths.Line | paths.Spline
-Piece = Solution | ScipySolution  # one integration between two speed-law breakpoints
+Piece = Solution | ScipySolution  # one integration between two breakpoints (or spline knots)
+S_INDEX = 5  # the diff_drive model's path parameter s in y
 
 
 # The path object for a mission's path section.
@@ -107,7 +109,8 @@ def build_case(mission: Mission) -> tuple[cases.Case, float]:
     return cases.diff_drive_case(diff_drive, mission, path, law), law.duration_s
 
 
-# Integrate a case from 0 to `duration`, restarting at the speed law's breakpoints.
+# Integrate a case from 0 to `duration`, restarting at the speed law's breakpoints and, on a
+# spline, at every knot (each piece integrates one cubic, extended past its knots).
 def integrate_case(
     case: cases.Case,
     duration: float,
@@ -120,18 +123,44 @@ def integrate_case(
     cuts = [c for c in cuts if c < duration] + [duration]
     pieces: list[Piece] = []
     y = case.y0
-    rhs = _reporting(case.rhs, duration)
     for t0, t1 in itertools.pairwise(cuts):
         if t1 - t0 <= 0:
             continue
-        sol: Piece
-        if method == "dop853":
-            sol = dop853(rhs, t0, y, t1, rtol, atol, max_step)
+        if method != "dop853":
+            rhs = _reporting(case.rhs, duration)
+            pieces.append(
+                scipy_solve(rhs, t0, y, t1, rtol, atol, method.split("-", 1)[1], max_step)
+            )
+        elif isinstance(case.path, paths.Spline):
+            pieces += _knot_pieces(case, case.path, (t0, t1, duration), y, (rtol, atol, max_step))
         else:
-            sol = scipy_solve(rhs, t0, y, t1, rtol, atol, method.split("-", 1)[1], max_step)
-        pieces.append(sol)
-        y = sol.y_end
+            pieces.append(dop853(_reporting(case.rhs, duration), t0, y, t1, rtol, atol, max_step))
+        y = pieces[-1].y_end
     return pieces
+
+
+# DOP853 over span = (t0, t1, duration) on a spline path, one piece per cubic: each ends where s
+# reaches the next knot, and the next starts there on the next cubic with the step size reached.
+def _knot_pieces(
+    case: cases.Case,
+    spline: paths.Spline,
+    span: tuple[float, float, float],
+    y: np.ndarray,
+    tols: tuple[float, float, float],
+) -> list[Solution]:
+    t, t1, duration = span
+    index = spline.segment_index(float(y[S_INDEX]))
+    found: list[Solution] = []
+    step: float | None = None
+    while t < t1:
+        segment = spline.segment(index)
+        rhs = _reporting(dataclasses.replace(case, path=segment).rhs, duration)
+        stop = None if math.isinf(segment.end) else (S_INDEX, segment.end)
+        sol = dop853(rhs, t, y, t1, *tols, stop=stop, first_step=step)
+        found.append(sol)
+        t, y, step, index = sol.t_end, sol.y_end, sol.next_step, index + 1
+        step = None if math.isinf(step) else step
+    return found
 
 
 # The right-hand side f(t, y), reporting how far the integration has come (uktool.progress)
@@ -149,15 +178,15 @@ def _reporting(rhs, duration: float):
     return watched
 
 
-# States at the sample times from the piecewise solutions.
+# States at the sample times (sorted) from the piecewise solutions: each piece gives the times
+# from its start to the next piece's start, the last one up to its end.
 def sample(pieces: list[Piece], times: np.ndarray) -> np.ndarray:
     out = np.empty((len(times), len(pieces[0].y_end)))
-    for i, sol in enumerate(pieces):
-        lo = sol.t_start[0]
-        last = i == len(pieces) - 1
-        mask = (times >= lo) & ((times <= sol.t_end) if last else (times < sol.t_end))
-        if mask.any():
-            out[mask] = sol(times[mask])
+    starts = np.array([sol.t_start[0] for sol in pieces[1:]])
+    bounds = [0, *np.searchsorted(times, starts, side="left").tolist(), len(times)]
+    for sol, lo, hi in zip(pieces, bounds[:-1], bounds[1:], strict=True):
+        if hi > lo:
+            out[lo:hi] = sol(times[lo:hi])
     return out
 
 

@@ -105,18 +105,14 @@ class Solution(_Crossings):
     t_end: float
     y_end: np.ndarray
     n_fev: int
+    next_step: float = math.inf  # the step size the integrator would have taken next
 
     # State at the given times (inside [t_start[0], t_end]), one row per time.
     def __call__(self, times: np.ndarray) -> np.ndarray:
         times = np.atleast_1d(np.asarray(times, dtype=float))
         k = np.clip(np.searchsorted(self.t_start, times, side="right") - 1, 0, len(self.h) - 1)
         x = ((times - self.t_start[k]) / self.h[k])[:, None]
-        out = np.zeros((len(times), self.y_start.shape[1]))
-        coeffs = self.poly[k]
-        for i in range(coeffs.shape[1] - 1, -1, -1):
-            out += coeffs[:, i, :]
-            out *= x if (coeffs.shape[1] - 1 - i) % 2 == 0 else (1.0 - x)
-        return out + self.y_start[k]
+        return _dense_sum(self.poly[k], x) + self.y_start[k]
 
 
 # RMS norm used by the error control.
@@ -198,7 +194,11 @@ def dop853(
     rtol: float,
     atol: float,
     max_step: float = math.inf,
+    stop: tuple[int, float] | None = None,
+    first_step: float | None = None,
 ) -> Solution:
+    """`stop` = (index, target): end after the step where y[index] reaches target (rising), at the
+    time it does; `first_step` replaces the initial estimate (a restart keeps its step size)."""
     tab = tableau()
     calls = [0]
 
@@ -208,7 +208,7 @@ def dop853(
 
     y = np.array(y0, dtype=float)
     t, f = t0, counted(t0, y)
-    h = _initial_step(counted, t0, y, f, rtol, atol, min(max_step, t_end - t0))
+    h = first_step or _initial_step(counted, t0, y, f, rtol, atol, min(max_step, t_end - t0))
     k_mat = np.empty((tab.extended, len(y)))
     starts, sizes, ys, polys = [], [], [], []
     rejected = False
@@ -220,20 +220,78 @@ def dop853(
         if err > 1.0:
             h *= max(MIN_FACTOR, SAFETY * err**ERROR_EXPONENT)
             rejected = True
-            if h < 1e-14 * max(1.0, abs(t)):
+            if h < min_step(t):
                 raise FloatingPointError(f"step size underflow at t = {t:.6g} s")
             continue
         polys.append(_dense(counted, tab, t, y, f, h, y_new, f_new, k_mat))
         starts.append(t)
         sizes.append(h)
         ys.append(y)
+        if stop is not None and y_new[stop[0]] >= stop[1]:
+            t_hit = t + h * _rising_root(polys[-1][:, stop[0]], y[stop[0]], stop[1])
+            y_hit = _dense_state(polys[-1], y, (t_hit - t) / h)
+            return Solution(
+                np.array(starts),
+                np.array(sizes),
+                np.array(ys),
+                np.array(polys),
+                t_hit,
+                y_hit,
+                calls[0],
+                h,
+            )
         factor = MAX_FACTOR if err == 0.0 else min(MAX_FACTOR, SAFETY * err**ERROR_EXPONENT)
         t, y, f = (t_end if h == t_end - t else t + h), y_new, f_new
         h *= min(1.0, factor) if rejected else factor
         rejected = False
     return Solution(
-        np.array(starts), np.array(sizes), np.array(ys), np.array(polys), t, y, calls[0]
+        np.array(starts), np.array(sizes), np.array(ys), np.array(polys), t, y, calls[0], h
     )
+
+
+# The smallest step the integrator may take at t: ten units in the last place of t (below it,
+# t + h rounds back to t). An absolute floor, not one relative to |t| beside a fixed atol: a long
+# mission's late steps are as small as its early ones.
+def min_step(t: float) -> float:
+    return 10.0 * abs(math.nextafter(t, math.inf) - t)
+
+
+# State of one step's dense output at the fraction x of the step.
+def _dense_state(poly: np.ndarray, y_start: np.ndarray, x: float) -> np.ndarray:
+    return _dense_sum(poly, x) + y_start
+
+
+# The dense-output polynomial (coefficients along axis -2) at the step fraction x, minus y_start.
+def _dense_sum(coeffs: np.ndarray, x) -> np.ndarray:
+    count = coeffs.shape[-2]
+    out = np.zeros(coeffs[..., 0, :].shape)
+    for i in range(count - 1, -1, -1):
+        out += coeffs[..., i, :]
+        out *= x if (count - 1 - i) % 2 == 0 else (1.0 - x)
+    return out
+
+
+# Fraction x ∈ (0, 1] of a step where one component's dense output first reaches target from
+# below (bisection on its polynomial; the value at 0 is below target, at 1 at or above it).
+def _rising_root(coeffs: np.ndarray, start: float, target: float) -> float:
+    c = coeffs.tolist()
+
+    def value(x: float) -> float:
+        out = 0.0
+        for i in range(len(c) - 1, -1, -1):
+            out = (out + c[i]) * (x if (len(c) - 1 - i) % 2 == 0 else 1.0 - x)
+        return out + start
+
+    lo, hi = 0.0, 1.0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if value(mid) >= target:
+            hi = mid
+        else:
+            lo = mid
+        if hi - lo <= 1e-16:
+            break
+    return hi
 
 
 class ScipySolution(_Crossings):

@@ -169,17 +169,22 @@ class Spline:
     # Derivatives at one s.
     def derivs(self, s: float) -> list[float]:
         k, d = self._locate(s)
-        out = []
-        for axis in self.coeffs:
-            c0, c1, c2, c3 = axis[k]
-            out += [
-                c0 + d * (c1 + d * (c2 + d * c3)),
-                c1 + d * (2 * c2 + 3 * d * c3),
-                2 * c2 + 6 * c3 * d,
-                6 * c3,
-                0.0,
-            ]
-        return out
+        return _cubic_derivs([axis[k] for axis in self.coeffs], d)
+
+    # Index of the segment holding s, counted across laps for a closed spline (lap · segments + j).
+    def segment_index(self, s: float) -> int:
+        lap = math.floor(s / self.span) if self.closed else 0
+        j, _ = self._locate(s - lap * self.span)
+        return lap * (len(self.knots) - 1) + j
+
+    # Segment `index` (as segment_index counts) as a smooth cubic valid past its ends.
+    def segment(self, index: int) -> SplineSegment:
+        count = len(self.knots) - 1
+        lap, j = divmod(index, count) if self.closed else (0, min(index, count - 1))
+        origin = lap * self.span + self.knots[j]
+        last = not self.closed and j == count - 1
+        end = math.inf if last else lap * self.span + self.knots[j + 1]
+        return SplineSegment(origin, end, tuple(axis[j] for axis in self.coeffs))
 
     # Derivatives at many s, shape (N, 10).
     def derivs_v(self, s: np.ndarray) -> np.ndarray:
@@ -198,6 +203,35 @@ class Spline:
             out[:, col + 2] = 2 * c2 + 6 * c3 * d
             out[:, col + 3] = 6 * c3
         return out
+
+
+@dataclass(frozen=True)
+class SplineSegment:
+    """One cubic of a spline, extended past its knots: the integrator's path between two knots,
+    where the spline's third derivative jumps (a step across a knot would be rejected again and
+    again). `origin` and `end` are absolute s, laps included."""
+
+    origin: float
+    end: float
+    coeffs: tuple[tuple[float, float, float, float], ...]  # [axis] c0..c3
+
+    # Derivatives at one s (the same polynomial whichever side of the knots s is).
+    def derivs(self, s: float) -> list[float]:
+        return _cubic_derivs(self.coeffs, s - self.origin)
+
+
+# Derivatives 0..4 of one cubic per axis at offset d into its segment.
+def _cubic_derivs(coeffs, d: float) -> list[float]:
+    out = []
+    for c0, c1, c2, c3 in coeffs:
+        out += [
+            c0 + d * (c1 + d * (c2 + d * c3)),
+            c1 + d * (2 * c2 + 3 * d * c3),
+            2 * c2 + 6 * c3 * d,
+            6 * c3,
+            0.0,
+        ]
+    return out
 
 
 # Length of a path over s ∈ [0, span] (composite Simpson on |p'(s)|).
