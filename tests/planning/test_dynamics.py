@@ -225,3 +225,39 @@ def test_generated_modules_are_up_to_date():
     from uktool.source_tree import SOURCE_ROOT
 
     assert stale(outputs(SOURCE_ROOT)) == [], "run: python tools/gen.py"
+
+
+# The general form: a + M^-1/2 (A M^-1/2)^+ (b − A a) with the pseudo-inverse by SVD.
+def _general_form(mass, force, a_mat, b_vec, rcond=fundamental.DEFAULT_RCOND):
+    m_is, a_free = mass**-0.5, force / mass
+    pinv = fundamental.pinv(a_mat * m_is[..., None, :], rcond)
+    return a_free + m_is * (pinv @ (b_vec - (a_mat @ a_free[..., None])[..., 0])[..., None])[..., 0]
+
+
+@pytest.mark.parametrize("case", sorted(STATES))
+def test_closed_form_equals_the_general_form_on_random_states(case):
+    # The planner's Gram-matrix closed form (one state and batched) against the SVD form.
+    mod, draw = STATES[case]
+    terms = [_terms(mod, *draw()) for _ in range(40)]
+    stacked = [np.stack(parts) for parts in zip(*terms, strict=True)]
+    general = _general_form(*stacked)
+    scale = max(1.0, float(np.abs(general).max()))
+    one = np.array([fundamental.constrained_acceleration_diag(*t) for t in terms])
+    assert np.abs(one - general).max() <= 1e-12 * scale
+    batched = fundamental.constrained_acceleration_diag(*stacked)
+    assert np.abs(batched - general).max() <= 1e-12 * scale
+
+
+def test_closed_form_leaves_ill_conditioned_rows_to_the_svd():
+    # Rows dependent to 1e-6: cond(B Bᵀ) ~ 1e12, where the closed form would be off by ~7e-5;
+    # the SVD's answer agrees with the general form's to the 1e-10 this conditioning allows.
+    mass, force = np.array([1.0, 2.0, 3.0]), np.array([0.5, 0.0, -1.0])
+    a_mat = np.array([[1.0, 0.3, 0], [1.0, 0.3 + 1e-6, 0]])
+    b_vec = np.array([1.0, 1.0 + 1e-9])
+    general = _general_form(mass, force, a_mat, b_vec)
+    stacked = (mass[None], force[None], a_mat[None], b_vec[None])
+    for got in (
+        fundamental.constrained_acceleration_diag(mass, force, a_mat, b_vec),
+        fundamental.constrained_acceleration_diag(*stacked)[0],
+    ):
+        assert np.abs(got - general).max() <= 1e-8

@@ -40,6 +40,7 @@ NAME_LIMIT = 200  # characters of a mission name (it goes into run logs and repo
 # resolution is the device parameter's range (a u16 in the header too).
 UM_RANGE_M = (1e-6, (2**32 - 1) / 1e6)
 CONTROL_RATE_RANGE_HZ = (1.0, 10_000.0)
+DEFAULT_SAMPLE_RATE_HZ = 100.0  # profile samples per second unless the control rate is higher
 CPR_SPEC = SPECS["counts_per_rev"]
 # The largest magnitude of any number in these units: far beyond any robot (a path 1,000 km
 # across, 100 m/s), small enough that planning stays finite (1e308 overflows the path and speed
@@ -482,6 +483,7 @@ def parse_mission(data: Any, source: str, sha256: str = "") -> Mission:
         speed = _speed(
             top.section("speed", required=True), solved=duration is not None and laps is not None
         )
+    control = _control(top.section("control"))
     mission = Mission(
         source=source,
         name=_name(top, Path(source).stem),
@@ -491,9 +493,11 @@ def parse_mission(data: Any, source: str, sha256: str = "") -> Mission:
         initial_state=initial,
         duration_s=duration,
         laps=laps,
-        sample_rate_hz=top.number("sample_rate", 100.0, unit="Hz", gt=0, le=100000),
+        sample_rate_hz=top.number(
+            "sample_rate", default_sample_rate(control), unit="Hz", gt=0, le=100000
+        ),
         solver=_solver(top.section("solver")),
-        control=_control(top.section("control")),
+        control=control,
         table=_table(top.section("table")),
         controller=_controller(top.section("controller")),
         sha256=sha256,
@@ -502,6 +506,12 @@ def parse_mission(data: Any, source: str, sha256: str = "") -> Mission:
     if duration is not None:  # a run solved from laps is checked once its length is known
         check_run_length(mission, duration)
     return mission
+
+
+# The sample rate when the mission gives none: DEFAULT_SAMPLE_RATE_HZ, or the control rate when
+# that is higher (coarser samples would make the compiled rate target a staircase of ticks).
+def default_sample_rate(control: Control) -> float:
+    return max(DEFAULT_SAMPLE_RATE_HZ, control.rate_hz)
 
 
 # Refuse a run longer than MAX_DURATION_S, or with more than MAX_SAMPLES profile samples or
@@ -518,8 +528,8 @@ def check_run_length(mission: Mission, duration: float) -> None:
             f"last, got {value:g}",
         )
     for what, rate, most, key in (
-        ("samples", mission.sample_rate_hz, MAX_SAMPLES, "sample_rate"),
         ("control ticks", mission.control.rate_hz, MAX_TICKS, "control.rate"),
+        ("samples", mission.sample_rate_hz, MAX_SAMPLES, "sample_rate"),
     ):
         count = duration * rate
         if count > most:

@@ -1,0 +1,45 @@
+"""Planning that scales: spline knots as restarts, the step-size floor, the default sample rate."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from tests.examples import mission_with
+from uktool.planning.dynamics.integrate import dop853, min_step
+from uktool.planning.planner import S_INDEX, build_case, integrate_case, sample
+
+
+def test_spline_pieces_end_on_the_knots_and_match_one_integration():
+    # The waypoints example's first 20 s: one piece per cubic (and per speed-law ramp), each ending where s reaches a knot,
+    # the same states as one integration across the knots, without its ~600 evaluations per knot
+    # (rejected steps shrinking onto the jump in the third derivative).
+    case, _ = build_case(mission_with("waypoints"))
+    pieces = integrate_case(case, 20.0, 1e-11, 1e-12, 2.0)
+    spline = case.path
+    cuts = case.law.breakpoints()  # the speed law's breakpoints end pieces too
+    ends = [float(p.y_end[S_INDEX]) for p in pieces[:-1] if min(abs(p.t_end - c) for c in cuts)]
+    knots = [k for k in spline.knots[1:] if k <= ends[-1] + 1e-9]
+    assert len(ends) >= 2 and len(ends) == len(knots)
+    assert np.abs(np.array(ends) - np.array(knots)).max() <= 1e-12
+    ramp = dop853(case.rhs, 0.0, case.y0, cuts[1], 1e-11, 1e-12, 2.0)
+    across = dop853(case.rhs, cuts[1], ramp.y_end, 20.0, 1e-11, 1e-12, 2.0)
+    times = np.linspace(0.0, 20.0, 401)
+    assert np.abs(sample(pieces, times) - sample([ramp, across], times)).max() <= 1e-8
+    saved = ramp.n_fev + across.n_fev - sum(p.n_fev for p in pieces)
+    assert saved >= 400 * len(knots)  # measured 626 evaluations per knot
+
+
+def test_step_floor_is_units_in_the_last_place_of_t():
+    # At t = 796 s the floor was 1e-14·t = 8e-12 s; it is now 10 ulp (1.1e-12 s), still a step.
+    assert min_step(796.0) == 10 * math.ulp(796.0)
+    assert min_step(796.0) < 1.2e-12 and 796.0 + min_step(796.0) > 796.0
+    assert 0.0 < min_step(0.0) < 1e-300
+
+
+def test_sample_rate_defaults_to_the_control_rate_above_100_hz():
+    assert mission_with("figure-eight", control__rate=1000).sample_rate_hz == 1000.0
+    assert mission_with("figure-eight", control__rate=50).sample_rate_hz == 100.0
+    given = mission_with("figure-eight", control__rate=1000, sample_rate=200)
+    assert given.sample_rate_hz == 200.0
