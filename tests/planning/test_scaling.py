@@ -12,9 +12,10 @@ from uktool.planning.planner import S_INDEX, build_case, integrate_case, sample
 
 
 def test_spline_pieces_end_on_the_knots_and_match_one_integration():
-    # The waypoints example's first 20 s: one piece per cubic (and per speed-law ramp), each ending where s reaches a knot,
-    # the same states as one integration across the knots, without its ~600 evaluations per knot
-    # (rejected steps shrinking onto the jump in the third derivative).
+    # The waypoints example's first 20 s: one piece per cubic (and per speed-law ramp), each
+    # ending where s reaches a knot; the same states as one integration across the knots,
+    # without its ~600 evaluations per knot (rejected steps shrinking onto the third
+    # derivative's jump).
     case, _ = build_case(mission_with("waypoints"))
     pieces = integrate_case(case, 20.0, 1e-11, 1e-12, 2.0)
     spline = case.path
