@@ -7,8 +7,9 @@ import math
 import numpy as np
 
 from tests.examples import mission_with
+from uktool.planning import planner
 from uktool.planning.dynamics.integrate import dop853, min_step
-from uktool.planning.planner import S_INDEX, build_case, integrate_case, sample
+from uktool.planning.planner import S_INDEX, build_case, integrate_case, plan, sample
 
 
 def test_spline_pieces_end_on_the_knots_and_match_one_integration():
@@ -44,3 +45,21 @@ def test_sample_rate_defaults_to_the_control_rate_above_100_hz():
     assert mission_with("figure-eight", control__rate=50).sample_rate_hz == 100.0
     given = mission_with("figure-eight", control__rate=1000, sample_rate=200)
     assert given.sample_rate_hz == 200.0
+
+
+def test_chunked_post_processing_and_csv_equal_the_whole(monkeypatch, tmp_path):
+    # 1,201 samples in chunks of 500 (three runs) give the same profile and CSV bytes as one run.
+    mission = mission_with("diff-circle", laps=None, duration=12.0)
+    whole = plan(mission)
+    planner.write_csv(whole, tmp_path / "whole.csv")
+    monkeypatch.setattr(planner, "CHUNK_SAMPLES", 500)
+    parts = plan(mission)
+    planner.write_csv(parts, tmp_path / "parts.csv")
+    for name in ("q", "qd", "residual_pos", "residual_vel", "kinetic_energy_j"):
+        assert np.array_equal(getattr(parts, name), getattr(whole, name), equal_nan=True)
+    for side in ("left", "right"):
+        assert np.array_equal(parts.wheel(side).accel_mps2, whole.wheel(side).accel_mps2)
+        assert np.array_equal(parts.wheel(side).torque_nm, whole.wheel(side).torque_nm)
+        assert np.array_equal(parts.wheel_paths_m[side], whole.wheel_paths_m[side])
+    assert (tmp_path / "parts.csv").read_bytes() == (tmp_path / "whole.csv").read_bytes()
+    assert len(whole.t) == 1201

@@ -234,15 +234,14 @@ def plan(mission: Mission) -> Profile:
     y = sample(pieces, t)
     n = case.n
     q, qd = y[:, :n], y[:, n:]
-    qdd = cases.accelerations(case, t, q, qd)
-    mod, u = case.module, case.inputs_v(t, q)
-    res = np.stack(mod.residuals_v(q, qd, u, case.params), axis=-1)
-    energy = mod.kinetic_energy_v(q, qd, u, case.params)[0]
-    rb = mission.robot
-    if case.model == "paper":
-        kin = cases.paper_wheels(q, qd, qdd, mission.path.centre_m, rb.wheel1)
-    else:
-        kin = cases.diff_drive_wheels(case, t, q, qd, qdd)
+    chunks = [
+        _derived(case, mission, t[i : i + CHUNK_SAMPLES], y[i : i + CHUNK_SAMPLES])
+        for i in range(0, count, CHUNK_SAMPLES)
+    ]
+    res = np.concatenate([c[0] for c in chunks])
+    energy = np.concatenate([c[1] for c in chunks])
+    kin = _joined([c[2] for c in chunks])
+    rb, mod = mission.robot, case.module
     wheels = {
         side: WheelProfile(
             kin.speed[side], kin.speed[side] / rb.radius_m(side), kin.accel[side], kin.torque[side]
@@ -271,6 +270,43 @@ def plan(mission: Mission) -> Profile:
         wheel_radius_left_m=rb.wheel_radius_left_m,
         wheel_radius_right_m=rb.wheel_radius_right_m,
     )
+
+
+# Samples post-processed at once (accelerations, residuals, wheels): the batched temporaries
+# (A, b and Gram matrices per sample) stay a few MB whatever the mission's length.
+CHUNK_SAMPLES = 20_000
+
+
+# Residuals, kinetic energy and wheel motion of one run of samples (y = [q, q'] per row).
+def _derived(
+    case: cases.Case, mission: Mission, t: np.ndarray, y: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, cases.WheelKinematics]:
+    n, mod = case.n, case.module
+    q, qd = y[:, :n], y[:, n:]
+    qdd = cases.accelerations(case, t, q, qd)
+    u = case.inputs_v(t, q)
+    res = np.stack(mod.residuals_v(q, qd, u, case.params), axis=-1)
+    energy = np.asarray(mod.kinetic_energy_v(q, qd, u, case.params)[0], dtype=float)
+    energy = np.broadcast_to(energy, t.shape)
+    if case.model == "paper":
+        kin = cases.paper_wheels(q, qd, qdd, mission.path.centre_m, mission.robot.wheel1)
+    else:
+        kin = cases.diff_drive_wheels(case, t, q, qd, qdd)
+    return res, energy, kin
+
+
+# The wheel motion of consecutive runs of samples as one.
+def _joined(parts: list[cases.WheelKinematics]) -> cases.WheelKinematics:
+    def cat(field: str) -> dict:
+        first = getattr(parts[0], field)
+        return {
+            side: None
+            if first[side] is None
+            else np.concatenate([getattr(k, field)[side] for k in parts])
+            for side in first
+        }
+
+    return cases.WheelKinematics(cat("speed"), cat("accel"), cat("torque"), cat("paths"))
 
 
 # How far the constraint residuals may exceed their value at the start (a start off the path is
@@ -354,7 +390,8 @@ def csv_columns(profile: Profile) -> list[str]:
     return cols
 
 
-# Write the sampled profile as CSV (one comment line of metadata, a header, one row per sample).
+# Write the sampled profile as CSV (one comment line of metadata, a header, one row per sample),
+# CHUNK_SAMPLES rows at a time.
 def write_csv(profile: Profile, path: str | Path) -> Path:
     parts = [profile.t[:, None], profile.q, profile.qd]
     for side in ("left", "right"):
@@ -379,5 +416,7 @@ def write_csv(profile: Profile, path: str | Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     with path.open("w", encoding="utf-8") as out:
         out.write(meta + "\n" + ",".join(csv_columns(profile)) + "\n")
-        np.savetxt(out, np.hstack(parts), delimiter=",", fmt="%.12g")
+        for i in range(0, len(profile.t), CHUNK_SAMPLES):  # a few MB of rows at a time
+            rows = np.hstack([part[i : i + CHUNK_SAMPLES] for part in parts])
+            np.savetxt(out, rows, delimiter=",", fmt="%.12g")
     return path
