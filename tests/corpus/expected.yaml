@@ -95,7 +95,7 @@ missions:
     message: "control_rate_not_whole_us.yaml: control.rate: must be a whole number of µs per tick (1e6 / rate), got 3000 Hz"
   too_many_waypoints.yaml:
     exit: 2
-    message: "too_many_waypoints.yaml: path.points: must be at most 1000 points (planning takes about 70 ms a point), got 1001 points"
+    message: "too_many_waypoints.yaml: path.points: must be at most 1000 points (planning takes about 10 ms a point), got 1001 points"
   too_many_samples.yaml:
     exit: 2
     message: "too_many_samples.yaml: duration: gives a 3600 s run of 3.6e+06 samples at sample_rate 1000 Hz, more than the 500000 a mission may hold (lower sample_rate), got 3600"

@@ -391,7 +391,7 @@ def _waypoints(sec: _Section) -> PathSpec:
     if len(raw) > MAX_WAYPOINTS:
         sec.fail(
             "points",
-            f"must be at most {MAX_WAYPOINTS} points (planning takes about 70 ms a point), "
+            f"must be at most {MAX_WAYPOINTS} points (planning takes about 10 ms a point), "
             f"got {len(raw)} points",
         )
     points = []
