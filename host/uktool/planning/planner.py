@@ -20,6 +20,9 @@ from uktool.planning.motion import Profile, Violation, WheelProfile
 PathCurve = paths.Conic | paths.Gerono | paths.Line | paths.Spline
 Piece = Solution | ScipySolution  # one integration between two breakpoints (or spline knots)
 S_INDEX = 5  # the diff_drive model's path parameter s in y
+# Samples evaluated, post-processed (accelerations, residuals, wheels) and written to the CSV at
+# once: the batched temporaries stay a few MB whatever the mission's length.
+CHUNK_SAMPLES = 20_000
 
 
 # The path object for a mission's path section.
@@ -185,8 +188,9 @@ def sample(pieces: list[Piece], times: np.ndarray) -> np.ndarray:
     starts = np.array([sol.t_start[0] for sol in pieces[1:]])
     bounds = [0, *np.searchsorted(times, starts, side="left").tolist(), len(times)]
     for sol, lo, hi in zip(pieces, bounds[:-1], bounds[1:], strict=True):
-        if hi > lo:
-            out[lo:hi] = sol(times[lo:hi])
+        for start in range(lo, hi, CHUNK_SAMPLES):  # the dense output gathers 7 rows a sample
+            end = min(start + CHUNK_SAMPLES, hi)
+            out[start:end] = sol(times[start:end])
     return out
 
 
@@ -270,11 +274,6 @@ def plan(mission: Mission) -> Profile:
         wheel_radius_left_m=rb.wheel_radius_left_m,
         wheel_radius_right_m=rb.wheel_radius_right_m,
     )
-
-
-# Samples post-processed at once (accelerations, residuals, wheels): the batched temporaries
-# (A, b and Gram matrices per sample) stay a few MB whatever the mission's length.
-CHUNK_SAMPLES = 20_000
 
 
 # Residuals, kinetic energy and wheel motion of one run of samples (y = [q, q'] per row).
