@@ -6,6 +6,9 @@
     20-point spline        a closed 20-point loop for 1,200 s (it failed at t = 796 s before)
 
 Each figure runs in its own process so that its peak resident memory (ru_maxrss) is its own.
+Figures on this shared 2-core machine (load 1-10; before = main at 6a3f2ae, same conditions):
+figure-eight plan 53 s, 227-231 MB (before 59 s, 839 MB); plan + compile 75 s, 247 MB;
+1,000 waypoints 2.9-5.2 s (before 33 s); 20-point spline 1,200 s planned in 58 s (before 378 s).
 Run: .venv/bin/python bench/plan_scaling_bench.py [--only NAME]   (prints figures; no pass/fail)
 """
 
