@@ -15,7 +15,7 @@ SOLVER_METHODS = ("dop853", "scipy-DOP853", "scipy-RK45", "scipy-Radau", "scipy-
 
 # Limits of a mission (docs/mission-format.md, "Limits"): what a plan may cost and hold.
 MAX_DURATION_S = 3600.0  # longest run: an hour
-MAX_WAYPOINTS = 1000  # planning costs about 10 ms per waypoint: 1,000 take about 8 s
+MAX_WAYPOINTS = 1000  # planning costs a few ms per waypoint: a 1,000-point loop takes 3-5 s
 MAX_SAMPLES = 500_000  # duration x sample_rate: the profile's rows (about 100 MB of arrays)
 MAX_TICKS = 500_000  # duration x control.rate: the compiler's targets (3600 s at 100 Hz fits)
 
