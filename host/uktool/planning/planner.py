@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 from pathlib import Path
@@ -17,7 +18,11 @@ from uktool.planning.dynamics.integrate import ScipySolution, Solution, dop853, 
 from uktool.planning.motion import Profile, Violation, WheelProfile
 
 PathCurve = paths.Conic | paths.Gerono | paths.Line | paths.Spline
-Piece = Solution | ScipySolution  # one integration between two speed-law breakpoints
+Piece = Solution | ScipySolution  # one integration between two breakpoints (or spline knots)
+S_INDEX = 5  # the diff_drive model's path parameter s in y
+# Samples evaluated, post-processed (accelerations, residuals, wheels) and written to the CSV at
+# once: the batched temporaries stay a few MB whatever the mission's length.
+CHUNK_SAMPLES = 20_000
 
 
 # The path object for a mission's path section.
@@ -107,7 +112,8 @@ def build_case(mission: Mission) -> tuple[cases.Case, float]:
     return cases.diff_drive_case(diff_drive, mission, path, law), law.duration_s
 
 
-# Integrate a case from 0 to `duration`, restarting at the speed law's breakpoints.
+# Integrate a case from 0 to `duration`, restarting at the speed law's breakpoints and, on a
+# spline, at every knot (each piece integrates one cubic, extended past its knots).
 def integrate_case(
     case: cases.Case,
     duration: float,
@@ -120,18 +126,44 @@ def integrate_case(
     cuts = [c for c in cuts if c < duration] + [duration]
     pieces: list[Piece] = []
     y = case.y0
-    rhs = _reporting(case.rhs, duration)
     for t0, t1 in itertools.pairwise(cuts):
         if t1 - t0 <= 0:
             continue
-        sol: Piece
-        if method == "dop853":
-            sol = dop853(rhs, t0, y, t1, rtol, atol, max_step)
+        if method != "dop853":
+            rhs = _reporting(case.rhs, duration)
+            pieces.append(
+                scipy_solve(rhs, t0, y, t1, rtol, atol, method.split("-", 1)[1], max_step)
+            )
+        elif isinstance(case.path, paths.Spline):
+            pieces += _knot_pieces(case, case.path, (t0, t1, duration), y, (rtol, atol, max_step))
         else:
-            sol = scipy_solve(rhs, t0, y, t1, rtol, atol, method.split("-", 1)[1], max_step)
-        pieces.append(sol)
-        y = sol.y_end
+            pieces.append(dop853(_reporting(case.rhs, duration), t0, y, t1, rtol, atol, max_step))
+        y = pieces[-1].y_end
     return pieces
+
+
+# DOP853 over span = (t0, t1, duration) on a spline path, one piece per cubic: each ends where s
+# reaches the next knot, and the next starts there on the next cubic with the step size reached.
+def _knot_pieces(
+    case: cases.Case,
+    spline: paths.Spline,
+    span: tuple[float, float, float],
+    y: np.ndarray,
+    tols: tuple[float, float, float],
+) -> list[Solution]:
+    t, t1, duration = span
+    index = spline.segment_index(float(y[S_INDEX]))
+    found: list[Solution] = []
+    step: float | None = None
+    while t < t1:
+        segment = spline.segment(index)
+        rhs = _reporting(dataclasses.replace(case, path=segment).rhs, duration)
+        stop = None if math.isinf(segment.end) else (S_INDEX, segment.end)
+        sol = dop853(rhs, t, y, t1, *tols, stop=stop, first_step=step)
+        found.append(sol)
+        t, y, step, index = sol.t_end, sol.y_end, sol.next_step, index + 1
+        step = None if math.isinf(step) else step
+    return found
 
 
 # The right-hand side f(t, y), reporting how far the integration has come (uktool.progress)
@@ -149,15 +181,16 @@ def _reporting(rhs, duration: float):
     return watched
 
 
-# States at the sample times from the piecewise solutions.
+# States at the sample times (sorted) from the piecewise solutions: each piece gives the times
+# from its start to the next piece's start, the last one up to its end.
 def sample(pieces: list[Piece], times: np.ndarray) -> np.ndarray:
     out = np.empty((len(times), len(pieces[0].y_end)))
-    for i, sol in enumerate(pieces):
-        lo = sol.t_start[0]
-        last = i == len(pieces) - 1
-        mask = (times >= lo) & ((times <= sol.t_end) if last else (times < sol.t_end))
-        if mask.any():
-            out[mask] = sol(times[mask])
+    starts = np.array([sol.t_start[0] for sol in pieces[1:]])
+    bounds = [0, *np.searchsorted(times, starts, side="left").tolist(), len(times)]
+    for sol, lo, hi in zip(pieces, bounds[:-1], bounds[1:], strict=True):
+        for start in range(lo, hi, CHUNK_SAMPLES):  # the dense output gathers 7 rows a sample
+            end = min(start + CHUNK_SAMPLES, hi)
+            out[start:end] = sol(times[start:end])
     return out
 
 
@@ -205,15 +238,14 @@ def plan(mission: Mission) -> Profile:
     y = sample(pieces, t)
     n = case.n
     q, qd = y[:, :n], y[:, n:]
-    qdd = cases.accelerations(case, t, q, qd)
-    mod, u = case.module, case.inputs_v(t, q)
-    res = np.stack(mod.residuals_v(q, qd, u, case.params), axis=-1)
-    energy = mod.kinetic_energy_v(q, qd, u, case.params)[0]
-    rb = mission.robot
-    if case.model == "paper":
-        kin = cases.paper_wheels(q, qd, qdd, mission.path.centre_m, rb.wheel1)
-    else:
-        kin = cases.diff_drive_wheels(case, t, q, qd, qdd)
+    chunks = [
+        _derived(case, mission, t[i : i + CHUNK_SAMPLES], y[i : i + CHUNK_SAMPLES])
+        for i in range(0, count, CHUNK_SAMPLES)
+    ]
+    res = np.concatenate([c[0] for c in chunks])
+    energy = np.concatenate([c[1] for c in chunks])
+    kin = _joined([c[2] for c in chunks])
+    rb, mod = mission.robot, case.module
     wheels = {
         side: WheelProfile(
             kin.speed[side], kin.speed[side] / rb.radius_m(side), kin.accel[side], kin.torque[side]
@@ -242,6 +274,38 @@ def plan(mission: Mission) -> Profile:
         wheel_radius_left_m=rb.wheel_radius_left_m,
         wheel_radius_right_m=rb.wheel_radius_right_m,
     )
+
+
+# Residuals, kinetic energy and wheel motion of one run of samples (y = [q, q'] per row).
+def _derived(
+    case: cases.Case, mission: Mission, t: np.ndarray, y: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, cases.WheelKinematics]:
+    n, mod = case.n, case.module
+    q, qd = y[:, :n], y[:, n:]
+    qdd = cases.accelerations(case, t, q, qd)
+    u = case.inputs_v(t, q)
+    res = np.stack(mod.residuals_v(q, qd, u, case.params), axis=-1)
+    energy = np.asarray(mod.kinetic_energy_v(q, qd, u, case.params)[0], dtype=float)
+    energy = np.broadcast_to(energy, t.shape)
+    if case.model == "paper":
+        kin = cases.paper_wheels(q, qd, qdd, mission.path.centre_m, mission.robot.wheel1)
+    else:
+        kin = cases.diff_drive_wheels(case, t, q, qd, qdd)
+    return res, energy, kin
+
+
+# The wheel motion of consecutive runs of samples as one.
+def _joined(parts: list[cases.WheelKinematics]) -> cases.WheelKinematics:
+    def cat(field: str) -> dict:
+        first = getattr(parts[0], field)
+        return {
+            side: None
+            if first[side] is None
+            else np.concatenate([getattr(k, field)[side] for k in parts])
+            for side in first
+        }
+
+    return cases.WheelKinematics(cat("speed"), cat("accel"), cat("torque"), cat("paths"))
 
 
 # How far the constraint residuals may exceed their value at the start (a start off the path is
@@ -325,7 +389,8 @@ def csv_columns(profile: Profile) -> list[str]:
     return cols
 
 
-# Write the sampled profile as CSV (one comment line of metadata, a header, one row per sample).
+# Write the sampled profile as CSV (one comment line of metadata, a header, one row per sample),
+# CHUNK_SAMPLES rows at a time.
 def write_csv(profile: Profile, path: str | Path) -> Path:
     parts = [profile.t[:, None], profile.q, profile.qd]
     for side in ("left", "right"):
@@ -350,5 +415,7 @@ def write_csv(profile: Profile, path: str | Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     with path.open("w", encoding="utf-8") as out:
         out.write(meta + "\n" + ",".join(csv_columns(profile)) + "\n")
-        np.savetxt(out, np.hstack(parts), delimiter=",", fmt="%.12g")
+        for i in range(0, len(profile.t), CHUNK_SAMPLES):  # a few MB of rows at a time
+            rows = np.hstack([part[i : i + CHUNK_SAMPLES] for part in parts])
+            np.savetxt(out, rows, delimiter=",", fmt="%.12g")
     return path
