@@ -9,6 +9,11 @@ exact integer state of the executor, so no rounding accumulates from one segment
 Every candidate is a segment with a known starting slope D and one unknown integer payload x
 (the slope of SLOPE, the curve of CURVE / SLOPE_CURVE); each tick i of the segment bounds x to an
 interval, and the segment may last as long as the running intersection holds an integer.
+
+One candidate is a pair of segments, "set the rate, then hold": a one-tick SLOPE / SLOPE_CURVE
+that steps the rate to R0 + x·2^curve_shift, then a SLOPE 0 that keeps it. Its unknown x is the
+new rate in curve quanta, so a cruise or a stand-still costs a constant number of bytes whatever
+its length (the greedy would otherwise correct a 1-tick-scale drift every few hundred ticks).
 """
 
 from __future__ import annotations
@@ -24,6 +29,7 @@ Q32 = float(2**32)
 _FIRST_WINDOW = 256
 _CHORD_HORIZONS = (8, 16, 32)  # ticks over which SLOPE_CURVE guesses a starting slope by a chord
 _LSQ_HORIZONS = (48, 64, 96, 128, 192, 256, 384, 512, 1024)  # ... and by least squares
+HOLD = 4  # not a segment kind: the candidate "set the rate, then hold" (two segments)
 
 
 @dataclass
@@ -96,10 +102,10 @@ def fit_wheel(
     segments: list[Segment] = []
     size = 0
     while st.tick < len(rates):
-        seg = _best_segment(st, p, rates, spec, poly)
-        segments.append(seg)
-        st = _after(st, seg, spec)
-        size += segment_size(seg.kind, seg.ticks, seg.slope, seg.curve)
+        for seg in _best_segment(st, p, rates, spec, poly):
+            segments.append(seg)
+            st = _after(st, seg, spec)
+            size += segment_size(seg.kind, seg.ticks, seg.slope, seg.curve)
         if budget is not None and size > budget:
             raise OverBudget(size, st.tick)
         if on_tick is not None and not len(segments) % 64:
@@ -107,10 +113,10 @@ def fit_wheel(
     return segments
 
 
-# The candidate segment from `st` with the most ticks per byte.
+# The candidate (one segment or a hold's two) from `st` with the most ticks per byte.
 def _best_segment(
     st: WheelState, p: np.ndarray, rates: np.ndarray, spec: FitSpec, poly: _Poly
-) -> Segment:
+) -> tuple[Segment, ...]:
     ranked = _candidates(st, p, rates, spec, poly)
     if not ranked:
         raise ArithmeticError(f"no segment fits at tick {st.tick}")
@@ -126,12 +132,16 @@ def _after(st: WheelState, seg: Segment, spec: FitSpec) -> WheelState:
     return out
 
 
-# Every candidate segment from `st` as (ticks per byte, segment, bytes), best first.
+# Every candidate from `st` as (ticks per byte, its segments, bytes), best first (ties: the
+# order of the kinds, so the fit is deterministic).
 def _candidates(
     st: WheelState, p: np.ndarray, rates: np.ndarray, spec: FitSpec, poly: _Poly
-) -> list[tuple[float, Segment, int]]:
+) -> list[tuple[float, tuple[Segment, ...], int]]:
     kinds = [KEEP, SLOPE, CURVE]
     slopes = [st.d, 0, st.d]
+    if spec.slope_shift >= spec.curve_shift:
+        kinds.append(HOLD)
+        slopes.append(0)
     for guess in _slope_guesses(st, rates, poly):
         kinds.append(SLOPE_CURVE)
         slopes.append(round(guess * Q32 / 2.0**spec.slope_shift) << spec.slope_shift)
@@ -140,9 +150,9 @@ def _candidates(
     for kind, d, ticks, x in zip(kinds, slopes, n, value, strict=True):
         if ticks == 0:
             continue
-        seg = _make(kind, int(ticks), int(x), d >> spec.slope_shift)
-        size = segment_size(kind, seg.ticks, seg.slope, seg.curve)
-        out.append((ticks / size, seg, size))
+        segs = _make(kind, int(ticks), int(x), d >> spec.slope_shift, spec)
+        size = sum(segment_size(s.kind, s.ticks, s.slope, s.curve) for s in segs)
+        out.append((ticks / size, segs, size))
     out.sort(key=lambda c: -c[0])
     return out
 
@@ -169,15 +179,28 @@ def _slope_guesses(st: WheelState, rates: np.ndarray, poly: _Poly) -> list[float
     return guesses
 
 
-# Build a segment of a kind from its searched payload (and the fixed slope of SLOPE_CURVE).
-def _make(kind: int, n: int, x: int, slope: int) -> Segment:
+# Build a candidate's segments from its searched payload (and the fixed slope of SLOPE_CURVE).
+def _make(kind: int, n: int, x: int, slope: int, spec: FitSpec) -> tuple[Segment, ...]:
     if kind == SLOPE:
-        return Segment(SLOPE, n, slope=x)
+        return (Segment(SLOPE, n, slope=x),)
     if kind == CURVE:
-        return Segment(CURVE, n, curve=x)
+        return (Segment(CURVE, n, curve=x),)
     if kind == SLOPE_CURVE:
-        return Segment(SLOPE_CURVE, n, slope=slope, curve=x)
-    return Segment(KEEP, n)
+        return (Segment(SLOPE_CURVE, n, slope=slope, curve=x),)
+    if kind == HOLD:
+        return _hold(n, x, spec)
+    return (Segment(KEEP, n),)
+
+
+# "Set the rate, then hold": a one-tick step of x curve quanta (slope part rounded to the
+# nearest slope quantum, the rest as the curve), then SLOPE 0 for the other n - 1 ticks.
+def _hold(n: int, x: int, spec: FitSpec) -> tuple[Segment, ...]:
+    step = x << spec.curve_shift
+    half = (1 << spec.slope_shift) >> 1
+    a = (step + half) >> spec.slope_shift
+    b = (step - (a << spec.slope_shift)) >> spec.curve_shift
+    first = Segment(SLOPE, 1, slope=a) if b == 0 else Segment(SLOPE_CURVE, 1, slope=a, curve=b)
+    return (first,) if n == 1 else (first, Segment(SLOPE, n - 1, slope=0))
 
 
 # Longest feasible duration of every candidate and its payload, growing the look-ahead window.
@@ -222,14 +245,15 @@ def _longest_in(
     k = st.tick
     d0 = np.array([d / Q32 for d in slopes])[:, None]
     slope_kind = (kinds == SLOPE)[:, None]
+    hold = (kinds == HOLD)[:, None]
     base_r = rates[k : k + window] - st.r / Q32
     base_p = (p[k + 1 : k + 1 + window] - st.p / Q32) - i * (st.r / Q32)
     # errors with the unknown payload at 0, and what one unit of the payload changes
-    want_r = np.where(slope_kind, base_r, base_r - i * d0)
-    want_p = np.where(slope_kind, base_p, base_p - t2 * d0)
+    want_r = np.where(slope_kind | hold, base_r, base_r - i * d0)
+    want_p = np.where(slope_kind | hold, base_p, base_p - t2 * d0)
     q_slope, q_curve = 2.0**spec.slope_shift / Q32, 2.0**spec.curve_shift / Q32
-    coef_r = np.where(slope_kind, i * q_slope, t2 * q_curve)
-    coef_p = np.where(slope_kind, t2 * q_slope, t3 * q_curve)
+    coef_r = np.where(slope_kind, i * q_slope, np.where(hold, q_curve + 0 * i, t2 * q_curve))
+    coef_p = np.where(slope_kind, t2 * q_slope, np.where(hold, i * q_curve, t3 * q_curve))
     keep = (kinds == KEEP)[:, None]
     coef_r, coef_p = np.where(keep, np.inf, coef_r), np.where(keep, np.inf, coef_p)
     lo = np.maximum((want_r - spec.tol_rate) / coef_r, (want_p - spec.tol_pos_mid) / coef_p)
