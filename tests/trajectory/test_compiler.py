@@ -154,15 +154,19 @@ def test_when_no_tolerance_helps_the_hint_names_a_travel_window_that_fits():
     with pytest.raises(InputError) as err:
         compile_profile(prof, CompileOptions(capacity_bytes=(strict + wide) // 2))
     msg = str(err.value)
-    assert "no tolerance up to" in msg and "--travel-window" in msg
+    assert "--travel-window" in msg
     window = float(msg.split("--travel-window ")[1].split()[0])
-    fitted = compile_profile(prof, CompileOptions(travel_window_counts=window))
-    assert fitted.size_bytes <= (strict + wide) // 2
+    tol = float(msg.split("--tolerance-mm-s ")[1].split()[0]) if "--tolerance" in msg else 1.0
+    named = int(msg.split("would fit (")[1].split()[0])
+    fitted = compile_profile(
+        prof, CompileOptions(tolerance_mps=tol / 1000, travel_window_counts=window)
+    )
+    assert fitted.size_bytes == named <= (strict + wide) // 2
 
 
 def test_an_impossible_capacity_says_so():
     prof = synthetic.figure_eight(10.0, wheel_radius_m=RADIUS, counts_per_rev=CPR)
-    with pytest.raises(InputError, match="nor a travel window of 10 counts fits"):
+    with pytest.raises(InputError, match="with a travel window up to 10 counts fits: shorten"):
         compile_profile(prof, CompileOptions(capacity_bytes=60))
 
 

@@ -27,7 +27,9 @@ import click
     "--capacity",
     "capacity_bytes",
     type=click.IntRange(min=40),
-    help="Refuse a table larger than this many bytes (the device's capacity).",
+    help="Refuse a table larger than this many bytes (the device's capacity), naming the "
+    "least loosening of tolerance and travel window that fits. Without it, a table over an "
+    "Uno's 846 bytes is written with a warning.",
 )
 @click.option(
     "--travel-window",
@@ -50,7 +52,12 @@ def command(
     """Plan MISSION, compile its wheel rates into a trajectory table and write it to OUTPUT."""
     from uktool.mission.load import load_mission
     from uktool.planning.planner import plan
-    from uktool.trajectory.compiler import CompileOptions, compile_profile, period_us_for
+    from uktool.trajectory.compiler import (
+        CompileOptions,
+        compile_profile,
+        over_uno_warning,
+        period_us_for,
+    )
     from uktool.trajectory.files import write_atomic
     from uktool.trajectory.summary import compile_summary, format_summary
 
@@ -63,8 +70,12 @@ def command(
         travel_window_counts=travel_window_counts,
         source=m.source,
     )
-    result = compile_profile(plan(m), options)
+    profile = plan(m)
+    result = compile_profile(profile, options)
     path = write_atomic(output, result.data)
+    warning = None if capacity_bytes else over_uno_warning(result, profile, options.period_us)
+    if warning:
+        click.echo(f"uktool: warning: {m.source}: {warning}", err=True)
     summary = compile_summary(result, tolerance_mps)
     summary["output"] = str(path)
     if as_json:

@@ -419,7 +419,8 @@ class Device:
             )
         raise DeviceError(
             f"{self.port}: table of {size} bytes does not fit the device's "
-            f"capacity of {cap} bytes; compile with a looser --tolerance-mm-s"
+            f"capacity of {cap} bytes; `uktool compile --capacity {cap}` searches tolerance "
+            "and travel window for settings that fit, or shorten the mission"
         )
 
     # Start the stored table; `table_crc32` must name it (STATUS.table_crc32 if None). Refused

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -31,7 +32,10 @@ FIT_POS_COUNTS = 0.5  # what the fit aims for at segment ends, leaving margin un
 FIT_WINDOW_MARGIN = 0.99  # share of the travel window the fit uses inside segments
 FIT_RATE_END = 0.5  # share of the rate tolerance allowed at segment ends ...
 FIT_RATE_END_COUNTS = FIT_POS_COUNTS / 32  # ... and at most this (counts/tick): no fast drift after
-TRY_WINDOWS_COUNTS = (2.0, 3.0, 5.0, 10.0)  # travel windows the capacity hint may suggest
+HINT_WINDOWS_COUNTS = (2.0, 3.0, 5.0, 10.0)  # travel windows the capacity hint may suggest
+HINT_TOLERANCE_FACTORS = (1.0, 2.0, 5.0)  # ... and tolerances, times the asked one
+UNO_TABLE_BYTES = 846  # the largest table an ATmega328P stores: the default capacity compile warns at
+HINT_BUDGET_S = 5.0  # the capacity search's time budget
 SHIFT_PAIRS = ((6, 14), (6, 16), (8, 14), (6, 12))  # (slope, curve) below the base; measured best
 DEFAULT_TOLERANCE_MPS = 0.001
 STREAM_LIMIT = 0xFFFF  # bytes of one wheel's stream: the header's u16 (trajectory.md §2)
@@ -389,12 +393,12 @@ def self_check(
 # soon as that is certain); `step` (try, tries) places the call in the search for progress.
 def _size_within(
     profile: Profile,
-    options: CompileOptions,
     scale: Scale,
     ticks: int,
     targets: dict[str, np.ndarray],
-    tolerance_mps: float,
     cap: int,
+    options: CompileOptions,
+    tolerance_mps: float,
     step: tuple[int, int],
     pairs: tuple[tuple[int, int], ...] = SHIFT_PAIRS,
 ) -> int | None:
@@ -407,37 +411,36 @@ def _size_within(
         return None
 
 
-# Hint when no tolerance helps: the smallest travel window that fits at the asked tolerance.
-def _fitting_window(
-    profile: Profile,
-    options: CompileOptions,
-    scale: Scale,
-    ticks: int,
-    targets: dict[str, np.ndarray],
-    cap: int,
-    tried_mps: float,
-) -> str:
-    for n, window in enumerate(TRY_WINDOWS_COUNTS):
-        if window <= options.travel_window_counts:
-            continue
-        wider = replace(options, travel_window_counts=window)
-        size = _size_within(
-            profile, wider, scale, ticks, targets, options.tolerance_mps, cap, (6 + n, 10)
-        )
-        if size is not None:
-            return (
-                f"no tolerance up to {tried_mps * 1000:g} mm/s fits, but --travel-window "
-                f"{window:g} (counts) would ({size} bytes)"
-            )
-    return (
-        f"neither a tolerance up to {tried_mps * 1000:g} mm/s nor a travel window of "
-        f"{TRY_WINDOWS_COUNTS[-1]:g} counts fits: shorten the mission"
-    )
+# The settings the capacity search tries (each first with one pair of payload scales, the fast
+# screen, then with all of them), least loosening first: every pair of a tolerance
+# (times the asked one) and a travel window (counts, at least the asked one), ordered by how many
+# grid steps they loosen, tolerance steps before window steps. Nothing is skipped on the
+# assumption that a looser setting gives a smaller table (it need not).
+def _hint_grid(options: CompileOptions) -> list[tuple[float, float]]:
+    windows = [options.travel_window_counts] + [
+        w for w in HINT_WINDOWS_COUNTS if w > options.travel_window_counts
+    ]
+    grid = [
+        (i + j, j, options.tolerance_mps * f, w)
+        for i, f in enumerate(HINT_TOLERANCE_FACTORS)
+        for j, w in enumerate(windows)
+    ]
+    return [(tol, w) for _, _, tol, w in sorted(grid)[1:]]
 
 
-# Hint for an over-capacity table: the smallest tolerance (found by bisection) that fits.
-# The search fits with one pair of scales (fast); the hint is then checked with all of them.
-# Every try stops as soon as its table is certain not to fit (TooBig).
+# The settings named in a hint: only those that differ from what was asked.
+def _hint_flags(options: CompileOptions, tolerance_mps: float, window: float) -> str:
+    flags = []
+    if tolerance_mps != options.tolerance_mps:
+        flags.append(f"--tolerance-mm-s {tolerance_mps * 1000:g}")
+    if window != options.travel_window_counts:
+        flags.append(f"--travel-window {window:g}")
+    return " ".join(flags)
+
+
+# Hint for an over-capacity table: the least loosening of tolerance and travel window together
+# that fits (tried in _hint_grid's order within HINT_BUDGET_S; every try stops as soon as its
+# table is certain not to fit), or what else shrinks a table when none does.
 def _fitting_tolerance(
     profile: Profile,
     options: CompileOptions,
@@ -446,31 +449,51 @@ def _fitting_tolerance(
     targets: dict[str, np.ndarray],
     cap: int,
 ) -> str:
-    tries = 15
-
-    def size_at(tolerance_mps: float, n: int) -> int | None:
-        return _size_within(
-            profile, options, scale, ticks, targets, tolerance_mps, cap, (n, tries), SHIFT_PAIRS[:1]
-        )
-
-    lo, hi = options.tolerance_mps, options.tolerance_mps
-    size = None
-    for n in range(6):
-        hi *= 2
-        size = size_at(hi, n)
-        if size is not None:
+    grid = _hint_grid(options)
+    common = (profile, scale, ticks, targets, cap)
+    deadline = time.monotonic() + HINT_BUDGET_S
+    tried = 0
+    for n, (tolerance_mps, window) in enumerate(grid):
+        if time.monotonic() > deadline:
             break
-    else:
-        return _fitting_window(profile, options, scale, ticks, targets, cap, hi)
-    for n in range(8):
-        mid = math.sqrt(lo * hi)
-        mid_size = size_at(mid, 6 + n)
-        if mid_size is not None:
-            hi, size = mid, mid_size
-        else:
-            lo = mid
-    mmps = math.ceil(hi * 1e5) / 100
-    rounded = _size_within(profile, options, scale, ticks, targets, mmps / 1000, cap, (14, tries))
-    if rounded is not None:
-        return f"--tolerance-mm-s {mmps:g} would fit ({rounded} bytes)"
-    return f"--tolerance-mm-s {hi * 1000:.4g} would fit ({size} bytes)"
+        tried += 1
+        wider = replace(options, travel_window_counts=window)
+        step = (n, len(grid))
+        if _size_within(*common, wider, tolerance_mps, step, SHIFT_PAIRS[:1]) is None:
+            continue
+        size = _size_within(*common, wider, tolerance_mps, step)  # all the scales: the real size
+        if size is not None:
+            return f"{_hint_flags(options, tolerance_mps, window)} would fit ({size} bytes)"
+    widest = max(w for _, w in grid)
+    loosest = max(t for t, _ in grid) * 1000
+    searched = (
+        f"no tolerance up to {loosest:g} mm/s with a travel window up to {widest:g} counts fits"
+        if tried == len(grid)
+        else f"none of the {tried} looser settings tried in {HINT_BUDGET_S:g} s fits"
+    )
+    return f"{searched}: {shrink_advice(profile, options.period_us)}"
+
+
+# What shrinks a table when tolerance and travel window do not: a shorter mission, and for a
+# control rate above the profile's sampling rate, sampling at the control rate (the rate target
+# is otherwise a staircase, each step a segment).
+def shrink_advice(profile: Profile, period_us: int) -> str:
+    advice = "shorten the mission or split it"
+    sample_s = float(profile.t[1] - profile.t[0]) if len(profile.t) > 1 else 0.0
+    if sample_s > period_us * 1e-6 * 1.5:
+        advice += (
+            f"; the profile is sampled at {1 / sample_s:g} Hz, below the {1e6 / period_us:g} Hz "
+            f"control rate: set the mission's sample_rate to {1e6 / period_us:g}"
+        )
+    return advice
+
+
+# The warning for a table compiled without a capacity that an Uno cannot hold (None if it can).
+def over_uno_warning(result: CompileResult, profile: Profile, period_us: int) -> str | None:
+    if result.size_bytes <= UNO_TABLE_BYTES:
+        return None
+    return (
+        f"the table is {result.size_bytes} bytes, over an Uno's {UNO_TABLE_BYTES} (an ATmega2560 "
+        f"holds more): --capacity {UNO_TABLE_BYTES} searches tolerance and travel window for "
+        f"settings that fit; otherwise {shrink_advice(profile, period_us)}"
+    )
