@@ -12,7 +12,7 @@ from uktool import progress
 from uktool.errors import InputError
 from uktool.planning.motion import Profile
 from uktool.trajectory.executor import replay, wheel_states
-from uktool.trajectory.fit import FitSpec, OverBudget, fit_wheel
+from uktool.trajectory.fit import FitSpec, OverBudget, beam_wheel, fit_wheel
 from uktool.trajectory.format import (
     MAX_SHIFT,
     MIN_TABLE_BYTES,
@@ -32,10 +32,15 @@ FIT_POS_COUNTS = 0.5  # what the fit aims for at segment ends, leaving margin un
 FIT_WINDOW_MARGIN = 0.99  # share of the travel window the fit uses inside segments
 FIT_RATE_END = 0.5  # share of the rate tolerance allowed at segment ends ...
 FIT_RATE_END_COUNTS = FIT_POS_COUNTS / 32  # ... and at most this (counts/tick): no fast drift after
-HINT_WINDOWS_COUNTS = (2.0, 3.0, 5.0, 10.0)  # travel windows the capacity hint may suggest
+HINT_WINDOWS_COUNTS = (2.0, 5.0, 10.0)  # travel windows the capacity hint may suggest
 HINT_TOLERANCE_FACTORS = (1.0, 2.0, 5.0)  # ... and tolerances, times the asked one
-UNO_TABLE_BYTES = 846  # the largest table an ATmega328P stores: the default capacity compile warns at
+UNO_TABLE_BYTES = (
+    846  # the largest table an ATmega328P stores: the default capacity compile warns at
+)
 HINT_BUDGET_S = 5.0  # the capacity search's time budget
+BEAM_EXPANSIONS = 3000  # the beam search's effort per wheel (a count, so compiles repeat exactly)
+BEAM_GAIN_DIVISOR = 8  # the greedy goes on up to 1/8 past a capacity: what the beam may win back
+BEAM_MIN_SEGMENTS = 8  # a wheel of fewer greedy segments (a cruise) keeps them: little to win
 SHIFT_PAIRS = ((6, 14), (6, 16), (8, 14), (6, 12))  # (slope, curve) below the base; measured best
 DEFAULT_TOLERANCE_MPS = 0.001
 STREAM_LIMIT = 0xFFFF  # bytes of one wheel's stream: the header's u16 (trajectory.md §2)
@@ -219,6 +224,7 @@ def _compile_targets(
     pairs: tuple[tuple[int, int], ...] = SHIFT_PAIRS,
     cap: int | None = None,
     step: bool = False,
+    beam: bool = True,
 ) -> CompileResult:
     tol_rate = scale.mps_to_counts_per_tick(tolerance_mps)
     # margin for the executor's floor to Q16 and the float arithmetic of the fit
@@ -229,8 +235,10 @@ def _compile_targets(
             "tolerance",
             f"{tolerance_mps * 1000:g} mm/s is below the table's rate resolution",
         )
-    best: tuple[Table, bytes] | None = None
+    best: tuple[Table, bytes, FitSpec] | None = None  # the smallest complete greedy table
     smallest: TooBig | None = None  # the smallest of the tables that do not fit `cap`
+    # the greedy may pass the capacity by what the beam can win back before it gives up
+    greedy_cap = None if cap is None else cap + cap // BEAM_GAIN_DIVISOR
     shifts = _shift_candidates(min(fit_rate, FIT_POS_COUNTS / 32), pairs)
     for k, (slope_shift, curve_shift) in enumerate(shifts):
         spec = FitSpec(
@@ -252,22 +260,41 @@ def _compile_targets(
             radius_delta_um(profile, options.source),
         )
         try:
-            table = _fit_table(header, targets, spec, cap, options.source, _shown(step, k, shifts))
+            table = _fit_table(
+                header, targets, spec, greedy_cap, options.source, _shown(step, k, shifts)
+            )
         except TooBig as big:
             smallest = big if smallest is None or big.size < smallest.size else smallest
             continue
         _check_format_limits(table, options.source)
         data = encode_table(table)
-        if cap is not None and len(data) > cap:
-            if smallest is None or len(data) < smallest.size:
-                smallest = TooBig(len(data), None)
-        elif best is None or len(data) < len(best[1]):
-            best = (table, data)
+        if best is None or len(data) < len(best[1]):
+            best = (table, data, spec)
     if best is None:
         assert smallest is not None
         raise smallest
-    table, data = best
+    table, data, spec = best
+    if beam:
+        table = _beam_table(table, targets, spec)
+        data = encode_table(table)
+    if cap is not None and len(data) > cap:
+        raise TooBig(len(data), None)
     return self_check(table, data, targets, tol_rate, scale, options)
+
+
+# The table with each wheel's greedy stream replaced by the beam search's where it is smaller
+# (the greedy's bytes bound the beam; its effort is BEAM_EXPANSIONS extensions per wheel;
+# a wheel of fewer than BEAM_MIN_SEGMENTS greedy segments is kept as it is).
+def _beam_table(table: Table, targets: dict[str, np.ndarray], spec: FitSpec) -> Table:
+    streams = []
+    for side in SIDES:
+        greedy = table.wheel(side)
+        size = sum(segment_size(s.kind, s.ticks, s.slope, s.curve) for s in greedy)
+        found = None
+        if len(greedy) >= BEAM_MIN_SEGMENTS:
+            found = beam_wheel(targets[side], spec, size - 1, BEAM_EXPANSIONS)
+        streams.append(greedy if found is None else tuple(found))
+    return Table(table.header, streams[0], streams[1])
 
 
 # Fit both wheels into a table; with a capacity, stop (TooBig) as soon as the segments fitted
@@ -401,11 +428,12 @@ def _size_within(
     tolerance_mps: float,
     step: tuple[int, int],
     pairs: tuple[tuple[int, int], ...] = SHIFT_PAIRS,
+    beam: bool = True,
 ) -> int | None:
     progress.report(HINT_STEP, step[0] / step[1], f"try {step[0] + 1} of at most {step[1]}")
     try:
         return _compile_targets(
-            profile, options, scale, ticks, targets, tolerance_mps, pairs, cap
+            profile, options, scale, ticks, targets, tolerance_mps, pairs, cap, beam=beam
         ).size_bytes
     except TooBig:
         return None
@@ -459,7 +487,7 @@ def _fitting_tolerance(
         tried += 1
         wider = replace(options, travel_window_counts=window)
         step = (n, len(grid))
-        if _size_within(*common, wider, tolerance_mps, step, SHIFT_PAIRS[:1]) is None:
+        if _size_within(*common, wider, tolerance_mps, step, SHIFT_PAIRS[:1], beam=False) is None:
             continue
         size = _size_within(*common, wider, tolerance_mps, step)  # all the scales: the real size
         if size is not None:

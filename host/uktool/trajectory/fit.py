@@ -313,3 +313,53 @@ def _pick(
         )
     cost = np.nan_to_num(cost, nan=np.inf)
     return options[np.argmin(cost, axis=0), np.arange(options.shape[1])]
+
+
+@dataclass(frozen=True)
+class _Node:
+    """A partial fit in the beam: the executor state after its segments, and their bytes."""
+
+    state: WheelState
+    segments: tuple[Segment, ...]
+
+
+# Beam search over bytes: the partial fits are grouped by the bytes they take; from the fewest
+# bytes up, the `width` furthest of a group are each extended by their `branch` best candidates
+# (a group is dropped where a fit `slack` or more bytes cheaper already got as far). The first
+# fit to reach the end takes the fewest bytes the beam found. Deterministic: the effort is a
+# number of extensions (`max_expansions`), not a time; past it, or past `budget` bytes, None.
+def beam_wheel(
+    p: np.ndarray,
+    spec: FitSpec,
+    budget: int,
+    max_expansions: int,
+    width: int = 4,
+    branch: int = 4,
+    slack: int = 3,
+) -> list[Segment] | None:
+    rates = np.diff(p)
+    poly = _Poly.make(len(rates))
+    levels: dict[int, list[_Node]] = {0: [_Node(WheelState(), ())]}
+    reached: dict[int, int] = {}  # bytes -> furthest tick of a group already extended
+    expansions = 0
+    while levels:
+        size = min(levels)
+        if size > budget:
+            return None
+        nodes = sorted(levels.pop(size), key=lambda n: -n.state.tick)[:width]
+        if nodes[0].state.tick == len(rates):
+            return list(nodes[0].segments)
+        ahead = max((t for b, t in reached.items() if b <= size - slack), default=-1)
+        nodes = [n for n in nodes if n.state.tick > ahead]
+        if nodes:
+            reached[size] = nodes[0].state.tick
+        for node in nodes:
+            expansions += 1
+            if expansions > max_expansions:
+                return None
+            for _, segs, n_bytes in _candidates(node.state, p, rates, spec, poly)[:branch]:
+                st = node.state
+                for seg in segs:
+                    st = _after(st, seg, spec)
+                levels.setdefault(size + n_bytes, []).append(_Node(st, node.segments + segs))
+    return None
