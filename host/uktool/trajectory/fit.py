@@ -333,9 +333,9 @@ def beam_wheel(
     spec: FitSpec,
     budget: int,
     max_expansions: int,
-    width: int = 4,
+    width: int = 3,
     branch: int = 4,
-    slack: int = 3,
+    slack: int = 2,
 ) -> list[Segment] | None:
     rates = np.diff(p)
     poly = _Poly.make(len(rates))
