@@ -333,7 +333,7 @@ def beam_wheel(
     spec: FitSpec,
     budget: int,
     max_expansions: int,
-    width: int = 3,
+    width: int = 4,
     branch: int = 4,
     slack: int = 2,
 ) -> list[Segment] | None:
