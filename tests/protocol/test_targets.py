@@ -402,3 +402,14 @@ def test_a_big_stored_table_can_always_be_replaced(dev):
     dev.upload(new, make_room=True)
     st = dev.status()
     assert (st.table_len, st.table_crc32) == (len(new), zlib.crc32(new[:-4]))
+
+
+def test_a_table_over_the_capacity_names_what_shrinks_it(dev):
+    dev.upload(table_of_size(42), force=True)
+    cap = dev.hello().table_capacity_bytes
+    with pytest.raises(DeviceError) as err:
+        dev.upload(table_of_size(cap + 100))
+    msg = str(err.value)
+    assert f"`uktool compile --capacity {cap}`" in msg and "travel window" in msg
+    assert "--tolerance-mm-s" not in msg  # a looser tolerance does nothing on fine encoders
+    assert dev.status().table_len == 42  # refused before anything was sent
