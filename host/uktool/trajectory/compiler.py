@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -11,7 +12,7 @@ from uktool import progress
 from uktool.errors import InputError
 from uktool.planning.motion import Profile
 from uktool.trajectory.executor import replay, wheel_states
-from uktool.trajectory.fit import FitSpec, OverBudget, fit_wheel
+from uktool.trajectory.fit import FitSpec, OverBudget, beam_wheel, fit_wheel
 from uktool.trajectory.format import (
     MAX_SHIFT,
     MIN_TABLE_BYTES,
@@ -31,7 +32,15 @@ FIT_POS_COUNTS = 0.5  # what the fit aims for at segment ends, leaving margin un
 FIT_WINDOW_MARGIN = 0.99  # share of the travel window the fit uses inside segments
 FIT_RATE_END = 0.5  # share of the rate tolerance allowed at segment ends ...
 FIT_RATE_END_COUNTS = FIT_POS_COUNTS / 32  # ... and at most this (counts/tick): no fast drift after
-TRY_WINDOWS_COUNTS = (2.0, 3.0, 5.0, 10.0)  # travel windows the capacity hint may suggest
+HINT_WINDOWS_COUNTS = (2.0, 5.0, 10.0)  # travel windows the capacity hint may suggest
+HINT_TOLERANCE_FACTORS = (1.0, 2.0, 5.0)  # ... and tolerances, times the asked one
+UNO_TABLE_BYTES = (
+    846  # the largest table an ATmega328P stores: the default capacity compile warns at
+)
+HINT_BUDGET_S = 5.0  # the capacity search's time budget
+BEAM_EXPANSIONS = 3000  # the beam search's effort per wheel (a count, so compiles repeat exactly)
+BEAM_GAIN_DIVISOR = 8  # the greedy goes on up to 1/8 past a capacity: what the beam may win back
+BEAM_MIN_SEGMENTS = 2  # a wheel of one greedy segment keeps it: nothing to win
 SHIFT_PAIRS = ((6, 14), (6, 16), (8, 14), (6, 12))  # (slope, curve) below the base; measured best
 DEFAULT_TOLERANCE_MPS = 0.001
 STREAM_LIMIT = 0xFFFF  # bytes of one wheel's stream: the header's u16 (trajectory.md §2)
@@ -215,6 +224,7 @@ def _compile_targets(
     pairs: tuple[tuple[int, int], ...] = SHIFT_PAIRS,
     cap: int | None = None,
     step: bool = False,
+    beam: bool = True,
 ) -> CompileResult:
     tol_rate = scale.mps_to_counts_per_tick(tolerance_mps)
     # margin for the executor's floor to Q16 and the float arithmetic of the fit
@@ -225,8 +235,10 @@ def _compile_targets(
             "tolerance",
             f"{tolerance_mps * 1000:g} mm/s is below the table's rate resolution",
         )
-    best: tuple[Table, bytes] | None = None
+    best: tuple[Table, bytes, FitSpec] | None = None  # the smallest complete greedy table
     smallest: TooBig | None = None  # the smallest of the tables that do not fit `cap`
+    # the greedy may pass the capacity by what the beam can win back before it gives up
+    greedy_cap = None if cap is None else cap + cap // BEAM_GAIN_DIVISOR
     shifts = _shift_candidates(min(fit_rate, FIT_POS_COUNTS / 32), pairs)
     for k, (slope_shift, curve_shift) in enumerate(shifts):
         spec = FitSpec(
@@ -248,22 +260,41 @@ def _compile_targets(
             radius_delta_um(profile, options.source),
         )
         try:
-            table = _fit_table(header, targets, spec, cap, options.source, _shown(step, k, shifts))
+            table = _fit_table(
+                header, targets, spec, greedy_cap, options.source, _shown(step, k, shifts)
+            )
         except TooBig as big:
             smallest = big if smallest is None or big.size < smallest.size else smallest
             continue
         _check_format_limits(table, options.source)
         data = encode_table(table)
-        if cap is not None and len(data) > cap:
-            if smallest is None or len(data) < smallest.size:
-                smallest = TooBig(len(data), None)
-        elif best is None or len(data) < len(best[1]):
-            best = (table, data)
+        if best is None or len(data) < len(best[1]):
+            best = (table, data, spec)
     if best is None:
         assert smallest is not None
         raise smallest
-    table, data = best
+    table, data, spec = best
+    if beam:
+        table = _beam_table(table, targets, spec)
+        data = encode_table(table)
+    if cap is not None and len(data) > cap:
+        raise TooBig(len(data), None)
     return self_check(table, data, targets, tol_rate, scale, options)
+
+
+# The table with each wheel's greedy stream replaced by the beam search's where it is smaller
+# (the greedy's bytes bound the beam; its effort is BEAM_EXPANSIONS extensions per wheel;
+# a wheel of fewer than BEAM_MIN_SEGMENTS greedy segments is kept as it is).
+def _beam_table(table: Table, targets: dict[str, np.ndarray], spec: FitSpec) -> Table:
+    streams = []
+    for side in SIDES:
+        greedy = table.wheel(side)
+        size = sum(segment_size(s.kind, s.ticks, s.slope, s.curve) for s in greedy)
+        found = None
+        if len(greedy) >= BEAM_MIN_SEGMENTS:
+            found = beam_wheel(targets[side], spec, size - 1, BEAM_EXPANSIONS)
+        streams.append(greedy if found is None else tuple(found))
+    return Table(table.header, streams[0], streams[1])
 
 
 # Fit both wheels into a table; with a capacity, stop (TooBig) as soon as the segments fitted
@@ -389,55 +420,55 @@ def self_check(
 # soon as that is certain); `step` (try, tries) places the call in the search for progress.
 def _size_within(
     profile: Profile,
-    options: CompileOptions,
     scale: Scale,
     ticks: int,
     targets: dict[str, np.ndarray],
-    tolerance_mps: float,
     cap: int,
+    options: CompileOptions,
+    tolerance_mps: float,
     step: tuple[int, int],
     pairs: tuple[tuple[int, int], ...] = SHIFT_PAIRS,
+    beam: bool = True,
 ) -> int | None:
     progress.report(HINT_STEP, step[0] / step[1], f"try {step[0] + 1} of at most {step[1]}")
     try:
         return _compile_targets(
-            profile, options, scale, ticks, targets, tolerance_mps, pairs, cap
+            profile, options, scale, ticks, targets, tolerance_mps, pairs, cap, beam=beam
         ).size_bytes
     except TooBig:
         return None
 
 
-# Hint when no tolerance helps: the smallest travel window that fits at the asked tolerance.
-def _fitting_window(
-    profile: Profile,
-    options: CompileOptions,
-    scale: Scale,
-    ticks: int,
-    targets: dict[str, np.ndarray],
-    cap: int,
-    tried_mps: float,
-) -> str:
-    for n, window in enumerate(TRY_WINDOWS_COUNTS):
-        if window <= options.travel_window_counts:
-            continue
-        wider = replace(options, travel_window_counts=window)
-        size = _size_within(
-            profile, wider, scale, ticks, targets, options.tolerance_mps, cap, (6 + n, 10)
-        )
-        if size is not None:
-            return (
-                f"no tolerance up to {tried_mps * 1000:g} mm/s fits, but --travel-window "
-                f"{window:g} (counts) would ({size} bytes)"
-            )
-    return (
-        f"neither a tolerance up to {tried_mps * 1000:g} mm/s nor a travel window of "
-        f"{TRY_WINDOWS_COUNTS[-1]:g} counts fits: shorten the mission"
-    )
+# The settings the capacity search tries (each first with one pair of payload scales, the fast
+# screen, then with all of them), least loosening first: every pair of a tolerance
+# (times the asked one) and a travel window (counts, at least the asked one), ordered by how many
+# grid steps they loosen, tolerance steps before window steps. Nothing is skipped on the
+# assumption that a looser setting gives a smaller table (it need not).
+def _hint_grid(options: CompileOptions) -> list[tuple[float, float]]:
+    windows = [options.travel_window_counts] + [
+        w for w in HINT_WINDOWS_COUNTS if w > options.travel_window_counts
+    ]
+    grid = [
+        (i + j, j, options.tolerance_mps * f, w)
+        for i, f in enumerate(HINT_TOLERANCE_FACTORS)
+        for j, w in enumerate(windows)
+    ]
+    return [(tol, w) for _, _, tol, w in sorted(grid)[1:]]
 
 
-# Hint for an over-capacity table: the smallest tolerance (found by bisection) that fits.
-# The search fits with one pair of scales (fast); the hint is then checked with all of them.
-# Every try stops as soon as its table is certain not to fit (TooBig).
+# The settings named in a hint: only those that differ from what was asked.
+def _hint_flags(options: CompileOptions, tolerance_mps: float, window: float) -> str:
+    flags = []
+    if tolerance_mps != options.tolerance_mps:
+        flags.append(f"--tolerance-mm-s {tolerance_mps * 1000:g}")
+    if window != options.travel_window_counts:
+        flags.append(f"--travel-window {window:g}")
+    return " ".join(flags)
+
+
+# Hint for an over-capacity table: the least loosening of tolerance and travel window together
+# that fits (tried in _hint_grid's order within HINT_BUDGET_S; every try stops as soon as its
+# table is certain not to fit), or what else shrinks a table when none does.
 def _fitting_tolerance(
     profile: Profile,
     options: CompileOptions,
@@ -446,31 +477,51 @@ def _fitting_tolerance(
     targets: dict[str, np.ndarray],
     cap: int,
 ) -> str:
-    tries = 15
-
-    def size_at(tolerance_mps: float, n: int) -> int | None:
-        return _size_within(
-            profile, options, scale, ticks, targets, tolerance_mps, cap, (n, tries), SHIFT_PAIRS[:1]
-        )
-
-    lo, hi = options.tolerance_mps, options.tolerance_mps
-    size = None
-    for n in range(6):
-        hi *= 2
-        size = size_at(hi, n)
-        if size is not None:
+    grid = _hint_grid(options)
+    common = (profile, scale, ticks, targets, cap)
+    deadline = time.monotonic() + HINT_BUDGET_S
+    tried = 0
+    for n, (tolerance_mps, window) in enumerate(grid):
+        if time.monotonic() > deadline:
             break
-    else:
-        return _fitting_window(profile, options, scale, ticks, targets, cap, hi)
-    for n in range(8):
-        mid = math.sqrt(lo * hi)
-        mid_size = size_at(mid, 6 + n)
-        if mid_size is not None:
-            hi, size = mid, mid_size
-        else:
-            lo = mid
-    mmps = math.ceil(hi * 1e5) / 100
-    rounded = _size_within(profile, options, scale, ticks, targets, mmps / 1000, cap, (14, tries))
-    if rounded is not None:
-        return f"--tolerance-mm-s {mmps:g} would fit ({rounded} bytes)"
-    return f"--tolerance-mm-s {hi * 1000:.4g} would fit ({size} bytes)"
+        tried += 1
+        wider = replace(options, travel_window_counts=window)
+        step = (n, len(grid))
+        if _size_within(*common, wider, tolerance_mps, step, SHIFT_PAIRS[:1], beam=False) is None:
+            continue
+        size = _size_within(*common, wider, tolerance_mps, step)  # all the scales: the real size
+        if size is not None:
+            return f"{_hint_flags(options, tolerance_mps, window)} would fit ({size} bytes)"
+    widest = max(w for _, w in grid)
+    loosest = max(t for t, _ in grid) * 1000
+    searched = (
+        f"no tolerance up to {loosest:g} mm/s with a travel window up to {widest:g} counts fits"
+        if tried == len(grid)
+        else f"none of the {tried} looser settings tried in {HINT_BUDGET_S:g} s fits"
+    )
+    return f"{searched}: {shrink_advice(profile, options.period_us)}"
+
+
+# What shrinks a table when tolerance and travel window do not: a shorter mission, and for a
+# control rate above the profile's sampling rate, sampling at the control rate (the rate target
+# is otherwise a staircase, each step a segment).
+def shrink_advice(profile: Profile, period_us: int) -> str:
+    advice = "shorten the mission or split it"
+    sample_s = float(profile.t[1] - profile.t[0]) if len(profile.t) > 1 else 0.0
+    if sample_s > period_us * 1e-6 * 1.5:
+        advice += (
+            f"; the profile is sampled at {1 / sample_s:g} Hz, below the {1e6 / period_us:g} Hz "
+            f"control rate: set the mission's sample_rate to {1e6 / period_us:g}"
+        )
+    return advice
+
+
+# The warning for a table compiled without a capacity that an Uno cannot hold (None if it can).
+def over_uno_warning(result: CompileResult, profile: Profile, period_us: int) -> str | None:
+    if result.size_bytes <= UNO_TABLE_BYTES:
+        return None
+    return (
+        f"the table is {result.size_bytes} bytes, over an Uno's {UNO_TABLE_BYTES} (an ATmega2560 "
+        f"holds more): --capacity {UNO_TABLE_BYTES} searches tolerance and travel window for "
+        f"settings that fit; otherwise {shrink_advice(profile, period_us)}"
+    )
