@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import importlib
 import pkgutil
+import signal
 import sys
 
 import click
 
 from uktool import __version__, commands, progress
-from uktool.errors import UkError
+from uktool.errors import EstopRequested, UkError
 
 
 # Build the command group from every module in uktool.commands that defines `command`.
@@ -43,8 +44,13 @@ PATH_ERRORS = (
 def main(argv: list[str] | None = None) -> None:
     shown = progress.StderrProgress(sys.stderr)
     previous = progress.install(shown)
+    usr1 = _on_estop_request()
     try:
         cli.main(args=argv, prog_name="uktool", standalone_mode=False)
+    except EstopRequested:
+        shown.finish()
+        click.echo("uktool: ESTOP asked for by `uktool estop`: sent ESTOP, motors off", err=True)
+        sys.exit(130)
     except UkError as exc:
         shown.finish()
         click.echo(f"uktool: {exc}", err=True)
@@ -66,3 +72,19 @@ def main(argv: list[str] | None = None) -> None:
     finally:
         shown.finish()
         progress.install(previous)
+        if usr1 is not None:
+            signal.signal(signal.SIGUSR1, usr1)
+
+
+# SIGUSR1 (sent by `uktool estop` when this process holds the port) raises EstopRequested in the
+# main thread, so the open Device sends ESTOP as it closes; returns the handler it replaced (None
+# where there is no SIGUSR1 or this is not the main thread).
+def _on_estop_request():
+    def raise_estop(signum, frame):
+        raise EstopRequested()
+
+    sig = getattr(signal, "SIGUSR1", None)
+    try:
+        return signal.signal(sig, raise_estop) if sig is not None else None
+    except ValueError:  # not the main thread
+        return None

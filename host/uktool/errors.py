@@ -47,6 +47,15 @@ class DeviceError(UkError):
     exit_code = 3
 
 
+class PortBusyError(DeviceError):
+    """A port another process holds; `holder` (uktool.holders.Holder) names it where the OS can
+    tell, else None."""
+
+    def __init__(self, message: str, holder: object | None = None):
+        super().__init__(message)
+        self.holder = holder
+
+
 class CheckFailed(UkError):
     """A check ran to its end and a fault it found remains, e.g. in the wiring (exit status 4)."""
 
@@ -58,3 +67,9 @@ class Interrupted(UkError):
     (exit status 130, as for SIGINT)."""
 
     exit_code = 130
+
+
+class EstopRequested(BaseException):
+    """Another uktool asked this one (SIGUSR1, from `uktool estop`) to cut the motors now: raised
+    in the main thread wherever it is, so that the open Device sends ESTOP on its way out. A
+    BaseException, so no `except Exception` on the way swallows it."""

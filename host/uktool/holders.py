@@ -97,7 +97,8 @@ def command_of(pid: int) -> str | None:
     return render_command(argv) or f"[pid {pid}]"
 
 
-# True when a process with this PID exists.
+# True when a process with this PID exists and has not exited (a zombie, exited but not yet
+# reaped by its parent, holds nothing).
 def alive(pid: int) -> bool:
     if pid <= 0:
         return False
@@ -107,7 +108,16 @@ def alive(pid: int) -> bool:
         return False
     except PermissionError:
         return True
-    return True
+    return not _zombie(pid)
+
+
+# True when /proc says the process exited and awaits reaping (False where there is no /proc).
+def _zombie(pid: int) -> bool:
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False
+    return stat.rpartition(")")[2].split()[:1] == ["Z"]
 
 
 # The holder of a local serial device: the flock owner, another process with it open, or the

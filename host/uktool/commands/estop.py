@@ -17,13 +17,18 @@ from uktool.commands._device_opts import device_options
 )
 def command(port: str | None, baud: int, clear: bool) -> None:
     """Cut both motors immediately; the ESTOP stays latched, even across a reset or power cycle,
-    until `uktool estop --clear`."""
+    until `uktool estop --clear`. When another uktool holds the port (a run in another terminal),
+    that process is asked to send the ESTOP (killed if it does not let go), then it is sent again
+    from here."""
     from uktool.device.estop import LATCH_MESSAGE, estop_latched
+    from uktool.device.handover import open_taking_over
     from uktool.device.run import fault_names
     from uktool.device.session import Device
     from uktool.wire import generated as g
 
-    with Device.open(port, baud=baud) as dev:
+    say = lambda line: click.echo(line, err=True)  # noqa: E731
+    opened = Device.open(port, baud=baud) if clear else None  # a clear never takes over a port
+    with opened or open_taking_over(lambda: Device.open(port, baud=baud), "estop", say) as dev:
         st = dev.estop_clear() if clear else dev.estop()
     line = f"{dev.port}: state {g.State(st.state).name}, faults {fault_names(st.fault_bits)}"
     click.echo(line + (f"; {LATCH_MESSAGE}" if estop_latched(st) else ""))

@@ -12,7 +12,7 @@ import os
 from dataclasses import dataclass
 from typing import Any
 
-from uktool.errors import DeviceError
+from uktool.errors import DeviceError, PortBusyError
 from uktool.holders import PortBusy, busy_message, parse_busy_line, port_holder
 from uktool.wire import generated as g
 
@@ -107,14 +107,20 @@ def open_stream(port: str, baud: int = BAUD) -> Any:
             port, baudrate=baud, timeout=0.002, write_timeout=2.0, exclusive=True
         )
     except PortBusy as exc:
-        raise DeviceError(str(exc)) from None
+        raise PortBusyError(str(exc), exc.holder) from None
     except (serial.SerialException, ValueError) as exc:
+        if getattr(exc, "errno", None) in BUSY_ERRNOS and "://" not in port:
+            holder = port_holder(port)
+            raise PortBusyError(busy_message(port, holder), holder) from None
         raise DeviceError(open_failure(port, exc)) from None
     if port.lower().startswith("socket://"):
         return BusyCheck(stream, port)
     if "://" not in port:
         _exclude_others(stream, port)
     return stream
+
+
+BUSY_ERRNOS = (errno.EBUSY, errno.EAGAIN, errno.EWOULDBLOCK)  # what a held port's open fails with
 
 
 # The one line for a port that would not open: missing (with the ports there are), busy (with
@@ -125,7 +131,7 @@ def open_failure(port: str, exc: Exception) -> str:
         return f"cannot open {port}: {exc}"
     if code == errno.ENOENT:
         return f"{port} does not exist; {ports_here()}"
-    if code in (errno.EBUSY, errno.EAGAIN, errno.EWOULDBLOCK):
+    if code in BUSY_ERRNOS:
         return busy_message(port, port_holder(port))
     if code == errno.EACCES:
         return permission_hint(port)
@@ -199,5 +205,6 @@ class BusyCheck:
             return out
         if n == len(BUSY_PREFIX) and (b"\n" in self._head or len(self._head) >= BUSY_LINE_MAX):
             line = self._head.split(b"\n", 1)[0][:BUSY_LINE_MAX].decode("utf-8", "replace")
-            raise DeviceError(busy_message(self._port, parse_busy_line(line)))
+            holder = parse_busy_line(line)
+            raise PortBusyError(busy_message(self._port, holder), holder)
         return b""

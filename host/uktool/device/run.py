@@ -15,6 +15,7 @@ from uktool.device.interrupt import InterruptGuard
 from uktool.device.runlog import RunHeader, RunLogWriter
 from uktool.device.session import MOVING_STATES, STOP_WALL_S, Device
 from uktool.device.upload import PreparedTable, apply_params, check_fits, prepare_mission
+from uktool.errors import EstopRequested
 from uktool.mission.model import Mission
 from uktool.planning.motion import Profile
 from uktool.wire import generated as g
@@ -101,6 +102,9 @@ def run_table(
                 outcome, bits = stop_by_user(dev, rec, lap, guard)
                 if outcome == STOPPED_BY_USER and not guard.requested:
                     outcome = "stopped"  # the page's STOP button, not a Ctrl-C
+    except EstopRequested:
+        outcome = "ESTOP asked for by `uktool estop`"
+        raise
     finally:
         result = RunOutcome(outcome, rec.rows, bits, time.monotonic() - rec.start)
         if writer:

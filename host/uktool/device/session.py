@@ -18,7 +18,7 @@ from uktool.device.capacity import Capacity
 from uktool.device.estop import EstopLatched, estop_latched
 from uktool.device.interrupt import InterruptGuard, StopRequested
 from uktool.device.ports import BAUD, open_stream, resolve_port
-from uktool.errors import DeviceError, Interrupted
+from uktool.errors import DeviceError, EstopRequested, Interrupted
 from uktool.trajectory.standstill import standstill_like
 from uktool.wire import generated as g
 from uktool.wire.codec import upload_requests
@@ -191,7 +191,10 @@ class Device:
     def __enter__(self) -> Device:
         return self
 
-    def __exit__(self, *exc: object) -> None:
+    def __exit__(self, exc_type: object, *exc: object) -> None:
+        if exc_type is EstopRequested:  # another uktool asked for an ESTOP (uktool.device.handover)
+            with contextlib.suppress(Exception):
+                self.estop()
         self.close()
 
     # One request and its reply, refusals raised as DeviceError naming the port. A restart of the
