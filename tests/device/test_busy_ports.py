@@ -70,6 +70,7 @@ def test_a_device_open_elsewhere_without_a_lock_is_named_from_proc():
     from serial import SerialException
 
     from uktool.device.ports import open_failure
+    from uktool.holders import Holder
 
     master, slave = os.openpty()
     path = os.ttyname(slave)
@@ -84,7 +85,8 @@ def test_a_device_open_elsewhere_without_a_lock_is_named_from_proc():
         assert proc.stdout is not None and proc.stdout.readline() == "held\n"
         said = open_failure(path, SerialException(errno.EBUSY, "could not open port"))
         shown = render_command([sys.executable, "-c", code])
-        assert said == f"{path} is busy (used by PID {proc.pid} `{shown}`)"
+        assert str(said) == f"{path} is busy (used by PID {proc.pid} `{shown}`)"
+        assert said.holder == Holder(proc.pid, shown)
         assert shown.startswith("python") and shown.endswith("…")
     finally:
         if proc.stdin:

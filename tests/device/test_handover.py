@@ -40,41 +40,45 @@ def start_run(url: str, log: Path, rows: int = 40) -> subprocess.Popen:
     raise AssertionError(f"the run logged too little: {run.communicate()}")
 
 
-def test_estop_from_a_second_terminal_cuts_a_run_in_progress(robot_factory, tmp_path, capsys):
+# `uktool COMMAND` in this process while a `uktool run` in another holds the robot's port:
+# (its exit status, stdout, stderr), the run's process and stderr, the run log, the final STATUS.
+def held_run(robot_factory, tmp_path, capsys, command: str):
     with robot_factory(realtime=1) as robot:
         assert invoke(capsys, "upload", MISSION, "--port", robot.url)[0] == 0
         run = start_run(robot.url, tmp_path / "run.csv")
-        code, out, err = invoke(capsys, "estop", "--port", robot.url)
+        said = invoke(capsys, command, "--port", robot.url)
         _, run_err = run.communicate(timeout=20)
         with Device.open(robot.url) as dev:
             st = dev.status()
+    return said, run, run_err, read_runlog(tmp_path / "run.csv"), st
+
+
+def test_estop_from_a_second_terminal_cuts_a_run_in_progress(robot_factory, tmp_path, capsys):
+    said, run, run_err, log, st = held_run(robot_factory, tmp_path, capsys, "estop")
+    code, out, err = said
     assert code == 0, err
     assert f"PID {run.pid} `uktool run --port" in err and "it sent ESTOP and exited" in err
     assert "state FAULT, faults ESTOP" in out
     assert run.returncode == 130, run_err
     assert "ESTOP asked for by `uktool estop`: sent ESTOP, motors off" in run_err
-    log = read_runlog(tmp_path / "run.csv")
     assert log.header.outcome == "ESTOP asked for by `uktool estop`"
     assert 40 <= len(log.columns["tick"]) < LAP_TICKS  # cut mid-lap
     assert st.state == g.State.FAULT and st.fault_bits & g.Fault.ESTOP  # latched
 
 
 def test_stop_from_a_second_terminal_ramps_a_run_down_and_logs_it(robot_factory, tmp_path, capsys):
-    with robot_factory(realtime=1) as robot:
-        assert invoke(capsys, "upload", MISSION, "--port", robot.url)[0] == 0
-        run = start_run(robot.url, tmp_path / "run.csv")
-        code, out, err = invoke(capsys, "stop", "--port", robot.url)
-        _, run_err = run.communicate(timeout=20)
+    said, run, run_err, log, st = held_run(robot_factory, tmp_path, capsys, "stop")
+    code, out, err = said
     assert code == 0, err
     assert f"PID {run.pid} `uktool run --port" in err and "sent it Ctrl-C" in err
     assert out.endswith("stopped, state READY\n"), out
     assert run.returncode == 130, run_err
-    log = read_runlog(tmp_path / "run.csv")
     assert log.header.outcome == "stopped by the user"
     states, ticks = log.columns["state"], log.columns["tick"]
     assert len(ticks) < LAP_TICKS and states[-1] == g.State.READY
     assert log.columns["left_pwm"][-1] == 0 == log.columns["right_pwm"][-1]
     assert g.State.STOPPING in states  # the ramp is in the log
+    assert st.state == g.State.READY
 
 
 def test_a_port_held_by_another_program_is_not_taken_over(tmp_path, capsys):

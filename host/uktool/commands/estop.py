@@ -26,9 +26,14 @@ def command(port: str | None, baud: int, clear: bool) -> None:
     from uktool.device.session import Device
     from uktool.wire import generated as g
 
-    say = lambda line: click.echo(line, err=True)  # noqa: E731
-    opened = Device.open(port, baud=baud) if clear else None  # a clear never takes over a port
-    with opened or open_taking_over(lambda: Device.open(port, baud=baud), "estop", say) as dev:
+    def open_device() -> Device:
+        return Device.open(port, baud=baud)
+
+    def say(line: str) -> None:
+        click.echo(line, err=True)
+
+    # a clear never takes a port over from another uktool
+    with open_device() if clear else open_taking_over(open_device, True, say) as dev:
         st = dev.estop_clear() if clear else dev.estop()
     line = f"{dev.port}: state {g.State(st.state).name}, faults {fault_names(st.fault_bits)}"
     click.echo(line + (f"; {LATCH_MESSAGE}" if estop_latched(st) else ""))

@@ -17,8 +17,10 @@ def command(port: str | None, baud: int) -> None:
     from uktool.device.session import Device
     from uktool.wire import generated as g
 
-    say = lambda line: click.echo(line, err=True)  # noqa: E731
-    with open_taking_over(lambda: Device.open(port, baud=baud), "stop", say) as dev:
+    def say(line: str) -> None:
+        click.echo(line, err=True)
+
+    with open_taking_over(lambda: Device.open(port, baud=baud), False, say) as dev:
         st = dev.stop(wait=True)
     latched = f"; {LATCH_MESSAGE}" if estop_latched(st) else ""
     click.echo(f"{dev.port}: stopped, state {g.State(st.state).name}{latched}")

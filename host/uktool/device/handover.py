@@ -24,6 +24,7 @@ STOP_SIGNAL = signal.SIGINT  # the holder's Ctrl-C
 ESTOP_SIGNAL = getattr(signal, "SIGUSR1", None)  # the holder sends ESTOP (POSIX only)
 STOP_WAIT_S = 10.0  # a STOP ramp ends within 1 s; the holder then writes its log and exits
 ESTOP_WAIT_S = 2.0  # before a holder that has not let go is killed
+Say = Callable[[str], None]  # where the one line about the holder goes
 
 
 # The uktool process named by a busy port's error, or None when it is not one (or is this one).
@@ -50,34 +51,37 @@ def signal_and_wait(holder: Holder, sig: int, wait_s: float) -> bool:
     return not alive(holder.pid)
 
 
-# Open the device for `what` ("stop"/"estop"); a uktool holding it is asked to act first.
-# `say` gets one line about the holder. Returns the open Device.
-def open_taking_over(open_device: Callable[[], Any], what: str, say: Callable[[str], None]) -> Any:
+# Open the device to stop it (`estop`: to ESTOP it); a uktool holding the port is asked to act
+# first, and `say` gets one line about it. Returns the open Device.
+def open_taking_over(
+    open_device: Callable[[], Any], estop: bool, say: Callable[[str], None]
+) -> Any:
     try:
         return open_device()
     except PortBusyError as exc:
         holder = uktool_holder(exc)
-        if (
-            holder is None
-            or what not in ("stop", "estop")
-            or (what == "estop" and not ESTOP_SIGNAL)
-        ):
+        if holder is None or (estop and ESTOP_SIGNAL is None):
             raise
-        if what == "stop":
-            if not signal_and_wait(holder, STOP_SIGNAL, STOP_WAIT_S):
-                raise DeviceError(
-                    f"{exc}: sent it Ctrl-C (SIGINT) and it has not exited after "
-                    f"{STOP_WAIT_S:.0f} s; `uktool estop` cuts the motors"
-                ) from None
+        if estop:
+            _ask_for_estop(holder, say)
+        elif signal_and_wait(holder, STOP_SIGNAL, STOP_WAIT_S):
             say(f"{holder.label()} held the port: sent it Ctrl-C, it stopped the robot and exited")
         else:
-            assert ESTOP_SIGNAL is not None
-            if not signal_and_wait(holder, ESTOP_SIGNAL, ESTOP_WAIT_S):
-                signal_and_wait(holder, signal.SIGKILL, ESTOP_WAIT_S)
-                say(f"{holder.label()} held the port and did not let go: killed it")
-            else:
-                say(f"{holder.label()} held the port: it sent ESTOP and exited")
+            raise DeviceError(
+                f"{exc}: sent it Ctrl-C (SIGINT) and it has not exited after "
+                f"{STOP_WAIT_S:.0f} s; `uktool estop` cuts the motors"
+            ) from None
     return _open_when_free(open_device)
+
+
+# SIGUSR1 to `holder` (it sends ESTOP and exits); killed when it has not let go in time.
+def _ask_for_estop(holder: Holder, say: Say) -> None:
+    assert ESTOP_SIGNAL is not None
+    if signal_and_wait(holder, ESTOP_SIGNAL, ESTOP_WAIT_S):
+        say(f"{holder.label()} held the port: it sent ESTOP and exited")
+    else:
+        signal_and_wait(holder, signal.SIGKILL, ESTOP_WAIT_S)
+        say(f"{holder.label()} held the port and did not let go: killed it")
 
 
 # Open once the port has been let go (a socket emulator may take a moment to see the close).

@@ -109,10 +109,7 @@ def open_stream(port: str, baud: int = BAUD) -> Any:
     except PortBusy as exc:
         raise PortBusyError(str(exc), exc.holder) from None
     except (serial.SerialException, ValueError) as exc:
-        if getattr(exc, "errno", None) in BUSY_ERRNOS and "://" not in port:
-            holder = port_holder(port)
-            raise PortBusyError(busy_message(port, holder), holder) from None
-        raise DeviceError(open_failure(port, exc)) from None
+        raise open_failure(port, exc) from None
     if port.lower().startswith("socket://"):
         return BusyCheck(stream, port)
     if "://" not in port:
@@ -120,22 +117,20 @@ def open_stream(port: str, baud: int = BAUD) -> Any:
     return stream
 
 
-BUSY_ERRNOS = (errno.EBUSY, errno.EAGAIN, errno.EWOULDBLOCK)  # what a held port's open fails with
-
-
-# The one line for a port that would not open: missing (with the ports there are), busy (with
-# its holder), not permitted, else the OS's reason once.
-def open_failure(port: str, exc: Exception) -> str:
+# The error for a port that would not open, one line: missing (with the ports there are), busy
+# (a PortBusyError naming its holder), not permitted, else the OS's reason once.
+def open_failure(port: str, exc: Exception) -> DeviceError:
     code = getattr(exc, "errno", None)
     if "://" in port or code is None:
-        return f"cannot open {port}: {exc}"
+        return DeviceError(f"cannot open {port}: {exc}")
     if code == errno.ENOENT:
-        return f"{port} does not exist; {ports_here()}"
-    if code in BUSY_ERRNOS:
-        return busy_message(port, port_holder(port))
+        return DeviceError(f"{port} does not exist; {ports_here()}")
+    if code in (errno.EBUSY, errno.EAGAIN, errno.EWOULDBLOCK):
+        holder = port_holder(port)
+        return PortBusyError(busy_message(port, holder), holder)
     if code == errno.EACCES:
-        return permission_hint(port)
-    return f"cannot open {port}: {os.strerror(code)}"
+        return DeviceError(permission_hint(port))
+    return DeviceError(f"cannot open {port}: {os.strerror(code)}")
 
 
 # The serial ports there are, for a message about a port that does not exist.

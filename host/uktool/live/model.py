@@ -12,6 +12,7 @@ import functools
 import threading
 from dataclasses import dataclass, field
 
+from uktool.device.run import fault_names
 from uktool.device.runlog import (
     OdometryPose,
     RunHeader,
@@ -188,7 +189,7 @@ def _name(enum: type, value: int) -> str:
 
 # Names of the set fault bits ("" for none).
 def _fault_names(bits: int) -> str:
-    return "|".join(f.name for f in g.Fault if bits & f and f.name is not None)
+    return fault_names(bits) if bits else ""  # the page shows faults only when there are some
 
 
 # Names of the set TELEMETRY flags ("" for none).
