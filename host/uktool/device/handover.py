@@ -53,9 +53,7 @@ def signal_and_wait(holder: Holder, sig: int, wait_s: float) -> bool:
 
 # Open the device to stop it (`estop`: to ESTOP it); a uktool holding the port is asked to act
 # first, and `say` gets one line about it. Returns the open Device.
-def open_taking_over(
-    open_device: Callable[[], Any], estop: bool, say: Callable[[str], None]
-) -> Any:
+def open_taking_over(open_device: Callable[[], Any], estop: bool, say: Say) -> Any:
     try:
         return open_device()
     except PortBusyError as exc:
