@@ -130,14 +130,14 @@ def integrate_case(
         if t1 - t0 <= 0:
             continue
         if method != "dop853":
-            rhs = _reporting(case.rhs, duration)
+            rhs = _reporting(case.fast_rhs(), duration)
             pieces.append(
                 scipy_solve(rhs, t0, y, t1, rtol, atol, method.split("-", 1)[1], max_step)
             )
         elif isinstance(case.path, paths.Spline):
             pieces += _knot_pieces(case, case.path, (t0, t1, duration), y, (rtol, atol, max_step))
         else:
-            pieces.append(dop853(_reporting(case.rhs, duration), t0, y, t1, rtol, atol, max_step))
+            pieces.append(dop853(_reporting(case.fast_rhs(), duration), t0, y, t1, rtol, atol, max_step))
         y = pieces[-1].y_end
     return pieces
 
@@ -157,7 +157,7 @@ def _knot_pieces(
     step: float | None = None
     while t < t1:
         segment = spline.segment(index)
-        rhs = _reporting(dataclasses.replace(case, path=segment).rhs, duration)
+        rhs = _reporting(dataclasses.replace(case, path=segment).fast_rhs(), duration)
         stop = None if math.isinf(segment.end) else (S_INDEX, segment.end)
         sol = dop853(rhs, t, y, t1, *tols, stop=stop, first_step=step)
         found.append(sol)
@@ -282,15 +282,16 @@ def _derived(
 ) -> tuple[np.ndarray, np.ndarray, cases.WheelKinematics]:
     n, mod = case.n, case.module
     q, qd = y[:, :n], y[:, n:]
-    qdd = cases.accelerations(case, t, q, qd)
-    u = case.inputs_v(t, q)
+    terms = case.terms_v(t, q, qd)  # M, Q, A, b and the inputs u, shared below
+    qdd = cases.accelerations(case, t, q, qd, terms)
+    u = terms[4]
     res = np.stack(mod.residuals_v(q, qd, u, case.params), axis=-1)
     energy = np.asarray(mod.kinetic_energy_v(q, qd, u, case.params)[0], dtype=float)
     energy = np.broadcast_to(energy, t.shape)
     if case.model == "paper":
         kin = cases.paper_wheels(q, qd, qdd, mission.path.centre_m, mission.robot.wheel1)
     else:
-        kin = cases.diff_drive_wheels(case, t, q, qd, qdd)
+        kin = cases.diff_drive_wheels(case, t, q, qd, qdd, terms)
     return res, energy, kin
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import bisect
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -26,10 +27,22 @@ def _place(dx, dy, cx, cy, rho, lib):
     return xs + ys
 
 
-# k-th derivatives (k = 0..4) of cos and sin at u: cos(u + kπ/2) and sin(u + kπ/2).
-def _trig_derivs(u: float) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    c, s = math.cos(u), math.sin(u)
-    return (c, -s, -c, s, c), (s, c, -s, -c, s)
+# _place for one s with the rotation's cosine c and sine n given: the same arithmetic, unrolled.
+def _placed(dx, dy, c, n, cx, cy) -> list[float]:
+    x0, x1, x2, x3, x4 = dx
+    y0, y1, y2, y3, y4 = dy
+    return [
+        (c * x0 - n * y0) + cx,
+        c * x1 - n * y1,
+        c * x2 - n * y2,
+        c * x3 - n * y3,
+        c * x4 - n * y4,
+        (n * x0 + c * y0) + cy,
+        n * x1 + c * y1,
+        n * x2 + c * y2,
+        n * x3 + c * y3,
+        n * x4 + c * y4,
+    ]
 
 
 @dataclass(frozen=True)
@@ -46,13 +59,27 @@ class Conic:
     closed: bool = True
     span: float = 2 * math.pi
 
-    # Derivatives at one s.
+    # Derivatives at one s (the integrator's inner loop: _place and _trig_derivs unrolled).
     def derivs(self, s: float) -> list[float]:
-        u, sg = self.u0 + self.sigma * s, self.sigma
-        cos_k, sin_k = _trig_derivs(u)
-        dx = [sg**k * self.a * cos_k[k] for k in range(5)]
-        dy = [sg**k * self.b * sin_k[k] for k in range(5)]
-        return _place(dx, dy, self.cx, self.cy, self.rho, math)
+        ax, ay, c, n = self._scaled
+        u = self.u0 + self.sigma * s
+        cu, su = math.cos(u), math.sin(u)
+        return _placed(
+            (ax[0] * cu, ax[1] * -su, ax[2] * -cu, ax[3] * su, ax[4] * cu),
+            (ay[0] * su, ay[1] * cu, ay[2] * -su, ay[3] * -cu, ay[4] * su),
+            c,
+            n,
+            self.cx,
+            self.cy,
+        )
+
+    # σ^k a and σ^k b (k = 0..4) and the rotation's cosine and sine, computed once.
+    @cached_property
+    def _scaled(self) -> tuple[tuple[float, ...], tuple[float, ...], float, float]:
+        sg = self.sigma
+        ax = tuple(sg**k * self.a for k in range(5))
+        ay = tuple(sg**k * self.b for k in range(5))
+        return ax, ay, math.cos(self.rho), math.sin(self.rho)
 
     # Derivatives at many s, shape (N, 10).
     def derivs_v(self, s: np.ndarray) -> np.ndarray:
@@ -76,13 +103,28 @@ class Gerono:
     closed: bool = True
     span: float = 2 * math.pi
 
-    # Derivatives at one s.
+    # Derivatives at one s (the integrator's inner loop: _place and _trig_derivs unrolled).
     def derivs(self, s: float) -> list[float]:
-        u, sg = self.u0 + self.sigma * s, self.sigma
-        sin_k, sin2_k = _trig_derivs(u)[1], _trig_derivs(2 * u)[1]
-        dx = [sg**k * self.a * sin_k[k] for k in range(5)]
-        dy = [(2 * sg) ** k * self.b * sin2_k[k] for k in range(5)]
-        return _place(dx, dy, self.cx, self.cy, self.rho, math)
+        ax, ay, c, n = self._scaled
+        u = self.u0 + self.sigma * s
+        cu, su = math.cos(u), math.sin(u)
+        c2, s2 = math.cos(2 * u), math.sin(2 * u)
+        return _placed(
+            (ax[0] * su, ax[1] * cu, ax[2] * -su, ax[3] * -cu, ax[4] * su),
+            (ay[0] * s2, ay[1] * c2, ay[2] * -s2, ay[3] * -c2, ay[4] * s2),
+            c,
+            n,
+            self.cx,
+            self.cy,
+        )
+
+    # σ^k a and (2σ)^k b (k = 0..4) and the rotation's cosine and sine, computed once.
+    @cached_property
+    def _scaled(self) -> tuple[tuple[float, ...], tuple[float, ...], float, float]:
+        sg = self.sigma
+        ax = tuple(sg**k * self.a for k in range(5))
+        ay = tuple((2 * sg) ** k * self.b for k in range(5))
+        return ax, ay, math.cos(self.rho), math.sin(self.rho)
 
     # Derivatives at many s, shape (N, 10).
     def derivs_v(self, s: np.ndarray) -> np.ndarray:

@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 
 @dataclass(frozen=True)
 class SpeedLaw:
@@ -31,6 +33,24 @@ class SpeedLaw:
             slope = -self.cruise_mps / self.ramp_down_s
             return self.cruise_mps + slope * (t - down_from), slope, 0.0
         return self.cruise_mps, 0.0, 0.0
+
+    # (v, v', v'') at many times, shape (N, 3): `at` elementwise, the same arithmetic.
+    def at_v(self, t: np.ndarray) -> np.ndarray:
+        t = np.asarray(t, dtype=float)
+        out = np.empty((len(t), 3))
+        out[:, 0], out[:, 1], out[:, 2] = self.cruise_mps, 0.0, 0.0
+        down_from = self.duration_s - self.ramp_down_s
+        if self.ramp_down_s > 0:
+            down = t > down_from
+            slope = -self.cruise_mps / self.ramp_down_s
+            out[down, 0] = self.cruise_mps + slope * (t[down] - down_from)
+            out[down, 1] = slope
+        up = t < self.ramp_s
+        if up.any():
+            slope = (self.cruise_mps - self.start_mps) / self.ramp_s
+            out[up, 0] = self.start_mps + slope * t[up]
+            out[up, 1] = slope
+        return out
 
     # Distance travelled by time t (closed form of ∫v).
     def distance(self, t: float) -> float:
