@@ -137,7 +137,8 @@ def integrate_case(
         elif isinstance(case.path, paths.Spline):
             pieces += _knot_pieces(case, case.path, (t0, t1, duration), y, (rtol, atol, max_step))
         else:
-            pieces.append(dop853(_reporting(case.fast_rhs(), duration), t0, y, t1, rtol, atol, max_step))
+            rhs = _reporting(case.fast_rhs(), duration)
+            pieces.append(dop853(rhs, t0, y, t1, rtol, atol, max_step))
         y = pieces[-1].y_end
     return pieces
 

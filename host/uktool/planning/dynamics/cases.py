@@ -158,11 +158,10 @@ def diff_drive_rhs(case: Case) -> Callable[[float, np.ndarray], np.ndarray] | No
         c55 = n00 * n11 - n01 * n01
         det = n00 * c00 + n01 * c01 + n05 * c05
         trace = n00 + n11 + n55
-        if not trace * trace * trace <= GRAM_COND_LIMIT * det:  # else no cond <= trace³/det
-            if not _well_conditioned(
-                (n00, n01, n05, n11, n15, n55), (c00, c01, c05, c11, c15, c55), det
-            ):
-                return general(t, y)
+        quick = trace * trace * trace <= GRAM_COND_LIMIT * det  # cond_2 <= trace³/det
+        n = (n00, n01, n05, n11, n15, n55)
+        if not quick and not _well_conditioned(n, (c00, c01, c05, c11, c15, c55), det):
+            return general(t, y)
         xdd = (c00 * g0 + c01 * g1 + c05 * g5) / det
         ydd = (c01 * g0 + c11 * g1 + c15 * g5) / det
         sdd = (c05 * g0 + c15 * g1 + c55 * g5) / det
