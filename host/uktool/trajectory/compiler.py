@@ -11,7 +11,7 @@ import numpy as np
 from uktool import progress
 from uktool.errors import InputError
 from uktool.planning.motion import Profile
-from uktool.trajectory.executor import replay, wheel_states
+from uktool.trajectory.executor import wheel_arrays
 from uktool.trajectory.fit import FitSpec, OverBudget, beam_wheel, fit_wheel
 from uktool.trajectory.format import (
     MAX_SHIFT,
@@ -380,14 +380,15 @@ def self_check(
     scale: Scale,
     options: CompileOptions,
 ) -> CompileResult:
-    out = replay(table)
     h = table.header
     worst_rate = 0.0
     every, ends, final = {}, {}, {}
     for side in SIDES:
         p = targets[side]
-        rate = np.asarray(out[side]["rate_q16"], dtype=np.float64) / 65536
-        pos = np.asarray(out[side]["position_q16"], dtype=np.float64) / 65536
+        pos_q32, *rdj = wheel_arrays(table.wheel(side), h.slope_shift, h.curve_shift, h.total_ticks)
+        # the executor's outputs (replay_arrays): (int32) R >> 16 and P >> 16
+        rate = (rdj[0] >> 16).astype(np.int32).astype(np.float64) / 65536
+        pos = (pos_q32 >> 16).astype(np.float64) / 65536
         worst_rate = max(worst_rate, float(np.max(np.abs(rate - np.diff(p)))))
         err = np.abs(pos - p[1:])
         last_ticks = np.cumsum([seg.ticks for seg in table.wheel(side)]) - 1
@@ -396,9 +397,9 @@ def self_check(
             float(np.max(err[last_ticks])),
             float(err[-1]),
         )
-        for st in wheel_states(table.wheel(side), h.slope_shift, h.curve_shift):
-            if max(abs(st[1]), abs(st[2]), abs(st[3])) >= RANGE_LIMIT_Q32:
-                raise InputError(options.source, side, "compiled table leaves the executor's range")
+        # |R|, |D| or |J| at RANGE_LIMIT_Q32 or more (compared both ways: -2^63 has no |x|)
+        if any(((v >= RANGE_LIMIT_Q32) | (v <= -RANGE_LIMIT_Q32)).any() for v in rdj):
+            raise InputError(options.source, side, "compiled table leaves the executor's range")
     mmps = worst_rate / scale.mps_to_counts_per_tick(1.0) * 1000
     window = max(options.travel_window_counts, TRAVEL_LIMIT_COUNTS)
     if (

@@ -9,6 +9,8 @@ from __future__ import annotations
 from collections.abc import Iterator
 from dataclasses import dataclass
 
+import numpy as np
+
 from uktool.trajectory.format import CURVE, SLOPE, SLOPE_CURVE, Segment, Table
 
 _MASK64 = 2**64 - 1
@@ -95,17 +97,56 @@ class TableExecutor:
         return self.wheels[0].step(), self.wheels[1].step()
 
 
-# Replay a whole table: per wheel, the list of rate_q16 and position_q16 outputs of every tick.
+# Replay a whole table: per wheel, the list of rate_q16 and position_q16 outputs of every tick
+# (replay_arrays' values as Python ints; the same as stepping a TableExecutor to its end).
 def replay(table: Table) -> dict[str, dict[str, list[int]]]:
-    ex = TableExecutor(table)
-    out: dict[str, dict[str, list[int]]] = {
-        side: {"rate_q16": [], "position_q16": []} for side in ("left", "right")
+    return {
+        side: {name: values.tolist() for name, values in outputs.items()}
+        for side, outputs in replay_arrays(table).items()
     }
-    while not ex.finished:
-        for side, (rate, pos) in zip(("left", "right"), ex.step(), strict=True):
-            out[side]["rate_q16"].append(rate)
-            out[side]["position_q16"].append(pos)
+
+
+# Replay a whole table at once: per wheel, rate_q16 and position_q16 of every tick as int64
+# arrays (wheel_arrays' R and P after each tick, shifted as WheelExecutor.outputs does).
+def replay_arrays(table: Table) -> dict[str, dict[str, np.ndarray]]:
+    h = table.header
+    out = {}
+    for side in ("left", "right"):
+        p, r, _, _ = wheel_arrays(table.wheel(side), h.slope_shift, h.curve_shift, h.total_ticks)
+        out[side] = {
+            "rate_q16": (r >> 16).astype(np.int32).astype(np.int64),  # the (int32) cast
+            "position_q16": p >> 16,
+        }
     return out
+
+
+# One wheel's Q32 state (P, R, D, J) after each of its first `ticks` ticks (all of them when
+# None) as int64 arrays: WheelExecutor's arithmetic without the tick loop. Every operation is an
+# addition or product modulo 2^64, which int64 arrays wrap exactly as wrap64 does: D after tick
+# i of a segment is its entry value plus i·J, R and P are running sums of D and R.
+def wheel_arrays(
+    segments: tuple[Segment, ...], slope_shift: int, curve_shift: int, ticks: int | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    lengths = [seg.ticks for seg in segments]
+    total = sum(lengths) if ticks is None else ticks
+    if sum(lengths) < total:
+        raise IndexError(f"the segments hold {sum(lengths)} ticks, the table {total}")
+    entry, curve = [], []
+    d = 0
+    for seg in segments:
+        if seg.kind in (SLOPE, SLOPE_CURVE):
+            d = wrap64(seg.slope << slope_shift)
+        j = wrap64(seg.curve << curve_shift) if seg.kind in (CURVE, SLOPE_CURVE) else 0
+        entry.append(d)
+        curve.append(j)
+        d = wrap64(d + seg.ticks * j)
+    counts = np.array(lengths, dtype=np.int64)
+    starts = np.cumsum(counts) - counts
+    j_tick = np.repeat(np.array(curve, dtype=np.int64), counts)[:total]
+    step = (np.arange(total, dtype=np.int64) - np.repeat(starts, counts)[:total]) + 1
+    d_tick = np.repeat(np.array(entry, dtype=np.int64), counts)[:total] + step * j_tick
+    r_tick = np.cumsum(d_tick, dtype=np.int64)
+    return np.cumsum(r_tick, dtype=np.int64), r_tick, d_tick, j_tick
 
 
 # Iterate over the Q32 state (P, R, D, J) of one wheel after every tick (used by range checks).
