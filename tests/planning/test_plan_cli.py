@@ -204,3 +204,21 @@ def test_a_start_off_the_path_that_converges_is_feasible(capsys, tmp_path):
     code, out, err = run(capsys, "plan", str(mission), "--json")
     assert (code, err) == (0, ""), err
     assert json.loads(out)["residual_max"]["position"] == pytest.approx(0.01, rel=1e-6)
+
+
+def test_compile_refuses_a_plan_whose_residuals_leave_the_path(capsys, tmp_path):
+    # The same mission `plan` exits 4 for: compile (and so upload) exits 4 too, one line naming
+    # the file, the residual and its value, and writes no table; the CSV says feasible=false.
+    mission = _loose_ellipse(tmp_path)
+    table, csv = tmp_path / "t.ukt", tmp_path / "p.csv"
+    code, _, err = run(capsys, "compile", str(mission), "-o", str(table))
+    assert code == 4 and not table.exists()
+    match = re.fullmatch(
+        rf"uktool: {re.escape(mission.name)}: residual\.position: infeasible profile: "
+        r"constraint position residual (\S+) exceeds the planner's limit 1e-06: the plan leaves "
+        r"its path \(tighten solver\.rtol and solver\.atol\); no table written\n",
+        err,
+    )
+    assert match and float(match.group(1)) > 1e-3, err
+    run(capsys, "plan", str(mission), "-o", str(csv))
+    assert "feasible=false" in csv.read_text().splitlines()[0]

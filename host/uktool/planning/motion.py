@@ -79,11 +79,38 @@ class Profile:
 
     @property
     def feasible(self) -> bool:
-        """True when no wheel exceeds the robot's speed or acceleration limit."""
-        return not self.violations
+        """True when no wheel exceeds the robot's speed or acceleration limit and the constraint
+        residuals stay within the planner's limits (residual_excess): what `plan` calls
+        feasible."""
+        return not self.violations and not residual_excess(self)
 
     def wheel(self, side: str) -> WheelProfile:
         """The profile of the wheel named "left" or "right"."""
         if side not in ("left", "right"):
             raise ValueError(f"wheel must be 'left' or 'right', got {side!r}")
         return self.left if side == "left" else self.right
+
+
+# How far the constraint residuals may exceed their value at the start (a start off the path is
+# allowed and Baumgarte pulls it in): 1 µm (or µrad) for φ, 1 µm/s for φ'. A healthy plan stays
+# below 1e-9 here; beyond the limit the integrator (solver.rtol/atol loosened) no longer keeps
+# the constraints, and the wheel speeds it gives are not those of the path.
+RESIDUAL_LIMIT_POSITION = 1e-6
+RESIDUAL_LIMIT_VELOCITY = 1e-6
+
+
+# The residuals that break RESIDUAL_LIMIT_*: (quantity, largest value, what it may reach). φ' is
+# judged only for a start on the constraints (off them, Baumgarte drives φ' while φ decays).
+def residual_excess(profile: Profile) -> list[tuple[str, float, float]]:
+    pos = profile.residual_pos[:, ~np.isnan(profile.residual_pos).all(axis=0)]
+    found = []
+    start_pos = float(np.abs(pos[0]).max()) if pos.size else 0.0
+    checks = [("position", pos, start_pos + RESIDUAL_LIMIT_POSITION)]
+    if start_pos <= RESIDUAL_LIMIT_POSITION:
+        start_vel = float(np.abs(profile.residual_vel[0]).max()) if profile.residual_vel.size else 0
+        checks.append(("velocity", profile.residual_vel, start_vel + RESIDUAL_LIMIT_VELOCITY))
+    for quantity, values, allowed in checks:
+        worst = float(np.abs(values).max()) if values.size else 0.0
+        if not worst <= allowed:  # NaN counts as broken
+            found.append((quantity, worst, allowed))
+    return found

@@ -9,8 +9,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from uktool import progress
-from uktool.errors import InputError
-from uktool.planning.motion import Profile
+from uktool.errors import CheckFailed, InputError
+from uktool.planning.motion import Profile, residual_excess
 from uktool.trajectory.executor import wheel_arrays
 from uktool.trajectory.fit import FitSpec, OverBudget, beam_wheel, fit_wheel
 from uktool.trajectory.format import (
@@ -132,7 +132,9 @@ def radius_delta_um(profile: Profile, source: str) -> int:
     return delta
 
 
-# Refuse a profile the robot cannot follow or the format cannot hold (InputError, nothing written).
+# Refuse a profile the robot cannot follow or the format cannot hold, nothing written: a wheel
+# over its limits or a rate the format cannot hold is bad input (InputError, exit 2); constraint
+# residuals beyond the planner's limits are what `plan` calls infeasible (CheckFailed, exit 4).
 def check_feasible(profile: Profile, period_s: float, source: str) -> None:
     for v in profile.violations:
         unit = "m/s" if v.quantity == "speed" else "m/s^2"
@@ -141,6 +143,12 @@ def check_feasible(profile: Profile, period_s: float, source: str) -> None:
             f"{v.wheel}.{v.quantity}",
             f"infeasible profile: {v.wheel} wheel {v.quantity} {v.value:.4g} {unit} "
             f"at t = {v.t_s:.3f} s exceeds the robot's limit {v.limit:.4g} {unit}",
+        )
+    for quantity, value, limit in residual_excess(profile):
+        raise CheckFailed(
+            f"{source}: residual.{quantity}: infeasible profile: constraint {quantity} residual "
+            f"{value:.3g} exceeds the planner's limit {limit:.3g}: the plan leaves its path "
+            f"(tighten solver.rtol and solver.atol); no table written"
         )
     for side in SIDES:
         speed = np.asarray(profile.wheel(side).speed_mps, dtype=np.float64)
