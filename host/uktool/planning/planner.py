@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
@@ -29,7 +30,7 @@ Piece = Solution | ScipySolution  # one integration between two breakpoints (or 
 S_INDEX = 5  # the diff_drive model's path parameter s in y
 # Samples evaluated, post-processed (accelerations, residuals, wheels) and written to the CSV at
 # once: the batched temporaries stay a few MB whatever the mission's length.
-CHUNK_SAMPLES = 20_000
+CHUNK_SAMPLES = 5_000
 
 
 # The path object for a mission's path section.
@@ -244,15 +245,11 @@ def plan(mission: Mission) -> Profile:
     count = math.floor(duration * mission.sample_rate_hz + 1e-9) + 1
     t = np.arange(count) / mission.sample_rate_hz
     y = sample(pieces, t)
+    lap = lap_time(case, pieces)
+    del pieces  # the dense output is done with: its memory is free for the post-processing
     n = case.n
     q, qd = y[:, :n], y[:, n:]
-    chunks = [
-        _derived(case, mission, t[i : i + CHUNK_SAMPLES], y[i : i + CHUNK_SAMPLES])
-        for i in range(0, count, CHUNK_SAMPLES)
-    ]
-    res = np.concatenate([c[0] for c in chunks])
-    energy = np.concatenate([c[1] for c in chunks])
-    kin = _joined([c[2] for c in chunks])
+    res, energy, kin = _derived_all(case, mission, t, y)
     rb, mod = mission.robot, case.module
     wheels = {
         side: WheelProfile(
@@ -272,11 +269,11 @@ def plan(mission: Mission) -> Profile:
         residual_names=tuple(mod.CONSTRAINTS),
         residual_pos=res[:, :p],
         residual_vel=res[:, p:],
-        kinetic_energy_j=np.array(energy, dtype=float),
+        kinetic_energy_j=energy,
         wheel_radius_m=rb.wheel_radius_m,
         track_width_m=rb.track_width_m,
         counts_per_rev=rb.counts_per_rev,
-        lap_time_s=lap_time(case, pieces),
+        lap_time_s=lap,
         wheel_paths_m=kin.paths,
         violations=find_violations(t, wheels, rb),
         wheel_radius_left_m=rb.wheel_radius_left_m,
@@ -303,18 +300,37 @@ def _derived(
     return res, energy, kin
 
 
-# The wheel motion of consecutive runs of samples as one.
-def _joined(parts: list[cases.WheelKinematics]) -> cases.WheelKinematics:
-    def cat(field: str) -> dict:
-        first = getattr(parts[0], field)
-        return {
-            side: None
-            if first[side] is None
-            else np.concatenate([getattr(k, field)[side] for k in parts])
-            for side in first
-        }
+# _derived over every sample, CHUNK_SAMPLES at a time, each run written into arrays allocated
+# once for the whole profile (no list of runs joined at the end: that held the results twice).
+def _derived_all(
+    case: cases.Case, mission: Mission, t: np.ndarray, y: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, cases.WheelKinematics]:
+    count = len(t)
+    res = energy = kin = None
+    for i in range(0, count, CHUNK_SAMPLES):
+        part = slice(i, i + CHUNK_SAMPLES)
+        r, e, k = _derived(case, mission, t[part], y[part])
+        if res is None:
+            res, energy = np.empty((count, r.shape[1])), np.empty(count)
+            kin = cases.WheelKinematics(*(_like(getattr(k, f), count) for f in _KIN_FIELDS))
+        res[part], energy[part] = r, e
+        for field in _KIN_FIELDS:
+            for side, values in getattr(k, field).items():
+                if values is not None:
+                    getattr(kin, field)[side][part] = values
+    assert res is not None and energy is not None and kin is not None  # count >= 1 sample
+    return res, energy, kin
 
-    return cases.WheelKinematics(cat("speed"), cat("accel"), cat("torque"), cat("paths"))
+
+_KIN_FIELDS = ("speed", "accel", "torque", "paths")
+
+
+# Arrays for `count` samples shaped like one run's per-wheel arrays (None stays None).
+def _like(parts: Mapping[str, np.ndarray | None], count: int) -> dict:
+    return {
+        side: None if v is None else np.empty((count, *v.shape[1:]), dtype=v.dtype)
+        for side, v in parts.items()
+    }
 
 
 # The numbers `uktool plan` reports (also its --json object).
