@@ -14,6 +14,7 @@ from uktool import progress
 from uktool.errors import InputError
 from uktool.mission.load import check_run_length
 from uktool.mission.model import Mission, PathSpec, Robot
+from uktool.planning import split
 from uktool.planning.dynamics import cases, paths, speed
 from uktool.planning.dynamics.integrate import ScipySolution, Solution, dop853, scipy_solve
 from uktool.planning.motion import (  # noqa: F401 (RESIDUAL_LIMIT_*: the planner's limits)
@@ -144,6 +145,9 @@ def integrate_case(
             )
         elif isinstance(case.path, paths.Spline):
             pieces += _knot_pieces(case, case.path, (t0, t1, duration), y, (rtol, atol, max_step))
+        elif (cut := split.split_time(case, t0, t1, y)) is not None:
+            rhs = _reporting(case.fast_rhs(), duration)
+            pieces += split.halves(rhs, case, (t0, cut, t1), y, (rtol, atol, max_step))
         else:
             rhs = _reporting(case.fast_rhs(), duration)
             pieces.append(dop853(rhs, t0, y, t1, rtol, atol, max_step))
@@ -306,19 +310,18 @@ def _derived_all(
     case: cases.Case, mission: Mission, t: np.ndarray, y: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, cases.WheelKinematics]:
     count = len(t)
-    res = energy = kin = None
+    r, e, k = _derived(case, mission, t[:CHUNK_SAMPLES], y[:CHUNK_SAMPLES])
+    res, energy = np.empty((count, r.shape[1])), np.empty(count)
+    kin = cases.WheelKinematics(*(_like(getattr(k, f), count) for f in _KIN_FIELDS))
     for i in range(0, count, CHUNK_SAMPLES):
         part = slice(i, i + CHUNK_SAMPLES)
-        r, e, k = _derived(case, mission, t[part], y[part])
-        if res is None:
-            res, energy = np.empty((count, r.shape[1])), np.empty(count)
-            kin = cases.WheelKinematics(*(_like(getattr(k, f), count) for f in _KIN_FIELDS))
+        if i:
+            r, e, k = _derived(case, mission, t[part], y[part])
         res[part], energy[part] = r, e
         for field in _KIN_FIELDS:
             for side, values in getattr(k, field).items():
                 if values is not None:
                     getattr(kin, field)[side][part] = values
-    assert res is not None and energy is not None and kin is not None  # count >= 1 sample
     return res, energy, kin
 
 

@@ -3,7 +3,11 @@
 from __future__ import annotations
 
 import math
+import multiprocessing
+import os
+import threading
 import time
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -45,6 +49,8 @@ SHIFT_PAIRS = ((6, 14), (6, 16), (8, 14), (6, 12))  # (slope, curve) below the b
 DEFAULT_TOLERANCE_MPS = 0.001
 STREAM_LIMIT = 0xFFFF  # bytes of one wheel's stream: the header's u16 (trajectory.md §2)
 HINT_STEP = "compiling: finding a tolerance that fits"  # the progress step of the hint search
+PARALLEL_WORKERS = 2  # worker processes for the fits of a long run (the machine's cores, at most)
+PARALLEL_MIN_TICKS = 60_000  # a run this long (10 min at 100 Hz) fits its payload scales at once
 
 
 @dataclass(frozen=True)
@@ -248,7 +254,8 @@ def _compile_targets(
     # the greedy may pass the capacity by what the beam can win back before it gives up
     greedy_cap = None if cap is None else cap + cap // BEAM_GAIN_DIVISOR
     shifts = _shift_candidates(min(fit_rate, FIT_POS_COUNTS / 32), pairs)
-    for k, (slope_shift, curve_shift) in enumerate(shifts):
+    fits = []
+    for slope_shift, curve_shift in shifts:
         spec = FitSpec(
             fit_rate,
             FIT_POS_COUNTS,
@@ -267,10 +274,12 @@ def _compile_targets(
             curve_shift,
             radius_delta_um(profile, options.source),
         )
+        fits.append((spec, (header, targets, spec, greedy_cap, options.source)))
+    shown = [_shown(step, k, shifts) for k in range(len(shifts))]
+    outcomes = _run_all(_fit_table, [args for _, args in fits], ticks, shown)
+    for (spec, _), outcome in zip(fits, outcomes, strict=True):
         try:
-            table = _fit_table(
-                header, targets, spec, greedy_cap, options.source, _shown(step, k, shifts)
-            )
+            table = _result(outcome)
         except TooBig as big:
             smallest = big if smallest is None or big.size < smallest.size else smallest
             continue
@@ -294,15 +303,86 @@ def _compile_targets(
 # (the greedy's bytes bound the beam; its effort is BEAM_EXPANSIONS extensions per wheel;
 # a wheel of fewer than BEAM_MIN_SEGMENTS greedy segments is kept as it is).
 def _beam_table(table: Table, targets: dict[str, np.ndarray], spec: FitSpec) -> Table:
-    streams = []
+    searched, calls = [], []
     for side in SIDES:
         greedy = table.wheel(side)
         size = sum(segment_size(s.kind, s.ticks, s.slope, s.curve) for s in greedy)
-        found = None
         if len(greedy) >= BEAM_MIN_SEGMENTS:
-            found = beam_wheel(targets[side], spec, size - 1, BEAM_EXPANSIONS)
-        streams.append(greedy if found is None else tuple(found))
+            searched.append(side)
+            calls.append((targets[side], spec, size - 1, BEAM_EXPANSIONS))
+    outcomes = _run_all(beam_wheel, calls, table.header.total_ticks)
+    found = dict(zip(searched, map(_result, outcomes), strict=True))
+    streams = [
+        table.wheel(side) if found.get(side) is None else tuple(found[side]) for side in SIDES
+    ]
     return Table(table.header, streams[0], streams[1])
+
+
+# What a call gave (`_run_all`'s outcome): its value, or its TooBig or InputError raised again.
+def _result(outcome: tuple):
+    kind, *rest = outcome
+    if kind == "toobig":
+        raise TooBig(*rest)
+    if kind == "input":
+        raise InputError(*rest)
+    return rest[0]
+
+
+# `function(*args)` for each args of `calls`, as outcomes in order ("ok", value), ("toobig",
+# size, tick) or ("input", source, field, problem): in PARALLEL_WORKERS forked processes for a
+# run of PARALLEL_MIN_TICKS ticks or more (where a worker costs far less than it saves), else
+# here. Each call is the same computation either way, so the results are identical. `shown[k]`
+# is call k's progress callback, run here, or reported for the calls done in the workers.
+def _run_all(function, calls: list[tuple], ticks: int, shown: list | None = None) -> list[tuple]:
+    workers = min(len(calls), _parallel_workers())
+    if ticks < PARALLEL_MIN_TICKS or workers < 2:
+        out = []
+        for k, args in enumerate(calls):
+            extra = () if shown is None else (shown[k],)
+            out.append(_outcome(function, *args, *extra))
+        return out
+    context = multiprocessing.get_context("fork")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+        futures = [
+            pool.submit(_in_worker, function, *args, *(() if shown is None else (_silent,)))
+            for args in calls
+        ]
+        out = []
+        for k, future in enumerate(futures):
+            out.append(future.result())
+            if shown is not None:
+                shown[k](1, ticks, ticks)  # call k is done (both wheels, for a fit)
+        return out
+
+
+# How many worker processes may run fits: the usable cores, at most PARALLEL_WORKERS; 1 where
+# forking is unsafe or unavailable (another thread running, no fork on the platform).
+def _parallel_workers() -> int:
+    if "fork" not in multiprocessing.get_all_start_methods() or threading.active_count() > 1:
+        return 1
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return max(1, min(PARALLEL_WORKERS, cores or 1))
+
+
+# One call as an outcome (see _run_all).
+def _outcome(function, *args) -> tuple:
+    try:
+        return ("ok", function(*args))
+    except TooBig as big:
+        return ("toobig", big.size, big.tick)
+    except InputError as bad:
+        return ("input", bad.source, bad.field, bad.problem)
+
+
+# One call in a worker process: silent (the parent reports progress), as an outcome.
+def _in_worker(function, *args) -> tuple:
+    progress.install(None)
+    return _outcome(function, *args)
+
+
+# A progress callback that says nothing (a fit in a worker).
+def _silent(*_args) -> None:
+    return None
 
 
 # Fit both wheels into a table; with a capacity, stop (TooBig) as soon as the segments fitted

@@ -122,7 +122,7 @@ PIVOT_SHARE = 1e-3
 # Case.rhs.
 def diff_drive_rhs(case: Case) -> Callable[[float, np.ndarray], np.ndarray] | None:
     mod, path, law = case.module, case.path, case.law
-    if not _has_diff_drive_structure(case):
+    if law is None or not _has_diff_drive_structure(case):
         return None
     rows, params, zeta, omega = mod.constraint_rows, case.params, case.zeta, case.omega
     derivs, speed_at = path.derivs, law.at
