@@ -1,0 +1,40 @@
+"""The compiler's fits in worker processes give the table the fits in one process give."""
+
+from __future__ import annotations
+
+from tests.examples import planned
+from uktool.trajectory import compiler
+from uktool.trajectory.compiler import CompileOptions, compile_profile
+
+
+def test_fits_in_workers_give_the_same_table(monkeypatch):
+    prof = planned("figure-eight")
+    monkeypatch.setattr(compiler, "PARALLEL_MIN_TICKS", 10**12)
+    here = compile_profile(prof, CompileOptions())
+    monkeypatch.setattr(compiler, "PARALLEL_MIN_TICKS", 0)
+    pools = []
+
+    class Counted(compiler.ProcessPoolExecutor):
+        def __init__(self, *args, **kwargs):
+            pools.append(kwargs["max_workers"])
+            super().__init__(*args, **kwargs)
+
+    monkeypatch.setattr(compiler, "ProcessPoolExecutor", Counted)
+    workers = compile_profile(prof, CompileOptions())
+    if compiler._parallel_workers() >= 2:  # the fits, then the two beams, in 2 workers each
+        assert pools == [2, 2]
+    assert workers.data == here.data
+    assert workers.travel_error_counts == here.travel_error_counts
+
+
+def test_a_capacity_refusal_is_the_same_from_workers(monkeypatch):
+    prof = planned("figure-eight")
+    messages = []
+    for ticks in (10**12, 0):
+        monkeypatch.setattr(compiler, "PARALLEL_MIN_TICKS", ticks)
+        try:
+            compile_profile(prof, CompileOptions(capacity_bytes=60, source="f8.yaml"))
+        except Exception as exc:  # the same InputError, with the same hint, either way
+            messages.append((type(exc), str(exc)))
+    assert len(messages) == 2 and messages[0] == messages[1]
+    assert "over the capacity of 60 bytes" in messages[0][1]
