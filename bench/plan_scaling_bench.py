@@ -27,7 +27,13 @@ from pathlib import Path
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
-CASES = ("figure-eight-plan", "figure-eight-compile", "waypoints-1000", "spline-20")
+CASES = (
+    "figure-eight-plan",
+    "figure-eight-compile",
+    "figure-eight-300",
+    "waypoints-1000",
+    "spline-20",
+)
 
 
 # The mission data of one case.
@@ -35,7 +41,7 @@ def mission_data(name: str) -> dict:
     if name.startswith("figure-eight"):
         data = yaml.safe_load((ROOT / "examples/figure-eight.yaml").read_text(encoding="utf-8"))
         data.pop("laps")
-        data["duration"] = 3000.0
+        data["duration"] = 300.0 if name == "figure-eight-300" else 3000.0
         data["speed"]["speed"] = 0.2
         return data
     base = yaml.safe_load((ROOT / "examples/diff-circle.yaml").read_text(encoding="utf-8"))
@@ -75,12 +81,17 @@ def run_one(name: str) -> None:
         planned = time.perf_counter() - start
         line = f"{name}: {profile.duration_s:.0f} s mission, {len(profile.t)} samples"
         line += f", plan {planned:.1f} s"
-        if name == "figure-eight-compile":
+        if name in ("figure-eight-compile", "figure-eight-300"):
             result = compile_profile(profile, CompileOptions(source=path.name))
             total = time.perf_counter() - start
-            line += f", plan + compile {total:.1f} s ({len(result.data)} B table)"
+            line += f", compile {total - planned:.1f} s, plan + compile {total:.1f} s"
+            line += f" ({len(result.data)} B table)"
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    print(f"{line}, peak {peak_mb:.0f} MB", flush=True)
+    workers_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    line += f", peak {peak_mb:.0f} MB"
+    if workers_mb:
+        line += f" (largest worker {workers_mb:.0f} MB)"
+    print(line, flush=True)
 
 
 def main() -> None:

@@ -50,7 +50,7 @@ DEFAULT_TOLERANCE_MPS = 0.001
 STREAM_LIMIT = 0xFFFF  # bytes of one wheel's stream: the header's u16 (trajectory.md §2)
 HINT_STEP = "compiling: finding a tolerance that fits"  # the progress step of the hint search
 PARALLEL_WORKERS = 2  # worker processes for the fits of a long run (the machine's cores, at most)
-PARALLEL_MIN_TICKS = 60_000  # a run this long (10 min at 100 Hz) fits its payload scales at once
+PARALLEL_MIN_TICKS = 20_000  # a run this long (200 s at 100 Hz) fits its payload scales at once
 
 
 @dataclass(frozen=True)
