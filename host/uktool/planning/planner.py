@@ -146,7 +146,7 @@ def integrate_case(
         elif isinstance(case.path, paths.Spline):
             pieces += _knot_pieces(case, case.path, (t0, t1, duration), y, (rtol, atol, max_step))
         elif (cut := split.split_time(case, t0, t1, y)) is not None:
-            rhs = _reporting(case.fast_rhs(), duration)
+            rhs = _reporting(case.fast_rhs(), duration, (t0, (t1 - t0) / (cut - t0)))
             pieces += split.halves(rhs, case, (t0, cut, t1), y, (rtol, atol, max_step))
         else:
             rhs = _reporting(case.fast_rhs(), duration)
@@ -180,15 +180,19 @@ def _knot_pieces(
 
 
 # The right-hand side f(t, y), reporting how far the integration has come (uktool.progress)
-# every 256 evaluations: t / duration is the share of the planning done.
-def _reporting(rhs, duration: float):
+# every 256 evaluations: t / duration is the share of the planning done. With `pace` = (t0, k)
+# the plan advances k times as fast as this integration from t0 on (a cut cruise: the other
+# half runs at the same time), so t0 + k (t - t0) is reported.
+def _reporting(rhs, duration: float, pace: tuple[float, float] = (0.0, 1.0)):
     calls = 0
+    origin, factor = pace
 
     def watched(t, y):
         nonlocal calls
         calls += 1
         if not calls % 256:
-            progress.report("planning", t / duration, f"t = {t:.0f} of {duration:.0f} s")
+            done = min(origin + factor * (t - origin), duration)
+            progress.report("planning", done / duration, f"t = {done:.0f} of {duration:.0f} s")
         return rhs(t, y)
 
     return watched
