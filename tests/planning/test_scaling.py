@@ -63,3 +63,29 @@ def test_chunked_post_processing_and_csv_equal_the_whole(monkeypatch, tmp_path):
         assert np.array_equal(parts.wheel_paths_m[side], whole.wheel_paths_m[side])
     assert (tmp_path / "parts.csv").read_bytes() == (tmp_path / "whole.csv").read_bytes()
     assert len(whole.t) == 1201
+
+
+def test_the_fused_diff_drive_rhs_is_the_fundamental_equation():
+    # At 500 random states (on and off the constraints) of each path kind, the structured
+    # least-squares right-hand side equals the general Gram/SVD one to round-off.
+    rng = np.random.default_rng(19)
+    for name in ("figure-eight", "ellipse", "waypoints"):
+        case, _ = build_case(mission_with(name))
+        fused = case.fast_rhs()
+        assert fused is not case.rhs
+        worst = 0.0
+        for k in range(500):
+            y = case.y0 + rng.normal(scale=0.3, size=12)
+            t = float(k % 40)
+            general = case.rhs(t, y)
+            worst = max(worst, np.abs(fused(t, y) - general).max() / np.abs(general).max())
+        assert worst <= 1e-12
+
+
+def test_a_heading_across_the_path_takes_the_general_solve():
+    # Heading 90° off the tangent: A loses rank (the heading row has no φ'' left), and the
+    # fused function hands the state to the SVD form rather than divide by ~0.
+    case, _ = build_case(mission_with("figure-eight"))
+    y = case.y0.copy()
+    y[2] += math.pi / 2
+    assert np.array_equal(case.fast_rhs()(1.0, y), case.rhs(1.0, y))

@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 import multiprocessing
 import os
+import signal
 import threading
 from collections.abc import Callable
 
@@ -82,6 +83,7 @@ def _both(here: Callable, there: Callable):
 
     def work() -> None:
         progress.install(None)  # this process reports the progress
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's: it ends this one
         try:
             send.send(("ok", there()))
         except FloatingPointError as exc:  # a step-size underflow: raised again in the parent
@@ -92,17 +94,19 @@ def _both(here: Callable, there: Callable):
     worker = context.Process(target=work, daemon=True)
     worker.start()
     send.close()
+    answered = False
     try:
         mine = here()
         try:
             kind, value = receive.recv()
+            answered = True
         except EOFError:  # the worker died (any other error): its half runs here
             return mine, there()
     finally:
         receive.close()
-        worker.join(timeout=5)
-        if worker.is_alive():
+        if not answered:  # interrupted, failed here, or the worker died
             worker.terminate()
+        worker.join()
     if kind == "error":
         raise FloatingPointError(value)
     return mine, value

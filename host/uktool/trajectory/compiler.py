@@ -342,7 +342,8 @@ def _run_all(function, calls: list[tuple], ticks: int, shown: list | None = None
             out.append(_outcome(function, *args, *extra))
         return out
     context = multiprocessing.get_context("fork")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=context)
+    try:
         futures = [
             pool.submit(_in_worker, function, *args, *(() if shown is None else (_silent,)))
             for args in calls
@@ -353,6 +354,12 @@ def _run_all(function, calls: list[tuple], ticks: int, shown: list | None = None
             if shown is not None:
                 shown[k](1, ticks, ticks)  # call k is done (both wheels, for a fit)
         return out
+    except BaseException:  # Ctrl-C or a failure: the workers' remaining fits are not wanted
+        for worker in list((getattr(pool, "_processes", None) or {}).values()):
+            worker.terminate()
+        raise
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 # How many worker processes may run fits: the usable cores, at most PARALLEL_WORKERS; 1 where
