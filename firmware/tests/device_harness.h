@@ -167,9 +167,27 @@ inline std::vector<uint8_t> crc_payload(uint32_t crc) {
 
 // 2 counts/tick on both wheels for `ticks`, from rest (a one-tick step), ending at rate 0.
 inline std::vector<uint8_t> cruise_table(uint32_t ticks) {
-    const int64_t two = 2LL << 32;
-    return test::build_table({{0, 1, two, 0}, {0, ticks - 2, 0, 0}, {0, 1, -two, 0}},
-                             {{0, 1, two, 0}, {0, ticks - 2, 0, 0}, {0, 1, -two, 0}}, ticks);
+    return test::build_table({{0, 1, 2, 0}, {0, ticks - 2, 0, 0}, {0, 1, -2, 0}},
+                             {{0, 1, 2, 0}, {0, ticks - 2, 0, 0}, {0, 1, -2, 0}}, ticks, 32);
+}
+
+// cruise_table()'s motion with its cruise cut into 40 segments per wheel: a table of more than
+// two 58-byte upload chunks (ticks >= 100).
+inline std::vector<uint8_t> long_table(uint32_t ticks) {
+    std::vector<Seg> left = {{0, 1, 2, 0}}, right = {{0, 1, 2, 0}};
+    uint32_t used[2] = {1, 1};
+    for (uint32_t i = 0; i < 39; ++i) {
+        const uint32_t a = 1 + (i * 7) % 3, b = 1 + (i * 5) % 2;
+        left.push_back({0, a, 0, 0});
+        right.push_back({0, b, 0, 0});
+        used[0] += a;
+        used[1] += b;
+    }
+    left.push_back({0, ticks - 1 - used[0], 0, 0});
+    right.push_back({0, ticks - 1 - used[1], 0, 0});
+    left.push_back({0, 1, -2, 0});
+    right.push_back({0, 1, -2, 0});
+    return test::build_table(left, right, ticks, 32);
 }
 
 inline uint8_t err(proto::Error e) { return static_cast<uint8_t>(e); }

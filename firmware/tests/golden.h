@@ -50,8 +50,8 @@ struct GoldenWheel {
 };
 
 struct GoldenHeader {
-    uint32_t format_version, slope_shift, curve_shift, period_us, counts_per_rev, wheel_radius_um,
-        track_width_um, total_ticks, left_segments, right_segments, left_bytes, right_bytes;
+    uint32_t format_version, header_bytes, slope_shift, curve_shift, k_ticks, k_slope, k_curve,
+        period_us, counts_per_rev, wheel_radius_um, track_width_um, total_ticks;
 };
 
 struct GoldenTable {
@@ -61,6 +61,8 @@ struct GoldenTable {
     const char* expect_error;
     uint32_t crc32;
     GoldenHeader header;
+    int32_t right_radius_delta_um;
+    const char* stream_order;     // "L"/"R" of each segment in stream order (format 3)
     const uint32_t* check_ticks;  // tick index of each expected output (all ticks, or checkpoints)
     size_t check_count;
     GoldenWheel left;

@@ -154,7 +154,7 @@ TEST(device_pipelined_upload_status_and_refusals) {
     CHECK_EQ(b.dev.store().table_crc32(), crc_field(t));
     // Slow EEPROM (every byte busy for 30 polls): the pipelined upload still completes.
     native::set_eeprom_busy_polls(30);
-    const std::vector<uint8_t> t2 = cruise_table(300);
+    const std::vector<uint8_t> t2 = long_table(300);
     CHECK(b.upload(t2));
     native::set_eeprom_busy_polls(0);
     CHECK_EQ(b.dev.store().table_crc32(), crc_field(t2));
@@ -389,7 +389,7 @@ TEST(estop_watch_matches_the_parser_rules) {
 TEST(device_estop_behind_a_waiting_upload_acts_at_once) {
     Bench b;
     const std::vector<uint8_t> t = cruise_table(100);
-    const std::vector<uint8_t> t2 = cruise_table(300);
+    const std::vector<uint8_t> t2 = long_table(300);
     store_and_begin(b, t, t2);
     // Slow EEPROM: the chunk's 58 bytes take 58 x 50 loop passes.
     native::set_eeprom_busy_polls(50);
@@ -443,7 +443,7 @@ TEST(device_estop_behind_a_waiting_upload_acts_at_once) {
 TEST(device_estop_during_a_commit_lets_the_commit_finish) {
     Bench b;
     const std::vector<uint8_t> t = cruise_table(100);
-    const std::vector<uint8_t> t2 = cruise_table(300);
+    const std::vector<uint8_t> t2 = long_table(300);
     store_and_begin(b, t, t2);
     for (size_t off = 0; off < t2.size(); off += 58) {
         const size_t len = t2.size() - off < 58 ? t2.size() - off : 58;
@@ -496,7 +496,7 @@ TEST(device_drops_a_quiet_upload_and_keeps_the_stored_table) {
     const uint32_t timeout_ticks = proto::UPLOAD_IDLE_TIMEOUT_MS / TICK_MS;
     Bench b;
     const std::vector<uint8_t> t = cruise_table(100);
-    const std::vector<uint8_t> t2 = cruise_table(300);
+    const std::vector<uint8_t> t2 = long_table(300);
     store_and_begin(b, t, t2);
     std::vector<uint8_t> chunk(t2.begin(), t2.begin() + 58);
     CHECK_EQ(b.ask(MsgType::UPLOAD_DATA, chunk).type, 0x40);
@@ -528,7 +528,7 @@ TEST(device_a_damaged_frame_keeps_an_upload_alive) {
     const uint32_t timeout_ticks = proto::UPLOAD_IDLE_TIMEOUT_MS / TICK_MS;
     Bench b;
     const std::vector<uint8_t> t = cruise_table(100);
-    const std::vector<uint8_t> t2 = cruise_table(300);
+    const std::vector<uint8_t> t2 = long_table(300);
     store_and_begin(b, t, t2);
     b.tick(timeout_ticks / 2);
     // A resent UPLOAD_DATA damaged on the line (one payload bit flipped: bad CRC).

@@ -170,7 +170,7 @@ TEST(latch_power_cut_while_writing_keeps_it_set) {
 TEST(latch_an_estop_during_an_upload_is_written_before_the_staged_bytes) {
     Bench b;
     const std::vector<uint8_t> t = ready_board(b);
-    const std::vector<uint8_t> t2 = cruise_table(300);
+    const std::vector<uint8_t> t2 = long_table(300);
     std::vector<uint8_t> begin(6);
     store_u16(&begin[0], static_cast<uint16_t>(t2.size()));
     store_u32(&begin[2], crc_field(t2));

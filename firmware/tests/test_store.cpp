@@ -82,7 +82,8 @@ TEST(store_commits_and_alternates_slots) {
     Store s;
     CHECK(s.boot());
     CHECK_EQ(s.table_len(), 0);
-    CHECK_EQ(s.capacity(), EE_DATA_BYTES - MIN_TABLE_BYTES);  // 862 on an Uno
+    CHECK_EQ(s.capacity(), EE_DATA_BYTES - SPARE_TABLE_BYTES);  // 846 on an Uno
+    CHECK_EQ(s.capacity(), MAX_TABLE_BYTES);
     const std::vector<uint8_t> a = table_of(20, 1), b = table_of(30, 2), c = table_of(10, 3);
     CHECK_EQ(upload(s, a), 0);
     CHECK_EQ(s.table_len(), a.size());
@@ -107,15 +108,18 @@ TEST(store_never_fills_up_so_a_big_table_can_be_replaced) {
     CHECK(big.size() > MAX_TABLE_BYTES - 8);
     CHECK_EQ(upload(s, too_big), static_cast<uint8_t>(proto::Error::TOO_LARGE));
     CHECK_EQ(upload(s, big), 0);
-    // Room is left beside the big table for the smallest valid table (one KEEP byte per wheel).
-    CHECK(s.capacity() >= MIN_TABLE_BYTES);
+    // Room is left beside the big table for a short table.
+    CHECK(s.capacity() >= SPARE_TABLE_BYTES);
     CHECK_EQ(s.capacity(), EE_DATA_BYTES - big.size());
     std::vector<test::Seg> one(1, test::Seg{2, 5, 0, 0});
     const std::vector<uint8_t> tiny = test::build_table(one, one, 5);
-    CHECK_EQ(tiny.size(), MIN_TABLE_BYTES);
+    CHECK(tiny.size() <= SPARE_TABLE_BYTES);
     CHECK_EQ(upload(s, tiny), 0);
     CHECK_EQ(s.capacity(), MAX_TABLE_BYTES);
-    const std::vector<uint8_t> big2 = table_of(k, 3);
+    int k3 = 1;
+    while (table_of(k3 + 1, 3).size() <= MAX_TABLE_BYTES) ++k3;
+    const std::vector<uint8_t> big2 = table_of(k3, 3);
+    CHECK(big2.size() > MAX_TABLE_BYTES - 8);
     CHECK_EQ(upload(s, big2), 0);
     Store again;
     CHECK(again.boot());
@@ -131,7 +135,8 @@ TEST(store_refusals_keep_the_old_table) {
     CHECK_EQ(s.upload_begin(0, 0), static_cast<uint8_t>(proto::Error::TOO_LARGE));
     CHECK_EQ(s.upload_begin(static_cast<uint16_t>(s.capacity() + 1), 0),
              static_cast<uint8_t>(proto::Error::TOO_LARGE));
-    std::vector<uint8_t> bad = table_of(12, 2);
+    std::vector<uint8_t> bad = table_of(30, 2);
+    CHECK(bad.size() > 58);
     const uint32_t right_crc = crc_field(bad);
     bad[40] ^= 0x01;  // payload corrupted in transit; the host's CRC no longer matches
     CHECK_EQ(s.upload_begin(static_cast<uint16_t>(bad.size()), right_crc), 0);
@@ -139,10 +144,10 @@ TEST(store_refusals_keep_the_old_table) {
     drain(s);
     CHECK_EQ(s.upload_commit(REQ), static_cast<uint8_t>(proto::Error::LENGTH_MISMATCH));
     s.upload_abort();
-    std::vector<uint8_t> t = table_of(12, 2);
+    std::vector<uint8_t> t = table_of(30, 2);
     t[40] ^= 1;
     // Upload with the CRC of the original bytes: CRC_MISMATCH.
-    const std::vector<uint8_t> orig = table_of(12, 2);
+    const std::vector<uint8_t> orig = table_of(30, 2);
     {
         uint8_t code = s.upload_begin(static_cast<uint16_t>(t.size()), crc_field(orig));
         CHECK_EQ(code, 0);
@@ -369,12 +374,13 @@ TEST(params_power_cut_at_every_write_leaves_the_old_or_the_new_values) {
 uint8_t expected_commit(const std::vector<uint8_t>& t) {
     const uint32_t body = t.size() > 4 ? crc32(t.data(), static_cast<uint16_t>(t.size() - 4)) : 0;
     proto::Error e = proto::Error::OK;
+    test::RefTable d;
     if (body != crc_field(t)) {
         e = proto::Error::CRC_MISMATCH;
-    } else if (test::reference_check(t.data(), t.size()) != TABLE_OK ||
-               test::ref_le(t.data(), 12, 2) != REQ.counts_per_rev) {
+    } else if (test::reference_check(t.data(), t.size(), true, &d) != TABLE_OK ||
+               d.field[1] != REQ.counts_per_rev) {
         e = proto::Error::TABLE_INVALID;
-    } else if (test::ref_le(t.data(), 8, 4) != REQ.period_us) {
+    } else if (d.field[0] != REQ.period_us) {
         e = proto::Error::PERIOD_MISMATCH;
     }
     return static_cast<uint8_t>(e);
@@ -382,7 +388,7 @@ uint8_t expected_commit(const std::vector<uint8_t>& t) {
 
 TEST(store_checks_uploads_in_every_chunk_size) {
     size_t uploads = 0;
-    for (const test::Case& c : test::section8_cases()) {
+    for (const test::Case& c : test::validation_cases()) {
         const uint8_t want = expected_commit(c.bytes);
         for (size_t chunk = 1; chunk <= 58; ++chunk, ++uploads) {
             native::reset_all();

@@ -62,9 +62,9 @@ def bad_streams(doc: dict) -> list[str]:
 
 
 KINDS = {"SLOPE": 0, "CURVE": 1, "KEEP": 2, "SLOPE_CURVE": 3}
-HEADER_FIELDS = ("format_version", "slope_shift", "curve_shift", "period_us", "counts_per_rev",
-                 "wheel_radius_um", "track_width_um", "total_ticks", "left_segments",
-                 "right_segments", "left_bytes", "right_bytes")
+HEADER_FIELDS = ("format_version", "header_bytes", "slope_shift", "curve_shift", "k_ticks",
+                 "k_slope", "k_curve", "period_us", "counts_per_rev", "wheel_radius_um",
+                 "track_width_um", "total_ticks")
 
 
 # C++ lines for one wheel's expected outputs or segments.
@@ -91,7 +91,7 @@ def wheel_arrays(prefix: str, table: dict, side: str) -> tuple[list[str], str]:
     return out, ref
 
 
-# C++ lines for tables/*.json.
+# C++ lines for tables/*.json and tables/*/*.json (host-only versions: the test expects `version`).
 def tables(paths: list[Path]) -> list[str]:
     out, rows = [], []
     for i, path in enumerate(paths):
@@ -110,12 +110,14 @@ def tables(paths: list[Path]) -> list[str]:
         hdr = t.get("header", {})
         hvals = ", ".join(f"{int(hdr.get(k, 0))}u" for k in HEADER_FIELDS)
         err = t.get("expect_error", "")
+        delta = int(hdr.get("right_radius_delta_um", 0))
+        order = "".join(t.get("stream_order", []))
         rows.append(f"    {{{c_str(t['name'])}, GT{i}_B, {len(data)}, {c_str(err)}, "
-                    f"{int(t.get('crc32', 0))}u, {{{hvals}}}, GT{i}_K, {len(steps)}, "
-                    f"{lref}, {rref}}},")
+                    f"{int(t.get('crc32', 0))}u, {{{hvals}}}, {delta}, {c_str(order)}, "
+                    f"GT{i}_K, {len(steps)}, {lref}, {rref}}},")
     out.append("static const GoldenTable GOLDEN_TABLES[] = {")
     empty_wheel = "{nullptr, nullptr, 0, nullptr, 0, 0, 0}"
-    empty = f'    {{"", nullptr, 0, "", 0, {{0}}, nullptr, 0, {empty_wheel}, {empty_wheel}}},'
+    empty = f'    {{"", nullptr, 0, "", 0, {{0}}, 0, "", nullptr, 0, {empty_wheel}, {empty_wheel}}},'
     out += rows or [empty]
     out.append("};")
     out.append(f"static const size_t GOLDEN_TABLE_COUNT = {len(rows)};")
@@ -133,7 +135,7 @@ def main() -> int:
     lines = ["// GENERATED from protocol/vectors by firmware/tools/gen_vectors.py; do not edit."]
     lines += frames(load(vectors / "frames.json"))
     lines += bad_streams(load(vectors / "bad_frames.json"))
-    lines += tables(sorted((vectors / "tables").glob("*.json")))
+    lines += tables(sorted((vectors / "tables").glob("**/*.json")))
     out_path.write_text("\n".join(lines) + "\n")
     return 0
 

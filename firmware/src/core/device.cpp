@@ -100,6 +100,9 @@ void Device::run_due_tick() {
     hal::await_tick();
     uint8_t missed = 0;
     if (!hal::take_tick(&missed)) return;
+    // The tick never decodes the table: whatever the loop's last prefetch left is decoded now
+    // (nothing, unless a step since took a whole tick period).
+    if (state_ == v(proto::State::RUNNING)) exec_.prefetch();
     control_tick(missed);
     after_tick();
     if (!tel_.due) return;

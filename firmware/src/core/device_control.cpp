@@ -138,8 +138,12 @@ UK_ALWAYS_INLINE void Device::run_step(uint8_t missed) {
     const bool driving = state_ == v(State::DRIVING);
     ++run_.tick;
     // Without the executor's wheels the references are the STOP ramp's or the DRIVE's (RUNNING
-    // never outlives the table: the tick that runs its last tick stops it).
-    WheelExecutor* ex = running && exec_.begin_tick() ? exec_.wheels() : nullptr;
+    // never outlives the table: the tick that runs its last tick stops it). A starved executor
+    // (a segment not decoded in time: prefetch() runs before every tick, so a stored table never
+    // starves) stops the run with the STOP ramp from this tick on.
+    const Executor::Tick step = running ? exec_.begin_tick() : Executor::TICK_ENDED;
+    if (step == Executor::TICK_STARVED) begin_stop();
+    WheelExecutor* ex = step == Executor::TICK_RUN ? exec_.wheels() : nullptr;
     const bool ramp_done = ex ? false : driving ? drive_references() : stop_ramp_step();
     tick_wheels(run_.wheel, ex, counts);
     const bool expired = driving && drive_step();

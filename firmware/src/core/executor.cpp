@@ -1,106 +1,189 @@
-// Table executor: segment decoding at boundaries and the bookkeeping of each tick.
+// Table executor: the interleaved segment stream decoded between ticks, and the bookkeeping of
+// each tick.
 #include "executor.h"
 
 #include "fixed.h"
 
 namespace uk {
+namespace {
+
+// Bits of the segment stream, the least significant bit of each byte first, never read at or
+// past `end`.
+struct BitReader {
+    const ByteSource* src;
+    uint16_t next;  // the byte to load next
+    uint16_t end;   // the first byte that may not be read
+    uint8_t cur;    // the loaded byte's bits not read yet, the next one in bit 0
+    uint8_t left;   // how many
+    // The next bit in *b; false at `end`.
+    bool bit(uint8_t* b) {
+        if (left == 0) {
+            if (next >= end) return false;
+            cur = src->at(next++);
+            left = 8;
+        }
+        *b = cur & 1u;
+        cur = static_cast<uint8_t>(cur >> 1);
+        --left;
+        return true;
+    }
+};
+
+// An exp-Golomb code of order k into *u: the zero run z, then m = 1 and z + k more bits, u = m -
+// 2^k. False when the code needs a bit at or past the end, or its value does not fit 32 bits
+// (z + k > 32, or u > 2^32 - 1): that code is then left unread.
+UK_NOINLINE bool read_code(BitReader& r, uint8_t k, uint32_t* u) {
+    uint8_t n = k;  // z + k: the bits of m after its leading 1
+    uint8_t b;
+    for (;;) {
+        if (!r.bit(&b)) return false;
+        if (b) break;
+        if (++n > 32) return false;
+    }
+    uint32_t m = 1;
+    for (uint8_t i = n; i != 0; --i) {
+        if (!r.bit(&b)) return false;
+        m = (m << 1) | b;  // with n = 32 the leading 1 leaves the 32 bits
+    }
+    const uint32_t base = static_cast<uint32_t>(1) << k;
+    if (n == 32 && m >= base) return false;
+    *u = m - base;  // with n = 32: 2^32 + m - 2^k, mod 2^32
+    return true;
+}
+
+// A zigzag-coded payload as a 64-bit value times 2^shift (D = a * 2^slope_shift, J likewise).
+U64 payload(uint32_t u, uint8_t shift) {
+    const uint32_t v = (u >> 1) ^ (0u - (u & 1u));
+    U64 x;
+    x.lo = v;
+    x.hi = (v >> 31) ? 0xFFFFFFFFu : 0u;
+    return shl64(x, shift);
+}
+
+}  // namespace
 
 // See executor.h.
 void Executor::start(const ByteSource& table, const TableHeader& header) {
     src_ = table;
+    limit_ = table.size;
     ticks_left_ = header.total_ticks;
     change_at_ = header.total_ticks;  // both wheels enter their first segment before the first tick
     slope_shift_ = header.slope_shift;
     curve_shift_ = header.curve_shift;
+    codes_ = static_cast<uint8_t>((header.k_ticks & 15u) | (header.k_slope << 4));
+    k_curve_ = header.k_curve & 15u;
+    pos_ = header.header_bytes;
+    bit_ = 0;
+    waiting_ = false;
     for (uint8_t w = 0; w < 2; ++w) {
         WheelExecutor& e = wheel_[w];
         const U64 zero = {0, 0};
         e.p = e.r = e.d = e.j = zero;
         e.ends_at = header.total_ticks;
         e.next_ready = false;
-        e.pos = header.stream_offset(w);
-        e.end = static_cast<uint16_t>(e.pos + header.stream_bytes[w]);
     }
 }
 
 // See executor.h.
 void Executor::clear() {
     ticks_left_ = change_at_ = 0;
+    pos_ = limit_ = 0;
+    bit_ = 0;
+    waiting_ = false;
     for (uint8_t w = 0; w < 2; ++w) {
         WheelExecutor& e = wheel_[w];
         const U64 zero = {0, 0};
         e.p = e.r = e.d = e.j = zero;
         e.ends_at = 0;
         e.next_ready = false;
-        e.pos = e.end = 0;
     }
 }
 
-// Decode a wheel's next segment into its next_* fields.
-void Executor::decode_next(WheelExecutor& w) {
-    const U64 zero = {0, 0};
-    U64 head = {4, 0};
-    // The table was validated before the run: reads cannot fail; a failure acts as a 1-tick KEEP.
-    if (!read_uvarint(src_, &w.pos, w.end, &head)) head = U64{4, 0};
-    const uint8_t kind = static_cast<uint8_t>(head.lo & 3u);
-    w.next_d = zero;
-    w.next_j = zero;
-    if (kind == SEG_SLOPE || kind == SEG_SLOPE_CURVE) {
-        U64 a = zero;
-        if (!read_uvarint(src_, &w.pos, w.end, &a)) a = zero;
-        w.next_d = shl64(zigzag64(a), slope_shift_);
+// Decode the stream's next segment into the next_* slot of the wheel it belongs to (the left
+// wheel when E_L <= E_R). False, with the read position unchanged, when every segment has been
+// read, that wheel's slot is still full, or the segment's bits are not all readable yet (not
+// retried then until set_limit() moves the limit: a stored table is all readable).
+bool Executor::decode_next() {
+    const uint32_t end_l = known_end(0), end_r = known_end(1);
+    if ((end_l | end_r) == 0) return false;
+    WheelExecutor& w = wheel_[end_l >= end_r ? 0 : 1];
+    if (w.next_ready || waiting_) return false;
+    waiting_ = true;  // until the segment is complete
+    const uint16_t stream_end = src_.size > 4u ? static_cast<uint16_t>(src_.size - 4u) : 0;
+    BitReader r;
+    r.src = &src_;
+    r.end = limit_ < stream_end ? limit_ : stream_end;
+    r.next = pos_;
+    r.left = 0;
+    if (bit_ != 0) {  // resume inside the byte at pos_
+        if (pos_ >= r.end) return false;
+        r.cur = static_cast<uint8_t>(src_.at(pos_) >> bit_);
+        r.left = static_cast<uint8_t>(8u - bit_);
+        r.next = static_cast<uint16_t>(pos_ + 1u);
     }
-    if (kind == SEG_CURVE || kind == SEG_SLOPE_CURVE) {
-        U64 b = zero;
-        if (!read_uvarint(src_, &w.pos, w.end, &b)) b = zero;
-        w.next_j = shl64(zigzag64(b), curve_shift_);
-    }
+    uint8_t hi, lo;
+    if (!r.bit(&hi) || !r.bit(&lo)) return false;
+    const uint8_t kind = static_cast<uint8_t>((hi << 1) | lo);
+    const bool slope = kind == SEG_SLOPE || kind == SEG_SLOPE_CURVE;
+    const bool curve = kind == SEG_CURVE || kind == SEG_SLOPE_CURVE;
+    uint32_t n1, a = 0, b = 0;
+    if (!read_code(r, codes_ & 15u, &n1)) return false;
+    if (slope && !read_code(r, static_cast<uint8_t>(codes_ >> 4), &a)) return false;
+    if (curve && !read_code(r, k_curve_, &b)) return false;
+    waiting_ = false;
+    pos_ = r.left ? static_cast<uint16_t>(r.next - 1u) : r.next;
+    bit_ = r.left ? static_cast<uint8_t>(8u - r.left) : 0;
     w.next_kind = kind;
-    w.next_n = (head.lo >> 2) | (head.hi << 30);
-    if (w.next_n == 0) w.next_n = 1;
-    w.next_ready = true;
-}
-
-// See executor.h.
-void Executor::prefetch() {
-    // A segment that has run out is left here, between ticks, rather than by the next tick.
-    if (ticks_left_ != 0 && ticks_left_ == change_at_) catch_up();
-    for (uint8_t i = 0; i < 2; ++i) {
-        WheelExecutor& w = wheel_[i];
-        if (!w.next_ready && w.pos < w.end) decode_next(w);
-    }
-}
-
-// Enter a wheel's next segment: SLOPE sets D, CURVE sets J, KEEP clears J (trajectory.md).
-void Executor::enter_segment(WheelExecutor& w) {
-    if (!w.next_ready) decode_next(w);
-    if (w.next_kind == SEG_SLOPE || w.next_kind == SEG_SLOPE_CURVE) w.d = w.next_d;
-    w.j = w.next_j;  // zero unless the segment is a CURVE or SLOPE_CURVE
+    w.next_d = payload(a, slope_shift_);  // zero unless the segment has a slope
+    w.next_j = payload(b, curve_shift_);  // zero unless it has a curve
     // A validated table never runs a segment past the end; the guard keeps ends_at from wrapping.
-    w.ends_at = w.next_n < ticks_left_ ? ticks_left_ - w.next_n : 0;
-    w.next_ready = false;
-}
-
-// Enter each wheel's next segment whose current one has run out; note when the next change is due.
-void Executor::catch_up() {
-    for (uint8_t i = 0; i < 2; ++i) {
-        if (wheel_[i].ends_at == ticks_left_) enter_segment(wheel_[i]);
-    }
-    const uint32_t a = wheel_[0].ends_at, b = wheel_[1].ends_at;
-    change_at_ = a > b ? a : b;  // ticks_left_ counts down: the larger one comes first
-}
-
-// See executor.h.
-bool Executor::begin_tick() {
-    if (ticks_left_ == 0) return false;
-    if (ticks_left_ == change_at_) catch_up();  // prefetch() did not run since a segment ran out
-    --ticks_left_;
+    w.next_ends_at = n1 < w.ends_at ? w.ends_at - n1 - 1u : 0;
+    w.next_ready = true;
     return true;
 }
 
 // See executor.h.
+void Executor::prefetch() {
+    // Each pass fills one slot; only entering a segment (at most once per wheel here) empties
+    // one, so this ends after a few passes.
+    for (;;) {
+        if (ticks_left_ != 0 && ticks_left_ == change_at_) catch_up();
+        if (!decode_next()) return;
+    }
+}
+
+// Enter each wheel's next segment whose current one has run out (SLOPE sets D, CURVE sets J,
+// KEEP clears J: trajectory.md) and note when the next change is due. False, with nothing
+// changed, when such a wheel's next segment is not decoded yet.
+bool Executor::catch_up() {
+    for (uint8_t i = 0; i < 2; ++i) {
+        if (wheel_[i].ends_at == ticks_left_ && !wheel_[i].next_ready) return false;
+    }
+    for (uint8_t i = 0; i < 2; ++i) {
+        WheelExecutor& w = wheel_[i];
+        if (w.ends_at != ticks_left_) continue;
+        if (w.next_kind == SEG_SLOPE || w.next_kind == SEG_SLOPE_CURVE) w.d = w.next_d;
+        w.j = w.next_j;
+        w.ends_at = w.next_ends_at;
+        w.next_ready = false;
+    }
+    const uint32_t a = wheel_[0].ends_at, b = wheel_[1].ends_at;
+    change_at_ = a > b ? a : b;  // ticks_left_ counts down: the larger one comes first
+    return true;
+}
+
+// See executor.h.
+Executor::Tick Executor::begin_tick() {
+    if (ticks_left_ == 0) return TICK_ENDED;
+    // prefetch() did not run since a segment ran out: enter the decoded next ones (no decoding).
+    if (ticks_left_ == change_at_ && !catch_up()) return TICK_STARVED;
+    --ticks_left_;
+    return TICK_RUN;
+}
+
+// See executor.h.
 bool Executor::advance() {
-    if (!begin_tick()) return false;
+    if (begin_tick() != TICK_RUN) return false;
     integrate(wheel_[0]);
     integrate(wheel_[1]);
     return true;

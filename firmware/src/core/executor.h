@@ -1,5 +1,13 @@
 // Table executor (protocol/trajectory.md section 4): replays a validated table one control tick at
 // a time with 64-bit integer additions only, bit-exact with uktool.trajectory's reference executor.
+// The segments of both wheels come from one interleaved bit stream (table format 3), decoded ahead
+// of time by prefetch() in the main loop, never by the control tick (begin_tick()).
+//
+// Streaming hook: start() takes a ByteSource of the whole table's size S whose offsets the source
+// may map onto a RAM ring, and set_limit(n) says that only bytes [0, n) may be read yet (start()
+// allows all S); the limit may grow during the run. A segment whose bits are not all below the
+// limit is left undecoded with the read position unchanged, and decoded by a later prefetch();
+// should a wheel need it before then, begin_tick() reports TICK_STARVED and changes nothing.
 #ifndef UK_EXECUTOR_H
 #define UK_EXECUTOR_H
 
@@ -18,12 +26,10 @@ struct WheelExecutor {
     U64 d;             // change of r per tick
     U64 j;             // change of d per tick
     uint32_t ends_at;  // Executor::ticks_left_ at which the current segment has run out
-    uint16_t pos;      // read position in the table
-    uint16_t end;      // end of this wheel's stream
     // The next segment, decoded ahead of time by prefetch(), which also enters it.
     U64 next_d;
     U64 next_j;
-    uint32_t next_n;
+    uint32_t next_ends_at;  // ends_at once the next segment is entered
     uint8_t next_kind;
     bool next_ready;
 };
@@ -51,24 +57,42 @@ inline Setpoint setpoint(const WheelExecutor& w) {
 
 class Executor {
 public:
-    // Start a run of a validated table: all state zero, no tick executed.
+    // What begin_tick() did: counted a tick, found the table ended, or found a wheel whose
+    // segment has run out with the next one not decoded yet (nothing changed: the caller stops).
+    enum Tick : uint8_t { TICK_RUN = 0, TICK_ENDED, TICK_STARVED };
+
+    // Start a run of a validated table (table.size: its size S): all state zero, no tick
+    // executed, every byte readable.
     void start(const ByteSource& table, const TableHeader& header);
+    // Streaming: bytes [0, limit) of the table may be read (see the top of this file).
+    void set_limit(uint16_t limit) {
+        if (limit != limit_) waiting_ = false;
+        limit_ = limit;
+    }
     // No table (DRIVING): both positions zero and finished(); only coast() moves them.
     void clear();
-    // Advance one tick and write both wheels' setpoints; after the end, rate 0 and position held.
+    // Advance one tick and write both wheels' setpoints; after the end (or when starved), rate 0
+    // and position held.
     void step(Setpoint out[2]);
-    // Advance both wheels one tick; false (and nothing moves) once the table has ended.
+    // Advance both wheels one tick; false (and nothing moves) once the table has ended or while
+    // a wheel is starved.
     bool advance();
-    // The bookkeeping half of advance(): enter new segments and count the tick, leaving both
-    // wheels' integration to the caller (integrate(), or the AVR control tick: wheel.h); false
-    // (and nothing changes) once the table has ended.
-    bool begin_tick();
+    // The bookkeeping half of advance(): enter the decoded next segments of the wheels whose
+    // segment has run out and count the tick, leaving both wheels' integration to the caller
+    // (integrate(), or the AVR control tick: wheel.h). Never decodes: TICK_ENDED or TICK_STARVED
+    // change nothing.
+    Tick begin_tick();
     // Both wheels' state, for the control tick that integrates them.
     WheelExecutor* wheels() { return wheel_; }
-    // Decode each wheel's next segment if not done yet, and enter it once the current one has
-    // run out (call between ticks: keeps varint decoding, EEPROM reads and segment changes out
-    // of the control tick).
+    // Decode the stream's next segments while the wheel each belongs to has room for one, and
+    // enter a wheel's next segment once its current one has run out (call between ticks: keeps
+    // bit decoding, EEPROM reads and most segment changes out of the control tick).
     void prefetch();
+    // Table offset of the byte holding the next unread stream bit: no read goes before it (a
+    // streaming source may drop the bytes before it).
+    uint16_t read_offset() const { return pos_; }
+    // True once every segment of the stream has been decoded (both wheels' reach total_ticks).
+    bool stream_done() const { return known_end(0) == 0 && known_end(1) == 0; }
     // STOP ramp after the table: move a wheel's position by a Q16.16 rate; returns the position
     // as ControllerInput::ref_pos_q8 takes it (low32_q8).
     // Inline in the tick, whose STOP ramp and DRIVE references both call it.
@@ -85,16 +109,26 @@ public:
     U64 raw_position(uint8_t wheel) const { return wheel_[wheel & 1u].p; }
 
 private:
-    UK_NOINLINE void decode_next(WheelExecutor& w);
-    UK_NOINLINE void enter_segment(WheelExecutor& w);
-    UK_NOINLINE void catch_up();
+    // ticks_left_ at which a wheel's segments read so far run out (total_ticks - E_w).
+    uint32_t known_end(uint8_t wheel) const {
+        const WheelExecutor& w = wheel_[wheel];
+        return w.next_ready ? w.next_ends_at : w.ends_at;
+    }
+    UK_NOINLINE bool decode_next();
+    UK_NOINLINE bool catch_up();
 
     WheelExecutor wheel_[2];
     ByteSource src_;
     uint32_t ticks_left_;  // the table's total_ticks minus the ticks executed
     uint32_t change_at_;   // ticks_left_ at which the next segment change is due (either wheel)
+    uint16_t pos_;         // read position: byte offset in the table and bit of that byte
+    uint8_t bit_;
+    uint16_t limit_;  // bytes [0, limit_) may be read
     uint8_t slope_shift_;
     uint8_t curve_shift_;
+    uint8_t codes_;  // k_ticks | k_slope << 4
+    uint8_t k_curve_;
+    bool waiting_;  // the next segment's bits ran past the limit: no retry until it moves
 };
 
 }  // namespace uk

@@ -69,7 +69,7 @@ bool Store::read_record(uint8_t slot, uint16_t* addr, uint16_t* len, uint32_t* c
     *addr = read_u16(rec, 2);
     *len = read_u16(rec, 4);
     *crc = read_u32(rec, 6);
-    if (*len < TABLE_OVERHEAD_BYTES || *len > EE_DATA_BYTES) return false;
+    if (*len < MIN_TABLE_BYTES || *len > EE_DATA_BYTES) return false;
     return *addr == slot_address(slot, *len);
 }
 

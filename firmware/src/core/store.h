@@ -50,11 +50,14 @@ static const uint8_t LATCH_CLEAR = 0xA5;
 static const uint8_t LATCH_SET = 0x00;
 static const uint8_t LATCH_MARK = 0x5A;
 
-// The smallest valid table: header and CRC-32 plus one one-byte segment per wheel.
-static const uint16_t MIN_TABLE_BYTES = TABLE_OVERHEAD_BYTES + 2;
-// The largest table the device stores: always leaves room to upload a minimal table beside it,
-// so a full device can replace its table by a small one first (and then by another big one).
-static const uint16_t MAX_TABLE_BYTES = EE_DATA_BYTES - MIN_TABLE_BYTES;
+// The smallest valid table (format 3): a 15-byte header, one stream byte and the CRC-32.
+static const uint16_t MIN_TABLE_BYTES = TABLE_MIN_BYTES;
+// Room the largest table leaves beside it (as with format 2's smallest table): enough for a short
+// table with any device's header (a 37-byte header, one stream byte, the CRC-32).
+static const uint16_t SPARE_TABLE_BYTES = 42;
+// The largest table the device stores: always leaves room to upload a short table beside it, so
+// a full device can replace its table by a small one first (and then by another big one).
+static const uint16_t MAX_TABLE_BYTES = EE_DATA_BYTES - SPARE_TABLE_BYTES;
 
 // upload_begin() / upload_data(): no room in the EEPROM write ring yet, retry.
 static const uint8_t STORE_BUSY = 0xFF;

@@ -1,7 +1,5 @@
-// Trajectory table v2: header fields, varints and the full validation of trajectory.md section 8.
+// Trajectory table v3: header fields and the full validation of the format, fed byte by byte.
 #include "table.h"
-
-#include <stddef.h>
 
 #include "crc.h"
 #include "proto.h"
@@ -14,37 +12,29 @@ uint8_t ram_read(const void* ctx, uint16_t offset) {
     return static_cast<const uint8_t*>(ctx)[offset];
 }
 
-// The header fields as the bytes of table offsets [4, 36): TableHeader lists them in table order
-// with no padding, and both targets are little-endian.
-uint8_t* header_image(TableHeader* h) { return reinterpret_cast<uint8_t*>(h); }
-
-static_assert(sizeof(TableHeader) == TABLE_HEADER_BYTES - 4u, "TableHeader is the header image");
-static_assert(offsetof(TableHeader, period_us) == 4 && offsetof(TableHeader, total_ticks) == 20 &&
-                  offsetof(TableHeader, stream_bytes) == 28,
-              "TableHeader fields at their table offsets minus 4");
-// Where the fields of TableValidator::StreamFields start in the header image.
-const uint8_t STREAM_FIELDS_AT = offsetof(TableHeader, total_ticks);
-static_assert(offsetof(TableHeader, stream_bytes) - STREAM_FIELDS_AT == 8 &&
-                  sizeof(TableHeader) - STREAM_FIELDS_AT == 12,
-              "StreamFields is the end of the header image");
-static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "header and U64 images are little-endian");
-static_assert(sizeof(U64) == 8 && offsetof(U64, hi) == 4, "U64 is lo then hi");
-
 // The table's first four bytes.
 const uint8_t TABLE_MAGIC_BYTES[4] UK_PROGMEM = {'U', 'K', 'T', 'B'};
-// Header image offsets (table offset - 4) where a field that must not be 0 ends: counts_per_rev,
-// wheel_radius_um, track_width_um, total_ticks, the segment counts and the stream lengths.
-const uint32_t NONZERO_FIELD_ENDS = (1ul << 9) | (1ul << 15) | (1ul << 19) | (1ul << 23) |
-                                    (1ul << 25) | (1ul << 27) | (1ul << 29) | (1ul << 31);
 
-// Varints in a segment by kind, two bits each from SLOPE up: head plus 1, 1, 0 or 2 payloads.
-const uint8_t SEGMENT_VARINTS = (2u << 0) | (2u << 2) | (1u << 4) | (3u << 6);
+// Header varints, in table order.
+enum HeaderVarint : uint8_t {
+    HV_PERIOD = 0,
+    HV_COUNTS_PER_REV,
+    HV_RADIUS_DELTA,
+    HV_WHEEL_RADIUS,
+    HV_TRACK_WIDTH,
+    HV_TOTAL_TICKS,
+    HV_COUNT
+};
 
-// TableValidator flag bits.
-const uint8_t VF_IN_HEAD = 1;  // the current varint is a segment head
-const uint8_t VF_TOO_BIG = 2;  // that head's n is >= 2^32
-const uint8_t VF_TICKS = 4;    // that head's n is not 0
-const uint8_t VF_OVER = 8;     // this stream's durations already exceed total_ticks
+// What the next stream bit is (TableValidator::phase_ once the header is in).
+enum StreamPhase : uint8_t { PH_KIND0 = 0, PH_KIND1, PH_ZEROS, PH_BITS, PH_END };
+
+// TableValidator::seg_ fields.
+const uint8_t SEG_KIND_MASK = 3;
+const uint8_t SEG_RIGHT = 4;         // the segment is the right wheel's
+const uint8_t SEG_FIELD_SHIFT = 3;   // bits 3-4: 0 the n - 1 code, 1 the slope, 2 the curve
+const uint8_t SEG_FIELD_MASK = 3u << SEG_FIELD_SHIFT;
+const uint8_t SEG_WIDE = 0x20;       // the code being read has z + k = 32 (m has 33 bits)
 
 // Bytes covered by the table's CRC-32 (all but the last four).
 uint16_t body_bytes(uint16_t size) { return size > 4u ? static_cast<uint16_t>(size - 4u) : 0; }
@@ -72,33 +62,37 @@ uint32_t read_u32(const ByteSource& src, uint16_t offset) {
 }
 
 // See table.h.
-void parse_header(const ByteSource& src, TableHeader* h) {
-    uint8_t* image = header_image(h);
-    for (uint8_t i = 0; i < sizeof(TableHeader); ++i)
-        image[i] = src.at(static_cast<uint16_t>(4u + i));
-}
-
-// See table.h.
-bool read_uvarint(const ByteSource& src, uint16_t* pos, uint16_t end, U64* out) {
-    U64 value = {0, 0};
-    uint8_t* bytes = reinterpret_cast<uint8_t*>(&value);  // little-endian: lo, then hi
-    uint16_t p = *pos;
-    uint8_t bit = 0;  // 7 * i: where this byte's 7 bits go
-    for (uint8_t i = 0; i < 10; ++i, bit = static_cast<uint8_t>(bit + 7u)) {
-        if (p >= end) return false;
-        const uint8_t byte = src.at(p++);
-        if (i == 9 && byte > 1) return false;  // would exceed 2^64 - 1 (or run past 10 bytes)
-        const uint16_t bits = static_cast<uint16_t>((byte & 0x7Fu) << (bit & 7u));
-        const uint8_t at = static_cast<uint8_t>(bit >> 3);
-        bytes[at] |= static_cast<uint8_t>(bits);
-        if (at < 7) bytes[at + 1] |= static_cast<uint8_t>(bits >> 8);
-        if ((byte & 0x80u) == 0) {
-            *pos = p;
-            *out = value;
-            return true;
+bool parse_header(const ByteSource& src, TableHeader* h) {
+    if (src.size < TABLE_FIXED_HEADER_BYTES) return false;
+    h->format_version = src.at(4);
+    h->slope_shift = src.at(5);
+    h->curve_shift = src.at(6);
+    const uint8_t codes = src.at(7);
+    h->k_ticks = codes & 15u;
+    h->k_slope = codes >> 4;
+    h->k_curve = src.at(8) & 15u;
+    uint32_t v[HV_COUNT];
+    uint16_t pos = TABLE_FIXED_HEADER_BYTES;
+    for (uint8_t f = 0; f < HV_COUNT; ++f) {
+        uint32_t value = 0;
+        for (uint8_t i = 0;; ++i) {
+            if (pos >= src.size) return false;
+            const uint8_t byte = src.at(pos++);
+            value |= static_cast<uint32_t>(byte & 0x7Fu) << (7u * i);  // bits above 31 dropped
+            if ((byte & 0x80u) == 0) break;
+            if (i == 4) return false;
         }
+        v[f] = value;
     }
-    return false;
+    h->header_bytes = static_cast<uint8_t>(pos);
+    h->period_us = v[HV_PERIOD];
+    h->counts_per_rev = static_cast<uint16_t>(v[HV_COUNTS_PER_REV]);
+    const uint16_t zz = static_cast<uint16_t>(v[HV_RADIUS_DELTA]);
+    h->right_radius_delta_um = static_cast<int16_t>((zz >> 1) ^ (0u - (zz & 1u)));
+    h->wheel_radius_um = v[HV_WHEEL_RADIUS];
+    h->track_width_um = v[HV_TRACK_WIDTH];
+    h->total_ticks = v[HV_TOTAL_TICKS];
+    return true;
 }
 
 // See table.h.
@@ -106,19 +100,21 @@ TableCheck validate_table(const ByteSource& src, TableHeader* h, bool check_crc)
     TableValidator v;
     v.begin(src.size);
     for (uint16_t i = 0; i < src.size; ++i) v.feed(src.at(i));
-    *h = TableHeader();
-    if (src.size >= TABLE_HEADER_BYTES) parse_header(src, h);
+    if (!parse_header(src, h)) *h = TableHeader();
     return v.finish(check_crc);
 }
 
 // See table.h.
 void TableValidator::begin(uint16_t size) {
     crc_reg_ = CRC32_INIT;
+    tail_ = 0;
+    value_ = 0;
     size_ = size;
     fed_ = 0;
-    flags_ = 0;
-    field_bits_ = 0;
-    error_ = size < TABLE_OVERHEAD_BYTES ? TABLE_SIZE : TABLE_OK;
+    header_bytes_ = 0;
+    phase_ = HV_PERIOD;
+    count_ = 0;
+    error_ = size < TABLE_MIN_BYTES ? TABLE_SIZE : TABLE_OK;
 }
 
 // See table.h.
@@ -131,8 +127,8 @@ void TableValidator::feed(uint8_t byte) {
         reinterpret_cast<uint8_t*>(&tail_)[(offset - body) & 3u] = byte;  // little-endian
     }
     if (error_ != TABLE_OK) return;
-    if (offset < TABLE_HEADER_BYTES) {
-        header_byte(offset, byte);
+    if (header_bytes_ == 0) {
+        header_byte(offset, byte);  // a header that runs into the CRC bytes is still read
     } else if (offset < body) {
         stream_byte(byte);
     }
@@ -142,131 +138,160 @@ void TableValidator::feed(uint8_t byte) {
 TableCheck TableValidator::finish(bool check_crc) const {
     if (fed_ != size_) return TABLE_SIZE;
     if (error_ != TABLE_OK && error_ < TABLE_CRC) return error_;  // steps 1-4 come before the CRC
+    if (error_ == TABLE_OK && header_bytes_ == 0) return TABLE_SIZE;  // the header never ended
     return check_crc && tail_ != body_crc32() ? TABLE_CRC : error_;
 }
 
 // See table.h.
 uint32_t TableValidator::body_crc32() const { return crc32_final(crc_reg_); }
 
-// Header bytes in table order: the magic (step 2), the version fields (step 3), the ranges of
-// step 4 field by field, and after the 36th byte the size check of step 1. Checking in byte order
-// keeps the order of section 8 as the first failure is the one kept.
+// Header bytes in table order: the magic (step 2), the version (step 3), the shifts and code
+// orders, then the six varints, each range-checked as it ends (step 4). Checking in byte order
+// keeps the order of the validation section, as the first failure is the one kept.
 void TableValidator::header_byte(uint16_t offset, uint8_t byte) {
     if (offset < 4u) {
         if (byte != UK_READ_U8(&TABLE_MAGIC_BYTES[offset])) error_ = TABLE_MAGIC;
-        return;
-    }
-    const uint8_t at = static_cast<uint8_t>(offset - 4u);  // offset in the header image
-    if (at < 2) {
-        if (byte != (at == 0 ? TABLE_FORMAT_VERSION : TABLE_HEADER_BYTES)) error_ = TABLE_VERSION;
-    } else if (at < 4) {
+    } else if (offset == 4u) {
+        if (byte != TABLE_FORMAT_VERSION) error_ = TABLE_VERSION;
+    } else if (offset < 7u) {
         if (byte > TABLE_MAX_SHIFT) error_ = TABLE_HEADER;
-    } else if (at < 8) {
-        reinterpret_cast<uint8_t*>(&period_us_)[at - 4u] = byte;
-        if (at == 7 && (period_us_ < 100 || period_us_ > 1000000ul)) error_ = TABLE_HEADER;
-    } else if (at == 10 || at == 11) {
-        // right_radius_delta_um: any i16 (the device does not use the radii)
+    } else if (offset == 7u) {
+        codes_ = byte;
+    } else if (offset == 8u) {
+        codes2_ = byte;
+        if (byte & 0xF0u) error_ = TABLE_HEADER;
     } else {
-        if (at < 10) {
-            reinterpret_cast<uint8_t*>(&counts_per_rev_)[at - 8u] = byte;
-        } else if (at >= STREAM_FIELDS_AT) {
-            reinterpret_cast<uint8_t*>(&fields_)[at - STREAM_FIELDS_AT] = byte;
-        }
-        field_bits_ |= byte;
-        if ((NONZERO_FIELD_ENDS >> at) & 1u) {
-            if (field_bits_ == 0) error_ = TABLE_HEADER;
-            field_bits_ = 0;
-        }
-        if (at == TABLE_HEADER_BYTES - 5u && error_ == TABLE_OK) header_done();
-    }
-}
-
-// The size check of step 1 on the complete header; then the left stream starts.
-void TableValidator::header_done() {
-    const uint16_t streams =
-        static_cast<uint16_t>(size_ - TABLE_OVERHEAD_BYTES);  // size_ >= 40 here
-    if (fields_.stream_bytes[0] > streams ||
-        static_cast<uint16_t>(streams - fields_.stream_bytes[0]) != fields_.stream_bytes[1]) {
-        error_ = TABLE_SIZE;
-    } else {
-        wheel_ = 0;
-        start_stream();
-    }
-}
-
-// Step 6 for the stream of wheel_ from its first byte.
-void TableValidator::start_stream() {
-    segments_left_ = fields_.segments[wheel_];
-    stream_left_ = fields_.stream_bytes[wheel_];
-    ticks_left_ = fields_.total_ticks;
-    varint_bytes_ = 0;
-    varints_left_ = 0;
-    flags_ = 0;
-}
-
-// One stream byte: a segment head starts, a varint goes on or ends, the stream may end.
-void TableValidator::stream_byte(uint8_t byte) {
-    --stream_left_;
-    if (varints_left_ == 0) {
-        if (segments_left_ == 0) {
-            error_ = TABLE_STREAM_LENGTH;  // bytes left after the declared segments
+        // Bits 28..34 in the 5th byte: any above bit 31 puts the value out of every range.
+        if (count_ == 4 && (byte & 0x70u)) {
+            error_ = TABLE_HEADER;
             return;
         }
-        --segments_left_;
-        const uint8_t kind = byte & 3u;
-        varints_left_ = static_cast<uint8_t>((SEGMENT_VARINTS >> (2u * kind)) & 3u);
-        flags_ =
-            static_cast<uint8_t>((flags_ & VF_OVER) | VF_IN_HEAD);  // clears VF_TOO_BIG, VF_TICKS
+        value_ |= static_cast<uint32_t>(byte & 0x7Fu) << (7u * count_);
+        if ((byte & 0x80u) == 0) return header_varint_done();
+        if (++count_ == 5) error_ = TABLE_HEADER;  // longer than 5 bytes
     }
-    const uint8_t index = varint_bytes_++;
-    if (index == 9 && byte > 1) {
-        error_ = TABLE_VARINT;  // more than 10 bytes, or above 2^64 - 1
+}
+
+// A header varint ended: its range, then the next one or, after the sixth, the header's end
+// (step 4's size check) and the stream's start.
+void TableValidator::header_varint_done() {
+    const uint32_t v = value_;
+    bool ok = v != 0;  // counts_per_rev, wheel_radius_um, track_width_um, total_ticks
+    if (phase_ == HV_PERIOD) {
+        ok = v >= 100u && v <= 1000000ul;
+        period_us_ = v;
+    } else if (phase_ == HV_COUNTS_PER_REV) {
+        ok = ok && v <= 0xFFFFu;
+        counts_per_rev_ = static_cast<uint16_t>(v);
+    } else if (phase_ == HV_RADIUS_DELTA) {
+        ok = v <= 0xFFFFu;  // the zigzag codes of -32768..32767
+    } else if (phase_ == HV_TOTAL_TICKS) {
+        total_ticks_ = v;
+    }
+    if (!ok) {
+        error_ = TABLE_HEADER;
         return;
     }
-    if (flags_ & VF_IN_HEAD) head_bits(index, byte & 0x7Fu);
-    if ((byte & 0x80u) == 0) varint_done();
-    if (error_ == TABLE_OK && stream_left_ == 0) stream_done();
+    value_ = 0;
+    count_ = 0;
+    if (++phase_ < HV_COUNT) return;
+    const uint8_t h = static_cast<uint8_t>(fed_);  // the header ends with this byte
+    if (static_cast<uint16_t>(h + 5u) > size_) {
+        error_ = TABLE_SIZE;  // no room for a stream byte and the CRC
+        return;
+    }
+    header_bytes_ = h;
+    sum_[0] = sum_[1] = 0;
+    phase_ = PH_KIND0;
 }
 
-// Take the 7 bits of head byte `index`: n = head >> 2 gets bits 0..4 of byte 0, then 7 bits a
-// byte at bit 7 * index - 2; each part is taken off this stream's remaining ticks at once.
-void TableValidator::head_bits(uint8_t index, uint8_t bits) {
-    uint32_t part = 0;
-    if (index == 0) {
-        part = bits >> 2;
-    } else if (index < 5) {
-        part = static_cast<uint32_t>(bits) << (7u * index - 2u);
-        if (index == 4 && bits >= 0x40u) flags_ |= VF_TOO_BIG;
-    } else if (bits != 0) {
-        flags_ |= VF_TOO_BIG;
+// One stream byte, least significant bit first. A byte after the stream is complete leaves 8 or
+// more bits to spare; a stream still incomplete after its last byte runs past its end.
+void TableValidator::stream_byte(uint8_t byte) {
+    if (phase_ == PH_END) {
+        error_ = TABLE_STREAM_LENGTH;
+        return;
     }
-    if (part != 0) flags_ |= VF_TICKS;
-    if (part > ticks_left_) {
-        flags_ |= VF_OVER;
+    for (uint8_t i = 0; i < 8 && error_ == TABLE_OK; ++i, byte >>= 1) stream_bit(byte & 1u);
+    if (error_ == TABLE_OK && phase_ != PH_END && fed_ == body_bytes(size_)) error_ = TABLE_VARINT;
+}
+
+// One stream bit: a kind bit, a bit of an exp-Golomb code's zero run or of its value, or padding.
+void TableValidator::stream_bit(uint8_t bit) {
+    switch (phase_) {
+        case PH_KIND0:
+            seg_ = static_cast<uint8_t>(bit << 1);  // kind, most significant bit first
+            phase_ = PH_KIND1;
+            break;
+        case PH_KIND1:
+            seg_ |= bit;
+            if (sum_[0] > sum_[1]) seg_ |= SEG_RIGHT;  // the interleaving rule: left on a tie
+            phase_ = PH_ZEROS;
+            count_ = 0;
+            break;
+        case PH_ZEROS: {
+            const uint8_t field = static_cast<uint8_t>((seg_ & SEG_FIELD_MASK) >> SEG_FIELD_SHIFT);
+            const uint8_t k = field == 0 ? (codes_ & 15u) : field == 1 ? (codes_ >> 4) : codes2_;
+            if (bit == 0) {
+                if (++count_ + k > 32u) error_ = TABLE_VARINT;  // m would need more than 33 bits
+                break;
+            }
+            count_ = static_cast<uint8_t>(count_ + k);  // bits of m after its leading 1
+            if (count_ == 32) seg_ |= SEG_WIDE;
+            value_ = 1;
+            phase_ = PH_BITS;
+            if (count_ == 0) code_done();
+            break;
+        }
+        case PH_BITS:
+            value_ = (value_ << 1) | bit;  // a wide m's leading 1 leaves the 32 bits
+            if (--count_ == 0) code_done();
+            break;
+        default:  // PH_END: padding
+            if (bit) error_ = TABLE_STREAM_LENGTH;
+            break;
+    }
+}
+
+// A code is complete: u = m - 2^k must fit 32 bits; n = u + 1 must keep its wheel's sum within
+// total_ticks (checked before the payloads are read).
+void TableValidator::code_done() {
+    const uint8_t field = static_cast<uint8_t>((seg_ & SEG_FIELD_MASK) >> SEG_FIELD_SHIFT);
+    const uint8_t k = field == 0 ? (codes_ & 15u) : field == 1 ? (codes_ >> 4) : codes2_;
+    const uint32_t base = static_cast<uint32_t>(1) << k;
+    if ((seg_ & SEG_WIDE) && value_ >= base) {
+        error_ = TABLE_VARINT;  // u > 2^32 - 1
+        return;
+    }
+    const uint32_t u = value_ - base;  // for a wide m: 2^32 + value_ - 2^k, mod 2^32
+    seg_ &= static_cast<uint8_t>(~SEG_WIDE);
+    if (field == 0) {
+        uint32_t& sum = sum_[(seg_ & SEG_RIGHT) ? 1 : 0];
+        if (u >= total_ticks_ - sum) {
+            error_ = TABLE_DURATION;
+            return;
+        }
+        sum += u + 1u;
+    }
+    next_field();
+}
+
+// The segment's next code (a slope for SLOPE and SLOPE_CURVE, a curve for CURVE and
+// SLOPE_CURVE), or the next segment, or the end once both wheels' sums reach total_ticks.
+void TableValidator::next_field() {
+    const uint8_t kind = seg_ & SEG_KIND_MASK;
+    uint8_t field = static_cast<uint8_t>((seg_ & SEG_FIELD_MASK) >> SEG_FIELD_SHIFT);
+    if (field == 0 && (kind == SEG_SLOPE || kind == SEG_SLOPE_CURVE)) {
+        field = 1;
+    } else if (field < 2 && (kind == SEG_CURVE || kind == SEG_SLOPE_CURVE)) {
+        field = 2;
     } else {
-        ticks_left_ -= part;
+        phase_ = sum_[0] == total_ticks_ && sum_[1] == total_ticks_ ? PH_END : PH_KIND0;
+        return;
     }
-}
-
-// A varint ended: a segment head must give 1 <= n < 2^32.
-void TableValidator::varint_done() {
-    varint_bytes_ = 0;
-    --varints_left_;
-    if ((flags_ & VF_IN_HEAD) == 0) return;
-    flags_ &= static_cast<uint8_t>(~VF_IN_HEAD);
-    if ((flags_ & VF_TOO_BIG) || (flags_ & VF_TICKS) == 0) error_ = TABLE_DURATION;
-}
-
-// The stream's last byte is in: every declared segment must be complete, the durations summed.
-void TableValidator::stream_done() {
-    if (varints_left_ != 0 || segments_left_ != 0) {
-        error_ = TABLE_VARINT;  // the next varint would run past the stream's end
-    } else if ((flags_ & VF_OVER) || ticks_left_ != 0) {
-        error_ = TABLE_DURATION;
-    } else if (wheel_ == 0) {
-        wheel_ = 1;
-        start_stream();
-    }
+    seg_ = static_cast<uint8_t>((seg_ & ~SEG_FIELD_MASK) | (field << SEG_FIELD_SHIFT));
+    phase_ = PH_ZEROS;
+    count_ = 0;
 }
 
 }  // namespace uk

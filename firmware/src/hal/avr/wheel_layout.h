@@ -25,6 +25,6 @@
 #define UK_WR_FOLLOW_LIMIT 53
 #define UK_WR_FOLLOW_OVER 57
 #define UK_WR_SIZE 58
-#define UK_WE_SIZE 62
+#define UK_WE_SIZE 58
 
 #endif  // UK_WHEEL_LAYOUT_H
