@@ -15,14 +15,24 @@ from pathlib import Path
 from uktool.trajectory.executor import TableExecutor, replay
 from uktool.trajectory.format import (
     CURVE,
-    HEADER_BYTES,
+    DEFAULT_CODES,
+    FORMAT_VERSION,
     KEEP,
+    MAGIC,
     SLOPE,
     SLOPE_CURVE,
+    V2_HEADER_BYTES,
+    Codes,
     Segment,
     Table,
     TableHeader,
+    decode_table,
+    encode_header,
     encode_table,
+    encode_table_v2,
+    exp_golomb_code,
+    put_uvarint,
+    zigzag32,
 )
 
 Q16 = 1 << 16
@@ -138,14 +148,14 @@ def compiled_tables() -> dict[str, tuple[str, Table]]:
 # The JSON document of one valid table with its per-tick executor output.
 def table_vector(name: str, description: str, table: Table) -> dict:
     data = encode_table(table)
+    layout = decode_table(data).layout
+    assert layout is not None and layout.codes is not None
     h = table.header
     run = replay(table)
     ex = TableExecutor(table)
     for _ in range(h.total_ticks):
         ex.step()
     after = ex.step()
-    left_bytes = struct.unpack_from("<H", data, 32)[0]
-    right_bytes = struct.unpack_from("<H", data, 34)[0]
     return {
         "name": name,
         "description": description,
@@ -154,6 +164,43 @@ def table_vector(name: str, description: str, table: Table) -> dict:
         "crc32": zlib.crc32(data[:-4]),
         "header": {
             "format_version": data[4],
+            "header_bytes": layout.header_bytes,
+            "slope_shift": h.slope_shift,
+            "curve_shift": h.curve_shift,
+            "k_ticks": layout.codes.k_ticks,
+            "k_slope": layout.codes.k_slope,
+            "k_curve": layout.codes.k_curve,
+            "period_us": h.period_us,
+            "counts_per_rev": h.counts_per_rev,
+            "wheel_radius_um": h.wheel_radius_um,
+            "right_radius_delta_um": h.right_radius_delta_um,
+            "track_width_um": h.track_width_um,
+            "total_ticks": h.total_ticks,
+        },
+        "segments": {side: [s.as_json() for s in table.wheel(side)] for side in ("left", "right")},
+        "stream_order": list(layout.stream_order or ""),
+        **_outputs(table, run),
+        "after_end": {
+            side: {"rate_q16": out[0], "position_q16": out[1]}
+            for side, out in zip(("left", "right"), after, strict=True)
+        },
+    }
+
+
+# The document of a version 2 table (host-only: the host still reads version 2; the firmware,
+# which takes version 3 only, does not read this directory).
+def v2_vector(name: str, description: str, table: Table) -> dict:
+    data = encode_table_v2(table)
+    h = table.header
+    return {
+        "name": name,
+        "description": description,
+        "hex": data.hex(),
+        "size_bytes": len(data),
+        "crc32": zlib.crc32(data[:-4]),
+        "header": {
+            "format_version": 2,
+            "header_bytes": V2_HEADER_BYTES,
             "slope_shift": h.slope_shift,
             "curve_shift": h.curve_shift,
             "period_us": h.period_us,
@@ -164,15 +211,11 @@ def table_vector(name: str, description: str, table: Table) -> dict:
             "total_ticks": h.total_ticks,
             "left_segments": len(table.left),
             "right_segments": len(table.right),
-            "left_bytes": left_bytes,
-            "right_bytes": right_bytes,
+            "left_bytes": struct.unpack_from("<H", data, 32)[0],
+            "right_bytes": struct.unpack_from("<H", data, 34)[0],
         },
         "segments": {side: [s.as_json() for s in table.wheel(side)] for side in ("left", "right")},
-        **_outputs(table, run),
-        "after_end": {
-            side: {"rate_q16": out[0], "position_q16": out[1]}
-            for side, out in zip(("left", "right"), after, strict=True)
-        },
+        "as_version_3_hex": encode_table(table).hex(),
     }
 
 
@@ -202,78 +245,198 @@ def _outputs(table: Table, run: dict) -> dict:
     return {"checkpoints": points}
 
 
-# Replace the CRC of a table with the right one for its bytes (to reach the checks after it).
+# A table's bytes with the CRC recomputed over everything before it (to reach later checks).
 def _fix_crc(body: bytes) -> bytes:
     return body[:-4] + struct.pack("<I", zlib.crc32(body[:-4]))
 
 
-# Malformed tables, each with the first check of trajectory.md §8 that must refuse it.
-def bad_tables() -> dict[str, tuple[str, str, bytes]]:
-    good = encode_table(hand_tables()["step_and_hold"][1])
-    header = bytearray(good)
-    bad: dict[str, tuple[str, str, bytes]] = {
-        "bad_short": ("39 bytes: shorter than a header and a CRC", "size", good[:39]),
-        "bad_magic": ("magic UKTA", "magic", b"UKTA" + good[4:]),
-        "bad_version": ("format version 3", "version", good[:4] + b"\x03" + good[5:]),
+# A whole version 3 table from raw parts: header bytes, the stream as a "0"/"1" string (bit i of
+# the stream first; padded with 0 bits to a byte), then a correct CRC.
+def _raw(header: bytes, bits: str) -> bytes:
+    bits += "0" * (-len(bits) % 8)
+    stream = bytes(int(bits[i : i + 8][::-1], 2) for i in range(0, len(bits), 8))
+    return _fix_crc(header + stream + b"\0\0\0\0")
+
+
+# The header bytes of a hand-made table (the geometry of _header) with the given orders.
+def _raw_header(ticks: int, codes: Codes = DEFAULT_CODES, **fields: int) -> bytes:
+    return encode_header(replace(_header(ticks), **fields), codes)
+
+
+# One segment's bits under `codes`: kind, n - 1, then the payloads its kind has.
+def _seg_bits(seg: Segment, codes: Codes = DEFAULT_CODES) -> str:
+    out = format(seg.kind, "02b") + exp_golomb_code(seg.ticks - 1, codes.k_ticks)
+    if seg.kind in (SLOPE, SLOPE_CURVE):
+        out += exp_golomb_code(zigzag32(seg.slope), codes.k_slope)
+    if seg.kind in (CURVE, SLOPE_CURVE):
+        out += exp_golomb_code(zigzag32(seg.curve), codes.k_curve)
+    return out
+
+
+# A header varint of exactly `length` bytes for `value` (non-minimal when longer than needed).
+def _long_varint(value: int, length: int) -> bytes:
+    out = bytearray()
+    for i in range(length):
+        byte = (value >> (7 * i)) & 0x7F
+        out.append(byte | (0x80 if i < length - 1 else 0))
+    return bytes(out)
+
+
+# The header of _header(ticks) with its varints spelled out: `varints` replaces some of them by
+# raw bytes (by field name), `fixed` the bytes 4..8.
+def _spelled_header(ticks: int, varints: dict[str, bytes], fixed: bytes = b"") -> bytes:
+    h = _header(ticks)
+    values = {
+        "period_us": h.period_us,
+        "counts_per_rev": h.counts_per_rev,
+        "right_radius_delta_um": 0,
+        "wheel_radius_um": h.wheel_radius_um,
+        "track_width_um": h.track_width_um,
+        "total_ticks": ticks,
     }
-    header[6] = 41
-    bad["bad_shift"] = ("slope_shift 41 (> 40)", "header", bytes(header))
-    bad["bad_extra_byte"] = ("one byte more than the header's lengths say", "size", good + b"\x00")
+    out = bytearray(MAGIC + (fixed or bytes((FORMAT_VERSION, 0, 0, 0, 0))))
+    for name, value in values.items():
+        if name in varints:
+            out += varints[name]
+        else:
+            put_uvarint(out, value)
+    return bytes(out)
+
+
+# Malformed tables, each with the first check of trajectory.md's validation order that must
+# refuse it (every check, and each way of failing the header, varint and stream checks).
+def bad_tables() -> dict[str, tuple[str, str, bytes]]:
+    step = hand_tables()["step_and_hold"][1]
+    good = encode_table(step)
+    hold = Segment(SLOPE, 10, slope=0)  # a one-segment wheel of a 10-tick table
+    ok_bits = _seg_bits(hold) + _seg_bits(hold)  # left, then right
+    ok_head = _raw_header(10)
+    bad: dict[str, tuple[str, str, bytes]] = {
+        "bad_short": ("19 bytes: shorter than the smallest table (20)", "size", good[:19]),
+        "bad_magic": ("magic UKTA", "magic", b"UKTA" + good[4:]),
+        "bad_version": ("format version 4", "version", good[:4] + b"\x04" + good[5:]),
+        "bad_version_2_on_device": (
+            "a valid version 2 table: the host reads it, the device refuses it (this file's "
+            "expect_error is the device's; decode_device_table gives it too)",
+            "version",
+            encode_table_v2(step),
+        ),
+    }
+    assert bad["bad_version_2_on_device"][2][4] == 2
+    codes2 = bytearray(good)
+    codes2[8] |= 0x10
+    bad["bad_codes2"] = ("codes2 bits 4-7 are not 0", "header", _fix_crc(bytes(codes2)))
+    shift = bytearray(good)
+    shift[5] = 41
+    bad["bad_shift"] = ("slope_shift 41 (> 40)", "header", _fix_crc(bytes(shift)))
+    curve_shift = bytearray(good)
+    curve_shift[6] = 255
+    bad["bad_curve_shift"] = ("curve_shift 255 (> 40)", "header", _fix_crc(bytes(curve_shift)))
+    long_head = _spelled_header(10, {"counts_per_rev": _long_varint(1440, 6)})
+    bad["bad_header_varint_long"] = (
+        "counts_per_rev as a 6-byte varint (at most 5)",
+        "header",
+        _raw(long_head, ok_bits),
+    )
+    ranges = {
+        "bad_period_low": ("period_us 99 (< 100)", {"period_us": _uv(99)}),
+        "bad_period_high": ("period_us 1000001 (> 1000000)", {"period_us": _uv(1_000_001)}),
+        "bad_counts_per_rev_zero": ("counts_per_rev 0", {"counts_per_rev": _uv(0)}),
+        "bad_counts_per_rev_high": ("counts_per_rev 65536", {"counts_per_rev": _uv(65_536)}),
+        "bad_radius_delta": (
+            "right_radius_delta_um -32769 (zigzag 65537)",
+            {"right_radius_delta_um": _uv(65_537)},
+        ),
+        "bad_wheel_radius_zero": ("wheel_radius_um 0", {"wheel_radius_um": _uv(0)}),
+        "bad_track_high": (
+            "track_width_um 2^32 (a 5-byte varint past the u32 range)",
+            {"track_width_um": _uv(2**32)},
+        ),
+        "bad_total_ticks_zero": ("total_ticks 0", {"total_ticks": _uv(0)}),
+    }
+    for name, (desc, varints) in ranges.items():
+        bad[name] = (desc, "header", _raw(_spelled_header(10, varints), ok_bits))
+    long_ok = _spelled_header(10, {"period_us": _long_varint(10_000, 5)})
+    short_room = _fix_crc(long_ok + b"\0\0\0\0")  # the CRC straight after the header
+    bad["bad_header_no_stream"] = (
+        "the header (a 5-byte non-minimal period, accepted) leaves no stream byte before the CRC",
+        "size",
+        short_room,
+    )
+    open_varint = (long_ok[:-1] + b"\x8a\x80\x80\x80")[:20]
+    bad["bad_header_runs_past_end"] = (
+        "20 bytes: the header's varints run past the table's end",
+        "size",
+        open_varint,
+    )
     flipped = bytearray(good)
-    flipped[HEADER_BYTES] ^= 0x01
-    bad["bad_crc"] = ("one flipped bit in the left stream", "crc", bytes(flipped))
-    # left stream of step_and_hold: 04 <slope varint...>, 0x24 = 9 ticks SLOPE, 00
-    trunc = bytearray(good)
-    trunc[HEADER_BYTES + 1] |= 0x80  # the slope varint of segment 0 now never ends in time
-    bad["bad_varint"] = (
-        "a varint that runs past the end of the left stream",
+    flipped[len(ok_head)] ^= 0x01
+    bad["bad_crc"] = ("one flipped bit in the stream", "crc", bytes(flipped))
+    bad["bad_varint_truncated"] = (
+        "the stream ends inside the right wheel's n - 1 code",
         "varint",
-        _fix_crc(_run_on(bytes(trunc))),
+        _raw(ok_head, _seg_bits(hold) + "00" + "0000000"),
     )
-    zero = bytearray(good)
-    zero[HEADER_BYTES] = 0x00  # segment 0 becomes SLOPE of 0 ticks
-    bad["bad_zero_ticks"] = ("a segment of 0 ticks", "duration", _fix_crc(bytes(zero)))
-    short = encode_table(
-        Table(_header(9), (Segment(SLOPE, 1, slope=1), Segment(SLOPE, 8)), (Segment(SLOPE, 9),))
+    bad["bad_varint_too_long"] = (
+        "an n - 1 code of 33 zeros (z + k > 32 with k_ticks 0)",
+        "varint",
+        _raw(ok_head, "00" + "0" * 33 + "1" + "0" * 33),
     )
-    short = bytearray(short)
-    struct.pack_into("<I", short, 24, 10)
-    bad["bad_duration_sum"] = (
-        "left segments last 9 ticks, total_ticks is 10",
+    k_big = Codes(k_ticks=15)
+    bad["bad_varint_z_plus_k"] = (
+        "k_ticks 15 and an n - 1 code of 18 zeros (z + k = 33 > 32)",
+        "varint",
+        _raw(_raw_header(10, k_big), "00" + "0" * 18 + "1" + "0" * 33),
+    )
+    bad["bad_varint_value"] = (
+        "an n - 1 code of 32 zeros then 33 ones: u = 2^33 - 2 > 2^32 - 1",
+        "varint",
+        _raw(ok_head, "00" + "0" * 32 + "1" * 33),
+    )
+    bad["bad_duration"] = (
+        "a left segment of 11 ticks in a 10-tick table (past total_ticks)",
         "duration",
-        _fix_crc(bytes(short)),
+        _raw(ok_head, _seg_bits(Segment(SLOPE, 11, slope=0)) + _seg_bits(hold)),
     )
-    extra = _with_left_stream(good, _left_stream(good) + b"\x04\x02", count_delta=0)
-    bad["bad_stream_length"] = (
-        "two bytes after the declared left segments",
+    bad["bad_duration_before_payload"] = (
+        "a left SLOPE of 11 ticks whose slope code then runs past the stream's end: the "
+        "duration is checked before the payload is read",
+        "duration",
+        _raw(ok_head, "00" + exp_golomb_code(10, 0) + "0000000"),
+    )
+    bad["bad_duration_sum"] = (
+        "left 4 + 7 ticks: the second left segment ends past total_ticks 10",
+        "duration",
+        _raw(
+            ok_head,
+            _seg_bits(Segment(SLOPE, 4, slope=1)) + _seg_bits(hold) + _seg_bits(Segment(KEEP, 7)),
+        ),
+    )
+    pad_one = ok_bits + "0" * (-len(ok_bits) % 8)
+    pad_one = pad_one[:-1] + "1"
+    assert len(ok_bits) % 8 != 0, "the padding vector needs a partial last byte"
+    bad["bad_padding"] = (
+        "the last padding bit of the stream is 1",
         "stream_length",
-        _fix_crc(extra),
+        _raw(ok_head, pad_one),
+    )
+    bad["bad_spare_byte"] = (
+        "a whole zero byte after the last segment (8 or more spare bits)",
+        "stream_length",
+        _raw(ok_head, ok_bits + "0" * (-len(ok_bits) % 8) + "0" * 8),
+    )
+    bad["bad_extra_segment"] = (
+        "a further segment after both wheels reached total_ticks",
+        "stream_length",
+        _raw(ok_head, ok_bits + _seg_bits(hold)),
     )
     return bad
 
 
-# Set continuation bits on every byte of the left stream so its last varint cannot end.
-def _run_on(data: bytes) -> bytes:
-    out = bytearray(data)
-    n_left = struct.unpack_from("<H", data, 32)[0]
-    for k in range(HEADER_BYTES + 1, HEADER_BYTES + n_left):
-        out[k] |= 0x80
-    return bytes(out)
-
-
-# The left stream's bytes of a table.
-def _left_stream(data: bytes) -> bytes:
-    n_left = struct.unpack_from("<H", data, 32)[0]
-    return data[HEADER_BYTES : HEADER_BYTES + n_left]
-
-
-# A copy of a table with another left stream (lengths updated, CRC left to the caller).
-def _with_left_stream(data: bytes, stream: bytes, count_delta: int) -> bytes:
-    n_left = struct.unpack_from("<H", data, 32)[0]
-    out = bytearray(data[:HEADER_BYTES] + stream + data[HEADER_BYTES + n_left :])
-    struct.pack_into("<H", out, 32, len(stream))
-    segs = struct.unpack_from("<H", out, 28)[0] + count_delta
-    struct.pack_into("<H", out, 28, segs)
+# The minimal LEB128 bytes of `value`.
+def _uv(value: int) -> bytes:
+    out = bytearray()
+    put_uvarint(out, value)
     return bytes(out)
 
 
@@ -282,6 +445,8 @@ def build_vectors() -> dict[str, dict]:
     docs = {}
     for name, (desc, table) in {**hand_tables(), **compiled_tables()}.items():
         docs[f"{name}.json"] = table_vector(name, desc, table)
+    desc, table = hand_tables()["step_and_hold"]
+    docs["v2/step_and_hold.json"] = v2_vector("step_and_hold", desc, table)
     for name, (desc, check, data) in bad_tables().items():
         docs[f"{name}.json"] = {
             "name": name,
@@ -289,6 +454,7 @@ def build_vectors() -> dict[str, dict]:
             "hex": data.hex(),
             "size_bytes": len(data),
             "expect_error": check,
+            **({"host_reads_it": True} if name == "bad_version_2_on_device" else {}),
         }
     return docs
 

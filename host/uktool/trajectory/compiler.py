@@ -12,16 +12,20 @@ from uktool import progress
 from uktool.errors import InputError
 from uktool.planning.motion import Profile
 from uktool.trajectory.executor import replay, wheel_states
-from uktool.trajectory.fit import FitSpec, OverBudget, beam_wheel, fit_wheel
+from uktool.trajectory.fit import FitSpec, OverBudget, beam_wheel, fit_wheel, segment_cost
 from uktool.trajectory.format import (
+    CRC_BYTES,
+    CURVE,
     MAX_SHIFT,
-    MIN_TABLE_BYTES,
+    PAYLOAD_RANGE,
     RADIUS_DELTA_UM,
+    SLOPE,
+    SLOPE_CURVE,
     Segment,
     Table,
     TableHeader,
     encode_table,
-    segment_size,
+    header_size,
 )
 
 SIDES = ("left", "right")
@@ -43,7 +47,6 @@ BEAM_GAIN_DIVISOR = 8  # the greedy goes on up to 1/8 past a capacity: what the 
 BEAM_MIN_SEGMENTS = 2  # a wheel of one greedy segment keeps it: nothing to win
 SHIFT_PAIRS = ((6, 14), (6, 16), (8, 14), (6, 12))  # (slope, curve) below the base; measured best
 DEFAULT_TOLERANCE_MPS = 0.001
-STREAM_LIMIT = 0xFFFF  # bytes of one wheel's stream: the header's u16 (trajectory.md §2)
 HINT_STEP = "compiling: finding a tolerance that fits"  # the progress step of the hint search
 
 
@@ -260,18 +263,23 @@ def _compile_targets(
             radius_delta_um(profile, options.source),
         )
         try:
-            table = _fit_table(
-                header, targets, spec, greedy_cap, options.source, _shown(step, k, shifts)
-            )
+            table = _fit_table(header, targets, spec, greedy_cap, _shown(step, k, shifts))
         except TooBig as big:
             smallest = big if smallest is None or big.size < smallest.size else smallest
             continue
-        _check_format_limits(table, options.source)
+        if not payloads_fit(table):  # a payload outside int32: this pair of scales cannot hold it
+            continue
         data = encode_table(table)
         if best is None or len(data) < len(best[1]):
             best = (table, data, spec)
     if best is None:
-        assert smallest is not None
+        if smallest is None:
+            raise InputError(
+                options.source,
+                "table",
+                "every payload scale tried needs a slope or curve payload outside the format's "
+                "int32: loosen the tolerance",
+            )
         raise smallest
     table, data, spec = best
     if beam:
@@ -282,37 +290,50 @@ def _compile_targets(
     return self_check(table, data, targets, tol_rate, scale, options)
 
 
-# The table with each wheel's greedy stream replaced by the beam search's where it is smaller
-# (the greedy's bytes bound the beam; its effort is BEAM_EXPANSIONS extensions per wheel;
-# a wheel of fewer than BEAM_MIN_SEGMENTS greedy segments is kept as it is).
+# The table with each wheel's greedy segments replaced by the beam search's where they take
+# fewer bits (the greedy's bits bound the beam; its effort is BEAM_EXPANSIONS extensions per
+# wheel; a wheel of fewer than BEAM_MIN_SEGMENTS greedy segments is kept as it is).
 def _beam_table(table: Table, targets: dict[str, np.ndarray], spec: FitSpec) -> Table:
     streams = []
     for side in SIDES:
         greedy = table.wheel(side)
-        size = sum(segment_size(s.kind, s.ticks, s.slope, s.curve) for s in greedy)
+        size = sum(segment_cost(s, spec.codes) for s in greedy)
         found = None
         if len(greedy) >= BEAM_MIN_SEGMENTS:
             found = beam_wheel(targets[side], spec, size - 1, BEAM_EXPANSIONS)
-        streams.append(greedy if found is None else tuple(found))
+        if found is not None and payloads_fit(Table(table.header, tuple(found), ())):
+            streams.append(tuple(found))
+        else:
+            streams.append(greedy)
     return Table(table.header, streams[0], streams[1])
 
 
+# Whether every slope and curve payload of a table fits the format's int32.
+def payloads_fit(table: Table) -> bool:
+    lo, hi = PAYLOAD_RANGE
+    for seg in table.left + table.right:
+        if seg.kind in (SLOPE, SLOPE_CURVE) and not lo <= seg.slope <= hi:
+            return False
+        if seg.kind in (CURVE, SLOPE_CURVE) and not lo <= seg.curve <= hi:
+            return False
+    return True
+
+
 # Fit both wheels into a table; with a capacity, stop (TooBig) as soon as the segments fitted
-# so far need more bytes than it leaves (the right stream needs at least one byte); a stream
-# past the format's 65535 bytes stops the same way and is refused at once.
+# so far need more bits than the stream it leaves after the header and the CRC.
 def _fit_table(
     header: TableHeader,
     targets: dict[str, np.ndarray],
     spec: FitSpec,
     cap: int | None,
-    source: str,
     on_tick,
 ) -> Table:
-    room = None if cap is None else cap - MIN_TABLE_BYTES
+    overhead = header_size(header) + CRC_BYTES
+    room = None if cap is None else 8 * (cap - overhead)
     streams: list[tuple[Segment, ...]] = []
     used = 0
     for w, side in enumerate(SIDES):
-        budget = STREAM_LIMIT if room is None else min(STREAM_LIMIT, room - used - (1 - w))
+        budget = None if room is None else room - used
 
         def heard(tick: int, ticks: int, wheel: int = w) -> None:
             on_tick(wheel, tick, ticks)
@@ -320,16 +341,8 @@ def _fit_table(
         try:
             segs = tuple(fit_wheel(targets[side], spec, budget, heard))
         except OverBudget as over:
-            if budget == STREAM_LIMIT:
-                raise InputError(
-                    source,
-                    "table",
-                    f"the {side} wheel needs more than {STREAM_LIMIT} bytes (found "
-                    f"{over.tick} ticks in), over the format's 65535: loosen the tolerance "
-                    f"or shorten the mission",
-                ) from None
-            raise TooBig(MIN_TABLE_BYTES + used + over.size + (1 - w), over.tick) from None
-        used += sum(segment_size(s.kind, s.ticks, s.slope, s.curve) for s in segs)
+            raise TooBig(overhead + (used + over.size + 7) // 8, over.tick) from None
+        used += sum(segment_cost(s, spec.codes) for s in segs)
         streams.append(segs)
     return Table(header, streams[0], streams[1])
 
@@ -344,20 +357,6 @@ def _shown(step: bool, k: int, shifts: list[tuple[int, int]]):
             )
 
     return on_tick
-
-
-# Refuse a table whose segment counts or stream lengths do not fit the header's u16 fields.
-def _check_format_limits(table: Table, source: str) -> None:
-    for side in SIDES:
-        segs = table.wheel(side)
-        size = sum(segment_size(s.kind, s.ticks, s.slope, s.curve) for s in segs)
-        if len(segs) > 0xFFFF or size > 0xFFFF:
-            raise InputError(
-                source,
-                "table",
-                f"the {side} wheel needs {len(segs)} segments ({size} bytes), over "
-                f"the format's 65535: loosen the tolerance or shorten the mission",
-            )
 
 
 # Payload scales to try: the slope quantum a little under the rate tolerance, the curve finer.

@@ -1,7 +1,7 @@
 """Greedy fitting of one wheel's planned travel with SLOPE / CURVE / KEEP / SLOPE_CURVE segments.
 
 Works in counts and ticks. `p[k]` is the planned travel at the end of tick k-1 (p[0] = 0), so
-tick k should move `rates[k] = p[k+1] - p[k]` counts. Each segment is the longest one (per byte)
+tick k should move `rates[k] = p[k+1] - p[k]` counts. Each segment is the longest one (per bit)
 that keeps the executor's rate within `tol_rate` of the plan and its position within `tol_pos_mid`
 at every tick and within `tol_pos` at the segment's last tick. The state between segments is the
 exact integer state of the executor, so no rounding accumulates from one segment to the next.
@@ -23,7 +23,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uktool.trajectory.format import CURVE, KEEP, SLOPE, SLOPE_CURVE, Segment, segment_size
+from uktool.trajectory.format import (
+    CURVE,
+    DEFAULT_CODES,
+    KEEP,
+    SLOPE,
+    SLOPE_CURVE,
+    Codes,
+    Segment,
+    exp_golomb_bits,
+    zigzag,
+)
 
 Q32 = float(2**32)
 _FIRST_WINDOW = 256
@@ -60,6 +70,18 @@ class FitSpec:
     tol_rate_end: float  # |rate - plan| at the end of every segment, counts/tick
     slope_shift: int
     curve_shift: int
+    codes: Codes = DEFAULT_CODES  # the exp-Golomb orders the cost model counts bits with
+
+
+# Bits of a segment in the version 3 stream under `codes` (a payload outside int32 costs what its
+# 64-bit zigzag would: the compiler refuses such a table afterwards, it only has to cost a lot).
+def segment_cost(seg: Segment, codes: Codes) -> int:
+    bits = 2 + exp_golomb_bits(seg.ticks - 1, codes.k_ticks)
+    if seg.kind in (SLOPE, SLOPE_CURVE):
+        bits += exp_golomb_bits(zigzag(seg.slope), codes.k_slope)
+    if seg.kind in (CURVE, SLOPE_CURVE):
+        bits += exp_golomb_bits(zigzag(seg.curve), codes.k_curve)
+    return bits
 
 
 @dataclass(frozen=True)
@@ -79,16 +101,16 @@ class _Poly:
 
 
 class OverBudget(Exception):
-    """The segments fitted so far already take more bytes than the budget (the fit stops)."""
+    """The segments fitted so far already take more bits than the budget (the fit stops)."""
 
     def __init__(self, size: int, tick: int):
-        super().__init__(f"{size} bytes by tick {tick}")
+        super().__init__(f"{size} bits by tick {tick}")
         self.size, self.tick = size, tick
 
 
 # Fit one wheel: the list of segments whose replay follows `p` within the spec's tolerances.
 # The fit is greedy and never takes a segment back, so the bytes of the segments emitted so far
-# are a lower bound of the wheel's stream: past `budget` bytes it stops with OverBudget.
+# are a lower bound of the wheel's stream: past `budget` bits it stops with OverBudget.
 # `on_tick(tick, ticks)` hears how far it has come every 64 segments.
 def fit_wheel(
     p: np.ndarray,
@@ -105,7 +127,7 @@ def fit_wheel(
         for seg in _best_segment(st, p, rates, spec, poly):
             segments.append(seg)
             st = _after(st, seg, spec)
-            size += segment_size(seg.kind, seg.ticks, seg.slope, seg.curve)
+            size += segment_cost(seg, spec.codes)
         if budget is not None and size > budget:
             raise OverBudget(size, st.tick)
         if on_tick is not None and not len(segments) % 64:
@@ -113,7 +135,7 @@ def fit_wheel(
     return segments
 
 
-# The candidate (one segment or a hold's two) from `st` with the most ticks per byte.
+# The candidate (one segment or a hold's two) from `st` with the most ticks per bit.
 def _best_segment(
     st: WheelState, p: np.ndarray, rates: np.ndarray, spec: FitSpec, poly: _Poly
 ) -> tuple[Segment, ...]:
@@ -132,7 +154,7 @@ def _after(st: WheelState, seg: Segment, spec: FitSpec) -> WheelState:
     return out
 
 
-# Every candidate from `st` as (ticks per byte, its segments, bytes), best first (ties: the
+# Every candidate from `st` as (ticks per bit, its segments, bits), best first (ties: the
 # order of the kinds, so the fit is deterministic).
 def _candidates(
     st: WheelState, p: np.ndarray, rates: np.ndarray, spec: FitSpec, poly: _Poly
@@ -151,7 +173,7 @@ def _candidates(
         if ticks == 0:
             continue
         segs = _make(kind, int(ticks), int(x), d >> spec.slope_shift, spec)
-        size = sum(segment_size(s.kind, s.ticks, s.slope, s.curve) for s in segs)
+        size = sum(segment_cost(s, spec.codes) for s in segs)
         out.append((ticks / size, segs, size))
     out.sort(key=lambda c: -c[0])
     return out
@@ -317,17 +339,17 @@ def _pick(
 
 @dataclass(frozen=True)
 class _Node:
-    """A partial fit in the beam: the executor state after its segments, and their bytes."""
+    """A partial fit in the beam: the executor state after its segments, and their bits."""
 
     state: WheelState
     segments: tuple[Segment, ...]
 
 
-# Beam search over bytes: the partial fits are grouped by the bytes they take; from the fewest
-# bytes up, the `width` furthest of a group are each extended by their `branch` best candidates
-# (a group is dropped where a fit `slack` or more bytes cheaper already got as far). The first
-# fit to reach the end takes the fewest bytes the beam found. Deterministic: the effort is a
-# number of extensions (`max_expansions`), not a time; past it, or past `budget` bytes, None.
+# Beam search over bits: the partial fits are grouped by the bits they take; from the fewest
+# bits up, the `width` furthest of a group are each extended by their `branch` best candidates
+# (a group is dropped where a fit `slack` or more bits cheaper already got as far). The first
+# fit to reach the end takes the fewest bits the beam found. Deterministic: the effort is a
+# number of extensions (`max_expansions`), not a time; past it, or past `budget` bits, None.
 def beam_wheel(
     p: np.ndarray,
     spec: FitSpec,
@@ -335,12 +357,12 @@ def beam_wheel(
     max_expansions: int,
     width: int = 4,
     branch: int = 4,
-    slack: int = 2,
+    slack: int = 16,
 ) -> list[Segment] | None:
     rates = np.diff(p)
     poly = _Poly.make(len(rates))
     levels: dict[int, list[_Node]] = {0: [_Node(WheelState(), ())]}
-    reached: dict[int, int] = {}  # bytes -> furthest tick of a group already extended
+    reached: dict[int, int] = {}  # bits -> furthest tick of a group already extended
     expansions = 0
     while levels:
         size = min(levels)
@@ -357,9 +379,9 @@ def beam_wheel(
             expansions += 1
             if expansions > max_expansions:
                 return None
-            for _, segs, n_bytes in _candidates(node.state, p, rates, spec, poly)[:branch]:
+            for _, segs, n_bits in _candidates(node.state, p, rates, spec, poly)[:branch]:
                 st = node.state
                 for seg in segs:
                     st = _after(st, seg, spec)
-                levels.setdefault(size + n_bytes, []).append(_Node(st, node.segments + segs))
+                levels.setdefault(size + n_bits, []).append(_Node(st, node.segments + segs))
     return None
