@@ -1,8 +1,10 @@
-// libFuzzer target: arbitrary bytes as a trajectory table. Validation must never read out of
-// bounds and must agree with the plain whole-table reference of trajectory.md section 8 however
-// the bytes are chunked; every input that fits is uploaded through the store in chunks and must
-// be answered as the reference says; a table that validates is replayed (bounded), and once
-// committed must be read back identically.
+// libFuzzer target: arbitrary bytes as a trajectory table (format 3). Validation must never read
+// out of bounds and must agree with the plain whole-table reference of the format's validation
+// section however the bytes are chunked; every input that fits is uploaded through the store in
+// chunks and must be answered as the reference says, and once committed must be read back
+// identically. Every input is also executed (bounded) with the bytes readable a few at a time:
+// the executor must never read at or past the limit, and on a valid table must give the ticks of
+// the table executed whole.
 #include <stddef.h>
 #include <stdint.h>
 
@@ -20,12 +22,12 @@ uint8_t expected_commit(const uint8_t* data, size_t size, const uk::TableRequire
     const uint32_t begin_crc = size >= 4 ? test::ref_le(data, size - 4, 4) : 0;
     const uint32_t body_crc = size > 4 ? uk::crc32(data, static_cast<uint16_t>(size - 4)) : 0;
     if (body_crc != begin_crc) return static_cast<uint8_t>(uk::proto::Error::CRC_MISMATCH);
-    if (test::reference_check(data, size) != uk::TABLE_OK ||
-        test::ref_le(data, 12, 2) != req.counts_per_rev) {
+    test::RefTable d;
+    if (test::reference_check(data, size, true, &d) != uk::TABLE_OK ||
+        d.field[1] != req.counts_per_rev) {
         return static_cast<uint8_t>(uk::proto::Error::TABLE_INVALID);
     }
-    if (test::ref_le(data, 8, 4) != req.period_us)
-        return static_cast<uint8_t>(uk::proto::Error::PERIOD_MISMATCH);
+    if (d.field[0] != req.period_us) return static_cast<uint8_t>(uk::proto::Error::PERIOD_MISMATCH);
     return 0;
 }
 
@@ -51,6 +53,58 @@ uint8_t upload(uk::Store& store, const uint8_t* data, size_t size, size_t chunk,
     return store.commit_error();
 }
 
+// A RAM source that traps on a read at or past *limit (the executor's streaming hook).
+struct Limited {
+    const uint8_t* data;
+    const uint16_t* limit;
+};
+
+// ByteSource read function of Limited.
+uint8_t limited_read(const void* ctx, uint16_t offset) {
+    const Limited* l = static_cast<const Limited*>(ctx);
+    if (offset >= *l->limit) __builtin_trap();
+    return l->data[offset];
+}
+
+// Execute `data` (header as parse_header reads it) with the readable limit growing by `step`
+// bytes whenever the executor starves; on a valid table compare each tick with `whole`.
+void replay_limited(const uint8_t* data, size_t size, const uk::TableHeader& h, uint16_t step,
+                    uk::Executor* whole) {
+    uint16_t limit = h.header_bytes;
+    const Limited l = {data, &limit};
+    uk::ByteSource src;
+    src.read = limited_read;
+    src.ctx = &l;
+    src.size = static_cast<uint16_t>(size);
+    uk::Executor e;
+    e.start(src, h);
+    e.set_limit(limit);
+    for (uint32_t k = 0, passes = 0; k < 3000 && passes < 6000; ++passes) {
+        e.prefetch();
+        const uk::Executor::Tick t = e.begin_tick();
+        if (t == uk::Executor::TICK_ENDED) break;
+        if (t == uk::Executor::TICK_STARVED) {
+            if (limit >= size) break;
+            limit = static_cast<uint16_t>(limit + step > size ? size : limit + step);
+            e.set_limit(limit);
+            continue;
+        }
+        ++k;
+        uk::integrate(e.wheels()[0]);
+        uk::integrate(e.wheels()[1]);
+        if (whole) {
+            uk::Setpoint sp[2];
+            whole->prefetch();
+            whole->step(sp);
+            for (uint8_t w = 0; w < 2; ++w) {
+                if (uk::setpoint(e.wheels()[w]).position_q16 != sp[w].position_q16 ||
+                    uk::setpoint(e.wheels()[w]).rate_q16 != sp[w].rate_q16)
+                    __builtin_trap();
+            }
+        }
+    }
+}
+
 }  // namespace
 
 // One input: validate whole and chunked, upload, replay, read back.
@@ -67,8 +121,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     // Store round trip for everything that fits the data region (the device's own limits).
     if (size >= 1 && size <= uk::MAX_TABLE_BYTES) {
         const uk::TableRequirements req = {
-            size >= 12 ? test::ref_le(data, 8, 4) : 10000,
-            static_cast<uint16_t>(size >= 14 ? test::ref_le(data, 12, 2) : 1440)};
+            h.period_us ? h.period_us : 10000,
+            static_cast<uint16_t>(h.counts_per_rev ? h.counts_per_rev : 1440)};
         uk::native::reset_all();
         uk::Store store;
         store.boot();
@@ -85,10 +139,16 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
             }
         }
     }
-    if (check != uk::TABLE_OK) return 0;
-    uk::Executor e;
-    e.start(src, h);
-    uk::Setpoint sp[2];
-    for (uint32_t k = 0; k < h.total_ticks && k < 20000; ++k) e.step(sp);
+    // Any bytes whose header parses are executed (an unchecked stream is what a streamed run
+    // sees before its CRC): bounded, never past the limit.
+    if (h.header_bytes == 0 || h.header_bytes > size) return 0;
+    const uint16_t step = static_cast<uint16_t>(1 + (size ? data[0] % 7 : 0));
+    if (check != uk::TABLE_OK) {
+        replay_limited(data, size, h, step, nullptr);
+        return 0;
+    }
+    uk::Executor whole;
+    whole.start(src, h);
+    replay_limited(data, size, h, step, &whole);
     return 0;
 }

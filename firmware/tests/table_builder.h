@@ -130,8 +130,8 @@ inline std::vector<int> stream_order(const std::vector<Seg>& left, const std::ve
 }
 
 // The segment stream of both wheels (the orders in h resolved by the writer rules).
-inline std::vector<uint8_t> encode_stream(const std::vector<Seg>& left, const std::vector<Seg>& right,
-                                          Header* h) {
+inline std::vector<uint8_t> encode_stream(const std::vector<Seg>& left,
+                                          const std::vector<Seg>& right, Header* h) {
     std::vector<uint64_t> ticks, slopes, curves;
     for (const std::vector<Seg>* segs : {&left, &right}) {
         for (const Seg& s : *segs) {

@@ -94,8 +94,8 @@ inline TableCheck reference_check(const uint8_t* t, size_t size, bool check_crc 
     d.k[2] = t[8];
     size_t pos = 9;
     static const uint64_t lo[6] = {100, 1, 0, 1, 1, 1};
-    static const uint64_t hi[6] = {1000000, 65535, 65535, 0xFFFFFFFFull, 0xFFFFFFFFull,
-                                   0xFFFFFFFFull};
+    static const uint64_t hi[6] = {1000000,       65535,         65535,
+                                   0xFFFFFFFFull, 0xFFFFFFFFull, 0xFFFFFFFFull};
     for (int f = 0; f < 6; ++f) {
         uint64_t v = 0;
         for (int i = 0;; ++i) {
@@ -159,7 +159,8 @@ inline TableCheck chunked_check(const uint8_t* t, size_t size, size_t chunk,
 // Recompute a table's trailing CRC-32 (tables of at least 4 bytes).
 inline std::vector<uint8_t> fix_crc(std::vector<uint8_t> t) {
     const uint32_t c = uk::crc32(t.data(), static_cast<uint16_t>(t.size() - 4));
-    for (int i = 0; i < 4; ++i) t[t.size() - 4 + static_cast<size_t>(i)] = static_cast<uint8_t>(c >> (8 * i));
+    for (int i = 0; i < 4; ++i)
+        t[t.size() - 4 + static_cast<size_t>(i)] = static_cast<uint8_t>(c >> (8 * i));
     return t;
 }
 
@@ -203,7 +204,7 @@ struct Case {
 inline std::vector<Case> validation_cases() {
     const std::vector<uint8_t> good = build_table({{0, 10, 100, 0}}, {{2, 10, 0, 0}}, 10);
     const std::vector<uint8_t> h10 = header_of(10);  // k's 0, total_ticks 10
-    const size_t H = h10.size();                      // 21: offsets below are for this header
+    const size_t H = h10.size();                     // 21: offsets below are for this header
     std::vector<Case> c;
     c.push_back({"good", good, TABLE_OK});
     c.push_back({"all kinds",
@@ -221,7 +222,8 @@ inline std::vector<Case> validation_cases() {
     wide.right_radius_delta_um = -32768;
     wide.wheel_radius_um = wide.track_width_um = 0xFFFFFFFFu;
     wide.slope_shift = wide.curve_shift = 40;
-    const std::vector<uint8_t> widest = build({{2, 0xFFFFFFFFu, 0, 0}}, {{2, 0xFFFFFFFFu, 0, 0}}, wide);
+    const std::vector<uint8_t> widest =
+        build({{2, 0xFFFFFFFFu, 0, 0}}, {{2, 0xFFFFFFFFu, 0, 0}}, wide);
     c.push_back({"every field at its top, n = 2^32 - 1", widest, TABLE_OK});
     {
         // Every header varint in 5 bytes (non-minimal encodings are accepted): H = 39.
@@ -239,26 +241,32 @@ inline std::vector<Case> validation_cases() {
     low.counts_per_rev = 1;
     low.right_radius_delta_um = 32767;
     low.wheel_radius_um = low.track_width_um = 1;
-    c.push_back({"fields at their bottom", build({{2, 3, 0, 0}}, {{2, 3, 0, 0}}, [&] {
-                     Header x = low;
-                     x.total_ticks = 3;
-                     return x;
-                 }()),
+    c.push_back({"fields at their bottom",
+                 build({{2, 3, 0, 0}}, {{2, 3, 0, 0}},
+                       [&] {
+                           Header x = low;
+                           x.total_ticks = 3;
+                           return x;
+                       }()),
                  TABLE_OK});
     Header k15;
     k15.total_ticks = 4;
     k15.k_ticks = 15;
     k15.k_slope = 15;
     k15.k_curve = 15;
-    c.push_back({"orders 15", build({{3, 4, -7, 7}}, {{1, 2, 0, -1}, {0, 2, 1, 0}}, k15), TABLE_OK});
+    c.push_back(
+        {"orders 15", build({{3, 4, -7, 7}}, {{1, 2, 0, -1}, {0, 2, 1, 0}}, k15), TABLE_OK});
     // u = 2^32 - 1 with k = 0: 32 zeros, then m = 2^32 (33 bits).
     std::string top = "00 ";
-    top += "1 " + std::string(32, '0') + "1" + std::string(32, '0');  // n - 1 = 0, slope u = 2^32 - 1
-    c.push_back({"slope u = 2^32 - 1", from_bits(header_of(1), (top + "00 1 1").c_str()), TABLE_OK});
+    top +=
+        "1 " + std::string(32, '0') + "1" + std::string(32, '0');  // n - 1 = 0, slope u = 2^32 - 1
+    c.push_back(
+        {"slope u = 2^32 - 1", from_bits(header_of(1), (top + "00 1 1").c_str()), TABLE_OK});
     // size
     c.push_back({"19 bytes", std::vector<uint8_t>(good.begin(), good.begin() + 19), TABLE_SIZE});
     c.push_back({"3 bytes", std::vector<uint8_t>(good.begin(), good.begin() + 3), TABLE_SIZE});
-    c.push_back({"short, bad magic", poke(std::vector<uint8_t>(good.begin(), good.begin() + 19), 0, 'X', false),
+    c.push_back({"short, bad magic",
+                 poke(std::vector<uint8_t>(good.begin(), good.begin() + 19), 0, 'X', false),
                  TABLE_SIZE});
     std::vector<uint8_t> t(h10);
     t.resize(H + 4);
@@ -321,7 +329,8 @@ inline std::vector<Case> validation_cases() {
     t.resize(t.size() - 6);
     c.push_back({"bad header and size", fix_crc(t), TABLE_HEADER});
     // crc
-    c.push_back({"last byte flipped", poke(good, good.size() - 1, good.back() ^ 1, false), TABLE_CRC});
+    c.push_back(
+        {"last byte flipped", poke(good, good.size() - 1, good.back() ^ 1, false), TABLE_CRC});
     c.push_back({"stream byte flipped", poke(good, H, good[H] ^ 0x10, false), TABLE_CRC});
     t = from_bits(h10, "10 000");
     c.push_back({"bad crc and varint", poke(t, H + 1, t[H + 1] ^ 0xFF, false), TABLE_CRC});
@@ -332,25 +341,33 @@ inline std::vector<Case> validation_cases() {
     c.push_back({"stream ends after a segment", from_bits(h10, keep10), TABLE_VARINT});
     c.push_back({"payload missing", from_bits(h10, "00 0001010"), TABLE_VARINT});
     c.push_back({"second payload cut", from_bits(h10, "11 0001010 1 0000"), TABLE_VARINT});
-    c.push_back({"33 zeros, k 0", from_bits(header_of(10), ("10 " + std::string(33, '0') + "1").c_str()),
+    c.push_back({"33 zeros, k 0",
+                 from_bits(header_of(10), ("10 " + std::string(33, '0') + "1").c_str()),
                  TABLE_VARINT});
-    c.push_back({"18 zeros, k 15", from_bits(header_of(10, 15), ("10 " + std::string(18, '0') + "1").c_str()),
+    c.push_back({"18 zeros, k 15",
+                 from_bits(header_of(10, 15), ("10 " + std::string(18, '0') + "1").c_str()),
                  TABLE_VARINT});
     std::string over = "00 1 " + std::string(32, '0') + "1" + std::string(31, '0') + "1";
-    c.push_back({"slope u = 2^32", from_bits(header_of(1), (over + " 00 1 1").c_str()), TABLE_VARINT});
+    c.push_back(
+        {"slope u = 2^32", from_bits(header_of(1), (over + " 00 1 1").c_str()), TABLE_VARINT});
     // duration
     c.push_back({"n past total_ticks", from_bits(h10, "10 0001011 10 0001010"), TABLE_DURATION});
-    c.push_back({"n = 2^32", from_bits(header_of(10), ("10 " + std::string(32, '0') + "1" + std::string(32, '0')).c_str()),
+    c.push_back({"n = 2^32",
+                 from_bits(header_of(10),
+                           ("10 " + std::string(32, '0') + "1" + std::string(32, '0')).c_str()),
                  TABLE_DURATION});
-    c.push_back({"right n past total_ticks", from_bits(h10, "10 0001010 10 0001011"), TABLE_DURATION});
-    c.push_back({"duration before a cut payload", from_bits(h10, "00 0001011 000"), TABLE_DURATION});
+    c.push_back(
+        {"right n past total_ticks", from_bits(h10, "10 0001010 10 0001011"), TABLE_DURATION});
+    c.push_back(
+        {"duration before a cut payload", from_bits(h10, "00 0001011 000"), TABLE_DURATION});
     c.push_back({"duration before a bad payload",
                  from_bits(h10, ("00 0001011 " + std::string(40, '0')).c_str()), TABLE_DURATION});
     // L 4, R 10, L 8 (4 + 8 > 10)
     c.push_back({"third segment past total_ticks", from_bits(h10, "10 00100 10 0001010 10 0001000"),
                  TABLE_DURATION});
     // stream_length
-    c.push_back({"a padding bit set", from_bits(h10, "10 0001010 10 0001010 01"), TABLE_STREAM_LENGTH});
+    c.push_back(
+        {"a padding bit set", from_bits(h10, "10 0001010 10 0001010 01"), TABLE_STREAM_LENGTH});
     c.push_back({"the last padding bit set", from_bits(h10, "10 0001010 10 0001010 00000 1"),
                  TABLE_STREAM_LENGTH});
     t = from_bits(h10, "10 0001010 10 0001010");

@@ -70,8 +70,10 @@ std::vector<TickOut> reference_run(const test::RefTable& d) {
             if (k < total) {
                 if (left[w] == 0) {
                     const test::Seg& s = segs[w][next[w]++];
-                    if (test::has_slope(s.kind)) dd[w] = static_cast<uint64_t>(s.slope) << d.slope_shift;
-                    j[w] = test::has_curve(s.kind) ? static_cast<uint64_t>(s.curve) << d.curve_shift : 0;
+                    if (test::has_slope(s.kind))
+                        dd[w] = static_cast<uint64_t>(s.slope) << d.slope_shift;
+                    j[w] = test::has_curve(s.kind) ? static_cast<uint64_t>(s.curve) << d.curve_shift
+                                                   : 0;
                     left[w] = s.ticks;
                 }
                 dd[w] += j[w];
@@ -116,14 +118,17 @@ std::vector<std::vector<uint8_t>> replay_tables() {
     out.push_back(test::build_table({{0, 3, -5, 0}, {1, 4, 0, 77}, {3, 3, 1 << 20, -(1 << 30)}},
                                     {{2, 7, 0, 0}, {0, 3, 123456789, 0}}, 10, 4, 8));
     std::vector<test::Seg> ones, one_long;
-    for (int i = 0; i < 40; ++i) ones.push_back({static_cast<uint8_t>(i & 3), 1, 1000 - 77 * i, 3 * i - 50});
+    for (int i = 0; i < 40; ++i)
+        ones.push_back({static_cast<uint8_t>(i & 3), 1, 1000 - 77 * i, 3 * i - 50});
     one_long.push_back({0, 40, -123456, 0});
     out.push_back(test::build_table(ones, one_long, 40, 12, 3));
     out.push_back(test::build_table(one_long, ones, 40, 40, 40));
     std::vector<test::Seg> a, b;
     for (int i = 0; i < 25; ++i) {
-        a.push_back({static_cast<uint8_t>((i * 7) & 3), static_cast<uint32_t>(1 + (i * 13) % 9), 100000 * i - 900000, -3 * i});
-        b.push_back({static_cast<uint8_t>((i * 5) & 3), static_cast<uint32_t>(1 + (i * 11) % 9), -77777 * i, 1 << (i % 20)});
+        a.push_back({static_cast<uint8_t>((i * 7) & 3), static_cast<uint32_t>(1 + (i * 13) % 9),
+                     100000 * i - 900000, -3 * i});
+        b.push_back({static_cast<uint8_t>((i * 5) & 3), static_cast<uint32_t>(1 + (i * 11) % 9),
+                     -77777 * i, 1 << (i % 20)});
     }
     uint32_t sa = 0, sb = 0;
     for (const test::Seg& s : a) sa += s.ticks;
@@ -139,9 +144,9 @@ std::vector<std::vector<uint8_t>> replay_tables() {
 TEST(a_table_written_by_hand_bit_for_bit) {
     // one_tick: left SLOPE 1 tick slope 5, right SLOPE 1 tick slope -5, shifts 16/0, k_slope 2.
     // Stream: L "00 1 0 1110" (kind, n - 1 = 0, zigzag 10 as m = 14), R "00 1 0 1101" (9).
-    const uint8_t hand[] = {0x55, 0x4b, 0x54, 0x42, 0x03, 0x10, 0x00, 0x20, 0x00, 0x90, 0x4e,
-                            0xa0, 0x0b, 0x00, 0xf4, 0xfd, 0x01, 0xc0, 0x9a, 0x0c, 0x01, 0x74,
-                            0xb4, 0x95, 0xae, 0x29, 0xd9};
+    const uint8_t hand[] = {0x55, 0x4b, 0x54, 0x42, 0x03, 0x10, 0x00, 0x20, 0x00,
+                            0x90, 0x4e, 0xa0, 0x0b, 0x00, 0xf4, 0xfd, 0x01, 0xc0,
+                            0x9a, 0x0c, 0x01, 0x74, 0xb4, 0x95, 0xae, 0x29, 0xd9};
     test::Header h;
     h.slope_shift = 16;
     h.wheel_radius_um = 32500;
@@ -189,10 +194,10 @@ TEST(golden_tables_replay_bit_exact) {
         TableHeader h;
         const TableCheck c = validate_table(src, &h);
         // Versions 1 and 2 are the host's to read (it uploads them as version 3).
-        const bool old_version = g.size > 4 && (g.bytes[4] == 1 || g.bytes[4] == 2) &&
-                                 memcmp(g.bytes, "UKTB", 4) == 0;
-        const char* expect = old_version ? (g.size < TABLE_MIN_BYTES ? "size" : "version")
-                                         : g.expect_error;
+        const bool old_version =
+            g.size > 4 && (g.bytes[4] == 1 || g.bytes[4] == 2) && memcmp(g.bytes, "UKTB", 4) == 0;
+        const char* expect =
+            old_version ? (g.size < TABLE_MIN_BYTES ? "size" : "version") : g.expect_error;
         if (expect[0] != '\0') {
             if (!CHECK(strcmp(check_name(c), expect) == 0)) {
                 fprintf(stderr, "     table %s: got '%s', expected '%s'\n", g.name, check_name(c),
@@ -301,9 +306,10 @@ TEST(golden_tables_replay_bit_exact) {
         }
         ++replayed;
     }
-    printf("firmware unit tests: %zu golden tables checked (%zu replayed, %zu of versions 1-2 "
-           "refused)\n",
-           GOLDEN_TABLE_COUNT, replayed, refused_versions);
+    printf(
+        "firmware unit tests: %zu golden tables checked (%zu replayed, %zu of versions 1-2 "
+        "refused)\n",
+        GOLDEN_TABLE_COUNT, replayed, refused_versions);
 }
 
 TEST(executor_equals_the_reference_run) {
@@ -428,8 +434,8 @@ TEST(constant_rate_and_ramp_closed_form) {
     // Right: a linear ramp, SLOPE of 0.25 counts/tick per tick for 40 ticks.
     const int64_t step = static_cast<int64_t>(3.5 * 4294967296.0);
     const int64_t ramp = static_cast<int64_t>(0.25 * 4294967296.0);
-    const std::vector<uint8_t> t = test::build_table({{0, 1, step >> 8, 0}, {0, 39, 0, 0}},
-                                                     {{0, 40, ramp >> 8, 0}}, 40, 8, 0);
+    const std::vector<uint8_t> t =
+        test::build_table({{0, 1, step >> 8, 0}, {0, 39, 0, 0}}, {{0, 40, ramp >> 8, 0}}, 40, 8, 0);
     Executor e;
     TableHeader h;
     CHECK(start_on(e, t, &h));
@@ -447,7 +453,8 @@ TEST(constant_rate_and_ramp_closed_form) {
 
 TEST(curve_segment_closed_form) {
     // J = 2^20 (2^-32 count/tick^3): D_n = nJ, R_n = J n(n+1)/2, P_n = J n(n+1)(n+2)/6.
-    const std::vector<uint8_t> t = test::build_table({{1, 100, 0, 1}}, {{2, 100, 0, 0}}, 100, 0, 20);
+    const std::vector<uint8_t> t =
+        test::build_table({{1, 100, 0, 1}}, {{2, 100, 0, 0}}, 100, 0, 20);
     Executor e;
     TableHeader h;
     CHECK(start_on(e, t, &h));
@@ -471,8 +478,8 @@ TEST(malformed_tables_are_refused_with_their_check_in_every_chunk_size) {
         const TableCheck ref = test::reference_check(t, n);
         const TableCheck whole = validate_table(ram_source(t, static_cast<uint16_t>(n)), &h);
         if (!CHECK_EQ(ref, c.expect) || !CHECK_EQ(whole, c.expect)) {
-            fprintf(stderr, "     case '%s': reference %s, validate_table %s, expected %s\n", c.what,
-                    check_name(ref), check_name(whole), check_name(c.expect));
+            fprintf(stderr, "     case '%s': reference %s, validate_table %s, expected %s\n",
+                    c.what, check_name(ref), check_name(whole), check_name(c.expect));
         }
         for (size_t chunk = 1; chunk <= 58; ++chunk, ++runs) {
             const TableCheck got = test::chunked_check(t, n, chunk);
@@ -518,7 +525,8 @@ TEST(byte_fed_checks_match_the_reference_on_every_mutation_and_truncation) {
                 variants.push_back(test::poke(base, off, value, false));
             }
             for (int bit = 0; bit < 8; ++bit)
-                variants.push_back(test::poke(base, off, base[off] ^ (1u << bit), off < base.size() - 4));
+                variants.push_back(
+                    test::poke(base, off, base[off] ^ (1u << bit), off < base.size() - 4));
         }
         for (size_t n = 0; n < base.size(); ++n) {
             std::vector<uint8_t> cut(base.begin(), base.begin() + n);

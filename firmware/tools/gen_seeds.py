@@ -82,7 +82,7 @@ def main() -> int:
     version = int(fdoc.get("protocol_version", 1))
     schema = fdoc.get("schema_hash", 0)
     schema = int(schema, 16) if isinstance(schema, str) else int(schema)
-    for path in sorted((vectors / "tables").glob("*.json")):
+    for path in sorted((vectors / "tables").glob("**/*.json")):
         t = json.loads(path.read_text())
         data = bytes.fromhex(t["hex"])
         (table_dir / path.stem).write_bytes(data)

@@ -7,7 +7,9 @@ namespace uk {
 U64 shl64(U64 v, uint8_t s) {
     U64 r;
     if (s == 0) return v;
-    if (s >= 32) {
+    if (s >= 64) {
+        r.hi = r.lo = 0;
+    } else if (s >= 32) {
         r.hi = v.lo << (s - 32u);
         r.lo = 0;
     } else {

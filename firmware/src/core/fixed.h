@@ -59,7 +59,7 @@ inline U64 from_q16(int32_t v) {
     return r;
 }
 
-// Shift left by 0..63 bits.
+// Shift left by s bits (mod 2^64: 0 from s = 64 on).
 U64 shl64(U64 v, uint8_t s);
 
 // Zigzag decode (trajectory.md svarint): (u >> 1) XOR -(u & 1).

@@ -31,10 +31,10 @@ enum StreamPhase : uint8_t { PH_KIND0 = 0, PH_KIND1, PH_ZEROS, PH_BITS, PH_END }
 
 // TableValidator::seg_ fields.
 const uint8_t SEG_KIND_MASK = 3;
-const uint8_t SEG_RIGHT = 4;         // the segment is the right wheel's
-const uint8_t SEG_FIELD_SHIFT = 3;   // bits 3-4: 0 the n - 1 code, 1 the slope, 2 the curve
+const uint8_t SEG_RIGHT = 4;        // the segment is the right wheel's
+const uint8_t SEG_FIELD_SHIFT = 3;  // bits 3-4: 0 the n - 1 code, 1 the slope, 2 the curve
 const uint8_t SEG_FIELD_MASK = 3u << SEG_FIELD_SHIFT;
-const uint8_t SEG_WIDE = 0x20;       // the code being read has z + k = 32 (m has 33 bits)
+const uint8_t SEG_WIDE = 0x20;  // the code being read has z + k = 32 (m has 33 bits)
 
 // Bytes covered by the table's CRC-32 (all but the last four).
 uint16_t body_bytes(uint16_t size) { return size > 4u ? static_cast<uint16_t>(size - 4u) : 0; }

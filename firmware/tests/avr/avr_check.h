@@ -9,12 +9,11 @@
 
 namespace avr_check {
 
-// The compiled circle of protocol/vectors/tables/circle_compiled.json, as table format 2 (equal
-// radii: a zero right-radius delta; the CRC-32 over the first 50 bytes).
-const uint8_t CIRCLE_TABLE[54] = {85, 75, 84,  66,  2,  36,  18, 12, 16,  39,  0,   0,  160, 5,
-                                  0,  0,  244, 126, 0,  0,   64, 13, 3,   0,   40,  10, 0,   0,
-                                  2,  0,  2,   0,   7,  0,   7,  0,  4,   248, 201, 10, 156, 81,
-                                  0,  4,  202, 208, 17, 156, 81, 0,  155, 109, 45,  113};
+// The compiled circle of protocol/vectors/tables/circle_compiled.json, in table format 3 (the
+// CRC-32 over the first 38 bytes).
+const uint8_t CIRCLE_TABLE[42] = {
+    85, 75, 84, 66, 3,   20, 14, 0,  0,  144, 78, 160, 11,  0, 244, 253, 1, 192, 154, 12, 168,
+    20, 4,  0,  84, 242, 19, 0,  32, 22, 50,  0,  40,  242, 0, 160, 200, 3, 66,  181, 37, 207};
 
 // Blocking write of one character to UART0.
 inline int uart_put(char c, FILE*) {

@@ -139,12 +139,13 @@ int main() {
     uint8_t hello[5] = {uk::proto::PROTOCOL_VERSION, 0, 0, 0, 0};
     uk::store_u32(hello + 1, uk::proto::SCHEMA_HASH);
     queue(0x01, 0, hello, 5);
-    uint8_t begin[6] = {54, 0, 0, 0, 0, 0};
-    for (uint8_t i = 0; i < 4; ++i) begin[2 + i] = avr_check::CIRCLE_TABLE[50 + i];
+    const uint8_t len = sizeof avr_check::CIRCLE_TABLE;
+    uint8_t begin[6] = {len, 0, 0, 0, 0, 0};
+    for (uint8_t i = 0; i < 4; ++i) begin[2 + i] = avr_check::CIRCLE_TABLE[len - 4 + i];
     queue(0x10, 1, begin, 6);
-    queue(0x11, 2, avr_check::CIRCLE_TABLE, 54);
+    queue(0x11, 2, avr_check::CIRCLE_TABLE, len);
     queue(0x12, 3, nullptr, 0);
-    queue(0x20, 4, avr_check::CIRCLE_TABLE + 50, 4);
+    queue(0x20, 4, avr_check::CIRCLE_TABLE + len - 4, 4);
     for (uint16_t i = 0; i < 2000; ++i) dev.loop_once();
     for (uint16_t k = 0; k < 300; ++k) {
         counts[0] += 5;

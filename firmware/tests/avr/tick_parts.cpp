@@ -36,7 +36,7 @@ int main() {
     for (uint16_t k = 0; k < 300; ++k) {
         exec.prefetch();
         uint16_t t0 = TCNT1;
-        const bool running = exec.begin_tick();
+        const bool running = exec.begin_tick() == uk::Executor::TICK_RUN;
         e_span.add(static_cast<uint16_t>(TCNT1 - t0));
         counts[0] += 5;
         counts[1] += 5;
