@@ -15,39 +15,51 @@ struct BitReader {
     uint16_t end;   // the first byte that may not be read
     uint8_t cur;    // the loaded byte's bits not read yet, the next one in bit 0
     uint8_t left;   // how many
-    // The next bit in *b; false at `end`.
-    bool bit(uint8_t* b) {
-        if (left == 0) {
-            if (next >= end) return false;
-            cur = src->at(next++);
-            left = 8;
-        }
-        *b = cur & 1u;
-        cur = static_cast<uint8_t>(cur >> 1);
-        --left;
-        return true;
-    }
 };
 
 // An exp-Golomb code of order k into *u: the zero run z, then m = 1 and z + k more bits, u = m -
 // 2^k. False when the code needs a bit at or past the end, or its value does not fit 32 bits
-// (z + k > 32, or u > 2^32 - 1): that code is then left unread.
+// (z + k > 32, or u > 2^32 - 1): the reader is then left as it was. The reader's state is kept
+// in locals (registers) for the bit loops.
 UK_NOINLINE bool read_code(BitReader& r, uint8_t k, uint32_t* u) {
+    uint16_t next = r.next;
+    uint8_t cur = r.cur, left = r.left;
     uint8_t n = k;  // z + k: the bits of m after its leading 1
-    uint8_t b;
     for (;;) {
-        if (!r.bit(&b)) return false;
+        if (left == 0) {
+            if (next >= r.end) return false;
+            cur = r.src->at(next++);
+            left = 8;
+        }
+        if (cur == 0) {  // the rest of this byte is zeros
+            n = static_cast<uint8_t>(n + left);
+            left = 0;
+            if (n > 32) return false;
+            continue;
+        }
+        const uint8_t b = cur & 1u;
+        cur = static_cast<uint8_t>(cur >> 1);
+        --left;
         if (b) break;
         if (++n > 32) return false;
     }
     uint32_t m = 1;
     for (uint8_t i = n; i != 0; --i) {
-        if (!r.bit(&b)) return false;
-        m = (m << 1) | b;  // with n = 32 the leading 1 leaves the 32 bits
+        if (left == 0) {
+            if (next >= r.end) return false;
+            cur = r.src->at(next++);
+            left = 8;
+        }
+        m = (m << 1) | (cur & 1u);  // with n = 32 the leading 1 leaves the 32 bits
+        cur = static_cast<uint8_t>(cur >> 1);
+        --left;
     }
     const uint32_t base = static_cast<uint32_t>(1) << k;
     if (n == 32 && m >= base) return false;
     *u = m - base;  // with n = 32: 2^32 + m - 2^k, mod 2^32
+    r.next = next;
+    r.cur = cur;
+    r.left = left;
     return true;
 }
 
@@ -121,9 +133,18 @@ bool Executor::decode_next() {
         r.left = static_cast<uint8_t>(8u - bit_);
         r.next = static_cast<uint16_t>(pos_ + 1u);
     }
-    uint8_t hi, lo;
-    if (!r.bit(&hi) || !r.bit(&lo)) return false;
-    const uint8_t kind = static_cast<uint8_t>((hi << 1) | lo);
+    // The kind: two bits, the first one its high bit.
+    uint8_t kind = 0;
+    for (uint8_t i = 0; i < 2; ++i) {
+        if (r.left == 0) {
+            if (r.next >= r.end) return false;
+            r.cur = src_.at(r.next++);
+            r.left = 8;
+        }
+        kind = static_cast<uint8_t>((kind << 1) | (r.cur & 1u));
+        r.cur = static_cast<uint8_t>(r.cur >> 1);
+        --r.left;
+    }
     const bool slope = kind == SEG_SLOPE || kind == SEG_SLOPE_CURVE;
     const bool curve = kind == SEG_CURVE || kind == SEG_SLOPE_CURVE;
     uint32_t n1, a = 0, b = 0;
@@ -134,8 +155,9 @@ bool Executor::decode_next() {
     pos_ = r.left ? static_cast<uint16_t>(r.next - 1u) : r.next;
     bit_ = r.left ? static_cast<uint8_t>(8u - r.left) : 0;
     w.next_kind = kind;
-    w.next_d = payload(a, slope_shift_);  // zero unless the segment has a slope
-    w.next_j = payload(b, curve_shift_);  // zero unless it has a curve
+    const U64 zero = {0, 0};
+    w.next_d = a ? payload(a, slope_shift_) : zero;  // zero unless the segment has a slope
+    w.next_j = b ? payload(b, curve_shift_) : zero;  // zero unless it has a curve
     // A validated table never runs a segment past the end; the guard keeps ends_at from wrapping.
     w.next_ends_at = n1 < w.ends_at ? w.ends_at - n1 - 1u : 0;
     w.next_ready = true;

@@ -3,20 +3,22 @@
 
 namespace uk {
 
-// See fixed.h.
+// See fixed.h. Whole bytes first (register moves on AVR), then single bits: no variable-count
+// 32-bit shifts, which avr-gcc turns into a loop per bit on each half.
 U64 shl64(U64 v, uint8_t s) {
-    U64 r;
-    if (s == 0) return v;
     if (s >= 64) {
-        r.hi = r.lo = 0;
-    } else if (s >= 32) {
-        r.hi = v.lo << (s - 32u);
-        r.lo = 0;
-    } else {
-        r.hi = (v.hi << s) | (v.lo >> (32u - s));
-        r.lo = v.lo << s;
+        v.hi = v.lo = 0;
+        return v;
     }
-    return r;
+    for (; s >= 8; s = static_cast<uint8_t>(s - 8u)) {
+        v.hi = (v.hi << 8) | (v.lo >> 24);
+        v.lo <<= 8;
+    }
+    for (; s != 0; --s) {
+        v.hi = (v.hi << 1) | (v.lo >> 31);
+        v.lo <<= 1;
+    }
+    return v;
 }
 
 // See fixed.h.

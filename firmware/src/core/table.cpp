@@ -206,50 +206,78 @@ void TableValidator::header_varint_done() {
 }
 
 // One stream byte, least significant bit first. A byte after the stream is complete leaves 8 or
-// more bits to spare; a stream still incomplete after its last byte runs past its end.
+// more bits to spare; a stream still incomplete after its last byte runs past its end. The bits
+// of a code's zero run and of its value, most of the stream, are taken in loops on locals.
 void TableValidator::stream_byte(uint8_t byte) {
     if (phase_ == PH_END) {
         error_ = TABLE_STREAM_LENGTH;
         return;
     }
-    for (uint8_t i = 0; i < 8 && error_ == TABLE_OK; ++i, byte >>= 1) stream_bit(byte & 1u);
+    uint8_t left = 8;
+    while (left != 0 && error_ == TABLE_OK) {
+        if (phase_ == PH_BITS) {
+            uint32_t v = value_;
+            uint8_t c = count_;
+            do {
+                v = (v << 1) | (byte & 1u);  // a wide m's leading 1 leaves the 32 bits
+                byte = static_cast<uint8_t>(byte >> 1);
+                --left;
+            } while (--c != 0 && left != 0);
+            value_ = v;
+            count_ = c;
+            if (c == 0) code_done();
+        } else if (phase_ == PH_ZEROS) {
+            const uint8_t limit = static_cast<uint8_t>(32u - field_k());  // zeros allowed
+            uint8_t z = count_;
+            while (left != 0 && (byte & 1u) == 0) {
+                byte = static_cast<uint8_t>(byte >> 1);
+                --left;
+                ++z;
+            }
+            count_ = z;
+            if (z > limit) {
+                error_ = TABLE_VARINT;  // m would need more than 33 bits
+            } else if (left != 0) {
+                byte = static_cast<uint8_t>(byte >> 1);  // the 1 that ends the zero run
+                --left;
+                code_started();
+            }
+        } else {
+            stream_bit(byte & 1u);  // kind bits and padding
+            byte = static_cast<uint8_t>(byte >> 1);
+            --left;
+        }
+    }
     if (error_ == TABLE_OK && phase_ != PH_END && fed_ == body_bytes(size_)) error_ = TABLE_VARINT;
 }
 
-// One stream bit: a kind bit, a bit of an exp-Golomb code's zero run or of its value, or padding.
+// The exp-Golomb order of the code being read.
+uint8_t TableValidator::field_k() const {
+    const uint8_t field = static_cast<uint8_t>((seg_ & SEG_FIELD_MASK) >> SEG_FIELD_SHIFT);
+    return field == 0 ? (codes_ & 15u) : field == 1 ? static_cast<uint8_t>(codes_ >> 4) : codes2_;
+}
+
+// A code's zero run ended (count_ zeros): its value's bits follow, z + k of them after the 1.
+void TableValidator::code_started() {
+    count_ = static_cast<uint8_t>(count_ + field_k());
+    if (count_ == 32) seg_ |= SEG_WIDE;
+    value_ = 1;
+    phase_ = PH_BITS;
+    if (count_ == 0) code_done();
+}
+
+// A kind bit or a padding bit.
 void TableValidator::stream_bit(uint8_t bit) {
-    switch (phase_) {
-        case PH_KIND0:
-            seg_ = static_cast<uint8_t>(bit << 1);  // kind, most significant bit first
-            phase_ = PH_KIND1;
-            break;
-        case PH_KIND1:
-            seg_ |= bit;
-            if (sum_[0] > sum_[1]) seg_ |= SEG_RIGHT;  // the interleaving rule: left on a tie
-            phase_ = PH_ZEROS;
-            count_ = 0;
-            break;
-        case PH_ZEROS: {
-            const uint8_t field = static_cast<uint8_t>((seg_ & SEG_FIELD_MASK) >> SEG_FIELD_SHIFT);
-            const uint8_t k = field == 0 ? (codes_ & 15u) : field == 1 ? (codes_ >> 4) : codes2_;
-            if (bit == 0) {
-                if (++count_ + k > 32u) error_ = TABLE_VARINT;  // m would need more than 33 bits
-                break;
-            }
-            count_ = static_cast<uint8_t>(count_ + k);  // bits of m after its leading 1
-            if (count_ == 32) seg_ |= SEG_WIDE;
-            value_ = 1;
-            phase_ = PH_BITS;
-            if (count_ == 0) code_done();
-            break;
-        }
-        case PH_BITS:
-            value_ = (value_ << 1) | bit;  // a wide m's leading 1 leaves the 32 bits
-            if (--count_ == 0) code_done();
-            break;
-        default:  // PH_END: padding
-            if (bit) error_ = TABLE_STREAM_LENGTH;
-            break;
+    if (phase_ == PH_KIND0) {
+        seg_ = static_cast<uint8_t>(bit << 1);  // kind, most significant bit first
+        phase_ = PH_KIND1;
+    } else if (phase_ == PH_KIND1) {
+        seg_ |= bit;
+        if (sum_[0] > sum_[1]) seg_ |= SEG_RIGHT;  // the interleaving rule: left on a tie
+        phase_ = PH_ZEROS;
+        count_ = 0;
+    } else if (bit) {
+        error_ = TABLE_STREAM_LENGTH;  // PH_END: a padding bit that is not 0
     }
 }
 
@@ -257,8 +285,7 @@ void TableValidator::stream_bit(uint8_t bit) {
 // total_ticks (checked before the payloads are read).
 void TableValidator::code_done() {
     const uint8_t field = static_cast<uint8_t>((seg_ & SEG_FIELD_MASK) >> SEG_FIELD_SHIFT);
-    const uint8_t k = field == 0 ? (codes_ & 15u) : field == 1 ? (codes_ >> 4) : codes2_;
-    const uint32_t base = static_cast<uint32_t>(1) << k;
+    const uint32_t base = static_cast<uint32_t>(1) << field_k();
     if ((seg_ & SEG_WIDE) && value_ >= base) {
         error_ = TABLE_VARINT;  // u > 2^32 - 1
         return;

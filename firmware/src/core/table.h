@@ -109,6 +109,8 @@ private:
     void header_byte(uint16_t offset, uint8_t byte);
     void header_varint_done();
     void stream_byte(uint8_t byte);
+    uint8_t field_k() const;
+    void code_started();
     void stream_bit(uint8_t bit);
     void code_done();
     void next_field();

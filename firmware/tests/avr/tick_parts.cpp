@@ -1,7 +1,13 @@
 // Where the control tick's cycles go, on the ATmega328P under simavr: the executor's bookkeeping
 // (Executor::begin_tick) and the assembly tick of both wheels (integration, measurement,
 // controllers: tick_wheels) timed alone with Timer1 at the CPU clock, over the compiled circle.
-// Output on the UART: "executor bookkeeping cycles: mean M max X over N" and "wheels cycles: ...".
+// Then what the main loop spends on the table (never in the tick), over the compiled figure eight
+// read from RAM and from the EEPROM: Executor::prefetch() per decoded segment, and the byte-fed
+// TableValidator per table byte (an upload's chunks, the check at boot).
+// Output on the UART: "executor bookkeeping cycles: mean M max X over N", "wheels cycles: ...",
+// "prefetch <ram|eeprom> segment cycles: mean M max X over N" (per decoded segment; X: the longest
+// call) and "validator <ram|eeprom> cycles: mean M max X over N" (per byte).
+#include <avr/eeprom.h>
 #include <avr/io.h>
 #include <avr/sleep.h>
 #include <stdio.h>
@@ -15,6 +21,57 @@ namespace {
 
 uk::Executor exec;
 uk::WheelRun wheels[2];
+
+// ByteSource read function over the EEPROM from address 0.
+uint8_t eeprom_source_read(const void*, uint16_t offset) {
+    return eeprom_read_byte(reinterpret_cast<const uint8_t*>(offset));
+}
+
+// Replay a table with every prefetch() timed: its cycles per decoded segment (the calls that
+// decoded, over the segments they decoded) and the byte-fed validator's cycles per byte.
+void time_decoding(const uk::ByteSource& src, const char* what) {
+    uk::TableValidator v;
+    v.begin(src.size);
+    avr_check::Span feed = {0, 0, 0};
+    for (uint16_t i = 0; i < src.size; ++i) {
+        const uint8_t byte = src.at(i);
+        const uint16_t t0 = TCNT1;
+        v.feed(byte);
+        feed.add(static_cast<uint16_t>(TCNT1 - t0));
+    }
+    uk::TableHeader h;
+    if (v.finish(true) != uk::TABLE_OK || !uk::parse_header(src, &h)) printf("table invalid\r\n");
+    exec.start(src, h);
+    uint32_t cycles = 0, segments = 0;
+    uint16_t longest = 0;
+    for (uint32_t k = 0; k < h.total_ticks; ++k) {
+        uint32_t before[2];
+        for (uint8_t w = 0; w < 2; ++w) {
+            const uk::WheelExecutor& e = exec.wheels()[w];
+            before[w] = e.next_ready ? e.next_ends_at : 0xFFFFFFFFul;
+        }
+        const uint16_t t0 = TCNT1;
+        exec.prefetch();
+        const uint16_t d = static_cast<uint16_t>(TCNT1 - t0);
+        uint8_t decoded = 0;
+        for (uint8_t w = 0; w < 2; ++w) {
+            const uk::WheelExecutor& e = exec.wheels()[w];
+            if (e.next_ready && e.next_ends_at != before[w]) ++decoded;
+        }
+        if (decoded) {
+            cycles += d;
+            segments += decoded;
+            if (d > longest) longest = d;
+        }
+        if (exec.begin_tick() != uk::Executor::TICK_RUN) printf("starved at %lu\r\n", k);
+    }
+    printf("prefetch %s segment cycles: mean %lu max %u over %lu\r\n", what,
+           static_cast<unsigned long>(segments ? cycles / segments : 0), longest,
+           static_cast<unsigned long>(segments));
+    char name[24];
+    snprintf(name, sizeof name, "validator %s", what);
+    feed.print(name);
+}
 
 }  // namespace
 
@@ -48,6 +105,14 @@ int main() {
     e_span.print("executor bookkeeping");
     w_span.print("wheels");
     printf("sink %ld\r\n", static_cast<long>(sink));
+    const uint16_t n = sizeof avr_check::FIGURE_EIGHT_TABLE;
+    time_decoding(uk::ram_source(avr_check::FIGURE_EIGHT_TABLE, n), "ram");
+    eeprom_write_block(avr_check::FIGURE_EIGHT_TABLE, nullptr, n);
+    uk::ByteSource ee;
+    ee.read = eeprom_source_read;
+    ee.ctx = nullptr;
+    ee.size = n;
+    time_decoding(ee, "eeprom");
     sleep_mode();
     return 0;
 }
