@@ -91,7 +91,7 @@ def wheel_arrays(prefix: str, table: dict, side: str) -> tuple[list[str], str]:
     return out, ref
 
 
-# C++ lines for tables/*.json and tables/*/*.json (host-only versions: the test expects `version`).
+# C++ lines for tables/*.json (the subdirectories hold host-only vectors).
 def tables(paths: list[Path]) -> list[str]:
     out, rows = [], []
     for i, path in enumerate(paths):
@@ -117,7 +117,8 @@ def tables(paths: list[Path]) -> list[str]:
                     f"GT{i}_K, {len(steps)}, {lref}, {rref}}},")
     out.append("static const GoldenTable GOLDEN_TABLES[] = {")
     empty_wheel = "{nullptr, nullptr, 0, nullptr, 0, 0, 0}"
-    empty = f'    {{"", nullptr, 0, "", 0, {{0}}, 0, "", nullptr, 0, {empty_wheel}, {empty_wheel}}},'
+    empty = (f'    {{"", nullptr, 0, "", 0, {{0}}, 0, "", nullptr, 0, {empty_wheel}, '
+             f'{empty_wheel}}},')
     out += rows or [empty]
     out.append("};")
     out.append(f"static const size_t GOLDEN_TABLE_COUNT = {len(rows)};")
@@ -135,7 +136,7 @@ def main() -> int:
     lines = ["// GENERATED from protocol/vectors by firmware/tools/gen_vectors.py; do not edit."]
     lines += frames(load(vectors / "frames.json"))
     lines += bad_streams(load(vectors / "bad_frames.json"))
-    lines += tables(sorted((vectors / "tables").glob("**/*.json")))
+    lines += tables(sorted((vectors / "tables").glob("*.json")))
     out_path.write_text("\n".join(lines) + "\n")
     return 0
 
