@@ -23,10 +23,10 @@ from uktool.mission.load import load_mission
 from uktool.planning.planner import plan
 from uktool.sim.emulator import EE_DATA_ADDR
 from uktool.trajectory.compiler import CompileOptions, compile_profile
-from uktool.trajectory.standstill import MIN_TABLE_BYTES
+from uktool.trajectory.standstill import SPARE_TABLE_BYTES
 
 ROOT = Path(__file__).resolve().parents[1]
-UNO_BYTES = 1024 - EE_DATA_ADDR - MIN_TABLE_BYTES  # the largest table an Uno stores
+UNO_BYTES = 1024 - EE_DATA_ADDR - SPARE_TABLE_BYTES  # the largest table an Uno stores
 
 
 # Seconds `fn` takes and what it returned or raised (first 160 characters).

@@ -25,11 +25,11 @@ import tempfile
 from pathlib import Path
 
 from uktool.sim.emulator import EE_DATA_ADDR
-from uktool.trajectory.standstill import MIN_TABLE_BYTES
+from uktool.trajectory.standstill import SPARE_TABLE_BYTES
 
 CEILING_B_PER_S = {"avr": 16e6 / 1496, "python": 115200 / 10}
 REQUIREMENT = 0.85
-UNO_MAX = 1024 - EE_DATA_ADDR - MIN_TABLE_BYTES  # MAX_TABLE_BYTES of store.h on an Uno
+UNO_MAX = 1024 - EE_DATA_ADDR - SPARE_TABLE_BYTES  # MAX_TABLE_BYTES of store.h on an Uno
 
 
 # Time `repeat` uploads of a `size`-byte table on `url`; returns the seconds of each.

@@ -14,11 +14,12 @@ from uktool.errors import InputError
 from uktool.trajectory import synthetic
 from uktool.trajectory.compiler import CompileOptions, compile_profile
 
-UNO_BYTES = 886
+UNO_BYTES = 846  # compiler.UNO_TABLE_BYTES
 
 
 def test_a_long_mission_is_refused_early_with_a_lower_bound():
-    prof = synthetic.figure_eight(600.0, wheel_radius_m=0.0325, counts_per_rev=1440)
+    # an Uno holds about 5 minutes of it: the fit must stop well before the end of 20
+    prof = synthetic.figure_eight(1200.0, wheel_radius_m=0.0325, counts_per_rev=1440)
     start = time.perf_counter()
     with pytest.raises(InputError) as err:
         compile_profile(prof, CompileOptions(capacity_bytes=UNO_BYTES, source="long.yaml"))

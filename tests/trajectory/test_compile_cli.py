@@ -80,10 +80,10 @@ def test_the_60s_figure_eight_example_fits_one_kilobyte(capsys, tmp_path):
 def test_over_capacity_writes_nothing_and_explains(capsys, tmp_path):
     out_file = tmp_path / "c.ukt"
     code, out, err = run(
-        capsys, "compile", EXAMPLES / "circle.yaml", "-o", out_file, "--capacity", "45"
+        capsys, "compile", EXAMPLES / "circle.yaml", "-o", out_file, "--capacity", "30"
     )
     assert code == 2 and not out_file.exists() and out == ""
-    assert err.startswith("uktool: circle.yaml: table: ") and "capacity of 45 bytes" in err
+    assert err.startswith("uktool: circle.yaml: table: ") and "capacity of 30 bytes" in err
     assert len(err.strip().splitlines()) == 1
 
 

@@ -178,5 +178,6 @@ def test_a_profile_shorter_than_a_tick_is_refused():
 
 def test_standing_still_is_one_keep_segment_per_wheel():
     res = compile_profile(synthetic.constant(0.0, 0.0, 5.0), CompileOptions())
-    assert res.size_bytes == 44 and len(res.table.left) == len(res.table.right) == 1
+    # a 22-byte header, two 12-bit KEEPs of 500 ticks (k_ticks 9) in 3 bytes, the CRC
+    assert res.size_bytes == 29 and len(res.table.left) == len(res.table.right) == 1
     assert max(res.travel_error_counts.values()) == 0.0

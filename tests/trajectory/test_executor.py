@@ -38,7 +38,7 @@ def table_of(segments: list[Segment], slope_shift: int = 0, curve_shift: int = 0
 
 def test_vector_files_are_what_the_generator_builds():
     built = build_vectors()
-    on_disk = {p.name for p in VECTORS.glob("*.json")}
+    on_disk = {p.relative_to(VECTORS).as_posix() for p in VECTORS.rglob("*.json")}
     assert on_disk == set(built), "run: python tools/gen.py"
     for name, doc in built.items():
         assert (VECTORS / name).read_text() == dump(doc), f"{name} is stale"

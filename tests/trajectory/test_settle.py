@@ -108,7 +108,7 @@ def test_compile_warns_over_an_uno_and_writes_the_table(capsys, tmp_path):
     mission = tmp_path / "long.yaml"
     text = (EXAMPLES / "figure-eight.yaml").read_text(encoding="utf-8")
     mission.write_text(
-        text.replace("duration: 60.0", "duration: 120.0").replace("laps: 2", "laps: 4"),
+        text.replace("duration: 60.0", "duration: 180.0").replace("laps: 2", "laps: 6"),
         encoding="utf-8",
     )
     out = tmp_path / "long.ukt"

@@ -26,7 +26,7 @@ import click
 @click.option(
     "--capacity",
     "capacity_bytes",
-    type=click.IntRange(min=40),
+    type=click.IntRange(min=20),  # format.MIN_TABLE_BYTES (not imported: it loads numpy)
     help="Refuse a table larger than this many bytes (the device's capacity), naming the "
     "least loosening of tolerance and travel window that fits. Without it, a table over an "
     "Uno's 846 bytes is written with a warning.",

@@ -1,15 +1,16 @@
 """Whether a table fits a device: the one capacity rule, used before and during an upload.
 
 The device reports the free EEPROM beside its stored table (INFO.table_capacity_bytes): a new
-table must coexist with the stored one until commit. Swapping the stored table for the smallest
-(stand-still) table first frees all but that table's bytes (`upload --replace`).
+table must coexist with the stored one until commit, and the store always keeps
+SPARE_TABLE_BYTES free beside its largest table. Swapping the stored table for a stand-still
+table (smaller than that spare room) first frees all but the spare room (`upload --replace`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from uktool.trajectory.standstill import MIN_TABLE_BYTES
+from uktool.trajectory.standstill import SPARE_TABLE_BYTES
 
 
 @dataclass(frozen=True)
@@ -22,7 +23,7 @@ class Capacity:
     @property
     def most_bytes(self) -> int:
         """The largest table the device takes: beside the stored one, or in its place."""
-        return self.free_bytes + max(self.stored_bytes - MIN_TABLE_BYTES, 0)
+        return self.free_bytes + max(self.stored_bytes - SPARE_TABLE_BYTES, 0)
 
     # True when a table of `size` bytes fits beside the stored table as it is.
     def fits_beside(self, size: int) -> bool:

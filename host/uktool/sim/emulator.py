@@ -35,8 +35,8 @@ from uktool.sim.drive import DRIVING, RUNNING, STOPPING, DriveSetpoints, Run, du
 from uktool.sim.options import EmuOptions
 from uktool.sim.responder import BadLength, Responder
 from uktool.sim.uart import Line
-from uktool.trajectory.format import TableError, decode_device_table
-from uktool.trajectory.standstill import MIN_TABLE_BYTES
+from uktool.trajectory.format import MIN_TABLE_BYTES, TableError, decode_device_table
+from uktool.trajectory.standstill import SPARE_TABLE_BYTES
 from uktool.wire import codec
 from uktool.wire import generated as g
 from uktool.wire.crc import crc16
@@ -172,7 +172,7 @@ class SimDevice:
 
     # The commit checks of firmware Store::finish_verify on a complete staged table.
     def _table_error(self, data: bytes) -> int:
-        if len(data) < 40:
+        if len(data) < MIN_TABLE_BYTES:
             return E.TABLE_INVALID
         try:
             table = decode_device_table(data, "staged table")
@@ -204,10 +204,10 @@ class SimDevice:
         return self.ee_free_us
 
     # Largest table UPLOAD_BEGIN accepts now: the data region minus the stored table, and never
-    # more than leaves room for the smallest table beside it (so a big one can be replaced).
+    # more than leaves the store's spare room beside it (so a big one can be replaced).
     def capacity(self) -> int:
         data = self.board.eeprom_bytes - EE_DATA_ADDR
-        return min(data - (len(self.stored) if self.stored else 0), data - MIN_TABLE_BYTES)
+        return min(data - (len(self.stored) if self.stored else 0), data - SPARE_TABLE_BYTES)
 
     # Longest request-to-reply time the firmware promises, scaled to this EEPROM's byte time.
     def ack_delay_max_ms(self) -> int:

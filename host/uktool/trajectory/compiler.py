@@ -12,7 +12,14 @@ from uktool import progress
 from uktool.errors import InputError
 from uktool.planning.motion import Profile
 from uktool.trajectory.executor import replay, wheel_states
-from uktool.trajectory.fit import FitSpec, OverBudget, beam_wheel, fit_wheel, segment_cost
+from uktool.trajectory.fit import (
+    BitBound,
+    FitSpec,
+    OverBudget,
+    beam_wheel,
+    fit_wheel,
+    segment_cost,
+)
 from uktool.trajectory.format import (
     CRC_BYTES,
     CURVE,
@@ -320,7 +327,7 @@ def payloads_fit(table: Table) -> bool:
 
 
 # Fit both wheels into a table; with a capacity, stop (TooBig) as soon as the segments fitted
-# so far need more bits than the stream it leaves after the header and the CRC.
+# so far certainly need more bits than the stream it leaves after the header and the CRC.
 def _fit_table(
     header: TableHeader,
     targets: dict[str, np.ndarray],
@@ -329,20 +336,18 @@ def _fit_table(
     on_tick,
 ) -> Table:
     overhead = header_size(header) + CRC_BYTES
-    room = None if cap is None else 8 * (cap - overhead)
+    budget = None if cap is None else 8 * (cap - overhead)
+    bound = BitBound()
     streams: list[tuple[Segment, ...]] = []
-    used = 0
     for w, side in enumerate(SIDES):
-        budget = None if room is None else room - used
 
         def heard(tick: int, ticks: int, wheel: int = w) -> None:
             on_tick(wheel, tick, ticks)
 
         try:
-            segs = tuple(fit_wheel(targets[side], spec, budget, heard))
+            segs = tuple(fit_wheel(targets[side], spec, budget, heard, bound))
         except OverBudget as over:
-            raise TooBig(overhead + (used + over.size + 7) // 8, over.tick) from None
-        used += sum(segment_cost(s, spec.codes) for s in segs)
+            raise TooBig(overhead + (over.size + 7) // 8, over.tick) from None
         streams.append(segs)
     return Table(header, streams[0], streams[1])
 

@@ -27,6 +27,7 @@ from uktool.trajectory.format import (
     CURVE,
     DEFAULT_CODES,
     KEEP,
+    MAX_K,
     SLOPE,
     SLOPE_CURVE,
     Codes,
@@ -108,28 +109,63 @@ class OverBudget(Exception):
         self.size, self.tick = size, tick
 
 
+class BitBound:
+    """A lower bound of the stream bits of a table that contains the segments added so far.
+
+    The writer codes each field with the order that is best for the whole table; for any order,
+    the fields' bits over all segments are at least those over the segments added so far, so
+    the least over the orders of those partial sums bounds the table's bits from below."""
+
+    def __init__(self) -> None:
+        self.count = 0
+        self.sums = [[0] * (MAX_K + 1) for _ in range(3)]  # ticks, slope, curve: bits per order
+
+    # Count one more segment.
+    def add(self, seg: Segment) -> None:
+        self.count += 1
+        self._add(0, seg.ticks - 1)
+        if seg.kind in (SLOPE, SLOPE_CURVE):
+            self._add(1, zigzag(seg.slope))
+        if seg.kind in (CURVE, SLOPE_CURVE):
+            self._add(2, zigzag(seg.curve))
+
+    # Add the bits of value u under every order to field f's sums.
+    def _add(self, f: int, u: int) -> None:
+        sums = self.sums[f]
+        for k in range(MAX_K + 1):
+            sums[k] += 2 * (u + (1 << k)).bit_length() - 1 - k
+
+    # The bound, in bits.
+    def bits(self) -> int:
+        return 2 * self.count + sum(min(sums) for sums in self.sums)
+
+
 # Fit one wheel: the list of segments whose replay follows `p` within the spec's tolerances.
-# The fit is greedy and never takes a segment back, so the bytes of the segments emitted so far
-# are a lower bound of the wheel's stream: past `budget` bits it stops with OverBudget.
-# `on_tick(tick, ticks)` hears how far it has come every 64 segments.
+# The fit is greedy and never takes a segment back, so the segments emitted so far are part of
+# the table: once `bound` (shared with the other wheel's fit, which adds its segments to it)
+# passes `budget` bits it stops with OverBudget. `on_tick(tick, ticks)` hears how far it has
+# come every 64 segments.
 def fit_wheel(
     p: np.ndarray,
     spec: FitSpec,
     budget: int | None = None,
     on_tick: Callable[[int, int], None] | None = None,
+    bound: BitBound | None = None,
 ) -> list[Segment]:
     rates = np.diff(p)
     poly = _Poly.make(len(rates))
     st = WheelState()
     segments: list[Segment] = []
-    size = 0
+    if budget is not None and bound is None:
+        bound = BitBound()
     while st.tick < len(rates):
         for seg in _best_segment(st, p, rates, spec, poly):
             segments.append(seg)
             st = _after(st, seg, spec)
-            size += segment_cost(seg, spec.codes)
-        if budget is not None and size > budget:
-            raise OverBudget(size, st.tick)
+            if bound is not None:
+                bound.add(seg)
+        if budget is not None and bound is not None and bound.bits() > budget:
+            raise OverBudget(bound.bits(), st.tick)
         if on_tick is not None and not len(segments) % 64:
             on_tick(st.tick, len(rates))
     return segments
