@@ -11,12 +11,14 @@ import itertools
 import math
 import time
 import zlib
+from dataclasses import replace
 
 import pytest
 
 from uktool.device.ports import open_stream
 from uktool.device.session import PARAMS_BY_NAME, Device
 from uktool.errors import DeviceError
+from uktool.trajectory.format import decode_table, encode_table
 from uktool.trajectory.standstill import constant_rate_table as constant_table
 from uktool.trajectory.standstill import table_of_size
 from uktool.wire import generated as g
@@ -137,9 +139,8 @@ def test_upload_refusals_leave_the_stored_table(dev):
             "TABLE_INVALID",
         )
     )
-    slow = bytearray(good)
-    slow[8:12] = (20_000).to_bytes(4, "little")  # compiled for 50 Hz
-    slow[-4:] = zlib.crc32(bytes(slow[:-4])).to_bytes(4, "little")
+    table = decode_table(good)
+    slow = encode_table(replace(table, header=replace(table.header, period_us=20_000)))  # 50 Hz
     cases.append(
         (
             [

@@ -9,6 +9,7 @@ import pytest
 from tests.sim.emu_helpers import CHAR_US, open_emu, session, table_crc, trapezoid, upload
 from uktool.errors import InputError
 from uktool.sim.options import parse_url
+from uktool.trajectory.standstill import table_of_size
 from uktool.wire import codec
 from uktool.wire import generated as g
 from uktool.wire.link import NakError
@@ -301,7 +302,7 @@ def test_realtime_paces_simulated_time_to_the_wall_clock(state):
 
 
 def test_upload_survives_a_noisy_line(state):
-    table = trapezoid(hold=500)
+    table = table_of_size(200)  # some 200 bytes, so the noise surely hits a few
     port = open_emu(state, eeprom_ms=0, noise=0.01, seed=3)  # 1 byte in 100 has a flipped bit
     link, _ = session(port)
     for _ in range(5):  # an upload refused because a chunk was garbled is simply redone

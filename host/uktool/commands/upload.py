@@ -58,6 +58,8 @@ def command(
             raise UsageError("give a MISSION.yaml or TABLE.ukt to upload, or --abort alone")
         return _abort(port, baud, as_json)
     prepared = prepare_table(source, tolerance_mmps)  # every input check before any I/O
+    if prepared.note and not as_json:
+        click.echo(prepared.note, err=True)
     with Device.open(port, baud=baud) as dev:
         preflight(dev, "UPLOAD")
         check_fits(prepared, dev, tolerance_mmps)

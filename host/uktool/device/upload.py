@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 
 from uktool.device.capacity import Capacity
 from uktool.device.session import Device
-from uktool.errors import DeviceError
+from uktool.errors import DeviceError, InputError
 from uktool.mission.model import fill_wheel_radii
 from uktool.wire.crc import table_crc32
 
@@ -38,6 +38,7 @@ class PreparedTable:
     profile: Profile | None = None  # the plan a mission's table was compiled from
     wheel_radius_left_m: float = 0.0  # each wheel's effective radius (0: wheel_radius_m)
     wheel_radius_right_m: float = 0.0
+    note: str | None = None  # one line to tell the user (a file converted to today's format)
 
     def __post_init__(self) -> None:
         fill_wheel_radii(self)
@@ -59,8 +60,23 @@ def prepare_table(
 
         table, data = read_table_file(path)
         sha = hashlib.sha256(data).hexdigest()
-        if data[4] != FORMAT_VERSION:  # a version 1 file: the same table in today's format
-            data = encode_table(table)
+        note = None
+        if data[4] != FORMAT_VERSION:  # a version 1 or 2 file: the same table in version 3
+            old = len(data)
+            try:
+                data = encode_table(table)
+            except ValueError as exc:  # a version 2 payload outside version 3's int32
+                raise InputError(
+                    str(path),
+                    "table",
+                    f"format {data[4]} table cannot be sent as format "
+                    f"{FORMAT_VERSION} ({exc}): compile its mission again",
+                ) from None
+            note = (
+                f"{path} is format {table.layout.version if table.layout else '?'}: sending the "
+                f"same table as format {FORMAT_VERSION} ({old} -> {len(data)} bytes, CRC "
+                f"0x{table_crc32(data):08x})"
+            )
         h = table.header
         left, right = h.wheel_radius_left_um * 1e-6, h.wheel_radius_right_um * 1e-6
         return PreparedTable(
@@ -75,6 +91,7 @@ def prepare_table(
             sha,
             wheel_radius_left_m=left,
             wheel_radius_right_m=right,
+            note=note,
         )
     from uktool.mission.load import load_mission
 

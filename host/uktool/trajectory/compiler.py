@@ -28,9 +28,11 @@ from uktool.trajectory.format import (
     RADIUS_DELTA_UM,
     SLOPE,
     SLOPE_CURVE,
+    Codes,
     Segment,
     Table,
     TableHeader,
+    choose_codes,
     encode_table,
     header_size,
 )
@@ -49,8 +51,8 @@ UNO_TABLE_BYTES = (
     846  # the largest table an ATmega328P stores: the default capacity compile warns at
 )
 HINT_BUDGET_S = 5.0  # the capacity search's time budget
-BEAM_EXPANSIONS = 3000  # the beam search's effort per wheel (a count, so compiles repeat exactly)
-BEAM_GAIN_DIVISOR = 8  # the greedy goes on up to 1/8 past a capacity: what the beam may win back
+BEAM_EXPANSIONS = 6000  # the beam search's effort per wheel (a count, so compiles repeat exactly)
+BEAM_GAIN_DIVISOR = 4  # the greedy goes on up to 1/4 past a capacity: what the beam may win back
 BEAM_MIN_SEGMENTS = 2  # a wheel of one greedy segment keeps it: nothing to win
 SHIFT_PAIRS = ((6, 14), (6, 16), (8, 14), (6, 12))  # (slope, curve) below the base; measured best
 DEFAULT_TOLERANCE_MPS = 0.001
@@ -269,16 +271,23 @@ def _compile_targets(
             curve_shift,
             radius_delta_um(profile, options.source),
         )
-        try:
-            table = _fit_table(header, targets, spec, greedy_cap, _shown(step, k, shifts))
-        except TooBig as big:
-            smallest = big if smallest is None or big.size < smallest.size else smallest
-            continue
-        if not payloads_fit(table):  # a payload outside int32: this pair of scales cannot hold it
-            continue
-        data = encode_table(table)
-        if best is None or len(data) < len(best[1]):
-            best = (table, data, spec)
+        codes = FIRST_CODES
+        for _ in range(1 + REFITS):
+            spec = replace(spec, codes=codes)
+            try:
+                table = _fit_table(header, targets, spec, greedy_cap, _shown(step, k, shifts))
+            except TooBig as big:
+                smallest = big if smallest is None or big.size < smallest.size else smallest
+                break
+            if not payloads_fit(table):  # a payload outside int32: these scales cannot hold it
+                break
+            data = encode_table(table)
+            if best is None or len(data) < len(best[1]):
+                best = (table, data, spec)
+            chosen = choose_codes(table.left + table.right)  # the orders the writer took
+            if chosen == codes:
+                break
+            codes = chosen
     if best is None:
         if smallest is None:
             raise InputError(
@@ -295,6 +304,12 @@ def _compile_targets(
     if cap is not None and len(data) > cap:
         raise TooBig(len(data), None)
     return self_check(table, data, targets, tol_rate, scale, options)
+
+
+# The orders the fit's cost model counts bits with: a first guess, then REFITS times the orders
+# the writer chose for the previous fit's table (the smallest table of them all is kept).
+FIRST_CODES = Codes(5, 3, 3)
+REFITS = 1
 
 
 # The table with each wheel's greedy segments replaced by the beam search's where they take

@@ -379,38 +379,44 @@ class _Node:
 
     state: WheelState
     segments: tuple[Segment, ...]
+    bits: int
 
 
-# Beam search over bits: the partial fits are grouped by the bits they take; from the fewest
-# bits up, the `width` furthest of a group are each extended by their `branch` best candidates
-# (a group is dropped where a fit `slack` or more bits cheaper already got as far). The first
-# fit to reach the end takes the fewest bits the beam found. Deterministic: the effort is a
-# number of extensions (`max_expansions`), not a time; past it, or past `budget` bits, None.
+# Beam search over bits: the partial fits are grouped by the bits they take (`group` bits to a
+# group); from the fewest bits up, the `width` furthest of a group are each extended by their
+# `branch` best candidates (a group is dropped where a fit `slack` or more groups cheaper
+# already got as far). The first group with a fit at the end gives the fewest bits the beam
+# found. Deterministic: the effort is a number of extensions (`max_expansions`), not a time;
+# past it, or past `budget` bits, None.
 def beam_wheel(
     p: np.ndarray,
     spec: FitSpec,
     budget: int,
     max_expansions: int,
-    width: int = 4,
-    branch: int = 4,
-    slack: int = 16,
+    width: int = 8,
+    branch: int = 6,
+    slack: int = 4,
+    group: int = 4,
 ) -> list[Segment] | None:
     rates = np.diff(p)
     poly = _Poly.make(len(rates))
-    levels: dict[int, list[_Node]] = {0: [_Node(WheelState(), ())]}
-    reached: dict[int, int] = {}  # bits -> furthest tick of a group already extended
+    levels: dict[int, list[_Node]] = {0: [_Node(WheelState(), (), 0)]}
+    reached: dict[int, int] = {}  # group -> furthest tick of that group already extended
     expansions = 0
     while levels:
-        size = min(levels)
-        if size > budget:
+        level = min(levels)
+        nodes = sorted(levels.pop(level), key=lambda n: (-n.state.tick, n.bits))
+        done = [n for n in nodes if n.state.tick == len(rates)]
+        if done:
+            best = min(done, key=lambda n: n.bits)
+            return list(best.segments) if best.bits <= budget else None
+        if level * group > budget:
             return None
-        nodes = sorted(levels.pop(size), key=lambda n: -n.state.tick)[:width]
-        if nodes[0].state.tick == len(rates):
-            return list(nodes[0].segments)
-        ahead = max((t for b, t in reached.items() if b <= size - slack), default=-1)
+        nodes = nodes[:width]
+        ahead = max((t for g, t in reached.items() if g <= level - slack), default=-1)
         nodes = [n for n in nodes if n.state.tick > ahead]
         if nodes:
-            reached[size] = nodes[0].state.tick
+            reached[level] = nodes[0].state.tick
         for node in nodes:
             expansions += 1
             if expansions > max_expansions:
@@ -419,5 +425,6 @@ def beam_wheel(
                 st = node.state
                 for seg in segs:
                     st = _after(st, seg, spec)
-                levels.setdefault(size + n_bits, []).append(_Node(st, node.segments + segs))
+                bits = node.bits + n_bits
+                levels.setdefault(bits // group, []).append(_Node(st, node.segments + segs, bits))
     return None

@@ -7,15 +7,19 @@ import zlib
 
 from uktool.trajectory.compiler import CompileResult
 from uktool.trajectory.executor import replay
-from uktool.trajectory.format import Table
+from uktool.trajectory.format import FORMAT_VERSION, Table, decode_table, encode_table
 
 RAW_BYTES_PER_TICK = 8  # a naive table: two 32-bit rates per tick
 
 
-# Fields every summary shares: size, segment counts, duration, CRC, header.
+# Fields every summary shares: size, segment counts, duration, CRC, header, layout; for a table
+# of an older version, the size and CRC of the version 3 table an upload sends instead.
 def table_fields(table: Table, data: bytes) -> dict:
     h = table.header
-    return {
+    layout = table.layout if table.layout is not None else decode_table(data).layout
+    assert layout is not None
+    codes = layout.codes
+    out = {
         "size_bytes": len(data),
         "segments": len(table.left) + len(table.right),
         "segments_per_wheel": {"left": len(table.left), "right": len(table.right)},
@@ -25,6 +29,10 @@ def table_fields(table: Table, data: bytes) -> dict:
         "crc32_hex": f"0x{zlib.crc32(data[:-4]):08x}",
         "header": {
             "format_version": data[4],
+            "header_bytes": layout.header_bytes,
+            "k_ticks": codes.k_ticks if codes else None,
+            "k_slope": codes.k_slope if codes else None,
+            "k_curve": codes.k_curve if codes else None,
             "period_us": h.period_us,
             "counts_per_rev": h.counts_per_rev,
             "wheel_radius_um": h.wheel_radius_um,
@@ -34,9 +42,19 @@ def table_fields(table: Table, data: bytes) -> dict:
             "slope_shift": h.slope_shift,
             "curve_shift": h.curve_shift,
         },
+        "bits_per_wheel": {"left": layout.wheel_bits[0], "right": layout.wheel_bits[1]},
         "raw_100hz_equivalent_bytes": math.ceil(h.total_ticks * h.period_us / 10_000)
         * RAW_BYTES_PER_TICK,
     }
+    if data[4] != FORMAT_VERSION:
+        sent = encode_table(table)
+        out["device_table"] = {
+            "format_version": FORMAT_VERSION,
+            "size_bytes": len(sent),
+            "crc32": zlib.crc32(sent[:-4]),
+            "crc32_hex": f"0x{zlib.crc32(sent[:-4]):08x}",
+        }
+    return out
 
 
 # Summary of a compile: the table's fields plus its replay errors against the plan.
@@ -88,6 +106,15 @@ def _radii_text(h: dict) -> str:
     return f"wheel radii left {left / 1000:g}, right {(left + delta) / 1000:g} mm"
 
 
+# "format 3, 22-byte header, orders k_ticks 8 k_slope 7 k_curve 5; bits left 512, right 534".
+def _layout_text(s: dict) -> str:
+    h, bits = s["header"], s["bits_per_wheel"]
+    text = f"format {h['format_version']}, {h['header_bytes']}-byte header"
+    if h.get("k_ticks") is not None:
+        text += f", orders k_ticks {h['k_ticks']} k_slope {h['k_slope']} k_curve {h['k_curve']}"
+    return text + f"; segment bits left {bits['left']}, right {bits['right']}"
+
+
 # Human-readable lines of a summary (compile or inspect).
 def format_summary(s: dict) -> str:
     h = s["header"]
@@ -97,9 +124,16 @@ def format_summary(s: dict) -> str:
         f"{s['duration_s']:.3f} s = {s['total_ticks']} ticks of {h['period_us']} us, "
         f"{h['counts_per_rev']} counts/rev, {_radii_text(h)}, "
         f"track {h['track_width_um'] / 1000:g} mm",
+        _layout_text(s),
         f"raw 100 Hz table of two 32-bit rates: {s['raw_100hz_equivalent_bytes']} bytes "
         f"({s['raw_100hz_equivalent_bytes'] / s['size_bytes']:.0f}x larger)",
     ]
+    if "device_table" in s:
+        d = s["device_table"]
+        lines.append(
+            f"uploads as format {d['format_version']}: {d['size_bytes']} bytes, crc32 "
+            f"{d['crc32_hex']} (the CRC the device reports)"
+        )
     if s.get("max_rate_error_mmps") is not None:
         t = s["travel_error_counts"]
         lines.append(
