@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 
 from tests.examples import EXAMPLES
 from uktool.cli import main
+from uktool.trajectory.format import decode_table
 
 KEYS = (
     "size_bytes",
@@ -23,6 +24,9 @@ KEYS = (
 
 
 # Run the CLI in-process; returns (exit status, stdout, stderr).
+VECTORS = EXAMPLES.parent / "protocol" / "vectors" / "tables"
+
+
 def run(capsys, *args):
     try:
         main([str(a) for a in args])
@@ -163,3 +167,41 @@ def test_tolerance_option_in_mm_s_equals_the_mission_field_in_m_s(capsys, tmp_pa
     for args in (["compile", "-o", tmp_path / "x.ukt"], ["upload", "--port", "emu://"]):
         code, _, err = run(capsys, *args, mission, "--tolerance", "4")
         assert code == 2 and "--tolerance-mm-s" in err, err
+
+
+def test_inspect_names_the_format_the_orders_and_an_old_files_upload(capsys, tmp_path):
+    out_file = tmp_path / "c.ukt"
+    run(capsys, "compile", EXAMPLES / "circle.yaml", "-o", out_file)
+    code, out, _ = run(capsys, "inspect", out_file, "--json")
+    ins = json.loads(out)
+    layout = decode_table(out_file.read_bytes()).layout
+    assert code == 0 and layout is not None and layout.codes is not None
+    assert ins["header"]["format_version"] == 3
+    assert ins["header"]["header_bytes"] == layout.header_bytes
+    assert ins["header"]["k_ticks"] == layout.codes.k_ticks
+    assert ins["bits_per_wheel"] == {"left": layout.wheel_bits[0], "right": layout.wheel_bits[1]}
+    assert "device_table" not in ins
+    code, out, _ = run(capsys, "inspect", out_file)
+    assert f"format 3, {layout.header_bytes}-byte header, orders k_ticks" in out
+    # a version 2 file: read, and the size and CRC of the version 3 table an upload sends
+    doc = json.loads((VECTORS / "v2" / "step_and_hold.json").read_text())
+    old = tmp_path / "old.ukt"
+    old.write_bytes(bytes.fromhex(doc["hex"]))
+    code, out, _ = run(capsys, "inspect", old)
+    v3 = bytes.fromhex(doc["as_version_3_hex"])
+    assert code == 0 and "format 2, 36-byte header; segment bits" in out
+    assert f"uploads as format 3: {len(v3)} bytes, crc32 0x{zlib.crc32(v3[:-4]):08x}" in out
+
+
+def test_a_v2_file_is_prepared_for_upload_as_the_same_table_in_version_3(tmp_path):
+    from uktool.device.upload import prepare_table
+
+    doc = json.loads((VECTORS / "v2" / "step_and_hold.json").read_text())
+    old = tmp_path / "old.ukt"
+    old.write_bytes(bytes.fromhex(doc["hex"]))
+    prepared = prepare_table(old)
+    v3 = bytes.fromhex(doc["as_version_3_hex"])
+    assert prepared.data == v3 and prepared.crc32 == zlib.crc32(v3[:-4])
+    assert prepared.note is not None and "is format 2: sending the same table as format 3" in (
+        prepared.note
+    )

@@ -279,6 +279,20 @@ def test_bad_vectors_fail_the_documented_check(name, doc):
     assert err.value.field == doc["expect_error"]
 
 
+def test_the_host_refuses_a_right_radius_of_0_and_the_device_does_not():
+    doc = json.loads((VECTORS / "host" / "bad_right_radius.json").read_text())
+    data = bytes.fromhex(doc["hex"])
+    with pytest.raises(TableError, match="the right radius is not > 0") as err:
+        decode_table(data)
+    assert err.value.field == doc["expect_error"] == "header"
+    assert doc["device_accepts_it"] and decode_device_table(data).header.wheel_radius_right_um == 0
+    with pytest.raises(TableError, match="right radius"):
+        stream_decode(data)
+    dec = StreamDecoder(len(data), host=False)
+    assert len(dec.feed(data)) == 2
+    dec.finish()
+
+
 def test_every_check_has_a_bad_vector():
     checks = {doc["expect_error"] for _, doc in vector_docs() if "expect_error" in doc}
     expected = {"size", "magic", "version", "header", "crc", "varint", "duration", "stream_length"}

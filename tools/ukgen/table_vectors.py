@@ -32,6 +32,7 @@ from uktool.trajectory.format import (
     encode_table_v2,
     exp_golomb_code,
     put_uvarint,
+    zigzag,
     zigzag32,
 )
 
@@ -447,6 +448,16 @@ def build_vectors() -> dict[str, dict]:
         docs[f"{name}.json"] = table_vector(name, desc, table)
     desc, table = hand_tables()["step_and_hold"]
     docs["v2/step_and_hold.json"] = v2_vector("step_and_hold", desc, table)
+    radius = _spelled_header(10, {"right_radius_delta_um": _uv(zigzag(-32_500))})
+    docs["host/bad_right_radius.json"] = {
+        "name": "bad_right_radius",
+        "description": "right_radius_delta_um -32500 with wheel_radius_um 32500: the right "
+        "radius is 0 (host-only: the device does not use the radii and accepts it)",
+        "hex": _raw(radius, _seg_bits(Segment(SLOPE, 10, slope=0)) * 2).hex(),
+        "size_bytes": len(_raw(radius, _seg_bits(Segment(SLOPE, 10, slope=0)) * 2)),
+        "expect_error": "header",
+        "device_accepts_it": True,
+    }
     for name, (desc, check, data) in bad_tables().items():
         docs[f"{name}.json"] = {
             "name": name,

@@ -306,6 +306,11 @@ def _header_problem(
             f"{delta_um} outside -32768..32767",
         ),
         ("wheel_radius_um", 1 <= radius_um <= MAX_U32, f"{radius_um} outside 1..2^32-1"),
+        (
+            "right_radius_delta_um",
+            radius_um + delta_um >= 1,
+            f"{delta_um}: the right radius is not > 0",
+        ),
         ("track_width_um", 1 <= track_um <= MAX_U32, f"{track_um} outside 1..2^32-1"),
         ("total_ticks", 1 <= total_ticks <= MAX_U32, f"{total_ticks} outside 1..2^32-1"),
     )
@@ -473,17 +478,17 @@ def encode_table_v2(table: Table) -> bytes:
 # Parse and validate a .ukt file of version 1, 2 or 3 in the order of trajectory.md; `source`
 # names it in errors.
 def decode_table(data: bytes, source: str = "table") -> Table:
-    return _decode(bytes(data), source, READ_VERSIONS)
+    return _decode(bytes(data), source, READ_VERSIONS, host=True)
 
 
 # Decode a table as the device checks it: version 3 only (the host converts older ones before an
-# upload).
+# upload), and without the host's own check that the right radius is > 0.
 def decode_device_table(data: bytes, source: str = "table") -> Table:
-    return _decode(bytes(data), source, DEVICE_VERSIONS)
+    return _decode(bytes(data), source, DEVICE_VERSIONS, host=False)
 
 
 # The checks shared by every version up to the version byte, then the version's own decoder.
-def _decode(data: bytes, source: str, versions: tuple[int, ...]) -> Table:
+def _decode(data: bytes, source: str, versions: tuple[int, ...], host: bool) -> Table:
     if len(data) < MIN_TABLE_BYTES:
         raise TableError(
             source, "size", f"{len(data)} bytes, a table has at least {MIN_TABLE_BYTES}"
@@ -497,7 +502,7 @@ def _decode(data: bytes, source: str, versions: tuple[int, ...]) -> Table:
         who = "the device takes" if versions == DEVICE_VERSIONS else "expected"
         raise TableError(source, "version", f"format {version}, {who} {takes}")
     if version == FORMAT_VERSION:
-        return _decode_v3(data, source)
+        return _decode_v3(data, source, host)
     return _decode_v12(data, source)
 
 
@@ -526,7 +531,9 @@ _HEADER_VARINTS = (
 
 # Parse and check a version 3 header from the start of `data` (which may be a prefix of the
 # table: None while a varint is still open at its end); returns header, codes and H.
-def _parse_header_v3(data: bytes, source: str) -> tuple[TableHeader, Codes, int] | None:
+def _parse_header_v3(
+    data: bytes, source: str, host: bool = True
+) -> tuple[TableHeader, Codes, int] | None:
     if len(data) < 9:
         return None
     slope_shift, curve_shift, codes, codes2 = data[5], data[6], data[7], data[8]
@@ -548,9 +555,16 @@ def _parse_header_v3(data: bytes, source: str) -> tuple[TableHeader, Codes, int]
         problem = _field_problem(name, value)
         if problem:
             raise TableError(source, "header", f"{name} is {problem}")
+        if host and name == "wheel_radius_um" and value + values[2] < 1:
+            raise TableError(source, "header", _right_radius_problem(values[2]))
     period, cpr, delta, radius, track, total = values
     header = TableHeader(period, cpr, radius, track, total, slope_shift, curve_shift, delta)
     return header, Codes(codes & 15, codes >> 4, codes2 & 15), pos
+
+
+# The host's own header check (the device does not use the radii): the right radius is > 0.
+def _right_radius_problem(delta_um: int) -> str:
+    return f"right_radius_delta_um is {delta_um}: the right radius is not > 0"
 
 
 # What is wrong with one version 3 header varint's value, or "".
@@ -564,8 +578,8 @@ def _field_problem(name: str, value: int) -> str:
 
 
 # The header and H of a whole version 3 table, with the `size` check of the header's end.
-def _whole_header_v3(data: bytes, source: str) -> tuple[TableHeader, Codes, int]:
-    got = _parse_header_v3(data, source)
+def _whole_header_v3(data: bytes, source: str, host: bool) -> tuple[TableHeader, Codes, int]:
+    got = _parse_header_v3(data, source, host)
     if got is None or got[2] > len(data) - CRC_BYTES - 1:
         where = "runs past the end" if got is None else f"ends at byte {got[2]}"
         raise TableError(
@@ -676,8 +690,8 @@ class _StreamState:
 
 
 # Decode a whole version 3 table (trajectory.md's validation order).
-def _decode_v3(data: bytes, source: str) -> Table:
-    header, codes, start = _whole_header_v3(data, source)
+def _decode_v3(data: bytes, source: str, host: bool) -> Table:
+    header, codes, start = _whole_header_v3(data, source, host)
     _check_crc(data, source)
     bits = _bit_string(data[start:-CRC_BYTES])
     state = _StreamState(header, codes, source)
@@ -713,11 +727,13 @@ class StreamDecoder:
     last) can be checked: a table decode_table accepts yields the same segments, one it refuses is
     refused with the same field unless its CRC is wrong too. `total_len` (the table's size S,
     when known, as in an upload) adds the size checks and ends the stream at S - 4; without it the
-    table ends 4 bytes after the byte the last segment ends in.
+    table ends 4 bytes after the byte the last segment ends in. `host=False` leaves out the
+    host's own check (the right radius > 0) as decode_device_table does, for a device's twin.
     """
 
-    def __init__(self, total_len: int | None = None, source: str = "stream"):
+    def __init__(self, total_len: int | None = None, source: str = "stream", host: bool = True):
         self.source = source
+        self.host = host
         self.total_len = total_len
         self.header: TableHeader | None = None
         self.codes: Codes | None = None
@@ -787,7 +803,7 @@ class StreamDecoder:
         if len(data) >= 5 and data[4] != FORMAT_VERSION:
             raise TableError(src, "version", f"format {data[4]}, a stream takes 3 only")
         limit = data if self.total_len is None else data[: self.total_len]
-        got = _parse_header_v3(limit, src)
+        got = _parse_header_v3(limit, src, self.host)
         if got is None:
             if self.total_len is not None and len(data) >= self.total_len:
                 raise TableError(
