@@ -3,11 +3,11 @@
 // The segments of both wheels come from one interleaved bit stream (table format 3), decoded ahead
 // of time by prefetch() in the main loop, never by the control tick (begin_tick()).
 //
-// Streaming hook: start() takes a ByteSource of the whole table's size S whose offsets the source
-// may map onto a RAM ring, and set_limit(n) says that only bytes [0, n) may be read yet (start()
-// allows all S); the limit may grow during the run. A segment whose bits are not all below the
-// limit is left undecoded with the read position unchanged, and decoded by a later prefetch();
-// should a wheel need it before then, begin_tick() reports TICK_STARVED and changes nothing.
+// Streaming hook: the ByteSource given to start() has the whole table's size S (its offsets may be
+// mapped onto a RAM ring) and set_limit(n), which may grow during the run, says that only bytes
+// [read_offset(), n) may be read yet (start() allows all S). A segment whose bits are not all
+// below the limit is left undecoded with the read position unchanged and retried once the limit
+// moves; a wheel that needs it before then makes begin_tick() report TICK_STARVED (no change).
 #ifndef UK_EXECUTOR_H
 #define UK_EXECUTOR_H
 
