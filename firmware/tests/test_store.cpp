@@ -7,6 +7,7 @@
 #include "check.h"
 #include "core/proto.h"
 #include "core/store.h"
+#include "golden.h"
 #include "hal/native/hal_native.h"
 #include "table_builder.h"
 #include "table_reference.h"
@@ -409,4 +410,43 @@ TEST(store_checks_uploads_in_every_chunk_size) {
         "firmware unit tests: %zu uploads in chunks of 1..58 bytes answered as the reference "
         "checks say\n",
         uploads);
+}
+
+namespace {
+
+// Put `t` in table slot A with a valid slot record (as an older firmware would have left it).
+void place_in_slot_a(const std::vector<uint8_t>& t) {
+    native::reset_all();
+    uint8_t* ee = native::eeprom();
+    for (size_t i = 0; i < t.size(); ++i) ee[EE_DATA_ADDR + i] = t[i];
+    uint8_t rec[EE_RECORD_BYTES] = {EE_RECORD_MAGIC, 1};
+    store_u16(rec + 2, EE_DATA_ADDR);
+    store_u16(rec + 4, static_cast<uint16_t>(t.size()));
+    store_u32(rec + 6, crc_field(t));
+    store_u16(rec + 10, crc16(rec, 10));
+    for (uint16_t i = 0; i < EE_RECORD_BYTES; ++i) ee[EE_RECORD_ADDR[0] + i] = rec[i];
+}
+
+}  // namespace
+
+TEST(store_refuses_a_stored_version_2_table_at_boot) {
+    // The same slot and record with a format 3 table: kept.
+    const std::vector<uint8_t> v3 = table_of(10, 1);
+    place_in_slot_a(v3);
+    Store s;
+    CHECK(s.boot());
+    CHECK_EQ(s.table_len(), v3.size());
+    // A valid version 2 table (the golden vector the device must refuse): refused like a corrupt
+    // one (boot() false: TABLE_CORRUPT), no table.
+    size_t found = 0;
+    for (size_t i = 0; i < GOLDEN_TABLE_COUNT; ++i) {
+        const GoldenTable& g = GOLDEN_TABLES[i];
+        if (g.size < 5 || g.bytes[4] != 2 || strcmp(g.expect_error, "version") != 0) continue;
+        ++found;
+        place_in_slot_a(std::vector<uint8_t>(g.bytes, g.bytes + g.size));
+        Store old;
+        CHECK(!old.boot());
+        CHECK_EQ(old.table_len(), 0);
+    }
+    CHECK(found >= 1);
 }
