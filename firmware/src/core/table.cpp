@@ -285,7 +285,7 @@ void TableValidator::stream_bit(uint8_t bit) {
 // total_ticks (checked before the payloads are read).
 void TableValidator::code_done() {
     const uint8_t field = static_cast<uint8_t>((seg_ & SEG_FIELD_MASK) >> SEG_FIELD_SHIFT);
-    const uint32_t base = static_cast<uint32_t>(1) << field_k();
+    const uint32_t base = static_cast<uint16_t>(1u << field_k());  // k <= 15
     if ((seg_ & SEG_WIDE) && value_ >= base) {
         error_ = TABLE_VARINT;  // u > 2^32 - 1
         return;
