@@ -51,9 +51,16 @@ UNO_TABLE_BYTES = (
     846  # the largest table an ATmega328P stores: the default capacity compile warns at
 )
 HINT_BUDGET_S = 5.0  # the capacity search's time budget
-BEAM_EXPANSIONS = 6000  # the beam search's effort per wheel (a count, so compiles repeat exactly)
+BEAM_EXPANSIONS = 6000  # the beam search's most effort per wheel (a count: compiles repeat exactly)
+BEAM_EXPANSIONS_PER_SEGMENT = 50  # its effort per greedy segment (it needs some 20 to 45)
+BEAM_MAX_MEAN_TICKS = 2000  # an extension looks as far ahead as its segments last: a wheel of
+# longer greedy segments (a cruise: a few segments for the whole run) has nothing to win from it
 BEAM_GAIN_DIVISOR = 4  # the greedy goes on up to 1/4 past a capacity: what the beam may win back
 BEAM_MIN_SEGMENTS = 2  # a wheel of one greedy segment keeps it: nothing to win
+# the orders the fit's cost model counts bits with: a first guess, then REFITS times the orders
+# the writer chose for the previous fit's table (the smallest table of them all is kept)
+FIRST_CODES = Codes(5, 3, 3)
+REFITS = 1
 SHIFT_PAIRS = ((6, 14), (6, 16), (8, 14), (6, 12))  # (slope, curve) below the base; measured best
 DEFAULT_TOLERANCE_MPS = 0.001
 HINT_STEP = "compiling: finding a tolerance that fits"  # the progress step of the hint search
@@ -306,23 +313,25 @@ def _compile_targets(
     return self_check(table, data, targets, tol_rate, scale, options)
 
 
-# The orders the fit's cost model counts bits with: a first guess, then REFITS times the orders
-# the writer chose for the previous fit's table (the smallest table of them all is kept).
-FIRST_CODES = Codes(5, 3, 3)
-REFITS = 1
-
-
 # The table with each wheel's greedy segments replaced by the beam search's where they take
-# fewer bits (the greedy's bits bound the beam; its effort is BEAM_EXPANSIONS extensions per
-# wheel; a wheel of fewer than BEAM_MIN_SEGMENTS greedy segments is kept as it is).
+# fewer bits (the greedy's bits bound the beam; its effort is BEAM_EXPANSIONS_PER_SEGMENT
+# extensions per greedy segment; a wheel of fewer than BEAM_MIN_SEGMENTS greedy segments, of so
+# many that the effort would pass BEAM_EXPANSIONS, or of segments longer than
+# BEAM_MAX_MEAN_TICKS on average, is kept as it is).
 def _beam_table(table: Table, targets: dict[str, np.ndarray], spec: FitSpec) -> Table:
     streams = []
     for side in SIDES:
         greedy = table.wheel(side)
         size = sum(segment_cost(s, spec.codes) for s in greedy)
         found = None
-        if len(greedy) >= BEAM_MIN_SEGMENTS:
-            found = beam_wheel(targets[side], spec, size - 1, BEAM_EXPANSIONS)
+        effort = BEAM_EXPANSIONS_PER_SEGMENT * len(greedy)
+        mean_ticks = table.header.total_ticks / len(greedy)
+        if (
+            len(greedy) >= BEAM_MIN_SEGMENTS
+            and effort <= BEAM_EXPANSIONS
+            and mean_ticks <= BEAM_MAX_MEAN_TICKS
+        ):
+            found = beam_wheel(targets[side], spec, size - 1, effort)
         if found is not None and payloads_fit(Table(table.header, tuple(found), ())):
             streams.append(tuple(found))
         else:

@@ -1,0 +1,147 @@
+"""Issue 19, item 2 figures: table format version 3 against version 2 on every example, and the
+size requirements.
+
+    every examples/*.yaml at its mission's tolerance     v2 bytes (main before version 3, and the
+                                                         same segments written as version 2),
+                                                         v3 bytes, the change
+    trapezoid circle and line, 180 s and 3,600 s        requirement: <= 100 B each
+    examples/figure-eight.yaml                          requirement: <= 380 B
+    examples/waypoints.yaml                             requirement: <= 150 B
+    figure-eight at 0.2 m/s on an Uno (846 B)            requirement: >= 150 s
+    travel error                                        <= 1 count at every segment end (the
+                                                        compiler's self-check)
+
+Run: .venv/bin/python bench/format_bench.py   (prints figures; no pass/fail; ~2-3 minutes)
+     .venv/bin/python bench/format_bench.py --quick   (the examples only)
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from uktool.errors import InputError
+from uktool.mission.load import load_mission
+from uktool.planning.planner import plan
+from uktool.trajectory import synthetic
+from uktool.trajectory.compiler import UNO_TABLE_BYTES, CompileOptions, compile_profile
+from uktool.trajectory.format import decode_table, encode_table_v2
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+# main at 2fc23d5 (version 2, its compiler optimising bytes), measured with this bench's settings
+V2_MAIN_BYTES = {
+    "circle": 54,
+    "diff-circle": 79,
+    "ellipse": 150,
+    "figure-eight": 471,
+    "waypoints": 199,
+    "circle 180 s": 75,
+    "line 180 s": 76,
+    "circle 3600 s": 78,
+    "line 3600 s": 80,
+}
+LIMITS = {"figure-eight": 380, "waypoints": 150}
+CRUISE_LIMIT = 100
+UNO_SECONDS_REQUIRED = 150.0
+
+
+# Surface speed of a trapezoid: 1 s ramps to `top_mps`, at rest again at `duration_s`.
+def trapezoid(duration_s: float, top_mps: float):
+    def law(t: np.ndarray) -> np.ndarray:
+        return np.clip(np.minimum(t, duration_s - t), 0.0, 1.0) * top_mps
+
+    return law
+
+
+# Compile one profile: a line of v2 against v3 figures (and the limit when there is one).
+def compare(name: str, profile, options: CompileOptions, limit: int | None = None) -> str:
+    start = time.perf_counter()
+    result = compile_profile(profile, options)
+    seconds = time.perf_counter() - start
+    v3 = result.size_bytes
+    same_v2 = len(encode_table_v2(result.table))
+    main_v2 = V2_MAIN_BYTES.get(name)
+    layout = decode_table(result.data).layout
+    assert layout is not None and layout.codes is not None
+    ends = max(result.segment_end_travel_error_counts.values())
+    change = f"{100 * (v3 - main_v2) / main_v2:+6.1f} %" if main_v2 else "       "
+    verdict = "" if limit is None else f"  (<= {limit}: {'yes' if v3 <= limit else 'NO'})"
+    return (
+        f"{name:<15} v2 {main_v2 if main_v2 else '-':>5} B  same segments as v2 {same_v2:5d} B"
+        f"  v3 {v3:5d} B {change}  header {layout.header_bytes} B  "
+        f"{len(result.table.left) + len(result.table.right):3d} seg  end travel err {ends:5.3f}"
+        f"  {seconds:5.1f} s{verdict}"
+    )
+
+
+# Every example at its mission's tolerance.
+def examples() -> None:
+    print("examples at their missions' tolerance, 100 Hz (v2: main before version 3):")
+    for path in sorted(EXAMPLES.glob("*.yaml")):
+        m = load_mission(path)
+        options = CompileOptions(tolerance_mps=m.table.tolerance_mps, source=path.name)
+        print("  " + compare(path.stem, plan(m), options, LIMITS.get(path.stem)))
+
+
+# Trapezoid circles (inner wheel at 0.6 of the outer's 0.2 m/s) and lines, sampled at 100 Hz.
+def cruises() -> None:
+    print(f"trapezoid cruises at 1 mm/s, 100 Hz (requirement <= {CRUISE_LIMIT} B):")
+    for duration_s in (180.0, 3600.0):
+        for name, inner in (("circle", 0.6), ("line", 1.0)):
+            prof = synthetic.profile_from_speeds(
+                trapezoid(duration_s, 0.2 * inner),
+                trapezoid(duration_s, 0.2),
+                duration_s,
+                sample_hz=100,
+            )
+            label = f"{name} {duration_s:.0f} s"
+            print("  " + compare(label, prof, CompileOptions(), CRUISE_LIMIT))
+
+
+# The size of a `duration_s` figure-eight at a constant 0.2 m/s against an Uno, or None.
+def uno_size(duration_s: float) -> int | None:
+    m = load_mission(EXAMPLES / "figure-eight.yaml")
+    speed = replace(m.speed, law="constant", speed_mps=0.2)
+    mission = replace(m, speed=speed, duration_s=duration_s, laps=None)
+    try:
+        return compile_profile(
+            plan(mission), CompileOptions(capacity_bytes=UNO_TABLE_BYTES)
+        ).size_bytes
+    except InputError:
+        return None
+
+
+# The longest figure-eight at 0.2 m/s whose table fits an Uno, to 5 s (size grows with duration).
+def uno_seconds() -> None:
+    start = time.perf_counter()
+    low, high = 60.0, 600.0
+    best = uno_size(low)
+    assert best is not None, "60 s must fit"
+    while high - low > 5.0:
+        mid = round((low + high) / 2 / 5) * 5
+        size = uno_size(mid)
+        if size is None:
+            high = mid
+        else:
+            low, best = mid, size
+    print(
+        f"figure-eight at 0.2 m/s on an Uno ({UNO_TABLE_BYTES} B): {low:.0f} s fit ({best} B), "
+        f"{high:.0f} s do not (requirement >= {UNO_SECONDS_REQUIRED:.0f} s; "
+        f"{time.perf_counter() - start:.0f} s to find)"
+    )
+
+
+def main() -> None:
+    examples()
+    if "--quick" in sys.argv:
+        return
+    cruises()
+    uno_seconds()
+
+
+if __name__ == "__main__":
+    main()
