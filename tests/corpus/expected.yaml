@@ -102,10 +102,10 @@ missions:
 tables:
   empty.ukt:
     exit: 2
-    message: "empty.ukt: size: 0 bytes, a table has at least 40"
+    message: "empty.ukt: size: 0 bytes, a table has at least 20"
   truncated.ukt:
     exit: 2
-    message: "truncated.ukt: size: 29 bytes, a table has at least 40"
+    message: "truncated.ukt: size: 19 bytes, a table has at least 20"
   bad_magic.ukt:
     exit: 2
     message: "bad_magic.ukt: magic: expected b'UKTB', got b'UKTX'"
@@ -114,10 +114,10 @@ tables:
     message: "garbage.ukt: magic: expected b'UKTB', got b'DDDD'"
   wrong_version.ukt:
     exit: 2
-    message: "wrong_version.ukt: version: format 9 with a 36-byte header, expected 1 or 2 and 36"
+    message: "wrong_version.ukt: version: format 9, expected 1, 2 or 3"
   bad_crc.ukt:
     exit: 2
-    message: "bad_crc.ukt: crc: CRC32 is 0x2387affd, the table says 0x45359391"
+    message: "bad_crc.ukt: crc: CRC32 is 0x17c7c293, the table says 0x4d9d98c9"
   wrong_period.ukt:
     exit: 3
     message: "wrong_period.ukt: table is for a 5000 µs control period, PORT runs at 10000 µs; set control.rate to 100 Hz and recompile"

@@ -58,11 +58,11 @@ def command(
             raise UsageError("give a MISSION.yaml or TABLE.ukt to upload, or --abort alone")
         return _abort(port, baud, as_json)
     prepared = prepare_table(source, tolerance_mmps)  # every input check before any I/O
-    if prepared.note and not as_json:
-        click.echo(prepared.note, err=True)
     with Device.open(port, baud=baud) as dev:
         preflight(dev, "UPLOAD")
         check_fits(prepared, dev, tolerance_mmps)
+        if prepared.note and not as_json:  # said once the table is known to fit
+            click.echo(prepared.note, err=True)
         bar = None if as_json else _ProgressBar(len(prepared.data))
         changed = apply_params(dev, prepared.device_params)  # counts_per_rev checked at commit
         try:
