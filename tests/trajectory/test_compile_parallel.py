@@ -21,8 +21,10 @@ def test_fits_in_workers_give_the_same_table(monkeypatch):
 
     monkeypatch.setattr(compiler, "ProcessPoolExecutor", Counted)
     workers = compile_profile(prof, CompileOptions())
-    if compiler._parallel_workers() >= 2:  # the fits, then the two beams, in 2 workers each
-        assert pools == [2, 2]
+    if compiler._parallel_workers() >= 2:
+        # the fits (once, or again with the writer's orders: REFITS), then the two beams,
+        # in 2 workers each
+        assert pools in ([2] * n for n in range(2, 3 + compiler.REFITS))
     assert workers.data == here.data
     assert workers.travel_error_counts == here.travel_error_counts
 

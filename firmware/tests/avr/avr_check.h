@@ -9,12 +9,25 @@
 
 namespace avr_check {
 
-// The compiled circle of protocol/vectors/tables/circle_compiled.json, as table format 2 (equal
-// radii: a zero right-radius delta; the CRC-32 over the first 50 bytes).
-const uint8_t CIRCLE_TABLE[54] = {85, 75, 84,  66,  2,  36,  18, 12, 16,  39,  0,   0,  160, 5,
-                                  0,  0,  244, 126, 0,  0,   64, 13, 3,   0,   40,  10, 0,   0,
-                                  2,  0,  2,   0,   7,  0,   7,  0,  4,   248, 201, 10, 156, 81,
-                                  0,  4,  202, 208, 17, 156, 81, 0,  155, 109, 45,  113};
+// The compiled circle of protocol/vectors/tables/circle_compiled.json, in table format 3 (the
+// CRC-32 over the first 38 bytes).
+const uint8_t CIRCLE_TABLE[42] = {
+    85, 75, 84, 66, 3,   20, 14, 0,  0,  144, 78, 160, 11,  0, 244, 253, 1, 192, 154, 12, 168,
+    20, 4,  0,  84, 242, 19, 0,  32, 22, 50,  0,  40,  242, 0, 160, 200, 3, 66,  181, 37, 207};
+
+// The compiled figure eight of protocol/vectors/tables/figure_eight_compiled.json (format 3,
+// 52 segments over 800 ticks): the decode-cost figures replay it.
+const uint8_t FIGURE_EIGHT_TABLE[180] = {
+    85,  75,  84,  66,  3,   20,  14,  148, 10,  144, 78,  160, 11,  0,   244, 253, 1,   192,
+    154, 12,  160, 6,   4,   128, 111, 211, 8,   0,   95,  7,   176, 230, 153, 225, 191, 238,
+    147, 30,  230, 166, 158, 175, 171, 199, 61,  248, 109, 24,  153, 245, 85,  195, 102, 85,
+    130, 239, 170, 104, 198, 110, 161, 215, 194, 249, 116, 132, 252, 73,  165, 147, 204, 46,
+    191, 234, 220, 132, 2,   163, 197, 182, 25,  85,  184, 81,  84,  112, 188, 85,  90,  171,
+    18,  3,   161, 141, 139, 168, 226, 161, 100, 77,  19,  97,  206, 147, 163, 23,  28,  86,
+    31,  212, 0,   103, 19,  164, 59,  214, 164, 103, 85,  23,  78,  21,  241, 65,  129, 182,
+    105, 171, 197, 201, 162, 146, 61,  173, 72,  166, 233, 180, 38,  243, 230, 24,  72,  173,
+    146, 42,  164, 46,  243, 167, 64,  254, 169, 197, 137, 164, 150, 85,  175, 72,  215, 237,
+    182, 81,  15,  54,  93,  196, 36,  247, 171, 237, 217, 94,  18,  37,  231, 194, 73,  209};
 
 // Blocking write of one character to UART0.
 inline int uart_put(char c, FILE*) {

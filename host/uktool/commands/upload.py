@@ -61,6 +61,8 @@ def command(
     with Device.open(port, baud=baud) as dev:
         preflight(dev, "UPLOAD")
         check_fits(prepared, dev, tolerance_mmps)
+        if prepared.note and not as_json:  # said once the table is known to fit
+            click.echo(prepared.note, err=True)
         bar = None if as_json else _ProgressBar(len(prepared.data))
         changed = apply_params(dev, prepared.device_params)  # counts_per_rev checked at commit
         try:

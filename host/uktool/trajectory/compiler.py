@@ -16,16 +16,29 @@ from uktool import progress
 from uktool.errors import CheckFailed, InputError
 from uktool.planning.motion import Profile, residual_excess
 from uktool.trajectory.executor import wheel_arrays
-from uktool.trajectory.fit import FitSpec, OverBudget, beam_wheel, fit_wheel
+from uktool.trajectory.fit import (
+    BitBound,
+    FitSpec,
+    OverBudget,
+    beam_wheel,
+    fit_wheel,
+    segment_cost,
+)
 from uktool.trajectory.format import (
+    CRC_BYTES,
+    CURVE,
     MAX_SHIFT,
-    MIN_TABLE_BYTES,
+    PAYLOAD_RANGE,
     RADIUS_DELTA_UM,
+    SLOPE,
+    SLOPE_CURVE,
+    Codes,
     Segment,
     Table,
     TableHeader,
+    choose_codes,
     encode_table,
-    segment_size,
+    header_size,
 )
 
 SIDES = ("left", "right")
@@ -42,12 +55,18 @@ UNO_TABLE_BYTES = (
     846  # the largest table an ATmega328P stores: the default capacity compile warns at
 )
 HINT_BUDGET_S = 5.0  # the capacity search's time budget
-BEAM_EXPANSIONS = 3000  # the beam search's effort per wheel (a count, so compiles repeat exactly)
-BEAM_GAIN_DIVISOR = 8  # the greedy goes on up to 1/8 past a capacity: what the beam may win back
+BEAM_EXPANSIONS = 6000  # the beam search's most effort per wheel (a count: compiles repeat exactly)
+BEAM_EXPANSIONS_PER_SEGMENT = 50  # its effort per greedy segment (it needs some 20 to 45)
+BEAM_MAX_MEAN_TICKS = 2000  # an extension looks as far ahead as its segments last: a wheel of
+# longer greedy segments (a cruise: a few segments for the whole run) has nothing to win from it
+BEAM_GAIN_DIVISOR = 4  # the greedy goes on up to 1/4 past a capacity: what the beam may win back
 BEAM_MIN_SEGMENTS = 2  # a wheel of one greedy segment keeps it: nothing to win
+# the orders the fit's cost model counts bits with: a first guess, then REFITS times the orders
+# the writer chose for the previous fit's table (the smallest table of them all is kept)
+FIRST_CODES = Codes(5, 3, 3)
+REFITS = 1
 SHIFT_PAIRS = ((6, 14), (6, 16), (8, 14), (6, 12))  # (slope, curve) below the base; measured best
 DEFAULT_TOLERANCE_MPS = 0.001
-STREAM_LIMIT = 0xFFFF  # bytes of one wheel's stream: the header's u16 (trajectory.md §2)
 HINT_STEP = "compiling: finding a tolerance that fits"  # the progress step of the hint search
 PARALLEL_WORKERS = 2  # worker processes for the fits of a long run (the machine's cores, at most)
 PARALLEL_MIN_TICKS = 20_000  # a run this long (200 s at 100 Hz) fits its payload scales at once
@@ -274,21 +293,46 @@ def _compile_targets(
             curve_shift,
             radius_delta_um(profile, options.source),
         )
-        fits.append((spec, (header, targets, spec, greedy_cap, options.source)))
-    shown = [_shown(step, k, shifts) for k in range(len(shifts))]
-    outcomes = _run_all(_fit_table, [args for _, args in fits], ticks, shown)
-    for (spec, _), outcome in zip(fits, outcomes, strict=True):
-        try:
-            table = _result(outcome)
-        except TooBig as big:
-            smallest = big if smallest is None or big.size < smallest.size else smallest
-            continue
-        _check_format_limits(table, options.source)
-        data = encode_table(table)
-        if best is None or len(data) < len(best[1]):
-            best = (table, data, spec)
+        fits.append((header, spec))
+    # Every scale's fit runs at once (in workers for a long run); a fit whose table the writer
+    # codes with other orders than the fit counted is fitted once more with those (REFITS).
+    codes_of = [FIRST_CODES] * len(fits)
+    pending = list(range(len(fits)))
+    for _ in range(1 + REFITS):
+        if not pending:
+            break
+        calls = [
+            (fits[k][0], targets, replace(fits[k][1], codes=codes_of[k]), greedy_cap)
+            for k in pending
+        ]
+        shown = [_shown(step, k, shifts) for k in pending]
+        outcomes = _run_all(_fit_table, calls, ticks, shown)
+        again = []
+        for k, call, outcome in zip(pending, calls, outcomes, strict=True):
+            spec = call[2]
+            try:
+                table = _result(outcome)
+            except TooBig as big:
+                smallest = big if smallest is None or big.size < smallest.size else smallest
+                continue
+            if not payloads_fit(table):  # a payload outside int32: these scales cannot hold it
+                continue
+            data = encode_table(table)
+            if best is None or len(data) < len(best[1]):
+                best = (table, data, spec)
+            chosen = choose_codes(table.left + table.right)  # the orders the writer took
+            if chosen != spec.codes:
+                codes_of[k] = chosen
+                again.append(k)
+        pending = again
     if best is None:
-        assert smallest is not None
+        if smallest is None:
+            raise InputError(
+                options.source,
+                "table",
+                "every payload scale tried needs a slope or curve payload outside the format's "
+                "int32: loosen the tolerance",
+            )
         raise smallest
     table, data, spec = best
     if beam:
@@ -299,22 +343,34 @@ def _compile_targets(
     return self_check(table, data, targets, tol_rate, scale, options)
 
 
-# The table with each wheel's greedy stream replaced by the beam search's where it is smaller
-# (the greedy's bytes bound the beam; its effort is BEAM_EXPANSIONS extensions per wheel;
-# a wheel of fewer than BEAM_MIN_SEGMENTS greedy segments is kept as it is).
+# The table with each wheel's greedy segments replaced by the beam search's where they take
+# fewer bits (the greedy's bits bound the beam; its effort is BEAM_EXPANSIONS_PER_SEGMENT
+# extensions per greedy segment; a wheel of fewer than BEAM_MIN_SEGMENTS greedy segments, of so
+# many that the effort would pass BEAM_EXPANSIONS, or of segments longer than
+# BEAM_MAX_MEAN_TICKS on average, is kept as it is).
 def _beam_table(table: Table, targets: dict[str, np.ndarray], spec: FitSpec) -> Table:
     searched, calls = [], []
     for side in SIDES:
         greedy = table.wheel(side)
-        size = sum(segment_size(s.kind, s.ticks, s.slope, s.curve) for s in greedy)
-        if len(greedy) >= BEAM_MIN_SEGMENTS:
+        size = sum(segment_cost(s, spec.codes) for s in greedy)
+        effort = BEAM_EXPANSIONS_PER_SEGMENT * len(greedy)
+        mean_ticks = table.header.total_ticks / len(greedy)
+        if (
+            len(greedy) >= BEAM_MIN_SEGMENTS
+            and effort <= BEAM_EXPANSIONS
+            and mean_ticks <= BEAM_MAX_MEAN_TICKS
+        ):
             searched.append(side)
-            calls.append((targets[side], spec, size - 1, BEAM_EXPANSIONS))
+            calls.append((targets[side], spec, size - 1, effort))
     outcomes = _run_all(beam_wheel, calls, table.header.total_ticks)
     found = dict(zip(searched, map(_result, outcomes), strict=True))
-    streams = [
-        table.wheel(side) if found.get(side) is None else tuple(found[side]) for side in SIDES
-    ]
+    streams = []
+    for side in SIDES:
+        segs = found.get(side)
+        if segs is not None and payloads_fit(Table(table.header, tuple(segs), ())):
+            streams.append(tuple(segs))
+        else:
+            streams.append(table.wheel(side))
     return Table(table.header, streams[0], streams[1])
 
 
@@ -392,39 +448,39 @@ def _silent(*_args) -> None:
     return None
 
 
+# Whether every slope and curve payload of a table fits the format's int32.
+def payloads_fit(table: Table) -> bool:
+    lo, hi = PAYLOAD_RANGE
+    for seg in table.left + table.right:
+        if seg.kind in (SLOPE, SLOPE_CURVE) and not lo <= seg.slope <= hi:
+            return False
+        if seg.kind in (CURVE, SLOPE_CURVE) and not lo <= seg.curve <= hi:
+            return False
+    return True
+
+
 # Fit both wheels into a table; with a capacity, stop (TooBig) as soon as the segments fitted
-# so far need more bytes than it leaves (the right stream needs at least one byte); a stream
-# past the format's 65535 bytes stops the same way and is refused at once.
+# so far certainly need more bits than the stream it leaves after the header and the CRC.
 def _fit_table(
     header: TableHeader,
     targets: dict[str, np.ndarray],
     spec: FitSpec,
     cap: int | None,
-    source: str,
     on_tick,
 ) -> Table:
-    room = None if cap is None else cap - MIN_TABLE_BYTES
+    overhead = header_size(header) + CRC_BYTES
+    budget = None if cap is None else 8 * (cap - overhead)
+    bound = BitBound()
     streams: list[tuple[Segment, ...]] = []
-    used = 0
     for w, side in enumerate(SIDES):
-        budget = STREAM_LIMIT if room is None else min(STREAM_LIMIT, room - used - (1 - w))
 
         def heard(tick: int, ticks: int, wheel: int = w) -> None:
             on_tick(wheel, tick, ticks)
 
         try:
-            segs = tuple(fit_wheel(targets[side], spec, budget, heard))
+            segs = tuple(fit_wheel(targets[side], spec, budget, heard, bound))
         except OverBudget as over:
-            if budget == STREAM_LIMIT:
-                raise InputError(
-                    source,
-                    "table",
-                    f"the {side} wheel needs more than {STREAM_LIMIT} bytes (found "
-                    f"{over.tick} ticks in), over the format's 65535: loosen the tolerance "
-                    f"or shorten the mission",
-                ) from None
-            raise TooBig(MIN_TABLE_BYTES + used + over.size + (1 - w), over.tick) from None
-        used += sum(segment_size(s.kind, s.ticks, s.slope, s.curve) for s in segs)
+            raise TooBig(overhead + (over.size + 7) // 8, over.tick) from None
         streams.append(segs)
     return Table(header, streams[0], streams[1])
 
@@ -439,20 +495,6 @@ def _shown(step: bool, k: int, shifts: list[tuple[int, int]]):
             )
 
     return on_tick
-
-
-# Refuse a table whose segment counts or stream lengths do not fit the header's u16 fields.
-def _check_format_limits(table: Table, source: str) -> None:
-    for side in SIDES:
-        segs = table.wheel(side)
-        size = sum(segment_size(s.kind, s.ticks, s.slope, s.curve) for s in segs)
-        if len(segs) > 0xFFFF or size > 0xFFFF:
-            raise InputError(
-                source,
-                "table",
-                f"the {side} wheel needs {len(segs)} segments ({size} bytes), over "
-                f"the format's 65535: loosen the tolerance or shorten the mission",
-            )
 
 
 # Payload scales to try: the slope quantum a little under the rate tolerance, the curve finer.

@@ -1,7 +1,7 @@
 """Greedy fitting of one wheel's planned travel with SLOPE / CURVE / KEEP / SLOPE_CURVE segments.
 
 Works in counts and ticks. `p[k]` is the planned travel at the end of tick k-1 (p[0] = 0), so
-tick k should move `rates[k] = p[k+1] - p[k]` counts. Each segment is the longest one (per byte)
+tick k should move `rates[k] = p[k+1] - p[k]` counts. Each segment is the longest one (per bit)
 that keeps the executor's rate within `tol_rate` of the plan and its position within `tol_pos_mid`
 at every tick and within `tol_pos` at the segment's last tick. The state between segments is the
 exact integer state of the executor, so no rounding accumulates from one segment to the next.
@@ -23,7 +23,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uktool.trajectory.format import CURVE, KEEP, SLOPE, SLOPE_CURVE, Segment, segment_size
+from uktool.trajectory.format import (
+    CURVE,
+    DEFAULT_CODES,
+    KEEP,
+    MAX_K,
+    SLOPE,
+    SLOPE_CURVE,
+    Codes,
+    Segment,
+    exp_golomb_bits,
+    zigzag,
+)
 
 Q32 = float(2**32)
 _FIRST_WINDOW = 256
@@ -60,6 +71,18 @@ class FitSpec:
     tol_rate_end: float  # |rate - plan| at the end of every segment, counts/tick
     slope_shift: int
     curve_shift: int
+    codes: Codes = DEFAULT_CODES  # the exp-Golomb orders the cost model counts bits with
+
+
+# Bits of a segment in the version 3 stream under `codes` (a payload outside int32 costs what its
+# 64-bit zigzag would: the compiler refuses such a table afterwards, it only has to cost a lot).
+def segment_cost(seg: Segment, codes: Codes) -> int:
+    bits = 2 + exp_golomb_bits(seg.ticks - 1, codes.k_ticks)
+    if seg.kind in (SLOPE, SLOPE_CURVE):
+        bits += exp_golomb_bits(zigzag(seg.slope), codes.k_slope)
+    if seg.kind in (CURVE, SLOPE_CURVE):
+        bits += exp_golomb_bits(zigzag(seg.curve), codes.k_curve)
+    return bits
 
 
 @dataclass(frozen=True)
@@ -79,41 +102,76 @@ class _Poly:
 
 
 class OverBudget(Exception):
-    """The segments fitted so far already take more bytes than the budget (the fit stops)."""
+    """The segments fitted so far already take more bits than the budget (the fit stops)."""
 
     def __init__(self, size: int, tick: int):
-        super().__init__(f"{size} bytes by tick {tick}")
+        super().__init__(f"{size} bits by tick {tick}")
         self.size, self.tick = size, tick
 
 
+class BitBound:
+    """A lower bound of the stream bits of a table that contains the segments added so far.
+
+    The writer codes each field with the order that is best for the whole table; for any order,
+    the fields' bits over all segments are at least those over the segments added so far, so
+    the least over the orders of those partial sums bounds the table's bits from below."""
+
+    def __init__(self) -> None:
+        self.count = 0
+        self.sums = [[0] * (MAX_K + 1) for _ in range(3)]  # ticks, slope, curve: bits per order
+
+    # Count one more segment.
+    def add(self, seg: Segment) -> None:
+        self.count += 1
+        self._add(0, seg.ticks - 1)
+        if seg.kind in (SLOPE, SLOPE_CURVE):
+            self._add(1, zigzag(seg.slope))
+        if seg.kind in (CURVE, SLOPE_CURVE):
+            self._add(2, zigzag(seg.curve))
+
+    # Add the bits of value u under every order to field f's sums.
+    def _add(self, f: int, u: int) -> None:
+        sums = self.sums[f]
+        for k in range(MAX_K + 1):
+            sums[k] += 2 * (u + (1 << k)).bit_length() - 1 - k
+
+    # The bound, in bits.
+    def bits(self) -> int:
+        return 2 * self.count + sum(min(sums) for sums in self.sums)
+
+
 # Fit one wheel: the list of segments whose replay follows `p` within the spec's tolerances.
-# The fit is greedy and never takes a segment back, so the bytes of the segments emitted so far
-# are a lower bound of the wheel's stream: past `budget` bytes it stops with OverBudget.
-# `on_tick(tick, ticks)` hears how far it has come every 64 segments.
+# The fit is greedy and never takes a segment back, so the segments emitted so far are part of
+# the table: once `bound` (shared with the other wheel's fit, which adds its segments to it)
+# passes `budget` bits it stops with OverBudget. `on_tick(tick, ticks)` hears how far it has
+# come every 64 segments.
 def fit_wheel(
     p: np.ndarray,
     spec: FitSpec,
     budget: int | None = None,
     on_tick: Callable[[int, int], None] | None = None,
+    bound: BitBound | None = None,
 ) -> list[Segment]:
     rates = np.diff(p)
     poly = _Poly.make(len(rates))
     st = WheelState()
     segments: list[Segment] = []
-    size = 0
+    if budget is not None and bound is None:
+        bound = BitBound()
     while st.tick < len(rates):
         for seg in _best_segment(st, p, rates, spec, poly):
             segments.append(seg)
             st = _after(st, seg, spec)
-            size += segment_size(seg.kind, seg.ticks, seg.slope, seg.curve)
-        if budget is not None and size > budget:
-            raise OverBudget(size, st.tick)
+            if bound is not None:
+                bound.add(seg)
+        if budget is not None and bound is not None and bound.bits() > budget:
+            raise OverBudget(bound.bits(), st.tick)
         if on_tick is not None and not len(segments) % 64:
             on_tick(st.tick, len(rates))
     return segments
 
 
-# The candidate (one segment or a hold's two) from `st` with the most ticks per byte.
+# The candidate (one segment or a hold's two) from `st` with the most ticks per bit.
 def _best_segment(
     st: WheelState, p: np.ndarray, rates: np.ndarray, spec: FitSpec, poly: _Poly
 ) -> tuple[Segment, ...]:
@@ -132,7 +190,7 @@ def _after(st: WheelState, seg: Segment, spec: FitSpec) -> WheelState:
     return out
 
 
-# Every candidate from `st` as (ticks per byte, its segments, bytes), best first (ties: the
+# Every candidate from `st` as (ticks per bit, its segments, bits), best first (ties: the
 # order of the kinds, so the fit is deterministic).
 def _candidates(
     st: WheelState, p: np.ndarray, rates: np.ndarray, spec: FitSpec, poly: _Poly
@@ -151,7 +209,7 @@ def _candidates(
         if ticks == 0:
             continue
         segs = _make(kind, int(ticks), int(x), d >> spec.slope_shift, spec)
-        size = sum(segment_size(s.kind, s.ticks, s.slope, s.curve) for s in segs)
+        size = sum(segment_cost(s, spec.codes) for s in segs)
         out.append((ticks / size, segs, size))
     out.sort(key=lambda c: -c[0])
     return out
@@ -317,49 +375,56 @@ def _pick(
 
 @dataclass(frozen=True)
 class _Node:
-    """A partial fit in the beam: the executor state after its segments, and their bytes."""
+    """A partial fit in the beam: the executor state after its segments, and their bits."""
 
     state: WheelState
     segments: tuple[Segment, ...]
+    bits: int
 
 
-# Beam search over bytes: the partial fits are grouped by the bytes they take; from the fewest
-# bytes up, the `width` furthest of a group are each extended by their `branch` best candidates
-# (a group is dropped where a fit `slack` or more bytes cheaper already got as far). The first
-# fit to reach the end takes the fewest bytes the beam found. Deterministic: the effort is a
-# number of extensions (`max_expansions`), not a time; past it, or past `budget` bytes, None.
+# Beam search over bits: the partial fits are grouped by the bits they take (`group` bits to a
+# group); from the fewest bits up, the `width` furthest of a group are each extended by their
+# `branch` best candidates (a group is dropped where a fit `slack` or more groups cheaper
+# already got as far). The first group with a fit at the end gives the fewest bits the beam
+# found. Deterministic: the effort is a number of extensions (`max_expansions`), not a time;
+# past it, or past `budget` bits, None.
 def beam_wheel(
     p: np.ndarray,
     spec: FitSpec,
     budget: int,
     max_expansions: int,
-    width: int = 4,
-    branch: int = 4,
-    slack: int = 2,
+    width: int = 8,
+    branch: int = 6,
+    slack: int = 4,
+    group: int = 4,
 ) -> list[Segment] | None:
     rates = np.diff(p)
     poly = _Poly.make(len(rates))
-    levels: dict[int, list[_Node]] = {0: [_Node(WheelState(), ())]}
-    reached: dict[int, int] = {}  # bytes -> furthest tick of a group already extended
+    levels: dict[int, list[_Node]] = {0: [_Node(WheelState(), (), 0)]}
+    reached: dict[int, int] = {}  # group -> furthest tick of that group already extended
     expansions = 0
     while levels:
-        size = min(levels)
-        if size > budget:
+        level = min(levels)
+        nodes = sorted(levels.pop(level), key=lambda n: (-n.state.tick, n.bits))
+        done = [n for n in nodes if n.state.tick == len(rates)]
+        if done:
+            best = min(done, key=lambda n: n.bits)
+            return list(best.segments) if best.bits <= budget else None
+        if level * group > budget:
             return None
-        nodes = sorted(levels.pop(size), key=lambda n: -n.state.tick)[:width]
-        if nodes[0].state.tick == len(rates):
-            return list(nodes[0].segments)
-        ahead = max((t for b, t in reached.items() if b <= size - slack), default=-1)
+        nodes = nodes[:width]
+        ahead = max((t for g, t in reached.items() if g <= level - slack), default=-1)
         nodes = [n for n in nodes if n.state.tick > ahead]
         if nodes:
-            reached[size] = nodes[0].state.tick
+            reached[level] = nodes[0].state.tick
         for node in nodes:
             expansions += 1
             if expansions > max_expansions:
                 return None
-            for _, segs, n_bytes in _candidates(node.state, p, rates, spec, poly)[:branch]:
+            for _, segs, n_bits in _candidates(node.state, p, rates, spec, poly)[:branch]:
                 st = node.state
                 for seg in segs:
                     st = _after(st, seg, spec)
-                levels.setdefault(size + n_bytes, []).append(_Node(st, node.segments + segs))
+                bits = node.bits + n_bits
+                levels.setdefault(bits // group, []).append(_Node(st, node.segments + segs, bits))
     return None
