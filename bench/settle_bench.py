@@ -2,7 +2,7 @@
 the seconds of figure-eight an Uno holds.
 
     trapezoid circle and line, 180 s and 3,600 s        requirement: <= 100 B each
-    examples/figure-eight.yaml, examples/waypoints.yaml  before (main's greedy): 514 B, 200 B
+    examples/figure-eight.yaml, examples/waypoints.yaml  before (the greedy, format 2): 514 B, 200 B
     --capacity 450 on examples/figure-eight.yaml         the settings the search names, and its time
     figure-eight at 0.2 m/s on an Uno (846 B)            requirement: >= 150 s
 
@@ -67,7 +67,7 @@ def cruises() -> None:
 
 # The examples at their missions' tolerance, before and after.
 def examples() -> None:
-    print("examples (targets <= 380 B and <= 150 B may need item 2's denser format):")
+    print("examples (targets <= 380 B and <= 150 B; bench/format_bench.py compares v2 and v3):")
     for name, before in BEFORE_BYTES.items():
         prof = plan(load_mission(EXAMPLES / f"{name}.yaml"))
         print(f"  {figure(name, prof)}  (before {before} B)")

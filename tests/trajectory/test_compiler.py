@@ -139,9 +139,13 @@ def test_over_capacity_suggests_a_tolerance_that_fits():
         compile_profile(prof, CompileOptions(capacity_bytes=cap, source="f8.yaml"))
     msg = str(err.value)
     assert f"capacity of {cap} bytes" in msg
-    # the fit stops once its table is certain not to fit: it names a lower bound of the size
-    bound = int(msg.split("at least ")[1].split()[0]) if "at least" in msg else int(msg.split()[2])
-    assert cap < bound <= size
+    # the fit stops once its table is certain not to fit: it names a lower bound of the size;
+    # else the size of the table it built under the capacity's limits (the beam's gain is not
+    # known before the greedy ends, so its pick of payload scales may differ from a free compile)
+    if "at least" in msg:
+        assert cap < int(msg.split("at least ")[1].split()[0]) <= size
+    else:
+        assert cap < int(msg.split()[2])
     hint = float(msg.split("--tolerance-mm-s ")[1].split()[0])
     assert hint > 1.0
     assert compile_profile(prof, CompileOptions(tolerance_mps=hint / 1000)).size_bytes <= cap

@@ -53,8 +53,8 @@ UNO_TABLE_BYTES = (
 HINT_BUDGET_S = 5.0  # the capacity search's time budget
 BEAM_EXPANSIONS = 6000  # the beam search's most effort per wheel (a count: compiles repeat exactly)
 BEAM_EXPANSIONS_PER_SEGMENT = 50  # its effort per greedy segment (it needs some 20 to 45)
-BEAM_MAX_MEAN_TICKS = 2000  # an extension looks as far ahead as its segments last: a wheel of
-# longer greedy segments (a cruise: a few segments for the whole run) has nothing to win from it
+BEAM_MAX_LOOKAHEAD = 20_000_000  # extensions x the longest greedy segment's ticks: an extension
+# looks as far ahead as its segments last, and a long cruise has nothing to win from the beam
 BEAM_GAIN_DIVISOR = 4  # the greedy goes on up to 1/4 past a capacity: what the beam may win back
 BEAM_MIN_SEGMENTS = 2  # a wheel of one greedy segment keeps it: nothing to win
 # the orders the fit's cost model counts bits with: a first guess, then REFITS times the orders
@@ -316,8 +316,8 @@ def _compile_targets(
 # The table with each wheel's greedy segments replaced by the beam search's where they take
 # fewer bits (the greedy's bits bound the beam; its effort is BEAM_EXPANSIONS_PER_SEGMENT
 # extensions per greedy segment; a wheel of fewer than BEAM_MIN_SEGMENTS greedy segments, of so
-# many that the effort would pass BEAM_EXPANSIONS, or of segments longer than
-# BEAM_MAX_MEAN_TICKS on average, is kept as it is).
+# many that the effort would pass BEAM_EXPANSIONS, or whose effort times its longest segment
+# would pass BEAM_MAX_LOOKAHEAD ticks, is kept as it is).
 def _beam_table(table: Table, targets: dict[str, np.ndarray], spec: FitSpec) -> Table:
     streams = []
     for side in SIDES:
@@ -325,11 +325,11 @@ def _beam_table(table: Table, targets: dict[str, np.ndarray], spec: FitSpec) -> 
         size = sum(segment_cost(s, spec.codes) for s in greedy)
         found = None
         effort = BEAM_EXPANSIONS_PER_SEGMENT * len(greedy)
-        mean_ticks = table.header.total_ticks / len(greedy)
+        lookahead = effort * max(s.ticks for s in greedy)
         if (
             len(greedy) >= BEAM_MIN_SEGMENTS
             and effort <= BEAM_EXPANSIONS
-            and mean_ticks <= BEAM_MAX_MEAN_TICKS
+            and lookahead <= BEAM_MAX_LOOKAHEAD
         ):
             found = beam_wheel(targets[side], spec, size - 1, effort)
         if found is not None and payloads_fit(Table(table.header, tuple(found), ())):
@@ -350,8 +350,10 @@ def payloads_fit(table: Table) -> bool:
     return True
 
 
-# Fit both wheels into a table; with a capacity, stop (TooBig) as soon as the segments fitted
-# so far certainly need more bits than the stream it leaves after the header and the CRC.
+# Fit both wheels into a table; with a capacity `cap` (the greedy's, which leaves room for what
+# the beam search wins back), stop (TooBig) as soon as the segments fitted so far certainly need
+# more bits than the stream it leaves after the header and the CRC; TooBig then names a lower
+# bound of the table's size as the beam may shrink it (by at most 1/(BEAM_GAIN_DIVISOR + 1)).
 def _fit_table(
     header: TableHeader,
     targets: dict[str, np.ndarray],
@@ -371,7 +373,10 @@ def _fit_table(
         try:
             segs = tuple(fit_wheel(targets[side], spec, budget, heard, bound))
         except OverBudget as over:
-            raise TooBig(overhead + (over.size + 7) // 8, over.tick) from None
+            # the greedy's bytes so far, less what the beam search may win back of them
+            greedy = overhead + (over.size + 7) // 8
+            bound = -(-greedy * BEAM_GAIN_DIVISOR // (BEAM_GAIN_DIVISOR + 1))
+            raise TooBig(bound, over.tick) from None
         streams.append(segs)
     return Table(header, streams[0], streams[1])
 
