@@ -1,14 +1,36 @@
 """Planning that scales (issue 19, item 3): plan time and peak memory of long and large missions.
 
     figure-eight 3,000 s   examples/figure-eight.yaml at 0.2 m/s for 3,000 s: plan alone, then
-                           plan + compile with today's compiler (requirement: <= 15 s, <= 200 MB)
+                           plan + compile (requirement: <= 15 s, <= 200 MB on 2 cores)
+    figure-eight 300 s     the same for 300 s, plan + compile
     1,000 waypoints        a closed 1,000-point loop (radius 3 m) planned (requirement: <= 5 s)
     20-point spline        a closed 20-point loop for 1,200 s (it failed at t = 796 s before)
 
-Each figure runs in its own process so that its peak resident memory (ru_maxrss) is its own.
-Figures on this shared 2-core machine (load 1-10; before = main at 6a3f2ae, same conditions):
-figure-eight plan 53 s, 227-231 MB (before 59 s, 839 MB); plan + compile 75 s, 247 MB;
-1,000 waypoints 2.9-5.2 s (before 33 s); 20-point spline 1,200 s planned in 58 s (before 378 s).
+Each figure runs in its own process so that its peak resident memory (ru_maxrss) is its own;
+"cpu" is the process's and its workers' CPU time (user + system), "largest worker" the largest
+resident size of a forked worker (most of it pages shared with the process that forked it).
+Figures on this shared 2-core machine, wall times under a load of 4-9 from other work (so the two
+cores were never free and the workers could not run at once), before = main at 2fc23d5 run right
+after, same conditions:
+
+    case                        before (main)                  after
+    figure-eight 3,000 s plan   120.8 s, cpu 45.0 s, 233 MB    20.8 s, cpu 12.5 s, 143 MB
+      plan + compile            141.7 s, cpu 68.4 s, 249 MB    120.4 s, cpu 37.7 s, 189 MB
+      (compile alone)           61.8 s                         84.0 s
+    figure-eight 300 s plan     10.3 s                         6.4 s
+      plan + compile            25.7 s, cpu 12.6 s, 92 MB      31.4 s, cpu 8.8 s, 60 MB
+    1,000 waypoints             5.3 s, cpu 3.8 s, 76 MB        8.9 s, cpu 2.4 s, 60 MB
+    20-point spline 1,200 s     39.6 s, cpu 21.2 s, 131 MB     40.4 s, cpu 9.5 s, 88 MB
+
+An earlier pair of runs (load 4-5, no cpu figures), before / after: 3,000 s plan 111.5 / 30.5 s,
+plan + compile 142.9 / 98.8 s (compile 47.8 / 58.0 s), 300 s plan + compile 17.6 / 15.9 s (plan
+7.9 / 2.0 s), 1,000 waypoints 5.3 / 3.6 s, spline 32.8 / 22.7 s. Under such a load the wall times
+follow the other work more than the code: the cpu figures are the comparison.
+At a load near 1 (main, 19:12): figure-eight plan 61.0 s, plan + compile 74.2 s (plan 49.9 s,
+compile 24.3 s), 1,000 waypoints 3.3 s, spline 21.5 s. The compile's CPU time is mostly the
+greedy fits of four payload scales (~16 s at 3,000 s, in 2 workers) and the two beam searches
+(~7 s, which give up after their 3,000 expansions on a 300 s or longer mission: 4.6 s of the
+300 s mission's 8.8 s).
 Run: .venv/bin/python bench/plan_scaling_bench.py [--only NAME]   (prints figures; no pass/fail)
 """
 
@@ -86,11 +108,14 @@ def run_one(name: str) -> None:
             total = time.perf_counter() - start
             line += f", compile {total - planned:.1f} s, plan + compile {total:.1f} s"
             line += f" ({len(result.data)} B table)"
-    peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    workers_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
-    line += f", peak {peak_mb:.0f} MB"
-    if workers_mb:
-        line += f" (largest worker {workers_mb:.0f} MB)"
+    me, workers = (
+        resource.getrusage(resource.RUSAGE_SELF),
+        resource.getrusage(resource.RUSAGE_CHILDREN),
+    )
+    cpu = me.ru_utime + me.ru_stime + workers.ru_utime + workers.ru_stime
+    line += f", cpu {cpu:.1f} s, peak {me.ru_maxrss / 1024:.0f} MB"
+    if workers.ru_maxrss:  # a forked worker's resident size counts the pages it shares
+        line += f" (largest worker {workers.ru_maxrss / 1024:.0f} MB)"
     print(line, flush=True)
 
 
