@@ -19,7 +19,7 @@ its length (the greedy would otherwise correct a 1-tick-scale drift every few hu
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -29,6 +29,7 @@ Q32 = float(2**32)
 _FIRST_WINDOW = 256
 _CHORD_HORIZONS = (8, 16, 32)  # ticks over which SLOPE_CURVE guesses a starting slope by a chord
 _LSQ_HORIZONS = (48, 64, 96, 128, 192, 256, 384, 512, 1024)  # ... and by least squares
+_COEFFICIENT_CACHE = 64  # (kinds, window) pairs kept per fit: the first window is most calls
 HOLD = 4  # not a segment kind: the candidate "set the rate, then hold" (two segments)
 
 
@@ -69,6 +70,8 @@ class _Poly:
     i: np.ndarray
     t2: np.ndarray
     t3: np.ndarray
+    coef_cache: dict = field(default_factory=dict, compare=False, repr=False)
+    normal_cache: dict = field(default_factory=dict, compare=False, repr=False)
 
     @staticmethod
     def make(n: int) -> _Poly:
@@ -76,6 +79,37 @@ class _Poly:
         i = np.arange(1, n + 1, dtype=np.float64)
         t2 = i * (i + 1) / 2
         return _Poly(i, t2, t2 * (i + 2) / 3)
+
+    # What one unit of each candidate's payload changes in rate and position at ticks 1..window
+    # (infinite for KEEP, which has none): they depend on the kinds, the window and the shifts
+    # alone, so each combination is computed once per fit and then reused as it is.
+    def coefficients(
+        self, kinds: np.ndarray, window: int, slope_shift: int, curve_shift: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        key = (kinds.tobytes(), window, slope_shift, curve_shift)
+        found = self.coef_cache.get(key)
+        if found is None:
+            i, t2, t3 = self.i[:window], self.t2[:window], self.t3[:window]
+            slope_kind = (kinds == SLOPE)[:, None]
+            hold = (kinds == HOLD)[:, None]
+            keep = (kinds == KEEP)[:, None]
+            q_slope, q_curve = 2.0**slope_shift / Q32, 2.0**curve_shift / Q32
+            coef_r = np.where(
+                slope_kind, i * q_slope, np.where(hold, q_curve + 0 * i, t2 * q_curve)
+            )
+            coef_p = np.where(slope_kind, t2 * q_slope, np.where(hold, i * q_curve, t3 * q_curve))
+            found = (np.where(keep, np.inf, coef_r), np.where(keep, np.inf, coef_p))
+            if len(self.coef_cache) < _COEFFICIENT_CACHE:
+                self.coef_cache[key] = found
+        return found
+
+    # The least-squares normal matrix (i·i, i·t2, t2·t2) of the first m ticks, computed once.
+    def normal(self, m: int) -> tuple[float, float, float]:
+        found = self.normal_cache.get(m)
+        if found is None:
+            i, t2 = self.i[:m], self.t2[:m]
+            found = self.normal_cache[m] = (i @ i, i @ t2, t2 @ t2)
+        return found
 
 
 class OverBudget(Exception):
@@ -171,7 +205,7 @@ def _slope_guesses(st: WheelState, rates: np.ndarray, poly: _Poly) -> list[float
             break
         want = rates[st.tick : st.tick + m] - r0
         i, t2 = poly.i[:m], poly.t2[:m]
-        a11, a12, a22 = i @ i, i @ t2, t2 @ t2
+        a11, a12, a22 = poly.normal(m)
         b1, b2 = i @ want, t2 @ want
         guesses.append((b1 * a22 - b2 * a12) / (a11 * a22 - a12 * a12))
         if m == left:
@@ -241,7 +275,7 @@ def _longest_in(
     poly: _Poly,
     window: int,
 ) -> tuple[np.ndarray, list[int], np.ndarray]:
-    i, t2, t3 = poly.i[:window], poly.t2[:window], poly.t3[:window]
+    i, t2 = poly.i[:window], poly.t2[:window]
     k = st.tick
     d0 = np.array([d / Q32 for d in slopes])[:, None]
     slope_kind = (kinds == SLOPE)[:, None]
@@ -251,11 +285,8 @@ def _longest_in(
     # errors with the unknown payload at 0, and what one unit of the payload changes
     want_r = np.where(slope_kind | hold, base_r, base_r - i * d0)
     want_p = np.where(slope_kind | hold, base_p, base_p - t2 * d0)
-    q_slope, q_curve = 2.0**spec.slope_shift / Q32, 2.0**spec.curve_shift / Q32
-    coef_r = np.where(slope_kind, i * q_slope, np.where(hold, q_curve + 0 * i, t2 * q_curve))
-    coef_p = np.where(slope_kind, t2 * q_slope, np.where(hold, i * q_curve, t3 * q_curve))
     keep = (kinds == KEEP)[:, None]
-    coef_r, coef_p = np.where(keep, np.inf, coef_r), np.where(keep, np.inf, coef_p)
+    coef_r, coef_p = poly.coefficients(kinds, window, spec.slope_shift, spec.curve_shift)
     lo = np.maximum((want_r - spec.tol_rate) / coef_r, (want_p - spec.tol_pos_mid) / coef_p)
     hi = np.minimum((want_r + spec.tol_rate) / coef_r, (want_p + spec.tol_pos_mid) / coef_p)
     if keep.any():  # KEEP has no payload: feasible where the bounds hold with x = 0
