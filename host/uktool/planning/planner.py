@@ -223,6 +223,11 @@ def lap_time(case: cases.Case, pieces: list[Piece]) -> float | None:
     return None
 
 
+# Relative margin under which a wheel at its limit counts as at it, not over it: the planner's
+# round-off (a speed law that reaches the limit exactly can land 1 ulp above it).
+LIMIT_ROUND_OFF = 1e-9
+
+
 # Limits each wheel breaks, one Violation per wheel and quantity.
 def find_violations(
     t: np.ndarray, wheels: dict[str, WheelProfile], robot: Robot
@@ -233,7 +238,7 @@ def find_violations(
             ("speed", wheels[side].speed_mps, robot.max_wheel_speed_mps),
             ("accel", wheels[side].accel_mps2, robot.max_wheel_accel_mps2),
         ):
-            over = np.abs(values) > limit
+            over = np.abs(values) > limit * (1.0 + LIMIT_ROUND_OFF)
             if over.any():
                 worst = int(np.argmax(np.abs(values)))
                 found.append(
