@@ -70,6 +70,8 @@ DEFAULT_TOLERANCE_MPS = 0.001
 HINT_STEP = "compiling: finding a tolerance that fits"  # the progress step of the hint search
 PARALLEL_WORKERS = 2  # worker processes for the fits of a long run (the machine's cores, at most)
 PARALLEL_MIN_TICKS = 20_000  # a run this long (200 s at 100 Hz) fits its payload scales at once
+PROBE_MIN_TICKS = 60_000  # a run this long (600 s at 100 Hz) chooses its scales on a first part
+PROBE_TICKS = 12_000  # ... of this many ticks (120 s at 100 Hz)
 
 
 @dataclass(frozen=True)
@@ -294,8 +296,41 @@ def _compile_targets(
             radius_delta_um(profile, options.source),
         )
         fits.append((header, spec))
-    # Every scale's fit runs at once (in workers for a long run); a fit whose table the writer
-    # codes with other orders than the fit counted is fitted once more with those (REFITS).
+    if cap is None and ticks >= PROBE_MIN_TICKS:
+        best = _probed_fit(fits, targets, ticks, step)
+    else:
+        best, smallest = _fit_scales(fits, targets, ticks, greedy_cap, step, shifts)
+    if best is None:
+        if smallest is None:
+            raise InputError(
+                options.source,
+                "table",
+                "every payload scale tried needs a slope or curve payload outside the format's "
+                "int32: loosen the tolerance",
+            )
+        raise smallest
+    table, data, spec = best
+    if beam:
+        table = _beam_table(table, targets, spec)
+        data = encode_table(table)
+    if cap is not None and len(data) > cap:
+        raise TooBig(len(data), None)
+    return self_check(table, data, targets, tol_rate, scale, options)
+
+
+# Every scale's greedy fit at once (in workers for a long run); a fit whose table the writer
+# codes with other orders than the fit counted is fitted once more with those (REFITS). Gives
+# the smallest table that fits `cap` with its spec, and the smallest refusal.
+def _fit_scales(
+    fits: list[tuple[TableHeader, FitSpec]],
+    targets: dict[str, np.ndarray],
+    ticks: int,
+    greedy_cap: int | None,
+    step: bool,
+    shifts: list[tuple[int, int]],
+) -> tuple[tuple[Table, bytes, FitSpec] | None, TooBig | None]:
+    best: tuple[Table, bytes, FitSpec] | None = None
+    smallest: TooBig | None = None
     codes_of = [FIRST_CODES] * len(fits)
     pending = list(range(len(fits)))
     for _ in range(1 + REFITS):
@@ -325,22 +360,49 @@ def _compile_targets(
                 codes_of[k] = chosen
                 again.append(k)
         pending = again
-    if best is None:
-        if smallest is None:
-            raise InputError(
-                options.source,
-                "table",
-                "every payload scale tried needs a slope or curve payload outside the format's "
-                "int32: loosen the tolerance",
-            )
-        raise smallest
-    table, data, spec = best
-    if beam:
-        table = _beam_table(table, targets, spec)
-        data = encode_table(table)
-    if cap is not None and len(data) > cap:
-        raise TooBig(len(data), None)
-    return self_check(table, data, targets, tol_rate, scale, options)
+    return best, smallest
+
+
+# A long run without a capacity: the scales and the orders are chosen on its first PROBE_TICKS
+# ticks (every scale, as _fit_scales), then the whole run is fitted once with that choice, each
+# wheel in its own worker. The table is at most a few percent larger than the best of every
+# scale on the whole run, for a fraction of the time (bench/plan_scaling_bench.py).
+def _probed_fit(
+    fits: list[tuple[TableHeader, FitSpec]],
+    targets: dict[str, np.ndarray],
+    ticks: int,
+    step: bool,
+) -> tuple[Table, bytes, FitSpec] | None:
+    probe = {side: targets[side][: PROBE_TICKS + 1] for side in SIDES}
+    probe_fits = [(replace(h, total_ticks=PROBE_TICKS), spec) for h, spec in fits]
+    found, _ = _fit_scales(probe_fits, probe, PROBE_TICKS, None, False, [])
+    if found is None:
+        return None
+    probe_table, _, _ = found
+    k = next(
+        i
+        for i, (h, _) in enumerate(probe_fits)
+        if (h.slope_shift, h.curve_shift)
+        == (probe_table.header.slope_shift, probe_table.header.curve_shift)
+    )
+    header = fits[k][0]
+    spec = replace(fits[k][1], codes=choose_codes(probe_table.left + probe_table.right))
+    shown = [_shown(step, 0, [(0, 0)])] * 2  # one fit: both wheels' halves of the progress
+    calls = [(targets[side], spec, w) for w, side in enumerate(SIDES)]
+    outcomes = _run_all(_fit_one_wheel, calls, ticks, shown)
+    left, right = (_result(o) for o in outcomes)
+    table = Table(header, left, right)
+    if not payloads_fit(table):
+        return None
+    return table, encode_table(table), spec
+
+
+# One wheel's greedy fit without a capacity (a call of _probed_fit, maybe in a worker).
+def _fit_one_wheel(target: np.ndarray, spec: FitSpec, wheel: int, on_tick) -> tuple[Segment, ...]:
+    def heard(tick: int, ticks: int) -> None:
+        on_tick(wheel, tick, ticks)
+
+    return tuple(fit_wheel(target, spec, None, heard, BitBound()))
 
 
 # The table with each wheel's greedy segments replaced by the beam search's where they take
@@ -484,8 +546,8 @@ def _fit_table(
         except OverBudget as over:
             # the greedy's bytes so far, less what the beam search may win back of them
             greedy = overhead + (over.size + 7) // 8
-            bound = -(-greedy * BEAM_GAIN_DIVISOR // (BEAM_GAIN_DIVISOR + 1))
-            raise TooBig(bound, over.tick) from None
+            lower = -(-greedy * BEAM_GAIN_DIVISOR // (BEAM_GAIN_DIVISOR + 1))
+            raise TooBig(lower, over.tick) from None
         streams.append(segs)
     return Table(header, streams[0], streams[1])
 
