@@ -15,8 +15,8 @@ from uktool.trajectory.format import decode_device_table, encode_table_v2
 MEASURED_V3 = {
     "circle": 42,
     "diff-circle": 58,
-    "ellipse": 113,
-    "figure-eight": 342,
+    "ellipse": 115,
+    "figure-eight": 352,
     "waypoints": 150,
 }
 MAIN_V2 = {"circle": 54, "diff-circle": 79, "ellipse": 150, "figure-eight": 471, "waypoints": 199}

@@ -51,7 +51,7 @@ UNO_TABLE_BYTES = (
     846  # the largest table an ATmega328P stores: the default capacity compile warns at
 )
 HINT_BUDGET_S = 5.0  # the capacity search's time budget
-BEAM_EXPANSIONS = 6000  # the beam search's most effort per wheel (a count: compiles repeat exactly)
+BEAM_EXPANSIONS = 10_000  # the beam search's most effort per wheel (a count: compiles repeat)
 BEAM_EXPANSIONS_PER_SEGMENT = 50  # its effort per greedy segment (it needs some 20 to 45)
 BEAM_MAX_LOOKAHEAD = 20_000_000  # extensions x the longest greedy segment's ticks: an extension
 # looks as far ahead as its segments last, and a long cruise has nothing to win from the beam

@@ -394,7 +394,7 @@ def beam_wheel(
     budget: int,
     max_expansions: int,
     width: int = 8,
-    branch: int = 6,
+    branch: int = 4,
     slack: int = 4,
     group: int = 4,
 ) -> list[Segment] | None:
