@@ -279,10 +279,11 @@ def _compile_targets(
             radius_delta_um(profile, options.source),
         )
         codes = FIRST_CODES
-        for _ in range(1 + REFITS):
+        for fit in range(1 + REFITS):
             spec = replace(spec, codes=codes)
+            shown = _shown(step, (k * (1 + REFITS) + fit) / (1 + REFITS), shifts)
             try:
-                table = _fit_table(header, targets, spec, greedy_cap, _shown(step, k, shifts))
+                table = _fit_table(header, targets, spec, greedy_cap, shown)
             except TooBig as big:
                 smallest = big if smallest is None or big.size < smallest.size else smallest
                 break
@@ -375,19 +376,24 @@ def _fit_table(
         except OverBudget as over:
             # the greedy's bytes so far, less what the beam search may win back of them
             greedy = overhead + (over.size + 7) // 8
-            bound = -(-greedy * BEAM_GAIN_DIVISOR // (BEAM_GAIN_DIVISOR + 1))
-            raise TooBig(bound, over.tick) from None
+            least = -(-greedy * BEAM_GAIN_DIVISOR // (BEAM_GAIN_DIVISOR + 1))
+            raise TooBig(least, over.tick) from None
         streams.append(segs)
     return Table(header, streams[0], streams[1])
 
 
-# The fit's progress callback for shift pair k of `shifts` (silent unless `step`).
-def _shown(step: bool, k: int, shifts: list[tuple[int, int]]):
+# The fit's progress callback for shift pair k of `shifts` (k + the share of its fits done before
+# this one; silent unless `step`).
+def _shown(step: bool, k: float, shifts: list[tuple[int, int]]):
+    share = 1 / (1 + REFITS)  # of a pair of scales, one fit's
+
     def on_tick(wheel: int, tick: int, ticks: int) -> None:
         if step:
-            done = (2 * k + wheel + tick / ticks) / (2 * len(shifts))
+            done = (k + share * (wheel + tick / ticks) / 2) / len(shifts)
             progress.report(
-                "compiling", done, f"{SIDES[wheel]} wheel, payload scale {k + 1} of {len(shifts)}"
+                "compiling",
+                done,
+                f"{SIDES[wheel]} wheel, payload scale {int(k) + 1} of {len(shifts)}",
             )
 
     return on_tick
