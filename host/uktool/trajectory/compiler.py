@@ -55,7 +55,7 @@ UNO_TABLE_BYTES = (
     846  # the largest table an ATmega328P stores: the default capacity compile warns at
 )
 HINT_BUDGET_S = 5.0  # the capacity search's time budget
-BEAM_EXPANSIONS = 6000  # the beam search's most effort per wheel (a count: compiles repeat exactly)
+BEAM_EXPANSIONS = 10_000  # the beam search's most effort per wheel (a count: compiles repeat)
 BEAM_EXPANSIONS_PER_SEGMENT = 50  # its effort per greedy segment (it needs some 20 to 45)
 BEAM_MAX_LOOKAHEAD = 20_000_000  # extensions x the longest greedy segment's ticks: an extension
 # looks as far ahead as its segments last, and a long cruise has nothing to win from the beam
@@ -333,14 +333,15 @@ def _fit_scales(
     smallest: TooBig | None = None
     codes_of = [FIRST_CODES] * len(fits)
     pending = list(range(len(fits)))
-    for _ in range(1 + REFITS):
+    for fit in range(1 + REFITS):
         if not pending:
             break
         calls = [
             (fits[k][0], targets, replace(fits[k][1], codes=codes_of[k]), greedy_cap)
             for k in pending
         ]
-        shown = [_shown(step, k, shifts) for k in pending]
+        # progress: scale k's share, its fits one after another (monotonic across the refit)
+        shown = [_shown(step, (k * (1 + REFITS) + fit) / (1 + REFITS), shifts) for k in pending]
         outcomes = _run_all(_fit_table, calls, ticks, shown)
         again = []
         for k, call, outcome in zip(pending, calls, outcomes, strict=True):
@@ -387,9 +388,13 @@ def _probed_fit(
     )
     header = fits[k][0]
     spec = replace(fits[k][1], codes=choose_codes(probe_table.left + probe_table.right))
-    shown = [_shown(step, 0, [(0, 0)])] * 2  # one fit: both wheels' halves of the progress
+
+    def shown(wheel: int, tick: int, ticks: int) -> None:  # one fit: each wheel half the way
+        if step:
+            progress.report("compiling", (wheel + tick / ticks) / 2, f"{SIDES[wheel]} wheel")
+
     calls = [(targets[side], spec, w) for w, side in enumerate(SIDES)]
-    outcomes = _run_all(_fit_one_wheel, calls, ticks, shown)
+    outcomes = _run_all(_fit_one_wheel, calls, ticks, [shown, shown])
     left, right = (_result(o) for o in outcomes)
     table = Table(header, left, right)
     if not payloads_fit(table):
@@ -546,19 +551,24 @@ def _fit_table(
         except OverBudget as over:
             # the greedy's bytes so far, less what the beam search may win back of them
             greedy = overhead + (over.size + 7) // 8
-            lower = -(-greedy * BEAM_GAIN_DIVISOR // (BEAM_GAIN_DIVISOR + 1))
-            raise TooBig(lower, over.tick) from None
+            least = -(-greedy * BEAM_GAIN_DIVISOR // (BEAM_GAIN_DIVISOR + 1))
+            raise TooBig(least, over.tick) from None
         streams.append(segs)
     return Table(header, streams[0], streams[1])
 
 
-# The fit's progress callback for shift pair k of `shifts` (silent unless `step`).
-def _shown(step: bool, k: int, shifts: list[tuple[int, int]]):
+# The fit's progress callback for shift pair k of `shifts` (k + the share of its fits done before
+# this one; silent unless `step`).
+def _shown(step: bool, k: float, shifts: list[tuple[int, int]]):
+    share = 1 / (1 + REFITS)  # of a pair of scales, one fit's
+
     def on_tick(wheel: int, tick: int, ticks: int) -> None:
         if step:
-            done = (2 * k + wheel + tick / ticks) / (2 * len(shifts))
+            done = (k + share * (wheel + tick / ticks) / 2) / len(shifts)
             progress.report(
-                "compiling", done, f"{SIDES[wheel]} wheel, payload scale {k + 1} of {len(shifts)}"
+                "compiling",
+                done,
+                f"{SIDES[wheel]} wheel, payload scale {int(k) + 1} of {len(shifts)}",
             )
 
     return on_tick
