@@ -46,6 +46,7 @@ constants:
   - {name: DRIVE_RATE_MAX_Q16, value: 4194304, doc: "Largest |left| and |right| of a RATE-mode DRIVE: 64 counts per tick in Q16.16"}
   - {name: DRIVE_HOLD_MS_MAX, value: 2000, doc: "Largest DRIVE.hold_ms (the smallest is 1)"}
   - {name: STOP_DEADLINE_TICKS, value: 100, doc: "Ticks in STOPPING after which the device cuts the motors itself with STOP_TIMEOUT (1 s at 100 Hz)"}
+  - {name: STREAM_MAX_BYTES, value: 65535, doc: "Largest STREAM_BEGIN.total_len: a streamed table is at most this long (the device's table checks count bytes in 16 bits); a v3 figure-eight of 6 bytes a second streams for about three hours"}
   - {name: UPLOAD_IDLE_TIMEOUT_MS, value: 30000, doc: "RECEIVING with no upload frame (new, duplicate or damaged) for longer than this, and no upload request waiting on the EEPROM: the device drops the staged bytes, returns to READY/IDLE with the stored table intact and sends EVENT UPLOAD_TIMEOUT. A live host leaves at most 5 s (rto_max_ms) between resends, 7.7 s when one is lost (spec section 3): about 4 times that, for a device clock running ahead of the host's, as the firmware on simavr does"}
 
 enums:
@@ -63,7 +64,7 @@ enums:
       - {name: IDLE, value: 0, doc: "motors off, no valid table stored"}
       - {name: RECEIVING, value: 1, doc: "an upload is being staged into the spare EEPROM slot; motors off"}
       - {name: READY, value: 2, doc: "motors off, a valid table is stored and may be run"}
-      - {name: RUNNING, value: 3, doc: "the executor replays the table and the controller drives the motors"}
+      - {name: RUNNING, value: 3, doc: "the executor replays the table (the stored one, or a streamed one: STREAM_BEGIN) and the controller drives the motors; a streamed run first fills its queue with the motors off and the tick at 0, and moves from EVENT RUN_STARTED on"}
       - {name: STOPPING, value: 4, doc: "controlled ramp of both wheel references to zero (STOP, end of table)"}
       - {name: FAULT, value: 5, doc: "motors off and latched until CLEAR_FAULT (an ESTOP: until ESTOP_CLEAR, through resets and power cycles); fault bits say why"}
       - {name: DRIVING, value: 6, doc: "streamed DRIVE setpoints drive the wheels; no table is replayed"}
@@ -96,6 +97,7 @@ enums:
       - {name: BAD_PARAM_ID, value: 16, doc: "no parameter with this id"}
       - {name: OUT_OF_RANGE, value: 17, doc: "parameter value outside [min, max]"}
       - {name: STORAGE_ERROR, value: 18, doc: "EEPROM read-back differs from what was written"}
+      - {name: STREAM_FULL, value: 19, doc: "STREAM_DATA not taken, nothing changed: the stream queue has no room for the chunk yet, or its offset is not the next byte the device expects (an earlier chunk was not taken). Flow control, not a failure: send the bytes from that offset again later"}
   event:
     type: u8
     doc: "Codes of asynchronous EVENT messages"
@@ -109,6 +111,8 @@ enums:
       - {name: DRIVE_TIMEOUT, value: 6, doc: "no DRIVE arrived within the last one's hold_ms: the device stopped the wheels itself (RATE: the STOP ramp; PWM: motors off at once); detail = ticks driven. Not a fault: nothing latches"}
       - {name: UPLOAD_TIMEOUT, value: 7, doc: "an upload went quiet for longer than UPLOAD_IDLE_TIMEOUT_MS: the staged bytes were dropped, the stored table stays; detail = bytes received. Not a fault: nothing latches"}
       - {name: ESTOP_CLEARED, value: 8, doc: "ESTOP_CLEAR accepted: the ESTOP latch is released (in RAM and EEPROM) and FAULT left; detail = the bits that were cleared"}
+      - {name: STREAM_UNDERRUN, value: 9, doc: "a streamed run's executor needed a segment whose bytes had not arrived: the STOP ramp runs from this tick's rates, then FAULT with UNDERRUN (EVENT FAULT_RAISED); detail = the table bytes received"}
+      - {name: STREAM_DONE, value: 10, doc: "the last byte of a streamed table arrived and the table passed every check (its CRC-32 included); detail = the fewest bytes the stream queue held from RUN_STARTED until then"}
   board:
     type: u8
     doc: "Board identifiers reported by INFO"
@@ -124,7 +128,7 @@ enums:
 flags:
   fault:
     type: u16
-    doc: "Fault bits (STATUS.fault_bits, EVENT.fault_bits); run-time bits (0-4, 8-10) latch FAULT, boot-time bits (5-7) only report"
+    doc: "Fault bits (STATUS.fault_bits, EVENT.fault_bits); run-time bits (0-4, 8-11) latch FAULT, boot-time bits (5-7) only report"
     bits:
       - {name: ESTOP, bit: 0, doc: "ESTOP received; latched in EEPROM: it survives a reset and a power cycle (the device boots in FAULT with it) and only ESTOP_CLEAR releases it (CLEAR_FAULT does not)"}
       - {name: STALL_LEFT, bit: 1, doc: "left |pwm| >= stall_pwm with no encoder count for stall_time_ms"}
@@ -137,6 +141,7 @@ flags:
       - {name: FOLLOWING_ERROR, bit: 8, doc: "a wheel's |reference - measured| position exceeded following_error_max counts while RUNNING, STOPPING or DRIVING in RATE mode"}
       - {name: STOP_TIMEOUT, bit: 9, doc: "a STOP or end-of-table ramp was still running at its deadline (STOP_DEADLINE_TICKS); the device cut the motors itself"}
       - {name: ENCODER_OVERRUN, bit: 10, doc: "while RUNNING, STOPPING or DRIVING, a wheel's encoder stepped faster than the device samples it (both channels changed between two samples): its counts can no longer be trusted"}
+      - {name: UNDERRUN, bit: 11, doc: "a streamed run starved: its executor needed a segment that had not arrived (the host stalled, the cable was pulled). The wheels ramp to a stop as for STOP, then FAULT"}
   telemetry:
     type: u8
     doc: "TELEMETRY.flags"
@@ -201,6 +206,22 @@ messages:
     reply: ACK
     doc: "Discard the staged bytes; the previously stored table (if any) stays."
     fields: []
+  - name: STREAM_BEGIN
+    id: 0x14
+    kind: REQUEST
+    reply: ACK
+    doc: "Start a streamed run of a table that is sent as it runs and never stored (the stored table stays untouched): RUNNING with an empty stream queue, motors off. The table's bytes follow in STREAM_DATA; the device checks them as they arrive (its header against the device before anything moves) and starts the run (EVENT RUN_STARTED) once the queue is full or holds the whole table. Waits for EEPROM writes still in progress (the queue shares their buffer)."
+    fields:
+      - {name: total_len, type: u32, unit: bytes, doc: "the table's length, 20 .. STREAM_MAX_BYTES (TOO_LARGE otherwise)"}
+      - {name: crc32, type: u32, doc: "the table's CRC-32 (as UPLOAD_BEGIN's), checked when its last byte arrives; EVENT RUN_STARTED carries it"}
+  - name: STREAM_DATA
+    id: 0x15
+    kind: REQUEST
+    reply: ACK
+    doc: "The next bytes of a streamed table. ACK: every byte was taken and checked; STREAM_FULL: none was (no room yet, or not the next offset): send them again later. A chunk that fails the table checks (TABLE_INVALID, PERIOD_MISMATCH, CRC_MISMATCH; OVERFLOW past total_len) ends the stream: before motion the device returns to READY/IDLE, after it the STOP ramp runs."
+    fields:
+      - {name: offset, type: u32, unit: bytes, doc: "table offset of data[0]: the number of bytes the device has taken so far"}
+      - {name: data, type: bytes, min: 1, max: 54, doc: "1..54 table bytes"}
   - name: RUN
     id: 0x20
     kind: REQUEST
@@ -364,6 +385,8 @@ legality:
   UPLOAD_DATA:    [ILLEGAL_STATE,   ok,              ILLEGAL_STATE,   ILLEGAL_STATE,   ILLEGAL_STATE,   FAULT_ACTIVE,    ILLEGAL_STATE]
   UPLOAD_COMMIT:  [ILLEGAL_STATE,   ok,              ILLEGAL_STATE,   ILLEGAL_STATE,   ILLEGAL_STATE,   FAULT_ACTIVE,    ILLEGAL_STATE]
   UPLOAD_ABORT:   [noop,            ok,              noop,            noop,            noop,            noop,            noop]
+  STREAM_BEGIN:   [ok,              ILLEGAL_STATE,   ok,              ILLEGAL_STATE,   ILLEGAL_STATE,   FAULT_ACTIVE,    ILLEGAL_STATE]
+  STREAM_DATA:    [ILLEGAL_STATE,   ILLEGAL_STATE,   ILLEGAL_STATE,   ok,              ILLEGAL_STATE,   FAULT_ACTIVE,    ILLEGAL_STATE]
   RUN:            [NO_TABLE,        ILLEGAL_STATE,   ok,              ILLEGAL_STATE,   ILLEGAL_STATE,   FAULT_ACTIVE,    ILLEGAL_STATE]
   STOP:           [noop,            noop,            noop,            ok,              noop,            noop,            ok]
   ESTOP:          [ok,              ok,              ok,              ok,              ok,              ok,              ok]

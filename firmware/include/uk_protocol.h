@@ -1,5 +1,5 @@
 // GENERATED from protocol/uktool-protocol.yaml by tools/ukgen/codegen.py; do not edit.
-// Schema hash 0x49536A5F. See protocol/spec.md.
+// Schema hash 0x149F35E7. See protocol/spec.md.
 #ifndef UK_PROTOCOL_H
 #define UK_PROTOCOL_H
 
@@ -14,7 +14,7 @@ namespace uk {
 namespace proto {
 
 constexpr uint8_t PROTOCOL_VERSION = 1;
-constexpr uint32_t SCHEMA_HASH = 0x49536A5Fu;
+constexpr uint32_t SCHEMA_HASH = 0x149F35E7u;
 constexpr uint32_t BAUD = 115200u;
 // Largest frame on the wire (delimiter included) and body (type, seq, payload, CRC).
 constexpr uint8_t MAX_FRAME_BYTES = 64;
@@ -46,6 +46,7 @@ constexpr int32_t STOP_RAMP_TICKS = 64;  // A STOP or end-of-table ramp reaches 
 constexpr int32_t DRIVE_RATE_MAX_Q16 = 4194304;  // Largest |left| and |right| of a RATE-mode DRIVE: 64 counts per tick in Q16.16
 constexpr int32_t DRIVE_HOLD_MS_MAX = 2000;  // Largest DRIVE.hold_ms (the smallest is 1)
 constexpr int32_t STOP_DEADLINE_TICKS = 100;  // Ticks in STOPPING after which the device cuts the motors itself with STOP_TIMEOUT (1 s at 100 Hz)
+constexpr int32_t STREAM_MAX_BYTES = 65535;  // Largest STREAM_BEGIN.total_len: a streamed table is at most this long (the device's table checks count bytes in 16 bits); a v3 figure-eight of 6 bytes a second streams for about three hours
 constexpr int32_t UPLOAD_IDLE_TIMEOUT_MS = 30000;  // RECEIVING with no upload frame (new, duplicate or damaged) for longer than this, and no upload request waiting on the EEPROM: the device drops the staged bytes, returns to READY/IDLE with the stored table intact and sends EVENT UPLOAD_TIMEOUT. A live host leaves at most 5 s (rto_max_ms) between resends, 7.7 s when one is lost (spec section 3): about 4 times that, for a device clock running ahead of the host's, as the firmware on simavr does
 
 // Device state machine
@@ -53,7 +54,7 @@ enum class State : uint8_t {
     IDLE = 0,  // motors off, no valid table stored
     RECEIVING = 1,  // an upload is being staged into the spare EEPROM slot; motors off
     READY = 2,  // motors off, a valid table is stored and may be run
-    RUNNING = 3,  // the executor replays the table and the controller drives the motors
+    RUNNING = 3,  // the executor replays the table (the stored one, or a streamed one: STREAM_BEGIN) and the controller drives the motors; a streamed run first fills its queue with the motors off and the tick at 0, and moves from EVENT RUN_STARTED on
     STOPPING = 4,  // controlled ramp of both wheel references to zero (STOP, end of table)
     FAULT = 5,  // motors off and latched until CLEAR_FAULT (an ESTOP: until ESTOP_CLEAR, through resets and power cycles); fault bits say why
     DRIVING = 6,  // streamed DRIVE setpoints drive the wheels; no table is replayed
@@ -88,8 +89,9 @@ enum class Error : uint8_t {
     BAD_PARAM_ID = 16,  // no parameter with this id
     OUT_OF_RANGE = 17,  // parameter value outside [min, max]
     STORAGE_ERROR = 18,  // EEPROM read-back differs from what was written
+    STREAM_FULL = 19,  // STREAM_DATA not taken, nothing changed: the stream queue has no room for the chunk yet, or its offset is not the next byte the device expects (an earlier chunk was not taken). Flow control, not a failure: send the bytes from that offset again later
 };
-constexpr uint8_t ERROR_COUNT = 19;
+constexpr uint8_t ERROR_COUNT = 20;
 
 // Codes of asynchronous EVENT messages
 enum class Event : uint8_t {
@@ -102,8 +104,10 @@ enum class Event : uint8_t {
     DRIVE_TIMEOUT = 6,  // no DRIVE arrived within the last one's hold_ms: the device stopped the wheels itself (RATE: the STOP ramp; PWM: motors off at once); detail = ticks driven. Not a fault: nothing latches
     UPLOAD_TIMEOUT = 7,  // an upload went quiet for longer than UPLOAD_IDLE_TIMEOUT_MS: the staged bytes were dropped, the stored table stays; detail = bytes received. Not a fault: nothing latches
     ESTOP_CLEARED = 8,  // ESTOP_CLEAR accepted: the ESTOP latch is released (in RAM and EEPROM) and FAULT left; detail = the bits that were cleared
+    STREAM_UNDERRUN = 9,  // a streamed run's executor needed a segment whose bytes had not arrived: the STOP ramp runs from this tick's rates, then FAULT with UNDERRUN (EVENT FAULT_RAISED); detail = the table bytes received
+    STREAM_DONE = 10,  // the last byte of a streamed table arrived and the table passed every check (its CRC-32 included); detail = the fewest bytes the stream queue held from RUN_STARTED until then
 };
-constexpr uint8_t EVENT_COUNT = 9;
+constexpr uint8_t EVENT_COUNT = 11;
 
 // Board identifiers reported by INFO
 enum class Board : uint8_t {
@@ -126,6 +130,8 @@ enum class MsgType : uint8_t {
     UPLOAD_DATA = 0x11,  // request
     UPLOAD_COMMIT = 0x12,  // request
     UPLOAD_ABORT = 0x13,  // request
+    STREAM_BEGIN = 0x14,  // request
+    STREAM_DATA = 0x15,  // request
     RUN = 0x20,  // request
     STOP = 0x21,  // request
     ESTOP = 0x22,  // request
@@ -144,7 +150,7 @@ enum class MsgType : uint8_t {
     EVENT = 0x81,  // async
 };
 
-// Fault bits (STATUS.fault_bits, EVENT.fault_bits); run-time bits (0-4, 8-10) latch FAULT, boot-time bits (5-7) only report
+// Fault bits (STATUS.fault_bits, EVENT.fault_bits); run-time bits (0-4, 8-11) latch FAULT, boot-time bits (5-7) only report
 namespace fault_bit {
 constexpr uint16_t ESTOP = uint16_t(1u << 0);  // ESTOP received; latched in EEPROM: it survives a reset and a power cycle (the device boots in FAULT with it) and only ESTOP_CLEAR releases it (CLEAR_FAULT does not)
 constexpr uint16_t STALL_LEFT = uint16_t(1u << 1);  // left |pwm| >= stall_pwm with no encoder count for stall_time_ms
@@ -157,6 +163,7 @@ constexpr uint16_t PARAMS_CORRUPT = uint16_t(1u << 7);  // stored parameters fai
 constexpr uint16_t FOLLOWING_ERROR = uint16_t(1u << 8);  // a wheel's |reference - measured| position exceeded following_error_max counts while RUNNING, STOPPING or DRIVING in RATE mode
 constexpr uint16_t STOP_TIMEOUT = uint16_t(1u << 9);  // a STOP or end-of-table ramp was still running at its deadline (STOP_DEADLINE_TICKS); the device cut the motors itself
 constexpr uint16_t ENCODER_OVERRUN = uint16_t(1u << 10);  // while RUNNING, STOPPING or DRIVING, a wheel's encoder stepped faster than the device samples it (both channels changed between two samples): its counts can no longer be trusted
+constexpr uint16_t UNDERRUN = uint16_t(1u << 11);  // a streamed run starved: its executor needed a segment that had not arrived (the host stalled, the cable was pulled). The wheels ramp to a stop as for STOP, then FAULT
 }
 
 // TELEMETRY.flags
@@ -229,6 +236,26 @@ constexpr uint8_t LEN_MIN = 0;
 constexpr uint8_t LEN_MAX = 0;
 constexpr bool READ_ONLY = false;
 constexpr bool SESSIONLESS = false;
+}
+// STREAM_BEGIN (request): Start a streamed run of a table that is sent as it runs and never stored (the stored table stays untouched): RUNNING with an empty stream queue, motors off. The table's bytes follow in STREAM_DATA; the device checks them as they arrive (its header against the device before anything moves) and starts the run (EVENT RUN_STARTED) once the queue is full or holds the whole table. Waits for EEPROM writes still in progress (the queue shares their buffer).
+namespace stream_begin {
+constexpr uint8_t ID = 0x14;
+constexpr uint8_t LEN_MIN = 8;
+constexpr uint8_t LEN_MAX = 8;
+constexpr bool READ_ONLY = false;
+constexpr bool SESSIONLESS = false;
+constexpr uint8_t OFF_TOTAL_LEN = 0;  // u32 bytes
+constexpr uint8_t OFF_CRC32 = 4;  // u32
+}
+// STREAM_DATA (request): The next bytes of a streamed table. ACK: every byte was taken and checked; STREAM_FULL: none was (no room yet, or not the next offset): send them again later. A chunk that fails the table checks (TABLE_INVALID, PERIOD_MISMATCH, CRC_MISMATCH; OVERFLOW past total_len) ends the stream: before motion the device returns to READY/IDLE, after it the STOP ramp runs.
+namespace stream_data {
+constexpr uint8_t ID = 0x15;
+constexpr uint8_t LEN_MIN = 5;
+constexpr uint8_t LEN_MAX = 58;
+constexpr bool READ_ONLY = false;
+constexpr bool SESSIONLESS = false;
+constexpr uint8_t OFF_OFFSET = 0;  // u32 bytes
+constexpr uint8_t OFF_DATA = 4;  // bytes [1..54]
 }
 // RUN (request): Start replaying the stored table from tick 0; refused unless table_crc32 names the stored table.
 namespace run {
@@ -440,11 +467,11 @@ constexpr uint8_t PWM_DIR = 2;
 // Request legality: OUTCOME_OK executes, OUTCOME_NOOP acks without effect, other values are the Error to NAK with. Columns: IDLE, RECEIVING, READY, RUNNING, STOPPING, FAULT, DRIVING.
 constexpr uint8_t OUTCOME_OK = 0;
 constexpr uint8_t OUTCOME_NOOP = 0xFE;
-constexpr uint8_t REQUEST_COUNT = 16;
-const uint8_t REQUEST_TYPES[REQUEST_COUNT] UK_PROGMEM = {0x01, 0x02, 0x03, 0x10, 0x11, 0x12, 0x13, 0x20, 0x21, 0x22, 0x23, 0x24, 0x25, 0x30, 0x31, 0x32};
+constexpr uint8_t REQUEST_COUNT = 18;
+const uint8_t REQUEST_TYPES[REQUEST_COUNT] UK_PROGMEM = {0x01, 0x02, 0x03, 0x10, 0x11, 0x12, 0x13, 0x14, 0x15, 0x20, 0x21, 0x22, 0x23, 0x24, 0x25, 0x30, 0x31, 0x32};
 // Payload length limits of each request, in REQUEST_TYPES order.
-const uint8_t REQUEST_LEN_MIN[REQUEST_COUNT] UK_PROGMEM = {5, 0, 0, 6, 1, 0, 0, 4, 0, 0, 0, 11, 0, 1, 5, 0};
-const uint8_t REQUEST_LEN_MAX[REQUEST_COUNT] UK_PROGMEM = {5, 0, 0, 6, 58, 0, 0, 4, 0, 0, 0, 11, 0, 1, 5, 0};
+const uint8_t REQUEST_LEN_MIN[REQUEST_COUNT] UK_PROGMEM = {5, 0, 0, 6, 1, 0, 0, 8, 5, 4, 0, 0, 0, 11, 0, 1, 5, 0};
+const uint8_t REQUEST_LEN_MAX[REQUEST_COUNT] UK_PROGMEM = {5, 0, 0, 6, 58, 0, 0, 8, 58, 4, 0, 0, 0, 11, 0, 1, 5, 0};
 const uint8_t LEGALITY[REQUEST_COUNT][STATE_COUNT] UK_PROGMEM = {
     {0, 0, 0, 0, 0, 0, 0},  // HELLO
     {0, 0, 0, 0, 0, 0, 0},  // PING
@@ -453,6 +480,8 @@ const uint8_t LEGALITY[REQUEST_COUNT][STATE_COUNT] UK_PROGMEM = {
     {6, 0, 6, 6, 6, 8, 6},  // UPLOAD_DATA
     {6, 0, 6, 6, 6, 8, 6},  // UPLOAD_COMMIT
     {254, 0, 254, 254, 254, 254, 254},  // UPLOAD_ABORT
+    {0, 6, 0, 6, 6, 8, 6},  // STREAM_BEGIN
+    {6, 6, 6, 0, 6, 8, 6},  // STREAM_DATA
     {7, 6, 0, 6, 6, 8, 6},  // RUN
     {254, 254, 254, 0, 254, 254, 0},  // STOP
     {0, 0, 0, 0, 0, 0, 0},  // ESTOP

@@ -13,9 +13,10 @@ from pathlib import Path
 
 from uktool.device.interrupt import InterruptGuard
 from uktool.device.runlog import RunHeader, RunLogWriter
-from uktool.device.session import MOVING_STATES, STOP_WALL_S, Device
+from uktool.device.session import MOVING_STATES, STOP_WALL_S, Device, params_corrupt_message
+from uktool.device.stream import StreamFeeder, StreamStats, begin_stream, error_name
 from uktool.device.upload import PreparedTable, apply_params, check_fits, prepare_mission
-from uktool.errors import EstopRequested
+from uktool.errors import DeviceError, EstopRequested
 from uktool.mission.model import Mission
 from uktool.planning.motion import Profile
 from uktool.wire import generated as g
@@ -27,10 +28,11 @@ STOPPED_BY_USER = "stopped by the user"  # RunOutcome.outcome after a Ctrl-C
 class RunOutcome:
     """How a run ended."""
 
-    outcome: str  # "completed", "stopped", STOPPED_BY_USER, or "fault: NAMES"
+    outcome: str  # "completed", "stopped", STOPPED_BY_USER, "fault: NAMES", or "refused: ..."
     rows: int
     fault_bits: int = 0
     seconds: float = 0.0
+    stream: StreamStats | None = None  # a streamed run's feeding figures
 
     @property
     def interrupted(self) -> bool:
@@ -47,12 +49,15 @@ class _Recorder:
     on_event: Callable[[g.Event], None] | None
     start: float
     rows: int = 0
+    tick: int | None = None  # the latest TELEMETRY's run tick
+    feeder: StreamFeeder | None = None  # a streamed run's (its EVENTs go there too)
 
     # Log one TELEMETRY or pass on one EVENT; returns how the lap ended if this message ends it.
     def take(self, msg: object, lap: int) -> tuple[str, int] | None:
         if isinstance(msg, g.Telemetry):
             row = telemetry_row(msg, time.monotonic() - self.start, lap)
             self.rows += 1
+            self.tick = msg.tick
             if self.writer:
                 self.writer.write(row)
             if self.on_row:
@@ -60,7 +65,11 @@ class _Recorder:
         elif isinstance(msg, g.Event):
             if self.on_event:
                 self.on_event(msg)
+            if self.feeder is not None:
+                self.feeder.on_event(msg)
             if msg.code == g.EventCode.STOPPED:
+                if self.feeder is not None and self.feeder.error is not None:
+                    return f"refused: {error_name(self.feeder.error)}", 0
                 return "completed", 0
             if msg.code == g.EventCode.FAULT_RAISED:
                 return f"fault: {fault_names(msg.fault_bits)}", msg.fault_bits
@@ -72,6 +81,8 @@ class _Recorder:
 # and keeps logging until the motors are off (the ramp to standstill is in the log).
 # `stop_requested` (the live page's STOP button) is asked between frames like a Ctrl-C:
 # STOP is sent, the ramp is logged to its end, and the run's outcome is "stopped".
+# `stream`: run these table bytes instead, streamed as they run (STREAM_BEGIN, one lap; the
+# stored table stays untouched); the log and the outcomes are those of a stored table's run.
 def run_table(
     dev: Device,
     header: RunHeader,
@@ -79,9 +90,12 @@ def run_table(
     on_row: Callable[[dict], None] | None = None,
     on_event: Callable[[g.Event], None] | None = None,
     stop_requested: Callable[[], bool] | None = None,
+    stream: bytes | None = None,
 ) -> RunOutcome:
     link_timeout_ms = dev.param_get("link_timeout_ms")
     keepalive = link_timeout_ms / 3000 if link_timeout_ms else None
+    if stream is not None and dev.status().fault_bits & g.Fault.PARAMS_CORRUPT:
+        raise DeviceError(params_corrupt_message(dev.port))
     writer = RunLogWriter(log_path, header) if log_path else None
     rec = _Recorder(writer, on_row, on_event, time.monotonic())
     outcome, bits, lap = "stopped", 0, 1
@@ -94,11 +108,16 @@ def run_table(
             for lap in range(1, max(header.laps, 1) + 1):
                 if stop():  # before this lap's RUN: no RUN is sent
                     break
-                dev.run(header.table_crc32)
+                if stream is not None:
+                    rec.feeder = begin_stream(dev, stream)
+                else:
+                    dev.run(header.table_crc32)
                 outcome, bits = _collect(dev, rec, keepalive, lap, stop)
-                if outcome != "completed":
+                if outcome != "completed" or stream is not None:
                     break
-            if stop() and not outcome.startswith("fault"):
+            if rec.feeder is not None:
+                rec.feeder.close()
+            if stop() and not outcome.startswith(("fault", "refused")):
                 outcome, bits = stop_by_user(dev, rec, lap, guard)
                 if outcome == STOPPED_BY_USER and not guard.requested:
                     outcome = "stopped"  # the page's STOP button, not a Ctrl-C
@@ -106,7 +125,8 @@ def run_table(
         outcome = "ESTOP asked for by `uktool estop`"
         raise
     finally:
-        result = RunOutcome(outcome, rec.rows, bits, time.monotonic() - rec.start)
+        stats = rec.feeder.stats if rec.feeder is not None else None
+        result = RunOutcome(outcome, rec.rows, bits, time.monotonic() - rec.start, stats)
         if writer:
             writer.close(result.outcome)
     return result
@@ -121,10 +141,23 @@ def _collect(
     lap: int,
     stop: Callable[[], bool],
 ) -> tuple[str, int]:
-    for msg in dev.messages(keepalive_s=keepalive, until=stop):  # `until`: no message is lost
+    feeder = rec.feeder
+
+    # Between messages: a streamed run's next chunk; a stream refused before anything moved ends
+    # the lap here (the device is back in READY or IDLE and sends nothing more).
+    def until() -> bool:
+        if feeder is not None:
+            feeder.pump(rec.tick)
+            if feeder.error is not None and rec.tick is None:
+                return True
+        return stop()
+
+    for msg in dev.messages(keepalive_s=keepalive, until=until):  # `until`: no message is lost
         ended = rec.take(msg, lap)
         if ended is not None:
             return ended
+    if feeder is not None and feeder.error is not None and rec.tick is None:
+        return f"refused: {error_name(feeder.error)}", 0
     return "stopped", 0
 
 
@@ -173,12 +206,14 @@ def fault_names(bits: int) -> str:
 
 # The run-log header for a run of `prepared` (or of whatever the device holds): everything needed
 # to trace a report back to the mission file, the table, the firmware, the parameters and the host.
+# `table_bytes`: the size of the table run (a streamed one's; default the stored table's).
 def run_header(
     dev: Device,
     table_crc32: int,
     geometry: PreparedTable | None,
     mission: str | None,
     laps: int = 1,
+    table_bytes: int | None = None,
 ) -> RunHeader:
     import platform
 
@@ -211,7 +246,7 @@ def run_header(
         started_utc=dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
         params=params,
         laps=laps,
-        table_bytes=dev.status().table_len,
+        table_bytes=dev.status().table_len if table_bytes is None else table_bytes,
         mission_sha256=sha,
         uktool_version=__version__,
         host=platform.node(),

@@ -45,7 +45,8 @@ class PageOptions:
 
 
 # Serve the page, call `before_run` (the countdown), run the table with the page's hooks, and
-# hand the page the outcome; `echo` prints the page's address.
+# hand the page the outcome; `echo` prints the page's address. `stream`: the table bytes of a
+# streamed run (run_table's).
 def run_live(
     dev: Device,
     header: RunHeader,
@@ -54,6 +55,7 @@ def run_live(
     before_run: Callable[[], None],
     on_row: Callable[[dict], None] | None,
     echo: Callable[[str], None],
+    stream: bytes | None = None,
 ) -> RunOutcome:
     if header.params.get("telemetry_divider") == 0:
         raise DeviceError(
@@ -75,6 +77,7 @@ def run_live(
             on_row=_both(on_row, live.add_row),
             on_event=live.add_event,
             stop_requested=live.stop_requested,
+            stream=stream,
         )
     except BaseException as exc:  # the page shows why the run did not end normally
         live.finish(f"ended: {str(exc) or 'cancelled'}", len(live.samples), 0.0)

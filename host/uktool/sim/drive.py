@@ -122,12 +122,12 @@ class DriveSetpoints:
 
 @dataclass
 class Run:
-    """One run of a stored table (or a drive: no table), with the firmware's per-run state and
-    tick arithmetic."""
+    """One run of a stored table (or of a streamed one: its executor is given; or a drive: no
+    table), with the firmware's per-run state and tick arithmetic."""
 
     table: Table | None
     drive: DriveSetpoints | None = None
-    executor: TableExecutor | None = field(init=False)
+    executor: TableExecutor | None = None  # a streamed run's is set after construction
     controllers: tuple[WheelController, WheelController] = field(init=False)
     tick: int = 0  # run_tick: ticks since RUN, incremented first thing in a running tick
     ref_rate_q16: list[int] = field(default_factory=lambda: [0, 0])
@@ -143,7 +143,8 @@ class Run:
     stop_ticks: int = 0  # STOPPING: ticks since the ramp began
 
     def __post_init__(self) -> None:
-        self.executor = TableExecutor(self.table) if self.table is not None else None
+        if self.table is not None:
+            self.executor = TableExecutor(self.table)
         self.controllers = (WheelController(), WheelController())
 
     # True while PWM-mode DRIVE setpoints drive the motors open loop.

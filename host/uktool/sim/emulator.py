@@ -34,6 +34,7 @@ from uktool.sim.controller import Gains, as_i32
 from uktool.sim.drive import DRIVING, RUNNING, STOPPING, DriveSetpoints, Run, duty_of
 from uktool.sim.options import EmuOptions
 from uktool.sim.responder import BadLength, Responder
+from uktool.sim.stream import StreamQueue, begin_refusal
 from uktool.sim.uart import Line
 from uktool.trajectory.format import TableError, decode_device_table
 from uktool.trajectory.standstill import MIN_TABLE_BYTES
@@ -154,6 +155,7 @@ class SimDevice:
         self.upload_total = self.upload_crc = 0
         self.upload_heard_us = self.now_us  # the last upload frame (firmware upload_heard_ms_)
         self.run: Run | None = None
+        self.stream: StreamQueue | None = None  # a streamed run's table (STREAM_BEGIN)
         self.run_tick = 0
         self.tx_dropped = False
         self.last_rx_us = self.now_us
@@ -534,15 +536,67 @@ class SimDevice:
         code = self._table_error(self.stored)
         if code != E.OK:
             return code
-        self.run = Run(decode_device_table(self.stored, "stored table"))
+        self._run_start(Run(decode_device_table(self.stored, "stored table")), msg.table_crc32)
+        return g.Ack()
+
+    def _do_stream_begin(self, msg: g.StreamBegin) -> object:
+        """STREAM_BEGIN: RUNNING with an empty stream queue, motors off until it is full; waits
+        for EEPROM writes in progress (the firmware's queue is the EEPROM writer's buffer)."""
+        code = begin_refusal(msg.total_len)
+        if code:
+            return code
+        self._reply_at = max(self.ee_free_us, self.now_us)
+        self.stream = StreamQueue(
+            msg.total_len, msg.crc32, self.board.control_period_us, self.params["counts_per_rev"]
+        )
+        self.run = None
+        self.state = S.RUNNING
+        return g.Ack()
+
+    def _do_stream_data(self, msg: g.StreamData) -> object:
+        """STREAM_DATA: take and check the chunk (or refuse it STREAM_FULL, changing nothing);
+        the chunk that fills the queue, or completes the table, starts the run. A chunk that
+        fails a check ends the stream: before motion back to READY/IDLE, after it the STOP
+        ramp."""
+        stream = self.stream
+        if stream is None or stream.underrun:
+            return E.ILLEGAL_STATE  # a stored table's run, or one that already starved
+        code = stream.offer(msg.offset, bytes(msg.data))
+        if code == E.STREAM_FULL:
+            return code
+        if code:
+            self._end_stream()
+            return code
+        if stream.checked:
+            self._later.append((g.EventCode.STREAM_DONE, stream.lowest_fill or stream.total_len))
+        if self.run is None and stream.ready:
+            run = Run(None)
+            run.executor = stream.start()
+            self._run_start(run, stream.crc32)
+        return g.Ack()
+
+    # A streamed run's chunk failed its checks: before motion the stream is dropped (READY or
+    # IDLE, nothing moved), after it the STOP ramp runs as for STOP.
+    def _end_stream(self) -> None:
+        if self.run is None:
+            self.stream = None
+            self.state = S.READY if self.stored else S.IDLE
+            return
+        self.stream = None
+        self.state = S.STOPPING
+        self.run.begin_stop(self.params["stop_ramp"])
+
+    # The start of a run (RUN, or a streamed table whose queue is full): tick and counts from 0,
+    # RUNNING, EVENT RUN_STARTED after the reply.
+    def _run_start(self, run: Run, crc32: int) -> None:
+        self.run = run
         self._advance_plant()
         self.counts_prev = self._counts()
         self.run_tick = 0
         self.body.run_started()
         self.state = S.RUNNING
         self.tx_dropped = False
-        self._later.append((g.EventCode.RUN_STARTED, msg.table_crc32))
-        return g.Ack()
+        self._later.append((g.EventCode.RUN_STARTED, crc32))
 
     def _do_stop(self, msg: g.Stop) -> object:
         """STOP while RUNNING or DRIVING: ramp to zero from the next tick; open loop (PWM
@@ -550,6 +604,12 @@ class SimDevice:
         if self.run is not None and self.run.open_loop:
             self._end_drive(g.EventCode.STOPPED)
             return g.Ack()
+        if self.run is None and self.stream is not None:  # a stream still filling: nothing moved
+            self.stream = None
+            self.state = S.READY if self.stored else S.IDLE
+            self._queue_event(g.EventCode.STOPPED, 0)
+            return g.Ack()
+        self.stream = None  # a streamed run takes no more bytes
         self.state = S.STOPPING
         if self.run is not None:
             self.run.begin_stop(self.params["stop_ramp"])
@@ -682,6 +742,7 @@ class SimDevice:
         new = bits & ~self.fault_bits
         self.fault_bits |= bits
         self.state = S.FAULT
+        self.stream = None
         if new:
             self._queue_event(g.EventCode.FAULT_RAISED, new)
 
@@ -708,6 +769,9 @@ class SimDevice:
     def _run_tick(self, delta: tuple[int, int]) -> None:
         run = self.run
         assert run is not None  # called by _tick only while a run exists
+        stream = self.stream
+        if stream is not None and self.state == S.RUNNING and stream.starved():
+            self._underrun(run, stream)
         res = run.step(
             delta,
             PHASES[self.state],
@@ -724,9 +788,13 @@ class SimDevice:
             self._queue_event(g.EventCode.TABLE_DONE, run.tick)
             self.state = S.STOPPING
             run.begin_stop(self.params["stop_ramp"])
+        elif res.ramp_done and stream is not None and stream.underrun:
+            self._fault(0)  # at standstill: motors off, FAULT (the bit is latched already)
+            self._queue_event(g.EventCode.FAULT_RAISED, g.Fault.UNDERRUN)
         elif res.ramp_done:
             self._set_duty((0, 0))
             self.state = S.READY if self.stored else S.IDLE
+            self.stream = None
             self._queue_event(g.EventCode.STOPPED, run.tick)
         elif res.drive_timeout and run.open_loop:
             self._end_drive(g.EventCode.DRIVE_TIMEOUT)
@@ -736,6 +804,17 @@ class SimDevice:
             run.begin_stop(self.params["stop_ramp"])
         if res.send:
             self._telemetry(res.flags)
+        if self.stream is not None and self.state == S.RUNNING:
+            self.stream.pump()  # the firmware's prefetch between ticks
+
+    # A streamed run starved (firmware Device::underrun): the STOP ramp from this tick, the
+    # UNDERRUN bit at once (STATUS), EVENT STREAM_UNDERRUN; FAULT once the wheels stand still.
+    def _underrun(self, run: Run, stream: StreamQueue) -> None:
+        stream.underrun = True
+        self.fault_bits |= g.Fault.UNDERRUN
+        self._queue_event(g.EventCode.STREAM_UNDERRUN, stream.received)
+        self.state = S.STOPPING
+        run.begin_stop(self.params["stop_ramp"])
 
     # Gains of both wheels from the parameters.
     def _gains(self) -> tuple[Gains, Gains]:

@@ -7,7 +7,7 @@ from enum import IntEnum, IntFlag
 from typing import Any, ClassVar
 
 PROTOCOL_VERSION = 1
-SCHEMA_HASH = 0x49536A5F
+SCHEMA_HASH = 0x149F35E7
 PROTOCOL: dict[str, Any] = {'name': 'uktool',
  'version': 1,
  'baud': 115200,
@@ -43,6 +43,7 @@ STOP_RAMP_TICKS = 64
 DRIVE_RATE_MAX_Q16 = 4194304
 DRIVE_HOLD_MS_MAX = 2000
 STOP_DEADLINE_TICKS = 100
+STREAM_MAX_BYTES = 65535
 UPLOAD_IDLE_TIMEOUT_MS = 30000
 
 
@@ -95,6 +96,7 @@ class ErrorCode(IntEnum):
     BAD_PARAM_ID = 16
     OUT_OF_RANGE = 17
     STORAGE_ERROR = 18
+    STREAM_FULL = 19
 
 
 class EventCode(IntEnum):
@@ -109,6 +111,8 @@ class EventCode(IntEnum):
     DRIVE_TIMEOUT = 6
     UPLOAD_TIMEOUT = 7
     ESTOP_CLEARED = 8
+    STREAM_UNDERRUN = 9
+    STREAM_DONE = 10
 
 
 class Board(IntEnum):
@@ -133,6 +137,8 @@ class MsgType(IntEnum):
     UPLOAD_DATA = 0x11
     UPLOAD_COMMIT = 0x12
     UPLOAD_ABORT = 0x13
+    STREAM_BEGIN = 0x14
+    STREAM_DATA = 0x15
     RUN = 0x20
     STOP = 0x21
     ESTOP = 0x22
@@ -152,7 +158,7 @@ class MsgType(IntEnum):
 
 
 class Fault(IntFlag):
-    """Fault bits (STATUS.fault_bits, EVENT.fault_bits); run-time bits (0-4, 8-10) latch FAULT,
+    """Fault bits (STATUS.fault_bits, EVENT.fault_bits); run-time bits (0-4, 8-11) latch FAULT,
     boot-time bits (5-7) only report."""
 
     ESTOP = 1
@@ -166,6 +172,7 @@ class Fault(IntFlag):
     FOLLOWING_ERROR = 256
     STOP_TIMEOUT = 512
     ENCODER_OVERRUN = 1024
+    UNDERRUN = 2048
 
 
 class TelemetryFlag(IntFlag):
@@ -198,6 +205,14 @@ MESSAGES = {
     'UPLOAD_COMMIT': (0x12, 'REQUEST', 'ACK', 0, 0, (
     ), False, False),
     'UPLOAD_ABORT': (0x13, 'REQUEST', 'ACK', 0, 0, (
+    ), False, False),
+    'STREAM_BEGIN': (0x14, 'REQUEST', 'ACK', 8, 8, (
+        ('total_len', 'u32', 0, 4, 0, None, None),
+        ('crc32', 'u32', 4, 4, 0, None, None),
+    ), False, False),
+    'STREAM_DATA': (0x15, 'REQUEST', 'ACK', 5, 58, (
+        ('offset', 'u32', 0, 4, 0, None, None),
+        ('data', 'bytes', 4, 54, 1, None, None),
     ), False, False),
     'RUN': (0x20, 'REQUEST', 'ACK', 4, 4, (
         ('table_crc32', 'u32', 0, 4, 0, None, None),
@@ -359,6 +374,37 @@ class UploadAbort:
     TYPE: ClassVar[int] = 0x13
     NAME: ClassVar[str] = 'UPLOAD_ABORT'
     KIND: ClassVar[str] = 'REQUEST'
+
+
+@dataclass(frozen=True)
+class StreamBegin:
+    """STREAM_BEGIN: Start a streamed run of a table that is sent as it runs and never stored (the
+    stored table stays untouched): RUNNING with an empty stream queue, motors off. The
+    table's bytes follow in STREAM_DATA; the device checks them as they arrive (its header
+    against the device before anything moves) and starts the run (EVENT RUN_STARTED) once
+    the queue is full or holds the whole table. Waits for EEPROM writes still in progress
+    (the queue shares their buffer)."""
+
+    TYPE: ClassVar[int] = 0x14
+    NAME: ClassVar[str] = 'STREAM_BEGIN'
+    KIND: ClassVar[str] = 'REQUEST'
+    total_len: int
+    crc32: int
+
+
+@dataclass(frozen=True)
+class StreamData:
+    """STREAM_DATA: The next bytes of a streamed table. ACK: every byte was taken and checked;
+    STREAM_FULL: none was (no room yet, or not the next offset): send them again later. A
+    chunk that fails the table checks (TABLE_INVALID, PERIOD_MISMATCH, CRC_MISMATCH;
+    OVERFLOW past total_len) ends the stream: before motion the device returns to
+    READY/IDLE, after it the STOP ramp runs."""
+
+    TYPE: ClassVar[int] = 0x15
+    NAME: ClassVar[str] = 'STREAM_DATA'
+    KIND: ClassVar[str] = 'REQUEST'
+    offset: int
+    data: bytes
 
 
 @dataclass(frozen=True)
@@ -586,6 +632,8 @@ MESSAGE_CLASSES: dict[int, type] = {
     0x11: UploadData,
     0x12: UploadCommit,
     0x13: UploadAbort,
+    0x14: StreamBegin,
+    0x15: StreamData,
     0x20: Run,
     0x21: Stop,
     0x22: Estop,
@@ -655,6 +703,14 @@ LEGALITY = {
     ),
     'UPLOAD_ABORT': (
         'noop', 'ok', 'noop', 'noop', 'noop', 'noop', 'noop',
+    ),
+    'STREAM_BEGIN': (
+        'ok', 'ILLEGAL_STATE', 'ok', 'ILLEGAL_STATE', 'ILLEGAL_STATE', 'FAULT_ACTIVE',
+        'ILLEGAL_STATE',
+    ),
+    'STREAM_DATA': (
+        'ILLEGAL_STATE', 'ILLEGAL_STATE', 'ILLEGAL_STATE', 'ok', 'ILLEGAL_STATE',
+        'FAULT_ACTIVE', 'ILLEGAL_STATE',
     ),
     'RUN': (
         'NO_TABLE', 'ILLEGAL_STATE', 'ok', 'ILLEGAL_STATE', 'ILLEGAL_STATE', 'FAULT_ACTIVE',

@@ -1,0 +1,172 @@
+"""Feeding a streamed run: a table's bytes sent to the device's stream queue while it runs.
+
+STREAM_BEGIN opens the stream (protocol/spec.md section 3, "Streamed runs"); the bytes follow in
+STREAM_DATA chunks. The device takes a chunk only when its queue has room for all of it and
+refuses it STREAM_FULL otherwise, changing nothing: that refusal is the flow control. The feeder
+keeps one chunk in flight at a time (so a lost reply is answered by the link's duplicate rule, never
+guessed from a later reply), halves the chunk after a refusal and doubles it after a chunk is taken,
+and after a refusal waits until the device has run RETRY_TICKS more ticks (its TELEMETRY says so)
+or RETRY_S has passed on the wall clock (no telemetry). So the queue stays within a few bytes of
+full, and the refusals cost a small frame every few ticks.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from uktool.errors import DeviceError
+from uktool.wire import generated as g
+from uktool.wire.link import Link, Pending
+
+MAX_CHUNK = 54  # STREAM_DATA.data: 58 payload bytes less the 4-byte offset
+RETRY_TICKS = 2  # device ticks after a refusal before the chunk is offered again
+RETRY_S = 0.05  # ... or this long on the wall clock, whichever comes first
+WIRE_OVERHEAD = 6 + 4  # COBS, delimiter, type, seq, CRC-16; the offset field
+
+
+@dataclass
+class StreamStats:
+    """What a streamed run's feeding did, for the run's summary and the bench."""
+
+    bytes_total: int = 0
+    chunks_taken: int = 0
+    chunks_refused: int = 0  # STREAM_FULL: the queue had no room yet
+    wire_bytes: int = 0  # STREAM_BEGIN and every STREAM_DATA frame sent (first transmissions)
+    lowest_fill: int | None = None  # EVENT STREAM_DONE: the device queue's fewest bytes
+    underrun: bool = False  # EVENT STREAM_UNDERRUN came
+
+    @property
+    def goodput(self) -> float:
+        """Table bytes per wire byte the stream's frames cost (refused ones included)."""
+        return self.bytes_total / self.wire_bytes if self.wire_bytes else 0.0
+
+
+class StreamFeeder:
+    """Sends one table's bytes to a streaming device, paced by its refusals."""
+
+    def __init__(
+        self, link: Link, data: bytes, clock: Callable[[], float] = time.monotonic
+    ) -> None:
+        self.link = link
+        self.data = data
+        self.clock = clock
+        self.taken = 0  # bytes the device took
+        self.chunk = MAX_CHUNK
+        self.stats = StreamStats(bytes_total=len(data))
+        self.error: int | None = None  # the code of a refusal that ended the stream
+        self.closed = False  # nothing more to send (all taken, refused, or the run ended)
+        self._pending: Pending | None = None
+        self._pending_len = 0
+        self._retry_tick: int | None = None
+        self._retry_s = 0.0
+
+    @property
+    def complete(self) -> bool:
+        """Every byte of the table was taken."""
+        return self.taken == len(self.data)
+
+    # Stop sending (the run ended or was stopped); a chunk in flight is still answered.
+    def close(self) -> None:
+        self.closed = True
+
+    # Take the answer to the chunk in flight, if it came; then send the next one when due.
+    # `tick` is the device's run tick from its latest TELEMETRY (None before the first).
+    def pump(self, tick: int | None) -> None:
+        p = self._pending
+        if p is not None:
+            if not (p.done or p.cancelled):
+                return
+            self._pending = None
+            self._answered(p, tick)
+        if self.closed or self.complete:
+            return
+        if self._retry_tick is not None:
+            ticks_ok = tick is not None and tick - self._retry_tick >= RETRY_TICKS
+            if not ticks_ok and self.clock() < self._retry_s:
+                return
+            self._retry_tick = None
+        if not self.link.idle:  # one request in flight at a time (a PING, a STOP)
+            return
+        n = min(self.chunk, len(self.data) - self.taken)
+        chunk = self.data[self.taken : self.taken + n]
+        self._pending = self.link.submit(g.StreamData(offset=self.taken, data=chunk))
+        self._pending_len = n
+        self.stats.wire_bytes += len(self._pending.wire) or n + WIRE_OVERHEAD
+
+    # One chunk's answer: taken (ACK, or acknowledged by a later reply), refused STREAM_FULL
+    # (wait, then a smaller chunk), or a refusal that ends the stream.
+    def _answered(self, p: Pending, tick: int | None) -> None:
+        error = p.error
+        if p.cancelled:
+            self.closed = True
+        elif error is None:
+            self.taken += self._pending_len
+            self.stats.chunks_taken += 1
+            self.chunk = min(MAX_CHUNK, self.chunk * 2)
+        elif error == g.ErrorCode.STREAM_FULL:
+            self.stats.chunks_refused += 1
+            self.chunk = max(1, self.chunk // 2)
+            # before any TELEMETRY the wall clock paces; the first one releases the retry
+            self._retry_tick = tick if tick is not None else -(10**9)
+            self._retry_s = self.clock() + RETRY_S
+        else:
+            self.error = error
+            self.closed = True
+
+    # An async message of the run: the stream's EVENTs.
+    def on_event(self, msg: g.Event) -> None:
+        if msg.code == g.EventCode.STREAM_DONE:
+            self.stats.lowest_fill = msg.detail
+        elif msg.code == g.EventCode.STREAM_UNDERRUN:
+            self.stats.underrun = True
+            self.closed = True
+
+
+# STREAM_BEGIN for `data` (a version 3 table): the device enters RUNNING with an empty queue.
+def begin_stream(dev, data: bytes) -> StreamFeeder:  # dev: uktool.device.session.Device
+    from uktool.wire.crc import table_crc32
+
+    if len(data) > g.STREAM_MAX_BYTES:
+        raise DeviceError(
+            f"table of {len(data)} bytes: a streamed table is at most {g.STREAM_MAX_BYTES} bytes"
+        )
+    dev.request(g.StreamBegin(total_len=len(data), crc32=table_crc32(data)))
+    feeder = StreamFeeder(dev.link, data)
+    feeder.stats.wire_bytes += 8 + 6  # STREAM_BEGIN's payload and framing
+    return feeder
+
+
+# The name of a refusal code, for messages.
+def error_name(code: int) -> str:
+    try:
+        return g.ErrorCode(code).name
+    except ValueError:
+        return f"error {code}"
+
+
+# Check a table to stream against the device before anything is sent: its control period, and a
+# .ukt's encoder resolution (a mission's is set with its parameters). No capacity limit: the
+# point of streaming is a table larger than the device holds.
+def check_streamable(prepared, dev) -> None:  # PreparedTable, Device
+    info = dev.info
+    if len(prepared.data) > g.STREAM_MAX_BYTES:
+        raise DeviceError(
+            f"{prepared.source}: table of {len(prepared.data)} bytes; a streamed table is at "
+            f"most {g.STREAM_MAX_BYTES} bytes"
+        )
+    if info is not None and prepared.period_us != info.control_period_us:
+        raise DeviceError(
+            f"{prepared.source}: table is for a {prepared.period_us} µs control period, "
+            f"{dev.port} runs at {info.control_period_us} µs; set control.rate to "
+            f"{1e6 / info.control_period_us:g} Hz and recompile"
+        )
+    if prepared.mission is None:
+        device_cpr = dev.param_get("counts_per_rev")
+        if prepared.counts_per_rev != device_cpr:
+            raise DeviceError(
+                f"{prepared.source}: table is compiled for {prepared.counts_per_rev} counts/rev, "
+                f"{dev.port} is set to {device_cpr}; recompile it, or "
+                f"`uktool config set counts_per_rev {prepared.counts_per_rev}`"
+            )
