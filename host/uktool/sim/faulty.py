@@ -2,6 +2,7 @@
 
     faulty://?inner=<URL-encoded port URL>&corrupt=1e-3&drop=0.01&dup=0.005
              &burst=1e-4&burst_len=8&delay_ms=5&seed=1&dir=both&record=FILE&sigint_after=N,M
+             &blackout=N,MS
 
 Every probability is per byte. `dir` says which way the faults act: `both` (default), `tx` (host to
 device only) or `rx` (device to host only). Each direction has its own random generator seeded
@@ -9,7 +10,10 @@ from `seed`, so a run is reproducible whatever the reads' chunking. `record=FILE
 byte the host writes (before faults) to FILE: a test that wants proof nothing was sent checks
 that FILE was never created. `sigint_after=N,M,...` raises SIGINT in the host's own process
 right after the write that brings the bytes it has written to N (then to M...): a Ctrl-C at a
-chosen point of an exchange, for tests. Build URLs with `faulty_url()`; the pyserial handler is
+chosen point of an exchange, for tests. `blackout=N,MS` loses every byte after the first N
+that pass a direction, for MS ms of wall-clock time from the first byte lost (`blackout=N`: for
+good, a pulled cable): with `dir=tx` the host goes silent while the device's telemetry still
+arrives. Build URLs with `faulty_url()`; the pyserial handler is
 uktool.sim.protocol_faulty.
 """
 
@@ -37,6 +41,8 @@ OPTION_HELP: dict[str, str] = {
     "record": "file that receives every byte the host writes (none by default)",
     "sigint_after": "comma list of host byte counts: SIGINT in this process after the write "
     "that reaches each (none by default)",
+    "blackout": "N,MS: lose every byte after the first N for MS ms of wall time (N alone: for "
+    "good; none by default)",
 }
 
 
@@ -51,12 +57,20 @@ class FaultSpec:
     burst: float = 0.0
     burst_len: int = 8
     delay_ms: float = 0.0
+    blackout_after: int = -1  # bytes that pass before the blackout (-1: none)
+    blackout_ms: float = 0.0  # its length on the wall clock (0: for good)
 
     @property
     def clean(self) -> bool:
         """True when this direction passes bytes unchanged and on time."""
         return not (
-            self.corrupt or self.drop or self.dup or self.drop_frame or self.burst or self.delay_ms
+            self.corrupt
+            or self.drop
+            or self.dup
+            or self.drop_frame
+            or self.burst
+            or self.delay_ms
+            or self.blackout_after >= 0
         )
 
 
@@ -70,6 +84,8 @@ class FaultFields(TypedDict, total=False):
     burst: float
     burst_len: int
     delay_ms: float
+    blackout_after: int
+    blackout_ms: float
 
 
 @dataclass(frozen=True)
@@ -144,6 +160,10 @@ def parse_url(url: str) -> FaultyOptions:
             spec[key] = int(_number(url, key, text, 1, 4096, int))
         elif key == "delay_ms":
             spec[key] = _number(url, key, text, 0.0, 10_000.0)
+        elif key == "blackout":
+            after, _, ms = text.partition(",")
+            spec["blackout_after"] = int(_number(url, key, after, 0, 2**31, int))
+            spec["blackout_ms"] = _number(url, key, ms, 0.0, 3_600_000.0) if ms else 0.0
         else:
             spec[key] = _number(url, key, text, 0.0, 1.0)
     if not inner:
@@ -172,13 +192,27 @@ class FaultLine:
         self._burst_left = 0
         self._frame_start, self._dropping_frame = True, False
         self._held: deque[tuple[float, int]] = deque()  # (release time s, byte)
+        self._dark_from: float | None = None  # when the blackout began
 
     # Apply the faults to `data` sent at time `now_s`; the survivors wait out the delay.
     def push(self, data: bytes, now_s: float) -> None:
         release = now_s + self.spec.delay_ms / 1000.0
         for byte in data:
+            if self._dark(now_s):
+                self.counts.bytes_in += 1
+                self.counts.dropped += 1
+                continue
             for out in self._transform(byte):
                 self._held.append((release, out))
+
+    # True while the blackout loses the next byte (it begins once blackout_after bytes passed).
+    def _dark(self, now_s: float) -> bool:
+        s = self.spec
+        if s.blackout_after < 0 or self.counts.bytes_in < s.blackout_after:
+            return False
+        if self._dark_from is None:
+            self._dark_from = now_s
+        return not s.blackout_ms or now_s < self._dark_from + s.blackout_ms / 1000.0
 
     # Bytes whose delay has passed by `now_s`, in order.
     def pop_ready(self, now_s: float) -> bytes:

@@ -1,0 +1,196 @@
+"""`uktool run --stream`: tables larger than the device holds, streamed while they run, on both
+emulated robots (the Python twin and the firmware on simavr).
+
+The table is a 40 s figure-eight (two laps) compiled once and run three times back to back (its
+segments repeated: the laps start and end at rest), 120 s and about 1 KB, more than the 854 bytes
+an Uno's table slot takes. The log must be the reference executor's replay tick by tick (the
+reference rates and counts are the executor's outputs, exactly), the stored table must be the
+same afterwards, and an underrun (the host's bytes lost for seconds: faulty:// blackout) must
+ramp to a stop as STOP does and latch UNDERRUN."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from dataclasses import replace
+from functools import cache
+from pathlib import Path
+
+import pytest
+
+from tests.examples import EXAMPLES, mission_with
+from uktool.device.runlog import read_runlog
+from uktool.device.session import Device
+from uktool.sim.faulty import faulty_url
+from uktool.trajectory.executor import replay
+from uktool.trajectory.format import Table, decode_table, encode_table
+from uktool.wire import generated as g
+from uktool.wire.crc import table_crc32
+
+REPEATS = 3
+UNO_TABLE_SLOT = 854  # the largest table an Uno stores (protocol/spec.md section 10)
+
+
+# The 40 s figure-eight's table (planned and compiled once per test process).
+@cache
+def lap_table() -> bytes:
+    from uktool.planning.planner import plan
+    from uktool.trajectory.compiler import CompileOptions, compile_profile
+
+    m = mission_with("figure-eight", duration=40.0)
+    result = compile_profile(plan(m), CompileOptions(period_us=10_000, source="figure-eight"))
+    return result.data
+
+
+# The lap's table run REPEATS times: one table, its segments repeated end to end.
+@cache
+def long_table() -> bytes:
+    lap = decode_table(lap_table())
+    h = replace(lap.header, total_ticks=lap.header.total_ticks * REPEATS)
+    return encode_table(Table(h, lap.left * REPEATS, lap.right * REPEATS))
+
+
+# `uktool ARGS` in a subprocess: (exit status, stdout, stderr).
+def uktool(*args: str) -> tuple[int, str, str]:
+    proc = subprocess.run(
+        [sys.executable, "-m", "uktool", *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    return proc.returncode, proc.stdout, proc.stderr
+
+
+# The device's STATUS (a session of its own).
+def status(url: str) -> g.Status:
+    with Device.open(url) as dev:
+        return dev.status()
+
+
+def test_the_long_table_is_more_than_an_uno_holds():
+    assert len(long_table()) > UNO_TABLE_SLOT
+    assert len(lap_table()) < UNO_TABLE_SLOT  # the lap itself is stored by the tests below
+
+
+@pytest.mark.timeout(300)
+def test_streamed_figure_eights_run_as_the_reference_and_keep_the_stored_table(
+    robot_factory, tmp_path
+):
+    table = long_table()
+    ukt = tmp_path / "long.ukt"
+    ukt.write_bytes(table)
+    stored = tmp_path / "lap.ukt"
+    stored.write_bytes(lap_table())
+    log_path = tmp_path / "run.csv"
+    with robot_factory() as robot:
+        code, _, err = uktool("upload", str(stored), "--port", robot.url, "--json")
+        assert code == 0, err
+        before = status(robot.url)
+        code, out, err = uktool(
+            "run", "--stream", str(ukt), "--port", robot.url, "--log", str(log_path), "--json"
+        )
+        assert code == 0, err
+        after = status(robot.url)
+    run = json.loads(out)
+    assert run["outcome"] == "completed", run
+    s = run["stream"]
+    assert s["table_bytes"] == len(table) and not s["underrun"]
+    assert 0 < s["queue_lowest_bytes"] <= 80  # the device's queue never ran dry
+    # the stored table is untouched: the same CRC and length, READY
+    assert (after.table_crc32, after.table_len) == (before.table_crc32, before.table_len)
+    assert after.table_crc32 == table_crc32(lap_table()) and after.state == g.State.READY
+    log = read_runlog(log_path)
+    assert log.header.table_crc32 == table_crc32(table) and log.header.table_bytes == len(table)
+    assert log.header.outcome == "completed"
+    cols = log.columns
+    total = decode_table(table).header.total_ticks
+    ref = replay(decode_table(table))
+    running = [i for i, t in enumerate(cols["tick"]) if 1 <= t <= total]
+    assert len(running) == total  # one TELEMETRY per tick, none lost
+    for side in ("left", "right"):
+        rates, counts = cols[f"{side}_ref_rate_q16"], cols[f"{side}_ref_counts"]
+        want_rate, want_pos = ref[side]["rate_q16"], ref[side]["position_q16"]
+        for i in running:
+            t = cols["tick"][i]
+            assert rates[i] == want_rate[t - 1], (side, t)
+            assert counts[i] == want_pos[t - 1] >> 16, (side, t)
+    assert cols["state"][-1] in (g.State.READY, g.State.STOPPING)
+
+
+@pytest.mark.timeout(300)
+def test_an_underrun_ramps_to_a_stop_and_latches_the_fault(robot_factory, tmp_path):
+    ukt = tmp_path / "long.ukt"
+    ukt.write_bytes(long_table())
+    log_path = tmp_path / "run.csv"
+    with robot_factory() as robot:
+        # the host's bytes are lost for 8 s once the stream is running (the cable pulled)
+        port = faulty_url(robot.url, dir="tx", blackout="1500,8000")
+        code, out, err = uktool(
+            "run", "--stream", str(ukt), "--port", port, "--log", str(log_path), "--json"
+        )
+        st = status(robot.url)
+    assert code == 3, err  # a device fault (docs/cli.md)
+    assert "device fault: UNDERRUN" in err
+    run = json.loads(out)
+    assert run["outcome"] == "fault: UNDERRUN" and run["stream"]["underrun"]
+    if robot.target == "avr":  # (opening emu:// again powers the twin up: faults are in RAM)
+        assert st.state == g.State.FAULT and st.fault_bits & g.Fault.UNDERRUN
+    log = read_runlog(log_path)
+    states = log.columns["state"]
+    stopping = [i for i, s in enumerate(states) if s == g.State.STOPPING]
+    assert stopping, "no STOP ramp in the log"
+    ramp = range(stopping[0], stopping[-1] + 2)  # the last row: the tick that ended it, FAULT
+    assert len(ramp) <= g.STOP_RAMP_TICKS + 1  # the STOP ramp's bound
+    assert states[ramp[-1]] == g.State.FAULT
+    for side in ("left", "right"):
+        rates = [abs(log.columns[f"{side}_ref_rate_q16"][i]) for i in ramp]
+        assert rates == sorted(rates, reverse=True)  # down to zero, never up
+        assert rates[-1] == 0
+    assert states[-1] == g.State.FAULT
+
+
+@pytest.mark.timeout(300)
+def test_a_table_for_another_period_is_refused_before_anything_moves(robot_factory):
+    lap = decode_table(lap_table())
+    wrong = encode_table(replace(lap, header=replace(lap.header, period_us=5_000)))
+    with robot_factory() as robot, Device.open(robot.url) as dev:
+        from uktool.device.run import _Recorder, _collect
+        from uktool.device.stream import begin_stream
+
+        rec = _Recorder(None, None, None, 0.0)
+        rec.feeder = begin_stream(dev, wrong)
+        outcome, _ = _collect(dev, rec, None, 1, lambda: False)
+        st = dev.status()
+    assert outcome == "refused: PERIOD_MISMATCH"
+    assert rec.rows == 0 and rec.feeder.taken == 0  # no TELEMETRY: nothing moved
+    assert st.state in (g.State.IDLE, g.State.READY) and st.fault_bits == 0
+
+
+def test_run_stream_refuses_a_wrong_period_table_before_streaming(tmp_path):
+    lap = decode_table(lap_table())
+    wrong = tmp_path / "wrong.ukt"
+    wrong.write_bytes(encode_table(replace(lap, header=replace(lap.header, period_us=5_000))))
+    record = tmp_path / "wire.bin"
+    port = faulty_url(f"emu://w?realtime=0&state={tmp_path / 'w.json'}", record=record)
+    code, _, err = uktool("run", "--stream", str(wrong), "--port", port)
+    assert code != 0
+    assert err.strip().splitlines()[-1].endswith("set control.rate to 100 Hz and recompile")
+    assert f"{wrong}: table is for a 5000 µs control period" in err
+    assert bytes([g.StreamBegin.TYPE]) not in _frame_types(record.read_bytes())
+
+
+# The message types of the frames in a host's wire bytes.
+def _frame_types(wire: bytes) -> bytes:
+    from uktool.wire import codec
+
+    return bytes(f.type for f in codec.Deframer().feed(wire))
+
+
+def test_run_stream_takes_a_mission_and_refuses_laps(tmp_path):
+    code, _, err = uktool(
+        "run", "--stream", str(EXAMPLES / "circle.yaml"), "--laps", "2", "--port", "emu://x"
+    )
+    assert code == 2, err
+    assert "--laps with --stream" in err
