@@ -46,6 +46,7 @@ constants:
   - {name: DRIVE_RATE_MAX_Q16, value: 4194304, doc: "Largest |left| and |right| of a RATE-mode DRIVE: 64 counts per tick in Q16.16"}
   - {name: DRIVE_HOLD_MS_MAX, value: 2000, doc: "Largest DRIVE.hold_ms (the smallest is 1)"}
   - {name: STOP_DEADLINE_TICKS, value: 100, doc: "Ticks in STOPPING after which the device cuts the motors itself with STOP_TIMEOUT (1 s at 100 Hz)"}
+  - {name: STREAM_QUEUE_BYTES, value: 80, doc: "Bytes a device's stream queue holds (every board: the EEPROM writer's buffer, idle during a run); a streamed run starts once it is full"}
   - {name: STREAM_MAX_BYTES, value: 65535, doc: "Largest STREAM_BEGIN.total_len: a streamed table is at most this long (the device's table checks count bytes in 16 bits); a v3 figure-eight of 6 bytes a second streams for about three hours"}
   - {name: UPLOAD_IDLE_TIMEOUT_MS, value: 30000, doc: "RECEIVING with no upload frame (new, duplicate or damaged) for longer than this, and no upload request waiting on the EEPROM: the device drops the staged bytes, returns to READY/IDLE with the stored table intact and sends EVENT UPLOAD_TIMEOUT. A live host leaves at most 5 s (rto_max_ms) between resends, 7.7 s when one is lost (spec section 3): about 4 times that, for a device clock running ahead of the host's, as the firmware on simavr does"}
 

@@ -1,5 +1,5 @@
 // GENERATED from protocol/uktool-protocol.yaml by tools/ukgen/codegen.py; do not edit.
-// Schema hash 0x149F35E7. See protocol/spec.md.
+// Schema hash 0x8D582F78. See protocol/spec.md.
 #ifndef UK_PROTOCOL_H
 #define UK_PROTOCOL_H
 
@@ -14,7 +14,7 @@ namespace uk {
 namespace proto {
 
 constexpr uint8_t PROTOCOL_VERSION = 1;
-constexpr uint32_t SCHEMA_HASH = 0x149F35E7u;
+constexpr uint32_t SCHEMA_HASH = 0x8D582F78u;
 constexpr uint32_t BAUD = 115200u;
 // Largest frame on the wire (delimiter included) and body (type, seq, payload, CRC).
 constexpr uint8_t MAX_FRAME_BYTES = 64;
@@ -46,6 +46,7 @@ constexpr int32_t STOP_RAMP_TICKS = 64;  // A STOP or end-of-table ramp reaches 
 constexpr int32_t DRIVE_RATE_MAX_Q16 = 4194304;  // Largest |left| and |right| of a RATE-mode DRIVE: 64 counts per tick in Q16.16
 constexpr int32_t DRIVE_HOLD_MS_MAX = 2000;  // Largest DRIVE.hold_ms (the smallest is 1)
 constexpr int32_t STOP_DEADLINE_TICKS = 100;  // Ticks in STOPPING after which the device cuts the motors itself with STOP_TIMEOUT (1 s at 100 Hz)
+constexpr int32_t STREAM_QUEUE_BYTES = 80;  // Bytes a device's stream queue holds (every board: the EEPROM writer's buffer, idle during a run); a streamed run starts once it is full
 constexpr int32_t STREAM_MAX_BYTES = 65535;  // Largest STREAM_BEGIN.total_len: a streamed table is at most this long (the device's table checks count bytes in 16 bits); a v3 figure-eight of 6 bytes a second streams for about three hours
 constexpr int32_t UPLOAD_IDLE_TIMEOUT_MS = 30000;  // RECEIVING with no upload frame (new, duplicate or damaged) for longer than this, and no upload request waiting on the EEPROM: the device drops the staged bytes, returns to READY/IDLE with the stored table intact and sends EVENT UPLOAD_TIMEOUT. A live host leaves at most 5 s (rto_max_ms) between resends, 7.7 s when one is lost (spec section 3): about 4 times that, for a device clock running ahead of the host's, as the firmware on simavr does
 

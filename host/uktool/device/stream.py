@@ -2,12 +2,17 @@
 
 STREAM_BEGIN opens the stream (protocol/spec.md section 3, "Streamed runs"); the bytes follow in
 STREAM_DATA chunks. The device takes a chunk only when its queue has room for all of it and
-refuses it STREAM_FULL otherwise, changing nothing: that refusal is the flow control. The feeder
-keeps one chunk in flight at a time (so a lost reply is answered by the link's duplicate rule, never
-guessed from a later reply), halves the chunk after a refusal and doubles it after a chunk is taken,
-and after a refusal waits until the device has run RETRY_TICKS more ticks (its TELEMETRY says so)
-or RETRY_S has passed on the wall clock (no telemetry). So the queue stays within a few bytes of
-full, and the refusals cost a small frame every few ticks.
+refuses it STREAM_FULL otherwise, changing nothing: that refusal is the flow control.
+
+The feeder keeps one chunk in flight at a time (so a lost reply is answered by the link's
+duplicate rule, never guessed from a later reply) and sends only what the queue surely has room
+for: the device's executor has decoded every segment it has entered, so by the tick of the latest
+TELEMETRY the bytes before the end of the last segment entered are surely free (`FreeSchedule`,
+from the table itself: segments appear in the stream in the order of the tick they start at). It
+sends once that leaves room for SEND_AT bytes (or the rest of the table), as much as there is room
+for. Should the device refuse a chunk all the same, the feeder halves it and waits until the device
+has run RETRY_TICKS more ticks (or RETRY_S on the wall clock, without telemetry) before offering it
+again.
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ from uktool.wire import generated as g
 from uktool.wire.link import Link, Pending
 
 MAX_CHUNK = 54  # STREAM_DATA.data: 58 payload bytes less the 4-byte offset
+SEND_AT = 32  # room (bytes) the queue must surely have before the next chunk goes
 RETRY_TICKS = 2  # device ticks after a refusal before the chunk is offered again
 RETRY_S = 0.05  # ... or this long on the wall clock, whichever comes first
 WIRE_OVERHEAD = 6 + 4  # COBS, delimiter, type, seq, CRC-16; the offset field
@@ -43,8 +49,39 @@ class StreamStats:
         return self.bytes_total / self.wire_bytes if self.wire_bytes else 0.0
 
 
+class FreeSchedule:
+    """How many of a table's bytes a streaming device has surely freed by a given run tick."""
+
+    def __init__(self, data: bytes) -> None:
+        from uktool.trajectory.format import StreamDecoder, segment_bits
+
+        dec = StreamDecoder(len(data), "streamed table")
+        order = dec.feed(data)
+        assert dec.codes is not None
+        sums = [0, 0]
+        bits = 0
+        self.header_bytes = dec.header_bytes
+        self.start_ticks: list[int] = []  # per segment in stream order: its wheel's start tick
+        self.end_bits: list[int] = []  # stream bits up to its end
+        for wheel, seg in order:
+            self.start_ticks.append(sums[wheel])
+            sums[wheel] += seg.ticks
+            bits += segment_bits(seg.kind, seg.ticks, seg.slope, seg.curve, dec.codes)
+            self.end_bits.append(bits)
+
+    # Bytes surely freed once the device has run tick `tick` (1 = the first): those before the
+    # end of the last segment entered by then (a segment starting at s is entered in tick s + 1).
+    def freed(self, tick: int | None) -> int:
+        import bisect
+
+        if tick is None:
+            return 0  # still filling: the executor has not started
+        k = bisect.bisect_right(self.start_ticks, tick - 1) - 1
+        return self.header_bytes + (self.end_bits[k] // 8 if k >= 0 else 0)
+
+
 class StreamFeeder:
-    """Sends one table's bytes to a streaming device, paced by its refusals."""
+    """Sends one table's bytes to a streaming device within the room its queue surely has."""
 
     def __init__(
         self, link: Link, data: bytes, clock: Callable[[], float] = time.monotonic
@@ -52,6 +89,7 @@ class StreamFeeder:
         self.link = link
         self.data = data
         self.clock = clock
+        self.schedule = FreeSchedule(data)
         self.taken = 0  # bytes the device took
         self.chunk = MAX_CHUNK
         self.stats = StreamStats(bytes_total=len(data))
@@ -89,7 +127,14 @@ class StreamFeeder:
             self._retry_tick = None
         if not self.link.idle:  # one request in flight at a time (a PING, a STOP)
             return
-        n = min(self.chunk, len(self.data) - self.taken)
+        left = len(self.data) - self.taken
+        room = g.STREAM_QUEUE_BYTES - (self.taken - self.schedule.freed(tick))
+        probing = self.chunk < MAX_CHUNK  # since a refusal, until the chunks are whole again
+        # filling (no TELEMETRY yet): up to the brim, which starts the run
+        want = min(SEND_AT, left) if tick is not None else 1
+        if not probing and room < want:
+            return  # not surely room enough yet
+        n = min(self.chunk, left, max(room, 1))
         chunk = self.data[self.taken : self.taken + n]
         self._pending = self.link.submit(g.StreamData(offset=self.taken, data=chunk))
         self._pending_len = n
@@ -107,7 +152,7 @@ class StreamFeeder:
             self.chunk = min(MAX_CHUNK, self.chunk * 2)
         elif error == g.ErrorCode.STREAM_FULL:
             self.stats.chunks_refused += 1
-            self.chunk = max(1, self.chunk // 2)
+            self.chunk = max(1, min(self.chunk, self._pending_len) // 2)
             # before any TELEMETRY the wall clock paces; the first one releases the retry
             self._retry_tick = tick if tick is not None else -(10**9)
             self._retry_s = self.clock() + RETRY_S

@@ -29,7 +29,7 @@ from uktool.trajectory.format import (
 )
 from uktool.wire import generated as g
 
-QUEUE_BYTES = 80  # firmware: the EEPROM writer's ring (eeprom_writer.h UK_WRITE_RING_BYTES)
+QUEUE_BYTES = g.STREAM_QUEUE_BYTES  # firmware: the EEPROM writer's ring (eeprom_writer.h)
 E = g.ErrorCode
 
 

@@ -7,7 +7,7 @@ from enum import IntEnum, IntFlag
 from typing import Any, ClassVar
 
 PROTOCOL_VERSION = 1
-SCHEMA_HASH = 0x149F35E7
+SCHEMA_HASH = 0x8D582F78
 PROTOCOL: dict[str, Any] = {'name': 'uktool',
  'version': 1,
  'baud': 115200,
@@ -43,6 +43,7 @@ STOP_RAMP_TICKS = 64
 DRIVE_RATE_MAX_Q16 = 4194304
 DRIVE_HOLD_MS_MAX = 2000
 STOP_DEADLINE_TICKS = 100
+STREAM_QUEUE_BYTES = 80
 STREAM_MAX_BYTES = 65535
 UPLOAD_IDLE_TIMEOUT_MS = 30000
 

@@ -1,0 +1,134 @@
+"""A 30-minute figure-eight streamed to both emulated robots (`uktool run --stream`), as fast as
+they run.
+
+    .venv/bin/python bench/stream_bench.py [--minutes 30] [--target python|avr|both]
+
+The table: examples/figure-eight.yaml with its duration set to 40 s (two laps from rest to rest),
+compiled once, its segments repeated end to end until the table lasts `--minutes` (30 min: 45
+repetitions, 90 laps, about 15 KB: 18 times what an Uno's table slot holds). The host is the
+real uktool stack (Device, the link layer, run_table with the stream feeder). The Python twin
+runs with realtime=0 (as fast as the host digests its telemetry), the firmware on simavr as fast
+as simavr runs it. Printed per target: the robot time and the wall time, the table bytes, the
+device queue's fewest bytes (EVENT STREAM_DONE), underruns (must be 0), chunks taken and refused,
+goodput (table bytes per wire byte of the stream's frames, refused ones included) and the stream's
+mean rate; and whether the last tick's reference positions are the reference executor's.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+
+LAP_S = 40.0
+
+
+# The figure-eight lap (40 s, two loops) and the long table: its segments repeated.
+def tables(minutes: float) -> tuple[bytes, int]:
+    import yaml
+
+    from uktool.mission.load import parse_mission
+    from uktool.planning.planner import plan
+    from uktool.trajectory.compiler import CompileOptions, compile_profile
+    from uktool.trajectory.format import Table, decode_table, encode_table
+
+    root = Path(__file__).resolve().parents[1]
+    data = yaml.safe_load((root / "examples" / "figure-eight.yaml").read_text())
+    data["duration"] = LAP_S
+    m = parse_mission(data, "figure-eight.yaml")
+    lap = decode_table(compile_profile(plan(m), CompileOptions(period_us=10_000)).data)
+    n = max(1, round(minutes * 60 / LAP_S))
+    h = replace(lap.header, total_ticks=lap.header.total_ticks * n)
+    return encode_table(Table(h, lap.left * n, lap.right * n)), n
+
+
+# Stream `table` to `url`; the figures of the run.
+def measure(url: str, table: bytes) -> dict:
+    from uktool.device.run import RunHeader, run_table
+    from uktool.device.session import Device
+    from uktool.trajectory.executor import TableExecutor
+    from uktool.trajectory.format import decode_table
+
+    decoded = decode_table(table)
+    total = decoded.header.total_ticks
+    last: dict = {}
+
+    def on_row(row: dict) -> None:
+        if row["tick"] == total:
+            last.update(row)
+
+    with Device.open(url) as dev:
+        header = RunHeader(10_000, dev.param_get("counts_per_rev"), 0.0, 0.0, 0)
+        start = time.monotonic()
+        result = run_table(dev, header, None, on_row=on_row, stream=table)
+        wall = time.monotonic() - start
+    ex = TableExecutor(decoded)
+    for _ in range(total):
+        ex.step()
+    exact = bool(last) and all(
+        last[f"{side}_ref_counts"] == ex.wheels[w].p >> 32
+        for w, side in enumerate(("left", "right"))
+    )
+    s = result.stream
+    assert s is not None
+    return {
+        "outcome": result.outcome,
+        "robot_s": total / 100,
+        "wall_s": wall,
+        "bytes": len(table),
+        "lowest": s.lowest_fill,
+        "underruns": int(s.underrun),
+        "taken": s.chunks_taken,
+        "refused": s.chunks_refused,
+        "goodput": s.goodput,
+        "rows": result.rows,
+        "exact": exact,
+    }
+
+
+# Print one target's figures.
+def report(target: str, r: dict) -> None:
+    print(
+        f"  {target:6s} {r['outcome']}: {r['robot_s'] / 60:.1f} min of robot time in "
+        f"{r['wall_s']:.1f} s ({r['robot_s'] / r['wall_s']:.1f}x real time), {r['bytes']:,} "
+        f"bytes ({r['bytes'] / r['robot_s']:.1f} B/s), queue lowest {r['lowest']} of 80 bytes, "
+        f"underruns {r['underruns']}, chunks {r['taken']} taken / {r['refused']} refused, "
+        f"goodput {100 * r['goodput']:.1f} %, {r['rows']:,} telemetry rows, last tick "
+        + ("= reference executor" if r["exact"] else "DIFFERS from the reference executor")
+    )
+
+
+# Build the table and stream it to each target.
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--minutes", type=float, default=30.0)
+    parser.add_argument("--target", choices=("python", "avr", "both"), default="both")
+    args = parser.parse_args(argv)
+    from uktool.sim import avr
+
+    table, n = tables(args.minutes)
+    print(f"figure-eight, {n} x {LAP_S:.0f} s ({2 * n} laps): a {len(table):,}-byte table")
+    ok = True
+    with tempfile.TemporaryDirectory() as tmp:
+        if args.target in ("python", "both"):
+            r = measure(f"emu://bench?realtime=0&state={tmp}/emu.json", table)
+            report("python", r)
+            ok &= r["underruns"] == 0 and r["exact"]
+        if args.target in ("avr", "both"):
+            why = avr.tools_missing() or (None if avr.default_firmware() else "no firmware")
+            if why:
+                print(f"  avr target skipped: {why}", file=sys.stderr)
+            else:
+                avr.build()
+                with avr.AvrRobot(avr.default_firmware(), eeprom_path=Path(tmp) / "ee.bin") as bot:
+                    r = measure(bot.url, table)
+                report("avr", r)
+                ok &= r["underruns"] == 0 and r["exact"]
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
