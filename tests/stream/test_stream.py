@@ -126,7 +126,7 @@ def test_an_underrun_ramps_to_a_stop_and_latches_the_fault(robot_factory, tmp_pa
     log_path = tmp_path / "run.csv"
     with robot_factory() as robot:
         # the host's bytes are lost for 8 s once the stream is running (the cable pulled)
-        port = faulty_url(robot.url, dir="tx", blackout="1500,8000")
+        port = faulty_url(robot.url, dir="tx", blackout="700,8000")
         code, out, err = uktool(
             "run", "--stream", str(ukt), "--port", port, "--log", str(log_path), "--json"
         )
