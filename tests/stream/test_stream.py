@@ -1,12 +1,12 @@
 """`uktool run --stream`: tables larger than the device holds, streamed while they run, on both
 emulated robots (the Python twin and the firmware on simavr).
 
-The table is a 40 s figure-eight (two laps) compiled once and run three times back to back (its
-segments repeated: the laps start and end at rest), 120 s and about 1 KB, more than the 854 bytes
-an Uno's table slot takes. The log must be the reference executor's replay tick by tick (the
-reference rates and counts are the executor's outputs, exactly), the stored table must be the
-same afterwards, and an underrun (the host's bytes lost for seconds: faulty:// blackout) must
-ramp to a stop as STOP does and latch UNDERRUN."""
+The table is examples/figure-eight.yaml in 40 s (two laps) compiled with a 0.1-count travel window
+(each segment's position within 0.1 count of the plan): about 900 bytes for 40 s of motion, more
+than the 854 bytes an Uno's table slot takes, compiled once per test process. The log must be the
+reference executor's replay tick by tick (the reference rates and counts are the executor's
+outputs, exactly), the stored table must be the same afterwards, and an underrun (the host's bytes
+lost for seconds: faulty:// blackout) must ramp to a stop as STOP does and latch UNDERRUN."""
 
 from __future__ import annotations
 
@@ -15,7 +15,6 @@ import subprocess
 import sys
 from dataclasses import replace
 from functools import cache
-from pathlib import Path
 
 import pytest
 
@@ -28,27 +27,30 @@ from uktool.trajectory.format import Table, decode_table, encode_table
 from uktool.wire import generated as g
 from uktool.wire.crc import table_crc32
 
-REPEATS = 3
 UNO_TABLE_SLOT = 854  # the largest table an Uno stores (protocol/spec.md section 10)
+COUNTS_PER_REV = 1440
 
 
 # The 40 s figure-eight's table (planned and compiled once per test process).
 @cache
-def lap_table() -> bytes:
+def long_table() -> bytes:
     from uktool.planning.planner import plan
     from uktool.trajectory.compiler import CompileOptions, compile_profile
 
     m = mission_with("figure-eight", duration=40.0)
-    result = compile_profile(plan(m), CompileOptions(period_us=10_000, source="figure-eight"))
+    options = CompileOptions(period_us=10_000, travel_window_counts=0.1, source="figure-eight")
+    result = compile_profile(plan(m), options)
     return result.data
 
 
-# The lap's table run REPEATS times: one table, its segments repeated end to end.
-@cache
-def long_table() -> bytes:
-    lap = decode_table(lap_table())
-    h = replace(lap.header, total_ticks=lap.header.total_ticks * REPEATS)
-    return encode_table(Table(h, lap.left * REPEATS, lap.right * REPEATS))
+# A small table, stored on the device while the long one streams.
+def small_table() -> bytes:
+    from uktool.trajectory.format import SLOPE, Segment, TableHeader
+
+    wobble = tuple(Segment(SLOPE, 1, (-1) ** i * 12_345) for i in range(20))  # 20 ticks, ~80 B
+    return encode_table(
+        Table(TableHeader(10_000, COUNTS_PER_REV, 30_000, 170_000, 20, 8, 0), wobble, wobble)
+    )
 
 
 # `uktool ARGS` in a subprocess: (exit status, stdout, stderr).
@@ -71,7 +73,6 @@ def status(url: str) -> g.Status:
 
 def test_the_long_table_is_more_than_an_uno_holds():
     assert len(long_table()) > UNO_TABLE_SLOT
-    assert len(lap_table()) < UNO_TABLE_SLOT  # the lap itself is stored by the tests below
 
 
 @pytest.mark.timeout(300)
@@ -81,8 +82,8 @@ def test_streamed_figure_eights_run_as_the_reference_and_keep_the_stored_table(
     table = long_table()
     ukt = tmp_path / "long.ukt"
     ukt.write_bytes(table)
-    stored = tmp_path / "lap.ukt"
-    stored.write_bytes(lap_table())
+    stored = tmp_path / "small.ukt"
+    stored.write_bytes(small_table())
     log_path = tmp_path / "run.csv"
     with robot_factory() as robot:
         code, _, err = uktool("upload", str(stored), "--port", robot.url, "--json")
@@ -100,7 +101,7 @@ def test_streamed_figure_eights_run_as_the_reference_and_keep_the_stored_table(
     assert 0 < s["queue_lowest_bytes"] <= 80  # the device's queue never ran dry
     # the stored table is untouched: the same CRC and length, READY
     assert (after.table_crc32, after.table_len) == (before.table_crc32, before.table_len)
-    assert after.table_crc32 == table_crc32(lap_table()) and after.state == g.State.READY
+    assert after.table_crc32 == table_crc32(small_table()) and after.state == g.State.READY
     log = read_runlog(log_path)
     assert log.header.table_crc32 == table_crc32(table) and log.header.table_bytes == len(table)
     assert log.header.outcome == "completed"
@@ -153,10 +154,10 @@ def test_an_underrun_ramps_to_a_stop_and_latches_the_fault(robot_factory, tmp_pa
 
 @pytest.mark.timeout(300)
 def test_a_table_for_another_period_is_refused_before_anything_moves(robot_factory):
-    lap = decode_table(lap_table())
+    lap = decode_table(small_table())
     wrong = encode_table(replace(lap, header=replace(lap.header, period_us=5_000)))
     with robot_factory() as robot, Device.open(robot.url) as dev:
-        from uktool.device.run import _Recorder, _collect
+        from uktool.device.run import _collect, _Recorder
         from uktool.device.stream import begin_stream
 
         rec = _Recorder(None, None, None, 0.0)
@@ -169,7 +170,7 @@ def test_a_table_for_another_period_is_refused_before_anything_moves(robot_facto
 
 
 def test_run_stream_refuses_a_wrong_period_table_before_streaming(tmp_path):
-    lap = decode_table(lap_table())
+    lap = decode_table(small_table())
     wrong = tmp_path / "wrong.ukt"
     wrong.write_bytes(encode_table(replace(lap, header=replace(lap.header, period_us=5_000))))
     record = tmp_path / "wire.bin"

@@ -23,6 +23,8 @@ void Device::boot(const Identity& id) {
     upload_heard_ms_ = 0;
     run_.tick = 0;
     run_.table_done = false;
+    stream_.total = 0;
+    stream_.flags = 0;
     motors_off();
     run_.drive.timed_out = false;
     load_params();
@@ -65,7 +67,7 @@ void Device::loop_once() {
     hal::watchdog_kick();
     run_due_tick();
     store_.poll();
-    if (state_ == v(proto::State::RUNNING)) exec_.prefetch();
+    prefetch();
     run_due_tick();
     service_pending();
     run_due_tick();
@@ -102,7 +104,7 @@ void Device::run_due_tick() {
     if (!hal::take_tick(&missed)) return;
     // The tick never decodes the table: whatever the loop's last prefetch left is decoded now
     // (nothing, unless a step since took a whole tick period).
-    if (state_ == v(proto::State::RUNNING)) exec_.prefetch();
+    prefetch();
     control_tick(missed);
     after_tick();
     if (!tel_.due) return;

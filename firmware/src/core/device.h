@@ -4,7 +4,9 @@
 //   control    (device_control.cpp)   the control tick (executor -> controller -> motors) and
 //                                     safety (STOP ramp, ESTOP, end of table, stall, link
 //                                     timeout, tick overrun, fault bits);
-//   telemetry  (device_telemetry.cpp) TELEMETRY frames and the EVENT queue.
+//   telemetry  (device_telemetry.cpp) TELEMETRY frames and the EVENT queue;
+//   stream     (device_stream.cpp)    streamed runs: a table's bytes queued and checked as they
+//                                     arrive, the executor fed from the queue, underruns.
 // device.cpp boots them and runs the main-loop pass. Everything runs from the main loop;
 // interrupts only count encoder edges, time the tick and move serial bytes.
 #ifndef UK_DEVICE_H
@@ -62,7 +64,7 @@ struct LinkState {
 };
 
 // Dispatch: what the request being executed waits for.
-enum Pending : uint8_t { P_NONE = 0, P_BEGIN, P_DATA, P_COMMIT, P_PARAM, P_LATCH, P_SEND };
+enum Pending : uint8_t { P_NONE = 0, P_BEGIN, P_DATA, P_COMMIT, P_PARAM, P_LATCH, P_SEND, P_STREAM };
 
 // Dispatch state (device_dispatch.cpp): the request being executed.
 struct RequestState {
@@ -96,6 +98,18 @@ struct RunState {
     int32_t stop_step[2];  // STOPPING: each wheel's ramp step, Q16.16 counts/tick per tick
     uint8_t stop_ticks;    // STOPPING: ticks since the ramp began (deadline)
     DriveState drive;
+};
+
+// Stream state (device_stream.cpp): a streamed run's table, whose bytes wait in the stream queue
+// (the EEPROM writer's ring, idle during a run) and are checked by the upload's validator.
+struct StreamState {
+    uint16_t total;     // the table's size; 0: no stream open
+    uint16_t received;  // bytes taken (STREAM_DATA acknowledged)
+    uint16_t freed;     // bytes before the executor's read position: out of the queue
+    uint16_t base;      // table offset of ring byte 0: a multiple of the ring's size <= freed
+    uint32_t crc;       // STREAM_BEGIN's crc32
+    uint8_t lowest;     // fewest bytes queued since the run started, while bytes were missing
+    uint8_t flags;      // SF_* (device_stream.cpp)
 };
 
 // Telemetry: an EVENT waiting to be sent, stamped with the run tick it happened in (state and
@@ -189,6 +203,23 @@ private:
     void settle(uint8_t state);
     uint8_t idle_state() const;
 
+    // Streamed runs (device_stream.cpp).
+    void on_stream_begin(const uint8_t* payload);
+    void poll_stream();
+    void on_stream_data(const uint8_t* payload, uint8_t len);
+    uint8_t stream_take(const uint8_t* data, uint8_t n);
+    void stream_start();
+    void stream_refuse(uint8_t code);
+    void stream_close();
+    uint16_t stream_room() const;
+    uint16_t stream_readable() const;
+    bool filling() const;
+    void prefetch();
+    uint8_t* stream_slot(uint16_t offset);
+    static uint8_t stream_read(const void* device, uint16_t offset);
+    UK_NOINLINE void underrun();
+    void underrun_fault();
+
     // Control and safety (device_control.cpp).
     UK_NOINLINE void control_tick(uint8_t missed);
     void run_step(uint8_t missed);
@@ -237,6 +268,7 @@ private:
     RequestState req_;
     RunState run_;
     TelemetryState tel_;
+    StreamState stream_;
 };
 
 }  // namespace uk

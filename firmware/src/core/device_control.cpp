@@ -77,6 +77,7 @@ void Device::raise_fault(uint16_t bits) {
     const uint16_t fresh = static_cast<uint16_t>(bits & ~faults_);
     faults_ |= bits;
     motors_off();
+    stream_close();
     if (state_ == v(State::RECEIVING)) store_.upload_drop();  // the ESTOP latch goes next
     state_ = v(State::FAULT);
     if (fresh) queue_event(v(proto::Event::FAULT_RAISED), fresh);
@@ -92,6 +93,7 @@ void Device::estop() {
 // STOPPED, DRIVE_TIMEOUT): motors off, READY or IDLE, the EVENT with the ticks run.
 void Device::end_run(uint8_t event) {
     motors_off();
+    stream_close();
     state_ = idle_state();
     queue_event(event, static_cast<int32_t>(run_.tick));
 }
@@ -121,7 +123,9 @@ void Device::control_tick(uint8_t missed) {
     hal::serial_hold(true);
     hal::scope_pin(true);
     for (uint8_t i = 0; i <= missed; ++i) uptime_ms_ += TICK_MS;  // no multiply routine
-    if (state_ == v(State::RUNNING) || state_ == v(State::STOPPING) || state_ == v(State::DRIVING))
+    // (a streamed run still filling its queue has not started: no tick runs)
+    if ((state_ == v(State::RUNNING) && !filling()) || state_ == v(State::STOPPING) ||
+        state_ == v(State::DRIVING))
         run_step(missed);
     hal::scope_pin(false);
     hal::serial_hold(false);
@@ -140,9 +144,10 @@ UK_ALWAYS_INLINE void Device::run_step(uint8_t missed) {
     // Without the executor's wheels the references are the STOP ramp's or the DRIVE's (RUNNING
     // never outlives the table: the tick that runs its last tick stops it). A starved executor
     // (a segment not decoded in time: prefetch() runs before every tick, so a stored table never
-    // starves) stops the run with the STOP ramp from this tick on.
+    // starves; a streamed one whose bytes did not arrive does) stops the run with the STOP ramp
+    // from this tick on, and FAULT with UNDERRUN at standstill.
     const Executor::Tick step = running ? exec_.begin_tick() : Executor::TICK_ENDED;
-    if (step == Executor::TICK_STARVED) begin_stop();
+    if (step == Executor::TICK_STARVED) underrun();
     WheelExecutor* ex = step == Executor::TICK_RUN ? exec_.wheels() : nullptr;
     const bool ramp_done = ex ? false : driving ? drive_references() : stop_ramp_step();
     tick_wheels(run_.wheel, ex, counts);
@@ -288,6 +293,7 @@ UK_ALWAYS_INLINE uint16_t Device::link_timeout_faults() {
 UK_ALWAYS_INLINE void Device::conclude_tick(uint16_t fault_bits, bool ramp_done,
                                             bool table_done_now, bool expired) {
     if (fault_bits) return raise_fault(fault_bits);
+    if (ramp_done && (stream_.flags & SF_UNDERRUN)) return underrun_fault();
     if (ramp_done) return end_run(v(proto::Event::STOPPED));
     if (expired && open_loop()) return end_run(v(proto::Event::DRIVE_TIMEOUT));
     write_motors();

@@ -63,6 +63,10 @@ void Device::handle(uint8_t type, const uint8_t* payload, uint8_t len) {
             return on_upload_commit();
         case MsgType::UPLOAD_ABORT:
             return on_upload_abort();
+        case MsgType::STREAM_BEGIN:
+            return on_stream_begin(payload);
+        case MsgType::STREAM_DATA:
+            return on_stream_data(payload, len);
         case MsgType::RUN:
             return on_run(payload);
         case MsgType::STOP:
@@ -136,6 +140,7 @@ void Device::on_run(const uint8_t* payload) {
     TableHeader h;
     const uint8_t code = run_refusal(h, crc);
     if (code != 0) return finish(code);
+    stream_close();  // a stored table's run
     run_start(store_.table_source(), h, crc);
     finish(0);
 }
@@ -221,7 +226,7 @@ uint8_t Device::drive_refusal(const uint8_t* payload) const {
 
 // STOP (legal while RUNNING or DRIVING): the ramp to zero; an open-loop drive stops at once.
 void Device::on_stop() {
-    if (open_loop()) {
+    if (open_loop() || filling()) {  // (a stream still filling: nothing moved yet)
         end_run(v(proto::Event::STOPPED));
         return finish(0);
     }
@@ -285,6 +290,8 @@ void Device::service_pending() {
             return poll_params();
         case P_LATCH:
             return poll_latch();
+        case P_STREAM:
+            return poll_stream();
     }
 }
 

@@ -36,6 +36,9 @@ public:
     uint16_t errors() const { return errors_; }
     // Forget the read-back error count.
     void reset_errors() { errors_ = 0; }
+    // The ring's bytes, lent to a streamed run while nothing is queued (nothing writes EEPROM
+    // during a run: device_stream.cpp); whatever they hold afterwards is never written.
+    uint8_t* ring() { return ring_; }
 
 private:
     bool start_next();

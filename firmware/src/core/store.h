@@ -143,6 +143,11 @@ public:
     void reset_write_errors() { writer_.reset_errors(); }
     // True while EEPROM writes are queued or in progress.
     bool busy() const { return writer_.busy(); }
+    // A streamed run's queue and checks (device_stream.cpp): the writer's ring and the upload's
+    // validator, both idle while a run goes on (nothing is uploaded or written then).
+    uint8_t* stream_ring() { return writer_.ring(); }
+    TableValidator& stream_check() { return check_; }
+    static const uint16_t STREAM_RING_BYTES = EepromWriter::RING_BYTES;
 
 private:
     bool read_record(uint8_t slot, uint16_t* addr, uint16_t* len, uint32_t* crc,
