@@ -195,3 +195,57 @@ def test_run_stream_takes_a_mission_and_refuses_laps(tmp_path):
     )
     assert code == 2, err
     assert "--laps with --stream" in err
+
+
+@pytest.mark.timeout(300)
+def test_ctrl_c_mid_stream_stops_as_for_a_stored_table(robot_factory, tmp_path, capsys):
+    from tests.inprocess import invoke
+
+    ukt = tmp_path / "long.ukt"
+    ukt.write_bytes(long_table())
+    log_path = tmp_path / "run.csv"
+    with robot_factory() as robot:
+        # Ctrl-C once the host has written 600 bytes: the stream is running, far from its end
+        port = faulty_url(robot.url, sigint_after=600)
+        code, _, err = invoke(
+            capsys, "run", "--stream", str(ukt), "--port", port, "--log", str(log_path)
+        )
+        st = status(robot.url)
+    assert code == 130, err
+    assert "interrupted: STOP sent, the robot ramped to standstill" in err
+    log = read_runlog(log_path)
+    assert log.header.outcome == "stopped by the user"
+    states = log.columns["state"]
+    assert g.State.STOPPING in states and states[-1] in (g.State.READY, g.State.IDLE)
+    assert log.columns["tick"][-1] < decode_table(long_table()).header.total_ticks
+    assert st.state in (g.State.READY, g.State.IDLE) and st.fault_bits == 0
+
+
+def test_a_wrong_crc_stops_the_run_before_its_last_segment(tmp_path):
+    from tests.conftest import start_robot
+    from uktool.device.run import RunHeader, run_table
+
+    table = long_table()
+    with start_robot("python", tmp_path) as robot, Device.open(robot.url) as dev:
+        # STREAM_BEGIN names another table: the last chunk is refused CRC_MISMATCH
+        dev.request = _wrong_crc(dev.request)  # type: ignore[method-assign]
+        rows: list[dict] = []
+        result = run_table(
+            dev, RunHeader(10_000, 1440, 0.0, 0.0, 0), None, rows.append, None, None, table
+        )
+        st = dev.status()
+    total = decode_table(table).header.total_ticks
+    assert result.outcome == "refused: CRC_MISMATCH"
+    assert rows[-1]["state"] in (g.State.READY, g.State.IDLE) and rows[-1]["tick"] < total
+    assert g.State.STOPPING in {r["state"] for r in rows}
+    assert st.fault_bits == 0
+
+
+# Device.request with STREAM_BEGIN's crc32 changed.
+def _wrong_crc(request):
+    def send(msg, *args, **kwargs):
+        if isinstance(msg, g.StreamBegin):
+            msg = g.StreamBegin(total_len=msg.total_len, crc32=msg.crc32 ^ 1)
+        return request(msg, *args, **kwargs)
+
+    return send
