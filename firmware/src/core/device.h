@@ -190,7 +190,8 @@ private:
     void on_param_get(const uint8_t* payload);
     void on_param_defaults();
     uint8_t run_refusal(TableHeader& h, uint32_t crc);
-    void run_start(const ByteSource& src, const TableHeader& h, uint32_t crc);
+    UK_NOINLINE void run_start(const ByteSource& src, const TableHeader& h, uint32_t crc,
+                               uint16_t limit);
     void motion_start(uint8_t state);
     void apply_wiring();
     void service_pending();

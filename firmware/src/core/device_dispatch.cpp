@@ -141,7 +141,8 @@ void Device::on_run(const uint8_t* payload) {
     const uint8_t code = run_refusal(h, crc);
     if (code != 0) return finish(code);
     stream_close();  // a stored table's run
-    run_start(store_.table_source(), h, crc);
+    const ByteSource src = store_.table_source();
+    run_start(src, h, crc, src.size);
     finish(0);
 }
 
@@ -157,9 +158,12 @@ uint8_t Device::run_refusal(TableHeader& h, uint32_t crc) {
     return 0;
 }
 
-// Start the executor, the controllers and the run's telemetry: RUNNING, EVENT RUN_STARTED.
-void Device::run_start(const ByteSource& src, const TableHeader& h, uint32_t crc) {
+// Start the executor (bytes [0, limit) readable), the controllers and the run's telemetry:
+// RUNNING, EVENT RUN_STARTED.
+void Device::run_start(const ByteSource& src, const TableHeader& h, uint32_t crc,
+                       uint16_t limit) {
     exec_.start(src, h);
+    exec_.set_limit(limit);
     exec_.prefetch();
     motion_start(v(proto::State::RUNNING));
     queue_event(v(proto::Event::RUN_STARTED), static_cast<int32_t>(crc));

@@ -154,14 +154,10 @@ void Device::stream_start() {
     src.size = stream_.total;
     TableHeader h;
     parse_header(src, &h);  // checked already, and still in the queue
-    exec_.start(src, h);
-    exec_.set_limit(stream_readable());
-    exec_.prefetch();
+    stream_.flags &= static_cast<uint8_t>(~SF_FILLING);
+    run_start(src, h, stream_.crc, stream_readable());
     stream_.freed = exec_.read_offset();  // within the first ring: base stays 0
     stream_.lowest = static_cast<uint8_t>(stream_.received - stream_.freed);
-    stream_.flags &= static_cast<uint8_t>(~SF_FILLING);
-    motion_start(v(proto::State::RUNNING));
-    queue_event(v(proto::Event::RUN_STARTED), static_cast<int32_t>(stream_.crc));
 }
 
 // Between ticks while RUNNING: the executor decodes ahead; a stream's readable limit first, and
