@@ -64,7 +64,16 @@ struct LinkState {
 };
 
 // Dispatch: what the request being executed waits for.
-enum Pending : uint8_t { P_NONE = 0, P_BEGIN, P_DATA, P_COMMIT, P_PARAM, P_LATCH, P_SEND, P_STREAM };
+enum Pending : uint8_t {
+    P_NONE = 0,
+    P_BEGIN,
+    P_DATA,
+    P_COMMIT,
+    P_PARAM,
+    P_LATCH,
+    P_SEND,
+    P_STREAM
+};
 
 // Dispatch state (device_dispatch.cpp): the request being executed.
 struct RequestState {

@@ -160,8 +160,7 @@ uint8_t Device::run_refusal(TableHeader& h, uint32_t crc) {
 
 // Start the executor (bytes [0, limit) readable), the controllers and the run's telemetry:
 // RUNNING, EVENT RUN_STARTED.
-void Device::run_start(const ByteSource& src, const TableHeader& h, uint32_t crc,
-                       uint16_t limit) {
+void Device::run_start(const ByteSource& src, const TableHeader& h, uint32_t crc, uint16_t limit) {
     exec_.start(src, h);
     exec_.set_limit(limit);
     exec_.prefetch();
