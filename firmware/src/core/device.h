@@ -1,4 +1,4 @@
-// The device of protocol/spec.md, in four units that each keep their own state:
+// The device of protocol/spec.md, in five units that each keep their own state:
 //   link       (device_link.cpp)      sequence numbers, duplicates, gaps, sessions, replies;
 //   dispatch   (device_dispatch.cpp)  legality, lengths, the requests, EEPROM waits;
 //   control    (device_control.cpp)   the control tick (executor -> controller -> motors) and
