@@ -249,3 +249,23 @@ def _wrong_crc(request):
         return request(msg, *args, **kwargs)
 
     return send
+
+
+@pytest.mark.timeout(300)
+def test_estop_mid_stream_cuts_the_motors_and_keeps_the_stored_table(robot_factory):
+    from uktool.device.run import _Recorder
+    from uktool.device.stream import begin_stream
+
+    with robot_factory() as robot, Device.open(robot.url) as dev:
+        dev.upload(small_table())
+        rec = _Recorder(None, None, None, 0.0)
+        rec.feeder = begin_stream(dev, long_table())
+        for msg in dev.messages(until=lambda: rec.feeder.pump(rec.tick) or (rec.tick or 0) > 200):
+            rec.take(msg, 1)
+        st = dev.estop()
+        assert st.state == g.State.FAULT and st.fault_bits & g.Fault.ESTOP
+        assert not st.fault_bits & g.Fault.UNDERRUN
+        assert all(dev.status().run_tick == st.run_tick for _ in range(3))  # nothing runs
+        st = dev.estop_clear()
+    assert st.state == g.State.READY and st.fault_bits == 0
+    assert (st.table_crc32, st.table_len) == (table_crc32(small_table()), len(small_table()))
