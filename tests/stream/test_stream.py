@@ -152,10 +152,23 @@ def test_an_underrun_ramps_to_a_stop_and_latches_the_fault(robot_factory, tmp_pa
     assert states[-1] == g.State.FAULT
 
 
-@pytest.mark.timeout(300)
-def test_a_table_for_another_period_is_refused_before_anything_moves(robot_factory):
+# A table the device must refuse: (what is wrong, its bytes, the refusal).
+def bad_tables() -> list[tuple[str, bytes, str]]:
     lap = decode_table(small_table())
-    wrong = encode_table(replace(lap, header=replace(lap.header, period_us=5_000)))
+    period = encode_table(replace(lap, header=replace(lap.header, period_us=5_000)))
+    cpr = encode_table(replace(lap, header=replace(lap.header, counts_per_rev=4096)))
+    magic = b"UKTX" + small_table()[4:]
+    return [
+        ("period", period, "PERIOD_MISMATCH"),
+        ("counts_per_rev", cpr, "TABLE_INVALID"),
+        ("magic", magic, "TABLE_INVALID"),
+    ]
+
+
+@pytest.mark.timeout(300)
+@pytest.mark.parametrize("case", range(3), ids=["period", "counts_per_rev", "magic"])
+def test_a_table_the_device_cannot_run_is_refused_before_anything_moves(robot_factory, case):
+    _, wrong, refusal = bad_tables()[case]
     with robot_factory() as robot, Device.open(robot.url) as dev:
         from uktool.device.run import _collect, _Recorder
         from uktool.device.stream import begin_stream
@@ -164,7 +177,7 @@ def test_a_table_for_another_period_is_refused_before_anything_moves(robot_facto
         rec.feeder = begin_stream(dev, wrong)
         outcome, _ = _collect(dev, rec, None, 1, lambda: False)
         st = dev.status()
-    assert outcome == "refused: PERIOD_MISMATCH"
+    assert outcome == f"refused: {refusal}"
     assert rec.rows == 0 and rec.feeder.taken == 0  # no TELEMETRY: nothing moved
     assert st.state in (g.State.IDLE, g.State.READY) and st.fault_bits == 0
 

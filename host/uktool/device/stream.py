@@ -53,16 +53,22 @@ class FreeSchedule:
     """How many of a table's bytes a streaming device has surely freed by a given run tick."""
 
     def __init__(self, data: bytes) -> None:
-        from uktool.trajectory.format import StreamDecoder, segment_bits
+        from uktool.trajectory.format import StreamDecoder, TableError, segment_bits
 
+        self.header_bytes = 0
+        self.start_ticks: list[int] = []  # per segment in stream order: its wheel's start tick
+        self.end_bits: list[int] = []  # stream bits up to its end
+        self.blind = False  # a table this host cannot decode: the device's refusals pace it
         dec = StreamDecoder(len(data), "streamed table")
-        order = dec.feed(data)
+        try:
+            order = dec.feed(data)
+        except TableError:  # (the device will refuse it; uktool itself streams none)
+            self.blind = True
+            return
         assert dec.codes is not None
         sums = [0, 0]
         bits = 0
         self.header_bytes = dec.header_bytes
-        self.start_ticks: list[int] = []  # per segment in stream order: its wheel's start tick
-        self.end_bits: list[int] = []  # stream bits up to its end
         for wheel, seg in order:
             self.start_ticks.append(sums[wheel])
             sums[wheel] += seg.ticks
@@ -129,7 +135,8 @@ class StreamFeeder:
             return
         left = len(self.data) - self.taken
         room = g.STREAM_QUEUE_BYTES - (self.taken - self.schedule.freed(tick))
-        probing = self.chunk < MAX_CHUNK  # since a refusal, until the chunks are whole again
+        # since a refusal, until the chunks are whole again (or always, for a table it cannot read)
+        probing = self.chunk < MAX_CHUNK or self.schedule.blind
         # filling (no TELEMETRY yet): up to the brim, which starts the run
         want = min(SEND_AT, left) if tick is not None else 1
         if not probing and room < want:

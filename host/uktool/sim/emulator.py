@@ -550,6 +550,7 @@ class SimDevice:
             msg.total_len, msg.crc32, self.board.control_period_us, self.params["counts_per_rev"]
         )
         self.run = None
+        self.run_tick = 0
         self.state = S.RUNNING
         return g.Ack()
 
