@@ -282,3 +282,34 @@ def test_estop_mid_stream_cuts_the_motors_and_keeps_the_stored_table(robot_facto
         st = dev.estop_clear()
     assert st.state == g.State.READY and st.fault_bits == 0
     assert (st.table_crc32, st.table_len) == (table_crc32(small_table()), len(small_table()))
+
+
+def test_a_host_that_overestimates_the_queue_is_paced_by_refusals(tmp_path, monkeypatch):
+    import uktool.device.stream as feeding
+    from tests.conftest import start_robot
+    from uktool.device.run import RunHeader, run_table
+
+    monkeypatch.setattr(feeding, "QUEUE_BYTES", 2 * g.STREAM_QUEUE_BYTES)  # the host's idea
+    table = long_table()
+    with start_robot("python", tmp_path) as robot, Device.open(robot.url) as dev:
+        result = run_table(dev, RunHeader(10_000, 1440, 0.0, 0.0, 0), None, stream=table)
+    s = result.stream
+    assert result.outcome == "completed" and s is not None and not s.underrun
+    assert s.chunks_refused > 0  # STREAM_FULL: the device's queue is half what the host thinks
+    assert s.lowest_fill is not None and s.lowest_fill > 0
+
+
+@pytest.mark.timeout(300)
+def test_stop_while_the_queue_fills_ends_the_stream_at_once(robot_factory):
+    table = long_table()
+    with robot_factory() as robot, Device.open(robot.url) as dev:
+        dev.request(g.StreamBegin(total_len=len(table), crc32=table_crc32(table)))
+        dev.request(g.StreamData(offset=0, data=table[:30]))  # not full: the run has not begun
+        assert dev.status().state == g.State.RUNNING
+        dev.request(g.Stop())
+        st = dev.status()
+        msgs = dev.take_messages(0.2)
+    assert st.state in (g.State.READY, g.State.IDLE) and st.fault_bits == 0
+    events = [(m.code, m.detail) for m in msgs if isinstance(m, g.Event)]
+    assert [e for e in events if e[0] != g.EventCode.BOOT] == [(g.EventCode.STOPPED, 0)]
+    assert not any(isinstance(m, g.Telemetry) for m in msgs)  # nothing ever moved

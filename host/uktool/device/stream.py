@@ -27,6 +27,7 @@ from uktool.wire.link import Link, Pending
 
 MAX_CHUNK = 54  # STREAM_DATA.data: 58 payload bytes less the 4-byte offset
 SEND_AT = 32  # room (bytes) the queue must surely have before the next chunk goes
+QUEUE_BYTES = g.STREAM_QUEUE_BYTES  # the device's queue, as the feeder counts its room
 RETRY_TICKS = 2  # device ticks after a refusal before the chunk is offered again
 RETRY_S = 0.05  # ... or this long on the wall clock, whichever comes first
 WIRE_OVERHEAD = 6 + 4  # COBS, delimiter, type, seq, CRC-16; the offset field
@@ -134,7 +135,7 @@ class StreamFeeder:
         if not self.link.idle:  # one request in flight at a time (a PING, a STOP)
             return
         left = len(self.data) - self.taken
-        room = g.STREAM_QUEUE_BYTES - (self.taken - self.schedule.freed(tick))
+        room = QUEUE_BYTES - (self.taken - self.schedule.freed(tick))
         # since a refusal, until the chunks are whole again (or always, for a table it cannot read)
         probing = self.chunk < MAX_CHUNK or self.schedule.blind
         # filling (no TELEMETRY yet): up to the brim, which starts the run
