@@ -72,7 +72,8 @@ enum Pending : uint8_t {
     P_PARAM,
     P_LATCH,
     P_SEND,
-    P_STREAM
+    P_STREAM,
+    P_STREAM_DATA
 };
 
 // Dispatch state (device_dispatch.cpp): the request being executed.
@@ -118,6 +119,7 @@ struct StreamState {
     uint16_t base;      // table offset of ring byte 0: a multiple of the ring's size <= freed
     uint32_t crc;       // STREAM_BEGIN's crc32
     uint8_t lowest;     // fewest bytes queued since the run started, while bytes were missing
+    uint8_t fed;        // bytes of the STREAM_DATA being checked that the validator has taken
     uint8_t flags;      // SF_* (device_stream.cpp)
 };
 
@@ -217,7 +219,8 @@ private:
     void on_stream_begin(const uint8_t* payload);
     void poll_stream();
     void on_stream_data(const uint8_t* payload, uint8_t len);
-    uint8_t stream_take(const uint8_t* data, uint8_t n);
+    void poll_stream_data();
+    uint8_t stream_checks();
     void stream_start();
     void stream_refuse(uint8_t code);
     void stream_close();

@@ -295,6 +295,8 @@ void Device::service_pending() {
             return poll_latch();
         case P_STREAM:
             return poll_stream();
+        case P_STREAM_DATA:
+            return poll_stream_data();
     }
 }
 

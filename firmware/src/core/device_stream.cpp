@@ -88,8 +88,9 @@ void Device::poll_stream() {
 }
 
 // STREAM_DATA: taken whole, or refused STREAM_FULL changing nothing (not the next offset, or no
-// room yet); a chunk that fails a check ends the stream. The chunk that fills the queue (or
-// completes the table) starts the run.
+// room yet). The chunk goes into the queue at once and is checked a few bytes per main-loop pass
+// (poll_stream_data: the validator takes ~45 us a byte, and a tick must not wait for a whole
+// chunk); a chunk that fails a check ends the stream.
 void Device::on_stream_data(const uint8_t* payload, uint8_t len) {
     if (stream_.total == 0 || (stream_.flags & SF_UNDERRUN)) {
         return finish(v(Error::ILLEGAL_STATE));  // a stored table's run
@@ -98,7 +99,28 @@ void Device::on_stream_data(const uint8_t* payload, uint8_t len) {
     const uint32_t offset = proto::get_u32(payload + msg::stream_data::OFF_OFFSET);
     if (offset != stream_.received || n > stream_room()) return finish(v(Error::STREAM_FULL));
     if (n > stream_.total - stream_.received) return stream_refuse(v(Error::OVERFLOW));
-    const uint8_t code = stream_take(payload + msg::stream_data::OFF_DATA, n);
+    const uint8_t* data = payload + msg::stream_data::OFF_DATA;
+    for (uint8_t i = 0; i < n; ++i) {
+        *stream_slot(static_cast<uint16_t>(stream_.received + i)) = data[i];  // not readable yet
+    }
+    stream_.fed = 0;
+    wait_for(P_STREAM_DATA, payload, n);
+}
+
+// STREAM_DATA being checked: the validator takes its bytes from the queue while no tick is near;
+// once all are in, the chunk is taken (the one that fills the queue, or completes the table,
+// starts the run) or refused. After an ESTOP (or an underrun) meanwhile it is acknowledged and
+// changes nothing more, as if that had come right after it.
+void Device::poll_stream_data() {
+    TableValidator& check = store_.stream_check();
+    while (stream_.fed < req_.len) {
+        if (hal::tick_near()) return;  // the rest after the tick
+        check.feed(*stream_slot(static_cast<uint16_t>(stream_.received + stream_.fed)));
+        ++stream_.fed;
+    }
+    req_.pending = P_NONE;
+    if (stream_.total == 0 || (stream_.flags & SF_UNDERRUN)) return finish(0);
+    const uint8_t code = stream_checks();
     if (code != 0) return stream_refuse(code);
     if (stream_.flags & SF_CHECKED) {
         const int32_t lowest = filling() ? stream_.total : stream_.lowest;
@@ -108,23 +130,19 @@ void Device::on_stream_data(const uint8_t* payload, uint8_t len) {
     finish(0);
 }
 
-// Copy a chunk into the queue and check it (0, or the refusal that ends the stream): the table
-// checks byte by byte, the header against the device once it is in, the CRC-32s at the end.
-uint8_t Device::stream_take(const uint8_t* data, uint8_t n) {
-    TableValidator& check = store_.stream_check();
-    const bool had_header = check.header_done();
-    for (uint8_t i = 0; i < n; ++i) {
-        *stream_slot(static_cast<uint16_t>(stream_.received + i)) = data[i];
-        check.feed(data[i]);
-    }
+// The checks of a chunk the validator has taken (0, or the refusal that ends the stream): the
+// table's own so far, the header against the device once it is in, the CRC-32s at the end.
+uint8_t Device::stream_checks() {
+    const TableValidator& check = store_.stream_check();
     if (check.error() != TABLE_OK) return v(Error::TABLE_INVALID);
-    if (check.header_done() && !had_header) {
+    if (check.header_done() && !(stream_.flags & SF_HEADER)) {
+        stream_.flags |= SF_HEADER;
         if (check.counts_per_rev() != params_.get(proto::param::COUNTS_PER_REV)) {
             return v(Error::TABLE_INVALID);
         }
         if (check.period_us() != CONTROL_PERIOD_US) return v(Error::PERIOD_MISMATCH);
     }
-    stream_.received = static_cast<uint16_t>(stream_.received + n);
+    stream_.received = static_cast<uint16_t>(stream_.received + req_.len);
     if (stream_.received != stream_.total) return 0;
     const TableCheck result = check.finish(true);
     if (result == TABLE_CRC || check.body_crc32() != stream_.crc) return v(Error::CRC_MISMATCH);

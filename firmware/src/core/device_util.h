@@ -17,10 +17,12 @@ static const uint8_t NO_PARAM = 0;
 static const uint8_t POLARITY_SWAP_MOTORS = 0x10;
 static const uint8_t POLARITY_SWAP_ENCODERS = 0x20;
 // StreamState::flags: the run has not started (the queue fills), every byte arrived and the
-// whole table passed its checks, the executor starved (the STOP ramp runs, then FAULT).
+// whole table passed its checks, the executor starved (the STOP ramp runs, then FAULT), the
+// header was checked against the device.
 static const uint8_t SF_FILLING = 0x01;
 static const uint8_t SF_CHECKED = 0x02;
 static const uint8_t SF_UNDERRUN = 0x04;
+static const uint8_t SF_HEADER = 0x08;
 // Where the saturating 16-bit counters stop.
 static const uint16_t COUNTER_MAX = 0xFFFF;
 
