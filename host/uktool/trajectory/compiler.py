@@ -12,7 +12,14 @@ from uktool import progress
 from uktool.errors import InputError
 from uktool.planning.motion import Profile
 from uktool.trajectory.executor import replay, wheel_states
-from uktool.trajectory.fit import FitSpec, OverBudget, beam_wheel, fit_wheel, segment_cost
+from uktool.trajectory.fit import (
+    BitBound,
+    FitSpec,
+    OverBudget,
+    beam_wheel,
+    fit_wheel,
+    segment_cost,
+)
 from uktool.trajectory.format import (
     CRC_BYTES,
     CURVE,
@@ -21,9 +28,11 @@ from uktool.trajectory.format import (
     RADIUS_DELTA_UM,
     SLOPE,
     SLOPE_CURVE,
+    Codes,
     Segment,
     Table,
     TableHeader,
+    choose_codes,
     encode_table,
     header_size,
 )
@@ -42,9 +51,16 @@ UNO_TABLE_BYTES = (
     846  # the largest table an ATmega328P stores: the default capacity compile warns at
 )
 HINT_BUDGET_S = 5.0  # the capacity search's time budget
-BEAM_EXPANSIONS = 3000  # the beam search's effort per wheel (a count, so compiles repeat exactly)
-BEAM_GAIN_DIVISOR = 8  # the greedy goes on up to 1/8 past a capacity: what the beam may win back
+BEAM_EXPANSIONS = 6000  # the beam search's most effort per wheel (a count: compiles repeat exactly)
+BEAM_EXPANSIONS_PER_SEGMENT = 50  # its effort per greedy segment (it needs some 20 to 45)
+BEAM_MAX_LOOKAHEAD = 20_000_000  # extensions x the longest greedy segment's ticks: an extension
+# looks as far ahead as its segments last, and a long cruise has nothing to win from the beam
+BEAM_GAIN_DIVISOR = 4  # the greedy goes on up to 1/4 past a capacity: what the beam may win back
 BEAM_MIN_SEGMENTS = 2  # a wheel of one greedy segment keeps it: nothing to win
+# the orders the fit's cost model counts bits with: a first guess, then REFITS times the orders
+# the writer chose for the previous fit's table (the smallest table of them all is kept)
+FIRST_CODES = Codes(5, 3, 3)
+REFITS = 1
 SHIFT_PAIRS = ((6, 14), (6, 16), (8, 14), (6, 12))  # (slope, curve) below the base; measured best
 DEFAULT_TOLERANCE_MPS = 0.001
 HINT_STEP = "compiling: finding a tolerance that fits"  # the progress step of the hint search
@@ -262,16 +278,23 @@ def _compile_targets(
             curve_shift,
             radius_delta_um(profile, options.source),
         )
-        try:
-            table = _fit_table(header, targets, spec, greedy_cap, _shown(step, k, shifts))
-        except TooBig as big:
-            smallest = big if smallest is None or big.size < smallest.size else smallest
-            continue
-        if not payloads_fit(table):  # a payload outside int32: this pair of scales cannot hold it
-            continue
-        data = encode_table(table)
-        if best is None or len(data) < len(best[1]):
-            best = (table, data, spec)
+        codes = FIRST_CODES
+        for _ in range(1 + REFITS):
+            spec = replace(spec, codes=codes)
+            try:
+                table = _fit_table(header, targets, spec, greedy_cap, _shown(step, k, shifts))
+            except TooBig as big:
+                smallest = big if smallest is None or big.size < smallest.size else smallest
+                break
+            if not payloads_fit(table):  # a payload outside int32: these scales cannot hold it
+                break
+            data = encode_table(table)
+            if best is None or len(data) < len(best[1]):
+                best = (table, data, spec)
+            chosen = choose_codes(table.left + table.right)  # the orders the writer took
+            if chosen == codes:
+                break
+            codes = chosen
     if best is None:
         if smallest is None:
             raise InputError(
@@ -291,16 +314,24 @@ def _compile_targets(
 
 
 # The table with each wheel's greedy segments replaced by the beam search's where they take
-# fewer bits (the greedy's bits bound the beam; its effort is BEAM_EXPANSIONS extensions per
-# wheel; a wheel of fewer than BEAM_MIN_SEGMENTS greedy segments is kept as it is).
+# fewer bits (the greedy's bits bound the beam; its effort is BEAM_EXPANSIONS_PER_SEGMENT
+# extensions per greedy segment; a wheel of fewer than BEAM_MIN_SEGMENTS greedy segments, of so
+# many that the effort would pass BEAM_EXPANSIONS, or whose effort times its longest segment
+# would pass BEAM_MAX_LOOKAHEAD ticks, is kept as it is).
 def _beam_table(table: Table, targets: dict[str, np.ndarray], spec: FitSpec) -> Table:
     streams = []
     for side in SIDES:
         greedy = table.wheel(side)
         size = sum(segment_cost(s, spec.codes) for s in greedy)
         found = None
-        if len(greedy) >= BEAM_MIN_SEGMENTS:
-            found = beam_wheel(targets[side], spec, size - 1, BEAM_EXPANSIONS)
+        effort = BEAM_EXPANSIONS_PER_SEGMENT * len(greedy)
+        lookahead = effort * max(s.ticks for s in greedy)
+        if (
+            len(greedy) >= BEAM_MIN_SEGMENTS
+            and effort <= BEAM_EXPANSIONS
+            and lookahead <= BEAM_MAX_LOOKAHEAD
+        ):
+            found = beam_wheel(targets[side], spec, size - 1, effort)
         if found is not None and payloads_fit(Table(table.header, tuple(found), ())):
             streams.append(tuple(found))
         else:
@@ -319,8 +350,10 @@ def payloads_fit(table: Table) -> bool:
     return True
 
 
-# Fit both wheels into a table; with a capacity, stop (TooBig) as soon as the segments fitted
-# so far need more bits than the stream it leaves after the header and the CRC.
+# Fit both wheels into a table; with a capacity `cap` (the greedy's, which leaves room for what
+# the beam search wins back), stop (TooBig) as soon as the segments fitted so far certainly need
+# more bits than the stream it leaves after the header and the CRC; TooBig then names a lower
+# bound of the table's size as the beam may shrink it (by at most 1/(BEAM_GAIN_DIVISOR + 1)).
 def _fit_table(
     header: TableHeader,
     targets: dict[str, np.ndarray],
@@ -329,20 +362,21 @@ def _fit_table(
     on_tick,
 ) -> Table:
     overhead = header_size(header) + CRC_BYTES
-    room = None if cap is None else 8 * (cap - overhead)
+    budget = None if cap is None else 8 * (cap - overhead)
+    bound = BitBound()
     streams: list[tuple[Segment, ...]] = []
-    used = 0
     for w, side in enumerate(SIDES):
-        budget = None if room is None else room - used
 
         def heard(tick: int, ticks: int, wheel: int = w) -> None:
             on_tick(wheel, tick, ticks)
 
         try:
-            segs = tuple(fit_wheel(targets[side], spec, budget, heard))
+            segs = tuple(fit_wheel(targets[side], spec, budget, heard, bound))
         except OverBudget as over:
-            raise TooBig(overhead + (used + over.size + 7) // 8, over.tick) from None
-        used += sum(segment_cost(s, spec.codes) for s in segs)
+            # the greedy's bytes so far, less what the beam search may win back of them
+            greedy = overhead + (over.size + 7) // 8
+            bound = -(-greedy * BEAM_GAIN_DIVISOR // (BEAM_GAIN_DIVISOR + 1))
+            raise TooBig(bound, over.tick) from None
         streams.append(segs)
     return Table(header, streams[0], streams[1])
 

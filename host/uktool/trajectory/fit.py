@@ -27,6 +27,7 @@ from uktool.trajectory.format import (
     CURVE,
     DEFAULT_CODES,
     KEEP,
+    MAX_K,
     SLOPE,
     SLOPE_CURVE,
     Codes,
@@ -108,28 +109,63 @@ class OverBudget(Exception):
         self.size, self.tick = size, tick
 
 
+class BitBound:
+    """A lower bound of the stream bits of a table that contains the segments added so far.
+
+    The writer codes each field with the order that is best for the whole table; for any order,
+    the fields' bits over all segments are at least those over the segments added so far, so
+    the least over the orders of those partial sums bounds the table's bits from below."""
+
+    def __init__(self) -> None:
+        self.count = 0
+        self.sums = [[0] * (MAX_K + 1) for _ in range(3)]  # ticks, slope, curve: bits per order
+
+    # Count one more segment.
+    def add(self, seg: Segment) -> None:
+        self.count += 1
+        self._add(0, seg.ticks - 1)
+        if seg.kind in (SLOPE, SLOPE_CURVE):
+            self._add(1, zigzag(seg.slope))
+        if seg.kind in (CURVE, SLOPE_CURVE):
+            self._add(2, zigzag(seg.curve))
+
+    # Add the bits of value u under every order to field f's sums.
+    def _add(self, f: int, u: int) -> None:
+        sums = self.sums[f]
+        for k in range(MAX_K + 1):
+            sums[k] += 2 * (u + (1 << k)).bit_length() - 1 - k
+
+    # The bound, in bits.
+    def bits(self) -> int:
+        return 2 * self.count + sum(min(sums) for sums in self.sums)
+
+
 # Fit one wheel: the list of segments whose replay follows `p` within the spec's tolerances.
-# The fit is greedy and never takes a segment back, so the bytes of the segments emitted so far
-# are a lower bound of the wheel's stream: past `budget` bits it stops with OverBudget.
-# `on_tick(tick, ticks)` hears how far it has come every 64 segments.
+# The fit is greedy and never takes a segment back, so the segments emitted so far are part of
+# the table: once `bound` (shared with the other wheel's fit, which adds its segments to it)
+# passes `budget` bits it stops with OverBudget. `on_tick(tick, ticks)` hears how far it has
+# come every 64 segments.
 def fit_wheel(
     p: np.ndarray,
     spec: FitSpec,
     budget: int | None = None,
     on_tick: Callable[[int, int], None] | None = None,
+    bound: BitBound | None = None,
 ) -> list[Segment]:
     rates = np.diff(p)
     poly = _Poly.make(len(rates))
     st = WheelState()
     segments: list[Segment] = []
-    size = 0
+    if budget is not None and bound is None:
+        bound = BitBound()
     while st.tick < len(rates):
         for seg in _best_segment(st, p, rates, spec, poly):
             segments.append(seg)
             st = _after(st, seg, spec)
-            size += segment_cost(seg, spec.codes)
-        if budget is not None and size > budget:
-            raise OverBudget(size, st.tick)
+            if bound is not None:
+                bound.add(seg)
+        if budget is not None and bound is not None and bound.bits() > budget:
+            raise OverBudget(bound.bits(), st.tick)
         if on_tick is not None and not len(segments) % 64:
             on_tick(st.tick, len(rates))
     return segments
@@ -343,38 +379,44 @@ class _Node:
 
     state: WheelState
     segments: tuple[Segment, ...]
+    bits: int
 
 
-# Beam search over bits: the partial fits are grouped by the bits they take; from the fewest
-# bits up, the `width` furthest of a group are each extended by their `branch` best candidates
-# (a group is dropped where a fit `slack` or more bits cheaper already got as far). The first
-# fit to reach the end takes the fewest bits the beam found. Deterministic: the effort is a
-# number of extensions (`max_expansions`), not a time; past it, or past `budget` bits, None.
+# Beam search over bits: the partial fits are grouped by the bits they take (`group` bits to a
+# group); from the fewest bits up, the `width` furthest of a group are each extended by their
+# `branch` best candidates (a group is dropped where a fit `slack` or more groups cheaper
+# already got as far). The first group with a fit at the end gives the fewest bits the beam
+# found. Deterministic: the effort is a number of extensions (`max_expansions`), not a time;
+# past it, or past `budget` bits, None.
 def beam_wheel(
     p: np.ndarray,
     spec: FitSpec,
     budget: int,
     max_expansions: int,
-    width: int = 4,
-    branch: int = 4,
-    slack: int = 16,
+    width: int = 8,
+    branch: int = 6,
+    slack: int = 4,
+    group: int = 4,
 ) -> list[Segment] | None:
     rates = np.diff(p)
     poly = _Poly.make(len(rates))
-    levels: dict[int, list[_Node]] = {0: [_Node(WheelState(), ())]}
-    reached: dict[int, int] = {}  # bits -> furthest tick of a group already extended
+    levels: dict[int, list[_Node]] = {0: [_Node(WheelState(), (), 0)]}
+    reached: dict[int, int] = {}  # group -> furthest tick of that group already extended
     expansions = 0
     while levels:
-        size = min(levels)
-        if size > budget:
+        level = min(levels)
+        nodes = sorted(levels.pop(level), key=lambda n: (-n.state.tick, n.bits))
+        done = [n for n in nodes if n.state.tick == len(rates)]
+        if done:
+            best = min(done, key=lambda n: n.bits)
+            return list(best.segments) if best.bits <= budget else None
+        if level * group > budget:
             return None
-        nodes = sorted(levels.pop(size), key=lambda n: -n.state.tick)[:width]
-        if nodes[0].state.tick == len(rates):
-            return list(nodes[0].segments)
-        ahead = max((t for b, t in reached.items() if b <= size - slack), default=-1)
+        nodes = nodes[:width]
+        ahead = max((t for g, t in reached.items() if g <= level - slack), default=-1)
         nodes = [n for n in nodes if n.state.tick > ahead]
         if nodes:
-            reached[size] = nodes[0].state.tick
+            reached[level] = nodes[0].state.tick
         for node in nodes:
             expansions += 1
             if expansions > max_expansions:
@@ -383,5 +425,6 @@ def beam_wheel(
                 st = node.state
                 for seg in segs:
                     st = _after(st, seg, spec)
-                levels.setdefault(size + n_bits, []).append(_Node(st, node.segments + segs))
+                bits = node.bits + n_bits
+                levels.setdefault(bits // group, []).append(_Node(st, node.segments + segs, bits))
     return None
