@@ -60,7 +60,7 @@ class FreeSchedule:
         self.start_ticks: list[int] = []  # per segment in stream order: its wheel's start tick
         self.end_bits: list[int] = []  # stream bits up to its end
         self.blind = False  # a table this host cannot decode: the device's refusals pace it
-        dec = StreamDecoder(len(data), "streamed table")
+        dec = StreamDecoder(len(data), "streamed table", host=False)
         try:
             order = dec.feed(data)
         except TableError:  # (the device will refuse it; uktool itself streams none)

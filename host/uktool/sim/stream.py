@@ -70,7 +70,9 @@ class StreamQueue:
     _crc: int = 0  # running CRC-32 of the bytes before the table's last four
 
     def __post_init__(self) -> None:
-        self._decoder = StreamDecoder(self.total_len, "streamed table")
+        self._decoder = StreamDecoder(
+            self.total_len, "streamed table", host=False
+        )  # the device's checks
 
     # Free queue bytes: the ring less what is received and not yet freed.
     @property
