@@ -315,3 +315,36 @@ def test_stop_while_the_queue_fills_ends_the_stream_at_once(robot_factory):
     events = [(m.code, m.detail) for m in msgs if isinstance(m, g.Event)]
     assert [e for e in events if e[0] != g.EventCode.BOOT] == [(g.EventCode.STOPPED, 0)]
     assert not any(isinstance(m, g.Telemetry) for m in msgs)  # nothing ever moved
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(600)
+def test_a_30_minute_figure_eight_streams_to_the_twin_without_an_underrun(tmp_path):
+    from tests.conftest import start_robot
+    from uktool.device.run import RunHeader, run_table
+    from uktool.planning.planner import plan
+    from uktool.trajectory.compiler import CompileOptions, compile_profile
+    from uktool.trajectory.executor import TableExecutor
+
+    m = mission_with("figure-eight", duration=40.0)
+    lap = compile_profile(plan(m), CompileOptions(period_us=10_000)).table
+    n = 45  # 45 x 40 s: 30 minutes, 90 laps (bench/stream_bench.py prints the figures)
+    table = Table(
+        replace(lap.header, total_ticks=lap.header.total_ticks * n), lap.left * n, lap.right * n
+    )
+    data = encode_table(table)
+    last: dict = {}
+
+    def on_row(row: dict) -> None:
+        if row["tick"] == table.header.total_ticks:
+            last.update(row)
+
+    with start_robot("python", tmp_path) as robot, Device.open(robot.url) as dev:
+        result = run_table(dev, RunHeader(10_000, 1440, 0.0, 0.0, 0), None, on_row, stream=data)
+    s = result.stream
+    assert result.outcome == "completed" and s is not None
+    assert not s.underrun and s.chunks_refused == 0 and s.lowest_fill and s.lowest_fill > 16
+    ex = TableExecutor(table)
+    for _ in range(table.header.total_ticks):
+        ex.step()
+    assert [last["left_ref_counts"], last["right_ref_counts"]] == [w.p >> 32 for w in ex.wheels]
