@@ -20,10 +20,15 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from uktool.errors import DeviceError
 from uktool.wire import generated as g
 from uktool.wire.link import Link, Pending
+
+if TYPE_CHECKING:
+    from uktool.device.session import Device
+    from uktool.device.upload import PreparedTable
 
 MAX_CHUNK = 54  # STREAM_DATA.data: 58 payload bytes less the 4-byte offset
 SEND_AT = 32  # room (bytes) the queue must surely have before the next chunk goes
@@ -178,7 +183,7 @@ class StreamFeeder:
 
 
 # STREAM_BEGIN for `data` (a version 3 table): the device enters RUNNING with an empty queue.
-def begin_stream(dev, data: bytes) -> StreamFeeder:  # dev: uktool.device.session.Device
+def begin_stream(dev: Device, data: bytes) -> StreamFeeder:
     from uktool.wire.crc import table_crc32
 
     if len(data) > g.STREAM_MAX_BYTES:
@@ -202,7 +207,7 @@ def error_name(code: int) -> str:
 # Check a table to stream against the device before anything is sent: its control period, and a
 # .ukt's encoder resolution (a mission's is set with its parameters). No capacity limit: the
 # point of streaming is a table larger than the device holds.
-def check_streamable(prepared, dev) -> None:  # PreparedTable, Device
+def check_streamable(prepared: PreparedTable, dev: Device) -> None:
     info = dev.info
     if len(prepared.data) > g.STREAM_MAX_BYTES:
         raise DeviceError(

@@ -173,6 +173,3 @@ def begin_refusal(total_len: int) -> int:
     if not MIN_TABLE_BYTES <= total_len <= g.STREAM_MAX_BYTES:
         return E.TOO_LARGE
     return 0
-
-
-__all__ = ["CRC_BYTES", "QUEUE_BYTES", "StreamQueue", "begin_refusal", "refusal"]
