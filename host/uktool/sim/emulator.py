@@ -568,8 +568,9 @@ class SimDevice:
         if code:
             self._end_stream()
             return code
-        if stream.checked:
-            self._later.append((g.EventCode.STREAM_DONE, stream.lowest_fill or stream.total_len))
+        if stream.checked:  # the fewest bytes queued since the run started (all, before it)
+            lowest = stream.total_len if stream.lowest_fill is None else stream.lowest_fill
+            self._later.append((g.EventCode.STREAM_DONE, lowest))
         if self.run is None and stream.ready:
             run = Run(None)
             run.executor = stream.start()
