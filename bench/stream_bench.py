@@ -12,6 +12,11 @@ as simavr runs it. Printed per target: the robot time and the wall time, the tab
 device queue's fewest bytes (EVENT STREAM_DONE), underruns (must be 0), chunks taken and refused,
 goodput (table bytes per wire byte of the stream's frames, refused ones included) and the stream's
 mean rate; and whether the last tick's reference positions are the reference executor's.
+
+Measured on a shared 2-core machine (four jobs at once), 30 minutes, a 15,294-byte table
+(8.5 B/s): the twin 70.7 s (25x real time), simavr 725 s (2.5x); both: the queue's lowest 33 of
+80 bytes, 0 underruns, 0 chunks refused (451 taken), goodput 77.2 % (table bytes per wire byte of
+STREAM_BEGIN and STREAM_DATA), 180,005 telemetry rows, the last tick the reference executor's.
 """
 
 from __future__ import annotations
