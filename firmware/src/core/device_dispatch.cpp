@@ -63,6 +63,10 @@ void Device::handle(uint8_t type, const uint8_t* payload, uint8_t len) {
             return on_upload_commit();
         case MsgType::UPLOAD_ABORT:
             return on_upload_abort();
+        case MsgType::STREAM_BEGIN:
+            return on_stream_begin(payload);
+        case MsgType::STREAM_DATA:
+            return on_stream_data(payload, len);
         case MsgType::RUN:
             return on_run(payload);
         case MsgType::STOP:
@@ -136,7 +140,9 @@ void Device::on_run(const uint8_t* payload) {
     TableHeader h;
     const uint8_t code = run_refusal(h, crc);
     if (code != 0) return finish(code);
-    run_start(store_.table_source(), h, crc);
+    stream_close();  // a stored table's run
+    const ByteSource src = store_.table_source();
+    run_start(src, h, crc, src.size);
     finish(0);
 }
 
@@ -152,9 +158,11 @@ uint8_t Device::run_refusal(TableHeader& h, uint32_t crc) {
     return 0;
 }
 
-// Start the executor, the controllers and the run's telemetry: RUNNING, EVENT RUN_STARTED.
-void Device::run_start(const ByteSource& src, const TableHeader& h, uint32_t crc) {
+// Start the executor (bytes [0, limit) readable), the controllers and the run's telemetry:
+// RUNNING, EVENT RUN_STARTED.
+void Device::run_start(const ByteSource& src, const TableHeader& h, uint32_t crc, uint16_t limit) {
     exec_.start(src, h);
+    exec_.set_limit(limit);
     exec_.prefetch();
     motion_start(v(proto::State::RUNNING));
     queue_event(v(proto::Event::RUN_STARTED), static_cast<int32_t>(crc));
@@ -221,7 +229,7 @@ uint8_t Device::drive_refusal(const uint8_t* payload) const {
 
 // STOP (legal while RUNNING or DRIVING): the ramp to zero; an open-loop drive stops at once.
 void Device::on_stop() {
-    if (open_loop()) {
+    if (open_loop() || filling()) {  // (a stream still filling: nothing moved yet)
         end_run(v(proto::Event::STOPPED));
         return finish(0);
     }
@@ -285,6 +293,10 @@ void Device::service_pending() {
             return poll_params();
         case P_LATCH:
             return poll_latch();
+        case P_STREAM:
+            return poll_stream();
+        case P_STREAM_DATA:
+            return poll_stream_data();
     }
 }
 

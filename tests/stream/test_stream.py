@@ -1,0 +1,350 @@
+"""`uktool run --stream`: tables larger than the device holds, streamed while they run, on both
+emulated robots (the Python twin and the firmware on simavr).
+
+The table is examples/figure-eight.yaml in 40 s (two laps) compiled with a 0.1-count travel window
+(each segment's position within 0.1 count of the plan): about 900 bytes for 40 s of motion, more
+than the 854 bytes an Uno's table slot takes, compiled once per test process. The log must be the
+reference executor's replay tick by tick (the reference rates and counts are the executor's
+outputs, exactly), the stored table must be the same afterwards, and an underrun (the host's bytes
+lost for seconds: faulty:// blackout) must ramp to a stop as STOP does and latch UNDERRUN."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from dataclasses import replace
+from functools import cache
+
+import pytest
+
+from tests.examples import EXAMPLES, mission_with
+from uktool.device.runlog import read_runlog
+from uktool.device.session import Device
+from uktool.sim.faulty import faulty_url
+from uktool.trajectory.executor import replay
+from uktool.trajectory.format import Table, decode_table, encode_table
+from uktool.wire import generated as g
+from uktool.wire.crc import table_crc32
+
+UNO_TABLE_SLOT = 854  # the largest table an Uno stores (protocol/spec.md section 10)
+COUNTS_PER_REV = 1440
+
+
+# The 40 s figure-eight's table (planned and compiled once per test process).
+@cache
+def long_table() -> bytes:
+    from uktool.planning.planner import plan
+    from uktool.trajectory.compiler import CompileOptions, compile_profile
+
+    m = mission_with("figure-eight", duration=40.0)
+    options = CompileOptions(period_us=10_000, travel_window_counts=0.1, source="figure-eight")
+    result = compile_profile(plan(m), options)
+    return result.data
+
+
+# A small table, stored on the device while the long one streams.
+def small_table() -> bytes:
+    from uktool.trajectory.format import SLOPE, Segment, TableHeader
+
+    wobble = tuple(Segment(SLOPE, 1, (-1) ** i * 12_345) for i in range(20))  # 20 ticks, ~80 B
+    return encode_table(
+        Table(TableHeader(10_000, COUNTS_PER_REV, 30_000, 170_000, 20, 8, 0), wobble, wobble)
+    )
+
+
+# `uktool ARGS` in a subprocess: (exit status, stdout, stderr).
+def uktool(*args: str) -> tuple[int, str, str]:
+    proc = subprocess.run(
+        [sys.executable, "-m", "uktool", *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    return proc.returncode, proc.stdout, proc.stderr
+
+
+# The device's STATUS (a session of its own).
+def status(url: str) -> g.Status:
+    with Device.open(url) as dev:
+        return dev.status()
+
+
+def test_the_long_table_is_more_than_an_uno_holds():
+    assert len(long_table()) > UNO_TABLE_SLOT
+
+
+@pytest.mark.timeout(300)
+def test_streamed_figure_eights_run_as_the_reference_and_keep_the_stored_table(
+    robot_factory, tmp_path
+):
+    table = long_table()
+    ukt = tmp_path / "long.ukt"
+    ukt.write_bytes(table)
+    stored = tmp_path / "small.ukt"
+    stored.write_bytes(small_table())
+    log_path = tmp_path / "run.csv"
+    with robot_factory() as robot:
+        code, _, err = uktool("upload", str(stored), "--port", robot.url, "--json")
+        assert code == 0, err
+        before = status(robot.url)
+        code, out, err = uktool(
+            "run", "--stream", str(ukt), "--port", robot.url, "--log", str(log_path), "--json"
+        )
+        assert code == 0, err
+        after = status(robot.url)
+    run = json.loads(out)
+    assert run["outcome"] == "completed", run
+    s = run["stream"]
+    assert s["table_bytes"] == len(table) and not s["underrun"]
+    assert 0 < s["queue_lowest_bytes"] <= 80  # the device's queue never ran dry
+    # the stored table is untouched: the same CRC and length, READY
+    assert (after.table_crc32, after.table_len) == (before.table_crc32, before.table_len)
+    assert after.table_crc32 == table_crc32(small_table()) and after.state == g.State.READY
+    log = read_runlog(log_path)
+    assert log.header.table_crc32 == table_crc32(table) and log.header.table_bytes == len(table)
+    assert log.header.outcome == "completed"
+    cols = log.columns
+    total = decode_table(table).header.total_ticks
+    ref = replay(decode_table(table))
+    running = [i for i, t in enumerate(cols["tick"]) if 1 <= t <= total]
+    # one TELEMETRY per tick: a frame or two may be lost on a loaded machine's pty (the ticks
+    # present say which), never a wrong value
+    assert len(running) == len({cols["tick"][i] for i in running}) >= total - 20
+    for side in ("left", "right"):
+        rates, counts = cols[f"{side}_ref_rate_q16"], cols[f"{side}_ref_counts"]
+        want_rate, want_pos = ref[side]["rate_q16"], ref[side]["position_q16"]
+        for i in running:
+            t = cols["tick"][i]
+            assert rates[i] == want_rate[t - 1], (side, t)
+            assert counts[i] == want_pos[t - 1] >> 16, (side, t)
+    assert cols["state"][-1] in (g.State.READY, g.State.STOPPING)
+
+
+@pytest.mark.timeout(300)
+def test_an_underrun_ramps_to_a_stop_and_latches_the_fault(robot_factory, tmp_path):
+    ukt = tmp_path / "long.ukt"
+    ukt.write_bytes(long_table())
+    log_path = tmp_path / "run.csv"
+    with robot_factory() as robot:
+        # the host's bytes are lost for 8 s once the stream is running (the cable pulled)
+        port = faulty_url(robot.url, dir="tx", blackout="700,8000")
+        code, out, err = uktool(
+            "run", "--stream", str(ukt), "--port", port, "--log", str(log_path), "--json"
+        )
+        st = status(robot.url)
+    assert code == 3, err  # a device fault (docs/cli.md)
+    assert "device fault: UNDERRUN" in err
+    run = json.loads(out)
+    assert run["outcome"] == "fault: UNDERRUN" and run["stream"]["underrun"]
+    if robot.target == "avr":  # (opening emu:// again powers the twin up: faults are in RAM)
+        assert st.state == g.State.FAULT and st.fault_bits & g.Fault.UNDERRUN
+    log = read_runlog(log_path)
+    states = log.columns["state"]
+    stopping = [i for i, s in enumerate(states) if s == g.State.STOPPING]
+    assert stopping, "no STOP ramp in the log"
+    ramp = range(stopping[0], stopping[-1] + 2)  # the last row: the tick that ended it, FAULT
+    assert len(ramp) <= g.STOP_RAMP_TICKS + 1  # the STOP ramp's bound
+    assert states[ramp[-1]] == g.State.FAULT
+    for side in ("left", "right"):
+        rates = [abs(log.columns[f"{side}_ref_rate_q16"][i]) for i in ramp]
+        assert rates == sorted(rates, reverse=True)  # down to zero, never up
+        assert rates[-1] == 0
+    assert states[-1] == g.State.FAULT
+
+
+# A table the device must refuse: (what is wrong, its bytes, the refusal).
+def bad_tables() -> list[tuple[str, bytes, str]]:
+    lap = decode_table(small_table())
+    period = encode_table(replace(lap, header=replace(lap.header, period_us=5_000)))
+    cpr = encode_table(replace(lap, header=replace(lap.header, counts_per_rev=4096)))
+    magic = b"UKTX" + small_table()[4:]
+    return [
+        ("period", period, "PERIOD_MISMATCH"),
+        ("counts_per_rev", cpr, "TABLE_INVALID"),
+        ("magic", magic, "TABLE_INVALID"),
+    ]
+
+
+@pytest.mark.timeout(300)
+@pytest.mark.parametrize("case", range(3), ids=["period", "counts_per_rev", "magic"])
+def test_a_table_the_device_cannot_run_is_refused_before_anything_moves(robot_factory, case):
+    _, wrong, refusal = bad_tables()[case]
+    with robot_factory() as robot, Device.open(robot.url) as dev:
+        from uktool.device.run import _collect, _Recorder
+        from uktool.device.stream import begin_stream
+
+        rec = _Recorder(None, None, None, 0.0)
+        rec.feeder = begin_stream(dev, wrong)
+        outcome, _ = _collect(dev, rec, None, 1, lambda: False)
+        st = dev.status()
+    assert outcome == f"refused: {refusal}"
+    assert rec.rows == 0 and rec.feeder.taken == 0  # no TELEMETRY: nothing moved
+    assert st.state in (g.State.IDLE, g.State.READY) and st.fault_bits == 0
+
+
+def test_run_stream_refuses_a_wrong_period_table_before_streaming(tmp_path):
+    lap = decode_table(small_table())
+    wrong = tmp_path / "wrong.ukt"
+    wrong.write_bytes(encode_table(replace(lap, header=replace(lap.header, period_us=5_000))))
+    record = tmp_path / "wire.bin"
+    port = faulty_url(f"emu://w?realtime=0&state={tmp_path / 'w.json'}", record=record)
+    code, _, err = uktool("run", "--stream", str(wrong), "--port", port)
+    assert code != 0
+    assert err.strip().splitlines()[-1].endswith("set control.rate to 100 Hz and recompile")
+    assert f"{wrong}: table is for a 5000 µs control period" in err
+    assert bytes([g.StreamBegin.TYPE]) not in _frame_types(record.read_bytes())
+
+
+# The message types of the frames in a host's wire bytes.
+def _frame_types(wire: bytes) -> bytes:
+    from uktool.wire import codec
+
+    return bytes(f.type for f in codec.Deframer().feed(wire))
+
+
+def test_run_stream_takes_a_mission_and_refuses_laps(tmp_path):
+    code, _, err = uktool(
+        "run", "--stream", str(EXAMPLES / "circle.yaml"), "--laps", "2", "--port", "emu://x"
+    )
+    assert code == 2, err
+    assert "--laps with --stream" in err
+
+
+@pytest.mark.timeout(300)
+def test_ctrl_c_mid_stream_stops_as_for_a_stored_table(robot_factory, tmp_path, capsys):
+    from tests.inprocess import invoke
+
+    ukt = tmp_path / "long.ukt"
+    ukt.write_bytes(long_table())
+    log_path = tmp_path / "run.csv"
+    with robot_factory() as robot:
+        # Ctrl-C once the host has written 600 bytes: the stream is running, far from its end
+        port = faulty_url(robot.url, sigint_after=600)
+        code, _, err = invoke(
+            capsys, "run", "--stream", str(ukt), "--port", port, "--log", str(log_path)
+        )
+        st = status(robot.url)
+    assert code == 130, err
+    assert "interrupted: STOP sent, the robot ramped to standstill" in err
+    log = read_runlog(log_path)
+    assert log.header.outcome == "stopped by the user"
+    states = log.columns["state"]
+    assert g.State.STOPPING in states and states[-1] in (g.State.READY, g.State.IDLE)
+    assert log.columns["tick"][-1] < decode_table(long_table()).header.total_ticks
+    assert st.state in (g.State.READY, g.State.IDLE) and st.fault_bits == 0
+
+
+def test_a_wrong_crc_stops_the_run_before_its_last_segment(tmp_path):
+    from tests.conftest import start_robot
+    from uktool.device.run import RunHeader, run_table
+
+    table = long_table()
+    with start_robot("python", tmp_path) as robot, Device.open(robot.url) as dev:
+        # STREAM_BEGIN names another table: the last chunk is refused CRC_MISMATCH
+        dev.request = _wrong_crc(dev.request)  # type: ignore[method-assign]
+        rows: list[dict] = []
+        result = run_table(
+            dev, RunHeader(10_000, 1440, 0.0, 0.0, 0), None, rows.append, None, None, table
+        )
+        st = dev.status()
+    total = decode_table(table).header.total_ticks
+    assert result.outcome == "refused: CRC_MISMATCH"
+    assert rows[-1]["state"] in (g.State.READY, g.State.IDLE) and rows[-1]["tick"] < total
+    assert g.State.STOPPING in {r["state"] for r in rows}
+    assert st.fault_bits == 0
+
+
+# Device.request with STREAM_BEGIN's crc32 changed.
+def _wrong_crc(request):
+    def send(msg, *args, **kwargs):
+        if isinstance(msg, g.StreamBegin):
+            msg = g.StreamBegin(total_len=msg.total_len, crc32=msg.crc32 ^ 1)
+        return request(msg, *args, **kwargs)
+
+    return send
+
+
+@pytest.mark.timeout(300)
+def test_estop_mid_stream_cuts_the_motors_and_keeps_the_stored_table(robot_factory):
+    from uktool.device.run import _Recorder
+    from uktool.device.stream import begin_stream
+
+    with robot_factory() as robot, Device.open(robot.url) as dev:
+        dev.upload(small_table())
+        rec = _Recorder(None, None, None, 0.0)
+        rec.feeder = begin_stream(dev, long_table())
+        for msg in dev.messages(until=lambda: rec.feeder.pump(rec.tick) or (rec.tick or 0) > 200):
+            rec.take(msg, 1)
+        st = dev.estop()
+        assert st.state == g.State.FAULT and st.fault_bits & g.Fault.ESTOP
+        assert not st.fault_bits & g.Fault.UNDERRUN
+        assert all(dev.status().run_tick == st.run_tick for _ in range(3))  # nothing runs
+        st = dev.estop_clear()
+    assert st.state == g.State.READY and st.fault_bits == 0
+    assert (st.table_crc32, st.table_len) == (table_crc32(small_table()), len(small_table()))
+
+
+def test_a_host_that_overestimates_the_queue_is_paced_by_refusals(tmp_path, monkeypatch):
+    import uktool.device.stream as feeding
+    from tests.conftest import start_robot
+    from uktool.device.run import RunHeader, run_table
+
+    monkeypatch.setattr(feeding, "QUEUE_BYTES", 2 * g.STREAM_QUEUE_BYTES)  # the host's idea
+    table = long_table()
+    with start_robot("python", tmp_path) as robot, Device.open(robot.url) as dev:
+        result = run_table(dev, RunHeader(10_000, 1440, 0.0, 0.0, 0), None, stream=table)
+    s = result.stream
+    assert result.outcome == "completed" and s is not None and not s.underrun
+    assert s.chunks_refused > 0  # STREAM_FULL: the device's queue is half what the host thinks
+    assert s.lowest_fill is not None and s.lowest_fill > 0
+
+
+@pytest.mark.timeout(300)
+def test_stop_while_the_queue_fills_ends_the_stream_at_once(robot_factory):
+    table = long_table()
+    with robot_factory() as robot, Device.open(robot.url) as dev:
+        dev.request(g.StreamBegin(total_len=len(table), crc32=table_crc32(table)))
+        dev.request(g.StreamData(offset=0, data=table[:30]))  # not full: the run has not begun
+        assert dev.status().state == g.State.RUNNING
+        dev.request(g.Stop())
+        st = dev.status()
+        msgs = dev.take_messages(0.2)
+    assert st.state in (g.State.READY, g.State.IDLE) and st.fault_bits == 0
+    events = [(m.code, m.detail) for m in msgs if isinstance(m, g.Event)]
+    assert [e for e in events if e[0] != g.EventCode.BOOT] == [(g.EventCode.STOPPED, 0)]
+    assert not any(isinstance(m, g.Telemetry) for m in msgs)  # nothing ever moved
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(600)
+def test_a_30_minute_figure_eight_streams_to_the_twin_without_an_underrun(tmp_path):
+    from tests.conftest import start_robot
+    from uktool.device.run import RunHeader, run_table
+    from uktool.planning.planner import plan
+    from uktool.trajectory.compiler import CompileOptions, compile_profile
+    from uktool.trajectory.executor import TableExecutor
+
+    m = mission_with("figure-eight", duration=40.0)
+    lap = compile_profile(plan(m), CompileOptions(period_us=10_000)).table
+    n = 45  # 45 x 40 s: 30 minutes, 90 laps (bench/stream_bench.py prints the figures)
+    table = Table(
+        replace(lap.header, total_ticks=lap.header.total_ticks * n), lap.left * n, lap.right * n
+    )
+    data = encode_table(table)
+    last: dict = {}
+
+    def on_row(row: dict) -> None:
+        if row["tick"] == table.header.total_ticks:
+            last.update(row)
+
+    with start_robot("python", tmp_path) as robot, Device.open(robot.url) as dev:
+        result = run_table(dev, RunHeader(10_000, 1440, 0.0, 0.0, 0), None, on_row, stream=data)
+    s = result.stream
+    assert result.outcome == "completed" and s is not None
+    assert not s.underrun and s.chunks_refused == 0 and s.lowest_fill and s.lowest_fill > 16
+    ex = TableExecutor(table)
+    for _ in range(table.header.total_ticks):
+        ex.step()
+    assert [last["left_ref_counts"], last["right_ref_counts"]] == [w.p >> 32 for w in ex.wheels]
