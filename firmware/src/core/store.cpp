@@ -132,11 +132,18 @@ uint8_t Store::upload_begin(uint16_t total_len, uint32_t crc32) {
 }
 
 // See store.h.
-uint8_t Store::upload_data(const uint8_t* data, uint8_t len) {
+uint8_t Store::upload_queue(const uint8_t* data, uint8_t len) {
     const uint16_t received = check_.fed();
     if (static_cast<uint32_t>(received) + len > check_.size()) return err(proto::Error::OVERFLOW);
     if (!writer_.enqueue(static_cast<uint16_t>(addr_[spare_] + received), data, len))
         return STORE_BUSY;
+    return 0;
+}
+
+// See store.h.
+uint8_t Store::upload_data(const uint8_t* data, uint8_t len) {
+    const uint8_t code = upload_queue(data, len);
+    if (code != 0) return code;
     // Check the chunk and fold it into the running CRC-32 now, so the commit has only to compare.
     for (uint8_t i = 0; i < len; ++i) check_.feed(data[i]);
     return 0;

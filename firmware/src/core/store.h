@@ -102,6 +102,12 @@ public:
     // Append the next chunk, checked and CRC-folded as it is queued; 0 = OK, OVERFLOW, or
     // STORE_BUSY (no room in the write ring yet: retry).
     uint8_t upload_data(const uint8_t* data, uint8_t len);
+    // upload_data() in two halves: queue the chunk's EEPROM writes (0, OVERFLOW or STORE_BUSY),
+    // then check and CRC-fold its bytes one by one with upload_check(), all of them before the
+    // next chunk is queued (so a chunk's checks can be spread over main-loop passes).
+    uint8_t upload_queue(const uint8_t* data, uint8_t len);
+    // Check and CRC-fold the next byte of the chunk queued last.
+    void upload_check(uint8_t byte) { check_.feed(byte); }
     // Bytes received since upload_begin.
     uint16_t upload_received() const { return check_.fed(); }
     // True while the chunk of `len` bytes cannot be queued yet.
