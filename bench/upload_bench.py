@@ -32,8 +32,23 @@ REQUIREMENT = 0.85
 UNO_MAX = 1024 - EE_DATA_ADDR - SPARE_TABLE_BYTES  # MAX_TABLE_BYTES of store.h on an Uno
 
 
-# Time `repeat` uploads of a `size`-byte table on `url`; returns the seconds of each.
-def measure(url: str, size: int, repeat: int) -> list[float]:
+# The largest figure-eight at 0.2 m/s an Uno holds (120 s, ~820 bytes): a table as the compiler
+# writes them, ~24 bits a segment.
+def compiled_table() -> bytes:
+    from dataclasses import replace
+
+    from uktool.mission.load import load_mission
+    from uktool.planning.planner import plan
+    from uktool.trajectory.compiler import CompileOptions, compile_profile
+
+    m = load_mission(Path(__file__).resolve().parents[1] / "examples" / "figure-eight.yaml")
+    speed = replace(m.speed, law="constant", speed_mps=0.2)
+    mission = replace(m, speed=speed, duration_s=120.0, laps=None)
+    return compile_profile(plan(mission), CompileOptions(capacity_bytes=UNO_MAX)).data
+
+
+# Time `repeat` uploads of `table` on `url`; returns the seconds of each.
+def measure(url: str, table: bytes, repeat: int) -> list[float]:
     from uktool.device.session import Device
     from uktool.trajectory.standstill import table_of_size
 
@@ -41,8 +56,7 @@ def measure(url: str, size: int, repeat: int) -> list[float]:
     with Device.open(url) as dev:
         for _ in range(repeat):
             dev.upload(table_of_size(42), force=True)  # park: make room for the big one
-            big = bytearray(table_of_size(size))
-            result = dev.upload(bytes(big), force=True)
+            result = dev.upload(table, force=True)
             assert not result.skipped and result.retransmits == 0, result
             times.append(result.seconds)
     return times
@@ -52,14 +66,31 @@ def measure(url: str, size: int, repeat: int) -> list[float]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=5)
-    parser.add_argument("--size", type=int, default=UNO_MAX, help="table size in bytes")
+    parser.add_argument("--size", type=int, default=UNO_MAX, help="filler table size in bytes")
     args = parser.parse_args(argv)
     from uktool.sim import avr
+    from uktool.trajectory.standstill import table_of_size
 
+    compiled = compiled_table()
+    tables = (
+        (f"a compiled {len(compiled)}-byte table (a 120 s figure-eight at 0.2 m/s)", compiled),
+        (
+            f"a {args.size}-byte filler table (one-tick segments of 3 bits: the device's checks'"
+            " worst case, ~3 segments a byte)",
+            table_of_size(args.size),
+        ),
+    )
+    for what, table in tables:
+        report(what, table, args.repeat, avr)
+    return 0
+
+
+# Upload `table` on both targets and print the figures.
+def report(what: str, table: bytes, repeat: int, avr) -> None:
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         url = f"emu://bench?realtime=1&state={tmp}/emu.json&eeprom_ms=0"
-        rows.append(("python", measure(url, args.size, args.repeat)))
+        rows.append(("python", measure(url, table, repeat)))
         why = avr.tools_missing() or (None if avr.default_firmware() else "firmware not built")
         if why:
             print(f"avr target skipped: {why}", file=sys.stderr)
@@ -68,13 +99,11 @@ def main(argv: list[str] | None = None) -> int:
             with avr.AvrRobot(
                 avr.default_firmware(), eeprom_path=Path(tmp) / "ee.bin", realtime=True
             ) as robot:
-                rows.append(("avr", measure(robot.url, args.size, args.repeat)))
-    note = " (the largest an Uno stores: a 1 KB table does not fit)" if args.size == UNO_MAX else ""
-    print(f"upload of a {args.size}-byte table{note}, {args.repeat} runs per target (median):")
-    ok = True
+                rows.append(("avr", measure(robot.url, table, repeat)))
+    print(f"upload of {what}, {repeat} runs per target (median):")
     for target, times in rows:
         t = statistics.median(times)
-        goodput = args.size / t
+        goodput = len(table) / t
         share = goodput / CEILING_B_PER_S[target]
         verdict = ""
         if target == "avr":
@@ -84,7 +113,6 @@ def main(argv: list[str] | None = None) -> int:
             f"  {target:6s} {1000 * t:7.1f} ms  {goodput:8.0f} B/s  "
             f"{100 * share:5.1f} % of the {CEILING_B_PER_S[target]:,.0f} B/s ceiling{verdict}"
         )
-    return 0
 
 
 if __name__ == "__main__":

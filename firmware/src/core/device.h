@@ -79,9 +79,8 @@ enum Pending : uint8_t {
 // Dispatch state (device_dispatch.cpp): the request being executed.
 struct RequestState {
     Pending pending;
-    bool queued;      // its EEPROM writes are queued (UPLOAD_DATA, PARAM_SET, PARAM_DEFAULTS)
-                      // or, for ESTOP_CLEAR, an ESTOP came while it waited
-    uint8_t checked;  // UPLOAD_DATA: bytes of the chunk the table checks have taken
+    bool queued;  // its EEPROM writes are queued (UPLOAD_DATA, PARAM_SET, PARAM_DEFAULTS)
+                  // or, for ESTOP_CLEAR, an ESTOP came while it waited
     uint8_t seq;
     uint8_t type;
     uint8_t param_id;
@@ -134,9 +133,6 @@ struct Event {
 
 // Telemetry: EVENTs the queue holds; further ones are dropped (STATUS keeps the faults).
 static const uint8_t EVENT_SLOTS = 4;
-// Upload bytes the table checks take per main-loop pass (~0.7k cycles each, section "Cost" of
-// protocol/trajectory.md), so the ESTOP watch and the tick run between them.
-static const uint8_t UPLOAD_CHECK_BYTES_PER_PASS = 8;
 
 // Telemetry state (device_telemetry.cpp).
 struct TelemetryState {

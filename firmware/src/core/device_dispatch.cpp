@@ -311,26 +311,19 @@ void Device::poll_begin() {
     finish(code);
 }
 
-// UPLOAD_DATA: queue the chunk once the writer has room, check it a few bytes per main-loop pass
-// (~0.7k cycles a byte: a whole chunk at once would keep an ESTOP behind it waiting ~2.6 ms, and
-// the bytes behind a waiting request are watched for one), answer once it is written.
+// UPLOAD_DATA: queue the chunk once the writer has room, answer once it is written.
 void Device::poll_data() {
-    const uint8_t* data = req_.payload + msg::upload_data::OFF_DATA;
     if (!req_.queued) {
-        const uint8_t code = store_.upload_queue(data, req_.len);
+        const uint8_t code =
+            store_.upload_data(req_.payload + msg::upload_data::OFF_DATA, req_.len);
         if (code == STORE_BUSY) return;
         if (code != 0) {
             req_.pending = P_NONE;
             return finish(code);
         }
         req_.queued = true;
-        req_.checked = 0;
     }
-    for (uint8_t n = 0; n < UPLOAD_CHECK_BYTES_PER_PASS && req_.checked < req_.len; ++n) {
-        if (hal::tick_near()) return;
-        store_.upload_check(data[req_.checked++]);
-    }
-    if (req_.checked < req_.len || store_.busy()) return;
+    if (store_.busy()) return;
     req_.pending = P_NONE;
     finish(store_.write_errors() ? v(Error::STORAGE_ERROR) : 0);
 }

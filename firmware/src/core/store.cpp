@@ -126,32 +126,24 @@ uint8_t Store::upload_begin(uint16_t total_len, uint32_t crc32) {
     len_[spare] = 0;
     expect_crc_ = crc32;
     check_.begin(total_len);
+    received_ = 0;
     staging_ = true;
     commit_ = COMMIT_NONE;
     return 0;
 }
 
 // See store.h.
-uint8_t Store::upload_queue(const uint8_t* data, uint8_t len) {
-    const uint16_t received = check_.fed();
-    if (static_cast<uint32_t>(received) + len > check_.size()) return err(proto::Error::OVERFLOW);
-    if (!writer_.enqueue(static_cast<uint16_t>(addr_[spare_] + received), data, len))
-        return STORE_BUSY;
-    return 0;
-}
-
-// See store.h.
 uint8_t Store::upload_data(const uint8_t* data, uint8_t len) {
-    const uint8_t code = upload_queue(data, len);
-    if (code != 0) return code;
-    // Check the chunk and fold it into the running CRC-32 now, so the commit has only to compare.
-    for (uint8_t i = 0; i < len; ++i) check_.feed(data[i]);
+    if (static_cast<uint32_t>(received_) + len > check_.size()) return err(proto::Error::OVERFLOW);
+    if (!writer_.enqueue(static_cast<uint16_t>(addr_[spare_] + received_), data, len))
+        return STORE_BUSY;
+    received_ = static_cast<uint16_t>(received_ + len);
     return 0;
 }
 
 // See store.h.
 uint8_t Store::upload_commit(const TableRequirements& req) {
-    if (check_.fed() != check_.size()) return err(proto::Error::LENGTH_MISMATCH);
+    if (received_ != check_.size()) return err(proto::Error::LENGTH_MISMATCH);
     req_ = req;
     commit_ = COMMIT_DRAINING;
     commit_error_ = 0;
@@ -238,10 +230,22 @@ void Store::poll_latch() {
 }
 
 // See store.h.
+// Check the next staged bytes as the EEPROM holds them, once every queued write is done (an
+// EEPROM read must not overlap a write) and while no control tick is near.
+void Store::check_written() {
+    if (!staging_ || writer_.busy()) return;
+    for (uint8_t n = 0; n < UPLOAD_CHECK_BYTES_PER_POLL && check_.fed() < received_; ++n) {
+        if (hal::tick_near()) return;
+        check_.feed(hal::eeprom_read(static_cast<uint16_t>(addr_[spare_] + check_.fed())));
+    }
+}
+
+// See store.h.
 void Store::poll() {
     poll_latch();
     writer_.poll();
-    if (commit_ == COMMIT_DRAINING && !writer_.busy()) {
+    check_written();
+    if (commit_ == COMMIT_DRAINING && !writer_.busy() && check_.fed() == received_) {
         finish_verify();
     } else if (commit_ == COMMIT_RECORD && !writer_.busy()) {
         if (writer_.errors() != 0) {

@@ -62,6 +62,9 @@ static const uint16_t MAX_TABLE_BYTES = EE_DATA_BYTES - SPARE_TABLE_BYTES;
 // upload_begin() / upload_data(): no room in the EEPROM write ring yet, retry.
 static const uint8_t STORE_BUSY = 0xFF;
 
+// Staged bytes poll() reads back and checks per call (~0.7k cycles each on an ATmega).
+static const uint8_t UPLOAD_CHECK_BYTES_PER_POLL = 8;
+
 // What params_load found: a valid slot, no slot at all (blank EEPROM), or only bad ones.
 enum ParamsLoad : uint8_t { PARAMS_LOADED = 0, PARAMS_ABSENT, PARAMS_BAD };
 
@@ -99,17 +102,13 @@ public:
     // Upload: stage `total_len` bytes with CRC-32 `crc32` into the spare slot. Returns a
     // proto::Error value (0 = OK) or STORE_BUSY.
     uint8_t upload_begin(uint16_t total_len, uint32_t crc32);
-    // Append the next chunk, checked and CRC-folded as it is queued; 0 = OK, OVERFLOW, or
-    // STORE_BUSY (no room in the write ring yet: retry).
+    // Append the next chunk; 0 = OK, OVERFLOW, or STORE_BUSY (no room in the write ring yet:
+    // retry). poll() checks and CRC-folds the staged bytes as read back from the EEPROM once
+    // written, UPLOAD_CHECK_BYTES_PER_POLL at a time, so no request waits for a chunk's checks
+    // (~0.7k cycles a byte) and the commit's verdict is that of the bytes stored.
     uint8_t upload_data(const uint8_t* data, uint8_t len);
-    // upload_data() in two halves: queue the chunk's EEPROM writes (0, OVERFLOW or STORE_BUSY),
-    // then check and CRC-fold its bytes one by one with upload_check(), all of them before the
-    // next chunk is queued (so a chunk's checks can be spread over main-loop passes).
-    uint8_t upload_queue(const uint8_t* data, uint8_t len);
-    // Check and CRC-fold the next byte of the chunk queued last.
-    void upload_check(uint8_t byte) { check_.feed(byte); }
     // Bytes received since upload_begin.
-    uint16_t upload_received() const { return check_.fed(); }
+    uint16_t upload_received() const { return received_; }
     // True while the chunk of `len` bytes cannot be queued yet.
     bool upload_would_block(uint8_t len) const { return len > writer_.free_bytes(); }
     // Ask for the commit; progress with poll(), result with commit_state()/commit_error().
@@ -161,6 +160,7 @@ private:
     bool params_slot_ok(uint8_t slot, uint8_t count) const;
     void finish_verify();
     void poll_latch();
+    void check_written();
 
     EepromWriter writer_;
     TableRequirements req_;
@@ -174,7 +174,8 @@ private:
     CommitState commit_;
     uint8_t commit_error_;
     uint32_t expect_crc_;
-    TableValidator check_;  // the staged bytes, checked and CRC-folded as they are queued
+    TableValidator check_;  // the staged bytes, checked and CRC-folded once written
+    uint16_t received_;     // bytes of the staged upload queued so far
     uint8_t params_slot_;   // parameter slot holding the current block: 0, 1, or 2 = none
     uint8_t params_seq_;    // its sequence number
     bool latch_want_;       // the ESTOP latch as the device wants it
