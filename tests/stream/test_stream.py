@@ -1,8 +1,8 @@
 """`uktool run --stream`: tables larger than the device holds, streamed while they run, on both
 emulated robots (the Python twin and the firmware on simavr).
 
-The table is examples/figure-eight.yaml in 40 s (two laps) compiled with a 0.1-count travel window
-(each segment's position within 0.1 count of the plan): about 900 bytes for 40 s of motion, more
+The table is examples/figure-eight.yaml in 60 s (three laps) compiled with a 0.1-count travel window
+(each segment's position within 0.1 count of the plan): about 1,200 bytes for 60 s of motion, more
 than the 854 bytes an Uno's table slot takes, compiled once per test process. The log must be the
 reference executor's replay tick by tick (the reference rates and counts are the executor's
 outputs, exactly), the stored table must be the same afterwards, and an underrun (the host's bytes
@@ -31,13 +31,13 @@ UNO_TABLE_SLOT = 854  # the largest table an Uno stores (protocol/spec.md sectio
 COUNTS_PER_REV = 1440
 
 
-# The 40 s figure-eight's table (planned and compiled once per test process).
+# The 60 s figure-eight's table, three laps (planned and compiled once per test process).
 @cache
 def long_table() -> bytes:
     from uktool.planning.planner import plan
     from uktool.trajectory.compiler import CompileOptions, compile_profile
 
-    m = mission_with("figure-eight", duration=40.0)
+    m = mission_with("figure-eight", duration=60.0, laps=3)
     options = CompileOptions(period_us=10_000, travel_window_counts=0.1, source="figure-eight")
     result = compile_profile(plan(m), options)
     return result.data

@@ -68,12 +68,14 @@ def calibrate_odometry(req: Request, ui: FloorUi) -> dict[str, Any]:
     existing = _existing_robot_file(req.out_path)
     for line in _override_warnings(req.mission_path, req.out_path):
         ui.say(line)
+    # a measurements file is read before the tables are compiled: its mistakes are found at once
+    measured = read_measurements(req.measured_path, plan) if req.measured_path else None
     runs = compile_runs(mission, str(req.mission_path), plan)
     if req.tables_dir:
         for path in write_tables(runs, req.tables_dir):
             ui.say(f"wrote {path}")
-    if req.measured_path:
-        ends = read_measurements(req.measured_path, plan)
+    if measured is not None:
+        ends = measured
         source = str(req.measured_path)
     else:
         ends = _drive(req, runs, plan, ui)
