@@ -31,6 +31,9 @@ compile 24.3 s), 1,000 waypoints 3.3 s, spline 21.5 s. The compile's CPU time is
 greedy fits of four payload scales (~16 s at 3,000 s, in 2 workers) and the two beam searches
 (~7 s, which give up after their 3,000 expansions on a 300 s or longer mission: 4.6 s of the
 300 s mission's 8.8 s).
+Quiet machine (load < 1), after the compiler's long-run probe (scales chosen on the first
+12,000 ticks, each wheel fitted in its own worker): figure-eight 3,000 s plan 6.5 s, compile
+3.4 s, plan + compile 9.9 s, cpu 17.0 s, peak 178 MB (requirement met); 1,000 waypoints 1.5 s.
 Run: .venv/bin/python bench/plan_scaling_bench.py [--only NAME]   (prints figures; no pass/fail)
 """
 
