@@ -22,14 +22,14 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-import numpy as np
-
 from uktool.errors import InputError
 from uktool.mission.load import load_mission
 from uktool.planning.planner import plan
-from uktool.trajectory import synthetic
 from uktool.trajectory.compiler import UNO_TABLE_BYTES, CompileOptions, compile_profile
 from uktool.trajectory.format import decode_table, encode_table_v2
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from settle_bench import cruise_profiles
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 # main at 2fc23d5 (version 2, its compiler optimising bytes), measured with this bench's settings
@@ -47,14 +47,6 @@ V2_MAIN_BYTES = {
 LIMITS = {"figure-eight": 380, "waypoints": 150}
 CRUISE_LIMIT = 100
 UNO_SECONDS_REQUIRED = 150.0
-
-
-# Surface speed of a trapezoid: 1 s ramps to `top_mps`, at rest again at `duration_s`.
-def trapezoid(duration_s: float, top_mps: float):
-    def law(t: np.ndarray) -> np.ndarray:
-        return np.clip(np.minimum(t, duration_s - t), 0.0, 1.0) * top_mps
-
-    return law
 
 
 # Compile one profile: a line of v2 against v3 figures (and the limit when there is one).
@@ -87,19 +79,11 @@ def examples() -> None:
         print("  " + compare(path.stem, plan(m), options, LIMITS.get(path.stem)))
 
 
-# Trapezoid circles (inner wheel at 0.6 of the outer's 0.2 m/s) and lines, sampled at 100 Hz.
+# The trapezoid circles and lines of bench/settle_bench.py, v2 against v3.
 def cruises() -> None:
     print(f"trapezoid cruises at 1 mm/s, 100 Hz (requirement <= {CRUISE_LIMIT} B):")
-    for duration_s in (180.0, 3600.0):
-        for name, inner in (("circle", 0.6), ("line", 1.0)):
-            prof = synthetic.profile_from_speeds(
-                trapezoid(duration_s, 0.2 * inner),
-                trapezoid(duration_s, 0.2),
-                duration_s,
-                sample_hz=100,
-            )
-            label = f"{name} {duration_s:.0f} s"
-            print("  " + compare(label, prof, CompileOptions(), CRUISE_LIMIT))
+    for label, prof in cruise_profiles():
+        print("  " + compare(label, prof, CompileOptions(), CRUISE_LIMIT))
 
 
 # The size of a `duration_s` figure-eight at a constant 0.2 m/s against an Uno, or None.

@@ -51,9 +51,9 @@ def figure(name: str, profile, options: CompileOptions | None = None) -> str:
     )
 
 
-# Trapezoid circles (inner wheel at 0.6 of the outer's 0.2 m/s) and lines, sampled at 100 Hz.
-def cruises() -> None:
-    print("trapezoid cruises at 1 mm/s, 100 Hz (requirement <= 100 B; before: 482 B at 180 s):")
+# Trapezoid circles (inner wheel at 0.6 of the outer's 0.2 m/s) and lines of 180 s and 3,600 s,
+# sampled at 100 Hz, each with its label (bench/format_bench.py measures the same).
+def cruise_profiles():
     for duration_s in (180.0, 3600.0):
         for name, inner in (("circle", 0.6), ("line", 1.0)):
             prof = synthetic.profile_from_speeds(
@@ -62,7 +62,14 @@ def cruises() -> None:
                 duration_s,
                 sample_hz=100,
             )
-            print("  " + figure(f"{name} {duration_s:.0f} s", prof))
+            yield f"{name} {duration_s:.0f} s", prof
+
+
+# The cruises' figures.
+def cruises() -> None:
+    print("trapezoid cruises at 1 mm/s, 100 Hz (requirement <= 100 B; before: 482 B at 180 s):")
+    for label, prof in cruise_profiles():
+        print("  " + figure(label, prof))
 
 
 # The examples at their missions' tolerance, before and after.

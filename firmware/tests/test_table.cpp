@@ -55,6 +55,18 @@ struct TickOut {
     }
 };
 
+// Integrate both wheels of a begun tick; true when their setpoints are the reference's `want`.
+bool integrated_tick_is(Executor& e, const TickOut& want) {
+    integrate(e.wheels()[0]);
+    integrate(e.wheels()[1]);
+    bool same = true;
+    for (uint8_t w = 0; w < 2; ++w) {
+        same = same && setpoint(e.wheels()[w]).rate_q16 == want.rate[w] &&
+               e.position_q16_full(w) == want.position[w];
+    }
+    return same;
+}
+
 // The executor semantics written out plainly on decoded segments (64-bit wrapping integers): the
 // output of every tick, then one after the end.
 std::vector<TickOut> reference_run(const test::RefTable& d) {
@@ -359,12 +371,7 @@ TEST(the_tick_never_decodes_and_a_starved_wheel_changes_nothing) {
                 continue;
             }
             CHECK_EQ(step, Executor::TICK_RUN);
-            integrate(e.wheels()[0]);
-            integrate(e.wheels()[1]);
-            for (uint8_t w = 0; w < 2; ++w) {
-                same = same && setpoint(e.wheels()[w]).rate_q16 == ref[k].rate[w] &&
-                       e.position_q16_full(w) == ref[k].position[w];
-            }
+            same = integrated_tick_is(e, ref[k]) && same;
             ++k;
         }
         CHECK(same);
@@ -398,12 +405,7 @@ TEST(a_table_readable_a_few_bytes_at_a_time_gives_the_same_ticks) {
                     e.set_limit(limit);
                     continue;
                 }
-                integrate(e.wheels()[0]);
-                integrate(e.wheels()[1]);
-                for (uint8_t w = 0; w < 2; ++w) {
-                    same = same && setpoint(e.wheels()[w]).rate_q16 == ref[k].rate[w] &&
-                           e.position_q16_full(w) == ref[k].position[w];
-                }
+                same = integrated_tick_is(e, ref[k]) && same;
                 ++k;
             }
             CHECK(same);

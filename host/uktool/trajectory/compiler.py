@@ -379,15 +379,9 @@ def _probed_fit(
     found, _ = _fit_scales(probe_fits, probe, PROBE_TICKS, None, False, [])
     if found is None:
         return None
-    probe_table, _, _ = found
-    k = next(
-        i
-        for i, (h, _) in enumerate(probe_fits)
-        if (h.slope_shift, h.curve_shift)
-        == (probe_table.header.slope_shift, probe_table.header.curve_shift)
-    )
-    header = fits[k][0]
-    spec = replace(fits[k][1], codes=choose_codes(probe_table.left + probe_table.right))
+    probe_table, _, probe_spec = found
+    header = replace(probe_table.header, total_ticks=ticks)
+    spec = replace(probe_spec, codes=choose_codes(probe_table.left + probe_table.right))
 
     def shown(wheel: int, tick: int, ticks: int) -> None:  # one fit: each wheel half the way
         if step:
