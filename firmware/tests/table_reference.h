@@ -86,12 +86,12 @@ inline TableCheck reference_check(const uint8_t* t, size_t size, bool check_crc 
     if (size < 20) return TABLE_SIZE;
     if (memcmp(t, "UKTB", 4) != 0) return TABLE_MAGIC;
     if (t[4] != 3) return TABLE_VERSION;
-    if (t[5] > 40 || t[6] > 40 || (t[8] & 0xF0) != 0) return TABLE_HEADER;
+    if (t[5] > 40 || t[6] > 40 || (t[8] & 0xE0) != 0) return TABLE_HEADER;
     d.slope_shift = t[5];
     d.curve_shift = t[6];
     d.k[0] = t[7] & 15;
     d.k[1] = t[7] >> 4;
-    d.k[2] = t[8];
+    d.k[2] = t[8] & 15;  // bit 4: the channels flag
     size_t pos = 9;
     static const uint64_t lo[6] = {100, 1, 0, 1, 1, 1};
     static const uint64_t hi[6] = {1000000,       65535,         65535,
@@ -256,6 +256,10 @@ inline std::vector<Case> validation_cases() {
     k15.k_curve = 15;
     c.push_back(
         {"orders 15", build({{3, 4, -7, 7}}, {{1, 2, 0, -1}, {0, 2, 1, 0}}, k15), TABLE_OK});
+    // The channels flag beside k_curve 15: the curve codes keep order 15.
+    c.push_back({"orders 15, channels",
+                 poke(build({{3, 4, -7, 7}}, {{1, 2, 0, -1}, {0, 2, 1, 0}}, k15), 8, 0x1F),
+                 TABLE_OK});
     // u = 2^32 - 1 with k = 0: 32 zeros, then m = 2^32 (33 bits).
     std::string top = "00 ";
     top +=
@@ -287,7 +291,9 @@ inline std::vector<Case> validation_cases() {
     // header
     c.push_back({"slope_shift 41", poke(good, 5, 41), TABLE_HEADER});
     c.push_back({"curve_shift 255", poke(good, 6, 255), TABLE_HEADER});
-    c.push_back({"codes2 high nibble", poke(good, 8, 0x10), TABLE_HEADER});
+    c.push_back({"codes2 channels flag", poke(good, 8, 0x10), TABLE_OK});
+    c.push_back({"codes2 bit 5", poke(good, 8, 0x20), TABLE_HEADER});
+    c.push_back({"codes2 bits 4 and 6", poke(good, 8, 0x50), TABLE_HEADER});
     c.push_back({"codes2 0x80", poke(good, 8, 0x80), TABLE_HEADER});
     auto with_field = [&](int field, uint64_t v) {
         Header x;

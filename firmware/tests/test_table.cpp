@@ -175,6 +175,7 @@ TEST(a_table_written_by_hand_bit_for_bit) {
     CHECK_EQ(th.k_ticks, 0);
     CHECK_EQ(th.k_slope, 2);
     CHECK_EQ(th.k_curve, 0);
+    CHECK(!th.channels);
     CHECK_EQ(th.period_us, 10000u);
     CHECK_EQ(th.counts_per_rev, 1440);
     CHECK_EQ(th.right_radius_delta_um, 0);
@@ -196,6 +197,22 @@ TEST(a_table_written_by_hand_bit_for_bit) {
     CHECK_EQ(validate_table(ram_source(smaller.data(), static_cast<uint16_t>(smaller.size())), &th),
              TABLE_OK);
     CHECK_EQ(th.right_radius_delta_um, -1000);
+    // codes2 bit 4 is the channels flag, apart from k_curve; bits 5-7 are refused.
+    std::vector<uint8_t> flagged = test::poke(built, 8, 0x13);
+    const ByteSource fs = ram_source(flagged.data(), static_cast<uint16_t>(flagged.size()));
+    CHECK_EQ(validate_table(fs, &th), TABLE_OK);
+    CHECK(th.channels);
+    CHECK_EQ(th.k_curve, 3);
+    TableHeader ph;
+    CHECK(parse_header(fs, &ph));
+    CHECK(ph.channels);
+    CHECK_EQ(ph.k_curve, 3);
+    for (uint8_t bit = 0x20; bit != 0; bit = static_cast<uint8_t>(bit << 1)) {
+        flagged = test::poke(built, 8, static_cast<uint8_t>(0x10 | bit));
+        CHECK_EQ(validate_table(ram_source(flagged.data(), static_cast<uint16_t>(flagged.size())),
+                                &th),
+                 TABLE_HEADER);
+    }
 }
 
 TEST(golden_tables_replay_bit_exact) {

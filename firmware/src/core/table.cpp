@@ -70,7 +70,9 @@ bool parse_header(const ByteSource& src, TableHeader* h) {
     const uint8_t codes = src.at(7);
     h->k_ticks = codes & 15u;
     h->k_slope = codes >> 4;
-    h->k_curve = src.at(8) & 15u;
+    const uint8_t codes2 = src.at(8);
+    h->k_curve = codes2 & 15u;
+    h->channels = (codes2 & CODES2_CHANNELS) != 0;
     uint32_t v[HV_COUNT];
     uint16_t pos = TABLE_FIXED_HEADER_BYTES;
     for (uint8_t f = 0; f < HV_COUNT; ++f) {
@@ -159,7 +161,7 @@ void TableValidator::header_byte(uint16_t offset, uint8_t byte) {
         codes_ = byte;
     } else if (offset == 8u) {
         codes2_ = byte;
-        if (byte & 0xF0u) error_ = TABLE_HEADER;
+        if (byte & 0xE0u) error_ = TABLE_HEADER;  // bits 5-7; bit 4 is the channels flag
     } else {
         // Bits 28..34 in the 5th byte: any above bit 31 puts the value out of every range.
         if (count_ == 4 && (byte & 0x70u)) {
@@ -254,7 +256,8 @@ void TableValidator::stream_byte(uint8_t byte) {
 // The exp-Golomb order of the code being read.
 uint8_t TableValidator::field_k() const {
     const uint8_t field = static_cast<uint8_t>((seg_ & SEG_FIELD_MASK) >> SEG_FIELD_SHIFT);
-    return field == 0 ? (codes_ & 15u) : field == 1 ? static_cast<uint8_t>(codes_ >> 4) : codes2_;
+    return field == 0 ? (codes_ & 15u) : field == 1 ? static_cast<uint8_t>(codes_ >> 4)
+                                                                     : (codes2_ & 15u);
 }
 
 // A code's zero run ended (count_ zeros): its value's bits follow, z + k of them after the 1.

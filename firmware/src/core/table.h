@@ -24,6 +24,8 @@ ByteSource ram_source(const uint8_t* data, uint16_t size);
 
 static const uint8_t TABLE_FORMAT_VERSION = 3;
 static const uint8_t TABLE_MAX_SHIFT = 40;
+// Header byte 8 (codes2): bits 0-3 k_curve, bit 4 the channels flag, bits 5-7 zero.
+static const uint8_t CODES2_CHANNELS = 0x10;
 // Header bytes: 9 fixed ones and six varints of 1 to 5 bytes.
 static const uint8_t TABLE_FIXED_HEADER_BYTES = 9;
 static const uint8_t TABLE_MAX_HEADER_BYTES = 39;
@@ -55,6 +57,7 @@ struct TableHeader {
     uint8_t k_ticks;  // exp-Golomb orders of the n - 1, slope and curve codes
     uint8_t k_slope;
     uint8_t k_curve;
+    bool channels;  // codes2 bit 4: the streams are channels A (mean) and B (half-difference)
     uint32_t period_us;
     uint16_t counts_per_rev;
     int16_t right_radius_delta_um;  // right radius - left (odometry is the host's, not used here)
@@ -125,7 +128,7 @@ private:
     uint16_t fed_;          // bytes fed so far
     uint16_t counts_per_rev_;
     uint8_t header_bytes_;  // H once the header is complete, else 0
-    uint8_t codes_;         // header byte 7 (k_ticks, k_slope), then byte 8 (k_curve) in codes2_
+    uint8_t codes_;  // header byte 7 (k_ticks, k_slope), then byte 8 (k_curve, channels) in codes2_
     uint8_t codes2_;
     uint8_t phase_;  // header: varint index (VF_* in table.cpp); stream: what the next bit is
     uint8_t count_;  // header: bytes of the varint so far; stream: zeros counted, or bits to read
