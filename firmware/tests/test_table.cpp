@@ -209,9 +209,9 @@ TEST(a_table_written_by_hand_bit_for_bit) {
     CHECK_EQ(ph.k_curve, 3);
     for (uint8_t bit = 0x20; bit != 0; bit = static_cast<uint8_t>(bit << 1)) {
         flagged = test::poke(built, 8, static_cast<uint8_t>(0x10 | bit));
-        CHECK_EQ(validate_table(ram_source(flagged.data(), static_cast<uint16_t>(flagged.size())),
-                                &th),
-                 TABLE_HEADER);
+        CHECK_EQ(
+            validate_table(ram_source(flagged.data(), static_cast<uint16_t>(flagged.size())), &th),
+            TABLE_HEADER);
     }
 }
 

@@ -256,8 +256,9 @@ void TableValidator::stream_byte(uint8_t byte) {
 // The exp-Golomb order of the code being read.
 uint8_t TableValidator::field_k() const {
     const uint8_t field = static_cast<uint8_t>((seg_ & SEG_FIELD_MASK) >> SEG_FIELD_SHIFT);
-    return field == 0 ? (codes_ & 15u) : field == 1 ? static_cast<uint8_t>(codes_ >> 4)
-                                                                     : (codes2_ & 15u);
+    return field == 0   ? (codes_ & 15u)
+           : field == 1 ? static_cast<uint8_t>(codes_ >> 4)
+                        : (codes2_ & 15u);
 }
 
 // A code's zero run ended (count_ zeros): its value's bits follow, z + k of them after the 1.
