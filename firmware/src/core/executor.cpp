@@ -63,6 +63,43 @@ UK_NOINLINE bool read_code(BitReader& r, uint8_t k, uint32_t* u) {
     return true;
 }
 
+// Executor::codes2_'s k_curve (header byte 8's bits 0-3; bit 4: CODES2_CHANNELS, table.h).
+const uint8_t CODES2_K_CURVE = 15;
+
+// U64's bytes, least significant first (lo, then hi, each little-endian), for the byte loops of
+// the channel-mode entries: smaller on AVR than 32-bit halves with carries between them.
+#if defined(__BYTE_ORDER__)
+static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "executor.cpp: U64 bytes");
+#endif
+uint8_t* bytes_of(U64& v) { return reinterpret_cast<uint8_t*>(&v); }
+
+// (a, b) <- (a + b, a - b), each mod 2^64: channels (A, B) to wheels (L, R), and wheels to twice
+// the channels.
+UK_NOINLINE void butterfly(U64& a, U64& b) {
+    uint8_t* x = bytes_of(a);
+    uint8_t* y = bytes_of(b);
+    uint8_t carry = 0, borrow = 0;
+    for (uint8_t i = 0; i < 8; ++i) {
+        const uint16_t sum = static_cast<uint16_t>(x[i] + y[i] + carry);
+        const uint16_t diff = static_cast<uint16_t>(x[i] - y[i] - borrow);
+        x[i] = static_cast<uint8_t>(sum);
+        y[i] = static_cast<uint8_t>(diff);
+        carry = static_cast<uint8_t>(sum >> 8);
+        borrow = static_cast<uint8_t>((diff >> 8) & 1u);
+    }
+}
+
+// v <- v >> 1, arithmetic (the sign bit kept).
+void halve(U64& v) {
+    uint8_t* x = bytes_of(v);
+    uint8_t fill = x[7] & 0x80u;
+    for (uint8_t i = 8; i-- != 0;) {
+        const uint8_t b = x[i];
+        x[i] = static_cast<uint8_t>((b >> 1) | fill);
+        fill = static_cast<uint8_t>(b << 7);
+    }
+}
+
 // A zigzag-coded payload as a 64-bit value times 2^shift (D = a * 2^slope_shift, J likewise).
 U64 payload(uint32_t u, uint8_t shift) {
     const uint32_t v = (u >> 1) ^ (0u - (u & 1u));
@@ -83,7 +120,8 @@ void Executor::start(const ByteSource& table, const TableHeader& header) {
     slope_shift_ = header.slope_shift;
     curve_shift_ = header.curve_shift;
     codes_ = static_cast<uint8_t>((header.k_ticks & 15u) | (header.k_slope << 4));
-    k_curve_ = header.k_curve & 15u;
+    codes2_ = static_cast<uint8_t>((header.k_curve & CODES2_K_CURVE) |
+                                   (header.channels ? CODES2_CHANNELS : 0u));
     pos_ = header.header_bytes;
     bit_ = 0;
     waiting_ = false;
@@ -150,7 +188,7 @@ bool Executor::decode_next() {
     uint32_t n1, a = 0, b = 0;
     if (!read_code(r, codes_ & 15u, &n1)) return false;
     if (slope && !read_code(r, static_cast<uint8_t>(codes_ >> 4), &a)) return false;
-    if (curve && !read_code(r, k_curve_, &b)) return false;
+    if (curve && !read_code(r, codes2_ & CODES2_K_CURVE, &b)) return false;
     waiting_ = false;
     pos_ = r.left ? static_cast<uint16_t>(r.next - 1u) : r.next;
     bit_ = r.left ? static_cast<uint8_t>(8u - r.left) : 0;
@@ -174,13 +212,18 @@ void Executor::prefetch() {
     }
 }
 
-// Enter each wheel's next segment whose current one has run out (SLOPE sets D, CURVE sets J,
+// Enter each stream's next segment whose current one has run out (SLOPE sets D, CURVE sets J,
 // KEEP clears J: trajectory.md) and note when the next change is due. False, with nothing
-// changed, when such a wheel's next segment is not decoded yet.
+// changed, when such a stream's next segment is not decoded yet. In channel mode the streams are
+// channels A and B while the wheels hold L = A + B and R = A - B: their D and J are turned into
+// the channels' ((L + R) >> 1, (L - R) >> 1: exact while |D|, |J| < 2^62, trajectory.md section 5)
+// for the entries, then back (P and R, integrated on the wheels directly, are left alone).
 bool Executor::catch_up() {
     for (uint8_t i = 0; i < 2; ++i) {
         if (wheel_[i].ends_at == ticks_left_ && !wheel_[i].next_ready) return false;
     }
+    const bool channels = (codes2_ & CODES2_CHANNELS) != 0;
+    if (channels) mix(true);
     for (uint8_t i = 0; i < 2; ++i) {
         WheelExecutor& w = wheel_[i];
         if (w.ends_at != ticks_left_) continue;
@@ -189,9 +232,24 @@ bool Executor::catch_up() {
         w.ends_at = w.next_ends_at;
         w.next_ready = false;
     }
+    if (channels) mix(false);
     const uint32_t a = wheel_[0].ends_at, b = wheel_[1].ends_at;
     change_at_ = a > b ? a : b;  // ticks_left_ counts down: the larger one comes first
     return true;
+}
+
+// See executor.h: (L, R) -> (A, B) = ((L + R) >> 1, (L - R) >> 1) with `halved`, else
+// (A, B) -> (L, R) = (A + B, A - B), for D and for J (wheel_[0] holds L or A, wheel_[1] R or B).
+void Executor::mix(bool halved) {
+    for (uint8_t f = 0; f < 2; ++f) {
+        U64& a = f ? wheel_[0].j : wheel_[0].d;
+        U64& b = f ? wheel_[1].j : wheel_[1].d;
+        butterfly(a, b);
+        if (halved) {
+            halve(a);
+            halve(b);
+        }
+    }
 }
 
 // See executor.h.

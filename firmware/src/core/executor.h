@@ -8,6 +8,12 @@
 // [read_offset(), n) may be read yet (start() allows all S). A segment whose bits are not all
 // below the limit is left undecoded with the read position unchanged and retried once the limit
 // moves; a wheel that needs it before then makes begin_tick() report TICK_STARVED (no change).
+//
+// Channel mode (header codes2 bit 4): the two streams are channel A (the wheels' mean) and
+// channel B (their half-difference), the left wheel A + B and the right A - B. The wheels' state
+// is integrated as in wheel mode (the control tick is the same); only entering a segment differs
+// (catch_up()). The next-segment slots and ends_at of wheel_[0] and wheel_[1] are then streams
+// A's and B's.
 #ifndef UK_EXECUTOR_H
 #define UK_EXECUTOR_H
 
@@ -20,6 +26,8 @@ namespace uk {
 
 // One wheel's executor state: 64-bit two's complement values in 32-bit halves (fixed.h), so
 // additions wrap modulo 2^64 without undefined behaviour or slow 64-bit library calls on AVR.
+// ends_at and the next_* slot are the segment stream's of the same index (in channel mode,
+// wheel_[0]'s are channel A's and wheel_[1]'s channel B's).
 struct WheelExecutor {
     U64 p;             // position setpoint, 2^-32 count
     U64 r;             // rate setpoint, 2^-32 count per tick
@@ -116,6 +124,8 @@ private:
     }
     UK_NOINLINE bool decode_next();
     UK_NOINLINE bool catch_up();
+    // Channel mode: the wheels' D and J turned into the channels' (halved = true), or back.
+    UK_NOINLINE void mix(bool halved);
 
     WheelExecutor wheel_[2];
     ByteSource src_;
@@ -126,9 +136,9 @@ private:
     uint16_t limit_;  // bytes [0, limit_) may be read
     uint8_t slope_shift_;
     uint8_t curve_shift_;
-    uint8_t codes_;  // k_ticks | k_slope << 4
-    uint8_t k_curve_;
-    bool waiting_;  // the next segment's bits ran past the limit: no retry until it moves
+    uint8_t codes_;   // k_ticks | k_slope << 4
+    uint8_t codes2_;  // k_curve | channels << 4 (header byte 8)
+    bool waiting_;    // the next segment's bits ran past the limit: no retry until it moves
 };
 
 }  // namespace uk
