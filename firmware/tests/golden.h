@@ -51,7 +51,8 @@ struct GoldenWheel {
 
 struct GoldenHeader {
     uint32_t format_version, header_bytes, slope_shift, curve_shift, k_ticks, k_slope, k_curve,
-        period_us, counts_per_rev, wheel_radius_um, track_width_um, total_ticks;
+        period_us, counts_per_rev, wheel_radius_um, track_width_um, total_ticks,
+        channels;  // 1: codes2 bit 4, the streams are channels A and B
 };
 
 struct GoldenTable {

@@ -68,8 +68,9 @@ bool integrated_tick_is(Executor& e, const TickOut& want) {
 }
 
 // The executor semantics written out plainly on decoded segments (64-bit wrapping integers): the
-// output of every tick, then one after the end.
-std::vector<TickOut> reference_run(const test::RefTable& d) {
+// output of every tick, then one after the end. With `channels` the two streams are channels A
+// and B integrated on their own, and the wheels' P and R are A + B (left) and A - B (right).
+std::vector<TickOut> reference_run(const test::RefTable& d, bool channels = false) {
     std::vector<test::Seg> segs[2];
     for (size_t i = 0; i < d.segs.size(); ++i) segs[d.wheel[i]].push_back(d.segs[i]);
     const uint64_t total = d.field[5];
@@ -77,28 +78,50 @@ std::vector<TickOut> reference_run(const test::RefTable& d) {
     size_t next[2] = {0, 0};
     std::vector<TickOut> out;
     for (uint64_t k = 0; k <= total; ++k) {
+        for (int c = 0; c < 2 && k < total; ++c) {
+            if (left[c] == 0) {
+                const test::Seg& s = segs[c][next[c]++];
+                if (test::has_slope(s.kind))
+                    dd[c] = static_cast<uint64_t>(s.slope) << d.slope_shift;
+                j[c] =
+                    test::has_curve(s.kind) ? static_cast<uint64_t>(s.curve) << d.curve_shift : 0;
+                left[c] = s.ticks;
+            }
+            dd[c] += j[c];
+            r[c] += dd[c];
+            p[c] += r[c];
+            --left[c];
+        }
         TickOut t;
         for (int w = 0; w < 2; ++w) {
-            if (k < total) {
-                if (left[w] == 0) {
-                    const test::Seg& s = segs[w][next[w]++];
-                    if (test::has_slope(s.kind))
-                        dd[w] = static_cast<uint64_t>(s.slope) << d.slope_shift;
-                    j[w] = test::has_curve(s.kind) ? static_cast<uint64_t>(s.curve) << d.curve_shift
-                                                   : 0;
-                    left[w] = s.ticks;
-                }
-                dd[w] += j[w];
-                r[w] += dd[w];
-                p[w] += r[w];
-                --left[w];
+            uint64_t wp = p[w], wr = r[w];
+            if (channels) {
+                wp = w == 0 ? p[0] + p[1] : p[0] - p[1];
+                wr = w == 0 ? r[0] + r[1] : r[0] - r[1];
             }
-            t.rate[w] = k < total ? static_cast<int32_t>(static_cast<uint32_t>(r[w] >> 16)) : 0;
-            t.position[w] = static_cast<int64_t>(p[w]) >> 16;
+            t.rate[w] = k < total ? static_cast<int32_t>(static_cast<uint32_t>(wr >> 16)) : 0;
+            t.position[w] = static_cast<int64_t>(wp) >> 16;
         }
         out.push_back(t);
     }
     return out;
+}
+
+// Whether a table's header sets the channels flag (codes2 bit 4).
+bool channel_mode(const std::vector<uint8_t>& t) { return (t[8] & CODES2_CHANNELS) != 0; }
+
+// The reference run of a valid table (wheel or channel mode as its header says).
+std::vector<TickOut> reference_of(const std::vector<uint8_t>& t) {
+    test::RefTable d;
+    CHECK_EQ(test::reference_check(t.data(), t.size(), true, &d), TABLE_OK);
+    return reference_run(d, channel_mode(t));
+}
+
+// A table with the channels flag set (the same streams read as channels A and B), CRC redone.
+std::vector<uint8_t> as_channels(std::vector<uint8_t> t) {
+    t[8] = static_cast<uint8_t>(t[8] | CODES2_CHANNELS);
+    t.resize(t.size() - 4);
+    return test::with_crc(t);
 }
 
 // The executor's output of one tick after prefetch() (or without it).
@@ -148,6 +171,24 @@ std::vector<std::vector<uint8_t>> replay_tables() {
     if (sa < sb) a.push_back({2, sb - sa, 0, 0});
     if (sb < sa) b.push_back({2, sa - sb, 0, 0});
     out.push_back(test::build_table(a, b, sa > sb ? sa : sb, 6, 2));
+    return out;
+}
+
+// Tables the executor tests replay in both modes: the replay tables as they are and read as
+// channels, and a channel table whose entries fall on the same tick in both channels and on one
+// channel alone, in every kind, with each channel's D and J of either sign (KEEP and CURVE keep
+// a D that the other channel's entries must not disturb).
+std::vector<std::vector<uint8_t>> executor_tables() {
+    std::vector<std::vector<uint8_t>> out = replay_tables();
+    const size_t n = out.size();
+    for (size_t i = 0; i < n; ++i) out.push_back(as_channels(out[i]));
+    const std::vector<test::Seg> a = {
+        {0, 3, 700000, 0}, {1, 3, 0, -9000}, {2, 2, 0, 0}, {3, 4, -3, 12345},
+        {0, 1, -1, 0},     {1, 5, 0, 1},     {2, 2, 0, 0}, {3, 3, 1 << 30, -(1 << 30)}};
+    const std::vector<test::Seg> b = {{3, 3, -500000, 777}, {2, 3, 0, 0}, {0, 1, 1, 0},
+                                      {1, 1, 0, -5},        {0, 4, 0, 0}, {3, 6, 99, -99},
+                                      {1, 2, 0, 31},        {2, 3, 0, 0}};
+    out.push_back(as_channels(test::build_table(a, b, 23, 9, 5)));
     return out;
 }
 
@@ -216,7 +257,7 @@ TEST(a_table_written_by_hand_bit_for_bit) {
 }
 
 TEST(golden_tables_replay_bit_exact) {
-    size_t replayed = 0, refused_versions = 0;
+    size_t replayed = 0, refused_versions = 0, channel_tables = 0;
     for (size_t i = 0; i < GOLDEN_TABLE_COUNT; ++i) {
         const GoldenTable& g = GOLDEN_TABLES[i];
         const ByteSource src = ram_source(g.bytes, static_cast<uint16_t>(g.size));
@@ -247,6 +288,8 @@ TEST(golden_tables_replay_bit_exact) {
         CHECK_EQ(h.k_ticks, g.header.k_ticks);
         CHECK_EQ(h.k_slope, g.header.k_slope);
         CHECK_EQ(h.k_curve, g.header.k_curve);
+        CHECK_EQ(h.channels ? 1u : 0u, g.header.channels);
+        if (h.channels) ++channel_tables;
         CHECK_EQ(h.period_us, g.header.period_us);
         CHECK_EQ(h.counts_per_rev, g.header.counts_per_rev);
         CHECK_EQ(h.right_radius_delta_um, g.right_radius_delta_um);
@@ -286,7 +329,8 @@ TEST(golden_tables_replay_bit_exact) {
         wh.wheel_radius_um = h.wheel_radius_um;
         wh.track_width_um = h.track_width_um;
         wh.total_ticks = h.total_ticks;
-        const std::vector<uint8_t> again = test::build(segs[0], segs[1], wh);
+        std::vector<uint8_t> again = test::build(segs[0], segs[1], wh);
+        if (h.channels) again = as_channels(again);
         if (!CHECK(again.size() == g.size && memcmp(again.data(), g.bytes, g.size) == 0))
             fprintf(stderr, "     table %s: re-encoded differently\n", g.name);
         // Replayed with prefetch() between ticks, and with the table readable 3 bytes at a time.
@@ -336,29 +380,32 @@ TEST(golden_tables_replay_bit_exact) {
         ++replayed;
     }
     printf(
-        "firmware unit tests: %zu golden tables checked (%zu replayed, %zu of versions 1-2 "
-        "refused)\n",
-        GOLDEN_TABLE_COUNT, replayed, refused_versions);
+        "firmware unit tests: %zu golden tables checked (%zu replayed, %zu of them in channel "
+        "mode; %zu of versions 1-2 refused)\n",
+        GOLDEN_TABLE_COUNT, replayed, channel_tables, refused_versions);
+    CHECK(channel_tables >= 1);
 }
 
 TEST(executor_equals_the_reference_run) {
-    for (const std::vector<uint8_t>& t : replay_tables()) {
-        test::RefTable d;
-        CHECK_EQ(test::reference_check(t.data(), t.size(), true, &d), TABLE_OK);
-        const std::vector<TickOut> ref = reference_run(d);
+    size_t channel_tables = 0;
+    for (const std::vector<uint8_t>& t : executor_tables()) {
+        const std::vector<TickOut> ref = reference_of(t);
+        if (channel_mode(t)) ++channel_tables;
         Executor e;
         TableHeader h;
         CHECK(start_on(e, t, &h));
         bool same = true;
         for (const TickOut& want : ref) same = same && exec_tick(e) == want;
-        CHECK(same);
+        if (!CHECK(same))
+            fprintf(stderr, "     table of %zu bytes, channels %d\n", t.size(), channel_mode(t));
         CHECK(e.finished());
     }
+    CHECK_EQ(channel_tables, replay_tables().size() + 1);
 }
 
 TEST(the_tick_never_decodes_and_a_starved_wheel_changes_nothing) {
     size_t starved = 0;
-    for (const std::vector<uint8_t>& t : replay_tables()) {
+    for (const std::vector<uint8_t>& t : executor_tables()) {
         Executor e;
         TableHeader h;
         CHECK(start_on(e, t, &h));
@@ -369,22 +416,28 @@ TEST(the_tick_never_decodes_and_a_starved_wheel_changes_nothing) {
         e.step(sp);
         CHECK_EQ(sp[0].rate_q16, 0);
         CHECK_EQ(e.position_q16_full(0), 0);
-        // Prefetch before each tick but two in five: a starved tick changes no state; the next
-        // prefetch() and tick go on exactly as if it had not happened.
-        test::RefTable d;
-        test::reference_check(t.data(), t.size(), true, &d);
-        const std::vector<TickOut> ref = reference_run(d);
+        // Prefetch before each tick but two in five (begin_tick() then enters the segments
+        // prefetch() decoded): a starved tick changes no state (P, R, D, J of both wheels); the
+        // next prefetch() and tick go on exactly as if it had not happened.
+        const std::vector<TickOut> ref = reference_of(t);
         size_t k = 0, calls = 0;
         bool same = true;
         while (k + 1 < ref.size() && calls < 4 * ref.size()) {
             ++calls;
             if (calls % 5 > 1) e.prefetch();  // skipped twice in a row
-            const U64 p0 = e.raw_position(0), p1 = e.raw_position(1);
+            WheelExecutor before[2];
+            memcpy(before, e.wheels(), sizeof before);
             const Executor::Tick step = e.begin_tick();
             if (step == Executor::TICK_STARVED) {
                 ++starved;
-                same = same && e.raw_position(0).lo == p0.lo && e.raw_position(0).hi == p0.hi &&
-                       e.raw_position(1).lo == p1.lo && e.raw_position(1).hi == p1.hi;
+                for (uint8_t w = 0; w < 2; ++w) {
+                    const WheelExecutor& now = e.wheels()[w];
+                    const WheelExecutor& was = before[w];
+                    same = same && memcmp(&now.p, &was.p, sizeof now.p) == 0 &&
+                           memcmp(&now.r, &was.r, sizeof now.r) == 0 &&
+                           memcmp(&now.d, &was.d, sizeof now.d) == 0 &&
+                           memcmp(&now.j, &was.j, sizeof now.j) == 0;
+                }
                 continue;
             }
             CHECK_EQ(step, Executor::TICK_RUN);
@@ -400,10 +453,8 @@ TEST(the_tick_never_decodes_and_a_starved_wheel_changes_nothing) {
 
 TEST(a_table_readable_a_few_bytes_at_a_time_gives_the_same_ticks) {
     size_t starved_ticks = 0;
-    for (const std::vector<uint8_t>& t : replay_tables()) {
-        test::RefTable d;
-        test::reference_check(t.data(), t.size(), true, &d);
-        const std::vector<TickOut> ref = reference_run(d);
+    for (const std::vector<uint8_t>& t : executor_tables()) {
+        const std::vector<TickOut> ref = reference_of(t);
         for (uint16_t step : {1, 2, 5}) {
             Executor e;
             TableHeader h;

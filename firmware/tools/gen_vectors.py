@@ -64,7 +64,7 @@ def bad_streams(doc: dict) -> list[str]:
 KINDS = {"SLOPE": 0, "CURVE": 1, "KEEP": 2, "SLOPE_CURVE": 3}
 HEADER_FIELDS = ("format_version", "header_bytes", "slope_shift", "curve_shift", "k_ticks",
                  "k_slope", "k_curve", "period_us", "counts_per_rev", "wheel_radius_um",
-                 "track_width_um", "total_ticks")
+                 "track_width_um", "total_ticks", "channels")
 
 
 # C++ lines for one wheel's expected outputs or segments.

@@ -149,10 +149,11 @@ void Executor::clear() {
     }
 }
 
-// Decode the stream's next segment into the next_* slot of the wheel it belongs to (the left
-// wheel when E_L <= E_R). False, with the read position unchanged, when every segment has been
-// read, that wheel's slot is still full, or the segment's bits are not all readable yet (not
-// retried then until set_limit() moves the limit: a stored table is all readable).
+// Decode the stream's next segment into the next_* slot of the stream (wheel or channel) it
+// belongs to (the first, left or A, when E_L <= E_R). False, with the read position unchanged,
+// when every segment has been read, that stream's slot is still full, or the segment's bits are not
+// all readable yet (not retried then until set_limit() moves the limit: a stored table is all
+// readable).
 bool Executor::decode_next() {
     const uint32_t end_l = known_end(0), end_r = known_end(1);
     if ((end_l | end_r) == 0) return false;

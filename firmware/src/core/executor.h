@@ -92,14 +92,14 @@ public:
     Tick begin_tick();
     // Both wheels' state, for the control tick that integrates them.
     WheelExecutor* wheels() { return wheel_; }
-    // Decode the stream's next segments while the wheel each belongs to has room for one, and
-    // enter a wheel's next segment once its current one has run out (call between ticks: keeps
-    // bit decoding, EEPROM reads and most segment changes out of the control tick).
+    // Decode the stream's next segments while the stream (wheel or channel) each belongs to has
+    // room for one, and enter its next segment once its current one has run out (call between
+    // ticks: keeps bit decoding, EEPROM reads and most segment changes out of the control tick).
     void prefetch();
     // Table offset of the byte holding the next unread stream bit: no read goes before it (a
     // streaming source may drop the bytes before it).
     uint16_t read_offset() const { return pos_; }
-    // True once every segment of the stream has been decoded (both wheels' reach total_ticks).
+    // True once every segment of the stream has been decoded (both streams' reach total_ticks).
     bool stream_done() const { return known_end(0) == 0 && known_end(1) == 0; }
     // STOP ramp after the table: move a wheel's position by a Q16.16 rate; returns the position
     // as ControllerInput::ref_pos_q8 takes it (low32_q8).
