@@ -174,9 +174,9 @@ class Run:
             assert self.executor is not None  # a table run
             self.executor.step()
             for w in (0, 1):
-                wheel = self.executor.wheels[w]
-                self.ref_rate_q16[w] = wrap32(wheel.r >> 16)
-                self.ref_pos_q32[w] = wheel.p
+                pos_q32, rate_q32 = self.executor.wheel_q32(w)
+                self.ref_rate_q16[w] = wrap32(rate_q32 >> 16)
+                self.ref_pos_q32[w] = pos_q32
             return False
         for w in (0, 1):
             if phase == STOPPING:

@@ -15,7 +15,7 @@ import numpy as np
 from uktool import progress
 from uktool.errors import CheckFailed, InputError
 from uktool.planning.motion import Profile, residual_excess
-from uktool.trajectory.executor import wheel_arrays
+from uktool.trajectory.executor import table_wheel_arrays, wheel_arrays
 from uktool.trajectory.fit import (
     BitBound,
     FitSpec,
@@ -72,6 +72,13 @@ PARALLEL_WORKERS = 2  # worker processes for the fits of a long run (the machine
 PARALLEL_MIN_TICKS = 20_000  # a run this long (200 s at 100 Hz) fits its payload scales at once
 PROBE_MIN_TICKS = 60_000  # a run this long (600 s at 100 Hz) chooses its scales on a first part
 PROBE_TICKS = 12_000  # ... of this many ticks (120 s at 100 Hz)
+# Channel mode (trajectory.md section 4): the streams are the mean travel M and the half-
+# difference H, each wheel M ± H, so each wheel's error is at most the sum of the channels'. M
+# gets this share of every tolerance (and of one count inside its segments, whatever the travel
+# window), H the rest: a wheel stays within the window at every tick and within the fit's
+# segment-end aim plus M's window at H's segment ends.
+CHANNEL_MEAN_SHARE = 0.2
+MODE_PROBE_TICKS = 3_000  # a longer run chooses wheels or channels on its first this many ticks
 
 
 @dataclass(frozen=True)
@@ -83,6 +90,8 @@ class CompileOptions:
     capacity_bytes: int | None = None
     travel_window_counts: float = 1.0  # largest |position - plan| allowed inside a segment
     source: str = "profile"  # names the input in error messages
+    channels: bool | None = None  # code the mean / half-difference (True), the wheels (False),
+    # or whichever is smaller (None)
 
 
 @dataclass(frozen=True)
@@ -270,6 +279,82 @@ def _compile_targets(
             "tolerance",
             f"{tolerance_mps * 1000:g} mm/s is below the table's rate resolution",
         )
+    channels = options.channels
+    if channels is None:
+        channels = _smaller_mode(profile, options, ticks, targets, fit_rate, pairs)
+    table, data = _compile_mode(
+        profile, options, ticks, targets, fit_rate, pairs, cap, step, beam, channels
+    )
+    return self_check(table, data, targets, tol_rate, scale, options)
+
+
+# The fit's targets for each stream: the wheels', or the mean and half-difference channels'.
+def stream_targets(targets: dict[str, np.ndarray], channels: bool) -> dict[str, np.ndarray]:
+    if not channels:
+        return targets
+    left, right = targets["left"], targets["right"]
+    return {"left": (left + right) / 2, "right": (left - right) / 2}
+
+
+# The spec one stream is fitted with: the table's for a wheel; for a channel, the mean's
+# CHANNEL_MEAN_SHARE of every tolerance (of one count inside its segments) or the rest.
+def stream_spec(spec: FitSpec, channels: bool, stream: int) -> FitSpec:
+    if not channels:
+        return spec
+    mean = CHANNEL_MEAN_SHARE
+    share = mean if stream == 0 else 1.0 - mean
+    inside = (
+        mean * FIT_WINDOW_MARGIN if stream == 0 else spec.tol_pos_mid - mean * FIT_WINDOW_MARGIN
+    )
+    return replace(
+        spec,
+        tol_rate=spec.tol_rate * share,
+        tol_pos=spec.tol_pos * share,
+        tol_pos_mid=inside,
+        tol_rate_end=spec.tol_rate_end * share,
+    )
+
+
+# Whether channels make the smaller table: both modes' greedy fits of the run's first
+# MODE_PROBE_TICKS ticks (all of a shorter run) at the first payload scales, compared by size
+# (wheels on a tie: nothing to win).
+def _smaller_mode(
+    profile: Profile,
+    options: CompileOptions,
+    ticks: int,
+    targets: dict[str, np.ndarray],
+    fit_rate: float,
+    pairs: tuple[tuple[int, int], ...],
+) -> bool:
+    probe = min(ticks, MODE_PROBE_TICKS)
+    head = {side: targets[side][: probe + 1] for side in SIDES}
+    sizes = []
+    for channels in (False, True):
+        try:
+            _, data = _compile_mode(
+                profile, options, probe, head, fit_rate, pairs[:1], None, False, False, channels
+            )
+        except InputError:
+            return False
+        sizes.append(len(data))
+    return sizes[1] < sizes[0]
+
+
+# Fit both streams of one mode at one tolerance, trying a few payload scales: the smallest
+# table (before the self-check); TooBig when none fits `cap`.
+def _compile_mode(
+    profile: Profile,
+    options: CompileOptions,
+    ticks: int,
+    wheel_targets: dict[str, np.ndarray],
+    fit_rate: float,
+    pairs: tuple[tuple[int, int], ...],
+    cap: int | None,
+    step: bool,
+    beam: bool,
+    channels: bool,
+) -> tuple[Table, bytes]:
+    targets = stream_targets(wheel_targets, channels)
     best: tuple[Table, bytes, FitSpec] | None = None  # the smallest complete greedy table
     smallest: TooBig | None = None  # the smallest of the tables that do not fit `cap`
     # the greedy may pass the capacity by what the beam can win back before it gives up
@@ -294,6 +379,7 @@ def _compile_targets(
             slope_shift,
             curve_shift,
             radius_delta_um(profile, options.source),
+            channels,
         )
         fits.append((header, spec))
     if cap is None and ticks >= PROBE_MIN_TICKS:
@@ -315,7 +401,7 @@ def _compile_targets(
         data = encode_table(table)
     if cap is not None and len(data) > cap:
         raise TooBig(len(data), None)
-    return self_check(table, data, targets, tol_rate, scale, options)
+    return table, data
 
 
 # Every scale's greedy fit at once (in workers for a long run); a fit whose table the writer
@@ -387,7 +473,9 @@ def _probed_fit(
         if step:
             progress.report("compiling", (wheel + tick / ticks) / 2, f"{SIDES[wheel]} wheel")
 
-    calls = [(targets[side], spec, w) for w, side in enumerate(SIDES)]
+    calls = [
+        (targets[side], stream_spec(spec, header.channels, w), w) for w, side in enumerate(SIDES)
+    ]
     outcomes = _run_all(_fit_one_wheel, calls, ticks, [shown, shown])
     left, right = (_result(o) for o in outcomes)
     table = Table(header, left, right)
@@ -411,7 +499,7 @@ def _fit_one_wheel(target: np.ndarray, spec: FitSpec, wheel: int, on_tick) -> tu
 # would pass BEAM_MAX_LOOKAHEAD ticks, is kept as it is).
 def _beam_table(table: Table, targets: dict[str, np.ndarray], spec: FitSpec) -> Table:
     searched, calls = [], []
-    for side in SIDES:
+    for w, side in enumerate(SIDES):
         greedy = table.wheel(side)
         size = sum(segment_cost(s, spec.codes) for s in greedy)
         effort = BEAM_EXPANSIONS_PER_SEGMENT * len(greedy)
@@ -422,7 +510,9 @@ def _beam_table(table: Table, targets: dict[str, np.ndarray], spec: FitSpec) -> 
             and lookahead <= BEAM_MAX_LOOKAHEAD
         ):
             searched.append(side)
-            calls.append((targets[side], spec, size - 1, effort))
+            calls.append(
+                (targets[side], stream_spec(spec, table.header.channels, w), size - 1, effort)
+            )
     outcomes = _run_all(beam_wheel, calls, table.header.total_ticks)
     found = dict(zip(searched, map(_result, outcomes), strict=True))
     streams = []
@@ -541,7 +631,8 @@ def _fit_table(
             on_tick(wheel, tick, ticks)
 
         try:
-            segs = tuple(fit_wheel(targets[side], spec, budget, heard, bound))
+            wheel_spec = stream_spec(spec, header.channels, w)
+            segs = tuple(fit_wheel(targets[side], wheel_spec, budget, heard, bound))
         except OverBudget as over:
             # the greedy's bytes so far, less what the beam search may win back of them
             greedy = overhead + (over.size + 7) // 8
@@ -591,23 +682,28 @@ def self_check(
     h = table.header
     worst_rate = 0.0
     every, ends, final = {}, {}, {}
-    for side in SIDES:
+    # the segment ends the guarantee holds at: each wheel's own, or the half-difference's
+    ended_by = ("right", "right") if h.channels else SIDES
+    for side, (pos_q32, *rdj), by in zip(SIDES, table_wheel_arrays(table), ended_by, strict=True):
         p = targets[side]
-        pos_q32, *rdj = wheel_arrays(table.wheel(side), h.slope_shift, h.curve_shift, h.total_ticks)
         # the executor's outputs (replay_arrays): (int32) R >> 16 and P >> 16
         rate = (rdj[0] >> 16).astype(np.int32).astype(np.float64) / 65536
         pos = (pos_q32 >> 16).astype(np.float64) / 65536
         worst_rate = max(worst_rate, float(np.max(np.abs(rate - np.diff(p)))))
         err = np.abs(pos - p[1:])
-        last_ticks = np.cumsum([seg.ticks for seg in table.wheel(side)]) - 1
+        last_ticks = np.cumsum([seg.ticks for seg in table.wheel(by)]) - 1
         every[side], ends[side], final[side] = (
             float(np.max(err)),
             float(np.max(err[last_ticks])),
             float(err[-1]),
         )
-        # |R|, |D| or |J| at RANGE_LIMIT_Q32 or more (compared both ways: -2^63 has no |x|)
-        if any(((v >= RANGE_LIMIT_Q32) | (v <= -RANGE_LIMIT_Q32)).any() for v in rdj):
+        if _out_of_range(rdj):
             raise InputError(options.source, side, "compiled table leaves the executor's range")
+    if h.channels:  # each channel's own values too
+        for side in SIDES:
+            _, *rdj = wheel_arrays(table.wheel(side), h.slope_shift, h.curve_shift, h.total_ticks)
+            if _out_of_range(rdj):
+                raise InputError(options.source, side, "compiled table leaves the executor's range")
     mmps = worst_rate / scale.mps_to_counts_per_tick(1.0) * 1000
     window = max(options.travel_window_counts, TRAVEL_LIMIT_COUNTS)
     if (
@@ -623,6 +719,11 @@ def self_check(
             f"segment ends)",
         )
     return CompileResult(table, data, mmps, every, ends, final)
+
+
+# True if |R|, |D| or |J| reaches RANGE_LIMIT_Q32 anywhere (compared both ways: -2^63 has no |x|).
+def _out_of_range(rdj: list[np.ndarray]) -> bool:
+    return any(bool(((v >= RANGE_LIMIT_Q32) | (v <= -RANGE_LIMIT_Q32)).any()) for v in rdj)
 
 
 # The size of the table at these settings, or None when it cannot fit `cap` (the fit stops as

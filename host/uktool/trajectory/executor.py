@@ -69,9 +69,20 @@ class WheelExecutor:
         return wrap32(self.r >> 16), self.p >> 16
 
 
+# The wheels' Q32 (P, R) from the two streams' (the same values for a table without channels,
+# left = mean + half-difference and right = mean - half-difference with them).
+def wheel_values(channels: bool, first: int, second: int) -> tuple[int, int]:
+    if not channels:
+        return first, second
+    return wrap64(first + second), wrap64(first - second)
+
+
 @dataclass
 class TableExecutor:
-    """Both wheels of one table and the tick counter; after the last tick it outputs rate 0."""
+    """Both streams of one table and the tick counter; after the last tick it outputs rate 0.
+
+    `wheels` are the two streams' executors: the wheels', or with `header.channels` the mean's
+    and the half-difference's; `wheel_q32` gives each wheel's P and R either way."""
 
     table: Table
     tick: int = 0
@@ -88,13 +99,25 @@ class TableExecutor:
         """True once every tick of the table has run."""
         return self.tick >= self.table.header.total_ticks
 
+    # Wheel w's Q32 position and rate (P, R) in the current state.
+    def wheel_q32(self, w: int) -> tuple[int, int]:
+        a, b = self.wheels
+        channels = self.table.header.channels
+        return wheel_values(channels, a.p, b.p)[w], wheel_values(channels, a.r, b.r)[w]
+
+    # Wheel w's outputs: rate in Q16 counts/tick, position in Q16 counts.
+    def _outputs(self, w: int) -> tuple[int, int]:
+        p, r = self.wheel_q32(w)
+        return wrap32(r >> 16), p >> 16
+
     # Run one tick; returns ((left rate_q16, left position_q16), (right ...)).
     def step(self) -> tuple[tuple[int, int], tuple[int, int]]:
         if self.finished:
-            left, right = (w.outputs() for w in self.wheels)
-            return (0, left[1]), (0, right[1])
+            return (0, self._outputs(0)[1]), (0, self._outputs(1)[1])
         self.tick += 1
-        return self.wheels[0].step(), self.wheels[1].step()
+        self.wheels[0].step()
+        self.wheels[1].step()
+        return self._outputs(0), self._outputs(1)
 
 
 # Replay a whole table: per wheel, the list of rate_q16 and position_q16 outputs of every tick
@@ -109,10 +132,8 @@ def replay(table: Table) -> dict[str, dict[str, list[int]]]:
 # Replay a whole table at once: per wheel, rate_q16 and position_q16 of every tick as int64
 # arrays (wheel_arrays' R and P after each tick, shifted as WheelExecutor.outputs does).
 def replay_arrays(table: Table) -> dict[str, dict[str, np.ndarray]]:
-    h = table.header
     out = {}
-    for side in ("left", "right"):
-        p, r, _, _ = wheel_arrays(table.wheel(side), h.slope_shift, h.curve_shift, h.total_ticks)
+    for side, (p, r, _, _) in zip(("left", "right"), table_wheel_arrays(table), strict=True):
         out[side] = {
             "rate_q16": (r >> 16).astype(np.int32).astype(np.int64),  # the (int32) cast
             "position_q16": p >> 16,
@@ -147,6 +168,22 @@ def wheel_arrays(
     d_tick = np.repeat(np.array(entry, dtype=np.int64), counts)[:total] + step * j_tick
     r_tick = np.cumsum(d_tick, dtype=np.int64)
     return np.cumsum(r_tick, dtype=np.int64), r_tick, d_tick, j_tick
+
+
+# Both wheels' Q32 state (P, R, D, J) after each tick of the table (wheel_arrays of each stream,
+# combined as wheel_values does for a table with channels: int64 arrays wrap as wrap64).
+def table_wheel_arrays(table: Table) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
+    h = table.header
+    first, second = (
+        wheel_arrays(table.wheel(side), h.slope_shift, h.curve_shift, h.total_ticks)
+        for side in ("left", "right")
+    )
+    if not h.channels:
+        return first, second
+    with np.errstate(over="ignore"):
+        left = tuple(a + b for a, b in zip(first, second, strict=True))
+        right = tuple(a - b for a, b in zip(first, second, strict=True))
+    return left, right
 
 
 # Iterate over the Q32 state (P, R, D, J) of one wheel after every tick (used by range checks).

@@ -29,6 +29,7 @@ V2_HEADER_BYTES = 36  # versions 1 and 2
 V2_MIN_TABLE_BYTES = V2_HEADER_BYTES + CRC_BYTES
 MAX_SHIFT = 40
 MAX_K = 15  # largest exp-Golomb order
+CHANNELS_BIT = 0x10  # codes2: the streams are the mean and half-difference channels
 MAX_HEADER_VARINT_BYTES = 5
 PERIOD_US_RANGE = (100, 1_000_000)
 COUNTS_PER_REV_RANGE = (1, 65_535)
@@ -64,6 +65,14 @@ class TableHeader:
     slope_shift: int
     curve_shift: int
     right_radius_delta_um: int = 0
+    # the two streams are the mean (left + right) / 2 and the half-difference (left - right) / 2
+    # of the wheels' travel instead of the wheels themselves (version 3's codes2 bit 4)
+    channels: bool = False
+
+    @property
+    def stream_names(self) -> tuple[str, str]:
+        """What the two segment streams hold: the wheels, or the two channels."""
+        return ("mean", "half-difference") if self.channels else ("left", "right")
 
     @property
     def wheel_radius_left_um(self) -> int:
@@ -124,10 +133,12 @@ class Layout:
 
 @dataclass(frozen=True)
 class Table:
-    """A whole trajectory table: header and one segment list per wheel (index 0 left, 1 right).
+    """A whole trajectory table: header and one segment list per stream (index 0 left, 1 right).
 
-    `layout` says how the bytes it was decoded from were laid out (None for a table built in
-    memory); it takes no part in comparisons and `encode_table` ignores it."""
+    With `header.channels` the two streams are the mean travel (`left`, stream 0) and the
+    half-difference (`right`, stream 1): the left wheel is their sum, the right their
+    difference (trajectory.md section 4). `layout` says how the bytes it was decoded from were
+    laid out (None for a table built in memory); it takes no part in comparisons and `encode_table` ignores it."""
 
     header: TableHeader
     left: tuple[Segment, ...]
@@ -135,7 +146,8 @@ class Table:
     layout: Layout | None = field(default=None, compare=False, repr=False)
 
     def wheel(self, side: str) -> tuple[Segment, ...]:
-        """The segments of the wheel named "left" or "right"."""
+        """The segments of stream "left" (0) or "right" (1): the wheels' or, with channels, the
+        mean's and the half-difference's."""
         return self.left if side == "left" else self.right
 
 
@@ -248,7 +260,7 @@ def encode_header(h: TableHeader, codes: Codes) -> bytes:
             h.slope_shift,
             h.curve_shift,
             codes.k_ticks | codes.k_slope << 4,
-            codes.k_curve,
+            codes.k_curve | CHANNELS_BIT * h.channels,
         )
     )
     put_uvarint(out, h.period_us)
@@ -445,6 +457,8 @@ def segment_size_v2(kind: int, ticks: int, slope: int = 0, curve: int = 0) -> in
 # The whole version 2 .ukt file of a table (what uktool wrote before version 3).
 def encode_table_v2(table: Table) -> bytes:
     h = table.header
+    if h.channels:
+        raise ValueError("version 2 has no channel mode")
     left = b"".join(encode_segment_v2(s) for s in table.left)
     right = b"".join(encode_segment_v2(s) for s in table.right)
     for side, segs in (("left", table.left), ("right", table.right)):
@@ -537,8 +551,8 @@ def _parse_header_v3(
     if len(data) < 9:
         return None
     slope_shift, curve_shift, codes, codes2 = data[5], data[6], data[7], data[8]
-    if codes2 >> 4:
-        raise TableError(source, "header", f"codes2 is 0x{codes2:02x}: bits 4-7 must be 0")
+    if codes2 >> 5:
+        raise TableError(source, "header", f"codes2 is 0x{codes2:02x}: bits 5-7 must be 0")
     for name, shift in (("slope_shift", slope_shift), ("curve_shift", curve_shift)):
         if shift > MAX_SHIFT:
             raise TableError(source, "header", f"{name} is {shift} > {MAX_SHIFT}")
@@ -558,7 +572,17 @@ def _parse_header_v3(
         if host and name == "wheel_radius_um" and value + values[2] < 1:
             raise TableError(source, "header", _right_radius_problem(values[2]))
     period, cpr, delta, radius, track, total = values
-    header = TableHeader(period, cpr, radius, track, total, slope_shift, curve_shift, delta)
+    header = TableHeader(
+        period,
+        cpr,
+        radius,
+        track,
+        total,
+        slope_shift,
+        curve_shift,
+        delta,
+        bool(codes2 & CHANNELS_BIT),
+    )
     return header, Codes(codes & 15, codes >> 4, codes2 & 15), pos
 
 
