@@ -120,6 +120,30 @@ def hand_tables() -> dict[str, tuple[str, Table]]:
                 (Segment(SLOPE_CURVE, 5, slope=0, curve=-1),),
             ),
         ),
+        "channels_every_kind": (
+            "channel mode: every kind in the mean (first stream) and in the half-difference "
+            "(second), entries on the same tick in both channels (ticks 0, 4, 10, 15) and in one "
+            "alone (13, 20), KEEP and CURVE keeping a slope while the other channel changes its "
+            "own; the half-difference turns negative, so the right wheel runs ahead and the left "
+            "one backwards",
+            Table(
+                replace(_header(30, slope_shift=16, curve_shift=14), channels=True),
+                (
+                    Segment(SLOPE, 4, slope=3000),
+                    Segment(KEEP, 6),
+                    Segment(SLOPE_CURVE, 5, slope=-2000, curve=150),
+                    Segment(CURVE, 5, curve=-300),
+                    Segment(SLOPE, 10, slope=0),
+                ),
+                (
+                    Segment(SLOPE_CURVE, 4, slope=-1500, curve=80),
+                    Segment(CURVE, 6, curve=-2500),
+                    Segment(KEEP, 3),
+                    Segment(SLOPE, 2, slope=900),
+                    Segment(SLOPE, 15, slope=-77),
+                ),
+            ),
+        ),
     }
 
 
@@ -130,9 +154,9 @@ def compiled_tables() -> dict[str, tuple[str, Table]]:
 
     robot = {"wheel_radius_m": 0.0325, "track_width_m": 0.2, "counts_per_rev": 1440}
     circle = compile_profile(synthetic.constant(0.075, 0.125, 26.0, **robot), CompileOptions())
-    eight = compile_profile(
-        synthetic.figure_eight(8.0, lap_s=8.0, size_m=0.4, **robot), CompileOptions()
-    )
+    eight_profile = synthetic.figure_eight(8.0, lap_s=8.0, size_m=0.4, **robot)
+    eight = compile_profile(eight_profile, CompileOptions())
+    eight_channels = compile_profile(eight_profile, CompileOptions(channels=True))
     return {
         "circle_compiled": (
             "examples/circle.yaml's wheel speeds (0.075 left, 0.125 right m/s "
@@ -142,6 +166,11 @@ def compiled_tables() -> dict[str, tuple[str, Table]]:
         "figure_eight_compiled": (
             "an 8 s Gerono figure-eight compiled at 1 mm/s: mostly SLOPE_CURVE segments",
             eight.table,
+        ),
+        "figure_eight_channels_compiled": (
+            "the same figure-eight compiled in channel mode (the mean and half-difference "
+            "travel as the streams)",
+            eight_channels.table,
         ),
     }
 
@@ -177,6 +206,7 @@ def table_vector(name: str, description: str, table: Table) -> dict:
             "right_radius_delta_um": h.right_radius_delta_um,
             "track_width_um": h.track_width_um,
             "total_ticks": h.total_ticks,
+            "channels": h.channels,
         },
         "segments": {side: [s.as_json() for s in table.wheel(side)] for side in ("left", "right")},
         "stream_order": list(layout.stream_order or ""),
