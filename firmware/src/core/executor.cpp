@@ -66,38 +66,60 @@ UK_NOINLINE bool read_code(BitReader& r, uint8_t k, uint32_t* u) {
 // Executor::codes2_'s k_curve (header byte 8's bits 0-3; bit 4: CODES2_CHANNELS, table.h).
 const uint8_t CODES2_K_CURVE = 15;
 
-// U64's bytes, least significant first (lo, then hi, each little-endian), for the byte loops of
-// the channel-mode entries: smaller on AVR than 32-bit halves with carries between them.
-#if defined(__BYTE_ORDER__)
-static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "executor.cpp: U64 bytes");
-#endif
-uint8_t* bytes_of(U64& v) { return reinterpret_cast<uint8_t*>(&v); }
-
-// (a, b) <- (a + b, a - b), each mod 2^64: channels (A, B) to wheels (L, R), and wheels to twice
-// the channels.
-UK_NOINLINE void butterfly(U64& a, U64& b) {
-    uint8_t* x = bytes_of(a);
-    uint8_t* y = bytes_of(b);
-    uint8_t carry = 0, borrow = 0;
-    for (uint8_t i = 0; i < 8; ++i) {
-        const uint16_t sum = static_cast<uint16_t>(x[i] + y[i] + carry);
-        const uint16_t diff = static_cast<uint16_t>(x[i] - y[i] - borrow);
-        x[i] = static_cast<uint8_t>(sum);
-        y[i] = static_cast<uint8_t>(diff);
-        carry = static_cast<uint8_t>(sum >> 8);
-        borrow = static_cast<uint8_t>((diff >> 8) & 1u);
-    }
+#if defined(__AVR__)
+// a -= b (mod 2^64): one subtract-with-carry chain, as arch::add64 adds (fixed.h).
+UK_ALWAYS_INLINE void sub64(U64& a, const U64& b) {
+    asm("sub %A[al], %A[bl]\n\t"
+        "sbc %B[al], %B[bl]\n\t"
+        "sbc %C[al], %C[bl]\n\t"
+        "sbc %D[al], %D[bl]\n\t"
+        "sbc %A[ah], %A[bh]\n\t"
+        "sbc %B[ah], %B[bh]\n\t"
+        "sbc %C[ah], %C[bh]\n\t"
+        "sbc %D[ah], %D[bh]"
+        : [al] "+r"(a.lo), [ah] "+r"(a.hi)
+        : [bl] "r"(b.lo), [bh] "r"(b.hi));
 }
 
-// v <- v >> 1, arithmetic (the sign bit kept).
-void halve(U64& v) {
-    uint8_t* x = bytes_of(v);
-    uint8_t fill = x[7] & 0x80u;
-    for (uint8_t i = 8; i-- != 0;) {
-        const uint8_t b = x[i];
-        x[i] = static_cast<uint8_t>((b >> 1) | fill);
-        fill = static_cast<uint8_t>(b << 7);
+// v >>= 1, arithmetic (the sign bit kept): one shift-and-rotate chain.
+UK_ALWAYS_INLINE void halve(U64& v) {
+    asm("asr %D[h]\n\t"
+        "ror %C[h]\n\t"
+        "ror %B[h]\n\t"
+        "ror %A[h]\n\t"
+        "ror %D[l]\n\t"
+        "ror %C[l]\n\t"
+        "ror %B[l]\n\t"
+        "ror %A[l]"
+        : [l] "+r"(v.lo), [h] "+r"(v.hi));
+}
+#else
+// a -= b (mod 2^64).
+UK_ALWAYS_INLINE void sub64(U64& a, const U64& b) {
+    a.hi = a.hi - b.hi - (a.lo < b.lo ? 1u : 0u);
+    a.lo = a.lo - b.lo;
+}
+
+// v >>= 1, arithmetic (the sign bit kept).
+UK_ALWAYS_INLINE void halve(U64& v) {
+    v.lo = (v.lo >> 1) | (v.hi << 31);
+    v.hi = (v.hi >> 1) | (v.hi & 0x80000000u);
+}
+#endif
+
+// (a, b) <- (a + b, a - b), each mod 2^64: channels (A, B) to wheels (L, R); with `halved` then
+// both shifted right by 1 (arithmetic): wheels to channels.
+UK_ALWAYS_INLINE void butterfly(U64& a, U64& b, bool halved) {
+    const U64 y = b;
+    U64 sum = a, diff = a;
+    add64(sum, y);
+    sub64(diff, y);
+    if (halved) {
+        halve(sum);
+        halve(diff);
     }
+    a = sum;
+    b = diff;
 }
 
 // A zigzag-coded payload as a 64-bit value times 2^shift (D = a * 2^slope_shift, J likewise).
@@ -243,13 +265,7 @@ bool Executor::catch_up() {
 // (A, B) -> (L, R) = (A + B, A - B), for D and for J (wheel_[0] holds L or A, wheel_[1] R or B).
 void Executor::mix(bool halved) {
     for (uint8_t f = 0; f < 2; ++f) {
-        U64& a = f ? wheel_[0].j : wheel_[0].d;
-        U64& b = f ? wheel_[1].j : wheel_[1].d;
-        butterfly(a, b);
-        if (halved) {
-            halve(a);
-            halve(b);
-        }
+        butterfly(f ? wheel_[0].j : wheel_[0].d, f ? wheel_[1].j : wheel_[1].d, halved);
     }
 }
 

@@ -9,14 +9,15 @@
 
 namespace avr_check {
 
-// The compiled circle of protocol/vectors/tables/circle_compiled.json, in table format 3 (the
-// CRC-32 over the first 38 bytes).
+// A compiled circle (examples/circle.yaml's wheel speeds) in table format 3, wheel mode (the
+// CRC-32 over the first 38 bytes): protocol/vectors/tables/circle_compiled.json before the
+// compiler chose channel mode for it.
 const uint8_t CIRCLE_TABLE[42] = {
     85, 75, 84, 66, 3,   20, 14, 0,  0,  144, 78, 160, 11,  0, 244, 253, 1, 192, 154, 12, 168,
     20, 4,  0,  84, 242, 19, 0,  32, 22, 50,  0,  40,  242, 0, 160, 200, 3, 66,  181, 37, 207};
 
-// The compiled figure eight of protocol/vectors/tables/figure_eight_compiled.json (format 3,
-// 52 segments over 800 ticks): the decode-cost figures replay it.
+// A compiled figure eight (protocol/vectors/tables/figure_eight_compiled.json of an earlier
+// compiler: format 3, wheel mode, 52 segments over 800 ticks): the decode-cost figures replay it.
 const uint8_t FIGURE_EIGHT_TABLE[180] = {
     85,  75,  84,  66,  3,   20,  14,  148, 10,  144, 78,  160, 11,  0,   244, 253, 1,   192,
     154, 12,  160, 6,   4,   128, 111, 211, 8,   0,   95,  7,   176, 230, 153, 225, 191, 238,
@@ -28,6 +29,22 @@ const uint8_t FIGURE_EIGHT_TABLE[180] = {
     105, 171, 197, 201, 162, 146, 61,  173, 72,  166, 233, 180, 38,  243, 230, 24,  72,  173,
     146, 42,  164, 46,  243, 167, 64,  254, 169, 197, 137, 164, 150, 85,  175, 72,  215, 237,
     182, 81,  15,  54,  93,  196, 36,  247, 171, 237, 217, 94,  18,  37,  231, 194, 73,  209};
+
+// protocol/vectors/tables/figure_eight_channels_compiled.json: the same figure eight in channel
+// mode (67 segments over 800 ticks), for the decode and segment-entry figures.
+const uint8_t FIGURE_EIGHT_CHANNELS_TABLE[215] = {
+    85,  75,  84,  66,  3,   20,  14,  164, 27,  144, 78,  160, 11,  0,   244, 253, 1,   192,
+    154, 12,  160, 6,   4,   192, 119, 81,  123, 219, 83,  124, 175, 80,  255, 245, 170, 246,
+    11,  211, 202, 22,  116, 207, 165, 68,  173, 5,   154, 49,  216, 20,  124, 142, 71,  217,
+    84,  175, 235, 40,  97,  82,  46,  249, 191, 11,  177, 65,  86,  28,  171, 46,  155, 164,
+    230, 189, 201, 201, 127, 243, 1,   246, 238, 70,  192, 87,  180, 216, 234, 101, 41,  127,
+    112, 248, 190, 195, 251, 159, 234, 117, 19,  229, 12,  187, 116, 83,  170, 240, 125, 246,
+    57,  90,  145, 68,  73,  196, 170, 60,  110, 93,  229, 54,  41,  225, 35,  38,  234, 207,
+    119, 229, 215, 172, 71,  84,  175, 32,  214, 228, 10,  190, 199, 163, 140, 105, 208, 197,
+    148, 48,  153, 148, 16,  27,  148, 130, 71,  224, 81,  28,  158, 46,  155, 188, 230, 185,
+    234, 201, 127, 235, 254, 247, 157, 74,  192, 86,  180, 214, 234, 101, 201, 4,   190, 63,
+    242, 254, 159, 122, 93,  65,  57,  195, 22,  221, 148, 40,  248, 161, 125, 142, 65,  164,
+    68,  172, 201, 84,  236, 176, 158, 50,  94,  47,  214, 68,  70,  72,  149, 103, 17};
 
 // Blocking write of one character to UART0.
 inline int uart_put(char c, FILE*) {

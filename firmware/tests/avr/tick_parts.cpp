@@ -3,10 +3,13 @@
 // controllers: tick_wheels) timed alone with Timer1 at the CPU clock, over the compiled circle.
 // Then what the main loop spends on the table (never in the tick), over the compiled figure eight
 // read from RAM and from the EEPROM: Executor::prefetch() per decoded segment, and the byte-fed
-// TableValidator per table byte (an upload's chunks, the check at boot).
+// TableValidator per table byte (an upload's chunks, the check at boot), and the same over the
+// figure eight in channel mode (from RAM). Last, begin_tick() on the ticks at which it enters the
+// segments itself (prefetch() left out just before them), in wheel and in channel mode.
 // Output on the UART: "executor bookkeeping cycles: mean M max X over N", "wheels cycles: ...",
 // "prefetch <ram|eeprom> segment cycles: mean M max X over N" (per decoded segment; X: the longest
-// call) and "validator <ram|eeprom> cycles: mean M max X over N" (per byte).
+// call), "validator <ram|eeprom> cycles: mean M max X over N" (per byte) and "begin_tick
+// entering <wheels|channels> cycles: mean M max X over N".
 #include <avr/eeprom.h>
 #include <avr/io.h>
 #include <avr/sleep.h>
@@ -68,9 +71,36 @@ void time_decoding(const uk::ByteSource& src, const char* what) {
     printf("prefetch %s segment cycles: mean %lu max %u over %lu\r\n", what,
            static_cast<unsigned long>(segments ? cycles / segments : 0), longest,
            static_cast<unsigned long>(segments));
-    char name[24];
+    char name[32];
     snprintf(name, sizeof name, "validator %s", what);
     feed.print(name);
+}
+
+// Replay a table with prefetch() left out before every tick at which a segment is entered, so
+// that begin_tick() enters it (the decoded one) inside the tick: its cycles on those ticks.
+void time_entering(const uk::ByteSource& src, const char* what) {
+    uk::TableHeader h;
+    if (uk::validate_table(src, &h) != uk::TABLE_OK) printf("table invalid\r\n");
+    exec.start(src, h);
+    avr_check::Span span = {0, 0, 0};
+    for (uint32_t k = 0; k < h.total_ticks; ++k) {
+        const uint32_t ticks_left = h.total_ticks - k;
+        const uk::WheelExecutor* w = exec.wheels();
+        const bool due = w[0].ends_at == ticks_left || w[1].ends_at == ticks_left;
+        const bool ready = (w[0].ends_at != ticks_left || w[0].next_ready) &&
+                           (w[1].ends_at != ticks_left || w[1].next_ready);
+        // Not due: prefetch() decodes ahead; due with a slot still empty (a one-tick segment
+        // before): prefetch() decodes and enters.
+        if (!due || !ready) exec.prefetch();
+        const uint16_t t0 = TCNT1;
+        const uk::Executor::Tick tick = exec.begin_tick();
+        const uint16_t d = static_cast<uint16_t>(TCNT1 - t0);
+        if (due && ready) span.add(d);
+        if (tick != uk::Executor::TICK_RUN) printf("starved at %lu\r\n", k);
+    }
+    char name[40];
+    snprintf(name, sizeof name, "begin_tick entering %s", what);
+    span.print(name);
 }
 
 }  // namespace
@@ -113,6 +143,11 @@ int main() {
     ee.ctx = nullptr;
     ee.size = n;
     time_decoding(ee, "eeprom");
+    const uk::ByteSource ch = uk::ram_source(avr_check::FIGURE_EIGHT_CHANNELS_TABLE,
+                                             sizeof avr_check::FIGURE_EIGHT_CHANNELS_TABLE);
+    time_decoding(ch, "ram channels");
+    time_entering(uk::ram_source(avr_check::FIGURE_EIGHT_TABLE, n), "wheels");
+    time_entering(ch, "channels");
     sleep_mode();
     return 0;
 }
