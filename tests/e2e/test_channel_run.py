@@ -21,7 +21,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.examples import mission_with
+from tests.examples import EXAMPLES, mission_with
 from uktool.device.runlog import read_runlog
 from uktool.trajectory.executor import replay
 from uktool.trajectory.format import CURVE, KEEP, SLOPE, SLOPE_CURVE, decode_table
@@ -82,12 +82,14 @@ def test_the_channel_table_is_a_channel_mode_table_an_uno_stores():
     assert as_wheels["left"]["position_q16"][-1] != ref["left"]["position_q16"][-1]
 
 
-@pytest.mark.timeout(300)
-@pytest.mark.parametrize("name", ["figure_eight", "channels_every_kind"])
-def test_a_channel_mode_table_runs_as_the_reference_executor(robot_factory, tmp_path, name):
-    data = table_bytes(name)
-    assert decode_table(data).header.channels
-    ukt = tmp_path / f"{name}.ukt"
+# Upload and run a channel-mode table on `robot_factory`'s robot: every tick's reference rate and
+# counts must be the reference executor's wheel outputs, the last tick's counts its final ones
+# (held after the end by a table that ends at rest); with `travel_pct`, each wheel's measured
+# travel at the end within that share of its reference.
+def run_matches_the_reference(robot_factory, tmp_path, data: bytes, travel_pct: float | None):
+    table = decode_table(data)
+    assert table.header.channels
+    ukt = tmp_path / "table.ukt"
     ukt.write_bytes(data)
     log_path = tmp_path / "run.csv"
     with robot_factory() as robot:
@@ -95,7 +97,6 @@ def test_a_channel_mode_table_runs_as_the_reference_executor(robot_factory, tmp_
         run = json.loads(uktool("run", "--port", robot.url, "--log", str(log_path), "--json"))
     assert up["size_bytes"] == len(data)
     assert run["outcome"] == "completed", run
-    table = decode_table(data)
     total = table.header.total_ticks
     ref = replay(table)
     cols = read_runlog(log_path).columns
@@ -105,6 +106,7 @@ def test_a_channel_mode_table_runs_as_the_reference_executor(robot_factory, tmp_
     assert len(running) == len({cols["tick"][i] for i in running}) >= total - 20
     after = [i for i, t in enumerate(cols["tick"]) if t > total]
     assert after, "no row after the table's last tick"
+    last = cols["tick"].index(total)  # the table's last tick is logged
     for side in ("left", "right"):
         rates, counts = cols[f"{side}_ref_rate_q16"], cols[f"{side}_ref_counts"]
         want_rate, want_pos = ref[side]["rate_q16"], ref[side]["position_q16"]
@@ -112,14 +114,47 @@ def test_a_channel_mode_table_runs_as_the_reference_executor(robot_factory, tmp_
             t = cols["tick"][i]
             assert rates[i] == want_rate[t - 1], (side, t)
             assert counts[i] == want_pos[t - 1] >> 16, (side, t)
-        # the final position: the reference's last one, held once the table has ended
-        assert counts[after[-1]] == want_pos[-1] >> 16, side
+        # the final position: the reference's last one at the last tick, and held after it when
+        # the table ends at rest (one that ends moving is followed by the STOP ramp to rest)
+        assert counts[last] == want_pos[-1] >> 16, side
+        if want_rate[-1] == 0:
+            assert {counts[i] for i in after} == {want_pos[-1] >> 16}, side
         assert rates[after[-1]] == 0, side
-        if name == "figure_eight":  # the closed loop followed it, as test_circle_run.py asks:
-            # each wheel's measured travel within 1 % of its reference
+        if travel_pct is not None:  # the closed loop followed it
             meas = cols[f"{side}_meas_counts"][after[-1]]
-            assert abs(meas - counts[after[-1]]) <= 0.01 * abs(counts[after[-1]]), side
+            assert abs(meas - counts[after[-1]]) <= travel_pct / 100 * abs(counts[after[-1]]), side
     # the wheels' rates differ (the half-difference channel is not zero): by over 0.25 count/tick
-    rates = zip(ref["left"]["rate_q16"], ref["right"]["rate_q16"], strict=True)
-    turn = (abs(a - b) for a, b in rates)
-    assert max(turn) > 65536 // 4
+    pairs = zip(ref["left"]["rate_q16"], ref["right"]["rate_q16"], strict=True)
+    assert max(abs(a - b) for a, b in pairs) > 65536 // 4
+
+
+@pytest.mark.timeout(300)
+@pytest.mark.parametrize("name", ["figure_eight", "channels_every_kind"])
+def test_a_channel_mode_table_runs_as_the_reference_executor(robot_factory, tmp_path, name):
+    # the figure-eight's travel within 1 %, as tests/e2e/test_circle_run.py asks of a run (the
+    # golden table moves a few counts: its travel is not measured)
+    travel_pct = 1.0 if name == "figure_eight" else None
+    run_matches_the_reference(robot_factory, tmp_path, table_bytes(name), travel_pct)
+
+
+# Issue 19's figure-eight: examples/figure-eight.yaml at a constant 0.2 m/s for 150 s, compiled
+# for an Uno's table slot (the compiler picks channel mode for it).
+@cache
+def issue19_table() -> bytes:
+    from uktool.mission.load import load_mission
+    from uktool.planning.planner import plan
+    from uktool.trajectory.compiler import CompileOptions, compile_profile
+
+    m = load_mission(EXAMPLES / "figure-eight.yaml")
+    speed = replace(m.speed, law="constant", speed_mps=0.2)
+    mission = replace(m, speed=speed, duration_s=150.0, laps=None)
+    options = CompileOptions(period_us=10_000, capacity_bytes=UNO_TABLE_SLOT)
+    return compile_profile(plan(mission), options).data
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(600)
+def test_150_s_of_figure_eight_at_0_2_m_s_run_from_an_unos_slot(robot_factory, tmp_path):
+    data = issue19_table()
+    assert len(data) <= UNO_TABLE_SLOT and decode_table(data).header.channels
+    run_matches_the_reference(robot_factory, tmp_path, data, 1.0)
