@@ -1,9 +1,10 @@
 """Issue 19, item 2 figures: table format version 3 against version 2 on every example, and the
 size requirements.
 
-    every examples/*.yaml at its mission's tolerance     v2 bytes (main before version 3, and the
-                                                         same segments written as version 2),
-                                                         v3 bytes, the change
+    every examples/*.yaml at its mission's tolerance     v2 bytes (main before version 3), v3
+                                                         bytes of the wheels and of the table
+                                                         the compiler chose (wheels or channels),
+                                                         the change
     trapezoid circle and line, 180 s and 3,600 s        requirement: <= 100 B each
     examples/figure-eight.yaml                          requirement: <= 380 B
     examples/waypoints.yaml                             requirement: <= 150 B
@@ -26,7 +27,7 @@ from uktool.errors import InputError
 from uktool.mission.load import load_mission
 from uktool.planning.planner import plan
 from uktool.trajectory.compiler import UNO_TABLE_BYTES, CompileOptions, compile_profile
-from uktool.trajectory.format import decode_table, encode_table_v2
+from uktool.trajectory.format import decode_table
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from settle_bench import cruise_profiles
@@ -49,28 +50,29 @@ CRUISE_LIMIT = 100
 UNO_SECONDS_REQUIRED = 150.0
 
 
-# Compile one profile: a line of v2 against v3 figures (and the limit when there is one).
+# Compile one profile: a line of v2 against v3 figures, the wheels' table beside the one the
+# compiler chose (wheels or channels), and the limit when there is one.
 def compare(name: str, profile, options: CompileOptions, limit: int | None = None) -> str:
     start = time.perf_counter()
     result = compile_profile(profile, options)
     seconds = time.perf_counter() - start
+    wheels = compile_profile(profile, replace(options, channels=False))
     v3 = result.size_bytes
-    same_v2 = len(encode_table_v2(result.table))
     main_v2 = V2_MAIN_BYTES.get(name)
     layout = decode_table(result.data).layout
     assert layout is not None and layout.codes is not None
     ends = max(result.segment_end_travel_error_counts.values())
     change = f"{100 * (v3 - main_v2) / main_v2:+6.1f} %" if main_v2 else "       "
     verdict = "" if limit is None else f"  (<= {limit}: {'yes' if v3 <= limit else 'NO'})"
+    mode = "channels" if result.table.header.channels else "wheels"
     return (
-        f"{name:<15} v2 {main_v2 if main_v2 else '-':>5} B  same segments as v2 {same_v2:5d} B"
-        f"  v3 {v3:5d} B {change}  header {layout.header_bytes} B  "
+        f"{name:<15} v2 {main_v2 if main_v2 else '-':>5} B  v3 wheels {wheels.size_bytes:5d} B"
+        f"  v3 {v3:5d} B {mode:<8} {change}  header {layout.header_bytes} B  "
         f"{len(result.table.left) + len(result.table.right):3d} seg  end travel err {ends:5.3f}"
         f"  {seconds:5.1f} s{verdict}"
     )
 
 
-# Every example at its mission's tolerance.
 def examples() -> None:
     print("examples at their missions' tolerance, 100 Hz (v2: main before version 3):")
     for path in sorted(EXAMPLES.glob("*.yaml")):

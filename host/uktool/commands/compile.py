@@ -40,6 +40,15 @@ import click
     help="Largest travel error in encoder counts allowed inside a segment (segment "
     "ends are always within 1 count); a larger window gives smaller tables.",
 )
+@click.option(
+    "--streams",
+    type=click.Choice(["auto", "wheels", "channels"]),
+    default="auto",
+    show_default=True,
+    help="What the table's two segment streams hold: the wheels, or the mean and "
+    "half-difference channels (about half the bytes at a steady speed); auto fits both on the "
+    "run's first 30 s and keeps the smaller.",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object instead of text.")
 def command(
     mission: str,
@@ -47,6 +56,7 @@ def command(
     tolerance_mmps: float | None,
     capacity_bytes: int | None,
     travel_window_counts: float,
+    streams: str,
     as_json: bool,
 ) -> None:
     """Plan MISSION, compile its wheel rates into a trajectory table and write it to OUTPUT."""
@@ -69,6 +79,7 @@ def command(
         capacity_bytes=capacity_bytes,
         travel_window_counts=travel_window_counts,
         source=m.source,
+        channels={"auto": None, "wheels": False, "channels": True}[streams],
     )
     profile = plan(m)
     result = compile_profile(profile, options)

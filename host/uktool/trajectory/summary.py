@@ -22,7 +22,9 @@ def table_fields(table: Table, data: bytes) -> dict:
     out = {
         "size_bytes": len(data),
         "segments": len(table.left) + len(table.right),
+        # per stream: the wheels', or with channels the mean's ("left") and the half-difference's
         "segments_per_wheel": {"left": len(table.left), "right": len(table.right)},
+        "streams": list(h.stream_names),
         "duration_s": h.total_ticks * h.period_us * 1e-6,
         "total_ticks": h.total_ticks,
         "crc32": zlib.crc32(data[:-4]),
@@ -41,6 +43,7 @@ def table_fields(table: Table, data: bytes) -> dict:
             "total_ticks": h.total_ticks,
             "slope_shift": h.slope_shift,
             "curve_shift": h.curve_shift,
+            "channels": h.channels,
         },
         "bits_per_wheel": {"left": layout.wheel_bits[0], "right": layout.wheel_bits[1]},
         "raw_100hz_equivalent_bytes": math.ceil(h.total_ticks * h.period_us / 10_000)
@@ -106,21 +109,27 @@ def _radii_text(h: dict) -> str:
     return f"wheel radii left {left / 1000:g}, right {(left + delta) / 1000:g} mm"
 
 
-# "format 3, 22-byte header, orders k_ticks 8 k_slope 7 k_curve 5; bits left 512, right 534".
+# "format 3, 22-byte header, orders k_ticks 8 k_slope 7 k_curve 5; bits left 512, right 534"
+# (with channels: "...; channels; segment bits mean 40, half-difference 534").
 def _layout_text(s: dict) -> str:
     h, bits = s["header"], s["bits_per_wheel"]
+    first, second = s["streams"]
     text = f"format {h['format_version']}, {h['header_bytes']}-byte header"
     if h.get("k_ticks") is not None:
         text += f", orders k_ticks {h['k_ticks']} k_slope {h['k_slope']} k_curve {h['k_curve']}"
-    return text + f"; segment bits left {bits['left']}, right {bits['right']}"
+    if h.get("channels"):
+        text += "; channels (each wheel the mean plus or minus the half-difference)"
+    return text + f"; segment bits {first} {bits['left']}, {second} {bits['right']}"
 
 
 # Human-readable lines of a summary (compile or inspect).
 def format_summary(s: dict) -> str:
     h = s["header"]
+    first, second = s["streams"]
+    per = s["segments_per_wheel"]
     lines = [
-        f"{s['size_bytes']} bytes, {s['segments']} segments (left {s['segments_per_wheel']['left']}"
-        f", right {s['segments_per_wheel']['right']}), crc32 {s['crc32_hex']}",
+        f"{s['size_bytes']} bytes, {s['segments']} segments ({first} {per['left']}, "
+        f"{second} {per['right']}), crc32 {s['crc32_hex']}",
         f"{s['duration_s']:.3f} s = {s['total_ticks']} ticks of {h['period_us']} us, "
         f"{h['counts_per_rev']} counts/rev, {_radii_text(h)}, "
         f"track {h['track_width_um'] / 1000:g} mm",
@@ -152,8 +161,8 @@ def format_summary(s: dict) -> str:
 # One line per segment (for `uktool inspect --segments`).
 def format_segments(s: dict) -> str:
     lines = []
-    for side in ("left", "right"):
+    for side, name in zip(("left", "right"), s["streams"], strict=True):
         for n, seg in enumerate(s["segment_list"][side]):
             args = " ".join(f"{k}={seg[k]}" for k in ("slope", "curve") if k in seg)
-            lines.append(f"{side:>5} {n:4d} {seg['kind']:<11} {seg['ticks']:6d} ticks {args}")
+            lines.append(f"{name:>5} {n:4d} {seg['kind']:<11} {seg['ticks']:6d} ticks {args}")
     return "\n".join(lines)
