@@ -138,7 +138,8 @@ class Table:
     With `header.channels` the two streams are the mean travel (`left`, stream 0) and the
     half-difference (`right`, stream 1): the left wheel is their sum, the right their
     difference (trajectory.md section 4). `layout` says how the bytes it was decoded from were
-    laid out (None for a table built in memory); it takes no part in comparisons and `encode_table` ignores it."""
+    laid out (None for a table built in memory); it takes no part in comparisons and
+    `encode_table` ignores it."""
 
     header: TableHeader
     left: tuple[Segment, ...]
