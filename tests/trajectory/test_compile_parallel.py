@@ -57,5 +57,6 @@ def test_a_long_run_chooses_its_scales_on_its_first_part(monkeypatch):
     assert max(probed.travel_error_counts.values()) <= 1.0
     assert max(probed.final_travel_error_counts.values()) <= 1.0
     # the scales chosen on the first quarter cost at most 5 % over the search of the whole run
-    # (which also runs the beam search; a probed long run has segments too many for it)
-    assert full.size_bytes <= probed.size_bytes <= 1.05 * full.size_bytes + 8
+    # (which also runs the beam search; a probed long run has segments too many for it, though
+    # its scales may happen to suit the run better)
+    assert probed.size_bytes <= 1.05 * full.size_bytes + 8

@@ -112,7 +112,7 @@ def test_compile_warns_over_an_uno_and_writes_the_table(capsys, tmp_path):
         encoding="utf-8",
     )
     out = tmp_path / "long.ukt"
-    main(["compile", str(mission), "-o", str(out)])
+    main(["compile", str(mission), "-o", str(out), "--streams", "wheels"])  # ~1 kB: over
     err = capsys.readouterr().err
     assert out.stat().st_size > UNO_TABLE_BYTES
     assert f"over an Uno's {UNO_TABLE_BYTES}" in err and f"--capacity {UNO_TABLE_BYTES}" in err

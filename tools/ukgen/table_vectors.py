@@ -325,8 +325,8 @@ def bad_tables() -> dict[str, tuple[str, str, bytes]]:
     }
     assert bad["bad_version_2_on_device"][2][4] == 2
     codes2 = bytearray(good)
-    codes2[8] |= 0x10
-    bad["bad_codes2"] = ("codes2 bits 4-7 are not 0", "header", _fix_crc(bytes(codes2)))
+    codes2[8] |= 0x20
+    bad["bad_codes2"] = ("codes2 bits 5-7 are not 0", "header", _fix_crc(bytes(codes2)))
     shift = bytearray(good)
     shift[5] = 41
     bad["bad_shift"] = ("slope_shift 41 (> 40)", "header", _fix_crc(bytes(shift)))

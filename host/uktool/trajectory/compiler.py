@@ -223,6 +223,12 @@ def compile_profile(profile: Profile, options: CompileOptions) -> CompileResult:
         )
     ticks, targets = plan_targets(profile, period_s)
     cap = options.capacity_bytes
+    if options.channels is None:  # chosen once: the capacity search keeps the mode
+        fit_rate = _fit_rate(scale, options.tolerance_mps)
+        channels = fit_rate > 0 and _smaller_mode(
+            profile, options, ticks, targets, fit_rate, SHIFT_PAIRS
+        )
+        options = replace(options, channels=channels)
     try:
         return _compile_targets(
             profile, options, scale, ticks, targets, options.tolerance_mps, cap=cap, step=True
@@ -271,8 +277,7 @@ def _compile_targets(
     beam: bool = True,
 ) -> CompileResult:
     tol_rate = scale.mps_to_counts_per_tick(tolerance_mps)
-    # margin for the executor's floor to Q16 and the float arithmetic of the fit
-    fit_rate = tol_rate * 0.995 - 2.0**-15
+    fit_rate = _fit_rate(scale, tolerance_mps)
     if fit_rate <= 0:
         raise InputError(
             options.source,
@@ -286,6 +291,12 @@ def _compile_targets(
         profile, options, ticks, targets, fit_rate, pairs, cap, step, beam, channels
     )
     return self_check(table, data, targets, tol_rate, scale, options)
+
+
+# The rate tolerance the fit aims for, counts/tick: the asked one less a margin for the
+# executor's floor to Q16 and the float arithmetic of the fit (<= 0: below the resolution).
+def _fit_rate(scale: Scale, tolerance_mps: float) -> float:
+    return scale.mps_to_counts_per_tick(tolerance_mps) * 0.995 - 2.0**-15
 
 
 # The fit's targets for each stream: the wheels', or the mean and half-difference channels'.
@@ -777,8 +788,9 @@ def _hint_flags(options: CompileOptions, tolerance_mps: float, window: float) ->
 
 
 # Hint for an over-capacity table: the least loosening of tolerance and travel window together
-# that fits (tried in _hint_grid's order within HINT_BUDGET_S; every try stops as soon as its
-# table is certain not to fit), or what else shrinks a table when none does.
+# that fits (tried in _hint_grid's order within HINT_BUDGET_S, a long run's screens two at a
+# time in workers; every try stops as soon as its table is certain not to fit), or what else
+# shrinks a table when none does.
 def _fitting_tolerance(
     profile: Profile,
     options: CompileOptions,
@@ -790,18 +802,32 @@ def _fitting_tolerance(
     grid = _hint_grid(options)
     common = (profile, scale, ticks, targets, cap)
     deadline = time.monotonic() + HINT_BUDGET_S
+    batch = _parallel_workers() if ticks >= PARALLEL_MIN_TICKS else 1
     tried = 0
-    for n, (tolerance_mps, window) in enumerate(grid):
-        if time.monotonic() > deadline:
-            break
-        tried += 1
-        wider = replace(options, travel_window_counts=window)
-        step = (n, len(grid))
-        if _size_within(*common, wider, tolerance_mps, step, SHIFT_PAIRS[:1], beam=False) is None:
-            continue
-        size = _size_within(*common, wider, tolerance_mps, step)  # all the scales: the real size
-        if size is not None:
-            return f"{_hint_flags(options, tolerance_mps, window)} would fit ({size} bytes)"
+    while tried < len(grid) and time.monotonic() <= deadline:
+        # the fast screens of the next settings at once (one per worker), then in grid order
+        # the full compile of each that passed, until one fits
+        settings = list(enumerate(grid))[tried : tried + batch]
+        calls = [
+            (
+                *common,
+                replace(options, travel_window_counts=w),
+                tol,
+                (n, len(grid)),
+                SHIFT_PAIRS[:1],
+                False,
+            )
+            for n, (tol, w) in settings
+        ]
+        screens = _run_all(_size_within, calls, ticks)
+        tried += len(settings)
+        for (n, (tolerance_mps, window)), screen in zip(settings, screens, strict=True):
+            if _result(screen) is None:
+                continue
+            wider = replace(options, travel_window_counts=window)
+            size = _size_within(*common, wider, tolerance_mps, (n, len(grid)))  # all the scales
+            if size is not None:
+                return f"{_hint_flags(options, tolerance_mps, window)} would fit ({size} bytes)"
     widest = max(w for _, w in grid)
     loosest = max(t for t, _ in grid) * 1000
     searched = (
