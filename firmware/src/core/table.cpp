@@ -35,6 +35,9 @@ const uint8_t SEG_RIGHT = 4;        // the segment is the right wheel's
 const uint8_t SEG_FIELD_SHIFT = 3;  // bits 3-4: 0 the n - 1 code, 1 the slope, 2 the curve
 const uint8_t SEG_FIELD_MASK = 3u << SEG_FIELD_SHIFT;
 const uint8_t SEG_WIDE = 0x20;  // the code being read has z + k = 32 (m has 33 bits)
+const uint8_t SEG_FIELD_CURVE = 2u << SEG_FIELD_SHIFT;
+const uint8_t SEG_VALUE = 0x40;  // its value is needed (an n - 1 code, or a wide one)
+const uint8_t SEG_DONE = 0x80;   // the segment's wheel has no ticks left
 
 // Bytes covered by the table's CRC-32 (all but the last four).
 uint16_t body_bytes(uint16_t size) { return size > 4u ? static_cast<uint16_t>(size - 4u) : 0; }
@@ -178,7 +181,8 @@ void TableValidator::header_byte(uint16_t offset, uint8_t byte) {
 // (step 4's size check) and the stream's start.
 void TableValidator::header_varint_done() {
     const uint32_t v = value_;
-    bool ok = v != 0;  // counts_per_rev, wheel_radius_um, track_width_um, total_ticks
+    const uint32_t total_ticks = v;  // read when phase_ is HV_TOTAL_TICKS, the last varint
+    bool ok = v != 0;                // counts_per_rev, wheel_radius_um, track_width_um, total_ticks
     if (phase_ == HV_PERIOD) {
         ok = v >= 100u && v <= 1000000ul;
         period_us_ = v;
@@ -187,8 +191,6 @@ void TableValidator::header_varint_done() {
         counts_per_rev_ = static_cast<uint16_t>(v);
     } else if (phase_ == HV_RADIUS_DELTA) {
         ok = v <= 0xFFFFu;  // the zigzag codes of -32768..32767
-    } else if (phase_ == HV_TOTAL_TICKS) {
-        total_ticks_ = v;
     }
     if (!ok) {
         error_ = TABLE_HEADER;
@@ -203,126 +205,134 @@ void TableValidator::header_varint_done() {
         return;
     }
     header_bytes_ = h;
-    sum_[0] = sum_[1] = 0;
+    rem_[0] = rem_[1] = total_ticks;
     phase_ = PH_KIND0;
 }
 
-// One stream byte, least significant bit first. A byte after the stream is complete leaves 8 or
-// more bits to spare; a stream still incomplete after its last byte runs past its end. The bits
-// of a code's zero run and of its value, most of the stream, are taken in loops on locals.
+// One stream byte, least significant bit first, in one loop on locals (no calls): a code's zero
+// run bit by bit, then its z + k value bits, kept only where they decide a check (an n - 1 code,
+// or a code whose m has 33 bits: any other slope or curve code is in range, and its bits are
+// skipped in one step). A byte after the stream is complete leaves 8 or more bits to spare; a
+// stream still incomplete after its last byte runs past its end.
 void TableValidator::stream_byte(uint8_t byte) {
-    if (phase_ == PH_END) {
+    uint8_t phase = phase_;
+    if (phase == PH_END) {
         error_ = TABLE_STREAM_LENGTH;
         return;
     }
-    uint8_t left = 8;
-    while (left != 0 && error_ == TABLE_OK) {
-        if (phase_ == PH_BITS) {
-            uint32_t v = value_;
-            uint8_t c = count_;
-            do {
-                v = (v << 1) | (byte & 1u);  // a wide m's leading 1 leaves the 32 bits
-                byte = static_cast<uint8_t>(byte >> 1);
-                --left;
-            } while (--c != 0 && left != 0);
-            value_ = v;
-            count_ = c;
-            if (c == 0) code_done();
-        } else if (phase_ == PH_ZEROS) {
-            const uint8_t limit = static_cast<uint8_t>(32u - field_k());  // zeros allowed
-            uint8_t z = count_;
-            while (left != 0 && (byte & 1u) == 0) {
-                byte = static_cast<uint8_t>(byte >> 1);
-                --left;
-                ++z;
+    uint8_t bits = byte;  // the bits not read yet, the next one in bit 0
+    uint8_t left = 8;     // how many
+    uint8_t seg = seg_;
+    uint8_t count = count_;
+    uint8_t k = k_;
+    uint32_t v = value_;
+    uint32_t rem0 = rem_[0], rem1 = rem_[1];  // in registers while the byte is read
+    for (;;) {
+        if (phase == PH_BITS) {
+            if ((seg & SEG_VALUE) == 0) {
+                if (count > left) {  // the rest of the byte belongs to the code
+                    count = static_cast<uint8_t>(count - left);
+                    break;
+                }
+                bits = static_cast<uint8_t>(bits >> count);  // count <= left <= 8
+                left = static_cast<uint8_t>(left - count);
+            } else {
+                for (; count != 0; --count, --left) {
+                    if (left == 0) goto out;
+                    v = (v << 1) | (bits & 1u);  // a wide m's leading 1 leaves the 32 bits
+                    bits = static_cast<uint8_t>(bits >> 1);
+                }
+                // The code is complete: u = m - 2^k must fit 32 bits; an n - 1 code's n = u + 1
+                // must keep its wheel's sum within total_ticks (checked before the payloads).
+                const uint16_t base = static_cast<uint16_t>(1u << k);  // k <= 15
+                if ((seg & SEG_WIDE) && v >= base) {
+                    error_ = TABLE_VARINT;  // u > 2^32 - 1
+                    return;
+                }
+                if ((seg & SEG_FIELD_MASK) == 0) {
+                    const uint32_t u = v - base;  // for a wide m: 2^32 + v - 2^k, mod 2^32
+                    uint32_t& rem = (seg & SEG_RIGHT) ? rem1 : rem0;
+                    if (u >= rem) {
+                        error_ = TABLE_DURATION;
+                        return;
+                    }
+                    rem -= u + 1u;
+                    if (rem == 0) seg |= SEG_DONE;  // this wheel's segments are all read
+                }
             }
-            count_ = z;
-            if (z > limit) {
+            // The segment's next code (a slope for SLOPE and SLOPE_CURVE, a curve for CURVE and
+            // SLOPE_CURVE), or the next segment, or the end once both wheels' sums are total_ticks.
+            const uint8_t kind = seg & SEG_KIND_MASK;
+            const uint8_t field = seg & SEG_FIELD_MASK;
+            uint8_t next;
+            if (field == 0 && (kind == SEG_SLOPE || kind == SEG_SLOPE_CURVE)) {
+                next = 1;
+            } else if (field != SEG_FIELD_CURVE && (kind == SEG_CURVE || kind == SEG_SLOPE_CURVE)) {
+                next = 2;
+            } else if ((seg & SEG_DONE) && ((seg & SEG_RIGHT) ? rem0 : rem1) == 0) {
+                phase = PH_END;
+                if (bits != 0) {
+                    error_ = TABLE_STREAM_LENGTH;  // a padding bit that is not 0
+                    return;
+                }
+                break;
+            } else {
+                phase = PH_KIND0;
+                continue;
+            }
+            seg = static_cast<uint8_t>((seg & (SEG_KIND_MASK | SEG_RIGHT | SEG_DONE)) |
+                                       (next << SEG_FIELD_SHIFT));
+            k = next == 1 ? static_cast<uint8_t>(codes_ >> 4) : static_cast<uint8_t>(codes2_ & 15u);
+            phase = PH_ZEROS;
+            count = 0;
+        } else if (phase == PH_ZEROS) {
+            while ((bits & 1u) == 0) {
+                if (left == 0) break;
+                bits = static_cast<uint8_t>(bits >> 1);
+                --left;
+                ++count;
+            }
+            if (count > static_cast<uint8_t>(32u - k)) {
                 error_ = TABLE_VARINT;  // m would need more than 33 bits
-            } else if (left != 0) {
-                byte = static_cast<uint8_t>(byte >> 1);  // the 1 that ends the zero run
-                --left;
-                code_started();
+                return;
             }
-        } else {
-            stream_bit(byte & 1u);  // kind bits and padding
-            byte = static_cast<uint8_t>(byte >> 1);
+            if (left == 0) break;
+            bits = static_cast<uint8_t>(bits >> 1);  // the 1 that ends the zero run
             --left;
+            count = static_cast<uint8_t>(count + k);  // the value's bits after that 1
+            if (count == 32) seg |= SEG_WIDE | SEG_VALUE;
+            v = 1;
+            phase = PH_BITS;
+        } else {
+            // The kind, most significant bit first (PH_KIND1: its first bit is in seg already),
+            // then the wheel by the interleaving rule (left on a tie), then its n - 1 code.
+            if (left == 0) break;
+            if (phase == PH_KIND0) {
+                seg = static_cast<uint8_t>((bits & 1u) << 1);
+                bits = static_cast<uint8_t>(bits >> 1);
+                if (--left == 0) {
+                    phase = PH_KIND1;
+                    break;
+                }
+            }
+            seg = static_cast<uint8_t>(seg | (bits & 1u) | SEG_VALUE);
+            bits = static_cast<uint8_t>(bits >> 1);
+            --left;
+            if (rem0 < rem1) seg |= SEG_RIGHT;
+            k = static_cast<uint8_t>(codes_ & 15u);
+            phase = PH_ZEROS;
+            count = 0;
         }
     }
-    if (error_ == TABLE_OK && phase_ != PH_END && fed_ == body_bytes(size_)) error_ = TABLE_VARINT;
-}
-
-// The exp-Golomb order of the code being read.
-uint8_t TableValidator::field_k() const {
-    const uint8_t field = static_cast<uint8_t>((seg_ & SEG_FIELD_MASK) >> SEG_FIELD_SHIFT);
-    return field == 0   ? (codes_ & 15u)
-           : field == 1 ? static_cast<uint8_t>(codes_ >> 4)
-                        : (codes2_ & 15u);
-}
-
-// A code's zero run ended (count_ zeros): its value's bits follow, z + k of them after the 1.
-void TableValidator::code_started() {
-    count_ = static_cast<uint8_t>(count_ + field_k());
-    if (count_ == 32) seg_ |= SEG_WIDE;
-    value_ = 1;
-    phase_ = PH_BITS;
-    if (count_ == 0) code_done();
-}
-
-// A kind bit or a padding bit.
-void TableValidator::stream_bit(uint8_t bit) {
-    if (phase_ == PH_KIND0) {
-        seg_ = static_cast<uint8_t>(bit << 1);  // kind, most significant bit first
-        phase_ = PH_KIND1;
-    } else if (phase_ == PH_KIND1) {
-        seg_ |= bit;
-        if (sum_[0] > sum_[1]) seg_ |= SEG_RIGHT;  // the interleaving rule: left on a tie
-        phase_ = PH_ZEROS;
-        count_ = 0;
-    } else if (bit) {
-        error_ = TABLE_STREAM_LENGTH;  // PH_END: a padding bit that is not 0
-    }
-}
-
-// A code is complete: u = m - 2^k must fit 32 bits; n = u + 1 must keep its wheel's sum within
-// total_ticks (checked before the payloads are read).
-void TableValidator::code_done() {
-    const uint8_t field = static_cast<uint8_t>((seg_ & SEG_FIELD_MASK) >> SEG_FIELD_SHIFT);
-    const uint32_t base = static_cast<uint16_t>(1u << field_k());  // k <= 15
-    if ((seg_ & SEG_WIDE) && value_ >= base) {
-        error_ = TABLE_VARINT;  // u > 2^32 - 1
-        return;
-    }
-    const uint32_t u = value_ - base;  // for a wide m: 2^32 + value_ - 2^k, mod 2^32
-    seg_ &= static_cast<uint8_t>(~SEG_WIDE);
-    if (field == 0) {
-        uint32_t& sum = sum_[(seg_ & SEG_RIGHT) ? 1 : 0];
-        if (u >= total_ticks_ - sum) {
-            error_ = TABLE_DURATION;
-            return;
-        }
-        sum += u + 1u;
-    }
-    next_field();
-}
-
-// The segment's next code (a slope for SLOPE and SLOPE_CURVE, a curve for CURVE and
-// SLOPE_CURVE), or the next segment, or the end once both wheels' sums reach total_ticks.
-void TableValidator::next_field() {
-    const uint8_t kind = seg_ & SEG_KIND_MASK;
-    uint8_t field = static_cast<uint8_t>((seg_ & SEG_FIELD_MASK) >> SEG_FIELD_SHIFT);
-    if (field == 0 && (kind == SEG_SLOPE || kind == SEG_SLOPE_CURVE)) {
-        field = 1;
-    } else if (field < 2 && (kind == SEG_CURVE || kind == SEG_SLOPE_CURVE)) {
-        field = 2;
-    } else {
-        phase_ = sum_[0] == total_ticks_ && sum_[1] == total_ticks_ ? PH_END : PH_KIND0;
-        return;
-    }
-    seg_ = static_cast<uint8_t>((seg_ & ~SEG_FIELD_MASK) | (field << SEG_FIELD_SHIFT));
-    phase_ = PH_ZEROS;
-    count_ = 0;
+out:
+    phase_ = phase;
+    seg_ = seg;
+    count_ = count;
+    k_ = k;
+    value_ = v;
+    rem_[0] = rem0;
+    rem_[1] = rem1;
+    if (phase != PH_END && fed_ == body_bytes(size_)) error_ = TABLE_VARINT;
 }
 
 }  // namespace uk

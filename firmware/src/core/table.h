@@ -112,27 +112,22 @@ private:
     void header_byte(uint16_t offset, uint8_t byte);
     void header_varint_done();
     void stream_byte(uint8_t byte);
-    uint8_t field_k() const;
-    void code_started();
-    void stream_bit(uint8_t bit);
-    void code_done();
-    void next_field();
 
-    uint32_t tail_;         // the last four bytes fed (the table's CRC-32 once all are in)
-    uint32_t crc_reg_;      // running CRC-32 of the body bytes fed so far
-    uint32_t period_us_;    // header fields the commit checks against the device
-    uint32_t total_ticks_;  // the header's total_ticks
-    uint32_t sum_[2];       // durations of the left and right segments read so far (E_L, E_R)
-    uint32_t value_;        // the header varint or stream code being read
-    uint16_t size_;         // table bytes
-    uint16_t fed_;          // bytes fed so far
+    uint32_t tail_;       // the last four bytes fed (the table's CRC-32 once all are in)
+    uint32_t crc_reg_;    // running CRC-32 of the body bytes fed so far
+    uint32_t period_us_;  // header fields the commit checks against the device
+    uint32_t rem_[2];     // total_ticks - E_L and total_ticks - E_R (the ticks each wheel has left)
+    uint32_t value_;      // the header varint or stream code being read
+    uint16_t size_;       // table bytes
+    uint16_t fed_;        // bytes fed so far
     uint16_t counts_per_rev_;
     uint8_t header_bytes_;  // H once the header is complete, else 0
     uint8_t codes_;  // header byte 7 (k_ticks, k_slope), then byte 8 (k_curve, channels) in codes2_
     uint8_t codes2_;
     uint8_t phase_;  // header: varint index (VF_* in table.cpp); stream: what the next bit is
     uint8_t count_;  // header: bytes of the varint so far; stream: zeros counted, or bits to read
-    uint8_t seg_;    // stream: kind (bits 0-1), wheel (bit 2), field (bits 3-4), wide (bit 5)
+    uint8_t seg_;    // stream: kind (bits 0-1), wheel (2), field (3-4), wide (5), value needed (6)
+    uint8_t k_;      // stream: the exp-Golomb order of the code being read
     TableCheck error_;  // first failed check of steps 1-4 or 6 (the CRC is kept apart)
 };
 

@@ -13,6 +13,7 @@
 #include <stdio.h>
 
 #include "avr_check.h"
+#include "core/crc.h"
 #include "core/executor.h"
 #include "core/table.h"
 #include "core/wheel.h"
@@ -73,6 +74,28 @@ void time_decoding(const uk::ByteSource& src, const char* what) {
     feed.print(name);
 }
 
+// The byte-fed validator's cycles per byte (and the CRC-32's share) over a table alone.
+void time_checks(const uk::ByteSource& src, const char* what) {
+    uk::TableValidator v;
+    v.begin(src.size);
+    avr_check::Span feed = {0, 0, 0}, crc = {0, 0, 0};
+    uint32_t reg = uk::CRC32_INIT;
+    for (uint16_t i = 0; i < src.size; ++i) {
+        const uint8_t byte = src.at(i);
+        uint16_t t0 = TCNT1;
+        v.feed(byte);
+        feed.add(static_cast<uint16_t>(TCNT1 - t0));
+        t0 = TCNT1;
+        reg = uk::crc32_update(reg, byte);
+        crc.add(static_cast<uint16_t>(TCNT1 - t0));
+    }
+    if (v.finish(true) != uk::TABLE_OK || reg == 0) printf("table invalid\r\n");
+    char name[24];
+    snprintf(name, sizeof name, "validator %s", what);
+    feed.print(name);
+    crc.print("of which crc32");
+}
+
 }  // namespace
 
 // Replay 300 ticks of the circle with the default gains, the encoders 5 counts a tick behind.
@@ -113,6 +136,7 @@ int main() {
     ee.ctx = nullptr;
     ee.size = n;
     time_decoding(ee, "eeprom");
+    time_checks(uk::ram_source(avr_check::FILLER_TABLE, sizeof avr_check::FILLER_TABLE), "filler");
     sleep_mode();
     return 0;
 }
