@@ -144,14 +144,15 @@ inline TableCheck reference_check(const uint8_t* t, size_t size, bool check_crc 
     return TABLE_OK;
 }
 
-// Feed a table to a TableValidator in chunks of `chunk` bytes, as an upload arrives.
+// Feed a table to a TableValidator in calls of `chunk` bytes (1 to 255), as an upload's check
+// takes them.
 inline TableCheck chunked_check(const uint8_t* t, size_t size, size_t chunk,
                                 bool check_crc = true) {
     uk::TableValidator v;
     v.begin(static_cast<uint16_t>(size));
     for (size_t off = 0; off < size; off += chunk) {
         const size_t n = size - off < chunk ? size - off : chunk;
-        for (size_t i = 0; i < n; ++i) v.feed(t[off + i]);
+        v.feed(t + off, static_cast<uint8_t>(n));
     }
     return v.finish(check_crc);
 }

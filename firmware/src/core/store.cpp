@@ -229,22 +229,34 @@ void Store::poll_latch() {
     latch_have_ = latch_want_;
 }
 
-// See store.h.
 // Check the next staged bytes as the EEPROM holds them, once every queued write is done (an
-// EEPROM read must not overlap a write) and while no control tick is near.
+// EEPROM read must not overlap a write) and while no control tick is near: UPLOAD_CHECK_BYTES at
+// a time (one call of the validator each), at most UPLOAD_CHECK_BYTES_PER_POLL in all.
 void Store::check_written() {
     if (!staging_ || writer_.busy()) return;
-    for (uint8_t n = 0; n < UPLOAD_CHECK_BYTES_PER_POLL && check_.fed() < received_; ++n) {
-        if (hal::tick_near()) return;
-        check_.feed(hal::eeprom_read(static_cast<uint16_t>(addr_[spare_] + check_.fed())));
+    for (uint8_t n = 0; n < UPLOAD_CHECK_BYTES_PER_POLL;
+         n = static_cast<uint8_t>(n + UPLOAD_CHECK_BYTES)) {
+        const uint16_t at = check_.fed();
+        const uint16_t rest = static_cast<uint16_t>(received_ - at);
+        if (rest == 0 || hal::tick_near()) return;
+        const uint8_t len =
+            rest < UPLOAD_CHECK_BYTES ? static_cast<uint8_t>(rest) : UPLOAD_CHECK_BYTES;
+        uint8_t buf[UPLOAD_CHECK_BYTES];
+        const uint16_t addr = static_cast<uint16_t>(addr_[spare_] + at);
+        for (uint8_t i = 0; i < len; ++i)
+            buf[i] = hal::eeprom_read(static_cast<uint16_t>(addr + i));
+        check_.feed(buf, len);
     }
 }
 
 // See store.h.
 void Store::poll() {
     poll_latch();
+    const bool writing = writer_.busy();
     writer_.poll();
-    check_written();
+    // Writes that end here may complete a request: its answer goes out (service_pending) before
+    // the next checks, which resume on the next pass.
+    if (!writing) check_written();
     if (commit_ == COMMIT_DRAINING && !writer_.busy() && check_.fed() == received_) {
         finish_verify();
     } else if (commit_ == COMMIT_RECORD && !writer_.busy()) {

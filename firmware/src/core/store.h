@@ -62,8 +62,10 @@ static const uint16_t MAX_TABLE_BYTES = EE_DATA_BYTES - SPARE_TABLE_BYTES;
 // upload_begin() / upload_data(): no room in the EEPROM write ring yet, retry.
 static const uint8_t STORE_BUSY = 0xFF;
 
-// Staged bytes poll() reads back and checks per call (~0.7k cycles each on an ATmega).
-static const uint8_t UPLOAD_CHECK_BYTES_PER_POLL = 8;
+// Staged bytes poll() reads back and checks per call, and per call of the validator (one step
+// the tick cannot interrupt: at most ~3 x 0.6k cycles on an ATmega, under the tick's guard time).
+static const uint8_t UPLOAD_CHECK_BYTES_PER_POLL = 12;
+static const uint8_t UPLOAD_CHECK_BYTES = 3;
 
 // What params_load found: a valid slot, no slot at all (blank EEPROM), or only bad ones.
 enum ParamsLoad : uint8_t { PARAMS_LOADED = 0, PARAMS_ABSENT, PARAMS_BAD };

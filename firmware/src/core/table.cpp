@@ -122,8 +122,26 @@ void TableValidator::begin(uint16_t size) {
     error_ = size < TABLE_MIN_BYTES ? TABLE_SIZE : TABLE_OK;
 }
 
-// See table.h.
-void TableValidator::feed(uint8_t byte) {
+// See table.h. Runs of stream bytes go to stream_bytes() whole; the header, the CRC bytes and
+// whatever follows a failed check go byte by byte.
+void TableValidator::feed(const uint8_t* data, uint8_t n) {
+    while (n != 0) {
+        const uint16_t body = body_bytes(size_);
+        if (error_ == TABLE_OK && header_bytes_ != 0 && fed_ < body) {
+            const uint16_t room = static_cast<uint16_t>(body - fed_);
+            const uint8_t m = room < n ? static_cast<uint8_t>(room) : n;
+            stream_bytes(data, m);
+            data += m;
+            n = static_cast<uint8_t>(n - m);
+        } else {
+            feed_other(*data++);
+            --n;
+        }
+    }
+}
+
+// One byte outside the stream's checks: a header byte, a CRC byte, or one after a failure.
+void TableValidator::feed_other(uint8_t byte) {
     const uint16_t offset = fed_++;
     const uint16_t body = body_bytes(size_);
     if (offset < body) {
@@ -131,11 +149,8 @@ void TableValidator::feed(uint8_t byte) {
     } else {
         reinterpret_cast<uint8_t*>(&tail_)[(offset - body) & 3u] = byte;  // little-endian
     }
-    if (error_ != TABLE_OK) return;
-    if (header_bytes_ == 0) {
+    if (error_ == TABLE_OK && header_bytes_ == 0) {
         header_byte(offset, byte);  // a header that runs into the CRC bytes is still read
-    } else if (offset < body) {
-        stream_byte(byte);
     }
 }
 
@@ -209,122 +224,137 @@ void TableValidator::header_varint_done() {
     phase_ = PH_KIND0;
 }
 
-// One stream byte, least significant bit first, in one loop on locals (no calls): a code's zero
-// run bit by bit, then its z + k value bits, kept only where they decide a check (an n - 1 code,
-// or a code whose m has 33 bits: any other slope or curve code is in range, and its bits are
-// skipped in one step). A byte after the stream is complete leaves 8 or more bits to spare; a
-// stream still incomplete after its last byte runs past its end.
-void TableValidator::stream_byte(uint8_t byte) {
+// Stream bytes (n of them, all before the CRC), least significant bit first, CRC-folded, in one
+// loop on locals (the state is loaded once per call, no calls but the CRC's): a code's zero run
+// bit by bit, then its z + k value bits, kept only where they decide a check (an n - 1 code, or a
+// code whose m has 33 bits: any other slope or curve code is in range, and its bits are skipped in
+// one step). A byte after the stream is complete leaves 8 or more bits to spare; a stream still
+// incomplete after its last byte runs past its end. After a failure the rest is CRC-folded only.
+void TableValidator::stream_bytes(const uint8_t* data, uint8_t n) {
+    uint32_t crc = crc_reg_;
     uint8_t phase = phase_;
-    if (phase == PH_END) {
-        error_ = TABLE_STREAM_LENGTH;
-        return;
-    }
-    uint8_t bits = byte;  // the bits not read yet, the next one in bit 0
-    uint8_t left = 8;     // how many
     uint8_t seg = seg_;
     uint8_t count = count_;
     uint8_t k = k_;
     uint32_t v = value_;
-    uint32_t rem0 = rem_[0], rem1 = rem_[1];  // in registers while the byte is read
-    for (;;) {
-        if (phase == PH_BITS) {
-            if ((seg & SEG_VALUE) == 0) {
-                if (count > left) {  // the rest of the byte belongs to the code
-                    count = static_cast<uint8_t>(count - left);
-                    break;
-                }
-                bits = static_cast<uint8_t>(bits >> count);  // count <= left <= 8
-                left = static_cast<uint8_t>(left - count);
-            } else {
-                for (; count != 0; --count, --left) {
-                    if (left == 0) goto out;
-                    v = (v << 1) | (bits & 1u);  // a wide m's leading 1 leaves the 32 bits
-                    bits = static_cast<uint8_t>(bits >> 1);
-                }
-                // The code is complete: u = m - 2^k must fit 32 bits; an n - 1 code's n = u + 1
-                // must keep its wheel's sum within total_ticks (checked before the payloads).
-                const uint16_t base = static_cast<uint16_t>(1u << k);  // k <= 15
-                if ((seg & SEG_WIDE) && v >= base) {
-                    error_ = TABLE_VARINT;  // u > 2^32 - 1
-                    return;
-                }
-                if ((seg & SEG_FIELD_MASK) == 0) {
-                    const uint32_t u = v - base;  // for a wide m: 2^32 + v - 2^k, mod 2^32
-                    uint32_t& rem = (seg & SEG_RIGHT) ? rem1 : rem0;
-                    if (u >= rem) {
-                        error_ = TABLE_DURATION;
-                        return;
+    uint32_t rem0 = rem_[0], rem1 = rem_[1];
+    for (uint8_t j = 0; j < n; ++j) crc = crc32_step(crc, data[j]);
+    crc_reg_ = crc;
+    TableCheck err = TABLE_OK;
+    uint8_t i = 0;
+    while (i < n) {
+        const uint8_t byte = data[i++];
+        if (phase == PH_END) {
+            err = TABLE_STREAM_LENGTH;
+            goto failed;
+        }
+        uint8_t bits = byte;  // the bits not read yet, the next one in bit 0
+        uint8_t left = 8;     // how many
+        for (;;) {
+            if (phase == PH_BITS) {
+                if ((seg & SEG_VALUE) == 0) {
+                    if (count > left) {  // the rest of the byte belongs to the code
+                        count = static_cast<uint8_t>(count - left);
+                        break;
                     }
-                    rem -= u + 1u;
-                    if (rem == 0) seg |= SEG_DONE;  // this wheel's segments are all read
+                    bits = static_cast<uint8_t>(bits >> count);  // count <= left <= 8
+                    left = static_cast<uint8_t>(left - count);
+                } else {
+                    for (; count != 0; --count, --left) {
+                        if (left == 0) goto next_byte;
+                        v = (v << 1) | (bits & 1u);  // a wide m's leading 1 leaves the 32 bits
+                        bits = static_cast<uint8_t>(bits >> 1);
+                    }
+                    // The code is complete: u = m - 2^k must fit 32 bits; an n - 1 code's n = u + 1
+                    // must keep its wheel's sum within total_ticks (checked before the payloads).
+                    const uint16_t base = static_cast<uint16_t>(1u << k);  // k <= 15
+                    if ((seg & SEG_WIDE) && v >= base) {
+                        err = TABLE_VARINT;  // u > 2^32 - 1
+                        goto failed;
+                    }
+                    if ((seg & SEG_FIELD_MASK) == 0) {
+                        const uint32_t u = v - base;  // for a wide m: 2^32 + v - 2^k, mod 2^32
+                        uint32_t& rem = (seg & SEG_RIGHT) ? rem1 : rem0;
+                        if (u >= rem) {
+                            err = TABLE_DURATION;
+                            goto failed;
+                        }
+                        rem -= u + 1u;
+                        if (rem == 0) seg |= SEG_DONE;  // this wheel's segments are all read
+                    }
                 }
-            }
-            // The segment's next code (a slope for SLOPE and SLOPE_CURVE, a curve for CURVE and
-            // SLOPE_CURVE), or the next segment, or the end once both wheels' sums are total_ticks.
-            const uint8_t kind = seg & SEG_KIND_MASK;
-            const uint8_t field = seg & SEG_FIELD_MASK;
-            uint8_t next;
-            if (field == 0 && (kind == SEG_SLOPE || kind == SEG_SLOPE_CURVE)) {
-                next = 1;
-            } else if (field != SEG_FIELD_CURVE && (kind == SEG_CURVE || kind == SEG_SLOPE_CURVE)) {
-                next = 2;
-            } else if ((seg & SEG_DONE) && ((seg & SEG_RIGHT) ? rem0 : rem1) == 0) {
-                phase = PH_END;
-                if (bits != 0) {
-                    error_ = TABLE_STREAM_LENGTH;  // a padding bit that is not 0
-                    return;
+                // The segment's next code (a slope for SLOPE and SLOPE_CURVE, a curve for CURVE and
+                // SLOPE_CURVE), or the next segment, or the end once both wheels' sums are
+                // total_ticks.
+                const uint8_t kind = seg & SEG_KIND_MASK;
+                const uint8_t field = seg & SEG_FIELD_MASK;
+                uint8_t next;
+                if (field == 0 && (kind == SEG_SLOPE || kind == SEG_SLOPE_CURVE)) {
+                    next = 1;
+                } else if (field != SEG_FIELD_CURVE &&
+                           (kind == SEG_CURVE || kind == SEG_SLOPE_CURVE)) {
+                    next = 2;
+                } else if ((seg & SEG_DONE) && ((seg & SEG_RIGHT) ? rem0 : rem1) == 0) {
+                    phase = PH_END;
+                    if (bits != 0) {
+                        err = TABLE_STREAM_LENGTH;  // a padding bit that is not 0
+                        goto failed;
+                    }
+                    break;
+                } else {
+                    phase = PH_KIND0;
+                    continue;
                 }
-                break;
-            } else {
-                phase = PH_KIND0;
-                continue;
-            }
-            seg = static_cast<uint8_t>((seg & (SEG_KIND_MASK | SEG_RIGHT | SEG_DONE)) |
-                                       (next << SEG_FIELD_SHIFT));
-            k = next == 1 ? static_cast<uint8_t>(codes_ >> 4) : static_cast<uint8_t>(codes2_ & 15u);
-            phase = PH_ZEROS;
-            count = 0;
-        } else if (phase == PH_ZEROS) {
-            while ((bits & 1u) == 0) {
+                seg = static_cast<uint8_t>((seg & (SEG_KIND_MASK | SEG_RIGHT | SEG_DONE)) |
+                                           (next << SEG_FIELD_SHIFT));
+                k = next == 1 ? static_cast<uint8_t>(codes_ >> 4)
+                              : static_cast<uint8_t>(codes2_ & 15u);
+                phase = PH_ZEROS;
+                count = 0;
+            } else if (phase == PH_ZEROS) {
+                while ((bits & 1u) == 0) {
+                    if (left == 0) break;
+                    bits = static_cast<uint8_t>(bits >> 1);
+                    --left;
+                    ++count;
+                }
+                if (count > static_cast<uint8_t>(32u - k)) {
+                    err = TABLE_VARINT;  // m would need more than 33 bits
+                    goto failed;
+                }
                 if (left == 0) break;
+                bits = static_cast<uint8_t>(bits >> 1);  // the 1 that ends the zero run
+                --left;
+                count = static_cast<uint8_t>(count + k);  // the value's bits after that 1
+                if (count == 32) seg |= SEG_WIDE | SEG_VALUE;
+                v = 1;
+                phase = PH_BITS;
+            } else {
+                // The kind, most significant bit first (PH_KIND1: its first bit is in seg already),
+                // then the wheel by the interleaving rule (left on a tie), then its n - 1 code.
+                if (left == 0) break;
+                if (phase == PH_KIND0) {
+                    seg = static_cast<uint8_t>((bits & 1u) << 1);
+                    bits = static_cast<uint8_t>(bits >> 1);
+                    if (--left == 0) {
+                        phase = PH_KIND1;
+                        break;
+                    }
+                }
+                seg = static_cast<uint8_t>(seg | (bits & 1u) | SEG_VALUE);
                 bits = static_cast<uint8_t>(bits >> 1);
                 --left;
-                ++count;
+                if (rem0 < rem1) seg |= SEG_RIGHT;
+                k = static_cast<uint8_t>(codes_ & 15u);
+                phase = PH_ZEROS;
+                count = 0;
             }
-            if (count > static_cast<uint8_t>(32u - k)) {
-                error_ = TABLE_VARINT;  // m would need more than 33 bits
-                return;
-            }
-            if (left == 0) break;
-            bits = static_cast<uint8_t>(bits >> 1);  // the 1 that ends the zero run
-            --left;
-            count = static_cast<uint8_t>(count + k);  // the value's bits after that 1
-            if (count == 32) seg |= SEG_WIDE | SEG_VALUE;
-            v = 1;
-            phase = PH_BITS;
-        } else {
-            // The kind, most significant bit first (PH_KIND1: its first bit is in seg already),
-            // then the wheel by the interleaving rule (left on a tie), then its n - 1 code.
-            if (left == 0) break;
-            if (phase == PH_KIND0) {
-                seg = static_cast<uint8_t>((bits & 1u) << 1);
-                bits = static_cast<uint8_t>(bits >> 1);
-                if (--left == 0) {
-                    phase = PH_KIND1;
-                    break;
-                }
-            }
-            seg = static_cast<uint8_t>(seg | (bits & 1u) | SEG_VALUE);
-            bits = static_cast<uint8_t>(bits >> 1);
-            --left;
-            if (rem0 < rem1) seg |= SEG_RIGHT;
-            k = static_cast<uint8_t>(codes_ & 15u);
-            phase = PH_ZEROS;
-            count = 0;
         }
+    next_byte:;
     }
-out:
+    if (phase != PH_END && fed_ + n == body_bytes(size_)) err = TABLE_VARINT;
+failed:
+    fed_ = static_cast<uint16_t>(fed_ + n);
     phase_ = phase;
     seg_ = seg;
     count_ = count;
@@ -332,7 +362,7 @@ out:
     value_ = v;
     rem_[0] = rem0;
     rem_[1] = rem1;
-    if (phase != PH_END && fed_ == body_bytes(size_)) error_ = TABLE_VARINT;
+    if (err != TABLE_OK) error_ = err;
 }
 
 }  // namespace uk

@@ -89,8 +89,10 @@ class TableValidator {
 public:
     // Start on a table of `size` bytes.
     UK_NOINLINE void begin(uint16_t size);
-    // Take the next byte of the table (callers feed at most `size` bytes).
-    void feed(uint8_t byte);
+    // Take the next n bytes of the table (callers feed at most `size` bytes in all).
+    UK_NOINLINE void feed(const uint8_t* data, uint8_t n);
+    // Take the next byte of the table.
+    void feed(uint8_t byte) { feed(&byte, 1); }
     // The first failed check once all `size` bytes are in (TABLE_SIZE while some are missing);
     // check_crc = false skips step 5.
     UK_NOINLINE TableCheck finish(bool check_crc) const;
@@ -111,7 +113,8 @@ public:
 private:
     void header_byte(uint16_t offset, uint8_t byte);
     void header_varint_done();
-    void stream_byte(uint8_t byte);
+    void feed_other(uint8_t byte);
+    void stream_bytes(const uint8_t* data, uint8_t n);
 
     uint32_t tail_;       // the last four bytes fed (the table's CRC-32 once all are in)
     uint32_t crc_reg_;    // running CRC-32 of the body bytes fed so far

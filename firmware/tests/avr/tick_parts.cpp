@@ -13,8 +13,8 @@
 #include <stdio.h>
 
 #include "avr_check.h"
-#include "core/crc.h"
 #include "core/executor.h"
+#include "core/store.h"
 #include "core/table.h"
 #include "core/wheel.h"
 
@@ -74,26 +74,26 @@ void time_decoding(const uk::ByteSource& src, const char* what) {
     feed.print(name);
 }
 
-// The byte-fed validator's cycles per byte (and the CRC-32's share) over a table alone.
+// The validator's cycles over a table alone, fed as an upload's check is (Store::check_written:
+// blocks of UPLOAD_CHECK_BYTES): per byte (mean), and per block (max: one step of the main loop).
 void time_checks(const uk::ByteSource& src, const char* what) {
     uk::TableValidator v;
     v.begin(src.size);
-    avr_check::Span feed = {0, 0, 0}, crc = {0, 0, 0};
-    uint32_t reg = uk::CRC32_INIT;
-    for (uint16_t i = 0; i < src.size; ++i) {
-        const uint8_t byte = src.at(i);
-        uint16_t t0 = TCNT1;
-        v.feed(byte);
-        feed.add(static_cast<uint16_t>(TCNT1 - t0));
-        t0 = TCNT1;
-        reg = uk::crc32_update(reg, byte);
-        crc.add(static_cast<uint16_t>(TCNT1 - t0));
+    uint32_t sum = 0;
+    uint16_t longest = 0;
+    for (uint16_t i = 0; i < src.size; i = static_cast<uint16_t>(i + uk::UPLOAD_CHECK_BYTES)) {
+        uint8_t buf[uk::UPLOAD_CHECK_BYTES];
+        uint8_t n = 0;
+        for (; n < uk::UPLOAD_CHECK_BYTES && i + n < src.size; ++n) buf[n] = src.at(i + n);
+        const uint16_t t0 = TCNT1;
+        v.feed(buf, n);
+        const uint16_t d = static_cast<uint16_t>(TCNT1 - t0);
+        sum += d;
+        if (d > longest) longest = d;
     }
-    if (v.finish(true) != uk::TABLE_OK || reg == 0) printf("table invalid\r\n");
-    char name[24];
-    snprintf(name, sizeof name, "validator %s", what);
-    feed.print(name);
-    crc.print("of which crc32");
+    if (v.finish(true) != uk::TABLE_OK) printf("table invalid\r\n");
+    printf("validator %s cycles: %lu a byte, max %u a block of %u\r\n", what,
+           static_cast<unsigned long>(sum / src.size), longest, uk::UPLOAD_CHECK_BYTES);
 }
 
 }  // namespace
@@ -136,6 +136,7 @@ int main() {
     ee.ctx = nullptr;
     ee.size = n;
     time_decoding(ee, "eeprom");
+    time_checks(uk::ram_source(avr_check::FIGURE_EIGHT_TABLE, n), "blocks");
     time_checks(uk::ram_source(avr_check::FILLER_TABLE, sizeof avr_check::FILLER_TABLE), "filler");
     sleep_mode();
     return 0;
