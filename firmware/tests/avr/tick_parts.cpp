@@ -17,6 +17,7 @@
 
 #include "avr_check.h"
 #include "core/executor.h"
+#include "core/store.h"
 #include "core/table.h"
 #include "core/wheel.h"
 
@@ -103,6 +104,28 @@ void time_entering(const uk::ByteSource& src, const char* what) {
     span.print(name);
 }
 
+// The validator's cycles over a table alone, fed as an upload's check is (Store::check_written:
+// blocks of UPLOAD_CHECK_BYTES): per byte (mean), and per block (max: one step of the main loop).
+void time_checks(const uk::ByteSource& src, const char* what) {
+    uk::TableValidator v;
+    v.begin(src.size);
+    uint32_t sum = 0;
+    uint16_t longest = 0;
+    for (uint16_t i = 0; i < src.size; i = static_cast<uint16_t>(i + uk::UPLOAD_CHECK_BYTES)) {
+        uint8_t buf[uk::UPLOAD_CHECK_BYTES];
+        uint8_t n = 0;
+        for (; n < uk::UPLOAD_CHECK_BYTES && i + n < src.size; ++n) buf[n] = src.at(i + n);
+        const uint16_t t0 = TCNT1;
+        v.feed(buf, n);
+        const uint16_t d = static_cast<uint16_t>(TCNT1 - t0);
+        sum += d;
+        if (d > longest) longest = d;
+    }
+    if (v.finish(true) != uk::TABLE_OK) printf("table invalid\r\n");
+    printf("validator %s cycles: %lu a byte, max %u a block of %u\r\n", what,
+           static_cast<unsigned long>(sum / src.size), longest, uk::UPLOAD_CHECK_BYTES);
+}
+
 }  // namespace
 
 // Replay 300 ticks of the circle with the default gains, the encoders 5 counts a tick behind.
@@ -143,6 +166,8 @@ int main() {
     ee.ctx = nullptr;
     ee.size = n;
     time_decoding(ee, "eeprom");
+    time_checks(uk::ram_source(avr_check::FIGURE_EIGHT_TABLE, n), "blocks");
+    time_checks(uk::ram_source(avr_check::FILLER_TABLE, sizeof avr_check::FILLER_TABLE), "filler");
     const uk::ByteSource ch = uk::ram_source(avr_check::FIGURE_EIGHT_CHANNELS_TABLE,
                                              sizeof avr_check::FIGURE_EIGHT_CHANNELS_TABLE);
     time_decoding(ch, "ram channels");
