@@ -67,32 +67,11 @@ UK_NOINLINE bool read_code(BitReader& r, uint8_t k, uint32_t* u) {
 const uint8_t CODES2_K_CURVE = 15;
 
 #if defined(__AVR__)
-// a -= b (mod 2^64): one subtract-with-carry chain, as arch::add64 adds (fixed.h).
-UK_ALWAYS_INLINE void sub64(U64& a, const U64& b) {
-    asm("sub %A[al], %A[bl]\n\t"
-        "sbc %B[al], %B[bl]\n\t"
-        "sbc %C[al], %C[bl]\n\t"
-        "sbc %D[al], %D[bl]\n\t"
-        "sbc %A[ah], %A[bh]\n\t"
-        "sbc %B[ah], %B[bh]\n\t"
-        "sbc %C[ah], %C[bh]\n\t"
-        "sbc %D[ah], %D[bh]"
-        : [al] "+r"(a.lo), [ah] "+r"(a.hi)
-        : [bl] "r"(b.lo), [bh] "r"(b.hi));
-}
+// a -= b (mod 2^64): one subtract-with-carry chain (hal/avr/arch.h).
+UK_ALWAYS_INLINE void sub64(U64& a, const U64& b) { arch::sub64(a.lo, a.hi, b.lo, b.hi); }
 
-// v >>= 1, arithmetic (the sign bit kept): one shift-and-rotate chain.
-UK_ALWAYS_INLINE void halve(U64& v) {
-    asm("asr %D[h]\n\t"
-        "ror %C[h]\n\t"
-        "ror %B[h]\n\t"
-        "ror %A[h]\n\t"
-        "ror %D[l]\n\t"
-        "ror %C[l]\n\t"
-        "ror %B[l]\n\t"
-        "ror %A[l]"
-        : [l] "+r"(v.lo), [h] "+r"(v.hi));
-}
+// v >>= 1, arithmetic (the sign bit kept): one shift-and-rotate chain (hal/avr/arch.h).
+UK_ALWAYS_INLINE void halve(U64& v) { arch::halve64(v.lo, v.hi); }
 #else
 // a -= b (mod 2^64).
 UK_ALWAYS_INLINE void sub64(U64& a, const U64& b) {

@@ -1,6 +1,7 @@
 // What the portable core takes from the AVR: flash tables (PROGMEM and their readers), avr-libc's
-// CRC-16 byte step, and the 64-bit add as one add-with-carry chain. The core includes this header
-// only when __AVR__ is defined; every item has a portable twin beside its use in src/core/.
+// CRC-16 byte step, and the 64-bit add, subtract and halving as carry chains. The core includes
+// this header only when __AVR__ is defined; every item has a portable twin beside its use in
+// src/core/.
 #ifndef UK_HAL_AVR_ARCH_H
 #define UK_HAL_AVR_ARCH_H
 
@@ -42,6 +43,36 @@ inline __attribute__((always_inline)) void add64(uint32_t& lo, uint32_t& hi, uin
         "adc %D[ah], %D[bh]"
         : [al] "+r"(lo), [ah] "+r"(hi)
         : [bl] "r"(blo), [bh] "r"(bhi));
+}
+
+// (hi:lo) -= (bhi:blo) mod 2^64: one subtract-with-carry chain (core/executor.cpp's channel-mode
+// entries; its portable twin is beside them).
+inline __attribute__((always_inline)) void sub64(uint32_t& lo, uint32_t& hi, uint32_t blo,
+                                                 uint32_t bhi) {
+    asm("sub %A[al], %A[bl]\n\t"
+        "sbc %B[al], %B[bl]\n\t"
+        "sbc %C[al], %C[bl]\n\t"
+        "sbc %D[al], %D[bl]\n\t"
+        "sbc %A[ah], %A[bh]\n\t"
+        "sbc %B[ah], %B[bh]\n\t"
+        "sbc %C[ah], %C[bh]\n\t"
+        "sbc %D[ah], %D[bh]"
+        : [al] "+r"(lo), [ah] "+r"(hi)
+        : [bl] "r"(blo), [bh] "r"(bhi));
+}
+
+// (hi:lo) >>= 1, arithmetic (the sign bit kept): one shift-and-rotate chain (core/executor.cpp,
+// as sub64).
+inline __attribute__((always_inline)) void halve64(uint32_t& lo, uint32_t& hi) {
+    asm("asr %D[h]\n\t"
+        "ror %C[h]\n\t"
+        "ror %B[h]\n\t"
+        "ror %A[h]\n\t"
+        "ror %D[l]\n\t"
+        "ror %C[l]\n\t"
+        "ror %B[l]\n\t"
+        "ror %A[l]"
+        : [l] "+r"(lo), [h] "+r"(hi));
 }
 
 }  // namespace arch
