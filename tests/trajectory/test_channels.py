@@ -146,3 +146,8 @@ def test_version_2_cannot_hold_channels():
 
     with pytest.raises(ValueError, match="channel"):
         encode_table_v2(channel_table())
+
+
+def test_a_travel_window_below_one_count_is_shared_too():
+    res = compile_profile(weave(20.0), CompileOptions(channels=True, travel_window_counts=0.1))
+    assert res.table.header.channels and max(res.travel_error_counts.values()) <= 0.1

@@ -308,15 +308,15 @@ def stream_targets(targets: dict[str, np.ndarray], channels: bool) -> dict[str, 
 
 
 # The spec one stream is fitted with: the table's for a wheel; for a channel, the mean's
-# CHANNEL_MEAN_SHARE of every tolerance (of one count inside its segments) or the rest.
+# CHANNEL_MEAN_SHARE of every tolerance (of the window inside its segments, or of one count when
+# the window is wider) or the rest.
 def stream_spec(spec: FitSpec, channels: bool, stream: int) -> FitSpec:
     if not channels:
         return spec
-    mean = CHANNEL_MEAN_SHARE
-    share = mean if stream == 0 else 1.0 - mean
-    inside = (
-        mean * FIT_WINDOW_MARGIN if stream == 0 else spec.tol_pos_mid - mean * FIT_WINDOW_MARGIN
-    )
+    share = CHANNEL_MEAN_SHARE if stream == 0 else 1.0 - CHANNEL_MEAN_SHARE
+    # the mean's share of the window inside segments, of one count at most
+    mean_inside = CHANNEL_MEAN_SHARE * min(spec.tol_pos_mid, FIT_WINDOW_MARGIN)
+    inside = mean_inside if stream == 0 else spec.tol_pos_mid - mean_inside
     return replace(
         spec,
         tol_rate=spec.tol_rate * share,
