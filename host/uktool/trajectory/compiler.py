@@ -438,7 +438,10 @@ def _fit_scales(
             for k in pending
         ]
         # progress: scale k's share, its fits one after another (monotonic across the refit)
-        shown = [_shown(step, (k * (1 + REFITS) + fit) / (1 + REFITS), shifts) for k in pending]
+        shown = [
+            _shown(step, (k * (1 + REFITS) + fit) / (1 + REFITS), shifts, fits[k][0])
+            for k in pending
+        ]
         outcomes = _run_all(_fit_table, calls, ticks, shown)
         again = []
         for k, call, outcome in zip(pending, calls, outcomes, strict=True):
@@ -482,7 +485,7 @@ def _probed_fit(
 
     def shown(wheel: int, tick: int, ticks: int) -> None:  # one fit: each wheel half the way
         if step:
-            progress.report("compiling", (wheel + tick / ticks) / 2, f"{SIDES[wheel]} wheel")
+            progress.report("compiling", (wheel + tick / ticks) / 2, _stream_label(header, wheel))
 
     calls = [
         (targets[side], stream_spec(spec, header.channels, w), w) for w, side in enumerate(SIDES)
@@ -655,7 +658,7 @@ def _fit_table(
 
 # The fit's progress callback for shift pair k of `shifts` (k + the share of its fits done before
 # this one; silent unless `step`).
-def _shown(step: bool, k: float, shifts: list[tuple[int, int]]):
+def _shown(step: bool, k: float, shifts: list[tuple[int, int]], header: TableHeader):
     share = 1 / (1 + REFITS)  # of a pair of scales, one fit's
 
     def on_tick(wheel: int, tick: int, ticks: int) -> None:
@@ -664,10 +667,15 @@ def _shown(step: bool, k: float, shifts: list[tuple[int, int]]):
             progress.report(
                 "compiling",
                 done,
-                f"{SIDES[wheel]} wheel, payload scale {int(k) + 1} of {len(shifts)}",
+                f"{_stream_label(header, wheel)}, payload scale {int(k) + 1} of {len(shifts)}",
             )
 
     return on_tick
+
+
+# What a progress line calls stream w: "left wheel", or "mean channel".
+def _stream_label(header: TableHeader, w: int) -> str:
+    return f"{header.stream_names[w]} {'channel' if header.channels else 'wheel'}"
 
 
 # Payload scales to try: the slope quantum a little under the rate tolerance, the curve finer.
