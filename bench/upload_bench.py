@@ -7,6 +7,10 @@ stack (pyserial URL, codec, windowed link layer, Device.upload). The time measur
 first UPLOAD_BEGIN byte to the UPLOAD_COMMIT acknowledgement; goodput = table bytes / that time.
 Ceilings: simavr paces 11 bit times per byte at 115200 baud (16e6 / 1496 = 10,695 B/s); the
 Python emulator models 8N1 (11,520 B/s). Requirement: >= 85 % on the avr target.
+On simavr the same uploads are also timed in simulated time, from the harness's log of every UART
+byte: from UPLOAD_BEGIN's first byte handed to the MCU to the last byte of the COMMIT's answer.
+That figure leaves out the host's latency before the first byte and after the last one, and does
+not move with the load of the machine running the simulation, which the wall-clock one does.
 
 The Uno's data region is 904 bytes shared by the stored table and the one being uploaded, and
 the device keeps room for the smallest table (42 bytes), so the largest table an Uno takes is
@@ -27,7 +31,8 @@ from pathlib import Path
 from uktool.sim.emulator import EE_DATA_ADDR
 from uktool.trajectory.standstill import SPARE_TABLE_BYTES
 
-CEILING_B_PER_S = {"avr": 16e6 / 1496, "python": 115200 / 10}
+AVR_CPU_HZ = 16e6  # the ATmega328P simavr runs
+CEILING_B_PER_S = {"avr": AVR_CPU_HZ / 1496, "python": 115200 / 10}
 REQUIREMENT = 0.85
 UNO_MAX = 1024 - EE_DATA_ADDR - SPARE_TABLE_BYTES  # MAX_TABLE_BYTES of store.h on an Uno
 
@@ -45,6 +50,37 @@ def compiled_table() -> bytes:
     speed = replace(m.speed, law="constant", speed_mps=0.2)
     mission = replace(m, speed=speed, duration_s=120.0, laps=None)
     return compile_profile(plan(mission), CompileOptions(capacity_bytes=UNO_MAX)).data
+
+
+# Simulated seconds of each upload in a uk_sim --uart-log: from each UPLOAD_BEGIN's first byte
+# to the last byte of the first frame the MCU sends after that upload's UPLOAD_COMMIT.
+def simulated_seconds(log: Path) -> list[float]:
+    from uktool.sim import avr
+    from uktool.wire.codec import decode_frame
+    from uktool.wire.errors import CodecError
+    from uktool.wire.generated import MsgType
+
+    frames = []  # (first byte's cycle, last byte's cycle, to the MCU, type)
+    pending: dict[bool, list] = {True: [], False: []}
+    for b in avr.read_uart_log(log):
+        pending[b.to_mcu].append(b)
+        if b.value == 0:
+            f, pending[b.to_mcu] = pending[b.to_mcu], []
+            try:
+                kind = decode_frame(bytes(x.value for x in f)).type
+            except CodecError:
+                kind = -1
+            frames.append((f[0].cycle, f[-1].cycle, b.to_mcu, kind))
+    out = []
+    begin = None
+    for i, (first, _, to_mcu, kind) in enumerate(frames):
+        if to_mcu and kind == MsgType.UPLOAD_BEGIN:
+            begin = first
+        elif to_mcu and kind == MsgType.UPLOAD_COMMIT and begin is not None:
+            answer = next(f for f in frames[i + 1 :] if not f[2])
+            out.append((answer[1] - begin) / AVR_CPU_HZ)
+            begin = None
+    return out
 
 
 # Time `repeat` uploads of `table` on `url`; returns the seconds of each.
@@ -96,22 +132,27 @@ def report(what: str, table: bytes, repeat: int, avr) -> None:
             print(f"avr target skipped: {why}", file=sys.stderr)
         else:
             avr.build()
+            log = Path(tmp) / "uart.log"
             with avr.AvrRobot(
-                avr.default_firmware(), eeprom_path=Path(tmp) / "ee.bin", realtime=True
+                avr.default_firmware(),
+                eeprom_path=Path(tmp) / "ee.bin",
+                realtime=True,
+                uart_log_path=log,
             ) as robot:
                 rows.append(("avr", measure(robot.url, table, repeat)))
+            rows.append(("avr simulated", simulated_seconds(log)[1::2]))  # every other: the park
     print(f"upload of {what}, {repeat} runs per target (median):")
     for target, times in rows:
         t = statistics.median(times)
         goodput = len(table) / t
-        share = goodput / CEILING_B_PER_S[target]
+        share = goodput / CEILING_B_PER_S[target.split()[0]]
         verdict = ""
-        if target == "avr":
+        if target.startswith("avr"):
             ok = share >= REQUIREMENT
             verdict = "  (requirement >= 85 %: " + ("met)" if ok else "NOT met)")
         print(
-            f"  {target:6s} {1000 * t:7.1f} ms  {goodput:8.0f} B/s  "
-            f"{100 * share:5.1f} % of the {CEILING_B_PER_S[target]:,.0f} B/s ceiling{verdict}"
+            f"  {target:13s} {1000 * t:7.1f} ms  {goodput:8.0f} B/s  {100 * share:5.1f} % of the "
+            f"{CEILING_B_PER_S[target.split()[0]]:,.0f} B/s ceiling{verdict}"
         )
 
 
