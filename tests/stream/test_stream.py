@@ -13,8 +13,11 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import replace
 from functools import cache
+from pathlib import Path
 
 import pytest
 
@@ -41,6 +44,36 @@ def long_table() -> bytes:
     options = CompileOptions(period_us=10_000, travel_window_counts=0.1, source="figure-eight")
     result = compile_profile(plan(m), options)
     return result.data
+
+
+# The same minute as a denser table (a 0.05-count travel window): about 1,770 bytes, 30 B/s.
+@cache
+def dense_table() -> bytes:
+    from uktool.planning.planner import plan
+    from uktool.trajectory.compiler import CompileOptions, compile_profile
+
+    m = mission_with("figure-eight", duration=60.0, laps=3)
+    options = CompileOptions(period_us=10_000, travel_window_counts=0.05, source="figure-eight")
+    return compile_profile(plan(m), options).data
+
+
+# The dense table's first `seconds`: each wheel's segments cut at that tick (the segment that
+# spans it shortened: a prefix of its motion).
+def dense_prefix(seconds: float) -> bytes:
+    full = decode_table(dense_table())
+    end = round(seconds * 100)
+
+    def cut(segments):
+        out, start = [], 0
+        for seg in segments:
+            if start + seg.ticks >= end:
+                return (*out, replace(seg, ticks=end - start))
+            out.append(seg)
+            start += seg.ticks
+        raise AssertionError("the table is shorter than the prefix")
+
+    header = replace(full.header, total_ticks=end)
+    return encode_table(Table(header, cut(full.left), cut(full.right)))
 
 
 # A small table, stored on the device while the long one streams.
@@ -254,6 +287,109 @@ def test_a_wrong_crc_stops_the_run_before_its_last_segment(tmp_path):
     assert rows[-1]["state"] in (g.State.READY, g.State.IDLE) and rows[-1]["tick"] < total
     assert g.State.STOPPING in {r["state"] for r in rows}
     assert st.fault_bits == 0
+
+
+@pytest.mark.timeout(300)
+def test_a_wrong_crc_refused_while_the_host_lags_is_no_completed_run(target, tmp_path):
+    """The dense table with a wrong CRC in STREAM_BEGIN, and a host that falls behind its
+    telemetry for a second once the table's last chunk is on its way (a loaded machine): the
+    device's CRC_MISMATCH answer, the STOP ramp and EVENT STOPPED then come in one read. The run
+    is refused, never "completed"; the device never entered the table's last segment, sent no
+    TABLE_DONE, and stands with the motors off and no fault. The firmware's port is a pty, as a
+    USB serial adapter's is (a read takes all that waits, socket:// a byte at a time), and
+    TELEMETRY comes every 8 ticks (as on a slow line) so that the ramp's frames fit the pty's
+    buffer."""
+    import time
+
+    from uktool.device.run import RunHeader, run_table
+    from uktool.device.stream import FreeSchedule
+
+    table = dense_table()
+    last_start = FreeSchedule(table).start_ticks[-1]  # entered in tick last_start + 1
+    rows: list[dict] = []
+    events: list[g.Event] = []
+    lagged = []
+
+    with _robot_on_a_pty(target, tmp_path) as url, Device.open(url) as dev:
+        dev.param_set("telemetry_divider", 8)
+        dev.request = _wrong_crc(dev.request)  # type: ignore[method-assign]
+        submit = dev.link.submit
+
+        # the last chunk written, the host stalls: the device runs on (simavr), or catches up
+        # at the host's next read (the twin, realtime=0)
+        def submit_and_lag(msg):
+            pending = submit(msg)
+            if isinstance(msg, g.StreamData) and msg.offset + len(msg.data) == len(table):
+                lagged.append(msg.offset)
+                time.sleep(1.0)
+            return pending
+
+        dev.link.submit = submit_and_lag  # type: ignore[method-assign]
+        header = RunHeader(10_000, COUNTS_PER_REV, 0.0, 0.0, 0)
+        result = run_table(dev, header, None, rows.append, events.append, None, table)
+        dev.link.submit = submit  # type: ignore[method-assign]
+        st = dev.status()
+    assert lagged, "the last chunk was never sent"
+    assert result.outcome == "refused: CRC_MISMATCH", result
+    codes = [e.code for e in events]
+    assert g.EventCode.TABLE_DONE not in codes and codes[-1] == g.EventCode.STOPPED
+    assert max(r["tick"] for r in rows) <= last_start < decode_table(table).header.total_ticks
+    assert g.State.STOPPING in {r["state"] for r in rows}
+    assert st.state in (g.State.READY, g.State.IDLE) and st.fault_bits == 0
+
+
+@pytest.mark.timeout(300)
+def test_a_wrong_crc_whose_refusal_is_lost_is_asked_again_before_the_outcome(robot_factory):
+    """The refusal of the last chunk (CRC_MISMATCH) lost on the line: EVENT STOPPED comes first
+    (the host's retransmission timeout is 2 s, as after a back-off or on a slow line), and the
+    host retransmits the chunk, whose answer (the device's duplicate rule: the same NAK) decides
+    the outcome."""
+    table = dense_prefix(20.0)
+    lost: list[int] = []
+    with robot_factory() as robot, Device.open(robot.url) as dev:
+        from uktool.device.run import RunHeader, run_table
+
+        dev.request = _wrong_crc(dev.request)  # type: ignore[method-assign]
+        on_frame = dev.link._on_frame
+
+        def lose_the_refusal(frame) -> None:
+            if frame.type == g.Nak.TYPE and not lost:
+                lost.append(frame.type)
+                return
+            on_frame(frame)
+
+        dev.link._on_frame = lose_the_refusal  # type: ignore[method-assign]
+        dev.link.rto_s = 2.0  # (spec: rto_max_ms 5 s)
+        events: list[g.Event] = []
+        header = RunHeader(10_000, COUNTS_PER_REV, 0.0, 0.0, 0)
+        result = run_table(dev, header, None, None, events.append, None, table)
+        dev.link._on_frame = on_frame  # type: ignore[method-assign]
+        retransmits = dev.link.stats.timeouts
+        st = dev.status()
+    assert lost and retransmits >= 1
+    assert result.outcome == "refused: CRC_MISMATCH", result
+    assert g.EventCode.TABLE_DONE not in [e.code for e in events]
+    assert st.state in (g.State.READY, g.State.IDLE) and st.fault_bits == 0
+
+
+# An emulated robot's port URL: the twin's, or the firmware on simavr behind a pty.
+@contextmanager
+def _robot_on_a_pty(target: str, tmp_path: Path) -> Iterator[str]:
+    from tests.conftest import avr_unavailable, start_robot
+    from uktool.sim.avr import AvrRobot, build, default_firmware
+
+    if target == "python":
+        with start_robot("python", tmp_path) as robot:
+            yield robot.url
+        return
+    reason = avr_unavailable()
+    if reason:
+        pytest.skip(f"avr target: {reason}")
+    build()
+    elf = default_firmware()
+    assert elf is not None
+    with AvrRobot(elf, eeprom_path=tmp_path / "eeprom.bin", pty=True) as robot:
+        yield robot.url
 
 
 # Device.request with STREAM_BEGIN's crc32 changed.

@@ -111,6 +111,7 @@ class StreamFeeder:
         self._pending_len = 0
         self._retry_tick: int | None = None
         self._retry_s = 0.0
+        self._tick: int | None = None  # the run tick of the latest pump
 
     @property
     def complete(self) -> bool:
@@ -124,6 +125,7 @@ class StreamFeeder:
     # Take the answer to the chunk in flight, if it came; then send the next one when due.
     # `tick` is the device's run tick from its latest TELEMETRY (None before the first).
     def pump(self, tick: int | None) -> None:
+        self._tick = tick
         p = self._pending
         if p is not None:
             if not (p.done or p.cancelled):
@@ -173,13 +175,33 @@ class StreamFeeder:
             self.error = error
             self.closed = True
 
-    # An async message of the run: the stream's EVENTs.
+    # An async message of the run: the stream's EVENTs. EVENT STOPPED first settles the chunk in
+    # flight, so that its refusal is known before the run's outcome is decided from `error` (a
+    # fault decides it without).
     def on_event(self, msg: g.Event) -> None:
         if msg.code == g.EventCode.STREAM_DONE:
             self.stats.lowest_fill = msg.detail
         elif msg.code == g.EventCode.STREAM_UNDERRUN:
             self.stats.underrun = True
             self.closed = True
+        elif msg.code == g.EventCode.STOPPED:
+            self.settle()
+            self.closed = True
+
+    # Take the answer to the chunk in flight, waiting for it if it has not come (the link
+    # retransmits the request, and raises LinkTimeout when the device never answers). A device
+    # sends its answer to a chunk before the EVENT of the run's end, but both may come in one read
+    # (a host that fell behind its telemetry), or the answer later, after a retransmission: a
+    # refusal of the table's last chunk (CRC_MISMATCH) that ended the run must not be taken for
+    # the table's end.
+    def settle(self) -> None:
+        p = self._pending
+        if p is None:
+            return
+        if not (p.done or p.cancelled):
+            self.link.pump(lambda: p.done or p.cancelled)
+        self._pending = None
+        self._answered(p, self._tick)
 
 
 # STREAM_BEGIN for `data` (a version 3 table): the device enters RUNNING with an empty queue.
