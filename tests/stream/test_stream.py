@@ -422,18 +422,26 @@ def test_estop_mid_stream_cuts_the_motors_and_keeps_the_stored_table(robot_facto
     assert (st.table_crc32, st.table_len) == (table_crc32(small_table()), len(small_table()))
 
 
-def test_a_host_that_overestimates_the_queue_is_paced_by_refusals(tmp_path, monkeypatch):
+@pytest.mark.timeout(300)
+def test_a_host_that_overestimates_the_queue_learns_its_size_from_refusals(
+    robot_factory, monkeypatch
+):
+    """A host that counts the device's queue twice its size streams the dense table (30 B/s):
+    the first refusals bound the queue's size (never below the real one), and from then on the
+    chunks fit. A refusal for every other chunk (each halving the next) starved the device."""
     import uktool.device.stream as feeding
-    from tests.conftest import start_robot
     from uktool.device.run import RunHeader, run_table
 
     monkeypatch.setattr(feeding, "QUEUE_BYTES", 2 * g.STREAM_QUEUE_BYTES)  # the host's idea
-    table = long_table()
-    with start_robot("python", tmp_path) as robot, Device.open(robot.url) as dev:
-        result = run_table(dev, RunHeader(10_000, 1440, 0.0, 0.0, 0), None, stream=table)
+    with robot_factory() as robot, Device.open(robot.url) as dev:
+        header = RunHeader(10_000, COUNTS_PER_REV, 0.0, 0.0, 0)
+        result = run_table(dev, header, None, stream=dense_table())
     s = result.stream
-    assert result.outcome == "completed" and s is not None and not s.underrun
-    assert s.chunks_refused > 0  # STREAM_FULL: the device's queue is half what the host thinks
+    assert result.outcome == "completed" and s is not None and not s.underrun, result
+    # while the 80-byte queue fills: 54 taken; 54 refused (the queue holds at most 53 + 54 =
+    # 107); 27 refused (at most 26 + 54 = 80: its size); 13, 13 taken, the run starts. From then
+    # on the host counts the right room, and the device refuses nothing more.
+    assert s.chunks_refused == 2 and s.queue_bound == g.STREAM_QUEUE_BYTES
     assert s.lowest_fill is not None and s.lowest_fill > 0
 
 

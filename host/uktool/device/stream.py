@@ -10,9 +10,14 @@ for: the device's executor has decoded every segment it has entered, so by the t
 TELEMETRY the bytes before the end of the last segment entered are surely free (`FreeSchedule`,
 from the table itself: segments appear in the stream in the order of the tick they start at). It
 sends once that leaves room for SEND_AT bytes (or the rest of the table), as much as there is room
-for. Should the device refuse a chunk all the same, the feeder halves it and waits until the device
-has run RETRY_TICKS more ticks (or RETRY_S on the wall clock, without telemetry) before offering it
-again.
+for. Should the device refuse a chunk all the same, its queue is smaller than the feeder counted:
+the refusal bounds its size (`capacity`: the chunk did not fit in the room the device had then,
+which was at most the room the schedule gives its queue less the bytes surely freed), and every
+later chunk goes within that bound. The feeder also halves the refused chunk and, once the run has
+started, waits until the device has run RETRY_TICKS more ticks (or RETRY_S on the wall clock,
+without telemetry) before offering it again; while the queue fills no tick runs, and the smaller
+chunk goes at once. A few refusals so take the feeder back to chunks that surely fit, instead of a
+refusal for every other chunk.
 """
 
 from __future__ import annotations
@@ -48,6 +53,7 @@ class StreamStats:
     wire_bytes: int = 0  # STREAM_BEGIN and every STREAM_DATA frame sent (first transmissions)
     lowest_fill: int | None = None  # EVENT STREAM_DONE: the device queue's fewest bytes
     underrun: bool = False  # EVENT STREAM_UNDERRUN came
+    queue_bound: int | None = None  # the device queue's size at most, as refusals showed it
 
     @property
     def goodput(self) -> float:
@@ -112,6 +118,10 @@ class StreamFeeder:
         self._retry_tick: int | None = None
         self._retry_s = 0.0
         self._tick: int | None = None  # the run tick of the latest pump
+        # the device queue's size as far as the feeder knows: QUEUE_BYTES, or less once a
+        # refusal showed it to be smaller
+        self.capacity = QUEUE_BYTES
+        self._sent_freed = 0  # the bytes surely freed when the chunk in flight was sent
 
     @property
     def complete(self) -> bool:
@@ -142,7 +152,8 @@ class StreamFeeder:
         if not self.link.idle:  # one request in flight at a time (a PING, a STOP)
             return
         left = len(self.data) - self.taken
-        room = QUEUE_BYTES - (self.taken - self.schedule.freed(tick))
+        freed = self.schedule.freed(tick)
+        room = self.capacity - (self.taken - freed)
         # since a refusal, until the chunks are whole again (or always, for a table it cannot read)
         probing = self.chunk < MAX_CHUNK or self.schedule.blind
         # filling (no TELEMETRY yet): up to the brim, which starts the run
@@ -153,6 +164,7 @@ class StreamFeeder:
         chunk = self.data[self.taken : self.taken + n]
         self._pending = self.link.submit(g.StreamData(offset=self.taken, data=chunk))
         self._pending_len = n
+        self._sent_freed = freed
         self.stats.wire_bytes += len(self._pending.wire) or n + WIRE_OVERHEAD
 
     # One chunk's answer: taken (ACK, or acknowledged by a later reply), refused STREAM_FULL
@@ -168,6 +180,16 @@ class StreamFeeder:
         elif error == g.ErrorCode.STREAM_FULL:
             self.stats.chunks_refused += 1
             self.chunk = max(1, min(self.chunk, self._pending_len) // 2)
+            if not self.schedule.blind:
+                # no room for n bytes: the queue holds fewer than n more than it held, which was
+                # at most the bytes taken less those surely freed when the chunk was sent
+                bound = self._pending_len - 1 + self.taken - self._sent_freed
+                self.capacity = max(1, min(self.capacity, bound))
+                self.stats.queue_bound = self.capacity
+                if tick is None and self.taken < self.capacity:
+                    # filling: no tick runs and waiting frees nothing; the smaller chunk goes at
+                    # once (each refusal lowers the bound: a few at most)
+                    return
             # before any TELEMETRY the wall clock paces; the first one releases the retry
             self._retry_tick = tick if tick is not None else -(10**9)
             self._retry_s = self.clock() + RETRY_S
