@@ -468,7 +468,7 @@ def test_a_30_minute_figure_eight_streams_to_the_twin_without_an_underrun(tmp_pa
     from uktool.device.run import RunHeader, run_table
     from uktool.planning.planner import plan
     from uktool.trajectory.compiler import CompileOptions, compile_profile
-    from uktool.trajectory.executor import TableExecutor
+    from uktool.trajectory.executor import replay_arrays
 
     m = mission_with("figure-eight", duration=40.0)
     lap = compile_profile(plan(m), CompileOptions(period_us=10_000)).table
@@ -484,11 +484,15 @@ def test_a_30_minute_figure_eight_streams_to_the_twin_without_an_underrun(tmp_pa
             last.update(row)
 
     with start_robot("python", tmp_path) as robot, Device.open(robot.url) as dev:
+        # reads wait up to a tick for the next TELEMETRY: at realtime=0 a read that times out
+        # runs the twin for its timeout, and the link's 2 ms made five empty reads a tick, which
+        # cost a third of the run (the feeder is pumped as often either way: between the batches
+        # of Device.messages)
+        dev.link.stream.timeout = 0.01
         result = run_table(dev, RunHeader(10_000, 1440, 0.0, 0.0, 0), None, on_row, stream=data)
     s = result.stream
     assert result.outcome == "completed" and s is not None
     assert not s.underrun and s.chunks_refused == 0 and s.lowest_fill and s.lowest_fill > 16
-    ex = TableExecutor(table)
-    for _ in range(table.header.total_ticks):
-        ex.step()
-    assert [last["left_ref_counts"], last["right_ref_counts"]] == [w.p >> 32 for w in ex.wheels]
+    ref = replay_arrays(table)  # the reference executor's outputs, every tick
+    want = [int(ref[side]["position_q16"][-1]) >> 16 for side in ("left", "right")]
+    assert [last["left_ref_counts"], last["right_ref_counts"]] == want

@@ -191,11 +191,10 @@ def stop_by_user(dev: Device, rec: _Recorder, lap: int, guard: InterruptGuard) -
     return f"fault: {fault_names(st.fault_bits)}{late}", st.fault_bits
 
 
-# One run-log row from a TELEMETRY message.
+# One run-log row from a TELEMETRY message (its fields are ints: a shallow copy, as asdict's deep
+# one was a fifth of a streamed run's host time on the twin).
 def telemetry_row(msg: g.Telemetry, host_time_s: float, lap: int = 1) -> dict:
-    from dataclasses import asdict
-
-    return {"host_time_s": host_time_s, "lap": lap, **asdict(msg)}
+    return {"host_time_s": host_time_s, "lap": lap, **vars(msg)}
 
 
 # Names of the set fault bits, e.g. "ESTOP|STALL_LEFT".
