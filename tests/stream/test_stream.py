@@ -108,6 +108,12 @@ def test_the_long_table_is_more_than_an_uno_holds():
     assert len(long_table()) > UNO_TABLE_SLOT
 
 
+def test_the_dense_table_streams_30_bytes_a_second():
+    # the refusal and CRC tests are about a stream this dense (the 0.1-count table's ~20 B/s
+    # hid them): at least 28 B/s over its minute
+    assert len(dense_table()) >= 28 * 60
+
+
 @pytest.mark.timeout(300)
 def test_streamed_figure_eights_run_as_the_reference_and_keep_the_stored_table(
     robot_factory, tmp_path
