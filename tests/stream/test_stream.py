@@ -6,7 +6,10 @@ The table is examples/figure-eight.yaml in 60 s (three laps) compiled with a 0.1
 than the 854 bytes an Uno's table slot takes, compiled once per test process. The log must be the
 reference executor's replay tick by tick (the reference rates and counts are the executor's
 outputs, exactly), the stored table must be the same afterwards, and an underrun (the host's bytes
-lost for seconds: faulty:// blackout) must ramp to a stop as STOP does and latch UNDERRUN."""
+lost for seconds: faulty:// blackout) must ramp to a stop as STOP does and latch UNDERRUN. The
+refusal tests stream the same minute compiled with a 0.05-count window (about 1,770 bytes, 30 B/s):
+a wrong CRC refused while the host lags its telemetry or loses the refusal, and a host that counts
+the device's queue twice its size."""
 
 from __future__ import annotations
 
