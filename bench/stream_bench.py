@@ -2,6 +2,7 @@
 they run.
 
     .venv/bin/python bench/stream_bench.py [--minutes 30] [--target python|avr|both]
+                                           [--window COUNTS] [--host-queue BYTES]
 
 The table: examples/figure-eight.yaml with its duration set to 40 s (two laps from rest to rest),
 compiled once, its segments repeated end to end until the table lasts `--minutes` (30 min: 45
@@ -12,11 +13,21 @@ as simavr runs it. Printed per target: the robot time and the wall time, the tab
 device queue's fewest bytes (EVENT STREAM_DONE), underruns (must be 0), chunks taken and refused,
 goodput (table bytes per wire byte of the stream's frames, refused ones included) and the stream's
 mean rate; and whether the last tick's reference positions are the reference executor's.
+`--window` compiles the lap with that travel window (0.05: a denser table, ~30 B/s);
+`--host-queue` makes the host count the device's queue that size (160: twice the real one), and
+the figures add the queue size the refusals showed.
 
 Measured on a shared 2-core machine (four jobs at once), 30 minutes, a 15,294-byte table
 (8.5 B/s): the twin 70.7 s (25x real time), simavr 725 s (2.5x); both: the queue's lowest 33 of
 80 bytes, 0 underruns, 0 chunks refused (451 taken), goodput 77.2 % (table bytes per wire byte of
 STREAM_BEGIN and STREAM_DATA), 180,005 telemetry rows, the last tick the reference executor's.
+
+`--minutes 2 --window 0.05 --host-queue 160` (a 3,572-byte table, 29.8 B/s; a host that counts
+the queue twice its size), same machine: 2 chunks refused (while the queue fills: 54 bytes, then
+27, which shows the queue to hold at most 80), 0 underruns, the queue's lowest 20 (twin) and 35
+(simavr) of 80 bytes, goodput 77.9 % and 74.9 %. The feeder that only halved a refused chunk had
+every other one refused: the twin underran after 45 s (30 refused of 70), simavr completed with
+1,308 refused of 2,456 and a goodput of 10.1 %.
 """
 
 from __future__ import annotations
@@ -32,7 +43,7 @@ LAP_S = 40.0
 
 
 # The figure-eight lap (40 s, two loops) and the long table: its segments repeated.
-def tables(minutes: float) -> tuple[bytes, int]:
+def tables(minutes: float, window: float | None = None) -> tuple[bytes, int]:
     import yaml
 
     from uktool.mission.load import parse_mission
@@ -44,7 +55,10 @@ def tables(minutes: float) -> tuple[bytes, int]:
     data = yaml.safe_load((root / "examples" / "figure-eight.yaml").read_text())
     data["duration"] = LAP_S
     m = parse_mission(data, "figure-eight.yaml")
-    lap = decode_table(compile_profile(plan(m), CompileOptions(period_us=10_000)).data)
+    options = CompileOptions(period_us=10_000)
+    if window is not None:
+        options = replace(options, travel_window_counts=window)
+    lap = decode_table(compile_profile(plan(m), options).data)
     n = max(1, round(minutes * 60 / LAP_S))
     h = replace(lap.header, total_ticks=lap.header.total_ticks * n)
     return encode_table(Table(h, lap.left * n, lap.right * n)), n
@@ -91,6 +105,7 @@ def measure(url: str, table: bytes) -> dict:
         "goodput": s.goodput,
         "rows": result.rows,
         "exact": exact,
+        "bound": s.queue_bound,
     }
 
 
@@ -103,6 +118,7 @@ def report(target: str, r: dict) -> None:
         f"underruns {r['underruns']}, chunks {r['taken']} taken / {r['refused']} refused, "
         f"goodput {100 * r['goodput']:.1f} %, {r['rows']:,} telemetry rows, last tick "
         + ("= reference executor" if r["exact"] else "DIFFERS from the reference executor")
+        + (f", the queue at most {r['bound']} bytes by the refusals" if r["bound"] else "")
     )
 
 
@@ -111,10 +127,15 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--minutes", type=float, default=30.0)
     parser.add_argument("--target", choices=("python", "avr", "both"), default="both")
+    parser.add_argument("--window", type=float, default=None, help="travel window, counts")
+    parser.add_argument("--host-queue", type=int, default=None, help="the queue the host counts")
     args = parser.parse_args(argv)
+    from uktool.device import stream
     from uktool.sim import avr
 
-    table, n = tables(args.minutes)
+    if args.host_queue is not None:
+        stream.QUEUE_BYTES = args.host_queue
+    table, n = tables(args.minutes, args.window)
     print(f"figure-eight, {n} x {LAP_S:.0f} s ({2 * n} laps): a {len(table):,}-byte table")
     ok = True
     with tempfile.TemporaryDirectory() as tmp:
