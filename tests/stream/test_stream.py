@@ -6,15 +6,21 @@ The table is examples/figure-eight.yaml in 60 s (three laps) compiled with a 0.1
 than the 854 bytes an Uno's table slot takes, compiled once per test process. The log must be the
 reference executor's replay tick by tick (the reference rates and counts are the executor's
 outputs, exactly), the stored table must be the same afterwards, and an underrun (the host's bytes
-lost for seconds: faulty:// blackout) must ramp to a stop as STOP does and latch UNDERRUN."""
+lost for seconds: faulty:// blackout) must ramp to a stop as STOP does and latch UNDERRUN. The
+refusal tests stream the same minute compiled with a 0.05-count window (about 1,770 bytes, 30 B/s):
+a wrong CRC refused while the host lags its telemetry or loses the refusal, and a host that counts
+the device's queue twice its size."""
 
 from __future__ import annotations
 
 import json
 import subprocess
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import replace
 from functools import cache
+from pathlib import Path
 
 import pytest
 
@@ -41,6 +47,36 @@ def long_table() -> bytes:
     options = CompileOptions(period_us=10_000, travel_window_counts=0.1, source="figure-eight")
     result = compile_profile(plan(m), options)
     return result.data
+
+
+# The same minute as a denser table (a 0.05-count travel window): about 1,770 bytes, 30 B/s.
+@cache
+def dense_table() -> bytes:
+    from uktool.planning.planner import plan
+    from uktool.trajectory.compiler import CompileOptions, compile_profile
+
+    m = mission_with("figure-eight", duration=60.0, laps=3)
+    options = CompileOptions(period_us=10_000, travel_window_counts=0.05, source="figure-eight")
+    return compile_profile(plan(m), options).data
+
+
+# The dense table's first `seconds`: each wheel's segments cut at that tick (the segment that
+# spans it shortened: a prefix of its motion).
+def dense_prefix(seconds: float) -> bytes:
+    full = decode_table(dense_table())
+    end = round(seconds * 100)
+
+    def cut(segments):
+        out, start = [], 0
+        for seg in segments:
+            if start + seg.ticks >= end:
+                return (*out, replace(seg, ticks=end - start))
+            out.append(seg)
+            start += seg.ticks
+        raise AssertionError("the table is shorter than the prefix")
+
+    header = replace(full.header, total_ticks=end)
+    return encode_table(Table(header, cut(full.left), cut(full.right)))
 
 
 # A small table, stored on the device while the long one streams.
@@ -73,6 +109,12 @@ def status(url: str) -> g.Status:
 
 def test_the_long_table_is_more_than_an_uno_holds():
     assert len(long_table()) > UNO_TABLE_SLOT
+
+
+def test_the_dense_table_streams_30_bytes_a_second():
+    # the refusal and CRC tests are about a stream this dense (the 0.1-count table's ~20 B/s
+    # hid them): at least 28 B/s over its minute
+    assert len(dense_table()) >= 28 * 60
 
 
 @pytest.mark.timeout(300)
@@ -256,6 +298,109 @@ def test_a_wrong_crc_stops_the_run_before_its_last_segment(tmp_path):
     assert st.fault_bits == 0
 
 
+@pytest.mark.timeout(300)
+def test_a_wrong_crc_refused_while_the_host_lags_is_no_completed_run(target, tmp_path):
+    """The dense table with a wrong CRC in STREAM_BEGIN, and a host that falls behind its
+    telemetry for a second once the table's last chunk is on its way (a loaded machine): the
+    device's CRC_MISMATCH answer, the STOP ramp and EVENT STOPPED then come in one read. The run
+    is refused, never "completed"; the device never entered the table's last segment, sent no
+    TABLE_DONE, and stands with the motors off and no fault. The firmware's port is a pty, as a
+    USB serial adapter's is (a read takes all that waits, socket:// a byte at a time), and
+    TELEMETRY comes every 8 ticks (as on a slow line) so that the ramp's frames fit the pty's
+    buffer."""
+    import time
+
+    from uktool.device.run import RunHeader, run_table
+    from uktool.device.stream import FreeSchedule
+
+    table = dense_table()
+    last_start = FreeSchedule(table).start_ticks[-1]  # entered in tick last_start + 1
+    rows: list[dict] = []
+    events: list[g.Event] = []
+    lagged = []
+
+    with _robot_on_a_pty(target, tmp_path) as url, Device.open(url) as dev:
+        dev.param_set("telemetry_divider", 8)
+        dev.request = _wrong_crc(dev.request)  # type: ignore[method-assign]
+        submit = dev.link.submit
+
+        # the last chunk written, the host stalls: the device runs on (simavr), or catches up
+        # at the host's next read (the twin, realtime=0)
+        def submit_and_lag(msg):
+            pending = submit(msg)
+            if isinstance(msg, g.StreamData) and msg.offset + len(msg.data) == len(table):
+                lagged.append(msg.offset)
+                time.sleep(1.0)
+            return pending
+
+        dev.link.submit = submit_and_lag  # type: ignore[method-assign]
+        header = RunHeader(10_000, COUNTS_PER_REV, 0.0, 0.0, 0)
+        result = run_table(dev, header, None, rows.append, events.append, None, table)
+        dev.link.submit = submit  # type: ignore[method-assign]
+        st = dev.status()
+    assert lagged, "the last chunk was never sent"
+    assert result.outcome == "refused: CRC_MISMATCH", result
+    codes = [e.code for e in events]
+    assert g.EventCode.TABLE_DONE not in codes and codes[-1] == g.EventCode.STOPPED
+    assert max(r["tick"] for r in rows) <= last_start < decode_table(table).header.total_ticks
+    assert g.State.STOPPING in {r["state"] for r in rows}
+    assert st.state in (g.State.READY, g.State.IDLE) and st.fault_bits == 0
+
+
+@pytest.mark.timeout(300)
+def test_a_wrong_crc_whose_refusal_is_lost_is_asked_again_before_the_outcome(robot_factory):
+    """The refusal of the last chunk (CRC_MISMATCH) lost on the line: EVENT STOPPED comes first
+    (the host's retransmission timeout is 2 s, as after a back-off or on a slow line), and the
+    host retransmits the chunk, whose answer (the device's duplicate rule: the same NAK) decides
+    the outcome."""
+    table = dense_prefix(20.0)
+    lost: list[int] = []
+    with robot_factory() as robot, Device.open(robot.url) as dev:
+        from uktool.device.run import RunHeader, run_table
+
+        dev.request = _wrong_crc(dev.request)  # type: ignore[method-assign]
+        on_frame = dev.link._on_frame
+
+        def lose_the_refusal(frame) -> None:
+            if frame.type == g.Nak.TYPE and not lost:
+                lost.append(frame.type)
+                return
+            on_frame(frame)
+
+        dev.link._on_frame = lose_the_refusal  # type: ignore[method-assign]
+        dev.link.rto_s = 2.0  # (spec: rto_max_ms 5 s)
+        events: list[g.Event] = []
+        header = RunHeader(10_000, COUNTS_PER_REV, 0.0, 0.0, 0)
+        result = run_table(dev, header, None, None, events.append, None, table)
+        dev.link._on_frame = on_frame  # type: ignore[method-assign]
+        retransmits = dev.link.stats.timeouts
+        st = dev.status()
+    assert lost and retransmits >= 1
+    assert result.outcome == "refused: CRC_MISMATCH", result
+    assert g.EventCode.TABLE_DONE not in [e.code for e in events]
+    assert st.state in (g.State.READY, g.State.IDLE) and st.fault_bits == 0
+
+
+# An emulated robot's port URL: the twin's, or the firmware on simavr behind a pty.
+@contextmanager
+def _robot_on_a_pty(target: str, tmp_path: Path) -> Iterator[str]:
+    from tests.conftest import avr_unavailable, start_robot
+    from uktool.sim.avr import AvrRobot, build, default_firmware
+
+    if target == "python":
+        with start_robot("python", tmp_path) as robot:
+            yield robot.url
+        return
+    reason = avr_unavailable()
+    if reason:
+        pytest.skip(f"avr target: {reason}")
+    build()
+    elf = default_firmware()
+    assert elf is not None
+    with AvrRobot(elf, eeprom_path=tmp_path / "eeprom.bin", pty=True) as robot:
+        yield robot.url
+
+
 # Device.request with STREAM_BEGIN's crc32 changed.
 def _wrong_crc(request):
     def send(msg, *args, **kwargs):
@@ -286,18 +431,26 @@ def test_estop_mid_stream_cuts_the_motors_and_keeps_the_stored_table(robot_facto
     assert (st.table_crc32, st.table_len) == (table_crc32(small_table()), len(small_table()))
 
 
-def test_a_host_that_overestimates_the_queue_is_paced_by_refusals(tmp_path, monkeypatch):
+@pytest.mark.timeout(300)
+def test_a_host_that_overestimates_the_queue_learns_its_size_from_refusals(
+    robot_factory, monkeypatch
+):
+    """A host that counts the device's queue twice its size streams the dense table (30 B/s):
+    the first refusals bound the queue's size (never below the real one), and from then on the
+    chunks fit. A refusal for every other chunk (each halving the next) starved the device."""
     import uktool.device.stream as feeding
-    from tests.conftest import start_robot
     from uktool.device.run import RunHeader, run_table
 
     monkeypatch.setattr(feeding, "QUEUE_BYTES", 2 * g.STREAM_QUEUE_BYTES)  # the host's idea
-    table = long_table()
-    with start_robot("python", tmp_path) as robot, Device.open(robot.url) as dev:
-        result = run_table(dev, RunHeader(10_000, 1440, 0.0, 0.0, 0), None, stream=table)
+    with robot_factory() as robot, Device.open(robot.url) as dev:
+        header = RunHeader(10_000, COUNTS_PER_REV, 0.0, 0.0, 0)
+        result = run_table(dev, header, None, stream=dense_table())
     s = result.stream
-    assert result.outcome == "completed" and s is not None and not s.underrun
-    assert s.chunks_refused > 0  # STREAM_FULL: the device's queue is half what the host thinks
+    assert result.outcome == "completed" and s is not None and not s.underrun, result
+    # while the 80-byte queue fills: 54 taken; 54 refused (the queue holds at most 53 + 54 =
+    # 107); 27 refused (at most 26 + 54 = 80: its size); 13, 13 taken, the run starts. From then
+    # on the host counts the right room, and the device refuses nothing more.
+    assert s.chunks_refused == 2 and s.queue_bound == g.STREAM_QUEUE_BYTES
     assert s.lowest_fill is not None and s.lowest_fill > 0
 
 
@@ -324,7 +477,7 @@ def test_a_30_minute_figure_eight_streams_to_the_twin_without_an_underrun(tmp_pa
     from uktool.device.run import RunHeader, run_table
     from uktool.planning.planner import plan
     from uktool.trajectory.compiler import CompileOptions, compile_profile
-    from uktool.trajectory.executor import TableExecutor
+    from uktool.trajectory.executor import replay_arrays
 
     m = mission_with("figure-eight", duration=40.0)
     lap = compile_profile(plan(m), CompileOptions(period_us=10_000)).table
@@ -340,11 +493,15 @@ def test_a_30_minute_figure_eight_streams_to_the_twin_without_an_underrun(tmp_pa
             last.update(row)
 
     with start_robot("python", tmp_path) as robot, Device.open(robot.url) as dev:
+        # reads wait up to a tick for the next TELEMETRY: at realtime=0 a read that times out
+        # runs the twin for its timeout, and the link's 2 ms made five empty reads a tick, which
+        # cost a third of the run (the feeder is pumped as often either way: between the batches
+        # of Device.messages)
+        dev.link.stream.timeout = 0.01
         result = run_table(dev, RunHeader(10_000, 1440, 0.0, 0.0, 0), None, on_row, stream=data)
     s = result.stream
     assert result.outcome == "completed" and s is not None
     assert not s.underrun and s.chunks_refused == 0 and s.lowest_fill and s.lowest_fill > 16
-    ex = TableExecutor(table)
-    for _ in range(table.header.total_ticks):
-        ex.step()
-    assert [last["left_ref_counts"], last["right_ref_counts"]] == [w.p >> 32 for w in ex.wheels]
+    ref = replay_arrays(table)  # the reference executor's outputs, every tick
+    want = [int(ref[side]["position_q16"][-1]) >> 16 for side in ("left", "right")]
+    assert [last["left_ref_counts"], last["right_ref_counts"]] == want
