@@ -22,6 +22,7 @@ from typing import Any
 
 CANDIDATES = ("/usr/bin/chromium", "chromium", "chromium-browser")
 START_TIMEOUT_S = 30.0
+CLEANUP_TRIES = 5  # passes at removing the profile after the browser is killed
 
 
 class BrowserError(RuntimeError):
@@ -57,8 +58,14 @@ class Chromium:
         ]
         if os.geteuid() == 0:
             args.insert(1, "--no-sandbox")  # Chromium refuses to run its sandbox as root
+        # a session of its own: close() ends the renderer and helper processes with it, which
+        # otherwise go on writing into the profile while it is removed
         self._proc = subprocess.Popen(
-            args, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
+            args,
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            start_new_session=True,
         )
         self._stack = contextlib.ExitStack()
         self._ws = self._stack.enter_context(self._connect(self._devtools_port()))
@@ -161,14 +168,23 @@ class Chromium:
         for kind in ("mousePressed", "mouseReleased"):
             self.call("Input.dispatchMouseEvent", type=kind, x=x, y=y, button="left", clickCount=1)
 
-    # Quit the browser and remove its profile.
+    # Quit the browser (its whole process group) and remove its profile; a file a dying helper
+    # process still wrote is removed on a second pass.
     def close(self) -> None:
         stack = getattr(self, "_stack", None)
         if stack is not None:
             stack.close()
-        self._proc.kill()
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(self._proc.pid, 9)
         self._proc.wait(timeout=10)
-        self._profile.cleanup()
+        for attempt in range(CLEANUP_TRIES):
+            try:
+                self._profile.cleanup()
+                return
+            except OSError:
+                if attempt == CLEANUP_TRIES - 1:
+                    raise
+                time.sleep(0.2)
 
     def __enter__(self) -> Chromium:
         return self

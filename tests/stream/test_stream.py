@@ -37,26 +37,32 @@ UNO_TABLE_SLOT = 854  # the largest table an Uno stores (protocol/spec.md sectio
 COUNTS_PER_REV = 1440
 
 
-# The 60 s figure-eight's table, three laps (planned and compiled once per test process).
+# The 60 s figure-eight's table, three laps, in channel mode (a 0.05-count travel window: about
+# 1,010 bytes, 17 B/s; planned and compiled once per test process).
 @cache
 def long_table() -> bytes:
     from uktool.planning.planner import plan
     from uktool.trajectory.compiler import CompileOptions, compile_profile
 
     m = mission_with("figure-eight", duration=60.0, laps=3)
-    options = CompileOptions(period_us=10_000, travel_window_counts=0.1, source="figure-eight")
+    options = CompileOptions(
+        period_us=10_000, travel_window_counts=0.05, source="figure-eight", channels=True
+    )
     result = compile_profile(plan(m), options)
     return result.data
 
 
-# The same minute as a denser table (a 0.05-count travel window): about 1,770 bytes, 30 B/s.
+# The same minute as a denser table (the wheels' streams, a 0.05-count travel window): about
+# 1,770 bytes, 30 B/s.
 @cache
 def dense_table() -> bytes:
     from uktool.planning.planner import plan
     from uktool.trajectory.compiler import CompileOptions, compile_profile
 
     m = mission_with("figure-eight", duration=60.0, laps=3)
-    options = CompileOptions(period_us=10_000, travel_window_counts=0.05, source="figure-eight")
+    options = CompileOptions(
+        period_us=10_000, travel_window_counts=0.05, source="figure-eight", channels=False
+    )
     return compile_profile(plan(m), options).data
 
 
@@ -109,11 +115,12 @@ def status(url: str) -> g.Status:
 
 def test_the_long_table_is_more_than_an_uno_holds():
     assert len(long_table()) > UNO_TABLE_SLOT
+    assert decode_table(long_table()).header.channels  # the firmware streams channels too
 
 
 def test_the_dense_table_streams_30_bytes_a_second():
-    # the refusal and CRC tests are about a stream this dense (the 0.1-count table's ~20 B/s
-    # hid them): at least 28 B/s over its minute
+    # the refusal and CRC tests are about a stream this dense (a ~20 B/s table hid them): at
+    # least 28 B/s over its minute
     assert len(dense_table()) >= 28 * 60
 
 

@@ -161,8 +161,11 @@ def format_summary(s: dict) -> str:
 # One line per segment (for `uktool inspect --segments`).
 def format_segments(s: dict) -> str:
     lines = []
+    width = max(len(name) for name in s["streams"])
     for side, name in zip(("left", "right"), s["streams"], strict=True):
         for n, seg in enumerate(s["segment_list"][side]):
             args = " ".join(f"{k}={seg[k]}" for k in ("slope", "curve") if k in seg)
-            lines.append(f"{name:>5} {n:4d} {seg['kind']:<11} {seg['ticks']:6d} ticks {args}")
+            lines.append(
+                f"{name:>{width}} {n:4d} {seg['kind']:<11} {seg['ticks']:6d} ticks {args}".rstrip()
+            )
     return "\n".join(lines)
