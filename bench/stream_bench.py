@@ -4,9 +4,9 @@ they run.
     .venv/bin/python bench/stream_bench.py [--minutes 30] [--target python|avr|both]
                                            [--window COUNTS] [--host-queue BYTES]
 
-The table: examples/figure-eight.yaml with its duration set to 40 s (two laps from rest to rest),
-compiled once, its segments repeated end to end until the table lasts `--minutes` (30 min: 45
-repetitions, 90 laps, about 15 KB: 18 times what an Uno's table slot holds). The host is the
+The table: examples/figure-eight.yaml as one mission of `--minutes` with two laps each 40 s, from
+rest to rest (30 min: 90 laps, 8,927 bytes in channel mode: 10 times what an Uno's table slot
+holds). The host is the
 real uktool stack (Device, the link layer, run_table with the stream feeder). The Python twin
 runs with realtime=0 (as fast as the host digests its telemetry), the firmware on simavr as fast
 as simavr runs it. Printed per target: the robot time and the wall time, the table bytes, the
@@ -17,8 +17,11 @@ mean rate; and whether the last tick's reference positions are the reference exe
 `--host-queue` makes the host count the device's queue that size (160: twice the real one), and
 the figures add the queue size the refusals showed.
 
-Measured on a shared 2-core machine (four jobs at once), 30 minutes, a 15,294-byte table
-(8.5 B/s): the twin 70.7 s (25x real time), simavr 725 s (2.5x); both: the queue's lowest 33 of
+Measured, 30 minutes, the 8,927-byte table (5.0 B/s), the twin alone at a load of ~2: 36.2 s
+(50x real time), the queue's lowest 35 of 80 bytes, 0 underruns, 0 chunks refused (265 taken),
+goodput 77.0 %, the last tick the reference executor's. Before channel mode (one 40 s lap's wheel
+segments repeated 45 times, a 15,294-byte table, 8.5 B/s; a shared 2-core machine, four jobs at
+once): the twin 70.7 s (25x real time), simavr 725 s (2.5x); both: the queue's lowest 33 of
 80 bytes, 0 underruns, 0 chunks refused (451 taken), goodput 77.2 % (table bytes per wire byte of
 STREAM_BEGIN and STREAM_DATA), 180,005 telemetry rows, the last tick the reference executor's.
 
@@ -42,26 +45,25 @@ from pathlib import Path
 LAP_S = 40.0
 
 
-# The figure-eight lap (40 s, two loops) and the long table: its segments repeated.
+# The long table: the figure-eight planned as one mission of `minutes` (two loops each LAP_S,
+# starting and ending at rest), and how many LAP_S it lasts.
 def tables(minutes: float, window: float | None = None) -> tuple[bytes, int]:
     import yaml
 
     from uktool.mission.load import parse_mission
     from uktool.planning.planner import plan
     from uktool.trajectory.compiler import CompileOptions, compile_profile
-    from uktool.trajectory.format import Table, decode_table, encode_table
 
     root = Path(__file__).resolve().parents[1]
     data = yaml.safe_load((root / "examples" / "figure-eight.yaml").read_text())
-    data["duration"] = LAP_S
+    n = max(1, round(minutes * 60 / LAP_S))
+    data["duration"] = LAP_S * n
+    data["laps"] = 2 * n
     m = parse_mission(data, "figure-eight.yaml")
     options = CompileOptions(period_us=10_000)
     if window is not None:
         options = replace(options, travel_window_counts=window)
-    lap = decode_table(compile_profile(plan(m), options).data)
-    n = max(1, round(minutes * 60 / LAP_S))
-    h = replace(lap.header, total_ticks=lap.header.total_ticks * n)
-    return encode_table(Table(h, lap.left * n, lap.right * n)), n
+    return compile_profile(plan(m), options).data, n
 
 
 # Stream `table` to `url`; the figures of the run.
@@ -88,7 +90,7 @@ def measure(url: str, table: bytes) -> dict:
     for _ in range(total):
         ex.step()
     exact = bool(last) and all(
-        last[f"{side}_ref_counts"] == ex.wheels[w].p >> 32
+        last[f"{side}_ref_counts"] == ex.wheel_q32(w)[0] >> 32
         for w, side in enumerate(("left", "right"))
     )
     s = result.stream

@@ -486,12 +486,11 @@ def test_a_30_minute_figure_eight_streams_to_the_twin_without_an_underrun(tmp_pa
     from uktool.trajectory.compiler import CompileOptions, compile_profile
     from uktool.trajectory.executor import replay_arrays
 
-    m = mission_with("figure-eight", duration=40.0)
-    lap = compile_profile(plan(m), CompileOptions(period_us=10_000)).table
-    n = 45  # 45 x 40 s: 30 minutes, 90 laps (bench/stream_bench.py prints the figures)
-    table = Table(
-        replace(lap.header, total_ticks=lap.header.total_ticks * n), lap.left * n, lap.right * n
-    )
+    # 30 minutes, 90 laps, planned as one mission (~9 kB: bench/stream_bench.py prints the
+    # figures); repeating one lap's segments is no table: a lap need not end in the state it
+    # started from (a first CURVE segment keeps the slope the last lap ended with)
+    m = mission_with("figure-eight", duration=1800.0, laps=90)
+    table = compile_profile(plan(m), CompileOptions(period_us=10_000)).table
     data = encode_table(table)
     last: dict = {}
 
