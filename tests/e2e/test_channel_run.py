@@ -13,14 +13,14 @@ test sees the mode)."""
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from dataclasses import replace
 from functools import cache
 from pathlib import Path
 
 import pytest
 
+from tests.commands import assert_log_is_reference
+from tests.commands import uktool_ok as uktool
 from tests.examples import EXAMPLES, mission_with
 from uktool.device.runlog import read_runlog
 from uktool.trajectory.executor import replay
@@ -46,19 +46,6 @@ def table_bytes(name: str) -> bytes:
     if name == "figure_eight":
         return channel_table()
     return bytes.fromhex(json.loads((VECTORS / f"{name}.json").read_text())["hex"])
-
-
-# `uktool ARGS` in a subprocess: stdout; the test fails with stderr on a non-zero exit.
-def uktool(*args: str) -> str:
-    proc = subprocess.run(
-        [sys.executable, "-m", "uktool", *args],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        check=False,
-    )
-    assert proc.returncode == 0, f"uktool {' '.join(args)} failed:\n{proc.stderr}"
-    return proc.stdout
 
 
 def test_the_channel_table_is_a_channel_mode_table_an_uno_stores():
@@ -100,20 +87,13 @@ def run_matches_the_reference(robot_factory, tmp_path, data: bytes, travel_pct: 
     total = table.header.total_ticks
     ref = replay(table)
     cols = read_runlog(log_path).columns
-    running = [i for i, t in enumerate(cols["tick"]) if 1 <= t <= total]
-    # one TELEMETRY per tick: a frame or two may be lost on a loaded machine's pty (the ticks
-    # present say which), never a wrong value
-    assert len(running) == len({cols["tick"][i] for i in running}) >= total - 20
+    assert_log_is_reference(cols, ref, total)  # one TELEMETRY per tick
     after = [i for i, t in enumerate(cols["tick"]) if t > total]
     assert after, "no row after the table's last tick"
     last = cols["tick"].index(total)  # the table's last tick is logged
     for side in ("left", "right"):
         rates, counts = cols[f"{side}_ref_rate_q16"], cols[f"{side}_ref_counts"]
         want_rate, want_pos = ref[side]["rate_q16"], ref[side]["position_q16"]
-        for i in running:
-            t = cols["tick"][i]
-            assert rates[i] == want_rate[t - 1], (side, t)
-            assert counts[i] == want_pos[t - 1] >> 16, (side, t)
         # the final position: the reference's last one at the last tick, and held after it when
         # the table ends at rest (one that ends moving is followed by the STOP ramp to rest)
         assert counts[last] == want_pos[-1] >> 16, side

@@ -8,30 +8,16 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 import yaml
 
+from tests.commands import uktool_ok as uktool
 from tests.conftest import ROOT
 
 CIRCLE = ROOT / "examples" / "circle.yaml"
 MISMATCH = 0.2
-
-
-# Run `uktool ARGS...` as a user would, returning stdout; fail with its stderr otherwise.
-def uktool(*args: str) -> str:
-    proc = subprocess.run(
-        [sys.executable, "-m", "uktool", *args],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        check=False,
-    )
-    assert proc.returncode == 0, f"uktool {' '.join(args)} failed:\n{proc.stderr}"
-    return proc.stdout
 
 
 # Upload, run and report a mission on `url`; the report's JSON numbers.

@@ -24,6 +24,7 @@ from pathlib import Path
 
 import pytest
 
+from tests.commands import assert_log_is_reference
 from tests.examples import EXAMPLES, mission_with
 from uktool.device.runlog import read_runlog
 from uktool.device.session import Device
@@ -157,17 +158,7 @@ def test_streamed_figure_eights_run_as_the_reference_and_keep_the_stored_table(
     cols = log.columns
     total = decode_table(table).header.total_ticks
     ref = replay(decode_table(table))
-    running = [i for i, t in enumerate(cols["tick"]) if 1 <= t <= total]
-    # one TELEMETRY per tick: a frame or two may be lost on a loaded machine's pty (the ticks
-    # present say which), never a wrong value
-    assert len(running) == len({cols["tick"][i] for i in running}) >= total - 20
-    for side in ("left", "right"):
-        rates, counts = cols[f"{side}_ref_rate_q16"], cols[f"{side}_ref_counts"]
-        want_rate, want_pos = ref[side]["rate_q16"], ref[side]["position_q16"]
-        for i in running:
-            t = cols["tick"][i]
-            assert rates[i] == want_rate[t - 1], (side, t)
-            assert counts[i] == want_pos[t - 1] >> 16, (side, t)
+    assert_log_is_reference(cols, ref, total)  # one TELEMETRY per tick
     assert cols["state"][-1] in (g.State.READY, g.State.STOPPING)
 
 
