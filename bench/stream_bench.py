@@ -19,7 +19,9 @@ the figures add the queue size the refusals showed.
 
 Measured, 30 minutes, the 8,927-byte table (5.0 B/s), the twin alone at a load of ~2: 36.2 s
 (50x real time), the queue's lowest 35 of 80 bytes, 0 underruns, 0 chunks refused (265 taken),
-goodput 77.0 %, the last tick the reference executor's. Before channel mode (one 40 s lap's wheel
+goodput 77.0 %, the last tick the reference executor's; simavr (the same load) 538.2 s (3.3x
+real time), the queue's lowest 40, 0 underruns, 0 refused (269 taken), goodput 76.8 %, the last
+tick the reference executor's. Before channel mode (one 40 s lap's wheel
 segments repeated 45 times, a 15,294-byte table, 8.5 B/s; a shared 2-core machine, four jobs at
 once): the twin 70.7 s (25x real time), simavr 725 s (2.5x); both: the queue's lowest 33 of
 80 bytes, 0 underruns, 0 chunks refused (451 taken), goodput 77.2 % (table bytes per wire byte of
