@@ -37,8 +37,8 @@ REQUIREMENT = 0.85
 UNO_MAX = 1024 - EE_DATA_ADDR - SPARE_TABLE_BYTES  # MAX_TABLE_BYTES of store.h on an Uno
 
 
-# The largest figure-eight at 0.2 m/s an Uno holds (120 s, ~820 bytes): a table as the compiler
-# writes them, ~24 bits a segment.
+# The largest figure-eight at 0.2 m/s an Uno holds (220 s, ~846 bytes in channel mode): a table
+# as the compiler writes them, ~28 bits a segment.
 def compiled_table() -> bytes:
     from dataclasses import replace
 
@@ -48,36 +48,39 @@ def compiled_table() -> bytes:
 
     m = load_mission(Path(__file__).resolve().parents[1] / "examples" / "figure-eight.yaml")
     speed = replace(m.speed, law="constant", speed_mps=0.2)
-    mission = replace(m, speed=speed, duration_s=120.0, laps=None)
+    mission = replace(m, speed=speed, duration_s=220.0, laps=None)
     return compile_profile(plan(mission), CompileOptions(capacity_bytes=UNO_MAX)).data
 
 
 # Simulated seconds of each upload in a uk_sim --uart-log: from each UPLOAD_BEGIN's first byte
-# to the last byte of the first frame the MCU sends after that upload's UPLOAD_COMMIT.
+# to the last byte of the MCU's answer to that upload's UPLOAD_COMMIT.
 def simulated_seconds(log: Path) -> list[float]:
     from uktool.sim import avr
     from uktool.wire.codec import decode_frame
     from uktool.wire.errors import CodecError
     from uktool.wire.generated import MsgType
 
-    frames = []  # (first byte's cycle, last byte's cycle, to the MCU, type)
+    frames = []  # (first byte's cycle, last byte's cycle, to the MCU, type, seq)
     pending: dict[bool, list] = {True: [], False: []}
     for b in avr.read_uart_log(log):
         pending[b.to_mcu].append(b)
         if b.value == 0:
             f, pending[b.to_mcu] = pending[b.to_mcu], []
             try:
-                kind = decode_frame(bytes(x.value for x in f)).type
+                frame = decode_frame(bytes(x.value for x in f))
+                kind, seq = frame.type, frame.seq
             except CodecError:
-                kind = -1
-            frames.append((f[0].cycle, f[-1].cycle, b.to_mcu, kind))
+                kind, seq = -1, -1
+            frames.append((f[0].cycle, f[-1].cycle, b.to_mcu, kind, seq))
     out = []
     begin = None
-    for i, (first, _, to_mcu, kind) in enumerate(frames):
+    for i, (first, _, to_mcu, kind, seq) in enumerate(frames):
         if to_mcu and kind == MsgType.UPLOAD_BEGIN:
             begin = first
         elif to_mcu and kind == MsgType.UPLOAD_COMMIT and begin is not None:
-            answer = next(f for f in frames[i + 1 :] if not f[2])
+            # its answer: the first frame from the MCU with the commit's seq (the data before it
+            # are pipelined: their answers may still follow the commit on the wire)
+            answer = next(f for f in frames[i + 1 :] if not f[2] and f[4] == seq)
             out.append((answer[1] - begin) / AVR_CPU_HZ)
             begin = None
     return out
@@ -109,7 +112,7 @@ def main(argv: list[str] | None = None) -> int:
 
     compiled = compiled_table()
     tables = (
-        (f"a compiled {len(compiled)}-byte table (a 120 s figure-eight at 0.2 m/s)", compiled),
+        (f"a compiled {len(compiled)}-byte table (a 220 s figure-eight at 0.2 m/s)", compiled),
         (
             f"a {args.size}-byte filler table (one-tick segments of 3 bits: the device's checks'"
             " worst case, ~3 segments a byte)",

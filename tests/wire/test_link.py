@@ -251,6 +251,27 @@ def test_error_nak_stops_the_pipeline():
     assert dev.staged == b"" and dev.table == b""
 
 
+def test_a_held_last_request_follows_the_others_on_the_wire_unless_one_failed():
+    dev, _line, link = make()
+    table = table_bytes(300)
+    seen: list[tuple[int, bool]] = []  # (requests submitted, all of them on the wire) per round
+
+    def watch(pendings) -> None:
+        seen.append((len(pendings), all(p.attempts for p in pendings)))
+
+    pend = link.pipeline(upload_requests(table), on_progress=watch, hold_last=True)
+    assert all(p.done and p.error is None for p in pend) and dev.table == table
+    total = len(upload_requests(table))
+    # the commit joined only after a round that saw every other request sent
+    first = next(i for i, (n, _) in enumerate(seen) if n == total)
+    assert first > 0 and seen[first - 1] == (total - 1, True)
+    # a refused UPLOAD_BEGIN: the held commit is returned cancelled, never sent
+    dev, _line, link = make(MiniDevice(capacity=100))
+    pend = link.pipeline(upload_requests(table_bytes(500)), hold_last=True)
+    assert pend[0].error == E.TOO_LARGE and pend[-1].cancelled and not pend[-1].attempts
+    assert dev.staged == b"" and dev.table == b""
+
+
 def test_dead_device_gives_a_timeout_after_the_retries():
     dev, line, link = make(to_device=lambda i, w: w if i == 0 else None)
     start = line.clock()

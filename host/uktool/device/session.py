@@ -294,8 +294,10 @@ class Device:
             )
         return UploadResult(len(table), crc, seconds, False, self.link.stats.retransmits - retrans0)
 
-    # UPLOAD_BEGIN and every UPLOAD_DATA pipelined, then UPLOAD_COMMIT once all are acknowledged
-    # (so whether the commit was sent is one clear point). A Ctrl-C before it aborts the upload.
+    # UPLOAD_BEGIN, every UPLOAD_DATA and UPLOAD_COMMIT pipelined (spec §5: the commit costs no
+    # round trip of its own), the commit put on the wire only once the data is and no Ctrl-C came
+    # (so whether it was sent is one clear point): a Ctrl-C before that aborts the upload, one
+    # after it waits for the commit's answer.
     def _send_table(
         self,
         table: bytes,
@@ -303,14 +305,18 @@ class Device:
         guard: InterruptGuard,
         progress: Callable[[int, int], None] | None,
     ) -> None:
-        *staging, commit = upload_requests(table, self.info.max_frame_bytes if self.info else 64)
-        sizes = [len(m.data) if isinstance(m, g.UploadData) else 0 for m in staging]
+        requests = upload_requests(table, self.info.max_frame_bytes if self.info else 64)
+        sizes = [len(m.data) if isinstance(m, g.UploadData) else 0 for m in requests]
         report = _progress_reporter(sizes, len(table), progress)
+        waiting = f"the commit was sent, waiting at most {INTERRUPT_WAIT_S:.0f} s for its answer"
 
         def on_progress(pendings: list[Pending]) -> None:
             if report is not None:
                 report(pendings)
-            if guard.requested:
+            if len(pendings) == len(requests):  # the commit is on the wire: its answer decides
+                guard.waiting_for = waiting
+                guard.answer_repeats()
+            elif guard.requested:
                 raise StopRequested
 
         try:
@@ -318,17 +324,14 @@ class Device:
                 if guard.requested:
                     raise StopRequested
                 pendings = self.link.pipeline(
-                    staging, timeout_s=60.0 + len(table) * 0.01, on_progress=on_progress
+                    requests,
+                    timeout_s=60.0 + len(table) * 0.01,
+                    on_progress=on_progress,
+                    hold_last=True,
                 )
-                if guard.requested:
-                    raise StopRequested
             except StopRequested:
                 raise self._abort_interrupted(before, guard) from None
             _raise_first_refusal(pendings, self.port)
-            guard.waiting_for = (
-                f"the commit was sent, waiting at most {INTERRUPT_WAIT_S:.0f} s for its answer"
-            )
-            self._await(commit, guard)
         except LinkError as exc:
             if self.restarted():
                 raise self._reset_error("the upload", lambda: self._kept_table(before)) from None
@@ -586,7 +589,8 @@ def _progress_reporter(
     last = [-1]
 
     def report(pendings: list[Pending]) -> None:
-        done = sum(s for s, p in zip(sizes, pendings, strict=True) if p.done and p.error is None)
+        shown = zip(sizes[: len(pendings)], pendings, strict=True)  # the commit may be held back
+        done = sum(s for s, p in shown if p.done and p.error is None)
         if done != last[0]:
             last[0] = done
             progress(done, total)

@@ -195,18 +195,31 @@ class Link:
         msgs: Iterable[Any],
         timeout_s: float | None = None,
         on_progress: Callable[[list[Pending]], None] | None = None,
+        hold_last: bool = False,
     ) -> list[Pending]:
         """Pipelined requests (e.g. an upload); returns their Pending records in order.
 
-        `on_progress(pendings)` is called after every poll round (for progress bars)."""
+        `on_progress(pendings)` is called after every poll round (for progress bars). With
+        `hold_last` the last request is submitted only once every other one is on the wire and
+        none failed, right after an `on_progress` call that did not raise (so a caller can still
+        drop it: an upload's commit); after a failure it is returned cancelled, never sent."""
         self._stop_on_error = True
         try:
-            pendings = [self.submit(m) for m in msgs]
+            queued = list(msgs)
+            held = queued.pop() if hold_last and queued else None
+            pendings = [self.submit(m) for m in queued]
 
             def finished() -> bool:
+                nonlocal held
                 if on_progress is not None:
                     on_progress(pendings)
-                return all(p.done or p.cancelled for p in pendings)
+                if held is not None and all(p.attempts or p.cancelled for p in pendings):
+                    if any(p.cancelled or p.error is not None for p in pendings):
+                        pendings.append(Pending(held, cancelled=True))
+                    else:
+                        pendings.append(self.submit(held))
+                    held = None
+                return held is None and all(p.done or p.cancelled for p in pendings)
 
             self.pump(finished, timeout_s)
         finally:
