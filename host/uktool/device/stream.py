@@ -248,27 +248,15 @@ def error_name(code: int) -> str:
         return f"error {code}"
 
 
-# Check a table to stream against the device before anything is sent: its control period, and a
-# .ukt's encoder resolution (a mission's is set with its parameters). No capacity limit: the
+# Check a table to stream against the device before anything is sent: its size, its control
+# period and a .ukt's encoder resolution (upload.check_matches_device). No capacity limit: the
 # point of streaming is a table larger than the device holds.
 def check_streamable(prepared: PreparedTable, dev: Device) -> None:
-    info = dev.info
+    from uktool.device.upload import check_matches_device
+
     if len(prepared.data) > g.STREAM_MAX_BYTES:
         raise DeviceError(
             f"{prepared.source}: table of {len(prepared.data)} bytes; a streamed table is at "
             f"most {g.STREAM_MAX_BYTES} bytes"
         )
-    if info is not None and prepared.period_us != info.control_period_us:
-        raise DeviceError(
-            f"{prepared.source}: table is for a {prepared.period_us} µs control period, "
-            f"{dev.port} runs at {info.control_period_us} µs; set control.rate to "
-            f"{1e6 / info.control_period_us:g} Hz and recompile"
-        )
-    if prepared.mission is None:
-        device_cpr = dev.param_get("counts_per_rev")
-        if prepared.counts_per_rev != device_cpr:
-            raise DeviceError(
-                f"{prepared.source}: table is compiled for {prepared.counts_per_rev} counts/rev, "
-                f"{dev.port} is set to {device_cpr}; recompile it, or "
-                f"`uktool config set counts_per_rev {prepared.counts_per_rev}`"
-            )
+    check_matches_device(prepared, dev)

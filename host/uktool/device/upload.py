@@ -146,12 +146,11 @@ def device_params(controller: Mapping[str, float | None], source: str) -> dict[s
     return controller_to_raw(controller, source)
 
 
-# Check a prepared table against what the device says it can take, before sending anything.
-def check_fits(prepared: PreparedTable, dev: Device, tolerance_mmps: float | None) -> None:
+# Check a prepared table's control period against the device's, and a .ukt's encoder resolution
+# (a mission's is set with its parameters), before sending anything (a stored or streamed run).
+def check_matches_device(prepared: PreparedTable, dev: Device) -> None:
     info = dev.info
-    if info is None:
-        return
-    if prepared.period_us != info.control_period_us:
+    if info is not None and prepared.period_us != info.control_period_us:
         raise DeviceError(
             f"{prepared.source}: table is for a {prepared.period_us} µs control "
             f"period, {dev.port} runs at {info.control_period_us} µs; set "
@@ -165,6 +164,14 @@ def check_fits(prepared: PreparedTable, dev: Device, tolerance_mmps: float | Non
                 f" counts/rev, {dev.port} is set to {device_cpr}; recompile it, or "
                 f"`uktool config set counts_per_rev {prepared.counts_per_rev}`"
             )
+
+
+# Check a prepared table against what the device says it can take, before sending anything.
+def check_fits(prepared: PreparedTable, dev: Device, tolerance_mmps: float | None) -> None:
+    info = dev.info
+    if info is None:
+        return
+    check_matches_device(prepared, dev)
     # the most the device takes: beside the stored table, or in its place (upload --replace)
     most = Capacity(info.table_capacity_bytes, dev.status().table_len).most_bytes
     if len(prepared.data) > most:

@@ -15,7 +15,7 @@ import numpy as np
 from uktool import progress
 from uktool.errors import CheckFailed, InputError
 from uktool.planning.motion import Profile, residual_excess
-from uktool.trajectory.executor import table_wheel_arrays, wheel_arrays
+from uktool.trajectory.executor import stream_arrays, wheels_of
 from uktool.trajectory.fit import (
     BitBound,
     FitSpec,
@@ -284,11 +284,9 @@ def _compile_targets(
             "tolerance",
             f"{tolerance_mps * 1000:g} mm/s is below the table's rate resolution",
         )
-    channels = options.channels
-    if channels is None:
-        channels = _smaller_mode(profile, options, ticks, targets, fit_rate, pairs)
+    assert options.channels is not None  # compile_profile chose the mode
     table, data = _compile_mode(
-        profile, options, ticks, targets, fit_rate, pairs, cap, step, beam, channels
+        profile, options, ticks, targets, fit_rate, pairs, cap, step, beam, options.channels
     )
     return self_check(table, data, targets, tol_rate, scale, options)
 
@@ -703,7 +701,11 @@ def self_check(
     every, ends, final = {}, {}, {}
     # the segment ends the guarantee holds at: each wheel's own, or the half-difference's
     ended_by = ("right", "right") if h.channels else SIDES
-    for side, (pos_q32, *rdj), by in zip(SIDES, table_wheel_arrays(table), ended_by, strict=True):
+    streams = stream_arrays(table)
+    if h.channels and any(_out_of_range(rdj) for _, *rdj in streams):  # each channel's own
+        raise InputError(options.source, "table", "compiled table leaves the executor's range")
+    wheels = wheels_of(h.channels, *streams)
+    for side, (pos_q32, *rdj), by in zip(SIDES, wheels, ended_by, strict=True):
         p = targets[side]
         # the executor's outputs (replay_arrays): (int32) R >> 16 and P >> 16
         rate = (rdj[0] >> 16).astype(np.int32).astype(np.float64) / 65536
@@ -718,11 +720,6 @@ def self_check(
         )
         if _out_of_range(rdj):
             raise InputError(options.source, side, "compiled table leaves the executor's range")
-    if h.channels:  # each channel's own values too
-        for side in SIDES:
-            _, *rdj = wheel_arrays(table.wheel(side), h.slope_shift, h.curve_shift, h.total_ticks)
-            if _out_of_range(rdj):
-                raise InputError(options.source, side, "compiled table leaves the executor's range")
     mmps = worst_rate / scale.mps_to_counts_per_tick(1.0) * 1000
     window = max(options.travel_window_counts, TRAVEL_LIMIT_COUNTS)
     if (

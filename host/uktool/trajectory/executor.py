@@ -69,14 +69,6 @@ class WheelExecutor:
         return wrap32(self.r >> 16), self.p >> 16
 
 
-# The wheels' Q32 (P, R) from the two streams' (the same values for a table without channels,
-# left = mean + half-difference and right = mean - half-difference with them).
-def wheel_values(channels: bool, first: int, second: int) -> tuple[int, int]:
-    if not channels:
-        return first, second
-    return wrap64(first + second), wrap64(first - second)
-
-
 @dataclass
 class TableExecutor:
     """Both streams of one table and the tick counter; after the last tick it outputs rate 0.
@@ -99,11 +91,14 @@ class TableExecutor:
         """True once every tick of the table has run."""
         return self.tick >= self.table.header.total_ticks
 
-    # Wheel w's Q32 position and rate (P, R) in the current state.
+    # Wheel w's Q32 position and rate (P, R) in the current state: stream w's, or with channels
+    # the mean's plus (left) or minus (right) the half-difference's.
     def wheel_q32(self, w: int) -> tuple[int, int]:
-        a, b = self.wheels
-        channels = self.table.header.channels
-        return wheel_values(channels, a.p, b.p)[w], wheel_values(channels, a.r, b.r)[w]
+        if not self.table.header.channels:
+            return self.wheels[w].p, self.wheels[w].r
+        mean, half = self.wheels
+        sign = 1 - 2 * w
+        return wrap64(mean.p + sign * half.p), wrap64(mean.r + sign * half.r)
 
     # Wheel w's outputs: rate in Q16 counts/tick, position in Q16 counts.
     def _outputs(self, w: int) -> tuple[int, int]:
@@ -170,20 +165,31 @@ def wheel_arrays(
     return np.cumsum(r_tick, dtype=np.int64), r_tick, d_tick, j_tick
 
 
-# Both wheels' Q32 state (P, R, D, J) after each tick of the table (wheel_arrays of each stream,
-# combined as wheel_values does for a table with channels: int64 arrays wrap as wrap64).
-def table_wheel_arrays(table: Table) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
+# Each stream's Q32 state (P, R, D, J) after each tick of the table (wheel_arrays of its segments).
+def stream_arrays(table: Table) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
     h = table.header
     first, second = (
         wheel_arrays(table.wheel(side), h.slope_shift, h.curve_shift, h.total_ticks)
         for side in ("left", "right")
     )
-    if not h.channels:
+    return first, second
+
+
+# Both wheels' Q32 state from the streams' (stream_arrays): the same arrays, or with channels the
+# mean's plus and minus the half-difference's (int64 arrays wrap as wrap64).
+def wheels_of(
+    channels: bool, first: tuple[np.ndarray, ...], second: tuple[np.ndarray, ...]
+) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
+    if not channels:
         return first, second
-    with np.errstate(over="ignore"):
-        left = tuple(a + b for a, b in zip(first, second, strict=True))
-        right = tuple(a - b for a, b in zip(first, second, strict=True))
+    left = tuple(a + b for a, b in zip(first, second, strict=True))
+    right = tuple(a - b for a, b in zip(first, second, strict=True))
     return left, right
+
+
+# Both wheels' Q32 state (P, R, D, J) after each tick of the table.
+def table_wheel_arrays(table: Table) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
+    return wheels_of(table.header.channels, *stream_arrays(table))
 
 
 # Iterate over the Q32 state (P, R, D, J) of one wheel after every tick (used by range checks).
