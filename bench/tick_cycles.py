@@ -112,6 +112,7 @@ def main(argv: list[str] | None = None) -> int:
         robot.stop()
         stats = robot.stats()
         if args.profile and stats["tick"]["count"]:
+            sys.path.insert(0, str(Path(__file__).resolve().parent))  # as a module or a script
             from avr_profile import report
 
             report(elf, profile, stats["tick"]["count"])

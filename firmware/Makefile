@@ -55,6 +55,9 @@ AVR_LDFLAGS := $(PREFIX_MAP) -Os -g -flto -mcall-prologues -mrelax -fuse-linker-
 # 1: the control tick of both wheels is the assembly of src/hal/avr/wheel_avr.S; 0: the portable
 # C++ of src/core/wheel.cpp (to measure what the assembly saves: make UK_WHEEL_ASM=0 BUILD=...).
 UK_WHEEL_ASM ?= 1
+# 1: the two-channel encoder interrupt is the assembly of src/hal/avr/encoder_avr.S; 0: the C++
+# of src/hal/avr/encoder.cpp.
+UK_ENCODER_ASM ?= 1
 # Extra build options, e.g. UK_DEFINES=-DUK_ENCODER_CHANNELS=1 (single-channel encoders,
 # docs/wiring.md). Each board's flags are recorded in $(BUILD)/<board>/flags: a build with other
 # options rebuilds every object, without a `make clean`.
@@ -81,7 +84,7 @@ $(1): $(BUILD)/$(1)/firmware.hex
 	@$(PYTHON) tools/check_elf.py $(BUILD)/$(1)/firmware.elf --board $(1) \
 	    --flash-max $(FLASH_$(1)) --ram-max $(RAM_$(1)) --mcu $(MCU_$(1))
 
-$(1)_FLAGS := -mmcu=$(MCU_$(1)) -DARDUINO_$(BOARD_$(1)) -DUK_WHEEL_ASM=$(UK_WHEEL_ASM) $(UK_DEFINES) -I$(CORE_DIR) -I$(ARDUINO_AVR)/variants/$(VARIANT_$(1)) -Isrc -Iinclude -I$(BUILD)/gen
+$(1)_FLAGS := -mmcu=$(MCU_$(1)) -DARDUINO_$(BOARD_$(1)) -DUK_WHEEL_ASM=$(UK_WHEEL_ASM) -DUK_ENCODER_ASM=$(UK_ENCODER_ASM) $(UK_DEFINES) -I$(CORE_DIR) -I$(ARDUINO_AVR)/variants/$(VARIANT_$(1)) -Isrc -Iinclude -I$(BUILD)/gen
 $(1)_OBJ   := $(patsubst src/%.cpp,$(BUILD)/$(1)/src/%.o,$(SRC_CPP)) $(patsubst src/%.S,$(BUILD)/$(1)/src/%.S.o,$(SRC_ASM)) \
              $(BUILD)/$(1)/firmware.ino.o
 $(1)_CORE  := $(patsubst $(CORE_DIR)/%,$(BUILD)/$(1)/core/%.o,$(CORE_SRC))
@@ -166,13 +169,17 @@ $(BUILD)/native/%.o: %.cpp | $(GEN_VECTORS)
 $(BUILD)/native/unit_tests: $(NATIVE_OBJ)
 	@$(NATIVE_CXX) $(NATIVE_FLAGS) -o $@ $^
 
-test: $(BUILD)/native/unit_tests $(BUILD)/avr_check/wheel_check.elf
+test: $(BUILD)/native/unit_tests $(BUILD)/avr_check/wheel_check.elf $(BUILD)/avr_check/encoder_check.elf
 	@./$(BUILD)/native/unit_tests
 	@if command -v simavr >/dev/null; then \
 	    out=$$(timeout 120 simavr -m atmega328p -f 16000000 $(BUILD)/avr_check/wheel_check.elf 2>&1 \
 	        | tr -d '\033' | grep -a -o "WHEEL [A-Z]* [a-z]* *[0-9]*"); \
 	    case "$$out" in "WHEEL OK"*) echo "firmware AVR control-tick check: $$out (assembly = C++) on simavr";; \
-	    *) echo "firmware AVR control-tick check: FAILED: $$out" >&2; exit 1;; esac; fi
+	    *) echo "firmware AVR control-tick check: FAILED: $$out" >&2; exit 1;; esac; \
+	    out=$$(timeout 60 simavr -m atmega328p -f 16000000 $(BUILD)/avr_check/encoder_check.elf 2>&1 \
+	        | tr -d '\033' | grep -a -o "ENCODER [A-Z]* [a-z]* *[0-9]*[.0-9]*[0-9]"); \
+	    case "$$out" in "ENCODER OK"*) echo "firmware AVR encoder check: $$out, all 256 transitions decoded on simavr";; \
+	    *) echo "firmware AVR encoder check: FAILED: $$out" >&2; exit 1;; esac; fi
 
 # The assembly control tick (src/hal/avr/wheel_avr.S) against the portable C++ one, on simavr.
 WHEEL_ASM_SRC   := src/hal/avr/wheel_tick.cpp src/hal/avr/wheel_avr.S
@@ -182,6 +189,14 @@ $(BUILD)/avr_check/wheel_check.elf: tests/avr/wheel_check.cpp $(WHEEL_CHECK_SRC)
 	@mkdir -p $(@D)
 	@$(AVR_CXX) -std=gnu++11 -Os -mmcu=atmega328p -DF_CPU=16000000L -fno-exceptions -Isrc -Iinclude \
 	    -o $@ tests/avr/wheel_check.cpp $(WHEEL_CHECK_SRC)
+
+# The assembly encoder interrupt (src/hal/avr/encoder_avr.S) through every pin transition.
+ENCODER_CHECK_SRC := src/hal/avr/encoder.cpp src/hal/avr/encoder_avr.S
+$(BUILD)/avr_check/encoder_check.elf: tests/avr/encoder_check.cpp $(ENCODER_CHECK_SRC) \
+        tests/avr/avr_check.h $(wildcard src/hal/*.h src/hal/avr/*.h src/core/config.h)
+	@mkdir -p $(@D)
+	@$(AVR_CXX) -std=gnu++11 -Os -mmcu=atmega328p -DF_CPU=16000000L -fno-exceptions -Isrc -Iinclude \
+	    -o $@ tests/avr/encoder_check.cpp $(ENCODER_CHECK_SRC)
 
 -include $(NATIVE_OBJ:.o=.d)
 

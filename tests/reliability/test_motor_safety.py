@@ -168,8 +168,8 @@ def test_stop_sends_estop_when_the_device_is_still_running_past_the_deadline(tmp
 
 
 # Gains for a motor of gain 3000 rad/s per duty: a step to 650 counts/tick peaks near 740 (with the
-# position term kx its overshoot reached 867, at the decoder's ~87,000 counts/s limit), with the
-# following-error and stall checks off (bench/encoder_rate.py uses them).
+# position term kx its overshoot reached 867, near the C++ decoder's ~87,000 counts/s limit), with
+# the following-error and stall checks off (bench/encoder_rate.py uses them).
 FAST_MOTOR_PARAMS = (
     ("ff_left", 9_750),
     ("ff_right", 9_750),
@@ -204,7 +204,7 @@ def test_an_encoder_above_the_old_byte_limit_is_counted_exactly(robot_factory):
     assert abs(end.left_meas_counts - end.left_ref_counts) < 0.05 * end.left_ref_counts
 
 
-# Faster than the decoder samples (~90,000 counts/s on the ATmega328P): both channels change
+# Faster than the decoder samples (~110,000 counts/s on the ATmega328P): both channels change
 # between two samples; the device faults with ENCODER_OVERRUN instead of driving on wrong counts
 # (before: a 100 counts/tick reference locked into a full-PWM runaway). The emulator models the
 # same limit.

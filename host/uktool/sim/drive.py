@@ -25,9 +25,10 @@ from uktool.wire.generated import (
 
 PWM_TIMER_TOP = 800  # firmware/src/core/config.h PWM_TOP: Timer1 counts per PWM period
 # The fastest encoder the ATmega328P's pin-change decoder samples without missing edges, measured
-# on simavr (bench/encoder_rate.py: 87,200 counts/s counted exactly, 93,500 overran): beyond it
-# both channels change between two samples and the firmware faults with ENCODER_OVERRUN.
-ENCODER_MAX_COUNTS_PER_S = 90_000
+# on simavr (bench/encoder_rate.py: 109,600 counts/s counted exactly, 111,600 overran, with the
+# assembly interrupt of encoder_avr.S): beyond it both channels change between two samples and
+# the firmware faults with ENCODER_OVERRUN.
+ENCODER_MAX_COUNTS_PER_S = 110_000
 
 
 # Advance the plant from its time to `t_s` with `duty` held: one exact step (or 100 µs steps).

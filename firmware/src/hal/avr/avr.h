@@ -26,9 +26,12 @@ inline void put_bit(volatile uint8_t& port, uint8_t bit, bool high) {
 // Encoder counts since the last Timer2 interrupt (encoder.cpp adds, timer.cpp folds them in):
 // 16 bits, exact up to 32,767 counts per 2 ms (16 M counts/s, beyond any rate the protocol takes:
 // 16,384 counts/tick at 100 Hz is 1.64 M counts/s; the decoder's own sampling is the limit).
-extern volatile int16_t enc_steps[2];
+// (Symbol names without C++ mangling: encoder_avr.S adds to them.)
+extern volatile int16_t enc_steps[2] asm("uk_enc_steps");
 // Bit w: wheel w's two channels changed between two samples of the decoder (encoder.cpp).
-extern volatile uint8_t enc_overrun;
+extern volatile uint8_t enc_overrun asm("uk_enc_overrun");
+// The decoder's last sample of the encoder pins (encoder.cpp).
+extern volatile uint8_t enc_prev_state asm("uk_enc_prev");
 // Sign of each wheel's last command (motor.cpp), for the single-channel encoder fallback.
 extern volatile int8_t commanded_sign[2];
 

@@ -6,9 +6,11 @@
 #ifndef UK_BOARD_CONFIG_H
 #define UK_BOARD_CONFIG_H
 
+#if !defined(__ASSEMBLER__)  // the pin map below is also encoder_avr.S's
 #include <stdint.h>
 
 #include "../../core/config.h"
+#endif
 
 // Encoders: 2 = quadrature x4 on both channels A and B (default); 1 = channel A only, x2 (both
 // edges), the sign taken from the commanded direction (see docs/wiring.md, single-channel
@@ -16,7 +18,12 @@
 #ifndef UK_ENCODER_CHANNELS
 #define UK_ENCODER_CHANNELS 2
 #endif
+// 1: the two-channel decoder is the assembly handler of encoder_avr.S; 0: encoder.cpp's C++.
+#ifndef UK_ENCODER_ASM
+#define UK_ENCODER_ASM 1
+#endif
 
+#if !defined(__ASSEMBLER__)
 namespace uk {
 
 // The tick timer interrupt runs at TICK_ISR_HZ and every TICK_DIVIDER-th interrupt is a
@@ -31,6 +38,7 @@ static const uint8_t TICK_DIVIDER = TICK_ISR_HZ / CONTROL_RATE_HZ;
 static const uint16_t WATCHDOG_MS = 250;
 
 }  // namespace uk
+#endif
 
 #if defined(__AVR_ATmega2560__)
 // ---- Arduino Mega 2560 -----------------------------------------------------------------------

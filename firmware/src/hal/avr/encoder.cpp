@@ -1,7 +1,8 @@
 // AVR HAL, encoders: the pin-change interrupt decodes both wheels' quadrature (x4, a table
 // lookup) into a signed 16-bit step count per wheel, which the Timer2 interrupt folds into the
 // counts, and flags a wheel whose two channels both changed between two samples (an edge it
-// missed: ENCODER_OVERRUN).
+// missed: ENCODER_OVERRUN). With two-channel encoders the handler is encoder_avr.S's assembly
+// (UK_ENCODER_ASM=1, the default), which equals the C++ one below.
 #if defined(__AVR__)
 
 #include <avr/interrupt.h>
@@ -14,9 +15,13 @@ namespace hal {
 volatile int16_t enc_steps[2];
 volatile uint8_t enc_overrun;
 
-namespace {
+#define UK_ENCODER_ASM_ISR (UK_ENCODER_CHANNELS == 2 && UK_ENCODER_ASM)
 
-volatile uint8_t enc_prev_state;  // last sampled encoder pins, bit layout of UK_ENC_PIN
+// The last sample of the encoder pins: the port's bits, or for the assembly handler the four
+// encoder bits (from UK_ENC_LEFT_A up) as the high nibble.
+volatile uint8_t enc_prev_state asm("uk_enc_prev");
+
+namespace {
 
 // Quadrature decoding: index (previous AB << 2 | current AB) -> count change.
 const int8_t QUAD_DELTA[16] = {0, 1, -1, 0, -1, 0, 0, 1, 1, 0, 0, -1, 0, -1, 1, 0};
@@ -41,7 +46,11 @@ void encoders_init() {
                                               (1u << UK_ENC_LEFT_B) | (1u << UK_ENC_RIGHT_B));
     UK_ENC_DDR &= static_cast<uint8_t>(~mask);
     UK_ENC_PORT |= mask;
+#if UK_ENCODER_ASM_ISR
+    enc_prev_state = static_cast<uint8_t>(((UK_ENC_PIN >> UK_ENC_LEFT_A) & 15u) << 4);
+#else
     enc_prev_state = UK_ENC_PIN;
+#endif
 #if UK_ENCODER_CHANNELS == 2
     UK_ENC_PCMSK |= mask;
 #else
@@ -56,6 +65,7 @@ void encoders_init() {
 
 using namespace uk::hal;
 
+#if !UK_ENCODER_ASM_ISR
 // Encoder edges: x4 quadrature decoding of both wheels from one port sample.
 ISR(UK_ENC_VECT) {
     const uint8_t pins = UK_ENC_PIN;
@@ -76,5 +86,6 @@ ISR(UK_ENC_VECT) {
         enc_steps[1] = static_cast<int16_t>(enc_steps[1] + commanded_sign[1]);
 #endif
 }
+#endif  // !UK_ENCODER_ASM_ISR
 
 #endif  // __AVR__
