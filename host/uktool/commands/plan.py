@@ -8,6 +8,7 @@ the CSV and the plots are written either way (they show what went wrong).
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import click
 
@@ -79,17 +80,21 @@ def command(mission: str, output: str | None, plot_dir: str | None, as_json: boo
     """Plan MISSION (a YAML file) with the Udwadia-Kalaba equation and summarise the result."""
     from uktool.errors import CheckFailed
     from uktool.mission.load import load_mission
-    from uktool.planning.planner import plan, summarize, write_csv
+    from uktool.planning.planner import plan, plan_summary, summarize, write_csv
 
-    profile = plan(load_mission(mission))
-    summary = summarize(profile)
-    written = []
-    if output:
-        written.append(write_csv(profile, output))
-    if plot_dir:
+    written: list[Path] = []
+    if plot_dir:  # the figures need every sample
         from uktool.report.plan_figures import write_plots
 
+        profile = plan(load_mission(mission))
+        summary = summarize(profile)
+        if output:
+            written.append(write_csv(profile, output))
         written += write_plots(profile, plot_dir)
+    else:  # summary and CSV as the plan is computed: memory independent of its length
+        summary = plan_summary(load_mission(mission), output)
+        if output:
+            written.append(Path(output))
     if as_json:
         summary["files"] = [str(p) for p in written]
         click.echo(json.dumps(summary))

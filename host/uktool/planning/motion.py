@@ -102,15 +102,71 @@ RESIDUAL_LIMIT_VELOCITY = 1e-6
 # The residuals that break RESIDUAL_LIMIT_*: (quantity, largest value, what it may reach). φ' is
 # judged only for a start on the constraints (off them, Baumgarte drives φ' while φ decays).
 def residual_excess(profile: Profile) -> list[tuple[str, float, float]]:
-    pos = profile.residual_pos[:, ~np.isnan(profile.residual_pos).all(axis=0)]
-    found = []
-    start_pos = float(np.abs(pos[0]).max()) if pos.size else 0.0
-    checks = [("position", pos, start_pos + RESIDUAL_LIMIT_POSITION)]
-    if start_pos <= RESIDUAL_LIMIT_POSITION:
-        start_vel = float(np.abs(profile.residual_vel[0]).max()) if profile.residual_vel.size else 0
-        checks.append(("velocity", profile.residual_vel, start_vel + RESIDUAL_LIMIT_VELOCITY))
-    for quantity, values, allowed in checks:
-        worst = float(np.abs(values).max()) if values.size else 0.0
-        if not worst <= allowed:  # NaN counts as broken
-            found.append((quantity, worst, allowed))
-    return found
+    watch = ResidualWatch()
+    watch.add(profile)
+    return watch.excess()
+
+
+class ResidualWatch:
+    """The constraint residuals of a profile read in consecutive chunks: their largest values
+    (a column of φ that is NaN in every sample is not one: that constraint does not apply; any
+    other NaN is the largest value) and their start, for residual_excess and the summary."""
+
+    def __init__(self) -> None:
+        self.applies: np.ndarray | None = None  # per φ column: not NaN in some sample
+        self.pos_max: np.ndarray | None = None  # per φ column: largest |φ| (NaN propagates)
+        self.vel_max: np.ndarray | None = None  # per φ' column: largest |φ'|
+        self.pos_start: np.ndarray | None = None  # |φ| and |φ'| of the first sample
+        self.vel_start: np.ndarray | None = None
+
+    # Take the next chunk's residuals.
+    def add(self, chunk: Profile) -> None:
+        pos, vel = np.abs(chunk.residual_pos), np.abs(chunk.residual_vel)
+        if not len(pos):
+            return
+        applies, pos_max, vel_max = ~np.isnan(pos).all(axis=0), pos.max(axis=0), vel.max(axis=0)
+        if self.applies is None or self.pos_max is None or self.vel_max is None:
+            self.applies, self.pos_max, self.vel_max = applies, pos_max, vel_max
+            self.pos_start, self.vel_start = pos[0], vel[0]
+            return
+        self.applies = self.applies | applies
+        self.pos_max = np.maximum(self.pos_max, pos_max)
+        self.vel_max = np.maximum(self.vel_max, vel_max)
+
+    # The largest |φ| and |φ'| (0 with nothing to judge) and |φ| at the start.
+    def largest(self) -> tuple[float, float, float]:
+        if self.applies is None or self.pos_max is None or self.vel_max is None:
+            return 0.0, 0.0, 0.0
+        kept = self.pos_max[self.applies]
+        assert self.pos_start is not None
+        start = float(self.pos_start[self.applies].max()) if kept.size else 0.0
+        vel = float(self.vel_max.max()) if self.vel_max.size else 0.0
+        return (float(kept.max()) if kept.size else 0.0), vel, start
+
+    # residual_excess of what was read.
+    def excess(self) -> list[tuple[str, float, float]]:
+        worst_pos, worst_vel, start_pos = self.largest()
+        checks = [("position", worst_pos, start_pos + RESIDUAL_LIMIT_POSITION)]
+        if start_pos <= RESIDUAL_LIMIT_POSITION:
+            vs = self.vel_start
+            start_vel = float(vs.max()) if vs is not None and vs.size else 0.0
+            checks.append(("velocity", worst_vel, start_vel + RESIDUAL_LIMIT_VELOCITY))
+        return [(q, worst, allowed) for q, worst, allowed in checks if not worst <= allowed]
+
+
+# The violations of a whole profile from those of its consecutive chunks (each planner
+# find_violations of its own samples): per wheel and quantity the first time over, from the
+# earliest chunk over, and the worst value, from the chunk that holds the largest |value| (the
+# earliest of equals), in find_violations' order.
+def merge_violations(parts: list[tuple[Violation, ...]]) -> tuple[Violation, ...]:
+    merged: dict[tuple[str, str], Violation] = {}
+    for violations in parts:
+        for v in violations:
+            key = (v.wheel, v.quantity)
+            seen = merged.get(key)
+            if seen is None:
+                merged[key] = v
+            elif abs(v.value) > abs(seen.value):
+                merged[key] = Violation(v.wheel, v.quantity, seen.t_s, v.value, v.limit)
+    order = [(w, q) for w in ("left", "right") for q in ("speed", "accel")]
+    return tuple(merged[key] for key in order if key in merged)

@@ -5,7 +5,10 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
-from collections.abc import Mapping
+import os
+import shutil
+import tempfile
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 import numpy as np
@@ -16,13 +19,21 @@ from uktool.mission.load import check_run_length
 from uktool.mission.model import Mission, PathSpec, Robot
 from uktool.planning import split
 from uktool.planning.dynamics import cases, paths, speed
-from uktool.planning.dynamics.integrate import ScipySolution, Solution, dop853, scipy_solve
+from uktool.planning.dynamics.integrate import (
+    ScipySolution,
+    Solution,
+    dop853,
+    dop853_chunks,
+    scipy_solve,
+)
 from uktool.planning.motion import (  # noqa: F401 (RESIDUAL_LIMIT_*: the planner's limits)
     RESIDUAL_LIMIT_POSITION,
     RESIDUAL_LIMIT_VELOCITY,
     Profile,
+    ResidualWatch,
     Violation,
     WheelProfile,
+    merge_violations,
     residual_excess,
 )
 
@@ -179,6 +190,62 @@ def _knot_pieces(
     return found
 
 
+# integrate_case as consecutive pieces of at most about CHUNK_SPAN_S seconds each (dop853_chunks:
+# the same steps), produced as they are integrated: memory for one piece's dense output at a
+# time (a scipy-<NAME> method's piece is whole).
+def integration_chunks(
+    case: cases.Case,
+    duration: float,
+    rtol: float,
+    atol: float,
+    max_step: float,
+    method: str = "dop853",
+) -> Iterator[Piece]:
+    cuts = case.law.breakpoints() if case.law is not None else [0.0, duration]
+    cuts = [c for c in cuts if c < duration] + [duration]
+    y = case.y0
+    tols = (rtol, atol, max_step)
+    for t0, t1 in itertools.pairwise(cuts):
+        if t1 - t0 <= 0:
+            continue
+        chunks: Iterable[Piece]
+        if method != "dop853":
+            rhs = _reporting(case.fast_rhs(), duration)
+            chunks = [scipy_solve(rhs, t0, y, t1, rtol, atol, method.split("-", 1)[1], max_step)]
+        elif isinstance(case.path, paths.Spline):
+            chunks = _knot_chunks(case, case.path, (t0, t1, duration), y, tols)
+        elif (cut := split.split_time(case, t0, t1, y)) is not None:
+            rhs = _reporting(case.fast_rhs(), duration, (t0, (t1 - t0) / (cut - t0)))
+            chunks = split.halves_chunks(rhs, case, (t0, cut, t1), y, tols)
+        else:
+            rhs = _reporting(case.fast_rhs(), duration)
+            chunks = dop853_chunks(rhs, t0, y, t1, *tols)
+        for piece in chunks:
+            y = piece.y_end
+            yield piece
+
+
+# _knot_pieces as consecutive chunks (each cubic's integration in dop853_chunks).
+def _knot_chunks(
+    case: cases.Case,
+    spline: paths.Spline,
+    span: tuple[float, float, float],
+    y: np.ndarray,
+    tols: tuple[float, float, float],
+) -> Iterator[Solution]:
+    t, t1, duration = span
+    index = spline.segment_index(float(y[S_INDEX]))
+    step: float | None = None
+    while t < t1:
+        segment = spline.segment(index)
+        rhs = _reporting(dataclasses.replace(case, path=segment).fast_rhs(), duration)
+        stop = None if math.isinf(segment.end) else (S_INDEX, segment.end)
+        for sol in dop853_chunks(rhs, t, y, t1, *tols, stop=stop, first_step=step):
+            yield sol
+        t, y, step, index = sol.t_end, sol.y_end, sol.next_step, index + 1
+        step = None if math.isinf(step) else step
+
+
 # The right-hand side f(t, y), reporting how far the integration has come (uktool.progress)
 # every 256 evaluations: t / duration is the share of the planning done. With `pace` = (t0, k)
 # the plan advances k times as fast as this integration from t0 on (a cut cruise: the other
@@ -211,18 +278,6 @@ def sample(pieces: list[Piece], times: np.ndarray) -> np.ndarray:
     return out
 
 
-# Time of the first full lap, or None.
-def lap_time(case: cases.Case, pieces: list[Piece]) -> float | None:
-    if case.lap_index is None:
-        return None
-    target = case.y0[case.lap_index] + case.lap_span
-    for sol in pieces:
-        hit = sol.first_crossing(case.lap_index, target)
-        if hit is not None:
-            return float(hit)
-    return None
-
-
 # Relative margin under which a wheel at its limit counts as at it, not over it: the planner's
 # round-off (a speed law that reaches the limit exactly can land 1 ulp above it).
 LIMIT_ROUND_OFF = 1e-9
@@ -247,50 +302,173 @@ def find_violations(
     return tuple(found)
 
 
-# Plan a mission: the sampled UK solution as a Profile.
+class PlanStream:
+    """A mission's plan as it is computed: iterating it (once) gives the sampled Profile as
+    consecutive chunks of at most CHUNK_SAMPLES samples (the first chunk's t[0] is 0, each next
+    one starts at the sample after the last), each with the violations of its own samples and no
+    lap time; `lap_time_s` holds the first lap's time once every chunk has been read. Memory: one
+    chunk and one piece of integration at a time, whatever the mission's length."""
+
+    def __init__(self, mission: Mission) -> None:
+        self.mission = mission
+        self.case, self.duration_s = build_case(mission)
+        self.samples = math.floor(self.duration_s * mission.sample_rate_hz + 1e-9) + 1
+        self.lap_time_s: float | None = None
+
+    def __iter__(self) -> Iterator[Profile]:
+        sv, rate = self.mission.solver, self.mission.sample_rate_hz
+        pieces = integration_chunks(
+            self.case, self.duration_s, sv.rtol, sv.atol, sv.max_step_s, sv.method
+        )
+        done, last = 0, None
+        while True:
+            try:
+                piece = next(pieces, None)
+            except FloatingPointError as exc:
+                raise InputError(
+                    self.mission.source, "solver", f"integration failed: {exc}"
+                ) from None
+            if piece is None:
+                break
+            self._look_for_lap(piece)
+            # its samples: up to the next piece's start (the last piece: up to its end)
+            end = min(self.samples, math.ceil(piece.t_end * rate))
+            while end > done and (end - 1) / rate >= piece.t_end:
+                end -= 1
+            while end < self.samples and end / rate < piece.t_end:
+                end += 1
+            yield from self._chunks(piece, done, end)
+            done, last = end, piece
+        if last is not None and done < self.samples:
+            yield from self._chunks(last, done, self.samples)
+
+    # Note the first lap's time if this piece completes it.
+    def _look_for_lap(self, piece: Piece) -> None:
+        case = self.case
+        if case.lap_index is None or self.lap_time_s is not None:
+            return
+        hit = piece.first_crossing(case.lap_index, case.y0[case.lap_index] + case.lap_span)
+        if hit is not None:
+            self.lap_time_s = float(hit)
+
+    # Samples first..end - 1 from one piece, as Profile chunks of at most CHUNK_SAMPLES.
+    def _chunks(self, piece: Piece, first: int, end: int) -> Iterator[Profile]:
+        rate = self.mission.sample_rate_hz
+        for start in range(first, end, CHUNK_SAMPLES):
+            t = np.arange(start, min(start + CHUNK_SAMPLES, end)) / rate
+            yield self._profile(t, piece(t))
+
+    # The Profile of samples at times t with states y.
+    def _profile(self, t: np.ndarray, y: np.ndarray) -> Profile:
+        case, mission = self.case, self.mission
+        n = case.n
+        res, energy, kin = _derived(case, mission, t, y)
+        rb, mod = mission.robot, case.module
+        wheels = {
+            side: WheelProfile(
+                kin.speed[side],
+                kin.speed[side] / rb.radius_m(side),
+                kin.accel[side],
+                kin.torque[side],
+            )
+            for side in ("left", "right")
+        }
+        p = mod.P
+        return Profile(
+            model=case.model,
+            t=t,
+            coords=tuple(mod.COORDS),
+            q=y[:, :n],
+            qd=y[:, n:],
+            left=wheels["left"],
+            right=wheels["right"],
+            residual_names=tuple(mod.CONSTRAINTS),
+            residual_pos=res[:, :p],
+            residual_vel=res[:, p:],
+            kinetic_energy_j=energy,
+            wheel_radius_m=rb.wheel_radius_m,
+            track_width_m=rb.track_width_m,
+            counts_per_rev=rb.counts_per_rev,
+            lap_time_s=None,
+            wheel_paths_m=kin.paths,
+            violations=find_violations(t, wheels, rb),
+            wheel_radius_left_m=rb.wheel_radius_left_m,
+            wheel_radius_right_m=rb.wheel_radius_right_m,
+        )
+
+
+# Plan a mission: the sampled UK solution as a Profile (PlanStream's chunks joined).
 def plan(mission: Mission) -> Profile:
-    case, duration = build_case(mission)
-    sv = mission.solver
-    try:
-        pieces = integrate_case(case, duration, sv.rtol, sv.atol, sv.max_step_s, sv.method)
-    except FloatingPointError as exc:
-        raise InputError(mission.source, "solver", f"integration failed: {exc}") from None
-    count = math.floor(duration * mission.sample_rate_hz + 1e-9) + 1
-    t = np.arange(count) / mission.sample_rate_hz
-    y = sample(pieces, t)
-    lap = lap_time(case, pieces)
-    del pieces  # the dense output is done with: its memory is free for the post-processing
-    n = case.n
-    q, qd = y[:, :n], y[:, n:]
-    res, energy, kin = _derived_all(case, mission, t, y)
-    rb, mod = mission.robot, case.module
+    stream = PlanStream(mission)
+    return join(stream, stream.samples, lambda: stream.lap_time_s, mission.robot)
+
+
+# The Profile of consecutive chunks holding `count` samples in all, each array filled in place
+# (allocated once from the first chunk's shapes), with the violations of the whole and the lap
+# time `lap()` gives once the chunks are read.
+def join(chunks: Iterable[Profile], count: int, lap, robot: Robot) -> Profile:
+    whole: dict[str, np.ndarray] = {}
+    first: Profile | None = None
+    at = 0
+    for chunk in chunks:
+        parts = sample_arrays(chunk)
+        if first is None:
+            first = chunk
+            whole = {k: np.empty((count, *v.shape[1:]), dtype=v.dtype) for k, v in parts.items()}
+        for key, values in parts.items():
+            whole[key][at : at + len(values)] = values
+        at += len(chunk.t)
+    assert first is not None and at == count, (at, count)
+    return with_sample_arrays(first, whole, lap(), robot)
+
+
+# Every per-sample array of a profile by name (None torques left out).
+def sample_arrays(profile: Profile) -> dict[str, np.ndarray]:
+    arrays = {
+        "t": profile.t,
+        "q": profile.q,
+        "qd": profile.qd,
+        "residual_pos": profile.residual_pos,
+        "residual_vel": profile.residual_vel,
+        "kinetic_energy_j": profile.kinetic_energy_j,
+    }
+    for side in ("left", "right"):
+        w = profile.wheel(side)
+        arrays |= {f"{side}.speed": w.speed_mps, f"{side}.rate": w.rate_radps}
+        arrays[f"{side}.accel"] = w.accel_mps2
+        if w.torque_nm is not None:
+            arrays[f"{side}.torque"] = w.torque_nm
+        arrays[f"{side}.path"] = profile.wheel_paths_m[side]
+    return arrays
+
+
+# `template` with its per-sample arrays replaced (sample_arrays' names), its violations found
+# again on them and lap time `lap`.
+def with_sample_arrays(
+    template: Profile, arrays: dict[str, np.ndarray], lap: float | None, robot: Robot
+) -> Profile:
     wheels = {
         side: WheelProfile(
-            kin.speed[side], kin.speed[side] / rb.radius_m(side), kin.accel[side], kin.torque[side]
+            arrays[f"{side}.speed"],
+            arrays[f"{side}.rate"],
+            arrays[f"{side}.accel"],
+            arrays.get(f"{side}.torque"),
         )
         for side in ("left", "right")
     }
-    p = mod.P
-    return Profile(
-        model=case.model,
-        t=t,
-        coords=tuple(mod.COORDS),
-        q=q,
-        qd=qd,
+    return dataclasses.replace(
+        template,
+        t=arrays["t"],
+        q=arrays["q"],
+        qd=arrays["qd"],
         left=wheels["left"],
         right=wheels["right"],
-        residual_names=tuple(mod.CONSTRAINTS),
-        residual_pos=res[:, :p],
-        residual_vel=res[:, p:],
-        kinetic_energy_j=energy,
-        wheel_radius_m=rb.wheel_radius_m,
-        track_width_m=rb.track_width_m,
-        counts_per_rev=rb.counts_per_rev,
+        residual_pos=arrays["residual_pos"],
+        residual_vel=arrays["residual_vel"],
+        kinetic_energy_j=arrays["kinetic_energy_j"],
+        wheel_paths_m={side: arrays[f"{side}.path"] for side in ("left", "right")},
         lap_time_s=lap,
-        wheel_paths_m=kin.paths,
-        violations=find_violations(t, wheels, rb),
-        wheel_radius_left_m=rb.wheel_radius_left_m,
-        wheel_radius_right_m=rb.wheel_radius_right_m,
+        violations=find_violations(arrays["t"], wheels, robot),
     )
 
 
@@ -313,79 +491,101 @@ def _derived(
     return res, energy, kin
 
 
-# _derived over every sample, CHUNK_SAMPLES at a time, each run written into arrays allocated
-# once for the whole profile (no list of runs joined at the end: that held the results twice).
-def _derived_all(
-    case: cases.Case, mission: Mission, t: np.ndarray, y: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, cases.WheelKinematics]:
-    count = len(t)
-    r, e, k = _derived(case, mission, t[:CHUNK_SAMPLES], y[:CHUNK_SAMPLES])
-    res, energy = np.empty((count, r.shape[1])), np.empty(count)
-    kin = cases.WheelKinematics(*(_like(getattr(k, f), count) for f in _KIN_FIELDS))
-    for i in range(0, count, CHUNK_SAMPLES):
-        part = slice(i, i + CHUNK_SAMPLES)
-        if i:
-            r, e, k = _derived(case, mission, t[part], y[part])
-        res[part], energy[part] = r, e
-        for field in _KIN_FIELDS:
-            for side, values in getattr(k, field).items():
-                if values is not None:
-                    getattr(kin, field)[side][part] = values
-    return res, energy, kin
-
-
-_KIN_FIELDS = ("speed", "accel", "torque", "paths")
-
-
-# Arrays for `count` samples shaped like one run's per-wheel arrays (None stays None).
-def _like(parts: Mapping[str, np.ndarray | None], count: int) -> dict:
-    return {
-        side: None if v is None else np.empty((count, *v.shape[1:]), dtype=v.dtype)
-        for side, v in parts.items()
-    }
+# Plan a mission as it is computed, without holding its samples: the summary (`summarize`'s)
+# and, with `csv_path`, the profile CSV (`write_csv`'s bytes).
+def plan_summary(mission: Mission, csv_path: str | Path | None = None) -> dict:
+    stream = PlanStream(mission)
+    summary = PlanSummary()
+    writer = CsvWriter(csv_path) if csv_path is not None else None
+    try:
+        for chunk in stream:
+            summary.add(chunk)
+            if writer is not None:
+                writer.add(chunk)
+        result = summary.result(stream.lap_time_s)
+        if writer is not None:
+            writer.close(stream.lap_time_s, result["feasible"])
+        return result
+    finally:
+        if writer is not None:
+            writer.discard()
 
 
 # The numbers `uktool plan` reports (also its --json object).
 def summarize(profile: Profile) -> dict:
-    wheels = {}
-    for side in ("left", "right"):
-        w = profile.wheel(side)
-        wheels[side] = {
-            "speed_min_mps": float(w.speed_mps.min()),
-            "speed_max_mps": float(w.speed_mps.max()),
-            "rate_max_radps": float(np.abs(w.rate_radps).max()),
-            "accel_max_mps2": float(np.abs(w.accel_mps2).max()),
-        }
-        if w.torque_nm is not None:
-            wheels[side]["torque_max_nm"] = float(np.abs(w.torque_nm).max())
-    pos = profile.residual_pos[:, ~np.isnan(profile.residual_pos).all(axis=0)]
-    summary = {
-        "model": profile.model,
-        "duration_s": profile.duration_s,
-        "lap_time_s": profile.lap_time_s,
-        "samples": len(profile.t),
-        "sample_rate_hz": profile.sample_rate_hz,
-        "wheels": wheels,
-        "residual_max": {
-            "position": float(np.abs(pos).max()) if pos.size else 0.0,
-            "velocity": float(np.abs(profile.residual_vel).max()),
-        },
-        "residual_excess": [
-            {"quantity": q, "value": v, "limit": lim} for q, v, lim in residual_excess(profile)
-        ],
-        "violations": [
-            {
-                "wheel": v.wheel,
-                "quantity": v.quantity,
-                "t_s": v.t_s,
-                "value": v.value,
-                "limit": v.limit,
+    summary = PlanSummary()
+    summary.add(profile)
+    return summary.result(profile.lap_time_s)
+
+
+class PlanSummary:
+    """`summarize`'s numbers gathered from a profile's consecutive chunks (PlanStream's)."""
+
+    def __init__(self) -> None:
+        self.first: Profile | None = None
+        self.samples = 0
+        self.t_end = 0.0
+        self.wheels: dict[str, dict[str, float]] = {}
+        self.residuals = ResidualWatch()
+        self.violations: list[tuple[Violation, ...]] = []
+
+    # Take the next chunk.
+    def add(self, chunk: Profile) -> None:
+        if not len(chunk.t):
+            return
+        self.first = self.first or chunk
+        self.samples += len(chunk.t)
+        self.t_end = float(chunk.t[-1])
+        for side in ("left", "right"):
+            w = chunk.wheel(side)
+            figures = {
+                "speed_min_mps": float(w.speed_mps.min()),
+                "speed_max_mps": float(w.speed_mps.max()),
+                "rate_max_radps": float(np.abs(w.rate_radps).max()),
+                "accel_max_mps2": float(np.abs(w.accel_mps2).max()),
             }
-            for v in profile.violations
-        ],
-    }
-    summary["feasible"] = not summary["violations"] and not summary["residual_excess"]
-    return summary
+            if w.torque_nm is not None:
+                figures["torque_max_nm"] = float(np.abs(w.torque_nm).max())
+            seen = self.wheels.setdefault(side, figures)
+            for name, value in figures.items():  # NaN stays NaN, as max() of the whole gives
+                pick = min if name == "speed_min_mps" else max
+                old = seen[name]
+                seen[name] = (
+                    old if math.isnan(old) else value if math.isnan(value) else pick(old, value)
+                )
+        self.residuals.add(chunk)
+        self.violations.append(chunk.violations)
+
+    # The summary of every chunk taken, with the lap time the plan found.
+    def result(self, lap_time_s: float | None) -> dict:
+        assert self.first is not None, "no samples"
+        first = self.first
+        duration = self.t_end - float(first.t[0])
+        pos, vel, _ = self.residuals.largest()
+        violations = merge_violations(self.violations)
+        excess = self.residuals.excess()
+        summary = {
+            "model": first.model,
+            "duration_s": duration,
+            "lap_time_s": lap_time_s,
+            "samples": self.samples,
+            "sample_rate_hz": float((self.samples - 1) / duration) if self.samples > 1 else 0.0,
+            "wheels": self.wheels,
+            "residual_max": {"position": pos, "velocity": vel},
+            "residual_excess": [{"quantity": q, "value": v, "limit": lim} for q, v, lim in excess],
+            "violations": [
+                {
+                    "wheel": v.wheel,
+                    "quantity": v.quantity,
+                    "t_s": v.t_s,
+                    "value": v.value,
+                    "limit": v.limit,
+                }
+                for v in violations
+            ],
+        }
+        summary["feasible"] = not summary["violations"] and not summary["residual_excess"]
+        return summary
 
 
 # Column names of the profile CSV, in order.
@@ -401,33 +601,73 @@ def csv_columns(profile: Profile) -> list[str]:
     return cols
 
 
-# Write the sampled profile as CSV (one comment line of metadata, a header, one row per sample),
-# CHUNK_SAMPLES rows at a time.
+# Write the sampled profile as CSV (one comment line of metadata, a header, one row per sample).
 def write_csv(profile: Profile, path: str | Path) -> Path:
-    parts = [profile.t[:, None], profile.q, profile.qd]
-    for side in ("left", "right"):
-        w = profile.wheel(side)
-        parts += [w.speed_mps[:, None], w.rate_radps[:, None], w.accel_mps2[:, None]]
-        if w.torque_nm is not None:
-            parts.append(w.torque_nm[:, None])
-    parts += [
-        profile.residual_pos,
-        profile.residual_vel,
-        profile.kinetic_energy_j[:, None],
-        profile.wheel_paths_m["left"],
-        profile.wheel_paths_m["right"],
-    ]
-    lap = "none" if profile.lap_time_s is None else repr(profile.lap_time_s)
-    meta = (
-        f"# uktool profile model={profile.model} wheel_radius_m={profile.wheel_radius_m!r} "
-        f"track_width_m={profile.track_width_m!r} counts_per_rev={profile.counts_per_rev} "
-        f"lap_time_s={lap} feasible={str(profile.feasible).lower()}"
-    )
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("w", encoding="utf-8") as out:
-        out.write(meta + "\n" + ",".join(csv_columns(profile)) + "\n")
-        for i in range(0, len(profile.t), CHUNK_SAMPLES):  # a few MB of rows at a time
+    writer = CsvWriter(path)
+    try:
+        writer.add(profile)
+        return writer.close(profile.lap_time_s, profile.feasible)
+    finally:
+        writer.discard()
+
+
+class CsvWriter:
+    """The profile CSV from consecutive chunks: their rows go to a temporary file beside the
+    output, CHUNK_SAMPLES at a time; `close` writes the output whole (the metadata line, which
+    needs the lap time and feasibility known at the end, the header, the rows) and puts it in
+    place at once, so a failed or interrupted plan leaves no half-written file."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        fd, rows = tempfile.mkstemp(prefix=f".{self.path.name}.", dir=self.path.parent)
+        self.rows_path = Path(rows)
+        self.rows = os.fdopen(fd, "w+", encoding="utf-8")
+        self.first: Profile | None = None
+
+    # Append the rows of the next chunk.
+    def add(self, chunk: Profile) -> None:
+        self.first = self.first or chunk
+        parts = [chunk.t[:, None], chunk.q, chunk.qd]
+        for side in ("left", "right"):
+            w = chunk.wheel(side)
+            parts += [w.speed_mps[:, None], w.rate_radps[:, None], w.accel_mps2[:, None]]
+            if w.torque_nm is not None:
+                parts.append(w.torque_nm[:, None])
+        parts += [
+            chunk.residual_pos,
+            chunk.residual_vel,
+            chunk.kinetic_energy_j[:, None],
+            chunk.wheel_paths_m["left"],
+            chunk.wheel_paths_m["right"],
+        ]
+        for i in range(0, len(chunk.t), CHUNK_SAMPLES):  # a few MB of rows at a time
             rows = np.hstack([part[i : i + CHUNK_SAMPLES] for part in parts])
-            np.savetxt(out, rows, delimiter=",", fmt="%.12g")
-    return path
+            np.savetxt(self.rows, rows, delimiter=",", fmt="%.12g")
+
+    # Write the output with the plan's lap time and feasibility; returns its path.
+    def close(self, lap_time_s: float | None, feasible: bool) -> Path:
+        first = self.first
+        assert first is not None, "no samples"
+        lap = "none" if lap_time_s is None else repr(lap_time_s)
+        meta = (
+            f"# uktool profile model={first.model} wheel_radius_m={first.wheel_radius_m!r} "
+            f"track_width_m={first.track_width_m!r} counts_per_rev={first.counts_per_rev} "
+            f"lap_time_s={lap} feasible={str(feasible).lower()}"
+        )
+        self.rows.seek(0)
+        fd, whole = tempfile.mkstemp(prefix=f".{self.path.name}.", dir=self.path.parent)
+        try:
+            with os.fdopen(fd, "w", encoding="utf-8") as out:
+                out.write(meta + "\n" + ",".join(csv_columns(first)) + "\n")
+                shutil.copyfileobj(self.rows, out, 1 << 20)
+            os.replace(whole, self.path)
+        except BaseException:
+            Path(whole).unlink(missing_ok=True)
+            raise
+        return self.path
+
+    # Remove the temporary rows (after close, or instead of it).
+    def discard(self) -> None:
+        self.rows.close()
+        self.rows_path.unlink(missing_ok=True)

@@ -20,15 +20,19 @@ from __future__ import annotations
 import math
 import multiprocessing
 import os
+import pickle
+import shutil
 import signal
+import tempfile
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from pathlib import Path
 
 import numpy as np
 
 from uktool import progress
 from uktool.planning.dynamics import cases, paths
-from uktool.planning.dynamics.integrate import Solution, dop853
+from uktool.planning.dynamics.integrate import Solution, dop853, dop853_chunks
 
 SPLIT_MIN_S = 600.0  # a cruise at least this long is cut in two (10 min: the worker pays off)
 SPLIT_MATCH = 1e-8  # largest |first half's end - prediction| per state component to keep both
@@ -71,6 +75,88 @@ def halves(
     if not np.abs(first.y_end - predicted).max() <= SPLIT_MATCH:
         second = dop853(rhs, tm, first.y_end, t1, *tols)
     return [first, second]
+
+
+# The cruise [t0, t1] from y as consecutive chunks (dop853_chunks), cut at tm as `halves` cuts
+# it: the first half's chunks come as they are integrated while a forked worker integrates the
+# second half from the predicted state and spills its chunks to files, read back one at a time
+# once the first half has ended at the prediction (without a worker, or past it, the second half
+# is integrated here). Memory: one chunk at a time, whatever the cruise's length.
+def halves_chunks(
+    rhs: Callable, case: cases.Case, span: tuple[float, float, float], y: np.ndarray, tols
+) -> Iterator[Solution]:
+    t0, tm, t1 = span
+    assert case.law is not None  # split_time cuts only a diff_drive cruise
+    speed = case.law.at(t0)[0]
+    predicted = on_path_state(case, y, speed * (tm - t0), speed)
+    worker = _Spiller(lambda: dop853_chunks(rhs, tm, predicted, t1, *tols)) if _can_fork() else None
+    try:
+        end = y
+        for sol in dop853_chunks(rhs, t0, y, tm, *tols):
+            end = sol.y_end
+            yield sol
+        on_prediction = np.abs(end - predicted).max() <= SPLIT_MATCH
+        if worker is not None and on_prediction:
+            yield from worker.results()
+        else:
+            yield from dop853_chunks(rhs, tm, predicted if on_prediction else end, t1, *tols)
+    finally:
+        if worker is not None:
+            worker.close()
+
+
+class _Spiller:
+    """A forked worker that runs a generator of Solutions and pickles each to its own file."""
+
+    # Fork the worker running `chunks()` (its files in a new temporary directory).
+    def __init__(self, chunks: Callable[[], Iterator[Solution]]) -> None:
+        self.chunks = chunks
+        self.folder = Path(tempfile.mkdtemp(prefix="uktool-plan-"))
+        context = multiprocessing.get_context("fork")
+        self.receive, send = context.Pipe(duplex=False)
+        self.process = context.Process(target=self._work, args=(chunks, send), daemon=True)
+        self.process.start()
+        send.close()
+
+    # In the worker: each chunk to the next numbered file, then ("ok", count) or ("error", why).
+    def _work(self, chunks: Callable[[], Iterator[Solution]], send) -> None:
+        progress.install(None)  # the parent reports the progress
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's: it ends this one
+        try:
+            count = 0
+            for sol in chunks():
+                with (self.folder / f"{count:06d}.pkl").open("wb") as out:
+                    pickle.dump(sol, out, protocol=pickle.HIGHEST_PROTOCOL)
+                count += 1
+            send.send(("ok", count))
+        except FloatingPointError as exc:  # a step-size underflow: raised again in the parent
+            send.send(("error", str(exc)))
+        finally:
+            send.close()
+
+    # The worker's chunks in order, each read (and its file removed) when it is asked for.
+    def results(self) -> Iterator[Solution]:
+        try:
+            kind, value = self.receive.recv()
+        except EOFError:  # the worker died (any other error): its half runs here
+            yield from self.chunks()
+            return
+        if kind == "error":
+            raise FloatingPointError(value)
+        for k in range(value):
+            path = self.folder / f"{k:06d}.pkl"
+            with path.open("rb") as src:
+                sol = pickle.load(src)
+            path.unlink()
+            yield sol
+
+    # End the worker if it still runs and remove its files.
+    def close(self) -> None:
+        self.receive.close()
+        if self.process.is_alive():
+            self.process.terminate()
+        self.process.join()
+        shutil.rmtree(self.folder, ignore_errors=True)
 
 
 # Run `here` in this process and `there` in a forked worker at the same time; both results

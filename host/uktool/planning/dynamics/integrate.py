@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import importlib.util
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -23,6 +23,9 @@ SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0
 Rhs = Callable[[float, np.ndarray], np.ndarray]  # f(t, y) = y'
 
 ERROR_EXPONENT = -1.0 / 8.0
+# Seconds of integration in one Solution of dop853_chunks (its dense output: ~0.5 MB for a
+# diff_drive mission at the default tolerances).
+CHUNK_SPAN_S = 50.0
 
 
 @dataclass(frozen=True)
@@ -106,6 +109,7 @@ class Solution(_Crossings):
     y_end: np.ndarray
     n_fev: int
     next_step: float = math.inf  # the step size the integrator would have taken next
+    stopped: bool = False  # ended by `stop` (dop853), not at t_end or a pause
 
     # State at the given times (inside [t_start[0], t_end]), one row per time.
     def __call__(self, times: np.ndarray) -> np.ndarray:
@@ -196,9 +200,12 @@ def dop853(
     max_step: float = math.inf,
     stop: tuple[int, float] | None = None,
     first_step: float | None = None,
+    pause: float = math.inf,
 ) -> Solution:
     """`stop` = (index, target): end after the step where y[index] reaches target (rising), at the
-    time it does; `first_step` replaces the initial estimate (a restart keeps its step size)."""
+    time it does; `first_step` replaces the initial estimate (a restart keeps its step size).
+    `pause`: end at the first accepted step that reaches it (before t_end); a call from there with
+    first_step = next_step takes exactly the steps this one would have taken next."""
     tab = tableau()
     calls = [0]
 
@@ -239,14 +246,41 @@ def dop853(
                 y_hit,
                 calls[0],
                 h,
+                stopped=True,
             )
         factor = MAX_FACTOR if err == 0.0 else min(MAX_FACTOR, SAFETY * err**ERROR_EXPONENT)
         t, y, f = (t_end if h == t_end - t else t + h), y_new, f_new
         h *= min(1.0, factor) if rejected else factor
         rejected = False
+        if pause <= t < t_end:
+            break
     return Solution(
         np.array(starts), np.array(sizes), np.array(ys), np.array(polys), t, y, calls[0], h
     )
+
+
+# dop853 from t0 to t_end as consecutive Solutions of about `span` seconds each (every one
+# paused at a step's end, the next started there with its step size: the steps are those of one
+# call), so that no more than one span's dense output need be held at once.
+def dop853_chunks(
+    fun: Callable,
+    t0: float,
+    y0: np.ndarray,
+    t_end: float,
+    rtol: float,
+    atol: float,
+    max_step: float = math.inf,
+    stop: tuple[int, float] | None = None,
+    first_step: float | None = None,
+    span: float = CHUNK_SPAN_S,
+) -> Iterator[Solution]:
+    t, y, h = t0, y0, first_step
+    while True:
+        sol = dop853(fun, t, y, t_end, rtol, atol, max_step, stop, h, pause=t + span)
+        yield sol
+        if sol.stopped or sol.t_end >= t_end:
+            return
+        t, y, h = sol.t_end, sol.y_end, sol.next_step
 
 
 # The smallest step the integrator may take at t: ten units in the last place of t (below it,
