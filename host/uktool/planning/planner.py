@@ -19,7 +19,8 @@ from uktool.mission.load import check_run_length
 from uktool.mission.model import Mission, PathSpec, Robot
 from uktool.planning import split
 from uktool.planning.dynamics import cases, paths, speed
-from uktool.planning.dynamics.integrate import (
+from uktool.planning.dynamics.integrate import (  # noqa: F401 (dop853: the planner's method)
+    CHUNK_SPAN_S,
     ScipySolution,
     Solution,
     dop853,
@@ -133,7 +134,8 @@ def build_case(mission: Mission) -> tuple[cases.Case, float]:
 
 
 # Integrate a case from 0 to `duration`, restarting at the speed law's breakpoints and, on a
-# spline, at every knot (each piece integrates one cubic, extended past its knots).
+# spline, at every knot (each piece integrates one cubic, extended past its knots): the pieces
+# whole (integration_chunks without pauses).
 def integrate_case(
     case: cases.Case,
     duration: float,
@@ -142,57 +144,12 @@ def integrate_case(
     max_step: float,
     method: str = "dop853",
 ) -> list[Piece]:
-    cuts = case.law.breakpoints() if case.law is not None else [0.0, duration]
-    cuts = [c for c in cuts if c < duration] + [duration]
-    pieces: list[Piece] = []
-    y = case.y0
-    for t0, t1 in itertools.pairwise(cuts):
-        if t1 - t0 <= 0:
-            continue
-        if method != "dop853":
-            rhs = _reporting(case.fast_rhs(), duration)
-            pieces.append(
-                scipy_solve(rhs, t0, y, t1, rtol, atol, method.split("-", 1)[1], max_step)
-            )
-        elif isinstance(case.path, paths.Spline):
-            pieces += _knot_pieces(case, case.path, (t0, t1, duration), y, (rtol, atol, max_step))
-        elif (cut := split.split_time(case, t0, t1, y)) is not None:
-            rhs = _reporting(case.fast_rhs(), duration, (t0, (t1 - t0) / (cut - t0)))
-            pieces += split.halves(rhs, case, (t0, cut, t1), y, (rtol, atol, max_step))
-        else:
-            rhs = _reporting(case.fast_rhs(), duration)
-            pieces.append(dop853(rhs, t0, y, t1, rtol, atol, max_step))
-        y = pieces[-1].y_end
-    return pieces
+    return list(integration_chunks(case, duration, rtol, atol, max_step, method, math.inf))
 
 
-# DOP853 over span = (t0, t1, duration) on a spline path, one piece per cubic: each ends where s
-# reaches the next knot, and the next starts there on the next cubic with the step size reached.
-def _knot_pieces(
-    case: cases.Case,
-    spline: paths.Spline,
-    span: tuple[float, float, float],
-    y: np.ndarray,
-    tols: tuple[float, float, float],
-) -> list[Solution]:
-    t, t1, duration = span
-    index = spline.segment_index(float(y[S_INDEX]))
-    found: list[Solution] = []
-    step: float | None = None
-    while t < t1:
-        segment = spline.segment(index)
-        rhs = _reporting(dataclasses.replace(case, path=segment).fast_rhs(), duration)
-        stop = None if math.isinf(segment.end) else (S_INDEX, segment.end)
-        sol = dop853(rhs, t, y, t1, *tols, stop=stop, first_step=step)
-        found.append(sol)
-        t, y, step, index = sol.t_end, sol.y_end, sol.next_step, index + 1
-        step = None if math.isinf(step) else step
-    return found
-
-
-# integrate_case as consecutive pieces of at most about CHUNK_SPAN_S seconds each (dop853_chunks:
-# the same steps), produced as they are integrated: memory for one piece's dense output at a
-# time (a scipy-<NAME> method's piece is whole).
+# integrate_case's pieces in consecutive chunks of at most about `span` seconds each
+# (dop853_chunks: the same steps), produced as they are integrated: memory for one chunk's dense
+# output at a time (a scipy-<NAME> method's piece is whole).
 def integration_chunks(
     case: cases.Case,
     duration: float,
@@ -200,6 +157,7 @@ def integration_chunks(
     atol: float,
     max_step: float,
     method: str = "dop853",
+    span: float = CHUNK_SPAN_S,
 ) -> Iterator[Piece]:
     cuts = case.law.breakpoints() if case.law is not None else [0.0, duration]
     cuts = [c for c in cuts if c < duration] + [duration]
@@ -213,34 +171,37 @@ def integration_chunks(
             rhs = _reporting(case.fast_rhs(), duration)
             chunks = [scipy_solve(rhs, t0, y, t1, rtol, atol, method.split("-", 1)[1], max_step)]
         elif isinstance(case.path, paths.Spline):
-            chunks = _knot_chunks(case, case.path, (t0, t1, duration), y, tols)
+            chunks = _knot_chunks(case, case.path, (t0, t1, duration), y, (*tols, span))
         elif (cut := split.split_time(case, t0, t1, y)) is not None:
             rhs = _reporting(case.fast_rhs(), duration, (t0, (t1 - t0) / (cut - t0)))
-            chunks = split.halves_chunks(rhs, case, (t0, cut, t1), y, tols)
+            chunks = split.halves_chunks(rhs, case, (t0, cut, t1), y, tols, span)
         else:
             rhs = _reporting(case.fast_rhs(), duration)
-            chunks = dop853_chunks(rhs, t0, y, t1, *tols)
+            chunks = dop853_chunks(rhs, t0, y, t1, *tols, span=span)
         for piece in chunks:
             y = piece.y_end
             yield piece
 
 
-# _knot_pieces as consecutive chunks (each cubic's integration in dop853_chunks).
+# DOP853 over (t0, t1, duration) on a spline path, one piece per cubic (in chunks of `span` s):
+# each ends where s reaches the next knot, and the next starts there on the next cubic with the
+# step size reached.
 def _knot_chunks(
     case: cases.Case,
     spline: paths.Spline,
-    span: tuple[float, float, float],
+    times: tuple[float, float, float],
     y: np.ndarray,
-    tols: tuple[float, float, float],
+    tols: tuple[float, float, float, float],
 ) -> Iterator[Solution]:
-    t, t1, duration = span
+    t, t1, duration = times
+    rtol, atol, max_step, span = tols
     index = spline.segment_index(float(y[S_INDEX]))
     step: float | None = None
     while t < t1:
         segment = spline.segment(index)
         rhs = _reporting(dataclasses.replace(case, path=segment).fast_rhs(), duration)
         stop = None if math.isinf(segment.end) else (S_INDEX, segment.end)
-        for sol in dop853_chunks(rhs, t, y, t1, *tols, stop=stop, first_step=step):
+        for sol in dop853_chunks(rhs, t, y, t1, rtol, atol, max_step, stop, step, span):
             yield sol
         t, y, step, index = sol.t_end, sol.y_end, sol.next_step, index + 1
         step = None if math.isinf(step) else step

@@ -32,7 +32,7 @@ import numpy as np
 
 from uktool import progress
 from uktool.planning.dynamics import cases, paths
-from uktool.planning.dynamics.integrate import Solution, dop853, dop853_chunks
+from uktool.planning.dynamics.integrate import Solution, dop853_chunks
 
 SPLIT_MIN_S = 600.0  # a cruise at least this long is cut in two (10 min: the worker pays off)
 SPLIT_MATCH = 1e-8  # largest |first half's end - prediction| per state component to keep both
@@ -61,45 +61,40 @@ def split_time(case: cases.Case, t0: float, t1: float, y: np.ndarray) -> float |
     return mid
 
 
-# The cruise [t0, t1] from y in two pieces cut at tm (see the module's docstring).
-def halves(
-    rhs: Callable, case: cases.Case, span: tuple[float, float, float], y: np.ndarray, tols
-) -> list[Solution]:
-    t0, tm, t1 = span
-    assert case.law is not None  # split_time cuts only a diff_drive cruise
-    speed = case.law.at(t0)[0]
-    predicted = on_path_state(case, y, speed * (tm - t0), speed)
-    first, second = _both(
-        lambda: dop853(rhs, t0, y, tm, *tols), lambda: dop853(rhs, tm, predicted, t1, *tols)
-    )
-    if not np.abs(first.y_end - predicted).max() <= SPLIT_MATCH:
-        second = dop853(rhs, tm, first.y_end, t1, *tols)
-    return [first, second]
-
-
-# The cruise [t0, t1] from y as consecutive chunks (dop853_chunks), cut at tm as `halves` cuts
-# it: the first half's chunks come as they are integrated while a forked worker integrates the
-# second half from the predicted state and spills its chunks to files, read back one at a time
-# once the first half has ended at the prediction (without a worker, or past it, the second half
-# is integrated here). Memory: one chunk at a time, whatever the cruise's length.
+# The cruise [t0, t1] from y cut at tm (see the module's docstring), as consecutive chunks of
+# about `span` seconds (dop853_chunks): the first half's come as they are integrated while a
+# forked worker integrates the second half from the predicted state and spills its chunks to
+# files, read back one at a time once the first half has ended at the prediction (without a
+# worker, or past it, the second half is integrated here). Memory: one chunk at a time, whatever
+# the cruise's length.
 def halves_chunks(
-    rhs: Callable, case: cases.Case, span: tuple[float, float, float], y: np.ndarray, tols
+    rhs: Callable,
+    case: cases.Case,
+    times: tuple[float, float, float],
+    y: np.ndarray,
+    tols: tuple[float, float, float],
+    span: float,
 ) -> Iterator[Solution]:
-    t0, tm, t1 = span
+    t0, tm, t1 = times
     assert case.law is not None  # split_time cuts only a diff_drive cruise
     speed = case.law.at(t0)[0]
     predicted = on_path_state(case, y, speed * (tm - t0), speed)
-    worker = _Spiller(lambda: dop853_chunks(rhs, tm, predicted, t1, *tols)) if _can_fork() else None
+    worker = (
+        _Spiller(lambda: dop853_chunks(rhs, tm, predicted, t1, *tols, span=span))
+        if _can_fork()
+        else None
+    )
     try:
         end = y
-        for sol in dop853_chunks(rhs, t0, y, tm, *tols):
+        for sol in dop853_chunks(rhs, t0, y, tm, *tols, span=span):
             end = sol.y_end
             yield sol
         on_prediction = np.abs(end - predicted).max() <= SPLIT_MATCH
         if worker is not None and on_prediction:
             yield from worker.results()
         else:
-            yield from dop853_chunks(rhs, tm, predicted if on_prediction else end, t1, *tols)
+            start = predicted if on_prediction else end
+            yield from dop853_chunks(rhs, tm, start, t1, *tols, span=span)
     finally:
         if worker is not None:
             worker.close()
@@ -157,45 +152,6 @@ class _Spiller:
             self.process.terminate()
         self.process.join()
         shutil.rmtree(self.folder, ignore_errors=True)
-
-
-# Run `here` in this process and `there` in a forked worker at the same time; both results
-# (`there` runs here after `here` where no worker can be had; its exception is raised here).
-def _both(here: Callable, there: Callable):
-    if not _can_fork():
-        return here(), there()
-    context = multiprocessing.get_context("fork")
-    receive, send = context.Pipe(duplex=False)
-
-    def work() -> None:
-        progress.install(None)  # this process reports the progress
-        signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's: it ends this one
-        try:
-            send.send(("ok", there()))
-        except FloatingPointError as exc:  # a step-size underflow: raised again in the parent
-            send.send(("error", str(exc)))
-        finally:
-            send.close()
-
-    worker = context.Process(target=work, daemon=True)
-    worker.start()
-    send.close()
-    answered = False
-    try:
-        mine = here()
-        try:
-            kind, value = receive.recv()
-            answered = True
-        except EOFError:  # the worker died (any other error): its half runs here
-            return mine, there()
-    finally:
-        receive.close()
-        if not answered:  # interrupted, failed here, or the worker died
-            worker.terminate()
-        worker.join()
-    if kind == "error":
-        raise FloatingPointError(value)
-    return mine, value
 
 
 # Whether a worker may be forked: a fork start method, no other thread (a fork copies only the
