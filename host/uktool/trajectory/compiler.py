@@ -1,4 +1,8 @@
-"""Profile → trajectory table: targets in counts, shift search, greedy fit, self-check, refusals."""
+"""Plan → trajectory table: targets in counts, shift search, greedy fit, self-check, refusals.
+
+The compiler takes a plan as a PlannedTravel (uktool.trajectory.travel): built in one pass from
+the plan's chunks, it holds the per-tick travel and what refuses a plan, not the samples.
+"""
 
 from __future__ import annotations
 
@@ -14,8 +18,8 @@ import numpy as np
 
 from uktool import progress
 from uktool.errors import CheckFailed, InputError
-from uktool.planning.motion import Profile, residual_excess
-from uktool.trajectory.executor import stream_arrays, wheels_of
+from uktool.planning.motion import Profile
+from uktool.trajectory.executor import BLOCK_TICKS, stream_blocks, wheels_of
 from uktool.trajectory.fit import (
     BitBound,
     FitSpec,
@@ -40,6 +44,7 @@ from uktool.trajectory.format import (
     encode_table,
     header_size,
 )
+from uktool.trajectory.travel import PlannedTravel, planned_travel
 
 SIDES = ("left", "right")
 MAX_RATE_COUNTS_PER_TICK = 16384.0
@@ -155,8 +160,8 @@ def plan_targets(profile: Profile, period_s: float) -> tuple[int, dict[str, np.n
 
 
 # The right wheel's radius minus the left's in whole µm, as the table header stores it (an i16).
-def radius_delta_um(profile: Profile, source: str) -> int:
-    delta = round(profile.wheel_radius_right_m * 1e6) - round(profile.wheel_radius_left_m * 1e6)
+def radius_delta_um(travel: PlannedTravel, source: str) -> int:
+    delta = round(travel.wheel_radius_right_m * 1e6) - round(travel.wheel_radius_left_m * 1e6)
     low, high = RADIUS_DELTA_UM
     if not low <= delta <= high:
         raise InputError(
@@ -171,8 +176,8 @@ def radius_delta_um(profile: Profile, source: str) -> int:
 # Refuse a profile the robot cannot follow or the format cannot hold, nothing written: a wheel
 # over its limits or a rate the format cannot hold is bad input (InputError, exit 2); constraint
 # residuals beyond the planner's limits are what `plan` calls infeasible (CheckFailed, exit 4).
-def check_feasible(profile: Profile, period_s: float, source: str) -> None:
-    for v in profile.violations:
+def check_feasible(travel: PlannedTravel, period_s: float, source: str) -> None:
+    for v in travel.violations:
         unit = "m/s" if v.quantity == "speed" else "m/s^2"
         raise InputError(
             source,
@@ -180,62 +185,72 @@ def check_feasible(profile: Profile, period_s: float, source: str) -> None:
             f"infeasible profile: {v.wheel} wheel {v.quantity} {v.value:.4g} {unit} "
             f"at t = {v.t_s:.3f} s exceeds the robot's limit {v.limit:.4g} {unit}",
         )
-    for quantity, value, limit in residual_excess(profile):
+    for quantity, value, limit in travel.residual_excess:
         raise CheckFailed(
             f"{source}: residual.{quantity}: infeasible profile: constraint {quantity} residual "
             f"{value:.3g} exceeds the planner's limit {limit:.3g}: the plan leaves its path "
             f"(tighten solver.rtol and solver.atol); no table written"
         )
     for side in SIDES:
-        speed = np.asarray(profile.wheel(side).speed_mps, dtype=np.float64)
-        if not np.all(np.isfinite(speed)):
-            k = int(np.flatnonzero(~np.isfinite(speed))[0])
-            raise InputError(source, f"{side}.speed", f"not a number at t = {profile.t[k]:.3f} s")
-        k = int(np.argmax(np.abs(speed)))
-        scale = Scale(profile.counts_per_rev, profile.radius_m(side), period_s)
-        rate = scale.mps_to_counts_per_tick(abs(speed[k]))
+        bad_t = travel.non_finite_t_s[side]
+        if bad_t is not None:
+            raise InputError(source, f"{side}.speed", f"not a number at t = {bad_t:.3f} s")
+        speed, t_s = travel.fastest[side]
+        scale = Scale(travel.counts_per_rev, travel.radius_m(side), period_s)
+        rate = scale.mps_to_counts_per_tick(abs(speed))
         if rate > MAX_RATE_COUNTS_PER_TICK:
             raise InputError(
                 source,
                 f"{side}.speed",
-                f"{speed[k]:.4g} m/s at t = {profile.t[k]:.3f} s is {rate:.0f} counts "
+                f"{speed:.4g} m/s at t = {t_s:.3f} s is {rate:.0f} counts "
                 f"per tick, over the format's limit of 16384",
             )
 
 
-# Compile a profile into a checked table; raises InputError on refusal.
+# Compile a whole profile into a checked table; raises InputError on refusal.
 def compile_profile(profile: Profile, options: CompileOptions) -> CompileResult:
+    return compile_travel(planned_travel([profile], options.period_us * 1e-6), options)
+
+
+# Compile a plan's travel (planned_travel at options.period_us) into a checked table; raises
+# InputError on refusal.
+def compile_travel(travel: PlannedTravel, options: CompileOptions) -> CompileResult:
     period_s = options.period_us * 1e-6
+    if travel.period_s != period_s:
+        raise ValueError(
+            f"the travel is sampled every {travel.period_s!r} s, the options' period is "
+            f"{period_s!r} s"
+        )
     # the larger wheel turns a speed tolerance into the fewest counts: the tighter fit
-    radius = max(profile.radius_m(side) for side in SIDES)
-    scale = Scale(profile.counts_per_rev, radius, period_s)
-    check_feasible(profile, period_s, options.source)
+    radius = max(travel.radius_m(side) for side in SIDES)
+    scale = Scale(travel.counts_per_rev, radius, period_s)
+    check_feasible(travel, period_s, options.source)
     if not options.tolerance_mps > 0:
         raise InputError(
             options.source, "tolerance", f"must be > 0 mm/s, got {options.tolerance_mps * 1000:g}"
         )
-    if len(profile.t) < 2 or profile.duration_s < period_s:
+    if travel.samples < 2 or travel.duration_s < period_s:
         raise InputError(
             options.source,
             "duration",
-            f"the profile lasts {profile.duration_s:g} s, less than one control tick "
+            f"the profile lasts {travel.duration_s:g} s, less than one control tick "
             f"({options.period_us} us)",
         )
-    ticks, targets = plan_targets(profile, period_s)
+    ticks, targets = travel.ticks, travel.targets
     cap = options.capacity_bytes
     if options.channels is None:  # chosen once: the capacity search keeps the mode
         fit_rate = _fit_rate(scale, options.tolerance_mps)
         channels = fit_rate > 0 and _smaller_mode(
-            profile, options, ticks, targets, fit_rate, SHIFT_PAIRS
+            travel, options, ticks, targets, fit_rate, SHIFT_PAIRS
         )
         options = replace(options, channels=channels)
     try:
         return _compile_targets(
-            profile, options, scale, ticks, targets, options.tolerance_mps, cap=cap, step=True
+            travel, options, scale, ticks, targets, options.tolerance_mps, cap=cap, step=True
         )
     except TooBig as big:
         assert cap is not None
-        hint = _fitting_tolerance(profile, options, scale, ticks, targets, cap)
+        hint = _fitting_tolerance(travel, options, scale, ticks, targets, cap)
         raise InputError(
             options.source,
             "table",
@@ -265,7 +280,7 @@ class TooBig(Exception):
 
 # Fit both wheels at one tolerance, trying a few payload scales, and self-check the best table.
 def _compile_targets(
-    profile: Profile,
+    travel: PlannedTravel,
     options: CompileOptions,
     scale: Scale,
     ticks: int,
@@ -284,9 +299,9 @@ def _compile_targets(
             "tolerance",
             f"{tolerance_mps * 1000:g} mm/s is below the table's rate resolution",
         )
-    assert options.channels is not None  # compile_profile chose the mode
+    assert options.channels is not None  # compile_travel chose the mode
     table, data = _compile_mode(
-        profile, options, ticks, targets, fit_rate, pairs, cap, step, beam, options.channels
+        travel, options, ticks, targets, fit_rate, pairs, cap, step, beam, options.channels
     )
     return self_check(table, data, targets, tol_rate, scale, options)
 
@@ -328,7 +343,7 @@ def stream_spec(spec: FitSpec, channels: bool, stream: int) -> FitSpec:
 # MODE_PROBE_TICKS ticks (all of a shorter run) at the first payload scales, compared by size
 # (wheels on a tie: nothing to win).
 def _smaller_mode(
-    profile: Profile,
+    travel: PlannedTravel,
     options: CompileOptions,
     ticks: int,
     targets: dict[str, np.ndarray],
@@ -341,7 +356,7 @@ def _smaller_mode(
     for channels in (False, True):
         try:
             _, data = _compile_mode(
-                profile, options, probe, head, fit_rate, pairs[:1], None, False, False, channels
+                travel, options, probe, head, fit_rate, pairs[:1], None, False, False, channels
             )
         except InputError:
             return False
@@ -352,7 +367,7 @@ def _smaller_mode(
 # Fit both streams of one mode at one tolerance, trying a few payload scales: the smallest
 # table (before the self-check); TooBig when none fits `cap`.
 def _compile_mode(
-    profile: Profile,
+    travel: PlannedTravel,
     options: CompileOptions,
     ticks: int,
     wheel_targets: dict[str, np.ndarray],
@@ -381,13 +396,13 @@ def _compile_mode(
         )
         header = TableHeader(
             options.period_us,
-            profile.counts_per_rev,
-            round(profile.wheel_radius_left_m * 1e6),
-            round(profile.track_width_m * 1e6),
+            travel.counts_per_rev,
+            round(travel.wheel_radius_left_m * 1e6),
+            round(travel.track_width_m * 1e6),
             ticks,
             slope_shift,
             curve_shift,
-            radius_delta_um(profile, options.source),
+            radius_delta_um(travel, options.source),
             channels,
         )
         fits.append((header, spec))
@@ -688,6 +703,9 @@ def _clamp_shift(shift: int) -> int:
 
 
 # Replay with the reference executor and measure against the plan; refuse a table that fails.
+# The replay runs `block` ticks at a time (stream_blocks: the executor's state carried from one
+# block to the next), so it holds a block's arrays whatever the run's length; every figure is a
+# maximum, the same over the blocks as over the whole run.
 def self_check(
     table: Table,
     data: bytes,
@@ -695,46 +713,68 @@ def self_check(
     tol_rate: float,
     scale: Scale,
     options: CompileOptions,
+    block: int = BLOCK_TICKS,
 ) -> CompileResult:
     h = table.header
-    worst_rate = 0.0
-    every, ends, final = {}, {}, {}
     # the segment ends the guarantee holds at: each wheel's own, or the half-difference's
     ended_by = ("right", "right") if h.channels else SIDES
-    streams = stream_arrays(table)
-    if h.channels and any(_out_of_range(rdj) for _, *rdj in streams):  # each channel's own
-        raise InputError(options.source, "table", "compiled table leaves the executor's range")
-    wheels = wheels_of(h.channels, *streams)
-    for side, (pos_q32, *rdj), by in zip(SIDES, wheels, ended_by, strict=True):
-        p = targets[side]
-        # the executor's outputs (replay_arrays): (int32) R >> 16 and P >> 16
-        rate = (rdj[0] >> 16).astype(np.int32).astype(np.float64) / 65536
-        pos = (pos_q32 >> 16).astype(np.float64) / 65536
-        worst_rate = max(worst_rate, float(np.max(np.abs(rate - np.diff(p)))))
-        err = np.abs(pos - p[1:])
-        last_ticks = np.cumsum([seg.ticks for seg in table.wheel(by)]) - 1
-        every[side], ends[side], final[side] = (
-            float(np.max(err)),
-            float(np.max(err[last_ticks])),
-            float(err[-1]),
-        )
-        if _out_of_range(rdj):
+    last_ticks = {
+        side: _end_ticks(table.wheel(by), h.total_ticks)
+        for side, by in zip(SIDES, ended_by, strict=True)
+    }
+    rates: dict[str, list] = {side: [] for side in SIDES}  # each block's largest, per wheel
+    errors: dict[str, list] = {side: [] for side in SIDES}
+    at_ends: dict[str, list] = {side: [] for side in SIDES}
+    final: dict[str, float] = {}
+    out_of_range = dict.fromkeys(SIDES, False)
+    for start, *streams in stream_blocks(table, block):
+        if h.channels and any(_out_of_range(rdj) for _, *rdj in streams):  # each channel's own
+            raise InputError(options.source, "table", "compiled table leaves the executor's range")
+        wheels = wheels_of(h.channels, *streams)
+        for side, (pos_q32, *rdj) in zip(SIDES, wheels, strict=True):
+            stop = start + len(pos_q32)
+            p = targets[side]
+            # the executor's outputs (replay_arrays): (int32) R >> 16 and P >> 16
+            rate = (rdj[0] >> 16).astype(np.int32).astype(np.float64) / 65536
+            pos = (pos_q32 >> 16).astype(np.float64) / 65536
+            rates[side].append(np.max(np.abs(rate - (p[start + 1 : stop + 1] - p[start:stop]))))
+            err = np.abs(pos - p[start + 1 : stop + 1])
+            errors[side].append(np.max(err))
+            ends = last_ticks[side]
+            lo, hi = np.searchsorted(ends, (start, stop))
+            if hi > lo:
+                at_ends[side].append(np.max(err[ends[lo:hi] - start]))
+            final[side] = float(err[-1])
+            out_of_range[side] = out_of_range[side] or _out_of_range(rdj)
+    worst_rate = 0.0
+    every, ends_max = {}, {}
+    for side in SIDES:
+        worst_rate = max(worst_rate, float(np.max(rates[side])))
+        every[side], ends_max[side] = float(np.max(errors[side])), float(np.max(at_ends[side]))
+        if out_of_range[side]:
             raise InputError(options.source, side, "compiled table leaves the executor's range")
     mmps = worst_rate / scale.mps_to_counts_per_tick(1.0) * 1000
     window = max(options.travel_window_counts, TRAVEL_LIMIT_COUNTS)
     if (
         worst_rate > tol_rate
-        or max(ends.values()) > TRAVEL_LIMIT_COUNTS
+        or max(ends_max.values()) > TRAVEL_LIMIT_COUNTS
         or max(every.values()) > window
     ):
         raise InputError(
             options.source,
             "table",
             f"self-check failed: rate error {mmps:.4f} mm/s, travel error "
-            f"{max(every.values()):.3f} counts ({max(ends.values()):.3f} at "
+            f"{max(every.values()):.3f} counts ({max(ends_max.values()):.3f} at "
             f"segment ends)",
         )
-    return CompileResult(table, data, mmps, every, ends, final)
+    return CompileResult(table, data, mmps, every, ends_max, final)
+
+
+# The ticks (0-based) a stream's segments end on, sorted, a negative index taken from the end of
+# the run's `ticks` as numpy indexing takes it.
+def _end_ticks(segments: tuple[Segment, ...], ticks: int) -> np.ndarray:
+    ends = np.cumsum([seg.ticks for seg in segments], dtype=np.int64) - 1
+    return np.sort(np.where(ends < 0, ends + ticks, ends))
 
 
 # True if |R|, |D| or |J| reaches RANGE_LIMIT_Q32 anywhere (compared both ways: -2^63 has no |x|).
@@ -745,7 +785,7 @@ def _out_of_range(rdj: list[np.ndarray]) -> bool:
 # The size of the table at these settings, or None when it cannot fit `cap` (the fit stops as
 # soon as that is certain); `step` (try, tries) places the call in the search for progress.
 def _size_within(
-    profile: Profile,
+    travel: PlannedTravel,
     scale: Scale,
     ticks: int,
     targets: dict[str, np.ndarray],
@@ -759,7 +799,7 @@ def _size_within(
     progress.report(HINT_STEP, step[0] / step[1], f"try {step[0] + 1} of at most {step[1]}")
     try:
         return _compile_targets(
-            profile, options, scale, ticks, targets, tolerance_mps, pairs, cap, beam=beam
+            travel, options, scale, ticks, targets, tolerance_mps, pairs, cap, beam=beam
         ).size_bytes
     except TooBig:
         return None
@@ -797,7 +837,7 @@ def _hint_flags(options: CompileOptions, tolerance_mps: float, window: float) ->
 # time in workers; every try stops as soon as its table is certain not to fit), or what else
 # shrinks a table when none does.
 def _fitting_tolerance(
-    profile: Profile,
+    travel: PlannedTravel,
     options: CompileOptions,
     scale: Scale,
     ticks: int,
@@ -805,7 +845,7 @@ def _fitting_tolerance(
     cap: int,
 ) -> str:
     grid = _hint_grid(options)
-    common = (profile, scale, ticks, targets, cap)
+    common = (travel, scale, ticks, targets, cap)
     deadline = time.monotonic() + HINT_BUDGET_S
     batch = _parallel_workers() if ticks >= PARALLEL_MIN_TICKS else 1
     tried = 0
@@ -840,15 +880,18 @@ def _fitting_tolerance(
         if tried == len(grid)
         else f"none of the {tried} looser settings tried in {HINT_BUDGET_S:g} s fits"
     )
-    return f"{searched}: {shrink_advice(profile, options.period_us)}"
+    return f"{searched}: {shrink_advice(travel, options.period_us)}"
 
 
 # What shrinks a table when tolerance and travel window do not: a shorter mission, and for a
 # control rate above the profile's sampling rate, sampling at the control rate (the rate target
 # is otherwise a staircase, each step a segment).
-def shrink_advice(profile: Profile, period_us: int) -> str:
+def shrink_advice(plan: Profile | PlannedTravel, period_us: int) -> str:
     advice = "shorten the mission or split it"
-    sample_s = float(profile.t[1] - profile.t[0]) if len(profile.t) > 1 else 0.0
+    if isinstance(plan, PlannedTravel):
+        sample_s = plan.sample_interval_s
+    else:
+        sample_s = float(plan.t[1] - plan.t[0]) if len(plan.t) > 1 else 0.0
     if sample_s > period_us * 1e-6 * 1.5:
         advice += (
             f"; the profile is sampled at {1 / sample_s:g} Hz, below the {1e6 / period_us:g} Hz "
@@ -857,12 +900,15 @@ def shrink_advice(profile: Profile, period_us: int) -> str:
     return advice
 
 
-# The warning for a table compiled without a capacity that an Uno cannot hold (None if it can).
-def over_uno_warning(result: CompileResult, profile: Profile, period_us: int) -> str | None:
+# The warning for a table compiled without a capacity that an Uno cannot hold (None if it can);
+# `plan` is the profile or its PlannedTravel.
+def over_uno_warning(
+    result: CompileResult, plan: Profile | PlannedTravel, period_us: int
+) -> str | None:
     if result.size_bytes <= UNO_TABLE_BYTES:
         return None
     return (
         f"the table is {result.size_bytes} bytes, over an Uno's {UNO_TABLE_BYTES} (an ATmega2560 "
         f"holds more): --capacity {UNO_TABLE_BYTES} searches tolerance and travel window for "
-        f"settings that fit; otherwise {shrink_advice(profile, period_us)}"
+        f"settings that fit; otherwise {shrink_advice(plan, period_us)}"
     )

@@ -14,6 +14,7 @@ import numpy as np
 from uktool.trajectory.format import CURVE, SLOPE, SLOPE_CURVE, Segment, Table
 
 _MASK64 = 2**64 - 1
+BLOCK_TICKS = 8_192  # ticks a blockwise replay (wheel_blocks) computes at once (64 kB an array)
 
 
 # Reduce an integer to the value a signed 64-bit register holds after wrap-around.
@@ -163,6 +164,73 @@ def wheel_arrays(
     d_tick = np.repeat(np.array(entry, dtype=np.int64), counts)[:total] + step * j_tick
     r_tick = np.cumsum(d_tick, dtype=np.int64)
     return np.cumsum(r_tick, dtype=np.int64), r_tick, d_tick, j_tick
+
+
+# One wheel's Q32 state (P, R, D, J) after each of its first `ticks` ticks (all of them when
+# None) as wheel_arrays gives it, `block` ticks at a time: each block's arrays, P and R carried
+# from the block before. A running sum continued from the last value wraps modulo 2^64 as the
+# whole sum does, so the blocks joined are wheel_arrays' arrays bit for bit.
+def wheel_blocks(
+    segments: tuple[Segment, ...],
+    slope_shift: int,
+    curve_shift: int,
+    ticks: int | None = None,
+    block: int = BLOCK_TICKS,
+) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
+    if block < 1:
+        raise ValueError(f"a block holds at least 1 tick, got {block}")
+    lengths = [seg.ticks for seg in segments]
+    total = sum(lengths) if ticks is None else ticks
+    if sum(lengths) < total:
+        raise IndexError(f"the segments hold {sum(lengths)} ticks, the table {total}")
+    entry, curve = [], []
+    d = 0
+    for seg in segments:
+        if seg.kind in (SLOPE, SLOPE_CURVE):
+            d = wrap64(seg.slope << slope_shift)
+        j = wrap64(seg.curve << curve_shift) if seg.kind in (CURVE, SLOPE_CURVE) else 0
+        entry.append(d)
+        curve.append(j)
+        d = wrap64(d + seg.ticks * j)
+    return _blocks(lengths, entry, curve, total, block)
+
+
+# wheel_blocks' arrays from each segment's length, D on entry and J (the generator it returns).
+def _blocks(
+    lengths: list[int], entry: list[int], curve: list[int], total: int, block: int
+) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
+    counts = np.array(lengths, dtype=np.int64)
+    ends = np.cumsum(counts)
+    starts = ends - counts
+    entry_d, curve_j = np.array(entry, dtype=np.int64), np.array(curve, dtype=np.int64)
+    p, r = np.int64(0), np.int64(0)
+    for first in range(0, total, block):
+        tick = np.arange(first, min(first + block, total), dtype=np.int64)
+        seg = np.searchsorted(ends, tick, side="right")  # the segment each tick runs in
+        j_tick = curve_j[seg]
+        d_tick = entry_d[seg] + (tick - starts[seg] + 1) * j_tick
+        r_tick = np.cumsum(d_tick, dtype=np.int64)
+        r_tick += r
+        p_tick = np.cumsum(r_tick, dtype=np.int64)
+        p_tick += p
+        p, r = p_tick[-1], r_tick[-1]
+        yield p_tick, r_tick, d_tick, j_tick
+
+
+# Both streams' Q32 state block by block (wheel_blocks of each stream's segments over the table's
+# ticks): (first tick of the block, the first stream's (P, R, D, J), the second's).
+def stream_blocks(
+    table: Table, block: int = BLOCK_TICKS
+) -> Iterator[tuple[int, tuple[np.ndarray, ...], tuple[np.ndarray, ...]]]:
+    h = table.header
+    first, second = (
+        wheel_blocks(table.wheel(side), h.slope_shift, h.curve_shift, h.total_ticks, block)
+        for side in ("left", "right")
+    )
+    start = 0
+    for a, b in zip(first, second, strict=True):
+        yield start, a, b
+        start += len(a[0])
 
 
 # Each stream's Q32 state (P, R, D, J) after each tick of the table (wheel_arrays of its segments).
