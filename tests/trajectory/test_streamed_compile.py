@@ -340,11 +340,12 @@ def test_a_table_leaving_the_range_late_is_refused_as_the_whole_run_was():
         assert refused.value.field == field
 
 
-def test_a_speed_limit_broken_in_late_chunks_is_refused_as_the_whole_profile_is():
+# Over the 0.4 m/s limit first in the fifth chunk and worst in the sixth, or the other way round.
+@pytest.mark.parametrize("first, later", [(0.45, -0.61), (-0.61, 0.45)])
+def test_a_speed_limit_broken_in_late_chunks_is_refused_as_the_whole_profile_is(first, later):
     mission, profile = planned("figure-eight")
     speed = profile.left.speed_mps.copy()
-    speed[900] = 0.45  # over the 0.4 m/s limit first in the fifth chunk ...
-    speed[1_500] = -0.61  # ... worst in the sixth
+    speed[900], speed[1_500] = first, later
     bumped = with_speed(profile, "left", speed, mission.robot)
     whole, streamed = refusals(bumped, mission.robot)
     assert whole == streamed

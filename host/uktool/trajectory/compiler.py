@@ -566,7 +566,9 @@ def _result(outcome: tuple):
 # size, tick) or ("input", source, field, problem): in PARALLEL_WORKERS forked processes for a
 # run of PARALLEL_MIN_TICKS ticks or more (where a worker costs far less than it saves), else
 # here. Each call is the same computation either way, so the results are identical. `shown[k]`
-# is call k's progress callback, run here, or reported for the calls done in the workers.
+# is call k's progress callback, run here, or reported for the calls done in the workers. The
+# workers inherit the calls when they are forked (at the first submit: _FORKED_CALLS), so their
+# arguments (a stream's targets, 8 bytes a tick each) are not pickled; only the outcomes are.
 def _run_all(function, calls: list[tuple], ticks: int, shown: list | None = None) -> list[tuple]:
     workers = min(len(calls), _parallel_workers())
     if ticks < PARALLEL_MIN_TICKS or workers < 2:
@@ -576,11 +578,12 @@ def _run_all(function, calls: list[tuple], ticks: int, shown: list | None = None
             out.append(_outcome(function, *args, *extra))
         return out
     context = multiprocessing.get_context("fork")
+    outer = _FORKED_CALLS[:]  # a _run_all run here by a call of this one's (no workers)
+    _FORKED_CALLS[:] = calls
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=context)
     try:
         futures = [
-            pool.submit(_in_worker, function, *args, *(() if shown is None else (_silent,)))
-            for args in calls
+            pool.submit(_in_worker, function, k, shown is not None) for k in range(len(calls))
         ]
         out = []
         for k, future in enumerate(futures):
@@ -594,6 +597,10 @@ def _run_all(function, calls: list[tuple], ticks: int, shown: list | None = None
         raise
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
+        _FORKED_CALLS[:] = outer
+
+
+_FORKED_CALLS: list[tuple] = []  # the arguments of the calls _run_all's workers run
 
 
 # How many worker processes may run fits: the usable cores, at most PARALLEL_WORKERS; 1 where
@@ -615,10 +622,11 @@ def _outcome(function, *args) -> tuple:
         return ("input", bad.source, bad.field, bad.problem)
 
 
-# One call in a worker process: silent (the parent reports progress), as an outcome.
-def _in_worker(function, *args) -> tuple:
+# Call k of _FORKED_CALLS in a worker process (forked with it), as an outcome: silent, with a
+# progress callback that says nothing when `heard` (the parent reports progress).
+def _in_worker(function, k: int, heard: bool) -> tuple:
     progress.install(None)
-    return _outcome(function, *args)
+    return _outcome(function, *_FORKED_CALLS[k], *((_silent,) if heard else ()))
 
 
 # A progress callback that says nothing (a fit in a worker).
