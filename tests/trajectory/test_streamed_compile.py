@@ -39,11 +39,11 @@ from uktool.trajectory.format import CURVE, KEEP, SLOPE, SLOPE_CURVE, Segment, T
 from uktool.trajectory.travel import PlannedTravel, planned_travel
 
 SIDES = ("left", "right")
-UNEVEN = (1, 7, 4999)  # chunk sizes, then the rest in one chunk
+UNEVEN = (1, 7, 4999)  # chunk sizes, then the rest in one chunk (995 of the figure-eight)
 LATE = (1, 7, 300, 500, 400)  # chunk sizes for the refusals: chunks 5 and 6 start at 808, 1208
 
 
-# A line driven with a trapezoid speed law: ramp, cruise, ramp down to rest (12.6 s).
+# A line driven with a trapezoid speed law: ramp, cruise, ramp down to rest (10.75 s).
 def line_mission() -> Mission:
     return mission_with(
         "diff-circle",
@@ -55,7 +55,7 @@ def line_mission() -> Mission:
 MISSIONS = {
     "circle": lambda: load_mission(EXAMPLES / "circle.yaml"),  # the paper model: residuals
     "figure-eight": lambda: mission_with(
-        "figure-eight", duration=20.0, laps=None, speed__speed=0.2
+        "figure-eight", duration=60.0, laps=None, speed__speed=0.2
     ),
     "waypoints": lambda: load_mission(EXAMPLES / "waypoints.yaml"),
     "line": line_mission,
@@ -231,18 +231,21 @@ def test_the_streamed_compile_gives_the_whole_profiles_table_and_figures(name, c
     assert over_uno_warning(streamed, travel, 10_000) == over_uno_warning(whole, profile, 10_000)
 
 
-def test_a_capacity_refusal_and_its_hint_are_the_same_streamed():
-    mission, profile = planned("figure-eight")
-    options = CompileOptions(capacity_bytes=60, source="f8.yaml")
+# Over a capacity no setting reaches: the capacity search tries all of them (well within its
+# time budget, so the hint does not depend on the machine's speed).
+@pytest.mark.parametrize("name", ["figure-eight", "line"])
+def test_a_capacity_refusal_and_its_hint_are_the_same_streamed(name):
+    mission, profile = planned(name)
+    options = CompileOptions(capacity_bytes=40, source="m.yaml")
     travel = planned_travel(chunks_of(profile, UNEVEN, mission.robot), 0.01)
     messages = []
     for compile_it in (
         lambda: compile_profile(profile, options),
         lambda: compile_travel(travel, options),
     ):
-        with pytest.raises(InputError, match="over the capacity of 60 bytes") as refused:
+        with pytest.raises(InputError, match="over the capacity of 40 bytes; no tolerance") as no:
             compile_it()
-        messages.append(str(refused.value))
+        messages.append(str(no.value))
     assert messages[0] == messages[1]
 
 
