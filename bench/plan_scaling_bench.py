@@ -34,6 +34,9 @@ greedy fits of four payload scales (~16 s at 3,000 s, in 2 workers) and the two 
 Quiet machine (load < 1), after the compiler's long-run probe (scales chosen on the first
 12,000 ticks, each wheel fitted in its own worker): figure-eight 3,000 s plan 6.5 s, compile
 3.4 s, plan + compile 9.9 s, cpu 17.0 s, peak 178 MB (requirement met); 1,000 waypoints 1.5 s.
+With the plan streamed into the compiler (what `uktool compile` does since: planner.PlanStream,
+trajectory.travel.planned_travel; the fit reads its candidates in blocks of at most 16,384
+ticks), quiet machine: figure-eight 3,000 s plan + compile FIGURE.
 Run: .venv/bin/python bench/plan_scaling_bench.py [--only NAME]   (prints figures; no pass/fail)
 """
 
@@ -94,23 +97,30 @@ def mission_data(name: str) -> dict:
 # Run one case in this process and print its figures.
 def run_one(name: str) -> None:
     from uktool.mission.load import load_mission
-    from uktool.planning.planner import plan
-    from uktool.trajectory.compiler import CompileOptions, compile_profile
+    from uktool.planning.planner import PlanStream, plan
+    from uktool.trajectory.compiler import CompileOptions, compile_travel
+    from uktool.trajectory.travel import planned_travel
 
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / f"{name}.yaml"
         path.write_text(yaml.safe_dump(mission_data(name)), encoding="utf-8")
         mission = load_mission(path)
         start = time.perf_counter()
-        profile = plan(mission)
-        planned = time.perf_counter() - start
-        line = f"{name}: {profile.duration_s:.0f} s mission, {len(profile.t)} samples"
-        line += f", plan {planned:.1f} s"
-        if name in ("figure-eight-compile", "figure-eight-300"):
-            result = compile_profile(profile, CompileOptions(source=path.name))
+        if name in ("figure-eight-compile", "figure-eight-300"):  # as `uktool compile` does
+            options = CompileOptions(source=path.name)
+            stream = PlanStream(mission)
+            travel = planned_travel(stream, options.period_us * 1e-6)
+            planned = time.perf_counter() - start
+            result = compile_travel(travel, options)
             total = time.perf_counter() - start
-            line += f", compile {total - planned:.1f} s, plan + compile {total:.1f} s"
-            line += f" ({len(result.data)} B table)"
+            line = f"{name}: {travel.duration_s:.0f} s mission, {stream.samples} samples streamed"
+            line += f", plan {planned:.1f} s, compile {total - planned:.1f} s"
+            line += f", plan + compile {total:.1f} s ({len(result.data)} B table)"
+        else:
+            profile = plan(mission)
+            planned = time.perf_counter() - start
+            line = f"{name}: {profile.duration_s:.0f} s mission, {len(profile.t)} samples"
+            line += f", plan {planned:.1f} s"
     me, workers = (
         resource.getrusage(resource.RUSAGE_SELF),
         resource.getrusage(resource.RUSAGE_CHILDREN),

@@ -54,7 +54,7 @@ def test_the_streamed_plan_is_the_whole_one_bit_for_bit(name):
     t = np.concatenate([c.t for c in chunks])
     assert len(t) == stream.samples and t[0] == 0.0
     assert np.array_equal(t, np.arange(stream.samples) / mission.sample_rate_hz)
-    assert all(len(c.t) <= planner.CHUNK_SAMPLES for c in chunks)
+    assert all(len(c.t) == planner.CHUNK_SAMPLES for c in chunks[:-1])
     expected = sample(pieces, t)
     assert np.array_equal(np.concatenate([np.hstack([c.q, c.qd]) for c in chunks]), expected)
     joined = plan(mission)
@@ -87,7 +87,7 @@ def test_an_interrupted_plan_leaves_the_old_csv_and_no_temporary_file(tmp_path, 
 
     def failing_add(self, chunk):
         added.append(len(chunk.t))
-        if len(added) == 3:
+        if len(added) == 2:  # 6,001 samples: the second of two chunks
             raise KeyboardInterrupt
 
     monkeypatch.setattr(planner.PlanSummary, "add", failing_add)

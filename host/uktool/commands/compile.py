@@ -61,15 +61,16 @@ def command(
 ) -> None:
     """Plan MISSION, compile its wheel rates into a trajectory table and write it to OUTPUT."""
     from uktool.mission.load import load_mission
-    from uktool.planning.planner import plan
+    from uktool.planning.planner import PlanStream
     from uktool.trajectory.compiler import (
         CompileOptions,
-        compile_profile,
+        compile_travel,
         over_uno_warning,
         period_us_for,
     )
     from uktool.trajectory.files import write_atomic
     from uktool.trajectory.summary import compile_summary, format_summary
+    from uktool.trajectory.travel import planned_travel
 
     m = load_mission(mission)
     tolerance_mps = tolerance_mmps / 1000 if tolerance_mmps else m.table.tolerance_mps
@@ -81,10 +82,11 @@ def command(
         source=m.source,
         channels={"auto": None, "wheels": False, "channels": True}[streams],
     )
-    profile = plan(m)
-    result = compile_profile(profile, options)
+    # the plan streamed into each wheel's travel at the ticks: memory independent of its length
+    travel = planned_travel(PlanStream(m), options.period_us * 1e-6)
+    result = compile_travel(travel, options)
     path = write_atomic(output, result.data)
-    warning = None if capacity_bytes else over_uno_warning(result, profile, options.period_us)
+    warning = None if capacity_bytes else over_uno_warning(result, travel, options.period_us)
     if warning:
         click.echo(f"uktool: warning: {m.source}: {warning}", err=True)
     summary = compile_summary(result, tolerance_mps)

@@ -7,6 +7,7 @@ sample time in `t` (uniform spacing 1/sample_rate_hz, starting at 0).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -103,7 +104,7 @@ RESIDUAL_LIMIT_VELOCITY = 1e-6
 # judged only for a start on the constraints (off them, Baumgarte drives φ' while φ decays).
 def residual_excess(profile: Profile) -> list[tuple[str, float, float]]:
     watch = ResidualWatch()
-    watch.add(profile)
+    watch.add(profile.residual_pos, profile.residual_vel)
     return watch.excess()
 
 
@@ -119,9 +120,9 @@ class ResidualWatch:
         self.pos_start: np.ndarray | None = None  # |φ| and |φ'| of the first sample
         self.vel_start: np.ndarray | None = None
 
-    # Take the next chunk's residuals.
-    def add(self, chunk: Profile) -> None:
-        pos, vel = np.abs(chunk.residual_pos), np.abs(chunk.residual_vel)
+    # Take the next chunk's residuals φ and φ' (rows: samples, columns: constraints).
+    def add(self, residual_pos: np.ndarray, residual_vel: np.ndarray) -> None:
+        pos, vel = np.abs(residual_pos), np.abs(residual_vel)
         if not len(pos):
             return
         applies, pos_max, vel_max = ~np.isnan(pos).all(axis=0), pos.max(axis=0), vel.max(axis=0)
@@ -154,19 +155,39 @@ class ResidualWatch:
         return [(q, worst, allowed) for q, worst, allowed in checks if not worst <= allowed]
 
 
-# The violations of a whole profile from those of its consecutive chunks (each planner
-# find_violations of its own samples): per wheel and quantity the first time over, from the
-# earliest chunk over, and the worst value, from the chunk that holds the largest |value| (the
-# earliest of equals), in find_violations' order.
-def merge_violations(parts: list[tuple[Violation, ...]]) -> tuple[Violation, ...]:
-    merged: dict[tuple[str, str], Violation] = {}
-    for violations in parts:
-        for v in violations:
+class ViolationWatch:
+    """The violations of a whole profile (planner.find_violations') from its consecutive chunks,
+    each with the violations of its own samples: per wheel and quantity the first time over, from
+    the earliest chunk over, and the worst value, from the chunk that holds the largest |value|
+    (the earliest of equals), or NaN where any sample of that quantity is NaN (np.argmax, on the
+    whole, takes the first NaN)."""
+
+    def __init__(self) -> None:
+        self.found: dict[tuple[str, str], Violation] = {}
+        self.nan: set[tuple[str, str]] = set()
+
+    # Take the next chunk.
+    def add(self, chunk: Profile) -> None:
+        for v in chunk.violations:
             key = (v.wheel, v.quantity)
-            seen = merged.get(key)
+            seen = self.found.get(key)
             if seen is None:
-                merged[key] = v
+                self.found[key] = v
             elif abs(v.value) > abs(seen.value):
-                merged[key] = Violation(v.wheel, v.quantity, seen.t_s, v.value, v.limit)
-    order = [(w, q) for w in ("left", "right") for q in ("speed", "accel")]
-    return tuple(merged[key] for key in order if key in merged)
+                self.found[key] = Violation(v.wheel, v.quantity, seen.t_s, v.value, v.limit)
+        for side in ("left", "right"):
+            w = chunk.wheel(side)
+            for quantity, values in (("speed", w.speed_mps), ("accel", w.accel_mps2)):
+                if (side, quantity) not in self.nan and np.isnan(values).any():
+                    self.nan.add((side, quantity))
+
+    # The violations of every chunk taken, in find_violations' order.
+    def violations(self) -> tuple[Violation, ...]:
+        order = [(w, q) for w in ("left", "right") for q in ("speed", "accel")]
+        found = []
+        for key in order:
+            if key in self.found:
+                v = self.found[key]
+                value = math.nan if key in self.nan else v.value
+                found.append(Violation(v.wheel, v.quantity, v.t_s, value, v.limit))
+        return tuple(found)

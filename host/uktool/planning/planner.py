@@ -33,8 +33,8 @@ from uktool.planning.motion import (  # noqa: F401 (RESIDUAL_LIMIT_*: the planne
     Profile,
     ResidualWatch,
     Violation,
+    ViolationWatch,
     WheelProfile,
-    merge_violations,
     residual_excess,
 )
 
@@ -275,6 +275,8 @@ class PlanStream:
         self.case, self.duration_s = build_case(mission)
         self.samples = math.floor(self.duration_s * mission.sample_rate_hz + 1e-9) + 1
         self.lap_time_s: float | None = None
+        self._held: list[tuple[np.ndarray, np.ndarray]] = []  # samples not in a chunk yet (t, y)
+        self._held_count = 0
 
     def __iter__(self) -> Iterator[Profile]:
         sv, rate = self.mission.solver, self.mission.sample_rate_hz
@@ -302,6 +304,10 @@ class PlanStream:
             done, last = end, piece
         if last is not None and done < self.samples:
             yield from self._chunks(last, done, self.samples)
+        if self._held:  # the last samples, fewer than CHUNK_SAMPLES
+            t, y = (np.concatenate(parts) for parts in zip(*self._held, strict=True))
+            self._held, self._held_count = [], 0
+            yield self._profile(t, y)
 
     # Note the first lap's time if this piece completes it.
     def _look_for_lap(self, piece: Piece) -> None:
@@ -312,12 +318,21 @@ class PlanStream:
         if hit is not None:
             self.lap_time_s = float(hit)
 
-    # Samples first..end - 1 from one piece, as Profile chunks of at most CHUNK_SAMPLES.
+    # Samples first..end - 1 from one piece, held until CHUNK_SAMPLES of them (from this piece
+    # and the ones before: a spline's pieces hold a few samples each) make a Profile chunk.
     def _chunks(self, piece: Piece, first: int, end: int) -> Iterator[Profile]:
         rate = self.mission.sample_rate_hz
-        for start in range(first, end, CHUNK_SAMPLES):
-            t = np.arange(start, min(start + CHUNK_SAMPLES, end)) / rate
-            yield self._profile(t, piece(t))
+        start = first
+        while start < end:
+            take = min(CHUNK_SAMPLES - self._held_count, end - start)
+            t = np.arange(start, start + take) / rate
+            start += take
+            self._held.append((t, piece(t)))
+            self._held_count += take
+            if self._held_count == CHUNK_SAMPLES:
+                t, y = (np.concatenate(parts) for parts in zip(*self._held, strict=True))
+                self._held, self._held_count = [], 0
+                yield self._profile(t, y)
 
     # The Profile of samples at times t with states y.
     def _profile(self, t: np.ndarray, y: np.ndarray) -> Profile:
@@ -488,7 +503,7 @@ class PlanSummary:
         self.t_end = 0.0
         self.wheels: dict[str, dict[str, float]] = {}
         self.residuals = ResidualWatch()
-        self.violations: list[tuple[Violation, ...]] = []
+        self.violations = ViolationWatch()
 
     # Take the next chunk.
     def add(self, chunk: Profile) -> None:
@@ -514,8 +529,8 @@ class PlanSummary:
                 seen[name] = (
                     old if math.isnan(old) else value if math.isnan(value) else pick(old, value)
                 )
-        self.residuals.add(chunk)
-        self.violations.append(chunk.violations)
+        self.residuals.add(chunk.residual_pos, chunk.residual_vel)
+        self.violations.add(chunk)
 
     # The summary of every chunk taken, with the lap time the plan found.
     def result(self, lap_time_s: float | None) -> dict:
@@ -523,7 +538,7 @@ class PlanSummary:
         first = self.first
         duration = self.t_end - float(first.t[0])
         pos, vel, _ = self.residuals.largest()
-        violations = merge_violations(self.violations)
+        violations = self.violations.violations()
         excess = self.residuals.excess()
         summary = {
             "model": first.model,

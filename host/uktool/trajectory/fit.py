@@ -40,7 +40,8 @@ Q32 = float(2**32)
 _FIRST_WINDOW = 256
 _CHORD_HORIZONS = (8, 16, 32)  # ticks over which SLOPE_CURVE guesses a starting slope by a chord
 _LSQ_HORIZONS = (48, 64, 96, 128, 192, 256, 384, 512, 1024)  # ... and by least squares
-_COEFFICIENT_CACHE = 64  # (kinds, window) pairs kept per fit: the first window is most calls
+_COEFFICIENT_CACHE = 64  # (kinds, block) pairs kept per fit: the first block is most calls
+_MAX_BLOCK = 16_384  # ticks of the largest block a candidate is read in (~14 MB of temporaries)
 HOLD = 4  # not a segment kind: the candidate "set the rate, then hold" (two segments)
 
 
@@ -103,16 +104,16 @@ class _Poly:
         t2 = i * (i + 1) / 2
         return _Poly(i, t2, t2 * (i + 2) / 3)
 
-    # What one unit of each candidate's payload changes in rate and position at ticks 1..window
-    # (infinite for KEEP, which has none): they depend on the kinds, the window and the shifts
-    # alone, so each combination is computed once per fit and then reused as it is.
+    # What one unit of each candidate's payload changes in rate and position at ticks
+    # start + 1..end (infinite for KEEP, which has none): they depend on the kinds, the block and
+    # the shifts alone, so each small block's are computed once per fit and then reused.
     def coefficients(
-        self, kinds: np.ndarray, window: int, slope_shift: int, curve_shift: int
+        self, kinds: np.ndarray, start: int, end: int, slope_shift: int, curve_shift: int
     ) -> tuple[np.ndarray, np.ndarray]:
-        key = (kinds.tobytes(), window, slope_shift, curve_shift)
+        key = (kinds.tobytes(), start, end, slope_shift, curve_shift)
         found = self.coef_cache.get(key)
         if found is None:
-            i, t2, t3 = self.i[:window], self.t2[:window], self.t3[:window]
+            i, t2, t3 = self.i[start:end], self.t2[start:end], self.t3[start:end]
             slope_kind = (kinds == SLOPE)[:, None]
             hold = (kinds == HOLD)[:, None]
             keep = (kinds == KEEP)[:, None]
@@ -122,7 +123,7 @@ class _Poly:
             )
             coef_p = np.where(slope_kind, t2 * q_slope, np.where(hold, i * q_curve, t3 * q_curve))
             found = (np.where(keep, np.inf, coef_r), np.where(keep, np.inf, coef_p))
-            if len(self.coef_cache) < _COEFFICIENT_CACHE:
+            if len(self.coef_cache) < _COEFFICIENT_CACHE and end - start <= _FIRST_WINDOW:
                 self.coef_cache[key] = found
         return found
 
@@ -295,7 +296,10 @@ def _hold(n: int, x: int, spec: FitSpec) -> tuple[Segment, ...]:
     return (first,) if n == 1 else (first, Segment(SLOPE, n - 1, slope=0))
 
 
-# Longest feasible duration of every candidate and its payload, growing the look-ahead window.
+# Per candidate, how many ticks it can run (0: none) and its payload: the ticks are read in
+# blocks that grow from _FIRST_WINDOW to at most _MAX_BLOCK, each candidate only until its
+# in-segment bounds break (the running bounds carried from block to block), so a segment as long
+# as the whole run costs memory for one block, not for the run.
 def _longest(
     kinds: np.ndarray,
     slopes: list[int],
@@ -306,23 +310,43 @@ def _longest(
     poly: _Poly,
 ) -> tuple[np.ndarray, np.ndarray]:
     left = len(rates) - st.tick
-    window = min(left, _FIRST_WINDOW)
     todo = np.arange(len(kinds))
     n = np.zeros(len(kinds), dtype=np.int64)
     value = np.zeros(len(kinds), dtype=object)
+    lo = np.full(len(kinds), -np.inf)
+    hi = np.full(len(kinds), np.inf)
+    start, size = 0, _FIRST_WINDOW
     while todo.size:
+        end = min(left, start + size)
+        block = _Block(start, end, lo[todo], hi[todo])
         dn, dv, reach = _longest_in(
-            kinds[todo], [slopes[k] for k in todo], st, p, rates, spec, poly, window
+            kinds[todo], [slopes[k] for k in todo], st, p, rates, spec, poly, block
         )
-        n[todo], value[todo] = dn, dv
-        if window == left:
+        found = dn > 0  # a later block's end supersedes an earlier one's
+        n[todo[found]] = dn[found]
+        value[todo[found]] = np.array(dv, dtype=object)[found]
+        lo[todo], hi[todo] = block.lo, block.hi
+        if end == left:
             break
-        todo = todo[reach == window]
-        window = min(left, window * 4)
+        todo = todo[reach == end]
+        start, size = end, min(size * 4, _MAX_BLOCK)
     return n, value
 
 
-# The same within the next `window` ticks; also returns how far the in-segment bounds hold.
+@dataclass
+class _Block:
+    """Ticks start..end - 1 of a segment's candidates and their running payload bounds (lo, hi:
+    the bounds of every tick before `start`), which _longest_in moves on to `end`."""
+
+    start: int
+    end: int
+    lo: np.ndarray
+    hi: np.ndarray
+
+
+# The candidates within one block of ticks: the ticks each can run, counted from the segment's
+# start (0 if it ends at none of the block's ticks), its payload there, and the tick its
+# in-segment bounds hold up to (the block's end if they hold throughout).
 def _longest_in(
     kinds: np.ndarray,
     slopes: list[int],
@@ -331,30 +355,32 @@ def _longest_in(
     rates: np.ndarray,
     spec: FitSpec,
     poly: _Poly,
-    window: int,
+    block: _Block,
 ) -> tuple[np.ndarray, list[int], np.ndarray]:
-    i, t2 = poly.i[:window], poly.t2[:window]
+    w0, w1 = block.start, block.end
+    i, t2 = poly.i[w0:w1], poly.t2[w0:w1]
     k = st.tick
     d0 = np.array([d / Q32 for d in slopes])[:, None]
     slope_kind = (kinds == SLOPE)[:, None]
     hold = (kinds == HOLD)[:, None]
-    base_r = rates[k : k + window] - st.r / Q32
-    base_p = (p[k + 1 : k + 1 + window] - st.p / Q32) - i * (st.r / Q32)
+    base_r = rates[k + w0 : k + w1] - st.r / Q32
+    base_p = (p[k + 1 + w0 : k + 1 + w1] - st.p / Q32) - i * (st.r / Q32)
     # errors with the unknown payload at 0, and what one unit of the payload changes
     want_r = np.where(slope_kind | hold, base_r, base_r - i * d0)
     want_p = np.where(slope_kind | hold, base_p, base_p - t2 * d0)
     keep = (kinds == KEEP)[:, None]
-    coef_r, coef_p = poly.coefficients(kinds, window, spec.slope_shift, spec.curve_shift)
+    coef_r, coef_p = poly.coefficients(kinds, w0, w1, spec.slope_shift, spec.curve_shift)
     lo = np.maximum((want_r - spec.tol_rate) / coef_r, (want_p - spec.tol_pos_mid) / coef_p)
     hi = np.minimum((want_r + spec.tol_rate) / coef_r, (want_p + spec.tol_pos_mid) / coef_p)
     if keep.any():  # KEEP has no payload: feasible where the bounds hold with x = 0
         ok_keep = (np.abs(want_r) <= spec.tol_rate) & (np.abs(want_p) <= spec.tol_pos_mid)
         lo = np.where(keep, np.where(ok_keep, 0.0, 1.0), lo)
         hi = np.where(keep, 0.0, hi)
-    lo = np.maximum.accumulate(lo, axis=1)
-    hi = np.minimum.accumulate(hi, axis=1)
+    lo = np.maximum.accumulate(np.hstack((block.lo[:, None], lo)), axis=1)[:, 1:]
+    hi = np.minimum.accumulate(np.hstack((block.hi[:, None], hi)), axis=1)[:, 1:]
+    block.lo, block.hi = lo[:, -1], hi[:, -1]
     ok = np.ceil(lo) <= np.floor(hi)
-    reach = np.where(ok.all(axis=1), window, np.argmin(ok, axis=1))
+    reach = np.where(ok.all(axis=1), w1, w0 + np.argmin(ok, axis=1))
     # at the last tick the position and rate must also be within the (tighter) end bounds
     end_lo, end_hi = lo, hi
     for want, coef, tol in ((want_p, coef_p, spec.tol_pos), (want_r, coef_r, spec.tol_rate_end)):
@@ -363,10 +389,10 @@ def _longest_in(
     end_lo, end_hi = np.ceil(end_lo), np.floor(end_hi)
     keep_end = (np.abs(want_p) <= spec.tol_pos) & (np.abs(want_r) <= spec.tol_rate_end)
     end_ok = (end_lo <= end_hi) & np.where(keep, keep_end, True)
-    end_ok &= np.arange(window)[None, :] < reach[:, None]
-    n = np.where(end_ok.any(axis=1), window - np.argmax(end_ok[:, ::-1], axis=1), 0)
+    end_ok &= np.arange(w0, w1)[None, :] < reach[:, None]
+    n = np.where(end_ok.any(axis=1), w1 - np.argmax(end_ok[:, ::-1], axis=1), 0)
     rows = np.arange(len(kinds))
-    c = np.maximum(n - 1, 0)
+    c = np.maximum(n - 1 - w0, 0)
     values = _pick(
         end_lo[rows, c],
         end_hi[rows, c],

@@ -18,16 +18,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from uktool.planning.motion import (
-    RESIDUAL_LIMIT_POSITION,
-    RESIDUAL_LIMIT_VELOCITY,
     Profile,
+    ResidualWatch,
     Violation,
+    ViolationWatch,
     WheelProfile,
 )
 
 SIDES = ("left", "right")
 SAMPLES_AT_ONCE = 4_096  # a longer chunk is read this many samples at a time (its temporaries)
-QUANTITIES = ("speed", "accel")  # the order find_violations names a wheel's limits in
 
 
 @dataclass(frozen=True)
@@ -82,12 +81,10 @@ class TravelBuilder:
         self._travel = {side: np.float64(0.0) for side in SIDES}  # travel at the last sample, rad
         self._summed = False  # whether any increment is in the travel sums yet
         self._counts_per_rad = 0.0
-        self._violations: dict[tuple[str, str], list] = {}  # key -> [t_s, worst value, limit]
-        self._first_violations: tuple[Violation, ...] = ()
-        self._nan = {(side, q): False for side in SIDES for q in QUANTITIES}
+        self._violations = ViolationWatch()
         self._fastest: dict[str, tuple[float, float] | None] = {side: None for side in SIDES}
         self._non_finite: dict[str, float | None] = {side: None for side in SIDES}
-        self._residuals = _Residuals()
+        self._residuals = ResidualWatch()
 
     # Take the next chunk of samples.
     def add(self, chunk: Profile) -> None:
@@ -98,10 +95,9 @@ class TravelBuilder:
             self._first = chunk
             self._t0 = chunk.t[0]
             self._counts_per_rad = chunk.counts_per_rev / (2 * math.pi)
-            self._first_violations = chunk.violations
         else:
             self._check_continues(chunk)
-        self._add_violations(chunk.violations)
+        self._violations.add(chunk)
         wheels = {side: chunk.wheel(side) for side in SIDES}
         for start in range(0, n, SAMPLES_AT_ONCE):  # a whole profile, too, in small parts
             part = slice(start, start + SAMPLES_AT_ONCE)
@@ -126,7 +122,7 @@ class TravelBuilder:
                 self._t1 = t[0]
         self._add_targets(t, {side: w.rate_radps[part] for side, w in wheels.items()})
         for side, w in wheels.items():
-            self._add_speeds(side, t, w.speed_mps[part], w.accel_mps2[part])
+            self._add_speeds(side, t, w.speed_mps[part])
         self._residuals.add(pos, vel)
         self._last_t = t[-1]
         self._samples += len(t)
@@ -186,22 +182,10 @@ class TravelBuilder:
                 return times[:keep]
             end += max(16, end - start)
 
-    # One chunk's violations merged into those of the chunks before.
-    def _add_violations(self, violations: tuple[Violation, ...]) -> None:
-        for v in violations:
-            found = self._violations.get((v.wheel, v.quantity))
-            if found is None:  # the first chunk over the limit gives the first time over
-                self._violations[(v.wheel, v.quantity)] = [v.t_s, v.value, v.limit]
-            elif abs(v.value) > abs(found[1]):  # the earliest of equal worst values
-                found[1] = v.value
-
-    # One wheel's speeds and accelerations at times t: the first non-finite speed, the fastest,
-    # whether a NaN is among them (what check_feasible refuses a plan for).
-    def _add_speeds(self, side: str, t: np.ndarray, speed: np.ndarray, accel: np.ndarray) -> None:
+    # One wheel's speeds at times t: the first non-finite one, the fastest (what check_feasible
+    # refuses a plan for).
+    def _add_speeds(self, side: str, t: np.ndarray, speed: np.ndarray) -> None:
         speed = np.asarray(speed, dtype=np.float64)
-        for quantity, values in (("speed", speed), ("accel", accel)):
-            if not self._nan[(side, quantity)] and np.isnan(values).any():
-                self._nan[(side, quantity)] = True
         if self._non_finite[side] is not None:
             return
         bad = ~np.isfinite(speed)
@@ -212,19 +196,6 @@ class TravelBuilder:
         fastest = self._fastest[side]
         if fastest is None or abs(speed[k]) > abs(fastest[0]):
             self._fastest[side] = (float(speed[k]), float(t[k]))
-
-    # The violations as find_violations gives them on the whole plan: one per wheel and
-    # quantity, the first time over from the earliest chunk over, the worst value of all (not a
-    # number where any sample of that quantity is not: np.argmax takes the first NaN).
-    def _merged_violations(self) -> tuple[Violation, ...]:
-        if self._chunks == 1:
-            return self._first_violations
-        found = []
-        for (wheel, quantity), (t_s, value, limit) in self._violations.items():
-            if self._nan.get((wheel, quantity), False):
-                value = math.nan
-            found.append(Violation(wheel, quantity, t_s, value, limit))
-        return tuple(sorted(found, key=_violation_order))
 
     # The PlannedTravel of every chunk taken.
     def finish(self) -> PlannedTravel:
@@ -252,78 +223,8 @@ class TravelBuilder:
             wheel_radius_left_m=first.wheel_radius_left_m,
             wheel_radius_right_m=first.wheel_radius_right_m,
             track_width_m=first.track_width_m,
-            violations=self._merged_violations(),
+            violations=self._violations.violations(),
             residual_excess=tuple(self._residuals.excess()),
             fastest={side: self._fastest[side] or (0.0, 0.0) for side in SIDES},
             non_finite_t_s=dict(self._non_finite),
         )
-
-
-# Sort key of a violation: find_violations' order (wheel, then speed before accel), others last.
-def _violation_order(v: Violation) -> tuple[int, int]:
-    wheel = SIDES.index(v.wheel) if v.wheel in SIDES else len(SIDES)
-    quantity = QUANTITIES.index(v.quantity) if v.quantity in QUANTITIES else len(QUANTITIES)
-    return wheel, quantity
-
-
-class _Residuals:
-    """motion.residual_excess as a running form: the first samples' residuals, each column's
-    largest |value| and whether it holds a NaN or only NaN (such a column is left out)."""
-
-    def __init__(self) -> None:
-        self.rows = 0
-        self.first_pos: np.ndarray | None = None
-        self.first_vel: np.ndarray | None = None
-        self.pos_max = np.zeros(0)
-        self.pos_all_nan = np.zeros(0, dtype=bool)
-        self.pos_any_nan = np.zeros(0, dtype=bool)
-        self.vel_max = 0.0
-        self.vel_nan = False
-        self.vel_size = 0
-
-    # Take one chunk's residuals φ and φ' (rows: samples, columns: constraints).
-    def add(self, pos: np.ndarray, vel: np.ndarray) -> None:
-        if len(pos) == 0:
-            return
-        if self.first_pos is None:
-            self.first_pos, self.first_vel = pos[0].copy(), vel[0].copy()
-            cols = pos.shape[1]
-            self.pos_max = np.zeros(cols)
-            self.pos_all_nan = np.ones(cols, dtype=bool)
-            self.pos_any_nan = np.zeros(cols, dtype=bool)
-        self.rows += len(pos)
-        self.vel_size += vel.size
-        values = np.abs(pos)
-        nan = np.isnan(values)
-        self.pos_all_nan &= nan.all(axis=0)
-        self.pos_any_nan |= nan.any(axis=0)
-        if values.size:
-            self.pos_max = np.maximum(self.pos_max, np.where(nan, 0.0, values).max(axis=0))
-        if vel.size:
-            speeds = np.abs(vel)
-            nan = np.isnan(speeds)
-            self.vel_nan = self.vel_nan or bool(nan.any())
-            self.vel_max = max(self.vel_max, float(np.where(nan, 0.0, speeds).max()))
-
-    # The residuals that break RESIDUAL_LIMIT_*, exactly as motion.residual_excess on the whole.
-    def excess(self) -> list[tuple[str, float, float]]:
-        if self.first_pos is None or self.first_vel is None:
-            return []
-        kept = ~self.pos_all_nan
-        pos_size = self.rows * int(kept.sum())
-        start_pos = float(np.abs(self.first_pos[kept]).max()) if pos_size else 0.0
-        worst_pos = 0.0
-        if pos_size:
-            worst_pos = (
-                math.nan if self.pos_any_nan[kept].any() else float(self.pos_max[kept].max())
-            )
-        checks = [("position", worst_pos, start_pos + RESIDUAL_LIMIT_POSITION)]
-        if start_pos <= RESIDUAL_LIMIT_POSITION:
-            start_vel = float(np.abs(self.first_vel).max()) if self.vel_size else 0
-            worst_vel = (math.nan if self.vel_nan else self.vel_max) if self.vel_size else 0.0
-            checks.append(("velocity", worst_vel, start_vel + RESIDUAL_LIMIT_VELOCITY))
-        found = []
-        for quantity, worst, allowed in checks:
-            if not worst <= allowed:  # NaN counts as broken
-                found.append((quantity, worst, allowed))
-        return found
