@@ -36,7 +36,8 @@ Quiet machine (load < 1), after the compiler's long-run probe (scales chosen on 
 3.4 s, plan + compile 9.9 s, cpu 17.0 s, peak 178 MB (requirement met); 1,000 waypoints 1.5 s.
 With the plan streamed into the compiler (what `uktool compile` does since: planner.PlanStream,
 trajectory.travel.planned_travel; the fit reads its candidates in blocks of at most 16,384
-ticks), quiet machine: figure-eight 3,000 s plan + compile FIGURE.
+ticks), quiet machine: figure-eight 3,000 s plan + compile 9.6 s, cpu 14.8 s, peak 59 MB
+(largest worker 77 MB); 1,000 waypoints 1.4 s.
 Run: .venv/bin/python bench/plan_scaling_bench.py [--only NAME]   (prints figures; no pass/fail)
 """
 

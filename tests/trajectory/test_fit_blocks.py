@@ -1,5 +1,6 @@
-"""The fit reads each candidate's ticks in blocks (fit._MAX_BLOCK at most): a segment longer than
-a block is found as it was when the look-ahead spanned it whole, whatever the block size."""
+"""The fit reads each candidate's ticks in blocks (fit._MAX_BLOCK at most) and tables the tick
+powers of a segment's first fit._POLY_TABLE ticks only: a segment longer than a block or the
+table is found as it was when the look-ahead spanned it whole, whatever their sizes."""
 
 from __future__ import annotations
 
@@ -30,6 +31,7 @@ def test_a_small_block_fits_the_same_table(block, monkeypatch):
     longest = max(s.ticks for s in whole.table.left + whole.table.right)
     assert longest > 4 * block  # the longest segment spans several blocks
     monkeypatch.setattr(fit, "_MAX_BLOCK", block)
+    monkeypatch.setattr(fit, "_POLY_TABLE", 2 * block)
     blocked = compile_profile(profile, options)
     assert blocked.data == whole.data
     assert blocked.travel_error_counts == whole.travel_error_counts

@@ -42,6 +42,7 @@ _CHORD_HORIZONS = (8, 16, 32)  # ticks over which SLOPE_CURVE guesses a starting
 _LSQ_HORIZONS = (48, 64, 96, 128, 192, 256, 384, 512, 1024)  # ... and by least squares
 _COEFFICIENT_CACHE = 64  # (kinds, block) pairs kept per fit: the first block is most calls
 _MAX_BLOCK = 16_384  # ticks of the largest block a candidate is read in (~14 MB of temporaries)
+_POLY_TABLE = _MAX_BLOCK  # ticks of a segment whose powers are tabled (past them: computed)
 HOLD = 4  # not a segment kind: the candidate "set the rate, then hold" (two segments)
 
 
@@ -99,10 +100,19 @@ class _Poly:
 
     @staticmethod
     def make(n: int) -> _Poly:
-        """Tables for segments of up to n ticks."""
-        i = np.arange(1, n + 1, dtype=np.float64)
+        """Tables for the first min(n, _POLY_TABLE) ticks of a segment (`powers` gives any)."""
+        i = np.arange(1, min(n, _POLY_TABLE) + 1, dtype=np.float64)
         t2 = i * (i + 1) / 2
         return _Poly(i, t2, t2 * (i + 2) / 3)
+
+    # i, i(i+1)/2 and i(i+1)(i+2)/6 at ticks start + 1..end of a segment: from the tables, or
+    # past them computed the same way (the same floats).
+    def powers(self, start: int, end: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        if end <= len(self.i):
+            return self.i[start:end], self.t2[start:end], self.t3[start:end]
+        i = np.arange(start + 1, end + 1, dtype=np.float64)
+        t2 = i * (i + 1) / 2
+        return i, t2, t2 * (i + 2) / 3
 
     # What one unit of each candidate's payload changes in rate and position at ticks
     # start + 1..end (infinite for KEEP, which has none): they depend on the kinds, the block and
@@ -113,7 +123,7 @@ class _Poly:
         key = (kinds.tobytes(), start, end, slope_shift, curve_shift)
         found = self.coef_cache.get(key)
         if found is None:
-            i, t2, t3 = self.i[start:end], self.t2[start:end], self.t3[start:end]
+            i, t2, t3 = self.powers(start, end)
             slope_kind = (kinds == SLOPE)[:, None]
             hold = (kinds == HOLD)[:, None]
             keep = (kinds == KEEP)[:, None]
@@ -131,7 +141,7 @@ class _Poly:
     def normal(self, m: int) -> tuple[float, float, float]:
         found = self.normal_cache.get(m)
         if found is None:
-            i, t2 = self.i[:m], self.t2[:m]
+            i, t2, _ = self.powers(0, m)
             found = self.normal_cache[m] = (i @ i, i @ t2, t2 @ t2)
         return found
 
@@ -263,7 +273,7 @@ def _slope_guesses(st: WheelState, rates: np.ndarray, poly: _Poly) -> list[float
         if m < 8:
             break
         want = rates[st.tick : st.tick + m] - r0
-        i, t2 = poly.i[:m], poly.t2[:m]
+        i, t2, _ = poly.powers(0, m)
         a11, a12, a22 = poly.normal(m)
         b1, b2 = i @ want, t2 @ want
         guesses.append((b1 * a22 - b2 * a12) / (a11 * a22 - a12 * a12))
@@ -358,7 +368,7 @@ def _longest_in(
     block: _Block,
 ) -> tuple[np.ndarray, list[int], np.ndarray]:
     w0, w1 = block.start, block.end
-    i, t2 = poly.i[w0:w1], poly.t2[w0:w1]
+    i, t2, _ = poly.powers(w0, w1)
     k = st.tick
     d0 = np.array([d / Q32 for d in slopes])[:, None]
     slope_kind = (kinds == SLOPE)[:, None]
