@@ -22,6 +22,7 @@
 #endif
 
 #if defined(__AVR__) && UK_ENCODER_CHANNELS == 2 && UK_ENCODER_ASM
+    .file "encoder_avr.S"  ; the local symbols' file, not the object's path (reproducible ELF)
 
 #if UK_ENC_RIGHT_A != UK_ENC_LEFT_A + 1 || UK_ENC_LEFT_B != UK_ENC_LEFT_A + 2 || \
     UK_ENC_RIGHT_B != UK_ENC_LEFT_A + 3
