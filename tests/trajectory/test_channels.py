@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from uktool.trajectory import synthetic
-from uktool.trajectory.compiler import CompileOptions, compile_profile, plan_targets
+from uktool.trajectory.compiler import CompileOptions, compile_profile
 from uktool.trajectory.executor import TableExecutor, WheelExecutor, replay, wrap64
 from uktool.trajectory.format import (
     CURVE,
@@ -20,6 +20,7 @@ from uktool.trajectory.format import (
     decode_table,
     encode_table,
 )
+from uktool.trajectory.travel import planned_travel
 
 CPR, RADIUS = 1440, 0.033
 
@@ -102,7 +103,8 @@ def test_a_constant_speed_weave_compiles_to_channels_much_smaller_within_the_gua
     wheels = compile_profile(prof, CompileOptions(channels=False))
     assert chosen.table.header.channels and not wheels.table.header.channels
     assert chosen.size_bytes <= 0.7 * wheels.size_bytes
-    ticks, targets = plan_targets(prof, 0.01)
+    travel = planned_travel([prof], 0.01)
+    ticks, targets = travel.ticks, travel.targets
     pos = stepped_positions(chosen.data, ticks)
     for w, side in enumerate(("left", "right")):
         err = np.abs(pos[:, w] - targets[side][1:])

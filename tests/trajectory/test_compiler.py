@@ -10,9 +10,10 @@ import pytest
 from uktool.errors import InputError
 from uktool.planning.motion import Violation
 from uktool.trajectory import synthetic
-from uktool.trajectory.compiler import CompileOptions, compile_profile, plan_targets
+from uktool.trajectory.compiler import CompileOptions, compile_profile
 from uktool.trajectory.executor import replay
 from uktool.trajectory.format import decode_table
+from uktool.trajectory.travel import planned_travel
 
 CPR, RADIUS = 1440, 0.033
 COUNTS_PER_M = CPR / (2 * math.pi * RADIUS)
@@ -106,7 +107,8 @@ def test_other_tick_rates_and_encoders(period_us, cpr):
         counts_per_rev=cpr,
     )
     res = compile_profile(prof, CompileOptions(period_us=period_us))
-    ticks, targets = plan_targets(prof, period_us * 1e-6)
+    travel = planned_travel([prof], period_us * 1e-6)
+    ticks, targets = travel.ticks, travel.targets
     pos = replayed_positions(res.table)
     for side in ("left", "right"):
         assert np.max(np.abs(pos[side] - targets[side][1:])) <= 1.0

@@ -23,7 +23,6 @@ from uktool.trajectory.compiler import (
     compile_profile,
     compile_travel,
     over_uno_warning,
-    plan_targets,
     self_check,
     shrink_advice,
 )
@@ -37,6 +36,21 @@ from uktool.trajectory.executor import (
 )
 from uktool.trajectory.format import CURVE, KEEP, SLOPE, SLOPE_CURVE, Segment, Table, TableHeader
 from uktool.trajectory.travel import PlannedTravel, planned_travel
+
+
+# The reference the streamed travel must equal: the planned travel in counts at every tick
+# boundary (p[0] = 0) from the whole profile at once, one array per wheel.
+def plan_targets(profile: Profile, period_s: float) -> tuple[int, dict[str, np.ndarray]]:
+    ticks = max(1, round(profile.duration_s / period_s))
+    t_ticks = profile.t[0] + np.arange(ticks + 1) * period_s
+    counts_per_rad = profile.counts_per_rev / (2 * math.pi)
+    targets = {}
+    for side in ("left", "right"):
+        rate = np.asarray(profile.wheel(side).rate_radps, dtype=np.float64)
+        travel = np.concatenate(([0.0], np.cumsum(np.diff(profile.t) * (rate[1:] + rate[:-1]) / 2)))
+        targets[side] = np.interp(t_ticks, profile.t, travel) * counts_per_rad
+    return ticks, targets
+
 
 SIDES = ("left", "right")
 UNEVEN = (1, 7, 4999)  # chunk sizes, then the rest in one chunk (995 of the figure-eight)
@@ -228,7 +242,10 @@ def test_the_streamed_compile_gives_the_whole_profiles_table_and_figures(name, c
     # the figures are today's: the whole run replayed at once
     scale = Scale(profile.counts_per_rev, max(profile.radius_m(s) for s in SIDES), 0.01)
     assert figures(whole) == whole_run_figures(whole.table, travel.targets, scale)
-    assert over_uno_warning(streamed, travel, 10_000) == over_uno_warning(whole, profile, 10_000)
+    whole_travel = planned_travel([profile], 0.01)
+    assert over_uno_warning(streamed, travel, 10_000) == over_uno_warning(
+        whole, whole_travel, 10_000
+    )
 
 
 # Over a capacity no setting reaches: the capacity search tries all of them (well within its
@@ -254,7 +271,7 @@ def test_the_shrink_advice_reads_the_sample_interval_across_a_one_sample_first_c
     travel = planned_travel(chunks_of(profile, (1, 1, 50), mission.robot), 0.001)
     assert travel.sample_interval_s == pytest.approx(0.01, rel=1e-12)
     advice = shrink_advice(travel, 1000)
-    assert advice == shrink_advice(profile, 1000) and "sample_rate to 1000" in advice
+    assert "sampled at 100 Hz, below the 1000 Hz" in advice and "sample_rate to 1000" in advice
 
 
 # Segments long enough that a block ends inside them, with R and P wrapping modulo 2^64.

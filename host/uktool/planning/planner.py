@@ -305,9 +305,7 @@ class PlanStream:
         if last is not None and done < self.samples:
             yield from self._chunks(last, done, self.samples)
         if self._held:  # the last samples, fewer than CHUNK_SAMPLES
-            t, y = (np.concatenate(parts) for parts in zip(*self._held, strict=True))
-            self._held, self._held_count = [], 0
-            yield self._profile(t, y)
+            yield self._flush()
 
     # Note the first lap's time if this piece completes it.
     def _look_for_lap(self, piece: Piece) -> None:
@@ -330,9 +328,33 @@ class PlanStream:
             self._held.append((t, piece(t)))
             self._held_count += take
             if self._held_count == CHUNK_SAMPLES:
-                t, y = (np.concatenate(parts) for parts in zip(*self._held, strict=True))
-                self._held, self._held_count = [], 0
-                yield self._profile(t, y)
+                yield self._flush()
+
+    # The held samples as one Profile chunk (none held afterwards).
+    def _flush(self) -> Profile:
+        t, y = (np.concatenate(parts) for parts in zip(*self._held, strict=True))
+        self._held, self._held_count = [], 0
+        return self._profile(t, y)
+
+    # Every chunk joined into one Profile: each array allocated once from the first chunk's
+    # shapes and filled in place, the violations found on the whole, the lap time found.
+    def whole(self) -> Profile:
+        arrays: dict[str, np.ndarray] = {}
+        first: Profile | None = None
+        at = 0
+        for chunk in self:
+            parts = sample_arrays(chunk)
+            if first is None:
+                first = chunk
+                arrays = {
+                    k: np.empty((self.samples, *v.shape[1:]), dtype=v.dtype)
+                    for k, v in parts.items()
+                }
+            for key, values in parts.items():
+                arrays[key][at : at + len(values)] = values
+            at += len(chunk.t)
+        assert first is not None and at == self.samples, (at, self.samples)
+        return with_sample_arrays(first, arrays, self.lap_time_s, self.mission.robot)
 
     # The Profile of samples at times t with states y.
     def _profile(self, t: np.ndarray, y: np.ndarray) -> Profile:
@@ -375,27 +397,7 @@ class PlanStream:
 
 # Plan a mission: the sampled UK solution as a Profile (PlanStream's chunks joined).
 def plan(mission: Mission) -> Profile:
-    stream = PlanStream(mission)
-    return join(stream, stream.samples, lambda: stream.lap_time_s, mission.robot)
-
-
-# The Profile of consecutive chunks holding `count` samples in all, each array filled in place
-# (allocated once from the first chunk's shapes), with the violations of the whole and the lap
-# time `lap()` gives once the chunks are read.
-def join(chunks: Iterable[Profile], count: int, lap, robot: Robot) -> Profile:
-    whole: dict[str, np.ndarray] = {}
-    first: Profile | None = None
-    at = 0
-    for chunk in chunks:
-        parts = sample_arrays(chunk)
-        if first is None:
-            first = chunk
-            whole = {k: np.empty((count, *v.shape[1:]), dtype=v.dtype) for k, v in parts.items()}
-        for key, values in parts.items():
-            whole[key][at : at + len(values)] = values
-        at += len(chunk.t)
-    assert first is not None and at == count, (at, count)
-    return with_sample_arrays(first, whole, lap(), robot)
+    return PlanStream(mission).whole()
 
 
 # Every per-sample array of a profile by name (None torques left out).

@@ -146,19 +146,6 @@ def period_us_for(rate_hz: float, source: str) -> int:
     return period_us
 
 
-# Planned travel in counts at every tick boundary (p[0] = 0), one array per wheel.
-def plan_targets(profile: Profile, period_s: float) -> tuple[int, dict[str, np.ndarray]]:
-    ticks = max(1, round(profile.duration_s / period_s))
-    t_ticks = profile.t[0] + np.arange(ticks + 1) * period_s
-    counts_per_rad = profile.counts_per_rev / (2 * math.pi)
-    targets = {}
-    for side in SIDES:
-        rate = np.asarray(profile.wheel(side).rate_radps, dtype=np.float64)
-        travel = np.concatenate(([0.0], np.cumsum(np.diff(profile.t) * (rate[1:] + rate[:-1]) / 2)))
-        targets[side] = np.interp(t_ticks, profile.t, travel) * counts_per_rad
-    return ticks, targets
-
-
 # The right wheel's radius minus the left's in whole µm, as the table header stores it (an i16).
 def radius_delta_um(travel: PlannedTravel, source: str) -> int:
     delta = round(travel.wheel_radius_right_m * 1e6) - round(travel.wheel_radius_left_m * 1e6)
@@ -894,12 +881,9 @@ def _fitting_tolerance(
 # What shrinks a table when tolerance and travel window do not: a shorter mission, and for a
 # control rate above the profile's sampling rate, sampling at the control rate (the rate target
 # is otherwise a staircase, each step a segment).
-def shrink_advice(plan: Profile | PlannedTravel, period_us: int) -> str:
+def shrink_advice(travel: PlannedTravel, period_us: int) -> str:
     advice = "shorten the mission or split it"
-    if isinstance(plan, PlannedTravel):
-        sample_s = plan.sample_interval_s
-    else:
-        sample_s = float(plan.t[1] - plan.t[0]) if len(plan.t) > 1 else 0.0
+    sample_s = travel.sample_interval_s
     if sample_s > period_us * 1e-6 * 1.5:
         advice += (
             f"; the profile is sampled at {1 / sample_s:g} Hz, below the {1e6 / period_us:g} Hz "
@@ -908,15 +892,12 @@ def shrink_advice(plan: Profile | PlannedTravel, period_us: int) -> str:
     return advice
 
 
-# The warning for a table compiled without a capacity that an Uno cannot hold (None if it can);
-# `plan` is the profile or its PlannedTravel.
-def over_uno_warning(
-    result: CompileResult, plan: Profile | PlannedTravel, period_us: int
-) -> str | None:
+# The warning for a table compiled without a capacity that an Uno cannot hold (None if it can).
+def over_uno_warning(result: CompileResult, travel: PlannedTravel, period_us: int) -> str | None:
     if result.size_bytes <= UNO_TABLE_BYTES:
         return None
     return (
         f"the table is {result.size_bytes} bytes, over an Uno's {UNO_TABLE_BYTES} (an ATmega2560 "
         f"holds more): --capacity {UNO_TABLE_BYTES} searches tolerance and travel window for "
-        f"settings that fit; otherwise {shrink_advice(plan, period_us)}"
+        f"settings that fit; otherwise {shrink_advice(travel, period_us)}"
     )

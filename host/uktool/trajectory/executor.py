@@ -140,30 +140,15 @@ def replay_arrays(table: Table) -> dict[str, dict[str, np.ndarray]]:
 # One wheel's Q32 state (P, R, D, J) after each of its first `ticks` ticks (all of them when
 # None) as int64 arrays: WheelExecutor's arithmetic without the tick loop. Every operation is an
 # addition or product modulo 2^64, which int64 arrays wrap exactly as wrap64 does: D after tick
-# i of a segment is its entry value plus i·J, R and P are running sums of D and R.
+# i of a segment is its entry value plus i·J, R and P are running sums of D and R (wheel_blocks
+# in one block).
 def wheel_arrays(
     segments: tuple[Segment, ...], slope_shift: int, curve_shift: int, ticks: int | None = None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    lengths = [seg.ticks for seg in segments]
-    total = sum(lengths) if ticks is None else ticks
-    if sum(lengths) < total:
-        raise IndexError(f"the segments hold {sum(lengths)} ticks, the table {total}")
-    entry, curve = [], []
-    d = 0
-    for seg in segments:
-        if seg.kind in (SLOPE, SLOPE_CURVE):
-            d = wrap64(seg.slope << slope_shift)
-        j = wrap64(seg.curve << curve_shift) if seg.kind in (CURVE, SLOPE_CURVE) else 0
-        entry.append(d)
-        curve.append(j)
-        d = wrap64(d + seg.ticks * j)
-    counts = np.array(lengths, dtype=np.int64)
-    starts = np.cumsum(counts) - counts
-    j_tick = np.repeat(np.array(curve, dtype=np.int64), counts)[:total]
-    step = (np.arange(total, dtype=np.int64) - np.repeat(starts, counts)[:total]) + 1
-    d_tick = np.repeat(np.array(entry, dtype=np.int64), counts)[:total] + step * j_tick
-    r_tick = np.cumsum(d_tick, dtype=np.int64)
-    return np.cumsum(r_tick, dtype=np.int64), r_tick, d_tick, j_tick
+    total = _ticks_of(segments, ticks)
+    empty = np.zeros(0, dtype=np.int64)
+    blocks = wheel_blocks(segments, slope_shift, curve_shift, total, max(total, 1))
+    return next(blocks, (empty, empty, empty, empty))
 
 
 # One wheel's Q32 state (P, R, D, J) after each of its first `ticks` ticks (all of them when
@@ -179,10 +164,7 @@ def wheel_blocks(
 ) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
     if block < 1:
         raise ValueError(f"a block holds at least 1 tick, got {block}")
-    lengths = [seg.ticks for seg in segments]
-    total = sum(lengths) if ticks is None else ticks
-    if sum(lengths) < total:
-        raise IndexError(f"the segments hold {sum(lengths)} ticks, the table {total}")
+    total = _ticks_of(segments, ticks)
     entry, curve = [], []
     d = 0
     for seg in segments:
@@ -192,7 +174,17 @@ def wheel_blocks(
         entry.append(d)
         curve.append(j)
         d = wrap64(d + seg.ticks * j)
-    return _blocks(lengths, entry, curve, total, block)
+    return _blocks([seg.ticks for seg in segments], entry, curve, total, block)
+
+
+# The ticks to replay of these segments: `ticks`, or all of them when None (IndexError if they
+# hold fewer).
+def _ticks_of(segments: tuple[Segment, ...], ticks: int | None) -> int:
+    held = sum(seg.ticks for seg in segments)
+    total = held if ticks is None else ticks
+    if held < total:
+        raise IndexError(f"the segments hold {held} ticks, the table {total}")
+    return total
 
 
 # wheel_blocks' arrays from each segment's length, D on entry and J (the generator it returns).

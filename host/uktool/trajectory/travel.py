@@ -6,7 +6,7 @@ and keeps only what the compiler needs: each wheel's planned travel in counts at
 boundary, and the findings that refuse a plan (limit violations, residual excess, the fastest
 and the first non-finite speed of each wheel). Beyond the per-tick travel it holds one chunk and
 a few numbers, whatever the mission's length. The travel is bit for bit the one computed from
-the whole profile at once (the compiler's `plan_targets`).
+the whole profile at once (tests/trajectory/test_streamed_compile.py `plan_targets`).
 """
 
 from __future__ import annotations

@@ -21,6 +21,7 @@ volatile uint8_t enc_overrun;
 // encoder bits (from UK_ENC_LEFT_A up) as the high nibble.
 volatile uint8_t enc_prev_state asm("uk_enc_prev");
 
+#if UK_ENCODER_CHANNELS == 2 && !UK_ENCODER_ASM  // the C++ two-channel handler's decoding
 namespace {
 
 // Quadrature decoding: index (previous AB << 2 | current AB) -> count change.
@@ -39,6 +40,7 @@ inline __attribute__((always_inline)) uint8_t quad_index(uint8_t prev, uint8_t p
 }
 
 }  // namespace
+#endif
 
 // Encoder pins as inputs with pull-ups and their pin-change interrupts enabled.
 void encoders_init() {
